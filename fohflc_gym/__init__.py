@@ -1,0 +1,21 @@
+"""fohflc-gym: the fractional-order hybrid fuzzy logic controller paper as software.
+
+Importing the package registers its Gymnasium environments (Gymnasium 1.x has no plugin entry
+point for environments):
+
+- ``fohflc_gym/TwoLinkArm-v0``: the two-link arm with payload, disturbance and trajectory;
+  also a native vector env through ``gym.make_vec(..., vectorization_mode="vector_entry_point")``.
+"""
+
+from gymnasium.envs.registration import register, registry
+
+__version__ = "0.1.0"
+
+if "fohflc_gym/TwoLinkArm-v0" not in registry:
+    register(
+        id="fohflc_gym/TwoLinkArm-v0",
+        entry_point="fohflc_gym.envs.two_link_arm:TwoLinkArmEnv",
+        vector_entry_point="fohflc_gym.envs.two_link_arm_vector:TwoLinkArmVectorEnv",
+    )
+
+__all__ = ["__version__"]

@@ -1,0 +1,57 @@
+"""Sinusoidal torque disturbance added to the controller output (paper section 5.2, Table 6).
+
+``d_i(t) = amplitude * sin(omega * t + phase)`` on each link in ``links``; the paper uses
+1.0 sin(25 t) N m on link 1, link 2 or both.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    """:param amplitude: [N m]
+    :param omega: angular frequency [rad/s]
+    :param links: the links it acts on, a subset of (1, 2)
+    :param phase: [rad]
+    """
+
+    amplitude: float = 0.0
+    omega: float = 25.0
+    links: tuple[int, ...] = ()
+    phase: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("amplitude", "omega", "phase"):
+            if not np.isfinite(getattr(self, name)):
+                raise ValueError(f"Disturbance.{name} must be finite, got {getattr(self, name)!r}")
+        links = tuple(sorted(set(int(i) for i in self.links)))
+        if any(i not in (1, 2) for i in links):
+            raise ValueError(f"Disturbance.links must be a subset of (1, 2), got {self.links!r}")
+        object.__setattr__(self, "links", links)
+
+    def as_array(self) -> np.ndarray:
+        """``[amplitude, omega, phase, on_link1, on_link2]`` for the kernels."""
+        return np.array([self.amplitude, self.omega, self.phase,
+                         1.0 if 1 in self.links else 0.0, 1.0 if 2 in self.links else 0.0])
+
+    def __call__(self, t) -> np.ndarray:
+        """Disturbance torques [N m] at times ``t``, shape (..., 2)."""
+        t = np.asarray(t, dtype=np.float64)
+        s = self.amplitude * np.sin(self.omega * t + self.phase)
+        a = self.as_array()
+        return np.stack([s * a[3], s * a[4]], axis=-1)
+
+    def to_dict(self) -> dict:
+        return {"amplitude": self.amplitude, "omega": self.omega, "links": list(self.links),
+                "phase": self.phase}
+
+
+@njit(cache=True, inline="always")
+def disturbance_at(t: float, tab: np.ndarray) -> tuple[float, float]:
+    s = tab[0] * np.sin(tab[1] * t + tab[2])
+    return s * tab[3], s * tab[4]

@@ -1,0 +1,217 @@
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from fohflc_gym.envs._arm_config import (
+    DEFAULT_CONTROL_DT,
+    DEFAULT_MAX_ANGLE,
+    DEFAULT_MAX_RATE,
+    DEFAULT_TORQUE_LIMIT,
+    ArmConfig,
+)
+from fohflc_gym.metrics import divergence_penalty
+from fohflc_gym.payload import payload_at
+from fohflc_gym.simulator import OBS_DIM, WORK_ROWS, observe_arms, step_arms
+
+
+class TwoLinkArmEnv(gym.Env):
+    """
+    ## Description
+
+    A two-link rigid planar manipulator moving in a vertical plane with a point payload at its
+    tip (Mohan et al., "Optimum Design of Fractional-Order Hybrid Fuzzy Logic Controller for a
+    Robotic Manipulator", eq. 1 and Table 1). The arm has to follow a cubic reference through
+    theta1: 0 -> 1 -> 0.5 rad and theta2: 0 -> 2 -> 4 rad in 4 s while the payload drops from
+    0.567 kg to 0.142 kg (Fig. 2); scenarios add +-5 % changes of the link masses and joint
+    frictions (Table 5) or a 1.0 sin(25 t) N m torque disturbance (Table 6).
+
+    The plant is integrated by fixed-step RK4 at ``sim_dt`` (1e-4 s) with the torque held over
+    each env step of ``control_dt`` seconds (zero-order hold, as a digital controller would).
+
+    ## Action Space
+
+    ``Box(-torque_limit, torque_limit, (2,), float32)``: the joint torques in N m.
+
+    | Num | Action          | Min           | Max          | Unit |
+    |-----|-----------------|---------------|--------------|------|
+    | 0   | torque, joint 1 | -torque_limit | torque_limit | N m  |
+    | 1   | torque, joint 2 | -torque_limit | torque_limit | N m  |
+
+    Torques outside the limit are clipped (the only silent coercion); ``info["saturated"]``
+    reports which were. A non-finite action raises ``ValueError``. In disturbance scenarios
+    the disturbance is added after the clip, to the controller output, as in the paper.
+
+    ## Observation Space
+
+    ``Box(-inf, inf, (15,), float32)``; errors are ``e = theta_ref - theta``.
+
+    | Num | Observation                     | Unit     |
+    |-----|---------------------------------|----------|
+    | 0   | e1, tracking error of joint 1   | rad      |
+    | 1   | e2, tracking error of joint 2   | rad      |
+    | 2   | de1, rate of e1                 | rad/s    |
+    | 3   | de2, rate of e2                 | rad/s    |
+    | 4   | theta1                          | rad      |
+    | 5   | theta2 (relative to link 1)     | rad      |
+    | 6   | dtheta1                         | rad/s    |
+    | 7   | dtheta2                         | rad/s    |
+    | 8   | theta1_ref                      | rad      |
+    | 9   | theta2_ref                      | rad      |
+    | 10  | dtheta1_ref                     | rad/s    |
+    | 11  | dtheta2_ref                     | rad/s    |
+    | 12  | ddtheta1_ref                    | rad/s^2  |
+    | 13  | ddtheta2_ref                    | rad/s^2  |
+    | 14  | t, time since reset             | s        |
+
+    ## Rewards
+
+    Minus the weighted absolute tracking error integrated over the step,
+    ``r = -(w1 int|e1| dt + w2 int|e2| dt)``, by the trapezoidal rule on the ``sim_dt`` grid, so
+    the undiscounted return of a whole episode is exactly ``-COF`` (eq. 13, weights (1, 1)).
+    If the arm diverges, the final reward brings the return to ``-divergence_penalty(t)``
+    (a finite value in [-2e4, -1e4] that is higher the longer the arm survived).
+
+    ## Starting State
+
+    theta = dtheta = 0, on the reference. ``reset(options={"state": [theta1, theta2, dtheta1,
+    dtheta2]})`` sets another one; ``reset_noise_scale > 0`` adds uniform noise of that
+    half-width drawn from the env's seeded generator.
+
+    ## Episode End
+
+    - Truncation: at the end of the scenario (4 s).
+    - Termination: the state becomes non-finite, |theta| > ``max_angle`` or |dtheta| >
+      ``max_rate``; then ``info["diverged"] = True`` and the observation is the last sane state.
+
+    ## Arguments
+
+    ```python
+    import gymnasium as gym
+    import fohflc_gym
+    env = gym.make("fohflc_gym/TwoLinkArm-v0", scenario="nominal", control_dt=1e-3)
+    ```
+
+    | Parameter           | Type          | Default   | Description                              |
+    |---------------------|---------------|-----------|------------------------------------------|
+    | `scenario`          | str, Scenario | "nominal" | one of `fohflc_gym.scenarios.SCENARIOS`  |
+    | `control_dt`        | float         | 1e-3      | env step [s], whole multiple of sim_dt   |
+    | `sim_dt`            | float, None   | None      | RK4 step [s]; None: the scenario's 1e-4  |
+    | `torque_limit`      | float         | 20.0      | action bound [N m]; `inf` for none       |
+    | `weights`           | (float, float)| (1, 1)    | COF weights w1, w2 (eq. 13)              |
+    | `max_angle`         | float         | 100.0     | divergence bound on abs(theta) [rad]     |
+    | `max_rate`          | float         | 1e4       | divergence bound on abs(dtheta) [rad/s]  |
+    | `reset_noise_scale` | float         | 0.0       | uniform initial-state noise half-width   |
+    | `render_mode`       | str, None     | None      | "rgb_array"                              |
+
+    ``reset(options={"scenario": name})`` switches scenario for that episode and those after.
+    ``info`` holds ``t``, ``iae`` (per link, episode so far), ``cof`` (so far), ``torque``
+    (applied, after the clip), ``saturated``, ``diverged`` and ``payload`` [kg].
+
+    ## Version History
+
+    * v0: initial version.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
+
+    def __init__(self, scenario="nominal", control_dt: float = DEFAULT_CONTROL_DT,
+                 sim_dt: float | None = None, torque_limit: float = DEFAULT_TORQUE_LIMIT,
+                 weights=(1.0, 1.0), max_angle: float = DEFAULT_MAX_ANGLE,
+                 max_rate: float = DEFAULT_MAX_RATE, reset_noise_scale: float = 0.0,
+                 render_mode: str | None = None) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or one of "
+                             f"{self.metadata['render_modes']}, got {render_mode!r}")
+        self.config = ArmConfig.build(scenario, control_dt, sim_dt, torque_limit, weights,
+                                      max_angle, max_rate, reset_noise_scale)
+        self.render_mode = render_mode
+        self.action_space = self.config.action_space()
+        self.observation_space = self.config.observation_space()
+        self._w = np.asarray(self.config.weights)
+        self._x = np.zeros((1, 4))
+        self._k = np.zeros(1, dtype=np.int64)
+        self._work = np.empty((1, WORK_ROWS, 4))
+        self._iae_step = np.zeros((1, 2))
+        self._div = np.zeros(1, dtype=np.bool_)
+        self._obs = np.zeros((1, OBS_DIM), dtype=np.float32)
+        self._tau = np.zeros((1, 2))
+        self._episode = self.config
+        self._tables = self.config.tables()
+        self._iae = np.zeros(2)
+        self._done = True
+        self._renderer = None
+
+    @property
+    def scenario(self):
+        """The scenario of the current episode."""
+        return self._episode.scenario
+
+    @property
+    def state(self) -> np.ndarray:
+        """Plant state (theta1, theta2, dtheta1, dtheta2) [rad, rad/s]."""
+        return self._x[0].copy()
+
+    @property
+    def t(self) -> float:
+        return float(self._k[0] * self._episode.sim_dt)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        cfg = self.config.with_options(options)
+        if cfg is not self.config:
+            self.config = cfg
+        self._episode = cfg
+        self._tables = cfg.tables()
+        self._x[0] = cfg.initial_state(options, self.np_random)
+        self._k[0] = 0
+        self._iae[:] = 0.0
+        self._done = False
+        observe_arms(self._x, self._k, cfg.sim_dt, self._tables[3], self._obs)
+        return self._obs[0].copy(), self._info(np.zeros(2), np.zeros(2, bool), False)
+
+    def step(self, action):
+        if self._done:
+            raise RuntimeError("step() called on an ended episode; call reset() first")
+        cfg = self._episode
+        tau, sat = cfg.clip_action(action, (2,))
+        self._tau[0] = tau
+        plant_p, pay, dist, traj = self._tables
+        step_arms(self._x, self._k, self._tau, cfg.n_sub, cfg.n_end, cfg.sim_dt, plant_p, pay,
+                  dist, traj, cfg.max_angle, cfg.max_rate, self._work, self._iae_step,
+                  self._div, self._obs)
+        diverged = bool(self._div[0])
+        cost_before = float(self._w @ self._iae)
+        self._iae += self._iae_step[0]
+        if diverged:
+            reward = -(float(divergence_penalty(self.t, cfg.scenario.duration)) - cost_before)
+        else:
+            reward = -float(self._w @ self._iae_step[0])
+        truncated = (not diverged) and self._k[0] >= cfg.n_end
+        self._done = diverged or truncated
+        return self._obs[0].copy(), reward, diverged, truncated, self._info(tau, sat, diverged)
+
+    def _info(self, tau: np.ndarray, sat: np.ndarray, diverged: bool) -> dict[str, Any]:
+        cfg = self._episode
+        cof = (float(divergence_penalty(self.t, cfg.scenario.duration)) if diverged
+               else float(self._w @ self._iae))
+        return {"t": self.t, "iae": self._iae.copy(), "cof": cof, "torque": tau,
+                "saturated": sat, "diverged": diverged,
+                "payload": payload_at(self.t, self._tables[1])}
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without render_mode; use render_mode='rgb_array'")
+            return None
+        from fohflc_gym.envs.rendering import ArmRenderer
+
+        if self._renderer is None:
+            self._renderer = ArmRenderer(self._episode.scenario.plant_params())
+        q_ref = self._obs[0, 8:10].astype(np.float64)
+        return self._renderer.draw(self._x[0, :2], q_ref, payload_at(self.t, self._tables[1]),
+                                   self.t)
+
+    def close(self) -> None:
+        self._renderer = None

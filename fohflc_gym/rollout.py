@@ -1,0 +1,69 @@
+"""Run a policy through an arm env and record the whole episode (for reports and plots)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from fohflc_gym import metrics
+
+
+@dataclass
+class Episode:
+    """Recorded episode at the env's control rate; arrays have one row per sample.
+
+    :param t: sample times [s], shape (T,)
+    :param q: joint angles [rad], (T, 2)
+    :param q_ref: reference angles [rad], (T, 2)
+    :param e: tracking errors [rad], (T, 2)
+    :param tau: torque applied over the step that starts at each sample [N m], (T, 2)
+    :param ret: undiscounted return (= -COF)
+    :param info: the env's final ``info``
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    q_ref: np.ndarray
+    e: np.ndarray
+    tau: np.ndarray
+    ret: float
+    diverged: bool
+    info: dict = field(default_factory=dict)
+
+    def metrics(self, weights=(1.0, 1.0)) -> dict:
+        """Indices of eqs. 11-13 and the torque figures from the recorded samples.
+
+        ``iae`` and ``cof`` are the env's own (exact on the ``sim_dt`` grid); the others are
+        computed from the samples at the control rate.
+        """
+        out = metrics.summary(self.t, self.e, self.tau, weights)
+        out["iae"] = [float(v) for v in self.info["iae"]]
+        out["cof"] = float(self.info["cof"])
+        out["diverged"] = bool(self.diverged)
+        out["return"] = float(self.ret)
+        return out
+
+    def to_dict(self) -> dict:
+        return {"t": self.t.tolist(), "q": self.q.tolist(), "q_ref": self.q_ref.tolist(),
+                "e": self.e.tolist(), "tau": self.tau.tolist()}
+
+
+def rollout(policy, env, seed: int | None = None, options: dict | None = None) -> Episode:
+    """Play one episode of ``policy`` (anything with SB3's ``predict``) in ``env``."""
+    obs, info = env.reset(seed=seed, options=options)
+    if hasattr(policy, "reset"):
+        policy.reset()
+    rows, taus = [obs], []
+    ret, done, terminated = 0.0, False, False
+    while not done:
+        action, _ = policy.predict(obs, deterministic=True)
+        obs, reward, terminated, truncated, info = env.step(action)
+        taus.append(np.asarray(info["torque"], dtype=np.float64))
+        rows.append(obs)
+        ret += float(reward)
+        done = terminated or truncated
+    o = np.asarray(rows, dtype=np.float64)
+    tau = np.vstack([taus, taus[-1:]])
+    return Episode(t=o[:, 14], q=o[:, 4:6], q_ref=o[:, 8:10], e=o[:, 0:2], tau=tau, ret=ret,
+                   diverged=bool(terminated), info=info)

@@ -1,0 +1,141 @@
+"""The 16 named scenarios of the paper's Tables 4-6.
+
+``nominal`` (Table 4); ``m1-5%``, ``m1+5%``, ``m2-5%``, ... ``b11b21+5%`` (Table 5, twelve);
+``dist-link1``, ``dist-link2``, ``dist-both`` (Table 6, 1.0 sin(25 t) N m added to the controller
+output). Every place that accepts a scenario accepts either one of these names or a
+:class:`Scenario`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from fohflc_gym.disturbance import Disturbance
+from fohflc_gym.payload import PayloadSchedule
+from fohflc_gym.plant import PlantParams
+from fohflc_gym.trajectory import Trajectory
+
+DEFAULT_DURATION = 4.0
+DEFAULT_SIM_DT = 1e-4
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A frozen description of one 4 s run.
+
+    :param name: identifier
+    :param plant: base plant parameters (Table 1)
+    :param scale: multiplicative factors on m1, m2, b11, b21 (Table 5)
+    :param payload: payload schedule (Fig. 2)
+    :param disturbance: torque disturbance (Table 6)
+    :param trajectory: reference via-points (eqs. 15-17)
+    :param duration: episode length [s]
+    :param sim_dt: RK4 integration step [s]
+    :param table: the paper table and row this scenario reproduces
+    """
+
+    name: str
+    plant: PlantParams = field(default_factory=PlantParams)
+    scale: tuple[tuple[str, float], ...] = ()
+    payload: PayloadSchedule = field(default_factory=PayloadSchedule.staircase)
+    disturbance: Disturbance = field(default_factory=Disturbance)
+    trajectory: Trajectory = field(default_factory=Trajectory)
+    duration: float = DEFAULT_DURATION
+    sim_dt: float = DEFAULT_SIM_DT
+    table: str = ""
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.duration) and self.duration > 0):
+            raise ValueError(f"Scenario.duration must be > 0 s, got {self.duration!r}")
+        if not (np.isfinite(self.sim_dt) and self.sim_dt > 0):
+            raise ValueError(f"Scenario.sim_dt must be > 0 s, got {self.sim_dt!r}")
+        steps = self.duration / self.sim_dt
+        if abs(steps - round(steps)) > 1e-6 * steps:
+            raise ValueError(f"Scenario.duration ({self.duration}) must be a whole multiple of "
+                             f"sim_dt ({self.sim_dt})")
+        scale = tuple((str(k), float(v)) for k, v in dict(self.scale).items())
+        object.__setattr__(self, "scale", scale)
+        self.plant_params()  # validates the scale factors
+
+    @property
+    def n_steps(self) -> int:
+        """Number of RK4 steps in one run."""
+        return int(round(self.duration / self.sim_dt))
+
+    def plant_params(self) -> PlantParams:
+        """Plant parameters with this scenario's scaling applied."""
+        unknown = set(dict(self.scale)) - {"m1", "m2", "b11", "b21"}
+        if unknown:
+            raise ValueError(f"Scenario.scale keys must be among m1, m2, b11, b21, got {unknown}")
+        return self.plant.scaled(**dict(self.scale))
+
+    def replace(self, **changes) -> Scenario:
+        """A copy with some fields changed (``dataclasses.replace``)."""
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        return {
+            "name": self.name, "table": self.table, "plant": self.plant.to_dict(),
+            "scale": dict(self.scale), "payload": self.payload.to_dict(),
+            "disturbance": self.disturbance.to_dict(), "trajectory": self.trajectory.to_dict(),
+            "duration": self.duration, "sim_dt": self.sim_dt,
+        }
+
+    def to_json(self, **kw) -> str:
+        return json.dumps(self.to_dict(), **kw)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> Scenario:
+        pay = dict(d["payload"])
+        traj = dict(d["trajectory"])
+        dist = dict(d["disturbance"])
+        return cls(
+            name=d["name"], table=d.get("table", ""), plant=PlantParams(**d["plant"]),
+            scale=tuple(d.get("scale", {}).items()),
+            payload=PayloadSchedule(tuple(pay["times"]), tuple(pay["values"]), pay["mode"],
+                                    pay.get("kind", "custom")),
+            disturbance=Disturbance(dist["amplitude"], dist["omega"], tuple(dist["links"]),
+                                    dist.get("phase", 0.0)),
+            trajectory=Trajectory(tuple(traj["times"]), tuple(map(tuple, traj["positions"]))),
+            duration=d["duration"], sim_dt=d["sim_dt"],
+        )
+
+    @classmethod
+    def from_json(cls, s: str) -> Scenario:
+        return cls.from_dict(json.loads(s))
+
+
+def _build() -> dict[str, Scenario]:
+    out = {"nominal": Scenario("nominal", table="Table 4")}
+    groups = (("m1", ("m1",)), ("m2", ("m2",)), ("m1m2", ("m1", "m2")),
+              ("b11", ("b11",)), ("b21", ("b21",)), ("b11b21", ("b11", "b21")))
+    for sign, factor, row in (("-", 0.95, "Decrease"), ("+", 1.05, "Increase")):
+        for i, (label, keys) in enumerate(groups, start=1):
+            name = f"{label}{sign}5%"
+            out[name] = Scenario(name, scale=tuple((k, factor) for k in keys),
+                                 table=f"Table 5, {row}, Parameter {i}")
+    for label, links, row in (("link1", (1,), "Link1"), ("link2", (2,), "Link2"),
+                              ("both", (1, 2), "Both links")):
+        name = f"dist-{label}"
+        out[name] = Scenario(name, disturbance=Disturbance(1.0, 25.0, links),
+                             table=f"Table 6, {row}")
+    return out
+
+
+SCENARIOS: dict[str, Scenario] = _build()
+
+
+def get_scenario(scenario: str | Scenario) -> Scenario:
+    """Look a scenario up by name (or pass a :class:`Scenario` through)."""
+    if isinstance(scenario, Scenario):
+        return scenario
+    try:
+        return SCENARIOS[scenario]
+    except (KeyError, TypeError):
+        raise ValueError(
+            f"scenario must be a Scenario or one of {list(SCENARIOS)}, got {scenario!r}"
+        ) from None

@@ -1,0 +1,199 @@
+"""The compiled simulation core: one RK4 for the plant alone and for whole closed loops.
+
+The ODE state is a flat float64 vector ``x = [theta1, theta2, dtheta1, dtheta2, xc...]``: the
+plant's four states followed by any controller states (operator sections, integrators). Its
+right-hand side :func:`system_deriv` applies the torque
+
+    tau = tau_hold + controller(t, x) + disturbance(t)                              (eq. 6)
+
+where ``tau_hold`` is a torque held constant over the step (zero-order hold, one env step) and
+``controller`` is evaluated at every RK4 stage from the states it owns (the ``continuous``
+timing of SPEC.md). ``ctrl_kind == 0`` means no controller inside the ODE: the plant under a
+held torque, which is what one Gymnasium step is. The same :func:`rk4_step` advances both.
+
+Scenario data reach the kernels as flat float64 tables built by the ``as_array`` methods of
+:class:`~fohflc_gym.plant.PlantParams`, :class:`~fohflc_gym.payload.PayloadSchedule`,
+:class:`~fohflc_gym.disturbance.Disturbance` and :class:`~fohflc_gym.trajectory.Trajectory`,
+so one compiled variant serves every scenario.
+
+Errors are ``e = theta_ref - theta``. The IAE of each link is integrated by the trapezoidal
+rule on the ``sim_dt`` grid, the same rule :func:`fohflc_gym.metrics.iae` applies to a
+recorded series, so an env episode's return and the metrics agree to rounding.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from fohflc_gym.disturbance import disturbance_at
+from fohflc_gym.payload import payload_at
+from fohflc_gym.plant import _accel
+from fohflc_gym.trajectory import reference
+
+N_PLANT_STATES = 4
+OBS_DIM = 15
+# Scratch rows per arm: four RK4 slopes, the stage state and the candidate next state.
+WORK_ROWS = 6
+_NO_CTRL = np.zeros(0)
+
+
+@njit(cache=True)
+def controller_torque(kind: int, t: float, x: np.ndarray, ref: tuple, ctrl_p: np.ndarray,
+                      dx: np.ndarray) -> tuple[float, float]:
+    """Torque of a controller that lives inside the ODE; writes its state derivatives.
+
+    ``kind == 0``: no controller (plant under a held torque).
+    """
+    return 0.0, 0.0
+
+
+@njit(cache=True)
+def system_deriv(t: float, x: np.ndarray, tau1: float, tau2: float, plant_p: np.ndarray,
+                 pay_tab: np.ndarray, dist_tab: np.ndarray, traj_tab: np.ndarray,
+                 ctrl_kind: int, ctrl_p: np.ndarray, dx: np.ndarray) -> None:
+    """Right-hand side of the closed-loop ODE (plant eq. 1 plus controller states)."""
+    u1, u2 = tau1, tau2
+    if ctrl_kind != 0:
+        ref = reference(t, traj_tab)
+        c1, c2 = controller_torque(ctrl_kind, t, x, ref, ctrl_p, dx)
+        u1 += c1
+        u2 += c2
+    d1, d2 = disturbance_at(t, dist_tab)
+    mo = payload_at(t, pay_tab)
+    a1, a2 = _accel(x[0], x[1], x[2], x[3], u1 + d1, u2 + d2, plant_p, mo)
+    dx[0] = x[2]
+    dx[1] = x[3]
+    dx[2] = a1
+    dx[3] = a2
+
+
+@njit(cache=True)
+def rk4_step(t: float, x: np.ndarray, dt: float, tau1: float, tau2: float, plant_p: np.ndarray,
+             pay_tab: np.ndarray, dist_tab: np.ndarray, traj_tab: np.ndarray, ctrl_kind: int,
+             ctrl_p: np.ndarray, work: np.ndarray, out: np.ndarray) -> None:
+    """One classical fixed-step RK4 step from ``x`` at ``t`` to ``out`` at ``t + dt``.
+
+    ``work`` is scratch of shape (5, len(x)); ``out`` may not alias ``x``.
+    """
+    n = x.shape[0]
+    k1, k2, k3, k4, xs = work[0], work[1], work[2], work[3], work[4]
+    system_deriv(t, x, tau1, tau2, plant_p, pay_tab, dist_tab, traj_tab, ctrl_kind, ctrl_p, k1)
+    h2 = 0.5 * dt
+    for i in range(n):
+        xs[i] = x[i] + h2 * k1[i]
+    system_deriv(t + h2, xs, tau1, tau2, plant_p, pay_tab, dist_tab, traj_tab, ctrl_kind,
+                 ctrl_p, k2)
+    for i in range(n):
+        xs[i] = x[i] + h2 * k2[i]
+    system_deriv(t + h2, xs, tau1, tau2, plant_p, pay_tab, dist_tab, traj_tab, ctrl_kind,
+                 ctrl_p, k3)
+    for i in range(n):
+        xs[i] = x[i] + dt * k3[i]
+    system_deriv(t + dt, xs, tau1, tau2, plant_p, pay_tab, dist_tab, traj_tab, ctrl_kind,
+                 ctrl_p, k4)
+    h6 = dt / 6.0
+    for i in range(n):
+        out[i] = x[i] + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+
+
+@njit(cache=True, inline="always")
+def is_diverged(x: np.ndarray, max_angle: float, max_rate: float) -> bool:
+    """True when the plant state is non-finite or outside the sane box."""
+    for i in range(x.shape[0]):
+        if not np.isfinite(x[i]):
+            return True
+    return (abs(x[0]) > max_angle or abs(x[1]) > max_angle
+            or abs(x[2]) > max_rate or abs(x[3]) > max_rate)
+
+
+@njit(cache=True)
+def observe(x: np.ndarray, t: float, traj_tab: np.ndarray, obs: np.ndarray) -> None:
+    """Fill one observation row (layout documented in ``TwoLinkArmEnv``)."""
+    r = reference(t, traj_tab)
+    obs[0] = r[0] - x[0]
+    obs[1] = r[1] - x[1]
+    obs[2] = r[2] - x[2]
+    obs[3] = r[3] - x[3]
+    obs[4] = x[0]
+    obs[5] = x[1]
+    obs[6] = x[2]
+    obs[7] = x[3]
+    obs[8] = r[0]
+    obs[9] = r[1]
+    obs[10] = r[2]
+    obs[11] = r[3]
+    obs[12] = r[4]
+    obs[13] = r[5]
+    obs[14] = t
+
+
+@njit(cache=True)
+def advance_held(x: np.ndarray, k: int, n_sub: int, n_end: int, tau1: float, tau2: float,
+                 sim_dt: float, plant_p: np.ndarray, pay_tab: np.ndarray, dist_tab: np.ndarray,
+                 traj_tab: np.ndarray, max_angle: float, max_rate: float, work: np.ndarray,
+                 iae: np.ndarray) -> tuple[int, bool]:
+    """Advance the plant under a held torque by up to ``n_sub`` RK4 steps, not past ``n_end``.
+
+    ``x`` (4,) is updated in place and left at the last finite, in-bounds state; ``iae`` (2,)
+    receives this stretch's trapezoidal IAE per link. Returns (new step index, diverged).
+    """
+    iae[0] = 0.0
+    iae[1] = 0.0
+    xn = work[5, :4]
+    r = reference(k * sim_dt, traj_tab)
+    ea1, ea2 = abs(r[0] - x[0]), abs(r[1] - x[1])
+    stop = min(k + n_sub, n_end)
+    while k < stop:
+        rk4_step(k * sim_dt, x[:4], sim_dt, tau1, tau2, plant_p, pay_tab, dist_tab, traj_tab,
+                 0, _NO_CTRL, work, xn)
+        if is_diverged(xn, max_angle, max_rate):
+            return k, True
+        k += 1
+        x[:4] = xn
+        r = reference(k * sim_dt, traj_tab)
+        eb1, eb2 = abs(r[0] - x[0]), abs(r[1] - x[1])
+        iae[0] += 0.5 * sim_dt * (ea1 + eb1)
+        iae[1] += 0.5 * sim_dt * (ea2 + eb2)
+        ea1, ea2 = eb1, eb2
+    return k, False
+
+
+@njit(cache=True)
+def _step_one(i: int, X: np.ndarray, K: np.ndarray, tau: np.ndarray, n_sub: int, n_end: int,
+              sim_dt: float, plant_p: np.ndarray, pay_tab: np.ndarray, dist_tab: np.ndarray,
+              traj_tab: np.ndarray, max_angle: float, max_rate: float, work: np.ndarray,
+              iae: np.ndarray, diverged: np.ndarray, obs: np.ndarray) -> None:
+    K[i], diverged[i] = advance_held(X[i], K[i], n_sub, n_end, tau[i, 0], tau[i, 1], sim_dt,
+                                     plant_p, pay_tab, dist_tab, traj_tab, max_angle, max_rate,
+                                     work[i], iae[i])
+    observe(X[i], K[i] * sim_dt, traj_tab, obs[i])
+
+
+@njit(cache=True)
+def step_arms(X, K, tau, n_sub, n_end, sim_dt, plant_p, pay_tab, dist_tab, traj_tab, max_angle,
+              max_rate, work, iae, diverged, obs) -> None:
+    """Step arms ``X`` (N, 4) at step indices ``K`` (N,) under held torques ``tau`` (N, 2).
+
+    ``work`` is scratch of shape (N, WORK_ROWS, 4). Outputs: ``iae`` (N, 2), ``diverged`` (N,),
+    ``obs`` (N, OBS_DIM) float32. Serial: for one env or a few, where waking the thread pool
+    would cost more than it saves.
+    """
+    for i in range(X.shape[0]):
+        _step_one(i, X, K, tau, n_sub, n_end, sim_dt, plant_p, pay_tab, dist_tab, traj_tab,
+                  max_angle, max_rate, work, iae, diverged, obs)
+
+
+@njit(cache=True, parallel=True)
+def step_arms_parallel(X, K, tau, n_sub, n_end, sim_dt, plant_p, pay_tab, dist_tab, traj_tab,
+                       max_angle, max_rate, work, iae, diverged, obs) -> None:
+    """:func:`step_arms` spread over cores with ``prange``."""
+    for i in prange(X.shape[0]):
+        _step_one(i, X, K, tau, n_sub, n_end, sim_dt, plant_p, pay_tab, dist_tab, traj_tab,
+                  max_angle, max_rate, work, iae, diverged, obs)
+
+
+@njit(cache=True)
+def observe_arms(X, K, sim_dt, traj_tab, obs) -> None:
+    for i in range(X.shape[0]):
+        observe(X[i], K[i] * sim_dt, traj_tab, obs[i])

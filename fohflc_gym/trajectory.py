@@ -1,0 +1,96 @@
+"""Reference trajectory: cubic segments between via-points with zero velocity at each (eqs. 15-17).
+
+Each joint follows, on segment ``[t_k, t_{k+1}]`` of length ``h``, the cubic
+
+    theta(t) = p_k + (p_{k+1} - p_k) (3 s^2 - 2 s^3),   s = (t - t_k) / h            (eq. 15)
+
+which is the unique cubic of eq. 15 meeting the via-points with zero end velocities (eq. 16).
+Before the first via time the reference holds the first point, after the last it holds the last.
+The paper's default: theta1 0 -> 1 rad (0-2 s) -> 0.5 rad (2-4 s), theta2 0 -> 2 rad -> 4 rad.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Via-points of the reference.
+
+    :param times: via times [s], strictly increasing, shape (K,), K >= 2
+    :param positions: joint angles at the via times [rad], shape (K, 2)
+    """
+
+    times: tuple[float, ...] = (0.0, 2.0, 4.0)
+    positions: tuple[tuple[float, float], ...] = ((0.0, 0.0), (1.0, 2.0), (0.5, 4.0))
+    kind: str = field(default="cubic", repr=False)
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.times, dtype=float)
+        p = np.asarray(self.positions, dtype=float)
+        if t.ndim != 1 or t.size < 2:
+            raise ValueError(f"Trajectory.times must be 1-D with >= 2 entries, got {self.times!r}")
+        if p.shape != (t.size, 2):
+            raise ValueError(
+                f"Trajectory.positions must have shape ({t.size}, 2), got {p.shape}")
+        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(p))):
+            raise ValueError("Trajectory.times and positions must be finite")
+        if np.any(np.diff(t) <= 0):
+            raise ValueError(f"Trajectory.times must be strictly increasing, got {self.times!r}")
+        if self.kind != "cubic":
+            raise ValueError(f"Trajectory.kind must be 'cubic', got {self.kind!r}")
+        object.__setattr__(self, "times", tuple(float(x) for x in t))
+        object.__setattr__(self, "positions", tuple((float(a), float(b)) for a, b in p))
+
+    def as_array(self) -> np.ndarray:
+        """Flat table ``[K, t_0..t_{K-1}, p1_0..p1_{K-1}, p2_0..p2_{K-1}]`` for the kernels."""
+        p = np.asarray(self.positions)
+        return np.concatenate([[len(self.times)], self.times, p[:, 0], p[:, 1]]).astype(np.float64)
+
+    def __call__(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Reference position, velocity and acceleration at times ``t``, each shape (..., 2)."""
+        t = np.asarray(t, dtype=np.float64)
+        flat = np.ascontiguousarray(t.reshape(-1))
+        out = np.empty((flat.size, 6))
+        _reference_loop(flat, self.as_array(), out)
+        out = out.reshape(t.shape + (6,))
+        return out[..., 0:2], out[..., 2:4], out[..., 4:6]
+
+    def to_dict(self) -> dict:
+        return {"kind": self.kind, "times": list(self.times),
+                "positions": [list(p) for p in self.positions]}
+
+
+@njit(cache=True)
+def reference(t: float, tab: np.ndarray) -> tuple[float, float, float, float, float, float]:
+    """(theta1, theta2, dtheta1, dtheta2, ddtheta1, ddtheta2) of the reference at time t."""
+    k = int(tab[0])
+    times = tab[1:1 + k]
+    if t <= times[0]:
+        return tab[1 + k], tab[1 + 2 * k], 0.0, 0.0, 0.0, 0.0
+    if t >= times[k - 1]:
+        return tab[k + k], tab[k + 2 * k], 0.0, 0.0, 0.0, 0.0
+    i = 0
+    while t >= times[i + 1]:
+        i += 1
+    h = times[i + 1] - times[i]
+    s = (t - times[i]) / h
+    shape = s * s * (3.0 - 2.0 * s)           # eq. 15 normalised
+    dshape = 6.0 * s * (1.0 - s) / h           # eq. 16
+    ddshape = (6.0 - 12.0 * s) / (h * h)       # eq. 17
+    d1 = tab[1 + k + i + 1] - tab[1 + k + i]
+    d2 = tab[1 + 2 * k + i + 1] - tab[1 + 2 * k + i]
+    return (tab[1 + k + i] + d1 * shape, tab[1 + 2 * k + i] + d2 * shape,
+            d1 * dshape, d2 * dshape, d1 * ddshape, d2 * ddshape)
+
+
+@njit(cache=True)
+def _reference_loop(t: np.ndarray, tab: np.ndarray, out: np.ndarray) -> None:
+    for i in range(t.shape[0]):
+        r = reference(t[i], tab)
+        for j in range(6):
+            out[i, j] = r[j]
