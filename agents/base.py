@@ -17,7 +17,7 @@ class ClassicalPolicy(ABC):
     their state per batch row and reset rows where ``episode_start`` is true.
     """
 
-    def reset(self) -> None:
+    def reset(self) -> None:  # noqa: B027  (stateless policies need nothing here)
         """Forget any internal state (integrators, filter sections)."""
 
     @abstractmethod

@@ -47,7 +47,7 @@ def plot_episodes(episodes: dict, path: str | Path, params=None, title: str = ""
               ("(d) position error, link 1", "t [s]", "e1 [rad]"),
               ("(e) position error, link 2", "t [s]", "e2 [rad]"),
               ("(f) |e1| + |e2|", "t [s]", "[rad]")]
-    for a, (t_, x_, y_) in zip(ax.flat, labels):
+    for a, (t_, x_, y_) in zip(ax.flat, labels, strict=True):
         a.set_title(t_)
         a.set_xlabel(x_)
         a.set_ylabel(y_)

@@ -54,7 +54,7 @@ class Scenario:
         if not (np.isfinite(self.sim_dt) and self.sim_dt > 0):
             raise ValueError(f"Scenario.sim_dt must be > 0 s, got {self.sim_dt!r}")
         steps = self.duration / self.sim_dt
-        if abs(steps - round(steps)) > 1e-6 * steps:
+        if abs(steps - round(steps)) > 1e-9 * steps:
             raise ValueError(f"Scenario.duration ({self.duration}) must be a whole multiple of "
                              f"sim_dt ({self.sim_dt})")
         scale = tuple((str(k), float(v)) for k, v in dict(self.scale).items())

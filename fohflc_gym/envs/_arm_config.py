@@ -71,7 +71,8 @@ class ArmConfig:
         try:
             torque_limit = float(torque_limit)
         except (TypeError, ValueError):
-            raise ValueError(f"torque_limit must be a number > 0 or inf, got {torque_limit!r}")
+            raise ValueError(
+                f"torque_limit must be a number > 0 or inf, got {torque_limit!r}") from None
         if not torque_limit > 0:
             raise ValueError(f"torque_limit must be > 0 N m (or inf), got {torque_limit!r}")
         w = tuple(float(x) for x in np.asarray(weights, dtype=float).reshape(-1))

@@ -189,7 +189,7 @@ class TwoLinkArmEnv(gym.Env):
             reward = -(float(divergence_penalty(self.t, cfg.scenario.duration)) - cost_before)
         else:
             reward = -float(self._w @ self._iae_step[0])
-        truncated = (not diverged) and self._k[0] >= cfg.n_end
+        truncated = (not diverged) and bool(self._k[0] >= cfg.n_end)
         self._done = diverged or truncated
         return self._obs[0].copy(), reward, diverged, truncated, self._info(tau, sat, diverged)
 

@@ -1,0 +1,176 @@
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import fohflc_gym  # noqa: F401  (registers the envs)
+from agents import PD
+from fohflc_gym import metrics
+from fohflc_gym.envs import TwoLinkArmEnv, TwoLinkArmVectorEnv
+from fohflc_gym.rollout import rollout
+
+ENV_ID = "fohflc_gym/TwoLinkArm-v0"
+
+
+def test_gymnasium_and_sb3_env_checkers():
+    check_env(TwoLinkArmEnv(render_mode="rgb_array"), skip_render_check=False)
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    sb3_check_env(TwoLinkArmEnv(), warn=False)
+    env = gym.make(ENV_ID, scenario="dist-both")
+    assert env.unwrapped.scenario.name == "dist-both"
+
+
+def test_same_seed_same_episode():
+    def play(seed):
+        env = gym.make(ENV_ID, control_dt=0.01, reset_noise_scale=0.05)
+        obs, _ = env.reset(seed=seed)
+        rng = np.random.default_rng(1)
+        out = [obs]
+        for _ in range(50):
+            obs, r, *_ = env.step(rng.uniform(-2, 2, 2))
+            out.append(np.append(obs, r))
+        return np.concatenate(out)
+
+    np.testing.assert_array_equal(play(3), play(3))
+    assert not np.array_equal(play(3), play(4))
+
+
+def test_return_equals_minus_cof_from_metrics():
+    # At control_dt = sim_dt the observations are the whole error series on the RK4 grid.
+    env = gym.make(ENV_ID, control_dt=1e-4, scenario="dist-link2")
+    ep = rollout(PD(), env, seed=0)
+    assert len(ep.t) == 40001 and ep.t[-1] == pytest.approx(4.0)
+    iae = metrics.iae(ep.t, ep.e)
+    # float32 observations carry the errors to ~1e-7 relative.
+    assert ep.ret == pytest.approx(-metrics.cof(iae), rel=1e-6)
+    assert ep.ret == pytest.approx(-ep.info["cof"], rel=1e-12)
+    np.testing.assert_allclose(ep.info["iae"], iae, rtol=1e-6)
+    # Coarser control: the return is still -COF of the fine (sim_dt) error, summed over steps.
+    env = gym.make(ENV_ID, control_dt=1e-3)
+    ep = rollout(PD(), env, seed=0)
+    assert ep.ret == pytest.approx(-float(np.sum(ep.info["iae"])), rel=1e-12)
+
+
+def test_vector_env_matches_single_envs_step_for_step():
+    n, kw = 5, dict(control_dt=0.05, reset_noise_scale=0.1, torque_limit=3.0)
+    vec = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="vector_entry_point", **kw)
+    assert isinstance(vec.unwrapped, TwoLinkArmVectorEnv)
+    singles = [gym.make(ENV_ID, **kw) for _ in range(n)]
+    vobs, _ = vec.reset(seed=10)
+    sobs = np.stack([e.reset(seed=10 + i)[0] for i, e in enumerate(singles)])
+    np.testing.assert_array_equal(vobs, sobs)
+    rng = np.random.default_rng(0)
+    pending = np.zeros(n, bool)  # single env needs a reset at this step (NEXT_STEP autoreset)
+    seen_reset = 0
+    for _ in range(200):  # 80 steps per episode: several autoresets
+        a = rng.uniform(-4, 4, (n, 2))
+        vobs, vr, vte, vtr, vinfo = vec.step(a)
+        for i, e in enumerate(singles):
+            if pending[i]:
+                o, _ = e.reset()
+                r, te, tr = 0.0, False, False
+                seen_reset += 1
+            else:
+                o, r, te, tr, info = e.step(a[i])
+                assert vinfo["saturated"][i].tolist() == info["saturated"].tolist()
+            np.testing.assert_array_equal(vobs[i], o)
+            assert vr[i] == r and vte[i] == te and vtr[i] == tr
+            pending[i] = te or tr
+    assert seen_reset >= 2 * n
+
+
+def test_vector_env_uses_parallel_kernel_consistently():
+    kw = dict(control_dt=1e-3, reset_noise_scale=0.05)
+    big = TwoLinkArmVectorEnv(num_envs=64, **kw)
+    small = TwoLinkArmVectorEnv(num_envs=1, **kw)
+    big.reset(seed=0)
+    small.reset(seed=0)
+    a = np.full((64, 2), 1.5)
+    for _ in range(20):
+        ob, rb, *_ = big.step(a)
+        os_, rs, *_ = small.step(a[:1])
+    np.testing.assert_array_equal(ob[0], os_[0])
+    assert rb[0] == rs[0]
+
+
+def test_divergence_terminates_with_finite_penalty():
+    env = gym.make(ENV_ID, control_dt=1e-3, torque_limit=np.inf, max_rate=50.0)
+    env.reset(seed=0)
+    ret, info, steps = 0.0, {}, 0
+    while True:
+        obs, r, te, tr, info = env.step(np.array([500.0, -500.0]))
+        ret += r
+        steps += 1
+        if te or tr:
+            break
+    assert te and not tr and info["diverged"]
+    assert np.all(np.isfinite(obs))
+    assert ret == pytest.approx(-metrics.divergence_penalty(info["t"], 4.0))
+    assert 1e4 < -ret < 2e4 and steps < 4000
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(np.zeros(2))
+
+
+def test_saturation_reported_and_reset_options():
+    env = gym.make(ENV_ID, torque_limit=2.0)
+    env.reset(options={"scenario": "m2+5%", "state": [0.1, 0.2, 0.0, 0.0]})
+    assert env.unwrapped.scenario.name == "m2+5%"
+    np.testing.assert_allclose(env.unwrapped.state, [0.1, 0.2, 0.0, 0.0])
+    _, _, _, _, info = env.step(np.array([5.0, -1.0]))
+    assert info["saturated"].tolist() == [True, False]
+    np.testing.assert_allclose(info["torque"], [2.0, -1.0])
+
+
+def test_render_rgb_array():
+    env = gym.make(ENV_ID, render_mode="rgb_array")
+    env.reset(seed=0)
+    env.step(np.zeros(2))
+    img = env.render()
+    assert img.dtype == np.uint8 and img.ndim == 3 and img.shape[2] == 3
+    assert img.std() > 0
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(scenario="nope"), "scenario"),
+        (dict(sim_dt=-1e-4), "sim_dt"),
+        (dict(sim_dt=0.0), "sim_dt"),
+        (dict(control_dt=0.0), "control_dt"),
+        (dict(control_dt=1.5e-4), "whole multiple"),
+        (dict(torque_limit=-1.0), "torque_limit"),
+        (dict(weights=(1.0,)), "weights"),
+        (dict(render_mode="human"), "render_mode"),
+    ],
+)
+def test_bad_constructor_arguments(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        TwoLinkArmEnv(**kwargs)
+
+
+def test_bad_actions_and_options():
+    env = TwoLinkArmEnv()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action must have shape"):
+        env.step(np.zeros(3))
+    with pytest.raises(ValueError, match="finite"):
+        env.step(np.array([np.nan, 0.0]))
+    with pytest.raises(ValueError, match="state"):
+        env.reset(options={"state": [0.0, 0.0]})
+    with pytest.raises(ValueError, match="scenario"):
+        env.reset(options={"scenario": "unknown"})
+    vec = TwoLinkArmVectorEnv(num_envs=3)
+    vec.reset(seed=0)
+    with pytest.raises(ValueError, match=r"action must have shape \(3, 2\)"):
+        vec.step(np.zeros((2, 2)))
+    with pytest.raises(ValueError, match="num_envs"):
+        TwoLinkArmVectorEnv(num_envs=0)
+
+
+def test_negative_masses_rejected():
+    from fohflc_gym.plant import PlantParams
+    from fohflc_gym.scenarios import Scenario
+
+    with pytest.raises(ValueError, match="m2"):
+        Scenario("bad", plant=PlantParams(m2=-0.1))
