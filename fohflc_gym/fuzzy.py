@@ -37,6 +37,17 @@ Each of ``g`` and ``r`` has one more breakpoint (its clip point ``1 - w_k`` resp
 so every interval splits into at most four linear pieces whose zeroth and first moments are
 integrated exactly. Summing the moments over intervals gives the centroid to rounding error.
 
+Properties (checked in ``tests/test_fuzzy.py``)
+-----------------------------------------------
+Odd symmetry ``f(-a, -b) = -f(a, b)`` (to rounding) for the paper's tables; outputs within
+:func:`centroid_range`; agreement with scikit-fuzzy on a 2401-point universe to ~1e-13 for
+inputs on that grid and to ~1e-6 (an O(dx^2) sampling error of skfuzzy) off it. The output is
+monotone on the lattice of set peaks but NOT monotone in between: an output set named by two
+adjacent rules gets the level ``max(mu_i(x), mu_{i+1}(x))``, which dips to 0.5 halfway between
+two peaks, so e.g. the C-FOFLC output falls by 0.09 from ``(-0.5, -0.865)`` to
+``(-0.135, -0.865)`` (0.03 at most for FOFLC). This is a property of min-max Mamdani inference
+(scikit-fuzzy gives the same numbers), not of this implementation.
+
 Performance
 -----------
 The scalar kernel :func:`mamdani_centroid` is a ``numba.njit`` function that allocates nothing,
@@ -460,6 +471,10 @@ def _build_skfuzzy(rules: np.ndarray, labels: tuple[str, ...], n_points: int):
     return ctrl.ControlSystem(rule_list)
 
 
+# Exact types (not subclasses) that numba types as float64 without a new specialization.
+_FAST_SCALARS = (float, np.float64)
+
+
 class MamdaniFLC:
     """Two-input, one-output Mamdani fuzzy controller on the universe [-1, 1].
 
@@ -549,23 +564,22 @@ class MamdaniFLC:
 
     def __call__(self, x1: Any, x2: Any) -> Any:
         """Crisp output for inputs ``x1`` (scaled error) and ``x2`` (scaled fractional rate)."""
-        if self.backend == "exact" and type(x1) is float and type(x2) is float:
+        if self.backend == "exact" and type(x1) in _FAST_SCALARS and type(x2) in _FAST_SCALARS:
             # Fast path for the common scalar call: skip numpy's broadcasting machinery.
             return np.float64(mamdani_centroid(x1, x2, self._rules, self._n_sets64))
         a1 = _as_float_array(x1, "x1")
         a2 = _as_float_array(x2, "x2")
-        try:
-            shape = np.broadcast_shapes(a1.shape, a2.shape)
-        except ValueError:
-            raise ValueError(
-                f"x1 and x2 must have broadcastable shapes, got {a1.shape} and {a2.shape}"
-            ) from None
-        # Writable C-contiguous copies where needed: broadcast views and read-only inputs would
-        # otherwise each compile another specialization of the batch kernel.
-        f1 = np.require(np.broadcast_to(a1, shape) if a1.shape != shape else a1,
-                        np.float64, ["C", "W"]).reshape(-1)
-        f2 = np.require(np.broadcast_to(a2, shape) if a2.shape != shape else a2,
-                        np.float64, ["C", "W"]).reshape(-1)
+        if a1.shape == a2.shape:
+            shape = a1.shape  # np.broadcast_shapes costs ~2 us, a lot for small batches
+        else:
+            try:
+                shape = np.broadcast_shapes(a1.shape, a2.shape)
+            except ValueError:
+                raise ValueError(
+                    f"x1 and x2 must have broadcastable shapes, got {a1.shape} and {a2.shape}"
+                ) from None
+        f1 = _flat_kernel_input(a1, shape)
+        f2 = _flat_kernel_input(a2, shape)
         if self.backend == "exact":
             out = mamdani_centroid_batch(f1, f2, self._rules, self._n_sets64,
                                          np.empty(f1.size))
@@ -612,11 +626,22 @@ class MamdaniFLC:
 def _as_float_array(x: Any, name: str) -> np.ndarray:
     try:
         a = np.asarray(x)
-        if np.iscomplexobj(a):
+        if a.dtype.kind == "c":
             raise TypeError
         return a.astype(np.float64, copy=False)
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be real numbers (float or array_like), got {x!r}") from None
+
+
+def _flat_kernel_input(a: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    """Flat, writable, C-contiguous float64 view or copy of ``a`` broadcast to ``shape``."""
+    if a.shape != shape:
+        a = np.broadcast_to(a, shape)
+    # Broadcast views and read-only arrays would each compile another specialization of the
+    # batch kernel, so they are copied (cheap next to ~50 ns of inference per element).
+    if not (a.flags.c_contiguous and a.flags.writeable):
+        a = np.array(a, order="C")
+    return a.reshape(-1)
 
 
 # --------------------------------------------------------------------------------------------

@@ -26,6 +26,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from fohflc_gym.controllers import continuous_torque, sampled_torque
 from fohflc_gym.disturbance import disturbance_at
 from fohflc_gym.payload import payload_at
 from fohflc_gym.plant import _accel
@@ -35,28 +36,20 @@ N_PLANT_STATES = 4
 OBS_DIM = 15
 # Scratch rows per arm: four RK4 slopes, the stage state and the candidate next state.
 WORK_ROWS = 6
-_NO_CTRL = np.zeros(0)
-
-
-@njit(cache=True)
-def controller_torque(kind: int, t: float, x: np.ndarray, ref: tuple, ctrl_p: np.ndarray,
-                      dx: np.ndarray) -> tuple[float, float]:
-    """Torque of a controller that lives inside the ODE; writes its state derivatives.
-
-    ``kind == 0``: no controller (plant under a held torque).
-    """
-    return 0.0, 0.0
 
 
 @njit(cache=True)
 def system_deriv(t: float, x: np.ndarray, tau1: float, tau2: float, plant_p: np.ndarray,
                  pay_tab: np.ndarray, dist_tab: np.ndarray, traj_tab: np.ndarray,
-                 ctrl_kind: int, ctrl_p: np.ndarray, dx: np.ndarray) -> None:
-    """Right-hand side of the closed-loop ODE (plant eq. 1 plus controller states)."""
+                 ctrl_kind: int, ctrl: tuple, dx: np.ndarray) -> tuple[float, float]:
+    """Right-hand side of the closed-loop ODE (plant eq. 1 plus controller states).
+
+    Returns the torque applied before the disturbance (held torque plus controller output).
+    """
     u1, u2 = tau1, tau2
     if ctrl_kind != 0:
         ref = reference(t, traj_tab)
-        c1, c2 = controller_torque(ctrl_kind, t, x, ref, ctrl_p, dx)
+        c1, c2 = continuous_torque(ctrl_kind, x, ref, ctrl, dx)
         u1 += c1
         u2 += c2
     d1, d2 = disturbance_at(t, dist_tab)
@@ -66,35 +59,39 @@ def system_deriv(t: float, x: np.ndarray, tau1: float, tau2: float, plant_p: np.
     dx[1] = x[3]
     dx[2] = a1
     dx[3] = a2
+    return u1, u2
 
 
 @njit(cache=True)
 def rk4_step(t: float, x: np.ndarray, dt: float, tau1: float, tau2: float, plant_p: np.ndarray,
              pay_tab: np.ndarray, dist_tab: np.ndarray, traj_tab: np.ndarray, ctrl_kind: int,
-             ctrl_p: np.ndarray, work: np.ndarray, out: np.ndarray) -> None:
+             ctrl: tuple, work: np.ndarray, out: np.ndarray) -> tuple[float, float]:
     """One classical fixed-step RK4 step from ``x`` at ``t`` to ``out`` at ``t + dt``.
 
-    ``work`` is scratch of shape (5, len(x)); ``out`` may not alias ``x``.
+    ``work`` is scratch of shape (5, len(x)); ``out`` may not alias ``x``. Returns the torque
+    (before disturbance) at the start of the step.
     """
     n = x.shape[0]
     k1, k2, k3, k4, xs = work[0], work[1], work[2], work[3], work[4]
-    system_deriv(t, x, tau1, tau2, plant_p, pay_tab, dist_tab, traj_tab, ctrl_kind, ctrl_p, k1)
+    u1, u2 = system_deriv(t, x, tau1, tau2, plant_p, pay_tab, dist_tab, traj_tab, ctrl_kind,
+                          ctrl, k1)
     h2 = 0.5 * dt
     for i in range(n):
         xs[i] = x[i] + h2 * k1[i]
     system_deriv(t + h2, xs, tau1, tau2, plant_p, pay_tab, dist_tab, traj_tab, ctrl_kind,
-                 ctrl_p, k2)
+                 ctrl, k2)
     for i in range(n):
         xs[i] = x[i] + h2 * k2[i]
     system_deriv(t + h2, xs, tau1, tau2, plant_p, pay_tab, dist_tab, traj_tab, ctrl_kind,
-                 ctrl_p, k3)
+                 ctrl, k3)
     for i in range(n):
         xs[i] = x[i] + dt * k3[i]
     system_deriv(t + dt, xs, tau1, tau2, plant_p, pay_tab, dist_tab, traj_tab, ctrl_kind,
-                 ctrl_p, k4)
+                 ctrl, k4)
     h6 = dt / 6.0
     for i in range(n):
         out[i] = x[i] + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+    return u1, u2
 
 
 @njit(cache=True, inline="always")
@@ -131,12 +128,14 @@ def observe(x: np.ndarray, t: float, traj_tab: np.ndarray, obs: np.ndarray) -> N
 @njit(cache=True)
 def advance_held(x: np.ndarray, k: int, n_sub: int, n_end: int, tau1: float, tau2: float,
                  sim_dt: float, plant_p: np.ndarray, pay_tab: np.ndarray, dist_tab: np.ndarray,
-                 traj_tab: np.ndarray, max_angle: float, max_rate: float, work: np.ndarray,
-                 iae: np.ndarray) -> tuple[int, bool]:
+                 traj_tab: np.ndarray, max_angle: float, max_rate: float, ctrl: tuple,
+                 work: np.ndarray, iae: np.ndarray) -> tuple[int, bool]:
     """Advance the plant under a held torque by up to ``n_sub`` RK4 steps, not past ``n_end``.
 
     ``x`` (4,) is updated in place and left at the last finite, in-bounds state; ``iae`` (2,)
-    receives this stretch's trapezoidal IAE per link. Returns (new step index, diverged).
+    receives this stretch's trapezoidal IAE per link. ``ctrl`` is any packed controller tuple
+    (unused: no controller runs inside the ODE here; it keeps one compiled RK4 for all paths).
+    Returns (new step index, diverged).
     """
     iae[0] = 0.0
     iae[1] = 0.0
@@ -146,7 +145,7 @@ def advance_held(x: np.ndarray, k: int, n_sub: int, n_end: int, tau1: float, tau
     stop = min(k + n_sub, n_end)
     while k < stop:
         rk4_step(k * sim_dt, x[:4], sim_dt, tau1, tau2, plant_p, pay_tab, dist_tab, traj_tab,
-                 0, _NO_CTRL, work, xn)
+                 0, ctrl, work, xn)
         if is_diverged(xn, max_angle, max_rate):
             return k, True
         k += 1
@@ -162,38 +161,150 @@ def advance_held(x: np.ndarray, k: int, n_sub: int, n_end: int, tau1: float, tau
 @njit(cache=True)
 def _step_one(i: int, X: np.ndarray, K: np.ndarray, tau: np.ndarray, n_sub: int, n_end: int,
               sim_dt: float, plant_p: np.ndarray, pay_tab: np.ndarray, dist_tab: np.ndarray,
-              traj_tab: np.ndarray, max_angle: float, max_rate: float, work: np.ndarray,
-              iae: np.ndarray, diverged: np.ndarray, obs: np.ndarray) -> None:
+              traj_tab: np.ndarray, max_angle: float, max_rate: float, ctrl: tuple,
+              work: np.ndarray, iae: np.ndarray, diverged: np.ndarray, obs: np.ndarray) -> None:
     K[i], diverged[i] = advance_held(X[i], K[i], n_sub, n_end, tau[i, 0], tau[i, 1], sim_dt,
                                      plant_p, pay_tab, dist_tab, traj_tab, max_angle, max_rate,
-                                     work[i], iae[i])
+                                     ctrl, work[i], iae[i])
     observe(X[i], K[i] * sim_dt, traj_tab, obs[i])
 
 
 @njit(cache=True)
 def step_arms(X, K, tau, n_sub, n_end, sim_dt, plant_p, pay_tab, dist_tab, traj_tab, max_angle,
-              max_rate, work, iae, diverged, obs) -> None:
+              max_rate, ctrl, work, iae, diverged, obs) -> None:
     """Step arms ``X`` (N, 4) at step indices ``K`` (N,) under held torques ``tau`` (N, 2).
 
     ``work`` is scratch of shape (N, WORK_ROWS, 4). Outputs: ``iae`` (N, 2), ``diverged`` (N,),
-    ``obs`` (N, OBS_DIM) float32. Serial: for one env or a few, where waking the thread pool
+    ``obs`` (N, OBS_DIM) float64. Serial: for one env or a few, where waking the thread pool
     would cost more than it saves.
     """
     for i in range(X.shape[0]):
         _step_one(i, X, K, tau, n_sub, n_end, sim_dt, plant_p, pay_tab, dist_tab, traj_tab,
-                  max_angle, max_rate, work, iae, diverged, obs)
+                  max_angle, max_rate, ctrl, work, iae, diverged, obs)
 
 
 @njit(cache=True, parallel=True)
 def step_arms_parallel(X, K, tau, n_sub, n_end, sim_dt, plant_p, pay_tab, dist_tab, traj_tab,
-                       max_angle, max_rate, work, iae, diverged, obs) -> None:
+                       max_angle, max_rate, ctrl, work, iae, diverged, obs) -> None:
     """:func:`step_arms` spread over cores with ``prange``."""
     for i in prange(X.shape[0]):
         _step_one(i, X, K, tau, n_sub, n_end, sim_dt, plant_p, pay_tab, dist_tab, traj_tab,
-                  max_angle, max_rate, work, iae, diverged, obs)
+                  max_angle, max_rate, ctrl, work, iae, diverged, obs)
 
 
 @njit(cache=True)
 def observe_arms(X, K, sim_dt, traj_tab, obs) -> None:
     for i in range(X.shape[0]):
         observe(X[i], K[i] * sim_dt, traj_tab, obs[i])
+
+
+# ---------------------------------------------------------------------------------------------
+# Whole closed-loop runs (the batched evaluator). Results go into a row of OUT_FIELDS.
+
+OUT_FIELDS = ("iae1", "iae2", "peak_tau1", "peak_tau2", "diverged", "t_end")
+CONTINUOUS, SAMPLED = 0, 1
+
+
+@njit(cache=True)
+def _record(series_e, series_tau, k, stride, e1, e2, u1, u2) -> None:
+    if series_e.shape[0] > 0 and k % stride == 0:
+        j = k // stride
+        if j < series_e.shape[0]:
+            series_e[j, 0] = e1
+            series_e[j, 1] = e2
+            series_tau[j, 0] = u1
+            series_tau[j, 1] = u2
+
+
+@njit(cache=True)
+def run_continuous(kind, ctrl, n_states, x0, n_steps, sim_dt, plant_p, pay_tab, dist_tab,
+                   traj_tab, max_angle, max_rate, series_e, series_tau, stride, out) -> None:
+    """One run with the controller inside the ODE, evaluated at every RK4 stage."""
+    n = 4 + n_states
+    x = np.zeros(n)
+    x[:4] = x0
+    xn = np.empty(n)
+    work = np.empty((5, n))
+    r = reference(0.0, traj_tab)
+    ea1, ea2 = r[0] - x[0], r[1] - x[1]
+    iae1 = iae2 = pk1 = pk2 = 0.0
+    diverged = 0.0
+    k = 0
+    while k < n_steps:
+        u1, u2 = rk4_step(k * sim_dt, x, sim_dt, 0.0, 0.0, plant_p, pay_tab, dist_tab, traj_tab,
+                          kind, ctrl, work, xn)
+        _record(series_e, series_tau, k, stride, ea1, ea2, u1, u2)
+        pk1 = max(pk1, abs(u1))
+        pk2 = max(pk2, abs(u2))
+        if is_diverged(xn, max_angle, max_rate) or not (np.isfinite(u1) and np.isfinite(u2)):
+            diverged = 1.0
+            break
+        x[:] = xn
+        k += 1
+        r = reference(k * sim_dt, traj_tab)
+        eb1, eb2 = r[0] - x[0], r[1] - x[1]
+        iae1 += 0.5 * sim_dt * (abs(ea1) + abs(eb1))
+        iae2 += 0.5 * sim_dt * (abs(ea2) + abs(eb2))
+        ea1, ea2 = eb1, eb2
+    if diverged == 0.0:
+        _record(series_e, series_tau, k, stride, ea1, ea2, u1, u2)
+    out[0], out[1], out[2], out[3], out[4], out[5] = iae1, iae2, pk1, pk2, diverged, k * sim_dt
+
+
+@njit(cache=True)
+def run_sampled(kind, ctrl, n_sos, x0, n_end, n_sub, sim_dt, plant_p, pay_tab, dist_tab,
+                traj_tab, max_angle, max_rate, torque_limit, series_e, series_tau, stride,
+                out) -> None:
+    """One run with the controller sampled every ``n_sub`` RK4 steps, torque held between.
+
+    This is exactly what stepping ``TwoLinkArm-v0`` with a classical policy does, operation for
+    operation, so both give the same IAE to rounding.
+    """
+    x = np.zeros(4)
+    x[:] = x0
+    z = np.zeros((max(n_sos, 1), 2))
+    work = np.empty((WORK_ROWS, 4))
+    obs = np.empty(OBS_DIM)
+    iae_step = np.zeros(2)
+    iae1 = iae2 = pk1 = pk2 = 0.0
+    diverged = 0.0
+    k = 0
+    while k < n_end:
+        observe(x, k * sim_dt, traj_tab, obs)
+        u1, u2 = sampled_torque(kind, obs[0], obs[1], obs[2], obs[3], ctrl, z)
+        if not (np.isfinite(u1) and np.isfinite(u2)):
+            diverged = 1.0
+            break
+        u1 = min(max(u1, -torque_limit), torque_limit)
+        u2 = min(max(u2, -torque_limit), torque_limit)
+        _record(series_e, series_tau, k, stride, obs[0], obs[1], u1, u2)
+        pk1 = max(pk1, abs(u1))
+        pk2 = max(pk2, abs(u2))
+        k, div = advance_held(x, k, n_sub, n_end, u1, u2, sim_dt, plant_p, pay_tab, dist_tab,
+                              traj_tab, max_angle, max_rate, ctrl, work, iae_step)
+        iae1 += iae_step[0]
+        iae2 += iae_step[1]
+        if div:
+            diverged = 1.0
+            break
+    if diverged == 0.0:
+        observe(x, k * sim_dt, traj_tab, obs)
+        _record(series_e, series_tau, k, stride, obs[0], obs[1], u1, u2)
+    out[0], out[1], out[2], out[3], out[4], out[5] = iae1, iae2, pk1, pk2, diverged, k * sim_dt
+
+
+@njit(cache=True, parallel=True)
+def run_batch(kind, P, SEC, SOS, rules7, rules3, n_states, n_sos, timing, x0, n_end, n_sub,
+              sim_dt, plant_p, pay_tab, dist_tab, traj_tab, max_angle, max_rate, torque_limit,
+              SERIES_E, SERIES_TAU, stride, OUT) -> None:
+    """Run every candidate (row of P, SEC, SOS) to the end, in parallel over candidates."""
+    for i in prange(P.shape[0]):
+        ctrl = (P[i], SEC[i], SOS[i], rules7, rules3)
+        if timing == CONTINUOUS:
+            run_continuous(kind, ctrl, n_states[i], x0, n_end, sim_dt, plant_p, pay_tab,
+                           dist_tab, traj_tab, max_angle, max_rate, SERIES_E[i], SERIES_TAU[i],
+                           stride, OUT[i])
+        else:
+            run_sampled(kind, ctrl, n_sos[i], x0, n_end, n_sub, sim_dt, plant_p, pay_tab,
+                        dist_tab, traj_tab, max_angle, max_rate, torque_limit, SERIES_E[i],
+                        SERIES_TAU[i], stride, OUT[i])

@@ -42,10 +42,9 @@ def test_return_equals_minus_cof_from_metrics():
     ep = rollout(PD(), env, seed=0)
     assert len(ep.t) == 40001 and ep.t[-1] == pytest.approx(4.0)
     iae = metrics.iae(ep.t, ep.e)
-    # float32 observations carry the errors to ~1e-7 relative.
-    assert ep.ret == pytest.approx(-metrics.cof(iae), rel=1e-6)
+    assert ep.ret == pytest.approx(-metrics.cof(iae), rel=1e-12)
     assert ep.ret == pytest.approx(-ep.info["cof"], rel=1e-12)
-    np.testing.assert_allclose(ep.info["iae"], iae, rtol=1e-6)
+    np.testing.assert_allclose(ep.info["iae"], iae, rtol=1e-12)
     # Coarser control: the return is still -COF of the fine (sim_dt) error, summed over steps.
     env = gym.make(ENV_ID, control_dt=1e-3)
     ep = rollout(PD(), env, seed=0)

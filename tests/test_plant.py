@@ -6,6 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
+from fohflc_gym.controllers import no_controller
 from fohflc_gym.plant import (
     PlantParams,
     coriolis,
@@ -42,7 +43,7 @@ def test_energy_conserved_without_friction_and_torque():
     dist = np.zeros(5)
     traj = np.array([2.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0])
     for k in range(10000):
-        rk4_step(k * 1e-4, x, 1e-4, 0.0, 0.0, p.as_array(), pay, dist, traj, 0, np.zeros(0),
+        rk4_step(k * 1e-4, x, 1e-4, 0.0, 0.0, p.as_array(), pay, dist, traj, 0, no_controller(),
                  work, out)
         x[:] = out
     assert abs(energy(x, p) - e[0]) < 1e-9 * abs(e[0])

@@ -104,7 +104,9 @@ class ArmConfig:
 
     @staticmethod
     def observation_space() -> spaces.Box:
-        return spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float32)
+        # float64 like Gymnasium's MuJoCo envs: a classical policy reading it reproduces the
+        # batched evaluator to rounding, which float32 (1e-7) could not.
+        return spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float64)
 
     def initial_state(self, options: dict | None, rng: np.random.Generator) -> np.ndarray:
         """Initial plant state from ``reset(options=...)`` plus the configured noise."""

@@ -5,6 +5,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from fohflc_gym.controllers import no_controller
 from fohflc_gym.envs._arm_config import (
     DEFAULT_CONTROL_DT,
     DEFAULT_MAX_ANGLE,
@@ -46,7 +47,7 @@ class TwoLinkArmEnv(gym.Env):
 
     ## Observation Space
 
-    ``Box(-inf, inf, (15,), float32)``; errors are ``e = theta_ref - theta``.
+    ``Box(-inf, inf, (15,), float64)``; errors are ``e = theta_ref - theta``.
 
     | Num | Observation                     | Unit     |
     |-----|---------------------------------|----------|
@@ -133,10 +134,11 @@ class TwoLinkArmEnv(gym.Env):
         self._w = np.asarray(self.config.weights)
         self._x = np.zeros((1, 4))
         self._k = np.zeros(1, dtype=np.int64)
+        self._ctrl = no_controller()
         self._work = np.empty((1, WORK_ROWS, 4))
         self._iae_step = np.zeros((1, 2))
         self._div = np.zeros(1, dtype=np.bool_)
-        self._obs = np.zeros((1, OBS_DIM), dtype=np.float32)
+        self._obs = np.zeros((1, OBS_DIM))
         self._tau = np.zeros((1, 2))
         self._episode = self.config
         self._tables = self.config.tables()
@@ -180,7 +182,7 @@ class TwoLinkArmEnv(gym.Env):
         self._tau[0] = tau
         plant_p, pay, dist, traj = self._tables
         step_arms(self._x, self._k, self._tau, cfg.n_sub, cfg.n_end, cfg.sim_dt, plant_p, pay,
-                  dist, traj, cfg.max_angle, cfg.max_rate, self._work, self._iae_step,
+                  dist, traj, cfg.max_angle, cfg.max_rate, self._ctrl, self._work, self._iae_step,
                   self._div, self._obs)
         diverged = bool(self._div[0])
         cost_before = float(self._w @ self._iae)

@@ -7,6 +7,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from fohflc_gym.controllers import no_controller
 from fohflc_gym.envs._arm_config import (
     DEFAULT_CONTROL_DT,
     DEFAULT_MAX_ANGLE,
@@ -65,11 +66,12 @@ class TwoLinkArmVectorEnv(VectorEnv):
         self._tables = self.config.tables()
         self._x = np.zeros((n, 4))
         self._k = np.zeros(n, dtype=np.int64)
+        self._ctrl = no_controller()
         self._work = np.empty((n, WORK_ROWS, 4))
         self._iae_step = np.zeros((n, 2))
         self._iae = np.zeros((n, 2))
         self._div = np.zeros(n, dtype=np.bool_)
-        self._obs = np.zeros((n, OBS_DIM), dtype=np.float32)
+        self._obs = np.zeros((n, OBS_DIM))
         self._autoreset = np.zeros(n, dtype=np.bool_)
         self._rngs = [seeding.np_random()[0] for _ in range(n)]
         self._kernel = step_arms_parallel if n >= PARALLEL_MIN_ENVS else step_arms
@@ -110,8 +112,8 @@ class TwoLinkArmVectorEnv(VectorEnv):
         self._k[resetting] = cfg.n_end
         plant_p, pay, dist, traj = self._tables
         self._kernel(self._x, self._k, tau, cfg.n_sub, cfg.n_end, cfg.sim_dt, plant_p, pay, dist,
-                     traj, cfg.max_angle, cfg.max_rate, self._work, self._iae_step, self._div,
-                     self._obs)
+                     traj, cfg.max_angle, cfg.max_rate, self._ctrl, self._work, self._iae_step,
+                     self._div, self._obs)
         self._k[resetting] = k_saved[resetting]
         cost_before = self._iae @ self._w
         self._iae += self._iae_step
