@@ -4,7 +4,9 @@ Importing the package registers its Gymnasium environments (Gymnasium 1.x has no
 point for environments):
 
 - ``fohflc_gym/TwoLinkArm-v0``: the two-link arm with payload, disturbance and trajectory;
-  also a native vector env through ``gym.make_vec(..., vectorization_mode="vector_entry_point")``.
+  also a native vector env through ``gym.make_vec(..., vectorization_mode="vector_entry_point")``;
+- ``fohflc_gym/GainTuning-v0``: one step per episode, action = normalised controller gains,
+  reward derived from -COF (the tuning problem as an RL task).
 """
 
 from gymnasium.envs.registration import register, registry
@@ -16,6 +18,11 @@ if "fohflc_gym/TwoLinkArm-v0" not in registry:
         id="fohflc_gym/TwoLinkArm-v0",
         entry_point="fohflc_gym.envs.two_link_arm:TwoLinkArmEnv",
         vector_entry_point="fohflc_gym.envs.two_link_arm_vector:TwoLinkArmVectorEnv",
+    )
+if "fohflc_gym/GainTuning-v0" not in registry:
+    register(
+        id="fohflc_gym/GainTuning-v0",
+        entry_point="fohflc_gym.envs.gain_tuning:GainTuningEnv",
     )
 
 __all__ = ["__version__"]

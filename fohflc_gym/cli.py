@@ -1,4 +1,4 @@
-"""The ``fohflc`` command line: ``fohflc simulate`` (more jobs join as the project grows)."""
+"""The ``fohflc`` command line: simulate a controller, tune it, compare tuners."""
 
 from __future__ import annotations
 
@@ -12,47 +12,90 @@ from pathlib import Path
 import numpy as np
 
 
-def _controllers() -> dict:
-    from agents import PD
+def load_controller(kind: str, gains: str, timing: str, control_dt: float | None):
+    """A policy of ``kind`` from ``gains``: "paper", "default" or a JSON file.
 
-    return {"pd": PD}
+    The JSON file holds ``{"kind": ..., "params": {name: value}}`` (what ``fohflc tune``
+    writes). Its kind must match.
+    """
+    from agents import POLICIES
+
+    cls = POLICIES[kind]
+    kw = {"control_dt": control_dt} if timing == "sampled" and control_dt else {}
+    if gains == "paper":
+        return cls.paper(**kw)
+    if gains == "default":
+        return cls(**kw) if kind == "pid" else cls.paper(**kw)
+    path = Path(gains)
+    if not path.is_file():
+        raise ValueError(f"--gains must be 'paper', 'default' or an existing JSON file, "
+                         f"got {gains!r}")
+    try:
+        data = json.loads(path.read_text())
+        file_kind, params = data["kind"], data["params"]
+    except (json.JSONDecodeError, KeyError, TypeError) as exc:
+        raise ValueError(f"--gains file {path} must hold {{'kind': ..., 'params': {{...}}}}: "
+                         f"{exc}") from None
+    if file_kind != kind:
+        raise ValueError(f"--gains file {path} holds {file_kind} gains, not {kind}")
+    layout = cls.layout()
+    missing = set(layout.names) - set(params)
+    if missing:
+        raise ValueError(f"--gains file {path} lacks {sorted(missing)}")
+    return cls.from_vector([params[n] for n in layout.names], **kw)
+
+
+def provenance() -> dict:
+    import gymnasium as gym
+    import numba
+    import scipy
+
+    import fohflc_gym
+
+    return {"fohflc_gym": fohflc_gym.__version__, "python": platform.python_version(),
+            "numpy": np.__version__, "scipy": scipy.__version__, "numba": numba.__version__,
+            "gymnasium": gym.__version__, "machine": platform.machine(),
+            "date": time.strftime("%Y-%m-%dT%H:%M:%S")}
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    import gymnasium as gym
-
-    import fohflc_gym
+    from fohflc_gym import metrics
+    from fohflc_gym.evaluate import evaluate
     from fohflc_gym.plots import plot_episodes
-    from fohflc_gym.rollout import rollout
+    from fohflc_gym.rollout import Episode
     from fohflc_gym.scenarios import get_scenario
 
     scenario = get_scenario(args.scenario)
-    policy = _controllers()[args.controller]()
-    env = gym.make("fohflc_gym/TwoLinkArm-v0", scenario=scenario, control_dt=args.control_dt,
-                   torque_limit=args.torque_limit)
+    gains = args.gains or ("default" if args.controller == "pid" else "paper")
+    ctrl = load_controller(args.controller, gains, args.timing, args.control_dt)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    ep = rollout(policy, env, seed=args.seed)
+    res = evaluate(ctrl, scenario, timing=args.timing, control_dt=args.control_dt,
+                   return_series=True)
     wall = time.perf_counter() - t0
+    ep = Episode.from_result(res, scenario)
+    m = res.to_dict()
+    if len(ep.t) > 1:
+        m.update({k: v for k, v in metrics.summary(ep.t, ep.e, ep.tau).items()
+                  if k in ("ise", "itae", "rms_torque", "peak_error")})
     result = {
         "command": "simulate",
-        "config": {"controller": args.controller,
-                   "params": getattr(policy, "params", None).__dict__,
-                   "scenario": scenario.to_dict(), "control_dt": args.control_dt,
-                   "torque_limit": args.torque_limit, "seed": args.seed},
-        "metrics": ep.metrics(),
+        "config": {"controller": args.controller, "gains": gains,
+                   "params": ctrl.params.to_dict(), "options": ctrl.options.to_dict(),
+                   "scenario": scenario.to_dict(), **res.config},
+        "metrics": m,
         "wall_time_s": wall,
-        "provenance": {"fohflc_gym": fohflc_gym.__version__, "python": platform.python_version(),
-                       "numpy": np.__version__, "gymnasium": gym.__version__},
+        "provenance": provenance(),
     }
     (out / "simulate.json").write_text(json.dumps(result, indent=2))
-    fig = plot_episodes({args.controller: ep}, out / "simulate.png",
-                        scenario.plant_params(), title=f"{args.controller} on {scenario.name}")
-    m = result["metrics"]
-    print(f"{args.controller} on {scenario.name}: IAE1 = {m['iae'][0]:.4g} rad s, "
-          f"IAE2 = {m['iae'][1]:.4g} rad s, COF = {m['cof']:.4g}, "
-          f"peak torque = {max(m['peak_torque']):.3g} N m, diverged = {m['diverged']}")
+    fig = plot_episodes({args.controller: ep}, out / "simulate.png", scenario.plant_params(),
+                        title=f"{args.controller} ({gains} gains) on {scenario.name}, "
+                              f"{args.timing} timing")
+    print(f"{args.controller} ({gains} gains) on {scenario.name}, {args.timing}: "
+          f"IAE1 = {m['iae'][0]:.4g} rad s, IAE2 = {m['iae'][1]:.4g} rad s, "
+          f"COF = {m['cof']:.4g}, peak torque = {max(m['peak_torque']):.3g} N m, "
+          f"diverged = {m['diverged']}")
     print(f"wrote {out / 'simulate.json'} and {fig}")
     return 0
 
@@ -63,11 +106,14 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="fohflc", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
     s = sub.add_parser("simulate", help="run one controller on one scenario, save JSON and plot")
-    s.add_argument("--controller", choices=sorted(_controllers()), default="pd")
+    s.add_argument("--controller", choices=["fohflc", "iohflc", "pid"], default="fohflc")
+    s.add_argument("--gains", default=None,
+                   help="'paper' (Table 4), 'default' or a JSON file from `fohflc tune` "
+                        "(default: paper, or default for pid)")
     s.add_argument("--scenario", choices=list(SCENARIOS), default="nominal")
-    s.add_argument("--control-dt", type=float, default=1e-3, help="env step [s]")
-    s.add_argument("--torque-limit", type=float, default=20.0, help="[N m]")
-    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--timing", choices=["continuous", "sampled"], default="continuous")
+    s.add_argument("--control-dt", type=float, default=None,
+                   help="sample period for --timing sampled [s] (default: sim_dt = 1e-4)")
     s.add_argument("--out", default="runs/simulate", help="output folder")
     s.set_defaults(func=cmd_simulate)
     return p

@@ -44,6 +44,20 @@ class Episode:
         out["return"] = float(self.ret)
         return out
 
+    @classmethod
+    def from_result(cls, result, scenario) -> Episode:
+        """An episode view of an :class:`~fohflc_gym.evaluate.EvalResult` with series."""
+        from fohflc_gym.scenarios import get_scenario
+
+        if result.e is None:
+            raise ValueError("result has no time series: evaluate with return_series=True")
+        ok = np.all(np.isfinite(result.e), axis=1)
+        t, e, tau = result.t[ok], result.e[ok], result.tau[ok]
+        q_ref = get_scenario(scenario).trajectory(t)[0]
+        info = {"iae": result.iae, "cof": result.cof}
+        return cls(t=t, q=q_ref - e, q_ref=q_ref, e=e, tau=tau, ret=-result.cof,
+                   diverged=result.diverged, info=info)
+
     def to_dict(self) -> dict:
         return {"t": self.t.tolist(), "q": self.q.tolist(), "q_ref": self.q_ref.tolist(),
                 "e": self.e.tolist(), "tau": self.tau.tolist()}

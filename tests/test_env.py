@@ -4,7 +4,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import fohflc_gym  # noqa: F401  (registers the envs)
-from agents import PD
+from agents import PID
 from fohflc_gym import metrics
 from fohflc_gym.envs import TwoLinkArmEnv, TwoLinkArmVectorEnv
 from fohflc_gym.rollout import rollout
@@ -39,7 +39,7 @@ def test_same_seed_same_episode():
 def test_return_equals_minus_cof_from_metrics():
     # At control_dt = sim_dt the observations are the whole error series on the RK4 grid.
     env = gym.make(ENV_ID, control_dt=1e-4, scenario="dist-link2")
-    ep = rollout(PD(), env, seed=0)
+    ep = rollout(PID(), env, seed=0)
     assert len(ep.t) == 40001 and ep.t[-1] == pytest.approx(4.0)
     iae = metrics.iae(ep.t, ep.e)
     assert ep.ret == pytest.approx(-metrics.cof(iae), rel=1e-12)
@@ -47,7 +47,7 @@ def test_return_equals_minus_cof_from_metrics():
     np.testing.assert_allclose(ep.info["iae"], iae, rtol=1e-12)
     # Coarser control: the return is still -COF of the fine (sim_dt) error, summed over steps.
     env = gym.make(ENV_ID, control_dt=1e-3)
-    ep = rollout(PD(), env, seed=0)
+    ep = rollout(PID(control_dt=1e-3), env, seed=0)
     assert ep.ret == pytest.approx(-float(np.sum(ep.info["iae"])), rel=1e-12)
 
 

@@ -1,0 +1,137 @@
+"""Closed-loop controllers: env vs batched evaluator, timings, presets, bad input."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import fohflc_gym  # noqa: F401
+from agents import FOHFLC, IOHFLC, PID, POLICIES
+from fohflc_gym.evaluate import evaluate, evaluate_batch
+from fohflc_gym.params import FOHFLC_TABLE4, LAYOUTS, HybridParams, OperatorOptions, PIDParams
+from fohflc_gym.rollout import rollout
+from fohflc_gym.scenarios import SCENARIOS
+
+SHORT = SCENARIOS["nominal"].replace(duration=0.5)
+
+
+@pytest.mark.parametrize("make", [FOHFLC.paper, IOHFLC.paper, PID])
+def test_policy_in_env_equals_batched_sampled_evaluator(make):
+    cdt = 2e-4
+    pol = make(control_dt=cdt)
+    env = gym.make("fohflc_gym/TwoLinkArm-v0", scenario=SHORT, control_dt=cdt,
+                   torque_limit=np.inf)
+    ep = rollout(pol, env, seed=0)
+    res = evaluate(pol, SHORT, timing="sampled", control_dt=cdt)
+    np.testing.assert_allclose(ep.info["iae"], res.iae, rtol=1e-9, atol=0)
+    assert res.cof == pytest.approx(-ep.ret, rel=1e-9)
+    assert not res.diverged
+
+
+def test_vector_env_runs_policy_rows_independently():
+    cdt = 1e-3
+    pol = PID(control_dt=cdt)
+    vec = gym.make_vec("fohflc_gym/TwoLinkArm-v0", num_envs=3, scenario=SHORT,
+                       vectorization_mode="vector_entry_point", control_dt=cdt,
+                       torque_limit=np.inf, reset_noise_scale=0.01)
+    obs, _ = vec.reset(seed=0)
+    total = np.zeros(3)
+    for _ in range(int(0.5 / cdt)):
+        a, _ = pol.predict(obs)
+        obs, r, te, tr, _ = vec.step(a)
+        total += r
+    assert np.all(tr)
+    # Row 0 alone, through the single env with the same seed, gives the same return.
+    env = gym.make("fohflc_gym/TwoLinkArm-v0", scenario=SHORT, control_dt=cdt,
+                   torque_limit=np.inf, reset_noise_scale=0.01)
+    ep = rollout(PID(control_dt=cdt), env, seed=0)
+    assert total[0] == pytest.approx(ep.ret, rel=1e-12)
+
+
+def test_continuous_timing_converges_as_step_shrinks():
+    x = LAYOUTS["fohflc"].to_vector(FOHFLC_TABLE4)
+    iae = [evaluate_batch("fohflc", x, SHORT, sim_dt=dt).iae[0] for dt in (2e-4, 1e-4, 5e-5)]
+    d1 = np.abs(iae[0] - iae[1])
+    d2 = np.abs(iae[1] - iae[2])
+    assert np.all(d2 < d1) and np.all(d2 < 1e-2 * iae[2])
+
+
+def test_batch_equals_single_runs_and_kinds():
+    rng = np.random.default_rng(0)
+    lay = LAYOUTS["fohflc"]
+    lo, hi = np.log10(lay.bounds[:14, 0]), np.log10(lay.bounds[:14, 1])
+    X = np.empty((4, 18))
+    X[:, :14] = 10 ** rng.uniform(lo, hi, (4, 14))
+    X[:, 14:] = rng.uniform(0.1, 0.9, (4, 4))
+    X[0] = lay.to_vector(FOHFLC_TABLE4)
+    batch = evaluate_batch("fohflc", X, SHORT)
+    for i in range(4):
+        one = evaluate(FOHFLC.from_vector(X[i]), SHORT)
+        assert one.cof == batch.cof[i] and one.diverged == batch.diverged[i]
+    assert np.all(np.isfinite(batch.cof))
+    assert evaluate_batch("iohflc", X[:2, :14], SHORT).cof.shape == (2,)
+    assert evaluate_batch("pid", [[300, 300, 6, 150, 150, 3]], SHORT).cof.shape == (1,)
+
+
+def test_diverging_candidate_is_a_finite_result():
+    # Huge gains on a coarse sample period: the sampled loop blows up.
+    x = np.full(6, 300.0)
+    res = evaluate_batch("pid", x, "nominal", timing="sampled", control_dt=1e-2)
+    assert res.diverged[0] and np.isfinite(res.cof[0]) and 1e4 <= res.cof[0] <= 2e4
+    assert res.t_end[0] < 4.0
+
+
+def test_pid_tracks_the_reference():
+    res = evaluate(PID(), "nominal", return_series=True)
+    assert not res.diverged
+    assert np.max(np.abs(res.e)) < 0.05  # rad, over the whole 4 s run
+    assert res.cof < 0.05
+
+
+def test_paper_presets_and_vectors():
+    f = FOHFLC.paper()
+    assert f.params.Ku1 == 300.0 and f.params.gamma2 == 0.9999 and f.to_vector().shape == (18,)
+    i = IOHFLC.paper()
+    assert i.params.Kp4 == 274.8904 and i.to_vector().shape == (14,)
+    assert IOHFLC.from_vector(i.to_vector()).params == i.params
+    assert FOHFLC.bounds().shape == (18, 2) and PID.bounds().shape == (6, 2)
+    with pytest.raises(ValueError, match="no PID gains"):
+        PID.paper()
+    assert set(POLICIES) == {"fohflc", "iohflc", "pid"}
+
+
+def test_options_change_the_result():
+    base = evaluate(FOHFLC.paper(), SHORT)
+    same = evaluate(FOHFLC.paper(options=OperatorOptions(coupling="same")), SHORT)
+    plain = evaluate(FOHFLC.paper(options=OperatorOptions(integral="plain")), SHORT)
+    assert same.cof != base.cof and plain.cof != base.cof
+
+
+def test_policy_refuses_a_mismatched_control_dt():
+    env = gym.make("fohflc_gym/TwoLinkArm-v0", scenario=SHORT, control_dt=1e-3)
+    with pytest.raises(ValueError, match="control_dt"):
+        rollout(FOHFLC.paper(control_dt=1e-4), env, seed=0)
+
+
+@pytest.mark.parametrize(
+    "call, match",
+    [
+        (lambda: HybridParams(**{**FOHFLC_TABLE4.to_dict(), "gamma1": 1.2}), "gamma1"),
+        (lambda: HybridParams(**{**FOHFLC_TABLE4.to_dict(), "delta2": 0.0}), "delta2"),
+        (lambda: HybridParams(**{**FOHFLC_TABLE4.to_dict(), "Kp1": -1.0}), "Kp1"),
+        (lambda: PIDParams(1, 1, 1, 1, -1, 1), "Ki2"),
+        (lambda: FOHFLC.from_vector(np.ones(17)), r"\(18,\)"),
+        (lambda: evaluate_batch("fohflc", np.ones((2, 14)), SHORT), "18"),
+        (lambda: evaluate_batch("lqr", np.ones((2, 14)), SHORT), "kind"),
+        (lambda: evaluate_batch("pid", np.ones(6), SHORT, timing="fast"), "timing"),
+        (lambda: evaluate_batch("pid", np.ones(6), SHORT, timing="sampled", control_dt=1.5e-4),
+         "control_dt"),
+        (lambda: evaluate_batch("pid", np.ones(6), "nowhere"), "scenario"),
+        (lambda: IOHFLC(FOHFLC_TABLE4), "orders"),
+        (lambda: OperatorOptions(wb=10.0, wh=1.0), "wb"),
+        (lambda: OperatorOptions(n=0), "n"),
+        (lambda: OperatorOptions(coupling="diagonal"), "coupling"),
+    ],
+)
+def test_bad_input(call, match):
+    with pytest.raises(ValueError, match=match):
+        call()
