@@ -54,7 +54,7 @@ def _clip(u: float, lim: float) -> float:
     return min(max(u, -lim), lim)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _hybrid_fuzzy(e1, e2, d1, d2, p, rules7):
     """FOFLC outputs y1, y2 (dimensionless, in the centroid range)."""
     n7 = rules7.shape[0]
@@ -63,7 +63,7 @@ def _hybrid_fuzzy(e1, e2, d1, d2, p, rules7):
     return y1, y2
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _hybrid_torque(e1, e2, d1, d2, y1, y2, i1, i2, p, rules3):
     """Eq. 6: FOFLC (PI part on the fuzzy output) plus C-FOFLC of each link, then the limit."""
     n3 = rules3.shape[0]
@@ -79,7 +79,7 @@ def _hybrid_torque(e1, e2, d1, d2, y1, y2, i1, i2, p, rules3):
     return _clip(tf1 + c1, lim), _clip(tf2 + c2, lim)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def hybrid_continuous(x, ref, ctrl, dx):
     """Hybrid fuzzy torque at one RK4 stage; writes the operators' state derivatives."""
     p, sec, _sos, rules7, rules3 = ctrl
@@ -135,7 +135,7 @@ def hybrid_sampled(e1, e2, de1, de2, ctrl, z):
     return _hybrid_torque(e1, e2, d1, d2, y1, y2, i1, i2, p, rules3)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def pid_continuous(x, ref, ctrl, dx):
     p = ctrl[0]
     e1 = ref[0] - x[0]
@@ -157,7 +157,7 @@ def pid_sampled(e1, e2, de1, de2, ctrl, z):
             _clip(p[4] * e2 + p[5] * i2 + p[6] * de2, lim))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def continuous_torque(kind, x, ref, ctrl, dx):
     """Controller torque inside the ODE (``continuous`` timing), by kind code."""
     if kind == HYBRID:
@@ -214,13 +214,15 @@ def _operators(params: HybridParams, opts: OperatorOptions) -> list[FractionalOp
 
 
 def pack(params: HybridParams | PIDParams, options: OperatorOptions = DEFAULT_OPTIONS,
-         control_dt: float = 1e-4, torque_limit: float = np.inf) -> Packed:
-    """Pack one parameter set for both timings (``control_dt`` sets the Tustin discretisation).
+         control_dt: float = 1e-4, torque_limit: float = np.inf, sampled: bool = True) -> Packed:
+    """Pack one parameter set for the kernels (``control_dt`` sets the Tustin discretisation).
 
     :param params: hybrid (FOHFLC/IOHFLC) or PID parameters
     :param options: operator realisation and coupling
     :param control_dt: sample period of the ``sampled`` realisation [s]
     :param torque_limit: the controller's output is clipped to +-torque_limit [N m]
+    :param sampled: also build the sampled sections; the Tustin design costs ~1 ms per
+        operator, which a tuner evaluating in ``continuous`` timing need not pay
     """
     p = np.zeros(P_LEN)
     p[P_LIMIT] = torque_limit
@@ -244,12 +246,13 @@ def pack(params: HybridParams | PIDParams, options: OperatorOptions = DEFAULT_OP
             p[H_NSOS + j] = 0
             continue
         sec, gain = op.continuous_sections()
-        sos = op.sos(control_dt)
-        p[H_NSEC + j], p[H_GAIN + j], p[H_NSOS + j] = len(sec), gain, len(sos)
+        p[H_NSEC + j], p[H_GAIN + j] = len(sec), gain
         secs.append(sec)
-        soss.append(sos)
+        if sampled:
+            soss.append(op.sos(control_dt))
+            p[H_NSOS + j] = len(soss[-1])
     sec = np.ascontiguousarray(np.vstack(secs))
-    sos = np.ascontiguousarray(np.vstack(soss))
+    sos = np.ascontiguousarray(np.vstack(soss)) if sampled else np.zeros((0, 6))
     return Packed(HYBRID, (p, sec, sos, _RULES7, _RULES3), len(sec), len(sos))
 
 

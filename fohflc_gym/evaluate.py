@@ -188,8 +188,8 @@ def evaluate_batch(kind: str, X, scenario="nominal", timing: str = "continuous",
     if kwargs.get("sim_dt") is not None:
         sc = sc.replace(sim_dt=float(kwargs.pop("sim_dt")))
     _, cdt, _ = _timing(timing, control_dt, sc)
-    packed = [pack(layout.to_params(x), options, cdt, kwargs.get("torque_limit", np.inf))
-              for x in X]
+    packed = [pack(layout.to_params(x), options, cdt, kwargs.get("torque_limit", np.inf),
+                   sampled=timing == "sampled") for x in X]
     return run_packed(packed, sc, timing, control_dt,
                       config={"kind": kind, "options": options.to_dict()}, **kwargs)
 

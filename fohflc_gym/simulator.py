@@ -38,7 +38,7 @@ OBS_DIM = 15
 WORK_ROWS = 6
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def system_deriv(t: float, x: np.ndarray, tau1: float, tau2: float, plant_p: np.ndarray,
                  pay_tab: np.ndarray, dist_tab: np.ndarray, traj_tab: np.ndarray,
                  ctrl_kind: int, ctrl: tuple, dx: np.ndarray) -> tuple[float, float]:
