@@ -81,9 +81,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                   if k in ("ise", "itae", "rms_torque", "peak_error")})
     result = {
         "command": "simulate",
-        "config": {"controller": args.controller, "gains": gains,
+        "config": {**res.config, "controller": args.controller, "gains": gains,
                    "params": ctrl.params.to_dict(), "options": ctrl.options.to_dict(),
-                   "scenario": scenario.to_dict(), **res.config},
+                   "scenario": scenario.to_dict()},
         "metrics": m,
         "wall_time_s": wall,
         "provenance": provenance(),
