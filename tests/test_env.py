@@ -173,3 +173,24 @@ def test_negative_masses_rejected():
 
     with pytest.raises(ValueError, match="m2"):
         Scenario("bad", plant=PlantParams(m2=-0.1))
+
+
+def test_vector_env_same_step_autoreset():
+    kw = dict(control_dt=0.1, torque_limit=3.0)
+    vec = TwoLinkArmVectorEnv(num_envs=2, autoreset_mode="same_step", **kw)
+    single = TwoLinkArmEnv(**kw)
+    vec.reset(seed=0)
+    single.reset(seed=0)
+    a = np.array([[1.0, 0.5], [1.0, 0.5]])
+    for step in range(40):
+        obs, r, te, tr, infos = vec.step(a)
+        o, rs, tes, trs, info = single.step(a[0])
+        assert r[0] == rs and tr[0] == trs
+        if step < 39:
+            np.testing.assert_array_equal(obs[0], o)
+    assert tr.all() and infos["_final_obs"].all()
+    np.testing.assert_array_equal(infos["final_obs"][0], o)
+    assert infos["final_info"]["cof"][0] == info["cof"]
+    assert np.all(obs[:, 14] == 0.0)  # already reset
+    with pytest.raises(ValueError, match="autoreset_mode"):
+        TwoLinkArmVectorEnv(num_envs=2, autoreset_mode="later")

@@ -30,9 +30,13 @@ class TwoLinkArmVectorEnv(VectorEnv):
     Made by ``gym.make_vec("fohflc_gym/TwoLinkArm-v0", num_envs=N,
     vectorization_mode="vector_entry_point", **kwargs)`` with the single env's arguments (see its
     docstring for spaces, reward and episode end). All copies share one scenario; each has its
-    own clock, so episodes end independently and are reset by Gymnasium's ``NEXT_STEP``
-    autoreset: the step after an episode ends returns the reset observation, reward 0 and
-    ``terminated = truncated = False``, and ignores that env's action. Seeding with an int
+    own clock, so episodes end independently and are reset by Gymnasium's autoreset:
+    ``autoreset_mode="next_step"`` (default, ``AutoresetMode.NEXT_STEP``): the step after an
+    episode ends returns the reset observation, reward 0 and ``terminated = truncated = False``,
+    and ignores that env's action; ``"same_step"`` (``AutoresetMode.SAME_STEP``, what
+    stable-baselines3's VecEnv expects): the step that ends an episode already returns the reset
+    observation, with the last one in ``infos["final_obs"]`` and that env's final ``iae``,
+    ``cof``, ``diverged``, ``t`` in ``infos["final_info"]``. Seeding with an int
     ``s`` seeds env ``i`` with ``s + i``, as ``SyncVectorEnv`` does, so the vector env and N
     single envs give the same episodes.
 
@@ -47,7 +51,14 @@ class TwoLinkArmVectorEnv(VectorEnv):
                  control_dt: float = DEFAULT_CONTROL_DT, sim_dt: float | None = None,
                  torque_limit: float = DEFAULT_TORQUE_LIMIT, weights=(1.0, 1.0),
                  max_angle: float = DEFAULT_MAX_ANGLE, max_rate: float = DEFAULT_MAX_RATE,
-                 reset_noise_scale: float = 0.0, render_mode: str | None = None) -> None:
+                 reset_noise_scale: float = 0.0, render_mode: str | None = None,
+                 autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP) -> None:
+        modes = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP}
+        mode = modes.get(autoreset_mode, autoreset_mode)
+        if mode not in modes.values():
+            raise ValueError(f"autoreset_mode must be one of {list(modes)}, got "
+                             f"{autoreset_mode!r}")
+        self.metadata = {**self.metadata, "autoreset_mode": mode}
         if not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
         if render_mode is not None:
@@ -128,12 +139,24 @@ class TwoLinkArmVectorEnv(VectorEnv):
             self._reset_envs(resetting)
             rewards[resetting] = 0.0
             sat[resetting] = False
-        self._autoreset = terminated | truncated
+        done = terminated | truncated
         infos = self._infos(sat)
         infos["diverged"] = terminated.copy()
         if terminated.any():
             infos["cof"][terminated] = divergence_penalty(self._k[terminated] * cfg.sim_dt,
                                                           cfg.scenario.duration)
+        if self.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP:
+            if done.any():
+                final_obs = np.full(self.num_envs, None, dtype=object)
+                for i in np.flatnonzero(done):
+                    final_obs[i] = self._obs[i].copy()
+                infos["final_obs"], infos["_final_obs"] = final_obs, done.copy()
+                infos["final_info"] = {k: infos[k].copy() for k in ("t", "iae", "cof",
+                                                                     "diverged")}
+                infos["_final_info"] = done.copy()
+                self._reset_envs(done)
+        else:
+            self._autoreset = done
         return self._obs.copy(), rewards, terminated, truncated, infos
 
     def _infos(self, sat: np.ndarray) -> dict[str, Any]:
