@@ -1,0 +1,44 @@
+"""The paper's IAE figures (Tables 4-6), kept as data with their source table and row."""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from functools import lru_cache
+from importlib import resources
+
+
+@dataclass(frozen=True)
+class PaperIAE:
+    """One printed figure pair: IAE of link 1 and link 2 [rad s] for a controller and scenario.
+
+    :param scenario: the project's scenario name
+    :param table: where the paper prints it (e.g. ``"Table 5"``)
+    :param row: the row label as printed
+    :param controller: ``"fohflc"``, ``"iohflc"`` or ``"pid"``
+    """
+
+    scenario: str
+    table: str
+    row: str
+    controller: str
+    iae1: float
+    iae2: float
+
+
+@lru_cache(maxsize=1)
+def paper_iae() -> tuple[PaperIAE, ...]:
+    """Every figure of Tables 4-6 (48 rows: 16 scenarios x 3 controllers)."""
+    text = resources.files("fohflc_gym").joinpath("data/paper_iae.csv").read_text()
+    lines = [ln for ln in text.splitlines() if ln and not ln.startswith("#")]
+    return tuple(PaperIAE(r["scenario"], r["table"], r["row"], r["controller"],
+                          float(r["iae1"]), float(r["iae2"])) for r in csv.DictReader(lines))
+
+
+def lookup(scenario: str, controller: str) -> PaperIAE:
+    """The paper's figure for one scenario and controller."""
+    for r in paper_iae():
+        if r.scenario == scenario and r.controller == controller:
+            return r
+    raise ValueError(f"the paper has no IAE for controller {controller!r} on scenario "
+                     f"{scenario!r}")
