@@ -9,9 +9,11 @@ A controller reaches the kernels as a *packed* tuple ``ctrl = (p, sec, sos, rule
   (:func:`fohflc_gym.fractional.sos_step`);
 - ``rules7``, ``rules3``: int64 rule bases of the FOFLC (Table 2) and the C-FOFLC (Table 3).
 
-Operators are stacked in the order D^gamma1 e1, D^gamma2 e2, I^delta1 y1, I^delta2 y2. An exact
-derivative (gamma = 1) has no sections: both timings use the measured error rate
-``de = dtheta_ref - dtheta`` instead, the derivative a tachometer gives. Every controller kind
+Operators are stacked in the order D^gamma1 e1, D^gamma2 e2, then the operators on the fuzzy
+outputs y1, y2 (D^(1-delta) in the default ``pi_form="literal"``, I^delta in ``"integral"``). An
+exact derivative (gamma = 1) has no sections: both timings use the measured error rate
+``de = dtheta_ref - dtheta`` instead, the derivative a tachometer gives; an output operator with
+no sections is the identity (``pi_form="literal"`` with delta = 1). Every controller kind
 uses the same tuple type, so one compiled variant of the simulator serves all of them.
 """
 
@@ -205,12 +207,21 @@ class Packed:
     n_sos: int
 
 
-def _operators(params: HybridParams, opts: OperatorOptions) -> list[FractionalOperator]:
+def _operators(params: HybridParams, opts: OperatorOptions) -> list[FractionalOperator | None]:
+    """D^gamma1, D^gamma2 and the two operators on the fuzzy outputs (None: identity)."""
     kw = dict(wb=opts.wb, wh=opts.wh, n=opts.n)
-    return [FractionalOperator("derivative", params.gamma1, **kw),
-            FractionalOperator("derivative", params.gamma2, **kw),
-            FractionalOperator("integral", params.delta1, integral=opts.integral, **kw),
-            FractionalOperator("integral", params.delta2, integral=opts.integral, **kw)]
+    ops: list[FractionalOperator | None] = [
+        FractionalOperator("derivative", params.gamma1, **kw),
+        FractionalOperator("derivative", params.gamma2, **kw)]
+    for delta in (params.delta1, params.delta2):
+        if opts.pi_form == "integral":
+            ops.append(FractionalOperator("integral", delta, integral=opts.integral, **kw))
+        elif delta < 1.0:
+            # I^delta of dy/dt: the operator s^(1-delta) on y itself.
+            ops.append(FractionalOperator("derivative", 1.0 - delta, **kw))
+        else:
+            ops.append(None)
+    return ops
 
 
 def pack(params: HybridParams | PIDParams, options: OperatorOptions = DEFAULT_OPTIONS,
@@ -240,7 +251,9 @@ def pack(params: HybridParams | PIDParams, options: OperatorOptions = DEFAULT_OP
     p[H_CROSS] = 1.0 if options.coupling == "cross" else 0.0
     secs, soss = [], []
     for j, op in enumerate(_operators(params, options)):
-        if op.is_exact_derivative:
+        # No sections: a derivative slot then reads the measured rate, an output slot passes
+        # y through unchanged (a cascade of zero sections is the identity).
+        if op is None or op.is_exact_derivative:
             p[H_NSEC + j] = 0
             p[H_GAIN + j] = 1.0
             p[H_NSOS + j] = 0
@@ -251,8 +264,8 @@ def pack(params: HybridParams | PIDParams, options: OperatorOptions = DEFAULT_OP
         if sampled:
             soss.append(op.sos(control_dt))
             p[H_NSOS + j] = len(soss[-1])
-    sec = np.ascontiguousarray(np.vstack(secs))
-    sos = np.ascontiguousarray(np.vstack(soss)) if sampled else np.zeros((0, 6))
+    sec = np.ascontiguousarray(np.vstack(secs)) if secs else np.zeros((0, 3))
+    sos = np.ascontiguousarray(np.vstack(soss)) if soss else np.zeros((0, 6))
     return Packed(HYBRID, (p, sec, sos, _RULES7, _RULES3), len(sec), len(sos))
 
 

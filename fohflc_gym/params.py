@@ -3,7 +3,9 @@
 The hybrid fuzzy controller of link i (paper Fig. 4, eqs. 5-6, SPEC.md):
 
     y_i      = F7(sat(Kp * e_i), sat(Kr * D^gamma_i e_i))           FOFLC, 7x7 rules (Table 2)
-    tau_F,i  = Ku * y_i + Kd * I^delta_i y_i
+    tau_F,i  = Ku * y_i + Kd * I^delta_i (dy_i/dt)                  eqs. 4-5 as printed (default)
+             = Ku * y_i + Kd * D^(1-delta_i) y_i
+       (or   = Ku * y_i + Kd * I^delta_i y_i                        OperatorOptions(pi_form=...))
     tau_C,i  = Ku' * F3(sat(Kp' * e_j), sat(Kr' * D^gamma_j e_j))    C-FOFLC, 3x3 rules (Table 3)
     tau_i    = tau_F,i + tau_C,i                                     eq. 6
 
@@ -26,6 +28,12 @@ HYBRID_GAINS = ("Kp1", "Kr1", "Ku1", "Kd1", "Kp2", "Kr2", "Ku2",
 ORDERS = ("delta1", "gamma1", "delta2", "gamma2")
 PID_GAINS = ("Kp1", "Ki1", "Kd1", "Kp2", "Ki2", "Kd2")
 COUPLINGS = ("cross", "same")
+# How the FOFLC's integrator is read. "literal": eqs. 4-5 as printed, the integrator acts on the
+# increment of the fuzzy output, tau = Ku y + Kd I^delta(dy/dt) = Ku y + Kd D^(1-delta) y (for
+# delta = 1: (Ku + Kd) y). "integral": SPEC.md's first reading, tau = Ku y + Kd I^delta y.
+# docs/assumptions.md shows only "literal" (with g22 = 0) brings both controllers of Table 4
+# within 1.34x of the paper on both links, so it is the default.
+PI_FORMS = ("literal", "integral")
 
 
 @dataclass(frozen=True)
@@ -172,8 +180,11 @@ class OperatorOptions:
     :param wb: low band edge of the Oustaloup approximation [rad/s]
     :param wh: high band edge [rad/s]
     :param n: 2n + 1 zero/pole pairs (eqs. 7-10)
-    :param integral: ``"exact-dc"`` ((1/s) * Oustaloup(s^(1-delta))) or ``"plain"`` (s^-delta)
+    :param integral: ``"exact-dc"`` ((1/s) * Oustaloup(s^(1-delta))) or ``"plain"`` (s^-delta);
+        applies to ``pi_form="integral"``
     :param coupling: ``"cross"`` (C-FOFLC of link i reads the other link's error) or ``"same"``
+    :param pi_form: ``"literal"`` (eqs. 4-5 as printed: Ku y + Kd D^(1-delta) y) or
+        ``"integral"`` (Ku y + Kd I^delta y), see :data:`PI_FORMS`
     """
 
     wb: float = 1e-3
@@ -181,10 +192,13 @@ class OperatorOptions:
     n: int = 5
     integral: str = "exact-dc"
     coupling: str = "cross"
+    pi_form: str = "literal"
 
     def __post_init__(self) -> None:
         if self.coupling not in COUPLINGS:
             raise ValueError(f"coupling must be one of {COUPLINGS}, got {self.coupling!r}")
+        if self.pi_form not in PI_FORMS:
+            raise ValueError(f"pi_form must be one of {PI_FORMS}, got {self.pi_form!r}")
         from fohflc_gym.fractional import INTEGRAL_MODES, oustaloup
 
         if self.integral not in INTEGRAL_MODES:

@@ -21,6 +21,12 @@ from fohflc_gym.trajectory import Trajectory
 
 DEFAULT_DURATION = 4.0
 DEFAULT_SIM_DT = 1e-4
+# The plant of the paper's scenarios: eq. 1 with gravity on joint 1 only (g22 = 0). Eq. 1 as
+# printed (PlantParams(), gravity="vertical") cannot reproduce Table 4: with it the paper's IOHFLC
+# cannot hold the payload on link 2. Only g22 = 0 (with eqs. 4-5 read as printed) brings all
+# four Table 4 IAEs within 1.34x of the paper's, and it matches the direction of every Table 5
+# change; see docs/assumptions.md. Pass plant=PlantParams() for eq. 1 as printed.
+PAPER_PLANT = PlantParams(gravity="joint1")
 
 
 @dataclass(frozen=True)
@@ -28,7 +34,7 @@ class Scenario:
     """A frozen description of one 4 s run.
 
     :param name: identifier
-    :param plant: base plant parameters (Table 1)
+    :param plant: base plant parameters (Table 1; :data:`PAPER_PLANT` by default)
     :param scale: multiplicative factors on m1, m2, b11, b21 (Table 5)
     :param payload: payload schedule (Fig. 2)
     :param disturbance: torque disturbance (Table 6)
@@ -39,7 +45,7 @@ class Scenario:
     """
 
     name: str
-    plant: PlantParams = field(default_factory=PlantParams)
+    plant: PlantParams = PAPER_PLANT
     scale: tuple[tuple[str, float], ...] = ()
     payload: PayloadSchedule = field(default_factory=PayloadSchedule.staircase)
     disturbance: Disturbance = field(default_factory=Disturbance)

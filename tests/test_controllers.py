@@ -102,8 +102,11 @@ def test_paper_presets_and_vectors():
 def test_options_change_the_result():
     base = evaluate(FOHFLC.paper(), SHORT)
     same = evaluate(FOHFLC.paper(options=OperatorOptions(coupling="same")), SHORT)
-    plain = evaluate(FOHFLC.paper(options=OperatorOptions(integral="plain")), SHORT)
-    assert same.cof != base.cof and plain.cof != base.cof
+    integral = OperatorOptions(pi_form="integral")
+    spec = evaluate(FOHFLC.paper(options=integral), SHORT)
+    plain = evaluate(FOHFLC.paper(options=OperatorOptions(pi_form="integral", integral="plain")),
+                     SHORT)
+    assert len({base.cof, same.cof, spec.cof, plain.cof}) == 4
 
 
 def test_policy_refuses_a_mismatched_control_dt():
@@ -130,8 +133,30 @@ def test_policy_refuses_a_mismatched_control_dt():
         (lambda: OperatorOptions(wb=10.0, wh=1.0), "wb"),
         (lambda: OperatorOptions(n=0), "n"),
         (lambda: OperatorOptions(coupling="diagonal"), "coupling"),
+        (lambda: OperatorOptions(pi_form="pid"), "pi_form"),
     ],
 )
 def test_bad_input(call, match):
     with pytest.raises(ValueError, match=match):
         call()
+
+
+def test_literal_pi_form_with_integer_orders_is_a_fuzzy_pd():
+    # Eqs. 4-5 as printed, delta = 1: tau = (Ku + Kd) y. Folding Kd into Ku with Kd = 0 must
+    # give the same run to rounding.
+    p = IOHFLC.paper().params
+    folded = HybridParams(**{**p.to_dict(), "Ku1": p.Ku1 + p.Kd1, "Kd1": 0.0,
+                             "Ku4": p.Ku4 + p.Kd2, "Kd2": 0.0})
+    a = evaluate(IOHFLC(p), SHORT)
+    b = evaluate(IOHFLC(folded), SHORT)
+    np.testing.assert_allclose(a.iae, b.iae, rtol=1e-9)
+
+
+def test_env_gravity_override():
+    env = gym.make("fohflc_gym/TwoLinkArm-v0", gravity="vertical")
+    assert env.unwrapped.scenario.plant.gravity == "vertical"
+    env.reset(options={"scenario": "m1+5%"})
+    assert env.unwrapped.scenario.plant.gravity == "vertical"
+    assert gym.make("fohflc_gym/TwoLinkArm-v0").unwrapped.scenario.plant.gravity == "joint1"
+    with pytest.raises(ValueError, match="gravity"):
+        gym.make("fohflc_gym/TwoLinkArm-v0", gravity="lunar")

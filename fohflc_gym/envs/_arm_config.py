@@ -27,6 +27,12 @@ def _positive(name: str, v) -> float:
     return v
 
 
+def _with_gravity(sc: Scenario, gravity: str | None) -> Scenario:
+    if gravity is None:
+        return sc
+    return sc.replace(plant=dataclasses.replace(sc.plant, gravity=gravity))
+
+
 @dataclass(frozen=True)
 class ArmConfig:
     """Everything an arm env needs, checked once.
@@ -39,6 +45,8 @@ class ArmConfig:
     :param max_angle: |theta| beyond this [rad] counts as divergence
     :param max_rate: |dtheta| beyond this [rad/s] counts as divergence
     :param reset_noise_scale: half-width of the uniform noise added to the initial state
+    :param gravity: ``None`` keeps the scenario's plant (g22 = 0 for the paper's scenarios);
+        ``"vertical"`` is eq. 1 as printed, ``"horizontal"`` drops gravity
     """
 
     scenario: Scenario
@@ -49,12 +57,13 @@ class ArmConfig:
     max_angle: float
     max_rate: float
     reset_noise_scale: float
+    gravity: str | None = None
 
     @classmethod
     def build(cls, scenario="nominal", control_dt=DEFAULT_CONTROL_DT, sim_dt=None,
               torque_limit=DEFAULT_TORQUE_LIMIT, weights=(1.0, 1.0), max_angle=DEFAULT_MAX_ANGLE,
-              max_rate=DEFAULT_MAX_RATE, reset_noise_scale=0.0) -> ArmConfig:
-        sc = get_scenario(scenario)
+              max_rate=DEFAULT_MAX_RATE, reset_noise_scale=0.0, gravity=None) -> ArmConfig:
+        sc = _with_gravity(get_scenario(scenario), gravity)
         if sim_dt is not None:
             sim_dt = _positive("sim_dt", sim_dt)
             n = sc.duration / sim_dt
@@ -82,7 +91,7 @@ class ArmConfig:
         if not (np.isfinite(noise) and noise >= 0):
             raise ValueError(f"reset_noise_scale must be finite and >= 0, got {noise!r}")
         return cls(sc, control_dt, n_sub, torque_limit, w, _positive("max_angle", max_angle),
-                   _positive("max_rate", max_rate), noise)
+                   _positive("max_rate", max_rate), noise, gravity)
 
     @property
     def sim_dt(self) -> float:
@@ -127,7 +136,7 @@ class ArmConfig:
             return self
         # Keep the env's integration step: control_dt was validated against it.
         sc = get_scenario(options["scenario"]).replace(sim_dt=self.sim_dt)
-        return dataclasses.replace(self, scenario=sc)
+        return dataclasses.replace(self, scenario=_with_gravity(sc, self.gravity))
 
     def clip_action(self, action, shape: tuple) -> tuple[np.ndarray, np.ndarray]:
         """Validate an action array and clip it; returns (torque, saturated mask)."""

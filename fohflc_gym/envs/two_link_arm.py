@@ -23,8 +23,10 @@ class TwoLinkArmEnv(gym.Env):
     ## Description
 
     A two-link rigid planar manipulator moving in a vertical plane with a point payload at its
-    tip (Mohan et al., "Optimum Design of Fractional-Order Hybrid Fuzzy Logic Controller for a
-    Robotic Manipulator", eq. 1 and Table 1). The arm has to follow a cubic reference through
+    tip ("Optimum Design of Fractional-Order Hybrid Fuzzy Logic Controller for a Robotic
+    Manipulator", eq. 1 and Table 1). The paper's scenarios use eq. 1 with gravity on joint 1
+    only (g22 = 0), the reading that reproduces the paper's figures (docs/assumptions.md);
+    ``gravity="vertical"`` gives eq. 1 as printed. The arm has to follow a cubic reference through
     theta1: 0 -> 1 -> 0.5 rad and theta2: 0 -> 2 -> 4 rad in 4 s while the payload drops from
     0.567 kg to 0.142 kg (Fig. 2); scenarios add +-5 % changes of the link masses and joint
     frictions (Table 5) or a 1.0 sin(25 t) N m torque disturbance (Table 6).
@@ -106,6 +108,9 @@ class TwoLinkArmEnv(gym.Env):
     | `max_rate`          | float         | 1e4       | divergence bound on abs(dtheta) [rad/s]  |
     | `reset_noise_scale` | float         | 0.0       | uniform initial-state noise half-width   |
     | `render_mode`       | str, None     | None      | "rgb_array"                              |
+    | `gravity`           | str, None     | None      | override the plant's gravity: "vertical" |
+    |                     |               |           | (eq. 1 as printed), "joint1" (g22 = 0,   |
+    |                     |               |           | the scenarios' own), "horizontal"        |
 
     ``reset(options={"scenario": name})`` switches scenario for that episode and those after.
     ``info`` holds ``t``, ``iae`` (per link, episode so far), ``cof`` (so far), ``torque``
@@ -122,12 +127,12 @@ class TwoLinkArmEnv(gym.Env):
                  sim_dt: float | None = None, torque_limit: float = DEFAULT_TORQUE_LIMIT,
                  weights=(1.0, 1.0), max_angle: float = DEFAULT_MAX_ANGLE,
                  max_rate: float = DEFAULT_MAX_RATE, reset_noise_scale: float = 0.0,
-                 render_mode: str | None = None) -> None:
+                 render_mode: str | None = None, gravity: str | None = None) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or one of "
                              f"{self.metadata['render_modes']}, got {render_mode!r}")
         self.config = ArmConfig.build(scenario, control_dt, sim_dt, torque_limit, weights,
-                                      max_angle, max_rate, reset_noise_scale)
+                                      max_angle, max_rate, reset_noise_scale, gravity)
         self.render_mode = render_mode
         self.action_space = self.config.action_space()
         self.observation_space = self.config.observation_space()

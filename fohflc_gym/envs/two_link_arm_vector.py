@@ -52,6 +52,7 @@ class TwoLinkArmVectorEnv(VectorEnv):
                  torque_limit: float = DEFAULT_TORQUE_LIMIT, weights=(1.0, 1.0),
                  max_angle: float = DEFAULT_MAX_ANGLE, max_rate: float = DEFAULT_MAX_RATE,
                  reset_noise_scale: float = 0.0, render_mode: str | None = None,
+                 gravity: str | None = None,
                  autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP) -> None:
         modes = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP}
         mode = modes.get(autoreset_mode, autoreset_mode)
@@ -66,7 +67,7 @@ class TwoLinkArmVectorEnv(VectorEnv):
                              "TwoLinkArm-v0 instead")
         self.num_envs = int(num_envs)
         self.config = ArmConfig.build(scenario, control_dt, sim_dt, torque_limit, weights,
-                                      max_angle, max_rate, reset_noise_scale)
+                                      max_angle, max_rate, reset_noise_scale, gravity)
         self.render_mode = None
         self.single_action_space = self.config.action_space()
         self.single_observation_space = self.config.observation_space()

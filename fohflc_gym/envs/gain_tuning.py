@@ -1,0 +1,170 @@
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from fohflc_gym.controllers import TIMINGS
+from fohflc_gym.evaluate import evaluate_batch
+from fohflc_gym.params import DEFAULT_OPTIONS, OperatorOptions, get_layout
+from fohflc_gym.scenarios import Scenario, get_scenario
+
+# Below this COF the reward stops growing: an exact zero error would otherwise give +inf.
+COF_FLOOR = 1e-12
+
+
+class GainTuningEnv(gym.Env):
+    """
+    ## Description
+
+    Controller tuning as a one-step reinforcement-learning task (Mohan et al., "Optimum Design of
+    Fractional-Order Hybrid Fuzzy Logic Controller for a Robotic Manipulator", section 4). The
+    agent proposes, in one action, every parameter of a classical controller of the two-link arm:
+    the 18 parameters of the fractional-order hybrid fuzzy controller (FOHFLC: 14 scaling gains
+    and the orders delta1, gamma1, delta2, gamma2), the 14 gains of its integer-order version
+    (IOHFLC), or the 6 gains of two independent PIDs. The controller then runs a whole 4 s
+    scenario (RK4 at 1e-4 s, the closed loop integrated as one ODE by default) and the agent is
+    rewarded by how well the arm tracked the reference: the objective the paper's cuckoo search
+    minimises, the COF of eq. 13, ``IAE1 + IAE2``.
+
+    Each episode is one step, so this is a continuous-armed bandit: a policy learns where good
+    parameters lie, and the best action seen is the tuning result. The same objective, with the
+    same action mapping, is what ``tuners.get("rl")`` trains on.
+
+    ## Action Space
+
+    ``Box(-1, 1, (d,), float32)`` with d = 18 (``fohflc``), 14 (``iohflc``) or 6 (``pid``): the
+    parameter vector of :data:`fohflc_gym.params.LAYOUTS` ``[controller]``, each entry
+    normalised to [-1, 1] over its bounds. Gains are log-scaled over [1e-4, 300] (-1 is 1e-4,
+    0 is 0.1732, 1 is 300: six decades), fractional orders linear over [1e-4, 0.9999].
+
+    | Num   | Action (fohflc)                                  | -1     | 1      | Scale  |
+    |-------|--------------------------------------------------|--------|--------|--------|
+    | 0-3   | Kp1, Kr1, Ku1, Kd1 (FOFLC of link 1)              | 1e-4   | 300    | log    |
+    | 4-6   | Kp2, Kr2, Ku2 (C-FOFLC feeding link 1)            | 1e-4   | 300    | log    |
+    | 7-9   | Kp3, Kr3, Ku3 (C-FOFLC feeding link 2)            | 1e-4   | 300    | log    |
+    | 10-13 | Kp4, Kr4, Ku4, Kd2 (FOFLC of link 2)              | 1e-4   | 300    | log    |
+    | 14-17 | delta1, gamma1, delta2, gamma2 (operator orders)  | 1e-4   | 0.9999 | linear |
+
+    ``iohflc`` has entries 0-13 only (orders fixed to 1); ``pid`` has Kp1, Ki1, Kd1, Kp2, Ki2,
+    Kd2, all log-scaled over [1e-4, 300]. Actions outside [-1, 1] are clipped
+    (``info["clipped"]`` says so); a non-finite action or one of the wrong shape raises
+    ``ValueError``. :meth:`action_to_params` and :meth:`params_to_action` convert both ways
+    (e.g. to start from the paper's Table 4 values).
+
+    ## Observation Space
+
+    ``Box(0, 1, (1,), float64)``, always ``[0.0]``: the task has no state to observe.
+
+    ## Rewards
+
+    ``r = -log10(max(COF, 1e-12))``. The log keeps the six decades between a good controller
+    (a COF of 1e-3 rad s or less) and a diverging one learnable. A diverging candidate has
+    the finite COF of :func:`fohflc_gym.metrics.divergence_penalty` (1e4 to 2e4, lower the
+    longer it survived), so its reward is between -4.3 and -4.
+
+    ## Starting State
+
+    Nothing to draw: ``reset`` returns ``[0.0]``. The arm itself starts on the reference at rest
+    (SPEC.md) in every evaluation.
+
+    ## Episode End
+
+    Termination after the single step. Truncation never happens.
+
+    ## Arguments
+
+    ```python
+    import gymnasium as gym
+    import fohflc_gym
+    env = gym.make("fohflc_gym/GainTuning-v0", controller="fohflc", scenario="nominal")
+    ```
+
+    | Parameter    | Type          | Default      | Description                                  |
+    |--------------|---------------|--------------|----------------------------------------------|
+    | `controller` | str           | "fohflc"     | "fohflc", "iohflc" or "pid"                  |
+    | `scenario`   | str, Scenario | "nominal"    | one of `fohflc_gym.scenarios.SCENARIOS`      |
+    | `timing`     | str           | "continuous" | "continuous" or "sampled" (SPEC.md)          |
+    | `control_dt` | float, None   | None         | sample period for "sampled" [s]              |
+    | `weights`    | (float, float)| (1, 1)       | COF weights w1, w2 (eq. 13)                  |
+    | `options`    | OperatorOptions | defaults   | Oustaloup band and order, integral, coupling |
+
+    ``info`` holds ``cof``, ``iae`` (per link), ``diverged``, ``t_end``, ``peak_torque``,
+    ``params`` (``{name: value}``), ``x`` (the parameter vector) and ``clipped``.
+
+    ## Version History
+
+    * v0: initial version.
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, controller: str = "fohflc", scenario: str | Scenario = "nominal",
+                 timing: str = "continuous", control_dt: float | None = None,
+                 weights: tuple[float, float] = (1.0, 1.0),
+                 options: OperatorOptions = DEFAULT_OPTIONS,
+                 render_mode: str | None = None) -> None:
+        if render_mode is not None:
+            raise ValueError(f"render_mode must be None (this env draws nothing), got "
+                             f"{render_mode!r}")
+        self.layout = get_layout(controller)
+        self.controller = controller
+        self.scenario = get_scenario(scenario)
+        if timing not in TIMINGS:
+            raise ValueError(f"timing must be one of {list(TIMINGS)}, got {timing!r}")
+        self.timing = timing
+        self.control_dt = control_dt
+        w = np.asarray(weights, dtype=np.float64)
+        if w.shape != (2,) or not np.all(np.isfinite(w)) or np.any(w < 0):
+            raise ValueError(f"weights must be two finite numbers >= 0, got {weights!r}")
+        self.weights = (float(w[0]), float(w[1]))
+        self.options = options
+        self.render_mode = None
+        d = self.layout.dim
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (d,), np.float32)
+        self.observation_space = gym.spaces.Box(0.0, 1.0, (1,), np.float64)
+        b = self.layout.bounds
+        log = self.layout.log_scale
+        self._lo = np.where(log, np.log10(b[:, 0]), b[:, 0])
+        self._hi = np.where(log, np.log10(b[:, 1]), b[:, 1])
+        self._obs = np.zeros(1, dtype=np.float64)
+
+    def action_to_params(self, action) -> np.ndarray:
+        """(d,) parameter vector of a normalised action (clipped to [-1, 1] first)."""
+        a = np.clip(self._check(action), -1.0, 1.0)
+        t = self._lo + (a + 1.0) / 2.0 * (self._hi - self._lo)
+        x = np.where(self.layout.log_scale, 10.0 ** t, t)
+        return np.clip(x, self.layout.bounds[:, 0], self.layout.bounds[:, 1])
+
+    def params_to_action(self, x) -> np.ndarray:
+        """Normalised action (float32) of a parameter vector (clipped to the bounds)."""
+        x = np.clip(self.layout.check(x), self.layout.bounds[:, 0], self.layout.bounds[:, 1])
+        t = np.where(self.layout.log_scale, np.log10(x), x)
+        return (2.0 * (t - self._lo) / (self._hi - self._lo) - 1.0).astype(np.float32)
+
+    def _check(self, action) -> np.ndarray:
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != self.action_space.shape:
+            raise ValueError(f"action must have shape {self.action_space.shape} "
+                             f"({', '.join(self.layout.names)}), got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError("action must be finite (got NaN or inf)")
+        return a
+
+    def reset(self, *, seed: int | None = None,
+              options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
+        super().reset(seed=seed)
+        return self._obs.copy(), {}
+
+    def step(self, action) -> tuple[np.ndarray, float, bool, bool, dict]:
+        a = self._check(action)
+        x = self.action_to_params(a)
+        res = evaluate_batch(self.controller, x[None, :], self.scenario, self.timing,
+                             self.control_dt, self.options, weights=self.weights)[0]
+        reward = -float(np.log10(max(res.cof, COF_FLOOR)))
+        info = {"cof": res.cof, "iae": res.iae, "diverged": res.diverged, "t_end": res.t_end,
+                "peak_torque": res.peak_torque, "x": x,
+                "params": dict(zip(self.layout.names, map(float, x), strict=True)),
+                "clipped": bool(np.any(np.abs(a) > 1.0))}
+        return self._obs.copy(), reward, True, False, info

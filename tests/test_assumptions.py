@@ -1,0 +1,113 @@
+"""The assumption study (fohflc_gym.assumptions) on a short scenario: structure, not numbers."""
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from fohflc_gym import assumptions as A
+from fohflc_gym.evaluate import evaluate_batch, run_packed
+from fohflc_gym.params import IOHFLC_TABLE4, LAYOUTS
+from fohflc_gym.scenarios import SCENARIOS
+
+SHORT = SCENARIOS["nominal"].replace(duration=0.2)
+D = A.DEFAULT_READING
+READINGS = [D, D.replace(coupling="same"), D.replace(integral="plain"),
+            D.replace(pi_form="literal"), D.replace(gravity="joint1"),
+            D.replace(timing="sampled", control_dt=1e-3)]
+
+
+@pytest.fixture(scope="module")
+def rows():
+    return A.run_readings(READINGS, base=SHORT, dt_check=True)
+
+
+def test_rows_structure(rows):
+    assert len(rows) == len(READINGS) * len(A.KINDS)
+    keys = {"reading", "label", "kind", "iae", "paper_iae", "ratio", "peak_torque",
+            "peak_error", "diverged", "t_end", "stable", "holds", "pmax_dt", "iae_half_dt",
+            "dt_change", "dt_ok"}
+    for row in rows:
+        assert keys <= set(row)
+        assert len(row["iae"]) == len(row["peak_torque"]) == len(row["dt_change"]) == 2
+        np.testing.assert_allclose(row["ratio"], np.array(row["iae"]) / A.PAPER_IAE[row["kind"]])
+        assert row["t_end"] == pytest.approx(SHORT.duration)
+        assert (row["pmax_dt"] is None) == (row["reading"]["timing"] == "sampled")
+    json.dumps(rows)  # JSON-ready
+    assert rows[0]["label"] == "SPEC defaults"
+
+
+def test_rows_differ_where_options_differ(rows):
+    t = A.by_reading(rows)
+    base_f, base_i = t[D]["fohflc"]["iae"], t[D]["iohflc"]["iae"]
+    for r in READINGS[1:]:
+        assert t[r]["fohflc"]["iae"] != base_f, r.label()
+    # IOHFLC has no fractional operators: the integral realisation cannot matter ...
+    assert t[D.replace(integral="plain")]["iohflc"]["iae"] == base_i
+    # ... but everything acting on the plant or the control law does.
+    for r in (D.replace(pi_form="literal"), D.replace(gravity="joint1"),
+              D.replace(coupling="same"), D.replace(timing="sampled", control_dt=1e-3)):
+        assert t[r]["iohflc"]["iae"] != base_i, r.label()
+
+
+def test_integral_form_is_the_evaluator_and_batches_do_not_interact():
+    sc = D.scenario(SHORT)
+    for kind in A.KINDS:
+        ref = evaluate_batch(kind, LAYOUTS[kind].to_vector(A.PAPER_GAINS[kind]), sc,
+                             options=D.options())
+        alone = run_packed([A.pack_reading(kind, D)], sc)
+        mixed = run_packed([A.pack_reading(kind, D.replace(pi_form="literal")),
+                            A.pack_reading(kind, D),
+                            A.pack_reading(kind, D.replace(coupling="same"))], sc)
+        np.testing.assert_array_equal(alone.iae[0], ref.iae[0])
+        np.testing.assert_array_equal(mixed.iae[1], ref.iae[0])
+
+
+def test_literal_form_of_iohflc_folds_kd_into_ku():
+    sc = D.scenario(SHORT)
+    P = IOHFLC_TABLE4
+    folded = dataclasses.replace(P, Ku1=P.Ku1 + P.Kd1, Kd1=0.0, Ku4=P.Ku4 + P.Kd2, Kd2=0.0)
+    ref = evaluate_batch("iohflc", LAYOUTS["iohflc"].to_vector(folded), sc)
+    lit = run_packed([A.pack_reading("iohflc", D.replace(pi_form="literal"))], sc)
+    np.testing.assert_allclose(lit.iae[0], ref.iae[0], rtol=1e-9)
+
+
+def test_reading_labels_and_validation():
+    assert D.label() == "SPEC defaults"
+    r = D.replace(gravity="joint1", pi_form="literal", n=7)
+    assert r.label() == "gravity joint1, N = 7, pi_form literal"
+    assert D.replace(timing="sampled").control_dt == D.sim_dt
+    with pytest.raises(ValueError, match="pi_form"):
+        A.Reading(pi_form="half")
+    with pytest.raises(ValueError, match="payload"):
+        A.Reading(payload="sine")
+
+
+def test_stiffness_check_flags_a_band_beyond_the_rk4_limit():
+    assert A.max_pole_dt("fohflc", D) == pytest.approx(0.1, rel=1e-3)
+    assert A.max_pole_dt("fohflc", D.replace(wb=1e-5, wh=1e5)) > A.RK4_REAL_LIMIT
+    assert A.max_pole_dt("iohflc", D) == 0.0  # integer operators only
+
+
+def test_tables_and_study_driver(rows):
+    md = A.format_table(rows, READINGS)
+    lines = md.splitlines()
+    assert len(lines) == 2 + len(READINGS)
+    assert all(line.count("|") == lines[0].count("|") for line in lines)
+    study = A.run_study(base=SHORT, stage1=READINGS[:2], dt_check=False)
+    assert set(study) == {"rows", "best", "groups"}
+    assert A.Reading(**study["best"]) in READINGS[:2]
+    assert len(study["rows"]) == (2 + len(A.around(A.Reading(**study["best"])))) * 2
+
+
+def test_link2_budget_numbers():
+    cap = {c["kind"]: c for c in A.link2_analysis()["capacity"]}
+    assert cap["iohflc"]["foflc_proportional_max"] == pytest.approx(0.005235 * 8 / 9)
+    assert cap["fohflc"]["foflc_proportional_max"] == pytest.approx(0.4875 * 8 / 9)
+    # integer integral of a held ymax: Kd2 ymax t
+    assert cap["iohflc"]["integral_path_after_hold"][1] == pytest.approx(0.8856 * 8 / 9,
+                                                                         rel=1e-3)
+    dem = A.demand_summary("joint1")
+    assert dem["peak_gravity"] == 0.0
+    assert A.demand_summary("vertical")["peak_gravity"] > 0.9
