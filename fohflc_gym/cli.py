@@ -100,6 +100,35 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from fohflc_gym.reproduce import reproduce
+
+    res = reproduce(args.out, budget=args.budget, seed=args.seed, overwrite=args.overwrite,
+                    resume=args.resume, executor=args.executor)
+    s = res["summary"]
+    nom = {r["controller"]: r for r in res["tables"]["table4"]}["FOHFLC"]
+    print(f"ranking FOHFLC < IOHFLC < PID holds in {s['ranking_cells']} of {s['n_cells']} "
+          f"(scenario, link) cells; FOHFLC nominal IAE ({nom['iae1']:.3e}, {nom['iae2']:.3e}) "
+          f"vs paper ({nom['paper_iae1']:.3e}, {nom['paper_iae2']:.3e}); "
+          f"wall time {res['wall_time_s']:.0f} s")
+    print(f"wrote {Path(args.out) / 'report.md'}")
+    return 0
+
+
+def _add_optional(sub, module: str) -> None:
+    """Subcommands that live beside their packages (tuners, RL), when those are installed."""
+    import importlib
+
+    try:
+        mod = importlib.import_module(module)
+    except ImportError as exc:  # e.g. the rl extra is not installed
+        missing = exc.name
+        p = sub.add_parser(module.split(".")[0] + "-unavailable", help=argparse.SUPPRESS)
+        p.set_defaults(func=lambda _a: print(f"needs {missing}") or 2)
+        return
+    mod.add_subcommands(sub)
+
+
 def build_parser() -> argparse.ArgumentParser:
     from fohflc_gym.scenarios import SCENARIOS
 
@@ -116,6 +145,23 @@ def build_parser() -> argparse.ArgumentParser:
                    help="sample period for --timing sampled [s] (default: sim_dt = 1e-4)")
     s.add_argument("--out", default="runs/simulate", help="output folder")
     s.set_defaults(func=cmd_simulate)
+
+    r = sub.add_parser("reproduce", help="reproduce the paper's Tables 4-6 and figures",
+                       description="Tune FOHFLC, IOHFLC and PID with cuckoo search, evaluate them "
+                                   "and the paper's gains on all 16 scenarios, and write tables, "
+                                   "figures, report.md and results.json into --out.")
+    r.add_argument("--out", default="runs/reproduce", help="output folder")
+    r.add_argument("--budget", choices=["paper", "quick"], default="paper",
+                   help="paper: 25 nests x 100 iterations per controller; quick: a smoke run")
+    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--executor", default=None,
+                   help="Dask scheduler address for the tuner batches (default: in-process)")
+    g = r.add_mutually_exclusive_group()
+    g.add_argument("--overwrite", action="store_true", help="replace a previous run in --out")
+    g.add_argument("--resume", action="store_true", help="continue an interrupted run")
+    r.set_defaults(func=cmd_reproduce)
+
+    _add_optional(sub, "tuners.cli")
     return p
 
 

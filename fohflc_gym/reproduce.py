@@ -1,0 +1,452 @@
+"""``fohflc reproduce``: the paper's Tables 4-6 and Figures 2, 5, 6, 8, 9 in one run.
+
+Phases, each saved as soon as it finishes so an interrupted run loses nothing finished:
+
+1. ``tune-<kind>``: cuckoo search (25 nests x 100 iterations for ``--budget paper``) of FOHFLC,
+   IOHFLC and PID on the nominal scenario, checkpointed after every batch;
+2. ``evaluate``: the tuned controllers and the paper's Table 4 gains on all 16 scenarios in
+   ``continuous`` timing, and the tuned ones in ``sampled`` timing at 1e-4 s;
+3. ``report``: tables (Markdown and CSV), figures (PNG), ``report.md`` and ``results.json``.
+
+The numerics live in :mod:`fohflc_gym.evaluate` and :mod:`tuners`; this module orchestrates,
+formats and plots.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import shutil
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from fohflc_gym.paper_data import lookup
+from fohflc_gym.params import (
+    DEFAULT_OPTIONS,
+    FOHFLC_TABLE4,
+    IOHFLC_TABLE4,
+    LAYOUTS,
+    PID_GAINS,
+)
+from fohflc_gym.scenarios import SCENARIOS
+
+KINDS = ("fohflc", "iohflc", "pid")
+LABELS = {"fohflc": "FOHFLC", "iohflc": "IOHFLC", "pid": "PID"}
+PAPER_GAINS = {"fohflc": FOHFLC_TABLE4, "iohflc": IOHFLC_TABLE4}
+SAMPLED_DT = 1e-4
+TABLES = {
+    "table4": ("Table 4: nominal", ["nominal"]),
+    "table5": ("Table 5: +-5 % parameter variations",
+               [s for s in SCENARIOS if s[-2:] == "5%"]),
+    "table6": ("Table 6: disturbance 1.0 sin(25 t) N m",
+               [s for s in SCENARIOS if s.startswith("dist-")]),
+}
+
+
+@dataclass(frozen=True)
+class Budget:
+    """Cuckoo-search settings of one tuning.
+
+    :param n_nests: nests
+    :param n_iterations: iterations; evaluations = n_nests * (1 + 2 * n_iterations)
+    """
+
+    name: str
+    n_nests: int
+    n_iterations: int
+
+    @property
+    def evaluations(self) -> int:
+        return self.n_nests * (1 + 2 * self.n_iterations)
+
+
+BUDGETS = {"paper": Budget("paper", 25, 100), "quick": Budget("quick", 4, 2)}
+
+
+class RunFolder:
+    """The output folder and its phase bookkeeping (``state.json``)."""
+
+    def __init__(self, out: str | Path, overwrite: bool, resume: bool, config: dict) -> None:
+        self.out = Path(out)
+        state = self.out / "state.json"
+        if self.out.exists() and any(self.out.iterdir()):
+            if overwrite:
+                shutil.rmtree(self.out)
+            elif not resume:
+                raise ValueError(f"--out {self.out} holds a previous run; pass --overwrite to "
+                                 f"replace it or --resume to continue it")
+        self.out.mkdir(parents=True, exist_ok=True)
+        if resume and state.exists():
+            self.state = json.loads(state.read_text())
+            old = {k: self.state["config"].get(k) for k in ("budget", "seed")}
+            new = {k: config.get(k) for k in ("budget", "seed")}
+            if old != new:
+                raise ValueError(f"--resume: {self.out} was started with {old}, not {new}")
+        else:
+            self.state = {"config": config, "phases": {}}
+            self._save()
+
+    def _save(self) -> None:
+        tmp = self.out / "state.json.tmp"
+        tmp.write_text(json.dumps(self.state, indent=2))
+        tmp.replace(self.out / "state.json")
+
+    def done(self, phase: str) -> dict | None:
+        return self.state["phases"].get(phase)
+
+    def finish(self, phase: str, result: dict) -> None:
+        self.state["phases"][phase] = result
+        self._save()
+
+
+# ---------------------------------------------------------------------------------------------
+# Phases
+
+
+def tune(kind: str, budget: Budget, seed: int, folder: RunFolder, executor=None) -> dict:
+    """Cuckoo search of one controller kind on the nominal COF, checkpointed."""
+    from tqdm.auto import tqdm
+
+    import tuners
+    from tuners.objectives import ControllerObjective
+
+    phase = f"tune-{kind}"
+    if (done := folder.done(phase)) is not None:
+        return done
+    layout = LAYOUTS[kind]
+    tuner = tuners.get("cuckoo")(n_nests=budget.n_nests, n_iterations=budget.n_iterations)
+    ckpt = folder.out / "tuning" / kind
+    bar = tqdm(total=budget.evaluations, desc=f"tune {LABELS[kind]}", unit="eval")
+
+    def progress(p) -> None:
+        bar.n = p.n_evals
+        bar.set_postfix(best_cof=f"{p.best_fun:.4g}")
+        bar.refresh()
+
+    res = tuner.minimize(ControllerObjective(kind, "nominal"), layout.bounds,
+                         budget=budget.evaluations, seed=seed,
+                         scale=["log" if s else "linear" for s in layout.log_scale],
+                         callback=progress, checkpoint=ckpt, resume=True, executor=executor)
+    bar.close()
+    res.history.save(folder.out / "tuning" / f"{kind}_history.npz")
+    out = {"kind": kind, "params": dict(zip(layout.names, map(float, res.x), strict=True)),
+           "cof": float(res.fun), "nfev": res.nfev, "wall_time_s": res.wall_time,
+           "tuner": res.to_dict()}
+    (folder.out / f"gains_{kind}.json").write_text(json.dumps(
+        {"kind": kind, "params": out["params"], "cof_nominal": out["cof"],
+         "tuner": "cuckoo", "budget": budget.name, "seed": seed}, indent=2))
+    folder.finish(phase, out)
+    return out
+
+
+def controllers(tuned: dict[str, dict]) -> dict[str, tuple[str, np.ndarray]]:
+    """label -> (kind, parameter vector): the tuned three and the paper's Table 4 gains."""
+    out = {}
+    for kind in KINDS:
+        names = LAYOUTS[kind].names
+        out[kind] = (kind, np.array([tuned[kind]["params"][n] for n in names]))
+    for kind, p in PAPER_GAINS.items():
+        out[f"{kind}-paper"] = (kind, LAYOUTS[kind].to_vector(p))
+    return out
+
+
+def evaluate_all(ctrls: dict[str, tuple[str, np.ndarray]], folder: RunFolder) -> dict:
+    """Every controller on every scenario (continuous), the tuned ones also sampled."""
+    from tqdm.auto import tqdm
+
+    from fohflc_gym.evaluate import evaluate_batch
+
+    if (done := folder.done("evaluate")) is not None:
+        return done
+    rows = []
+    t0 = time.perf_counter()
+    jobs = [(lab, sc, "continuous") for lab in ctrls for sc in SCENARIOS]
+    jobs += [(lab, sc, "sampled") for lab in KINDS for sc in SCENARIOS]
+    for lab, sc, timing in tqdm(jobs, desc="evaluate", unit="run"):
+        kind, x = ctrls[lab]
+        r = evaluate_batch(kind, x[None, :], sc, timing=timing,
+                           control_dt=SAMPLED_DT if timing == "sampled" else None)[0]
+        rows.append({"controller": lab, "kind": kind, "scenario": sc, "timing": timing,
+                     **r.to_dict()})
+    out = {"rows": rows, "wall_time_s": time.perf_counter() - t0}
+    folder.finish("evaluate", out)
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# Tables
+
+
+def _index(rows: list[dict]) -> dict:
+    return {(r["controller"], r["scenario"], r["timing"]): r for r in rows}
+
+
+def _g(v: float) -> str:
+    return f"{v:.3e}"
+
+
+def ranking_holds(idx: dict, scenario: str, link: int) -> bool:
+    """Does FOHFLC < IOHFLC < PID hold for our tuned controllers on this (scenario, link)?"""
+    v = [idx[(k, scenario, "continuous")] for k in KINDS]
+    if any(r["diverged"] for r in v):
+        return False
+    a, b, c = (r["iae"][link] for r in v)
+    return a < b < c
+
+
+def table_rows(idx: dict, scenarios: list[str]) -> list[dict]:
+    """One row per (scenario, controller): ours, the paper's, the ratio, the paper gains."""
+    rows = []
+    for sc in scenarios:
+        for kind in KINDS:
+            ours = idx[(kind, sc, "continuous")]
+            samp = idx[(kind, sc, "sampled")]
+            paper = lookup(sc, kind)
+            pg = idx.get((f"{kind}-paper", sc, "continuous"))
+            row = {"scenario": sc, "controller": LABELS[kind],
+                   "source": f"{paper.table}, {paper.row}"}
+            for j in (0, 1):
+                row[f"iae{j+1}"] = ours["iae"][j]
+                row[f"paper_iae{j+1}"] = (paper.iae1, paper.iae2)[j]
+                row[f"ratio{j+1}"] = ours["iae"][j] / row[f"paper_iae{j+1}"]
+                row[f"paper_gains_iae{j+1}"] = None if pg is None else pg["iae"][j]
+                row[f"sampled_iae{j+1}"] = samp["iae"][j]
+                row[f"ranking{j+1}"] = ranking_holds(idx, sc, j)
+            row["diverged"] = ours["diverged"]
+            row["sampled_diverged"] = samp["diverged"]
+            rows.append(row)
+    return rows
+
+
+def markdown_table(title: str, rows: list[dict]) -> str:
+    head = ("| scenario | controller | IAE1 ours | IAE1 paper | ratio | IAE2 ours | IAE2 paper | "
+            "ratio | ranking holds (1, 2) | Table 4 gains, ours (1, 2) | sampled 1e-4 s (1, 2) |")
+    lines = [f"### {title}", "", head, "|" + "---|" * 11]
+    for r in rows:
+        pg = ("—" if r["paper_gains_iae1"] is None
+              else f"{_g(r['paper_gains_iae1'])}, {_g(r['paper_gains_iae2'])}")
+        samp = ("diverged" if r["sampled_diverged"]
+                else f"{_g(r['sampled_iae1'])}, {_g(r['sampled_iae2'])}")
+        rank = f"{'yes' if r['ranking1'] else 'no'}, {'yes' if r['ranking2'] else 'no'}"
+        lines.append(
+            f"| {r['scenario']} | {r['controller']} | {_g(r['iae1'])} | {_g(r['paper_iae1'])} | "
+            f"{r['ratio1']:.3g} | {_g(r['iae2'])} | {_g(r['paper_iae2'])} | {r['ratio2']:.3g} | "
+            f"{rank} | {pg} | {samp} |")
+    return "\n".join(lines) + "\n"
+
+
+def write_csv(path: Path, rows: list[dict]) -> None:
+    with path.open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+
+
+def gains_table(tuned: dict[str, dict]) -> str:
+    lines = ["| parameter | FOHFLC tuned | FOHFLC Table 4 | IOHFLC tuned | IOHFLC Table 4 |",
+             "|---|---|---|---|---|"]
+    for n in LAYOUTS["fohflc"].names:
+        io_t = tuned["iohflc"]["params"].get(n)
+        io_p = getattr(IOHFLC_TABLE4, n)
+        lines.append(f"| {n} | {tuned['fohflc']['params'][n]:.4g} | "
+                     f"{getattr(FOHFLC_TABLE4, n):.4g} | "
+                     f"{'1 (fixed)' if io_t is None else f'{io_t:.4g}'} | {io_p:.4g} |")
+    lines += ["", "| PID parameter | tuned |", "|---|---|"]
+    lines += [f"| {n} | {tuned['pid']['params'][n]:.4g} |" for n in PID_GAINS]
+    return "\n".join(lines) + "\n"
+
+
+def summary(all_rows: list[dict]) -> dict:
+    """Counts over the 32 (scenario, link) cells and the 96 (scenario, link, controller) ones."""
+    cells = {(r["scenario"], j): r[f"ranking{j}"] for r in all_rows for j in (1, 2)}
+    beats = {LABELS[k]: sum(r[f"ratio{j}"] < 1 for r in all_rows if r["controller"] == LABELS[k]
+                            for j in (1, 2)) for k in KINDS}
+    survive = {LABELS[k]: sum(not r["sampled_diverged"] for r in all_rows
+                              if r["controller"] == LABELS[k]) for k in KINDS}
+    return {"ranking_cells": int(sum(cells.values())), "n_cells": len(cells),
+            "beats_paper": beats, "sampled_survives": survive,
+            "n_scenarios": len({r["scenario"] for r in all_rows})}
+
+
+# ---------------------------------------------------------------------------------------------
+# Figures
+
+
+def figures(tuned: dict, ctrls: dict, out: Path, histories: dict) -> dict[str, str]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from fohflc_gym.evaluate import evaluate_batch
+    from fohflc_gym.fuzzy import (
+        CFOFLC_LABELS,
+        CFOFLC_RULES,
+        FOFLC_LABELS,
+        FOFLC_RULES,
+        MamdaniFLC,
+        plot_membership,
+        plot_surface,
+    )
+    from fohflc_gym.plots import plot_episodes
+    from fohflc_gym.rollout import Episode
+    from tuners.plots import plot_convergence
+
+    figs = {}
+    sc = SCENARIOS["nominal"]
+    t = np.linspace(0, sc.duration, 801)
+    fig, ax = plt.subplots(figsize=(6, 3.2), dpi=120)
+    ax.plot(t, sc.payload(t), lw=2)
+    ax.set(xlabel="t [s]", ylabel="payload m_o [kg]", title="Fig. 2: payload variation")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out / "fig2_payload.png")
+    plt.close(fig)
+    figs["fig2"] = "fig2_payload.png"
+
+    fig, axs = plt.subplots(1, 2, figsize=(10, 3.2), dpi=120)
+    plot_membership(axs[0], 3, CFOFLC_LABELS)
+    axs[0].set_title("(a) C-FOFLC")
+    plot_membership(axs[1], 7, FOFLC_LABELS)
+    axs[1].set_title("(b) FOFLC")
+    fig.suptitle("Fig. 5: membership functions (inputs and output)")
+    fig.tight_layout()
+    fig.savefig(out / "fig5_membership.png")
+    plt.close(fig)
+    figs["fig5"] = "fig5_membership.png"
+
+    fig = plt.figure(figsize=(11, 4.5), dpi=120)
+    for i, (rules, name) in enumerate(((CFOFLC_RULES, "(a) C-FOFLC"), (FOFLC_RULES, "(b) FOFLC"))):
+        a3 = fig.add_subplot(1, 2, i + 1, projection="3d")
+        plot_surface(a3, MamdaniFLC(rules), n=61)
+        a3.set_title(name)
+    fig.suptitle("Fig. 6: control surfaces (exact centroid)")
+    fig.savefig(out / "fig6_surfaces.png")
+    plt.close(fig)
+    figs["fig6"] = "fig6_surfaces.png"
+
+    for key, scen in (("fig8", "nominal"), ("fig9", "dist-both")):
+        eps = {}
+        for kind in KINDS:
+            k, x = ctrls[kind]
+            r = evaluate_batch(k, x[None, :], scen, return_series=True, series_dt=1e-3)[0]
+            eps[LABELS[kind]] = Episode.from_result(r, scen)
+        name = f"{key}_{scen}.png"
+        plot_episodes(eps, out / name, SCENARIOS[scen].plant_params(),
+                      title=f"{'Fig. 8' if key == 'fig8' else 'Fig. 9'}: tuned controllers, "
+                            f"{scen}")
+        figs[key] = name
+
+    budget = max(len(h.fun) for h in histories.values())
+    plot_convergence({LABELS[k]: [h] for k, h in histories.items()}, budget,
+                     out / "convergence.png", title="Cuckoo search on the nominal COF",
+                     ylabel="best COF")
+    figs["convergence"] = "convergence.png"
+    return figs
+
+
+# ---------------------------------------------------------------------------------------------
+# The whole run
+
+
+def reproduce(out: str | Path, budget: str = "paper", seed: int = 0, overwrite: bool = False,
+              resume: bool = False, executor=None) -> dict:
+    """Run every phase and write the report; returns ``results.json``'s content.
+
+    :param out: output folder
+    :param budget: ``"paper"`` (25 nests x 100 iterations per controller) or ``"quick"``
+    :param seed: seed of the three tuner runs (FOHFLC, IOHFLC, PID get seed, seed+1, seed+2)
+    :param overwrite: replace a previous run in ``out``
+    :param resume: continue an interrupted run in ``out`` from its finished phases and
+        tuner checkpoints
+    :param executor: where tuner batches run (see :meth:`tuners.Tuner.minimize`)
+    """
+    from fohflc_gym.cli import provenance
+    from tuners.base import History
+
+    if budget not in BUDGETS:
+        raise ValueError(f"budget must be one of {list(BUDGETS)}, got {budget!r}")
+    if overwrite and resume:
+        raise ValueError("pass at most one of --overwrite and --resume")
+    b = BUDGETS[budget]
+    config = {"budget": budget, "seed": seed, "cuckoo": {"n_nests": b.n_nests,
+              "n_iterations": b.n_iterations, "evaluations": b.evaluations},
+              "options": DEFAULT_OPTIONS.to_dict(), "sampled_dt": SAMPLED_DT}
+    folder = RunFolder(out, overwrite, resume, config)
+    tuned = {k: tune(k, b, seed + i, folder, executor) for i, k in enumerate(KINDS)}
+    ctrls = controllers(tuned)
+    ev = evaluate_all(ctrls, folder)
+    idx = _index(ev["rows"])
+
+    t0 = time.perf_counter()
+    o = folder.out
+    all_rows, tables = [], {}
+    for name, (title, scen) in TABLES.items():
+        rows = table_rows(idx, scen)
+        all_rows += rows
+        md = markdown_table(title, rows)
+        (o / f"{name}.md").write_text(md)
+        write_csv(o / f"{name}.csv", rows)
+        tables[name] = rows
+    (o / "gains.md").write_text(gains_table(tuned))
+    histories = {k: History.load(o / "tuning" / f"{k}_history.npz") for k in KINDS}
+    figs = figures(tuned, ctrls, o, histories)
+    summ = summary(all_rows)
+    phase_wall = {f"tune-{k}": tuned[k]["wall_time_s"] for k in KINDS}
+    phase_wall["evaluate"] = ev["wall_time_s"]
+    phase_wall["report"] = time.perf_counter() - t0
+    wall = sum(phase_wall.values())
+    results = {
+        "summary": summ, "tables": tables, "tuned": tuned, "evaluations": ev["rows"],
+        "figures": figs, "config": config,
+        "scenarios": {n: s.to_dict() for n, s in SCENARIOS.items()},
+        "assumptions": {"timing": "continuous", "plant": "eq. 1 with g22 = 0 (PAPER_PLANT)",
+                        "pi_form": DEFAULT_OPTIONS.pi_form,
+                        "see": "docs/assumptions.md and SPEC.md"},
+        "provenance": provenance(), "wall_time_s": wall, "phase_wall_time_s": phase_wall,
+    }
+    (o / "results.json").write_text(json.dumps(results, indent=2))
+    (o / "report.md").write_text(report(results))
+    folder.finish("report", {"wall_time_s": wall})
+    return results
+
+
+def report(results: dict) -> str:
+    s = results["summary"]
+    t = results["tuned"]
+    nom = {r["controller"]: r for r in results["tables"]["table4"]}
+    lines = [
+        "# Reproduction of the paper's Tables 4-6", "",
+        f"Budget `{results['config']['budget']}` (cuckoo search, "
+        f"{results['config']['cuckoo']['evaluations']} evaluations per controller), seed "
+        f"{results['config']['seed']}, wall time {results['wall_time_s']:.0f} s. Made by "
+        f"`fohflc reproduce --budget {results['config']['budget']} --seed "
+        f"{results['config']['seed']}`; every number here is in `results.json`.", "",
+        "## Summary", "",
+        f"- The paper's ranking FOHFLC < IOHFLC < PID holds in {s['ranking_cells']} of the "
+        f"{s['n_cells']} (scenario, link) cells for our tuned controllers.",
+        "- Cells (of 32 per controller) where our tuned IAE beats the paper's: " + ", ".join(
+            f"{k} {v}" for k, v in s["beats_paper"].items()) + ".",
+        "- Nominal IAE, ours vs paper: " + "; ".join(
+            f"{c} ({_g(r['iae1'])}, {_g(r['iae2'])}) vs ({_g(r['paper_iae1'])}, "
+            f"{_g(r['paper_iae2'])})" for c, r in nom.items()) + ".",
+        "- Tuned nominal COF: " + ", ".join(
+            f"{LABELS[k]} {t[k]['cof']:.4g}" for k in KINDS) + ".",
+        "- Sampled at 1e-4 s, the tuned controllers stay stable in " + ", ".join(
+            f"{k} {v}" for k, v in s["sampled_survives"].items()) + f" of {s['n_scenarios']} "
+        "scenarios.", "",
+        "## Tables", "",
+        "- [Table 4](table4.md) ([CSV](table4.csv)), [Table 5](table5.md) "
+        "([CSV](table5.csv)), [Table 6](table6.md) ([CSV](table6.csv))",
+        "- [Tuned gains beside Table 4's](gains.md)", "",
+        "## Figures", "",
+    ]
+    for key, name in results["figures"].items():
+        lines.append(f"![{key}]({name})")
+    lines += ["", "## Assumptions", "",
+              "Continuous timing (the controllers inside the RK4 ODE at 1e-4 s), eq. 1 with "
+              "g22 = 0, eqs. 4-5 read as printed; see `docs/assumptions.md`.", ""]
+    return "\n".join(lines)

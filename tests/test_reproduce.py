@@ -1,0 +1,57 @@
+"""`fohflc reproduce --budget quick` end to end, as a user runs it."""
+
+import json
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+from fohflc_gym.paper_data import lookup
+from fohflc_gym.scenarios import SCENARIOS
+
+FOHFLC = shutil.which("fohflc") or f"{sys.executable} -m fohflc_gym.cli"
+
+
+def run(*args):
+    return subprocess.run(FOHFLC.split() + list(args), capture_output=True, text=True,
+                          timeout=900)
+
+
+@pytest.mark.slow
+def test_reproduce_quick_end_to_end(tmp_path):
+    out = tmp_path / "rep"
+    p = run("reproduce", "--budget", "quick", "--out", str(out))
+    assert p.returncode == 0, p.stderr[-2000:]
+    for name in ("report.md", "results.json", "gains.md", "fig2_payload.png",
+                 "fig5_membership.png", "fig6_surfaces.png", "fig8_nominal.png",
+                 "fig9_dist-both.png", "convergence.png", "gains_fohflc.json"):
+        assert (out / name).stat().st_size > 0, name
+    res = json.loads((out / "results.json").read_text())
+    rows = [r for t in ("table4", "table5", "table6") for r in res["tables"][t]]
+    assert {r["scenario"] for r in rows} == set(SCENARIOS)
+    for t in ("table4", "table5", "table6"):
+        md = (out / f"{t}.md").read_text()
+        assert (out / f"{t}.csv").read_text().count("\n") == len(res["tables"][t]) + 1
+        for r in res["tables"][t]:
+            assert f"| {r['scenario']} | {r['controller']} | {r['iae1']:.3e} |" in md
+            assert r["paper_iae1"] == lookup(r["scenario"], r["controller"].lower()).iae1
+    # The report's summary is the one in results.json, recomputed from the rows.
+    cells = {(r["scenario"], j): r[f"ranking{j}"] for r in rows for j in (1, 2)}
+    assert res["summary"]["ranking_cells"] == sum(cells.values())
+    report = (out / "report.md").read_text()
+    assert f"holds in {res['summary']['ranking_cells']} of the 32" in report
+    assert res["provenance"]["numpy"] and res["config"]["budget"] == "quick"
+    # The tuned gains load back into `fohflc simulate`.
+    p = run("simulate", "--controller", "pid", "--gains", str(out / "gains_pid.json"),
+            "--out", str(tmp_path / "sim"))
+    assert p.returncode == 0, p.stderr
+    # A folder that holds a run is refused, resumed without redoing finished phases, or replaced.
+    p = run("reproduce", "--budget", "quick", "--out", str(out))
+    assert p.returncode == 2 and "--overwrite" in p.stderr
+    p = run("reproduce", "--budget", "quick", "--out", str(out), "--resume")
+    assert p.returncode == 0, p.stderr[-2000:]
+    again = json.loads((out / "results.json").read_text())
+    assert again["tuned"] == res["tuned"]
+    p = run("reproduce", "--budget", "quick", "--seed", "1", "--out", str(out), "--resume")
+    assert p.returncode == 2 and "seed" in p.stderr
