@@ -163,14 +163,20 @@ def evaluate_all(ctrls: dict[str, tuple[str, np.ndarray]], folder: RunFolder) ->
         return done
     rows = []
     t0 = time.perf_counter()
-    jobs = [(lab, sc, "continuous") for lab in ctrls for sc in SCENARIOS]
-    jobs += [(lab, sc, "sampled") for lab in KINDS for sc in SCENARIOS]
-    for lab, sc, timing in tqdm(jobs, desc="evaluate", unit="run"):
-        kind, x = ctrls[lab]
-        r = evaluate_batch(kind, x[None, :], sc, timing=timing,
-                           control_dt=SAMPLED_DT if timing == "sampled" else None)[0]
-        rows.append({"controller": lab, "kind": kind, "scenario": sc, "timing": timing,
-                     **r.to_dict()})
+    # One batch per (kind, scenario, timing): the candidates of a batch run on all cores.
+    groups: dict[tuple[str, str, str], list[str]] = {}
+    for lab, (kind, _x) in ctrls.items():
+        for sc in SCENARIOS:
+            groups.setdefault((kind, sc, "continuous"), []).append(lab)
+            if lab in KINDS:
+                groups.setdefault((kind, sc, "sampled"), []).append(lab)
+    for (kind, sc, timing), labs in tqdm(groups.items(), desc="evaluate", unit="batch"):
+        X = np.stack([ctrls[lab][1] for lab in labs])
+        res = evaluate_batch(kind, X, sc, timing=timing,
+                             control_dt=SAMPLED_DT if timing == "sampled" else None)
+        for i, lab in enumerate(labs):
+            rows.append({"controller": lab, "kind": kind, "scenario": sc, "timing": timing,
+                         **res[i].to_dict()})
     out = {"rows": rows, "wall_time_s": time.perf_counter() - t0}
     folder.finish("evaluate", out)
     return out
