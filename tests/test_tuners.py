@@ -1,0 +1,365 @@
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import tuners
+from tuners.checkpoint import Checkpoint
+from tuners.cuckoo import CuckooSearch, mantegna_sigma
+from tuners.space import Space
+from tuners.testfunctions import FUNCTIONS, rastrigin, rosenbrock, sphere
+
+D = 18
+# Asymmetric, so that the optimum is not the centre of the cube (where RL's initial policy
+# mean sits).
+BOX = np.tile([-3.0, 7.0], (D, 1))
+FAST = {"cuckoo": {}, "random": {}, "de": {"popsize": 5}, "rl": {"n_envs": 16}}
+# (budget, required ratio best / best of the first batch) on the three functions, measured
+# on these seeds with room to spare; the ratio shows real progress, not a lucky first batch.
+PLAN = {"cuckoo": (1500, 0.75), "random": (1500, 0.85), "de": (1500, 0.6), "rl": (640, 0.75)}
+
+
+def run(name, f=sphere, budget=None, seed=0, **kw):
+    budget = PLAN[name][0] if budget is None else budget
+    return tuners.get(name)(**FAST[name]).minimize(f, BOX, budget=budget, seed=seed, **kw)
+
+
+def same(a, b) -> bool:
+    return (a.fun == b.fun and np.array_equal(a.x, b.x) and a.nfev == b.nfev
+            and np.array_equal(a.history.x, b.history.x)
+            and np.array_equal(a.history.fun, b.history.fun))
+
+
+def test_registry_lists_builtins_and_refuses_unknown_names():
+    assert {"cuckoo", "random", "de", "rl"} <= set(tuners.available())
+    with pytest.raises(ValueError, match=r"unknown tuner 'nope'; available: .*cuckoo.*random"):
+        tuners.get("nope")
+    with pytest.raises(ValueError, match="built-in"):
+        tuners.register("cuckoo", CuckooSearch)
+
+    class Half(tuners.Tuner):
+        name = "half"
+
+        def search(self, problem):
+            problem.evaluate(np.full((problem.remaining, problem.dim), 0.5))
+
+    tuners.register("half-test", Half)
+    res = tuners.get("half-test")().minimize(sphere, BOX, budget=3)
+    np.testing.assert_array_equal(res.x, np.full(D, 2.0))
+    with pytest.raises(ValueError, match="subclass of tuners.Tuner"):
+        tuners.register("bad-test", object)
+
+
+@pytest.mark.parametrize("fname", ["sphere", "rosenbrock", "rastrigin"])
+@pytest.mark.parametrize("name", ["cuckoo", "random", "de", "rl"])
+def test_tuner_improves_and_respects_bounds_and_budget(name, fname):
+    budget, ratio = PLAN[name]
+    res = run(name, FUNCTIONS[fname], budget)
+    h = res.history
+    assert res.nfev == len(h) == budget, "the budget is used exactly"
+    assert np.all(h.x >= BOX[:, 0]) and np.all(h.x <= BOX[:, 1])
+    np.testing.assert_array_equal(h.fun, FUNCTIONS[fname](h.x))
+    initial = h.fun[h.batch == 0].min()
+    assert res.fun < ratio * initial
+    assert res.fun == h.fun.min() and np.array_equal(res.x, h.x[np.argmin(h.fun)])
+    assert res.message.startswith("budget of")
+
+
+@pytest.mark.parametrize("name", ["cuckoo", "random", "de", "rl"])
+def test_same_seed_same_result_other_seed_other_result(name):
+    budget = 96 if name == "rl" else 300
+    a, b, c = (run(name, rastrigin, budget, seed=s) for s in (7, 7, 8))
+    assert same(a, b)
+    assert not np.array_equal(a.history.x, c.history.x)
+    ss = np.random.SeedSequence(7)
+    assert same(a, run(name, rastrigin, budget, seed=ss))
+    assert a.seed == {"entropy": 7, "spawn_key": []}
+
+
+@pytest.mark.parametrize("name", ["cuckoo", "de"])
+def test_executors_give_the_same_result(name):
+    ref = run(name, rosenbrock, 400)
+    with ThreadPoolExecutor(3) as ex:
+        threads = run(name, rosenbrock, 400, executor=ex)
+    with ProcessPoolExecutor(2) as ex:
+        procs = run(name, rosenbrock, 400, executor=ex)
+    assert same(ref, threads) and same(ref, procs)
+    assert procs.executor == "ProcessPoolExecutor"
+
+
+def test_budget_cut_inside_a_phase_and_paper_default_budget():
+    cs = CuckooSearch(n_nests=10, n_iterations=3)
+    assert cs.default_budget(D) == 70 == CuckooSearch.budget_for(3, 10)
+    assert CuckooSearch().default_budget(D) == 5025
+    res = cs.minimize(sphere, BOX)
+    assert res.nfev == 70 and res.nit == 7
+    res = cs.minimize(sphere, BOX, budget=37)
+    assert res.nfev == 37 and np.bincount(res.history.batch).tolist() == [10, 10, 10, 7]
+    assert mantegna_sigma(1.5) == pytest.approx(0.6965745, rel=1e-6)
+
+
+def test_log_scale_searches_decades_uniformly():
+    seen = []
+    bounds = [[1e-4, 300.0], [1e-4, 0.9999]]
+    tuners.get("random")().minimize(lambda X: seen.append(X) or X[:, 0], bounds, budget=4000,
+                                    seed=1, scale=["log", "linear"])
+    X = np.concatenate(seen)
+    decades = np.log10(X[:, 0])
+    # log-uniform: each of the six decades holds about a sixth of the points
+    counts = np.histogram(decades, bins=6, range=(-4, np.log10(300)))[0]
+    assert counts.min() > 0.8 * len(X) / 6
+    assert 0.45 < np.median(X[:, 1]) < 0.55
+    s = Space(bounds, ["log", "linear"])
+    np.testing.assert_allclose(s.from_unit([[0.5, 0.5]]), [[np.sqrt(0.03), 0.5]])
+    np.testing.assert_array_equal(s.from_unit([[1.0, 1.0]]), [[300.0, 0.9999]])
+    np.testing.assert_allclose(s.to_unit(s.from_unit([[0.3, 0.7]])), [[0.3, 0.7]])
+
+
+@pytest.mark.parametrize("bounds, match", [
+    ([[0.0, 1.0], [2.0, 1.0]], r"bounds\[1\] = \[2.0, 1.0\] is reversed"),
+    ([[0.0, 1.0], [1.0, 1.0]], r"bounds\[1\] = \[1.0, 1.0\] is equal"),
+    ([[0.0, np.inf]], r"bounds must be finite; bounds\[0\]"),
+    ([[0.0, np.nan]], r"bounds must be finite"),
+    ([0.0, 1.0], r"bounds must have shape \(d, 2\)"),
+])
+def test_bad_bounds(bounds, match):
+    with pytest.raises(ValueError, match=match):
+        tuners.get("random")().minimize(sphere, bounds, budget=10)
+
+
+def test_bad_input_errors_name_the_parameter(tmp_path):
+    rnd = tuners.get("random")()
+    with pytest.raises(ValueError, match=r"scale\[0\] is 'log', which needs a lower bound > 0"):
+        rnd.minimize(sphere, BOX, budget=10, scale="log")
+    with pytest.raises(ValueError, match=r"scale\[1\] must be one of"):
+        rnd.minimize(sphere, BOX[:2], budget=10, scale=["log", "cubic"])
+    with pytest.raises(ValueError, match=r"budget \(24\) is smaller than one batch of tuner "
+                                         r"'cuckoo' \(25 evaluations"):
+        tuners.get("cuckoo")().minimize(sphere, BOX, budget=24)
+    with pytest.raises(ValueError, match=r"budget \(100\) is smaller than one batch of tuner 'de'"):
+        tuners.get("de")().minimize(sphere, BOX, budget=100)
+    with pytest.raises(ValueError, match="budget is required for tuner 'random'"):
+        rnd.minimize(sphere, BOX)
+    with pytest.raises(ValueError, match="budget must be an integer"):
+        rnd.minimize(sphere, BOX, budget=10.5)
+    with pytest.raises(ValueError, match="seed must be None, an int >= 0"):
+        rnd.minimize(sphere, BOX, budget=10, seed=np.random.default_rng(0))
+    with pytest.raises(ValueError, match=r"shape \(n,\) for X of shape \(n, d\) = \(10, 18\); it "
+                                         r"returned shape \(10, 1\)"):
+        rnd.minimize(lambda X: sphere(X)[:, None], BOX, budget=10, seed=0)
+    with pytest.raises(ValueError, match="resume=True needs checkpoint="):
+        rnd.minimize(sphere, BOX, budget=10, resume=True)
+    for cls, kw, match in [("cuckoo", {"pa": 1.5}, r"pa must be a number in \[0.0, 1.0\]"),
+                           ("cuckoo", {"n_nests": 1}, "n_nests must be an integer >= 2"),
+                           ("cuckoo", {"replacement": "x"}, "replacement must be one of"),
+                           ("de", {"strategy": "best3bin"}, "strategy must be one of"),
+                           ("rl", {"algorithm": "DQN"}, "algorithm must be one of"),
+                           ("random", {"batch_size": 0}, "batch_size must be an integer >= 1")]:
+        with pytest.raises(ValueError, match=match):
+            tuners.get(cls)(**kw)
+
+
+def test_nan_counts_as_worst_and_is_reported_once():
+    def f(X):
+        y = sphere(X)
+        y[::4] = np.nan
+        return y
+
+    with pytest.warns(RuntimeWarning, match="NaN counts as \\+inf") as record:
+        res = tuners.get("cuckoo")().minimize(f, BOX, budget=200, seed=0)
+    assert len([w for w in record if "NaN" in str(w.message)]) == 1
+    assert res.n_nan == int(np.isinf(res.history.fun).sum()) > 0
+    assert np.isfinite(res.fun) and "NaN" in res.message
+
+
+@pytest.mark.parametrize("name", ["cuckoo", "random", "de", "rl"])
+def test_stopped_and_resumed_run_equals_uninterrupted_run(name, tmp_path):
+    budget = 160 if name == "rl" else 600
+    full = run(name, rastrigin, budget, seed=3)
+    part = run(name, rastrigin, budget, seed=3, checkpoint=tmp_path,
+               callback=lambda p: p.n_evals >= budget // 2)
+    assert part.message == "stopped by the callback" and part.nfev < budget
+    seen = []
+    resumed = run(name, rastrigin, budget, seed=3, checkpoint=tmp_path, resume=True,
+                  callback=lambda p: seen.append(p.replayed))
+    assert same(full, resumed)
+    assert any(seen) and not all(seen)
+    again = run(name, rastrigin, budget, seed=3, checkpoint=tmp_path, resume=True)
+    assert same(full, again)  # a finished checkpoint replays to the same result
+
+
+def test_checkpoint_is_plain_json_and_npz_and_refuses_other_problems(tmp_path):
+    res = run("cuckoo", sphere, 300, seed=1, checkpoint=tmp_path)
+    meta = json.loads((tmp_path / "checkpoint.json").read_text())
+    assert meta["format"] == "fohflc-gym/tuner-checkpoint" and meta["finished"]
+    assert meta["counters"]["n_evals"] == 300 and meta["seed"]["entropy"] == 1
+    files = sorted(p.name for p in tmp_path.iterdir())
+    assert files == ["checkpoint.json", meta["state_file"]]
+    with np.load(tmp_path / meta["state_file"], allow_pickle=False) as z:
+        np.testing.assert_array_equal(z["X"], res.history.x)
+        assert z["state_nests"].shape == (25, D)
+    with pytest.raises(ValueError, match="already holds a run; pass resume=True"):
+        run("cuckoo", sphere, 300, seed=1, checkpoint=tmp_path)
+    ckpt = tmp_path / "checkpoint.json"
+    for kw, what in [({"seed": 2}, "seed"), ({"budget": 325}, "budget"),
+                     ({"f": rastrigin}, "objective")]:
+        args = {"f": sphere, "budget": 300, "seed": 1, **kw}
+        with pytest.raises(ValueError, match=f"checkpoint {ckpt} is from another problem: its "
+                                             f"{what}"):
+            run("cuckoo", checkpoint=tmp_path, resume=True, **args)
+    with pytest.raises(ValueError, match="bounds and scale"):
+        tuners.get("cuckoo")().minimize(sphere, BOX * 2, budget=300, seed=1,
+                                        checkpoint=tmp_path, resume=True)
+    with pytest.raises(ValueError, match="tuner settings"):
+        tuners.get("cuckoo")(pa=0.3).minimize(sphere, BOX, budget=300, seed=1,
+                                              checkpoint=tmp_path, resume=True)
+    meta["version"] = 99
+    ckpt.write_text(json.dumps(meta))
+    with pytest.raises(ValueError, match=f"checkpoint file {ckpt} has format version 99"):
+        run("cuckoo", sphere, 300, seed=1, checkpoint=tmp_path, resume=True)
+    ckpt.write_text("{not json")
+    with pytest.raises(ValueError, match=f"checkpoint file {ckpt} cannot be read as JSON"):
+        Checkpoint(tmp_path).load()
+
+
+def test_tampered_history_is_detected_on_replay(tmp_path):
+    run("cuckoo", sphere, 300, seed=1, checkpoint=tmp_path,
+        callback=lambda p: p.n_evals >= 100)
+    meta = json.loads((tmp_path / "checkpoint.json").read_text())
+    npz = tmp_path / meta["state_file"]
+    with np.load(npz) as z:
+        arrays = dict(z)
+    arrays["U"][3, 0] = 0.123  # as if another tuner version had written it
+    np.savez(npz, **arrays)
+    with pytest.raises(ValueError, match="does not match this run: batch 0"):
+        run("cuckoo", sphere, 300, seed=1, checkpoint=tmp_path, resume=True)
+
+
+KILL_SCRIPT = textwrap.dedent("""
+    import sys, time
+    import numpy as np
+    import tuners
+    from tuners.testfunctions import rastrigin
+
+    def slow(X):
+        time.sleep(0.004)  # long enough that the kill lands mid-run
+        return rastrigin(X)
+
+    bounds = np.tile([-3.0, 7.0], (18, 1))
+    res = tuners.get("cuckoo")(n_nests=10).minimize(slow, bounds, budget=2010, seed=11,
+                                                   checkpoint=sys.argv[1], resume=True)
+    np.savez(sys.argv[2], x=res.x, fun=res.fun, hx=res.history.x, hf=res.history.fun,
+             nfev=res.nfev)
+""")
+
+
+def _kill_when(proc, ckpt: Path, n_evals: int) -> int:
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        try:
+            done = json.loads((ckpt / "checkpoint.json").read_text())["counters"]["n_evals"]
+        except (OSError, ValueError, KeyError):
+            done = 0
+        if done >= n_evals:
+            break
+        assert proc.poll() is None, proc.stderr.read()
+        time.sleep(0.01)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    return done
+
+
+@pytest.mark.slow
+def test_sigkilled_run_resumes_to_the_uninterrupted_result(tmp_path):
+    script, ckpt, out = tmp_path / "run.py", tmp_path / "ckpt", tmp_path / "out.npz"
+    script.write_text(KILL_SCRIPT)
+    cmd = [sys.executable, str(script), str(ckpt), str(out)]
+    for target in (500, 1200):  # killed twice, at moments not synchronised with the writes
+        proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
+        done = _kill_when(proc, ckpt, target)
+        assert proc.returncode == -signal.SIGKILL and target <= done < 2010
+        meta, _ = Checkpoint(ckpt).load()  # whatever instant the kill hit, it loads
+        assert not meta["finished"] and meta["counters"]["n_evals"] >= done
+    subprocess.run(cmd, check=True, capture_output=True)
+    full = tuners.get("cuckoo")(n_nests=10).minimize(rastrigin, BOX, budget=2010, seed=11)
+    with np.load(out) as z:
+        assert int(z["nfev"]) == full.nfev == 2010
+        assert float(z["fun"]) == full.fun
+        np.testing.assert_array_equal(z["x"], full.x)
+        np.testing.assert_array_equal(z["hx"], full.history.x)
+        np.testing.assert_array_equal(z["hf"], full.history.fun)
+
+
+@pytest.mark.slow
+def test_dask_local_cluster_gives_the_in_process_result():
+    distributed = pytest.importorskip("distributed")
+    from tuners.compare import compare
+
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        ref = run("cuckoo", rastrigin, 300, seed=4)
+        assert same(ref, run("cuckoo", rastrigin, 300, seed=4, executor=client))
+        by_address = run("cuckoo", rastrigin, 300, seed=4, executor=cluster.scheduler_address)
+        assert same(ref, by_address) and by_address.executor == "dask"
+        specs = {"cuckoo": {}, "random": {}}
+        local = compare(rastrigin, BOX, specs, 100, [0, 1])
+        spread = compare(rastrigin, BOX, specs, 100, [0, 1], executor=client, distribute="runs")
+        for t in specs:
+            for a, b in zip(local.results[t], spread.results[t], strict=True):
+                assert same(a, b)
+        assert spread.summary["cuckoo"]["median"] == local.summary["cuckoo"]["median"]
+
+
+@pytest.mark.slow
+def test_entry_point_plugin_is_found_and_runs(tmp_path, monkeypatch):
+    # Built from a copy: pip leaves build/ and *.egg-info beside the sources it builds.
+    plugin = tmp_path / "src"
+    shutil.copytree(Path(__file__).parent / "plugins" / "fohflc_example_tuner", plugin)
+    site = tmp_path / "site"
+    subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps",
+                    "--no-build-isolation", "--no-index", "--target", str(site), str(plugin)],
+                   check=True, capture_output=True)
+    monkeypatch.syspath_prepend(str(site))
+    assert "example-es" in tuners.available()
+    cls = tuners.get("example-es")
+    assert cls.__module__ == "fohflc_example_tuner"
+    res = cls(n_offspring=8).minimize(sphere, BOX, budget=401, seed=0)
+    assert res.nfev == 401 and res.fun < 0.5 * res.history.fun[0]
+    assert same(res, cls(n_offspring=8).minimize(sphere, BOX, budget=401, seed=0))
+
+
+def test_random_replacement_variant_of_cuckoo():
+    same_nest = tuners.get("cuckoo")().minimize(rastrigin, BOX, budget=1025, seed=0)
+    rand_nest = tuners.get("cuckoo")(replacement="random").minimize(rastrigin, BOX, budget=1025,
+                                                                   seed=0)
+    assert rand_nest.nfev == 1025 and not np.array_equal(same_nest.history.x,
+                                                         rand_nest.history.x)
+    h = rand_nest.history
+    assert rand_nest.fun < 0.9 * h.fun[h.batch == 0].min()
+
+
+def test_executor_specs_from_the_command_line():
+    from tuners.executors import make_executor
+
+    ref = run("cuckoo", sphere, 100)
+    for spec in ("none", "threads:2", "processes:2"):
+        ex, close = make_executor(spec)
+        try:
+            assert same(ref, run("cuckoo", sphere, 100, executor=ex))
+        finally:
+            close()
+    for bad in ("gpu", "threads:0", "processes:x"):
+        with pytest.raises(ValueError, match="executor"):
+            make_executor(bad)
+    with pytest.raises(ValueError, match="must be a Dask scheduler address"):
+        run("cuckoo", sphere, 100, executor="localhost")

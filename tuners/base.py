@@ -1,0 +1,605 @@
+"""The tuner interface: a :class:`Tuner` searches a :class:`Problem`, giving a :class:`TuneResult`.
+
+A tuner implements one method, :meth:`Tuner.search`, which asks ``problem.evaluate(U)`` for
+batches of points ``U`` of the unit cube ``[0, 1]^d`` until the budget is spent. Everything else
+is done once, here, for every tuner: mapping the cube onto the (linear or log) box, budget
+accounting, the history, NaN handling, callbacks, executors and checkpoints.
+
+Resuming is a verified replay. A tuner is a deterministic function of its seed and of the values
+it is told, so a resumed run starts the tuner afresh with the same seed and answers its batches
+from the checkpoint's history, checking that each requested batch is bit-for-bit the recorded one
+and that the generator ends in the recorded state; the objective is called again only past the
+end of the history. This makes every tuner resumable, plugins and tuners that drive another
+library's closed loop (scipy, stable-baselines3) included, and a resumed run ends with exactly
+the result of an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import inspect
+import json
+import time
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+from tuners.checkpoint import Checkpoint
+from tuners.executors import BatchRunner
+from tuners.space import Space
+
+__all__ = ["BudgetExhausted", "History", "Problem", "Progress", "StopTuning", "TuneResult",
+           "Tuner", "as_seed_sequence"]
+
+
+class StopTuning(Exception):  # noqa: N818 - a control-flow signal, not an error
+    """Raised by :meth:`Problem.evaluate` to end a search; caught by :meth:`Tuner.minimize`.
+
+    It derives from :class:`Exception`, not :class:`ValueError`, so that loops of other libraries
+    that catch ``ValueError`` (scipy's) let it through.
+    """
+
+
+class BudgetExhausted(StopTuning):
+    """The tuner asked for an evaluation after the budget was spent."""
+
+
+class StopRequested(StopTuning):
+    """The callback asked the run to stop."""
+
+
+def as_seed_sequence(seed) -> np.random.SeedSequence:
+    """The run's :class:`numpy.random.SeedSequence` from ``seed``.
+
+    :param seed: ``None`` (fresh entropy, recorded in the result so the run can be repeated), a
+        non-negative int, or a :class:`~numpy.random.SeedSequence` (e.g. one of
+        ``SeedSequence(k).spawn(n)``)
+    """
+    if isinstance(seed, np.random.SeedSequence):
+        return seed
+    if seed is None:
+        return np.random.SeedSequence()
+    if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool) and seed >= 0:
+        return np.random.SeedSequence(int(seed))
+    raise ValueError("seed must be None, an int >= 0 or a numpy.random.SeedSequence (not a "
+                     f"Generator: a run records its seed so it can be resumed), got {seed!r}")
+
+
+def _seed_dict(ss: np.random.SeedSequence) -> dict:
+    return {"entropy": ss.entropy, "spawn_key": [int(k) for k in ss.spawn_key]}
+
+
+def _jsonable(v: Any) -> Any:
+    """Round-trip through JSON so values compare the same before and after a checkpoint."""
+    return json.loads(json.dumps(v, default=_json_default))
+
+
+def _json_default(o: Any) -> Any:
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, Path):
+        return str(o)
+    return repr(o)
+
+
+def describe_objective(f: Callable) -> Any:
+    """What a checkpoint records of the objective: ``f.describe()`` if it has one, else its name."""
+    if hasattr(f, "describe"):
+        return _jsonable(f.describe())
+    name = getattr(f, "__qualname__", None) or type(f).__qualname__
+    return {"callable": f"{getattr(f, '__module__', None) or type(f).__module__}.{name}"}
+
+
+@dataclass
+class History:
+    """Every evaluation of a run, in order.
+
+    Parameters
+    ----------
+    x : ndarray, shape (n, d)
+        Evaluated points, in the box.
+    fun : ndarray, shape (n,)
+        Their values (NaN returned by the objective is stored as ``+inf``, the worst value).
+    batch : ndarray of int, shape (n,)
+        Batch index of each evaluation.
+    time : ndarray, shape (n_batches,)
+        Wall time since the start of the run when each batch was done [s] (not reproducible,
+        unlike everything else).
+    """
+
+    x: np.ndarray
+    fun: np.ndarray
+    batch: np.ndarray
+    time: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.fun)
+
+    def best_so_far(self) -> np.ndarray:
+        """(n,) running minimum of :attr:`fun`."""
+        return np.minimum.accumulate(self.fun) if len(self.fun) else self.fun.copy()
+
+    def save(self, path: str | Path) -> None:
+        np.savez(path, x=self.x, fun=self.fun, batch=self.batch, time=self.time)
+
+    @classmethod
+    def load(cls, path: str | Path) -> History:
+        with np.load(path, allow_pickle=False) as z:
+            return cls(x=z["x"], fun=z["fun"], batch=z["batch"], time=z["time"])
+
+
+@dataclass
+class TuneResult:
+    """What :meth:`Tuner.minimize` returns (names as in :class:`scipy.optimize.OptimizeResult`).
+
+    :param x: (d,) best point found
+    :param fun: its value
+    :param nfev: objective evaluations made (never more than the budget)
+    :param nit: batches evaluated
+    :param history: every evaluation in order
+    :param message: why the run ended
+    :param success: True if a finite value was found
+    :param tuner: registry name of the tuner
+    :param settings: the tuner's settings
+    :param seed: ``{"entropy", "spawn_key"}`` of the run's SeedSequence
+    :param budget: the budget
+    :param wall_time: wall time of the run [s], summed over resumed sessions, replay excluded
+    :param eval_time: the part of ``wall_time`` spent in the objective [s]
+    :param n_nan: evaluations for which the objective returned NaN
+    :param executor: where the batches ran
+    """
+
+    x: np.ndarray
+    fun: float
+    nfev: int
+    nit: int
+    history: History
+    message: str
+    success: bool
+    tuner: str
+    settings: dict
+    seed: dict
+    budget: int
+    wall_time: float
+    eval_time: float
+    n_nan: int = 0
+    executor: str = "in-process"
+    extra: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        """A JSON-ready summary (the history goes to a file of its own: :meth:`History.save`)."""
+        return _jsonable({
+            "x": self.x.tolist(), "fun": float(self.fun), "nfev": self.nfev, "nit": self.nit,
+            "message": self.message, "success": self.success, "tuner": self.tuner,
+            "settings": self.settings, "seed": self.seed, "budget": self.budget,
+            "wall_time_s": self.wall_time, "eval_time_s": self.eval_time, "n_nan": self.n_nan,
+            "executor": self.executor, **self.extra})
+
+
+@dataclass
+class Progress:
+    """Passed to the callback after every batch.
+
+    :param n_evals: evaluations so far
+    :param budget: the budget
+    :param n_batches: batches so far
+    :param best_x: (d,) best point so far, in the box
+    :param best_fun: its value
+    :param batch_x: (k, d) this batch's points
+    :param batch_fun: (k,) their values
+    :param elapsed: wall time of the run so far [s]
+    :param replayed: True while a resumed run replays its checkpoint
+    """
+
+    n_evals: int
+    budget: int
+    n_batches: int
+    best_x: np.ndarray
+    best_fun: float
+    batch_x: np.ndarray
+    batch_fun: np.ndarray
+    elapsed: float
+    replayed: bool
+
+
+class Problem:
+    """What a tuner sees: the unit cube, a batched objective on it, the budget and a generator.
+
+    Made by :meth:`Tuner.minimize`; a tuner only reads the attributes below and calls
+    :meth:`evaluate`.
+
+    :ivar dim: dimension d
+    :ivar budget: evaluations allowed in all
+    :ivar rng: the run's :class:`numpy.random.Generator` (its only source of randomness)
+    :ivar space: the :class:`~tuners.space.Space` (for tuners that want the real bounds)
+    :ivar state: arrays a tuner may publish (its population, say); saved in each checkpoint for
+        inspection, never read back (resuming replays instead)
+    """
+
+    def __init__(self, f: Callable, space: Space, budget: int, rng: np.random.Generator,
+                 runner: BatchRunner, tuner_name: str, callback: Callable | None = None,
+                 checkpoint: Checkpoint | None = None, meta: dict | None = None,
+                 replay: tuple[dict, dict[str, np.ndarray]] | None = None) -> None:
+        self.dim = space.dim
+        self.budget = budget
+        self.rng = rng
+        self.space = space
+        self.state: dict[str, np.ndarray] = {}
+        self._f = f
+        self._runner = runner
+        self._tuner = tuner_name
+        self._callback = callback
+        self._ckpt = checkpoint
+        self._meta = meta or {}
+        self._U: list[np.ndarray] = []
+        self._X: list[np.ndarray] = []
+        self._y: list[np.ndarray] = []
+        self._batch_t: list[float] = []
+        self._nan_at: list[int] = []
+        self._rng_at_batch: dict | None = None
+        self.n_evals = 0
+        self.n_batches = 0
+        self.n_nan = 0
+        self._best = -1
+        self._best_fun = np.inf
+        self._eval_time = 0.0
+        self._t0 = time.perf_counter()
+        self._elapsed0 = 0.0
+        self._replay_meta, self._replay = replay if replay else ({}, None)
+        self._replay_n = 0 if self._replay is None else len(self._replay["fun"])
+        self._replay_sizes = (np.zeros(0, dtype=np.int64) if self._replay is None
+                              else self._replay["batch_sizes"])
+
+    # -- what tuners use ---------------------------------------------------------------------
+    @property
+    def remaining(self) -> int:
+        """Evaluations left in the budget."""
+        return self.budget - self.n_evals
+
+    @property
+    def best_fun(self) -> float:
+        return float(self._best_fun)
+
+    @property
+    def replaying(self) -> bool:
+        return self._replay is not None and self.n_evals < self._replay_n
+
+    def evaluate(self, U) -> np.ndarray:
+        """Evaluate a batch of points of the unit cube.
+
+        Parameters
+        ----------
+        U : array_like, shape (k, d)
+            Points in ``[0, 1]^d``, ``1 <= k <= remaining``.
+
+        Returns
+        -------
+        ndarray, shape (k,)
+            Objective values (NaN replaced by ``+inf``).
+
+        Raises
+        ------
+        BudgetExhausted
+            If the budget is already spent (the run then ends normally).
+        StopRequested
+            After the batch, if the callback asked to stop.
+        """
+        if self.remaining <= 0:
+            raise BudgetExhausted(f"budget of {self.budget} evaluations used")
+        U = self._check_points(U)
+        k = len(U)
+        if self.replaying:
+            y, X = self._replayed(U)
+            replayed = True
+        else:
+            X = self.space.from_unit(U)
+            t = time.perf_counter()
+            y = self._call(X)
+            self._eval_time += time.perf_counter() - t
+            replayed = False
+        self._U.append(U)
+        self._X.append(X)
+        self._y.append(y)
+        i = int(np.argmin(y))
+        if self._best < 0 or y[i] < self._best_fun:
+            self._best, self._best_fun = self.n_evals + i, y[i]
+        self.n_evals += k
+        self.n_batches += 1
+        self._nan_at.append(self.n_nan)
+        if replayed:
+            self._batch_t.append(float(self._replay["batch_time"][self.n_batches - 1]))
+            if self.n_evals == self._replay_n:
+                self._end_replay()
+        else:
+            self._batch_t.append(self.elapsed)
+            if self._ckpt is not None:
+                # The state right after the batch, not at save time: a tuner may draw numbers
+                # after its last batch (scipy prepares the next generation) and a finished
+                # run's replay must still end in the recorded state.
+                self._rng_at_batch = _jsonable(self.rng.bit_generator.state)
+                self._save(finished=False, message="running")
+        if self._callback is not None:
+            stop = self._callback(Progress(
+                n_evals=self.n_evals, budget=self.budget, n_batches=self.n_batches,
+                best_x=self._X_at(self._best), best_fun=float(self._best_fun), batch_x=X.copy(),
+                batch_fun=y.copy(), elapsed=self.elapsed, replayed=replayed))
+            if stop:
+                raise StopRequested("stopped by the callback")
+        return y.copy()
+
+    # -- engine ------------------------------------------------------------------------------
+    @property
+    def elapsed(self) -> float:
+        return self._elapsed0 + time.perf_counter() - self._t0
+
+    def _X_at(self, i: int) -> np.ndarray:
+        for X in self._X:
+            if i < len(X):
+                return X[i].copy()
+            i -= len(X)
+        raise IndexError(i)
+
+    def _check_points(self, U) -> np.ndarray:
+        try:
+            U = np.array(U, dtype=np.float64, copy=True)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"tuner {self._tuner!r} asked to evaluate non-numeric points") from exc
+        if U.ndim != 2 or U.shape[1] != self.dim or len(U) < 1:
+            raise ValueError(f"tuner {self._tuner!r} asked to evaluate points of shape {U.shape};"
+                             f" expected (k, {self.dim}) with k >= 1")
+        if len(U) > self.remaining:
+            raise ValueError(f"tuner {self._tuner!r} asked for {len(U)} evaluations with "
+                             f"{self.remaining} left in the budget")
+        if not (np.all(np.isfinite(U)) and U.min() >= 0.0 and U.max() <= 1.0):
+            raise ValueError(f"tuner {self._tuner!r} asked to evaluate points outside the unit "
+                             "cube [0, 1]^d (tuners must clip)")
+        return U
+
+    def _call(self, X: np.ndarray) -> np.ndarray:
+        parts = []
+        for n, out in self._runner.map_chunks(self._f, X):
+            try:
+                y = np.asarray(out, dtype=np.float64)
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"the objective f must return numbers, got {type(out)}") from exc
+            if y.shape != (n,):
+                raise ValueError(f"the objective f must return an array of shape (n,) for X of "
+                                 f"shape (n, d) = ({n}, {self.dim}); it returned shape {y.shape}")
+            parts.append(y)
+        y = np.concatenate(parts) if len(parts) > 1 else parts[0].copy()
+        nan = np.isnan(y)
+        if nan.any():
+            if self.n_nan == 0:
+                warnings.warn(f"the objective returned NaN for {int(nan.sum())} of {len(y)} "
+                              f"points in batch {self.n_batches}; NaN counts as +inf (the worst "
+                              "value). Further NaNs are only counted (TuneResult.n_nan).",
+                              RuntimeWarning, stacklevel=2)
+            self.n_nan += int(nan.sum())
+            y[nan] = np.inf
+        return y
+
+    def _replayed(self, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        b, a = self.n_batches, self.n_evals
+        rec = self._replay
+        where = f"checkpoint {self._ckpt.meta_path if self._ckpt else '?'}"
+        if (b >= len(self._replay_sizes) or self._replay_sizes[b] != len(U)
+                or not np.array_equal(rec["U"][a:a + len(U)], U)):
+            raise ValueError(
+                f"{where} does not match this run: batch {b} asked for by tuner {self._tuner!r} "
+                "differs from the recorded one. The tuner is not deterministic for this seed, or "
+                "its code changed since the checkpoint was written.")
+        self.n_nan = int(self._replay_meta["counters"]["n_nan_at"][b])
+        return rec["fun"][a:a + len(U)].copy(), rec["X"][a:a + len(U)].copy()
+
+    def _end_replay(self) -> None:
+        where = f"checkpoint {self._ckpt.meta_path if self._ckpt else '?'}"
+        if _jsonable(self.rng.bit_generator.state) != self._replay_meta["rng_state"]:
+            raise ValueError(f"{where} does not match this run: the generator state after "
+                             f"replaying {self.n_evals} evaluations differs from the recorded one")
+        self._rng_at_batch = self._replay_meta["rng_state"]
+        c = self._replay_meta["counters"]
+        self._eval_time = float(c["eval_time"])
+        self._elapsed0 = float(c["elapsed"])
+        self._t0 = time.perf_counter()
+
+    def check_replay_done(self) -> None:
+        if self._replay is not None and self.n_evals < self._replay_n:
+            raise ValueError(f"checkpoint {self._ckpt.meta_path if self._ckpt else '?'} records "
+                             f"{self._replay_n} evaluations but this run ended after "
+                             f"{self.n_evals}: it is not the same run")
+
+    def history(self) -> History:
+        d = self.dim
+        X = np.concatenate(self._X) if self._X else np.zeros((0, d))
+        y = np.concatenate(self._y) if self._y else np.zeros(0)
+        sizes = [len(v) for v in self._y]
+        batch = np.repeat(np.arange(len(sizes), dtype=np.int64), sizes)
+        return History(x=X, fun=y, batch=batch, time=np.asarray(self._batch_t, dtype=np.float64))
+
+    def _save(self, finished: bool, message: str) -> None:
+        h = self.history()
+        meta = {
+            **self._meta,
+            "counters": {"n_evals": self.n_evals, "n_batches": self.n_batches,
+                         "n_nan": self.n_nan, "n_nan_at": self._nan_at, "elapsed": self.elapsed,
+                         "eval_time": self._eval_time},
+            "rng_state": self._rng_at_batch,
+            "best": {"index": int(self._best), "fun": float(self._best_fun)},
+            "finished": finished, "message": message, "written": time.time(),
+        }
+        arrays = {"U": np.concatenate(self._U) if self._U else np.zeros((0, self.dim)),
+                  "X": h.x, "fun": h.fun,
+                  "batch_sizes": np.array([len(v) for v in self._y], dtype=np.int64),
+                  "batch_time": h.time}
+        for k, v in self.state.items():
+            arrays[f"state_{k}"] = np.asarray(v)
+        self._ckpt.save(meta, arrays)
+
+    def finish(self, message: str) -> None:
+        if self._ckpt is not None:
+            self._save(finished=True, message=message)
+
+
+class Tuner:
+    """Base class of all tuners.
+
+    A subclass takes its settings as keyword arguments of ``__init__``, stores each under an
+    attribute of the same name (that is how :meth:`settings` finds them, as scikit-learn's
+    ``get_params`` does), and implements :meth:`search`. It may override :meth:`min_budget`
+    (the smallest budget it accepts) and :meth:`default_budget`.
+
+    Every random number must come from ``problem.rng``: the run is then a function of its seed,
+    which is what makes same-seed runs identical and checkpoints resumable.
+    """
+
+    name: ClassVar[str] = ""
+
+    # -- to override -------------------------------------------------------------------------
+    def search(self, problem: Problem) -> str | None:
+        """Minimise ``problem`` by calling ``problem.evaluate(U)`` until the budget is spent.
+
+        May return early (with a message saying why); :class:`BudgetExhausted` raised by
+        ``evaluate`` may simply be left to propagate.
+        """
+        raise NotImplementedError
+
+    def min_budget(self, dim: int) -> int:
+        """Evaluations in the tuner's first batch; a smaller budget is refused."""
+        return 1
+
+    def default_budget(self, dim: int) -> int | None:
+        """The budget used when ``minimize`` is given none (``None``: a budget is required)."""
+        return None
+
+    # -- provided ----------------------------------------------------------------------------
+    @property
+    def tuner_name(self) -> str:
+        return self.name or type(self).__name__
+
+    def settings(self) -> dict[str, Any]:
+        """The tuner's settings: its ``__init__`` keywords and their current values."""
+        out = {}
+        for p in inspect.signature(type(self).__init__).parameters.values():
+            if p.name == "self" or p.kind in (p.VAR_POSITIONAL, p.VAR_KEYWORD):
+                continue
+            out[p.name] = getattr(self, p.name, p.default)
+        return _jsonable(out)
+
+    def __repr__(self) -> str:
+        args = ", ".join(f"{k}={v!r}" for k, v in self.settings().items())
+        return f"{type(self).__name__}({args})"
+
+    def minimize(self, f: Callable[[np.ndarray], np.ndarray], bounds, budget: int | None = None,
+                 seed=None, *, scale="linear", callback: Callable[[Progress], Any] | None = None,
+                 checkpoint: str | Path | None = None, resume: bool = False,
+                 executor: Any = None) -> TuneResult:
+        """Minimise a batched objective over a box.
+
+        Parameters
+        ----------
+        f : callable
+            ``f(X)`` with ``X`` of shape (n, d) returns values of shape (n,). Must be a function
+            of each row alone (rows may be evaluated in chunks, on other machines).
+        bounds : array_like, shape (d, 2)
+            Lower and upper bound per dimension, finite, lower < upper.
+        budget : int, optional
+            Objective evaluations allowed (at least one batch: :meth:`min_budget`); the tuner's
+            :meth:`default_budget` if omitted.
+        seed : None, int or numpy.random.SeedSequence
+            The run's random stream; the same seed gives the same result.
+        scale : str or sequence of str
+            ``"linear"`` or ``"log"``, for all dimensions or per dimension (see
+            :class:`~tuners.space.Space`).
+        callback : callable, optional
+            Called with a :class:`Progress` after every batch; a true return value stops the run.
+        checkpoint : path, optional
+            Folder for the run's checkpoint, written atomically after every batch.
+        resume : bool
+            Continue the run saved in ``checkpoint`` (start afresh if there is none). Without it
+            a folder that already holds a checkpoint is refused rather than overwritten.
+        executor : optional
+            ``None`` (in-process), a :class:`concurrent.futures.Executor`, a Dask
+            ``distributed.Client`` or a scheduler address; the result does not depend on it.
+
+        Returns
+        -------
+        TuneResult
+        """
+        space = Space(bounds, scale)
+        if not callable(f):
+            raise ValueError(f"f must be callable (X: (n, d) -> (n,)), got {type(f).__name__}")
+        if callback is not None and not callable(callback):
+            raise ValueError(f"callback must be callable, got {type(callback).__name__}")
+        budget = self._check_budget(budget, space.dim)
+        ss = as_seed_sequence(seed)
+        meta = {"tuner": self.tuner_name, "settings": self.settings(), "space": space.to_dict(),
+                "budget": budget, "seed": _jsonable(_seed_dict(ss)),
+                "objective": describe_objective(f)}
+        ckpt = replay = None
+        if checkpoint is not None:
+            ckpt = Checkpoint(checkpoint)
+            if ckpt.exists():
+                if not resume:
+                    raise ValueError(f"checkpoint folder {ckpt.directory} already holds a run; "
+                                     "pass resume=True (--resume) to continue it, or use another "
+                                     "folder")
+                replay = ckpt.load()
+                self._check_same_run(ckpt, replay[0], meta)
+        elif resume:
+            raise ValueError("resume=True needs checkpoint= (the folder to resume from)")
+        runner = BatchRunner(executor)
+        problem = Problem(f, space, budget, np.random.default_rng(ss), runner, self.tuner_name,
+                          callback, ckpt, meta, replay)
+        try:
+            try:
+                message = self.search(problem) or (
+                    f"budget of {budget} evaluations used" if problem.remaining == 0
+                    else "the tuner finished early")
+            except StopTuning as stop:
+                message = str(stop)
+        finally:
+            runner.close()
+        problem.check_replay_done()
+        if problem.n_evals == 0:
+            raise ValueError(f"tuner {self.tuner_name!r} ended without evaluating anything")
+        if problem.n_nan:
+            message += f"; the objective returned NaN {problem.n_nan} times (counted as +inf)"
+        problem.finish(message)
+        h = problem.history()
+        best = int(np.argmin(h.fun))
+        return TuneResult(
+            x=h.x[best].copy(), fun=float(h.fun[best]), nfev=problem.n_evals,
+            nit=problem.n_batches, history=h, message=message,
+            success=bool(np.isfinite(h.fun[best])), tuner=self.tuner_name,
+            settings=self.settings(), seed=_seed_dict(ss), budget=budget,
+            wall_time=problem.elapsed, eval_time=problem._eval_time, n_nan=problem.n_nan,
+            executor=runner.kind)
+
+    def _check_budget(self, budget, dim: int) -> int:
+        if budget is None:
+            budget = self.default_budget(dim)
+            if budget is None:
+                raise ValueError(f"budget is required for tuner {self.tuner_name!r} "
+                                 "(objective evaluations)")
+        if isinstance(budget, bool) or not isinstance(budget, (int, np.integer)):
+            raise ValueError(f"budget must be an integer number of evaluations, got {budget!r}")
+        first = self.min_budget(dim)
+        if budget < first:
+            raise ValueError(f"budget ({budget}) is smaller than one batch of tuner "
+                             f"{self.tuner_name!r} ({first} evaluations in {dim} dimensions)")
+        return int(budget)
+
+    @staticmethod
+    def _check_same_run(ckpt: Checkpoint, stored: dict, meta: dict) -> None:
+        labels = {"tuner": "tuner", "settings": "tuner settings", "space": "bounds and scale",
+                  "budget": "budget", "seed": "seed", "objective": "objective"}
+        for key, label in labels.items():
+            if stored.get(key) != meta[key]:
+                raise ValueError(f"checkpoint {ckpt.meta_path} is from another problem: its "
+                                 f"{label} {stored.get(key)!r} differs from this run's "
+                                 f"{meta[key]!r}")

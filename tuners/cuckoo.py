@@ -1,0 +1,120 @@
+"""Cuckoo search (Yang & Deb 2009), the tuner of the paper.
+
+It follows Yang's reference implementation, which the paper's settings match (25 nests,
+discovery probability 0.25, Lévy exponent 1.5, step scale 0.01):
+
+1. ``n_nests`` nests drawn uniformly in the box and evaluated.
+2. Lévy flights: every nest ``s`` lays a cuckoo
+   ``s + alpha * L * (s - best) * N(0, 1)``, ``L`` a Lévy step by Mantegna's algorithm,
+   ``L = u / |v| ** (1 / beta)``, ``u ~ N(0, sigma_u^2)``, ``v ~ N(0, 1)``; the cuckoo replaces
+   its nest if it is no worse (``replacement="same"``, the reference code) or replaces a nest
+   chosen at random (``"random"``, the paper's step 3 read literally).
+3. Discovery: a coordinate of a nest is moved where a uniform draw exceeds ``pa``, by a biased
+   random walk ``s + r * (s_p - s_q)`` with ``r ~ U(0, 1)`` (one draw per batch) and ``s_p``,
+   ``s_q`` two random permutations of the nests; the new nest replaces the old one if no worse.
+   Both details are the reference code's: it moves a coordinate with probability ``1 - pa``,
+   not ``pa`` as the prose of the method suggests, and so does this tuner.
+4. Repeat 2-3. Bounds are kept by clipping.
+
+Each phase is one batch of ``n_nests`` evaluations, so ``n_iterations`` iterations cost
+``n_nests * (1 + 2 * n_iterations)`` evaluations: 5,025 for the paper's 25 x 100. A budget
+that ends inside a phase evaluates only the first nests' new candidates, so the budget is used
+exactly. Everything runs in the unit cube of the search space, i.e. in log10 of a log-scaled
+gain: the Lévy steps and random walks are then relative, as the six decades of the paper's
+gain range need.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from tuners import _checks
+from tuners.base import Problem, Tuner
+
+REPLACEMENTS = ("same", "random")
+
+
+def mantegna_sigma(beta: float) -> float:
+    """Scale of the numerator of Mantegna's Lévy step for exponent ``beta``."""
+    num = math.gamma(1 + beta) * math.sin(math.pi * beta / 2)
+    den = math.gamma((1 + beta) / 2) * beta * 2 ** ((beta - 1) / 2)
+    return (num / den) ** (1 / beta)
+
+
+class CuckooSearch(Tuner):
+    """Cuckoo search via Lévy flights.
+
+    :param n_nests: nests (population size; one batch)
+    :param pa: discovery probability, [0, 1]; a coordinate moves in the random walk where a
+        uniform draw exceeds it (as in the reference code)
+    :param beta: Lévy exponent, (0, 2)
+    :param alpha: step scale of the Lévy flights, > 0
+    :param n_iterations: iterations when ``minimize`` is given no budget
+    :param replacement: ``"same"`` (a cuckoo competes with its own nest, Yang's reference code) or
+        ``"random"`` (with a nest chosen at random)
+    """
+
+    name = "cuckoo"
+
+    def __init__(self, n_nests: int = 25, pa: float = 0.25, beta: float = 1.5,
+                 alpha: float = 0.01, n_iterations: int = 100,
+                 replacement: str = "same") -> None:
+        self.n_nests = _checks.integer("n_nests", n_nests, 2)
+        self.pa = _checks.real("pa", pa, 0.0, 1.0)
+        self.beta = _checks.real("beta", beta, 0.0, 2.0, low_open=True, high_open=True)
+        self.alpha = _checks.real("alpha", alpha, 0.0, math.inf, low_open=True, high_open=True)
+        self.n_iterations = _checks.integer("n_iterations", n_iterations, 0)
+        self.replacement = _checks.choice("replacement", replacement, REPLACEMENTS)
+
+    @staticmethod
+    def budget_for(n_iterations: int, n_nests: int = 25) -> int:
+        """Evaluations of ``n_iterations`` full iterations (``n_nests * (1 + 2 n_iterations)``)."""
+        return n_nests * (1 + 2 * n_iterations)
+
+    def min_budget(self, dim: int) -> int:
+        return self.n_nests
+
+    def default_budget(self, dim: int) -> int:
+        return self.budget_for(self.n_iterations, self.n_nests)
+
+    def search(self, problem: Problem) -> None:
+        rng, n, d = problem.rng, self.n_nests, problem.dim
+        sigma = mantegna_sigma(self.beta)
+        nests = rng.random((n, d))
+        fit = problem.evaluate(nests)
+        problem.state.update(nests=nests, fitness=fit)
+        while problem.remaining > 0:
+            best = nests[np.argmin(fit)]
+            u = rng.standard_normal((n, d)) * sigma
+            v = rng.standard_normal((n, d))
+            step = u / np.abs(v) ** (1.0 / self.beta)
+            # (nests - best) makes the flights relative to the distance from the best nest,
+            # which therefore never moves in this phase (elitism, as in the reference code).
+            new = nests + self.alpha * step * (nests - best) * rng.standard_normal((n, d))
+            new = np.clip(new, 0.0, 1.0)
+            k = min(n, problem.remaining)
+            f_new = problem.evaluate(new[:k])
+            if self.replacement == "same":
+                self._keep_better(nests, fit, new[:k], f_new, np.arange(k))
+            else:
+                self._keep_better(nests, fit, new[:k], f_new, rng.integers(n, size=k))
+            if problem.remaining == 0:
+                break
+            # "> pa", as the reference code has it (a coordinate moves with probability 1 - pa)
+            abandon = rng.random((n, d)) > self.pa
+            walk = rng.random() * (nests[rng.permutation(n)] - nests[rng.permutation(n)])
+            new = np.clip(nests + walk * abandon, 0.0, 1.0)
+            k = min(n, problem.remaining)
+            f_new = problem.evaluate(new[:k])
+            self._keep_better(nests, fit, new[:k], f_new, np.arange(k))
+
+    @staticmethod
+    def _keep_better(nests: np.ndarray, fit: np.ndarray, new: np.ndarray, f_new: np.ndarray,
+                     target: np.ndarray) -> None:
+        # In order, so that with random targets a later cuckoo competes with an earlier winner.
+        for i, j in enumerate(target):
+            if f_new[i] <= fit[j]:
+                nests[j] = new[i]
+                fit[j] = f_new[i]

@@ -1,0 +1,93 @@
+"""Differential evolution: scipy's :func:`scipy.optimize.differential_evolution`, vectorised.
+
+scipy runs its own loop; this tuner hands it the unit cube and a vectorised objective that goes
+through :meth:`Problem.evaluate`, so it gets the same budget accounting, history, executors and
+checkpoints as every other tuner. scipy's own stopping rules are switched off (``tol = atol =
+0``, no polishing, ``maxiter`` beyond the budget): the budget alone ends the run. A generation
+that the budget cuts short evaluates only its first trial vectors; the others are given ``+inf``,
+which scipy's greedy selection never keeps, and the run ends at the next call.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import differential_evolution
+
+from tuners import _checks
+from tuners.base import Problem, Tuner
+
+STRATEGIES = ("best1bin", "best1exp", "rand1bin", "rand1exp", "rand2bin", "rand2exp",
+              "randtobest1bin", "randtobest1exp", "currenttobest1bin", "currenttobest1exp",
+              "best2exp", "best2bin")
+INITS = ("latinhypercube", "sobol", "halton", "random")
+
+
+class _Passthrough(Exception):  # noqa: N818
+    """Carries an exception of ours through scipy, which re-raises ValueError as RuntimeError."""
+
+
+class DifferentialEvolution(Tuner):
+    """scipy's differential evolution in its vectorised, deferred-updating mode.
+
+    :param strategy: scipy's mutation strategy name
+    :param popsize: population size multiplier: the population is ``max(5, popsize * d)``
+    :param mutation: differential weight, a number in [0, 2) or a dithering range (min, max)
+    :param recombination: crossover probability in [0, 1]
+    :param init: scipy's initialisation (``"latinhypercube"``, ``"sobol"``, ``"halton"``,
+        ``"random"``)
+    """
+
+    name = "de"
+
+    def __init__(self, strategy: str = "best1bin", popsize: int = 15,
+                 mutation: float | tuple[float, float] = (0.5, 1.0),
+                 recombination: float = 0.7, init: str = "latinhypercube") -> None:
+        self.strategy = _checks.choice("strategy", strategy, STRATEGIES)
+        self.popsize = _checks.integer("popsize", popsize, 1)
+        if isinstance(mutation, (tuple, list)):
+            if len(mutation) != 2:
+                raise ValueError(f"mutation must be a number or a pair (min, max), "
+                                 f"got {mutation!r}")
+            lo = _checks.real("mutation[0]", mutation[0], 0.0, 2.0, high_open=True)
+            hi = _checks.real("mutation[1]", mutation[1], 0.0, 2.0, high_open=True)
+            if lo > hi:
+                raise ValueError(f"mutation must be (min, max) with min <= max, got {mutation!r}")
+            self.mutation = (lo, hi)
+        else:
+            self.mutation = _checks.real("mutation", mutation, 0.0, 2.0, high_open=True)
+        self.recombination = _checks.real("recombination", recombination, 0.0, 1.0)
+        self.init = _checks.choice("init", init, INITS)
+
+    def population(self, dim: int) -> int:
+        """Population size in ``dim`` dimensions (scipy's rule)."""
+        return max(5, self.popsize * dim)
+
+    def min_budget(self, dim: int) -> int:
+        return self.population(dim)
+
+    def search(self, problem: Problem) -> str | None:
+        error: list[BaseException] = []
+
+        def objective(x: np.ndarray) -> np.ndarray:
+            # scipy passes (d, S) in vectorised mode.
+            U = np.clip(np.atleast_2d(x.T), 0.0, 1.0)
+            try:
+                if problem.remaining <= 0:
+                    problem.evaluate(U[:1])  # raises BudgetExhausted
+                k = min(len(U), problem.remaining)
+                y = np.full(len(U), np.inf)
+                y[:k] = problem.evaluate(U[:k])
+                return y
+            except BaseException as exc:
+                error.append(exc)
+                raise _Passthrough from exc
+
+        try:
+            differential_evolution(
+                objective, [(0.0, 1.0)] * problem.dim, strategy=self.strategy,
+                maxiter=problem.budget + 1, popsize=self.popsize, tol=0.0, atol=0.0,
+                mutation=self.mutation, recombination=self.recombination, rng=problem.rng,
+                polish=False, init=self.init, updating="deferred", vectorized=True)
+        except _Passthrough:
+            raise error[0] from None
+        return "scipy's differential_evolution converged (all energies equal)"

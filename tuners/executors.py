@@ -1,0 +1,155 @@
+"""Where an objective's batches run: in-process, a ``concurrent.futures`` pool, or Dask.
+
+``executor=None`` calls ``f(X)`` once per batch in this process; the controller objectives are
+compiled loops parallel over candidates, so that already uses every core. An
+:class:`concurrent.futures.Executor` or a Dask ``distributed`` cluster (a :class:`Client` or a
+scheduler address such as ``"tcp://127.0.0.1:8786"``) gets the batch split into contiguous
+chunks, one per worker, evaluated as separate calls ``f(chunk)`` and put back in order. The
+values therefore depend only on ``f`` being a function of each row alone, never on the executor.
+"""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor
+from typing import Any
+
+import numpy as np
+
+__all__ = ["BatchRunner", "is_dask_client", "make_executor"]
+
+
+def is_dask_client(obj: Any) -> bool:
+    """True for a ``distributed.Client`` (checked by type, without importing dask)."""
+    return any(c.__module__.startswith("distributed") and c.__name__ == "Client"
+               for c in type(obj).__mro__)
+
+
+def _dask_client(address: str):
+    try:
+        from distributed import Client
+    except ImportError as exc:  # pragma: no cover - dask is an optional extra
+        raise ValueError("executor is a Dask scheduler address but dask[distributed] is not "
+                         "installed (pip install 'fohflc-gym[distributed]')") from exc
+    try:
+        return Client(address, timeout=30)
+    except OSError as exc:
+        raise ValueError(f"executor: no Dask scheduler answered at {address!r} ({exc})") from exc
+
+
+class BatchRunner:
+    """Evaluate ``f`` on a batch through an executor; the engine under every tuner.
+
+    :param executor: ``None`` (in-process), a :class:`concurrent.futures.Executor`, a Dask
+        ``distributed.Client``, or a Dask scheduler address (``"tcp://host:port"``); a client
+        made here from an address is closed by :meth:`close`
+    :param n_chunks: chunks per batch (default: the executor's worker threads)
+    """
+
+    def __init__(self, executor: Any = None, n_chunks: int | None = None) -> None:
+        self._owned = None
+        if isinstance(executor, str):
+            if "://" not in executor:
+                raise ValueError("executor given as a string must be a Dask scheduler address "
+                                 f"such as 'tcp://127.0.0.1:8786', got {executor!r}")
+            executor = self._owned = _dask_client(executor)
+        if executor is not None and not (isinstance(executor, Executor)
+                                         or is_dask_client(executor)):
+            raise ValueError("executor must be None, a concurrent.futures.Executor, a "
+                             "distributed.Client or a Dask scheduler address, got "
+                             f"{type(executor).__name__}")
+        self.executor = executor
+        self._dask = executor is not None and is_dask_client(executor)
+        if n_chunks is not None and not (isinstance(n_chunks, int) and n_chunks >= 1):
+            raise ValueError(f"n_chunks must be an integer >= 1, got {n_chunks!r}")
+        self._n_chunks = n_chunks
+
+    @property
+    def kind(self) -> str:
+        if self.executor is None:
+            return "in-process"
+        return "dask" if self._dask else type(self.executor).__name__
+
+    def n_chunks(self) -> int:
+        if self._n_chunks is not None:
+            return self._n_chunks
+        if self.executor is None:
+            return 1
+        if self._dask:
+            return max(1, sum(self.executor.nthreads().values()))
+        return max(1, int(getattr(self.executor, "_max_workers", None) or os.cpu_count() or 1))
+
+    def map_chunks(self, f, X: np.ndarray) -> list[tuple[int, Any]]:
+        """Run ``f`` on contiguous chunks of ``X``; ``[(chunk_length, f(chunk)), ...]`` in order."""
+        if self.executor is None:
+            return [(len(X), f(X))]
+        chunks = [c for c in np.array_split(X, min(len(X), self.n_chunks())) if len(c)]
+        if self._dask:
+            # pure=False: the same chunk may legitimately be evaluated twice (a re-visited
+            # point), and Dask must not hand back a cached result keyed by the arguments.
+            futures = [self.executor.submit(f, c, pure=False) for c in chunks]
+            outs = self.executor.gather(futures)
+        else:
+            outs = [fut.result() for fut in [self.executor.submit(f, c) for c in chunks]]
+        return [(len(c), o) for c, o in zip(chunks, outs, strict=True)]
+
+    def close(self) -> None:
+        if self._owned is not None:
+            self._owned.close()
+            self._owned = None
+
+
+def _single_threaded_numba() -> None:
+    # Each pool worker would otherwise start one numba thread per core: N workers x N threads
+    # on N cores only adds contention.
+    try:
+        import numba
+
+        numba.set_num_threads(1)
+    except Exception:  # noqa: BLE001 - an optimisation only
+        pass
+
+
+def make_executor(spec: str | None):
+    """Build an executor from a command-line spec.
+
+    :param spec: ``None``/``"none"``/``"inline"`` (in-process, all cores through the compiled
+        loop), ``"processes[:N]"`` or ``"threads[:N]"`` (a local pool of N workers, default: the
+        number of cores), ``"dask-local[:N]"`` (a ``distributed.LocalCluster`` of N single-thread
+        worker processes started here), or a Dask scheduler address ``"tcp://host:port"``
+    :returns: ``(executor, closer)``: pass ``executor`` to ``minimize``, call ``closer()`` after
+    """
+    if spec is None or spec in ("none", "inline", ""):
+        return None, lambda: None
+    name, _, count = spec.partition(":")
+    if "://" in spec:
+        client = _dask_client(spec)
+        return client, client.close
+    try:
+        n = int(count) if count else (os.cpu_count() or 1)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise ValueError(f"executor {spec!r}: the worker count after ':' must be an integer >= 1")
+    if name == "processes":
+        ex = ProcessPoolExecutor(n, initializer=_single_threaded_numba)
+        return ex, ex.shutdown
+    if name == "threads":
+        ex = ThreadPoolExecutor(n)
+        return ex, ex.shutdown
+    if name == "dask-local":
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError as exc:  # pragma: no cover
+            raise ValueError("executor 'dask-local' needs dask[distributed]") from exc
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                               dashboard_address=None)
+        client = Client(cluster)
+
+        def close() -> None:
+            client.close()
+            cluster.close()
+
+        return client, close
+    raise ValueError(f"executor must be 'none', 'processes[:N]', 'threads[:N]', "
+                     f"'dask-local[:N]' or a Dask address 'tcp://host:port', got {spec!r}")

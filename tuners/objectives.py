@@ -1,0 +1,87 @@
+"""The controller-tuning objective: a batch of parameter vectors -> their COF (paper eq. 13).
+
+This is the only module of :mod:`tuners` that knows about manipulators; the tuners themselves
+see a box and a batched function.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fohflc_gym.controllers import TIMINGS
+from fohflc_gym.evaluate import evaluate_batch
+from fohflc_gym.params import DEFAULT_OPTIONS, OperatorOptions, get_layout
+from fohflc_gym.scenarios import Scenario, get_scenario
+
+
+class ControllerObjective:
+    """``f(X) = COF`` of each row of ``X``, a parameter vector of one controller kind.
+
+    A picklable callable (process pools, Dask workers). Diverging candidates get the finite
+    penalty of :func:`fohflc_gym.metrics.divergence_penalty`, so values are never NaN.
+
+    :param kind: ``"fohflc"`` (18 parameters), ``"iohflc"`` (14) or ``"pid"`` (6)
+    :param scenario: a scenario name or :class:`~fohflc_gym.scenarios.Scenario`
+    :param timing: ``"continuous"`` (default) or ``"sampled"``
+    :param control_dt: sample period for ``"sampled"`` [s]
+    :param options: operator options (Oustaloup band and order, integral form, coupling)
+    :param weights: COF weights (w1, w2)
+    """
+
+    def __init__(self, kind: str = "fohflc", scenario: str | Scenario = "nominal",
+                 timing: str = "continuous", control_dt: float | None = None,
+                 options: OperatorOptions = DEFAULT_OPTIONS,
+                 weights: tuple[float, float] = (1.0, 1.0)) -> None:
+        self.kind = kind
+        self.layout = get_layout(kind)
+        self.scenario = get_scenario(scenario)
+        self.timing = timing
+        self.control_dt = control_dt
+        if not isinstance(options, OperatorOptions):
+            raise ValueError(f"options must be an OperatorOptions, got {type(options).__name__}")
+        self.options = options
+        w = np.asarray(weights, dtype=np.float64)
+        if w.shape != (2,) or not np.all(np.isfinite(w)) or np.any(w < 0):
+            raise ValueError(f"weights must be two finite numbers >= 0, got {weights!r}")
+        self.weights = (float(w[0]), float(w[1]))
+        if timing not in TIMINGS:
+            raise ValueError(f"timing must be one of {list(TIMINGS)}, got {timing!r}")
+        if control_dt is not None and not (np.isfinite(control_dt) and control_dt > 0):
+            raise ValueError(f"control_dt must be None or > 0 s, got {control_dt!r}")
+
+    @property
+    def bounds(self) -> np.ndarray:
+        """(d, 2) the layout's bounds (gains in [1e-4, 300], orders in [1e-4, 0.9999])."""
+        return self.layout.bounds.copy()
+
+    @property
+    def scale(self) -> list[str]:
+        """Per-dimension scale: ``"log"`` for gains, ``"linear"`` for fractional orders."""
+        return ["log" if v else "linear" for v in self.layout.log_scale]
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return self.layout.names
+
+    def __call__(self, X) -> np.ndarray:
+        return evaluate_batch(self.kind, X, self.scenario, self.timing, self.control_dt,
+                              self.options, weights=self.weights).cof
+
+    def evaluate(self, x):
+        """Full result (IAE per link, peak torque, ...) of one vector ``x``."""
+        return evaluate_batch(self.kind, np.asarray(x)[None, :], self.scenario, self.timing,
+                              self.control_dt, self.options, weights=self.weights)[0]
+
+    def params(self, x) -> dict[str, float]:
+        """``{name: value}`` of a parameter vector (the layout's names only)."""
+        x = self.layout.check(x)
+        return dict(zip(self.names, (float(v) for v in x), strict=True))
+
+    def describe(self) -> dict:
+        return {"kind": self.kind, "scenario": self.scenario.to_dict(), "timing": self.timing,
+                "control_dt": self.control_dt, "options": self.options.to_dict(),
+                "weights": list(self.weights)}
+
+    def __repr__(self) -> str:
+        return (f"ControllerObjective(kind={self.kind!r}, scenario={self.scenario.name!r}, "
+                f"timing={self.timing!r})")

@@ -1,0 +1,79 @@
+"""Convergence plots (matplotlib, Agg backend, PNG)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from tuners.base import History
+
+
+def best_curve(history: History, budget: int) -> np.ndarray:
+    """(budget,) best value after 1, 2, ... evaluations (held after the run's last one)."""
+    b = history.best_so_far()
+    out = np.full(budget, np.nan)
+    out[:len(b)] = b[:budget]
+    if 0 < len(b) < budget:
+        out[len(b):] = b[-1]
+    return out
+
+
+def plot_convergence(runs: Mapping[str, Sequence[History]], budget: int, path: str | Path,
+                     title: str = "", ylabel: str = "best value", log: bool = True,
+                     points: bool = False) -> Path:
+    """Best value against evaluations: the median over runs and its IQR band, per label.
+
+    :param runs: label -> histories (one per seed)
+    :param budget: the evaluations axis runs from 1 to ``budget``
+    :param path: PNG file to write
+    :param log: log-scaled value axis (needs positive values; falls back to linear)
+    :param points: also scatter every evaluation (useful for a single run)
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4.2), dpi=120)
+    n = np.arange(1, budget + 1)
+    positive = True
+    lows, tops = [], []
+    for i, (label, hs) in enumerate(runs.items()):
+        color = f"C{i}"
+        curves = np.array([best_curve(h, budget) for h in hs])
+        med = np.nanmedian(curves, axis=0)
+        lows.append(np.nanmin(curves))
+        # Zoom past the first few evaluations: a diverging first guess (COF 1e4) would
+        # otherwise squash the decades where the tuners differ.
+        tops.append(np.nanmax(curves[:, min(budget - 1, max(1, budget // 50))]))
+        positive &= bool(np.nanmin(curves) > 0)
+        if points:
+            for h in hs:
+                fin = np.isfinite(h.fun)
+                ax.scatter(np.arange(1, len(h) + 1)[fin], h.fun[fin], s=6, color=color,
+                           alpha=0.45, linewidths=0, label="_nolegend_")
+                positive &= bool(np.all(h.fun[fin] > 0))
+        lab = label if len(hs) == 1 else f"{label} (median of {len(hs)}, IQR)"
+        ax.plot(n, med, color=color, lw=1.6, label=lab)
+        if len(hs) > 1:
+            q25, q75 = np.nanpercentile(curves, [25, 75], axis=0)
+            ax.fill_between(n, q25, q75, color=color, alpha=0.2, linewidth=0)
+    if log and positive:
+        ax.set_yscale("log")
+        lo, hi = min(lows), max(tops)
+        if np.isfinite(lo) and np.isfinite(hi) and hi > lo > 0:
+            ax.set_ylim(lo / 1.5, hi * 1.5)
+    ax.set_xlabel("objective evaluations")
+    ax.set_ylabel(ylabel)
+    ax.set_xlim(1, budget)
+    ax.grid(True, which="major", alpha=0.3)
+    ax.legend(fontsize=8)
+    if title:
+        ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path)
+    plt.close(fig)
+    return path

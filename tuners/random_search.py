@@ -1,0 +1,26 @@
+"""Uniform random search in the (scaled) box: the baseline every tuner has to beat."""
+
+from __future__ import annotations
+
+from tuners import _checks
+from tuners.base import Problem, Tuner
+
+
+class RandomSearch(Tuner):
+    """Points drawn independently and uniformly in the unit cube of the search space.
+
+    Uniform in the cube is log-uniform along a ``"log"`` dimension.
+
+    :param batch_size: points per batch (how often callbacks and checkpoints happen, and how many
+        evaluations run in parallel); the last batch is cut to the budget
+    """
+
+    name = "random"
+
+    def __init__(self, batch_size: int = 25) -> None:
+        self.batch_size = _checks.integer("batch_size", batch_size, 1)
+
+    def search(self, problem: Problem) -> None:
+        while problem.remaining > 0:
+            k = min(self.batch_size, problem.remaining)
+            problem.evaluate(problem.rng.random((k, problem.dim)))

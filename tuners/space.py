@@ -1,0 +1,113 @@
+"""Search spaces: a box with a linear or logarithmic scale per dimension.
+
+Tuners never see the box itself. They search the unit cube ``[0, 1]^d``; :class:`Space` maps it
+onto the box, uniformly in ``x`` for a ``"linear"`` dimension and uniformly in ``log10 x`` for a
+``"log"`` one. A controller gain searched over ``[1e-4, 300]`` spans six decades: on a linear
+scale 99.99 % of the box lies above 0.03, so a tuner would hardly ever try the small gains that
+the paper's own optimum uses.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+SCALES = ("linear", "log")
+
+
+class Space:
+    """A box ``bounds`` with a per-dimension scale, mapped to and from the unit cube.
+
+    :param bounds: array_like of shape (d, 2), ``bounds[i] = (lower_i, upper_i)`` with
+        ``lower_i < upper_i``, all finite
+    :param scale: ``"linear"``, ``"log"``, or a sequence of d of those (``True``/``False`` are
+        accepted for log/linear, as in :attr:`fohflc_gym.params.Layout.log_scale`); a log
+        dimension needs ``lower_i > 0``
+    :raises ValueError: for reversed, equal or non-finite bounds and for an unknown scale
+    """
+
+    def __init__(self, bounds, scale: str | Sequence = "linear") -> None:
+        b = np.array(bounds, dtype=np.float64, copy=True)
+        if b.ndim != 2 or b.shape[1] != 2 or b.shape[0] < 1:
+            raise ValueError(f"bounds must have shape (d, 2) with d >= 1, got {b.shape}")
+        if not np.all(np.isfinite(b)):
+            bad = int(np.flatnonzero(~np.all(np.isfinite(b), axis=1))[0])
+            raise ValueError(f"bounds must be finite; bounds[{bad}] = {b[bad].tolist()}")
+        bad_rows = np.flatnonzero(b[:, 0] >= b[:, 1])
+        if bad_rows.size:
+            i = int(bad_rows[0])
+            kind = "equal" if b[i, 0] == b[i, 1] else "reversed"
+            raise ValueError(f"bounds must have lower < upper in every row; bounds[{i}] = "
+                             f"{b[i].tolist()} is {kind}")
+        d = b.shape[0]
+        if isinstance(scale, str):
+            scales = [scale] * d
+        else:
+            scales = ["log" if s is True or s is np.True_ else
+                      "linear" if s is False or s is np.False_ else s for s in scale]
+            if len(scales) != d:
+                raise ValueError(f"scale must be one of {SCALES} or a sequence of {d} of them, "
+                                 f"got a sequence of {len(scales)}")
+        for i, s in enumerate(scales):
+            if s not in SCALES:
+                raise ValueError(f"scale[{i}] must be one of {SCALES}, got {s!r}")
+        log = np.array([s == "log" for s in scales])
+        nonpos = np.flatnonzero(log & (b[:, 0] <= 0))
+        if nonpos.size:
+            i = int(nonpos[0])
+            raise ValueError(f"scale[{i}] is 'log', which needs a lower bound > 0; bounds[{i}] = "
+                             f"{b[i].tolist()}")
+        b.flags.writeable = False
+        log.flags.writeable = False
+        self.bounds = b
+        self.log = log
+        self._lo = np.where(log, np.log10(np.where(log, b[:, 0], 1.0)), b[:, 0])
+        self._hi = np.where(log, np.log10(np.where(log, b[:, 1], 1.0)), b[:, 1])
+
+    @property
+    def dim(self) -> int:
+        return self.bounds.shape[0]
+
+    @property
+    def lower(self) -> np.ndarray:
+        return self.bounds[:, 0]
+
+    @property
+    def upper(self) -> np.ndarray:
+        return self.bounds[:, 1]
+
+    @property
+    def scale(self) -> list[str]:
+        return ["log" if v else "linear" for v in self.log]
+
+    def from_unit(self, U) -> np.ndarray:
+        """Map points of the unit cube, shape (..., d), into the box.
+
+        The result is clipped to the bounds: ``10 ** log10(300)`` is not exactly 300, and a tuner
+        must never hand the objective a point outside the box.
+        """
+        U = np.asarray(U, dtype=np.float64)
+        t = self._lo + U * (self._hi - self._lo)
+        X = np.where(self.log, 10.0 ** t, t)
+        return np.clip(X, self.lower, self.upper)
+
+    def to_unit(self, X) -> np.ndarray:
+        """Map points of the box, shape (..., d), into the unit cube (clipped to [0, 1])."""
+        X = np.asarray(X, dtype=np.float64)
+        t = np.where(self.log, np.log10(np.where(self.log, np.maximum(X, 1e-300), 1.0)), X)
+        return np.clip((t - self._lo) / (self._hi - self._lo), 0.0, 1.0)
+
+    def to_dict(self) -> dict:
+        return {"bounds": self.bounds.tolist(), "scale": self.scale}
+
+    def __eq__(self, other: object) -> bool:
+        return (isinstance(other, Space) and np.array_equal(self.bounds, other.bounds)
+                and np.array_equal(self.log, other.log))
+
+    def __hash__(self) -> int:
+        return hash((self.bounds.tobytes(), self.log.tobytes()))
+
+    def __repr__(self) -> str:
+        n_log = int(self.log.sum())
+        return f"Space(dim={self.dim}, log dims={n_log}, linear dims={self.dim - n_log})"

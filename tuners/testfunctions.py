@@ -1,0 +1,39 @@
+"""Batched test functions, ``f(X: (n, d)) -> (n,)``, for tuners and their tests.
+
+Module-level functions, so that they pickle for process pools and Dask workers.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["FUNCTIONS", "rastrigin", "rosenbrock", "sphere"]
+
+
+def _rows(X) -> np.ndarray:
+    X = np.asarray(X, dtype=np.float64)
+    if X.ndim != 2:
+        raise ValueError(f"X must have shape (n, d), got {X.shape}")
+    return X
+
+
+def sphere(X) -> np.ndarray:
+    """``sum x_i^2``; minimum 0 at the origin."""
+    X = _rows(X)
+    return np.sum(X * X, axis=1)
+
+
+def rosenbrock(X) -> np.ndarray:
+    """``sum 100 (x_{i+1} - x_i^2)^2 + (1 - x_i)^2``; minimum 0 at (1, ..., 1)."""
+    X = _rows(X)
+    a, b = X[:, :-1], X[:, 1:]
+    return np.sum(100.0 * (b - a * a) ** 2 + (1.0 - a) ** 2, axis=1)
+
+
+def rastrigin(X) -> np.ndarray:
+    """``10 d + sum x_i^2 - 10 cos(2 pi x_i)``; minimum 0 at the origin, ~10^d local minima."""
+    X = _rows(X)
+    return 10.0 * X.shape[1] + np.sum(X * X - 10.0 * np.cos(2 * np.pi * X), axis=1)
+
+
+FUNCTIONS = {"sphere": sphere, "rosenbrock": rosenbrock, "rastrigin": rastrigin}
