@@ -21,11 +21,16 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fohflc_gym.controllers import TIMINGS, Packed, pack, stack
-from fohflc_gym.envs._arm_config import DEFAULT_MAX_ANGLE, DEFAULT_MAX_RATE
 from fohflc_gym.metrics import divergence_penalty
 from fohflc_gym.params import DEFAULT_OPTIONS, OperatorOptions, get_layout
 from fohflc_gym.scenarios import Scenario, get_scenario
-from fohflc_gym.simulator import CONTINUOUS, SAMPLED, run_batch
+from fohflc_gym.simulator import (
+    CONTINUOUS,
+    DEFAULT_MAX_ANGLE,
+    DEFAULT_MAX_RATE,
+    SAMPLED,
+    run_batch,
+)
 
 
 @dataclass

@@ -34,6 +34,10 @@ from fohflc_gym.trajectory import reference
 
 N_PLANT_STATES = 4
 OBS_DIM = 15
+# A run has diverged once |theta| or |dtheta| leaves these bounds [rad, rad/s] (or a state is not
+# finite); they also bound a finite run's COF (see fohflc_gym.metrics.DIVERGENCE_PENALTY).
+DEFAULT_MAX_ANGLE = 100.0
+DEFAULT_MAX_RATE = 1.0e4
 # Scratch rows per arm: four RK4 slopes, the stage state and the candidate next state.
 WORK_ROWS = 6
 

@@ -9,12 +9,12 @@ import numpy as np
 from gymnasium import spaces
 
 from fohflc_gym.scenarios import Scenario, get_scenario
-from fohflc_gym.simulator import N_PLANT_STATES, OBS_DIM
+from fohflc_gym.simulator import DEFAULT_MAX_ANGLE, DEFAULT_MAX_RATE, N_PLANT_STATES, OBS_DIM
 
 DEFAULT_CONTROL_DT = 1e-3
 DEFAULT_TORQUE_LIMIT = 20.0
-DEFAULT_MAX_ANGLE = 100.0
-DEFAULT_MAX_RATE = 1.0e4
+__all__ = ["DEFAULT_CONTROL_DT", "DEFAULT_MAX_ANGLE", "DEFAULT_MAX_RATE", "DEFAULT_TORQUE_LIMIT",
+           "ArmConfig"]
 
 
 def _positive(name: str, v) -> float:
