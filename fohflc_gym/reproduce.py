@@ -441,9 +441,12 @@ def report(results: dict) -> str:
             f"{_g(r['paper_iae2'])})" for c, r in nom.items()) + ".",
         "- Tuned nominal COF: " + ", ".join(
             f"{LABELS[k]} {t[k]['cof']:.4g}" for k in KINDS) + ".",
-        "- Sampled at 1e-4 s, the tuned controllers stay stable in " + ", ".join(
-            f"{k} {v}" for k, v in s["sampled_survives"].items()) + f" of {s['n_scenarios']} "
-        "scenarios.", "",
+        "- Sampled at 1e-4 s (a digital implementation), the tuned controllers stay stable in "
+        + ", ".join(f"{k} {v}" for k, v in s["sampled_survives"].items())
+        + f" of {s['n_scenarios']} scenarios; nominal sampled IAE: " + "; ".join(
+            f"{c} " + ("diverged" if r["sampled_diverged"] else
+                       f"({_g(r['sampled_iae1'])}, {_g(r['sampled_iae2'])})")
+            for c, r in nom.items()) + ".", "",
         "## Tables", "",
         "- [Table 4](table4.md) ([CSV](table4.csv)), [Table 5](table5.md) "
         "([CSV](table5.csv)), [Table 6](table6.md) ([CSV](table6.csv))",
