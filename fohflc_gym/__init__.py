@@ -9,7 +9,15 @@ point for environments):
   reward derived from -COF (the tuning problem as an RL task).
 """
 
-from gymnasium.envs.registration import register, registry
+import os
+
+# numba's OpenMP threads otherwise spin between parallel regions and, on a small machine, fight
+# each other and BLAS's threads: a 64-arm vector-env step took 7.7 ms instead of 0.05 ms on
+# 2 vCPUs (benchmarks/README.md). Only takes effect if set before OpenMP starts; a user's own
+# setting wins.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+from gymnasium.envs.registration import register, registry  # noqa: E402
 
 __version__ = "0.1.0"
 
