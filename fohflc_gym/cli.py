@@ -162,6 +162,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(func=cmd_reproduce)
 
     _add_optional(sub, "tuners.cli")
+    _add_optional(sub, "agents.rl.cli")
     return p
 
 

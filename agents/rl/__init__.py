@@ -1,0 +1,46 @@
+"""RL baselines on ``fohflc_gym/TwoLinkArm-v0``: SAC, TD3 and PPO from stable-baselines3.
+
+::
+
+    from agents.rl import train, load_learned, evaluate_policies
+
+    res = train("sac", timesteps=80_000, seed=0, out="runs/sac")            # or residual="fohflc"
+    policy = load_learned("runs/sac/best_model.zip")                        # or "sac" (shipped)
+    report = evaluate_policies(["sac", "residual-sac", "fohflc", "pid"], "all", "runs/cmp")
+
+Modules: :mod:`~agents.rl.config` (Zoo-style YAML hyperparameters), :mod:`~agents.rl.vec_env`
+(the SB3 ``VecEnv`` adapter over the native vector env, residual control, reward scale),
+:mod:`~agents.rl.train`, :mod:`~agents.rl.policies` (loading models safely, classical policies
+with tuned gains), :mod:`~agents.rl.evaluation` (tables, comparison, plots),
+:mod:`~agents.rl.tuning` (classical gains at the agents' ``control_dt``), :mod:`~agents.rl.cli`
+(``fohflc train-rl`` and ``fohflc evaluate``). Needs the ``rl`` extra (stable-baselines3, torch,
+pyyaml; tensorboard optional). Model zips contain pickles: see :mod:`agents.rl.policies`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+_EXPORTS = {
+    "train": "agents.rl.train",
+    "TrainResult": "agents.rl.train",
+    "load_hyperparams": "agents.rl.config",
+    "Hyperparams": "agents.rl.config",
+    "ArmVecEnv": "agents.rl.vec_env",
+    "ResidualVecEnv": "agents.rl.vec_env",
+    "load_learned": "agents.rl.policies",
+    "LearnedPolicy": "agents.rl.policies",
+    "classical_policy": "agents.rl.policies",
+    "evaluate_policies": "agents.rl.evaluation",
+    "tune_classical": "agents.rl.tuning",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:  # lazy: importing agents.rl does not import torch
+    if name in _EXPORTS:
+        import importlib
+
+        return getattr(importlib.import_module(_EXPORTS[name]), name)
+    raise AttributeError(f"module 'agents.rl' has no attribute {name!r}")

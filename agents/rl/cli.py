@@ -1,0 +1,163 @@
+"""``fohflc train-rl`` and ``fohflc evaluate``: register them with :func:`add_subcommands`.
+
+::
+
+    from agents.rl.cli import add_subcommands
+    sub = parser.add_subparsers(dest="command", required=True)
+    add_subcommands(sub)
+    args = parser.parse_args(argv)
+    return args.func(args)          # an int exit code; ValueError for bad input
+
+Both handlers raise :class:`ValueError` for bad input (unknown algorithm, non-positive timesteps,
+a policy file that does not exist or was trained for other spaces); ``fohflc``'s ``main`` turns
+it into exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+
+from agents.rl.config import ALGOS, RESIDUAL_BASES
+
+
+def _require_rl_extra() -> None:
+    """ValueError (exit code 2) with the install hint if the ``rl`` extra is missing."""
+    import importlib.util
+
+    missing = [m for m in ("stable_baselines3", "torch", "yaml")
+               if importlib.util.find_spec(m) is None]
+    if missing:
+        raise ValueError(f"this command needs {', '.join(missing)}: "
+                         "pip install 'fohflc-gym[rl]'")
+
+
+def cmd_train_rl(args: argparse.Namespace) -> int:
+    """Handler of ``fohflc train-rl``."""
+    from agents.rl.config import check_algo
+
+    check_algo(args.algo)
+    _require_rl_extra()
+    if args.timesteps is not None and args.timesteps <= 0:
+        raise ValueError(f"--timesteps must be a positive number of env steps, got "
+                         f"{args.timesteps}")
+    from agents.rl.train import train
+
+    argv = getattr(args, "argv", None)
+    command = "fohflc " + " ".join(shlex.quote(a) for a in argv) if argv else None
+    res = train(args.algo, timesteps=args.timesteps, seed=args.seed, out=args.out,
+                residual=args.residual, residual_gains=args.residual_gains,
+                hyperparams=args.hyperparams, vec_env=args.vec_env, n_envs=args.n_envs,
+                eval_freq=args.eval_freq, n_eval_episodes=args.n_eval_episodes,
+                checkpoint_freq=args.checkpoint_freq, tensorboard=not args.no_tensorboard,
+                progress_bar=not args.no_progress_bar, verbose=args.verbose,
+                command=command)
+    r = res.record
+    kind = f"residual {args.algo.upper()} on {args.residual}" if args.residual else \
+        args.algo.upper()
+    print(f"{kind}: {r['timesteps']} steps in {r['wall_time_s']:.1f} s "
+          f"({r['steps_per_s']} steps/s, {100 * r['env_time_share']:.1f} % in the env); "
+          f"best eval COF (nominal) = {res.best_cof:.5g}")
+    print(f"wrote {res.model_path}, {res.best_model_path}, {res.out / 'train.json'}")
+    return 0
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    """Handler of ``fohflc evaluate``."""
+    _require_rl_extra()
+    from agents.rl.evaluation import evaluate_policies
+
+    rep = evaluate_policies(args.policy, args.scenarios, args.out, control_dt=args.control_dt,
+                            gains=args.gains, gains_files=args.gains_file or (),
+                            continuous_reference=not args.no_reference, plots=args.plots,
+                            torque_limit=args.torque_limit, progress=not args.no_progress_bar)
+    print((rep.out / "comparison.md").read_text())
+    print(f"wrote {len(rep.entries)} tables, comparison.md/.csv, evaluation.json and plots "
+          f"to {rep.out}")
+    return 0
+
+
+def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
+    """Register ``train-rl`` and ``evaluate`` on an argparse subparsers object.
+
+    :param subparsers: the result of ``parser.add_subparsers(...)``
+    """
+    t = subparsers.add_parser(
+        "train-rl", help="train a SAC, TD3 or PPO agent (optionally residual) on TwoLinkArm-v0",
+        description="Train a stable-baselines3 agent on fohflc_gym/TwoLinkArm-v0 with the "
+                    "hyperparameters of agents/hyperparams/<algo>.yml. Writes the final and "
+                    "best models, checkpoints, TensorBoard logs, config.yml and train.json.")
+    t.add_argument("--algo", required=True, metavar="{" + ",".join(ALGOS) + "}",
+                   help="algorithm")
+    t.add_argument("--residual", choices=RESIDUAL_BASES, default=None,
+                   help="learn a correction added to this controller's torque")
+    t.add_argument("--residual-gains", default="tuned",
+                   help="the base controller's gains: 'tuned' (shipped, tuned at the env's "
+                        "control_dt), 'paper' or a gains JSON file (default: tuned)")
+    t.add_argument("--timesteps", type=int, default=None,
+                   help="env steps (default: n_timesteps of the YAML)")
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--out", default="runs/rl", help="output folder")
+    t.add_argument("--hyperparams", default=None,
+                   help="YAML file (default: agents/hyperparams/<algo>.yml)")
+    t.add_argument("--vec-env", choices=["auto", "native", "dummy"], default="auto",
+                   help="training VecEnv: the project's native vector env through an SB3 "
+                        "adapter, or SB3's DummyVecEnv (auto: native, the faster measured)")
+    t.add_argument("--n-envs", type=int, default=None, help="override the YAML's n_envs")
+    t.add_argument("--eval-freq", type=int, default=10_000,
+                   help="env steps between evaluations on the nominal scenario")
+    t.add_argument("--n-eval-episodes", type=int, default=1)
+    t.add_argument("--checkpoint-freq", type=int, default=50_000,
+                   help="env steps between checkpoints")
+    t.add_argument("--no-tensorboard", action="store_true", help="do not write TensorBoard logs")
+    t.add_argument("--no-progress-bar", action="store_true")
+    t.add_argument("--verbose", type=int, default=0, help="SB3 verbosity (0, 1, 2)")
+    t.set_defaults(func=cmd_train_rl, argv=None)
+
+    e = subparsers.add_parser(
+        "evaluate", help="evaluate classical and learned policies on the 16 scenarios",
+        description="Evaluate policies on the paper's scenarios at one control_dt: a table per "
+                    "policy (IAE per link, COF, peak torque, diverged), a side-by-side COF "
+                    "comparison with win counts, evaluation.json and plots. Learned-policy zips "
+                    "contain pickles: only pass files you trust.")
+    e.add_argument("--policy", nargs="+", required=True, metavar="POLICY",
+                   help="one or more of fohflc, iohflc, pid (classical, gains per --gains), "
+                        "sac, ppo, residual-sac (shipped models, loaded from the package folder "
+                        "only) or PATH.zip (a model saved by `fohflc train-rl`)")
+    e.add_argument("--scenarios", nargs="+", default=["all"], metavar="SCENARIO",
+                   help="'all' (default) or scenario names")
+    e.add_argument("--out", default="runs/evaluate", help="output folder")
+    e.add_argument("--control-dt", type=float, default=None,
+                   help="env step [s] (default: the learned policies', else 0.01)")
+    e.add_argument("--gains", choices=["tuned", "paper"], default="tuned",
+                   help="classical gains: tuned at control_dt (shipped) or the paper's")
+    e.add_argument("--gains-file", action="append", default=None, metavar="FILE",
+                   help="a gains JSON file {kind, params} for one classical controller "
+                        "(repeatable)")
+    e.add_argument("--no-reference", action="store_true",
+                   help="omit the continuous-timing reference columns of the classical "
+                        "controllers")
+    e.add_argument("--plots", choices=["none", "nominal", "all"], default="nominal")
+    e.add_argument("--torque-limit", type=float, default=20.0, help="the env's torque clip")
+    e.add_argument("--no-progress-bar", action="store_true")
+    e.set_defaults(func=cmd_evaluate)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Stand-alone entry (``python -m agents.rl.cli``) until ``fohflc`` wires the commands."""
+    p = argparse.ArgumentParser(prog="python -m agents.rl.cli")
+    sub = p.add_subparsers(dest="command", required=True)
+    add_subcommands(sub)
+    argv = sys.argv[1:] if argv is None else argv
+    args = p.parse_args(argv)
+    args.argv = argv
+    try:
+        return args.func(args)
+    except ValueError as exc:
+        print(f"fohflc {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,356 @@
+"""One table format for classical and learned policies over the 16 scenarios, and a comparison.
+
+``evaluate_policies(["sac", "residual-sac", "fohflc", "pid"], "all", out)`` evaluates every policy
+on every scenario at the agents' ``control_dt`` and writes into ``out``:
+
+| file | what |
+|---|---|
+| ``<label>.csv``, ``.md`` | per scenario: IAE per link, COF, peak torque per link, diverged |
+| ``comparison.csv``, ``comparison.md`` | COF side by side, the winner per scenario, win counts |
+| ``evaluation.json`` | everything above, the configuration and versions |
+| ``plots/<scenario>.png`` | tracking, torques, path and errors of the policies compared |
+
+Like with like: every policy in the comparison acts through a zero-order hold at the same
+``control_dt`` with the env's torque clip. Learned policies are stepped through
+``TwoLinkArm-v0``; classical ones run in :func:`fohflc_gym.evaluate.evaluate` with
+``timing="sampled"``, which is operation for operation the same loop (checked in
+``tests/test_rl.py``), with gains tuned at that ``control_dt`` (``--gains tuned``). For reference
+each classical controller is also run in ``continuous`` timing with the paper's gains (Table 4;
+PID's hand-set default), the setting those gains were made for; reference columns are shown but
+take no part in picking winners.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import re
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents import POLICIES
+from agents.rl.config import ENV_ID
+from agents.rl.policies import (
+    DEFAULT_AGENT_CONTROL_DT,
+    LearnedPolicy,
+    classical_policy,
+    is_model_spec,
+    load_learned,
+    read_gains,
+)
+from fohflc_gym.envs._arm_config import DEFAULT_TORQUE_LIMIT
+from fohflc_gym.scenarios import SCENARIOS, get_scenario
+
+COLUMNS = ("scenario", "iae1", "iae2", "cof", "peak_torque1", "peak_torque2", "diverged")
+PLOTS = ("none", "nominal", "all")
+
+
+@dataclass
+class Entry:
+    """One column of the comparison.
+
+    :param label: name in tables and plots
+    :param policy: the policy object
+    :param timing: ``"sampled"`` (at the comparison's control_dt) or ``"continuous"``
+    :param reference: a reference column (not competing for wins)
+    :param description: what it is (gains, timing, file)
+    """
+
+    label: str
+    policy: Any
+    timing: str
+    reference: bool = False
+    description: str = ""
+    rows: list[dict[str, Any]] = field(default_factory=list)
+
+
+def parse_scenarios(scenarios: str | list[str] | tuple[str, ...]) -> list[str]:
+    """``"all"``, one name, a comma-separated string or a list of names -> scenario names."""
+    if isinstance(scenarios, str):
+        scenarios = [s for s in scenarios.split(",") if s]
+    names: list[str] = []
+    for s in scenarios:
+        if s == "all":
+            names.extend(SCENARIOS)
+        else:
+            names.append(get_scenario(s).name)
+    if not names:
+        raise ValueError("no scenario given; use 'all' or names from "
+                         f"{', '.join(SCENARIOS)}")
+    return list(dict.fromkeys(names))
+
+
+def _label(spec: str) -> str:
+    p = Path(spec)
+    return p.stem if p.suffix == ".zip" else spec
+
+
+def resolve(policies: list[str], control_dt: float | None = None, gains: str = "tuned",
+            gains_files: list[str] | tuple[str, ...] = (), continuous_reference: bool = True,
+            torque_limit: float = DEFAULT_TORQUE_LIMIT) -> tuple[list[Entry], float]:
+    """Turn policy specs into comparison entries and fix the common ``control_dt``.
+
+    :param policies: ``fohflc``, ``iohflc``, ``pid``, shipped model names or ``.zip`` paths
+    :param control_dt: the env step [s]; default: the learned policies' (which must agree), or
+        0.01 s
+    :param gains: classical gains: ``"tuned"`` (tuned at control_dt, shipped) or ``"paper"``
+    :param gains_files: gains JSON files overriding ``gains`` for their kind
+    :param continuous_reference: add each classical controller in continuous timing with the
+        paper's gains
+    :param torque_limit: the env's torque clip [N m]
+    """
+    if not policies:
+        raise ValueError("give at least one policy")
+    if gains not in ("tuned", "paper"):
+        raise ValueError(f"gains must be 'tuned' or 'paper', got {gains!r}")
+    files: dict[str, str] = {}
+    for f in gains_files:
+        kind, _ = read_gains(f)
+        files[kind] = f
+    learned: list[LearnedPolicy] = []
+    for spec in policies:
+        if is_model_spec(spec):
+            learned.append(load_learned(spec, _label(spec), control_dt))
+    dts = {round(p.control_dt, 12) for p in learned}
+    if len(dts) > 1:
+        raise ValueError(f"the learned policies were trained at different control_dt "
+                         f"({sorted(dts)} s); compare policies of one control_dt at a time")
+    if control_dt is None:
+        control_dt = learned[0].control_dt if learned else DEFAULT_AGENT_CONTROL_DT
+    if not (np.isfinite(control_dt) and control_dt > 0):
+        raise ValueError(f"control_dt must be > 0 s, got {control_dt!r}")
+    for p in learned:
+        if not np.isclose(p.torque_limit, torque_limit):
+            raise ValueError(f"{p.name} was trained with torque_limit = {p.torque_limit:g} N m, "
+                             f"the comparison uses {torque_limit:g} N m")
+    entries: list[Entry] = []
+    refs: list[Entry] = []
+    it = iter(learned)
+    for spec in policies:
+        if is_model_spec(spec):
+            p = next(it)
+            desc = f"{p.kind} ({p.meta.get('train', {}).get('timesteps', '?')} steps)"
+            if p.base is not None:
+                desc += f" on {p.base.kind}, correction +-{p.residual_scale:g} N m"
+            entries.append(Entry(p.name, p, "sampled", description=desc))
+            continue
+        if spec not in POLICIES:
+            raise ValueError(f"unknown policy {spec!r}")
+        g = files.get(spec, gains)
+        ctrl = classical_policy(spec, control_dt, g, torque_limit)
+        what = {"tuned": f"gains tuned at {control_dt:g} s", "paper": "paper gains"}.get(
+            g, f"gains from {g}")
+        entries.append(Entry(spec, ctrl, "sampled", description=f"{what}, sampled"))
+        if continuous_reference:
+            ref = classical_policy(spec, None, "paper", torque_limit)
+            refs.append(Entry(f"{spec} (continuous)", ref, "continuous", reference=True,
+                              description="paper gains (PID: hand-set default), continuous "
+                                          "timing"))
+    labels = [e.label for e in entries]
+    if len(set(labels)) != len(labels):
+        raise ValueError(f"policies must be distinct, got {labels}")
+    return entries + refs, float(control_dt)
+
+
+def _row(scenario: str, iae, cof: float, peak, diverged: bool) -> dict[str, Any]:
+    return {"scenario": scenario, "iae1": float(iae[0]), "iae2": float(iae[1]),
+            "cof": float(cof), "peak_torque1": float(peak[0]), "peak_torque2": float(peak[1]),
+            "diverged": bool(diverged)}
+
+
+def run_entry(entry: Entry, scenario: str, control_dt: float, torque_limit: float,
+              series: bool = False):
+    """Evaluate one entry on one scenario: (table row, Episode or None)."""
+    import gymnasium as gym
+
+    import fohflc_gym  # noqa: F401
+    from fohflc_gym.evaluate import evaluate
+    from fohflc_gym.rollout import Episode, rollout
+
+    if isinstance(entry.policy, LearnedPolicy):
+        env = gym.make(ENV_ID, scenario=scenario, control_dt=control_dt,
+                       torque_limit=torque_limit)
+        try:
+            ep = rollout(entry.policy, env, seed=0)
+        finally:
+            env.close()
+        peak = np.max(np.abs(ep.tau), axis=0)
+        return _row(scenario, ep.info["iae"], ep.info["cof"], peak, ep.diverged), ep
+    if entry.timing == "sampled":
+        res = evaluate(entry.policy, scenario, timing="sampled", control_dt=control_dt,
+                       torque_limit=torque_limit, return_series=series)
+    else:
+        res = evaluate(entry.policy, scenario, timing="continuous", torque_limit=torque_limit,
+                       return_series=series, series_dt=control_dt if series else None)
+    ep = Episode.from_result(res, scenario) if series else None
+    return _row(scenario, res.iae, res.cof, res.peak_torque, res.diverged), ep
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+def _slug(label: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", label).strip("_")
+
+
+def write_table(rows: list[dict[str, Any]], path_stem: Path, title: str) -> None:
+    """The per-policy table as CSV and Markdown (same columns for every policy)."""
+    with open(path_stem.with_suffix(".csv"), "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=COLUMNS)
+        w.writeheader()
+        w.writerows(rows)
+    head = ["scenario", "IAE1 [rad s]", "IAE2 [rad s]", "COF", "peak tau1 [N m]",
+            "peak tau2 [N m]", "diverged"]
+    lines = [f"### {title}", "", "| " + " | ".join(head) + " |",
+             "|" + "---|" * len(head)]
+    lines += ["| " + " | ".join(_fmt(r[c]) for c in COLUMNS) + " |" for r in rows]
+    path_stem.with_suffix(".md").write_text("\n".join(lines) + "\n")
+
+
+def comparison(entries: list[Entry], scenarios: list[str]) -> dict[str, Any]:
+    """COF side by side, the winner per scenario (lowest COF among non-reference entries, a
+    diverged run never wins) and each competing entry's number of wins."""
+    competing = [e for e in entries if not e.reference]
+    rows, wins = [], {e.label: 0 for e in competing}
+    for i, sc in enumerate(scenarios):
+        cofs = {e.label: e.rows[i]["cof"] for e in entries}
+        ok = [e for e in competing if not e.rows[i]["diverged"]]
+        winner = min(ok, key=lambda e: e.rows[i]["cof"]).label if ok else None
+        if winner is not None and len(competing) > 1:
+            wins[winner] += 1
+        rows.append({"scenario": sc, **cofs, "winner": winner})
+    return {"rows": rows, "wins": wins}
+
+
+def write_comparison(cmp: dict[str, Any], entries: list[Entry], out: Path,
+                     control_dt: float) -> None:
+    labels = [e.label for e in entries]
+    with open(out / "comparison.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=["scenario", *labels, "winner"])
+        w.writeheader()
+        w.writerows(cmp["rows"])
+    lines = [f"### COF per scenario (control_dt = {control_dt:g} s; lower is better; "
+             "bold = winner)", "",
+             "| scenario | " + " | ".join(labels) + " |", "|" + "---|" * (len(labels) + 1)]
+    for r in cmp["rows"]:
+        cells = []
+        for e in entries:
+            s = _fmt(r[e.label])
+            cells.append(f"**{s}**" if r["winner"] == e.label else s)
+        lines.append(f"| {r['scenario']} | " + " | ".join(cells) + " |")
+    wins = [str(cmp["wins"][e.label]) if not e.reference else "–" for e in entries]
+    lines.append("| **wins** | " + " | ".join(wins) + " |")
+    lines += ["", "Columns:"]
+    lines += [f"- `{e.label}`: {e.description}" + (" (reference, not competing)"
+                                                    if e.reference else "") for e in entries]
+    (out / "comparison.md").write_text("\n".join(lines) + "\n")
+
+
+@dataclass
+class EvaluationReport:
+    """What :func:`evaluate_policies` computed and wrote.
+
+    :param entries: the compared entries, with their per-scenario rows
+    :param scenarios: scenario names in order
+    :param control_dt: the common env step [s]
+    :param comparison: ``{"rows": [...], "wins": {label: n}}``
+    :param out: the output folder
+    """
+
+    entries: list[Entry]
+    scenarios: list[str]
+    control_dt: float
+    comparison: dict[str, Any]
+    out: Path
+
+    def table(self, label: str) -> list[dict[str, Any]]:
+        return next(e.rows for e in self.entries if e.label == label)
+
+
+def evaluate_policies(policies: list[str], scenarios: str | list[str] = "all",
+                      out: str | Path = "runs/evaluate", control_dt: float | None = None,
+                      gains: str = "tuned", gains_files: list[str] | tuple[str, ...] = (),
+                      continuous_reference: bool = True, plots: str = "nominal",
+                      torque_limit: float = DEFAULT_TORQUE_LIMIT,
+                      progress: bool = True) -> EvaluationReport:
+    """Evaluate policies on scenarios and write tables, a comparison and plots (module docstring).
+
+    :param policies: ``fohflc``, ``iohflc``, ``pid``, ``sac``, ``ppo``, ``residual-sac`` or ``.zip``
+        paths
+    :param scenarios: ``"all"`` or scenario names
+    :param out: output folder
+    :param control_dt: common env step [s] (default: the learned policies', else 0.01)
+    :param gains: classical gains, ``"tuned"`` or ``"paper"``
+    :param gains_files: gains JSON files, one per kind at most, overriding ``gains``
+    :param continuous_reference: add the classical controllers in continuous timing
+    :param plots: ``"nominal"`` (default), ``"all"`` scenarios or ``"none"``
+    :param torque_limit: the env's torque clip [N m]
+    :param progress: show a progress bar
+    """
+    if plots not in PLOTS:
+        raise ValueError(f"plots must be one of {PLOTS}, got {plots!r}")
+    names = parse_scenarios(scenarios)
+    entries, control_dt = resolve(list(policies), control_dt, gains, list(gains_files),
+                                  continuous_reference, torque_limit)
+    out = Path(out)
+    (out / "plots").mkdir(parents=True, exist_ok=True)
+    from tqdm.auto import tqdm
+
+    from fohflc_gym.plots import plot_episodes
+
+    t0 = time.perf_counter()
+    bar = tqdm(total=len(names) * len(entries), desc="evaluate", disable=not progress,
+               mininterval=1.0)
+    for sc in names:
+        want_plot = plots == "all" or (plots == "nominal" and sc == "nominal")
+        episodes = {}
+        for e in entries:
+            row, ep = run_entry(e, sc, control_dt, torque_limit,
+                                series=want_plot and not e.reference)
+            e.rows.append(row)
+            if ep is not None:
+                episodes[e.label] = ep
+            bar.update()
+        if episodes:
+            plot_episodes(episodes, out / "plots" / f"{sc}.png",
+                          get_scenario(sc).plant_params(),
+                          title=f"{sc}, control_dt = {control_dt:g} s")
+    bar.close()
+    wall = time.perf_counter() - t0
+    for e in entries:
+        write_table(e.rows, out / _slug(e.label), f"{e.label}: {e.description}")
+    cmp = comparison(entries, names)
+    write_comparison(cmp, entries, out, control_dt)
+    from agents.rl.train import versions
+
+    record = {
+        "command": "evaluate", "control_dt": control_dt, "torque_limit": torque_limit,
+        "gains": gains, "gains_files": list(gains_files), "scenarios": names,
+        "policies": [{"label": e.label, "timing": e.timing, "reference": e.reference,
+                      "description": e.description, "rows": e.rows,
+                      **({"params": e.policy.params.to_dict()} if hasattr(e.policy, "params")
+                         else {"meta": {k: v for k, v in e.policy.meta.items()
+                                        if k not in ("normalize",)}})}
+                     for e in entries],
+        "comparison": cmp, "wall_time_s": round(wall, 2), "versions": versions(),
+        "date": time.strftime("%Y-%m-%dT%H:%M:%S"),
+    }
+    (out / "evaluation.json").write_text(json.dumps(record, indent=2, default=_json) + "\n")
+    return EvaluationReport(entries, names, control_dt, cmp, out)
+
+
+def _json(o: Any) -> Any:
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")

@@ -1,0 +1,406 @@
+"""Train SAC, TD3 or PPO (stable-baselines3) on ``fohflc_gym/TwoLinkArm-v0``, optionally residual.
+
+``train("sac", timesteps=100_000, seed=0, out="runs/sac")`` writes into ``out``:
+
+| file | what |
+|---|---|
+| ``<algo>.zip`` | the final model |
+| ``best_model.zip`` | the best model of the ``EvalCallback`` (highest eval return = lowest COF) |
+| ``checkpoints/<algo>_<n>_steps.zip`` | ``CheckpointCallback`` snapshots |
+| ``eval/evaluations.npz`` | the ``EvalCallback`` log |
+| ``tb/`` | TensorBoard logs (if ``tensorboard`` is installed; a warning otherwise) |
+| ``config.yml`` | the hyperparameters used (Zoo style) and the run's arguments |
+| ``train.json`` | seed, timesteps, wall time, env time share, best eval COF, versions |
+
+Every saved zip carries a ``fohflc_gym.json`` record (algorithm, ``env_kwargs`` incl.
+``control_dt``, the residual base controller and its gains, the observation-normalisation
+statistics as numbers) so that :func:`agents.rl.policies.load_learned` can evaluate it without a
+separate ``VecNormalize`` pickle.
+
+The env stack, inside out: the arms (``ArmVecEnv`` over the native vector env, or SB3's
+``DummyVecEnv`` of single envs) -> ``VecMonitor`` (episode return = -COF) ->
+``ResidualVecEnv`` (``--residual``) -> ``AsinhObservation`` (``obs_asinh_scale``) ->
+``RewardScale`` -> ``VecNormalize``.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import inspect
+import json
+import platform
+import shlex
+import sys
+import time
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
+
+from agents.rl.config import ENV_ID, RESIDUAL_BASES, Hyperparams, check_algo, load_hyperparams
+from agents.rl.policies import DEFAULT_AGENT_CONTROL_DT, classical_policy, write_meta
+from fohflc_gym.envs._arm_config import DEFAULT_TORQUE_LIMIT
+
+VEC_ENVS = ("auto", "native", "dummy")
+# Measured in benchmarks/bench_rl.py (see docs/rl.md): the native vector env is faster than
+# DummyVecEnv at every n_envs tried, so "auto" picks it.
+AUTO_VEC_ENV = "native"
+
+
+def algo_class(algo: str):
+    """The stable-baselines3 class of ``algo``."""
+    from stable_baselines3 import PPO, SAC, TD3
+
+    return {"sac": SAC, "td3": TD3, "ppo": PPO}[check_algo(algo)]
+
+
+@dataclass
+class TrainResult:
+    """What :func:`train` produced.
+
+    :param out: the run folder
+    :param model_path: the final model zip
+    :param best_model_path: the ``EvalCallback``'s best model zip
+    :param wall_time: training wall time [s] (``learn`` only)
+    :param env_time: of which inside the env [s]
+    :param best_cof: the best eval COF (nominal scenario, deterministic policy)
+    :param record: everything written to ``train.json``
+    """
+
+    out: Path
+    model_path: Path
+    best_model_path: Path
+    wall_time: float
+    env_time: float
+    best_cof: float
+    record: dict[str, Any]
+
+
+def _check_int(name: str, v: Any, minimum: int) -> int:
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {v!r}")
+    return int(v)
+
+
+def env_kwargs_of(hp: Hyperparams) -> dict[str, Any]:
+    """``TwoLinkArm-v0`` arguments of a run: the YAML's ``env_kwargs`` over the agents' defaults."""
+    kw = {"scenario": "nominal", "control_dt": DEFAULT_AGENT_CONTROL_DT,
+          "torque_limit": DEFAULT_TORQUE_LIMIT}
+    kw.update(hp.env_kwargs)
+    return kw
+
+
+def make_arm_vec_env(n_envs: int, env_kwargs: dict[str, Any], backend: str = "native"):
+    """``n_envs`` arms as an SB3 ``VecEnv``: ``"native"`` (:class:`~agents.rl.vec_env.ArmVecEnv`)
+    or ``"dummy"`` (``DummyVecEnv`` of ``gym.make(ENV_ID)``)."""
+    import gymnasium as gym
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    import fohflc_gym  # noqa: F401  (registers the env)
+    from agents.rl.vec_env import ArmVecEnv
+
+    if backend == "auto":
+        backend = AUTO_VEC_ENV
+    if backend == "native":
+        return ArmVecEnv(n_envs, **env_kwargs)
+    if backend == "dummy":
+        return DummyVecEnv([lambda: gym.make(ENV_ID, **env_kwargs) for _ in range(n_envs)])
+    raise ValueError(f"vec_env must be one of {VEC_ENVS}, got {backend!r}")
+
+
+def build_env(hp: Hyperparams, n_envs: int, seed: int, backend: str, residual: str | None,
+              residual_gains: Any, training: bool):
+    """The wrapped env stack of a run (see the module docstring).
+
+    :param hp: hyperparameters
+    :param n_envs: arms
+    :param seed: seed of the first arm
+    :param backend: ``"native"``, ``"dummy"`` or ``"auto"``
+    :param residual: base controller kind, or None
+    :param residual_gains: its gains (``"tuned"``, ``"paper"``, a file or a mapping)
+    :param training: a training env (reward scale, normalisation statistics updated) or an eval
+        env (unscaled rewards, frozen statistics)
+    :return: (venv, timer, base controller or None)
+    """
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    from agents.rl.vec_env import (
+        AsinhObservation,
+        EnvTimer,
+        ResidualVecEnv,
+        RewardScale,
+        asinh_scales,
+    )
+
+    kw = env_kwargs_of(hp)
+    venv = make_arm_vec_env(n_envs, kw, backend)
+    venv.seed(seed)
+    venv = timer = EnvTimer(venv)
+    venv = VecMonitor(venv)
+    base = None
+    if residual is not None:
+        base = classical_policy(residual, kw["control_dt"], residual_gains, kw["torque_limit"])
+        venv = ResidualVecEnv(venv, base, hp.residual_scale)
+    if hp.obs_asinh_scale is not None:
+        venv = AsinhObservation(venv, asinh_scales(hp.obs_asinh_scale))
+    # Always present (factor 1 in an eval env) so that train and eval stacks have the same
+    # wrappers, which SB3's sync_envs_normalization walks in lockstep.
+    venv = RewardScale(venv, hp.reward_scale if training else 1.0)
+    if hp.normalize:
+        norm = dict(hp.normalize)
+        norm.setdefault("gamma", hp.algo_kwargs.get("gamma", 0.99))
+        if not training:
+            norm.update(norm_reward=False, training=False)
+        venv = VecNormalize(venv, **norm)
+    return venv, timer, base
+
+
+def _find_vecnormalize(venv):
+    from stable_baselines3.common.vec_env import VecEnvWrapper, VecNormalize
+
+    while isinstance(venv, VecEnvWrapper):
+        if isinstance(venv, VecNormalize):
+            return venv
+        venv = venv.venv
+    return None
+
+
+def _meta(algo: str, hp: Hyperparams, residual: str | None, base, train_venv,
+          extra: dict[str, Any]) -> dict[str, Any]:
+    vn = _find_vecnormalize(train_venv)
+    norm = None
+    if vn is not None and vn.norm_obs:
+        norm = {"mean": vn.obs_rms.mean.tolist(), "var": vn.obs_rms.var.tolist(),
+                "clip_obs": float(vn.clip_obs), "epsilon": float(vn.epsilon)}
+    res = None
+    if residual is not None:
+        res = {"base": residual, "params": base.params.to_dict(),
+               "options": base.options.to_dict(), "residual_scale": hp.residual_scale}
+    from fohflc_gym.scenarios import get_scenario
+
+    gravity = get_scenario(env_kwargs_of(hp)["scenario"]).plant.gravity
+    asinh = None
+    if hp.obs_asinh_scale is not None:
+        from agents.rl.vec_env import asinh_scales
+
+        asinh = asinh_scales(hp.obs_asinh_scale).tolist()
+    return {"algo": algo, "env_id": ENV_ID, "env_kwargs": env_kwargs_of(hp),
+            "plant_gravity": gravity, "residual": res, "obs_asinh_scale": asinh,
+            "normalize": norm, "hyperparams": hp.to_dict(), **extra}
+
+
+def _callbacks(model_meta, out: Path, eval_env, hp: Hyperparams, n_envs: int, algo: str,
+               eval_freq: int, n_eval_episodes: int, checkpoint_freq: int, progress_bar: bool):
+    class SaveMetaOnBest(BaseCallback):
+        """Write the fohflc-gym record (with the current normalisation) into best_model.zip."""
+
+        def _on_step(self) -> bool:
+            meta = model_meta(self.model.num_timesteps)
+            write_meta(out / "best_model.zip", meta)
+            return True
+
+    class Checkpoint(CheckpointCallback):
+        """SB3's CheckpointCallback that also writes the fohflc-gym record into each zip."""
+
+        def _on_step(self) -> bool:
+            if self.n_calls % self.save_freq == 0:
+                path = Path(self._checkpoint_path(extension="zip"))
+                self.model.save(path)
+                write_meta(path, model_meta(self.num_timesteps))
+                if self.verbose >= 2:
+                    print(f"Saving model checkpoint to {path}")
+            return True
+
+    cbs = [
+        EvalCallback(eval_env, callback_on_new_best=SaveMetaOnBest(),
+                     best_model_save_path=str(out), log_path=str(out / "eval"),
+                     eval_freq=max(eval_freq // n_envs, 1), n_eval_episodes=n_eval_episodes,
+                     deterministic=True, verbose=0),
+        Checkpoint(save_freq=max(checkpoint_freq // n_envs, 1),
+                   save_path=str(out / "checkpoints"), name_prefix=algo),
+    ]
+    use_sb3_bar = False
+    if progress_bar:
+        if importlib.util.find_spec("rich") is not None and importlib.util.find_spec("tqdm"):
+            use_sb3_bar = True
+        else:
+            cbs.append(TqdmProgress())
+    return cbs, use_sb3_bar
+
+
+class TqdmProgress(BaseCallback):
+    """Plain-tqdm progress bar, used when ``rich`` (for SB3's own bar) is not installed."""
+
+    def _on_training_start(self) -> None:
+        from tqdm.auto import tqdm
+
+        self.pbar = tqdm(total=self.locals["total_timesteps"] - self.model.num_timesteps,
+                         unit="step", desc="train-rl", mininterval=1.0)
+
+    def _on_step(self) -> bool:
+        self.pbar.update(self.training_env.num_envs)
+        return True
+
+    def _on_training_end(self) -> None:
+        self.pbar.close()
+
+
+def _action_noise(hp: Hyperparams, action_space):
+    if hp.noise_type is None:
+        return None
+    from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+
+    n = action_space.shape[0]
+    sigma = hp.noise_std * float(np.max(action_space.high)) * np.ones(n)
+    if hp.noise_type == "normal":
+        return NormalActionNoise(np.zeros(n), sigma)
+    return OrnsteinUhlenbeckActionNoise(np.zeros(n), sigma)
+
+
+def versions() -> dict[str, str]:
+    """Versions of what a training run depends on."""
+    import gymnasium
+    import stable_baselines3
+    import torch
+
+    import fohflc_gym
+
+    return {"fohflc_gym": fohflc_gym.__version__,
+            "stable_baselines3": stable_baselines3.__version__,
+            "torch": torch.__version__, "gymnasium": gymnasium.__version__,
+            "numpy": np.__version__, "python": platform.python_version(),
+            "machine": platform.machine()}
+
+
+def train(algo: str, timesteps: int | None = None, seed: int = 0, out: str | Path = "runs/rl",
+          residual: str | None = None, residual_gains: Any = "tuned",
+          hyperparams: str | Path | Hyperparams | None = None, vec_env: str = "auto",
+          n_envs: int | None = None, eval_freq: int = 10_000, n_eval_episodes: int = 1,
+          checkpoint_freq: int = 50_000, tensorboard: bool = True, progress_bar: bool = True,
+          n_threads: int | None = 1, device: str = "cpu", verbose: int = 0,
+          command: str | None = None) -> TrainResult:
+    """Train an SB3 agent on ``TwoLinkArm-v0`` (see the module docstring for what is written).
+
+    :param algo: ``"sac"``, ``"td3"`` or ``"ppo"``
+    :param timesteps: env steps (default: the YAML's ``n_timesteps``)
+    :param seed: seed of the algorithm, the training envs (``seed + i``) and the eval env
+        (``seed + 10_000``)
+    :param out: run folder (created)
+    :param residual: ``"fohflc"``, ``"iohflc"`` or ``"pid"``: learn a correction on top of that
+        controller's torque; None: learn the torques directly
+    :param residual_gains: the base controller's gains: ``"tuned"`` (shipped, tuned at the env's
+        ``control_dt``), ``"paper"`` or a gains JSON file
+    :param hyperparams: a YAML file or :class:`~agents.rl.config.Hyperparams` (default: the
+        shipped ``agents/hyperparams/<algo>.yml``)
+    :param vec_env: ``"native"`` (the project's vector env through :class:`ArmVecEnv`),
+        ``"dummy"`` (SB3's ``DummyVecEnv``) or ``"auto"`` (the faster, measured: native)
+    :param n_envs: overrides the YAML's ``n_envs``
+    :param eval_freq: env steps between evaluations (nominal scenario, deterministic)
+    :param n_eval_episodes: episodes per evaluation (the env is deterministic: 1 is enough)
+    :param checkpoint_freq: env steps between checkpoints
+    :param tensorboard: write TensorBoard logs to ``out/tb`` (skipped with a warning if the
+        ``tensorboard`` package is missing)
+    :param progress_bar: show a progress bar (SB3's with ``rich``; plain tqdm otherwise)
+    :param n_threads: ``torch.set_num_threads`` (1 is fastest for these small nets on a
+        shared CPU); None leaves torch's default
+    :param device: torch device
+    :param verbose: SB3 verbosity
+    :param command: the command line to record (default: ``sys.argv``)
+    :raises ValueError: unknown algorithm or residual base, non-positive timesteps, bad YAML
+    """
+    check_algo(algo)
+    if residual is not None and residual not in RESIDUAL_BASES:
+        raise ValueError(f"residual base must be one of {RESIDUAL_BASES}, got {residual!r}")
+    if vec_env not in VEC_ENVS:
+        raise ValueError(f"vec_env must be one of {VEC_ENVS}, got {vec_env!r}")
+    if isinstance(hyperparams, Hyperparams):
+        hp = hyperparams
+    else:
+        hp = load_hyperparams(algo, hyperparams, residual=residual is not None)
+    timesteps = _check_int("timesteps", hp.n_timesteps if timesteps is None else timesteps, 1)
+    seed = _check_int("seed", seed, 0)
+    n_envs = _check_int("n_envs", hp.n_envs if n_envs is None else n_envs, 1)
+    for name, v in (("eval_freq", eval_freq), ("n_eval_episodes", n_eval_episodes),
+                    ("checkpoint_freq", checkpoint_freq)):
+        _check_int(name, v, 1)
+    import torch
+
+    if n_threads is not None:
+        torch.set_num_threads(int(n_threads))
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    backend = AUTO_VEC_ENV if vec_env == "auto" else vec_env
+
+    venv, timer, base = build_env(hp, n_envs, seed, backend, residual, residual_gains, True)
+    eval_env, _, _ = build_env(hp, 1, seed + 10_000, "dummy", residual, residual_gains, False)
+
+    tb_dir = None
+    if tensorboard:
+        if importlib.util.find_spec("tensorboard") is None:
+            warnings.warn("tensorboard is not installed: training without TensorBoard logs "
+                          "(pip install tensorboard, or fohflc-gym[rl])", stacklevel=2)
+        else:
+            tb_dir = str(out / "tb")
+    cls = algo_class(algo)
+    kwargs = dict(hp.algo_kwargs)
+    accepted = set(inspect.signature(cls.__init__).parameters)
+    unknown = sorted(set(kwargs) - accepted)
+    if unknown:
+        raise ValueError(f"{hp.source}: {unknown} are not arguments of {cls.__name__} "
+                         f"(nor fohflc-gym keys)")
+    noise = _action_noise(hp, venv.action_space)
+    if noise is not None:
+        kwargs["action_noise"] = noise
+    model = cls(hp.policy, venv, seed=seed, device=device, verbose=verbose,
+                tensorboard_log=tb_dir, policy_kwargs=hp.sb3_policy_kwargs(), **kwargs)
+    command = command or " ".join(shlex.quote(a) for a in ["fohflc", *sys.argv[1:]])
+    train_info = {"seed": seed, "timesteps": timesteps, "n_envs": n_envs, "vec_env": backend,
+                  "command": command}
+
+    def model_meta(num_timesteps: int) -> dict[str, Any]:
+        return _meta(algo, hp, residual, base, venv,
+                     {"train": {**train_info, "num_timesteps": int(num_timesteps)}})
+
+    callbacks, sb3_bar = _callbacks(model_meta, out, eval_env, hp, n_envs, algo, eval_freq,
+                                    n_eval_episodes, checkpoint_freq, progress_bar)
+    t0 = time.perf_counter()
+    model.learn(total_timesteps=timesteps, callback=callbacks, progress_bar=sb3_bar,
+                tb_log_name=algo)
+    wall = time.perf_counter() - t0
+    model_path = out / f"{algo}.zip"
+    model.save(model_path)
+    write_meta(model_path, model_meta(model.num_timesteps))
+    best_path = out / "best_model.zip"
+    eval_cb = callbacks[0]
+    if not best_path.is_file():  # no evaluation ran (timesteps < eval_freq): the final model
+        model.save(best_path)
+        write_meta(best_path, model_meta(model.num_timesteps))
+    best_cof = float(-eval_cb.best_mean_reward) if np.isfinite(eval_cb.best_mean_reward) \
+        else float("nan")
+    record = {
+        "algo": algo, "residual": residual, **train_info, "env_kwargs": env_kwargs_of(hp),
+        "wall_time_s": round(wall, 2), "env_time_s": round(timer.env_time, 3),
+        "env_time_share": round(timer.env_time / wall, 4) if wall > 0 else None,
+        "steps_per_s": round(model.num_timesteps / wall, 1) if wall > 0 else None,
+        "best_eval_cof": best_cof, "tensorboard": tb_dir is not None,
+        "hyperparams_source": hp.source, "versions": versions(),
+        "date": time.strftime("%Y-%m-%dT%H:%M:%S"),
+    }
+    _write_config(out / "config.yml", hp, record)
+    (out / "train.json").write_text(json.dumps(record, indent=2) + "\n")
+    venv.close()
+    eval_env.close()
+    return TrainResult(out=out, model_path=model_path, best_model_path=best_path,
+                       wall_time=wall, env_time=timer.env_time, best_cof=best_cof, record=record)
+
+
+def _write_config(path: Path, hp: Hyperparams, record: dict[str, Any]) -> None:
+    import yaml
+
+    doc = {ENV_ID: hp.to_dict(),
+           "run": {k: record[k] for k in ("algo", "residual", "seed", "timesteps", "n_envs",
+                                          "vec_env", "command")}}
+    path.write_text(yaml.safe_dump(doc, sort_keys=False))

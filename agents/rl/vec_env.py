@@ -1,0 +1,266 @@
+"""stable-baselines3 ``VecEnv`` views of the arm envs: the native vector env, residual control.
+
+:class:`ArmVecEnv` adapts :class:`fohflc_gym.envs.TwoLinkArmVectorEnv` (all copies stepped in one
+compiled call, ``autoreset_mode="same_step"``) to SB3's ``VecEnv`` contract: ``dones`` =
+terminated or truncated, the reset observation returned on the done step, the last observation in
+``infos[i]["terminal_observation"]`` and ``infos[i]["TimeLimit.truncated"]`` set when the episode
+was cut by the 4 s limit rather than by divergence (so off-policy algorithms bootstrap from it).
+
+:class:`ResidualVecEnv` wraps any arm ``VecEnv`` (this adapter or SB3's ``DummyVecEnv``): the
+agent's action is a correction added to a classical controller's torque.
+
+:class:`RewardScale` multiplies training rewards by a constant (see :mod:`agents.rl.config`).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
+from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
+
+from fohflc_gym.envs import TwoLinkArmVectorEnv
+
+_FINAL_KEYS = ("t", "iae", "cof", "diverged")
+
+
+class ArmVecEnv(VecEnv):
+    """SB3 ``VecEnv`` over the native :class:`~fohflc_gym.envs.TwoLinkArmVectorEnv`.
+
+    Seeding follows SB3: ``seed(s)`` seeds env ``i`` with ``s + i`` at the next ``reset()``, the
+    same streams as ``DummyVecEnv`` of single ``TwoLinkArm-v0`` envs, so both give the same
+    episodes for the same actions.
+
+    :param num_envs: number of arms
+    :param env_kwargs: keyword arguments of ``TwoLinkArm-v0`` (scenario, control_dt, ...)
+    """
+
+    def __init__(self, num_envs: int = 1, **env_kwargs: Any) -> None:
+        env_kwargs.pop("autoreset_mode", None)
+        self.venv = TwoLinkArmVectorEnv(num_envs, autoreset_mode="same_step", **env_kwargs)
+        self.render_mode = None
+        super().__init__(num_envs, self.venv.single_observation_space,
+                         self.venv.single_action_space)
+        self._actions: np.ndarray | None = None
+
+    # -- the VecEnv contract ---------------------------------------------------------------
+
+    def reset(self) -> np.ndarray:
+        seeds = None if all(s is None for s in self._seeds) else list(self._seeds)
+        if seeds is not None and any(s is None for s in seeds):
+            raise ValueError("ArmVecEnv seeds all envs together: seed() all of them or none")
+        options = self._options[0] or None
+        obs, infos = self.venv.reset(seed=seeds, options=options)
+        self.reset_infos = self._split(infos, np.zeros(self.num_envs, bool))
+        self._reset_seeds()
+        self._reset_options()
+        return obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions)
+
+    def step_wait(self) -> VecEnvStepReturn:
+        if self._actions is None:
+            raise RuntimeError("step_wait() without step_async()")
+        obs, rewards, terminated, truncated, infos = self.venv.step(self._actions)
+        self._actions = None
+        dones = terminated | truncated
+        info_list = self._split(infos, dones)
+        if dones.any():
+            final = infos["final_info"]
+            for i in np.flatnonzero(dones):
+                d = info_list[i]
+                for k in _FINAL_KEYS:
+                    d[k] = final[k][i]
+                d["terminal_observation"] = infos["final_obs"][i]
+                d["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+        return obs, rewards.astype(np.float32), dones, info_list
+
+    def _split(self, infos: dict[str, Any], dones: np.ndarray) -> list[dict[str, Any]]:
+        out = []
+        for i in range(self.num_envs):
+            d = {k: infos[k][i] for k in ("t", "iae", "cof", "saturated", "diverged")}
+            if not dones[i]:
+                d["TimeLimit.truncated"] = False
+            out.append(d)
+        return out
+
+    def close(self) -> None:
+        self.venv.close()
+
+    # -- attributes (the arms are one object: every index sees the same) ----------------------
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        if attr_name == "render_mode":
+            return [None for _ in self._get_indices(indices)]
+        value = getattr(self.venv, attr_name)
+        return [value for _ in self._get_indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        setattr(self.venv, attr_name, value)
+
+    def env_method(self, method_name: str, *method_args, indices: VecEnvIndices = None,
+                   **method_kwargs) -> list[Any]:
+        result = getattr(self.venv, method_name)(*method_args, **method_kwargs)
+        return [result for _ in self._get_indices(indices)]
+
+    def env_is_wrapped(self, wrapper_class: type[gym.Wrapper],
+                       indices: VecEnvIndices = None) -> list[bool]:
+        return [False for _ in self._get_indices(indices)]
+
+    def get_images(self) -> Sequence[np.ndarray | None]:
+        return [None for _ in range(self.num_envs)]
+
+
+class ResidualVecEnv(VecEnvWrapper):
+    """Residual control: the applied torque is ``base(obs) + action``.
+
+    ``base`` is a classical policy of :mod:`agents` (FOHFLC, IOHFLC, PID) discretised for the
+    env's ``control_dt``; it sees every observation of every env once, in order, and resets its
+    state for an env whose observation time is 0 (a new episode, including SB3's autoresets).
+    The agent's action space is ``Box(-residual_scale, residual_scale, (2,))`` in N m; the env
+    clips the sum to its torque limit as usual.
+
+    :param venv: an arm ``VecEnv`` (``ArmVecEnv`` or ``DummyVecEnv`` of ``TwoLinkArm-v0``)
+    :param base: the base controller (SB3-style ``predict``)
+    :param residual_scale: bound of the correction [N m]
+    """
+
+    def __init__(self, venv: VecEnv, base, residual_scale: float) -> None:
+        if not residual_scale > 0:
+            raise ValueError(f"residual_scale must be > 0 N m, got {residual_scale!r}")
+        self.base = base
+        self.residual_scale = float(residual_scale)
+        act = spaces.Box(-self.residual_scale, self.residual_scale, (2,), dtype=np.float32)
+        super().__init__(venv, action_space=act)
+        self._obs: np.ndarray | None = None
+        self.last_base_torque: np.ndarray | None = None
+
+    def reset(self) -> np.ndarray:
+        obs = self.venv.reset()
+        self.base.reset()
+        self._obs = np.asarray(obs, dtype=np.float64)
+        return obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        if self._obs is None:
+            raise RuntimeError("step before reset()")
+        base, _ = self.base.predict(self._obs)
+        self.last_base_torque = np.asarray(base, dtype=np.float64)
+        residual = np.clip(np.asarray(actions, dtype=np.float64), -self.residual_scale,
+                           self.residual_scale)
+        self.venv.step_async(self.last_base_torque + residual)
+
+    def step_wait(self) -> VecEnvStepReturn:
+        obs, rewards, dones, infos = self.venv.step_wait()
+        self._obs = np.asarray(obs, dtype=np.float64)
+        return obs, rewards, dones, infos
+
+
+class RewardScale(VecEnvWrapper):
+    """Multiply rewards by ``scale`` (training only; infos keep the env's IAE and COF).
+
+    :param venv: the env
+    :param scale: factor > 0
+    """
+
+    def __init__(self, venv: VecEnv, scale: float) -> None:
+        super().__init__(venv)
+        self.scale = float(scale)
+
+    def reset(self) -> np.ndarray:
+        return self.venv.reset()
+
+    def step_wait(self) -> VecEnvStepReturn:
+        obs, rewards, dones, infos = self.venv.step_wait()
+        return obs, rewards * self.scale, dones, infos
+
+
+class EnvTimer(VecEnvWrapper):
+    """Accumulate the wall time spent inside the wrapped env's ``reset``/``step`` [s].
+
+    :param venv: the env to time
+    """
+
+    def __init__(self, venv: VecEnv) -> None:
+        super().__init__(venv)
+        self.env_time = 0.0
+        self.env_steps = 0
+
+    def reset(self) -> np.ndarray:
+        t0 = time.perf_counter()
+        obs = self.venv.reset()
+        self.env_time += time.perf_counter() - t0
+        return obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._t0 = time.perf_counter()
+        self.venv.step_async(actions)
+
+    def step_wait(self) -> VecEnvStepReturn:
+        out = self.venv.step_wait()
+        self.env_time += time.perf_counter() - self._t0
+        self.env_steps += self.num_envs
+        return out
+
+
+#: Observation groups of TwoLinkArm-v0 (see its docstring) -> entries.
+OBS_GROUPS = {"e": (0, 1), "de": (2, 3), "q": (4, 5), "dq": (6, 7), "q_ref": (8, 9),
+              "dq_ref": (10, 11), "ddq_ref": (12, 13), "t": (14,)}
+
+
+def asinh_scales(groups: dict[str, float]) -> np.ndarray:
+    """Per-entry scales (15,) from ``{group: scale}``; every group must be given, scales > 0."""
+    missing = set(OBS_GROUPS) - set(groups)
+    unknown = set(groups) - set(OBS_GROUPS)
+    if missing or unknown:
+        raise ValueError(f"obs_asinh_scale needs exactly the groups {list(OBS_GROUPS)}; "
+                         f"missing {sorted(missing)}, unknown {sorted(unknown)}")
+    scale = np.empty(sum(len(v) for v in OBS_GROUPS.values()))
+    for name, idx in OBS_GROUPS.items():
+        v = float(groups[name])
+        if not (np.isfinite(v) and v > 0):
+            raise ValueError(f"obs_asinh_scale[{name!r}] must be > 0, got {groups[name]!r}")
+        scale[list(idx)] = v
+    return scale
+
+
+def asinh_transform(obs: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """``asinh(obs / scale)``: linear (slope 1/scale) for small values, logarithmic for large."""
+    return np.arcsinh(np.asarray(obs, dtype=np.float64) / scale)
+
+
+class AsinhObservation(VecEnvWrapper):
+    """Observations mapped entry-wise by ``asinh(x / scale)`` (fohflc-gym ``obs_asinh_scale``).
+
+    A tracking controller must resolve errors of 1e-3 rad while random exploration produces
+    errors of several rad. Running mean/std normalisation (``VecNormalize``) is dominated by the
+    early large errors (measured: std of e1 = 3.95 rad after 35k SAC steps), so a 0.01 rad error
+    becomes 0.0025 in the network's input. ``asinh(e / 0.01 rad)`` keeps 0.01 rad at 0.88 and
+    still represents 4 rad (6.7) without clipping. The transform is fixed (no statistics), and a
+    model's record stores the scales, so evaluation applies exactly the same map.
+
+    :param venv: the env
+    :param scale: (15,) per-entry scales
+    """
+
+    def __init__(self, venv: VecEnv, scale: np.ndarray) -> None:
+        self.scale = np.asarray(scale, dtype=np.float64)
+        low = np.full(self.scale.shape, -np.inf)
+        super().__init__(venv, observation_space=spaces.Box(low, -low, dtype=np.float64))
+
+    def reset(self) -> np.ndarray:
+        return asinh_transform(self.venv.reset(), self.scale)
+
+    def step_wait(self) -> VecEnvStepReturn:
+        obs, rewards, dones, infos = self.venv.step_wait()
+        for i in np.flatnonzero(dones):
+            term = infos[i].get("terminal_observation")
+            if term is not None:
+                infos[i]["terminal_observation"] = asinh_transform(term, self.scale)
+        return asinh_transform(obs, self.scale), rewards, dones, infos

@@ -1,0 +1,392 @@
+"""RL baselines (agents.rl): hyperparameters, the SB3 VecEnv adapter, residual control, training
+from the CLI, loading, evaluation tables and the shipped models."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+pytest.importorskip("yaml")
+
+import fohflc_gym  # noqa: E402, F401
+from agents.rl import cli as rl_cli  # noqa: E402
+from agents.rl.config import ALGOS, ENV_ID, load_hyperparams, parse_section  # noqa: E402
+from agents.rl.evaluation import evaluate_policies, parse_scenarios  # noqa: E402
+from agents.rl.policies import (  # noqa: E402
+    MODELS_DIR,
+    SHIPPED,
+    classical_policy,
+    inspect_model,
+    load_learned,
+)
+from agents.rl.vec_env import ArmVecEnv, ResidualVecEnv  # noqa: E402
+from fohflc_gym.scenarios import SCENARIOS  # noqa: E402
+
+ASINH = {"e": 0.01, "de": 0.1, "q": 1.0, "dq": 1.0, "q_ref": 1.0, "dq_ref": 1.0, "ddq_ref": 1.0,
+         "t": 1.0}
+# Each algorithm's tiny run covers another observation pipeline: asinh map only (SAC),
+# running VecNormalize only (TD3), asinh map with reward normalisation (PPO).
+TINY = {
+    "sac": {"normalize": False, "obs_asinh_scale": ASINH, "learning_starts": 500,
+            "batch_size": 64, "buffer_size": 5000, "train_freq": 4,
+            "policy_kwargs": {"net_arch": [32, 32]}},
+    "td3": {"learning_starts": 500, "batch_size": 64, "buffer_size": 5000, "train_freq": 4,
+            "noise_type": "normal", "noise_std": 0.1,
+            "policy_kwargs": {"net_arch": [32, 32]}},
+    "ppo": {"normalize": {"norm_obs": False, "norm_reward": True}, "obs_asinh_scale": ASINH,
+            "n_envs": 4, "n_steps": 256, "batch_size": 256, "n_epochs": 2,
+            "policy_kwargs": {"net_arch": [32, 32]}},
+}
+
+
+def tiny_yaml(tmp_path: Path, algo: str) -> Path:
+    import yaml
+
+    section = {"n_timesteps": 1000, "policy": "MlpPolicy", "n_envs": 1,
+               "normalize": {"norm_obs": True, "norm_reward": False},
+               "env_kwargs": {"control_dt": 0.01}, "reward_scale": 100.0, **TINY[algo]}
+    path = tmp_path / f"{algo}_tiny.yml"
+    path.write_text(yaml.safe_dump({ENV_ID: section, ENV_ID + "/residual":
+                                    {"residual_scale": 2.0}}))
+    return path
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="fohflc")
+    sub = p.add_subparsers(dest="command", required=True)
+    rl_cli.add_subcommands(sub)
+    return p
+
+
+def run_cli(*argv: str) -> int:
+    args = parser().parse_args(list(argv))
+    return args.func(args)
+
+
+def has_shipped() -> bool:
+    return all((MODELS_DIR / f).is_file() for f in SHIPPED.values())
+
+
+# -- hyperparameters ----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("algo", ALGOS)
+def test_shipped_hyperparams_are_zoo_style(algo):
+    hp = load_hyperparams(algo)
+    assert hp.n_timesteps > 0 and hp.n_envs >= 1 and hp.policy == "MlpPolicy"
+    assert hp.env_kwargs["control_dt"] == 0.01
+    assert "net_arch" in hp.policy_kwargs
+    assert hp.obs_asinh_scale is not None and hp.obs_asinh_scale["e"] == 0.01
+    res = load_hyperparams(algo, residual=True)
+    assert res.residual_scale > 0
+
+
+def test_hyperparams_errors(tmp_path):
+    with pytest.raises(ValueError, match="unknown algorithm 'dqn'"):
+        load_hyperparams("dqn")
+    with pytest.raises(ValueError, match="YAML mapping"):
+        parse_section("sac", {"n_timesteps": 10, "policy_kwargs": "dict(net_arch=[64])"})
+    with pytest.raises(ValueError, match="n_timesteps"):
+        parse_section("sac", {"policy": "MlpPolicy"})
+    with pytest.raises(ValueError, match="missing"):
+        parse_section("sac", {"n_timesteps": 10, "obs_asinh_scale": {"e": 0.01}})
+    with pytest.raises(ValueError, match="does not exist"):
+        load_hyperparams("sac", tmp_path / "nope.yml")
+
+
+# -- the VecEnv adapter -------------------------------------------------------------------------
+
+def _play(venv, actions):
+    venv.seed(3)
+    rows = [venv.reset()]
+    out = []
+    for a in actions:
+        obs, rew, done, infos = venv.step(a)
+        rows.append(obs)
+        out.append((rew, done, [i.get("TimeLimit.truncated") for i in infos],
+                    [i.get("terminal_observation") for i in infos]))
+    return rows, out
+
+
+def test_asinh_observation_map():
+    from agents.rl.vec_env import AsinhObservation, asinh_scales
+
+    scale = asinh_scales(ASINH)
+    assert scale.shape == (15,) and scale[0] == 0.01 and scale[2] == 0.1 and scale[14] == 1.0
+    raw = ArmVecEnv(1, control_dt=0.01)
+    raw.seed(0)
+    venv = AsinhObservation(ArmVecEnv(1, control_dt=0.01), scale)
+    venv.seed(0)
+    np.testing.assert_allclose(venv.reset(), np.arcsinh(raw.reset() / scale))
+    a = np.array([[3.0, -1.0]])
+    np.testing.assert_allclose(venv.step(a)[0], np.arcsinh(raw.step(a)[0] / scale))
+
+
+@pytest.mark.parametrize("kwargs", [{"control_dt": 0.01},
+                                    {"control_dt": 0.01, "max_rate": 3.0}])
+def test_adapter_matches_dummy_vec_env(kwargs):
+    """Same seeds and actions: the native adapter gives DummyVecEnv's observations, rewards,
+    dones, truncation flags and terminal observations, across autoresets (time limit at step 400,
+    or divergence with a low max_rate)."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-20, 20, (430, 2, 2)).astype(np.float32)
+    native = ArmVecEnv(2, **kwargs)
+    dummy = DummyVecEnv([lambda: gym.make(ENV_ID, **kwargs) for _ in range(2)])
+    obs_n, out_n = _play(native, actions)
+    obs_d, out_d = _play(dummy, actions)
+    np.testing.assert_array_equal(np.array(obs_n), np.array(obs_d))
+    n_done = 0
+    for (rn, dn, tn, fn), (rd, dd, td, fd) in zip(out_n, out_d, strict=True):
+        np.testing.assert_array_equal(rn, rd)
+        np.testing.assert_array_equal(dn, dd)
+        assert tn == td
+        for a, b in zip(fn, fd, strict=True):
+            assert (a is None) == (b is None)
+            if a is not None:
+                np.testing.assert_array_equal(a, b)
+                n_done += 1
+    assert n_done >= 2
+    truncs = [t for _, d, tt, _ in out_n for t, dd in zip(tt, d, strict=True) if dd]
+    if "max_rate" in kwargs:
+        assert truncs and not any(truncs)   # divergence: terminated, not truncated
+    else:
+        assert truncs and all(truncs)       # the 4 s limit: truncated -> bootstrap
+
+
+# -- residual control ---------------------------------------------------------------------------
+
+class _Recorder:
+    """Wraps a VecEnv and records the actions that reach it."""
+
+    def __init__(self, venv):
+        from stable_baselines3.common.vec_env import VecEnvWrapper
+
+        class Rec(VecEnvWrapper):
+            def reset(self_):
+                return self_.venv.reset()
+
+            def step_async(self_, actions):
+                self.actions.append(np.array(actions, dtype=np.float64))
+                self_.venv.step_async(actions)
+
+            def step_wait(self_):
+                return self_.venv.step_wait()
+
+        self.actions: list[np.ndarray] = []
+        self.venv = Rec(venv)
+
+
+@pytest.mark.parametrize("kind", ["fohflc", "pid"])
+def test_residual_adds_exactly_the_base_torque(kind):
+    base = classical_policy(kind, 0.01, "tuned")
+    ref = classical_policy(kind, 0.01, "tuned")
+    rec = _Recorder(ArmVecEnv(2, control_dt=0.01))
+    venv = ResidualVecEnv(rec.venv, base, residual_scale=2.0)
+    assert venv.action_space.high.tolist() == [2.0, 2.0]
+    obs = venv.reset()
+    rng = np.random.default_rng(1)
+    for k in range(410):  # crosses the autoreset at step 400
+        a = rng.uniform(-3, 3, (2, 2))
+        a[0] = 0.0 if k % 2 else a[0]
+        expected = ref.predict(obs)[0] + np.clip(a, -2.0, 2.0)
+        obs, _, _, _ = venv.step(a)
+        np.testing.assert_array_equal(rec.actions[-1], expected)
+
+
+def test_classical_sampled_evaluation_equals_env_rollout():
+    """The comparison runs classical controllers in the compiled evaluator: the same numbers as
+    stepping TwoLinkArm-v0 with the policy at the same control_dt and torque clip."""
+    from fohflc_gym.evaluate import evaluate
+    from fohflc_gym.rollout import rollout
+
+    ctrl = classical_policy("fohflc", 0.01, "tuned")
+    for sc in ("nominal", "dist-both"):
+        res = evaluate(ctrl, sc, timing="sampled", control_dt=0.01, torque_limit=20.0)
+        ep = rollout(ctrl, gym.make(ENV_ID, scenario=sc, control_dt=0.01), seed=0)
+        np.testing.assert_allclose(ep.info["iae"], res.iae, rtol=1e-9)
+        np.testing.assert_allclose(np.abs(ep.tau).max(axis=0), res.peak_torque, rtol=1e-9)
+
+
+# -- bad input ----------------------------------------------------------------------------------
+
+def test_bad_input_errors(tmp_path):
+    from stable_baselines3 import SAC
+
+    with pytest.raises(ValueError, match="does not exist"):
+        load_learned(tmp_path / "missing.zip")
+    with pytest.raises(ValueError, match="unknown policy 'sca'"):
+        load_learned("sca")
+    (tmp_path / "junk.zip").write_bytes(b"not a zip")
+    with pytest.raises(ValueError, match="not a stable-baselines3 model zip"):
+        load_learned(tmp_path / "junk.zip")
+    SAC("MlpPolicy", "Pendulum-v1", policy_kwargs={"net_arch": [8]}).save(tmp_path / "pend.zip")
+    with pytest.raises(ValueError, match=r"observations of shape \(3,\)"):
+        load_learned(tmp_path / "pend.zip")
+    with pytest.raises(ValueError, match="unknown algorithm 'dqn'"):
+        run_cli("train-rl", "--algo", "dqn", "--timesteps", "10", "--out", str(tmp_path / "x"))
+    for n in ("0", "-5"):
+        with pytest.raises(ValueError, match="--timesteps must be a positive"):
+            run_cli("train-rl", "--algo", "sac", "--timesteps", n, "--out", str(tmp_path / "x"))
+    with pytest.raises(ValueError, match="does not exist"):
+        run_cli("evaluate", "--policy", str(tmp_path / "missing.zip"), "--out",
+                str(tmp_path / "e"))
+    with pytest.raises(ValueError, match="moon"):
+        parse_scenarios("moon")
+
+
+def test_inspect_reads_spaces_without_unpickling(tmp_path):
+    """The shape check reads only JSON: a zip whose pickles are garbage is still rejected by
+    shape, with nothing unpickled."""
+    import zipfile
+
+    from stable_baselines3 import SAC
+
+    SAC("MlpPolicy", "Pendulum-v1", policy_kwargs={"net_arch": [8]}).save(tmp_path / "p.zip")
+    with zipfile.ZipFile(tmp_path / "p.zip") as z:
+        data = json.loads(z.read("data"))
+    for entry in data.values():
+        if isinstance(entry, dict) and ":serialized:" in entry:
+            entry[":serialized:"] = "Z2FyYmFnZQ=="  # not a pickle
+    with zipfile.ZipFile(tmp_path / "evil.zip", "w") as z:
+        z.writestr("data", json.dumps(data))
+    info = inspect_model(tmp_path / "evil.zip")
+    assert info.obs_shape == (3,) and info.algo == "sac"
+    with pytest.raises(ValueError, match="observations of shape"):
+        load_learned(tmp_path / "evil.zip")
+
+
+# -- end to end from the CLI ---------------------------------------------------------------------
+
+@pytest.mark.slow
+@pytest.mark.parametrize("algo", ALGOS)
+def test_train_smoke_from_cli_then_load_predict_evaluate(tmp_path, algo):
+    out = tmp_path / algo
+    yml = tiny_yaml(tmp_path, algo)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # tensorboard may be missing
+        rc = run_cli("train-rl", "--algo", algo, "--timesteps", "2048", "--seed", "1",
+                     "--out", str(out), "--hyperparams", str(yml), "--eval-freq", "1024",
+                     "--checkpoint-freq", "1024", "--no-progress-bar")
+    assert rc == 0
+    for f in (f"{algo}.zip", "best_model.zip", "config.yml", "train.json"):
+        assert (out / f).is_file(), f
+    assert list((out / "checkpoints").glob(f"{algo}_*_steps.zip"))
+    assert (out / "eval" / "evaluations.npz").is_file()
+    rec = json.loads((out / "train.json").read_text())
+    assert rec["timesteps"] == 2048 and rec["seed"] == 1 and rec["wall_time_s"] > 0
+    assert rec["env_kwargs"]["control_dt"] == 0.01
+    pol = load_learned(out / "best_model.zip")
+    assert pol.algo == algo and pol.control_dt == 0.01
+    obs, _ = gym.make(ENV_ID, control_dt=0.01).reset(seed=0)
+    act, state = pol.predict(obs)
+    assert act.shape == (2,) and state is None and np.all(np.abs(act) <= 20.0)
+    # the final model evaluates to the same COF as the eval callback saw for the best
+    rc = run_cli("evaluate", "--policy", str(out / "best_model.zip"), "--scenarios", "nominal",
+                 "dist-both", "--out", str(tmp_path / "ev"), "--plots", "none",
+                 "--no-reference", "--no-progress-bar")
+    assert rc == 0
+    table = (tmp_path / "ev" / "best_model.csv").read_text().splitlines()
+    assert len(table) == 3
+    nominal_cof = float(table[1].split(",")[3])
+    assert nominal_cof == pytest.approx(rec["best_eval_cof"], rel=1e-5)
+
+
+@pytest.mark.slow
+def test_residual_smoke_from_cli(tmp_path):
+    import importlib.util
+
+    out = tmp_path / "res"
+    argv = ("train-rl", "--algo", "sac", "--residual", "pid", "--timesteps", "1200", "--out",
+            str(out), "--hyperparams", str(tiny_yaml(tmp_path, "sac")), "--eval-freq", "600",
+            "--no-progress-bar")
+    if importlib.util.find_spec("tensorboard") is None:
+        # training still works without tensorboard: the TB log is dropped with a warning
+        with pytest.warns(UserWarning, match="tensorboard is not installed"):
+            rc = run_cli(*argv)
+        assert not (out / "tb").exists()
+    else:
+        rc = run_cli(*argv)
+        assert any((out / "tb").iterdir())
+    assert rc == 0
+    pol = load_learned(out / "sac.zip")
+    assert pol.base is not None and pol.base.kind == "pid" and pol.residual_scale == 2.0
+    # the learned policy's torque is the base torque plus the clipped model correction
+    ref = classical_policy("pid", 0.01, "tuned")
+    env = gym.make(ENV_ID, control_dt=0.01)
+    obs, _ = env.reset(seed=0)
+    for _ in range(5):
+        act, _ = pol.predict(obs)
+        corr, _ = pol.model.predict(pol.normalize_obs(obs).astype(np.float32),
+                                    deterministic=True)
+        np.testing.assert_allclose(act, ref.predict(obs)[0] + np.clip(corr, -2, 2))
+        obs, *_ = env.step(act)
+
+
+# -- evaluation tables and the shipped models ----------------------------------------------------
+
+@pytest.mark.slow
+@pytest.mark.skipif(not has_shipped(), reason="shipped models not built yet")
+def test_evaluation_tables_list_all_16_scenarios(tmp_path):
+    rep = evaluate_policies(["sac", "fohflc"], "all", tmp_path, plots="nominal",
+                            progress=False)
+    assert rep.control_dt == 0.01
+    labels = [e.label for e in rep.entries]
+    assert labels == ["sac", "fohflc", "fohflc (continuous)"]
+    header = "scenario,iae1,iae2,cof,peak_torque1,peak_torque2,diverged"
+    for stem in ("sac", "fohflc", "fohflc_continuous"):
+        lines = (tmp_path / f"{stem}.csv").read_text().splitlines()
+        assert lines[0] == header
+        assert [ln.split(",")[0] for ln in lines[1:]] == list(SCENARIOS)
+        md = (tmp_path / f"{stem}.md").read_text()
+        assert all(f"| {s} |" in md for s in SCENARIOS)
+    cmp_md = (tmp_path / "comparison.md").read_text()
+    assert "| **wins** |" in cmp_md
+    assert sum(rep.comparison["wins"].values()) == 16
+    assert set(rep.comparison["wins"]) == {"sac", "fohflc"}
+    assert (tmp_path / "plots" / "nominal.png").stat().st_size > 10_000
+    data = json.loads((tmp_path / "evaluation.json").read_text())
+    assert data["control_dt"] == 0.01 and len(data["policies"]) == 3
+
+
+@pytest.mark.skipif(not has_shipped(), reason="shipped models not built yet")
+@pytest.mark.parametrize("name", list(SHIPPED))
+def test_shipped_models_load_and_evaluate(name, tmp_path):
+    record = json.loads((MODELS_DIR / "shipped.json").read_text())[name]
+    pol = load_learned(name)
+    assert pol.control_dt == 0.01
+    assert (pol.base is not None) == name.startswith("residual")
+    rep = evaluate_policies([name], ["nominal"], tmp_path, plots="none",
+                            continuous_reference=False, progress=False)
+    row = rep.table(name)[0]
+    assert not row["diverged"]
+    assert row["cof"] == pytest.approx(record["cof_nominal"], rel=1e-4)
+    size = (MODELS_DIR / SHIPPED[name]).stat().st_size
+    assert size < 1_000_000
+
+
+def test_console_script_train_rl_if_wired(tmp_path):
+    exe = shutil.which("fohflc")
+    cmd = [exe] if exe else [sys.executable, "-m", "fohflc_gym.cli"]
+    probe = subprocess.run(cmd + ["train-rl", "--help"], capture_output=True, text=True,
+                           timeout=120)
+    if probe.returncode != 0:
+        pytest.skip("`fohflc train-rl` is not wired into fohflc_gym/cli.py yet")
+    assert "--residual" in probe.stdout
+    p = subprocess.run(cmd + ["train-rl", "--algo", "sac", "--timesteps", "0", "--out",
+                              str(tmp_path / "x")], capture_output=True, text=True,
+                       timeout=300)
+    assert p.returncode == 2 and "--timesteps must be a positive" in p.stderr
+    p = subprocess.run(cmd + ["evaluate", "--policy", str(tmp_path / "nope.zip"), "--out",
+                              str(tmp_path / "e")], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 2 and "does not exist" in p.stderr
