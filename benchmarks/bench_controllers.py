@@ -6,7 +6,7 @@ Run from the repository root::
 
 1. Fuzzy inference: ``MamdaniFLC`` against scikit-fuzzy's ``ControlSystemSimulation.compute()``
    on the same inputs (single calls, batches of 1, 25, 1024), with the helpers of
-   ``bench_fuzzy.py``; best of ``--reps`` (at most 3) rounds.
+   the same inputs; best of ``--reps`` (at most 3) rounds.
 2. Closed loop: FOHFLC (Table 4) episodes per second on the 4 s nominal scenario at
    ``sim_dt = 1e-4`` (40,000 RK4 steps), ``continuous`` and ``sampled`` timing, one episode and
    25 candidates (copies of Table 4, so every episode does the same work) on all cores and on one
@@ -36,6 +36,7 @@ import subprocess
 import sys
 import time
 import warnings
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
@@ -47,12 +48,11 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 import plain_loop  # noqa: E402
-from bench_fuzzy import _empty_loop, _kernel_loop, _rate  # noqa: E402
 
 from agents import PID_DEFAULT  # noqa: E402
 from fohflc_gym.controllers import H_NSEC, pack  # noqa: E402
 from fohflc_gym.evaluate import evaluate_batch, run_packed  # noqa: E402
-from fohflc_gym.fuzzy import FOFLC_RULES, MamdaniFLC  # noqa: E402
+from fohflc_gym.fuzzy import FOFLC_RULES, MamdaniFLC, mamdani_centroid  # noqa: E402
 from fohflc_gym.params import (  # noqa: E402
     DEFAULT_OPTIONS,
     FOHFLC_TABLE4,
@@ -144,7 +144,39 @@ def _md(header: list[str], rows: list[list[str]]) -> str:
 
 
 # ---------------------------------------------------------------------------------------------
-# 1. Fuzzy inference (bench_fuzzy's helpers)
+# 1. Fuzzy inference
+
+
+def _rate(fn: Callable[[int], int], seconds: float) -> float:
+    """Inferences per second: call ``fn(k)`` (k = call index, returns #inferences) repeatedly
+    until ``seconds`` have passed (at least once)."""
+    count = 0
+    k = 0
+    t0 = time.perf_counter()
+    while True:
+        count += fn(k)
+        k += 1
+        dt = time.perf_counter() - t0
+        if dt >= seconds:
+            return count / dt
+
+
+@numba.njit(cache=True)
+def _kernel_loop(x1, x2, rules, n_sets, reps):
+    acc = 0.0  # accumulated so the calls cannot be optimised away
+    for _ in range(reps):
+        for k in range(x1.shape[0]):
+            acc += mamdani_centroid(x1[k], x2[k], rules, n_sets)
+    return acc
+
+
+@numba.njit(cache=True)
+def _empty_loop(x1, x2, reps):
+    acc = 0.0
+    for _ in range(reps):
+        for k in range(x1.shape[0]):
+            acc += x1[k] * x2[k]
+    return acc
 
 
 def fuzzy_bench(seconds: float, rounds: int, seed: int = 0) -> dict:
