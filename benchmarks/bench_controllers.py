@@ -5,8 +5,8 @@ Run from the repository root::
     python benchmarks/bench_controllers.py [--reps 5] [--fuzzy-seconds 0.5] [--quick]
 
 1. Fuzzy inference: ``MamdaniFLC`` against scikit-fuzzy's ``ControlSystemSimulation.compute()``
-   on the same inputs (single calls, batches of 1, 25, 1024), with the helpers of
-   the same inputs; best of ``--reps`` (at most 3) rounds.
+   on the same inputs (single calls, batches of 1, 25, 1024), and the raw njit kernel from an
+   njit loop; best of ``--reps`` (at most 3) rounds.
 2. Closed loop: FOHFLC (Table 4) episodes per second on the 4 s nominal scenario at
    ``sim_dt = 1e-4`` (40,000 RK4 steps), ``continuous`` and ``sampled`` timing, one episode and
    25 candidates (copies of Table 4, so every episode does the same work) on all cores and on one
