@@ -45,6 +45,7 @@ from fohflc_gym.controllers import Packed, pack
 from fohflc_gym.evaluate import run_packed
 from fohflc_gym.fractional import FractionalOperator, sos_step
 from fohflc_gym.fuzzy import CFOFLC_RULES, FOFLC_RULES, MamdaniFLC, centroid_range
+from fohflc_gym.paper_data import lookup, paper_iae
 from fohflc_gym.params import FOHFLC_TABLE4, IOHFLC_TABLE4, HybridParams, OperatorOptions
 from fohflc_gym.payload import PayloadSchedule
 from fohflc_gym.plant import PlantParams, coriolis, friction, gravity, mass_matrix
@@ -52,25 +53,13 @@ from fohflc_gym.scenarios import SCENARIOS, Scenario
 
 KINDS = ("fohflc", "iohflc")
 PAPER_GAINS: dict[str, HybridParams] = {"fohflc": FOHFLC_TABLE4, "iohflc": IOHFLC_TABLE4}
-# Paper Table 4, IAE per link on the nominal scenario [rad s].
-PAPER_IAE: dict[str, tuple[float, float]] = {"fohflc": (7.022e-5, 2.137e-3),
-                                             "iohflc": (1.08e-4, 4.467e-3)}
-# Paper Table 5 (IAE per link; FOHFLC in units of 1e-5 / 1e-3, IOHFLC 1e-4 / 1e-3), keyed by the
-# project's scenario names.
+# The paper's IAE per link [rad s] (one source: fohflc_gym/data/paper_iae.csv): Table 4 nominal
+# and Table 5's twelve variations, keyed by the project's scenario names.
+PAPER_IAE: dict[str, tuple[float, float]] = {
+    k: (lookup("nominal", k).iae1, lookup("nominal", k).iae2) for k in KINDS}
 PAPER_TABLE5: dict[str, dict[str, tuple[float, float]]] = {
-    "m1-5%": {"fohflc": (6.907e-5, 2.137e-3), "iohflc": (1.062e-4, 4.467e-3)},
-    "m2-5%": {"fohflc": (6.978e-5, 2.136e-3), "iohflc": (1.073e-4, 4.466e-3)},
-    "m1m2-5%": {"fohflc": (6.863e-5, 2.136e-3), "iohflc": (1.056e-4, 4.466e-3)},
-    "b11-5%": {"fohflc": (7.016e-5, 2.137e-3), "iohflc": (1.079e-4, 4.467e-3)},
-    "b21-5%": {"fohflc": (7.022e-5, 2.055e-3), "iohflc": (1.080e-4, 4.281e-3)},
-    "b11b21-5%": {"fohflc": (7.016e-5, 2.055e-3), "iohflc": (1.079e-4, 4.281e-3)},
-    "m1+5%": {"fohflc": (7.137e-5, 2.137e-3), "iohflc": (1.098e-4, 4.467e-3)},
-    "m2+5%": {"fohflc": (7.066e-5, 2.138e-3), "iohflc": (1.087e-4, 4.469e-3)},
-    "m1m2+5%": {"fohflc": (7.182e-5, 2.138e-3), "iohflc": (1.105e-4, 4.469e-3)},
-    "b11+5%": {"fohflc": (7.029e-5, 2.137e-3), "iohflc": (1.081e-4, 4.467e-3)},
-    "b21+5%": {"fohflc": (7.022e-5, 2.221e-3), "iohflc": (1.080e-4, 4.657e-3)},
-    "b11b21+5%": {"fohflc": (7.029e-5, 2.221e-3), "iohflc": (1.081e-4, 4.657e-3)},
-}
+    r.scenario: {k: (lookup(r.scenario, k).iae1, lookup(r.scenario, k).iae2) for k in KINDS}
+    for r in paper_iae() if r.table == "Table 5" and r.controller == KINDS[0]}
 PI_FORMS = ("integral", "literal")
 PAYLOADS = ("staircase", "ramp", "constant")
 GRAVITIES = ("vertical", "joint1", "horizontal")

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import shlex
-import sys
 
 from agents.rl.config import ALGOS, RESIDUAL_BASES
 
@@ -145,18 +144,10 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Stand-alone entry (``python -m agents.rl.cli``) until ``fohflc`` wires the commands."""
-    p = argparse.ArgumentParser(prog="python -m agents.rl.cli")
-    sub = p.add_subparsers(dest="command", required=True)
-    add_subcommands(sub)
-    argv = sys.argv[1:] if argv is None else argv
-    args = p.parse_args(argv)
-    args.argv = argv
-    try:
-        return args.func(args)
-    except ValueError as exc:
-        print(f"fohflc {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+    """``python -m agents.rl.cli ...``: the same as ``fohflc ...``."""
+    from fohflc_gym.cli import main as fohflc_main
+
+    return fohflc_main(argv)
 
 
 if __name__ == "__main__":
