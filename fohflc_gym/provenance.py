@@ -1,0 +1,246 @@
+"""What produced a result, and writing results without losing earlier ones.
+
+The one owner of three services every front end needs:
+
+- :func:`provenance`: the conditions record every result file carries — the command line, the
+  physical and numerical conditions the caller passes (timing, control_dt, sim_dt, torque
+  limit, gravity reading, pi_form, ...), library versions, the project's git commit when run
+  from a checkout, the CPU model and ISA level, and the reproducibility mode
+  (``docs/reproducibility.md``).
+- :func:`json_safe`: numpy scalars and arrays, paths and non-finite floats as strict JSON
+  (``inf`` and ``nan`` become the strings ``"inf"``, ``"-inf"``, ``"nan"``).
+- :func:`prepare_out` and :func:`write_json`: check an output folder *before* any work starts
+  (exists as a file, not writable, would overwrite files without ``overwrite``) and write JSON
+  atomically.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import platform
+import shlex
+import subprocess
+import sys
+import time
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+_PACKAGE_DIR = Path(__file__).resolve().parent
+
+#: How the project keeps its numbers identical across x86-64 CPUs (docs/reproducibility.md).
+REPRODUCIBILITY_MODE = {
+    "engine": "portable: basic IEEE-754 operations and scalar libm calls only (no numpy SIMD "
+              "transcendentals, no BLAS) on the path from parameters to COF",
+    "learned_policies": "float64 forward pass from the saved weights, fixed summation order",
+}
+
+
+def json_safe(obj: Any) -> Any:
+    """``obj`` as strict-JSON-serialisable Python data.
+
+    numpy scalars and arrays become Python numbers and lists, paths strings, and non-finite
+    floats the strings ``"inf"``, ``"-inf"`` and ``"nan"`` (``json.dumps`` would otherwise write
+    the non-standard ``Infinity``).
+    """
+    if isinstance(obj, Mapping):
+        return {str(k): json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, np.ndarray):
+        return json_safe(obj.tolist())
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v) for v in obj]
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        v = float(obj)
+        if math.isfinite(v):
+            return v
+        return "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf")
+    if isinstance(obj, Path):
+        return str(obj)
+    return obj
+
+
+def display_path(path: str | Path) -> str:
+    """``path`` as a record should hold it: relative to the working directory when inside it.
+
+    Committed records must not carry the absolute paths of the machine that made them.
+    """
+    p = Path(path)
+    if not p.is_absolute():
+        return p.as_posix()
+    try:
+        return p.resolve().relative_to(Path.cwd().resolve()).as_posix()
+    except ValueError:
+        return p.name if p.name else p.as_posix()
+
+
+def command_line(argv: Iterable[str] | None = None) -> str:
+    """The command that is running, with absolute paths under the working directory made
+    relative (``fohflc tune --out runs/x``)."""
+    if argv is None:
+        argv = sys.argv
+    argv = list(argv)
+    if not argv:
+        return ""
+    prog = Path(argv[0]).name
+    if prog in ("__main__.py", "cli.py"):
+        prog = "fohflc"
+    args = [display_path(a) if os.path.isabs(a) else a for a in argv[1:]]
+    return shlex.join([prog, *args])
+
+
+def git_commit() -> dict[str, Any] | None:
+    """``{"commit": sha, "dirty": bool}`` of the checkout the package runs from, else None."""
+    root = _PACKAGE_DIR.parent
+    if not (root / ".git").exists():
+        return None
+    try:
+        sha = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
+                             text=True, timeout=10, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain",
+                                "--untracked-files=no"], capture_output=True, text=True,
+                               timeout=10, check=True).stdout.strip() != ""
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return {"commit": sha, "dirty": dirty}
+
+
+def cpu_info() -> dict[str, Any]:
+    """CPU model, logical cores and the x86-64 ISA level numpy dispatches to."""
+    model = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    isa = None
+    try:
+        from numpy._core._multiarray_umath import __cpu_features__ as feats
+    except ImportError:  # numpy < 2
+        try:
+            from numpy.core._multiarray_umath import __cpu_features__ as feats
+        except ImportError:
+            feats = {}
+    for level, keys in (("x86-64-v4", ("AVX512F", "AVX512_SKX")), ("x86-64-v3", ("AVX2", "FMA3"))):
+        if feats and all(feats.get(k) for k in keys):
+            isa = level
+            break
+    return {"model": model, "machine": platform.machine(), "logical_cores": os.cpu_count(),
+            "numpy_simd": isa,
+            "numpy_simd_disabled": os.environ.get("NPY_DISABLE_CPU_FEATURES") or None}
+
+
+def versions() -> dict[str, str]:
+    """Versions of the project and of the libraries its numbers depend on (imported ones only
+    for the optional torch / stable-baselines3, so recording provenance never imports them)."""
+    import gymnasium
+    import numba
+    import scipy
+
+    from fohflc_gym import __version__
+
+    out = {"fohflc_gym": __version__, "python": platform.python_version(),
+           "numpy": np.__version__, "scipy": scipy.__version__, "numba": numba.__version__,
+           "gymnasium": gymnasium.__version__}
+    for name in ("torch", "stable_baselines3", "dask"):
+        mod = sys.modules.get(name)
+        if mod is not None:
+            out[name] = getattr(mod, "__version__", "?")
+    return out
+
+
+def provenance(conditions: Mapping[str, Any] | None = None,
+               argv: Iterable[str] | None = None) -> dict[str, Any]:
+    """The record that says what produced a result.
+
+    Parameters
+    ----------
+    conditions : mapping, optional
+        The run's physical and numerical conditions, named as in the API: ``timing``,
+        ``control_dt`` [s], ``sim_dt`` [s], ``torque_limit`` [N m] (``inf`` = unlimited),
+        ``gravity``, ``pi_form``, seeds, budgets, ...
+    argv : iterable of str, optional
+        The command line (default ``sys.argv``).
+
+    Returns
+    -------
+    dict
+        ``command``, ``conditions``, ``versions``, ``git``, ``cpu``, ``reproducibility``,
+        ``date`` — strict JSON (see :func:`json_safe`).
+    """
+    repro = dict(REPRODUCIBILITY_MODE)
+    torch = sys.modules.get("torch")
+    if torch is not None:
+        repro["torch_threads"] = torch.get_num_threads()
+    for var in ("MKL_CBWR", "OMP_NUM_THREADS", "NUMBA_NUM_THREADS", "NUMBA_CPU_NAME"):
+        if os.environ.get(var):
+            repro[var] = os.environ[var]
+    return json_safe({
+        "command": command_line(argv),
+        "conditions": dict(conditions or {}),
+        "versions": versions(),
+        "git": git_commit(),
+        "cpu": cpu_info(),
+        "reproducibility": repro,
+        "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    })
+
+
+def prepare_out(out: str | Path, files: Iterable[str] = (), overwrite: bool = False,
+                flag: str = "--overwrite") -> Path:
+    """Check an output folder before any work starts, then create it.
+
+    Parameters
+    ----------
+    out : path
+        The folder results go into.
+    files : iterable of str
+        Names (relative to ``out``) the command will write; any that exists is refused unless
+        ``overwrite``.
+    overwrite : bool
+        Allow replacing those files.
+    flag : str
+        How the caller's user allows it (named in the error).
+
+    Raises
+    ------
+    ValueError
+        ``out`` is a file, cannot be created or written, or holds one of ``files`` and
+        ``overwrite`` is false. Nothing is created then.
+    """
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} is a file, not a folder")
+    existing = [f for f in files if (out / f).exists()]
+    if existing and not overwrite:
+        raise ValueError(f"--out {out} already holds {', '.join(sorted(existing))}; pass "
+                         f"{flag} to replace, or choose another folder")
+    parent = out
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+        raise ValueError(f"--out {out}: {parent} is not a writable folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ValueError(f"--out {out} cannot be created: {exc.strerror}") from None
+    return out
+
+
+def write_json(path: str | Path, obj: Any, indent: int | None = 2) -> Path:
+    """Write ``json_safe(obj)`` to ``path`` atomically (a temporary file, then a rename)."""
+    import json
+
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(json_safe(obj), indent=indent, allow_nan=False) + "\n")
+    tmp.replace(path)
+    return path
