@@ -147,11 +147,15 @@ def oustaloup(
     wb, wh = _check_band(wb, wh)
     n = _check_n(n)
     c = float(order)
-    k = np.arange(-n, n + 1, dtype=np.float64)
     ratio = wh / wb
-    w_z = wb * ratio ** ((k + n + 0.5 - c / 2.0) / (2 * n + 1))  # eq. 9
-    w_p = wb * ratio ** ((k + n + 0.5 + c / 2.0) / (2 * n + 1))  # eq. 8
-    gain = wh**c  # eq. 10
+    # Scalar libm pow, not numpy's array power: numpy dispatches an AVX-512 pow whose last bits
+    # differ from the AVX2 one, and the tuners amplify 1e-16 into another optimum
+    # (docs/reproducibility.md).
+    w_z = np.array([wb * math.pow(ratio, (k + n + 0.5 - c / 2.0) / (2 * n + 1))  # eq. 9
+                    for k in range(-n, n + 1)])
+    w_p = np.array([wb * math.pow(ratio, (k + n + 0.5 + c / 2.0) / (2 * n + 1))  # eq. 8
+                    for k in range(-n, n + 1)])
+    gain = math.pow(wh, c)  # eq. 10
     return -w_z, -w_p, float(gain)
 
 
@@ -393,7 +397,7 @@ class FractionalOperator:
         if with_integrator:
             rows.append(np.array([[0.0, 1.0, 0.0]]))
         sec = np.ascontiguousarray(np.vstack(rows), dtype=np.float64)
-        gain = float(k * np.prod(1.0 / scale))
+        gain = float(k * math.prod((1.0 / scale).tolist()))  # sequential, ISA-independent
         return sec, gain
 
     def continuous_sections(self) -> tuple[np.ndarray, float]:
@@ -434,7 +438,7 @@ class FractionalOperator:
         b1, b0, p = self._sec.T
         lead = b1 != 0.0
         zeros = -b0[lead] / b1[lead]
-        gain = self._gain * float(np.prod(b1[lead])) * float(np.prod(b0[~lead]))
+        gain = self._gain * math.prod(b1[lead].tolist()) * math.prod(b0[~lead].tolist())
         return zeros, -p, gain
 
     def frequency_response(self, w: np.ndarray, dt: float | None = None) -> np.ndarray:
@@ -534,7 +538,7 @@ class FractionalOperator:
         # factors: rows (b1, b0, p) of one or two first-order lead/lag factors (b1 != 0).
         zeros = -factors[:, 1] / factors[:, 0]
         poles = -factors[:, 2]
-        k = float(np.prod(factors[:, 0]))
+        k = math.prod(factors[:, 0].tolist())
         zd, pd, kd = signal.bilinear_zpk(zeros, poles, k, 1.0 / dt)
         return signal.zpk2sos(zd, pd, kd)
 
