@@ -231,17 +231,208 @@ def test_checkpoint_is_plain_json_and_npz_and_refuses_other_problems(tmp_path):
         Checkpoint(tmp_path).load()
 
 
+def _resign(folder: Path, arrays: dict | None = None, **meta_changes) -> None:
+    """Rewrite a checkpoint with edited arrays/meta and fresh, valid digests (as a careful
+    forger, or another version of the tuners, would)."""
+    import hashlib
+    import io
+
+    from tuners.checkpoint import meta_digest
+
+    meta = json.loads((folder / "checkpoint.json").read_text())
+    npz = folder / meta["state_file"]
+    if arrays is not None:
+        buf = io.BytesIO()
+        np.savez(buf, **arrays)
+        npz.write_bytes(buf.getvalue())
+    meta.update(meta_changes)
+    meta["state_sha256"] = hashlib.sha256(npz.read_bytes()).hexdigest()
+    meta["meta_sha256"] = meta_digest(meta)
+    (folder / "checkpoint.json").write_text(json.dumps(meta))
+
+
+def _arrays(folder: Path) -> tuple[dict, Path]:
+    meta = json.loads((folder / "checkpoint.json").read_text())
+    npz = folder / meta["state_file"]
+    with np.load(npz) as z:
+        return dict(z), npz
+
+
 def test_tampered_history_is_detected_on_replay(tmp_path):
     run("cuckoo", sphere, 300, seed=1, checkpoint=tmp_path,
         callback=lambda p: p.n_evals >= 100)
-    meta = json.loads((tmp_path / "checkpoint.json").read_text())
-    npz = tmp_path / meta["state_file"]
-    with np.load(npz) as z:
-        arrays = dict(z)
+    arrays, _ = _arrays(tmp_path)
     arrays["U"][3, 0] = 0.123  # as if another tuner version had written it
-    np.savez(npz, **arrays)
+    _resign(tmp_path, arrays)
     with pytest.raises(ValueError, match="does not match this run: batch 0"):
         run("cuckoo", sphere, 300, seed=1, checkpoint=tmp_path, resume=True)
+
+
+@pytest.fixture
+def stopped_run(tmp_path):
+    """A cuckoo run on a log-scaled box checkpointed after 100 of 300 evaluations."""
+    box, scale = np.tile([1e-3, 10.0], (D, 1)), "log"
+    ckpt = tmp_path / "ckpt"
+
+    def go(**kw):
+        return tuners.get("cuckoo")().minimize(rosenbrock, box, budget=300, seed=1, scale=scale,
+                                               checkpoint=ckpt, **kw)
+
+    part = go(callback=lambda p: p.n_evals >= 100)
+    assert part.nfev == 100
+    return ckpt, lambda: go(resume=True), part
+
+
+def test_edited_checkpoint_is_refused_naming_the_file(stopped_run):
+    ckpt, resume, part = stopped_run
+    meta_path = ckpt / "checkpoint.json"
+    good_meta = meta_path.read_bytes()
+    arrays, npz = _arrays(ckpt)
+    good_npz = npz.read_bytes()
+
+    def restore():
+        meta_path.write_bytes(good_meta)
+        npz.write_bytes(good_npz)
+
+    # an edited value: the best becomes 1e-12
+    edited = {**arrays, "fun": arrays["fun"].copy()}
+    edited["fun"][7] = 1e-12
+    np.savez(npz, **edited)
+    with pytest.raises(ValueError, match=f"state file {npz} does not match the SHA-256"):
+        resume()
+    restore()
+    # an edited point: Kp1 = 123
+    edited = {**arrays, "X": arrays["X"].copy()}
+    edited["X"][int(np.argmin(arrays["fun"])), 0] = 123.0
+    np.savez(npz, **edited)
+    with pytest.raises(ValueError, match=f"state file {npz} does not match the SHA-256"):
+        resume()
+    restore()
+    # a truncated state file
+    npz.write_bytes(good_npz[: len(good_npz) // 2])
+    with pytest.raises(ValueError, match=f"state file {npz} does not match the SHA-256"):
+        resume()
+    restore()
+    # an edited best value in the JSON, and a key dropped from it
+    meta = json.loads(good_meta)
+    meta["best"]["fun"] = 1e-12
+    meta_path.write_text(json.dumps(meta))
+    with pytest.raises(ValueError, match=f"checkpoint file {meta_path} does not match its SHA"):
+        resume()
+    meta = json.loads(good_meta)
+    del meta["rng_state"]
+    meta_path.write_text(json.dumps(meta))
+    with pytest.raises(ValueError, match=f"checkpoint file {meta_path} does not match its SHA"):
+        resume()
+    del meta["meta_sha256"]
+    meta_path.write_text(json.dumps(meta))
+    with pytest.raises(ValueError, match=f"checkpoint file {meta_path} lacks its SHA-256"):
+        resume()
+    # dropped and re-signed: the missing key is named
+    restore()
+    meta = json.loads(good_meta)
+    del meta["rng_state"]
+    meta["meta_sha256"] = __import__("tuners.checkpoint").checkpoint.meta_digest(meta)
+    meta_path.write_text(json.dumps(meta))
+    with pytest.raises(ValueError, match=f"checkpoint file {meta_path} lacks rng_state"):
+        resume()
+    restore()
+    npz.unlink()
+    with pytest.raises(ValueError, match=f"state file {npz} cannot be read"):
+        resume()
+    restore()
+    # untouched, it still resumes to the uninterrupted result, bit for bit
+    full = tuners.get("cuckoo")().minimize(rosenbrock, np.tile([1e-3, 10.0], (D, 1)), budget=300,
+                                           seed=1, scale="log")
+    assert same(full, resume())
+
+
+def test_re_signed_edits_are_caught_by_the_replay(stopped_run):
+    ckpt, resume, part = stopped_run
+    meta_path = ckpt / "checkpoint.json"
+    good_meta = meta_path.read_text()
+    arrays, npz = _arrays(ckpt)
+    good_npz = npz.read_bytes()
+    best = int(np.argmin(arrays["fun"]))
+    # a point that is not the image of its cube point (Kp1 = 123)
+    edited = {**arrays, "X": arrays["X"].copy()}
+    edited["X"][best, 0] = 123.0
+    _resign(ckpt, edited)
+    with pytest.raises(ValueError, match=f"checkpoint {meta_path} does not match this run: the "
+                                         "box points recorded for batch 0"):
+        resume()
+    # a best value nobody computed: caught by re-evaluating the best point
+    meta_path.write_text(good_meta)
+    npz.write_bytes(good_npz)
+    edited = {**arrays, "fun": arrays["fun"].copy()}
+    edited["fun"][best] = 1e-12
+    _resign(ckpt, edited)
+    with pytest.raises(ValueError, match=rf"checkpoint {meta_path} does not match this run: its "
+                                         rf"best point \(evaluation {best}\) re-evaluates to"):
+        resume()
+
+
+PORTABLE_SCRIPT = textwrap.dedent("""
+    import sys
+    import numpy as np
+    import tuners
+    from tuners.testfunctions import rosenbrock
+
+    bounds = np.tile([1e-4, 300.0], (6, 1))
+    out = {}
+    for name, kw in (("cuckoo", {"n_nests": 10}), ("random", {})):
+        r = tuners.get(name)(**kw).minimize(rosenbrock, bounds, budget=410, seed=5, scale="log")
+        out[name + "_x"], out[name + "_fun"] = r.history.x, r.history.fun
+    np.savez(sys.argv[1], **out)
+""")
+
+
+def _has_x86_v4() -> bool:
+    try:
+        from numpy._core._multiarray_umath import __cpu_features__ as feats
+    except ImportError:  # pragma: no cover - numpy < 2
+        return False
+    return bool(feats.get("X86_V4"))
+
+
+def test_tuning_is_bit_identical_without_avx512(tmp_path):
+    """A seeded run gives the same bits whether numpy dispatches AVX-512 or not."""
+    script, out = tmp_path / "run.py", tmp_path / "out.npz"
+    script.write_text(PORTABLE_SCRIPT)
+    env = dict(os.environ)
+    if _has_x86_v4():  # else this machine compares two plain runs
+        env["NPY_DISABLE_CPU_FEATURES"] = "X86_V4"
+    r = subprocess.run([sys.executable, str(script), str(out)], env=env, capture_output=True,
+                       text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    bounds = np.tile([1e-4, 300.0], (6, 1))
+    with np.load(out) as z:
+        for name, kw in (("cuckoo", {"n_nests": 10}), ("random", {})):
+            h = tuners.get(name)(**kw).minimize(rosenbrock, bounds, budget=410, seed=5,
+                                                scale="log").history
+            assert z[name + "_x"].tobytes() == h.x.tobytes(), name
+            assert z[name + "_fun"].tobytes() == h.fun.tobytes(), name
+
+
+def test_portable_functions_follow_numpy_conventions():
+    from tuners import _portable
+
+    x = np.array([[0.0, 1.0], [-1.0, np.inf]])
+    np.testing.assert_array_equal(_portable.log10(x), [[-np.inf, 0.0], [np.nan, np.inf]])
+    np.testing.assert_array_equal(_portable.log(x), [[-np.inf, 0.0], [np.nan, np.inf]])
+    np.testing.assert_array_equal(_portable.exp([0.0, 1000.0, -np.inf]), [1.0, np.inf, 0.0])
+    np.testing.assert_array_equal(_portable.pow([4.0, -8.0, 0.0, 10.0], [0.5, 1 / 3, -1.0, 400]),
+                                  [2.0, np.nan, np.inf, np.inf])
+    np.testing.assert_array_equal(_portable.exp10([2.0, -1.0]), [100.0, 0.1])
+    assert _portable.log10(np.ones((2, 3))).shape == (2, 3)
+    rng = np.random.default_rng(0)
+    t = rng.random(1000) * 6 - 3
+    # agrees with numpy to the last bit or two, whatever numpy dispatches to
+    np.testing.assert_allclose(_portable.exp10(t), 10.0 ** t, rtol=1e-15)
+    np.testing.assert_allclose(_portable.pow(np.abs(t), 1 / 1.5), np.abs(t) ** (1 / 1.5),
+                               rtol=1e-15)
+    import math
+    assert _portable.log10(t + 4).tolist() == [math.log10(v) for v in (t + 4).tolist()]
 
 
 KILL_SCRIPT = textwrap.dedent("""

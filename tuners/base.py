@@ -9,9 +9,12 @@ Resuming is a verified replay. A tuner is a deterministic function of its seed a
 it is told, so a resumed run starts the tuner afresh with the same seed and answers its batches
 from the checkpoint's history, checking that each requested batch is bit-for-bit the recorded one
 and that the generator ends in the recorded state; the objective is called again only past the
-end of the history. This makes every tuner resumable, plugins and tuners that drive another
-library's closed loop (scipy, stable-baselines3) included, and a resumed run ends with exactly
-the result of an uninterrupted one.
+end of the history, and once more for the best point if its value came from the checkpoint
+(re-evaluated, it must give the recorded value bit for bit). The checkpoint's files are verified
+against their SHA-256 digests first (:mod:`tuners.checkpoint`), and every replayed batch's box
+points against the mapping of its cube points. This makes every tuner resumable, plugins and
+tuners that drive another library's closed loop (scipy, stable-baselines3) included, and a
+resumed run ends with exactly the result of an uninterrupted one.
 """
 
 from __future__ import annotations
@@ -393,8 +396,17 @@ class Problem:
                 f"{where} does not match this run: batch {b} asked for by tuner {self._tuner!r} "
                 "differs from the recorded one. The tuner is not deterministic for this seed, or "
                 "its code changed since the checkpoint was written.")
-        self.n_nan = int(self._replay_meta["counters"]["n_nan_at"][b])
-        return rec["fun"][a:a + len(U)].copy(), rec["X"][a:a + len(U)].copy()
+        X = rec["X"][a:a + len(U)]
+        if X.shape != U.shape or not np.array_equal(X, self.space.from_unit(U)):
+            raise ValueError(
+                f"{where} does not match this run: the box points recorded for batch {b} are "
+                "not the images of its unit-cube points (the checkpoint was edited, or the "
+                "mapping of the search space changed since it was written)")
+        try:
+            self.n_nan = int(self._replay_meta["counters"]["n_nan_at"][b])
+        except (IndexError, TypeError, ValueError):
+            raise ValueError(f"{where} has no NaN count for batch {b}") from None
+        return rec["fun"][a:a + len(U)].astype(np.float64), X.astype(np.float64)
 
     def _end_replay(self) -> None:
         where = f"checkpoint {self._ckpt.meta_path if self._ckpt else '?'}"
@@ -406,6 +418,32 @@ class Problem:
         self._eval_time = float(c["eval_time"])
         self._elapsed0 = float(c["elapsed"])
         self._t0 = time.perf_counter()
+
+    def verify_replayed_best(self) -> None:
+        """Re-evaluate the best point if its value came from the checkpoint, not the objective.
+
+        A digest shows that the files are as written, not that what was written is true: an
+        edited history re-signed with fresh digests would otherwise report a value nobody
+        computed. Costs one evaluation, outside the budget.
+        """
+        if self._replay is None or not 0 <= self._best < self._replay_n:
+            return
+        x = self._X_at(self._best)
+        try:
+            y = np.asarray(self._f(x[None, :]), dtype=np.float64).reshape(-1)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"re-evaluating the best point of checkpoint "
+                             f"{self._ckpt.meta_path if self._ckpt else '?'} failed: {exc}") \
+                from exc
+        v = float(y[0]) if y.size == 1 else np.nan
+        if np.isnan(v):
+            v = np.inf
+        if v != float(self._best_fun):
+            raise ValueError(
+                f"checkpoint {self._ckpt.meta_path if self._ckpt else '?'} does not match this "
+                f"run: its best point (evaluation {self._best}) re-evaluates to {v!r}, but the "
+                f"checkpoint records {float(self._best_fun)!r} (the checkpoint was edited, or "
+                "the objective changed since it was written)")
 
     def check_replay_done(self) -> None:
         if self._replay is not None and self.n_evals < self._replay_n:
@@ -565,6 +603,7 @@ class Tuner:
         finally:
             runner.close()
         problem.check_replay_done()
+        problem.verify_replayed_best()
         if problem.n_evals == 0:
             raise ValueError(f"tuner {self.tuner_name!r} ended without evaluating anything")
         if problem.n_nan:

@@ -9,10 +9,19 @@ Writing is atomic and ordered so that a run killed at any instant leaves a loada
 the new ``.npz`` goes to a temporary name and is renamed into place, then the JSON is, and only
 then is the previous ``.npz`` deleted. ``checkpoint.json`` is the commit point: it always names
 an ``.npz`` that exists and matches it.
+
+Nothing is trusted unverified. The JSON file records the SHA-256 of the ``.npz`` file's bytes
+(``state_sha256``) and of its own content (``meta_sha256``, over the canonical JSON of every
+other key); :meth:`Checkpoint.load` refuses a checkpoint whose files do not match their digests,
+that lacks a key, or whose arrays disagree with its counters. (A digest is no signature: whoever
+edits the arrays can recompute it. Resuming therefore also replays and re-checks the run itself,
+see :mod:`tuners.base`.)
 """
 
 from __future__ import annotations
 
+import hashlib
+import io
 import json
 import os
 import tempfile
@@ -22,8 +31,20 @@ from typing import Any
 import numpy as np
 
 FORMAT = "fohflc-gym/tuner-checkpoint"
-VERSION = 1
+VERSION = 2  # 2: SHA-256 digests of the state file and of the JSON content
 META_FILE = "checkpoint.json"
+#: Keys every checkpoint.json has (besides format, version and the digests).
+REQUIRED = ("tuner", "settings", "space", "budget", "seed", "objective", "counters", "rng_state",
+            "best", "finished", "message", "state_file")
+COUNTERS = ("n_evals", "n_batches", "n_nan", "n_nan_at", "elapsed", "eval_time")
+ARRAYS = ("U", "X", "fun", "batch_sizes", "batch_time")
+
+
+def meta_digest(meta: dict[str, Any]) -> str:
+    """SHA-256 of the canonical JSON of ``meta`` without its ``meta_sha256`` key."""
+    body = {k: v for k, v in meta.items() if k != "meta_sha256"}
+    text = json.dumps(body, sort_keys=True, separators=(",", ":"), allow_nan=True)
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def _fsync_dir(path: Path) -> None:
@@ -75,8 +96,13 @@ class Checkpoint:
         self.directory.mkdir(parents=True, exist_ok=True)
         n = int(meta["counters"]["n_batches"])
         npz = self.directory / f"state-{n:06d}.npz"
-        _atomic_write(npz, lambda fh: np.savez(fh, **arrays))
-        meta = {"format": FORMAT, "version": VERSION, **meta, "state_file": npz.name}
+        buf = io.BytesIO()
+        np.savez(buf, **arrays)
+        data = buf.getvalue()
+        _atomic_write(npz, lambda fh: fh.write(data))
+        meta = {"format": FORMAT, "version": VERSION, **meta, "state_file": npz.name,
+                "state_sha256": hashlib.sha256(data).hexdigest()}
+        meta["meta_sha256"] = meta_digest(meta)
         text = json.dumps(meta, indent=1, allow_nan=True)
         _atomic_write(self.meta_path, lambda fh: fh.write(text.encode()))
         _fsync_dir(self.directory)
@@ -85,31 +111,62 @@ class Checkpoint:
                 old.unlink(missing_ok=True)
 
     def load(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
-        """Read and check a checkpoint.
+        """Read and verify a checkpoint.
 
         :raises ValueError: naming the file, if it is not a checkpoint of this format and
-            version or its arrays do not match its counters
+            version, lacks a key, does not match its SHA-256 digests, or its arrays do not
+            match its counters
         """
         path = self.meta_path
         try:
             meta = json.loads(path.read_text())
-        except (OSError, json.JSONDecodeError) as exc:
-            raise ValueError(f"checkpoint file {path} cannot be read as JSON: {exc}") from exc
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise ValueError(f"checkpoint file {path} cannot be read as JSON: {exc}") from None
         if not isinstance(meta, dict) or meta.get("format") != FORMAT:
             raise ValueError(f"checkpoint file {path} is not a tuner checkpoint "
                              f"(expected format {FORMAT!r})")
         if meta.get("version") != VERSION:
             raise ValueError(f"checkpoint file {path} has format version {meta.get('version')!r}"
                              f"; this version of tuners reads version {VERSION} only")
-        npz = self.directory / str(meta.get("state_file", ""))
+        if not isinstance(meta.get("meta_sha256"), str):
+            raise ValueError(f"checkpoint file {path} lacks its SHA-256 digest (meta_sha256)")
+        if meta_digest(meta) != meta["meta_sha256"]:
+            raise ValueError(f"checkpoint file {path} does not match its SHA-256 digest: it was "
+                             "edited or damaged after it was written")
+        missing = [k for k in (*REQUIRED, "state_sha256") if k not in meta]
+        if not missing and isinstance(meta["counters"], dict):
+            missing = [f"counters.{k}" for k in COUNTERS if k not in meta["counters"]]
+        if missing:
+            raise ValueError(f"checkpoint file {path} lacks {', '.join(missing)}")
+        name = str(meta["state_file"])
+        npz = self.directory / name
+        if Path(name).name != name or not name.endswith(".npz"):
+            raise ValueError(f"checkpoint file {path} names a state file outside its folder: "
+                             f"{name!r}")
         try:
-            with np.load(npz, allow_pickle=False) as z:
+            data = npz.read_bytes()
+        except OSError as exc:
+            raise ValueError(f"checkpoint state file {npz} cannot be read: "
+                             f"{exc.strerror or exc}") from None
+        if hashlib.sha256(data).hexdigest() != meta["state_sha256"]:
+            raise ValueError(f"checkpoint state file {npz} does not match the SHA-256 digest "
+                             f"recorded in {path}: it was edited, truncated or replaced")
+        try:
+            with np.load(io.BytesIO(data), allow_pickle=False) as z:
                 arrays = {k: z[k] for k in z.files}
-        except (OSError, ValueError) as exc:
-            raise ValueError(f"checkpoint state file {npz} cannot be read: {exc}") from exc
-        n = int(meta["counters"]["n_evals"])
-        for key in ("U", "X", "fun"):
-            if key not in arrays or len(arrays[key]) != n:
+        except (OSError, ValueError, EOFError) as exc:
+            raise ValueError(f"checkpoint state file {npz} cannot be read: {exc}") from None
+        try:
+            n = int(meta["counters"]["n_evals"])
+            n_batches = int(meta["counters"]["n_batches"])
+        except (TypeError, ValueError):
+            raise ValueError(f"checkpoint file {path} has non-integer counters") from None
+        for key in ARRAYS:
+            rows = n_batches if key in ("batch_sizes", "batch_time") else n
+            if key not in arrays or arrays[key].ndim < 1 or len(arrays[key]) != rows:
                 raise ValueError(f"checkpoint state file {npz} does not match {path}: "
-                                 f"expected {n} rows of {key!r}")
+                                 f"expected {rows} rows of {key!r}")
+        if int(arrays["batch_sizes"].sum()) != n:
+            raise ValueError(f"checkpoint state file {npz} does not match {path}: its batch "
+                             f"sizes add up to {int(arrays['batch_sizes'].sum())}, not {n}")
         return meta, arrays

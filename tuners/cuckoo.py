@@ -30,7 +30,7 @@ import math
 
 import numpy as np
 
-from tuners import _checks
+from tuners import _checks, _portable
 from tuners.base import Problem, Tuner
 
 REPLACEMENTS = ("same", "random")
@@ -89,7 +89,8 @@ class CuckooSearch(Tuner):
             best = nests[np.argmin(fit)]
             u = rng.standard_normal((n, d)) * sigma
             v = rng.standard_normal((n, d))
-            step = u / np.abs(v) ** (1.0 / self.beta)
+            # scalar libm pow, not numpy's SIMD one: the same bits on every CPU
+            step = u / _portable.pow(np.abs(v), 1.0 / self.beta)
             # (nests - best) makes the flights relative to the distance from the best nest,
             # which therefore never moves in this phase (elitism, as in the reference code).
             new = nests + self.alpha * step * (nests - best) * rng.standard_normal((n, d))

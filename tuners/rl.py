@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from tuners import _checks
+from tuners import _checks, _portable
 from tuners.base import BudgetExhausted, Problem, Tuner
 
 ALGORITHMS = ("PPO", "A2C", "SAC", "TD3", "DDPG")
@@ -33,7 +33,8 @@ def reward_transform(f: np.ndarray, kind: str = "log", floor: float = 1e-12) -> 
     f = np.clip(np.asarray(f, dtype=np.float64), -1e300, 1e300)
     if kind == "linear":
         return -f
-    return -np.sign(f) * np.log10(1.0 + np.abs(f) / floor)
+    # scalar libm log10 (tuners._portable): the same rewards, bit for bit, on every CPU
+    return -np.sign(f) * _portable.log10(1.0 + np.abs(f) / floor)
 
 
 def _make_vec_env(problem: Problem, n_envs: int, reward: str, floor: float):

@@ -13,6 +13,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from tuners import _portable
+
 SCALES = ("linear", "log")
 
 
@@ -62,8 +64,9 @@ class Space:
         log.flags.writeable = False
         self.bounds = b
         self.log = log
-        self._lo = np.where(log, np.log10(np.where(log, b[:, 0], 1.0)), b[:, 0])
-        self._hi = np.where(log, np.log10(np.where(log, b[:, 1], 1.0)), b[:, 1])
+        # Scalar libm, not numpy's SIMD log10: the same bits on every CPU (tuners._portable).
+        self._lo = np.where(log, _portable.log10(np.where(log, b[:, 0], 1.0)), b[:, 0])
+        self._hi = np.where(log, _portable.log10(np.where(log, b[:, 1], 1.0)), b[:, 1])
 
     @property
     def dim(self) -> int:
@@ -85,17 +88,23 @@ class Space:
         """Map points of the unit cube, shape (..., d), into the box.
 
         The result is clipped to the bounds: ``10 ** log10(300)`` is not exactly 300, and a tuner
-        must never hand the objective a point outside the box.
+        must never hand the objective a point outside the box. ``10 ** t`` is computed by scalar
+        libm calls (:mod:`tuners._portable`), so the box point of a cube point has the same bits
+        on every CPU.
         """
         U = np.asarray(U, dtype=np.float64)
         t = self._lo + U * (self._hi - self._lo)
-        X = np.where(self.log, 10.0 ** t, t)
+        if self.log.any():
+            X = np.where(self.log, _portable.exp10(np.where(self.log, t, 0.0)), t)
+        else:
+            X = t
         return np.clip(X, self.lower, self.upper)
 
     def to_unit(self, X) -> np.ndarray:
         """Map points of the box, shape (..., d), into the unit cube (clipped to [0, 1])."""
         X = np.asarray(X, dtype=np.float64)
-        t = np.where(self.log, np.log10(np.where(self.log, np.maximum(X, 1e-300), 1.0)), X)
+        t = np.where(self.log, _portable.log10(np.where(self.log, np.maximum(X, 1e-300), 1.0)),
+                     X)
         return np.clip((t - self._lo) / (self._hi - self._lo), 0.0, 1.0)
 
     def to_dict(self) -> dict:

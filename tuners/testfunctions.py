@@ -1,11 +1,15 @@
 """Batched test functions, ``f(X: (n, d)) -> (n,)``, for tuners and their tests.
 
-Module-level functions, so that they pickle for process pools and Dask workers.
+Module-level functions, so that they pickle for process pools and Dask workers. They use basic
+arithmetic and scalar libm calls only (:mod:`tuners._portable`), so their values, and therefore
+a seeded tuner's whole run on them, are the same bits on every CPU.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from tuners import _portable
 
 __all__ = ["FUNCTIONS", "rastrigin", "rosenbrock", "sphere"]
 
@@ -33,7 +37,7 @@ def rosenbrock(X) -> np.ndarray:
 def rastrigin(X) -> np.ndarray:
     """``10 d + sum x_i^2 - 10 cos(2 pi x_i)``; minimum 0 at the origin, ~10^d local minima."""
     X = _rows(X)
-    return 10.0 * X.shape[1] + np.sum(X * X - 10.0 * np.cos(2 * np.pi * X), axis=1)
+    return 10.0 * X.shape[1] + np.sum(X * X - 10.0 * _portable.cos(2 * np.pi * X), axis=1)
 
 
 FUNCTIONS = {"sphere": sphere, "rosenbrock": rosenbrock, "rastrigin": rastrigin}

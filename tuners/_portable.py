@@ -1,0 +1,109 @@
+"""Transcendental functions that give the same bits on every x86-64 CPU.
+
+numpy dispatches ``np.exp``, ``np.log``, ``np.log10``, ``np.power`` (non-integer exponents) and
+friends to SIMD implementations chosen at run time. The AVX-512 ones differ in the last bit from
+the AVX2 and scalar ones for a few percent of arguments, and a tuner's comparisons amplify such a
+difference into another search path. The functions here apply Python's scalar :mod:`math`
+functions (the C library's libm) element by element instead, which give the same result on every
+machine with the same libm. Basic arithmetic (``+ - * /``, ``sqrt``) is exactly rounded in any
+SIMD width and needs no such care; BLAS (``@``, ``np.dot``) does, and is not used on the tuners'
+path either.
+
+Each function takes array_like input and returns a float64 array of the broadcast shape, with
+numpy's conventions for the special cases (``log(0) = -inf``, ``log(-1) = nan``, overflow gives
+``inf``) instead of :mod:`math`'s exceptions. They are slow per element (about 0.1 us) and meant
+for the small arrays of a tuner's bookkeeping (a population, a batch of points), not for an
+objective's inner loop.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["cos", "exp", "exp10", "log", "log10", "pow"]
+
+_INF = math.inf
+_NAN = math.nan
+
+
+def _map(fn, x) -> np.ndarray:
+    a = np.asarray(x, dtype=np.float64)
+    out = np.fromiter(map(fn, a.ravel().tolist()), dtype=np.float64, count=a.size)
+    return out.reshape(a.shape)
+
+
+def _exp(v: float) -> float:
+    try:
+        return math.exp(v)
+    except OverflowError:
+        return _INF
+
+
+def _log_of(fn):
+    def f(v: float) -> float:
+        if v > 0.0:
+            return fn(v)
+        if v == 0.0:
+            return -_INF
+        return _NAN  # negative or nan
+
+    return f
+
+
+_log = _log_of(math.log)
+_log10 = _log_of(math.log10)
+
+
+def _pow(x: float, y: float) -> float:
+    try:
+        return math.pow(x, y)
+    except OverflowError:
+        odd = float(y).is_integer() and int(y) % 2 == 1
+        return -_INF if (x < 0.0 and odd) else _INF
+    except ValueError:
+        if x == 0.0:  # 0 ** negative
+            odd = float(y).is_integer() and int(y) % 2 == 1
+            return math.copysign(_INF, x) if odd else _INF
+        return _NAN  # negative base, non-integer exponent
+
+
+def _cos(v: float) -> float:
+    try:
+        return math.cos(v)
+    except ValueError:  # +-inf
+        return _NAN
+
+
+def exp(x) -> np.ndarray:
+    """``e ** x`` element-wise."""
+    return _map(_exp, x)
+
+
+def log(x) -> np.ndarray:
+    """Natural logarithm element-wise."""
+    return _map(_log, x)
+
+
+def log10(x) -> np.ndarray:
+    """Base-10 logarithm element-wise."""
+    return _map(_log10, x)
+
+
+def pow(x, y) -> np.ndarray:  # noqa: A001 - the name of the operation
+    """``x ** y`` element-wise, broadcasting ``x`` against ``y``."""
+    a, b = np.broadcast_arrays(np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64))
+    out = np.fromiter(map(_pow, a.ravel().tolist(), b.ravel().tolist()), dtype=np.float64,
+                      count=a.size)
+    return out.reshape(a.shape)
+
+
+def exp10(x) -> np.ndarray:
+    """``10 ** x`` element-wise (as ``pow(10, x)``)."""
+    return _map(lambda v: _pow(10.0, v), x)
+
+
+def cos(x) -> np.ndarray:
+    """Cosine element-wise."""
+    return _map(_cos, x)
