@@ -7,6 +7,7 @@ from typing import ClassVar
 import numpy as np
 
 from agents.base import ClassicalPolicy
+from fohflc_gym import validation as check
 from fohflc_gym.controllers import pack, sampled_torque_rows
 from fohflc_gym.params import (
     DEFAULT_OPTIONS,
@@ -18,6 +19,7 @@ from fohflc_gym.params import (
     PIDParams,
     get_layout,
 )
+from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
 
 
 class SampledController(ClassicalPolicy):
@@ -28,22 +30,30 @@ class SampledController(ClassicalPolicy):
     ``control_dt`` apart raise ``ValueError``. A row whose observation time is 0 starts a new
     episode and has its operator states reset (this covers Gymnasium's autoreset).
 
-    :param params: the controller's parameters
-    :param options: fractional-operator realisation and coupling (hybrid controllers)
-    :param control_dt: sample period [s]; use the env's ``control_dt``
-    :param torque_limit: output clip [N m] (the env clips to its own limit as well)
+    :param params: the controller's parameters (:class:`HybridParams` for FOHFLC and IOHFLC,
+        :class:`PIDParams` for PID)
+    :param options: fractional-operator realisation and coupling (hybrid controllers), an
+        :class:`OperatorOptions`
+    :param control_dt: sample period [s], a finite number > 0; use the env's ``control_dt``
+    :param torque_limit: output clip [N m], default ``DEFAULT_TORQUE_LIMIT`` (20 N m, the env's
+        action bound, so the policy scores the same in the env and in ``evaluate``);
+        ``np.inf`` for an unlimited actuator (the paper's world)
     """
 
     kind: ClassVar[str]
+    params_class: ClassVar[type] = HybridParams
 
     def __init__(self, params, options: OperatorOptions = DEFAULT_OPTIONS,
-                 control_dt: float = 1e-4, torque_limit: float = np.inf) -> None:
-        if not (np.isfinite(control_dt) and control_dt > 0):
-            raise ValueError(f"control_dt must be a finite number > 0 s, got {control_dt!r}")
+                 control_dt: float = 1e-4, torque_limit: float = DEFAULT_TORQUE_LIMIT) -> None:
+        if not isinstance(params, self.params_class):
+            raise ValueError(f"params must be {self.params_class.__name__}, got "
+                             f"{type(params).__name__}")
+        if not isinstance(options, OperatorOptions):
+            raise ValueError(f"options must be an OperatorOptions, got {type(options).__name__}")
         self.params = params
         self.options = options
-        self.control_dt = float(control_dt)
-        self.torque_limit = float(torque_limit)
+        self.control_dt = check.real("control_dt", control_dt, low=0.0, unit="s")
+        self.torque_limit = check.torque_limit(torque_limit)
         self._packed = pack(params, options, self.control_dt, self.torque_limit)
         self.reset()
 
@@ -55,8 +65,8 @@ class SampledController(ClassicalPolicy):
 
     @classmethod
     def from_vector(cls, x, **kwargs) -> SampledController:
-        """Build from a flat vector in the order of ``layout().names``."""
-        return cls(cls.layout().to_params(x), **kwargs)
+        """Build from a flat vector of finite real numbers in the order of ``layout().names``."""
+        return cls(cls.layout().to_params(check.array("x", x)), **kwargs)
 
     def to_vector(self) -> np.ndarray:
         return self.layout().to_vector(self.params)
@@ -102,7 +112,7 @@ class SampledController(ClassicalPolicy):
 
     def __repr__(self) -> str:
         return (f"{type(self).__name__}({self.params!r}, control_dt={self.control_dt}, "
-                f"options={self.options!r})")
+                f"torque_limit={self.torque_limit}, options={self.options!r})")
 
 
 class FOHFLC(SampledController):
@@ -122,6 +132,8 @@ class IOHFLC(SampledController):
     kind = "iohflc"
 
     def __init__(self, params: HybridParams, **kwargs) -> None:
+        if not isinstance(params, HybridParams):
+            raise ValueError(f"params must be HybridParams, got {type(params).__name__}")
         orders = (params.delta1, params.gamma1, params.delta2, params.gamma2)
         if orders != (1.0, 1.0, 1.0, 1.0):
             raise ValueError(f"IOHFLC orders (delta1, gamma1, delta2, gamma2) must all be 1, "
@@ -143,10 +155,9 @@ class PID(SampledController):
     """Independent PID per link (6 gains)."""
 
     kind = "pid"
+    params_class = PIDParams
 
     def __init__(self, params: PIDParams = PID_DEFAULT, **kwargs) -> None:
-        if not isinstance(params, PIDParams):
-            raise ValueError(f"params must be PIDParams, got {type(params).__name__}")
         super().__init__(params, **kwargs)
 
     @classmethod

@@ -203,7 +203,7 @@ def pack_reading(kind: str, reading: Reading, params: HybridParams | None = None
     """The packed controller of ``kind`` (Table 4 gains unless ``params``) under ``reading``."""
     params = PAPER_GAINS[kind] if params is None else params
     cdt = reading.control_dt if reading.timing == "sampled" else reading.sim_dt
-    return pack(params, reading.options(), cdt)
+    return pack(params, reading.options(), cdt, torque_limit=np.inf)
 
 
 def operators_of(kind: str, reading: Reading) -> list[tuple[str, FractionalOperator | None]]:
@@ -268,8 +268,9 @@ def run_readings(readings: Sequence[Reading], kinds: Sequence[str] = KINDS,
         r0 = members[0][1]
         sc = r0.scenario(base, sim_dt=sim_dt)
         packed = [pack_reading(kind, m[1].replace(sim_dt=sim_dt)) for m in members]
-        out = run_packed(packed, sc, r0.timing, r0.control_dt, return_series=series,
-                         series_dt=series_dt if series else None)
+        # The paper's world: an unlimited actuator (run_packed's default clips at 20 N m).
+        out = run_packed(packed, sc, r0.timing, r0.control_dt, torque_limit=np.inf,
+                         return_series=series, series_dt=series_dt if series else None)
         for i, m in enumerate(members):
             res[(m[0], m[1], m[2])] = (out, i)
         if progress is not None:
@@ -602,11 +603,12 @@ def table5_check(readings: Sequence[Reading], kinds: Sequence[str] = KINDS,
         for kind in kinds:
             nom_sc = r.scenario()
             packed = [pack_reading(kind, r)]
-            base = run_packed(packed, nom_sc, r.timing, r.control_dt).iae[0]
+            base = run_packed(packed, nom_sc, r.timing, r.control_dt,
+                              torque_limit=np.inf).iae[0]
             ch, diffs = {}, []
             for name in names:
                 sc = r.scenario(SCENARIOS[name])
-                iae = run_packed(packed, sc, r.timing, r.control_dt).iae[0]
+                iae = run_packed(packed, sc, r.timing, r.control_dt, torque_limit=np.inf).iae[0]
                 ours = 100.0 * (iae / base - 1.0)
                 paper = 100.0 * (np.array(PAPER_TABLE5[name][kind]) / PAPER_IAE[kind] - 1.0)
                 ch[name] = {"ours": ours.tolist(), "paper": paper.tolist()}

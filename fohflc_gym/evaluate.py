@@ -10,6 +10,13 @@ loop (:func:`fohflc_gym.simulator.run_batch`, parallel over candidates). Two tim
     Zero-order hold at ``control_dt``; operators discretised by Tustin. Identical, operation for
     operation, to stepping ``TwoLinkArm-v0`` with the policy at the same ``control_dt``.
 
+Controller outputs are clipped to +-``torque_limit``, by default
+:data:`~fohflc_gym.validation.DEFAULT_TORQUE_LIMIT` (20 N m), the env's action bound, so a
+policy scores the same here as stepped through ``TwoLinkArm-v0``; pass ``torque_limit=np.inf``
+for the unlimited actuator of the paper's world. ``limit_reached`` says whether a run hit it.
+
+Every argument is checked (:mod:`fohflc_gym.validation`) before any work starts.
+
 A diverging candidate is a result: ``diverged`` is set, ``t_end`` says when, and ``cof`` is the
 finite :func:`~fohflc_gym.metrics.divergence_penalty`.
 """
@@ -20,7 +27,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from fohflc_gym.controllers import TIMINGS, Packed, pack, stack
+from fohflc_gym import validation as check
+from fohflc_gym.controllers import Packed, pack, stack
 from fohflc_gym.metrics import divergence_penalty
 from fohflc_gym.params import DEFAULT_OPTIONS, OperatorOptions, get_layout
 from fohflc_gym.scenarios import Scenario, get_scenario
@@ -28,9 +36,14 @@ from fohflc_gym.simulator import (
     CONTINUOUS,
     DEFAULT_MAX_ANGLE,
     DEFAULT_MAX_RATE,
+    N_PLANT_STATES,
     SAMPLED,
     run_batch,
 )
+from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
+
+#: ``limit_reached`` is set when a peak torque is within this relative distance of the limit.
+LIMIT_RTOL = 1e-12
 
 
 @dataclass
@@ -42,10 +55,13 @@ class BatchResult:
     :param diverged: (n,) bool
     :param t_end: (n,) time the run ended [s] (the duration unless diverged)
     :param peak_torque: (n, 2) peak absolute controller torque per link [N m]
+    :param limit_reached: (n,) bool, a link's peak torque reached the torque limit
+        (``peak >= limit * (1 - 1e-12)``, so the clip was active); never with ``inf``
     :param t: (T,) sample times of the series, if requested
     :param e: (n, T, 2) tracking errors [rad], if requested
     :param tau: (n, T, 2) controller torques [N m], if requested
-    :param config: what produced it
+    :param config: what produced it (scenario, timing, sim_dt, control_dt, torque_limit,
+        weights, ...)
     """
 
     iae: np.ndarray
@@ -53,6 +69,7 @@ class BatchResult:
     diverged: np.ndarray
     t_end: np.ndarray
     peak_torque: np.ndarray
+    limit_reached: np.ndarray
     t: np.ndarray | None = None
     e: np.ndarray | None = None
     tau: np.ndarray | None = None
@@ -64,7 +81,8 @@ class BatchResult:
     def __getitem__(self, i: int) -> EvalResult:
         return EvalResult(
             iae=self.iae[i], cof=float(self.cof[i]), diverged=bool(self.diverged[i]),
-            t_end=float(self.t_end[i]), peak_torque=self.peak_torque[i], t=self.t,
+            t_end=float(self.t_end[i]), peak_torque=self.peak_torque[i],
+            limit_reached=bool(self.limit_reached[i]), t=self.t,
             e=None if self.e is None else self.e[i],
             tau=None if self.tau is None else self.tau[i], config=self.config)
 
@@ -78,6 +96,7 @@ class EvalResult:
     diverged: bool
     t_end: float
     peak_torque: np.ndarray
+    limit_reached: bool = False
     t: np.ndarray | None = None
     e: np.ndarray | None = None
     tau: np.ndarray | None = None
@@ -85,81 +104,147 @@ class EvalResult:
 
     def to_dict(self) -> dict:
         return {"iae": [float(v) for v in self.iae], "cof": self.cof, "diverged": self.diverged,
-                "t_end": self.t_end, "peak_torque": [float(v) for v in self.peak_torque]}
+                "t_end": self.t_end, "peak_torque": [float(v) for v in self.peak_torque],
+                "limit_reached": self.limit_reached}
 
 
-def _timing(timing: str, control_dt, sc: Scenario) -> tuple[int, float, int]:
-    if timing not in TIMINGS:
-        raise ValueError(f"timing must be one of {TIMINGS}, got {timing!r}")
-    if timing == "continuous":
-        return CONTINUOUS, sc.sim_dt, 1
-    cdt = sc.sim_dt if control_dt is None else float(control_dt)
-    ratio = cdt / sc.sim_dt
-    n_sub = int(round(ratio))
-    if not np.isfinite(cdt) or n_sub < 1 or abs(ratio - n_sub) > 1e-9 * max(ratio, 1.0):
-        raise ValueError(f"control_dt ({control_dt}) must be a whole multiple (>= 1) of sim_dt "
-                         f"({sc.sim_dt} s)")
-    return SAMPLED, cdt, n_sub
+@dataclass(frozen=True)
+class _Conditions:
+    """Checked run settings (what :func:`_conditions` returns)."""
+
+    sc: Scenario
+    timing: str
+    code: int
+    control_dt: float
+    n_sub: int
+    torque_limit: float
+    weights: tuple[float, float]
+    x0: np.ndarray
+    return_series: bool
+    stride: int
+    max_angle: float
+    max_rate: float
 
 
-def run_packed(packed: list[Packed], scenario="nominal", timing: str = "continuous",
-               control_dt: float | None = None, sim_dt: float | None = None,
-               torque_limit: float = np.inf, weights=(1.0, 1.0), x0=None,
-               return_series: bool = False, series_dt: float | None = None,
-               max_angle: float = DEFAULT_MAX_ANGLE, max_rate: float = DEFAULT_MAX_RATE,
-               config: dict | None = None) -> BatchResult:
-    """Run already packed controllers of one kind (the engine under both public functions)."""
+def _conditions(scenario, timing, control_dt, sim_dt, torque_limit, weights, x0, return_series,
+                series_dt, max_angle, max_rate) -> _Conditions:
+    """Check every run setting, before any work starts."""
     sc = get_scenario(scenario)
+    timing = check.timing(timing)
     if sim_dt is not None:
-        if not (np.isfinite(sim_dt) and sim_dt > 0):
-            raise ValueError(f"sim_dt must be > 0 s, got {sim_dt!r}")
-        sc = sc.replace(sim_dt=float(sim_dt))
-    code, cdt, n_sub = _timing(timing, control_dt, sc)
-    if not torque_limit > 0:
-        raise ValueError(f"torque_limit must be > 0 N m (or inf), got {torque_limit!r}")
+        sc = sc.replace(sim_dt=check.sim_dt(sim_dt, sc.duration))
+    if timing == "continuous":
+        code, cdt, n_sub = CONTINUOUS, sc.sim_dt, 1
+    else:
+        code = SAMPLED
+        cdt, n_sub = check.control_dt(sc.sim_dt if control_dt is None else control_dt,
+                                      sc.sim_dt)
+    x0 = (np.zeros(N_PLANT_STATES) if x0 is None else
+          check.array("x0", x0, shape=(N_PLANT_STATES,),
+                      what="4 finite numbers (theta1, theta2, dtheta1, dtheta2)"))
+    if not isinstance(return_series, (bool, np.bool_)):
+        raise ValueError(f"return_series must be True or False, got {return_series!r}")
+    stride = n_sub
+    if series_dt is not None:
+        stride = n_sub * check.multiple_of("series_dt", series_dt, cdt, "the control step")
+    return _Conditions(
+        sc, timing, code, cdt, n_sub, check.torque_limit(torque_limit), check.weights(weights),
+        x0, bool(return_series), stride,
+        check.real("max_angle", max_angle, low=0.0, unit="rad"),
+        check.real("max_rate", max_rate, low=0.0, unit="rad/s"))
+
+
+def _run(packed: list[Packed], c: _Conditions, config: dict | None) -> BatchResult:
+    sc = c.sc
     kind, P, SEC, SOS = stack(packed)
     n = len(packed)
     n_states = np.array([pk.n_states for pk in packed], dtype=np.int64)
     n_sos = np.array([pk.n_sos for pk in packed], dtype=np.int64)
-    x0 = np.zeros(4) if x0 is None else np.asarray(x0, dtype=np.float64)
-    if x0.shape != (4,) or not np.all(np.isfinite(x0)):
-        raise ValueError(f"x0 must be 4 finite numbers (theta1, theta2, dtheta1, dtheta2), "
-                         f"got {x0!r}")
-    stride = n_sub
-    if series_dt is not None:
-        stride = int(round(series_dt / sc.sim_dt))
-        if stride < 1 or stride % n_sub:
-            raise ValueError(f"series_dt must be a whole multiple of the control step "
-                             f"({cdt} s), got {series_dt!r}")
-    n_t = sc.n_steps // stride + 1 if return_series else 0
+    n_t = sc.n_steps // c.stride + 1 if c.return_series else 0
     series_e = np.full((n, n_t, 2), np.nan)
     series_tau = np.full((n, n_t, 2), np.nan)
     out = np.zeros((n, 6))
     plant_p = sc.plant_params().as_array()
-    run_batch(kind, P, SEC, SOS, packed[0].ctrl[3], packed[0].ctrl[4], n_states, n_sos, code,
-              x0, sc.n_steps, n_sub, sc.sim_dt, plant_p, sc.payload.as_array(),
-              sc.disturbance.as_array(), sc.trajectory.as_array(), float(max_angle),
-              float(max_rate), float(torque_limit), series_e, series_tau, stride, out)
-    w = np.asarray(weights, dtype=np.float64)
+    run_batch(kind, P, SEC, SOS, packed[0].ctrl[3], packed[0].ctrl[4], n_states, n_sos, c.code,
+              c.x0, sc.n_steps, c.n_sub, sc.sim_dt, plant_p, sc.payload.as_array(),
+              sc.disturbance.as_array(), sc.trajectory.as_array(), c.max_angle, c.max_rate,
+              c.torque_limit, series_e, series_tau, c.stride, out)
+    w1, w2 = c.weights
     iae = out[:, 0:2].copy()
     diverged = out[:, 4] > 0
-    cof = iae @ w
+    # Elementwise, not ``iae @ w``: BLAS kernels differ across CPUs, and these numbers are to
+    # be bit-identical on every x86-64 machine.
+    cof = iae[:, 0] * w1 + iae[:, 1] * w2
     cof[diverged] = divergence_penalty(out[diverged, 5], sc.duration)
+    peak = out[:, 2:4].copy()
+    limit_reached = np.any(peak >= c.torque_limit * (1.0 - LIMIT_RTOL), axis=1)
     cfg = dict(config or {})
-    cfg.update({"scenario": sc.name, "timing": timing, "sim_dt": sc.sim_dt,
-                "control_dt": cdt if code == SAMPLED else None,
-                "torque_limit": float(torque_limit), "weights": w.tolist()})
+    cfg.update({"scenario": sc.name, "timing": c.timing, "sim_dt": sc.sim_dt,
+                "control_dt": c.control_dt if c.code == SAMPLED else None,
+                "torque_limit": c.torque_limit, "weights": [w1, w2]})
     return BatchResult(
-        iae=iae, cof=cof, diverged=diverged, t_end=out[:, 5].copy(),
-        peak_torque=out[:, 2:4].copy(),
-        t=np.arange(n_t) * stride * sc.sim_dt if return_series else None,
-        e=series_e if return_series else None, tau=series_tau if return_series else None,
+        iae=iae, cof=cof, diverged=diverged, t_end=out[:, 5].copy(), peak_torque=peak,
+        limit_reached=limit_reached,
+        t=np.arange(n_t) * c.stride * sc.sim_dt if c.return_series else None,
+        e=series_e if c.return_series else None, tau=series_tau if c.return_series else None,
         config=cfg)
+
+
+def run_packed(packed: list[Packed], scenario="nominal", timing: str = "continuous",
+               control_dt: float | None = None, sim_dt: float | None = None,
+               torque_limit: float = DEFAULT_TORQUE_LIMIT, weights=(1.0, 1.0), x0=None,
+               return_series: bool = False, series_dt: float | None = None,
+               max_angle: float = DEFAULT_MAX_ANGLE, max_rate: float = DEFAULT_MAX_RATE,
+               config: dict | None = None) -> BatchResult:
+    """Run already packed controllers of one kind (the engine under both public functions).
+
+    Parameters
+    ----------
+    packed : list of Packed
+        Controllers of one kind from :func:`fohflc_gym.controllers.pack`, packed for this
+        timing and ``control_dt``. The packed output clip is the controller's own; in
+        ``sampled`` timing the loop also clips to ``torque_limit``.
+    scenario, timing, control_dt
+        As in :func:`evaluate_batch`.
+    sim_dt : float, optional
+        RK4 step [s] (default: the scenario's); must divide the duration into whole steps.
+    torque_limit : float
+        Clip of the controller output [N m], default ``DEFAULT_TORQUE_LIMIT`` (20 N m);
+        ``np.inf`` for none. Recorded in ``config``; sets ``limit_reached``.
+    weights : (float, float)
+        COF weights (eq. 13): finite, >= 0, not both 0.
+    x0 : array_like, optional
+        Initial plant state (theta1, theta2, dtheta1, dtheta2), default 0.
+    return_series : bool
+        Record ``t``, ``e`` and ``tau``.
+    series_dt : float, optional
+        Sample period of the series [s], a whole multiple of the control step (``sim_dt`` in
+        ``continuous`` timing, ``control_dt`` in ``sampled``) to 1e-9 relative; default: the
+        control step.
+    max_angle, max_rate : float
+        Finite bounds > 0 on |theta| [rad] and |dtheta| [rad/s]; beyond them a run diverged.
+    config : dict, optional
+        Extra entries for the result's ``config``.
+
+    Returns
+    -------
+    BatchResult
+    """
+    c = _conditions(scenario, timing, control_dt, sim_dt, torque_limit, weights, x0,
+                    return_series, series_dt, max_angle, max_rate)
+    if not isinstance(packed, (list, tuple)) or len(packed) < 1 or not all(
+            isinstance(pk, Packed) for pk in packed):
+        raise ValueError(f"packed must be a non-empty list of Packed controllers, got "
+                         f"{type(packed).__name__}")
+    return _run(list(packed), c, config)
 
 
 def evaluate_batch(kind: str, X, scenario="nominal", timing: str = "continuous",
                    control_dt: float | None = None, options: OperatorOptions = DEFAULT_OPTIONS,
-                   **kwargs) -> BatchResult:
+                   *, sim_dt: float | None = None, torque_limit: float = DEFAULT_TORQUE_LIMIT,
+                   weights=(1.0, 1.0), x0=None, return_series: bool = False,
+                   series_dt: float | None = None, max_angle: float = DEFAULT_MAX_ANGLE,
+                   max_rate: float = DEFAULT_MAX_RATE) -> BatchResult:
     """Evaluate a population of parameter vectors of one controller kind.
 
     Parameters
@@ -167,36 +252,39 @@ def evaluate_batch(kind: str, X, scenario="nominal", timing: str = "continuous",
     kind : {"fohflc", "iohflc", "pid"}
         Controller type; fixes the vector layout (``fohflc_gym.params.LAYOUTS``).
     X : array_like, shape (n, d)
-        Parameter vectors (d = 18, 14, 6).
+        Parameter vectors (d = 18, 14, 6) of finite real numbers.
     scenario : str or Scenario
         One of the 16 names or a :class:`~fohflc_gym.scenarios.Scenario`.
     timing : {"continuous", "sampled"}
     control_dt : float, optional
-        Sample period for ``sampled`` timing [s] (default: ``sim_dt``).
+        Sample period for ``sampled`` timing [s], a whole multiple of ``sim_dt`` (default:
+        ``sim_dt``); ignored in ``continuous`` timing.
     options : OperatorOptions
         Oustaloup band and order, integral realisation, coupling.
-    **kwargs
-        ``sim_dt``, ``torque_limit``, ``weights``, ``x0``, ``return_series``, ``series_dt``,
-        ``max_angle``, ``max_rate`` (see :func:`run_packed`).
+    sim_dt, weights, x0, return_series, series_dt, max_angle, max_rate
+        See :func:`run_packed`.
+    torque_limit : float
+        Clip of the controller output [N m]; default ``DEFAULT_TORQUE_LIMIT`` (20 N m, the
+        env's action bound); ``np.inf`` for an unlimited actuator.
 
     Returns
     -------
     BatchResult
     """
     layout = get_layout(kind)
-    X = layout.check(X, "X")
+    X = layout.check(check.array("X", X, finite=False), "X")
     if X.ndim == 1:
         X = X[None, :]
     if X.shape[0] < 1:
         raise ValueError("X must hold at least one parameter vector")
-    sc = get_scenario(scenario)
-    if kwargs.get("sim_dt") is not None:
-        sc = sc.replace(sim_dt=float(kwargs.pop("sim_dt")))
-    _, cdt, _ = _timing(timing, control_dt, sc)
-    packed = [pack(layout.to_params(x), options, cdt, kwargs.get("torque_limit", np.inf),
-                   sampled=timing == "sampled") for x in X]
-    return run_packed(packed, sc, timing, control_dt,
-                      config={"kind": kind, "options": options.to_dict()}, **kwargs)
+    if not isinstance(options, OperatorOptions):
+        raise ValueError(f"options must be an OperatorOptions, got {type(options).__name__}")
+    c = _conditions(scenario, timing, control_dt, sim_dt, torque_limit, weights, x0,
+                    return_series, series_dt, max_angle, max_rate)
+    params = [layout.to_params(x) for x in X]
+    packed = [pack(p, options, c.control_dt, c.torque_limit, sampled=c.code == SAMPLED)
+              for p in params]
+    return _run(packed, c, {"kind": kind, "options": options.to_dict()})
 
 
 def evaluate(controller, scenario="nominal", timing: str = "continuous",
@@ -204,13 +292,16 @@ def evaluate(controller, scenario="nominal", timing: str = "continuous",
     """Evaluate one classical controller (an ``agents`` policy: FOHFLC, IOHFLC or PID).
 
     Takes the same keywords as :func:`evaluate_batch`; the controller's own operator options
-    and torque limit are used.
+    are used, and its torque limit unless ``torque_limit`` is given. A policy's limit defaults
+    to ``DEFAULT_TORQUE_LIMIT`` (20 N m, the env's action bound), so a policy scores the same
+    here (``timing="sampled"``) as stepped through ``TwoLinkArm-v0``; build it with
+    ``torque_limit=np.inf``, or pass that here, for the unlimited actuator.
     """
     for attr in ("kind", "params", "options"):
         if not hasattr(controller, attr):
             raise ValueError("controller must be an agents.FOHFLC, IOHFLC or PID policy "
                              f"(with .kind, .params, .options), got {type(controller).__name__}")
     X = get_layout(controller.kind).to_vector(controller.params)[None, :]
-    kwargs.setdefault("torque_limit", getattr(controller, "torque_limit", np.inf))
+    kwargs.setdefault("torque_limit", getattr(controller, "torque_limit", DEFAULT_TORQUE_LIMIT))
     return evaluate_batch(controller.kind, X, scenario, timing, control_dt,
                           controller.options, **kwargs)[0]

@@ -54,12 +54,14 @@ def test_rows_differ_where_options_differ(rows):
 def test_integral_form_is_the_evaluator_and_batches_do_not_interact():
     sc = D.scenario(SHORT)
     for kind in A.KINDS:
+        # The paper's world: no torque limit, on both sides.
         ref = evaluate_batch(kind, LAYOUTS[kind].to_vector(A.PAPER_GAINS[kind]), sc,
-                             options=D.options())
-        alone = run_packed([A.pack_reading(kind, D)], sc)
+                             options=D.options(), torque_limit=np.inf)
+        alone = run_packed([A.pack_reading(kind, D)], sc, torque_limit=np.inf)
         mixed = run_packed([A.pack_reading(kind, D.replace(pi_form="literal")),
                             A.pack_reading(kind, D),
-                            A.pack_reading(kind, D.replace(coupling="same"))], sc)
+                            A.pack_reading(kind, D.replace(coupling="same"))], sc,
+                           torque_limit=np.inf)
         np.testing.assert_array_equal(alone.iae[0], ref.iae[0])
         np.testing.assert_array_equal(mixed.iae[1], ref.iae[0])
 
@@ -68,8 +70,9 @@ def test_literal_form_of_iohflc_folds_kd_into_ku():
     sc = D.scenario(SHORT)
     P = IOHFLC_TABLE4
     folded = dataclasses.replace(P, Ku1=P.Ku1 + P.Kd1, Kd1=0.0, Ku4=P.Ku4 + P.Kd2, Kd2=0.0)
-    ref = evaluate_batch("iohflc", LAYOUTS["iohflc"].to_vector(folded), sc)
-    lit = run_packed([A.pack_reading("iohflc", D.replace(pi_form="literal"))], sc)
+    ref = evaluate_batch("iohflc", LAYOUTS["iohflc"].to_vector(folded), sc, torque_limit=np.inf)
+    lit = run_packed([A.pack_reading("iohflc", D.replace(pi_form="literal"))], sc,
+                     torque_limit=np.inf)
     np.testing.assert_allclose(lit.iae[0], ref.iae[0], rtol=1e-9)
 
 

@@ -17,7 +17,7 @@ SHORT = SCENARIOS["nominal"].replace(duration=0.5)
 @pytest.mark.parametrize("make", [FOHFLC.paper, IOHFLC.paper, PID])
 def test_policy_in_env_equals_batched_sampled_evaluator(make):
     cdt = 2e-4
-    pol = make(control_dt=cdt)
+    pol = make(control_dt=cdt, torque_limit=np.inf)
     env = gym.make("fohflc_gym/TwoLinkArm-v0", scenario=SHORT, control_dt=cdt,
                    torque_limit=np.inf)
     ep = rollout(pol, env, seed=0)
@@ -29,7 +29,7 @@ def test_policy_in_env_equals_batched_sampled_evaluator(make):
 
 def test_vector_env_runs_policy_rows_independently():
     cdt = 1e-3
-    pol = PID(control_dt=cdt)
+    pol = PID(control_dt=cdt, torque_limit=np.inf)
     vec = gym.make_vec("fohflc_gym/TwoLinkArm-v0", num_envs=3, scenario=SHORT,
                        vectorization_mode="vector_entry_point", control_dt=cdt,
                        torque_limit=np.inf, reset_noise_scale=0.01)
@@ -43,13 +43,14 @@ def test_vector_env_runs_policy_rows_independently():
     # Row 0 alone, through the single env with the same seed, gives the same return.
     env = gym.make("fohflc_gym/TwoLinkArm-v0", scenario=SHORT, control_dt=cdt,
                    torque_limit=np.inf, reset_noise_scale=0.01)
-    ep = rollout(PID(control_dt=cdt), env, seed=0)
+    ep = rollout(PID(control_dt=cdt, torque_limit=np.inf), env, seed=0)
     assert total[0] == pytest.approx(ep.ret, rel=1e-12)
 
 
 def test_continuous_timing_converges_as_step_shrinks():
     x = LAYOUTS["fohflc"].to_vector(FOHFLC_TABLE4)
-    iae = [evaluate_batch("fohflc", x, SHORT, sim_dt=dt).iae[0] for dt in (2e-4, 1e-4, 5e-5)]
+    iae = [evaluate_batch("fohflc", x, SHORT, sim_dt=dt, torque_limit=np.inf).iae[0]
+           for dt in (2e-4, 1e-4, 5e-5)]
     d1 = np.abs(iae[0] - iae[1])
     d2 = np.abs(iae[1] - iae[2])
     assert np.all(d2 < d1) and np.all(d2 < 1e-2 * iae[2])
@@ -75,7 +76,8 @@ def test_batch_equals_single_runs_and_kinds():
 def test_diverging_candidate_is_a_finite_result():
     # Huge gains on a coarse sample period: the sampled loop blows up.
     x = np.full(6, 300.0)
-    res = evaluate_batch("pid", x, "nominal", timing="sampled", control_dt=1e-2)
+    res = evaluate_batch("pid", x, "nominal", timing="sampled", control_dt=1e-2,
+                         torque_limit=np.inf)
     assert res.diverged[0] and np.isfinite(res.cof[0]) and 1e4 <= res.cof[0] <= 2e4
     assert res.t_end[0] < 4.0
 

@@ -8,23 +8,17 @@ from dataclasses import dataclass
 import numpy as np
 from gymnasium import spaces
 
+from fohflc_gym import validation as check
+from fohflc_gym.plant import GRAVITY_MODES
 from fohflc_gym.scenarios import Scenario, get_scenario
 from fohflc_gym.simulator import DEFAULT_MAX_ANGLE, DEFAULT_MAX_RATE, N_PLANT_STATES, OBS_DIM
+from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT  # noqa: F401  (re-exported alias)
 
 DEFAULT_CONTROL_DT = 1e-3
-DEFAULT_TORQUE_LIMIT = 20.0
+#: The keys ``reset(options=...)`` understands.
+RESET_OPTIONS = ("scenario", "state")
 __all__ = ["DEFAULT_CONTROL_DT", "DEFAULT_MAX_ANGLE", "DEFAULT_MAX_RATE", "DEFAULT_TORQUE_LIMIT",
-           "ArmConfig"]
-
-
-def _positive(name: str, v) -> float:
-    try:
-        v = float(v)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a positive number, got {v!r}") from None
-    if not (np.isfinite(v) and v > 0):
-        raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
-    return v
+           "RESET_OPTIONS", "ArmConfig"]
 
 
 def _with_gravity(sc: Scenario, gravity: str | None) -> Scenario:
@@ -63,35 +57,17 @@ class ArmConfig:
     def build(cls, scenario="nominal", control_dt=DEFAULT_CONTROL_DT, sim_dt=None,
               torque_limit=DEFAULT_TORQUE_LIMIT, weights=(1.0, 1.0), max_angle=DEFAULT_MAX_ANGLE,
               max_rate=DEFAULT_MAX_RATE, reset_noise_scale=0.0, gravity=None) -> ArmConfig:
+        if gravity is not None and (not isinstance(gravity, str) or gravity not in GRAVITY_MODES):
+            raise ValueError(f"gravity must be None or one of {GRAVITY_MODES}, got {gravity!r}")
         sc = _with_gravity(get_scenario(scenario), gravity)
         if sim_dt is not None:
-            sim_dt = _positive("sim_dt", sim_dt)
-            n = sc.duration / sim_dt
-            if abs(n - round(n)) > 1e-9 * n:
-                raise ValueError(f"sim_dt ({sim_dt}) must divide the episode duration "
-                                 f"({sc.duration} s) into whole steps")
-            sc = sc.replace(sim_dt=sim_dt)
-        control_dt = _positive("control_dt", control_dt)
-        ratio = control_dt / sc.sim_dt
-        n_sub = int(round(ratio))
-        if n_sub < 1 or abs(ratio - n_sub) > 1e-9 * max(ratio, 1.0):
-            raise ValueError(f"control_dt ({control_dt} s) must be a whole multiple (>= 1) of "
-                             f"sim_dt ({sc.sim_dt} s)")
-        try:
-            torque_limit = float(torque_limit)
-        except (TypeError, ValueError):
-            raise ValueError(
-                f"torque_limit must be a number > 0 or inf, got {torque_limit!r}") from None
-        if not torque_limit > 0:
-            raise ValueError(f"torque_limit must be > 0 N m (or inf), got {torque_limit!r}")
-        w = tuple(float(x) for x in np.asarray(weights, dtype=float).reshape(-1))
-        if len(w) != 2 or not all(np.isfinite(x) and x >= 0 for x in w):
-            raise ValueError(f"weights must be two finite numbers >= 0, got {weights!r}")
-        noise = float(reset_noise_scale)
-        if not (np.isfinite(noise) and noise >= 0):
-            raise ValueError(f"reset_noise_scale must be finite and >= 0, got {noise!r}")
-        return cls(sc, control_dt, n_sub, torque_limit, w, _positive("max_angle", max_angle),
-                   _positive("max_rate", max_rate), noise, gravity)
+            sc = sc.replace(sim_dt=check.sim_dt(sim_dt, sc.duration))
+        control_dt, n_sub = check.control_dt(control_dt, sc.sim_dt)
+        return cls(sc, control_dt, n_sub, check.torque_limit(torque_limit),
+                   check.weights(weights), check.real("max_angle", max_angle, low=0.0, unit="rad"),
+                   check.real("max_rate", max_rate, low=0.0, unit="rad/s"),
+                   check.real("reset_noise_scale", reset_noise_scale, low=0.0, strict_low=False),
+                   gravity)
 
     @property
     def sim_dt(self) -> float:
@@ -117,26 +93,40 @@ class ArmConfig:
         # batched evaluator to rounding, which float32 (1e-7) could not.
         return spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float64)
 
-    def initial_state(self, options: dict | None, rng: np.random.Generator) -> np.ndarray:
-        """Initial plant state from ``reset(options=...)`` plus the configured noise."""
+    def for_episode(self, options) -> tuple[ArmConfig, np.ndarray]:
+        """Check ``reset(options=...)`` whole, changing nothing: (episode config, start state).
+
+        Raises ``ValueError`` for options that are not a dict, unknown keys, an unknown
+        scenario or a state that is not 4 finite numbers; the caller commits only afterwards,
+        so a failed reset leaves the env as it was.
+        """
+        if options is None:
+            options = {}
+        if not isinstance(options, dict):
+            raise ValueError(f"options must be a dict with keys among {list(RESET_OPTIONS)} "
+                             f"or None, got {type(options).__name__}")
+        unknown = [k for k in options if k not in RESET_OPTIONS]
+        if unknown:
+            raise ValueError(f"options keys must be among {list(RESET_OPTIONS)}, got "
+                             f"{unknown!r}")
+        cfg = self
+        if options.get("scenario") is not None:
+            # Keep the env's integration step: control_dt was validated against it.
+            sc = get_scenario(options["scenario"])
+            sc = sc.replace(sim_dt=check.sim_dt(self.sim_dt, sc.duration))
+            cfg = dataclasses.replace(self, scenario=_with_gravity(sc, self.gravity))
         x = np.zeros(N_PLANT_STATES)
-        if options and options.get("state") is not None:
-            s = np.asarray(options["state"], dtype=np.float64)
-            if s.shape != (N_PLANT_STATES,) or not np.all(np.isfinite(s)):
-                raise ValueError("options['state'] must be 4 finite numbers "
-                                 f"(theta1, theta2, dtheta1, dtheta2), got {options['state']!r}")
-            x[:] = s
+        if options.get("state") is not None:
+            x = check.array("options['state']", options["state"], shape=(N_PLANT_STATES,),
+                            what="4 finite numbers (theta1, theta2, dtheta1, dtheta2)")
+        return cfg, x
+
+    def initial_state(self, x: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """Start state ``x`` (from :meth:`for_episode`) plus the configured noise."""
+        x = np.array(x, dtype=np.float64)
         if self.reset_noise_scale > 0:
             x += rng.uniform(-self.reset_noise_scale, self.reset_noise_scale, N_PLANT_STATES)
         return x
-
-    def with_options(self, options: dict | None) -> ArmConfig:
-        """The config to use for an episode whose reset options may name another scenario."""
-        if not options or options.get("scenario") is None:
-            return self
-        # Keep the env's integration step: control_dt was validated against it.
-        sc = get_scenario(options["scenario"]).replace(sim_dt=self.sim_dt)
-        return dataclasses.replace(self, scenario=_with_gravity(sc, self.gravity))
 
     def clip_action(self, action, shape: tuple) -> tuple[np.ndarray, np.ndarray]:
         """Validate an action array and clip it; returns (torque, saturated mask)."""

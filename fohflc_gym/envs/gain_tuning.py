@@ -5,10 +5,11 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from fohflc_gym.controllers import TIMINGS
+from fohflc_gym import validation as check
 from fohflc_gym.evaluate import evaluate_batch
 from fohflc_gym.params import DEFAULT_OPTIONS, OperatorOptions, get_layout
 from fohflc_gym.scenarios import Scenario, get_scenario
+from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
 
 # Below this COF the reward stops growing: an exact zero error would otherwise give +inf.
 COF_FLOOR = 1e-12
@@ -88,10 +89,15 @@ class GainTuningEnv(gym.Env):
     | `timing`     | str           | "continuous" | "continuous" or "sampled" (SPEC.md)          |
     | `control_dt` | float, None   | None         | sample period for "sampled" [s]              |
     | `weights`    | (float, float)| (1, 1)       | COF weights w1, w2 (eq. 13)                  |
+    | `torque_limit`| float        | 20.0         | controller output clip [N m]; `inf`: none    |
     | `options`    | OperatorOptions | defaults   | Oustaloup band and order, integral, coupling |
 
+    ``torque_limit`` defaults to :data:`~fohflc_gym.validation.DEFAULT_TORQUE_LIMIT`, the arm
+    env's action bound; ``np.inf`` gives the paper's unlimited actuator.
+
     ``info`` holds ``cof``, ``iae`` (per link), ``diverged``, ``t_end``, ``peak_torque``,
-    ``params`` (``{name: value}``), ``x`` (the parameter vector) and ``clipped``.
+    ``limit_reached``, ``params`` (``{name: value}``), ``x`` (the parameter vector) and
+    ``clipped``.
 
     ## Version History
 
@@ -104,22 +110,23 @@ class GainTuningEnv(gym.Env):
                  timing: str = "continuous", control_dt: float | None = None,
                  weights: tuple[float, float] = (1.0, 1.0),
                  options: OperatorOptions = DEFAULT_OPTIONS,
-                 render_mode: str | None = None) -> None:
+                 render_mode: str | None = None,
+                 torque_limit: float = DEFAULT_TORQUE_LIMIT) -> None:
         if render_mode is not None:
             raise ValueError(f"render_mode must be None (this env draws nothing), got "
                              f"{render_mode!r}")
         self.layout = get_layout(controller)
         self.controller = controller
         self.scenario = get_scenario(scenario)
-        if timing not in TIMINGS:
-            raise ValueError(f"timing must be one of {list(TIMINGS)}, got {timing!r}")
-        self.timing = timing
+        self.timing = check.timing(timing)
+        if self.timing == "sampled" and control_dt is not None:
+            check.control_dt(control_dt, self.scenario.sim_dt)
         self.control_dt = control_dt
-        w = np.asarray(weights, dtype=np.float64)
-        if w.shape != (2,) or not np.all(np.isfinite(w)) or np.any(w < 0):
-            raise ValueError(f"weights must be two finite numbers >= 0, got {weights!r}")
-        self.weights = (float(w[0]), float(w[1]))
+        self.weights = check.weights(weights)
+        if not isinstance(options, OperatorOptions):
+            raise ValueError(f"options must be an OperatorOptions, got {type(options).__name__}")
         self.options = options
+        self.torque_limit = check.torque_limit(torque_limit)
         self.render_mode = None
         d = self.layout.dim
         self.action_space = gym.spaces.Box(-1.0, 1.0, (d,), np.float32)
@@ -161,10 +168,11 @@ class GainTuningEnv(gym.Env):
         a = self._check(action)
         x = self.action_to_params(a)
         res = evaluate_batch(self.controller, x[None, :], self.scenario, self.timing,
-                             self.control_dt, self.options, weights=self.weights)[0]
+                             self.control_dt, self.options, weights=self.weights,
+                             torque_limit=self.torque_limit)[0]
         reward = -float(np.log10(max(res.cof, COF_FLOOR)))
         info = {"cof": res.cof, "iae": res.iae, "diverged": res.diverged, "t_end": res.t_end,
-                "peak_torque": res.peak_torque, "x": x,
+                "peak_torque": res.peak_torque, "limit_reached": res.limit_reached, "x": x,
                 "params": dict(zip(self.layout.names, map(float, x), strict=True)),
                 "clipped": bool(np.any(np.abs(a) > 1.0))}
         return self._obs.copy(), reward, True, False, info

@@ -113,6 +113,11 @@ class TwoLinkArmEnv(gym.Env):
     |                     |               |           | the scenarios' own), "horizontal"        |
 
     ``reset(options={"scenario": name})`` switches scenario for that episode and those after.
+    ``options`` may hold only ``"scenario"`` and ``"state"``; every option is checked before
+    anything changes, so a reset that raises ``ValueError`` leaves the env as it was. Numbers
+    given as ``str``, ``complex``, ``None`` or ``bool`` raise ``ValueError`` naming the argument.
+    The default ``torque_limit`` is :data:`fohflc_gym.validation.DEFAULT_TORQUE_LIMIT`, also the
+    default of ``evaluate`` and of the FOHFLC, IOHFLC and PID policies.
     ``info`` holds ``t``, ``iae`` (per link, episode so far), ``cof`` (so far), ``torque``
     (applied, after the clip), ``saturated``, ``diverged`` and ``payload`` [kg].
 
@@ -166,13 +171,15 @@ class TwoLinkArmEnv(gym.Env):
         return float(self._k[0] * self._episode.sim_dt)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        # Check everything before touching the env (the seed too): a reset that raises leaves
+        # the running episode, its physics and the generator exactly as they were.
+        cfg, x = self.config.for_episode(options)
+        tables = cfg.tables()
         super().reset(seed=seed)
-        cfg = self.config.with_options(options)
-        if cfg is not self.config:
-            self.config = cfg
+        self.config = cfg
         self._episode = cfg
-        self._tables = cfg.tables()
-        self._x[0] = cfg.initial_state(options, self.np_random)
+        self._tables = tables
+        self._x[0] = cfg.initial_state(x, self.np_random)
         self._k[0] = 0
         self._iae[:] = 0.0
         self._done = False
@@ -190,20 +197,25 @@ class TwoLinkArmEnv(gym.Env):
                   dist, traj, cfg.max_angle, cfg.max_rate, self._ctrl, self._work, self._iae_step,
                   self._div, self._obs)
         diverged = bool(self._div[0])
-        cost_before = float(self._w @ self._iae)
+        cost_before = self._cost(self._iae)
         self._iae += self._iae_step[0]
         if diverged:
             reward = -(float(divergence_penalty(self.t, cfg.scenario.duration)) - cost_before)
         else:
-            reward = -float(self._w @ self._iae_step[0])
+            reward = -self._cost(self._iae_step[0])
         truncated = (not diverged) and bool(self._k[0] >= cfg.n_end)
         self._done = diverged or truncated
         return self._obs[0].copy(), reward, diverged, truncated, self._info(tau, sat, diverged)
 
+    def _cost(self, iae: np.ndarray) -> float:
+        # Elementwise, not ``w @ iae``: BLAS dot kernels differ across CPUs, and the env's
+        # numbers are to be bit-identical to evaluate's on every x86-64 machine.
+        return float(iae[0] * self._w[0] + iae[1] * self._w[1])
+
     def _info(self, tau: np.ndarray, sat: np.ndarray, diverged: bool) -> dict[str, Any]:
         cfg = self._episode
         cof = (float(divergence_penalty(self.t, cfg.scenario.duration)) if diverged
-               else float(self._w @ self._iae))
+               else self._cost(self._iae))
         return {"t": self.t, "iae": self._iae.copy(), "cof": cof, "torque": tau,
                 "saturated": sat, "diverged": diverged,
                 "payload": payload_at(self.t, self._tables[1])}

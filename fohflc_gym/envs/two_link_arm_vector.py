@@ -60,7 +60,8 @@ class TwoLinkArmVectorEnv(VectorEnv):
             raise ValueError(f"autoreset_mode must be one of {list(modes)}, got "
                              f"{autoreset_mode!r}")
         self.metadata = {**self.metadata, "autoreset_mode": mode}
-        if not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
+        if (isinstance(num_envs, (bool, np.bool_))
+                or not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1)):
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
         if render_mode is not None:
             raise ValueError("render_mode is not supported by the vector env; render a single "
@@ -90,26 +91,35 @@ class TwoLinkArmVectorEnv(VectorEnv):
 
     def reset(self, *, seed: int | list[int | None] | None = None,
               options: dict[str, Any] | None = None):
+        # Check everything (options and seeds) before touching the envs: a reset that raises
+        # leaves every copy, its physics and its generator exactly as they were.
+        cfg, x = self.config.for_episode(options)
+        tables = cfg.tables()
         if seed is None:
             seeds = [None] * self.num_envs
-        elif isinstance(seed, (int, np.integer)):
+        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, (bool, np.bool_)):
             seeds = [int(seed) + i for i in range(self.num_envs)]
-        else:
+        elif isinstance(seed, (list, tuple)):
             seeds = list(seed)
             if len(seeds) != self.num_envs:
                 raise ValueError(f"seed must be an int or a list of {self.num_envs} seeds, "
                                  f"got {len(seeds)}")
+        else:
+            raise ValueError(f"seed must be None, an int or a list of {self.num_envs} seeds, "
+                             f"got {seed!r}")
         if seed is not None:
-            self._rngs = [seeding.np_random(s)[0] for s in seeds]
+            rngs = [seeding.np_random(s)[0] for s in seeds]
             self._np_random, self._np_random_seed = seeding.np_random(seeds[0])
-        self.config = self.config.with_options(options)
-        self._tables = self.config.tables()
-        self._reset_envs(np.ones(self.num_envs, dtype=np.bool_), options)
+            self._rngs = rngs
+        self.config = cfg
+        self._tables = tables
+        self._reset_envs(np.ones(self.num_envs, dtype=np.bool_), x)
         return self._obs.copy(), self._infos(np.zeros((self.num_envs, 2), bool))
 
-    def _reset_envs(self, mask: np.ndarray, options: dict | None = None) -> None:
+    def _reset_envs(self, mask: np.ndarray, x: np.ndarray | None = None) -> None:
+        x = np.zeros(4) if x is None else x
         for i in np.flatnonzero(mask):
-            self._x[i] = self.config.initial_state(options, self._rngs[i])
+            self._x[i] = self.config.initial_state(x, self._rngs[i])
         self._k[mask] = 0
         self._iae[mask] = 0.0
         self._autoreset[mask] = False
@@ -127,9 +137,9 @@ class TwoLinkArmVectorEnv(VectorEnv):
                      traj, cfg.max_angle, cfg.max_rate, self._ctrl, self._work, self._iae_step,
                      self._div, self._obs)
         self._k[resetting] = k_saved[resetting]
-        cost_before = self._iae @ self._w
+        cost_before = self._cost(self._iae)
         self._iae += self._iae_step
-        rewards = -(self._iae_step @ self._w)
+        rewards = -self._cost(self._iae_step)
         div = self._div.copy()
         if div.any():
             t_div = self._k[div] * cfg.sim_dt
@@ -160,7 +170,11 @@ class TwoLinkArmVectorEnv(VectorEnv):
             self._autoreset = done
         return self._obs.copy(), rewards, terminated, truncated, infos
 
+    def _cost(self, iae: np.ndarray) -> np.ndarray:
+        # Elementwise, not ``iae @ w``: BLAS kernels differ across CPUs (see TwoLinkArmEnv).
+        return iae[:, 0] * self._w[0] + iae[:, 1] * self._w[1]
+
     def _infos(self, sat: np.ndarray) -> dict[str, Any]:
-        cof = self._iae @ self._w
+        cof = self._cost(self._iae)
         return {"t": self._k * self.config.sim_dt, "iae": self._iae.copy(), "cof": cof,
                 "saturated": sat, "diverged": np.zeros(self.num_envs, dtype=np.bool_)}
