@@ -202,8 +202,8 @@ def sim_dt(value, duration: float) -> float:
     v = real("sim_dt", value, low=0.0, unit="s")
     n = duration / v
     if abs(n - round(n)) > MULTIPLE_RTOL * n or round(n) < 1:
-        raise ValueError(f"sim_dt must divide the episode duration ({_fmt(duration)} s) into "
-                         f"whole steps, got {value!r}")
+        raise ValueError(f"sim_dt must be a step that divides the episode duration "
+                         f"({_fmt(duration)} s) into whole steps, got {value!r}")
     return v
 
 

@@ -162,3 +162,53 @@ def test_env_gravity_override():
     assert gym.make("fohflc_gym/TwoLinkArm-v0").unwrapped.scenario.plant.gravity == "joint1"
     with pytest.raises(ValueError, match="gravity"):
         gym.make("fohflc_gym/TwoLinkArm-v0", gravity="lunar")
+
+
+@pytest.mark.parametrize("make", [FOHFLC.paper, IOHFLC.paper, PID])
+def test_policy_in_env_equals_evaluate_with_the_default_torque_limit(make):
+    # Neither side is told a limit: the policy, the env and evaluate share the 20 N m default
+    # (the policies used to default to none, and scored differently in the env and evaluate).
+    sc = SCENARIOS["nominal"].replace(duration=0.05)
+    cdt = 1e-3
+    pol = make(control_dt=cdt)
+    ep = rollout(pol, gym.make("fohflc_gym/TwoLinkArm-v0", scenario=sc, control_dt=cdt),
+                 seed=0)
+    res = evaluate(pol, sc, timing="sampled", control_dt=cdt)
+    np.testing.assert_allclose(ep.info["iae"], res.iae, rtol=1e-9, atol=0)
+    assert res.limit_reached and res.config["torque_limit"] == 20.0
+    assert np.max(np.abs(ep.tau)) <= 20.0
+
+
+NOT_REAL = ["1e-3", 1j, None, True, np.nan, [1e-3]]
+
+
+@pytest.mark.parametrize("cls", [FOHFLC.paper, IOHFLC.paper, PID])
+@pytest.mark.parametrize("name, bad", [("torque_limit", v) for v in NOT_REAL + [-1.0, 0.0]]
+                         + [("control_dt", v) for v in NOT_REAL + [0.0, np.inf]]
+                         + [("options", v) for v in ("same", {"coupling": "same"}, None)])
+def test_policy_constructor_arguments(cls, name, bad):
+    # torque_limit = -1 used to give a constant -1 N m output, control_dt = "1e-3" a TypeError.
+    with pytest.raises(ValueError, match=f"^{name} must be"):
+        cls(**{name: bad})
+
+
+def test_policy_params_of_the_wrong_class():
+    from agents import PID_DEFAULT
+
+    for call in (lambda: FOHFLC(PID_DEFAULT), lambda: IOHFLC(PID_DEFAULT),
+                 lambda: PID(FOHFLC_TABLE4), lambda: FOHFLC(FOHFLC_TABLE4.to_dict()),
+                 lambda: FOHFLC(LAYOUTS["fohflc"].to_vector(FOHFLC_TABLE4))):
+        with pytest.raises(ValueError, match="^params must be"):
+            call()
+
+
+@pytest.mark.parametrize("bad", ["1", True, None, 1j])
+def test_from_vector_refuses_non_real_entries(bad):
+    x = PID().to_vector().tolist()
+    x[0] = bad
+    with pytest.raises(ValueError, match="^x must be"):
+        PID.from_vector(x)
+    x = FOHFLC.paper().to_vector().astype(object)
+    x[-1] = bad
+    with pytest.raises(ValueError, match="^x must be"):
+        FOHFLC.from_vector(x)

@@ -194,3 +194,88 @@ def test_vector_env_same_step_autoreset():
     assert np.all(obs[:, 14] == 0.0)  # already reset
     with pytest.raises(ValueError, match="autoreset_mode"):
         TwoLinkArmVectorEnv(num_envs=2, autoreset_mode="later")
+
+
+NOT_REAL = ["1e-3", 1j, True, np.nan, [1e-3]]
+
+
+@pytest.mark.parametrize("name", ["control_dt", "sim_dt", "torque_limit", "max_angle",
+                                  "max_rate", "reset_noise_scale"])
+@pytest.mark.parametrize("bad", NOT_REAL)
+def test_constructor_refuses_non_numbers(name, bad):
+    for make in (TwoLinkArmEnv, lambda **kw: TwoLinkArmVectorEnv(num_envs=2, **kw)):
+        with pytest.raises(ValueError, match=f"^{name} must be"):
+            make(**{name: bad})
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(control_dt=None), "^control_dt must be"), (dict(torque_limit=None), "^torque_limit"),
+    (dict(max_rate=None), "^max_rate"), (dict(weights=(np.nan, 1.0)), "^weights"),
+    (dict(weights=(True, 1.0)), "^weights"), (dict(weights=("1", "1")), "^weights"),
+    (dict(weights=(0.0, 0.0)), "^weights"), (dict(gravity=5), "^gravity must be"),
+    (dict(reset_noise_scale=-0.1), "^reset_noise_scale"),
+])
+def test_constructor_refuses_bad_values(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        TwoLinkArmEnv(**kwargs)
+    with pytest.raises(ValueError, match="num_envs"):
+        TwoLinkArmVectorEnv(num_envs=True)
+
+
+BAD_RESETS = [
+    {"scenario": "dist-both", "state": [np.nan, 0.0, 0.0, 0.0]},
+    {"scenario": "dist-both", "state": [0.0, 0.0, 0.0, True]},
+    {"scenario": "dist-both", "state": ["0", 0.0, 0.0, 0.0]},
+    {"scenario": "dist-both", "state": [0.0, 0.0]},
+    {"scenario": "nowhere", "state": [0.1, 0.0, 0.0, 0.0]},
+    {"scenario": "dist-both", "noise": 0.1},
+    ["scenario", "dist-both"],
+]
+
+
+def _play(env, n=5):
+    a = np.array([1.0, -0.5])
+    if isinstance(env, TwoLinkArmVectorEnv):
+        a = np.tile(a, (env.num_envs, 1))
+    out = []
+    for _ in range(n):
+        obs, r, *_ = env.step(a)
+        out.append(np.append(np.ravel(obs), r))
+    return np.concatenate(out)
+
+
+@pytest.mark.parametrize("bad", BAD_RESETS)
+@pytest.mark.parametrize("vector", [False, True])
+def test_failed_reset_leaves_the_env_as_it_was(bad, vector):
+    def make():
+        kw = dict(scenario="nominal", control_dt=1e-3, reset_noise_scale=0.01)
+        env = TwoLinkArmVectorEnv(num_envs=2, **kw) if vector else TwoLinkArmEnv(**kw)
+        env.reset(seed=1)
+        _play(env, 3)
+        return env
+
+    ref, env = make(), make()
+    with pytest.raises(ValueError, match="options|scenario|state"):
+        env.reset(seed=7, options=bad)
+    assert env.config == ref.config and env.config.scenario.name == "nominal"
+    if vector:
+        np.testing.assert_array_equal(env._x, ref._x)
+        np.testing.assert_array_equal(env._k, ref._k)
+    else:
+        assert env.scenario.name == "nominal" and env.t == ref.t
+        np.testing.assert_array_equal(env.state, ref.state)
+    np.testing.assert_array_equal(env._obs, ref._obs)
+    # The running episode goes on as if nothing happened, and so does the generator.
+    np.testing.assert_array_equal(_play(env), _play(ref))
+    np.testing.assert_array_equal(env.reset()[0], ref.reset()[0])
+
+
+def test_unknown_reset_option_lists_the_allowed_keys():
+    for env in (TwoLinkArmEnv(), TwoLinkArmVectorEnv(num_envs=2)):
+        with pytest.raises(ValueError, match=r"options keys must be among \['scenario', "
+                                             r"'state'\], got \['seed'\]"):
+            env.reset(options={"seed": 3})
+        with pytest.raises(ValueError, match="options must be a dict"):
+            env.reset(options="dist-both")
+        env.reset(options={"scenario": "dist-both", "state": None})
+        assert env.config.scenario.name == "dist-both"

@@ -61,12 +61,34 @@ def test_bad_arguments_and_actions():
         GainTuningEnv("pid", "windy")
     with pytest.raises(ValueError, match="timing must be one of"):
         GainTuningEnv("pid", timing="discrete")
+    for kw, match in ((dict(weights=(np.nan, 1.0)), "^weights must be"),
+                      (dict(weights=(0, 0)), "^weights must be"),
+                      (dict(torque_limit=-1.0), "^torque_limit must be"),
+                      (dict(torque_limit="20"), "^torque_limit must be"),
+                      (dict(timing="sampled", control_dt=1.5e-4), "whole multiple"),
+                      (dict(options="cross"), "^options must be")):
+        with pytest.raises(ValueError, match=match):
+            GainTuningEnv("pid", SHORT, **kw)
     env = GainTuningEnv("pid", SHORT)
     env.reset(seed=0)
     with pytest.raises(ValueError, match=r"action must have shape \(6,\)"):
         env.step(np.zeros(5))
     with pytest.raises(ValueError, match="action must be finite"):
         env.step(np.array([0, 0, np.nan, 0, 0, 0]))
+
+
+def test_torque_limit_defaults_to_the_env_bound():
+    x = LAYOUTS["fohflc"].to_vector(FOHFLC_TABLE4)
+    runs = {}
+    for lim in (20.0, np.inf):
+        kw = {} if lim == 20.0 else dict(torque_limit=lim)
+        env = GainTuningEnv("fohflc", SHORT, timing="sampled", control_dt=1e-3, **kw)
+        env.reset(seed=0)
+        runs[lim] = env.step(env.params_to_action(x))[4]
+        ref = evaluate_batch("fohflc", runs[lim]["x"], SHORT, "sampled", 1e-3,
+                             torque_limit=lim)[0]
+        assert runs[lim]["cof"] == ref.cof and runs[lim]["limit_reached"] == ref.limit_reached
+    assert runs[20.0]["limit_reached"] and not runs[np.inf]["limit_reached"]
 
 
 def test_sb3_trains_on_the_registered_env():
