@@ -114,3 +114,11 @@ def test_link2_budget_numbers():
     dem = A.demand_summary("joint1")
     assert dem["peak_gravity"] == 0.0
     assert A.demand_summary("vertical")["peak_gravity"] > 0.9
+
+
+def test_the_study_runs_the_papers_unlimited_actuator(rows):
+    # run_packed clips at 20 N m by default; the study asks for no limit, and the sampled
+    # reading's FOHFLC needs far more than 20 N m at the start.
+    t = A.by_reading(rows)
+    peak = t[D.replace(timing="sampled", control_dt=1e-3)]["fohflc"]["peak_torque"]
+    assert max(peak) > 20.0
