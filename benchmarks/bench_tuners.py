@@ -81,7 +81,8 @@ def paper(controllers: list[str], seed: int) -> None:
     table4 = {"fohflc": FOHFLC_TABLE4, "iohflc": IOHFLC_TABLE4}
     out = json.loads(RESULTS.read_text()).get("paper_cuckoo", {}) if RESULTS.exists() else {}
     for kind in controllers:
-        f = ControllerObjective(kind, "nominal")
+        # The paper's world (no actuator saturation): the numbers are compared with Table 4.
+        f = ControllerObjective(kind, "nominal", torque_limit=np.inf)
         f(f.bounds[:, :1].T)  # compile (or load the numba cache) before the clock starts
         bar = tqdm(total=BUDGET, unit="eval", desc=f"cuckoo 25x100 {kind}")
 
@@ -102,7 +103,8 @@ def paper(controllers: list[str], seed: int) -> None:
         h = res.history
         out[kind] = {
             "tuner": "cuckoo", "settings": res.settings, "seed": seed, "scenario": "nominal",
-            "timing": "continuous", "sim_dt": f.scenario.sim_dt, "budget": res.budget,
+            "timing": "continuous", "sim_dt": f.scenario.sim_dt, "torque_limit": "inf",
+            "gravity": f.scenario.plant.gravity, "budget": res.budget,
             "nfev": res.nfev, "wall_time_s": round(res.wall_time, 2),
             "eval_time_s": round(res.eval_time, 2),
             "evaluations_per_s": round(res.nfev / res.wall_time, 1),

@@ -1,5 +1,6 @@
 import argparse
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -42,7 +43,17 @@ def test_tune_writes_gains_history_plot_and_resumes(tmp_path, capsys):
     assert gains["cof"] == pytest.approx(sum(gains["iae"]), rel=1e-9)
     assert (out / "convergence.png").stat().st_size > 10_000
     assert "best COF" in capsys.readouterr().out
-    with pytest.raises(ValueError, match="already holds a run"):
+    prov = tune["provenance"]
+    assert gains["provenance"]["conditions"] == prov["conditions"]
+    c = prov["conditions"]
+    assert c["torque_limit"] == 20.0 and gains["torque_limit"] == 20.0
+    assert c["gravity"] == "joint1" and c["pi_form"] == "literal" and c["sim_dt"] == 1e-4
+    assert c["timing"] == "continuous" and c["control_dt"] is None and c["duration"] == 0.1
+    assert c["seed"] == 2 and c["budget"] == 60 and c["tuner"] == "cuckoo"
+    assert c["tuner_settings"]["n_nests"] == 10
+    assert {"command", "versions", "git", "cpu", "reproducibility", "date"} <= set(prov)
+    with pytest.raises(ValueError, match=f"--out {out} already holds checkpoint, convergence.png"
+                                         r".*pass --overwrite \(or --resume"):
         call(*argv)
     assert call(*argv, "--resume") == 0
     assert json.loads((out / "gains.json").read_text())["params"] == gains["params"]
@@ -127,3 +138,162 @@ def test_console_script_tune(tmp_path):
     r = subprocess.run([exe, "tune", "--tuner", "bogus", "--budget", "20", "--out",
                         str(tmp_path / "b"), "--quiet"], capture_output=True, text=True)
     assert r.returncode == 2 and "available: cuckoo" in r.stderr
+
+
+def main_rc(capsys, *argv) -> tuple[int, str]:
+    """Run the fohflc entry point; its exit code and stderr."""
+    from fohflc_gym.cli import main
+
+    capsys.readouterr()
+    rc = main([str(a) for a in argv])
+    return rc, capsys.readouterr().err
+
+
+QUICK = ["--controller", "pid", "--tuner", "random", "--budget", 20, "--duration", 0.05,
+         "--quiet"]
+
+
+def test_tune_does_not_overwrite_without_overwrite(tmp_path, capsys):
+    out = tmp_path / "t"
+    assert call("tune", *QUICK, "--seed", 1, "--out", out) == 0
+    first = json.loads((out / "tune.json").read_text())
+    rc, err = main_rc(capsys, "tune", *QUICK, "--seed", 1, "--out", out)
+    assert rc == 2 and err.count("\n") == 1
+    assert f"--out {out} already holds checkpoint, convergence.png, gains.json" in err
+    assert json.loads((out / "tune.json").read_text()) == first  # untouched
+    assert call("tune", *QUICK, "--seed", 2, "--out", out, "--overwrite") == 0
+    second = json.loads((out / "tune.json").read_text())
+    assert second["config"]["seed"] == 2 and second["result"]["x"] != first["result"]["x"]
+    with pytest.raises(SystemExit):  # --overwrite and --resume exclude each other
+        parse("tune", *QUICK, "--out", out, "--overwrite", "--resume")
+
+
+def test_compare_does_not_overwrite_without_overwrite(tmp_path, capsys):
+    out = tmp_path / "c"
+    argv = ["compare-tuners", "--controller", "pid", "--tuners", "random,cuckoo", "--budget", 16,
+            "--seeds", 2, "--duration", 0.05, "--set", "cuckoo.n_nests=8", "--quiet",
+            "--out", out]
+    assert call(*argv) == 0
+    report = json.loads((out / "compare.json").read_text())
+    c = report["config"]["provenance"]["conditions"]
+    assert c["torque_limit"] == 20.0 and c["gravity"] == "joint1" and c["seeds"] == [0, 1]
+    assert c["tuner_settings"]["cuckoo"]["n_nests"] == 8 and c["budget"] == 16
+    rc, err = main_rc(capsys, *argv)
+    assert rc == 2 and err.count("\n") == 1 and f"--out {out} already holds compare.csv" in err
+    assert "runs/random-seed0" in err
+    assert call(*argv, "--overwrite") == 0
+    assert call(*argv, "--resume") == 0
+    again = json.loads((out / "compare.json").read_text())
+    assert again["summary"]["random"]["best_values"] == report["summary"]["random"]["best_values"]
+
+
+def test_bad_out_folders_are_refused_before_any_work(tmp_path, capsys, monkeypatch):
+    import tuners.base
+
+    def no_work(*a, **k):
+        raise AssertionError("work started")
+
+    monkeypatch.setattr(tuners.base.Tuner, "minimize", no_work)
+    a_file = tmp_path / "file"
+    a_file.write_text("x")
+    for cmd in (["tune", *QUICK], ["compare-tuners", "--tuners", "random", "--budget", 20,
+                                   "--quiet"]):
+        rc, err = main_rc(capsys, *cmd, "--out", a_file)
+        assert rc == 2 and err.count("\n") == 1 and f"--out {a_file} is a file" in err
+        rc, err = main_rc(capsys, *cmd, "--out", a_file / "sub")
+        assert rc == 2 and f"{a_file} is not a writable folder" in err
+    if os.geteuid() != 0:  # root may write anywhere
+        ro = tmp_path / "ro"
+        ro.mkdir()
+        ro.chmod(0o500)
+        try:
+            rc, err = main_rc(capsys, "tune", *QUICK, "--out", ro / "x")
+            assert rc == 2 and f"{ro} is not a writable folder" in err
+        finally:
+            ro.chmod(0o700)
+
+
+def test_damaged_checkpoint_is_refused_before_any_work(tmp_path, capsys, monkeypatch):
+    out = tmp_path / "t"
+    assert call("tune", *QUICK, "--out", out) == 0
+    ckpt = out / "checkpoint"
+    meta_path = ckpt / "checkpoint.json"
+    good = meta_path.read_text()
+    npz = ckpt / json.loads(good)["state_file"]
+    good_npz = npz.read_bytes()
+    import tuners.base
+
+    monkeypatch.setattr(tuners.base.Tuner, "minimize", lambda *a, **k: 1 / 0)
+    npz.write_bytes(good_npz[:100])  # truncated
+    rc, err = main_rc(capsys, "tune", *QUICK, "--out", out, "--resume")
+    assert rc == 2 and err.count("\n") == 1 and str(npz) in err and "SHA-256" in err
+    npz.write_bytes(good_npz)
+    meta = json.loads(good)
+    del meta["counters"]
+    meta_path.write_text(json.dumps(meta))  # a key dropped
+    rc, err = main_rc(capsys, "tune", *QUICK, "--out", out, "--resume")
+    assert rc == 2 and err.count("\n") == 1 and str(meta_path) in err
+    # the same for compare-tuners' run checkpoints
+    meta_path.write_text(good)
+    cmp = tmp_path / "c"
+    (cmp / "runs").mkdir(parents=True)
+    shutil.copytree(ckpt, cmp / "runs" / "random-seed0")
+    (cmp / "runs" / "random-seed0" / npz.name).write_bytes(good_npz[:-10])
+    rc, err = main_rc(capsys, "compare-tuners", "--tuners", "random", "--budget", 20, "--seeds",
+                      1, "--quiet", "--out", cmp, "--resume")
+    assert rc == 2 and err.count("\n") == 1
+    assert str(cmp / "runs" / "random-seed0" / npz.name) in err
+
+
+@pytest.mark.parametrize("option, value", [
+    ("--budget", "abc"), ("--budget", "0"), ("--budget", "2.5"), ("--seed", "-1"),
+    ("--duration", "nan"), ("--duration", "-0.1"), ("--duration", "inf"), ("--duration", "x"),
+    ("--control-dt", "0"), ("--torque-limit", "nan"), ("--torque-limit", "-5"),
+    ("--torque-limit", "-inf"), ("--torque-limit", "lots"),
+])
+def test_bad_numbers_are_refused_naming_the_option(option, value, capsys):
+    with pytest.raises(SystemExit) as exc:
+        parse("tune", f"{option}={value}")  # "=" form: argparse reads "-inf" as an option
+    assert exc.value.code == 2
+    assert f"argument {option}: must be" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("option, value", [("--seeds", "0"), ("--seed0", "-2"),
+                                           ("--budget", "nan"), ("--torque-limit", "0")])
+def test_bad_numbers_are_refused_by_compare_tuners(option, value, capsys):
+    argv = ["compare-tuners", "--budget", "10", option, value]
+    with pytest.raises(SystemExit):
+        parse(*argv)
+    assert f"argument {option}: must be" in capsys.readouterr().err
+
+
+def test_torque_limit_is_passed_explicitly_and_shown_in_help(monkeypatch, capsys):
+    import tuners.objectives as obj
+
+    seen = []
+
+    def spy(*a, **kw):
+        seen.append(kw.get("torque_limit", "missing"))
+        return real(*a, **kw)
+
+    real = obj.evaluate_batch
+    monkeypatch.setattr(obj, "evaluate_batch", spy)
+    f = parse("tune", "--controller", "pid", "--duration", 0.05)
+    from tuners.cli import _objective
+
+    g = _objective(f)
+    g(g.bounds[:, :1].T)
+    g.evaluate(g.bounds[:, 0])
+    assert seen == [20.0, 20.0] and g.describe()["torque_limit"] == 20.0
+    g = _objective(parse("tune", "--controller", "pid", "--duration", 0.05,
+                         "--torque-limit", "inf"))
+    g(g.bounds[:, :1].T)
+    assert seen[-1] == np.inf
+    assert obj.ControllerObjective("pid").torque_limit == 20.0
+    with pytest.raises(ValueError, match="torque_limit must be > 0 N m"):
+        obj.ControllerObjective("pid", torque_limit=-1.0)
+    for cmd in ("tune", "compare-tuners"):
+        with pytest.raises(SystemExit):
+            parse(cmd, "--help")
+        text = " ".join(capsys.readouterr().out.split())
+        assert "(default: 20.0, the env's)" in text and "(default: nominal)" in text

@@ -28,10 +28,18 @@ _INF = math.inf
 _NAN = math.nan
 
 
-def _map(fn, x) -> np.ndarray:
-    a = np.asarray(x, dtype=np.float64)
-    out = np.fromiter(map(fn, a.ravel().tolist()), dtype=np.float64, count=a.size)
-    return out.reshape(a.shape)
+def _map(fast, safe, *args) -> np.ndarray:
+    """``fast`` (a bare math function) over the broadcast arguments, or ``safe`` (its wrapper
+    with numpy's special cases) if ``fast`` raises for some element. Both give the same bits
+    where ``fast`` returns."""
+    arrays = np.broadcast_arrays(*(np.asarray(a, dtype=np.float64) for a in args))
+    shape = arrays[0].shape
+    lists = [a.ravel().tolist() for a in arrays]
+    try:
+        values = list(map(fast, *lists))
+    except (ValueError, OverflowError, ZeroDivisionError):
+        values = list(map(safe, *lists))
+    return np.array(values, dtype=np.float64).reshape(shape)
 
 
 def _exp(v: float) -> float:
@@ -78,32 +86,29 @@ def _cos(v: float) -> float:
 
 def exp(x) -> np.ndarray:
     """``e ** x`` element-wise."""
-    return _map(_exp, x)
+    return _map(math.exp, _exp, x)
 
 
 def log(x) -> np.ndarray:
     """Natural logarithm element-wise."""
-    return _map(_log, x)
+    return _map(math.log, _log, x)
 
 
 def log10(x) -> np.ndarray:
     """Base-10 logarithm element-wise."""
-    return _map(_log10, x)
+    return _map(math.log10, _log10, x)
 
 
 def pow(x, y) -> np.ndarray:  # noqa: A001 - the name of the operation
     """``x ** y`` element-wise, broadcasting ``x`` against ``y``."""
-    a, b = np.broadcast_arrays(np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64))
-    out = np.fromiter(map(_pow, a.ravel().tolist(), b.ravel().tolist()), dtype=np.float64,
-                      count=a.size)
-    return out.reshape(a.shape)
+    return _map(math.pow, _pow, x, y)
 
 
 def exp10(x) -> np.ndarray:
     """``10 ** x`` element-wise (as ``pow(10, x)``)."""
-    return _map(lambda v: _pow(10.0, v), x)
+    return _map(math.pow, _pow, 10.0, x)
 
 
 def cos(x) -> np.ndarray:
     """Cosine element-wise."""
-    return _map(_cos, x)
+    return _map(math.cos, _cos, x)

@@ -13,14 +13,42 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import platform
-import time
+import math
+import shutil
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 CONTROLLERS = ("fohflc", "iohflc", "pid")
+#: What ``fohflc tune`` writes into ``--out`` (besides ``checkpoint/``).
+TUNE_FILES = ("gains.json", "tune.json", "history.npz", "history.csv", "convergence.png")
+#: What ``fohflc compare-tuners`` writes into ``--out`` (besides ``runs/<tuner>-seed<s>/``).
+COMPARE_FILES = ("compare.json", "compare.md", "compare.csv", "convergence.png")
+
+
+def _number(kind: type, minimum: float, *, strict: bool = False, allow_inf: bool = False,
+            unit: str = ""):
+    """An argparse ``type`` for a number ``>= minimum`` (``> minimum`` if ``strict``), finite
+    unless ``allow_inf``; strings, NaN and out-of-range values are refused (argparse then names
+    the option)."""
+    what = (f"{'an integer' if kind is int else 'a number'} {'>' if strict else '>='} "
+            f"{minimum:g}{unit}" + (" (or inf)" if allow_inf else ""))
+
+    def parse(text: str):
+        try:
+            v = kind(text)
+        except (TypeError, ValueError):
+            raise argparse.ArgumentTypeError(f"must be {what}, got {text!r}") from None
+        ok = not math.isnan(v) and (v > minimum if strict else v >= minimum)
+        if ok and not allow_inf:
+            ok = math.isfinite(v)
+        if ok and allow_inf and math.isinf(v):
+            ok = v > 0
+        if not ok:
+            raise argparse.ArgumentTypeError(f"must be {what}, got {text!r}")
+        return v
+
+    parse.__name__ = what  # argparse's fallback message names the type
+    return parse
 
 
 def _value(text: str) -> Any:
@@ -54,21 +82,40 @@ def _objective(args: argparse.Namespace):
 
     sc = get_scenario(args.scenario)
     if args.duration is not None:
-        if not args.duration > 0:
-            raise ValueError(f"--duration must be > 0 s, got {args.duration}")
         sc = sc.replace(duration=args.duration)
     return ControllerObjective(args.controller, sc, timing=args.timing,
-                               control_dt=args.control_dt)
+                               control_dt=args.control_dt, torque_limit=args.torque_limit)
 
 
-def _provenance() -> dict:
-    import os
+def _conditions(f, **extra) -> dict:
+    """The physical and numerical conditions of a run, for :func:`fohflc_gym.provenance`."""
+    sc = f.scenario
+    control_dt = f.control_dt
+    if control_dt is None and f.timing == "sampled":
+        control_dt = sc.sim_dt  # evaluate_batch's default
+    return {"controller": f.kind, "scenario": sc.name, "duration": sc.duration,
+            "timing": f.timing, "control_dt": control_dt, "sim_dt": sc.sim_dt,
+            "torque_limit": f.torque_limit, "gravity": sc.plant.gravity,
+            "pi_form": f.options.pi_form, "weights": list(f.weights), **extra}
 
-    import fohflc_gym
 
-    return {"fohflc_gym": fohflc_gym.__version__, "python": platform.python_version(),
-            "numpy": np.__version__, "machine": platform.machine(),
-            "cpu_count": os.cpu_count(), "date": time.strftime("%Y-%m-%d %H:%M:%S %z")}
+def _check_checkpoint(folder: Path) -> bool:
+    """Verify the checkpoint in ``folder`` if there is one (before any work); True if there is."""
+    from tuners.checkpoint import Checkpoint
+
+    ckpt = Checkpoint(folder)
+    if not ckpt.exists():
+        return False
+    ckpt.load()  # ValueError naming the file: digest mismatch, truncated, missing key, ...
+    return True
+
+
+def _clear(path: Path) -> None:
+    """Remove an output that ``--overwrite`` replaces."""
+    if path.is_dir() and not path.is_symlink():
+        shutil.rmtree(path)
+    elif path.exists() or path.is_symlink():
+        path.unlink()
 
 
 def _make_tuner(name: str, settings: dict):
@@ -88,16 +135,25 @@ def cmd_tune(args: argparse.Namespace) -> int:
     """Tune one controller with one tuner; write gains, history, plot and a summary."""
     from tqdm.auto import tqdm
 
+    from fohflc_gym.provenance import display_path, prepare_out, provenance, write_json
     from tuners.executors import make_executor
     from tuners.plots import plot_convergence
 
     f = _objective(args)
     tuner = _make_tuner(args.tuner, _settings(args.set, prefixed=False))
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     budget = args.budget if args.budget is not None else tuner.default_budget(f.layout.dim)
     if budget is None:
         raise ValueError(f"--budget is required for tuner {args.tuner!r}")
+    budget = tuner._check_budget(budget, f.layout.dim)
+    # Everything is checked before any work: the folder, what it holds, the checkpoint.
+    out, ckpt = Path(args.out), Path(args.out) / "checkpoint"
+    resuming = False
+    if args.resume and out.is_dir():
+        resuming = _check_checkpoint(ckpt)
+    out = prepare_out(out, (*TUNE_FILES, "checkpoint"), overwrite=args.overwrite or resuming,
+                      flag="--overwrite (or --resume to continue its run)")
+    if args.overwrite:
+        _clear(ckpt)  # a fresh run; the other outputs are replaced as they are written
     executor, close = make_executor(args.executor)
     bar = tqdm(total=budget, unit="eval", desc=f"tune {args.controller} ({args.tuner})",
                disable=args.quiet)
@@ -108,27 +164,30 @@ def cmd_tune(args: argparse.Namespace) -> int:
 
     try:
         res = tuner.minimize(f, f.bounds, budget=budget, seed=args.seed, scale=f.scale,
-                             callback=progress, checkpoint=out / "checkpoint",
-                             resume=args.resume, executor=executor)
+                             callback=progress, checkpoint=ckpt, resume=args.resume,
+                             executor=executor)
     finally:
         bar.close()
         close()
     final = f.evaluate(res.x)  # per-link IAE of the best point; not counted in the budget
+    prov = provenance(_conditions(f, seed=args.seed, budget=budget, tuner=args.tuner,
+                                  tuner_settings=res.settings, executor=args.executor or "none",
+                                  resumed=bool(args.resume)))
     config = {"controller": args.controller, "tuner": args.tuner, "settings": res.settings,
               "budget": budget, "seed": args.seed, "scenario": f.scenario.to_dict(),
               "timing": args.timing, "control_dt": args.control_dt,
-              "executor": args.executor or "none"}
+              "torque_limit": f.torque_limit, "executor": args.executor or "none"}
     gains = {"kind": args.controller, "params": f.params(res.x), "cof": res.fun,
              "iae": [float(v) for v in final.iae], "diverged": final.diverged,
-             "scenario": f.scenario.name, "tuner": args.tuner, "seed": args.seed,
-             "budget": budget, "nfev": res.nfev, "provenance": _provenance()}
-    (out / "gains.json").write_text(json.dumps(gains, indent=2))
+             "scenario": f.scenario.name, "torque_limit": f.torque_limit, "tuner": args.tuner,
+             "seed": args.seed, "budget": budget, "nfev": res.nfev, "provenance": prov}
+    write_json(out / "gains.json", gains)
     summary = {"command": "tune", "config": config, "result": res.to_dict(),
                "best": {"params": f.params(res.x), "cof": res.fun,
                         "iae": gains["iae"], "diverged": final.diverged,
                         "peak_torque": [float(v) for v in final.peak_torque]},
-               "provenance": _provenance()}
-    (out / "tune.json").write_text(json.dumps(summary, indent=2))
+               "provenance": prov}
+    write_json(out / "tune.json", summary)
     res.history.save(out / "history.npz")
     with open(out / "history.csv", "w", newline="") as fh:
         w = csv.writer(fh)
@@ -140,31 +199,49 @@ def cmd_tune(args: argparse.Namespace) -> int:
     png = plot_convergence({args.tuner: [res.history]}, budget, out / "convergence.png",
                            title=f"{args.tuner} on {args.controller}, {f.scenario.name}, "
                                  f"seed {args.seed}", ylabel="COF", points=True)
-    print(f"{args.tuner} on {args.controller} ({f.scenario.name}): best COF = {res.fun:.6g} "
+    print(f"{args.tuner} on {args.controller} ({f.scenario.name}, torque limit "
+          f"{f.torque_limit:g} N m): best COF = {res.fun:.6g} "
           f"(IAE1 = {final.iae[0]:.4g}, IAE2 = {final.iae[1]:.4g} rad s) after {res.nfev} "
           f"evaluations in {res.wall_time:.1f} s; {res.message}")
-    print(f"wrote {out / 'gains.json'}, {out / 'tune.json'}, {out / 'history.csv'} and {png}")
+    shown = [display_path(out / n) for n in ("gains.json", "tune.json", "history.csv")]
+    print(f"wrote {', '.join(shown)} and {display_path(png)}")
     return 0
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
     """Compare tuners at equal budget and seeds; write table, p-values and plot."""
+    from fohflc_gym.provenance import display_path, prepare_out, provenance
     from tuners.compare import compare, write_report
     from tuners.executors import make_executor
 
     f = _objective(args)
     names = [t.strip() for t in args.tuners.split(",") if t.strip()]
+    if not names:
+        raise ValueError(f"--tuners must name at least one tuner, got {args.tuners!r}")
     if len(set(names)) != len(names):
         raise ValueError(f"--tuners lists a tuner twice: {args.tuners!r}")
     settings = _settings(args.set, prefixed=True)
     unknown = set(settings) - set(names)
     if unknown:
         raise ValueError(f"--set names tuners not in --tuners: {sorted(unknown)}")
-    if args.seeds < 1:
-        raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
     specs = {t: settings.get(t, {}) for t in names}
+    full = {}
+    for t, kw in specs.items():  # unknown tuners, bad settings and budgets fail before any work
+        tuner = _make_tuner(t, kw)
+        tuner._check_budget(args.budget, f.layout.dim)
+        full[t] = tuner.settings()
     seeds = list(range(args.seed0, args.seed0 + args.seeds))
+    runs = [f"runs/{t}-seed{s}" for t in names for s in seeds]
     out = Path(args.out)
+    resuming = False
+    if args.resume and out.is_dir():
+        found = [_check_checkpoint(out / r) for r in runs]
+        resuming = any(found)
+    out = prepare_out(out, (*COMPARE_FILES, *runs), overwrite=args.overwrite or resuming,
+                      flag="--overwrite (or --resume to continue its runs)")
+    if args.overwrite:
+        for r in runs:
+            _clear(out / r)
     executor, close = make_executor(args.executor)
     try:
         cmp = compare(f, f.bounds, specs, args.budget, seeds, scale=f.scale, out=out,
@@ -172,66 +249,87 @@ def cmd_compare(args: argparse.Namespace) -> int:
                       progress=not args.quiet, value_name="best COF")
     finally:
         close()
+    prov = provenance(_conditions(f, seeds=seeds, budget=args.budget, tuner_settings=full,
+                                  executor=args.executor or "none", distribute=args.distribute,
+                                  resumed=bool(args.resume)))
     config = {"controller": args.controller, "tuners": specs, "budget": args.budget,
               "seeds": seeds, "scenario": f.scenario.to_dict(), "timing": args.timing,
-              "control_dt": args.control_dt, "executor": args.executor or "none",
-              "distribute": args.distribute, "provenance": _provenance()}
+              "control_dt": args.control_dt, "torque_limit": f.torque_limit,
+              "executor": args.executor or "none", "distribute": args.distribute,
+              "provenance": prov}
     paths = write_report(cmp, out, config, value_name="best COF",
                          title=f"{args.controller} on {f.scenario.name}: {', '.join(names)}")
     print(cmp.markdown("best COF"))
-    print("wrote " + ", ".join(str(p) for p in paths.values()))
+    print("wrote " + ", ".join(display_path(p) for p in paths.values()))
     return 0
 
 
 def _common(p: argparse.ArgumentParser) -> None:
     from fohflc_gym.scenarios import SCENARIOS
 
-    p.add_argument("--controller", choices=CONTROLLERS, default="fohflc")
-    p.add_argument("--scenario", choices=list(SCENARIOS), default="nominal")
-    p.add_argument("--duration", type=float, default=None,
-                   help="shorten the scenario to this many seconds (quick runs and tests)")
-    p.add_argument("--timing", choices=("continuous", "sampled"), default="continuous")
-    p.add_argument("--control-dt", type=float, default=None,
-                   help="sample period for --timing sampled [s]")
+    p.add_argument("--controller", choices=CONTROLLERS, default="fohflc", help="controller kind")
+    p.add_argument("--scenario", choices=list(SCENARIOS), default="nominal", metavar="NAME",
+                   help="scenario, one of " + ", ".join(SCENARIOS).replace("%", "%%"))
+    p.add_argument("--duration", type=_number(float, 0.0, strict=True, unit=" s"), default=None,
+                   help="shorten the scenario to this many seconds, for quick runs and tests [s] "
+                        "(default: %(default)s = the scenario's own)")
+    p.add_argument("--timing", choices=("continuous", "sampled"), default="continuous",
+                   help="controller timing")
+    p.add_argument("--control-dt", type=_number(float, 0.0, strict=True, unit=" s"),
+                   default=None,
+                   help="sample period for --timing sampled [s] (default: %(default)s = sim_dt)")
+    p.add_argument("--torque-limit", type=_number(float, 0.0, strict=True, allow_inf=True,
+                                                  unit=" N m"),
+                   default=20.0, help="actuator saturation |tau_i| <= limit [N m]; inf = "
+                                      "unlimited, the paper's world (default: %(default)s, the "
+                                      "env's)")
     p.add_argument("--executor", default=None,
-                   help="none (default: in-process, all cores), processes[:N], threads[:N], "
-                        "dask-local[:N], or a Dask scheduler address tcp://host:port")
-    p.add_argument("--resume", action="store_true",
-                   help="continue the run checkpointed in --out")
+                   help="none, processes[:N], threads[:N], dask-local[:N], or a Dask scheduler "
+                        "address tcp://host:port (default: %(default)s = in-process, all cores)")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--resume", action="store_true",
+                   help="continue the run checkpointed in --out, replacing its outputs")
+    g.add_argument("--overwrite", action="store_true",
+                   help="replace the outputs and checkpoints already in --out")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def add_subcommands(subparsers) -> None:
     """Register ``tune`` and ``compare-tuners`` on an ``argparse`` subparsers object."""
+    fmt = argparse.ArgumentDefaultsHelpFormatter
     t = subparsers.add_parser(
-        "tune", help="tune a controller's parameters on a scenario's COF",
+        "tune", help="tune a controller's parameters on a scenario's COF", formatter_class=fmt,
         description="Tune FOHFLC, IOHFLC or PID parameters by minimising the COF (eq. 13). "
                     "Writes gains.json (for fohflc simulate --gains), tune.json, history.csv, "
-                    "history.npz, convergence.png and a resumable checkpoint/ into --out.")
+                    "history.npz, convergence.png and a resumable checkpoint/ into --out; "
+                    "refuses to replace them without --overwrite (or --resume).")
     _common(t)
     t.add_argument("--tuner", default="cuckoo", help="a name from tuners.available()")
-    t.add_argument("--budget", type=int, default=None,
-                   help="objective evaluations (default: the tuner's own, e.g. 5025 for cuckoo's "
-                        "25 nests x 100 iterations)")
-    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--budget", type=_number(int, 1), default=None,
+                   help="objective evaluations (default: %(default)s = the tuner's own, e.g. "
+                        "5025 for cuckoo's 25 nests x 100 iterations)")
+    t.add_argument("--seed", type=_number(int, 0), default=0, help="the run's seed")
     t.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="a tuner setting, e.g. --set n_nests=30 (value parsed as JSON)")
     t.add_argument("--out", default="runs/tune", help="output folder")
     t.set_defaults(func=cmd_tune)
 
     c = subparsers.add_parser(
-        "compare-tuners", help="compare tuners at equal budget and seeds",
+        "compare-tuners", help="compare tuners at equal budget and seeds", formatter_class=fmt,
         description="Run each tuner on each seed with the same budget; write compare.md "
                     "(median, IQR and best of the best COF, wall time, evaluations; pairwise "
-                    "Mann-Whitney U p-values), compare.json, compare.csv and convergence.png.")
+                    "Mann-Whitney U p-values), compare.json, compare.csv and convergence.png; "
+                    "refuses to replace them without --overwrite (or --resume).")
     _common(c)
     c.add_argument("--tuners", default="cuckoo,random,de,rl", help="comma-separated names")
-    c.add_argument("--budget", type=int, required=True, help="objective evaluations per run")
-    c.add_argument("--seeds", type=int, default=5, help="number of seeds (the same for all)")
-    c.add_argument("--seed0", type=int, default=0, help="first seed")
+    c.add_argument("--budget", type=_number(int, 1), required=True,
+                   help="objective evaluations per run")
+    c.add_argument("--seeds", type=_number(int, 1), default=5,
+                   help="number of seeds (the same for all)")
+    c.add_argument("--seed0", type=_number(int, 0), default=0, help="first seed")
     c.add_argument("--set", action="append", metavar="TUNER.KEY=VALUE",
                    help="a tuner setting, e.g. --set de.popsize=5")
     c.add_argument("--distribute", choices=("batches", "runs"), default="batches",
-                   help="with --executor: fan out each batch (default) or whole runs")
+                   help="with --executor: fan out each batch or whole runs")
     c.add_argument("--out", default="runs/compare-tuners", help="output folder")
     c.set_defaults(func=cmd_compare)

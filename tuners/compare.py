@@ -203,6 +203,22 @@ def compare(f: Callable, bounds, tuners: Mapping[str, dict] | Sequence[str], bud
                       p_values=p_values, wall_time=time.perf_counter() - t0)
 
 
+def _strict(obj: Any) -> Any:
+    """``obj`` as strict JSON data: non-finite floats become ``"inf"``, ``"-inf"``, ``"nan"``."""
+    if isinstance(obj, Mapping):
+        return {str(k): _strict(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple, np.ndarray)):
+        return [_strict(v) for v in obj]
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        v = float(obj)
+        return v if np.isfinite(v) else ("nan" if np.isnan(v) else ("inf" if v > 0 else "-inf"))
+    return obj
+
+
 def write_report(cmp: Comparison, out: str | Path, config: dict, value_name: str = "best value",
                  title: str = "") -> dict[str, Path]:
     """Write ``compare.json``, ``compare.md``, ``compare.csv`` and ``convergence.png``."""
@@ -212,7 +228,11 @@ def write_report(cmp: Comparison, out: str | Path, config: dict, value_name: str
     out.mkdir(parents=True, exist_ok=True)
     paths = {"json": out / "compare.json", "md": out / "compare.md", "csv": out / "compare.csv",
              "png": out / "convergence.png"}
-    paths["json"].write_text(json.dumps({"config": config, **cmp.to_dict()}, indent=2))
+    config = _strict(config)
+    text = json.dumps(_strict({"config": config, **cmp.to_dict()}), indent=2, allow_nan=False)
+    tmp = paths["json"].with_name(f".{paths['json'].name}.tmp")
+    tmp.write_text(text + "\n")
+    tmp.replace(paths["json"])  # atomic: a reader never sees half a report
     md = [f"# {title or 'Tuner comparison'}", "",
           f"Budget {cmp.budget} evaluations per run, seeds {cmp.seeds}, the same for every "
           f"tuner; whole comparison {cmp.wall_time:.1f} s.", "",

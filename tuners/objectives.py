@@ -6,12 +6,17 @@ see a box and a batched function.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from fohflc_gym.controllers import TIMINGS
 from fohflc_gym.evaluate import evaluate_batch
 from fohflc_gym.params import DEFAULT_OPTIONS, OperatorOptions, get_layout
 from fohflc_gym.scenarios import Scenario, get_scenario
+
+#: The default actuator saturation [N m]: the env's (``math.inf`` for the paper's world).
+DEFAULT_TORQUE_LIMIT = 20.0
 
 
 class ControllerObjective:
@@ -26,12 +31,17 @@ class ControllerObjective:
     :param control_dt: sample period for ``"sampled"`` [s]
     :param options: operator options (Oustaloup band and order, integral form, coupling)
     :param weights: COF weights (w1, w2)
+    :param torque_limit: actuator saturation [N m], ``> 0``; default 20 N m (the env's);
+        ``math.inf`` is the paper's unlimited world. Always passed explicitly to
+        :func:`~fohflc_gym.evaluate.evaluate_batch`, so the objective never depends on that
+        function's default.
     """
 
     def __init__(self, kind: str = "fohflc", scenario: str | Scenario = "nominal",
                  timing: str = "continuous", control_dt: float | None = None,
                  options: OperatorOptions = DEFAULT_OPTIONS,
-                 weights: tuple[float, float] = (1.0, 1.0)) -> None:
+                 weights: tuple[float, float] = (1.0, 1.0),
+                 torque_limit: float = DEFAULT_TORQUE_LIMIT) -> None:
         self.kind = kind
         self.layout = get_layout(kind)
         self.scenario = get_scenario(scenario)
@@ -48,6 +58,13 @@ class ControllerObjective:
             raise ValueError(f"timing must be one of {list(TIMINGS)}, got {timing!r}")
         if control_dt is not None and not (np.isfinite(control_dt) and control_dt > 0):
             raise ValueError(f"control_dt must be None or > 0 s, got {control_dt!r}")
+        try:
+            tl = float(torque_limit)
+        except (TypeError, ValueError):
+            tl = math.nan
+        if isinstance(torque_limit, bool) or not tl > 0:
+            raise ValueError(f"torque_limit must be > 0 N m (or inf), got {torque_limit!r}")
+        self.torque_limit = tl
 
     @property
     def bounds(self) -> np.ndarray:
@@ -65,12 +82,14 @@ class ControllerObjective:
 
     def __call__(self, X) -> np.ndarray:
         return evaluate_batch(self.kind, X, self.scenario, self.timing, self.control_dt,
-                              self.options, weights=self.weights).cof
+                              self.options, weights=self.weights,
+                              torque_limit=self.torque_limit).cof
 
     def evaluate(self, x):
         """Full result (IAE per link, peak torque, ...) of one vector ``x``."""
         return evaluate_batch(self.kind, np.asarray(x)[None, :], self.scenario, self.timing,
-                              self.control_dt, self.options, weights=self.weights)[0]
+                              self.control_dt, self.options, weights=self.weights,
+                              torque_limit=self.torque_limit)[0]
 
     def params(self, x) -> dict[str, float]:
         """``{name: value}`` of a parameter vector (the layout's names only)."""
@@ -80,8 +99,8 @@ class ControllerObjective:
     def describe(self) -> dict:
         return {"kind": self.kind, "scenario": self.scenario.to_dict(), "timing": self.timing,
                 "control_dt": self.control_dt, "options": self.options.to_dict(),
-                "weights": list(self.weights)}
+                "weights": list(self.weights), "torque_limit": self.torque_limit}
 
     def __repr__(self) -> str:
         return (f"ControllerObjective(kind={self.kind!r}, scenario={self.scenario.name!r}, "
-                f"timing={self.timing!r})")
+                f"timing={self.timing!r}, torque_limit={self.torque_limit!r})")
