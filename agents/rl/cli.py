@@ -16,9 +16,36 @@ it into exit code 2.
 from __future__ import annotations
 
 import argparse
-import shlex
+import math
 
 from agents.rl.config import ALGOS, RESIDUAL_BASES
+
+
+def count(text: str) -> int:
+    """argparse type: a whole number, also written ``2e5`` or ``200_000`` (range checked by the
+    handlers, which name the parameter)."""
+    try:
+        return int(text.replace("_", ""))
+    except ValueError:
+        pass
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+    if not math.isfinite(v) or v != int(v):
+        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}")
+    return int(v)
+
+
+def positive_float(text: str) -> float:
+    """argparse type: a finite number > 0."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
+    return v
 
 
 def _require_rl_extra() -> None:
@@ -41,21 +68,32 @@ def cmd_train_rl(args: argparse.Namespace) -> int:
     if args.timesteps is not None and args.timesteps <= 0:
         raise ValueError(f"--timesteps must be a positive number of env steps, got "
                          f"{args.timesteps}")
-    from agents.rl.train import train
+    for flag, v, lo in (("--seed", args.seed, 0), ("--n-envs", args.n_envs, 1),
+                        ("--eval-freq", args.eval_freq, 1),
+                        ("--n-eval-episodes", args.n_eval_episodes, 1),
+                        ("--checkpoint-freq", args.checkpoint_freq, 1),
+                        ("--verbose", args.verbose, 0)):
+        if v is not None and v < lo:
+            raise ValueError(f"{flag} must be a whole number >= {lo}, got {v}")
+    from agents.rl.train import run_files, train
+    from fohflc_gym.provenance import command_line, prepare_out
 
+    prepare_out(args.out, run_files(args.algo), args.overwrite)  # before any work starts
     argv = getattr(args, "argv", None)
-    command = "fohflc " + " ".join(shlex.quote(a) for a in argv) if argv else None
+    command = command_line(["fohflc", *argv]) if argv else None
     res = train(args.algo, timesteps=args.timesteps, seed=args.seed, out=args.out,
                 residual=args.residual, residual_gains=args.residual_gains,
                 hyperparams=args.hyperparams, vec_env=args.vec_env, n_envs=args.n_envs,
                 eval_freq=args.eval_freq, n_eval_episodes=args.n_eval_episodes,
                 checkpoint_freq=args.checkpoint_freq, tensorboard=not args.no_tensorboard,
                 progress_bar=not args.no_progress_bar, verbose=args.verbose,
-                command=command)
+                command=command, overwrite=args.overwrite)
     r = res.record
     kind = f"residual {args.algo.upper()} on {args.residual}" if args.residual else \
         args.algo.upper()
-    print(f"{kind}: {r['timesteps']} steps in {r['wall_time_s']:.1f} s "
+    asked = "" if r["timesteps"] == r["timesteps_requested"] else \
+        f" (asked {r['timesteps_requested']}; SB3 trains whole rollouts)"
+    print(f"{kind}: {r['timesteps']} steps{asked} in {r['wall_time_s']:.1f} s "
           f"({r['steps_per_s']} steps/s, {100 * r['env_time_share']:.1f} % in the env); "
           f"best eval COF (nominal) = {res.best_cof:.5g}")
     print(f"wrote {res.model_path}, {res.best_model_path}, {res.out / 'train.json'}")
@@ -70,7 +108,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     rep = evaluate_policies(args.policy, args.scenarios, args.out, control_dt=args.control_dt,
                             gains=args.gains, gains_files=args.gains_file or (),
                             continuous_reference=not args.no_reference, plots=args.plots,
-                            torque_limit=args.torque_limit, progress=not args.no_progress_bar)
+                            torque_limit=args.torque_limit, progress=not args.no_progress_bar,
+                            precision=args.precision, trust_pickle=args.trust_pickle,
+                            labels=args.label, overwrite=args.overwrite)
     print((rep.out / "comparison.md").read_text())
     print(f"wrote {len(rep.entries)} tables, comparison.md/.csv, evaluation.json and plots "
           f"to {rep.out}")
@@ -94,40 +134,57 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
     t.add_argument("--residual-gains", default="tuned",
                    help="the base controller's gains: 'tuned' (shipped, tuned at the env's "
                         "control_dt), 'paper' or a gains JSON file (default: tuned)")
-    t.add_argument("--timesteps", type=int, default=None,
-                   help="env steps (default: n_timesteps of the YAML)")
-    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--timesteps", type=count, default=None,
+                   help="env steps (default: n_timesteps of the YAML); SB3 trains whole "
+                        "rollouts, so it may train more (warned, and reported)")
+    t.add_argument("--seed", type=count, default=0)
     t.add_argument("--out", default="runs/rl", help="output folder")
+    t.add_argument("--overwrite", action="store_true",
+                   help="replace the model and records of an earlier run in --out")
     t.add_argument("--hyperparams", default=None,
                    help="YAML file (default: agents/hyperparams/<algo>.yml)")
     t.add_argument("--vec-env", choices=["auto", "native", "dummy"], default="auto",
                    help="training VecEnv: the project's native vector env through an SB3 "
                         "adapter, or SB3's DummyVecEnv (auto: native, the faster measured)")
-    t.add_argument("--n-envs", type=int, default=None, help="override the YAML's n_envs")
-    t.add_argument("--eval-freq", type=int, default=10_000,
+    t.add_argument("--n-envs", type=count, default=None, help="override the YAML's n_envs")
+    t.add_argument("--eval-freq", type=count, default=10_000,
                    help="env steps between evaluations on the nominal scenario")
-    t.add_argument("--n-eval-episodes", type=int, default=1)
-    t.add_argument("--checkpoint-freq", type=int, default=50_000,
+    t.add_argument("--n-eval-episodes", type=count, default=1)
+    t.add_argument("--checkpoint-freq", type=count, default=50_000,
                    help="env steps between checkpoints")
     t.add_argument("--no-tensorboard", action="store_true", help="do not write TensorBoard logs")
     t.add_argument("--no-progress-bar", action="store_true")
-    t.add_argument("--verbose", type=int, default=0, help="SB3 verbosity (0, 1, 2)")
+    t.add_argument("--verbose", type=count, default=0, help="SB3 verbosity (0, 1, 2)")
     t.set_defaults(func=cmd_train_rl, argv=None)
 
     e = subparsers.add_parser(
         "evaluate", help="evaluate classical and learned policies on the 16 scenarios",
         description="Evaluate policies on the paper's scenarios at one control_dt: a table per "
                     "policy (IAE per link, COF, peak torque, diverged), a side-by-side COF "
-                    "comparison with win counts, evaluation.json and plots. Learned-policy zips "
-                    "contain pickles: only pass files you trust.")
+                    "comparison with win counts, evaluation.json and plots. Zips written by "
+                    "`fohflc train-rl` load without unpickling; other SB3 zips need "
+                    "--trust-pickle.")
     e.add_argument("--policy", nargs="+", required=True, metavar="POLICY",
                    help="one or more of fohflc, iohflc, pid (classical, gains per --gains), "
                         "sac, ppo, residual-sac (shipped models, loaded from the package folder "
-                        "only) or PATH.zip (a model saved by `fohflc train-rl`)")
+                        "only) or PATH.zip (a model saved by `fohflc train-rl`, or with "
+                        "--trust-pickle any SB3 SAC, TD3 or PPO zip for TwoLinkArm-v0)")
+    e.add_argument("--label", action="append", default=None, metavar="NAME",
+                   help="column name of a learned policy (repeatable, in the order of the "
+                        "learned policies; default: its name, file stem, or a best_model.zip's "
+                        "folder)")
+    e.add_argument("--precision", choices=["float64", "torch"], default="float64",
+                   help="learned policies: float64 forward pass with a fixed summation order "
+                        "(the same COF on every CPU; default) or SB3's own float32 predict")
+    e.add_argument("--trust-pickle", action="store_true",
+                   help="allow model zips without a fohflc-gym record: loading them unpickles "
+                        "their data, which runs any code the file contains")
+    e.add_argument("--overwrite", action="store_true",
+                   help="replace the results of an earlier evaluation in --out")
     e.add_argument("--scenarios", nargs="+", default=["all"], metavar="SCENARIO",
                    help="'all' (default) or scenario names")
     e.add_argument("--out", default="runs/evaluate", help="output folder")
-    e.add_argument("--control-dt", type=float, default=None,
+    e.add_argument("--control-dt", type=positive_float, default=None,
                    help="env step [s] (default: the learned policies', else 0.01)")
     e.add_argument("--gains", choices=["tuned", "paper"], default="tuned",
                    help="classical gains: tuned at control_dt (shipped) or the paper's")
@@ -138,7 +195,8 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
                    help="omit the continuous-timing reference columns of the classical "
                         "controllers")
     e.add_argument("--plots", choices=["none", "nominal", "all"], default="nominal")
-    e.add_argument("--torque-limit", type=float, default=20.0, help="the env's torque clip")
+    e.add_argument("--torque-limit", type=positive_float, default=20.0,
+                   help="the env's torque clip [N m]")
     e.add_argument("--no-progress-bar", action="store_true")
     e.set_defaults(func=cmd_evaluate)
 

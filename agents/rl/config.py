@@ -30,7 +30,9 @@ Differences from the Zoo, on purpose:
   ``[-residual_scale, residual_scale]`` N m added to the base controller's torque.
 - ``obs_asinh_scale`` (fohflc-gym): ``{e: 0.01, de: 0.1, q: 1, ...}``, one scale per observation
   group; the agent sees ``asinh(obs / scale)`` (see :class:`agents.rl.vec_env.AsinhObservation`
-  for why running normalisation alone fails on this task). Applied before ``normalize``.
+  for why running normalisation alone fails on this task). The map is the policy's features
+  extractor (:class:`agents.rl.features.AsinhObs`), so a saved model is self-contained; it
+  cannot be combined with ``normalize.norm_obs`` (reward normalisation is fine).
 """
 
 from __future__ import annotations
@@ -105,16 +107,40 @@ class Hyperparams:
         return d
 
     def sb3_policy_kwargs(self) -> dict[str, Any]:
-        """``policy_kwargs`` with ``activation_fn`` turned into the torch class."""
-        import torch.nn as nn
-
+        """``policy_kwargs`` with ``activation_fn`` turned into the torch class and, with
+        ``obs_asinh_scale``, the asinh map as the policy's features extractor
+        (:class:`agents.rl.features.AsinhObs`), so that a saved model is self-contained."""
         kw = copy.deepcopy(self.policy_kwargs)
         name = kw.get("activation_fn")
         if name is not None:
-            classes = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU,
-                       "leaky_relu": nn.LeakyReLU, "gelu": nn.GELU}
-            kw["activation_fn"] = classes[name]
+            kw["activation_fn"] = activation_class(name)
+        if self.obs_asinh_scale is not None:
+            from agents.rl.features import AsinhObs
+            from agents.rl.vec_env import asinh_scales
+
+            kw["features_extractor_class"] = AsinhObs
+            kw["features_extractor_kwargs"] = {
+                "scale": asinh_scales(self.obs_asinh_scale).tolist()}
         return kw
+
+
+def activation_class(name: str):
+    """The torch activation class of a name in :data:`ACTIVATIONS`."""
+    import torch.nn as nn
+
+    classes = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU, "leaky_relu": nn.LeakyReLU,
+               "gelu": nn.GELU}
+    if name not in classes:
+        raise ValueError(f"activation_fn must be one of {ACTIVATIONS}, got {name!r}")
+    return classes[name]
+
+
+def activation_name(cls) -> str:
+    """The name (:data:`ACTIVATIONS`) of a torch activation class; ValueError for others."""
+    for name in ACTIVATIONS:
+        if activation_class(name) is cls:
+            return name
+    raise ValueError(f"activation {cls!r} is not one of {ACTIVATIONS}")
 
 
 def check_algo(algo: str) -> str:
@@ -183,6 +209,11 @@ def parse_section(algo: str, section: dict[str, Any], source: str = "") -> Hyper
             asinh_scales(asinh)
         except ValueError as exc:
             raise ValueError(f"{source}: {exc}") from None
+        norm = _normalize(s.get("normalize"), source)
+        if norm and norm.get("norm_obs", True):
+            raise ValueError(f"{source}: obs_asinh_scale and normalize.norm_obs cannot be "
+                             "combined: the asinh map is part of the policy (its features "
+                             "extractor) and would see normalised observations; use one of them")
     hp = Hyperparams(
         algo=algo, n_timesteps=n_timesteps, policy=str(s.pop("policy", "MlpPolicy")),
         n_envs=n_envs, normalize=_normalize(s.pop("normalize", None), source),

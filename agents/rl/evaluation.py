@@ -23,7 +23,6 @@ take no part in picking winners.
 from __future__ import annotations
 
 import csv
-import json
 import re
 import time
 from dataclasses import dataclass, field
@@ -43,6 +42,7 @@ from agents.rl.policies import (
     read_gains,
 )
 from fohflc_gym.envs._arm_config import DEFAULT_TORQUE_LIMIT
+from fohflc_gym.provenance import display_path, prepare_out, provenance, write_json
 from fohflc_gym.scenarios import SCENARIOS, get_scenario
 
 COLUMNS = ("scenario", "iae1", "iae2", "cof", "peak_torque1", "peak_torque2", "diverged")
@@ -85,13 +85,46 @@ def parse_scenarios(scenarios: str | list[str] | tuple[str, ...]) -> list[str]:
 
 
 def _label(spec: str) -> str:
+    """A column's default name: a shipped or classical name as is, a zip's stem, or for an
+    ``EvalCallback`` best model (``runs/sac_200k/best_model.zip``) its folder's name."""
     p = Path(spec)
-    return p.stem if p.suffix == ".zip" else spec
+    if p.suffix != ".zip":
+        return spec
+    if p.stem == "best_model":
+        parent = p.resolve().parent.name
+        return parent or p.stem
+    return p.stem
+
+
+def labels_of(policies: list[str], labels: list[str] | tuple[str, ...] | None = None,
+              continuous_reference: bool = True) -> list[str]:
+    """The column labels :func:`resolve` will give (learned ones first by ``labels``, in the
+    order of the learned policies), computed without loading anything."""
+    learned = [p for p in policies if is_model_spec(p)]
+    labels = list(labels or ())
+    if len(labels) > len(learned):
+        raise ValueError(f"--label: {len(labels)} labels for {len(learned)} learned "
+                         f"polic{'y' if len(learned) == 1 else 'ies'}")
+    given = dict(enumerate(labels))
+    out, refs, k = [], [], 0
+    for spec in policies:
+        if is_model_spec(spec):
+            out.append(given.get(k) or _label(spec))
+            k += 1
+        else:
+            out.append(spec)
+            if continuous_reference:
+                refs.append(f"{spec} (continuous)")
+    if len(set(out)) != len(out):
+        raise ValueError(f"policies must be distinct, got labels {out}; name them with --label")
+    return out + refs
 
 
 def resolve(policies: list[str], control_dt: float | None = None, gains: str = "tuned",
             gains_files: list[str] | tuple[str, ...] = (), continuous_reference: bool = True,
-            torque_limit: float = DEFAULT_TORQUE_LIMIT) -> tuple[list[Entry], float]:
+            torque_limit: float = DEFAULT_TORQUE_LIMIT, precision: str = "float64",
+            trust_pickle: bool = False,
+            labels: list[str] | tuple[str, ...] | None = None) -> tuple[list[Entry], float]:
     """Turn policy specs into comparison entries and fix the common ``control_dt``.
 
     :param policies: ``fohflc``, ``iohflc``, ``pid``, shipped model names or ``.zip`` paths
@@ -102,6 +135,11 @@ def resolve(policies: list[str], control_dt: float | None = None, gains: str = "
     :param continuous_reference: add each classical controller in continuous timing with the
         paper's gains
     :param torque_limit: the env's torque clip [N m]
+    :param precision: learned policies' evaluation, ``"float64"`` (bit-reproducible) or
+        ``"torch"`` (SB3's float32 predict)
+    :param trust_pickle: allow zips without a fohflc-gym record (unpickles them)
+    :param labels: names of the learned policies' columns, in order (default: their names,
+        file stems, or a best model's folder)
     """
     if not policies:
         raise ValueError("give at least one policy")
@@ -111,10 +149,12 @@ def resolve(policies: list[str], control_dt: float | None = None, gains: str = "
     for f in gains_files:
         kind, _ = read_gains(f)
         files[kind] = f
+    all_labels = labels_of(policies, labels, continuous_reference)
     learned: list[LearnedPolicy] = []
-    for spec in policies:
+    for spec, label in zip(policies, all_labels, strict=False):
         if is_model_spec(spec):
-            learned.append(load_learned(spec, _label(spec), control_dt))
+            learned.append(load_learned(spec, label, control_dt, precision=precision,
+                                        trust_pickle=trust_pickle))
     dts = {round(p.control_dt, 12) for p in learned}
     if len(dts) > 1:
         raise ValueError(f"the learned policies were trained at different control_dt "
@@ -133,7 +173,9 @@ def resolve(policies: list[str], control_dt: float | None = None, gains: str = "
     for spec in policies:
         if is_model_spec(spec):
             p = next(it)
-            desc = f"{p.kind} ({p.meta.get('train', {}).get('timesteps', '?')} steps)"
+            tr = p.meta.get("train", {})
+            steps = tr.get("num_timesteps", tr.get("timesteps", "?"))
+            desc = f"{p.kind} ({steps} steps, {p.precision})"
             if p.base is not None:
                 desc += f" on {p.base.kind}, correction +-{p.residual_scale:g} N m"
             entries.append(Entry(p.name, p, "sampled", description=desc))
@@ -281,7 +323,10 @@ def evaluate_policies(policies: list[str], scenarios: str | list[str] = "all",
                       gains: str = "tuned", gains_files: list[str] | tuple[str, ...] = (),
                       continuous_reference: bool = True, plots: str = "nominal",
                       torque_limit: float = DEFAULT_TORQUE_LIMIT,
-                      progress: bool = True) -> EvaluationReport:
+                      progress: bool = True, precision: str = "float64",
+                      trust_pickle: bool = False,
+                      labels: list[str] | tuple[str, ...] | None = None,
+                      overwrite: bool = False) -> EvaluationReport:
     """Evaluate policies on scenarios and write tables, a comparison and plots (module docstring).
 
     :param policies: ``fohflc``, ``iohflc``, ``pid``, ``sac``, ``ppo``, ``residual-sac`` or ``.zip``
@@ -295,13 +340,31 @@ def evaluate_policies(policies: list[str], scenarios: str | list[str] = "all",
     :param plots: ``"nominal"`` (default), ``"all"`` scenarios or ``"none"``
     :param torque_limit: the env's torque clip [N m]
     :param progress: show a progress bar
+    :param precision: ``"float64"`` (default: the same COF on every CPU) or ``"torch"``
+    :param trust_pickle: allow model zips without a fohflc-gym record (unpickles them)
+    :param labels: column names of the learned policies, in order
+    :param overwrite: replace the results of an earlier evaluation in ``out``
     """
     if plots not in PLOTS:
         raise ValueError(f"plots must be one of {PLOTS}, got {plots!r}")
+    if isinstance(torque_limit, bool) or not isinstance(torque_limit, (int, float)) or \
+            not (np.isfinite(torque_limit) and torque_limit > 0):
+        raise ValueError(f"torque_limit must be a finite number > 0 N m, got {torque_limit!r}")
+    if control_dt is not None and (isinstance(control_dt, bool) or
+                                   not isinstance(control_dt, (int, float)) or
+                                   not (np.isfinite(control_dt) and control_dt > 0)):
+        raise ValueError(f"control_dt must be a finite number > 0 s, got {control_dt!r}")
     names = parse_scenarios(scenarios)
-    entries, control_dt = resolve(list(policies), control_dt, gains, list(gains_files),
-                                  continuous_reference, torque_limit)
-    out = Path(out)
+    policies = list(policies)
+    cols = labels_of(policies, labels, continuous_reference)
+    files = ["evaluation.json", "comparison.csv", "comparison.md"]
+    files += [f"{_slug(c)}{ext}" for c in cols for ext in (".csv", ".md")]
+    files += [f"plots/{sc}.png" for sc in names
+              if plots == "all" or (plots == "nominal" and sc == "nominal")]
+    out = prepare_out(out, files, overwrite)
+    entries, control_dt = resolve(policies, control_dt, gains, list(gains_files),
+                                  continuous_reference, torque_limit, precision, trust_pickle,
+                                  labels)
     (out / "plots").mkdir(parents=True, exist_ok=True)
     from tqdm.auto import tqdm
 
@@ -330,27 +393,23 @@ def evaluate_policies(policies: list[str], scenarios: str | list[str] = "all",
         write_table(e.rows, out / _slug(e.label), f"{e.label}: {e.description}")
     cmp = comparison(entries, names)
     write_comparison(cmp, entries, out, control_dt)
-    from agents.rl.train import versions
-
+    conditions = {"control_dt": control_dt, "torque_limit": torque_limit,
+                  "precision": precision, "reset_seed": 0, "gains": gains,
+                  "scenarios": names, "sim_dt": "env default"}
     record = {
         "command": "evaluate", "control_dt": control_dt, "torque_limit": torque_limit,
+        "precision": precision,
         "gains": gains, "gains_files": list(gains_files), "scenarios": names,
         "policies": [{"label": e.label, "timing": e.timing, "reference": e.reference,
                       "description": e.description, "rows": e.rows,
                       **({"params": e.policy.params.to_dict()} if hasattr(e.policy, "params")
-                         else {"meta": {k: v for k, v in e.policy.meta.items()
+                         else {"file": display_path(e.policy.path) if e.policy.path else None,
+                               "precision": e.policy.precision,
+                               "meta": {k: v for k, v in e.policy.meta.items()
                                         if k not in ("normalize",)}})}
                      for e in entries],
-        "comparison": cmp, "wall_time_s": round(wall, 2), "versions": versions(),
-        "date": time.strftime("%Y-%m-%dT%H:%M:%S"),
+        "comparison": cmp, "wall_time_s": round(wall, 2),
+        "provenance": provenance(conditions),
     }
-    (out / "evaluation.json").write_text(json.dumps(record, indent=2, default=_json) + "\n")
+    write_json(out / "evaluation.json", record)
     return EvaluationReport(entries, names, control_dt, cmp, out)
-
-
-def _json(o: Any) -> Any:
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(f"not JSON serialisable: {type(o).__name__}")

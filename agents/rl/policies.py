@@ -3,21 +3,31 @@
 Every policy here has SB3's ``predict(obs, state, episode_start, deterministic)`` and a
 ``control_dt``, so one evaluation loop serves them all.
 
-**Model files run code when loaded.** An SB3 ``.zip`` holds pickled Python objects (spaces,
-schedules, the policy class); loading one from a source you do not trust can execute arbitrary
-code. This module therefore
+**Loading never runs code unless the user opts in.** An SB3 ``.zip`` holds pickled Python
+objects (spaces, schedules, the policy class) in its ``data`` entry; ``SAC.load`` unpickles them,
+and a crafted zip executes arbitrary code that way. This module therefore
 
 - resolves a bare name (``sac``, ``ppo``, ``residual-sac``) only to the models shipped in the
   package folder ``agents/models/``, never to a file in the current directory;
-- loads any other model only from a path the user gave explicitly (``--policy PATH.zip``);
-- reads the JSON parts of a zip first (the ``fohflc_gym.json`` record written by
-  ``fohflc train-rl``, SB3's ``data`` entry with the spaces' shapes and the algorithm's module)
-  and rejects a model trained for another observation or action space, or of an unknown
-  algorithm, *before* unpickling anything.
+- loads a zip written by ``fohflc train-rl`` (it carries a ``fohflc_gym.json`` record) without
+  unpickling anything: the architecture (policy class, ``net_arch``, activation, features
+  extractor, action bounds) comes from the JSON record and the weights from ``policy.pth``
+  through ``torch.load(..., weights_only=True)``;
+- loads any other SB3 zip (SAC, TD3 or PPO, no record) only with ``trust_pickle=True``
+  (``--trust-pickle``), after its JSON parts were checked: a model trained for another
+  observation or action space, or of another algorithm, is rejected before anything is
+  unpickled.
+
+**Two evaluation precisions.** ``precision="float64"`` (the default) runs the policy's
+deterministic action in float64 with a fixed order of operations (:mod:`agents.rl.mlp`): the
+same COF on every x86-64 CPU. ``precision="torch"`` runs the SB3 policy's own float32
+``predict``, whose COF differs between CPUs and BLAS settings by the spread measured in
+``benchmarks/results/policy_spread.json`` (the closed loop amplifies float32 rounding).
 """
 
 from __future__ import annotations
 
+import io
 import json
 import warnings
 import zipfile
@@ -35,7 +45,7 @@ from fohflc_gym.simulator import OBS_DIM
 
 MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
 META_NAME = "fohflc_gym.json"  # the zip member holding a model's fohflc-gym record
-META_FORMAT = 1
+META_FORMAT = 2  # 2: the record holds the policy architecture ("policy")
 DEFAULT_AGENT_CONTROL_DT = 0.01
 
 #: Trained policies shipped with the package: name -> file in ``agents/models/``.
@@ -131,6 +141,14 @@ def classical_policy(kind: str, control_dt: float | None,
 
 # -- model files -------------------------------------------------------------------------------
 
+PRECISIONS = ("float64", "torch")
+#: SB3 policy class of each algorithm: (module, class name).
+POLICY_CLASSES = {"sac": ("stable_baselines3.sac.policies", "SACPolicy"),
+                  "td3": ("stable_baselines3.td3.policies", "TD3Policy"),
+                  "ppo": ("stable_baselines3.common.policies", "ActorCriticPolicy")}
+FEATURES_EXTRACTORS = {"AsinhObs": "agents.rl.features"}
+
+
 @dataclass
 class ModelInfo:
     """What the JSON parts of a model zip say, read without unpickling anything.
@@ -142,6 +160,7 @@ class ModelInfo:
     :param action_low: action lower bound (per entry), if readable
     :param action_high: action upper bound
     :param meta: the fohflc-gym record (``fohflc_gym.json``), or None for a plain SB3 zip
+    :param data: SB3's ``data`` entry (JSON; pickled values stay base64 text)
     """
 
     path: Path
@@ -151,6 +170,7 @@ class ModelInfo:
     action_low: np.ndarray | None
     action_high: np.ndarray | None
     meta: dict[str, Any] | None
+    data: dict[str, Any] | None = None
 
 
 def _bound(text: Any) -> np.ndarray | None:
@@ -160,6 +180,20 @@ def _bound(text: Any) -> np.ndarray | None:
         return np.array(text.strip("[]").split(), dtype=np.float64)
     except ValueError:
         return None
+
+
+def algo_of(data: dict[str, Any]) -> str | None:
+    """SB3 algorithm of a zip's ``data`` JSON: SAC and TD3 by their policy module, PPO by
+    ``ActorCriticPolicy`` plus PPO-only keys (``clip_range``, ``n_epochs``; A2C has neither)."""
+    pc = data.get("policy_class")
+    module = str(pc.get("__module__", "")) if isinstance(pc, dict) else ""
+    for a in ("sac", "td3"):
+        if module.startswith(f"stable_baselines3.{a}."):
+            return a
+    if module.startswith("stable_baselines3.common.") and "n_epochs" in data \
+            and "clip_range" in data:
+        return "ppo"
+    return None
 
 
 def inspect_model(path: str | Path) -> ModelInfo:
@@ -175,22 +209,27 @@ def inspect_model(path: str | Path) -> ModelInfo:
             names = z.namelist()
             data = json.loads(z.read("data"))
             meta = json.loads(z.read(META_NAME)) if META_NAME in names else None
-    except (zipfile.BadZipFile, KeyError, json.JSONDecodeError, OSError) as exc:
+    except (zipfile.BadZipFile, KeyError, json.JSONDecodeError, OSError, UnicodeDecodeError) \
+            as exc:
         raise ValueError(f"{path} is not a stable-baselines3 model zip: {exc}") from None
-    module = str(data.get("policy_class", {}).get("__module__", ""))
-    algo = next((a for a in ALGOS if module.startswith(f"stable_baselines3.{a}.")), None)
+    if not isinstance(data, dict) or (meta is not None and not isinstance(meta, dict)):
+        raise ValueError(f"{path} is not a stable-baselines3 model zip: malformed data entry")
+    algo = algo_of(data)
     if meta is not None and meta.get("algo") in ALGOS:
         algo = meta["algo"]
     if algo is None:
+        pc = data.get("policy_class")
+        module = pc.get("__module__", "") if isinstance(pc, dict) else ""
         raise ValueError(f"{path}: unknown algorithm (policy class module {module!r}); "
                          f"fohflc-gym loads {', '.join(a.upper() for a in ALGOS)} models")
     obs, act = data.get("observation_space", {}), data.get("action_space", {})
-    if "_shape" not in obs or "_shape" not in act:
+    if not isinstance(obs, dict) or not isinstance(act, dict) or "_shape" not in obs \
+            or "_shape" not in act:
         raise ValueError(f"{path}: the model's observation or action space is not a Box "
                          "(TwoLinkArm-v0 has Box observations and actions)")
     return ModelInfo(path=path, algo=algo, obs_shape=tuple(obs["_shape"]),
                      action_shape=tuple(act["_shape"]), action_low=_bound(act.get("low")),
-                     action_high=_bound(act.get("high")), meta=meta)
+                     action_high=_bound(act.get("high")), meta=meta, data=data)
 
 
 def write_meta(path: str | Path, meta: dict[str, Any]) -> None:
@@ -206,35 +245,157 @@ def write_meta(path: str | Path, meta: dict[str, Any]) -> None:
     tmp.replace(path)
 
 
+def policy_record(model, algo: str) -> dict[str, Any]:
+    """What :func:`build_policy` needs to rebuild ``model.policy`` (``model`` an SB3 algorithm)
+    without unpickling: class, spaces, ``policy_kwargs`` with classes as names (JSON).
+
+    :raises ValueError: a policy keyword that is not plain data (a custom class) -- such a
+        model can only be loaded through SB3's pickles
+    """
+    from agents.rl.config import activation_name
+
+    kw: dict[str, Any] = {}
+    for k, v in dict(model.policy_kwargs or {}).items():
+        if k == "activation_fn":
+            v = activation_name(v)
+        elif k == "features_extractor_class":
+            if v.__name__ not in FEATURES_EXTRACTORS or \
+                    v.__module__ != FEATURES_EXTRACTORS[v.__name__]:
+                raise ValueError(f"features extractor {v.__module__}.{v.__name__} cannot be "
+                                 "recorded as data")
+            v = v.__name__
+        try:
+            json.dumps(v)
+        except TypeError:
+            raise ValueError(f"policy_kwargs[{k!r}] = {v!r} is not plain data") from None
+        kw[k] = v
+    if algo == "ppo":  # PPO passes use_sde to its policy outside policy_kwargs
+        kw.setdefault("use_sde", bool(model.use_sde))
+    policy = model.policy
+    return {"class": POLICY_CLASSES[algo][1],
+            "observation_shape": list(policy.observation_space.shape),
+            "action_low": [float(x) for x in policy.action_space.low],
+            "action_high": [float(x) for x in policy.action_space.high],
+            "policy_kwargs": kw}
+
+
+def _sb3_kwargs(kw: dict[str, Any]) -> dict[str, Any]:
+    """JSON ``policy_kwargs`` -> constructor arguments (names -> classes)."""
+    import importlib
+
+    from agents.rl.config import activation_class
+
+    out = dict(kw)
+    if out.get("activation_fn") is not None:
+        out["activation_fn"] = activation_class(out["activation_fn"])
+    fe = out.get("features_extractor_class")
+    if fe is not None:
+        if fe not in FEATURES_EXTRACTORS:
+            raise ValueError(f"unknown features extractor {fe!r} in the record")
+        out["features_extractor_class"] = getattr(
+            importlib.import_module(FEATURES_EXTRACTORS[fe]), fe)
+    return out
+
+
+def _record_policy(info: ModelInfo) -> dict[str, Any]:
+    """The record's ``policy`` entry; for records of format 1 (before it existed) derived from
+    the recorded hyperparameters and the JSON parts of ``data``."""
+    meta = info.meta or {}
+    rec = meta.get("policy")
+    if rec:
+        return rec
+    data = info.data or {}
+    pk = data.get("policy_kwargs")
+    if not isinstance(pk, dict) or ":serialized:" in pk:
+        pk = dict((meta.get("hyperparams") or {}).get("policy_kwargs") or {})
+    if info.action_low is None or info.action_high is None:
+        raise ValueError(f"{info.path}: the action bounds are not readable")
+    return {"class": POLICY_CLASSES[info.algo][1], "observation_shape": list(info.obs_shape),
+            "action_low": info.action_low.tolist(), "action_high": info.action_high.tolist(),
+            "policy_kwargs": pk}
+
+
+def build_policy(info: ModelInfo):
+    """The SB3 policy of a zip with a fohflc-gym record, unpickling nothing: architecture from
+    the record, weights from ``policy.pth`` with ``torch.load(weights_only=True)``."""
+    import importlib
+
+    import torch
+    from gymnasium import spaces
+
+    rec = _record_policy(info)
+    module, cls_name = POLICY_CLASSES[info.algo]
+    if rec.get("class") != cls_name:
+        raise ValueError(f"{info.path}: record names policy class {rec.get('class')!r}, "
+                         f"expected {cls_name} for {info.algo.upper()}")
+    cls = getattr(importlib.import_module(module), cls_name)
+    shape = tuple(int(n) for n in rec["observation_shape"])
+    obs_space = spaces.Box(-np.inf, np.inf, shape, dtype=np.float64)
+    act_space = spaces.Box(np.asarray(rec["action_low"], np.float32),
+                           np.asarray(rec["action_high"], np.float32), dtype=np.float32)
+    try:
+        with zipfile.ZipFile(info.path) as z:
+            payload = z.read("policy.pth")
+        state = torch.load(io.BytesIO(payload), map_location="cpu", weights_only=True)
+    except (KeyError, zipfile.BadZipFile, RuntimeError, OSError) as exc:
+        raise ValueError(f"{info.path}: cannot read the weights (policy.pth) as plain tensors: "
+                         f"{exc}") from None
+    with torch.random.fork_rng(devices=[]):  # the throw-away initial weights use no global RNG
+        try:
+            policy = cls(obs_space, act_space, lambda _: 0.0, **_sb3_kwargs(rec["policy_kwargs"]))
+        except TypeError as exc:
+            raise ValueError(f"{info.path}: the record's policy_kwargs do not fit {cls_name}: "
+                             f"{exc}") from None
+    try:
+        policy.load_state_dict(state)
+    except RuntimeError as exc:
+        raise ValueError(f"{info.path}: the weights do not fit the recorded architecture: "
+                         f"{str(exc).splitlines()[0]}") from None
+    policy.set_training_mode(False)
+    return policy
+
+
 class LearnedPolicy:
-    """A trained SB3 model as a policy on raw ``TwoLinkArm-v0`` observations.
+    """A trained SB3 policy as a policy on raw ``TwoLinkArm-v0`` observations.
 
-    Applies the observation normalisation it was trained with (stored as numbers in its record,
-    not as a pickled ``VecNormalize``) and, for a residual agent, adds the base controller's
-    torque to the model's correction.
+    Applies what the record says lives outside the network (format-1 records: the asinh map;
+    a ``VecNormalize``'s statistics, stored as numbers) and, for a residual agent, adds the base
+    controller's torque to the network's correction.
 
-    :param model: the SB3 model
+    :param model: the SB3 policy object (``SACPolicy``, ``TD3Policy``, ``ActorCriticPolicy``) or
+        a whole SB3 model (its ``.policy`` is used)
     :param meta: its fohflc-gym record
     :param name: label in tables and plots
+    :param precision: ``"float64"`` (bit-reproducible, :mod:`agents.rl.mlp`) or ``"torch"``
+        (SB3's float32 ``predict``)
     """
 
-    def __init__(self, model, meta: dict[str, Any], name: str) -> None:
-        self.model = model
+    def __init__(self, model, meta: dict[str, Any], name: str,
+                 precision: str = "float64") -> None:
+        if precision not in PRECISIONS:
+            raise ValueError(f"precision must be one of {PRECISIONS}, got {precision!r}")
+        self.model = getattr(model, "policy", model)
         self.meta = meta
         self.name = name
+        self.precision = precision
+        self.path: Path | None = None
         self.algo = meta.get("algo", "?")
         env_kwargs = meta.get("env_kwargs", {})
         self.control_dt = float(env_kwargs.get("control_dt", DEFAULT_AGENT_CONTROL_DT))
         self.torque_limit = float(env_kwargs.get("torque_limit", DEFAULT_TORQUE_LIMIT))
         asinh = meta.get("obs_asinh_scale")
-        self._asinh = None if asinh is None else np.asarray(asinh, dtype=np.float64)
+        self._asinh = None
+        if asinh is not None and not meta.get("obs_asinh_in_policy"):
+            self._asinh = np.ascontiguousarray(asinh, dtype=np.float64)
         norm = meta.get("normalize")
-        self._mean = self._var = None
+        self._norm = None
         if norm:
-            self._mean = np.asarray(norm["mean"], dtype=np.float64)
-            self._var = np.asarray(norm["var"], dtype=np.float64)
-            self._clip = float(norm["clip_obs"])
-            self._eps = float(norm["epsilon"])
+            self._norm = (np.ascontiguousarray(norm["mean"], dtype=np.float64),
+                          np.ascontiguousarray(norm["var"], dtype=np.float64),
+                          float(norm["epsilon"]), float(norm["clip_obs"]))
+        from agents.rl.mlp import from_sb3_policy
+
+        self.f64 = from_sb3_policy(self.model) if precision == "float64" else None
         res = meta.get("residual")
         self.base = None
         self.residual_scale = None
@@ -248,13 +409,18 @@ class LearnedPolicy:
         return f"residual-{self.algo}" if self.base is not None else self.algo
 
     def normalize_obs(self, obs: np.ndarray) -> np.ndarray:
-        """The model's input for raw observations: the asinh map, then the normalisation."""
+        """The SB3 policy's input for raw observations: what the record says is applied outside
+        the network (format-1 asinh map, then the normalisation), in float64."""
+        from agents.rl.mlp import asinh_map, normalize_map
+
+        x = np.ascontiguousarray(obs, dtype=np.float64)
+        single = x.ndim == 1
+        x = x.reshape(1, -1) if single else x
         if self._asinh is not None:
-            obs = np.arcsinh(obs / self._asinh)
-        if self._mean is None:
-            return obs
-        return np.clip((obs - self._mean) / np.sqrt(self._var + self._eps), -self._clip,
-                       self._clip)
+            x = asinh_map(x, self._asinh)
+        if self._norm is not None:
+            x = normalize_map(x, *self._norm)
+        return x[0] if single else x
 
     def reset(self) -> None:
         if self.base is not None:
@@ -267,16 +433,23 @@ class LearnedPolicy:
         if obs.shape[-1:] != (OBS_DIM,) or obs.ndim not in (1, 2):
             raise ValueError(f"observation must have shape ({OBS_DIM},) or (N, {OBS_DIM}), "
                              f"got {obs.shape}")
-        action, _ = self.model.predict(self.normalize_obs(obs).astype(np.float32),
-                                       deterministic=deterministic)
-        action = np.asarray(action, dtype=np.float64)
+        x = self.normalize_obs(obs)
+        if self.precision == "float64":
+            if not deterministic:
+                raise ValueError("precision='float64' computes the deterministic action; use "
+                                 "precision='torch' for sampled actions")
+            action = self.f64(x)
+        else:
+            action, _ = self.model.predict(x.astype(np.float32), deterministic=deterministic)
+            action = np.asarray(action, dtype=np.float64)
         if self.base is not None:
             base, _ = self.base.predict(obs, episode_start=episode_start)
             action = base + np.clip(action, -self.residual_scale, self.residual_scale)
         return action, None
 
     def __repr__(self) -> str:
-        return f"LearnedPolicy({self.name!r}, algo={self.algo}, control_dt={self.control_dt})"
+        return (f"LearnedPolicy({self.name!r}, algo={self.algo}, control_dt={self.control_dt}, "
+                f"precision={self.precision})")
 
 
 def check_model_spaces(info: ModelInfo, torque_limit: float = DEFAULT_TORQUE_LIMIT) -> None:
@@ -296,19 +469,27 @@ def check_model_spaces(info: ModelInfo, torque_limit: float = DEFAULT_TORQUE_LIM
                          f"{info.action_high.tolist()}, not by {what} of {bound:g} N m")
 
 
-def load_learned(spec: str | Path, name: str | None = None,
-                 control_dt: float | None = None) -> LearnedPolicy:
+def load_learned(spec: str | Path, name: str | None = None, control_dt: float | None = None,
+                 precision: str = "float64", trust_pickle: bool = False) -> LearnedPolicy:
     """Load a trained policy: a shipped name (``sac``, ``ppo``, ``residual-sac``) or a zip path.
 
-    A bare name is looked up only in the package's ``agents/models/`` folder. A path is loaded
-    because the user asked for it; its JSON parts are checked before anything is unpickled.
+    A bare name is looked up only in the package's ``agents/models/`` folder. A zip with a
+    fohflc-gym record (written by ``fohflc train-rl``, and every shipped model) is loaded
+    without unpickling anything; any other SB3 SAC/TD3/PPO zip only with ``trust_pickle``.
 
     :param spec: shipped name or path to a ``.zip``
     :param name: label (default: the name or the file stem)
     :param control_dt: for a plain SB3 zip without a fohflc-gym record: the env step it was
         trained at (default 0.01 s); must match the record otherwise
-    :raises ValueError: missing file, foreign spaces, unknown algorithm, control_dt mismatch
+    :param precision: ``"float64"`` (default; the same COF on every CPU) or ``"torch"`` (SB3's
+        float32 predict)
+    :param trust_pickle: allow unpickling a zip without a fohflc-gym record (runs any code the
+        file contains)
+    :raises ValueError: missing file, foreign spaces, unknown algorithm, control_dt mismatch,
+        a zip without record and no ``trust_pickle``
     """
+    if precision not in PRECISIONS:
+        raise ValueError(f"precision must be one of {PRECISIONS}, got {precision!r}")
     spec_s = str(spec)
     if spec_s in SHIPPED:
         path = MODELS_DIR / SHIPPED[spec_s]
@@ -326,6 +507,11 @@ def load_learned(spec: str | Path, name: str | None = None,
     check_model_spaces(info)
     meta = dict(info.meta or {})
     if info.meta is None:  # a plain SB3 model: assume the direct agent at the given control_dt
+        if not trust_pickle:
+            raise ValueError(f"{path} has no fohflc-gym record (it was not written by `fohflc "
+                             "train-rl`): loading it means unpickling its data, which runs any "
+                             "code the file contains. Pass trust_pickle=True (CLI: "
+                             "--trust-pickle) only if you trust the file")
         meta = {"algo": info.algo, "env_kwargs": {
             "control_dt": control_dt or DEFAULT_AGENT_CONTROL_DT,
             "torque_limit": float(info.action_high[0]) if info.action_high is not None
@@ -348,10 +534,15 @@ def load_learned(spec: str | Path, name: str | None = None,
         if trained_g != now:
             warnings.warn(f"{path} was trained on a plant with gravity={trained_g!r}; the "
                           f"scenarios now use gravity={now!r}", stacklevel=2)
-    from agents.rl.train import algo_class
+    if info.meta is not None:
+        policy = build_policy(info)
+    else:
+        from agents.rl.train import algo_class
 
-    model = algo_class(info.algo).load(path, device="cpu")
-    return LearnedPolicy(model, meta, label)
+        policy = algo_class(info.algo).load(path, device="cpu").policy
+    pol = LearnedPolicy(policy, meta, label, precision)
+    pol.path = path
+    return pol
 
 
 def is_model_spec(spec: str) -> bool:

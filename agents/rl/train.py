@@ -13,24 +13,27 @@
 | ``train.json`` | seed, timesteps, wall time, env time share, best eval COF, versions |
 
 Every saved zip carries a ``fohflc_gym.json`` record (algorithm, ``env_kwargs`` incl.
-``control_dt``, the residual base controller and its gains, the observation-normalisation
-statistics as numbers) so that :func:`agents.rl.policies.load_learned` can evaluate it without a
-separate ``VecNormalize`` pickle.
+``control_dt``, the policy's architecture as data, the residual base controller and its gains,
+the observation-normalisation statistics as numbers) so that
+:func:`agents.rl.policies.load_learned` can evaluate it without unpickling anything and without
+a separate ``VecNormalize`` pickle.
 
 The env stack, inside out: the arms (``ArmVecEnv`` over the native vector env, or SB3's
 ``DummyVecEnv`` of single envs) -> ``VecMonitor`` (episode return = -COF) ->
-``ResidualVecEnv`` (``--residual``) -> ``AsinhObservation`` (``obs_asinh_scale``) ->
-``RewardScale`` -> ``VecNormalize``.
+``ResidualVecEnv`` (``--residual``) -> ``RewardScale`` -> ``VecNormalize``. The asinh
+observation map (``obs_asinh_scale``) is the policy's features extractor
+(:class:`agents.rl.features.AsinhObs`), so a saved direct agent evaluates through plain SB3.
+
+Training runs whole rollouts: PPO ``n_steps * n_envs`` env steps at a time, off-policy algorithms
+``n_envs``. A ``timesteps`` that is not a multiple is rounded up by SB3 (with a warning here),
+and the records report the steps actually trained (``model.num_timesteps``).
 """
 
 from __future__ import annotations
 
 import importlib.util
 import inspect
-import json
 import platform
-import shlex
-import sys
 import time
 import warnings
 from dataclasses import dataclass
@@ -41,8 +44,14 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
 
 from agents.rl.config import ENV_ID, RESIDUAL_BASES, Hyperparams, check_algo, load_hyperparams
-from agents.rl.policies import DEFAULT_AGENT_CONTROL_DT, classical_policy, write_meta
+from agents.rl.policies import (
+    DEFAULT_AGENT_CONTROL_DT,
+    classical_policy,
+    policy_record,
+    write_meta,
+)
 from fohflc_gym.envs._arm_config import DEFAULT_TORQUE_LIMIT
+from fohflc_gym.provenance import command_line, prepare_out, provenance, write_json
 
 VEC_ENVS = ("auto", "native", "dummy")
 # Measured in benchmarks/bench_rl.py (see docs/rl.md): the native vector env is faster than
@@ -127,13 +136,7 @@ def build_env(hp: Hyperparams, n_envs: int, seed: int, backend: str, residual: s
     """
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-    from agents.rl.vec_env import (
-        AsinhObservation,
-        EnvTimer,
-        ResidualVecEnv,
-        RewardScale,
-        asinh_scales,
-    )
+    from agents.rl.vec_env import EnvTimer, ResidualVecEnv, RewardScale
 
     kw = env_kwargs_of(hp)
     venv = make_arm_vec_env(n_envs, kw, backend)
@@ -144,8 +147,6 @@ def build_env(hp: Hyperparams, n_envs: int, seed: int, backend: str, residual: s
     if residual is not None:
         base = classical_policy(residual, kw["control_dt"], residual_gains, kw["torque_limit"])
         venv = ResidualVecEnv(venv, base, hp.residual_scale)
-    if hp.obs_asinh_scale is not None:
-        venv = AsinhObservation(venv, asinh_scales(hp.obs_asinh_scale))
     # Always present (factor 1 in an eval env) so that train and eval stacks have the same
     # wrappers, which SB3's sync_envs_normalization walks in lockstep.
     venv = RewardScale(venv, hp.reward_scale if training else 1.0)
@@ -168,7 +169,7 @@ def _find_vecnormalize(venv):
     return None
 
 
-def _meta(algo: str, hp: Hyperparams, residual: str | None, base, train_venv,
+def _meta(algo: str, hp: Hyperparams, residual: str | None, base, train_venv, model,
           extra: dict[str, Any]) -> dict[str, Any]:
     vn = _find_vecnormalize(train_venv)
     norm = None
@@ -189,7 +190,8 @@ def _meta(algo: str, hp: Hyperparams, residual: str | None, base, train_venv,
         asinh = asinh_scales(hp.obs_asinh_scale).tolist()
     return {"algo": algo, "env_id": ENV_ID, "env_kwargs": env_kwargs_of(hp),
             "plant_gravity": gravity, "residual": res, "obs_asinh_scale": asinh,
-            "normalize": norm, "hyperparams": hp.to_dict(), **extra}
+            "obs_asinh_in_policy": asinh is not None, "normalize": norm,
+            "policy": policy_record(model, algo), "hyperparams": hp.to_dict(), **extra}
 
 
 def _callbacks(model_meta, out: Path, eval_env, hp: Hyperparams, n_envs: int, algo: str,
@@ -198,7 +200,7 @@ def _callbacks(model_meta, out: Path, eval_env, hp: Hyperparams, n_envs: int, al
         """Write the fohflc-gym record (with the current normalisation) into best_model.zip."""
 
         def _on_step(self) -> bool:
-            meta = model_meta(self.model.num_timesteps)
+            meta = model_meta(self.model)
             write_meta(out / "best_model.zip", meta)
             return True
 
@@ -209,7 +211,7 @@ def _callbacks(model_meta, out: Path, eval_env, hp: Hyperparams, n_envs: int, al
             if self.n_calls % self.save_freq == 0:
                 path = Path(self._checkpoint_path(extension="zip"))
                 self.model.save(path)
-                write_meta(path, model_meta(self.num_timesteps))
+                write_meta(path, model_meta(self.model))
                 if self.verbose >= 2:
                     print(f"Saving model checkpoint to {path}")
             return True
@@ -275,20 +277,39 @@ def versions() -> dict[str, str]:
             "machine": platform.machine()}
 
 
+def rollout_steps(algo: str, hp: Hyperparams, n_envs: int) -> int:
+    """Env steps SB3 collects between two checks of ``total_timesteps``."""
+    if algo == "ppo":
+        return int(hp.algo_kwargs.get("n_steps", 2048)) * n_envs
+    return n_envs
+
+
+def trained_steps(algo: str, hp: Hyperparams, n_envs: int, timesteps: int) -> int:
+    """The steps SB3 will actually train for ``timesteps``: rounded up to whole rollouts."""
+    r = rollout_steps(algo, hp, n_envs)
+    return -(-timesteps // r) * r
+
+
+#: Files a run writes at the top of its folder (an existing one is refused without overwrite).
+def run_files(algo: str) -> list[str]:
+    return [f"{algo}.zip", "best_model.zip", "train.json", "config.yml"]
+
+
 def train(algo: str, timesteps: int | None = None, seed: int = 0, out: str | Path = "runs/rl",
           residual: str | None = None, residual_gains: Any = "tuned",
           hyperparams: str | Path | Hyperparams | None = None, vec_env: str = "auto",
           n_envs: int | None = None, eval_freq: int = 10_000, n_eval_episodes: int = 1,
           checkpoint_freq: int = 50_000, tensorboard: bool = True, progress_bar: bool = True,
           n_threads: int | None = 1, device: str = "cpu", verbose: int = 0,
-          command: str | None = None) -> TrainResult:
+          command: str | None = None, overwrite: bool = False) -> TrainResult:
     """Train an SB3 agent on ``TwoLinkArm-v0`` (see the module docstring for what is written).
 
     :param algo: ``"sac"``, ``"td3"`` or ``"ppo"``
-    :param timesteps: env steps (default: the YAML's ``n_timesteps``)
+    :param timesteps: env steps asked for (default: the YAML's ``n_timesteps``); SB3 trains
+        whole rollouts, so it may train more (warned; ``record["timesteps"]`` is what it did)
     :param seed: seed of the algorithm, the training envs (``seed + i``) and the eval env
         (``seed + 10_000``)
-    :param out: run folder (created)
+    :param out: run folder (created; one that holds a model is refused unless ``overwrite``)
     :param residual: ``"fohflc"``, ``"iohflc"`` or ``"pid"``: learn a correction on top of that
         controller's torque; None: learn the torques directly
     :param residual_gains: the base controller's gains: ``"tuned"`` (shipped, tuned at the env's
@@ -308,8 +329,10 @@ def train(algo: str, timesteps: int | None = None, seed: int = 0, out: str | Pat
         shared CPU); None leaves torch's default
     :param device: torch device
     :param verbose: SB3 verbosity
-    :param command: the command line to record (default: ``sys.argv``)
-    :raises ValueError: unknown algorithm or residual base, non-positive timesteps, bad YAML
+    :param command: the command line to record (default: ``sys.argv``, paths made relative)
+    :param overwrite: replace the model, records and config of an earlier run in ``out``
+    :raises ValueError: unknown algorithm or residual base, non-positive timesteps, bad YAML,
+        an unusable ``out``
     """
     check_algo(algo)
     if residual is not None and residual not in RESIDUAL_BASES:
@@ -326,12 +349,16 @@ def train(algo: str, timesteps: int | None = None, seed: int = 0, out: str | Pat
     for name, v in (("eval_freq", eval_freq), ("n_eval_episodes", n_eval_episodes),
                     ("checkpoint_freq", checkpoint_freq)):
         _check_int(name, v, 1)
+    out = prepare_out(out, run_files(algo), overwrite)
+    planned = trained_steps(algo, hp, n_envs, timesteps)
+    if planned != timesteps:
+        warnings.warn(f"{algo.upper()} trains whole rollouts of {rollout_steps(algo, hp, n_envs)} "
+                      f"env steps ({n_envs} envs): {timesteps} steps asked, {planned} will be "
+                      "trained", stacklevel=2)
     import torch
 
     if n_threads is not None:
         torch.set_num_threads(int(n_threads))
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     backend = AUTO_VEC_ENV if vec_env == "auto" else vec_env
 
     venv, timer, base = build_env(hp, n_envs, seed, backend, residual, residual_gains, True)
@@ -356,13 +383,19 @@ def train(algo: str, timesteps: int | None = None, seed: int = 0, out: str | Pat
         kwargs["action_noise"] = noise
     model = cls(hp.policy, venv, seed=seed, device=device, verbose=verbose,
                 tensorboard_log=tb_dir, policy_kwargs=hp.sb3_policy_kwargs(), **kwargs)
-    command = command or " ".join(shlex.quote(a) for a in ["fohflc", *sys.argv[1:]])
-    train_info = {"seed": seed, "timesteps": timesteps, "n_envs": n_envs, "vec_env": backend,
-                  "command": command}
+    command = command or command_line()
+    kw = env_kwargs_of(hp)
+    conditions = {"control_dt": kw["control_dt"], "torque_limit": kw["torque_limit"],
+                  "scenario": kw["scenario"], "seed": seed, "eval_seed": seed + 10_000,
+                  "n_envs": n_envs, "timesteps_requested": timesteps, "residual": residual,
+                  "torch_threads": torch.get_num_threads(), "device": device,
+                  "eval_precision": "torch (EvalCallback: SB3 float32 predict)"}
+    train_info = {"seed": seed, "timesteps_requested": timesteps, "n_envs": n_envs,
+                  "vec_env": backend, "command": command}
 
-    def model_meta(num_timesteps: int) -> dict[str, Any]:
-        return _meta(algo, hp, residual, base, venv,
-                     {"train": {**train_info, "num_timesteps": int(num_timesteps)}})
+    def model_meta(m) -> dict[str, Any]:
+        return _meta(algo, hp, residual, base, venv, m,
+                     {"train": {**train_info, "num_timesteps": int(m.num_timesteps)}})
 
     callbacks, sb3_bar = _callbacks(model_meta, out, eval_env, hp, n_envs, algo, eval_freq,
                                     n_eval_episodes, checkpoint_freq, progress_bar)
@@ -372,25 +405,28 @@ def train(algo: str, timesteps: int | None = None, seed: int = 0, out: str | Pat
     wall = time.perf_counter() - t0
     model_path = out / f"{algo}.zip"
     model.save(model_path)
-    write_meta(model_path, model_meta(model.num_timesteps))
+    write_meta(model_path, model_meta(model))
     best_path = out / "best_model.zip"
     eval_cb = callbacks[0]
-    if not best_path.is_file():  # no evaluation ran (timesteps < eval_freq): the final model
+    if not np.isfinite(eval_cb.best_mean_reward):
+        # no evaluation ran (timesteps < eval_freq): the final model is the best one
         model.save(best_path)
-        write_meta(best_path, model_meta(model.num_timesteps))
+        write_meta(best_path, model_meta(model))
     best_cof = float(-eval_cb.best_mean_reward) if np.isfinite(eval_cb.best_mean_reward) \
         else float("nan")
     record = {
-        "algo": algo, "residual": residual, **train_info, "env_kwargs": env_kwargs_of(hp),
+        "algo": algo, "residual": residual, **train_info,
+        "timesteps": int(model.num_timesteps), "env_kwargs": kw,
         "wall_time_s": round(wall, 2), "env_time_s": round(timer.env_time, 3),
         "env_time_share": round(timer.env_time / wall, 4) if wall > 0 else None,
         "steps_per_s": round(model.num_timesteps / wall, 1) if wall > 0 else None,
         "best_eval_cof": best_cof, "tensorboard": tb_dir is not None,
         "hyperparams_source": hp.source, "versions": versions(),
         "date": time.strftime("%Y-%m-%dT%H:%M:%S"),
+        "provenance": {**provenance(conditions), "command": command},
     }
     _write_config(out / "config.yml", hp, record)
-    (out / "train.json").write_text(json.dumps(record, indent=2) + "\n")
+    write_json(out / "train.json", record)
     venv.close()
     eval_env.close()
     return TrainResult(out=out, model_path=model_path, best_model_path=best_path,
@@ -401,6 +437,6 @@ def _write_config(path: Path, hp: Hyperparams, record: dict[str, Any]) -> None:
     import yaml
 
     doc = {ENV_ID: hp.to_dict(),
-           "run": {k: record[k] for k in ("algo", "residual", "seed", "timesteps", "n_envs",
-                                          "vec_env", "command")}}
+           "run": {k: record[k] for k in ("algo", "residual", "seed", "timesteps_requested",
+                                          "timesteps", "n_envs", "vec_env", "command")}}
     path.write_text(yaml.safe_dump(doc, sort_keys=False))
