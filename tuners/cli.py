@@ -266,6 +266,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 def _common(p: argparse.ArgumentParser) -> None:
     from fohflc_gym.scenarios import SCENARIOS
+    from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
 
     p.add_argument("--controller", choices=CONTROLLERS, default="fohflc", help="controller kind")
     p.add_argument("--scenario", choices=list(SCENARIOS), default="nominal", metavar="NAME",
@@ -280,9 +281,9 @@ def _common(p: argparse.ArgumentParser) -> None:
                    help="sample period for --timing sampled [s] (default: %(default)s = sim_dt)")
     p.add_argument("--torque-limit", type=_number(float, 0.0, strict=True, allow_inf=True,
                                                   unit=" N m"),
-                   default=20.0, help="actuator saturation |tau_i| <= limit [N m]; inf = "
-                                      "unlimited, the paper's world (default: %(default)s, the "
-                                      "env's)")
+                   default=DEFAULT_TORQUE_LIMIT,
+                   help="actuator saturation |tau_i| <= limit [N m]; inf = unlimited, the paper's "
+                        "world (default: %(default)s, the env's)")
     p.add_argument("--executor", default=None,
                    help="none, processes[:N], threads[:N], dask-local[:N], or a Dask scheduler "
                         "address tcp://host:port (default: %(default)s = in-process, all cores)")

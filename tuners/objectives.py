@@ -14,9 +14,7 @@ from fohflc_gym.controllers import TIMINGS
 from fohflc_gym.evaluate import evaluate_batch
 from fohflc_gym.params import DEFAULT_OPTIONS, OperatorOptions, get_layout
 from fohflc_gym.scenarios import Scenario, get_scenario
-
-#: The default actuator saturation [N m]: the env's (``math.inf`` for the paper's world).
-DEFAULT_TORQUE_LIMIT = 20.0
+from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT  # 20 N m, the env's and evaluator's
 
 
 class ControllerObjective:
