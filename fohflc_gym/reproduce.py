@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fohflc_gym.envs._arm_config import DEFAULT_TORQUE_LIMIT
 from fohflc_gym.paper_data import lookup
 from fohflc_gym.params import (
     DEFAULT_OPTIONS,
@@ -31,12 +32,16 @@ from fohflc_gym.params import (
     LAYOUTS,
     PID_GAINS,
 )
+from fohflc_gym.provenance import write_json
 from fohflc_gym.scenarios import SCENARIOS
 
 KINDS = ("fohflc", "iohflc", "pid")
 LABELS = {"fohflc": "FOHFLC", "iohflc": "IOHFLC", "pid": "PID"}
 PAPER_GAINS = {"fohflc": FOHFLC_TABLE4, "iohflc": IOHFLC_TABLE4}
 SAMPLED_DT = 1e-4
+#: The paper's world has no actuator limit; every run here passes it explicitly and reports
+#: each controller's peak torque against the env's default limit (DEFAULT_TORQUE_LIMIT).
+PAPER_TORQUE_LIMIT = np.inf
 TABLES = {
     "table4": ("Table 4: nominal", ["nominal"]),
     "table5": ("Table 5: +-5 % parameter variations",
@@ -126,7 +131,8 @@ def tune(kind: str, budget: Budget, seed: int, folder: RunFolder, executor=None)
         bar.set_postfix(best_cof=f"{p.best_fun:.4g}")
         bar.refresh()
 
-    res = tuner.minimize(ControllerObjective(kind, "nominal"), layout.bounds,
+    objective = ControllerObjective(kind, "nominal", torque_limit=PAPER_TORQUE_LIMIT)
+    res = tuner.minimize(objective, layout.bounds,
                          budget=budget.evaluations, seed=seed,
                          scale=["log" if s else "linear" for s in layout.log_scale],
                          callback=progress, checkpoint=ckpt, resume=True, executor=executor)
@@ -135,9 +141,11 @@ def tune(kind: str, budget: Budget, seed: int, folder: RunFolder, executor=None)
     out = {"kind": kind, "params": dict(zip(layout.names, map(float, res.x), strict=True)),
            "cof": float(res.fun), "nfev": res.nfev, "wall_time_s": res.wall_time,
            "tuner": res.to_dict()}
-    (folder.out / f"gains_{kind}.json").write_text(json.dumps(
-        {"kind": kind, "params": out["params"], "cof_nominal": out["cof"],
-         "tuner": "cuckoo", "budget": budget.name, "seed": seed}, indent=2))
+    write_json(folder.out / f"gains_{kind}.json",
+               {"kind": kind, "params": out["params"], "cof_nominal": out["cof"],
+                "tuner": "cuckoo", "budget": budget.name, "seed": seed,
+                "conditions": {"scenario": "nominal", "timing": "continuous",
+                               "torque_limit": PAPER_TORQUE_LIMIT}})
     folder.finish(phase, out)
     return out
 
@@ -173,7 +181,8 @@ def evaluate_all(ctrls: dict[str, tuple[str, np.ndarray]], folder: RunFolder) ->
     for (kind, sc, timing), labs in tqdm(groups.items(), desc="evaluate", unit="batch"):
         X = np.stack([ctrls[lab][1] for lab in labs])
         res = evaluate_batch(kind, X, sc, timing=timing,
-                             control_dt=SAMPLED_DT if timing == "sampled" else None)
+                             control_dt=SAMPLED_DT if timing == "sampled" else None,
+                             torque_limit=PAPER_TORQUE_LIMIT)
         for i, lab in enumerate(labs):
             rows.append({"controller": lab, "kind": kind, "scenario": sc, "timing": timing,
                          **res[i].to_dict()})
@@ -220,7 +229,9 @@ def table_rows(idx: dict, scenarios: list[str]) -> list[dict]:
                 row[f"ratio{j+1}"] = ours["iae"][j] / row[f"paper_iae{j+1}"]
                 row[f"paper_gains_iae{j+1}"] = None if pg is None else pg["iae"][j]
                 row[f"sampled_iae{j+1}"] = samp["iae"][j]
+                row[f"peak_torque{j+1}"] = ours["peak_torque"][j]
                 row[f"ranking{j+1}"] = ranking_holds(idx, sc, j)
+            row["over_limit"] = max(ours["peak_torque"]) > DEFAULT_TORQUE_LIMIT
             row["diverged"] = ours["diverged"]
             row["sampled_diverged"] = samp["diverged"]
             rows.append(row)
@@ -229,18 +240,24 @@ def table_rows(idx: dict, scenarios: list[str]) -> list[dict]:
 
 def markdown_table(title: str, rows: list[dict]) -> str:
     head = ("| scenario | controller | IAE1 ours | IAE1 paper | ratio | IAE2 ours | IAE2 paper | "
-            "ratio | ranking holds (1, 2) | Table 4 gains, ours (1, 2) | sampled 1e-4 s (1, 2) |")
-    lines = [f"### {title}", "", head, "|" + "---|" * 11]
+            "ratio | peak torque [N m] (1, 2) | ranking holds (1, 2) | "
+            "Table 4 gains, ours (1, 2) | sampled 1e-4 s (1, 2) |")
+    lines = [f"### {title}", "",
+             "Continuous timing, no torque limit (the paper's setting); peak torques above the "
+             f"env's default limit of {DEFAULT_TORQUE_LIMIT:g} N m are marked (!).", "",
+             head, "|" + "---|" * 12]
     for r in rows:
         pg = ("—" if r["paper_gains_iae1"] is None
               else f"{_g(r['paper_gains_iae1'])}, {_g(r['paper_gains_iae2'])}")
         samp = ("diverged" if r["sampled_diverged"]
                 else f"{_g(r['sampled_iae1'])}, {_g(r['sampled_iae2'])}")
         rank = f"{'yes' if r['ranking1'] else 'no'}, {'yes' if r['ranking2'] else 'no'}"
+        peak = f"{r['peak_torque1']:.3g}, {r['peak_torque2']:.3g}" + (
+            " (!)" if r["over_limit"] else "")
         lines.append(
             f"| {r['scenario']} | {r['controller']} | {_g(r['iae1'])} | {_g(r['paper_iae1'])} | "
             f"{r['ratio1']:.3g} | {_g(r['iae2'])} | {_g(r['paper_iae2'])} | {r['ratio2']:.3g} | "
-            f"{rank} | {pg} | {samp} |")
+            f"{peak} | {rank} | {pg} | {samp} |")
     return "\n".join(lines) + "\n"
 
 
@@ -272,8 +289,13 @@ def summary(all_rows: list[dict]) -> dict:
                             for j in (1, 2)) for k in KINDS}
     survive = {LABELS[k]: sum(not r["sampled_diverged"] for r in all_rows
                               if r["controller"] == LABELS[k]) for k in KINDS}
+    over = {LABELS[k]: sum(bool(r["over_limit"]) for r in all_rows
+                           if r["controller"] == LABELS[k]) for k in KINDS}
+    peak = {LABELS[k]: max(max(r["peak_torque1"], r["peak_torque2"]) for r in all_rows
+                           if r["controller"] == LABELS[k]) for k in KINDS}
     return {"ranking_cells": int(sum(cells.values())), "n_cells": len(cells),
             "beats_paper": beats, "sampled_survives": survive,
+            "over_default_torque_limit": over, "peak_torque": peak,
             "n_scenarios": len({r["scenario"] for r in all_rows})}
 
 
@@ -338,12 +360,16 @@ def figures(tuned: dict, ctrls: dict, out: Path, histories: dict) -> dict[str, s
         eps = {}
         for kind in KINDS:
             k, x = ctrls[kind]
-            r = evaluate_batch(k, x[None, :], scen, return_series=True, series_dt=1e-3)[0]
+            r = evaluate_batch(k, x[None, :], scen, return_series=True, series_dt=1e-3,
+                               torque_limit=PAPER_TORQUE_LIMIT)[0]
             eps[LABELS[kind]] = Episode.from_result(r, scen)
         name = f"{key}_{scen}.png"
         plot_episodes(eps, out / name, SCENARIOS[scen].plant_params(),
                       title=f"{'Fig. 8' if key == 'fig8' else 'Fig. 9'}: tuned controllers, "
-                            f"{scen}")
+                            f"{scen}, continuous, no torque limit",
+                      torque_limit=DEFAULT_TORQUE_LIMIT,
+                      limit_label=f"env default limit ±{DEFAULT_TORQUE_LIMIT:g} N m (not "
+                                  "applied here)")
         figs[key] = name
 
     budget = max(len(h.fun) for h in histories.values())
@@ -370,7 +396,8 @@ def reproduce(out: str | Path, budget: str = "paper", seed: int = 0, overwrite: 
         tuner checkpoints
     :param executor: where tuner batches run (see :meth:`tuners.Tuner.minimize`)
     """
-    from fohflc_gym.cli import provenance
+    from fohflc_gym.provenance import provenance
+    from fohflc_gym.scenarios import get_scenario
     from tuners.base import History
 
     if budget not in BUDGETS:
@@ -380,7 +407,8 @@ def reproduce(out: str | Path, budget: str = "paper", seed: int = 0, overwrite: 
     b = BUDGETS[budget]
     config = {"budget": budget, "seed": seed, "cuckoo": {"n_nests": b.n_nests,
               "n_iterations": b.n_iterations, "evaluations": b.evaluations},
-              "options": DEFAULT_OPTIONS.to_dict(), "sampled_dt": SAMPLED_DT}
+              "options": DEFAULT_OPTIONS.to_dict(), "sampled_dt": SAMPLED_DT,
+              "torque_limit": "inf"}
     folder = RunFolder(out, overwrite, resume, config)
     tuned = {k: tune(k, b, seed + i, folder, executor) for i, k in enumerate(KINDS)}
     ctrls = controllers(tuned)
@@ -405,16 +433,24 @@ def reproduce(out: str | Path, budget: str = "paper", seed: int = 0, overwrite: 
     phase_wall["evaluate"] = ev["wall_time_s"]
     phase_wall["report"] = time.perf_counter() - t0
     wall = sum(phase_wall.values())
+    nominal = get_scenario("nominal")
+    conditions = {"timing": "continuous", "sim_dt": nominal.sim_dt,
+                  "torque_limit": PAPER_TORQUE_LIMIT,
+                  "sampled_column": {"timing": "sampled", "control_dt": SAMPLED_DT,
+                                     "torque_limit": PAPER_TORQUE_LIMIT},
+                  "gravity": nominal.plant.gravity, "pi_form": DEFAULT_OPTIONS.pi_form,
+                  "weights": [1.0, 1.0], "tuner": "cuckoo", "budget": budget,
+                  "seeds": {k: seed + i for i, k in enumerate(KINDS)}}
     results = {
         "summary": summ, "tables": tables, "tuned": tuned, "evaluations": ev["rows"],
         "figures": figs, "config": config,
         "scenarios": {n: s.to_dict() for n, s in SCENARIOS.items()},
         "assumptions": {"timing": "continuous", "plant": "eq. 1 with g22 = 0 (PAPER_PLANT)",
-                        "pi_form": DEFAULT_OPTIONS.pi_form,
-                        "see": "docs/assumptions.md and SPEC.md"},
-        "provenance": provenance(), "wall_time_s": wall, "phase_wall_time_s": phase_wall,
+                        "pi_form": DEFAULT_OPTIONS.pi_form, "see": "docs/assumptions.md"},
+        "provenance": provenance(conditions), "wall_time_s": wall,
+        "phase_wall_time_s": phase_wall,
     }
-    (o / "results.json").write_text(json.dumps(results, indent=2))
+    write_json(o / "results.json", results)
     (o / "report.md").write_text(report(results))
     folder.finish("report", {"wall_time_s": wall})
     return results
@@ -439,6 +475,11 @@ def report(results: dict) -> str:
         "- Nominal IAE, ours vs paper: " + "; ".join(
             f"{c} ({_g(r['iae1'])}, {_g(r['iae2'])}) vs ({_g(r['paper_iae1'])}, "
             f"{_g(r['paper_iae2'])})" for c, r in nom.items()) + ".",
+        "- No torque limit (the paper's setting). Peak torques: " + ", ".join(
+            f"{k} {v:.3g} N m" for k, v in s["peak_torque"].items())
+        + f"; rows above the env's default {DEFAULT_TORQUE_LIMIT:g} N m limit (of "
+        f"{s['n_scenarios']}): " + ", ".join(
+            f"{k} {v}" for k, v in s["over_default_torque_limit"].items()) + ".",
         "- Tuned nominal COF: " + ", ".join(
             f"{LABELS[k]} {t[k]['cof']:.4g}" for k in KINDS) + ".",
         "- Sampled at 1e-4 s (a digital implementation), the tuned controllers stay stable in "
@@ -456,6 +497,8 @@ def report(results: dict) -> str:
     for key, name in results["figures"].items():
         lines.append(f"![{key}]({name})")
     lines += ["", "## Assumptions", "",
-              "Continuous timing (the controllers inside the RK4 ODE at 1e-4 s), eq. 1 with "
-              "g22 = 0, eqs. 4-5 read as printed; see `docs/assumptions.md`.", ""]
+              "Continuous timing (the controllers inside the RK4 ODE at 1e-4 s), no actuator "
+              "torque limit, eq. 1 with g22 = 0, eqs. 4-5 read as printed; see "
+              "`docs/assumptions.md`. The conditions, versions, git commit and CPU of this run "
+              "are in `results.json` under `provenance`.", ""]
     return "\n".join(lines)

@@ -4,6 +4,7 @@ import json
 import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -46,3 +47,48 @@ def test_simulate_gains_file_sampled_and_errors(tmp_path):
     assert p.returncode == 2 and "no PID gains" in p.stderr
     p = run("simulate", "--scenario", "moon")
     assert p.returncode != 0 and "moon" in p.stderr
+
+
+def test_simulate_states_its_torque_limit_writes_csv_and_never_overwrites(tmp_path):
+    out = tmp_path / "s"
+    # The paper-budget tune's FOHFLC, sampled at 1e-4 s: gains on the 300 bound demand hundreds
+    # of N m unlimited.
+    gains = str(Path(__file__).resolve().parents[1] / "docs/results/reproduce/gains_fohflc.json")
+    gains = ["--gains", gains, "--timing", "sampled", "--control-dt", "1e-4"]
+    p = run("simulate", *gains, "--out", str(out))
+    assert p.returncode == 0, p.stderr
+    res = json.loads((out / "simulate.json").read_text())
+    # The env's default limit applies unless the user asks for the paper's unlimited world.
+    assert res["provenance"]["conditions"]["torque_limit"] == 20.0
+    assert res["config"]["torque_limit"] == 20.0 and "torque limit 20 N m" in p.stdout
+    assert max(res["metrics"]["peak_torque"]) <= 20.0
+    assert res["provenance"]["versions"]["numpy"] and res["provenance"]["cpu"]["model"]
+    assert res["provenance"]["command"].startswith("fohflc simulate")
+    lines = (out / "simulate.csv").read_text().splitlines()
+    assert lines[0] == "t,theta1,theta2,theta_ref1,theta_ref2,e1,e2,tau1,tau2"
+    row = [float(v) for v in lines[100].split(",")]
+    assert row[5] == pytest.approx(row[3] - row[1], abs=1e-15)  # e1 = theta_ref1 - theta1
+    before = (out / "simulate.json").read_text()
+    p = run("simulate", *gains, "--out", str(out))
+    assert p.returncode == 2 and "--overwrite" in p.stderr
+    assert (out / "simulate.json").read_text() == before
+    p = run("simulate", *gains, "--out", str(out), "--overwrite", "--torque-limit", "inf")
+    assert p.returncode == 0, p.stderr
+    res = json.loads((out / "simulate.json").read_text())
+    assert res["provenance"]["conditions"]["torque_limit"] == "inf"
+    assert max(res["metrics"]["peak_torque"]) > 20.0
+
+
+@pytest.mark.parametrize("bad", ["-1", "0", "nan", "abc"])
+def test_simulate_refuses_bad_torque_limit(bad, tmp_path):
+    p = run("simulate", "--torque-limit", bad, "--out", str(tmp_path / "x"))
+    assert p.returncode == 2 and "--torque-limit" in p.stderr
+    assert not (tmp_path / "x").exists()
+
+
+def test_simulate_refuses_file_valued_out(tmp_path):
+    f = tmp_path / "afile"
+    f.write_text("keep")
+    p = run("simulate", "--out", str(f))
+    assert p.returncode == 2 and "is a file" in p.stderr and str(f) in p.stderr
+    assert f.read_text() == "keep"

@@ -41,7 +41,16 @@ def test_reproduce_quick_end_to_end(tmp_path):
     assert res["summary"]["ranking_cells"] == sum(cells.values())
     report = (out / "report.md").read_text()
     assert f"holds in {res['summary']['ranking_cells']} of the 32" in report
-    assert res["provenance"]["numpy"] and res["config"]["budget"] == "quick"
+    assert res["provenance"]["versions"]["numpy"] and res["config"]["budget"] == "quick"
+    # The paper's world is unlimited and says so; peak torques stand beside every IAE.
+    cond = res["provenance"]["conditions"]
+    assert cond["torque_limit"] == "inf" and cond["timing"] == "continuous"
+    assert cond["gravity"] == "joint1" and cond["pi_form"] == "literal"
+    assert res["provenance"]["cpu"]["model"] and "command" in res["provenance"]
+    for r in rows:
+        assert r["over_limit"] == (max(r["peak_torque1"], r["peak_torque2"]) > 20.0)
+    assert "peak torque [N m]" in (out / "table4.md").read_text()
+    assert "No torque limit" in (out / "report.md").read_text()
     # The tuned gains load back into `fohflc simulate`.
     p = run("simulate", "--controller", "pid", "--gains", str(out / "gains_pid.json"),
             "--out", str(tmp_path / "sim"))
