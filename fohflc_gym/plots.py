@@ -82,6 +82,14 @@ def plot_episodes(episodes: dict, path: str | Path, params=None, title: str = ""
         p = end_effector(ep.q, params)
         ax[0, 2].plot(p[:, 0], p[:, 1], color=c, lw=1, label=label)
         ax[1, 2].semilogy(ep.t, np.abs(ep.e).sum(axis=1) + 1e-14, color=c, lw=1, label=label)
+    # The error starts at exactly 0: bound the log axes by the errors' own low percentile so the
+    # t = 0 sample does not stretch them to the floor.
+    floors = [np.percentile(a[a > 0], 1) for ep in episodes.values()
+              for a in (np.abs(ep.e[:, 0]), np.abs(ep.e[:, 1]), np.abs(ep.e).sum(axis=1))
+              if np.any(a > 0)]
+    if floors:
+        for a in (ax[1, 0], ax[1, 1], ax[1, 2]):
+            a.set_ylim(bottom=max(min(floors) / 3.0, 1e-14))
     # Torques span 1e-2 to 1e2 N m between controllers: linear near zero, log beyond 1 N m.
     ax[0, 1].set_yscale("symlog", linthresh=1.0)
     if torque_limit is not None and np.isfinite(torque_limit):
