@@ -218,8 +218,14 @@ def test_constructor_refuses_non_numbers(name, bad):
 def test_constructor_refuses_bad_values(kwargs, match):
     with pytest.raises(ValueError, match=match):
         TwoLinkArmEnv(**kwargs)
-    with pytest.raises(ValueError, match="num_envs"):
-        TwoLinkArmVectorEnv(num_envs=True)
+    with pytest.raises(ValueError, match=match):
+        TwoLinkArmVectorEnv(num_envs=2, **kwargs)
+
+
+@pytest.mark.parametrize("bad", [True, 2.0, "2", None, 0])
+def test_vector_env_num_envs_is_an_integer(bad):
+    with pytest.raises(ValueError, match="^num_envs must be an integer >= 1"):
+        TwoLinkArmVectorEnv(num_envs=bad)
 
 
 BAD_RESETS = [
