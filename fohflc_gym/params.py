@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from numbers import Real
 
 import numpy as np
 
@@ -34,6 +35,17 @@ COUPLINGS = ("cross", "same")
 # docs/assumptions.md shows only "literal" (with g22 = 0) brings both controllers of Table 4
 # within 1.34x of the paper on both links, so it is the default.
 PI_FORMS = ("literal", "integral")
+
+
+def _refuse_non_real(obj, names) -> None:
+    # str, complex, None and bool would otherwise pass or fail with an error naming no field
+    # (np.isfinite("1") raises TypeError; True counts as 1).
+    for name in names:
+        v = getattr(obj, name)
+        if isinstance(v, np.ndarray) and v.ndim == 0:
+            v = v[()]
+        if not isinstance(v, Real) or isinstance(v, (bool, np.bool_)):
+            raise ValueError(f"{name} must be a real number, got {v!r}")
 
 
 @dataclass(frozen=True)
@@ -64,6 +76,7 @@ class HybridParams:
     gamma2: float = 1.0
 
     def __post_init__(self) -> None:
+        _refuse_non_real(self, HYBRID_GAINS + ORDERS)
         for name in HYBRID_GAINS:
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
@@ -92,6 +105,7 @@ class PIDParams:
     Kd2: float
 
     def __post_init__(self) -> None:
+        _refuse_non_real(self, PID_GAINS)
         for name in PID_GAINS:
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):

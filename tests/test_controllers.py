@@ -1,5 +1,7 @@
 """Closed-loop controllers: env vs batched evaluator, timings, presets, bad input."""
 
+import dataclasses
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -212,3 +214,11 @@ def test_from_vector_refuses_non_real_entries(bad):
     x[-1] = bad
     with pytest.raises(ValueError, match="^x must be"):
         FOHFLC.from_vector(x)
+
+
+@pytest.mark.parametrize("bad", ["1", None, True, 1j, b"1"])
+def test_parameter_sets_refuse_non_numbers_naming_the_field(bad):
+    with pytest.raises(ValueError, match="Kd1 must be a real number"):
+        PIDParams(Kp1=1.0, Ki1=1.0, Kd1=bad, Kp2=1.0, Ki2=1.0, Kd2=1.0)
+    with pytest.raises(ValueError, match="gamma2 must be a real number"):
+        dataclasses.replace(FOHFLC_TABLE4, gamma2=bad)
