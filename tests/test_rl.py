@@ -285,21 +285,32 @@ def test_train_smoke_from_cli_then_load_predict_evaluate(tmp_path, algo):
     assert (out / "eval" / "evaluations.npz").is_file()
     rec = json.loads((out / "train.json").read_text())
     assert rec["timesteps"] == 2048 and rec["seed"] == 1 and rec["wall_time_s"] > 0
+    assert rec["timesteps_requested"] == 2048
     assert rec["env_kwargs"]["control_dt"] == 0.01
+    assert rec["provenance"]["conditions"]["torque_limit"] == 20.0
+    assert str(tmp_path) not in rec["command"] or not str(tmp_path).startswith(str(Path.cwd()))
     pol = load_learned(out / "best_model.zip")
     assert pol.algo == algo and pol.control_dt == 0.01
     obs, _ = gym.make(ENV_ID, control_dt=0.01).reset(seed=0)
     act, state = pol.predict(obs)
     assert act.shape == (2,) and state is None and np.all(np.abs(act) <= 20.0)
-    # the final model evaluates to the same COF as the eval callback saw for the best
+    # through SB3's own float32 predict, the best model evaluates to the COF the eval callback
+    # saw (same process, same arithmetic); its column is named after the run folder
     rc = run_cli("evaluate", "--policy", str(out / "best_model.zip"), "--scenarios", "nominal",
                  "dist-both", "--out", str(tmp_path / "ev"), "--plots", "none",
-                 "--no-reference", "--no-progress-bar")
+                 "--no-reference", "--no-progress-bar", "--precision", "torch")
     assert rc == 0
-    table = (tmp_path / "ev" / "best_model.csv").read_text().splitlines()
+    table = (tmp_path / "ev" / f"{algo}.csv").read_text().splitlines()
     assert len(table) == 3
     nominal_cof = float(table[1].split(",")[3])
     assert nominal_cof == pytest.approx(rec["best_eval_cof"], rel=1e-5)
+    ev = json.loads((tmp_path / "ev" / "evaluation.json").read_text())
+    assert ev["provenance"]["conditions"]["precision"] == "torch"
+    # the record carries the architecture: loading unpickles nothing
+    meta = inspect_model(out / "best_model.zip").meta
+    assert meta["format"] == 2 and meta["policy"]["policy_kwargs"]["net_arch"] == [32, 32]
+    f64 = load_learned(out / "best_model.zip")
+    assert f64.precision == "float64" and np.all(np.isfinite(f64.predict(obs)[0]))
 
 
 @pytest.mark.slow
@@ -327,9 +338,8 @@ def test_residual_smoke_from_cli(tmp_path):
     obs, _ = env.reset(seed=0)
     for _ in range(5):
         act, _ = pol.predict(obs)
-        corr, _ = pol.model.predict(pol.normalize_obs(obs).astype(np.float32),
-                                    deterministic=True)
-        np.testing.assert_allclose(act, ref.predict(obs)[0] + np.clip(corr, -2, 2))
+        corr = pol.f64(pol.normalize_obs(obs))
+        np.testing.assert_array_equal(act, ref.predict(obs)[0] + np.clip(corr, -2, 2))
         obs, *_ = env.step(act)
 
 
@@ -359,20 +369,270 @@ def test_evaluation_tables_list_all_16_scenarios(tmp_path):
     assert data["control_dt"] == 0.01 and len(data["policies"]) == 3
 
 
+def shipped_record(name: str) -> dict:
+    return json.loads((MODELS_DIR / "shipped.json").read_text())[name]
+
+
+def torch_bounds(record: dict) -> tuple[float, float]:
+    """The range a torch float32 COF must fall in: the spread measured by
+    benchmarks/policy_spread.py (MKL_CBWR, ATEN_CPU_CAPABILITY, threads and 1e-12 observation
+    perturbations; recorded in shipped.json as torch_float32.nominal_min/max), widened by its
+    own width on each side. At the time of writing the measured widths were SAC 0.40-0.45
+    (about 11 %), PPO about 0.6 % and residual SAC about 5 % of the COF: the closed loop
+    amplifies float32 rounding, so no tighter torch figure holds on another CPU."""
+    t = record["torch_float32"]
+    lo, hi = t["nominal_min"], t["nominal_max"]
+    w = max(hi - lo, 1e-3 * hi)
+    return lo - w, hi + w
+
+
 @pytest.mark.skipif(not has_shipped(), reason="shipped models not built yet")
 @pytest.mark.parametrize("name", list(SHIPPED))
 def test_shipped_models_load_and_evaluate(name, tmp_path):
-    record = json.loads((MODELS_DIR / "shipped.json").read_text())[name]
+    """The documented COF is the float64 one: bit-reproducible, so it is compared at 1e-9
+    (a last-bit difference anywhere on the path would move it by percent, see
+    docs/rl.md "Reproducibility")."""
+    record = shipped_record(name)
     pol = load_learned(name)
-    assert pol.control_dt == 0.01
+    assert pol.control_dt == 0.01 and pol.precision == "float64"
     assert (pol.base is not None) == name.startswith("residual")
     rep = evaluate_policies([name], ["nominal"], tmp_path, plots="none",
                             continuous_reference=False, progress=False)
     row = rep.table(name)[0]
     assert not row["diverged"]
-    assert row["cof"] == pytest.approx(record["cof_nominal"], rel=1e-4)
+    assert row["cof"] == pytest.approx(record["cof_nominal"], rel=1e-9)
     size = (MODELS_DIR / SHIPPED[name]).stat().st_size
     assert size < 1_000_000
+    assert "/work/" not in json.dumps(record)
+
+
+@pytest.mark.skipif(not has_shipped(), reason="shipped models not built yet")
+@pytest.mark.parametrize("name", list(SHIPPED))
+def test_shipped_models_torch_path_within_measured_spread(name):
+    from fohflc_gym.rollout import rollout
+
+    pol = load_learned(name, precision="torch")
+    ep = rollout(pol, gym.make(ENV_ID, control_dt=0.01), seed=0)
+    lo, hi = torch_bounds(shipped_record(name))
+    assert lo <= ep.info["cof"] <= hi
+
+
+@pytest.mark.skipif(not has_shipped(), reason="shipped models not built yet")
+@pytest.mark.parametrize("name", ["sac", "ppo"])
+def test_shipped_models_are_sb3_native(name):
+    """Plain SB3: load the zip and evaluate_policy on the registered env; the asinh map is the
+    policy's features extractor, and the undiscounted return is -COF."""
+    from stable_baselines3 import PPO, SAC
+    from stable_baselines3.common.evaluation import evaluate_policy
+
+    model = {"sac": SAC, "ppo": PPO}[name].load(MODELS_DIR / SHIPPED[name], device="cpu")
+    env = gym.make(ENV_ID, control_dt=0.01)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # "not wrapped with a Monitor"
+        ret, _ = evaluate_policy(model, env, n_eval_episodes=1, deterministic=True)
+    lo, hi = torch_bounds(shipped_record(name))
+    assert lo <= -ret <= hi
+
+
+def test_float64_forward_matches_torch_predict():
+    """The float64 kernel computes SB3's deterministic action: equal to torch's float32 predict
+    to float32 precision on random observations (SAC, PPO shipped; TD3 freshly built)."""
+    from stable_baselines3 import TD3
+
+    from agents.rl.config import load_hyperparams
+    from agents.rl.mlp import from_sb3_policy
+
+    rng = np.random.default_rng(0)
+    obs = rng.normal(0, 1, (256, 15)) * np.r_[0.05, 0.05, 0.5, 0.5, np.ones(11)]
+    td3 = TD3("MlpPolicy", ArmVecEnv(1, control_dt=0.01), device="cpu", seed=0,
+              policy_kwargs=load_hyperparams("td3").sb3_policy_kwargs())
+    policies = [td3.policy]
+    if has_shipped():
+        policies += [load_learned(n, precision="torch").model for n in ("sac", "ppo")]
+    for policy in policies:
+        a32, _ = policy.predict(obs.astype(np.float32), deterministic=True)
+        a64 = from_sb3_policy(policy)(obs)
+        bound = float(np.max(policy.action_space.high))
+        assert np.max(np.abs(a64 - a32)) / bound < 1e-5, type(policy).__name__
+        assert a64.dtype == np.float64 and np.all(np.abs(a64) <= bound)
+
+
+_F64_SCRIPT = """
+import json, gymnasium as gym, fohflc_gym
+from agents.rl.policies import load_learned
+from fohflc_gym.rollout import rollout
+out = {}
+for n in ("sac", "ppo"):
+    ep = rollout(load_learned(n), gym.make("fohflc_gym/TwoLinkArm-v0", control_dt=0.01), seed=0)
+    out[n] = repr(ep.info["cof"])
+print(json.dumps(out))
+"""
+
+
+def _numpy_has_x86_v4() -> bool:
+    try:
+        from numpy._core._multiarray_umath import __cpu_features__ as feats
+    except ImportError:  # numpy < 2
+        from numpy.core._multiarray_umath import __cpu_features__ as feats
+    return bool(feats.get("X86_V4"))
+
+
+@pytest.mark.skipif(not has_shipped(), reason="shipped models not built yet")
+def test_float64_cof_identical_across_runs_and_numpy_dispatch():
+    """Two runs give the same float64 COF, bit for bit, and so does a subprocess whose numpy
+    dispatches as on an AVX2 machine (NPY_DISABLE_CPU_FEATURES=X86_V4, set only where numpy
+    reports X86_V4)."""
+    import os
+
+    from fohflc_gym.rollout import rollout
+
+    here = {}
+    for n in ("sac", "ppo"):
+        cofs = {repr(rollout(load_learned(n), gym.make(ENV_ID, control_dt=0.01),
+                             seed=0).info["cof"]) for _ in range(2)}
+        assert len(cofs) == 1
+        here[n] = cofs.pop()
+    env = dict(os.environ)
+    if _numpy_has_x86_v4():
+        env["NPY_DISABLE_CPU_FEATURES"] = "X86_V4"
+    p = subprocess.run([sys.executable, "-c", _F64_SCRIPT], capture_output=True, text=True,
+                       env=env, timeout=300, cwd=Path(__file__).resolve().parent.parent)
+    assert p.returncode == 0, p.stderr
+    assert json.loads(p.stdout.strip().splitlines()[-1]) == here
+
+
+def _evil_zip(tmp_path: Path, marker: Path, with_record: bool) -> Path:
+    """A zip for TwoLinkArm-v0 whose data entry carries a cloudpickle payload that creates
+    ``marker`` when unpickled."""
+    import base64
+    import zipfile
+
+    import cloudpickle
+    from stable_baselines3 import SAC
+
+    class Payload:
+        def __reduce__(self):
+            return (open, (str(marker), "w"))
+
+    good = tmp_path / "good.zip"
+    model = SAC("MlpPolicy", ArmVecEnv(1, control_dt=0.01), device="cpu",
+                policy_kwargs={"net_arch": [8]}, buffer_size=10)
+    model.save(good)
+    with zipfile.ZipFile(good) as z:
+        entries = {n: z.read(n) for n in z.namelist()}
+    data = json.loads(entries["data"])
+    data["policy_class"][":serialized:"] = base64.b64encode(
+        cloudpickle.dumps(Payload())).decode()
+    entries["data"] = json.dumps(data).encode()
+    if with_record:
+        from agents.rl.policies import META_FORMAT, META_NAME, policy_record
+
+        rec = {"format": META_FORMAT, "algo": "sac",
+               "env_kwargs": {"scenario": "nominal", "control_dt": 0.01, "torque_limit": 20.0},
+               "residual": None, "normalize": None, "policy": policy_record(model, "sac")}
+        entries[META_NAME] = json.dumps(rec).encode()
+    evil = tmp_path / ("evil_rec.zip" if with_record else "evil.zip")
+    with zipfile.ZipFile(evil, "w") as z:
+        for n, b in entries.items():
+            z.writestr(n, b)
+    return evil
+
+
+def test_loading_never_unpickles_without_consent(tmp_path):
+    marker = tmp_path / "pwned"
+    evil = _evil_zip(tmp_path, marker, with_record=False)
+    with pytest.raises(ValueError, match="trust_pickle"):
+        load_learned(evil)
+    with pytest.raises(ValueError, match="--trust-pickle"):
+        run_cli("evaluate", "--policy", str(evil), "--scenarios", "nominal", "--out",
+                str(tmp_path / "ev"), "--no-progress-bar")
+    assert not marker.exists()
+    # a zip with a fohflc-gym record loads from JSON + weights_only tensors: the payload in its
+    # data entry is never touched
+    evil_rec = _evil_zip(tmp_path, marker, with_record=True)
+    pol = load_learned(evil_rec)
+    obs, _ = gym.make(ENV_ID, control_dt=0.01).reset(seed=0)
+    assert pol.predict(obs)[0].shape == (2,)
+    assert not marker.exists()
+    # the payload is real: SB3's own load (what trust_pickle allows) runs it
+    from stable_baselines3 import SAC
+
+    try:
+        SAC.load(evil, device="cpu")
+    except Exception:  # noqa: BLE001  (the payload returns a file, not a class)
+        pass
+    assert marker.exists()
+
+
+def test_plain_sb3_ppo_zip_with_trust_and_folder_label(tmp_path):
+    from stable_baselines3 import A2C, PPO
+
+    run = tmp_path / "my_ppo_run"
+    run.mkdir()
+    PPO("MlpPolicy", ArmVecEnv(1, control_dt=0.01), device="cpu", n_steps=64,
+        policy_kwargs={"net_arch": [8]}).save(run / "best_model.zip")
+    assert inspect_model(run / "best_model.zip").algo == "ppo"
+    with pytest.raises(ValueError, match="trust_pickle"):
+        load_learned(run / "best_model.zip")
+    rep = evaluate_policies([str(run / "best_model.zip")], ["nominal"], tmp_path / "ev",
+                            plots="none", progress=False, trust_pickle=True)
+    assert [e.label for e in rep.entries] == ["my_ppo_run"]
+    rep = evaluate_policies([str(run / "best_model.zip")], ["nominal"], tmp_path / "ev2",
+                            plots="none", progress=False, trust_pickle=True, labels=["mine"])
+    assert [e.label for e in rep.entries] == ["mine"]
+    A2C("MlpPolicy", ArmVecEnv(1, control_dt=0.01), device="cpu",
+        policy_kwargs={"net_arch": [8]}).save(tmp_path / "a2c.zip")
+    with pytest.raises(ValueError, match="unknown algorithm"):
+        inspect_model(tmp_path / "a2c.zip")
+
+
+def test_outputs_refuse_overwrite_and_bad_out(tmp_path, capsys):
+    from fohflc_gym.cli import main
+
+    ev = tmp_path / "ev"
+    args = ["evaluate", "--policy", "pid", "--scenarios", "nominal", "--out", str(ev),
+            "--plots", "none", "--no-reference", "--no-progress-bar"]
+    assert run_cli(*args) == 0
+    with pytest.raises(ValueError, match="--overwrite"):
+        run_cli(*args)
+    assert run_cli(*args, "--overwrite") == 0
+    f = tmp_path / "afile"
+    f.write_text("x")
+    capsys.readouterr()
+    assert main(["evaluate", "--policy", "pid", "--out", str(f), "--no-progress-bar"]) == 2
+    err = capsys.readouterr().err
+    assert str(f) in err and len(err.strip().splitlines()) == 1
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "sac.zip").write_bytes(b"")
+    assert main(["train-rl", "--algo", "sac", "--timesteps", "10", "--out", str(run)]) == 2
+    assert "--overwrite" in capsys.readouterr().err
+    assert main(["train-rl", "--algo", "sac", "--timesteps", "10", "--out", str(f)]) == 2
+    assert str(f) in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv, flag", [
+    (["train-rl", "--algo", "sac", "--timesteps", "abc"], "--timesteps"),
+    (["train-rl", "--algo", "sac", "--timesteps", "nan"], "--timesteps"),
+    (["train-rl", "--algo", "sac", "--seed", "1.5"], "--seed"),
+    (["evaluate", "--policy", "pid", "--control-dt", "nan"], "--control-dt"),
+    (["evaluate", "--policy", "pid", "--torque-limit", "-1"], "--torque-limit"),
+])
+def test_bad_numbers_name_the_parameter(argv, flag, capsys):
+    with pytest.raises(SystemExit) as exc:
+        run_cli(*argv)
+    assert exc.value.code == 2 and flag in capsys.readouterr().err
+
+
+def test_train_reports_whole_rollouts(tmp_path):
+    from agents.rl.train import trained_steps
+
+    hp = load_hyperparams("ppo")
+    assert trained_steps("ppo", hp, 64, 5000) == 32_768
+    assert trained_steps("sac", load_hyperparams("sac"), 4, 5001) == 5004
+    assert trained_steps("ppo", hp, 8, 4_096) == 4_096
+    with pytest.raises(ValueError, match="seed must be"):
+        run_cli("train-rl", "--algo", "sac", "--seed", "-1", "--out", str(tmp_path / "x"))
 
 
 def test_console_script_train_rl_if_wired(tmp_path):
