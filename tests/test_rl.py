@@ -374,15 +374,16 @@ def shipped_record(name: str) -> dict:
 
 
 def torch_bounds(record: dict) -> tuple[float, float]:
-    """The range a torch float32 COF must fall in: the spread measured by
-    benchmarks/policy_spread.py (MKL_CBWR, ATEN_CPU_CAPABILITY, threads and 1e-12 observation
-    perturbations; recorded in shipped.json as torch_float32.nominal_min/max), widened by its
-    own width on each side. At the time of writing the measured widths were SAC 0.40-0.45
-    (about 11 %), PPO about 0.6 % and residual SAC about 5 % of the COF: the closed loop
-    amplifies float32 rounding, so no tighter torch figure holds on another CPU."""
+    """The range a torch float32 COF must fall in: the spread of torch figures recorded in
+    shipped.json (torch_float32.nominal_min/max: benchmarks/policy_spread.py's variants
+    MKL_CBWR, ATEN_CPU_CAPABILITY, threads, 1e-12 observation noise on this machine, the
+    figure at training time and those reported from an AVX2 machine), widened by its own width
+    (at least 1 % of the COF) on each side. Measured widths: SAC 0.391-0.448 (14 % of its
+    float64 COF), PPO 0.02284-0.02301 (0.8 %), residual SAC 0.01536-0.01615 (5 %): the
+    closed loop amplifies float32 rounding, so no tighter torch figure holds on another CPU."""
     t = record["torch_float32"]
     lo, hi = t["nominal_min"], t["nominal_max"]
-    w = max(hi - lo, 1e-3 * hi)
+    w = max(hi - lo, 1e-2 * hi)
     return lo - w, hi + w
 
 
