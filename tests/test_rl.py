@@ -463,7 +463,7 @@ import json, gymnasium as gym, fohflc_gym
 from agents.rl.policies import load_learned
 from fohflc_gym.rollout import rollout
 out = {}
-for n in ("sac", "ppo"):
+for n in ("sac",):
     ep = rollout(load_learned(n), gym.make("fohflc_gym/TwoLinkArm-v0", control_dt=0.01), seed=0)
     out[n] = repr(ep.info["cof"])
 print(json.dumps(out))
@@ -478,21 +478,34 @@ def _numpy_has_x86_v4() -> bool:
     return bool(feats.get("X86_V4"))
 
 
-@pytest.mark.skipif(not has_shipped(), reason="shipped models not built yet")
-def test_float64_cof_identical_across_runs_and_numpy_dispatch():
-    """Two runs give the same float64 COF, bit for bit, and so does a subprocess whose numpy
-    dispatches as on an AVX2 machine (NPY_DISABLE_CPU_FEATURES=X86_V4, set only where numpy
-    reports X86_V4)."""
-    import os
-
+def _float64_cofs() -> dict[str, str]:
     from fohflc_gym.rollout import rollout
 
     here = {}
-    for n in ("sac", "ppo"):
+    for n in ("sac",):  # the most rounding-sensitive policy (docs/rl.md, Reproducibility)
         cofs = {repr(rollout(load_learned(n), gym.make(ENV_ID, control_dt=0.01),
                              seed=0).info["cof"]) for _ in range(2)}
         assert len(cofs) == 1
         here[n] = cofs.pop()
+    return here
+
+
+@pytest.mark.skipif(not has_shipped(), reason="shipped models not built yet")
+def test_float64_cof_identical_across_runs():
+    """Two runs give the same float64 COF, bit for bit, and it is the recorded one."""
+    here = _float64_cofs()
+    assert float(here["sac"]) == shipped_record("sac")["cof_nominal"]
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not has_shipped(), reason="shipped models not built yet")
+def test_float64_cof_identical_under_avx2_numpy_dispatch():
+    """A subprocess whose numpy dispatches as on an AVX2 machine (NPY_DISABLE_CPU_FEATURES=X86_V4,
+    set only where numpy reports X86_V4) gives the same float64 COF, bit for bit (about 17 s,
+    mostly the subprocess importing torch)."""
+    import os
+
+    here = _float64_cofs()
     env = dict(os.environ)
     if _numpy_has_x86_v4():
         env["NPY_DISABLE_CPU_FEATURES"] = "X86_V4"
