@@ -14,7 +14,8 @@ Modules: :mod:`~agents.rl.config` (Zoo-style YAML hyperparameters), :mod:`~agent
 with tuned gains), :mod:`~agents.rl.evaluation` (tables, comparison, plots),
 :mod:`~agents.rl.tuning` (classical gains at the agents' ``control_dt``), :mod:`~agents.rl.cli`
 (``fohflc train-rl`` and ``fohflc evaluate``). Needs the ``rl`` extra (stable-baselines3, torch,
-pyyaml; tensorboard optional). Model zips contain pickles: see :mod:`agents.rl.policies`.
+pyyaml; tensorboard optional). Zips written by ``train`` load without unpickling; learned
+policies evaluate in float64 by default (:mod:`agents.rl.mlp`): see :mod:`agents.rl.policies`.
 """
 
 from __future__ import annotations
