@@ -6,7 +6,7 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-from fohflc_gym.simulator import OBS_DIM
+from fohflc_gym.engine import OBS_DIM
 
 
 class ClassicalPolicy(ABC):

@@ -61,7 +61,7 @@ from fohflc_gym.params import (  # noqa: E402
 )
 from fohflc_gym.plant import PlantParams  # noqa: E402
 from fohflc_gym.scenarios import get_scenario  # noqa: E402
-from fohflc_gym.simulator import rk4_step, system_deriv  # noqa: E402
+from fohflc_gym.engine import rk4_step, system_deriv  # noqa: E402
 
 SIM_DT = 1e-4
 N_BATCH = 25

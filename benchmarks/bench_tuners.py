@@ -76,7 +76,7 @@ def paper(controllers: list[str], seed: int) -> None:
     from tqdm.auto import tqdm
 
     from fohflc_gym.params import FOHFLC_TABLE4, IOHFLC_TABLE4
-    from tuners.objectives import ControllerObjective
+    from fohflc_gym.objective import ControllerObjective
 
     table4 = {"fohflc": FOHFLC_TABLE4, "iohflc": IOHFLC_TABLE4}
     out = json.loads(RESULTS.read_text()).get("paper_cuckoo", {}) if RESULTS.exists() else {}

@@ -1,7 +1,7 @@
 """A plain numba loop of the FOHFLC closed loop in ``continuous`` timing: the speed reference.
 
 This is the loop a competent engineer writes first, straight from the paper and SPEC.md, and
-deliberately independent of ``fohflc_gym.simulator`` and ``fohflc_gym.controllers``:
+deliberately independent of ``fohflc_gym.engine`` and ``fohflc_gym.controllers``:
 
 - one flat state vector: 4 plant states, then the states of the four operators
   (D^gamma1 e1, D^gamma2 e2, then the operators on the fuzzy outputs y1, y2);

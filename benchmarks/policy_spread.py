@@ -50,7 +50,7 @@ def worker(precision: str, threads: int | None, seed: int | None, rel: float,
 
     import fohflc_gym  # noqa: F401
     from agents.rl.policies import load_learned
-    from fohflc_gym.rollout import rollout
+    from fohflc_gym.episode import rollout
     from fohflc_gym.scenarios import SCENARIOS
 
     if threads is not None:

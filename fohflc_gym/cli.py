@@ -75,7 +75,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from fohflc_gym.evaluate import evaluate
     from fohflc_gym.plots import plot_episodes
     from fohflc_gym.provenance import prepare_out, provenance, write_json
-    from fohflc_gym.rollout import Episode
+    from fohflc_gym.episode import Episode
     from fohflc_gym.scenarios import get_scenario
 
     scenario = get_scenario(args.scenario)

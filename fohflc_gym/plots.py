@@ -47,7 +47,7 @@ def plot_episodes(episodes: dict, path: str | Path, params=None, title: str = ""
     Parameters
     ----------
     episodes : dict
-        label -> :class:`~fohflc_gym.rollout.Episode`.
+        label -> :class:`~fohflc_gym.episode.Episode`.
     path : path
         PNG file to write.
     params : PlantParams, optional

@@ -116,7 +116,7 @@ def tune(kind: str, budget: Budget, seed: int, folder: RunFolder, executor=None)
     from tqdm.auto import tqdm
 
     import tuners
-    from tuners.objectives import ControllerObjective
+    from fohflc_gym.objective import ControllerObjective
 
     phase = f"tune-{kind}"
     if (done := folder.done(phase)) is not None:
@@ -320,7 +320,7 @@ def figures(tuned: dict, ctrls: dict, out: Path, histories: dict) -> dict[str, s
         plot_surface,
     )
     from fohflc_gym.plots import plot_episodes
-    from fohflc_gym.rollout import Episode
+    from fohflc_gym.episode import Episode
     from tuners.plots import plot_convergence
 
     figs = {}

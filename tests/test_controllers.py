@@ -10,7 +10,7 @@ import fohflc_gym  # noqa: F401
 from agents import FOHFLC, IOHFLC, PID, POLICIES
 from fohflc_gym.evaluate import evaluate, evaluate_batch
 from fohflc_gym.params import FOHFLC_TABLE4, LAYOUTS, HybridParams, OperatorOptions, PIDParams
-from fohflc_gym.rollout import rollout
+from fohflc_gym.episode import rollout
 from fohflc_gym.scenarios import SCENARIOS
 
 SHORT = SCENARIOS["nominal"].replace(duration=0.5)

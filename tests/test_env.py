@@ -7,7 +7,7 @@ import fohflc_gym  # noqa: F401  (registers the envs)
 from agents import PID
 from fohflc_gym import metrics
 from fohflc_gym.envs import TwoLinkArmEnv, TwoLinkArmVectorEnv
-from fohflc_gym.rollout import rollout
+from fohflc_gym.episode import rollout
 
 ENV_ID = "fohflc_gym/TwoLinkArm-v0"
 

@@ -17,7 +17,7 @@ from fohflc_gym.plant import (
     mass_matrix,
     potential_energy,
 )
-from fohflc_gym.simulator import WORK_ROWS, rk4_step
+from fohflc_gym.engine import WORK_ROWS, rk4_step
 
 MO = 0.56699
 

@@ -208,7 +208,7 @@ def test_classical_sampled_evaluation_equals_env_rollout():
     """The comparison runs classical controllers in the compiled evaluator: the same numbers as
     stepping TwoLinkArm-v0 with the policy at the same control_dt and torque clip."""
     from fohflc_gym.evaluate import evaluate
-    from fohflc_gym.rollout import rollout
+    from fohflc_gym.episode import rollout
 
     ctrl = classical_policy("fohflc", 0.01, "tuned")
     for sc in ("nominal", "dist-both"):
@@ -410,7 +410,7 @@ def test_shipped_models_load_and_evaluate(name, tmp_path):
 @pytest.mark.skipif(not has_shipped(), reason="shipped models not built yet")
 @pytest.mark.parametrize("name", list(SHIPPED))
 def test_shipped_models_torch_path_within_measured_spread(name):
-    from fohflc_gym.rollout import rollout
+    from fohflc_gym.episode import rollout
 
     pol = load_learned(name, precision="torch")
     ep = rollout(pol, gym.make(ENV_ID, control_dt=0.01), seed=0)
@@ -461,7 +461,7 @@ def test_float64_forward_matches_torch_predict():
 _F64_SCRIPT = """
 import json, gymnasium as gym, fohflc_gym
 from agents.rl.policies import load_learned
-from fohflc_gym.rollout import rollout
+from fohflc_gym.episode import rollout
 out = {}
 for n in ("sac",):
     ep = rollout(load_learned(n), gym.make("fohflc_gym/TwoLinkArm-v0", control_dt=0.01), seed=0)
@@ -479,7 +479,7 @@ def _numpy_has_x86_v4() -> bool:
 
 
 def _float64_cofs() -> dict[str, str]:
-    from fohflc_gym.rollout import rollout
+    from fohflc_gym.episode import rollout
 
     here = {}
     for n in ("sac",):  # the most rounding-sensitive policy (docs/rl.md, Reproducibility)

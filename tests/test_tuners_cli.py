@@ -268,7 +268,7 @@ def test_bad_numbers_are_refused_by_compare_tuners(option, value, capsys):
 
 
 def test_torque_limit_is_passed_explicitly_and_shown_in_help(monkeypatch, capsys):
-    import tuners.objectives as obj
+    import fohflc_gym.objective as obj
 
     seen = []
 

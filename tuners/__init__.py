@@ -10,7 +10,7 @@
 
 ``f`` maps an (n, d) array to (n,) values. Tuners know nothing about manipulators: the same
 tuner minimises :func:`tuners.testfunctions.rastrigin` or an FOHFLC COF
-(:class:`tuners.objectives.ControllerObjective`). Built-in: ``cuckoo`` (the paper's cuckoo
+(:class:`fohflc_gym.objective.ControllerObjective`). Built-in: ``cuckoo`` (the paper's cuckoo
 search), ``random``, ``de`` (scipy's differential evolution) and ``rl`` (a stable-baselines3
 agent); more come from the entry-point group ``fohflc_gym.tuners`` (see ``docs/tuners.md``).
 """

@@ -78,7 +78,7 @@ def _settings(items: list[str] | None, prefixed: bool) -> dict:
 
 def _objective(args: argparse.Namespace):
     from fohflc_gym.scenarios import get_scenario
-    from tuners.objectives import ControllerObjective
+    from fohflc_gym.objective import ControllerObjective
 
     sc = get_scenario(args.scenario)
     if args.duration is not None:

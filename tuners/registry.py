@@ -23,7 +23,7 @@ BUILTIN = {
     "cuckoo": "tuners.cuckoo:CuckooSearch",
     "de": "tuners.de:DifferentialEvolution",
     "random": "tuners.random_search:RandomSearch",
-    "rl": "tuners.rl:RLTuner",
+    "rl": "tuners.rl_tuner:RLTuner",
 }
 _registered: dict[str, type[Tuner]] = {}
 

@@ -41,7 +41,7 @@ from agents import POLICIES
 from agents.rl.config import ALGOS, ENV_ID
 from fohflc_gym.envs._arm_config import DEFAULT_TORQUE_LIMIT
 from fohflc_gym.params import DEFAULT_OPTIONS, OperatorOptions
-from fohflc_gym.simulator import OBS_DIM
+from fohflc_gym.engine import OBS_DIM
 
 MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
 META_NAME = "fohflc_gym.json"  # the zip member holding a model's fohflc-gym record

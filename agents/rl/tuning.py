@@ -33,7 +33,7 @@ from fohflc_gym.scenarios import get_scenario
 class SampledCOF:
     """``f(X) -> COF`` of controller vectors run sampled at ``control_dt`` with a torque clip.
 
-    Unlike :class:`tuners.objectives.ControllerObjective` it applies the env's torque limit, so
+    Unlike :class:`fohflc_gym.objective.ControllerObjective` it applies the env's torque limit, so
     the tuned controller is judged exactly as ``TwoLinkArm-v0`` would judge it.
 
     :param kind: ``"fohflc"``, ``"iohflc"`` or ``"pid"``

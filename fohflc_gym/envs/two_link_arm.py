@@ -15,7 +15,7 @@ from fohflc_gym.envs._arm_config import (
 )
 from fohflc_gym.metrics import divergence_penalty
 from fohflc_gym.payload import payload_at
-from fohflc_gym.simulator import OBS_DIM, WORK_ROWS, observe_arms, step_arms
+from fohflc_gym.engine import OBS_DIM, WORK_ROWS, observe_arms, step_arms
 
 
 class TwoLinkArmEnv(gym.Env):
