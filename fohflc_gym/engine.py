@@ -34,6 +34,13 @@ from fohflc_gym.trajectory import reference
 
 N_PLANT_STATES = 4
 OBS_DIM = 15
+#: The observation layout (the one owner; ``TwoLinkArmEnv``'s docstring tables it): errors
+#: e = theta_ref - theta [rad], their rates [rad/s], theta, dtheta, theta_ref, dtheta_ref,
+#: ddtheta_ref (link 1, link 2 each) and the time t [s].
+OBS_SLICES = {"e": slice(0, 2), "de": slice(2, 4), "q": slice(4, 6), "dq": slice(6, 8),
+              "q_ref": slice(8, 10), "dq_ref": slice(10, 12), "ddq_ref": slice(12, 14),
+              "t": slice(14, 15)}
+OBS_T = 14  # the time entry, for row-wise access: obs[:, OBS_T]
 # A run has diverged once |theta| or |dtheta| leaves these bounds [rad, rad/s] (or a state is not
 # finite); they also bound a finite run's COF (see fohflc_gym.metrics.DIVERGENCE_PENALTY).
 DEFAULT_MAX_ANGLE = 100.0

@@ -608,19 +608,6 @@ class MamdaniFLC:
                 sim.compute()
             out[ok] = sim.output["y"]
         return out
-        sim = self._sim
-        if ok.sum() == 1:
-            sim.input["x1"] = float(f1[ok][0])
-            sim.input["x2"] = float(f2[ok][0])
-        else:
-            # skfuzzy's array inputs: one compute() re-derives the rule order once and then
-            # defuzzifies element by element with the same code as the scalar path (identical
-            # numbers), about 10x faster than one compute() per element.
-            sim.input["x1"] = f1[ok]
-            sim.input["x2"] = f2[ok]
-        sim.compute()
-        out[ok] = sim.output["y"]
-        return out
 
 
 def _as_float_array(x: Any, name: str) -> np.ndarray:

@@ -24,6 +24,7 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 
+from fohflc_gym.engine import OBS_DIM, OBS_SLICES
 from fohflc_gym.envs import TwoLinkArmVectorEnv
 
 _FINAL_KEYS = ("t", "iae", "cof", "diverged")
@@ -210,8 +211,7 @@ class EnvTimer(VecEnvWrapper):
 
 
 #: Observation groups of TwoLinkArm-v0 (see its docstring) -> entries.
-OBS_GROUPS = {"e": (0, 1), "de": (2, 3), "q": (4, 5), "dq": (6, 7), "q_ref": (8, 9),
-              "dq_ref": (10, 11), "ddq_ref": (12, 13), "t": (14,)}
+OBS_GROUPS = {name: tuple(range(OBS_DIM)[sl]) for name, sl in OBS_SLICES.items()}
 
 
 def asinh_scales(groups: dict[str, float]) -> np.ndarray:

@@ -6,6 +6,7 @@ import gymnasium as gym
 import numpy as np
 
 from fohflc_gym.controllers import no_controller
+from fohflc_gym.engine import OBS_DIM, OBS_SLICES, WORK_ROWS, observe_arms, step_arms
 from fohflc_gym.envs._arm_config import (
     DEFAULT_CONTROL_DT,
     DEFAULT_MAX_ANGLE,
@@ -15,7 +16,6 @@ from fohflc_gym.envs._arm_config import (
 )
 from fohflc_gym.metrics import divergence_penalty
 from fohflc_gym.payload import payload_at
-from fohflc_gym.engine import OBS_DIM, WORK_ROWS, observe_arms, step_arms
 
 
 class TwoLinkArmEnv(gym.Env):
@@ -228,7 +228,7 @@ class TwoLinkArmEnv(gym.Env):
 
         if self._renderer is None:
             self._renderer = ArmRenderer(self._episode.scenario.plant_params())
-        q_ref = self._obs[0, 8:10].astype(np.float64)
+        q_ref = self._obs[0, OBS_SLICES["q_ref"]].astype(np.float64)
         return self._renderer.draw(self._x[0, :2], q_ref, payload_at(self.t, self._tables[1]),
                                    self.t)
 
