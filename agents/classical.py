@@ -1,4 +1,10 @@
-"""FOHFLC, IOHFLC and PID as policies: the compiled sampled control laws behind SB3's predict."""
+"""Classical controllers as policies: the compiled sampled control laws behind SB3's predict.
+
+:class:`SampledController` is generic: it asks its controller kind (:mod:`fohflc_gym.control`)
+for everything kind-specific. :func:`policy_class` makes the policy class of a kind, so a
+registered kind has a policy with no other code; ``FOHFLC``, ``IOHFLC`` and ``PID`` are those of
+the three built-in kinds.
+"""
 
 from __future__ import annotations
 
@@ -8,17 +14,11 @@ import numpy as np
 
 from agents.base import ClassicalPolicy
 from fohflc_gym import validation as check
-from fohflc_gym.controllers import pack, sampled_torque_rows
-from fohflc_gym.params import (
-    DEFAULT_OPTIONS,
-    FOHFLC_TABLE4,
-    IOHFLC_TABLE4,
-    HybridParams,
-    Layout,
-    OperatorOptions,
-    PIDParams,
-    get_layout,
-)
+from fohflc_gym.control import ControllerKind, get_kind
+from fohflc_gym.control.base import Layout
+from fohflc_gym.control.kernels import sampled_torque_rows
+from fohflc_gym.control.options import DEFAULT_OPTIONS, OperatorOptions
+from fohflc_gym.control.pid import PID_DEFAULT
 from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
 
 
@@ -30,9 +30,10 @@ class SampledController(ClassicalPolicy):
     ``control_dt`` apart raise ``ValueError``. A row whose observation time is 0 starts a new
     episode and has its operator states reset (this covers Gymnasium's autoreset).
 
-    :param params: the controller's parameters (:class:`HybridParams` for FOHFLC and IOHFLC,
-        :class:`PIDParams` for PID)
-    :param options: fractional-operator realisation and coupling (hybrid controllers), an
+    :param params: the controller's parameters, an instance of its kind's ``params_class``
+        (``HybridParams`` for FOHFLC and IOHFLC, ``PIDParams`` for PID); default: the kind's
+        ``default_params`` (Table 4 for the hybrid controllers, the hand-set PID gains)
+    :param options: fractional-operator realisation and coupling (kinds that take them), an
         :class:`OperatorOptions`
     :param control_dt: sample period [s], a finite number > 0; use the env's ``control_dt``
     :param torque_limit: output clip [N m], default ``DEFAULT_TORQUE_LIMIT`` (20 N m, the env's
@@ -41,27 +42,40 @@ class SampledController(ClassicalPolicy):
     """
 
     kind: ClassVar[str]
-    params_class: ClassVar[type] = HybridParams
+    params_class: ClassVar[type]
 
-    def __init__(self, params, options: OperatorOptions = DEFAULT_OPTIONS,
+    def __init__(self, params=None, options: OperatorOptions = DEFAULT_OPTIONS,
                  control_dt: float = 1e-4, torque_limit: float = DEFAULT_TORQUE_LIMIT) -> None:
-        if not isinstance(params, self.params_class):
-            raise ValueError(f"params must be {self.params_class.__name__}, got "
-                             f"{type(params).__name__}")
+        spec = self.controller_kind()
+        if params is None:
+            params = spec.default_params
+        spec.check(params)
         if not isinstance(options, OperatorOptions):
             raise ValueError(f"options must be an OperatorOptions, got {type(options).__name__}")
         self.params = params
         self.options = options
         self.control_dt = check.real("control_dt", control_dt, low=0.0, unit="s")
         self.torque_limit = check.torque_limit(torque_limit)
-        self._packed = pack(params, options, self.control_dt, self.torque_limit)
+        self._packed = spec.pack(params, options, self.control_dt, self.torque_limit)
         self.reset()
+
+    # -- the kind -------------------------------------------------------------------------------
+
+    @classmethod
+    def controller_kind(cls) -> ControllerKind:
+        """The registered kind of this policy (:func:`fohflc_gym.control.get_kind`)."""
+        return get_kind(cls.kind)
+
+    @classmethod
+    def paper(cls, **kwargs) -> SampledController:
+        """The paper's parameters (Table 4); ValueError for a kind the paper gives none of."""
+        return cls(cls.controller_kind().paper(), **kwargs)
 
     # -- vectors, bounds, presets (what tuners see) --------------------------------------------
 
     @classmethod
     def layout(cls) -> Layout:
-        return get_layout(cls.kind)
+        return cls.controller_kind().layout
 
     @classmethod
     def from_vector(cls, x, **kwargs) -> SampledController:
@@ -115,53 +129,24 @@ class SampledController(ClassicalPolicy):
                 f"torque_limit={self.torque_limit}, options={self.options!r})")
 
 
-class FOHFLC(SampledController):
-    """Fractional-order hybrid fuzzy logic controller (18 parameters, orders tuned)."""
-
-    kind = "fohflc"
-
-    @classmethod
-    def paper(cls, **kwargs) -> FOHFLC:
-        """Table 4's FOHFLC gains and orders."""
-        return cls(FOHFLC_TABLE4, **kwargs)
+_CLASSES: dict[ControllerKind, type[SampledController]] = {}
 
 
-class IOHFLC(SampledController):
-    """Integer-order hybrid fuzzy logic controller (14 gains, all orders 1)."""
-
-    kind = "iohflc"
-
-    def __init__(self, params: HybridParams, **kwargs) -> None:
-        if not isinstance(params, HybridParams):
-            raise ValueError(f"params must be HybridParams, got {type(params).__name__}")
-        orders = (params.delta1, params.gamma1, params.delta2, params.gamma2)
-        if orders != (1.0, 1.0, 1.0, 1.0):
-            raise ValueError(f"IOHFLC orders (delta1, gamma1, delta2, gamma2) must all be 1, "
-                             f"got {orders}; use FOHFLC for fractional orders")
-        super().__init__(params, **kwargs)
-
-    @classmethod
-    def paper(cls, **kwargs) -> IOHFLC:
-        """Table 4's IOHFLC gains."""
-        return cls(IOHFLC_TABLE4, **kwargs)
+def policy_class(kind: ControllerKind | str) -> type[SampledController]:
+    """The policy class of a registered kind (made once, then cached): a
+    :class:`SampledController` named after the kind's label, with its summary as docstring."""
+    spec = get_kind(kind) if isinstance(kind, str) else kind
+    cls = _CLASSES.get(spec)
+    if cls is None:
+        cls = type(spec.label, (SampledController,),
+                   {"kind": spec.name, "params_class": spec.params_class,
+                    "__doc__": spec.summary, "__module__": __name__, "__qualname__": spec.label})
+        _CLASSES[spec] = cls
+    return cls
 
 
-# Hand-set on the nominal scenario (continuous timing: IAE 9.35e-3, 1.09e-2, peak 3.7 N m);
-# the paper gives no PID gains, see PID.paper.
-PID_DEFAULT = PIDParams(Kp1=300.0, Ki1=300.0, Kd1=6.0, Kp2=150.0, Ki2=150.0, Kd2=3.0)
+FOHFLC = policy_class("fohflc")
+IOHFLC = policy_class("iohflc")
+PID = policy_class("pid")
 
-
-class PID(SampledController):
-    """Independent PID per link (6 gains)."""
-
-    kind = "pid"
-    params_class = PIDParams
-
-    def __init__(self, params: PIDParams = PID_DEFAULT, **kwargs) -> None:
-        super().__init__(params, **kwargs)
-
-    @classmethod
-    def paper(cls, **kwargs) -> PID:
-        raise ValueError("the paper gives no PID gains, only their IAE (8.599e-3, 2.472e-2); "
-                         "use PID() for the hand-set default or tune them with "
-                         "`fohflc tune --controller pid`")
+__all__ = ["FOHFLC", "IOHFLC", "PID", "PID_DEFAULT", "SampledController", "policy_class"]

@@ -2,7 +2,8 @@
 
 A controller reaches the kernels as a *packed* tuple ``ctrl = (p, sec, sos, rules7, rules3)``:
 
-- ``p``: float64 (P_LEN,) — torque limit, gains and operator bookkeeping (layout below);
+- ``p``: float64 (P_LEN,) — torque limit, gains and operator bookkeeping (layout in
+  :mod:`fohflc_gym.control.kernels`);
 - ``sec``: float64 (M, 3) — first-order sections ``(b1, b0, p)`` of the operators in
   ``continuous`` timing (:func:`fohflc_gym.fractional.cascade_output_and_deriv`);
 - ``sos``: float64 (M, 6) — second-order sections of the operators in ``sampled`` timing
@@ -15,281 +16,58 @@ exact derivative (gamma = 1) has no sections: both timings use the measured erro
 ``de = dtheta_ref - dtheta`` instead, the derivative a tachometer gives; an output operator with
 no sections is the identity (``pi_form="literal"`` with delta = 1). Every controller kind
 uses the same tuple type, so one compiled variant of the simulator serves all of them.
+
+The kernels live in :mod:`fohflc_gym.control.kernels`, each kind's packing in its own module
+(:mod:`fohflc_gym.control.hybrid`, :mod:`fohflc_gym.control.pid`); this module is their public
+face: :func:`pack` and :data:`KIND_CODES` read the kind registry (:mod:`fohflc_gym.control`).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
-from numba import njit
 
-from fohflc_gym.fractional import FractionalOperator, cascade_output_and_deriv, sos_step
-from fohflc_gym.fuzzy import CFOFLC_RULES, FOFLC_RULES, mamdani_centroid
-from fohflc_gym.params import DEFAULT_OPTIONS, HybridParams, OperatorOptions, PIDParams
+from fohflc_gym.control import RegistryView, kind_of
+from fohflc_gym.control.kernels import (  # noqa: F401  (the public names of this module)
+    H_CROSS,
+    H_GAIN,
+    H_NSEC,
+    H_NSOS,
+    HYBRID,
+    NONE,
+    P_LEN,
+    P_LIMIT,
+    PID,
+    TIMINGS,
+    Packed,
+    continuous_torque,
+    hybrid_continuous,
+    hybrid_sampled,
+    no_controller,
+    pid_continuous,
+    pid_sampled,
+    sampled_torque,
+    sampled_torque_rows,
+    stack,
+)
+from fohflc_gym.control.options import DEFAULT_OPTIONS, OperatorOptions
 
-NONE, HYBRID, PID = 0, 1, 2
-KIND_CODES = {"fohflc": HYBRID, "iohflc": HYBRID, "pid": PID}
-TIMINGS = ("continuous", "sampled")
-
-# p layout, shared head
-P_LIMIT = 0
-# hybrid: gains Kp1 Kr1 Ku1 Kd1 Kp2 Kr2 Ku2 Kp3 Kr3 Ku3 Kp4 Kr4 Ku4 Kd2 at 1..14
-H_CROSS = 15
-H_NSEC = 16   # 4 section counts (continuous), operators D1 D2 I1 I2
-H_GAIN = 20   # 4 cascade output gains (continuous)
-H_NSOS = 24   # 4 sos counts (sampled)
-P_LEN = 28
-# pid: Kp1 Ki1 Kd1 Kp2 Ki2 Kd2 at 1..6; its two integrators are one section each
-
-# Writable copies: numba types read-only arrays apart, which would double the compiled variants.
-_RULES7 = np.array(FOFLC_RULES, dtype=np.int64)
-_RULES3 = np.array(CFOFLC_RULES, dtype=np.int64)
-
-
-# ---------------------------------------------------------------------------------------------
-# Kernels
-
-
-@njit(cache=True, inline="always")
-def _clip(u: float, lim: float) -> float:
-    return min(max(u, -lim), lim)
+#: kind name -> kernel code (HYBRID or PID), live over the registry.
+KIND_CODES = RegistryView(lambda kind: kind.kernel)
 
 
-@njit(cache=True, inline="always")
-def _hybrid_fuzzy(e1, e2, d1, d2, p, rules7):
-    """FOFLC outputs y1, y2 (dimensionless, in the centroid range)."""
-    n7 = rules7.shape[0]
-    y1 = mamdani_centroid(p[1] * e1, p[2] * d1, rules7, n7)
-    y2 = mamdani_centroid(p[11] * e2, p[12] * d2, rules7, n7)
-    return y1, y2
-
-
-@njit(cache=True, inline="always")
-def _hybrid_torque(e1, e2, d1, d2, y1, y2, i1, i2, p, rules3):
-    """Eq. 6: FOFLC (PI part on the fuzzy output) plus C-FOFLC of each link, then the limit."""
-    n3 = rules3.shape[0]
-    tf1 = p[3] * y1 + p[4] * i1
-    tf2 = p[13] * y2 + p[14] * i2
-    if p[H_CROSS] != 0.0:
-        c1 = p[7] * mamdani_centroid(p[5] * e2, p[6] * d2, rules3, n3)
-        c2 = p[10] * mamdani_centroid(p[8] * e1, p[9] * d1, rules3, n3)
-    else:
-        c1 = p[7] * mamdani_centroid(p[5] * e1, p[6] * d1, rules3, n3)
-        c2 = p[10] * mamdani_centroid(p[8] * e2, p[9] * d2, rules3, n3)
-    lim = p[P_LIMIT]
-    return _clip(tf1 + c1, lim), _clip(tf2 + c2, lim)
-
-
-@njit(cache=True, inline="always")
-def hybrid_continuous(x, ref, ctrl, dx):
-    """Hybrid fuzzy torque at one RK4 stage; writes the operators' state derivatives."""
-    p, sec, _sos, rules7, rules3 = ctrl
-    e1 = ref[0] - x[0]
-    e2 = ref[1] - x[1]
-    de1 = ref[2] - x[2]
-    de2 = ref[3] - x[3]
-    o = 4
-    s = 0
-    m = int(p[H_NSEC])
-    d1 = de1
-    if m > 0:
-        d1 = cascade_output_and_deriv(e1, x[o:o + m], sec[s:s + m], p[H_GAIN], dx[o:o + m])
-    o += m
-    s += m
-    m = int(p[H_NSEC + 1])
-    d2 = de2
-    if m > 0:
-        d2 = cascade_output_and_deriv(e2, x[o:o + m], sec[s:s + m], p[H_GAIN + 1], dx[o:o + m])
-    o += m
-    s += m
-    y1, y2 = _hybrid_fuzzy(e1, e2, d1, d2, p, rules7)
-    m = int(p[H_NSEC + 2])
-    i1 = cascade_output_and_deriv(y1, x[o:o + m], sec[s:s + m], p[H_GAIN + 2], dx[o:o + m])
-    o += m
-    s += m
-    m = int(p[H_NSEC + 3])
-    i2 = cascade_output_and_deriv(y2, x[o:o + m], sec[s:s + m], p[H_GAIN + 3], dx[o:o + m])
-    return _hybrid_torque(e1, e2, d1, d2, y1, y2, i1, i2, p, rules3)
-
-
-@njit(cache=True)
-def hybrid_sampled(e1, e2, de1, de2, ctrl, z):
-    """Hybrid fuzzy torque at one sample; advances the operators' section states ``z``."""
-    p, _sec, sos, rules7, rules3 = ctrl
-    s = 0
-    m = int(p[H_NSOS])
-    d1 = de1
-    if m > 0:
-        d1 = sos_step(e1, sos[s:s + m], z[s:s + m])
-    s += m
-    m = int(p[H_NSOS + 1])
-    d2 = de2
-    if m > 0:
-        d2 = sos_step(e2, sos[s:s + m], z[s:s + m])
-    s += m
-    y1, y2 = _hybrid_fuzzy(e1, e2, d1, d2, p, rules7)
-    m = int(p[H_NSOS + 2])
-    i1 = sos_step(y1, sos[s:s + m], z[s:s + m])
-    s += m
-    m = int(p[H_NSOS + 3])
-    i2 = sos_step(y2, sos[s:s + m], z[s:s + m])
-    return _hybrid_torque(e1, e2, d1, d2, y1, y2, i1, i2, p, rules3)
-
-
-@njit(cache=True, inline="always")
-def pid_continuous(x, ref, ctrl, dx):
-    p = ctrl[0]
-    e1 = ref[0] - x[0]
-    e2 = ref[1] - x[1]
-    dx[4] = e1
-    dx[5] = e2
-    lim = p[P_LIMIT]
-    return (_clip(p[1] * e1 + p[2] * x[4] + p[3] * (ref[2] - x[2]), lim),
-            _clip(p[4] * e2 + p[5] * x[5] + p[6] * (ref[3] - x[3]), lim))
-
-
-@njit(cache=True)
-def pid_sampled(e1, e2, de1, de2, ctrl, z):
-    p, _sec, sos = ctrl[0], ctrl[1], ctrl[2]
-    i1 = sos_step(e1, sos[0:1], z[0:1])
-    i2 = sos_step(e2, sos[1:2], z[1:2])
-    lim = p[P_LIMIT]
-    return (_clip(p[1] * e1 + p[2] * i1 + p[3] * de1, lim),
-            _clip(p[4] * e2 + p[5] * i2 + p[6] * de2, lim))
-
-
-@njit(cache=True, inline="always")
-def continuous_torque(kind, x, ref, ctrl, dx):
-    """Controller torque inside the ODE (``continuous`` timing), by kind code."""
-    if kind == HYBRID:
-        return hybrid_continuous(x, ref, ctrl, dx)
-    if kind == PID:
-        return pid_continuous(x, ref, ctrl, dx)
-    return 0.0, 0.0
-
-
-@njit(cache=True)
-def sampled_torque(kind, e1, e2, de1, de2, ctrl, z):
-    """Controller torque at one sample (``sampled`` timing), by kind code."""
-    if kind == HYBRID:
-        return hybrid_sampled(e1, e2, de1, de2, ctrl, z)
-    if kind == PID:
-        return pid_sampled(e1, e2, de1, de2, ctrl, z)
-    return 0.0, 0.0
-
-
-@njit(cache=True)
-def sampled_torque_rows(kind, obs, ctrl, Z, out):
-    """:func:`sampled_torque` for a batch of observation rows (policies in vector envs)."""
-    for i in range(obs.shape[0]):
-        out[i, 0], out[i, 1] = sampled_torque(kind, obs[i, 0], obs[i, 1], obs[i, 2], obs[i, 3],
-                                              ctrl, Z[i])
-
-
-# ---------------------------------------------------------------------------------------------
-# Packing parameters into kernel arrays
-
-
-@dataclass(frozen=True)
-class Packed:
-    """A controller ready for the kernels.
-
-    :param kind: kernel code (HYBRID or PID)
-    :param ctrl: ``(p, sec, sos, rules7, rules3)``
-    :param n_states: continuous-timing controller states (after the plant's four)
-    :param n_sos: sampled-timing section states (rows of a (n_sos, 2) array)
-    """
-
-    kind: int
-    ctrl: tuple
-    n_states: int
-    n_sos: int
-
-
-def _operators(params: HybridParams, opts: OperatorOptions) -> list[FractionalOperator | None]:
-    """D^gamma1, D^gamma2 and the two operators on the fuzzy outputs (None: identity)."""
-    kw = dict(wb=opts.wb, wh=opts.wh, n=opts.n)
-    ops: list[FractionalOperator | None] = [
-        FractionalOperator("derivative", params.gamma1, **kw),
-        FractionalOperator("derivative", params.gamma2, **kw)]
-    for delta in (params.delta1, params.delta2):
-        if opts.pi_form == "integral":
-            ops.append(FractionalOperator("integral", delta, integral=opts.integral, **kw))
-        elif delta < 1.0:
-            # I^delta of dy/dt: the operator s^(1-delta) on y itself.
-            ops.append(FractionalOperator("derivative", 1.0 - delta, **kw))
-        else:
-            ops.append(None)
-    return ops
-
-
-def pack(params: HybridParams | PIDParams, options: OperatorOptions = DEFAULT_OPTIONS,
-         control_dt: float = 1e-4, torque_limit: float = np.inf, sampled: bool = True) -> Packed:
+def pack(params, options: OperatorOptions = DEFAULT_OPTIONS, control_dt: float = 1e-4,
+         torque_limit: float = np.inf, sampled: bool = True) -> Packed:
     """Pack one parameter set for the kernels (``control_dt`` sets the Tustin discretisation).
 
-    :param params: hybrid (FOHFLC/IOHFLC) or PID parameters
+    :param params: the parameters of a registered kind (hybrid for FOHFLC/IOHFLC, PID, ...)
     :param options: operator realisation and coupling
     :param control_dt: sample period of the ``sampled`` realisation [s]
     :param torque_limit: the controller's output is clipped to +-torque_limit [N m]
     :param sampled: also build the sampled sections; the Tustin design costs ~1 ms per
         operator, which a tuner evaluating in ``continuous`` timing need not pay
     """
-    p = np.zeros(P_LEN)
-    p[P_LIMIT] = torque_limit
-    if isinstance(params, PIDParams):
-        p[1:7] = [params.Kp1, params.Ki1, params.Kd1, params.Kp2, params.Ki2, params.Kd2]
-        integ = FractionalOperator("integral", 1.0)
-        sos = np.ascontiguousarray(np.vstack([integ.sos(control_dt)] * 2))
-        sec = np.array([[0.0, 1.0, 0.0], [0.0, 1.0, 0.0]])
-        return Packed(PID, (p, sec, sos, _RULES7, _RULES3), 2, 2)
-    if not isinstance(params, HybridParams):
-        raise ValueError(f"params must be HybridParams or PIDParams, got {type(params).__name__}")
-    from fohflc_gym.params import HYBRID_GAINS
-
-    p[1:15] = [getattr(params, n) for n in HYBRID_GAINS]
-    p[H_CROSS] = 1.0 if options.coupling == "cross" else 0.0
-    secs, soss = [], []
-    for j, op in enumerate(_operators(params, options)):
-        # No sections: a derivative slot then reads the measured rate, an output slot passes
-        # y through unchanged (a cascade of zero sections is the identity).
-        if op is None or op.is_exact_derivative:
-            p[H_NSEC + j] = 0
-            p[H_GAIN + j] = 1.0
-            p[H_NSOS + j] = 0
-            continue
-        sec, gain = op.continuous_sections()
-        p[H_NSEC + j], p[H_GAIN + j] = len(sec), gain
-        secs.append(sec)
-        if sampled:
-            soss.append(op.sos(control_dt))
-            p[H_NSOS + j] = len(soss[-1])
-    sec = np.ascontiguousarray(np.vstack(secs)) if secs else np.zeros((0, 3))
-    sos = np.ascontiguousarray(np.vstack(soss)) if soss else np.zeros((0, 6))
-    return Packed(HYBRID, (p, sec, sos, _RULES7, _RULES3), len(sec), len(sos))
+    return kind_of(params).pack(params, options, control_dt, torque_limit, sampled)
 
 
-def no_controller() -> tuple:
-    """The ``ctrl`` tuple of ``kind == NONE`` (the plant under a held torque)."""
-    return (np.zeros(P_LEN), np.zeros((1, 3)), np.zeros((1, 6)), _RULES7, _RULES3)
-
-
-def stack(packed: list[Packed]) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
-    """Stack packed controllers of one kind into padded batch arrays (P, SEC, SOS).
-
-    Rows are padded with zeros; the counts in each ``P`` row say how many are real.
-    """
-    kinds = {pk.kind for pk in packed}
-    if len(kinds) != 1:
-        raise ValueError("all controllers in a batch must be of one kind")
-    n = len(packed)
-    m_sec = max(pk.ctrl[1].shape[0] for pk in packed)
-    m_sos = max(pk.ctrl[2].shape[0] for pk in packed)
-    P = np.zeros((n, P_LEN))
-    SEC = np.zeros((n, max(m_sec, 1), 3))
-    SOS = np.zeros((n, max(m_sos, 1), 6))
-    for i, pk in enumerate(packed):
-        P[i] = pk.ctrl[0]
-        SEC[i, :pk.ctrl[1].shape[0]] = pk.ctrl[1]
-        SOS[i, :pk.ctrl[2].shape[0]] = pk.ctrl[2]
-    return kinds.pop(), P, SEC, SOS
+__all__ = ["HYBRID", "KIND_CODES", "NONE", "PID", "TIMINGS", "Packed", "continuous_torque",
+           "no_controller", "pack", "sampled_torque", "sampled_torque_rows", "stack"]

@@ -1,0 +1,141 @@
+"""Gains -> policy, one owner: read a gains file or mapping and build the classical policy.
+
+A gains file is JSON ``{"kind": ..., "params": {name: value}, "options": {...}}`` (what
+``fohflc tune`` and ``python -m agents.rl.tuning`` write; ``"options"`` is optional). Gains come
+as one of
+
+- ``"paper"``: the paper's parameters (Table 4); ValueError for a kind the paper gives none of
+  (PID: "the paper gives no PID gains ...");
+- ``"default"``: the kind's default parameters (the paper's where it gives them, else the
+  kind's hand-set ones);
+- ``"tuned"``: the gains shipped in ``agents/models/`` tuned at ``control_dt``;
+- a path to a gains file, or a ``{name: value}`` mapping (``"__options__"`` may hold operator
+  options).
+
+:func:`policy_from_gains` serves ``fohflc simulate --gains`` and the RL comparison
+(:func:`agents.rl.policies.classical_policy`).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from agents.classical import SampledController, policy_class
+from fohflc_gym.control import KINDS, get_kind
+from fohflc_gym.control.options import DEFAULT_OPTIONS, OperatorOptions
+from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
+
+MODELS_DIR = Path(__file__).resolve().parent / "models"
+#: The words :func:`policy_from_gains` takes besides a file or a mapping.
+GAINS_WORDS = ("paper", "default", "tuned")
+
+
+def tuned_gains_path(kind: str, control_dt: float) -> Path:
+    """The shipped gains file of ``kind`` tuned at ``control_dt``; ValueError if there is none."""
+    path = MODELS_DIR / f"{kind}_tuned_dt{control_dt:g}.json"
+    if not path.is_file():
+        raise ValueError(f"no {kind} gains tuned at control_dt = {control_dt:g} s ship with the "
+                         f"package (looked for {path.name} in {MODELS_DIR}); tune them with "
+                         f"`python -m agents.rl.tuning --kind {kind} --control-dt {control_dt:g} "
+                         f"--out FILE` and pass --gains-file FILE, or use --gains paper")
+    return path
+
+
+def read_gains(path: str | Path, kind: str | None = None) -> tuple[str, dict[str, float]]:
+    """``(kind, params)`` of a gains JSON file ``{"kind": ..., "params": {...}}``.
+
+    A file may also hold ``"options"`` (the :class:`~fohflc_gym.params.OperatorOptions` it was
+    tuned with); :func:`read_options` reads them.
+
+    :raises ValueError: no such file, malformed, a kind not registered, or not ``kind``
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"gains file {path} does not exist")
+    try:
+        data = json.loads(path.read_text())
+        file_kind, params = data["kind"], dict(data["params"])
+    except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
+        raise ValueError(f"gains file {path} must hold {{'kind': ..., 'params': {{...}}}}: "
+                         f"{exc}") from None
+    if not isinstance(file_kind, str) or file_kind not in KINDS:
+        raise ValueError(f"gains file {path}: unknown kind {file_kind!r}; one of {list(KINDS)}")
+    if kind is not None and file_kind != kind:
+        raise ValueError(f"gains file {path} holds {file_kind} gains, not {kind}")
+    return file_kind, params
+
+
+def read_options(gains) -> OperatorOptions:
+    """The operator options recorded with gains (a file or a mapping), else the defaults."""
+    if isinstance(gains, Mapping):
+        opts = gains.get("__options__")
+    else:
+        try:
+            opts = json.loads(Path(gains).read_text()).get("options")
+        except (OSError, json.JSONDecodeError, AttributeError):
+            opts = None
+    if not opts:
+        return DEFAULT_OPTIONS
+    try:
+        return OperatorOptions(**opts)
+    except TypeError as exc:
+        raise ValueError(f"gains carry unknown operator options {opts!r}: {exc}") from None
+
+
+def policy_from_gains(kind: str, gains: str | Path | Mapping[str, Any] = "default",
+                      control_dt: float | None = None,
+                      torque_limit: float = DEFAULT_TORQUE_LIMIT, timing: str = "sampled",
+                      options: OperatorOptions | None = None) -> SampledController:
+    """The classical policy of ``kind`` with ``gains``.
+
+    :param kind: a registered controller kind (``"fohflc"``, ``"iohflc"``, ``"pid"``, ...)
+    :param gains: ``"paper"``, ``"default"``, ``"tuned"`` (see the module docstring), a gains
+        JSON file (its kind must be ``kind``) or a ``{name: value}`` mapping
+    :param control_dt: the policy's sample period [s]; None (or ``timing="continuous"``): the
+        policy's default, for an evaluation in ``continuous`` timing
+    :param torque_limit: output clip [N m] (``inf``: none)
+    :param timing: ``"sampled"`` or ``"continuous"``; in continuous timing ``control_dt`` is
+        not the policy's (only the kernels' sampled sections depend on it)
+    :param options: operator options of kinds that take them; None: those recorded with the
+        gains (a file's ``"options"``, a mapping's ``"__options__"``), else the defaults
+    :raises ValueError: unknown kind, missing file, wrong kind in the file, missing names
+    """
+    spec = get_kind(kind)
+    cls = policy_class(spec)
+    kw: dict[str, Any] = {"torque_limit": torque_limit}
+    if control_dt is not None and timing == "sampled":
+        kw["control_dt"] = control_dt
+    if isinstance(gains, str) and gains in ("paper", "default"):
+        params = spec.paper() if gains == "paper" else spec.default_params
+        if spec.takes_options and options is not None:
+            kw["options"] = options
+        return cls(params, **kw)
+    if isinstance(gains, str) and gains == "tuned":
+        if control_dt is None:
+            raise ValueError("tuned gains need a control_dt")
+        gains = tuned_gains_path(spec.name, control_dt)
+    if isinstance(gains, Mapping):
+        params = dict(gains)
+        where = "gains"
+    else:
+        if not Path(gains).is_file():
+            raise ValueError(f"gains file {gains} does not exist (gains must be one of "
+                             f"{', '.join(repr(w) for w in GAINS_WORDS)}, an existing JSON "
+                             "file or a mapping)")
+        params = read_gains(gains, spec.name)[1]
+        where = f"gains file {gains}"
+    params.pop("__options__", None)
+    if spec.takes_options:
+        kw["options"] = read_options(gains) if options is None else options
+    names = spec.layout.names
+    missing = set(names) - set(params)
+    if missing:
+        raise ValueError(f"{where} lack {sorted(missing)}")
+    return cls.from_vector([params[n] for n in names], **kw)
+
+
+__all__ = ["GAINS_WORDS", "MODELS_DIR", "policy_from_gains", "read_gains", "read_options",
+           "tuned_gains_path"]

@@ -1,0 +1,91 @@
+"""Controller kinds: one module per kind, one registry everything reads.
+
+``KINDS`` maps a name to its :class:`~fohflc_gym.control.base.ControllerKind` (in registration
+order: ``fohflc``, ``iohflc``, ``pid``). The evaluator (``evaluate_batch(kind, X)``), the
+tuning objective, ``GainTuning-v0``, :func:`fohflc_gym.controllers.pack`, the policies of
+:mod:`agents` (``agents.POLICIES``), the residual RL agents and the command line all look kinds
+up here, so a new kind is one module that builds a ``ControllerKind`` plus ``register(kind)``.
+
+Modules: :mod:`.kernels` (the compiled control laws and their packed form), :mod:`.options`
+(:class:`OperatorOptions`), :mod:`.base` (:class:`ControllerKind`, :class:`Layout`),
+:mod:`.hybrid` (FOHFLC, IOHFLC), :mod:`.pid` (PID).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator, Mapping
+from typing import Any
+
+from fohflc_gym.control.base import ControllerKind, Layout
+from fohflc_gym.control.hybrid import FOHFLC_KIND, IOHFLC_KIND
+from fohflc_gym.control.pid import PID_KIND
+
+#: name -> kind, in registration order.
+KINDS: dict[str, ControllerKind] = {}
+
+
+def register(kind: ControllerKind, replace: bool = False) -> ControllerKind:
+    """Add ``kind`` to :data:`KINDS` (ValueError if its name is taken, unless ``replace``)."""
+    if not isinstance(kind, ControllerKind):
+        raise ValueError(f"register takes a ControllerKind, got {type(kind).__name__}")
+    if kind.name in KINDS and KINDS[kind.name] is not kind and not replace:
+        raise ValueError(f"controller kind {kind.name!r} is already registered")
+    KINDS[kind.name] = kind
+    return kind
+
+
+def unregister(name: str) -> None:
+    """Remove a kind (tests that register one of their own)."""
+    KINDS.pop(name, None)
+
+
+def get_kind(name: str) -> ControllerKind:
+    """The kind called ``name``; ValueError naming the allowed kinds."""
+    try:
+        return KINDS[name]
+    except (KeyError, TypeError):
+        raise ValueError(f"controller kind must be one of {list(KINDS)}, got {name!r}") from None
+
+
+def kind_of(params) -> ControllerKind:
+    """The first registered kind whose parameter class ``params`` is (FOHFLC for hybrid
+    parameters: FOHFLC and IOHFLC pack alike)."""
+    for kind in KINDS.values():
+        if type(params) is kind.params_class:
+            return kind
+    for kind in KINDS.values():
+        if isinstance(params, kind.params_class):
+            return kind
+    names = " or ".join(dict.fromkeys(k.params_class.__name__ for k in KINDS.values()))
+    raise ValueError(f"params must be {names}, got {type(params).__name__}")
+
+
+class RegistryView(Mapping):
+    """A read-only, live mapping ``name -> value(kind)`` over :data:`KINDS`."""
+
+    def __init__(self, value: Callable[[ControllerKind], Any]) -> None:
+        self._value = value
+
+    def __getitem__(self, name: str) -> Any:
+        try:
+            kind = KINDS[name]
+        except TypeError:
+            raise KeyError(name) from None
+        return self._value(kind)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(list(KINDS))
+
+    def __len__(self) -> int:
+        return len(KINDS)
+
+    def __repr__(self) -> str:
+        return repr(dict(self))
+
+
+for _kind in (FOHFLC_KIND, IOHFLC_KIND, PID_KIND):
+    register(_kind)
+del _kind
+
+__all__ = ["KINDS", "ControllerKind", "Layout", "RegistryView", "get_kind", "kind_of",
+           "register", "unregister"]

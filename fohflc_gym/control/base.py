@@ -1,0 +1,178 @@
+"""What a controller kind is: its parameters, their flat vector (what tuners see), its kernel.
+
+A :class:`ControllerKind` is everything the rest of the project asks about a kind of controller:
+its name and label, its parameter dataclass, the :class:`Layout` of its vector (names, bounds,
+log scale), the compiled kernel it runs on (``HYBRID`` or ``PID`` of
+:mod:`fohflc_gym.control.kernels`) and how its parameters are packed for it, its paper and
+default parameters, and whether it takes :class:`~fohflc_gym.control.options.OperatorOptions`.
+Register one with :func:`fohflc_gym.control.register` and the evaluator, the tuning objective,
+the envs, the policies (:mod:`agents`) and the command line all know it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from numbers import Real
+from typing import Any
+
+import numpy as np
+
+from fohflc_gym.control.kernels import HYBRID, PID, Packed
+from fohflc_gym.control.options import DEFAULT_OPTIONS, OperatorOptions
+
+GAIN_BOUNDS = (1e-4, 300.0)
+ORDER_BOUNDS = (1e-4, 0.9999)
+KERNELS = (HYBRID, PID)
+
+
+def refuse_non_real(obj, names) -> None:
+    """ValueError naming the first field of ``obj`` among ``names`` that is not a real number."""
+    # str, complex, None and bool would otherwise pass or fail with an error naming no field
+    # (np.isfinite("1") raises TypeError; True counts as 1).
+    for name in names:
+        v = getattr(obj, name)
+        if isinstance(v, np.ndarray) and v.ndim == 0:
+            v = v[()]
+        if not isinstance(v, Real) or isinstance(v, (bool, np.bool_)):
+            raise ValueError(f"{name} must be a real number, got {v!r}")
+
+
+def check_gains(obj, names) -> None:
+    """Each of ``names`` a finite real number >= 0 (the gains of every kind)."""
+    refuse_non_real(obj, names)
+    for name in names:
+        v = getattr(obj, name)
+        if not (np.isfinite(v) and v >= 0):
+            raise ValueError(f"gain {name} must be finite and >= 0, got {v!r}")
+
+
+@dataclass(frozen=True)
+class Layout:
+    """How a controller kind maps to a flat parameter vector (what tuners see).
+
+    :param kind: the kind's name (``"fohflc"``, ``"iohflc"``, ``"pid"``, ...)
+    :param names: vector entries in order
+    :param bounds: (d, 2) lower/upper bounds
+    :param log_scale: (d,) True where the tuner should search in log10 space
+    :param params_class: the parameter dataclass a vector becomes (:meth:`to_params`)
+    """
+
+    kind: str
+    names: tuple[str, ...]
+    bounds: np.ndarray
+    log_scale: np.ndarray
+    params_class: type | None = field(default=None, compare=False)
+
+    @classmethod
+    def of(cls, kind: str, names: tuple[str, ...], params_class: type,
+           linear: tuple[str, ...] = (), linear_bounds=ORDER_BOUNDS,
+           gain_bounds=GAIN_BOUNDS) -> Layout:
+        """Gains log-scaled over ``gain_bounds``; the names in ``linear`` (fractional orders)
+        linear over ``linear_bounds``."""
+        b = np.array([linear_bounds if n in linear else gain_bounds for n in names],
+                     dtype=np.float64)
+        return cls(kind, tuple(names), b, np.array([n not in linear for n in names]),
+                   params_class)
+
+    @property
+    def dim(self) -> int:
+        return len(self.names)
+
+    def check(self, x, name: str = "x") -> np.ndarray:
+        """Validate one vector (d,) or a population (n, d); returns a float64 array."""
+        a = np.asarray(x, dtype=np.float64)
+        if a.shape[-1:] != (self.dim,) or a.ndim not in (1, 2):
+            raise ValueError(f"{name} for {self.kind} must have shape ({self.dim},) or "
+                             f"(n, {self.dim}) ({', '.join(self.names)}), got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"{name} for {self.kind} must be finite")
+        return a
+
+    def to_params(self, x):
+        v = self.check(x)
+        if v.ndim != 1:
+            raise ValueError(f"x must be one vector of shape ({self.dim},), got {v.shape}")
+        d = dict(zip(self.names, (float(t) for t in v), strict=True))
+        return self.params_class(**d)
+
+    def to_vector(self, p) -> np.ndarray:
+        return np.array([getattr(p, n) for n in self.names], dtype=np.float64)
+
+
+#: ``pack(params, options, control_dt, torque_limit, sampled) -> Packed``
+Packer = Callable[[Any, OperatorOptions, float, float, bool], Packed]
+
+
+@dataclass(frozen=True, eq=False)
+class ControllerKind:
+    """One kind of controller, everything the project needs to know about it.
+
+    :param name: registry key and CLI name (``"fohflc"``)
+    :param label: display name (``"FOHFLC"``), also the name of its policy class in
+        :mod:`agents`
+    :param params_class: its frozen parameter dataclass (validates in ``__post_init__``)
+    :param layout: its flat vector
+    :param kernel: the compiled kernel it runs on, ``HYBRID`` or ``PID`` of
+        :mod:`fohflc_gym.control.kernels`
+    :param packer: ``(params, options, control_dt, torque_limit, sampled) -> Packed``
+    :param default_params: what it runs with when no parameters are given (the paper's where
+        the paper gives them)
+    :param paper_params: the paper's parameters (Table 4), or None if the paper gives none
+    :param takes_options: whether :class:`OperatorOptions` change it (the hybrid kinds)
+    :param summary: one line describing it (its policy class's docstring)
+    :param no_paper: the error message of :meth:`paper` for a kind without paper parameters
+    :param check_params: optional extra check of a parameter set (e.g. IOHFLC's orders = 1)
+    """
+
+    name: str
+    label: str
+    params_class: type
+    layout: Layout
+    kernel: int
+    packer: Packer
+    default_params: Any
+    paper_params: Any = None
+    takes_options: bool = False
+    summary: str = ""
+    no_paper: str = ""
+    check_params: Callable[[Any], None] | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise ValueError(f"a controller kind needs a name, got {self.name!r}")
+        if self.kernel not in KERNELS:
+            raise ValueError(f"kind {self.name}: kernel must be HYBRID ({HYBRID}) or PID "
+                             f"({PID}), got {self.kernel!r}")
+        if self.layout.kind != self.name or self.layout.params_class is not self.params_class:
+            raise ValueError(f"kind {self.name}: its layout must be of kind {self.name!r} and "
+                             f"class {self.params_class.__name__}")
+        for p in (self.default_params, self.paper_params):
+            if p is not None:
+                self.check(p)
+
+    def check(self, params) -> None:
+        """ValueError unless ``params`` is a valid parameter set of this kind."""
+        if not isinstance(params, self.params_class):
+            raise ValueError(f"params must be {self.params_class.__name__}, got "
+                             f"{type(params).__name__}")
+        if self.check_params is not None:
+            self.check_params(params)
+
+    def paper(self):
+        """The paper's parameters; ValueError (:attr:`no_paper`) if the paper gives none."""
+        if self.paper_params is None:
+            raise ValueError(self.no_paper or f"the paper gives no {self.label} parameters; "
+                             f"use the default or tune them")
+        return self.paper_params
+
+    def pack(self, params, options: OperatorOptions = DEFAULT_OPTIONS, control_dt: float = 1e-4,
+             torque_limit: float = np.inf, sampled: bool = True) -> Packed:
+        """Pack ``params`` for the kernel (see :func:`fohflc_gym.controllers.pack`)."""
+        if not isinstance(params, self.params_class):
+            raise ValueError(f"params must be {self.params_class.__name__}, got "
+                             f"{type(params).__name__}")
+        return self.packer(params, options, control_dt, torque_limit, sampled)
+
+    def __repr__(self) -> str:
+        return f"ControllerKind({self.name!r}, {self.params_class.__name__}, d={self.layout.dim})"

@@ -1,0 +1,160 @@
+"""The hybrid fuzzy controllers FOHFLC and IOHFLC: parameters, Table 4, packing, their kinds.
+
+The hybrid fuzzy controller of link i (paper Fig. 4, eqs. 5-6, SPEC.md):
+
+    y_i      = F7(sat(Kp * e_i), sat(Kr * D^gamma_i e_i))           FOFLC, 7x7 rules (Table 2)
+    tau_F,i  = Ku * y_i + Kd * I^delta_i (dy_i/dt)                  eqs. 4-5 as printed (default)
+             = Ku * y_i + Kd * D^(1-delta_i) y_i
+       (or   = Ku * y_i + Kd * I^delta_i y_i                        OperatorOptions(pi_form=...))
+    tau_C,i  = Ku' * F3(sat(Kp' * e_j), sat(Kr' * D^gamma_j e_j))    C-FOFLC, 3x3 rules (Table 3)
+    tau_i    = tau_F,i + tau_C,i                                     eq. 6
+
+with j the other link (cross coupling, the default). FOFLC1 has (Kp1, Kr1, Ku1, Kd1), C-FOFLC1
+(feeding link 1) has (Kp2, Kr2, Ku2), C-FOFLC2 (feeding link 2) has (Kp3, Kr3, Ku3), FOFLC2 has
+(Kp4, Kr4, Ku4, Kd2). FOHFLC tunes the orders delta_i, gamma_i in (0, 1); IOHFLC fixes them to 1.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from fohflc_gym.control.base import ControllerKind, Layout, check_gains, refuse_non_real
+from fohflc_gym.control.kernels import (
+    H_CROSS,
+    H_GAIN,
+    H_NSEC,
+    H_NSOS,
+    HYBRID,
+    P_LEN,
+    P_LIMIT,
+    RULES3,
+    RULES7,
+    Packed,
+)
+from fohflc_gym.control.options import OperatorOptions
+from fohflc_gym.fractional import FractionalOperator
+
+HYBRID_GAINS = ("Kp1", "Kr1", "Ku1", "Kd1", "Kp2", "Kr2", "Ku2",
+                "Kp3", "Kr3", "Ku3", "Kp4", "Kr4", "Ku4", "Kd2")
+ORDERS = ("delta1", "gamma1", "delta2", "gamma2")
+
+
+@dataclass(frozen=True)
+class HybridParams:
+    """The 18 parameters of FOHFLC (or the 14 gains of IOHFLC, orders = 1).
+
+    Gains are dimensionless scalings of the normalised fuzzy universes; Ku, Kd carry N m.
+    Orders must lie in (0, 1]; 1 is the exact integer operator.
+    """
+
+    Kp1: float
+    Kr1: float
+    Ku1: float
+    Kd1: float
+    Kp2: float
+    Kr2: float
+    Ku2: float
+    Kp3: float
+    Kr3: float
+    Ku3: float
+    Kp4: float
+    Kr4: float
+    Ku4: float
+    Kd2: float
+    delta1: float = 1.0
+    gamma1: float = 1.0
+    delta2: float = 1.0
+    gamma2: float = 1.0
+
+    def __post_init__(self) -> None:
+        refuse_non_real(self, HYBRID_GAINS + ORDERS)
+        check_gains(self, HYBRID_GAINS)
+        for name in ORDERS:
+            v = getattr(self, name)
+            if not (np.isfinite(v) and 0 < v <= 1):
+                raise ValueError(f"order {name} must lie in (0, 1], got {v!r}")
+
+    def to_dict(self) -> dict[str, float]:
+        return dataclasses.asdict(self)
+
+
+# Table 4 of the paper. Its Link2 column lists the second order as gamma_1: a typo for gamma_2.
+FOHFLC_TABLE4 = HybridParams(
+    Kp1=116.5261, Kr1=0.7034, Ku1=300.0, Kd1=0.9685, Kp2=51.8432, Kr2=0.1275, Ku2=0.3815,
+    Kp3=165.0072, Kr3=0.1145, Ku3=0.3300, Kp4=72.1687, Kr4=0.0768, Ku4=0.4875, Kd2=6.1595,
+    delta1=0.4240, gamma1=0.0001, delta2=0.8600, gamma2=0.9999,
+)
+IOHFLC_TABLE4 = HybridParams(
+    Kp1=143.9640, Kr1=0.000100, Ku1=160.02250, Kd1=0.006343, Kp2=102.303900, Kr2=0.001919,
+    Ku2=0.004482, Kp3=272.7322, Kr3=0.0007660, Ku3=0.0044820, Kp4=274.8904, Kr4=0.0001,
+    Ku4=0.005235, Kd2=0.8856,
+)
+
+
+def _operators(params: HybridParams, opts: OperatorOptions) -> list[FractionalOperator | None]:
+    """D^gamma1, D^gamma2 and the two operators on the fuzzy outputs (None: identity)."""
+    kw = dict(wb=opts.wb, wh=opts.wh, n=opts.n)
+    ops: list[FractionalOperator | None] = [
+        FractionalOperator("derivative", params.gamma1, **kw),
+        FractionalOperator("derivative", params.gamma2, **kw)]
+    for delta in (params.delta1, params.delta2):
+        if opts.pi_form == "integral":
+            ops.append(FractionalOperator("integral", delta, integral=opts.integral, **kw))
+        elif delta < 1.0:
+            # I^delta of dy/dt: the operator s^(1-delta) on y itself.
+            ops.append(FractionalOperator("derivative", 1.0 - delta, **kw))
+        else:
+            ops.append(None)
+    return ops
+
+
+def pack_hybrid(params: HybridParams, options: OperatorOptions, control_dt: float,
+                torque_limit: float, sampled: bool) -> Packed:
+    """Hybrid parameters on the ``HYBRID`` kernel (operators discretised for ``control_dt``)."""
+    p = np.zeros(P_LEN)
+    p[P_LIMIT] = torque_limit
+    p[1:15] = [getattr(params, n) for n in HYBRID_GAINS]
+    p[H_CROSS] = 1.0 if options.coupling == "cross" else 0.0
+    secs, soss = [], []
+    for j, op in enumerate(_operators(params, options)):
+        # No sections: a derivative slot then reads the measured rate, an output slot passes
+        # y through unchanged (a cascade of zero sections is the identity).
+        if op is None or op.is_exact_derivative:
+            p[H_NSEC + j] = 0
+            p[H_GAIN + j] = 1.0
+            p[H_NSOS + j] = 0
+            continue
+        sec, gain = op.continuous_sections()
+        p[H_NSEC + j], p[H_GAIN + j] = len(sec), gain
+        secs.append(sec)
+        if sampled:
+            soss.append(op.sos(control_dt))
+            p[H_NSOS + j] = len(soss[-1])
+    sec = np.ascontiguousarray(np.vstack(secs)) if secs else np.zeros((0, 3))
+    sos = np.ascontiguousarray(np.vstack(soss)) if soss else np.zeros((0, 6))
+    return Packed(HYBRID, (p, sec, sos, RULES7, RULES3), len(sec), len(sos))
+
+
+def _integer_orders(params: HybridParams) -> None:
+    orders = (params.delta1, params.gamma1, params.delta2, params.gamma2)
+    if orders != (1.0, 1.0, 1.0, 1.0):
+        raise ValueError(f"IOHFLC orders (delta1, gamma1, delta2, gamma2) must all be 1, "
+                         f"got {orders}; use FOHFLC for fractional orders")
+
+
+FOHFLC_KIND = ControllerKind(
+    name="fohflc", label="FOHFLC", params_class=HybridParams,
+    layout=Layout.of("fohflc", HYBRID_GAINS + ORDERS, HybridParams, linear=ORDERS),
+    kernel=HYBRID, packer=pack_hybrid, default_params=FOHFLC_TABLE4,
+    paper_params=FOHFLC_TABLE4, takes_options=True,
+    summary="Fractional-order hybrid fuzzy logic controller (18 parameters, orders tuned).")
+
+IOHFLC_KIND = ControllerKind(
+    name="iohflc", label="IOHFLC", params_class=HybridParams,
+    layout=Layout.of("iohflc", HYBRID_GAINS, HybridParams),
+    kernel=HYBRID, packer=pack_hybrid, default_params=IOHFLC_TABLE4,
+    paper_params=IOHFLC_TABLE4, takes_options=True, check_params=_integer_orders,
+    summary="Integer-order hybrid fuzzy logic controller (14 gains, all orders 1).")
