@@ -9,11 +9,12 @@ Phases, each saved as soon as it finishes so an interrupted run loses nothing fi
 3. ``report``: tables (Markdown and CSV), figures (PNG), ``report.md`` and ``results.json``.
 
 The numerics live in :mod:`fohflc_gym.evaluate` and :mod:`tuners`; this module orchestrates,
-formats and plots.
+formats and plots. :func:`add_subcommands` registers the ``reproduce`` subcommand.
 """
 
 from __future__ import annotations
 
+import argparse
 import csv
 import json
 import shutil
@@ -34,7 +35,10 @@ from fohflc_gym.params import (
 )
 from fohflc_gym.provenance import write_json
 from fohflc_gym.scenarios import SCENARIOS
+from tuners.cuckoo import CuckooSearch
 
+#: The paper's three controllers, in its ranking order FOHFLC < IOHFLC < PID: this study
+#: reproduces its tables, so the list is the paper's, not the registry of controller kinds.
 KINDS = ("fohflc", "iohflc", "pid")
 LABELS = {"fohflc": "FOHFLC", "iohflc": "IOHFLC", "pid": "PID"}
 PAPER_GAINS = {"fohflc": FOHFLC_TABLE4, "iohflc": IOHFLC_TABLE4}
@@ -56,7 +60,7 @@ class Budget:
     """Cuckoo-search settings of one tuning.
 
     :param n_nests: nests
-    :param n_iterations: iterations; evaluations = n_nests * (1 + 2 * n_iterations)
+    :param n_iterations: iterations; evaluations: :meth:`tuners.cuckoo.CuckooSearch.budget_for`
     """
 
     name: str
@@ -65,7 +69,7 @@ class Budget:
 
     @property
     def evaluations(self) -> int:
-        return self.n_nests * (1 + 2 * self.n_iterations)
+        return CuckooSearch.budget_for(self.n_iterations, self.n_nests)
 
 
 BUDGETS = {"paper": Budget("paper", 25, 100), "quick": Budget("quick", 4, 2)}
@@ -309,6 +313,7 @@ def figures(tuned: dict, ctrls: dict, out: Path, histories: dict) -> dict[str, s
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from fohflc_gym.episode import Episode
     from fohflc_gym.evaluate import evaluate_batch
     from fohflc_gym.fuzzy import (
         CFOFLC_LABELS,
@@ -320,7 +325,6 @@ def figures(tuned: dict, ctrls: dict, out: Path, histories: dict) -> dict[str, s
         plot_surface,
     )
     from fohflc_gym.plots import plot_episodes
-    from fohflc_gym.episode import Episode
     from tuners.plots import plot_convergence
 
     figs = {}
@@ -502,3 +506,42 @@ def report(results: dict) -> str:
               "`docs/assumptions.md`. The conditions, versions, git commit and CPU of this run "
               "are in `results.json` under `provenance`.", ""]
     return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------------------------
+# Command line
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    """Handler of ``fohflc reproduce``."""
+    res = reproduce(args.out, budget=args.budget, seed=args.seed, overwrite=args.overwrite,
+                    resume=args.resume, executor=args.executor)
+    s = res["summary"]
+    nom = {r["controller"]: r for r in res["tables"]["table4"]}["FOHFLC"]
+    print(f"ranking FOHFLC < IOHFLC < PID holds in {s['ranking_cells']} of {s['n_cells']} "
+          f"(scenario, link) cells; FOHFLC nominal IAE ({nom['iae1']:.3e}, {nom['iae2']:.3e}) "
+          f"vs paper ({nom['paper_iae1']:.3e}, {nom['paper_iae2']:.3e}); "
+          f"wall time {res['wall_time_s']:.0f} s")
+    print(f"wrote {Path(args.out) / 'report.md'}")
+    return 0
+
+
+def add_subcommands(subparsers) -> None:
+    """Register ``reproduce`` on an ``argparse`` subparsers object."""
+    r = subparsers.add_parser("reproduce", help="reproduce the paper's Tables 4-6 and figures",
+                              formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+                              description="Tune FOHFLC, IOHFLC and PID with cuckoo search, "
+                                          "evaluate them and the paper's gains on all 16 "
+                                          "scenarios, and write tables, figures, report.md and "
+                                          "results.json into --out.")
+    r.add_argument("--out", default="runs/reproduce", help="output folder")
+    r.add_argument("--budget", choices=list(BUDGETS), default="paper",
+                   help="paper: 25 nests x 100 iterations per controller; quick: a smoke run")
+    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--executor", default=None,
+                   help="Dask scheduler address for the tuner batches (default: %(default)s = "
+                        "in-process)")
+    g = r.add_mutually_exclusive_group()
+    g.add_argument("--overwrite", action="store_true", help="replace a previous run in --out")
+    g.add_argument("--resume", action="store_true", help="continue an interrupted run")
+    r.set_defaults(func=cmd_reproduce)

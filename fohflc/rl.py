@@ -2,7 +2,7 @@
 
 ::
 
-    from agents.rl.cli import add_subcommands
+    from fohflc.rl import add_subcommands
     sub = parser.add_subparsers(dest="command", required=True)
     add_subcommands(sub)
     args = parser.parse_args(argv)
@@ -10,7 +10,8 @@
 
 Both handlers raise :class:`ValueError` for bad input (unknown algorithm, non-positive timesteps,
 a policy file that does not exist or was trained for other spaces); ``fohflc``'s ``main`` turns
-it into exit code 2.
+it into exit code 2. Registering them needs no ``rl`` extra: without it (stable-baselines3,
+torch, pyyaml) both commands are listed and fail with one line naming ``pip install -e ".[rl]"``.
 """
 
 from __future__ import annotations
@@ -18,7 +19,12 @@ from __future__ import annotations
 import argparse
 import math
 
+from agents import POLICIES
 from agents.rl.config import ALGOS, RESIDUAL_BASES
+
+#: What the rl extra brings; the commands check for them before any work.
+RL_EXTRA_MODULES = ("stable_baselines3", "torch", "yaml")
+RL_EXTRA_HINT = 'pip install -e ".[rl]"'
 
 
 def count(text: str) -> int:
@@ -52,11 +58,10 @@ def _require_rl_extra() -> None:
     """ValueError (exit code 2) with the install hint if the ``rl`` extra is missing."""
     import importlib.util
 
-    missing = [m for m in ("stable_baselines3", "torch", "yaml")
-               if importlib.util.find_spec(m) is None]
+    missing = [m for m in RL_EXTRA_MODULES if importlib.util.find_spec(m) is None]
     if missing:
-        raise ValueError(f"this command needs {', '.join(missing)}: "
-                         "pip install 'fohflc-gym[rl]'")
+        raise ValueError(f"this command needs the rl extra ({', '.join(missing)} missing): "
+                         f"{RL_EXTRA_HINT}")
 
 
 def cmd_train_rl(args: argparse.Namespace) -> int:
@@ -122,8 +127,10 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
 
     :param subparsers: the result of ``parser.add_subparsers(...)``
     """
+    fmt = argparse.ArgumentDefaultsHelpFormatter
     t = subparsers.add_parser(
-        "train-rl", help="train a SAC, TD3 or PPO agent (optionally residual) on TwoLinkArm-v0",
+        "train-rl", formatter_class=fmt,
+        help="train a SAC, TD3 or PPO agent (optionally residual) on TwoLinkArm-v0",
         description="Train a stable-baselines3 agent on fohflc_gym/TwoLinkArm-v0 with the "
                     "hyperparameters of agents/hyperparams/<algo>.yml. Writes the final and "
                     "best models, checkpoints, TensorBoard logs, config.yml and train.json.")
@@ -133,20 +140,21 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
                    help="learn a correction added to this controller's torque")
     t.add_argument("--residual-gains", default="tuned",
                    help="the base controller's gains: 'tuned' (shipped, tuned at the env's "
-                        "control_dt), 'paper' or a gains JSON file (default: tuned)")
+                        "control_dt), 'paper' or a gains JSON file")
     t.add_argument("--timesteps", type=count, default=None,
-                   help="env steps (default: n_timesteps of the YAML); SB3 trains whole "
-                        "rollouts, so it may train more (warned, and reported)")
+                   help="env steps (default: %(default)s = n_timesteps of the YAML); SB3 "
+                        "trains whole rollouts, so it may train more (warned, and reported)")
     t.add_argument("--seed", type=count, default=0)
     t.add_argument("--out", default="runs/rl", help="output folder")
     t.add_argument("--overwrite", action="store_true",
                    help="replace the model and records of an earlier run in --out")
     t.add_argument("--hyperparams", default=None,
-                   help="YAML file (default: agents/hyperparams/<algo>.yml)")
+                   help="YAML file (default: %(default)s = agents/hyperparams/<algo>.yml)")
     t.add_argument("--vec-env", choices=["auto", "native", "dummy"], default="auto",
                    help="training VecEnv: the project's native vector env through an SB3 "
                         "adapter, or SB3's DummyVecEnv (auto: native, the faster measured)")
-    t.add_argument("--n-envs", type=count, default=None, help="override the YAML's n_envs")
+    t.add_argument("--n-envs", type=count, default=None,
+                   help="override the YAML's n_envs (default: %(default)s = the YAML's)")
     t.add_argument("--eval-freq", type=count, default=10_000,
                    help="env steps between evaluations on the nominal scenario")
     t.add_argument("--n-eval-episodes", type=count, default=1)
@@ -158,34 +166,36 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
     t.set_defaults(func=cmd_train_rl, argv=None)
 
     e = subparsers.add_parser(
-        "evaluate", help="evaluate classical and learned policies on the 16 scenarios",
+        "evaluate", formatter_class=fmt,
+        help="evaluate classical and learned policies on the 16 scenarios",
         description="Evaluate policies on the paper's scenarios at one control_dt: a table per "
                     "policy (IAE per link, COF, peak torque, diverged), a side-by-side COF "
                     "comparison with win counts, evaluation.json and plots. Zips written by "
                     "`fohflc train-rl` load without unpickling; other SB3 zips need "
                     "--trust-pickle.")
     e.add_argument("--policy", nargs="+", required=True, metavar="POLICY",
-                   help="one or more of fohflc, iohflc, pid (classical, gains per --gains), "
+                   help=f"one or more of {', '.join(POLICIES)} (classical, gains per --gains), "
                         "sac, ppo, residual-sac (shipped models, loaded from the package folder "
                         "only) or PATH.zip (a model saved by `fohflc train-rl`, or with "
                         "--trust-pickle any SB3 SAC, TD3 or PPO zip for TwoLinkArm-v0)")
     e.add_argument("--label", action="append", default=None, metavar="NAME",
                    help="column name of a learned policy (repeatable, in the order of the "
-                        "learned policies; default: its name, file stem, or a best_model.zip's "
-                        "folder)")
+                        "learned policies; default: %(default)s = its name, file stem, or a "
+                        "best_model.zip's folder)")
     e.add_argument("--precision", choices=["float64", "torch"], default="float64",
                    help="learned policies: float64 forward pass with a fixed summation order "
-                        "(the same COF on every CPU; default) or SB3's own float32 predict")
+                        "(the same COF on every CPU) or SB3's own float32 predict")
     e.add_argument("--trust-pickle", action="store_true",
                    help="allow model zips without a fohflc-gym record: loading them unpickles "
                         "their data, which runs any code the file contains")
     e.add_argument("--overwrite", action="store_true",
                    help="replace the results of an earlier evaluation in --out")
     e.add_argument("--scenarios", nargs="+", default=["all"], metavar="SCENARIO",
-                   help="'all' (default) or scenario names")
+                   help="'all' or scenario names")
     e.add_argument("--out", default="runs/evaluate", help="output folder")
     e.add_argument("--control-dt", type=positive_float, default=None,
-                   help="env step [s] (default: the learned policies', else 0.01)")
+                   help="env step [s] (default: %(default)s = the learned policies', else "
+                        "0.01)")
     e.add_argument("--gains", choices=["tuned", "paper"], default="tuned",
                    help="classical gains: tuned at control_dt (shipped) or the paper's")
     e.add_argument("--gains-file", action="append", default=None, metavar="FILE",
@@ -199,14 +209,3 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
                    help="the env's torque clip [N m]")
     e.add_argument("--no-progress-bar", action="store_true")
     e.set_defaults(func=cmd_evaluate)
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m agents.rl.cli ...``: the same as ``fohflc ...``."""
-    from fohflc_gym.cli import main as fohflc_main
-
-    return fohflc_main(argv)
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -1,9 +1,10 @@
-"""``fohflc tune`` and ``fohflc compare-tuners``.
+"""``fohflc tune`` and ``fohflc compare-tuners``: the tuners of :mod:`tuners` on the core's
+tuning objective (:class:`fohflc_gym.objective.ControllerObjective`).
 
-Wire them into the ``fohflc`` program with :func:`add_subcommands`::
+Wire them into a program with :func:`add_subcommands` (``fohflc.cli`` does)::
 
     sub = parser.add_subparsers(dest="command", required=True)
-    tuners.cli.add_subcommands(sub)
+    fohflc.tune.add_subcommands(sub)
     args = parser.parse_args(argv)
     return args.func(args)          # an int exit code; a ValueError means bad input
 """
@@ -18,7 +19,6 @@ import shutil
 from pathlib import Path
 from typing import Any
 
-CONTROLLERS = ("fohflc", "iohflc", "pid")
 #: What ``fohflc tune`` writes into ``--out`` (besides ``checkpoint/``).
 TUNE_FILES = ("gains.json", "tune.json", "history.npz", "history.csv", "convergence.png")
 #: What ``fohflc compare-tuners`` writes into ``--out`` (besides ``runs/<tuner>-seed<s>/``).
@@ -77,8 +77,8 @@ def _settings(items: list[str] | None, prefixed: bool) -> dict:
 
 
 def _objective(args: argparse.Namespace):
-    from fohflc_gym.scenarios import get_scenario
     from fohflc_gym.objective import ControllerObjective
+    from fohflc_gym.scenarios import get_scenario
 
     sc = get_scenario(args.scenario)
     if args.duration is not None:
@@ -265,10 +265,12 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 
 def _common(p: argparse.ArgumentParser) -> None:
+    from agents import POLICIES
     from fohflc_gym.scenarios import SCENARIOS
     from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
 
-    p.add_argument("--controller", choices=CONTROLLERS, default="fohflc", help="controller kind")
+    p.add_argument("--controller", choices=list(POLICIES), default="fohflc",
+                   help="controller kind")
     p.add_argument("--scenario", choices=list(SCENARIOS), default="nominal", metavar="NAME",
                    help="scenario, one of " + ", ".join(SCENARIOS).replace("%", "%%"))
     p.add_argument("--duration", type=_number(float, 0.0, strict=True, unit=" s"), default=None,
@@ -297,6 +299,8 @@ def _common(p: argparse.ArgumentParser) -> None:
 
 def add_subcommands(subparsers) -> None:
     """Register ``tune`` and ``compare-tuners`` on an ``argparse`` subparsers object."""
+    import tuners
+
     fmt = argparse.ArgumentDefaultsHelpFormatter
     t = subparsers.add_parser(
         "tune", help="tune a controller's parameters on a scenario's COF", formatter_class=fmt,
@@ -305,7 +309,7 @@ def add_subcommands(subparsers) -> None:
                     "history.npz, convergence.png and a resumable checkpoint/ into --out; "
                     "refuses to replace them without --overwrite (or --resume).")
     _common(t)
-    t.add_argument("--tuner", default="cuckoo", help="a name from tuners.available()")
+    t.add_argument("--tuner", choices=tuners.available(), default="cuckoo", help="tuner")
     t.add_argument("--budget", type=_number(int, 1), default=None,
                    help="objective evaluations (default: %(default)s = the tuner's own, e.g. "
                         "5025 for cuckoo's 25 nests x 100 iterations)")
@@ -322,7 +326,8 @@ def add_subcommands(subparsers) -> None:
                     "Mann-Whitney U p-values), compare.json, compare.csv and convergence.png; "
                     "refuses to replace them without --overwrite (or --resume).")
     _common(c)
-    c.add_argument("--tuners", default="cuckoo,random,de,rl", help="comma-separated names")
+    c.add_argument("--tuners", default="cuckoo,random,de,rl",
+                   help="comma-separated names, of " + ", ".join(tuners.available()))
     c.add_argument("--budget", type=_number(int, 1), required=True,
                    help="objective evaluations per run")
     c.add_argument("--seeds", type=_number(int, 1), default=5,

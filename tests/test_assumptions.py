@@ -1,4 +1,4 @@
-"""The assumption study (fohflc_gym.assumptions) on a short scenario: structure, not numbers."""
+"""The assumption study (fohflc.studies.assumptions) on a short scenario: structure, not numbers."""
 
 import dataclasses
 import json
@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from fohflc_gym import assumptions as A
+from fohflc.studies import assumptions as A
 from fohflc_gym.evaluate import evaluate_batch, run_packed
 from fohflc_gym.params import IOHFLC_TABLE4, LAYOUTS
 from fohflc_gym.scenarios import SCENARIOS

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-FOHFLC = shutil.which("fohflc") or f"{sys.executable} -m fohflc_gym.cli"
+FOHFLC = shutil.which("fohflc") or f"{sys.executable} -m fohflc"
 
 
 def run(*args, cwd=None):

@@ -10,7 +10,7 @@ import pytest
 from fohflc_gym.paper_data import lookup
 from fohflc_gym.scenarios import SCENARIOS
 
-FOHFLC = shutil.which("fohflc") or f"{sys.executable} -m fohflc_gym.cli"
+FOHFLC = shutil.which("fohflc") or f"{sys.executable} -m fohflc"
 
 
 def run(*args):

@@ -8,8 +8,8 @@ import sys
 import numpy as np
 import pytest
 
+from fohflc.tune import add_subcommands
 from fohflc_gym.params import LAYOUTS, HybridParams
-from tuners.cli import add_subcommands
 
 
 def parse(*argv):
@@ -59,9 +59,14 @@ def test_tune_writes_gains_history_plot_and_resumes(tmp_path, capsys):
     assert json.loads((out / "gains.json").read_text())["params"] == gains["params"]
 
 
-def test_tune_bad_input_is_a_value_error(tmp_path):
-    with pytest.raises(ValueError, match="unknown tuner 'bogus'; available: cuckoo"):
+def test_tune_bad_input_is_a_value_error(tmp_path, capsys):
+    # --tuner's choices are the registry's names: argparse refuses others, listing them.
+    with pytest.raises(SystemExit):
         call("tune", "--tuner", "bogus", "--budget", 10, "--out", tmp_path, "--quiet")
+    assert "invalid choice: 'bogus' (choose from 'cuckoo'" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="unknown tuner 'bogus'; available: cuckoo"):
+        call("compare-tuners", "--tuners", "bogus,cuckoo", "--budget", 10, "--out",
+             tmp_path / "b", "--quiet")
     with pytest.raises(ValueError, match=r"tuner 'cuckoo': .*'npop'.*its settings are"):
         call("tune", "--set", "npop=3", "--budget", 30, "--out", tmp_path, "--quiet")
     with pytest.raises(ValueError, match="--set takes KEY=VALUE"):
@@ -137,12 +142,12 @@ def test_console_script_tune(tmp_path):
     assert json.loads((tmp_path / "gains.json").read_text())["kind"] == "pid"
     r = subprocess.run([exe, "tune", "--tuner", "bogus", "--budget", "20", "--out",
                         str(tmp_path / "b"), "--quiet"], capture_output=True, text=True)
-    assert r.returncode == 2 and "available: cuckoo" in r.stderr
+    assert r.returncode == 2 and "invalid choice: 'bogus' (choose from 'cuckoo'" in r.stderr
 
 
 def main_rc(capsys, *argv) -> tuple[int, str]:
     """Run the fohflc entry point; its exit code and stderr."""
-    from fohflc_gym.cli import main
+    from fohflc.cli import main
 
     capsys.readouterr()
     rc = main([str(a) for a in argv])
@@ -279,7 +284,7 @@ def test_torque_limit_is_passed_explicitly_and_shown_in_help(monkeypatch, capsys
     real = obj.evaluate_batch
     monkeypatch.setattr(obj, "evaluate_batch", spy)
     f = parse("tune", "--controller", "pid", "--duration", 0.05)
-    from tuners.cli import _objective
+    from fohflc.tune import _objective
 
     g = _objective(f)
     g(g.bounds[:, :1].T)

@@ -16,14 +16,17 @@ defaults and under every alternative the paper leaves open:
   ``"literal"``: eqs. 4-5 as printed, ``tau = Ku y + Kd I^delta (Delta y)`` with the incremental
   output ``Delta y = (1 - z^-1)/T y``, i.e. the derivative of ``y``, so
   ``tau = Ku y + Kd D^(1-delta) y``; for IOHFLC (delta = 1) that is ``(Ku + Kd) y``. The
-  evaluator has no such option, so :func:`pack_reading` puts the Oustaloup ``s^(1-delta)``
-  (which is exactly ``s`` times the exact-dc ``I^delta``) into the kernel's integral slot; for
-  delta = 1 an identity section. The ``integral`` option has no effect under this form.
+  evaluator builds either form from ``OperatorOptions.pi_form``
+  (:func:`fohflc_gym.controllers.pack`, which :func:`pack_reading` calls): under ``literal``
+  the Oustaloup ``s^(1-delta)`` (exactly ``s`` times the exact-dc ``I^delta``) acts on the
+  fuzzy output, and for delta = 1 no operator at all. The ``integral`` option has no effect
+  under this form.
 
 Layout: :func:`run_readings` and :func:`run_study` (numerics, return rows), the analyses
 :func:`link2_analysis`, :func:`loop_analysis` and :func:`table5_check` (numbers, no I/O),
-table formatting (``format_*``), one plotting function (:func:`plot_link2`) and :func:`main`
-(``python -m fohflc_gym.assumptions --out docs/results``), the only place that writes files.
+table formatting (``format_*``), one plotting function (:func:`plot_link2`) and :func:`run`,
+the only place that writes files: ``fohflc study assumptions --out docs/results`` or
+``python -m fohflc.studies.assumptions --out docs/results`` (:func:`main`).
 """
 
 from __future__ import annotations
@@ -49,8 +52,12 @@ from fohflc_gym.paper_data import lookup, paper_iae
 from fohflc_gym.params import FOHFLC_TABLE4, IOHFLC_TABLE4, HybridParams, OperatorOptions
 from fohflc_gym.payload import PayloadSchedule
 from fohflc_gym.plant import PlantParams, coriolis, friction, gravity, mass_matrix
+from fohflc_gym.provenance import json_safe
 from fohflc_gym.scenarios import SCENARIOS, Scenario
 
+DESCRIPTION = ("Assumption study (issue 3): Table 4 gains under every reading; JSON rows, "
+               "tables, one figure.")
+#: The two controllers with Table 4 gains in the paper (PID has none): the study's subjects.
 KINDS = ("fohflc", "iohflc")
 PAPER_GAINS: dict[str, HybridParams] = {"fohflc": FOHFLC_TABLE4, "iohflc": IOHFLC_TABLE4}
 # The paper's IAE per link [rad s] (one source: fohflc_gym/data/paper_iae.csv): Table 4 nominal
@@ -817,32 +824,29 @@ def plot_link2(curves: dict, demand: dict, quasi_static: dict, path: str | Path)
 # Command line
 
 
-def _jsonable(x):
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, (np.floating, float)):
-        return float(x) if np.isfinite(x) else str(x)
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    if isinstance(x, np.bool_):
-        return bool(x)
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
-    return x
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m fohflc_gym.assumptions",
-                                 description="Assumption study (issue 3): Table 4 gains under "
-                                             "every reading; JSON rows, tables, one figure.")
-    ap.add_argument("--out", default="docs/results", help="output folder (default docs/results)")
+def add_arguments(ap: argparse.ArgumentParser) -> None:
+    """The study's options, shared by ``fohflc study assumptions`` and ``python -m``."""
+    ap.add_argument("--out", default="docs/results", help="output folder")
     ap.add_argument("--no-plot", action="store_true", help="skip the PNG figure")
     ap.add_argument("--no-dt-check", action="store_true", help="skip the runs at dt/2")
     ap.add_argument("--markdown", default=None,
-                    help="write the report's tables to this file (default: print them)")
+                    help="write the report's tables to this file (default: %(default)s = print "
+                         "them)")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m fohflc.studies.assumptions [--out DIR] ...``."""
+    ap = argparse.ArgumentParser(prog="python -m fohflc.studies.assumptions",
+                                 description=DESCRIPTION,
+                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    add_arguments(ap)
     args = ap.parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)
+    return run(args, prog="python -m fohflc.studies.assumptions")
+
+
+def run(args: argparse.Namespace, prog: str = "fohflc study assumptions") -> int:
+    """Run the whole study with parsed options; write JSON, figure and report."""
     from tqdm.auto import tqdm
 
     out = Path(args.out)
@@ -865,8 +869,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     slopes = fuzzy_slopes()
     elapsed = time.perf_counter() - t0
     result = {
-        "meta": {"command": " ".join(["python -m fohflc_gym.assumptions",
-                                      *(sys.argv[1:] if argv is None else argv)]),
+        "meta": {"command": " ".join([prog, *(getattr(args, "argv", None) or [])]),
                  "runtime_s": elapsed, "study_runtime_s": t_study,
                  "python": platform.python_version(), "machine": platform.machine(),
                  "base_scenario": SCENARIOS["nominal"].to_dict(),
@@ -876,7 +879,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                  "rk4_real_limit": RK4_REAL_LIMIT},
         **study, "table5": t5, "link2": an, "loops": loops, "fuzzy_slopes": slopes}
     path = out / "assumptions.json"
-    path.write_text(json.dumps(_jsonable(result), indent=1))
+    path.write_text(json.dumps(json_safe(result), indent=1))
     if not args.no_plot:
         picks = [d, d.replace(gravity="joint1"), d.replace(gravity="joint1", pi_form="literal")]
         rows = run_readings(list(dict.fromkeys(picks)), dt_check=False, keep_series=True)
@@ -889,7 +892,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             qs[f"{k}: {jl.label()}"] = (q["t"], q["e2"], f"{k}: {jl.label()}")
         plot_link2(curves, {g: reference_demand(g) for g in ("vertical", "joint1")}, qs,
                    out / "assumptions_link2.png")
-    report = format_report(_jsonable(result))
+    report = format_report(json_safe(result))
     if args.markdown:
         Path(args.markdown).write_text(report)
     else:

@@ -1,0 +1,151 @@
+"""``fohflc simulate``: run one controller on one scenario; write JSON, CSV and a plot.
+
+Register it with :func:`add_subcommands`; its handler raises :class:`ValueError` for bad input,
+which ``fohflc``'s ``main`` turns into exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def load_controller(kind: str, gains: str, timing: str, control_dt: float | None,
+                    torque_limit: float):
+    """A policy of ``kind`` from ``gains``: "paper", "default" or a JSON file.
+
+    The JSON file holds ``{"kind": ..., "params": {name: value}}`` (what ``fohflc tune``
+    writes). Its kind must match. ``torque_limit`` [N m] is the actuator clip (inf: none).
+    """
+    from agents import POLICIES
+
+    cls = POLICIES[kind]
+    kw = {"control_dt": control_dt} if timing == "sampled" and control_dt else {}
+    kw["torque_limit"] = torque_limit
+    if gains == "paper":
+        return cls.paper(**kw)
+    if gains == "default":
+        return cls(**kw) if kind == "pid" else cls.paper(**kw)
+    path = Path(gains)
+    if not path.is_file():
+        raise ValueError(f"--gains must be 'paper', 'default' or an existing JSON file, "
+                         f"got {gains!r}")
+    try:
+        data = json.loads(path.read_text())
+        file_kind, params = data["kind"], data["params"]
+    except (json.JSONDecodeError, KeyError, TypeError) as exc:
+        raise ValueError(f"--gains file {path} must hold {{'kind': ..., 'params': {{...}}}}: "
+                         f"{exc}") from None
+    if file_kind != kind:
+        raise ValueError(f"--gains file {path} holds {file_kind} gains, not {kind}")
+    layout = cls.layout()
+    missing = set(layout.names) - set(params)
+    if missing:
+        raise ValueError(f"--gains file {path} lacks {sorted(missing)}")
+    return cls.from_vector([params[n] for n in layout.names], **kw)
+
+
+SIMULATE_FILES = ("simulate.json", "simulate.png", "simulate.csv")
+
+
+def torque_limit_arg(text: str) -> float:
+    """``--torque-limit``: a number > 0 [N m], or ``inf`` for no limit."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"must be a number > 0 [N m] or 'inf', got {text!r}") from None
+    if not v > 0:  # also refuses nan
+        raise argparse.ArgumentTypeError(
+            f"must be a number > 0 [N m] or 'inf', got {text!r}") from None
+    return v
+
+
+def write_series_csv(path: Path, ep) -> None:
+    """The episode's time series, one row per sample: t [s], theta, theta_ref, e [rad],
+    tau [N m] of both links."""
+    cols = np.column_stack([ep.t, ep.q, ep.q_ref, ep.e, ep.tau])
+    header = "t,theta1,theta2,theta_ref1,theta_ref2,e1,e2,tau1,tau2"
+    np.savetxt(path, cols, delimiter=",", header=header, comments="", fmt="%.17g")
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from fohflc_gym import metrics
+    from fohflc_gym.episode import Episode
+    from fohflc_gym.evaluate import evaluate
+    from fohflc_gym.plots import plot_episodes
+    from fohflc_gym.provenance import prepare_out, provenance, write_json
+    from fohflc_gym.scenarios import get_scenario
+
+    scenario = get_scenario(args.scenario)
+    gains = args.gains or ("default" if args.controller == "pid" else "paper")
+    ctrl = load_controller(args.controller, gains, args.timing, args.control_dt,
+                           args.torque_limit)
+    out = prepare_out(args.out, SIMULATE_FILES, args.overwrite)
+    t0 = time.perf_counter()
+    res = evaluate(ctrl, scenario, timing=args.timing, control_dt=args.control_dt,
+                   torque_limit=args.torque_limit, return_series=True)
+    wall = time.perf_counter() - t0
+    ep = Episode.from_result(res, scenario)
+    m = res.to_dict()
+    if len(ep.t) > 1:
+        m.update({k: v for k, v in metrics.summary(ep.t, ep.e, ep.tau).items()
+                  if k in ("ise", "itae", "rms_torque", "peak_error")})
+    conditions = {"timing": args.timing, "control_dt": res.config.get("control_dt"),
+                  "sim_dt": res.config["sim_dt"], "torque_limit": args.torque_limit,
+                  "gravity": scenario.plant.gravity, "pi_form": ctrl.options.pi_form,
+                  "scenario": scenario.name}
+    result = {
+        "command": "simulate",
+        "config": {**res.config, "controller": args.controller, "gains": gains,
+                   "params": ctrl.params.to_dict(), "options": ctrl.options.to_dict(),
+                   "scenario": scenario.to_dict()},
+        "metrics": m,
+        "wall_time_s": wall,
+        "provenance": provenance(conditions),
+    }
+    write_json(out / "simulate.json", result)
+    write_series_csv(out / "simulate.csv", ep)
+    lim = args.torque_limit
+    lim_s = f"{lim:g} N m" if np.isfinite(lim) else "none"
+    fig = plot_episodes({args.controller: ep}, out / "simulate.png", scenario.plant_params(),
+                        title=f"{args.controller} ({gains} gains) on {scenario.name}, "
+                              f"{args.timing} timing, torque limit {lim_s}",
+                        torque_limit=lim)
+    print(f"{args.controller} ({gains} gains) on {scenario.name}, {args.timing}, torque limit "
+          f"{lim_s}: IAE1 = {m['iae'][0]:.4g} rad s, IAE2 = {m['iae'][1]:.4g} rad s, "
+          f"COF = {m['cof']:.4g}, peak torque = {max(m['peak_torque']):.3g} N m, "
+          f"diverged = {m['diverged']}")
+    print(f"wrote {out / 'simulate.json'}, {out / 'simulate.csv'} and {fig}")
+    return 0
+
+
+def add_subcommands(subparsers) -> None:
+    """Register ``simulate`` on an ``argparse`` subparsers object."""
+    from agents import POLICIES
+    from fohflc_gym.envs._arm_config import DEFAULT_TORQUE_LIMIT
+    from fohflc_gym.scenarios import SCENARIOS
+
+    s = subparsers.add_parser("simulate",
+                              help="run one controller on one scenario, save JSON and plot",
+                              formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    s.add_argument("--controller", choices=list(POLICIES), default="fohflc")
+    s.add_argument("--gains", default=None,
+                   help="'paper' (Table 4), 'default' or a JSON file from `fohflc tune` "
+                        "(default: %(default)s = paper, or default for pid)")
+    s.add_argument("--scenario", choices=list(SCENARIOS), default="nominal")
+    s.add_argument("--timing", choices=["continuous", "sampled"], default="continuous")
+    s.add_argument("--control-dt", type=float, default=None,
+                   help="sample period for --timing sampled [s] (default: %(default)s = "
+                        "sim_dt = 1e-4)")
+    s.add_argument("--torque-limit", type=torque_limit_arg, default=DEFAULT_TORQUE_LIMIT,
+                   help="actuator torque limit [N m], the env's default; 'inf' for none (the "
+                        "paper's setting)")
+    s.add_argument("--out", default="runs/simulate", help="output folder")
+    s.add_argument("--overwrite", action="store_true",
+                   help="replace simulate.json/.csv/.png already in --out")
+    s.set_defaults(func=cmd_simulate)

@@ -1,0 +1,47 @@
+"""Studies: one-off numerical investigations, each runnable as ``fohflc study <name>`` and as
+``python -m fohflc.studies.<module>``.
+
+- :mod:`~fohflc.studies.assumptions` (``fohflc study assumptions``): which reading of the
+  paper's open points reproduces its Table 4;
+- :mod:`~fohflc.studies.step_growth` (``fohflc study step-growth``): IAE against the RK4 step,
+  and the step at which each controller stops being accurate or stable.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+
+def studies() -> dict:
+    """``fohflc study <name>`` -> the study's module (``add_arguments``, ``run``, ``main``).
+
+    Imported here, not at the package's import, so that ``python -m fohflc.studies.<module>``
+    does not find its module already imported.
+    """
+    from fohflc.studies import assumptions, step_growth
+
+    return {"assumptions": assumptions, "step-growth": step_growth}
+
+
+def _run_study(args: argparse.Namespace) -> int:
+    module = studies()[args.study]
+    if args.study == "assumptions":  # the study records its own command line
+        args.argv = list(getattr(args, "cli_argv", None) or [])[2:]
+        return module.run(args, prog=f"fohflc study {args.study}")
+    return module.run(args)
+
+
+def add_subcommands(subparsers) -> None:
+    """Register ``study <name>`` for every study of :func:`studies`."""
+    found = studies()
+    fmt = argparse.ArgumentDefaultsHelpFormatter
+    p = subparsers.add_parser("study", help="run one of the project's studies",
+                              formatter_class=fmt,
+                              description="Run a study: " + "; ".join(
+                                  f"{n}: {m.__doc__.splitlines()[0]}" for n, m in found.items()))
+    sub = p.add_subparsers(dest="study", required=True, metavar="{" + ",".join(found) + "}")
+    for name, module in found.items():
+        s = sub.add_parser(name, help=module.__doc__.splitlines()[0], formatter_class=fmt,
+                           description=module.__doc__.split("\n\n")[0])
+        module.add_arguments(s)
+        s.set_defaults(func=_run_study)
