@@ -12,8 +12,8 @@ Modules: :mod:`~agents.rl.config` (Zoo-style YAML hyperparameters), :mod:`~agent
 (the SB3 ``VecEnv`` adapter over the native vector env, residual control, reward scale),
 :mod:`~agents.rl.train`, :mod:`~agents.rl.policies` (loading models safely, classical policies
 with tuned gains), :mod:`~agents.rl.evaluation` (tables, comparison, plots),
-:mod:`~agents.rl.tuning` (classical gains at the agents' ``control_dt``), :mod:`~agents.rl.cli`
-(``fohflc train-rl`` and ``fohflc evaluate``). Needs the ``rl`` extra (stable-baselines3, torch,
+:mod:`~agents.rl.tuning` (classical gains at the agents' ``control_dt``); the commands
+``fohflc train-rl`` and ``fohflc evaluate`` are in the front end, :mod:`fohflc.rl`. Needs the ``rl`` extra (stable-baselines3, torch,
 pyyaml; tensorboard optional). Zips written by ``train`` load without unpickling; learned
 policies evaluate in float64 by default (:mod:`agents.rl.mlp`): see :mod:`agents.rl.policies`.
 """
