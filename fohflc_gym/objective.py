@@ -10,9 +10,10 @@ import math
 
 import numpy as np
 
-from fohflc_gym.controllers import TIMINGS
+from fohflc_gym.control import get_kind
+from fohflc_gym.control.kernels import TIMINGS
+from fohflc_gym.control.options import DEFAULT_OPTIONS, OperatorOptions
 from fohflc_gym.evaluate import evaluate_batch
-from fohflc_gym.params import DEFAULT_OPTIONS, OperatorOptions, get_layout
 from fohflc_gym.scenarios import Scenario, get_scenario
 from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT  # 20 N m, the env's and evaluator's
 
@@ -23,7 +24,8 @@ class ControllerObjective:
     A picklable callable (process pools, Dask workers). Diverging candidates get the finite
     penalty of :func:`fohflc_gym.metrics.divergence_penalty`, so values are never NaN.
 
-    :param kind: ``"fohflc"`` (18 parameters), ``"iohflc"`` (14) or ``"pid"`` (6)
+    :param kind: a registered controller kind: ``"fohflc"`` (18 parameters), ``"iohflc"`` (14),
+        ``"pid"`` (6), ... (:data:`fohflc_gym.control.KINDS`)
     :param scenario: a scenario name or :class:`~fohflc_gym.scenarios.Scenario`
     :param timing: ``"continuous"`` (default) or ``"sampled"``
     :param control_dt: sample period for ``"sampled"`` [s]
@@ -41,7 +43,7 @@ class ControllerObjective:
                  weights: tuple[float, float] = (1.0, 1.0),
                  torque_limit: float = DEFAULT_TORQUE_LIMIT) -> None:
         self.kind = kind
-        self.layout = get_layout(kind)
+        self.layout = get_kind(kind).layout
         self.scenario = get_scenario(scenario)
         self.timing = timing
         self.control_dt = control_dt

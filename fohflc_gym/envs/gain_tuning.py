@@ -6,10 +6,12 @@ import gymnasium as gym
 import numpy as np
 
 from fohflc_gym import validation as check
+from fohflc_gym.control import get_kind
+from fohflc_gym.control.options import DEFAULT_OPTIONS, OperatorOptions
 from fohflc_gym.evaluate import evaluate_batch
-from fohflc_gym.params import DEFAULT_OPTIONS, OperatorOptions, get_layout
 from fohflc_gym.scenarios import Scenario, get_scenario
 from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
+from tuners.space import Space
 
 # Below this COF the reward stops growing: an exact zero error would otherwise give +inf.
 COF_FLOOR = 1e-12
@@ -21,10 +23,11 @@ class GainTuningEnv(gym.Env):
 
     Controller tuning as a one-step reinforcement-learning task (Mohan et al., "Optimum Design of
     Fractional-Order Hybrid Fuzzy Logic Controller for a Robotic Manipulator", section 4). The
-    agent proposes, in one action, every parameter of a classical controller of the two-link arm:
-    the 18 parameters of the fractional-order hybrid fuzzy controller (FOHFLC: 14 scaling gains
-    and the orders delta1, gamma1, delta2, gamma2), the 14 gains of its integer-order version
-    (IOHFLC), or the 6 gains of two independent PIDs. The controller then runs a whole 4 s
+    agent proposes, in one action, every parameter of a classical controller of the two-link arm,
+    of any registered kind (:data:`fohflc_gym.control.KINDS`): e.g. the 18 parameters of the
+    fractional-order hybrid fuzzy controller (FOHFLC: 14 scaling gains and the orders delta1,
+    gamma1, delta2, gamma2), the 14 gains of its integer-order version (IOHFLC), or the 6 gains
+    of two independent PIDs. The controller then runs a whole 4 s
     scenario (RK4 at 1e-4 s, the closed loop integrated as one ODE by default) and the agent is
     rewarded by how well the arm tracked the reference: the objective the paper's cuckoo search
     minimises, the COF of eq. 13, ``IAE1 + IAE2``.
@@ -35,10 +38,11 @@ class GainTuningEnv(gym.Env):
 
     ## Action Space
 
-    ``Box(-1, 1, (d,), float32)`` with d = 18 (``fohflc``), 14 (``iohflc``) or 6 (``pid``): the
-    parameter vector of :data:`fohflc_gym.params.LAYOUTS` ``[controller]``, each entry
-    normalised to [-1, 1] over its bounds. Gains are log-scaled over [1e-4, 300] (-1 is 1e-4,
-    0 is 0.1732, 1 is 300: six decades), fractional orders linear over [1e-4, 0.9999].
+    ``Box(-1, 1, (d,), float32)`` with d the kind's vector length (``get_kind(controller).layout``:
+    18 for ``fohflc``, 14 for ``iohflc``, 6 for ``pid``), each entry normalised to [-1, 1] over
+    its bounds: the unit cube of :class:`tuners.space.Space` stretched to [-1, 1], the mapping
+    ``tuners.get("rl")`` uses. Gains are log-scaled over [1e-4, 300] (-1 is 1e-4, 0 is 0.1732,
+    1 is 300: six decades), fractional orders linear over [1e-4, 0.9999].
 
     | Num   | Action (fohflc)                                  | -1     | 1      | Scale  |
     |-------|--------------------------------------------------|--------|--------|--------|
@@ -49,10 +53,10 @@ class GainTuningEnv(gym.Env):
     | 14-17 | delta1, gamma1, delta2, gamma2 (operator orders)  | 1e-4   | 0.9999 | linear |
 
     ``iohflc`` has entries 0-13 only (orders fixed to 1); ``pid`` has Kp1, Ki1, Kd1, Kp2, Ki2,
-    Kd2, all log-scaled over [1e-4, 300]. Actions outside [-1, 1] are clipped
-    (``info["clipped"]`` says so); a non-finite action or one of the wrong shape raises
-    ``ValueError``. :meth:`action_to_params` and :meth:`params_to_action` convert both ways
-    (e.g. to start from the paper's Table 4 values).
+    Kd2, all log-scaled over [1e-4, 300]; another kind has the entries of its layout.
+    Actions outside [-1, 1] are clipped (``info["clipped"]`` says so); a non-finite action or
+    one of the wrong shape raises ``ValueError``. :meth:`action_to_params` and
+    :meth:`params_to_action` convert both ways (e.g. to start from the paper's Table 4 values).
 
     ## Observation Space
 
@@ -84,7 +88,7 @@ class GainTuningEnv(gym.Env):
 
     | Parameter    | Type          | Default      | Description                                  |
     |--------------|---------------|--------------|----------------------------------------------|
-    | `controller` | str           | "fohflc"     | "fohflc", "iohflc" or "pid"                  |
+    | `controller` | str           | "fohflc"     | a registered kind: "fohflc", "iohflc", "pid" |
     | `scenario`   | str, Scenario | "nominal"    | one of `fohflc_gym.scenarios.SCENARIOS`      |
     | `timing`     | str           | "continuous" | "continuous" or "sampled" (SPEC.md)          |
     | `control_dt` | float, None   | None         | sample period for "sampled" [s]              |
@@ -115,7 +119,7 @@ class GainTuningEnv(gym.Env):
         if render_mode is not None:
             raise ValueError(f"render_mode must be None (this env draws nothing), got "
                              f"{render_mode!r}")
-        self.layout = get_layout(controller)
+        self.layout = get_kind(controller).layout
         self.controller = controller
         self.scenario = get_scenario(scenario)
         self.timing = check.timing(timing)
@@ -131,24 +135,17 @@ class GainTuningEnv(gym.Env):
         d = self.layout.dim
         self.action_space = gym.spaces.Box(-1.0, 1.0, (d,), np.float32)
         self.observation_space = gym.spaces.Box(0.0, 1.0, (1,), np.float64)
-        b = self.layout.bounds
-        log = self.layout.log_scale
-        self._lo = np.where(log, np.log10(b[:, 0]), b[:, 0])
-        self._hi = np.where(log, np.log10(b[:, 1]), b[:, 1])
+        self.space = Space(self.layout.bounds, self.layout.log_scale)
         self._obs = np.zeros(1, dtype=np.float64)
 
     def action_to_params(self, action) -> np.ndarray:
         """(d,) parameter vector of a normalised action (clipped to [-1, 1] first)."""
         a = np.clip(self._check(action), -1.0, 1.0)
-        t = self._lo + (a + 1.0) / 2.0 * (self._hi - self._lo)
-        x = np.where(self.layout.log_scale, 10.0 ** t, t)
-        return np.clip(x, self.layout.bounds[:, 0], self.layout.bounds[:, 1])
+        return self.space.from_unit((a + 1.0) / 2.0)
 
     def params_to_action(self, x) -> np.ndarray:
         """Normalised action (float32) of a parameter vector (clipped to the bounds)."""
-        x = np.clip(self.layout.check(x), self.layout.bounds[:, 0], self.layout.bounds[:, 1])
-        t = np.where(self.layout.log_scale, np.log10(x), x)
-        return (2.0 * (t - self._lo) / (self._hi - self._lo) - 1.0).astype(np.float32)
+        return (2.0 * self.space.to_unit(self.layout.check(x)) - 1.0).astype(np.float32)
 
     def _check(self, action) -> np.ndarray:
         a = np.asarray(action, dtype=np.float64)

@@ -1,0 +1,97 @@
+"""A controller kind registered from outside the package (tests/kinds_pd.py) works everywhere."""
+
+from __future__ import annotations
+
+import json
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from kinds_pd import PD_KIND, PDParams
+
+import fohflc_gym  # noqa: F401  (registers the envs)
+from fohflc_gym.control import KINDS, get_kind, register, unregister
+from fohflc_gym.evaluate import evaluate, evaluate_batch
+
+X_PD = np.array([[120.0, 4.0, 80.0, 2.0], [300.0, 6.0, 150.0, 3.0]])
+
+
+@pytest.fixture
+def pd_kind():
+    register(PD_KIND)
+    yield PD_KIND
+    unregister("pd")
+
+
+def test_registry_lists_the_kinds_and_names_them_in_errors(pd_kind):
+    assert list(KINDS) == ["fohflc", "iohflc", "pid", "pd"]
+    with pytest.raises(ValueError, match=r"controller kind must be one of \['fohflc', "
+                                         r"'iohflc', 'pid', 'pd'\], got 'pdx'"):
+        get_kind("pdx")
+    with pytest.raises(ValueError, match="already registered"):
+        register(PD_KIND.__class__(**{**PD_KIND.__dict__}))
+
+
+def test_pd_is_pid_with_zero_ki(pd_kind, short):
+    X_pid = np.insert(np.insert(X_PD, 1, 0.0, axis=1), 4, 0.0, axis=1)  # Kp1 0 Kd1 Kp2 0 Kd2
+    sc = short(0.3)
+    for timing, dt in (("continuous", None), ("sampled", 1e-3)):
+        pd = evaluate_batch("pd", X_PD, sc, timing=timing, control_dt=dt, return_series=True)
+        pid = evaluate_batch("pid", X_pid, sc, timing=timing, control_dt=dt, return_series=True)
+        np.testing.assert_array_equal(pd.cof, pid.cof)
+        np.testing.assert_array_equal(pd.iae, pid.iae)
+        np.testing.assert_array_equal(pd.tau, pid.tau)
+        assert np.all(pd.cof < 1.0) and not pd.diverged.any()
+
+
+def test_pd_policy_in_the_env_equals_sampled_evaluate(pd_kind, short):
+    from agents import POLICIES
+    from agents.classical import policy_class
+
+    cls = POLICIES["pd"]
+    assert cls is policy_class("pd") and cls.__name__ == "PD" and cls.kind == "pd"
+    dt = 1e-3
+    sc = short(0.3)
+    ctrl = cls(PDParams(Kp1=120.0, Kd1=4.0, Kp2=80.0, Kd2=2.0), control_dt=dt)
+    with pytest.raises(ValueError, match="^params must be PDParams"):
+        cls(get_kind("pid").default_params)
+    env = gym.make("fohflc_gym/TwoLinkArm-v0", scenario=sc, control_dt=dt)
+    obs, _ = env.reset(seed=0)
+    iae = np.zeros(2)
+    done = False
+    while not done:
+        action, _ = ctrl.predict(obs)
+        obs, _r, term, trunc, info = env.step(action)
+        done = term or trunc
+    iae = np.asarray(info["iae"])
+    ref = evaluate(ctrl, sc, timing="sampled", control_dt=dt)
+    np.testing.assert_allclose(iae, ref.iae, rtol=0, atol=1e-9)
+
+
+def test_pd_through_gains_and_the_tuning_env(pd_kind, tmp_path, short):
+    from agents.gains import policy_from_gains
+
+    f = tmp_path / "pd.json"
+    f.write_text(json.dumps({"kind": "pd", "params": dict(zip(PD_KIND.layout.names,
+                                                               X_PD[0], strict=True))}))
+    pol = policy_from_gains("pd", f, control_dt=1e-3)
+    assert pol.params == PDParams(*X_PD[0])
+    assert policy_from_gains("pd", "default").params == PD_KIND.default_params
+    with pytest.raises(ValueError, match="the paper gives no PD parameters"):
+        policy_from_gains("pd", "paper")
+    env = gym.make("fohflc_gym/GainTuning-v0", controller="pd", scenario=short(0.2))
+    assert env.action_space.shape == (4,)
+    env.reset(seed=0)
+    _, reward, *_ , info = env.step(np.zeros(4, dtype=np.float32))
+    assert np.isfinite(reward) and set(info["params"]) == set(PD_KIND.layout.names)
+
+
+def test_pd_through_the_cli_tune(pd_kind, tmp_path, capsys):
+    from fohflc.cli import main
+
+    out = tmp_path / "tune"
+    rc = main(["tune", "--controller", "pd", "--tuner", "random", "--budget", "8",
+               "--duration", "0.2", "--out", str(out), "--quiet"])
+    assert rc == 0, capsys.readouterr().err
+    gains = json.loads((out / "gains.json").read_text())
+    assert gains["kind"] == "pd" and set(gains["params"]) == set(PD_KIND.layout.names)
