@@ -1,6 +1,7 @@
-"""SPEC.md's public interface, as its snippet writes it."""
+"""The public interface of docs/design.md ("Public names"), as its snippet writes it."""
 
 import numpy as np
+from conftest import short_scenario
 
 
 def test_spec_public_interface_snippet():
@@ -44,7 +45,7 @@ def test_spec_public_interface_snippet():
 
     from fohflc_gym.evaluate import evaluate, evaluate_batch
 
-    short = SCENARIOS["nominal"].replace(duration=0.1)
+    short = short_scenario(0.1)
     res = evaluate(ctrl, short)
     assert res.iae.shape == (2,) and np.isfinite(res.cof) and not res.diverged
     assert res.peak_torque.shape == (2,)

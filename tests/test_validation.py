@@ -4,15 +4,15 @@ import inspect
 
 import numpy as np
 import pytest
+from conftest import short_scenario
 
 from agents import FOHFLC, IOHFLC, PID
 from fohflc_gym import validation as check
 from fohflc_gym.controllers import pack
 from fohflc_gym.evaluate import evaluate, evaluate_batch, run_packed
 from fohflc_gym.params import FOHFLC_TABLE4, LAYOUTS
-from fohflc_gym.scenarios import get_scenario
 
-SHORT = get_scenario("nominal").replace(duration=0.05)
+SHORT = short_scenario(0.05)
 X_PID = np.array([300.0, 300.0, 6.0, 150.0, 150.0, 3.0])
 X_FOHFLC = LAYOUTS["fohflc"].to_vector(FOHFLC_TABLE4)
 NOT_REAL = ["1.0", b"1", 1j, np.complex128(1.0), None, True, np.bool_(False), [1.0], object()]
