@@ -19,7 +19,6 @@ pytest.importorskip("stable_baselines3")
 pytest.importorskip("yaml")
 
 import fohflc_gym  # noqa: E402, F401
-from agents.rl import cli as rl_cli  # noqa: E402
 from agents.rl.config import ALGOS, ENV_ID, load_hyperparams, parse_section  # noqa: E402
 from agents.rl.evaluation import evaluate_policies, parse_scenarios  # noqa: E402
 from agents.rl.policies import (  # noqa: E402
@@ -30,6 +29,7 @@ from agents.rl.policies import (  # noqa: E402
     load_learned,
 )
 from agents.rl.vec_env import ArmVecEnv, ResidualVecEnv  # noqa: E402
+from fohflc import rl as rl_cli  # noqa: E402  (the RL subcommands moved to the front end)
 from fohflc_gym.scenarios import SCENARIOS  # noqa: E402
 
 ASINH = {"e": 0.01, "de": 0.1, "q": 1.0, "dq": 1.0, "q_ref": 1.0, "dq_ref": 1.0, "ddq_ref": 1.0,
@@ -207,8 +207,8 @@ def test_residual_adds_exactly_the_base_torque(kind):
 def test_classical_sampled_evaluation_equals_env_rollout():
     """The comparison runs classical controllers in the compiled evaluator: the same numbers as
     stepping TwoLinkArm-v0 with the policy at the same control_dt and torque clip."""
-    from fohflc_gym.evaluate import evaluate
     from fohflc_gym.episode import rollout
+    from fohflc_gym.evaluate import evaluate
 
     ctrl = classical_policy("fohflc", 0.01, "tuned")
     for sc in ("nominal", "dist-both"):
@@ -601,7 +601,7 @@ def test_plain_sb3_ppo_zip_with_trust_and_folder_label(tmp_path):
 
 
 def test_outputs_refuse_overwrite_and_bad_out(tmp_path, capsys):
-    from fohflc_gym.cli import main
+    from fohflc.cli import main
 
     ev = tmp_path / "ev"
     args = ["evaluate", "--policy", "pid", "--scenarios", "nominal", "--out", str(ev),
@@ -651,11 +651,11 @@ def test_train_reports_whole_rollouts(tmp_path):
 
 def test_console_script_train_rl_if_wired(tmp_path):
     exe = shutil.which("fohflc")
-    cmd = [exe] if exe else [sys.executable, "-m", "fohflc_gym.cli"]
+    cmd = [exe] if exe else [sys.executable, "-m", "fohflc"]
     probe = subprocess.run(cmd + ["train-rl", "--help"], capture_output=True, text=True,
                            timeout=120)
     if probe.returncode != 0:
-        pytest.skip("`fohflc train-rl` is not wired into fohflc_gym/cli.py yet")
+        pytest.skip("`fohflc train-rl` is not wired into fohflc/cli.py yet")
     assert "--residual" in probe.stdout
     p = subprocess.run(cmd + ["train-rl", "--algo", "sac", "--timesteps", "0", "--out",
                               str(tmp_path / "x")], capture_output=True, text=True,

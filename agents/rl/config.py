@@ -42,10 +42,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from fohflc_gym.control import KINDS
+
 ENV_ID = "fohflc_gym/TwoLinkArm-v0"
 RESIDUAL_SUFFIX = "/residual"
 ALGOS = ("sac", "td3", "ppo")
-RESIDUAL_BASES = ("fohflc", "iohflc", "pid")
+#: Base controllers of residual agents: every registered controller kind (a live view).
+RESIDUAL_BASES = KINDS.keys()
 HYPERPARAMS_DIR = Path(__file__).resolve().parent.parent / "hyperparams"
 
 # Keys of a section that are not keyword arguments of the SB3 algorithm.
@@ -148,6 +151,13 @@ def check_algo(algo: str) -> str:
     if algo not in ALGOS:
         raise ValueError(f"unknown algorithm {algo!r}; choose one of {', '.join(ALGOS)}")
     return algo
+
+
+def algo_class(algo: str):
+    """The stable-baselines3 class of ``algo``."""
+    from stable_baselines3 import PPO, SAC, TD3
+
+    return {"sac": SAC, "td3": TD3, "ppo": PPO}[check_algo(algo)]
 
 
 def _normalize(value: Any, where: str) -> dict[str, Any] | None:

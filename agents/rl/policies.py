@@ -38,12 +38,18 @@ from typing import Any
 import numpy as np
 
 from agents import POLICIES
-from agents.rl.config import ALGOS, ENV_ID
-from fohflc_gym.envs._arm_config import DEFAULT_TORQUE_LIMIT
-from fohflc_gym.params import DEFAULT_OPTIONS, OperatorOptions
+from agents.gains import (  # noqa: F401  (read_gains ... stay importable from here)
+    MODELS_DIR,
+    policy_from_gains,
+    read_gains,
+    read_options,
+    tuned_gains_path,
+)
+from agents.rl.config import ALGOS, ENV_ID, algo_class
+from fohflc_gym.control import get_kind
 from fohflc_gym.engine import OBS_DIM
+from fohflc_gym.envs._arm_config import DEFAULT_TORQUE_LIMIT
 
-MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
 META_NAME = "fohflc_gym.json"  # the zip member holding a model's fohflc-gym record
 META_FORMAT = 2  # 2: the record holds the policy architecture ("policy")
 DEFAULT_AGENT_CONTROL_DT = 0.01
@@ -54,89 +60,23 @@ SHIPPED = {"sac": "sac.zip", "ppo": "ppo.zip", "residual-sac": "residual_sac.zip
 TUNED_GAINS = {kind: f"{kind}_tuned_dt{DEFAULT_AGENT_CONTROL_DT:g}.json" for kind in POLICIES}
 
 
-def tuned_gains_path(kind: str, control_dt: float) -> Path:
-    """The shipped gains file of ``kind`` tuned at ``control_dt``; ValueError if there is none."""
-    path = MODELS_DIR / f"{kind}_tuned_dt{control_dt:g}.json"
-    if not path.is_file():
-        raise ValueError(f"no {kind} gains tuned at control_dt = {control_dt:g} s ship with the "
-                         f"package (looked for {path.name} in {MODELS_DIR}); tune them with "
-                         f"`python -m agents.rl.tuning --kind {kind} --control-dt {control_dt:g} "
-                         f"--out FILE` and pass --gains-file FILE, or use --gains paper")
-    return path
-
-
-def read_gains(path: str | Path, kind: str | None = None) -> tuple[str, dict[str, float]]:
-    """``(kind, params)`` of a gains JSON file ``{"kind": ..., "params": {...}}``.
-
-    A file may also hold ``"options"`` (the :class:`~fohflc_gym.params.OperatorOptions` it was
-    tuned with); :func:`read_options` reads them.
-    """
-    path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"gains file {path} does not exist")
-    try:
-        data = json.loads(path.read_text())
-        file_kind, params = data["kind"], dict(data["params"])
-    except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
-        raise ValueError(f"gains file {path} must hold {{'kind': ..., 'params': {{...}}}}: "
-                         f"{exc}") from None
-    if file_kind not in POLICIES:
-        raise ValueError(f"gains file {path}: unknown kind {file_kind!r}")
-    if kind is not None and file_kind != kind:
-        raise ValueError(f"gains file {path} holds {file_kind} gains, not {kind}")
-    return file_kind, params
-
-
-def read_options(gains) -> OperatorOptions:
-    """The operator options recorded with gains (a file or a mapping), else the defaults."""
-    if isinstance(gains, dict):
-        opts = gains.get("__options__")
-    else:
-        try:
-            opts = json.loads(Path(gains).read_text()).get("options")
-        except (OSError, json.JSONDecodeError, AttributeError):
-            opts = None
-    if not opts:
-        return DEFAULT_OPTIONS
-    try:
-        return OperatorOptions(**opts)
-    except TypeError as exc:
-        raise ValueError(f"gains carry unknown operator options {opts!r}: {exc}") from None
-
-
 def classical_policy(kind: str, control_dt: float | None,
                      gains: str | Path | dict[str, float] = "tuned",
                      torque_limit: float = DEFAULT_TORQUE_LIMIT):
-    """A classical policy of ``kind`` for the comparison.
+    """A classical policy of ``kind`` for the comparison (:func:`agents.gains.policy_from_gains`).
 
-    :param kind: ``"fohflc"``, ``"iohflc"`` or ``"pid"``
+    :param kind: a registered controller kind (``"fohflc"``, ``"iohflc"``, ``"pid"``, ...)
     :param control_dt: its sample period [s]; None for one meant for ``continuous`` timing
     :param gains: ``"tuned"`` (the shipped gains tuned at ``control_dt``), ``"paper"`` (Table 4;
-        PID's hand-set default), a gains JSON file or a ``{name: value}`` mapping
+        the kind's default where the paper gives none, e.g. PID's hand-set gains), a gains JSON
+        file or a ``{name: value}`` mapping
     :param torque_limit: output clip [N m]
     """
     if kind not in POLICIES:
         raise ValueError(f"unknown classical controller {kind!r}; one of {list(POLICIES)}")
-    cls = POLICIES[kind]
-    kw: dict[str, Any] = {"torque_limit": torque_limit}
-    if control_dt is not None:
-        kw["control_dt"] = control_dt
-    if gains == "paper":
-        return cls(**kw) if kind == "pid" else cls.paper(**kw)
-    if gains == "tuned":
-        if control_dt is None:
-            raise ValueError("tuned gains need a control_dt")
-        gains = tuned_gains_path(kind, control_dt)
-    params = dict(gains) if isinstance(gains, dict) else read_gains(gains, kind)[1]
-    params.pop("__options__", None)
-    if kind != "pid":
-        kw["options"] = read_options(gains)
-    names = cls.layout().names
-    missing = set(names) - set(params)
-    if missing:
-        where = "gains" if isinstance(gains, dict) else f"gains file {gains}"
-        raise ValueError(f"{where} lack {sorted(missing)}")
-    return cls.from_vector([params[n] for n in names], **kw)
+    if isinstance(gains, str) and gains == "paper" and get_kind(kind).paper_params is None:
+        gains = "default"
+    return policy_from_gains(kind, gains, control_dt, torque_limit)
 
 
 # -- model files -------------------------------------------------------------------------------
@@ -537,8 +477,6 @@ def load_learned(spec: str | Path, name: str | None = None, control_dt: float | 
     if info.meta is not None:
         policy = build_policy(info)
     else:
-        from agents.rl.train import algo_class
-
         policy = algo_class(info.algo).load(path, device="cpu").policy
     pol = LearnedPolicy(policy, meta, label, precision)
     pol.path = path

@@ -43,7 +43,14 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
 
-from agents.rl.config import ENV_ID, RESIDUAL_BASES, Hyperparams, check_algo, load_hyperparams
+from agents.rl.config import (  # noqa: F401  (algo_class: importable from here as before)
+    ENV_ID,
+    RESIDUAL_BASES,
+    Hyperparams,
+    algo_class,
+    check_algo,
+    load_hyperparams,
+)
 from agents.rl.policies import (
     DEFAULT_AGENT_CONTROL_DT,
     classical_policy,
@@ -57,13 +64,6 @@ VEC_ENVS = ("auto", "native", "dummy")
 # Measured in benchmarks/bench_rl.py (see docs/rl.md): the native vector env is faster than
 # DummyVecEnv at every n_envs tried, so "auto" picks it.
 AUTO_VEC_ENV = "native"
-
-
-def algo_class(algo: str):
-    """The stable-baselines3 class of ``algo``."""
-    from stable_baselines3 import PPO, SAC, TD3
-
-    return {"sac": SAC, "td3": TD3, "ppo": PPO}[check_algo(algo)]
 
 
 @dataclass
@@ -336,7 +336,8 @@ def train(algo: str, timesteps: int | None = None, seed: int = 0, out: str | Pat
     """
     check_algo(algo)
     if residual is not None and residual not in RESIDUAL_BASES:
-        raise ValueError(f"residual base must be one of {RESIDUAL_BASES}, got {residual!r}")
+        raise ValueError(f"residual base must be one of {tuple(RESIDUAL_BASES)}, got "
+                         f"{residual!r}")
     if vec_env not in VEC_ENVS:
         raise ValueError(f"vec_env must be one of {VEC_ENVS}, got {vec_env!r}")
     if isinstance(hyperparams, Hyperparams):

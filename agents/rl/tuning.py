@@ -18,25 +18,29 @@ with the arguments recorded in ``agents/models/README.md`` and in each file's ``
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import time
 from pathlib import Path
 
 import numpy as np
 
+import tuners
+from fohflc_gym.control import KINDS, get_kind
+from fohflc_gym.control.options import DEFAULT_OPTIONS, OperatorOptions
 from fohflc_gym.envs._arm_config import DEFAULT_TORQUE_LIMIT
 from fohflc_gym.evaluate import evaluate_batch
-from fohflc_gym.params import DEFAULT_OPTIONS, OperatorOptions, get_layout
+from fohflc_gym.objective import ControllerObjective
 from fohflc_gym.scenarios import get_scenario
 
 
-class SampledCOF:
+class SampledCOF(ControllerObjective):
     """``f(X) -> COF`` of controller vectors run sampled at ``control_dt`` with a torque clip.
 
-    Unlike :class:`fohflc_gym.objective.ControllerObjective` it applies the env's torque limit, so
-    the tuned controller is judged exactly as ``TwoLinkArm-v0`` would judge it.
+    :class:`fohflc_gym.objective.ControllerObjective` in ``sampled`` timing with the env's
+    torque limit, so the tuned controller is judged exactly as ``TwoLinkArm-v0`` would judge it.
 
-    :param kind: ``"fohflc"``, ``"iohflc"`` or ``"pid"``
+    :param kind: a registered controller kind (``"fohflc"``, ``"iohflc"``, ``"pid"``, ...)
     :param control_dt: sample period [s]
     :param scenario: scenario to tune on
     :param torque_limit: torque clip [N m]
@@ -46,49 +50,31 @@ class SampledCOF:
     def __init__(self, kind: str, control_dt: float, scenario: str = "nominal",
                  torque_limit: float = DEFAULT_TORQUE_LIMIT,
                  options: OperatorOptions = DEFAULT_OPTIONS) -> None:
-        self.kind = kind
-        self.layout = get_layout(kind)
-        self.control_dt = float(control_dt)
-        self.scenario = scenario
-        self.torque_limit = float(torque_limit)
-        self.options = options
-
-    def __call__(self, X) -> np.ndarray:
-        return evaluate_batch(self.kind, X, self.scenario, timing="sampled",
-                              control_dt=self.control_dt, options=self.options,
-                              torque_limit=self.torque_limit).cof
+        super().__init__(kind, scenario, timing="sampled", control_dt=float(control_dt),
+                         options=options, torque_limit=float(torque_limit))
+        self.scenario_name = scenario
 
     def describe(self) -> dict:
-        return {"kind": self.kind, "scenario": self.scenario, "timing": "sampled",
+        return {"kind": self.kind, "scenario": self.scenario_name, "timing": "sampled",
                 "control_dt": self.control_dt, "torque_limit": self.torque_limit,
                 "options": self.options.to_dict()}
 
 
 def _search(f: SampledCOF, budget: int, seed: int, tuner: str) -> tuple[np.ndarray, str]:
-    """One global search; the project's tuner, or scipy's DE if :mod:`tuners` is missing."""
-    layout = f.layout
-    scale = ["log" if v else "linear" for v in layout.log_scale]
-    try:
-        import tuners
-    except ImportError:  # the tuners package is optional here; DE is always available
-        tuners = None
-    if tuners is not None:
-        result = tuners.get(tuner)().minimize(f, layout.bounds, budget=budget, seed=seed,
-                                              scale=scale)
-        return np.asarray(result.x, dtype=np.float64), tuner
-    from scipy.optimize import differential_evolution
-
-    to_x, lo, hi = _unit_map(layout)
-    popsize = 15
-    maxiter = max(1, budget // (popsize * layout.dim) - 1)
-    res = differential_evolution(lambda U: f(to_x(U.T)), list(zip(lo, hi, strict=True)),
-                                 seed=seed, popsize=popsize, maxiter=maxiter, vectorized=True,
-                                 polish=False, updating="deferred")
-    return to_x(res.x), "scipy-de"
+    """One global search with the project's tuner ``tuner`` over the layout's bounds, gains in
+    log10 space (:class:`tuners.space.Space`, through the tuner's ``scale``)."""
+    result = tuners.get(tuner)().minimize(f, f.bounds, budget=budget, seed=seed,
+                                          scale=f.scale)
+    return np.asarray(result.x, dtype=np.float64), tuner
 
 
-def _unit_map(layout):
-    """(to_x, lo, hi): search coordinates (log10 for log-scaled gains) -> parameter vectors."""
+def _log_coordinates(layout):
+    """(to_x, lo, hi): the polish's coordinates (log10 for log-scaled gains, not the unit cube
+    of :class:`tuners.space.Space`) -> parameter vectors.
+
+    Nelder-Mead is not scale-invariant: its initial simplex (5 % of each coordinate) and
+    ``xatol`` are in these coordinates, and the shipped gains (``polish: 1000`` in their
+    ``config``) were polished in them, so the unit cube would give other numbers."""
     lo, hi = layout.bounds[:, 0].copy(), layout.bounds[:, 1].copy()
     log = layout.log_scale
     lo[log], hi[log] = np.log10(lo[log]), np.log10(hi[log])
@@ -105,7 +91,7 @@ def _polish(f: SampledCOF, x0: np.ndarray, maxfev: int) -> np.ndarray:
     """Nelder-Mead from ``x0`` in the search coordinates, kept inside the bounds."""
     from scipy.optimize import minimize
 
-    to_x, lo, hi = _unit_map(f.layout)
+    to_x, _lo, _hi = _log_coordinates(f.layout)
     u0 = np.array(x0, dtype=np.float64)
     log = f.layout.log_scale
     u0[log] = np.log10(u0[log])
@@ -115,13 +101,18 @@ def _polish(f: SampledCOF, x0: np.ndarray, maxfev: int) -> np.ndarray:
 
 
 def embed(kind: str, params: dict[str, float]) -> np.ndarray:
-    """A gains mapping as a ``kind`` vector: IOHFLC gains enter FOHFLC with orders at the upper
-    bound (0.9999, the integer-order limit); a FOHFLC's own vector is returned as is."""
-    layout = get_layout(kind)
+    """A gains mapping as a ``kind`` vector. A parameter it lacks takes its parameter class's
+    default clipped into the kind's bounds: IOHFLC gains enter FOHFLC with orders 1 clipped to
+    the upper bound (0.9999, the integer-order limit); a kind's own vector is returned as is."""
+    spec = get_kind(kind)
+    layout = spec.layout
     full = dict(params)
-    if kind == "fohflc":
-        for name in ("delta1", "gamma1", "delta2", "gamma2"):
-            full.setdefault(name, float(layout.bounds[layout.names.index(name), 1]))
+    defaults = {f.name: f.default for f in dataclasses.fields(spec.params_class)
+                if f.default is not dataclasses.MISSING}
+    for i, name in enumerate(layout.names):
+        if name not in full and name in defaults:
+            lo, hi = layout.bounds[i]
+            full[name] = float(min(max(defaults[name], lo), hi))
     missing = set(layout.names) - set(full)
     if missing:
         raise ValueError(f"start point for {kind} lacks {sorted(missing)}")
@@ -136,11 +127,10 @@ def tune_classical(kind: str, control_dt: float, budget: int = 5025, seeds=(0,),
     """Tune ``kind`` in sampled timing at ``control_dt``; return (and optionally write) its gains.
 
     One global search per seed with ``tuners.get(tuner)`` (cuckoo search by default, 25 nests)
-    over the layout's bounds, gains searched in log10 space (scipy's differential evolution if
-    the :mod:`tuners` package cannot be imported, recorded as ``"tuner": "scipy-de"``); the best
-    of those and of the ``starts`` is then optionally polished by Nelder-Mead.
+    over the layout's bounds, gains searched in log10 space (:class:`tuners.space.Space`); the
+    best of those and of the ``starts`` is then optionally polished by Nelder-Mead.
 
-    :param kind: ``"fohflc"``, ``"iohflc"`` or ``"pid"``
+    :param kind: a registered controller kind (``"fohflc"``, ``"iohflc"``, ``"pid"``, ...)
     :param control_dt: sample period of the controller [s]
     :param budget: objective evaluations per global search
     :param seeds: one global search per seed
@@ -207,7 +197,7 @@ def tune_classical(kind: str, control_dt: float, budget: int = 5025, seeds=(0,),
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m agents.rl.tuning", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--kind", choices=["fohflc", "iohflc", "pid"], required=True)
+    p.add_argument("--kind", choices=list(KINDS), required=True)
     p.add_argument("--control-dt", type=float, required=True)
     p.add_argument("--budget", type=int, default=5025)
     p.add_argument("--seeds", type=int, nargs="+", default=[0],
