@@ -136,7 +136,7 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
                     "best models, checkpoints, TensorBoard logs, config.yml and train.json.")
     t.add_argument("--algo", required=True, metavar="{" + ",".join(ALGOS) + "}",
                    help="algorithm")
-    t.add_argument("--residual", choices=RESIDUAL_BASES, default=None,
+    t.add_argument("--residual", choices=list(RESIDUAL_BASES), default=None,
                    help="learn a correction added to this controller's torque")
     t.add_argument("--residual-gains", default="tuned",
                    help="the base controller's gains: 'tuned' (shipped, tuned at the env's "

@@ -7,47 +7,10 @@ which ``fohflc``'s ``main`` turns into exit code 2.
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from pathlib import Path
 
 import numpy as np
-
-
-def load_controller(kind: str, gains: str, timing: str, control_dt: float | None,
-                    torque_limit: float):
-    """A policy of ``kind`` from ``gains``: "paper", "default" or a JSON file.
-
-    The JSON file holds ``{"kind": ..., "params": {name: value}}`` (what ``fohflc tune``
-    writes). Its kind must match. ``torque_limit`` [N m] is the actuator clip (inf: none).
-    """
-    from agents import POLICIES
-
-    cls = POLICIES[kind]
-    kw = {"control_dt": control_dt} if timing == "sampled" and control_dt else {}
-    kw["torque_limit"] = torque_limit
-    if gains == "paper":
-        return cls.paper(**kw)
-    if gains == "default":
-        return cls(**kw) if kind == "pid" else cls.paper(**kw)
-    path = Path(gains)
-    if not path.is_file():
-        raise ValueError(f"--gains must be 'paper', 'default' or an existing JSON file, "
-                         f"got {gains!r}")
-    try:
-        data = json.loads(path.read_text())
-        file_kind, params = data["kind"], data["params"]
-    except (json.JSONDecodeError, KeyError, TypeError) as exc:
-        raise ValueError(f"--gains file {path} must hold {{'kind': ..., 'params': {{...}}}}: "
-                         f"{exc}") from None
-    if file_kind != kind:
-        raise ValueError(f"--gains file {path} holds {file_kind} gains, not {kind}")
-    layout = cls.layout()
-    missing = set(layout.names) - set(params)
-    if missing:
-        raise ValueError(f"--gains file {path} lacks {sorted(missing)}")
-    return cls.from_vector([params[n] for n in layout.names], **kw)
-
 
 SIMULATE_FILES = ("simulate.json", "simulate.png", "simulate.csv")
 
@@ -73,7 +36,17 @@ def write_series_csv(path: Path, ep) -> None:
     np.savetxt(path, cols, delimiter=",", header=header, comments="", fmt="%.17g")
 
 
+def default_gains(kind: str) -> str:
+    """``--gains`` when not given: ``"paper"`` for a kind the paper gives gains of, else
+    ``"default"``."""
+    from fohflc_gym.control import get_kind
+
+    return "paper" if get_kind(kind).paper_params is not None else "default"
+
+
 def cmd_simulate(args: argparse.Namespace) -> int:
+    """Handler of ``fohflc simulate``."""
+    from agents.gains import policy_from_gains
     from fohflc_gym import metrics
     from fohflc_gym.episode import Episode
     from fohflc_gym.evaluate import evaluate
@@ -82,9 +55,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from fohflc_gym.scenarios import get_scenario
 
     scenario = get_scenario(args.scenario)
-    gains = args.gains or ("default" if args.controller == "pid" else "paper")
-    ctrl = load_controller(args.controller, gains, args.timing, args.control_dt,
-                           args.torque_limit)
+    gains = args.gains or default_gains(args.controller)
+    ctrl = policy_from_gains(args.controller, gains, control_dt=args.control_dt,
+                             torque_limit=args.torque_limit, timing=args.timing)
     out = prepare_out(args.out, SIMULATE_FILES, args.overwrite)
     t0 = time.perf_counter()
     res = evaluate(ctrl, scenario, timing=args.timing, control_dt=args.control_dt,
@@ -135,8 +108,9 @@ def add_subcommands(subparsers) -> None:
                               formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     s.add_argument("--controller", choices=list(POLICIES), default="fohflc")
     s.add_argument("--gains", default=None,
-                   help="'paper' (Table 4), 'default' or a JSON file from `fohflc tune` "
-                        "(default: %(default)s = paper, or default for pid)")
+                   help="'paper' (Table 4), 'default', 'tuned' (shipped, for --timing sampled "
+                        "at their --control-dt) or a JSON file from `fohflc tune` (default: "
+                        "%(default)s = paper where the paper gives gains, else default)")
     s.add_argument("--scenario", choices=list(SCENARIOS), default="nominal")
     s.add_argument("--timing", choices=["continuous", "sampled"], default="continuous")
     s.add_argument("--control-dt", type=float, default=None,

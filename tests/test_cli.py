@@ -92,3 +92,49 @@ def test_simulate_refuses_file_valued_out(tmp_path):
     p = run("simulate", "--out", str(f))
     assert p.returncode == 2 and "is a file" in p.stderr and str(f) in p.stderr
     assert f.read_text() == "keep"
+
+
+def test_version_and_one_registry_of_subcommands(capsys):
+    import fohflc
+    from fohflc.cli import build_parser, main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0 and capsys.readouterr().out.strip() == f"fohflc {fohflc.__version__}"
+    sub = next(a for a in build_parser()._actions if a.dest == "command")
+    assert list(sub.choices) == ["simulate", "reproduce", "tune", "compare-tuners", "train-rl",
+                                 "evaluate", "study"]
+    assert list(sub.choices["study"]._actions[-1].choices) == ["assumptions", "step-growth"]
+
+
+def test_choices_come_from_the_registries():
+    import tuners
+    from agents import POLICIES
+    from fohflc.cli import build_parser
+    from fohflc_gym.scenarios import SCENARIOS
+
+    sub = next(a for a in build_parser()._actions if a.dest == "command")
+
+    def choices(cmd, dest):
+        return next(a.choices for a in sub.choices[cmd]._actions if a.dest == dest)
+
+    for cmd in ("simulate", "tune", "compare-tuners"):
+        assert choices(cmd, "controller") == list(POLICIES)
+        assert choices(cmd, "scenario") == list(SCENARIOS)
+    assert choices("tune", "tuner") == tuners.available()
+
+
+def test_rl_commands_without_the_rl_extra_fail_in_one_line(monkeypatch, capsys, tmp_path):
+    import importlib.util
+
+    from fohflc.cli import main
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "torch" else real(name, *a))
+    for argv in (["train-rl", "--algo", "sac", "--out", str(tmp_path / "t")],
+                 ["evaluate", "--policy", "pid", "--out", str(tmp_path / "e")]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and 'pip install -e ".[rl]"' in err, err
+    assert not any(tmp_path.iterdir())
