@@ -44,6 +44,8 @@ def _md(header: list[str], rows: list[list[str]]) -> str:
 
 
 def _vectors() -> dict[str, tuple]:
+    """The study's subjects, fixed (not the registry of kinds): the paper's two controllers with
+    Table 4 gains and the default PID, the three benchmarks/README.md records."""
     return {"fohflc": (LAYOUTS["fohflc"].to_vector(FOHFLC_TABLE4), FOHFLC_TABLE4),
             "iohflc": (LAYOUTS["iohflc"].to_vector(IOHFLC_TABLE4), IOHFLC_TABLE4),
             "pid": (LAYOUTS["pid"].to_vector(PID_DEFAULT), PID_DEFAULT)}
