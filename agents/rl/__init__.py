@@ -13,9 +13,10 @@ Modules: :mod:`~agents.rl.config` (Zoo-style YAML hyperparameters), :mod:`~agent
 :mod:`~agents.rl.train`, :mod:`~agents.rl.policies` (loading models safely, classical policies
 with tuned gains), :mod:`~agents.rl.evaluation` (tables, comparison, plots),
 :mod:`~agents.rl.tuning` (classical gains at the agents' ``control_dt``); the commands
-``fohflc train-rl`` and ``fohflc evaluate`` are in the front end, :mod:`fohflc.rl`. Needs the ``rl`` extra (stable-baselines3, torch,
-pyyaml; tensorboard optional). Zips written by ``train`` load without unpickling; learned
-policies evaluate in float64 by default (:mod:`agents.rl.mlp`): see :mod:`agents.rl.policies`.
+``fohflc train-rl`` and ``fohflc evaluate`` are in the front end, :mod:`fohflc.rl`. Needs the
+``rl`` extra (stable-baselines3, torch, pyyaml; tensorboard optional). Zips written by
+``train`` load without unpickling; learned policies evaluate in float64 by default
+(:mod:`agents.rl.mlp`): see :mod:`agents.rl.policies`.
 """
 
 from __future__ import annotations
