@@ -19,6 +19,7 @@ from fohflc_gym.control.base import Layout
 from fohflc_gym.control.kernels import sampled_torque_rows
 from fohflc_gym.control.options import DEFAULT_OPTIONS, OperatorOptions
 from fohflc_gym.control.pid import PID_DEFAULT
+from fohflc_gym.engine import OBS_T
 from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
 
 
@@ -104,7 +105,7 @@ class SampledController(ClassicalPolicy):
 
     def _act(self, obs: np.ndarray) -> np.ndarray:
         n = obs.shape[0]
-        t = obs[:, 14]
+        t = obs[:, OBS_T]
         if self._z is None or self._z.shape[0] != n:
             self._z = np.zeros((n, max(self._packed.n_sos, 1), 2))
             self._t_prev = None

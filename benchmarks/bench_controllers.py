@@ -115,17 +115,10 @@ def machine_load(window: float = 1.0) -> dict:
 
 
 def machine_info() -> dict:
-    cpu = platform.processor()
-    try:
-        with open("/proc/cpuinfo") as f:
-            cpu = next((ln.split(":", 1)[1].strip() for ln in f if ln.startswith("model name")),
-                       cpu)
-    except OSError:
-        pass
-    return {"platform": platform.platform(), "machine": platform.machine(), "cpu": cpu,
-            "cpu_count": os.cpu_count(), "numba_threads": numba.config.NUMBA_NUM_THREADS,
-            "python": platform.python_version(), "numpy": np.__version__,
-            "numba": numba.__version__}
+    from fohflc_gym.provenance import provenance
+
+    return {**provenance(), "platform": platform.platform(),
+            "numba_threads": numba.config.NUMBA_NUM_THREADS}
 
 
 def _stats(times: list[float]) -> dict:
@@ -308,8 +301,8 @@ def _with_threads(fn, n: int):
 
 def iae_check() -> list[dict]:
     """Our evaluator against the plain loop, same controller, same step, same model reading:
-    the project's defaults (literal PI form, g22 = 0) and SPEC.md's first reading (integral
-    PI form, eq. 1 with g22)."""
+    the project's defaults (literal PI form, g22 = 0) and the original design brief's first
+    reading (integral PI form, eq. 1 with g22)."""
     nominal = get_scenario("nominal")
     readings = {
         "default (literal, g22=0)": (DEFAULT_OPTIONS, nominal, "literal", False),

@@ -8,8 +8,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import time
 from pathlib import Path
 
@@ -93,9 +91,10 @@ def main() -> None:
         print(f"{name:36s} {cdt!s:>10s} {n:5d} {r:13,.0f} {rk4:13,.0f} {ratio:10.2f}")
         out.append({"env": name, "control_dt": cdt, "num_envs": n, "env_steps_per_s": r,
                     "rk4_steps_per_s": rk4, "ratio_vs_reacher": ratio})
-    meta = {"machine": platform.machine(), "processor": platform.processor(),
-            "cpus": os.cpu_count(), "python": platform.python_version(),
-            "date": time.strftime("%Y-%m-%d"), "seconds_per_case": s}
+    from fohflc_gym.provenance import provenance
+
+    meta = {"provenance": provenance({"seconds_per_case": s}), "seconds_per_case": s,
+            "date": time.strftime("%Y-%m-%d")}
     path = Path(__file__).parent / "results" / "bench_env.json"
     path.parent.mkdir(exist_ok=True)
     path.write_text(json.dumps({"meta": meta, "rows": out}, indent=2))

@@ -21,7 +21,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import time
 from pathlib import Path
 
@@ -30,6 +29,7 @@ import numpy as np
 import torch
 
 import fohflc_gym  # noqa: F401
+from fohflc_gym.provenance import provenance
 
 OUT = Path(__file__).resolve().parent / "results" / "bench_rl.json"
 
@@ -179,8 +179,7 @@ def main() -> None:
         "config": {"steps": args.steps, "seconds": args.seconds, "ppo_steps": args.ppo_steps,
                    "repeats": "vec_env best of 3, PPO best of 2", "torch_threads": 1,
                    "control_dt": 0.01},
-        "machine": {"python": platform.python_version(), "machine": platform.machine(),
-                    "cpus": os.cpu_count(), "torch": torch.__version__,
+        "machine": {**provenance({"control_dt": 0.01, "torch_threads": 1}),
                     "load_avg_1min_at_end": round(os.getloadavg()[0], 2)},
         "date": time.strftime("%Y-%m-%dT%H:%M:%S"),
     }

@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import time
 from pathlib import Path
 
@@ -55,14 +54,12 @@ def _git() -> dict:
 
 def machine() -> dict:
     import numba
-    import scipy
+
+    from fohflc_gym.provenance import provenance
 
     load = os.getloadavg() if hasattr(os, "getloadavg") else None
-    return {"date": time.strftime("%Y-%m-%d %H:%M:%S %z"), "git": _git(),
-            "python": platform.python_version(),
-            "numpy": np.__version__, "scipy": scipy.__version__, "numba": numba.__version__,
-            "processor": platform.processor() or platform.machine(), "cpu_count": os.cpu_count(),
-            "numba_threads": numba.get_num_threads(), "load_average_at_start": load}
+    return {**provenance(), "numba_threads": numba.get_num_threads(),
+            "load_average_at_start": load}
 
 
 def merge(section: str, data: dict) -> None:
@@ -75,8 +72,8 @@ def merge(section: str, data: dict) -> None:
 def paper(controllers: list[str], seed: int) -> None:
     from tqdm.auto import tqdm
 
-    from fohflc_gym.params import FOHFLC_TABLE4, IOHFLC_TABLE4
     from fohflc_gym.objective import ControllerObjective
+    from fohflc_gym.params import FOHFLC_TABLE4, IOHFLC_TABLE4
 
     table4 = {"fohflc": FOHFLC_TABLE4, "iohflc": IOHFLC_TABLE4}
     out = json.loads(RESULTS.read_text()).get("paper_cuckoo", {}) if RESULTS.exists() else {}

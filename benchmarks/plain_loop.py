@@ -1,6 +1,6 @@
 """A plain numba loop of the FOHFLC closed loop in ``continuous`` timing: the speed reference.
 
-This is the loop a competent engineer writes first, straight from the paper and SPEC.md, and
+This is the loop a competent engineer writes first, straight from the paper and docs/design.md, and
 deliberately independent of ``fohflc_gym.engine`` and ``fohflc_gym.controllers``:
 
 - one flat state vector: 4 plant states, then the states of the four operators
@@ -11,7 +11,7 @@ deliberately independent of ``fohflc_gym.engine`` and ``fohflc_gym.controllers``
   the plant (eq. 1, written out here from the paper and Table 1);
 - the project's default readings (docs/assumptions.md): eqs. 4-5 as printed,
   ``tau_F = Ku y + Kd I^delta(dy/dt) = Ku y + Kd D^(1-delta) y`` (``pi_form="literal"``), and
-  gravity on joint 1 only (``g22 = 0``); the first readings of SPEC.md,
+  gravity on joint 1 only (``g22 = 0``); the original design brief's first readings,
   ``tau_F = Ku y + Kd I^delta y`` (``pi_form="integral"``) and eq. 1 with ``g22``, are options;
 - classical RK4 with the controllers evaluated at every stage, trapezoid IAE on the step grid.
 

@@ -7,6 +7,11 @@ point for environments):
   also a native vector env through ``gym.make_vec(..., vectorization_mode="vector_entry_point")``;
 - ``fohflc_gym/GainTuning-v0``: one step per episode, action = normalised controller gains,
   reward derived from -COF (the tuning problem as an RL task).
+
+One process-wide side effect: if the environment variable ``OMP_WAIT_POLICY`` is unset, importing
+the package sets it to ``PASSIVE`` (numba's OpenMP threads otherwise spin between parallel
+regions; on 2 vCPUs a 64-arm vector-env step took 7.7 ms instead of 0.05 ms). A value the user
+set is left alone. Nothing else is changed at import.
 """
 
 import os

@@ -1,4 +1,4 @@
-"""Compiled control laws (hybrid fuzzy FOHFLC/IOHFLC and PID) in both timings of SPEC.md.
+"""Compiled control laws (hybrid fuzzy FOHFLC/IOHFLC and PID) in both timings of docs/design.md.
 
 A controller reaches the kernels as a *packed* tuple ``ctrl = (p, sec, sos, rules7, rules3)``:
 

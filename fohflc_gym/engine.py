@@ -8,7 +8,7 @@ right-hand side :func:`system_deriv` applies the torque
 
 where ``tau_hold`` is a torque held constant over the step (zero-order hold, one env step) and
 ``controller`` is evaluated at every RK4 stage from the states it owns (the ``continuous``
-timing of SPEC.md). ``ctrl_kind == 0`` means no controller inside the ODE: the plant under a
+timing of docs/design.md). ``ctrl_kind == 0`` means no controller inside the ODE: the plant under a
 held torque, which is what one Gymnasium step is. The same :func:`rk4_step` advances both.
 
 Scenario data reach the kernels as flat float64 tables built by the ``as_array`` methods of

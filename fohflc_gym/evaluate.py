@@ -1,7 +1,7 @@
 """Closed-loop evaluation of classical controllers: one at a time or whole populations.
 
 ``evaluate(controller, scenario)`` and ``evaluate_batch(kind, X, scenario)`` run the same compiled
-loop (:func:`fohflc_gym.engine.run_batch`, parallel over candidates). Two timings (SPEC.md):
+loop (:func:`fohflc_gym.engine.run_batch`, parallel over candidates). Two timings (docs/design.md):
 
 ``continuous`` (default)
     The closed loop is one ODE — plant, operator sections, integrators — integrated by RK4 at
@@ -29,9 +29,6 @@ import numpy as np
 
 from fohflc_gym import validation as check
 from fohflc_gym.controllers import Packed, pack, stack
-from fohflc_gym.metrics import divergence_penalty
-from fohflc_gym.params import DEFAULT_OPTIONS, OperatorOptions, get_layout
-from fohflc_gym.scenarios import Scenario, get_scenario
 from fohflc_gym.engine import (
     CONTINUOUS,
     DEFAULT_MAX_ANGLE,
@@ -40,6 +37,9 @@ from fohflc_gym.engine import (
     SAMPLED,
     run_batch,
 )
+from fohflc_gym.metrics import divergence_penalty
+from fohflc_gym.params import DEFAULT_OPTIONS, OperatorOptions, get_layout
+from fohflc_gym.scenarios import Scenario, get_scenario
 from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
 
 #: ``limit_reached`` is set when a peak torque is within this relative distance of the limit.

@@ -2,7 +2,7 @@
 
 The paper varies the payload from 0.56699 kg to 0.14174 kg over the 4 s run (Fig. 2) without
 giving its shape. The default reads Fig. 2 as a staircase of four levels changing at t = 1, 2,
-3 s; a linear ramp and a constant payload are the alternatives (SPEC.md).
+3 s; a linear ramp and a constant payload are the alternatives (docs/design.md).
 """
 
 from __future__ import annotations

@@ -5,13 +5,13 @@ import json
 
 import numpy as np
 import pytest
+from conftest import short_scenario
 
 from fohflc.studies import assumptions as A
 from fohflc_gym.evaluate import evaluate_batch, run_packed
 from fohflc_gym.params import IOHFLC_TABLE4, LAYOUTS
-from fohflc_gym.scenarios import SCENARIOS
 
-SHORT = SCENARIOS["nominal"].replace(duration=0.2)
+SHORT = short_scenario(0.2)
 D = A.DEFAULT_READING
 READINGS = [D, D.replace(coupling="same"), D.replace(integral="plain"),
             D.replace(pi_form="literal"), D.replace(gravity="joint1"),

@@ -5,15 +5,16 @@ import dataclasses
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import short_scenario
 
 import fohflc_gym  # noqa: F401
 from agents import FOHFLC, IOHFLC, PID, POLICIES
+from fohflc_gym.episode import rollout
 from fohflc_gym.evaluate import evaluate, evaluate_batch
 from fohflc_gym.params import FOHFLC_TABLE4, LAYOUTS, HybridParams, OperatorOptions, PIDParams
-from fohflc_gym.episode import rollout
 from fohflc_gym.scenarios import SCENARIOS
 
-SHORT = SCENARIOS["nominal"].replace(duration=0.5)
+SHORT = short_scenario(0.5)
 
 
 @pytest.mark.parametrize("make", [FOHFLC.paper, IOHFLC.paper, PID])

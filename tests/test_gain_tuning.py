@@ -1,15 +1,15 @@
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import short_scenario
 from gymnasium.utils.env_checker import check_env
 
 import fohflc_gym  # noqa: F401  (registers the envs)
 from fohflc_gym.envs.gain_tuning import GainTuningEnv
 from fohflc_gym.evaluate import evaluate_batch
 from fohflc_gym.params import FOHFLC_TABLE4, LAYOUTS
-from fohflc_gym.scenarios import SCENARIOS
 
-SHORT = SCENARIOS["nominal"].replace(duration=0.2)
+SHORT = short_scenario(0.2)
 
 
 @pytest.mark.parametrize("controller", ["fohflc", "iohflc", "pid"])

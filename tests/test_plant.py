@@ -7,6 +7,7 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 from fohflc_gym.controllers import no_controller
+from fohflc_gym.engine import WORK_ROWS, rk4_step
 from fohflc_gym.plant import (
     PlantParams,
     coriolis,
@@ -17,7 +18,6 @@ from fohflc_gym.plant import (
     mass_matrix,
     potential_energy,
 )
-from fohflc_gym.engine import WORK_ROWS, rk4_step
 
 MO = 0.56699
 

@@ -210,8 +210,8 @@ def run_entry(entry: Entry, scenario: str, control_dt: float, torque_limit: floa
     import gymnasium as gym
 
     import fohflc_gym  # noqa: F401
-    from fohflc_gym.evaluate import evaluate
     from fohflc_gym.episode import Episode, rollout
+    from fohflc_gym.evaluate import evaluate
 
     if isinstance(entry.policy, LearnedPolicy):
         env = gym.make(ENV_ID, scenario=scenario, control_dt=control_dt,

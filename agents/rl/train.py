@@ -204,7 +204,7 @@ def _callbacks(model_meta, out: Path, eval_env, hp: Hyperparams, n_envs: int, al
             write_meta(out / "best_model.zip", meta)
             return True
 
-    class Checkpoint(CheckpointCallback):
+    class RecordingCheckpoint(CheckpointCallback):
         """SB3's CheckpointCallback that also writes the fohflc-gym record into each zip."""
 
         def _on_step(self) -> bool:
@@ -221,7 +221,7 @@ def _callbacks(model_meta, out: Path, eval_env, hp: Hyperparams, n_envs: int, al
                      best_model_save_path=str(out), log_path=str(out / "eval"),
                      eval_freq=max(eval_freq // n_envs, 1), n_eval_episodes=n_eval_episodes,
                      deterministic=True, verbose=0),
-        Checkpoint(save_freq=max(checkpoint_freq // n_envs, 1),
+        RecordingCheckpoint(save_freq=max(checkpoint_freq // n_envs, 1),
                    save_path=str(out / "checkpoints"), name_prefix=algo),
     ]
     use_sb3_bar = False

@@ -1,7 +1,9 @@
 """The assumption study (issue 3): which reading of the paper reproduces its Table 4?
 
 The paper's own Table 4 gains (FOHFLC and IOHFLC) are run on the nominal scenario under the SPEC
-defaults and under every alternative the paper leaves open:
+defaults — the original design brief's first readings (eq. 1 as printed, ``pi_form="integral"``),
+the study's baseline; the project's defaults it led to are in docs/design.md — and under every
+alternative the paper leaves open:
 
 - timing: ``continuous`` (default) or ``sampled`` at a ``control_dt``;
 - payload profile: staircase (default), ramp, constant;

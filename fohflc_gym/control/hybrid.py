@@ -1,6 +1,6 @@
 """The hybrid fuzzy controllers FOHFLC and IOHFLC: parameters, Table 4, packing, their kinds.
 
-The hybrid fuzzy controller of link i (paper Fig. 4, eqs. 5-6, SPEC.md):
+The hybrid fuzzy controller of link i (paper Fig. 4, eqs. 5-6, docs/design.md):
 
     y_i      = F7(sat(Kp * e_i), sat(Kr * D^gamma_i e_i))           FOFLC, 7x7 rules (Table 2)
     tau_F,i  = Ku * y_i + Kd * I^delta_i (dy_i/dt)                  eqs. 4-5 as printed (default)

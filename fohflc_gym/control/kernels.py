@@ -1,4 +1,4 @@
-"""The compiled kernels (hybrid fuzzy and PID) in both timings of SPEC.md, and their packed form.
+"""The compiled kernels (hybrid fuzzy and PID) in both timings (docs/design.md), packed form.
 
 A controller *kind* (:mod:`fohflc_gym.control`) runs on one of these kernels: FOHFLC and IOHFLC
 on ``HYBRID``, PID (and any kind that packs onto its gains, e.g. a PD with Ki = 0) on ``PID``.

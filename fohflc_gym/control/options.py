@@ -10,7 +10,8 @@ from fohflc_gym.fractional import INTEGRAL_MODES, oustaloup
 COUPLINGS = ("cross", "same")
 # How the FOFLC's integrator is read. "literal": eqs. 4-5 as printed, the integrator acts on the
 # increment of the fuzzy output, tau = Ku y + Kd I^delta(dy/dt) = Ku y + Kd D^(1-delta) y (for
-# delta = 1: (Ku + Kd) y). "integral": SPEC.md's first reading, tau = Ku y + Kd I^delta y.
+# delta = 1: (Ku + Kd) y). "integral": the original design brief's first reading,
+# tau = Ku y + Kd I^delta y.
 # docs/assumptions.md shows only "literal" (with g22 = 0) brings both controllers of Table 4
 # within 1.34x of the paper on both links, so it is the default.
 PI_FORMS = ("literal", "integral")
@@ -18,7 +19,7 @@ PI_FORMS = ("literal", "integral")
 
 @dataclass(frozen=True)
 class OperatorOptions:
-    """How the fractional operators are realised (SPEC.md defaults).
+    """How the fractional operators are realised (docs/design.md defaults).
 
     :param wb: low band edge of the Oustaloup approximation [rad/s]
     :param wh: high band edge [rad/s]

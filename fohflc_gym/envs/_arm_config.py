@@ -9,9 +9,9 @@ import numpy as np
 from gymnasium import spaces
 
 from fohflc_gym import validation as check
+from fohflc_gym.engine import DEFAULT_MAX_ANGLE, DEFAULT_MAX_RATE, N_PLANT_STATES, OBS_DIM
 from fohflc_gym.plant import GRAVITY_MODES
 from fohflc_gym.scenarios import Scenario, get_scenario
-from fohflc_gym.engine import DEFAULT_MAX_ANGLE, DEFAULT_MAX_RATE, N_PLANT_STATES, OBS_DIM
 from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT  # noqa: F401  (re-exported alias)
 
 DEFAULT_CONTROL_DT = 1e-3

@@ -72,7 +72,7 @@ class GainTuningEnv(gym.Env):
     ## Starting State
 
     Nothing to draw: ``reset`` returns ``[0.0]``. The arm itself starts on the reference at rest
-    (SPEC.md) in every evaluation.
+    (docs/design.md) in every evaluation.
 
     ## Episode End
 
@@ -90,7 +90,7 @@ class GainTuningEnv(gym.Env):
     |--------------|---------------|--------------|----------------------------------------------|
     | `controller` | str           | "fohflc"     | a registered kind: "fohflc", "iohflc", "pid" |
     | `scenario`   | str, Scenario | "nominal"    | one of `fohflc_gym.scenarios.SCENARIOS`      |
-    | `timing`     | str           | "continuous" | "continuous" or "sampled" (SPEC.md)          |
+    | `timing`     | str           | "continuous" | "continuous" or "sampled" (docs/design.md) |
     | `control_dt` | float, None   | None         | sample period for "sampled" [s]              |
     | `weights`    | (float, float)| (1, 1)       | COF weights w1, w2 (eq. 13)                  |
     | `torque_limit`| float        | 20.0         | controller output clip [N m]; `inf`: none    |

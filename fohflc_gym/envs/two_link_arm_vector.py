@@ -8,6 +8,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from fohflc_gym.controllers import no_controller
+from fohflc_gym.engine import OBS_DIM, WORK_ROWS, observe_arms, step_arms, step_arms_parallel
 from fohflc_gym.envs._arm_config import (
     DEFAULT_CONTROL_DT,
     DEFAULT_MAX_ANGLE,
@@ -16,7 +17,6 @@ from fohflc_gym.envs._arm_config import (
     ArmConfig,
 )
 from fohflc_gym.metrics import divergence_penalty
-from fohflc_gym.engine import OBS_DIM, WORK_ROWS, observe_arms, step_arms, step_arms_parallel
 
 # Below this many arms one thread is faster than waking numba's pool (measured in
 # benchmarks/bench_env.py on 2 cores).
