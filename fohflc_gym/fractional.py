@@ -53,7 +53,6 @@ from typing import Literal
 
 import numpy as np
 from numba import njit
-from scipy import signal
 
 KINDS = ("derivative", "integral")
 INTEGRAL_MODES = ("exact-dc", "plain")
@@ -538,6 +537,9 @@ class FractionalOperator:
         # factors: rows (b1, b0, p) of one or two first-order lead/lag factors (b1 != 0).
         zeros = -factors[:, 1] / factors[:, 0]
         poles = -factors[:, 2]
+        # Imported here: scipy.signal costs ~2 s at import, and only the sampled design needs it.
+        from scipy import signal
+
         k = math.prod(factors[:, 0].tolist())
         zd, pd, kd = signal.bilinear_zpk(zeros, poles, k, 1.0 / dt)
         return signal.zpk2sos(zd, pd, kd)
