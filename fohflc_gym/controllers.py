@@ -1,25 +1,9 @@
-"""Compiled control laws (hybrid fuzzy FOHFLC/IOHFLC and PID) in both timings of docs/design.md.
+"""The public face of the compiled control laws (hybrid fuzzy FOHFLC/IOHFLC and PID).
 
-A controller reaches the kernels as a *packed* tuple ``ctrl = (p, sec, sos, rules7, rules3)``:
-
-- ``p``: float64 (P_LEN,) — torque limit, gains and operator bookkeeping (layout in
-  :mod:`fohflc_gym.control.kernels`);
-- ``sec``: float64 (M, 3) — first-order sections ``(b1, b0, p)`` of the operators in
-  ``continuous`` timing (:func:`fohflc_gym.fractional.cascade_output_and_deriv`);
-- ``sos``: float64 (M, 6) — second-order sections of the operators in ``sampled`` timing
-  (:func:`fohflc_gym.fractional.sos_step`);
-- ``rules7``, ``rules3``: int64 rule bases of the FOFLC (Table 2) and the C-FOFLC (Table 3).
-
-Operators are stacked in the order D^gamma1 e1, D^gamma2 e2, then the operators on the fuzzy
-outputs y1, y2 (D^(1-delta) in the default ``pi_form="literal"``, I^delta in ``"integral"``). An
-exact derivative (gamma = 1) has no sections: both timings use the measured error rate
-``de = dtheta_ref - dtheta`` instead, the derivative a tachometer gives; an output operator with
-no sections is the identity (``pi_form="literal"`` with delta = 1). Every controller kind
-uses the same tuple type, so one compiled variant of the simulator serves all of them.
-
-The kernels live in :mod:`fohflc_gym.control.kernels`, each kind's packing in its own module
-(:mod:`fohflc_gym.control.hybrid`, :mod:`fohflc_gym.control.pid`); this module is their public
-face: :func:`pack` and :data:`KIND_CODES` read the kind registry (:mod:`fohflc_gym.control`).
+The kernels and the packed tuple they read are described in :mod:`fohflc_gym.control.kernels`;
+each kind's packing lives in its own module (:mod:`fohflc_gym.control.hybrid`,
+:mod:`fohflc_gym.control.pid`). This module keeps the names callers import — :func:`pack` and
+:data:`KIND_CODES`, which read the kind registry (:mod:`fohflc_gym.control`), and the kernels.
 """
 
 from __future__ import annotations
