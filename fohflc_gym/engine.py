@@ -212,7 +212,7 @@ def observe_arms(X, K, sim_dt, traj_tab, obs) -> None:
 # ---------------------------------------------------------------------------------------------
 # Whole closed-loop runs (the batched evaluator). Results go into a row of OUT_FIELDS.
 
-OUT_FIELDS = ("iae1", "iae2", "peak_tau1", "peak_tau2", "diverged", "t_end")
+OUT_FIELDS = ("iae1", "iae2", "peak_tau1", "peak_tau2", "diverged", "t_end", "stopped_early")
 CONTINUOUS, SAMPLED = 0, 1
 
 
@@ -229,8 +229,15 @@ def _record(series_e, series_tau, k, stride, e1, e2, u1, u2) -> None:
 
 @njit(cache=True)
 def run_continuous(kind, ctrl, n_states, x0, n_steps, sim_dt, plant_p, pay_tab, dist_tab,
-                   traj_tab, max_angle, max_rate, series_e, series_tau, stride, out) -> None:
-    """One run with the controller inside the ODE, evaluated at every RK4 stage."""
+                   traj_tab, max_angle, max_rate, series_e, series_tau, stride, w1, w2, bound,
+                   out) -> None:
+    """One run with the controller inside the ODE, evaluated at every RK4 stage.
+
+    Early stopping: after each step's IAE update the partial COF ``iae1 * w1 + iae2 * w2`` is
+    compared with ``bound``; the run stops once it is ``> bound`` (``bound = inf``: never), with
+    ``out[6] = 1``. The comparison changes nothing else, so a run that is not stopped does the
+    same operations in the same order as without it.
+    """
     n = 4 + n_states
     x = np.zeros(n)
     x[:4] = x0
@@ -239,7 +246,7 @@ def run_continuous(kind, ctrl, n_states, x0, n_steps, sim_dt, plant_p, pay_tab, 
     r = reference(0.0, traj_tab)
     ea1, ea2 = r[0] - x[0], r[1] - x[1]
     iae1 = iae2 = pk1 = pk2 = 0.0
-    diverged = 0.0
+    diverged = stopped = 0.0
     k = 0
     while k < n_steps:
         u1, u2 = rk4_step(k * sim_dt, x, sim_dt, 0.0, 0.0, plant_p, pay_tab, dist_tab, traj_tab,
@@ -257,16 +264,22 @@ def run_continuous(kind, ctrl, n_states, x0, n_steps, sim_dt, plant_p, pay_tab, 
         iae1 += 0.5 * sim_dt * (abs(ea1) + abs(eb1))
         iae2 += 0.5 * sim_dt * (abs(ea2) + abs(eb2))
         ea1, ea2 = eb1, eb2
-    if diverged == 0.0:
+        if iae1 * w1 + iae2 * w2 > bound:
+            stopped = 1.0
+            break
+    if diverged == 0.0 and stopped == 0.0:
         _record(series_e, series_tau, k, stride, ea1, ea2, u1, u2)
     out[0], out[1], out[2], out[3], out[4], out[5] = iae1, iae2, pk1, pk2, diverged, k * sim_dt
+    out[6] = stopped
 
 
 @njit(cache=True)
 def run_sampled(kind, ctrl, n_sos, x0, n_end, n_sub, sim_dt, plant_p, pay_tab, dist_tab,
                 traj_tab, max_angle, max_rate, torque_limit, series_e, series_tau, stride,
-                out) -> None:
+                w1, w2, bound, out) -> None:
     """One run with the controller sampled every ``n_sub`` RK4 steps, torque held between.
+
+    Early stopping as in :func:`run_continuous`, checked after each control step's IAE update.
 
     This is exactly what stepping ``TwoLinkArm-v0`` with a classical policy does, operation for
     operation, so both give the same IAE to rounding.
@@ -278,7 +291,7 @@ def run_sampled(kind, ctrl, n_sos, x0, n_end, n_sub, sim_dt, plant_p, pay_tab, d
     obs = np.empty(OBS_DIM)
     iae_step = np.zeros(2)
     iae1 = iae2 = pk1 = pk2 = 0.0
-    diverged = 0.0
+    diverged = stopped = 0.0
     k = 0
     while k < n_end:
         observe(x, k * sim_dt, traj_tab, obs)
@@ -298,24 +311,32 @@ def run_sampled(kind, ctrl, n_sos, x0, n_end, n_sub, sim_dt, plant_p, pay_tab, d
         if div:
             diverged = 1.0
             break
-    if diverged == 0.0:
+        if iae1 * w1 + iae2 * w2 > bound:
+            stopped = 1.0
+            break
+    if diverged == 0.0 and stopped == 0.0:
         observe(x, k * sim_dt, traj_tab, obs)
         _record(series_e, series_tau, k, stride, obs[0], obs[1], u1, u2)
     out[0], out[1], out[2], out[3], out[4], out[5] = iae1, iae2, pk1, pk2, diverged, k * sim_dt
+    out[6] = stopped
 
 
 @njit(cache=True, parallel=True)
 def run_batch(kind, P, SEC, SOS, rules7, rules3, n_states, n_sos, timing, x0, n_end, n_sub,
               sim_dt, plant_p, pay_tab, dist_tab, traj_tab, max_angle, max_rate, torque_limit,
-              SERIES_E, SERIES_TAU, stride, OUT) -> None:
-    """Run every candidate (row of P, SEC, SOS) to the end, in parallel over candidates."""
+              SERIES_E, SERIES_TAU, stride, w1, w2, BOUND, OUT) -> None:
+    """Run every candidate (row of P, SEC, SOS), in parallel over candidates.
+
+    Candidate ``i`` stops early once its partial COF exceeds ``BOUND[i]`` (``inf``: runs to the
+    end); see :func:`run_continuous`.
+    """
     for i in prange(P.shape[0]):
         ctrl = (P[i], SEC[i], SOS[i], rules7, rules3)
         if timing == CONTINUOUS:
             run_continuous(kind, ctrl, n_states[i], x0, n_end, sim_dt, plant_p, pay_tab,
                            dist_tab, traj_tab, max_angle, max_rate, SERIES_E[i], SERIES_TAU[i],
-                           stride, OUT[i])
+                           stride, w1, w2, BOUND[i], OUT[i])
         else:
             run_sampled(kind, ctrl, n_sos[i], x0, n_end, n_sub, sim_dt, plant_p, pay_tab,
                         dist_tab, traj_tab, max_angle, max_rate, torque_limit, SERIES_E[i],
-                        SERIES_TAU[i], stride, OUT[i])
+                        SERIES_TAU[i], stride, w1, w2, BOUND[i], OUT[i])

@@ -37,7 +37,7 @@ from fohflc_gym.engine import (
     SAMPLED,
     run_batch,
 )
-from fohflc_gym.metrics import divergence_penalty
+from fohflc_gym.metrics import DIVERGENCE_PENALTY, divergence_penalty
 from fohflc_gym.params import DEFAULT_OPTIONS, OperatorOptions, get_layout
 from fohflc_gym.scenarios import Scenario, get_scenario
 from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
@@ -57,6 +57,9 @@ class BatchResult:
     :param peak_torque: (n, 2) peak absolute controller torque per link [N m]
     :param limit_reached: (n,) bool, a link's peak torque reached the torque limit
         (``peak >= limit * (1 - 1e-12)``, so the clip was active); never with ``inf``
+    :param stopped_early: (n,) bool, the run was stopped because its partial COF exceeded its
+        ``stop_above`` bound; its ``cof`` is then only a lower bound of the full run's (and
+        ``iae``, ``peak_torque``, ``t_end`` are those of the partial run)
     :param t: (T,) sample times of the series, if requested
     :param e: (n, T, 2) tracking errors [rad], if requested
     :param tau: (n, T, 2) controller torques [N m], if requested
@@ -74,6 +77,11 @@ class BatchResult:
     e: np.ndarray | None = None
     tau: np.ndarray | None = None
     config: dict = field(default_factory=dict)
+    stopped_early: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.stopped_early is None:
+            self.stopped_early = np.zeros(len(self.cof), dtype=bool)
 
     def __len__(self) -> int:
         return len(self.cof)
@@ -154,7 +162,26 @@ def _conditions(scenario, timing, control_dt, sim_dt, torque_limit, weights, x0,
         check.real("max_rate", max_rate, low=0.0, unit="rad/s"))
 
 
-def _run(packed: list[Packed], c: _Conditions, config: dict | None) -> BatchResult:
+def _stop_bounds(stop_above, n: int) -> np.ndarray:
+    """The engine's per-candidate bounds: ``inf`` (never stop) unless a bound is useful.
+
+    A bound at or above the divergence penalty is dropped (``inf``): a run that diverges later
+    scores the penalty, which could then be below a partial COF, so stopping would not be exact.
+    Below it, a stopped run's full COF is > the bound either way (it grows with time; a later
+    divergence scores >= the penalty).
+    """
+    if stop_above is None:
+        return np.full(n, np.inf)
+    b = np.array(stop_above, dtype=np.float64, copy=True).reshape(-1)
+    if b.shape != (n,) or np.isnan(b).any():
+        raise ValueError(f"stop_above must be {n} numbers (one per candidate, no NaN; inf for "
+                         f"no bound), got shape {np.shape(stop_above)}")
+    b[~(b < DIVERGENCE_PENALTY)] = np.inf
+    return b
+
+
+def _run(packed: list[Packed], c: _Conditions, config: dict | None,
+         stop_above=None) -> BatchResult:
     sc = c.sc
     kind, P, SEC, SOS = stack(packed)
     n = len(packed)
@@ -163,19 +190,23 @@ def _run(packed: list[Packed], c: _Conditions, config: dict | None) -> BatchResu
     n_t = sc.n_steps // c.stride + 1 if c.return_series else 0
     series_e = np.full((n, n_t, 2), np.nan)
     series_tau = np.full((n, n_t, 2), np.nan)
-    out = np.zeros((n, 6))
+    out = np.zeros((n, 7))
+    bound = _stop_bounds(stop_above, n)
     plant_p = sc.plant_params().as_array()
+    w1, w2 = c.weights
     run_batch(kind, P, SEC, SOS, packed[0].ctrl[3], packed[0].ctrl[4], n_states, n_sos, c.code,
               c.x0, sc.n_steps, c.n_sub, sc.sim_dt, plant_p, sc.payload.as_array(),
               sc.disturbance.as_array(), sc.trajectory.as_array(), c.max_angle, c.max_rate,
-              c.torque_limit, series_e, series_tau, c.stride, out)
-    w1, w2 = c.weights
+              c.torque_limit, series_e, series_tau, c.stride, w1, w2, bound, out)
     iae = out[:, 0:2].copy()
     diverged = out[:, 4] > 0
     # Elementwise, not ``iae @ w``: BLAS kernels differ across CPUs, and these numbers are to
     # be bit-identical on every x86-64 machine.
     cof = iae[:, 0] * w1 + iae[:, 1] * w2
     cof[diverged] = divergence_penalty(out[diverged, 5], sc.duration)
+    stopped = out[:, 6] > 0
+    # A stopped run's partial COF (> its bound, < the penalty): a lower bound of the full one.
+    cof[stopped] = np.minimum(cof[stopped], DIVERGENCE_PENALTY)
     peak = out[:, 2:4].copy()
     limit_reached = np.any(peak >= c.torque_limit * (1.0 - LIMIT_RTOL), axis=1)
     cfg = dict(config or {})
@@ -187,7 +218,7 @@ def _run(packed: list[Packed], c: _Conditions, config: dict | None) -> BatchResu
         limit_reached=limit_reached,
         t=np.arange(n_t) * c.stride * sc.sim_dt if c.return_series else None,
         e=series_e if c.return_series else None, tau=series_tau if c.return_series else None,
-        config=cfg)
+        config=cfg, stopped_early=stopped)
 
 
 def run_packed(packed: list[Packed], scenario="nominal", timing: str = "continuous",
@@ -195,7 +226,7 @@ def run_packed(packed: list[Packed], scenario="nominal", timing: str = "continuo
                torque_limit: float = DEFAULT_TORQUE_LIMIT, weights=(1.0, 1.0), x0=None,
                return_series: bool = False, series_dt: float | None = None,
                max_angle: float = DEFAULT_MAX_ANGLE, max_rate: float = DEFAULT_MAX_RATE,
-               config: dict | None = None) -> BatchResult:
+               config: dict | None = None, stop_above=None) -> BatchResult:
     """Run already packed controllers of one kind (the engine under both public functions).
 
     Parameters
@@ -225,6 +256,11 @@ def run_packed(packed: list[Packed], scenario="nominal", timing: str = "continuo
         Finite bounds > 0 on |theta| [rad] and |dtheta| [rad/s]; beyond them a run diverged.
     config : dict, optional
         Extra entries for the result's ``config``.
+    stop_above : array_like, shape (n,), optional
+        Early stopping: candidate ``i`` stops once its partial COF is ``> stop_above[i]``
+        (``inf``: never); ``stopped_early`` says which did, and their ``cof`` is the partial
+        COF, a lower bound of the full run's. Bounds at or above the divergence penalty are
+        ignored. A run that is not stopped is bit-identical to one without a bound.
 
     Returns
     -------
@@ -236,7 +272,7 @@ def run_packed(packed: list[Packed], scenario="nominal", timing: str = "continuo
             isinstance(pk, Packed) for pk in packed):
         raise ValueError(f"packed must be a non-empty list of Packed controllers, got "
                          f"{type(packed).__name__}")
-    return _run(list(packed), c, config)
+    return _run(list(packed), c, config, stop_above)
 
 
 def evaluate_batch(kind: str, X, scenario="nominal", timing: str = "continuous",
@@ -244,7 +280,7 @@ def evaluate_batch(kind: str, X, scenario="nominal", timing: str = "continuous",
                    *, sim_dt: float | None = None, torque_limit: float = DEFAULT_TORQUE_LIMIT,
                    weights=(1.0, 1.0), x0=None, return_series: bool = False,
                    series_dt: float | None = None, max_angle: float = DEFAULT_MAX_ANGLE,
-                   max_rate: float = DEFAULT_MAX_RATE) -> BatchResult:
+                   max_rate: float = DEFAULT_MAX_RATE, stop_above=None) -> BatchResult:
     """Evaluate a population of parameter vectors of one controller kind.
 
     Parameters
@@ -261,7 +297,7 @@ def evaluate_batch(kind: str, X, scenario="nominal", timing: str = "continuous",
         ``sim_dt``); ignored in ``continuous`` timing.
     options : OperatorOptions
         Oustaloup band and order, integral realisation, coupling.
-    sim_dt, weights, x0, return_series, series_dt, max_angle, max_rate
+    sim_dt, weights, x0, return_series, series_dt, max_angle, max_rate, stop_above
         See :func:`run_packed`.
     torque_limit : float
         Clip of the controller output [N m]; default ``DEFAULT_TORQUE_LIMIT`` (20 N m, the
@@ -284,7 +320,7 @@ def evaluate_batch(kind: str, X, scenario="nominal", timing: str = "continuous",
     params = [layout.to_params(x) for x in X]
     packed = [pack(p, options, c.control_dt, c.torque_limit, sampled=c.code == SAMPLED)
               for p in params]
-    return _run(packed, c, {"kind": kind, "options": options.to_dict()})
+    return _run(packed, c, {"kind": kind, "options": options.to_dict()}, stop_above)
 
 
 def evaluate(controller, scenario="nominal", timing: str = "continuous",
