@@ -24,6 +24,11 @@ class ControllerObjective:
     A picklable callable (process pools, Dask workers). Diverging candidates get the finite
     penalty of :func:`fohflc_gym.metrics.divergence_penalty`, so values are never NaN.
 
+    It supports early stopping (``supports_bound = True``, see :mod:`tuners.base`):
+    ``f(X, bound=b)`` stops candidate ``i`` once its partial COF is ``> b[i]`` and returns
+    ``(cof, stopped_early)``; a stopped candidate's COF is its partial COF, a lower bound of the
+    full one. ``f(X)`` runs every candidate to the end and returns the COF alone.
+
     :param kind: a registered controller kind: ``"fohflc"`` (18 parameters), ``"iohflc"`` (14),
         ``"pid"`` (6), ... (:data:`fohflc_gym.control.KINDS`)
     :param scenario: a scenario name or :class:`~fohflc_gym.scenarios.Scenario`
@@ -80,10 +85,19 @@ class ControllerObjective:
     def names(self) -> tuple[str, ...]:
         return self.layout.names
 
-    def __call__(self, X) -> np.ndarray:
+    supports_bound = True
+
+    def __call__(self, X, bound=None):
+        r = evaluate_batch(self.kind, X, self.scenario, self.timing, self.control_dt,
+                           self.options, weights=self.weights, torque_limit=self.torque_limit,
+                           stop_above=bound)
+        return r.cof if bound is None else (r.cof, r.stopped_early)
+
+    def run(self, X, bound=None):
+        """The full :class:`~fohflc_gym.evaluate.BatchResult` of ``X`` (``t_end`` included)."""
         return evaluate_batch(self.kind, X, self.scenario, self.timing, self.control_dt,
-                              self.options, weights=self.weights,
-                              torque_limit=self.torque_limit).cof
+                              self.options, weights=self.weights, torque_limit=self.torque_limit,
+                              stop_above=bound)
 
     def evaluate(self, x):
         """Full result (IAE per link, peak torque, ...) of one vector ``x``."""

@@ -15,6 +15,16 @@ against their SHA-256 digests first (:mod:`tuners.checkpoint`), and every replay
 points against the mapping of its cube points. This makes every tuner resumable, plugins and
 tuners that drive another library's closed loop (scipy, stable-baselines3) included, and a
 resumed run ends with exactly the result of an uninterrupted one.
+
+Early stopping. A tuner that compares a candidate with one threshold only (the nest it may
+replace, the best so far) may pass it: ``problem.evaluate(U, bound=b)``, ``b`` of shape (k,),
+``inf`` where there is none. An objective that says it supports bounds (``supports_bound =
+True``) is then called as ``f(X, bound=b)`` and returns ``(values, is_bound)``: where
+``is_bound`` is True it stopped the run once its partial value exceeded the bound, and the value
+is only a lower bound of the true one (itself ``> b``). Any other objective is called as
+``f(X)`` and never sees a bound. The history records ``is_bound``; a bound value is never taken
+as the best (with correct bounds it cannot be: it exceeds a value already seen).
+``minimize(..., early_stop=False)`` passes no bounds at all.
 """
 
 from __future__ import annotations
@@ -113,27 +123,45 @@ class History:
     time : ndarray, shape (n_batches,)
         Wall time since the start of the run when each batch was done [s] (not reproducible,
         unlike everything else).
+    is_bound : ndarray of bool, shape (n,)
+        True where :attr:`fun` is only a lower bound of the value: the objective stopped that
+        run early, once it was sure to exceed the value the tuner compared it with (see the
+        module docstring). All False without early stopping.
     """
 
     x: np.ndarray
     fun: np.ndarray
     batch: np.ndarray
     time: np.ndarray
+    is_bound: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.is_bound is None:
+            self.is_bound = np.zeros(len(self.fun), dtype=bool)
+        self.is_bound = np.asarray(self.is_bound, dtype=bool)
 
     def __len__(self) -> int:
         return len(self.fun)
 
+    def true_fun(self) -> np.ndarray:
+        """(n,) :attr:`fun` with bound values replaced by ``+inf`` (never the best)."""
+        return np.where(self.is_bound, np.inf, self.fun)
+
     def best_so_far(self) -> np.ndarray:
-        """(n,) running minimum of :attr:`fun`."""
-        return np.minimum.accumulate(self.fun) if len(self.fun) else self.fun.copy()
+        """(n,) running minimum of the true values (bound values never count)."""
+        f = self.true_fun()
+        return np.minimum.accumulate(f) if len(f) else f
 
     def save(self, path: str | Path) -> None:
-        np.savez(path, x=self.x, fun=self.fun, batch=self.batch, time=self.time)
+        np.savez(path, x=self.x, fun=self.fun, batch=self.batch, time=self.time,
+                 is_bound=self.is_bound)
 
     @classmethod
     def load(cls, path: str | Path) -> History:
+        """Read a saved history (one written before early stopping has no bounds)."""
         with np.load(path, allow_pickle=False) as z:
-            return cls(x=z["x"], fun=z["fun"], batch=z["batch"], time=z["time"])
+            return cls(x=z["x"], fun=z["fun"], batch=z["batch"], time=z["time"],
+                       is_bound=z["is_bound"] if "is_bound" in z.files else None)
 
 
 @dataclass
@@ -172,6 +200,7 @@ class TuneResult:
     eval_time: float
     n_nan: int = 0
     executor: str = "in-process"
+    early_stop: bool = True
     extra: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
@@ -181,7 +210,11 @@ class TuneResult:
             "message": self.message, "success": self.success, "tuner": self.tuner,
             "settings": self.settings, "seed": self.seed, "budget": self.budget,
             "wall_time_s": self.wall_time, "eval_time_s": self.eval_time, "n_nan": self.n_nan,
-            "executor": self.executor, **self.extra})
+            "executor": self.executor, "early_stop": self.early_stop,
+            "n_bound": int(self.history.is_bound.sum()),
+            "bound_fraction": (float(self.history.is_bound.mean()) if len(self.history)
+                               else 0.0),
+            **self.extra})
 
 
 @dataclass
@@ -197,6 +230,7 @@ class Progress:
     :param batch_fun: (k,) their values
     :param elapsed: wall time of the run so far [s]
     :param replayed: True while a resumed run replays its checkpoint
+    :param batch_is_bound: (k,) True where a value is only a lower bound (early stopping)
     """
 
     n_evals: int
@@ -208,6 +242,7 @@ class Progress:
     batch_fun: np.ndarray
     elapsed: float
     replayed: bool
+    batch_is_bound: np.ndarray | None = None
 
 
 class Problem:
@@ -227,7 +262,8 @@ class Problem:
     def __init__(self, f: Callable, space: Space, budget: int, rng: np.random.Generator,
                  runner: BatchRunner, tuner_name: str, callback: Callable | None = None,
                  checkpoint: Checkpoint | None = None, meta: dict | None = None,
-                 replay: tuple[dict, dict[str, np.ndarray]] | None = None) -> None:
+                 replay: tuple[dict, dict[str, np.ndarray]] | None = None,
+                 early_stop: bool = True) -> None:
         self.dim = space.dim
         self.budget = budget
         self.rng = rng
@@ -242,6 +278,9 @@ class Problem:
         self._U: list[np.ndarray] = []
         self._X: list[np.ndarray] = []
         self._y: list[np.ndarray] = []
+        self._isb: list[np.ndarray] = []
+        self._bnd: list[np.ndarray] = []
+        self._pass_bounds = bool(early_stop) and getattr(f, "supports_bound", False) is True
         self._batch_t: list[float] = []
         self._nan_at: list[int] = []
         self._rng_at_batch: dict | None = None
@@ -272,13 +311,19 @@ class Problem:
     def replaying(self) -> bool:
         return self._replay is not None and self.n_evals < self._replay_n
 
-    def evaluate(self, U) -> np.ndarray:
+    def evaluate(self, U, bound=None) -> np.ndarray:
         """Evaluate a batch of points of the unit cube.
 
         Parameters
         ----------
         U : array_like, shape (k, d)
             Points in ``[0, 1]^d``, ``1 <= k <= remaining``.
+        bound : array_like, shape (k,), optional
+            For each point, the value it must beat to matter to the tuner (``inf``: none). An
+            objective that supports bounds may stop a run once its value is sure to exceed it
+            and return that partial value, a lower bound ``> bound``; a point whose true value
+            is ``<= bound`` always gets its true value. Pass only a bound the tuner really
+            compares the value with, and only with a ``<`` or ``<=`` comparison.
 
         Returns
         -------
@@ -296,21 +341,28 @@ class Problem:
             raise BudgetExhausted(f"budget of {self.budget} evaluations used")
         U = self._check_points(U)
         k = len(U)
+        b = self._check_bound(bound, k)
+        if not self._pass_bounds:  # what the objective is given (and the checkpoint records)
+            b = np.full(k, np.inf)
         if self.replaying:
-            y, X = self._replayed(U)
+            y, X, isb = self._replayed(U, b)
             replayed = True
         else:
             X = self.space.from_unit(U)
             t = time.perf_counter()
-            y = self._call(X)
+            y, isb = self._call(X, b)
             self._eval_time += time.perf_counter() - t
             replayed = False
         self._U.append(U)
         self._X.append(X)
         self._y.append(y)
-        i = int(np.argmin(y))
-        if self._best < 0 or y[i] < self._best_fun:
-            self._best, self._best_fun = self.n_evals + i, y[i]
+        self._isb.append(isb)
+        self._bnd.append(b)
+        # A bound value is never the best (with a correct bound it exceeds a value seen).
+        true = np.where(isb, np.inf, y)
+        i = int(np.argmin(true))
+        if not isb[i] and (self._best < 0 or true[i] < self._best_fun):
+            self._best, self._best_fun = self.n_evals + i, true[i]
         self.n_evals += k
         self.n_batches += 1
         self._nan_at.append(self.n_nan)
@@ -330,7 +382,8 @@ class Problem:
             stop = self._callback(Progress(
                 n_evals=self.n_evals, budget=self.budget, n_batches=self.n_batches,
                 best_x=self._X_at(self._best), best_fun=float(self._best_fun), batch_x=X.copy(),
-                batch_fun=y.copy(), elapsed=self.elapsed, replayed=replayed))
+                batch_fun=y.copy(), elapsed=self.elapsed, replayed=replayed,
+                batch_is_bound=isb.copy()))
             if stop:
                 raise StopRequested("stopped by the callback")
         return y.copy()
@@ -363,9 +416,33 @@ class Problem:
                              "cube [0, 1]^d (tuners must clip)")
         return U
 
-    def _call(self, X: np.ndarray) -> np.ndarray:
-        parts = []
-        for n, out in self._runner.map_chunks(self._f, X):
+    def _check_bound(self, bound, k: int) -> np.ndarray:
+        if bound is None:
+            return np.full(k, np.inf)
+        try:
+            b = np.array(bound, dtype=np.float64, copy=True)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"tuner {self._tuner!r} passed non-numeric bounds") from exc
+        if b.shape != (k,) or np.isnan(b).any():
+            raise ValueError(f"tuner {self._tuner!r} passed bounds of shape {b.shape}; expected "
+                             f"({k},) numbers, no NaN (inf for no bound)")
+        return b
+
+    def _call(self, X: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        bounded = self._pass_bounds and bool(np.any(b < np.inf))
+        parts, flags = [], []
+        f, Xin = (_WithBound(self._f), np.column_stack([X, b])) if bounded else (self._f, X)
+        for n, out in self._runner.map_chunks(f, Xin):
+            isb = np.zeros(n, dtype=bool)
+            if bounded:
+                if not (isinstance(out, tuple) and len(out) == 2):
+                    raise ValueError("an objective with supports_bound = True must return "
+                                     "(values, is_bound) when called with bound=")
+                out, isb = out
+                isb = np.asarray(isb, dtype=bool)
+                if isb.shape != (n,):
+                    raise ValueError(f"the objective returned is_bound of shape {isb.shape} "
+                                     f"for {n} points")
             try:
                 y = np.asarray(out, dtype=np.float64)
             except (TypeError, ValueError) as exc:
@@ -374,7 +451,9 @@ class Problem:
                 raise ValueError(f"the objective f must return an array of shape (n,) for X of "
                                  f"shape (n, d) = ({n}, {self.dim}); it returned shape {y.shape}")
             parts.append(y)
+            flags.append(isb)
         y = np.concatenate(parts) if len(parts) > 1 else parts[0].copy()
+        isb = np.concatenate(flags) if len(flags) > 1 else flags[0].copy()
         nan = np.isnan(y)
         if nan.any():
             if self.n_nan == 0:
@@ -384,9 +463,16 @@ class Problem:
                               RuntimeWarning, stacklevel=2)
             self.n_nan += int(nan.sum())
             y[nan] = np.inf
-        return y
+            isb[nan] = False
+        # Only a finite bound can make a value a bound, and only by exceeding it.
+        isb &= np.isfinite(b)
+        if np.any(isb & ~(y > b)):
+            raise ValueError("the objective returned a stopped (bound) value that does not "
+                             "exceed its bound")
+        return y, isb
 
-    def _replayed(self, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _replayed(self, U: np.ndarray, bnd: np.ndarray) -> tuple[np.ndarray, np.ndarray,
+                                                                 np.ndarray]:
         b, a = self.n_batches, self.n_evals
         rec = self._replay
         where = f"checkpoint {self._ckpt.meta_path if self._ckpt else '?'}"
@@ -396,6 +482,10 @@ class Problem:
                 f"{where} does not match this run: batch {b} asked for by tuner {self._tuner!r} "
                 "differs from the recorded one. The tuner is not deterministic for this seed, or "
                 "its code changed since the checkpoint was written.")
+        if not np.array_equal(rec["bound"][a:a + len(U)], bnd):
+            raise ValueError(
+                f"{where} does not match this run: the bounds tuner {self._tuner!r} passed with "
+                f"batch {b} differ from the recorded ones")
         X = rec["X"][a:a + len(U)]
         if X.shape != U.shape or not np.array_equal(X, self.space.from_unit(U)):
             raise ValueError(
@@ -406,7 +496,8 @@ class Problem:
             self.n_nan = int(self._replay_meta["counters"]["n_nan_at"][b])
         except (IndexError, TypeError, ValueError):
             raise ValueError(f"{where} has no NaN count for batch {b}") from None
-        return rec["fun"][a:a + len(U)].astype(np.float64), X.astype(np.float64)
+        return (rec["fun"][a:a + len(U)].astype(np.float64), X.astype(np.float64),
+                rec["is_bound"][a:a + len(U)].astype(bool))
 
     def _end_replay(self) -> None:
         where = f"checkpoint {self._ckpt.meta_path if self._ckpt else '?'}"
@@ -457,7 +548,9 @@ class Problem:
         y = np.concatenate(self._y) if self._y else np.zeros(0)
         sizes = [len(v) for v in self._y]
         batch = np.repeat(np.arange(len(sizes), dtype=np.int64), sizes)
-        return History(x=X, fun=y, batch=batch, time=np.asarray(self._batch_t, dtype=np.float64))
+        isb = np.concatenate(self._isb) if self._isb else np.zeros(0, dtype=bool)
+        return History(x=X, fun=y, batch=batch, time=np.asarray(self._batch_t, dtype=np.float64),
+                       is_bound=isb)
 
     def _save(self, finished: bool, message: str) -> None:
         h = self.history()
@@ -471,7 +564,8 @@ class Problem:
             "finished": finished, "message": message, "written": time.time(),
         }
         arrays = {"U": np.concatenate(self._U) if self._U else np.zeros((0, self.dim)),
-                  "X": h.x, "fun": h.fun,
+                  "X": h.x, "fun": h.fun, "is_bound": h.is_bound,
+                  "bound": np.concatenate(self._bnd) if self._bnd else np.zeros(0),
                   "batch_sizes": np.array([len(v) for v in self._y], dtype=np.int64),
                   "batch_time": h.time}
         for k, v in self.state.items():
@@ -481,6 +575,16 @@ class Problem:
     def finish(self, message: str) -> None:
         if self._ckpt is not None:
             self._save(finished=True, message=message)
+
+
+class _WithBound:
+    """``f(X, bound=b)`` on rows ``[x | b]``: bounds travel with their rows through executors."""
+
+    def __init__(self, f: Callable) -> None:
+        self.f = f
+
+    def __call__(self, XB: np.ndarray):
+        return self.f(XB[:, :-1], bound=XB[:, -1].copy())
 
 
 class Tuner:
@@ -535,7 +639,7 @@ class Tuner:
     def minimize(self, f: Callable[[np.ndarray], np.ndarray], bounds, budget: int | None = None,
                  seed=None, *, scale="linear", callback: Callable[[Progress], Any] | None = None,
                  checkpoint: str | Path | None = None, resume: bool = False,
-                 executor: Any = None) -> TuneResult:
+                 executor: Any = None, early_stop: bool = True) -> TuneResult:
         """Minimise a batched objective over a box.
 
         Parameters
@@ -563,6 +667,12 @@ class Tuner:
         executor : optional
             ``None`` (in-process), a :class:`concurrent.futures.Executor`, a Dask
             ``distributed.Client`` or a scheduler address; the result does not depend on it.
+        early_stop : bool
+            Pass the tuner's bounds on to an objective that supports them (``f.supports_bound``
+            True: it is called as ``f(X, bound=b)``) so that runs sure to lose stop early. The
+            selections, ``x``, ``fun`` and every true value are the same either way; values
+            that are only bounds are marked in ``history.is_bound``. Generic objectives are
+            always called as ``f(X)``.
 
         Returns
         -------
@@ -577,7 +687,7 @@ class Tuner:
         ss = as_seed_sequence(seed)
         meta = {"tuner": self.tuner_name, "settings": self.settings(), "space": space.to_dict(),
                 "budget": budget, "seed": _jsonable(_seed_dict(ss)),
-                "objective": describe_objective(f)}
+                "objective": describe_objective(f), "early_stop": bool(early_stop)}
         ckpt = replay = None
         if checkpoint is not None:
             ckpt = Checkpoint(checkpoint)
@@ -592,7 +702,7 @@ class Tuner:
             raise ValueError("resume=True needs checkpoint= (the folder to resume from)")
         runner = BatchRunner(executor)
         problem = Problem(f, space, budget, np.random.default_rng(ss), runner, self.tuner_name,
-                          callback, ckpt, meta, replay)
+                          callback, ckpt, meta, replay, early_stop=bool(early_stop))
         try:
             try:
                 message = self.search(problem) or (
@@ -610,14 +720,17 @@ class Tuner:
             message += f"; the objective returned NaN {problem.n_nan} times (counted as +inf)"
         problem.finish(message)
         h = problem.history()
-        best = int(np.argmin(h.fun))
+        best = int(np.argmin(h.true_fun()))
+        if h.is_bound[best]:  # every value a bound: only a tuner passing wrong bounds gets here
+            raise ValueError(f"tuner {self.tuner_name!r} got only bound values (early stopping)"
+                             "; it passed bounds below every value it had seen")
         return TuneResult(
             x=h.x[best].copy(), fun=float(h.fun[best]), nfev=problem.n_evals,
             nit=problem.n_batches, history=h, message=message,
             success=bool(np.isfinite(h.fun[best])), tuner=self.tuner_name,
             settings=self.settings(), seed=_seed_dict(ss), budget=budget,
             wall_time=problem.elapsed, eval_time=problem._eval_time, n_nan=problem.n_nan,
-            executor=runner.kind)
+            executor=runner.kind, early_stop=bool(early_stop))
 
     def _check_budget(self, budget, dim: int) -> int:
         if budget is None:
@@ -636,7 +749,8 @@ class Tuner:
     @staticmethod
     def _check_same_run(ckpt: Checkpoint, stored: dict, meta: dict) -> None:
         labels = {"tuner": "tuner", "settings": "tuner settings", "space": "bounds and scale",
-                  "budget": "budget", "seed": "seed", "objective": "objective"}
+                  "budget": "budget", "seed": "seed", "objective": "objective",
+                  "early_stop": "early_stop"}
         for key, label in labels.items():
             if stored.get(key) != meta[key]:
                 raise ValueError(f"checkpoint {ckpt.meta_path} is from another problem: its "

@@ -31,13 +31,14 @@ from typing import Any
 import numpy as np
 
 FORMAT = "fohflc-gym/tuner-checkpoint"
-VERSION = 2  # 2: SHA-256 digests of the state file and of the JSON content
+VERSION = 3  # 2: SHA-256 digests of the state file and of the JSON content; 3: early stopping
+#            (arrays is_bound and bound, key early_stop)
 META_FILE = "checkpoint.json"
 #: Keys every checkpoint.json has (besides format, version and the digests).
 REQUIRED = ("tuner", "settings", "space", "budget", "seed", "objective", "counters", "rng_state",
-            "best", "finished", "message", "state_file")
+            "best", "finished", "message", "state_file", "early_stop")
 COUNTERS = ("n_evals", "n_batches", "n_nan", "n_nan_at", "elapsed", "eval_time")
-ARRAYS = ("U", "X", "fun", "batch_sizes", "batch_time")
+ARRAYS = ("U", "X", "fun", "is_bound", "bound", "batch_sizes", "batch_time")
 
 
 def meta_digest(meta: dict[str, Any]) -> str:

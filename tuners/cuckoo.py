@@ -16,6 +16,14 @@ discovery probability 0.25, Lévy exponent 1.5, step scale 0.01):
    not ``pa`` as the prose of the method suggests, and so does this tuner.
 4. Repeat 2-3. Bounds are kept by clipping.
 
+Early stopping: each candidate is only ever compared with one value, so the tuner passes it as
+the candidate's bound (``problem.evaluate(U, bound=...)``): a Lévy cuckoo the fitness of the
+nest it competes with (its own with ``"same"``; with ``"random"`` the chosen nest's, as it stands
+when the batch is drawn: a cuckoo of the same batch that wins the nest first only lowers the
+value to beat, so the bound stays correct), a discovery candidate its own nest's. Replacement is
+``f_new <= fit``, and an objective stops a run only when its partial value is ``> bound``, so a
+tie still runs to the end: every decision is the same as without early stopping.
+
 Each phase is one batch of ``n_nests`` evaluations, so ``n_iterations`` iterations cost
 ``n_nests * (1 + 2 * n_iterations)`` evaluations: 5,025 for the paper's 25 x 100. A budget
 that ends inside a phase evaluates only the first nests' new candidates, so the budget is used
@@ -96,11 +104,15 @@ class CuckooSearch(Tuner):
             new = nests + self.alpha * step * (nests - best) * rng.standard_normal((n, d))
             new = np.clip(new, 0.0, 1.0)
             k = min(n, problem.remaining)
-            f_new = problem.evaluate(new[:k])
             if self.replacement == "same":
-                self._keep_better(nests, fit, new[:k], f_new, np.arange(k))
+                target = np.arange(k)
+                f_new = problem.evaluate(new[:k], bound=fit[target])
             else:
-                self._keep_better(nests, fit, new[:k], f_new, rng.integers(n, size=k))
+                # Drawn before the evaluation (the generator's stream is unchanged: nothing
+                # else draws in between), so that each cuckoo's rival is known as its bound.
+                target = rng.integers(n, size=k)
+                f_new = problem.evaluate(new[:k], bound=fit[target])
+            self._keep_better(nests, fit, new[:k], f_new, target)
             if problem.remaining == 0:
                 break
             # "> pa", as the reference code has it (a coordinate moves with probability 1 - pa)
@@ -108,7 +120,7 @@ class CuckooSearch(Tuner):
             walk = rng.random() * (nests[rng.permutation(n)] - nests[rng.permutation(n)])
             new = np.clip(nests + walk * abandon, 0.0, 1.0)
             k = min(n, problem.remaining)
-            f_new = problem.evaluate(new[:k])
+            f_new = problem.evaluate(new[:k], bound=fit[:k])
             self._keep_better(nests, fit, new[:k], f_new, np.arange(k))
 
     @staticmethod

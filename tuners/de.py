@@ -6,6 +6,9 @@ checkpoints as every other tuner. scipy's own stopping rules are switched off (`
 0``, no polishing, ``maxiter`` beyond the budget): the budget alone ends the run. A generation
 that the budget cuts short evaluates only its first trial vectors; the others are given ``+inf``,
 which scipy's greedy selection never keeps, and the run ends at the next call.
+
+No early stopping: scipy's loop evaluates a whole generation and then compares each trial with
+its target inside scipy, so this tuner has no bound to pass and every run goes to the end.
 """
 
 from __future__ import annotations

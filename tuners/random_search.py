@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from tuners import _checks
 from tuners.base import Problem, Tuner
 
@@ -10,6 +12,9 @@ class RandomSearch(Tuner):
     """Points drawn independently and uniformly in the unit cube of the search space.
 
     Uniform in the cube is log-uniform along a ``"log"`` dimension.
+
+    Early stopping: a point matters only if it beats the best value so far, so each batch passes
+    the best at its start as every point's bound (``inf`` for the first batch).
 
     :param batch_size: points per batch (how often callbacks and checkpoints happen, and how many
         evaluations run in parallel); the last batch is cut to the budget
@@ -23,4 +28,5 @@ class RandomSearch(Tuner):
     def search(self, problem: Problem) -> None:
         while problem.remaining > 0:
             k = min(self.batch_size, problem.remaining)
-            problem.evaluate(problem.rng.random((k, problem.dim)))
+            U = problem.rng.random((k, problem.dim))
+            problem.evaluate(U, bound=np.full(k, problem.best_fun))
