@@ -165,7 +165,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
     try:
         res = tuner.minimize(f, f.bounds, budget=budget, seed=args.seed, scale=f.scale,
                              callback=progress, checkpoint=ckpt, resume=args.resume,
-                             executor=executor)
+                             executor=executor, early_stop=not args.no_early_stop)
     finally:
         bar.close()
         close()
@@ -176,7 +176,8 @@ def cmd_tune(args: argparse.Namespace) -> int:
     config = {"controller": args.controller, "tuner": args.tuner, "settings": res.settings,
               "budget": budget, "seed": args.seed, "scenario": f.scenario.to_dict(),
               "timing": args.timing, "control_dt": args.control_dt,
-              "torque_limit": f.torque_limit, "executor": args.executor or "none"}
+              "torque_limit": f.torque_limit, "executor": args.executor or "none",
+              "early_stop": not args.no_early_stop}
     gains = {"kind": args.controller, "params": f.params(res.x), "cof": res.fun,
              "iae": [float(v) for v in final.iae], "diverged": final.diverged,
              "scenario": f.scenario.name, "torque_limit": f.torque_limit, "tuner": args.tuner,
@@ -191,11 +192,13 @@ def cmd_tune(args: argparse.Namespace) -> int:
     res.history.save(out / "history.npz")
     with open(out / "history.csv", "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["evaluation", "batch", "cof", "best_cof", *f.names])
+        # cof_is_bound = 1: the run was stopped early, its cof only a lower bound (last column,
+        # so readers of the earlier layout are unaffected)
+        w.writerow(["evaluation", "batch", "cof", "best_cof", *f.names, "cof_is_bound"])
         best = res.history.best_so_far()
         for i, (x, v) in enumerate(zip(res.history.x, res.history.fun, strict=True)):
             w.writerow([i + 1, int(res.history.batch[i]), f"{v:.10g}", f"{best[i]:.10g}",
-                        *(f"{t:.10g}" for t in x)])
+                        *(f"{t:.10g}" for t in x), int(res.history.is_bound[i])])
     png = plot_convergence({args.tuner: [res.history]}, budget, out / "convergence.png",
                            title=f"{args.tuner} on {args.controller}, {f.scenario.name}, "
                                  f"seed {args.seed}", ylabel="COF", points=True)
@@ -246,7 +249,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     try:
         cmp = compare(f, f.bounds, specs, args.budget, seeds, scale=f.scale, out=out,
                       resume=args.resume, executor=executor, distribute=args.distribute,
-                      progress=not args.quiet, value_name="best COF")
+                      progress=not args.quiet, value_name="best COF",
+                      early_stop=not args.no_early_stop)
     finally:
         close()
     prov = provenance(_conditions(f, seeds=seeds, budget=args.budget, tuner_settings=full,
@@ -256,7 +260,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
               "seeds": seeds, "scenario": f.scenario.to_dict(), "timing": args.timing,
               "control_dt": args.control_dt, "torque_limit": f.torque_limit,
               "executor": args.executor or "none", "distribute": args.distribute,
-              "provenance": prov}
+              "early_stop": not args.no_early_stop,
+              "bound_fraction": _bound_fraction(cmp), "provenance": prov}
     paths = write_report(cmp, out, config, value_name="best COF",
                          title=f"{args.controller} on {f.scenario.name}: {', '.join(names)}")
     print(cmp.markdown("best COF"))
@@ -295,6 +300,18 @@ def _common(p: argparse.ArgumentParser) -> None:
     g.add_argument("--overwrite", action="store_true",
                    help="replace the outputs and checkpoints already in --out")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--no-early-stop", action="store_true",
+                   help="run every candidate to the end; by default a cuckoo or random-search "
+                        "candidate stops once its partial COF exceeds the value it competes "
+                        "with (the same result, bit for bit; the history marks such values as "
+                        "bounds)")
+
+
+def _bound_fraction(cmp) -> float:
+    """Fraction of all evaluations of a comparison whose value is only a bound."""
+    n = sum(len(r.history) for rs in cmp.results.values() for r in rs)
+    k = sum(int(r.history.is_bound.sum()) for rs in cmp.results.values() for r in rs)
+    return k / n if n else 0.0
 
 
 def add_subcommands(subparsers) -> None:

@@ -302,3 +302,17 @@ def test_torque_limit_is_passed_explicitly_and_shown_in_help(monkeypatch, capsys
             parse(cmd, "--help")
         text = " ".join(capsys.readouterr().out.split())
         assert "(default: 20.0, the env's)" in text and "(default: nominal)" in text
+
+
+def test_tune_early_stop_switch_gives_the_same_result(tmp_path):
+    base = ["tune", "--controller", "fohflc", "--tuner", "cuckoo", "--budget", 20, "--seed", 0,
+            "--duration", 0.1, "--set", "n_nests=4", "--quiet"]
+    assert call(*base, "--out", tmp_path / "es") == 0
+    assert call(*base, "--no-early-stop", "--out", tmp_path / "full") == 0
+    es = json.loads((tmp_path / "es" / "tune.json").read_text())
+    full = json.loads((tmp_path / "full" / "tune.json").read_text())
+    assert es["config"]["early_stop"] is True and full["config"]["early_stop"] is False
+    assert es["result"]["early_stop"] is True and full["result"]["bound_fraction"] == 0.0
+    assert 0.0 <= es["result"]["bound_fraction"] <= 1.0
+    assert es["result"]["x"] == full["result"]["x"] and es["result"]["fun"] == full["result"]["fun"]
+    assert parse("compare-tuners", "--budget", 10, "--no-early-stop").no_early_stop is True

@@ -27,12 +27,13 @@ DISTRIBUTE = ("batches", "runs")
 
 def run_one(name: str, settings: dict, f: Callable, bounds, scale, budget: int, seed: int,
             checkpoint: str | None = None, resume: bool = False, executor: Any = None,
-            callback: Callable[[Progress], Any] | None = None) -> TuneResult:
+            callback: Callable[[Progress], Any] | None = None,
+            early_stop: bool = True) -> TuneResult:
     """One (tuner, seed) run; a module-level function so it can be shipped to a Dask worker."""
     tuner = get(name)(**settings)
     return tuner.minimize(f, bounds, budget=budget, seed=np.random.SeedSequence(seed),
                           scale=scale, callback=callback, checkpoint=checkpoint,
-                          resume=resume, executor=executor)
+                          resume=resume, executor=executor, early_stop=early_stop)
 
 
 @dataclass
@@ -116,7 +117,8 @@ def summarize(results: Mapping[str, Sequence[TuneResult]]) -> tuple[dict, dict]:
 def compare(f: Callable, bounds, tuners: Mapping[str, dict] | Sequence[str], budget: int,
             seeds: Sequence[int], *, scale="linear", out: str | Path | None = None,
             resume: bool = False, executor: Any = None, distribute: str = "batches",
-            progress: bool = False, value_name: str = "best value") -> Comparison:
+            progress: bool = False, value_name: str = "best value",
+            early_stop: bool = True) -> Comparison:
     """Run every tuner on every seed with the same budget.
 
     Parameters
@@ -140,6 +142,8 @@ def compare(f: Callable, bounds, tuners: Mapping[str, dict] | Sequence[str], bud
     distribute : {"batches", "runs"}
     progress : bool
         Show a tqdm progress bar.
+    early_stop : bool
+        As in ``minimize``: pass the tuners' bounds on to an objective that supports them.
     """
     specs = {t: {} for t in tuners} if not isinstance(tuners, Mapping) else dict(tuners)
     if not specs:
@@ -174,8 +178,8 @@ def compare(f: Callable, bounds, tuners: Mapping[str, dict] | Sequence[str], bud
         try:
             submit = (lambda *a: runner.executor.submit(run_one, *a, pure=False)) \
                 if runner.kind == "dask" else (lambda *a: runner.executor.submit(run_one, *a))
-            futures = {submit(t, specs[t], f, bounds, scale, budget, s, ckpt(t, s), resume):
-                       (t, s) for t, s in jobs}
+            futures = {submit(t, specs[t], f, bounds, scale, budget, s, ckpt(t, s), resume,
+                              None, None, early_stop): (t, s) for t, s in jobs}
             with tqdm(total=len(jobs), unit="run", disable=not progress,
                       desc="compare-tuners") as bar:
                 for fut, key in futures.items():
@@ -195,7 +199,7 @@ def compare(f: Callable, bounds, tuners: Mapping[str, dict] | Sequence[str], bud
                     bar.set_postfix_str(f"{t} seed {s}, best {p.best_fun:.4g}")
 
                 done[(t, s)] = run_one(t, specs[t], f, bounds, scale, budget, s, ckpt(t, s),
-                                       resume, executor, cb)
+                                       resume, executor, cb, early_stop)
                 bar.update(base + budget - bar.n)
     results = {t: [done[(t, s)] for s in seeds] for t in specs}
     summary, p_values = summarize(results)

@@ -29,7 +29,10 @@ def plot_convergence(runs: Mapping[str, Sequence[History]], budget: int, path: s
     :param budget: the evaluations axis runs from 1 to ``budget``
     :param path: PNG file to write
     :param log: log-scaled value axis (needs positive values; falls back to linear)
-    :param points: also scatter every evaluation (useful for a single run)
+    :param points: also scatter every evaluation (useful for a single run): true values as
+        filled dots, values that are only lower bounds (runs stopped early,
+        ``History.is_bound``) as hollow circles, labelled in the legend. The best-so-far
+        curves never use a bound value.
     """
     import matplotlib
 
@@ -50,11 +53,20 @@ def plot_convergence(runs: Mapping[str, Sequence[History]], budget: int, path: s
         tops.append(np.nanmax(curves[:, min(budget - 1, max(1, budget // 50))]))
         positive &= bool(np.nanmin(curves) > 0)
         if points:
+            labelled = False
             for h in hs:
-                fin = np.isfinite(h.fun)
+                fin = np.isfinite(h.fun) & ~h.is_bound
                 ax.scatter(np.arange(1, len(h) + 1)[fin], h.fun[fin], s=6, color=color,
                            alpha=0.45, linewidths=0, label="_nolegend_")
                 positive &= bool(np.all(h.fun[fin] > 0))
+                bnd = np.isfinite(h.fun) & h.is_bound
+                if bnd.any():
+                    ax.scatter(np.arange(1, len(h) + 1)[bnd], h.fun[bnd], s=10,
+                               facecolors="none", edgecolors=color, alpha=0.45, linewidths=0.6,
+                               label="_nolegend_" if labelled else
+                               f"{label}: stopped early (value a lower bound)")
+                    labelled = True
+                    positive &= bool(np.all(h.fun[bnd] > 0))
         lab = label if len(hs) == 1 else f"{label} (median of {len(hs)}, IQR)"
         ax.plot(n, med, color=color, lw=1.6, label=lab)
         if len(hs) > 1:
