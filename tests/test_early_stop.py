@@ -140,3 +140,25 @@ def test_generic_objectives_never_see_bounds():
     b = tuners.get("cuckoo")(n_nests=5).minimize(f, bounds, budget=35, seed=3, early_stop=False)
     assert np.array_equal(a.history.fun, b.history.fun) and a.fun == b.fun
     assert not a.history.is_bound.any() and sum(seen) == 70
+
+
+@pytest.mark.parametrize("timing", list(TIMINGS))
+def test_evaluate_batch_stop_above(timing):
+    from fohflc_gym.evaluate import evaluate_batch
+    from tuners.space import Space
+
+    sc = short_scenario(0.3)
+    f = _objective(timing)
+    X = Space(f.bounds, f.scale).from_unit(np.random.default_rng(7).random((6, 18)))
+    full = evaluate_batch("fohflc", X, sc, timing, TIMINGS[timing])
+    b = np.full(6, np.median(full.cof))
+    b[0] = np.inf
+    b[1] = 2e4  # at or above the divergence penalty: ignored (a later divergence could score less)
+    es = evaluate_batch("fohflc", X, sc, timing, TIMINGS[timing], stop_above=b)
+    s = es.stopped_early
+    assert not full.stopped_early.any() and not s[:2].any() and s.any()
+    assert np.array_equal(es.cof[~s], full.cof[~s]) and np.array_equal(es.iae[~s], full.iae[~s])
+    assert np.all(es.cof[s] > b[s]) and np.all(es.cof[s] <= full.cof[s])
+    assert np.all(es.t_end[s] < sc.duration)
+    with pytest.raises(ValueError, match="stop_above"):
+        evaluate_batch("fohflc", X, sc, timing, TIMINGS[timing], stop_above=b[:3])
