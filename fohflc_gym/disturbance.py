@@ -53,5 +53,9 @@ class Disturbance:
 
 @njit(cache=True, inline="always")
 def disturbance_at(t: float, tab: np.ndarray) -> tuple[float, float]:
+    if tab[0] == 0.0:
+        # 12 of the 16 scenarios: skips a sine per time point. Adding the +-0 it would give
+        # changes no nonzero torque.
+        return 0.0, 0.0
     s = tab[0] * np.sin(tab[1] * t + tab[2])
     return s * tab[3], s * tab[4]

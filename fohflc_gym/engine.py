@@ -29,7 +29,7 @@ from numba import njit, prange
 from fohflc_gym.controllers import continuous_torque, sampled_torque
 from fohflc_gym.disturbance import disturbance_at
 from fohflc_gym.payload import payload_at
-from fohflc_gym.plant import _accel
+from fohflc_gym.plant import accel_coefs, plant_coefs
 from fohflc_gym.trajectory import reference
 
 N_PLANT_STATES = 4
@@ -49,7 +49,43 @@ DEFAULT_MAX_RATE = 1.0e4
 WORK_ROWS = 6
 
 
+# Everything the right-hand side needs that depends on time alone, as one tuple ``td``:
+# the reference (6 entries, see fohflc_gym.trajectory.reference), the disturbance torques
+# (2) and the payload's plant coefficients (5, fohflc_gym.plant.plant_coefs). An RK4 step
+# needs it at t, t + dt/2 (twice) and t + dt, and the next step starts where this one ended,
+# so computing it once per time point saves three of five evaluations per step.
+TD_REF, TD_DIST, TD_PLANT = 0, 6, 8
+
+
 @njit(cache=True, inline="always")
+def time_data(t: float, plant_p: np.ndarray, pay_tab: np.ndarray, dist_tab: np.ndarray,
+              traj_tab: np.ndarray) -> tuple:
+    """The time-only inputs of :func:`system_deriv` at ``t`` (layout ``TD_*`` above)."""
+    r = reference(t, traj_tab)
+    d1, d2 = disturbance_at(t, dist_tab)
+    pc = plant_coefs(plant_p, payload_at(t, pay_tab))
+    return (r[0], r[1], r[2], r[3], r[4], r[5], d1, d2, pc[0], pc[1], pc[2], pc[3], pc[4])
+
+
+@njit(cache=True, inline="always")
+def system_deriv_td(x: np.ndarray, tau1: float, tau2: float, plant_p: np.ndarray, td: tuple,
+                    ctrl_kind: int, ctrl: tuple, dx: np.ndarray) -> tuple[float, float]:
+    """:func:`system_deriv` from precomputed :func:`time_data` ``td``."""
+    u1, u2 = tau1, tau2
+    if ctrl_kind != 0:
+        c1, c2 = continuous_torque(ctrl_kind, x, td, ctrl, dx)
+        u1 += c1
+        u2 += c2
+    pc = (td[8], td[9], td[10], td[11], td[12])
+    a1, a2 = accel_coefs(x[0], x[1], x[2], x[3], u1 + td[6], u2 + td[7], plant_p, pc)
+    dx[0] = x[2]
+    dx[1] = x[3]
+    dx[2] = a1
+    dx[3] = a2
+    return u1, u2
+
+
+@njit(cache=True)
 def system_deriv(t: float, x: np.ndarray, tau1: float, tau2: float, plant_p: np.ndarray,
                  pay_tab: np.ndarray, dist_tab: np.ndarray, traj_tab: np.ndarray,
                  ctrl_kind: int, ctrl: tuple, dx: np.ndarray) -> tuple[float, float]:
@@ -57,19 +93,37 @@ def system_deriv(t: float, x: np.ndarray, tau1: float, tau2: float, plant_p: np.
 
     Returns the torque applied before the disturbance (held torque plus controller output).
     """
-    u1, u2 = tau1, tau2
-    if ctrl_kind != 0:
-        ref = reference(t, traj_tab)
-        c1, c2 = continuous_torque(ctrl_kind, x, ref, ctrl, dx)
-        u1 += c1
-        u2 += c2
-    d1, d2 = disturbance_at(t, dist_tab)
-    mo = payload_at(t, pay_tab)
-    a1, a2 = _accel(x[0], x[1], x[2], x[3], u1 + d1, u2 + d2, plant_p, mo)
-    dx[0] = x[2]
-    dx[1] = x[3]
-    dx[2] = a1
-    dx[3] = a2
+    td = time_data(t, plant_p, pay_tab, dist_tab, traj_tab)
+    return system_deriv_td(x, tau1, tau2, plant_p, td, ctrl_kind, ctrl, dx)
+
+
+@njit(cache=True, inline="always")
+def rk4_step_td(x: np.ndarray, dt: float, tau1: float, tau2: float, plant_p: np.ndarray,
+                td0: tuple, td_half: tuple, td1: tuple, ctrl_kind: int, ctrl: tuple,
+                work: np.ndarray, out: np.ndarray) -> tuple[float, float]:
+    """:func:`rk4_step` from the :func:`time_data` at t, t + dt/2 and t + dt."""
+    n = x.shape[0]
+    k1, k2, k3, k4, xs = work[0], work[1], work[2], work[3], work[4]
+    h2 = 0.5 * dt
+    u1 = u2 = 0.0
+    # One call site for the right-hand side in a loop over the stages: the same operations as
+    # four written-out stages, but one inlined copy of the controller to compile, not four.
+    for st in range(4):
+        if st == 0:
+            src = x
+        else:
+            c = dt if st == 3 else h2
+            kp = work[st - 1]
+            for i in range(n):
+                xs[i] = x[i] + c * kp[i]
+            src = xs
+        td = td0 if st == 0 else (td1 if st == 3 else td_half)
+        a1, a2 = system_deriv_td(src, tau1, tau2, plant_p, td, ctrl_kind, ctrl, work[st])
+        if st == 0:
+            u1, u2 = a1, a2
+    h6 = dt / 6.0
+    for i in range(n):
+        out[i] = x[i] + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
     return u1, u2
 
 
@@ -82,35 +136,33 @@ def rk4_step(t: float, x: np.ndarray, dt: float, tau1: float, tau2: float, plant
     ``work`` is scratch of shape (5, len(x)); ``out`` may not alias ``x``. Returns the torque
     (before disturbance) at the start of the step.
     """
-    n = x.shape[0]
-    k1, k2, k3, k4, xs = work[0], work[1], work[2], work[3], work[4]
-    u1, u2 = system_deriv(t, x, tau1, tau2, plant_p, pay_tab, dist_tab, traj_tab, ctrl_kind,
-                          ctrl, k1)
-    h2 = 0.5 * dt
-    for i in range(n):
-        xs[i] = x[i] + h2 * k1[i]
-    system_deriv(t + h2, xs, tau1, tau2, plant_p, pay_tab, dist_tab, traj_tab, ctrl_kind,
-                 ctrl, k2)
-    for i in range(n):
-        xs[i] = x[i] + h2 * k2[i]
-    system_deriv(t + h2, xs, tau1, tau2, plant_p, pay_tab, dist_tab, traj_tab, ctrl_kind,
-                 ctrl, k3)
-    for i in range(n):
-        xs[i] = x[i] + dt * k3[i]
-    system_deriv(t + dt, xs, tau1, tau2, plant_p, pay_tab, dist_tab, traj_tab, ctrl_kind,
-                 ctrl, k4)
-    h6 = dt / 6.0
-    for i in range(n):
-        out[i] = x[i] + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
-    return u1, u2
+    td0 = time_data(t, plant_p, pay_tab, dist_tab, traj_tab)
+    td_half = time_data(t + 0.5 * dt, plant_p, pay_tab, dist_tab, traj_tab)
+    td1 = time_data(t + dt, plant_p, pay_tab, dist_tab, traj_tab)
+    return rk4_step_td(x, dt, tau1, tau2, plant_p, td0, td_half, td1, ctrl_kind, ctrl, work,
+                       out)
+
+
+@njit(cache=True, inline="always")
+def next_time_data(k: int, sim_dt: float, t_end: float, td_end: tuple, plant_p: np.ndarray,
+                   pay_tab: np.ndarray, dist_tab: np.ndarray, traj_tab: np.ndarray) -> tuple:
+    """The :func:`time_data` at step ``k``, ``t = k * sim_dt``: the step's own ``td_end`` when
+    its end time ``t_end`` (``t + dt``, rounded) is the same double, else computed."""
+    t = k * sim_dt
+    if t == t_end:
+        return td_end
+    return time_data(t, plant_p, pay_tab, dist_tab, traj_tab)
 
 
 @njit(cache=True, inline="always")
 def is_diverged(x: np.ndarray, max_angle: float, max_rate: float) -> bool:
     """True when the plant state is non-finite or outside the sane box."""
+    # No early exit: the OR over all states vectorises, a per-state branch does not.
+    bad = False
     for i in range(x.shape[0]):
-        if not np.isfinite(x[i]):
-            return True
+        bad |= not np.isfinite(x[i])
+    if bad:
+        return True
     return (abs(x[0]) > max_angle or abs(x[1]) > max_angle
             or abs(x[2]) > max_rate or abs(x[3]) > max_rate)
 
@@ -151,18 +203,21 @@ def advance_held(x: np.ndarray, k: int, n_sub: int, n_end: int, tau1: float, tau
     iae[0] = 0.0
     iae[1] = 0.0
     xn = work[5, :4]
-    r = reference(k * sim_dt, traj_tab)
-    ea1, ea2 = abs(r[0] - x[0]), abs(r[1] - x[1])
+    td = time_data(k * sim_dt, plant_p, pay_tab, dist_tab, traj_tab)
+    ea1, ea2 = abs(td[0] - x[0]), abs(td[1] - x[1])
     stop = min(k + n_sub, n_end)
     while k < stop:
-        rk4_step(k * sim_dt, x[:4], sim_dt, tau1, tau2, plant_p, pay_tab, dist_tab, traj_tab,
-                 0, ctrl, work, xn)
+        t = k * sim_dt
+        td_half = time_data(t + 0.5 * sim_dt, plant_p, pay_tab, dist_tab, traj_tab)
+        t_end = t + sim_dt
+        td_end = time_data(t_end, plant_p, pay_tab, dist_tab, traj_tab)
+        rk4_step_td(x[:4], sim_dt, tau1, tau2, plant_p, td, td_half, td_end, 0, ctrl, work, xn)
         if is_diverged(xn, max_angle, max_rate):
             return k, True
         k += 1
         x[:4] = xn
-        r = reference(k * sim_dt, traj_tab)
-        eb1, eb2 = abs(r[0] - x[0]), abs(r[1] - x[1])
+        td = next_time_data(k, sim_dt, t_end, td_end, plant_p, pay_tab, dist_tab, traj_tab)
+        eb1, eb2 = abs(td[0] - x[0]), abs(td[1] - x[1])
         iae[0] += 0.5 * sim_dt * (ea1 + eb1)
         iae[1] += 0.5 * sim_dt * (ea2 + eb2)
         ea1, ea2 = eb1, eb2
@@ -227,7 +282,9 @@ def _record(series_e, series_tau, k, stride, e1, e2, u1, u2) -> None:
             series_tau[j, 1] = u2
 
 
-@njit(cache=True)
+# Inlined into run_batch's prange body (Numba IR inlining): measured ~20 % faster than a call,
+# which LLVM leaves un-inlined.
+@njit(cache=True, inline="always")
 def run_continuous(kind, ctrl, n_states, x0, n_steps, sim_dt, plant_p, pay_tab, dist_tab,
                    traj_tab, max_angle, max_rate, series_e, series_tau, stride, w1, w2, bound,
                    out) -> None:
@@ -243,14 +300,18 @@ def run_continuous(kind, ctrl, n_states, x0, n_steps, sim_dt, plant_p, pay_tab, 
     x[:4] = x0
     xn = np.empty(n)
     work = np.empty((5, n))
-    r = reference(0.0, traj_tab)
-    ea1, ea2 = r[0] - x[0], r[1] - x[1]
+    td = time_data(0.0, plant_p, pay_tab, dist_tab, traj_tab)
+    ea1, ea2 = td[0] - x[0], td[1] - x[1]
     iae1 = iae2 = pk1 = pk2 = 0.0
     diverged = stopped = 0.0
     k = 0
     while k < n_steps:
-        u1, u2 = rk4_step(k * sim_dt, x, sim_dt, 0.0, 0.0, plant_p, pay_tab, dist_tab, traj_tab,
-                          kind, ctrl, work, xn)
+        t = k * sim_dt
+        td_half = time_data(t + 0.5 * sim_dt, plant_p, pay_tab, dist_tab, traj_tab)
+        t_end = t + sim_dt
+        td_end = time_data(t_end, plant_p, pay_tab, dist_tab, traj_tab)
+        u1, u2 = rk4_step_td(x, sim_dt, 0.0, 0.0, plant_p, td, td_half, td_end, kind, ctrl,
+                             work, xn)
         _record(series_e, series_tau, k, stride, ea1, ea2, u1, u2)
         pk1 = max(pk1, abs(u1))
         pk2 = max(pk2, abs(u2))
@@ -259,8 +320,8 @@ def run_continuous(kind, ctrl, n_states, x0, n_steps, sim_dt, plant_p, pay_tab, 
             break
         x[:] = xn
         k += 1
-        r = reference(k * sim_dt, traj_tab)
-        eb1, eb2 = r[0] - x[0], r[1] - x[1]
+        td = next_time_data(k, sim_dt, t_end, td_end, plant_p, pay_tab, dist_tab, traj_tab)
+        eb1, eb2 = td[0] - x[0], td[1] - x[1]
         iae1 += 0.5 * sim_dt * (abs(ea1) + abs(eb1))
         iae2 += 0.5 * sim_dt * (abs(ea2) + abs(eb2))
         ea1, ea2 = eb1, eb2
@@ -273,7 +334,7 @@ def run_continuous(kind, ctrl, n_states, x0, n_steps, sim_dt, plant_p, pay_tab, 
     out[6] = stopped
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def run_sampled(kind, ctrl, n_sos, x0, n_end, n_sub, sim_dt, plant_p, pay_tab, dist_tab,
                 traj_tab, max_angle, max_rate, torque_limit, series_e, series_tau, stride,
                 w1, w2, bound, out) -> None:

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
 from fohflc_gym import validation as check
@@ -194,10 +195,13 @@ def _run(packed: list[Packed], c: _Conditions, config: dict | None,
     bound = _stop_bounds(stop_above, n)
     plant_p = sc.plant_params().as_array()
     w1, w2 = c.weights
-    run_batch(kind, P, SEC, SOS, packed[0].ctrl[3], packed[0].ctrl[4], n_states, n_sos, c.code,
-              c.x0, sc.n_steps, c.n_sub, sc.sim_dt, plant_p, sc.payload.as_array(),
-              sc.disturbance.as_array(), sc.trajectory.as_array(), c.max_angle, c.max_rate,
-              c.torque_limit, series_e, series_tau, c.stride, w1, w2, bound, out)
+    # One candidate per chunk: runs differ in length (divergence, early stopping), and with
+    # numba's default equal split a thread left with the long ones holds up the batch.
+    with numba.parallel_chunksize(1):
+        run_batch(kind, P, SEC, SOS, packed[0].ctrl[3], packed[0].ctrl[4], n_states, n_sos,
+                  c.code, c.x0, sc.n_steps, c.n_sub, sc.sim_dt, plant_p, sc.payload.as_array(),
+                  sc.disturbance.as_array(), sc.trajectory.as_array(), c.max_angle, c.max_rate,
+                  c.torque_limit, series_e, series_tau, c.stride, w1, w2, bound, out)
     iae = out[:, 0:2].copy()
     diverged = out[:, 4] > 0
     # Elementwise, not ``iae @ w``: BLAS kernels differ across CPUs, and these numbers are to

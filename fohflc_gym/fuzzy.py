@@ -286,16 +286,10 @@ def _interval_moments(wa, wb):
 @numba.njit(cache=True)
 def _level(k, o0, w0, o1, w1, o2, w2, o3, w3):
     """Clip level of output set k: max strength of the (<= 4) firing rules that name it."""
-    w = 0.0
-    if o0 == k and w0 > w:
-        w = w0
-    if o1 == k and w1 > w:
-        w = w1
-    if o2 == k and w2 > w:
-        w = w2
-    if o3 == k and w3 > w:
-        w = w3
-    return w
+    # Branch-free: ``(o == k) * w`` is w or 0 exactly (w >= 0, finite), and max picks one of its
+    # operands, so this equals the first-match scan; a mispredicted branch per rule cost more.
+    return max(max(max(0.0, (o0 == k) * w0), (o1 == k) * w1),
+               max((o2 == k) * w2, (o3 == k) * w3))
 
 
 @numba.njit(cache=True)

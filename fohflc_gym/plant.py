@@ -112,44 +112,70 @@ class PlantParams:
 
 
 @njit(cache=True, inline="always")
-def _mass(q2: float, p: np.ndarray, mo: float) -> tuple[float, float, float]:
-    """Mass-matrix entries (z11, z12, z22) of eq. 1."""
-    c2 = np.cos(q2)
+def plant_coefs(p: np.ndarray, mo: float) -> tuple[float, float, float, float, float]:
+    """The terms of eq. 1 that depend on the parameters and the payload ``mo`` [kg] only.
+
+    ``(z22, hc, z11_0, ga, gb)``: z22; the coupling coefficient ``hc = m2 l1 lc2 + mo l1 l2``
+    (``z12 = z22 + hc cos theta2``, ``h = hc sin theta2``); ``z11_0 = I11 + m1 lc1^2 +
+    (m2 + mo) l1^2``; the gravity coefficients ``ga = (m2 lc2 + mo l2) g`` and ``gb = (m1 lc1 +
+    (m2 + mo) l1) g``. The engine computes them once per time point instead of once per
+    right-hand side; they are the leading operations of :func:`_mass`, :func:`_coriolis` and
+    :func:`_gravity` in their own order, so hoisting them changes no bit.
+    """
     z22 = p[I22] + p[M2] * p[LC2] ** 2 + mo * p[L2] ** 2
-    z12 = z22 + (p[M2] * p[L1] * p[LC2] + mo * p[L1] * p[L2]) * c2
+    hc = p[M2] * p[L1] * p[LC2] + mo * p[L1] * p[L2]
+    z11_0 = p[I11] + p[M1] * p[LC1] ** 2 + (p[M2] + mo) * p[L1] ** 2
+    ga = (p[M2] * p[LC2] + mo * p[L2]) * p[G]
+    gb = (p[M1] * p[LC1] + (p[M2] + mo) * p[L1]) * p[G]
+    return z22, hc, z11_0, ga, gb
+
+
+@njit(cache=True, inline="always")
+def _mass(q2: float, pc: tuple) -> tuple[float, float, float]:
+    """Mass-matrix entries (z11, z12, z22) of eq. 1 (``pc`` from :func:`plant_coefs`)."""
+    z22, hc, z11_0 = pc[0], pc[1], pc[2]
+    z12 = z22 + hc * np.cos(q2)
     # z11 = I11 + m1 lc1^2 + (m2 + mo) l1^2 + z22 + 2 h cos(theta2), written through z12
-    z11 = p[I11] + p[M1] * p[LC1] ** 2 + (p[M2] + mo) * p[L1] ** 2 + 2.0 * z12 - z22
+    z11 = z11_0 + 2.0 * z12 - z22
     return z11, z12, z22
 
 
 @njit(cache=True, inline="always")
-def _coriolis(q2: float, qd1: float, qd2: float, p: np.ndarray, mo: float) -> tuple[float, float]:
+def _coriolis(q2: float, qd1: float, qd2: float, pc: tuple) -> tuple[float, float]:
     """Coriolis/centrifugal terms (B11, B21) of eq. 1."""
-    h = (p[M2] * p[L1] * p[LC2] + mo * p[L1] * p[L2]) * np.sin(q2)
+    h = pc[1] * np.sin(q2)
     return -h * (2.0 * qd1 + qd2) * qd2, h * qd1 * qd1
 
 
 @njit(cache=True, inline="always")
-def _gravity(q1: float, q2: float, p: np.ndarray, mo: float) -> tuple[float, float]:
+def _gravity(q1: float, q2: float, p: np.ndarray, pc: tuple) -> tuple[float, float]:
     """Gravity terms (g11, g22) of eq. 1, switched by the plane of motion."""
-    c1 = np.cos(q1)
-    c12 = np.cos(q1 + q2)
-    a2 = (p[M2] * p[LC2] + mo * p[L2]) * p[G] * c12
-    g11 = (p[M1] * p[LC1] + (p[M2] + mo) * p[L1]) * p[G] * c1 + a2
+    a2 = pc[3] * np.cos(q1 + q2)
+    g11 = pc[4] * np.cos(q1) + a2
     return p[GON1] * g11, p[GON2] * a2
 
 
-@njit(cache=True)
-def _accel(q1: float, q2: float, qd1: float, qd2: float, tau1: float, tau2: float,
-           p: np.ndarray, mo: float) -> tuple[float, float]:
-    """Joint accelerations from eq. 1 by Cramer's rule on the 2x2 mass matrix."""
-    z11, z12, z22 = _mass(q2, p, mo)
-    c1, c2 = _coriolis(q2, qd1, qd2, p, mo)
-    g1, g2 = _gravity(q1, q2, p, mo)
+@njit(cache=True, inline="always")
+def accel_coefs(q1: float, q2: float, qd1: float, qd2: float, tau1: float, tau2: float,
+                p: np.ndarray, pc: tuple) -> tuple[float, float]:
+    """Joint accelerations from eq. 1 by Cramer's rule on the 2x2 mass matrix.
+
+    ``pc`` is :func:`plant_coefs` of ``p`` and the payload at this time.
+    """
+    z11, z12, z22 = _mass(q2, pc)
+    c1, c2 = _coriolis(q2, qd1, qd2, pc)
+    g1, g2 = _gravity(q1, q2, p, pc)
     r1 = tau1 - c1 - p[B11] * qd1 - g1
     r2 = tau2 - c2 - p[B21] * qd2 - g2
     det = z11 * z22 - z12 * z12
     return (z22 * r1 - z12 * r2) / det, (z11 * r2 - z12 * r1) / det
+
+
+@njit(cache=True, inline="always")
+def _accel(q1: float, q2: float, qd1: float, qd2: float, tau1: float, tau2: float,
+           p: np.ndarray, mo: float) -> tuple[float, float]:
+    """:func:`accel_coefs` for a payload ``mo`` [kg]."""
+    return accel_coefs(q1, q2, qd1, qd2, tau1, tau2, p, plant_coefs(p, mo))
 
 
 @njit(cache=True)
@@ -164,13 +190,14 @@ def _forward_dynamics_loop(q: np.ndarray, qd: np.ndarray, tau: np.ndarray, p: np
 def _terms_loop(q: np.ndarray, qd: np.ndarray, p: np.ndarray, mo: np.ndarray,
                 mass: np.ndarray, cor: np.ndarray, grav: np.ndarray) -> None:
     for i in range(q.shape[0]):
-        z11, z12, z22 = _mass(q[i, 1], p, mo[i])
+        pc = plant_coefs(p, mo[i])
+        z11, z12, z22 = _mass(q[i, 1], pc)
         mass[i, 0, 0] = z11
         mass[i, 0, 1] = z12
         mass[i, 1, 0] = z12
         mass[i, 1, 1] = z22
-        cor[i, 0], cor[i, 1] = _coriolis(q[i, 1], qd[i, 0], qd[i, 1], p, mo[i])
-        grav[i, 0], grav[i, 1] = _gravity(q[i, 0], q[i, 1], p, mo[i])
+        cor[i, 0], cor[i, 1] = _coriolis(q[i, 1], qd[i, 0], qd[i, 1], pc)
+        grav[i, 0], grav[i, 1] = _gravity(q[i, 0], q[i, 1], p, pc)
 
 
 # ---------------------------------------------------------------------------------------------
