@@ -254,7 +254,7 @@ def _check_n_sets(n_sets: Any) -> int:
 _THIRD = 1.0 / 3.0  # multiplication instead of division (no fastmath, so not done for us)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _interval_moments(wa, wb):
     """Moments (int mu du, int u mu du) over u in [0, 1] of max(min(wa, 1-u), min(wb, u))."""
     # Single crossover u* of the non-increasing left set and the non-decreasing right set.
@@ -283,7 +283,7 @@ def _interval_moments(wa, wb):
     return m0, m1
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _level(k, o0, w0, o1, w1, o2, w2, o3, w3):
     """Clip level of output set k: max strength of the (<= 4) firing rules that name it."""
     # Branch-free: ``(o == k) * w`` is w or 0 exactly (w >= 0, finite), and max picks one of its
