@@ -223,3 +223,21 @@ def test_parameter_sets_refuse_non_numbers_naming_the_field(bad):
         PIDParams(Kp1=1.0, Ki1=1.0, Kd1=bad, Kp2=1.0, Ki2=1.0, Kd2=1.0)
     with pytest.raises(ValueError, match="gamma2 must be a real number"):
         dataclasses.replace(FOHFLC_TABLE4, gamma2=bad)
+
+
+def test_packing_shares_operator_designs_without_sharing_arrays():
+    from fohflc_gym.controllers import pack
+
+    a = pack(FOHFLC_TABLE4, control_dt=1e-3, sampled=True)
+    b = pack(FOHFLC_TABLE4, control_dt=1e-3, sampled=True)
+    for u, v in zip(a.ctrl[:3], b.ctrl[:3], strict=True):
+        np.testing.assert_array_equal(u, v)
+        assert u is not v
+    a.ctrl[1][:] = np.nan  # a caller scribbling on its packed arrays must not reach the cache
+    a.ctrl[2][:] = np.nan
+    c = pack(FOHFLC_TABLE4, control_dt=1e-3, sampled=True)
+    np.testing.assert_array_equal(c.ctrl[1], b.ctrl[1])
+    np.testing.assert_array_equal(c.ctrl[2], b.ctrl[2])
+    # A new sample period is a new design on the shared operator, not the old one.
+    d = pack(FOHFLC_TABLE4, control_dt=1e-2, sampled=True)
+    assert not np.array_equal(d.ctrl[2], b.ctrl[2])

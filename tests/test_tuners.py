@@ -554,3 +554,24 @@ def test_executor_specs_from_the_command_line():
             make_executor(bad)
     with pytest.raises(ValueError, match="must be a Dask scheduler address"):
         run("cuckoo", sphere, 100, executor="localhost")
+
+
+@pytest.mark.slow
+def test_dask_local_workers_run_one_numba_thread_each():
+    pytest.importorskip("distributed")
+    import os
+
+    from tuners.executors import make_executor
+
+    before = os.environ.get("NUMBA_NUM_THREADS")
+    client, close = make_executor("dask-local:2")
+    try:
+        def threads():
+            import numba
+            return numba.get_num_threads()
+
+        assert set(client.run(threads).values()) == {1}
+        assert client.submit(threads, pure=False).result() == 1
+    finally:
+        close()
+    assert os.environ.get("NUMBA_NUM_THREADS") == before  # the caller's environment is restored

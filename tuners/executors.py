@@ -142,8 +142,21 @@ def make_executor(spec: str | None):
             from distributed import Client, LocalCluster
         except ImportError as exc:  # pragma: no cover
             raise ValueError("executor 'dask-local' needs dask[distributed]") from exc
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               dashboard_address=None)
+        # One numba thread per worker process: N workers each starting one thread per core
+        # oversubscribe the machine (measured: 2 workers on 2 cores, 26.6 episodes/s against
+        # 35.6 in-process; benchmarks/bench_scaling.py). The variable must be in the workers'
+        # environment from their start: a spawned worker re-imports the caller's main module,
+        # which may import numba before the Nanny's ``env`` is applied.
+        saved = os.environ.get("NUMBA_NUM_THREADS")
+        os.environ["NUMBA_NUM_THREADS"] = "1"
+        try:
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                   dashboard_address=None, env={"NUMBA_NUM_THREADS": "1"})
+        finally:
+            if saved is None:
+                del os.environ["NUMBA_NUM_THREADS"]
+            else:
+                os.environ["NUMBA_NUM_THREADS"] = saved
         client = Client(cluster)
 
         def close() -> None:

@@ -17,6 +17,7 @@ with j the other link (cross coupling, the default). FOFLC1 has (Kp1, Kr1, Ku1, 
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -94,18 +95,27 @@ IOHFLC_TABLE4 = HybridParams(
 )
 
 
+@functools.lru_cache(maxsize=2048)
+def _operator(kind: str, order: float, wb: float, wh: float, n: int,
+              integral: str) -> FractionalOperator:
+    # Operators are read-only and keep their own cache of Tustin designs per sample period, so
+    # sharing one per distinct (kind, order, band, n) skips the Oustaloup and Tustin designs of
+    # every repeat: the same controller over 16 scenarios, and orders a tuner clips to a bound.
+    return FractionalOperator(kind, order, wb=wb, wh=wh, n=n, integral=integral)
+
+
 def _operators(params: HybridParams, opts: OperatorOptions) -> list[FractionalOperator | None]:
     """D^gamma1, D^gamma2 and the two operators on the fuzzy outputs (None: identity)."""
-    kw = dict(wb=opts.wb, wh=opts.wh, n=opts.n)
+    band = (float(opts.wb), float(opts.wh), int(opts.n))
     ops: list[FractionalOperator | None] = [
-        FractionalOperator("derivative", params.gamma1, **kw),
-        FractionalOperator("derivative", params.gamma2, **kw)]
+        _operator("derivative", float(params.gamma1), *band, "exact-dc"),
+        _operator("derivative", float(params.gamma2), *band, "exact-dc")]
     for delta in (params.delta1, params.delta2):
         if opts.pi_form == "integral":
-            ops.append(FractionalOperator("integral", delta, integral=opts.integral, **kw))
+            ops.append(_operator("integral", float(delta), *band, opts.integral))
         elif delta < 1.0:
             # I^delta of dy/dt: the operator s^(1-delta) on y itself.
-            ops.append(FractionalOperator("derivative", 1.0 - delta, **kw))
+            ops.append(_operator("derivative", float(1.0 - delta), *band, "exact-dc"))
         else:
             ops.append(None)
     return ops
