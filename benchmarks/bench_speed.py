@@ -12,10 +12,10 @@ Run::
 2. **Early stopping.** For each tuner, the FOHFLC tune of ``fohflc tune`` (nominal scenario,
    continuous timing, 20 N m limit, seed 0) at ``--budget`` evaluations, once with early
    stopping and once without, in-process. Reported: wall times, the RK4 steps actually
-   simulated (counted from every run's ``t_end``), the fraction of steps early stopping saved,
-   the fraction of evaluations that are bounds, and whether ``x``, ``fun`` and the whole
-   history of true values agree bit for bit. DE (scipy) takes no bounds, so it is not run: its
-   saving is zero by construction.
+   simulated (``ControllerObjective.step_counts``, from every run's ``t_end``), the fraction of
+   steps early stopping saved, the fraction of evaluations that are bounds, and whether ``x``,
+   ``fun`` and the whole history of true values agree bit for bit. DE (scipy) takes no bounds,
+   so it is not run: its saving is zero by construction.
 
 Results go to ``benchmarks/results/bench_speed.json`` (with machine, versions, commit, load) and
 a table on stdout; ``benchmarks/README.md`` records them.
@@ -44,21 +44,6 @@ from fohflc_gym.provenance import provenance, write_json  # noqa: E402
 RESULTS = Path(__file__).resolve().parent / "results" / "bench_speed.json"
 N_BATCH = 25
 SIM_DT = 1e-4
-
-
-class CountingObjective(ControllerObjective):
-    """The tuning objective, counting the RK4 steps it simulates (in-process runs only)."""
-
-    def __init__(self, *args, **kwargs) -> None:
-        super().__init__(*args, **kwargs)
-        self.steps = 0
-        self.full_steps = 0
-
-    def __call__(self, X, bound=None):
-        r = self.run(X, bound)
-        self.steps += int(np.rint(r.t_end / self.scenario.sim_dt).sum())
-        self.full_steps += len(r.cof) * self.scenario.n_steps
-        return r.cof if bound is None else (r.cof, r.stopped_early)
 
 
 def engine(reps: int) -> dict:
@@ -98,13 +83,14 @@ def engine(reps: int) -> dict:
 def tune_once(tuner_name: str, budget: int, early_stop: bool, seed: int = 0) -> dict:
     import tuners
 
-    f = CountingObjective("fohflc", "nominal")  # continuous, 20 N m: `fohflc tune`'s default
+    f = ControllerObjective("fohflc", "nominal")  # continuous, 20 N m: `fohflc tune`'s default
     tuner = tuners.get(tuner_name)()
     t = time.perf_counter()
     res = tuner.minimize(f, f.bounds, budget=budget, seed=seed, scale=f.scale,
                          early_stop=early_stop)
     wall = time.perf_counter() - t
-    return {"wall_s": wall, "steps": f.steps, "full_steps": f.full_steps, "x": res.x,
+    steps = f.step_counts()  # in-process, so every run was counted here
+    return {"wall_s": wall, "steps": steps["simulated"], "full_steps": steps["full"], "x": res.x,
             "fun": float(res.fun), "true": res.history.fun.copy(), "points": res.history.x.copy(),
             "is_bound": res.history.is_bound.copy(), "nfev": res.nfev}
 

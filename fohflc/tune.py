@@ -183,7 +183,9 @@ def cmd_tune(args: argparse.Namespace) -> int:
              "scenario": f.scenario.name, "torque_limit": f.torque_limit, "tuner": args.tuner,
              "seed": args.seed, "budget": budget, "nfev": res.nfev, "provenance": prov}
     write_json(out / "gains.json", gains)
+    steps = f.step_counts() if executor is None else None  # workers count on their copies
     summary = {"command": "tune", "config": config, "result": res.to_dict(),
+               "rk4_steps": steps,
                "best": {"params": f.params(res.x), "cof": res.fun,
                         "iae": gains["iae"], "diverged": final.diverged,
                         "peak_torque": [float(v) for v in final.peak_torque]},
@@ -206,6 +208,10 @@ def cmd_tune(args: argparse.Namespace) -> int:
           f"{f.torque_limit:g} N m): best COF = {res.fun:.6g} "
           f"(IAE1 = {final.iae[0]:.4g}, IAE2 = {final.iae[1]:.4g} rad s) after {res.nfev} "
           f"evaluations in {res.wall_time:.1f} s; {res.message}")
+    if steps is not None and steps["full"]:
+        print(f"RK4 steps simulated: {steps['simulated']:,} of {steps['full']:,} for full-length "
+              f"runs ({100 * steps['saved_fraction']:.1f} % saved; early stopping cut "
+              f"{steps['cut_by_early_stop']:,})")
     shown = [display_path(out / n) for n in ("gains.json", "tune.json", "history.csv")]
     print(f"wrote {', '.join(shown)} and {display_path(png)}")
     return 0

@@ -70,6 +70,32 @@ class ControllerObjective:
         if isinstance(torque_limit, bool) or not tl > 0:
             raise ValueError(f"torque_limit must be > 0 N m (or inf), got {torque_limit!r}")
         self.torque_limit = tl
+        self.reset_step_counts()
+
+    def reset_step_counts(self) -> None:
+        """Zero the RK4-step counters of :meth:`step_counts`."""
+        self._steps = [0, 0, 0]  # simulated, of the full-length runs, cut by early stopping
+
+    def step_counts(self) -> dict[str, int | float]:
+        """RK4 steps this object simulated in this process since it was made (or reset).
+
+        ``simulated``: steps actually run; ``full``: what every run would have taken to the end
+        of the scenario; ``cut_by_early_stop``: the steps early stopping skipped (from each
+        stopped run's end to the scenario's; an upper bound of the saving, since a stopped run
+        might have diverged later); ``saved_fraction``: ``1 - simulated / full`` (divergence
+        included). Runs on other processes (process pools, Dask workers) count on their copies,
+        so with an executor these stay at zero here.
+        """
+        run, full, cut = self._steps
+        return {"simulated": run, "full": full, "cut_by_early_stop": cut,
+                "saved_fraction": (1.0 - run / full) if full else 0.0}
+
+    def _count(self, r) -> None:
+        steps = np.rint(r.t_end / self.scenario.sim_dt).astype(np.int64)
+        n = self.scenario.n_steps
+        self._steps[0] += int(steps.sum())
+        self._steps[1] += n * len(steps)
+        self._steps[2] += int((n - steps[r.stopped_early]).sum())
 
     @property
     def bounds(self) -> np.ndarray:
@@ -88,16 +114,17 @@ class ControllerObjective:
     supports_bound = True
 
     def __call__(self, X, bound=None):
-        r = evaluate_batch(self.kind, X, self.scenario, self.timing, self.control_dt,
-                           self.options, weights=self.weights, torque_limit=self.torque_limit,
-                           stop_above=bound)
+        r = self.run(X, bound)
         return r.cof if bound is None else (r.cof, r.stopped_early)
 
     def run(self, X, bound=None):
-        """The full :class:`~fohflc_gym.evaluate.BatchResult` of ``X`` (``t_end`` included)."""
-        return evaluate_batch(self.kind, X, self.scenario, self.timing, self.control_dt,
-                              self.options, weights=self.weights, torque_limit=self.torque_limit,
-                              stop_above=bound)
+        """The full :class:`~fohflc_gym.evaluate.BatchResult` of ``X`` (``t_end`` included),
+        counted in :meth:`step_counts`."""
+        r = evaluate_batch(self.kind, X, self.scenario, self.timing, self.control_dt,
+                           self.options, weights=self.weights, torque_limit=self.torque_limit,
+                           stop_above=bound)
+        self._count(r)
+        return r
 
     def evaluate(self, x):
         """Full result (IAE per link, peak torque, ...) of one vector ``x``."""

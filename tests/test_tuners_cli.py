@@ -315,4 +315,8 @@ def test_tune_early_stop_switch_gives_the_same_result(tmp_path):
     assert es["result"]["early_stop"] is True and full["result"]["bound_fraction"] == 0.0
     assert 0.0 <= es["result"]["bound_fraction"] <= 1.0
     assert es["result"]["x"] == full["result"]["x"] and es["result"]["fun"] == full["result"]["fun"]
+    # The RK4 steps of the run: early stopping only ever removes steps, never adds any.
+    s_es, s_full = es["rk4_steps"], full["rk4_steps"]
+    assert s_full["cut_by_early_stop"] == 0 and s_es["full"] == s_full["full"] > 0
+    assert s_es["simulated"] + s_es["cut_by_early_stop"] >= s_full["simulated"] >= s_es["simulated"]
     assert parse("compare-tuners", "--budget", 10, "--no-early-stop").no_early_stop is True
