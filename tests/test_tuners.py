@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 import tuners
+from tuners.base import History
 from tuners.checkpoint import Checkpoint
 from tuners.cuckoo import CuckooSearch, mantegna_sigma
 from tuners.space import Space
@@ -575,3 +576,50 @@ def test_dask_local_workers_run_one_numba_thread_each():
     finally:
         close()
     assert os.environ.get("NUMBA_NUM_THREADS") == before  # the caller's environment is restored
+
+
+def test_comparison_statistics_against_hand_computed_values():
+    from tuners.compare import a12, a12_magnitude, holm, min_mann_whitney_p
+
+    # A12 over all 9 pairs: a beats b in 8, ties in 1 -> (8 + 0.5) / 9
+    assert a12([1.0, 2.0, 3.0], [3.0, 4.0, 5.0]) == pytest.approx(8.5 / 9)
+    assert a12([1.0, 2.0], [1.0, 2.0]) == 0.5 and a12([5.0], [1.0]) == 0.0
+    assert [a12_magnitude(v) for v in (0.5, 0.6, 0.69, 0.9, 0.1)] == \
+        ["negligible", "small", "medium", "large", "large"]
+    # Holm: sorted 0.01, 0.02, 0.04 -> 0.03, 0.04, 0.04 (monotone), back in input order
+    assert holm([0.04, 0.01, 0.02]) == pytest.approx([0.04, 0.03, 0.04])
+    assert holm([0.5, 0.9]) == pytest.approx([1.0, 1.0])
+    assert min_mann_whitney_p(3, 3) == pytest.approx(0.1)
+    assert min_mann_whitney_p(10, 10) == pytest.approx(2 / 184756)
+
+
+def test_comparison_warns_when_seeds_cannot_reach_significance():
+    from tuners.compare import compare
+
+    few = compare(sphere, BOX, {"cuckoo": {}, "random": {}, "de": {"popsize": 1}}, 60, [0, 1, 2])
+    assert any("no pair can be significant" in w for w in few.warnings)
+    assert few.friedman is not None and few.friedman["blocks"] == 3
+    assert sum(few.friedman["mean_ranks"].values()) == pytest.approx(1 + 2 + 3)
+    enough = compare(sphere, BOX, ["cuckoo", "random"], 60, list(range(6)))
+    assert enough.warnings == [] and enough.friedman is None
+    (a, b), v = next(iter(enough.pairwise.items()))
+    assert v["p_holm"] == v["p"]  # one pair: Holm changes nothing
+
+
+def test_runtime_ecdf_counts_first_hits_and_ignores_bounds():
+    from tuners.plots import ecdf_targets, runtime_ecdf
+
+    def hist(values, bound=None):
+        v = np.asarray(values, dtype=float)
+        return History(x=np.zeros((len(v), 1)), fun=v, batch=np.arange(len(v)),
+                       time=np.zeros(len(v)), is_bound=bound)
+
+    a = hist([8.0, 4.0, 2.0, 1.0])
+    # the 0.5 at evaluation 2 is only a lower bound: it reaches no target
+    b = hist([8.0, 0.5, 8.0, 2.0], bound=np.array([False, True, False, False]))
+    targets = np.array([4.0, 1.0])
+    np.testing.assert_allclose(runtime_ecdf([a], targets, 4), [0.0, 0.5, 0.5, 1.0])
+    np.testing.assert_allclose(runtime_ecdf([b], targets, 4), [0.0, 0.0, 0.0, 0.5])
+    np.testing.assert_allclose(runtime_ecdf([a, b], targets, 5), [0, 0.25, 0.25, 0.75, 0.75])
+    t = ecdf_targets({"a": [a], "b": [b]}, n_targets=5)
+    assert t[0] == 8.0 and t[-1] == 1.0 and np.all(np.diff(t) < 0)

@@ -102,10 +102,26 @@ def test_compare_tuners_end_to_end(tmp_path, capsys):
     assert len(pairs) == 6 and all(0 < p["p"] <= 1 for p in report["mann_whitney_u"])
     md = (out / "compare.md").read_text()
     assert "The best COF reached by each run, over 3 seeds" in md
-    assert "| tuner | runs | evaluations per run | median | IQR (q25 - q75) | best |" in md
+    assert ("| tuner | runs | evaluations per run | median | 95 % CI of the median | "
+            "IQR (q25 - q75) | best |") in md
     assert "Mann-Whitney U" in md and "| rl |" in md
+    # Effect sizes, Holm's correction, Friedman's ranking, and the warning that 3 seeds
+    # cannot reach p < 0.05 (the smallest two-sided Mann-Whitney p with 3 against 3 is 0.1).
+    assert len(report["pairwise"]) == 6
+    for pr in report["pairwise"]:
+        assert 0.0 <= pr["a12"] <= 1.0 and pr["p"] <= pr["p_holm"] <= 1.0
+    assert set(report["friedman"]["mean_ranks"]) == {"cuckoo", "random", "de", "rl"}
+    assert any("smallest two-sided Mann-Whitney p is 0.1" in w for w in report["warnings"])
+    assert "**Warning:**" in md and "Holm" in md and "critical difference" in md
+    for t in ("cuckoo", "random", "de", "rl"):
+        lo, hi = report["summary"][t]["median_ci95"]
+        assert lo <= report["summary"][t]["median"] <= hi
     assert len((out / "compare.csv").read_text().splitlines()) == 1 + 4 * 3
     assert (out / "convergence.png").stat().st_size > 10_000
+    assert (out / "ecdf.png").stat().st_size > 10_000 and "Fixed targets" in md
+    assert set(report["ecdf"]["fraction_reached"]) == {"cuckoo", "random", "de", "rl"}
+    assert all(0.0 <= v <= 1.0 for fr in report["ecdf"]["fraction_reached"].values()
+               for v in fr.values())
     assert "Mann-Whitney U p-values of the best COF" in capsys.readouterr().out
     # every run is checkpointed: resuming replays them to the same table
     assert call("compare-tuners", "--controller", "pid", "--tuners", "cuckoo,random,de,rl",

@@ -46,6 +46,10 @@ class Comparison:
     :param summary: tuner -> statistics of the best values over seeds
     :param p_values: ``{(a, b): p}`` two-sided Mann-Whitney U test on the best values
     :param wall_time: wall time of the whole comparison [s]
+    :param pairwise: ``{(a, b): {"p", "p_holm", "a12", "magnitude"}}``: the Mann-Whitney p,
+        Holm-adjusted over all pairs, and Vargha-Delaney A12 (P(a beats b))
+    :param friedman: :func:`friedman` of the results (None with fewer than 3 tuners)
+    :param warnings: why the tests cannot say much (too few seeds), in words
     """
 
     results: dict[str, list[TuneResult]]
@@ -54,27 +58,85 @@ class Comparison:
     summary: dict[str, dict]
     p_values: dict[tuple[str, str], float]
     wall_time: float
+    pairwise: dict[tuple[str, str], dict] | None = None
+    friedman: dict | None = None
+    warnings: list[str] | None = None
+
+    def __post_init__(self) -> None:
+        if self.pairwise is None:
+            self.pairwise = pairwise(self.results, self.p_values)
+        if self.friedman is None:
+            self.friedman = friedman(self.results)
+        if self.warnings is None:
+            self.warnings = significance_warnings(self.results)
 
     def to_dict(self) -> dict:
         return {
             "budget": self.budget, "seeds": self.seeds, "wall_time_s": self.wall_time,
             "summary": self.summary,
             "mann_whitney_u": [{"a": a, "b": b, "p": p} for (a, b), p in self.p_values.items()],
+            "pairwise": [{"a": a, "b": b, **v} for (a, b), v in self.pairwise.items()],
+            "friedman": self.friedman, "warnings": self.warnings, "alpha": ALPHA,
+            "ecdf": self.ecdf(),
             "runs": {t: [r.to_dict() for r in rs] for t, rs in self.results.items()},
         }
+
+    def ecdf(self, n_targets: int = 31) -> dict:
+        """Fixed-target view: the targets and, per tuner, the fraction of (seed, target) pairs
+        reached after 10 %, 50 % and 100 % of the budget (:func:`tuners.plots.runtime_ecdf`)."""
+        from tuners.plots import ecdf_targets, runtime_ecdf
+
+        runs = {t: [r.history for r in rs] for t, rs in self.results.items()}
+        targets = ecdf_targets(runs, n_targets)
+        marks = sorted({max(1, self.budget // 10), max(1, self.budget // 2), self.budget})
+        out = {}
+        for t, hs in runs.items():
+            curve = runtime_ecdf(hs, targets, self.budget)
+            out[t] = {str(m): float(curve[m - 1]) for m in marks}
+        return {"targets": targets.tolist(), "fraction_reached": out}
 
     def markdown(self, value_name: str = "best value") -> str:
         """The summary table and the matrix of pairwise p-values, as Markdown."""
         names = list(self.results)
         lines = [f"The {value_name} reached by each run, over {len(self.seeds)} seeds:", "",
-                 "| tuner | runs | evaluations per run | median | IQR (q25 - q75) | best "
-                 "| median wall time per run [s] |",
-                 "|---|---:|---:|---:|---:|---:|---:|"]
+                 "| tuner | runs | evaluations per run | median | 95 % CI of the median "
+                 "| IQR (q25 - q75) | best | median wall time per run [s] |",
+                 "|---|---:|---:|---:|---:|---:|---:|---:|"]
         for t in names:
             s = self.summary[t]
+            lo, hi = s["median_ci95"]
             lines.append(f"| {t} | {s['runs']} | {s['evaluations']} | {s['median']:.4g} | "
-                         f"{s['q25']:.4g} - {s['q75']:.4g} | {s['best']:.4g} | "
-                         f"{s['median_wall_time_s']:.3g} |")
+                         f"{lo:.4g} - {hi:.4g} | {s['q25']:.4g} - {s['q75']:.4g} | "
+                         f"{s['best']:.4g} | {s['median_wall_time_s']:.3g} |")
+        for w in self.warnings:
+            lines += ["", f"**Warning:** {w}."]
+        if len(names) > 1:
+            lines += ["", "Pairs (a, b): Vargha-Delaney A12 = P(a run of a reaches a lower "
+                      "value than one of b), two-sided Mann-Whitney p, Holm-adjusted over all "
+                      f"{len(self.pairwise)} pairs:", "",
+                      "| a | b | A12 | effect | p | p (Holm) |", "|---|---|---:|---|---:|---:|"]
+            for (a, b), v in self.pairwise.items():
+                lines.append(f"| {a} | {b} | {v['a12']:.3f} | {v['magnitude']} | "
+                             f"{v['p']:.3g} | {v['p_holm']:.3g} |")
+        if self.friedman is not None:
+            fr = self.friedman
+            ranked = sorted(fr["mean_ranks"].items(), key=lambda kv: kv[1])
+            lines += ["", f"Friedman test over {len(names)} tuners with the {fr['blocks']} seeds "
+                      f"as blocks: p = {fr['p']:.3g}. Mean ranks (1 = best) and Nemenyi's "
+                      f"critical difference CD = {fr['critical_difference']:.3g} at "
+                      f"{fr['alpha']}: tuners closer than CD are not distinguishable.", "",
+                      "| tuner | mean rank |", "|---|---:|"]
+            lines += [f"| {t} | {r:.2f} |" for t, r in ranked]
+        e = self.ecdf()
+        marks = list(next(iter(e["fraction_reached"].values())))
+        lines += ["", f"Fixed targets ({len(e['targets'])}, log-spaced from "
+                  f"{e['targets'][0]:.4g} to {e['targets'][-1]:.4g}, the best any run reached): "
+                  "fraction of (seed, target) pairs reached after", "",
+                  "| tuner | " + " | ".join(f"{m} evaluations" for m in marks) + " |",
+                  "|---|" + "---:|" * len(marks)]
+        for t in names:
+            fr = e["fraction_reached"][t]
+            lines.append(f"| {t} | " + " | ".join(f"{fr[m]:.2f}" for m in marks) + " |")
         if len(names) > 1:
             lines += ["", f"Two-sided Mann-Whitney U p-values of the {value_name} over "
                       f"{len(self.seeds)} seeds:", "",
@@ -88,6 +150,113 @@ class Comparison:
         return "\n".join(lines) + "\n"
 
 
+ALPHA = 0.05  # significance level of every test and interval here (two-sided, 95 %)
+
+
+def a12(a: Sequence[float], b: Sequence[float]) -> float:
+    """Vargha-Delaney A12 for minimisation: P(a run of ``a`` beats one of ``b``) + P(tie) / 2.
+
+    0.5: no difference; 1: every run of ``a`` reached a lower value than every run of ``b``.
+    Vargha & Delaney (2000), J. Educ. Behav. Stat. 25(2), computed over all pairs of runs.
+    """
+    x, y = np.asarray(a, dtype=float)[:, None], np.asarray(b, dtype=float)[None, :]
+    return float(np.mean((x < y) + 0.5 * (x == y)))
+
+
+def a12_magnitude(value: float) -> str:
+    """Vargha and Delaney's labels: |A12 - 0.5| < 0.06 negligible, < 0.14 small, < 0.21 medium,
+    else large."""
+    d = abs(value - 0.5)
+    return "negligible" if d < 0.06 else "small" if d < 0.14 else "medium" if d < 0.21 \
+        else "large"
+
+
+def holm(p: Sequence[float]) -> list[float]:
+    """Holm's step-down adjustment of a family of p-values (Holm 1979), in the input order."""
+    p = np.asarray(p, dtype=float)
+    m = len(p)
+    order = np.argsort(p, kind="stable")
+    adj = np.empty(m)
+    running = 0.0
+    for rank, i in enumerate(order):
+        running = max(running, min(1.0, (m - rank) * p[i]))
+        adj[i] = running
+    return adj.tolist()
+
+
+def min_mann_whitney_p(n_a: int, n_b: int) -> float:
+    """The smallest two-sided p the exact Mann-Whitney U test can give with n_a and n_b runs
+    (complete separation): ``2 / C(n_a + n_b, n_a)``; e.g. 0.1 for 3 against 3."""
+    from math import comb
+
+    return min(1.0, 2.0 / comb(n_a + n_b, n_a))
+
+
+def median_ci(values: Sequence[float], seed: int = 0) -> tuple[float, float]:
+    """95 % percentile-bootstrap interval of the median (scipy.stats.bootstrap, 9,999
+    resamples, seeded so a report reproduces); ``(v, v)`` when all values are equal."""
+    from scipy.stats import bootstrap
+
+    v = np.asarray(values, dtype=float)
+    if len(v) < 2 or np.all(v == v[0]):
+        return float(v[0]), float(v[0])
+    res = bootstrap((v,), np.median, confidence_level=1 - ALPHA, n_resamples=9999,
+                    method="percentile", rng=np.random.default_rng(seed))
+    return float(res.confidence_interval.low), float(res.confidence_interval.high)
+
+
+def friedman(results: Mapping[str, Sequence[TuneResult]]) -> dict | None:
+    """Friedman test over >= 3 tuners with seeds as blocks, mean ranks and Nemenyi's critical
+    difference (Demsar 2006, JMLR 7): two tuners whose mean ranks differ by less than ``cd``
+    are not distinguishable at ALPHA. Blocks pair the runs of one seed, which all tuners start
+    from the same random stream (common random numbers). None with < 3 tuners or < 2 seeds."""
+    from scipy.stats import friedmanchisquare, rankdata, studentized_range
+
+    names = list(results)
+    n = min(len(rs) for rs in results.values())
+    if len(names) < 3 or n < 2:
+        return None
+    V = np.array([[r.fun for r in results[t][:n]] for t in names]).T  # (seeds, tuners)
+    ranks = np.array([rankdata(row) for row in V])
+    mean_ranks = ranks.mean(axis=0)
+    k = len(names)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        p = float(friedmanchisquare(*V.T).pvalue)
+    q = float(studentized_range.ppf(1 - ALPHA, k, np.inf)) / np.sqrt(2.0)
+    cd = q * np.sqrt(k * (k + 1) / (6.0 * n))
+    return {"p": 1.0 if np.isnan(p) else p, "blocks": n,
+            "mean_ranks": dict(zip(names, map(float, mean_ranks), strict=True)),
+            "critical_difference": float(cd), "alpha": ALPHA}
+
+
+def significance_warnings(results: Mapping[str, Sequence[TuneResult]]) -> list[str]:
+    """Plain-language warnings when the number of runs cannot support the tests."""
+    sizes = [len(rs) for rs in results.values()]
+    pairs = len(sizes) * (len(sizes) - 1) // 2
+    if pairs == 0:
+        return []
+    out = []
+    n = min(sizes)
+    floor = min_mann_whitney_p(n, n)
+    if floor > ALPHA:
+        out.append(f"with {n} runs per tuner the smallest two-sided Mann-Whitney p is "
+                   f"{floor:.3g} > {ALPHA}: no pair can be significant; use at least "
+                   f"{_runs_needed(ALPHA)} seeds per tuner")
+    elif pairs > 1 and floor > ALPHA / pairs:
+        out.append(f"with {n} runs per tuner the smallest p ({floor:.3g}) cannot survive Holm's "
+                   f"correction over {pairs} pairs; use at least {_runs_needed(ALPHA / pairs)} "
+                   f"seeds per tuner")
+    return out
+
+
+def _runs_needed(level: float) -> int:
+    n = 2
+    while min_mann_whitney_p(n, n) > level:
+        n += 1
+    return n
+
+
 def summarize(results: Mapping[str, Sequence[TuneResult]]) -> tuple[dict, dict]:
     """Per-tuner statistics of the best values, and pairwise Mann-Whitney U p-values."""
     from scipy.stats import mannwhitneyu
@@ -96,9 +265,11 @@ def summarize(results: Mapping[str, Sequence[TuneResult]]) -> tuple[dict, dict]:
     for t, rs in results.items():
         v = np.array([r.fun for r in rs])
         q25, med, q75 = np.percentile(v, [25, 50, 75])
+        lo, hi = median_ci(v)
         nfev = sorted({r.nfev for r in rs})
         summary[t] = {"runs": len(rs), "median": float(med), "q25": float(q25),
-                      "q75": float(q75), "best": float(v.min()), "worst": float(v.max()),
+                      "q75": float(q75), "median_ci95": [lo, hi], "best": float(v.min()),
+                      "worst": float(v.max()),
                       "evaluations": nfev[0] if len(nfev) == 1 else f"{nfev[0]}-{nfev[-1]}",
                       "median_wall_time_s": float(np.median([r.wall_time for r in rs])),
                       "total_wall_time_s": float(np.sum([r.wall_time for r in rs])),
@@ -112,6 +283,19 @@ def summarize(results: Mapping[str, Sequence[TuneResult]]) -> tuple[dict, dict]:
             p = float(mannwhitneyu(va, vb, alternative="two-sided").pvalue)
         p_values[(a, b)] = 1.0 if np.isnan(p) else p
     return summary, p_values
+
+
+def pairwise(results: Mapping[str, Sequence[TuneResult]],
+             p_values: Mapping[tuple[str, str], float]) -> dict[tuple[str, str], dict]:
+    """A12, its magnitude, and the Holm-adjusted p of every pair in ``p_values``."""
+    keys = list(p_values)
+    adjusted = holm([p_values[k] for k in keys])
+    out = {}
+    for (a, b), p_adj in zip(keys, adjusted, strict=True):
+        e = a12([r.fun for r in results[a]], [r.fun for r in results[b]])
+        out[(a, b)] = {"p": p_values[(a, b)], "p_holm": p_adj, "a12": e,
+                       "magnitude": a12_magnitude(e)}
+    return out
 
 
 def compare(f: Callable, bounds, tuners: Mapping[str, dict] | Sequence[str], budget: int,
@@ -225,13 +409,14 @@ def _strict(obj: Any) -> Any:
 
 def write_report(cmp: Comparison, out: str | Path, config: dict, value_name: str = "best value",
                  title: str = "") -> dict[str, Path]:
-    """Write ``compare.json``, ``compare.md``, ``compare.csv`` and ``convergence.png``."""
-    from tuners.plots import plot_convergence
+    """Write ``compare.json``, ``compare.md``, ``compare.csv``, ``convergence.png`` and
+    ``ecdf.png`` (fixed-target runtime ECDF)."""
+    from tuners.plots import plot_convergence, plot_ecdf
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     paths = {"json": out / "compare.json", "md": out / "compare.md", "csv": out / "compare.csv",
-             "png": out / "convergence.png"}
+             "png": out / "convergence.png", "ecdf": out / "ecdf.png"}
     config = _strict(config)
     text = json.dumps(_strict({"config": config, **cmp.to_dict()}), indent=2, allow_nan=False)
     tmp = paths["json"].with_name(f".{paths['json'].name}.tmp")
@@ -249,6 +434,7 @@ def write_report(cmp: Comparison, out: str | Path, config: dict, value_name: str
             rows.append(f"{t},{s},{r.fun:.10g},{r.nfev},{r.wall_time:.4f},{r.eval_time:.4f},"
                         f"{r.n_nan}")
     paths["csv"].write_text("\n".join(rows) + "\n")
-    plot_convergence({t: [r.history for r in rs] for t, rs in cmp.results.items()}, cmp.budget,
-                     paths["png"], title=title, ylabel=value_name)
+    histories = {t: [r.history for r in rs] for t, rs in cmp.results.items()}
+    plot_convergence(histories, cmp.budget, paths["png"], title=title, ylabel=value_name)
+    plot_ecdf(histories, cmp.budget, paths["ecdf"])
     return paths

@@ -89,3 +89,71 @@ def plot_convergence(runs: Mapping[str, Sequence[History]], budget: int, path: s
     fig.savefig(path)
     plt.close(fig)
     return path
+
+
+def ecdf_targets(runs: Mapping[str, Sequence[History]], n_targets: int = 31) -> np.ndarray:
+    """Fixed targets for :func:`runtime_ecdf`, hardest last.
+
+    From the median first value of all runs down to the best value any run reached, evenly
+    spaced in log (linearly if a value is <= 0): with no known optimum, the targets are set
+    by what the compared tuners achieved, as COCO's "best 2009" reference targets are.
+    """
+    firsts = [h.true_fun()[0] for hs in runs.values() for h in hs if len(h)]
+    finals = [float(np.min(h.best_so_far())) for hs in runs.values() for h in hs if len(h)]
+    if not firsts or not np.all(np.isfinite(finals)):
+        raise ValueError("every run needs at least one finite true value")
+    lo = min(finals)
+    fin = np.asarray(firsts)[np.isfinite(firsts)]
+    hi = max(float(np.median(fin)), lo) if fin.size else lo
+    if lo > 0:
+        return np.geomspace(hi, lo, n_targets)
+    return np.linspace(hi, lo, n_targets)
+
+
+def runtime_ecdf(histories: Sequence[History], targets: np.ndarray,
+                 budget: int) -> np.ndarray:
+    """(budget,) fraction of (run, target) pairs reached within 1, 2, ... evaluations.
+
+    A pair is reached at the first evaluation whose best-so-far true value is <= the target
+    (a value that is only a lower bound never counts). COCO's fixed-target view: the curve
+    of a tuner that reaches more targets sooner lies above and to the left.
+    """
+    targets = np.asarray(targets, dtype=float)
+    hits = np.zeros(budget + 1)
+    for h in histories:
+        b = h.best_so_far()[:budget]
+        for t in targets:
+            idx = np.flatnonzero(b <= t)
+            if idx.size:
+                hits[idx[0] + 1] += 1
+    return np.cumsum(hits)[1:] / (len(histories) * len(targets))
+
+
+def plot_ecdf(runs: Mapping[str, Sequence[History]], budget: int, path: str | Path,
+              title: str = "", n_targets: int = 31) -> Path:
+    """Fixed-target ECDF per label (same colours as :func:`plot_convergence`), log x axis."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    targets = ecdf_targets(runs, n_targets)
+    fig, ax = plt.subplots(figsize=(7, 4.2), dpi=120)
+    n = np.arange(1, budget + 1)
+    for i, (label, hs) in enumerate(runs.items()):
+        ax.step(n, runtime_ecdf(hs, targets, budget), where="post", color=f"C{i}", lw=1.6,
+                label=f"{label} ({len(hs)} runs)")
+    ax.set_xscale("log")
+    ax.set_xlim(1, budget)
+    ax.set_ylim(0, 1.02)
+    ax.set_xlabel("objective evaluations")
+    ax.set_ylabel("fraction of (run, target) pairs reached")
+    ax.grid(True, which="major", alpha=0.3)
+    ax.legend(fontsize=8, loc="upper left")
+    ax.set_title(title or f"{len(targets)} targets, log-spaced from {targets[0]:.3g} to "
+                 f"{targets[-1]:.3g}", fontsize=10)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
