@@ -63,8 +63,9 @@ def test_tune_bad_input_is_a_value_error(tmp_path, capsys):
     # --tuner's choices are the registry's names: argparse refuses others, listing them.
     with pytest.raises(SystemExit):
         call("tune", "--tuner", "bogus", "--budget", 10, "--out", tmp_path, "--quiet")
-    assert "invalid choice: 'bogus' (choose from 'cuckoo'" in capsys.readouterr().err
-    with pytest.raises(ValueError, match="unknown tuner 'bogus'; available: cuckoo"):
+    err = capsys.readouterr().err
+    assert "invalid choice: 'bogus' (choose from " in err and "'cuckoo'" in err
+    with pytest.raises(ValueError, match="unknown tuner 'bogus'; available: .*cuckoo"):
         call("compare-tuners", "--tuners", "bogus,cuckoo", "--budget", 10, "--out",
              tmp_path / "b", "--quiet")
     with pytest.raises(ValueError, match=r"tuner 'cuckoo': .*'npop'.*its settings are"):
@@ -158,7 +159,8 @@ def test_console_script_tune(tmp_path):
     assert json.loads((tmp_path / "gains.json").read_text())["kind"] == "pid"
     r = subprocess.run([exe, "tune", "--tuner", "bogus", "--budget", "20", "--out",
                         str(tmp_path / "b"), "--quiet"], capture_output=True, text=True)
-    assert r.returncode == 2 and "invalid choice: 'bogus' (choose from 'cuckoo'" in r.stderr
+    assert r.returncode == 2 and "invalid choice: 'bogus' (choose from " in r.stderr
+    assert "'cuckoo'" in r.stderr
 
 
 def main_rc(capsys, *argv) -> tuple[int, str]:

@@ -1,5 +1,8 @@
 """The tuner registry: built-in tuners plus those of the entry-point group ``fohflc_gym.tuners``.
 
+The library tuners of :mod:`tuners.library` (``cma-es``, ``optuna-tpe``, ``nevergrad``) are
+built in too, listed by :func:`available` when their package is installed.
+
 A third-party package adds a tuner by declaring, in its ``pyproject.toml``::
 
     [project.entry-points."fohflc_gym.tuners"]
@@ -28,10 +31,16 @@ BUILTIN = {
 _registered: dict[str, type[Tuner]] = {}
 
 
+def _reserved(name: str) -> bool:
+    from tuners.library import LIBRARY
+
+    return name in BUILTIN or name in LIBRARY
+
+
 def _plugins() -> dict[str, EntryPoint]:
     out = {}
     for ep in entry_points(group=GROUP):
-        if ep.name in BUILTIN or ep.name in _registered:
+        if _reserved(ep.name) or ep.name in _registered:
             warnings.warn(f"entry point {ep.value!r} of group {GROUP!r} takes the name "
                           f"{ep.name!r} of a built-in tuner and is ignored", stacklevel=3)
             continue
@@ -40,15 +49,19 @@ def _plugins() -> dict[str, EntryPoint]:
 
 
 def available() -> list[str]:
-    """Names of all tuners: built-in, registered with :func:`register`, and entry points."""
-    return sorted({*BUILTIN, *_registered, *_plugins()})
+    """Names of all tuners: built-in, the library tuners whose package is installed
+    (``cma-es``, ``optuna-tpe``, ``nevergrad``: the ``[tuners]`` extra), registered with
+    :func:`register`, and entry points."""
+    from tuners.library import LIBRARY, installed
+
+    return sorted({*BUILTIN, *(n for n in LIBRARY if installed(n)), *_registered, *_plugins()})
 
 
 def register(name: str, cls: type[Tuner]) -> None:
     """Register a tuner class under ``name`` for this process (entry points do it for good)."""
     if not isinstance(name, str) or not name:
         raise ValueError(f"name must be a non-empty string, got {name!r}")
-    if name in BUILTIN:
+    if _reserved(name):
         raise ValueError(f"name {name!r} is a built-in tuner's; choose another")
     _check_class(cls, f"register({name!r}, ...)")
     _registered[name] = cls
@@ -68,6 +81,13 @@ def get(name: str) -> type[Tuner]:
     """
     if name in BUILTIN:
         module, _, attr = BUILTIN[name].partition(":")
+        return getattr(importlib.import_module(module), attr)
+    from tuners.library import LIBRARY, need
+
+    if name in LIBRARY:
+        path, lib = LIBRARY[name]
+        need(lib, name)  # ValueError naming the extra when the library is missing
+        module, _, attr = path.partition(":")
         return getattr(importlib.import_module(module), attr)
     if name in _registered:
         return _registered[name]
