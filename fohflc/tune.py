@@ -267,7 +267,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
               "control_dt": args.control_dt, "torque_limit": f.torque_limit,
               "executor": args.executor or "none", "distribute": args.distribute,
               "early_stop": not args.no_early_stop,
-              "bound_fraction": _bound_fraction(cmp), "provenance": prov}
+              "bound_fraction": _bound_fraction(cmp), "provenance": prov,
+              "objective": {"value": "COF (eq. 13), w = (1, 1)", "controller": args.controller,
+                            **f.describe()}}
     paths = write_report(cmp, out, config, value_name="best COF",
                          title=f"{args.controller} on {f.scenario.name}: {', '.join(names)}")
     print(cmp.markdown("best COF"))

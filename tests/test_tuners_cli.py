@@ -120,6 +120,10 @@ def test_compare_tuners_end_to_end(tmp_path, capsys):
     assert len((out / "compare.csv").read_text().splitlines()) == 1 + 4 * 3
     assert (out / "convergence.png").stat().st_size > 10_000
     assert (out / "ecdf.png").stat().st_size > 10_000 and "Fixed targets" in md
+    board = json.loads((out / "leaderboard.json").read_text())
+    assert board["budget"] == 48 and board["objective"]["kind"] == "pid"
+    assert board["tuners"]["cuckoo"]["best"] == [r["fun"] for r in report["runs"]["cuckoo"]]
+    assert board["tuners"]["de"]["seeds"] == [0, 1, 2] and len(board["tuners"]["rl"]["wall_s"]) == 3
     assert set(report["ecdf"]["fraction_reached"]) == {"cuckoo", "random", "de", "rl"}
     assert all(0.0 <= v <= 1.0 for fr in report["ecdf"]["fraction_reached"].values()
                for v in fr.values())

@@ -409,19 +409,30 @@ def _strict(obj: Any) -> Any:
 
 def write_report(cmp: Comparison, out: str | Path, config: dict, value_name: str = "best value",
                  title: str = "") -> dict[str, Path]:
-    """Write ``compare.json``, ``compare.md``, ``compare.csv``, ``convergence.png`` and
-    ``ecdf.png`` (fixed-target runtime ECDF)."""
+    """Write ``compare.json``, ``compare.md``, ``compare.csv``, ``convergence.png``, ``ecdf.png``
+    (fixed-target runtime ECDF) and ``leaderboard.json`` (``{"budget", "objective", "tuners":
+    {name: {"seeds", "best", "wall_s", ...}}}``, ``objective`` from ``config["objective"]`` or
+    the whole config)."""
     from tuners.plots import plot_convergence, plot_ecdf
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     paths = {"json": out / "compare.json", "md": out / "compare.md", "csv": out / "compare.csv",
-             "png": out / "convergence.png", "ecdf": out / "ecdf.png"}
+             "png": out / "convergence.png", "ecdf": out / "ecdf.png",
+             "leaderboard": out / "leaderboard.json"}
     config = _strict(config)
     text = json.dumps(_strict({"config": config, **cmp.to_dict()}), indent=2, allow_nan=False)
     tmp = paths["json"].with_name(f".{paths['json'].name}.tmp")
     tmp.write_text(text + "\n")
     tmp.replace(paths["json"])  # atomic: a reader never sees half a report
+    board = {"budget": cmp.budget, "objective": config.get("objective", config),
+             "alpha": ALPHA, "tuners": {t: {
+                 "seeds": cmp.seeds, "best": [r.fun for r in rs],
+                 "wall_s": [r.wall_time for r in rs],
+                 "median": cmp.summary[t]["median"],
+                 "median_ci95": cmp.summary[t]["median_ci95"]}
+                 for t, rs in cmp.results.items()}}
+    paths["leaderboard"].write_text(json.dumps(_strict(board), indent=1, allow_nan=False) + "\n")
     md = [f"# {title or 'Tuner comparison'}", "",
           f"Budget {cmp.budget} evaluations per run, seeds {cmp.seeds}, the same for every "
           f"tuner; whole comparison {cmp.wall_time:.1f} s.", "",
