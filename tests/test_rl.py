@@ -404,7 +404,9 @@ def test_shipped_models_load_and_evaluate(name, tmp_path):
     assert row["cof"] == pytest.approx(record["cof_nominal"], rel=1e-9)
     size = (MODELS_DIR / SHIPPED[name]).stat().st_size
     assert size < 1_000_000
-    assert "/work/" not in json.dumps(record)
+    from test_records import ABSOLUTE
+
+    assert not ABSOLUTE.search(json.dumps(record))
 
 
 @pytest.mark.skipif(not has_shipped(), reason="shipped models not built yet")
@@ -664,3 +666,14 @@ def test_console_script_train_rl_if_wired(tmp_path):
     p = subprocess.run(cmd + ["evaluate", "--policy", str(tmp_path / "nope.zip"), "--out",
                               str(tmp_path / "e")], capture_output=True, text=True, timeout=300)
     assert p.returncode == 2 and "does not exist" in p.stderr
+
+
+def test_repackaged_commands_lose_the_training_machines_paths():
+    from agents.rl.repackage import relative_command
+
+    abs_root = "/" + "/".join(("srv", "jobs"))  # any machine's root, not this one's
+    cmd = (f"fohflc train-rl --algo sac --out {abs_root}/runs_rl/sac --seed 0 "
+           f"--config {abs_root}/cfg/sac.yml")
+    assert relative_command(cmd) == ("fohflc train-rl --algo sac --out runs/sac --seed 0 "
+                                     "--config sac.yml")
+    assert relative_command("fohflc train-rl --out runs/ppo") == "fohflc train-rl --out runs/ppo"

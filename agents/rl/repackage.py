@@ -37,6 +37,20 @@ def _torch_member(path: Path, name: str):
         return torch.load(io.BytesIO(z.read(name)), map_location="cpu", weights_only=True)
 
 
+def relative_command(cmd: str) -> str:
+    """``cmd`` with the training machine's absolute paths made relative: a path inside a
+    ``runs*`` folder (``<anything>/runs_rl/sac``) becomes ``runs/sac``, any other absolute path
+    its file name. Records are read on other machines, where those paths mean nothing."""
+    out = []
+    for tok in shlex.split(cmd):
+        if tok.startswith("/"):
+            parts = Path(tok).parts
+            runs = [i for i, part in enumerate(parts) if part.startswith("runs")]
+            tok = str(Path("runs", *parts[runs[-1] + 1:])) if runs else Path(tok).name
+        out.append(tok)
+    return shlex.join(out)
+
+
 def repackage(src: str | Path, dst: str | Path, overwrite: bool = False) -> dict[str, Any]:
     """Write ``dst``: ``src``'s weights in a self-contained SB3 model with a format-2 record.
 
@@ -90,7 +104,7 @@ def repackage(src: str | Path, dst: str | Path, overwrite: bool = False) -> dict
     venv.close()
     cmd = train.get("command")
     if isinstance(cmd, str):
-        train["command"] = cmd.replace("/work/runs_rl/", "runs/")
+        train["command"] = relative_command(cmd)
     meta.update({"train": train, "obs_asinh_in_policy": meta.get("obs_asinh_scale") is not None,
                  "policy": policy_record(new, info.algo),
                  "repackaged": {"from_format": int(meta.get("format", 1)),
