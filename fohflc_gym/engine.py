@@ -76,8 +76,9 @@ def system_deriv_td(x: np.ndarray, tau1: float, tau2: float, plant_p: np.ndarray
         c1, c2 = continuous_torque(ctrl_kind, x, td, ctrl, dx)
         u1 += c1
         u2 += c2
-    pc = (td[8], td[9], td[10], td[11], td[12])
-    a1, a2 = accel_coefs(x[0], x[1], x[2], x[3], u1 + td[6], u2 + td[7], plant_p, pc)
+    pc = (td[TD_PLANT], td[TD_PLANT + 1], td[TD_PLANT + 2], td[TD_PLANT + 3], td[TD_PLANT + 4])
+    a1, a2 = accel_coefs(x[0], x[1], x[2], x[3], u1 + td[TD_DIST], u2 + td[TD_DIST + 1],
+                         plant_p, pc)
     dx[0] = x[2]
     dx[1] = x[3]
     dx[2] = a1
