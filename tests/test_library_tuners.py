@@ -1,4 +1,4 @@
-"""The library tuners (cma-es, optuna-tpe, nevergrad): the built-ins' contract, on their libraries.
+"""The library tuners (cma-es, optuna-tpe, nevergrad, niapy-cuckoo): the built-ins' contract.
 
 Budget exactness, seeding, log scales, executors and checkpoint replay are the same promises the
 built-in tuners keep (tests/test_tuners.py); each test is skipped when its library is missing.
@@ -17,7 +17,8 @@ from tuners.testfunctions import rastrigin, sphere
 
 D = 6
 BOX = np.tile([-3.0, 7.0], (D, 1))
-SETTINGS = {"cma-es": {}, "optuna-tpe": {"batch_size": 8}, "nevergrad": {"batch_size": 8}}
+SETTINGS = {"cma-es": {}, "optuna-tpe": {"batch_size": 8}, "nevergrad": {"batch_size": 8},
+            "niapy-cuckoo": {"n_nests": 8}}
 NAMES = sorted(LIBRARY)
 
 

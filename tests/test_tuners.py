@@ -211,8 +211,10 @@ def test_checkpoint_is_plain_json_and_npz_and_refuses_other_problems(tmp_path):
     with pytest.raises(ValueError, match="already holds a run; pass resume=True"):
         run("cuckoo", sphere, 300, seed=1, checkpoint=tmp_path)
     ckpt = tmp_path / "checkpoint.json"
-    for kw, what in [({"seed": 2}, "seed"), ({"budget": 325}, "budget"),
-                     ({"f": rastrigin}, "objective")]:
+    with pytest.raises(ValueError, match="only extend it to a larger budget, not 275"):
+        run("cuckoo", sphere, 275, seed=1, checkpoint=tmp_path, resume=True)
+    # (a larger budget extends the finished run: tests/test_extend_budget.py)
+    for kw, what in [({"seed": 2}, "seed"), ({"f": rastrigin}, "objective")]:
         args = {"f": sphere, "budget": 300, "seed": 1, **kw}
         with pytest.raises(ValueError, match=f"checkpoint {ckpt} is from another problem: its "
                                              f"{what}"):

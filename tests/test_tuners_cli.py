@@ -342,3 +342,20 @@ def test_tune_early_stop_switch_gives_the_same_result(tmp_path):
     assert s_full["cut_by_early_stop"] == 0 and s_es["full"] == s_full["full"] > 0
     assert s_es["simulated"] + s_es["cut_by_early_stop"] >= s_full["simulated"] >= s_es["simulated"]
     assert parse("compare-tuners", "--budget", 10, "--no-early-stop").no_early_stop is True
+
+
+def test_compare_tuners_resume_extends_to_a_larger_budget(tmp_path):
+    base = ["compare-tuners", "--controller", "pid", "--tuners", "cuckoo,random", "--seeds", 2,
+            "--duration", 0.05, "--set", "cuckoo.n_nests=6", "--set", "random.batch_size=6",
+            "--quiet"]
+    ext, fresh = tmp_path / "ext", tmp_path / "fresh"
+    assert call(*base, "--budget", 16, "--out", ext) == 0
+    assert call(*base, "--budget", 30, "--out", ext, "--resume") == 0
+    assert call(*base, "--budget", 30, "--out", fresh) == 0
+    a = json.loads((ext / "leaderboard.json").read_text())
+    b = json.loads((fresh / "leaderboard.json").read_text())
+    assert a["budget"] == b["budget"] == 30
+    for t in ("cuckoo", "random"):
+        assert a["tuners"][t]["best"] == b["tuners"][t]["best"]
+    with pytest.raises(ValueError, match="only extend it to a larger budget"):
+        call(*base, "--budget", 20, "--out", ext, "--resume")

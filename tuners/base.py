@@ -263,7 +263,7 @@ class Problem:
                  runner: BatchRunner, tuner_name: str, callback: Callable | None = None,
                  checkpoint: Checkpoint | None = None, meta: dict | None = None,
                  replay: tuple[dict, dict[str, np.ndarray]] | None = None,
-                 early_stop: bool = True) -> None:
+                 early_stop: bool = True, extending: bool = False) -> None:
         self.dim = space.dim
         self.budget = budget
         self.rng = rng
@@ -296,6 +296,9 @@ class Problem:
         self._replay_n = 0 if self._replay is None else len(self._replay["fun"])
         self._replay_sizes = (np.zeros(0, dtype=np.int64) if self._replay is None
                               else self._replay["batch_sizes"])
+        # Extending a finished run to a larger budget: its last batch may have been cut to the
+        # old budget, and is then completed here (the objective runs its missing rows).
+        self._extending = bool(extending)
 
     # -- what tuners use ---------------------------------------------------------------------
     @property
@@ -345,8 +348,8 @@ class Problem:
         if not self._pass_bounds:  # what the objective is given (and the checkpoint records)
             b = np.full(k, np.inf)
         if self.replaying:
-            y, X, isb = self._replayed(U, b)
-            replayed = True
+            y, X, isb, n_new = self._replayed(U, b)
+            replayed = n_new == 0
         else:
             X = self.space.from_unit(U)
             t = time.perf_counter()
@@ -371,6 +374,11 @@ class Problem:
             if self.n_evals == self._replay_n:
                 self._end_replay()
         else:
+            if self._replay is not None and self.n_evals - k < self._replay_n:
+                # a cut last batch completed: the generator state recorded after the cut batch
+                # is not this one's (a tuner may draw per row asked), so only the points, which
+                # were compared row by row, vouch for the replay
+                self._end_replay(check_rng=False)
             self._batch_t.append(self.elapsed)
             if self._ckpt is not None:
                 # The state right after the batch, not at save time: a tuner may draw numbers
@@ -472,12 +480,22 @@ class Problem:
         return y, isb
 
     def _replayed(self, U: np.ndarray, bnd: np.ndarray) -> tuple[np.ndarray, np.ndarray,
-                                                                 np.ndarray]:
+                                                                 np.ndarray, int]:
+        """The recorded values of batch ``U``, and how many rows at its end were evaluated anew
+        (only when extending: the rows a cut last batch lacked)."""
         b, a = self.n_batches, self.n_evals
         rec = self._replay
         where = f"checkpoint {self._ckpt.meta_path if self._ckpt else '?'}"
-        if (b >= len(self._replay_sizes) or self._replay_sizes[b] != len(U)
-                or not np.array_equal(rec["U"][a:a + len(U)], U)):
+        m = int(self._replay_sizes[b]) if b < len(self._replay_sizes) else -1
+        if self._extending and b == len(self._replay_sizes) - 1 and 0 < m < len(U):
+            head, tail = self._replayed(U[:m], bnd[:m])[:3], (U[m:], bnd[m:])
+            X_new = self.space.from_unit(tail[0])
+            t = time.perf_counter()
+            y_new, isb_new = self._call(X_new, tail[1])
+            self._eval_time += time.perf_counter() - t
+            return (np.concatenate([head[0], y_new]), np.concatenate([head[1], X_new]),
+                    np.concatenate([head[2], isb_new]), len(U) - m)
+        if (m != len(U) or not np.array_equal(rec["U"][a:a + len(U)], U)):
             raise ValueError(
                 f"{where} does not match this run: batch {b} asked for by tuner {self._tuner!r} "
                 "differs from the recorded one. The tuner is not deterministic for this seed, or "
@@ -497,11 +515,11 @@ class Problem:
         except (IndexError, TypeError, ValueError):
             raise ValueError(f"{where} has no NaN count for batch {b}") from None
         return (rec["fun"][a:a + len(U)].astype(np.float64), X.astype(np.float64),
-                rec["is_bound"][a:a + len(U)].astype(bool))
+                rec["is_bound"][a:a + len(U)].astype(bool), 0)
 
-    def _end_replay(self) -> None:
+    def _end_replay(self, check_rng: bool = True) -> None:
         where = f"checkpoint {self._ckpt.meta_path if self._ckpt else '?'}"
-        if _jsonable(self.rng.bit_generator.state) != self._replay_meta["rng_state"]:
+        if check_rng and _jsonable(self.rng.bit_generator.state) != self._replay_meta["rng_state"]:
             raise ValueError(f"{where} does not match this run: the generator state after "
                              f"replaying {self.n_evals} evaluations differs from the recorded one")
         self._rng_at_batch = self._replay_meta["rng_state"]
@@ -600,6 +618,10 @@ class Tuner:
     """
 
     name: ClassVar[str] = ""
+    #: True when the points the tuner asks for do not depend on the budget (the last batch is
+    #: only cut to what is left): a finished run can then be resumed with a larger budget and
+    #: gives exactly the run started with that budget. False for tuners told their budget.
+    budget_free: ClassVar[bool] = False
 
     # -- to override -------------------------------------------------------------------------
     def search(self, problem: Problem) -> str | None:
@@ -689,6 +711,7 @@ class Tuner:
                 "budget": budget, "seed": _jsonable(_seed_dict(ss)),
                 "objective": describe_objective(f), "early_stop": bool(early_stop)}
         ckpt = replay = None
+        extending = False
         if checkpoint is not None:
             ckpt = Checkpoint(checkpoint)
             if ckpt.exists():
@@ -697,12 +720,13 @@ class Tuner:
                                      "pass resume=True (--resume) to continue it, or use another "
                                      "folder")
                 replay = ckpt.load()
-                self._check_same_run(ckpt, replay[0], meta)
+                extending = self._check_same_run(ckpt, replay[0], meta)
         elif resume:
             raise ValueError("resume=True needs checkpoint= (the folder to resume from)")
         runner = BatchRunner(executor)
         problem = Problem(f, space, budget, np.random.default_rng(ss), runner, self.tuner_name,
-                          callback, ckpt, meta, replay, early_stop=bool(early_stop))
+                          callback, ckpt, meta, replay, early_stop=bool(early_stop),
+                          extending=extending)
         try:
             try:
                 message = self.search(problem) or (
@@ -746,13 +770,30 @@ class Tuner:
                              f"{self.tuner_name!r} ({first} evaluations in {dim} dimensions)")
         return int(budget)
 
-    @staticmethod
-    def _check_same_run(ckpt: Checkpoint, stored: dict, meta: dict) -> None:
+    def _check_same_run(self, ckpt: Checkpoint, stored: dict, meta: dict) -> bool:
+        """Refuse a checkpoint of another run; True if this run extends it to a larger budget."""
         labels = {"tuner": "tuner", "settings": "tuner settings", "space": "bounds and scale",
-                  "budget": "budget", "seed": "seed", "objective": "objective",
-                  "early_stop": "early_stop"}
+                  "seed": "seed", "objective": "objective", "early_stop": "early_stop"}
+        extending = False
+        old = stored.get("budget")
+        if old != meta["budget"]:
+            if not type(self).budget_free:
+                raise ValueError(
+                    f"checkpoint {ckpt.meta_path} is from a run with budget {old!r}, not "
+                    f"{meta['budget']!r}: tuner {self.tuner_name!r} plans its search from its "
+                    "budget, so a run cannot be resumed with another one (start a new run)")
+            if not (isinstance(old, int) and meta["budget"] > old):
+                raise ValueError(
+                    f"checkpoint {ckpt.meta_path} holds a run with budget {old!r}; resuming can "
+                    f"only extend it to a larger budget, not {meta['budget']!r}")
+            if not stored.get("finished"):
+                raise ValueError(
+                    f"checkpoint {ckpt.meta_path} holds an unfinished run with budget {old!r}: "
+                    f"resume it with that budget first, then extend it to {meta['budget']!r}")
+            extending = True
         for key, label in labels.items():
             if stored.get(key) != meta[key]:
                 raise ValueError(f"checkpoint {ckpt.meta_path} is from another problem: its "
                                  f"{label} {stored.get(key)!r} differs from this run's "
                                  f"{meta[key]!r}")
+        return extending

@@ -65,6 +65,7 @@ class CuckooSearch(Tuner):
     """
 
     name = "cuckoo"
+    budget_free = True
 
     def __init__(self, n_nests: int = 25, pa: float = 0.25, beta: float = 1.5,
                  alpha: float = 0.01, n_iterations: int = 100,

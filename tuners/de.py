@@ -41,6 +41,7 @@ class DifferentialEvolution(Tuner):
     """
 
     name = "de"
+    budget_free = True
 
     def __init__(self, strategy: str = "best1bin", popsize: int = 15,
                  mutation: float | tuple[float, float] = (0.5, 1.0),

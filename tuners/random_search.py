@@ -21,6 +21,7 @@ class RandomSearch(Tuner):
     """
 
     name = "random"
+    budget_free = True
 
     def __init__(self, batch_size: int = 25) -> None:
         self.batch_size = _checks.integer("batch_size", batch_size, 1)

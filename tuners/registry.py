@@ -1,7 +1,7 @@
 """The tuner registry: built-in tuners plus those of the entry-point group ``fohflc_gym.tuners``.
 
-The library tuners of :mod:`tuners.library` (``cma-es``, ``optuna-tpe``, ``nevergrad``) are
-built in too, listed by :func:`available` when their package is installed.
+The library tuners of :mod:`tuners.library` (``cma-es``, ``optuna-tpe``, ``nevergrad``,
+``niapy-cuckoo``) are built in too, listed by :func:`available` when their package is installed.
 
 A third-party package adds a tuner by declaring, in its ``pyproject.toml``::
 
@@ -50,8 +50,8 @@ def _plugins() -> dict[str, EntryPoint]:
 
 def available() -> list[str]:
     """Names of all tuners: built-in, the library tuners whose package is installed
-    (``cma-es``, ``optuna-tpe``, ``nevergrad``: the ``[tuners]`` extra), registered with
-    :func:`register`, and entry points."""
+    (``cma-es``, ``optuna-tpe``, ``nevergrad``, ``niapy-cuckoo``: the ``[tuners]`` extra),
+    registered with :func:`register`, and entry points."""
     from tuners.library import LIBRARY, installed
 
     return sorted({*BUILTIN, *(n for n in LIBRARY if installed(n)), *_registered, *_plugins()})

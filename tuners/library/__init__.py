@@ -1,13 +1,15 @@
 """Tuners over established optimisation libraries (the ``[tuners]`` extra).
 
-Each wraps a library's ask/tell interface in :class:`tuners.Tuner`, so it gets the project's
+Each wraps a library's ask/tell interface (NiaPy's run loop through a batching bridge) in
+:class:`tuners.Tuner`, so it gets the project's
 budget accounting, seeding, log scales (it searches the unit cube of :class:`tuners.Space`),
 executors, history and checkpoints. Resume works as for the built-ins, by replay: the run is
 re-executed from its seed and the recorded values are fed back instead of re-evaluating, which
 reproduces the library's state exactly because each library is driven only by the seed and the
 values it is told. They are reproducible on one machine, not bit for bit across CPUs as the
 built-ins are: CMA-ES's eigendecomposition goes through BLAS/LAPACK, Optuna's and nevergrad's
-samplers through numpy's vectorised transcendentals (docs/reproducibility.md).
+samplers and NiaPy's Lévy flights through numpy's vectorised transcendentals
+(docs/reproducibility.md).
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ LIBRARY = {
     "cma-es": ("tuners.library.cma_es:CMAES", "cma"),
     "optuna-tpe": ("tuners.library.optuna_tpe:OptunaTPE", "optuna"),
     "nevergrad": ("tuners.library.nevergrad_opt:Nevergrad", "nevergrad"),
+    "niapy-cuckoo": ("tuners.library.niapy_cuckoo:NiapyCuckoo", "niapy"),
 }
 EXTRA = "pip install -e '.[tuners]'"
 

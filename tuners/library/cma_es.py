@@ -25,6 +25,7 @@ class CMAES(Tuner):
     """
 
     name = "cma-es"
+    budget_free = True
 
     def __init__(self, popsize: int | None = None, sigma0: float = 0.3) -> None:
         self.popsize = None if popsize is None else _checks.integer("popsize", popsize, 2)

@@ -22,6 +22,7 @@ class OptunaTPE(Tuner):
     """
 
     name = "optuna-tpe"
+    budget_free = True
 
     def __init__(self, batch_size: int = 25, n_startup_trials: int = 10,
                  multivariate: bool = True) -> None:
