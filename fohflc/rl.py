@@ -117,6 +117,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
                             precision=args.precision, trust_pickle=args.trust_pickle,
                             labels=args.label, overwrite=args.overwrite)
     print((rep.out / "comparison.md").read_text())
+    if (rep.out / "intervals.md").exists():
+        print((rep.out / "intervals.md").read_text())
     print(f"wrote {len(rep.entries)} tables, comparison.md/.csv, evaluation.json and plots "
           f"to {rep.out}")
     return 0

@@ -7,6 +7,7 @@ on every scenario at the agents' ``control_dt`` and writes into ``out``:
 |---|---|
 | ``<label>.csv``, ``.md`` | per scenario: IAE per link, COF, peak torque per link, diverged |
 | ``comparison.csv``, ``comparison.md`` | COF side by side, the winner per scenario, win counts |
+| ``intervals.md`` | several models of one kind (seeds): IQM, intervals, P(improvement) |
 | ``evaluation.json`` | everything above, the configuration and versions |
 | ``plots/<scenario>.png`` | tracking, torques, path and errors of the policies compared |
 
@@ -357,7 +358,7 @@ def evaluate_policies(policies: list[str], scenarios: str | list[str] = "all",
     names = parse_scenarios(scenarios)
     policies = list(policies)
     cols = labels_of(policies, labels, continuous_reference)
-    files = ["evaluation.json", "comparison.csv", "comparison.md"]
+    files = ["evaluation.json", "comparison.csv", "comparison.md", "intervals.md"]
     files += [f"{_slug(c)}{ext}" for c in cols for ext in (".csv", ".md")]
     files += [f"plots/{sc}.png" for sc in names
               if plots == "all" or (plots == "nominal" and sc == "nominal")]
@@ -393,6 +394,13 @@ def evaluate_policies(policies: list[str], scenarios: str | list[str] = "all",
         write_table(e.rows, out / _slug(e.label), f"{e.label}: {e.description}")
     cmp = comparison(entries, names)
     write_comparison(cmp, entries, out, control_dt)
+    from agents.rl.intervals import intervals_markdown, seed_intervals
+
+    iv = seed_intervals(entries, names)
+    if iv["groups"]:
+        (out / "intervals.md").write_text(intervals_markdown(iv))
+    elif (out / "intervals.md").exists():  # only reachable with overwrite: a stale table
+        (out / "intervals.md").unlink()
     conditions = {"control_dt": control_dt, "torque_limit": torque_limit,
                   "precision": precision, "reset_seed": 0, "gains": gains,
                   "scenarios": names, "sim_dt": "env default"}
@@ -408,7 +416,8 @@ def evaluate_policies(policies: list[str], scenarios: str | list[str] = "all",
                                "meta": {k: v for k, v in e.policy.meta.items()
                                         if k not in ("normalize",)}})}
                      for e in entries],
-        "comparison": cmp, "wall_time_s": round(wall, 2),
+        "comparison": cmp, "intervals": iv if iv["groups"] else None,
+        "wall_time_s": round(wall, 2),
         "provenance": provenance(conditions),
     }
     write_json(out / "evaluation.json", record)

@@ -1,0 +1,151 @@
+"""Interval estimates across training or tuning seeds, as rliable computes them.
+
+Agarwal et al., "Deep reinforcement learning at the edge of the statistical precipice",
+NeurIPS 2021: with few runs per method, report the interquartile mean (IQM) with a stratified
+bootstrap confidence interval, and the probability of improvement, not a mean or a win count
+alone. These are the same estimators as ``rliable`` 1.2 (``metrics.aggregate_iqm``,
+``metrics.probability_of_improvement``, ``library.get_interval_estimates`` with its default
+percentile method), written on numpy and scipy so that the core does not depend on rliable and
+its statsmodels/arch stack; ``tests/test_stats.py`` checks them against rliable.
+
+Scores are arrays of shape ``(n_runs, n_tasks)``: one row per seed, one column per task
+(here: scenario). The bootstrap is stratified by task: every replicate resamples the runs of
+each task with replacement, independently per task, and keeps the tasks. A
+:class:`numpy.random.Generator` drives it, so a seed gives the same interval on every machine.
+Lower-is-better is a parameter of the probability of improvement, since costs (COF) are lower
+is better while rliable's scores are higher is better.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from scipy import stats as _st
+
+__all__ = ["iqm", "probability_of_improvement", "stratified_bootstrap_ci", "poi_ci",
+           "STATISTICS", "REPS", "CONFIDENCE"]
+
+#: rliable's defaults
+REPS = 50_000
+CONFIDENCE = 0.95
+
+
+def _scores(scores, name: str = "scores") -> np.ndarray:
+    a = np.asarray(scores, dtype=np.float64)
+    if a.ndim == 1:
+        a = a[:, None]
+    if a.ndim != 2 or a.shape[0] < 1 or a.shape[1] < 1:
+        raise ValueError(f"{name} must have shape (n_runs, n_tasks) with both >= 1, "
+                         f"got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be finite (a diverged run needs a finite cost, e.g. its "
+                         "penalty)")
+    return a
+
+
+def iqm(scores) -> float:
+    """Interquartile mean of all runs x tasks: the mean of the middle 50 % (``scipy.stats.
+    trim_mean(..., 0.25)`` of the flattened scores, as rliable's ``aggregate_iqm``)."""
+    return float(_st.trim_mean(_scores(scores).ravel(), 0.25))
+
+
+def _iqm_batch(s: np.ndarray) -> np.ndarray:
+    return _st.trim_mean(s.reshape(len(s), -1), 0.25, axis=1)
+
+
+#: statistics of ``(reps, n_runs, n_tasks)`` replicates -> ``(reps,)``
+STATISTICS: dict[str, Callable[[np.ndarray], np.ndarray]] = {
+    "iqm": _iqm_batch,
+    "mean": lambda s: s.reshape(len(s), -1).mean(axis=1),
+    "median": lambda s: np.median(s.reshape(len(s), -1), axis=1),
+}
+
+
+def _resample(a: np.ndarray, reps: int, rng: np.random.Generator) -> np.ndarray:
+    n, m = a.shape
+    idx = rng.integers(0, n, size=(reps, n, m))
+    return a[idx, np.arange(m)]
+
+
+def _check(reps: int, confidence: float) -> None:
+    if isinstance(reps, bool) or not isinstance(reps, (int, np.integer)) or reps < 100:
+        raise ValueError(f"reps must be an integer >= 100 (bootstrap replicates), got {reps!r}")
+    if not (isinstance(confidence, (int, float)) and 0.0 < confidence < 1.0):
+        raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
+
+
+def _percentile(values: np.ndarray, confidence: float) -> tuple[float, float]:
+    lo, hi = np.percentile(values, [50 * (1 - confidence), 50 * (1 + confidence)])
+    return float(lo), float(hi)
+
+
+def stratified_bootstrap_ci(scores, statistic: str = "iqm", reps: int = REPS,
+                            confidence: float = CONFIDENCE,
+                            seed: int = 0) -> tuple[float, float, float]:
+    """Point estimate and percentile confidence interval of an aggregate over runs x tasks.
+
+    Parameters
+    ----------
+    scores : array_like, shape (n_runs, n_tasks) or (n_runs,)
+        One row per run (seed), one column per task.
+    statistic : {"iqm", "mean", "median"}
+        The aggregate, over all runs and tasks.
+    reps : int
+        Bootstrap replicates (rliable's default 50,000).
+    confidence : float
+        Coverage of the interval.
+    seed : int
+        Seed of the bootstrap's generator.
+
+    Returns
+    -------
+    (point, low, high) : tuple of float
+    """
+    if statistic not in STATISTICS:
+        raise ValueError(f"statistic must be one of {sorted(STATISTICS)}, got {statistic!r}")
+    _check(reps, confidence)
+    a = _scores(scores)
+    f = STATISTICS[statistic]
+    point = float(f(a[None])[0])
+    lo, hi = _percentile(f(_resample(a, reps, np.random.default_rng(seed))), confidence)
+    return point, lo, hi
+
+
+def _poi_batch(x: np.ndarray, y: np.ndarray, lower_is_better: bool) -> np.ndarray:
+    # x: (reps, nx, m), y: (reps, ny, m); Mann-Whitney's U / (nx ny) per task, ties count 1/2
+    d = x[:, :, None, :] - y[:, None, :, :]
+    better = (d < 0) if lower_is_better else (d > 0)
+    p = better.mean(axis=(1, 2)) + 0.5 * (d == 0).mean(axis=(1, 2))
+    return p.mean(axis=1)
+
+
+def probability_of_improvement(x, y, lower_is_better: bool = True) -> float:
+    """P(X_m better than Y_m), ties counting one half, averaged over tasks m.
+
+    ``x`` and ``y`` have shapes (n_runs_x, n_tasks) and (n_runs_y, n_tasks); "better" is lower
+    when ``lower_is_better`` (costs), higher otherwise (rliable's scores).
+    """
+    a, b = _scores(x, "x"), _scores(y, "y")
+    if a.shape[1] != b.shape[1]:
+        raise ValueError(f"x and y must have the same tasks (columns), got {a.shape[1]} and "
+                         f"{b.shape[1]}")
+    return float(_poi_batch(a[None], b[None], lower_is_better)[0])
+
+
+def poi_ci(x, y, lower_is_better: bool = True, reps: int = REPS,
+           confidence: float = CONFIDENCE, seed: int = 0) -> tuple[float, float, float]:
+    """Probability of improvement of ``x`` over ``y`` and its percentile interval, ``x`` and
+    ``y`` resampled independently, each stratified by task (rliable's
+    ``StratifiedIndependentBootstrap``)."""
+    _check(reps, confidence)
+    a, b = _scores(x, "x"), _scores(y, "y")
+    point = probability_of_improvement(a, b, lower_is_better)
+    rng = np.random.default_rng(seed)
+    vals = np.empty(reps)
+    step = max(1, 2_000_000 // (a.shape[0] * b.shape[0] * a.shape[1]))  # bounded memory
+    for i in range(0, reps, step):
+        k = min(step, reps - i)
+        vals[i:i + k] = _poi_batch(_resample(a, k, rng), _resample(b, k, rng), lower_is_better)
+    lo, hi = _percentile(vals, confidence)
+    return point, lo, hi

@@ -1,0 +1,87 @@
+"""Intervals across training seeds in `fohflc evaluate` (agents.rl.intervals)."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from agents.rl.evaluation import Entry, evaluate_policies  # noqa: E402
+from agents.rl.intervals import intervals_markdown, seed_groups, seed_intervals  # noqa: E402
+from agents.rl.policies import MODELS_DIR  # noqa: E402
+
+
+def learned(kind, base=None):
+    return SimpleNamespace(kind=kind, meta={}, base=None if base is None else
+                           SimpleNamespace(kind=base))
+
+
+def entry(label, policy, cofs, reference=False):
+    e = Entry(label, policy, "sampled", reference=reference)
+    e.rows = [{"scenario": f"s{i}", "cof": c} for i, c in enumerate(cofs)]
+    return e
+
+
+def test_groups_by_kind_and_base():
+    es = [entry("a", learned("sac"), [1]), entry("b", learned("sac"), [2]),
+          entry("c", learned("residual-sac", "fohflc"), [1]),
+          entry("d", learned("residual-sac", "pid"), [1]),
+          entry("e", learned("residual-sac", "pid"), [1]),
+          entry("pid", object(), [1]), entry("ref", learned("sac"), [1], reference=True)]
+    g = seed_groups(es)
+    assert {k: [e.label for e in v] for k, v in g.items()} == {
+        "sac": ["a", "b"], "residual-sac on pid": ["d", "e"]}
+
+
+def test_intervals_by_hand():
+    # three seeds of one kind on two scenarios against a controller with COF 1 and 4
+    es = [entry("s0", learned("ppo"), [0.5, 5.0]), entry("s1", learned("ppo"), [2.0, 3.0]),
+          entry("s2", learned("ppo"), [0.8, 2.0]), entry("pid", object(), [1.0, 4.0])]
+    iv = seed_intervals(es, ["nominal", "dist"], reps=2_000)
+    g = iv["groups"]["ppo"]
+    assert g["members"] == ["s0", "s1", "s2"] and g["n_seeds"] == 3
+    nom = g["per_scenario"][0]
+    assert nom["values"] == [0.5, 2.0, 0.8] and nom["min"] == 0.5 and nom["max"] == 2.0
+    assert nom["iqm"] == pytest.approx(np.mean([0.5, 2.0, 0.8]))  # 3 values: nothing trimmed
+    assert nom["min"] <= nom["low"] <= nom["iqm"] <= nom["high"] <= nom["max"]
+    a = g["against"]["pid"]
+    # P(seed < pid): nominal 2 of 3, dist 2 of 3 -> 2/3
+    assert a["poi"]["point"] == pytest.approx(2 / 3)
+    assert a["wins"] == [1, 1, 2]
+    assert a["wins_mean"]["point"] == pytest.approx(4 / 3)
+    ratios = [0.5, 1.25, 2.0, 0.75, 0.8, 0.5]
+    assert a["cof_ratio_iqm"]["point"] == pytest.approx(np.mean(sorted(ratios)[1:-1]))
+    md = intervals_markdown(iv)
+    assert "#### ppo: 3 seeds (s0, s1, s2)" in md and "| pid | 0.667 [" in md
+    # reproducible: the bootstrap is seeded
+    assert seed_intervals(es, ["nominal", "dist"], reps=2_000) == iv
+
+
+def test_no_group_no_intervals():
+    es = [entry("s0", learned("ppo"), [0.5]), entry("pid", object(), [1.0])]
+    assert seed_intervals(es, ["nominal"], reps=200)["groups"] == {}
+
+
+@pytest.mark.skipif(not (MODELS_DIR / "ppo.zip").is_file(), reason="no shipped ppo.zip")
+def test_evaluate_writes_intervals_for_two_models_of_one_kind(tmp_path):
+    for s in ("a", "b"):
+        (tmp_path / s).mkdir()
+        shutil.copy(MODELS_DIR / "ppo.zip", tmp_path / s / "ppo.zip")
+    rep = evaluate_policies([str(tmp_path / "a" / "ppo.zip"), str(tmp_path / "b" / "ppo.zip"),
+                             "pid"], ["nominal", "m1-5%"], tmp_path / "ev", plots="none",
+                            progress=False, labels=["ppo-a", "ppo-b"],
+                            continuous_reference=False)
+    md = (tmp_path / "ev" / "intervals.md").read_text()
+    assert "#### ppo: 2 seeds (ppo-a, ppo-b)" in md
+    data = json.loads((tmp_path / "ev" / "evaluation.json").read_text())
+    g = data["intervals"]["groups"]["ppo"]
+    cof = [r["cof"] for r in rep.table("ppo-a")]
+    # the same weights twice: a zero-width interval at the model's COF
+    assert [r["iqm"] for r in g["per_scenario"]] == pytest.approx(cof)
+    assert all(r["low"] == r["high"] for r in g["per_scenario"])
+    assert set(g["against"]) == {"pid"}
