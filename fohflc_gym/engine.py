@@ -27,6 +27,14 @@ import numpy as np
 from numba import njit, prange
 
 from fohflc_gym.controllers import continuous_torque, sampled_torque
+from fohflc_gym.deployment import (
+    DEP_ACTIVE,
+    DEP_DELAY,
+    DEP_RATE_STEP,
+    DEP_RESOLUTION,
+    DEP_SD_ANGLE,
+    DEP_SD_RATE,
+)
 from fohflc_gym.disturbance import disturbance_at
 from fohflc_gym.payload import payload_at
 from fohflc_gym.plant import accel_coefs, plant_coefs
@@ -189,6 +197,69 @@ def observe(x: np.ndarray, t: float, traj_tab: np.ndarray, obs: np.ndarray) -> N
     obs[14] = t
 
 
+@njit(cache=True, inline="always")
+def measure(obs: np.ndarray, j: int, dep: np.ndarray, noise: np.ndarray,
+            hist: np.ndarray) -> None:
+    """Turn a true observation row into what a sampled controller measures at sample ``j``.
+
+    Encoder quantisation, sensor noise (``noise``: this sample's 4 standard normals) and a
+    delay of ``hist.shape[0] - 1`` samples, as :mod:`fohflc_gym.deployment` specifies; the
+    errors are recomputed from the measured angles and rates and the true reference. ``hist``
+    is the ring buffer of past measurements (filled with the first at ``j = 0``).
+    """
+    q1, q2, w1, w2 = obs[4], obs[5], obs[6], obs[7]
+    res = dep[DEP_RESOLUTION]
+    if res > 0.0:
+        q1 = res * np.floor(q1 / res + 0.5)
+        q2 = res * np.floor(q2 / res + 0.5)
+    if dep[DEP_SD_ANGLE] > 0.0 or dep[DEP_SD_RATE] > 0.0:
+        q1 += dep[DEP_SD_ANGLE] * noise[0]
+        q2 += dep[DEP_SD_ANGLE] * noise[1]
+        w1 += dep[DEP_SD_RATE] * noise[2]
+        w2 += dep[DEP_SD_RATE] * noise[3]
+    m = hist.shape[0]
+    first = 0 if j == 0 else j % m
+    last = m if j == 0 else first + 1
+    for r in range(first, last):
+        hist[r, 0], hist[r, 1], hist[r, 2], hist[r, 3] = q1, q2, w1, w2
+    r = (j + 1) % m  # the oldest entry: sample j - d (or the first, while j < d)
+    obs[4], obs[5], obs[6], obs[7] = hist[r, 0], hist[r, 1], hist[r, 2], hist[r, 3]
+    obs[0] = obs[8] - obs[4]
+    obs[1] = obs[9] - obs[5]
+    obs[2] = obs[10] - obs[6]
+    obs[3] = obs[11] - obs[7]
+
+
+@njit(cache=True, inline="always")
+def actuate(u1: float, u2: float, torque_limit: float, dep: np.ndarray,
+            u_prev: np.ndarray) -> tuple[float, float]:
+    """The torque the actuator applies for a commanded one: clipped to +-``torque_limit``, then
+    moved from the previous sample's torque ``u_prev`` (updated) by at most
+    ``dep[DEP_RATE_STEP]`` = slew limit x control period."""
+    u1 = min(max(u1, -torque_limit), torque_limit)
+    u2 = min(max(u2, -torque_limit), torque_limit)
+    step = dep[DEP_RATE_STEP]
+    if step < np.inf:
+        u1 = u_prev[0] + min(max(u1 - u_prev[0], -step), step)
+        u2 = u_prev[1] + min(max(u2 - u_prev[1], -step), step)
+    u_prev[0], u_prev[1] = u1, u2
+    return u1, u2
+
+
+@njit(cache=True)
+def measure_arm(obs: np.ndarray, j: int, dep: np.ndarray, noise: np.ndarray,
+                hist: np.ndarray) -> None:
+    """:func:`measure` for the env (one arm, called from Python)."""
+    measure(obs, j, dep, noise, hist)
+
+
+@njit(cache=True)
+def actuate_arm(tau: np.ndarray, torque_limit: float, dep: np.ndarray,
+                u_prev: np.ndarray) -> None:
+    """:func:`actuate` for the env: ``tau`` (2,) is replaced by the applied torque."""
+    tau[0], tau[1] = actuate(tau[0], tau[1], torque_limit, dep, u_prev)
+
+
 @njit(cache=True)
 def advance_held(x: np.ndarray, k: int, n_sub: int, n_end: int, tau1: float, tau2: float,
                  sim_dt: float, plant_p: np.ndarray, pay_tab: np.ndarray, dist_tab: np.ndarray,
@@ -337,9 +408,14 @@ def run_continuous(kind, ctrl, n_states, x0, n_steps, sim_dt, plant_p, pay_tab, 
 
 @njit(cache=True, inline="always")
 def run_sampled(kind, ctrl, n_sos, x0, n_end, n_sub, sim_dt, plant_p, pay_tab, dist_tab,
-                traj_tab, max_angle, max_rate, torque_limit, series_e, series_tau, stride,
-                w1, w2, bound, out) -> None:
+                traj_tab, max_angle, max_rate, torque_limit, dep, noise, series_e, series_tau,
+                stride, w1, w2, bound, out) -> None:
     """One run with the controller sampled every ``n_sub`` RK4 steps, torque held between.
+
+    The controller sees what :func:`measure` makes of the state and its torque goes through
+    :func:`actuate` (``dep``: the deployment array, ``noise``: (samples, 4) standard normals,
+    or (0, 4) without noise); with ``dep[DEP_ACTIVE] == 0`` neither changes anything. The
+    series and the IAE are of the true errors.
 
     Early stopping as in :func:`run_continuous`, checked after each control step's IAE update.
 
@@ -352,18 +428,26 @@ def run_sampled(kind, ctrl, n_sos, x0, n_end, n_sub, sim_dt, plant_p, pay_tab, d
     work = np.empty((WORK_ROWS, 4))
     obs = np.empty(OBS_DIM)
     iae_step = np.zeros(2)
+    active = dep[DEP_ACTIVE] > 0.0
+    hist = np.zeros((int(dep[DEP_DELAY]) + 1, 4))
+    u_prev = np.zeros(2)
+    no_noise = np.zeros(4)
     iae1 = iae2 = pk1 = pk2 = 0.0
     diverged = stopped = 0.0
     k = 0
+    j = 0
     while k < n_end:
         observe(x, k * sim_dt, traj_tab, obs)
+        e1, e2 = obs[0], obs[1]
+        if active:
+            measure(obs, j, dep, noise[j] if noise.shape[0] > 0 else no_noise, hist)
         u1, u2 = sampled_torque(kind, obs[0], obs[1], obs[2], obs[3], ctrl, z)
         if not (np.isfinite(u1) and np.isfinite(u2)):
             diverged = 1.0
             break
-        u1 = min(max(u1, -torque_limit), torque_limit)
-        u2 = min(max(u2, -torque_limit), torque_limit)
-        _record(series_e, series_tau, k, stride, obs[0], obs[1], u1, u2)
+        u1, u2 = actuate(u1, u2, torque_limit, dep, u_prev)
+        j += 1
+        _record(series_e, series_tau, k, stride, e1, e2, u1, u2)
         pk1 = max(pk1, abs(u1))
         pk2 = max(pk2, abs(u2))
         k, div = advance_held(x, k, n_sub, n_end, u1, u2, sim_dt, plant_p, pay_tab, dist_tab,
@@ -386,11 +470,12 @@ def run_sampled(kind, ctrl, n_sos, x0, n_end, n_sub, sim_dt, plant_p, pay_tab, d
 @njit(cache=True, parallel=True)
 def run_batch(kind, P, SEC, SOS, rules7, rules3, n_states, n_sos, timing, x0, n_end, n_sub,
               sim_dt, plant_p, pay_tab, dist_tab, traj_tab, max_angle, max_rate, torque_limit,
-              SERIES_E, SERIES_TAU, stride, w1, w2, BOUND, OUT) -> None:
+              dep, noise, SERIES_E, SERIES_TAU, stride, w1, w2, BOUND, OUT) -> None:
     """Run every candidate (row of P, SEC, SOS), in parallel over candidates.
 
     Candidate ``i`` stops early once its partial COF exceeds ``BOUND[i]`` (``inf``: runs to the
-    end); see :func:`run_continuous`.
+    end); see :func:`run_continuous`. ``dep`` and ``noise`` (the deployment conditions, shared
+    by all candidates) apply in sampled timing; see :func:`run_sampled`.
     """
     for i in prange(P.shape[0]):
         ctrl = (P[i], SEC[i], SOS[i], rules7, rules3)
@@ -400,5 +485,5 @@ def run_batch(kind, P, SEC, SOS, rules7, rules3, n_states, n_sos, timing, x0, n_
                            stride, w1, w2, BOUND[i], OUT[i])
         else:
             run_sampled(kind, ctrl, n_sos[i], x0, n_end, n_sub, sim_dt, plant_p, pay_tab,
-                        dist_tab, traj_tab, max_angle, max_rate, torque_limit, SERIES_E[i],
-                        SERIES_TAU[i], stride, w1, w2, BOUND[i], OUT[i])
+                        dist_tab, traj_tab, max_angle, max_rate, torque_limit, dep, noise,
+                        SERIES_E[i], SERIES_TAU[i], stride, w1, w2, BOUND[i], OUT[i])

@@ -8,7 +8,9 @@ loop (:func:`fohflc_gym.engine.run_batch`, parallel over candidates). Two timing
     ``sim_dt`` with the controller evaluated at every RK4 stage.
 ``sampled``
     Zero-order hold at ``control_dt``; operators discretised by Tustin. Identical, operation for
-    operation, to stepping ``TwoLinkArm-v0`` with the policy at the same ``control_dt``.
+    operation, to stepping ``TwoLinkArm-v0`` with the policy at the same ``control_dt``, with
+    the same deployment conditions (``deployment=``: slew limit, encoder, sensor noise, delay;
+    :mod:`fohflc_gym.deployment`).
 
 Controller outputs are clipped to +-``torque_limit``, by default
 :data:`~fohflc_gym.validation.DEFAULT_TORQUE_LIMIT` (20 N m), the env's action bound, so a
@@ -30,6 +32,7 @@ import numpy as np
 
 from fohflc_gym import validation as check
 from fohflc_gym.controllers import Packed, pack, stack
+from fohflc_gym.deployment import Deployment
 from fohflc_gym.engine import (
     CONTINUOUS,
     DEFAULT_MAX_ANGLE,
@@ -133,10 +136,12 @@ class _Conditions:
     stride: int
     max_angle: float
     max_rate: float
+    deployment: Deployment
+    dep: np.ndarray
 
 
 def _conditions(scenario, timing, control_dt, sim_dt, torque_limit, weights, x0, return_series,
-                series_dt, max_angle, max_rate) -> _Conditions:
+                series_dt, max_angle, max_rate, deployment=None) -> _Conditions:
     """Check every run setting, before any work starts."""
     sc = get_scenario(scenario)
     timing = check.timing(timing)
@@ -156,11 +161,16 @@ def _conditions(scenario, timing, control_dt, sim_dt, torque_limit, weights, x0,
     stride = n_sub
     if series_dt is not None:
         stride = n_sub * check.multiple_of("series_dt", series_dt, cdt, "the control step")
+    dep = Deployment.coerce(deployment)
+    if code == CONTINUOUS and not dep.ideal:
+        raise ValueError("deployment conditions (torque_rate_limit, encoder_resolution, "
+                         "sensor_noise, delay) need timing='sampled' with a control_dt: in "
+                         "continuous timing the controller has no samples to apply them to")
     return _Conditions(
         sc, timing, code, cdt, n_sub, check.torque_limit(torque_limit), check.weights(weights),
         x0, bool(return_series), stride,
         check.real("max_angle", max_angle, low=0.0, unit="rad"),
-        check.real("max_rate", max_rate, low=0.0, unit="rad/s"))
+        check.real("max_rate", max_rate, low=0.0, unit="rad/s"), dep, dep.as_array(cdt))
 
 
 def _stop_bounds(stop_above, n: int) -> np.ndarray:
@@ -195,13 +205,16 @@ def _run(packed: list[Packed], c: _Conditions, config: dict | None,
     bound = _stop_bounds(stop_above, n)
     plant_p = sc.plant_params().as_array()
     w1, w2 = c.weights
+    n_samples = -(-sc.n_steps // c.n_sub)
+    noise = c.deployment.noise_table(n_samples) if c.code == SAMPLED else np.zeros((0, 4))
     # One candidate per chunk: runs differ in length (divergence, early stopping), and with
     # numba's default equal split a thread left with the long ones holds up the batch.
     with numba.parallel_chunksize(1):
         run_batch(kind, P, SEC, SOS, packed[0].ctrl[3], packed[0].ctrl[4], n_states, n_sos,
                   c.code, c.x0, sc.n_steps, c.n_sub, sc.sim_dt, plant_p, sc.payload.as_array(),
                   sc.disturbance.as_array(), sc.trajectory.as_array(), c.max_angle, c.max_rate,
-                  c.torque_limit, series_e, series_tau, c.stride, w1, w2, bound, out)
+                  c.torque_limit, c.dep, noise, series_e, series_tau, c.stride, w1, w2, bound,
+                  out)
     iae = out[:, 0:2].copy()
     diverged = out[:, 4] > 0
     # Elementwise, not ``iae @ w``: BLAS kernels differ across CPUs, and these numbers are to
@@ -217,6 +230,8 @@ def _run(packed: list[Packed], c: _Conditions, config: dict | None,
     cfg.update({"scenario": sc.name, "timing": c.timing, "sim_dt": sc.sim_dt,
                 "control_dt": c.control_dt if c.code == SAMPLED else None,
                 "torque_limit": c.torque_limit, "weights": [w1, w2]})
+    if not c.deployment.ideal:
+        cfg["deployment"] = c.deployment.to_dict()
     return BatchResult(
         iae=iae, cof=cof, diverged=diverged, t_end=out[:, 5].copy(), peak_torque=peak,
         limit_reached=limit_reached,
@@ -230,7 +245,7 @@ def run_packed(packed: list[Packed], scenario="nominal", timing: str = "continuo
                torque_limit: float = DEFAULT_TORQUE_LIMIT, weights=(1.0, 1.0), x0=None,
                return_series: bool = False, series_dt: float | None = None,
                max_angle: float = DEFAULT_MAX_ANGLE, max_rate: float = DEFAULT_MAX_RATE,
-               config: dict | None = None, stop_above=None) -> BatchResult:
+               config: dict | None = None, stop_above=None, deployment=None) -> BatchResult:
     """Run already packed controllers of one kind (the engine under both public functions).
 
     Parameters
@@ -265,13 +280,17 @@ def run_packed(packed: list[Packed], scenario="nominal", timing: str = "continuo
         (``inf``: never); ``stopped_early`` says which did, and their ``cof`` is the partial
         COF, a lower bound of the full run's. Bounds at or above the divergence penalty are
         ignored. A run that is not stopped is bit-identical to one without a bound.
+    deployment : Deployment or dict, optional
+        Sensor and actuator conditions of the sampled controller (slew limit, encoder, noise,
+        delay; :mod:`fohflc_gym.deployment`), the same for every candidate; ``None``: ideal.
+        Sampled timing only. The IAE and the series are of the true errors.
 
     Returns
     -------
     BatchResult
     """
     c = _conditions(scenario, timing, control_dt, sim_dt, torque_limit, weights, x0,
-                    return_series, series_dt, max_angle, max_rate)
+                    return_series, series_dt, max_angle, max_rate, deployment)
     if not isinstance(packed, (list, tuple)) or len(packed) < 1 or not all(
             isinstance(pk, Packed) for pk in packed):
         raise ValueError(f"packed must be a non-empty list of Packed controllers, got "
@@ -284,7 +303,8 @@ def evaluate_batch(kind: str, X, scenario="nominal", timing: str = "continuous",
                    *, sim_dt: float | None = None, torque_limit: float = DEFAULT_TORQUE_LIMIT,
                    weights=(1.0, 1.0), x0=None, return_series: bool = False,
                    series_dt: float | None = None, max_angle: float = DEFAULT_MAX_ANGLE,
-                   max_rate: float = DEFAULT_MAX_RATE, stop_above=None) -> BatchResult:
+                   max_rate: float = DEFAULT_MAX_RATE, stop_above=None,
+                   deployment=None) -> BatchResult:
     """Evaluate a population of parameter vectors of one controller kind.
 
     Parameters
@@ -301,7 +321,7 @@ def evaluate_batch(kind: str, X, scenario="nominal", timing: str = "continuous",
         ``sim_dt``); ignored in ``continuous`` timing.
     options : OperatorOptions
         Oustaloup band and order, integral realisation, coupling.
-    sim_dt, weights, x0, return_series, series_dt, max_angle, max_rate, stop_above
+    sim_dt, weights, x0, return_series, series_dt, max_angle, max_rate, stop_above, deployment
         See :func:`run_packed`.
     torque_limit : float
         Clip of the controller output [N m]; default ``DEFAULT_TORQUE_LIMIT`` (20 N m, the
@@ -320,7 +340,7 @@ def evaluate_batch(kind: str, X, scenario="nominal", timing: str = "continuous",
     if not isinstance(options, OperatorOptions):
         raise ValueError(f"options must be an OperatorOptions, got {type(options).__name__}")
     c = _conditions(scenario, timing, control_dt, sim_dt, torque_limit, weights, x0,
-                    return_series, series_dt, max_angle, max_rate)
+                    return_series, series_dt, max_angle, max_rate, deployment)
     params = [layout.to_params(x) for x in X]
     packed = [pack(p, options, c.control_dt, c.torque_limit, sampled=c.code == SAMPLED)
               for p in params]

@@ -13,6 +13,7 @@ import numpy as np
 from fohflc_gym.control import get_kind
 from fohflc_gym.control.kernels import TIMINGS
 from fohflc_gym.control.options import DEFAULT_OPTIONS, OperatorOptions
+from fohflc_gym.deployment import Deployment
 from fohflc_gym.evaluate import evaluate_batch
 from fohflc_gym.scenarios import Scenario, get_scenario
 from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT  # 20 N m, the env's and evaluator's
@@ -40,13 +41,17 @@ class ControllerObjective:
         ``math.inf`` is the paper's unlimited world. Always passed explicitly to
         :func:`~fohflc_gym.evaluate.evaluate_batch`, so the objective never depends on that
         function's default.
+    :param deployment: sensor and actuator conditions of the sampled controller (slew limit,
+        encoder, noise, delay, noise seed; :class:`~fohflc_gym.deployment.Deployment` or a
+        dict), ``None`` for ideal; ``timing="sampled"`` only. Every candidate sees the same
+        noise.
     """
 
     def __init__(self, kind: str = "fohflc", scenario: str | Scenario = "nominal",
                  timing: str = "continuous", control_dt: float | None = None,
                  options: OperatorOptions = DEFAULT_OPTIONS,
                  weights: tuple[float, float] = (1.0, 1.0),
-                 torque_limit: float = DEFAULT_TORQUE_LIMIT) -> None:
+                 torque_limit: float = DEFAULT_TORQUE_LIMIT, deployment=None) -> None:
         self.kind = kind
         self.layout = get_kind(kind).layout
         self.scenario = get_scenario(scenario)
@@ -70,6 +75,11 @@ class ControllerObjective:
         if isinstance(torque_limit, bool) or not tl > 0:
             raise ValueError(f"torque_limit must be > 0 N m (or inf), got {torque_limit!r}")
         self.torque_limit = tl
+        self.deployment = Deployment.coerce(deployment)
+        if not self.deployment.ideal:
+            if timing != "sampled" or control_dt is None:
+                raise ValueError("deployment conditions need timing='sampled' and a control_dt")
+            self.deployment.delay_samples(control_dt)  # whole control periods, or ValueError
         self.reset_step_counts()
 
     def reset_step_counts(self) -> None:
@@ -122,7 +132,7 @@ class ControllerObjective:
         counted in :meth:`step_counts`."""
         r = evaluate_batch(self.kind, X, self.scenario, self.timing, self.control_dt,
                            self.options, weights=self.weights, torque_limit=self.torque_limit,
-                           stop_above=bound)
+                           stop_above=bound, deployment=self.deployment)
         self._count(r)
         return r
 
@@ -130,7 +140,7 @@ class ControllerObjective:
         """Full result (IAE per link, peak torque, ...) of one vector ``x``."""
         return evaluate_batch(self.kind, np.asarray(x)[None, :], self.scenario, self.timing,
                               self.control_dt, self.options, weights=self.weights,
-                              torque_limit=self.torque_limit)[0]
+                              torque_limit=self.torque_limit, deployment=self.deployment)[0]
 
     def params(self, x) -> dict[str, float]:
         """``{name: value}`` of a parameter vector (the layout's names only)."""
@@ -138,9 +148,12 @@ class ControllerObjective:
         return dict(zip(self.names, (float(v) for v in x), strict=True))
 
     def describe(self) -> dict:
-        return {"kind": self.kind, "scenario": self.scenario.to_dict(), "timing": self.timing,
-                "control_dt": self.control_dt, "options": self.options.to_dict(),
-                "weights": list(self.weights), "torque_limit": self.torque_limit}
+        d = {"kind": self.kind, "scenario": self.scenario.to_dict(), "timing": self.timing,
+             "control_dt": self.control_dt, "options": self.options.to_dict(),
+             "weights": list(self.weights), "torque_limit": self.torque_limit}
+        if not self.deployment.ideal:  # ideal runs keep the description (and checkpoints) of old
+            d["deployment"] = self.deployment.to_dict()
+        return d
 
     def __repr__(self) -> str:
         return (f"ControllerObjective(kind={self.kind!r}, scenario={self.scenario.name!r}, "

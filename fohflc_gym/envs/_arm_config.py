@@ -9,6 +9,7 @@ import numpy as np
 from gymnasium import spaces
 
 from fohflc_gym import validation as check
+from fohflc_gym.deployment import IDEAL, Deployment
 from fohflc_gym.engine import DEFAULT_MAX_ANGLE, DEFAULT_MAX_RATE, N_PLANT_STATES, OBS_DIM
 from fohflc_gym.plant import GRAVITY_MODES
 from fohflc_gym.scenarios import Scenario, get_scenario
@@ -41,6 +42,8 @@ class ArmConfig:
     :param reset_noise_scale: half-width of the uniform noise added to the initial state
     :param gravity: ``None`` keeps the scenario's plant (g22 = 0 for the paper's scenarios);
         ``"vertical"`` is eq. 1 as printed, ``"horizontal"`` drops gravity
+    :param deployment: sensor and actuator conditions (:mod:`fohflc_gym.deployment`); its
+        ``delay`` is a whole number of ``control_dt``
     """
 
     scenario: Scenario
@@ -52,22 +55,26 @@ class ArmConfig:
     max_rate: float
     reset_noise_scale: float
     gravity: str | None = None
+    deployment: Deployment = IDEAL
 
     @classmethod
     def build(cls, scenario="nominal", control_dt=DEFAULT_CONTROL_DT, sim_dt=None,
               torque_limit=DEFAULT_TORQUE_LIMIT, weights=(1.0, 1.0), max_angle=DEFAULT_MAX_ANGLE,
-              max_rate=DEFAULT_MAX_RATE, reset_noise_scale=0.0, gravity=None) -> ArmConfig:
+              max_rate=DEFAULT_MAX_RATE, reset_noise_scale=0.0, gravity=None,
+              deployment=None) -> ArmConfig:
         if gravity is not None and (not isinstance(gravity, str) or gravity not in GRAVITY_MODES):
             raise ValueError(f"gravity must be None or one of {GRAVITY_MODES}, got {gravity!r}")
         sc = _with_gravity(get_scenario(scenario), gravity)
         if sim_dt is not None:
             sc = sc.replace(sim_dt=check.sim_dt(sim_dt, sc.duration))
         control_dt, n_sub = check.control_dt(control_dt, sc.sim_dt)
+        dep = Deployment.coerce(deployment)
+        dep.delay_samples(control_dt)  # a delay of whole control periods, or ValueError
         return cls(sc, control_dt, n_sub, check.torque_limit(torque_limit),
                    check.weights(weights), check.real("max_angle", max_angle, low=0.0, unit="rad"),
                    check.real("max_rate", max_rate, low=0.0, unit="rad/s"),
                    check.real("reset_noise_scale", reset_noise_scale, low=0.0, strict_low=False),
-                   gravity)
+                   gravity, dep)
 
     @property
     def sim_dt(self) -> float:

@@ -6,7 +6,16 @@ import gymnasium as gym
 import numpy as np
 
 from fohflc_gym.controllers import no_controller
-from fohflc_gym.engine import OBS_DIM, OBS_SLICES, WORK_ROWS, observe_arms, step_arms
+from fohflc_gym.deployment import Deployment
+from fohflc_gym.engine import (
+    OBS_DIM,
+    OBS_SLICES,
+    WORK_ROWS,
+    actuate_arm,
+    measure_arm,
+    observe_arms,
+    step_arms,
+)
 from fohflc_gym.envs._arm_config import (
     DEFAULT_CONTROL_DT,
     DEFAULT_MAX_ANGLE,
@@ -45,7 +54,10 @@ class TwoLinkArmEnv(gym.Env):
 
     Torques outside the limit are clipped (the only silent coercion); ``info["saturated"]``
     reports which were. A non-finite action raises ``ValueError``. In disturbance scenarios
-    the disturbance is added after the clip, to the controller output, as in the paper.
+    the disturbance is added after the clip, to the controller output, as in the paper. With
+    ``torque_rate_limit`` the applied torque then moves by at most ``torque_rate_limit *
+    control_dt`` per step from the previous one (starting from 0); ``info["torque"]`` is what
+    was applied.
 
     ## Observation Space
 
@@ -68,6 +80,12 @@ class TwoLinkArmEnv(gym.Env):
     | 12  | ddtheta1_ref                    | rad/s^2  |
     | 13  | ddtheta2_ref                    | rad/s^2  |
     | 14  | t, time since reset             | s        |
+
+    Entries 0-7 are *measured*: with ``encoder_resolution``, ``sensor_noise`` or ``delay`` the
+    angles are quantised, angles and rates get Gaussian noise from the env's generator (four
+    draws per step), and the measurement is ``delay / control_dt`` steps old; the errors are
+    recomputed from the measured values (:mod:`fohflc_gym.deployment`). The reward is of the
+    true errors.
 
     ## Rewards
 
@@ -111,6 +129,10 @@ class TwoLinkArmEnv(gym.Env):
     | `gravity`           | str, None     | None      | override the plant's gravity: "vertical" |
     |                     |               |           | (eq. 1 as printed), "joint1" (g22 = 0,   |
     |                     |               |           | the scenarios' own), "horizontal"        |
+    | `torque_rate_limit` | float         | inf       | actuator slew limit [N m/s]              |
+    | `encoder_resolution`| float         | 0.0       | angle quantum [rad]; 0 for none          |
+    | `sensor_noise`      | (float, float)| (0, 0)    | noise std of angle [rad], rate [rad/s]   |
+    | `delay`             | float         | 0.0       | measurement delay [s], whole control_dts |
 
     ``reset(options={"scenario": name})`` switches scenario for that episode and those after.
     ``options`` may hold only ``"scenario"`` and ``"state"``; every option is checked before
@@ -123,7 +145,9 @@ class TwoLinkArmEnv(gym.Env):
 
     ## Version History
 
-    * v0: initial version.
+    * v0: initial version; the deployment conditions (``torque_rate_limit``,
+      ``encoder_resolution``, ``sensor_noise``, ``delay``) were added with defaults that change
+      nothing.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
@@ -132,12 +156,21 @@ class TwoLinkArmEnv(gym.Env):
                  sim_dt: float | None = None, torque_limit: float = DEFAULT_TORQUE_LIMIT,
                  weights=(1.0, 1.0), max_angle: float = DEFAULT_MAX_ANGLE,
                  max_rate: float = DEFAULT_MAX_RATE, reset_noise_scale: float = 0.0,
-                 render_mode: str | None = None, gravity: str | None = None) -> None:
+                 render_mode: str | None = None, gravity: str | None = None,
+                 torque_rate_limit: float = np.inf, encoder_resolution: float = 0.0,
+                 sensor_noise=(0.0, 0.0), delay: float = 0.0) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or one of "
                              f"{self.metadata['render_modes']}, got {render_mode!r}")
+        dep = Deployment(torque_rate_limit=torque_rate_limit,
+                         encoder_resolution=encoder_resolution, sensor_noise=sensor_noise,
+                         delay=delay)
         self.config = ArmConfig.build(scenario, control_dt, sim_dt, torque_limit, weights,
-                                      max_angle, max_rate, reset_noise_scale, gravity)
+                                      max_angle, max_rate, reset_noise_scale, gravity, dep)
+        self._dep = dep.as_array(self.config.control_dt)
+        self._hist = np.zeros((int(dep.delay_samples(self.config.control_dt)) + 1, 4))
+        self._u_prev = np.zeros(2)
+        self._j = 0
         self.render_mode = render_mode
         self.action_space = self.config.action_space()
         self.observation_space = self.config.observation_space()
@@ -183,19 +216,34 @@ class TwoLinkArmEnv(gym.Env):
         self._k[0] = 0
         self._iae[:] = 0.0
         self._done = False
+        self._u_prev[:] = 0.0
+        self._j = 0
         observe_arms(self._x, self._k, cfg.sim_dt, self._tables[3], self._obs)
+        self._measure()
         return self._obs[0].copy(), self._info(np.zeros(2), np.zeros(2, bool), False)
+
+    def _measure(self) -> None:
+        """What the controller sees of the state just observed (the deployment conditions)."""
+        dep = self.config.deployment
+        if dep.ideal:
+            return
+        noise = self.np_random.standard_normal(4) if dep.noisy else np.zeros(4)
+        measure_arm(self._obs[0], self._j, self._dep, noise, self._hist)
+        self._j += 1
 
     def step(self, action):
         if self._done:
             raise RuntimeError("step() called on an ended episode; call reset() first")
         cfg = self._episode
         tau, sat = cfg.clip_action(action, (2,))
+        if not cfg.deployment.ideal:
+            actuate_arm(tau, cfg.torque_limit, self._dep, self._u_prev)
         self._tau[0] = tau
         plant_p, pay, dist, traj = self._tables
         step_arms(self._x, self._k, self._tau, cfg.n_sub, cfg.n_end, cfg.sim_dt, plant_p, pay,
                   dist, traj, cfg.max_angle, cfg.max_rate, self._ctrl, self._work, self._iae_step,
                   self._div, self._obs)
+        self._measure()
         diverged = bool(self._div[0])
         cost_before = self._cost(self._iae)
         self._iae += self._iae_step[0]
