@@ -83,8 +83,14 @@ def _objective(args: argparse.Namespace):
     sc = get_scenario(args.scenario)
     if args.duration is not None:
         sc = sc.replace(duration=args.duration)
+    dep = {"torque_rate_limit": args.torque_rate_limit,
+           "encoder_resolution": args.encoder_resolution,
+           "sensor_noise": tuple(args.sensor_noise), "delay": args.delay,
+           "noise_seed": args.noise_seed}
     return ControllerObjective(args.controller, sc, timing=args.timing,
-                               control_dt=args.control_dt, torque_limit=args.torque_limit)
+                               control_dt=args.control_dt, torque_limit=args.torque_limit,
+                               deployment=dep, effort_weight=args.effort_weight,
+                               effort_measure=args.effort_measure)
 
 
 def _conditions(f, **extra) -> dict:
@@ -96,7 +102,9 @@ def _conditions(f, **extra) -> dict:
     return {"controller": f.kind, "scenario": sc.name, "duration": sc.duration,
             "timing": f.timing, "control_dt": control_dt, "sim_dt": sc.sim_dt,
             "torque_limit": f.torque_limit, "gravity": sc.plant.gravity,
-            "pi_form": f.options.pi_form, "weights": list(f.weights), **extra}
+            "pi_form": f.options.pi_form, "weights": list(f.weights),
+            "deployment": f.deployment.to_dict(),
+            "effort": {"weight": f.effort_weight, "measure": f.effort_measure}, **extra}
 
 
 def _check_checkpoint(folder: Path) -> bool:
@@ -299,6 +307,24 @@ def _common(p: argparse.ArgumentParser) -> None:
                    default=DEFAULT_TORQUE_LIMIT,
                    help="actuator saturation |tau_i| <= limit [N m]; inf = unlimited, the paper's "
                         "world (default: %(default)s, the env's)")
+    d = p.add_argument_group("deployment conditions (--timing sampled; fohflc_gym.deployment)")
+    d.add_argument("--torque-rate-limit", type=_number(float, 0.0, strict=True, allow_inf=True,
+                                                       unit=" N m/s"),
+                   default=math.inf, help="actuator slew limit [N m/s]")
+    d.add_argument("--encoder-resolution", type=_number(float, 0.0, unit=" rad"), default=0.0,
+                   help="angle quantum [rad] (e.g. 2 pi / 4096 for 12 bits); 0 = none")
+    d.add_argument("--sensor-noise", type=_number(float, 0.0), nargs=2, default=[0.0, 0.0],
+                   metavar=("STD_ANGLE", "STD_RATE"),
+                   help="Gaussian noise std of the angles [rad] and rates [rad/s]")
+    d.add_argument("--delay", type=_number(float, 0.0, unit=" s"), default=0.0,
+                   help="measurement delay [s], a whole number of control periods")
+    d.add_argument("--noise-seed", type=_number(int, 0), default=0,
+                   help="seed of the sensor noise (the same noise for every candidate)")
+    d.add_argument("--effort-weight", type=_number(float, 0.0), default=0.0,
+                   help="rho: minimise COF + rho * effort (turns early stopping off)")
+    d.add_argument("--effort-measure", choices=("squared", "variation"), default="squared",
+                   help="effort: int tau^2 dt [N^2 m^2 s] or the torque's total variation "
+                        "[N m]")
     p.add_argument("--executor", default=None,
                    help="none, processes[:N], threads[:N], dask-local[:N], or a Dask scheduler "
                         "address tcp://host:port (default: %(default)s = in-process, all cores)")

@@ -339,7 +339,8 @@ def observe_arms(X, K, sim_dt, traj_tab, obs) -> None:
 # ---------------------------------------------------------------------------------------------
 # Whole closed-loop runs (the batched evaluator). Results go into a row of OUT_FIELDS.
 
-OUT_FIELDS = ("iae1", "iae2", "peak_tau1", "peak_tau2", "diverged", "t_end", "stopped_early")
+OUT_FIELDS = ("iae1", "iae2", "peak_tau1", "peak_tau2", "diverged", "t_end", "stopped_early",
+              "effort", "torque_variation")
 CONTINUOUS, SAMPLED = 0, 1
 
 
@@ -375,6 +376,7 @@ def run_continuous(kind, ctrl, n_states, x0, n_steps, sim_dt, plant_p, pay_tab, 
     td = time_data(0.0, plant_p, pay_tab, dist_tab, traj_tab)
     ea1, ea2 = td[0] - x[0], td[1] - x[1]
     iae1 = iae2 = pk1 = pk2 = 0.0
+    effort = tv = up1 = up2 = 0.0
     diverged = stopped = 0.0
     k = 0
     while k < n_steps:
@@ -387,6 +389,9 @@ def run_continuous(kind, ctrl, n_states, x0, n_steps, sim_dt, plant_p, pay_tab, 
         _record(series_e, series_tau, k, stride, ea1, ea2, u1, u2)
         pk1 = max(pk1, abs(u1))
         pk2 = max(pk2, abs(u2))
+        effort += (u1 * u1 + u2 * u2) * sim_dt
+        tv += abs(u1 - up1) + abs(u2 - up2)
+        up1, up2 = u1, u2
         if is_diverged(xn, max_angle, max_rate) or not (np.isfinite(u1) and np.isfinite(u2)):
             diverged = 1.0
             break
@@ -403,7 +408,7 @@ def run_continuous(kind, ctrl, n_states, x0, n_steps, sim_dt, plant_p, pay_tab, 
     if diverged == 0.0 and stopped == 0.0:
         _record(series_e, series_tau, k, stride, ea1, ea2, u1, u2)
     out[0], out[1], out[2], out[3], out[4], out[5] = iae1, iae2, pk1, pk2, diverged, k * sim_dt
-    out[6] = stopped
+    out[6], out[7], out[8] = stopped, effort, tv
 
 
 @njit(cache=True, inline="always")
@@ -433,6 +438,7 @@ def run_sampled(kind, ctrl, n_sos, x0, n_end, n_sub, sim_dt, plant_p, pay_tab, d
     u_prev = np.zeros(2)
     no_noise = np.zeros(4)
     iae1 = iae2 = pk1 = pk2 = 0.0
+    effort = tv = 0.0
     diverged = stopped = 0.0
     k = 0
     j = 0
@@ -445,13 +451,17 @@ def run_sampled(kind, ctrl, n_sos, x0, n_end, n_sub, sim_dt, plant_p, pay_tab, d
         if not (np.isfinite(u1) and np.isfinite(u2)):
             diverged = 1.0
             break
+        p1, p2 = u_prev[0], u_prev[1]
         u1, u2 = actuate(u1, u2, torque_limit, dep, u_prev)
+        tv += abs(u1 - p1) + abs(u2 - p2)
         j += 1
         _record(series_e, series_tau, k, stride, e1, e2, u1, u2)
         pk1 = max(pk1, abs(u1))
         pk2 = max(pk2, abs(u2))
+        k0 = k
         k, div = advance_held(x, k, n_sub, n_end, u1, u2, sim_dt, plant_p, pay_tab, dist_tab,
                               traj_tab, max_angle, max_rate, ctrl, work, iae_step)
+        effort += (u1 * u1 + u2 * u2) * ((k - k0) * sim_dt)
         iae1 += iae_step[0]
         iae2 += iae_step[1]
         if div:
@@ -464,7 +474,7 @@ def run_sampled(kind, ctrl, n_sos, x0, n_end, n_sub, sim_dt, plant_p, pay_tab, d
         observe(x, k * sim_dt, traj_tab, obs)
         _record(series_e, series_tau, k, stride, obs[0], obs[1], u1, u2)
     out[0], out[1], out[2], out[3], out[4], out[5] = iae1, iae2, pk1, pk2, diverged, k * sim_dt
-    out[6] = stopped
+    out[6], out[7], out[8] = stopped, effort, tv
 
 
 @njit(cache=True, parallel=True)

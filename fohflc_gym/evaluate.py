@@ -38,6 +38,7 @@ from fohflc_gym.engine import (
     DEFAULT_MAX_ANGLE,
     DEFAULT_MAX_RATE,
     N_PLANT_STATES,
+    OUT_FIELDS,
     SAMPLED,
     run_batch,
 )
@@ -64,6 +65,10 @@ class BatchResult:
     :param stopped_early: (n,) bool, the run was stopped because its partial COF exceeded its
         ``stop_above`` bound; its ``cof`` is then only a lower bound of the full run's (and
         ``iae``, ``peak_torque``, ``t_end`` are those of the partial run)
+    :param effort: (n,) control effort ``int (tau1^2 + tau2^2) dt`` [N^2 m^2 s] of the applied
+        torque (rectangle rule: per RK4 step in continuous timing, per held sample in sampled)
+    :param torque_variation: (n,) total variation ``sum |tau_k - tau_{k-1}|`` over both links
+        [N m], from 0 at the start: large when the torque chatters
     :param t: (T,) sample times of the series, if requested
     :param e: (n, T, 2) tracking errors [rad], if requested
     :param tau: (n, T, 2) controller torques [N m], if requested
@@ -82,10 +87,15 @@ class BatchResult:
     tau: np.ndarray | None = None
     config: dict = field(default_factory=dict)
     stopped_early: np.ndarray | None = None
+    effort: np.ndarray | None = None
+    torque_variation: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if self.stopped_early is None:
             self.stopped_early = np.zeros(len(self.cof), dtype=bool)
+        for name in ("effort", "torque_variation"):
+            if getattr(self, name) is None:
+                setattr(self, name, np.full(len(self.cof), np.nan))
 
     def __len__(self) -> int:
         return len(self.cof)
@@ -96,7 +106,8 @@ class BatchResult:
             t_end=float(self.t_end[i]), peak_torque=self.peak_torque[i],
             limit_reached=bool(self.limit_reached[i]), t=self.t,
             e=None if self.e is None else self.e[i],
-            tau=None if self.tau is None else self.tau[i], config=self.config)
+            tau=None if self.tau is None else self.tau[i], config=self.config,
+            effort=float(self.effort[i]), torque_variation=float(self.torque_variation[i]))
 
 
 @dataclass
@@ -113,11 +124,14 @@ class EvalResult:
     e: np.ndarray | None = None
     tau: np.ndarray | None = None
     config: dict = field(default_factory=dict)
+    effort: float = float("nan")
+    torque_variation: float = float("nan")
 
     def to_dict(self) -> dict:
         return {"iae": [float(v) for v in self.iae], "cof": self.cof, "diverged": self.diverged,
                 "t_end": self.t_end, "peak_torque": [float(v) for v in self.peak_torque],
-                "limit_reached": self.limit_reached}
+                "limit_reached": self.limit_reached, "effort": self.effort,
+                "torque_variation": self.torque_variation}
 
 
 @dataclass(frozen=True)
@@ -201,7 +215,7 @@ def _run(packed: list[Packed], c: _Conditions, config: dict | None,
     n_t = sc.n_steps // c.stride + 1 if c.return_series else 0
     series_e = np.full((n, n_t, 2), np.nan)
     series_tau = np.full((n, n_t, 2), np.nan)
-    out = np.zeros((n, 7))
+    out = np.zeros((n, len(OUT_FIELDS)))
     bound = _stop_bounds(stop_above, n)
     plant_p = sc.plant_params().as_array()
     w1, w2 = c.weights
@@ -237,7 +251,8 @@ def _run(packed: list[Packed], c: _Conditions, config: dict | None,
         limit_reached=limit_reached,
         t=np.arange(n_t) * c.stride * sc.sim_dt if c.return_series else None,
         e=series_e if c.return_series else None, tau=series_tau if c.return_series else None,
-        config=cfg, stopped_early=stopped)
+        config=cfg, stopped_early=stopped, effort=out[:, 7].copy(),
+        torque_variation=out[:, 8].copy())
 
 
 def run_packed(packed: list[Packed], scenario="nominal", timing: str = "continuous",

@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from fohflc_gym import validation as check
 from fohflc_gym.control import get_kind
 from fohflc_gym.control.kernels import TIMINGS
 from fohflc_gym.control.options import DEFAULT_OPTIONS, OperatorOptions
@@ -17,6 +18,9 @@ from fohflc_gym.deployment import Deployment
 from fohflc_gym.evaluate import evaluate_batch
 from fohflc_gym.scenarios import Scenario, get_scenario
 from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT  # 20 N m, the env's and evaluator's
+
+EFFORT_MEASURES = ("squared", "variation")
+AGGREGATES = ("mean", "max")
 
 
 class ControllerObjective:
@@ -45,13 +49,18 @@ class ControllerObjective:
         encoder, noise, delay, noise seed; :class:`~fohflc_gym.deployment.Deployment` or a
         dict), ``None`` for ideal; ``timing="sampled"`` only. Every candidate sees the same
         noise.
+    :param effort_weight: ``rho >= 0``: the value is ``COF + rho * effort`` (a diverged run
+        still scores the divergence penalty alone); early stopping is off when ``rho > 0``
+    :param effort_measure: ``"squared"`` (``int tau1^2 + tau2^2 dt`` [N^2 m^2 s]) or
+        ``"variation"`` (total variation of the applied torque [N m], which penalises chatter)
     """
 
     def __init__(self, kind: str = "fohflc", scenario: str | Scenario = "nominal",
                  timing: str = "continuous", control_dt: float | None = None,
                  options: OperatorOptions = DEFAULT_OPTIONS,
                  weights: tuple[float, float] = (1.0, 1.0),
-                 torque_limit: float = DEFAULT_TORQUE_LIMIT, deployment=None) -> None:
+                 torque_limit: float = DEFAULT_TORQUE_LIMIT, deployment=None,
+                 effort_weight: float = 0.0, effort_measure: str = "squared") -> None:
         self.kind = kind
         self.layout = get_kind(kind).layout
         self.scenario = get_scenario(scenario)
@@ -80,6 +89,15 @@ class ControllerObjective:
             if timing != "sampled" or control_dt is None:
                 raise ValueError("deployment conditions need timing='sampled' and a control_dt")
             self.deployment.delay_samples(control_dt)  # whole control periods, or ValueError
+        if effort_measure not in EFFORT_MEASURES:
+            raise ValueError(f"effort_measure must be one of {list(EFFORT_MEASURES)}, got "
+                             f"{effort_measure!r}")
+        self.effort_measure = effort_measure
+        self.effort_weight = check.real("effort_weight", effort_weight, low=0.0,
+                                        strict_low=False)
+        # The engine's early stop compares the partial IAE-COF with the bound; with an effort
+        # term that is no longer the value, so bounds are not taken.
+        self.supports_bound = self.effort_weight == 0.0
         self.reset_step_counts()
 
     def reset_step_counts(self) -> None:
@@ -124,8 +142,17 @@ class ControllerObjective:
     supports_bound = True
 
     def __call__(self, X, bound=None):
+        if bound is not None and not self.supports_bound:
+            raise ValueError("this objective has an effort term and takes no bound")
         r = self.run(X, bound)
-        return r.cof if bound is None else (r.cof, r.stopped_early)
+        return self.value(r) if bound is None else (r.cof, r.stopped_early)
+
+    def value(self, r) -> np.ndarray:
+        """The objective's values of a result: the COF, plus the weighted effort if any."""
+        if self.effort_weight == 0.0:
+            return r.cof
+        e = r.effort if self.effort_measure == "squared" else r.torque_variation
+        return np.where(r.diverged, r.cof, r.cof + self.effort_weight * e)
 
     def run(self, X, bound=None):
         """The full :class:`~fohflc_gym.evaluate.BatchResult` of ``X`` (``t_end`` included),
@@ -151,10 +178,74 @@ class ControllerObjective:
         d = {"kind": self.kind, "scenario": self.scenario.to_dict(), "timing": self.timing,
              "control_dt": self.control_dt, "options": self.options.to_dict(),
              "weights": list(self.weights), "torque_limit": self.torque_limit}
-        if not self.deployment.ideal:  # ideal runs keep the description (and checkpoints) of old
+        # Only what differs from the defaults, so older checkpoints still match their runs.
+        if not self.deployment.ideal:
             d["deployment"] = self.deployment.to_dict()
+        if self.effort_weight:
+            d["effort"] = {"weight": self.effort_weight, "measure": self.effort_measure}
         return d
 
     def __repr__(self) -> str:
         return (f"ControllerObjective(kind={self.kind!r}, scenario={self.scenario.name!r}, "
                 f"timing={self.timing!r}, torque_limit={self.torque_limit!r})")
+
+
+class ScenarioSetObjective:
+    """A robust objective: one controller's value over several scenarios and noise seeds.
+
+    ``f(X)`` is the mean (or the worst case, ``aggregate="max"``) over every (scenario, noise
+    seed) pair of the :class:`ControllerObjective` value, which takes every other keyword of
+    that class (``timing``, ``control_dt``, ``deployment``, ``effort_weight``, ...). Noise seeds
+    replace the deployment's ``noise_seed``; without sensor noise give one seed. No early
+    stopping (a mean of partial runs bounds nothing per run). Picklable.
+
+    :param kind: controller kind
+    :param scenarios: scenario names or objects (``"all"``: the paper's 16)
+    :param aggregate: ``"mean"`` or ``"max"``
+    :param noise_seeds: seeds of the sensor noise, one objective each
+    """
+
+    supports_bound = False
+
+    def __init__(self, kind: str = "fohflc", scenarios="all", aggregate: str = "mean",
+                 noise_seeds=(0,), **kwargs) -> None:
+        from dataclasses import replace
+
+        from fohflc_gym.scenarios import SCENARIOS
+
+        if aggregate not in AGGREGATES:
+            raise ValueError(f"aggregate must be one of {list(AGGREGATES)}, got {aggregate!r}")
+        names = list(SCENARIOS) if scenarios == "all" else list(scenarios)
+        if not names:
+            raise ValueError("scenarios must name at least one scenario (or be 'all')")
+        seeds = list(noise_seeds)
+        if not seeds or any(isinstance(v, bool) or not isinstance(v, (int, np.integer))
+                            or v < 0 for v in seeds):
+            raise ValueError(f"noise_seeds must be integers >= 0, at least one, got "
+                             f"{noise_seeds!r}")
+        dep = Deployment.coerce(kwargs.pop("deployment", None))
+        self.kind, self.aggregate, self.noise_seeds = kind, aggregate, [int(v) for v in seeds]
+        self.parts = [ControllerObjective(kind, sc, deployment=replace(dep, noise_seed=s),
+                                          **kwargs) for sc in names for s in self.noise_seeds]
+        first = self.parts[0]
+        self.layout, self.options, self.timing = first.layout, first.options, first.timing
+        self.control_dt, self.torque_limit, self.weights = (first.control_dt, first.torque_limit,
+                                                            first.weights)
+        self.scenario = first.scenario
+
+    bounds = ControllerObjective.bounds
+    scale = ControllerObjective.scale
+    names = ControllerObjective.names
+    params = ControllerObjective.params
+
+    def __call__(self, X) -> np.ndarray:
+        V = np.stack([f(X) for f in self.parts])
+        return V.mean(axis=0) if self.aggregate == "mean" else V.max(axis=0)
+
+    def describe(self) -> dict:
+        return {"kind": self.kind, "aggregate": self.aggregate, "noise_seeds": self.noise_seeds,
+                "parts": [f.describe() for f in self.parts[::len(self.noise_seeds)]]}
+
+    def __repr__(self) -> str:
+        return (f"ScenarioSetObjective(kind={self.kind!r}, {len(self.parts)} runs, "
+                f"aggregate={self.aggregate!r})")

@@ -44,6 +44,11 @@ def test_env_equals_evaluator(make, cond):
                    deployment={**cond, "noise_seed": 7})
     np.testing.assert_allclose(ep.info["iae"], res.iae, rtol=1e-12)
     np.testing.assert_allclose(np.abs(ep.tau).max(axis=0), res.peak_torque, rtol=1e-12)
+    # effort and total variation of the applied (held) torque, from the env's torques
+    tau = ep.tau[:-1]  # the last row repeats the last torque
+    assert res.effort == pytest.approx(np.sum(tau ** 2) * DT, rel=1e-10)
+    tv = np.abs(np.diff(np.vstack([np.zeros(2), tau]), axis=0)).sum()
+    assert res.torque_variation == pytest.approx(tv, rel=1e-10)
     if cond:
         assert res.config["deployment"]["noise_seed"] == 7
         ideal = evaluate(ctrl, sc, timing="sampled", control_dt=DT)
@@ -175,3 +180,45 @@ def test_tuning_objective_runs_the_conditions():
     assert "deployment" not in ControllerObjective("pid", sc, "sampled", DT).describe()
     with pytest.raises(ValueError, match="need timing='sampled' and a control_dt"):
         ControllerObjective("pid", sc, deployment=ALL)
+
+
+def test_continuous_effort_is_the_rk4_step_sum():
+    sc = short_scenario(0.05)
+    res = evaluate(PID(), sc, return_series=True)  # series every sim_dt: the stage-1 torques
+    tau = res.tau[:-1]
+    assert res.effort == pytest.approx(np.sum(tau ** 2) * sc.sim_dt, rel=1e-10)
+    tv = np.abs(np.diff(np.vstack([np.zeros(2), tau]), axis=0)).sum()
+    assert res.torque_variation == pytest.approx(tv, rel=1e-10)
+
+
+def test_effort_term_and_robust_objective():
+    from fohflc_gym.objective import ControllerObjective, ScenarioSetObjective
+
+    scs = [short_scenario(0.2), short_scenario(0.2, "dist-link2")]
+    x = get_layout("pid").to_vector(PID().params)[None, :]
+    plain = ControllerObjective("pid", scs[0], "sampled", DT)
+    sq = ControllerObjective("pid", scs[0], "sampled", DT, effort_weight=1e-3)
+    tv = ControllerObjective("pid", scs[0], "sampled", DT, effort_weight=1e-3,
+                             effort_measure="variation")
+    r = plain.run(x)
+    assert sq(x)[0] == r.cof[0] + 1e-3 * r.effort[0]
+    assert tv(x)[0] == r.cof[0] + 1e-3 * r.torque_variation[0]
+    assert plain.supports_bound and not sq.supports_bound
+    assert sq.describe()["effort"] == {"weight": 1e-3, "measure": "squared"}
+    with pytest.raises(ValueError, match="effort_measure must be one of"):
+        ControllerObjective("pid", scs[0], effort_measure="peak")
+    with pytest.raises(ValueError, match="effort_weight must be"):
+        ControllerObjective("pid", scs[0], effort_weight=-1.0)
+    # mean and worst case over scenarios x noise seeds
+    dep = {"sensor_noise": (1e-4, 1e-3)}
+    each = [ControllerObjective("pid", sc, "sampled", DT, deployment={**dep, "noise_seed": s})(x)[0]
+            for sc in scs for s in (0, 1)]
+    mean = ScenarioSetObjective("pid", scs, "mean", (0, 1), timing="sampled", control_dt=DT,
+                                deployment=dep)
+    worst = ScenarioSetObjective("pid", scs, "max", (0, 1), timing="sampled", control_dt=DT,
+                                 deployment=dep)
+    assert mean(x)[0] == pytest.approx(np.mean(each), rel=1e-15) and worst(x)[0] == max(each)
+    assert len(set(each)) == 4  # seeds and scenarios all differ
+    assert mean.bounds.shape == (6, 2) and len(mean.describe()["parts"]) == 2
+    with pytest.raises(ValueError, match="aggregate must be one of"):
+        ScenarioSetObjective("pid", scs, "median")

@@ -359,3 +359,26 @@ def test_compare_tuners_resume_extends_to_a_larger_budget(tmp_path):
         assert a["tuners"][t]["best"] == b["tuners"][t]["best"]
     with pytest.raises(ValueError, match="only extend it to a larger budget"):
         call(*base, "--budget", 20, "--out", ext, "--resume")
+
+
+def test_tune_under_deployment_conditions(tmp_path):
+    out = tmp_path / "dep"
+    assert call("tune", "--controller", "pid", "--tuner", "random", "--budget", 8,
+                "--duration", 0.05, "--timing", "sampled", "--control-dt", 1e-3,
+                "--torque-rate-limit", 2000, "--encoder-resolution", 1e-3,
+                "--sensor-noise", 1e-4, 1e-3, "--delay", 2e-3, "--noise-seed", 3,
+                "--effort-weight", 1e-4, "--out", out, "--quiet") == 0
+    tune = json.loads((out / "tune.json").read_text())
+    cond = tune["provenance"]["conditions"]
+    assert cond["deployment"]["delay"] == 2e-3 and cond["deployment"]["noise_seed"] == 3
+    assert cond["effort"] == {"weight": 1e-4, "measure": "squared"}
+    from fohflc_gym.objective import ControllerObjective
+    from fohflc_gym.scenarios import get_scenario
+
+    f = ControllerObjective("pid", get_scenario("nominal").replace(duration=0.05), "sampled",
+                            1e-3, deployment={**cond["deployment"]}, effort_weight=1e-4)
+    x = np.array([tune["best"]["params"][n] for n in f.names])
+    assert f(x[None, :])[0] == tune["result"]["fun"]
+    with pytest.raises(ValueError, match="need timing='sampled'"):
+        call("tune", "--controller", "pid", "--budget", 8, "--delay", 1e-3, "--out",
+             tmp_path / "bad", "--quiet")
