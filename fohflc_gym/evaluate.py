@@ -356,6 +356,10 @@ def evaluate_batch(kind: str, X, scenario="nominal", timing: str = "continuous",
         raise ValueError(f"options must be an OperatorOptions, got {type(options).__name__}")
     c = _conditions(scenario, timing, control_dt, sim_dt, torque_limit, weights, x0,
                     return_series, series_dt, max_angle, max_rate, deployment)
+    if options.fo_discretisation != "tustin-oustaloup" and c.code == CONTINUOUS:
+        raise ValueError(f"fo_discretisation={options.fo_discretisation!r} is a sampled "
+                         "realisation: use timing='sampled' with a control_dt (continuous "
+                         "timing integrates the Oustaloup sections)")
     params = [layout.to_params(x) for x in X]
     packed = [pack(p, options, c.control_dt, c.torque_limit, sampled=c.code == SAMPLED)
               for p in params]

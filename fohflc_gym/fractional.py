@@ -224,6 +224,8 @@ def sos_step(u: float, sos: np.ndarray, zi: np.ndarray) -> float:
     float
         Output sample.
     """
+    if sos.shape[0] > 0 and sos[0, 3] < 0.0:  # a Grunwald-Letnikov block (gl_block)
+        return _gl_step(u, sos, zi)
     v = u
     for i in range(sos.shape[0]):
         y = sos[i, 0] * v + zi[i, 0]
@@ -231,6 +233,46 @@ def sos_step(u: float, sos: np.ndarray, zi: np.ndarray) -> float:
         zi[i, 1] = sos[i, 2] * v - sos[i, 5] * y
         v = y
     return v
+
+
+@njit(cache=True)
+def _gl_step(u: float, blk: np.ndarray, zi: np.ndarray) -> float:
+    """One sample of a Grunwald-Letnikov block (layout in :meth:`FractionalOperator.gl_block`).
+
+    ``y = scale * sum_j w_j u[k - j]`` over the last ``N`` inputs, held in ``zi[1:]`` as a
+    shift register (newest first), then the trapezoid integrator when flagged, whose state is
+    ``zi[0]`` (its last output, its last input).
+    """
+    m = blk.shape[0]
+    acc = blk[0, 0] * u
+    for r in range(1, m):
+        acc += blk[r, 0] * zi[r, 0] + blk[r, 1] * zi[r, 1]
+    for r in range(m - 1, 1, -1):
+        zi[r, 1] = zi[r, 0]
+        zi[r, 0] = zi[r - 1, 1]
+    if m > 1:
+        zi[1, 1] = zi[1, 0]
+        zi[1, 0] = u
+    v = blk[0, 1] * acc
+    if blk[0, 4] > 0.0:  # followed by dt/2 (1 + z^-1)/(1 - z^-1)
+        y = zi[0, 0] + blk[0, 4] * (v + zi[0, 1])
+        zi[0, 0] = y
+        zi[0, 1] = v
+        return y
+    return v
+
+
+def gl_weights(alpha: float, n: int) -> np.ndarray:
+    """Grunwald-Letnikov weights ``w_j = (-1)^j binom(alpha, j)``, ``j = 0..n``.
+
+    By the recursion ``w_0 = 1``, ``w_j = w_{j-1} (1 - (alpha + 1) / j)`` in plain float
+    arithmetic (the same bits on every CPU). ``alpha > 0``: derivative, ``< 0``: integral.
+    """
+    w = np.empty(n + 1)
+    w[0] = 1.0
+    for j in range(1, n + 1):
+        w[j] = w[j - 1] * (1.0 - (alpha + 1.0) / j)
+    return w
 
 
 @njit(cache=True)
@@ -368,6 +410,7 @@ class FractionalOperator:
         self.is_integer: bool = self.order == 1.0
         self._sec, self._gain = self._build_sections()
         self._sos_cache: dict[float, np.ndarray] = {}
+        self._gl_cache: dict[tuple[float, float], np.ndarray] = {}
 
     def __repr__(self) -> str:
         return (
@@ -543,6 +586,52 @@ class FractionalOperator:
         k = math.prod(factors[:, 0].tolist())
         zd, pd, kd = signal.bilinear_zpk(zeros, poles, k, 1.0 / dt)
         return signal.zpk2sos(zd, pd, kd)
+
+    def gl_block(self, dt: float, memory: float) -> np.ndarray:
+        """The Grunwald-Letnikov realisation at period ``dt`` with ``memory`` seconds of past.
+
+        ``D^c u(t_k) ~ dt^-c sum_{j=0}^{N} w_j u(t_{k-j})``, ``N = round(memory / dt)`` (the
+        short-memory principle: older inputs are dropped; zero input before ``t_0``), with
+        :func:`gl_weights` of ``alpha = c``; a plain integral ``I^c`` uses ``alpha = -c``, the
+        exact-dc integral ``(1/s) D^(1-c)`` the derivative of order ``1 - c`` followed by the
+        trapezoid integrator. Integer orders keep :meth:`sos` (backward difference, trapezoid).
+
+        Returns
+        -------
+        ndarray of float64, shape (1 + ceil(N / 2), 6)
+            A block :func:`sos_step` recognises by ``[0, 3] = -1``: row 0 ``(w_0, dt^-alpha,
+            N, -1, dt/2 or 0, 0)``, then ``(w_{2r-1}, w_{2r}, 0, 0, 0, 0)`` for row ``r``. Its
+            state (``initial_state``-like zeros of shape (rows, 2)) holds the last N inputs.
+        """
+        dt = _check_dt(dt)
+        if not (isinstance(memory, Real) and not isinstance(memory, bool)
+                and math.isfinite(memory) and memory >= dt):
+            raise ValueError(f"gl_memory must be a finite number >= the sample period "
+                             f"({dt:g} s), got {memory!r}")
+        if self.is_integer:
+            return self.sos(dt)
+        key = (dt, float(memory))
+        cached = self._gl_cache.get(key)
+        if cached is not None:
+            return cached.copy()
+        n = max(1, int(round(memory / dt)))
+        trapezoid = 0.0
+        if self.kind == "derivative":
+            alpha = self.order
+        elif self.integral == "plain":
+            alpha = -self.order
+        else:
+            alpha, trapezoid = 1.0 - self.order, 0.5 * dt
+        w = gl_weights(alpha, n)
+        rows = 1 + (n + 1) // 2
+        blk = np.zeros((rows, 6))
+        blk[0, :5] = (w[0], math.pow(dt, -alpha), float(n), -1.0, trapezoid)
+        tail = np.zeros(2 * (rows - 1))
+        tail[:n] = w[1:]
+        blk[1:, 0] = tail[0::2]
+        blk[1:, 1] = tail[1::2]
+        self._gl_cache[key] = blk
+        return blk.copy()
 
     # ---- state and simulation --------------------------------------------------------------
 

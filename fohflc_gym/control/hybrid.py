@@ -141,7 +141,9 @@ def pack_hybrid(params: HybridParams, options: OperatorOptions, control_dt: floa
         p[H_NSEC + j], p[H_GAIN + j] = len(sec), gain
         secs.append(sec)
         if sampled:
-            soss.append(op.sos(control_dt))
+            soss.append(op.gl_block(control_dt, options.gl_memory)
+                        if options.fo_discretisation == "grunwald-letnikov"
+                        else op.sos(control_dt))
             p[H_NSOS + j] = len(soss[-1])
     sec = np.ascontiguousarray(np.vstack(secs)) if secs else np.zeros((0, 3))
     sos = np.ascontiguousarray(np.vstack(soss)) if soss else np.zeros((0, 6))

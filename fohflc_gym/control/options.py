@@ -15,6 +15,10 @@ COUPLINGS = ("cross", "same")
 # docs/assumptions.md shows only "literal" (with g22 = 0) brings both controllers of Table 4
 # within 1.34x of the paper on both links, so it is the default.
 PI_FORMS = ("literal", "integral")
+#: How a sampled controller discretises its fractional operators: Tustin of the Oustaloup
+#: approximation (the default, the continuous design sampled), or Grunwald-Letnikov with a
+#: finite memory (the short-memory principle); continuous timing always uses Oustaloup.
+FO_DISCRETISATIONS = ("tustin-oustaloup", "grunwald-letnikov")
 
 
 @dataclass(frozen=True)
@@ -29,6 +33,10 @@ class OperatorOptions:
     :param coupling: ``"cross"`` (C-FOFLC of link i reads the other link's error) or ``"same"``
     :param pi_form: ``"literal"`` (eqs. 4-5 as printed: Ku y + Kd D^(1-delta) y) or
         ``"integral"`` (Ku y + Kd I^delta y), see :data:`PI_FORMS`
+    :param fo_discretisation: sampled timing's realisation of the fractional operators,
+        ``"tustin-oustaloup"`` or ``"grunwald-letnikov"`` (:data:`FO_DISCRETISATIONS`)
+    :param gl_memory: Grunwald-Letnikov memory length [s] (``N = round(gl_memory /
+        control_dt)`` past samples), >= the control period
     """
 
     wb: float = 1e-3
@@ -37,8 +45,16 @@ class OperatorOptions:
     integral: str = "exact-dc"
     coupling: str = "cross"
     pi_form: str = "literal"
+    fo_discretisation: str = "tustin-oustaloup"
+    gl_memory: float = 1.0
 
     def __post_init__(self) -> None:
+        if self.fo_discretisation not in FO_DISCRETISATIONS:
+            raise ValueError(f"fo_discretisation must be one of {FO_DISCRETISATIONS}, got "
+                             f"{self.fo_discretisation!r}")
+        gm = self.gl_memory
+        if isinstance(gm, bool) or not isinstance(gm, (int, float)) or not 0 < gm < float("inf"):
+            raise ValueError(f"gl_memory must be a finite number > 0 s, got {gm!r}")
         if self.coupling not in COUPLINGS:
             raise ValueError(f"coupling must be one of {COUPLINGS}, got {self.coupling!r}")
         if self.pi_form not in PI_FORMS:
@@ -48,7 +64,12 @@ class OperatorOptions:
         oustaloup(0.5, self.wb, self.wh, self.n)  # validates band and n
 
     def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
+        d = dataclasses.asdict(self)
+        if self.fo_discretisation == "tustin-oustaloup":
+            # the fields GL added, left out when unused: records and checkpoints made before
+            # them still describe the same options
+            del d["fo_discretisation"], d["gl_memory"]
+        return d
 
 
 DEFAULT_OPTIONS = OperatorOptions()
