@@ -4,7 +4,9 @@
 - :mod:`~fohflc.studies.assumptions` (``fohflc study assumptions``): which reading of the
   paper's open points reproduces its Table 4;
 - :mod:`~fohflc.studies.step_growth` (``fohflc study step-growth``): IAE against the RK4 step,
-  and the step at which each controller stops being accurate or stable.
+  and the step at which each controller stops being accurate or stable;
+- :mod:`~fohflc.studies.deployment` (``fohflc study deployment``): the three controllers
+  tuned and compared at digital control periods under sensor and actuator conditions.
 """
 
 from __future__ import annotations
@@ -18,9 +20,9 @@ def studies() -> dict:
     Imported here, not at the package's import, so that ``python -m fohflc.studies.<module>``
     does not find its module already imported.
     """
-    from fohflc.studies import assumptions, step_growth
+    from fohflc.studies import assumptions, deployment, step_growth
 
-    return {"assumptions": assumptions, "step-growth": step_growth}
+    return {"assumptions": assumptions, "step-growth": step_growth, "deployment": deployment}
 
 
 def _run_study(args: argparse.Namespace) -> int:

@@ -1,0 +1,526 @@
+"""Does FOHFLC's advantage survive a digital controller with real sensors and actuators?
+
+The paper's world is continuous-time control with perfect sensing and no actuator limit. This
+study tunes FOHFLC, IOHFLC and PID again at several control periods under the conditions of a
+real arm (20 N m torque limit, a slew-limited actuator, an encoder, sensor noise and a
+one-sample delay: :data:`PROFILES`), over several tuning seeds, evaluates every tuned controller
+on the paper's 16 scenarios under the same conditions (with evaluation noise other than the
+tuning noise), and reports per period the ranking with its uncertainty across seeds
+(:mod:`fohflc_gym.stats`), analogues of the paper's Tables 4-6, effort and chatter, and the COF
+against the control period. The continuous-time controller (ideal sensing, 20 N m) is the
+reference; the shipped learned policies are evaluated at their 10 ms period. FOHFLC's tuned
+gains are also run with the Grunwald-Letnikov realisation of its operators.
+
+    fohflc study deployment --budget quick --out docs/results/deployment
+
+Every tune is checkpointed (``tuning/``) and every finished cell saved (``cells/``), so an
+interrupted run continues with ``--resume``; a saved cell is re-checked (its nominal
+evaluation is recomputed and must match bit for bit) before it is used.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+PERIODS = (1e-4, 1e-3, 1e-2)
+CONTROLLERS = ("fohflc", "iohflc", "pid")
+LEARNED = ("sac", "ppo", "residual-sac")
+LEARNED_DT = 1e-2
+BUDGETS = {"quick": 500, "paper": 5025}
+TORQUE_LIMIT = 20.0
+#: Evaluation noise seed = this + tuning seed: a controller is not judged on the noise it was
+#: tuned on.
+EVAL_NOISE_OFFSET = 1000
+GL_MEMORY = 0.5
+#: Sensor and actuator conditions; ``delay_samples`` is in control periods (a digital
+#: controller's computation delay is one period, whatever the period).
+PROFILES = {
+    # a 16-bit absolute encoder per joint, angle noise of half a count, a drive's velocity
+    # estimate good to 5 mrad/s, and a torque loop that slews the 40 N m range in 4 ms
+    "industrial": {"encoder_bits": 16, "sensor_noise": (5e-5, 5e-3), "torque_rate_limit": 1e4,
+                   "delay_samples": 1},
+    # a 12-bit magnetic encoder (AS5600 class), ten times the noise, a 5x slower slew
+    "hobby": {"encoder_bits": 12, "sensor_noise": (5e-4, 5e-2), "torque_rate_limit": 2e3,
+              "delay_samples": 1},
+}
+
+
+def period_label(period: float | None) -> str:
+    return "continuous" if period is None else f"{period:g}"
+
+
+def deployment_for(profile: str, period: float, noise_seed: int):
+    """The :class:`~fohflc_gym.deployment.Deployment` of ``profile`` at ``period`` [s]."""
+    from fohflc_gym.deployment import Deployment
+
+    p = PROFILES[profile]
+    return Deployment(torque_rate_limit=p["torque_rate_limit"],
+                      encoder_resolution=2 * math.pi / 2 ** p["encoder_bits"],
+                      sensor_noise=tuple(p["sensor_noise"]),
+                      delay=p["delay_samples"] * period, noise_seed=noise_seed)
+
+
+# -- one cell: tune a controller at a period with a seed, then evaluate it ---------------------
+
+def _scenario(name: str, duration: float | None):
+    from fohflc_gym.scenarios import get_scenario
+
+    sc = get_scenario(name)
+    return sc if duration is None else sc.replace(duration=duration)
+
+
+def _objective(kind: str, period: float | None, seed: int, cfg: dict):
+    from fohflc_gym.objective import ControllerObjective
+
+    sc = _scenario("nominal", cfg["duration"])
+    if period is None:
+        return ControllerObjective(kind, sc, "continuous", None, torque_limit=TORQUE_LIMIT)
+    return ControllerObjective(kind, sc, "sampled", period, torque_limit=TORQUE_LIMIT,
+                               deployment=deployment_for(cfg["profile"], period, seed))
+
+
+def evaluate_gains(kind: str, x: np.ndarray, period: float | None, noise_seed: int, cfg: dict,
+                   scenarios: list[str], options=None) -> list[dict]:
+    """Rows (IAE, COF, peak torque, effort, torque variation, diverged) on ``scenarios``."""
+    from fohflc_gym.control.options import DEFAULT_OPTIONS
+    from fohflc_gym.evaluate import evaluate_batch
+
+    rows = []
+    for name in scenarios:
+        sc = _scenario(name, cfg["duration"])
+        if period is None:
+            r = evaluate_batch(kind, x[None, :], sc, "continuous", None, DEFAULT_OPTIONS,
+                               torque_limit=TORQUE_LIMIT)[0]
+        else:
+            r = evaluate_batch(kind, x[None, :], sc, "sampled", period,
+                               options or DEFAULT_OPTIONS, torque_limit=TORQUE_LIMIT,
+                               deployment=deployment_for(cfg["profile"], period, noise_seed))[0]
+        rows.append(_row(name, r.iae, r.cof, r.peak_torque, r.effort, r.torque_variation,
+                         r.diverged))
+    return rows
+
+
+def _row(name, iae, cof, peak, effort, tv, diverged) -> dict:
+    return {"scenario": name, "iae1": float(iae[0]), "iae2": float(iae[1]), "cof": float(cof),
+            "peak_torque1": float(peak[0]), "peak_torque2": float(peak[1]),
+            "effort": float(effort), "torque_variation": float(tv), "diverged": bool(diverged)}
+
+
+def _cell_config(kind: str, period: float | None, seed: int, cfg: dict) -> dict:
+    dep = None if period is None else deployment_for(cfg["profile"], period, seed).to_dict()
+    return {"controller": kind, "period": period, "seed": seed, "budget": cfg["budget"],
+            "tuner": "cuckoo", "duration": cfg["duration"], "scenarios": cfg["scenarios"],
+            "profile": cfg["profile"] if period is not None else None, "deployment": dep,
+            "torque_limit": TORQUE_LIMIT, "gl_memory": GL_MEMORY}
+
+
+def run_cell(kind: str, period: float | None, seed: int, cfg: dict, out: Path,
+             progress=None) -> dict:
+    """Tune (checkpointed, resumable) and evaluate one (controller, period, seed) cell; the
+    cell's record is saved to ``out/cells`` and reused, after a check, on the next run."""
+    from fohflc_gym.control.options import OperatorOptions
+    from fohflc_gym.provenance import write_json
+    from tuners.cuckoo import CuckooSearch
+
+    key = f"{kind}-{period_label(period)}-seed{seed}"
+    path = out / "cells" / f"{key}.json"
+    config = _cell_config(kind, period, seed, cfg)
+    if path.exists():
+        rec = json.loads(path.read_text())
+        if rec.get("config") != json.loads(json.dumps(config)):
+            raise ValueError(f"{path} is from another configuration of the study; pass "
+                             "--overwrite to start afresh")
+        x = np.array(rec["tune"]["x"])
+        again = evaluate_gains(kind, x, period, EVAL_NOISE_OFFSET + seed, cfg,
+                               [rec["rows"][0]["scenario"]])[0]
+        if again["cof"] != rec["rows"][0]["cof"]:
+            raise ValueError(f"{path} does not match a re-evaluation of its gains (COF "
+                             f"{again['cof']!r} against {rec['rows'][0]['cof']!r}): it was "
+                             "edited, or the engine changed; pass --overwrite")
+        return rec
+    f = _objective(kind, period, seed, cfg)
+    res = CuckooSearch().minimize(f, f.bounds, budget=cfg["budget"], seed=seed, scale=f.scale,
+                                  checkpoint=out / "tuning" / key, resume=True,
+                                  callback=progress)
+    rows = evaluate_gains(kind, res.x, period, EVAL_NOISE_OFFSET + seed, cfg, cfg["scenarios"])
+    rec = {"config": config,
+           "tune": {"x": res.x.tolist(), "params": f.params(res.x), "fun": res.fun,
+                    "nfev": res.nfev, "wall_s": res.wall_time},
+           "rows": rows}
+    if kind == "fohflc" and period is not None:
+        gl = OperatorOptions(fo_discretisation="grunwald-letnikov", gl_memory=GL_MEMORY)
+        rec["rows_gl"] = evaluate_gains(kind, res.x, period, EVAL_NOISE_OFFSET + seed, cfg,
+                                        cfg["scenarios"], options=gl)
+    write_json(path, rec)
+    return rec
+
+
+def run_learned(name: str, seed: int, cfg: dict, out: Path) -> dict:
+    """A shipped learned policy at its 10 ms period under the profile's conditions."""
+    import gymnasium as gym
+
+    import fohflc_gym  # noqa: F401
+    from agents.rl.config import ENV_ID
+    from agents.rl.policies import load_learned
+    from fohflc_gym.episode import rollout
+    from fohflc_gym.provenance import write_json
+
+    path = out / "cells" / f"{name}-{period_label(LEARNED_DT)}-noise{seed}.json"
+    dep = deployment_for(cfg["profile"], LEARNED_DT, EVAL_NOISE_OFFSET + seed)
+    config = {"policy": name, "period": LEARNED_DT, "noise_seed": dep.noise_seed,
+              "profile": cfg["profile"], "deployment": dep.to_dict(),
+              "duration": cfg["duration"], "scenarios": cfg["scenarios"]}
+    if path.exists():
+        rec = json.loads(path.read_text())
+        if rec.get("config") != json.loads(json.dumps(config)):
+            raise ValueError(f"{path} is from another configuration of the study; pass "
+                             "--overwrite to start afresh")
+        return rec  # float64 policies: checked by the tests of agents.rl, not re-run here
+    pol = load_learned(name)
+    kw = {"torque_rate_limit": dep.torque_rate_limit,
+          "encoder_resolution": dep.encoder_resolution, "sensor_noise": dep.sensor_noise,
+          "delay": dep.delay}
+    rows = []
+    for sc_name in cfg["scenarios"]:
+        env = gym.make(ENV_ID, scenario=_scenario(sc_name, cfg["duration"]),
+                       control_dt=LEARNED_DT, torque_limit=TORQUE_LIMIT, **kw)
+        try:
+            ep = rollout(pol, env, seed=dep.noise_seed)
+        finally:
+            env.close()
+        tau = ep.tau[:-1]
+        effort = float(np.sum(tau ** 2) * LEARNED_DT)
+        tv = float(np.abs(np.diff(np.vstack([np.zeros(2), tau]), axis=0)).sum())
+        rows.append(_row(sc_name, ep.info["iae"], ep.info["cof"], np.abs(tau).max(axis=0),
+                         effort, tv, ep.diverged))
+    rec = {"config": config, "rows": rows}
+    write_json(path, rec)
+    return rec
+
+
+# -- the whole study ------------------------------------------------------------------------------
+
+OUT_FILES = ("study.json", "report.md", "cof_vs_period.png", "cof.csv")
+
+
+def _rows_by_entry(cells: dict, learned: dict, period: float | None) -> dict[str, list]:
+    """Entry label -> one list of scenario rows per seed, for the competitors at ``period``."""
+    rows = {k: [rec["rows"] for rec in cells[(k, period)]] for k in CONTROLLERS}
+    if period is not None:
+        rows["fohflc (GL)"] = [rec["rows_gl"] for rec in cells[("fohflc", period)]]
+    if period == LEARNED_DT:
+        rows.update({n: [rec["rows"] for rec in recs] for n, recs in learned.items()})
+    return rows
+
+
+def summarise(cells: dict, learned: dict, cfg: dict) -> dict:
+    """Per period: IQM and CIs per controller, pairwise probabilities of improvement, winner."""
+    from fohflc_gym import stats
+
+    names = cfg["scenarios"]
+    reps = cfg["reps"]
+    out: dict[str, Any] = {}
+    for period in [None, *cfg["periods"]]:
+        lab = period_label(period)
+        by = _rows_by_entry(cells, learned, period)
+        comp = {k: np.array([[r["cof"] for r in rows] for rows in seeds_])
+                for k, seeds_ in by.items()}
+        entry: dict[str, Any] = {"controllers": {}, "poi": {}}
+        for k, c in comp.items():
+            nom = c[:, names.index("nominal")] if "nominal" in names else c[:, 0]
+            entry["controllers"][k] = {
+                "nominal_iqm": stats.stratified_bootstrap_ci(nom, "iqm", reps),
+                "mean16_iqm": stats.stratified_bootstrap_ci(c.mean(axis=1), "iqm", reps),
+                "nominal_values": nom.tolist(),
+                "diverged_runs": int(sum(r["diverged"] for rows in by[k] for r in rows)),
+            }
+        keys = list(comp)
+        for a in keys:
+            for b in keys:
+                if a != b:
+                    entry["poi"][f"{a} < {b}"] = stats.poi_ci(comp[a], comp[b], reps=reps)
+        # the winner: lowest IQM of the mean over scenarios; "sure" when its probability of
+        # improvement over every other controller has a 95 % interval above 1/2
+        classical = list(CONTROLLERS)
+        best = min(classical, key=lambda k: entry["controllers"][k]["mean16_iqm"][0])
+        lows = {k: entry["poi"][f"{best} < {k}"][1] for k in classical if k != best}
+        entry["winner"] = best
+        entry["winner_sure"] = bool(all(v > 0.5 for v in lows.values()))
+        entry["winner_poi_low"] = lows
+        out[lab] = entry
+    return out
+
+
+def _fmt(t) -> str:
+    return f"{t[0]:.3g} [{t[1]:.3g}, {t[2]:.3g}]"
+
+
+def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str:
+    names = cfg["scenarios"]
+    seeds = cfg["seeds"]
+    prof = PROFILES[cfg["profile"]]
+    lines = ["# Deployment study: FOHFLC, IOHFLC and PID at digital control periods", "",
+             f"Budget {cfg['budget']} cuckoo-search evaluations per tune, tuning seeds "
+             f"{seeds}, {TORQUE_LIMIT:g} N m torque limit, profile `{cfg['profile']}`: "
+             f"{prof['encoder_bits']}-bit encoder ({2 * math.pi / 2 ** prof['encoder_bits']:.3g}"
+             f" rad), sensor noise std {prof['sensor_noise'][0]:g} rad / "
+             f"{prof['sensor_noise'][1]:g} rad/s, slew limit {prof['torque_rate_limit']:g} "
+             f"N m/s, delay {prof['delay_samples']} control period. Tuned on the nominal "
+             "scenario (noise seed = tuning seed), evaluated on "
+             f"{len(names)} scenarios with noise seed {EVAL_NOISE_OFFSET} + tuning seed. "
+             "`continuous`: the controller in continuous time with ideal sensing (the paper's "
+             f"world, but with the {TORQUE_LIMIT:g} N m limit). Intervals: 95 %, stratified "
+             f"bootstrap over seeds ({cfg['reps']} replicates).", ""]
+    lines += ["## Who wins at each period", "",
+              "| period [s] | winner (lowest IQM of the mean COF over scenarios) | sure? | "
+              "P(winner better) lower 95 % bounds |", "|---|---|---|---|"]
+    for lab, e in summary.items():
+        lows = ", ".join(f"vs {k}: {v:.2f}" for k, v in e["winner_poi_low"].items())
+        lines.append(f"| {lab} | {e['winner']} | {'yes' if e['winner_sure'] else 'no'} | "
+                     f"{lows} |")
+    lines += ["", "## COF per period (IQM over seeds [95 % CI])", "",
+              "| period [s] | controller | nominal COF | mean COF over scenarios | nominal "
+              "COF per seed | diverged runs |", "|---|---|---|---|---|---|"]
+    for lab, e in summary.items():
+        for k, c in e["controllers"].items():
+            per = ", ".join(f"{v:.3g}" for v in c["nominal_values"])
+            lines.append(f"| {lab} | {k} | {_fmt(c['nominal_iqm'])} | {_fmt(c['mean16_iqm'])} "
+                         f"| {per} | {c['diverged_runs']} |")
+    lines += ["", "## Probability of improvement (row better than column), 95 % CI", ""]
+    for lab, e in summary.items():
+        keys = list(e["controllers"])
+        lines += [f"### {lab}", "", "| | " + " | ".join(keys) + " |",
+                  "|---|" + "---|" * len(keys)]
+        for a in keys:
+            cells_ = [("–" if a == b else _fmt(e["poi"][f"{a} < {b}"])) for b in keys]
+            lines.append(f"| {a} | " + " | ".join(cells_) + " |")
+        lines.append("")
+    lines += ["## Tuned gains (Table 4 analogue: the seed with the lowest tuning COF)", ""]
+    for kind in CONTROLLERS:
+        recs = {p: min(cells[(kind, p)], key=lambda r: r["tune"]["fun"])
+                for p in [None, *cfg["periods"]]}
+        pnames = list(next(iter(recs.values()))["tune"]["params"])
+        lines += [f"### {kind}", "", "| period [s] | tuning COF | " + " | ".join(pnames) + " |",
+                  "|---|---|" + "---|" * len(pnames)]
+        for p, r in recs.items():
+            lines.append(f"| {period_label(p)} | {r['tune']['fun']:.4g} | " + " | ".join(
+                f"{r['tune']['params'][n]:.4g}" for n in pnames) + " |")
+        lines.append("")
+    lines += ["## IAE per scenario (Tables 5-6 analogue: median over seeds, rad s)", ""]
+    for p in [None, *cfg["periods"]]:
+        lines += [f"### {period_label(p)}", "",
+                  "| scenario | " + " | ".join(f"{k} IAE1 | {k} IAE2" for k in CONTROLLERS)
+                  + " |", "|---|" + "---|---|" * len(CONTROLLERS)]
+        for j, sc in enumerate(names):
+            vals = []
+            for k in CONTROLLERS:
+                recs = cells[(k, p)]
+                vals += [f"{np.median([r['rows'][j]['iae1'] for r in recs]):.3g}",
+                         f"{np.median([r['rows'][j]['iae2'] for r in recs]):.3g}"]
+            lines.append(f"| {sc} | " + " | ".join(vals) + " |")
+        lines.append("")
+    lines += ["## Effort and chatter on the nominal scenario (median over seeds)", "",
+              "| period [s] | controller | effort int tau^2 dt [N^2 m^2 s] | torque total "
+              "variation [N m] | peak tau1, tau2 [N m] |", "|---|---|---|---|---|"]
+    j = names.index("nominal") if "nominal" in names else 0
+    for p in [None, *cfg["periods"]]:
+        groups = {k: cells[(k, p)] for k in CONTROLLERS}
+        if p == LEARNED_DT:
+            groups.update(learned)
+        for k, recs in groups.items():
+            rows = [r["rows"][j] for r in recs]
+            lines.append(f"| {period_label(p)} | {k} | "
+                         f"{np.median([r['effort'] for r in rows]):.4g} | "
+                         f"{np.median([r['torque_variation'] for r in rows]):.4g} | "
+                         f"{np.median([r['peak_torque1'] for r in rows]):.3g}, "
+                         f"{np.median([r['peak_torque2'] for r in rows]):.3g} |")
+    lines += ["", "Learned policies (shipped, trained at 10 ms without these conditions) are "
+              "evaluated at 10 ms only, with the evaluation noise seeds; their spread is over "
+              "noise seeds, not training seeds. `fohflc (GL)`: the FOHFLC gains tuned with "
+              f"Tustin-Oustaloup, run with Grunwald-Letnikov operators ({GL_MEMORY:g} s memory).",
+              "", "![COF against control period](cof_vs_period.png)", ""]
+    return "\n".join(lines) + "\n"
+
+
+def plot_cof_vs_period(summary: dict, cfg: dict, path: Path) -> Path:
+    """Nominal and mean-over-scenarios COF against the control period, one colour per
+    controller; the continuous reference as a dashed line; learned policies at 10 ms."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    from fohflc_gym.plots import controller_colors
+
+    keys = [*CONTROLLERS, "fohflc (GL)", *LEARNED]
+    colors = controller_colors(keys)
+    colors["fohflc (GL)"] = "tab:cyan"
+    fig = Figure(figsize=(11, 4.2), layout="constrained")
+    axes = fig.subplots(1, 2)
+    periods = cfg["periods"]
+    for ax, field, title in ((axes[0], "nominal_iqm", "nominal scenario"),
+                             (axes[1], "mean16_iqm", "mean over the scenarios")):
+        for k in keys:
+            pts = [(p, summary[period_label(p)]["controllers"][k][field]) for p in periods
+                   if k in summary[period_label(p)]["controllers"]]
+            if not pts:
+                continue
+            x = np.array([p for p, _ in pts])
+            y = np.array([v[0] for _, v in pts])
+            lo = np.array([v[1] for _, v in pts])
+            hi = np.array([v[2] for _, v in pts])
+            style = dict(color=colors[k], marker="o" if k in CONTROLLERS else "s",
+                         ls="-" if k in CONTROLLERS else ":")
+            ax.errorbar(x, y, yerr=[y - lo, hi - y], capsize=3, label=k, **style)
+            if k in CONTROLLERS:
+                ref = summary["continuous"]["controllers"][k][field][0]
+                ax.axhline(ref, color=colors[k], ls="--", lw=0.8)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("control period [s]")
+        ax.set_ylabel("COF (IQM over seeds, 95 % CI)")
+        ax.set_title(f"{title}; dashed: continuous time")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.savefig(path, dpi=120)
+    return path
+
+
+def run(args: argparse.Namespace) -> int:
+    from tqdm.auto import tqdm
+
+    from fohflc_gym.provenance import display_path, prepare_out, provenance, write_json
+    from fohflc_gym.scenarios import SCENARIOS
+
+    budget = BUDGETS.get(args.budget) if isinstance(args.budget, str) else args.budget
+    if budget is None:
+        try:
+            budget = int(args.budget)
+        except ValueError:
+            budget = 0
+    if budget < 25:
+        raise ValueError(f"--budget must be quick, paper or an integer >= 25 (one batch of 25 "
+                         f"nests), got {args.budget!r}")
+    if args.profile not in PROFILES:
+        raise ValueError(f"--profile must be one of {list(PROFILES)}, got {args.profile!r}")
+    periods = sorted(set(args.periods))
+    if any(not (p > 0 and math.isfinite(p)) for p in periods):
+        raise ValueError(f"--periods must be periods > 0 s, got {args.periods}")
+    if LEARNED_DT not in periods and not args.no_rl:
+        raise ValueError(f"the learned policies act at {LEARNED_DT:g} s: include it in "
+                         "--periods or pass --no-rl")
+    scenarios = list(SCENARIOS) if args.scenarios == ["all"] else list(args.scenarios)
+    for s in scenarios:
+        if s not in SCENARIOS:
+            raise ValueError(f"--scenarios: unknown scenario {s!r}; one of {list(SCENARIOS)}")
+    if args.seeds < 1:
+        raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
+    from fohflc_gym import validation as check
+
+    sim_dt = _scenario("nominal", args.duration).sim_dt
+    for p in periods:  # periods of whole RK4 steps and delays of whole periods, before any work
+        check.control_dt(p, sim_dt)
+        deployment_for(args.profile, p, 0).delay_samples(p)
+    cfg = {"budget": budget, "profile": args.profile, "periods": periods,
+           "seeds": list(range(args.seeds)), "scenarios": scenarios, "duration": args.duration,
+           "reps": args.reps}
+    out = Path(args.out)
+    holds = out.is_dir() and any((out / d).exists() for d in (*OUT_FILES, "cells", "tuning"))
+    if holds and not (args.resume or args.overwrite):
+        raise ValueError(f"--out {out} already holds a study; pass --resume to continue it or "
+                         "--overwrite to start afresh")
+    out = prepare_out(out, OUT_FILES, overwrite=True)
+    (out / "cells").mkdir(exist_ok=True)
+    if args.overwrite:
+        import shutil
+
+        for d in ("cells", "tuning"):
+            if (out / d).is_dir():
+                shutil.rmtree(out / d)
+        (out / "cells").mkdir()
+    t0 = time.perf_counter()
+    jobs = [(k, p, s) for p in [None, *periods] for k in CONTROLLERS for s in cfg["seeds"]]
+    cells: dict = {}
+    bar = tqdm(total=len(jobs) * budget, unit="eval", desc="deployment study",
+               disable=args.quiet)
+    for i, (k, p, s) in enumerate(jobs):
+        base = i * budget
+        bar.set_postfix_str(f"{k} {period_label(p)} seed {s}")
+
+        def progress(pr, base=base):
+            bar.update(base + pr.n_evals - bar.n)
+
+        rec = run_cell(k, p, s, cfg, out, progress)
+        bar.update(base + budget - bar.n)
+        cells.setdefault((k, p), []).append(rec)
+    bar.close()
+    learned = {}
+    if not args.no_rl:
+        for name in LEARNED:
+            learned[name] = [run_learned(name, s, cfg, out) for s in cfg["seeds"]]
+    summary = summarise(cells, learned, cfg)
+    wall = time.perf_counter() - t0
+    (out / "report.md").write_text(report_markdown(cells, learned, summary, cfg))
+    plot_cof_vs_period(summary, cfg, out / "cof_vs_period.png")
+    with open(out / "cof.csv", "w") as fh:
+        fh.write("period,controller,seed,scenario,iae1,iae2,cof,effort,torque_variation,"
+                 "diverged\n")
+        for (k, p), recs in cells.items():
+            for rec in recs:
+                for r in rec["rows"]:
+                    fh.write(f"{period_label(p)},{k},{rec['config']['seed']},{r['scenario']},"
+                             f"{r['iae1']!r},{r['iae2']!r},{r['cof']!r},{r['effort']!r},"
+                             f"{r['torque_variation']!r},{int(r['diverged'])}\n")
+    conditions = {**cfg, "torque_limit": TORQUE_LIMIT, "tuner": "cuckoo",
+                  "profile_values": PROFILES[args.profile], "eval_noise_offset":
+                  EVAL_NOISE_OFFSET, "gl_memory": GL_MEMORY, "learned_dt": LEARNED_DT}
+    write_json(out / "study.json", {
+        "study": "deployment", "config": conditions, "summary": summary,
+        "cells": {f"{k}-{period_label(p)}": recs for (k, p), recs in cells.items()},
+        "learned": learned, "wall_time_s": round(wall, 1),
+        "provenance": provenance(conditions)})
+    print((out / "report.md").read_text().split("## COF per period")[0])
+    print(f"wrote {display_path(out / 'report.md')}, study.json, cof.csv, cof_vs_period.png "
+          f"in {wall:.0f} s")
+    return 0
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--budget", default="quick",
+                   help="evaluations per tune: quick (500), paper (5025) or a number >= 25")
+    p.add_argument("--seeds", type=int, default=3, help="tuning seeds 0..N-1")
+    p.add_argument("--profile", default="industrial", choices=list(PROFILES),
+                   help="sensor and actuator conditions")
+    p.add_argument("--periods", type=float, nargs="+", default=list(PERIODS),
+                   help="control periods [s] (besides the continuous reference)")
+    p.add_argument("--scenarios", nargs="+", default=["all"],
+                   help="evaluation scenarios ('all': the 16)")
+    p.add_argument("--duration", type=float, default=None,
+                   help="shorten every scenario to this many seconds (smoke runs and tests)")
+    p.add_argument("--reps", type=int, default=10_000, help="bootstrap replicates")
+    p.add_argument("--no-rl", action="store_true", help="leave out the learned policies")
+    p.add_argument("--out", default="runs/deployment", help="output folder")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--resume", action="store_true", help="continue the study in --out")
+    g.add_argument("--overwrite", action="store_true", help="start afresh in --out")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m fohflc.studies.deployment",
+                                 description=__doc__.splitlines()[0],
+                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    add_arguments(ap)
+    return run(ap.parse_args(argv))
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
+

@@ -1,0 +1,65 @@
+"""`fohflc study deployment` end to end on a tiny configuration: outputs, resume, refusals."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from fohflc.cli import main  # noqa: E402
+
+ARGS = ["study", "deployment", "--budget", "27", "--seeds", "2", "--periods", "1e-3", "1e-2",
+        "--scenarios", "nominal", "dist-link2", "--duration", "0.05", "--reps", "500", "--quiet"]
+
+
+def test_study_end_to_end(tmp_path, capsys):
+    out = tmp_path / "dep"
+    assert main([*ARGS, "--out", str(out)]) == 0
+    study = json.loads((out / "study.json").read_text())
+    s = study["summary"]
+    assert set(s) == {"continuous", "0.001", "0.01"}
+    assert set(s["0.01"]["controllers"]) == {"fohflc", "iohflc", "pid", "fohflc (GL)", "sac",
+                                             "ppo", "residual-sac"}
+    assert set(s["0.001"]["controllers"]) == {"fohflc", "iohflc", "pid", "fohflc (GL)"}
+    for e in s.values():
+        assert e["winner"] in ("fohflc", "iohflc", "pid")
+        for c in e["controllers"].values():
+            p, lo, hi = c["nominal_iqm"]
+            assert lo <= p <= hi and len(c["nominal_values"]) == 2
+    cell = json.loads((out / "cells" / "pid-0.001-seed1.json").read_text())
+    assert cell["config"]["deployment"]["delay"] == 1e-3  # one control period
+    assert cell["config"]["deployment"]["noise_seed"] == 1 and cell["tune"]["nfev"] == 27
+    assert [r["scenario"] for r in cell["rows"]] == ["nominal", "dist-link2"]
+    md = (out / "report.md").read_text()
+    assert "## Who wins at each period" in md and "Table 4 analogue" in md
+    assert (out / "cof_vs_period.png").stat().st_size > 10_000
+    assert len((out / "cof.csv").read_text().splitlines()) == 1 + 3 * 3 * 2 * 2
+    # a second run refuses, a resumed one reuses every cell and gives the same summary
+    capsys.readouterr()
+    assert main([*ARGS, "--out", str(out)]) == 2
+    assert "pass --resume" in capsys.readouterr().err
+    assert main([*ARGS, "--out", str(out), "--resume"]) == 0
+    assert json.loads((out / "study.json").read_text())["summary"] == s
+    # an edited cell is caught by its re-evaluation
+    cell["rows"][0]["cof"] *= 0.5
+    (out / "cells" / "pid-0.001-seed1.json").write_text(json.dumps(cell))
+    assert main([*ARGS, "--out", str(out), "--resume"]) == 2
+    assert "does not match a re-evaluation" in capsys.readouterr().err
+    # another configuration is refused, not mixed in
+    assert main([*ARGS, "--out", str(out), "--resume", "--profile", "hobby"]) == 2
+    assert "another configuration" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("extra,match", [
+    (["--budget", "10"], "--budget must be quick, paper or an integer >= 25"),
+    (["--periods", "1e-3", "--budget", "30"], "include it in --periods or pass --no-rl"),
+    (["--periods", "1.5e-4", "--no-rl"], "control_dt must be a whole multiple"),
+    (["--scenarios", "moon"], "unknown scenario"),
+])
+def test_bad_options_fail_before_any_work(tmp_path, capsys, extra, match):
+    out = tmp_path / "bad"
+    assert main(["study", "deployment", "--quiet", "--out", str(out), *extra]) == 2
+    assert match in capsys.readouterr().err
+    assert not (out / "cells").exists()
