@@ -16,6 +16,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
+#: Segment shapes: the paper's cubic (eq. 15, zero velocity at the via-points) and, as an
+#: alternative reading of the reference, the quintic with zero velocity and acceleration there,
+#: ``s^3 (10 - 15 s + 6 s^2)``.
+KINDS = ("cubic", "quintic")
+
 
 @dataclass(frozen=True)
 class Trajectory:
@@ -41,15 +46,17 @@ class Trajectory:
             raise ValueError("Trajectory.times and positions must be finite")
         if np.any(np.diff(t) <= 0):
             raise ValueError(f"Trajectory.times must be strictly increasing, got {self.times!r}")
-        if self.kind != "cubic":
-            raise ValueError(f"Trajectory.kind must be 'cubic', got {self.kind!r}")
+        if self.kind not in KINDS:
+            raise ValueError(f"Trajectory.kind must be one of {KINDS}, got {self.kind!r}")
         object.__setattr__(self, "times", tuple(float(x) for x in t))
         object.__setattr__(self, "positions", tuple((float(a), float(b)) for a, b in p))
 
     def as_array(self) -> np.ndarray:
-        """Flat table ``[K, t_0..t_{K-1}, p1_0..p1_{K-1}, p2_0..p2_{K-1}]`` for the kernels."""
+        """Flat table ``[K, t_0..t_{K-1}, p1_0..p1_{K-1}, p2_0..p2_{K-1}, shape]`` for the
+        kernels (``shape``: 0 cubic, 1 quintic)."""
         p = np.asarray(self.positions)
-        return np.concatenate([[len(self.times)], self.times, p[:, 0], p[:, 1]]).astype(np.float64)
+        return np.concatenate([[len(self.times)], self.times, p[:, 0], p[:, 1],
+                               [float(KINDS.index(self.kind))]]).astype(np.float64)
 
     def __call__(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Reference position, velocity and acceleration at times ``t``, each shape (..., 2)."""
@@ -79,9 +86,14 @@ def reference(t: float, tab: np.ndarray) -> tuple[float, float, float, float, fl
         i += 1
     h = times[i + 1] - times[i]
     s = (t - times[i]) / h
-    shape = s * s * (3.0 - 2.0 * s)           # eq. 15 normalised
-    dshape = 6.0 * s * (1.0 - s) / h           # eq. 16
-    ddshape = (6.0 - 12.0 * s) / (h * h)       # eq. 17
+    if tab[1 + 3 * k] == 0.0:
+        shape = s * s * (3.0 - 2.0 * s)           # eq. 15 normalised
+        dshape = 6.0 * s * (1.0 - s) / h           # eq. 16
+        ddshape = (6.0 - 12.0 * s) / (h * h)       # eq. 17
+    else:
+        shape = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
+        dshape = 30.0 * s * s * (1.0 - s) * (1.0 - s) / h
+        ddshape = 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s) / (h * h)
     d1 = tab[1 + k + i + 1] - tab[1 + k + i]
     d2 = tab[1 + 2 * k + i + 1] - tab[1 + 2 * k + i]
     return (tab[1 + k + i] + d1 * shape, tab[1 + 2 * k + i] + d2 * shape,

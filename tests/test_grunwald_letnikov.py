@@ -71,6 +71,11 @@ def test_closed_loop_with_gl():
     # the same order of magnitude: two realisations of one controller
     assert 0.2 < res.cof / tustin.cof < 5
     assert res.config["options"]["fo_discretisation"] == "grunwald-letnikov"
+    # the memory converges: 0.2 s and 1 s give nearly the same loop (measured 0.4 %)
+    longer = evaluate(FOHFLC(control_dt=1e-3, options=OperatorOptions(
+        fo_discretisation="grunwald-letnikov", gl_memory=1.0)), sc, timing="sampled",
+        control_dt=1e-3)
+    assert longer.cof == pytest.approx(res.cof, rel=0.01)
     with pytest.raises(ValueError, match="is a sampled realisation"):
         evaluate(ctrl, sc)
 

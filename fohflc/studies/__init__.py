@@ -6,7 +6,9 @@
 - :mod:`~fohflc.studies.step_growth` (``fohflc study step-growth``): IAE against the RK4 step,
   and the step at which each controller stops being accurate or stable;
 - :mod:`~fohflc.studies.deployment` (``fohflc study deployment``): the three controllers
-  tuned and compared at digital control periods under sensor and actuator conditions.
+  tuned and compared at digital control periods under sensor and actuator conditions;
+- :mod:`~fohflc.studies.fidelity` (``fohflc study fidelity``): further readings of the paper
+  against its link-2 figures.
 """
 
 from __future__ import annotations
@@ -20,9 +22,10 @@ def studies() -> dict:
     Imported here, not at the package's import, so that ``python -m fohflc.studies.<module>``
     does not find its module already imported.
     """
-    from fohflc.studies import assumptions, deployment, step_growth
+    from fohflc.studies import assumptions, deployment, fidelity, step_growth
 
-    return {"assumptions": assumptions, "step-growth": step_growth, "deployment": deployment}
+    return {"assumptions": assumptions, "step-growth": step_growth, "deployment": deployment,
+            "fidelity": fidelity}
 
 
 def _run_study(args: argparse.Namespace) -> int:
