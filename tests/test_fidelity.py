@@ -37,3 +37,32 @@ def test_fidelity_readings():
         changed = [by[(rd, k, s)]["iae2"] != by[("defaults", k, s)]["iae2"]
                    for k in ("fohflc", "iohflc") for s in ("nominal", "dist-link2")]
         assert any(changed), rd
+
+
+def test_pareto_mask_by_hand():
+    from fohflc.studies.pareto import pareto_mask
+
+    cost = [1.0, 2.0, 3.0, 2.5, 1.0]
+    effort = [5.0, 2.0, 1.0, 3.0, 5.0]
+    # (2.5, 3) is beaten by (2, 2); the two equal points (1, 5) both stay
+    assert pareto_mask(cost, effort).tolist() == [True, True, True, False, True]
+
+
+def test_pareto_sweep_end_to_end(tmp_path):
+    import json
+
+    from fohflc.cli import main
+
+    out = tmp_path / "p"
+    argv = ["study", "pareto", "--controller", "pid", "--weights", "0", "1e-2", "--budget",
+            "30", "--control-dt", "1e-3", "--duration", "0.1", "--out", str(out)]
+    assert main(argv) == 0
+    res = json.loads((out / "front.json").read_text())
+    p0, p1 = res["points"]
+    assert p0["effort_weight"] == 0.0 and p1["effort_weight"] == 1e-2
+    # weighting the effort buys less effort for more COF (or the same point)
+    assert p1["effort"] <= p0["effort"] and p1["cof"] >= p0["cof"]
+    assert (out / "front.png").stat().st_size > 5_000
+    assert main(argv) == 2  # refuses to replace without --resume or --overwrite
+    assert main([*argv, "--resume"]) == 0
+    assert json.loads((out / "front.json").read_text())["points"] == res["points"]

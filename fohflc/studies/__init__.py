@@ -8,7 +8,9 @@
 - :mod:`~fohflc.studies.deployment` (``fohflc study deployment``): the three controllers
   tuned and compared at digital control periods under sensor and actuator conditions;
 - :mod:`~fohflc.studies.fidelity` (``fohflc study fidelity``): further readings of the paper
-  against its link-2 figures.
+  against its link-2 figures;
+- :mod:`~fohflc.studies.pareto` (``fohflc study pareto``): the COF-versus-effort front of a
+  controller by a sweep of effort weights.
 """
 
 from __future__ import annotations
@@ -22,10 +24,10 @@ def studies() -> dict:
     Imported here, not at the package's import, so that ``python -m fohflc.studies.<module>``
     does not find its module already imported.
     """
-    from fohflc.studies import assumptions, deployment, fidelity, step_growth
+    from fohflc.studies import assumptions, deployment, fidelity, pareto, step_growth
 
     return {"assumptions": assumptions, "step-growth": step_growth, "deployment": deployment,
-            "fidelity": fidelity}
+            "fidelity": fidelity, "pareto": pareto}
 
 
 def _run_study(args: argparse.Namespace) -> int:
