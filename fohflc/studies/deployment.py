@@ -246,10 +246,14 @@ def summarise(cells: dict, learned: dict, cfg: dict) -> dict:
             for b in keys:
                 if a != b:
                     entry["poi"][f"{a} < {b}"] = stats.poi_ci(comp[a], comp[b], reps=reps)
-        # the winner: lowest IQM of the mean over scenarios; "sure" when its probability of
-        # improvement over every other controller has a 95 % interval above 1/2
+        # The winner among the classical controllers: the largest smallest probability of
+        # improvement over the others (with 3 seeds an IQM is a plain mean, which one bad seed
+        # moves, while the probability counts every seed-by-seed, scenario-by-scenario
+        # comparison); "sure" when each of its 95 % intervals lies above 1/2.
         classical = list(CONTROLLERS)
-        best = min(classical, key=lambda k: entry["controllers"][k]["mean16_iqm"][0])
+        worst = {k: min(entry["poi"][f"{k} < {o}"][0] for o in classical if o != k)
+                 for k in classical}
+        best = max(classical, key=worst.__getitem__)
         lows = {k: entry["poi"][f"{best} < {k}"][1] for k in classical if k != best}
         entry["winner"] = best
         entry["winner_sure"] = bool(all(v > 0.5 for v in lows.values()))
@@ -279,8 +283,8 @@ def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str
              f"world, but with the {TORQUE_LIMIT:g} N m limit). Intervals: 95 %, stratified "
              f"bootstrap over seeds ({cfg['reps']} replicates).", ""]
     lines += ["## Who wins at each period", "",
-              "| period [s] | winner (lowest IQM of the mean COF over scenarios) | sure? | "
-              "P(winner better) lower 95 % bounds |", "|---|---|---|---|"]
+              "| period [s] | winner (largest worst-case P(better) over the other two) | sure? "
+              "| P(winner better) lower 95 % bounds |", "|---|---|---|---|"]
     for lab, e in summary.items():
         lows = ", ".join(f"vs {k}: {v:.2f}" for k, v in e["winner_poi_low"].items())
         lines.append(f"| {lab} | {e['winner']} | {'yes' if e['winner_sure'] else 'no'} | "
