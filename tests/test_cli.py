@@ -104,7 +104,8 @@ def test_version_and_one_registry_of_subcommands(capsys):
     sub = next(a for a in build_parser()._actions if a.dest == "command")
     assert list(sub.choices) == ["simulate", "reproduce", "tune", "compare-tuners", "train-rl",
                                  "evaluate", "study"]
-    assert list(sub.choices["study"]._actions[-1].choices) == ["assumptions", "step-growth"]
+    assert list(sub.choices["study"]._actions[-1].choices) == [
+        "assumptions", "step-growth", "deployment", "fidelity", "pareto"]
 
 
 def test_choices_come_from_the_registries():
