@@ -49,6 +49,9 @@ PROFILES = {
     # a 12-bit magnetic encoder (AS5600 class), ten times the noise, a 5x slower slew
     "hobby": {"encoder_bits": 12, "sensor_noise": (5e-4, 5e-2), "torque_rate_limit": 2e3,
               "delay_samples": 1},
+    # sampling alone: no encoder, noise, delay or slew limit (what the others add to it)
+    "ideal": {"encoder_bits": None, "sensor_noise": (0.0, 0.0), "torque_rate_limit": math.inf,
+              "delay_samples": 0},
 }
 
 
@@ -61,8 +64,9 @@ def deployment_for(profile: str, period: float, noise_seed: int):
     from fohflc_gym.deployment import Deployment
 
     p = PROFILES[profile]
+    bits = p["encoder_bits"]
     return Deployment(torque_rate_limit=p["torque_rate_limit"],
-                      encoder_resolution=2 * math.pi / 2 ** p["encoder_bits"],
+                      encoder_resolution=0.0 if bits is None else 2 * math.pi / 2 ** bits,
                       sensor_noise=tuple(p["sensor_noise"]),
                       delay=p["delay_samples"] * period, noise_seed=noise_seed)
 
@@ -270,11 +274,13 @@ def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str
     names = cfg["scenarios"]
     seeds = cfg["seeds"]
     prof = PROFILES[cfg["profile"]]
+    bits = prof["encoder_bits"]
+    enc = ("no encoder quantisation" if bits is None else
+           f"{bits}-bit encoder ({2 * math.pi / 2 ** bits:.3g} rad)")
     lines = ["# Deployment study: FOHFLC, IOHFLC and PID at digital control periods", "",
              f"Budget {cfg['budget']} cuckoo-search evaluations per tune, tuning seeds "
              f"{seeds}, {TORQUE_LIMIT:g} N m torque limit, profile `{cfg['profile']}`: "
-             f"{prof['encoder_bits']}-bit encoder ({2 * math.pi / 2 ** prof['encoder_bits']:.3g}"
-             f" rad), sensor noise std {prof['sensor_noise'][0]:g} rad / "
+             f"{enc}, sensor noise std {prof['sensor_noise'][0]:g} rad / "
              f"{prof['sensor_noise'][1]:g} rad/s, slew limit {prof['torque_rate_limit']:g} "
              f"N m/s, delay {prof['delay_samples']} control period. Tuned on the nominal "
              "scenario (noise seed = tuning seed), evaluated on "
