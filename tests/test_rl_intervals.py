@@ -85,3 +85,34 @@ def test_evaluate_writes_intervals_for_two_models_of_one_kind(tmp_path):
     assert [r["iqm"] for r in g["per_scenario"]] == pytest.approx(cof)
     assert all(r["low"] == r["high"] for r in g["per_scenario"])
     assert set(g["against"]) == {"pid"}
+
+
+@pytest.mark.skipif(not (MODELS_DIR / "ppo.zip").is_file(), reason="no shipped ppo.zip")
+def test_ship_copies_the_best_model_and_rewrites_its_record(tmp_path, monkeypatch):
+    import numpy as np
+
+    import agents.rl.ship as ship_mod
+
+    models = tmp_path / "models"
+    models.mkdir()
+    shutil.copy(MODELS_DIR / "shipped.json", models / "shipped.json")
+    monkeypatch.setattr(ship_mod, "MODELS_DIR", models)
+    run = tmp_path / "run"
+    (run / "eval").mkdir(parents=True)
+    shutil.copy(MODELS_DIR / "ppo.zip", run / "best_model.zip")
+    (run / "train.json").write_text(json.dumps({
+        "command": "fohflc train-rl --algo ppo --seed 7 --out runs/x", "seed": 7,
+        "timesteps": 1000, "wall_time_s": 1.0, "best_eval_cof": 0.0229}))
+    np.savez(run / "eval" / "evaluations.npz", timesteps=np.array([500, 1000]),
+             results=np.array([[-0.5], [-0.03]]))
+    with pytest.raises(ValueError, match="pass --overwrite"):
+        ship_mod.ship("ppo", run)
+    with pytest.raises(ValueError, match="needs a format-2 sac model"):
+        ship_mod.ship("sac", run, overwrite=True)
+    rec = ship_mod.ship("ppo", run, overwrite=True)
+    assert (models / "ppo.zip").read_bytes() == (MODELS_DIR / "ppo.zip").read_bytes()
+    stored = json.loads((models / "shipped.json").read_text())["ppo"]
+    assert stored == json.loads(json.dumps(rec)) and rec["seed"] == 7
+    assert rec["best_model_at_step"] == 1000
+    want = json.loads((MODELS_DIR / "shipped.json").read_text())["ppo"]["cof_nominal"]
+    assert rec["cof_nominal"] == want  # the same weights: the same float64 COF
