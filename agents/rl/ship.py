@@ -87,8 +87,12 @@ def ship(name: str, run: str | Path, spread: str | Path | None = None,
     if spread is not None:
         s = json.loads(Path(spread).read_text())["summary"][name]
         t = s["torch_nominal_all"]
-        lo = min(t["min"], train["best_eval_cof"])
-        hi = max(t["max"], train["best_eval_cof"])
+        f = s.get("float64_nominal_perturbed")
+        # Another CPU's float32 kernels are a last-bit change; how far the closed loop carries
+        # one is what the float64 runs with 1e-12 observation noise measure, so the known
+        # range spans them too (only this machine was measured).
+        lo = min(t["min"], train["best_eval_cof"], *([f["min"]] if f else []))
+        hi = max(t["max"], train["best_eval_cof"], *([f["max"]] if f else []))
         rec["torch_float32"] = {
             "cof_nominal_at_training": train["best_eval_cof"], "nominal_min": lo,
             "nominal_max": hi, "nominal_rel_spread": (hi - lo) / hi,
@@ -97,7 +101,12 @@ def ship(name: str, run: str | Path, spread: str | Path | None = None,
             "measured_by": f"python benchmarks/policy_spread.py --scenarios nominal ({spread})",
             "note": "SB3's own float32 predict (precision='torch', or plain SB3 load + "
                     "evaluate_policy): a different CPU or BLAS setting gives another value in "
-                    "about this range; only this machine's variants were measured"}
+                    "about this range; nominal_min/max span this machine's torch variants and "
+                    "the float64 runs with 1e-12 observation noise"}
+        if f:
+            rec["float64_obs_perturbation_1e-12"] = {
+                "nominal_min": f["min"], "nominal_max": f["max"],
+                "nominal_rel_spread": f["rel_spread"], "runs": f"{f['n']} perturbation seeds"}
     records[name] = rec
     records_path.write_text(json.dumps(records, indent=2) + "\n")
     return rec
