@@ -92,3 +92,21 @@ def test_missing_library_names_the_extra(monkeypatch):
         monkeypatch.undo()
         pytest.importorskip("cma")
         tuners.get("cma-es")(popsize=1)
+
+
+def test_niapy_cuckoo_early_stopping_is_exact():
+    pytest.importorskip("niapy")
+    from conftest import short_scenario
+
+    from fohflc_gym.objective import ControllerObjective
+
+    f = ControllerObjective("fohflc", short_scenario(0.2), "sampled", 1e-3)
+    runs = [tuners.get("niapy-cuckoo")(n_nests=4).minimize(f, f.bounds, budget=28, seed=2,
+                                                           scale=f.scale, early_stop=es)
+            for es in (False, True)]
+    full, es = runs
+    assert not full.history.is_bound.any() and es.history.is_bound.any()
+    assert np.array_equal(full.history.x, es.history.x)
+    assert full.fun == es.fun and np.array_equal(full.x, es.x)
+    ok = ~es.history.is_bound
+    assert np.array_equal(full.history.fun[ok], es.history.fun[ok])
