@@ -22,10 +22,15 @@ def test_quintic_segments():
 
 
 @pytest.mark.slow
-def test_fidelity_readings():
-    from fohflc.studies.fidelity import run_readings
+def test_fidelity_readings(tmp_path):
+    import json
 
-    rows = run_readings()["rows"]
+    from fohflc.cli import main
+
+    out = tmp_path / "fidelity.json"
+    assert main(["study", "fidelity", "--out", str(out)]) == 0
+    assert main(["study", "fidelity", "--out", str(out)]) == 2  # no overwrite without the flag
+    rows = json.loads(out.read_text())["rows"]
     by = {(r["reading"], r["controller"], r["scenario"]): r for r in rows}
     base = by[("defaults", "iohflc", "dist-link2")]
     # IOHFLC's link-2 path tops out below the 1 N m disturbance and sits at its ceiling
@@ -66,3 +71,14 @@ def test_pareto_sweep_end_to_end(tmp_path):
     assert main(argv) == 2  # refuses to replace without --resume or --overwrite
     assert main([*argv, "--resume"]) == 0
     assert json.loads((out / "front.json").read_text())["points"] == res["points"]
+
+
+@pytest.mark.parametrize("name", ["deployment", "fidelity", "pareto", "step_growth"])
+def test_studies_run_as_modules(name, capsys):
+    import importlib
+
+    mod = importlib.import_module(f"fohflc.studies.{name}")
+    with pytest.raises(SystemExit) as exc:
+        mod.main(["--help"])
+    assert exc.value.code == 0
+    assert f"python -m fohflc.studies.{name}" in capsys.readouterr().out

@@ -11,7 +11,7 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
-from agents.rl.evaluation import Entry, evaluate_policies  # noqa: E402
+from agents.rl.evaluation import Entry  # noqa: E402
 from agents.rl.intervals import intervals_markdown, seed_groups, seed_intervals  # noqa: E402
 from agents.rl.policies import MODELS_DIR  # noqa: E402
 
@@ -72,15 +72,18 @@ def test_evaluate_writes_intervals_for_two_models_of_one_kind(tmp_path):
     for s in ("a", "b"):
         (tmp_path / s).mkdir()
         shutil.copy(MODELS_DIR / "ppo.zip", tmp_path / s / "ppo.zip")
-    rep = evaluate_policies([str(tmp_path / "a" / "ppo.zip"), str(tmp_path / "b" / "ppo.zip"),
-                             "pid"], ["nominal", "m1-5%"], tmp_path / "ev", plots="none",
-                            progress=False, labels=["ppo-a", "ppo-b"],
-                            continuous_reference=False)
+    from fohflc.cli import main
+
+    # from the command line, as the README's `fohflc evaluate` runs it
+    assert main(["evaluate", "--policy", str(tmp_path / "a" / "ppo.zip"),
+                 str(tmp_path / "b" / "ppo.zip"), "pid", "--scenarios", "nominal", "m1-5%",
+                 "--out", str(tmp_path / "ev"), "--plots", "none", "--label", "ppo-a",
+                 "--label", "ppo-b", "--no-reference", "--no-progress-bar"]) == 0
     md = (tmp_path / "ev" / "intervals.md").read_text()
     assert "#### ppo: 2 seeds (ppo-a, ppo-b)" in md
     data = json.loads((tmp_path / "ev" / "evaluation.json").read_text())
     g = data["intervals"]["groups"]["ppo"]
-    cof = [r["cof"] for r in rep.table("ppo-a")]
+    cof = [r["cof"] for p in data["policies"] if p["label"] == "ppo-a" for r in p["rows"]]
     # the same weights twice: a zero-width interval at the model's COF
     assert [r["iqm"] for r in g["per_scenario"]] == pytest.approx(cof)
     assert all(r["low"] == r["high"] for r in g["per_scenario"])

@@ -524,11 +524,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m fohflc.studies.deployment",
-                                 description=__doc__.splitlines()[0],
-                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    add_arguments(ap)
-    return run(ap.parse_args(argv))
+    from fohflc.studies._cli import standalone
+
+    return standalone("deployment", __doc__, add_arguments, run, argv)
 
 
 if __name__ == "__main__":

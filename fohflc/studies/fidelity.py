@@ -73,7 +73,6 @@ def run_readings() -> dict:
     from fohflc_gym.control.options import DEFAULT_OPTIONS
     from fohflc_gym.evaluate import evaluate
     from fohflc_gym.paper_data import lookup
-    from fohflc_gym.params import get_layout
     from fohflc_gym.scenarios import get_scenario
 
     make = {"fohflc": FOHFLC, "iohflc": IOHFLC}
@@ -96,12 +95,9 @@ def run_readings() -> dict:
                        "ratio2": float(r.iae[1] / paper.iae2),
                        "peak_torque2": float(r.peak_torque[1]), "diverged": bool(r.diverged)}
                 if kind == "iohflc":
-                    p = ctrl.params
-                    x = dict(zip(get_layout(kind).names, get_layout(kind).to_vector(p),
-                                 strict=True))
                     # the literal reading's link-2 ceiling: (Ku4 + Kd2) times the FOFLC's
                     # output range 8/9 (docs/assumptions.md, "What the gains can deliver")
-                    ceiling = (x["Ku4"] + x["Kd2"]) * 8.0 / 9.0
+                    ceiling = (ctrl.params.Ku4 + ctrl.params.Kd2) * 8.0 / 9.0
                     tau2 = np.abs(r.tau[:, 1])
                     row["ceiling2"] = float(ceiling)
                     row["time_at_ceiling2"] = float(np.mean(tau2 >= 0.99 * ceiling))
@@ -151,10 +147,9 @@ def run(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m fohflc.studies.fidelity",
-                                 description=__doc__.splitlines()[0])
-    add_arguments(ap)
-    return run(ap.parse_args(argv))
+    from fohflc.studies._cli import standalone
+
+    return standalone("fidelity", __doc__, add_arguments, run, argv)
 
 
 if __name__ == "__main__":

@@ -146,10 +146,9 @@ def run(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m fohflc.studies.pareto",
-                                 description=__doc__.splitlines()[0])
-    add_arguments(ap)
-    return run(ap.parse_args(argv))
+    from fohflc.studies._cli import standalone
+
+    return standalone("pareto", __doc__, add_arguments, run, argv)
 
 
 if __name__ == "__main__":

@@ -249,11 +249,9 @@ def run(args: argparse.Namespace) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m fohflc.studies.step_growth [--quick] [--out FILE]``."""
-    ap = argparse.ArgumentParser(prog="python -m fohflc.studies.step_growth",
-                                 description=__doc__.splitlines()[0],
-                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    add_arguments(ap)
-    return run(ap.parse_args(argv))
+    from fohflc.studies._cli import standalone
+
+    return standalone("step_growth", __doc__, add_arguments, run, argv)
 
 
 if __name__ == "__main__":

@@ -6,7 +6,7 @@ import gymnasium as gym
 import numpy as np
 
 from fohflc_gym.controllers import no_controller
-from fohflc_gym.deployment import Deployment
+from fohflc_gym.deployment import DEP_DELAY, Deployment
 from fohflc_gym.engine import (
     OBS_DIM,
     OBS_SLICES,
@@ -168,7 +168,8 @@ class TwoLinkArmEnv(gym.Env):
         self.config = ArmConfig.build(scenario, control_dt, sim_dt, torque_limit, weights,
                                       max_angle, max_rate, reset_noise_scale, gravity, dep)
         self._dep = dep.as_array(self.config.control_dt)
-        self._hist = np.zeros((int(dep.delay_samples(self.config.control_dt)) + 1, 4))
+        # ring buffer of the last delay + 1 measurements (engine.measure)
+        self._hist = np.zeros((int(self._dep[DEP_DELAY]) + 1, 4))
         self._u_prev = np.zeros(2)
         self._j = 0
         self.render_mode = render_mode
