@@ -26,6 +26,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from fohflc_gym.control.kernels import TD_T  # noqa: F401  (part of the time-data layout)
 from fohflc_gym.controllers import continuous_torque, sampled_torque
 from fohflc_gym.deployment import (
     DEP_ACTIVE,
@@ -63,6 +64,8 @@ WORK_ROWS = 6
 # needs it at t, t + dt/2 (twice) and t + dt, and the next step starts where this one ended,
 # so computing it once per time point saves three of five evaluations per step.
 TD_REF, TD_DIST, TD_PLANT = 0, 6, 8
+# ... and the time itself at TD_T (owned by the kernels, which read it: the designer's payload
+# schedule of the model-based laws).
 
 
 @njit(cache=True, inline="always")
@@ -72,7 +75,7 @@ def time_data(t: float, plant_p: np.ndarray, pay_tab: np.ndarray, dist_tab: np.n
     r = reference(t, traj_tab)
     d1, d2 = disturbance_at(t, dist_tab)
     pc = plant_coefs(plant_p, payload_at(t, pay_tab))
-    return (r[0], r[1], r[2], r[3], r[4], r[5], d1, d2, pc[0], pc[1], pc[2], pc[3], pc[4])
+    return (r[0], r[1], r[2], r[3], r[4], r[5], d1, d2, pc[0], pc[1], pc[2], pc[3], pc[4], t)
 
 
 @njit(cache=True, inline="always")
@@ -447,7 +450,7 @@ def run_sampled(kind, ctrl, n_sos, x0, n_end, n_sub, sim_dt, plant_p, pay_tab, d
         e1, e2 = obs[0], obs[1]
         if active:
             measure(obs, j, dep, noise[j] if noise.shape[0] > 0 else no_noise, hist)
-        u1, u2 = sampled_torque(kind, obs[0], obs[1], obs[2], obs[3], ctrl, z)
+        u1, u2 = sampled_torque(kind, obs, ctrl, z)
         if not (np.isfinite(u1) and np.isfinite(u2)):
             diverged = 1.0
             break

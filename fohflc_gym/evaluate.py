@@ -31,7 +31,8 @@ import numba
 import numpy as np
 
 from fohflc_gym import validation as check
-from fohflc_gym.controllers import Packed, pack, stack
+from fohflc_gym.control import get_kind
+from fohflc_gym.controllers import Packed, stack
 from fohflc_gym.deployment import Deployment
 from fohflc_gym.engine import (
     CONTINUOUS,
@@ -319,15 +320,16 @@ def evaluate_batch(kind: str, X, scenario="nominal", timing: str = "continuous",
                    weights=(1.0, 1.0), x0=None, return_series: bool = False,
                    series_dt: float | None = None, max_angle: float = DEFAULT_MAX_ANGLE,
                    max_rate: float = DEFAULT_MAX_RATE, stop_above=None,
-                   deployment=None) -> BatchResult:
+                   deployment=None, template=None) -> BatchResult:
     """Evaluate a population of parameter vectors of one controller kind.
 
     Parameters
     ----------
-    kind : {"fohflc", "iohflc", "pid"}
-        Controller type; fixes the vector layout (``fohflc_gym.params.LAYOUTS``).
+    kind : str
+        A registered controller kind (``"fohflc"``, ``"iohflc"``, ``"pid"``, ``"ctc"``,
+        ``"pd-gravity"``, ...); fixes the vector layout.
     X : array_like, shape (n, d)
-        Parameter vectors (d = 18, 14, 6) of finite real numbers.
+        Parameter vectors (d = 18, 14, 6, 6, 4) of finite real numbers.
     scenario : str or Scenario
         One of the 16 names or a :class:`~fohflc_gym.scenarios.Scenario`.
     timing : {"continuous", "sampled"}
@@ -341,6 +343,10 @@ def evaluate_batch(kind: str, X, scenario="nominal", timing: str = "continuous",
     torque_limit : float
         Clip of the controller output [N m]; default ``DEFAULT_TORQUE_LIMIT`` (20 N m, the
         env's action bound); ``np.inf`` for an unlimited actuator.
+    template : parameters of ``kind``, optional
+        Supplies the fields that are not in the vector (the designer's model of ``ctc`` and
+        ``pd-gravity``; ``model="exact"`` is resolved per scenario, the oracle); default: the
+        kind's ``default_params``.
 
     Returns
     -------
@@ -352,6 +358,23 @@ def evaluate_batch(kind: str, X, scenario="nominal", timing: str = "continuous",
         X = X[None, :]
     if X.shape[0] < 1:
         raise ValueError("X must hold at least one parameter vector")
+    template = get_kind(kind).default_params if template is None else template
+    get_kind(kind).check(template)
+    params = [layout.to_params(x, template) for x in X]
+    return _evaluate_params(kind, params, scenario, timing, control_dt, options, sim_dt,
+                            torque_limit, weights, x0, return_series, series_dt, max_angle,
+                            max_rate, stop_above, deployment)
+
+
+def _pack_all(spec, params: list, options: OperatorOptions, c: _Conditions) -> list[Packed]:
+    return [spec.pack(p, options, c.control_dt, c.torque_limit, sampled=c.code == SAMPLED)
+            for p in params]
+
+
+def _evaluate_params(kind, params, scenario, timing, control_dt, options, sim_dt, torque_limit,
+                     weights, x0, return_series, series_dt, max_angle, max_rate, stop_above,
+                     deployment) -> BatchResult:
+    """Check the run settings, resolve each parameter set for the scenario, pack and run."""
     if not isinstance(options, OperatorOptions):
         raise ValueError(f"options must be an OperatorOptions, got {type(options).__name__}")
     c = _conditions(scenario, timing, control_dt, sim_dt, torque_limit, weights, x0,
@@ -360,27 +383,43 @@ def evaluate_batch(kind: str, X, scenario="nominal", timing: str = "continuous",
         raise ValueError(f"fo_discretisation={options.fo_discretisation!r} is a sampled "
                          "realisation: use timing='sampled' with a control_dt (continuous "
                          "timing integrates the Oustaloup sections)")
-    params = [layout.to_params(x) for x in X]
-    packed = [pack(p, options, c.control_dt, c.torque_limit, sampled=c.code == SAMPLED)
-              for p in params]
-    return _run(packed, c, {"kind": kind, "options": options.to_dict()}, stop_above)
+    spec = get_kind(kind)
+    params = [spec.resolve(p, c.sc) for p in params]
+    packed = _pack_all(spec, params, options, c)
+    config = {"kind": kind, "options": options.to_dict()}
+    model = getattr(params[0], "model", None)
+    if model is not None and hasattr(model, "label"):
+        config["model"] = model.label()
+    return _run(packed, c, config, stop_above)
 
 
 def evaluate(controller, scenario="nominal", timing: str = "continuous",
              control_dt: float | None = None, **kwargs) -> EvalResult:
-    """Evaluate one classical controller (an ``agents`` policy: FOHFLC, IOHFLC or PID).
+    """Evaluate one classical controller (an ``agents`` policy of any registered kind).
 
-    Takes the same keywords as :func:`evaluate_batch`; the controller's own operator options
-    are used, and its torque limit unless ``torque_limit`` is given. A policy's limit defaults
-    to ``DEFAULT_TORQUE_LIMIT`` (20 N m, the env's action bound), so a policy scores the same
-    here (``timing="sampled"``) as stepped through ``TwoLinkArm-v0``; build it with
+    Takes the same keywords as :func:`evaluate_batch` (but ``template``); the controller's own
+    parameters (all of them: a model-based controller's designer's model too) and operator
+    options are used, and its torque limit unless ``torque_limit`` is given. A policy's limit
+    defaults to ``DEFAULT_TORQUE_LIMIT`` (20 N m, the env's action bound), so a policy scores
+    the same here (``timing="sampled"``) as stepped through ``TwoLinkArm-v0``; build it with
     ``torque_limit=np.inf``, or pass that here, for the unlimited actuator.
     """
     for attr in ("kind", "params", "options"):
         if not hasattr(controller, attr):
-            raise ValueError("controller must be an agents.FOHFLC, IOHFLC or PID policy "
-                             f"(with .kind, .params, .options), got {type(controller).__name__}")
-    X = get_layout(controller.kind).to_vector(controller.params)[None, :]
-    kwargs.setdefault("torque_limit", getattr(controller, "torque_limit", DEFAULT_TORQUE_LIMIT))
-    return evaluate_batch(controller.kind, X, scenario, timing, control_dt,
-                          controller.options, **kwargs)[0]
+            raise ValueError("controller must be a classical agents policy (FOHFLC, IOHFLC, "
+                             "PID, CTC, PDGravity, ...: with .kind, .params, .options), got "
+                             f"{type(controller).__name__}")
+    spec = get_kind(controller.kind)
+    spec.check(controller.params)
+    kw = {"sim_dt": None, "torque_limit": getattr(controller, "torque_limit",
+                                                  DEFAULT_TORQUE_LIMIT),
+          "weights": (1.0, 1.0), "x0": None, "return_series": False, "series_dt": None,
+          "max_angle": DEFAULT_MAX_ANGLE, "max_rate": DEFAULT_MAX_RATE, "stop_above": None,
+          "deployment": None}
+    unknown = set(kwargs) - set(kw)
+    if unknown:
+        raise ValueError(f"evaluate got unknown keywords {sorted(unknown)}; allowed: "
+                         f"{sorted(kw)}")
+    kw.update(kwargs)
+    return _evaluate_params(controller.kind, [controller.params], scenario, timing, control_dt,
+                            controller.options, **kw)[0]

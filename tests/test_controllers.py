@@ -101,7 +101,7 @@ def test_paper_presets_and_vectors():
     assert FOHFLC.bounds().shape == (18, 2) and PID.bounds().shape == (6, 2)
     with pytest.raises(ValueError, match="no PID gains"):
         PID.paper()
-    assert set(POLICIES) == {"fohflc", "iohflc", "pid"}
+    assert set(POLICIES) == {"fohflc", "iohflc", "pid", "ctc", "pd-gravity"}
 
 
 def test_options_change_the_result():

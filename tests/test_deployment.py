@@ -15,7 +15,7 @@ import pytest
 from conftest import short_scenario
 
 import fohflc_gym  # noqa: F401
-from agents import FOHFLC, PID
+from agents import FOHFLC, PID, POLICIES
 from fohflc_gym.deployment import IDEAL, Deployment
 from fohflc_gym.episode import rollout
 from fohflc_gym.evaluate import evaluate, evaluate_batch
@@ -32,7 +32,8 @@ def env(sc, **kw):
     return gym.make(ENV, scenario=sc, control_dt=DT, **kw)
 
 
-@pytest.mark.parametrize("make", [PID, FOHFLC], ids=["pid", "fohflc"])
+@pytest.mark.parametrize("make", [PID, FOHFLC, POLICIES["ctc"], POLICIES["pd-gravity"]],
+                         ids=["pid", "fohflc", "ctc", "pd-gravity"])
 @pytest.mark.parametrize("cond", [{}, {"torque_rate_limit": 300.0}, {"encoder_resolution": RES},
                                   {"sensor_noise": (2e-4, 5e-3)}, {"delay": 3e-3}, ALL],
                          ids=["ideal", "slew", "encoder", "noise", "delay", "all"])

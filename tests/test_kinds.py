@@ -24,9 +24,10 @@ def pd_kind():
 
 
 def test_registry_lists_the_kinds_and_names_them_in_errors(pd_kind):
-    assert list(KINDS) == ["fohflc", "iohflc", "pid", "pd"]
+    assert list(KINDS) == ["fohflc", "iohflc", "pid", "ctc", "pd-gravity", "pd"]
     with pytest.raises(ValueError, match=r"controller kind must be one of \['fohflc', "
-                                         r"'iohflc', 'pid', 'pd'\], got 'pdx'"):
+                                         r"'iohflc', 'pid', 'ctc', 'pd-gravity', 'pd'\], "
+                                         r"got 'pdx'"):
         get_kind("pdx")
     with pytest.raises(ValueError, match="already registered"):
         register(PD_KIND.__class__(**{**PD_KIND.__dict__}))

@@ -119,7 +119,7 @@ def no_work(monkeypatch):
     def boom(*a, **k):
         raise AssertionError("work started before the arguments were checked")
 
-    monkeypatch.setattr(ev, "pack", boom)
+    monkeypatch.setattr(ev, "_pack_all", boom)
     monkeypatch.setattr(ev, "run_batch", boom)
 
 

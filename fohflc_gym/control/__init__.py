@@ -1,14 +1,16 @@
 """Controller kinds: one module per kind, one registry everything reads.
 
 ``KINDS`` maps a name to its :class:`~fohflc_gym.control.base.ControllerKind` (in registration
-order: ``fohflc``, ``iohflc``, ``pid``). The evaluator (``evaluate_batch(kind, X)``), the
-tuning objective, ``GainTuning-v0``, :func:`fohflc_gym.controllers.pack`, the policies of
-:mod:`agents` (``agents.POLICIES``), the residual RL agents and the command line all look kinds
-up here, so a new kind is one module that builds a ``ControllerKind`` plus ``register(kind)``.
+order: ``fohflc``, ``iohflc``, ``pid``, ``ctc``, ``pd-gravity``). The evaluator
+(``evaluate_batch(kind, X)``), the tuning objective, ``GainTuning-v0``,
+:func:`fohflc_gym.controllers.pack`, the policies of :mod:`agents` (``agents.POLICIES``), the
+residual RL agents and the command line all look kinds up here, so a new kind is one module
+that builds a ``ControllerKind`` plus ``register(kind)``.
 
 Modules: :mod:`.kernels` (the compiled control laws and their packed form), :mod:`.options`
 (:class:`OperatorOptions`), :mod:`.base` (:class:`ControllerKind`, :class:`Layout`),
-:mod:`.hybrid` (FOHFLC, IOHFLC), :mod:`.pid` (PID).
+:mod:`.hybrid` (FOHFLC, IOHFLC), :mod:`.pid` (PID), :mod:`.model_based` (computed torque,
+PD with gravity compensation, and the designer's model they are built on).
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from typing import Any
 
 from fohflc_gym.control.base import ControllerKind, Layout
 from fohflc_gym.control.hybrid import FOHFLC_KIND, IOHFLC_KIND
+from fohflc_gym.control.model_based import CTC_KIND, PDG_KIND
 from fohflc_gym.control.pid import PID_KIND
 
 #: name -> kind, in registration order.
@@ -83,7 +86,7 @@ class RegistryView(Mapping):
         return repr(dict(self))
 
 
-for _kind in (FOHFLC_KIND, IOHFLC_KIND, PID_KIND):
+for _kind in (FOHFLC_KIND, IOHFLC_KIND, PID_KIND, CTC_KIND, PDG_KIND):
     register(_kind)
 del _kind
 

@@ -11,6 +11,7 @@ the envs, the policies (:mod:`agents`) and the command line all know it.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from numbers import Real
@@ -18,12 +19,12 @@ from typing import Any
 
 import numpy as np
 
-from fohflc_gym.control.kernels import HYBRID, PID, Packed
+from fohflc_gym.control.kernels import HYBRID, MODEL, PID, Packed
 from fohflc_gym.control.options import DEFAULT_OPTIONS, OperatorOptions
 
 GAIN_BOUNDS = (1e-4, 300.0)
 ORDER_BOUNDS = (1e-4, 0.9999)
-KERNELS = (HYBRID, PID)
+KERNELS = (HYBRID, PID, MODEL)
 
 
 def refuse_non_real(obj, names) -> None:
@@ -89,11 +90,15 @@ class Layout:
             raise ValueError(f"{name} for {self.kind} must be finite")
         return a
 
-    def to_params(self, x):
+    def to_params(self, x, template=None):
+        """The parameters of vector ``x``; fields not in the vector come from ``template``
+        (a parameter set of this kind) or the class defaults."""
         v = self.check(x)
         if v.ndim != 1:
             raise ValueError(f"x must be one vector of shape ({self.dim},), got {v.shape}")
         d = dict(zip(self.names, (float(t) for t in v), strict=True))
+        if template is not None:
+            return dataclasses.replace(template, **d)
         return self.params_class(**d)
 
     def to_vector(self, p) -> np.ndarray:
@@ -113,7 +118,7 @@ class ControllerKind:
         :mod:`agents`
     :param params_class: its frozen parameter dataclass (validates in ``__post_init__``)
     :param layout: its flat vector
-    :param kernel: the compiled kernel it runs on, ``HYBRID`` or ``PID`` of
+    :param kernel: the compiled kernel it runs on, ``HYBRID``, ``PID`` or ``MODEL`` of
         :mod:`fohflc_gym.control.kernels`
     :param packer: ``(params, options, control_dt, torque_limit, sampled) -> Packed``
     :param default_params: what it runs with when no parameters are given (the paper's where
@@ -123,6 +128,9 @@ class ControllerKind:
     :param summary: one line describing it (its policy class's docstring)
     :param no_paper: the error message of :meth:`paper` for a kind without paper parameters
     :param check_params: optional extra check of a parameter set (e.g. IOHFLC's orders = 1)
+    :param for_scenario: optional ``(params, scenario) -> params`` the evaluator applies before
+        packing, for parameters that depend on the scenario run (the model-based kinds'
+        ``model="exact"`` oracle)
     """
 
     name: str
@@ -137,13 +145,14 @@ class ControllerKind:
     summary: str = ""
     no_paper: str = ""
     check_params: Callable[[Any], None] | None = None
+    for_scenario: Callable[[Any, Any], Any] | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
             raise ValueError(f"a controller kind needs a name, got {self.name!r}")
         if self.kernel not in KERNELS:
-            raise ValueError(f"kind {self.name}: kernel must be HYBRID ({HYBRID}) or PID "
-                             f"({PID}), got {self.kernel!r}")
+            raise ValueError(f"kind {self.name}: kernel must be HYBRID ({HYBRID}), PID ({PID}) "
+                             f"or MODEL ({MODEL}), got {self.kernel!r}")
         if self.layout.kind != self.name or self.layout.params_class is not self.params_class:
             raise ValueError(f"kind {self.name}: its layout must be of kind {self.name!r} and "
                              f"class {self.params_class.__name__}")
@@ -158,6 +167,10 @@ class ControllerKind:
                              f"{type(params).__name__}")
         if self.check_params is not None:
             self.check_params(params)
+
+    def resolve(self, params, scenario):
+        """``params`` as run on ``scenario`` (:attr:`for_scenario`; unchanged by default)."""
+        return params if self.for_scenario is None else self.for_scenario(params, scenario)
 
     def paper(self):
         """The paper's parameters; ValueError (:attr:`no_paper`) if the paper gives none."""

@@ -1,7 +1,21 @@
 """The compiled kernels (hybrid fuzzy and PID) in both timings (docs/design.md), packed form.
 
 A controller *kind* (:mod:`fohflc_gym.control`) runs on one of these kernels: FOHFLC and IOHFLC
-on ``HYBRID``, PID (and any kind that packs onto its gains, e.g. a PD with Ki = 0) on ``PID``.
+on ``HYBRID``, PID (and any kind that packs onto its gains, e.g. a PD with Ki = 0) on ``PID``,
+the model-based kinds (computed torque ``ctc``, PD with gravity compensation ``pd-gravity``) on
+``MODEL``.
+
+Every law sees the full measured state and reference in both timings:
+
+- ``continuous``: ``x`` (the ODE state: theta1, theta2, dtheta1, dtheta2, then the controller's
+  own states) and ``td``, the engine's time data (:func:`fohflc_gym.engine.time_data`: theta_ref,
+  dtheta_ref, ddtheta_ref per link at ``td[0:6]``, the time ``t`` at ``td[TD_T]``);
+- ``sampled``: ``obs``, one measured observation row in the layout of
+  :data:`fohflc_gym.engine.OBS_SLICES` (errors, their rates, theta, dtheta, theta_ref,
+  dtheta_ref, ddtheta_ref, t), after the deployment conditions' encoder, noise and delay.
+
+A new law is one ``*_continuous``/``*_sampled`` pair below, its branch in
+:func:`continuous_torque`/:func:`sampled_torque` and a kind module that packs for it.
 
 A controller reaches the kernels as a *packed* tuple ``ctrl = (p, sec, sos, rules7, rules3)``:
 
@@ -29,8 +43,10 @@ from numba import njit
 
 from fohflc_gym.fractional import cascade_output_and_deriv, sos_step
 from fohflc_gym.fuzzy import CFOFLC_RULES, FOFLC_RULES, mamdani_centroid
+from fohflc_gym.payload import payload_at
+from fohflc_gym.plant import B11, B21, N_PLANT_PARAMS, _coriolis, _gravity, _mass, plant_coefs
 
-NONE, HYBRID, PID = 0, 1, 2
+NONE, HYBRID, PID, MODEL = 0, 1, 2, 3
 TIMINGS = ("continuous", "sampled")
 
 # p layout, shared head
@@ -40,8 +56,15 @@ H_CROSS = 15
 H_NSEC = 16   # 4 section counts (continuous), operators D1 D2 I1 I2
 H_GAIN = 20   # 4 cascade output gains (continuous)
 H_NSOS = 24   # 4 sos counts (sampled)
-P_LEN = 28
 # pid: Kp1 Ki1 Kd1 Kp2 Ki2 Kd2 at 1..6; its two integrators are one section each
+# model: the same six gains at 1..6, then
+M_INVDYN = 7   # 1: computed torque (M^ (ddtheta_ref + v) + c^ + b^ dtheta + g^), 0: v + g^
+M_PLANT = 8    # the designer's plant (fohflc_gym.plant layout, N_PLANT_PARAMS entries)
+M_PAYLOAD = M_PLANT + N_PLANT_PARAMS   # the designer's payload table (PayloadSchedule.as_array)
+M_MAX_BREAKS = 8                       # breakpoints that table may hold
+P_LEN = M_PAYLOAD + 2 + 2 * M_MAX_BREAKS
+# Offset of the time t in the engine's time data (fohflc_gym.engine.time_data).
+TD_T = 13
 
 # Writable copies: numba types read-only arrays apart, which would double the compiled variants.
 RULES7 = np.array(FOFLC_RULES, dtype=np.int64)
@@ -115,9 +138,10 @@ def hybrid_continuous(x, ref, ctrl, dx):
 
 
 @njit(cache=True)
-def hybrid_sampled(e1, e2, de1, de2, ctrl, z):
+def hybrid_sampled(obs, ctrl, z):
     """Hybrid fuzzy torque at one sample; advances the operators' section states ``z``."""
     p, _sec, sos, rules7, rules3 = ctrl
+    e1, e2, de1, de2 = obs[0], obs[1], obs[2], obs[3]
     s = 0
     m = int(p[H_NSOS])
     d1 = de1
@@ -151,13 +175,64 @@ def pid_continuous(x, ref, ctrl, dx):
 
 
 @njit(cache=True)
-def pid_sampled(e1, e2, de1, de2, ctrl, z):
+def pid_sampled(obs, ctrl, z):
     p, _sec, sos = ctrl[0], ctrl[1], ctrl[2]
+    e1, e2, de1, de2 = obs[0], obs[1], obs[2], obs[3]
     i1 = sos_step(e1, sos[0:1], z[0:1])
     i2 = sos_step(e2, sos[1:2], z[1:2])
     lim = p[P_LIMIT]
     return (_clip(p[1] * e1 + p[2] * i1 + p[3] * de1, lim),
             _clip(p[4] * e2 + p[5] * i2 + p[6] * de2, lim))
+
+
+@njit(cache=True, inline="always")
+def _model_torque(q1, q2, w1, w2, e1, e2, de1, de2, dd1, dd2, i1, i2, t, p):
+    """The model-based laws on the designer's model (plant and payload packed in ``p``).
+
+    ``v_i = Kp_i e_i + Ki_i int e_i + Kd_i de_i``; computed torque (``p[M_INVDYN] = 1``):
+    ``tau = M^(theta) (ddtheta_ref + v) + c^(theta, dtheta) + b^ dtheta + g^(theta)``, the
+    inverse dynamics of eq. 1 on the designer's model; PD with gravity compensation (0):
+    ``tau = v + g^(theta)``. Then the torque limit.
+    """
+    plant = p[M_PLANT:M_PAYLOAD]
+    pc = plant_coefs(plant, payload_at(t, p[M_PAYLOAD:P_LEN]))
+    v1 = p[1] * e1 + p[2] * i1 + p[3] * de1
+    v2 = p[4] * e2 + p[5] * i2 + p[6] * de2
+    g1, g2 = _gravity(q1, q2, plant, pc)
+    if p[M_INVDYN] != 0.0:
+        a1 = dd1 + v1
+        a2 = dd2 + v2
+        z11, z12, z22 = _mass(q2, pc)
+        c1, c2 = _coriolis(q2, w1, w2, pc)
+        u1 = z11 * a1 + z12 * a2 + c1 + plant[B11] * w1 + g1
+        u2 = z12 * a1 + z22 * a2 + c2 + plant[B21] * w2 + g2
+    else:
+        u1 = v1 + g1
+        u2 = v2 + g2
+    lim = p[P_LIMIT]
+    return _clip(u1, lim), _clip(u2, lim)
+
+
+@njit(cache=True, inline="always")
+def model_continuous(x, td, ctrl, dx):
+    """Model-based torque inside the ODE; its two states are the integrals of the errors."""
+    p = ctrl[0]
+    e1 = td[0] - x[0]
+    e2 = td[1] - x[1]
+    dx[4] = e1
+    dx[5] = e2
+    return _model_torque(x[0], x[1], x[2], x[3], e1, e2, td[2] - x[2], td[3] - x[3], td[4],
+                         td[5], x[4], x[5], td[TD_T], p)
+
+
+@njit(cache=True)
+def model_sampled(obs, ctrl, z):
+    """Model-based torque at one sample from the measured row ``obs``; Tustin integrators."""
+    p, sos = ctrl[0], ctrl[2]
+    i1 = sos_step(obs[0], sos[0:1], z[0:1])
+    i2 = sos_step(obs[1], sos[1:2], z[1:2])
+    return _model_torque(obs[4], obs[5], obs[6], obs[7], obs[0], obs[1], obs[2], obs[3],
+                         obs[12], obs[13], i1, i2, obs[14], p)
 
 
 @njit(cache=True, inline="always")
@@ -167,16 +242,21 @@ def continuous_torque(kind, x, ref, ctrl, dx):
         return hybrid_continuous(x, ref, ctrl, dx)
     if kind == PID:
         return pid_continuous(x, ref, ctrl, dx)
+    if kind == MODEL:
+        return model_continuous(x, ref, ctrl, dx)
     return 0.0, 0.0
 
 
 @njit(cache=True)
-def sampled_torque(kind, e1, e2, de1, de2, ctrl, z):
-    """Controller torque at one sample (``sampled`` timing), by kind code."""
+def sampled_torque(kind, obs, ctrl, z):
+    """Controller torque at one sample (``sampled`` timing) from the measured observation row
+    ``obs`` (layout :data:`fohflc_gym.engine.OBS_SLICES`), by kind code."""
     if kind == HYBRID:
-        return hybrid_sampled(e1, e2, de1, de2, ctrl, z)
+        return hybrid_sampled(obs, ctrl, z)
     if kind == PID:
-        return pid_sampled(e1, e2, de1, de2, ctrl, z)
+        return pid_sampled(obs, ctrl, z)
+    if kind == MODEL:
+        return model_sampled(obs, ctrl, z)
     return 0.0, 0.0
 
 
@@ -184,8 +264,7 @@ def sampled_torque(kind, e1, e2, de1, de2, ctrl, z):
 def sampled_torque_rows(kind, obs, ctrl, Z, out):
     """:func:`sampled_torque` for a batch of observation rows (policies in vector envs)."""
     for i in range(obs.shape[0]):
-        out[i, 0], out[i, 1] = sampled_torque(kind, obs[i, 0], obs[i, 1], obs[i, 2], obs[i, 3],
-                                              ctrl, Z[i])
+        out[i, 0], out[i, 1] = sampled_torque(kind, obs[i], ctrl, Z[i])
 
 
 # ---------------------------------------------------------------------------------------------
@@ -196,7 +275,7 @@ def sampled_torque_rows(kind, obs, ctrl, Z, out):
 class Packed:
     """A controller ready for the kernels.
 
-    :param kind: kernel code (HYBRID or PID)
+    :param kind: kernel code (HYBRID, PID or MODEL)
     :param ctrl: ``(p, sec, sos, rules7, rules3)``
     :param n_states: continuous-timing controller states (after the plant's four)
     :param n_sos: sampled-timing section states (rows of a (n_sos, 2) array)
