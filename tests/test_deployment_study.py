@@ -20,11 +20,15 @@ def test_study_end_to_end(tmp_path, capsys):
     study = json.loads((out / "study.json").read_text())
     s = study["summary"]
     assert set(s) == {"continuous", "0.001", "0.01"}
-    assert set(s["0.01"]["controllers"]) == {"fohflc", "iohflc", "pid", "fohflc (GL)", "sac",
-                                             "ppo", "residual-sac"}
-    assert set(s["0.001"]["controllers"]) == {"fohflc", "iohflc", "pid", "fohflc (GL)"}
+    classical = {"fohflc", "iohflc", "pid", "ctc", "pd-gravity"}
+    assert set(s["0.01"]["controllers"]) == classical | {"nmpc", "fohflc (GL)", "sac", "ppo",
+                                                         "residual-sac"}
+    assert set(s["0.001"]["controllers"]) == classical | {"nmpc", "fohflc (GL)"}
+    assert set(s["continuous"]["controllers"]) == classical
+    assert s["continuous"]["fohflc_vs_best_baseline"]["baseline"] in ("ctc", "pd-gravity")
+    assert s["0.01"]["fohflc_vs_best_baseline"]["baseline"] in ("ctc", "pd-gravity", "nmpc")
     for e in s.values():
-        assert e["winner"] in ("fohflc", "iohflc", "pid")
+        assert e["winner"] in classical | {"nmpc"}
         for c in e["controllers"].values():
             p, lo, hi = c["nominal_iqm"]
             assert lo <= p <= hi and len(c["nominal_values"]) == 2
@@ -34,8 +38,13 @@ def test_study_end_to_end(tmp_path, capsys):
     assert [r["scenario"] for r in cell["rows"]] == ["nominal", "dist-link2"]
     md = (out / "report.md").read_text()
     assert "## Who wins at each period" in md and "Table 4 analogue" in md
+    assert "## NMPC solve times" in md and "## FOHFLC against the best baseline" in md
+    nmpc = json.loads((out / "cells" / "nmpc-0.01-noise1.json").read_text())
+    assert nmpc["config"]["noise_seed"] == 1001 and len(nmpc["solve_time"]) == 2
+    assert all(t["n"] == 5 and t["failures"] == 0 for t in nmpc["solve_time"])  # 0.05 s / 10 ms
     assert (out / "cof_vs_period.png").stat().st_size > 10_000
-    assert len((out / "cof.csv").read_text().splitlines()) == 1 + 3 * 3 * 2 * 2
+    # (3 timings x 5 kinds + nmpc at 2 periods) x 2 seeds x 2 scenarios
+    assert len((out / "cof.csv").read_text().splitlines()) == 1 + (3 * 5 + 2) * 2 * 2
     # a second run refuses, a resumed one reuses every cell and gives the same summary
     capsys.readouterr()
     assert main([*ARGS, "--out", str(out)]) == 2

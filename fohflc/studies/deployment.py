@@ -1,15 +1,19 @@
 """Does FOHFLC's advantage survive a digital controller with real sensors and actuators?
 
 The paper's world is continuous-time control with perfect sensing and no actuator limit. This
-study tunes FOHFLC, IOHFLC and PID again at several control periods under the conditions of a
+study tunes FOHFLC, IOHFLC, PID and the model-based baselines (computed torque ``ctc`` and PD
+with gravity compensation ``pd-gravity``, on a designer's model that does not know the payload)
+again at several control periods under the conditions of a
 real arm (20 N m torque limit, a slew-limited actuator, an encoder, sensor noise and a
 one-sample delay: :data:`PROFILES`), over several tuning seeds, evaluates every tuned controller
 on the paper's 16 scenarios under the same conditions (with evaluation noise other than the
 tuning noise), and reports per period the ranking with its uncertainty across seeds
 (:mod:`fohflc_gym.stats`), analogues of the paper's Tables 4-6, effort and chatter, and the COF
 against the control period. The continuous-time controller (ideal sensing, 20 N m) is the
-reference; the shipped learned policies are evaluated at their 10 ms period. FOHFLC's tuned
-gains are also run with the Grunwald-Letnikov realisation of its operators.
+reference; the shipped learned policies are evaluated at their 10 ms period, and nonlinear MPC
+(:class:`agents.nmpc.NMPC`, not tuned, on the same designer's model) at the periods of
+:data:`NMPC_PERIODS` it is run at, with its solve times and failed solves recorded. FOHFLC's
+tuned gains are also run with the Grunwald-Letnikov realisation of its operators.
 
     fohflc study deployment --budget quick --out docs/results/deployment
 
@@ -30,8 +34,16 @@ from typing import Any
 import numpy as np
 
 PERIODS = (1e-4, 1e-3, 1e-2)
-CONTROLLERS = ("fohflc", "iohflc", "pid")
+CONTROLLERS = ("fohflc", "iohflc", "pid", "ctc", "pd-gravity")
+#: The baselines a control engineer expects (the model-based kinds and NMPC).
+BASELINES = ("ctc", "pd-gravity", "nmpc")
 LEARNED = ("sac", "ppo", "residual-sac")
+#: NMPC runs at these periods (where they are among the study's): at 1e-4 s a solve takes ~10x
+#: the period on this machine (agents/nmpc.py), and 40,000 solves per episode.
+NMPC_PERIODS = (1e-3, 1e-2)
+#: NMPC settings of the study: the policy's defaults but CasADi's own SQP, which solves the
+#: same NLP ~3x faster than IPOPT here (same torques to ~1e-8).
+NMPC_SETTINGS = {"horizon": 10, "solver": "sqpmethod"}
 LEARNED_DT = 1e-2
 BUDGETS = {"quick": 500, "paper": 5025}
 TORQUE_LIMIT = 20.0
@@ -209,6 +221,36 @@ def run_learned(name: str, seed: int, cfg: dict, out: Path) -> dict:
     return rec
 
 
+def run_nmpc(period: float, seed: int, cfg: dict, out: Path) -> dict:
+    """NMPC at ``period`` under the profile's conditions (evaluation noise of ``seed``)."""
+    from agents.nmpc import NMPC, evaluate_nmpc
+    from fohflc_gym.provenance import write_json
+
+    path = out / "cells" / f"nmpc-{period_label(period)}-noise{seed}.json"
+    dep = deployment_for(cfg["profile"], period, EVAL_NOISE_OFFSET + seed)
+    config = {"policy": "nmpc", "period": period, "seed": seed, "noise_seed": dep.noise_seed,
+              "profile": cfg["profile"], "deployment": dep.to_dict(), "settings": NMPC_SETTINGS,
+              "duration": cfg["duration"], "scenarios": cfg["scenarios"],
+              "torque_limit": TORQUE_LIMIT}
+    if path.exists():
+        rec = json.loads(path.read_text())
+        if rec.get("config") != json.loads(json.dumps(config)):
+            raise ValueError(f"{path} is from another configuration of the study; pass "
+                             "--overwrite to start afresh")
+        return rec  # solve times are of the machine that ran it: not re-run to be checked
+    pol = NMPC(control_dt=period, torque_limit=TORQUE_LIMIT, **NMPC_SETTINGS)
+    rows, solve = [], []
+    for sc_name in cfg["scenarios"]:
+        r = evaluate_nmpc(pol, _scenario(sc_name, cfg["duration"]), deployment=dep,
+                          seed=dep.noise_seed)
+        rows.append(_row(sc_name, r["iae"], r["cof"], r["peak_torque"], r["effort"],
+                         r["torque_variation"], r["diverged"]))
+        solve.append({"scenario": sc_name, **r["solve_time"]})
+    rec = {"config": config, "rows": rows, "solve_time": solve}
+    write_json(path, rec)
+    return rec
+
+
 # -- the whole study ------------------------------------------------------------------------------
 
 OUT_FILES = ("study.json", "report.md", "cof_vs_period.png", "cof.csv")
@@ -217,6 +259,8 @@ OUT_FILES = ("study.json", "report.md", "cof_vs_period.png", "cof.csv")
 def _rows_by_entry(cells: dict, learned: dict, period: float | None) -> dict[str, list]:
     """Entry label -> one list of scenario rows per seed, for the competitors at ``period``."""
     rows = {k: [rec["rows"] for rec in cells[(k, period)]] for k in CONTROLLERS}
+    if ("nmpc", period) in cells:
+        rows["nmpc"] = [rec["rows"] for rec in cells[("nmpc", period)]]
     if period is not None:
         rows["fohflc (GL)"] = [rec["rows_gl"] for rec in cells[("fohflc", period)]]
     if period == LEARNED_DT:
@@ -254,7 +298,7 @@ def summarise(cells: dict, learned: dict, cfg: dict) -> dict:
         # improvement over the others (with 3 seeds an IQM is a plain mean, which one bad seed
         # moves, while the probability counts every seed-by-seed, scenario-by-scenario
         # comparison); "sure" when each of its 95 % intervals lies above 1/2.
-        classical = list(CONTROLLERS)
+        classical = [k for k in (*CONTROLLERS, "nmpc") if k in comp]
         worst = {k: min(entry["poi"][f"{k} < {o}"][0] for o in classical if o != k)
                  for k in classical}
         best = max(classical, key=worst.__getitem__)
@@ -262,6 +306,11 @@ def summarise(cells: dict, learned: dict, cfg: dict) -> dict:
         entry["winner"] = best
         entry["winner_sure"] = bool(all(v > 0.5 for v in lows.values()))
         entry["winner_poi_low"] = lows
+        # FOHFLC against the best of the baselines present (lowest IQM of the mean COF).
+        base = [k for k in BASELINES if k in comp]
+        top = min(base, key=lambda k: entry["controllers"][k]["mean16_iqm"][0])
+        entry["fohflc_vs_best_baseline"] = {"baseline": top,
+                                            "poi": entry["poi"][f"fohflc < {top}"]}
         out[lab] = entry
     return out
 
@@ -277,7 +326,8 @@ def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str
     bits = prof["encoder_bits"]
     enc = ("no encoder quantisation" if bits is None else
            f"{bits}-bit encoder ({2 * math.pi / 2 ** bits:.3g} rad)")
-    lines = ["# Deployment study: FOHFLC, IOHFLC and PID at digital control periods", "",
+    lines = ["# Deployment study: FOHFLC, IOHFLC, PID and the model-based baselines at digital "
+             "control periods", "",
              f"Budget {cfg['budget']} cuckoo-search evaluations per tune, tuning seeds "
              f"{seeds}, {TORQUE_LIMIT:g} N m torque limit, profile `{cfg['profile']}`: "
              f"{enc}, sensor noise std {prof['sensor_noise'][0]:g} rad / "
@@ -289,12 +339,36 @@ def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str
              f"world, but with the {TORQUE_LIMIT:g} N m limit). Intervals: 95 %, stratified "
              f"bootstrap over seeds ({cfg['reps']} replicates).", ""]
     lines += ["## Who wins at each period", "",
-              "| period [s] | winner (largest worst-case P(better) over the other two) | sure? "
+              "| period [s] | winner (largest worst-case P(better) over the others) | sure? "
               "| P(winner better) lower 95 % bounds |", "|---|---|---|---|"]
     for lab, e in summary.items():
         lows = ", ".join(f"vs {k}: {v:.2f}" for k, v in e["winner_poi_low"].items())
         lines.append(f"| {lab} | {e['winner']} | {'yes' if e['winner_sure'] else 'no'} | "
                      f"{lows} |")
+    lines += ["", "## FOHFLC against the best baseline", "",
+              "The best of `ctc`, `pd-gravity` and `nmpc` (where run) by the IQM of the mean "
+              "COF over the scenarios; P(FOHFLC better) over seed x scenario pairs, 95 % CI "
+              "(above 1/2: FOHFLC better; below: the baseline).", "",
+              "| period [s] | best baseline | P(FOHFLC better) |", "|---|---|---|"]
+    for lab, e in summary.items():
+        fb = e["fohflc_vs_best_baseline"]
+        lines.append(f"| {lab} | {fb['baseline']} | {_fmt(fb['poi'])} |")
+    nm = {p: recs for (k, p), recs in cells.items() if k == "nmpc"}
+    if nm:
+        lines += ["", "## NMPC solve times (per control step, this machine)", "",
+                  "| period [s] | median [ms] | p99 [ms] | max [ms] | solves | failed solves "
+                  "| real-time feasible (p99 < period) |", "|---|---|---|---|---|---|---|"]
+        for p, recs in nm.items():
+            st = [s_ for rec in recs for s_ in rec["solve_time"]]
+            med = np.median([s_["median"] for s_ in st])
+            p99 = max(s_["p99"] for s_ in st)
+            mx = max(s_["max"] for s_ in st)
+            n = sum(s_["n"] for s_ in st)
+            fails = sum(s_["failures"] for s_ in st)
+            lines.append(f"| {period_label(p)} | {1e3 * med:.3g} | {1e3 * p99:.3g} | "
+                         f"{1e3 * mx:.3g} | {n} | {fails} | {'yes' if p99 < p else 'no'} |")
+        lines += ["", "Median: the median of the per-episode medians; p99 and max: the worst "
+                  "episode's. A failed solve applies the previous torque (counted here)."]
     lines += ["", "## COF per period (IQM over seeds [95 % CI])", "",
               "| period [s] | controller | nominal COF | mean COF over scenarios | nominal "
               "COF per seed | diverged runs |", "|---|---|---|---|---|---|"]
@@ -342,6 +416,8 @@ def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str
     j = names.index("nominal") if "nominal" in names else 0
     for p in [None, *cfg["periods"]]:
         groups = {k: cells[(k, p)] for k in CONTROLLERS}
+        if ("nmpc", p) in cells:
+            groups["nmpc"] = cells[("nmpc", p)]
         if p == LEARNED_DT:
             groups.update(learned)
         for k, recs in groups.items():
@@ -369,7 +445,7 @@ def plot_cof_vs_period(summary: dict, cfg: dict, path: Path) -> Path:
 
     from fohflc_gym.plots import controller_colors
 
-    keys = [*CONTROLLERS, "fohflc (GL)", *LEARNED]
+    keys = [*CONTROLLERS, "nmpc", "fohflc (GL)", *LEARNED]
     colors = controller_colors(keys)
     colors["fohflc (GL)"] = "tab:cyan"
     fig = Figure(figsize=(11, 4.2), layout="constrained")
@@ -471,6 +547,11 @@ def run(args: argparse.Namespace) -> int:
         bar.update(base + budget - bar.n)
         cells.setdefault((k, p), []).append(rec)
     bar.close()
+    if not args.no_nmpc:
+        for p in [p for p in periods if p in NMPC_PERIODS]:
+            cells[("nmpc", p)] = [run_nmpc(p, s, cfg, out)
+                                  for s in tqdm(cfg["seeds"], desc=f"nmpc {p:g} s",
+                                                disable=args.quiet)]
     learned = {}
     if not args.no_rl:
         for name in LEARNED:
@@ -490,7 +571,10 @@ def run(args: argparse.Namespace) -> int:
                              f"{r['torque_variation']!r},{int(r['diverged'])}\n")
     conditions = {**cfg, "torque_limit": TORQUE_LIMIT, "tuner": "cuckoo",
                   "profile_values": PROFILES[args.profile], "eval_noise_offset":
-                  EVAL_NOISE_OFFSET, "gl_memory": GL_MEMORY, "learned_dt": LEARNED_DT}
+                  EVAL_NOISE_OFFSET, "gl_memory": GL_MEMORY, "learned_dt": LEARNED_DT,
+                  "nmpc": None if args.no_nmpc else {**NMPC_SETTINGS,
+                                                     "periods": list(NMPC_PERIODS)},
+                  "designer_model": "Table 1, g22 = 0, constant payload 0.354365 kg"}
     write_json(out / "study.json", {
         "study": "deployment", "config": conditions, "summary": summary,
         "cells": {f"{k}-{period_label(p)}": recs for (k, p), recs in cells.items()},
@@ -516,6 +600,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="shorten every scenario to this many seconds (smoke runs and tests)")
     p.add_argument("--reps", type=int, default=10_000, help="bootstrap replicates")
     p.add_argument("--no-rl", action="store_true", help="leave out the learned policies")
+    p.add_argument("--no-nmpc", action="store_true",
+                   help="leave out NMPC (run at the periods 1e-3 and 1e-2 s where present)")
     p.add_argument("--out", default="runs/deployment", help="output folder")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--resume", action="store_true", help="continue the study in --out")

@@ -19,12 +19,11 @@ from typing import Any
 
 import numpy as np
 
-from fohflc_gym.control.kernels import HYBRID, MODEL, PID, Packed
+from fohflc_gym.control.kernels import HYBRID, KERNELS, MODEL, PID, Packed
 from fohflc_gym.control.options import DEFAULT_OPTIONS, OperatorOptions
 
 GAIN_BOUNDS = (1e-4, 300.0)
 ORDER_BOUNDS = (1e-4, 0.9999)
-KERNELS = (HYBRID, PID, MODEL)
 
 
 def refuse_non_real(obj, names) -> None:
