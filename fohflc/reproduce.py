@@ -3,10 +3,15 @@
 Phases, each saved as soon as it finishes so an interrupted run loses nothing finished:
 
 1. ``tune-<kind>``: cuckoo search (25 nests x 100 iterations for ``--budget paper``) of FOHFLC,
-   IOHFLC and PID on the nominal scenario, checkpointed after every batch;
+   IOHFLC and PID on the nominal scenario, checkpointed after every batch; then, beyond the
+   paper, of the model-based baselines ``ctc`` and ``pd-gravity`` (:data:`EXTENDED`) the same
+   way (seeds after the paper's three, so the paper's part is unchanged);
 2. ``evaluate``: the tuned controllers and the paper's Table 4 gains on all 16 scenarios in
    ``continuous`` timing, and the tuned ones in ``sampled`` timing at 1e-4 s;
-3. ``report``: tables (Markdown and CSV), figures (PNG), ``report.md`` and ``results.json``.
+   ``evaluate-extended``: the baselines (and computed torque with the exact model, the oracle)
+   on the 16 scenarios in the same conditions;
+3. ``report``: tables (Markdown and CSV; the baselines in their own ``beyond_paper`` table, apart
+   from Tables 4-6), figures (PNG), ``report.md`` and ``results.json``.
 
 The numerics live in :mod:`fohflc_gym.evaluate` and :mod:`tuners`; this module orchestrates,
 formats and plots. :func:`add_subcommands` registers the ``reproduce`` subcommand.
@@ -40,7 +45,12 @@ from tuners.cuckoo import CuckooSearch
 #: The paper's three controllers, in its ranking order FOHFLC < IOHFLC < PID: this study
 #: reproduces its tables, so the list is the paper's, not the registry of controller kinds.
 KINDS = ("fohflc", "iohflc", "pid")
-LABELS = {"fohflc": "FOHFLC", "iohflc": "IOHFLC", "pid": "PID"}
+#: Beyond the paper: the baselines a control engineer expects, tuned and judged in the paper's
+#: conditions, reported in a table of their own.
+EXTENDED = ("ctc", "pd-gravity")
+ORACLE = "ctc-oracle"
+LABELS = {"fohflc": "FOHFLC", "iohflc": "IOHFLC", "pid": "PID", "ctc": "CTC",
+          "pd-gravity": "PD+gravity", ORACLE: "CTC (oracle: exact model)"}
 PAPER_GAINS = {"fohflc": FOHFLC_TABLE4, "iohflc": IOHFLC_TABLE4}
 SAMPLED_DT = 1e-4
 #: The paper's world has no actuator limit; every run here passes it explicitly and reports
@@ -195,6 +205,32 @@ def evaluate_all(ctrls: dict[str, tuple[str, np.ndarray]], folder: RunFolder) ->
     return out
 
 
+def evaluate_extended(tuned: dict[str, dict], folder: RunFolder) -> dict:
+    """The tuned baselines on every scenario (continuous, no torque limit), and computed
+    torque's tuned gains on the exact model of each scenario (the oracle)."""
+    from tqdm.auto import tqdm
+
+    from fohflc_gym.control.model_based import CTC_DEFAULT
+    from fohflc_gym.evaluate import evaluate_batch
+
+    if (done := folder.done("evaluate-extended")) is not None:
+        return done
+    t0 = time.perf_counter()
+    rows = []
+    oracle = CTC_DEFAULT.__class__(**{**CTC_DEFAULT.__dict__, "model": "exact"})
+    runs = [(k, k, None) for k in EXTENDED] + [(ORACLE, "ctc", oracle)]
+    for sc in tqdm(SCENARIOS, desc="evaluate baselines", unit="scenario"):
+        for lab, kind, template in runs:
+            x = np.array([tuned[kind]["params"][n] for n in LAYOUTS[kind].names])
+            r = evaluate_batch(kind, x[None, :], sc, torque_limit=PAPER_TORQUE_LIMIT,
+                               template=template)[0]
+            rows.append({"controller": lab, "kind": kind, "scenario": sc,
+                         "timing": "continuous", "model": r.config["model"], **r.to_dict()})
+    out = {"rows": rows, "wall_time_s": time.perf_counter() - t0}
+    folder.finish("evaluate-extended", out)
+    return out
+
+
 # ---------------------------------------------------------------------------------------------
 # Tables
 
@@ -265,6 +301,57 @@ def markdown_table(title: str, rows: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def beyond_rows(idx: dict) -> list[dict]:
+    """One row per (scenario, controller) for the paper's three and the baselines."""
+    rows = []
+    for sc in SCENARIOS:
+        for lab in (*KINDS, *EXTENDED, ORACLE):
+            r = idx[(lab, sc, "continuous")]
+            rows.append({"scenario": sc, "controller": LABELS[lab], "iae1": r["iae"][0],
+                         "iae2": r["iae"][1], "cof": r["cof"],
+                         "peak_torque1": r["peak_torque"][0], "peak_torque2": r["peak_torque"][1],
+                         "diverged": r["diverged"]})
+    return rows
+
+
+def beyond_summary(rows: list[dict]) -> dict:
+    """Per controller: the mean COF over the 16 scenarios, the peak torque, and the scenarios
+    where it beats our tuned FOHFLC."""
+    by: dict[str, list[dict]] = {}
+    for r in rows:
+        by.setdefault(r["controller"], []).append(r)
+    fo = {r["scenario"]: r["cof"] for r in by["FOHFLC"]}
+    return {c: {"mean_cof": float(np.mean([r["cof"] for r in rs])),
+                "peak_torque": float(max(max(r["peak_torque1"], r["peak_torque2"])
+                                         for r in rs)),
+                "beats_fohflc": int(sum(r["cof"] < fo[r["scenario"]] for r in rs)),
+                "diverged": int(sum(r["diverged"] for r in rs))}
+            for c, rs in by.items()}
+
+
+def beyond_markdown(rows: list[dict], summ: dict) -> str:
+    lines = ["### Beyond the paper: the model-based baselines beside the paper's three", "",
+             "Not part of the paper's Tables 4-6. Continuous timing, no torque limit (the "
+             "paper's setting), every controller tuned by the same cuckoo search at the same "
+             "budget on the nominal scenario. CTC and PD+gravity use the designer's model "
+             "(Table 1, payload assumed constant at 0.354365 kg, the middle of Fig. 2's range); "
+             "**CTC (oracle: exact model)** runs CTC's tuned gains on each scenario's exact "
+             "plant and payload schedule, a bound no real controller reaches.", "",
+             "| controller | mean COF over the 16 | peak torque [N m] | scenarios where its "
+             "COF < FOHFLC's | diverged |", "|---|---|---|---|---|"]
+    for c, v in summ.items():
+        lines.append(f"| {c} | {_g(v['mean_cof'])} | {v['peak_torque']:.3g} | "
+                     f"{v['beats_fohflc']} of 16 | {v['diverged']} |")
+    lines += ["", "| scenario | controller | IAE1 | IAE2 | COF | peak torque [N m] (1, 2) |",
+              "|---|---|---|---|---|---|"]
+    for r in rows:
+        peak = f"{r['peak_torque1']:.3g}, {r['peak_torque2']:.3g}"
+        cof = "diverged" if r["diverged"] else _g(r["cof"])
+        lines.append(f"| {r['scenario']} | {r['controller']} | {_g(r['iae1'])} | "
+                     f"{_g(r['iae2'])} | {cof} | {peak} |")
+    return "\n".join(lines) + "\n"
+
+
 def write_csv(path: Path, rows: list[dict]) -> None:
     with path.open("w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
@@ -283,6 +370,19 @@ def gains_table(tuned: dict[str, dict]) -> str:
                      f"{'1 (fixed)' if io_t is None else f'{io_t:.4g}'} | {io_p:.4g} |")
     lines += ["", "| PID parameter | tuned |", "|---|---|"]
     lines += [f"| {n} | {tuned['pid']['params'][n]:.4g} |" for n in PID_GAINS]
+    return "\n".join(lines) + "\n"
+
+
+def gains_table_extended(tuned: dict[str, dict]) -> str:
+    lines = ["", "Beyond the paper (CTC: Kp [1/s^2], Ki [1/s^3], Kd [1/s]; PD+gravity: Kp "
+             "[N m/rad], Kd [N m s/rad]):", "", "| parameter | " +
+             " | ".join(f"{LABELS[k]} tuned" for k in tuned) + " |",
+             "|---|" + "---|" * len(tuned)]
+    names = dict.fromkeys(n for k in tuned for n in LAYOUTS[k].names)
+    for n in names:
+        vals = [tuned[k]["params"].get(n) for k in tuned]
+        lines.append(f"| {n} | " + " | ".join("—" if v is None else f"{v:.4g}" for v in vals)
+                     + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -415,8 +515,11 @@ def reproduce(out: str | Path, budget: str = "paper", seed: int = 0, overwrite: 
               "torque_limit": "inf"}
     folder = RunFolder(out, overwrite, resume, config)
     tuned = {k: tune(k, b, seed + i, folder, executor) for i, k in enumerate(KINDS)}
+    tuned_ext = {k: tune(k, b, seed + len(KINDS) + i, folder, executor)
+                 for i, k in enumerate(EXTENDED)}
     ctrls = controllers(tuned)
     ev = evaluate_all(ctrls, folder)
+    ev_ext = evaluate_extended(tuned_ext, folder)
     idx = _index(ev["rows"])
 
     t0 = time.perf_counter()
@@ -429,12 +532,18 @@ def reproduce(out: str | Path, budget: str = "paper", seed: int = 0, overwrite: 
         (o / f"{name}.md").write_text(md)
         write_csv(o / f"{name}.csv", rows)
         tables[name] = rows
-    (o / "gains.md").write_text(gains_table(tuned))
+    ext_rows = beyond_rows({**idx, **_index(ev_ext["rows"])})
+    ext_summary = beyond_summary(ext_rows)
+    (o / "beyond_paper.md").write_text(beyond_markdown(ext_rows, ext_summary))
+    write_csv(o / "beyond_paper.csv", ext_rows)
+    (o / "gains.md").write_text(gains_table(tuned) + gains_table_extended(tuned_ext))
     histories = {k: History.load(o / "tuning" / f"{k}_history.npz") for k in KINDS}
     figs = figures(tuned, ctrls, o, histories)
     summ = summary(all_rows)
     phase_wall = {f"tune-{k}": tuned[k]["wall_time_s"] for k in KINDS}
+    phase_wall.update({f"tune-{k}": tuned_ext[k]["wall_time_s"] for k in EXTENDED})
     phase_wall["evaluate"] = ev["wall_time_s"]
+    phase_wall["evaluate-extended"] = ev_ext["wall_time_s"]
     phase_wall["report"] = time.perf_counter() - t0
     wall = sum(phase_wall.values())
     nominal = get_scenario("nominal")
@@ -444,9 +553,12 @@ def reproduce(out: str | Path, budget: str = "paper", seed: int = 0, overwrite: 
                                      "torque_limit": PAPER_TORQUE_LIMIT},
                   "gravity": nominal.plant.gravity, "pi_form": DEFAULT_OPTIONS.pi_form,
                   "weights": [1.0, 1.0], "tuner": "cuckoo", "budget": budget,
-                  "seeds": {k: seed + i for i, k in enumerate(KINDS)}}
+                  "seeds": {k: seed + i for i, k in enumerate((*KINDS, *EXTENDED))},
+                  "designer_model": "Table 1, g22 = 0, constant payload 0.354365 kg"}
     results = {
         "summary": summ, "tables": tables, "tuned": tuned, "evaluations": ev["rows"],
+        "beyond_paper": {"summary": ext_summary, "rows": ext_rows, "tuned": tuned_ext,
+                         "evaluations": ev_ext["rows"]},
         "figures": figs, "config": config,
         "scenarios": {n: s.to_dict() for n, s in SCENARIOS.items()},
         "assumptions": {"timing": "continuous", "plant": "eq. 1 with g22 = 0 (PAPER_PLANT)",
@@ -496,6 +608,13 @@ def report(results: dict) -> str:
         "- [Table 4](table4.md) ([CSV](table4.csv)), [Table 5](table5.md) "
         "([CSV](table5.csv)), [Table 6](table6.md) ([CSV](table6.csv))",
         "- [Tuned gains beside Table 4's](gains.md)", "",
+        "## Beyond the paper", "",
+        "The model-based baselines (computed torque and PD with gravity compensation on a "
+        "designer's model that does not know the payload), tuned and judged like the paper's "
+        "three: [beyond_paper.md](beyond_paper.md) ([CSV](beyond_paper.csv)). Mean COF over "
+        "the 16 scenarios: " + ", ".join(
+            f"{c} {_g(v['mean_cof'])} (peak {v['peak_torque']:.3g} N m)"
+            for c, v in results["beyond_paper"]["summary"].items()) + ".", "",
         "## Figures", "",
     ]
     for key, name in results["figures"].items():

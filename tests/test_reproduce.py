@@ -50,6 +50,18 @@ def test_reproduce_quick_end_to_end(tmp_path):
     for r in rows:
         assert r["over_limit"] == (max(r["peak_torque1"], r["peak_torque2"]) > 20.0)
     assert "peak torque [N m]" in (out / "table4.md").read_text()
+    # Beyond the paper: the baselines and the oracle in a table of their own, not in Tables 4-6.
+    ext = res["beyond_paper"]
+    assert {r["controller"] for r in ext["rows"]} == {
+        "FOHFLC", "IOHFLC", "PID", "CTC", "PD+gravity", "CTC (oracle: exact model)"}
+    assert len(ext["rows"]) == 6 * 16 and {r["controller"] for r in rows} == {
+        "FOHFLC", "IOHFLC", "PID"}
+    oracle = [r for r in ext["evaluations"] if r["controller"] == "ctc-oracle"]
+    assert {r["model"] for r in oracle} == {"exact model (oracle)"}
+    assert set(ext["tuned"]) == {"ctc", "pd-gravity"}
+    bp = (out / "beyond_paper.md").read_text()
+    assert "oracle: exact model" in bp and "Not part of the paper's Tables 4-6" in bp
+    assert "beyond_paper.md" in report and (out / "gains_ctc.json").exists()
     assert "No torque limit" in (out / "report.md").read_text()
     # The tuned gains load back into `fohflc simulate`.
     p = run("simulate", "--controller", "pid", "--gains", str(out / "gains_pid.json"),
