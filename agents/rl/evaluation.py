@@ -42,6 +42,7 @@ from agents.rl.policies import (
     load_learned,
     read_gains,
 )
+from fohflc_gym.control import get_kind
 from fohflc_gym.envs._arm_config import DEFAULT_TORQUE_LIMIT
 from fohflc_gym.provenance import display_path, prepare_out, provenance, write_json
 from fohflc_gym.scenarios import SCENARIOS, get_scenario
@@ -191,8 +192,10 @@ def resolve(policies: list[str], control_dt: float | None = None, gains: str = "
         if continuous_reference:
             ref = classical_policy(spec, None, "paper", torque_limit)
             refs.append(Entry(f"{spec} (continuous)", ref, "continuous", reference=True,
-                              description="paper gains (PID: hand-set default), continuous "
-                                          "timing"))
+                              description=("paper gains (Table 4), continuous timing"
+                                           if get_kind(spec).paper_params is not None else
+                                           "the kind's hand-set default gains (the paper "
+                                           "gives none), continuous timing")))
     labels = [e.label for e in entries]
     if len(set(labels)) != len(labels):
         raise ValueError(f"policies must be distinct, got {labels}")

@@ -10,7 +10,10 @@
 - :mod:`~fohflc.studies.fidelity` (``fohflc study fidelity``): further readings of the paper
   against its link-2 figures;
 - :mod:`~fohflc.studies.pareto` (``fohflc study pareto``): the COF-versus-effort front of a
-  controller by a sweep of effort weights.
+  controller by a sweep of effort weights;
+- :mod:`~fohflc.studies.robustness` (``fohflc study robustness``): every tuned controller
+  under model errors well past the paper's +-5 % (payload, link masses and inertias,
+  friction, disturbance), its degradation and where it breaks.
 """
 
 from __future__ import annotations
@@ -24,10 +27,10 @@ def studies() -> dict:
     Imported here, not at the package's import, so that ``python -m fohflc.studies.<module>``
     does not find its module already imported.
     """
-    from fohflc.studies import assumptions, deployment, fidelity, pareto, step_growth
+    from fohflc.studies import assumptions, deployment, fidelity, pareto, robustness, step_growth
 
     return {"assumptions": assumptions, "step-growth": step_growth, "deployment": deployment,
-            "fidelity": fidelity, "pareto": pareto}
+            "fidelity": fidelity, "pareto": pareto, "robustness": robustness}
 
 
 def _run_study(args: argparse.Namespace) -> int:
