@@ -306,11 +306,11 @@ def summarise(cells: dict, learned: dict, cfg: dict) -> dict:
         entry["winner"] = best
         entry["winner_sure"] = bool(all(v > 0.5 for v in lows.values()))
         entry["winner_poi_low"] = lows
-        # FOHFLC against the best of the baselines present (lowest IQM of the mean COF).
-        base = [k for k in BASELINES if k in comp]
-        top = min(base, key=lambda k: entry["controllers"][k]["mean16_iqm"][0])
-        entry["fohflc_vs_best_baseline"] = {"baseline": top,
-                                            "poi": entry["poi"][f"fohflc < {top}"]}
+        # FOHFLC against the best of the baselines present: the one FOHFLC is least likely
+        # to beat (the same probability the winner is chosen by).
+        vs = {k: entry["poi"][f"fohflc < {k}"] for k in BASELINES if k in comp}
+        top = min(vs, key=lambda k: vs[k][0])
+        entry["fohflc_vs_best_baseline"] = {"baseline": top, "poi": vs[top], "all": vs}
         out[lab] = entry
     return out
 
@@ -346,13 +346,15 @@ def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str
         lines.append(f"| {lab} | {e['winner']} | {'yes' if e['winner_sure'] else 'no'} | "
                      f"{lows} |")
     lines += ["", "## FOHFLC against the best baseline", "",
-              "The best of `ctc`, `pd-gravity` and `nmpc` (where run) by the IQM of the mean "
-              "COF over the scenarios; P(FOHFLC better) over seed x scenario pairs, 95 % CI "
-              "(above 1/2: FOHFLC better; below: the baseline).", "",
-              "| period [s] | best baseline | P(FOHFLC better) |", "|---|---|---|"]
+              "P(FOHFLC better) over seed x scenario pairs against each of `ctc`, `pd-gravity` "
+              "and `nmpc` (where run), 95 % CI (above 1/2: FOHFLC better; below: the "
+              "baseline); the best baseline is the one FOHFLC is least likely to beat.", "",
+              "| period [s] | best baseline | P(FOHFLC better than it) | against each |",
+              "|---|---|---|---|"]
     for lab, e in summary.items():
         fb = e["fohflc_vs_best_baseline"]
-        lines.append(f"| {lab} | {fb['baseline']} | {_fmt(fb['poi'])} |")
+        each = ", ".join(f"{k}: {_fmt(v)}" for k, v in fb["all"].items())
+        lines.append(f"| {lab} | {fb['baseline']} | {_fmt(fb['poi'])} | {each} |")
     nm = {p: recs for (k, p), recs in cells.items() if k == "nmpc"}
     if nm:
         lines += ["", "## NMPC solve times (per control step, this machine)", "",
