@@ -366,6 +366,55 @@ def evaluate_batch(kind: str, X, scenario="nominal", timing: str = "continuous",
                             max_rate, stop_above, deployment)
 
 
+#: Keywords :func:`evaluate` takes for a policy that is not a compiled kind.
+POLICY_KEYWORDS = ("torque_limit", "deployment", "weights", "sim_dt", "return_series")
+
+
+def _evaluate_policy(policy, scenario, timing, control_dt, kwargs) -> EvalResult:
+    """One env episode of a ``predict`` policy, as an :class:`EvalResult` (sampled timing)."""
+    from fohflc_gym.envs.two_link_arm import TwoLinkArmEnv
+    from fohflc_gym.episode import rollout
+
+    if timing != "sampled":
+        raise ValueError(f"{type(policy).__name__} has no compiled control law to run inside "
+                         f"the ODE: evaluate it with timing='sampled' (got timing={timing!r})")
+    unknown = set(kwargs) - set(POLICY_KEYWORDS)
+    if unknown:
+        raise ValueError(f"evaluate of a {type(policy).__name__} takes {list(POLICY_KEYWORDS)},"
+                         f" got {sorted(unknown)}")
+    cdt = control_dt if control_dt is not None else getattr(policy, "control_dt", None)
+    if cdt is None:
+        raise ValueError(f"control_dt is needed: {type(policy).__name__} records none")
+    limit = kwargs.get("torque_limit", getattr(policy, "torque_limit", DEFAULT_TORQUE_LIMIT))
+    c = _conditions(scenario, "sampled", cdt, kwargs.get("sim_dt"), limit,
+                    kwargs.get("weights", (1.0, 1.0)), None, kwargs.get("return_series", False),
+                    None, DEFAULT_MAX_ANGLE, DEFAULT_MAX_RATE, kwargs.get("deployment"))
+    dep = c.deployment
+    env = TwoLinkArmEnv(c.sc, control_dt=c.control_dt, torque_limit=c.torque_limit,
+                        weights=c.weights, torque_rate_limit=dep.torque_rate_limit,
+                        encoder_resolution=dep.encoder_resolution,
+                        sensor_noise=dep.sensor_noise, delay=dep.delay)
+    try:
+        ep = rollout(policy, env, seed=dep.noise_seed)
+    finally:
+        env.close()
+    tau = ep.tau[:-1]  # the last row repeats the last torque
+    peak = np.abs(tau).max(axis=0)
+    cfg = {"policy": type(policy).__name__, "scenario": c.sc.name, "timing": "sampled",
+           "sim_dt": c.sc.sim_dt, "control_dt": c.control_dt, "torque_limit": c.torque_limit,
+           "weights": list(c.weights)}
+    if not dep.ideal:
+        cfg["deployment"] = dep.to_dict()
+    return EvalResult(
+        iae=np.asarray(ep.info["iae"], dtype=np.float64), cof=float(ep.info["cof"]),
+        diverged=ep.diverged, t_end=float(ep.t[-1]), peak_torque=peak,
+        limit_reached=bool(np.any(peak >= c.torque_limit * (1.0 - LIMIT_RTOL))),
+        t=ep.t if c.return_series else None, e=ep.e if c.return_series else None,
+        tau=ep.tau if c.return_series else None, config=cfg,
+        effort=float(np.sum(tau ** 2) * c.control_dt),
+        torque_variation=float(np.abs(np.diff(np.vstack([np.zeros(2), tau]), axis=0)).sum()))
+
+
 def _pack_all(spec, params: list, options: OperatorOptions, c: _Conditions) -> list[Packed]:
     return [spec.pack(p, options, c.control_dt, c.torque_limit, sampled=c.code == SAMPLED)
             for p in params]
@@ -403,12 +452,20 @@ def evaluate(controller, scenario="nominal", timing: str = "continuous",
     defaults to ``DEFAULT_TORQUE_LIMIT`` (20 N m, the env's action bound), so a policy scores
     the same here (``timing="sampled"``) as stepped through ``TwoLinkArm-v0``; build it with
     ``torque_limit=np.inf``, or pass that here, for the unlimited actuator.
+
+    Any other policy with SB3's ``predict`` (NMPC, a learned policy) has no compiled law to put
+    inside the ODE: it is run sampled only, one episode of ``TwoLinkArm-v0`` at ``control_dt``
+    (default: the policy's own ``control_dt``), with ``torque_limit`` (default: the policy's,
+    else 20 N m), ``deployment`` (its ``noise_seed`` seeds the env, as in the sampled engine),
+    ``weights``, ``sim_dt`` and ``return_series``; ``timing="continuous"`` is refused.
     """
-    for attr in ("kind", "params", "options"):
-        if not hasattr(controller, attr):
-            raise ValueError("controller must be a classical agents policy (FOHFLC, IOHFLC, "
-                             "PID, CTC, PDGravity, ...: with .kind, .params, .options), got "
-                             f"{type(controller).__name__}")
+    if not all(hasattr(controller, a) for a in ("kind", "params", "options")):
+        if hasattr(controller, "predict"):
+            return _evaluate_policy(controller, scenario, timing, control_dt, kwargs)
+        raise ValueError("controller must be a classical agents policy (FOHFLC, IOHFLC, "
+                         "PID, CTC, PDGravity, ...: with .kind, .params, .options) or any "
+                         "policy with SB3's predict (sampled timing), got "
+                         f"{type(controller).__name__}")
     spec = get_kind(controller.kind)
     spec.check(controller.params)
     kw = {"sim_dt": None, "torque_limit": getattr(controller, "torque_limit",

@@ -230,3 +230,14 @@ def test_unlimited_torque_has_no_bounds():
     _, obs = obs0()
     act, _ = pol.predict(obs)
     assert np.all(np.isfinite(act))
+
+
+def test_core_evaluate_runs_nmpc_sampled_and_refuses_continuous():
+    from fohflc_gym.evaluate import evaluate
+
+    sc = short_scenario(0.1)
+    a = evaluate_nmpc(NMPC(CDT, horizon=3, solver="sqpmethod"), sc, seed=0)
+    b = evaluate(NMPC(CDT, horizon=3, solver="sqpmethod"), sc, timing="sampled")
+    assert b.cof == a["cof"] and b.config["policy"] == "NMPC"
+    with pytest.raises(ValueError, match="timing='sampled'"):
+        evaluate(NMPC(CDT, horizon=3), sc, timing="continuous")
