@@ -13,3 +13,19 @@ def standalone(name: str, doc: str, add_arguments, run, argv: list[str] | None =
                                  formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     add_arguments(ap)
     return run(ap.parse_args(argv))
+
+
+def add_run_arguments(p: argparse.ArgumentParser, out: str, nmpc_help: str) -> None:
+    """The flags the tuning studies share: shortening, bootstrap replicates, which policies to
+    leave out, the output folder, resume or overwrite, the progress bar."""
+    p.add_argument("--duration", type=float, default=None,
+                   help="shorten every scenario to this many seconds (smoke runs and tests)")
+    p.add_argument("--reps", type=int, default=10_000, help="bootstrap replicates")
+    p.add_argument("--no-rl", action="store_true",
+                   help="leave out the learned policies (they act at 0.01 s)")
+    p.add_argument("--no-nmpc", action="store_true", help=nmpc_help)
+    p.add_argument("--out", default=out, help="output folder")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--resume", action="store_true", help="continue the study in --out")
+    g.add_argument("--overwrite", action="store_true", help="start afresh in --out")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")

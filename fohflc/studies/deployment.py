@@ -598,17 +598,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="control periods [s] (besides the continuous reference)")
     p.add_argument("--scenarios", nargs="+", default=["all"],
                    help="evaluation scenarios ('all': the 16)")
-    p.add_argument("--duration", type=float, default=None,
-                   help="shorten every scenario to this many seconds (smoke runs and tests)")
-    p.add_argument("--reps", type=int, default=10_000, help="bootstrap replicates")
-    p.add_argument("--no-rl", action="store_true", help="leave out the learned policies")
-    p.add_argument("--no-nmpc", action="store_true",
-                   help="leave out NMPC (run at the periods 1e-3 and 1e-2 s where present)")
-    p.add_argument("--out", default="runs/deployment", help="output folder")
-    g = p.add_mutually_exclusive_group()
-    g.add_argument("--resume", action="store_true", help="continue the study in --out")
-    g.add_argument("--overwrite", action="store_true", help="start afresh in --out")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    from fohflc.studies._cli import add_run_arguments
+
+    add_run_arguments(p, "runs/deployment",
+                      "leave out NMPC (run at the periods 1e-3 and 1e-2 s where present)")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -800,18 +800,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--kinds", nargs="+", default=list(KINDS),
                    help="controller kinds to tune (ctc brings its oracle)")
     p.add_argument("--sweeps", nargs="+", default=list(SWEEPS), help="model errors to sweep")
-    p.add_argument("--duration", type=float, default=None,
-                   help="shorten every scenario to this many seconds (smoke runs and tests)")
-    p.add_argument("--reps", type=int, default=10_000, help="bootstrap replicates")
-    p.add_argument("--no-rl", action="store_true",
-                   help="leave out the learned policies (sampled at 0.01 s only)")
-    p.add_argument("--no-nmpc", action="store_true",
-                   help="leave out NMPC (sampled only; its episodes are slow)")
-    p.add_argument("--out", default="runs/robustness", help="output folder")
-    g = p.add_mutually_exclusive_group()
-    g.add_argument("--resume", action="store_true", help="continue the study in --out")
-    g.add_argument("--overwrite", action="store_true", help="start afresh in --out")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    from fohflc.studies._cli import add_run_arguments
+
+    add_run_arguments(p, "runs/robustness", "leave out NMPC (sampled only; its episodes are slow)")
 
 
 def main(argv: list[str] | None = None) -> int:

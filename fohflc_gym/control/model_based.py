@@ -44,7 +44,7 @@ from fohflc_gym.control.kernels import (
     Packed,
 )
 from fohflc_gym.control.options import OperatorOptions
-from fohflc_gym.fractional import FractionalOperator
+from fohflc_gym.control.pid import integrator_sections
 from fohflc_gym.payload import STAIRCASE_LEVELS, PayloadSchedule
 from fohflc_gym.plant import PlantParams
 from fohflc_gym.scenarios import PAPER_PLANT, Scenario, get_scenario
@@ -211,9 +211,7 @@ def pack_model(gains, model: DesignerModel, invdyn: bool, control_dt: float,
     p[1:7] = gains
     p[M_INVDYN] = 1.0 if invdyn else 0.0
     p[M_PLANT:] = model.as_array()
-    integ = FractionalOperator("integral", 1.0)
-    sos = np.ascontiguousarray(np.vstack([integ.sos(control_dt)] * 2))
-    sec = np.array([[0.0, 1.0, 0.0], [0.0, 1.0, 0.0]])
+    sec, sos = integrator_sections(control_dt)
     return Packed(MODEL, (p, sec, sos, RULES7, RULES3), 2, 2)
 
 

@@ -50,10 +50,16 @@ def pack_gains(gains, control_dt: float, torque_limit: float) -> Packed:
     p = np.zeros(P_LEN)
     p[P_LIMIT] = torque_limit
     p[1:7] = gains
+    sec, sos = integrator_sections(control_dt)
+    return Packed(PID, (p, sec, sos, RULES7, RULES3), 2, 2)
+
+
+def integrator_sections(control_dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(sec, sos)`` of two exact integrators of the errors, one per link: plain states in
+    continuous timing, one Tustin section each in sampled timing (the PID and MODEL kernels)."""
     integ = FractionalOperator("integral", 1.0)
     sos = np.ascontiguousarray(np.vstack([integ.sos(control_dt)] * 2))
-    sec = np.array([[0.0, 1.0, 0.0], [0.0, 1.0, 0.0]])
-    return Packed(PID, (p, sec, sos, RULES7, RULES3), 2, 2)
+    return np.array([[0.0, 1.0, 0.0], [0.0, 1.0, 0.0]]), sos
 
 
 def pack_pid(params: PIDParams, options: OperatorOptions, control_dt: float,
