@@ -15,8 +15,9 @@ import numpy as np
 #: Fixed colours of the project's controllers, the same in every figure.
 CONTROLLER_COLORS = {"FOHFLC": "tab:blue", "IOHFLC": "tab:orange", "PID": "tab:green",
                      "SAC": "tab:red", "PPO": "tab:purple", "TD3": "tab:brown",
-                     "RESIDUAL-SAC": "tab:pink"}
-_SPARE = ["tab:olive", "tab:cyan", "tab:gray", "gold", "navy", "maroon"]
+                     "RESIDUAL-SAC": "tab:pink", "CTC": "tab:olive", "PD-GRAVITY": "tab:cyan",
+                     "NMPC": "tab:gray"}
+_SPARE = ["black", "gold", "navy", "maroon", "lime", "teal"]
 LINK_STYLES = ("-", "--")
 
 

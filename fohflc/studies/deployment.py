@@ -449,7 +449,7 @@ def plot_cof_vs_period(summary: dict, cfg: dict, path: Path) -> Path:
 
     keys = [*CONTROLLERS, "nmpc", "fohflc (GL)", *LEARNED]
     colors = controller_colors(keys)
-    colors["fohflc (GL)"] = "tab:cyan"
+    colors["fohflc (GL)"] = "navy"  # FOHFLC's gains with other operators: a colour of its own
     fig = Figure(figsize=(11, 4.2), layout="constrained")
     axes = fig.subplots(1, 2)
     periods = cfg["periods"]
