@@ -11,13 +11,13 @@ from __future__ import annotations
 import argparse
 import sys
 
-from fohflc import __version__, reproduce, rl, simulate, studies, tune
+from fohflc import __version__, export, reproduce, rl, simulate, studies, tune
 
 DESCRIPTION = ("Fractional-order hybrid fuzzy control of a two-link arm: simulate a controller, "
                "reproduce the paper, tune, compare tuners, train and evaluate learned policies, "
                "run the studies.")
 #: The command modules, in the order their subcommands are listed by ``fohflc --help``.
-COMMAND_MODULES = (simulate, reproduce, tune, rl, studies)
+COMMAND_MODULES = (simulate, reproduce, tune, rl, studies, export)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -31,9 +31,30 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def preload_tuner_modules(argv: list[str]) -> None:
+    """Register the tuners of every ``--tuner-module`` in ``argv`` before the parser is built,
+    so that ``--tuner`` accepts them and ``--help`` lists them (``tuners.load_module``)."""
+    pre = argparse.ArgumentParser(add_help=False, allow_abbrev=False)  # not --tuner
+    pre.add_argument("--tuner-module", action="append", default=[])
+    known, _ = pre.parse_known_args(argv)
+    if known.tuner_module:
+        import tuners
+
+        for spec in known.tuner_module:
+            tuners.load_module(spec)
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Run ``fohflc`` with ``argv`` (default: the process's arguments); the exit code."""
+    """Run ``fohflc`` with ``argv`` (default: the process's arguments); the exit code.
+
+    In-process, tuners registered with ``tuners.register`` before the call are available to
+    ``tune`` and ``compare-tuners`` like built-ins (the parser is built at each call)."""
     argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        preload_tuner_modules(argv)
+    except ValueError as exc:
+        print(f"fohflc: error: --tuner-module: {exc}", file=sys.stderr)
+        return 2
     args = build_parser().parse_args(argv)
     args.cli_argv = argv
     try:

@@ -1,0 +1,450 @@
+"""Exported controllers: write a classical policy as C99 (``fohflc export``) and run the C back.
+
+:func:`export_controller` resolves gains (``"paper"``, ``"default"``, ``"tuned"``, a gains file
+or a mapping) the way ``fohflc simulate`` does, packs the controller for sampled timing at the
+export's control period and writes ``DIR/fohflc_<name>.h``, ``DIR/fohflc_<name>.c`` (the code
+generator of :mod:`fohflc_gym.export`) and ``DIR/export.json`` (what was exported, from which
+gains, by which command). :class:`CPolicy` loads such a folder: it builds the shared library with
+the system C compiler on first use (``-std=c99 -O2 -ffp-contract=off``), loads it through
+:mod:`ctypes` and exposes SB3's ``predict``, so the C code runs in ``TwoLinkArm-v0`` like any
+policy::
+
+    import gymnasium as gym
+    import fohflc_gym
+    from agents.exported import CPolicy, export_controller
+
+    export_controller("fohflc", "paper", control_dt=1e-3, out="runs/export/fohflc")
+    policy = CPolicy("runs/export/fohflc")
+    env = gym.make("fohflc_gym/TwoLinkArm-v0", control_dt=1e-3)
+    obs, _ = env.reset(seed=0)
+    done = False
+    while not done:
+        action, _ = policy.predict(obs)
+        obs, reward, terminated, truncated, info = env.step(action)
+        done = terminated or truncated
+    print(info["cof"])
+"""
+
+from __future__ import annotations
+
+import ctypes
+import dataclasses
+import hashlib
+import json
+import math
+import shlex
+import warnings
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents.base import ClassicalPolicy
+from agents.classical import SampledController
+from agents.gains import GAINS_WORDS, policy_from_gains, read_gains, read_options, tuned_gains_path
+from fohflc_gym import validation as check
+from fohflc_gym.control import get_kind
+from fohflc_gym.control.kernels import KERNELS
+from fohflc_gym.control.options import DEFAULT_OPTIONS, FO_DISCRETISATIONS
+from fohflc_gym.engine import OBS_T
+from fohflc_gym.export import (
+    CFLAGS,
+    PRECISIONS,
+    ExportSpec,
+    c_identifier,
+    compile_shared,
+    generate,
+    header_name,
+    library_name,
+    source_name,
+)
+from fohflc_gym.export.codegen import KERNEL_NAMES
+from fohflc_gym.provenance import display_path, provenance, write_json
+from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
+
+#: The manifest every export folder holds.
+MANIFEST = "export.json"
+MANIFEST_FORMAT = "fohflc-export/1"
+
+
+class GainsPeriodWarning(UserWarning):
+    """The gains were tuned at another control period than the one exported for."""
+
+
+# ---------------------------------------------------------------------------------------------
+# Export
+
+
+def _sha256(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def _tuned_period(path: Path) -> float | None:
+    """The control period a gains file says it was tuned at (``config.control_dt``, else a
+    top-level ``control_dt``), or None."""
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError):
+        return None
+    if not isinstance(data, dict):
+        return None
+    cfg = data.get("config")
+    dt = cfg.get("control_dt") if isinstance(cfg, dict) else None
+    if dt is None:
+        dt = data.get("control_dt")
+    if isinstance(dt, (int, float)) and not isinstance(dt, bool) and math.isfinite(dt) and dt > 0:
+        return float(dt)
+    return None
+
+
+def _check_out(out: Path, overwrite: bool) -> None:
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} is a file, not a folder")
+    if out.is_dir() and any(out.iterdir()) and not overwrite:
+        raise ValueError(f"--out {out} already exists and is not empty; pass --overwrite to "
+                         "replace the export in it, or choose another folder")
+
+
+def _clear_previous(out: Path) -> None:
+    """With ``overwrite``: remove what an earlier export left in ``out`` (its sources and
+    libraries), so the folder holds one export."""
+    for pattern in ("fohflc_*.h", "fohflc_*.c", "libfohflc_*.so", MANIFEST):
+        for f in out.glob(pattern):
+            if f.is_file():
+                f.unlink()
+
+
+def export_command(kind: str, gains_label: str, control_dt: float, precision: str,
+                   out: str | Path, fo_discretisation: str | None = None,
+                   torque_limit: float = DEFAULT_TORQUE_LIMIT, name: str | None = None) -> str:
+    """The ``fohflc export`` command line that makes this export (recorded in its files)."""
+    args = ["fohflc", "export", "--controller", kind, "--gains", gains_label,
+            "--control-dt", repr(float(control_dt)), "--precision", precision]
+    if fo_discretisation is not None:
+        args += ["--fo-discretisation", fo_discretisation]
+    if torque_limit != DEFAULT_TORQUE_LIMIT:
+        args += ["--torque-limit", repr(float(torque_limit))]
+    if name is not None:
+        args += ["--name", name]
+    args += ["--out", display_path(out)]
+    return shlex.join(args)
+
+
+def export_policy(policy: SampledController, out: str | Path, precision: str = "double",
+                  name: str | None = None, overwrite: bool = False,
+                  gains: Mapping[str, Any] | None = None, command: str | None = None,
+                  build: bool = False) -> Path:
+    """Write the C99 module of a sampled ``policy`` into the folder ``out``.
+
+    :param policy: a :class:`~agents.classical.SampledController` (FOHFLC, IOHFLC, PID, CTC,
+        PDGravity, any kind on the HYBRID, PID or MODEL kernel); exported at its own
+        ``control_dt``, ``torque_limit`` and options
+    :param precision: ``"double"`` (the engine's torques bit for bit) or ``"float"``
+    :param name: the C names' middle part (``fohflc_<name>_step``); default: the kind's name
+        with ``-`` as ``_``
+    :param overwrite: replace an earlier export in ``out`` (else a non-empty ``out`` is refused)
+    :param gains: where the gains came from, for the comments: ``{"source": ..., "sha256": ...}``
+    :param command: the command line recorded in the files
+    :param build: also compile the shared library :class:`CPolicy` loads
+    :return: ``out``
+    :raises ValueError: bad precision or name, ``out`` not usable, a policy not sampled
+    """
+    if not isinstance(policy, SampledController):
+        raise ValueError(f"policy must be a sampled classical policy (agents.POLICIES), got "
+                         f"{type(policy).__name__}")
+    if precision not in PRECISIONS:
+        raise ValueError(f"precision must be one of {list(PRECISIONS)}, got {precision!r}")
+    spec_kind = policy.controller_kind()
+    if spec_kind.kernel not in KERNELS:
+        raise ValueError(f"kind {spec_kind.name} runs on no exportable kernel")
+    cname = c_identifier(name if name is not None else spec_kind.name)
+    out = Path(out)
+    _check_out(out, overwrite)
+    gains = dict(gains or {"source": "given parameters"})
+    params = policy.params.to_dict()
+    if "sha256" not in gains:
+        gains["sha256"] = _sha256(json.dumps(params, sort_keys=True).encode())
+        gains["sha256_of"] = "the parameters as JSON with sorted keys"
+    if command is None:
+        command = (f"agents.exported.export_policy({type(policy).__name__}(...), "
+                   f"{display_path(out)!r}, precision={precision!r})")
+    options = policy.options if spec_kind.takes_options else None
+    banner = [f"gains: {gains['source']}",
+              f"gains sha256: {gains['sha256']}"
+              + (f" ({gains['sha256_of']})" if "sha256_of" in gains else ""),
+              f"export command: {command}"]
+    if gains.get("tuned_control_dt") is not None:
+        banner.append(f"gains tuned at control_dt = {gains['tuned_control_dt']!r} s")
+    if options is not None:
+        opts = options.to_dict()
+        opts.setdefault("fo_discretisation", "tustin-oustaloup")
+        banner.append("operator options: " + ", ".join(f"{k}={v}" for k, v in opts.items()))
+    spec = ExportSpec(cname, spec_kind.name, spec_kind.label, policy._packed,
+                      float(policy.control_dt), precision, tuple(banner))
+    files = generate(spec)
+    out.mkdir(parents=True, exist_ok=True)
+    if overwrite:
+        _clear_previous(out)
+    for fname, text in files.items():
+        (out / fname).write_text(text)
+    tag = _sha256("".join(files[k] for k in sorted(files)).encode())
+    manifest = {
+        "format": MANIFEST_FORMAT,
+        "name": cname,
+        "kind": spec_kind.name,
+        "label": spec_kind.label,
+        "kernel": KERNEL_NAMES[policy._packed.kind],
+        "precision": precision,
+        "control_dt": float(policy.control_dt),
+        "torque_limit": float(policy.torque_limit),
+        "state_len": 2 * max(int(policy._packed.n_sos), 1),
+        "header": header_name(cname),
+        "source": source_name(cname),
+        "source_sha256": tag,
+        "gains": {**gains, "params": params},
+        "options": None if options is None else options.to_dict(),
+        "command": command,
+        "cflags": list(CFLAGS),
+        "provenance": provenance({"timing": "sampled", "control_dt": float(policy.control_dt),
+                                  "torque_limit": float(policy.torque_limit),
+                                  "precision": precision}),
+    }
+    write_json(out / MANIFEST, manifest)
+    if build:
+        build_library(out)
+    return out
+
+
+def export_controller(kind: str, gains: str | Path | Mapping[str, Any] = "default",
+                      control_dt: float = 1e-3, out: str | Path = "runs/export",
+                      precision: str = "double", fo_discretisation: str | None = None,
+                      gl_memory: float | None = None,
+                      torque_limit: float = DEFAULT_TORQUE_LIMIT, name: str | None = None,
+                      overwrite: bool = False, command: str | None = None,
+                      build: bool = False) -> Path:
+    """Export the controller ``kind`` with ``gains`` at ``control_dt`` as C99 into ``out``.
+
+    :param kind: a registered controller kind (``fohflc``, ``iohflc``, ``pid``, ``ctc``,
+        ``pd-gravity``)
+    :param gains: ``"paper"``, ``"default"``, ``"tuned"`` (shipped, tuned at ``control_dt``),
+        a gains file (``fohflc tune``'s ``gains.json``; its kind must be ``kind``) or a mapping
+    :param control_dt: the sample period the C code will run at [s]; a gains file that records
+        another tuned period gets a :class:`GainsPeriodWarning` naming both
+    :param precision: ``"double"`` or ``"float"``
+    :param fo_discretisation: ``"tustin-oustaloup"`` or ``"grunwald-letnikov"`` for the
+        fractional operators; None: the gains file's options (else Tustin-Oustaloup). Kinds
+        without fractional operators ignore it.
+    :param gl_memory: the Grunwald-Letnikov memory [s]; None: the gains file's (else 1 s)
+    :param torque_limit: output clip [N m] (``inf``: none)
+    :param name: C names' middle part; default the kind's name (``pd-gravity`` -> ``pd_gravity``)
+    :param overwrite: replace an export already in ``out``
+    :param command: the command line recorded in the files (default: the equivalent
+        ``fohflc export`` line)
+    :param build: also compile the shared library
+    :raises ValueError: unknown kind or precision, a gains file of another kind or missing,
+        a bad control period, an existing ``out`` without ``overwrite``
+    """
+    spec = get_kind(kind)
+    if precision not in PRECISIONS:
+        raise ValueError(f"precision must be one of {list(PRECISIONS)}, got {precision!r}")
+    control_dt = check.real("control_dt", control_dt, low=0.0, unit="s")
+    torque_limit = check.torque_limit(torque_limit)
+    if name is not None:
+        c_identifier(name)
+    if fo_discretisation is not None and fo_discretisation not in FO_DISCRETISATIONS:
+        raise ValueError(f"fo_discretisation must be one of {list(FO_DISCRETISATIONS)}, got "
+                         f"{fo_discretisation!r}")
+    out = Path(out)
+    _check_out(out, overwrite)
+    label = gains if isinstance(gains, str) and gains in GAINS_WORDS else None
+    info: dict[str, Any]
+    if isinstance(gains, str) and gains == "tuned":
+        gains = tuned_gains_path(spec.name, control_dt)
+    if isinstance(gains, Mapping):
+        info = {"source": "a mapping of parameters"}
+        label = label or "MAPPING"
+    elif isinstance(gains, str) and gains in ("paper", "default"):
+        info = {"source": "the paper's parameters (Table 4)" if gains == "paper"
+                else f"the {spec.label} default parameters"}
+    else:
+        path = Path(gains)
+        read_gains(path, spec.name)  # missing, malformed or another kind: ValueError
+        info = {"source": display_path(path), "sha256": _sha256(path.read_bytes()),
+                "sha256_of": "the gains file"}
+        label = label or display_path(path)
+        tuned = _tuned_period(path)
+        if tuned is not None:
+            info["tuned_control_dt"] = tuned
+            if abs(tuned - control_dt) > 1e-12 * max(tuned, control_dt):
+                warnings.warn(f"gains file {display_path(path)} was tuned at control_dt = "
+                              f"{tuned:g} s but is exported for control_dt = {control_dt:g} s; "
+                              "its operators are rediscretised, its gains are not retuned",
+                              GainsPeriodWarning, stacklevel=2)
+    options = None
+    if spec.takes_options:
+        base = (read_options(gains) if not (isinstance(gains, str) and gains in GAINS_WORDS)
+                else DEFAULT_OPTIONS)
+        changes = {}
+        if fo_discretisation is not None:
+            changes["fo_discretisation"] = fo_discretisation
+        if gl_memory is not None:
+            changes["gl_memory"] = gl_memory
+        options = dataclasses.replace(base, **changes) if changes else base
+    policy = policy_from_gains(spec.name, gains, control_dt=control_dt,
+                               torque_limit=torque_limit, options=options)
+    if command is None:
+        command = export_command(spec.name, label or str(gains), control_dt, precision, out,
+                                 fo_discretisation, torque_limit, name)
+    return export_policy(policy, out, precision=precision, name=name, overwrite=overwrite,
+                         gains=info, command=command, build=build)
+
+
+# ---------------------------------------------------------------------------------------------
+# Load and run
+
+
+def read_manifest(folder: str | Path) -> dict[str, Any]:
+    """The ``export.json`` of an export folder; ValueError if it is not one."""
+    folder = Path(folder)
+    path = folder / MANIFEST
+    if not path.is_file():
+        raise ValueError(f"{folder} is not an export folder (no {MANIFEST}); make one with "
+                         "`fohflc export --out DIR`")
+    try:
+        m = json.loads(path.read_text())
+        if m.get("format") != MANIFEST_FORMAT:
+            raise ValueError(f"format {m.get('format')!r}, expected {MANIFEST_FORMAT!r}")
+        for key in ("name", "kind", "precision", "control_dt", "header", "source"):
+            m[key]  # noqa: B018
+    except (json.JSONDecodeError, KeyError, TypeError, ValueError, AttributeError) as exc:
+        raise ValueError(f"{path} is not a fohflc export manifest: {exc}") from None
+    return m
+
+
+def library_path(folder: str | Path) -> Path:
+    """Where the shared library of an export folder is (or will be) built."""
+    folder = Path(folder)
+    m = read_manifest(folder)
+    text = "".join((folder / f).read_text() for f in sorted((m["header"], m["source"])))
+    return folder / library_name(m["name"], _sha256(text.encode())[:12])
+
+
+def build_library(folder: str | Path, cc: str | None = None, force: bool = False) -> Path:
+    """Compile the export in ``folder`` into its shared library (unless already built from the
+    same source); CompileError (a ValueError) if there is no compiler or it fails."""
+    folder = Path(folder)
+    m = read_manifest(folder)
+    for f in (m["header"], m["source"]):
+        if not (folder / f).is_file():
+            raise ValueError(f"export folder {folder} lacks {f}")
+    lib = library_path(folder)
+    if force or not lib.is_file():
+        compile_shared(folder / m["source"], lib, cc=cc)
+    return lib
+
+
+class CPolicy(ClassicalPolicy):
+    """An exported controller's C code as a policy (SB3's ``predict``).
+
+    Builds the folder's shared library with the system C compiler on first use, loads it with
+    :mod:`ctypes` and runs ``fohflc_<name>_step`` for every observation row, one caller-owned
+    state struct per row (allocated here). Like the project's own sampled policies it resets a
+    row's state where the observation time is 0 and refuses observations that are not
+    ``control_dt`` apart. In float precision the observation is rounded to float before the
+    call and the torques come back as float64.
+
+    :param folder: an export folder (``fohflc export --out DIR``)
+    :param cc: the C compiler (default ``$CC``, else ``cc``/``gcc``/``clang``)
+    :raises ValueError: not an export folder; no compiler (and no library built yet)
+    """
+
+    def __init__(self, folder: str | Path, cc: str | None = None) -> None:
+        self.folder = Path(folder)
+        self.manifest = read_manifest(self.folder)
+        m = self.manifest
+        self.name: str = m["name"]
+        self.kind: str = m["kind"]
+        self.precision: str = m["precision"]
+        if self.precision not in PRECISIONS:
+            raise ValueError(f"{self.folder}: unknown precision {self.precision!r}")
+        self.control_dt: float = float(m["control_dt"])
+        self.torque_limit: float = float(m.get("torque_limit", DEFAULT_TORQUE_LIMIT))
+        self.library = build_library(self.folder, cc=cc)
+        self._lib = ctypes.CDLL(str(self.library.resolve()))
+        self._real = ctypes.c_double if self.precision == "double" else ctypes.c_float
+        self._dtype = np.float64 if self.precision == "double" else np.float32
+        pre = f"fohflc_{self.name}_"
+        vp = ctypes.c_void_p
+        self._init = getattr(self._lib, pre + "init")
+        self._reset = getattr(self._lib, pre + "reset")
+        self._step = getattr(self._lib, pre + "step")
+        size = getattr(self._lib, pre + "state_size")
+        for f in (self._init, self._reset):
+            f.argtypes, f.restype = [vp], None
+        self._step.argtypes = [vp, vp, vp, vp, vp, vp, self._real, vp]
+        self._step.restype = None
+        size.argtypes, size.restype = [], ctypes.c_size_t
+        self.state_size: int = int(size())
+        self._words = -(-self.state_size // 8)
+        self.reset()
+
+    def reset(self) -> None:
+        self._states: np.ndarray | None = None
+        self._t_prev: np.ndarray | None = None
+
+    def _reset_rows(self, rows: np.ndarray) -> None:
+        if self._states is not None and rows.shape[0] == self._states.shape[0]:
+            for i in np.flatnonzero(rows):
+                self._reset(self._state_ptr(i))
+        else:
+            self.reset()
+
+    def _state_ptr(self, i: int) -> int:
+        return self._states.ctypes.data + int(i) * self._words * 8
+
+    def _act(self, obs: np.ndarray) -> np.ndarray:
+        n = obs.shape[0]
+        t = obs[:, OBS_T]
+        if self._states is None or self._states.shape[0] != n:
+            self._states = np.zeros((n, self._words), dtype=np.float64)
+            for i in range(n):
+                self._init(self._state_ptr(i))
+            self._t_prev = None
+        fresh = t == 0.0
+        for i in np.flatnonzero(fresh):
+            self._reset(self._state_ptr(i))
+        if self._t_prev is not None:
+            cont = ~fresh
+            gap = t[cont] - self._t_prev[cont]
+            if np.any(np.abs(gap - self.control_dt) > 1e-9 + 1e-6 * self.control_dt):
+                raise ValueError(
+                    f"CPolicy({self.folder}) is exported for control_dt = {self.control_dt} s "
+                    f"but consecutive observations are {gap.max():.6g} s apart; export it with "
+                    f"--control-dt equal to the env's")
+        self._t_prev = t.copy()
+        x = np.ascontiguousarray(obs, dtype=self._dtype)
+        tau = np.zeros((n, 2), dtype=self._dtype)
+        isz = x.itemsize
+        step = self._step
+        for i in range(n):
+            b = x.ctypes.data + i * 15 * isz
+            step(self._state_ptr(i), b + 4 * isz, b + 6 * isz, b + 8 * isz, b + 10 * isz,
+                 b + 12 * isz, float(x[i, 14]), tau.ctypes.data + i * 2 * isz)
+        return tau.astype(np.float64)
+
+    def __repr__(self) -> str:
+        return (f"CPolicy({display_path(self.folder)!r}: {self.kind}, {self.precision}, "
+                f"control_dt={self.control_dt})")
+
+
+def compiler_available() -> bool:
+    """True if a C compiler is found (what :class:`CPolicy` needs for a folder not built yet)."""
+    from fohflc_gym.export import find_compiler
+
+    return find_compiler() is not None
+
+
+__all__ = ["MANIFEST", "CPolicy", "GainsPeriodWarning", "build_library", "compiler_available",
+           "export_command", "export_controller", "export_policy", "library_path",
+           "read_manifest"]
