@@ -72,3 +72,13 @@ def test_bad_options_fail_before_any_work(tmp_path, capsys, extra, match):
     assert main(["study", "deployment", "--quiet", "--out", str(out), *extra]) == 2
     assert match in capsys.readouterr().err
     assert not (out / "cells").exists()
+
+
+def test_an_ideal_profile_study_resumes(tmp_path):
+    """Its slew limit is inf, written to the cells as "inf": the check on reuse must compare
+    like with like (it refused every cell as "from another configuration")."""
+    args = ["study", "deployment", "--budget", "25", "--seeds", "1", "--periods", "1e-3",
+            "--scenarios", "nominal", "--duration", "0.03", "--reps", "100", "--quiet",
+            "--no-rl", "--no-nmpc", "--profile", "ideal", "--out", str(tmp_path / "ideal")]
+    assert main(args) == 0
+    assert main([*args, "--resume"]) == 0

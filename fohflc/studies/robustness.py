@@ -260,12 +260,12 @@ def run_sweeps(entry: str, evaluate, config: dict, cfg: dict, out: Path, progres
     to ``out/sweeps``; a saved record of the same ``config`` is reused (its nominal run
     re-evaluated and compared bit for bit when ``recheck``) and completed with any missing
     sweep. Every sweep's nominal point must equal the nominal run bit for bit."""
-    from fohflc_gym.provenance import write_json
+    from fohflc_gym.provenance import json_safe, write_json
 
     seed = config.get("seed")
     path = out / "sweeps" / (f"{entry}-{period_label(cfg['control_dt'])}"
                              + ("" if seed is None else f"-seed{seed}") + ".json")
-    config = json.loads(json.dumps(config))
+    config = json_safe(config)  # as it was written: strict JSON, inf as "inf"
     nominal = _scenario("nominal", cfg["duration"])
     if path.exists():
         rec = json.loads(path.read_text())
