@@ -649,10 +649,17 @@ def add_subcommands(subparsers) -> None:
     """Register ``reproduce`` on an ``argparse`` subparsers object."""
     r = subparsers.add_parser("reproduce", help="reproduce the paper's Tables 4-6 and figures",
                               formatter_class=argparse.ArgumentDefaultsHelpFormatter,
-                              description="Tune FOHFLC, IOHFLC and PID with cuckoo search, "
+                              description="Tune FOHFLC, IOHFLC and PID (and, beyond the "
+                                          "paper, ctc and pd-gravity) with cuckoo search, "
                                           "evaluate them and the paper's gains on all 16 "
-                                          "scenarios, and write tables, figures, report.md and "
-                                          "results.json into --out.")
+                                          "scenarios. Writes into --out: table4/5/6.md and "
+                                          ".csv, beyond_paper.md and .csv, gains.md, "
+                                          "gains_<kind>.json, fig2_payload.png, "
+                                          "fig5_membership.png, fig6_surfaces.png, "
+                                          "fig8_nominal.png, fig9_dist-both.png, "
+                                          "convergence.png, report.md, results.json, and "
+                                          "state.json with the tuner checkpoints in tuning/ "
+                                          "(for --resume).")
     r.add_argument("--out", default="runs/reproduce", help="output folder")
     r.add_argument("--budget", choices=list(BUDGETS), default="paper",
                    help="paper: 25 nests x 100 iterations per controller; quick: a smoke run")

@@ -21,6 +21,7 @@ import math
 
 from agents import POLICIES
 from agents.rl.config import ALGOS, RESIDUAL_BASES
+from fohflc._options import add_deployment_arguments, deployment_spec
 
 #: What the rl extra brings; the commands check for them before any work.
 RL_EXTRA_MODULES = ("stable_baselines3", "torch", "yaml")
@@ -115,7 +116,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
                             continuous_reference=not args.no_reference, plots=args.plots,
                             torque_limit=args.torque_limit, progress=not args.no_progress_bar,
                             precision=args.precision, trust_pickle=args.trust_pickle,
-                            labels=args.label, overwrite=args.overwrite)
+                            labels=args.label, overwrite=args.overwrite,
+                            deployment=deployment_spec(args))
     print((rep.out / "comparison.md").read_text())
     if (rep.out / "intervals.md").exists():
         print((rep.out / "intervals.md").read_text())
@@ -134,8 +136,12 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
         "train-rl", formatter_class=fmt,
         help="train a SAC, TD3 or PPO agent (optionally residual) on TwoLinkArm-v0",
         description="Train a stable-baselines3 agent on fohflc_gym/TwoLinkArm-v0 with the "
-                    "hyperparameters of agents/hyperparams/<algo>.yml. Writes the final and "
-                    "best models, checkpoints, TensorBoard logs, config.yml and train.json.")
+                    "hyperparameters of agents/hyperparams/<algo>.yml (control_dt 0.01 s, "
+                    "rewards x100 in training, the asinh observation map in the policy). "
+                    "Writes into --out: <algo>.zip (final model), best_model.zip, "
+                    "checkpoints/<algo>_<n>_steps.zip, eval/evaluations.npz, tb/ (TensorBoard, "
+                    "if installed), config.yml and train.json; every zip carries its "
+                    "fohflc-gym record.")
     t.add_argument("--algo", required=True, metavar="{" + ",".join(ALGOS) + "}",
                    help="algorithm")
     t.add_argument("--residual", choices=list(RESIDUAL_BASES), default=None,
@@ -170,11 +176,14 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
     e = subparsers.add_parser(
         "evaluate", formatter_class=fmt,
         help="evaluate classical and learned policies on the 16 scenarios",
-        description="Evaluate policies on the paper's scenarios at one control_dt: a table per "
-                    "policy (IAE per link, COF, peak torque, diverged), a side-by-side COF "
-                    "comparison with win counts, evaluation.json and plots. Zips written by "
+        description="Evaluate policies on the paper's scenarios at one control_dt, under "
+                    "the same deployment conditions (--profile, or the individual flags). "
+                    "Writes into --out: <label>.csv and <label>.md per policy (IAE per link, "
+                    "COF, peak torque, diverged), comparison.csv and comparison.md (COF side by "
+                    "side, win counts), intervals.md (two or more seeds of one training "
+                    "configuration), evaluation.json and plots/<scenario>.png. Zips written by "
                     "`fohflc train-rl` load without unpickling; other SB3 zips need "
-                    "--trust-pickle.")
+                    "--trust-pickle and --control-dt (they record no control period).")
     e.add_argument("--policy", nargs="+", required=True, metavar="POLICY",
                    help=f"one or more of {', '.join(POLICIES)} (classical, gains per --gains), "
                         "sac, ppo, residual-sac (shipped models, loaded from the package folder "
@@ -196,8 +205,9 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
                    help="'all' or scenario names")
     e.add_argument("--out", default="runs/evaluate", help="output folder")
     e.add_argument("--control-dt", type=positive_float, default=None,
-                   help="env step [s] (default: %(default)s = the learned policies', else "
-                        "0.01)")
+                   help="env step [s] (default: %(default)s = the one the learned policies' "
+                        "records hold; 0.01 with classical controllers only; required for a "
+                        "zip without a record)")
     e.add_argument("--gains", choices=["tuned", "paper"], default="tuned",
                    help="classical gains: tuned at control_dt (shipped) or the paper's")
     e.add_argument("--gains-file", action="append", default=None, metavar="FILE",
@@ -210,4 +220,6 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
     e.add_argument("--torque-limit", type=positive_float, default=20.0,
                    help="the env's torque clip [N m]")
     e.add_argument("--no-progress-bar", action="store_true")
+    add_deployment_arguments(e, "deployment conditions of every sampled policy "
+                                "(fohflc_gym.deployment; the continuous references stay ideal)")
     e.set_defaults(func=cmd_evaluate)

@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+from fohflc._options import add_deployment_arguments, resolve_deployment
+
 SIMULATE_FILES = ("simulate.json", "simulate.png", "simulate.csv")
 
 
@@ -58,10 +60,13 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     gains = args.gains or default_gains(args.controller)
     ctrl = policy_from_gains(args.controller, gains, control_dt=args.control_dt,
                              torque_limit=args.torque_limit, timing=args.timing)
+    period = args.control_dt if args.control_dt is not None else scenario.sim_dt
+    dep = resolve_deployment(args, args.timing, period if args.timing == "sampled" else None)
+    dep.delay_samples(period)  # a delay of whole control periods, before any work
     out = prepare_out(args.out, SIMULATE_FILES, args.overwrite)
     t0 = time.perf_counter()
     res = evaluate(ctrl, scenario, timing=args.timing, control_dt=args.control_dt,
-                   torque_limit=args.torque_limit, return_series=True)
+                   torque_limit=args.torque_limit, return_series=True, deployment=dep)
     wall = time.perf_counter() - t0
     ep = Episode.from_result(res, scenario)
     m = res.to_dict()
@@ -71,7 +76,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     conditions = {"timing": args.timing, "control_dt": res.config.get("control_dt"),
                   "sim_dt": res.config["sim_dt"], "torque_limit": args.torque_limit,
                   "gravity": scenario.plant.gravity, "pi_form": ctrl.options.pi_form,
-                  "scenario": scenario.name}
+                  "scenario": scenario.name, "deployment": dep.to_dict(),
+                  "profile": args.profile}
     result = {
         "command": "simulate",
         "config": {**res.config, "controller": args.controller, "gains": gains,
@@ -85,12 +91,13 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     write_series_csv(out / "simulate.csv", ep)
     lim = args.torque_limit
     lim_s = f"{lim:g} N m" if np.isfinite(lim) else "none"
+    cond_s = "" if dep.ideal else f", {args.profile or 'custom'} sensing"
     fig = plot_episodes({args.controller: ep}, out / "simulate.png", scenario.plant_params(),
                         title=f"{args.controller} ({gains} gains) on {scenario.name}, "
-                              f"{args.timing} timing, torque limit {lim_s}",
+                              f"{args.timing} timing, torque limit {lim_s}{cond_s}",
                         torque_limit=lim)
     print(f"{args.controller} ({gains} gains) on {scenario.name}, {args.timing}, torque limit "
-          f"{lim_s}: IAE1 = {m['iae'][0]:.4g} rad s, IAE2 = {m['iae'][1]:.4g} rad s, "
+          f"{lim_s}{cond_s}: IAE1 = {m['iae'][0]:.4g} rad s, IAE2 = {m['iae'][1]:.4g} rad s, "
           f"COF = {m['cof']:.4g}, peak torque = {max(m['peak_torque']):.3g} N m, "
           f"diverged = {m['diverged']}")
     print(f"wrote {out / 'simulate.json'}, {out / 'simulate.csv'} and {fig}")
@@ -105,7 +112,13 @@ def add_subcommands(subparsers) -> None:
 
     s = subparsers.add_parser("simulate",
                               help="run one controller on one scenario, save JSON and plot",
-                              formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+                              formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+                              description="Run one controller on one scenario, like the "
+                                          "paper's Fig. 8. Writes into --out: simulate.json "
+                                          "(metrics, configuration, provenance), simulate.csv "
+                                          "(the time series) and simulate.png (tracking, "
+                                          "torques, path, errors); refuses to replace them "
+                                          "without --overwrite.")
     s.add_argument("--controller", choices=list(POLICIES), default="fohflc")
     s.add_argument("--gains", default=None,
                    help="'paper' (Table 4), 'default', 'tuned' (shipped, for --timing sampled "
@@ -122,4 +135,6 @@ def add_subcommands(subparsers) -> None:
     s.add_argument("--out", default="runs/simulate", help="output folder")
     s.add_argument("--overwrite", action="store_true",
                    help="replace simulate.json/.csv/.png already in --out")
+    add_deployment_arguments(s, "deployment conditions (--timing sampled; "
+                                "fohflc_gym.deployment)")
     s.set_defaults(func=cmd_simulate)

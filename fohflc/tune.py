@@ -14,41 +14,18 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import math
 import shutil
 from pathlib import Path
 from typing import Any
 
+from fohflc._options import add_deployment_arguments, resolve_deployment
+from fohflc._options import number as _number
+
 #: What ``fohflc tune`` writes into ``--out`` (besides ``checkpoint/``).
 TUNE_FILES = ("gains.json", "tune.json", "history.npz", "history.csv", "convergence.png")
 #: What ``fohflc compare-tuners`` writes into ``--out`` (besides ``runs/<tuner>-seed<s>/``).
-COMPARE_FILES = ("compare.json", "compare.md", "compare.csv", "convergence.png")
-
-
-def _number(kind: type, minimum: float, *, strict: bool = False, allow_inf: bool = False,
-            unit: str = ""):
-    """An argparse ``type`` for a number ``>= minimum`` (``> minimum`` if ``strict``), finite
-    unless ``allow_inf``; strings, NaN and out-of-range values are refused (argparse then names
-    the option)."""
-    what = (f"{'an integer' if kind is int else 'a number'} {'>' if strict else '>='} "
-            f"{minimum:g}{unit}" + (" (or inf)" if allow_inf else ""))
-
-    def parse(text: str):
-        try:
-            v = kind(text)
-        except (TypeError, ValueError):
-            raise argparse.ArgumentTypeError(f"must be {what}, got {text!r}") from None
-        ok = not math.isnan(v) and (v > minimum if strict else v >= minimum)
-        if ok and not allow_inf:
-            ok = math.isfinite(v)
-        if ok and allow_inf and math.isinf(v):
-            ok = v > 0
-        if not ok:
-            raise argparse.ArgumentTypeError(f"must be {what}, got {text!r}")
-        return v
-
-    parse.__name__ = what  # argparse's fallback message names the type
-    return parse
+COMPARE_FILES = ("compare.json", "compare.md", "compare.csv", "convergence.png", "ecdf.png",
+                 "leaderboard.json")
 
 
 def _value(text: str) -> Any:
@@ -83,10 +60,8 @@ def _objective(args: argparse.Namespace):
     sc = get_scenario(args.scenario)
     if args.duration is not None:
         sc = sc.replace(duration=args.duration)
-    dep = {"torque_rate_limit": args.torque_rate_limit,
-           "encoder_resolution": args.encoder_resolution,
-           "sensor_noise": tuple(args.sensor_noise), "delay": args.delay,
-           "noise_seed": args.noise_seed}
+    period = args.control_dt if args.control_dt is not None else sc.sim_dt
+    dep = resolve_deployment(args, args.timing, period if args.timing == "sampled" else None)
     return ControllerObjective(args.controller, sc, timing=args.timing,
                                control_dt=args.control_dt, torque_limit=args.torque_limit,
                                deployment=dep, effort_weight=args.effort_weight,
@@ -105,6 +80,31 @@ def _conditions(f, **extra) -> dict:
             "pi_form": f.options.pi_form, "weights": list(f.weights),
             "deployment": f.deployment.to_dict(),
             "effort": {"weight": f.effort_weight, "measure": f.effort_measure}, **extra}
+
+
+def load_tuner_modules(args: argparse.Namespace) -> list[str]:
+    """Register the tuners of every ``--tuner-module`` (idempotent; ``fohflc.cli.main`` loads
+    them once before building the parser, so that ``--tuner`` and ``--help`` list them)."""
+    import tuners
+
+    names: list[str] = []
+    for spec in getattr(args, "tuner_module", None) or []:
+        names += tuners.load_module(spec)
+    return names
+
+
+def _module_specs(args: argparse.Namespace) -> list[str]:
+    """The ``--tuner-module`` specs as records hold them (no absolute paths)."""
+    from tuners.registry import display_spec
+
+    return [display_spec(spec) for spec in getattr(args, "tuner_module", None) or []]
+
+
+def _origins(names) -> dict:
+    """Where each tuner comes from and its version (:func:`tuners.origin`), for provenance."""
+    import tuners
+
+    return {t: tuners.origin(t) for t in names}
 
 
 def _check_checkpoint(folder: Path) -> bool:
@@ -147,6 +147,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
     from tuners.executors import make_executor
     from tuners.plots import plot_convergence
 
+    load_tuner_modules(args)
     f = _objective(args)
     tuner = _make_tuner(args.tuner, _settings(args.set, prefixed=False))
     budget = args.budget if args.budget is not None else tuner.default_budget(f.layout.dim)
@@ -180,7 +181,9 @@ def cmd_tune(args: argparse.Namespace) -> int:
     final = f.evaluate(res.x)  # per-link IAE of the best point; not counted in the budget
     prov = provenance(_conditions(f, seed=args.seed, budget=budget, tuner=args.tuner,
                                   tuner_settings=res.settings, executor=args.executor or "none",
-                                  resumed=bool(args.resume)))
+                                  resumed=bool(args.resume), profile=args.profile,
+                                  tuner_origins=_origins([args.tuner]),
+                                  tuner_modules=_module_specs(args)))
     config = {"controller": args.controller, "tuner": args.tuner, "settings": res.settings,
               "budget": budget, "seed": args.seed, "scenario": f.scenario.to_dict(),
               "timing": args.timing, "control_dt": args.control_dt,
@@ -231,6 +234,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from tuners.compare import compare, write_report
     from tuners.executors import make_executor
 
+    load_tuner_modules(args)
     f = _objective(args)
     names = [t.strip() for t in args.tuners.split(",") if t.strip()]
     if not names:
@@ -269,7 +273,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
         close()
     prov = provenance(_conditions(f, seeds=seeds, budget=args.budget, tuner_settings=full,
                                   executor=args.executor or "none", distribute=args.distribute,
-                                  resumed=bool(args.resume)))
+                                  resumed=bool(args.resume), profile=args.profile,
+                                  tuner_origins=_origins(names),
+                                  tuner_modules=_module_specs(args)))
     config = {"controller": args.controller, "tuners": specs, "budget": args.budget,
               "seeds": seeds, "scenario": f.scenario.to_dict(), "timing": args.timing,
               "control_dt": args.control_dt, "torque_limit": f.torque_limit,
@@ -307,19 +313,8 @@ def _common(p: argparse.ArgumentParser) -> None:
                    default=DEFAULT_TORQUE_LIMIT,
                    help="actuator saturation |tau_i| <= limit [N m]; inf = unlimited, the paper's "
                         "world (default: %(default)s, the env's)")
-    d = p.add_argument_group("deployment conditions (--timing sampled; fohflc_gym.deployment)")
-    d.add_argument("--torque-rate-limit", type=_number(float, 0.0, strict=True, allow_inf=True,
-                                                       unit=" N m/s"),
-                   default=math.inf, help="actuator slew limit [N m/s]")
-    d.add_argument("--encoder-resolution", type=_number(float, 0.0, unit=" rad"), default=0.0,
-                   help="angle quantum [rad] (e.g. 2 pi / 4096 for 12 bits); 0 = none")
-    d.add_argument("--sensor-noise", type=_number(float, 0.0), nargs=2, default=[0.0, 0.0],
-                   metavar=("STD_ANGLE", "STD_RATE"),
-                   help="Gaussian noise std of the angles [rad] and rates [rad/s]")
-    d.add_argument("--delay", type=_number(float, 0.0, unit=" s"), default=0.0,
-                   help="measurement delay [s], a whole number of control periods")
-    d.add_argument("--noise-seed", type=_number(int, 0), default=0,
-                   help="seed of the sensor noise (the same noise for every candidate)")
+    d = add_deployment_arguments(p, "deployment conditions (--timing sampled; "
+                                    "fohflc_gym.deployment)")
     d.add_argument("--effort-weight", type=_number(float, 0.0), default=0.0,
                    help="rho: minimise COF + rho * effort (turns early stopping off)")
     d.add_argument("--effort-measure", choices=("squared", "variation"), default="squared",
@@ -333,6 +328,11 @@ def _common(p: argparse.ArgumentParser) -> None:
                    help="continue the run checkpointed in --out, replacing its outputs")
     g.add_argument("--overwrite", action="store_true",
                    help="replace the outputs and checkpoints already in --out")
+    p.add_argument("--tuner-module", action="append", default=None, metavar="MOD[:CLASS]",
+                   help="register the tuners of an importable module or a .py file (every "
+                        "tuners.Tuner subclass it defines, under its name; or only CLASS) "
+                        "before the run, without packaging it; repeatable; recorded with its "
+                        "version or SHA-256 in the provenance")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--no-early-stop", action="store_true",
                    help="run every candidate to the end; by default a cuckoo or random-search "
@@ -355,12 +355,13 @@ def add_subcommands(subparsers) -> None:
     fmt = argparse.ArgumentDefaultsHelpFormatter
     t = subparsers.add_parser(
         "tune", help="tune a controller's parameters on a scenario's COF", formatter_class=fmt,
-        description="Tune FOHFLC, IOHFLC or PID parameters by minimising the COF (eq. 13). "
-                    "Writes gains.json (for fohflc simulate --gains), tune.json, history.csv, "
-                    "history.npz, convergence.png and a resumable checkpoint/ into --out; "
+        description="Tune a controller's parameters by minimising the COF (eq. 13). "
+                    "Writes into --out: gains.json (for fohflc simulate --gains), tune.json, "
+                    "history.csv, history.npz, convergence.png and a resumable checkpoint/; "
                     "refuses to replace them without --overwrite (or --resume).")
     _common(t)
-    t.add_argument("--tuner", choices=tuners.available(), default="cuckoo", help="tuner")
+    t.add_argument("--tuner", choices=tuners.available(), default="cuckoo",
+                   help="tuner (one of your own: --tuner-module FILE.py first)")
     t.add_argument("--budget", type=_number(int, 1), default=None,
                    help="objective evaluations (default: %(default)s = the tuner's own, e.g. "
                         "5025 for cuckoo's 25 nests x 100 iterations)")
@@ -372,13 +373,17 @@ def add_subcommands(subparsers) -> None:
 
     c = subparsers.add_parser(
         "compare-tuners", help="compare tuners at equal budget and seeds", formatter_class=fmt,
-        description="Run each tuner on each seed with the same budget; write compare.md "
-                    "(median, IQR and best of the best COF, wall time, evaluations; pairwise "
-                    "Mann-Whitney U p-values), compare.json, compare.csv and convergence.png; "
-                    "refuses to replace them without --overwrite (or --resume).")
+        description="Run each tuner on each seed with the same budget. Writes into --out: "
+                    "compare.md (median with its 95 %% interval, IQR and best of the best COF, "
+                    "wall time, evaluations; A12, Holm-adjusted Mann-Whitney p, Friedman ranks, "
+                    "fixed-target fractions, warnings when the seeds are too few), "
+                    "compare.json, compare.csv, leaderboard.json, convergence.png, ecdf.png "
+                    "and a resumable checkpoint per run in runs/<tuner>-seed<s>/; refuses to "
+                    "replace them without --overwrite (or --resume).")
     _common(c)
     c.add_argument("--tuners", default="cuckoo,random,de,rl",
-                   help="comma-separated names, of " + ", ".join(tuners.available()))
+                   help="comma-separated names, of " + ", ".join(tuners.available()) +
+                        " (yours: --tuner-module FILE.py)")
     c.add_argument("--budget", type=_number(int, 1), required=True,
                    help="objective evaluations per run")
     c.add_argument("--seeds", type=_number(int, 1), default=5,

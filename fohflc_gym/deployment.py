@@ -32,6 +32,18 @@ a batch sees the same noise (common random numbers, so tuners compare like with 
 
 The conditions need a sampled controller: continuous timing (the controller inside the ODE)
 refuses any but the ideal ones.
+
+Named profiles (:data:`PROFILES`, :meth:`Deployment.from_profile`): ``industrial`` (a 16-bit
+encoder, half a count of angle noise, 5 mrad/s of rate noise, a one-period delay, a 1e4 N m/s
+slew), ``hobby`` (12 bits, ten times the noise, 2e3 N m/s, one period) and ``ideal`` (sampling
+alone). The delay of a profile is a number of control periods, so a profile with a delay is a
+:class:`Deployment` only at a given ``control_dt``::
+
+    from fohflc_gym.deployment import Deployment, encoder_resolution
+
+    dep = Deployment.from_profile("industrial", control_dt=1e-3)   # delay = 1e-3 s
+    dep = Deployment(encoder_resolution=encoder_resolution(14))    # 2 pi / 2**14 rad
+    env = gym.make("fohflc_gym/TwoLinkArm-v0", control_dt=1e-3, **dep.env_kwargs())
 """
 
 from __future__ import annotations
@@ -43,11 +55,41 @@ import numpy as np
 
 from fohflc_gym import validation as check
 
-__all__ = ["Deployment", "IDEAL", "DEP_SIZE"]
+__all__ = ["Deployment", "IDEAL", "DEP_SIZE", "PROFILES", "encoder_resolution"]
 
 # Layout of the engine's float64 deployment array (fohflc_gym.engine reads these offsets).
 DEP_RATE_STEP, DEP_RESOLUTION, DEP_SD_ANGLE, DEP_SD_RATE, DEP_DELAY, DEP_ACTIVE = range(6)
 DEP_SIZE = 6
+
+#: Named sensor and actuator conditions; ``delay_samples`` is in control periods (a digital
+#: controller's computation delay is one period, whatever the period). The deployment study
+#: (``fohflc study deployment``) and ``--profile NAME`` of the commands read them from here.
+PROFILES = {
+    # a 16-bit absolute encoder per joint, angle noise of half a count, a drive's velocity
+    # estimate good to 5 mrad/s, and a torque loop that slews the 40 N m range in 4 ms
+    "industrial": {"encoder_bits": 16, "sensor_noise": (5e-5, 5e-3), "torque_rate_limit": 1e4,
+                   "delay_samples": 1},
+    # a 12-bit magnetic encoder (AS5600 class), ten times the noise, a 5x slower slew
+    "hobby": {"encoder_bits": 12, "sensor_noise": (5e-4, 5e-2), "torque_rate_limit": 2e3,
+              "delay_samples": 1},
+    # sampling alone: no encoder, noise, delay or slew limit (what the others add to it)
+    "ideal": {"encoder_bits": None, "sensor_noise": (0.0, 0.0), "torque_rate_limit": math.inf,
+              "delay_samples": 0},
+}
+
+
+def encoder_resolution(bits: int) -> float:
+    """The angle quantum of an absolute encoder of ``bits`` bits per turn: ``2 pi / 2**bits``
+    [rad] (16 bits: 9.59e-5 rad).
+
+    :param bits: resolution of the encoder, an integer in [1, 64]
+    :raises ValueError: ``bits`` is not an integer in [1, 64]
+    """
+    if isinstance(bits, (bool, np.bool_)) or not isinstance(bits, (int, np.integer)) \
+            or not 1 <= bits <= 64:
+        raise ValueError(f"bits (of the encoder per turn, --encoder-bits) must be an integer in "
+                         f"[1, 64], got {bits!r}")
+    return 2 * math.pi / 2 ** int(bits)
 
 
 @dataclass(frozen=True)
@@ -104,6 +146,68 @@ class Deployment:
             return cls(**value)
         raise ValueError(f"deployment must be None, a dict or a Deployment, got "
                          f"{type(value).__name__}")
+
+    @classmethod
+    def from_profile(cls, name: str, control_dt: float | None = None,
+                     noise_seed: int = 0) -> Deployment:
+        """The conditions of a named profile of :data:`PROFILES`.
+
+        :param name: ``"industrial"``, ``"hobby"`` or ``"ideal"``
+        :param control_dt: the controller's sample period [s]; needed by a profile with a
+            delay (its delay is a number of control periods)
+        :param noise_seed: seed of the evaluator's noise generator
+        :raises ValueError: an unknown profile, or a profile with a delay and no ``control_dt``
+        """
+        if not isinstance(name, str) or name not in PROFILES:
+            raise ValueError(f"profile must be one of {list(PROFILES)}, got {name!r}")
+        p = PROFILES[name]
+        n_delay = p["delay_samples"]
+        if n_delay and control_dt is None:
+            raise ValueError(f"control_dt [s] is needed for the {name!r} profile: its delay is "
+                             f"{n_delay} control period{'s' if n_delay > 1 else ''}")
+        delay = 0.0
+        if n_delay:
+            delay = n_delay * check.real("control_dt", control_dt, low=0.0, unit="s")
+        bits = p["encoder_bits"]
+        return cls(torque_rate_limit=p["torque_rate_limit"],
+                   encoder_resolution=0.0 if bits is None else encoder_resolution(bits),
+                   sensor_noise=tuple(p["sensor_noise"]), delay=delay, noise_seed=noise_seed)
+
+    @classmethod
+    def resolve(cls, spec, control_dt: float | None = None) -> Deployment:
+        """Conditions from what a user gave: ``None`` (ideal), a :class:`Deployment`, a
+        profile name, or a dict of fields with an optional ``"profile"`` whose values the
+        other keys replace (``{"profile": "industrial", "delay": 0.0}``).
+
+        :param spec: the conditions, as above
+        :param control_dt: the sample period [s] a profile's delay is counted in
+        :raises ValueError: an unknown profile or key, a profile with a delay and no
+            ``control_dt``, or a field out of range (named)
+        """
+        if spec is None or isinstance(spec, Deployment):
+            return cls.coerce(spec)
+        if isinstance(spec, str):
+            return cls.from_profile(spec, control_dt)
+        if not isinstance(spec, dict):
+            raise ValueError(f"deployment must be None, a profile name {list(PROFILES)}, a dict "
+                             f"or a Deployment, got {type(spec).__name__}")
+        fields = dict(spec)
+        profile = fields.pop("profile", None)
+        unknown = sorted(set(fields) - set(cls.__dataclass_fields__))
+        if unknown:
+            raise ValueError(f"deployment keys must be among "
+                             f"{['profile', *sorted(cls.__dataclass_fields__)]}, got {unknown}")
+        if profile is None:
+            return cls(**fields)
+        base = cls.from_profile(profile, control_dt, fields.pop("noise_seed", 0))
+        return cls(**{**base.to_dict(), "sensor_noise": base.sensor_noise, **fields})
+
+    def env_kwargs(self) -> dict:
+        """The conditions as keyword arguments of ``TwoLinkArm-v0`` (the env draws its noise
+        from the generator of ``reset(seed=...)``, so ``noise_seed`` is not among them)."""
+        return {"torque_rate_limit": self.torque_rate_limit,
+                "encoder_resolution": self.encoder_resolution,
+                "sensor_noise": self.sensor_noise, "delay": self.delay}
 
     @property
     def ideal(self) -> bool:

@@ -139,8 +139,9 @@ def cpu_info() -> dict[str, Any]:
 
 
 def versions() -> dict[str, str]:
-    """Versions of the project and of the libraries its numbers depend on (imported ones only
-    for the optional torch / stable-baselines3, so recording provenance never imports them)."""
+    """Versions of the project and of the libraries its numbers depend on (the optional ones --
+    torch, stable-baselines3, dask, the tuner libraries cma, optuna, nevergrad, niapy, casadi --
+    only when the run imported them, so recording provenance never imports them)."""
     import gymnasium
     import numba
     import scipy
@@ -150,7 +151,10 @@ def versions() -> dict[str, str]:
     out = {"fohflc_gym": __version__, "python": platform.python_version(),
            "numpy": np.__version__, "scipy": scipy.__version__, "numba": numba.__version__,
            "gymnasium": gymnasium.__version__}
-    for name in ("torch", "stable_baselines3", "dask"):
+    # the optional libraries a result can depend on: learned policies, clusters, the library
+    # tuners of the [tuners] extra, NMPC's solver
+    for name in ("torch", "stable_baselines3", "dask", "distributed", "cma", "optuna",
+                 "nevergrad", "niapy", "casadi"):
         mod = sys.modules.get(name)
         if mod is not None:
             out[name] = getattr(mod, "__version__", "?")

@@ -590,11 +590,15 @@ def test_plain_sb3_ppo_zip_with_trust_and_folder_label(tmp_path):
     assert inspect_model(run / "best_model.zip").algo == "ppo"
     with pytest.raises(ValueError, match="trust_pickle"):
         load_learned(run / "best_model.zip")
+    # nothing in a plain SB3 zip records its control period: it is asked for, never assumed
+    with pytest.raises(ValueError, match="records no control period.*--control-dt"):
+        load_learned(run / "best_model.zip", trust_pickle=True)
     rep = evaluate_policies([str(run / "best_model.zip")], ["nominal"], tmp_path / "ev",
-                            plots="none", progress=False, trust_pickle=True)
+                            control_dt=0.01, plots="none", progress=False, trust_pickle=True)
     assert [e.label for e in rep.entries] == ["my_ppo_run"]
     rep = evaluate_policies([str(run / "best_model.zip")], ["nominal"], tmp_path / "ev2",
-                            plots="none", progress=False, trust_pickle=True, labels=["mine"])
+                            control_dt=0.01, plots="none", progress=False, trust_pickle=True,
+                            labels=["mine"])
     assert [e.label for e in rep.entries] == ["mine"]
     A2C("MlpPolicy", ArmVecEnv(1, control_dt=0.01), device="cpu",
         policy_kwargs={"net_arch": [8]}).save(tmp_path / "a2c.zip")

@@ -12,13 +12,23 @@ import pytest
 pytest.importorskip("stable_baselines3")
 
 from agents.rl.evaluation import Entry  # noqa: E402
-from agents.rl.intervals import intervals_markdown, seed_groups, seed_intervals  # noqa: E402
+from agents.rl.intervals import (  # noqa: E402
+    intervals_markdown,
+    pooling,
+    seed_groups,
+    seed_intervals,
+)
 from agents.rl.policies import MODELS_DIR  # noqa: E402
 
+#: The record of a run of `fohflc train-rl`: models are seeds of one another only when their
+#: training configurations (hyperparameters, budget, env) agree.
+CONFIG = {"hyperparams": {"n_timesteps": 1000, "learning_rate": 3e-4},
+          "train": {"timesteps_requested": 1000, "n_envs": 1}}
 
-def learned(kind, base=None):
-    return SimpleNamespace(kind=kind, meta={}, base=None if base is None else
-                           SimpleNamespace(kind=base))
+
+def learned(kind, base=None, meta=None):
+    return SimpleNamespace(kind=kind, meta=CONFIG if meta is None else meta,
+                           base=None if base is None else SimpleNamespace(kind=base))
 
 
 def entry(label, policy, cofs, reference=False):
@@ -36,6 +46,29 @@ def test_groups_by_kind_and_base():
     g = seed_groups(es)
     assert {k: [e.label for e in v] for k, v in g.items()} == {
         "sac": ["a", "b"], "residual-sac on pid": ["d", "e"]}
+
+
+def test_models_are_pooled_only_with_one_training_configuration():
+    other_lr = {**CONFIG, "hyperparams": {**CONFIG["hyperparams"], "learning_rate": 1e-3}}
+    longer = {**CONFIG, "train": {**CONFIG["train"], "timesteps_requested": 5000}}
+    es = [entry("a", learned("ppo"), [1]), entry("b", learned("ppo"), [2]),
+          entry("lr", learned("ppo", meta=other_lr), [1]),
+          entry("long", learned("ppo", meta=longer), [1]),
+          entry("foreign", learned("ppo", meta={"algo": "ppo"}), [1]),
+          # the seed, the command and the step of the best model are no part of it
+          entry("c", learned("ppo", meta={**CONFIG, "train": {**CONFIG["train"], "seed": 7,
+                                                              "num_timesteps": 900}}), [3])]
+    pool = pooling(es)
+    assert {k: [e.label for e in v] for k, v in pool["groups"].items()} == {
+        "ppo": ["a", "b", "c"]}
+    why = {u["label"]: u["reason"] for u in pool["unpooled"]}
+    assert set(why) == {"lr", "long", "foreign"}
+    assert "hyperparameters (learning_rate)" in why["lr"]
+    assert "budget (5000 vs 1000 steps)" in why["long"]
+    assert "no fohflc-gym record of its training configuration" in why["foreign"]
+    # two configurations of two models each: two groups, named apart
+    es += [entry("lr2", learned("ppo", meta=other_lr), [1])]
+    assert list(seed_groups(es)) == ["ppo (config 1)", "ppo (config 2)"]
 
 
 def test_intervals_by_hand():

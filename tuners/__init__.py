@@ -12,7 +12,9 @@
 tuner minimises :func:`tuners.testfunctions.rastrigin` or an FOHFLC COF
 (:class:`fohflc_gym.objective.ControllerObjective`). Built-in: ``cuckoo`` (the paper's cuckoo
 search), ``random``, ``de`` (scipy's differential evolution) and ``rl`` (a stable-baselines3
-agent); more come from the entry-point group ``fohflc_gym.tuners`` (see ``docs/tuners.md``).
+agent); more come from the entry-point group ``fohflc_gym.tuners`` (see ``docs/tuners.md``), from
+:func:`register` in the running process, or from :func:`load_module` (a module or a ``.py``
+file, ``--tuner-module`` on the command line).
 """
 
 from tuners.base import (
@@ -25,8 +27,9 @@ from tuners.base import (
     TuneResult,
     as_seed_sequence,
 )
-from tuners.registry import GROUP, available, get, register
+from tuners.registry import GROUP, available, get, load_module, origin, register
 from tuners.space import Space
 
 __all__ = ["GROUP", "BudgetExhausted", "History", "Problem", "Progress", "Space", "StopTuning",
-           "TuneResult", "Tuner", "as_seed_sequence", "available", "get", "register"]
+           "TuneResult", "Tuner", "as_seed_sequence", "available", "get", "load_module", "origin",
+           "register"]

@@ -18,9 +18,10 @@ from typing import Any
 
 import numpy as np
 
+from tuners import registry as _registry
 from tuners.base import Progress, TuneResult
 from tuners.executors import BatchRunner
-from tuners.registry import get
+from tuners.registry import get, load_module
 
 DISTRIBUTE = ("batches", "runs")
 
@@ -28,8 +29,13 @@ DISTRIBUTE = ("batches", "runs")
 def run_one(name: str, settings: dict, f: Callable, bounds, scale, budget: int, seed: int,
             checkpoint: str | None = None, resume: bool = False, executor: Any = None,
             callback: Callable[[Progress], Any] | None = None,
-            early_stop: bool = True) -> TuneResult:
-    """One (tuner, seed) run; a module-level function so it can be shipped to a Dask worker."""
+            early_stop: bool = True, module: str | None = None) -> TuneResult:
+    """One (tuner, seed) run; a module-level function so it can be shipped to a Dask worker.
+
+    ``module``: the :func:`tuners.load_module` spec the tuner was loaded from, loaded again
+    where the run executes (a worker process has none of the caller's registrations)."""
+    if module is not None:
+        load_module(module)
     tuner = get(name)(**settings)
     return tuner.minimize(f, bounds, budget=budget, seed=np.random.SeedSequence(seed),
                           scale=scale, callback=callback, checkpoint=checkpoint,
@@ -105,8 +111,11 @@ class Comparison:
         for t in names:
             s = self.summary[t]
             lo, hi = s["median_ci95"]
+            ci = f"{lo:.4g} - {hi:.4g}"
+            if s["runs"] < median_ci_min_runs():
+                ci += " (too few runs: see the warning)"
             lines.append(f"| {t} | {s['runs']} | {s['evaluations']} | {s['median']:.4g} | "
-                         f"{lo:.4g} - {hi:.4g} | {s['q25']:.4g} - {s['q75']:.4g} | "
+                         f"{ci} | {s['q25']:.4g} - {s['q75']:.4g} | "
                          f"{s['best']:.4g} | {s['median_wall_time_s']:.3g} |")
         for w in self.warnings:
             lines += ["", f"**Warning:** {w}."]
@@ -192,6 +201,25 @@ def min_mann_whitney_p(n_a: int, n_b: int) -> float:
     return min(1.0, 2.0 / comb(n_a + n_b, n_a))
 
 
+def range_coverage(n: int) -> float:
+    """The probability that the range [min, max] of ``n`` independent runs covers the median of
+    their distribution: ``1 - 2**(1 - n)`` (any continuous distribution; 0.75 for 3 runs)."""
+    if n < 1:
+        raise ValueError(f"n (runs) must be >= 1, got {n!r}")
+    return 1.0 - 2.0 ** (1 - n)
+
+
+def median_ci_min_runs(confidence: float = 1 - ALPHA) -> int:
+    """The fewest runs for which a distribution-free interval of the median at ``confidence``
+    fits inside the sample (the range's coverage reaches it): 6 at 95 %. With fewer, any
+    honest 95 % interval is wider than the sample's range, and a bootstrap interval, which
+    never leaves the range, claims more than the runs can tell."""
+    n = 1
+    while range_coverage(n) < confidence:
+        n += 1
+    return n
+
+
 def median_ci(values: Sequence[float], seed: int = 0) -> tuple[float, float]:
     """95 % percentile-bootstrap interval of the median (scipy.stats.bootstrap, 9,999
     resamples, seeded so a report reproduces); ``(v, v)`` when all values are equal."""
@@ -234,10 +262,17 @@ def significance_warnings(results: Mapping[str, Sequence[TuneResult]]) -> list[s
     """Plain-language warnings when the number of runs cannot support the tests."""
     sizes = [len(rs) for rs in results.values()]
     pairs = len(sizes) * (len(sizes) - 1) // 2
-    if pairs == 0:
-        return []
     out = []
-    n = min(sizes)
+    n = min(sizes) if sizes else 0
+    need = median_ci_min_runs()
+    if 0 < n < need:
+        out.append(f"with {n} run{'s' if n > 1 else ''} per tuner no 95 % interval of the median "
+                   f"fits inside the sample: even its range [min, max] covers the median with "
+                   f"probability {range_coverage(n):.3g} (1 - 2^(1 - n)); the intervals shown "
+                   f"are the bootstrap's, which never leave the range, and claim more than "
+                   f"the runs can tell; use at least {need} seeds")
+    if pairs == 0:
+        return out
     floor = min_mann_whitney_p(n, n)
     if floor > ALPHA:
         out.append(f"with {n} runs per tuner the smallest two-sided Mann-Whitney p is "
@@ -268,7 +303,10 @@ def summarize(results: Mapping[str, Sequence[TuneResult]]) -> tuple[dict, dict]:
         lo, hi = median_ci(v)
         nfev = sorted({r.nfev for r in rs})
         summary[t] = {"runs": len(rs), "median": float(med), "q25": float(q25),
-                      "q75": float(q75), "median_ci95": [lo, hi], "best": float(v.min()),
+                      "q75": float(q75), "median_ci95": [lo, hi],
+                      # False: fewer runs than a 95 % interval of the median needs
+                      "median_ci95_supported": len(rs) >= median_ci_min_runs(),
+                      "range_coverage": range_coverage(len(rs)), "best": float(v.min()),
                       "worst": float(v.max()),
                       "evaluations": nfev[0] if len(nfev) == 1 else f"{nfev[0]}-{nfev[-1]}",
                       "median_wall_time_s": float(np.median([r.wall_time for r in rs])),
@@ -363,7 +401,8 @@ def compare(f: Callable, bounds, tuners: Mapping[str, dict] | Sequence[str], bud
             submit = (lambda *a: runner.executor.submit(run_one, *a, pure=False)) \
                 if runner.kind == "dask" else (lambda *a: runner.executor.submit(run_one, *a))
             futures = {submit(t, specs[t], f, bounds, scale, budget, s, ckpt(t, s), resume,
-                              None, None, early_stop): (t, s) for t, s in jobs}
+                              None, None, early_stop,
+                              _registry.load_specs.get(t)): (t, s) for t, s in jobs}
             with tqdm(total=len(jobs), unit="run", disable=not progress,
                       desc="compare-tuners") as bar:
                 for fut, key in futures.items():

@@ -11,13 +11,24 @@ A third-party package adds a tuner by declaring, in its ``pyproject.toml``::
 after which ``tuners.get("mytuner")`` and ``fohflc tune --tuner mytuner`` find it. Built-in
 classes and entry points are imported only when asked for, so listing the tuners never imports
 torch. A plugin may not take a built-in name.
+
+Without packaging: :func:`register` a class in the running process, or :func:`load_module` an
+importable module or a ``.py`` file (``fohflc tune --tuner-module my_es.py``), which registers
+the tuners it defines. :func:`origin` says where a tuner comes from and its version, for the
+provenance of results.
 """
 
 from __future__ import annotations
 
+import hashlib
 import importlib
+import importlib.util
+import inspect
+import sys
 import warnings
 from importlib.metadata import EntryPoint, entry_points
+from pathlib import Path
+from typing import Any
 
 from tuners.base import Tuner
 
@@ -29,6 +40,11 @@ BUILTIN = {
     "rl": "tuners.rl_tuner:RLTuner",
 }
 _registered: dict[str, type[Tuner]] = {}
+#: name -> how a tuner loaded by :func:`load_module` was found (module spec, file and digest,
+#: as records show them)
+_loaded_from: dict[str, dict[str, Any]] = {}
+#: name -> the :func:`load_module` spec as given (to load it again in a worker process)
+load_specs: dict[str, str] = {}
 
 
 def _reserved(name: str) -> bool:
@@ -93,7 +109,9 @@ def get(name: str) -> type[Tuner]:
         return _registered[name]
     plugins = _plugins()
     if name not in plugins:
-        raise ValueError(f"unknown tuner {name!r}; available: {', '.join(available())}")
+        raise ValueError(f"unknown tuner {name!r}; available: {', '.join(available())} (a "
+                         "tuner of your own: tuners.register or tuners.load_module, on the "
+                         "command line --tuner-module FILE.py)")
     ep = plugins[name]
     try:
         cls = ep.load()
@@ -101,3 +119,155 @@ def get(name: str) -> type[Tuner]:
         raise ValueError(f"tuner {name!r}: entry point {ep.value!r} of group {GROUP!r} failed "
                          f"to load: {exc}") from exc
     return _check_class(cls, f"entry point {name} = {ep.value!r}")
+
+
+# -- tuners without packaging: a module or a file -------------------------------------------------
+
+def _import_spec(target: str):
+    """Import ``target``: a ``.py`` file (by path) or a dotted module name."""
+    if target.endswith(".py") or "/" in target or "\\" in target:
+        path = Path(target).expanduser()
+        if not path.is_file():
+            raise ValueError(f"tuner module file {target!r} does not exist")
+        digest = hashlib.sha256(path.read_bytes()).hexdigest()
+        name = f"_tuner_module_{path.stem}_{digest[:12]}"
+        if name in sys.modules:
+            return sys.modules[name], path.resolve(), digest
+        spec = importlib.util.spec_from_file_location(name, path)
+        if spec is None or spec.loader is None:
+            raise ValueError(f"tuner module file {target!r} cannot be imported")
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        try:
+            spec.loader.exec_module(module)
+        except Exception as exc:
+            del sys.modules[name]
+            raise ValueError(f"tuner module file {target!r} failed to import: "
+                             f"{type(exc).__name__}: {exc}") from exc
+        return module, path.resolve(), digest
+    try:
+        module = importlib.import_module(target)
+    except Exception as exc:
+        raise ValueError(f"tuner module {target!r} failed to import: {type(exc).__name__}: "
+                         f"{exc}") from exc
+    file = getattr(module, "__file__", None)
+    return module, (Path(file).resolve() if file else None), None
+
+
+def _name_of(cls: type[Tuner]) -> str:
+    # the class's own ``name`` (Tuner.name), else its class name in lower case
+    return cls.__dict__.get("name") or cls.__name__.lower()
+
+
+def load_module(spec: str) -> list[str]:
+    """Register the tuners of a module or a ``.py`` file for this process.
+
+    ``"my_pkg.my_tuner"`` or ``"path/to/my_tuner.py"`` registers every :class:`Tuner` subclass
+    the module defines (under its ``name`` attribute, else its class name in lower case), and
+    keeps what the module registered itself with :func:`register` when imported;
+    ``"...:ClassName"`` registers that class only. Loading the same spec twice is a no-op.
+
+    :param spec: ``MODULE``, ``FILE.py``, ``MODULE:CLASS`` or ``FILE.py:CLASS``
+    :returns: the names registered, in the module's order
+    :raises ValueError: the module or file does not import, the class is missing or not a
+        :class:`Tuner`, a name is a built-in's, or the module defines no tuner
+    """
+    if not isinstance(spec, str) or not spec.strip():
+        raise ValueError(f"tuner module must be MODULE[:CLASS] or FILE.py[:CLASS], got {spec!r}")
+    target, _, attr = spec.strip().rpartition(":") if ":" in spec.strip().split("/")[-1] \
+        else (spec.strip(), "", "")
+    if not target:  # "x:" or ":x"
+        raise ValueError(f"tuner module must be MODULE[:CLASS] or FILE.py[:CLASS], got {spec!r}")
+    before = dict(_registered)
+    module, path, digest = _import_spec(target)
+    if attr:
+        cls = getattr(module, attr, None)
+        if cls is None:
+            raise ValueError(f"tuner module {target!r} has no attribute {attr!r}")
+        classes = [_check_class(cls, f"{spec}")]
+    else:  # in the order the module defines them
+        classes = [c for c in vars(module).values() if inspect.isclass(c)
+                   and issubclass(c, Tuner) and c is not Tuner and c.__module__ == module.__name__]
+    names = []
+    for cls in classes:
+        name = _name_of(cls)
+        if _registered.get(name) is not cls:
+            register(name, cls)
+        names.append(name)
+    # what the module registered itself at import
+    names += [n for n, c in _registered.items() if before.get(n) is not c and n not in names]
+    if not names:
+        raise ValueError(f"tuner module {spec!r} defines no subclass of tuners.Tuner (and "
+                         "registers none)")
+    for name in names:
+        _loaded_from[name] = {"module": display_spec(spec), "file": None if path is None
+                              else display_spec(str(path)), "sha256": digest}
+        load_specs[name] = spec
+    return names
+
+
+def display_spec(text: str) -> str:
+    """A path (or a ``FILE.py:CLASS`` spec) as a record may hold it: relative to the working
+    directory when inside it, else the file name alone (no machine's absolute paths)."""
+    head, sep, attr = text.rpartition(":") if ":" in text.split("/")[-1] else (text, "", "")
+    p = Path(head)
+    if p.is_absolute():
+        try:
+            head = p.resolve().relative_to(Path.cwd().resolve()).as_posix()
+        except ValueError:
+            head = p.name
+    return head + sep + attr
+
+
+def _distribution(module_name: str) -> tuple[str | None, str | None]:
+    """(distribution, version) that installs the top-level package of ``module_name``."""
+    from importlib.metadata import PackageNotFoundError, packages_distributions, version
+
+    top = module_name.split(".")[0]
+    for dist in packages_distributions().get(top, []):
+        try:
+            return dist, version(dist)
+        except PackageNotFoundError:
+            continue
+    return None, None
+
+
+def origin(name: str) -> dict[str, Any]:
+    """Where tuner ``name`` comes from, for a result's provenance.
+
+    :returns: ``{"name", "source", "class", "package", "version"}`` with ``source`` one of
+        ``"builtin"``, ``"library"`` (``library``: the optimisation library and its version),
+        ``"entry-point"``, ``"registered"`` or ``"module"`` (:func:`load_module`: also the
+        ``module`` spec, and for a file its path and SHA-256); ``version`` is the module's
+        ``__version__``, else its installed distribution's, else None
+    :raises ValueError: an unknown tuner
+    """
+    cls = get(name)
+    out: dict[str, Any] = {"name": name, "class": f"{cls.__module__}:{cls.__qualname__}"}
+    mod = sys.modules.get(cls.__module__)
+    own_version = getattr(mod, "__version__", None)
+    if name in BUILTIN:
+        out["source"] = "builtin"
+    else:
+        from tuners.library import LIBRARY
+
+        if name in LIBRARY:
+            lib = LIBRARY[name][1]
+            lib_mod = sys.modules.get(lib)
+            dist, ver = _distribution(lib)
+            out.update(source="library", library=lib, library_version=getattr(
+                lib_mod, "__version__", None) or ver)
+        elif name in _loaded_from:
+            out.update(source="module", **_loaded_from[name])
+        elif name in _registered:
+            out["source"] = "registered"
+        else:
+            ep = _plugins()[name]
+            out.update(source="entry-point", entry_point=ep.value)
+            if ep.dist is not None:
+                out.update(package=ep.dist.name, version=ep.dist.version)
+                return out
+    dist, ver = _distribution(cls.__module__)
+    out.setdefault("package", dist)
+    out["version"] = own_version or ver
+    return out

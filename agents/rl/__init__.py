@@ -9,7 +9,9 @@
     report = evaluate_policies(["sac", "residual-sac", "fohflc", "pid"], "all", "runs/cmp")
 
 Modules: :mod:`~agents.rl.config` (Zoo-style YAML hyperparameters), :mod:`~agents.rl.vec_env`
-(the SB3 ``VecEnv`` adapter over the native vector env, residual control, reward scale),
+(the SB3 ``VecEnv`` adapter over the native vector env, residual control, reward scale;
+:func:`~agents.rl.vec_env.make_vec_env`, the env any SB3 algorithm trains on, with
+:func:`~agents.rl.features.asinh_policy_kwargs`, the observation map inside the policy),
 :mod:`~agents.rl.train`, :mod:`~agents.rl.policies` (loading models safely, classical policies
 with tuned gains), :mod:`~agents.rl.evaluation` (tables, comparison, plots),
 :mod:`~agents.rl.tuning` (classical gains at the agents' ``control_dt``); the commands
@@ -29,6 +31,8 @@ _EXPORTS = {
     "load_hyperparams": "agents.rl.config",
     "Hyperparams": "agents.rl.config",
     "ArmVecEnv": "agents.rl.vec_env",
+    "make_vec_env": "agents.rl.vec_env",
+    "asinh_policy_kwargs": "agents.rl.features",
     "ResidualVecEnv": "agents.rl.vec_env",
     "load_learned": "agents.rl.policies",
     "LearnedPolicy": "agents.rl.policies",

@@ -209,26 +209,32 @@ def _row(scenario: str, iae, cof: float, peak, diverged: bool) -> dict[str, Any]
 
 
 def run_entry(entry: Entry, scenario: str, control_dt: float, torque_limit: float,
-              series: bool = False):
-    """Evaluate one entry on one scenario: (table row, Episode or None)."""
+              series: bool = False, deployment=None):
+    """Evaluate one entry on one scenario: (table row, Episode or None).
+
+    ``deployment`` (a :class:`~fohflc_gym.deployment.Deployment`, None: ideal) applies to the
+    sampled entries; a learned policy's env episode is reset with its ``noise_seed``, which
+    draws the noise the sampled evaluator draws. Continuous references stay ideal."""
     import gymnasium as gym
 
     import fohflc_gym  # noqa: F401
+    from fohflc_gym.deployment import Deployment
     from fohflc_gym.episode import Episode, rollout
     from fohflc_gym.evaluate import evaluate
 
+    dep = Deployment.coerce(deployment)
     if isinstance(entry.policy, LearnedPolicy):
         env = gym.make(ENV_ID, scenario=scenario, control_dt=control_dt,
-                       torque_limit=torque_limit)
+                       torque_limit=torque_limit, **dep.env_kwargs())
         try:
-            ep = rollout(entry.policy, env, seed=0)
+            ep = rollout(entry.policy, env, seed=dep.noise_seed)
         finally:
             env.close()
         peak = np.max(np.abs(ep.tau), axis=0)
         return _row(scenario, ep.info["iae"], ep.info["cof"], peak, ep.diverged), ep
     if entry.timing == "sampled":
         res = evaluate(entry.policy, scenario, timing="sampled", control_dt=control_dt,
-                       torque_limit=torque_limit, return_series=series)
+                       torque_limit=torque_limit, return_series=series, deployment=dep)
     else:
         res = evaluate(entry.policy, scenario, timing="continuous", torque_limit=torque_limit,
                        return_series=series, series_dt=control_dt if series else None)
@@ -278,7 +284,7 @@ def comparison(entries: list[Entry], scenarios: list[str]) -> dict[str, Any]:
 
 
 def write_comparison(cmp: dict[str, Any], entries: list[Entry], out: Path,
-                     control_dt: float) -> None:
+                     control_dt: float, notes: list[str] | tuple[str, ...] = ()) -> None:
     labels = [e.label for e in entries]
     with open(out / "comparison.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=["scenario", *labels, "winner"])
@@ -298,7 +304,24 @@ def write_comparison(cmp: dict[str, Any], entries: list[Entry], out: Path,
     lines += ["", "Columns:"]
     lines += [f"- `{e.label}`: {e.description}" + (" (reference, not competing)"
                                                     if e.reference else "") for e in entries]
+    if notes:
+        lines += ["", *notes]
     (out / "comparison.md").write_text("\n".join(lines) + "\n")
+
+
+def _describe(dep) -> str:
+    """The non-ideal conditions of a Deployment in words, with units."""
+    parts = []
+    if dep.encoder_resolution:
+        parts.append(f"encoder {dep.encoder_resolution:.3g} rad")
+    if dep.noisy:
+        parts.append(f"noise ({dep.sensor_noise[0]:g} rad, {dep.sensor_noise[1]:g} rad/s), "
+                     f"seed {dep.noise_seed}")
+    if dep.delay:
+        parts.append(f"delay {dep.delay:g} s")
+    if np.isfinite(dep.torque_rate_limit):
+        parts.append(f"slew {dep.torque_rate_limit:g} N m/s")
+    return ", ".join(parts)
 
 
 @dataclass
@@ -330,7 +353,7 @@ def evaluate_policies(policies: list[str], scenarios: str | list[str] = "all",
                       progress: bool = True, precision: str = "float64",
                       trust_pickle: bool = False,
                       labels: list[str] | tuple[str, ...] | None = None,
-                      overwrite: bool = False) -> EvaluationReport:
+                      overwrite: bool = False, deployment=None) -> EvaluationReport:
     """Evaluate policies on scenarios and write tables, a comparison and plots (module docstring).
 
     :param policies: ``fohflc``, ``iohflc``, ``pid``, ``sac``, ``ppo``, ``residual-sac`` or ``.zip``
@@ -348,6 +371,11 @@ def evaluate_policies(policies: list[str], scenarios: str | list[str] = "all",
     :param trust_pickle: allow model zips without a fohflc-gym record (unpickles them)
     :param labels: column names of the learned policies, in order
     :param overwrite: replace the results of an earlier evaluation in ``out``
+    :param deployment: sensor and actuator conditions of every sampled policy: None (ideal),
+        a profile name (``"industrial"``, ``"hobby"``, ``"ideal"``), a dict of
+        :class:`~fohflc_gym.deployment.Deployment` fields with an optional ``"profile"`` they
+        override, or a ``Deployment``; a profile's delay is counted in control periods of the
+        comparison's ``control_dt``. The continuous references stay ideal.
     """
     if plots not in PLOTS:
         raise ValueError(f"plots must be one of {PLOTS}, got {plots!r}")
@@ -358,6 +386,13 @@ def evaluate_policies(policies: list[str], scenarios: str | list[str] = "all",
                                    not isinstance(control_dt, (int, float)) or
                                    not (np.isfinite(control_dt) and control_dt > 0)):
         raise ValueError(f"control_dt must be a finite number > 0 s, got {control_dt!r}")
+    from fohflc_gym.deployment import Deployment
+
+    if deployment is not None and not isinstance(deployment, (str, dict, Deployment)):
+        raise ValueError(f"deployment must be None, a profile name, a dict or a Deployment, "
+                         f"got {type(deployment).__name__}")
+    # the conditions checked before any work (a profile's delay is fixed with control_dt)
+    Deployment.resolve(deployment, 1.0 if control_dt is None else control_dt)
     names = parse_scenarios(scenarios)
     policies = list(policies)
     cols = labels_of(policies, labels, continuous_reference)
@@ -369,6 +404,14 @@ def evaluate_policies(policies: list[str], scenarios: str | list[str] = "all",
     entries, control_dt = resolve(policies, control_dt, gains, list(gains_files),
                                   continuous_reference, torque_limit, precision, trust_pickle,
                                   labels)
+    dep = Deployment.resolve(deployment, control_dt)
+    dep.delay_samples(control_dt)  # a delay of whole control periods, before any work
+    profile = deployment if isinstance(deployment, str) else (
+        deployment.get("profile") if isinstance(deployment, dict) else None)
+    if not dep.ideal:
+        for e in entries:
+            if e.reference:
+                e.description += " (ideal sensing: conditions need samples)"
     (out / "plots").mkdir(parents=True, exist_ok=True)
     from tqdm.auto import tqdm
 
@@ -382,7 +425,8 @@ def evaluate_policies(policies: list[str], scenarios: str | list[str] = "all",
         episodes = {}
         for e in entries:
             row, ep = run_entry(e, sc, control_dt, torque_limit,
-                                series=want_plot and not e.reference)
+                                series=want_plot and not e.reference,
+                                deployment=None if e.reference else dep)
             e.rows.append(row)
             if ep is not None:
                 episodes[e.label] = ep
@@ -396,20 +440,30 @@ def evaluate_policies(policies: list[str], scenarios: str | list[str] = "all",
     for e in entries:
         write_table(e.rows, out / _slug(e.label), f"{e.label}: {e.description}")
     cmp = comparison(entries, names)
-    write_comparison(cmp, entries, out, control_dt)
     from agents.rl.intervals import intervals_markdown, seed_intervals
 
     iv = seed_intervals(entries, names)
+    notes = [f"- `{u['label']}` ({u['kind']}) is not pooled with the other models of its kind "
+             f"as a training seed: {u['reason']}; its column stands on its own."
+             for u in iv["unpooled"]]
+    conds = [] if dep.ideal else [
+        f"Deployment conditions of every sampled column"
+        f"{f' (profile {profile})' if profile else ''}: {_describe(dep)}.", ""]
+    write_comparison(cmp, entries, out, control_dt,
+                     conds + (["Models of one kind are pooled as seeds (intervals.md) only when "
+                               "they share algorithm, hyperparameters and budget:", *notes]
+                              if notes else []))
     if iv["groups"]:
         (out / "intervals.md").write_text(intervals_markdown(iv))
     elif (out / "intervals.md").exists():  # only reachable with overwrite: a stale table
         (out / "intervals.md").unlink()
     conditions = {"control_dt": control_dt, "torque_limit": torque_limit,
-                  "precision": precision, "reset_seed": 0, "gains": gains,
-                  "scenarios": names, "sim_dt": "env default"}
+                  "precision": precision, "reset_seed": dep.noise_seed, "gains": gains,
+                  "scenarios": names, "sim_dt": "env default", "deployment": dep.to_dict(),
+                  "profile": profile}
     record = {
         "command": "evaluate", "control_dt": control_dt, "torque_limit": torque_limit,
-        "precision": precision,
+        "precision": precision, "deployment": dep.to_dict(), "profile": profile,
         "gains": gains, "gains_files": list(gains_files), "scenarios": names,
         "policies": [{"label": e.label, "timing": e.timing, "reference": e.reference,
                       "description": e.description, "rows": e.rows,
@@ -420,6 +474,8 @@ def evaluate_policies(policies: list[str], scenarios: str | list[str] = "all",
                                         if k not in ("normalize",)}})}
                      for e in entries],
         "comparison": cmp, "intervals": iv if iv["groups"] else None,
+        "pooling": {"groups": {k: g["members"] for k, g in iv["groups"].items()},
+                    "unpooled": iv["unpooled"]},
         "wall_time_s": round(wall, 2),
         "provenance": provenance(conditions),
     }

@@ -9,6 +9,10 @@ The scale is a constructor argument (``features_extractor_kwargs={"scale": [...]
 *non-persistent* buffer, so the policy's ``state_dict`` keys are those of SB3's default
 ``FlattenExtractor`` policy (weights of earlier models copy over unchanged) and the numbers live
 in the model's ``policy_kwargs`` and in its fohflc-gym record.
+
+:func:`asinh_policy_kwargs` gives the ``policy_kwargs`` that put the map into any SB3 policy::
+
+    PPO("MlpPolicy", venv, policy_kwargs=asinh_policy_kwargs(net_arch=[64, 64]))
 """
 
 from __future__ import annotations
@@ -39,3 +43,28 @@ class AsinhObs(BaseFeaturesExtractor):
 
     def forward(self, observations: th.Tensor) -> th.Tensor:
         return th.asinh(th.flatten(observations, start_dim=1) / self.scale)
+
+
+def asinh_policy_kwargs(scale: dict[str, float] | None = None, **policy_kwargs) -> dict:
+    """SB3 ``policy_kwargs`` with the asinh observation map as the features extractor.
+
+    The network then sees ``asinh(obs / scale)`` of the env's raw observations, and a saved
+    model is self-contained: ``fohflc evaluate``, ``load_learned`` and SB3's own
+    ``evaluate_policy`` feed it raw observations, as for the shipped models.
+
+    :param scale: one scale per observation group (``e`` [rad], ``de`` [rad/s], ``q``, ``dq``,
+        ``q_ref``, ``dq_ref``, ``ddq_ref``, ``t``), all of them; default
+        :data:`agents.rl.vec_env.OBS_ASINH_SCALE` (errors 0.01 rad, rates 0.1 rad/s, the rest 1)
+    :param policy_kwargs: further SB3 policy arguments (``net_arch``, ``activation_fn``, ...)
+    :raises ValueError: a group missing or unknown, a scale that is not finite and > 0, or a
+        features extractor given as well
+    """
+    from agents.rl.vec_env import OBS_ASINH_SCALE, asinh_scales
+
+    clash = {"features_extractor_class", "features_extractor_kwargs"} & set(policy_kwargs)
+    if clash:
+        raise ValueError(f"asinh_policy_kwargs sets the features extractor; do not pass "
+                         f"{sorted(clash)}")
+    groups = dict(OBS_ASINH_SCALE if scale is None else scale)
+    return {**policy_kwargs, "features_extractor_class": AsinhObs,
+            "features_extractor_kwargs": {"scale": asinh_scales(groups).tolist()}}

@@ -419,14 +419,15 @@ def load_learned(spec: str | Path, name: str | None = None, control_dt: float | 
 
     :param spec: shipped name or path to a ``.zip``
     :param name: label (default: the name or the file stem)
-    :param control_dt: for a plain SB3 zip without a fohflc-gym record: the env step it was
-        trained at (default 0.01 s); must match the record otherwise
+    :param control_dt: for a plain SB3 zip without a fohflc-gym record: the env step [s] it
+        was trained at, required (nothing in such a zip records it); must match the record
+        otherwise
     :param precision: ``"float64"`` (default; the same COF on every CPU) or ``"torch"`` (SB3's
         float32 predict)
     :param trust_pickle: allow unpickling a zip without a fohflc-gym record (runs any code the
         file contains)
     :raises ValueError: missing file, foreign spaces, unknown algorithm, control_dt mismatch,
-        a zip without record and no ``trust_pickle``
+        a zip without record and no ``trust_pickle`` or no ``control_dt``
     """
     if precision not in PRECISIONS:
         raise ValueError(f"precision must be one of {PRECISIONS}, got {precision!r}")
@@ -452,8 +453,15 @@ def load_learned(spec: str | Path, name: str | None = None, control_dt: float | 
                              "train-rl`): loading it means unpickling its data, which runs any "
                              "code the file contains. Pass trust_pickle=True (CLI: "
                              "--trust-pickle) only if you trust the file")
+        if control_dt is None:
+            # Nothing records the period it was trained at, and a policy run at another one
+            # sees another plant: no guess (TwoLinkArm-v0's default is 1e-3 s, the agents' 0.01)
+            raise ValueError(f"{path} records no control period (it was not written by `fohflc "
+                             "train-rl`): pass control_dt, the env step [s] it was trained at "
+                             "(CLI: --control-dt); TwoLinkArm-v0's default is 1e-3 s, "
+                             "fohflc train-rl's 0.01 s")
         meta = {"algo": info.algo, "env_kwargs": {
-            "control_dt": control_dt or DEFAULT_AGENT_CONTROL_DT,
+            "control_dt": float(control_dt),
             "torque_limit": float(info.action_high[0]) if info.action_high is not None
             else DEFAULT_TORQUE_LIMIT}}
     elif control_dt is not None:

@@ -10,6 +10,18 @@ was cut by the 4 s limit rather than by divergence (so off-policy algorithms boo
 agent's action is a correction added to a classical controller's torque.
 
 :class:`RewardScale` multiplies training rewards by a constant (see :mod:`agents.rl.config`).
+
+:func:`make_vec_env` is the documented route to train any SB3 algorithm on the arm: an SB3
+``VecEnv`` that ``PPO``/``SAC``/``TD3`` accept directly. (``gym.make_vec(...,
+vectorization_mode="vector_entry_point")`` gives a *Gymnasium* ``VectorEnv``, which SB3 refuses:
+"The environment is of type ... TwoLinkArmVectorEnv, not a Gymnasium environment".)::
+
+    from stable_baselines3 import PPO
+    from agents.rl import asinh_policy_kwargs, make_vec_env
+
+    venv = make_vec_env(8, control_dt=0.01, seed=0)          # rewards x100 (reward_scale)
+    model = PPO("MlpPolicy", venv, policy_kwargs=asinh_policy_kwargs(), gamma=0.98)
+    model.learn(200_000)
 """
 
 from __future__ import annotations
@@ -28,6 +40,14 @@ from fohflc_gym.engine import OBS_DIM, OBS_SLICES
 from fohflc_gym.envs import TwoLinkArmVectorEnv
 
 _FINAL_KEYS = ("t", "iae", "cof", "diverged")
+#: The factor on training rewards of the shipped hyperparameters (``reward_scale`` in
+#: ``agents/hyperparams/*.yml``) and the default of :func:`make_vec_env`: a step's reward
+#: -int|e| dt is ~1e-4 for a good controller at 10 ms.
+REWARD_SCALE = 100.0
+#: The asinh observation map of the shipped hyperparameters (``obs_asinh_scale``), per
+#: observation group of ``OBS_SLICES``: errors 0.01 rad, their rates 0.1 rad/s, the rest 1.
+OBS_ASINH_SCALE = {"e": 0.01, "de": 0.1, "q": 1.0, "dq": 1.0, "q_ref": 1.0, "dq_ref": 1.0,
+                   "ddq_ref": 1.0, "t": 1.0}
 
 
 class ArmVecEnv(VecEnv):
@@ -264,3 +284,60 @@ class AsinhObservation(VecEnvWrapper):
             if term is not None:
                 infos[i]["terminal_observation"] = asinh_transform(term, self.scale)
         return asinh_transform(obs, self.scale), rewards, dones, infos
+
+
+def make_vec_env(n_envs: int = 1, *, control_dt: float, reward_scale: float | None = None,
+                 seed: int | None = None, monitor: bool = True, **env_kwargs: Any) -> VecEnv:
+    """``n_envs`` arms of ``TwoLinkArm-v0`` as an SB3 ``VecEnv`` that SB3's algorithms accept.
+
+    The stack, inside out: :class:`ArmVecEnv` (every arm in one compiled call, SB3's autoreset
+    and ``terminal_observation``/``TimeLimit.truncated`` infos), ``VecMonitor`` (so SB3's
+    ``ep_rew_mean`` is the unscaled episode return, -COF), :class:`RewardScale`. The
+    observation map belongs in the policy (:func:`agents.rl.features.asinh_policy_kwargs`), so
+    that a saved model sees raw observations wherever it is evaluated.
+
+    :param n_envs: number of arms, >= 1
+    :param control_dt: the env step [s], required: the policy acts through a zero-order hold
+        at this period and is only valid at it (``fohflc train-rl`` and the shipped models use
+        0.01 s; ``TwoLinkArm-v0`` alone defaults to 1e-3 s). Record it beside the model: a zip
+        saved by SB3 does not, and ``fohflc evaluate`` then needs ``--control-dt``.
+    :param reward_scale: factor on the training rewards, > 0; default
+        :data:`REWARD_SCALE` = 100, the shipped hyperparameters' (the reward,
+        -int|e| dt per step, is ~1e-4 for a good controller at 10 ms: too small for SB3's
+        default learning rates and entropy bonus). 1 trains on the env's own reward.
+    :param seed: seed of arm ``i`` is ``seed + i`` at the first reset (None: unseeded)
+    :param monitor: wrap in ``VecMonitor`` (episode returns and lengths in the infos)
+    :param env_kwargs: further ``TwoLinkArm-v0`` arguments of the vector env (``scenario``,
+        ``torque_limit``, ``weights``, ``gravity``, ...)
+    :raises ValueError: ``n_envs``, ``control_dt``, ``reward_scale`` or ``seed`` out of range,
+        or an env argument the vector env does not take, before anything is built
+    """
+    import inspect
+
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    from fohflc_gym import validation as check
+
+    if isinstance(n_envs, (bool, np.bool_)) or not isinstance(n_envs, (int, np.integer)) \
+            or n_envs < 1:
+        raise ValueError(f"n_envs must be an integer >= 1, got {n_envs!r}")
+    check.real("control_dt", control_dt, low=0.0, unit="s")
+    scale = REWARD_SCALE if reward_scale is None else check.real("reward_scale", reward_scale,
+                                                                  low=0.0)
+    if seed is not None and (isinstance(seed, (bool, np.bool_))
+                             or not isinstance(seed, (int, np.integer)) or seed < 0):
+        raise ValueError(f"seed must be None or an integer >= 0, got {seed!r}")
+    allowed = [k for k in inspect.signature(TwoLinkArmVectorEnv.__init__).parameters
+               if k not in ("self", "num_envs", "autoreset_mode", "render_mode")]
+    unknown = sorted(set(env_kwargs) - set(allowed))
+    if unknown:
+        raise ValueError(f"make_vec_env: the vector env does not take {unknown}; its arguments "
+                         f"are {allowed}")
+    venv: VecEnv = ArmVecEnv(int(n_envs), control_dt=control_dt, **env_kwargs)
+    if seed is not None:
+        venv.seed(int(seed))
+    if monitor:
+        venv = VecMonitor(venv)
+    if scale != 1.0:
+        venv = RewardScale(venv, scale)
+    return venv

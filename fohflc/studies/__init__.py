@@ -33,6 +33,26 @@ def studies() -> dict:
             "fidelity": fidelity, "pareto": pareto, "robustness": robustness}
 
 
+#: What each study writes, for its ``--help`` (a study module may declare its own ``WRITES``).
+WRITES = {
+    "assumptions": "into --out: assumptions.json and assumptions_link2.png; with --markdown "
+                   "FILE, the report as Markdown",
+    "step-growth": "with --out FILE, the rows as JSON (else prints only)",
+    "deployment": "into --out: study.json, report.md, cof.csv, cof_vs_period.png, and the "
+                  "checkpoints cells/ (every finished cell) and tuning/ (every tune), for "
+                  "--resume",
+    "fidelity": "with --out FILE, the results as JSON (else prints only)",
+    "pareto": "into --out: front.json, front.png and the checkpoints tuning/rho-<rho>/",
+    "robustness": "into --out: study.json, report.md, cof.csv, robustness.png, and the "
+                  "checkpoints cells/, tuning/ and sweeps/, for --resume",
+}
+
+
+def writes(name: str, module) -> str:
+    """The files study ``name`` writes, in words (its module's ``WRITES``, else the table)."""
+    return getattr(module, "WRITES", None) or WRITES.get(name, "see its module's docstring")
+
+
 def _run_study(args: argparse.Namespace) -> int:
     module = studies()[args.study]
     if args.study == "assumptions":  # the study records its own command line
@@ -51,7 +71,9 @@ def add_subcommands(subparsers) -> None:
                                   f"{n}: {m.__doc__.splitlines()[0]}" for n, m in found.items()))
     sub = p.add_subparsers(dest="study", required=True, metavar="{" + ",".join(found) + "}")
     for name, module in found.items():
+        desc = module.__doc__.split("\n\n")[0].rstrip()
         s = sub.add_parser(name, help=module.__doc__.splitlines()[0], formatter_class=fmt,
-                           description=module.__doc__.split("\n\n")[0])
+                           description=f"{desc} Writes {writes(name, module)}.".replace(
+                               "%", "%%"))
         module.add_arguments(s)
         s.set_defaults(func=_run_study)

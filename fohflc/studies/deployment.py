@@ -33,6 +33,9 @@ from typing import Any
 
 import numpy as np
 
+from fohflc_gym.deployment import PROFILES as _PROFILES
+from fohflc_gym.deployment import Deployment
+
 PERIODS = (1e-4, 1e-3, 1e-2)
 CONTROLLERS = ("fohflc", "iohflc", "pid", "ctc", "pd-gravity")
 #: The baselines a control engineer expects (the model-based kinds and NMPC).
@@ -51,20 +54,9 @@ TORQUE_LIMIT = 20.0
 #: tuned on.
 EVAL_NOISE_OFFSET = 1000
 GL_MEMORY = 0.5
-#: Sensor and actuator conditions; ``delay_samples`` is in control periods (a digital
-#: controller's computation delay is one period, whatever the period).
-PROFILES = {
-    # a 16-bit absolute encoder per joint, angle noise of half a count, a drive's velocity
-    # estimate good to 5 mrad/s, and a torque loop that slews the 40 N m range in 4 ms
-    "industrial": {"encoder_bits": 16, "sensor_noise": (5e-5, 5e-3), "torque_rate_limit": 1e4,
-                   "delay_samples": 1},
-    # a 12-bit magnetic encoder (AS5600 class), ten times the noise, a 5x slower slew
-    "hobby": {"encoder_bits": 12, "sensor_noise": (5e-4, 5e-2), "torque_rate_limit": 2e3,
-              "delay_samples": 1},
-    # sampling alone: no encoder, noise, delay or slew limit (what the others add to it)
-    "ideal": {"encoder_bits": None, "sensor_noise": (0.0, 0.0), "torque_rate_limit": math.inf,
-              "delay_samples": 0},
-}
+#: Sensor and actuator conditions (their owner is :mod:`fohflc_gym.deployment`; re-exported
+#: here, where the study's records and reports name them).
+PROFILES = _PROFILES
 
 
 def period_label(period: float | None) -> str:
@@ -72,15 +64,9 @@ def period_label(period: float | None) -> str:
 
 
 def deployment_for(profile: str, period: float, noise_seed: int):
-    """The :class:`~fohflc_gym.deployment.Deployment` of ``profile`` at ``period`` [s]."""
-    from fohflc_gym.deployment import Deployment
-
-    p = PROFILES[profile]
-    bits = p["encoder_bits"]
-    return Deployment(torque_rate_limit=p["torque_rate_limit"],
-                      encoder_resolution=0.0 if bits is None else 2 * math.pi / 2 ** bits,
-                      sensor_noise=tuple(p["sensor_noise"]),
-                      delay=p["delay_samples"] * period, noise_seed=noise_seed)
+    """The :class:`~fohflc_gym.deployment.Deployment` of ``profile`` at ``period`` [s]
+    (:meth:`~fohflc_gym.deployment.Deployment.from_profile`)."""
+    return Deployment.from_profile(profile, period, noise_seed)
 
 
 # -- one cell: tune a controller at a period with a seed, then evaluate it ---------------------
@@ -142,7 +128,7 @@ def run_cell(kind: str, period: float | None, seed: int, cfg: dict, out: Path,
     """Tune (checkpointed, resumable) and evaluate one (controller, period, seed) cell; the
     cell's record is saved to ``out/cells`` and reused, after a check, on the next run."""
     from fohflc_gym.control.options import OperatorOptions
-    from fohflc_gym.provenance import write_json
+    from fohflc_gym.provenance import json_safe, write_json
     from tuners.cuckoo import CuckooSearch
 
     key = f"{kind}-{period_label(period)}-seed{seed}"
@@ -150,7 +136,7 @@ def run_cell(kind: str, period: float | None, seed: int, cfg: dict, out: Path,
     config = _cell_config(kind, period, seed, cfg)
     if path.exists():
         rec = json.loads(path.read_text())
-        if rec.get("config") != json.loads(json.dumps(config)):
+        if rec.get("config") != json_safe(config):
             raise ValueError(f"{path} is from another configuration of the study; pass "
                              "--overwrite to start afresh")
         x = np.array(rec["tune"]["x"])
@@ -186,7 +172,7 @@ def run_learned(name: str, seed: int, cfg: dict, out: Path) -> dict:
     from agents.rl.config import ENV_ID
     from agents.rl.policies import load_learned
     from fohflc_gym.episode import rollout
-    from fohflc_gym.provenance import write_json
+    from fohflc_gym.provenance import json_safe, write_json
 
     path = out / "cells" / f"{name}-{period_label(LEARNED_DT)}-noise{seed}.json"
     dep = deployment_for(cfg["profile"], LEARNED_DT, EVAL_NOISE_OFFSET + seed)
@@ -195,7 +181,7 @@ def run_learned(name: str, seed: int, cfg: dict, out: Path) -> dict:
               "duration": cfg["duration"], "scenarios": cfg["scenarios"]}
     if path.exists():
         rec = json.loads(path.read_text())
-        if rec.get("config") != json.loads(json.dumps(config)):
+        if rec.get("config") != json_safe(config):
             raise ValueError(f"{path} is from another configuration of the study; pass "
                              "--overwrite to start afresh")
         return rec  # float64 policies: checked by the tests of agents.rl, not re-run here
@@ -224,7 +210,7 @@ def run_learned(name: str, seed: int, cfg: dict, out: Path) -> dict:
 def run_nmpc(period: float, seed: int, cfg: dict, out: Path) -> dict:
     """NMPC at ``period`` under the profile's conditions (evaluation noise of ``seed``)."""
     from agents.nmpc import NMPC, evaluate_nmpc
-    from fohflc_gym.provenance import write_json
+    from fohflc_gym.provenance import json_safe, write_json
 
     path = out / "cells" / f"nmpc-{period_label(period)}-noise{seed}.json"
     dep = deployment_for(cfg["profile"], period, EVAL_NOISE_OFFSET + seed)
@@ -234,7 +220,7 @@ def run_nmpc(period: float, seed: int, cfg: dict, out: Path) -> dict:
               "torque_limit": TORQUE_LIMIT}
     if path.exists():
         rec = json.loads(path.read_text())
-        if rec.get("config") != json.loads(json.dumps(config)):
+        if rec.get("config") != json_safe(config):
             raise ValueError(f"{path} is from another configuration of the study; pass "
                              "--overwrite to start afresh")
         return rec  # solve times are of the machine that ran it: not re-run to be checked
