@@ -81,9 +81,21 @@ def cmd_train_rl(args: argparse.Namespace) -> int:
                         ("--verbose", args.verbose, 0)):
         if v is not None and v < lo:
             raise ValueError(f"{flag} must be a whole number >= {lo}, got {v}")
-    from agents.rl.train import run_files, train
+    from agents.rl.train import describe_conditions, run_files, train
     from fohflc_gym.provenance import command_line, prepare_out
 
+    if getattr(args, "noise_seed", 0):
+        raise ValueError("--noise-seed does not apply to train-rl: the training arms draw their "
+                         "sensor noise from --seed (one SeedSequence child per arm)")
+    deployment = deployment_spec(args)
+    scenarios = _scenario_names(args.scenarios)
+    randomize = _randomize(args.randomize)
+    if deployment is not None or scenarios is not None or randomize is not None:
+        from agents.rl.config import load_hyperparams
+        from agents.rl.train import check_training_conditions
+
+        hp = load_hyperparams(args.algo, args.hyperparams, residual=args.residual is not None)
+        check_training_conditions(hp, args.vec_env, deployment, scenarios, randomize)
     prepare_out(args.out, run_files(args.algo), args.overwrite)  # before any work starts
     argv = getattr(args, "argv", None)
     command = command_line(["fohflc", *argv]) if argv else None
@@ -93,7 +105,8 @@ def cmd_train_rl(args: argparse.Namespace) -> int:
                 eval_freq=args.eval_freq, n_eval_episodes=args.n_eval_episodes,
                 checkpoint_freq=args.checkpoint_freq, tensorboard=not args.no_tensorboard,
                 progress_bar=not args.no_progress_bar, verbose=args.verbose,
-                command=command, overwrite=args.overwrite)
+                command=command, overwrite=args.overwrite, deployment=deployment,
+                scenarios=scenarios, randomize=randomize)
     r = res.record
     kind = f"residual {args.algo.upper()} on {args.residual}" if args.residual else \
         args.algo.upper()
@@ -102,8 +115,45 @@ def cmd_train_rl(args: argparse.Namespace) -> int:
     print(f"{kind}: {r['timesteps']} steps{asked} in {r['wall_time_s']:.1f} s "
           f"({r['steps_per_s']} steps/s, {100 * r['env_time_share']:.1f} % in the env); "
           f"best eval COF (nominal) = {res.best_cof:.5g}")
+    if r.get("trained_under"):
+        print(f"trained under {describe_conditions(r['trained_under'])}")
     print(f"wrote {res.model_path}, {res.best_model_path}, {res.out / 'train.json'}")
     return 0
+
+
+def _scenario_names(names: list[str] | None) -> list[str] | str | None:
+    """``--scenarios``: None, ``all`` or names of the 16 (ValueError naming the flag)."""
+    from fohflc_gym.scenarios import SCENARIOS
+
+    if not names:
+        return None
+    if names == ["all"]:
+        return "all"
+    bad = [n for n in names if n not in SCENARIOS]
+    if bad:
+        raise ValueError(f"--scenarios takes 'all' or names among {list(SCENARIOS)}, got {bad}")
+    return list(names)
+
+
+def _randomize(items: list[str] | None) -> dict[str, tuple[float, float]] | None:
+    """``--randomize KEY=LO:HI ...`` -> ``{key: (lo, hi)}`` (ValueError naming the flag)."""
+    from fohflc_gym.envs.two_link_arm_vector import RANDOMIZE_KEYS
+
+    if not items:
+        return None
+    out: dict[str, tuple[float, float]] = {}
+    for item in items:
+        key, sep, rng = item.partition("=")
+        lo, colon, hi = rng.partition(":")
+        try:
+            pair = (float(lo), float(hi))
+        except ValueError:
+            pair = None
+        if not sep or not colon or pair is None or key not in RANDOMIZE_KEYS or key in out:
+            raise ValueError(f"--randomize takes KEY=LO:HI with KEY among {list(RANDOMIZE_KEYS)}, "
+                             f"each once, and LO <= HI factors, got {item!r}")
+        out[key] = pair
+    return out
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
@@ -171,6 +221,15 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
     t.add_argument("--no-tensorboard", action="store_true", help="do not write TensorBoard logs")
     t.add_argument("--no-progress-bar", action="store_true")
     t.add_argument("--verbose", type=count, default=0, help="SB3 verbosity (0, 1, 2)")
+    d = add_deployment_arguments(t, "training conditions (recorded in the run's train.json "
+                                    "and in every zip's record, trained_under)")
+    d.add_argument("--scenarios", nargs="+", default=None, metavar="SCENARIO",
+                   help="'all' or scenario names: each arm draws one per episode (default: "
+                        "%(default)s = the YAML's scenario, nominal)")
+    d.add_argument("--randomize", nargs="+", default=None, metavar="KEY=LO:HI",
+                   help="domain randomisation: each arm draws a factor in [LO, HI] per episode "
+                        "for each KEY among m1, m2, b11, b21 (> 0), payload, disturbance "
+                        "(amplitude; >= 0), e.g. payload=0.5:1.5 m1=0.9:1.1")
     t.set_defaults(func=cmd_train_rl, argv=None)
 
     e = subparsers.add_parser(

@@ -18,6 +18,8 @@ import shutil
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from fohflc._options import add_deployment_arguments, resolve_deployment
 from fohflc._options import number as _number
 
@@ -53,23 +55,82 @@ def _settings(items: list[str] | None, prefixed: bool) -> dict:
     return out
 
 
-def _objective(args: argparse.Namespace):
-    from fohflc_gym.objective import ControllerObjective
-    from fohflc_gym.scenarios import get_scenario
+#: ``fohflc tune --objective``: the COF of one scenario, or the robust objective
+#: (:class:`fohflc_gym.objective.ScenarioSetObjective`) over a design set of scenarios x noise
+#: seeds, its mean or its worst case.
+OBJECTIVES = {"nominal": None, "scenarios-mean": "mean", "scenarios-worst": "max"}
 
-    sc = get_scenario(args.scenario)
+
+def _objective(args: argparse.Namespace):
+    from fohflc_gym.objective import ControllerObjective, ScenarioSetObjective
+    from fohflc_gym.scenarios import SCENARIOS, get_scenario
+
+    objective = getattr(args, "objective", "nominal")
+    design = getattr(args, "design_scenarios", None)
+    n_seeds = getattr(args, "noise_seeds", None)
+    if objective not in OBJECTIVES:  # argparse's choices catch it on the command line
+        raise ValueError(f"--objective must be one of {list(OBJECTIVES)}, got {objective!r}")
+    robust = OBJECTIVES[objective] is not None
+    if not robust:
+        for flag, v in (("--design-scenarios", design), ("--noise-seeds", n_seeds)):
+            if v is not None:
+                raise ValueError(f"{flag} belongs to --objective scenarios-mean or "
+                                 "scenarios-worst (the nominal objective is the COF of "
+                                 "--scenario)")
+    elif args.scenario not in (None, "nominal"):  # the default: not a choice the user made
+        raise ValueError("--scenario is the nominal objective's: with --objective "
+                         f"{objective} the scenarios are --design-scenarios (default: all 16)")
+    if n_seeds is not None and (isinstance(n_seeds, bool) or n_seeds < 1):
+        raise ValueError(f"--noise-seeds must be an integer >= 1, got {n_seeds}")
+    if design is not None:
+        bad = [n for n in design if n not in SCENARIOS]
+        if bad or not design:
+            raise ValueError(f"--design-scenarios takes names among {list(SCENARIOS)}, got "
+                             f"{bad or design}")
+        if len(set(design)) != len(design):
+            raise ValueError(f"--design-scenarios lists a scenario twice: {design}")
+    names = ([args.scenario or "nominal"] if not robust
+             else list(design) if design is not None else list(SCENARIOS))
+    scs = [get_scenario(n) for n in names]
     if args.duration is not None:
-        sc = sc.replace(duration=args.duration)
+        scs = [sc.replace(duration=args.duration) for sc in scs]
+    sc = scs[0]
     period = args.control_dt if args.control_dt is not None else sc.sim_dt
     dep = resolve_deployment(args, args.timing, period if args.timing == "sampled" else None)
-    return ControllerObjective(args.controller, sc, timing=args.timing,
-                               control_dt=args.control_dt, torque_limit=args.torque_limit,
-                               deployment=dep, effort_weight=args.effort_weight,
-                               effort_measure=args.effort_measure)
+    common = dict(timing=args.timing, control_dt=args.control_dt,
+                  torque_limit=args.torque_limit, deployment=dep,
+                  effort_weight=args.effort_weight, effort_measure=args.effort_measure)
+    if not robust:
+        return ControllerObjective(args.controller, sc, **common)
+    n = 1 if n_seeds is None else int(n_seeds)
+    if n > 1 and not dep.noisy:
+        raise ValueError(f"--noise-seeds {n} needs sensor noise (--sensor-noise, or a --profile "
+                         "with noise): without it every noise seed gives the same runs")
+    seeds = range(dep.noise_seed, dep.noise_seed + n)
+    return ScenarioSetObjective(args.controller, scenarios=scs, aggregate=OBJECTIVES[objective],
+                                noise_seeds=seeds, **common)
+
+
+def _is_robust(f) -> bool:
+    return hasattr(f, "parts")
+
+
+def _objective_record(f, objective: str) -> dict:
+    """What a tune record says of its objective (the design set for a robust one)."""
+    if not _is_robust(f):
+        return {"objective": objective}
+    return {"objective": objective, "aggregate": f.aggregate,
+            "design_scenarios": [p.scenario.name for p in f.parts[::len(f.noise_seeds)]],
+            "noise_seeds": list(f.noise_seeds)}
 
 
 def _conditions(f, **extra) -> dict:
     """The physical and numerical conditions of a run, for :func:`fohflc_gym.provenance`."""
+    if _is_robust(f):  # the parts share every condition but the scenario and noise seed
+        rec = _conditions(f.parts[0], **extra)
+        rec["deployment"] = {**rec["deployment"], "noise_seed": list(f.noise_seeds)}
+        rec.update(scenario=None, **_objective_record(f, extra.get("objective", "")))
+        return rec
     sc = f.scenario
     control_dt = f.control_dt
     if control_dt is None and f.timing == "sampled":
@@ -178,28 +239,65 @@ def cmd_tune(args: argparse.Namespace) -> int:
     finally:
         bar.close()
         close()
-    final = f.evaluate(res.x)  # per-link IAE of the best point; not counted in the budget
+    objective = getattr(args, "objective", "nominal")
+    what = _objective_record(f, objective)
+    # the best point's runs in full (not counted in the budget): per-link IAE, peak torque;
+    # of a robust objective every (scenario, noise seed) part, and the IAE of the worst part
+    # (scenarios-worst) or the mean over the parts (scenarios-mean)
+    parts = [(p, p.evaluate(res.x)) for p in getattr(f, "parts", [f])]
+    if _is_robust(f):
+        x1 = np.asarray(res.x, dtype=np.float64)[None, :]
+        values = [float(p(x1)[0]) for p, _ in parts]  # what f aggregates
+        if f.aggregate == "max":
+            worst = parts[int(max(range(len(values)), key=values.__getitem__))][1]
+            iae, peak = [float(v) for v in worst.iae], [float(v) for v in worst.peak_torque]
+        else:
+            iae = [sum(float(r.iae[i]) for _, r in parts) / len(parts) for i in range(2)]
+            peak = [max(float(r.peak_torque[i]) for _, r in parts) for i in range(2)]
+        what["parts"] = [{"scenario": p.scenario.name, "noise_seed": p.deployment.noise_seed,
+                          "value": v, "iae": [float(x) for x in r.iae],
+                          "diverged": bool(r.diverged)}
+                         for (p, r), v in zip(parts, values, strict=True)]
+    else:
+        iae = [float(v) for v in parts[0][1].iae]
+        peak = [float(v) for v in parts[0][1].peak_torque]
+    diverged = any(bool(r.diverged) for _, r in parts)
+    early_stop = (not args.no_early_stop) and getattr(f, "supports_bound", False) is True
     prov = provenance(_conditions(f, seed=args.seed, budget=budget, tuner=args.tuner,
                                   tuner_settings=res.settings, executor=args.executor or "none",
                                   resumed=bool(args.resume), profile=args.profile,
                                   tuner_origins=_origins([args.tuner]),
-                                  tuner_modules=_module_specs(args)))
+                                  tuner_modules=_module_specs(args),
+                                  **({"objective": objective} if _is_robust(f) else {})))
+    design = {k: v for k, v in what.items() if k != "parts"}
     config = {"controller": args.controller, "tuner": args.tuner, "settings": res.settings,
               "budget": budget, "seed": args.seed, "scenario": f.scenario.to_dict(),
               "timing": args.timing, "control_dt": args.control_dt,
               "torque_limit": f.torque_limit, "executor": args.executor or "none",
-              "early_stop": not args.no_early_stop}
+              "early_stop": early_stop, **design}
+    label = f.scenario.name if not _is_robust(f) else \
+        f"{objective} of {len(design['design_scenarios'])} scenarios"
     gains = {"kind": args.controller, "params": f.params(res.x), "cof": res.fun,
-             "iae": [float(v) for v in final.iae], "diverged": final.diverged,
-             "scenario": f.scenario.name, "torque_limit": f.torque_limit, "tuner": args.tuner,
-             "seed": args.seed, "budget": budget, "nfev": res.nfev, "provenance": prov}
+             "iae": iae, "diverged": diverged,
+             "scenario": label, "torque_limit": f.torque_limit, "tuner": args.tuner,
+             "seed": args.seed, "budget": budget, "nfev": res.nfev,
+             "config": {"objective": design, "timing": args.timing,
+                        "control_dt": args.control_dt,
+                        "deployment": prov["conditions"]["deployment"],
+                        "early_stop": early_stop},
+             "provenance": prov}
     write_json(out / "gains.json", gains)
-    steps = f.step_counts() if executor is None else None  # workers count on their copies
-    summary = {"command": "tune", "config": config, "result": res.to_dict(),
+    steps = None
+    if executor is None:  # workers count on their copies
+        counts = [p.step_counts() for p in getattr(f, "parts", [f])]
+        steps = {k: sum(c[k] for c in counts) for k in ("simulated", "full",
+                                                         "cut_by_early_stop")}
+        steps["saved_fraction"] = (1.0 - steps["simulated"] / steps["full"]) \
+            if steps["full"] else 0.0
+    summary = {"command": "tune", "config": config, "objective": what, "result": res.to_dict(),
                "rk4_steps": steps,
                "best": {"params": f.params(res.x), "cof": res.fun,
-                        "iae": gains["iae"], "diverged": final.diverged,
-                        "peak_torque": [float(v) for v in final.peak_torque]},
+                        "iae": iae, "diverged": diverged, "peak_torque": peak},
                "provenance": prov}
     write_json(out / "tune.json", summary)
     res.history.save(out / "history.npz")
@@ -213,11 +311,11 @@ def cmd_tune(args: argparse.Namespace) -> int:
             w.writerow([i + 1, int(res.history.batch[i]), f"{v:.10g}", f"{best[i]:.10g}",
                         *(f"{t:.10g}" for t in x), int(res.history.is_bound[i])])
     png = plot_convergence({args.tuner: [res.history]}, budget, out / "convergence.png",
-                           title=f"{args.tuner} on {args.controller}, {f.scenario.name}, "
+                           title=f"{args.tuner} on {args.controller}, {label}, "
                                  f"seed {args.seed}", ylabel="COF", points=True)
-    print(f"{args.tuner} on {args.controller} ({f.scenario.name}, torque limit "
+    print(f"{args.tuner} on {args.controller} ({label}, torque limit "
           f"{f.torque_limit:g} N m): best COF = {res.fun:.6g} "
-          f"(IAE1 = {final.iae[0]:.4g}, IAE2 = {final.iae[1]:.4g} rad s) after {res.nfev} "
+          f"(IAE1 = {iae[0]:.4g}, IAE2 = {iae[1]:.4g} rad s) after {res.nfev} "
           f"evaluations in {res.wall_time:.1f} s; {res.message}")
     if steps is not None and steps["full"]:
         print(f"RK4 steps simulated: {steps['simulated']:,} of {steps['full']:,} for full-length "
@@ -360,6 +458,18 @@ def add_subcommands(subparsers) -> None:
                     "history.csv, history.npz, convergence.png and a resumable checkpoint/; "
                     "refuses to replace them without --overwrite (or --resume).")
     _common(t)
+    o = t.add_argument_group("objective (recorded in tune.json and gains.json)")
+    o.add_argument("--objective", choices=list(OBJECTIVES), default="nominal",
+                   help="nominal: the COF of --scenario; scenarios-mean / scenarios-worst: the "
+                        "mean / the worst COF over --design-scenarios x --noise-seeds "
+                        "(fohflc_gym.objective.ScenarioSetObjective; no early stopping)")
+    o.add_argument("--design-scenarios", nargs="+", default=None, metavar="NAME",
+                   help="the design set of a scenarios-* objective (default: %(default)s = "
+                        "all 16)")
+    o.add_argument("--noise-seeds", type=int, default=None, metavar="N",
+                   help="a scenarios-* objective runs every scenario with the sensor-noise "
+                        "seeds --noise-seed .. --noise-seed + N - 1 (default: %(default)s = 1; "
+                        "N > 1 needs sensor noise)")
     t.add_argument("--tuner", choices=tuners.available(), default="cuckoo",
                    help="tuner (one of your own: --tuner-module FILE.py first)")
     t.add_argument("--budget", type=_number(int, 1), default=None,

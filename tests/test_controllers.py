@@ -36,7 +36,7 @@ def test_vector_env_runs_policy_rows_independently():
     vec = gym.make_vec("fohflc_gym/TwoLinkArm-v0", num_envs=3, scenario=SHORT,
                        vectorization_mode="vector_entry_point", control_dt=cdt,
                        torque_limit=np.inf, reset_noise_scale=0.01)
-    obs, _ = vec.reset(seed=0)
+    obs, _ = vec.reset(seed=[0, 1, 2])  # a list: row i seeded as a single env with seed[i]
     total = np.zeros(3)
     for _ in range(int(0.5 / cdt)):
         a, _ = pol.predict(obs)

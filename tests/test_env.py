@@ -57,7 +57,10 @@ def test_vector_env_matches_single_envs_step_for_step():
     assert isinstance(vec.unwrapped, TwoLinkArmVectorEnv)
     singles = [gym.make(ENV_ID, **kw) for _ in range(n)]
     vobs, _ = vec.reset(seed=10)
-    sobs = np.stack([e.reset(seed=10 + i)[0] for i, e in enumerate(singles)])
+    # an int seed: sub-env i's generator is the i-th child of SeedSequence(10)
+    for e, child in zip(singles, np.random.SeedSequence(10).spawn(n), strict=True):
+        e.unwrapped.np_random = np.random.Generator(np.random.PCG64(child))
+    sobs = np.stack([e.reset()[0] for e in singles])
     np.testing.assert_array_equal(vobs, sobs)
     rng = np.random.default_rng(0)
     pending = np.zeros(n, bool)  # single env needs a reset at this step (NEXT_STEP autoreset)

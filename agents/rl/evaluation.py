@@ -180,6 +180,11 @@ def resolve(policies: list[str], control_dt: float | None = None, gains: str = "
             desc = f"{p.kind} ({steps} steps, {p.precision})"
             if p.base is not None:
                 desc += f" on {p.base.kind}, correction +-{p.residual_scale:g} N m"
+            under = p.meta.get("trained_under")
+            if under:
+                from agents.rl.train import describe_conditions
+
+                desc += f", trained under {describe_conditions(under)}"
             entries.append(Entry(p.name, p, "sampled", description=desc))
             continue
         if spec not in POLICIES:

@@ -57,7 +57,8 @@ _NOT_CONFIG = ("n_timesteps", "n_envs")
 def seed_signature(entry) -> dict[str, Any] | None:
     """What two models must share to be seeds of one training configuration, from the
     entry's fohflc-gym record: kind, residual base with its gains, hyperparameters (but the
-    default budget), env arguments, number of envs and the budget asked for. ``None`` when the
+    default budget), env arguments, the training conditions (``trained_under``: deployment,
+    scenarios, randomisation), number of envs and the budget asked for. ``None`` when the
     record does not say (no ``hyperparams``: a foreign zip, a model saved outside ``fohflc
     train-rl``)."""
     kind = kind_of(entry)
@@ -73,13 +74,14 @@ def seed_signature(entry) -> dict[str, Any] | None:
         return None
     res = meta.get("residual") or None
     return {"kind": kind, "residual": res, "env_kwargs": meta.get("env_kwargs"),
+            "trained_under": meta.get("trained_under"),
             "n_envs": tr.get("n_envs", hp.get("n_envs")), "budget": int(budget),
             "hyperparams": {k: v for k, v in hp.items() if k not in _NOT_CONFIG}}
 
 
 def _differences(a: dict[str, Any], b: dict[str, Any]) -> list[str]:
     out = []
-    for key in ("residual", "env_kwargs", "n_envs", "budget"):
+    for key in ("residual", "env_kwargs", "trained_under", "n_envs", "budget"):
         if a[key] != b[key]:
             out.append(key if key != "budget" else f"budget ({a[key]} vs {b[key]} steps)")
     ha, hb = a["hyperparams"], b["hyperparams"]

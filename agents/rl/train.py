@@ -102,26 +102,121 @@ def env_kwargs_of(hp: Hyperparams) -> dict[str, Any]:
     return kw
 
 
-def make_arm_vec_env(n_envs: int, env_kwargs: dict[str, Any], backend: str = "native"):
+def make_arm_vec_env(n_envs: int, env_kwargs: dict[str, Any], backend: str = "native",
+                     conditions: dict[str, Any] | None = None):
     """``n_envs`` arms as an SB3 ``VecEnv``: ``"native"`` (:class:`~agents.rl.vec_env.ArmVecEnv`)
-    or ``"dummy"`` (``DummyVecEnv`` of ``gym.make(ENV_ID)``)."""
+    or ``"dummy"`` (``DummyVecEnv`` of ``gym.make(ENV_ID)``).
+
+    :param conditions: the training conditions of :func:`training_conditions` (the native env
+        takes all of them; ``DummyVecEnv`` the deployment alone)
+    """
     import gymnasium as gym
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     import fohflc_gym  # noqa: F401  (registers the env)
     from agents.rl.vec_env import ArmVecEnv
 
+    cond = dict(conditions or {})
     if backend == "auto":
         backend = AUTO_VEC_ENV
     if backend == "native":
-        return ArmVecEnv(n_envs, **env_kwargs)
+        return ArmVecEnv(n_envs, **env_kwargs, **cond)
     if backend == "dummy":
-        return DummyVecEnv([lambda: gym.make(ENV_ID, **env_kwargs) for _ in range(n_envs)])
+        if cond.get("scenarios") is not None or cond.get("randomize") is not None:
+            raise ValueError("scenarios and randomize need the native vector env (vec_env="
+                             "'native'; --vec-env native): TwoLinkArm-v0 has one scenario")
+        dep = cond.get("deployment")
+        kw = {**env_kwargs, **(dep.env_kwargs() if dep is not None else {})}
+        return DummyVecEnv([lambda: gym.make(ENV_ID, **kw) for _ in range(n_envs)])
     raise ValueError(f"vec_env must be one of {VEC_ENVS}, got {backend!r}")
 
 
+def training_conditions(control_dt: float, deployment: Any = None, scenarios: Any = None,
+                        randomize: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The conditions a run trains under, checked, as native vector env arguments.
+
+    :param control_dt: the env step [s] (a profile's delay is counted in it)
+    :param deployment: sensor and actuator conditions: a profile name, a dict with an optional
+        ``"profile"`` and fields replacing its values, or a
+        :class:`~fohflc_gym.deployment.Deployment` (None: ideal)
+    :param scenarios: ``"all"`` or scenario names, one drawn per episode per arm (None: the
+        YAML's ``scenario``)
+    :param randomize: ``{key: (low, high)}`` factors drawn per episode (domain randomisation;
+        keys of :data:`fohflc_gym.envs.two_link_arm_vector.RANDOMIZE_KEYS`)
+    :return: ``{"deployment": Deployment or None, "scenarios": list or None, "randomize": dict
+        or None}``
+    :raises ValueError: an unknown profile, scenario or key, a value out of range, naming it
+    """
+    from fohflc_gym.deployment import Deployment
+    from fohflc_gym.envs import TwoLinkArmVectorEnv
+
+    dep = None if deployment is None else Deployment.resolve(deployment, control_dt)
+    if scenarios is not None and not isinstance(scenarios, str):
+        scenarios = list(scenarios)
+    rnd = None if randomize is None else {k: tuple(v) for k, v in dict(randomize).items()}
+    # the vector env checks the rest (names, ranges, the delay against control_dt)
+    TwoLinkArmVectorEnv(1, control_dt=control_dt, deployment=dep, scenarios=scenarios,
+                        randomize=rnd)
+    return {"deployment": dep, "scenarios": scenarios, "randomize": rnd}
+
+
+def check_training_conditions(hp: Hyperparams, vec_env: str, deployment: Any = None,
+                              scenarios: Any = None, randomize: Any = None) -> dict[str, Any]:
+    """:func:`training_conditions` at the run's control period, and refused on ``DummyVecEnv``
+    when they need the native env (scenarios, randomisation); ``fohflc train-rl`` calls it
+    before it touches ``--out``.
+
+    :param hp: the run's hyperparameters (its ``env_kwargs`` give ``control_dt``)
+    :param vec_env: ``"auto"``, ``"native"`` or ``"dummy"``
+    :raises ValueError: as :func:`training_conditions`, or a distribution on ``"dummy"``
+    """
+    cond = training_conditions(env_kwargs_of(hp)["control_dt"], deployment, scenarios,
+                               randomize)
+    backend = AUTO_VEC_ENV if vec_env == "auto" else vec_env
+    if backend == "dummy" and (cond["scenarios"] is not None or cond["randomize"] is not None):
+        raise ValueError("scenarios and randomize need the native vector env (vec_env='native'; "
+                         "--vec-env native): TwoLinkArm-v0 has one scenario")
+    return cond
+
+
+def conditions_record(cond: dict[str, Any], profile: str | None = None) -> dict[str, Any] | None:
+    """The training conditions as JSON data (None: ideal, the YAML's one scenario)."""
+    dep, sc, rnd = cond.get("deployment"), cond.get("scenarios"), cond.get("randomize")
+    if (dep is None or dep.ideal) and sc is None and rnd is None:
+        return None
+    from fohflc_gym.scenarios import SCENARIOS
+
+    names = None if sc is None else (list(SCENARIOS) if sc == "all" else
+                                     [getattr(s, "name", s) for s in sc])
+    from fohflc_gym.provenance import json_safe
+
+    # strict JSON (an inf slew limit as "inf"): it goes into the zip's record too
+    return json_safe({
+        "deployment": None if dep is None else {k: v for k, v in dep.to_dict().items()
+                                                if k != "noise_seed"},
+        "profile": profile, "scenarios": names,
+        "randomize": None if rnd is None else {k: list(v) for k, v in rnd.items()}})
+
+
+def describe_conditions(rec: dict) -> str:
+    """One line of a run's ``trained_under`` record (:func:`conditions_record`)."""
+    parts = []
+    if rec.get("deployment"):
+        d = rec["deployment"]
+        parts.append((f"profile {rec['profile']}: " if rec.get("profile") else "") +
+                     f"encoder {d['encoder_resolution']:.3g} rad, noise {d['sensor_noise']}, "
+                     f"delay {d['delay']:g} s, slew {d['torque_rate_limit']} N m/s")
+    if rec.get("scenarios"):
+        sc = rec["scenarios"]
+        parts.append(f"scenarios {', '.join(sc) if len(sc) < 16 else 'all 16'}")
+    if rec.get("randomize"):
+        parts.append("randomize " + ", ".join(f"{k} x[{lo:g}, {hi:g}]"
+                                             for k, (lo, hi) in rec["randomize"].items()))
+    return "; ".join(parts)
+
+
 def build_env(hp: Hyperparams, n_envs: int, seed: int, backend: str, residual: str | None,
-              residual_gains: Any, training: bool):
+              residual_gains: Any, training: bool, conditions: dict[str, Any] | None = None):
     """The wrapped env stack of a run (see the module docstring).
 
     :param hp: hyperparameters
@@ -132,6 +227,8 @@ def build_env(hp: Hyperparams, n_envs: int, seed: int, backend: str, residual: s
     :param residual_gains: its gains (``"tuned"``, ``"paper"``, a file or a mapping)
     :param training: a training env (reward scale, normalisation statistics updated) or an eval
         env (unscaled rewards, frozen statistics)
+    :param conditions: deployment conditions and scenario distribution
+        (:func:`training_conditions`)
     :return: (venv, timer, base controller or None)
     """
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
@@ -139,7 +236,7 @@ def build_env(hp: Hyperparams, n_envs: int, seed: int, backend: str, residual: s
     from agents.rl.vec_env import EnvTimer, ResidualVecEnv, RewardScale
 
     kw = env_kwargs_of(hp)
-    venv = make_arm_vec_env(n_envs, kw, backend)
+    venv = make_arm_vec_env(n_envs, kw, backend, conditions)
     venv.seed(seed)
     venv = timer = EnvTimer(venv)
     venv = VecMonitor(venv)
@@ -301,14 +398,16 @@ def train(algo: str, timesteps: int | None = None, seed: int = 0, out: str | Pat
           n_envs: int | None = None, eval_freq: int = 10_000, n_eval_episodes: int = 1,
           checkpoint_freq: int = 50_000, tensorboard: bool = True, progress_bar: bool = True,
           n_threads: int | None = 1, device: str = "cpu", verbose: int = 0,
-          command: str | None = None, overwrite: bool = False) -> TrainResult:
+          command: str | None = None, overwrite: bool = False, deployment: Any = None,
+          scenarios: Any = None, randomize: dict[str, Any] | None = None) -> TrainResult:
     """Train an SB3 agent on ``TwoLinkArm-v0`` (see the module docstring for what is written).
 
     :param algo: ``"sac"``, ``"td3"`` or ``"ppo"``
     :param timesteps: env steps asked for (default: the YAML's ``n_timesteps``); SB3 trains
         whole rollouts, so it may train more (warned; ``record["timesteps"]`` is what it did)
-    :param seed: seed of the algorithm, the training envs (``seed + i``) and the eval env
-        (``seed + 10_000``)
+    :param seed: seed of the algorithm, the training envs (one child of
+        ``np.random.SeedSequence(seed)`` per arm with the native env; ``seed + i`` with
+        ``DummyVecEnv``, SB3's) and the eval env (``seed + 10_000``)
     :param out: run folder (created; one that holds a model is refused unless ``overwrite``)
     :param residual: ``"fohflc"``, ``"iohflc"`` or ``"pid"``: learn a correction on top of that
         controller's torque; None: learn the torques directly
@@ -331,8 +430,18 @@ def train(algo: str, timesteps: int | None = None, seed: int = 0, out: str | Pat
     :param verbose: SB3 verbosity
     :param command: the command line to record (default: ``sys.argv``, paths made relative)
     :param overwrite: replace the model, records and config of an earlier run in ``out``
+    :param deployment: train under these sensor and actuator conditions: a profile name
+        (``"industrial"``, ``"hobby"``, ``"ideal"``), a dict with an optional ``"profile"``
+        and fields replacing its values, or a :class:`~fohflc_gym.deployment.Deployment`; the
+        noise of arm ``i`` comes from the training seed (the eval env: nominal, under the same
+        conditions, seeded ``seed + 10_000``)
+    :param scenarios: ``"all"`` or scenario names: each arm draws one per episode (native
+        vector env only)
+    :param randomize: ``{key: (low, high)}``: each arm draws these factors per episode
+        (domain randomisation: ``m1``, ``m2``, ``b11``, ``b21``, ``payload``,
+        ``disturbance``; native vector env only)
     :raises ValueError: unknown algorithm or residual base, non-positive timesteps, bad YAML,
-        an unusable ``out``
+        an unusable ``out``, bad training conditions (named)
     """
     check_algo(algo)
     if residual is not None and residual not in RESIDUAL_BASES:
@@ -350,6 +459,11 @@ def train(algo: str, timesteps: int | None = None, seed: int = 0, out: str | Pat
     for name, v in (("eval_freq", eval_freq), ("n_eval_episodes", n_eval_episodes),
                     ("checkpoint_freq", checkpoint_freq)):
         _check_int(name, v, 1)
+    backend = AUTO_VEC_ENV if vec_env == "auto" else vec_env
+    cond = check_training_conditions(hp, backend, deployment, scenarios, randomize)
+    profile = deployment.get("profile") if isinstance(deployment, dict) else \
+        deployment if isinstance(deployment, str) else None
+    trained_under = conditions_record(cond, profile)
     out = prepare_out(out, run_files(algo), overwrite)
     planned = trained_steps(algo, hp, n_envs, timesteps)
     if planned != timesteps:
@@ -360,10 +474,12 @@ def train(algo: str, timesteps: int | None = None, seed: int = 0, out: str | Pat
 
     if n_threads is not None:
         torch.set_num_threads(int(n_threads))
-    backend = AUTO_VEC_ENV if vec_env == "auto" else vec_env
 
-    venv, timer, base = build_env(hp, n_envs, seed, backend, residual, residual_gains, True)
-    eval_env, _, _ = build_env(hp, 1, seed + 10_000, "dummy", residual, residual_gains, False)
+    venv, timer, base = build_env(hp, n_envs, seed, backend, residual, residual_gains, True,
+                                  cond)
+    # the eval env: the nominal scenario (the YAML's), under the training's deployment
+    eval_env, _, _ = build_env(hp, 1, seed + 10_000, "dummy", residual, residual_gains, False,
+                               {"deployment": cond["deployment"]})
 
     tb_dir = None
     if tensorboard:
@@ -390,13 +506,17 @@ def train(algo: str, timesteps: int | None = None, seed: int = 0, out: str | Pat
                   "scenario": kw["scenario"], "seed": seed, "eval_seed": seed + 10_000,
                   "n_envs": n_envs, "timesteps_requested": timesteps, "residual": residual,
                   "torch_threads": torch.get_num_threads(), "device": device,
-                  "eval_precision": "torch (EvalCallback: SB3 float32 predict)"}
+                  "eval_precision": "torch (EvalCallback: SB3 float32 predict)",
+                  "trained_under": trained_under}
     train_info = {"seed": seed, "timesteps_requested": timesteps, "n_envs": n_envs,
                   "vec_env": backend, "command": command}
 
     def model_meta(m) -> dict[str, Any]:
+        # trained_under: beside env_kwargs, not in them -- an evaluation chooses its own
+        # conditions; the record says which the model learned under
         return _meta(algo, hp, residual, base, venv, m,
-                     {"train": {**train_info, "num_timesteps": int(m.num_timesteps)}})
+                     {"train": {**train_info, "num_timesteps": int(m.num_timesteps)},
+                      "trained_under": trained_under})
 
     callbacks, sb3_bar = _callbacks(model_meta, out, eval_env, hp, n_envs, algo, eval_freq,
                                     n_eval_episodes, checkpoint_freq, progress_bar)
@@ -418,6 +538,7 @@ def train(algo: str, timesteps: int | None = None, seed: int = 0, out: str | Pat
     record = {
         "algo": algo, "residual": residual, **train_info,
         "timesteps": int(model.num_timesteps), "env_kwargs": kw,
+        "trained_under": trained_under,
         "wall_time_s": round(wall, 2), "env_time_s": round(timer.env_time, 3),
         "env_time_share": round(timer.env_time / wall, 4) if wall > 0 else None,
         "steps_per_s": round(model.num_timesteps / wall, 1) if wall > 0 else None,

@@ -20,6 +20,9 @@ vectorization_mode="vector_entry_point")`` gives a *Gymnasium* ``VectorEnv``, wh
     from agents.rl import asinh_policy_kwargs, make_vec_env
 
     venv = make_vec_env(8, control_dt=0.01, seed=0)          # rewards x100 (reward_scale)
+    # or under deployment conditions and a scenario distribution:
+    # make_vec_env(8, control_dt=0.01, seed=0, deployment="industrial", scenarios="all",
+    #              randomize={"payload": (0.5, 1.5)})
     model = PPO("MlpPolicy", venv, policy_kwargs=asinh_policy_kwargs(), gamma=0.98)
     model.learn(200_000)
 """
@@ -53,12 +56,15 @@ OBS_ASINH_SCALE = {"e": 0.01, "de": 0.1, "q": 1.0, "dq": 1.0, "q_ref": 1.0, "dq_
 class ArmVecEnv(VecEnv):
     """SB3 ``VecEnv`` over the native :class:`~fohflc_gym.envs.TwoLinkArmVectorEnv`.
 
-    Seeding follows SB3: ``seed(s)`` seeds env ``i`` with ``s + i`` at the next ``reset()``, the
-    same streams as ``DummyVecEnv`` of single ``TwoLinkArm-v0`` envs, so both give the same
-    episodes for the same actions.
+    Seeding: ``seed(s)`` seeds the arms at the next ``reset()`` from one
+    ``np.random.SeedSequence(s)``, a child per arm (the native env's ``reset(seed=s)``), so runs
+    with seeds 0 and 1 share no noise stream (SB3's ``s + i`` would give run 0's arm 1 the
+    stream of run 1's arm 0). Without reset or sensor noise the arms draw nothing, and the
+    episodes are those of ``DummyVecEnv`` of single ``TwoLinkArm-v0`` envs for the same actions.
 
     :param num_envs: number of arms
-    :param env_kwargs: keyword arguments of ``TwoLinkArm-v0`` (scenario, control_dt, ...)
+    :param env_kwargs: keyword arguments of the native vector env (``scenario``, ``control_dt``,
+        the deployment conditions, ``scenarios``, ``randomize``, ...)
     """
 
     def __init__(self, num_envs: int = 1, **env_kwargs: Any) -> None:
@@ -68,15 +74,27 @@ class ArmVecEnv(VecEnv):
         super().__init__(num_envs, self.venv.single_observation_space,
                          self.venv.single_action_space)
         self._actions: np.ndarray | None = None
+        self._seed: int | None = None
 
     # -- the VecEnv contract ---------------------------------------------------------------
+
+    def seed(self, seed: int | None = None) -> list[int | None]:
+        """Seed every arm from ``np.random.SeedSequence(seed)`` at the next ``reset()``
+        (``None``: a random seed, as SB3 draws one); returns the seed once per arm."""
+        if seed is None:
+            seed = int(np.random.randint(0, 2**32 - 1, dtype=np.int64))
+        self._seed = int(seed)
+        return [self._seed] * self.num_envs
 
     def reset(self) -> np.ndarray:
         seeds = None if all(s is None for s in self._seeds) else list(self._seeds)
         if seeds is not None and any(s is None for s in seeds):
             raise ValueError("ArmVecEnv seeds all envs together: seed() all of them or none")
+        if self._seed is not None:
+            seeds = self._seed
         options = self._options[0] or None
         obs, infos = self.venv.reset(seed=seeds, options=options)
+        self._seed = None
         self.reset_infos = self._split(infos, np.zeros(self.num_envs, bool))
         self._reset_seeds()
         self._reset_options()
@@ -98,6 +116,9 @@ class ArmVecEnv(VecEnv):
                 d = info_list[i]
                 for k in _FINAL_KEYS:
                     d[k] = final[k][i]
+                if "scenario" in final:
+                    d["scenario"] = final["scenario"][i]
+                    d["factors"] = {k: float(v[i]) for k, v in final["factors"].items()}
                 d["terminal_observation"] = infos["final_obs"][i]
                 d["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
         return obs, rewards.astype(np.float32), dones, info_list
@@ -105,7 +126,10 @@ class ArmVecEnv(VecEnv):
     def _split(self, infos: dict[str, Any], dones: np.ndarray) -> list[dict[str, Any]]:
         out = []
         for i in range(self.num_envs):
-            d = {k: infos[k][i] for k in ("t", "iae", "cof", "saturated", "diverged")}
+            d = {k: infos[k][i] for k in ("t", "iae", "cof", "torque", "saturated",
+                                          "diverged", "scenario") if k in infos}
+            if "factors" in infos:
+                d["factors"] = {k: float(v[i]) for k, v in infos["factors"].items()}
             if not dones[i]:
                 d["TimeLimit.truncated"] = False
             out.append(d)
@@ -305,10 +329,16 @@ def make_vec_env(n_envs: int = 1, *, control_dt: float, reward_scale: float | No
         :data:`REWARD_SCALE` = 100, the shipped hyperparameters' (the reward,
         -int|e| dt per step, is ~1e-4 for a good controller at 10 ms: too small for SB3's
         default learning rates and entropy bonus). 1 trains on the env's own reward.
-    :param seed: seed of arm ``i`` is ``seed + i`` at the first reset (None: unseeded)
+    :param seed: the arms' generators are children of ``np.random.SeedSequence(seed)`` at the
+        first reset, one per arm (None: unseeded); runs of seeds 0 and 1 share no stream
     :param monitor: wrap in ``VecMonitor`` (episode returns and lengths in the infos)
-    :param env_kwargs: further ``TwoLinkArm-v0`` arguments of the vector env (``scenario``,
-        ``torque_limit``, ``weights``, ``gravity``, ...)
+    :param env_kwargs: further arguments of the native vector env: those of ``TwoLinkArm-v0``
+        (``scenario``, ``torque_limit``, ``weights``, ``gravity``, the deployment conditions
+        ``torque_rate_limit``, ``encoder_resolution``, ``sensor_noise``, ``delay``) and
+        ``deployment`` (a profile name, a dict or a ``Deployment``), ``scenarios`` (one drawn
+        per episode per arm) and ``randomize`` (``{key: (low, high)}`` factors drawn per
+        episode: domain randomisation); see
+        :class:`~fohflc_gym.envs.two_link_arm_vector.TwoLinkArmVectorEnv`
     :raises ValueError: ``n_envs``, ``control_dt``, ``reward_scale`` or ``seed`` out of range,
         or an env argument the vector env does not take, before anything is built
     """

@@ -143,6 +143,12 @@ class TwoLinkArmEnv(gym.Env):
     ``info`` holds ``t``, ``iae`` (per link, episode so far), ``cof`` (so far), ``torque``
     (applied, after the clip), ``saturated``, ``diverged`` and ``payload`` [kg].
 
+    The native vector env (``gym.make_vec(..., vectorization_mode="vector_entry_point")``,
+    :class:`~fohflc_gym.envs.two_link_arm_vector.TwoLinkArmVectorEnv`) takes these arguments
+    and ``deployment=`` (a profile name, a dict or a ``Deployment``), ``scenarios=`` (one drawn
+    per episode per copy) and ``randomize=`` (domain randomisation); each copy is this env with
+    its own generator.
+
     ## Version History
 
     * v0: initial version; the deployment conditions (``torque_rate_limit``,
