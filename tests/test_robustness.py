@@ -176,7 +176,9 @@ def test_study_end_to_end_resume_and_refusals(tmp_path, capsys, monkeypatch):
     assert study["labels"]["ctc-oracle"] == "CTC (oracle: exact model)"
     assert "| CTC (oracle: exact model) |" in (out / "report.md").read_text()
     assert study["config"]["interval"] == "min-max band"
-    assert study["wall_time_s"] >= 0 and study["tuning_wall_s"] > 0
+    tunes = [json.loads(f.read_text())["tune"]["wall_s"] for f in (out / "cells").glob("*.json")]
+    assert len(tunes) == 2 and study["wall_time_s"] >= 0
+    assert study["tuning_wall_s"] == round(sum(tunes), 3)  # a tiny tune may take < 1 ms
     assert study["provenance"]["conditions"]["budget"] == 25
     nominal = R._scenario("nominal", 0.3)
     for entry, recs in study["rows"].items():

@@ -780,7 +780,7 @@ def run(args: argparse.Namespace) -> int:
         "wall_time_s": round(wall, 1),
         # the tunes' own time, summed over the cells: what a resumed run did not repeat
         "tuning_wall_s": round(sum(r["tune"]["wall_s"] for recs in cells.values()
-                                   for r in recs), 1),
+                                   for r in recs), 3),
         "provenance": provenance(conditions)})
     print(text)
     print(f"\nwrote {display_path(out / 'report.md')}, study.json, cof.csv, robustness.png "
