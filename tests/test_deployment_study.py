@@ -39,6 +39,13 @@ def test_study_end_to_end(tmp_path, capsys):
     md = (out / "report.md").read_text()
     assert "## Who wins at each period" in md and "Table 4 analogue" in md
     assert "## NMPC solve times" in md and "## FOHFLC against the best baseline" in md
+    # every sampled cell's conditioning, saved beside it; continuous cells are not measured
+    c = s["0.001"]["controllers"]["pid"]
+    assert len(c["conditioning_per_seed"]) == 2 and c["conditioning"] >= 0
+    assert s["continuous"]["controllers"]["pid"]["conditioning"] is None
+    cond = json.loads((out / "cells" / "pid-0.001-seed1.cond.json").read_text())
+    assert len(cond["cofs"]) == 8 and cond["cofs"][0] == cell["rows"][0]["cof"]
+    assert "Conditioning: the spread" in md
     nmpc = json.loads((out / "cells" / "nmpc-0.01-noise1.json").read_text())
     assert nmpc["config"]["noise_seed"] == 1001 and len(nmpc["solve_time"]) == 2
     assert all(t["n"] == 5 and t["failures"] == 0 for t in nmpc["solve_time"])  # 0.05 s / 10 ms
@@ -82,3 +89,19 @@ def test_an_ideal_profile_study_resumes(tmp_path):
             "--no-rl", "--no-nmpc", "--profile", "ideal", "--out", str(tmp_path / "ideal")]
     assert main(args) == 0
     assert main([*args, "--resume"]) == 0
+
+
+def test_ulp_perturbation_and_the_conditioning_rule():
+    import numpy as np
+
+    from fohflc.studies.deployment import _apart, ulp_perturbed
+
+    x = np.array([1.0, 300.0, 0.5])
+    y = ulp_perturbed(x, 3)
+    assert y[0] == np.nextafter(np.nextafter(np.nextafter(1.0, 2), 2), 2)
+    assert y[1] < 300.0 and 300.0 - y[1] == 3 * np.spacing(np.nextafter(300.0, 0))
+    assert np.array_equal(ulp_perturbed(x, 0), x)
+    a = {"mean16_iqm": (1.0, 0.9, 1.1), "conditioning": 0.1}
+    assert _apart(a, {"mean16_iqm": (1.3, 1.2, 1.4), "conditioning": 0.1})  # 1.1 < 1.17
+    assert not _apart(a, {"mean16_iqm": (1.2, 1.1, 1.3), "conditioning": 0.1})  # 1.1 > 1.08
+    assert _apart({**a, "conditioning": None}, {"mean16_iqm": (1.01, 1, 1), "conditioning": 0})

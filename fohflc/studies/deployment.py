@@ -38,6 +38,10 @@ from fohflc_gym.deployment import Deployment
 
 PERIODS = (1e-4, 1e-3, 1e-2)
 CONTROLLERS = ("fohflc", "iohflc", "pid", "ctc", "pd-gravity")
+#: Conditioning of a cell: its tuned gains moved by 0..N-1 ulp (every entry, alternating
+#: direction) and run again on the nominal scenario; the COF's spread over them, relative to
+#: their median, is how far the last bit moves the answer (a chaotic loop: tens of per cent).
+COND_PERTURBATIONS = 8
 #: The baselines a control engineer expects (the model-based kinds and NMPC).
 BASELINES = ("ctc", "pd-gravity", "nmpc")
 LEARNED = ("sac", "ppo", "residual-sac")
@@ -207,6 +211,38 @@ def run_learned(name: str, seed: int, cfg: dict, out: Path) -> dict:
     return rec
 
 
+def ulp_perturbed(x: np.ndarray, k: int) -> np.ndarray:
+    """``x`` moved by ``k`` ulp per entry, up for even entries and down for odd ones."""
+    up = np.where(np.arange(x.size) % 2 == 0, np.inf, -np.inf)
+    for _ in range(k):
+        x = np.nextafter(x, up)
+    return x
+
+
+def conditioning(rec: dict, cfg: dict, out: Path) -> dict:
+    """The conditioning of a tuned cell (:data:`COND_PERTURBATIONS`), saved beside the cell in
+    ``cells/<key>.cond.json`` and reused when its configuration and gains match."""
+    from fohflc_gym.provenance import json_safe, write_json
+
+    c = rec["config"]
+    kind, period, seed = c["controller"], c["period"], c["seed"]
+    path = out / "cells" / f"{kind}-{period_label(period)}-seed{seed}.cond.json"
+    config = json_safe({"cell": c, "x": rec["tune"]["x"], "perturbations": COND_PERTURBATIONS,
+                        "scenario": "nominal", "noise_seed": EVAL_NOISE_OFFSET + seed})
+    if path.exists():
+        old = json.loads(path.read_text())
+        if old.get("config") == config:
+            return old
+    x = np.array(rec["tune"]["x"])
+    cofs = [evaluate_gains(kind, ulp_perturbed(x, k), period, EVAL_NOISE_OFFSET + seed, cfg,
+                           ["nominal"])[0]["cof"] for k in range(COND_PERTURBATIONS)]
+    med = float(np.median(cofs))
+    cond = {"config": config, "cofs": cofs,
+            "spread": float((max(cofs) - min(cofs)) / med) if med > 0 else 0.0}
+    write_json(path, cond)
+    return cond
+
+
 def run_nmpc(period: float, seed: int, cfg: dict, out: Path) -> dict:
     """NMPC at ``period`` under the profile's conditions (evaluation noise of ``seed``)."""
     from agents.nmpc import NMPC, evaluate_nmpc
@@ -254,6 +290,12 @@ def _rows_by_entry(cells: dict, learned: dict, period: float | None) -> dict[str
     return rows
 
 
+def _apart(a: dict, b: dict) -> bool:
+    """Is ``a``'s IQM of the mean COF, widened by its conditioning, below ``b``'s narrowed?"""
+    ca, cb = a["conditioning"] or 0.0, b["conditioning"] or 0.0
+    return a["mean16_iqm"][0] * (1 + ca) < b["mean16_iqm"][0] * (1 - cb)
+
+
 def summarise(cells: dict, learned: dict, cfg: dict) -> dict:
     """Per period: IQM and CIs per controller, pairwise probabilities of improvement, winner."""
     from fohflc_gym import stats
@@ -269,7 +311,11 @@ def summarise(cells: dict, learned: dict, cfg: dict) -> dict:
         entry: dict[str, Any] = {"controllers": {}, "poi": {}}
         for k, c in comp.items():
             nom = c[:, names.index("nominal")] if "nominal" in names else c[:, 0]
+            spreads = [rec.get("conditioning", {}).get("spread")
+                       for rec in cells.get((k, period), [])]
             entry["controllers"][k] = {
+                "conditioning": (max(spreads) if spreads and None not in spreads else None),
+                "conditioning_per_seed": spreads if spreads and None not in spreads else None,
                 "nominal_iqm": stats.stratified_bootstrap_ci(nom, "iqm", reps),
                 "mean16_iqm": stats.stratified_bootstrap_ci(c.mean(axis=1), "iqm", reps),
                 "nominal_values": nom.tolist(),
@@ -290,7 +336,12 @@ def summarise(cells: dict, learned: dict, cfg: dict) -> dict:
         best = max(classical, key=worst.__getitem__)
         lows = {k: entry["poi"][f"{best} < {k}"][1] for k in classical if k != best}
         entry["winner"] = best
-        entry["winner_sure"] = bool(all(v > 0.5 for v in lows.values()))
+        # Never a winner on a difference inside the conditioning: the winner's IQM, widened by
+        # its worst cell's last-bit spread, must stay below each other's, narrowed by theirs.
+        within = [k for k in lows if not _apart(entry["controllers"][best],
+                                                  entry["controllers"][k])]
+        entry["winner_sure"] = bool(all(v > 0.5 for v in lows.values()) and not within)
+        entry["winner_within_conditioning"] = within
         entry["winner_poi_low"] = lows
         # FOHFLC against the best of the baselines present: the one FOHFLC is least likely
         # to beat (the same probability the winner is chosen by).
@@ -329,8 +380,11 @@ def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str
               "| P(winner better) lower 95 % bounds |", "|---|---|---|---|"]
     for lab, e in summary.items():
         lows = ", ".join(f"vs {k}: {v:.2f}" for k, v in e["winner_poi_low"].items())
-        lines.append(f"| {lab} | {e['winner']} | {'yes' if e['winner_sure'] else 'no'} | "
-                     f"{lows} |")
+        sure = "yes" if e["winner_sure"] else "no"
+        if e.get("winner_within_conditioning"):
+            sure += " (inside the conditioning of " + ", ".join(
+                e["winner_within_conditioning"]) + ")"
+        lines.append(f"| {lab} | {e['winner']} | {sure} | {lows} |")
     lines += ["", "## FOHFLC against the best baseline", "",
               "P(FOHFLC better) over seed x scenario pairs against each of `ctc`, `pd-gravity` "
               "and `nmpc` (where run), 95 % CI (above 1/2: FOHFLC better; below: the "
@@ -359,12 +413,21 @@ def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str
                   "episode's. A failed solve applies the previous torque (counted here)."]
     lines += ["", "## COF per period (IQM over seeds [95 % CI])", "",
               "| period [s] | controller | nominal COF | mean COF over scenarios | nominal "
-              "COF per seed | diverged runs |", "|---|---|---|---|---|---|"]
+              "COF per seed | conditioning per seed | diverged runs |",
+              "|---|---|---|---|---|---|---|"]
     for lab, e in summary.items():
         for k, c in e["controllers"].items():
             per = ", ".join(f"{v:.3g}" for v in c["nominal_values"])
+            cond = ("–" if c.get("conditioning_per_seed") is None else
+                    ", ".join(f"{100 * v:.2g} %" for v in c["conditioning_per_seed"]))
             lines.append(f"| {lab} | {k} | {_fmt(c['nominal_iqm'])} | {_fmt(c['mean16_iqm'])} "
-                         f"| {per} | {c['diverged_runs']} |")
+                         f"| {per} | {cond} | {c['diverged_runs']} |")
+    lines += ["", f"Conditioning: the spread (max − min) / median of a cell's nominal COF over its "
+              f"tuned gains moved by 0–{COND_PERTURBATIONS - 1} ulp; continuous cells are "
+              "not measured (no hold, no chaos from it), NMPC and the learned policies neither. "
+              "A winner is called sure only if its probabilities of improvement are above 1/2 "
+              "*and* its IQM, widened by its worst cell's spread, stays below each other's "
+              "narrowed by theirs."]
     lines += ["", "## Probability of improvement (row better than column), 95 % CI", ""]
     for lab, e in summary.items():
         keys = list(e["controllers"])
@@ -535,6 +598,11 @@ def run(args: argparse.Namespace) -> int:
         bar.update(base + budget - bar.n)
         cells.setdefault((k, p), []).append(rec)
     bar.close()
+    for (k, p), recs in cells.items():
+        if p is not None:  # continuous cells: no samples, no chaos from the hold (tested)
+            for rec in tqdm(recs, desc=f"conditioning {k} {period_label(p)}",
+                            disable=args.quiet, leave=False):
+                rec["conditioning"] = conditioning(rec, cfg, out)
     if not args.no_nmpc:
         for p in [p for p in periods if p in NMPC_PERIODS]:
             cells[("nmpc", p)] = [run_nmpc(p, s, cfg, out)
