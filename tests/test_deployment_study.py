@@ -94,14 +94,16 @@ def test_an_ideal_profile_study_resumes(tmp_path):
 def test_ulp_perturbation_and_the_conditioning_rule():
     import numpy as np
 
-    from fohflc.studies.deployment import _apart, ulp_perturbed
+    from fohflc.studies.deployment import _stressed, ulp_perturbed
 
     x = np.array([1.0, 300.0, 0.5])
     y = ulp_perturbed(x, 3)
     assert y[0] == np.nextafter(np.nextafter(np.nextafter(1.0, 2), 2), 2)
     assert y[1] < 300.0 and 300.0 - y[1] == 3 * np.spacing(np.nextafter(300.0, 0))
     assert np.array_equal(ulp_perturbed(x, 0), x)
-    a = {"mean16_iqm": (1.0, 0.9, 1.1), "conditioning": 0.1}
-    assert _apart(a, {"mean16_iqm": (1.3, 1.2, 1.4), "conditioning": 0.1})  # 1.1 < 1.17
-    assert not _apart(a, {"mean16_iqm": (1.2, 1.1, 1.3), "conditioning": 0.1})  # 1.1 > 1.08
-    assert _apart({**a, "conditioning": None}, {"mean16_iqm": (1.01, 1, 1), "conditioning": 0})
+    cofs = np.array([[1.0, 2.0], [3.0, 4.0]])
+    up = _stressed(cofs, {"conditioning_per_seed": [0.1, 2.5]}, 1.0)
+    down = _stressed(cofs, {"conditioning_per_seed": [0.1, 2.5]}, -1.0)
+    np.testing.assert_allclose(up, [[1.1, 2.2], [10.5, 14.0]])
+    np.testing.assert_allclose(down, [[0.9, 1.8], [0.0, 0.0]])  # never below 0
+    assert _stressed(cofs, {"conditioning_per_seed": None}, 1.0) is cofs

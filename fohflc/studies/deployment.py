@@ -290,10 +290,13 @@ def _rows_by_entry(cells: dict, learned: dict, period: float | None) -> dict[str
     return rows
 
 
-def _apart(a: dict, b: dict) -> bool:
-    """Is ``a``'s IQM of the mean COF, widened by its conditioning, below ``b``'s narrowed?"""
-    ca, cb = a["conditioning"] or 0.0, b["conditioning"] or 0.0
-    return a["mean16_iqm"][0] * (1 + ca) < b["mean16_iqm"][0] * (1 - cb)
+def _stressed(cofs: np.ndarray, entry: dict, sign: float) -> np.ndarray:
+    """COFs (seeds, scenarios) scaled per seed by ``1 + sign * spread`` (no conditioning
+    measured: unchanged), never below 0."""
+    per = entry.get("conditioning_per_seed")
+    if per is None:
+        return cofs
+    return cofs * np.maximum(1.0 + sign * np.asarray(per, dtype=float), 0.0)[:, None]
 
 
 def summarise(cells: dict, learned: dict, cfg: dict) -> dict:
@@ -336,18 +339,26 @@ def summarise(cells: dict, learned: dict, cfg: dict) -> dict:
         best = max(classical, key=worst.__getitem__)
         lows = {k: entry["poi"][f"{best} < {k}"][1] for k in classical if k != best}
         entry["winner"] = best
-        # Never a winner on a difference inside the conditioning: the winner's IQM, widened by
-        # its worst cell's last-bit spread, must stay below each other's, narrowed by theirs.
-        within = [k for k in lows if not _apart(entry["controllers"][best],
-                                                  entry["controllers"][k])]
+        # Never a winner on a difference inside the conditioning: the probability again with
+        # every seed's COFs moved against the winner by that cell's last-bit spread (the
+        # winner's up by its spread, the other's down by theirs) must still be above 1/2.
+        stressed = {k: stats.poi_ci(_stressed(comp[best], entry["controllers"][best], 1.0),
+                                    _stressed(comp[k], entry["controllers"][k], -1.0),
+                                    reps=reps)[1] for k in lows}
+        within = [k for k, v in stressed.items() if not v > 0.5 and lows[k] > 0.5]
         entry["winner_sure"] = bool(all(v > 0.5 for v in lows.values()) and not within)
         entry["winner_within_conditioning"] = within
         entry["winner_poi_low"] = lows
+        entry["winner_poi_low_conditioned"] = stressed
         # FOHFLC against the best of the baselines present: the one FOHFLC is least likely
         # to beat (the same probability the winner is chosen by).
         vs = {k: entry["poi"][f"fohflc < {k}"] for k in BASELINES if k in comp}
         top = min(vs, key=lambda k: vs[k][0])
-        entry["fohflc_vs_best_baseline"] = {"baseline": top, "poi": vs[top], "all": vs}
+        # ... and with every seed moved in FOHFLC's favour by its cell's last-bit spread.
+        cond = stats.poi_ci(_stressed(comp["fohflc"], entry["controllers"]["fohflc"], -1.0),
+                            _stressed(comp[top], entry["controllers"][top], 1.0), reps=reps)
+        entry["fohflc_vs_best_baseline"] = {"baseline": top, "poi": vs[top], "all": vs,
+                                            "poi_conditioned": cond}
         out[lab] = entry
     return out
 
@@ -382,19 +393,20 @@ def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str
         lows = ", ".join(f"vs {k}: {v:.2f}" for k, v in e["winner_poi_low"].items())
         sure = "yes" if e["winner_sure"] else "no"
         if e.get("winner_within_conditioning"):
-            sure += " (inside the conditioning of " + ", ".join(
+            sure += " (within the conditioning against " + ", ".join(
                 e["winner_within_conditioning"]) + ")"
         lines.append(f"| {lab} | {e['winner']} | {sure} | {lows} |")
     lines += ["", "## FOHFLC against the best baseline", "",
               "P(FOHFLC better) over seed x scenario pairs against each of `ctc`, `pd-gravity` "
               "and `nmpc` (where run), 95 % CI (above 1/2: FOHFLC better; below: the "
               "baseline); the best baseline is the one FOHFLC is least likely to beat.", "",
-              "| period [s] | best baseline | P(FOHFLC better than it) | against each |",
-              "|---|---|---|---|"]
+              "| period [s] | best baseline | P(FOHFLC better than it) | the same with the "
+              "conditioning in FOHFLC's favour | against each |", "|---|---|---|---|---|"]
     for lab, e in summary.items():
         fb = e["fohflc_vs_best_baseline"]
         each = ", ".join(f"{k}: {_fmt(v)}" for k, v in fb["all"].items())
-        lines.append(f"| {lab} | {fb['baseline']} | {_fmt(fb['poi'])} | {each} |")
+        lines.append(f"| {lab} | {fb['baseline']} | {_fmt(fb['poi'])} | "
+                     f"{_fmt(fb['poi_conditioned'])} | {each} |")
     nm = {p: recs for (k, p), recs in cells.items() if k == "nmpc"}
     if nm:
         lines += ["", "## NMPC solve times (per control step, this machine)", "",
@@ -426,8 +438,9 @@ def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str
               f"tuned gains moved by 0–{COND_PERTURBATIONS - 1} ulp; continuous cells are "
               "not measured (no hold, no chaos from it), NMPC and the learned policies neither. "
               "A winner is called sure only if its probabilities of improvement are above 1/2 "
-              "*and* its IQM, widened by its worst cell's spread, stays below each other's "
-              "narrowed by theirs."]
+              "*and* stay so with every seed's COFs moved against it by that cell's spread "
+              "(the winner's up, the other's down): a difference a last-bit change of the "
+              "gains could undo is no win."]
     lines += ["", "## Probability of improvement (row better than column), 95 % CI", ""]
     for lab, e in summary.items():
         keys = list(e["controllers"])
