@@ -36,6 +36,7 @@ GROUP = "fohflc_gym.tuners"
 BUILTIN = {
     "cuckoo": "tuners.cuckoo:CuckooSearch",
     "de": "tuners.de:DifferentialEvolution",
+    "es": "tuners.es:EvolutionStrategy",
     "random": "tuners.random_search:RandomSearch",
     "rl": "tuners.rl_tuner:RLTuner",
 }

@@ -13,7 +13,9 @@
   controller by a sweep of effort weights;
 - :mod:`~fohflc.studies.robustness` (``fohflc study robustness``): every tuned controller
   under model errors well past the paper's +-5 % (payload, link masses and inertias,
-  friction, disturbance), its degradation and where it breaks.
+  friction, disturbance), its degradation and where it breaks;
+- :mod:`~fohflc.studies.tuner_suite` (``fohflc study tuner-suite``): every tuner on four
+  controller-tuning problems, fixed-target ERT, anytime ECDFs, A12/Holm/Friedman.
 """
 
 from __future__ import annotations
@@ -27,10 +29,19 @@ def studies() -> dict:
     Imported here, not at the package's import, so that ``python -m fohflc.studies.<module>``
     does not find its module already imported.
     """
-    from fohflc.studies import assumptions, deployment, fidelity, pareto, robustness, step_growth
+    from fohflc.studies import (
+        assumptions,
+        deployment,
+        fidelity,
+        pareto,
+        robustness,
+        step_growth,
+        tuner_suite,
+    )
 
     return {"assumptions": assumptions, "step-growth": step_growth, "deployment": deployment,
-            "fidelity": fidelity, "pareto": pareto, "robustness": robustness}
+            "fidelity": fidelity, "pareto": pareto, "robustness": robustness,
+            "tuner-suite": tuner_suite}
 
 
 #: What each study writes, for its ``--help`` (a study module may declare its own ``WRITES``).

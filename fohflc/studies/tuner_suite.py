@@ -1,0 +1,441 @@
+"""Every tuner on a suite of controller-tuning problems: fixed-target ERT and anytime ECDFs.
+
+Issue 18's tuner suite. Each registered tuner (``tuners.available()``: the built-in ones, the
+library tuners whose package is installed, plugins; ``rl`` only when asked for by ``--tuners``,
+see :data:`SLOW`) runs with the same budget and seeds (common random numbers:
+:func:`tuners.compare.run_one`) on each problem of :data:`PROBLEMS`:
+
+- ``fohflc-nominal``: FOHFLC, nominal scenario, continuous-time control, 20 N m;
+- ``pid-nominal``: PID, the same;
+- ``fohflc-industrial-1e-3``: FOHFLC sampled at 1e-3 s under the ``industrial`` deployment
+  profile (noise seed 0);
+- ``ctc-nominal``: computed torque, continuous, 20 N m.
+
+Metrics, COCO style (Hansen et al., "COCO: a platform for comparing continuous optimizers in a
+black-box setting", 2021): for a ladder of targets per problem (:func:`targets`, log-spaced from
+the median of all runs' first-batch values down to the best value any run found), the
+**expected running time** :func:`ert` (evaluations of all runs until they hit the target, or
+their whole budget if they did not, divided by the number of runs that hit it: restarts
+simulated), an aggregated ranking by ERT, and the **anytime ECDF** (fraction of (problem, run,
+target) triples hit against evaluations / budget), beside the A12, Holm and Friedman tables of
+:mod:`tuners.compare`.
+
+    fohflc study tuner-suite --out runs/tuner-suite --budget 1000 --seeds 15
+
+Every run is checkpointed by its tuner (``tuning/``) and every finished run saved (``runs/``:
+its summary and history), so an interrupted study continues with ``--resume`` and a finished run
+is never run again.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+TORQUE_LIMIT = 20.0
+#: name -> (controller kind, timing, control period [s], deployment profile or None)
+PROBLEMS: dict[str, tuple[str, str, float | None, str | None]] = {
+    "fohflc-nominal": ("fohflc", "continuous", None, None),
+    "pid-nominal": ("pid", "continuous", None, None),
+    "fohflc-industrial-1e-3": ("fohflc", "sampled", 1e-3, "industrial"),
+    "ctc-nominal": ("ctc", "continuous", None, None),
+}
+#: Tuners left out unless named in ``--tuners``: ``rl`` trains a stable-baselines3 agent
+#: (torch) and is an order of magnitude slower per evaluation than the others, and it plans
+#: from its budget (not ``budget_free``).
+SLOW = ("rl",)
+N_TARGETS = 7
+DEFAULT_BUDGET = 1000
+DEFAULT_SEEDS = 15
+OUT_FILES = ("study.json", "report.md", "ert.csv", "ecdf.png")
+WRITES = ("into --out: study.json, report.md, ert.csv, ecdf.png, convergence-<problem>.png, "
+          "and the checkpoints runs/ (every finished run) and tuning/ (every run), for --resume")
+
+
+# -- problems --------------------------------------------------------------------------------
+
+def objective(problem: str, duration: float | None = None):
+    """The :class:`~fohflc_gym.objective.ControllerObjective` of ``problem``."""
+    from fohflc_gym.deployment import Deployment
+    from fohflc_gym.objective import ControllerObjective
+    from fohflc_gym.scenarios import get_scenario
+
+    kind, timing, dt, profile = PROBLEMS[problem]
+    sc = get_scenario("nominal")
+    if duration is not None:
+        sc = sc.replace(duration=duration)
+    dep = None if profile is None else Deployment.from_profile(profile, dt, 0)
+    return ControllerObjective(kind, sc, timing, dt, torque_limit=TORQUE_LIMIT, deployment=dep)
+
+
+def default_tuners() -> list[str]:
+    """Every available tuner but the slow ones (:data:`SLOW`)."""
+    import tuners
+
+    return [t for t in tuners.available() if t not in SLOW]
+
+
+# -- metrics ---------------------------------------------------------------------------------
+
+def hitting_times(histories, target: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per run: evaluations until the best-so-far true value is ``<= target`` (1-based; the
+    run's length if never) and whether it got there. Bound values never count."""
+    n = np.empty(len(histories), dtype=np.int64)
+    hit = np.zeros(len(histories), dtype=bool)
+    for i, h in enumerate(histories):
+        idx = np.flatnonzero(h.best_so_far() <= target)
+        hit[i] = idx.size > 0
+        n[i] = idx[0] + 1 if hit[i] else len(h)
+    return n, hit
+
+
+def ert(histories, target: float) -> float:
+    """COCO's expected running time to ``target``: the evaluations spent by all runs until they
+    hit it (a run that never does counts its whole length), over the number of runs that hit
+    it; ``inf`` if none does."""
+    n, hit = hitting_times(histories, target)
+    return float(n.sum() / hit.sum()) if hit.any() else float("inf")
+
+
+def targets(histories, n_targets: int = N_TARGETS) -> np.ndarray:
+    """A ladder of ``n_targets`` targets for a problem, easiest first: from the median of every
+    run's first-batch true values down to the best value any run found, log-spaced (linearly
+    if a value is <= 0)."""
+    firsts = np.concatenate([h.true_fun()[h.batch == 0] for h in histories])
+    firsts = firsts[np.isfinite(firsts)]
+    best = min(float(np.min(h.best_so_far())) for h in histories)
+    if not np.isfinite(best):
+        raise ValueError("no run of the problem found a finite value")
+    hi = max(float(np.median(firsts)), best) if firsts.size else best
+    if best > 0:
+        return np.geomspace(hi, best, n_targets)
+    return np.linspace(hi, best, n_targets)
+
+
+def ert_table(runs: dict[str, list], ladder: np.ndarray) -> dict[str, list[dict]]:
+    """tuner -> per target ``{"target", "ert", "hits", "runs"}``."""
+    out = {}
+    for t, hs in runs.items():
+        rows = []
+        for tg in ladder:
+            _, hit = hitting_times(hs, tg)
+            rows.append({"target": float(tg), "ert": ert(hs, tg), "hits": int(hit.sum()),
+                         "runs": len(hs)})
+        out[t] = rows
+    return out
+
+
+def ert_ranking(tables: dict[str, dict[str, list[dict]]]) -> list[dict]:
+    """Mean rank by ERT over every (problem, target) pair (1 = best, ties share; a target no
+    run hit ranks all tuners equal), best first, with the targets each tuner reached."""
+    from scipy.stats import rankdata
+
+    names = list(next(iter(tables.values())))
+    ranks = {t: [] for t in names}
+    reached = {t: 0 for t in names}
+    pairs = 0
+    for tab in tables.values():
+        for j in range(len(tab[names[0]])):
+            v = np.array([tab[t][j]["ert"] for t in names])
+            for t, r in zip(names, rankdata(np.where(np.isfinite(v), v, np.inf)), strict=True):
+                ranks[t].append(float(r))
+            for t in names:
+                reached[t] += int(tab[t][j]["hits"] > 0)
+            pairs += 1
+    rows = [{"tuner": t, "mean_rank": float(np.mean(ranks[t])), "targets_reached": reached[t],
+             "targets": pairs} for t in names]
+    return sorted(rows, key=lambda r: (r["mean_rank"], r["tuner"]))
+
+
+def anytime_ecdf(runs_by_problem: dict[str, dict[str, list]],
+                 ladders: dict[str, np.ndarray], budget: int) -> dict[str, np.ndarray]:
+    """tuner -> (budget,) fraction of (problem, run, target) triples hit within 1, 2, ...
+    evaluations (:func:`tuners.plots.runtime_ecdf` per problem, averaged with the weight of
+    its runs x targets)."""
+    from tuners.plots import runtime_ecdf
+
+    out: dict[str, np.ndarray] = {}
+    weight: dict[str, float] = {}
+    for p, runs in runs_by_problem.items():
+        for t, hs in runs.items():
+            w = len(hs) * len(ladders[p])
+            out[t] = out.get(t, 0.0) + w * runtime_ecdf(hs, ladders[p], budget)
+            weight[t] = weight.get(t, 0.0) + w
+    return {t: out[t] / weight[t] for t in out}
+
+
+def plot_ecdf(curves: dict[str, np.ndarray], colours: dict[str, str], budget: int,
+              path: Path, title: str) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4.2), dpi=120)
+    x = np.arange(1, budget + 1) / budget
+    for t, c in curves.items():
+        ax.step(x, c, where="post", color=colours[t], lw=1.6, label=t)
+    ax.set_xscale("log")
+    ax.set_xlim(1 / budget, 1)
+    ax.set_ylim(0, 1.02)
+    ax.set_xlabel("evaluations / budget")
+    ax.set_ylabel("fraction of (problem, run, target) hit")
+    ax.grid(True, which="major", alpha=0.3)
+    ax.legend(fontsize=8, loc="upper left")
+    ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+# -- runs ------------------------------------------------------------------------------------
+
+def _run_config(problem: str, tuner: str, seed: int, cfg: dict) -> dict:
+    import tuners
+
+    return {"problem": problem, "spec": list(PROBLEMS[problem]), "tuner": tuner,
+            "settings": tuners.get(tuner)().settings(), "seed": seed, "budget": cfg["budget"],
+            "duration": cfg["duration"], "torque_limit": TORQUE_LIMIT}
+
+
+def _load_result(rec: dict, history_path: Path):
+    from tuners.base import History, TuneResult
+
+    r = rec["result"]
+    return TuneResult(
+        x=np.array(r["x"], dtype=float), fun=float(r["fun"]), nfev=int(r["nfev"]),
+        nit=int(r["nit"]), history=History.load(history_path), message=r["message"],
+        success=bool(r["success"]), tuner=r["tuner"], settings=r["settings"], seed=r["seed"],
+        budget=int(r["budget"]), wall_time=float(r["wall_time_s"]),
+        eval_time=float(r["eval_time_s"]), n_nan=int(r["n_nan"]), executor=r["executor"],
+        early_stop=bool(r["early_stop"]))
+
+
+def run_single(problem: str, tuner: str, seed: int, cfg: dict, out: Path, f, progress=None):
+    """One (problem, tuner, seed) run: loaded from ``out/runs`` if finished (its configuration
+    must match), else run (or continued) through its tuner's checkpoint in ``out/tuning``."""
+    from fohflc_gym.provenance import json_safe, write_json
+    from tuners.compare import run_one
+
+    key = f"{tuner}-seed{seed}"
+    rec_path = out / "runs" / problem / f"{key}.json"
+    hist_path = out / "runs" / problem / f"{key}.npz"
+    config = _run_config(problem, tuner, seed, cfg)
+    if rec_path.exists() and hist_path.exists():
+        rec = json.loads(rec_path.read_text())
+        if rec.get("config") != json_safe(config):
+            raise ValueError(f"{rec_path} is from another configuration of the study; pass "
+                             "--overwrite to start afresh")
+        return _load_result(rec, hist_path)
+    res = run_one(tuner, {}, f, f.bounds, f.scale, cfg["budget"], seed,
+                  checkpoint=str(out / "tuning" / problem / key), resume=True,
+                  callback=progress)
+    rec_path.parent.mkdir(parents=True, exist_ok=True)
+    res.history.save(hist_path)
+    write_json(rec_path, {"config": config, "result": res.to_dict()})
+    return res
+
+
+def _check(args: argparse.Namespace) -> dict:
+    import tuners
+
+    try:
+        budget = int(args.budget)
+    except (TypeError, ValueError):
+        raise ValueError(f"--budget must be an integer number of evaluations, got "
+                         f"{args.budget!r}") from None
+    if args.seeds < 1:
+        raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
+    if args.duration is not None and not (args.duration > 0 and np.isfinite(args.duration)):
+        raise ValueError(f"--duration must be > 0 s, got {args.duration}")
+    names = default_tuners() if not args.tuners else list(dict.fromkeys(args.tuners))
+    for t in names:
+        if t not in tuners.available():
+            raise ValueError(f"--tuners: unknown or unavailable tuner {t!r}; available: "
+                             f"{', '.join(tuners.available())}")
+    problems = list(PROBLEMS) if not args.problems else list(dict.fromkeys(args.problems))
+    for p in problems:
+        if p not in PROBLEMS:
+            raise ValueError(f"--problems: unknown problem {p!r}; one of {list(PROBLEMS)}")
+    for p in problems:
+        dim = len(objective(p, args.duration).bounds)
+        for t in names:
+            first = tuners.get(t)().min_budget(dim)
+            if budget < first:
+                raise ValueError(f"--budget {budget} is smaller than the first batch of tuner "
+                                 f"{t!r} on problem {p!r} ({first} evaluations)")
+    return {"budget": budget, "seeds": list(range(args.seeds)), "tuners": names,
+            "problems": problems, "duration": args.duration, "n_targets": N_TARGETS,
+            "torque_limit": TORQUE_LIMIT,
+            "problem_specs": {p: dict(zip(("kind", "timing", "control_dt", "profile"),
+                                          PROBLEMS[p], strict=True)) for p in problems},
+            "left_out": [t for t in SLOW if t not in names and t in tuners.available()]}
+
+
+def _fmt_ert(v: float) -> str:
+    return "inf" if not np.isfinite(v) else f"{v:.4g}"
+
+
+def report_markdown(cfg: dict, tables: dict, ladders: dict, ranking: list, cmps: dict,
+                    ecdf_marks: dict, wall: float) -> str:
+    dur = "full" if cfg["duration"] is None else f"{cfg['duration']:g} s"
+    lines = ["# Tuner suite", "",
+             f"{len(cfg['tuners'])} tuners ({', '.join(cfg['tuners'])}) on {len(cfg['problems'])}"
+             f" problems, budget {cfg['budget']} evaluations per run, seeds "
+             f"0..{len(cfg['seeds']) - 1} (the same for every tuner), scenario duration "
+             f"{dur}; "
+             f"{wall:.0f} s in all.", ""]
+    if cfg["left_out"]:
+        lines += [f"Left out (slow, name them in --tuners to include): "
+                  f"{', '.join(cfg['left_out'])}.", ""]
+    lines += ["ERT (COCO's expected running time) to a target: the evaluations all runs spent "
+              "until they hit it (a run that never does counts its whole budget), over the "
+              "runs that hit it; inf: no run did. Targets per problem: log-spaced from the "
+              "median first-batch value of all runs to the best value any run found.", "",
+              "## Aggregated ERT ranking", "",
+              "Mean rank by ERT over every (problem, target) pair (1 = best):", "",
+              "| tuner | mean rank | targets reached (by >= 1 run) |", "|---|---:|---:|"]
+    lines += [f"| {r['tuner']} | {r['mean_rank']:.2f} | {r['targets_reached']} / "
+              f"{r['targets']} |" for r in ranking]
+    lines += ["", "## Anytime ECDF", "",
+              "Fraction of (problem, run, target) triples hit after a fraction of the budget "
+              "(ecdf.png):", "",
+              "| tuner | " + " | ".join(ecdf_marks["labels"]) + " |",
+              "|---|" + "---:|" * len(ecdf_marks["labels"])]
+    lines += [f"| {t} | " + " | ".join(f"{v:.2f}" for v in vals) + " |"
+              for t, vals in ecdf_marks["values"].items()]
+    lines += ["", "![anytime ECDF](ecdf.png)", ""]
+    for p in cfg["problems"]:
+        lad = ladders[p]
+        lines += [f"## {p}", "", "ERT per target (hits / runs in brackets):", "",
+                  "| tuner | " + " | ".join(f"{t:.4g}" for t in lad) + " |",
+                  "|---|" + "---:|" * len(lad)]
+        for t, rows in tables[p].items():
+            lines.append(f"| {t} | " + " | ".join(
+                f"{_fmt_ert(r['ert'])} ({r['hits']}/{r['runs']})" for r in rows) + " |")
+        lines += ["", cmps[p].markdown("best COF"), f"![convergence](convergence-{p}.png)", ""]
+    return "\n".join(lines) + "\n"
+
+
+def run(args: argparse.Namespace) -> int:
+    from tqdm.auto import tqdm
+
+    from fohflc_gym.provenance import display_path, prepare_out, provenance, write_json
+    from tuners.compare import Comparison, summarize
+    from tuners.plots import plot_convergence
+
+    cfg = _check(args)
+    out = Path(args.out)
+    holds = out.is_dir() and any((out / d).exists() for d in (*OUT_FILES, "runs", "tuning"))
+    if holds and not (args.resume or args.overwrite):
+        raise ValueError(f"--out {out} already holds a study; pass --resume to continue it or "
+                         "--overwrite to start afresh")
+    out = prepare_out(out, OUT_FILES, overwrite=True)
+    if args.overwrite:
+        import shutil
+
+        for d in ("runs", "tuning"):
+            if (out / d).is_dir():
+                shutil.rmtree(out / d)
+    t0 = time.perf_counter()
+    budget = cfg["budget"]
+    jobs = [(p, t, s) for p in cfg["problems"] for t in cfg["tuners"] for s in cfg["seeds"]]
+    results: dict[str, dict[str, list]] = {p: {t: [] for t in cfg["tuners"]}
+                                           for p in cfg["problems"]}
+    bar = tqdm(total=len(jobs) * budget, unit="eval", desc="tuner suite", disable=args.quiet)
+    fs = {p: objective(p, cfg["duration"]) for p in cfg["problems"]}
+    for i, (p, t, s) in enumerate(jobs):
+        base = i * budget
+        bar.set_postfix_str(f"{p} {t} seed {s}")
+
+        def progress(pr, base=base):
+            bar.update(base + pr.n_evals - bar.n)
+
+        results[p][t].append(run_single(p, t, s, cfg, out, fs[p], progress))
+        bar.update(base + budget - bar.n)
+    bar.close()
+    colours = {t: f"C{i % 10}" for i, t in enumerate(cfg["tuners"])}
+    hist = {p: {t: [r.history for r in rs] for t, rs in results[p].items()} for p in results}
+    ladders = {p: targets([h for hs in hist[p].values() for h in hs], N_TARGETS)
+               for p in cfg["problems"]}
+    tables = {p: ert_table(hist[p], ladders[p]) for p in cfg["problems"]}
+    ranking = ert_ranking(tables)
+    curves = anytime_ecdf(hist, ladders, budget)
+    fractions = (0.01, 0.1, 0.5, 1.0)
+    marks = sorted({max(1, round(budget * q)) for q in fractions})
+    ecdf_marks = {"labels": [f"{m / budget:.3g}" for m in marks],
+                  "evaluations": marks,
+                  "values": {t: [float(c[m - 1]) for m in marks] for t, c in curves.items()}}
+    cmps = {}
+    for p in cfg["problems"]:
+        summary, p_values = summarize(results[p])
+        cmps[p] = Comparison(results=results[p], seeds=cfg["seeds"], budget=budget,
+                             summary=summary, p_values=p_values,
+                             wall_time=sum(r.wall_time for rs in results[p].values()
+                                           for r in rs))
+        # the tuners in the order of cfg, so the colours C0, C1, ... match ecdf.png
+        plot_convergence(hist[p], budget, out / f"convergence-{p}.png", title=p,
+                         ylabel="best COF")
+    plot_ecdf(curves, colours, budget, out / "ecdf.png",
+              f"{len(cfg['problems'])} problems x {N_TARGETS} targets x "
+              f"{len(cfg['seeds'])} seeds")
+    wall = time.perf_counter() - t0
+    (out / "report.md").write_text(report_markdown(cfg, tables, ladders, ranking, cmps,
+                                                   ecdf_marks, wall))
+    with open(out / "ert.csv", "w") as fh:
+        fh.write("problem,tuner,target_index,target,ert,hits,runs\n")
+        for p, tab in tables.items():
+            for t, rows in tab.items():
+                for j, r in enumerate(rows):
+                    fh.write(f"{p},{t},{j},{r['target']!r},{r['ert']!r},{r['hits']},"
+                             f"{r['runs']}\n")
+    conditions = {**cfg, "tuner_settings": {t: results[cfg["problems"][0]][t][0].settings
+                                            for t in cfg["tuners"]}}
+    import tuners
+
+    write_json(out / "study.json", {
+        "study": "tuner-suite", "config": conditions,
+        "targets": {p: v.tolist() for p, v in ladders.items()}, "ert": tables,
+        "ert_ranking": ranking, "ecdf": ecdf_marks,
+        "comparisons": {p: {k: v for k, v in c.to_dict().items() if k != "runs"}
+                        for p, c in cmps.items()},
+        "tuner_origins": {t: tuners.origin(t) for t in cfg["tuners"]},
+        "wall_time_s": round(wall, 1), "provenance": provenance(conditions)})
+    if not args.quiet:
+        print((out / "report.md").read_text().split("## Anytime ECDF")[0])
+    print(f"wrote {display_path(out / 'report.md')}, study.json, ert.csv, ecdf.png in "
+          f"{wall:.0f} s")
+    return 0
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--budget", default=DEFAULT_BUDGET,
+                   help="objective evaluations per run, the same for every tuner")
+    p.add_argument("--seeds", type=int, default=DEFAULT_SEEDS, help="seeds 0..N-1 per tuner")
+    p.add_argument("--tuners", nargs="+", default=None,
+                   help="tuner names (default: every available tuner but "
+                        f"{', '.join(SLOW)})")
+    p.add_argument("--problems", nargs="+", default=None,
+                   help=f"problems, of {', '.join(PROBLEMS)} (default: all)")
+    p.add_argument("--duration", type=float, default=None,
+                   help="shorten the scenario to this many seconds (smoke runs and tests)")
+    p.add_argument("--out", default="runs/tuner-suite", help="output folder")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--resume", action="store_true", help="continue the study in --out")
+    g.add_argument("--overwrite", action="store_true", help="start afresh in --out")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def main(argv: list[str] | None = None) -> int:
+    from fohflc.studies._cli import standalone
+
+    return standalone("tuner_suite", __doc__, add_arguments, run, argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

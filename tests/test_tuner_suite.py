@@ -1,0 +1,164 @@
+"""``fohflc study tuner-suite``: ERT and ECDF on hand-made histories, a tiny study end to end,
+resume without re-running, refusals and bad input."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from fohflc.cli import main
+from fohflc.studies import tuner_suite as ts
+from tuners.base import History
+
+ARGS = ["study", "tuner-suite", "--budget", "30", "--seeds", "2", "--duration", "0.05",
+        "--tuners", "es", "random", "--problems", "fohflc-nominal", "pid-nominal", "--quiet"]
+
+
+def _h(fun, batch, is_bound=None) -> History:
+    fun = np.asarray(fun, dtype=float)
+    return History(x=np.zeros((len(fun), 1)), fun=fun, batch=np.asarray(batch),
+                   time=np.zeros(max(batch) + 1), is_bound=is_bound)
+
+
+# Run a: best so far 5, 3, 2, 1; run b: 4, (0.1 only a bound), 6, 4 -> best so far 4 4 4 4;
+# run c: 2, 0.5 (a run of 2 evaluations).
+A = _h([5, 3, 2, 1], [0, 0, 1, 1])
+B = _h([4, 0.1, 6, 4], [0, 0, 1, 1], [False, True, False, False])
+C = _h([2, 0.5], [0, 1])
+
+
+def test_ert_by_hand():
+    runs = [A, B, C]
+    # target 4: a at 2, b at 1, c at 1 -> 4 evaluations / 3 hits
+    assert ts.ert(runs, 4.0) == 4 / 3
+    # target 2: a at 3, b never (its 4), c at 1 -> 8 / 2
+    assert ts.ert(runs, 2.0) == 4.0
+    # target 1: a at 4, b 4, c at 2 -> 10 / 2
+    assert ts.ert(runs, 1.0) == 5.0
+    # target 0.1: only b's bound value is that low, and a bound never counts
+    assert ts.ert(runs, 0.1) == math.inf
+    n, hit = ts.hitting_times(runs, 2.0)
+    assert n.tolist() == [3, 4, 1] and hit.tolist() == [True, False, True]
+
+
+def test_targets_by_hand():
+    # first-batch true values: 5, 3 (a), 4 (b: the bound is dropped), 2 (c): median 3.5;
+    # the best any run found: 0.5
+    lad = ts.targets([A, B, C], 3)
+    assert np.allclose(lad, [3.5, math.sqrt(3.5 * 0.5), 0.5])
+
+
+def test_ert_table_ranking_and_ecdf_by_hand():
+    runs = {"x": [A, C], "y": [B]}
+    lad = np.array([4.0, 2.0, 0.5])
+    tab = ts.ert_table(runs, lad)
+    # x: target 4 -> a at 2, c at 1: 3/2; 2 -> a 3, c 1: 2; 0.5 -> a never (4), c 2: 6
+    assert [r["ert"] for r in tab["x"]] == [1.5, 2.0, 6.0]
+    assert [r["ert"] for r in tab["y"]] == [1.0, math.inf, math.inf]
+    assert [r["hits"] for r in tab["x"]] == [2, 2, 1]
+    rank = ts.ert_ranking({"p": tab})
+    # ranks: target 4 y 1, x 2; target 2 x 1, y 2; target 0.5 x 1, y 2
+    assert rank[0] == {"tuner": "x", "mean_rank": 4 / 3, "targets_reached": 3, "targets": 3}
+    assert rank[1]["tuner"] == "y" and rank[1]["mean_rank"] == 5 / 3
+    cur = ts.anytime_ecdf({"p": runs}, {"p": lad}, 4)
+    # x: 6 (run, target) pairs; hits at 1 (c: 4, 2), 2 (a: 4; c: 0.5), 3 (a: 2)
+    assert np.allclose(cur["x"], [2 / 6, 4 / 6, 5 / 6, 5 / 6])
+    assert np.allclose(cur["y"], [1 / 3] * 4)
+
+
+def test_tiny_study_end_to_end_resume_and_refusal(tmp_path, capsys, monkeypatch):
+    out = tmp_path / "suite"
+    assert main([*ARGS, "--out", str(out)]) == 0
+    for name in ("study.json", "report.md", "ert.csv", "ecdf.png",
+                 "convergence-fohflc-nominal.png", "convergence-pid-nominal.png"):
+        assert (out / name).is_file(), name
+    rec = json.loads((out / "study.json").read_text())
+    assert rec["study"] == "tuner-suite" and rec["config"]["tuners"] == ["es", "random"]
+    assert rec["config"]["budget"] == 30 and rec["config"]["seeds"] == [0, 1]
+    assert "git" in rec["provenance"] and "versions" in rec["provenance"]
+    assert set(rec["ert"]) == {"fohflc-nominal", "pid-nominal"}
+    for p, tab in rec["ert"].items():
+        assert len(rec["targets"][p]) == ts.N_TARGETS
+        assert all(len(rows) == ts.N_TARGETS and rows[0]["runs"] == 2 for rows in tab.values())
+        # the hardest target is the best value a run found: some run hit it
+        assert any(rows[-1]["hits"] >= 1 for rows in tab.values())
+    assert {r["tuner"] for r in rec["ert_ranking"]} == {"es", "random"}
+    assert rec["comparisons"]["pid-nominal"]["pairwise"][0]["a"] == "es"
+    md = (out / "report.md").read_text()
+    for part in ("## Aggregated ERT ranking", "## Anytime ECDF", "## fohflc-nominal",
+                 "## pid-nominal", "A12", "Holm", "ecdf.png"):
+        assert part in md, part
+    # refused without --resume
+    capsys.readouterr()
+    assert main([*ARGS, "--out", str(out)]) == 2
+    assert "pass --resume" in capsys.readouterr().err
+    # resumed: every run is loaded, none is run again
+
+    def fail(self, problem):
+        raise AssertionError("a finished run was run again")
+
+    import tuners
+
+    for name in ("es", "random"):
+        monkeypatch.setattr(tuners.get(name), "search", fail)
+    assert main([*ARGS, "--out", str(out), "--resume"]) == 0
+    again = json.loads((out / "study.json").read_text())
+    assert again["ert"] == rec["ert"] and again["targets"] == rec["targets"]
+    # a run of another configuration is refused
+    capsys.readouterr()
+    assert main([*ARGS[:-1], "--duration", "0.06", "--quiet", "--out", str(out),
+                 "--resume"]) == 2
+    assert "another configuration" in capsys.readouterr().err
+
+
+def test_an_interrupted_study_continues_from_the_tuners_checkpoints(tmp_path, monkeypatch):
+    out = tmp_path / "suite"
+    args = ["study", "tuner-suite", "--budget", "25", "--seeds", "1", "--duration", "0.05",
+            "--tuners", "es", "--problems", "pid-nominal", "--quiet", "--out", str(out)]
+    from tuners.es import EvolutionStrategy
+
+    orig = EvolutionStrategy.step
+    calls = []
+
+    def crash(self, *a):
+        calls.append(1)
+        if len(calls) == 1:
+            raise KeyboardInterrupt
+        return orig(self, *a)
+
+    monkeypatch.setattr(EvolutionStrategy, "step", crash)
+    with pytest.raises(KeyboardInterrupt):
+        main(args)
+    assert (out / "tuning" / "pid-nominal" / "es-seed0").is_dir()
+    assert not (out / "runs" / "pid-nominal" / "es-seed0.json").exists()
+    assert main([*args, "--resume"]) == 0
+    rec = json.loads((out / "runs" / "pid-nominal" / "es-seed0.json").read_text())
+    monkeypatch.setattr(EvolutionStrategy, "step", orig)
+    fresh = tmp_path / "fresh"
+    assert main([*args[:-1], str(fresh)]) == 0
+    rec2 = json.loads((fresh / "runs" / "pid-nominal" / "es-seed0.json").read_text())
+    assert rec["result"]["x"] == rec2["result"]["x"] and rec["result"]["fun"] == rec2[
+        "result"]["fun"]
+
+
+@pytest.mark.parametrize("extra, match", [
+    (["--budget", "4", "--tuners", "es"], "--budget 4 is smaller than the first batch"),
+    (["--budget", "many"], "--budget must be an integer"),
+    (["--seeds", "0"], "--seeds must be >= 1"),
+    (["--tuners", "nope"], "--tuners: unknown or unavailable tuner 'nope'"),
+    (["--problems", "nope"], "--problems: unknown problem 'nope'"),
+    (["--duration", "-1"], "--duration must be > 0"),
+])
+def test_bad_input_names_the_flag_before_any_work(tmp_path, capsys, extra, match):
+    out = tmp_path / "suite"
+    assert main(["study", "tuner-suite", "--quiet", "--out", str(out), *extra]) == 2
+    assert match in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_default_tuners_leave_out_rl_and_include_es():
+    names = ts.default_tuners()
+    assert "es" in names and "cuckoo" in names and "rl" not in names
