@@ -47,3 +47,16 @@ class ClassicalPolicy(ABC):
 
     def _reset_rows(self, rows: np.ndarray) -> None:
         self.reset()
+
+
+def check_period(t: np.ndarray, t_prev: np.ndarray | None, fresh: np.ndarray,
+                 control_dt: float, who: str, fix: str) -> None:
+    """ValueError unless consecutive observation times of the rows that go on (not ``fresh``)
+    are ``control_dt`` apart: a sampled controller is discretised for one period [s]."""
+    if t_prev is None:
+        return
+    cont = ~fresh
+    gap = t[cont] - t_prev[cont]
+    if np.any(np.abs(gap - control_dt) > 1e-9 + 1e-6 * control_dt):
+        raise ValueError(f"{who} is discretised for control_dt = {control_dt} s but "
+                         f"consecutive observations are {gap.max():.6g} s apart; {fix}")

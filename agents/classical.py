@@ -12,7 +12,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from agents.base import ClassicalPolicy
+from agents.base import ClassicalPolicy, check_period
 from fohflc_gym import validation as check
 from fohflc_gym.control import ControllerKind, get_kind
 from fohflc_gym.control.base import Layout
@@ -112,14 +112,8 @@ class SampledController(ClassicalPolicy):
         fresh = t == 0.0
         if fresh.any():
             self._z[fresh] = 0.0
-        if self._t_prev is not None:
-            cont = ~fresh
-            gap = t[cont] - self._t_prev[cont]
-            if np.any(np.abs(gap - self.control_dt) > 1e-9 + 1e-6 * self.control_dt):
-                raise ValueError(
-                    f"{type(self).__name__} is discretised for control_dt = {self.control_dt} s "
-                    f"but consecutive observations are {gap.max():.6g} s apart; build it with "
-                    f"control_dt equal to the env's")
+        check_period(t, self._t_prev, fresh, self.control_dt, type(self).__name__,
+                     "build it with control_dt equal to the env's")
         self._t_prev = t.copy()
         out = np.empty((n, 2))
         sampled_torque_rows(self._packed.kind, obs, self._packed.ctrl, self._z, out)

@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.base import ClassicalPolicy
+from agents.base import ClassicalPolicy, check_period
 from agents.classical import SampledController
 from agents.gains import GAINS_WORDS, policy_from_gains, read_gains, read_options, tuned_gains_path
 from fohflc_gym import validation as check
@@ -414,14 +414,8 @@ class CPolicy(ClassicalPolicy):
         fresh = t == 0.0
         for i in np.flatnonzero(fresh):
             self._reset(self._state_ptr(i))
-        if self._t_prev is not None:
-            cont = ~fresh
-            gap = t[cont] - self._t_prev[cont]
-            if np.any(np.abs(gap - self.control_dt) > 1e-9 + 1e-6 * self.control_dt):
-                raise ValueError(
-                    f"CPolicy({self.folder}) is exported for control_dt = {self.control_dt} s "
-                    f"but consecutive observations are {gap.max():.6g} s apart; export it with "
-                    f"--control-dt equal to the env's")
+        check_period(t, self._t_prev, fresh, self.control_dt, f"CPolicy({self.folder})",
+                     "export it with --control-dt equal to the env's")
         self._t_prev = t.copy()
         x = np.ascontiguousarray(obs, dtype=self._dtype)
         tau = np.zeros((n, 2), dtype=self._dtype)
