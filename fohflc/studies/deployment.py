@@ -63,6 +63,20 @@ GL_MEMORY = 0.5
 PROFILES = _PROFILES
 
 
+def parse_budget(value) -> int:
+    """``--budget``: quick (500), paper (5025) or an integer >= 25 (one batch of 25 nests)."""
+    budget = BUDGETS.get(value) if isinstance(value, str) else value
+    if budget is None:
+        try:
+            budget = int(value)
+        except (TypeError, ValueError):
+            budget = 0
+    if budget < 25:
+        raise ValueError(f"--budget must be quick, paper or an integer >= 25 (one batch of 25 "
+                         f"nests), got {value!r}")
+    return int(budget)
+
+
 def period_label(period: float | None) -> str:
     return "continuous" if period is None else f"{period:g}"
 
@@ -549,15 +563,7 @@ def run(args: argparse.Namespace) -> int:
     from fohflc_gym.provenance import display_path, prepare_out, provenance, write_json
     from fohflc_gym.scenarios import SCENARIOS
 
-    budget = BUDGETS.get(args.budget) if isinstance(args.budget, str) else args.budget
-    if budget is None:
-        try:
-            budget = int(args.budget)
-        except ValueError:
-            budget = 0
-    if budget < 25:
-        raise ValueError(f"--budget must be quick, paper or an integer >= 25 (one batch of 25 "
-                         f"nests), got {args.budget!r}")
+    budget = parse_budget(args.budget)
     if args.profile not in PROFILES:
         raise ValueError(f"--profile must be one of {list(PROFILES)}, got {args.profile!r}")
     periods = sorted(set(args.periods))

@@ -37,13 +37,13 @@ from typing import Any
 import numpy as np
 
 from fohflc.studies.deployment import (
-    BUDGETS,
     LEARNED,
     LEARNED_DT,
     TORQUE_LIMIT,
     _fmt,
     _row,
     _scenario,
+    parse_budget,
     period_label,
     run_cell,
 )
@@ -621,19 +621,6 @@ def _diverged_mask(d: dict) -> np.ndarray:
 
 # -- the whole study ------------------------------------------------------------------------------
 
-def _budget(value) -> int:
-    budget = BUDGETS.get(value) if isinstance(value, str) else value
-    if budget is None:
-        try:
-            budget = int(value)
-        except (TypeError, ValueError):
-            budget = 0
-    if budget < 25:
-        raise ValueError(f"--budget must be quick, paper or an integer >= 25 (one batch of 25 "
-                         f"nests), got {value!r}")
-    return int(budget)
-
-
 def _choices(flag: str, values, allowed) -> list[str]:
     values = list(dict.fromkeys(values))
     bad = [v for v in values if v not in allowed]
@@ -647,7 +634,7 @@ def check_args(args: argparse.Namespace) -> dict:
     input, before any work."""
     from fohflc_gym import validation as check
 
-    budget = _budget(args.budget)
+    budget = parse_budget(args.budget)
     if isinstance(args.seeds, bool) or not isinstance(args.seeds, int) or args.seeds < 1:
         raise ValueError(f"--seeds must be an integer >= 1, got {args.seeds!r}")
     if args.timing not in TIMINGS:
