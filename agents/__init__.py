@@ -2,7 +2,7 @@
 
 ``FOHFLC``, ``IOHFLC`` and ``PID`` expose SB3's ``predict(observation, state, episode_start,
 deterministic) -> (action, state)``; any evaluation code written for an SB3 model runs them.
-``POLICIES`` maps every registered controller kind (:mod:`fohflc_gym.control`) to its policy
+``POLICIES`` maps every registered controller kind (`fohflc_gym.control`) to its policy
 class, including kinds registered after import.
 """
 

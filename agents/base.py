@@ -28,11 +28,21 @@ class ClassicalPolicy(ABC):
                 deterministic: bool = True) -> tuple[np.ndarray, None]:
         """SB3-compatible prediction.
 
-        :param observation: shape (OBS_DIM,) or (N, OBS_DIM)
-        :param state: ignored (classical controllers keep their own state); returned as None
-        :param episode_start: (N,) bools; rows that start an episode are reset first
-        :param deterministic: ignored, the controllers are deterministic
-        :return: (torques of shape (2,) or (N, 2), None)
+        Parameters
+        ----------
+        observation
+            shape (OBS_DIM,) or (N, OBS_DIM)
+        state
+            ignored (classical controllers keep their own state); returned as None
+        episode_start
+            (N,) bools; rows that start an episode are reset first
+        deterministic
+            ignored, the controllers are deterministic
+
+        Returns
+        -------
+        tuple[np.ndarray, None]
+            (torques of shape (2,) or (N, 2), None)
         """
         obs = np.asarray(observation, dtype=np.float64)
         single = obs.ndim == 1

@@ -1,7 +1,7 @@
 """Classical controllers as policies: the compiled sampled control laws behind SB3's predict.
 
-:class:`SampledController` is generic: it asks its controller kind (:mod:`fohflc_gym.control`)
-for everything kind-specific. :func:`policy_class` makes the policy class of a kind, so a
+`SampledController` is generic: it asks its controller kind (`fohflc_gym.control`)
+for everything kind-specific. `policy_class` makes the policy class of a kind, so a
 registered kind has a policy with no other code; ``FOHFLC``, ``IOHFLC`` and ``PID`` are those of
 the three built-in kinds.
 """
@@ -31,13 +31,19 @@ class SampledController(ClassicalPolicy):
     ``control_dt`` apart raise ``ValueError``. A row whose observation time is 0 starts a new
     episode and has its operator states reset (this covers Gymnasium's autoreset).
 
-    :param params: the controller's parameters, an instance of its kind's ``params_class``
+    Parameters
+    ----------
+    params
+        the controller's parameters, an instance of its kind's ``params_class``
         (``HybridParams`` for FOHFLC and IOHFLC, ``PIDParams`` for PID); default: the kind's
         ``default_params`` (Table 4 for the hybrid controllers, the hand-set PID gains)
-    :param options: fractional-operator realisation and coupling (kinds that take them), an
-        :class:`OperatorOptions`
-    :param control_dt: sample period [s], a finite number > 0; use the env's ``control_dt``
-    :param torque_limit: output clip [N m], default ``DEFAULT_TORQUE_LIMIT`` (20 N m, the env's
+    options
+        fractional-operator realisation and coupling (kinds that take them), an
+        `OperatorOptions`
+    control_dt
+        sample period [s], a finite number > 0; use the env's ``control_dt``
+    torque_limit
+        output clip [N m], default ``DEFAULT_TORQUE_LIMIT`` (20 N m, the env's
         action bound, so the policy scores the same in the env and in ``evaluate``);
         ``np.inf`` for an unlimited actuator (the paper's world)
     """
@@ -64,7 +70,7 @@ class SampledController(ClassicalPolicy):
 
     @classmethod
     def controller_kind(cls) -> ControllerKind:
-        """The registered kind of this policy (:func:`fohflc_gym.control.get_kind`)."""
+        """The registered kind of this policy (`fohflc_gym.control.get_kind`)."""
         return get_kind(cls.kind)
 
     @classmethod
@@ -129,7 +135,7 @@ _CLASSES: dict[ControllerKind, type[SampledController]] = {}
 
 def policy_class(kind: ControllerKind | str) -> type[SampledController]:
     """The policy class of a registered kind (made once, then cached): a
-    :class:`SampledController` named after the kind's label, with its summary as docstring."""
+    `SampledController` named after the kind's label, with its summary as docstring."""
     spec = get_kind(kind) if isinstance(kind, str) else kind
     cls = _CLASSES.get(spec)
     if cls is None:

@@ -1,12 +1,12 @@
 """Exported controllers: write a classical policy as C99 (``fohflc export``) and run the C back.
 
-:func:`export_controller` resolves gains (``"paper"``, ``"default"``, ``"tuned"``, a gains file
+`export_controller` resolves gains (``"paper"``, ``"default"``, ``"tuned"``, a gains file
 or a mapping) the way ``fohflc simulate`` does, packs the controller for sampled timing at the
 export's control period and writes ``DIR/fohflc_<name>.h``, ``DIR/fohflc_<name>.c`` (the code
-generator of :mod:`fohflc_gym.export`) and ``DIR/export.json`` (what was exported, from which
-gains, by which command). :class:`CPolicy` loads such a folder: it builds the shared library with
+generator of `fohflc_gym.export`) and ``DIR/export.json`` (what was exported, from which
+gains, by which command). `CPolicy` loads such a folder: it builds the shared library with
 the system C compiler on first use (``-std=c99 -O2 -ffp-contract=off``), loads it through
-:mod:`ctypes` and exposes SB3's ``predict``, so the C code runs in ``TwoLinkArm-v0`` like any
+`ctypes` and exposes SB3's ``predict``, so the C code runs in ``TwoLinkArm-v0`` like any
 policy::
 
     import gymnasium as gym
@@ -137,18 +137,35 @@ def export_policy(policy: SampledController, out: str | Path, precision: str = "
                   build: bool = False) -> Path:
     """Write the C99 module of a sampled ``policy`` into the folder ``out``.
 
-    :param policy: a :class:`~agents.classical.SampledController` (FOHFLC, IOHFLC, PID, CTC,
+    Parameters
+    ----------
+    policy
+        a `agents.classical.SampledController` (FOHFLC, IOHFLC, PID, CTC,
         PDGravity, any kind on the HYBRID, PID or MODEL kernel); exported at its own
         ``control_dt``, ``torque_limit`` and options
-    :param precision: ``"double"`` (the engine's torques bit for bit) or ``"float"``
-    :param name: the C names' middle part (``fohflc_<name>_step``); default: the kind's name
+    precision
+        ``"double"`` (the engine's torques bit for bit) or ``"float"``
+    name
+        the C names' middle part (``fohflc_<name>_step``); default: the kind's name
         with ``-`` as ``_``
-    :param overwrite: replace an earlier export in ``out`` (else a non-empty ``out`` is refused)
-    :param gains: where the gains came from, for the comments: ``{"source": ..., "sha256": ...}``
-    :param command: the command line recorded in the files
-    :param build: also compile the shared library :class:`CPolicy` loads
-    :return: ``out``
-    :raises ValueError: bad precision or name, ``out`` not usable, a policy not sampled
+    overwrite
+        replace an earlier export in ``out`` (else a non-empty ``out`` is refused)
+    gains
+        where the gains came from, for the comments: ``{"source": ..., "sha256": ...}``
+    command
+        the command line recorded in the files
+    build
+        also compile the shared library `CPolicy` loads
+
+    Returns
+    -------
+    Path
+        ``out``
+
+    Raises
+    ------
+    ValueError
+        bad precision or name, ``out`` not usable, a policy not sampled
     """
     if not isinstance(policy, SampledController):
         raise ValueError(f"policy must be a sampled classical policy (agents.POLICIES), got "
@@ -225,24 +242,41 @@ def export_controller(kind: str, gains: str | Path | Mapping[str, Any] = "defaul
                       build: bool = False) -> Path:
     """Export the controller ``kind`` with ``gains`` at ``control_dt`` as C99 into ``out``.
 
-    :param kind: a registered controller kind (``fohflc``, ``iohflc``, ``pid``, ``ctc``,
+    Parameters
+    ----------
+    kind
+        a registered controller kind (``fohflc``, ``iohflc``, ``pid``, ``ctc``,
         ``pd-gravity``)
-    :param gains: ``"paper"``, ``"default"``, ``"tuned"`` (shipped, tuned at ``control_dt``),
+    gains
+        ``"paper"``, ``"default"``, ``"tuned"`` (shipped, tuned at ``control_dt``),
         a gains file (``fohflc tune``'s ``gains.json``; its kind must be ``kind``) or a mapping
-    :param control_dt: the sample period the C code will run at [s]; a gains file that records
-        another tuned period gets a :class:`GainsPeriodWarning` naming both
-    :param precision: ``"double"`` or ``"float"``
-    :param fo_discretisation: ``"tustin-oustaloup"`` or ``"grunwald-letnikov"`` for the
+    control_dt
+        the sample period the C code will run at [s]; a gains file that records
+        another tuned period gets a `GainsPeriodWarning` naming both
+    precision
+        ``"double"`` or ``"float"``
+    fo_discretisation
+        ``"tustin-oustaloup"`` or ``"grunwald-letnikov"`` for the
         fractional operators; None: the gains file's options (else Tustin-Oustaloup). Kinds
         without fractional operators ignore it.
-    :param gl_memory: the Grunwald-Letnikov memory [s]; None: the gains file's (else 1 s)
-    :param torque_limit: output clip [N m] (``inf``: none)
-    :param name: C names' middle part; default the kind's name (``pd-gravity`` -> ``pd_gravity``)
-    :param overwrite: replace an export already in ``out``
-    :param command: the command line recorded in the files (default: the equivalent
+    gl_memory
+        the Grunwald-Letnikov memory [s]; None: the gains file's (else 1 s)
+    torque_limit
+        output clip [N m] (``inf``: none)
+    name
+        C names' middle part; default the kind's name (``pd-gravity`` -> ``pd_gravity``)
+    overwrite
+        replace an export already in ``out``
+    command
+        the command line recorded in the files (default: the equivalent
         ``fohflc export`` line)
-    :param build: also compile the shared library
-    :raises ValueError: unknown kind or precision, a gains file of another kind or missing,
+    build
+        also compile the shared library
+
+    Raises
+    ------
+    ValueError
+        unknown kind or precision, a gains file of another kind or missing,
         a bad control period, an existing ``out`` without ``overwrite``
     """
     spec = get_kind(kind)
@@ -348,15 +382,23 @@ class CPolicy(ClassicalPolicy):
     """An exported controller's C code as a policy (SB3's ``predict``).
 
     Builds the folder's shared library with the system C compiler on first use, loads it with
-    :mod:`ctypes` and runs ``fohflc_<name>_step`` for every observation row, one caller-owned
+    `ctypes` and runs ``fohflc_<name>_step`` for every observation row, one caller-owned
     state struct per row (allocated here). Like the project's own sampled policies it resets a
     row's state where the observation time is 0 and refuses observations that are not
     ``control_dt`` apart. In float precision the observation is rounded to float before the
     call and the torques come back as float64.
 
-    :param folder: an export folder (``fohflc export --out DIR``)
-    :param cc: the C compiler (default ``$CC``, else ``cc``/``gcc``/``clang``)
-    :raises ValueError: not an export folder; no compiler (and no library built yet)
+    Parameters
+    ----------
+    folder
+        an export folder (``fohflc export --out DIR``)
+    cc
+        the C compiler (default ``$CC``, else ``cc``/``gcc``/``clang``)
+
+    Raises
+    ------
+    ValueError
+        not an export folder; no compiler (and no library built yet)
     """
 
     def __init__(self, folder: str | Path, cc: str | None = None) -> None:
@@ -433,7 +475,7 @@ class CPolicy(ClassicalPolicy):
 
 
 def compiler_available() -> bool:
-    """True if a C compiler is found (what :class:`CPolicy` needs for a folder not built yet)."""
+    """True if a C compiler is found (what `CPolicy` needs for a folder not built yet)."""
     from fohflc_gym.export import find_compiler
 
     return find_compiler() is not None

@@ -12,8 +12,8 @@ as one of
 - a path to a gains file, or a ``{name: value}`` mapping (``"__options__"`` may hold operator
   options).
 
-:func:`policy_from_gains` serves ``fohflc simulate --gains`` and the RL comparison
-(:func:`agents.rl.policies.classical_policy`).
+`policy_from_gains` serves ``fohflc simulate --gains`` and the RL comparison
+(`agents.rl.policies.classical_policy`).
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ from fohflc_gym.control.options import DEFAULT_OPTIONS, OperatorOptions
 from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
 
 MODELS_DIR = Path(__file__).resolve().parent / "models"
-#: The words :func:`policy_from_gains` takes besides a file or a mapping.
+#: The words `policy_from_gains` takes besides a file or a mapping.
 GAINS_WORDS = ("paper", "default", "tuned")
 
 
@@ -47,10 +47,13 @@ def tuned_gains_path(kind: str, control_dt: float) -> Path:
 def read_gains(path: str | Path, kind: str | None = None) -> tuple[str, dict[str, float]]:
     """``(kind, params)`` of a gains JSON file ``{"kind": ..., "params": {...}}``.
 
-    A file may also hold ``"options"`` (the :class:`~fohflc_gym.params.OperatorOptions` it was
-    tuned with); :func:`read_options` reads them.
+    A file may also hold ``"options"`` (the `fohflc_gym.params.OperatorOptions` it was
+    tuned with); `read_options` reads them.
 
-    :raises ValueError: no such file, malformed, a kind not registered, or not ``kind``
+    Raises
+    ------
+    ValueError
+        no such file, malformed, a kind not registered, or not ``kind``
     """
     path = Path(path)
     if not path.is_file():
@@ -91,17 +94,29 @@ def policy_from_gains(kind: str, gains: str | Path | Mapping[str, Any] = "defaul
                       options: OperatorOptions | None = None) -> SampledController:
     """The classical policy of ``kind`` with ``gains``.
 
-    :param kind: a registered controller kind (``"fohflc"``, ``"iohflc"``, ``"pid"``, ...)
-    :param gains: ``"paper"``, ``"default"``, ``"tuned"`` (see the module docstring), a gains
+    Parameters
+    ----------
+    kind
+        a registered controller kind (``"fohflc"``, ``"iohflc"``, ``"pid"``, ...)
+    gains
+        ``"paper"``, ``"default"``, ``"tuned"`` (see the module docstring), a gains
         JSON file (its kind must be ``kind``) or a ``{name: value}`` mapping
-    :param control_dt: the policy's sample period [s]; None (or ``timing="continuous"``): the
+    control_dt
+        the policy's sample period [s]; None (or ``timing="continuous"``): the
         policy's default, for an evaluation in ``continuous`` timing
-    :param torque_limit: output clip [N m] (``inf``: none)
-    :param timing: ``"sampled"`` or ``"continuous"``; in continuous timing ``control_dt`` is
+    torque_limit
+        output clip [N m] (``inf``: none)
+    timing
+        ``"sampled"`` or ``"continuous"``; in continuous timing ``control_dt`` is
         not the policy's (only the kernels' sampled sections depend on it)
-    :param options: operator options of kinds that take them; None: those recorded with the
+    options
+        operator options of kinds that take them; None: those recorded with the
         gains (a file's ``"options"``, a mapping's ``"__options__"``), else the defaults
-    :raises ValueError: unknown kind, missing file, wrong kind in the file, missing names
+
+    Raises
+    ------
+    ValueError
+        unknown kind, missing file, wrong kind in the file, missing names
     """
     spec = get_kind(kind)
     cls = policy_class(spec)

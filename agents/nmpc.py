@@ -10,7 +10,7 @@ At every control sample ``t`` (period ``control_dt``) the policy measures the st
 over ``N = horizon`` intervals of ``prediction_dt`` (default ``control_dt``), with
 ``t_k = t + k prediction_dt``, ``e_k = theta_ref(t_k) - theta_k`` [rad] and
 ``de_k = dtheta_ref(t_k) - dtheta_k`` [rad/s]. ``F`` is RK4 with ``integrator_steps`` sub-steps
-on eq. 1 of the *designer's model* (:class:`~fohflc_gym.control.model_based.DesignerModel`:
+on eq. 1 of the *designer's model* (`fohflc_gym.control.model_based.DesignerModel`:
 its plant, gravity mode included, and its payload schedule evaluated at ``t_k``, held over the
 interval), under a torque held over each interval (zero-order hold, as the env applies it).
 The reference over the horizon is the known reference ``trajectory`` (a preview: the scenario's
@@ -33,7 +33,7 @@ The NLP
 -------
 Direct multiple shooting: the decision variables are the states at the N + 1 nodes and the N
 torques; the shooting gaps are equality constraints, the torque limit box bounds on the torque
-variables. It is built once, symbolically, in :class:`NMPC`'s constructor (CasADi ``SX``); its
+variables. It is built once, symbolically, in `NMPC`'s constructor (CasADi ``SX``); its
 numeric parameters are the measured state (4), the reference positions and rates at the N + 1
 nodes (4 (N + 1)) and the payload of each interval (N) [kg].
 
@@ -56,7 +56,7 @@ Solve times
 -----------
 ``stats["solve_times"]`` holds the wall time (``time.perf_counter``) of every solve [s]: the
 parameters' evaluation (reference, payload) and the solver call, i.e. the time from the
-observation to the torque. :meth:`NMPC.solve_time_summary` reports the median, the 99th
+observation to the torque. `NMPC.solve_time_summary` reports the median, the 99th
 percentile and the maximum, the number of solves and failures, and ``real_time_feasible``:
 whether the p99 is below ``control_dt``, the budget a real-time loop would have. The times are
 of this Python process on this machine, not of an embedded target.
@@ -64,9 +64,9 @@ of this Python process on this machine, not of an embedded target.
 Timing
 ------
 NMPC is a sampled controller only (``NMPC.timing = "sampled"``): it acts at the env's samples
-and holds its torque in between. The ``continuous`` timing of :func:`fohflc_gym.evaluate
+and holds its torque in between. The ``continuous`` timing of `fohflc_gym.evaluate
 .evaluate` (the controller inside the ODE, at every RK4 stage) has no samples to solve at and
-is refused (:func:`check_timing`). :func:`evaluate_nmpc` runs one episode through
+is refused (`check_timing`). `evaluate_nmpc` runs one episode through
 ``TwoLinkArm-v0``.
 """
 
@@ -119,7 +119,7 @@ N_TORQUES = 2
 def dynamics(model: DesignerModel = DEFAULT_MODEL) -> ca.Function:
     """Eq. 1 of ``model``'s plant as a CasADi function ``f(x, tau, mo) -> dx/dt``.
 
-    The same formulas as :func:`fohflc_gym.plant.accel_coefs` (mass matrix, Coriolis,
+    The same formulas as `fohflc_gym.plant.accel_coefs` (mass matrix, Coriolis,
     friction, gravity switched by the plant's gravity mode, Cramer's rule), written once more
     symbolically so that the solver gets exact derivatives.
 
@@ -462,21 +462,21 @@ def evaluate_nmpc(policy: NMPC, scenario: str | Scenario = "nominal", deployment
     policy : NMPC
         The controller; its ``trajectory`` must be the scenario's.
     scenario : str or Scenario
-        One of :data:`fohflc_gym.scenarios.SCENARIOS` or a Scenario (default ``"nominal"``).
+        One of `fohflc_gym.scenarios.SCENARIOS` or a Scenario (default ``"nominal"``).
     deployment : Deployment, dict or None
-        Sensor and actuator conditions (:class:`~fohflc_gym.deployment.Deployment`); ``None``
+        Sensor and actuator conditions (`fohflc_gym.deployment.Deployment`); ``None``
         for the ideal ones. The env's noise comes from ``seed``, not ``noise_seed``.
     seed : int
         Seed of the env's reset.
     timing : str
-        ``"sampled"``; ``"continuous"`` raises ValueError (:func:`check_timing`).
+        ``"sampled"``; ``"continuous"`` raises ValueError (`check_timing`).
 
     Returns
     -------
     dict
         ``iae`` per link [rad s], ``cof``, ``diverged``, ``peak_torque`` per link [N m] of
         the applied torque, ``effort`` (int tau^2 dt) [N^2 m^2 s], ``torque_variation``
-        [N m], ``solve_time`` (:meth:`NMPC.solve_time_summary`) and ``failures``.
+        [N m], ``solve_time`` (`NMPC.solve_time_summary`) and ``failures``.
     """
     from fohflc_gym.episode import rollout
 

@@ -85,7 +85,7 @@ def add_deployment_arguments(p: argparse.ArgumentParser,
 
 def deployment_spec(args: argparse.Namespace) -> dict[str, Any] | None:
     """The conditions the user asked for, as a spec for
-    :meth:`fohflc_gym.deployment.Deployment.resolve` (None: ideal), not yet tied to a
+    `fohflc_gym.deployment.Deployment.resolve` (None: ideal), not yet tied to a
     control period."""
     from fohflc_gym.deployment import encoder_resolution
 
@@ -108,9 +108,12 @@ def deployment_spec(args: argparse.Namespace) -> dict[str, Any] | None:
 
 
 def resolve_deployment(args: argparse.Namespace, timing: str, control_dt: float | None):
-    """The :class:`~fohflc_gym.deployment.Deployment` of the options at ``control_dt`` [s].
+    """The `fohflc_gym.deployment.Deployment` of the options at ``control_dt`` [s].
 
-    :raises ValueError: conditions with ``timing="continuous"`` (they need samples), or a
+    Raises
+    ------
+    ValueError
+        conditions with ``timing="continuous"`` (they need samples), or a
         profile's delay without a control period, naming the option
     """
     from fohflc_gym.deployment import Deployment

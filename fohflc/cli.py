@@ -2,8 +2,8 @@
 train and evaluate learned policies, run the studies.
 
 This module is the one place where subcommands are registered: it imports each command module
-of :mod:`fohflc` and calls its ``add_subcommands``. A handler returns an exit code and raises
-:class:`ValueError` for bad input, which :func:`main` prints as one line with exit code 2.
+of `fohflc` and calls its ``add_subcommands``. A handler returns an exit code and raises
+`ValueError` for bad input, which `main` prints as one line with exit code 2.
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ Phases, each saved as soon as it finishes so an interrupted run loses nothing fi
 
 1. ``tune-<kind>``: cuckoo search (25 nests x 100 iterations for ``--budget paper``) of FOHFLC,
    IOHFLC and PID on the nominal scenario, checkpointed after every batch; then, beyond the
-   paper, of the model-based baselines ``ctc`` and ``pd-gravity`` (:data:`EXTENDED`) the same
+   paper, of the model-based baselines ``ctc`` and ``pd-gravity`` (`EXTENDED`) the same
    way (seeds after the paper's three, so the paper's part is unchanged);
 2. ``evaluate``: the tuned controllers and the paper's Table 4 gains on all 16 scenarios in
    ``continuous`` timing, and the tuned ones in ``sampled`` timing at 1e-4 s;
@@ -13,8 +13,8 @@ Phases, each saved as soon as it finishes so an interrupted run loses nothing fi
 3. ``report``: tables (Markdown and CSV; the baselines in their own ``beyond_paper`` table, apart
    from Tables 4-6), figures (PNG), ``report.md`` and ``results.json``.
 
-The numerics live in :mod:`fohflc_gym.evaluate` and :mod:`tuners`; this module orchestrates,
-formats and plots. :func:`add_subcommands` registers the ``reproduce`` subcommand.
+The numerics live in `fohflc_gym.evaluate` and `tuners`; this module orchestrates,
+formats and plots. `add_subcommands` registers the ``reproduce`` subcommand.
 """
 
 from __future__ import annotations
@@ -69,8 +69,12 @@ TABLES = {
 class Budget:
     """Cuckoo-search settings of one tuning.
 
-    :param n_nests: nests
-    :param n_iterations: iterations; evaluations: :meth:`tuners.cuckoo.CuckooSearch.budget_for`
+    Parameters
+    ----------
+    n_nests
+        nests
+    n_iterations
+        iterations; evaluations: `tuners.cuckoo.CuckooSearch.budget_for`
     """
 
     name: str
@@ -492,13 +496,21 @@ def reproduce(out: str | Path, budget: str = "paper", seed: int = 0, overwrite: 
               resume: bool = False, executor=None) -> dict:
     """Run every phase and write the report; returns ``results.json``'s content.
 
-    :param out: output folder
-    :param budget: ``"paper"`` (25 nests x 100 iterations per controller) or ``"quick"``
-    :param seed: seed of the three tuner runs (FOHFLC, IOHFLC, PID get seed, seed+1, seed+2)
-    :param overwrite: replace a previous run in ``out``
-    :param resume: continue an interrupted run in ``out`` from its finished phases and
+    Parameters
+    ----------
+    out
+        output folder
+    budget
+        ``"paper"`` (25 nests x 100 iterations per controller) or ``"quick"``
+    seed
+        seed of the three tuner runs (FOHFLC, IOHFLC, PID get seed, seed+1, seed+2)
+    overwrite
+        replace a previous run in ``out``
+    resume
+        continue an interrupted run in ``out`` from its finished phases and
         tuner checkpoints
-    :param executor: where tuner batches run (see :meth:`tuners.Tuner.minimize`)
+    executor
+        where tuner batches run (see `tuners.Tuner.minimize`)
     """
     from fohflc_gym.provenance import provenance
     from fohflc_gym.scenarios import get_scenario

@@ -1,4 +1,4 @@
-"""``fohflc train-rl`` and ``fohflc evaluate``: register them with :func:`add_subcommands`.
+"""``fohflc train-rl`` and ``fohflc evaluate``: register them with `add_subcommands`.
 
 ::
 
@@ -8,7 +8,7 @@
     args = parser.parse_args(argv)
     return args.func(args)          # an int exit code; ValueError for bad input
 
-Both handlers raise :class:`ValueError` for bad input (unknown algorithm, non-positive timesteps,
+Both handlers raise `ValueError` for bad input (unknown algorithm, non-positive timesteps,
 a policy file that does not exist or was trained for other spaces); ``fohflc``'s ``main`` turns
 it into exit code 2. Registering them needs no ``rl`` extra: without it (stable-baselines3,
 torch, pyyaml) both commands are listed and fail with one line naming ``pip install -e ".[rl]"``.
@@ -179,7 +179,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
     """Register ``train-rl`` and ``evaluate`` on an argparse subparsers object.
 
-    :param subparsers: the result of ``parser.add_subparsers(...)``
+    Parameters
+    ----------
+    subparsers
+        the result of ``parser.add_subparsers(...)``
     """
     fmt = argparse.ArgumentDefaultsHelpFormatter
     t = subparsers.add_parser(

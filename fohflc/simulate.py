@@ -1,6 +1,6 @@
 """``fohflc simulate``: run one controller on one scenario; write JSON, CSV and a plot.
 
-Register it with :func:`add_subcommands`; its handler raises :class:`ValueError` for bad input,
+Register it with `add_subcommands`; its handler raises `ValueError` for bad input,
 which ``fohflc``'s ``main`` turns into exit code 2.
 """
 

@@ -1,7 +1,7 @@
-"""``fohflc tune`` and ``fohflc compare-tuners``: the tuners of :mod:`tuners` on the core's
-tuning objective (:class:`fohflc_gym.objective.ControllerObjective`).
+"""``fohflc tune`` and ``fohflc compare-tuners``: the tuners of `tuners` on the core's
+tuning objective (`fohflc_gym.objective.ControllerObjective`).
 
-Wire them into a program with :func:`add_subcommands` (``fohflc.cli`` does)::
+Wire them into a program with `add_subcommands` (``fohflc.cli`` does)::
 
     sub = parser.add_subparsers(dest="command", required=True)
     fohflc.tune.add_subcommands(sub)
@@ -56,7 +56,7 @@ def _settings(items: list[str] | None, prefixed: bool) -> dict:
 
 
 #: ``fohflc tune --objective``: the COF of one scenario, or the robust objective
-#: (:class:`fohflc_gym.objective.ScenarioSetObjective`) over a design set of scenarios x noise
+#: (`fohflc_gym.objective.ScenarioSetObjective`) over a design set of scenarios x noise
 #: seeds, its mean or its worst case.
 OBJECTIVES = {"nominal": None, "scenarios-mean": "mean", "scenarios-worst": "max"}
 
@@ -125,7 +125,7 @@ def _objective_record(f, objective: str) -> dict:
 
 
 def _conditions(f, **extra) -> dict:
-    """The physical and numerical conditions of a run, for :func:`fohflc_gym.provenance`."""
+    """The physical and numerical conditions of a run, for `fohflc_gym.provenance`."""
     if _is_robust(f):  # the parts share every condition but the scenario and noise seed
         rec = _conditions(f.parts[0], **extra)
         rec["deployment"] = {**rec["deployment"], "noise_seed": list(f.noise_seeds)}
@@ -162,7 +162,7 @@ def _module_specs(args: argparse.Namespace) -> list[str]:
 
 
 def _origins(names) -> dict:
-    """Where each tuner comes from and its version (:func:`tuners.origin`), for provenance."""
+    """Where each tuner comes from and its version (`tuners.origin`), for provenance."""
     import tuners
 
     return {t: tuners.origin(t) for t in names}

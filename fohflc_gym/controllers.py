@@ -1,9 +1,9 @@
 """The public face of the compiled control laws (hybrid fuzzy FOHFLC/IOHFLC and PID).
 
-The kernels and the packed tuple they read are described in :mod:`fohflc_gym.control.kernels`;
-each kind's packing lives in its own module (:mod:`fohflc_gym.control.hybrid`,
-:mod:`fohflc_gym.control.pid`). This module keeps the names callers import — :func:`pack` and
-:data:`KIND_CODES`, which read the kind registry (:mod:`fohflc_gym.control`), and the kernels.
+The kernels and the packed tuple they read are described in `fohflc_gym.control.kernels`;
+each kind's packing lives in its own module (`fohflc_gym.control.hybrid`,
+`fohflc_gym.control.pid`). This module keeps the names callers import — `pack` and
+`KIND_CODES`, which read the kind registry (`fohflc_gym.control`), and the kernels.
 """
 
 from __future__ import annotations
@@ -43,11 +43,18 @@ def pack(params, options: OperatorOptions = DEFAULT_OPTIONS, control_dt: float =
          torque_limit: float = np.inf, sampled: bool = True) -> Packed:
     """Pack one parameter set for the kernels (``control_dt`` sets the Tustin discretisation).
 
-    :param params: the parameters of a registered kind (hybrid for FOHFLC/IOHFLC, PID, ...)
-    :param options: operator realisation and coupling
-    :param control_dt: sample period of the ``sampled`` realisation [s]
-    :param torque_limit: the controller's output is clipped to +-torque_limit [N m]
-    :param sampled: also build the sampled sections; the Tustin design costs ~1 ms per
+    Parameters
+    ----------
+    params
+        the parameters of a registered kind (hybrid for FOHFLC/IOHFLC, PID, ...)
+    options
+        operator realisation and coupling
+    control_dt
+        sample period of the ``sampled`` realisation [s]
+    torque_limit
+        the controller's output is clipped to +-torque_limit [N m]
+    sampled
+        also build the sampled sections; the Tustin design costs ~1 ms per
         operator, which a tuner evaluating in ``continuous`` timing need not pay
     """
     return kind_of(params).pack(params, options, control_dt, torque_limit, sampled)

@@ -2,10 +2,10 @@
 
 The paper's world has perfect sensing and an ideal actuator. A real controller reads an encoder
 (angles quantised to its resolution), a rate sensor with noise, sees its measurements late, and
-drives motors whose torque cannot jump. :class:`Deployment` holds these conditions; the engine
-applies them in one place (:func:`fohflc_gym.engine.measure` and
-:func:`fohflc_gym.engine.actuate`), so ``TwoLinkArm-v0``, :func:`fohflc_gym.evaluate.evaluate`,
-:func:`~fohflc_gym.evaluate.evaluate_batch` and the tuning objective give the same numbers.
+drives motors whose torque cannot jump. `Deployment` holds these conditions; the engine
+applies them in one place (`fohflc_gym.engine.measure` and
+`fohflc_gym.engine.actuate`), so ``TwoLinkArm-v0``, `fohflc_gym.evaluate.evaluate`,
+`fohflc_gym.evaluate.evaluate_batch` and the tuning objective give the same numbers.
 
 At each control sample ``j`` (time ``j * control_dt``), in this order:
 
@@ -33,11 +33,11 @@ a batch sees the same noise (common random numbers, so tuners compare like with 
 The conditions need a sampled controller: continuous timing (the controller inside the ODE)
 refuses any but the ideal ones.
 
-Named profiles (:data:`PROFILES`, :meth:`Deployment.from_profile`): ``industrial`` (a 16-bit
+Named profiles (`PROFILES`, `Deployment.from_profile`): ``industrial`` (a 16-bit
 encoder, half a count of angle noise, 5 mrad/s of rate noise, a one-period delay, a 1e4 N m/s
 slew), ``hobby`` (12 bits, ten times the noise, 2e3 N m/s, one period) and ``ideal`` (sampling
 alone). The delay of a profile is a number of control periods, so a profile with a delay is a
-:class:`Deployment` only at a given ``control_dt``::
+`Deployment` only at a given ``control_dt``::
 
     from fohflc_gym.deployment import Deployment, encoder_resolution
 
@@ -82,8 +82,15 @@ def encoder_resolution(bits: int) -> float:
     """The angle quantum of an absolute encoder of ``bits`` bits per turn: ``2 pi / 2**bits``
     [rad] (16 bits: 9.59e-5 rad).
 
-    :param bits: resolution of the encoder, an integer in [1, 64]
-    :raises ValueError: ``bits`` is not an integer in [1, 64]
+    Parameters
+    ----------
+    bits
+        resolution of the encoder, an integer in [1, 64]
+
+    Raises
+    ------
+    ValueError
+        ``bits`` is not an integer in [1, 64]
     """
     if isinstance(bits, (bool, np.bool_)) or not isinstance(bits, (int, np.integer)) \
             or not 1 <= bits <= 64:
@@ -96,11 +103,18 @@ def encoder_resolution(bits: int) -> float:
 class Deployment:
     """Sensor and actuator conditions of a sampled controller (module docstring).
 
-    :param torque_rate_limit: actuator slew limit [N m/s], > 0; ``inf`` for none
-    :param encoder_resolution: angle quantum [rad], >= 0; 0 for none
-    :param sensor_noise: standard deviations (angle [rad], rate [rad/s]), >= 0
-    :param delay: measurement delay [s], >= 0, a whole number of control periods
-    :param noise_seed: seed of the evaluator's noise generator (the env uses its own)
+    Parameters
+    ----------
+    torque_rate_limit
+        actuator slew limit [N m/s], > 0; ``inf`` for none
+    encoder_resolution
+        angle quantum [rad], >= 0; 0 for none
+    sensor_noise
+        standard deviations (angle [rad], rate [rad/s]), >= 0
+    delay
+        measurement delay [s], >= 0, a whole number of control periods
+    noise_seed
+        seed of the evaluator's noise generator (the env uses its own)
     """
 
     torque_rate_limit: float = math.inf
@@ -133,7 +147,7 @@ class Deployment:
 
     @classmethod
     def coerce(cls, value) -> Deployment:
-        """``None`` -> :data:`IDEAL`; a dict -> ``Deployment(**dict)``; a Deployment as is."""
+        """``None`` -> `IDEAL`; a dict -> ``Deployment(**dict)``; a Deployment as is."""
         if value is None:
             return IDEAL
         if isinstance(value, Deployment):
@@ -150,13 +164,22 @@ class Deployment:
     @classmethod
     def from_profile(cls, name: str, control_dt: float | None = None,
                      noise_seed: int = 0) -> Deployment:
-        """The conditions of a named profile of :data:`PROFILES`.
+        """The conditions of a named profile of `PROFILES`.
 
-        :param name: ``"industrial"``, ``"hobby"`` or ``"ideal"``
-        :param control_dt: the controller's sample period [s]; needed by a profile with a
+        Parameters
+        ----------
+        name
+            ``"industrial"``, ``"hobby"`` or ``"ideal"``
+        control_dt
+            the controller's sample period [s]; needed by a profile with a
             delay (its delay is a number of control periods)
-        :param noise_seed: seed of the evaluator's noise generator
-        :raises ValueError: an unknown profile, or a profile with a delay and no ``control_dt``
+        noise_seed
+            seed of the evaluator's noise generator
+
+        Raises
+        ------
+        ValueError
+            an unknown profile, or a profile with a delay and no ``control_dt``
         """
         if not isinstance(name, str) or name not in PROFILES:
             raise ValueError(f"profile must be one of {list(PROFILES)}, got {name!r}")
@@ -175,13 +198,21 @@ class Deployment:
 
     @classmethod
     def resolve(cls, spec, control_dt: float | None = None) -> Deployment:
-        """Conditions from what a user gave: ``None`` (ideal), a :class:`Deployment`, a
+        """Conditions from what a user gave: ``None`` (ideal), a `Deployment`, a
         profile name, or a dict of fields with an optional ``"profile"`` whose values the
         other keys replace (``{"profile": "industrial", "delay": 0.0}``).
 
-        :param spec: the conditions, as above
-        :param control_dt: the sample period [s] a profile's delay is counted in
-        :raises ValueError: an unknown profile or key, a profile with a delay and no
+        Parameters
+        ----------
+        spec
+            the conditions, as above
+        control_dt
+            the sample period [s] a profile's delay is counted in
+
+        Raises
+        ------
+        ValueError
+            an unknown profile or key, a profile with a delay and no
             ``control_dt``, or a field out of range (named)
         """
         if spec is None or isinstance(spec, Deployment):

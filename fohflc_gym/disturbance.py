@@ -15,9 +15,15 @@ from numba import njit
 @dataclass(frozen=True)
 class Disturbance:
     """:param amplitude: [N m]
-    :param omega: angular frequency [rad/s]
-    :param links: the links it acts on, a subset of (1, 2)
-    :param phase: [rad]
+
+    Parameters
+    ----------
+    omega
+        angular frequency [rad/s]
+    links
+        the links it acts on, a subset of (1, 2)
+    phase
+        [rad]
     """
 
     amplitude: float = 0.0

@@ -2,22 +2,22 @@
 
 The ODE state is a flat float64 vector ``x = [theta1, theta2, dtheta1, dtheta2, xc...]``: the
 plant's four states followed by any controller states (operator sections, integrators). Its
-right-hand side :func:`system_deriv` applies the torque
+right-hand side `system_deriv` applies the torque
 
     tau = tau_hold + controller(t, x) + disturbance(t)                              (eq. 6)
 
 where ``tau_hold`` is a torque held constant over the step (zero-order hold, one env step) and
 ``controller`` is evaluated at every RK4 stage from the states it owns (the ``continuous``
 timing of docs/design.md). ``ctrl_kind == 0`` means no controller inside the ODE: the plant under a
-held torque, which is what one Gymnasium step is. The same :func:`rk4_step` advances both.
+held torque, which is what one Gymnasium step is. The same `rk4_step` advances both.
 
 Scenario data reach the kernels as flat float64 tables built by the ``as_array`` methods of
-:class:`~fohflc_gym.plant.PlantParams`, :class:`~fohflc_gym.payload.PayloadSchedule`,
-:class:`~fohflc_gym.disturbance.Disturbance` and :class:`~fohflc_gym.trajectory.Trajectory`,
+`fohflc_gym.plant.PlantParams`, `fohflc_gym.payload.PayloadSchedule`,
+`fohflc_gym.disturbance.Disturbance` and `fohflc_gym.trajectory.Trajectory`,
 so one compiled variant serves every scenario.
 
 Errors are ``e = theta_ref - theta``. The IAE of each link is integrated by the trapezoidal
-rule on the ``sim_dt`` grid, the same rule :func:`fohflc_gym.metrics.iae` applies to a
+rule on the ``sim_dt`` grid, the same rule `fohflc_gym.metrics.iae` applies to a
 recorded series, so an env episode's return and the metrics agree to rounding.
 """
 
@@ -71,7 +71,7 @@ TD_REF, TD_DIST, TD_PLANT = 0, 6, 8
 @njit(cache=True, inline="always")
 def time_data(t: float, plant_p: np.ndarray, pay_tab: np.ndarray, dist_tab: np.ndarray,
               traj_tab: np.ndarray) -> tuple:
-    """The time-only inputs of :func:`system_deriv` at ``t`` (layout ``TD_*`` above)."""
+    """The time-only inputs of `system_deriv` at ``t`` (layout ``TD_*`` above)."""
     r = reference(t, traj_tab)
     d1, d2 = disturbance_at(t, dist_tab)
     pc = plant_coefs(plant_p, payload_at(t, pay_tab))
@@ -81,7 +81,7 @@ def time_data(t: float, plant_p: np.ndarray, pay_tab: np.ndarray, dist_tab: np.n
 @njit(cache=True, inline="always")
 def system_deriv_td(x: np.ndarray, tau1: float, tau2: float, plant_p: np.ndarray, td: tuple,
                     ctrl_kind: int, ctrl: tuple, dx: np.ndarray) -> tuple[float, float]:
-    """:func:`system_deriv` from precomputed :func:`time_data` ``td``."""
+    """`system_deriv` from precomputed `time_data` ``td``."""
     u1, u2 = tau1, tau2
     if ctrl_kind != 0:
         c1, c2 = continuous_torque(ctrl_kind, x, td, ctrl, dx)
@@ -113,7 +113,7 @@ def system_deriv(t: float, x: np.ndarray, tau1: float, tau2: float, plant_p: np.
 def rk4_step_td(x: np.ndarray, dt: float, tau1: float, tau2: float, plant_p: np.ndarray,
                 td0: tuple, td_half: tuple, td1: tuple, ctrl_kind: int, ctrl: tuple,
                 work: np.ndarray, out: np.ndarray) -> tuple[float, float]:
-    """:func:`rk4_step` from the :func:`time_data` at t, t + dt/2 and t + dt."""
+    """`rk4_step` from the `time_data` at t, t + dt/2 and t + dt."""
     n = x.shape[0]
     k1, k2, k3, k4, xs = work[0], work[1], work[2], work[3], work[4]
     h2 = 0.5 * dt
@@ -158,7 +158,7 @@ def rk4_step(t: float, x: np.ndarray, dt: float, tau1: float, tau2: float, plant
 @njit(cache=True, inline="always")
 def next_time_data(k: int, sim_dt: float, t_end: float, td_end: tuple, plant_p: np.ndarray,
                    pay_tab: np.ndarray, dist_tab: np.ndarray, traj_tab: np.ndarray) -> tuple:
-    """The :func:`time_data` at step ``k``, ``t = k * sim_dt``: the step's own ``td_end`` when
+    """The `time_data` at step ``k``, ``t = k * sim_dt``: the step's own ``td_end`` when
     its end time ``t_end`` (``t + dt``, rounded) is the same double, else computed."""
     t = k * sim_dt
     if t == t_end:
@@ -206,7 +206,7 @@ def measure(obs: np.ndarray, j: int, dep: np.ndarray, noise: np.ndarray,
     """Turn a true observation row into what a sampled controller measures at sample ``j``.
 
     Encoder quantisation, sensor noise (``noise``: this sample's 4 standard normals) and a
-    delay of ``hist.shape[0] - 1`` samples, as :mod:`fohflc_gym.deployment` specifies; the
+    delay of ``hist.shape[0] - 1`` samples, as `fohflc_gym.deployment` specifies; the
     errors are recomputed from the measured angles and rates and the true reference. ``hist``
     is the ring buffer of past measurements (filled with the first at ``j = 0``).
     """
@@ -252,14 +252,14 @@ def actuate(u1: float, u2: float, torque_limit: float, dep: np.ndarray,
 @njit(cache=True)
 def measure_arm(obs: np.ndarray, j: int, dep: np.ndarray, noise: np.ndarray,
                 hist: np.ndarray) -> None:
-    """:func:`measure` for the env (one arm, called from Python)."""
+    """`measure` for the env (one arm, called from Python)."""
     measure(obs, j, dep, noise, hist)
 
 
 @njit(cache=True)
 def actuate_arm(tau: np.ndarray, torque_limit: float, dep: np.ndarray,
                 u_prev: np.ndarray) -> None:
-    """:func:`actuate` for the env: ``tau`` (2,) is replaced by the applied torque."""
+    """`actuate` for the env: ``tau`` (2,) is replaced by the applied torque."""
     tau[0], tau[1] = actuate(tau[0], tau[1], torque_limit, dep, u_prev)
 
 
@@ -327,7 +327,7 @@ def step_arms(X, K, tau, n_sub, n_end, sim_dt, plant_p, pay_tab, dist_tab, traj_
 @njit(cache=True, parallel=True)
 def step_arms_parallel(X, K, tau, n_sub, n_end, sim_dt, plant_p, pay_tab, dist_tab, traj_tab,
                        max_angle, max_rate, ctrl, work, iae, diverged, obs) -> None:
-    """:func:`step_arms` spread over cores with ``prange``."""
+    """`step_arms` spread over cores with ``prange``."""
     for i in prange(X.shape[0]):
         _step_one(i, X, K, tau, n_sub, n_end, sim_dt, plant_p, pay_tab, dist_tab, traj_tab,
                   max_angle, max_rate, ctrl, work, iae, diverged, obs)
@@ -420,12 +420,12 @@ def run_sampled(kind, ctrl, n_sos, x0, n_end, n_sub, sim_dt, plant_p, pay_tab, d
                 stride, w1, w2, bound, out) -> None:
     """One run with the controller sampled every ``n_sub`` RK4 steps, torque held between.
 
-    The controller sees what :func:`measure` makes of the state and its torque goes through
-    :func:`actuate` (``dep``: the deployment array, ``noise``: (samples, 4) standard normals,
+    The controller sees what `measure` makes of the state and its torque goes through
+    `actuate` (``dep``: the deployment array, ``noise``: (samples, 4) standard normals,
     or (0, 4) without noise); with ``dep[DEP_ACTIVE] == 0`` neither changes anything. The
     series and the IAE are of the true errors.
 
-    Early stopping as in :func:`run_continuous`, checked after each control step's IAE update.
+    Early stopping as in `run_continuous`, checked after each control step's IAE update.
 
     This is exactly what stepping ``TwoLinkArm-v0`` with a classical policy does, operation for
     operation, so both give the same IAE to rounding.
@@ -487,8 +487,8 @@ def run_batch(kind, P, SEC, SOS, rules7, rules3, n_states, n_sos, timing, x0, n_
     """Run every candidate (row of P, SEC, SOS), in parallel over candidates.
 
     Candidate ``i`` stops early once its partial COF exceeds ``BOUND[i]`` (``inf``: runs to the
-    end); see :func:`run_continuous`. ``dep`` and ``noise`` (the deployment conditions, shared
-    by all candidates) apply in sampled timing; see :func:`run_sampled`.
+    end); see `run_continuous`. ``dep`` and ``noise`` (the deployment conditions, shared
+    by all candidates) apply in sampled timing; see `run_sampled`.
     """
     for i in prange(P.shape[0]):
         ctrl = (P[i], SEC[i], SOS[i], rules7, rules3)

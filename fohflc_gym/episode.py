@@ -13,13 +13,22 @@ from fohflc_gym import metrics
 class Episode:
     """Recorded episode at the env's control rate; arrays have one row per sample.
 
-    :param t: sample times [s], shape (T,)
-    :param q: joint angles [rad], (T, 2)
-    :param q_ref: reference angles [rad], (T, 2)
-    :param e: tracking errors [rad], (T, 2)
-    :param tau: torque applied over the step that starts at each sample [N m], (T, 2)
-    :param ret: undiscounted return (= -COF)
-    :param info: the env's final ``info``
+    Parameters
+    ----------
+    t
+        sample times [s], shape (T,)
+    q
+        joint angles [rad], (T, 2)
+    q_ref
+        reference angles [rad], (T, 2)
+    e
+        tracking errors [rad], (T, 2)
+    tau
+        torque applied over the step that starts at each sample [N m], (T, 2)
+    ret
+        undiscounted return (= -COF)
+    info
+        the env's final ``info``
     """
 
     t: np.ndarray
@@ -46,7 +55,7 @@ class Episode:
 
     @classmethod
     def from_result(cls, result, scenario) -> Episode:
-        """An episode view of an :class:`~fohflc_gym.evaluate.EvalResult` with series."""
+        """An episode view of an `fohflc_gym.evaluate.EvalResult` with series."""
         from fohflc_gym.scenarios import get_scenario
 
         if result.e is None:

@@ -1,7 +1,7 @@
 """Closed-loop evaluation of classical controllers: one at a time or whole populations.
 
 ``evaluate(controller, scenario)`` and ``evaluate_batch(kind, X, scenario)`` run the same compiled
-loop (:func:`fohflc_gym.engine.run_batch`, parallel over candidates). Two timings (docs/design.md):
+loop (`fohflc_gym.engine.run_batch`, parallel over candidates). Two timings (docs/design.md):
 
 ``continuous`` (default)
     The closed loop is one ODE — plant, operator sections, integrators — integrated by RK4 at
@@ -10,17 +10,17 @@ loop (:func:`fohflc_gym.engine.run_batch`, parallel over candidates). Two timing
     Zero-order hold at ``control_dt``; operators discretised by Tustin. Identical, operation for
     operation, to stepping ``TwoLinkArm-v0`` with the policy at the same ``control_dt``, with
     the same deployment conditions (``deployment=``: slew limit, encoder, sensor noise, delay;
-    :mod:`fohflc_gym.deployment`).
+    `fohflc_gym.deployment`).
 
 Controller outputs are clipped to +-``torque_limit``, by default
-:data:`~fohflc_gym.validation.DEFAULT_TORQUE_LIMIT` (20 N m), the env's action bound, so a
+`fohflc_gym.validation.DEFAULT_TORQUE_LIMIT` (20 N m), the env's action bound, so a
 policy scores the same here as stepped through ``TwoLinkArm-v0``; pass ``torque_limit=np.inf``
 for the unlimited actuator of the paper's world. ``limit_reached`` says whether a run hit it.
 
-Every argument is checked (:mod:`fohflc_gym.validation`) before any work starts.
+Every argument is checked (`fohflc_gym.validation`) before any work starts.
 
 A diverging candidate is a result: ``diverged`` is set, ``t_end`` says when, and ``cof`` is the
-finite :func:`~fohflc_gym.metrics.divergence_penalty`.
+finite `fohflc_gym.metrics.divergence_penalty`.
 """
 
 from __future__ import annotations
@@ -56,24 +56,39 @@ LIMIT_RTOL = 1e-12
 class BatchResult:
     """Per-candidate results, arrays of length n.
 
-    :param iae: (n, 2) IAE per link [rad s] (up to divergence for a diverged candidate)
-    :param cof: (n,) weighted COF (eq. 13), or the divergence penalty
-    :param diverged: (n,) bool
-    :param t_end: (n,) time the run ended [s] (the duration unless diverged)
-    :param peak_torque: (n, 2) peak absolute controller torque per link [N m]
-    :param limit_reached: (n,) bool, a link's peak torque reached the torque limit
+    Parameters
+    ----------
+    iae
+        (n, 2) IAE per link [rad s] (up to divergence for a diverged candidate)
+    cof
+        (n,) weighted COF (eq. 13), or the divergence penalty
+    diverged
+        (n,) bool
+    t_end
+        (n,) time the run ended [s] (the duration unless diverged)
+    peak_torque
+        (n, 2) peak absolute controller torque per link [N m]
+    limit_reached
+        (n,) bool, a link's peak torque reached the torque limit
         (``peak >= limit * (1 - 1e-12)``, so the clip was active); never with ``inf``
-    :param stopped_early: (n,) bool, the run was stopped because its partial COF exceeded its
+    stopped_early
+        (n,) bool, the run was stopped because its partial COF exceeded its
         ``stop_above`` bound; its ``cof`` is then only a lower bound of the full run's (and
         ``iae``, ``peak_torque``, ``t_end`` are those of the partial run)
-    :param effort: (n,) control effort ``int (tau1^2 + tau2^2) dt`` [N^2 m^2 s] of the applied
+    effort
+        (n,) control effort ``int (tau1^2 + tau2^2) dt`` [N^2 m^2 s] of the applied
         torque (rectangle rule: per RK4 step in continuous timing, per held sample in sampled)
-    :param torque_variation: (n,) total variation ``sum |tau_k - tau_{k-1}|`` over both links
+    torque_variation
+        (n,) total variation ``sum |tau_k - tau_{k-1}|`` over both links
         [N m], from 0 at the start: large when the torque chatters
-    :param t: (T,) sample times of the series, if requested
-    :param e: (n, T, 2) tracking errors [rad], if requested
-    :param tau: (n, T, 2) controller torques [N m], if requested
-    :param config: what produced it (scenario, timing, sim_dt, control_dt, torque_limit,
+    t
+        (T,) sample times of the series, if requested
+    e
+        (n, T, 2) tracking errors [rad], if requested
+    tau
+        (n, T, 2) controller torques [N m], if requested
+    config
+        what produced it (scenario, timing, sim_dt, control_dt, torque_limit,
         weights, ...)
     """
 
@@ -113,7 +128,7 @@ class BatchResult:
 
 @dataclass
 class EvalResult:
-    """Results of one run (fields as in :class:`BatchResult`, without the candidate axis)."""
+    """Results of one run (fields as in `BatchResult`, without the candidate axis)."""
 
     iae: np.ndarray
     cof: float
@@ -137,7 +152,7 @@ class EvalResult:
 
 @dataclass(frozen=True)
 class _Conditions:
-    """Checked run settings (what :func:`_conditions` returns)."""
+    """Checked run settings (what `_conditions` returns)."""
 
     sc: Scenario
     timing: str
@@ -267,11 +282,11 @@ def run_packed(packed: list[Packed], scenario="nominal", timing: str = "continuo
     Parameters
     ----------
     packed : list of Packed
-        Controllers of one kind from :func:`fohflc_gym.controllers.pack`, packed for this
+        Controllers of one kind from `fohflc_gym.controllers.pack`, packed for this
         timing and ``control_dt``. The packed output clip is the controller's own; in
         ``sampled`` timing the loop also clips to ``torque_limit``.
     scenario, timing, control_dt
-        As in :func:`evaluate_batch`.
+        As in `evaluate_batch`.
     sim_dt : float, optional
         RK4 step [s] (default: the scenario's); must divide the duration into whole steps.
     torque_limit : float
@@ -298,7 +313,7 @@ def run_packed(packed: list[Packed], scenario="nominal", timing: str = "continuo
         ignored. A run that is not stopped is bit-identical to one without a bound.
     deployment : Deployment or dict, optional
         Sensor and actuator conditions of the sampled controller (slew limit, encoder, noise,
-        delay; :mod:`fohflc_gym.deployment`), the same for every candidate; ``None``: ideal.
+        delay; `fohflc_gym.deployment`), the same for every candidate; ``None``: ideal.
         Sampled timing only. The IAE and the series are of the true errors.
 
     Returns
@@ -331,7 +346,7 @@ def evaluate_batch(kind: str, X, scenario="nominal", timing: str = "continuous",
     X : array_like, shape (n, d)
         Parameter vectors (d = 18, 14, 6, 6, 4) of finite real numbers.
     scenario : str or Scenario
-        One of the 16 names or a :class:`~fohflc_gym.scenarios.Scenario`.
+        One of the 16 names or a `fohflc_gym.scenarios.Scenario`.
     timing : {"continuous", "sampled"}
     control_dt : float, optional
         Sample period for ``sampled`` timing [s], a whole multiple of ``sim_dt`` (default:
@@ -339,7 +354,7 @@ def evaluate_batch(kind: str, X, scenario="nominal", timing: str = "continuous",
     options : OperatorOptions
         Oustaloup band and order, integral realisation, coupling.
     sim_dt, weights, x0, return_series, series_dt, max_angle, max_rate, stop_above, deployment
-        See :func:`run_packed`.
+        See `run_packed`.
     torque_limit : float
         Clip of the controller output [N m]; default ``DEFAULT_TORQUE_LIMIT`` (20 N m, the
         env's action bound); ``np.inf`` for an unlimited actuator.
@@ -366,12 +381,12 @@ def evaluate_batch(kind: str, X, scenario="nominal", timing: str = "continuous",
                             max_rate, stop_above, deployment)
 
 
-#: Keywords :func:`evaluate` takes for a policy that is not a compiled kind.
+#: Keywords `evaluate` takes for a policy that is not a compiled kind.
 POLICY_KEYWORDS = ("torque_limit", "deployment", "weights", "sim_dt", "return_series")
 
 
 def _evaluate_policy(policy, scenario, timing, control_dt, kwargs) -> EvalResult:
-    """One env episode of a ``predict`` policy, as an :class:`EvalResult` (sampled timing)."""
+    """One env episode of a ``predict`` policy, as an `EvalResult` (sampled timing)."""
     from fohflc_gym.envs.two_link_arm import TwoLinkArmEnv
     from fohflc_gym.episode import rollout
 
@@ -446,7 +461,7 @@ def evaluate(controller, scenario="nominal", timing: str = "continuous",
              control_dt: float | None = None, **kwargs) -> EvalResult:
     """Evaluate one classical controller (an ``agents`` policy of any registered kind).
 
-    Takes the same keywords as :func:`evaluate_batch` (but ``template``); the controller's own
+    Takes the same keywords as `evaluate_batch` (but ``template``); the controller's own
     parameters (all of them: a model-based controller's designer's model too) and operator
     options are used, and its torque limit unless ``torque_limit`` is given. A policy's limit
     defaults to ``DEFAULT_TORQUE_LIMIT`` (20 N m, the env's action bound), so a policy scores

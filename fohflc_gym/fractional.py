@@ -9,12 +9,12 @@ two realisations of every operator, one per controller timing of the specificati
 
 ``continuous``
     A cascade of first-order sections in state space, to be integrated together with the plant by
-    a fixed-step RK4 (:meth:`FractionalOperator.continuous_sections` and the compiled kernel
-    :func:`cascade_output_and_deriv`).
+    a fixed-step RK4 (`FractionalOperator.continuous_sections` and the compiled kernel
+    `cascade_output_and_deriv`).
 ``sampled``
     Zero-order-hold control at period ``T``: the continuous operator discretised by Tustin and run
-    as float64 second-order sections in transposed direct form II (:meth:`FractionalOperator.sos`
-    and the compiled kernel :func:`sos_step`). The direct ``(b, a)`` form is never used: at order
+    as float64 second-order sections in transposed direct form II (`FractionalOperator.sos`
+    and the compiled kernel `sos_step`). The direct ``(b, a)`` form is never used: at order
     11 its coefficients cannot represent poles clustered near ``z = 1`` in float64.
 
 Operator realisations (``c`` is the order, ``0 < c <= 1``):
@@ -24,8 +24,8 @@ Operator realisations (``c`` is the order, ``0 < c <= 1``):
   integral action is exact at DC; ``integral="plain"``: Oustaloup ``s^(-c)``, whose DC gain is
   only ``wb^(-c)``;
 - ``c == 1``: the exact integer operator. Continuous: ``1/s`` for the integral; the derivative has
-  no proper state-space form, so :meth:`~FractionalOperator.continuous_sections` raises
-  :class:`ExactDerivativeError` and the closed-loop kernel must use the analytic error rate
+  no proper state-space form, so `FractionalOperator.continuous_sections` raises
+  `ExactDerivativeError` and the closed-loop kernel must use the analytic error rate
   (``FractionalOperator.is_exact_derivative`` tells the caller). Sampled: the derivative is the
   backward difference ``(1 - z^-1)/T`` of the paper's eqs. 2 and 4, the integral the trapezoid
   (Tustin) rule ``T/2 (1 + z^-1)/(1 - z^-1)``.
@@ -38,7 +38,7 @@ stays within ``[sqrt(z/p), sqrt(p/z)]`` and every signal along the cascade stays
 the input. The gain left over is ``wh^c * prod sqrt(z/p) = (wb wh)^(c/2)``, which is exactly 1
 for the default band ``[1e-3, 1e3]`` rad/s. In the sampled form the factors are paired into
 second-order sections slowest-with-fastest, so no section holds two poles near ``z = 1`` (see
-:meth:`FractionalOperator.sos`).
+`FractionalOperator.sos`).
 
 Low-frequency behaviour of the integrals (below ``wb``): the exact-dc realisation tends to
 ``wb^(1-c) / s``, a true integrator whose step response grows with slope ``wb^(1-c)`` for
@@ -181,7 +181,7 @@ def cascade_output_and_deriv(
     x : ndarray of float64, shape (m,)
         State of the cascade (may be a view into a larger state vector).
     sec : ndarray of float64, shape (m, 3), C-contiguous
-        Columns ``(b1, b0, p)`` from :meth:`FractionalOperator.continuous_sections`; ``p`` in
+        Columns ``(b1, b0, p)`` from `FractionalOperator.continuous_sections`; ``p`` in
         rad/s.
     gain : float
         Overall gain applied to the cascade's output.
@@ -213,7 +213,7 @@ def sos_step(u: float, sos: np.ndarray, zi: np.ndarray) -> float:
     u : float
         Input sample.
     sos : ndarray of float64, shape (m, 6)
-        Rows ``(b0, b1, b2, 1, a1, a2)`` as :meth:`FractionalOperator.sos` returns them
+        Rows ``(b0, b1, b2, 1, a1, a2)`` as `FractionalOperator.sos` returns them
         (``a0 = 1`` is assumed, not read).
     zi : ndarray of float64, shape (m, 2)
         Section states, updated in place (may be a view). Zeros is the state at rest (zero input
@@ -237,7 +237,7 @@ def sos_step(u: float, sos: np.ndarray, zi: np.ndarray) -> float:
 
 @njit(cache=True)
 def _gl_step(u: float, blk: np.ndarray, zi: np.ndarray) -> float:
-    """One sample of a Grunwald-Letnikov block (layout in :meth:`FractionalOperator.gl_block`).
+    """One sample of a Grunwald-Letnikov block (layout in `FractionalOperator.gl_block`).
 
     ``y = scale * sum_j w_j u[k - j]`` over the last ``N`` inputs, held in ``zi[1:]`` as a
     shift register (newest first), then the trapezoid integrator when flagged, whose state is
@@ -356,7 +356,7 @@ class FractionalOperator:
 
     The realisations are computed at construction; treat the object as read-only. It holds no
     simulation state (hence no ``reset``): the caller owns the state arrays
-    (:meth:`initial_state`), so one operator serves any number of parallel simulations.
+    (`initial_state`), so one operator serves any number of parallel simulations.
 
     Parameters
     ----------
@@ -443,7 +443,7 @@ class FractionalOperator:
         return sec, gain
 
     def continuous_sections(self) -> tuple[np.ndarray, float]:
-        """First-order sections of the continuous realisation, for :func:`cascade_output_and_deriv`.
+        """First-order sections of the continuous realisation, for `cascade_output_and_deriv`.
 
         Returns
         -------
@@ -491,7 +491,7 @@ class FractionalOperator:
         w : array_like of float
             Angular frequencies, rad/s.
         dt : float, optional
-            If given, the response of the sampled realisation :meth:`sos` at period ``dt`` (s),
+            If given, the response of the sampled realisation `sos` at period ``dt`` (s),
             ``H(exp(j w dt))``; otherwise that of the continuous realisation.
 
         Returns
@@ -519,7 +519,7 @@ class FractionalOperator:
     # ---- sampled realisation ---------------------------------------------------------------
 
     def sos(self, dt: float = 1e-4) -> np.ndarray:
-        """Second-order sections of the sampled realisation, for :func:`sos_step`.
+        """Second-order sections of the sampled realisation, for `sos_step`.
 
         Fractional operators: Tustin (``scipy.signal.bilinear_zpk``, no prewarping) of the
         continuous cascade's factors, the slowest factor paired with the fastest, the next
@@ -592,14 +592,14 @@ class FractionalOperator:
 
         ``D^c u(t_k) ~ dt^-c sum_{j=0}^{N} w_j u(t_{k-j})``, ``N = round(memory / dt)`` (the
         short-memory principle: older inputs are dropped; zero input before ``t_0``), with
-        :func:`gl_weights` of ``alpha = c``; a plain integral ``I^c`` uses ``alpha = -c``, the
+        `gl_weights` of ``alpha = c``; a plain integral ``I^c`` uses ``alpha = -c``, the
         exact-dc integral ``(1/s) D^(1-c)`` the derivative of order ``1 - c`` followed by the
-        trapezoid integrator. Integer orders keep :meth:`sos` (backward difference, trapezoid).
+        trapezoid integrator. Integer orders keep `sos` (backward difference, trapezoid).
 
         Returns
         -------
         ndarray of float64, shape (1 + ceil(N / 2), 6)
-            A block :func:`sos_step` recognises by ``[0, 3] = -1``: row 0 ``(w_0, dt^-alpha,
+            A block `sos_step` recognises by ``[0, 3] = -1``: row 0 ``(w_0, dt^-alpha,
             N, -1, dt/2 or 0, 0)``, then ``(w_{2r-1}, w_{2r}, 0, 0, 0, 0)`` for row ``r``. Its
             state (``initial_state``-like zeros of shape (rows, 2)) holds the last N inputs.
         """
@@ -661,7 +661,7 @@ class FractionalOperator:
     ) -> np.ndarray:
         """Response to the input samples ``u[k] = u(k dt)`` from rest.
 
-        ``timing="sampled"`` runs the second-order sections of :meth:`sos` at period ``dt``
+        ``timing="sampled"`` runs the second-order sections of `sos` at period ``dt``
         (output sample ``y[k]`` is computed from ``u[0..k]``). ``timing="continuous"`` integrates
         the cascade by fixed-step RK4 with step ``dt``, the input linearly interpolated between
         samples, and returns the output at the sample instants; for the exact derivative (no

@@ -11,7 +11,7 @@ Conventions
   ``c_k = -1 + k·h``, ``h = 2 / (n - 1)``, ``k = 0 … n-1``, so the peaks include ±1 and the two
   end sets are half triangles on the universe. The sets form a partition of unity: any input
   belongs to at most two adjacent sets whose memberships sum to 1.
-  FOFLC uses ``n = 7`` (:data:`FOFLC_LABELS`), C-FOFLC uses ``n = 3`` (:data:`CFOFLC_LABELS`).
+  FOFLC uses ``n = 7`` (`FOFLC_LABELS`), C-FOFLC uses ``n = 3`` (`CFOFLC_LABELS`).
 * Rule base. ``rules[i, j]`` is the index of the output set fired by "input 1 is set ``i``
   AND input 2 is set ``j``". The paper prints its tables with the error along the columns and
   the fractional rate of change of error along the rows, i.e. transposed with respect to this
@@ -40,7 +40,7 @@ integrated exactly. Summing the moments over intervals gives the centroid to rou
 Properties (checked in ``tests/test_fuzzy.py``)
 -----------------------------------------------
 Odd symmetry ``f(-a, -b) = -f(a, b)`` (to rounding) for the paper's tables; outputs within
-:func:`centroid_range`; agreement with scikit-fuzzy on a 2401-point universe to ~1e-13 for
+`centroid_range`; agreement with scikit-fuzzy on a 2401-point universe to ~1e-13 for
 inputs on that grid and to ~1e-6 (an O(dx^2) sampling error of skfuzzy) off it. The output is
 monotone on the lattice of set peaks but NOT monotone in between: an output set named by two
 adjacent rules gets the level ``max(mu_i(x), mu_{i+1}(x))``, which dips to 0.5 halfway between
@@ -50,9 +50,9 @@ two peaks, so e.g. the C-FOFLC output falls by 0.09 from ``(-0.5, -0.865)`` to
 
 Performance
 -----------
-The scalar kernel :func:`mamdani_centroid` is a ``numba.njit`` function that allocates nothing,
+The scalar kernel `mamdani_centroid` is a ``numba.njit`` function that allocates nothing,
 so it can be called from other compiled code (e.g. once per controller per RK4 stage of a
-closed-loop simulation). :class:`MamdaniFLC` wraps it for numpy arrays and also offers a
+closed-loop simulation). `MamdaniFLC` wraps it for numpy arrays and also offers a
 scikit-fuzzy backend and a sampled-universe backend for cross-checks.
 """
 
@@ -304,7 +304,7 @@ def mamdani_centroid(x1, x2, rules, n_sets):
         Input 2 (scaled fractional rate of change of error), dimensionless; saturated to [-1, 1].
     rules : int64[:, ::1]
         Rule base, shape ``(n_sets, n_sets)``, ``rules[i, j]`` in ``[0, n_sets)``. Not checked
-        here for speed: prepare it once with :func:`validate_rules`.
+        here for speed: prepare it once with `validate_rules`.
     n_sets : int64
         Number of sets per variable; must equal ``rules.shape[0]`` (>= 2).
 
@@ -359,14 +359,14 @@ def mamdani_centroid(x1, x2, rules, n_sets):
 
 @numba.njit(cache=True, parallel=False)
 def mamdani_centroid_batch(x1, x2, rules, n_sets, out):
-    """Apply :func:`mamdani_centroid` element-wise over flat arrays.
+    """Apply `mamdani_centroid` element-wise over flat arrays.
 
     Parameters
     ----------
     x1, x2 : float64[::1]
         Inputs, same length ``N``.
     rules : int64[:, ::1]
-        Rule base (see :func:`mamdani_centroid`).
+        Rule base (see `mamdani_centroid`).
     n_sets : int64
         Number of sets, ``rules.shape[0]``.
     out : float64[::1]
@@ -476,7 +476,7 @@ class MamdaniFLC:
     ----------
     rules : array_like of int, shape (n, n)
         ``rules[i, j]`` = output-set index for input-1 set ``i`` and input-2 set ``j``;
-        e.g. :data:`FOFLC_RULES` (n = 7) or :data:`CFOFLC_RULES` (n = 3).
+        e.g. `FOFLC_RULES` (n = 7) or `CFOFLC_RULES` (n = 3).
     backend : {"exact", "skfuzzy", "grid"}
         ``"exact"`` (default): closed-form centroid, compiled. ``"skfuzzy"``: scikit-fuzzy's
         control API on a sampled universe (slow, cross-check); arrays go through skfuzzy's
@@ -550,7 +550,7 @@ class MamdaniFLC:
 
     @property
     def kernel_args(self) -> tuple[np.ndarray, np.int64]:
-        """``(rules, n_sets)`` exactly as :func:`mamdani_centroid` wants them, for njit callers."""
+        """``(rules, n_sets)`` exactly as `mamdani_centroid` wants them, for njit callers."""
         return self._rules, self._n_sets64
 
     def __repr__(self) -> str:
@@ -640,7 +640,7 @@ def plot_membership(ax: Any, n_sets: int, labels: Sequence[str] | None = None) -
     n_sets : int
         Number of sets (7 for FOFLC, 3 for C-FOFLC).
     labels : sequence of str, optional
-        One label per set, drawn above its peak; default as in :class:`MamdaniFLC`.
+        One label per set, drawn above its peak; default as in `MamdaniFLC`.
 
     Returns
     -------

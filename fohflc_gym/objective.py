@@ -1,6 +1,6 @@
 """The controller-tuning objective: a batch of parameter vectors -> their COF (paper eq. 13).
 
-This is the only module of :mod:`tuners` that knows about manipulators; the tuners themselves
+This is the only module of `tuners` that knows about manipulators; the tuners themselves
 see a box and a batched function.
 """
 
@@ -27,31 +27,43 @@ class ControllerObjective:
     """``f(X) = COF`` of each row of ``X``, a parameter vector of one controller kind.
 
     A picklable callable (process pools, Dask workers). Diverging candidates get the finite
-    penalty of :func:`fohflc_gym.metrics.divergence_penalty`, so values are never NaN.
+    penalty of `fohflc_gym.metrics.divergence_penalty`, so values are never NaN.
 
-    It supports early stopping (``supports_bound = True``, see :mod:`tuners.base`):
+    It supports early stopping (``supports_bound = True``, see `tuners.base`):
     ``f(X, bound=b)`` stops candidate ``i`` once its partial COF is ``> b[i]`` and returns
     ``(cof, stopped_early)``; a stopped candidate's COF is its partial COF, a lower bound of the
     full one. ``f(X)`` runs every candidate to the end and returns the COF alone.
 
-    :param kind: a registered controller kind: ``"fohflc"`` (18 parameters), ``"iohflc"`` (14),
-        ``"pid"`` (6), ... (:data:`fohflc_gym.control.KINDS`)
-    :param scenario: a scenario name or :class:`~fohflc_gym.scenarios.Scenario`
-    :param timing: ``"continuous"`` (default) or ``"sampled"``
-    :param control_dt: sample period for ``"sampled"`` [s]
-    :param options: operator options (Oustaloup band and order, integral form, coupling)
-    :param weights: COF weights (w1, w2)
-    :param torque_limit: actuator saturation [N m], ``> 0``; default 20 N m (the env's);
+    Parameters
+    ----------
+    kind
+        a registered controller kind: ``"fohflc"`` (18 parameters), ``"iohflc"`` (14),
+        ``"pid"`` (6), ... (`fohflc_gym.control.KINDS`)
+    scenario
+        a scenario name or `fohflc_gym.scenarios.Scenario`
+    timing
+        ``"continuous"`` (default) or ``"sampled"``
+    control_dt
+        sample period for ``"sampled"`` [s]
+    options
+        operator options (Oustaloup band and order, integral form, coupling)
+    weights
+        COF weights (w1, w2)
+    torque_limit
+        actuator saturation [N m], ``> 0``; default 20 N m (the env's);
         ``math.inf`` is the paper's unlimited world. Always passed explicitly to
-        :func:`~fohflc_gym.evaluate.evaluate_batch`, so the objective never depends on that
+        `fohflc_gym.evaluate.evaluate_batch`, so the objective never depends on that
         function's default.
-    :param deployment: sensor and actuator conditions of the sampled controller (slew limit,
-        encoder, noise, delay, noise seed; :class:`~fohflc_gym.deployment.Deployment` or a
+    deployment
+        sensor and actuator conditions of the sampled controller (slew limit,
+        encoder, noise, delay, noise seed; `fohflc_gym.deployment.Deployment` or a
         dict), ``None`` for ideal; ``timing="sampled"`` only. Every candidate sees the same
         noise.
-    :param effort_weight: ``rho >= 0``: the value is ``COF + rho * effort`` (a diverged run
+    effort_weight
+        ``rho >= 0``: the value is ``COF + rho * effort`` (a diverged run
         still scores the divergence penalty alone); early stopping is off when ``rho > 0``
-    :param effort_measure: ``"squared"`` (``int tau1^2 + tau2^2 dt`` [N^2 m^2 s]) or
+    effort_measure
+        ``"squared"`` (``int tau1^2 + tau2^2 dt`` [N^2 m^2 s]) or
         ``"variation"`` (total variation of the applied torque [N m], which penalises chatter)
     """
 
@@ -101,7 +113,7 @@ class ControllerObjective:
         self.reset_step_counts()
 
     def reset_step_counts(self) -> None:
-        """Zero the RK4-step counters of :meth:`step_counts`."""
+        """Zero the RK4-step counters of `step_counts`."""
         self._steps = [0, 0, 0]  # simulated, of the full-length runs, cut by early stopping
 
     def step_counts(self) -> dict[str, int | float]:
@@ -155,8 +167,8 @@ class ControllerObjective:
         return np.where(r.diverged, r.cof, r.cof + self.effort_weight * e)
 
     def run(self, X, bound=None):
-        """The full :class:`~fohflc_gym.evaluate.BatchResult` of ``X`` (``t_end`` included),
-        counted in :meth:`step_counts`."""
+        """The full `fohflc_gym.evaluate.BatchResult` of ``X`` (``t_end`` included),
+        counted in `step_counts`."""
         r = evaluate_batch(self.kind, X, self.scenario, self.timing, self.control_dt,
                            self.options, weights=self.weights, torque_limit=self.torque_limit,
                            stop_above=bound, deployment=self.deployment)
@@ -194,15 +206,21 @@ class ScenarioSetObjective:
     """A robust objective: one controller's value over several scenarios and noise seeds.
 
     ``f(X)`` is the mean (or the worst case, ``aggregate="max"``) over every (scenario, noise
-    seed) pair of the :class:`ControllerObjective` value, which takes every other keyword of
+    seed) pair of the `ControllerObjective` value, which takes every other keyword of
     that class (``timing``, ``control_dt``, ``deployment``, ``effort_weight``, ...). Noise seeds
     replace the deployment's ``noise_seed``; without sensor noise give one seed. No early
     stopping (a mean of partial runs bounds nothing per run). Picklable.
 
-    :param kind: controller kind
-    :param scenarios: scenario names or objects (``"all"``: the paper's 16)
-    :param aggregate: ``"mean"`` or ``"max"``
-    :param noise_seeds: seeds of the sensor noise, one objective each
+    Parameters
+    ----------
+    kind
+        controller kind
+    scenarios
+        scenario names or objects (``"all"``: the paper's 16)
+    aggregate
+        ``"mean"`` or ``"max"``
+    noise_seeds
+        seeds of the sensor noise, one objective each
     """
 
     supports_bound = False

@@ -12,10 +12,16 @@ from importlib import resources
 class PaperIAE:
     """One printed figure pair: IAE of link 1 and link 2 [rad s] for a controller and scenario.
 
-    :param scenario: the project's scenario name
-    :param table: where the paper prints it (e.g. ``"Table 5"``)
-    :param row: the row label as printed
-    :param controller: ``"fohflc"``, ``"iohflc"`` or ``"pid"``
+    Parameters
+    ----------
+    scenario
+        the project's scenario name
+    table
+        where the paper prints it (e.g. ``"Table 5"``)
+    row
+        the row label as printed
+    controller
+        ``"fohflc"``, ``"iohflc"`` or ``"pid"``
     """
 
     scenario: str

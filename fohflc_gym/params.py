@@ -1,10 +1,10 @@
 """Controller parameter sets, their flat vectors and bounds: the names as they were.
 
-Each controller kind now has its own module (:mod:`fohflc_gym.control`): the hybrid controllers'
-:class:`HybridParams` and Table 4 in :mod:`fohflc_gym.control.hybrid`, :class:`PIDParams` in
-:mod:`fohflc_gym.control.pid`, :class:`Layout` and the bounds in :mod:`fohflc_gym.control.base`,
-:class:`OperatorOptions` in :mod:`fohflc_gym.control.options`. This module keeps every name
-importable from here; :data:`LAYOUTS` and :func:`get_layout` read the kind registry, so they
+Each controller kind now has its own module (`fohflc_gym.control`): the hybrid controllers'
+`HybridParams` and Table 4 in `fohflc_gym.control.hybrid`, `PIDParams` in
+`fohflc_gym.control.pid`, `Layout` and the bounds in `fohflc_gym.control.base`,
+`OperatorOptions` in `fohflc_gym.control.options`. This module keeps every name
+importable from here; `LAYOUTS` and `get_layout` read the kind registry, so they
 know every registered kind.
 """
 
@@ -22,7 +22,7 @@ from fohflc_gym.control.hybrid import (
 from fohflc_gym.control.options import COUPLINGS, DEFAULT_OPTIONS, PI_FORMS, OperatorOptions
 from fohflc_gym.control.pid import PID_GAINS, PIDParams
 
-#: kind name -> :class:`Layout`, live over the registry (``fohflc``, ``iohflc``, ``pid``, ...).
+#: kind name -> `Layout`, live over the registry (``fohflc``, ``iohflc``, ``pid``, ...).
 LAYOUTS = RegistryView(lambda kind: kind.layout)
 
 

@@ -23,10 +23,16 @@ class PayloadSchedule:
     ``mode="step"`` holds ``values[i]`` from ``times[i]`` until the next time; ``mode="linear"``
     interpolates between the points and holds the end values outside them.
 
-    :param times: breakpoints [s], strictly increasing
-    :param values: payload masses [kg] at the breakpoints, >= 0
-    :param mode: ``"step"`` or ``"linear"``
-    :param kind: the name it was built from (``staircase``, ``ramp``, ``constant`` or ``custom``)
+    Parameters
+    ----------
+    times
+        breakpoints [s], strictly increasing
+    values
+        payload masses [kg] at the breakpoints, >= 0
+    mode
+        ``"step"`` or ``"linear"``
+    kind
+        the name it was built from (``staircase``, ``ramp``, ``constant`` or ``custom``)
     """
 
     times: tuple[float, ...]
@@ -96,7 +102,7 @@ class PayloadSchedule:
 
 @njit(cache=True)
 def payload_at(t: float, tab: np.ndarray) -> float:
-    """Payload mass [kg] at time t from a table made by :meth:`PayloadSchedule.as_array`."""
+    """Payload mass [kg] at time t from a table made by `PayloadSchedule.as_array`."""
     k = int(tab[1])
     times = tab[2:2 + k]
     values = tab[2 + k:2 + 2 * k]

@@ -12,7 +12,7 @@ the gravity terms and ``gravity="joint1"`` keeps them on joint 1 only (g22 = 0),
 assumption study compares.
 
 The compiled kernels (``_mass``, ``_accel``, ...) take the plant as a flat float64 array (see
-:meth:`PlantParams.as_array`) so one compiled variant serves every parameter set. The public
+`PlantParams.as_array`) so one compiled variant serves every parameter set. The public
 functions broadcast over leading axes and return arrays shaped ``(..., 2)`` or ``(..., 2, 2)``.
 """
 
@@ -35,18 +35,32 @@ N_PLANT_PARAMS = 13
 class PlantParams:
     """Physical parameters of the two-link arm (paper Table 1), SI units.
 
-    :param m1: mass of link 1 [kg]
-    :param m2: mass of link 2 [kg]
-    :param l1: length of link 1 [m]
-    :param l2: length of link 2 [m]
-    :param lc1: distance from joint 1 to the centre of gravity of link 1 [m]
-    :param lc2: distance from joint 2 to the centre of gravity of link 2 [m]
-    :param I11: lengthwise centroid inertia of link 1 [kg m^2]
-    :param I22: lengthwise centroid inertia of link 2 [kg m^2]
-    :param b11: viscous friction at joint 1 [N m s/rad]
-    :param b21: viscous friction at joint 2 [N m s/rad]
-    :param g: acceleration due to gravity [m/s^2]
-    :param gravity: ``"vertical"`` (eq. 1 as written), ``"horizontal"`` (no gravity terms) or
+    Parameters
+    ----------
+    m1
+        mass of link 1 [kg]
+    m2
+        mass of link 2 [kg]
+    l1
+        length of link 1 [m]
+    l2
+        length of link 2 [m]
+    lc1
+        distance from joint 1 to the centre of gravity of link 1 [m]
+    lc2
+        distance from joint 2 to the centre of gravity of link 2 [m]
+    I11
+        lengthwise centroid inertia of link 1 [kg m^2]
+    I22
+        lengthwise centroid inertia of link 2 [kg m^2]
+    b11
+        viscous friction at joint 1 [N m s/rad]
+    b21
+        viscous friction at joint 2 [N m s/rad]
+    g
+        acceleration due to gravity [m/s^2]
+    gravity
+        ``"vertical"`` (eq. 1 as written), ``"horizontal"`` (no gravity terms) or
         ``"joint1"`` (gravity on joint 1 only, g22 = 0)
     """
 
@@ -119,8 +133,8 @@ def plant_coefs(p: np.ndarray, mo: float) -> tuple[float, float, float, float, f
     (``z12 = z22 + hc cos theta2``, ``h = hc sin theta2``); ``z11_0 = I11 + m1 lc1^2 +
     (m2 + mo) l1^2``; the gravity coefficients ``ga = (m2 lc2 + mo l2) g`` and ``gb = (m1 lc1 +
     (m2 + mo) l1) g``. The engine computes them once per time point instead of once per
-    right-hand side; they are the leading operations of :func:`_mass`, :func:`_coriolis` and
-    :func:`_gravity` in their own order, so hoisting them changes no bit.
+    right-hand side; they are the leading operations of `_mass`, `_coriolis` and
+    `_gravity` in their own order, so hoisting them changes no bit.
     """
     z22 = p[I22] + p[M2] * p[LC2] ** 2 + mo * p[L2] ** 2
     hc = p[M2] * p[L1] * p[LC2] + mo * p[L1] * p[L2]
@@ -132,7 +146,7 @@ def plant_coefs(p: np.ndarray, mo: float) -> tuple[float, float, float, float, f
 
 @njit(cache=True, inline="always")
 def _mass(q2: float, pc: tuple) -> tuple[float, float, float]:
-    """Mass-matrix entries (z11, z12, z22) of eq. 1 (``pc`` from :func:`plant_coefs`)."""
+    """Mass-matrix entries (z11, z12, z22) of eq. 1 (``pc`` from `plant_coefs`)."""
     z22, hc, z11_0 = pc[0], pc[1], pc[2]
     z12 = z22 + hc * np.cos(q2)
     # z11 = I11 + m1 lc1^2 + (m2 + mo) l1^2 + z22 + 2 h cos(theta2), written through z12
@@ -160,7 +174,7 @@ def accel_coefs(q1: float, q2: float, qd1: float, qd2: float, tau1: float, tau2:
                 p: np.ndarray, pc: tuple) -> tuple[float, float]:
     """Joint accelerations from eq. 1 by Cramer's rule on the 2x2 mass matrix.
 
-    ``pc`` is :func:`plant_coefs` of ``p`` and the payload at this time.
+    ``pc`` is `plant_coefs` of ``p`` and the payload at this time.
     """
     z11, z12, z22 = _mass(q2, pc)
     c1, c2 = _coriolis(q2, qd1, qd2, pc)
@@ -174,7 +188,7 @@ def accel_coefs(q1: float, q2: float, qd1: float, qd2: float, tau1: float, tau2:
 @njit(cache=True, inline="always")
 def _accel(q1: float, q2: float, qd1: float, qd2: float, tau1: float, tau2: float,
            p: np.ndarray, mo: float) -> tuple[float, float]:
-    """:func:`accel_coefs` for a payload ``mo`` [kg]."""
+    """`accel_coefs` for a payload ``mo`` [kg]."""
     return accel_coefs(q1, q2, qd1, qd2, tau1, tau2, p, plant_coefs(p, mo))
 
 
@@ -259,7 +273,7 @@ def gravity(q, params: PlantParams = PlantParams(), payload=0.56699) -> np.ndarr
 
 
 def potential_energy(q, params: PlantParams = PlantParams(), payload=0.56699) -> np.ndarray:
-    """Potential energy whose gradient is :func:`gravity` [J]; zero at theta1 = theta2 = 0."""
+    """Potential energy whose gradient is `gravity` [J]; zero at theta1 = theta2 = 0."""
     q, mo = _pair("q", q), _payload(payload)
     gon2 = 1.0 if params.gravity == "vertical" else 0.0
     a1 = (params.m1 * params.lc1 + (params.m2 + mo) * params.l1) * params.g

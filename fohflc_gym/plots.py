@@ -1,6 +1,6 @@
 """Figures (matplotlib, Agg backend, PNG). Plotting stays out of the numerics.
 
-One colour per controller in every panel (:func:`controller_colors`), one line style per link
+One colour per controller in every panel (`controller_colors`), one line style per link
 (solid: link 1, dashed: link 2), and scales on which every controller stays visible: errors as
 log magnitudes, torques on a symmetric-log axis, so a PID error of 1e-2 rad does not flatten a
 fuzzy controller's 1e-6 rad to a line at zero.
@@ -48,7 +48,7 @@ def plot_episodes(episodes: dict, path: str | Path, params=None, title: str = ""
     Parameters
     ----------
     episodes : dict
-        label -> :class:`~fohflc_gym.episode.Episode`.
+        label -> `fohflc_gym.episode.Episode`.
     path : path
         PNG file to write.
     params : PlantParams, optional

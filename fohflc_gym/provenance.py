@@ -2,14 +2,14 @@
 
 The one owner of three services every front end needs:
 
-- :func:`provenance`: the conditions record every result file carries — the command line, the
+- `provenance`: the conditions record every result file carries — the command line, the
   physical and numerical conditions the caller passes (timing, control_dt, sim_dt, torque
   limit, gravity reading, pi_form, ...), library versions, the project's git commit when run
   from a checkout, the CPU model and ISA level, and the reproducibility mode
   (``docs/reproducibility.md``).
-- :func:`json_safe`: numpy scalars and arrays, paths and non-finite floats as strict JSON
+- `json_safe`: numpy scalars and arrays, paths and non-finite floats as strict JSON
   (``inf`` and ``nan`` become the strings ``"inf"``, ``"-inf"``, ``"nan"``).
-- :func:`prepare_out` and :func:`write_json`: check an output folder *before* any work starts
+- `prepare_out` and `write_json`: check an output folder *before* any work starts
   (exists as a file, not writable, would overwrite files without ``overwrite``) and write JSON
   atomically.
 """
@@ -178,7 +178,7 @@ def provenance(conditions: Mapping[str, Any] | None = None,
     -------
     dict
         ``command``, ``conditions``, ``versions``, ``git``, ``cpu``, ``reproducibility``,
-        ``date`` — strict JSON (see :func:`json_safe`).
+        ``date`` — strict JSON (see `json_safe`).
     """
     repro = dict(REPRODUCIBILITY_MODE)
     torch = sys.modules.get("torch")

@@ -3,7 +3,7 @@
 ``nominal`` (Table 4); ``m1-5%``, ``m1+5%``, ``m2-5%``, ... ``b11b21+5%`` (Table 5, twelve);
 ``dist-link1``, ``dist-link2``, ``dist-both`` (Table 6, 1.0 sin(25 t) N m added to the controller
 output). Every place that accepts a scenario accepts either one of these names or a
-:class:`Scenario`.
+`Scenario`.
 """
 
 from __future__ import annotations
@@ -33,15 +33,26 @@ PAPER_PLANT = PlantParams(gravity="joint1")
 class Scenario:
     """A frozen description of one 4 s run.
 
-    :param name: identifier
-    :param plant: base plant parameters (Table 1; :data:`PAPER_PLANT` by default)
-    :param scale: multiplicative factors on m1, m2, b11, b21 (Table 5)
-    :param payload: payload schedule (Fig. 2)
-    :param disturbance: torque disturbance (Table 6)
-    :param trajectory: reference via-points (eqs. 15-17)
-    :param duration: episode length [s]
-    :param sim_dt: RK4 integration step [s]
-    :param table: the paper table and row this scenario reproduces
+    Parameters
+    ----------
+    name
+        identifier
+    plant
+        base plant parameters (Table 1; `PAPER_PLANT` by default)
+    scale
+        multiplicative factors on m1, m2, b11, b21 (Table 5)
+    payload
+        payload schedule (Fig. 2)
+    disturbance
+        torque disturbance (Table 6)
+    trajectory
+        reference via-points (eqs. 15-17)
+    duration
+        episode length [s]
+    sim_dt
+        RK4 integration step [s]
+    table
+        the paper table and row this scenario reproduces
     """
 
     name: str
@@ -136,7 +147,7 @@ SCENARIOS: dict[str, Scenario] = _build()
 
 
 def get_scenario(scenario: str | Scenario) -> Scenario:
-    """Look a scenario up by name (or pass a :class:`Scenario` through)."""
+    """Look a scenario up by name (or pass a `Scenario` through)."""
     if isinstance(scenario, Scenario):
         return scenario
     try:

@@ -11,7 +11,7 @@ its statsmodels/arch stack; ``tests/test_stats.py`` checks them against rliable.
 Scores are arrays of shape ``(n_runs, n_tasks)``: one row per seed, one column per task
 (here: scenario). The bootstrap is stratified by task: every replicate resamples the runs of
 each task with replacement, independently per task, and keeps the tasks. A
-:class:`numpy.random.Generator` drives it, so a seed gives the same interval on every machine.
+`numpy.random.Generator` drives it, so a seed gives the same interval on every machine.
 Lower-is-better is a parameter of the probability of improvement, since costs (COF) are lower
 is better while rliable's scores are higher is better.
 """

@@ -26,8 +26,12 @@ KINDS = ("cubic", "quintic")
 class Trajectory:
     """Via-points of the reference.
 
-    :param times: via times [s], strictly increasing, shape (K,), K >= 2
-    :param positions: joint angles at the via times [rad], shape (K, 2)
+    Parameters
+    ----------
+    times
+        via times [s], strictly increasing, shape (K,), K >= 2
+    positions
+        joint angles at the via times [rad], shape (K, 2)
     """
 
     times: tuple[float, ...] = (0.0, 2.0, 4.0)

@@ -7,7 +7,7 @@ Python or NumPy would otherwise coerce silently: ``str`` (``float("5")`` is 5), 
 and NaN (every comparison with it is false, so a NaN bound switches a check off). Errors are
 ``ValueError("<param> must be <what is allowed>, got <value>")``.
 
-This module also holds :data:`DEFAULT_TORQUE_LIMIT`, the one default torque limit of the
+This module also holds `DEFAULT_TORQUE_LIMIT`, the one default torque limit of the
 project: the env's action bound and the default of ``evaluate``, ``evaluate_batch``,
 ``run_packed`` and the FOHFLC, IOHFLC and PID policies. ``np.inf`` (no limit, the paper's
 continuous world) must be asked for explicitly.
@@ -180,7 +180,7 @@ def multiple_of(name: str, value, step: float, step_name: str = "the step") -> i
     Returns
     -------
     int
-        ``k``; ``value / step`` is within :data:`MULTIPLE_RTOL` (relative) of it.
+        ``k``; ``value / step`` is within `MULTIPLE_RTOL` (relative) of it.
 
     Raises
     ------
@@ -210,7 +210,7 @@ def sim_dt(value, duration: float) -> float:
 def control_dt(value, sim_dt: float, name: str = "control_dt") -> tuple[float, int]:
     """A control period [s] and its number of RK4 steps ``n_sub >= 1``.
 
-    ``value`` must be a whole multiple of ``sim_dt`` (see :func:`multiple_of`).
+    ``value`` must be a whole multiple of ``sim_dt`` (see `multiple_of`).
     """
     n_sub = multiple_of(name, value, sim_dt, "sim_dt")
     return float(value), n_sub
@@ -231,7 +231,7 @@ def weights(value) -> tuple[float, float]:
 
 
 def timing(value) -> str:
-    """One of :data:`fohflc_gym.controllers.TIMINGS` (``"continuous"``, ``"sampled"``)."""
+    """One of `fohflc_gym.controllers.TIMINGS` (``"continuous"``, ``"sampled"``)."""
     if not isinstance(value, str) or value not in TIMINGS:
         raise ValueError(f"timing must be one of {TIMINGS}, got {value!r}")
     return value

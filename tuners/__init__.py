@@ -9,11 +9,11 @@
     result.x, result.fun, result.history
 
 ``f`` maps an (n, d) array to (n,) values. Tuners know nothing about manipulators: the same
-tuner minimises :func:`tuners.testfunctions.rastrigin` or an FOHFLC COF
-(:class:`fohflc_gym.objective.ControllerObjective`). Built-in: ``cuckoo`` (the paper's cuckoo
+tuner minimises `tuners.testfunctions.rastrigin` or an FOHFLC COF
+(`fohflc_gym.objective.ControllerObjective`). Built-in: ``cuckoo`` (the paper's cuckoo
 search), ``random``, ``de`` (scipy's differential evolution) and ``rl`` (a stable-baselines3
 agent); more come from the entry-point group ``fohflc_gym.tuners`` (see ``docs/tuners.md``), from
-:func:`register` in the running process, or from :func:`load_module` (a module or a ``.py``
+`register` in the running process, or from `load_module` (a module or a ``.py``
 file, ``--tuner-module`` on the command line).
 """
 

@@ -3,7 +3,7 @@
 numpy dispatches ``np.exp``, ``np.log``, ``np.log10``, ``np.power`` (non-integer exponents) and
 friends to SIMD implementations chosen at run time. The AVX-512 ones differ in the last bit from
 the AVX2 and scalar ones for a few percent of arguments, and a tuner's comparisons amplify such a
-difference into another search path. The functions here apply Python's scalar :mod:`math`
+difference into another search path. The functions here apply Python's scalar `math`
 functions (the C library's libm) element by element instead, which give the same result on every
 machine with the same libm. Basic arithmetic (``+ - * /``, ``sqrt``) is exactly rounded in any
 SIMD width and needs no such care; BLAS (``@``, ``np.dot``) does, and is not used on the tuners'
@@ -11,7 +11,7 @@ path either.
 
 Each function takes array_like input and returns a float64 array of the broadcast shape, with
 numpy's conventions for the special cases (``log(0) = -inf``, ``log(-1) = nan``, overflow gives
-``inf``) instead of :mod:`math`'s exceptions. They are slow per element (about 0.1 us) and meant
+``inf``) instead of `math`'s exceptions. They are slow per element (about 0.1 us) and meant
 for the small arrays of a tuner's bookkeeping (a population, a batch of points), not for an
 objective's inner loop.
 """

@@ -1,6 +1,6 @@
-"""The tuner interface: a :class:`Tuner` searches a :class:`Problem`, giving a :class:`TuneResult`.
+"""The tuner interface: a `Tuner` searches a `Problem`, giving a `TuneResult`.
 
-A tuner implements one method, :meth:`Tuner.search`, which asks ``problem.evaluate(U)`` for
+A tuner implements one method, `Tuner.search`, which asks ``problem.evaluate(U)`` for
 batches of points ``U`` of the unit cube ``[0, 1]^d`` until the budget is spent. Everything else
 is done once, here, for every tuner: mapping the cube onto the (linear or log) box, budget
 accounting, the history, NaN handling, callbacks, executors and checkpoints.
@@ -11,7 +11,7 @@ from the checkpoint's history, checking that each requested batch is bit-for-bit
 and that the generator ends in the recorded state; the objective is called again only past the
 end of the history, and once more for the best point if its value came from the checkpoint
 (re-evaluated, it must give the recorded value bit for bit). The checkpoint's files are verified
-against their SHA-256 digests first (:mod:`tuners.checkpoint`), and every replayed batch's box
+against their SHA-256 digests first (`tuners.checkpoint`), and every replayed batch's box
 points against the mapping of its cube points. This makes every tuner resumable, plugins and
 tuners that drive another library's closed loop (scipy, stable-baselines3) included, and a
 resumed run ends with exactly the result of an uninterrupted one.
@@ -49,9 +49,9 @@ __all__ = ["BudgetExhausted", "History", "Problem", "Progress", "StopTuning", "T
 
 
 class StopTuning(Exception):  # noqa: N818 - a control-flow signal, not an error
-    """Raised by :meth:`Problem.evaluate` to end a search; caught by :meth:`Tuner.minimize`.
+    """Raised by `Problem.evaluate` to end a search; caught by `Tuner.minimize`.
 
-    It derives from :class:`Exception`, not :class:`ValueError`, so that loops of other libraries
+    It derives from `Exception`, not `ValueError`, so that loops of other libraries
     that catch ``ValueError`` (scipy's) let it through.
     """
 
@@ -65,10 +65,13 @@ class StopRequested(StopTuning):
 
 
 def as_seed_sequence(seed) -> np.random.SeedSequence:
-    """The run's :class:`numpy.random.SeedSequence` from ``seed``.
+    """The run's `numpy.random.SeedSequence` from ``seed``.
 
-    :param seed: ``None`` (fresh entropy, recorded in the result so the run can be repeated), a
-        non-negative int, or a :class:`~numpy.random.SeedSequence` (e.g. one of
+    Parameters
+    ----------
+    seed
+        ``None`` (fresh entropy, recorded in the result so the run can be repeated), a
+        non-negative int, or a `numpy.random.SeedSequence` (e.g. one of
         ``SeedSequence(k).spawn(n)``)
     """
     if isinstance(seed, np.random.SeedSequence):
@@ -124,7 +127,7 @@ class History:
         Wall time since the start of the run when each batch was done [s] (not reproducible,
         unlike everything else).
     is_bound : ndarray of bool, shape (n,)
-        True where :attr:`fun` is only a lower bound of the value: the objective stopped that
+        True where `fun` is only a lower bound of the value: the objective stopped that
         run early, once it was sure to exceed the value the tuner compared it with (see the
         module docstring). All False without early stopping.
     """
@@ -144,7 +147,7 @@ class History:
         return len(self.fun)
 
     def true_fun(self) -> np.ndarray:
-        """(n,) :attr:`fun` with bound values replaced by ``+inf`` (never the best)."""
+        """(n,) `fun` with bound values replaced by ``+inf`` (never the best)."""
         return np.where(self.is_bound, np.inf, self.fun)
 
     def best_so_far(self) -> np.ndarray:
@@ -166,23 +169,40 @@ class History:
 
 @dataclass
 class TuneResult:
-    """What :meth:`Tuner.minimize` returns (names as in :class:`scipy.optimize.OptimizeResult`).
+    """What `Tuner.minimize` returns (names as in `scipy.optimize.OptimizeResult`).
 
-    :param x: (d,) best point found
-    :param fun: its value
-    :param nfev: objective evaluations made (never more than the budget)
-    :param nit: batches evaluated
-    :param history: every evaluation in order
-    :param message: why the run ended
-    :param success: True if a finite value was found
-    :param tuner: registry name of the tuner
-    :param settings: the tuner's settings
-    :param seed: ``{"entropy", "spawn_key"}`` of the run's SeedSequence
-    :param budget: the budget
-    :param wall_time: wall time of the run [s], summed over resumed sessions, replay excluded
-    :param eval_time: the part of ``wall_time`` spent in the objective [s]
-    :param n_nan: evaluations for which the objective returned NaN
-    :param executor: where the batches ran
+    Parameters
+    ----------
+    x
+        (d,) best point found
+    fun
+        its value
+    nfev
+        objective evaluations made (never more than the budget)
+    nit
+        batches evaluated
+    history
+        every evaluation in order
+    message
+        why the run ended
+    success
+        True if a finite value was found
+    tuner
+        registry name of the tuner
+    settings
+        the tuner's settings
+    seed
+        ``{"entropy", "spawn_key"}`` of the run's SeedSequence
+    budget
+        the budget
+    wall_time
+        wall time of the run [s], summed over resumed sessions, replay excluded
+    eval_time
+        the part of ``wall_time`` spent in the objective [s]
+    n_nan
+        evaluations for which the objective returned NaN
+    executor
+        where the batches ran
     """
 
     x: np.ndarray
@@ -204,7 +224,7 @@ class TuneResult:
     extra: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
-        """A JSON-ready summary (the history goes to a file of its own: :meth:`History.save`)."""
+        """A JSON-ready summary (the history goes to a file of its own: `History.save`)."""
         return _jsonable({
             "x": self.x.tolist(), "fun": float(self.fun), "nfev": self.nfev, "nit": self.nit,
             "message": self.message, "success": self.success, "tuner": self.tuner,
@@ -221,16 +241,28 @@ class TuneResult:
 class Progress:
     """Passed to the callback after every batch.
 
-    :param n_evals: evaluations so far
-    :param budget: the budget
-    :param n_batches: batches so far
-    :param best_x: (d,) best point so far, in the box
-    :param best_fun: its value
-    :param batch_x: (k, d) this batch's points
-    :param batch_fun: (k,) their values
-    :param elapsed: wall time of the run so far [s]
-    :param replayed: True while a resumed run replays its checkpoint
-    :param batch_is_bound: (k,) True where a value is only a lower bound (early stopping)
+    Parameters
+    ----------
+    n_evals
+        evaluations so far
+    budget
+        the budget
+    n_batches
+        batches so far
+    best_x
+        (d,) best point so far, in the box
+    best_fun
+        its value
+    batch_x
+        (k, d) this batch's points
+    batch_fun
+        (k,) their values
+    elapsed
+        wall time of the run so far [s]
+    replayed
+        True while a resumed run replays its checkpoint
+    batch_is_bound
+        (k,) True where a value is only a lower bound (early stopping)
     """
 
     n_evals: int
@@ -248,14 +280,21 @@ class Progress:
 class Problem:
     """What a tuner sees: the unit cube, a batched objective on it, the budget and a generator.
 
-    Made by :meth:`Tuner.minimize`; a tuner only reads the attributes below and calls
-    :meth:`evaluate`.
+    Made by `Tuner.minimize`; a tuner only reads the attributes below and calls
+    `evaluate`.
 
-    :ivar dim: dimension d
-    :ivar budget: evaluations allowed in all
-    :ivar rng: the run's :class:`numpy.random.Generator` (its only source of randomness)
-    :ivar space: the :class:`~tuners.space.Space` (for tuners that want the real bounds)
-    :ivar state: arrays a tuner may publish (its population, say); saved in each checkpoint for
+    Attributes
+    ----------
+    dim
+        dimension d
+    budget
+        evaluations allowed in all
+    rng
+        the run's `numpy.random.Generator` (its only source of randomness)
+    space
+        the `tuners.space.Space` (for tuners that want the real bounds)
+    state
+        arrays a tuner may publish (its population, say); saved in each checkpoint for
         inspection, never read back (resuming replays instead)
     """
 
@@ -609,9 +648,9 @@ class Tuner:
     """Base class of all tuners.
 
     A subclass takes its settings as keyword arguments of ``__init__``, stores each under an
-    attribute of the same name (that is how :meth:`settings` finds them, as scikit-learn's
-    ``get_params`` does), and implements :meth:`search`. It may override :meth:`min_budget`
-    (the smallest budget it accepts) and :meth:`default_budget`.
+    attribute of the same name (that is how `settings` finds them, as scikit-learn's
+    ``get_params`` does), and implements `search`. It may override `min_budget`
+    (the smallest budget it accepts) and `default_budget`.
 
     Every random number must come from ``problem.rng``: the run is then a function of its seed,
     which is what makes same-seed runs identical and checkpoints resumable.
@@ -627,7 +666,7 @@ class Tuner:
     def search(self, problem: Problem) -> str | None:
         """Minimise ``problem`` by calling ``problem.evaluate(U)`` until the budget is spent.
 
-        May return early (with a message saying why); :class:`BudgetExhausted` raised by
+        May return early (with a message saying why); `BudgetExhausted` raised by
         ``evaluate`` may simply be left to propagate.
         """
         raise NotImplementedError
@@ -672,22 +711,22 @@ class Tuner:
         bounds : array_like, shape (d, 2)
             Lower and upper bound per dimension, finite, lower < upper.
         budget : int, optional
-            Objective evaluations allowed (at least one batch: :meth:`min_budget`); the tuner's
-            :meth:`default_budget` if omitted.
+            Objective evaluations allowed (at least one batch: `min_budget`); the tuner's
+            `default_budget` if omitted.
         seed : None, int or numpy.random.SeedSequence
             The run's random stream; the same seed gives the same result.
         scale : str or sequence of str
             ``"linear"`` or ``"log"``, for all dimensions or per dimension (see
-            :class:`~tuners.space.Space`).
+            `tuners.space.Space`).
         callback : callable, optional
-            Called with a :class:`Progress` after every batch; a true return value stops the run.
+            Called with a `Progress` after every batch; a true return value stops the run.
         checkpoint : path, optional
             Folder for the run's checkpoint, written atomically after every batch.
         resume : bool
             Continue the run saved in ``checkpoint`` (start afresh if there is none). Without it
             a folder that already holds a checkpoint is refused rather than overwritten.
         executor : optional
-            ``None`` (in-process), a :class:`concurrent.futures.Executor`, a Dask
+            ``None`` (in-process), a `concurrent.futures.Executor`, a Dask
             ``distributed.Client`` or a scheduler address; the result does not depend on it.
         early_stop : bool
             Pass the tuner's bounds on to an objective that supports them (``f.supports_bound``

@@ -12,10 +12,10 @@ an ``.npz`` that exists and matches it.
 
 Nothing is trusted unverified. The JSON file records the SHA-256 of the ``.npz`` file's bytes
 (``state_sha256``) and of its own content (``meta_sha256``, over the canonical JSON of every
-other key); :meth:`Checkpoint.load` refuses a checkpoint whose files do not match their digests,
+other key); `Checkpoint.load` refuses a checkpoint whose files do not match their digests,
 that lacks a key, or whose arrays disagree with its counters. (A digest is no signature: whoever
 edits the arrays can recompute it. Resuming therefore also replays and re-checks the run itself,
-see :mod:`tuners.base`.)
+see `tuners.base`.)
 """
 
 from __future__ import annotations
@@ -77,7 +77,10 @@ def _atomic_write(path: Path, write) -> None:
 class Checkpoint:
     """One run's checkpoint folder.
 
-    :param directory: the folder (created on the first save)
+    Parameters
+    ----------
+    directory
+        the folder (created on the first save)
     """
 
     def __init__(self, directory: str | os.PathLike) -> None:
@@ -114,7 +117,10 @@ class Checkpoint:
     def load(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
         """Read and verify a checkpoint.
 
-        :raises ValueError: naming the file, if it is not a checkpoint of this format and
+        Raises
+        ------
+        ValueError
+            naming the file, if it is not a checkpoint of this format and
             version, lacks a key, does not match its SHA-256 digests, or its arrays do not
             match its counters
         """

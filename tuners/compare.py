@@ -32,7 +32,7 @@ def run_one(name: str, settings: dict, f: Callable, bounds, scale, budget: int, 
             early_stop: bool = True, module: str | None = None) -> TuneResult:
     """One (tuner, seed) run; a module-level function so it can be shipped to a Dask worker.
 
-    ``module``: the :func:`tuners.load_module` spec the tuner was loaded from, loaded again
+    ``module``: the `tuners.load_module` spec the tuner was loaded from, loaded again
     where the run executes (a worker process has none of the caller's registrations)."""
     if module is not None:
         load_module(module)
@@ -44,18 +44,29 @@ def run_one(name: str, settings: dict, f: Callable, bounds, scale, budget: int, 
 
 @dataclass
 class Comparison:
-    """Results of :func:`compare`.
+    """Results of `compare`.
 
-    :param results: tuner -> one :class:`TuneResult` per seed, in seed order
-    :param seeds: the seeds
-    :param budget: evaluations per run
-    :param summary: tuner -> statistics of the best values over seeds
-    :param p_values: ``{(a, b): p}`` two-sided Mann-Whitney U test on the best values
-    :param wall_time: wall time of the whole comparison [s]
-    :param pairwise: ``{(a, b): {"p", "p_holm", "a12", "magnitude"}}``: the Mann-Whitney p,
+    Parameters
+    ----------
+    results
+        tuner -> one `TuneResult` per seed, in seed order
+    seeds
+        the seeds
+    budget
+        evaluations per run
+    summary
+        tuner -> statistics of the best values over seeds
+    p_values
+        ``{(a, b): p}`` two-sided Mann-Whitney U test on the best values
+    wall_time
+        wall time of the whole comparison [s]
+    pairwise
+        ``{(a, b): {"p", "p_holm", "a12", "magnitude"}}``: the Mann-Whitney p,
         Holm-adjusted over all pairs, and Vargha-Delaney A12 (P(a beats b))
-    :param friedman: :func:`friedman` of the results (None with fewer than 3 tuners)
-    :param warnings: why the tests cannot say much (too few seeds), in words
+    friedman
+        `friedman` of the results (None with fewer than 3 tuners)
+    warnings
+        why the tests cannot say much (too few seeds), in words
     """
 
     results: dict[str, list[TuneResult]]
@@ -89,7 +100,7 @@ class Comparison:
 
     def ecdf(self, n_targets: int = 31) -> dict:
         """Fixed-target view: the targets and, per tuner, the fraction of (seed, target) pairs
-        reached after 10 %, 50 % and 100 % of the budget (:func:`tuners.plots.runtime_ecdf`)."""
+        reached after 10 %, 50 % and 100 % of the budget (`tuners.plots.runtime_ecdf`)."""
         from tuners.plots import ecdf_targets, runtime_ecdf
 
         runs = {t: [r.history for r in rs] for t, rs in self.results.items()}
@@ -346,7 +357,7 @@ def compare(f: Callable, bounds, tuners: Mapping[str, dict] | Sequence[str], bud
     Parameters
     ----------
     f, bounds, scale
-        As in :meth:`tuners.Tuner.minimize`.
+        As in `tuners.Tuner.minimize`.
     tuners : mapping or sequence
         Tuner names, or ``{name: settings}``.
     budget : int

@@ -54,13 +54,21 @@ def mantegna_sigma(beta: float) -> float:
 class CuckooSearch(Tuner):
     """Cuckoo search via Lévy flights.
 
-    :param n_nests: nests (population size; one batch)
-    :param pa: discovery probability, [0, 1]; a coordinate moves in the random walk where a
+    Parameters
+    ----------
+    n_nests
+        nests (population size; one batch)
+    pa
+        discovery probability, [0, 1]; a coordinate moves in the random walk where a
         uniform draw exceeds it (as in the reference code)
-    :param beta: Lévy exponent, (0, 2)
-    :param alpha: step scale of the Lévy flights, > 0
-    :param n_iterations: iterations when ``minimize`` is given no budget
-    :param replacement: ``"same"`` (a cuckoo competes with its own nest, Yang's reference code) or
+    beta
+        Lévy exponent, (0, 2)
+    alpha
+        step scale of the Lévy flights, > 0
+    n_iterations
+        iterations when ``minimize`` is given no budget
+    replacement
+        ``"same"`` (a cuckoo competes with its own nest, Yang's reference code) or
         ``"random"`` (with a nest chosen at random)
     """
 

@@ -1,7 +1,7 @@
-"""Differential evolution: scipy's :func:`scipy.optimize.differential_evolution`, vectorised.
+"""Differential evolution: scipy's `scipy.optimize.differential_evolution`, vectorised.
 
 scipy runs its own loop; this tuner hands it the unit cube and a vectorised objective that goes
-through :meth:`Problem.evaluate`, so it gets the same budget accounting, history, executors and
+through `Problem.evaluate`, so it gets the same budget accounting, history, executors and
 checkpoints as every other tuner. scipy's own stopping rules are switched off (``tol = atol =
 0``, no polishing, ``maxiter`` beyond the budget): the budget alone ends the run. A generation
 that the budget cuts short evaluates only its first trial vectors; the others are given ``+inf``,
@@ -32,11 +32,18 @@ class _Passthrough(Exception):  # noqa: N818
 class DifferentialEvolution(Tuner):
     """scipy's differential evolution in its vectorised, deferred-updating mode.
 
-    :param strategy: scipy's mutation strategy name
-    :param popsize: population size multiplier: the population is ``max(5, popsize * d)``
-    :param mutation: differential weight, a number in [0, 2) or a dithering range (min, max)
-    :param recombination: crossover probability in [0, 1]
-    :param init: scipy's initialisation (``"latinhypercube"``, ``"sobol"``, ``"halton"``,
+    Parameters
+    ----------
+    strategy
+        scipy's mutation strategy name
+    popsize
+        population size multiplier: the population is ``max(5, popsize * d)``
+    mutation
+        differential weight, a number in [0, 2) or a dithering range (min, max)
+    recombination
+        crossover probability in [0, 1]
+    init
+        scipy's initialisation (``"latinhypercube"``, ``"sobol"``, ``"halton"``,
         ``"random"``)
     """
 

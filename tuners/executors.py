@@ -2,7 +2,7 @@
 
 ``executor=None`` calls ``f(X)`` once per batch in this process; the controller objectives are
 compiled loops parallel over candidates, so that already uses every core. An
-:class:`concurrent.futures.Executor` or a Dask ``distributed`` cluster (a :class:`Client` or a
+`concurrent.futures.Executor` or a Dask ``distributed`` cluster (a `Client` or a
 scheduler address such as ``"tcp://127.0.0.1:8786"``) gets the batch split into contiguous
 chunks, one per worker, evaluated as separate calls ``f(chunk)`` and put back in order. The
 values therefore depend only on ``f`` being a function of each row alone, never on the executor.
@@ -40,10 +40,14 @@ def _dask_client(address: str):
 class BatchRunner:
     """Evaluate ``f`` on a batch through an executor; the engine under every tuner.
 
-    :param executor: ``None`` (in-process), a :class:`concurrent.futures.Executor`, a Dask
+    Parameters
+    ----------
+    executor
+        ``None`` (in-process), a `concurrent.futures.Executor`, a Dask
         ``distributed.Client``, or a Dask scheduler address (``"tcp://host:port"``); a client
-        made here from an address is closed by :meth:`close`
-    :param n_chunks: chunks per batch (default: the executor's worker threads)
+        made here from an address is closed by `close`
+    n_chunks
+        chunks per batch (default: the executor's worker threads)
     """
 
     def __init__(self, executor: Any = None, n_chunks: int | None = None) -> None:
@@ -113,11 +117,18 @@ def _single_threaded_numba() -> None:
 def make_executor(spec: str | None):
     """Build an executor from a command-line spec.
 
-    :param spec: ``None``/``"none"``/``"inline"`` (in-process, all cores through the compiled
+    Parameters
+    ----------
+    spec
+        ``None``/``"none"``/``"inline"`` (in-process, all cores through the compiled
         loop), ``"processes[:N]"`` or ``"threads[:N]"`` (a local pool of N workers, default: the
         number of cores), ``"dask-local[:N]"`` (a ``distributed.LocalCluster`` of N single-thread
         worker processes started here), or a Dask scheduler address ``"tcp://host:port"``
-    :returns: ``(executor, closer)``: pass ``executor`` to ``minimize``, call ``closer()`` after
+
+    Returns
+    -------
+    object
+        ``(executor, closer)``: pass ``executor`` to ``minimize``, call ``closer()`` after
     """
     if spec is None or spec in ("none", "inline", ""):
         return None, lambda: None

@@ -25,11 +25,18 @@ def plot_convergence(runs: Mapping[str, Sequence[History]], budget: int, path: s
                      points: bool = False) -> Path:
     """Best value against evaluations: the median over runs and its IQR band, per label.
 
-    :param runs: label -> histories (one per seed)
-    :param budget: the evaluations axis runs from 1 to ``budget``
-    :param path: PNG file to write
-    :param log: log-scaled value axis (needs positive values; falls back to linear)
-    :param points: also scatter every evaluation (useful for a single run): true values as
+    Parameters
+    ----------
+    runs
+        label -> histories (one per seed)
+    budget
+        the evaluations axis runs from 1 to ``budget``
+    path
+        PNG file to write
+    log
+        log-scaled value axis (needs positive values; falls back to linear)
+    points
+        also scatter every evaluation (useful for a single run): true values as
         filled dots, values that are only lower bounds (runs stopped early,
         ``History.is_bound``) as hollow circles, labelled in the legend. The best-so-far
         curves never use a bound value.
@@ -92,7 +99,7 @@ def plot_convergence(runs: Mapping[str, Sequence[History]], budget: int, path: s
 
 
 def ecdf_targets(runs: Mapping[str, Sequence[History]], n_targets: int = 31) -> np.ndarray:
-    """Fixed targets for :func:`runtime_ecdf`, hardest last.
+    """Fixed targets for `runtime_ecdf`, hardest last.
 
     From the median first value of all runs down to the best value any run reached, evenly
     spaced in log (linearly if a value is <= 0): with no known optimum, the targets are set
@@ -131,7 +138,7 @@ def runtime_ecdf(histories: Sequence[History], targets: np.ndarray,
 
 def plot_ecdf(runs: Mapping[str, Sequence[History]], budget: int, path: str | Path,
               title: str = "", n_targets: int = 31) -> Path:
-    """Fixed-target ECDF per label (same colours as :func:`plot_convergence`), log x axis."""
+    """Fixed-target ECDF per label (same colours as `plot_convergence`), log x axis."""
     import matplotlib
 
     matplotlib.use("Agg")

@@ -16,7 +16,10 @@ class RandomSearch(Tuner):
     Early stopping: a point matters only if it beats the best value so far, so each batch passes
     the best at its start as every point's bound (``inf`` for the first batch).
 
-    :param batch_size: points per batch (how often callbacks and checkpoints happen, and how many
+    Parameters
+    ----------
+    batch_size
+        points per batch (how often callbacks and checkpoints happen, and how many
         evaluations run in parallel); the last batch is cut to the budget
     """
 

@@ -1,7 +1,7 @@
 """The tuner registry: built-in tuners plus those of the entry-point group ``fohflc_gym.tuners``.
 
-The library tuners of :mod:`tuners.library` (``cma-es``, ``optuna-tpe``, ``nevergrad``,
-``niapy-cuckoo``) are built in too, listed by :func:`available` when their package is installed.
+The library tuners of `tuners.library` (``cma-es``, ``optuna-tpe``, ``nevergrad``,
+``niapy-cuckoo``) are built in too, listed by `available` when their package is installed.
 
 A third-party package adds a tuner by declaring, in its ``pyproject.toml``::
 
@@ -12,9 +12,9 @@ after which ``tuners.get("mytuner")`` and ``fohflc tune --tuner mytuner`` find i
 classes and entry points are imported only when asked for, so listing the tuners never imports
 torch. A plugin may not take a built-in name.
 
-Without packaging: :func:`register` a class in the running process, or :func:`load_module` an
+Without packaging: `register` a class in the running process, or `load_module` an
 importable module or a ``.py`` file (``fohflc tune --tuner-module my_es.py``), which registers
-the tuners it defines. :func:`origin` says where a tuner comes from and its version, for the
+the tuners it defines. `origin` says where a tuner comes from and its version, for the
 provenance of results.
 """
 
@@ -41,10 +41,10 @@ BUILTIN = {
     "rl": "tuners.rl_tuner:RLTuner",
 }
 _registered: dict[str, type[Tuner]] = {}
-#: name -> how a tuner loaded by :func:`load_module` was found (module spec, file and digest,
+#: name -> how a tuner loaded by `load_module` was found (module spec, file and digest,
 #: as records show them)
 _loaded_from: dict[str, dict[str, Any]] = {}
-#: name -> the :func:`load_module` spec as given (to load it again in a worker process)
+#: name -> the `load_module` spec as given (to load it again in a worker process)
 load_specs: dict[str, str] = {}
 
 
@@ -68,7 +68,7 @@ def _plugins() -> dict[str, EntryPoint]:
 def available() -> list[str]:
     """Names of all tuners: built-in, the library tuners whose package is installed
     (``cma-es``, ``optuna-tpe``, ``nevergrad``, ``niapy-cuckoo``: the ``[tuners]`` extra),
-    registered with :func:`register`, and entry points."""
+    registered with `register`, and entry points."""
     from tuners.library import LIBRARY, installed
 
     return sorted({*BUILTIN, *(n for n in LIBRARY if installed(n)), *_registered, *_plugins()})
@@ -93,8 +93,11 @@ def _check_class(cls, origin: str) -> type[Tuner]:
 def get(name: str) -> type[Tuner]:
     """The tuner class registered as ``name``; instantiate it with its settings.
 
-    :raises ValueError: for an unknown name (listing the available ones) or an entry point that
-        does not load to a :class:`~tuners.Tuner` subclass
+    Raises
+    ------
+    ValueError
+        for an unknown name (listing the available ones) or an entry point that
+        does not load to a `tuners.Tuner` subclass
     """
     if name in BUILTIN:
         module, _, attr = BUILTIN[name].partition(":")
@@ -163,15 +166,26 @@ def _name_of(cls: type[Tuner]) -> str:
 def load_module(spec: str) -> list[str]:
     """Register the tuners of a module or a ``.py`` file for this process.
 
-    ``"my_pkg.my_tuner"`` or ``"path/to/my_tuner.py"`` registers every :class:`Tuner` subclass
+    ``"my_pkg.my_tuner"`` or ``"path/to/my_tuner.py"`` registers every `Tuner` subclass
     the module defines (under its ``name`` attribute, else its class name in lower case), and
-    keeps what the module registered itself with :func:`register` when imported;
+    keeps what the module registered itself with `register` when imported;
     ``"...:ClassName"`` registers that class only. Loading the same spec twice is a no-op.
 
-    :param spec: ``MODULE``, ``FILE.py``, ``MODULE:CLASS`` or ``FILE.py:CLASS``
-    :returns: the names registered, in the module's order
-    :raises ValueError: the module or file does not import, the class is missing or not a
-        :class:`Tuner`, a name is a built-in's, or the module defines no tuner
+    Parameters
+    ----------
+    spec
+        ``MODULE``, ``FILE.py``, ``MODULE:CLASS`` or ``FILE.py:CLASS``
+
+    Returns
+    -------
+    list[str]
+        the names registered, in the module's order
+
+    Raises
+    ------
+    ValueError
+        the module or file does not import, the class is missing or not a
+        `Tuner`, a name is a built-in's, or the module defines no tuner
     """
     if not isinstance(spec, str) or not spec.strip():
         raise ValueError(f"tuner module must be MODULE[:CLASS] or FILE.py[:CLASS], got {spec!r}")
@@ -236,12 +250,19 @@ def _distribution(module_name: str) -> tuple[str | None, str | None]:
 def origin(name: str) -> dict[str, Any]:
     """Where tuner ``name`` comes from, for a result's provenance.
 
-    :returns: ``{"name", "source", "class", "package", "version"}`` with ``source`` one of
+    Returns
+    -------
+    dict[str, Any]
+        ``{"name", "source", "class", "package", "version"}`` with ``source`` one of
         ``"builtin"``, ``"library"`` (``library``: the optimisation library and its version),
-        ``"entry-point"``, ``"registered"`` or ``"module"`` (:func:`load_module`: also the
+        ``"entry-point"``, ``"registered"`` or ``"module"`` (`load_module`: also the
         ``module`` spec, and for a file its path and SHA-256); ``version`` is the module's
         ``__version__``, else its installed distribution's, else None
-    :raises ValueError: an unknown tuner
+
+    Raises
+    ------
+    ValueError
+        an unknown tuner
     """
     cls = get(name)
     out: dict[str, Any] = {"name": name, "class": f"{cls.__module__}:{cls.__qualname__}"}

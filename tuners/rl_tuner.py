@@ -95,18 +95,28 @@ def _make_vec_env(problem: Problem, n_envs: int, reward: str, floor: float):
 class RLTuner(Tuner):
     """Tune by training a stable-baselines3 agent (PPO by default) on the one-step task.
 
-    :param algorithm: ``"PPO"``, ``"A2C"``, ``"SAC"``, ``"TD3"`` or ``"DDPG"``
-    :param n_envs: episodes per batch of the objective
-    :param reward: ``"log"`` (default, see the module docstring) or ``"linear"`` (``-f``)
-    :param reward_floor: scale below which ``"log"`` stops resolving values, > 0
-    :param policy_kwargs: the agent's ``policy_kwargs`` (default: two hidden layers of 64 and,
+    Parameters
+    ----------
+    algorithm
+        ``"PPO"``, ``"A2C"``, ``"SAC"``, ``"TD3"`` or ``"DDPG"``
+    n_envs
+        episodes per batch of the objective
+    reward
+        ``"log"`` (default, see the module docstring) or ``"linear"`` (``-f``)
+    reward_floor
+        scale below which ``"log"`` stops resolving values, > 0
+    policy_kwargs
+        the agent's ``policy_kwargs`` (default: two hidden layers of 64 and,
         for PPO/A2C, ``log_std_init=-1``, an initial standard deviation of 0.37 on the [-1, 1]
         action range: with SB3's default of 1, a third of each coordinate's samples would be
         clipped onto the faces of the cube)
-    :param algorithm_kwargs: further keyword arguments of the algorithm (default for PPO:
+    algorithm_kwargs
+        further keyword arguments of the algorithm (default for PPO:
         ``n_steps=2, batch_size=n_steps * n_envs, n_epochs=10, learning_rate=1e-3``)
-    :param device: torch device (``"cpu"``: results are reproducible there)
-    :param torch_threads: torch's intra-op threads while training (restored after). The
+    device
+        torch device (``"cpu"``: results are reproducible there)
+    torch_threads
+        torch's intra-op threads while training (restored after). The
         networks are tiny, so extra threads cost more than they give (nearly ten times slower
         with two threads on a busy 2-core machine), and a reduction's result depends on how many
         threads share it: fixing the count keeps a seed's result the same on every machine.

@@ -1,6 +1,6 @@
 """Search spaces: a box with a linear or logarithmic scale per dimension.
 
-Tuners never see the box itself. They search the unit cube ``[0, 1]^d``; :class:`Space` maps it
+Tuners never see the box itself. They search the unit cube ``[0, 1]^d``; `Space` maps it
 onto the box, uniformly in ``x`` for a ``"linear"`` dimension and uniformly in ``log10 x`` for a
 ``"log"`` one. A controller gain searched over ``[1e-4, 300]`` spans six decades: on a linear
 scale 99.99 % of the box lies above 0.03, so a tuner would hardly ever try the small gains that
@@ -21,12 +21,20 @@ SCALES = ("linear", "log")
 class Space:
     """A box ``bounds`` with a per-dimension scale, mapped to and from the unit cube.
 
-    :param bounds: array_like of shape (d, 2), ``bounds[i] = (lower_i, upper_i)`` with
+    Parameters
+    ----------
+    bounds
+        array_like of shape (d, 2), ``bounds[i] = (lower_i, upper_i)`` with
         ``lower_i < upper_i``, all finite
-    :param scale: ``"linear"``, ``"log"``, or a sequence of d of those (``True``/``False`` are
-        accepted for log/linear, as in :attr:`fohflc_gym.params.Layout.log_scale`); a log
+    scale
+        ``"linear"``, ``"log"``, or a sequence of d of those (``True``/``False`` are
+        accepted for log/linear, as in `fohflc_gym.params.Layout.log_scale`); a log
         dimension needs ``lower_i > 0``
-    :raises ValueError: for reversed, equal or non-finite bounds and for an unknown scale
+
+    Raises
+    ------
+    ValueError
+        for reversed, equal or non-finite bounds and for an unknown scale
     """
 
     def __init__(self, bounds, scale: str | Sequence = "linear") -> None:
@@ -89,7 +97,7 @@ class Space:
 
         The result is clipped to the bounds: ``10 ** log10(300)`` is not exactly 300, and a tuner
         must never hand the objective a point outside the box. ``10 ** t`` is computed by scalar
-        libm calls (:mod:`tuners._portable`), so the box point of a cube point has the same bits
+        libm calls (`tuners._portable`), so the box point of a cube point has the same bits
         on every CPU.
         """
         U = np.asarray(U, dtype=np.float64)

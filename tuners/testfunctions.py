@@ -1,7 +1,7 @@
 """Batched test functions, ``f(X: (n, d)) -> (n,)``, for tuners and their tests.
 
 Module-level functions, so that they pickle for process pools and Dask workers. They use basic
-arithmetic and scalar libm calls only (:mod:`tuners._portable`), so their values, and therefore
+arithmetic and scalar libm calls only (`tuners._portable`), so their values, and therefore
 a seeded tuner's whole run on them, are the same bits on every CPU.
 """
 

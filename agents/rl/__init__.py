@@ -8,17 +8,17 @@
     policy = load_learned("runs/sac/best_model.zip")                        # or "sac" (shipped)
     report = evaluate_policies(["sac", "residual-sac", "fohflc", "pid"], "all", "runs/cmp")
 
-Modules: :mod:`~agents.rl.config` (Zoo-style YAML hyperparameters), :mod:`~agents.rl.vec_env`
+Modules: `agents.rl.config` (Zoo-style YAML hyperparameters), `agents.rl.vec_env`
 (the SB3 ``VecEnv`` adapter over the native vector env, residual control, reward scale;
-:func:`~agents.rl.vec_env.make_vec_env`, the env any SB3 algorithm trains on, with
-:func:`~agents.rl.features.asinh_policy_kwargs`, the observation map inside the policy),
-:mod:`~agents.rl.train`, :mod:`~agents.rl.policies` (loading models safely, classical policies
-with tuned gains), :mod:`~agents.rl.evaluation` (tables, comparison, plots),
-:mod:`~agents.rl.tuning` (classical gains at the agents' ``control_dt``); the commands
-``fohflc train-rl`` and ``fohflc evaluate`` are in the front end, :mod:`fohflc.rl`. Needs the
+`agents.rl.vec_env.make_vec_env`, the env any SB3 algorithm trains on, with
+`agents.rl.features.asinh_policy_kwargs`, the observation map inside the policy),
+`agents.rl.train`, `agents.rl.policies` (loading models safely, classical policies
+with tuned gains), `agents.rl.evaluation` (tables, comparison, plots),
+`agents.rl.tuning` (classical gains at the agents' ``control_dt``); the commands
+``fohflc train-rl`` and ``fohflc evaluate`` are in the front end, `fohflc.rl`. Needs the
 ``rl`` extra (stable-baselines3, torch, pyyaml; tensorboard optional). Zips written by
 ``train`` load without unpickling; learned policies evaluate in float64 by default
-(:mod:`agents.rl.mlp`): see :mod:`agents.rl.policies`.
+(`agents.rl.mlp`): see `agents.rl.policies`.
 """
 
 from __future__ import annotations

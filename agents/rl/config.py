@@ -29,9 +29,9 @@ Differences from the Zoo, on purpose:
 - ``residual_scale`` (fohflc-gym, residual agents only): the agent's action is a correction in
   ``[-residual_scale, residual_scale]`` N m added to the base controller's torque.
 - ``obs_asinh_scale`` (fohflc-gym): ``{e: 0.01, de: 0.1, q: 1, ...}``, one scale per observation
-  group; the agent sees ``asinh(obs / scale)`` (see :class:`agents.rl.vec_env.AsinhObservation`
+  group; the agent sees ``asinh(obs / scale)`` (see `agents.rl.vec_env.AsinhObservation`
   for why running normalisation alone fails on this task). The map is the policy's features
-  extractor (:class:`agents.rl.features.AsinhObs`), so a saved model is self-contained; it
+  extractor (`agents.rl.features.AsinhObs`), so a saved model is self-contained; it
   cannot be combined with ``normalize.norm_obs`` (reward normalisation is fine).
 """
 
@@ -61,21 +61,37 @@ ACTIVATIONS = ("relu", "tanh", "elu", "leaky_relu", "gelu")
 class Hyperparams:
     """One algorithm's settings for ``TwoLinkArm-v0``, as read from its YAML file.
 
-    :param algo: ``"sac"``, ``"td3"`` or ``"ppo"``
-    :param n_timesteps: default training length
-    :param policy: SB3 policy name (``"MlpPolicy"``)
-    :param n_envs: parallel training envs
-    :param normalize: ``VecNormalize`` keyword arguments, or None for none
-    :param env_kwargs: keyword arguments of ``gym.make`` (``control_dt``, ``torque_limit``, ...)
-    :param policy_kwargs: SB3 ``policy_kwargs`` (``activation_fn`` as a name)
-    :param reward_scale: factor on training rewards
-    :param residual_scale: bound of the residual correction [N m]
-    :param noise_type: action noise for off-policy algorithms: None, ``"normal"`` or
+    Parameters
+    ----------
+    algo
+        ``"sac"``, ``"td3"`` or ``"ppo"``
+    n_timesteps
+        default training length
+    policy
+        SB3 policy name (``"MlpPolicy"``)
+    n_envs
+        parallel training envs
+    normalize
+        ``VecNormalize`` keyword arguments, or None for none
+    env_kwargs
+        keyword arguments of ``gym.make`` (``control_dt``, ``torque_limit``, ...)
+    policy_kwargs
+        SB3 ``policy_kwargs`` (``activation_fn`` as a name)
+    reward_scale
+        factor on training rewards
+    residual_scale
+        bound of the residual correction [N m]
+    noise_type
+        action noise for off-policy algorithms: None, ``"normal"`` or
         ``"ornstein-uhlenbeck"``
-    :param noise_std: its standard deviation, as a fraction of the action bound
-    :param obs_asinh_scale: ``{group: scale}`` of the asinh observation map, or None
-    :param algo_kwargs: every other key, passed to the SB3 algorithm
-    :param source: the file (and section) it came from
+    noise_std
+        its standard deviation, as a fraction of the action bound
+    obs_asinh_scale
+        ``{group: scale}`` of the asinh observation map, or None
+    algo_kwargs
+        every other key, passed to the SB3 algorithm
+    source
+        the file (and section) it came from
     """
 
     algo: str
@@ -112,7 +128,7 @@ class Hyperparams:
     def sb3_policy_kwargs(self) -> dict[str, Any]:
         """``policy_kwargs`` with ``activation_fn`` turned into the torch class and, with
         ``obs_asinh_scale``, the asinh map as the policy's features extractor
-        (:class:`agents.rl.features.AsinhObs`), so that a saved model is self-contained."""
+        (`agents.rl.features.AsinhObs`), so that a saved model is self-contained."""
         kw = copy.deepcopy(self.policy_kwargs)
         name = kw.get("activation_fn")
         if name is not None:
@@ -128,7 +144,7 @@ class Hyperparams:
 
 
 def activation_class(name: str):
-    """The torch activation class of a name in :data:`ACTIVATIONS`."""
+    """The torch activation class of a name in `ACTIVATIONS`."""
     import torch.nn as nn
 
     classes = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU, "leaky_relu": nn.LeakyReLU,
@@ -139,7 +155,7 @@ def activation_class(name: str):
 
 
 def activation_name(cls) -> str:
-    """The name (:data:`ACTIVATIONS`) of a torch activation class; ValueError for others."""
+    """The name (`ACTIVATIONS`) of a torch activation class; ValueError for others."""
     for name in ACTIVATIONS:
         if activation_class(name) is cls:
             return name
@@ -177,11 +193,16 @@ def _normalize(value: Any, where: str) -> dict[str, Any] | None:
 
 
 def parse_section(algo: str, section: dict[str, Any], source: str = "") -> Hyperparams:
-    """Build :class:`Hyperparams` from one YAML section, checking every special key.
+    """Build `Hyperparams` from one YAML section, checking every special key.
 
-    :param algo: algorithm name
-    :param section: the mapping under the env id
-    :param source: where it came from, for error messages
+    Parameters
+    ----------
+    algo
+        algorithm name
+    section
+        the mapping under the env id
+    source
+        where it came from, for error messages
     """
     check_algo(algo)
     if not isinstance(section, dict):
@@ -244,9 +265,14 @@ def load_hyperparams(algo: str, path: str | Path | None = None,
                      residual: bool = False) -> Hyperparams:
     """Read the hyperparameters of ``algo`` for ``TwoLinkArm-v0``.
 
-    :param algo: ``"sac"``, ``"td3"`` or ``"ppo"``
-    :param path: a YAML file; default ``agents/hyperparams/<algo>.yml``
-    :param residual: merge the ``fohflc_gym/TwoLinkArm-v0/residual`` section over the main one
+    Parameters
+    ----------
+    algo
+        ``"sac"``, ``"td3"`` or ``"ppo"``
+    path
+        a YAML file; default ``agents/hyperparams/<algo>.yml``
+    residual
+        merge the ``fohflc_gym/TwoLinkArm-v0/residual`` section over the main one
     """
     import yaml
 

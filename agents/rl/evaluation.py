@@ -13,7 +13,7 @@ on every scenario at the agents' ``control_dt`` and writes into ``out``:
 
 Like with like: every policy in the comparison acts through a zero-order hold at the same
 ``control_dt`` with the env's torque clip. Learned policies are stepped through
-``TwoLinkArm-v0``; classical ones run in :func:`fohflc_gym.evaluate.evaluate` with
+``TwoLinkArm-v0``; classical ones run in `fohflc_gym.evaluate.evaluate` with
 ``timing="sampled"``, which is operation for operation the same loop (checked in
 ``tests/test_rl.py``), with gains tuned at that ``control_dt`` (``--gains tuned``). For reference
 each classical controller is also run in ``continuous`` timing with the paper's gains (Table 4;
@@ -55,11 +55,18 @@ PLOTS = ("none", "nominal", "all")
 class Entry:
     """One column of the comparison.
 
-    :param label: name in tables and plots
-    :param policy: the policy object
-    :param timing: ``"sampled"`` (at the comparison's control_dt) or ``"continuous"``
-    :param reference: a reference column (not competing for wins)
-    :param description: what it is (gains, timing, file)
+    Parameters
+    ----------
+    label
+        name in tables and plots
+    policy
+        the policy object
+    timing
+        ``"sampled"`` (at the comparison's control_dt) or ``"continuous"``
+    reference
+        a reference column (not competing for wins)
+    description
+        what it is (gains, timing, file)
     """
 
     label: str
@@ -100,7 +107,7 @@ def _label(spec: str) -> str:
 
 def labels_of(policies: list[str], labels: list[str] | tuple[str, ...] | None = None,
               continuous_reference: bool = True) -> list[str]:
-    """The column labels :func:`resolve` will give (learned ones first by ``labels``, in the
+    """The column labels `resolve` will give (learned ones first by ``labels``, in the
     order of the learned policies), computed without loading anything."""
     learned = [p for p in policies if is_model_spec(p)]
     labels = list(labels or ())
@@ -129,18 +136,29 @@ def resolve(policies: list[str], control_dt: float | None = None, gains: str = "
             labels: list[str] | tuple[str, ...] | None = None) -> tuple[list[Entry], float]:
     """Turn policy specs into comparison entries and fix the common ``control_dt``.
 
-    :param policies: ``fohflc``, ``iohflc``, ``pid``, shipped model names or ``.zip`` paths
-    :param control_dt: the env step [s]; default: the learned policies' (which must agree), or
+    Parameters
+    ----------
+    policies
+        ``fohflc``, ``iohflc``, ``pid``, shipped model names or ``.zip`` paths
+    control_dt
+        the env step [s]; default: the learned policies' (which must agree), or
         0.01 s
-    :param gains: classical gains: ``"tuned"`` (tuned at control_dt, shipped) or ``"paper"``
-    :param gains_files: gains JSON files overriding ``gains`` for their kind
-    :param continuous_reference: add each classical controller in continuous timing with the
+    gains
+        classical gains: ``"tuned"`` (tuned at control_dt, shipped) or ``"paper"``
+    gains_files
+        gains JSON files overriding ``gains`` for their kind
+    continuous_reference
+        add each classical controller in continuous timing with the
         paper's gains
-    :param torque_limit: the env's torque clip [N m]
-    :param precision: learned policies' evaluation, ``"float64"`` (bit-reproducible) or
+    torque_limit
+        the env's torque clip [N m]
+    precision
+        learned policies' evaluation, ``"float64"`` (bit-reproducible) or
         ``"torch"`` (SB3's float32 predict)
-    :param trust_pickle: allow zips without a fohflc-gym record (unpickles them)
-    :param labels: names of the learned policies' columns, in order (default: their names,
+    trust_pickle
+        allow zips without a fohflc-gym record (unpickles them)
+    labels
+        names of the learned policies' columns, in order (default: their names,
         file stems, or a best model's folder)
     """
     if not policies:
@@ -217,7 +235,7 @@ def run_entry(entry: Entry, scenario: str, control_dt: float, torque_limit: floa
               series: bool = False, deployment=None):
     """Evaluate one entry on one scenario: (table row, Episode or None).
 
-    ``deployment`` (a :class:`~fohflc_gym.deployment.Deployment`, None: ideal) applies to the
+    ``deployment`` (a `fohflc_gym.deployment.Deployment`, None: ideal) applies to the
     sampled entries; a learned policy's env episode is reset with its ``noise_seed``, which
     draws the noise the sampled evaluator draws. Continuous references stay ideal."""
     import gymnasium as gym
@@ -331,13 +349,20 @@ def _describe(dep) -> str:
 
 @dataclass
 class EvaluationReport:
-    """What :func:`evaluate_policies` computed and wrote.
+    """What `evaluate_policies` computed and wrote.
 
-    :param entries: the compared entries, with their per-scenario rows
-    :param scenarios: scenario names in order
-    :param control_dt: the common env step [s]
-    :param comparison: ``{"rows": [...], "wins": {label: n}}``
-    :param out: the output folder
+    Parameters
+    ----------
+    entries
+        the compared entries, with their per-scenario rows
+    scenarios
+        scenario names in order
+    control_dt
+        the common env step [s]
+    comparison
+        ``{"rows": [...], "wins": {label: n}}``
+    out
+        the output folder
     """
 
     entries: list[Entry]
@@ -361,24 +386,41 @@ def evaluate_policies(policies: list[str], scenarios: str | list[str] = "all",
                       overwrite: bool = False, deployment=None) -> EvaluationReport:
     """Evaluate policies on scenarios and write tables, a comparison and plots (module docstring).
 
-    :param policies: ``fohflc``, ``iohflc``, ``pid``, ``sac``, ``ppo``, ``residual-sac`` or ``.zip``
+    Parameters
+    ----------
+    policies
+        ``fohflc``, ``iohflc``, ``pid``, ``sac``, ``ppo``, ``residual-sac`` or ``.zip``
         paths
-    :param scenarios: ``"all"`` or scenario names
-    :param out: output folder
-    :param control_dt: common env step [s] (default: the learned policies', else 0.01)
-    :param gains: classical gains, ``"tuned"`` or ``"paper"``
-    :param gains_files: gains JSON files, one per kind at most, overriding ``gains``
-    :param continuous_reference: add the classical controllers in continuous timing
-    :param plots: ``"nominal"`` (default), ``"all"`` scenarios or ``"none"``
-    :param torque_limit: the env's torque clip [N m]
-    :param progress: show a progress bar
-    :param precision: ``"float64"`` (default: the same COF on every CPU) or ``"torch"``
-    :param trust_pickle: allow model zips without a fohflc-gym record (unpickles them)
-    :param labels: column names of the learned policies, in order
-    :param overwrite: replace the results of an earlier evaluation in ``out``
-    :param deployment: sensor and actuator conditions of every sampled policy: None (ideal),
+    scenarios
+        ``"all"`` or scenario names
+    out
+        output folder
+    control_dt
+        common env step [s] (default: the learned policies', else 0.01)
+    gains
+        classical gains, ``"tuned"`` or ``"paper"``
+    gains_files
+        gains JSON files, one per kind at most, overriding ``gains``
+    continuous_reference
+        add the classical controllers in continuous timing
+    plots
+        ``"nominal"`` (default), ``"all"`` scenarios or ``"none"``
+    torque_limit
+        the env's torque clip [N m]
+    progress
+        show a progress bar
+    precision
+        ``"float64"`` (default: the same COF on every CPU) or ``"torch"``
+    trust_pickle
+        allow model zips without a fohflc-gym record (unpickles them)
+    labels
+        column names of the learned policies, in order
+    overwrite
+        replace the results of an earlier evaluation in ``out``
+    deployment
+        sensor and actuator conditions of every sampled policy: None (ideal),
         a profile name (``"industrial"``, ``"hobby"``, ``"ideal"``), a dict of
-        :class:`~fohflc_gym.deployment.Deployment` fields with an optional ``"profile"`` they
+        `fohflc_gym.deployment.Deployment` fields with an optional ``"profile"`` they
         override, or a ``Deployment``; a profile's delay is counted in control periods of the
         comparison's ``control_dt``. The continuous references stay ideal.
     """

@@ -1,7 +1,7 @@
 """The asinh observation map as an SB3 features extractor, so a saved policy is self-contained.
 
 ``AsinhObs`` computes ``asinh(obs / scale)`` inside the policy (why the map exists:
-:class:`agents.rl.vec_env.AsinhObservation`). With it a shipped zip evaluates correctly through
+`agents.rl.vec_env.AsinhObservation`). With it a shipped zip evaluates correctly through
 plain stable-baselines3 (``PPO.load(path)`` + ``evaluate_policy`` on ``TwoLinkArm-v0``): the
 model sees the env's raw observations, like any SB3 policy.
 
@@ -10,7 +10,7 @@ The scale is a constructor argument (``features_extractor_kwargs={"scale": [...]
 ``FlattenExtractor`` policy (weights of earlier models copy over unchanged) and the numbers live
 in the model's ``policy_kwargs`` and in its fohflc-gym record.
 
-:func:`asinh_policy_kwargs` gives the ``policy_kwargs`` that put the map into any SB3 policy::
+`asinh_policy_kwargs` gives the ``policy_kwargs`` that put the map into any SB3 policy::
 
     PPO("MlpPolicy", venv, policy_kwargs=asinh_policy_kwargs(net_arch=[64, 64]))
 """
@@ -28,8 +28,12 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 class AsinhObs(BaseFeaturesExtractor):
     """Features ``asinh(obs / scale)`` of a flat Box observation (float32, like the policy).
 
-    :param observation_space: the env's observation space (shape ``(n,)``)
-    :param scale: ``n`` per-entry scales > 0 (:func:`agents.rl.vec_env.asinh_scales`)
+    Parameters
+    ----------
+    observation_space
+        the env's observation space (shape ``(n,)``)
+    scale
+        ``n`` per-entry scales > 0 (`agents.rl.vec_env.asinh_scales`)
     """
 
     def __init__(self, observation_space: gym.spaces.Box, scale: Sequence[float]) -> None:
@@ -52,11 +56,19 @@ def asinh_policy_kwargs(scale: dict[str, float] | None = None, **policy_kwargs) 
     model is self-contained: ``fohflc evaluate``, ``load_learned`` and SB3's own
     ``evaluate_policy`` feed it raw observations, as for the shipped models.
 
-    :param scale: one scale per observation group (``e`` [rad], ``de`` [rad/s], ``q``, ``dq``,
+    Parameters
+    ----------
+    scale
+        one scale per observation group (``e`` [rad], ``de`` [rad/s], ``q``, ``dq``,
         ``q_ref``, ``dq_ref``, ``ddq_ref``, ``t``), all of them; default
-        :data:`agents.rl.vec_env.OBS_ASINH_SCALE` (errors 0.01 rad, rates 0.1 rad/s, the rest 1)
-    :param policy_kwargs: further SB3 policy arguments (``net_arch``, ``activation_fn``, ...)
-    :raises ValueError: a group missing or unknown, a scale that is not finite and > 0, or a
+        `agents.rl.vec_env.OBS_ASINH_SCALE` (errors 0.01 rad, rates 0.1 rad/s, the rest 1)
+    policy_kwargs
+        further SB3 policy arguments (``net_arch``, ``activation_fn``, ...)
+
+    Raises
+    ------
+    ValueError
+        a group missing or unknown, a scale that is not finite and > 0, or a
         features extractor given as well
     """
     from agents.rl.vec_env import OBS_ASINH_SCALE, asinh_scales

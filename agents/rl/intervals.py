@@ -1,11 +1,11 @@
 """Intervals across training seeds, for an evaluation given several models of one kind.
 
-When :func:`agents.rl.evaluation.evaluate_policies` compares two or more learned policies that
+When `agents.rl.evaluation.evaluate_policies` compares two or more learned policies that
 are seeds of one training configuration -- the same kind (algorithm, and base controller with
 its gains for a residual agent), the same hyperparameters, env and budget, as their
-fohflc-gym records say (:func:`seed_signature`; the seed, the command and the step at which a
-best model was saved may differ) -- :func:`seed_intervals` reports, with the estimators of
-:mod:`fohflc_gym.stats` (rliable's, Agarwal et al. 2021):
+fohflc-gym records say (`seed_signature`; the seed, the command and the step at which a
+best model was saved may differ) -- `seed_intervals` reports, with the estimators of
+`fohflc_gym.stats` (rliable's, Agarwal et al. 2021):
 
 - per scenario, the IQM of the COF over the seeds with its 95 % bootstrap interval;
 - against every other competitor (each classical controller, each other kind): the probability
@@ -16,11 +16,11 @@ best model was saved may differ) -- :func:`seed_intervals` reports, with the est
 
 Models of one algorithm that differ in hyperparameters or budget, or whose record does not say
 (a foreign SB3 zip), are not seeds of anything: they are reported side by side, each as its own
-column, and :func:`pooling` says why each was left out of a group.
+column, and `pooling` says why each was left out of a group.
 
 With three seeds a per-scenario interval spans little more than the three values; it says how
 far apart the seeds are, not where a fourth would land (below
-:data:`tuners.compare.median_ci_min_runs` = 6 seeds even the range of the values is not a 95 %
+`tuners.compare.median_ci_min_runs` = 6 seeds even the range of the values is not a 95 %
 interval of their median, and the tables say so). The aggregate intervals pool the scenarios
 and are tighter.
 """
@@ -94,7 +94,10 @@ def _differences(a: dict[str, Any], b: dict[str, Any]) -> list[str]:
 def pooling(entries) -> dict[str, Any]:
     """Which learned entries are pooled as seeds, and why the others are not.
 
-    :returns: ``{"groups": {name: [labels]}, "unpooled": [{"label", "kind", "reason"}]}``: a
+    Returns
+    -------
+    dict[str, Any]
+        ``{"groups": {name: [labels]}, "unpooled": [{"label", "kind", "reason"}]}``: a
         group is named by its kind, with ``" (config k)"`` when one kind has several
         configurations of two or more models each
     """
@@ -137,7 +140,7 @@ def pooling(entries) -> dict[str, Any]:
 
 def seed_groups(entries) -> dict[str, list]:
     """Groups of two or more competing learned entries that are seeds of one training
-    configuration (:func:`seed_signature`) -> those entries, in order."""
+    configuration (`seed_signature`) -> those entries, in order."""
     return pooling(entries)["groups"]
 
 
@@ -153,11 +156,21 @@ def seed_intervals(entries, scenarios: list[str], reps: int = stats.REPS,
                    seed: int = 0) -> dict[str, Any]:
     """Interval estimates for every seed group among ``entries`` (module docstring).
 
-    :param entries: evaluated :class:`~agents.rl.evaluation.Entry` objects (rows filled)
-    :param scenarios: scenario names, the order of every entry's rows
-    :param reps: bootstrap replicates
-    :param seed: the bootstrap generator's seed (the same intervals on every machine)
-    :returns: ``{"groups": {kind: {...}}, "reps", "confidence", "seed", "estimator"}``; empty
+    Parameters
+    ----------
+    entries
+        evaluated `agents.rl.evaluation.Entry` objects (rows filled)
+    scenarios
+        scenario names, the order of every entry's rows
+    reps
+        bootstrap replicates
+    seed
+        the bootstrap generator's seed (the same intervals on every machine)
+
+    Returns
+    -------
+    dict[str, Any]
+        ``{"groups": {kind: {...}}, "reps", "confidence", "seed", "estimator"}``; empty
         ``groups`` when no kind has two models
     """
     pool = pooling(entries)

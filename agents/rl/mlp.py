@@ -20,7 +20,7 @@ The action it computes is SB3's ``predict(obs, deterministic=True)`` evaluated i
 - PPO (``ActorCriticPolicy`` with a diagonal Gaussian): ``features -> mlp_extractor.policy_net ->
   action_net -> clip to the action box`` (what ``predict`` does for an unsquashed policy).
 
-``features`` is SB3's ``FlattenExtractor`` (identity) or :class:`agents.rl.features.AsinhObs`
+``features`` is SB3's ``FlattenExtractor`` (identity) or `agents.rl.features.AsinhObs`
 (``asinh(obs / scale)``). It agrees with torch's float32 ``predict`` to float32 precision
 (~1e-5 relative, checked in ``tests/test_rl.py``), and its result is the same on every x86-64
 CPU with FMA (checked there under ``NPY_DISABLE_CPU_FEATURES``).
@@ -121,11 +121,18 @@ class Layer:
 class Float64Policy:
     """The deterministic action of an SB3 actor in float64 (module docstring).
 
-    :param layers: the dense layers in order
-    :param post: ``"unscale"`` (tanh-squashed SAC/TD3), ``"clip"`` (PPO) or ``"none"``
-    :param low: action lower bound
-    :param high: action upper bound
-    :param asinh_scale: the features extractor's scales (AsinhObs), or None (FlattenExtractor)
+    Parameters
+    ----------
+    layers
+        the dense layers in order
+    post
+        ``"unscale"`` (tanh-squashed SAC/TD3), ``"clip"`` (PPO) or ``"none"``
+    low
+        action lower bound
+    high
+        action upper bound
+    asinh_scale
+        the features extractor's scales (AsinhObs), or None (FlattenExtractor)
     """
 
     layers: list[Layer]
@@ -216,7 +223,10 @@ def _features_scale(fe) -> np.ndarray | None:
 def from_sb3_policy(policy) -> Float64Policy:
     """The float64 twin of an SB3 ``SACPolicy``, ``TD3Policy`` or ``ActorCriticPolicy``.
 
-    :raises ValueError: another policy class, a non-Box action space, a stochastic-only
+    Raises
+    ------
+    ValueError
+        another policy class, a non-Box action space, a stochastic-only
         distribution or layers the kernel does not know
     """
     from gymnasium import spaces

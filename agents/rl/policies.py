@@ -19,7 +19,7 @@ and a crafted zip executes arbitrary code that way. This module therefore
   unpickled.
 
 **Two evaluation precisions.** ``precision="float64"`` (the default) runs the policy's
-deterministic action in float64 with a fixed order of operations (:mod:`agents.rl.mlp`): the
+deterministic action in float64 with a fixed order of operations (`agents.rl.mlp`): the
 same COF on every x86-64 CPU. ``precision="torch"`` runs the SB3 policy's own float32
 ``predict``, whose COF differs between CPUs and BLAS settings by the spread measured in
 ``benchmarks/results/policy_spread.json`` (the closed loop amplifies float32 rounding).
@@ -63,14 +63,20 @@ TUNED_GAINS = {kind: f"{kind}_tuned_dt{DEFAULT_AGENT_CONTROL_DT:g}.json" for kin
 def classical_policy(kind: str, control_dt: float | None,
                      gains: str | Path | dict[str, float] = "tuned",
                      torque_limit: float = DEFAULT_TORQUE_LIMIT):
-    """A classical policy of ``kind`` for the comparison (:func:`agents.gains.policy_from_gains`).
+    """A classical policy of ``kind`` for the comparison (`agents.gains.policy_from_gains`).
 
-    :param kind: a registered controller kind (``"fohflc"``, ``"iohflc"``, ``"pid"``, ...)
-    :param control_dt: its sample period [s]; None for one meant for ``continuous`` timing
-    :param gains: ``"tuned"`` (the shipped gains tuned at ``control_dt``), ``"paper"`` (Table 4;
+    Parameters
+    ----------
+    kind
+        a registered controller kind (``"fohflc"``, ``"iohflc"``, ``"pid"``, ...)
+    control_dt
+        its sample period [s]; None for one meant for ``continuous`` timing
+    gains
+        ``"tuned"`` (the shipped gains tuned at ``control_dt``), ``"paper"`` (Table 4;
         the kind's default where the paper gives none, e.g. PID's hand-set gains), a gains JSON
         file or a ``{name: value}`` mapping
-    :param torque_limit: output clip [N m]
+    torque_limit
+        output clip [N m]
     """
     if kind not in POLICIES:
         raise ValueError(f"unknown classical controller {kind!r}; one of {list(POLICIES)}")
@@ -93,14 +99,24 @@ FEATURES_EXTRACTORS = {"AsinhObs": "agents.rl.features"}
 class ModelInfo:
     """What the JSON parts of a model zip say, read without unpickling anything.
 
-    :param path: the zip
-    :param algo: ``"sac"``, ``"td3"`` or ``"ppo"``
-    :param obs_shape: observation shape it was trained on
-    :param action_shape: action shape
-    :param action_low: action lower bound (per entry), if readable
-    :param action_high: action upper bound
-    :param meta: the fohflc-gym record (``fohflc_gym.json``), or None for a plain SB3 zip
-    :param data: SB3's ``data`` entry (JSON; pickled values stay base64 text)
+    Parameters
+    ----------
+    path
+        the zip
+    algo
+        ``"sac"``, ``"td3"`` or ``"ppo"``
+    obs_shape
+        observation shape it was trained on
+    action_shape
+        action shape
+    action_low
+        action lower bound (per entry), if readable
+    action_high
+        action upper bound
+    meta
+        the fohflc-gym record (``fohflc_gym.json``), or None for a plain SB3 zip
+    data
+        SB3's ``data`` entry (JSON; pickled values stay base64 text)
     """
 
     path: Path
@@ -139,7 +155,10 @@ def algo_of(data: dict[str, Any]) -> str | None:
 def inspect_model(path: str | Path) -> ModelInfo:
     """Read a model zip's algorithm, spaces and fohflc-gym record without unpickling.
 
-    :raises ValueError: not a file, not an SB3 zip, or an algorithm other than SAC, TD3, PPO
+    Raises
+    ------
+    ValueError
+        not a file, not an SB3 zip, or an algorithm other than SAC, TD3, PPO
     """
     path = Path(path)
     if not path.is_file():
@@ -186,10 +205,13 @@ def write_meta(path: str | Path, meta: dict[str, Any]) -> None:
 
 
 def policy_record(model, algo: str) -> dict[str, Any]:
-    """What :func:`build_policy` needs to rebuild ``model.policy`` (``model`` an SB3 algorithm)
+    """What `build_policy` needs to rebuild ``model.policy`` (``model`` an SB3 algorithm)
     without unpickling: class, spaces, ``policy_kwargs`` with classes as names (JSON).
 
-    :raises ValueError: a policy keyword that is not plain data (a custom class) -- such a
+    Raises
+    ------
+    ValueError
+        a policy keyword that is not plain data (a custom class) -- such a
         model can only be loaded through SB3's pickles
     """
     from agents.rl.config import activation_name
@@ -302,11 +324,17 @@ class LearnedPolicy:
     a ``VecNormalize``'s statistics, stored as numbers) and, for a residual agent, adds the base
     controller's torque to the network's correction.
 
-    :param model: the SB3 policy object (``SACPolicy``, ``TD3Policy``, ``ActorCriticPolicy``) or
+    Parameters
+    ----------
+    model
+        the SB3 policy object (``SACPolicy``, ``TD3Policy``, ``ActorCriticPolicy``) or
         a whole SB3 model (its ``.policy`` is used)
-    :param meta: its fohflc-gym record
-    :param name: label in tables and plots
-    :param precision: ``"float64"`` (bit-reproducible, :mod:`agents.rl.mlp`) or ``"torch"``
+    meta
+        its fohflc-gym record
+    name
+        label in tables and plots
+    precision
+        ``"float64"`` (bit-reproducible, `agents.rl.mlp`) or ``"torch"``
         (SB3's float32 ``predict``)
     """
 
@@ -417,16 +445,27 @@ def load_learned(spec: str | Path, name: str | None = None, control_dt: float | 
     fohflc-gym record (written by ``fohflc train-rl``, and every shipped model) is loaded
     without unpickling anything; any other SB3 SAC/TD3/PPO zip only with ``trust_pickle``.
 
-    :param spec: shipped name or path to a ``.zip``
-    :param name: label (default: the name or the file stem)
-    :param control_dt: for a plain SB3 zip without a fohflc-gym record: the env step [s] it
+    Parameters
+    ----------
+    spec
+        shipped name or path to a ``.zip``
+    name
+        label (default: the name or the file stem)
+    control_dt
+        for a plain SB3 zip without a fohflc-gym record: the env step [s] it
         was trained at, required (nothing in such a zip records it); must match the record
         otherwise
-    :param precision: ``"float64"`` (default; the same COF on every CPU) or ``"torch"`` (SB3's
+    precision
+        ``"float64"`` (default; the same COF on every CPU) or ``"torch"`` (SB3's
         float32 predict)
-    :param trust_pickle: allow unpickling a zip without a fohflc-gym record (runs any code the
+    trust_pickle
+        allow unpickling a zip without a fohflc-gym record (runs any code the
         file contains)
-    :raises ValueError: missing file, foreign spaces, unknown algorithm, control_dt mismatch,
+
+    Raises
+    ------
+    ValueError
+        missing file, foreign spaces, unknown algorithm, control_dt mismatch,
         a zip without record and no ``trust_pickle`` or no ``control_dt``
     """
     if precision not in PRECISIONS:

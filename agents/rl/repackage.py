@@ -4,7 +4,7 @@ Format 1 (the shipped models before this change) applied the asinh observation m
 network, so plain ``PPO.load(zip)`` + ``evaluate_policy`` fed it raw observations (COF 3.1
 instead of 0.023), and its record lacked the architecture, so loading meant unpickling.
 Re-packaging builds a new SB3 model whose policy has the map as its features extractor
-(:class:`agents.rl.features.AsinhObs`), copies the *same* weights (and the optimiser states and
+(`agents.rl.features.AsinhObs`), copies the *same* weights (and the optimiser states and
 SAC's entropy coefficient), and writes a format-2 record with the architecture as data::
 
     python -m agents.rl.repackage agents/models/sac.zip agents/models/sac.zip --overwrite
@@ -54,7 +54,10 @@ def relative_command(cmd: str) -> str:
 def repackage(src: str | Path, dst: str | Path, overwrite: bool = False) -> dict[str, Any]:
     """Write ``dst``: ``src``'s weights in a self-contained SB3 model with a format-2 record.
 
-    :returns: the new record
+    Returns
+    -------
+    dict[str, Any]
+        the new record
     """
     from agents.rl.policies import classical_policy
     from agents.rl.train import algo_class

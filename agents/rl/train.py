@@ -15,14 +15,14 @@
 Every saved zip carries a ``fohflc_gym.json`` record (algorithm, ``env_kwargs`` incl.
 ``control_dt``, the policy's architecture as data, the residual base controller and its gains,
 the observation-normalisation statistics as numbers) so that
-:func:`agents.rl.policies.load_learned` can evaluate it without unpickling anything and without
+`agents.rl.policies.load_learned` can evaluate it without unpickling anything and without
 a separate ``VecNormalize`` pickle.
 
 The env stack, inside out: the arms (``ArmVecEnv`` over the native vector env, or SB3's
 ``DummyVecEnv`` of single envs) -> ``VecMonitor`` (episode return = -COF) ->
 ``ResidualVecEnv`` (``--residual``) -> ``RewardScale`` -> ``VecNormalize``. The asinh
 observation map (``obs_asinh_scale``) is the policy's features extractor
-(:class:`agents.rl.features.AsinhObs`), so a saved direct agent evaluates through plain SB3.
+(`agents.rl.features.AsinhObs`), so a saved direct agent evaluates through plain SB3.
 
 Training runs whole rollouts: PPO ``n_steps * n_envs`` env steps at a time, off-policy algorithms
 ``n_envs``. A ``timesteps`` that is not a multiple is rounded up by SB3 (with a warning here),
@@ -68,15 +68,24 @@ AUTO_VEC_ENV = "native"
 
 @dataclass
 class TrainResult:
-    """What :func:`train` produced.
+    """What `train` produced.
 
-    :param out: the run folder
-    :param model_path: the final model zip
-    :param best_model_path: the ``EvalCallback``'s best model zip
-    :param wall_time: training wall time [s] (``learn`` only)
-    :param env_time: of which inside the env [s]
-    :param best_cof: the best eval COF (nominal scenario, deterministic policy)
-    :param record: everything written to ``train.json``
+    Parameters
+    ----------
+    out
+        the run folder
+    model_path
+        the final model zip
+    best_model_path
+        the ``EvalCallback``'s best model zip
+    wall_time
+        training wall time [s] (``learn`` only)
+    env_time
+        of which inside the env [s]
+    best_cof
+        the best eval COF (nominal scenario, deterministic policy)
+    record
+        everything written to ``train.json``
     """
 
     out: Path
@@ -104,10 +113,13 @@ def env_kwargs_of(hp: Hyperparams) -> dict[str, Any]:
 
 def make_arm_vec_env(n_envs: int, env_kwargs: dict[str, Any], backend: str = "native",
                      conditions: dict[str, Any] | None = None):
-    """``n_envs`` arms as an SB3 ``VecEnv``: ``"native"`` (:class:`~agents.rl.vec_env.ArmVecEnv`)
+    """``n_envs`` arms as an SB3 ``VecEnv``: ``"native"`` (`agents.rl.vec_env.ArmVecEnv`)
     or ``"dummy"`` (``DummyVecEnv`` of ``gym.make(ENV_ID)``).
 
-    :param conditions: the training conditions of :func:`training_conditions` (the native env
+    Parameters
+    ----------
+    conditions
+        the training conditions of `training_conditions` (the native env
         takes all of them; ``DummyVecEnv`` the deployment alone)
     """
     import gymnasium as gym
@@ -135,17 +147,31 @@ def training_conditions(control_dt: float, deployment: Any = None, scenarios: An
                         randomize: dict[str, Any] | None = None) -> dict[str, Any]:
     """The conditions a run trains under, checked, as native vector env arguments.
 
-    :param control_dt: the env step [s] (a profile's delay is counted in it)
-    :param deployment: sensor and actuator conditions: a profile name, a dict with an optional
+    Parameters
+    ----------
+    control_dt
+        the env step [s] (a profile's delay is counted in it)
+    deployment
+        sensor and actuator conditions: a profile name, a dict with an optional
         ``"profile"`` and fields replacing its values, or a
-        :class:`~fohflc_gym.deployment.Deployment` (None: ideal)
-    :param scenarios: ``"all"`` or scenario names, one drawn per episode per arm (None: the
+        `fohflc_gym.deployment.Deployment` (None: ideal)
+    scenarios
+        ``"all"`` or scenario names, one drawn per episode per arm (None: the
         YAML's ``scenario``)
-    :param randomize: ``{key: (low, high)}`` factors drawn per episode (domain randomisation;
-        keys of :data:`fohflc_gym.envs.two_link_arm_vector.RANDOMIZE_KEYS`)
-    :return: ``{"deployment": Deployment or None, "scenarios": list or None, "randomize": dict
+    randomize
+        ``{key: (low, high)}`` factors drawn per episode (domain randomisation;
+        keys of `fohflc_gym.envs.two_link_arm_vector.RANDOMIZE_KEYS`)
+
+    Returns
+    -------
+    dict[str, Any]
+        ``{"deployment": Deployment or None, "scenarios": list or None, "randomize": dict
         or None}``
-    :raises ValueError: an unknown profile, scenario or key, a value out of range, naming it
+
+    Raises
+    ------
+    ValueError
+        an unknown profile, scenario or key, a value out of range, naming it
     """
     from fohflc_gym.deployment import Deployment
     from fohflc_gym.envs import TwoLinkArmVectorEnv
@@ -162,13 +188,21 @@ def training_conditions(control_dt: float, deployment: Any = None, scenarios: An
 
 def check_training_conditions(hp: Hyperparams, vec_env: str, deployment: Any = None,
                               scenarios: Any = None, randomize: Any = None) -> dict[str, Any]:
-    """:func:`training_conditions` at the run's control period, and refused on ``DummyVecEnv``
+    """`training_conditions` at the run's control period, and refused on ``DummyVecEnv``
     when they need the native env (scenarios, randomisation); ``fohflc train-rl`` calls it
     before it touches ``--out``.
 
-    :param hp: the run's hyperparameters (its ``env_kwargs`` give ``control_dt``)
-    :param vec_env: ``"auto"``, ``"native"`` or ``"dummy"``
-    :raises ValueError: as :func:`training_conditions`, or a distribution on ``"dummy"``
+    Parameters
+    ----------
+    hp
+        the run's hyperparameters (its ``env_kwargs`` give ``control_dt``)
+    vec_env
+        ``"auto"``, ``"native"`` or ``"dummy"``
+
+    Raises
+    ------
+    ValueError
+        as `training_conditions`, or a distribution on ``"dummy"``
     """
     cond = training_conditions(env_kwargs_of(hp)["control_dt"], deployment, scenarios,
                                randomize)
@@ -199,7 +233,7 @@ def conditions_record(cond: dict[str, Any], profile: str | None = None) -> dict[
 
 
 def describe_conditions(rec: dict) -> str:
-    """One line of a run's ``trained_under`` record (:func:`conditions_record`)."""
+    """One line of a run's ``trained_under`` record (`conditions_record`)."""
     parts = []
     if rec.get("deployment"):
         d = rec["deployment"]
@@ -219,17 +253,31 @@ def build_env(hp: Hyperparams, n_envs: int, seed: int, backend: str, residual: s
               residual_gains: Any, training: bool, conditions: dict[str, Any] | None = None):
     """The wrapped env stack of a run (see the module docstring).
 
-    :param hp: hyperparameters
-    :param n_envs: arms
-    :param seed: seed of the first arm
-    :param backend: ``"native"``, ``"dummy"`` or ``"auto"``
-    :param residual: base controller kind, or None
-    :param residual_gains: its gains (``"tuned"``, ``"paper"``, a file or a mapping)
-    :param training: a training env (reward scale, normalisation statistics updated) or an eval
+    Parameters
+    ----------
+    hp
+        hyperparameters
+    n_envs
+        arms
+    seed
+        seed of the first arm
+    backend
+        ``"native"``, ``"dummy"`` or ``"auto"``
+    residual
+        base controller kind, or None
+    residual_gains
+        its gains (``"tuned"``, ``"paper"``, a file or a mapping)
+    training
+        a training env (reward scale, normalisation statistics updated) or an eval
         env (unscaled rewards, frozen statistics)
-    :param conditions: deployment conditions and scenario distribution
-        (:func:`training_conditions`)
-    :return: (venv, timer, base controller or None)
+    conditions
+        deployment conditions and scenario distribution
+        (`training_conditions`)
+
+    Returns
+    -------
+    object
+        (venv, timer, base controller or None)
     """
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
@@ -402,45 +450,73 @@ def train(algo: str, timesteps: int | None = None, seed: int = 0, out: str | Pat
           scenarios: Any = None, randomize: dict[str, Any] | None = None) -> TrainResult:
     """Train an SB3 agent on ``TwoLinkArm-v0`` (see the module docstring for what is written).
 
-    :param algo: ``"sac"``, ``"td3"`` or ``"ppo"``
-    :param timesteps: env steps asked for (default: the YAML's ``n_timesteps``); SB3 trains
+    Parameters
+    ----------
+    algo
+        ``"sac"``, ``"td3"`` or ``"ppo"``
+    timesteps
+        env steps asked for (default: the YAML's ``n_timesteps``); SB3 trains
         whole rollouts, so it may train more (warned; ``record["timesteps"]`` is what it did)
-    :param seed: seed of the algorithm, the training envs (one child of
+    seed
+        seed of the algorithm, the training envs (one child of
         ``np.random.SeedSequence(seed)`` per arm with the native env; ``seed + i`` with
         ``DummyVecEnv``, SB3's) and the eval env (``seed + 10_000``)
-    :param out: run folder (created; one that holds a model is refused unless ``overwrite``)
-    :param residual: ``"fohflc"``, ``"iohflc"`` or ``"pid"``: learn a correction on top of that
+    out
+        run folder (created; one that holds a model is refused unless ``overwrite``)
+    residual
+        ``"fohflc"``, ``"iohflc"`` or ``"pid"``: learn a correction on top of that
         controller's torque; None: learn the torques directly
-    :param residual_gains: the base controller's gains: ``"tuned"`` (shipped, tuned at the env's
+    residual_gains
+        the base controller's gains: ``"tuned"`` (shipped, tuned at the env's
         ``control_dt``), ``"paper"`` or a gains JSON file
-    :param hyperparams: a YAML file or :class:`~agents.rl.config.Hyperparams` (default: the
+    hyperparams
+        a YAML file or `agents.rl.config.Hyperparams` (default: the
         shipped ``agents/hyperparams/<algo>.yml``)
-    :param vec_env: ``"native"`` (the project's vector env through :class:`ArmVecEnv`),
+    vec_env
+        ``"native"`` (the project's vector env through `ArmVecEnv`),
         ``"dummy"`` (SB3's ``DummyVecEnv``) or ``"auto"`` (the faster, measured: native)
-    :param n_envs: overrides the YAML's ``n_envs``
-    :param eval_freq: env steps between evaluations (nominal scenario, deterministic)
-    :param n_eval_episodes: episodes per evaluation (the env is deterministic: 1 is enough)
-    :param checkpoint_freq: env steps between checkpoints
-    :param tensorboard: write TensorBoard logs to ``out/tb`` (skipped with a warning if the
+    n_envs
+        overrides the YAML's ``n_envs``
+    eval_freq
+        env steps between evaluations (nominal scenario, deterministic)
+    n_eval_episodes
+        episodes per evaluation (the env is deterministic: 1 is enough)
+    checkpoint_freq
+        env steps between checkpoints
+    tensorboard
+        write TensorBoard logs to ``out/tb`` (skipped with a warning if the
         ``tensorboard`` package is missing)
-    :param progress_bar: show a progress bar (SB3's with ``rich``; plain tqdm otherwise)
-    :param n_threads: ``torch.set_num_threads`` (1 is fastest for these small nets on a
+    progress_bar
+        show a progress bar (SB3's with ``rich``; plain tqdm otherwise)
+    n_threads
+        ``torch.set_num_threads`` (1 is fastest for these small nets on a
         shared CPU); None leaves torch's default
-    :param device: torch device
-    :param verbose: SB3 verbosity
-    :param command: the command line to record (default: ``sys.argv``, paths made relative)
-    :param overwrite: replace the model, records and config of an earlier run in ``out``
-    :param deployment: train under these sensor and actuator conditions: a profile name
+    device
+        torch device
+    verbose
+        SB3 verbosity
+    command
+        the command line to record (default: ``sys.argv``, paths made relative)
+    overwrite
+        replace the model, records and config of an earlier run in ``out``
+    deployment
+        train under these sensor and actuator conditions: a profile name
         (``"industrial"``, ``"hobby"``, ``"ideal"``), a dict with an optional ``"profile"``
-        and fields replacing its values, or a :class:`~fohflc_gym.deployment.Deployment`; the
+        and fields replacing its values, or a `fohflc_gym.deployment.Deployment`; the
         noise of arm ``i`` comes from the training seed (the eval env: nominal, under the same
         conditions, seeded ``seed + 10_000``)
-    :param scenarios: ``"all"`` or scenario names: each arm draws one per episode (native
+    scenarios
+        ``"all"`` or scenario names: each arm draws one per episode (native
         vector env only)
-    :param randomize: ``{key: (low, high)}``: each arm draws these factors per episode
+    randomize
+        ``{key: (low, high)}``: each arm draws these factors per episode
         (domain randomisation: ``m1``, ``m2``, ``b11``, ``b21``, ``payload``,
         ``disturbance``; native vector env only)
-    :raises ValueError: unknown algorithm or residual base, non-positive timesteps, bad YAML,
+
+    Raises
+    ------
+    ValueError
+        unknown algorithm or residual base, non-positive timesteps, bad YAML,
         an unusable ``out``, bad training conditions (named)
     """
     check_algo(algo)

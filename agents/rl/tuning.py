@@ -5,7 +5,7 @@ at the agent's ``control_dt`` (10 ms by default) they lose most of their perform
 Table 4, nominal: COF 0.00284 continuous, 2.10 sampled at 10 ms with the env's 20 N m clip). So the
 comparison tunes each controller where the agent acts: ``sampled`` timing at ``control_dt``, with
 the env's torque clip, on the nominal scenario (as the paper tunes), with the project's cuckoo
-search (:mod:`tuners`). The result is a JSON file ``{"kind": ..., "params": {name: value}, ...}``
+search (`tuners`). The result is a JSON file ``{"kind": ..., "params": {name: value}, ...}``
 (the format of ``fohflc simulate --gains``).
 
 Reproduce the shipped files::
@@ -37,14 +37,21 @@ from fohflc_gym.scenarios import get_scenario
 class SampledCOF(ControllerObjective):
     """``f(X) -> COF`` of controller vectors run sampled at ``control_dt`` with a torque clip.
 
-    :class:`fohflc_gym.objective.ControllerObjective` in ``sampled`` timing with the env's
+    `fohflc_gym.objective.ControllerObjective` in ``sampled`` timing with the env's
     torque limit, so the tuned controller is judged exactly as ``TwoLinkArm-v0`` would judge it.
 
-    :param kind: a registered controller kind (``"fohflc"``, ``"iohflc"``, ``"pid"``, ...)
-    :param control_dt: sample period [s]
-    :param scenario: scenario to tune on
-    :param torque_limit: torque clip [N m]
-    :param options: operator options (Oustaloup band and order, ...) of hybrid controllers
+    Parameters
+    ----------
+    kind
+        a registered controller kind (``"fohflc"``, ``"iohflc"``, ``"pid"``, ...)
+    control_dt
+        sample period [s]
+    scenario
+        scenario to tune on
+    torque_limit
+        torque clip [N m]
+    options
+        operator options (Oustaloup band and order, ...) of hybrid controllers
     """
 
     def __init__(self, kind: str, control_dt: float, scenario: str = "nominal",
@@ -62,7 +69,7 @@ class SampledCOF(ControllerObjective):
 
 def _search(f: SampledCOF, budget: int, seed: int, tuner: str) -> tuple[np.ndarray, str]:
     """One global search with the project's tuner ``tuner`` over the layout's bounds, gains in
-    log10 space (:class:`tuners.space.Space`, through the tuner's ``scale``)."""
+    log10 space (`tuners.space.Space`, through the tuner's ``scale``)."""
     result = tuners.get(tuner)().minimize(f, f.bounds, budget=budget, seed=seed,
                                           scale=f.scale)
     return np.asarray(result.x, dtype=np.float64), tuner
@@ -70,7 +77,7 @@ def _search(f: SampledCOF, budget: int, seed: int, tuner: str) -> tuple[np.ndarr
 
 def _log_coordinates(layout):
     """(to_x, lo, hi): the polish's coordinates (log10 for log-scaled gains, not the unit cube
-    of :class:`tuners.space.Space`) -> parameter vectors.
+    of `tuners.space.Space`) -> parameter vectors.
 
     Nelder-Mead is not scale-invariant: its initial simplex (5 % of each coordinate) and
     ``xatol`` are in these coordinates, and the shipped gains (``polish: 1000`` in their
@@ -127,23 +134,40 @@ def tune_classical(kind: str, control_dt: float, budget: int = 5025, seeds=(0,),
     """Tune ``kind`` in sampled timing at ``control_dt``; return (and optionally write) its gains.
 
     One global search per seed with ``tuners.get(tuner)`` (cuckoo search by default, 25 nests)
-    over the layout's bounds, gains searched in log10 space (:class:`tuners.space.Space`); the
+    over the layout's bounds, gains searched in log10 space (`tuners.space.Space`); the
     best of those and of the ``starts`` is then optionally polished by Nelder-Mead.
 
-    :param kind: a registered controller kind (``"fohflc"``, ``"iohflc"``, ``"pid"``, ...)
-    :param control_dt: sample period of the controller [s]
-    :param budget: objective evaluations per global search
-    :param seeds: one global search per seed
-    :param tuner: tuner plugin name
-    :param scenario: scenario to tune on
-    :param torque_limit: torque clip [N m] (the env's)
-    :param starts: gains JSON files whose gains compete as start points (IOHFLC gains enter a
+    Parameters
+    ----------
+    kind
+        a registered controller kind (``"fohflc"``, ``"iohflc"``, ``"pid"``, ...)
+    control_dt
+        sample period of the controller [s]
+    budget
+        objective evaluations per global search
+    seeds
+        one global search per seed
+    tuner
+        tuner plugin name
+    scenario
+        scenario to tune on
+    torque_limit
+        torque clip [N m] (the env's)
+    starts
+        gains JSON files whose gains compete as start points (IOHFLC gains enter a
         FOHFLC search with orders 0.9999)
-    :param polish: Nelder-Mead evaluations after the global searches (0: none)
-    :param options: operator options of hybrid controllers (e.g. an Oustaloup band inside the
+    polish
+        Nelder-Mead evaluations after the global searches (0: none)
+    options
+        operator options of hybrid controllers (e.g. an Oustaloup band inside the
         Nyquist frequency of ``control_dt``)
-    :param out: JSON file to write
-    :return: ``{"kind", "params", "options", "cof", "iae", "config"}``
+    out
+        JSON file to write
+
+    Returns
+    -------
+    dict
+        ``{"kind", "params", "options", "cof", "iae", "config"}``
     """
     if isinstance(budget, bool) or not isinstance(budget, int) or budget <= 0:
         raise ValueError(f"budget must be a positive integer, got {budget!r}")

@@ -1,17 +1,17 @@
 """stable-baselines3 ``VecEnv`` views of the arm envs: the native vector env, residual control.
 
-:class:`ArmVecEnv` adapts :class:`fohflc_gym.envs.TwoLinkArmVectorEnv` (all copies stepped in one
+`ArmVecEnv` adapts `fohflc_gym.envs.TwoLinkArmVectorEnv` (all copies stepped in one
 compiled call, ``autoreset_mode="same_step"``) to SB3's ``VecEnv`` contract: ``dones`` =
 terminated or truncated, the reset observation returned on the done step, the last observation in
 ``infos[i]["terminal_observation"]`` and ``infos[i]["TimeLimit.truncated"]`` set when the episode
 was cut by the 4 s limit rather than by divergence (so off-policy algorithms bootstrap from it).
 
-:class:`ResidualVecEnv` wraps any arm ``VecEnv`` (this adapter or SB3's ``DummyVecEnv``): the
+`ResidualVecEnv` wraps any arm ``VecEnv`` (this adapter or SB3's ``DummyVecEnv``): the
 agent's action is a correction added to a classical controller's torque.
 
-:class:`RewardScale` multiplies training rewards by a constant (see :mod:`agents.rl.config`).
+`RewardScale` multiplies training rewards by a constant (see `agents.rl.config`).
 
-:func:`make_vec_env` is the documented route to train any SB3 algorithm on the arm: an SB3
+`make_vec_env` is the documented route to train any SB3 algorithm on the arm: an SB3
 ``VecEnv`` that ``PPO``/``SAC``/``TD3`` accept directly. (``gym.make_vec(...,
 vectorization_mode="vector_entry_point")`` gives a *Gymnasium* ``VectorEnv``, which SB3 refuses:
 "The environment is of type ... TwoLinkArmVectorEnv, not a Gymnasium environment".)::
@@ -44,7 +44,7 @@ from fohflc_gym.envs import TwoLinkArmVectorEnv
 
 _FINAL_KEYS = ("t", "iae", "cof", "diverged")
 #: The factor on training rewards of the shipped hyperparameters (``reward_scale`` in
-#: ``agents/hyperparams/*.yml``) and the default of :func:`make_vec_env`: a step's reward
+#: ``agents/hyperparams/*.yml``) and the default of `make_vec_env`: a step's reward
 #: -int|e| dt is ~1e-4 for a good controller at 10 ms.
 REWARD_SCALE = 100.0
 #: The asinh observation map of the shipped hyperparameters (``obs_asinh_scale``), per
@@ -54,7 +54,7 @@ OBS_ASINH_SCALE = {"e": 0.01, "de": 0.1, "q": 1.0, "dq": 1.0, "q_ref": 1.0, "dq_
 
 
 class ArmVecEnv(VecEnv):
-    """SB3 ``VecEnv`` over the native :class:`~fohflc_gym.envs.TwoLinkArmVectorEnv`.
+    """SB3 ``VecEnv`` over the native `fohflc_gym.envs.TwoLinkArmVectorEnv`.
 
     Seeding: ``seed(s)`` seeds the arms at the next ``reset()`` from one
     ``np.random.SeedSequence(s)``, a child per arm (the native env's ``reset(seed=s)``), so runs
@@ -62,8 +62,12 @@ class ArmVecEnv(VecEnv):
     stream of run 1's arm 0). Without reset or sensor noise the arms draw nothing, and the
     episodes are those of ``DummyVecEnv`` of single ``TwoLinkArm-v0`` envs for the same actions.
 
-    :param num_envs: number of arms
-    :param env_kwargs: keyword arguments of the native vector env (``scenario``, ``control_dt``,
+    Parameters
+    ----------
+    num_envs
+        number of arms
+    env_kwargs
+        keyword arguments of the native vector env (``scenario``, ``control_dt``,
         the deployment conditions, ``scenarios``, ``randomize``, ...)
     """
 
@@ -165,15 +169,20 @@ class ArmVecEnv(VecEnv):
 class ResidualVecEnv(VecEnvWrapper):
     """Residual control: the applied torque is ``base(obs) + action``.
 
-    ``base`` is a classical policy of :mod:`agents` (FOHFLC, IOHFLC, PID) discretised for the
+    ``base`` is a classical policy of `agents` (FOHFLC, IOHFLC, PID) discretised for the
     env's ``control_dt``; it sees every observation of every env once, in order, and resets its
     state for an env whose observation time is 0 (a new episode, including SB3's autoresets).
     The agent's action space is ``Box(-residual_scale, residual_scale, (2,))`` in N m; the env
     clips the sum to its torque limit as usual.
 
-    :param venv: an arm ``VecEnv`` (``ArmVecEnv`` or ``DummyVecEnv`` of ``TwoLinkArm-v0``)
-    :param base: the base controller (SB3-style ``predict``)
-    :param residual_scale: bound of the correction [N m]
+    Parameters
+    ----------
+    venv
+        an arm ``VecEnv`` (``ArmVecEnv`` or ``DummyVecEnv`` of ``TwoLinkArm-v0``)
+    base
+        the base controller (SB3-style ``predict``)
+    residual_scale
+        bound of the correction [N m]
     """
 
     def __init__(self, venv: VecEnv, base, residual_scale: float) -> None:
@@ -210,8 +219,12 @@ class ResidualVecEnv(VecEnvWrapper):
 class RewardScale(VecEnvWrapper):
     """Multiply rewards by ``scale`` (training only; infos keep the env's IAE and COF).
 
-    :param venv: the env
-    :param scale: factor > 0
+    Parameters
+    ----------
+    venv
+        the env
+    scale
+        factor > 0
     """
 
     def __init__(self, venv: VecEnv, scale: float) -> None:
@@ -229,7 +242,10 @@ class RewardScale(VecEnvWrapper):
 class EnvTimer(VecEnvWrapper):
     """Accumulate the wall time spent inside the wrapped env's ``reset``/``step`` [s].
 
-    :param venv: the env to time
+    Parameters
+    ----------
+    venv
+        the env to time
     """
 
     def __init__(self, venv: VecEnv) -> None:
@@ -289,8 +305,12 @@ class AsinhObservation(VecEnvWrapper):
     still represents 4 rad (6.7) without clipping. The transform is fixed (no statistics), and a
     model's record stores the scales, so evaluation applies exactly the same map.
 
-    :param venv: the env
-    :param scale: (15,) per-entry scales
+    Parameters
+    ----------
+    venv
+        the env
+    scale
+        (15,) per-entry scales
     """
 
     def __init__(self, venv: VecEnv, scale: np.ndarray) -> None:
@@ -314,32 +334,44 @@ def make_vec_env(n_envs: int = 1, *, control_dt: float, reward_scale: float | No
                  seed: int | None = None, monitor: bool = True, **env_kwargs: Any) -> VecEnv:
     """``n_envs`` arms of ``TwoLinkArm-v0`` as an SB3 ``VecEnv`` that SB3's algorithms accept.
 
-    The stack, inside out: :class:`ArmVecEnv` (every arm in one compiled call, SB3's autoreset
+    The stack, inside out: `ArmVecEnv` (every arm in one compiled call, SB3's autoreset
     and ``terminal_observation``/``TimeLimit.truncated`` infos), ``VecMonitor`` (so SB3's
-    ``ep_rew_mean`` is the unscaled episode return, -COF), :class:`RewardScale`. The
-    observation map belongs in the policy (:func:`agents.rl.features.asinh_policy_kwargs`), so
+    ``ep_rew_mean`` is the unscaled episode return, -COF), `RewardScale`. The
+    observation map belongs in the policy (`agents.rl.features.asinh_policy_kwargs`), so
     that a saved model sees raw observations wherever it is evaluated.
 
-    :param n_envs: number of arms, >= 1
-    :param control_dt: the env step [s], required: the policy acts through a zero-order hold
+    Parameters
+    ----------
+    n_envs
+        number of arms, >= 1
+    control_dt
+        the env step [s], required: the policy acts through a zero-order hold
         at this period and is only valid at it (``fohflc train-rl`` and the shipped models use
         0.01 s; ``TwoLinkArm-v0`` alone defaults to 1e-3 s). Record it beside the model: a zip
         saved by SB3 does not, and ``fohflc evaluate`` then needs ``--control-dt``.
-    :param reward_scale: factor on the training rewards, > 0; default
-        :data:`REWARD_SCALE` = 100, the shipped hyperparameters' (the reward,
+    reward_scale
+        factor on the training rewards, > 0; default
+        `REWARD_SCALE` = 100, the shipped hyperparameters' (the reward,
         -int|e| dt per step, is ~1e-4 for a good controller at 10 ms: too small for SB3's
         default learning rates and entropy bonus). 1 trains on the env's own reward.
-    :param seed: the arms' generators are children of ``np.random.SeedSequence(seed)`` at the
+    seed
+        the arms' generators are children of ``np.random.SeedSequence(seed)`` at the
         first reset, one per arm (None: unseeded); runs of seeds 0 and 1 share no stream
-    :param monitor: wrap in ``VecMonitor`` (episode returns and lengths in the infos)
-    :param env_kwargs: further arguments of the native vector env: those of ``TwoLinkArm-v0``
+    monitor
+        wrap in ``VecMonitor`` (episode returns and lengths in the infos)
+    env_kwargs
+        further arguments of the native vector env: those of ``TwoLinkArm-v0``
         (``scenario``, ``torque_limit``, ``weights``, ``gravity``, the deployment conditions
         ``torque_rate_limit``, ``encoder_resolution``, ``sensor_noise``, ``delay``) and
         ``deployment`` (a profile name, a dict or a ``Deployment``), ``scenarios`` (one drawn
         per episode per arm) and ``randomize`` (``{key: (low, high)}`` factors drawn per
         episode: domain randomisation); see
-        :class:`~fohflc_gym.envs.two_link_arm_vector.TwoLinkArmVectorEnv`
-    :raises ValueError: ``n_envs``, ``control_dt``, ``reward_scale`` or ``seed`` out of range,
+        `fohflc_gym.envs.two_link_arm_vector.TwoLinkArmVectorEnv`
+
+    Raises
+    ------
+    ValueError
+        ``n_envs``, ``control_dt``, ``reward_scale`` or ``seed`` out of range,
         or an env argument the vector env does not take, before anything is built
     """
     import inspect

@@ -1,20 +1,20 @@
 """Studies: one-off numerical investigations, each runnable as ``fohflc study <name>`` and as
 ``python -m fohflc.studies.<module>``.
 
-- :mod:`~fohflc.studies.assumptions` (``fohflc study assumptions``): which reading of the
+- `fohflc.studies.assumptions` (``fohflc study assumptions``): which reading of the
   paper's open points reproduces its Table 4;
-- :mod:`~fohflc.studies.step_growth` (``fohflc study step-growth``): IAE against the RK4 step,
+- `fohflc.studies.step_growth` (``fohflc study step-growth``): IAE against the RK4 step,
   and the step at which each controller stops being accurate or stable;
-- :mod:`~fohflc.studies.deployment` (``fohflc study deployment``): the three controllers
+- `fohflc.studies.deployment` (``fohflc study deployment``): the three controllers
   tuned and compared at digital control periods under sensor and actuator conditions;
-- :mod:`~fohflc.studies.fidelity` (``fohflc study fidelity``): further readings of the paper
+- `fohflc.studies.fidelity` (``fohflc study fidelity``): further readings of the paper
   against its link-2 figures;
-- :mod:`~fohflc.studies.pareto` (``fohflc study pareto``): the COF-versus-effort front of a
+- `fohflc.studies.pareto` (``fohflc study pareto``): the COF-versus-effort front of a
   controller by a sweep of effort weights;
-- :mod:`~fohflc.studies.robustness` (``fohflc study robustness``): every tuned controller
+- `fohflc.studies.robustness` (``fohflc study robustness``): every tuned controller
   under model errors well past the paper's +-5 % (payload, link masses and inertias,
   friction, disturbance), its degradation and where it breaks;
-- :mod:`~fohflc.studies.tuner_suite` (``fohflc study tuner-suite``): every tuner on four
+- `fohflc.studies.tuner_suite` (``fohflc study tuner-suite``): every tuner on four
   controller-tuning problems, fixed-target ERT, anytime ECDFs, A12/Holm/Friedman.
 """
 
@@ -73,7 +73,7 @@ def _run_study(args: argparse.Namespace) -> int:
 
 
 def add_subcommands(subparsers) -> None:
-    """Register ``study <name>`` for every study of :func:`studies`."""
+    """Register ``study <name>`` for every study of `studies`."""
     found = studies()
     fmt = argparse.ArgumentDefaultsHelpFormatter
     p = subparsers.add_parser("study", help="run one of the project's studies",

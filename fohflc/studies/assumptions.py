@@ -19,16 +19,16 @@ alternative the paper leaves open:
   output ``Delta y = (1 - z^-1)/T y``, i.e. the derivative of ``y``, so
   ``tau = Ku y + Kd D^(1-delta) y``; for IOHFLC (delta = 1) that is ``(Ku + Kd) y``. The
   evaluator builds either form from ``OperatorOptions.pi_form``
-  (:func:`fohflc_gym.controllers.pack`, which :func:`pack_reading` calls): under ``literal``
+  (`fohflc_gym.controllers.pack`, which `pack_reading` calls): under ``literal``
   the Oustaloup ``s^(1-delta)`` (exactly ``s`` times the exact-dc ``I^delta``) acts on the
   fuzzy output, and for delta = 1 no operator at all. The ``integral`` option has no effect
   under this form.
 
-Layout: :func:`run_readings` and :func:`run_study` (numerics, return rows), the analyses
-:func:`link2_analysis`, :func:`loop_analysis` and :func:`table5_check` (numbers, no I/O),
-table formatting (``format_*``), one plotting function (:func:`plot_link2`) and :func:`run`,
+Layout: `run_readings` and `run_study` (numerics, return rows), the analyses
+`link2_analysis`, `loop_analysis` and `table5_check` (numbers, no I/O),
+table formatting (``format_*``), one plotting function (`plot_link2`) and `run`,
 the only place that writes files: ``fohflc study assumptions --out docs/results`` or
-``python -m fohflc.studies.assumptions --out docs/results`` (:func:`main`).
+``python -m fohflc.studies.assumptions --out docs/results`` (`main`).
 """
 
 from __future__ import annotations
@@ -255,9 +255,17 @@ def run_readings(readings: Sequence[Reading], kinds: Sequence[str] = KINDS,
     Readings sharing a scenario and timing run as one batch (parallel over cores). With
     ``dt_check`` each is also run at half its RK4 step (control period unchanged).
 
-    :param progress: called with the number of runs just finished (e.g. ``tqdm.update``)
-    :param keep_series: keep ``t``, ``e``, ``tau`` arrays in the rows (not JSON-ready)
-    :returns: rows, dicts with ``reading`` (dict), ``label``, ``kind``, ``iae``, ``paper_iae``,
+    Parameters
+    ----------
+    progress
+        called with the number of runs just finished (e.g. ``tqdm.update``)
+    keep_series
+        keep ``t``, ``e``, ``tau`` arrays in the rows (not JSON-ready)
+
+    Returns
+    -------
+    list[dict]
+        rows, dicts with ``reading`` (dict), ``label``, ``kind``, ``iae``, ``paper_iae``,
         ``ratio``, ``peak_torque``, ``peak_error``, ``diverged``, ``t_end``, ``stable``,
         ``holds``, ``pmax_dt`` and, with ``dt_check``, ``iae_half_dt``, ``dt_change``, ``dt_ok``
     """
@@ -370,7 +378,10 @@ def run_study(base: Scenario | None = None, kinds: Sequence[str] = KINDS,
               progress: Callable | None = None) -> dict:
     """Stage 1: one-at-a-time and the factorial; stage 2: numerics around the best reading.
 
-    :returns: ``{"rows": [...], "groups": {label: [reading dicts]}, "best": reading dict}``
+    Returns
+    -------
+    dict
+        ``{"rows": [...], "groups": {label: [reading dicts]}, "best": reading dict}``
     """
     oat = one_at_a_time() if stage1 is None else list(stage1)
     fac = factorial() if stage1 is None else []
@@ -385,7 +396,7 @@ def run_study(base: Scenario | None = None, kinds: Sequence[str] = KINDS,
 
 
 def n_runs(kinds: Sequence[str] = KINDS, dt_check: bool = True) -> int:
-    """Number of runs of the full :func:`run_study` (for a progress bar)."""
+    """Number of runs of the full `run_study` (for a progress bar)."""
     n = len(dict.fromkeys(one_at_a_time() + factorial())) + len(around(DEFAULT_READING))
     return n * len(kinds) * (2 if dt_check else 1)
 
@@ -398,7 +409,10 @@ def reference_demand(gravity_mode: str = "vertical", payload: str = "staircase",
                      dt: float = 1e-3, scenario: Scenario | None = None) -> dict:
     """Inverse dynamics along the reference: the torque eq. 1 needs for perfect tracking.
 
-    :returns: ``t`` and, each (T, 2) [N m], ``inertial`` (M qdd), ``coriolis``, ``friction``,
+    Returns
+    -------
+    dict
+        ``t`` and, each (T, 2) [N m], ``inertial`` (M qdd), ``coriolis``, ``friction``,
         ``gravity`` and ``total``
     """
     sc = Reading(gravity=gravity_mode, payload=payload).scenario(scenario)
@@ -603,7 +617,10 @@ def table5_check(readings: Sequence[Reading], kinds: Sequence[str] = KINDS,
                  progress: Callable | None = None) -> list[dict]:
     """IAE change (%) from nominal for the 12 Table 5 scenarios, ours next to the paper's.
 
-    :returns: one row per (reading, kind): ``changes`` {scenario: {"ours": [l1, l2],
+    Returns
+    -------
+    list[dict]
+        one row per (reading, kind): ``changes`` {scenario: {"ours": [l1, l2],
         "paper": [l1, l2]}} and ``rms_difference`` (percentage points, over 12 x 2 values)
     """
     out = []
@@ -756,7 +773,7 @@ def format_loops(loops: dict) -> str:
 
 
 def format_report(result: dict) -> str:
-    """All tables of the report from :func:`main`'s JSON (or its in-memory dict)."""
+    """All tables of the report from `main`'s JSON (or its in-memory dict)."""
     rows = result["rows"]
     best = Reading(**result["best"])
     groups = {k: [Reading(**d) for d in v] for k, v in result["groups"].items()}
@@ -781,9 +798,14 @@ def plot_link2(curves: dict, demand: dict, quasi_static: dict, path: str | Path)
     """Link-2 errors and torques of chosen readings, the link-2 demand, and the quasi-static
     error next to the simulated one (one PNG).
 
-    :param curves: label -> (t, e2, tau2) arrays from the simulation
-    :param demand: gravity mode -> :func:`reference_demand` output
-    :param quasi_static: label -> (t, e2) of :func:`quasi_static_link2`, and the label of the
+    Parameters
+    ----------
+    curves
+        label -> (t, e2, tau2) arrays from the simulation
+    demand
+        gravity mode -> `reference_demand` output
+    quasi_static
+        label -> (t, e2) of `quasi_static_link2`, and the label of the
         simulated curve to draw beside it, as ``{label: (t, e2, sim_label)}``
     """
     import matplotlib

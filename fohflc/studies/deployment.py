@@ -5,14 +5,14 @@ study tunes FOHFLC, IOHFLC, PID and the model-based baselines (computed torque `
 with gravity compensation ``pd-gravity``, on a designer's model that does not know the payload)
 again at several control periods under the conditions of a
 real arm (20 N m torque limit, a slew-limited actuator, an encoder, sensor noise and a
-one-sample delay: :data:`PROFILES`), over several tuning seeds, evaluates every tuned controller
+one-sample delay: `PROFILES`), over several tuning seeds, evaluates every tuned controller
 on the paper's 16 scenarios under the same conditions (with evaluation noise other than the
 tuning noise), and reports per period the ranking with its uncertainty across seeds
-(:mod:`fohflc_gym.stats`), analogues of the paper's Tables 4-6, effort and chatter, and the COF
+(`fohflc_gym.stats`), analogues of the paper's Tables 4-6, effort and chatter, and the COF
 against the control period. The continuous-time controller (ideal sensing, 20 N m) is the
 reference; the shipped learned policies are evaluated at their 10 ms period, and nonlinear MPC
-(:class:`agents.nmpc.NMPC`, not tuned, on the same designer's model) at the periods of
-:data:`NMPC_PERIODS` it is run at, with its solve times and failed solves recorded. FOHFLC's
+(`agents.nmpc.NMPC`, not tuned, on the same designer's model) at the periods of
+`NMPC_PERIODS` it is run at, with its solve times and failed solves recorded. FOHFLC's
 tuned gains are also run with the Grunwald-Letnikov realisation of its operators.
 
     fohflc study deployment --budget quick --out docs/results/deployment
@@ -58,7 +58,7 @@ TORQUE_LIMIT = 20.0
 #: tuned on.
 EVAL_NOISE_OFFSET = 1000
 GL_MEMORY = 0.5
-#: Sensor and actuator conditions (their owner is :mod:`fohflc_gym.deployment`; re-exported
+#: Sensor and actuator conditions (their owner is `fohflc_gym.deployment`; re-exported
 #: here, where the study's records and reports name them).
 PROFILES = _PROFILES
 
@@ -82,8 +82,8 @@ def period_label(period: float | None) -> str:
 
 
 def deployment_for(profile: str, period: float, noise_seed: int):
-    """The :class:`~fohflc_gym.deployment.Deployment` of ``profile`` at ``period`` [s]
-    (:meth:`~fohflc_gym.deployment.Deployment.from_profile`)."""
+    """The `fohflc_gym.deployment.Deployment` of ``profile`` at ``period`` [s]
+    (`fohflc_gym.deployment.Deployment.from_profile`)."""
     return Deployment.from_profile(profile, period, noise_seed)
 
 
@@ -234,7 +234,7 @@ def ulp_perturbed(x: np.ndarray, k: int) -> np.ndarray:
 
 
 def conditioning(rec: dict, cfg: dict, out: Path) -> dict:
-    """The conditioning of a tuned cell (:data:`COND_PERTURBATIONS`), saved beside the cell in
+    """The conditioning of a tuned cell (`COND_PERTURBATIONS`), saved beside the cell in
     ``cells/<key>.cond.json`` and reused when its configuration and gains match."""
     from fohflc_gym.provenance import json_safe, write_json
 

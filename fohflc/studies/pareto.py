@@ -1,7 +1,7 @@
 """The IAE-versus-effort trade-off of a controller: a weighted-sum sweep and its Pareto front.
 
 Each weight ``rho`` of the sweep is one tune of ``COF + rho * effort``
-(:class:`~fohflc_gym.objective.ControllerObjective` with ``effort_weight=rho``); each tuned
+(`fohflc_gym.objective.ControllerObjective` with ``effort_weight=rho``); each tuned
 point is then evaluated for its COF and effort separately, and the non-dominated points form
 the front. A weighted sum finds the supported (convex) part of the front only, which is the
 part one picks a weight from; it reuses the project's single-objective tuners with their exact

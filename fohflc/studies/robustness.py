@@ -4,7 +4,7 @@ The paper tests robustness only at +-5 % of m1, m2, b11, b21 (Table 5) and with 
 disturbance, 1.0 sin(25 t) N m (Table 6). This study tunes every compiled controller kind
 (FOHFLC, IOHFLC, PID, computed torque and PD + gravity compensation on the designer's model) on
 the nominal scenario with cuckoo search over several seeds, then evaluates each tuned controller
-while one model error at a time grows well past that range, the rest nominal (:data:`SWEEPS`):
+while one model error at a time grows well past that range, the rest nominal (`SWEEPS`):
 the payload mass, the link masses and inertias together, the joint frictions together, and the
 amplitude of the disturbance on both links. The model-based kinds keep their designer's model;
 computed torque is also run with the exact model of each perturbed scenario, the *oracle*
@@ -13,13 +13,13 @@ learned policies (at their 10 ms) and an untuned NMPC join.
 
 Per controller and sweep it reports the COF against the error (median over seeds with a 95 %
 interval), the degradation COF(error) / COF(nominal) and the break point: the first error,
-going out from nominal in each direction, at which the COF exceeds :data:`BREAK_RATIO` times
+going out from nominal in each direction, at which the COF exceeds `BREAK_RATIO` times
 the controller's own nominal COF or the run diverges.
 
     fohflc study robustness --budget quick --out runs/robustness-quick
 
 Every tune is checkpointed (``tuning/``) and every tuned controller saved (``cells/``, the
-records of :func:`fohflc.studies.deployment.run_cell`, re-checked bit for bit on reuse); the
+records of `fohflc.studies.deployment.run_cell`, re-checked bit for bit on reuse); the
 sweep evaluations are saved per controller (``sweeps/``), so ``--resume`` continues an
 interrupted run.
 """
@@ -61,7 +61,7 @@ LABELS = {"fohflc": "FOHFLC", "iohflc": "IOHFLC", "pid": "PID",
 TIMINGS = ("continuous", "sampled")
 #: A break: the COF above this many times the controller's own nominal COF (or divergence).
 BREAK_RATIO = 10.0
-#: Profile handed to :func:`~fohflc.studies.deployment.run_cell` in sampled timing: sampling
+#: Profile handed to `fohflc.studies.deployment.run_cell` in sampled timing: sampling
 #: alone (no encoder, noise, delay or slew limit), i.e. an ideal deployment.
 PROFILE = "ideal"
 #: The disturbance the sweep scales: Table 6's 1.0 sin(25 t) N m, here on both links.
@@ -89,7 +89,7 @@ OUT_FILES = ("study.json", "report.md", "robustness.png", "cof.csv")
 # -- the perturbed scenarios ---------------------------------------------------------------------
 
 def perturbed(sweep: str, factor: float, base) -> Any:
-    """``base`` (a :class:`~fohflc_gym.scenarios.Scenario`) with one model error: ``sweep``'s
+    """``base`` (a `fohflc_gym.scenarios.Scenario`) with one model error: ``sweep``'s
     quantity times ``factor``, everything else as in ``base``."""
     from fohflc_gym.disturbance import Disturbance
 

@@ -1,7 +1,7 @@
 """The step-growth study: how far the RK4 step can grow before the results move or blow up.
 
 For FOHFLC, IOHFLC (Table 4 gains) and the default PID on the nominal scenario in continuous
-timing: the IAE per link at every ``sim_dt`` of :data:`STEP_GRID` (and :data:`STEP_BEYOND`)
+timing: the IAE per link at every ``sim_dt`` of `STEP_GRID` (and `STEP_BEYOND`)
 against ``sim_dt = 2.5e-5``, the largest step keeping every IAE within 1 %, the first step where
 runs diverge, and the RK4 stability limit predicted from the closed-loop Jacobian along the
 nominal trajectory (against the fastest operator pole, which alone would allow a step of

@@ -2,8 +2,8 @@
 
 Issue 18's tuner suite. Each registered tuner (``tuners.available()``: the built-in ones, the
 library tuners whose package is installed, plugins; ``rl`` only when asked for by ``--tuners``,
-see :data:`SLOW`) runs with the same budget and seeds (common random numbers:
-:func:`tuners.compare.run_one`) on each problem of :data:`PROBLEMS`:
+see `SLOW`) runs with the same budget and seeds (common random numbers:
+`tuners.compare.run_one`) on each problem of `PROBLEMS`:
 
 - ``fohflc-nominal``: FOHFLC, nominal scenario, continuous-time control, 20 N m;
 - ``pid-nominal``: PID, the same;
@@ -12,13 +12,13 @@ see :data:`SLOW`) runs with the same budget and seeds (common random numbers:
 - ``ctc-nominal``: computed torque, continuous, 20 N m.
 
 Metrics, COCO style (Hansen et al., "COCO: a platform for comparing continuous optimizers in a
-black-box setting", 2021): for a ladder of targets per problem (:func:`targets`, log-spaced from
+black-box setting", 2021): for a ladder of targets per problem (`targets`, log-spaced from
 the median of all runs' first-batch values down to the best value any run found), the
-**expected running time** :func:`ert` (evaluations of all runs until they hit the target, or
+**expected running time** `ert` (evaluations of all runs until they hit the target, or
 their whole budget if they did not, divided by the number of runs that hit it: restarts
 simulated), an aggregated ranking by ERT, and the **anytime ECDF** (fraction of (problem, run,
 target) triples hit against evaluations / budget), beside the A12, Holm and Friedman tables of
-:mod:`tuners.compare`.
+`tuners.compare`.
 
     fohflc study tuner-suite --out runs/tuner-suite --budget 1000 --seeds 15
 
@@ -59,7 +59,7 @@ WRITES = ("into --out: study.json, report.md, ert.csv, ecdf.png, convergence-<pr
 # -- problems --------------------------------------------------------------------------------
 
 def objective(problem: str, duration: float | None = None):
-    """The :class:`~fohflc_gym.objective.ControllerObjective` of ``problem``."""
+    """The `fohflc_gym.objective.ControllerObjective` of ``problem``."""
     from fohflc_gym.deployment import Deployment
     from fohflc_gym.objective import ControllerObjective
     from fohflc_gym.scenarios import get_scenario
@@ -73,7 +73,7 @@ def objective(problem: str, duration: float | None = None):
 
 
 def default_tuners() -> list[str]:
-    """Every available tuner but the slow ones (:data:`SLOW`)."""
+    """Every available tuner but the slow ones (`SLOW`)."""
     import tuners
 
     return [t for t in tuners.available() if t not in SLOW]
@@ -154,7 +154,7 @@ def ert_ranking(tables: dict[str, dict[str, list[dict]]]) -> list[dict]:
 def anytime_ecdf(runs_by_problem: dict[str, dict[str, list]],
                  ladders: dict[str, np.ndarray], budget: int) -> dict[str, np.ndarray]:
     """tuner -> (budget,) fraction of (problem, run, target) triples hit within 1, 2, ...
-    evaluations (:func:`tuners.plots.runtime_ecdf` per problem, averaged with the weight of
+    evaluations (`tuners.plots.runtime_ecdf` per problem, averaged with the weight of
     its runs x targets)."""
     from tuners.plots import runtime_ecdf
 

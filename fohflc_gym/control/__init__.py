@@ -1,15 +1,15 @@
 """Controller kinds: one module per kind, one registry everything reads.
 
-``KINDS`` maps a name to its :class:`~fohflc_gym.control.base.ControllerKind` (in registration
+``KINDS`` maps a name to its `fohflc_gym.control.base.ControllerKind` (in registration
 order: ``fohflc``, ``iohflc``, ``pid``, ``ctc``, ``pd-gravity``). The evaluator
 (``evaluate_batch(kind, X)``), the tuning objective, ``GainTuning-v0``,
-:func:`fohflc_gym.controllers.pack`, the policies of :mod:`agents` (``agents.POLICIES``), the
+`fohflc_gym.controllers.pack`, the policies of `agents` (``agents.POLICIES``), the
 residual RL agents and the command line all look kinds up here, so a new kind is one module
 that builds a ``ControllerKind`` plus ``register(kind)``.
 
-Modules: :mod:`.kernels` (the compiled control laws and their packed form), :mod:`.options`
-(:class:`OperatorOptions`), :mod:`.base` (:class:`ControllerKind`, :class:`Layout`),
-:mod:`.hybrid` (FOHFLC, IOHFLC), :mod:`.pid` (PID), :mod:`.model_based` (computed torque,
+Modules: `.kernels` (the compiled control laws and their packed form), `.options`
+(`OperatorOptions`), `.base` (`ControllerKind`, `Layout`),
+`.hybrid` (FOHFLC, IOHFLC), `.pid` (PID), `.model_based` (computed torque,
 PD with gravity compensation, and the designer's model they are built on).
 """
 
@@ -28,7 +28,7 @@ KINDS: dict[str, ControllerKind] = {}
 
 
 def register(kind: ControllerKind, replace: bool = False) -> ControllerKind:
-    """Add ``kind`` to :data:`KINDS` (ValueError if its name is taken, unless ``replace``)."""
+    """Add ``kind`` to `KINDS` (ValueError if its name is taken, unless ``replace``)."""
     if not isinstance(kind, ControllerKind):
         raise ValueError(f"register takes a ControllerKind, got {type(kind).__name__}")
     if kind.name in KINDS and KINDS[kind.name] is not kind and not replace:
@@ -64,7 +64,7 @@ def kind_of(params) -> ControllerKind:
 
 
 class RegistryView(Mapping):
-    """A read-only, live mapping ``name -> value(kind)`` over :data:`KINDS`."""
+    """A read-only, live mapping ``name -> value(kind)`` over `KINDS`."""
 
     def __init__(self, value: Callable[[ControllerKind], Any]) -> None:
         self._value = value

@@ -1,12 +1,12 @@
 """What a controller kind is: its parameters, their flat vector (what tuners see), its kernel.
 
-A :class:`ControllerKind` is everything the rest of the project asks about a kind of controller:
-its name and label, its parameter dataclass, the :class:`Layout` of its vector (names, bounds,
+A `ControllerKind` is everything the rest of the project asks about a kind of controller:
+its name and label, its parameter dataclass, the `Layout` of its vector (names, bounds,
 log scale), the compiled kernel it runs on (``HYBRID`` or ``PID`` of
-:mod:`fohflc_gym.control.kernels`) and how its parameters are packed for it, its paper and
-default parameters, and whether it takes :class:`~fohflc_gym.control.options.OperatorOptions`.
-Register one with :func:`fohflc_gym.control.register` and the evaluator, the tuning objective,
-the envs, the policies (:mod:`agents`) and the command line all know it.
+`fohflc_gym.control.kernels`) and how its parameters are packed for it, its paper and
+default parameters, and whether it takes `fohflc_gym.control.options.OperatorOptions`.
+Register one with `fohflc_gym.control.register` and the evaluator, the tuning objective,
+the envs, the policies (`agents`) and the command line all know it.
 """
 
 from __future__ import annotations
@@ -51,11 +51,18 @@ def check_gains(obj, names) -> None:
 class Layout:
     """How a controller kind maps to a flat parameter vector (what tuners see).
 
-    :param kind: the kind's name (``"fohflc"``, ``"iohflc"``, ``"pid"``, ...)
-    :param names: vector entries in order
-    :param bounds: (d, 2) lower/upper bounds
-    :param log_scale: (d,) True where the tuner should search in log10 space
-    :param params_class: the parameter dataclass a vector becomes (:meth:`to_params`)
+    Parameters
+    ----------
+    kind
+        the kind's name (``"fohflc"``, ``"iohflc"``, ``"pid"``, ...)
+    names
+        vector entries in order
+    bounds
+        (d, 2) lower/upper bounds
+    log_scale
+        (d,) True where the tuner should search in log10 space
+    params_class
+        the parameter dataclass a vector becomes (`to_params`)
     """
 
     kind: str
@@ -112,22 +119,37 @@ Packer = Callable[[Any, OperatorOptions, float, float, bool], Packed]
 class ControllerKind:
     """One kind of controller, everything the project needs to know about it.
 
-    :param name: registry key and CLI name (``"fohflc"``)
-    :param label: display name (``"FOHFLC"``), also the name of its policy class in
-        :mod:`agents`
-    :param params_class: its frozen parameter dataclass (validates in ``__post_init__``)
-    :param layout: its flat vector
-    :param kernel: the compiled kernel it runs on, ``HYBRID``, ``PID`` or ``MODEL`` of
-        :mod:`fohflc_gym.control.kernels`
-    :param packer: ``(params, options, control_dt, torque_limit, sampled) -> Packed``
-    :param default_params: what it runs with when no parameters are given (the paper's where
+    Parameters
+    ----------
+    name
+        registry key and CLI name (``"fohflc"``)
+    label
+        display name (``"FOHFLC"``), also the name of its policy class in
+        `agents`
+    params_class
+        its frozen parameter dataclass (validates in ``__post_init__``)
+    layout
+        its flat vector
+    kernel
+        the compiled kernel it runs on, ``HYBRID``, ``PID`` or ``MODEL`` of
+        `fohflc_gym.control.kernels`
+    packer
+        ``(params, options, control_dt, torque_limit, sampled) -> Packed``
+    default_params
+        what it runs with when no parameters are given (the paper's where
         the paper gives them)
-    :param paper_params: the paper's parameters (Table 4), or None if the paper gives none
-    :param takes_options: whether :class:`OperatorOptions` change it (the hybrid kinds)
-    :param summary: one line describing it (its policy class's docstring)
-    :param no_paper: the error message of :meth:`paper` for a kind without paper parameters
-    :param check_params: optional extra check of a parameter set (e.g. IOHFLC's orders = 1)
-    :param for_scenario: optional ``(params, scenario) -> params`` the evaluator applies before
+    paper_params
+        the paper's parameters (Table 4), or None if the paper gives none
+    takes_options
+        whether `OperatorOptions` change it (the hybrid kinds)
+    summary
+        one line describing it (its policy class's docstring)
+    no_paper
+        the error message of `paper` for a kind without paper parameters
+    check_params
+        optional extra check of a parameter set (e.g. IOHFLC's orders = 1)
+    for_scenario
+        optional ``(params, scenario) -> params`` the evaluator applies before
         packing, for parameters that depend on the scenario run (the model-based kinds'
         ``model="exact"`` oracle)
     """
@@ -168,11 +190,11 @@ class ControllerKind:
             self.check_params(params)
 
     def resolve(self, params, scenario):
-        """``params`` as run on ``scenario`` (:attr:`for_scenario`; unchanged by default)."""
+        """``params`` as run on ``scenario`` (`for_scenario`; unchanged by default)."""
         return params if self.for_scenario is None else self.for_scenario(params, scenario)
 
     def paper(self):
-        """The paper's parameters; ValueError (:attr:`no_paper`) if the paper gives none."""
+        """The paper's parameters; ValueError (`no_paper`) if the paper gives none."""
         if self.paper_params is None:
             raise ValueError(self.no_paper or f"the paper gives no {self.label} parameters; "
                              f"use the default or tune them")
@@ -180,7 +202,7 @@ class ControllerKind:
 
     def pack(self, params, options: OperatorOptions = DEFAULT_OPTIONS, control_dt: float = 1e-4,
              torque_limit: float = np.inf, sampled: bool = True) -> Packed:
-        """Pack ``params`` for the kernel (see :func:`fohflc_gym.controllers.pack`)."""
+        """Pack ``params`` for the kernel (see `fohflc_gym.controllers.pack`)."""
         if not isinstance(params, self.params_class):
             raise ValueError(f"params must be {self.params_class.__name__}, got "
                              f"{type(params).__name__}")

@@ -1,6 +1,6 @@
 """The compiled kernels (hybrid fuzzy and PID) in both timings (docs/design.md), packed form.
 
-A controller *kind* (:mod:`fohflc_gym.control`) runs on one of these kernels: FOHFLC and IOHFLC
+A controller *kind* (`fohflc_gym.control`) runs on one of these kernels: FOHFLC and IOHFLC
 on ``HYBRID``, PID (and any kind that packs onto its gains, e.g. a PD with Ki = 0) on ``PID``,
 the model-based kinds (computed torque ``ctc``, PD with gravity compensation ``pd-gravity``) on
 ``MODEL``.
@@ -8,22 +8,22 @@ the model-based kinds (computed torque ``ctc``, PD with gravity compensation ``p
 Every law sees the full measured state and reference in both timings:
 
 - ``continuous``: ``x`` (the ODE state: theta1, theta2, dtheta1, dtheta2, then the controller's
-  own states) and ``td``, the engine's time data (:func:`fohflc_gym.engine.time_data`: theta_ref,
+  own states) and ``td``, the engine's time data (`fohflc_gym.engine.time_data`: theta_ref,
   dtheta_ref, ddtheta_ref per link at ``td[0:6]``, the time ``t`` at ``td[TD_T]``);
 - ``sampled``: ``obs``, one measured observation row in the layout of
-  :data:`fohflc_gym.engine.OBS_SLICES` (errors, their rates, theta, dtheta, theta_ref,
+  `fohflc_gym.engine.OBS_SLICES` (errors, their rates, theta, dtheta, theta_ref,
   dtheta_ref, ddtheta_ref, t), after the deployment conditions' encoder, noise and delay.
 
 A new law is one ``*_continuous``/``*_sampled`` pair below, its branch in
-:func:`continuous_torque`/:func:`sampled_torque` and a kind module that packs for it.
+`continuous_torque`/`sampled_torque` and a kind module that packs for it.
 
 A controller reaches the kernels as a *packed* tuple ``ctrl = (p, sec, sos, rules7, rules3)``:
 
 - ``p``: float64 (P_LEN,) — torque limit, gains and operator bookkeeping (layout below);
 - ``sec``: float64 (M, 3) — first-order sections ``(b1, b0, p)`` of the operators in
-  ``continuous`` timing (:func:`fohflc_gym.fractional.cascade_output_and_deriv`);
+  ``continuous`` timing (`fohflc_gym.fractional.cascade_output_and_deriv`);
 - ``sos``: float64 (M, 6) — second-order sections of the operators in ``sampled`` timing
-  (:func:`fohflc_gym.fractional.sos_step`);
+  (`fohflc_gym.fractional.sos_step`);
 - ``rules7``, ``rules3``: int64 rule bases of the FOFLC (Table 2) and the C-FOFLC (Table 3).
 
 Operators are stacked in the order D^gamma1 e1, D^gamma2 e2, then the operators on the fuzzy
@@ -252,7 +252,7 @@ def continuous_torque(kind, x, ref, ctrl, dx):
 @njit(cache=True)
 def sampled_torque(kind, obs, ctrl, z):
     """Controller torque at one sample (``sampled`` timing) from the measured observation row
-    ``obs`` (layout :data:`fohflc_gym.engine.OBS_SLICES`), by kind code."""
+    ``obs`` (layout `fohflc_gym.engine.OBS_SLICES`), by kind code."""
     if kind == HYBRID:
         return hybrid_sampled(obs, ctrl, z)
     if kind == PID:
@@ -264,7 +264,7 @@ def sampled_torque(kind, obs, ctrl, z):
 
 @njit(cache=True)
 def sampled_torque_rows(kind, obs, ctrl, Z, out):
-    """:func:`sampled_torque` for a batch of observation rows (policies in vector envs)."""
+    """`sampled_torque` for a batch of observation rows (policies in vector envs)."""
     for i in range(obs.shape[0]):
         out[i, 0], out[i, 1] = sampled_torque(kind, obs[i], ctrl, Z[i])
 
@@ -277,10 +277,16 @@ def sampled_torque_rows(kind, obs, ctrl, Z, out):
 class Packed:
     """A controller ready for the kernels.
 
-    :param kind: kernel code (HYBRID, PID or MODEL)
-    :param ctrl: ``(p, sec, sos, rules7, rules3)``
-    :param n_states: continuous-timing controller states (after the plant's four)
-    :param n_sos: sampled-timing section states (rows of a (n_sos, 2) array)
+    Parameters
+    ----------
+    kind
+        kernel code (HYBRID, PID or MODEL)
+    ctrl
+        ``(p, sec, sos, rules7, rules3)``
+    n_states
+        continuous-timing controller states (after the plant's four)
+    n_sos
+        sampled-timing section states (rows of a (n_sos, 2) array)
     """
 
     kind: int

@@ -1,7 +1,7 @@
 """Model-based controller kinds: computed torque (``ctc``) and PD with gravity compensation.
 
 The two manipulator baselines a control engineer expects beside FOHFLC (both on the ``MODEL``
-kernel of :mod:`fohflc_gym.control.kernels`). With ``e = theta_ref - theta``,
+kernel of `fohflc_gym.control.kernels`). With ``e = theta_ref - theta``,
 ``de = dtheta_ref - dtheta`` and the designer's model ``M^, c^, b^, g^`` of eq. 1:
 
     ctc:         tau = M^(theta) (ddtheta_ref + Kd de + Kp e + Ki int e)
@@ -13,11 +13,11 @@ places the error dynamics ``e''' + Kd e'' + Kp e' + Ki e = 0`` (per link, exact 
 is): its gains are in 1/s^2 (Kp), 1/s^3 (Ki), 1/s (Kd). PD with gravity compensation is what
 an industrial drive ships: its gains are torques (N m/rad, N m s/rad), like PID's.
 
-The designer's model (:class:`DesignerModel`) is a parameter of its own: the plant the designer
+The designer's model (`DesignerModel`) is a parameter of its own: the plant the designer
 believes in (Table 1 unless scaled) and the payload they assume. The default is Table 1 with the
 paper's gravity (g22 = 0, the plant of every scenario) and a *constant* payload in the middle of
 the Fig. 2 range, (0.56699 + 0.14174) / 2 = 0.354365 kg: the designer does not know the payload.
-``model="exact"`` (or :meth:`DesignerModel.exact`) is the **oracle**: the scenario's own plant
+``model="exact"`` (or `DesignerModel.exact`) is the **oracle**: the scenario's own plant
 (its scale factors included) and its payload schedule, known at every instant. It is labelled
 as such wherever it appears; it is not a controller one can build.
 """
@@ -62,12 +62,12 @@ class DesignerModel:
     ----------
     plant : PlantParams
         The designer's plant (default: Table 1 with the scenarios' gravity, g22 = 0). Masses
-        and inertias must be > 0 (:class:`~fohflc_gym.plant.PlantParams` checks).
+        and inertias must be > 0 (`fohflc_gym.plant.PlantParams` checks).
     payload : PayloadSchedule or float
         The payload the designer assumes [kg]: a number (held constant) or a schedule of at
         most 8 breakpoints. Default: 0.354365 kg, the middle of the Fig. 2 range.
     oracle : bool
-        True for the exact model of a scenario (:meth:`exact`); a label only.
+        True for the exact model of a scenario (`exact`); a label only.
     """
 
     plant: PlantParams = PAPER_PLANT
@@ -142,8 +142,12 @@ PDG_GAINS = ("Kp1", "Kd1", "Kp2", "Kd2")
 class CTCParams:
     """Computed-torque control, per link: the error dynamics' gains and the designer's model.
 
-    :param Kp1, Kp2: [1/s^2]  :param Ki1, Ki2: [1/s^3]  :param Kd1, Kd2: [1/s]
-    :param model: a :class:`DesignerModel` (default: Table 1, payload 0.354365 kg) or
+    Parameters
+    ----------
+    Kp1, Kp2
+        [1/s^2]  :param Ki1, Ki2: [1/s^3]  :param Kd1, Kd2: [1/s]
+    model
+        a `DesignerModel` (default: Table 1, payload 0.354365 kg) or
         ``"exact"``, the oracle resolved per scenario by the evaluator
     """
 
@@ -169,8 +173,12 @@ class CTCParams:
 class PDGravityParams:
     """PD per link plus the designer's gravity torque g^(theta).
 
-    :param Kp1, Kp2: [N m/rad]  :param Kd1, Kd2: [N m s/rad]
-    :param model: as in :class:`CTCParams` (only its gravity terms are used)
+    Parameters
+    ----------
+    Kp1, Kp2
+        [N m/rad]  :param Kd1, Kd2: [N m s/rad]
+    model
+        as in `CTCParams` (only its gravity terms are used)
     """
 
     Kp1: float

@@ -1,4 +1,4 @@
-"""How the hybrid controllers' fractional operators are realised: :class:`OperatorOptions`."""
+"""How the hybrid controllers' fractional operators are realised: `OperatorOptions`."""
 
 from __future__ import annotations
 
@@ -25,17 +25,27 @@ FO_DISCRETISATIONS = ("tustin-oustaloup", "grunwald-letnikov")
 class OperatorOptions:
     """How the fractional operators are realised (docs/design.md defaults).
 
-    :param wb: low band edge of the Oustaloup approximation [rad/s]
-    :param wh: high band edge [rad/s]
-    :param n: 2n + 1 zero/pole pairs (eqs. 7-10)
-    :param integral: ``"exact-dc"`` ((1/s) * Oustaloup(s^(1-delta))) or ``"plain"`` (s^-delta);
+    Parameters
+    ----------
+    wb
+        low band edge of the Oustaloup approximation [rad/s]
+    wh
+        high band edge [rad/s]
+    n
+        2n + 1 zero/pole pairs (eqs. 7-10)
+    integral
+        ``"exact-dc"`` ((1/s) * Oustaloup(s^(1-delta))) or ``"plain"`` (s^-delta);
         applies to ``pi_form="integral"``
-    :param coupling: ``"cross"`` (C-FOFLC of link i reads the other link's error) or ``"same"``
-    :param pi_form: ``"literal"`` (eqs. 4-5 as printed: Ku y + Kd D^(1-delta) y) or
-        ``"integral"`` (Ku y + Kd I^delta y), see :data:`PI_FORMS`
-    :param fo_discretisation: sampled timing's realisation of the fractional operators,
-        ``"tustin-oustaloup"`` or ``"grunwald-letnikov"`` (:data:`FO_DISCRETISATIONS`)
-    :param gl_memory: Grunwald-Letnikov memory length [s] (``N = round(gl_memory /
+    coupling
+        ``"cross"`` (C-FOFLC of link i reads the other link's error) or ``"same"``
+    pi_form
+        ``"literal"`` (eqs. 4-5 as printed: Ku y + Kd D^(1-delta) y) or
+        ``"integral"`` (Ku y + Kd I^delta y), see `PI_FORMS`
+    fo_discretisation
+        sampled timing's realisation of the fractional operators,
+        ``"tustin-oustaloup"`` or ``"grunwald-letnikov"`` (`FO_DISCRETISATIONS`)
+    gl_memory
+        Grunwald-Letnikov memory length [s] (``N = round(gl_memory /
         control_dt)`` past samples), >= the control period
     """
 

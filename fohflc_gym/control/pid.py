@@ -22,7 +22,10 @@ PID_GAINS = ("Kp1", "Ki1", "Kd1", "Kp2", "Ki2", "Kd2")
 class PIDParams:
     """Independent PID per link: tau_i = Kp_i e_i + Ki_i int e_i + Kd_i de_i.
 
-    :param Kp1, Kp2: [N m/rad]  :param Ki1, Ki2: [N m/(rad s)]  :param Kd1, Kd2: [N m s/rad]
+    Parameters
+    ----------
+    Kp1, Kp2
+        [N m/rad]  :param Ki1, Ki2: [N m/(rad s)]  :param Kd1, Kd2: [N m s/rad]
     """
 
     Kp1: float

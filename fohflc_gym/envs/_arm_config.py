@@ -32,17 +32,29 @@ def _with_gravity(sc: Scenario, gravity: str | None) -> Scenario:
 class ArmConfig:
     """Everything an arm env needs, checked once.
 
-    :param scenario: a name from ``SCENARIOS`` or a :class:`Scenario`
-    :param control_dt: one env step [s], a whole multiple of ``sim_dt``
-    :param sim_dt: RK4 step [s]; ``None`` takes the scenario's (1e-4 s)
-    :param torque_limit: actions are clipped to +-torque_limit [N m]; ``inf`` for none
-    :param weights: (w1, w2) of the COF, eq. 13
-    :param max_angle: |theta| beyond this [rad] counts as divergence
-    :param max_rate: |dtheta| beyond this [rad/s] counts as divergence
-    :param reset_noise_scale: half-width of the uniform noise added to the initial state
-    :param gravity: ``None`` keeps the scenario's plant (g22 = 0 for the paper's scenarios);
+    Parameters
+    ----------
+    scenario
+        a name from ``SCENARIOS`` or a `Scenario`
+    control_dt
+        one env step [s], a whole multiple of ``sim_dt``
+    sim_dt
+        RK4 step [s]; ``None`` takes the scenario's (1e-4 s)
+    torque_limit
+        actions are clipped to +-torque_limit [N m]; ``inf`` for none
+    weights
+        (w1, w2) of the COF, eq. 13
+    max_angle
+        |theta| beyond this [rad] counts as divergence
+    max_rate
+        |dtheta| beyond this [rad/s] counts as divergence
+    reset_noise_scale
+        half-width of the uniform noise added to the initial state
+    gravity
+        ``None`` keeps the scenario's plant (g22 = 0 for the paper's scenarios);
         ``"vertical"`` is eq. 1 as printed, ``"horizontal"`` drops gravity
-    :param deployment: sensor and actuator conditions (:mod:`fohflc_gym.deployment`); its
+    deployment
+        sensor and actuator conditions (`fohflc_gym.deployment`); its
         ``delay`` is a whole number of ``control_dt``
     """
 
@@ -129,7 +141,7 @@ class ArmConfig:
         return cfg, x
 
     def initial_state(self, x: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """Start state ``x`` (from :meth:`for_episode`) plus the configured noise."""
+        """Start state ``x`` (from `for_episode`) plus the configured noise."""
         x = np.array(x, dtype=np.float64)
         if self.reset_noise_scale > 0:
             x += rng.uniform(-self.reset_noise_scale, self.reset_noise_scale, N_PLANT_STATES)

@@ -24,7 +24,7 @@ class GainTuningEnv(gym.Env):
     Controller tuning as a one-step reinforcement-learning task (Mohan et al., "Optimum Design of
     Fractional-Order Hybrid Fuzzy Logic Controller for a Robotic Manipulator", section 4). The
     agent proposes, in one action, every parameter of a classical controller of the two-link arm,
-    of any registered kind (:data:`fohflc_gym.control.KINDS`): e.g. the 18 parameters of the
+    of any registered kind (`fohflc_gym.control.KINDS`): e.g. the 18 parameters of the
     fractional-order hybrid fuzzy controller (FOHFLC: 14 scaling gains and the orders delta1,
     gamma1, delta2, gamma2), the 14 gains of its integer-order version (IOHFLC), or the 6 gains
     of two independent PIDs. The controller then runs a whole 4 s
@@ -40,7 +40,7 @@ class GainTuningEnv(gym.Env):
 
     ``Box(-1, 1, (d,), float32)`` with d the kind's vector length (``get_kind(controller).layout``:
     18 for ``fohflc``, 14 for ``iohflc``, 6 for ``pid``), each entry normalised to [-1, 1] over
-    its bounds: the unit cube of :class:`tuners.space.Space` stretched to [-1, 1], the mapping
+    its bounds: the unit cube of `tuners.space.Space` stretched to [-1, 1], the mapping
     ``tuners.get("rl")`` uses. Gains are log-scaled over [1e-4, 300] (-1 is 1e-4, 0 is 0.1732,
     1 is 300: six decades), fractional orders linear over [1e-4, 0.9999].
 
@@ -55,8 +55,8 @@ class GainTuningEnv(gym.Env):
     ``iohflc`` has entries 0-13 only (orders fixed to 1); ``pid`` has Kp1, Ki1, Kd1, Kp2, Ki2,
     Kd2, all log-scaled over [1e-4, 300]; another kind has the entries of its layout.
     Actions outside [-1, 1] are clipped (``info["clipped"]`` says so); a non-finite action or
-    one of the wrong shape raises ``ValueError``. :meth:`action_to_params` and
-    :meth:`params_to_action` convert both ways (e.g. to start from the paper's Table 4 values).
+    one of the wrong shape raises ``ValueError``. `action_to_params` and
+    `params_to_action` convert both ways (e.g. to start from the paper's Table 4 values).
 
     ## Observation Space
 
@@ -66,7 +66,7 @@ class GainTuningEnv(gym.Env):
 
     ``r = -log10(max(COF, 1e-12))``. The log keeps the six decades between a good controller
     (a COF of 1e-3 rad s or less) and a diverging one learnable. A diverging candidate has
-    the finite COF of :func:`fohflc_gym.metrics.divergence_penalty` (1e4 to 2e4, lower the
+    the finite COF of `fohflc_gym.metrics.divergence_penalty` (1e4 to 2e4, lower the
     longer it survived), so its reward is between -4.3 and -4.
 
     ## Starting State
@@ -96,7 +96,7 @@ class GainTuningEnv(gym.Env):
     | `torque_limit`| float        | 20.0         | controller output clip [N m]; `inf`: none    |
     | `options`    | OperatorOptions | defaults   | Oustaloup band and order, integral, coupling |
 
-    ``torque_limit`` defaults to :data:`~fohflc_gym.validation.DEFAULT_TORQUE_LIMIT`, the arm
+    ``torque_limit`` defaults to `fohflc_gym.validation.DEFAULT_TORQUE_LIMIT`, the arm
     env's action bound; ``np.inf`` gives the paper's unlimited actuator.
 
     ``info`` holds ``cof``, ``iae`` (per link), ``diverged``, ``t_end``, ``peak_torque``,

@@ -10,8 +10,12 @@ from fohflc_gym.plant import PlantParams, end_effector
 class ArmRenderer:
     """Draws the arm, its payload and the reference pose into an RGB array.
 
-    :param params: plant parameters (link lengths)
-    :param size: image side [px]
+    Parameters
+    ----------
+    params
+        plant parameters (link lengths)
+    size
+        image side [px]
     """
 
     def __init__(self, params: PlantParams, size: int = 400) -> None:

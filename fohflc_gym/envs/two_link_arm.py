@@ -84,7 +84,7 @@ class TwoLinkArmEnv(gym.Env):
     Entries 0-7 are *measured*: with ``encoder_resolution``, ``sensor_noise`` or ``delay`` the
     angles are quantised, angles and rates get Gaussian noise from the env's generator (four
     draws per step), and the measurement is ``delay / control_dt`` steps old; the errors are
-    recomputed from the measured values (:mod:`fohflc_gym.deployment`). The reward is of the
+    recomputed from the measured values (`fohflc_gym.deployment`). The reward is of the
     true errors.
 
     ## Rewards
@@ -138,13 +138,13 @@ class TwoLinkArmEnv(gym.Env):
     ``options`` may hold only ``"scenario"`` and ``"state"``; every option is checked before
     anything changes, so a reset that raises ``ValueError`` leaves the env as it was. Numbers
     given as ``str``, ``complex``, ``None`` or ``bool`` raise ``ValueError`` naming the argument.
-    The default ``torque_limit`` is :data:`fohflc_gym.validation.DEFAULT_TORQUE_LIMIT`, also the
+    The default ``torque_limit`` is `fohflc_gym.validation.DEFAULT_TORQUE_LIMIT`, also the
     default of ``evaluate`` and of the FOHFLC, IOHFLC and PID policies.
     ``info`` holds ``t``, ``iae`` (per link, episode so far), ``cof`` (so far), ``torque``
     (applied, after the clip), ``saturated``, ``diverged`` and ``payload`` [kg].
 
     The native vector env (``gym.make_vec(..., vectorization_mode="vector_entry_point")``,
-    :class:`~fohflc_gym.envs.two_link_arm_vector.TwoLinkArmVectorEnv`) takes these arguments
+    `fohflc_gym.envs.two_link_arm_vector.TwoLinkArmVectorEnv`) takes these arguments
     and ``deployment=`` (a profile name, a dict or a ``Deployment``), ``scenarios=`` (one drawn
     per episode per copy) and ``randomize=`` (domain randomisation); each copy is this env with
     its own generator.

@@ -47,13 +47,25 @@ _MAY_VANISH = ("payload", "disturbance")  # factors >= 0; the plant's > 0
 def randomized_scenario(scenario: str | Scenario, factors: dict[str, float]) -> Scenario:
     """``scenario`` with the factors of a domain-randomised episode applied.
 
-    :param scenario: a scenario name or :class:`~fohflc_gym.scenarios.Scenario`
-    :param factors: ``{key: factor}`` [-], keys among :data:`RANDOMIZE_KEYS`: ``m1``, ``m2``,
+    Parameters
+    ----------
+    scenario
+        a scenario name or `fohflc_gym.scenarios.Scenario`
+    factors
+        ``{key: factor}`` [-], keys among `RANDOMIZE_KEYS`: ``m1``, ``m2``,
         ``b11``, ``b21`` (> 0) multiply the scenario's own scale factors (Table 5), ``payload``
         (>= 0) every payload mass [kg] of its schedule (Fig. 2), ``disturbance`` (>= 0) its
         amplitude [N m] (Table 6; zero stays zero: a scenario without one gets none)
-    :return: the scenario of that episode, named ``"<name>~randomized"``
-    :raises ValueError: an unknown key or a factor out of its range, naming it
+
+    Returns
+    -------
+    Scenario
+        the scenario of that episode, named ``"<name>~randomized"``
+
+    Raises
+    ------
+    ValueError
+        an unknown key or a factor out of its range, naming it
     """
     sc = get_scenario(scenario)
     unknown = sorted(set(factors) - set(RANDOMIZE_KEYS))
@@ -98,9 +110,17 @@ def sub_env_generators(seed, num_envs: int) -> list[tuple[np.random.Generator,
     noise is then ``gymnasium.utils.seeding.np_random(seed[i])``'s, as ``SyncVectorEnv`` and
     SB3's ``DummyVecEnv`` seed); ``None`` entries draw fresh entropy.
 
-    :param seed: an int >= 0 or a list of ``num_envs`` ints >= 0 or None
-    :param num_envs: the number of sub-envs
-    :raises ValueError: a seed out of range, or a list of another length
+    Parameters
+    ----------
+    seed
+        an int >= 0 or a list of ``num_envs`` ints >= 0 or None
+    num_envs
+        the number of sub-envs
+
+    Raises
+    ------
+    ValueError
+        a seed out of range, or a list of another length
     """
     if isinstance(seed, (list, tuple)):
         if len(seed) != num_envs:
@@ -225,7 +245,7 @@ def _check_randomize(randomize) -> tuple[tuple[str, float, float], ...]:
 
 
 class TwoLinkArmVectorEnv(VectorEnv):
-    """``num_envs`` copies of :class:`~fohflc_gym.envs.two_link_arm.TwoLinkArmEnv` stepped in one
+    """``num_envs`` copies of `fohflc_gym.envs.two_link_arm.TwoLinkArmEnv` stepped in one
     compiled call.
 
     Made by ``gym.make_vec("fohflc_gym/TwoLinkArm-v0", num_envs=N,
@@ -242,11 +262,11 @@ class TwoLinkArmVectorEnv(VectorEnv):
     ## Deployment conditions
 
     ``torque_rate_limit``, ``encoder_resolution``, ``sensor_noise`` and ``delay`` are the single
-    env's (:mod:`fohflc_gym.deployment`), applied per copy exactly as ``TwoLinkArm-v0`` applies
+    env's (`fohflc_gym.deployment`), applied per copy exactly as ``TwoLinkArm-v0`` applies
     them: each copy's observation is measured by ``engine.measure`` with its own delay buffer
     and its own noise (four normals per step from its own generator), its torque slewed by
     ``engine.actuate`` from its own previous one. ``deployment=`` gives them at once: a
-    :class:`~fohflc_gym.deployment.Deployment`, a profile name (``"industrial"``, ``"hobby"``,
+    `fohflc_gym.deployment.Deployment`, a profile name (``"industrial"``, ``"hobby"``,
     ``"ideal"``, its delay counted in this env's ``control_dt``) or a dict with an optional
     ``"profile"`` and fields replacing its values (``Deployment.resolve``); not together with
     the individual arguments. A Deployment's ``noise_seed`` is not used: the noise comes from
@@ -255,11 +275,11 @@ class TwoLinkArmVectorEnv(VectorEnv):
     ## Scenario distribution
 
     ``scenarios=["nominal", "dist-both", ...]`` (or ``"all"``, the paper's 16; names or
-    :class:`~fohflc_gym.scenarios.Scenario` objects of one duration): each copy draws one
+    `fohflc_gym.scenarios.Scenario` objects of one duration): each copy draws one
     uniformly at every reset, its own episode's plant, payload and disturbance.
     ``randomize={"payload": (0.5, 1.5), "m1": (0.9, 1.1), ...}`` (domain randomisation): each
     copy draws a factor uniformly in each range at every reset and scales its episode's scenario
-    by them (:func:`randomized_scenario`; keys :data:`RANDOMIZE_KEYS`: ``m1``, ``m2``, ``b11``,
+    by them (`randomized_scenario`; keys `RANDOMIZE_KEYS`: ``m1``, ``m2``, ``b11``,
     ``b21``, ``payload`` masses, ``disturbance`` amplitude). With both, the factors scale the
     drawn scenario; with ``scenarios`` the ``scenario`` argument is not used. ``infos`` then
     holds ``scenario`` (N,), the names of the copies' current scenarios, and ``factors``
@@ -268,7 +288,7 @@ class TwoLinkArmVectorEnv(VectorEnv):
     ## Seeding
 
     ``reset(seed=s)`` with an int spawns one child of ``np.random.SeedSequence(s)`` per copy
-    (:func:`sub_env_generators`): the copies are independent, and runs with seeds 0 and 1
+    (`sub_env_generators`): the copies are independent, and runs with seeds 0 and 1
     share no stream. Copy ``i`` draws its reset noise and sensor noise as a ``TwoLinkArm-v0``
     whose ``np_random`` is ``Generator(PCG64(child_i))``, and its scenario and factors from a
     stream of its own. A list of seeds seeds copy ``i`` with ``seed[i]`` (SB3's and

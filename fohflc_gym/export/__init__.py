@@ -1,12 +1,12 @@
 """A sampled controller as a self-contained C99 module (the core of ``fohflc export``).
 
-:func:`generate` turns a packed controller (:class:`fohflc_gym.control.kernels.Packed`, sampled
+`generate` turns a packed controller (`fohflc_gym.control.kernels.Packed`, sampled
 timing) into one header and one source: ``init``/``reset``/``step`` on a caller-owned state
 struct, no heap, no global mutable state, nothing beyond the C standard library. The C code is a
 straight port of the compiled kernel the controller runs on (``HYBRID``, ``PID`` or ``MODEL`` of
-:mod:`fohflc_gym.control.kernels`), operation for operation and in the same order, so in double
+`fohflc_gym.control.kernels`), operation for operation and in the same order, so in double
 precision it computes the engine's torques bit for bit (``docs/results/export/README.md``).
-:mod:`.toolchain` finds the system C compiler and builds the module.
+`.toolchain` finds the system C compiler and builds the module.
 
 The policy side (``agents.exported.CPolicy``) and the command (``fohflc export``) sit on top.
 """

@@ -1,11 +1,11 @@
-"""C99 source of a packed sampled controller: one header, one source (see :mod:`fohflc_gym.export`).
+"""C99 source of a packed sampled controller: one header, one source (see `fohflc_gym.export`).
 
 The generated ``step`` is the compiled kernel of the controller's kind ported to C operation for
 operation: the same expressions with the same parenthesisation (C, like the engine, evaluates
 ``a + b + c`` as ``(a + b) + c``), Python's ``max``/``min`` as numba evaluates them (``b`` if
 ``b > a``, else ``a``), the torque clip ``min(max(u, -lim), lim)`` with NaN passing through, the
 int-to-float conversions where numba makes them. Compiled without fast-math and without FMA
-contraction (:data:`fohflc_gym.export.toolchain.CFLAGS`) it computes the engine's torques bit for
+contraction (`fohflc_gym.export.toolchain.CFLAGS`) it computes the engine's torques bit for
 bit in double precision; ``cos``/``sin`` of the model-based kinds come from the C library, as the
 engine's do (``docs/results/export/README.md`` says what was checked).
 
@@ -88,15 +88,24 @@ def library_name(name: str, tag: str) -> str:
 
 @dataclass(frozen=True)
 class ExportSpec:
-    """What :func:`generate` needs.
+    """What `generate` needs.
 
-    :param name: C identifier part (:func:`c_identifier`)
-    :param kind: the controller kind's name (``"fohflc"``), for the comments
-    :param label: its display name (``"FOHFLC"``)
-    :param packed: the controller packed for sampled timing at ``control_dt``
-    :param control_dt: the period the operators are discretised for [s]
-    :param precision: ``"double"`` or ``"float"``
-    :param banner: lines for the header comment (gains file, its hash, the export command, ...)
+    Parameters
+    ----------
+    name
+        C identifier part (`c_identifier`)
+    kind
+        the controller kind's name (``"fohflc"``), for the comments
+    label
+        its display name (``"FOHFLC"``)
+    packed
+        the controller packed for sampled timing at ``control_dt``
+    control_dt
+        the period the operators are discretised for [s]
+    precision
+        ``"double"`` or ``"float"``
+    banner
+        lines for the header comment (gains file, its hash, the export command, ...)
     """
 
     name: str

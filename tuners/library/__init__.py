@@ -1,8 +1,8 @@
 """Tuners over established optimisation libraries (the ``[tuners]`` extra).
 
 Each wraps a library's ask/tell interface (NiaPy's run loop through a batching bridge) in
-:class:`tuners.Tuner`, so it gets the project's
-budget accounting, seeding, log scales (it searches the unit cube of :class:`tuners.Space`),
+`tuners.Tuner`, so it gets the project's
+budget accounting, seeding, log scales (it searches the unit cube of `tuners.Space`),
 executors, history and checkpoints. Resume works as for the built-ins, by replay: the run is
 re-executed from its seed and the recorded values are fed back instead of re-evaluating, which
 reproduces the library's state exactly because each library is driven only by the seed and the

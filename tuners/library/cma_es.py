@@ -20,8 +20,12 @@ class CMAES(Tuner):
     restarts from a new random point with the same population (a plain restart; no IPOP
     doubling). cma's generator is seeded from the run's.
 
-    :param popsize: offspring per generation (default: cma's ``4 + floor(3 ln d)``)
-    :param sigma0: initial step size, in (0, 1] (a fraction of the cube's side)
+    Parameters
+    ----------
+    popsize
+        offspring per generation (default: cma's ``4 + floor(3 ln d)``)
+    sigma0
+        initial step size, in (0, 1] (a fraction of the cube's side)
     """
 
     name = "cma-es"

@@ -20,9 +20,13 @@ class Nevergrad(Tuner):
     (``float()`` of a 1-element array: "TypeError: only 0-dimensional arrays can be converted to
     Python scalars", measured 2026-12-17). ``optimizer="NGOpt"`` is still accepted.
 
-    :param optimizer: a name of ``nevergrad.optimizers.registry`` (``"TwoPointsDE"``,
+    Parameters
+    ----------
+    optimizer
+        a name of ``nevergrad.optimizers.registry`` (``"TwoPointsDE"``,
         ``"NGOpt"``, ``"PSO"``, ``"CMA"``, ...)
-    :param batch_size: candidates asked per batch (parallel evaluations)
+    batch_size
+        candidates asked per batch (parallel evaluations)
     """
 
     name = "nevergrad"

@@ -15,7 +15,7 @@ class _Bridge:
     """Feeds NiaPy's one-point-at-a-time ``task.eval`` from batches evaluated beforehand.
 
     NiaPy's cuckoo search makes a whole population of candidates and then evaluates it row by
-    row. The hooks below hand each population to :meth:`Problem.evaluate` as one batch (so
+    row. The hooks below hand each population to `Problem.evaluate` as one batch (so
     executors and the engine's parallel batch work), queue the values, and serve them to
     NiaPy's evaluations in order, checking that each is asked for the very point that was
     evaluated.
@@ -81,16 +81,20 @@ def _algorithm(niapy_cs, bridge: _Bridge, n_nests: int, pa: float, seed: int):
 class NiapyCuckoo(Tuner):
     """Cuckoo search of NiaPy (``niapy.algorithms.basic.CuckooSearch``), run on the unit cube.
 
-    The algorithm is NiaPy's own code; only the evaluations are batched (:class:`_Bridge`). It
-    differs from :class:`tuners.cuckoo.CuckooSearch` in NiaPy's choices: a candidate replaces
+    The algorithm is NiaPy's own code; only the evaluations are batched (`_Bridge`). It
+    differs from `tuners.cuckoo.CuckooSearch` in NiaPy's choices: a candidate replaces
     its nest only if strictly better (``<``, ours ``<=``), the Lévy step (alpha 0.01, beta 1.5)
     is fixed, and NiaPy draws from its own generator, seeded from the run's. One iteration is
     two batches of ``n_nests`` evaluations, as in ours, so the paper's 25 nests x 100 iterations
     is again 5,025 evaluations. Reproducible on one machine (NiaPy's ``abs(v) ** (1 / beta)``
     is numpy's vectorised power), not bit for bit across CPUs.
 
-    :param n_nests: nests (population size; one batch)
-    :param pa: discovery probability in [0, 1] (a coordinate moves where a uniform draw exceeds it)
+    Parameters
+    ----------
+    n_nests
+        nests (population size; one batch)
+    pa
+        discovery probability in [0, 1] (a coordinate moves where a uniform draw exceeds it)
     """
 
     name = "niapy-cuckoo"

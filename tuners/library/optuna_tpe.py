@@ -13,12 +13,17 @@ class OptunaTPE(Tuner):
     """``optuna.samplers.TPESampler`` on an in-memory study (no storage, nothing written).
 
     Each of the ``d`` coordinates is a float in [0, 1] of the unit cube (log scales come from
-    :class:`tuners.Space`). A batch asks ``batch_size`` trials before telling their values, so
+    `tuners.Space`). A batch asks ``batch_size`` trials before telling their values, so
     they are proposed from the same history; the sampler is seeded from the run's generator.
 
-    :param batch_size: trials per batch (parallel evaluations)
-    :param n_startup_trials: random trials before TPE takes over (Optuna's default 10)
-    :param multivariate: TPE over the joint distribution (Optuna's ``multivariate=True``)
+    Parameters
+    ----------
+    batch_size
+        trials per batch (parallel evaluations)
+    n_startup_trials
+        random trials before TPE takes over (Optuna's default 10)
+    multivariate
+        TPE over the joint distribution (Optuna's ``multivariate=True``)
     """
 
     name = "optuna-tpe"
