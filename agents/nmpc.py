@@ -75,7 +75,7 @@ from __future__ import annotations
 import time
 from collections import Counter
 from numbers import Integral
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import casadi as ca
 import gymnasium as gym
@@ -256,7 +256,7 @@ class NMPC(ClassicalPolicy):
         self.solver = solver
         self.max_iter = _count("max_iter", max_iter)
         self.integrator_steps = _count("integrator_steps", integrator_steps)
-        self._pay_tab = model.payload.as_array()
+        self._pay_tab = model.schedule.as_array()
         self._offsets = self.prediction_dt * np.arange(self.horizon + 1)
         self._build()
         self.reset_stats()
@@ -301,7 +301,7 @@ class NMPC(ClassicalPolicy):
         nlp = {"x": w, "f": cost, "g": ca.vertcat(*gaps),
                "p": ca.vertcat(x0, ca.vec(ref), pay)}
         if self.solver == "ipopt":
-            opts = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
+            opts: dict[str, Any] = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
                     "ipopt.max_iter": self.max_iter}
         else:
             opts = {"print_time": False, "print_header": False, "print_iteration": False,
@@ -322,20 +322,21 @@ class NMPC(ClassicalPolicy):
     def reset(self) -> None:
         """Forget the warm starts and the previous torques of every row (not the stats)."""
         self._warm: list[np.ndarray | None] = []
-        self._prev: np.ndarray | None = None
+        # No rows yet: the first predict sizes them (one per observation row).
+        self._prev: np.ndarray = np.zeros((0, N_TORQUES))
 
     def reset_stats(self) -> None:
         """Zero the solve counters and times."""
-        self.stats = {"solves": 0, "failures": 0, "solve_times": [], "statuses": Counter()}
+        self.stats: dict[str, Any] = {"solves": 0, "failures": 0, "solve_times": [], "statuses": Counter()}
 
     def _reset_rows(self, rows: np.ndarray) -> None:
-        if self._prev is not None and rows.shape[0] == self._prev.shape[0]:
+        if rows.shape[0] == self._prev.shape[0]:
             for i in np.flatnonzero(rows):
                 self._reset_row(i)
         else:
             self.reset()
 
-    def _reset_row(self, i: int) -> None:
+    def _reset_row(self, i: int | np.integer) -> None:
         self._warm[i] = None
         self._prev[i] = 0.0
 
@@ -343,7 +344,7 @@ class NMPC(ClassicalPolicy):
 
     def _act(self, obs: np.ndarray) -> np.ndarray:
         n_rows = obs.shape[0]
-        if self._prev is None or self._prev.shape[0] != n_rows:
+        if self._prev.shape[0] != n_rows:
             self._warm = [None] * n_rows
             self._prev = np.zeros((n_rows, N_TORQUES))
         out = np.empty((n_rows, N_TORQUES))
@@ -380,13 +381,12 @@ class NMPC(ClassicalPolicy):
             ok = bool(stats.get("success", False))
         except RuntimeError as exc:  # CasADi raises RuntimeError on evaluation errors
             status, ok = f"RuntimeError: {exc}".splitlines()[0][:200], False
-        tau = None if w is None else w[self._n_x:self._n_x + nu]
         finite = w is not None and bool(np.all(np.isfinite(w)))
         # An unconverged but finite iterate is a better guess for the next sample than the last
         # converged one (the iterations continue from it); a non-finite one is no guess at all.
         self._warm[i] = w if finite else None
-        if ok and finite:
-            act = np.clip(tau, -self.torque_limit, self.torque_limit)
+        if ok and finite and w is not None:
+            act = np.clip(w[self._n_x:self._n_x + nu], -self.torque_limit, self.torque_limit)
             self._prev[i] = act
         else:
             act = self._prev[i].copy()

@@ -54,14 +54,15 @@ from typing import Literal
 import numpy as np
 from numba import njit
 
-KINDS = ("derivative", "integral")
+from fohflc_gym import validation as check
+from fohflc_gym.validation import TIMINGS
+
+OPERATOR_KINDS = ("derivative", "integral")
 INTEGRAL_MODES = ("exact-dc", "plain")
-TIMINGS = ("sampled", "continuous")
 
 __all__ = [
     "INTEGRAL_MODES",
-    "KINDS",
-    "TIMINGS",
+    "OPERATOR_KINDS",
     "ExactDerivativeError",
     "FractionalOperator",
     "cascade_output_and_deriv",
@@ -388,8 +389,8 @@ class FractionalOperator:
         n: int = 5,
         integral: Literal["exact-dc", "plain"] = "exact-dc",
     ) -> None:
-        if kind not in KINDS:
-            raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
+        if kind not in OPERATOR_KINDS:
+            raise ValueError(f"kind must be one of {OPERATOR_KINDS}, got {kind!r}")
         if integral not in INTEGRAL_MODES:
             raise ValueError(f"integral must be one of {INTEGRAL_MODES}, got {integral!r}")
         if (
@@ -403,12 +404,16 @@ class FractionalOperator:
             )
         self.kind: str = kind
         self.order: float = float(order)
-        self.wb, self.wh = _check_band(wb, wh)
+        band: tuple[float, float] = _check_band(wb, wh)
+        self.wb: float = band[0]
+        self.wh: float = band[1]
         self.n: int = _check_n(n)
         self.integral: str = integral
         self.is_exact_derivative: bool = kind == "derivative" and self.order == 1.0
         self.is_integer: bool = self.order == 1.0
-        self._sec, self._gain = self._build_sections()
+        sections: tuple[np.ndarray, float] = self._build_sections()
+        self._sec: np.ndarray = sections[0]
+        self._gain: float = sections[1]
         self._sos_cache: dict[float, np.ndarray] = {}
         self._gl_cache: dict[tuple[float, float], np.ndarray] = {}
 
@@ -590,7 +595,8 @@ class FractionalOperator:
     def gl_block(self, dt: float, memory: float) -> np.ndarray:
         """The Grunwald-Letnikov realisation at period ``dt`` with ``memory`` seconds of past.
 
-        ``D^c u(t_k) ~ dt^-c sum_{j=0}^{N} w_j u(t_{k-j})``, ``N = round(memory / dt)`` (the
+        ``D^c u(t_k) ~ dt^-c sum_{j=0}^{N} w_j u(t_{k-j})``, ``N = round(memory / dt)``, at
+        most `fohflc_gym.validation.MAX_MEMORY_SAMPLES` (100,000; else ``ValueError``) (the
         short-memory principle: older inputs are dropped; zero input before ``t_0``), with
         `gl_weights` of ``alpha = c``; a plain integral ``I^c`` uses ``alpha = -c``, the
         exact-dc integral ``(1/s) D^(1-c)`` the derivative of order ``1 - c`` followed by the
@@ -608,6 +614,9 @@ class FractionalOperator:
                 and math.isfinite(memory) and memory >= dt):
             raise ValueError(f"gl_memory must be a finite number >= the sample period "
                              f"({dt:g} s), got {memory!r}")
+        # N past inputs are held and summed at every sample: capped, or a memory of 1e6 s at
+        # 1e-3 s asked for 1e9 weights (a MemoryError, or a SystemError from numpy)
+        check.memory_samples("gl_memory", float(memory), dt, "the sample period")
         if self.is_integer:
             return self.sos(dt)
         key = (dt, float(memory))

@@ -27,6 +27,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 from numbers import Real
+from typing import Any, cast
 
 import numpy as np
 
@@ -71,7 +72,8 @@ class DesignerModel:
     """
 
     plant: PlantParams = PAPER_PLANT
-    payload: PayloadSchedule = field(
+    # A mass in kg is accepted and turned into a constant schedule by __post_init__.
+    payload: PayloadSchedule | float = field(
         default_factory=lambda: PayloadSchedule.constant(MID_PAYLOAD))
     oracle: bool = False
 
@@ -79,17 +81,23 @@ class DesignerModel:
         if not isinstance(self.plant, PlantParams):
             raise ValueError(f"DesignerModel.plant must be a PlantParams, got "
                              f"{type(self.plant).__name__}")
-        pay = self.payload
+        pay: Any = self.payload
         if isinstance(pay, Real) and not isinstance(pay, bool):
-            if not (np.isfinite(pay) and pay >= 0):
+            mass = float(pay)
+            if not (np.isfinite(mass) and mass >= 0):
                 raise ValueError(f"DesignerModel.payload must be finite and >= 0 kg, got {pay!r}")
-            object.__setattr__(self, "payload", PayloadSchedule.constant(float(pay)))
+            object.__setattr__(self, "payload", PayloadSchedule.constant(mass))
         elif not isinstance(pay, PayloadSchedule):
             raise ValueError(f"DesignerModel.payload must be a PayloadSchedule or a mass in kg, "
                              f"got {type(pay).__name__}")
-        if len(self.payload.times) > M_MAX_BREAKS:
+        if len(self.schedule.times) > M_MAX_BREAKS:
             raise ValueError(f"DesignerModel.payload may hold at most {M_MAX_BREAKS} breakpoints,"
-                             f" got {len(self.payload.times)}")
+                             f" got {len(self.schedule.times)}")
+
+    @property
+    def schedule(self) -> PayloadSchedule:
+        """The assumed payload as a schedule (a mass given in kg became a constant one)."""
+        return cast(PayloadSchedule, self.payload)  # __post_init__ converted a mass
 
     @classmethod
     def exact(cls, scenario: str | Scenario) -> DesignerModel:
@@ -107,7 +115,7 @@ class DesignerModel:
         out = np.zeros(P_LEN - M_PLANT)
         plant = self.plant.as_array()
         out[:plant.size] = plant
-        tab = self.payload.as_array()
+        tab = self.schedule.as_array()
         out[M_PAYLOAD - M_PLANT:M_PAYLOAD - M_PLANT + tab.size] = tab
         return out
 
@@ -115,7 +123,7 @@ class DesignerModel:
         return "exact model (oracle)" if self.oracle else "designer's model"
 
     def to_dict(self) -> dict:
-        return {"plant": self.plant.to_dict(), "payload": self.payload.to_dict(),
+        return {"plant": self.plant.to_dict(), "payload": self.schedule.to_dict(),
                 "oracle": self.oracle}
 
     @classmethod
@@ -130,7 +138,7 @@ DEFAULT_MODEL = DesignerModel()
 
 
 def _check_model(model) -> None:
-    if not (isinstance(model, DesignerModel) or model == EXACT):
+    if not (isinstance(model, DesignerModel) or (isinstance(model, str) and model == EXACT)):
         raise ValueError(f"model must be a DesignerModel or {EXACT!r}, got {model!r}")
 
 
@@ -165,7 +173,7 @@ class CTCParams:
 
     def to_dict(self) -> dict:
         d = {n: getattr(self, n) for n in CTC_GAINS}
-        d["model"] = self.model if self.model == EXACT else self.model.to_dict()
+        d["model"] = self.model if isinstance(self.model, str) else self.model.to_dict()
         return d
 
 
@@ -194,7 +202,7 @@ class PDGravityParams:
 
     def to_dict(self) -> dict:
         d = {n: getattr(self, n) for n in PDG_GAINS}
-        d["model"] = self.model if self.model == EXACT else self.model.to_dict()
+        d["model"] = self.model if isinstance(self.model, str) else self.model.to_dict()
         return d
 
 
@@ -207,7 +215,7 @@ CTC_DEFAULT = CTCParams(Kp1=3 * _W ** 2, Ki1=_W ** 3, Kd1=3 * _W,
 PDG_DEFAULT = PDGravityParams(Kp1=300.0, Kd1=6.0, Kp2=150.0, Kd2=3.0)
 
 
-def pack_model(gains, model: DesignerModel, invdyn: bool, control_dt: float,
+def pack_model(gains, model: DesignerModel | str, invdyn: bool, control_dt: float,
                torque_limit: float) -> Packed:
     """Six gains ``(Kp1, Ki1, Kd1, Kp2, Ki2, Kd2)`` and the designer's model on ``MODEL``."""
     if not isinstance(model, DesignerModel):
