@@ -50,6 +50,8 @@ class SampledController(ClassicalPolicy):
 
     kind: ClassVar[str]
     params_class: ClassVar[type]
+    #: the kind itself, set by `policy_class` (resolved once, when the class is made)
+    _controller_kind: ClassVar[ControllerKind]
 
     def __init__(self, params=None, options: OperatorOptions = DEFAULT_OPTIONS,
                  control_dt: float = 1e-4, torque_limit: float = DEFAULT_TORQUE_LIMIT) -> None:
@@ -70,8 +72,8 @@ class SampledController(ClassicalPolicy):
 
     @classmethod
     def controller_kind(cls) -> ControllerKind:
-        """The registered kind of this policy (`fohflc_gym.control.get_kind`)."""
-        return get_kind(cls.kind)
+        """The registered kind of this policy (the one `policy_class` made it for)."""
+        return cls._controller_kind
 
     @classmethod
     def paper(cls, **kwargs) -> SampledController:
@@ -136,11 +138,12 @@ _CLASSES: dict[ControllerKind, type[SampledController]] = {}
 def policy_class(kind: ControllerKind | str) -> type[SampledController]:
     """The policy class of a registered kind (made once, then cached): a
     `SampledController` named after the kind's label, with its summary as docstring."""
-    spec = get_kind(kind) if isinstance(kind, str) else kind
+    spec = get_kind(kind)
     cls = _CLASSES.get(spec)
     if cls is None:
         cls = type(spec.label, (SampledController,),
                    {"kind": spec.name, "params_class": spec.params_class,
+                    "_controller_kind": spec,
                     "__doc__": spec.summary, "__module__": __name__, "__qualname__": spec.label})
         _CLASSES[spec] = cls
     return cls

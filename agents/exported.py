@@ -36,7 +36,7 @@ import shlex
 import warnings
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -44,7 +44,7 @@ from agents.base import ClassicalPolicy, check_period
 from agents.classical import SampledController
 from agents.gains import GAINS_WORDS, policy_from_gains, read_gains, read_options, tuned_gains_path
 from fohflc_gym import validation as check
-from fohflc_gym.control import get_kind
+from fohflc_gym.control import ControllerKind, get_kind
 from fohflc_gym.control.kernels import KERNELS
 from fohflc_gym.control.options import DEFAULT_OPTIONS, FO_DISCRETISATIONS
 from fohflc_gym.engine import OBS_T
@@ -233,7 +233,7 @@ def export_policy(policy: SampledController, out: str | Path, precision: str = "
     return out
 
 
-def export_controller(kind: str, gains: str | Path | Mapping[str, Any] = "default",
+def export_controller(kind: str | ControllerKind, gains: str | Path | Mapping[str, Any] = "default",
                       control_dt: float = 1e-3, out: str | Path = "runs/export",
                       precision: str = "double", fo_discretisation: str | None = None,
                       gl_memory: float | None = None,
@@ -246,7 +246,7 @@ def export_controller(kind: str, gains: str | Path | Mapping[str, Any] = "defaul
     ----------
     kind
         a registered controller kind (``fohflc``, ``iohflc``, ``pid``, ``ctc``,
-        ``pd-gravity``)
+        ``pd-gravity``), or the `ControllerKind` itself
     gains
         ``"paper"``, ``"default"``, ``"tuned"`` (shipped, tuned at ``control_dt``),
         a gains file (``fohflc tune``'s ``gains.json``; its kind must be ``kind``) or a mapping
@@ -319,13 +319,13 @@ def export_controller(kind: str, gains: str | Path | Mapping[str, Any] = "defaul
     if spec.takes_options:
         base = (read_options(gains) if not (isinstance(gains, str) and gains in GAINS_WORDS)
                 else DEFAULT_OPTIONS)
-        changes = {}
+        changes: dict[str, Any] = {}
         if fo_discretisation is not None:
             changes["fo_discretisation"] = fo_discretisation
         if gl_memory is not None:
             changes["gl_memory"] = gl_memory
         options = dataclasses.replace(base, **changes) if changes else base
-    policy = policy_from_gains(spec.name, gains, control_dt=control_dt,
+    policy = policy_from_gains(spec, gains, control_dt=control_dt,
                                torque_limit=torque_limit, options=options)
     if command is None:
         command = export_command(spec.name, label or str(gains), control_dt, precision, out,
@@ -438,12 +438,14 @@ class CPolicy(ClassicalPolicy):
     def _reset_rows(self, rows: np.ndarray) -> None:
         if self._states is not None and rows.shape[0] == self._states.shape[0]:
             for i in np.flatnonzero(rows):
-                self._reset(self._state_ptr(i))
+                self._reset(self._state_ptr(int(i)))
         else:
             self.reset()
 
     def _state_ptr(self, i: int) -> int:
-        return self._states.ctypes.data + int(i) * self._words * 8
+        # only called once `_act` has allocated the states (`_reset_rows` checks them first)
+        states = cast(np.ndarray, self._states)
+        return states.ctypes.data + int(i) * self._words * 8
 
     def _act(self, obs: np.ndarray) -> np.ndarray:
         n = obs.shape[0]
@@ -454,8 +456,8 @@ class CPolicy(ClassicalPolicy):
                 self._init(self._state_ptr(i))
             self._t_prev = None
         fresh = t == 0.0
-        for i in np.flatnonzero(fresh):
-            self._reset(self._state_ptr(i))
+        for row in np.flatnonzero(fresh):
+            self._reset(self._state_ptr(int(row)))
         check_period(t, self._t_prev, fresh, self.control_dt, f"CPolicy({self.folder})",
                      "export it with --control-dt equal to the env's")
         self._t_prev = t.copy()

@@ -24,7 +24,8 @@ from pathlib import Path
 from typing import Any
 
 from agents.classical import SampledController, policy_class
-from fohflc_gym.control import KINDS, get_kind
+from fohflc_gym import validation as check
+from fohflc_gym.control import KINDS, ControllerKind, get_kind
 from fohflc_gym.control.options import DEFAULT_OPTIONS, OperatorOptions
 from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
 
@@ -47,17 +48,15 @@ def tuned_gains_path(kind: str, control_dt: float) -> Path:
 def read_gains(path: str | Path, kind: str | None = None) -> tuple[str, dict[str, float]]:
     """``(kind, params)`` of a gains JSON file ``{"kind": ..., "params": {...}}``.
 
-    A file may also hold ``"options"`` (the `fohflc_gym.params.OperatorOptions` it was
+    A file may also hold ``"options"`` (the `fohflc_gym.control.options.OperatorOptions` it was
     tuned with); `read_options` reads them.
 
     Raises
     ------
     ValueError
-        no such file, malformed, a kind not registered, or not ``kind``
+        no such file, a folder, malformed, a kind not registered, or not ``kind``
     """
-    path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"gains file {path} does not exist")
+    path = check.existing_file("gains file", path)  # a folder, or nothing there: ValueError
     try:
         data = json.loads(path.read_text())
         file_kind, params = data["kind"], dict(data["params"])
@@ -88,7 +87,8 @@ def read_options(gains) -> OperatorOptions:
         raise ValueError(f"gains carry unknown operator options {opts!r}: {exc}") from None
 
 
-def policy_from_gains(kind: str, gains: str | Path | Mapping[str, Any] = "default",
+def policy_from_gains(kind: str | ControllerKind,
+                      gains: str | Path | Mapping[str, Any] = "default",
                       control_dt: float | None = None,
                       torque_limit: float = DEFAULT_TORQUE_LIMIT, timing: str = "sampled",
                       options: OperatorOptions | None = None) -> SampledController:
@@ -97,7 +97,8 @@ def policy_from_gains(kind: str, gains: str | Path | Mapping[str, Any] = "defaul
     Parameters
     ----------
     kind
-        a registered controller kind (``"fohflc"``, ``"iohflc"``, ``"pid"``, ...)
+        a registered controller kind (``"fohflc"``, ``"iohflc"``, ``"pid"``, ...), or the
+        `ControllerKind` itself
     gains
         ``"paper"``, ``"default"``, ``"tuned"`` (see the module docstring), a gains
         JSON file (its kind must be ``kind``) or a ``{name: value}`` mapping
@@ -137,7 +138,8 @@ def policy_from_gains(kind: str, gains: str | Path | Mapping[str, Any] = "defaul
         where = "gains"
     else:
         if not Path(gains).is_file():
-            raise ValueError(f"gains file {gains} does not exist (gains must be one of "
+            what = "is a folder, not a file" if Path(gains).is_dir() else "does not exist"
+            raise ValueError(f"gains file {gains} {what} (gains must be one of "
                              f"{', '.join(repr(w) for w in GAINS_WORDS)}, an existing JSON "
                              "file or a mapping)")
         params = read_gains(gains, spec.name)[1]

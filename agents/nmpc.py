@@ -327,7 +327,8 @@ class NMPC(ClassicalPolicy):
 
     def reset_stats(self) -> None:
         """Zero the solve counters and times."""
-        self.stats: dict[str, Any] = {"solves": 0, "failures": 0, "solve_times": [], "statuses": Counter()}
+        self.stats: dict[str, Any] = {"solves": 0, "failures": 0, "solve_times": [],
+                                      "statuses": Counter()}
 
     def _reset_rows(self, rows: np.ndarray) -> None:
         if rows.shape[0] == self._prev.shape[0]:
@@ -498,8 +499,7 @@ def evaluate_nmpc(policy: NMPC, scenario: str | Scenario = "nominal", deployment
     tau = ep.tau[:-1]  # the last row repeats the last torque
     return {"iae": m["iae"], "cof": m["cof"], "diverged": m["diverged"],
             "peak_torque": np.abs(tau).max(axis=0).tolist(),
-            "effort": float(np.sum(tau ** 2) * policy.control_dt),
-            "torque_variation": float(np.abs(np.diff(np.vstack([np.zeros(2), tau]),
-                                                     axis=0)).sum()),
+            "effort": float(ep.info["effort"]),  # the env's, episode so far
+            "torque_variation": float(ep.info["torque_variation"]),
             "solve_time": policy.solve_time_summary(),
             "failures": int(policy.stats["failures"])}

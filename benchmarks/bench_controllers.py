@@ -49,16 +49,17 @@ sys.path.insert(0, str(HERE))
 
 import plain_loop  # noqa: E402
 
-from fohflc.studies.step_growth import print_steps, step_study  # noqa: E402
-from fohflc_gym.controllers import pack  # noqa: E402
+from fohflc.studies.step_growth import (  # noqa: E402
+    StepGrowthConfig,
+    print_steps,
+    step_study,
+    to_json,
+)
+from fohflc_gym.control import KINDS  # noqa: E402
+from fohflc_gym.control.hybrid import FOHFLC_KIND, FOHFLC_TABLE4, IOHFLC_TABLE4  # noqa: E402
+from fohflc_gym.control.options import DEFAULT_OPTIONS  # noqa: E402
 from fohflc_gym.evaluate import evaluate_batch, run_packed  # noqa: E402
 from fohflc_gym.fuzzy import FOFLC_RULES, MamdaniFLC, mamdani_centroid  # noqa: E402
-from fohflc_gym.params import (  # noqa: E402
-    DEFAULT_OPTIONS,
-    FOHFLC_TABLE4,
-    IOHFLC_TABLE4,
-    LAYOUTS,
-)
 from fohflc_gym.plant import PlantParams  # noqa: E402
 from fohflc_gym.scenarios import get_scenario  # noqa: E402
 
@@ -313,7 +314,7 @@ def iae_check() -> list[dict]:
     rows = []
     for reading, (opts, sc, pi_form, g22) in readings.items():
         for kind, params in (("fohflc", FOHFLC_TABLE4), ("iohflc", IOHFLC_TABLE4)):
-            x = LAYOUTS[kind].to_vector(params)
+            x = KINDS[kind].layout.to_vector(params)
             for dt in (SIM_DT, 1e-3):
                 ours = evaluate_batch(kind, x[None], sc, options=opts, sim_dt=dt)
                 plain = plain_loop.simulate(params, dt, pi_form, g22)
@@ -329,14 +330,14 @@ def closed_loop_bench(rounds: int, max_rounds: int, clean_share: float = 0.10) -
     """Time every case once per round, interleaved. Rounds in which other processes used less
     than ``clean_share`` of the machine count as clean; stop after ``rounds`` clean rounds or
     ``max_rounds`` rounds (at least ``rounds``). Statistics use the clean rounds if any."""
-    x = LAYOUTS["fohflc"].to_vector(FOHFLC_TABLE4)
+    x = KINDS["fohflc"].layout.to_vector(FOHFLC_TABLE4)
     X1, XB = x[None, :], np.tile(x, (N_BATCH, 1))
     n_thr = numba.get_num_threads()
     cases: dict[str, tuple] = {}  # name -> (callable, episodes, threads, group)
     for timing in ("continuous", "sampled"):
         cdt = SIM_DT if timing == "sampled" else None
         samp = timing == "sampled"
-        pk1 = [pack(FOHFLC_TABLE4, control_dt=SIM_DT, sampled=samp)]
+        pk1 = [FOHFLC_KIND.pack(FOHFLC_TABLE4, control_dt=SIM_DT, sampled=samp)]
         pkb = pk1 * N_BATCH
 
         def e2e(X, timing=timing, cdt=cdt):
@@ -538,7 +539,7 @@ def main() -> None:
     print(f"rough budget (CPU time): 16 Mamdani inferences per RK4 step (4 controllers x 4 "
           f"stages) at {fz['kernel_cpu_ns_per_call']:.1f} ns (random inputs, so mispredicted "
           f"branches: an upper bound) = {fuzzy_share:.0%} of our {step_ns:.0f} ns per step\n")
-    steps = step_study(with_beyond=not args.quick)
+    steps = step_study(StepGrowthConfig(with_beyond=not args.quick))
     print_steps(steps)
 
     load_after = machine_load()
@@ -554,7 +555,7 @@ def main() -> None:
                          "quick": args.quick},
               "fuzzy": fz, "iae_check_plain_vs_ours": check, "closed_loop": cl,
               "fuzzy_share_of_rk4_step_estimate": fuzzy_share,
-              "step_growth": steps, "runtime_s": time.perf_counter() - t_start}
+              "step_growth": to_json(steps), "runtime_s": time.perf_counter() - t_start}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2) + "\n")
     print(f"wrote {args.out}")

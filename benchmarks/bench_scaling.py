@@ -28,8 +28,9 @@ from pathlib import Path
 import numba
 import numpy as np
 
+from fohflc_gym.control import KINDS
+from fohflc_gym.control.hybrid import FOHFLC_TABLE4
 from fohflc_gym.objective import ControllerObjective
-from fohflc_gym.params import FOHFLC_TABLE4, LAYOUTS
 from fohflc_gym.provenance import provenance, write_json
 from tuners.executors import BatchRunner, make_executor
 from tuners.testfunctions import sphere
@@ -50,7 +51,7 @@ def _median_time(fn, reps: int) -> float:
 def measure(n_workers: int, reps: int) -> dict:
     rng = np.random.default_rng(0)
     X_cheap = rng.uniform(-5.0, 5.0, (N_BATCH, 18))
-    X_arm = np.tile(LAYOUTS["fohflc"].to_vector(FOHFLC_TABLE4), (N_BATCH, 1))
+    X_arm = np.tile(KINDS["fohflc"].layout.to_vector(FOHFLC_TABLE4), (N_BATCH, 1))
     f_arm = ControllerObjective("fohflc", "nominal", torque_limit=np.inf)
 
     old_threads = numba.get_num_threads()

@@ -36,9 +36,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import plain_loop  # noqa: E402
 
+from fohflc_gym.control import KINDS  # noqa: E402
+from fohflc_gym.control.hybrid import FOHFLC_TABLE4  # noqa: E402
 from fohflc_gym.evaluate import evaluate_batch  # noqa: E402
 from fohflc_gym.objective import ControllerObjective  # noqa: E402
-from fohflc_gym.params import FOHFLC_TABLE4, LAYOUTS  # noqa: E402
 from fohflc_gym.provenance import provenance, write_json  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results" / "bench_speed.json"
@@ -47,7 +48,7 @@ SIM_DT = 1e-4
 
 
 def engine(reps: int) -> dict:
-    x = LAYOUTS["fohflc"].to_vector(FOHFLC_TABLE4)
+    x = KINDS["fohflc"].layout.to_vector(FOHFLC_TABLE4)
     X = np.tile(x, (N_BATCH, 1))
     n_steps = int(round(plain_loop.DURATION / SIM_DT))
     args = plain_loop.stack([plain_loop.build(FOHFLC_TABLE4)] * N_BATCH)

@@ -72,8 +72,8 @@ def merge(section: str, data: dict) -> None:
 def paper(controllers: list[str], seed: int) -> None:
     from tqdm.auto import tqdm
 
+    from fohflc_gym.control.hybrid import FOHFLC_TABLE4, IOHFLC_TABLE4
     from fohflc_gym.objective import ControllerObjective
-    from fohflc_gym.params import FOHFLC_TABLE4, IOHFLC_TABLE4
 
     table4 = {"fohflc": FOHFLC_TABLE4, "iohflc": IOHFLC_TABLE4}
     out = json.loads(RESULTS.read_text()).get("paper_cuckoo", {}) if RESULTS.exists() else {}

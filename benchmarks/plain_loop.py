@@ -1,7 +1,7 @@
 """A plain numba loop of the FOHFLC closed loop in ``continuous`` timing: the speed reference.
 
 This is the loop a competent engineer writes first, straight from the paper and docs/design.md, and
-deliberately independent of ``fohflc_gym.engine`` and ``fohflc_gym.controllers``:
+deliberately independent of ``fohflc_gym.engine`` and ``fohflc_gym.control.kernels``:
 
 - one flat state vector: 4 plant states, then the states of the four operators
   (D^gamma1 e1, D^gamma2 e2, then the operators on the fuzzy outputs y1, y2);
@@ -217,7 +217,7 @@ def build(params, pi_form: str = "literal", wb: float = 1e-3, wh: float = 1e3,
           n: int = 5) -> tuple:
     """Kernel arguments ``(g, off, integ, nfac, fz, fp, fk, use_rate, n_states)`` for a
     controller with the 14 gains and the orders gamma1, gamma2, delta1, delta2 as attributes
-    (e.g. :class:`fohflc_gym.params.HybridParams`); ``pi_form`` "literal" (Kd D^(1-delta) y)
+    (e.g. :class:`fohflc_gym.control.hybrid.HybridParams`); ``pi_form`` "literal" (Kd D^(1-delta) y)
     or "integral" (Kd I^delta y)."""
     if pi_form not in ("literal", "integral"):
         raise ValueError(f"pi_form must be 'literal' or 'integral', got {pi_form!r}")

@@ -32,12 +32,13 @@ def cmd_export(args: argparse.Namespace) -> int:
     from fohflc_gym.control import get_kind
     from fohflc_gym.provenance import command_line
 
-    gains = args.gains or default_gains(args.controller)
+    spec = get_kind(args.controller)  # the kind, looked up once
+    gains = args.gains or default_gains(spec)
     command = command_line(["fohflc", *getattr(args, "cli_argv", [])]) \
         if getattr(args, "cli_argv", None) else None
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        out = export_controller(args.controller, gains, control_dt=args.control_dt,
+        out = export_controller(spec, gains, control_dt=args.control_dt,
                                 out=args.out, precision=args.precision,
                                 fo_discretisation=args.fo_discretisation,
                                 gl_memory=args.gl_memory, torque_limit=args.torque_limit,
@@ -45,8 +46,7 @@ def cmd_export(args: argparse.Namespace) -> int:
                                 build=args.compile)
     for w in caught:
         print(f"fohflc export: warning: {w.message}", file=sys.stderr)
-    if not get_kind(args.controller).takes_options and (args.fo_discretisation or
-                                                        args.gl_memory):
+    if not spec.takes_options and (args.fo_discretisation or args.gl_memory):
         print(f"fohflc export: note: {args.controller} has no fractional operators; "
               "--fo-discretisation and --gl-memory change nothing", file=sys.stderr)
     m = read_manifest(out)

@@ -29,29 +29,23 @@ from pathlib import Path
 
 import numpy as np
 
-from fohflc_gym.envs._arm_config import DEFAULT_TORQUE_LIMIT
+from fohflc._labels import LABELS, ORACLE
+from fohflc_gym.control import get_kind
+from fohflc_gym.control.hybrid import FOHFLC_TABLE4, HYBRID_KINDS, IOHFLC_TABLE4
+from fohflc_gym.control.options import DEFAULT_OPTIONS
+from fohflc_gym.control.pid import PID_GAINS
 from fohflc_gym.paper_data import lookup
-from fohflc_gym.params import (
-    DEFAULT_OPTIONS,
-    FOHFLC_TABLE4,
-    IOHFLC_TABLE4,
-    LAYOUTS,
-    PID_GAINS,
-)
 from fohflc_gym.provenance import write_json
 from fohflc_gym.scenarios import SCENARIOS
+from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
 from tuners.cuckoo import CuckooSearch
 
 #: The paper's three controllers, in its ranking order FOHFLC < IOHFLC < PID: this study
 #: reproduces its tables, so the list is the paper's, not the registry of controller kinds.
-KINDS = ("fohflc", "iohflc", "pid")
+PAPER_KINDS = (*HYBRID_KINDS, "pid")
 #: Beyond the paper: the baselines a control engineer expects, tuned and judged in the paper's
 #: conditions, reported in a table of their own.
 EXTENDED = ("ctc", "pd-gravity")
-ORACLE = "ctc-oracle"
-LABELS = {"fohflc": "FOHFLC", "iohflc": "IOHFLC", "pid": "PID", "ctc": "CTC",
-          "pd-gravity": "PD+gravity", ORACLE: "CTC (oracle: exact model)"}
-PAPER_GAINS = {"fohflc": FOHFLC_TABLE4, "iohflc": IOHFLC_TABLE4}
 SAMPLED_DT = 1e-4
 #: The paper's world has no actuator limit; every run here passes it explicitly and reports
 #: each controller's peak torque against the env's default limit (DEFAULT_TORQUE_LIMIT).
@@ -139,7 +133,8 @@ def tune(kind: str, budget: Budget, seed: int, folder: RunFolder, executor=None)
     phase = f"tune-{kind}"
     if (done := folder.done(phase)) is not None:
         return done
-    layout = LAYOUTS[kind]
+    spec = get_kind(kind)
+    layout = spec.layout
     tuner = tuners.get("cuckoo")(n_nests=budget.n_nests, n_iterations=budget.n_iterations)
     ckpt = folder.out / "tuning" / kind
     bar = tqdm(total=budget.evaluations, desc=f"tune {LABELS[kind]}", unit="eval")
@@ -149,7 +144,7 @@ def tune(kind: str, budget: Budget, seed: int, folder: RunFolder, executor=None)
         bar.set_postfix(best_cof=f"{p.best_fun:.4g}")
         bar.refresh()
 
-    objective = ControllerObjective(kind, "nominal", torque_limit=PAPER_TORQUE_LIMIT)
+    objective = ControllerObjective(spec, "nominal", torque_limit=PAPER_TORQUE_LIMIT)
     res = tuner.minimize(objective, layout.bounds,
                          budget=budget.evaluations, seed=seed,
                          scale=["log" if s else "linear" for s in layout.log_scale],
@@ -171,11 +166,12 @@ def tune(kind: str, budget: Budget, seed: int, folder: RunFolder, executor=None)
 def controllers(tuned: dict[str, dict]) -> dict[str, tuple[str, np.ndarray]]:
     """label -> (kind, parameter vector): the tuned three and the paper's Table 4 gains."""
     out = {}
-    for kind in KINDS:
-        names = LAYOUTS[kind].names
+    for kind in PAPER_KINDS:
+        names = get_kind(kind).layout.names
         out[kind] = (kind, np.array([tuned[kind]["params"][n] for n in names]))
-    for kind, p in PAPER_GAINS.items():
-        out[f"{kind}-paper"] = (kind, LAYOUTS[kind].to_vector(p))
+    for kind in HYBRID_KINDS:  # the kinds the paper gives gains for (Table 4)
+        spec = get_kind(kind)
+        out[f"{kind}-paper"] = (kind, spec.layout.to_vector(spec.paper()))
     return out
 
 
@@ -194,7 +190,7 @@ def evaluate_all(ctrls: dict[str, tuple[str, np.ndarray]], folder: RunFolder) ->
     for lab, (kind, _x) in ctrls.items():
         for sc in SCENARIOS:
             groups.setdefault((kind, sc, "continuous"), []).append(lab)
-            if lab in KINDS:
+            if lab in PAPER_KINDS:
                 groups.setdefault((kind, sc, "sampled"), []).append(lab)
     for (kind, sc, timing), labs in tqdm(groups.items(), desc="evaluate", unit="batch"):
         X = np.stack([ctrls[lab][1] for lab in labs])
@@ -225,7 +221,7 @@ def evaluate_extended(tuned: dict[str, dict], folder: RunFolder) -> dict:
     runs = [(k, k, None) for k in EXTENDED] + [(ORACLE, "ctc", oracle)]
     for sc in tqdm(SCENARIOS, desc="evaluate baselines", unit="scenario"):
         for lab, kind, template in runs:
-            x = np.array([tuned[kind]["params"][n] for n in LAYOUTS[kind].names])
+            x = np.array([tuned[kind]["params"][n] for n in get_kind(kind).layout.names])
             r = evaluate_batch(kind, x[None, :], sc, torque_limit=PAPER_TORQUE_LIMIT,
                                template=template)[0]
             rows.append({"controller": lab, "kind": kind, "scenario": sc,
@@ -249,7 +245,7 @@ def _g(v: float) -> str:
 
 def ranking_holds(idx: dict, scenario: str, link: int) -> bool:
     """Does FOHFLC < IOHFLC < PID hold for our tuned controllers on this (scenario, link)?"""
-    v = [idx[(k, scenario, "continuous")] for k in KINDS]
+    v = [idx[(k, scenario, "continuous")] for k in PAPER_KINDS]
     if any(r["diverged"] for r in v):
         return False
     a, b, c = (r["iae"][link] for r in v)
@@ -260,7 +256,7 @@ def table_rows(idx: dict, scenarios: list[str]) -> list[dict]:
     """One row per (scenario, controller): ours, the paper's, the ratio, the paper gains."""
     rows = []
     for sc in scenarios:
-        for kind in KINDS:
+        for kind in PAPER_KINDS:
             ours = idx[(kind, sc, "continuous")]
             samp = idx[(kind, sc, "sampled")]
             paper = lookup(sc, kind)
@@ -309,7 +305,7 @@ def beyond_rows(idx: dict) -> list[dict]:
     """One row per (scenario, controller) for the paper's three and the baselines."""
     rows = []
     for sc in SCENARIOS:
-        for lab in (*KINDS, *EXTENDED, ORACLE):
+        for lab in (*PAPER_KINDS, *EXTENDED, ORACLE):
             r = idx[(lab, sc, "continuous")]
             rows.append({"scenario": sc, "controller": LABELS[lab], "iae1": r["iae"][0],
                          "iae2": r["iae"][1], "cof": r["cof"],
@@ -366,7 +362,7 @@ def write_csv(path: Path, rows: list[dict]) -> None:
 def gains_table(tuned: dict[str, dict]) -> str:
     lines = ["| parameter | FOHFLC tuned | FOHFLC Table 4 | IOHFLC tuned | IOHFLC Table 4 |",
              "|---|---|---|---|---|"]
-    for n in LAYOUTS["fohflc"].names:
+    for n in get_kind("fohflc").layout.names:
         io_t = tuned["iohflc"]["params"].get(n)
         io_p = getattr(IOHFLC_TABLE4, n)
         lines.append(f"| {n} | {tuned['fohflc']['params'][n]:.4g} | "
@@ -382,7 +378,7 @@ def gains_table_extended(tuned: dict[str, dict]) -> str:
              "[N m/rad], Kd [N m s/rad]):", "", "| parameter | " +
              " | ".join(f"{LABELS[k]} tuned" for k in tuned) + " |",
              "|---|" + "---|" * len(tuned)]
-    names = dict.fromkeys(n for k in tuned for n in LAYOUTS[k].names)
+    names = dict.fromkeys(n for k in tuned for n in get_kind(k).layout.names)
     for n in names:
         vals = [tuned[k]["params"].get(n) for k in tuned]
         lines.append(f"| {n} | " + " | ".join("—" if v is None else f"{v:.4g}" for v in vals)
@@ -394,13 +390,13 @@ def summary(all_rows: list[dict]) -> dict:
     """Counts over the 32 (scenario, link) cells and the 96 (scenario, link, controller) ones."""
     cells = {(r["scenario"], j): r[f"ranking{j}"] for r in all_rows for j in (1, 2)}
     beats = {LABELS[k]: sum(r[f"ratio{j}"] < 1 for r in all_rows if r["controller"] == LABELS[k]
-                            for j in (1, 2)) for k in KINDS}
+                            for j in (1, 2)) for k in PAPER_KINDS}
     survive = {LABELS[k]: sum(not r["sampled_diverged"] for r in all_rows
-                              if r["controller"] == LABELS[k]) for k in KINDS}
+                              if r["controller"] == LABELS[k]) for k in PAPER_KINDS}
     over = {LABELS[k]: sum(bool(r["over_limit"]) for r in all_rows
-                           if r["controller"] == LABELS[k]) for k in KINDS}
+                           if r["controller"] == LABELS[k]) for k in PAPER_KINDS}
     peak = {LABELS[k]: max(max(r["peak_torque1"], r["peak_torque2"]) for r in all_rows
-                           if r["controller"] == LABELS[k]) for k in KINDS}
+                           if r["controller"] == LABELS[k]) for k in PAPER_KINDS}
     return {"ranking_cells": int(sum(cells.values())), "n_cells": len(cells),
             "beats_paper": beats, "sampled_survives": survive,
             "over_default_torque_limit": over, "peak_torque": peak,
@@ -466,7 +462,7 @@ def figures(tuned: dict, ctrls: dict, out: Path, histories: dict) -> dict[str, s
 
     for key, scen in (("fig8", "nominal"), ("fig9", "dist-both")):
         eps = {}
-        for kind in KINDS:
+        for kind in PAPER_KINDS:
             k, x = ctrls[kind]
             r = evaluate_batch(k, x[None, :], scen, return_series=True, series_dt=1e-3,
                                torque_limit=PAPER_TORQUE_LIMIT)[0]
@@ -526,8 +522,8 @@ def reproduce(out: str | Path, budget: str = "paper", seed: int = 0, overwrite: 
               "options": DEFAULT_OPTIONS.to_dict(), "sampled_dt": SAMPLED_DT,
               "torque_limit": "inf"}
     folder = RunFolder(out, overwrite, resume, config)
-    tuned = {k: tune(k, b, seed + i, folder, executor) for i, k in enumerate(KINDS)}
-    tuned_ext = {k: tune(k, b, seed + len(KINDS) + i, folder, executor)
+    tuned = {k: tune(k, b, seed + i, folder, executor) for i, k in enumerate(PAPER_KINDS)}
+    tuned_ext = {k: tune(k, b, seed + len(PAPER_KINDS) + i, folder, executor)
                  for i, k in enumerate(EXTENDED)}
     ctrls = controllers(tuned)
     ev = evaluate_all(ctrls, folder)
@@ -549,10 +545,10 @@ def reproduce(out: str | Path, budget: str = "paper", seed: int = 0, overwrite: 
     (o / "beyond_paper.md").write_text(beyond_markdown(ext_rows, ext_summary))
     write_csv(o / "beyond_paper.csv", ext_rows)
     (o / "gains.md").write_text(gains_table(tuned) + gains_table_extended(tuned_ext))
-    histories = {k: History.load(o / "tuning" / f"{k}_history.npz") for k in KINDS}
+    histories = {k: History.load(o / "tuning" / f"{k}_history.npz") for k in PAPER_KINDS}
     figs = figures(tuned, ctrls, o, histories)
     summ = summary(all_rows)
-    phase_wall = {f"tune-{k}": tuned[k]["wall_time_s"] for k in KINDS}
+    phase_wall = {f"tune-{k}": tuned[k]["wall_time_s"] for k in PAPER_KINDS}
     phase_wall.update({f"tune-{k}": tuned_ext[k]["wall_time_s"] for k in EXTENDED})
     phase_wall["evaluate"] = ev["wall_time_s"]
     phase_wall["evaluate-extended"] = ev_ext["wall_time_s"]
@@ -565,7 +561,7 @@ def reproduce(out: str | Path, budget: str = "paper", seed: int = 0, overwrite: 
                                      "torque_limit": PAPER_TORQUE_LIMIT},
                   "gravity": nominal.plant.gravity, "pi_form": DEFAULT_OPTIONS.pi_form,
                   "weights": [1.0, 1.0], "tuner": "cuckoo", "budget": budget,
-                  "seeds": {k: seed + i for i, k in enumerate((*KINDS, *EXTENDED))},
+                  "seeds": {k: seed + i for i, k in enumerate((*PAPER_KINDS, *EXTENDED))},
                   "designer_model": "Table 1, g22 = 0, constant payload 0.354365 kg"}
     results = {
         "summary": summ, "tables": tables, "tuned": tuned, "evaluations": ev["rows"],
@@ -609,7 +605,7 @@ def report(results: dict) -> str:
         f"{s['n_scenarios']}): " + ", ".join(
             f"{k} {v}" for k, v in s["over_default_torque_limit"].items()) + ".",
         "- Tuned nominal COF: " + ", ".join(
-            f"{LABELS[k]} {t[k]['cof']:.4g}" for k in KINDS) + ".",
+            f"{LABELS[k]} {t[k]['cof']:.4g}" for k in PAPER_KINDS) + ".",
         "- Sampled at 1e-4 s (a digital implementation), the tuned controllers stay stable in "
         + ", ".join(f"{k} {v}" for k, v in s["sampled_survives"].items())
         + f" of {s['n_scenarios']} scenarios; nominal sampled IAE: " + "; ".join(

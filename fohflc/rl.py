@@ -166,6 +166,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
                             continuous_reference=not args.no_reference, plots=args.plots,
                             torque_limit=args.torque_limit, progress=not args.no_progress_bar,
                             precision=args.precision, trust_pickle=args.trust_pickle,
+                            trust_edited_record=args.trust_record,
                             labels=args.label, overwrite=args.overwrite,
                             deployment=deployment_spec(args))
     print((rep.out / "comparison.md").read_text())
@@ -184,6 +185,8 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
     subparsers
         the result of ``parser.add_subparsers(...)``
     """
+    from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
+
     fmt = argparse.ArgumentDefaultsHelpFormatter
     t = subparsers.add_parser(
         "train-rl", formatter_class=fmt,
@@ -199,9 +202,10 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
                    help="algorithm")
     t.add_argument("--residual", choices=list(RESIDUAL_BASES), default=None,
                    help="learn a correction added to this controller's torque")
-    t.add_argument("--residual-gains", default="tuned",
+    t.add_argument("--residual-gains", default=None,
                    help="the base controller's gains: 'tuned' (shipped, tuned at the env's "
-                        "control_dt), 'paper' or a gains JSON file")
+                        "control_dt), 'paper' or a gains JSON file (default: %(default)s = the "
+                        "residual section's env_kwargs.base_gains, else 'tuned')")
     t.add_argument("--timesteps", type=count, default=None,
                    help="env steps (default: %(default)s = n_timesteps of the YAML); SB3 "
                         "trains whole rollouts, so it may train more (warned, and reported)")
@@ -261,6 +265,11 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
     e.add_argument("--trust-pickle", action="store_true",
                    help="allow model zips without a fohflc-gym record: loading them unpickles "
                         "their data, which runs any code the file contains")
+    e.add_argument("--trust-record", action="store_true",
+                   help="load a model whose fohflc-gym record does not match its SHA-256 "
+                        "digest (edited after it was written), or a shipped model that does "
+                        "not match its shipped.json entry, with a warning instead of refusing "
+                        "it")
     e.add_argument("--overwrite", action="store_true",
                    help="replace the results of an earlier evaluation in --out")
     e.add_argument("--scenarios", nargs="+", default=["all"], metavar="SCENARIO",
@@ -279,7 +288,7 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
                    help="omit the continuous-timing reference columns of the classical "
                         "controllers")
     e.add_argument("--plots", choices=["none", "nominal", "all"], default="nominal")
-    e.add_argument("--torque-limit", type=positive_float, default=20.0,
+    e.add_argument("--torque-limit", type=positive_float, default=DEFAULT_TORQUE_LIMIT,
                    help="the env's torque clip [N m]")
     e.add_argument("--no-progress-bar", action="store_true")
     add_deployment_arguments(e, "deployment conditions of every sampled policy "

@@ -38,9 +38,9 @@ def write_series_csv(path: Path, ep) -> None:
     np.savetxt(path, cols, delimiter=",", header=header, comments="", fmt="%.17g")
 
 
-def default_gains(kind: str) -> str:
-    """``--gains`` when not given: ``"paper"`` for a kind the paper gives gains of, else
-    ``"default"``."""
+def default_gains(kind) -> str:
+    """``--gains`` when not given: ``"paper"`` for a kind (a name or the `ControllerKind`) the
+    paper gives gains of, else ``"default"``."""
     from fohflc_gym.control import get_kind
 
     return "paper" if get_kind(kind).paper_params is not None else "default"
@@ -50,6 +50,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     """Handler of ``fohflc simulate``."""
     from agents.gains import policy_from_gains
     from fohflc_gym import metrics
+    from fohflc_gym.control import get_kind
     from fohflc_gym.episode import Episode
     from fohflc_gym.evaluate import evaluate
     from fohflc_gym.plots import plot_episodes
@@ -57,15 +58,21 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from fohflc_gym.scenarios import get_scenario
 
     scenario = get_scenario(args.scenario)
-    gains = args.gains or default_gains(args.controller)
-    ctrl = policy_from_gains(args.controller, gains, control_dt=args.control_dt,
+    spec = get_kind(args.controller)  # the kind, looked up once
+    gains = args.gains or default_gains(spec)
+    if gains != "tuned":  # with --gains tuned it picks the gains file, in either timing
+        from fohflc_gym.validation import control_dt_for_timing
+
+        control_dt_for_timing(args.timing, args.control_dt, "--control-dt")
+    ctrl = policy_from_gains(spec, gains, control_dt=args.control_dt,
                              torque_limit=args.torque_limit, timing=args.timing)
     period = args.control_dt if args.control_dt is not None else scenario.sim_dt
     dep = resolve_deployment(args, args.timing, period if args.timing == "sampled" else None)
     dep.delay_samples(period)  # a delay of whole control periods, before any work
     out = prepare_out(args.out, SIMULATE_FILES, args.overwrite)
     t0 = time.perf_counter()
-    res = evaluate(ctrl, scenario, timing=args.timing, control_dt=args.control_dt,
+    res = evaluate(ctrl, scenario, timing=args.timing,
+                   control_dt=args.control_dt if args.timing == "sampled" else None,
                    torque_limit=args.torque_limit, return_series=True, deployment=dep)
     wall = time.perf_counter() - t0
     ep = Episode.from_result(res, scenario)
@@ -107,8 +114,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 def add_subcommands(subparsers) -> None:
     """Register ``simulate`` on an ``argparse`` subparsers object."""
     from agents import POLICIES
-    from fohflc_gym.envs._arm_config import DEFAULT_TORQUE_LIMIT
     from fohflc_gym.scenarios import SCENARIOS
+    from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT, TIMINGS
 
     s = subparsers.add_parser("simulate",
                               help="run one controller on one scenario, save JSON and plot",
@@ -125,7 +132,7 @@ def add_subcommands(subparsers) -> None:
                         "at their --control-dt) or a JSON file from `fohflc tune` (default: "
                         "%(default)s = paper where the paper gives gains, else default)")
     s.add_argument("--scenario", choices=list(SCENARIOS), default="nominal")
-    s.add_argument("--timing", choices=["continuous", "sampled"], default="continuous")
+    s.add_argument("--timing", choices=TIMINGS, default="continuous")
     s.add_argument("--control-dt", type=float, default=None,
                    help="sample period for --timing sampled [s] (default: %(default)s = "
                         "sim_dt = 1e-4)")

@@ -95,6 +95,10 @@ def _objective(args: argparse.Namespace):
     if args.duration is not None:
         scs = [sc.replace(duration=args.duration) for sc in scs]
     sc = scs[0]
+    from fohflc_gym.validation import control_dt_for_timing
+
+    # continuous timing would ignore it (and tune the wrong loop): refused, as by the evaluator
+    control_dt_for_timing(args.timing, args.control_dt, "--control-dt")
     period = args.control_dt if args.control_dt is not None else sc.sim_dt
     dep = resolve_deployment(args, args.timing, period if args.timing == "sampled" else None)
     common = dict(timing=args.timing, control_dt=args.control_dt,
@@ -200,6 +204,47 @@ def _make_tuner(name: str, settings: dict):
         raise ValueError(f"tuner {name!r}: {exc}; its settings are {known}") from exc
 
 
+def _ioh_plan(args: argparse.Namespace, f, settings: dict[str, dict], budget: int,
+              early_stop: bool, resuming: bool) -> dict | None:
+    """Check ``--log-ioh DIR`` before any work; None without it.
+
+    ``ioh`` must be installed, and ``DIR/<tuner>`` (one IOHprofiler data set per tuner) must not
+    exist unless ``--overwrite`` or a resumed run replaces it. The attributes every data set
+    will carry are built now, so that they fail here rather than after the runs.
+    """
+    if getattr(args, "log_ioh", None) is None:
+        return None
+    try:
+        import tuners.ioh  # noqa: F401  (the optional ioh package)
+    except ImportError as exc:
+        raise ValueError(f"--log-ioh needs the ioh package (pip install -e '.[ioh]'): {exc}") \
+            from None
+    from fohflc_gym.ioh_problems import log_attributes
+    from fohflc_gym.provenance import prepare_out
+
+    try:
+        folder = prepare_out(args.log_ioh, list(settings), overwrite=args.overwrite or resuming,
+                             flag="--overwrite (or --resume to continue the run)")
+    except ValueError as exc:  # prepare_out names --out; here the folder is --log-ioh's
+        msg = str(exc)
+        raise ValueError("--log-ioh" + msg[len("--out"):] if msg.startswith("--out")
+                         else msg) from None
+    for t, s in settings.items():
+        log_attributes(f, t, s, budget, early_stop=early_stop)
+    return {"folder": folder, "settings": settings, "budget": budget, "early_stop": early_stop}
+
+
+def _ioh_write(plan: dict | None, f, histories: dict[str, list], seeds: list[int]) -> list:
+    """Write each tuner's runs into ``DIR/<tuner>`` (``fohflc_gym.ioh_problems``)."""
+    if plan is None:
+        return []
+    from fohflc_gym.ioh_problems import log_tuner_runs
+
+    return [log_tuner_runs(plan["folder"] / t, f, t, plan["settings"][t], plan["budget"], hs,
+                           seeds, overwrite=True, early_stop=plan["early_stop"])
+            for t, hs in histories.items()]
+
+
 def cmd_tune(args: argparse.Namespace) -> int:
     """Tune one controller with one tuner; write gains, history, plot and a summary."""
     from tqdm.auto import tqdm
@@ -222,6 +267,8 @@ def cmd_tune(args: argparse.Namespace) -> int:
         resuming = _check_checkpoint(ckpt)
     out = prepare_out(out, (*TUNE_FILES, "checkpoint"), overwrite=args.overwrite or resuming,
                       flag="--overwrite (or --resume to continue its run)")
+    early_stop = (not args.no_early_stop) and getattr(f, "supports_bound", False) is True
+    ioh_plan = _ioh_plan(args, f, {args.tuner: tuner.settings()}, budget, early_stop, resuming)
     if args.overwrite:
         _clear(ckpt)  # a fresh run; the other outputs are replaced as they are written
     executor, close = make_executor(args.executor)
@@ -262,7 +309,6 @@ def cmd_tune(args: argparse.Namespace) -> int:
         iae = [float(v) for v in parts[0][1].iae]
         peak = [float(v) for v in parts[0][1].peak_torque]
     diverged = any(bool(r.diverged) for _, r in parts)
-    early_stop = (not args.no_early_stop) and getattr(f, "supports_bound", False) is True
     prov = provenance(_conditions(f, seed=args.seed, budget=budget, tuner=args.tuner,
                                   tuner_settings=res.settings, executor=args.executor or "none",
                                   resumed=bool(args.resume), profile=args.profile,
@@ -274,7 +320,9 @@ def cmd_tune(args: argparse.Namespace) -> int:
               "budget": budget, "seed": args.seed, "scenario": f.scenario.to_dict(),
               "timing": args.timing, "control_dt": args.control_dt,
               "torque_limit": f.torque_limit, "executor": args.executor or "none",
-              "early_stop": early_stop, **design}
+              "early_stop": early_stop, **design,
+              **({"log_ioh": display_path(ioh_plan["folder"] / args.tuner)} if ioh_plan
+                 else {})}
     label = f.scenario.name if not _is_robust(f) else \
         f"{objective} of {len(design['design_scenarios'])} scenarios"
     gains = {"kind": args.controller, "params": f.params(res.x), "cof": res.fun,
@@ -321,8 +369,12 @@ def cmd_tune(args: argparse.Namespace) -> int:
         print(f"RK4 steps simulated: {steps['simulated']:,} of {steps['full']:,} for full-length "
               f"runs ({100 * steps['saved_fraction']:.1f} % saved; early stopping cut "
               f"{steps['cut_by_early_stop']:,})")
+    logged = _ioh_write(ioh_plan, f, {args.tuner: [res.history]}, [args.seed])
     shown = [display_path(out / n) for n in ("gains.json", "tune.json", "history.csv")]
     print(f"wrote {', '.join(shown)} and {display_path(png)}")
+    if logged:
+        print(f"wrote the IOHprofiler data set {display_path(logged[0])} (IOHanalyzer, "
+              "iohinspector)")
     return 0
 
 
@@ -358,6 +410,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
         resuming = any(found)
     out = prepare_out(out, (*COMPARE_FILES, *runs), overwrite=args.overwrite or resuming,
                       flag="--overwrite (or --resume to continue its runs)")
+    early_stop = (not args.no_early_stop) and getattr(f, "supports_bound", False) is True
+    ioh_plan = _ioh_plan(args, f, full, args.budget, early_stop, resuming)
     if args.overwrite:
         for r in runs:
             _clear(out / r)
@@ -380,19 +434,26 @@ def cmd_compare(args: argparse.Namespace) -> int:
               "executor": args.executor or "none", "distribute": args.distribute,
               "early_stop": not args.no_early_stop,
               "bound_fraction": _bound_fraction(cmp), "provenance": prov,
+              **({"log_ioh": {t: display_path(ioh_plan["folder"] / t) for t in names}}
+                 if ioh_plan else {}),
               "objective": {"value": "COF (eq. 13), w = (1, 1)", "controller": args.controller,
                             **f.describe()}}
     paths = write_report(cmp, out, config, value_name="best COF",
                          title=f"{args.controller} on {f.scenario.name}: {', '.join(names)}")
+    logged = _ioh_write(ioh_plan, f, {t: [r.history for r in rs]
+                                      for t, rs in cmp.results.items()}, seeds)
     print(cmp.markdown("best COF"))
     print("wrote " + ", ".join(display_path(p) for p in paths.values()))
+    if logged:
+        print("wrote the IOHprofiler data sets " + ", ".join(display_path(p) for p in logged)
+              + " (IOHanalyzer, iohinspector)")
     return 0
 
 
 def _common(p: argparse.ArgumentParser) -> None:
     from agents import POLICIES
     from fohflc_gym.scenarios import SCENARIOS
-    from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
+    from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT, TIMINGS
 
     p.add_argument("--controller", choices=list(POLICIES), default="fohflc",
                    help="controller kind")
@@ -401,11 +462,12 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--duration", type=_number(float, 0.0, strict=True, unit=" s"), default=None,
                    help="shorten the scenario to this many seconds, for quick runs and tests [s] "
                         "(default: %(default)s = the scenario's own)")
-    p.add_argument("--timing", choices=("continuous", "sampled"), default="continuous",
+    p.add_argument("--timing", choices=TIMINGS, default="continuous",
                    help="controller timing")
     p.add_argument("--control-dt", type=_number(float, 0.0, strict=True, unit=" s"),
                    default=None,
-                   help="sample period for --timing sampled [s] (default: %(default)s = sim_dt)")
+                   help="sample period for --timing sampled [s] (default: %(default)s = sim_dt); "
+                        "refused with --timing continuous, which has no control period")
     p.add_argument("--torque-limit", type=_number(float, 0.0, strict=True, allow_inf=True,
                                                   unit=" N m"),
                    default=DEFAULT_TORQUE_LIMIT,
@@ -431,6 +493,13 @@ def _common(p: argparse.ArgumentParser) -> None:
                         "tuners.Tuner subclass it defines, under its name; or only CLASS) "
                         "before the run, without packaging it; repeatable; recorded with its "
                         "version or SHA-256 in the provenance")
+    p.add_argument("--log-ioh", default=None, metavar="DIR",
+                   help="also write every run in the IOHprofiler format, for IOHanalyzer and "
+                        "iohinspector (ioh's Analyzer logger; needs the [ioh] extra): one data "
+                        "set per tuner, DIR/<tuner>/IOHprofiler_f<id>_<problem>.json and "
+                        "DIR/<tuner>/data_f<id>_<problem>/IOHprofiler_f<id>_DIM<d>.dat, every "
+                        "evaluation, one ioh run per seed, points in the unit cube; refused if "
+                        "DIR/<tuner> exists, unless --overwrite (or --resume)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--no-early-stop", action="store_true",
                    help="run every candidate to the end; by default a cuckoo or random-search "
@@ -456,6 +525,7 @@ def add_subcommands(subparsers) -> None:
         description="Tune a controller's parameters by minimising the COF (eq. 13). "
                     "Writes into --out: gains.json (for fohflc simulate --gains), tune.json, "
                     "history.csv, history.npz, convergence.png and a resumable checkpoint/; "
+                    "with --log-ioh DIR, the IOHprofiler data set DIR/<tuner>/ too; "
                     "refuses to replace them without --overwrite (or --resume).")
     _common(t)
     o = t.add_argument_group("objective (recorded in tune.json and gains.json)")
@@ -488,7 +558,8 @@ def add_subcommands(subparsers) -> None:
                     "wall time, evaluations; A12, Holm-adjusted Mann-Whitney p, Friedman ranks, "
                     "fixed-target fractions, warnings when the seeds are too few), "
                     "compare.json, compare.csv, leaderboard.json, convergence.png, ecdf.png "
-                    "and a resumable checkpoint per run in runs/<tuner>-seed<s>/; refuses to "
+                    "and a resumable checkpoint per run in runs/<tuner>-seed<s>/; with --log-ioh "
+                    "DIR, an IOHprofiler data set per tuner in DIR/<tuner>/; refuses to "
                     "replace them without --overwrite (or --resume).")
     _common(c)
     c.add_argument("--tuners", default="cuckoo,random,de,rl",

@@ -63,6 +63,7 @@ _EXPORTS = {
     "encoder_resolution": "fohflc_gym.deployment",
     "evaluate_batch": "fohflc_gym.evaluate",
     "ControllerObjective": "fohflc_gym.objective",
+    "Policy": "fohflc_gym.policy",
 }
 
 __all__ = ["__version__", *sorted(_EXPORTS)]

@@ -16,9 +16,10 @@ At each control sample ``j`` (time ``j * control_dt``), in this order:
    order (theta1, theta2, dtheta1, dtheta2). The rate comes from its own sensor (a tachometer
    or a drive's velocity estimate), not from differencing the encoder, which at 1e-4 s would
    turn one count into a rate error of ``q / 1e-4``.
-3. **Delay** (``delay`` [s], a whole number ``d`` of control periods): the controller at
-   sample ``j`` gets the measurement of sample ``j - d`` (the first one until ``j >= d``) and
-   the reference at ``j``, its own.
+3. **Delay** (``delay`` [s], a whole number ``d`` of control periods, at most
+   `fohflc_gym.validation.MAX_MEMORY_SAMPLES` = 100,000 of them): the controller at sample
+   ``j`` gets the measurement of sample ``j - d`` (the first one until ``j >= d``) and the
+   reference at ``j``, its own.
 4. The controller computes a torque, which is clipped to ``+-torque_limit``.
 5. **Slew limit** (``torque_rate_limit`` = R [N m/s], ``inf``: none): the held torque moves
    by at most ``R * control_dt`` per sample from the previous one (starting at 0), a discrete
@@ -50,6 +51,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 
@@ -64,7 +66,7 @@ DEP_SIZE = 6
 #: Named sensor and actuator conditions; ``delay_samples`` is in control periods (a digital
 #: controller's computation delay is one period, whatever the period). The deployment study
 #: (``fohflc study deployment``) and ``--profile NAME`` of the commands read them from here.
-PROFILES = {
+PROFILES: dict[str, dict[str, Any]] = {
     # a 16-bit absolute encoder per joint, angle noise of half a count, a drive's velocity
     # estimate good to 5 mrad/s, and a torque loop that slews the 40 N m range in 4 ms
     "industrial": {"encoder_bits": 16, "sensor_noise": (5e-5, 5e-3), "torque_rate_limit": 1e4,
@@ -112,7 +114,9 @@ class Deployment:
     sensor_noise
         standard deviations (angle [rad], rate [rad/s]), >= 0
     delay
-        measurement delay [s], >= 0, a whole number of control periods
+        measurement delay [s], >= 0, a whole number of control periods, at most
+        `fohflc_gym.validation.MAX_MEMORY_SAMPLES` (100,000) of them (checked where the
+        period is known: `delay_samples`, by the envs and the evaluator before any work)
     noise_seed
         seed of the evaluator's noise generator (the env uses its own)
     """
@@ -251,9 +255,12 @@ class Deployment:
         return self.sensor_noise != (0.0, 0.0)
 
     def delay_samples(self, control_dt: float) -> int:
-        """``delay`` in control periods; ``ValueError`` unless it is a whole number of them."""
+        """``delay`` in control periods; ``ValueError`` unless it is a whole number of them, at
+        most `fohflc_gym.validation.MAX_MEMORY_SAMPLES` (100,000: the ring buffer of the
+        delayed measurements holds that many samples)."""
         if self.delay == 0.0:
             return 0
+        check.memory_samples("delay", self.delay, control_dt)
         return check.multiple_of("delay", self.delay, control_dt, "control_dt")
 
     def as_array(self, control_dt: float) -> np.ndarray:

@@ -11,6 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from fohflc_gym import validation as check
+
 
 @dataclass(frozen=True)
 class Disturbance:
@@ -33,8 +35,8 @@ class Disturbance:
 
     def __post_init__(self) -> None:
         for name in ("amplitude", "omega", "phase"):
-            if not np.isfinite(getattr(self, name)):
-                raise ValueError(f"Disturbance.{name} must be finite, got {getattr(self, name)!r}")
+            # a finite real number (str, bool, complex refused by name), stored as a float
+            object.__setattr__(self, name, check.real(f"Disturbance.{name}", getattr(self, name)))
         links = tuple(sorted(set(int(i) for i in self.links)))
         if any(i not in (1, 2) for i in links):
             raise ValueError(f"Disturbance.links must be a subset of (1, 2), got {self.links!r}")

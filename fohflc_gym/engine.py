@@ -26,8 +26,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from fohflc_gym.control.kernels import TD_T  # noqa: F401  (part of the time-data layout)
-from fohflc_gym.controllers import continuous_torque, sampled_torque
+from fohflc_gym.control.kernels import continuous_torque, sampled_torque
 from fohflc_gym.deployment import (
     DEP_ACTIVE,
     DEP_DELAY,

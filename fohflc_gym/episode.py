@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fohflc_gym import metrics
+from fohflc_gym.policy import Policy
 
 
 @dataclass
@@ -72,7 +73,7 @@ class Episode:
                 "e": self.e.tolist(), "tau": self.tau.tolist()}
 
 
-def rollout(policy, env, seed: int | None = None, options: dict | None = None) -> Episode:
+def rollout(policy: Policy, env, seed: int | None = None, options: dict | None = None) -> Episode:
     """Play one episode of ``policy`` (anything with SB3's ``predict``) in ``env``."""
     obs, info = env.reset(seed=seed, options=options)
     if hasattr(policy, "reset"):

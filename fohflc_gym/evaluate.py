@@ -26,13 +26,15 @@ finite `fohflc_gym.metrics.divergence_penalty`.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import cast
 
 import numba
 import numpy as np
 
 from fohflc_gym import validation as check
-from fohflc_gym.control import get_kind
-from fohflc_gym.controllers import Packed, stack
+from fohflc_gym.control import ControllerKind, get_kind
+from fohflc_gym.control.kernels import Packed, stack
+from fohflc_gym.control.options import DEFAULT_OPTIONS, OperatorOptions
 from fohflc_gym.deployment import Deployment
 from fohflc_gym.engine import (
     CONTINUOUS,
@@ -44,7 +46,7 @@ from fohflc_gym.engine import (
     run_batch,
 )
 from fohflc_gym.metrics import DIVERGENCE_PENALTY, divergence_penalty
-from fohflc_gym.params import DEFAULT_OPTIONS, OperatorOptions, get_layout
+from fohflc_gym.policy import Policy
 from fohflc_gym.scenarios import Scenario, get_scenario
 from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
 
@@ -102,9 +104,11 @@ class BatchResult:
     e: np.ndarray | None = None
     tau: np.ndarray | None = None
     config: dict = field(default_factory=dict)
-    stopped_early: np.ndarray | None = None
-    effort: np.ndarray | None = None
-    torque_variation: np.ndarray | None = None
+    # None means all False / NaN: __post_init__ always replaces it with an array, so these
+    # fields are typed as what they hold after construction
+    stopped_early: np.ndarray = cast(np.ndarray, None)
+    effort: np.ndarray = cast(np.ndarray, None)
+    torque_variation: np.ndarray = cast(np.ndarray, None)
 
     def __post_init__(self) -> None:
         if self.stopped_early is None:
@@ -175,6 +179,7 @@ def _conditions(scenario, timing, control_dt, sim_dt, torque_limit, weights, x0,
     """Check every run setting, before any work starts."""
     sc = get_scenario(scenario)
     timing = check.timing(timing)
+    check.control_dt_for_timing(timing, control_dt)  # would be ignored: an error, not a warning
     if sim_dt is not None:
         sc = sc.replace(sim_dt=check.sim_dt(sim_dt, sc.duration))
     if timing == "continuous":
@@ -282,9 +287,9 @@ def run_packed(packed: list[Packed], scenario="nominal", timing: str = "continuo
     Parameters
     ----------
     packed : list of Packed
-        Controllers of one kind from `fohflc_gym.controllers.pack`, packed for this
-        timing and ``control_dt``. The packed output clip is the controller's own; in
-        ``sampled`` timing the loop also clips to ``torque_limit``.
+        Controllers of one kind from `fohflc_gym.control.base.ControllerKind.pack`,
+        packed for this timing and ``control_dt``. The packed output clip is the controller's
+        own; in ``sampled`` timing the loop also clips to ``torque_limit``.
     scenario, timing, control_dt
         As in `evaluate_batch`.
     sim_dt : float, optional
@@ -329,7 +334,7 @@ def run_packed(packed: list[Packed], scenario="nominal", timing: str = "continuo
     return _run(list(packed), c, config, stop_above)
 
 
-def evaluate_batch(kind: str, X, scenario="nominal", timing: str = "continuous",
+def evaluate_batch(kind: str | ControllerKind, X, scenario="nominal", timing: str = "continuous",
                    control_dt: float | None = None, options: OperatorOptions = DEFAULT_OPTIONS,
                    *, sim_dt: float | None = None, torque_limit: float = DEFAULT_TORQUE_LIMIT,
                    weights=(1.0, 1.0), x0=None, return_series: bool = False,
@@ -340,9 +345,9 @@ def evaluate_batch(kind: str, X, scenario="nominal", timing: str = "continuous",
 
     Parameters
     ----------
-    kind : str
+    kind : str or ControllerKind
         A registered controller kind (``"fohflc"``, ``"iohflc"``, ``"pid"``, ``"ctc"``,
-        ``"pd-gravity"``, ...); fixes the vector layout.
+        ``"pd-gravity"``, ...) or the kind itself; fixes the vector layout.
     X : array_like, shape (n, d)
         Parameter vectors (d = 18, 14, 6, 6, 4) of finite real numbers.
     scenario : str or Scenario
@@ -350,7 +355,8 @@ def evaluate_batch(kind: str, X, scenario="nominal", timing: str = "continuous",
     timing : {"continuous", "sampled"}
     control_dt : float, optional
         Sample period for ``sampled`` timing [s], a whole multiple of ``sim_dt`` (default:
-        ``sim_dt``); ignored in ``continuous`` timing.
+        ``sim_dt``). Given with ``continuous`` timing, which has no control period and would
+        ignore it, it raises ``ValueError`` (`fohflc_gym.validation.control_dt_for_timing`).
     options : OperatorOptions
         Oustaloup band and order, integral realisation, coupling.
     sim_dt, weights, x0, return_series, series_dt, max_angle, max_rate, stop_above, deployment
@@ -367,16 +373,17 @@ def evaluate_batch(kind: str, X, scenario="nominal", timing: str = "continuous",
     -------
     BatchResult
     """
-    layout = get_layout(kind)
+    spec = get_kind(kind)
+    layout = spec.layout
     X = layout.check(check.array("X", X, finite=False), "X")
     if X.ndim == 1:
         X = X[None, :]
     if X.shape[0] < 1:
         raise ValueError("X must hold at least one parameter vector")
-    template = get_kind(kind).default_params if template is None else template
-    get_kind(kind).check(template)
+    template = spec.default_params if template is None else template
+    spec.check(template)
     params = [layout.to_params(x, template) for x in X]
-    return _evaluate_params(kind, params, scenario, timing, control_dt, options, sim_dt,
+    return _evaluate_params(spec, params, scenario, timing, control_dt, options, sim_dt,
                             torque_limit, weights, x0, return_series, series_dt, max_angle,
                             max_rate, stop_above, deployment)
 
@@ -385,7 +392,7 @@ def evaluate_batch(kind: str, X, scenario="nominal", timing: str = "continuous",
 POLICY_KEYWORDS = ("torque_limit", "deployment", "weights", "sim_dt", "return_series")
 
 
-def _evaluate_policy(policy, scenario, timing, control_dt, kwargs) -> EvalResult:
+def _evaluate_policy(policy: Policy, scenario, timing, control_dt, kwargs) -> EvalResult:
     """One env episode of a ``predict`` policy, as an `EvalResult` (sampled timing)."""
     from fohflc_gym.envs.two_link_arm import TwoLinkArmEnv
     from fohflc_gym.episode import rollout
@@ -426,8 +433,7 @@ def _evaluate_policy(policy, scenario, timing, control_dt, kwargs) -> EvalResult
         limit_reached=bool(np.any(peak >= c.torque_limit * (1.0 - LIMIT_RTOL))),
         t=ep.t if c.return_series else None, e=ep.e if c.return_series else None,
         tau=ep.tau if c.return_series else None, config=cfg,
-        effort=float(np.sum(tau ** 2) * c.control_dt),
-        torque_variation=float(np.abs(np.diff(np.vstack([np.zeros(2), tau]), axis=0)).sum()))
+        effort=float(ep.info["effort"]), torque_variation=float(ep.info["torque_variation"]))
 
 
 def _pack_all(spec, params: list, options: OperatorOptions, c: _Conditions) -> list[Packed]:
@@ -435,9 +441,9 @@ def _pack_all(spec, params: list, options: OperatorOptions, c: _Conditions) -> l
             for p in params]
 
 
-def _evaluate_params(kind, params, scenario, timing, control_dt, options, sim_dt, torque_limit,
-                     weights, x0, return_series, series_dt, max_angle, max_rate, stop_above,
-                     deployment) -> BatchResult:
+def _evaluate_params(spec: ControllerKind, params, scenario, timing, control_dt, options,
+                     sim_dt, torque_limit, weights, x0, return_series, series_dt, max_angle,
+                     max_rate, stop_above, deployment) -> BatchResult:
     """Check the run settings, resolve each parameter set for the scenario, pack and run."""
     if not isinstance(options, OperatorOptions):
         raise ValueError(f"options must be an OperatorOptions, got {type(options).__name__}")
@@ -447,17 +453,16 @@ def _evaluate_params(kind, params, scenario, timing, control_dt, options, sim_dt
         raise ValueError(f"fo_discretisation={options.fo_discretisation!r} is a sampled "
                          "realisation: use timing='sampled' with a control_dt (continuous "
                          "timing integrates the Oustaloup sections)")
-    spec = get_kind(kind)
     params = [spec.resolve(p, c.sc) for p in params]
     packed = _pack_all(spec, params, options, c)
-    config = {"kind": kind, "options": options.to_dict()}
+    config = {"kind": spec.name, "options": options.to_dict()}
     model = getattr(params[0], "model", None)
     if model is not None and hasattr(model, "label"):
         config["model"] = model.label()
     return _run(packed, c, config, stop_above)
 
 
-def evaluate(controller, scenario="nominal", timing: str = "continuous",
+def evaluate(controller: Policy, scenario="nominal", timing: str = "continuous",
              control_dt: float | None = None, **kwargs) -> EvalResult:
     """Evaluate one classical controller (an ``agents`` policy of any registered kind).
 
@@ -474,7 +479,9 @@ def evaluate(controller, scenario="nominal", timing: str = "continuous",
     else 20 N m), ``deployment`` (its ``noise_seed`` seeds the env, as in the sampled engine),
     ``weights``, ``sim_dt`` and ``return_series``; ``timing="continuous"`` is refused.
     """
-    if not all(hasattr(controller, a) for a in ("kind", "params", "options")):
+    # spelled out, not all(...) over the names, so the type checker sees the attributes
+    if not (hasattr(controller, "kind") and hasattr(controller, "params")
+            and hasattr(controller, "options")):
         if hasattr(controller, "predict"):
             return _evaluate_policy(controller, scenario, timing, control_dt, kwargs)
         raise ValueError("controller must be a classical agents policy (FOHFLC, IOHFLC, "
@@ -493,5 +500,5 @@ def evaluate(controller, scenario="nominal", timing: str = "continuous",
         raise ValueError(f"evaluate got unknown keywords {sorted(unknown)}; allowed: "
                          f"{sorted(kw)}")
     kw.update(kwargs)
-    return _evaluate_params(controller.kind, [controller.params], scenario, timing, control_dt,
+    return _evaluate_params(spec, [controller.params], scenario, timing, control_dt,
                             controller.options, **kw)[0]

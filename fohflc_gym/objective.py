@@ -11,13 +11,12 @@ import math
 import numpy as np
 
 from fohflc_gym import validation as check
-from fohflc_gym.control import get_kind
-from fohflc_gym.control.kernels import TIMINGS
+from fohflc_gym.control import ControllerKind, get_kind
 from fohflc_gym.control.options import DEFAULT_OPTIONS, OperatorOptions
 from fohflc_gym.deployment import Deployment
 from fohflc_gym.evaluate import evaluate_batch
 from fohflc_gym.scenarios import Scenario, get_scenario
-from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT  # 20 N m, the env's and evaluator's
+from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT, TIMINGS  # 20 N m, the env's
 
 EFFORT_MEASURES = ("squared", "variation")
 AGGREGATES = ("mean", "max")
@@ -38,13 +37,15 @@ class ControllerObjective:
     ----------
     kind
         a registered controller kind: ``"fohflc"`` (18 parameters), ``"iohflc"`` (14),
-        ``"pid"`` (6), ... (`fohflc_gym.control.KINDS`)
+        ``"pid"`` (6), ... (`fohflc_gym.control.KINDS`), or the `ControllerKind` itself;
+        resolved once, here (``spec``), and passed on to the evaluator as the kind
     scenario
         a scenario name or `fohflc_gym.scenarios.Scenario`
     timing
         ``"continuous"`` (default) or ``"sampled"``
     control_dt
-        sample period for ``"sampled"`` [s]
+        sample period for ``"sampled"`` [s]; ``None`` (default: ``sim_dt``). Given with
+        ``"continuous"``, which would ignore it, it raises ``ValueError``
     options
         operator options (Oustaloup band and order, integral form, coupling)
     weights
@@ -67,33 +68,34 @@ class ControllerObjective:
         ``"variation"`` (total variation of the applied torque [N m], which penalises chatter)
     """
 
-    def __init__(self, kind: str = "fohflc", scenario: str | Scenario = "nominal",
+    def __init__(self, kind: str | ControllerKind = "fohflc",
+                 scenario: str | Scenario = "nominal",
                  timing: str = "continuous", control_dt: float | None = None,
                  options: OperatorOptions = DEFAULT_OPTIONS,
                  weights: tuple[float, float] = (1.0, 1.0),
                  torque_limit: float = DEFAULT_TORQUE_LIMIT, deployment=None,
                  effort_weight: float = 0.0, effort_measure: str = "squared") -> None:
-        self.kind = kind
-        self.layout = get_kind(kind).layout
+        self.spec = get_kind(kind)
+        self.kind = self.spec.name
+        self.layout = self.spec.layout
         self.scenario = get_scenario(scenario)
         self.timing = timing
         self.control_dt = control_dt
         if not isinstance(options, OperatorOptions):
             raise ValueError(f"options must be an OperatorOptions, got {type(options).__name__}")
         self.options = options
-        w = np.asarray(weights, dtype=np.float64)
+        w = check.array("weights", weights, finite=False, what="two finite numbers >= 0")
         if w.shape != (2,) or not np.all(np.isfinite(w)) or np.any(w < 0):
             raise ValueError(f"weights must be two finite numbers >= 0, got {weights!r}")
         self.weights = (float(w[0]), float(w[1]))
         if timing not in TIMINGS:
             raise ValueError(f"timing must be one of {list(TIMINGS)}, got {timing!r}")
-        if control_dt is not None and not (np.isfinite(control_dt) and control_dt > 0):
+        check.control_dt_for_timing(timing, control_dt)  # ignored in continuous: an error
+        if control_dt is not None and not (check.is_real(control_dt) and np.isfinite(control_dt)
+                                           and control_dt > 0):
             raise ValueError(f"control_dt must be None or > 0 s, got {control_dt!r}")
-        try:
-            tl = float(torque_limit)
-        except (TypeError, ValueError):
-            tl = math.nan
-        if isinstance(torque_limit, bool) or not tl > 0:
+        tl = float(torque_limit) if check.is_real(torque_limit) else math.nan  # not "20", True
+        if not tl > 0:
             raise ValueError(f"torque_limit must be > 0 N m (or inf), got {torque_limit!r}")
         self.torque_limit = tl
         self.deployment = Deployment.coerce(deployment)
@@ -169,7 +171,7 @@ class ControllerObjective:
     def run(self, X, bound=None):
         """The full `fohflc_gym.evaluate.BatchResult` of ``X`` (``t_end`` included),
         counted in `step_counts`."""
-        r = evaluate_batch(self.kind, X, self.scenario, self.timing, self.control_dt,
+        r = evaluate_batch(self.spec, X, self.scenario, self.timing, self.control_dt,
                            self.options, weights=self.weights, torque_limit=self.torque_limit,
                            stop_above=bound, deployment=self.deployment)
         self._count(r)
@@ -177,7 +179,7 @@ class ControllerObjective:
 
     def evaluate(self, x):
         """Full result (IAE per link, peak torque, ...) of one vector ``x``."""
-        return evaluate_batch(self.kind, np.asarray(x)[None, :], self.scenario, self.timing,
+        return evaluate_batch(self.spec, np.asarray(x)[None, :], self.scenario, self.timing,
                               self.control_dt, self.options, weights=self.weights,
                               torque_limit=self.torque_limit, deployment=self.deployment)[0]
 
@@ -214,7 +216,7 @@ class ScenarioSetObjective:
     Parameters
     ----------
     kind
-        controller kind
+        controller kind (a name or the `ControllerKind`), resolved once for every part
     scenarios
         scenario names or objects (``"all"``: the paper's 16)
     aggregate
@@ -225,7 +227,8 @@ class ScenarioSetObjective:
 
     supports_bound = False
 
-    def __init__(self, kind: str = "fohflc", scenarios="all", aggregate: str = "mean",
+    def __init__(self, kind: str | ControllerKind = "fohflc", scenarios="all",
+                 aggregate: str = "mean",
                  noise_seeds=(0,), **kwargs) -> None:
         from dataclasses import replace
 
@@ -242,8 +245,10 @@ class ScenarioSetObjective:
             raise ValueError(f"noise_seeds must be integers >= 0, at least one, got "
                              f"{noise_seeds!r}")
         dep = Deployment.coerce(kwargs.pop("deployment", None))
-        self.kind, self.aggregate, self.noise_seeds = kind, aggregate, [int(v) for v in seeds]
-        self.parts = [ControllerObjective(kind, sc, deployment=replace(dep, noise_seed=s),
+        self.spec = get_kind(kind)
+        self.kind, self.aggregate, self.noise_seeds = (self.spec.name, aggregate,
+                                                       [int(v) for v in seeds])
+        self.parts = [ControllerObjective(self.spec, sc, deployment=replace(dep, noise_seed=s),
                                           **kwargs) for sc in names for s in self.noise_seeds]
         first = self.parts[0]
         self.layout, self.options, self.timing = first.layout, first.options, first.timing

@@ -12,6 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from fohflc_gym import validation as check
+
 PAYLOAD_KINDS = ("staircase", "ramp", "constant")
 STAIRCASE_LEVELS = (0.56699, 0.42524, 0.28349, 0.14174)
 
@@ -41,8 +43,12 @@ class PayloadSchedule:
     kind: str = "custom"
 
     def __post_init__(self) -> None:
-        t = np.asarray(self.times, dtype=float)
-        v = np.asarray(self.values, dtype=float)
+        # str, bool, complex and None entries are refused by name (float("0.5") and True
+        # would pass, complex raised a TypeError naming nothing)
+        t = check.array("PayloadSchedule.times", self.times, finite=False,
+                        what="finite numbers [s]")
+        v = check.array("PayloadSchedule.values", self.values, finite=False,
+                        what="finite numbers [kg]")
         if t.ndim != 1 or t.size < 1 or v.shape != t.shape:
             raise ValueError("PayloadSchedule.times and values must be 1-D of equal, non-zero "
                              f"length, got {self.times!r} and {self.values!r}")

@@ -24,6 +24,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from fohflc_gym import validation as check
+
 GRAVITY_MODES = ("vertical", "horizontal", "joint1")
 
 # Indices into the flat parameter array used by the compiled kernels.
@@ -46,9 +48,9 @@ class PlantParams:
     l2
         length of link 2 [m]
     lc1
-        distance from joint 1 to the centre of gravity of link 1 [m]
+        distance from joint 1 to the centre of gravity of link 1 [m], in [0, l1]
     lc2
-        distance from joint 2 to the centre of gravity of link 2 [m]
+        distance from joint 2 to the centre of gravity of link 2 [m], in [0, l2]
     I11
         lengthwise centroid inertia of link 1 [kg m^2]
     I22
@@ -62,6 +64,14 @@ class PlantParams:
     gravity
         ``"vertical"`` (eq. 1 as written), ``"horizontal"`` (no gravity terms) or
         ``"joint1"`` (gravity on joint 1 only, g22 = 0)
+
+    Raises
+    ------
+    ValueError
+        naming the field: a number that is not a finite real (``str``, ``bool``, ``complex``,
+        ``None``, NaN, inf), a mass, length or inertia <= 0, a centre of mass, friction or
+        ``g`` < 0, a centre of mass beyond its link (``lc1 > l1``, ``lc2 > l2``), an unknown
+        ``gravity``. Every number is stored as a ``float``; `scaled` plants are checked too.
     """
 
     m1: float = 0.392924
@@ -78,17 +88,26 @@ class PlantParams:
     gravity: str = "vertical"
 
     def __post_init__(self) -> None:
+        # A number given as str, bool or complex is refused by name (np.isfinite("1") raised a
+        # TypeError naming nothing, True counted as 1 kg); every field is stored as a float.
         for f in dataclasses.fields(self):
             if f.name == "gravity":
                 continue
             v = getattr(self, f.name)
-            if not np.isfinite(v):
-                raise ValueError(f"PlantParams.{f.name} must be finite, got {v!r}")
-            if f.name in ("m1", "m2", "l1", "l2", "I11", "I22") and v <= 0:
+            fv = check.real(f"PlantParams.{f.name}", v)  # a finite real number, or ValueError
+            if f.name in ("m1", "m2", "l1", "l2", "I11", "I22") and fv <= 0:
                 raise ValueError(f"PlantParams.{f.name} must be > 0, got {v!r}")
-            if f.name in ("lc1", "lc2", "b11", "b21", "g") and v < 0:
+            if f.name in ("lc1", "lc2", "b11", "b21", "g") and fv < 0:
                 raise ValueError(f"PlantParams.{f.name} must be >= 0, got {v!r}")
-        if self.gravity not in GRAVITY_MODES:
+            object.__setattr__(self, f.name, fv)
+        # The centre of mass of a link lies on it, between its joint and its end.
+        for lc, length in (("lc1", "l1"), ("lc2", "l2")):
+            if getattr(self, lc) > getattr(self, length):
+                raise ValueError(f"PlantParams.{lc} must be <= {length} (the centre of mass of "
+                                 f"link {lc[-1]} lies on the link), got {lc} = "
+                                 f"{getattr(self, lc)!r} m > {length} = "
+                                 f"{getattr(self, length)!r} m")
+        if not isinstance(self.gravity, str) or self.gravity not in GRAVITY_MODES:
             raise ValueError(
                 f"PlantParams.gravity must be one of {GRAVITY_MODES}, got {self.gravity!r}"
             )
@@ -101,7 +120,7 @@ class PlantParams:
         The paper's robustness study (Table 5) uses factors 0.95 and 1.05.
         """
         for name, k in (("m1", m1), ("m2", m2), ("b11", b11), ("b21", b21)):
-            if not (np.isfinite(k) and k > 0):
+            if not (check.is_real(k) and np.isfinite(k) and k > 0):
                 raise ValueError(f"scale factor {name} must be finite and > 0, got {k!r}")
         return dataclasses.replace(
             self, m1=self.m1 * m1, m2=self.m2 * m2, b11=self.b11 * b11, b21=self.b21 * b21

@@ -16,6 +16,7 @@ The one owner of three services every front end needs:
 
 from __future__ import annotations
 
+import importlib
 import math
 import os
 import platform
@@ -122,13 +123,14 @@ def cpu_info() -> dict[str, Any]:
     except OSError:
         pass
     isa = None
-    try:
-        from numpy._core._multiarray_umath import __cpu_features__ as feats
-    except ImportError:  # numpy < 2
+    feats: dict[str, bool] = {}
+    # a private module without stubs, so imported by name; numpy < 2 names it numpy.core
+    for module in ("numpy._core._multiarray_umath", "numpy.core._multiarray_umath"):
         try:
-            from numpy.core._multiarray_umath import __cpu_features__ as feats
-        except ImportError:
-            feats = {}
+            feats = importlib.import_module(module).__cpu_features__
+            break
+        except (ImportError, AttributeError):
+            continue
     for level, keys in (("x86-64-v4", ("AVX512F", "AVX512_SKX")), ("x86-64-v3", ("AVX2", "FMA3"))):
         if feats and all(feats.get(k) for k in keys):
             isa = level

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from fohflc_gym import validation as check
 from fohflc_gym.disturbance import Disturbance
 from fohflc_gym.payload import PayloadSchedule
 from fohflc_gym.plant import PlantParams
@@ -66,15 +67,20 @@ class Scenario:
     table: str = ""
 
     def __post_init__(self) -> None:
-        if not (np.isfinite(self.duration) and self.duration > 0):
-            raise ValueError(f"Scenario.duration must be > 0 s, got {self.duration!r}")
-        if not (np.isfinite(self.sim_dt) and self.sim_dt > 0):
-            raise ValueError(f"Scenario.sim_dt must be > 0 s, got {self.sim_dt!r}")
+        if not isinstance(self.plant, PlantParams):
+            raise ValueError(f"Scenario.plant must be a PlantParams, got "
+                             f"{type(self.plant).__name__}")
+        for name in ("duration", "sim_dt"):
+            v = getattr(self, name)
+            if not (check.is_real(v) and np.isfinite(v) and v > 0):
+                raise ValueError(f"Scenario.{name} must be > 0 s, got {v!r}")
         steps = self.duration / self.sim_dt
         if abs(steps - round(steps)) > 1e-9 * steps:
             raise ValueError(f"Scenario.duration ({self.duration}) must be a whole multiple of "
                              f"sim_dt ({self.sim_dt})")
-        scale = tuple((str(k), float(v)) for k, v in dict(self.scale).items())
+        # the factors are checked by PlantParams.scaled below; "1.05" or True would pass float()
+        scale = tuple((str(k), v if not check.is_real(v) else float(v))
+                      for k, v in dict(self.scale).items())
         object.__setattr__(self, "scale", scale)
         self.plant_params()  # validates the scale factors
 

@@ -16,10 +16,12 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
+from fohflc_gym import validation as check
+
 #: Segment shapes: the paper's cubic (eq. 15, zero velocity at the via-points) and, as an
 #: alternative reading of the reference, the quintic with zero velocity and acceleration there,
 #: ``s^3 (10 - 15 s + 6 s^2)``.
-KINDS = ("cubic", "quintic")
+TRAJECTORY_KINDS = ("cubic", "quintic")
 
 
 @dataclass(frozen=True)
@@ -39,8 +41,9 @@ class Trajectory:
     kind: str = field(default="cubic", repr=False)
 
     def __post_init__(self) -> None:
-        t = np.asarray(self.times, dtype=float)
-        p = np.asarray(self.positions, dtype=float)
+        t = check.array("Trajectory.times", self.times, finite=False, what="finite numbers [s]")
+        p = check.array("Trajectory.positions", self.positions, finite=False,
+                        what="finite numbers [rad]")
         if t.ndim != 1 or t.size < 2:
             raise ValueError(f"Trajectory.times must be 1-D with >= 2 entries, got {self.times!r}")
         if p.shape != (t.size, 2):
@@ -50,8 +53,9 @@ class Trajectory:
             raise ValueError("Trajectory.times and positions must be finite")
         if np.any(np.diff(t) <= 0):
             raise ValueError(f"Trajectory.times must be strictly increasing, got {self.times!r}")
-        if self.kind not in KINDS:
-            raise ValueError(f"Trajectory.kind must be one of {KINDS}, got {self.kind!r}")
+        if self.kind not in TRAJECTORY_KINDS:
+            raise ValueError(f"Trajectory.kind must be one of {TRAJECTORY_KINDS}, got "
+                             f"{self.kind!r}")
         object.__setattr__(self, "times", tuple(float(x) for x in t))
         object.__setattr__(self, "positions", tuple((float(a), float(b)) for a, b in p))
 
@@ -60,7 +64,7 @@ class Trajectory:
         kernels (``shape``: 0 cubic, 1 quintic)."""
         p = np.asarray(self.positions)
         return np.concatenate([[len(self.times)], self.times, p[:, 0], p[:, 1],
-                               [float(KINDS.index(self.kind))]]).astype(np.float64)
+                               [float(TRAJECTORY_KINDS.index(self.kind))]]).astype(np.float64)
 
     def __call__(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Reference position, velocity and acceleration at times ``t``, each shape (..., 2)."""

@@ -10,19 +10,27 @@ and NaN (every comparison with it is false, so a NaN bound switches a check off)
 This module also holds `DEFAULT_TORQUE_LIMIT`, the one default torque limit of the
 project: the env's action bound and the default of ``evaluate``, ``evaluate_batch``,
 ``run_packed`` and the FOHFLC, IOHFLC and PID policies. ``np.inf`` (no limit, the paper's
-continuous world) must be asked for explicitly.
+continuous world) must be asked for explicitly; and `MAX_MEMORY_SAMPLES`, the cap on the
+settings whose memory grows with their value (a measurement delay, a Grünwald–Letnikov memory).
+
+It imports nothing of the project, so that every module (the plant, the fractional operators,
+the controller kinds) can use it without an import cycle.
 """
 
 from __future__ import annotations
 
 import numbers
+from pathlib import Path
 
 import numpy as np
 
-from fohflc_gym.controllers import TIMINGS
+__all__ = ["DEFAULT_TORQUE_LIMIT", "MAX_MEMORY_SAMPLES", "MULTIPLE_RTOL", "TIMINGS", "array",
+           "control_dt", "control_dt_for_timing", "existing_file", "is_real", "memory_samples",
+           "multiple_of", "real", "sim_dt", "timing", "torque_limit", "weights"]
 
-__all__ = ["DEFAULT_TORQUE_LIMIT", "MULTIPLE_RTOL", "array", "control_dt", "multiple_of",
-           "real", "sim_dt", "timing", "torque_limit", "weights"]
+#: The controller timings (docs/design.md): the one owner of the names, here so that this
+#: module imports nothing of the project and every module may use it.
+TIMINGS = ("continuous", "sampled")
 
 #: Default joint-torque limit [N m]: actions (env) and controller outputs (evaluator, policies)
 #: are clipped to +-DEFAULT_TORQUE_LIMIT unless another limit, or ``np.inf``, is passed.
@@ -31,6 +39,16 @@ DEFAULT_TORQUE_LIMIT = 20.0
 #: Relative tolerance of "a whole multiple of": ``value / step`` may differ from an integer by
 #: this much times that integer (floating-point rounding of e.g. 1e-3 / 1e-4), no more.
 MULTIPLE_RTOL = 1e-9
+
+#: Cap on a memory counted in samples: a measurement delay in control periods
+#: (`fohflc_gym.deployment.Deployment`'s ``delay``) and a Grünwald–Letnikov memory
+#: (`fohflc_gym.control.options.OperatorOptions`' ``gl_memory``). 100,000 samples are 2.5 times
+#: the paper's whole episode at the finest control period (4 s / 1e-4 s = 40,000 samples), so
+#: no meaningful setting is refused; the buffers they size stay small (a delay's ring buffer
+#: 3.2 MB per arm, a GL operator's weights and past inputs about 4 MB) and a GL operator's work
+#: per sample, which grows with its memory, stays bounded. Without the cap a delay or a memory
+#: of 1e6 s at 1e-3 s asked for a 30 GB buffer and ended in a MemoryError or a SystemError.
+MAX_MEMORY_SAMPLES = 100_000
 
 
 def _fmt(x: float) -> str:
@@ -57,6 +75,12 @@ def _is_real_scalar(v) -> bool:
     if isinstance(v, np.ndarray) and v.ndim == 0:
         v = v[()]
     return isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_))
+
+
+def is_real(value) -> bool:
+    """True for a real number (``int``, ``float``, NumPy integer or floating, or a 0-d array of
+    one); False for ``str``, ``bytes``, ``complex``, ``None``, ``bool`` and anything else."""
+    return _is_real_scalar(value)
 
 
 def real(name: str, value, *, low: float | None = None, high: float | None = None,
@@ -231,7 +255,110 @@ def weights(value) -> tuple[float, float]:
 
 
 def timing(value) -> str:
-    """One of `fohflc_gym.controllers.TIMINGS` (``"continuous"``, ``"sampled"``)."""
+    """One of `TIMINGS` (``"continuous"``, ``"sampled"``)."""
     if not isinstance(value, str) or value not in TIMINGS:
         raise ValueError(f"timing must be one of {TIMINGS}, got {value!r}")
     return value
+
+
+def control_dt_for_timing(timing: str, control_dt, name: str = "control_dt") -> None:
+    """Refuse a control period given with continuous timing, where nothing would use it.
+
+    In ``continuous`` timing the controller is integrated inside the ODE at ``sim_dt`` and has
+    no sample period, so a ``control_dt`` given with it was ignored without a word:
+    ``evaluate(policy, control_dt=1e-3)`` (``timing="sampled"`` forgotten) reported the
+    continuous loop as if it were the sampled one. The project's rule, for the evaluator, the
+    tuning objective, ``GainTuning-v0`` and ``fohflc tune`` alike (as for the deployment
+    conditions and the Grünwald–Letnikov discretisation): an error, not a warning. ``None``,
+    every default, means "not given".
+
+    Parameters
+    ----------
+    timing : str
+        ``"continuous"`` or ``"sampled"`` (already checked).
+    control_dt : float or None
+        What the caller passed.
+    name : str
+        How the message names it (``"--control-dt"`` on the command line).
+
+    Raises
+    ------
+    ValueError
+        ``control_dt`` is not None and ``timing`` is ``"continuous"``.
+    """
+    if timing == "continuous" and control_dt is not None:
+        raise ValueError(f"{name} is for timing 'sampled': continuous timing has no control "
+                         f"period (the controller is integrated inside the ODE at sim_dt), so "
+                         f"{name} = {control_dt!r} would be ignored; drop it, or use timing "
+                         f"'sampled'")
+
+
+def memory_samples(name: str, value: float, period: float, period_name: str = "control_dt",
+                   cap: int = MAX_MEMORY_SAMPLES) -> int:
+    """The number of samples ``round(value / period)`` of a memory, if it is within the cap.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name, used in the error message (``"delay"``, ``"gl_memory"``).
+    value : float
+        The memory [s], a finite number >= 0 (already checked).
+    period : float
+        The sample period [s] it is counted in (already checked).
+    period_name : str
+        How the message names ``period``.
+    cap : int
+        The largest number of samples allowed (default `MAX_MEMORY_SAMPLES`).
+
+    Returns
+    -------
+    int
+        ``round(value / period)``.
+
+    Raises
+    ------
+    ValueError
+        ``"<name> must be at most <cap> samples of <period_name> (<cap * period> s ...), got
+        <value> s (<n> samples) ..."``.
+    """
+    ratio = value / period
+    if not ratio <= cap + 0.5:  # also a ratio that overflowed to inf
+        raise ValueError(f"{name} must be at most {cap} samples of {period_name} "
+                         f"({_fmt(cap * period)} s at {period_name} = {_fmt(period)} s), got "
+                         f"{value!r} s ({ratio:.4g} samples); the cap "
+                         f"(fohflc_gym.validation.MAX_MEMORY_SAMPLES) bounds the memory and the "
+                         f"work it takes")
+    return int(round(ratio))
+
+
+def existing_file(what: str, path) -> Path:
+    """``path`` as a `pathlib.Path`, if it names an existing file (not a folder).
+
+    Parameters
+    ----------
+    what : str
+        What the file is, for the message (``"policy file"``, ``"gains file"``).
+    path : str or os.PathLike
+        What the caller passed.
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    ValueError
+        ``path`` is not a path, does not exist, or is a folder (the message then names the
+        ``.zip`` files in it, if it is a policy's and holds some).
+    """
+    if not isinstance(path, (str, Path)) or str(path) == "":
+        raise ValueError(f"{what} must be a path, got {path!r}")
+    p = Path(path)
+    if p.is_dir():
+        zips = sorted(q.name for q in p.glob("*.zip")) if "policy" in what else []
+        hint = f" (it holds {', '.join(zips[:3])}: pass one of them, e.g. {p / zips[0]})" \
+            if zips else ""
+        raise ValueError(f"{what} {p} is a folder, not a file{hint}")
+    if not p.is_file():
+        raise ValueError(f"{what} {p} does not exist")
+    return p

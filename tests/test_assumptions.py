@@ -8,8 +8,9 @@ import pytest
 from conftest import short_scenario
 
 from fohflc.studies import assumptions as A
+from fohflc_gym.control import KINDS
+from fohflc_gym.control.hybrid import HYBRID_KINDS, IOHFLC_TABLE4
 from fohflc_gym.evaluate import evaluate_batch, run_packed
-from fohflc_gym.params import IOHFLC_TABLE4, LAYOUTS
 
 SHORT = short_scenario(0.2)
 D = A.DEFAULT_READING
@@ -24,7 +25,7 @@ def rows():
 
 
 def test_rows_structure(rows):
-    assert len(rows) == len(READINGS) * len(A.KINDS)
+    assert len(rows) == len(READINGS) * len(HYBRID_KINDS)
     keys = {"reading", "label", "kind", "iae", "paper_iae", "ratio", "peak_torque",
             "peak_error", "diverged", "t_end", "stable", "holds", "pmax_dt", "iae_half_dt",
             "dt_change", "dt_ok"}
@@ -53,9 +54,9 @@ def test_rows_differ_where_options_differ(rows):
 
 def test_integral_form_is_the_evaluator_and_batches_do_not_interact():
     sc = D.scenario(SHORT)
-    for kind in A.KINDS:
+    for kind in HYBRID_KINDS:
         # The paper's world: no torque limit, on both sides.
-        ref = evaluate_batch(kind, LAYOUTS[kind].to_vector(A.PAPER_GAINS[kind]), sc,
+        ref = evaluate_batch(kind, KINDS[kind].layout.to_vector(A.paper_gains(kind)), sc,
                              options=D.options(), torque_limit=np.inf)
         alone = run_packed([A.pack_reading(kind, D)], sc, torque_limit=np.inf)
         mixed = run_packed([A.pack_reading(kind, D.replace(pi_form="literal")),
@@ -70,7 +71,8 @@ def test_literal_form_of_iohflc_folds_kd_into_ku():
     sc = D.scenario(SHORT)
     P = IOHFLC_TABLE4
     folded = dataclasses.replace(P, Ku1=P.Ku1 + P.Kd1, Kd1=0.0, Ku4=P.Ku4 + P.Kd2, Kd2=0.0)
-    ref = evaluate_batch("iohflc", LAYOUTS["iohflc"].to_vector(folded), sc, torque_limit=np.inf)
+    ref = evaluate_batch("iohflc", KINDS["iohflc"].layout.to_vector(folded), sc,
+                         torque_limit=np.inf)
     lit = run_packed([A.pack_reading("iohflc", D.replace(pi_form="literal"))], sc,
                      torque_limit=np.inf)
     np.testing.assert_allclose(lit.iae[0], ref.iae[0], rtol=1e-9)
@@ -122,3 +124,43 @@ def test_the_study_runs_the_papers_unlimited_actuator(rows):
     t = A.by_reading(rows)
     peak = t[D.replace(timing="sampled", control_dt=1e-3)]["fohflc"]["peak_torque"]
     assert max(peak) > 20.0
+
+
+def test_the_study_refuses_to_overwrite_and_records_its_provenance(tmp_path, monkeypatch):
+    from fohflc.cli import main
+
+    # A reduced study (the full one takes minutes): two readings on the short scenario.
+    small = A.run_study
+    monkeypatch.setattr(A, "run_study", lambda dt_check, progress: small(
+        base=SHORT, stage1=READINGS[:2], dt_check=False, progress=progress))
+    monkeypatch.setattr(A, "table5_check", lambda readings, progress=None: [])
+    out, md = tmp_path / "res", tmp_path / "report.md"
+    argv = ["study", "assumptions", "--out", str(out), "--no-plot", "--no-dt-check",
+            "--markdown", str(md)]
+    assert main(argv) == 0
+    res = json.loads((out / "assumptions.json").read_text())
+    prov = res["provenance"]
+    assert prov["command"].startswith("fohflc study assumptions --out")
+    assert prov["conditions"]["torque_limit"] == "inf"
+    assert prov["conditions"]["default_reading"] == D.to_dict()
+    assert {"rows", "best", "groups", "table5", "link2", "loops", "meta"} <= set(res)
+    assert md.read_text() == A.format_report(res)  # the tables rebuild from the JSON alone
+    before = (out / "assumptions.json").read_bytes()
+    assert main(argv) == 2  # refused before any work: nothing replaced
+    assert (out / "assumptions.json").read_bytes() == before
+    md.unlink()
+    assert main(argv) == 2  # the JSON alone is enough to refuse
+    assert not md.exists()
+    assert main([*argv, "--overwrite"]) == 0
+
+
+def test_report_tables_share_the_studies_formatter():
+    from fohflc.studies._report import markdown_table, number
+
+    assert [number(v) for v in (None, float("inf"), float("nan"), -float("inf"), 0.012345)] \
+        == ["-", "inf", "nan", "-inf", "0.0123"]
+    assert number("inf") == "inf"  # a non-finite value as strict JSON writes it
+    assert markdown_table(["a", "b"], [["1", "2"]]) == "| a | b |\n|---|---|\n| 1 | 2 |"
+    assert markdown_table(["a", "b"], [], right_from=1) == "| a | b |\n|---|---:|"
+    with pytest.raises(ValueError, match="2 cells"):
+        markdown_table(["a", "b"], [["1"]])

@@ -9,9 +9,12 @@ from conftest import short_scenario
 
 import fohflc_gym  # noqa: F401
 from agents import FOHFLC, IOHFLC, PID, POLICIES
+from fohflc_gym.control import KINDS
+from fohflc_gym.control.hybrid import FOHFLC_KIND, FOHFLC_TABLE4, HybridParams
+from fohflc_gym.control.options import OperatorOptions
+from fohflc_gym.control.pid import PIDParams
 from fohflc_gym.episode import rollout
 from fohflc_gym.evaluate import evaluate, evaluate_batch
-from fohflc_gym.params import FOHFLC_TABLE4, LAYOUTS, HybridParams, OperatorOptions, PIDParams
 from fohflc_gym.scenarios import SCENARIOS
 
 SHORT = short_scenario(0.5)
@@ -51,7 +54,7 @@ def test_vector_env_runs_policy_rows_independently():
 
 
 def test_continuous_timing_converges_as_step_shrinks():
-    x = LAYOUTS["fohflc"].to_vector(FOHFLC_TABLE4)
+    x = KINDS["fohflc"].layout.to_vector(FOHFLC_TABLE4)
     iae = [evaluate_batch("fohflc", x, SHORT, sim_dt=dt, torque_limit=np.inf).iae[0]
            for dt in (2e-4, 1e-4, 5e-5)]
     d1 = np.abs(iae[0] - iae[1])
@@ -61,7 +64,7 @@ def test_continuous_timing_converges_as_step_shrinks():
 
 def test_batch_equals_single_runs_and_kinds():
     rng = np.random.default_rng(0)
-    lay = LAYOUTS["fohflc"]
+    lay = KINDS["fohflc"].layout
     lo, hi = np.log10(lay.bounds[:14, 0]), np.log10(lay.bounds[:14, 1])
     X = np.empty((4, 18))
     X[:, :14] = 10 ** rng.uniform(lo, hi, (4, 14))
@@ -200,7 +203,7 @@ def test_policy_params_of_the_wrong_class():
 
     for call in (lambda: FOHFLC(PID_DEFAULT), lambda: IOHFLC(PID_DEFAULT),
                  lambda: PID(FOHFLC_TABLE4), lambda: FOHFLC(FOHFLC_TABLE4.to_dict()),
-                 lambda: FOHFLC(LAYOUTS["fohflc"].to_vector(FOHFLC_TABLE4))):
+                 lambda: FOHFLC(KINDS["fohflc"].layout.to_vector(FOHFLC_TABLE4))):
         with pytest.raises(ValueError, match="^params must be"):
             call()
 
@@ -226,8 +229,7 @@ def test_parameter_sets_refuse_non_numbers_naming_the_field(bad):
 
 
 def test_packing_shares_operator_designs_without_sharing_arrays():
-    from fohflc_gym.controllers import pack
-
+    pack = FOHFLC_KIND.pack
     a = pack(FOHFLC_TABLE4, control_dt=1e-3, sampled=True)
     b = pack(FOHFLC_TABLE4, control_dt=1e-3, sampled=True)
     for u, v in zip(a.ctrl[:3], b.ctrl[:3], strict=True):

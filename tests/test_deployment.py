@@ -16,10 +16,10 @@ from conftest import short_scenario
 
 import fohflc_gym  # noqa: F401
 from agents import FOHFLC, PID, POLICIES
+from fohflc_gym.control import get_kind
 from fohflc_gym.deployment import IDEAL, Deployment
 from fohflc_gym.episode import rollout
 from fohflc_gym.evaluate import evaluate, evaluate_batch
-from fohflc_gym.params import get_layout
 
 ENV = "fohflc_gym/TwoLinkArm-v0"
 DT = 1e-3
@@ -58,7 +58,7 @@ def test_env_equals_evaluator(make, cond):
 
 def test_ideal_conditions_change_nothing():
     sc = short_scenario(0.2)
-    X = get_layout("pid").to_vector(PID().params)[None, :]
+    X = get_kind("pid").layout.to_vector(PID().params)[None, :]
     a = evaluate_batch("pid", X, sc, "sampled", DT)
     b = evaluate_batch("pid", X, sc, "sampled", DT, deployment=IDEAL)
     c = evaluate_batch("pid", X, sc, "sampled", DT, deployment={"noise_seed": 3})
@@ -133,7 +133,7 @@ def test_noise_is_seeded_and_has_the_given_std():
 
 def test_batch_candidates_share_the_noise():
     sc = short_scenario(0.2)
-    x = get_layout("pid").to_vector(PID().params)
+    x = get_kind("pid").layout.to_vector(PID().params)
     res = evaluate_batch("pid", np.stack([x, x]), sc, "sampled", DT,
                          deployment={"sensor_noise": (1e-3, 1e-2), "noise_seed": 4})
     assert res.iae[0].tolist() == res.iae[1].tolist()
@@ -173,7 +173,7 @@ def test_tuning_objective_runs_the_conditions():
 
     sc = short_scenario(0.2)
     f = ControllerObjective("pid", sc, "sampled", DT, deployment=ALL)
-    x = get_layout("pid").to_vector(PID().params)
+    x = get_kind("pid").layout.to_vector(PID().params)
     want = evaluate(PID(control_dt=DT), sc, timing="sampled", control_dt=DT, deployment=ALL)
     assert f(x[None, :])[0] == want.cof
     assert pickle.loads(pickle.dumps(f))(x[None, :])[0] == want.cof  # for process pools
@@ -196,7 +196,7 @@ def test_effort_term_and_robust_objective():
     from fohflc_gym.objective import ControllerObjective, ScenarioSetObjective
 
     scs = [short_scenario(0.2), short_scenario(0.2, "dist-link2")]
-    x = get_layout("pid").to_vector(PID().params)[None, :]
+    x = get_kind("pid").layout.to_vector(PID().params)[None, :]
     plain = ControllerObjective("pid", scs[0], "sampled", DT)
     sq = ControllerObjective("pid", scs[0], "sampled", DT, effort_weight=1e-3)
     tv = ControllerObjective("pid", scs[0], "sampled", DT, effort_weight=1e-3,

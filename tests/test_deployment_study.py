@@ -107,3 +107,35 @@ def test_ulp_perturbation_and_the_conditioning_rule():
     np.testing.assert_allclose(up, [[1.1, 2.2], [10.5, 14.0]])
     np.testing.assert_allclose(down, [[0.9, 1.8], [0.0, 0.0]])  # never below 0
     assert _stressed(cofs, {"conditioning_per_seed": None}, 1.0) is cofs
+
+
+def test_learned_policies_effort_and_variation_come_from_the_env(tmp_path):
+    """The study reads them from the env's info; the numbers are those it recomputed from the
+    episode's torques before (sum tau^2 * control_dt, sum |diff tau|) to 1e-12."""
+    import gymnasium as gym
+    import numpy as np
+
+    from agents.rl.config import ENV_ID
+    from agents.rl.policies import load_learned
+    from fohflc.studies import deployment as D
+    from fohflc_gym.episode import rollout
+
+    cfg = {"profile": "industrial", "duration": 0.3, "scenarios": ["nominal", "dist-link2"]}
+    (tmp_path / "cells").mkdir()
+    rec = D.run_learned("sac", 0, cfg, tmp_path)
+    dep = D.deployment_for("industrial", D.LEARNED_DT, D.EVAL_NOISE_OFFSET)
+    pol = load_learned("sac")
+    for row, name in zip(rec["rows"], cfg["scenarios"], strict=True):
+        env = gym.make(ENV_ID, scenario=D._scenario(name, 0.3), control_dt=D.LEARNED_DT,
+                       torque_rate_limit=dep.torque_rate_limit,
+                       encoder_resolution=dep.encoder_resolution,
+                       sensor_noise=dep.sensor_noise, delay=dep.delay)
+        ep = rollout(pol, env, seed=dep.noise_seed)
+        assert not ep.diverged
+        tau = ep.tau[:-1]
+        assert row["effort"] == ep.info["effort"]
+        assert row["torque_variation"] == ep.info["torque_variation"]
+        np.testing.assert_allclose(row["effort"], np.sum(tau ** 2) * D.LEARNED_DT, rtol=1e-12)
+        np.testing.assert_allclose(row["torque_variation"],
+                                   np.abs(np.diff(np.vstack([np.zeros(2), tau]), axis=0)).sum(),
+                                   rtol=1e-12)

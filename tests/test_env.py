@@ -76,6 +76,8 @@ def test_vector_env_matches_single_envs_step_for_step():
             else:
                 o, r, te, tr, info = e.step(a[i])
                 assert vinfo["saturated"][i].tolist() == info["saturated"].tolist()
+                assert vinfo["effort"][i] == info["effort"]
+                assert vinfo["torque_variation"][i] == info["torque_variation"]
             np.testing.assert_array_equal(vobs[i], o)
             assert vr[i] == r and vte[i] == te and vtr[i] == tr
             pending[i] = te or tr
@@ -194,6 +196,9 @@ def test_vector_env_same_step_autoreset():
     assert tr.all() and infos["_final_obs"].all()
     np.testing.assert_array_equal(infos["final_obs"][0], o)
     assert infos["final_info"]["cof"][0] == info["cof"]
+    assert infos["final_info"]["effort"][0] == info["effort"] > 0
+    assert infos["final_info"]["torque_variation"][0] == info["torque_variation"] > 0
+    assert infos["effort"][0] == info["effort"]  # the ended episode's, as iae and cof
     assert np.all(obs[:, 14] == 0.0)  # already reset
     with pytest.raises(ValueError, match="autoreset_mode"):
         TwoLinkArmVectorEnv(num_envs=2, autoreset_mode="later")
@@ -288,3 +293,30 @@ def test_unknown_reset_option_lists_the_allowed_keys():
             env.reset(options="dist-both")
         env.reset(options={"scenario": "dist-both", "state": None})
         assert env.config.scenario.name == "dist-both"
+
+
+@pytest.mark.parametrize("conditions", [{}, {"torque_rate_limit": 200.0,
+                                             "encoder_resolution": 1e-4,
+                                             "sensor_noise": (1e-4, 1e-3), "delay": 1e-3}])
+def test_info_effort_and_variation_are_the_sampled_engines(conditions):
+    # the episode so far, accumulated as the sampled engine does: bit for bit evaluate's
+    from conftest import short_scenario
+
+    from agents import FOHFLC
+    from fohflc_gym.deployment import Deployment
+    from fohflc_gym.evaluate import evaluate
+
+    sc = short_scenario(0.3)
+    for pol in (PID(control_dt=1e-3), FOHFLC.paper(control_dt=1e-3)):
+        env = gym.make(ENV_ID, scenario=sc, control_dt=1e-3, **conditions)
+        obs, info = env.reset(seed=3)
+        assert info["effort"] == 0.0 and info["torque_variation"] == 0.0
+        ep = rollout(pol, env, seed=3)
+        dep = Deployment(**conditions, noise_seed=3) if conditions else None
+        r = evaluate(pol, sc, timing="sampled", control_dt=1e-3, deployment=dep)
+        assert ep.info["effort"] == r.effort and ep.info["torque_variation"] == r.torque_variation
+        # the definitions: int (tau1^2 + tau2^2) dt of the held torque, sum |tau_k - tau_k-1|
+        tau = ep.tau[:-1]
+        assert ep.info["effort"] == pytest.approx(np.sum(tau ** 2) * 1e-3, rel=1e-12)
+        tv = np.abs(np.diff(np.vstack([np.zeros(2), tau]), axis=0)).sum()
+        assert ep.info["torque_variation"] == pytest.approx(tv, rel=1e-12)

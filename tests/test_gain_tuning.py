@@ -5,9 +5,10 @@ from conftest import short_scenario
 from gymnasium.utils.env_checker import check_env
 
 import fohflc_gym  # noqa: F401  (registers the envs)
+from fohflc_gym.control import KINDS
+from fohflc_gym.control.hybrid import FOHFLC_TABLE4
 from fohflc_gym.envs.gain_tuning import GainTuningEnv
 from fohflc_gym.evaluate import evaluate_batch
-from fohflc_gym.params import FOHFLC_TABLE4, LAYOUTS
 
 SHORT = short_scenario(0.2)
 
@@ -16,7 +17,7 @@ SHORT = short_scenario(0.2)
 def test_env_checkers_and_registration(controller):
     env = gym.make("fohflc_gym/GainTuning-v0", controller=controller, scenario=SHORT)
     assert isinstance(env.unwrapped, GainTuningEnv)
-    assert env.action_space.shape == (LAYOUTS[controller].dim,)
+    assert env.action_space.shape == (KINDS[controller].layout.dim,)
     check_env(env.unwrapped)
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
@@ -28,10 +29,10 @@ def test_action_mapping_is_log_for_gains_and_linear_for_orders():
     x = env.action_to_params(np.zeros(18))
     np.testing.assert_allclose(x[:14], np.sqrt(1e-4 * 300))
     np.testing.assert_allclose(x[14:], (1e-4 + 0.9999) / 2)
-    bounds = LAYOUTS["fohflc"].bounds
+    bounds = KINDS["fohflc"].layout.bounds
     np.testing.assert_array_equal(env.action_to_params(-np.ones(18)), bounds[:, 0])
     np.testing.assert_array_equal(env.action_to_params(np.ones(18)), bounds[:, 1])
-    paper = LAYOUTS["fohflc"].to_vector(FOHFLC_TABLE4)
+    paper = KINDS["fohflc"].layout.to_vector(FOHFLC_TABLE4)
     np.testing.assert_allclose(env.action_to_params(env.params_to_action(paper)), paper,
                                rtol=1e-6)
 
@@ -40,7 +41,7 @@ def test_reward_is_minus_log10_cof_of_the_same_controller():
     env = gym.make("fohflc_gym/GainTuning-v0", controller="fohflc", scenario=SHORT)
     obs, info = env.reset(seed=0)
     assert obs.shape == (1,) and obs[0] == 0.0 and info == {}
-    paper = LAYOUTS["fohflc"].to_vector(FOHFLC_TABLE4)
+    paper = KINDS["fohflc"].layout.to_vector(FOHFLC_TABLE4)
     action = env.unwrapped.params_to_action(paper)
     obs, r, terminated, truncated, info = env.step(action)
     assert terminated and not truncated
@@ -51,7 +52,7 @@ def test_reward_is_minus_log10_cof_of_the_same_controller():
     # a clipped action is the corner it was clipped to
     _, r2, _, _, info2 = env.step(np.full(18, 3.0, dtype=np.float32))
     assert info2["clipped"]
-    np.testing.assert_array_equal(info2["x"], LAYOUTS["fohflc"].bounds[:, 1])
+    np.testing.assert_array_equal(info2["x"], KINDS["fohflc"].layout.bounds[:, 1])
 
 
 def test_bad_arguments_and_actions():
@@ -78,7 +79,7 @@ def test_bad_arguments_and_actions():
 
 
 def test_torque_limit_defaults_to_the_env_bound():
-    x = LAYOUTS["fohflc"].to_vector(FOHFLC_TABLE4)
+    x = KINDS["fohflc"].layout.to_vector(FOHFLC_TABLE4)
     runs = {}
     for lim in (20.0, np.inf):
         kw = {} if lim == 20.0 else dict(torque_limit=lim)

@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
-from fohflc_gym.controllers import no_controller
+from fohflc_gym.control.kernels import no_controller
 from fohflc_gym.engine import WORK_ROWS, rk4_step
 from fohflc_gym.plant import (
     PlantParams,

@@ -22,9 +22,9 @@ import hashlib, json
 import numpy as np
 import gymnasium as gym
 import fohflc_gym
-from fohflc_gym.controllers import pack
+from fohflc_gym.control import get_kind
+from fohflc_gym.control.options import DEFAULT_OPTIONS
 from fohflc_gym.evaluate import evaluate_batch
-from fohflc_gym.params import DEFAULT_OPTIONS, get_layout
 from fohflc_gym.scenarios import get_scenario
 
 def h(a):
@@ -34,12 +34,13 @@ rng = np.random.default_rng(7)
 out = {}
 sc = get_scenario("dist-both").replace(duration=0.3)
 for kind in ("fohflc", "iohflc", "pid"):
-    lay = get_layout(kind)
+    spec = get_kind(kind)
+    lay = spec.layout
     lo, hi = lay.bounds[:, 0], lay.bounds[:, 1]
     u = rng.random((3, len(lo)))
     X = lo + (hi - lo) * (u * u * u)  # not u ** 3: numpy's array pow is ISA-dependent
     for timing, cdt in (("continuous", None), ("sampled", 1e-3)):
-        pk = pack(lay.to_params(X[0]), DEFAULT_OPTIONS, cdt or 1e-4, 20.0,
+        pk = spec.pack(lay.to_params(X[0]), DEFAULT_OPTIONS, cdt or 1e-4, 20.0,
                   sampled=timing == "sampled")
         arrays = [c for c in pk.ctrl if isinstance(c, np.ndarray)]
         r = evaluate_batch(kind, X, sc, timing=timing, control_dt=cdt, torque_limit=20.0)

@@ -94,7 +94,9 @@ def test_hyperparams_errors(tmp_path):
     with pytest.raises(ValueError, match="unknown algorithm 'dqn'"):
         load_hyperparams("dqn")
     with pytest.raises(ValueError, match="YAML mapping"):
-        parse_section("sac", {"n_timesteps": 10, "policy_kwargs": "dict(net_arch=[64])"})
+        parse_section("sac", {"n_timesteps": 10, "policy_kwargs": [64]})
+    with pytest.raises(ValueError, match="not allowed"):  # the Zoo's strings are read as data
+        parse_section("sac", {"n_timesteps": 10, "policy_kwargs": "__import__('os')"})
     with pytest.raises(ValueError, match="n_timesteps"):
         parse_section("sac", {"policy": "MlpPolicy"})
     with pytest.raises(ValueError, match="missing"):

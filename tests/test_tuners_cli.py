@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from fohflc.tune import add_subcommands
-from fohflc_gym.params import LAYOUTS, HybridParams
+from fohflc_gym.control import KINDS
+from fohflc_gym.control.hybrid import HybridParams
 
 
 def parse(*argv):
@@ -31,7 +32,7 @@ def test_tune_writes_gains_history_plot_and_resumes(tmp_path, capsys):
             "--quiet"]
     assert call(*argv) == 0
     gains = json.loads((out / "gains.json").read_text())
-    assert gains["kind"] == "fohflc" and list(gains["params"]) == list(LAYOUTS["fohflc"].names)
+    assert gains["kind"] == "fohflc" and list(gains["params"]) == list(KINDS["fohflc"].layout.names)
     HybridParams(**gains["params"])  # loadable as a parameter set
     tune = json.loads((out / "tune.json").read_text())
     assert tune["result"]["nfev"] == 60 and tune["result"]["settings"]["n_nests"] == 10

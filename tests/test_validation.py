@@ -8,13 +8,13 @@ from conftest import short_scenario
 
 from agents import FOHFLC, IOHFLC, PID
 from fohflc_gym import validation as check
-from fohflc_gym.controllers import pack
+from fohflc_gym.control import KINDS
+from fohflc_gym.control.hybrid import FOHFLC_KIND, FOHFLC_TABLE4
 from fohflc_gym.evaluate import evaluate, evaluate_batch, run_packed
-from fohflc_gym.params import FOHFLC_TABLE4, LAYOUTS
 
 SHORT = short_scenario(0.05)
 X_PID = np.array([300.0, 300.0, 6.0, 150.0, 150.0, 3.0])
-X_FOHFLC = LAYOUTS["fohflc"].to_vector(FOHFLC_TABLE4)
+X_FOHFLC = KINDS["fohflc"].layout.to_vector(FOHFLC_TABLE4)
 NOT_REAL = ["1.0", b"1", 1j, np.complex128(1.0), None, True, np.bool_(False), [1.0], object()]
 
 
@@ -79,15 +79,14 @@ def test_timing(bad):
 
 
 def test_one_default_torque_limit_everywhere():
-    from fohflc_gym.envs import _arm_config
+    from fohflc_gym.envs._arm_config import ArmConfig
     from fohflc_gym.envs.gain_tuning import GainTuningEnv
     from fohflc_gym.envs.two_link_arm import TwoLinkArmEnv
     from fohflc_gym.envs.two_link_arm_vector import TwoLinkArmVectorEnv
 
     assert check.DEFAULT_TORQUE_LIMIT == 20.0
-    assert _arm_config.DEFAULT_TORQUE_LIMIT is check.DEFAULT_TORQUE_LIMIT
     for f in (evaluate_batch, run_packed, FOHFLC.__init__, TwoLinkArmEnv.__init__,
-              TwoLinkArmVectorEnv.__init__, GainTuningEnv.__init__):
+              TwoLinkArmVectorEnv.__init__, GainTuningEnv.__init__, ArmConfig.build):
         assert inspect.signature(f).parameters["torque_limit"].default == 20.0, f
     for pol in (FOHFLC.paper(), IOHFLC.paper(), PID()):
         assert pol.torque_limit == 20.0
@@ -131,7 +130,7 @@ def test_evaluate_batch_checks_kwargs_before_work(no_work, name, value):
 
 @pytest.mark.parametrize("name, value", BAD_KWARGS)
 def test_run_packed_checks_kwargs_before_work(name, value, monkeypatch):
-    packed = [pack(PID().params)]
+    packed = [PID.controller_kind().pack(PID().params)]
     import fohflc_gym.evaluate as ev
 
     monkeypatch.setattr(ev, "run_batch", lambda *a: pytest.fail("simulated"))
@@ -198,7 +197,7 @@ def test_default_torque_limit_and_limit_reached():
     assert np.max(free.peak_torque) > 100.0
     assert free.to_dict()["limit_reached"] is False
     # run_packed's sampled loop clips at its own default too, whatever the packed clip.
-    out = run_packed([pack(FOHFLC_TABLE4, torque_limit=np.inf)], SHORT, "sampled", 1e-3)
+    out = run_packed([FOHFLC_KIND.pack(FOHFLC_TABLE4, torque_limit=np.inf)], SHORT, "sampled", 1e-3)
     assert out.limit_reached.tolist() == [True] and np.max(out.peak_torque) <= 20.0
     batch = evaluate_batch("pid", np.stack([X_PID, X_PID * 1e-3]), SHORT, "sampled", 1e-3)
     assert batch.limit_reached.tolist() == [True, False]

@@ -5,16 +5,17 @@ batches of points ``U`` of the unit cube ``[0, 1]^d`` until the budget is spent.
 is done once, here, for every tuner: mapping the cube onto the (linear or log) box, budget
 accounting, the history, NaN handling, callbacks, executors and checkpoints.
 
-Resuming is a verified replay. A tuner is a deterministic function of its seed and of the values
-it is told, so a resumed run starts the tuner afresh with the same seed and answers its batches
-from the checkpoint's history, checking that each requested batch is bit-for-bit the recorded one
-and that the generator ends in the recorded state; the objective is called again only past the
-end of the history, and once more for the best point if its value came from the checkpoint
-(re-evaluated, it must give the recorded value bit for bit). The checkpoint's files are verified
-against their SHA-256 digests first (`tuners.checkpoint`), and every replayed batch's box
-points against the mapping of its cube points. This makes every tuner resumable, plugins and
-tuners that drive another library's closed loop (scipy, stable-baselines3) included, and a
-resumed run ends with exactly the result of an uninterrupted one.
+Resuming is a verified replay (`tuners.replay`, to which `Problem` delegates it). A tuner is a
+deterministic function of its seed and of the values it is told, so a resumed run starts the
+tuner afresh with the same seed and answers its batches from the checkpoint's history, checking
+that each requested batch is bit-for-bit the recorded one and that the generator ends in the
+recorded state; the objective is called again only past the end of the history, and once more
+for the best point if its value came from the checkpoint (re-evaluated, it must give the
+recorded value bit for bit). The checkpoint's files are verified against their SHA-256 digests
+first (`tuners.checkpoint`), and every replayed batch's box points against the mapping of its
+cube points. This makes every tuner resumable, plugins and tuners that drive another library's
+closed loop (scipy, stable-baselines3) included, and a resumed run ends with exactly the result
+of an uninterrupted one.
 
 Early stopping. A tuner that compares a candidate with one threshold only (the nest it may
 replace, the best so far) may pass it: ``problem.evaluate(U, bound=b)``, ``b`` of shape (k,),
@@ -36,12 +37,14 @@ import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any, ClassVar, cast
 
 import numpy as np
 
+from tuners import _checks
 from tuners.checkpoint import Checkpoint
 from tuners.executors import BatchRunner
+from tuners.replay import Replay
 from tuners.space import Space
 
 __all__ = ["BudgetExhausted", "History", "Problem", "Progress", "StopTuning", "TuneResult",
@@ -136,7 +139,9 @@ class History:
     fun: np.ndarray
     batch: np.ndarray
     time: np.ndarray
-    is_bound: np.ndarray | None = None
+    # None means all False: __post_init__ always replaces it with an array, so the field is
+    # typed as what it holds after construction
+    is_bound: np.ndarray = cast(np.ndarray, None)
 
     def __post_init__(self) -> None:
         if self.is_bound is None:
@@ -164,7 +169,8 @@ class History:
         """Read a saved history (one written before early stopping has no bounds)."""
         with np.load(path, allow_pickle=False) as z:
             return cls(x=z["x"], fun=z["fun"], batch=z["batch"], time=z["time"],
-                       is_bound=z["is_bound"] if "is_bound" in z.files else None)
+                       is_bound=(z["is_bound"] if "is_bound" in z.files
+                                 else np.zeros(len(z["fun"]), dtype=bool)))
 
 
 @dataclass
@@ -331,13 +337,11 @@ class Problem:
         self._eval_time = 0.0
         self._t0 = time.perf_counter()
         self._elapsed0 = 0.0
-        self._replay_meta, self._replay = replay if replay else ({}, None)
-        self._replay_n = 0 if self._replay is None else len(self._replay["fun"])
-        self._replay_sizes = (np.zeros(0, dtype=np.int64) if self._replay is None
-                              else self._replay["batch_sizes"])
         # Extending a finished run to a larger budget: its last batch may have been cut to the
         # old budget, and is then completed here (the objective runs its missing rows).
-        self._extending = bool(extending)
+        self._replay = None if not replay else Replay(
+            replay[0], replay[1], f"checkpoint {checkpoint.meta_path if checkpoint else '?'}",
+            tuner_name, extending)
 
     # -- what tuners use ---------------------------------------------------------------------
     @property
@@ -351,7 +355,7 @@ class Problem:
 
     @property
     def replaying(self) -> bool:
-        return self._replay is not None and self.n_evals < self._replay_n
+        return self._replay is not None and self._replay.covers(self.n_evals)
 
     def evaluate(self, U, bound=None) -> np.ndarray:
         """Evaluate a batch of points of the unit cube.
@@ -390,10 +394,7 @@ class Problem:
             y, X, isb, n_new = self._replayed(U, b)
             replayed = n_new == 0
         else:
-            X = self.space.from_unit(U)
-            t = time.perf_counter()
-            y, isb = self._call(X, b)
-            self._eval_time += time.perf_counter() - t
+            y, X, isb = self._evaluate_new(U, b)
             replayed = False
         self._U.append(U)
         self._X.append(X)
@@ -409,11 +410,12 @@ class Problem:
         self.n_batches += 1
         self._nan_at.append(self.n_nan)
         if replayed:
-            self._batch_t.append(float(self._replay["batch_time"][self.n_batches - 1]))
-            if self.n_evals == self._replay_n:
+            replay = cast(Replay, self._replay)  # replayed: the batch came from self._replayed
+            self._batch_t.append(replay.batch_time(self.n_batches - 1))
+            if self.n_evals == replay.n_evals:
                 self._end_replay()
         else:
-            if self._replay is not None and self.n_evals - k < self._replay_n:
+            if self._replay is not None and self._replay.covers(self.n_evals - k):
                 # a cut last batch completed: the generator state recorded after the cut batch
                 # is not this one's (a tuner may draw per row asked), so only the points, which
                 # were compared row by row, vouch for the replay
@@ -490,10 +492,7 @@ class Problem:
                 if isb.shape != (n,):
                     raise ValueError(f"the objective returned is_bound of shape {isb.shape} "
                                      f"for {n} points")
-            try:
-                y = np.asarray(out, dtype=np.float64)
-            except (TypeError, ValueError) as exc:
-                raise ValueError(f"the objective f must return numbers, got {type(out)}") from exc
+            y = _checks.objective_values(out)  # str, bool, complex, None: ValueError
             if y.shape != (n,):
                 raise ValueError(f"the objective f must return an array of shape (n,) for X of "
                                  f"shape (n, d) = ({n}, {self.dim}); it returned shape {y.shape}")
@@ -518,86 +517,45 @@ class Problem:
                              "exceed its bound")
         return y, isb
 
+    def _evaluate_new(self, U: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray,
+                                                                    np.ndarray]:
+        """``(values, box points, is_bound)`` of cube points ``U`` from the objective."""
+        X = self.space.from_unit(U)
+        t = time.perf_counter()
+        y, isb = self._call(X, b)
+        self._eval_time += time.perf_counter() - t
+        return y, X, isb
+
     def _replayed(self, U: np.ndarray, bnd: np.ndarray) -> tuple[np.ndarray, np.ndarray,
                                                                  np.ndarray, int]:
         """The recorded values of batch ``U``, and how many rows at its end were evaluated anew
         (only when extending: the rows a cut last batch lacked)."""
         b, a = self.n_batches, self.n_evals
-        rec = self._replay
-        where = f"checkpoint {self._ckpt.meta_path if self._ckpt else '?'}"
-        m = int(self._replay_sizes[b]) if b < len(self._replay_sizes) else -1
-        if self._extending and b == len(self._replay_sizes) - 1 and 0 < m < len(U):
-            head, tail = self._replayed(U[:m], bnd[:m])[:3], (U[m:], bnd[m:])
-            X_new = self.space.from_unit(tail[0])
-            t = time.perf_counter()
-            y_new, isb_new = self._call(X_new, tail[1])
-            self._eval_time += time.perf_counter() - t
-            return (np.concatenate([head[0], y_new]), np.concatenate([head[1], X_new]),
-                    np.concatenate([head[2], isb_new]), len(U) - m)
-        if (m != len(U) or not np.array_equal(rec["U"][a:a + len(U)], U)):
-            raise ValueError(
-                f"{where} does not match this run: batch {b} asked for by tuner {self._tuner!r} "
-                "differs from the recorded one. The tuner is not deterministic for this seed, or "
-                "its code changed since the checkpoint was written.")
-        if not np.array_equal(rec["bound"][a:a + len(U)], bnd):
-            raise ValueError(
-                f"{where} does not match this run: the bounds tuner {self._tuner!r} passed with "
-                f"batch {b} differ from the recorded ones")
-        X = rec["X"][a:a + len(U)]
-        if X.shape != U.shape or not np.array_equal(X, self.space.from_unit(U)):
-            raise ValueError(
-                f"{where} does not match this run: the box points recorded for batch {b} are "
-                "not the images of its unit-cube points (the checkpoint was edited, or the "
-                "mapping of the search space changed since it was written)")
-        try:
-            self.n_nan = int(self._replay_meta["counters"]["n_nan_at"][b])
-        except (IndexError, TypeError, ValueError):
-            raise ValueError(f"{where} has no NaN count for batch {b}") from None
-        return (rec["fun"][a:a + len(U)].astype(np.float64), X.astype(np.float64),
-                rec["is_bound"][a:a + len(U)].astype(bool), 0)
+        replay = cast(Replay, self._replay)  # evaluate calls this only while self.replaying
+        m = replay.cut_at(b, len(U))
+        if m is not None:
+            y, X, isb, self.n_nan = replay.recorded(b, a, U[:m], bnd[:m], self.space)
+            y_new, X_new, isb_new = self._evaluate_new(U[m:], bnd[m:])
+            return (np.concatenate([y, y_new]), np.concatenate([X, X_new]),
+                    np.concatenate([isb, isb_new]), len(U) - m)
+        y, X, isb, self.n_nan = replay.recorded(b, a, U, bnd, self.space)
+        return y, X, isb, 0
 
     def _end_replay(self, check_rng: bool = True) -> None:
-        where = f"checkpoint {self._ckpt.meta_path if self._ckpt else '?'}"
-        if check_rng and _jsonable(self.rng.bit_generator.state) != self._replay_meta["rng_state"]:
-            raise ValueError(f"{where} does not match this run: the generator state after "
-                             f"replaying {self.n_evals} evaluations differs from the recorded one")
-        self._rng_at_batch = self._replay_meta["rng_state"]
-        c = self._replay_meta["counters"]
-        self._eval_time = float(c["eval_time"])
-        self._elapsed0 = float(c["elapsed"])
+        replay = cast(Replay, self._replay)  # evaluate calls this only with a replay under way
+        self._rng_at_batch, self._eval_time, self._elapsed0 = replay.end(
+            _jsonable(self.rng.bit_generator.state), self.n_evals, check_rng)
         self._t0 = time.perf_counter()
 
     def verify_replayed_best(self) -> None:
-        """Re-evaluate the best point if its value came from the checkpoint, not the objective.
-
-        A digest shows that the files are as written, not that what was written is true: an
-        edited history re-signed with fresh digests would otherwise report a value nobody
-        computed. Costs one evaluation, outside the budget.
-        """
-        if self._replay is None or not 0 <= self._best < self._replay_n:
-            return
-        x = self._X_at(self._best)
-        try:
-            y = np.asarray(self._f(x[None, :]), dtype=np.float64).reshape(-1)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"re-evaluating the best point of checkpoint "
-                             f"{self._ckpt.meta_path if self._ckpt else '?'} failed: {exc}") \
-                from exc
-        v = float(y[0]) if y.size == 1 else np.nan
-        if np.isnan(v):
-            v = np.inf
-        if v != float(self._best_fun):
-            raise ValueError(
-                f"checkpoint {self._ckpt.meta_path if self._ckpt else '?'} does not match this "
-                f"run: its best point (evaluation {self._best}) re-evaluates to {v!r}, but the "
-                f"checkpoint records {float(self._best_fun)!r} (the checkpoint was edited, or "
-                "the objective changed since it was written)")
+        """Re-evaluate the best point if its value came from the checkpoint, not the objective
+        (`tuners.replay.Replay.verify_best`)."""
+        if self._replay is not None:
+            self._replay.verify_best(self._f, self._best, self._best_fun, self._X_at)
 
     def check_replay_done(self) -> None:
-        if self._replay is not None and self.n_evals < self._replay_n:
-            raise ValueError(f"checkpoint {self._ckpt.meta_path if self._ckpt else '?'} records "
-                             f"{self._replay_n} evaluations but this run ended after "
-                             f"{self.n_evals}: it is not the same run")
+        if self._replay is not None:
+            self._replay.check_done(self.n_evals)
 
     def history(self) -> History:
         d = self.dim
@@ -620,14 +578,16 @@ class Problem:
             "best": {"index": int(self._best), "fun": float(self._best_fun)},
             "finished": finished, "message": message, "written": time.time(),
         }
-        arrays = {"U": np.concatenate(self._U) if self._U else np.zeros((0, self.dim)),
-                  "X": h.x, "fun": h.fun, "is_bound": h.is_bound,
-                  "bound": np.concatenate(self._bnd) if self._bnd else np.zeros(0),
-                  "batch_sizes": np.array([len(v) for v in self._y], dtype=np.int64),
-                  "batch_time": h.time}
+        arrays: dict[str, np.ndarray] = {
+            "U": np.concatenate(self._U) if self._U else np.zeros((0, self.dim)),
+            "X": h.x, "fun": h.fun, "is_bound": h.is_bound,
+            "bound": np.concatenate(self._bnd) if self._bnd else np.zeros(0),
+            "batch_sizes": np.array([len(v) for v in self._y], dtype=np.int64),
+            "batch_time": h.time}
         for k, v in self.state.items():
             arrays[f"state_{k}"] = np.asarray(v)
-        self._ckpt.save(meta, arrays)
+        # evaluate and finish call this only with a checkpoint
+        cast(Checkpoint, self._ckpt).save(meta, arrays)
 
     def finish(self, message: str) -> None:
         if self._ckpt is not None:

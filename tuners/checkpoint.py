@@ -101,7 +101,9 @@ class Checkpoint:
         n = int(meta["counters"]["n_batches"])
         npz = self.directory / f"state-{n:06d}.npz"
         buf = io.BytesIO()
-        np.savez(buf, **arrays)
+        # numpy's stub declares a keyword ``allow_pickle: bool`` (numpy >= 2.1) that mypy matches
+        # the ``**dict[str, ndarray]`` against; no key here is ``allow_pickle``
+        np.savez(buf, **arrays)  # type: ignore[arg-type]
         data = buf.getvalue()
         _atomic_write(npz, lambda fh: fh.write(data))
         meta = {"format": FORMAT, "version": VERSION, **meta, "state_file": npz.name,

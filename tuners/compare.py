@@ -14,9 +14,10 @@ import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from tuners import registry as _registry
 from tuners.base import Progress, TuneResult
@@ -75,9 +76,11 @@ class Comparison:
     summary: dict[str, dict]
     p_values: dict[tuple[str, str], float]
     wall_time: float
-    pairwise: dict[tuple[str, str], dict] | None = None
+    # None means "compute from results": __post_init__ always sets pairwise and warnings, so
+    # they are typed as what they hold after construction
+    pairwise: dict[tuple[str, str], dict] = cast(dict, None)
     friedman: dict | None = None
-    warnings: list[str] | None = None
+    warnings: list[str] = cast(list, None)
 
     def __post_init__(self) -> None:
         if self.pairwise is None:
@@ -173,7 +176,7 @@ class Comparison:
 ALPHA = 0.05  # significance level of every test and interval here (two-sided, 95 %)
 
 
-def a12(a: Sequence[float], b: Sequence[float]) -> float:
+def a12(a: ArrayLike, b: ArrayLike) -> float:
     """Vargha-Delaney A12 for minimisation: P(a run of ``a`` beats one of ``b``) + P(tie) / 2.
 
     0.5: no difference; 1: every run of ``a`` reached a lower value than every run of ``b``.
@@ -191,7 +194,7 @@ def a12_magnitude(value: float) -> str:
         else "large"
 
 
-def holm(p: Sequence[float]) -> list[float]:
+def holm(p: ArrayLike) -> list[float]:
     """Holm's step-down adjustment of a family of p-values (Holm 1979), in the input order."""
     p = np.asarray(p, dtype=float)
     m = len(p)
@@ -231,7 +234,7 @@ def median_ci_min_runs(confidence: float = 1 - ALPHA) -> int:
     return n
 
 
-def median_ci(values: Sequence[float], seed: int = 0) -> tuple[float, float]:
+def median_ci(values: ArrayLike, seed: int = 0) -> tuple[float, float]:
     """95 % percentile-bootstrap interval of the median (scipy.stats.bootstrap, 9,999
     resamples, seeded so a report reproduces); ``(v, v)`` when all values are equal."""
     from scipy.stats import bootstrap

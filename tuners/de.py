@@ -55,6 +55,7 @@ class DifferentialEvolution(Tuner):
                  recombination: float = 0.7, init: str = "latinhypercube") -> None:
         self.strategy = _checks.choice("strategy", strategy, STRATEGIES)
         self.popsize = _checks.integer("popsize", popsize, 1)
+        self.mutation: float | tuple[float, float]
         if isinstance(mutation, (tuple, list)):
             if len(mutation) != 2:
                 raise ValueError(f"mutation must be a number or a pair (min, max), "

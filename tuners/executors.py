@@ -142,6 +142,7 @@ def make_executor(spec: str | None):
         n = 0
     if n < 1:
         raise ValueError(f"executor {spec!r}: the worker count after ':' must be an integer >= 1")
+    ex: Executor
     if name == "processes":
         ex = ProcessPoolExecutor(n, initializer=_single_threaded_numba)
         return ex, ex.shutdown

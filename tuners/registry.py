@@ -55,7 +55,7 @@ def _reserved(name: str) -> bool:
 
 
 def _plugins() -> dict[str, EntryPoint]:
-    out = {}
+    out: dict[str, EntryPoint] = {}
     for ep in entry_points(group=GROUP):
         if _reserved(ep.name) or ep.name in _registered:
             warnings.warn(f"entry point {ep.value!r} of group {GROUP!r} takes the name "

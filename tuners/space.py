@@ -13,7 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from tuners import _portable
+from tuners import _checks, _portable
 
 SCALES = ("linear", "log")
 
@@ -28,17 +28,19 @@ class Space:
         ``lower_i < upper_i``, all finite
     scale
         ``"linear"``, ``"log"``, or a sequence of d of those (``True``/``False`` are
-        accepted for log/linear, as in `fohflc_gym.params.Layout.log_scale`); a log
+        accepted for log/linear, as in `fohflc_gym.control.base.Layout.log_scale`); a log
         dimension needs ``lower_i > 0``
 
     Raises
     ------
     ValueError
-        for reversed, equal or non-finite bounds and for an unknown scale
+        for reversed, equal or non-finite bounds, bounds that are not real numbers (``str``,
+        ``bool``, ``complex``, ``None``: NumPy would cast them) and for an unknown scale
     """
 
-    def __init__(self, bounds, scale: str | Sequence = "linear") -> None:
-        b = np.array(bounds, dtype=np.float64, copy=True)
+    def __init__(self, bounds, scale: str | Sequence | np.ndarray = "linear") -> None:
+        # "0", True and 1j would be cast (or, for complex, fail naming nothing): refused by name
+        b = _checks.real_array("bounds", bounds, "pairs (lower, upper) of finite real numbers")
         if b.ndim != 2 or b.shape[1] != 2 or b.shape[0] < 1:
             raise ValueError(f"bounds must have shape (d, 2) with d >= 1, got {b.shape}")
         if not np.all(np.isfinite(b)):

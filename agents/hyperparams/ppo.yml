@@ -1,14 +1,17 @@
-# PPO on fohflc_gym/TwoLinkArm-v0, RL Baselines3 Zoo style (see agents/rl/config.py).
-# 8 arms in the native vector env, 512 steps each per rollout (about one 400-step episode).
-fohflc_gym/TwoLinkArm-v0:
+# PPO on fohflc_gym/TwoLinkArm-v0: an RL Baselines3 Zoo file, run unchanged by the Zoo and by
+# `fohflc train-rl` (the forms of the project's settings: agents/rl/config.py, docs/rl.md):
+#   python -m rl_zoo3.train --algo ppo --env fohflc_gym/TwoLinkArm-v0 \
+#       --gym-packages fohflc_gym --conf-file agents/hyperparams/ppo.yml
+# 8 arms, 512 steps each per rollout (about one 400-step episode).
+fohflc_gym/TwoLinkArm-v0: &direct
   n_timesteps: !!float 4e6
   policy: MlpPolicy
   n_envs: 8
   normalize: {norm_obs: false, norm_reward: true}
-  obs_asinh_scale:          # the agent sees asinh(obs / scale), per observation group
-    {e: 0.01, de: 0.1, q: 1.0, dq: 1.0, q_ref: 1.0, dq_ref: 1.0, ddq_ref: 1.0, t: 1.0}
   env_kwargs: {scenario: nominal, control_dt: 0.01, torque_limit: 20.0}
-  reward_scale: 100.0
+  # training rewards x100 (the episode return reported stays -COF)
+  vec_env_wrapper:
+    - agents.rl.vec_env.RewardScale: {scale: 100.0}
   n_steps: 512
   batch_size: 256
   n_epochs: 10
@@ -18,7 +21,15 @@ fohflc_gym/TwoLinkArm-v0:
   ent_coef: 0.0
   clip_range: 0.2
   max_grad_norm: 0.5
-  policy_kwargs: {net_arch: [64, 64], log_std_init: -1.0}
+  # asinh(obs / scale) inside the policy; scales per entry as in sac.yml
+  policy_kwargs: >-
+    dict(net_arch=[64, 64], log_std_init=-1.0,
+    features_extractor_class=get_class_by_name("agents.rl.features.AsinhObs"),
+    features_extractor_kwargs=dict(scale=[0.01, 0.01, 0.1, 0.1,
+    1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]))
 
-fohflc_gym/TwoLinkArm-v0/residual:
-  residual_scale: 5.0
+# Residual PPO (see sac.yml); the Zoo needs --gym-packages agents.rl.zoo for this env id.
+fohflc_agents/ResidualTwoLinkArm-v0:
+  <<: *direct
+  env_kwargs: {scenario: nominal, control_dt: 0.01, torque_limit: 20.0, base: fohflc,
+               residual_scale: 5.0}

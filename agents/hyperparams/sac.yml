@@ -1,17 +1,18 @@
-# SAC on fohflc_gym/TwoLinkArm-v0, RL Baselines3 Zoo style (see agents/rl/config.py for the keys
-# that differ from the Zoo: policy_kwargs/normalize are YAML mappings, reward_scale,
-# residual_scale, obs_asinh_scale).
+# SAC on fohflc_gym/TwoLinkArm-v0: an RL Baselines3 Zoo file, run unchanged by the Zoo and by
+# `fohflc train-rl` (the forms of the project's settings: agents/rl/config.py, docs/rl.md):
+#   python -m rl_zoo3.train --algo sac --env fohflc_gym/TwoLinkArm-v0 \
+#       --gym-packages fohflc_gym --conf-file agents/hyperparams/sac.yml
 # The env steps at control_dt = 10 ms (400 steps per 4 s episode); the physics still integrates
 # at sim_dt = 1e-4 s. Why 10 ms: see docs/rl.md ("Choice of control_dt").
-fohflc_gym/TwoLinkArm-v0:
+fohflc_gym/TwoLinkArm-v0: &direct
   n_timesteps: !!float 2e5
   policy: MlpPolicy
   n_envs: 1
   normalize: false
-  obs_asinh_scale:          # the agent sees asinh(obs / scale), per observation group
-    {e: 0.01, de: 0.1, q: 1.0, dq: 1.0, q_ref: 1.0, dq_ref: 1.0, ddq_ref: 1.0, t: 1.0}
   env_kwargs: {scenario: nominal, control_dt: 0.01, torque_limit: 20.0}
-  reward_scale: 100.0
+  # training rewards x100 (the episode return reported stays -COF)
+  vec_env_wrapper:
+    - agents.rl.vec_env.RewardScale: {scale: 100.0}
   learning_rate: !!float 7.3e-4
   buffer_size: 300000
   batch_size: 256
@@ -21,8 +22,21 @@ fohflc_gym/TwoLinkArm-v0:
   train_freq: 1
   gradient_steps: 1
   ent_coef: auto
-  policy_kwargs: {net_arch: [64, 64]}
+  # The agent sees asinh(obs / scale), the map inside the policy (its features extractor).
+  # One scale per observation entry: e1 e2 [rad], de1 de2 [rad/s], q, dq, q_ref, dq_ref,
+  # ddq_ref (2 each), t. The Zoo evaluates this string; fohflc train-rl reads it as data.
+  policy_kwargs: >-
+    dict(net_arch=[64, 64],
+    features_extractor_class=get_class_by_name("agents.rl.features.AsinhObs"),
+    features_extractor_kwargs=dict(scale=[0.01, 0.01, 0.1, 0.1,
+    1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]))
 
-# Merged over the section above by `fohflc train-rl --residual KIND`.
-fohflc_gym/TwoLinkArm-v0/residual:
-  residual_scale: 5.0
+# Residual SAC: a +-5 N m correction added to the torque of the FOHFLC tuned at 10 ms. The
+# settings above (YAML merge), on the residual env; `fohflc train-rl --residual KIND` reads
+# this section (KIND replaces base). In the Zoo:
+#   python -m rl_zoo3.train --algo sac --env fohflc_agents/ResidualTwoLinkArm-v0 \
+#       --gym-packages agents.rl.zoo --conf-file agents/hyperparams/sac.yml
+fohflc_agents/ResidualTwoLinkArm-v0:
+  <<: *direct
+  env_kwargs: {scenario: nominal, control_dt: 0.01, torque_limit: 20.0, base: fohflc,
+               residual_scale: 5.0}

@@ -8,7 +8,8 @@
     policy = load_learned("runs/sac/best_model.zip")                        # or "sac" (shipped)
     report = evaluate_policies(["sac", "residual-sac", "fohflc", "pid"], "all", "runs/cmp")
 
-Modules: `agents.rl.config` (Zoo-style YAML hyperparameters), `agents.rl.vec_env`
+Modules: `agents.rl.config` (the hyperparameters, RL Baselines3 Zoo files), `agents.rl.zoo`
+(the residual env id for the Zoo, Zoo runs turned into recorded zips), `agents.rl.vec_env`
 (the SB3 ``VecEnv`` adapter over the native vector env, residual control, reward scale;
 `agents.rl.vec_env.make_vec_env`, the env any SB3 algorithm trains on, with
 `agents.rl.features.asinh_policy_kwargs`, the observation map inside the policy),
@@ -16,7 +17,7 @@ Modules: `agents.rl.config` (Zoo-style YAML hyperparameters), `agents.rl.vec_env
 with tuned gains), `agents.rl.evaluation` (tables, comparison, plots),
 `agents.rl.tuning` (classical gains at the agents' ``control_dt``); the commands
 ``fohflc train-rl`` and ``fohflc evaluate`` are in the front end, `fohflc.rl`. Needs the
-``rl`` extra (stable-baselines3, torch, pyyaml; tensorboard optional). Zips written by
+``rl`` extra (stable-baselines3, torch, pyyaml, rl_zoo3; tensorboard optional). Zips written by
 ``train`` load without unpickling; learned policies evaluate in float64 by default
 (`agents.rl.mlp`): see `agents.rl.policies`.
 """

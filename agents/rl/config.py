@@ -1,50 +1,84 @@
-"""Hyperparameters in the style of RL Baselines3 Zoo: one YAML file per algorithm.
+"""Hyperparameters as RL Baselines3 Zoo files: one YAML file per algorithm, read by both tools.
 
-``agents/hyperparams/<algo>.yml`` holds a section per env id, Zoo style::
+``agents/hyperparams/<algo>.yml`` runs unchanged in the Zoo
+(``python -m rl_zoo3.train --algo sac --env fohflc_gym/TwoLinkArm-v0 --gym-packages fohflc_gym
+--conf-file agents/hyperparams/sac.yml``) and in ``fohflc train-rl --algo sac``. A file holds
+a section per env id::
 
-    fohflc_gym/TwoLinkArm-v0:
-      n_timesteps: !!float 1e5
+    fohflc_gym/TwoLinkArm-v0: &direct
+      n_timesteps: !!float 2e5
       policy: MlpPolicy
       n_envs: 1
-      normalize: {norm_obs: true, norm_reward: false}
-      env_kwargs: {control_dt: 0.01, torque_limit: 20.0}
-      policy_kwargs: {net_arch: [256, 256]}
+      normalize: false
+      env_kwargs: {scenario: nominal, control_dt: 0.01, torque_limit: 20.0}
+      vec_env_wrapper:
+        - agents.rl.vec_env.RewardScale: {scale: 100.0}
+      policy_kwargs: >-
+        dict(net_arch=[64, 64],
+        features_extractor_class=get_class_by_name("agents.rl.features.AsinhObs"),
+        features_extractor_kwargs=dict(scale=[0.01, 0.01, 0.1, 0.1, 1.0, ...]))
       learning_rate: !!float 7.3e-4
       ...
 
-    fohflc_gym/TwoLinkArm-v0/residual:     # merged over the section above with --residual
-      residual_scale: 5.0
+    fohflc_agents/ResidualTwoLinkArm-v0:   # residual RL: the section above, merged by YAML,
+      <<: *direct                          # with the residual env's arguments
+      env_kwargs: {scenario: nominal, control_dt: 0.01, torque_limit: 20.0, base: fohflc,
+                   residual_scale: 5.0}
 
-Differences from the Zoo, on purpose:
+The settings fohflc-gym adds to SB3 take the Zoo's own forms:
 
-- ``policy_kwargs`` and ``normalize`` are YAML mappings, never Python strings (the Zoo ``eval``\\ s
-  them; a hyperparameter file should not run code). ``activation_fn`` is a name
-  (``relu``, ``tanh``, ``elu``, ``leaky_relu``, ``gelu``); ``normalize: true`` means
-  ``{norm_obs: true, norm_reward: true}`` as in the Zoo.
-- ``reward_scale`` (fohflc-gym): training rewards are multiplied by it. The env's reward is
-  ``-∫|e| dt`` over one step (about 1e-4 for a good controller at 10 ms), far below the
-  entropy bonus of SAC's initial temperature; a constant factor does not change the optimal
-  policy. Evaluation (``EvalCallback``, ``fohflc evaluate``) always reports the unscaled return,
-  i.e. ``-COF``.
-- ``residual_scale`` (fohflc-gym, residual agents only): the agent's action is a correction in
-  ``[-residual_scale, residual_scale]`` N m added to the base controller's torque.
-- ``obs_asinh_scale`` (fohflc-gym): ``{e: 0.01, de: 0.1, q: 1, ...}``, one scale per observation
-  group; the agent sees ``asinh(obs / scale)`` (see `agents.rl.vec_env.AsinhObservation`
-  for why running normalisation alone fails on this task). The map is the policy's features
-  extractor (`agents.rl.features.AsinhObs`), so a saved model is self-contained; it
-  cannot be combined with ``normalize.norm_obs`` (reward normalisation is fine).
+- **Training reward scale** [-]: ``vec_env_wrapper: [{agents.rl.vec_env.RewardScale: {scale:
+  100.0}}]``. The env's reward is ``-∫|e| dt`` over one step (about 1e-4 rad s for a good
+  controller at 10 ms), far below the entropy bonus of SAC's initial temperature; a constant
+  factor does not change the optimal policy. The wrapper sits outside the monitor, so episode
+  returns (``EvalCallback``, ``fohflc evaluate``, the Zoo's ``evaluations.npz``) stay ``-COF``.
+- **Observation map**: the asinh map is the policy's features extractor
+  (`agents.rl.features.AsinhObs`), given in ``policy_kwargs`` as the Zoo's Python string with
+  one scale per observation entry (e [rad], de [rad/s], q, dq, q_ref, dq_ref, ddq_ref, t; the
+  same within a group). The agent sees ``asinh(obs / scale)``; see
+  `agents.rl.vec_env.AsinhObservation` for why running normalisation alone fails here. The
+  map cannot be combined with ``normalize.norm_obs`` (reward normalisation is fine).
+- **Residual RL**: the env id ``fohflc_agents/ResidualTwoLinkArm-v0``
+  (`agents.rl.zoo.ResidualTwoLinkArmEnv`, registered by ``--gym-packages agents.rl.zoo``) with
+  ``env_kwargs`` ``base`` (the controller kind), ``base_gains`` (``"tuned"``, ``"paper"`` or a
+  gains file; default ``"tuned"``) and ``residual_scale`` (the correction bound [N m]).
+  ``fohflc train-rl --residual KIND`` reads this section; its ``--residual KIND`` replaces
+  ``base``, and ``--residual-gains`` (when given) ``base_gains``.
+- **Action noise** (TD3): the Zoo's ``noise_type`` (``normal``, ``ornstein-uhlenbeck``) and
+  ``noise_std``, the noise's standard deviation in the action's units [N m] (the Zoo's meaning;
+  2.0 N m is 0.1 of the 20 N m torque bound).
+
+**No Python is evaluated.** The Zoo ``eval``\\ s ``policy_kwargs`` (and a string
+``normalize``); this loader parses those strings with `ast` and accepts only data: numbers,
+strings, lists, ``dict(key=value, ...)``, ``nn.ReLU`` and the other activations of
+`ACTIVATIONS` (``nn.Tanh``, ``nn.ELU``, ``nn.LeakyReLU``, ``nn.GELU``), and
+``get_class_by_name("...")`` of a name in `ZOO_CLASSES`. Anything else (a call, an import, an
+attribute outside that list) is a ``ValueError`` naming it, before anything runs. The Zoo keys
+that would import other code (``env_wrapper``, ``callback``, a ``vec_env_wrapper`` other than
+``RewardScale``, a dotted ``policy``) are refused likewise.
+
+**Earlier project files** still load: ``policy_kwargs`` as a YAML mapping (``activation_fn`` by
+name), and the project-only keys ``reward_scale``, ``obs_asinh_scale`` (``{group: scale}``),
+``residual_scale`` and a ``fohflc_gym/TwoLinkArm-v0/residual`` section merged over the main
+one; the Zoo refuses those files (it passes unknown keys to the algorithm). A run's
+``config.yml`` and every zip's record keep that form.
 """
 
 from __future__ import annotations
 
+import ast
 import copy
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from fohflc_gym.control import KINDS
 
 ENV_ID = "fohflc_gym/TwoLinkArm-v0"
+#: The residual agents' env id (registered by `agents.rl.zoo`) and so their section's name.
+RESIDUAL_ENV_ID = "fohflc_agents/ResidualTwoLinkArm-v0"
+#: The project-only residual section of earlier files, merged over the main section.
 RESIDUAL_SUFFIX = "/residual"
 ALGOS = ("sac", "td3", "ppo")
 #: Base controllers of residual agents: every registered controller kind (a live view).
@@ -53,8 +87,22 @@ HYPERPARAMS_DIR = Path(__file__).resolve().parent.parent / "hyperparams"
 
 # Keys of a section that are not keyword arguments of the SB3 algorithm.
 SPECIAL_KEYS = ("n_timesteps", "policy", "n_envs", "normalize", "env_kwargs", "policy_kwargs",
-                "reward_scale", "residual_scale", "noise_type", "noise_std", "obs_asinh_scale")
+                "vec_env_wrapper", "reward_scale", "residual_scale", "noise_type", "noise_std",
+                "obs_asinh_scale")
 ACTIVATIONS = ("relu", "tanh", "elu", "leaky_relu", "gelu")
+#: The Zoo's names of the activations (``nn`` is ``torch.nn`` in the Zoo's ``eval``).
+ZOO_ACTIVATIONS = {"nn.ReLU": "relu", "nn.Tanh": "tanh", "nn.ELU": "elu",
+                   "nn.LeakyReLU": "leaky_relu", "nn.GELU": "gelu"}
+#: The classes a file may name with ``get_class_by_name("...")`` (in ``policy_kwargs``).
+ASINH_EXTRACTOR = "agents.rl.features.AsinhObs"
+ZOO_CLASSES = (ASINH_EXTRACTOR,)
+#: The one ``vec_env_wrapper`` fohflc train-rl understands: the training reward scale.
+REWARD_SCALE_WRAPPER = "agents.rl.vec_env.RewardScale"
+#: Arguments of the residual env (``fohflc_agents/ResidualTwoLinkArm-v0``) beside the arm's.
+RESIDUAL_ENV_KEYS = ("base", "base_gains", "residual_scale")
+#: Zoo keys that import code of their own; fohflc train-rl builds its own env stack.
+UNSUPPORTED_ZOO_KEYS = ("env_wrapper", "callback", "frame_stack", "monitor_kwargs")
+DEFAULT_RESIDUAL_SCALE = 5.0
 
 
 @dataclass
@@ -66,7 +114,7 @@ class Hyperparams:
     algo
         ``"sac"``, ``"td3"`` or ``"ppo"``
     n_timesteps
-        default training length
+        default training length [env steps]
     policy
         SB3 policy name (``"MlpPolicy"``)
     n_envs
@@ -74,24 +122,32 @@ class Hyperparams:
     normalize
         ``VecNormalize`` keyword arguments, or None for none
     env_kwargs
-        keyword arguments of ``gym.make`` (``control_dt``, ``torque_limit``, ...)
+        keyword arguments of ``gym.make(ENV_ID)`` (``control_dt`` [s], ``torque_limit``
+        [N m], ...); the residual env's own arguments are taken out into the fields below
     policy_kwargs
-        SB3 ``policy_kwargs`` (``activation_fn`` as a name)
+        SB3 ``policy_kwargs`` (``activation_fn`` as a name; the features extractor is
+        ``obs_asinh_scale``)
     reward_scale
-        factor on training rewards
+        factor on training rewards [-]
     residual_scale
         bound of the residual correction [N m]
     noise_type
         action noise for off-policy algorithms: None, ``"normal"`` or
         ``"ornstein-uhlenbeck"``
     noise_std
-        its standard deviation, as a fraction of the action bound
+        its standard deviation [N m] (the Zoo's meaning: in the action's units)
     obs_asinh_scale
         ``{group: scale}`` of the asinh observation map, or None
     algo_kwargs
         every other key, passed to the SB3 algorithm
     source
         the file (and section) it came from
+    residual_base
+        the residual env's ``base`` (a controller kind), None if the section has none;
+        ``fohflc train-rl --residual KIND`` replaces it
+    residual_gains
+        the residual env's ``base_gains`` (``"tuned"``, ``"paper"`` or a gains file), None if
+        the section has none (then ``"tuned"``)
     """
 
     algo: str
@@ -102,15 +158,25 @@ class Hyperparams:
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     policy_kwargs: dict[str, Any] = field(default_factory=dict)
     reward_scale: float = 1.0
-    residual_scale: float = 5.0
+    residual_scale: float = DEFAULT_RESIDUAL_SCALE
     noise_type: str | None = None
     noise_std: float = 0.1
     obs_asinh_scale: dict[str, float] | None = None
     algo_kwargs: dict[str, Any] = field(default_factory=dict)
     source: str = ""
+    residual_base: str | None = None
+    residual_gains: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        """The section in YAML form (what ``config.yml`` of a run records)."""
+        """The section in the project's own form (what a run's ``config.yml`` and every zip's
+        record hold; `parse_section` reads it back).
+
+        Returns
+        -------
+        dict
+            the YAML mapping, with ``reward_scale``, ``obs_asinh_scale`` and
+            ``residual_scale`` as plain keys
+        """
         d: dict[str, Any] = {"n_timesteps": self.n_timesteps, "policy": self.policy,
                              "n_envs": self.n_envs,
                              "normalize": copy.deepcopy(self.normalize) or False,
@@ -126,9 +192,16 @@ class Hyperparams:
         return d
 
     def sb3_policy_kwargs(self) -> dict[str, Any]:
-        """``policy_kwargs`` with ``activation_fn`` turned into the torch class and, with
-        ``obs_asinh_scale``, the asinh map as the policy's features extractor
-        (`agents.rl.features.AsinhObs`), so that a saved model is self-contained."""
+        """``policy_kwargs`` for the SB3 algorithm.
+
+        Returns
+        -------
+        dict
+            ``policy_kwargs`` with ``activation_fn`` turned into the torch class and, with
+            ``obs_asinh_scale``, the asinh map as the policy's features extractor
+            (`agents.rl.features.AsinhObs`, one scale per observation entry), so that a saved
+            model is self-contained -- the same object the Zoo builds from the file's string
+        """
         kw = copy.deepcopy(self.policy_kwargs)
         name = kw.get("activation_fn")
         if name is not None:
@@ -144,7 +217,18 @@ class Hyperparams:
 
 
 def activation_class(name: str):
-    """The torch activation class of a name in `ACTIVATIONS`."""
+    """The torch activation class of a name in `ACTIVATIONS`.
+
+    Parameters
+    ----------
+    name
+        ``"relu"``, ``"tanh"``, ``"elu"``, ``"leaky_relu"`` or ``"gelu"``
+
+    Returns
+    -------
+    type
+        the ``torch.nn`` module class
+    """
     import torch.nn as nn
 
     classes = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU, "leaky_relu": nn.LeakyReLU,
@@ -176,7 +260,186 @@ def algo_class(algo: str):
     return {"sac": SAC, "td3": TD3, "ppo": PPO}[check_algo(algo)]
 
 
+# -- the Zoo's Python strings, read as data ------------------------------------------------------
+
+@dataclass(frozen=True)
+class ZooName:
+    """A name a Zoo string refers to: an activation (``nn.ReLU``) or a class of
+    `ZOO_CLASSES` (``get_class_by_name("agents.rl.features.AsinhObs")``), not imported.
+
+    Parameters
+    ----------
+    name
+        the dotted name as written
+    """
+
+    name: str
+
+
+_ALLOWED = ("numbers, strings, True/False/None, lists, {...}, dict(key=value, ...), "
+            f"{', '.join(ZOO_ACTIVATIONS)} and get_class_by_name(NAME) with NAME one of "
+            f"{list(ZOO_CLASSES)}")
+
+
+def _dotted(node: ast.AST) -> str | None:
+    if isinstance(node, ast.Name):
+        return node.id
+    if isinstance(node, ast.Attribute):
+        head = _dotted(node.value)
+        return None if head is None else f"{head}.{node.attr}"
+    return None
+
+
+def _data(node: ast.AST, where: str) -> Any:
+    if isinstance(node, ast.Constant) and (node.value is None or
+                                           isinstance(node.value, (bool, int, float, str))):
+        return node.value
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)) \
+            and isinstance(node.operand, ast.Constant) \
+            and type(node.operand.value) in (int, float):
+        v = cast(float, node.operand.value)  # an int or a float: its type is checked above
+        return -v if isinstance(node.op, ast.USub) else v
+    if isinstance(node, (ast.List, ast.Tuple)):
+        return [_data(e, where) for e in node.elts]
+    if isinstance(node, ast.Dict) and all(isinstance(k, ast.Constant) and
+                                          isinstance(k.value, str) for k in node.keys):
+        keys = cast(list[ast.Constant], node.keys)  # str constants, checked above (no ``**``)
+        return {k.value: _data(v, where) for k, v in zip(keys, node.values, strict=True)}
+    if isinstance(node, ast.Call):
+        func = _dotted(node.func)
+        if func == "dict" and not node.args and all(k.arg is not None for k in node.keywords):
+            return {k.arg: _data(k.value, where) for k in node.keywords}
+        if func == "get_class_by_name" and len(node.args) == 1 and not node.keywords \
+                and isinstance(node.args[0], ast.Constant) \
+                and node.args[0].value in ZOO_CLASSES:
+            return ZooName(node.args[0].value)
+    elif (name := _dotted(node)) in ZOO_ACTIVATIONS:
+        return ZooName(name)
+    raise ValueError(f"{where}: {ast.unparse(node)!r} is not allowed; fohflc-gym reads the "
+                     f"Zoo's Python strings as data without evaluating them and accepts "
+                     f"{_ALLOWED}")
+
+
+def zoo_expression(text: str, where: str = "") -> Any:
+    """The value of a Zoo hyperparameter string (``"dict(net_arch=[64, 64], ...)"``), parsed
+    as data; nothing is evaluated or imported.
+
+    Parameters
+    ----------
+    text
+        the string, as the Zoo would ``eval`` it
+    where
+        the file and key, for error messages
+
+    Returns
+    -------
+    Any
+        numbers, strings, lists and dicts as Python data; activations and the classes of
+        `ZOO_CLASSES` as `ZooName`
+
+    Raises
+    ------
+    ValueError
+        a syntax error, or anything but the data listed in the module docstring (named)
+    """
+    try:
+        tree = ast.parse(text.strip(), mode="eval")
+    except SyntaxError as exc:
+        raise ValueError(f"{where}: not a Python expression the Zoo could read ({exc.msg}): "
+                         f"{text!r}") from None
+    return _data(tree.body, where)
+
+
+def _asinh_groups(scale: Any, where: str) -> dict[str, float]:
+    """``AsinhObs``'s per-entry scales -> ``{group: scale}`` (one value per group)."""
+    from agents.rl.vec_env import OBS_GROUPS, asinh_scales
+
+    n = sum(len(v) for v in OBS_GROUPS.values())
+    if not isinstance(scale, list) or len(scale) != n or not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in scale):
+        raise ValueError(f"{where}: features_extractor_kwargs.scale must be a list of {n} "
+                         f"numbers, one per observation entry, got {scale!r}")
+    groups: dict[str, float] = {}
+    for name, idx in OBS_GROUPS.items():
+        values = {float(scale[i]) for i in idx}
+        if len(values) != 1:
+            raise ValueError(f"{where}: features_extractor_kwargs.scale must be the same for "
+                             f"the entries {list(idx)} of observation group {name!r}, got "
+                             f"{[scale[i] for i in idx]}")
+        groups[name] = values.pop()
+    try:
+        asinh_scales(groups)
+    except ValueError as exc:
+        raise ValueError(f"{where}: {exc}") from None
+    return groups
+
+
+def _policy_kwargs(value: Any, where: str) -> tuple[dict[str, Any], dict[str, float] | None]:
+    """``policy_kwargs`` (a mapping or the Zoo's string) -> (plain kwargs, asinh groups)."""
+    if isinstance(value, str):
+        value = zoo_expression(value, f"{where}: policy_kwargs")
+    if not isinstance(value, dict):
+        raise ValueError(f"{where}: policy_kwargs must be a YAML mapping or the Zoo's string "
+                         f"\"dict(...)\", got {value!r}")
+    kw = dict(value)
+    act = kw.get("activation_fn")
+    if isinstance(act, ZooName):
+        if act.name not in ZOO_ACTIVATIONS:
+            raise ValueError(f"{where}: policy_kwargs.activation_fn must be one of "
+                             f"{list(ZOO_ACTIVATIONS)}, got {act.name}")
+        kw["activation_fn"] = ZOO_ACTIVATIONS[act.name]
+    elif act is not None and act not in ACTIVATIONS:
+        raise ValueError(f"{where}: policy_kwargs.activation_fn must be one of {ACTIVATIONS}, "
+                         f"got {act!r}")
+    fe = kw.pop("features_extractor_class", None)
+    fe_kw = kw.pop("features_extractor_kwargs", None)
+    for k, v in kw.items():
+        if isinstance(v, ZooName):
+            raise ValueError(f"{where}: policy_kwargs.{k} = {v.name} is not supported; names "
+                             "are allowed in activation_fn and features_extractor_class only")
+    if fe is None:
+        if fe_kw is not None:
+            raise ValueError(f"{where}: policy_kwargs.features_extractor_kwargs without "
+                             "features_extractor_class")
+        return kw, None
+    if not (isinstance(fe, ZooName) and fe.name == ASINH_EXTRACTOR):
+        raise ValueError(f"{where}: policy_kwargs.features_extractor_class must be "
+                         f"get_class_by_name(\"{ASINH_EXTRACTOR}\"), got {fe!r}")
+    if not isinstance(fe_kw, dict) or set(fe_kw) != {"scale"}:
+        raise ValueError(f"{where}: features_extractor_kwargs of {ASINH_EXTRACTOR} must be "
+                         f"dict(scale=[...]), got {fe_kw!r}")
+    return kw, _asinh_groups(fe_kw["scale"], where)
+
+
+def _reward_scale(value: Any, where: str) -> float:
+    """The ``scale`` of a ``vec_env_wrapper`` that is exactly the `REWARD_SCALE_WRAPPER`."""
+    items = value if isinstance(value, list) else [value]
+    if len(items) != 1:
+        raise ValueError(f"{where}: vec_env_wrapper must be the one wrapper "
+                         f"{REWARD_SCALE_WRAPPER} (fohflc train-rl builds the rest of its env "
+                         f"stack itself), got {value!r}")
+    item = items[0]
+    name, kwargs = (item, {}) if isinstance(item, str) else \
+        next(iter(item.items())) if isinstance(item, dict) and len(item) == 1 else (None, None)
+    if name != REWARD_SCALE_WRAPPER or not isinstance(kwargs, dict) or set(kwargs) != {"scale"}:
+        raise ValueError(f"{where}: vec_env_wrapper must be [{{{REWARD_SCALE_WRAPPER}: "
+                         f"{{scale: FACTOR}}}}] (the training reward scale), got {value!r}")
+    return _positive(kwargs["scale"], "vec_env_wrapper scale", where)
+
+
+def _positive(value: Any, name: str, where: str, unit: str = "") -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        v = math.nan
+    if isinstance(value, bool) or not (math.isfinite(v) and v > 0):
+        raise ValueError(f"{where}: {name} must be a finite number > 0{unit}, got {value!r}")
+    return v
+
+
 def _normalize(value: Any, where: str) -> dict[str, Any] | None:
+    if isinstance(value, str):
+        value = zoo_expression(value, f"{where}: normalize")
     if value in (None, False):
         return None
     if value is True:
@@ -192,6 +455,12 @@ def _normalize(value: Any, where: str) -> dict[str, Any] | None:
                      f"arguments, got {value!r}")
 
 
+def _one_of(section: dict[str, Any], zoo_key: str, own_key: str, where: str) -> None:
+    if zoo_key in section and own_key in section:
+        raise ValueError(f"{where}: give {own_key} once: either as {zoo_key} (the Zoo's form) "
+                         f"or as {own_key} (fohflc-gym's earlier form), not both")
+
+
 def parse_section(algo: str, section: dict[str, Any], source: str = "") -> Hyperparams:
     """Build `Hyperparams` from one YAML section, checking every special key.
 
@@ -200,14 +469,32 @@ def parse_section(algo: str, section: dict[str, Any], source: str = "") -> Hyper
     algo
         algorithm name
     section
-        the mapping under the env id
+        the mapping under the env id, in the Zoo's form or the project's earlier one (see the
+        module docstring)
     source
         where it came from, for error messages
+
+    Returns
+    -------
+    Hyperparams
+        the settings, the Zoo's forms translated (``vec_env_wrapper`` -> ``reward_scale``,
+        the features extractor -> ``obs_asinh_scale``, the residual env's ``env_kwargs`` ->
+        ``residual_scale``, ``residual_base``, ``residual_gains``)
+
+    Raises
+    ------
+    ValueError
+        a missing ``n_timesteps``, a value out of range, a Zoo string that is not plain data,
+        a Zoo key fohflc train-rl does not support, a setting given in both forms (all named)
     """
     check_algo(algo)
     if not isinstance(section, dict):
         raise ValueError(f"{source}: the {ENV_ID} section must be a mapping")
     s = copy.deepcopy(section)
+    for key in UNSUPPORTED_ZOO_KEYS:
+        if key in s:
+            raise ValueError(f"{source}: {key} is a Zoo key that fohflc train-rl does not "
+                             "support (it builds its own env stack and callbacks)")
     try:
         n_timesteps = int(float(s.pop("n_timesteps")))
     except KeyError:
@@ -215,20 +502,47 @@ def parse_section(algo: str, section: dict[str, Any], source: str = "") -> Hyper
     n_envs = int(s.pop("n_envs", 1))
     if n_envs < 1:
         raise ValueError(f"{source}: n_envs must be >= 1, got {n_envs}")
+    policy = str(s.pop("policy", "MlpPolicy"))
+    if "." in policy:
+        raise ValueError(f"{source}: policy must be an SB3 policy name such as MlpPolicy, got "
+                         f"{policy!r} (fohflc train-rl imports no policy class from a file)")
     env_kwargs = s.pop("env_kwargs", None) or {}
-    policy_kwargs = s.pop("policy_kwargs", None) or {}
-    for name, v in (("env_kwargs", env_kwargs), ("policy_kwargs", policy_kwargs)):
-        if not isinstance(v, dict):
-            raise ValueError(f"{source}: {name} must be a YAML mapping (not a Python string), "
-                             f"got {v!r}")
-    act = policy_kwargs.get("activation_fn")
-    if act is not None and act not in ACTIVATIONS:
-        raise ValueError(f"{source}: policy_kwargs.activation_fn must be one of {ACTIVATIONS}, "
-                         f"got {act!r}")
+    if not isinstance(env_kwargs, dict):
+        raise ValueError(f"{source}: env_kwargs must be a YAML mapping, got {env_kwargs!r}")
+    env_kwargs = dict(env_kwargs)
+    policy_kwargs, fe_asinh = _policy_kwargs(s.pop("policy_kwargs", None) or {}, source)
+
+    _one_of(s, "vec_env_wrapper", "reward_scale", source)
+    reward_scale = _reward_scale(s.pop("vec_env_wrapper"), source) if "vec_env_wrapper" in s \
+        else _positive(s.pop("reward_scale", 1.0), "reward_scale", source)
+
+    if "residual_scale" in s and "residual_scale" in env_kwargs:
+        raise ValueError(f"{source}: give residual_scale once: in env_kwargs (the residual "
+                         "env's argument) or as a key of its own (fohflc-gym's earlier form)")
+    residual_scale = _positive(env_kwargs.pop("residual_scale", s.pop(
+        "residual_scale", DEFAULT_RESIDUAL_SCALE)), "residual_scale", source, " N m")
+    base = env_kwargs.pop("base", None)
+    if base is not None and base not in RESIDUAL_BASES:
+        raise ValueError(f"{source}: env_kwargs.base must be a controller kind, one of "
+                         f"{list(RESIDUAL_BASES)}, got {base!r}")
+    gains = env_kwargs.pop("base_gains", None)
+    if gains is not None and not isinstance(gains, str):
+        raise ValueError(f"{source}: env_kwargs.base_gains must be 'tuned', 'paper' or a "
+                         f"gains file, got {gains!r}")
+
     noise_type = s.pop("noise_type", None)
     if noise_type not in (None, "normal", "ornstein-uhlenbeck"):
         raise ValueError(f"{source}: noise_type must be normal or ornstein-uhlenbeck, got "
                          f"{noise_type!r}")
+    if noise_type is not None and "noise_std" not in s:
+        raise ValueError(f"{source}: noise_type needs noise_std, the noise's standard "
+                         "deviation in N m (as in the Zoo)")
+    noise_std = _positive(s.pop("noise_std", 0.1), "noise_std", source, " N m")
+
+    if "obs_asinh_scale" in s and fe_asinh is not None:
+        raise ValueError(f"{source}: give the asinh map once: as policy_kwargs' "
+                         "features_extractor_class (the Zoo's form) or as obs_asinh_scale "
+                         "(fohflc-gym's earlier form), not both")
     asinh = s.pop("obs_asinh_scale", None)
     if asinh is not None:
         from agents.rl.vec_env import asinh_scales
@@ -240,30 +554,25 @@ def parse_section(algo: str, section: dict[str, Any], source: str = "") -> Hyper
             asinh_scales(asinh)
         except ValueError as exc:
             raise ValueError(f"{source}: {exc}") from None
-        norm = _normalize(s.get("normalize"), source)
-        if norm and norm.get("norm_obs", True):
-            raise ValueError(f"{source}: obs_asinh_scale and normalize.norm_obs cannot be "
-                             "combined: the asinh map is part of the policy (its features "
-                             "extractor) and would see normalised observations; use one of them")
-    hp = Hyperparams(
-        algo=algo, n_timesteps=n_timesteps, policy=str(s.pop("policy", "MlpPolicy")),
-        n_envs=n_envs, normalize=_normalize(s.pop("normalize", None), source),
-        env_kwargs=dict(env_kwargs), policy_kwargs=dict(policy_kwargs),
-        reward_scale=float(s.pop("reward_scale", 1.0)),
-        residual_scale=float(s.pop("residual_scale", 5.0)),
-        noise_type=noise_type, noise_std=float(s.pop("noise_std", 0.1)),
-        obs_asinh_scale=None if asinh is None else {k: float(v) for k, v in asinh.items()},
-        algo_kwargs=s, source=source)
-    if not hp.reward_scale > 0:
-        raise ValueError(f"{source}: reward_scale must be > 0, got {hp.reward_scale}")
-    if not hp.residual_scale > 0:
-        raise ValueError(f"{source}: residual_scale must be > 0 N m, got {hp.residual_scale}")
-    return hp
+        asinh = {k: float(v) for k, v in asinh.items()}
+    else:
+        asinh = fe_asinh
+    normalize = _normalize(s.pop("normalize", None), source)
+    if asinh is not None and normalize and normalize.get("norm_obs", True):
+        raise ValueError(f"{source}: the asinh observation map and normalize.norm_obs cannot "
+                         "be combined: the map is part of the policy (its features extractor) "
+                         "and would see normalised observations; use one of them")
+    return Hyperparams(
+        algo=algo, n_timesteps=n_timesteps, policy=policy, n_envs=n_envs, normalize=normalize,
+        env_kwargs=env_kwargs, policy_kwargs=policy_kwargs, reward_scale=reward_scale,
+        residual_scale=residual_scale, noise_type=noise_type, noise_std=noise_std,
+        obs_asinh_scale=asinh, algo_kwargs=s, source=source, residual_base=base,
+        residual_gains=gains)
 
 
 def load_hyperparams(algo: str, path: str | Path | None = None,
                      residual: bool = False) -> Hyperparams:
-    """Read the hyperparameters of ``algo`` for ``TwoLinkArm-v0``.
+    """Read the hyperparameters of ``algo`` for ``TwoLinkArm-v0`` or its residual variant.
 
     Parameters
     ----------
@@ -272,7 +581,20 @@ def load_hyperparams(algo: str, path: str | Path | None = None,
     path
         a YAML file; default ``agents/hyperparams/<algo>.yml``
     residual
-        merge the ``fohflc_gym/TwoLinkArm-v0/residual`` section over the main one
+        read the residual agents' section: ``fohflc_agents/ResidualTwoLinkArm-v0`` (complete
+        in itself; the shipped files merge the main one in with YAML's ``<<``), else an
+        earlier file's ``fohflc_gym/TwoLinkArm-v0/residual`` merged over the main section, else
+        the main section alone
+
+    Returns
+    -------
+    Hyperparams
+        the section's settings (`parse_section`)
+
+    Raises
+    ------
+    ValueError
+        unknown algorithm, a missing file or section, or a bad section (named)
     """
     import yaml
 
@@ -282,11 +604,14 @@ def load_hyperparams(algo: str, path: str | Path | None = None,
         raise ValueError(f"hyperparameter file {path} does not exist")
     with open(path) as fh:
         data = yaml.safe_load(fh) or {}
-    if ENV_ID not in data:
-        raise ValueError(f"{path} has no {ENV_ID!r} section (found: {sorted(data)})")
-    section = dict(data[ENV_ID])
+    if not isinstance(data, dict) or ENV_ID not in data:
+        found = sorted(data) if isinstance(data, dict) else type(data).__name__
+        raise ValueError(f"{path} has no {ENV_ID!r} section (found: {found})")
+    if residual and RESIDUAL_ENV_ID in data:
+        return parse_section(algo, data[RESIDUAL_ENV_ID], f"{path}[{RESIDUAL_ENV_ID}]")
+    section = data[ENV_ID]
     source = f"{path}[{ENV_ID}]"
     if residual and ENV_ID + RESIDUAL_SUFFIX in data:
-        section.update(data[ENV_ID + RESIDUAL_SUFFIX] or {})
+        section = {**section, **(data[ENV_ID + RESIDUAL_SUFFIX] or {})}
         source = f"{path}[{ENV_ID}{RESIDUAL_SUFFIX}]"
     return parse_section(algo, section, source)

@@ -28,7 +28,7 @@ import re
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -36,16 +36,18 @@ from agents import POLICIES
 from agents.rl.config import ENV_ID
 from agents.rl.policies import (
     DEFAULT_AGENT_CONTROL_DT,
+    SHIPPED,
     LearnedPolicy,
     classical_policy,
     is_model_spec,
     load_learned,
     read_gains,
 )
-from fohflc_gym.control import get_kind
-from fohflc_gym.envs._arm_config import DEFAULT_TORQUE_LIMIT
+from fohflc_gym import validation as check
+from fohflc_gym.policy import Policy
 from fohflc_gym.provenance import display_path, prepare_out, provenance, write_json
 from fohflc_gym.scenarios import SCENARIOS, get_scenario
+from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
 
 COLUMNS = ("scenario", "iae1", "iae2", "cof", "peak_torque1", "peak_torque2", "diverged")
 PLOTS = ("none", "nominal", "all")
@@ -70,7 +72,7 @@ class Entry:
     """
 
     label: str
-    policy: Any
+    policy: Policy
     timing: str
     reference: bool = False
     description: str = ""
@@ -133,7 +135,8 @@ def resolve(policies: list[str], control_dt: float | None = None, gains: str = "
             gains_files: list[str] | tuple[str, ...] = (), continuous_reference: bool = True,
             torque_limit: float = DEFAULT_TORQUE_LIMIT, precision: str = "float64",
             trust_pickle: bool = False,
-            labels: list[str] | tuple[str, ...] | None = None) -> tuple[list[Entry], float]:
+            labels: list[str] | tuple[str, ...] | None = None,
+            trust_edited_record: bool = False) -> tuple[list[Entry], float]:
     """Turn policy specs into comparison entries and fix the common ``control_dt``.
 
     Parameters
@@ -160,6 +163,9 @@ def resolve(policies: list[str], control_dt: float | None = None, gains: str = "
     labels
         names of the learned policies' columns, in order (default: their names,
         file stems, or a best model's folder)
+    trust_edited_record
+        load records that do not match their SHA-256 digest, with a warning
+        (`agents.rl.policies.load_learned`)
     """
     if not policies:
         raise ValueError("give at least one policy")
@@ -174,7 +180,8 @@ def resolve(policies: list[str], control_dt: float | None = None, gains: str = "
     for spec, label in zip(policies, all_labels, strict=False):
         if is_model_spec(spec):
             learned.append(load_learned(spec, label, control_dt, precision=precision,
-                                        trust_pickle=trust_pickle))
+                                        trust_pickle=trust_pickle,
+                                        trust_edited_record=trust_edited_record))
     dts = {round(p.control_dt, 12) for p in learned}
     if len(dts) > 1:
         raise ValueError(f"the learned policies were trained at different control_dt "
@@ -216,13 +223,24 @@ def resolve(policies: list[str], control_dt: float | None = None, gains: str = "
             ref = classical_policy(spec, None, "paper", torque_limit)
             refs.append(Entry(f"{spec} (continuous)", ref, "continuous", reference=True,
                               description=("paper gains (Table 4), continuous timing"
-                                           if get_kind(spec).paper_params is not None else
+                                           if ref.controller_kind().paper_params is not None else
                                            "the kind's hand-set default gains (the paper "
                                            "gives none), continuous timing")))
     labels = [e.label for e in entries]
     if len(set(labels)) != len(labels):
         raise ValueError(f"policies must be distinct, got {labels}")
     return entries + refs, float(control_dt)
+
+
+def _policy_record(policy: Policy) -> dict[str, Any]:
+    """What the record says of an entry's policy: a classical one's parameters, a learned one's
+    file, precision and record (without its normalisation statistics)."""
+    if hasattr(policy, "params"):
+        return {"params": policy.params.to_dict()}
+    learned = cast(LearnedPolicy, policy)  # `resolve`: the entries without params are learned
+    return {"file": display_path(learned.path) if learned.path else None,
+            "precision": learned.precision,
+            "meta": {k: v for k, v in learned.meta.items() if k not in ("normalize",)}}
 
 
 def _row(scenario: str, iae, cof: float, peak, diverged: bool) -> dict[str, Any]:
@@ -246,6 +264,7 @@ def run_entry(entry: Entry, scenario: str, control_dt: float, torque_limit: floa
     from fohflc_gym.evaluate import evaluate
 
     dep = Deployment.coerce(deployment)
+    ep: Episode | None
     if isinstance(entry.policy, LearnedPolicy):
         env = gym.make(ENV_ID, scenario=scenario, control_dt=control_dt,
                        torque_limit=torque_limit, **dep.env_kwargs())
@@ -383,7 +402,8 @@ def evaluate_policies(policies: list[str], scenarios: str | list[str] = "all",
                       progress: bool = True, precision: str = "float64",
                       trust_pickle: bool = False,
                       labels: list[str] | tuple[str, ...] | None = None,
-                      overwrite: bool = False, deployment=None) -> EvaluationReport:
+                      overwrite: bool = False, deployment=None,
+                      trust_edited_record: bool = False) -> EvaluationReport:
     """Evaluate policies on scenarios and write tables, a comparison and plots (module docstring).
 
     Parameters
@@ -423,6 +443,9 @@ def evaluate_policies(policies: list[str], scenarios: str | list[str] = "all",
         `fohflc_gym.deployment.Deployment` fields with an optional ``"profile"`` they
         override, or a ``Deployment``; a profile's delay is counted in control periods of the
         comparison's ``control_dt``. The continuous references stay ideal.
+    trust_edited_record
+        load model records that do not match their SHA-256 digest (edited after they were
+        written), with a warning; by default they are refused (`agents.rl.record`)
     """
     if plots not in PLOTS:
         raise ValueError(f"plots must be one of {PLOTS}, got {plots!r}")
@@ -447,10 +470,13 @@ def evaluate_policies(policies: list[str], scenarios: str | list[str] = "all",
     files += [f"{_slug(c)}{ext}" for c in cols for ext in (".csv", ".md")]
     files += [f"plots/{sc}.png" for sc in names
               if plots == "all" or (plots == "nominal" and sc == "nominal")]
+    for spec in policies:  # a missing file or a folder: refused before the output folder
+        if is_model_spec(spec) and spec not in SHIPPED:
+            check.existing_file("policy file", spec)
     out = prepare_out(out, files, overwrite)
     entries, control_dt = resolve(policies, control_dt, gains, list(gains_files),
                                   continuous_reference, torque_limit, precision, trust_pickle,
-                                  labels)
+                                  labels, trust_edited_record=trust_edited_record)
     dep = Deployment.resolve(deployment, control_dt)
     dep.delay_samples(control_dt)  # a delay of whole control periods, before any work
     profile = deployment if isinstance(deployment, str) else (
@@ -514,11 +540,7 @@ def evaluate_policies(policies: list[str], scenarios: str | list[str] = "all",
         "gains": gains, "gains_files": list(gains_files), "scenarios": names,
         "policies": [{"label": e.label, "timing": e.timing, "reference": e.reference,
                       "description": e.description, "rows": e.rows,
-                      **({"params": e.policy.params.to_dict()} if hasattr(e.policy, "params")
-                         else {"file": display_path(e.policy.path) if e.policy.path else None,
-                               "precision": e.policy.precision,
-                               "meta": {k: v for k, v in e.policy.meta.items()
-                                        if k not in ("normalize",)}})}
+                      **_policy_record(e.policy)}
                      for e in entries],
         "comparison": cmp, "intervals": iv if iv["groups"] else None,
         "pooling": {"groups": {k: g["members"] for k, g in iv["groups"].items()},

@@ -36,6 +36,9 @@ class AsinhObs(BaseFeaturesExtractor):
         ``n`` per-entry scales > 0 (`agents.rl.vec_env.asinh_scales`)
     """
 
+    # a buffer registered in __init__ (Module.__getattr__ is typed Tensor | Module)
+    scale: th.Tensor
+
     def __init__(self, observation_space: gym.spaces.Box, scale: Sequence[float]) -> None:
         n = int(np.prod(observation_space.shape))
         s = np.asarray(scale, dtype=np.float64).reshape(-1)

@@ -247,12 +247,12 @@ def from_sb3_policy(policy) -> Float64Policy:
         return Float64Policy(layers, "unscale", low, high,
                              _features_scale(actor.features_extractor))
     if isinstance(policy, TD3Policy):
-        actor = policy.actor
-        layers = _layers(list(actor.mu), "the TD3 actor")
+        td3_actor = policy.actor
+        layers = _layers(list(td3_actor.mu), "the TD3 actor")
         if layers[-1].activation != "tanh":
             raise ValueError("the TD3 actor does not end in Tanh")
         return Float64Policy(layers, "unscale", low, high,
-                             _features_scale(actor.features_extractor))
+                             _features_scale(td3_actor.features_extractor))
     if isinstance(policy, ActorCriticPolicy):
         if not isinstance(policy.action_dist, DiagGaussianDistribution) or policy.squash_output:
             raise ValueError(f"float64 evaluation supports PPO with a diagonal Gaussian, not "

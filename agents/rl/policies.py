@@ -33,7 +33,7 @@ import warnings
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -46,12 +46,20 @@ from agents.gains import (  # noqa: F401  (read_gains ... stay importable from h
     tuned_gains_path,
 )
 from agents.rl.config import ALGOS, ENV_ID, algo_class
+from agents.rl.record import (  # noqa: F401  (their owner; importable from here too)
+    META_FORMAT,
+    META_NAME,
+    verify_model,
+    write_meta,
+)
+from fohflc_gym import validation as check
 from fohflc_gym.control import get_kind
 from fohflc_gym.engine import OBS_DIM
-from fohflc_gym.envs._arm_config import DEFAULT_TORQUE_LIMIT
+from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
 
-META_NAME = "fohflc_gym.json"  # the zip member holding a model's fohflc-gym record
-META_FORMAT = 2  # 2: the record holds the policy architecture ("policy")
+if TYPE_CHECKING:
+    from agents.rl.mlp import Float64Policy
+
 DEFAULT_AGENT_CONTROL_DT = 0.01
 
 #: Trained policies shipped with the package: name -> file in ``agents/models/``.
@@ -80,9 +88,10 @@ def classical_policy(kind: str, control_dt: float | None,
     """
     if kind not in POLICIES:
         raise ValueError(f"unknown classical controller {kind!r}; one of {list(POLICIES)}")
-    if isinstance(gains, str) and gains == "paper" and get_kind(kind).paper_params is None:
+    spec = get_kind(kind)
+    if isinstance(gains, str) and gains == "paper" and spec.paper_params is None:
         gains = "default"
-    return policy_from_gains(kind, gains, control_dt, torque_limit)
+    return policy_from_gains(spec, gains, control_dt, torque_limit)
 
 
 # -- model files -------------------------------------------------------------------------------
@@ -158,11 +167,9 @@ def inspect_model(path: str | Path) -> ModelInfo:
     Raises
     ------
     ValueError
-        not a file, not an SB3 zip, or an algorithm other than SAC, TD3, PPO
+        missing, a folder (not a file), not an SB3 zip, or an algorithm other than SAC, TD3, PPO
     """
-    path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"policy file {path} does not exist")
+    path = check.existing_file("policy file", path)  # a folder, or nothing there: ValueError
     try:
         with zipfile.ZipFile(path) as z:
             names = z.namelist()
@@ -171,8 +178,11 @@ def inspect_model(path: str | Path) -> ModelInfo:
     except (zipfile.BadZipFile, KeyError, json.JSONDecodeError, OSError, UnicodeDecodeError) \
             as exc:
         raise ValueError(f"{path} is not a stable-baselines3 model zip: {exc}") from None
-    if not isinstance(data, dict) or (meta is not None and not isinstance(meta, dict)):
+    if not isinstance(data, dict):
         raise ValueError(f"{path} is not a stable-baselines3 model zip: malformed data entry")
+    if meta is not None and not isinstance(meta, dict):
+        raise ValueError(f"{path}: its fohflc-gym record is malformed: it must be a JSON "
+                         f"object, got {type(meta).__name__}")
     algo = algo_of(data)
     if meta is not None and meta.get("algo") in ALGOS:
         algo = meta["algo"]
@@ -189,19 +199,6 @@ def inspect_model(path: str | Path) -> ModelInfo:
     return ModelInfo(path=path, algo=algo, obs_shape=tuple(obs["_shape"]),
                      action_shape=tuple(act["_shape"]), action_low=_bound(act.get("low")),
                      action_high=_bound(act.get("high")), meta=meta, data=data)
-
-
-def write_meta(path: str | Path, meta: dict[str, Any]) -> None:
-    """Add (or replace) the fohflc-gym record inside a model zip."""
-    path = Path(path)
-    with zipfile.ZipFile(path) as z:
-        entries = [(i, z.read(i.filename)) for i in z.infolist() if i.filename != META_NAME]
-    tmp = path.with_suffix(".tmp.zip")
-    with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as z:
-        for info, payload in entries:
-            z.writestr(info, payload)
-        z.writestr(META_NAME, json.dumps({"format": META_FORMAT, **meta}, indent=2))
-    tmp.replace(path)
 
 
 def policy_record(model, algo: str) -> dict[str, Any]:
@@ -406,13 +403,14 @@ class LearnedPolicy:
             if not deterministic:
                 raise ValueError("precision='float64' computes the deterministic action; use "
                                  "precision='torch' for sampled actions")
-            action = self.f64(x)
+            action = cast("Float64Policy", self.f64)(x)  # __init__ builds it for "float64"
         else:
             action, _ = self.model.predict(x.astype(np.float32), deterministic=deterministic)
             action = np.asarray(action, dtype=np.float64)
         if self.base is not None:
             base, _ = self.base.predict(obs, episode_start=episode_start)
-            action = base + np.clip(action, -self.residual_scale, self.residual_scale)
+            scale = cast(float, self.residual_scale)  # __init__ sets it with the base
+            action = base + np.clip(action, -scale, scale)
         return action, None
 
     def __repr__(self) -> str:
@@ -438,7 +436,8 @@ def check_model_spaces(info: ModelInfo, torque_limit: float = DEFAULT_TORQUE_LIM
 
 
 def load_learned(spec: str | Path, name: str | None = None, control_dt: float | None = None,
-                 precision: str = "float64", trust_pickle: bool = False) -> LearnedPolicy:
+                 precision: str = "float64", trust_pickle: bool = False,
+                 trust_edited_record: bool = False) -> LearnedPolicy:
     """Load a trained policy: a shipped name (``sac``, ``ppo``, ``residual-sac``) or a zip path.
 
     A bare name is looked up only in the package's ``agents/models/`` folder. A zip with a
@@ -461,12 +460,17 @@ def load_learned(spec: str | Path, name: str | None = None, control_dt: float | 
     trust_pickle
         allow unpickling a zip without a fohflc-gym record (runs any code the
         file contains)
+    trust_edited_record
+        load a record that does not match its SHA-256 digest (edited after it was written), or
+        a shipped model that does not match its ``shipped.json`` entry, with a warning instead
+        of refusing it (`agents.rl.record.verify_model`)
 
     Raises
     ------
     ValueError
-        missing file, foreign spaces, unknown algorithm, control_dt mismatch,
-        a zip without record and no ``trust_pickle`` or no ``control_dt``
+        missing file (or a folder), foreign spaces, unknown algorithm, control_dt mismatch,
+        a zip without record and no ``trust_pickle`` or no ``control_dt``, a record of the
+        wrong shape, or (without ``trust_edited_record``) an edited record or shipped model
     """
     if precision not in PRECISIONS:
         raise ValueError(f"precision must be one of {PRECISIONS}, got {precision!r}")
@@ -484,6 +488,9 @@ def load_learned(spec: str | Path, name: str | None = None, control_dt: float | 
                          f"{', '.join(list(POLICIES) + list(SHIPPED))} or a path to a .zip "
                          "saved by `fohflc train-rl`")
     info = inspect_model(path)
+    if info.meta is not None:  # its digest and shape, before anything reads it
+        verify_model(path, info.meta, spec_s if spec_s in SHIPPED else None,
+                     trust_edited_record)
     check_model_spaces(info)
     meta = dict(info.meta or {})
     if info.meta is None:  # a plain SB3 model: assume the direct agent at the given control_dt

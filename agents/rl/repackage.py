@@ -59,6 +59,8 @@ def repackage(src: str | Path, dst: str | Path, overwrite: bool = False) -> dict
     dict[str, Any]
         the new record
     """
+    from stable_baselines3.common.vec_env import VecEnv
+
     from agents.rl.policies import classical_policy
     from agents.rl.train import algo_class
     from agents.rl.vec_env import ArmVecEnv, ResidualVecEnv
@@ -73,7 +75,7 @@ def repackage(src: str | Path, dst: str | Path, overwrite: bool = False) -> dict
     old = build_policy(info)
     hp = parse_section(info.algo, dict(meta["hyperparams"]), f"{src} record")
     env_kwargs = dict(meta["env_kwargs"])
-    venv = ArmVecEnv(1, **env_kwargs)
+    venv: VecEnv = ArmVecEnv(1, **env_kwargs)
     res = meta.get("residual")
     if res:
         gains = {**res["params"], "__options__": res.get("options")}

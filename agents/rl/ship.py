@@ -10,7 +10,9 @@ on the nominal scenario, and, given ``--spread FILE``, the torch float32 spread 
     python -m agents.rl.ship residual-sac runs/rl_seeds/rsac_s2 --spread benchmarks/results/x.json
 
 Refuses a run whose record is not format 2 or whose algorithm or residual base differ from the
-name's, and replaces nothing without ``--overwrite``.
+name's, and replaces nothing without ``--overwrite``. ``shipped.json`` is written by
+`agents.rl.record.write_shipped`: each entry carries the SHA-256 of its zip (``file_sha256``)
+and of its own content (``record_sha256``), which `agents.rl.policies.load_learned` checks.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from agents.rl.policies import MODELS_DIR, SHIPPED, inspect_model, load_learned
+from agents.rl.record import SHIPPED_RECORDS, read_shipped, write_shipped
 
 KIND = {"sac": ("sac", None), "ppo": ("ppo", None), "residual-sac": ("sac", "fohflc")}
 
@@ -55,6 +58,8 @@ def ship(name: str, run: str | Path, spread: str | Path | None = None,
     if not src.is_file():
         raise ValueError(f"{src} does not exist (a folder written by fohflc train-rl)")
     meta = inspect_model(src).meta
+    if meta is None:
+        raise ValueError(f"{src} has no fohflc-gym record")
     algo, base = KIND[name]
     got_base = (meta.get("residual") or {}).get("base")
     if meta.get("format") != 2 or meta.get("algo") != algo or got_base != base:
@@ -62,8 +67,8 @@ def ship(name: str, run: str | Path, spread: str | Path | None = None,
                          f"(residual base {got_base}); {name!r} needs a format-2 {algo} model "
                          f"with residual base {base}")
     dst = MODELS_DIR / SHIPPED[name]
-    records_path = MODELS_DIR / "shipped.json"
-    records = json.loads(records_path.read_text())
+    records_path = MODELS_DIR / SHIPPED_RECORDS
+    records = read_shipped(records_path)  # checked against their digests before any change
     if not overwrite:
         raise ValueError(f"shipping {run} as {name} replaces {dst}; pass --overwrite")
     train = json.loads((run / "train.json").read_text())
@@ -108,8 +113,8 @@ def ship(name: str, run: str | Path, spread: str | Path | None = None,
                 "nominal_min": f["min"], "nominal_max": f["max"],
                 "nominal_rel_spread": f["rel_spread"], "runs": f"{f['n']} perturbation seeds"}
     records[name] = rec
-    records_path.write_text(json.dumps(records, indent=2) + "\n")
-    return rec
+    # with each entry's digests: of the zip (file_sha256) and of the entry (record_sha256)
+    return write_shipped(records_path, records, [name])[name]
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -57,8 +57,8 @@ from agents.rl.policies import (
     policy_record,
     write_meta,
 )
-from fohflc_gym.envs._arm_config import DEFAULT_TORQUE_LIMIT
 from fohflc_gym.provenance import command_line, prepare_out, provenance, write_json
+from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
 
 VEC_ENVS = ("auto", "native", "dummy")
 # Measured in benchmarks/bench_rl.py (see docs/rl.md): the native vector env is faster than
@@ -401,7 +401,7 @@ def _action_noise(hp: Hyperparams, action_space):
     from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
 
     n = action_space.shape[0]
-    sigma = hp.noise_std * float(np.max(action_space.high)) * np.ones(n)
+    sigma = hp.noise_std * np.ones(n)  # [N m], the Zoo's meaning of noise_std
     if hp.noise_type == "normal":
         return NormalActionNoise(np.zeros(n), sigma)
     return OrnsteinUhlenbeckActionNoise(np.zeros(n), sigma)
@@ -441,7 +441,7 @@ def run_files(algo: str) -> list[str]:
 
 
 def train(algo: str, timesteps: int | None = None, seed: int = 0, out: str | Path = "runs/rl",
-          residual: str | None = None, residual_gains: Any = "tuned",
+          residual: str | None = None, residual_gains: Any = None,
           hyperparams: str | Path | Hyperparams | None = None, vec_env: str = "auto",
           n_envs: int | None = None, eval_freq: int = 10_000, n_eval_episodes: int = 1,
           checkpoint_freq: int = 50_000, tensorboard: bool = True, progress_bar: bool = True,
@@ -468,7 +468,8 @@ def train(algo: str, timesteps: int | None = None, seed: int = 0, out: str | Pat
         controller's torque; None: learn the torques directly
     residual_gains
         the base controller's gains: ``"tuned"`` (shipped, tuned at the env's
-        ``control_dt``), ``"paper"`` or a gains JSON file
+        ``control_dt``), ``"paper"`` or a gains JSON file; None: the residual section's
+        ``env_kwargs.base_gains``, else ``"tuned"``
     hyperparams
         a YAML file or `agents.rl.config.Hyperparams` (default: the
         shipped ``agents/hyperparams/<algo>.yml``)
@@ -529,6 +530,8 @@ def train(algo: str, timesteps: int | None = None, seed: int = 0, out: str | Pat
         hp = hyperparams
     else:
         hp = load_hyperparams(algo, hyperparams, residual=residual is not None)
+    if residual_gains is None:
+        residual_gains = hp.residual_gains or "tuned"
     timesteps = _check_int("timesteps", hp.n_timesteps if timesteps is None else timesteps, 1)
     seed = _check_int("seed", seed, 0)
     n_envs = _check_int("n_envs", hp.n_envs if n_envs is None else n_envs, 1)

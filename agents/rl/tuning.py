@@ -26,12 +26,12 @@ from pathlib import Path
 import numpy as np
 
 import tuners
-from fohflc_gym.control import KINDS, get_kind
+from fohflc_gym.control import KINDS, ControllerKind, get_kind
 from fohflc_gym.control.options import DEFAULT_OPTIONS, OperatorOptions
-from fohflc_gym.envs._arm_config import DEFAULT_TORQUE_LIMIT
 from fohflc_gym.evaluate import evaluate_batch
 from fohflc_gym.objective import ControllerObjective
 from fohflc_gym.scenarios import get_scenario
+from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
 
 
 class SampledCOF(ControllerObjective):
@@ -107,7 +107,7 @@ def _polish(f: SampledCOF, x0: np.ndarray, maxfev: int) -> np.ndarray:
     return to_x(res.x)
 
 
-def embed(kind: str, params: dict[str, float]) -> np.ndarray:
+def embed(kind: str | ControllerKind, params: dict[str, float]) -> np.ndarray:
     """A gains mapping as a ``kind`` vector. A parameter it lacks takes its parameter class's
     default clipped into the kind's bounds: IOHFLC gains enter FOHFLC with orders 1 clipped to
     the upper bound (0.9999, the integer-order limit); a kind's own vector is returned as is."""
@@ -122,7 +122,7 @@ def embed(kind: str, params: dict[str, float]) -> np.ndarray:
             full[name] = float(min(max(defaults[name], lo), hi))
     missing = set(layout.names) - set(full)
     if missing:
-        raise ValueError(f"start point for {kind} lacks {sorted(missing)}")
+        raise ValueError(f"start point for {spec.name} lacks {sorted(missing)}")
     return np.array([full[n] for n in layout.names], dtype=np.float64)
 
 
@@ -185,7 +185,7 @@ def tune_classical(kind: str, control_dt: float, budget: int = 5025, seeds=(0,),
         runs.append({"seed": seed, "tuner": used, "cof": cof})
     for path in starts:
         data = json.loads(Path(path).read_text())
-        x = embed(kind, data["params"])
+        x = embed(f.spec, data["params"])
         cof = float(f(x[None, :])[0])
         candidates.append(x)
         runs.append({"start": str(path), "kind": data["kind"], "cof": cof})
@@ -198,14 +198,14 @@ def tune_classical(kind: str, control_dt: float, budget: int = 5025, seeds=(0,),
             best = polished
     x = best
     wall = time.perf_counter() - t0
-    best = evaluate_batch(kind, x[None, :], scenario, timing="sampled", control_dt=control_dt,
-                          options=options, torque_limit=torque_limit)[0]
+    final = evaluate_batch(f.spec, x[None, :], scenario, timing="sampled", control_dt=control_dt,
+                           options=options, torque_limit=torque_limit)[0]
     data = {
-        "kind": kind,
+        "kind": f.kind,
         "params": dict(zip(layout.names, (float(v) for v in x), strict=True)),
         "options": options.to_dict(),
-        "cof": best.cof,
-        "iae": [float(v) for v in best.iae],
+        "cof": final.cof,
+        "iae": [float(v) for v in final.iae],
         "config": {**f.describe(), "plant_gravity": get_scenario(scenario).plant.gravity,
                    "tuner": runs[0].get("tuner", tuner), "budget_per_search": budget,
                    "seeds": seeds, "starts": [str(p) for p in starts], "polish": polish,

@@ -31,18 +31,29 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, cast
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
-from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
+from stable_baselines3.common.vec_env.base_vec_env import (
+    VecEnvIndices,
+    VecEnvObs,
+    VecEnvStepReturn,
+)
 
+from agents.base import ClassicalPolicy
 from fohflc_gym.engine import OBS_DIM, OBS_SLICES
 from fohflc_gym.envs import TwoLinkArmVectorEnv
 
 _FINAL_KEYS = ("t", "iae", "cof", "diverged")
+
+
+def _box_obs(obs: VecEnvObs) -> np.ndarray:
+    # the arm's observation space is a Box, so SB3's VecEnvObs (array, dict or tuple of arrays)
+    # is an array here
+    return cast(np.ndarray, obs)
 #: The factor on training rewards of the shipped hyperparameters (``reward_scale`` in
 #: ``agents/hyperparams/*.yml``) and the default of `make_vec_env`: a step's reward
 #: -int|e| dt is ~1e-4 for a good controller at 10 ms.
@@ -94,10 +105,9 @@ class ArmVecEnv(VecEnv):
         seeds = None if all(s is None for s in self._seeds) else list(self._seeds)
         if seeds is not None and any(s is None for s in seeds):
             raise ValueError("ArmVecEnv seeds all envs together: seed() all of them or none")
-        if self._seed is not None:
-            seeds = self._seed
+        seed: int | list[int | None] | None = seeds if self._seed is None else self._seed
         options = self._options[0] or None
-        obs, infos = self.venv.reset(seed=seeds, options=options)
+        obs, infos = self.venv.reset(seed=seed, options=options)
         self._seed = None
         self.reset_infos = self._split(infos, np.zeros(self.num_envs, bool))
         self._reset_seeds()
@@ -130,8 +140,8 @@ class ArmVecEnv(VecEnv):
     def _split(self, infos: dict[str, Any], dones: np.ndarray) -> list[dict[str, Any]]:
         out = []
         for i in range(self.num_envs):
-            d = {k: infos[k][i] for k in ("t", "iae", "cof", "torque", "saturated",
-                                          "diverged", "scenario") if k in infos}
+            d: dict[str, Any] = {k: infos[k][i] for k in ("t", "iae", "cof", "torque", "saturated",
+                                                          "diverged", "scenario") if k in infos}
             if "factors" in infos:
                 d["factors"] = {k: float(v[i]) for k, v in infos["factors"].items()}
             if not dones[i]:
@@ -185,7 +195,7 @@ class ResidualVecEnv(VecEnvWrapper):
         bound of the correction [N m]
     """
 
-    def __init__(self, venv: VecEnv, base, residual_scale: float) -> None:
+    def __init__(self, venv: VecEnv, base: ClassicalPolicy, residual_scale: float) -> None:
         if not residual_scale > 0:
             raise ValueError(f"residual_scale must be > 0 N m, got {residual_scale!r}")
         self.base = base
@@ -196,7 +206,7 @@ class ResidualVecEnv(VecEnvWrapper):
         self.last_base_torque: np.ndarray | None = None
 
     def reset(self) -> np.ndarray:
-        obs = self.venv.reset()
+        obs = _box_obs(self.venv.reset())
         self.base.reset()
         self._obs = np.asarray(obs, dtype=np.float64)
         return obs
@@ -232,7 +242,7 @@ class RewardScale(VecEnvWrapper):
         self.scale = float(scale)
 
     def reset(self) -> np.ndarray:
-        return self.venv.reset()
+        return _box_obs(self.venv.reset())
 
     def step_wait(self) -> VecEnvStepReturn:
         obs, rewards, dones, infos = self.venv.step_wait()
@@ -255,7 +265,7 @@ class EnvTimer(VecEnvWrapper):
 
     def reset(self) -> np.ndarray:
         t0 = time.perf_counter()
-        obs = self.venv.reset()
+        obs = _box_obs(self.venv.reset())
         self.env_time += time.perf_counter() - t0
         return obs
 
@@ -319,7 +329,7 @@ class AsinhObservation(VecEnvWrapper):
         super().__init__(venv, observation_space=spaces.Box(low, -low, dtype=np.float64))
 
     def reset(self) -> np.ndarray:
-        return asinh_transform(self.venv.reset(), self.scale)
+        return asinh_transform(_box_obs(self.venv.reset()), self.scale)
 
     def step_wait(self) -> VecEnvStepReturn:
         obs, rewards, dones, infos = self.venv.step_wait()
@@ -327,7 +337,7 @@ class AsinhObservation(VecEnvWrapper):
             term = infos[i].get("terminal_observation")
             if term is not None:
                 infos[i]["terminal_observation"] = asinh_transform(term, self.scale)
-        return asinh_transform(obs, self.scale), rewards, dones, infos
+        return asinh_transform(_box_obs(obs), self.scale), rewards, dones, infos
 
 
 def make_vec_env(n_envs: int = 1, *, control_dt: float, reward_scale: float | None = None,

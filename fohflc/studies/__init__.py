@@ -46,9 +46,11 @@ def studies() -> dict:
 
 #: What each study writes, for its ``--help`` (a study module may declare its own ``WRITES``).
 WRITES = {
-    "assumptions": "into --out: assumptions.json and assumptions_link2.png; with --markdown "
-                   "FILE, the report as Markdown",
-    "step-growth": "with --out FILE, the rows as JSON (else prints only)",
+    "assumptions": "into --out: assumptions.json (with its provenance) and "
+                   "assumptions_link2.png; with --markdown FILE, the report as Markdown; "
+                   "refuses to replace them without --overwrite",
+    "step-growth": "with --out FILE, the results and their provenance as JSON (else prints "
+                   "only); refuses to replace it without --overwrite",
     "deployment": "into --out: study.json, report.md, cof.csv, cof_vs_period.png, and the "
                   "checkpoints cells/ (every finished cell) and tuning/ (every tune), for "
                   "--resume",
@@ -65,11 +67,7 @@ def writes(name: str, module) -> str:
 
 
 def _run_study(args: argparse.Namespace) -> int:
-    module = studies()[args.study]
-    if args.study == "assumptions":  # the study records its own command line
-        args.argv = list(getattr(args, "cli_argv", None) or [])[2:]
-        return module.run(args, prog=f"fohflc study {args.study}")
-    return module.run(args)
+    return studies()[args.study].run(args)
 
 
 def add_subcommands(subparsers) -> None:

@@ -19,59 +19,57 @@ alternative the paper leaves open:
   output ``Delta y = (1 - z^-1)/T y``, i.e. the derivative of ``y``, so
   ``tau = Ku y + Kd D^(1-delta) y``; for IOHFLC (delta = 1) that is ``(Ku + Kd) y``. The
   evaluator builds either form from ``OperatorOptions.pi_form``
-  (`fohflc_gym.controllers.pack`, which `pack_reading` calls): under ``literal``
+  (`fohflc_gym.control.base.ControllerKind.pack`, which `pack_reading` calls): under ``literal``
   the Oustaloup ``s^(1-delta)`` (exactly ``s`` times the exact-dc ``I^delta``) acts on the
   fuzzy output, and for delta = 1 no operator at all. The ``integral`` option has no effect
   under this form.
 
 Layout: `run_readings` and `run_study` (numerics, return rows), the analyses
 `link2_analysis`, `loop_analysis` and `table5_check` (numbers, no I/O),
-table formatting (``format_*``), one plotting function (`plot_link2`) and `run`,
-the only place that writes files: ``fohflc study assumptions --out docs/results`` or
-``python -m fohflc.studies.assumptions --out docs/results`` (`main`).
+table formatting (``format_*``, on the studies' shared `fohflc.studies._report`), one
+plotting function (`plot_link2`) and `run`, the only place that writes files:
+``fohflc study assumptions --out docs/results`` or ``python -m fohflc.studies.assumptions --out
+docs/results`` (`main`). It refuses to replace its files without ``--overwrite``, before any work
+starts, and its JSON carries the run's provenance (`fohflc_gym.provenance`).
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import math
-import platform
-import sys
 import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
-from fohflc_gym.controllers import Packed, pack
+from fohflc.studies._report import markdown_table, number
+from fohflc_gym.control import get_kind
+from fohflc_gym.control.hybrid import HYBRID_KINDS, IOHFLC_TABLE4, HybridParams
+from fohflc_gym.control.kernels import Packed
+from fohflc_gym.control.options import COUPLINGS, PI_FORMS, OperatorOptions
 from fohflc_gym.evaluate import run_packed
-from fohflc_gym.fractional import FractionalOperator, sos_step
+from fohflc_gym.fractional import INTEGRAL_MODES, FractionalOperator, sos_step
 from fohflc_gym.fuzzy import CFOFLC_RULES, FOFLC_RULES, MamdaniFLC, centroid_range
 from fohflc_gym.paper_data import lookup, paper_iae
-from fohflc_gym.params import FOHFLC_TABLE4, IOHFLC_TABLE4, HybridParams, OperatorOptions
-from fohflc_gym.payload import PayloadSchedule
-from fohflc_gym.plant import PlantParams, coriolis, friction, gravity, mass_matrix
-from fohflc_gym.provenance import json_safe
+from fohflc_gym.payload import PAYLOAD_KINDS, PayloadSchedule
+from fohflc_gym.plant import GRAVITY_MODES, PlantParams, coriolis, friction, gravity, mass_matrix
+from fohflc_gym.provenance import json_safe, prepare_out
 from fohflc_gym.scenarios import SCENARIOS, Scenario
 
-DESCRIPTION = ("Assumption study (issue 3): Table 4 gains under every reading; JSON rows, "
-               "tables, one figure.")
-#: The two controllers with Table 4 gains in the paper (PID has none): the study's subjects.
-KINDS = ("fohflc", "iohflc")
-PAPER_GAINS: dict[str, HybridParams] = {"fohflc": FOHFLC_TABLE4, "iohflc": IOHFLC_TABLE4}
-# The paper's IAE per link [rad s] (one source: fohflc_gym/data/paper_iae.csv): Table 4 nominal
-# and Table 5's twelve variations, keyed by the project's scenario names.
+# The study's subjects are the two controllers with Table 4 gains in the paper (PID has none),
+# `HYBRID_KINDS`; their gains are their kinds' (`paper_gains`). The paper's IAE per link [rad s]
+# (one source: fohflc_gym/data/paper_iae.csv): Table 4 nominal and Table 5's twelve variations,
+# keyed by the project's scenario names.
 PAPER_IAE: dict[str, tuple[float, float]] = {
-    k: (lookup("nominal", k).iae1, lookup("nominal", k).iae2) for k in KINDS}
+    k: (lookup("nominal", k).iae1, lookup("nominal", k).iae2) for k in HYBRID_KINDS}
 PAPER_TABLE5: dict[str, dict[str, tuple[float, float]]] = {
-    r.scenario: {k: (lookup(r.scenario, k).iae1, lookup(r.scenario, k).iae2) for k in KINDS}
-    for r in paper_iae() if r.table == "Table 5" and r.controller == KINDS[0]}
-PI_FORMS = ("integral", "literal")
-PAYLOADS = ("staircase", "ramp", "constant")
-GRAVITIES = ("vertical", "joint1", "horizontal")
+    r.scenario: {k: (lookup(r.scenario, k).iae1, lookup(r.scenario, k).iae2)
+                 for k in HYBRID_KINDS}
+    for r in paper_iae() if r.table == "Table 5" and r.controller == HYBRID_KINDS[0]}
 # Classical RK4 is stable for a real eigenvalue -p when p dt < 2.785 (its real-axis limit).
 RK4_REAL_LIMIT = 2.785293563405282
 DT_TOLERANCE = 0.01          # SPEC: results move by at most 1 % at half the step
@@ -102,8 +100,8 @@ class Reading:
     def __post_init__(self) -> None:
         if self.pi_form not in PI_FORMS:
             raise ValueError(f"pi_form must be one of {PI_FORMS}, got {self.pi_form!r}")
-        if self.payload not in PAYLOADS:
-            raise ValueError(f"payload must be one of {PAYLOADS}, got {self.payload!r}")
+        if self.payload not in PAYLOAD_KINDS:
+            raise ValueError(f"payload must be one of {PAYLOAD_KINDS}, got {self.payload!r}")
         if self.timing == "sampled" and self.control_dt is None:
             object.__setattr__(self, "control_dt", self.sim_dt)
         self.options()  # validates band, n, integral, coupling
@@ -178,11 +176,11 @@ def one_at_a_time() -> list[Reading]:
 def factorial() -> list[Reading]:
     """gravity x pi_form x coupling x integral x payload (72 readings), SPEC's numerics."""
     out = []
-    for g in GRAVITIES:
+    for g in GRAVITY_MODES:
         for form in PI_FORMS:
-            for c in ("cross", "same"):
-                for i in ("exact-dc", "plain"):
-                    for p in PAYLOADS:
+            for c in COUPLINGS:
+                for i in INTEGRAL_MODES:
+                    for p in PAYLOAD_KINDS:
                         out.append(Reading(gravity=g, pi_form=form, coupling=c, integral=i,
                                            payload=p))
     return out
@@ -208,16 +206,22 @@ def literal_operator(delta: float, options: OperatorOptions) -> FractionalOperat
     return FractionalOperator("derivative", c, wb=options.wb, wh=options.wh, n=options.n)
 
 
+def paper_gains(kind: str) -> HybridParams:
+    """The paper's Table 4 gains of ``kind`` (its kind's `paper_params`)."""
+    return get_kind(kind).paper()
+
+
 def pack_reading(kind: str, reading: Reading, params: HybridParams | None = None) -> Packed:
     """The packed controller of ``kind`` (Table 4 gains unless ``params``) under ``reading``."""
-    params = PAPER_GAINS[kind] if params is None else params
+    spec = get_kind(kind)
+    params = spec.paper() if params is None else params
     cdt = reading.control_dt if reading.timing == "sampled" else reading.sim_dt
-    return pack(params, reading.options(), cdt, torque_limit=np.inf)
+    return spec.pack(params, reading.options(), cdt, torque_limit=np.inf)
 
 
 def operators_of(kind: str, reading: Reading) -> list[tuple[str, FractionalOperator | None]]:
     """The four operators (D^g1, D^g2, and the two in the integral slots) of a reading."""
-    P = PAPER_GAINS[kind]
+    P = paper_gains(kind)
     o = reading.options()
     kw = dict(wb=o.wb, wh=o.wh, n=o.n)
     ops = [("D^gamma1", FractionalOperator("derivative", P.gamma1, **kw)),
@@ -242,11 +246,41 @@ def max_pole_dt(kind: str, reading: Reading, sim_dt: float | None = None) -> flo
     return pmax * dt
 
 
-def _group_key(kind: str, r: Reading, sim_dt: float):
-    return (kind, r.gravity, r.payload, r.timing, r.control_dt, sim_dt)
+class _Run(NamedTuple):
+    """One run of `run_readings`: a kind under a reading at an RK4 step, with its series?"""
+
+    kind: str
+    reading: Reading
+    sim_dt: float
+    series: bool
 
 
-def run_readings(readings: Sequence[Reading], kinds: Sequence[str] = KINDS,
+class _Batch(NamedTuple):
+    """What runs share to run as one batch: one kind, one scenario, one timing, one step."""
+
+    kind: str
+    gravity: str
+    payload: str
+    timing: str
+    control_dt: float | None
+    sim_dt: float
+    series: bool
+
+    @classmethod
+    def of(cls, run: _Run) -> _Batch:
+        r = run.reading
+        return cls(run.kind, r.gravity, r.payload, r.timing, r.control_dt, run.sim_dt,
+                   run.series)
+
+
+class _Result(NamedTuple):
+    """Where a run's numbers are: its batch's result and its row in it."""
+
+    out: object  # fohflc_gym.evaluate.BatchResult
+    index: int
+
+
+def run_readings(readings: Sequence[Reading], kinds: Sequence[str] = HYBRID_KINDS,
                  base: Scenario | None = None, dt_check: bool = True,
                  series_dt: float = SERIES_DT, progress: Callable | None = None,
                  keep_series: bool = False) -> list[dict]:
@@ -270,26 +304,27 @@ def run_readings(readings: Sequence[Reading], kinds: Sequence[str] = KINDS,
         ``holds``, ``pmax_dt`` and, with ``dt_check``, ``iae_half_dt``, ``dt_change``, ``dt_ok``
     """
     readings = list(dict.fromkeys(readings))
-    jobs = []  # (kind, reading, sim_dt, series?)
+    runs: list[_Run] = []
     for r in readings:
         for k in kinds:
-            jobs.append((k, r, r.sim_dt, True))
+            runs.append(_Run(k, r, r.sim_dt, True))
             if dt_check:
-                jobs.append((k, r, r.sim_dt / 2, False))
-    groups: dict = {}
-    for job in jobs:
-        groups.setdefault(_group_key(job[0], job[1], job[2]) + (job[3],), []).append(job)
-    res: dict = {}
-    for key, members in groups.items():
-        kind, sim_dt, series = key[0], key[5], key[6]
-        r0 = members[0][1]
-        sc = r0.scenario(base, sim_dt=sim_dt)
-        packed = [pack_reading(kind, m[1].replace(sim_dt=sim_dt)) for m in members]
+                runs.append(_Run(k, r, r.sim_dt / 2, False))
+    batches: dict[_Batch, list[_Run]] = {}
+    for run in runs:
+        batches.setdefault(_Batch.of(run), []).append(run)
+    res: dict[tuple[str, Reading, float], _Result] = {}
+    for batch, members in batches.items():
+        r0 = members[0].reading
+        sc = r0.scenario(base, sim_dt=batch.sim_dt)
+        packed = [pack_reading(batch.kind, m.reading.replace(sim_dt=batch.sim_dt))
+                  for m in members]
         # The paper's world: an unlimited actuator (run_packed's default clips at 20 N m).
         out = run_packed(packed, sc, r0.timing, r0.control_dt, torque_limit=np.inf,
-                         return_series=series, series_dt=series_dt if series else None)
+                         return_series=batch.series,
+                         series_dt=series_dt if batch.series else None)
         for i, m in enumerate(members):
-            res[(m[0], m[1], m[2])] = (out, i)
+            res[(m.kind, m.reading, m.sim_dt)] = _Result(out, i)
         if progress is not None:
             progress(len(members))
     rows = []
@@ -373,7 +408,7 @@ def key_readings(best: Reading) -> list[Reading]:
     return list(dict.fromkeys(out))
 
 
-def run_study(base: Scenario | None = None, kinds: Sequence[str] = KINDS,
+def run_study(base: Scenario | None = None, kinds: Sequence[str] = HYBRID_KINDS,
               stage1: Sequence[Reading] | None = None, dt_check: bool = True,
               progress: Callable | None = None) -> dict:
     """Stage 1: one-at-a-time and the factorial; stage 2: numerics around the best reading.
@@ -395,7 +430,7 @@ def run_study(base: Scenario | None = None, kinds: Sequence[str] = KINDS,
                        "around-best": [r.to_dict() for r in around(best)]}}
 
 
-def n_runs(kinds: Sequence[str] = KINDS, dt_check: bool = True) -> int:
+def n_runs(kinds: Sequence[str] = HYBRID_KINDS, dt_check: bool = True) -> int:
     """Number of runs of the full `run_study` (for a progress bar)."""
     n = len(dict.fromkeys(one_at_a_time() + factorial())) + len(around(DEFAULT_READING))
     return n * len(kinds) * (2 if dt_check else 1)
@@ -459,7 +494,7 @@ def fuzzy_output_needed(tau: np.ndarray, Ku: float, Kd: float,
 
 
 def _torque_path_op(kind: str, pi_form: str, options: OperatorOptions):
-    P = PAPER_GAINS[kind]
+    P = paper_gains(kind)
     if pi_form == "literal":
         return literal_operator(P.delta2, options)
     return FractionalOperator("integral", P.delta2, wb=options.wb, wh=options.wh, n=options.n,
@@ -476,7 +511,7 @@ def quasi_static_link2(kind: str, pi_form: str, gravity_mode: str, payload: str 
     ``y = F7(Kp4 e2, 0)``: ``e2 = F7^-1(y) / Kp4``, ``y`` clipped to the FOFLC's range.
     """
     options = options or OperatorOptions()
-    P = PAPER_GAINS[kind]
+    P = paper_gains(kind)
     dem = reference_demand(gravity_mode, payload, dt)
     y = fuzzy_output_needed(dem["total"][:, 1], P.Ku4, P.Kd2,
                             _torque_path_op(kind, pi_form, options), dt)
@@ -499,7 +534,7 @@ def link2_capacity(kind: str, options: OperatorOptions | None = None,
     ``Kd2 ymax7 (I^delta2 step)(t)``; the literal form's ``Kd2 ymax7 (D^(1-delta2) step)(t)``.
     """
     options = options or OperatorOptions()
-    P = PAPER_GAINS[kind]
+    P = paper_gains(kind)
     y7, y3 = centroid_range(7)[1], centroid_range(3)[1]
     out = {"kind": kind, "Ku4": P.Ku4, "Kd2": P.Kd2, "Ku3": P.Ku3, "Kp4": P.Kp4, "Kr4": P.Kr4,
            "delta2": P.delta2, "y_max_foflc": y7, "y_max_cfoflc": y3,
@@ -531,8 +566,8 @@ def demand_summary(gravity_mode: str, payload: str = "staircase", dt: float = 1e
 def link2_analysis(options: OperatorOptions | None = None) -> dict:
     """Torque budget and quasi-static error of link 2 for both controllers and readings."""
     qs = [quasi_static_link2(k, f, g, options=options)
-          for k in KINDS for f in PI_FORMS for g in ("vertical", "joint1")]
-    return {"capacity": [link2_capacity(k, options) for k in KINDS],
+          for k in HYBRID_KINDS for f in PI_FORMS for g in ("vertical", "joint1")]
+    return {"capacity": [link2_capacity(k, options) for k in HYBRID_KINDS],
             "demand": [demand_summary(g) for g in ("vertical", "joint1")],
             "quasi_static": qs}
 
@@ -587,8 +622,8 @@ def loop_analysis(slopes: Sequence[float] = (1.5, 1.0)) -> dict:
                                             for z in np.roots([J, b + D, Pg, Ig])]},
                 "literal_form": {"P": Kl, "D": Dl, "omega_n": math.sqrt(Kl / J),
                                  "zeta": (b + Dl) / (2 * math.sqrt(Kl * J)), "stable": True}})
-    for kind in KINDS:
-        G = PAPER_GAINS[kind]
+    for kind in HYBRID_KINDS:
+        G = paper_gains(kind)
         for k in slopes:
             K = k * G.Ku1 * (G.Kp1 + (G.Kr1 if G.gamma1 < 0.5 else 0.0))
             Dd = k * G.Ku1 * G.Kr1 if G.gamma1 >= 0.5 else 0.0
@@ -613,7 +648,7 @@ def loop_analysis(slopes: Sequence[float] = (1.5, 1.0)) -> dict:
 # Paper Table 5 as a discriminating check
 
 
-def table5_check(readings: Sequence[Reading], kinds: Sequence[str] = KINDS,
+def table5_check(readings: Sequence[Reading], kinds: Sequence[str] = HYBRID_KINDS,
                  progress: Callable | None = None) -> list[dict]:
     """IAE change (%) from nominal for the 12 Table 5 scenarios, ours next to the paper's.
 
@@ -650,39 +685,32 @@ def table5_check(readings: Sequence[Reading], kinds: Sequence[str] = KINDS,
 # Formatting (markdown)
 
 
-def _g(x: float, digits: int = 3) -> str:
-    if x is None:
-        return "-"
-    if not np.isfinite(x):
-        return "inf"
-    return f"{x:.{digits}g}"
-
-
 def format_table(rows: Sequence[dict], readings: Sequence[Reading] | None = None) -> str:
     """One line per reading, both controllers side by side (ratio = ours / paper Table 4)."""
     table = by_reading(rows)
     order = list(table) if readings is None else [r for r in readings if r in table]
-    head = ("| # | reading | FOHFLC IAE1 (x paper) | FOHFLC IAE2 (x paper) | F peak tau1, tau2 "
-            "[N m] | F peak e2 [rad] | F ok | IOHFLC IAE1 (x paper) | IOHFLC IAE2 (x paper) | "
-            "I peak tau1, tau2 [N m] | I peak e2 [rad] | I ok | max change at dt/2 |")
-    lines = [head, "|" + "---|" * 13]
+    head = ["#", "reading", "FOHFLC IAE1 (x paper)", "FOHFLC IAE2 (x paper)",
+            "F peak tau1, tau2 [N m]", "F peak e2 [rad]", "F ok", "IOHFLC IAE1 (x paper)",
+            "IOHFLC IAE2 (x paper)", "I peak tau1, tau2 [N m]", "I peak e2 [rad]", "I ok",
+            "max change at dt/2"]
+    lines = []
     for i, r in enumerate(order, 1):
         cells = [str(i), r.label()]
         dts = []
-        for k in KINDS:
+        for k in HYBRID_KINDS:
             row = table[r].get(k)
             if row is None:
                 cells += ["-"] * 5
                 continue
             a, q = row["iae"], row["ratio"]
-            cells += [f"{_g(a[0])} ({_g(q[0], 2)})", f"{_g(a[1])} ({_g(q[1], 2)})",
-                      f"{_g(row['peak_torque'][0])}, {_g(row['peak_torque'][1])}",
-                      _g(row["peak_error"][1], 2), _ok(row)]
+            cells += [f"{number(a[0])} ({number(q[0], 2)})", f"{number(a[1])} ({number(q[1], 2)})",
+                      f"{number(row['peak_torque'][0])}, {number(row['peak_torque'][1])}",
+                      number(row["peak_error"][1], 2), _ok(row)]
             if "dt_change" in row:
                 dts.append(max(float(v) for v in row["dt_change"]))
         cells.append(f"{100 * max(dts):.2g} %" if dts else "-")
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+        lines.append(cells)
+    return markdown_table(head, lines)
 
 
 def _ok(row: dict) -> str:
@@ -696,9 +724,8 @@ def _ok(row: dict) -> str:
 
 def format_table5(rows: Sequence[dict], scen: Sequence[str] = ("m1-5%", "m1+5%", "m2+5%",
                                                                  "b21-5%", "b21+5%")) -> str:
-    head = ("| reading | kind | " + " | ".join(f"{s} link1 / link2" for s in scen)
-            + " | RMS diff (all 12 x 2) |")
-    lines = [head, "|" + "---|" * (len(scen) + 3)]
+    head = ["reading", "kind", *(f"{s} link1 / link2" for s in scen), "RMS diff (all 12 x 2)"]
+    lines = []
     paper_done = set()
     for row in rows:
         if row["kind"] not in paper_done:
@@ -707,69 +734,69 @@ def format_table5(rows: Sequence[dict], scen: Sequence[str] = ("m1-5%", "m1+5%",
             for s in scen:
                 p = row["changes"][s]["paper"]
                 cells.append(f"{p[0]:+.1f} / {p[1]:+.1f}")
-            lines.append("| " + " | ".join(cells + ["0"]) + " |")
+            lines.append(cells + ["0"])
     for row in rows:
         cells = [row["label"], row["kind"]]
         for s in scen:
             o = row["changes"][s]["ours"]
             cells.append(f"{o[0]:+.1f} / {o[1]:+.1f}")
         cells.append(f"{row['rms_difference']:.2f}")
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+        lines.append(cells)
+    return markdown_table(head, lines)
 
 
 def format_link2(an: dict, rows: Sequence[dict] | None = None) -> str:
-    lines = ["| kind | Ku4*ymax [N m] | Ku3*ymax3 [N m] | "
-             "error e2 that saturates FOFLC2 (1/Kp4) [rad] | "
-             "integral path after 0.1 / 1 / 2 s at ymax [N m] | literal path after "
-             "0.1 / 1 / 2 s [N m] |", "|---|---|---|---|---|---|"]
-    for c in an["capacity"]:
-        lines.append(
-            f"| {c['kind']} | {_g(c['foflc_proportional_max'])} | {_g(c['cfoflc_max'])} | "
-            f"{_g(c['error_to_saturate_foflc2'])} | "
-            + " / ".join(_g(v) for v in c["integral_path_after_hold"]) + " | "
-            + " / ".join(_g(v) for v in c["literal_path_after_hold"]) + " |")
-    lines += ["", "| gravity | peak inertial | peak Coriolis | peak friction | peak gravity | "
-              "peak total | median / 95th pct rate [N m/s] |", "|---|---|---|---|---|---|---|"]
-    for d in an["demand"]:
-        lines.append(f"| {d['gravity']} | {_g(d['peak_inertial'])} | {_g(d['peak_coriolis'])} | "
-                     f"{_g(d['peak_friction'])} | {_g(d['peak_gravity'])} | "
-                     f"{_g(d['peak_total'])} | {_g(d['rate_median'])} / {_g(d['rate_p95'])} |")
+    capacity = markdown_table(
+        ["kind", "Ku4*ymax [N m]", "Ku3*ymax3 [N m]",
+         "error e2 that saturates FOFLC2 (1/Kp4) [rad]",
+         "integral path after 0.1 / 1 / 2 s at ymax [N m]",
+         "literal path after 0.1 / 1 / 2 s [N m]"],
+        [[c["kind"], number(c["foflc_proportional_max"]), number(c["cfoflc_max"]),
+          number(c["error_to_saturate_foflc2"]),
+          " / ".join(number(v) for v in c["integral_path_after_hold"]),
+          " / ".join(number(v) for v in c["literal_path_after_hold"])] for c in an["capacity"]])
+    demand = markdown_table(
+        ["gravity", "peak inertial", "peak Coriolis", "peak friction", "peak gravity",
+         "peak total", "median / 95th pct rate [N m/s]"],
+        [[d["gravity"], number(d["peak_inertial"]), number(d["peak_coriolis"]),
+          number(d["peak_friction"]), number(d["peak_gravity"]), number(d["peak_total"]),
+          f"{number(d['rate_median'])} / {number(d['rate_p95'])}"] for d in an["demand"]])
     table = by_reading(rows) if rows is not None else {}
-    lines += ["", "| kind | PI form | gravity | max abs y needed (ymax 0.889) | time saturated | "
-              "quasi-static IAE2 | simulated IAE2 | paper IAE2 |",
-              "|---|---|---|---|---|---|---|---|"]
+    qs = []
     for q in an["quasi_static"]:
         r = DEFAULT_READING.replace(gravity=q["gravity"], pi_form=q["pi_form"])
         sim = table.get(r, {}).get(q["kind"])
-        lines.append(f"| {q['kind']} | {q['pi_form']} | {q['gravity']} | "
-                     f"{_g(q['max_abs_y_needed'])} | {100 * q['saturated_fraction']:.1f} % | "
-                     f"{_g(q['iae2_quasi_static'])} | "
-                     f"{_g(sim['iae'][1]) if sim else '-'} | {_g(PAPER_IAE[q['kind']][1])} |")
-    return "\n".join(lines)
+        qs.append([q["kind"], q["pi_form"], q["gravity"], number(q["max_abs_y_needed"]),
+                   f"{100 * q['saturated_fraction']:.1f} %", number(q["iae2_quasi_static"]),
+                   number(sim["iae"][1]) if sim else "-", number(PAPER_IAE[q["kind"]][1])])
+    quasi = markdown_table(["kind", "PI form", "gravity", "max abs y needed (ymax 0.889)",
+                            "time saturated", "quasi-static IAE2", "simulated IAE2",
+                            "paper IAE2"], qs)
+    return "\n\n".join([capacity, demand, quasi])
 
 
 def format_loops(loops: dict) -> str:
-    lines = ["| slope k | payload [kg] | J22 [kg m^2] | SPEC form: P, I [N m/rad, N m/(rad s)] | "
-             "Routh (b+D)P vs J I | unstable poles [1/s] | literal form: P [N m/rad], "
-             "omega_n [rad/s], zeta |", "|---|---|---|---|---|---|---|"]
+    link2 = []
     for r in loops["link2_iohflc"]:
         f, lit = r["integral_form"], r["literal_form"]
         bad = [f"{re:.3g} +- {abs(im):.3g}j" for re, im in f["poles"] if re > 0 and im >= 0]
-        lines.append(f"| {r['slope']:g} | {r['payload']:g} | {_g(r['J'])} | {_g(f['P'])}, "
-                     f"{_g(f['I'])} | {_g(f['routh_lhs'])} vs {_g(f['routh_rhs'])} | "
-                     f"{', '.join(bad) or 'none'} | {_g(lit['P'])}, {_g(lit['omega_n'])}, "
-                     f"{_g(lit['zeta'], 2)} |")
-    Ts = list(loops["link1"][0]["zoh"])
-    lines += ["", "| kind | slope k | K [N m/rad] | omega_n [rad/s] (J from "
-              f"{_g(loops['link1'][0]['J_min'])} to {_g(loops['link1'][0]['J_max'])}) | zeta | "
-              + " | ".join(f"ZOH spectral radius at T = {T} s" for T in Ts) + " |",
-              "|" + "---|" * (5 + len(Ts))]
-    for r in loops["link1"]:
-        lines.append(f"| {r['kind']} | {r['slope']:g} | {_g(r['K'])} | {_g(r['omega_n'])} | "
-                     f"{_g(r['zeta'], 2)} | "
-                     + " | ".join(f"{r['zoh'][T]:.6f}" for T in Ts) + " |")
-    return "\n".join(lines)
+        link2.append([f"{r['slope']:g}", f"{r['payload']:g}", number(r["J"]),
+                      f"{number(f['P'])}, {number(f['I'])}", f"{number(f['routh_lhs'])} vs "
+                      f"{number(f['routh_rhs'])}", ", ".join(bad) or "none",
+                      f"{number(lit['P'])}, {number(lit['omega_n'])}, {number(lit['zeta'], 2)}"])
+    first = loops["link1"][0]
+    Ts = list(first["zoh"])
+    link1 = [[r["kind"], f"{r['slope']:g}", number(r["K"]), number(r["omega_n"]),
+              number(r["zeta"], 2), *(f"{r['zoh'][T]:.6f}" for T in Ts)] for r in loops["link1"]]
+    return "\n\n".join([
+        markdown_table(["slope k", "payload [kg]", "J22 [kg m^2]",
+                        "SPEC form: P, I [N m/rad, N m/(rad s)]", "Routh (b+D)P vs J I",
+                        "unstable poles [1/s]", "literal form: P [N m/rad], omega_n [rad/s], "
+                        "zeta"], link2),
+        markdown_table(["kind", "slope k", "K [N m/rad]",
+                        f"omega_n [rad/s] (J from {number(first['J_min'])} to "
+                        f"{number(first['J_max'])})", "zeta",
+                        *(f"ZOH spectral radius at T = {T} s" for T in Ts)], link1)])
 
 
 def format_report(result: dict) -> str:
@@ -794,19 +821,36 @@ def format_report(result: dict) -> str:
 # Figure (kept apart from the numerics)
 
 
-def plot_link2(curves: dict, demand: dict, quasi_static: dict, path: str | Path) -> Path:
+class Curve(NamedTuple):
+    """A simulated link-2 run: times [s], error e2 [rad], torque tau2 [N m]."""
+
+    t: np.ndarray
+    e2: np.ndarray
+    tau2: np.ndarray
+
+
+class QuasiStaticCurve(NamedTuple):
+    """The quasi-static link-2 error of `quasi_static_link2` (times [s], e2 [rad]) and the
+    label of the simulated `Curve` to draw beside it."""
+
+    t: np.ndarray
+    e2: np.ndarray
+    simulated: str
+
+
+def plot_link2(curves: dict[str, Curve], demand: dict, quasi_static: dict[str, QuasiStaticCurve],
+               path: str | Path) -> Path:
     """Link-2 errors and torques of chosen readings, the link-2 demand, and the quasi-static
     error next to the simulated one (one PNG).
 
     Parameters
     ----------
     curves
-        label -> (t, e2, tau2) arrays from the simulation
+        label -> `Curve` from the simulation
     demand
         gravity mode -> `reference_demand` output
     quasi_static
-        label -> (t, e2) of `quasi_static_link2`, and the label of the
-        simulated curve to draw beside it, as ``{label: (t, e2, sim_label)}``
+        label -> `QuasiStaticCurve`
     """
     import matplotlib
 
@@ -848,6 +892,55 @@ def plot_link2(curves: dict, demand: dict, quasi_static: dict, path: str | Path)
 # Command line
 
 
+@dataclass(frozen=True)
+class StudyConfig:
+    """What one run of the study does and where it writes (from the command line).
+
+    Parameters
+    ----------
+    out : Path
+        The output folder (``assumptions.json``, ``assumptions_link2.png``).
+    dt_check : bool
+        Also run every reading at half its RK4 step.
+    plot : bool
+        Draw the link-2 figure.
+    markdown : Path, optional
+        Write the report's tables to this file (None: print them).
+    overwrite : bool
+        Replace files of an earlier run.
+    """
+
+    out: Path
+    dt_check: bool = True
+    plot: bool = True
+    markdown: Path | None = None
+    overwrite: bool = False
+
+    @classmethod
+    def from_args(cls, args: argparse.Namespace) -> StudyConfig:
+        return cls(Path(args.out), not args.no_dt_check, not args.no_plot,
+                   None if args.markdown is None else Path(args.markdown), args.overwrite)
+
+    def files(self) -> list[str]:
+        """The files it writes into `out`."""
+        return ["assumptions.json"] + (["assumptions_link2.png"] if self.plot else [])
+
+    def prepare(self) -> None:
+        """Refuse, before any work, files it would replace without `overwrite`; make the
+        folders (`fohflc_gym.provenance.prepare_out`)."""
+        prepare_out(self.out, self.files(), self.overwrite)
+        if self.markdown is not None:
+            prepare_out(self.markdown.parent, [self.markdown.name], self.overwrite)
+
+    def conditions(self) -> dict:
+        """The run's conditions, for its provenance."""
+        return {"torque_limit": math.inf, "base_scenario": SCENARIOS["nominal"].to_dict(),
+                "default_reading": DEFAULT_READING.to_dict(), "kinds": list(HYBRID_KINDS),
+                "dt_check": self.dt_check, "dt_tolerance": DT_TOLERANCE,
+                "track_limit_rad": TRACK_LIMIT, "series_dt": SERIES_DT,
+                "rk4_real_limit": RK4_REAL_LIMIT}
+
+
 def add_arguments(ap: argparse.ArgumentParser) -> None:
     """The study's options, shared by ``fohflc study assumptions`` and ``python -m``."""
     ap.add_argument("--out", default="docs/results", help="output folder")
@@ -856,29 +949,29 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--markdown", default=None,
                     help="write the report's tables to this file (default: %(default)s = print "
                          "them)")
+    ap.add_argument("--overwrite", action="store_true",
+                    help="replace the files of an earlier run in --out (and --markdown)")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m fohflc.studies.assumptions [--out DIR] ...``."""
-    ap = argparse.ArgumentParser(prog="python -m fohflc.studies.assumptions",
-                                 description=DESCRIPTION,
-                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    add_arguments(ap)
-    args = ap.parse_args(argv)
-    args.argv = list(sys.argv[1:] if argv is None else argv)
-    return run(args, prog="python -m fohflc.studies.assumptions")
+    from fohflc.studies._cli import standalone
+
+    return standalone("assumptions", __doc__, add_arguments, run, argv)
 
 
-def run(args: argparse.Namespace, prog: str = "fohflc study assumptions") -> int:
-    """Run the whole study with parsed options; write JSON, figure and report."""
+def run(args: argparse.Namespace) -> int:
+    """Run the whole study with parsed options; write JSON (with its provenance), figure and
+    report."""
     from tqdm.auto import tqdm
 
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    from fohflc_gym.provenance import provenance, write_json
+
+    cfg = StudyConfig.from_args(args)
+    cfg.prepare()
     t0 = time.perf_counter()
-    dt_check = not args.no_dt_check
-    with tqdm(total=n_runs(dt_check=dt_check), desc="assumption study", unit="run") as bar:
-        study = run_study(dt_check=dt_check, progress=bar.update)
+    with tqdm(total=n_runs(dt_check=cfg.dt_check), desc="assumption study", unit="run") as bar:
+        study = run_study(dt_check=cfg.dt_check, progress=bar.update)
         bar.total = bar.n  # stage 2 skips readings already run in stage 1
         bar.refresh()
     best = Reading(**study["best"])
@@ -886,39 +979,35 @@ def run(args: argparse.Namespace, prog: str = "fohflc study assumptions") -> int
     d = DEFAULT_READING
     t5_readings = list(dict.fromkeys([d, d.replace(gravity="joint1"), d.replace(pi_form="literal"),
                                       d.replace(gravity="joint1", pi_form="literal"), best]))
-    with tqdm(total=len(t5_readings) * len(KINDS) * 13, desc="Table 5 check", unit="run") as bar:
+    with tqdm(total=len(t5_readings) * len(HYBRID_KINDS) * 13, desc="Table 5 check",
+              unit="run") as bar:
         t5 = table5_check(t5_readings, progress=bar.update)
     an = link2_analysis()
     loops = loop_analysis()
     slopes = fuzzy_slopes()
     elapsed = time.perf_counter() - t0
+    cli = getattr(args, "cli_argv", None)
     result = {
-        "meta": {"command": " ".join([prog, *(getattr(args, "argv", None) or [])]),
-                 "runtime_s": elapsed, "study_runtime_s": t_study,
-                 "python": platform.python_version(), "machine": platform.machine(),
-                 "base_scenario": SCENARIOS["nominal"].to_dict(),
-                 "default_reading": DEFAULT_READING.to_dict(),
-                 "paper_iae": PAPER_IAE, "track_limit_rad": TRACK_LIMIT,
-                 "series_dt": SERIES_DT, "dt_tolerance": DT_TOLERANCE,
-                 "rk4_real_limit": RK4_REAL_LIMIT},
-        **study, "table5": t5, "link2": an, "loops": loops, "fuzzy_slopes": slopes}
-    path = out / "assumptions.json"
-    path.write_text(json.dumps(json_safe(result), indent=1))
-    if not args.no_plot:
+        "meta": {"runtime_s": elapsed, "study_runtime_s": t_study, "paper_iae": PAPER_IAE},
+        **study, "table5": t5, "link2": an, "loops": loops, "fuzzy_slopes": slopes,
+        "provenance": provenance(cfg.conditions(), argv=["fohflc", *cli] if cli else None)}
+    path = write_json(cfg.out / "assumptions.json", result, indent=1)
+    if cfg.plot:
         picks = [d, d.replace(gravity="joint1"), d.replace(gravity="joint1", pi_form="literal")]
         rows = run_readings(list(dict.fromkeys(picks)), dt_check=False, keep_series=True)
-        curves = {f"{row['kind']}: {row['label']}": (row["series"]["t"], row["series"]["e"][:, 1],
-                                                     row["series"]["tau"][:, 1]) for row in rows}
+        curves = {f"{row['kind']}: {row['label']}": Curve(
+            row["series"]["t"], row["series"]["e"][:, 1], row["series"]["tau"][:, 1])
+            for row in rows}
         jl = d.replace(gravity="joint1", pi_form="literal")
         qs = {}
-        for k in KINDS:
+        for k in HYBRID_KINDS:
             q = quasi_static_link2(k, "literal", "joint1", return_series=True)
-            qs[f"{k}: {jl.label()}"] = (q["t"], q["e2"], f"{k}: {jl.label()}")
+            qs[f"{k}: {jl.label()}"] = QuasiStaticCurve(q["t"], q["e2"], f"{k}: {jl.label()}")
         plot_link2(curves, {g: reference_demand(g) for g in ("vertical", "joint1")}, qs,
-                   out / "assumptions_link2.png")
+                   cfg.out / "assumptions_link2.png")
     report = format_report(json_safe(result))
-    if args.markdown:
-        Path(args.markdown).write_text(report)
+    if cfg.markdown is not None:
+        cfg.markdown.write_text(report)
     else:
         print(report)
     print(f"\nwrote {path}; runtime {elapsed:.1f} s (study {t_study:.1f} s)")

@@ -33,8 +33,10 @@ from typing import Any
 
 import numpy as np
 
+from fohflc.studies._report import with_interval
 from fohflc_gym.deployment import PROFILES as _PROFILES
 from fohflc_gym.deployment import Deployment
+from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
 
 PERIODS = (1e-4, 1e-3, 1e-2)
 CONTROLLERS = ("fohflc", "iohflc", "pid", "ctc", "pd-gravity")
@@ -53,7 +55,6 @@ NMPC_PERIODS = (1e-3, 1e-2)
 NMPC_SETTINGS = {"horizon": 10, "solver": "sqpmethod"}
 LEARNED_DT = 1e-2
 BUDGETS = {"quick": 500, "paper": 5025}
-TORQUE_LIMIT = 20.0
 #: Evaluation noise seed = this + tuning seed: a controller is not judged on the noise it was
 #: tuned on.
 EVAL_NOISE_OFFSET = 1000
@@ -101,8 +102,8 @@ def _objective(kind: str, period: float | None, seed: int, cfg: dict):
 
     sc = _scenario("nominal", cfg["duration"])
     if period is None:
-        return ControllerObjective(kind, sc, "continuous", None, torque_limit=TORQUE_LIMIT)
-    return ControllerObjective(kind, sc, "sampled", period, torque_limit=TORQUE_LIMIT,
+        return ControllerObjective(kind, sc, "continuous", None, torque_limit=DEFAULT_TORQUE_LIMIT)
+    return ControllerObjective(kind, sc, "sampled", period, torque_limit=DEFAULT_TORQUE_LIMIT,
                                deployment=deployment_for(cfg["profile"], period, seed))
 
 
@@ -117,10 +118,10 @@ def evaluate_gains(kind: str, x: np.ndarray, period: float | None, noise_seed: i
         sc = _scenario(name, cfg["duration"])
         if period is None:
             r = evaluate_batch(kind, x[None, :], sc, "continuous", None, DEFAULT_OPTIONS,
-                               torque_limit=TORQUE_LIMIT)[0]
+                               torque_limit=DEFAULT_TORQUE_LIMIT)[0]
         else:
             r = evaluate_batch(kind, x[None, :], sc, "sampled", period,
-                               options or DEFAULT_OPTIONS, torque_limit=TORQUE_LIMIT,
+                               options or DEFAULT_OPTIONS, torque_limit=DEFAULT_TORQUE_LIMIT,
                                deployment=deployment_for(cfg["profile"], period, noise_seed))[0]
         rows.append(_row(name, r.iae, r.cof, r.peak_torque, r.effort, r.torque_variation,
                          r.diverged))
@@ -138,7 +139,7 @@ def _cell_config(kind: str, period: float | None, seed: int, cfg: dict) -> dict:
     return {"controller": kind, "period": period, "seed": seed, "budget": cfg["budget"],
             "tuner": "cuckoo", "duration": cfg["duration"], "scenarios": cfg["scenarios"],
             "profile": cfg["profile"] if period is not None else None, "deployment": dep,
-            "torque_limit": TORQUE_LIMIT, "gl_memory": GL_MEMORY}
+            "torque_limit": DEFAULT_TORQUE_LIMIT, "gl_memory": GL_MEMORY}
 
 
 def run_cell(kind: str, period: float | None, seed: int, cfg: dict, out: Path,
@@ -210,16 +211,14 @@ def run_learned(name: str, seed: int, cfg: dict, out: Path) -> dict:
     rows = []
     for sc_name in cfg["scenarios"]:
         env = gym.make(ENV_ID, scenario=_scenario(sc_name, cfg["duration"]),
-                       control_dt=LEARNED_DT, torque_limit=TORQUE_LIMIT, **kw)
+                       control_dt=LEARNED_DT, torque_limit=DEFAULT_TORQUE_LIMIT, **kw)
         try:
             ep = rollout(pol, env, seed=dep.noise_seed)
         finally:
             env.close()
-        tau = ep.tau[:-1]
-        effort = float(np.sum(tau ** 2) * LEARNED_DT)
-        tv = float(np.abs(np.diff(np.vstack([np.zeros(2), tau]), axis=0)).sum())
-        rows.append(_row(sc_name, ep.info["iae"], ep.info["cof"], np.abs(tau).max(axis=0),
-                         effort, tv, ep.diverged))
+        # effort and torque variation are the env's own (its info, episode so far)
+        rows.append(_row(sc_name, ep.info["iae"], ep.info["cof"], np.abs(ep.tau[:-1]).max(axis=0),
+                         ep.info["effort"], ep.info["torque_variation"], ep.diverged))
     rec = {"config": config, "rows": rows}
     write_json(path, rec)
     return rec
@@ -267,14 +266,14 @@ def run_nmpc(period: float, seed: int, cfg: dict, out: Path) -> dict:
     config = {"policy": "nmpc", "period": period, "seed": seed, "noise_seed": dep.noise_seed,
               "profile": cfg["profile"], "deployment": dep.to_dict(), "settings": NMPC_SETTINGS,
               "duration": cfg["duration"], "scenarios": cfg["scenarios"],
-              "torque_limit": TORQUE_LIMIT}
+              "torque_limit": DEFAULT_TORQUE_LIMIT}
     if path.exists():
         rec = json.loads(path.read_text())
         if rec.get("config") != json_safe(config):
             raise ValueError(f"{path} is from another configuration of the study; pass "
                              "--overwrite to start afresh")
         return rec  # solve times are of the machine that ran it: not re-run to be checked
-    pol = NMPC(control_dt=period, torque_limit=TORQUE_LIMIT, **NMPC_SETTINGS)
+    pol = NMPC(control_dt=period, torque_limit=DEFAULT_TORQUE_LIMIT, **NMPC_SETTINGS)
     rows, solve = [], []
     for sc_name in cfg["scenarios"]:
         r = evaluate_nmpc(pol, _scenario(sc_name, cfg["duration"]), deployment=dep,
@@ -377,10 +376,6 @@ def summarise(cells: dict, learned: dict, cfg: dict) -> dict:
     return out
 
 
-def _fmt(t) -> str:
-    return f"{t[0]:.3g} [{t[1]:.3g}, {t[2]:.3g}]"
-
-
 def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str:
     names = cfg["scenarios"]
     seeds = cfg["seeds"]
@@ -391,15 +386,15 @@ def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str
     lines = ["# Deployment study: FOHFLC, IOHFLC, PID and the model-based baselines at digital "
              "control periods", "",
              f"Budget {cfg['budget']} cuckoo-search evaluations per tune, tuning seeds "
-             f"{seeds}, {TORQUE_LIMIT:g} N m torque limit, profile `{cfg['profile']}`: "
+             f"{seeds}, {DEFAULT_TORQUE_LIMIT:g} N m torque limit, profile `{cfg['profile']}`: "
              f"{enc}, sensor noise std {prof['sensor_noise'][0]:g} rad / "
              f"{prof['sensor_noise'][1]:g} rad/s, slew limit {prof['torque_rate_limit']:g} "
              f"N m/s, delay {prof['delay_samples']} control period. Tuned on the nominal "
              "scenario (noise seed = tuning seed), evaluated on "
              f"{len(names)} scenarios with noise seed {EVAL_NOISE_OFFSET} + tuning seed. "
              "`continuous`: the controller in continuous time with ideal sensing (the paper's "
-             f"world, but with the {TORQUE_LIMIT:g} N m limit). Intervals: 95 %, stratified "
-             f"bootstrap over seeds ({cfg['reps']} replicates).", ""]
+             f"world, but with the {DEFAULT_TORQUE_LIMIT:g} N m limit). Intervals: 95 %, "
+             f"stratified bootstrap over seeds ({cfg['reps']} replicates).", ""]
     lines += ["## Who wins at each period", "",
               "| period [s] | winner (largest worst-case P(better) over the others) | sure? "
               "| P(winner better) lower 95 % bounds |", "|---|---|---|---|"]
@@ -418,9 +413,9 @@ def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str
               "conditioning in FOHFLC's favour | against each |", "|---|---|---|---|---|"]
     for lab, e in summary.items():
         fb = e["fohflc_vs_best_baseline"]
-        each = ", ".join(f"{k}: {_fmt(v)}" for k, v in fb["all"].items())
-        lines.append(f"| {lab} | {fb['baseline']} | {_fmt(fb['poi'])} | "
-                     f"{_fmt(fb['poi_conditioned'])} | {each} |")
+        each = ", ".join(f"{k}: {with_interval(v)}" for k, v in fb["all"].items())
+        lines.append(f"| {lab} | {fb['baseline']} | {with_interval(fb['poi'])} | "
+                     f"{with_interval(fb['poi_conditioned'])} | {each} |")
     nm = {p: recs for (k, p), recs in cells.items() if k == "nmpc"}
     if nm:
         lines += ["", "## NMPC solve times (per control step, this machine)", "",
@@ -446,8 +441,9 @@ def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str
             per = ", ".join(f"{v:.3g}" for v in c["nominal_values"])
             cond = ("–" if c.get("conditioning_per_seed") is None else
                     ", ".join(f"{100 * v:.2g} %" for v in c["conditioning_per_seed"]))
-            lines.append(f"| {lab} | {k} | {_fmt(c['nominal_iqm'])} | {_fmt(c['mean16_iqm'])} "
-                         f"| {per} | {cond} | {c['diverged_runs']} |")
+            lines.append(f"| {lab} | {k} | {with_interval(c['nominal_iqm'])} | "
+                         f"{with_interval(c['mean16_iqm'])} | {per} | {cond} | "
+                         f"{c['diverged_runs']} |")
     lines += ["", f"Conditioning: the spread (max − min) / median of a cell's nominal COF over its "
               f"tuned gains moved by 0–{COND_PERTURBATIONS - 1} ulp; continuous cells are "
               "not measured (no hold, no chaos from it), NMPC and the learned policies neither. "
@@ -461,7 +457,7 @@ def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str
         lines += [f"### {lab}", "", "| | " + " | ".join(keys) + " |",
                   "|---|" + "---|" * len(keys)]
         for a in keys:
-            cells_ = [("–" if a == b else _fmt(e["poi"][f"{a} < {b}"])) for b in keys]
+            cells_ = [("–" if a == b else with_interval(e["poi"][f"{a} < {b}"])) for b in keys]
             lines.append(f"| {a} | " + " | ".join(cells_) + " |")
         lines.append("")
     lines += ["## Tuned gains (Table 4 analogue: the seed with the lowest tuning COF)", ""]
@@ -644,7 +640,7 @@ def run(args: argparse.Namespace) -> int:
                     fh.write(f"{period_label(p)},{k},{rec['config']['seed']},{r['scenario']},"
                              f"{r['iae1']!r},{r['iae2']!r},{r['cof']!r},{r['effort']!r},"
                              f"{r['torque_variation']!r},{int(r['diverged'])}\n")
-    conditions = {**cfg, "torque_limit": TORQUE_LIMIT, "tuner": "cuckoo",
+    conditions = {**cfg, "torque_limit": DEFAULT_TORQUE_LIMIT, "tuner": "cuckoo",
                   "profile_values": PROFILES[args.profile], "eval_noise_offset":
                   EVAL_NOISE_OFFSET, "gl_memory": GL_MEMORY, "learned_dt": LEARNED_DT,
                   "nmpc": None if args.no_nmpc else {**NMPC_SETTINGS,

@@ -28,8 +28,9 @@ from pathlib import Path
 
 import numpy as np
 
+from fohflc_gym.control.hybrid import HYBRID_KINDS
+
 SCENARIOS = ("nominal", "dist-link2")
-KINDS = ("fohflc", "iohflc")
 
 
 def readings() -> list[dict]:
@@ -79,7 +80,7 @@ def run_readings() -> dict:
     rows = []
     for rd in readings():
         opts = dataclasses.replace(DEFAULT_OPTIONS, **rd.get("options", {}))
-        for kind in KINDS:
+        for kind in HYBRID_KINDS:
             ctrl = make[kind].paper()
             ctrl = make[kind](ctrl.params, options=opts, torque_limit=math.inf)
             for name in SCENARIOS:
@@ -111,7 +112,7 @@ def markdown(res: dict) -> str:
              "|---|---|---|---|---|---|"]
     by = {(r["reading"], r["controller"], r["scenario"]): r for r in res["rows"]}
     for rd in dict.fromkeys(r["reading"] for r in res["rows"]):
-        for k in KINDS:
+        for k in HYBRID_KINDS:
             n, d = by[(rd, k, "nominal")], by[(rd, k, "dist-link2")]
             extra = ""
             if "ceiling2" in d:

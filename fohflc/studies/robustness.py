@@ -36,29 +36,28 @@ from typing import Any
 
 import numpy as np
 
+from fohflc._labels import LABELS as ENTRY_LABELS
+from fohflc._labels import NMPC_ENTRY, ORACLE
+from fohflc.studies._report import with_interval
 from fohflc.studies.deployment import (
+    CONTROLLERS,
     LEARNED,
     LEARNED_DT,
-    TORQUE_LIMIT,
-    _fmt,
     _row,
     _scenario,
     parse_budget,
     period_label,
     run_cell,
 )
+from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT, TIMINGS
 
-#: The compiled controller kinds, tuned per seed.
-KINDS = ("fohflc", "iohflc", "pid", "ctc", "pd-gravity")
-ORACLE = "ctc-oracle"
-NMPC_ENTRY = "nmpc"
 NMPC_HORIZON = 10
-#: Display label of every entry (table, legend, text).
-LABELS = {"fohflc": "FOHFLC", "iohflc": "IOHFLC", "pid": "PID",
-          "ctc": "CTC (designer's model)", "pd-gravity": "PD + gravity (designer's model)",
-          ORACLE: "CTC (oracle: exact model)", "sac": "SAC", "ppo": "PPO",
-          "residual-sac": "residual SAC", NMPC_ENTRY: "NMPC (designer's model, untuned)"}
-TIMINGS = ("continuous", "sampled")
+#: Display label of every entry (table, legend, text): the front ends' (`fohflc._labels`), the
+#: model-based ones qualified by the model they are built on. Its order fixes the colours.
+LABELS = {e: ENTRY_LABELS[e]
+          for e in (*CONTROLLERS, ORACLE, "sac", "ppo", "residual-sac", NMPC_ENTRY)}
+LABELS.update({k: f"{ENTRY_LABELS[k]} (designer's model)" for k in ("ctc", "pd-gravity")})
+LABELS[NMPC_ENTRY] = f"{ENTRY_LABELS[NMPC_ENTRY]} (designer's model, untuned)"
 #: A break: the COF above this many times the controller's own nominal COF (or divergence).
 BREAK_RATIO = 10.0
 #: Profile handed to `fohflc.studies.deployment.run_cell` in sampled timing: sampling
@@ -215,7 +214,7 @@ def _classical_row(kind: str, x, sc, cfg: dict, oracle: bool) -> dict:
     template = (dataclasses.replace(get_kind(kind).default_params, model=EXACT) if oracle
                 else None)
     r = evaluate_batch(kind, np.asarray(x, dtype=float)[None, :], sc, cfg["timing"],
-                       cfg["control_dt"], DEFAULT_OPTIONS, torque_limit=TORQUE_LIMIT,
+                       cfg["control_dt"], DEFAULT_OPTIONS, torque_limit=DEFAULT_TORQUE_LIMIT,
                        template=template)[0]
     return _row(sc.name, r.iae, r.cof, r.peak_torque, r.effort, r.torque_variation, r.diverged)
 
@@ -227,7 +226,8 @@ def _learned_row(policy, sc, cfg: dict) -> dict:
     from agents.rl.config import ENV_ID
     from fohflc_gym.episode import rollout
 
-    env = gym.make(ENV_ID, scenario=sc, control_dt=cfg["control_dt"], torque_limit=TORQUE_LIMIT)
+    env = gym.make(ENV_ID, scenario=sc, control_dt=cfg["control_dt"],
+                   torque_limit=DEFAULT_TORQUE_LIMIT)
     try:
         m = rollout(policy, env, seed=0).metrics()
     finally:
@@ -319,7 +319,7 @@ def _tuned_entries(cells: dict, cfg: dict, out: Path, progress) -> dict[str, lis
                 seed = cell["config"]["seed"]
                 config = {"entry": entry, "kind": kind, "oracle": oracle, "seed": seed,
                           "timing": cfg["timing"], "control_dt": cfg["control_dt"],
-                          "duration": cfg["duration"], "torque_limit": TORQUE_LIMIT, "x": x}
+                          "duration": cfg["duration"], "torque_limit": DEFAULT_TORQUE_LIMIT, "x": x}
 
                 def evaluate(sc, kind=kind, x=x, oracle=oracle):
                     return _classical_row(kind, x, sc, cfg, oracle)
@@ -337,7 +337,7 @@ def _policy_entries(cfg: dict, out: Path, progress) -> dict[str, list[dict]]:
     deterministic and not tuned here)."""
     runs: dict[str, list[dict]] = {}
     base = {"timing": cfg["timing"], "control_dt": cfg["control_dt"],
-            "duration": cfg["duration"], "torque_limit": TORQUE_LIMIT}
+            "duration": cfg["duration"], "torque_limit": DEFAULT_TORQUE_LIMIT}
     if cfg["learned"]:
         from agents.rl.policies import load_learned
 
@@ -364,7 +364,7 @@ def _policy_entries(cfg: dict, out: Path, progress) -> dict[str, list[dict]]:
             nonlocal policy
             if policy is None:  # its NLP is built once; evaluate_nmpc checks the trajectory
                 policy = NMPC(cfg["control_dt"], horizon=NMPC_HORIZON,
-                              torque_limit=TORQUE_LIMIT, trajectory=trajectory)
+                              torque_limit=DEFAULT_TORQUE_LIMIT, trajectory=trajectory)
             return _nmpc_row(policy, sc, cfg)
 
         config = {"entry": NMPC_ENTRY, "horizon": NMPC_HORIZON, "weights": "default",
@@ -492,7 +492,7 @@ def report_markdown(summary: dict, cells: dict, cfg: dict, answer_text: str) -> 
     lines = ["# Robustness study: how robust is robust?", "",
              f"Every controller kind tuned on the nominal scenario by cuckoo search "
              f"({cfg['budget']} evaluations per tune, seeds {seeds}), in {timing} with the "
-             f"{TORQUE_LIMIT:g} N m torque limit"
+             f"{DEFAULT_TORQUE_LIMIT:g} N m torque limit"
              + ("" if cfg["duration"] is None else f", every scenario shortened to "
                 f"{cfg['duration']:g} s") + ". Each tuned controller is then evaluated while "
              "one model error grows, the rest nominal. The model-based controllers keep their "
@@ -540,7 +540,7 @@ def report_markdown(summary: dict, cells: dict, cfg: dict, answer_text: str) -> 
             vals = []
             for j in range(len(fs)):
                 c = d["cof"][j]
-                txt = f"{c[0]:.3g}" if d["runs"] == 1 else _fmt(c)
+                txt = f"{c[0]:.3g}" if d["runs"] == 1 else with_interval(c)
                 if d["diverged_runs"][j]:
                     txt += f" ({d['diverged_runs'][j]}/{d['runs']} div)"
                 vals.append(txt)
@@ -588,8 +588,8 @@ def plot_robustness(summary: dict, cfg: dict, path: Path) -> Path:
             div = _diverged_mask(d)
             y = np.where(div, top, c[:, 0])
             style = {"color": colors[e], "label": LABELS[e],
-                     "ls": "--" if e == ORACLE else (":" if e not in KINDS else "-"),
-                     "marker": "o" if e in KINDS or e == ORACLE else "s", "ms": 3.5}
+                     "ls": "--" if e == ORACLE else (":" if e not in CONTROLLERS else "-"),
+                     "marker": "o" if e in CONTROLLERS or e == ORACLE else "s", "ms": 3.5}
             ax.plot(x, y, **style)
             if d["runs"] > 1:
                 ax.fill_between(x, np.minimum(c[:, 1], top), np.minimum(c[:, 2], top),
@@ -641,7 +641,7 @@ def check_args(args: argparse.Namespace) -> dict:
         raise ValueError(f"--timing must be one of {list(TIMINGS)}, got {args.timing!r}")
     if args.reps < 100:
         raise ValueError(f"--reps must be >= 100 bootstrap replicates, got {args.reps}")
-    kinds = _choices("--kinds", args.kinds, KINDS)
+    kinds = _choices("--kinds", args.kinds, CONTROLLERS)
     sweeps = _choices("--sweeps", args.sweeps, tuple(SWEEPS))
     if args.duration is not None:
         try:
@@ -750,7 +750,7 @@ def run(args: argparse.Namespace) -> int:
                                  f"{seed},{sw},{f!r},{r['scenario']},{r['iae1']!r},"
                                  f"{r['iae2']!r},{r['cof']!r},"
                                  f"{r['cof'] / rec['nominal']['cof']!r},{int(r['diverged'])}\n")
-    conditions = {**cfg, "torque_limit": TORQUE_LIMIT, "tuner": "cuckoo",
+    conditions = {**cfg, "torque_limit": DEFAULT_TORQUE_LIMIT, "tuner": "cuckoo",
                   "tuning_scenario": "nominal", "break_ratio": BREAK_RATIO,
                   "sweeps_spec": {s: SWEEPS[s] for s in cfg["sweeps"]},
                   "nmpc_horizon": NMPC_HORIZON if cfg["nmpc"] else None,
@@ -784,7 +784,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--control-dt", type=float, default=None,
                    help="control period [s] of --timing sampled; at 0.01 the shipped learned "
                         "policies join")
-    p.add_argument("--kinds", nargs="+", default=list(KINDS),
+    p.add_argument("--kinds", nargs="+", default=list(CONTROLLERS),
                    help="controller kinds to tune (ctc brings its oracle)")
     p.add_argument("--sweeps", nargs="+", default=list(SWEEPS), help="model errors to sweep")
     from fohflc.studies._cli import add_run_arguments

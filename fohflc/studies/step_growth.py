@@ -8,55 +8,167 @@ nominal trajectory (against the fastest operator pole, which alone would allow a
 2.785/p).
 
 Run it as ``fohflc study step-growth`` or ``python -m fohflc.studies.step_growth``; it prints
-Markdown tables and, with ``--out``, writes the rows as JSON. ``benchmarks/bench_controllers.py``
-runs it as its third part.
+Markdown tables and, with ``--out FILE``, writes the results as JSON with their provenance
+(``--overwrite`` to replace an existing file). ``benchmarks/bench_controllers.py`` runs it as its
+third part.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
+import dataclasses
 import time
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit
 
-from agents import PID_DEFAULT
-from fohflc_gym.controllers import H_NSEC, pack
+from fohflc.studies._report import markdown_table
+from fohflc_gym.control import ControllerKind, get_kind
+from fohflc_gym.control.hybrid import FOHFLC_TABLE4, IOHFLC_TABLE4
+from fohflc_gym.control.kernels import H_NSEC
+from fohflc_gym.control.pid import PID_DEFAULT
 from fohflc_gym.engine import rk4_step, system_deriv
-from fohflc_gym.evaluate import evaluate_batch
-from fohflc_gym.params import FOHFLC_TABLE4, IOHFLC_TABLE4, LAYOUTS
-from fohflc_gym.provenance import json_safe
 from fohflc_gym.scenarios import get_scenario
+from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
 
 SIM_DT = 1e-4  # s: the step of the Jacobian sampling (the project's default sim_dt)
 STEP_GRID = (2.5e-5, 5e-5, 1e-4, 2e-4, 4e-4, 5e-4, 8e-4, 1e-3)
 STEP_BEYOND = (1.25e-3, 1.6e-3, 2e-3, 2.5e-3, 3.2e-3, 4e-3, 5e-3, 8e-3, 1e-2)
 RK4_REAL_LIMIT = 2.785  # RK4 stability interval on the negative real axis, h |lambda| < 2.785
+#: The file ``--out`` names holds this study's results (``"study"`` key).
+STUDY = "step-growth"
 
 
-def _md(header: list[str], rows: list[list[str]]) -> str:
-    lines = ["| " + " | ".join(header) + " |",
-             "|" + "|".join("---" if i == 0 else "---:" for i in range(len(header))) + "|"]
-    lines += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(lines)
+class Subject(NamedTuple):
+    """One controller of the study: its kind and its parameters."""
+
+    kind: ControllerKind
+    params: Any
 
 
-def _vectors() -> dict[str, tuple]:
+def subjects() -> tuple[Subject, ...]:
     """The study's subjects, fixed (not the registry of kinds): the paper's two controllers with
     Table 4 gains and the default PID, the three benchmarks/README.md records."""
-    return {"fohflc": (LAYOUTS["fohflc"].to_vector(FOHFLC_TABLE4), FOHFLC_TABLE4),
-            "iohflc": (LAYOUTS["iohflc"].to_vector(IOHFLC_TABLE4), IOHFLC_TABLE4),
-            "pid": (LAYOUTS["pid"].to_vector(PID_DEFAULT), PID_DEFAULT)}
+    return (Subject(get_kind("fohflc"), FOHFLC_TABLE4), Subject(get_kind("iohflc"), IOHFLC_TABLE4),
+            Subject(get_kind("pid"), PID_DEFAULT))
 
 
-def fastest_operator_pole(params) -> dict | None:
+@dataclass(frozen=True)
+class StepGrowthConfig:
+    """What one run of the study does.
+
+    Parameters
+    ----------
+    with_beyond : bool
+        Also the steps of `STEP_BEYOND` (past 1e-3 s).
+    jac_every : int
+        RK4 steps (of `SIM_DT`) between two Jacobians along the nominal trajectory, >= 1.
+    """
+
+    with_beyond: bool = True
+    jac_every: int = 20
+
+    def __post_init__(self) -> None:
+        if isinstance(self.jac_every, bool) or not isinstance(self.jac_every, int) or \
+                self.jac_every < 1:
+            raise ValueError(f"--jac-every must be a whole number >= 1, got {self.jac_every}")
+
+    @property
+    def grid(self) -> tuple[float, ...]:
+        """The RK4 steps run [s], the reference (2.5e-5 s) first."""
+        return STEP_GRID + (STEP_BEYOND if self.with_beyond else ())
+
+    def conditions(self) -> dict:
+        """The run's conditions, for its provenance."""
+        return {"scenario": "nominal", "timing": "continuous", "torque_limit":
+                DEFAULT_TORQUE_LIMIT, "sim_dt_grid": list(self.grid),
+                "reference_sim_dt": STEP_GRID[0], "jacobian_sim_dt": SIM_DT,
+                "jac_every": self.jac_every, "subjects": [s.kind.name for s in subjects()]}
+
+
+@dataclass(frozen=True)
+class StepRun:
+    """The run of one controller at one RK4 step ``sim_dt`` [s]: its IAE per link [rad s],
+    their change relative to the reference step, whether it diverged and when it ended [s]."""
+
+    sim_dt: float
+    iae: tuple[float, float]
+    diverged: bool
+    t_end: float
+    rel_change: tuple[float, float]
+    within_1pct: bool
+
+
+@dataclass(frozen=True)
+class OperatorPoles:
+    """The fastest poles [rad/s] of a controller's operators, per operator and overall, its
+    number of continuous states, and the RK4 step that pole alone would allow [s]."""
+
+    per_operator: dict[str, float | None]
+    fastest: float
+    n_states: int
+    rk4_limit_dt: float
+
+
+@dataclass(frozen=True)
+class BindingMode:
+    """The closed-loop mode that binds the RK4 step: its step limit [s], when [s], the
+    eigenvalue (real, imaginary part, modulus) [1/s]."""
+
+    dt_limit: float
+    at_t: float
+    mode_re: float
+    mode_im: float
+    mode_abs: float
+
+
+@dataclass(frozen=True)
+class JacobianLimit:
+    """The RK4 stability limit of the linearised closed loop along the nominal trajectory
+    (`jacobian_limit`)."""
+
+    whole_run: BindingMode
+    after_start: BindingMode
+    skip_s: float
+    max_abs_eigenvalue: float
+    samples: int
+    sample_every_s: float
+    share_of_run_unstable: dict[str, float]
+
+
+@dataclass(frozen=True)
+class StepGrowth:
+    """One controller's result: every run, the largest step with every IAE within 1 % of the
+    reference's, the first diverging step, its operators' poles and its Jacobian limit."""
+
+    kind: str
+    runs: tuple[StepRun, ...]
+    largest_dt_within_1pct: float | None
+    first_diverging_dt: float | None
+    fastest_operator_pole: OperatorPoles | None
+    jacobian: JacobianLimit
+
+
+def to_json(steps: Sequence[StepGrowth]) -> dict[str, dict]:
+    """``{kind: result}`` as JSON-ready dicts (the shape the study has always written)."""
+    out = {}
+    for s in steps:
+        d = dataclasses.asdict(s)
+        del d["kind"]
+        out[s.kind] = d
+    return out
+
+
+def fastest_operator_pole(kind: ControllerKind, params) -> OperatorPoles | None:
     """Fastest pole p [rad/s] of the operators as the evaluator builds them (the sections of
     ``FractionalOperator.continuous_sections()``, packed with the default options)."""
     if not hasattr(params, "gamma1"):
         return None
-    pk = pack(params, sampled=False)
+    pk = kind.pack(params, sampled=False)
     p_arr, sec = pk.ctrl[0], pk.ctrl[1]
     poles, s = {}, 0
     for j, name in enumerate(("D^gamma1 e1", "D^gamma2 e2", "output op. y1", "output op. y2")):
@@ -64,8 +176,7 @@ def fastest_operator_pole(params) -> dict | None:
         poles[name] = float(sec[s:s + m, 2].max()) if m else None
         s += m
     p = max((v for v in poles.values() if v is not None), default=0.0)
-    return {"per_operator": poles, "fastest": p, "n_states": pk.n_states,
-            "rk4_limit_dt": RK4_REAL_LIMIT / p if p > 0 else float("inf")}
+    return OperatorPoles(poles, p, pk.n_states, RK4_REAL_LIMIT / p if p > 0 else float("inf"))
 
 
 @njit(cache=True)
@@ -106,13 +217,14 @@ def _rk4_limit(lams: np.ndarray) -> np.ndarray:
     return np.where(first >= 0, hs[np.maximum(first, 0), 0], np.inf)
 
 
-def jacobian_limit(params, every: int = 20, skip_s: float = 0.01) -> dict:
+def jacobian_limit(kind: ControllerKind, params, every: int = 20,
+                   skip_s: float = 0.01) -> JacobianLimit:
     """RK4 stability limit of the linearised closed loop along the nominal trajectory (sampled
     every ``every`` steps): the smallest local limit over the run, the same from ``skip_s`` on
     (at t = 0 the state sits on the kinks of the fuzzy surfaces, where a forward difference
     takes one side's slope), and the share of the run where each grid step exceeds it."""
     sc = get_scenario("nominal")
-    pk = pack(params, sampled=False)
+    pk = kind.pack(params, sampled=False)
     n = 4 + pk.n_states
     n_steps = int(round(sc.duration / SIM_DT))
     J = np.zeros((n_steps // every, n, n))
@@ -130,89 +242,88 @@ def jacobian_limit(params, every: int = 20, skip_s: float = 0.01) -> dict:
             i = int(np.argmin(hj))
             h[j], mode[j] = hj[i], lam[i]
 
-    def worst(mask):
+    def worst(mask) -> BindingMode:
         j = int(np.argmin(np.where(mask, h, np.inf)))
-        return {"dt_limit": float(h[j]), "at_t": float(t[j]), "mode_re": mode[j].real,
-                "mode_im": mode[j].imag, "mode_abs": float(abs(mode[j]))}
+        return BindingMode(float(h[j]), float(t[j]), float(mode[j].real), float(mode[j].imag),
+                           float(abs(mode[j])))
 
     grid = STEP_GRID + STEP_BEYOND
-    return {"whole_run": worst(np.ones_like(h, dtype=bool)), "after_start": worst(t >= skip_s),
-            "skip_s": skip_s, "max_abs_eigenvalue": float(np.abs(ev).max()),
-            "samples": int(ev.shape[0]), "sample_every_s": every * SIM_DT,
-            "share_of_run_unstable": {f"{dt:g}": float(np.mean(h < dt)) for dt in grid}}
+    return JacobianLimit(
+        whole_run=worst(np.ones_like(h, dtype=bool)), after_start=worst(t >= skip_s),
+        skip_s=skip_s, max_abs_eigenvalue=float(np.abs(ev).max()), samples=int(ev.shape[0]),
+        sample_every_s=every * SIM_DT,
+        share_of_run_unstable={f"{dt:g}": float(np.mean(h < dt)) for dt in grid})
 
 
-def step_study(with_beyond: bool = True, jac_every: int = 20) -> dict:
-    out = {}
-    grid = STEP_GRID + (STEP_BEYOND if with_beyond else ())
-    for kind, (vec, params) in _vectors().items():
-        runs = []
-        for dt in grid:
-            r = evaluate_batch(kind, vec[None], sim_dt=dt)
-            runs.append({"sim_dt": dt, "iae": r.iae[0].tolist(), "diverged": bool(r.diverged[0]),
-                         "t_end": float(r.t_end[0])})
-        ref = np.array(runs[0]["iae"])
+def step_study(config: StepGrowthConfig | None = None) -> list[StepGrowth]:
+    """Run the study: every subject at every step of ``config.grid`` (nominal, continuous
+    timing, the 20 N m default torque limit), its operators' poles and its Jacobian limit."""
+    from agents import POLICIES
+    from fohflc_gym.evaluate import evaluate
+
+    config = StepGrowthConfig() if config is None else config
+    out = []
+    for kind, params in subjects():
+        ctrl = POLICIES[kind.name](params)  # the parameters as they are: no vector round trip
+        runs, ref = [], None
+        for dt in config.grid:
+            r = evaluate(ctrl, sim_dt=dt)
+            iae = np.asarray(r.iae, dtype=np.float64)
+            ref = iae if ref is None else ref
+            rel = (iae - ref) / ref
+            runs.append(StepRun(dt, (float(iae[0]), float(iae[1])), bool(r.diverged),
+                                float(r.t_end), (float(rel[0]), float(rel[1])),
+                                not r.diverged and bool(np.all(np.abs(rel) < 0.01))))
         ok_dt, broke = None, False
         for run in runs:
-            rel = (np.array(run["iae"]) - ref) / ref
-            run["rel_change"] = rel.tolist()
-            ok = not run["diverged"] and bool(np.all(np.abs(rel) < 0.01))
-            run["within_1pct"] = ok
-            if ok and not broke:
-                ok_dt = run["sim_dt"]
-            broke = broke or not ok
-        first_div = next((r["sim_dt"] for r in runs if r["diverged"]), None)
-        out[kind] = {"runs": runs, "largest_dt_within_1pct": ok_dt,
-                     "first_diverging_dt": first_div,
-                     "fastest_operator_pole": fastest_operator_pole(params),
-                     "jacobian": jacobian_limit(params, jac_every)}
+            if run.within_1pct and not broke:
+                ok_dt = run.sim_dt
+            broke = broke or not run.within_1pct
+        out.append(StepGrowth(
+            kind=kind.name, runs=tuple(runs), largest_dt_within_1pct=ok_dt,
+            first_diverging_dt=next((r.sim_dt for r in runs if r.diverged), None),
+            fastest_operator_pole=fastest_operator_pole(kind, params),
+            jacobian=jacobian_limit(kind, params, config.jac_every)))
     return out
 
 
-def _pole_cell(fp: dict | None) -> str:
+def _pole_cell(fp: OperatorPoles | None) -> str:
     if fp is None:
         return "no operators"
-    if fp["fastest"] == 0.0:
+    if fp.fastest == 0.0:
         return "none (integer orders: no sections)"
-    return f"{fp['fastest']:.1f} -> {fp['rk4_limit_dt']:.3g}"
+    return f"{fp.fastest:.1f} -> {fp.rk4_limit_dt:.3g}"
 
 
-def print_steps(s: dict) -> None:
+def _mode_cell(w: BindingMode) -> str:
+    return f"{w.mode_re:.0f}{w.mode_im:+.0f}j at t={w.at_t:.3f} s -> {w.dt_limit:.3g}"
+
+
+def print_steps(steps: Sequence[StepGrowth]) -> None:
+    """Print the study's Markdown tables."""
     print("## Step growth: IAE vs sim_dt (nominal, continuous; reference sim_dt = 2.5e-5)\n")
-    for kind, d in s.items():
-        rows = []
-        for r in d["runs"]:
-            mark = "" if r["sim_dt"] in STEP_GRID else " (beyond)"
-            rows.append([f"{r['sim_dt']:g}{mark}", f"{r['iae'][0]:.6e}",
-                         f"{r['rel_change'][0]:+.2e}", f"{r['iae'][1]:.6e}",
-                         f"{r['rel_change'][1]:+.2e}",
-                         "yes" if r["within_1pct"] else "no",
-                         f"yes at {r['t_end']:.3g} s" if r["diverged"] else "no"])
-        print(f"### {kind}\n")
-        print(_md(["sim_dt [s]", "IAE1", "rel. change", "IAE2", "rel. change", "within 1 %",
-                   "diverged"], rows))
+    for d in steps:
+        rows = [[f"{r.sim_dt:g}" + ("" if r.sim_dt in STEP_GRID else " (beyond)"),
+                 f"{r.iae[0]:.6e}", f"{r.rel_change[0]:+.2e}", f"{r.iae[1]:.6e}",
+                 f"{r.rel_change[1]:+.2e}", "yes" if r.within_1pct else "no",
+                 f"yes at {r.t_end:.3g} s" if r.diverged else "no"] for r in d.runs]
+        print(f"### {d.kind}\n")
+        print(markdown_table(["sim_dt [s]", "IAE1", "rel. change", "IAE2", "rel. change",
+                              "within 1 %", "diverged"], rows, right_from=1))
         print()
-    rows = []
-    for kind, d in s.items():
-        fp = d["fastest_operator_pole"]
-        jac = d["jacobian"]
-
-        def cell(w):
-            return (f"{w['mode_re']:.0f}{w['mode_im']:+.0f}j at t={w['at_t']:.3f} s "
-                    f"-> {w['dt_limit']:.3g}")
-
-        rows.append([kind, f"{d['largest_dt_within_1pct']:g}",
-                     f"{d['first_diverging_dt']:g}" if d["first_diverging_dt"] else "none",
-                     _pole_cell(fp), cell(jac["whole_run"]), cell(jac["after_start"])])
-    print(_md(["kind", "largest dt within 1 %", "first diverging dt",
-               "fastest operator pole p [rad/s] -> 2.785/p [s]",
-               "binding Jacobian mode -> RK4 limit [s], whole run",
-               "same, t >= 0.01 s"], rows))
+    rows = [[d.kind, f"{d.largest_dt_within_1pct:g}",
+             f"{d.first_diverging_dt:g}" if d.first_diverging_dt else "none",
+             _pole_cell(d.fastest_operator_pole), _mode_cell(d.jacobian.whole_run),
+             _mode_cell(d.jacobian.after_start)] for d in steps]
+    print(markdown_table(["kind", "largest dt within 1 %", "first diverging dt",
+                          "fastest operator pole p [rad/s] -> 2.785/p [s]",
+                          "binding Jacobian mode -> RK4 limit [s], whole run",
+                          "same, t >= 0.01 s"], rows, right_from=1))
     print()
-    rows = [[kind] + [f"{d['jacobian']['share_of_run_unstable'][f'{dt:g}']:.1%}"
-                      for dt in (8e-4, 1e-3, 1.25e-3, 1.6e-3, 2e-3)] for kind, d in s.items()]
-    print(_md(["share of the run where RK4 is locally unstable at sim_dt =", "8e-4", "1e-3",
-               "1.25e-3", "1.6e-3", "2e-3"], rows))
+    rows = [[d.kind] + [f"{d.jacobian.share_of_run_unstable[f'{dt:g}']:.1%}"
+                        for dt in (8e-4, 1e-3, 1.25e-3, 1.6e-3, 2e-3)] for d in steps]
+    print(markdown_table(["share of the run where RK4 is locally unstable at sim_dt =", "8e-4",
+                          "1e-3", "1.25e-3", "1.6e-3", "2e-3"], rows, right_from=1))
     print()
 
 
@@ -227,22 +338,26 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--jac-every", type=int, default=20,
                    help="RK4 steps between two Jacobians along the nominal trajectory")
     p.add_argument("--out", type=Path, default=None,
-                   help="write the study's rows to this JSON file (default: %(default)s = "
-                        "print only)")
+                   help="write the study's results with their provenance to this JSON file "
+                        "(default: %(default)s = print only)")
+    p.add_argument("--overwrite", action="store_true", help="replace --out if it exists")
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the study with parsed options; print its tables, write ``--out`` if given."""
-    if args.jac_every < 1:
-        raise ValueError(f"--jac-every must be a whole number >= 1, got {args.jac_every}")
+    from fohflc_gym.provenance import prepare_out, provenance, write_json
+
+    config = StepGrowthConfig(with_beyond=not args.quick, jac_every=args.jac_every)
+    if args.out is not None:  # refused before any work: an existing file without --overwrite
+        prepare_out(args.out.parent, [args.out.name], overwrite=args.overwrite)
     t0 = time.perf_counter()
-    steps = step_study(with_beyond=not args.quick, jac_every=args.jac_every)
+    steps = step_study(config)
     print_steps(steps)
     if args.out is not None:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(json.dumps(json_safe({"step_growth": steps,
-                                                  "runtime_s": time.perf_counter() - t0}),
-                                       indent=2) + "\n")
+        write_json(args.out, {"study": STUDY, "config": dataclasses.asdict(config),
+                              "step_growth": to_json(steps),
+                              "runtime_s": time.perf_counter() - t0,
+                              "provenance": provenance(config.conditions())})
         print(f"wrote {args.out}")
     return 0
 

@@ -36,7 +36,9 @@ from pathlib import Path
 
 import numpy as np
 
-TORQUE_LIMIT = 20.0
+from fohflc.studies._report import number
+from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
+
 #: name -> (controller kind, timing, control period [s], deployment profile or None)
 PROBLEMS: dict[str, tuple[str, str, float | None, str | None]] = {
     "fohflc-nominal": ("fohflc", "continuous", None, None),
@@ -69,7 +71,8 @@ def objective(problem: str, duration: float | None = None):
     if duration is not None:
         sc = sc.replace(duration=duration)
     dep = None if profile is None else Deployment.from_profile(profile, dt, 0)
-    return ControllerObjective(kind, sc, timing, dt, torque_limit=TORQUE_LIMIT, deployment=dep)
+    return ControllerObjective(kind, sc, timing, dt, torque_limit=DEFAULT_TORQUE_LIMIT,
+                               deployment=dep)
 
 
 def default_tuners() -> list[str]:
@@ -200,7 +203,7 @@ def _run_config(problem: str, tuner: str, seed: int, cfg: dict) -> dict:
 
     return {"problem": problem, "spec": list(PROBLEMS[problem]), "tuner": tuner,
             "settings": tuners.get(tuner)().settings(), "seed": seed, "budget": cfg["budget"],
-            "duration": cfg["duration"], "torque_limit": TORQUE_LIMIT}
+            "duration": cfg["duration"], "torque_limit": DEFAULT_TORQUE_LIMIT}
 
 
 def _load_result(rec: dict, history_path: Path):
@@ -271,14 +274,10 @@ def _check(args: argparse.Namespace) -> dict:
                                  f"{t!r} on problem {p!r} ({first} evaluations)")
     return {"budget": budget, "seeds": list(range(args.seeds)), "tuners": names,
             "problems": problems, "duration": args.duration, "n_targets": N_TARGETS,
-            "torque_limit": TORQUE_LIMIT,
+            "torque_limit": DEFAULT_TORQUE_LIMIT,
             "problem_specs": {p: dict(zip(("kind", "timing", "control_dt", "profile"),
                                           PROBLEMS[p], strict=True)) for p in problems},
             "left_out": [t for t in SLOW if t not in names and t in tuners.available()]}
-
-
-def _fmt_ert(v: float) -> str:
-    return "inf" if not np.isfinite(v) else f"{v:.4g}"
 
 
 def report_markdown(cfg: dict, tables: dict, ladders: dict, ranking: list, cmps: dict,
@@ -317,7 +316,7 @@ def report_markdown(cfg: dict, tables: dict, ladders: dict, ranking: list, cmps:
                   "|---|" + "---:|" * len(lad)]
         for t, rows in tables[p].items():
             lines.append(f"| {t} | " + " | ".join(
-                f"{_fmt_ert(r['ert'])} ({r['hits']}/{r['runs']})" for r in rows) + " |")
+                f"{number(r['ert'], 4)} ({r['hits']}/{r['runs']})" for r in rows) + " |")
         lines += ["", cmps[p].markdown("best COF"), f"![convergence](convergence-{p}.png)", ""]
     return "\n".join(lines) + "\n"
 

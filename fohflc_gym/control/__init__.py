@@ -2,10 +2,11 @@
 
 ``KINDS`` maps a name to its `fohflc_gym.control.base.ControllerKind` (in registration
 order: ``fohflc``, ``iohflc``, ``pid``, ``ctc``, ``pd-gravity``). The evaluator
-(``evaluate_batch(kind, X)``), the tuning objective, ``GainTuning-v0``,
-`fohflc_gym.controllers.pack`, the policies of `agents` (``agents.POLICIES``), the
-residual RL agents and the command line all look kinds up here, so a new kind is one module
-that builds a ``ControllerKind`` plus ``register(kind)``.
+(``evaluate_batch(kind, X)``), the tuning objective, ``GainTuning-v0``, the policies of
+`agents` (``agents.POLICIES``), the residual RL agents and the command line all look kinds up
+here, so a new kind is one module that builds a ``ControllerKind`` plus ``register(kind)``.
+A kind is looked up once, at the edge (`get_kind`, which also takes the kind itself), and
+passed on as the `ControllerKind`: it packs its own parameters (`ControllerKind.pack`).
 
 Modules: `.kernels` (the compiled control laws and their packed form), `.options`
 (`OperatorOptions`), `.base` (`ControllerKind`, `Layout`),
@@ -42,25 +43,18 @@ def unregister(name: str) -> None:
     KINDS.pop(name, None)
 
 
-def get_kind(name: str) -> ControllerKind:
-    """The kind called ``name``; ValueError naming the allowed kinds."""
+def get_kind(name: str | ControllerKind) -> ControllerKind:
+    """The kind called ``name``; ValueError naming the allowed kinds.
+
+    A `ControllerKind` is returned as it is: public functions take a kind's name or the kind,
+    resolve it here once, at the edge, and pass the kind on.
+    """
+    if isinstance(name, ControllerKind):
+        return name
     try:
         return KINDS[name]
     except (KeyError, TypeError):
         raise ValueError(f"controller kind must be one of {list(KINDS)}, got {name!r}") from None
-
-
-def kind_of(params) -> ControllerKind:
-    """The first registered kind whose parameter class ``params`` is (FOHFLC for hybrid
-    parameters: FOHFLC and IOHFLC pack alike)."""
-    for kind in KINDS.values():
-        if type(params) is kind.params_class:
-            return kind
-    for kind in KINDS.values():
-        if isinstance(params, kind.params_class):
-            return kind
-    names = " or ".join(dict.fromkeys(k.params_class.__name__ for k in KINDS.values()))
-    raise ValueError(f"params must be {names}, got {type(params).__name__}")
 
 
 class RegistryView(Mapping):
@@ -90,5 +84,5 @@ for _kind in (FOHFLC_KIND, IOHFLC_KIND, PID_KIND, CTC_KIND, PDG_KIND):
     register(_kind)
 del _kind
 
-__all__ = ["KINDS", "ControllerKind", "Layout", "RegistryView", "get_kind", "kind_of",
+__all__ = ["KINDS", "ControllerKind", "Layout", "RegistryView", "get_kind",
            "register", "unregister"]

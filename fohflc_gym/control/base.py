@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from fohflc_gym import validation as check
 from fohflc_gym.control.kernels import HYBRID, KERNELS, MODEL, PID, Packed
 from fohflc_gym.control.options import DEFAULT_OPTIONS, OperatorOptions
 
@@ -87,8 +88,14 @@ class Layout:
         return len(self.names)
 
     def check(self, x, name: str = "x") -> np.ndarray:
-        """Validate one vector (d,) or a population (n, d); returns a float64 array."""
-        a = np.asarray(x, dtype=np.float64)
+        """Validate one vector (d,) or a population (n, d); returns a float64 array.
+
+        Entries that are not real numbers (``str``, ``bool``, ``complex``, ``None``, which
+        NumPy would cast silently or drop the imaginary part of) raise ``ValueError`` naming
+        ``name``, as do another shape and NaN or inf.
+        """
+        a = check.array(name, x, finite=False,
+                        what=f"real numbers ({', '.join(self.names)})")
         if a.shape[-1:] != (self.dim,) or a.ndim not in (1, 2):
             raise ValueError(f"{name} for {self.kind} must have shape ({self.dim},) or "
                              f"(n, {self.dim}) ({', '.join(self.names)}), got {a.shape}")
@@ -202,7 +209,26 @@ class ControllerKind:
 
     def pack(self, params, options: OperatorOptions = DEFAULT_OPTIONS, control_dt: float = 1e-4,
              torque_limit: float = np.inf, sampled: bool = True) -> Packed:
-        """Pack ``params`` for the kernel (see `fohflc_gym.controllers.pack`)."""
+        """Pack ``params`` for the kernel (`fohflc_gym.control.kernels`, the packed tuple).
+
+        Parameters
+        ----------
+        params
+            a parameter set of this kind (its ``params_class``)
+        options
+            operator realisation and coupling (kinds that take them)
+        control_dt
+            sample period of the ``sampled`` realisation [s] (Tustin)
+        torque_limit
+            the controller's output is clipped to +-torque_limit [N m]
+        sampled
+            also build the sampled sections; the Tustin design costs ~1 ms per operator, which
+            a tuner evaluating in ``continuous`` timing need not pay
+
+        Returns
+        -------
+        Packed
+        """
         if not isinstance(params, self.params_class):
             raise ValueError(f"params must be {self.params_class.__name__}, got "
                              f"{type(params).__name__}")

@@ -19,6 +19,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
@@ -35,7 +36,7 @@ from fohflc_gym.control.kernels import (
     RULES7,
     Packed,
 )
-from fohflc_gym.control.options import OperatorOptions
+from fohflc_gym.control.options import IntegralMode, OperatorOptions
 from fohflc_gym.fractional import FractionalOperator
 
 HYBRID_GAINS = ("Kp1", "Kr1", "Ku1", "Kd1", "Kp2", "Kr2", "Ku2",
@@ -96,8 +97,8 @@ IOHFLC_TABLE4 = HybridParams(
 
 
 @functools.lru_cache(maxsize=2048)
-def _operator(kind: str, order: float, wb: float, wh: float, n: int,
-              integral: str) -> FractionalOperator:
+def _operator(kind: Literal["derivative", "integral"], order: float, wb: float, wh: float,
+              n: int, integral: IntegralMode) -> FractionalOperator:
     # Operators are read-only and keep their own cache of Tustin designs per sample period, so
     # sharing one per distinct (kind, order, band, n) skips the Oustaloup and Tustin designs of
     # every repeat: the same controller over 16 scenarios, and orders a tuner clips to a bound.
@@ -170,3 +171,7 @@ IOHFLC_KIND = ControllerKind(
     kernel=HYBRID, packer=pack_hybrid, default_params=IOHFLC_TABLE4,
     paper_params=IOHFLC_TABLE4, takes_options=True, check_params=_integer_orders,
     summary="Integer-order hybrid fuzzy logic controller (14 gains, all orders 1).")
+
+#: The paper's two controllers, the kinds it gives gains for (Table 4): the subjects of the
+#: studies that read the paper (assumptions, fidelity) and of ``fohflc reproduce``'s Table 4.
+HYBRID_KINDS = (FOHFLC_KIND.name, IOHFLC_KIND.name)

@@ -49,7 +49,6 @@ from fohflc_gym.plant import B11, B21, N_PLANT_PARAMS, _coriolis, _gravity, _mas
 NONE, HYBRID, PID, MODEL = 0, 1, 2, 3
 #: The kernel codes a controller kind may run on (a new law adds its code here).
 KERNELS = (HYBRID, PID, MODEL)
-TIMINGS = ("continuous", "sampled")
 
 # p layout, shared head
 P_LIMIT = 0

@@ -4,8 +4,12 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import Literal
 
 from fohflc_gym.fractional import INTEGRAL_MODES, oustaloup
+
+#: The values of `INTEGRAL_MODES`, as a type (what `FractionalOperator` accepts)
+IntegralMode = Literal["exact-dc", "plain"]
 
 COUPLINGS = ("cross", "same")
 # How the FOFLC's integrator is read. "literal": eqs. 4-5 as printed, the integrator acts on the
@@ -46,13 +50,18 @@ class OperatorOptions:
         ``"tustin-oustaloup"`` or ``"grunwald-letnikov"`` (`FO_DISCRETISATIONS`)
     gl_memory
         Grunwald-Letnikov memory length [s] (``N = round(gl_memory /
-        control_dt)`` past samples), >= the control period
+        control_dt)`` past samples), >= the control period and at most
+        `fohflc_gym.validation.MAX_MEMORY_SAMPLES` (100,000) of them: each sample sums all N
+        past inputs, so the cap bounds both the memory and the work (10 s at 1e-4 s, 100 s at
+        1e-3 s). The period is known only when a sampled controller is packed, so the evaluator
+        and the policies check it then, before any simulation, with a ``ValueError`` naming
+        ``gl_memory``, its value and the cap.
     """
 
     wb: float = 1e-3
     wh: float = 1e3
     n: int = 5
-    integral: str = "exact-dc"
+    integral: IntegralMode = "exact-dc"
     coupling: str = "cross"
     pi_form: str = "literal"
     fo_discretisation: str = "tustin-oustaloup"

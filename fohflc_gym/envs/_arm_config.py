@@ -13,13 +13,12 @@ from fohflc_gym.deployment import IDEAL, Deployment
 from fohflc_gym.engine import DEFAULT_MAX_ANGLE, DEFAULT_MAX_RATE, N_PLANT_STATES, OBS_DIM
 from fohflc_gym.plant import GRAVITY_MODES
 from fohflc_gym.scenarios import Scenario, get_scenario
-from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT  # noqa: F401  (re-exported alias)
+from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
 
 DEFAULT_CONTROL_DT = 1e-3
 #: The keys ``reset(options=...)`` understands.
 RESET_OPTIONS = ("scenario", "state")
-__all__ = ["DEFAULT_CONTROL_DT", "DEFAULT_MAX_ANGLE", "DEFAULT_MAX_RATE", "DEFAULT_TORQUE_LIMIT",
-           "RESET_OPTIONS", "ArmConfig"]
+__all__ = ["DEFAULT_CONTROL_DT", "RESET_OPTIONS", "ArmConfig"]
 
 
 def _with_gravity(sc: Scenario, gravity: str | None) -> Scenario:
@@ -148,8 +147,14 @@ class ArmConfig:
         return x
 
     def clip_action(self, action, shape: tuple) -> tuple[np.ndarray, np.ndarray]:
-        """Validate an action array and clip it; returns (torque, saturated mask)."""
-        a = np.asarray(action, dtype=np.float64)
+        """Validate an action array and clip it; returns (torque, saturated mask).
+
+        Raises ``ValueError`` naming ``action`` for entries that are not real numbers (``str``,
+        ``bool``, ``complex``, ``None``: NumPy would cast a bool array to 0/1 torques and drop
+        an imaginary part with only a warning), for another shape and for NaN or inf.
+        """
+        a = check.array("action", action, finite=False,
+                        what="real numbers (joint torques in N m)")
         if a.shape != shape:
             raise ValueError(f"action must have shape {shape} (joint torques in N m), "
                              f"got {a.shape}")

@@ -54,8 +54,9 @@ class GainTuningEnv(gym.Env):
 
     ``iohflc`` has entries 0-13 only (orders fixed to 1); ``pid`` has Kp1, Ki1, Kd1, Kp2, Ki2,
     Kd2, all log-scaled over [1e-4, 300]; another kind has the entries of its layout.
-    Actions outside [-1, 1] are clipped (``info["clipped"]`` says so); a non-finite action or
-    one of the wrong shape raises ``ValueError``. `action_to_params` and
+    Actions outside [-1, 1] are clipped (``info["clipped"]`` says so); a non-finite action, one
+    of ``str``, ``bool`` or ``complex`` entries or one of the wrong shape raises ``ValueError``.
+    `action_to_params` and
     `params_to_action` convert both ways (e.g. to start from the paper's Table 4 values).
 
     ## Observation Space
@@ -91,7 +92,8 @@ class GainTuningEnv(gym.Env):
     | `controller` | str           | "fohflc"     | a registered kind: "fohflc", "iohflc", "pid" |
     | `scenario`   | str, Scenario | "nominal"    | one of `fohflc_gym.scenarios.SCENARIOS`      |
     | `timing`     | str           | "continuous" | "continuous" or "sampled" (docs/design.md) |
-    | `control_dt` | float, None   | None         | sample period for "sampled" [s]              |
+    | `control_dt` | float, None   | None         | sample period for "sampled" [s] (an error    |
+    |              |               |              | with "continuous", which would ignore it)    |
     | `weights`    | (float, float)| (1, 1)       | COF weights w1, w2 (eq. 13)                  |
     | `torque_limit`| float        | 20.0         | controller output clip [N m]; `inf`: none    |
     | `options`    | OperatorOptions | defaults   | Oustaloup band and order, integral, coupling |
@@ -119,10 +121,14 @@ class GainTuningEnv(gym.Env):
         if render_mode is not None:
             raise ValueError(f"render_mode must be None (this env draws nothing), got "
                              f"{render_mode!r}")
-        self.layout = get_kind(controller).layout
-        self.controller = controller
+        # resolved once; the evaluator is given the kind. Not ``self.spec``: gym.Env.spec is the
+        # EnvSpec, which gym.make assigns after construction
+        self.kind = get_kind(controller)
+        self.layout = self.kind.layout
+        self.controller = self.kind.name
         self.scenario = get_scenario(scenario)
         self.timing = check.timing(timing)
+        check.control_dt_for_timing(self.timing, control_dt)
         if self.timing == "sampled" and control_dt is not None:
             check.control_dt(control_dt, self.scenario.sim_dt)
         self.control_dt = control_dt
@@ -148,7 +154,10 @@ class GainTuningEnv(gym.Env):
         return (2.0 * self.space.to_unit(self.layout.check(x)) - 1.0).astype(np.float32)
 
     def _check(self, action) -> np.ndarray:
-        a = np.asarray(action, dtype=np.float64)
+        # str, bool, complex and None entries are refused by name (a bool array would be cast
+        # to 0/1 and a complex one lose its imaginary part with only a warning)
+        a = check.array("action", action, finite=False,
+                        what="real numbers (normalised parameters in [-1, 1])")
         if a.shape != self.action_space.shape:
             raise ValueError(f"action must have shape {self.action_space.shape} "
                              f"({', '.join(self.layout.names)}), got {a.shape}")
@@ -164,7 +173,7 @@ class GainTuningEnv(gym.Env):
     def step(self, action) -> tuple[np.ndarray, float, bool, bool, dict]:
         a = self._check(action)
         x = self.action_to_params(a)
-        res = evaluate_batch(self.controller, x[None, :], self.scenario, self.timing,
+        res = evaluate_batch(self.kind, x[None, :], self.scenario, self.timing,
                              self.control_dt, self.options, weights=self.weights,
                              torque_limit=self.torque_limit)[0]
         reward = -float(np.log10(max(res.cof, COF_FLOOR)))

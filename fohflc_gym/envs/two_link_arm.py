@@ -5,9 +5,11 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from fohflc_gym.controllers import no_controller
+from fohflc_gym.control.kernels import no_controller
 from fohflc_gym.deployment import DEP_DELAY, Deployment
 from fohflc_gym.engine import (
+    DEFAULT_MAX_ANGLE,
+    DEFAULT_MAX_RATE,
     OBS_DIM,
     OBS_SLICES,
     WORK_ROWS,
@@ -16,15 +18,10 @@ from fohflc_gym.engine import (
     observe_arms,
     step_arms,
 )
-from fohflc_gym.envs._arm_config import (
-    DEFAULT_CONTROL_DT,
-    DEFAULT_MAX_ANGLE,
-    DEFAULT_MAX_RATE,
-    DEFAULT_TORQUE_LIMIT,
-    ArmConfig,
-)
+from fohflc_gym.envs._arm_config import DEFAULT_CONTROL_DT, ArmConfig
 from fohflc_gym.metrics import divergence_penalty
 from fohflc_gym.payload import payload_at
+from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
 
 
 class TwoLinkArmEnv(gym.Env):
@@ -53,7 +50,8 @@ class TwoLinkArmEnv(gym.Env):
     | 1   | torque, joint 2 | -torque_limit | torque_limit | N m  |
 
     Torques outside the limit are clipped (the only silent coercion); ``info["saturated"]``
-    reports which were. A non-finite action raises ``ValueError``. In disturbance scenarios
+    reports which were. A non-finite action, or one of ``str``, ``bool`` or ``complex`` entries
+    (which NumPy would cast silently), raises ``ValueError``. In disturbance scenarios
     the disturbance is added after the clip, to the controller output, as in the paper. With
     ``torque_rate_limit`` the applied torque then moves by at most ``torque_rate_limit *
     control_dt`` per step from the previous one (starting from 0); ``info["torque"]`` is what
@@ -133,6 +131,7 @@ class TwoLinkArmEnv(gym.Env):
     | `encoder_resolution`| float         | 0.0       | angle quantum [rad]; 0 for none          |
     | `sensor_noise`      | (float, float)| (0, 0)    | noise std of angle [rad], rate [rad/s]   |
     | `delay`             | float         | 0.0       | measurement delay [s], whole control_dts |
+    |                     |               |           | (at most 100,000 of them)                |
 
     ``reset(options={"scenario": name})`` switches scenario for that episode and those after.
     ``options`` may hold only ``"scenario"`` and ``"state"``; every option is checked before
@@ -140,8 +139,26 @@ class TwoLinkArmEnv(gym.Env):
     given as ``str``, ``complex``, ``None`` or ``bool`` raise ``ValueError`` naming the argument.
     The default ``torque_limit`` is `fohflc_gym.validation.DEFAULT_TORQUE_LIMIT`, also the
     default of ``evaluate`` and of the FOHFLC, IOHFLC and PID policies.
-    ``info`` holds ``t``, ``iae`` (per link, episode so far), ``cof`` (so far), ``torque``
-    (applied, after the clip), ``saturated``, ``diverged`` and ``payload`` [kg].
+    ``info`` holds:
+
+    | Key                | Unit          | Meaning                                                 |
+    |--------------------|---------------|---------------------------------------------------------|
+    | `t`                | s             | time since reset                                        |
+    | `iae`              | rad s         | IAE per link, episode so far (eqs. 11-12)               |
+    | `cof`              | rad s         | COF so far (eq. 13), the divergence penalty if diverged |
+    | `torque`           | N m           | torque applied over the step (after clip and slew)      |
+    | `saturated`        | -             | which actions the clip changed                          |
+    | `diverged`         | -             | the step ended in divergence                            |
+    | `payload`          | kg            | the payload mass at `t`                                 |
+    | `effort`           | N^2 m^2 s     | episode so far: sum over steps of (tau1^2 + tau2^2) dt  |
+    | `torque_variation` | N m           | episode so far: sum of abs(tau_k - tau_(k-1)), both     |
+    |                    |               | links, from 0 at reset (large when the torque chatters) |
+
+    ``effort`` and ``torque_variation`` are of the applied torque, ``dt`` the time each step
+    actually simulated (``control_dt``; less for a step cut short by divergence), accumulated
+    operation for operation as the sampled engine does (``evaluate(..., timing="sampled")``'s
+    ``effort`` and ``torque_variation``), so that an episode's last ``info`` holds the same
+    numbers as ``evaluate`` gives.
 
     The native vector env (``gym.make_vec(..., vectorization_mode="vector_entry_point")``,
     `fohflc_gym.envs.two_link_arm_vector.TwoLinkArmVectorEnv`) takes these arguments
@@ -153,7 +170,8 @@ class TwoLinkArmEnv(gym.Env):
 
     * v0: initial version; the deployment conditions (``torque_rate_limit``,
       ``encoder_resolution``, ``sensor_noise``, ``delay``) were added with defaults that change
-      nothing.
+      nothing; ``info["effort"]`` and ``info["torque_variation"]`` (episode so far) were added
+      (issue 20), the rest unchanged.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
@@ -193,6 +211,9 @@ class TwoLinkArmEnv(gym.Env):
         self._episode = self.config
         self._tables = self.config.tables()
         self._iae = np.zeros(2)
+        self._effort = 0.0      # episode so far: sum of (tau1^2 + tau2^2) dt [N^2 m^2 s]
+        self._variation = 0.0   # episode so far: sum of |tau_k - tau_(k-1)| [N m]
+        self._tau_prev = np.zeros(2)
         self._done = True
         self._renderer = None
 
@@ -222,6 +243,8 @@ class TwoLinkArmEnv(gym.Env):
         self._x[0] = cfg.initial_state(x, self.np_random)
         self._k[0] = 0
         self._iae[:] = 0.0
+        self._effort = self._variation = 0.0
+        self._tau_prev[:] = 0.0
         self._done = False
         self._u_prev[:] = 0.0
         self._j = 0
@@ -247,10 +270,12 @@ class TwoLinkArmEnv(gym.Env):
             actuate_arm(tau, cfg.torque_limit, self._dep, self._u_prev)
         self._tau[0] = tau
         plant_p, pay, dist, traj = self._tables
+        k0 = int(self._k[0])
         step_arms(self._x, self._k, self._tau, cfg.n_sub, cfg.n_end, cfg.sim_dt, plant_p, pay,
                   dist, traj, cfg.max_angle, cfg.max_rate, self._ctrl, self._work, self._iae_step,
                   self._div, self._obs)
         self._measure()
+        self._add_effort(int(self._k[0]) - k0, cfg.sim_dt)
         diverged = bool(self._div[0])
         cost_before = self._cost(self._iae)
         self._iae += self._iae_step[0]
@@ -261,6 +286,15 @@ class TwoLinkArmEnv(gym.Env):
         truncated = (not diverged) and bool(self._k[0] >= cfg.n_end)
         self._done = diverged or truncated
         return self._obs[0].copy(), reward, diverged, truncated, self._info(tau, sat, diverged)
+
+    def _add_effort(self, n_steps: int, sim_dt: float) -> None:
+        # The sampled engine's operations in its order (engine.run_sampled), so the sums are
+        # bit for bit those of evaluate(..., timing="sampled").
+        u1, u2 = float(self._tau[0, 0]), float(self._tau[0, 1])
+        p1, p2 = float(self._tau_prev[0]), float(self._tau_prev[1])
+        self._variation += abs(u1 - p1) + abs(u2 - p2)
+        self._effort += (u1 * u1 + u2 * u2) * (n_steps * sim_dt)
+        self._tau_prev[:] = self._tau[0]
 
     def _cost(self, iae: np.ndarray) -> float:
         # Elementwise, not ``w @ iae``: BLAS dot kernels differ across CPUs, and the env's
@@ -273,7 +307,8 @@ class TwoLinkArmEnv(gym.Env):
                else self._cost(self._iae))
         return {"t": self.t, "iae": self._iae.copy(), "cof": cof, "torque": tau,
                 "saturated": sat, "diverged": diverged,
-                "payload": payload_at(self.t, self._tables[1])}
+                "payload": payload_at(self.t, self._tables[1]), "effort": self._effort,
+                "torque_variation": self._variation}
 
     def render(self):
         if self.render_mode is None:

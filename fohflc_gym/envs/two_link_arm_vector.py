@@ -9,9 +9,11 @@ from gymnasium.vector.utils import batch_space
 from numba import njit, prange
 
 from fohflc_gym import validation as check
-from fohflc_gym.controllers import no_controller
+from fohflc_gym.control.kernels import no_controller
 from fohflc_gym.deployment import DEP_DELAY, Deployment
 from fohflc_gym.engine import (
+    DEFAULT_MAX_ANGLE,
+    DEFAULT_MAX_RATE,
     OBS_DIM,
     WORK_ROWS,
     actuate,
@@ -21,16 +23,10 @@ from fohflc_gym.engine import (
     step_arms,
     step_arms_parallel,
 )
-from fohflc_gym.envs._arm_config import (
-    DEFAULT_CONTROL_DT,
-    DEFAULT_MAX_ANGLE,
-    DEFAULT_MAX_RATE,
-    DEFAULT_TORQUE_LIMIT,
-    ArmConfig,
-    _with_gravity,
-)
+from fohflc_gym.envs._arm_config import DEFAULT_CONTROL_DT, ArmConfig, _with_gravity
 from fohflc_gym.metrics import divergence_penalty
 from fohflc_gym.scenarios import SCENARIOS, Scenario, get_scenario
+from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
 
 __all__ = ["RANDOMIZE_KEYS", "TwoLinkArmVectorEnv", "randomized_scenario", "sub_env_generators"]
 
@@ -257,7 +253,8 @@ class TwoLinkArmVectorEnv(VectorEnv):
     and ignores that env's action; ``"same_step"`` (``AutoresetMode.SAME_STEP``, what
     stable-baselines3's VecEnv expects): the step that ends an episode already returns the reset
     observation, with the last one in ``infos["final_obs"]`` and that env's final ``iae``,
-    ``cof``, ``diverged``, ``t`` (and ``scenario``, ``factors``) in ``infos["final_info"]``.
+    ``cof``, ``effort``, ``torque_variation``, ``diverged``, ``t`` (and ``scenario``,
+    ``factors``) in ``infos["final_info"]``.
 
     ## Deployment conditions
 
@@ -295,7 +292,9 @@ class TwoLinkArmVectorEnv(VectorEnv):
     ``SyncVectorEnv``'s convention: the same noise as a single env reset with that seed).
 
     ``infos`` holds arrays ``t``, ``iae`` (N, 2), ``cof``, ``torque`` (N, 2; applied, after the
-    clip and the slew limit), ``saturated`` (N, 2), ``diverged``.
+    clip and the slew limit), ``saturated`` (N, 2), ``diverged``, and, each copy's episode so
+    far as in ``TwoLinkArm-v0``'s info table, ``effort`` [N^2 m^2 s] and ``torque_variation``
+    [N m] (N,), bit for bit the single env's.
 
     ## Arguments
 
@@ -315,7 +314,9 @@ class TwoLinkArmVectorEnv(VectorEnv):
 
     * v0: initial version; then the deployment conditions, ``scenarios``, ``randomize``,
       ``infos["torque"]`` and the ``SeedSequence`` seeding of an int seed (it was ``s + i``)
-      were added (issue 18); the defaults change nothing else.
+      were added (issue 18); the defaults change nothing else. ``infos["effort"]`` and
+      ``infos["torque_variation"]`` (episode so far, also in ``final_info``) were added
+      (issue 20).
     """
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
@@ -330,7 +331,8 @@ class TwoLinkArmVectorEnv(VectorEnv):
                  deployment=None, scenarios=None, randomize=None,
                  autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP) -> None:
         modes = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP}
-        mode = modes.get(autoreset_mode, autoreset_mode)
+        mode = (autoreset_mode if isinstance(autoreset_mode, AutoresetMode)
+                else modes.get(autoreset_mode))
         if mode not in modes.values():
             raise ValueError(f"autoreset_mode must be one of {list(modes)}, got "
                              f"{autoreset_mode!r}")
@@ -387,6 +389,8 @@ class TwoLinkArmVectorEnv(VectorEnv):
         self._div = np.zeros(n, dtype=np.bool_)
         self._obs = np.zeros((n, OBS_DIM))
         self._tau = np.zeros((n, 2))
+        self._effort = np.zeros(n)      # per copy, episode so far [N^2 m^2 s]
+        self._variation = np.zeros(n)   # per copy, episode so far [N m]
         self._autoreset = np.zeros(n, dtype=np.bool_)
         self._dep = given.as_array(cfg.control_dt)
         # per copy: the ring buffer of its last delay + 1 measurements, its sample count and
@@ -461,11 +465,13 @@ class TwoLinkArmVectorEnv(VectorEnv):
         x = np.zeros(4) if x is None else x
         for i in np.flatnonzero(mask):
             if self._per_env:
-                self._draw_episode(i)
+                self._draw_episode(int(i))
             self._x[i] = self.config.initial_state(x, self._rngs[i])
         self._k[mask] = 0
         self._iae[mask] = 0.0
         self._tau[mask] = 0.0
+        self._effort[mask] = 0.0
+        self._variation[mask] = 0.0
         self._autoreset[mask] = False
         self._u_prev[mask] = 0.0
         self._j[mask] = 0
@@ -503,6 +509,7 @@ class TwoLinkArmVectorEnv(VectorEnv):
                self._obs)
         self._k[resetting] = k_saved[resetting]
         self._measure(moving)
+        self._add_effort(tau, self._k - k_saved, moving)
         self._tau[:] = tau
         cost_before = self._cost(self._iae)
         self._iae += self._iae_step
@@ -529,8 +536,8 @@ class TwoLinkArmVectorEnv(VectorEnv):
                 for i in np.flatnonzero(done):
                     final_obs[i] = self._obs[i].copy()
                 infos["final_obs"], infos["_final_obs"] = final_obs, done.copy()
-                keys = ["t", "iae", "cof", "diverged"] + (["scenario", "factors"]
-                                                          if self._per_env else [])
+                keys = ["t", "iae", "cof", "effort", "torque_variation", "diverged"] + (
+                    ["scenario", "factors"] if self._per_env else [])
                 infos["final_info"] = {k: _copy(infos[k]) for k in keys}
                 infos["_final_info"] = done.copy()
                 self._reset_envs(done)
@@ -538,15 +545,26 @@ class TwoLinkArmVectorEnv(VectorEnv):
             self._autoreset = done
         return self._obs.copy(), rewards, terminated, truncated, infos
 
+    def _add_effort(self, tau: np.ndarray, n_steps: np.ndarray, rows: np.ndarray) -> None:
+        """Add each moving copy's step to its effort and variation: the single env's (and the
+        sampled engine's) operations, elementwise, from the previous applied torque."""
+        prev = self._tau
+        var = np.abs(tau[:, 0] - prev[:, 0]) + np.abs(tau[:, 1] - prev[:, 1])
+        eff = (tau[:, 0] * tau[:, 0] + tau[:, 1] * tau[:, 1]) * (n_steps * self.config.sim_dt)
+        self._variation[rows] += var[rows]
+        self._effort[rows] += eff[rows]
+
     def _cost(self, iae: np.ndarray) -> np.ndarray:
         # Elementwise, not ``iae @ w``: BLAS kernels differ across CPUs (see TwoLinkArmEnv).
         return iae[:, 0] * self._w[0] + iae[:, 1] * self._w[1]
 
     def _infos(self, sat: np.ndarray) -> dict[str, Any]:
         cof = self._cost(self._iae)
-        out = {"t": self._k * self.config.sim_dt, "iae": self._iae.copy(), "cof": cof,
-               "torque": self._tau.copy(), "saturated": sat,
-               "diverged": np.zeros(self.num_envs, dtype=np.bool_)}
+        out: dict[str, Any] = {
+            "t": self._k * self.config.sim_dt, "iae": self._iae.copy(), "cof": cof,
+            "torque": self._tau.copy(), "saturated": sat,
+            "diverged": np.zeros(self.num_envs, dtype=np.bool_), "effort": self._effort.copy(),
+            "torque_variation": self._variation.copy()}
         if self._per_env:
             out["scenario"] = self._episode_names.copy()
             keys = () if self.randomize is None else [k for k, _, _ in self.randomize]

@@ -16,8 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
+from fohflc_gym.control import KINDS
+from fohflc_gym.control.hybrid import FOHFLC_TABLE4, IOHFLC_TABLE4
 from fohflc_gym.evaluate import evaluate_batch
-from fohflc_gym.params import FOHFLC_TABLE4, IOHFLC_TABLE4, LAYOUTS
 from fohflc_gym.scenarios import get_scenario
 
 HERE = Path(__file__).resolve().parent
@@ -28,7 +29,7 @@ CASES = (("continuous", None), ("sampled", 1e-3), ("sampled", 1e-4))
 
 def candidates(kind: str, n_random: int = 5, seed: int = 0) -> np.ndarray:
     """The paper's Table 4 gains (FOHFLC, IOHFLC), then log-uniform draws inside the bounds."""
-    layout = LAYOUTS[kind]
+    layout = KINDS[kind].layout
     lo, hi = layout.bounds[:, 0], layout.bounds[:, 1]
     rng = np.random.default_rng(seed)
     u = rng.random((n_random, lo.size))

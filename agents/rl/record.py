@@ -1,0 +1,374 @@
+"""The records of learned models: their SHA-256 digests and their shape.
+
+A model zip written by ``fohflc train-rl`` carries a JSON record, its ``fohflc_gym.json`` member
+(`agents.rl.policies.META_NAME`), and the loader trusts it: the architecture, the control
+period, the torque limit and a residual agent's base gains all come from it. The shipped models
+have a second record beside them, their entry in ``agents/models/shipped.json`` (command, seed,
+documented COFs). Both carry a digest, as the tuners' checkpoints do (`tuners.checkpoint`):
+
+- ``record_sha256``: the SHA-256 of the record's own content, the canonical JSON of every other
+  key (`digest`). `agents.rl.policies.write_meta` adds it to every record it writes;
+  ``shipped.json`` entries carry it too.
+- ``file_sha256`` (``shipped.json`` only): the SHA-256 of the shipped zip's bytes, which vouches
+  for the zip and the record inside it. (The shipped zips predate in-zip digests and stay
+  byte-identical; their entries vouch for them.)
+
+`agents.rl.policies.load_learned` checks them before it uses a record
+(`verify_model`): a record whose digest does not match (it was edited after it was written) is
+refused with a ``ValueError``, unless ``trust_edited_record=True`` (``fohflc evaluate
+--trust-record``), which loads it with a warning; so is a shipped model that does not match its
+``shipped.json`` entry. A record without a digest (written before records had one) loads with a
+warning, unless its zip is a copy of a shipped model. A record of the wrong shape (not a dict,
+missing ``algo`` or ``env_kwargs``, a field of the wrong type) is refused with a ``ValueError``
+naming the field, trusted or not (`check_shape`).
+
+A digest is no signature: whoever edits a record can recompute it (``python -m agents.rl.record
+sign FILE`` does, for an edit made on purpose). It catches accidental edits and damage, and makes
+a deliberate edit a visible step.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import math
+import warnings
+import zipfile
+from numbers import Integral, Real
+from pathlib import Path
+from typing import Any
+
+from agents.gains import MODELS_DIR
+from agents.rl.config import ALGOS
+
+META_NAME = "fohflc_gym.json"  # the zip member holding a model's fohflc-gym record
+META_FORMAT = 2  # 2: the record holds the policy architecture ("policy")
+RECORD_DIGEST = "record_sha256"
+FILE_DIGEST = "file_sha256"
+SHIPPED_RECORDS = "shipped.json"
+
+__all__ = ["FILE_DIGEST", "META_FORMAT", "META_NAME", "RECORD_DIGEST", "SHIPPED_RECORDS",
+           "check_shape", "digest", "file_digest", "read_shipped", "sign", "verify_model",
+           "write_meta", "write_shipped"]
+
+
+def digest(record: dict[str, Any]) -> str:
+    """SHA-256 of the canonical JSON of ``record`` without its ``record_sha256`` key."""
+    body = {k: v for k, v in record.items() if k != RECORD_DIGEST}
+    text = json.dumps(body, sort_keys=True, separators=(",", ":"), allow_nan=True)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def sign(record: dict[str, Any]) -> dict[str, Any]:
+    """A copy of ``record`` with its ``record_sha256`` (a stale one replaced)."""
+    out = {k: v for k, v in record.items() if k != RECORD_DIGEST}
+    out[RECORD_DIGEST] = digest(out)
+    return out
+
+
+def file_digest(path: str | Path) -> str:
+    """SHA-256 of a file's bytes."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def write_meta(path: str | Path, meta: dict[str, Any]) -> None:
+    """Add (or replace) the fohflc-gym record inside a model zip, with its ``record_sha256``.
+
+    ``format`` is `META_FORMAT` unless ``meta`` names its own; a stale digest is replaced.
+    """
+    path = Path(path)
+    with zipfile.ZipFile(path) as z:
+        entries = [(i, z.read(i.filename)) for i in z.infolist() if i.filename != META_NAME]
+    tmp = path.with_suffix(".tmp.zip")
+    with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as z:
+        for info, payload in entries:
+            z.writestr(info, payload)
+        z.writestr(META_NAME, json.dumps(sign({"format": META_FORMAT, **meta}), indent=2))
+    tmp.replace(path)
+
+
+# -- shape -------------------------------------------------------------------------------------
+
+def _is_real(v) -> bool:
+    return isinstance(v, Real) and not isinstance(v, bool)
+
+
+def _fail(where: str, key: str, what: str, value) -> None:
+    raise ValueError(f"{where}: its fohflc-gym record is malformed: {key} must be {what}, got "
+                     f"{value!r}")
+
+
+def _real(where: str, key: str, v, *, positive: bool = False, allow_inf: bool = False) -> None:
+    ok = _is_real(v) and not math.isnan(v) and (allow_inf or math.isfinite(v))
+    if ok and positive:
+        ok = v > 0
+    if not ok:
+        what = (("a number" if allow_inf else "a finite number") + (" > 0" if positive else "")
+                + (" or inf" if allow_inf else ""))
+        _fail(where, key, what, v)
+
+
+def _reals(where: str, key: str, v) -> None:
+    if not isinstance(v, list) or not all(_is_real(x) and math.isfinite(x) for x in v):
+        _fail(where, key, "a list of finite numbers", v)
+
+
+def _kind(where: str, key: str, v, types: tuple, what: str, optional: bool = True) -> None:
+    """``v`` of one of ``types`` (a bool only if ``bool`` is among them), or None if
+    ``optional``."""
+    if v is None and optional:
+        return
+    if isinstance(v, types) and (bool in types or not isinstance(v, bool)):
+        return
+    _fail(where, key, what + (" or null" if optional else ""), v)
+
+
+def check_shape(meta, where: str | Path) -> None:
+    """ValueError naming the field unless ``meta`` has the shape of a fohflc-gym record.
+
+    Required: ``algo`` (one of `agents.rl.config.ALGOS`) and ``env_kwargs`` (a dict with
+    ``control_dt`` > 0 [s]; ``torque_limit`` > 0 [N m] or inf and ``scenario`` a name, if
+    given). Checked when present: ``format`` (an integer), ``env_id``, ``plant_gravity``
+    (strings), ``residual`` (``base``, ``params`` of numbers, ``residual_scale`` > 0),
+    ``normalize`` (``mean``, ``var``, ``epsilon``, ``clip_obs``), ``obs_asinh_scale`` (numbers),
+    ``obs_asinh_in_policy`` (a bool), ``policy`` (``class``, ``observation_shape``,
+    ``action_low``, ``action_high``, ``policy_kwargs``), ``hyperparams``, ``train``,
+    ``trained_under``, ``repackaged`` (dicts), ``record_sha256`` (a string).
+    """
+    where = str(where)
+    if not isinstance(meta, dict):
+        raise ValueError(f"{where}: its fohflc-gym record is malformed: it must be a JSON "
+                         f"object, got {type(meta).__name__}")
+    for key in ("algo", "env_kwargs"):
+        if key not in meta:
+            raise ValueError(f"{where}: its fohflc-gym record is malformed: it lacks {key!r}")
+    if meta["algo"] not in ALGOS:
+        _fail(where, "algo", f"one of {list(ALGOS)}", meta["algo"])
+    env = meta["env_kwargs"]
+    _kind(where, "env_kwargs", env, (dict,), "a dict", optional=False)
+    if "control_dt" not in env:
+        raise ValueError(f"{where}: its fohflc-gym record is malformed: env_kwargs lacks "
+                         "'control_dt' (the period [s] the model was trained at)")
+    _real(where, "env_kwargs.control_dt", env["control_dt"], positive=True)
+    if "torque_limit" in env:
+        _real(where, "env_kwargs.torque_limit", env["torque_limit"], positive=True,
+              allow_inf=True)
+    if "scenario" in env:
+        _kind(where, "env_kwargs.scenario", env["scenario"], (str,), "a scenario name", False)
+    if "format" in meta:
+        _kind(where, "format", meta["format"], (Integral,), "an integer", optional=False)
+    for key in ("env_id", "plant_gravity", RECORD_DIGEST):
+        _kind(where, key, meta.get(key), (str,), "a string")
+    for key in ("hyperparams", "train", "trained_under", "repackaged"):
+        _kind(where, key, meta.get(key), (dict,), "a dict")
+    _kind(where, "obs_asinh_in_policy", meta.get("obs_asinh_in_policy"), (bool,), "a bool")
+    if meta.get("obs_asinh_scale") is not None:
+        _reals(where, "obs_asinh_scale", meta["obs_asinh_scale"])
+    res = meta.get("residual")
+    _kind(where, "residual", res, (dict,), "a dict")
+    if res:
+        _kind(where, "residual.base", res.get("base"), (str,), "a controller kind", False)
+        params = res.get("params")
+        _kind(where, "residual.params", params, (dict,), "a dict of gains", False)
+        for name, v in params.items():
+            _real(where, f"residual.params.{name}", v)
+        _real(where, "residual.residual_scale", res.get("residual_scale"), positive=True)
+        _kind(where, "residual.options", res.get("options"), (dict,), "a dict")
+    norm = meta.get("normalize")
+    _kind(where, "normalize", norm, (dict,), "a dict")
+    if norm:
+        for key in ("mean", "var"):
+            _reals(where, f"normalize.{key}", norm.get(key))
+        for key in ("epsilon", "clip_obs"):
+            _real(where, f"normalize.{key}", norm.get(key))
+    pol = meta.get("policy")
+    _kind(where, "policy", pol, (dict,), "a dict")
+    if pol:
+        _kind(where, "policy.class", pol.get("class"), (str,), "a class name", False)
+        shape = pol.get("observation_shape")
+        if not isinstance(shape, list) or not all(
+                isinstance(n, Integral) and not isinstance(n, bool) and int(n) > 0 for n in shape):
+            _fail(where, "policy.observation_shape", "a list of integers > 0", shape)
+        for key in ("action_low", "action_high"):
+            _reals(where, f"policy.{key}", pol.get(key))
+        _kind(where, "policy.policy_kwargs", pol.get("policy_kwargs"), (dict,), "a dict",
+              False)
+
+
+# -- shipped.json ------------------------------------------------------------------------------
+
+def _edited(message: str, trust: bool, fix: str) -> None:
+    if not trust:
+        raise ValueError(f"{message}. If you edited it on purpose, re-sign it ({fix}) or load "
+                         "it with trust_edited_record=True (fohflc evaluate --trust-record)")
+    warnings.warn(f"{message}; loaded anyway (trust_edited_record)", UserWarning, stacklevel=3)
+
+
+def read_shipped(path: str | Path | None = None, trust: bool = False) -> dict[str, dict]:
+    """The entries of ``shipped.json``, each checked against its ``record_sha256``.
+
+    Parameters
+    ----------
+    path
+        the file (default: ``agents/models/shipped.json``)
+    trust
+        warn instead of refusing an entry that does not match its digest
+
+    Raises
+    ------
+    ValueError
+        the file is missing or not JSON, not ``{name: entry}``, an entry lacks ``file``,
+        ``file_sha256`` or ``record_sha256``, or (without ``trust``) does not match its
+        digest
+    """
+    path = Path(path) if path is not None else MODELS_DIR / SHIPPED_RECORDS
+    try:
+        records = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"the shipped records {path} cannot be read as JSON: {exc}") from None
+    if not isinstance(records, dict):
+        raise ValueError(f"the shipped records {path} must be a JSON object {{name: entry}}, "
+                         f"got {type(records).__name__}")
+    for name, entry in records.items():
+        where = f"{path} [{name!r}]"
+        if not isinstance(entry, dict):
+            raise ValueError(f"{where}: an entry must be a JSON object, got "
+                             f"{type(entry).__name__}")
+        for key in ("file", FILE_DIGEST, RECORD_DIGEST):
+            if not isinstance(entry.get(key), str):
+                if key == RECORD_DIGEST and trust:
+                    warnings.warn(f"{where} carries no {RECORD_DIGEST}; used anyway "
+                                  "(trust_edited_record)", UserWarning, stacklevel=2)
+                    continue
+                raise ValueError(f"{where} lacks {key!r} (a string); "
+                                 + ("it was written before shipped records carried digests, or "
+                                    "edited: re-sign it with `python -m agents.rl.record sign "
+                                    f"{path}`" if key != "file" else "which zip is it the "
+                                    "record of?"))
+        if Path(entry["file"]).name != entry["file"]:
+            raise ValueError(f"{where}: file must name a zip beside {path.name}, got "
+                             f"{entry['file']!r}")
+        if RECORD_DIGEST in entry and digest(entry) != entry[RECORD_DIGEST]:
+            _edited(f"{where} does not match its SHA-256 digest ({RECORD_DIGEST}): it was "
+                    "edited or damaged after it was written", trust,
+                    f"python -m agents.rl.record sign {path}")
+    return records
+
+
+def write_shipped(path: str | Path, records: dict[str, dict],
+                  names: list[str] | None = None) -> dict[str, dict]:
+    """Write ``shipped.json`` with each entry's digests; returns what was written.
+
+    The one writer of the file: `agents.rl.ship` (one entry) and ``python -m agents.rl.record
+    sign`` (all) use it.
+
+    Parameters
+    ----------
+    path
+        the file; the zips its entries name lie beside it
+    records
+        ``{name: entry}``; an entry's keys are kept as they are, in their order
+    names
+        the entries whose zips changed: their ``file_sha256`` is computed from the zip (all of
+        them if None); the others keep theirs. Every entry's ``record_sha256`` is recomputed.
+
+    Returns
+    -------
+    dict
+        the entries as written, digests included
+    """
+    path = Path(path)
+    out = {}
+    for name, entry in records.items():
+        body = {k: v for k, v in entry.items() if k not in (FILE_DIGEST, RECORD_DIGEST)}
+        if names is None or name in names:
+            body[FILE_DIGEST] = file_digest(path.parent / str(entry["file"]))
+        else:
+            body[FILE_DIGEST] = entry[FILE_DIGEST]
+        out[name] = sign(body)
+    path.write_text(json.dumps(out, indent=2) + "\n")
+    return out
+
+
+# -- verification at load time -----------------------------------------------------------------
+
+def verify_model(path: Path, meta: dict[str, Any], shipped: str | None = None,
+                 trust: bool = False, records: str | Path | None = None) -> None:
+    """Check a model zip's record before it is used (module docstring).
+
+    Parameters
+    ----------
+    path
+        the zip
+    meta
+        its fohflc-gym record (``fohflc_gym.json``)
+    shipped
+        the shipped name it was loaded by (``"sac"``, ...), or None for a path
+    trust
+        ``trust_edited_record``: warn instead of refusing a record (or a shipped model) that
+        does not match its digest
+    records
+        the shipped records file (default: ``agents/models/shipped.json``)
+
+    Raises
+    ------
+    ValueError
+        the record is malformed (`check_shape`, always); without ``trust``: its
+        ``record_sha256`` does not match, or a shipped model's zip does not match the
+        ``file_sha256`` of its ``shipped.json`` entry
+    """
+    where = str(path)
+    if isinstance(meta, dict) and RECORD_DIGEST in meta and digest(meta) != meta[RECORD_DIGEST]:
+        _edited(f"{where}: its fohflc-gym record does not match its SHA-256 digest "
+                f"({RECORD_DIGEST}): it was edited or damaged after it was written", trust,
+                f"python -m agents.rl.record sign {where}")
+    check_shape(meta, where)
+    if shipped is not None:
+        entry = read_shipped(records, trust).get(shipped)
+        if entry is None:
+            _edited(f"the shipped model {shipped!r} has no entry in the shipped records", trust,
+                    "python -m agents.rl.ship")
+        elif entry.get(FILE_DIGEST) != file_digest(path):
+            _edited(f"{where} does not match the SHA-256 ({FILE_DIGEST}) its entry in "
+                    f"{SHIPPED_RECORDS} records: the model or its record was edited after it "
+                    "was shipped", trust, "python -m agents.rl.ship, which re-records it")
+        return
+    if RECORD_DIGEST in meta:
+        return
+    try:
+        known = {e.get(FILE_DIGEST) for e in read_shipped(records).values()}
+    except ValueError:  # a damaged shipped.json does not stop loading one's own model
+        known = set()
+    if file_digest(path) in known:  # a copy of a shipped model, vouched for by its entry
+        return
+    warnings.warn(f"{where}: its fohflc-gym record carries no SHA-256 digest ({RECORD_DIGEST}; "
+                  "written before records had one): it cannot be checked for edits. "
+                  f"`python -m agents.rl.record sign {where}` adds one", UserWarning,
+                  stacklevel=3)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m agents.rl.record sign FILE``: (re-)sign a model zip's record or a shipped
+    records file after an edit made on purpose."""
+    p = argparse.ArgumentParser(prog="python -m agents.rl.record", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("action", choices=["sign"])
+    p.add_argument("file", help="a model .zip (its fohflc_gym.json record) or a shipped.json")
+    a = p.parse_args(argv)
+    path = Path(a.file)
+    if path.suffix == ".zip":
+        with zipfile.ZipFile(path) as z:
+            if META_NAME not in z.namelist():
+                raise SystemExit(f"{path} has no fohflc-gym record to sign")
+            meta = json.loads(z.read(META_NAME))
+        check_shape(meta, path)
+        write_meta(path, meta)  # its own format kept, its digest recomputed
+    else:
+        write_shipped(path, json.loads(path.read_text()))
+    print(f"signed {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
