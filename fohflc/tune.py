@@ -22,6 +22,7 @@ import numpy as np
 
 from fohflc._options import add_deployment_arguments, resolve_deployment
 from fohflc._options import number as _number
+from fohflc_gym.objective import OBJECTIVES  # --objective's choices
 
 #: What ``fohflc tune`` writes into ``--out`` (besides ``checkpoint/``).
 TUNE_FILES = ("gains.json", "tune.json", "history.npz", "history.csv", "convergence.png")
@@ -55,14 +56,8 @@ def _settings(items: list[str] | None, prefixed: bool) -> dict:
     return out
 
 
-#: ``fohflc tune --objective``: the COF of one scenario, or the robust objective
-#: (`fohflc_gym.objective.ScenarioSetObjective`) over a design set of scenarios x noise
-#: seeds, its mean or its worst case.
-OBJECTIVES = {"nominal": None, "scenarios-mean": "mean", "scenarios-worst": "max"}
-
-
 def _objective(args: argparse.Namespace):
-    from fohflc_gym.objective import ControllerObjective, ScenarioSetObjective
+    from fohflc_gym.objective import tuning_objective
     from fohflc_gym.scenarios import SCENARIOS, get_scenario
 
     objective = getattr(args, "objective", "nominal")
@@ -105,14 +100,14 @@ def _objective(args: argparse.Namespace):
                   torque_limit=args.torque_limit, deployment=dep,
                   effort_weight=args.effort_weight, effort_measure=args.effort_measure)
     if not robust:
-        return ControllerObjective(args.controller, sc, **common)
+        return tuning_objective(args.controller, scenario=sc, **common)
     n = 1 if n_seeds is None else int(n_seeds)
     if n > 1 and not dep.noisy:
         raise ValueError(f"--noise-seeds {n} needs sensor noise (--sensor-noise, or a --profile "
                          "with noise): without it every noise seed gives the same runs")
     seeds = range(dep.noise_seed, dep.noise_seed + n)
-    return ScenarioSetObjective(args.controller, scenarios=scs, aggregate=OBJECTIVES[objective],
-                                noise_seeds=seeds, **common)
+    return tuning_objective(args.controller, objective=objective, design_scenarios=scs,
+                            noise_seeds=seeds, **common)
 
 
 def _is_robust(f) -> bool:

@@ -29,15 +29,17 @@ from numbers import Integral
 from pathlib import Path
 from typing import Any
 
-from fohflc_gym.objective import ControllerObjective, ScenarioSetObjective
+from fohflc_gym.objective import (
+    OBJECTIVES,
+    ControllerObjective,
+    ScenarioSetObjective,
+    tuning_objective,
+)
 
-__all__ = ["OBJECTIVES", "function_id", "ioh_problem", "log_attributes", "log_tuner_runs",
-           "objective_label", "problem_attributes", "problem_name", "tuning_objective",
+__all__ = ["function_id", "ioh_problem", "log_attributes", "log_tuner_runs",
+           "objective_label", "problem_attributes", "problem_name",
            "tuning_problem"]
 
-#: The objectives of ``fohflc tune --objective`` -> the aggregate over the design set
-#: (``None``: the COF of one scenario).
-OBJECTIVES = {"nominal": None, "scenarios-mean": "mean", "scenarios-worst": "max"}
 _LABELS = {v: k for k, v in OBJECTIVES.items() if v is not None}
 
 
@@ -175,70 +177,19 @@ def ioh_problem(f, *, instance: int = 1, problem_id: int | None = None):
                         problem_id=pid)
 
 
-def tuning_objective(controller: str = "fohflc", *, timing: str = "continuous",
-                     objective: str = "nominal", scenario="nominal", design_scenarios=None,
-                     noise_seeds: Sequence[int] | None = None, **kwargs):
-    """The objective ``fohflc tune --controller ... --timing ... --objective ...`` minimises.
-
-    Parameters
-    ----------
-    controller : str
-        A registered controller kind (``fohflc``, ``iohflc``, ``pid``, ...).
-    timing : str
-        ``"continuous"`` or ``"sampled"``.
-    objective : str
-        One of ``OBJECTIVES``: ``"nominal"`` (the COF of ``scenario``), ``"scenarios-mean"``
-        or ``"scenarios-worst"`` (over ``design_scenarios`` x ``noise_seeds``).
-    scenario : str or Scenario
-        The scenario of the nominal objective.
-    design_scenarios : sequence of str or Scenario, optional
-        The design set of a robust objective (default: the 16 scenarios).
-    noise_seeds : sequence of int, optional
-        Sensor-noise seeds of a robust objective (default: the deployment's own).
-    **kwargs
-        The conditions of ``ControllerObjective``: ``control_dt``
-        [s], ``torque_limit`` [N m], ``deployment``, ``effort_weight``, ``effort_measure``,
-        ``options``, ``weights``.
-
-    Returns
-    -------
-    ControllerObjective or ScenarioSetObjective
-    """
-    if objective not in OBJECTIVES:
-        raise ValueError(f"objective must be one of {list(OBJECTIVES)}, got {objective!r}")
-    aggregate = OBJECTIVES[objective]
-    if aggregate is None:
-        for name, v in (("design_scenarios", design_scenarios), ("noise_seeds", noise_seeds)):
-            if v is not None:
-                raise ValueError(f"{name} belongs to objective 'scenarios-mean' or "
-                                 "'scenarios-worst' (the nominal objective is the COF of "
-                                 "scenario)")
-        return ControllerObjective(controller, scenario, timing=timing, **kwargs)
-    if scenario != "nominal":
-        raise ValueError(f"scenario belongs to the nominal objective; with {objective!r} the "
-                         "scenarios are design_scenarios")
-    if noise_seeds is None:
-        from fohflc_gym.deployment import Deployment
-
-        noise_seeds = (Deployment.coerce(kwargs.get("deployment")).noise_seed,)
-    return ScenarioSetObjective(controller, scenarios="all" if design_scenarios is None
-                                else design_scenarios, aggregate=aggregate,
-                                noise_seeds=noise_seeds, timing=timing, **kwargs)
-
-
 def tuning_problem(controller: str = "fohflc", *, timing: str = "continuous",
                    objective: str = "nominal", instance: int = 1, **kwargs):
     """A named tuning problem as an ``ioh`` problem: ``ioh_problem`` of
-    ``tuning_objective``.
+    ``fohflc_gym.objective.tuning_objective``.
 
     Parameters
     ----------
     controller, timing, objective
-        As in ``tuning_objective``.
+        As in ``fohflc_gym.objective.tuning_objective``.
     instance : int
         ``ioh`` instance id (>= 1).
     **kwargs
-        The rest of ``tuning_objective`` (``scenario``, ``design_scenarios``,
+        The rest of ``fohflc_gym.objective.tuning_objective`` (``scenario``, ``design_scenarios``,
         ``noise_seeds``, ``torque_limit`` [N m], ``control_dt`` [s], ...).
 
     Returns

@@ -7,6 +7,7 @@ see a box and a batched function.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -20,6 +21,9 @@ from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT, TIMINGS  # 20 N m, the e
 
 EFFORT_MEASURES = ("squared", "variation")
 AGGREGATES = ("mean", "max")
+#: The objectives of ``fohflc tune --objective`` -> the aggregate over the design set
+#: (``None``: the COF of one scenario).
+OBJECTIVES = {"nominal": None, "scenarios-mean": "mean", "scenarios-worst": "max"}
 
 
 class ControllerObjective:
@@ -272,3 +276,52 @@ class ScenarioSetObjective:
     def __repr__(self) -> str:
         return (f"ScenarioSetObjective(kind={self.kind!r}, {len(self.parts)} runs, "
                 f"aggregate={self.aggregate!r})")
+
+
+def tuning_objective(controller: str = "fohflc", *, timing: str = "continuous",
+                     objective: str = "nominal", scenario="nominal", design_scenarios=None,
+                     noise_seeds: Sequence[int] | None = None, **kwargs):
+    """The objective ``fohflc tune --controller ... --timing ... --objective ...`` minimises.
+
+    Parameters
+    ----------
+    controller : str
+        A registered controller kind (``fohflc``, ``iohflc``, ``pid``, ...).
+    timing : str
+        ``"continuous"`` or ``"sampled"``.
+    objective : str
+        One of ``OBJECTIVES``: ``"nominal"`` (the COF of ``scenario``), ``"scenarios-mean"``
+        or ``"scenarios-worst"`` (over ``design_scenarios`` x ``noise_seeds``).
+    scenario : str or Scenario
+        The scenario of the nominal objective.
+    design_scenarios : sequence of str or Scenario, optional
+        The design set of a robust objective (default: the 16 scenarios).
+    noise_seeds : sequence of int, optional
+        Sensor-noise seeds of a robust objective (default: the deployment's own).
+    **kwargs
+        The conditions of ``ControllerObjective``: ``control_dt``
+        [s], ``torque_limit`` [N m], ``deployment``, ``effort_weight``, ``effort_measure``,
+        ``options``, ``weights``.
+
+    Returns
+    -------
+    ControllerObjective or ScenarioSetObjective
+    """
+    if objective not in OBJECTIVES:
+        raise ValueError(f"objective must be one of {list(OBJECTIVES)}, got {objective!r}")
+    aggregate = OBJECTIVES[objective]
+    if aggregate is None:
+        for name, v in (("design_scenarios", design_scenarios), ("noise_seeds", noise_seeds)):
+            if v is not None:
+                raise ValueError(f"{name} belongs to objective 'scenarios-mean' or "
+                                 "'scenarios-worst' (the nominal objective is the COF of "
+                                 "scenario)")
+        return ControllerObjective(controller, scenario, timing=timing, **kwargs)
+    if scenario != "nominal":
+        raise ValueError(f"scenario belongs to the nominal objective; with {objective!r} the "
+                         "scenarios are design_scenarios")
+    if noise_seeds is None:
+        noise_seeds = (Deployment.coerce(kwargs.get("deployment")).noise_seed,)
+    return ScenarioSetObjective(controller, scenarios="all" if design_scenarios is None
+                                else design_scenarios, aggregate=aggregate,
+                                noise_seeds=noise_seeds, timing=timing, **kwargs)

@@ -17,10 +17,9 @@ from fohflc_gym.ioh_problems import (  # noqa: E402
     function_id,
     ioh_problem,
     problem_name,
-    tuning_objective,
     tuning_problem,
 )
-from fohflc_gym.objective import ControllerObjective  # noqa: E402
+from fohflc_gym.objective import ControllerObjective, tuning_objective  # noqa: E402
 from fohflc_gym.provenance import display_path  # noqa: E402
 from fohflc_gym.scenarios import get_scenario  # noqa: E402
 from tuners import History, Space  # noqa: E402
