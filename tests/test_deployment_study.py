@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 pytest.importorskip("stable_baselines3")
@@ -139,3 +140,49 @@ def test_learned_policies_effort_and_variation_come_from_the_env(tmp_path):
         np.testing.assert_allclose(row["torque_variation"],
                                    np.abs(np.diff(np.vstack([np.zeros(2), tau]), axis=0)).sum(),
                                    rtol=1e-12)
+
+
+def test_the_robust_variant_tunes_on_the_design_set_and_judges_on_the_others(tmp_path, capsys):
+    """``--objective scenarios-mean``: each sampled cell minimises the mean COF over the design
+    set (the heaviest and lightest constant payload and a disturbance), is evaluated on the
+    scenarios outside it, has no continuous cells, and a nominal cell's config is unchanged."""
+    from fohflc.studies.deployment import design_scenario
+    from fohflc_gym.deployment import Deployment
+    from fohflc_gym.evaluate import evaluate_batch
+
+    out = tmp_path / "robust"
+    args = ["study", "deployment", "--budget", "25", "--seeds", "1", "--periods", "1e-2",
+            "--scenarios", "nominal", "dist-both", "m1+5%", "--duration", "0.05", "--reps",
+            "100", "--quiet", "--no-rl", "--no-nmpc", "--objective", "scenarios-mean",
+            "--out", str(out)]
+    assert main(args) == 0
+    study = json.loads((out / "study.json").read_text())
+    assert set(study["summary"]) == {"0.01"}  # no continuous cells
+    cell = json.loads((out / "cells" / "pid-0.01-seed0.json").read_text())
+    cfg = cell["config"]
+    assert cfg["objective"] == "scenarios-mean"
+    assert cfg["design_scenarios"] == ["payload-heaviest", "payload-lightest", "dist-both"]
+    assert [r["scenario"] for r in cell["rows"]] == ["nominal", "m1+5%"]  # dist-both designed on
+    # the tuning value is the mean of the design set's COFs at the tuned gains (noise seed 0)
+    heavy = design_scenario("payload-heaviest")
+    assert heavy.payload.values == (0.56699,) and design_scenario("payload-lightest").payload \
+        .values == (0.14174,)
+    x = np.array(cell["tune"]["x"])[None, :]
+    cofs = [evaluate_batch("pid", x, design_scenario(n).replace(duration=0.05), "sampled", 1e-2,
+                           torque_limit=20.0,
+                           deployment=Deployment.from_profile("industrial", 1e-2, 0)).cof[0]
+            for n in cfg["design_scenarios"]]
+    assert cell["tune"]["fun"] == pytest.approx(np.mean(cofs), rel=1e-12)
+    assert "Tuned robustly" in (out / "report.md").read_text()
+    assert main([*args, "--resume"]) == 0
+    # the nominal variant's cells do not name an objective (committed runs stay valid)
+    nominal = tmp_path / "nominal"
+    assert main([*args[:-4], "--out", str(nominal)]) == 0
+    assert "objective" not in json.loads(
+        (nominal / "cells" / "pid-0.01-seed0.json").read_text())["config"]
+    capsys.readouterr()
+    assert main([*args[:-2], "--design-scenarios", "moon", "--out", str(tmp_path / "x")]) == 2
+    assert "--design-scenarios takes distinct names" in capsys.readouterr().err
+    assert main([*args[:-4], "--design-scenarios", "dist-both", "--out",
+                 str(tmp_path / "y")]) == 2
+    assert "belongs to --objective scenarios-mean" in capsys.readouterr().err

@@ -59,6 +59,12 @@ BUDGETS = {"quick": 500, "paper": 5025}
 #: tuned on.
 EVAL_NOISE_OFFSET = 1000
 GL_MEMORY = 0.5
+#: The robust variant (``--objective scenarios-mean``): the design set a controller is tuned
+#: on (the mean COF over it), at least the heaviest and the lightest payload and a disturbance;
+#: it is judged on the other scenarios. The two payload scenarios are the nominal one with the
+#: payload held at the heaviest and the lightest level of Fig. 2 for the whole run.
+DESIGN_SET = ("payload-heaviest", "payload-lightest", "dist-both")
+OBJECTIVES = ("nominal", "scenarios-mean")
 #: Sensor and actuator conditions (their owner is `fohflc_gym.deployment`; re-exported
 #: here, where the study's records and reports name them).
 PROFILES = _PROFILES
@@ -78,6 +84,14 @@ def parse_budget(value) -> int:
     return int(budget)
 
 
+def study_periods(cfg: dict) -> list[float | None]:
+    """The periods a run tunes and reports: ``None`` (continuous) and ``cfg["periods"]``; a
+    robust run only the sampled ones (the paper's world has no sensors to be robust to, and
+    its continuous reference is the nominal run's)."""
+    sampled: list[float | None] = list(cfg["periods"])
+    return sampled if cfg.get("objective", "nominal") != "nominal" else [None, *sampled]
+
+
 def period_label(period: float | None) -> str:
     return "continuous" if period is None else f"{period:g}"
 
@@ -90,17 +104,37 @@ def deployment_for(profile: str, period: float, noise_seed: int):
 
 # -- one cell: tune a controller at a period with a seed, then evaluate it ---------------------
 
-def _scenario(name: str, duration: float | None):
+def design_scenario(name: str):
+    """A scenario of the design set: one of the 16, or ``payload-heaviest`` /
+    ``payload-lightest`` (nominal with a constant payload at Fig. 2's first / last level)."""
+    from fohflc_gym.payload import STAIRCASE_LEVELS, PayloadSchedule
     from fohflc_gym.scenarios import get_scenario
 
-    sc = get_scenario(name)
+    levels = {"payload-heaviest": STAIRCASE_LEVELS[0], "payload-lightest": STAIRCASE_LEVELS[-1]}
+    if name in levels:
+        return get_scenario("nominal").replace(
+            name=name, payload=PayloadSchedule.constant(levels[name]), table="design set")
+    return get_scenario(name)
+
+
+def _scenario(name: str, duration: float | None):
+    sc = design_scenario(name)
     return sc if duration is None else sc.replace(duration=duration)
 
 
 def _objective(kind: str, period: float | None, seed: int, cfg: dict):
-    from fohflc_gym.objective import ControllerObjective
+    from fohflc_gym.objective import ControllerObjective, tuning_objective
 
     sc = _scenario("nominal", cfg["duration"])
+    if cfg.get("objective", "nominal") != "nominal":
+        if period is None:
+            raise ValueError("the robust variant tunes sampled controllers only")
+        return tuning_objective(kind, timing="sampled", objective=cfg["objective"],
+                                design_scenarios=[_scenario(n, cfg["duration"])
+                                                  for n in cfg["design_scenarios"]],
+                                noise_seeds=(seed,), control_dt=period,
+                                torque_limit=DEFAULT_TORQUE_LIMIT,
+                                deployment=deployment_for(cfg["profile"], period, seed))
     if period is None:
         return ControllerObjective(kind, sc, "continuous", None, torque_limit=DEFAULT_TORQUE_LIMIT)
     return ControllerObjective(kind, sc, "sampled", period, torque_limit=DEFAULT_TORQUE_LIMIT,
@@ -139,7 +173,10 @@ def _cell_config(kind: str, period: float | None, seed: int, cfg: dict) -> dict:
     return {"controller": kind, "period": period, "seed": seed, "budget": cfg["budget"],
             "tuner": "cuckoo", "duration": cfg["duration"], "scenarios": cfg["scenarios"],
             "profile": cfg["profile"] if period is not None else None, "deployment": dep,
-            "torque_limit": DEFAULT_TORQUE_LIMIT, "gl_memory": GL_MEMORY}
+            "torque_limit": DEFAULT_TORQUE_LIMIT, "gl_memory": GL_MEMORY,
+            # only a robust run names its objective, so the nominal runs' cells stay valid
+            **({} if cfg.get("objective", "nominal") == "nominal" else
+               {"objective": cfg["objective"], "design_scenarios": cfg["design_scenarios"]})}
 
 
 def run_cell(kind: str, period: float | None, seed: int, cfg: dict, out: Path,
@@ -319,7 +356,7 @@ def summarise(cells: dict, learned: dict, cfg: dict) -> dict:
     names = cfg["scenarios"]
     reps = cfg["reps"]
     out: dict[str, Any] = {}
-    for period in [None, *cfg["periods"]]:
+    for period in study_periods(cfg):
         lab = period_label(period)
         by = _rows_by_entry(cells, learned, period)
         comp = {k: np.array([[r["cof"] for r in rows] for rows in seeds_])
@@ -389,11 +426,17 @@ def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str
              f"{seeds}, {DEFAULT_TORQUE_LIMIT:g} N m torque limit, profile `{cfg['profile']}`: "
              f"{enc}, sensor noise std {prof['sensor_noise'][0]:g} rad / "
              f"{prof['sensor_noise'][1]:g} rad/s, slew limit {prof['torque_rate_limit']:g} "
-             f"N m/s, delay {prof['delay_samples']} control period. Tuned on the nominal "
-             "scenario (noise seed = tuning seed), evaluated on "
-             f"{len(names)} scenarios with noise seed {EVAL_NOISE_OFFSET} + tuning seed. "
-             "`continuous`: the controller in continuous time with ideal sensing (the paper's "
-             f"world, but with the {DEFAULT_TORQUE_LIMIT:g} N m limit). Intervals: 95 %, "
+             f"N m/s, delay {prof['delay_samples']} control period. "
+             + ("Tuned on the nominal scenario" if cfg.get("objective", "nominal") == "nominal"
+                else "Tuned robustly: the mean COF over the design set "
+                + ", ".join(f"`{n}`" for n in cfg["design_scenarios"]))
+             + " (noise seed = tuning seed), evaluated on "
+             f"{len(names)} scenarios with noise seed {EVAL_NOISE_OFFSET} + tuning seed"
+             + ("" if cfg.get("objective", "nominal") == "nominal"
+                else " (those outside the design set)") + ". "
+             + ("`continuous`: the controller in continuous time with ideal sensing (the "
+                f"paper's world, but with the {DEFAULT_TORQUE_LIMIT:g} N m limit). "
+                if None in study_periods(cfg) else "") + "Intervals: 95 %, "
              f"stratified bootstrap over seeds ({cfg['reps']} replicates).", ""]
     lines += ["## Who wins at each period", "",
               "| period [s] | winner (largest worst-case P(better) over the others) | sure? "
@@ -463,7 +506,7 @@ def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str
     lines += ["## Tuned gains (Table 4 analogue: the seed with the lowest tuning COF)", ""]
     for kind in CONTROLLERS:
         recs = {p: min(cells[(kind, p)], key=lambda r: r["tune"]["fun"])
-                for p in [None, *cfg["periods"]]}
+                for p in study_periods(cfg)}
         pnames = list(next(iter(recs.values()))["tune"]["params"])
         lines += [f"### {kind}", "", "| period [s] | tuning COF | " + " | ".join(pnames) + " |",
                   "|---|---|" + "---|" * len(pnames)]
@@ -472,7 +515,7 @@ def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str
                 f"{r['tune']['params'][n]:.4g}" for n in pnames) + " |")
         lines.append("")
     lines += ["## IAE per scenario (Tables 5-6 analogue: median over seeds, rad s)", ""]
-    for p in [None, *cfg["periods"]]:
+    for p in study_periods(cfg):
         lines += [f"### {period_label(p)}", "",
                   "| scenario | " + " | ".join(f"{k} IAE1 | {k} IAE2" for k in CONTROLLERS)
                   + " |", "|---|" + "---|---|" * len(CONTROLLERS)]
@@ -488,7 +531,7 @@ def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str
               "| period [s] | controller | effort int tau^2 dt [N^2 m^2 s] | torque total "
               "variation [N m] | peak tau1, tau2 [N m] |", "|---|---|---|---|---|"]
     j = names.index("nominal") if "nominal" in names else 0
-    for p in [None, *cfg["periods"]]:
+    for p in study_periods(cfg):
         groups = {k: cells[(k, p)] for k in CONTROLLERS}
         if ("nmpc", p) in cells:
             groups["nmpc"] = cells[("nmpc", p)]
@@ -539,14 +582,14 @@ def plot_cof_vs_period(summary: dict, cfg: dict, path: Path) -> Path:
             style = dict(color=colors[k], marker="o" if k in CONTROLLERS else "s",
                          ls="-" if k in CONTROLLERS else ":")
             ax.errorbar(x, y, yerr=[y - lo, hi - y], capsize=3, label=k, **style)
-            if k in CONTROLLERS:
+            if k in CONTROLLERS and "continuous" in summary:
                 ref = summary["continuous"]["controllers"][k][field][0]
                 ax.axhline(ref, color=colors[k], ls="--", lw=0.8)
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("control period [s]")
         ax.set_ylabel("COF (IQM over seeds, 95 % CI)")
-        ax.set_title(f"{title}; dashed: continuous time")
+        ax.set_title(f"{title}; dashed: continuous time" if "continuous" in summary else title)
         ax.grid(True, which="both", alpha=0.3)
     axes[0].legend(fontsize=8)
     fig.savefig(path, dpi=120)
@@ -574,6 +617,23 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError(f"--scenarios: unknown scenario {s!r}; one of {list(SCENARIOS)}")
     if args.seeds < 1:
         raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
+    objective = getattr(args, "objective", "nominal")
+    design = getattr(args, "design_scenarios", None)
+    if objective not in OBJECTIVES:
+        raise ValueError(f"--objective must be one of {list(OBJECTIVES)}, got {objective!r}")
+    if objective == "nominal" and design is not None:
+        raise ValueError("--design-scenarios belongs to --objective scenarios-mean")
+    if objective != "nominal":
+        design = list(DESIGN_SET if design is None else design)
+        allowed = [*SCENARIOS, "payload-heaviest", "payload-lightest"]
+        bad = [n for n in design if n not in allowed]
+        if bad or len(set(design)) != len(design):
+            raise ValueError(f"--design-scenarios takes distinct names among {allowed}, got "
+                             f"{design}")
+        # judged on the scenarios it was not designed on
+        scenarios = [s for s in scenarios if s not in design]
+        if not scenarios:
+            raise ValueError("--scenarios leaves nothing to judge on outside the design set")
     from fohflc_gym import validation as check
 
     sim_dt = _scenario("nominal", args.duration).sim_dt
@@ -582,7 +642,9 @@ def run(args: argparse.Namespace) -> int:
         deployment_for(args.profile, p, 0).delay_samples(p)
     cfg = {"budget": budget, "profile": args.profile, "periods": periods,
            "seeds": list(range(args.seeds)), "scenarios": scenarios, "duration": args.duration,
-           "reps": args.reps}
+           "reps": args.reps,
+           **({} if objective == "nominal" else
+              {"objective": objective, "design_scenarios": design})}
     out = Path(args.out)
     holds = out.is_dir() and any((out / d).exists() for d in (*OUT_FILES, "cells", "tuning"))
     if holds and not (args.resume or args.overwrite):
@@ -598,7 +660,9 @@ def run(args: argparse.Namespace) -> int:
                 shutil.rmtree(out / d)
         (out / "cells").mkdir()
     t0 = time.perf_counter()
-    jobs = [(k, p, s) for p in [None, *periods] for k in CONTROLLERS for s in cfg["seeds"]]
+    # a robust run tunes the sampled controllers only: the continuous reference is the
+    # nominal run's (the paper's world has no sensors to be robust to)
+    jobs = [(k, p, s) for p in study_periods(cfg) for k in CONTROLLERS for s in cfg["seeds"]]
     cells: dict = {}
     bar = tqdm(total=len(jobs) * budget, unit="eval", desc="deployment study",
                disable=args.quiet)
@@ -667,6 +731,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="control periods [s] (besides the continuous reference)")
     p.add_argument("--scenarios", nargs="+", default=["all"],
                    help="evaluation scenarios ('all': the 16)")
+    p.add_argument("--objective", default="nominal", choices=list(OBJECTIVES),
+                   help="nominal: tune on the nominal scenario; scenarios-mean: tune the sampled "
+                        "controllers on the mean COF over --design-scenarios and judge them on "
+                        "the others (no continuous cells)")
+    p.add_argument("--design-scenarios", nargs="+", default=None,
+                   help=f"the robust design set (default: {' '.join(DESIGN_SET)}; "
+                        "payload-heaviest/-lightest: nominal with a constant payload at Fig. 2's "
+                        "first/last level)")
     from fohflc.studies._cli import add_run_arguments
 
     add_run_arguments(p, "runs/deployment",
