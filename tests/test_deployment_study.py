@@ -186,3 +186,37 @@ def test_the_robust_variant_tunes_on_the_design_set_and_judges_on_the_others(tmp
     assert main([*args[:-4], "--design-scenarios", "dist-both", "--out",
                  str(tmp_path / "y")]) == 2
     assert "belongs to --objective scenarios-mean" in capsys.readouterr().err
+
+
+def test_learned_models_enter_as_one_entry_with_a_model_per_training_seed(tmp_path, capsys):
+    """``--learned-models NAME=GLOB``: each matching zip is one training seed of the entry,
+    evaluated like the shipped policies (its SHA-256 in the cell's configuration)."""
+    import shutil
+    from pathlib import Path
+
+    import agents
+
+    shipped = Path(agents.__file__).parent / "models" / "ppo.zip"
+    for s in (0, 1):
+        (tmp_path / f"ppo-seed{s}").mkdir()
+        shutil.copy(shipped, tmp_path / f"ppo-seed{s}" / "best_model.zip")
+    out = tmp_path / "dep"
+    args = ["study", "deployment", "--budget", "25", "--seeds", "1", "--periods", "1e-2",
+            "--scenarios", "nominal", "--duration", "0.05", "--reps", "100", "--quiet",
+            "--no-nmpc", "--out", str(out)]
+    spec = f"ppo-industrial={tmp_path}/ppo-seed*/best_model.zip"
+    assert main([*args, "--learned-models", spec]) == 0
+    study = json.loads((out / "study.json").read_text())
+    recs = study["learned"]["ppo-industrial"]
+    assert len(recs) == 2 and "ppo-industrial" in study["summary"]["0.01"]["controllers"]
+    assert recs[0]["config"]["model_sha256"] == recs[1]["config"]["model_sha256"]
+    # the same model with the same evaluation noise as the shipped PPO: the same rows
+    assert recs[0]["rows"] == study["learned"]["ppo"][0]["rows"]
+    assert recs[1]["config"]["noise_seed"] == recs[0]["config"]["noise_seed"] + 1
+    capsys.readouterr()
+    for bad, match in ((["--learned-models", "ppo=x.zip"], "is taken"),
+                       (["--learned-models", "nothing"], "takes NAME=GLOB"),
+                       (["--learned-models", f"a={tmp_path}/none*.zip"], "no .zip file matches"),
+                       (["--learned-models", spec, "--no-rl"], "drop --no-rl")):
+        assert main([*args[:-1], str(tmp_path / "bad"), *bad]) == 2
+        assert match in capsys.readouterr().err

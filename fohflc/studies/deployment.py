@@ -17,6 +17,12 @@ tuned gains are also run with the Grunwald-Letnikov realisation of its operators
 
     fohflc study deployment --budget quick --out docs/results/deployment
 
+Two variants. ``--objective scenarios-mean`` tunes the sampled controllers robustly, on the
+mean COF over a design set (`DESIGN_SET`: the heaviest and the lightest constant payload and
+``dist-both``, or ``--design-scenarios``), and judges them on the scenarios outside it.
+``--learned-models NAME=GLOB`` adds learned entries trained elsewhere (e.g. under the same
+profile), one model zip per training seed, beside the shipped ones.
+
 Every tune is checkpointed (``tuning/``) and every finished cell saved (``cells/``), so an
 interrupted run continues with ``--resume``; a saved cell is re-checked (its nominal
 evaluation is recomputed and must match bit for bit) before it is used.
@@ -220,8 +226,11 @@ def run_cell(kind: str, period: float | None, seed: int, cfg: dict, out: Path,
     return rec
 
 
-def run_learned(name: str, seed: int, cfg: dict, out: Path) -> dict:
-    """A shipped learned policy at its 10 ms period under the profile's conditions."""
+def run_learned(name: str, seed: int, cfg: dict, out: Path, model: str | None = None) -> dict:
+    """A learned policy at its 10 ms period under the profile's conditions: a shipped one
+    (``name``) with evaluation noise seed ``EVAL_NOISE_OFFSET + seed``, or the model zip
+    ``model`` (one training seed of the entry ``name``; its SHA-256 is part of the cell's
+    configuration, so another model is never mistaken for it)."""
     import gymnasium as gym
 
     import fohflc_gym  # noqa: F401
@@ -235,13 +244,18 @@ def run_learned(name: str, seed: int, cfg: dict, out: Path) -> dict:
     config = {"policy": name, "period": LEARNED_DT, "noise_seed": dep.noise_seed,
               "profile": cfg["profile"], "deployment": dep.to_dict(),
               "duration": cfg["duration"], "scenarios": cfg["scenarios"]}
+    if model is not None:
+        from agents.rl.record import file_digest
+        from fohflc_gym.provenance import display_path
+
+        config.update(model=display_path(model), model_sha256=file_digest(model))
     if path.exists():
         rec = json.loads(path.read_text())
         if rec.get("config") != json_safe(config):
             raise ValueError(f"{path} is from another configuration of the study; pass "
                              "--overwrite to start afresh")
         return rec  # float64 policies: checked by the tests of agents.rl, not re-run here
-    pol = load_learned(name)
+    pol = load_learned(name if model is None else model)
     kw = {"torque_rate_limit": dep.torque_rate_limit,
           "encoder_resolution": dep.encoder_resolution, "sensor_noise": dep.sensor_noise,
           "delay": dep.delay}
@@ -596,6 +610,37 @@ def plot_cof_vs_period(summary: dict, cfg: dict, path: Path) -> Path:
     return path
 
 
+def learned_models(specs: list[str], no_rl: bool = False) -> dict[str, list[str]]:
+    """``--learned-models NAME=GLOB ...``: entry name -> its model zips (sorted; one per
+    training seed), each loaded once here, so a wrong file fails before any work."""
+    import glob
+
+    from agents.rl.policies import load_learned
+
+    if specs and no_rl:
+        raise ValueError("--learned-models needs the learned policies' period: drop --no-rl")
+    taken = {*CONTROLLERS, *LEARNED, *BASELINES, "fohflc (GL)"}
+    out: dict[str, list[str]] = {}
+    for spec in specs:
+        name, sep, pattern = str(spec).partition("=")
+        if not sep or not name or not pattern:
+            raise ValueError(f"--learned-models takes NAME=GLOB (e.g. "
+                             f"ppo-industrial='runs/ppo-s*/best_model.zip'), got {spec!r}")
+        if name in taken or name in out or " " in name:
+            raise ValueError(f"--learned-models: the name {name!r} is taken or has a space; "
+                             f"names in use: {sorted(taken | set(out))}")
+        paths = sorted(p for p in glob.glob(pattern) if p.endswith(".zip"))
+        if not paths:
+            raise ValueError(f"--learned-models {name}: no .zip file matches {pattern!r}")
+        for p in paths:
+            pol = load_learned(p)
+            if pol.control_dt != LEARNED_DT:
+                raise ValueError(f"--learned-models {name}: {p} acts at {pol.control_dt:g} s; "
+                                 f"the study evaluates learned policies at {LEARNED_DT:g} s")
+        out[name] = paths
+    return out
+
+
 def run(args: argparse.Namespace) -> int:
     from tqdm.auto import tqdm
 
@@ -617,6 +662,7 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError(f"--scenarios: unknown scenario {s!r}; one of {list(SCENARIOS)}")
     if args.seeds < 1:
         raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
+    models = learned_models(getattr(args, "learned_models", None) or [], args.no_rl)
     objective = getattr(args, "objective", "nominal")
     design = getattr(args, "design_scenarios", None)
     if objective not in OBJECTIVES:
@@ -643,6 +689,8 @@ def run(args: argparse.Namespace) -> int:
     cfg = {"budget": budget, "profile": args.profile, "periods": periods,
            "seeds": list(range(args.seeds)), "scenarios": scenarios, "duration": args.duration,
            "reps": args.reps,
+           **({"learned_models": {n: [display_path(m) for m in ms] for n, ms in models.items()}}
+              if models else {}),
            **({} if objective == "nominal" else
               {"objective": objective, "design_scenarios": design})}
     out = Path(args.out)
@@ -691,6 +739,9 @@ def run(args: argparse.Namespace) -> int:
     if not args.no_rl:
         for name in LEARNED:
             learned[name] = [run_learned(name, s, cfg, out) for s in cfg["seeds"]]
+        for name, paths in models.items():  # one model per training seed
+            learned[name] = [run_learned(name, i, cfg, out, model=m)
+                             for i, m in enumerate(tqdm(paths, desc=name, disable=args.quiet))]
     summary = summarise(cells, learned, cfg)
     wall = time.perf_counter() - t0
     (out / "report.md").write_text(report_markdown(cells, learned, summary, cfg))
@@ -731,6 +782,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="control periods [s] (besides the continuous reference)")
     p.add_argument("--scenarios", nargs="+", default=["all"],
                    help="evaluation scenarios ('all': the 16)")
+    p.add_argument("--learned-models", nargs="+", metavar="NAME=GLOB", default=None,
+                   help="more learned entries, one model zip per training seed (e.g. "
+                        "ppo-industrial='runs/rl-industrial/ppo-seed*/best_model.zip'), "
+                        "evaluated at 10 ms beside the shipped ones")
     p.add_argument("--objective", default="nominal", choices=list(OBJECTIVES),
                    help="nominal: tune on the nominal scenario; scenarios-mean: tune the sampled "
                         "controllers on the mean COF over --design-scenarios and judge them on "
