@@ -183,7 +183,7 @@ def test_an_ioh_algorithm_on_a_tuning_problem_gets_the_objectives_values(tmp_pat
     assert np.array_equal(algo.values, f(p.to_box(U)))  # the project's objective, same points
     assert p.state.current_best.y == min(algo.values)
     # a batch is one call of the objective, counted and logged point by point by ioh
-    assert p(U[:3]) == algo.values[:3] and p.state.evaluations == 9
+    assert np.array_equal(p(U[:3]), algo.values[:3]) and p.state.evaluations == 9
     p.reset()
     logger.close()
     _, rows = load(tmp_path / "rs", monotonic=False)
