@@ -683,3 +683,13 @@ def test_repackaged_commands_lose_the_training_machines_paths():
     assert relative_command(cmd) == ("fohflc train-rl --algo sac --out runs/sac --seed 0 "
                                      "--config sac.yml")
     assert relative_command("fohflc train-rl --out runs/ppo") == "fohflc train-rl --out runs/ppo"
+
+
+def test_the_hyperparameters_source_in_records_is_never_an_absolute_path(tmp_path, monkeypatch):
+    """train.json records ``hyperparams_source``; it named the YAML by its absolute path."""
+    from agents.rl.config import load_hyperparams
+
+    monkeypatch.chdir(tmp_path)  # outside the repository as well
+    for algo, residual in (("ppo", False), ("sac", True), ("td3", False)):
+        src = load_hyperparams(algo, residual=residual).source
+        assert src.startswith(f"agents/hyperparams/{algo}.yml[") and "/work" not in src

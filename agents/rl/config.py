@@ -607,11 +607,16 @@ def load_hyperparams(algo: str, path: str | Path | None = None,
     if not isinstance(data, dict) or ENV_ID not in data:
         found = sorted(data) if isinstance(data, dict) else type(data).__name__
         raise ValueError(f"{path} has no {ENV_ID!r} section (found: {found})")
+    # the source goes into records (train.json): never an absolute path of this machine
+    from fohflc_gym.provenance import display_path
+
+    shown = (f"agents/hyperparams/{path.name}"
+             if path.resolve().parent == HYPERPARAMS_DIR.resolve() else display_path(path))
     if residual and RESIDUAL_ENV_ID in data:
-        return parse_section(algo, data[RESIDUAL_ENV_ID], f"{path}[{RESIDUAL_ENV_ID}]")
+        return parse_section(algo, data[RESIDUAL_ENV_ID], f"{shown}[{RESIDUAL_ENV_ID}]")
     section = data[ENV_ID]
-    source = f"{path}[{ENV_ID}]"
+    source = f"{shown}[{ENV_ID}]"
     if residual and ENV_ID + RESIDUAL_SUFFIX in data:
         section = {**section, **(data[ENV_ID + RESIDUAL_SUFFIX] or {})}
-        source = f"{path}[{ENV_ID}{RESIDUAL_SUFFIX}]"
+        source = f"{shown}[{ENV_ID}{RESIDUAL_SUFFIX}]"
     return parse_section(algo, section, source)
