@@ -159,6 +159,9 @@ def test_bad_input_names_the_flag_before_any_work(tmp_path, capsys, extra, match
     assert not out.exists()
 
 
-def test_default_tuners_leave_out_rl_and_include_es():
+def test_default_tuners_are_every_available_one_rl_and_es_included():
+    import tuners
+
     names = ts.default_tuners()
-    assert "es" in names and "cuckoo" in names and "rl" not in names
+    assert names == list(tuners.available())
+    assert {"es", "cuckoo", "rl"} <= set(names)

@@ -1,9 +1,8 @@
 """Every tuner on a suite of controller-tuning problems: fixed-target ERT and anytime ECDFs.
 
 Issue 18's tuner suite. Each registered tuner (``tuners.available()``: the built-in ones, the
-library tuners whose package is installed, plugins; ``rl`` only when asked for by ``--tuners``,
-see `SLOW`) runs with the same budget and seeds (common random numbers:
-`tuners.compare.run_one`) on each problem of `PROBLEMS`:
+library tuners whose package is installed, plugins, ``rl`` included) runs with the same budget
+and seeds (common random numbers: `tuners.compare.run_one`) on each problem of `PROBLEMS`:
 
 - ``fohflc-nominal``: FOHFLC, nominal scenario, continuous-time control, 20 N m;
 - ``pid-nominal``: PID, the same;
@@ -46,10 +45,6 @@ PROBLEMS: dict[str, tuple[str, str, float | None, str | None]] = {
     "fohflc-industrial-1e-3": ("fohflc", "sampled", 1e-3, "industrial"),
     "ctc-nominal": ("ctc", "continuous", None, None),
 }
-#: Tuners left out unless named in ``--tuners``: ``rl`` trains a stable-baselines3 agent
-#: (torch) and is an order of magnitude slower per evaluation than the others, and it plans
-#: from its budget (not ``budget_free``).
-SLOW = ("rl",)
 N_TARGETS = 7
 DEFAULT_BUDGET = 1000
 DEFAULT_SEEDS = 15
@@ -76,10 +71,11 @@ def objective(problem: str, duration: float | None = None):
 
 
 def default_tuners() -> list[str]:
-    """Every available tuner but the slow ones (`SLOW`)."""
+    """Every available tuner. ``rl`` is in: it led the 500-evaluation leaderboard, and its own
+    cost (about 5 s per 1,000 evaluations for the PPO updates) is below optuna-tpe's."""
     import tuners
 
-    return [t for t in tuners.available() if t not in SLOW]
+    return list(tuners.available())
 
 
 # -- metrics ---------------------------------------------------------------------------------
@@ -277,7 +273,7 @@ def _check(args: argparse.Namespace) -> dict:
             "torque_limit": DEFAULT_TORQUE_LIMIT,
             "problem_specs": {p: dict(zip(("kind", "timing", "control_dt", "profile"),
                                           PROBLEMS[p], strict=True)) for p in problems},
-            "left_out": [t for t in SLOW if t not in names and t in tuners.available()]}
+            "left_out": [t for t in tuners.available() if t not in names]}
 
 
 def report_markdown(cfg: dict, tables: dict, ladders: dict, ranking: list, cmps: dict,
@@ -290,7 +286,7 @@ def report_markdown(cfg: dict, tables: dict, ladders: dict, ranking: list, cmps:
              f"{dur}; "
              f"{wall:.0f} s in all.", ""]
     if cfg["left_out"]:
-        lines += [f"Left out (slow, name them in --tuners to include): "
+        lines += [f"Left out (not named in --tuners): "
                   f"{', '.join(cfg['left_out'])}.", ""]
     lines += ["ERT (COCO's expected running time) to a target: the evaluations all runs spent "
               "until they hit it (a run that never does counts its whole budget), over the "
@@ -417,8 +413,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="objective evaluations per run, the same for every tuner")
     p.add_argument("--seeds", type=int, default=DEFAULT_SEEDS, help="seeds 0..N-1 per tuner")
     p.add_argument("--tuners", nargs="+", default=None,
-                   help="tuner names (default: every available tuner but "
-                        f"{', '.join(SLOW)})")
+                   help="tuner names (default: every available tuner)")
     p.add_argument("--problems", nargs="+", default=None,
                    help=f"problems, of {', '.join(PROBLEMS)} (default: all)")
     p.add_argument("--duration", type=float, default=None,
