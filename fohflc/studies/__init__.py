@@ -7,6 +7,8 @@
   and the step at which each controller stops being accurate or stable;
 - `fohflc.studies.deployment` (``fohflc study deployment``): the three controllers
   tuned and compared at digital control periods under sensor and actuator conditions;
+- `fohflc.studies.design_compare` (``fohflc study design-compare``): a robust deployment
+  run against the nominal-tuned one, on the scenarios outside the robust design set;
 - `fohflc.studies.fidelity` (``fohflc study fidelity``): further readings of the paper
   against its link-2 figures;
 - `fohflc.studies.pareto` (``fohflc study pareto``): the COF-versus-effort front of a
@@ -32,6 +34,7 @@ def studies() -> dict:
     from fohflc.studies import (
         assumptions,
         deployment,
+        design_compare,
         fidelity,
         pareto,
         robustness,
@@ -40,7 +43,8 @@ def studies() -> dict:
     )
 
     return {"assumptions": assumptions, "step-growth": step_growth, "deployment": deployment,
-            "fidelity": fidelity, "pareto": pareto, "robustness": robustness,
+            "design-compare": design_compare, "fidelity": fidelity, "pareto": pareto,
+            "robustness": robustness,
             "tuner-suite": tuner_suite}
 
 

@@ -363,6 +363,52 @@ def _stressed(cofs: np.ndarray, entry: dict, sign: float) -> np.ndarray:
     return cofs * np.maximum(1.0 + sign * np.asarray(per, dtype=float), 0.0)[:, None]
 
 
+def pick_winner(comp: dict[str, np.ndarray], info: dict[str, dict], poi: dict[str, tuple],
+                candidates: list[str], reps: int) -> dict:
+    """The winner among ``candidates`` and how sure it is.
+
+    The winner has the largest smallest probability of improvement over the others (with few
+    seeds an IQM is a plain mean, which one bad seed moves, while the probability counts every
+    seed-by-seed, scenario-by-scenario comparison); "sure" when each of its 95 % intervals lies
+    above 1/2 and stays there with the conditioning folded in.
+
+    Parameters
+    ----------
+    comp
+        entry -> COFs, shape (seeds, scenarios)
+    info
+        entry -> its summary (``conditioning_per_seed``: the last-bit spread of each seed's
+        cell, or None)
+    poi
+        ``"a < b"`` -> (point, low, high) of `fohflc_gym.stats.poi_ci` for every pair
+    candidates
+        the entries the winner is chosen among
+    reps
+        bootstrap replicates
+
+    Returns
+    -------
+    dict
+        ``winner``, ``winner_sure``, ``winner_within_conditioning`` (the entries it beats
+        only inside the conditioning), ``winner_poi_low`` and ``winner_poi_low_conditioned``
+    """
+    from fohflc_gym import stats
+
+    worst = {k: min(poi[f"{k} < {o}"][0] for o in candidates if o != k) for k in candidates}
+    best = max(candidates, key=worst.__getitem__)
+    lows = {k: poi[f"{best} < {k}"][1] for k in candidates if k != best}
+    # Never a winner on a difference inside the conditioning: the probability again with
+    # every seed's COFs moved against the winner by that cell's last-bit spread (the
+    # winner's up by its spread, the other's down by theirs) must still be above 1/2.
+    stressed = {k: stats.poi_ci(_stressed(comp[best], info[best], 1.0),
+                                _stressed(comp[k], info[k], -1.0), reps=reps)[1] for k in lows}
+    within = [k for k, v in stressed.items() if not v > 0.5 and lows[k] > 0.5]
+    return {"winner": best,
+            "winner_sure": bool(all(v > 0.5 for v in lows.values()) and not within),
+            "winner_within_conditioning": within, "winner_poi_low": lows,
+            "winner_poi_low_conditioned": stressed}
+
+
 def summarise(cells: dict, learned: dict, cfg: dict) -> dict:
     """Per period: IQM and CIs per controller, pairwise probabilities of improvement, winner."""
     from fohflc_gym import stats
@@ -393,27 +439,8 @@ def summarise(cells: dict, learned: dict, cfg: dict) -> dict:
             for b in keys:
                 if a != b:
                     entry["poi"][f"{a} < {b}"] = stats.poi_ci(comp[a], comp[b], reps=reps)
-        # The winner among the classical controllers: the largest smallest probability of
-        # improvement over the others (with 3 seeds an IQM is a plain mean, which one bad seed
-        # moves, while the probability counts every seed-by-seed, scenario-by-scenario
-        # comparison); "sure" when each of its 95 % intervals lies above 1/2.
         classical = [k for k in (*CONTROLLERS, "nmpc") if k in comp]
-        worst = {k: min(entry["poi"][f"{k} < {o}"][0] for o in classical if o != k)
-                 for k in classical}
-        best = max(classical, key=worst.__getitem__)
-        lows = {k: entry["poi"][f"{best} < {k}"][1] for k in classical if k != best}
-        entry["winner"] = best
-        # Never a winner on a difference inside the conditioning: the probability again with
-        # every seed's COFs moved against the winner by that cell's last-bit spread (the
-        # winner's up by its spread, the other's down by theirs) must still be above 1/2.
-        stressed = {k: stats.poi_ci(_stressed(comp[best], entry["controllers"][best], 1.0),
-                                    _stressed(comp[k], entry["controllers"][k], -1.0),
-                                    reps=reps)[1] for k in lows}
-        within = [k for k, v in stressed.items() if not v > 0.5 and lows[k] > 0.5]
-        entry["winner_sure"] = bool(all(v > 0.5 for v in lows.values()) and not within)
-        entry["winner_within_conditioning"] = within
-        entry["winner_poi_low"] = lows
-        entry["winner_poi_low_conditioned"] = stressed
+        entry.update(pick_winner(comp, entry["controllers"], entry["poi"], classical, reps))
         # FOHFLC against the best of the baselines present: the one FOHFLC is least likely
         # to beat (the same probability the winner is chosen by).
         vs = {k: entry["poi"][f"fohflc < {k}"] for k in BASELINES if k in comp}
