@@ -44,6 +44,21 @@ def test_ert_by_hand():
     assert n.tolist() == [3, 4, 1] and hit.tolist() == [True, False, True]
 
 
+def test_simulated_restarts_by_hand_and_their_mean_is_the_ert():
+    runs = [A, B, C]
+    # target 4: every run hits (at 2, 1, 1): a runtime is one draw's hitting time
+    r = ts.simulated_runtimes(runs, 4.0, n=500)
+    assert set(r.tolist()) == {1.0, 2.0}
+    # target 2: b never hits (4 evaluations): a runtime is 4 k + 3 or 4 k + 1, k >= 0 draws of b
+    r = ts.simulated_runtimes(runs, 2.0, n=20_000)
+    assert set(np.unique(r % 4).tolist()) <= {1.0, 3.0} and r.max() >= 9
+    assert r.mean() == pytest.approx(ts.ert(runs, 2.0), rel=0.03)  # 4.0
+    assert np.all(np.isinf(ts.simulated_runtimes(runs, 0.1, n=10)))
+    # seeded: the same runtimes everywhere
+    assert np.array_equal(ts.simulated_runtimes(runs, 2.0, n=50),
+                          ts.simulated_runtimes(runs, 2.0, n=50))
+
+
 def test_targets_by_hand():
     # first-batch true values: 5, 3 (a), 4 (b: the bound is dropped), 2 (c): median 3.5;
     # the best any run found: 0.5
@@ -59,6 +74,10 @@ def test_ert_table_ranking_and_ecdf_by_hand():
     assert [r["ert"] for r in tab["x"]] == [1.5, 2.0, 6.0]
     assert [r["ert"] for r in tab["y"]] == [1.0, math.inf, math.inf]
     assert [r["hits"] for r in tab["x"]] == [2, 2, 1]
+    # dispersion: every x run hits 4 and 2 -> percentiles among the hitting times
+    assert 1 <= tab["x"][0]["ert_p10"] <= tab["x"][0]["ert_p90"] <= 2
+    assert tab["x"][2]["ert_p10"] == 2 and tab["x"][2]["ert_p90"] >= 6  # a fails (4), c at 2
+    assert math.isinf(tab["y"][1]["ert_p10"])
     rank = ts.ert_ranking({"p": tab})
     # ranks: target 4 y 1, x 2; target 2 x 1, y 2; target 0.5 x 1, y 2
     assert rank[0] == {"tuner": "x", "mean_rank": 4 / 3, "targets_reached": 3, "targets": 3}

@@ -14,10 +14,11 @@ Metrics, COCO style (Hansen et al., "COCO: a platform for comparing continuous o
 black-box setting", 2021): for a ladder of targets per problem (`targets`, log-spaced from
 the median of all runs' first-batch values down to the best value any run found), the
 **expected running time** `ert` (evaluations of all runs until they hit the target, or
-their whole budget if they did not, divided by the number of runs that hit it: restarts
-simulated), an aggregated ranking by ERT, and the **anytime ECDF** (fraction of (problem, run,
-target) triples hit against evaluations / budget), beside the A12, Holm and Friedman tables of
-`tuners.compare`.
+their whole budget if they did not, divided by the number of runs that hit it: the mean
+runtime of independent restarts) with the 10th-90th percentiles of `simulated_runtimes`
+(COCO's simulated restarts), an aggregated ranking by ERT, and the **anytime ECDF**
+(fraction of (problem, run, target) triples hit against evaluations / budget), beside the
+A12, Holm and Friedman tables of `tuners.compare`.
 
     fohflc study tuner-suite --out runs/tuner-suite --budget 1000 --seeds 15
 
@@ -46,6 +47,8 @@ PROBLEMS: dict[str, tuple[str, str, float | None, str | None]] = {
     "ctc-nominal": ("ctc", "continuous", None, None),
 }
 N_TARGETS = 7
+#: Simulated restarts per (tuner, target) for the ERT's dispersion (10th-90th percentile).
+N_RESTARTS = 1000
 DEFAULT_BUDGET = 1000
 DEFAULT_SEEDS = 15
 OUT_FILES = ("study.json", "report.md", "ert.csv", "ecdf.png")
@@ -100,6 +103,26 @@ def ert(histories, target: float) -> float:
     return float(n.sum() / hit.sum()) if hit.any() else float("inf")
 
 
+def simulated_runtimes(histories, target: float, n: int = N_RESTARTS,
+                       seed: int = 0) -> np.ndarray:
+    """COCO's simulated restarts: ``n`` runtimes to ``target``, each made by drawing runs
+    uniformly with replacement until one hits it and summing the evaluations spent (an
+    unsuccessful run's whole length, then the successful one's hitting time). Their mean
+    estimates `ert`; their spread is the dispersion COCO reports beside it. All ``inf`` if no
+    run hits the target."""
+    steps, hit = hitting_times(histories, target)
+    if not hit.any():
+        return np.full(n, np.inf)
+    rng = np.random.default_rng(seed)
+    total = np.zeros(n, dtype=np.int64)
+    todo = np.arange(n)
+    while todo.size:
+        pick = rng.integers(0, len(steps), size=todo.size)
+        total[todo] += steps[pick]
+        todo = todo[~hit[pick]]
+    return total.astype(float)
+
+
 def targets(histories, n_targets: int = N_TARGETS) -> np.ndarray:
     """A ladder of ``n_targets`` targets for a problem, easiest first: from the median of every
     run's first-batch true values down to the best value any run found, log-spaced (linearly
@@ -116,14 +139,17 @@ def targets(histories, n_targets: int = N_TARGETS) -> np.ndarray:
 
 
 def ert_table(runs: dict[str, list], ladder: np.ndarray) -> dict[str, list[dict]]:
-    """tuner -> per target ``{"target", "ert", "hits", "runs"}``."""
+    """tuner -> per target ``{"target", "ert", "ert_p10", "ert_p90", "hits", "runs"}``
+    (``ert_p10``, ``ert_p90``: percentiles of the `simulated_runtimes`)."""
     out = {}
     for t, hs in runs.items():
         rows = []
         for tg in ladder:
             _, hit = hitting_times(hs, tg)
-            rows.append({"target": float(tg), "ert": ert(hs, tg), "hits": int(hit.sum()),
-                         "runs": len(hs)})
+            p10, p90 = np.percentile(simulated_runtimes(hs, tg), [10, 90]) if hit.any() \
+                else (np.inf, np.inf)
+            rows.append({"target": float(tg), "ert": ert(hs, tg), "ert_p10": float(p10),
+                         "ert_p90": float(p90), "hits": int(hit.sum()), "runs": len(hs)})
         out[t] = rows
     return out
 
@@ -307,12 +333,14 @@ def report_markdown(cfg: dict, tables: dict, ladders: dict, ranking: list, cmps:
     lines += ["", "![anytime ECDF](ecdf.png)", ""]
     for p in cfg["problems"]:
         lad = ladders[p]
-        lines += [f"## {p}", "", "ERT per target (hits / runs in brackets):", "",
+        lines += [f"## {p}", "", "ERT per target, [10th, 90th percentile of the simulated "
+                  "restarts' runtimes] (hits / runs):", "",
                   "| tuner | " + " | ".join(f"{t:.4g}" for t in lad) + " |",
                   "|---|" + "---:|" * len(lad)]
         for t, rows in tables[p].items():
             lines.append(f"| {t} | " + " | ".join(
-                f"{number(r['ert'], 4)} ({r['hits']}/{r['runs']})" for r in rows) + " |")
+                f"{number(r['ert'], 4)} [{number(r['ert_p10'], 3)}, {number(r['ert_p90'], 3)}]"
+                f" ({r['hits']}/{r['runs']})" for r in rows) + " |")
         lines += ["", cmps[p].markdown("best COF"), f"![convergence](convergence-{p}.png)", ""]
     return "\n".join(lines) + "\n"
 
@@ -383,11 +411,12 @@ def run(args: argparse.Namespace) -> int:
     (out / "report.md").write_text(report_markdown(cfg, tables, ladders, ranking, cmps,
                                                    ecdf_marks, wall))
     with open(out / "ert.csv", "w") as fh:
-        fh.write("problem,tuner,target_index,target,ert,hits,runs\n")
+        fh.write("problem,tuner,target_index,target,ert,ert_p10,ert_p90,hits,runs\n")
         for p, tab in tables.items():
             for t, rows in tab.items():
                 for j, r in enumerate(rows):
-                    fh.write(f"{p},{t},{j},{r['target']!r},{r['ert']!r},{r['hits']},"
+                    fh.write(f"{p},{t},{j},{r['target']!r},{r['ert']!r},{r['ert_p10']!r},"
+                             f"{r['ert_p90']!r},{r['hits']},"
                              f"{r['runs']}\n")
     conditions = {**cfg, "tuner_settings": {t: results[cfg["problems"][0]][t][0].settings
                                             for t in cfg["tuners"]}}
