@@ -110,6 +110,10 @@ def test_tiny_study_end_to_end_resume_and_refusal(tmp_path, capsys, monkeypatch)
     for part in ("## Aggregated ERT ranking", "## Anytime ECDF", "## fohflc-nominal",
                  "## pid-nominal", "A12", "Holm", "ecdf.png"):
         assert part in md, part
+    # a finished run keeps its record and trace (no points), not its tuner's checkpoint
+    assert not any((out / "tuning").rglob("*.json"))
+    with np.load(out / "runs" / "pid-nominal" / "es-seed1.npz") as z:
+        assert z["x"].shape == (30, 0) and z["fun"].shape == (30,)
     # refused without --resume
     capsys.readouterr()
     assert main([*ARGS, "--out", str(out)]) == 2

@@ -161,8 +161,8 @@ class History:
         return np.minimum.accumulate(f) if len(f) else f
 
     def save(self, path: str | Path) -> None:
-        np.savez(path, x=self.x, fun=self.fun, batch=self.batch, time=self.time,
-                 is_bound=self.is_bound)
+        np.savez_compressed(path, x=self.x, fun=self.fun, batch=self.batch, time=self.time,
+                            is_bound=self.is_bound)
 
     @classmethod
     def load(cls, path: str | Path) -> History:

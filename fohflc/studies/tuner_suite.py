@@ -23,14 +23,17 @@ A12, Holm and Friedman tables of `tuners.compare`.
     fohflc study tuner-suite --out runs/tuner-suite --budget 1000 --seeds 15
 
 Every run is checkpointed by its tuner (``tuning/``) and every finished run saved (``runs/``:
-its summary and history), so an interrupted study continues with ``--resume`` and a finished run
-is never run again.
+its record and the trace of its history, `save_trace`; its checkpoint is then removed), so an
+interrupted study continues with ``--resume`` and a finished run is never run again. Runs are
+independent files: processes given disjoint ``--problems`` may fill one folder side by side, and
+a last ``--resume`` over all of them writes the report.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import time
 from pathlib import Path
 
@@ -53,7 +56,8 @@ DEFAULT_BUDGET = 1000
 DEFAULT_SEEDS = 15
 OUT_FILES = ("study.json", "report.md", "ert.csv", "ecdf.png")
 WRITES = ("into --out: study.json, report.md, ert.csv, ecdf.png, convergence-<problem>.png, "
-          "and the checkpoints runs/ (every finished run) and tuning/ (every run), for --resume")
+          "and the checkpoints runs/ (every finished run) and tuning/ (the run under way), for "
+          "--resume")
 
 
 # -- problems --------------------------------------------------------------------------------
@@ -257,13 +261,25 @@ def run_single(problem: str, tuner: str, seed: int, cfg: dict, out: Path, f, pro
             raise ValueError(f"{rec_path} is from another configuration of the study; pass "
                              "--overwrite to start afresh")
         return _load_result(rec, hist_path)
-    res = run_one(tuner, {}, f, f.bounds, f.scale, cfg["budget"], seed,
-                  checkpoint=str(out / "tuning" / problem / key), resume=True,
-                  callback=progress)
+    ckpt = out / "tuning" / problem / key
+    res = run_one(tuner, {}, f, f.bounds, f.scale, cfg["budget"], seed, checkpoint=str(ckpt),
+                  resume=True, callback=progress)
     rec_path.parent.mkdir(parents=True, exist_ok=True)
-    res.history.save(hist_path)
+    save_trace(res.history, hist_path)
     write_json(rec_path, {"config": config, "result": res.to_dict()})
+    # the record supersedes the tuner's checkpoint (which holds every point: ~10x the size)
+    shutil.rmtree(ckpt, ignore_errors=True)
     return res
+
+
+def save_trace(h, path: Path) -> None:
+    """What the suite's metrics read of a run's history, compressed: the values, batches,
+    bound flags and times, not the evaluated points (18 floats each; the best point is in the
+    run's record), so that a committed suite of 540 runs stays a few MB."""
+    from tuners.base import History
+
+    History(x=np.empty((len(h), 0)), fun=h.fun, batch=h.batch, time=h.time,
+            is_bound=h.is_bound).save(path)
 
 
 def _check(args: argparse.Namespace) -> dict:
@@ -360,8 +376,6 @@ def run(args: argparse.Namespace) -> int:
                          "--overwrite to start afresh")
     out = prepare_out(out, OUT_FILES, overwrite=True)
     if args.overwrite:
-        import shutil
-
         for d in ("runs", "tuning"):
             if (out / d).is_dir():
                 shutil.rmtree(out / d)
