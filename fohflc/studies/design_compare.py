@@ -200,9 +200,11 @@ def report_markdown(res: dict, robust_dir: str, nominal_dir: str) -> str:
                       e["winner_poi_low"].items(), key=lambda kv: kv[1])[:3])
                   + ", ...).", ""]
         fb = e["fohflc_vs_best_baseline"]
-        lines += [f"FOHFLC ({fb['fohflc'].split('(')[1].rstrip(')')} design) against the "
-                  f"baseline it is least likely to beat, {fb['baseline']}: P(FOHFLC better) = "
-                  f"{with_interval(fb['poi'])}.", "",
+        lines += [f"FOHFLC against the baseline entry its better design is least likely to "
+                  f"beat, {fb['baseline']}: P(FOHFLC better) = "
+                  + ", ".join(f"{with_interval(v)} ({k.split(' < ')[0]})"
+                              for k, v in fb["all"].items()
+                              if k.endswith(f" < {fb['baseline']}")) + ".", "",
                   "![mean COF per seed](design.png)", ""]
     return "\n".join(lines) + "\n"
 
