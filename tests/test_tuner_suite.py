@@ -188,3 +188,12 @@ def test_default_tuners_are_every_available_one_rl_and_es_included():
     names = ts.default_tuners()
     assert names == list(tuners.available())
     assert {"es", "cuckoo", "rl"} <= set(names)
+
+
+def test_de_runs_with_a_population_that_fits_the_budget_and_the_others_with_defaults():
+    import tuners
+
+    cfg = {"budget": 1000, "duration": 0.05}
+    assert ts._run_config("pid-nominal", "de", 0, cfg)["settings"]["popsize"] == 5
+    assert ts._run_config("pid-nominal", "cuckoo", 0, cfg)["settings"] == \
+        tuners.get("cuckoo")().settings()

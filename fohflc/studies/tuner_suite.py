@@ -50,6 +50,11 @@ PROBLEMS: dict[str, tuple[str, str, float | None, str | None]] = {
     "ctc-nominal": ("ctc", "continuous", None, None),
 }
 N_TARGETS = 7
+#: Settings other than a tuner's defaults, where a default cannot work at the suite's budgets:
+#: scipy's DE population at d = 18 is 15 d = 270, under four generations in 1,000 evaluations,
+#: so it runs with 5 d = 90 (11 generations; the leaderboard's setting). Every other tuner
+#: runs with its defaults.
+SETTINGS: dict[str, dict] = {"de": {"popsize": 5}}
 #: Simulated restarts per (tuner, target) for the ERT's dispersion (10th-90th percentile).
 N_RESTARTS = 1000
 DEFAULT_BUDGET = 1000
@@ -228,7 +233,8 @@ def _run_config(problem: str, tuner: str, seed: int, cfg: dict) -> dict:
     import tuners
 
     return {"problem": problem, "spec": list(PROBLEMS[problem]), "tuner": tuner,
-            "settings": tuners.get(tuner)().settings(), "seed": seed, "budget": cfg["budget"],
+            "settings": tuners.get(tuner)(**SETTINGS.get(tuner, {})).settings(), "seed": seed,
+            "budget": cfg["budget"],
             "duration": cfg["duration"], "torque_limit": DEFAULT_TORQUE_LIMIT}
 
 
@@ -262,7 +268,8 @@ def run_single(problem: str, tuner: str, seed: int, cfg: dict, out: Path, f, pro
                              "--overwrite to start afresh")
         return _load_result(rec, hist_path)
     ckpt = out / "tuning" / problem / key
-    res = run_one(tuner, {}, f, f.bounds, f.scale, cfg["budget"], seed, checkpoint=str(ckpt),
+    res = run_one(tuner, dict(SETTINGS.get(tuner, {})), f, f.bounds, f.scale, cfg["budget"],
+                  seed, checkpoint=str(ckpt),
                   resume=True, callback=progress)
     rec_path.parent.mkdir(parents=True, exist_ok=True)
     save_trace(res.history, hist_path)
@@ -306,7 +313,7 @@ def _check(args: argparse.Namespace) -> dict:
     for p in problems:
         dim = len(objective(p, args.duration).bounds)
         for t in names:
-            first = tuners.get(t)().min_budget(dim)
+            first = tuners.get(t)(**SETTINGS.get(t, {})).min_budget(dim)
             if budget < first:
                 raise ValueError(f"--budget {budget} is smaller than the first batch of tuner "
                                  f"{t!r} on problem {p!r} ({first} evaluations)")
@@ -327,6 +334,12 @@ def report_markdown(cfg: dict, tables: dict, ladders: dict, ranking: list, cmps:
              f"0..{len(cfg['seeds']) - 1} (the same for every tuner), scenario duration "
              f"{dur}; "
              f"{wall:.0f} s in all.", ""]
+    changed = {t: v for t, v in SETTINGS.items() if t in cfg["tuners"]}
+    if changed:
+        lines += ["Every tuner with its defaults but " + "; ".join(
+            f"{t}: " + ", ".join(f"{k} = {v}" for k, v in kv.items())
+            for t, kv in changed.items()) + " (a default that cannot work at this budget; "
+            "`SETTINGS` in fohflc/studies/tuner_suite.py says why).", ""]
     if cfg["left_out"]:
         lines += [f"Left out (not named in --tuners): "
                   f"{', '.join(cfg['left_out'])}.", ""]
