@@ -47,7 +47,17 @@ def test_both_designs_judged_on_the_scenarios_outside_the_design_set(studies, ca
     assert e["kinds"]["pid"]["robust_sure_better"] == (want[1] > 0.5)
     assert e["winner"] in e["values"] and len(e["winner_poi_low"]) == 9
     assert e["fohflc_vs_best_baseline"]["baseline"].split(" ")[0] in ("ctc", "pd-gravity")
+    # the design-set contrast: both designs' gains run on the design scenarios, eval noise
+    from fohflc.studies.deployment import evaluate_gains
+
+    ds = e["design_set"]
+    cfg = {"duration": 0.05, "profile": "industrial"}
+    again = evaluate_gains("pid", np.array(rcell["tune"]["x"]), 1e-2, 1000, cfg,
+                           res["design_scenarios"])
+    assert ds["values"]["pid (robust)"][0] == [r["cof"] for r in again]
+    assert set(ds["kinds"]) == set(e["kinds"]) and "nmpc" not in ds["values"]
     md = (robust / "design.md").read_text()
+    assert "on the design set itself" in md
     assert "## 0.01 s" in md and "Winner over every entry" in md
     assert (robust / "design.png").stat().st_size > 5_000
     # not replaced without --overwrite, and left as it was

@@ -13,7 +13,10 @@ noise, so the pairs share their noise streams) and asks, per period they share:
   each cell folded in;
 - does FOHFLC, in either design, beat the best baseline in either design.
 
-It runs no simulation: every number is read from the two studies' ``study.json``.
+Every number on the judged scenarios is read from the two studies' ``study.json``. For contrast,
+both designs' tuned gains are also run on the design set itself (`on_design_set`: the same
+evaluation noise, a few seconds; NMPC is left out there): what the robust design buys where it
+was designed.
 
     fohflc study design-compare --robust docs/results/deployment/paper-industrial-robust-1e-3 \\
         --nominal docs/results/deployment/paper-industrial
@@ -93,6 +96,27 @@ def check_pair(robust: dict, nominal: dict) -> tuple[list[str], list[float]]:
     return judged, periods
 
 
+def on_design_set(robust: dict, nominal: dict, period: float) -> dict[str, np.ndarray]:
+    """Entry -> COFs (seeds, design scenarios) of each kind's tuned gains in both designs on
+    the robust run's design set, with the evaluation noise of the cells (1000 + seed)."""
+    from fohflc.studies.deployment import EVAL_NOISE_OFFSET, evaluate_gains, period_label
+
+    rc = robust["config"]
+    names = rc["design_scenarios"]
+    cfg = {"duration": rc["duration"], "profile": rc["profile"]}
+    out = {}
+    for design, st in (("robust", robust), ("nominal", nominal)):
+        for k in CONTROLLERS:
+            recs = st["cells"].get(f"{k}-{period_label(period)}")
+            if recs:
+                out[f"{k} ({design})"] = np.array([
+                    [r["cof"] for r in evaluate_gains(
+                        k, np.array(rec["tune"]["x"]), period,
+                        EVAL_NOISE_OFFSET + rec["config"]["seed"], cfg, names)]
+                    for rec in recs])
+    return out
+
+
 def compare(robust: dict, nominal: dict, reps: int | None = None) -> dict[str, Any]:
     """Per shared period: the two designs per kind, the winner over all, FOHFLC against the
     best baseline. ``reps``: bootstrap replicates (default: the robust study's)."""
@@ -157,6 +181,16 @@ def compare(robust: dict, nominal: dict, reps: int | None = None) -> dict[str, A
         top = min(base, key=lambda b: poi[f"{best_fo} < {b}"][0])
         entry["fohflc_vs_best_baseline"] = {"fohflc": best_fo, "baseline": top,
                                             "poi": poi[f"{best_fo} < {top}"], "all": pairs}
+        ds = on_design_set(robust, nominal, period)
+        entry["design_set"] = {
+            "values": {e: c.tolist() for e, c in ds.items()},
+            "kinds": {k: {"robust_mean_iqm": stats.stratified_bootstrap_ci(
+                              ds[f"{k} (robust)"].mean(axis=1), "iqm", reps),
+                          "nominal_mean_iqm": stats.stratified_bootstrap_ci(
+                              ds[f"{k} (nominal)"].mean(axis=1), "iqm", reps),
+                          "poi_robust_better": stats.poi_ci(ds[f"{k} (robust)"],
+                                                            ds[f"{k} (nominal)"], reps=reps)}
+                      for k in kinds}}
         out["periods"][lab] = entry
     return out
 
@@ -206,6 +240,18 @@ def report_markdown(res: dict, robust_dir: str, nominal_dir: str) -> str:
                               for k, v in fb["all"].items()
                               if k.endswith(f" < {fb['baseline']}")) + ".", "",
                   "![mean COF per seed](design.png)", ""]
+        rows = []
+        for k, v in e["design_set"]["kinds"].items():
+            p_ = v["poi_robust_better"]
+            rows.append([k, with_interval(v["robust_mean_iqm"]),
+                         with_interval(v["nominal_mean_iqm"]), with_interval(p_),
+                         "robust" if p_[1] > 0.5 else "nominal" if p_[2] < 0.5 else "not sure"])
+        lines += ["For contrast, on the design set itself (" + ", ".join(
+                      f"`{n}`" for n in res["design_scenarios"]) + "; the same evaluation "
+                  "noise; NMPC not run):", "",
+                  markdown_table(["kind", "robust: mean COF IQM", "nominal-tuned: mean COF IQM",
+                                  "P(robust better)", "better design"], rows, right_from=1),
+                  ""]
     return "\n".join(lines) + "\n"
 
 
