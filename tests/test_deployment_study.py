@@ -47,6 +47,13 @@ def test_study_end_to_end(tmp_path, capsys):
     cond = json.loads((out / "cells" / "pid-0.001-seed1.cond.json").read_text())
     assert len(cond["cofs"]) == 8 and cond["cofs"][0] == cell["rows"][0]["cof"]
     assert "Conditioning: the spread" in md
+    # the learned entries' too: their network weights moved by 0..7 ulp, on the nominal scenario
+    lc = s["0.01"]["controllers"]["ppo"]
+    assert len(lc["conditioning_per_seed"]) == 2 and lc["conditioning"] >= 0
+    lcond = json.loads((out / "cells" / "ppo-0.01-noise1.cond.json").read_text())
+    lcell = json.loads((out / "cells" / "ppo-0.01-noise1.json").read_text())
+    assert len(lcond["cofs"]) == 8 and lcond["cofs"][0] == lcell["rows"][0]["cof"]
+    assert s["0.01"]["controllers"]["nmpc"]["conditioning"] is None  # not measured
     nmpc = json.loads((out / "cells" / "nmpc-0.01-noise1.json").read_text())
     assert nmpc["config"]["noise_seed"] == 1001 and len(nmpc["solve_time"]) == 2
     assert all(t["n"] == 5 and t["failures"] == 0 for t in nmpc["solve_time"])  # 0.05 s / 10 ms
@@ -213,6 +220,8 @@ def test_learned_models_enter_as_one_entry_with_a_model_per_training_seed(tmp_pa
     # the same model with the same evaluation noise as the shipped PPO: the same rows
     assert recs[0]["rows"] == study["learned"]["ppo"][0]["rows"]
     assert recs[1]["config"]["noise_seed"] == recs[0]["config"]["noise_seed"] + 1
+    # conditioned like the shipped one (the same weights, the same noise: the same COFs)
+    assert recs[0]["conditioning"]["cofs"] == study["learned"]["ppo"][0]["conditioning"]["cofs"]
     capsys.readouterr()
     for bad, match in ((["--learned-models", "ppo=x.zip"], "is taken"),
                        (["--learned-models", "nothing"], "takes NAME=GLOB"),

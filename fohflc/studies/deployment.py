@@ -231,12 +231,7 @@ def run_learned(name: str, seed: int, cfg: dict, out: Path, model: str | None = 
     (``name``) with evaluation noise seed ``EVAL_NOISE_OFFSET + seed``, or the model zip
     ``model`` (one training seed of the entry ``name``; its SHA-256 is part of the cell's
     configuration, so another model is never mistaken for it)."""
-    import gymnasium as gym
-
-    import fohflc_gym  # noqa: F401
-    from agents.rl.config import ENV_ID
     from agents.rl.policies import load_learned
-    from fohflc_gym.episode import rollout
     from fohflc_gym.provenance import json_safe, write_json
 
     path = out / "cells" / f"{name}-{period_label(LEARNED_DT)}-noise{seed}.json"
@@ -256,11 +251,23 @@ def run_learned(name: str, seed: int, cfg: dict, out: Path, model: str | None = 
                              "--overwrite to start afresh")
         return rec  # float64 policies: checked by the tests of agents.rl, not re-run here
     pol = load_learned(name if model is None else model)
+    rec = {"config": config, "rows": _learned_rows(pol, dep, cfg, cfg["scenarios"])}
+    write_json(path, rec)
+    return rec
+
+
+def _learned_rows(pol, dep, cfg: dict, scenarios: list[str]) -> list[dict]:
+    import gymnasium as gym
+
+    import fohflc_gym  # noqa: F401
+    from agents.rl.config import ENV_ID
+    from fohflc_gym.episode import rollout
+
     kw = {"torque_rate_limit": dep.torque_rate_limit,
           "encoder_resolution": dep.encoder_resolution, "sensor_noise": dep.sensor_noise,
           "delay": dep.delay}
     rows = []
-    for sc_name in cfg["scenarios"]:
+    for sc_name in scenarios:
         env = gym.make(ENV_ID, scenario=_scenario(sc_name, cfg["duration"]),
                        control_dt=LEARNED_DT, torque_limit=DEFAULT_TORQUE_LIMIT, **kw)
         try:
@@ -270,9 +277,46 @@ def run_learned(name: str, seed: int, cfg: dict, out: Path, model: str | None = 
         # effort and torque variation are the env's own (its info, episode so far)
         rows.append(_row(sc_name, ep.info["iae"], ep.info["cof"], np.abs(ep.tau[:-1]).max(axis=0),
                          ep.info["effort"], ep.info["torque_variation"], ep.diverged))
-    rec = {"config": config, "rows": rows}
-    write_json(path, rec)
-    return rec
+    return rows
+
+
+def learned_conditioning(rec: dict, cfg: dict, out: Path, model: str | None = None) -> dict:
+    """The conditioning of a learned entry's cell: its network's float64 weights and biases
+    moved by 0..`COND_PERTURBATIONS`-1 ulp (`ulp_perturbed`, every entry) and run again on
+    the nominal scenario; saved beside the cell (``.cond.json``) and reused when its
+    configuration matches. A residual agent's base gains are left as they are. ``model``:
+    the zip of an entry trained elsewhere (`run_learned`), None for a shipped one."""
+    import copy
+
+    from agents.rl.policies import load_learned
+    from fohflc_gym.provenance import json_safe, write_json
+
+    c = rec["config"]
+    path = out / "cells" / f"{c['policy']}-{period_label(LEARNED_DT)}-noise" \
+        f"{c['noise_seed'] - EVAL_NOISE_OFFSET}.cond.json"
+    config = json_safe({"cell": c, "perturbations": COND_PERTURBATIONS, "scenario": "nominal",
+                        "perturbed": "network weights and biases"})
+    if path.exists():
+        old = json.loads(path.read_text())
+        if old.get("config") == config:
+            return old
+    pol = load_learned(c["policy"] if model is None else model)
+    if pol.f64 is None:
+        raise ValueError(f"{c['policy']}: conditioning needs the float64 policy")
+    dep = deployment_for(cfg["profile"], LEARNED_DT, c["noise_seed"])
+    cofs = []
+    for k in range(COND_PERTURBATIONS):
+        p = copy.copy(pol)
+        p.f64 = copy.deepcopy(pol.f64)
+        for la in p.f64.layers:
+            la.weight = ulp_perturbed(la.weight.ravel(), k).reshape(la.weight.shape)
+            la.bias = ulp_perturbed(la.bias, k)
+        cofs.append(_learned_rows(p, dep, cfg, ["nominal"])[0]["cof"])
+    med = float(np.median(cofs))
+    cond = {"config": config, "cofs": cofs,
+            "spread": float((max(cofs) - min(cofs)) / med) if med > 0 else 0.0}
+    write_json(path, cond)
+    return cond
 
 
 def ulp_perturbed(x: np.ndarray, k: int) -> np.ndarray:
@@ -425,7 +469,8 @@ def summarise(cells: dict, learned: dict, cfg: dict) -> dict:
         for k, c in comp.items():
             nom = c[:, names.index("nominal")] if "nominal" in names else c[:, 0]
             spreads = [rec.get("conditioning", {}).get("spread")
-                       for rec in cells.get((k, period), [])]
+                       for rec in cells.get((k, period), learned.get(k, []) if
+                                            period == LEARNED_DT else [])]
             entry["controllers"][k] = {
                 "conditioning": (max(spreads) if spreads and None not in spreads else None),
                 "conditioning_per_seed": spreads if spreads and None not in spreads else None,
@@ -769,6 +814,11 @@ def run(args: argparse.Namespace) -> int:
         for name, paths in models.items():  # one model per training seed
             learned[name] = [run_learned(name, i, cfg, out, model=m)
                              for i, m in enumerate(tqdm(paths, desc=name, disable=args.quiet))]
+    for name, recs in learned.items():
+        paths = models.get(name, [None] * len(recs))
+        for rec, m in tqdm(list(zip(recs, paths, strict=True)), desc=f"conditioning {name}",
+                           disable=args.quiet, leave=False):
+            rec["conditioning"] = learned_conditioning(rec, cfg, out, m)
     summary = summarise(cells, learned, cfg)
     wall = time.perf_counter() - t0
     (out / "report.md").write_text(report_markdown(cells, learned, summary, cfg))
