@@ -229,3 +229,22 @@ def test_learned_models_enter_as_one_entry_with_a_model_per_training_seed(tmp_pa
                        (["--learned-models", spec, "--no-rl"], "drop --no-rl")):
         assert main([*args[:-1], str(tmp_path / "bad"), *bad]) == 2
         assert match in capsys.readouterr().err
+
+
+def test_nmpc_conditioning_is_opt_in_and_starts_from_the_cell_itself(tmp_path):
+    """``--nmpc-conditioning``: NMPC's cost weights moved by 0..7 ulp on the nominal scenario;
+    the unmoved run is the cell's own nominal row, bit for bit."""
+    out = tmp_path / "dep"
+    args = ["study", "deployment", "--budget", "25", "--seeds", "1", "--periods", "1e-2",
+            "--scenarios", "nominal", "--duration", "0.05", "--reps", "100", "--quiet",
+            "--no-rl", "--out", str(out)]
+    assert main(args) == 0
+    s = json.loads((out / "study.json").read_text())["summary"]["0.01"]
+    assert s["controllers"]["nmpc"]["conditioning"] is None
+    assert not (out / "cells" / "nmpc-0.01-noise0.cond.json").exists()
+    assert main([*args, "--resume", "--nmpc-conditioning"]) == 0
+    s = json.loads((out / "study.json").read_text())["summary"]["0.01"]
+    assert s["controllers"]["nmpc"]["conditioning"] >= 0
+    cond = json.loads((out / "cells" / "nmpc-0.01-noise0.cond.json").read_text())
+    cell = json.loads((out / "cells" / "nmpc-0.01-noise0.json").read_text())
+    assert len(cond["cofs"]) == 8 and cond["cofs"][0] == cell["rows"][0]["cof"]

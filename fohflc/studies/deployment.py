@@ -381,6 +381,41 @@ def run_nmpc(period: float, seed: int, cfg: dict, out: Path) -> dict:
     return rec
 
 
+def nmpc_conditioning(rec: dict, cfg: dict, out: Path) -> dict:
+    """The conditioning of an NMPC cell: its cost weights (``Q``, ``Qd``, ``R`` and the terminal
+    weight, the numbers one would tune) moved by 0..`COND_PERTURBATIONS`-1 ulp
+    (`ulp_perturbed`) and run again on the nominal scenario; saved beside the cell
+    (``.cond.json``) and reused when its configuration matches. Opt-in
+    (``--nmpc-conditioning``): eight NMPC episodes a seed take about 70 min at 1e-3 s here."""
+    from agents.nmpc import NMPC, evaluate_nmpc
+    from fohflc_gym.provenance import json_safe, write_json
+
+    c = rec["config"]
+    path = out / "cells" / f"nmpc-{period_label(c['period'])}-noise{c['seed']}.cond.json"
+    config = json_safe({"cell": c, "perturbations": COND_PERTURBATIONS, "scenario": "nominal",
+                        "perturbed": "Q, Qd, R, terminal_weight"})
+    if path.exists():
+        old = json.loads(path.read_text())
+        if old.get("config") == config:
+            return old
+    ref = NMPC(control_dt=c["period"], torque_limit=DEFAULT_TORQUE_LIMIT, **NMPC_SETTINGS)
+    w = np.array([*ref.Q, *ref.Qd, *ref.R, ref.terminal_weight], dtype=float)
+    dep = deployment_for(cfg["profile"], c["period"], c["noise_seed"])
+    cofs = []
+    for k in range(COND_PERTURBATIONS):
+        v = ulp_perturbed(w, k)
+        pol = NMPC(control_dt=c["period"], torque_limit=DEFAULT_TORQUE_LIMIT, Q=v[0:2],
+                   Qd=v[2:4], R=v[4:6], terminal_weight=float(v[6]), **NMPC_SETTINGS)
+        r = evaluate_nmpc(pol, _scenario("nominal", cfg["duration"]), deployment=dep,
+                          seed=dep.noise_seed)
+        cofs.append(float(r["cof"]))
+    med = float(np.median(cofs))
+    cond = {"config": config, "cofs": cofs,
+            "spread": float((max(cofs) - min(cofs)) / med) if med > 0 else 0.0}
+    write_json(path, cond)
+    return cond
+
+
 # -- the whole study ------------------------------------------------------------------------------
 
 OUT_FILES = ("study.json", "report.md", "cof_vs_period.png", "cof.csv")
@@ -807,6 +842,10 @@ def run(args: argparse.Namespace) -> int:
             cells[("nmpc", p)] = [run_nmpc(p, s, cfg, out)
                                   for s in tqdm(cfg["seeds"], desc=f"nmpc {p:g} s",
                                                 disable=args.quiet)]
+            if getattr(args, "nmpc_conditioning", False):
+                for rec in tqdm(cells[("nmpc", p)], desc=f"conditioning nmpc {p:g} s",
+                                disable=args.quiet, leave=False):
+                    rec["conditioning"] = nmpc_conditioning(rec, cfg, out)
     learned = {}
     if not args.no_rl:
         for name in LEARNED:
@@ -871,6 +910,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"the robust design set (default: {' '.join(DESIGN_SET)}; "
                         "payload-heaviest/-lightest: nominal with a constant payload at Fig. 2's "
                         "first/last level)")
+    p.add_argument("--nmpc-conditioning", action="store_true",
+                   help="measure NMPC's conditioning too (its cost weights moved by 0-7 ulp; "
+                        "eight NMPC episodes a seed and period, ~70 min at 1e-3 s on 2 cores)")
     from fohflc.studies._cli import add_run_arguments
 
     add_run_arguments(p, "runs/deployment",
