@@ -14,11 +14,11 @@ Run::
    stopping and once without, in-process. Reported: wall times, the RK4 steps actually
    simulated (``ControllerObjective.step_counts``, from every run's ``t_end``), the fraction of
    steps early stopping saved, the fraction of evaluations that are bounds, and whether ``x``,
-   ``fun`` and the whole history of true values agree bit for bit. DE (scipy) takes no bounds,
-   so it is not run: its saving is zero by construction.
+   ``fun`` and the whole history of true values agree bit for bit. A tuner may carry settings,
+   ``NAME:KEY=VALUE[:KEY=VALUE]`` (e.g. ``de:popsize=5``).
 
-Results go to ``benchmarks/results/bench_speed.json`` (with machine, versions, commit, load) and
-a table on stdout; ``benchmarks/README.md`` records them.
+Results go to ``benchmarks/results/bench_speed.json`` (``--out`` for another file; with machine,
+versions, commit, load) and a table on stdout; ``benchmarks/README.md`` records them.
 """
 
 from __future__ import annotations
@@ -82,10 +82,14 @@ def engine(reps: int) -> dict:
 
 
 def tune_once(tuner_name: str, budget: int, early_stop: bool, seed: int = 0) -> dict:
+    import ast
+
     import tuners
 
     f = ControllerObjective("fohflc", "nominal")  # continuous, 20 N m: `fohflc tune`'s default
-    tuner = tuners.get(tuner_name)()
+    name, *kv = tuner_name.split(":")
+    tuner = tuners.get(name)(**{k: ast.literal_eval(v) for k, v in
+                                (item.split("=", 1) for item in kv)})
     t = time.perf_counter()
     res = tuner.minimize(f, f.bounds, budget=budget, seed=seed, scale=f.scale,
                          early_stop=early_stop)
@@ -134,6 +138,7 @@ def main() -> None:
     ap.add_argument("--budget", type=int, default=5025, help="evaluations per tune")
     ap.add_argument("--tuners", default="cuckoo,random", help="comma-separated tuners")
     ap.add_argument("--skip-tunes", action="store_true", help="engine timing only")
+    ap.add_argument("--out", type=Path, default=RESULTS, help="results JSON")
     args = ap.parse_args()
     if args.reps < 1 or args.budget < 1:
         ap.error("--reps and --budget must be >= 1")
@@ -143,7 +148,7 @@ def main() -> None:
     if not args.skip_tunes:
         result["early_stopping"] = early_stopping(args.tuners.split(","), args.budget)
     result["load_average_at_end"] = os.getloadavg()
-    write_json(RESULTS, result)
+    write_json(args.out, result)
     e = result["engine"]
     print(f"engine: ours {e['episodes_per_s_ours']:.1f} episodes/s, plain loop "
           f"{e['episodes_per_s_plain']:.1f}; ours/plain {e['ratio_ours_over_plain_median']:.3f} "
@@ -156,7 +161,7 @@ def main() -> None:
               f"{100 * r['bound_fraction']:.1f} % of evaluations; identical x, fun: "
               f"{r['identical_x_and_fun']}; best COF {r['fun']:.6g}")
     print(f"load average {load0[0]:.2f} at start, {result['load_average_at_end'][0]:.2f} at end; "
-          f"wrote benchmarks/results/{RESULTS.name}")
+          f"wrote {args.out.name}")
 
 
 if __name__ == "__main__":

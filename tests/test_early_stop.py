@@ -20,7 +20,9 @@ SEEDS = (0, 1, 2)
 TIMINGS = {"continuous": None, "sampled": 1e-3}
 CONFIGS = [("cuckoo", {"n_nests": 4, "replacement": "same"}, 28),
            ("cuckoo", {"n_nests": 4, "replacement": "random"}, 28),
-           ("random", {"batch_size": 4}, 16)]
+           ("random", {"batch_size": 4}, 16),
+           # scipy's DE: 18 members (d = 18), the initial population and two generations
+           ("de", {"popsize": 1}, 54)]
 
 
 def _objective(timing: str) -> ControllerObjective:
@@ -54,7 +56,7 @@ def _same_decisions(a: list, b: list) -> bool:
 
 @pytest.mark.parametrize("timing", list(TIMINGS))
 @pytest.mark.parametrize("name,kw,budget", CONFIGS,
-                         ids=["cuckoo-same", "cuckoo-random", "random"])
+                         ids=["cuckoo-same", "cuckoo-random", "random", "de"])
 def test_early_stopping_is_exact(tmp_path, record_decisions, timing, name, kw, budget):
     f = _objective(timing)
     saved = 0

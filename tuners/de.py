@@ -7,8 +7,12 @@ checkpoints as every other tuner. scipy's own stopping rules are switched off (`
 that the budget cuts short evaluates only its first trial vectors; the others are given ``+inf``,
 which scipy's greedy selection never keeps, and the run ends at the next call.
 
-No early stopping: scipy's loop evaluates a whole generation and then compares each trial with
-its target inside scipy, so this tuner has no bound to pass and every run goes to the end.
+Exact early stopping: in deferred updating scipy compares trial ``i`` with population member
+``i`` only (kept when ``trial <= member``, then the best member is swapped to the front). The
+objective keeps a copy of the population's energies by the same rules, so each trial's bound is
+the energy of the member it will be compared with: a trial stopped above it is rejected by scipy
+exactly as its true value would be, and a run is the same with and without stopping (scipy
+1.17's order of operations; tests/test_early_stop.py checks it against scipy's own run).
 """
 
 from __future__ import annotations
@@ -79,6 +83,12 @@ class DifferentialEvolution(Tuner):
 
     def search(self, problem: Problem) -> str | None:
         error: list[BaseException] = []
+        # scipy's population energies, in scipy's order (None before the initial population)
+        energies: list[np.ndarray] = []
+
+        def promote(e: np.ndarray) -> None:  # scipy's _promote_lowest_energy
+            b = int(np.argmin(e))
+            e[[0, b]] = e[[b, 0]]
 
         def objective(x: np.ndarray) -> np.ndarray:
             # scipy passes (d, S) in vectorised mode.
@@ -88,7 +98,14 @@ class DifferentialEvolution(Tuner):
                     problem.evaluate(U[:1])  # raises BudgetExhausted
                 k = min(len(U), problem.remaining)
                 y = np.full(len(U), np.inf)
-                y[:k] = problem.evaluate(U[:k])
+                if not energies:  # the initial population: nothing to compare with yet
+                    y[:k] = problem.evaluate(U[:k])
+                    energies.append(y.copy())
+                else:
+                    e = energies[0]
+                    y[:k] = problem.evaluate(U[:k], bound=e[:k])
+                    e[:] = np.where(y <= e, y, e)  # scipy's selection, deferred updating
+                promote(energies[0])
                 return y
             except BaseException as exc:
                 error.append(exc)
