@@ -105,8 +105,8 @@ def test_version_and_one_registry_of_subcommands(capsys):
     assert list(sub.choices) == ["simulate", "reproduce", "tune", "compare-tuners", "train-rl",
                                  "evaluate", "study", "export"]
     assert list(sub.choices["study"]._actions[-1].choices) == [
-        "assumptions", "step-growth", "deployment", "fidelity", "pareto", "robustness",
-        "tuner-suite"]
+        "assumptions", "step-growth", "deployment", "design-compare", "fidelity", "pareto",
+        "robustness", "tuner-suite"]
 
 
 def test_choices_come_from_the_registries():
