@@ -289,17 +289,15 @@ def learned_conditioning(rec: dict, cfg: dict, out: Path, model: str | None = No
     import copy
 
     from agents.rl.policies import load_learned
-    from fohflc_gym.provenance import json_safe, write_json
+    from fohflc_gym.provenance import json_safe
 
     c = rec["config"]
     path = out / "cells" / f"{c['policy']}-{period_label(LEARNED_DT)}-noise" \
         f"{c['noise_seed'] - EVAL_NOISE_OFFSET}.cond.json"
     config = json_safe({"cell": c, "perturbations": COND_PERTURBATIONS, "scenario": "nominal",
                         "perturbed": "network weights and biases"})
-    if path.exists():
-        old = json.loads(path.read_text())
-        if old.get("config") == config:
-            return old
+    if (old := _cached_conditioning(path, config)) is not None:
+        return old
     pol = load_learned(c["policy"] if model is None else model)
     if pol.f64 is None:
         raise ValueError(f"{c['policy']}: conditioning needs the float64 policy")
@@ -312,11 +310,7 @@ def learned_conditioning(rec: dict, cfg: dict, out: Path, model: str | None = No
             la.weight = ulp_perturbed(la.weight.ravel(), k).reshape(la.weight.shape)
             la.bias = ulp_perturbed(la.bias, k)
         cofs.append(_learned_rows(p, dep, cfg, ["nominal"])[0]["cof"])
-    med = float(np.median(cofs))
-    cond = {"config": config, "cofs": cofs,
-            "spread": float((max(cofs) - min(cofs)) / med) if med > 0 else 0.0}
-    write_json(path, cond)
-    return cond
+    return _save_conditioning(path, config, cofs)
 
 
 def ulp_perturbed(x: np.ndarray, k: int) -> np.ndarray:
@@ -327,28 +321,42 @@ def ulp_perturbed(x: np.ndarray, k: int) -> np.ndarray:
     return x
 
 
+def _cached_conditioning(path: Path, config: dict) -> dict | None:
+    """A saved conditioning record at ``path`` if it was measured for ``config``, else None."""
+    if path.exists():
+        old = json.loads(path.read_text())
+        if old.get("config") == config:
+            return old
+    return None
+
+
+def _save_conditioning(path: Path, config: dict, cofs: list[float]) -> dict:
+    """The conditioning record of ``cofs`` (their spread relative to their median), saved."""
+    from fohflc_gym.provenance import write_json
+
+    med = float(np.median(cofs))
+    cond = {"config": config, "cofs": cofs,
+            "spread": float((max(cofs) - min(cofs)) / med) if med > 0 else 0.0}
+    write_json(path, cond)
+    return cond
+
+
 def conditioning(rec: dict, cfg: dict, out: Path) -> dict:
     """The conditioning of a tuned cell (`COND_PERTURBATIONS`), saved beside the cell in
     ``cells/<key>.cond.json`` and reused when its configuration and gains match."""
-    from fohflc_gym.provenance import json_safe, write_json
+    from fohflc_gym.provenance import json_safe
 
     c = rec["config"]
     kind, period, seed = c["controller"], c["period"], c["seed"]
     path = out / "cells" / f"{kind}-{period_label(period)}-seed{seed}.cond.json"
     config = json_safe({"cell": c, "x": rec["tune"]["x"], "perturbations": COND_PERTURBATIONS,
                         "scenario": "nominal", "noise_seed": EVAL_NOISE_OFFSET + seed})
-    if path.exists():
-        old = json.loads(path.read_text())
-        if old.get("config") == config:
-            return old
+    if (old := _cached_conditioning(path, config)) is not None:
+        return old
     x = np.array(rec["tune"]["x"])
     cofs = [evaluate_gains(kind, ulp_perturbed(x, k), period, EVAL_NOISE_OFFSET + seed, cfg,
                            ["nominal"])[0]["cof"] for k in range(COND_PERTURBATIONS)]
-    med = float(np.median(cofs))
-    cond = {"config": config, "cofs": cofs,
-            "spread": float((max(cofs) - min(cofs)) / med) if med > 0 else 0.0}
-    write_json(path, cond)
-    return cond
+    return _save_conditioning(path, config, cofs)
 
 
 def run_nmpc(period: float, seed: int, cfg: dict, out: Path) -> dict:
@@ -388,16 +396,14 @@ def nmpc_conditioning(rec: dict, cfg: dict, out: Path) -> dict:
     (``.cond.json``) and reused when its configuration matches. Opt-in
     (``--nmpc-conditioning``): eight NMPC episodes a seed take about 70 min at 1e-3 s here."""
     from agents.nmpc import NMPC, evaluate_nmpc
-    from fohflc_gym.provenance import json_safe, write_json
+    from fohflc_gym.provenance import json_safe
 
     c = rec["config"]
     path = out / "cells" / f"nmpc-{period_label(c['period'])}-noise{c['seed']}.cond.json"
     config = json_safe({"cell": c, "perturbations": COND_PERTURBATIONS, "scenario": "nominal",
                         "perturbed": "Q, Qd, R, terminal_weight"})
-    if path.exists():
-        old = json.loads(path.read_text())
-        if old.get("config") == config:
-            return old
+    if (old := _cached_conditioning(path, config)) is not None:
+        return old
     ref = NMPC(control_dt=c["period"], torque_limit=DEFAULT_TORQUE_LIMIT, **NMPC_SETTINGS)
     w = np.array([*ref.Q, *ref.Qd, *ref.R, ref.terminal_weight], dtype=float)
     dep = deployment_for(cfg["profile"], c["period"], c["noise_seed"])
@@ -409,11 +415,7 @@ def nmpc_conditioning(rec: dict, cfg: dict, out: Path) -> dict:
         r = evaluate_nmpc(pol, _scenario("nominal", cfg["duration"]), deployment=dep,
                           seed=dep.noise_seed)
         cofs.append(float(r["cof"]))
-    med = float(np.median(cofs))
-    cond = {"config": config, "cofs": cofs,
-            "spread": float((max(cofs) - min(cofs)) / med) if med > 0 else 0.0}
-    write_json(path, cond)
-    return cond
+    return _save_conditioning(path, config, cofs)
 
 
 # -- the whole study ------------------------------------------------------------------------------
