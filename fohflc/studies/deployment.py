@@ -444,6 +444,12 @@ def _stressed(cofs: np.ndarray, entry: dict, sign: float) -> np.ndarray:
     return cofs * np.maximum(1.0 + sign * np.asarray(per, dtype=float), 0.0)[:, None]
 
 
+def conditioning_spreads(recs: list[dict]) -> list[float] | None:
+    """Each record's measured conditioning spread, or None unless every record has one."""
+    sp = [rec.get("conditioning", {}).get("spread") for rec in recs]
+    return None if not sp or None in sp else [float(v) for v in sp]
+
+
 def pick_winner(comp: dict[str, np.ndarray], info: dict[str, dict], poi: dict[str, tuple],
                 candidates: list[str], reps: int) -> dict:
     """The winner among ``candidates`` and how sure it is.
@@ -505,12 +511,12 @@ def summarise(cells: dict, learned: dict, cfg: dict) -> dict:
         entry: dict[str, Any] = {"controllers": {}, "poi": {}}
         for k, c in comp.items():
             nom = c[:, names.index("nominal")] if "nominal" in names else c[:, 0]
-            spreads = [rec.get("conditioning", {}).get("spread")
-                       for rec in cells.get((k, period), learned.get(k, []) if
-                                            period == LEARNED_DT else [])]
+            recs = cells.get((k, period)) or (learned.get(k, []) if period == LEARNED_DT
+                                              else [])
+            spreads = conditioning_spreads(recs)
             entry["controllers"][k] = {
-                "conditioning": (max(spreads) if spreads and None not in spreads else None),
-                "conditioning_per_seed": spreads if spreads and None not in spreads else None,
+                "conditioning": max(spreads) if spreads else None,
+                "conditioning_per_seed": spreads,
                 "nominal_iqm": stats.stratified_bootstrap_ci(nom, "iqm", reps),
                 "mean16_iqm": stats.stratified_bootstrap_ci(c.mean(axis=1), "iqm", reps),
                 "nominal_values": nom.tolist(),

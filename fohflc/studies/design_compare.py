@@ -32,7 +32,12 @@ from typing import Any
 import numpy as np
 
 from fohflc.studies._report import markdown_table, number, with_interval
-from fohflc.studies.deployment import BASELINES, CONTROLLERS, pick_winner
+from fohflc.studies.deployment import (
+    BASELINES,
+    CONTROLLERS,
+    conditioning_spreads,
+    pick_winner,
+)
 
 OUT_FILES = ("design.json", "design.md", "design.png")
 WRITES = ("into --out (default: --robust): design.json, design.md and design.png; refuses to "
@@ -66,11 +71,6 @@ def _cofs(recs: list[dict], scenarios: list[str], where: str) -> np.ndarray:
             raise ValueError(f"{where}: no rows for scenarios {missing}")
         out.append([by[s] for s in scenarios])
     return np.array(out, dtype=float)
-
-
-def _spreads(recs: list[dict]) -> list[float] | None:
-    sp = [rec.get("conditioning", {}).get("spread") for rec in recs]
-    return None if not sp or None in sp else [float(v) for v in sp]
 
 
 def check_pair(robust: dict, nominal: dict) -> tuple[list[str], list[float]]:
@@ -138,7 +138,7 @@ def compare(robust: dict, nominal: dict, reps: int | None = None) -> dict[str, A
                 if recs:
                     name = f"{k} ({design})"
                     comp[name] = _cofs(recs, judged, f"{design} {k} at {lab} s")
-                    info[name] = {"conditioning_per_seed": _spreads(recs)}
+                    info[name] = {"conditioning_per_seed": conditioning_spreads(recs)}
         for recs in [nominal["cells"].get(f"nmpc-{lab}")]:
             if recs:
                 comp["nmpc"] = _cofs(recs, judged, f"nominal nmpc at {lab} s")

@@ -108,7 +108,10 @@ def ert(histories, target: float) -> float:
     """COCO's expected running time to ``target``: the evaluations spent by all runs until they
     hit it (a run that never does counts its whole length), over the number of runs that hit
     it; ``inf`` if none does."""
-    n, hit = hitting_times(histories, target)
+    return _ert(*hitting_times(histories, target))
+
+
+def _ert(n: np.ndarray, hit: np.ndarray) -> float:
     return float(n.sum() / hit.sum()) if hit.any() else float("inf")
 
 
@@ -119,7 +122,10 @@ def simulated_runtimes(histories, target: float, n: int = N_RESTARTS,
     unsuccessful run's whole length, then the successful one's hitting time). Their mean
     estimates `ert`; their spread is the dispersion COCO reports beside it. All ``inf`` if no
     run hits the target."""
-    steps, hit = hitting_times(histories, target)
+    return _simulated(*hitting_times(histories, target), n, seed)
+
+
+def _simulated(steps: np.ndarray, hit: np.ndarray, n: int, seed: int) -> np.ndarray:
     if not hit.any():
         return np.full(n, np.inf)
     rng = np.random.default_rng(seed)
@@ -154,10 +160,10 @@ def ert_table(runs: dict[str, list], ladder: np.ndarray) -> dict[str, list[dict]
     for t, hs in runs.items():
         rows = []
         for tg in ladder:
-            _, hit = hitting_times(hs, tg)
-            p10, p90 = np.percentile(simulated_runtimes(hs, tg), [10, 90]) if hit.any() \
-                else (np.inf, np.inf)
-            rows.append({"target": float(tg), "ert": ert(hs, tg), "ert_p10": float(p10),
+            n, hit = hitting_times(hs, tg)
+            p10, p90 = (np.percentile(_simulated(n, hit, N_RESTARTS, 0), [10, 90])
+                        if hit.any() else (np.inf, np.inf))
+            rows.append({"target": float(tg), "ert": _ert(n, hit), "ert_p10": float(p10),
                          "ert_p90": float(p90), "hits": int(hit.sum()), "runs": len(hs)})
         out[t] = rows
     return out
@@ -229,12 +235,16 @@ def plot_ecdf(curves: dict[str, np.ndarray], colours: dict[str, str], budget: in
 
 # -- runs ------------------------------------------------------------------------------------
 
-def _run_config(problem: str, tuner: str, seed: int, cfg: dict) -> dict:
+def suite_tuner(name: str):
+    """The tuner ``name`` as the suite runs it (its defaults but `SETTINGS`)."""
     import tuners
 
+    return tuners.get(name)(**SETTINGS.get(name, {}))
+
+
+def _run_config(problem: str, tuner: str, seed: int, cfg: dict) -> dict:
     return {"problem": problem, "spec": list(PROBLEMS[problem]), "tuner": tuner,
-            "settings": tuners.get(tuner)(**SETTINGS.get(tuner, {})).settings(), "seed": seed,
-            "budget": cfg["budget"],
+            "settings": suite_tuner(tuner).settings(), "seed": seed, "budget": cfg["budget"],
             "duration": cfg["duration"], "torque_limit": DEFAULT_TORQUE_LIMIT}
 
 
@@ -269,8 +279,7 @@ def run_single(problem: str, tuner: str, seed: int, cfg: dict, out: Path, f, pro
         return _load_result(rec, hist_path)
     ckpt = out / "tuning" / problem / key
     res = run_one(tuner, dict(SETTINGS.get(tuner, {})), f, f.bounds, f.scale, cfg["budget"],
-                  seed, checkpoint=str(ckpt),
-                  resume=True, callback=progress)
+                  seed, checkpoint=str(ckpt), resume=True, callback=progress)
     rec_path.parent.mkdir(parents=True, exist_ok=True)
     save_trace(res.history, hist_path)
     write_json(rec_path, {"config": config, "result": res.to_dict()})
@@ -313,7 +322,7 @@ def _check(args: argparse.Namespace) -> dict:
     for p in problems:
         dim = len(objective(p, args.duration).bounds)
         for t in names:
-            first = tuners.get(t)(**SETTINGS.get(t, {})).min_budget(dim)
+            first = suite_tuner(t).min_budget(dim)
             if budget < first:
                 raise ValueError(f"--budget {budget} is smaller than the first batch of tuner "
                                  f"{t!r} on problem {p!r} ({first} evaluations)")
