@@ -54,6 +54,9 @@ def test_study_end_to_end(tmp_path, capsys):
     lcell = json.loads((out / "cells" / "ppo-0.01-noise1.json").read_text())
     assert len(lcond["cofs"]) == 8 and lcond["cofs"][0] == lcell["rows"][0]["cof"]
     assert s["0.01"]["controllers"]["nmpc"]["conditioning"] is None  # not measured
+    # and the report's note says which of them this run measured
+    assert "the learned policies' over their float64 network weights" in md
+    assert "NMPC's is not measured (`--nmpc-conditioning`)" in md
     nmpc = json.loads((out / "cells" / "nmpc-0.01-noise1.json").read_text())
     assert nmpc["config"]["noise_seed"] == 1001 and len(nmpc["solve_time"]) == 2
     assert all(t["n"] == 5 and t["failures"] == 0 for t in nmpc["solve_time"])  # 0.05 s / 10 ms
@@ -248,3 +251,6 @@ def test_nmpc_conditioning_is_opt_in_and_starts_from_the_cell_itself(tmp_path):
     cond = json.loads((out / "cells" / "nmpc-0.01-noise0.cond.json").read_text())
     cell = json.loads((out / "cells" / "nmpc-0.01-noise0.json").read_text())
     assert len(cond["cofs"]) == 8 and cond["cofs"][0] == cell["rows"][0]["cof"]
+    md = (out / "report.md").read_text()
+    assert "NMPC's over its cost weights moved the same way" in md
+    assert "the learned policies' is not measured" in md  # --no-rl: none in this run

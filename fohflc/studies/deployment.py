@@ -616,9 +616,17 @@ def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str
             lines.append(f"| {lab} | {k} | {with_interval(c['nominal_iqm'])} | "
                          f"{with_interval(c['mean16_iqm'])} | {per} | {cond} | "
                          f"{c['diverged_runs']} |")
+    measured = {k for e in summary.values() for k, c in e["controllers"].items()
+                if c.get("conditioning_per_seed") is not None}
+    # what the column holds differs between runs (learned and NMPC conditioning came later,
+    # NMPC's is opt-in), so the note says what this run measured
+    learned_note = ("the learned policies' over their float64 network weights moved the same "
+                    "way" if measured & set(learned) else "the learned policies' is not measured")
+    nmpc_note = ("NMPC's over its cost weights moved the same way" if "nmpc" in measured
+                 else "NMPC's is not measured (`--nmpc-conditioning`)")
     lines += ["", f"Conditioning: the spread (max − min) / median of a cell's nominal COF over its "
               f"tuned gains moved by 0–{COND_PERTURBATIONS - 1} ulp; continuous cells are "
-              "not measured (no hold, no chaos from it), NMPC and the learned policies neither. "
+              f"not measured (no hold, no chaos from it); {learned_note}; {nmpc_note}. "
               "A winner is called sure only if its probabilities of improvement are above 1/2 "
               "*and* stay so with every seed's COFs moved against it by that cell's spread "
               "(the winner's up, the other's down): a difference a last-bit change of the "
