@@ -107,6 +107,11 @@ def test_tiny_study_end_to_end_resume_and_refusal(tmp_path, capsys, monkeypatch)
     assert {r["tuner"] for r in rec["ert_ranking"]} == {"es", "random"}
     assert rec["comparisons"]["pid-nominal"]["pairwise"][0]["a"] == "es"
     md = (out / "report.md").read_text()
+    # the header's time is the runs' own (summed over their records), not this invocation's
+    runs_wall = sum(json.loads(f.read_text())["result"]["wall_time_s"]
+                    for f in (out / "runs").rglob("*.json"))
+    assert rec["runs_wall_time_s"] == pytest.approx(runs_wall, abs=0.1)
+    assert f"The runs took {runs_wall:.0f} s" in md
     for part in ("## Aggregated ERT ranking", "## Anytime ECDF", "## fohflc-nominal",
                  "## pid-nominal", "A12", "Holm", "ecdf.png"):
         assert part in md, part
@@ -165,6 +170,25 @@ def test_an_interrupted_study_continues_from_the_tuners_checkpoints(tmp_path, mo
     rec2 = json.loads((fresh / "runs" / "pid-nominal" / "es-seed0.json").read_text())
     assert rec["result"]["x"] == rec2["result"]["x"] and rec["result"]["fun"] == rec2[
         "result"]["fun"]
+
+
+def test_runs_go_seed_major_so_a_stopped_study_holds_every_tuner_at_the_same_seeds(
+        tmp_path, monkeypatch):
+    order = []
+
+    def record(problem, tuner, seed, *a, **k):
+        order.append((problem, tuner, seed))
+        if len(order) == 3:
+            raise KeyboardInterrupt
+        return None
+
+    monkeypatch.setattr(ts, "run_single", record)
+    with pytest.raises(KeyboardInterrupt):
+        main(["study", "tuner-suite", "--budget", "30", "--seeds", "2", "--duration", "0.05",
+              "--tuners", "es", "random", "--problems", "pid-nominal", "--quiet", "--out",
+              str(tmp_path / "suite")])
+    assert order == [("pid-nominal", "es", 0), ("pid-nominal", "random", 0),
+                     ("pid-nominal", "es", 1)]
 
 
 @pytest.mark.parametrize("extra, match", [

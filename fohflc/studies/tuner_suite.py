@@ -335,14 +335,14 @@ def _check(args: argparse.Namespace) -> dict:
 
 
 def report_markdown(cfg: dict, tables: dict, ladders: dict, ranking: list, cmps: dict,
-                    ecdf_marks: dict, wall: float) -> str:
+                    ecdf_marks: dict, wall: float, runs_wall: float) -> str:
     dur = "full" if cfg["duration"] is None else f"{cfg['duration']:g} s"
     lines = ["# Tuner suite", "",
              f"{len(cfg['tuners'])} tuners ({', '.join(cfg['tuners'])}) on {len(cfg['problems'])}"
              f" problems, budget {cfg['budget']} evaluations per run, seeds "
              f"0..{len(cfg['seeds']) - 1} (the same for every tuner), scenario duration "
-             f"{dur}; "
-             f"{wall:.0f} s in all.", ""]
+             f"{dur}. The runs took {runs_wall:.0f} s (the sum of their wall times, over every "
+             f"invocation that ran or continued them); this invocation {wall:.0f} s.", ""]
     changed = {t: v for t, v in SETTINGS.items() if t in cfg["tuners"]}
     if changed:
         lines += ["Every tuner with its defaults but " + "; ".join(
@@ -403,7 +403,8 @@ def run(args: argparse.Namespace) -> int:
                 shutil.rmtree(out / d)
     t0 = time.perf_counter()
     budget = cfg["budget"]
-    jobs = [(p, t, s) for p in cfg["problems"] for t in cfg["tuners"] for s in cfg["seeds"]]
+    # seed-major, so that a study stopped part-way holds every tuner at the same seeds
+    jobs = [(p, t, s) for p in cfg["problems"] for s in cfg["seeds"] for t in cfg["tuners"]]
     results: dict[str, dict[str, list]] = {p: {t: [] for t in cfg["tuners"]}
                                            for p in cfg["problems"]}
     bar = tqdm(total=len(jobs) * budget, unit="eval", desc="tuner suite", disable=args.quiet)
@@ -444,8 +445,9 @@ def run(args: argparse.Namespace) -> int:
               f"{len(cfg['problems'])} problems x {N_TARGETS} targets x "
               f"{len(cfg['seeds'])} seeds")
     wall = time.perf_counter() - t0
+    runs_wall = sum(c.wall_time for c in cmps.values())
     (out / "report.md").write_text(report_markdown(cfg, tables, ladders, ranking, cmps,
-                                                   ecdf_marks, wall))
+                                                   ecdf_marks, wall, runs_wall))
     with open(out / "ert.csv", "w") as fh:
         fh.write("problem,tuner,target_index,target,ert,ert_p10,ert_p90,hits,runs\n")
         for p, tab in tables.items():
@@ -465,7 +467,8 @@ def run(args: argparse.Namespace) -> int:
         "comparisons": {p: {k: v for k, v in c.to_dict().items() if k != "runs"}
                         for p, c in cmps.items()},
         "tuner_origins": {t: tuners.origin(t) for t in cfg["tuners"]},
-        "wall_time_s": round(wall, 1), "provenance": provenance(conditions)})
+        "wall_time_s": round(wall, 1), "runs_wall_time_s": round(runs_wall, 1),
+        "provenance": provenance(conditions)})
     if not args.quiet:
         print((out / "report.md").read_text().split("## Anytime ECDF")[0])
     print(f"wrote {display_path(out / 'report.md')}, study.json, ert.csv, ecdf.png in "
