@@ -191,6 +191,40 @@ def test_runs_go_seed_major_so_a_stopped_study_holds_every_tuner_at_the_same_see
                      ("pid-nominal", "es", 1)]
 
 
+def test_a_run_under_way_in_another_process_is_refused_and_a_stale_lock_taken_over(
+        tmp_path, capsys):
+    import os
+    import socket
+    import subprocess
+    import sys
+
+    out = tmp_path / "suite"
+    args = ["study", "tuner-suite", "--budget", "25", "--seeds", "1", "--duration", "0.05",
+            "--tuners", "es", "--problems", "pid-nominal", "--quiet", "--out", str(out)]
+    lock = out / "tuning" / "pid-nominal" / "es-seed0.lock"
+    lock.parent.mkdir(parents=True)
+    host = socket.gethostname()
+    # a live process on this host (this one), then one on another host: refused, nothing run
+    for pid, on in ((os.getpid(), host), (1, host + "-elsewhere")):
+        lock.write_text(json.dumps({"pid": pid, "host": on}))
+        capsys.readouterr()
+        assert main([*args, "--resume"]) == 2
+        err = capsys.readouterr().err
+        assert f"run pid-nominal/es-seed0 is being run by process {pid} on host {on}" in err
+        assert "disjoint --problems or --tuners" in err
+        assert lock.is_file() and not (out / "runs").exists()
+    # a process that has exited: its lock is taken over, the run made, the lock removed
+    gone = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True)
+    lock.write_text(json.dumps({"pid": int(gone.stdout), "host": host}))
+    assert main([*args, "--resume"]) == 0
+    assert (out / "runs" / "pid-nominal" / "es-seed0.json").is_file() and not lock.exists()
+    # a half-written lock (a writer that crashed) is taken over too
+    (out / "runs" / "pid-nominal" / "es-seed0.json").unlink()
+    lock.write_text("{")
+    assert main([*args, "--resume"]) == 0 and not lock.exists()
+
+
 @pytest.mark.parametrize("extra, match", [
     (["--budget", "4", "--tuners", "es"], "--budget 4 is smaller than the first batch"),
     (["--budget", "many"], "--budget must be an integer"),

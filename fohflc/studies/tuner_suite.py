@@ -25,15 +25,20 @@ A12, Holm and Friedman tables of `tuners.compare`.
 Every run is checkpointed by its tuner (``tuning/``) and every finished run saved (``runs/``:
 its record and the trace of its history, `save_trace`; its checkpoint is then removed), so an
 interrupted study continues with ``--resume`` and a finished run is never run again. Runs are
-independent files: processes given disjoint ``--problems`` may fill one folder side by side, and
-a last ``--resume`` over all of them writes the report.
+independent files: processes given disjoint ``--problems`` or ``--tuners`` may fill one folder
+side by side, and a last ``--resume`` over all of them writes the report. A run under way holds a
+lock file (``tuning/<problem>/<run>.lock``: process id and host), so a second process that
+reaches the same run stops with an error instead of computing it twice; a lock left by a process
+that is gone from this host is taken over.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import shutil
+import socket
 import time
 from pathlib import Path
 
@@ -278,14 +283,56 @@ def run_single(problem: str, tuner: str, seed: int, cfg: dict, out: Path, f, pro
                              "--overwrite to start afresh")
         return _load_result(rec, hist_path)
     ckpt = out / "tuning" / problem / key
-    res = run_one(tuner, dict(SETTINGS.get(tuner, {})), f, f.bounds, f.scale, cfg["budget"],
-                  seed, checkpoint=str(ckpt), resume=True, callback=progress)
-    rec_path.parent.mkdir(parents=True, exist_ok=True)
-    save_trace(res.history, hist_path)
-    write_json(rec_path, {"config": config, "result": res.to_dict()})
-    # the record supersedes the tuner's checkpoint (which holds every point: ~10x the size)
-    shutil.rmtree(ckpt, ignore_errors=True)
+    lock = ckpt.with_name(f"{key}.lock")
+    take_lock(lock, f"{problem}/{key}")
+    try:
+        res = run_one(tuner, dict(SETTINGS.get(tuner, {})), f, f.bounds, f.scale,
+                      cfg["budget"], seed, checkpoint=str(ckpt), resume=True, callback=progress)
+        rec_path.parent.mkdir(parents=True, exist_ok=True)
+        save_trace(res.history, hist_path)
+        write_json(rec_path, {"config": config, "result": res.to_dict()})
+        # the record supersedes the tuner's checkpoint (which holds every point: ~10x the size)
+        shutil.rmtree(ckpt, ignore_errors=True)
+    finally:
+        lock.unlink(missing_ok=True)
     return res
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process: alive
+        return True
+    return True
+
+
+def take_lock(path: Path, run: str) -> None:
+    """Claim one run for this process: create ``path`` exclusively with this process's id and
+    host. A lock held by a live process, or by one on another host (whose liveness cannot be
+    checked from here), raises ValueError naming the holder; one whose process is gone from
+    this host is taken over."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    me = {"pid": os.getpid(), "host": socket.gethostname()}
+    for _ in range(2):
+        try:
+            with open(path, "x") as fh:
+                json.dump(me, fh)
+            return
+        except FileExistsError:
+            try:
+                held = json.loads(path.read_text())
+                pid, host = int(held["pid"]), str(held["host"])
+            except (OSError, ValueError, KeyError, TypeError):
+                pid, host = -1, "?"  # unreadable or half-written: a crashed writer
+            if (host == me["host"] and pid > 0 and _alive(pid)) or host not in (me["host"], "?"):
+                raise ValueError(
+                    f"run {run} is being run by process {pid} on host {host} (lock file "
+                    f"{path}); give processes that share --out disjoint --problems or "
+                    "--tuners, or delete the lock file if that process is gone") from None
+            path.unlink(missing_ok=True)
+    raise ValueError(f"run {run}: could not take its lock file {path}")
 
 
 def save_trace(h, path: Path) -> None:
