@@ -219,10 +219,11 @@ def test_a_run_under_way_in_another_process_is_refused_and_a_stale_lock_taken_ov
     lock.write_text(json.dumps({"pid": int(gone.stdout), "host": host}))
     assert main([*args, "--resume"]) == 0
     assert (out / "runs" / "pid-nominal" / "es-seed0.json").is_file() and not lock.exists()
-    # a half-written lock (a writer that crashed) is taken over too
+    # an unreadable lock (not one take_lock wrote) is taken over too
     (out / "runs" / "pid-nominal" / "es-seed0.json").unlink()
     lock.write_text("{")
     assert main([*args, "--resume"]) == 0 and not lock.exists()
+    assert not list(lock.parent.glob("*.tmp"))  # the lock's draft is gone with it
 
 
 @pytest.mark.parametrize("extra, match", [

@@ -316,22 +316,26 @@ def take_lock(path: Path, run: str) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     me = {"pid": os.getpid(), "host": socket.gethostname()}
     for _ in range(2):
+        # written whole, then linked into place: a lock is never seen half-written
+        tmp = path.with_name(f"{path.name}.{me['pid']}.tmp")
+        tmp.write_text(json.dumps(me))
         try:
-            with open(path, "x") as fh:
-                json.dump(me, fh)
+            os.link(tmp, path)
             return
         except FileExistsError:
             try:
                 held = json.loads(path.read_text())
                 pid, host = int(held["pid"]), str(held["host"])
             except (OSError, ValueError, KeyError, TypeError):
-                pid, host = -1, "?"  # unreadable or half-written: a crashed writer
-            if (host == me["host"] and pid > 0 and _alive(pid)) or host not in (me["host"], "?"):
-                raise ValueError(
-                    f"run {run} is being run by process {pid} on host {host} (lock file "
-                    f"{path}); give processes that share --out disjoint --problems or "
-                    "--tuners, or delete the lock file if that process is gone") from None
-            path.unlink(missing_ok=True)
+                pid, host = -1, "?"  # unreadable: not one this function wrote
+        finally:
+            tmp.unlink(missing_ok=True)
+        if (host == me["host"] and pid > 0 and _alive(pid)) or host not in (me["host"], "?"):
+            raise ValueError(
+                f"run {run} is being run by process {pid} on host {host} (lock file "
+                f"{path}); give processes that share --out disjoint --problems or "
+                "--tuners, or delete the lock file if that process is gone")
+        path.unlink(missing_ok=True)
     raise ValueError(f"run {run}: could not take its lock file {path}")
 
 
