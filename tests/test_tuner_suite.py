@@ -256,3 +256,30 @@ def test_de_runs_with_a_population_that_fits_the_budget_and_the_others_with_defa
     assert ts._run_config("pid-nominal", "de", 0, cfg)["settings"]["popsize"] == 5
     assert ts._run_config("pid-nominal", "cuckoo", 0, cfg)["settings"] == \
         tuners.get("cuckoo")().settings()
+
+
+def test_shipped_paper_budget_runs_begin_with_the_suites_runs_of_the_same_seed():
+    """Every committed paper-budget run (suite-paper/) is its 1,000-evaluation run in the suite
+    (suite/) continued: the same batches, the same values wherever both evaluated in full, a
+    bound (early stopping) never above the full value, and so the same best-so-far curve, though
+    the two were made in different sessions with different budgets."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1] / "docs" / "results" / "tuners"
+    pairs = [(root / "suite" / "runs" / p.parent.name / p.name, p)
+             for p in sorted((root / "suite-paper" / "runs").glob("*/*.npz"))]
+    pairs = [(a, b) for a, b in pairs if a.is_file()]
+    assert len(pairs) >= 7, "the paper-budget arm's runs are committed"
+    for a, b in pairs:
+        ha, hb = History.load(a), History.load(b)
+        n = len(ha)
+        assert len(hb) > n and np.array_equal(ha.batch, hb.batch[:n]), b.name
+        fa, fb = ha.fun, hb.fun[:n]
+        ba = np.zeros(n, bool) if ha.is_bound is None else ha.is_bound
+        bb = np.zeros(n, bool) if hb.is_bound is None else hb.is_bound[:n]
+        full = ~ba & ~bb
+        assert np.array_equal(fa[full], fb[full], equal_nan=True), b.name
+        assert np.all(fa[~ba & bb] >= fb[~ba & bb]) and np.all(fb[ba & ~bb] >= fa[ba & ~bb])
+        best = [np.fmin.accumulate(np.where(m, np.inf, np.nan_to_num(f, nan=np.inf)))
+                for f, m in ((fa, ba), (fb, bb))]
+        assert np.array_equal(*best), b.name
