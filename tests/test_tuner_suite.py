@@ -105,6 +105,9 @@ def test_tiny_study_end_to_end_resume_and_refusal(tmp_path, capsys, monkeypatch)
         # the hardest target is the best value a run found: some run hit it
         assert any(rows[-1]["hits"] >= 1 for rows in tab.values())
     assert {r["tuner"] for r in rec["ert_ranking"]} == {"es", "random"}
+    # the ECDF's marks are labelled by the fractions asked for, not the rounded ones (1/30)
+    assert rec["ecdf"]["labels"] == ["0.01", "0.1", "0.5", "1"]
+    assert rec["ecdf"]["evaluations"] == [1, 3, 15, 30]
     assert rec["comparisons"]["pid-nominal"]["pairwise"][0]["a"] == "es"
     md = (out / "report.md").read_text()
     # the header's time is the runs' own (summed over their records), not this invocation's
@@ -170,6 +173,7 @@ def test_an_interrupted_study_continues_from_the_tuners_checkpoints(tmp_path, mo
     rec2 = json.loads((fresh / "runs" / "pid-nominal" / "es-seed0.json").read_text())
     assert rec["result"]["x"] == rec2["result"]["x"] and rec["result"]["fun"] == rec2[
         "result"]["fun"]
+    assert "1 tuner (es) on 1 problem, budget 25" in (fresh / "report.md").read_text()
 
 
 def test_runs_go_seed_major_so_a_stopped_study_holds_every_tuner_at_the_same_seeds(

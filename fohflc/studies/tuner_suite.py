@@ -388,9 +388,10 @@ def _check(args: argparse.Namespace) -> dict:
 def report_markdown(cfg: dict, tables: dict, ladders: dict, ranking: list, cmps: dict,
                     ecdf_marks: dict, wall: float, runs_wall: float) -> str:
     dur = "full" if cfg["duration"] is None else f"{cfg['duration']:g} s"
+    nt, np_ = len(cfg["tuners"]), len(cfg["problems"])
     lines = ["# Tuner suite", "",
-             f"{len(cfg['tuners'])} tuners ({', '.join(cfg['tuners'])}) on {len(cfg['problems'])}"
-             f" problems, budget {cfg['budget']} evaluations per run, seeds "
+             f"{nt} tuner{'s' * (nt > 1)} ({', '.join(cfg['tuners'])}) on {np_} "
+             f"problem{'s' * (np_ > 1)}, budget {cfg['budget']} evaluations per run, seeds "
              f"0..{len(cfg['seeds']) - 1} (the same for every tuner), scenario duration "
              f"{dur}. The runs took {runs_wall:.0f} s (the sum of their wall times, over every "
              f"invocation that ran or continued them); this invocation {wall:.0f} s.", ""]
@@ -478,8 +479,12 @@ def run(args: argparse.Namespace) -> int:
     ranking = ert_ranking(tables)
     curves = anytime_ecdf(hist, ladders, budget)
     fractions = (0.01, 0.1, 0.5, 1.0)
-    marks = sorted({max(1, round(budget * q)) for q in fractions})
-    ecdf_marks = {"labels": [f"{m / budget:.3g}" for m in marks],
+    # labelled by the fraction asked for, not the rounded one (50 of 5025 is "0.01")
+    asked = {}
+    for q in fractions:
+        asked.setdefault(max(1, round(budget * q)), q)
+    marks = sorted(asked)
+    ecdf_marks = {"labels": [f"{asked[m]:g}" for m in marks],
                   "evaluations": marks,
                   "values": {t: [float(c[m - 1]) for m in marks] for t, c in curves.items()}}
     cmps = {}
