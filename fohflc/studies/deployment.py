@@ -394,7 +394,7 @@ def nmpc_conditioning(rec: dict, cfg: dict, out: Path) -> dict:
     weight, the numbers one would tune) moved by 0..`COND_PERTURBATIONS`-1 ulp
     (`ulp_perturbed`) and run again on the nominal scenario; saved beside the cell
     (``.cond.json``) and reused when its configuration matches. Opt-in
-    (``--nmpc-conditioning``): eight NMPC episodes a seed take about 70 min at 1e-3 s here."""
+    (``--nmpc-conditioning``): eight NMPC episodes a seed, about 70 s at 1e-3 s here."""
     from agents.nmpc import NMPC, evaluate_nmpc
     from fohflc_gym.provenance import json_safe
 
@@ -928,7 +928,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "first/last level)")
     p.add_argument("--nmpc-conditioning", action="store_true",
                    help="measure NMPC's conditioning too (its cost weights moved by 0-7 ulp; "
-                        "eight NMPC episodes a seed and period, ~70 min at 1e-3 s on 2 cores)")
+                        "eight NMPC episodes a seed and period, ~70 s a seed at 1e-3 s here)")
     from fohflc.studies._cli import add_run_arguments
 
     add_run_arguments(p, "runs/deployment",
