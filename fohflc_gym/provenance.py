@@ -186,7 +186,8 @@ def provenance(conditions: Mapping[str, Any] | None = None,
     torch = sys.modules.get("torch")
     if torch is not None:
         repro["torch_threads"] = torch.get_num_threads()
-    for var in ("MKL_CBWR", "OMP_NUM_THREADS", "NUMBA_NUM_THREADS", "NUMBA_CPU_NAME"):
+    for var in ("MKL_CBWR", "OPENBLAS_CORETYPE", "OMP_NUM_THREADS", "NUMBA_NUM_THREADS",
+                "NUMBA_CPU_NAME"):
         if os.environ.get(var):
             repro[var] = os.environ[var]
     return json_safe({

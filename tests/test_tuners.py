@@ -267,8 +267,13 @@ def test_tampered_history_is_detected_on_replay(tmp_path):
     arrays, _ = _arrays(tmp_path)
     arrays["U"][3, 0] = 0.123  # as if another tuner version had written it
     _resign(tmp_path, arrays)
-    with pytest.raises(ValueError, match="does not match this run: batch 0"):
+    with pytest.raises(ValueError, match="does not match this run: batch 0") as info:
         run("cuckoo", sphere, 300, seed=1, checkpoint=tmp_path, resume=True)
+    # the message names the likeliest cause for a per-machine tuner, and the section it points
+    # at exists
+    assert "other SIMD kernels" in str(info.value)
+    docs = Path(__file__).resolve().parents[1] / "docs" / "reproducibility.md"
+    assert "## Resuming on another CPU" in docs.read_text()
 
 
 @pytest.fixture

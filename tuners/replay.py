@@ -86,7 +86,10 @@ class Replay:
             raise ValueError(
                 f"{self.where} does not match this run: batch {batch} asked for by tuner "
                 f"{self.tuner!r} differs from the recorded one. The tuner is not deterministic "
-                "for this seed, or its code changed since the checkpoint was written.")
+                "for this seed, its code changed since the checkpoint was written, or the "
+                "checkpoint was written on a CPU with other SIMD kernels and the tuner uses "
+                "BLAS or numpy's vectorised maths (the library tuners do): docs/"
+                "reproducibility.md, 'Resuming on another CPU', says how to resume it there.")
         if not np.array_equal(self.arrays["bound"][rows], bound):
             raise ValueError(
                 f"{self.where} does not match this run: the bounds tuner {self.tuner!r} passed "
