@@ -223,7 +223,7 @@ def test_a_run_under_way_in_another_process_is_refused_and_a_stale_lock_taken_ov
     lock.write_text(json.dumps({"pid": int(gone.stdout), "host": host}))
     assert main([*args, "--resume"]) == 0
     assert (out / "runs" / "pid-nominal" / "es-seed0.json").is_file() and not lock.exists()
-    # an unreadable lock (not one take_lock wrote) is taken over too
+    # an unreadable lock (not one RunLock wrote) is taken over too
     (out / "runs" / "pid-nominal" / "es-seed0.json").unlink()
     lock.write_text("{")
     assert main([*args, "--resume"]) == 0 and not lock.exists()

@@ -630,3 +630,64 @@ def test_runtime_ecdf_counts_first_hits_and_ignores_bounds():
     np.testing.assert_allclose(runtime_ecdf([a, b], targets, 5), [0, 0.25, 0.25, 0.75, 0.75])
     t = ecdf_targets({"a": [a], "b": [b]}, n_targets=5)
     assert t[0] == 8.0 and t[-1] == 1.0 and np.all(np.diff(t) < 0)
+
+
+def test_a_checkpointed_run_holds_a_lock_that_a_second_run_of_it_respects(tmp_path):
+    import socket
+    import threading
+
+    from tuners.checkpoint import RunLock, RunLocked
+
+    ckpt = tmp_path / "run"
+    lock = tmp_path / "run.lock"
+    host = socket.gethostname()
+    # held by a live process (this one, through the file only): refused before anything is read
+    # or written
+    lock.write_text(json.dumps({"pid": os.getpid(), "host": host}))
+    with pytest.raises(RunLocked, match=f"being run by process {os.getpid()} on host {host}"):
+        run("cuckoo", sphere, 100, seed=1, checkpoint=ckpt)
+    assert not ckpt.exists() and lock.read_text() == json.dumps({"pid": os.getpid(),
+                                                                 "host": host})
+    # a lock whose process is gone is taken over; the run's own lock is removed when it ends
+    gone = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True)
+    lock.write_text(json.dumps({"pid": int(gone.stdout), "host": host}))
+    seen = []
+    run("cuckoo", sphere, 100, seed=1, checkpoint=ckpt,
+        callback=lambda p: seen.append(json.loads(lock.read_text())["pid"]))
+    assert seen and set(seen) == {os.getpid()} and not lock.exists()
+    # nested in the same thread: allowed, and the file stays until the outermost release;
+    # another thread of this process is refused like another process
+    errors = []
+    with RunLock(ckpt):
+        with RunLock(ckpt):
+            pass
+        assert lock.is_file()
+
+        def other():
+            try:
+                RunLock(ckpt).acquire()
+            except RunLocked as exc:
+                errors.append(str(exc))
+
+        t = threading.Thread(target=other)
+        t.start()
+        t.join()
+    assert not lock.exists() and len(errors) == 1 and "another thread" in errors[0]
+
+
+def test_taking_over_a_stale_lock_never_removes_one_taken_meanwhile(tmp_path):
+    from tuners.checkpoint import RunLock
+
+    lk = RunLock(tmp_path / "run")
+    stale = json.dumps({"pid": 999999999, "host": "h"})
+    fresh = json.dumps({"pid": os.getpid(), "host": "h"})
+    # another process replaced the stale file after this one read it: the fresh one stays
+    lk.path.write_text(fresh)
+    assert not lk._take_over(stale)
+    assert lk.path.read_text() == fresh and len(list(tmp_path.iterdir())) == 1
+    # still the stale file: removed
+    lk.path.write_text(stale)
+    assert lk._take_over(stale) and not list(tmp_path.iterdir())
+    # gone meanwhile: nothing to do
+    assert not lk._take_over(stale)

@@ -42,7 +42,7 @@ from typing import Any, ClassVar, cast
 import numpy as np
 
 from tuners import _checks
-from tuners.checkpoint import Checkpoint
+from tuners.checkpoint import Checkpoint, RunLock
 from tuners.executors import BatchRunner
 from tuners.replay import Replay
 from tuners.space import Space
@@ -681,7 +681,10 @@ class Tuner:
         callback : callable, optional
             Called with a `Progress` after every batch; a true return value stops the run.
         checkpoint : path, optional
-            Folder for the run's checkpoint, written atomically after every batch.
+            Folder for the run's checkpoint, written atomically after every batch. The run
+            holds the lock file ``<folder>.lock`` while it lasts (`tuners.checkpoint.RunLock`):
+            a second process given the same folder raises `tuners.checkpoint.RunLocked`
+            naming the holder.
         resume : bool
             Continue the run saved in ``checkpoint`` (start afresh if there is none). Without it
             a folder that already holds a checkpoint is refused rather than overwritten.
@@ -709,51 +712,59 @@ class Tuner:
         meta = {"tuner": self.tuner_name, "settings": self.settings(), "space": space.to_dict(),
                 "budget": budget, "seed": _jsonable(_seed_dict(ss)),
                 "objective": describe_objective(f), "early_stop": bool(early_stop)}
-        ckpt = replay = None
-        extending = False
-        if checkpoint is not None:
-            ckpt = Checkpoint(checkpoint)
-            if ckpt.exists():
-                if not resume:
-                    raise ValueError(f"checkpoint folder {ckpt.directory} already holds a run; "
-                                     "pass resume=True (--resume) to continue it, or use another "
-                                     "folder")
-                replay = ckpt.load()
-                extending = self._check_same_run(ckpt, replay[0], meta)
-        elif resume:
-            raise ValueError("resume=True needs checkpoint= (the folder to resume from)")
-        runner = BatchRunner(executor)
-        problem = Problem(f, space, budget, np.random.default_rng(ss), runner, self.tuner_name,
-                          callback, ckpt, meta, replay, early_stop=bool(early_stop),
-                          extending=extending)
+        # one process at a time continues a checkpoint; taken before the folder is read
+        lock = RunLock(checkpoint) if checkpoint is not None else None
+        if lock is not None:
+            lock.acquire()
         try:
+            ckpt = replay = None
+            extending = False
+            if checkpoint is not None:
+                ckpt = Checkpoint(checkpoint)
+                if ckpt.exists():
+                    if not resume:
+                        raise ValueError(
+                            f"checkpoint folder {ckpt.directory} already holds a run; pass "
+                            "resume=True (--resume) to continue it, or use another folder")
+                    replay = ckpt.load()
+                    extending = self._check_same_run(ckpt, replay[0], meta)
+            elif resume:
+                raise ValueError("resume=True needs checkpoint= (the folder to resume from)")
+            runner = BatchRunner(executor)
+            problem = Problem(f, space, budget, np.random.default_rng(ss), runner, self.tuner_name,
+                              callback, ckpt, meta, replay, early_stop=bool(early_stop),
+                              extending=extending)
             try:
-                message = self.search(problem) or (
-                    f"budget of {budget} evaluations used" if problem.remaining == 0
-                    else "the tuner finished early")
-            except StopTuning as stop:
-                message = str(stop)
+                try:
+                    message = self.search(problem) or (
+                        f"budget of {budget} evaluations used" if problem.remaining == 0
+                        else "the tuner finished early")
+                except StopTuning as stop:
+                    message = str(stop)
+            finally:
+                runner.close()
+            problem.check_replay_done()
+            problem.verify_replayed_best()
+            if problem.n_evals == 0:
+                raise ValueError(f"tuner {self.tuner_name!r} ended without evaluating anything")
+            if problem.n_nan:
+                message += f"; the objective returned NaN {problem.n_nan} times (counted as +inf)"
+            problem.finish(message)
+            h = problem.history()
+            best = int(np.argmin(h.true_fun()))
+            if h.is_bound[best]:  # every value a bound: only a tuner passing wrong bounds gets here
+                raise ValueError(f"tuner {self.tuner_name!r} got only bound values (early stopping)"
+                                 "; it passed bounds below every value it had seen")
+            return TuneResult(
+                x=h.x[best].copy(), fun=float(h.fun[best]), nfev=problem.n_evals,
+                nit=problem.n_batches, history=h, message=message,
+                success=bool(np.isfinite(h.fun[best])), tuner=self.tuner_name,
+                settings=self.settings(), seed=_seed_dict(ss), budget=budget,
+                wall_time=problem.elapsed, eval_time=problem._eval_time, n_nan=problem.n_nan,
+                executor=runner.kind, early_stop=bool(early_stop))
         finally:
-            runner.close()
-        problem.check_replay_done()
-        problem.verify_replayed_best()
-        if problem.n_evals == 0:
-            raise ValueError(f"tuner {self.tuner_name!r} ended without evaluating anything")
-        if problem.n_nan:
-            message += f"; the objective returned NaN {problem.n_nan} times (counted as +inf)"
-        problem.finish(message)
-        h = problem.history()
-        best = int(np.argmin(h.true_fun()))
-        if h.is_bound[best]:  # every value a bound: only a tuner passing wrong bounds gets here
-            raise ValueError(f"tuner {self.tuner_name!r} got only bound values (early stopping)"
-                             "; it passed bounds below every value it had seen")
-        return TuneResult(
-            x=h.x[best].copy(), fun=float(h.fun[best]), nfev=problem.n_evals,
-            nit=problem.n_batches, history=h, message=message,
-            success=bool(np.isfinite(h.fun[best])), tuner=self.tuner_name,
-            settings=self.settings(), seed=_seed_dict(ss), budget=budget,
-            wall_time=problem.elapsed, eval_time=problem._eval_time, n_nan=problem.n_nan,
-            executor=runner.kind, early_stop=bool(early_stop))
+            if lock is not None:
+                lock.release()
 
     def _check_budget(self, budget, dim: int) -> int:
         if budget is None:

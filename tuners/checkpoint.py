@@ -16,6 +16,9 @@ other key); `Checkpoint.load` refuses a checkpoint whose files do not match thei
 that lacks a key, or whose arrays disagree with its counters. (A digest is no signature: whoever
 edits the arrays can recompute it. Resuming therefore also replays and re-checks the run itself,
 see `tuners.base`.)
+
+A run with a checkpoint holds a lock file beside its folder (`RunLock`: ``<folder>.lock``, the
+process id and host), so that two processes never continue one checkpoint at once.
 """
 
 from __future__ import annotations
@@ -24,7 +27,9 @@ import hashlib
 import io
 import json
 import os
+import socket
 import tempfile
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -179,3 +184,155 @@ class Checkpoint:
             raise ValueError(f"checkpoint state file {npz} does not match {path}: its batch "
                              f"sizes add up to {int(arrays['batch_sizes'].sum())}, not {n}")
         return meta, arrays
+
+
+class RunLocked(ValueError):
+    """The run's lock is held by another process (`RunLock`); ``pid``, ``host`` and ``path``
+    name it."""
+
+    def __init__(self, message: str, pid: int, host: str, path: Path) -> None:
+        super().__init__(message)
+        self.pid, self.host, self.path = pid, host, path
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process: alive
+        return True
+    return True
+
+
+# the locks this process holds: path -> [thread id, depth], so that a thread may take a lock it
+# holds again (the tuner suite takes a run's lock around the tuner's own), while another thread
+# of this process is refused like another process
+_HELD: dict[Path, list[int]] = {}
+_HELD_GUARD = threading.Lock()
+
+
+class RunLock:
+    """Exclusive claim of one run by one process: the file ``<folder>.lock`` beside the
+    checkpoint folder, holding ``{"pid", "host"}``.
+
+    Taking it creates the file exclusively (written whole, then hard-linked into place, so a
+    lock is never seen half-written). A lock held by a live process on this host, or by any
+    process on another host (whose liveness cannot be checked from here), raises `RunLocked`
+    naming the holder. A lock whose process is gone from this host, or that is unreadable, is
+    taken over. The takeover renames the stale file to a name of this process's own and checks
+    that it moved the file it judged stale. If another process had meanwhile taken the lock,
+    its file is put back, so two processes that find one stale lock do not both take it.
+    The thread that holds a lock may take it again (nested); the file goes when the outermost
+    is released. Use as a context manager; leaving it removes the file.
+
+    Parameters
+    ----------
+    folder
+        the checkpoint folder the lock guards (need not exist)
+    what
+        how error messages name the run (default: the lock file's path)
+    """
+
+    def __init__(self, folder: str | os.PathLike, what: str | None = None) -> None:
+        d = Path(os.path.abspath(folder))
+        self.path = d.with_name(f"{d.name}.lock")
+        self.what = what
+        self._held = False
+
+    def __enter__(self) -> RunLock:
+        self.acquire()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.release()
+
+    def _read(self, path: Path) -> tuple[int, str, str | None]:
+        try:
+            text = path.read_text()
+        except FileNotFoundError:
+            return -1, "?", None
+        except OSError:
+            return -1, "?", ""
+        try:
+            held = json.loads(text)
+            return int(held["pid"]), str(held["host"]), text
+        except (ValueError, KeyError, TypeError):
+            return -1, "?", text  # unreadable: not one this class wrote
+
+    def acquire(self) -> None:
+        """Take the lock, or raise `RunLocked` (see the class docstring)."""
+        me = {"pid": os.getpid(), "host": socket.gethostname()}
+        with _HELD_GUARD:
+            held = _HELD.get(self.path)
+            if held is not None:
+                if held[0] != threading.get_ident():
+                    raise RunLocked(f"run {self.what or self.path} is being run by another "
+                                    f"thread of this process ({me['pid']} on host {me['host']}; "
+                                    f"lock file {self.path})", me["pid"], me["host"], self.path)
+                held[1] += 1
+                self._held = True
+                return
+            self._file(me)
+            _HELD[self.path] = [threading.get_ident(), 1]
+            self._held = True
+
+    def _file(self, me: dict) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        mine = json.dumps(me)
+        tmp = self.path.with_name(f"{self.path.name}.{me['pid']}.tmp")
+        for _ in range(3):
+            tmp.write_text(mine)
+            try:
+                os.link(tmp, self.path)
+                return
+            except FileExistsError:
+                pass
+            finally:
+                tmp.unlink(missing_ok=True)
+            pid, host, text = self._read(self.path)
+            if text is None:  # released meanwhile: try again
+                continue
+            if (host == me["host"] and pid > 0 and _alive(pid)) or host not in (me["host"], "?"):
+                name = self.what or str(self.path)
+                raise RunLocked(f"run {name} is being run by process {pid} on host {host} "
+                                f"(lock file {self.path})", pid, host, self.path)
+            self._take_over(text)
+        raise ValueError(f"could not take the lock file {self.path}")
+
+    def _take_over(self, stale: str) -> bool:
+        """Remove the lock file if it still holds ``stale``; True if it did."""
+        moved = self.path.with_name(f"{self.path.name}.{os.getpid()}.stale")
+        try:
+            os.rename(self.path, moved)
+        except FileNotFoundError:
+            return False
+        _, _, text = self._read(moved)
+        if text == stale:
+            moved.unlink(missing_ok=True)
+            return True
+        # another process took the lock after we read it: give its file back
+        try:
+            os.link(moved, self.path)
+        except FileExistsError:  # a third process was faster still; the file is not needed
+            pass
+        moved.unlink(missing_ok=True)
+        return False
+
+    def release(self) -> None:
+        """Give the lock up if this object holds it; the outermost release removes the file."""
+        if not self._held:
+            return
+        self._held = False
+        with _HELD_GUARD:
+            held = _HELD.get(self.path)
+            if held is None:
+                return
+            held[1] -= 1
+            if held[1] > 0:
+                return
+            del _HELD[self.path]
+            pid, host, _ = self._read(self.path)
+            if pid == os.getpid() and host == socket.gethostname():
+                self.path.unlink(missing_ok=True)
+

@@ -27,18 +27,17 @@ its record and the trace of its history, `save_trace`; its checkpoint is then re
 interrupted study continues with ``--resume`` and a finished run is never run again. Runs are
 independent files: processes given disjoint ``--problems`` or ``--tuners`` may fill one folder
 side by side, and a last ``--resume`` over all of them writes the report. A run under way holds a
-lock file (``tuning/<problem>/<run>.lock``: process id and host), so a second process that
-reaches the same run stops with an error instead of computing it twice; a lock left by a process
-that is gone from this host is taken over.
+lock file (``tuning/<problem>/<run>.lock``: process id and host; `tuners.checkpoint.RunLock`)
+from before its record is looked for again until it is written, so a second process that reaches
+the same run stops with an error instead of computing it twice; a lock left by a process that is
+gone from this host is taken over.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import os
 import shutil
-import socket
 import time
 from pathlib import Path
 
@@ -46,6 +45,7 @@ import numpy as np
 
 from fohflc.studies._report import number
 from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
+from tuners.checkpoint import RunLock, RunLocked
 
 #: name -> (controller kind, timing, control period [s], deployment profile or None)
 PROBLEMS: dict[str, tuple[str, str, float | None, str | None]] = {
@@ -276,16 +276,32 @@ def run_single(problem: str, tuner: str, seed: int, cfg: dict, out: Path, f, pro
     rec_path = out / "runs" / problem / f"{key}.json"
     hist_path = out / "runs" / problem / f"{key}.npz"
     config = _run_config(problem, tuner, seed, cfg)
-    if rec_path.exists() and hist_path.exists():
+
+    def finished():
+        if not (rec_path.exists() and hist_path.exists()):
+            return None
         rec = json.loads(rec_path.read_text())
         if rec.get("config") != json_safe(config):
             raise ValueError(f"{rec_path} is from another configuration of the study; pass "
                              "--overwrite to start afresh")
         return _load_result(rec, hist_path)
+
+    done = finished()
+    if done is not None:
+        return done
     ckpt = out / "tuning" / problem / key
-    lock = ckpt.with_name(f"{key}.lock")
-    take_lock(lock, f"{problem}/{key}")
+    # held across the run and the writing of its record, so that a second process finds
+    # either the lock or the record (the tuner's own lock, on the same file, is inside this)
     try:
+        lock = RunLock(ckpt, f"{problem}/{key}").__enter__()
+    except RunLocked as exc:
+        raise ValueError(f"{exc}; give processes that share --out disjoint --problems or "
+                         "--tuners, or delete the lock file if that process is gone") from None
+    try:
+        # another process may have finished the run between the check above and the lock
+        done = finished()
+        if done is not None:
+            return done
         res = run_one(tuner, dict(SETTINGS.get(tuner, {})), f, f.bounds, f.scale,
                       cfg["budget"], seed, checkpoint=str(ckpt), resume=True, callback=progress)
         rec_path.parent.mkdir(parents=True, exist_ok=True)
@@ -294,49 +310,8 @@ def run_single(problem: str, tuner: str, seed: int, cfg: dict, out: Path, f, pro
         # the record supersedes the tuner's checkpoint (which holds every point: ~10x the size)
         shutil.rmtree(ckpt, ignore_errors=True)
     finally:
-        lock.unlink(missing_ok=True)
+        lock.release()
     return res
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:  # another user's process: alive
-        return True
-    return True
-
-
-def take_lock(path: Path, run: str) -> None:
-    """Claim one run for this process: create ``path`` exclusively with this process's id and
-    host. A lock held by a live process, or by one on another host (whose liveness cannot be
-    checked from here), raises ValueError naming the holder; one whose process is gone from
-    this host is taken over."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    me = {"pid": os.getpid(), "host": socket.gethostname()}
-    for _ in range(2):
-        # written whole, then linked into place: a lock is never seen half-written
-        tmp = path.with_name(f"{path.name}.{me['pid']}.tmp")
-        tmp.write_text(json.dumps(me))
-        try:
-            os.link(tmp, path)
-            return
-        except FileExistsError:
-            try:
-                held = json.loads(path.read_text())
-                pid, host = int(held["pid"]), str(held["host"])
-            except (OSError, ValueError, KeyError, TypeError):
-                pid, host = -1, "?"  # unreadable: not one this function wrote
-        finally:
-            tmp.unlink(missing_ok=True)
-        if (host == me["host"] and pid > 0 and _alive(pid)) or host not in (me["host"], "?"):
-            raise ValueError(
-                f"run {run} is being run by process {pid} on host {host} (lock file "
-                f"{path}); give processes that share --out disjoint --problems or "
-                "--tuners, or delete the lock file if that process is gone")
-        path.unlink(missing_ok=True)
-    raise ValueError(f"run {run}: could not take its lock file {path}")
 
 
 def save_trace(h, path: Path) -> None:
