@@ -222,7 +222,9 @@ class RunLock:
     naming the holder. A lock whose process is gone from this host, or that is unreadable, is
     taken over. The takeover renames the stale file to a name of this process's own and checks
     that it moved the file it judged stale. If another process had meanwhile taken the lock,
-    its file is put back, so two processes that find one stale lock do not both take it.
+    its file is put back, so two processes that find one stale lock do not both take it. (Three
+    that race within microseconds still can: when the file cannot be put back because a third
+    has just taken the lock, the first holder is not told.)
     The thread that holds a lock may take it again (nested); the file goes when the outermost
     is released. Use as a context manager; leaving it removes the file.
 
@@ -314,7 +316,7 @@ class RunLock:
         # another process took the lock after we read it: give its file back
         try:
             os.link(moved, self.path)
-        except FileExistsError:  # a third process was faster still; the file is not needed
+        except FileExistsError:  # a third process took the lock meanwhile (see the docstring)
             pass
         moved.unlink(missing_ok=True)
         return False
