@@ -264,14 +264,15 @@ class RunLock:
 
     def acquire(self) -> None:
         """Take the lock, or raise `RunLocked` (see the class docstring)."""
-        me = {"pid": os.getpid(), "host": socket.gethostname()}
+        pid, host = os.getpid(), socket.gethostname()
+        me: dict[str, Any] = {"pid": pid, "host": host}
         with _HELD_GUARD:
             held = _HELD.get(self.path)
             if held is not None:
                 if held[0] != threading.get_ident():
                     raise RunLocked(f"run {self.what or self.path} is being run by another "
-                                    f"thread of this process ({me['pid']} on host {me['host']}; "
-                                    f"lock file {self.path})", me["pid"], me["host"], self.path)
+                                    f"thread of this process ({pid} on host {host}; "
+                                    f"lock file {self.path})", pid, host, self.path)
                 held[1] += 1
                 self._held = True
                 return
@@ -279,7 +280,7 @@ class RunLock:
             _HELD[self.path] = [threading.get_ident(), 1]
             self._held = True
 
-    def _file(self, me: dict) -> None:
+    def _file(self, me: dict[str, Any]) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         mine = json.dumps(me)
         tmp = self.path.with_name(f"{self.path.name}.{me['pid']}.tmp")
