@@ -16,7 +16,6 @@ The one owner of three services every front end needs:
 
 from __future__ import annotations
 
-import importlib
 import math
 import os
 import platform
@@ -122,21 +121,10 @@ def cpu_info() -> dict[str, Any]:
                 break
     except OSError:
         pass
-    isa = None
-    feats: dict[str, bool] = {}
-    # a private module without stubs, so imported by name; numpy < 2 names it numpy.core
-    for module in ("numpy._core._multiarray_umath", "numpy.core._multiarray_umath"):
-        try:
-            feats = importlib.import_module(module).__cpu_features__
-            break
-        except (ImportError, AttributeError):
-            continue
-    for level, keys in (("x86-64-v4", ("AVX512F", "AVX512_SKX")), ("x86-64-v3", ("AVX2", "FMA3"))):
-        if feats and all(feats.get(k) for k in keys):
-            isa = level
-            break
+    from tuners._portable import numpy_simd_level
+
     return {"model": model, "machine": platform.machine(), "logical_cores": os.cpu_count(),
-            "numpy_simd": isa,
+            "numpy_simd": numpy_simd_level(),
             "numpy_simd_disabled": os.environ.get("NPY_DISABLE_CPU_FEATURES") or None}
 
 

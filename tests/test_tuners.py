@@ -274,6 +274,17 @@ def test_tampered_history_is_detected_on_replay(tmp_path):
     assert "other SIMD kernels" in str(info.value)
     docs = Path(__file__).resolve().parents[1] / "docs" / "reproducibility.md"
     assert "## Resuming on another CPU" in docs.read_text()
+    # the checkpoint records the kernels it was written on; when they are not this process's,
+    # the error names both
+    from tuners import _portable
+
+    meta = json.loads((tmp_path / "checkpoint.json").read_text())
+    assert meta["kernels"] == _portable.kernels()
+    other = {**meta["kernels"], "OPENBLAS_CORETYPE": "Prescott-from-elsewhere"}
+    _resign(tmp_path, kernels=other)
+    with pytest.raises(ValueError, match="written on other SIMD kernels .*"
+                       "OPENBLAS_CORETYPE Prescott-from-elsewhere.*this process: "):
+        run("cuckoo", sphere, 300, seed=1, checkpoint=tmp_path, resume=True)
 
 
 @pytest.fixture

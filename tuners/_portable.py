@@ -18,11 +18,41 @@ objective's inner loop.
 
 from __future__ import annotations
 
+import importlib
 import math
+import os
 
 import numpy as np
 
-__all__ = ["cos", "exp", "exp10", "log", "log10", "pow"]
+__all__ = ["cos", "exp", "exp10", "kernels", "log", "log10", "numpy_simd_level", "pow"]
+
+
+def numpy_simd_level() -> str | None:
+    """The x86-64 ISA level whose kernels numpy dispatches to (``"x86-64-v4"``: AVX-512,
+    ``"x86-64-v3"``: AVX2 + FMA), after ``NPY_DISABLE_CPU_FEATURES``; None below v3 or on
+    other architectures."""
+    feats: dict[str, bool] = {}
+    # a private module without stubs, so imported by name; numpy < 2 names it numpy.core
+    for module in ("numpy._core._multiarray_umath", "numpy.core._multiarray_umath"):
+        try:
+            feats = importlib.import_module(module).__cpu_features__
+            break
+        except (ImportError, AttributeError):
+            continue
+    for level, keys in (("x86-64-v4", ("AVX512F", "AVX512_SKX")), ("x86-64-v3", ("AVX2", "FMA3"))):
+        if feats and all(feats.get(k) for k in keys):
+            return level
+    return None
+
+
+def kernels() -> dict[str, str | None]:
+    """The SIMD kernels this process computes with, as far as they change a non-portable
+    result (BLAS, numpy's vectorised maths): numpy's ISA level and the variables that move
+    numpy and OpenBLAS to other kernels. A checkpoint records it so that a resume on other
+    kernels can say so."""
+    return {"numpy_simd": numpy_simd_level(),
+            "NPY_DISABLE_CPU_FEATURES": os.environ.get("NPY_DISABLE_CPU_FEATURES") or None,
+            "OPENBLAS_CORETYPE": os.environ.get("OPENBLAS_CORETYPE") or None}
 
 _INF = math.inf
 _NAN = math.nan

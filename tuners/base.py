@@ -41,7 +41,7 @@ from typing import Any, ClassVar, cast
 
 import numpy as np
 
-from tuners import _checks
+from tuners import _checks, _portable
 from tuners.checkpoint import Checkpoint, RunLock
 from tuners.executors import BatchRunner
 from tuners.replay import Replay
@@ -711,7 +711,8 @@ class Tuner:
         ss = as_seed_sequence(seed)
         meta = {"tuner": self.tuner_name, "settings": self.settings(), "space": space.to_dict(),
                 "budget": budget, "seed": _jsonable(_seed_dict(ss)),
-                "objective": describe_objective(f), "early_stop": bool(early_stop)}
+                "objective": describe_objective(f), "early_stop": bool(early_stop),
+                "kernels": _portable.kernels()}
         # one process at a time continues a checkpoint; taken before the folder is read
         lock = RunLock(checkpoint) if checkpoint is not None else None
         if lock is not None:

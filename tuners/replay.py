@@ -19,9 +19,14 @@ from collections.abc import Callable
 
 import numpy as np
 
+from tuners import _portable
 from tuners.space import Space
 
 __all__ = ["Replay"]
+
+
+def _kernel_text(k: dict) -> str:
+    return ", ".join(f"{key} {'unset' if v is None else v}" for key, v in sorted(k.items()))
 
 
 class Replay:
@@ -83,6 +88,16 @@ class Replay:
         m = int(self.sizes[batch]) if batch < len(self.sizes) else -1
         rows = slice(start, start + len(U))
         if m != len(U) or not np.array_equal(self.arrays["U"][rows], U):
+            then, now = self.meta.get("kernels"), _portable.kernels()
+            if isinstance(then, dict) and then != now:
+                raise ValueError(
+                    f"{self.where} does not match this run: batch {batch} asked for by tuner "
+                    f"{self.tuner!r} differs from the recorded one. The checkpoint was written "
+                    f"on other SIMD kernels ({_kernel_text(then)}; this process: "
+                    f"{_kernel_text(now)}), and a tuner that uses BLAS or numpy's vectorised "
+                    "maths (the library tuners do) follows them: docs/reproducibility.md, "
+                    "'Resuming on another CPU', says how to resume it there. Otherwise the "
+                    "tuner's code changed since the checkpoint was written.")
             raise ValueError(
                 f"{self.where} does not match this run: batch {batch} asked for by tuner "
                 f"{self.tuner!r} differs from the recorded one. The tuner is not deterministic "
