@@ -473,7 +473,8 @@ def run(args: argparse.Namespace) -> int:
         plot_convergence(hist[p], budget, out / f"convergence-{p}.png", title=p,
                          ylabel="best COF")
     plot_ecdf(curves, colours, budget, out / "ecdf.png",
-              f"{len(cfg['problems'])} problems x {N_TARGETS} targets x "
+              f"{len(cfg['problems'])} problem{'s' * (len(cfg['problems']) > 1)} x "
+              f"{N_TARGETS} targets x "
               f"{len(cfg['seeds'])} seeds")
     wall = time.perf_counter() - t0
     runs_wall = sum(c.wall_time for c in cmps.values())
