@@ -273,6 +273,19 @@ def test_damaged_checkpoint_is_refused_before_any_work(tmp_path, capsys, monkeyp
     assert str(cmp / "runs" / "random-seed0" / npz.name) in err
 
 
+def test_a_tune_whose_checkpoint_another_process_continues_is_refused(tmp_path, capsys):
+    out = tmp_path / "t"
+    assert call("tune", *QUICK, "--out", out) == 0
+    before = {p.name: p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    lock = out / "checkpoint.lock"  # beside the folder, as tuners.checkpoint.RunLock keeps it
+    lock.write_text(json.dumps({"pid": os.getpid(), "host": __import__("socket").gethostname()}))
+    rc, err = main_rc(capsys, "tune", *QUICK, "--out", out, "--resume")
+    assert rc == 2 and err.count("\n") == 1
+    assert f"is being run by process {os.getpid()}" in err and str(lock) in err
+    lock.unlink()
+    assert {p.name: p.read_bytes() for p in out.rglob("*") if p.is_file()} == before
+
+
 @pytest.mark.parametrize("option, value", [
     ("--budget", "abc"), ("--budget", "0"), ("--budget", "2.5"), ("--seed", "-1"),
     ("--duration", "nan"), ("--duration", "-0.1"), ("--duration", "inf"), ("--duration", "x"),

@@ -338,4 +338,3 @@ class RunLock:
             pid, host, _ = self._read(self.path)
             if pid == os.getpid() and host == socket.gethostname():
                 self.path.unlink(missing_ok=True)
-

@@ -89,22 +89,17 @@ class Replay:
         rows = slice(start, start + len(U))
         if m != len(U) or not np.array_equal(self.arrays["U"][rows], U):
             then, now = self.meta.get("kernels"), _portable.kernels()
-            if isinstance(then, dict) and then != now:
-                raise ValueError(
-                    f"{self.where} does not match this run: batch {batch} asked for by tuner "
-                    f"{self.tuner!r} differs from the recorded one. The checkpoint was written "
-                    f"on other SIMD kernels ({_kernel_text(then)}; this process: "
-                    f"{_kernel_text(now)}), and a tuner that uses BLAS or numpy's vectorised "
-                    "maths (the library tuners do) follows them: docs/reproducibility.md, "
-                    "'Resuming on another CPU', says how to resume it there. Otherwise the "
-                    "tuner's code changed since the checkpoint was written.")
+            kernels = (f"the checkpoint was written on other SIMD kernels ({_kernel_text(then)}; "
+                       f"this process: {_kernel_text(now)}) and" if isinstance(then, dict)
+                       and then != now else "the checkpoint was written on a CPU with other "
+                       "SIMD kernels and")
             raise ValueError(
                 f"{self.where} does not match this run: batch {batch} asked for by tuner "
                 f"{self.tuner!r} differs from the recorded one. The tuner is not deterministic "
-                "for this seed, its code changed since the checkpoint was written, or the "
-                "checkpoint was written on a CPU with other SIMD kernels and the tuner uses "
-                "BLAS or numpy's vectorised maths (the library tuners do): docs/"
-                "reproducibility.md, 'Resuming on another CPU', says how to resume it there.")
+                f"for this seed, its code changed since the checkpoint was written, or {kernels} "
+                "the tuner uses BLAS or numpy's vectorised maths (the library tuners do): "
+                "docs/reproducibility.md, 'Resuming on another CPU', says how to resume it "
+                "there.")
         if not np.array_equal(self.arrays["bound"][rows], bound):
             raise ValueError(
                 f"{self.where} does not match this run: the bounds tuner {self.tuner!r} passed "

@@ -292,8 +292,9 @@ def run_single(problem: str, tuner: str, seed: int, cfg: dict, out: Path, f, pro
     ckpt = out / "tuning" / problem / key
     # held across the run and the writing of its record, so that a second process finds
     # either the lock or the record (the tuner's own lock, on the same file, is inside this)
+    lock = RunLock(ckpt, f"{problem}/{key}")
     try:
-        lock = RunLock(ckpt, f"{problem}/{key}").__enter__()
+        lock.acquire()
     except RunLocked as exc:
         raise ValueError(f"{exc}; give processes that share --out disjoint --problems or "
                          "--tuners, or delete the lock file if that process is gone") from None
