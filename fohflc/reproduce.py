@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,6 +29,8 @@ from pathlib import Path
 import numpy as np
 
 from fohflc._labels import LABELS, ORACLE
+from fohflc.studies.toolkit import BUDGETS as STUDY_BUDGETS
+from fohflc.studies.toolkit import StudyFolder
 from fohflc_gym.control import get_kind
 from fohflc_gym.control.hybrid import FOHFLC_TABLE4, HYBRID_KINDS, IOHFLC_TABLE4
 from fohflc_gym.control.options import DEFAULT_OPTIONS
@@ -80,31 +81,61 @@ class Budget:
         return CuckooSearch.budget_for(self.n_iterations, self.n_nests)
 
 
-BUDGETS = {"paper": Budget("paper", 25, 100), "quick": Budget("quick", 4, 2)}
+#: ``--budget``: the paper's cuckoo search (25 nests x 100 iterations: 5025 evaluations, the
+#: studies' ``paper``) or a smoke run (4 nests x 2 iterations).
+BUDGETS = {"paper": Budget("paper", 25, 100), "smoke": Budget("smoke", 4, 2)}
+#: Old names: ``quick`` was this command's smoke run, but it is 500 evaluations in the studies
+#: (`fohflc.studies.toolkit.BUDGETS`); accepted with a warning.
+DEPRECATED_BUDGETS = {"quick": "smoke"}
+
+
+def budget_name(name: str) -> str:
+    """``--budget``'s name, a deprecated one replaced (with a `FutureWarning`).
+
+    Raises
+    ------
+    ValueError
+        Not a name of `BUDGETS` (or `DEPRECATED_BUDGETS`).
+    """
+    if name in DEPRECATED_BUDGETS:
+        import warnings
+
+        new = DEPRECATED_BUDGETS[name]
+        warnings.warn(f"fohflc reproduce --budget {name} is now --budget {new} ({name} means "
+                      f"{STUDY_BUDGETS[name]} evaluations per tune in the studies)",
+                      FutureWarning, stacklevel=2)
+        return new
+    if name not in BUDGETS:
+        raise ValueError(f"budget must be one of {list(BUDGETS)}, got {name!r}")
+    return name
 
 
 class RunFolder:
-    """The output folder and its phase bookkeeping (``state.json``)."""
+    """The output folder (`fohflc.studies.toolkit.StudyFolder`: the folder is the run's
+    alone) and its phase bookkeeping (``state.json``); `close` releases its lock."""
 
     def __init__(self, out: str | Path, overwrite: bool, resume: bool, config: dict) -> None:
-        self.out = Path(out)
-        state = self.out / "state.json"
-        if self.out.exists() and any(self.out.iterdir()):
-            if overwrite:
-                shutil.rmtree(self.out)
-            elif not resume:
-                raise ValueError(f"--out {self.out} holds a previous run; pass --overwrite to "
-                                 f"replace it or --resume to continue it")
-        self.out.mkdir(parents=True, exist_ok=True)
-        if resume and state.exists():
-            self.state = json.loads(state.read_text())
-            old = {k: self.state["config"].get(k) for k in ("budget", "seed")}
-            new = {k: config.get(k) for k in ("budget", "seed")}
-            if old != new:
-                raise ValueError(f"--resume: {self.out} was started with {old}, not {new}")
+        def recorded(state: dict) -> dict:
+            old = dict(state["config"])
+            old["budget"] = DEPRECATED_BUDGETS.get(old.get("budget"), old.get("budget"))
+            return old
+
+        self.folder = StudyFolder(out, "reproduce", ("state.json",), resume=resume,
+                                  overwrite=overwrite, config={k: config.get(k) for k in
+                                                               ("budget", "seed")},
+                                  record="state.json", config_of=recorded, whole=True)
+        self.out = self.folder.open()
+        if self.folder.previous is not None:
+            self.state = self.folder.previous
+        elif resume and (self.out / "state.json").exists():
+            self.state = json.loads((self.out / "state.json").read_text())
         else:
             self.state = {"config": config, "phases": {}}
             self._save()
+
+    def close(self) -> None:
+        """Release the folder's lock."""
+        self.folder.close()
 
     def _save(self) -> None:
         tmp = self.out / "state.json.tmp"
@@ -497,7 +528,8 @@ def reproduce(out: str | Path, budget: str = "paper", seed: int = 0, overwrite: 
     out
         output folder
     budget
-        ``"paper"`` (25 nests x 100 iterations per controller) or ``"quick"``
+        ``"paper"`` (25 nests x 100 iterations per controller) or ``"smoke"`` (4 x 2; the
+        old name ``"quick"`` warns)
     seed
         seed of the three tuner runs (FOHFLC, IOHFLC, PID get seed, seed+1, seed+2)
     overwrite
@@ -508,12 +540,8 @@ def reproduce(out: str | Path, budget: str = "paper", seed: int = 0, overwrite: 
     executor
         where tuner batches run (see `tuners.Tuner.minimize`)
     """
-    from fohflc_gym.provenance import provenance
-    from fohflc_gym.scenarios import get_scenario
-    from tuners.base import History
 
-    if budget not in BUDGETS:
-        raise ValueError(f"budget must be one of {list(BUDGETS)}, got {budget!r}")
+    budget = budget_name(budget)
     if overwrite and resume:
         raise ValueError("pass at most one of --overwrite and --resume")
     b = BUDGETS[budget]
@@ -522,6 +550,18 @@ def reproduce(out: str | Path, budget: str = "paper", seed: int = 0, overwrite: 
               "options": DEFAULT_OPTIONS.to_dict(), "sampled_dt": SAMPLED_DT,
               "torque_limit": "inf"}
     folder = RunFolder(out, overwrite, resume, config)
+    try:
+        return _reproduce(folder, config, b, seed, executor)
+    finally:
+        folder.close()
+
+
+def _reproduce(folder: RunFolder, config: dict, b: Budget, seed: int, executor) -> dict:
+    from fohflc_gym.provenance import provenance
+    from fohflc_gym.scenarios import get_scenario
+    from tuners.base import History
+
+    budget = b.name
     tuned = {k: tune(k, b, seed + i, folder, executor) for i, k in enumerate(PAPER_KINDS)}
     tuned_ext = {k: tune(k, b, seed + len(PAPER_KINDS) + i, folder, executor)
                  for i, k in enumerate(EXTENDED)}
@@ -669,8 +709,10 @@ def add_subcommands(subparsers) -> None:
                                           "state.json with the tuner checkpoints in tuning/ "
                                           "(for --resume).")
     r.add_argument("--out", default="runs/reproduce", help="output folder")
-    r.add_argument("--budget", choices=list(BUDGETS), default="paper",
-                   help="paper: 25 nests x 100 iterations per controller; quick: a smoke run")
+    r.add_argument("--budget", choices=[*BUDGETS, *DEPRECATED_BUDGETS], default="paper",
+                   metavar="{" + ",".join(BUDGETS) + "}",
+                   help="paper: 25 nests x 100 iterations per controller; smoke: 4 x 2, a "
+                        "smoke run (quick, its old name, warns)")
     r.add_argument("--seed", type=int, default=0)
     r.add_argument("--executor", default=None,
                    help="Dask scheduler address for the tuner batches (default: %(default)s = "

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -150,6 +151,34 @@ def _build() -> dict[str, Scenario]:
 
 
 SCENARIOS: dict[str, Scenario] = _build()
+
+
+def resolve_scenarios(scenarios: str | Iterable[str]) -> list[str]:
+    """Scenario names from ``"all"`` (the paper's 16, in order), one name, a comma-separated
+    string or names (``"all"`` among them too), each once.
+
+    Parameters
+    ----------
+    scenarios : str or iterable of str
+        What a caller or a command line gave.
+
+    Returns
+    -------
+    list of str
+
+    Raises
+    ------
+    ValueError
+        An unknown name (the valid ones listed), or no name at all.
+    """
+    if isinstance(scenarios, str):
+        scenarios = [s for s in scenarios.split(",") if s]
+    names: list[str] = []
+    for s in scenarios:
+        names.extend(SCENARIOS if s == "all" else [get_scenario(s).name])
+    if not names:
+        raise ValueError(f"no scenario given; use 'all' or names from {', '.join(SCENARIOS)}")
+    return list(dict.fromkeys(names))
 
 
 def get_scenario(scenario: str | Scenario) -> Scenario:

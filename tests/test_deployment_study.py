@@ -80,10 +80,10 @@ def test_study_end_to_end(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("extra,match", [
-    (["--budget", "10"], "--budget must be quick, paper or an integer >= 25"),
+    (["--budget", "10"], "--budget must be quick (500), paper (5025) or an integer >= 25"),
     (["--periods", "1e-3", "--budget", "30"], "include it in --periods or pass --no-rl"),
     (["--periods", "1.5e-4", "--no-rl"], "control_dt must be a whole multiple"),
-    (["--scenarios", "moon"], "unknown scenario"),
+    (["--scenarios", "moon"], "--scenarios: scenario must be a Scenario or one of"),
 ])
 def test_bad_options_fail_before_any_work(tmp_path, capsys, extra, match):
     out = tmp_path / "bad"
@@ -156,7 +156,7 @@ def test_the_robust_variant_tunes_on_the_design_set_and_judges_on_the_others(tmp
     """``--objective scenarios-mean``: each sampled cell minimises the mean COF over the design
     set (the heaviest and lightest constant payload and a disturbance), is evaluated on the
     scenarios outside it, has no continuous cells, and a nominal cell's config is unchanged."""
-    from fohflc.studies.deployment import design_scenario
+    from fohflc.studies.toolkit import design_scenario
     from fohflc_gym.deployment import Deployment
     from fohflc_gym.evaluate import evaluate_batch
 

@@ -1,4 +1,4 @@
-"""`fohflc reproduce --budget quick` end to end, as a user runs it."""
+"""`fohflc reproduce --budget smoke` end to end, as a user runs it."""
 
 import json
 import shutil
@@ -21,7 +21,7 @@ def run(*args):
 @pytest.mark.slow
 def test_reproduce_quick_end_to_end(tmp_path):
     out = tmp_path / "rep"
-    p = run("reproduce", "--budget", "quick", "--out", str(out))
+    p = run("reproduce", "--budget", "smoke", "--out", str(out))
     assert p.returncode == 0, p.stderr[-2000:]
     for name in ("report.md", "results.json", "gains.md", "fig2_payload.png",
                  "fig5_membership.png", "fig6_surfaces.png", "fig8_nominal.png",
@@ -41,7 +41,7 @@ def test_reproduce_quick_end_to_end(tmp_path):
     assert res["summary"]["ranking_cells"] == sum(cells.values())
     report = (out / "report.md").read_text()
     assert f"holds in {res['summary']['ranking_cells']} of the 32" in report
-    assert res["provenance"]["versions"]["numpy"] and res["config"]["budget"] == "quick"
+    assert res["provenance"]["versions"]["numpy"] and res["config"]["budget"] == "smoke"
     # The paper's world is unlimited and says so; peak torques stand beside every IAE.
     cond = res["provenance"]["conditions"]
     assert cond["torque_limit"] == "inf" and cond["timing"] == "continuous"
@@ -68,11 +68,11 @@ def test_reproduce_quick_end_to_end(tmp_path):
             "--out", str(tmp_path / "sim"))
     assert p.returncode == 0, p.stderr
     # A folder that holds a run is refused, resumed without redoing finished phases, or replaced.
-    p = run("reproduce", "--budget", "quick", "--out", str(out))
+    p = run("reproduce", "--budget", "smoke", "--out", str(out))
     assert p.returncode == 2 and "--overwrite" in p.stderr
-    p = run("reproduce", "--budget", "quick", "--out", str(out), "--resume")
+    p = run("reproduce", "--budget", "smoke", "--out", str(out), "--resume")
     assert p.returncode == 0, p.stderr[-2000:]
     again = json.loads((out / "results.json").read_text())
     assert again["tuned"] == res["tuned"]
-    p = run("reproduce", "--budget", "quick", "--seed", "1", "--out", str(out), "--resume")
+    p = run("reproduce", "--budget", "smoke", "--seed", "1", "--out", str(out), "--resume")
     assert p.returncode == 2 and "seed" in p.stderr

@@ -256,8 +256,8 @@ def test_sampled_study_with_learned_policies_and_nmpc(tmp_path):
 
 
 @pytest.mark.parametrize("extra,match", [
-    (["--budget", "10"], "--budget must be quick, paper or an integer >= 25"),
-    (["--budget", "fast"], "--budget must be quick, paper or an integer >= 25"),
+    (["--budget", "10"], "--budget must be quick (500), paper (5025) or an integer >= 25"),
+    (["--budget", "fast"], "--budget must be quick (500), paper (5025) or an integer >= 25"),
     (["--seeds", "0"], "--seeds must be an integer >= 1"),
     (["--timing", "discrete"], "--timing must be one of"),
     (["--timing", "sampled"], "--timing sampled needs --control-dt"),

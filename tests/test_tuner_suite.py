@@ -232,7 +232,7 @@ def test_a_run_under_way_in_another_process_is_refused_and_a_stale_lock_taken_ov
 
 @pytest.mark.parametrize("extra, match", [
     (["--budget", "4", "--tuners", "es"], "--budget 4 is smaller than the first batch"),
-    (["--budget", "many"], "--budget must be an integer"),
+    (["--budget", "many"], "--budget must be quick (500), paper (5025) or an integer >= 1"),
     (["--seeds", "0"], "--seeds must be >= 1"),
     (["--tuners", "nope"], "--tuners: unknown or unavailable tuner 'nope'"),
     (["--problems", "nope"], "--problems: unknown problem 'nope'"),
@@ -287,3 +287,40 @@ def test_shipped_paper_budget_runs_begin_with_the_suites_runs_of_the_same_seed()
         best = [np.fmin.accumulate(np.where(m, np.inf, np.nan_to_num(f, nan=np.inf)))
                 for f, m in ((fa, ba), (fb, bb))]
         assert np.array_equal(*best), b.name
+
+
+FOREIGN_ARGS = {
+    "tuner-suite": ARGS,
+    "robustness": ["study", "robustness", "--budget", "25", "--seeds", "1", "--duration", "0.05",
+                   "--kinds", "pid", "--reps", "200", "--quiet"],
+    "deployment": ["study", "deployment", "--budget", "25", "--seeds", "1", "--periods", "1e-3",
+                   "--scenarios", "nominal", "--duration", "0.05", "--reps", "100", "--quiet",
+                   "--no-rl", "--no-nmpc"],
+    "pareto": ["study", "pareto", "--controller", "pid", "--weights", "0", "--budget", "25",
+               "--duration", "0.05"],
+    "reproduce": ["reproduce", "--budget", "smoke"],
+}
+
+
+@pytest.mark.parametrize("study,other", [("tuner-suite", "robustness"),
+                                         ("robustness", "tuner-suite"),
+                                         ("deployment", "robustness"),
+                                         ("pareto", "deployment"),
+                                         ("reproduce", "tuner-suite")])
+@pytest.mark.parametrize("flag", ["--resume", "--overwrite"])
+def test_a_folder_of_another_study_is_refused_and_left_as_it_was(tmp_path, capsys, study,
+                                                                  other, flag):
+    """--resume (or --overwrite) pointed at another study's folder replaced its study.json and
+    report.md; it is refused before any work, naming both studies."""
+    out = tmp_path / "theirs"
+    out.mkdir()
+    (out / "study.json").write_text(json.dumps({"study": other, "config": {"budget": 1}}))
+    (out / "report.md").write_text("their report\n")
+    before = sorted(p.name for p in out.rglob("*"))
+    assert main([*FOREIGN_ARGS[study], "--out", str(out), flag]) == 2
+    err = capsys.readouterr().err
+    assert f"holds results of the {other} study" in err and len(err.splitlines()) == 1
+    assert json.loads((out / "study.json").read_text())["study"] == other
+    assert (out / "report.md").read_text() == "their report\n"
+    assert sorted(p.name for p in out.rglob("*")) == before
+    assert not (tmp_path / "theirs.lock").exists()

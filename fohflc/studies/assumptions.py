@@ -926,9 +926,13 @@ class StudyConfig:
         return ["assumptions.json"] + (["assumptions_link2.png"] if self.plot else [])
 
     def prepare(self) -> None:
-        """Refuse, before any work, files it would replace without `overwrite`; make the
-        folders (`fohflc_gym.provenance.prepare_out`)."""
-        prepare_out(self.out, self.files(), self.overwrite)
+        """Refuse, before any work, files it would replace without `overwrite` or a folder of
+        another study; make the folders (`fohflc.studies.toolkit.StudyFolder`)."""
+        from fohflc.studies.toolkit import StudyFolder
+
+        # no folder lock: its default --out is docs/results, which holds every other study
+        StudyFolder(self.out, "assumptions", self.files(), overwrite=self.overwrite,
+                    record="assumptions.json", shared=True, resumable=False).open()
         if self.markdown is not None:
             prepare_out(self.markdown.parent, [self.markdown.name], self.overwrite)
 

@@ -40,30 +40,33 @@ from typing import Any
 import numpy as np
 
 from fohflc.studies._report import with_interval
+from fohflc.studies.toolkit import (
+    BASELINES,
+    CONTROLLERS,
+    EVAL_NOISE_OFFSET,
+    LEARNED,
+    LEARNED_DT,
+    StudyFolder,
+    parse_budget,
+    period_label,
+    resolve_scenarios,
+)
+from fohflc.studies.toolkit import study_scenario as _scenario
 from fohflc_gym.deployment import PROFILES as _PROFILES
 from fohflc_gym.deployment import Deployment
 from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
 
 PERIODS = (1e-4, 1e-3, 1e-2)
-CONTROLLERS = ("fohflc", "iohflc", "pid", "ctc", "pd-gravity")
 #: Conditioning of a cell: its tuned gains moved by 0..N-1 ulp (every entry, alternating
 #: direction) and run again on the nominal scenario; the COF's spread over them, relative to
 #: their median, is how far the last bit moves the answer (a chaotic loop: tens of per cent).
 COND_PERTURBATIONS = 8
-#: The baselines a control engineer expects (the model-based kinds and NMPC).
-BASELINES = ("ctc", "pd-gravity", "nmpc")
-LEARNED = ("sac", "ppo", "residual-sac")
 #: NMPC runs at these periods (where they are among the study's): at 1e-4 s a solve takes ~10x
 #: the period on this machine (agents/nmpc.py), and 40,000 solves per episode.
 NMPC_PERIODS = (1e-3, 1e-2)
 #: NMPC settings of the study: the policy's defaults but CasADi's own SQP, which solves the
 #: same NLP ~3x faster than IPOPT here (same torques to ~1e-8).
 NMPC_SETTINGS = {"horizon": 10, "solver": "sqpmethod"}
-LEARNED_DT = 1e-2
-BUDGETS = {"quick": 500, "paper": 5025}
-#: Evaluation noise seed = this + tuning seed: a controller is not judged on the noise it was
-#: tuned on.
-EVAL_NOISE_OFFSET = 1000
 GL_MEMORY = 0.5
 #: The robust variant (``--objective scenarios-mean``): the design set a controller is tuned
 #: on (the mean COF over it), at least the heaviest and the lightest payload and a disturbance;
@@ -76,30 +79,12 @@ OBJECTIVES = ("nominal", "scenarios-mean")
 PROFILES = _PROFILES
 
 
-def parse_budget(value) -> int:
-    """``--budget``: quick (500), paper (5025) or an integer >= 25 (one batch of 25 nests)."""
-    budget = BUDGETS.get(value) if isinstance(value, str) else value
-    if budget is None:
-        try:
-            budget = int(value)
-        except (TypeError, ValueError):
-            budget = 0
-    if budget < 25:
-        raise ValueError(f"--budget must be quick, paper or an integer >= 25 (one batch of 25 "
-                         f"nests), got {value!r}")
-    return int(budget)
-
-
 def study_periods(cfg: dict) -> list[float | None]:
     """The periods a run tunes and reports: ``None`` (continuous) and ``cfg["periods"]``; a
     robust run only the sampled ones (the paper's world has no sensors to be robust to, and
     its continuous reference is the nominal run's)."""
     sampled: list[float | None] = list(cfg["periods"])
     return sampled if cfg.get("objective", "nominal") != "nominal" else [None, *sampled]
-
-
-def period_label(period: float | None) -> str:
-    return "continuous" if period is None else f"{period:g}"
 
 
 def deployment_for(profile: str, period: float, noise_seed: int):
@@ -109,24 +94,6 @@ def deployment_for(profile: str, period: float, noise_seed: int):
 
 
 # -- one cell: tune a controller at a period with a seed, then evaluate it ---------------------
-
-def design_scenario(name: str):
-    """A scenario of the design set: one of the 16, or ``payload-heaviest`` /
-    ``payload-lightest`` (nominal with a constant payload at Fig. 2's first / last level)."""
-    from fohflc_gym.payload import STAIRCASE_LEVELS, PayloadSchedule
-    from fohflc_gym.scenarios import get_scenario
-
-    levels = {"payload-heaviest": STAIRCASE_LEVELS[0], "payload-lightest": STAIRCASE_LEVELS[-1]}
-    if name in levels:
-        return get_scenario("nominal").replace(
-            name=name, payload=PayloadSchedule.constant(levels[name]), table="design set")
-    return get_scenario(name)
-
-
-def _scenario(name: str, duration: float | None):
-    sc = design_scenario(name)
-    return sc if duration is None else sc.replace(duration=duration)
-
 
 def _objective(kind: str, period: float | None, seed: int, cfg: dict):
     from fohflc_gym.objective import ControllerObjective, tuning_objective
@@ -421,6 +388,10 @@ def nmpc_conditioning(rec: dict, cfg: dict, out: Path) -> dict:
 # -- the whole study ------------------------------------------------------------------------------
 
 OUT_FILES = ("study.json", "report.md", "cof_vs_period.png", "cof.csv")
+#: Fields of the configuration only some runs have (compared on ``--resume`` even if absent).
+OPTIONAL_FIELDS = ("learned_models", "objective", "design_scenarios")
+#: Fields a resumed study may change (more seeds, another bootstrap).
+EXTENDABLE = ("seeds", "reps")
 
 
 def _rows_by_entry(cells: dict, learned: dict, period: float | None) -> dict[str, list]:
@@ -765,9 +736,8 @@ def learned_models(specs: list[str], no_rl: bool = False) -> dict[str, list[str]
 
 
 def run(args: argparse.Namespace) -> int:
-    from tqdm.auto import tqdm
-
-    from fohflc_gym.provenance import display_path, prepare_out, provenance, write_json
+    """``fohflc study deployment``: check the options and the folder, then run the study."""
+    from fohflc_gym.provenance import display_path
     from fohflc_gym.scenarios import SCENARIOS
 
     budget = parse_budget(args.budget)
@@ -779,10 +749,7 @@ def run(args: argparse.Namespace) -> int:
     if LEARNED_DT not in periods and not args.no_rl:
         raise ValueError(f"the learned policies act at {LEARNED_DT:g} s: include it in "
                          "--periods or pass --no-rl")
-    scenarios = list(SCENARIOS) if args.scenarios == ["all"] else list(args.scenarios)
-    for s in scenarios:
-        if s not in SCENARIOS:
-            raise ValueError(f"--scenarios: unknown scenario {s!r}; one of {list(SCENARIOS)}")
+    scenarios = resolve_scenarios(args.scenarios)
     if args.seeds < 1:
         raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
     models = learned_models(getattr(args, "learned_models", None) or [], args.no_rl)
@@ -816,20 +783,19 @@ def run(args: argparse.Namespace) -> int:
               if models else {}),
            **({} if objective == "nominal" else
               {"objective": objective, "design_scenarios": design})}
-    out = Path(args.out)
-    holds = out.is_dir() and any((out / d).exists() for d in (*OUT_FILES, "cells", "tuning"))
-    if holds and not (args.resume or args.overwrite):
-        raise ValueError(f"--out {out} already holds a study; pass --resume to continue it or "
-                         "--overwrite to start afresh")
-    out = prepare_out(out, OUT_FILES, overwrite=True)
-    (out / "cells").mkdir(exist_ok=True)
-    if args.overwrite:
-        import shutil
+    with StudyFolder(args.out, "deployment", OUT_FILES, ("cells", "tuning"),
+                     resume=args.resume, overwrite=args.overwrite, config=cfg,
+                     keys=[*cfg, *OPTIONAL_FIELDS], extendable=EXTENDABLE,
+                     create=("cells",)) as out:
+        return _run(args, cfg, models, out)
 
-        for d in ("cells", "tuning"):
-            if (out / d).is_dir():
-                shutil.rmtree(out / d)
-        (out / "cells").mkdir()
+
+def _run(args: argparse.Namespace, cfg: dict, models: dict[str, list[str]], out: Path) -> int:
+    from tqdm.auto import tqdm
+
+    from fohflc_gym.provenance import display_path, provenance, write_json
+
+    budget = cfg["budget"]
     t0 = time.perf_counter()
     # a robust run tunes the sampled controllers only: the continuous reference is the
     # nominal run's (the paper's world has no sensors to be robust to)
@@ -854,7 +820,7 @@ def run(args: argparse.Namespace) -> int:
                             disable=args.quiet, leave=False):
                 rec["conditioning"] = conditioning(rec, cfg, out)
     if not args.no_nmpc:
-        for p in [p for p in periods if p in NMPC_PERIODS]:
+        for p in [p for p in cfg["periods"] if p in NMPC_PERIODS]:
             cells[("nmpc", p)] = [run_nmpc(p, s, cfg, out)
                                   for s in tqdm(cfg["seeds"], desc=f"nmpc {p:g} s",
                                                 disable=args.quiet)]

@@ -32,12 +32,8 @@ from typing import Any
 import numpy as np
 
 from fohflc.studies._report import markdown_table, number, with_interval
-from fohflc.studies.deployment import (
-    BASELINES,
-    CONTROLLERS,
-    conditioning_spreads,
-    pick_winner,
-)
+from fohflc.studies.deployment import conditioning_spreads, pick_winner
+from fohflc.studies.toolkit import BASELINES, CONTROLLERS, StudyFolder
 
 OUT_FILES = ("design.json", "design.md", "design.png")
 WRITES = ("into --out (default: --robust): design.json, design.md and design.png; refuses to "
@@ -99,7 +95,8 @@ def check_pair(robust: dict, nominal: dict) -> tuple[list[str], list[float]]:
 def on_design_set(robust: dict, nominal: dict, period: float) -> dict[str, np.ndarray]:
     """Entry -> COFs (seeds, design scenarios) of each kind's tuned gains in both designs on
     the robust run's design set, with the evaluation noise of the cells (1000 + seed)."""
-    from fohflc.studies.deployment import EVAL_NOISE_OFFSET, evaluate_gains, period_label
+    from fohflc.studies.deployment import evaluate_gains
+    from fohflc.studies.toolkit import EVAL_NOISE_OFFSET, period_label
 
     rc = robust["config"]
     names = rc["design_scenarios"]
@@ -288,14 +285,22 @@ def plot(res: dict, path: Path) -> Path:
 
 
 def run(args: argparse.Namespace) -> int:
-    from fohflc_gym.provenance import display_path, prepare_out, provenance, write_json
-
+    """``fohflc study design-compare``: check both studies and the folder, then compare."""
     robust = load_study(args.robust, "--robust")
     nominal = load_study(args.nominal, "--nominal")
     if args.reps is not None and args.reps < 100:
         raise ValueError(f"--reps must be >= 100 bootstrap replicates, got {args.reps}")
     check_pair(robust, nominal)
-    out = prepare_out(Path(args.out or args.robust), OUT_FILES, overwrite=args.overwrite)
+    # it writes beside the robust deployment study it reads (its default --out)
+    with StudyFolder(args.out or args.robust, "design-compare", OUT_FILES,
+                     overwrite=args.overwrite, record="design.json",
+                     foreign=("deployment",), resumable=False) as out:
+        return _run(args, robust, nominal, out)
+
+
+def _run(args: argparse.Namespace, robust: dict, nominal: dict, out: Path) -> int:
+    from fohflc_gym.provenance import display_path, provenance, write_json
+
     res = compare(robust, nominal, args.reps)
     rd, nd = display_path(Path(args.robust)), display_path(Path(args.nominal))
     (out / "design.md").write_text(report_markdown(res, rd, nd))

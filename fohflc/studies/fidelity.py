@@ -130,10 +130,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from fohflc_gym.provenance import display_path, provenance, write_json
+    from fohflc_gym.provenance import display_path, prepare_out, provenance, write_json
 
-    if args.out is not None and args.out.exists() and not args.overwrite:
-        raise ValueError(f"--out {args.out} exists; pass --overwrite to replace it")
+    if args.out is not None:  # refused before any work: an existing file without --overwrite
+        prepare_out(args.out.parent, [args.out.name], overwrite=args.overwrite)
     t0 = time.perf_counter()
     res = run_readings()
     res["markdown"] = markdown(res)

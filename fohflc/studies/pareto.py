@@ -20,6 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
+from fohflc.studies.toolkit import StudyFolder, parse_budget
+
 
 def pareto_mask(cost: np.ndarray, effort: np.ndarray) -> np.ndarray:
     """True for the points no other point beats in both ``cost`` and ``effort`` (lower is
@@ -94,7 +96,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--weights", type=float, nargs="+", default=[0.0, 1e-4, 1e-3, 1e-2],
                    help="effort weights rho >= 0, one tune each")
     p.add_argument("--measure", choices=("squared", "variation"), default="squared")
-    p.add_argument("--budget", type=int, default=500, help="evaluations per tune (>= 25)")
+    p.add_argument("--budget", default="quick",
+                   help="evaluations per tune: quick (500), paper (5025) or a number >= 25")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--control-dt", type=float, default=None,
                    help="sampled timing at this period [s] (default: continuous)")
@@ -105,12 +108,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from fohflc_gym.provenance import display_path, prepare_out, provenance, write_json
+    """``fohflc study pareto``: check the options and the folder, then sweep."""
     from fohflc_gym.scenarios import get_scenario
 
-    if args.budget < 25:
-        raise ValueError(f"--budget must be >= 25 (one batch of cuckoo's 25 nests), got "
-                         f"{args.budget}")
+    budget = parse_budget(args.budget)
     if any(not (math.isfinite(w) and w >= 0) for w in args.weights):
         raise ValueError(f"--weights must be finite numbers >= 0, got {args.weights}")
     sc = get_scenario("nominal")
@@ -121,22 +122,26 @@ def run(args: argparse.Namespace) -> int:
     from fohflc_gym.objective import ControllerObjective
 
     ControllerObjective(args.controller, sc, **kw)  # bad kind / period: refused before work
-    files = ("front.json", "front.png")
-    out = args.out
-    if (out / "tuning").exists() and not (args.resume or args.overwrite):
-        raise ValueError(f"--out {out} already holds a sweep; pass --resume or --overwrite")
-    out = prepare_out(out, files, overwrite=args.overwrite or args.resume)
-    if args.overwrite and (out / "tuning").exists():
-        import shutil
+    conditions = {"controller": args.controller, **kw, "weights": args.weights,
+                  "budget": budget, "seed": args.seed, "duration": sc.duration}
+    # more weights may be added to a sweep: each has its own checkpoint
+    with StudyFolder(args.out, "pareto", ("front.json", "front.png"), ("tuning",),
+                     resume=args.resume, overwrite=args.overwrite,
+                     config={**conditions, "measure": args.measure}, extendable=("weights",),
+                     record="front.json", config_of=lambda rec: {
+                         **rec["provenance"]["conditions"], "measure": rec.get("measure")}
+                     ) as out:
+        return _run(args, sc, kw, conditions, out)
 
-        shutil.rmtree(out / "tuning")
+
+def _run(args: argparse.Namespace, sc, kw: dict, conditions: dict, out: Path) -> int:
+    from fohflc_gym.provenance import display_path, provenance, write_json
+
     t0 = time.perf_counter()
-    res = sweep(args.controller, args.weights, args.budget, args.seed, args.measure, out,
-                progress=True, scenario=sc, **kw)
+    res = sweep(args.controller, args.weights, conditions["budget"], args.seed, args.measure,
+                out, progress=True, scenario=sc, **kw)
     res["wall_time_s"] = round(time.perf_counter() - t0, 1)
-    res["provenance"] = provenance({"controller": args.controller, **kw, "weights":
-                                    args.weights, "budget": args.budget, "seed": args.seed,
-                                    "duration": sc.duration})
+    res["provenance"] = provenance(conditions)
     write_json(out / "front.json", res)
     plot_front(res, out / "front.png")
     n = sum(p["on_front"] for p in res["points"])

@@ -39,16 +39,16 @@ import numpy as np
 from fohflc._labels import LABELS as ENTRY_LABELS
 from fohflc._labels import NMPC_ENTRY, ORACLE
 from fohflc.studies._report import with_interval
-from fohflc.studies.deployment import (
+from fohflc.studies.deployment import _row, run_cell
+from fohflc.studies.toolkit import (
     CONTROLLERS,
     LEARNED,
     LEARNED_DT,
-    _row,
-    _scenario,
+    StudyFolder,
     parse_budget,
     period_label,
-    run_cell,
 )
+from fohflc.studies.toolkit import study_scenario as _scenario
 from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT, TIMINGS
 
 NMPC_HORIZON = 10
@@ -680,31 +680,25 @@ def check_args(args: argparse.Namespace) -> dict:
             "duration": args.duration, "reps": args.reps, "learned": learned, "nmpc": nmpc}
 
 
-def _prepare(out: Path, resume: bool, overwrite: bool) -> Path:
-    import shutil
-
-    from fohflc_gym.provenance import prepare_out
-
-    folders = ("cells", "tuning", "sweeps")
-    if out.is_dir() and any((out / d).exists() for d in (*OUT_FILES, *folders)) and not (
-            resume or overwrite):
-        raise ValueError(f"--out {out} already holds a study; pass --resume to continue it or "
-                         "--overwrite to start afresh")
-    out = prepare_out(out, OUT_FILES, overwrite=True)
-    for d in folders:
-        if overwrite and (out / d).is_dir():
-            shutil.rmtree(out / d)
-        (out / d).mkdir(exist_ok=True)
-    return out
+#: Fields of the configuration a resumed study may change: more seeds, kinds or sweeps (each
+#: has its own records), another bootstrap.
+EXTENDABLE = ("seeds", "reps", "kinds", "sweeps")
 
 
 def run(args: argparse.Namespace) -> int:
+    """``fohflc study robustness``: check the options and the folder, then run the study."""
+    cfg = check_args(args)
+    with StudyFolder(args.out, "robustness", OUT_FILES, ("cells", "tuning", "sweeps"),
+                     resume=args.resume, overwrite=args.overwrite, config=cfg,
+                     extendable=EXTENDABLE) as out:
+        return _run(args, cfg, out)
+
+
+def _run(args: argparse.Namespace, cfg: dict, out: Path) -> int:
     from tqdm.auto import tqdm
 
     from fohflc_gym.provenance import display_path, provenance, write_json
 
-    cfg = check_args(args)
-    out = _prepare(Path(args.out), args.resume, args.overwrite)
     t0 = time.perf_counter()
     budget = cfg["budget"]
     # deployment.run_cell's configuration: the nominal scenario, ideal sensing when sampled

@@ -44,6 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from fohflc.studies._report import number
+from fohflc.studies.toolkit import StudyFolder, parse_budget
 from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
 from tuners.checkpoint import RunLock, RunLocked
 
@@ -65,6 +66,9 @@ N_RESTARTS = 1000
 DEFAULT_BUDGET = 1000
 DEFAULT_SEEDS = 15
 OUT_FILES = ("study.json", "report.md", "ert.csv", "ecdf.png")
+#: Fields of the configuration a resumed study may change: processes that fill one folder side
+#: by side run disjoint problems, tuners or seeds.
+EXTENDABLE = ("seeds", "tuners", "problems", "left_out", "problem_specs")
 WRITES = ("into --out: study.json, report.md, ert.csv, ecdf.png, convergence-<problem>.png, "
           "and the checkpoints runs/ (every finished run) and tuning/ (the run under way), for "
           "--resume")
@@ -328,11 +332,7 @@ def save_trace(h, path: Path) -> None:
 def _check(args: argparse.Namespace) -> dict:
     import tuners
 
-    try:
-        budget = int(args.budget)
-    except (TypeError, ValueError):
-        raise ValueError(f"--budget must be an integer number of evaluations, got "
-                         f"{args.budget!r}") from None
+    budget = parse_budget(args.budget, 1, why="evaluations per run")
     if args.seeds < 1:
         raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
     if args.duration is not None and not (args.duration > 0 and np.isfinite(args.duration)):
@@ -414,21 +414,17 @@ def report_markdown(cfg: dict, tables: dict, ladders: dict, ranking: list, cmps:
 def run(args: argparse.Namespace) -> int:
     from tqdm.auto import tqdm
 
-    from fohflc_gym.provenance import display_path, prepare_out, provenance, write_json
+    from fohflc_gym.provenance import display_path, provenance, write_json
     from tuners.compare import Comparison, summarize
     from tuners.plots import plot_convergence
 
     cfg = _check(args)
-    out = Path(args.out)
-    holds = out.is_dir() and any((out / d).exists() for d in (*OUT_FILES, "runs", "tuning"))
-    if holds and not (args.resume or args.overwrite):
-        raise ValueError(f"--out {out} already holds a study; pass --resume to continue it or "
-                         "--overwrite to start afresh")
-    out = prepare_out(out, OUT_FILES, overwrite=True)
-    if args.overwrite:
-        for d in ("runs", "tuning"):
-            if (out / d).is_dir():
-                shutil.rmtree(out / d)
+    # processes given disjoint --problems, --tuners or --seeds may fill one folder (each run
+    # is locked on its own, `run_single`), so those may differ from the recorded ones
+    folder = StudyFolder(args.out, "tuner-suite", OUT_FILES, ("runs", "tuning"),
+                         resume=args.resume, overwrite=args.overwrite, config=cfg,
+                         extendable=EXTENDABLE, shared=True, create=())
+    out = folder.open()
     t0 = time.perf_counter()
     budget = cfg["budget"]
     # seed-major, so that a study stopped part-way holds every tuner at the same seeds
@@ -511,7 +507,8 @@ def run(args: argparse.Namespace) -> int:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--budget", default=DEFAULT_BUDGET,
-                   help="objective evaluations per run, the same for every tuner")
+                   help="objective evaluations per run, the same for every tuner: a number, "
+                        "or quick (500) or paper (5025)")
     p.add_argument("--seeds", type=int, default=DEFAULT_SEEDS, help="seeds 0..N-1 per tuner")
     p.add_argument("--tuners", nargs="+", default=None,
                    help="tuner names (default: every available tuner)")
