@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -254,3 +255,60 @@ def test_nmpc_conditioning_is_opt_in_and_starts_from_the_cell_itself(tmp_path):
     md = (out / "report.md").read_text()
     assert "NMPC's over its cost weights moved the same way" in md
     assert "the learned policies' is not measured" in md  # --no-rl: none in this run
+
+
+def _committed(study):
+    root = Path(__file__).resolve().parents[1] / "docs" / "results"
+    for path in sorted(root.rglob("study.json")):
+        rec = json.loads(path.read_text())
+        if rec.get("study") == study:
+            yield path.parent, rec["config"]
+
+
+def test_every_committed_study_folder_still_resumes(monkeypatch):
+    """The options each committed folder was made with give back its recorded configuration:
+    --resume on it is not refused (the check runs on the folder, nothing is written)."""
+    import argparse
+
+    from fohflc.studies import deployment as D
+    from fohflc.studies import robustness as R
+    from fohflc.studies import tuner_suite as T
+    from fohflc.studies.toolkit import StudyFolder
+
+    monkeypatch.chdir(Path(__file__).resolve().parents[1])  # the records' paths: repo-relative
+    checked = 0
+    for out, c in _committed("deployment"):
+        robust = c.get("objective", "nominal") != "nominal"
+        # one glob per learned entry: its models differ in the training seed alone
+        models = [f"{n}={m[0].replace('seed0', 'seed*')}"
+                  for n, m in c.get("learned_models", {}).items()]
+        ns = argparse.Namespace(
+            budget=c["budget"], profile=c["profile"], periods=c["periods"],
+            seeds=len(c["seeds"]), scenarios=c["scenarios"] if robust else ["all"],
+            duration=c["duration"], reps=c["reps"], no_rl=D.LEARNED_DT not in c["periods"],
+            learned_models=models or None, objective=c.get("objective", "nominal"),
+            design_scenarios=c.get("design_scenarios"))
+        cfg, _ = D.check_args(ns)
+        StudyFolder(out, "deployment", D.OUT_FILES, ("cells", "tuning"), resume=True,
+                    config=cfg, keys=[*cfg, *D.OPTIONAL_FIELDS],
+                    extendable=D.EXTENDABLE).check()
+        checked += 1
+    for out, c in _committed("robustness"):
+        ns = argparse.Namespace(
+            budget=c["budget"], seeds=len(c["seeds"]), timing=c["timing"],
+            control_dt=c["control_dt"], kinds=c["kinds"], sweeps=c["sweeps"],
+            duration=c["duration"], reps=c["reps"], no_rl=not c["learned"],
+            no_nmpc=not c["nmpc"])
+        StudyFolder(out, "robustness", R.OUT_FILES, resume=True, config=R.check_args(ns),
+                    extendable=R.EXTENDABLE).check()
+        checked += 1
+    import tuners
+
+    for out, c in _committed("tuner-suite"):
+        names = [t for t in c["tuners"] if t in tuners.available()]
+        ns = argparse.Namespace(budget=c["budget"], seeds=len(c["seeds"]), tuners=names,
+                                problems=c["problems"], duration=c["duration"])
+        StudyFolder(out, "tuner-suite", T.OUT_FILES, resume=True, config=T._check(ns),
+                    extendable=T.EXTENDABLE, shared=True).check()
+        checked += 1
+    assert checked >= 10

@@ -142,7 +142,10 @@ def test_tiny_study_end_to_end_resume_and_refusal(tmp_path, capsys, monkeypatch)
     capsys.readouterr()
     assert main([*ARGS[:-1], "--duration", "0.06", "--quiet", "--out", str(out),
                  "--resume"]) == 2
-    assert "another configuration" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    # one line naming the field that differs, not the whole recorded configuration
+    assert "another configuration" in err and "duration 0.06 (recorded: 0.05)" in err
+    assert len(err.splitlines()) == 1 and len(err) < 400 and "budget" not in err
 
 
 def test_an_interrupted_study_continues_from_the_tuners_checkpoints(tmp_path, monkeypatch):

@@ -735,8 +735,9 @@ def learned_models(specs: list[str], no_rl: bool = False) -> dict[str, list[str]
     return out
 
 
-def run(args: argparse.Namespace) -> int:
-    """``fohflc study deployment``: check the options and the folder, then run the study."""
+def check_args(args: argparse.Namespace) -> tuple[dict, dict[str, list[str]]]:
+    """The study's configuration and its learned models (`learned_models`) from the command
+    line; ValueError naming the flag for bad input, before any work."""
     from fohflc_gym.provenance import display_path
     from fohflc_gym.scenarios import SCENARIOS
 
@@ -783,6 +784,12 @@ def run(args: argparse.Namespace) -> int:
               if models else {}),
            **({} if objective == "nominal" else
               {"objective": objective, "design_scenarios": design})}
+    return cfg, models
+
+
+def run(args: argparse.Namespace) -> int:
+    """``fohflc study deployment``: check the options and the folder, then run the study."""
+    cfg, models = check_args(args)
     with StudyFolder(args.out, "deployment", OUT_FILES, ("cells", "tuning"),
                      resume=args.resume, overwrite=args.overwrite, config=cfg,
                      keys=[*cfg, *OPTIONAL_FIELDS], extendable=EXTENDABLE,
