@@ -129,3 +129,98 @@ def resolve_deployment(args: argparse.Namespace, timing: str, control_dt: float 
                              "--control-dt: in continuous timing the controller has no samples "
                              "to apply them to")
     return Deployment.resolve(spec, control_dt)
+
+
+# -- the options every command and study shares: one builder each ------------------------------
+
+#: ``--control-dt``'s one parser: a control period > 0 [s] (whole RK4 steps: checked where the
+#: scenario's step is known, `fohflc_gym.validation.control_dt`).
+CONTROL_DT = number(float, 0.0, strict=True, unit=" s")
+#: ``--torque-limit``'s one parser: a limit > 0 [N m], or inf for none.
+TORQUE_LIMIT = number(float, 0.0, strict=True, allow_inf=True, unit=" N m")
+
+
+def add_output_arguments(p: argparse.ArgumentParser, default: str | None, *,
+                         resume: str | None = None, overwrite: str = "replace the outputs "
+                         "of an earlier run in --out", out_help: str = "output folder",
+                         type: Any = None, required: bool = False) -> None:
+    """``--out``, ``--overwrite`` and (if ``resume`` names what it does) ``--resume``, the
+    last two mutually exclusive.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The command's parser.
+    default : str or None
+        ``--out``'s default.
+    resume : str, optional
+        ``--resume``'s help (None: the command cannot resume, and has no such flag).
+    overwrite : str
+        ``--overwrite``'s help.
+    out_help : str
+        ``--out``'s help.
+    type : callable, optional
+        ``--out``'s argparse type (e.g. `pathlib.Path`).
+    required : bool
+        ``--out`` must be given.
+    """
+    kw: dict[str, Any] = {"required": True} if required else {"default": default}
+    if type is not None:
+        kw["type"] = type
+    p.add_argument("--out", help=out_help, **kw)
+    g = p.add_mutually_exclusive_group()
+    if resume is not None:
+        g.add_argument("--resume", action="store_true", help=resume)
+    g.add_argument("--overwrite", action="store_true", help=overwrite)
+
+
+def add_control_dt(p: argparse.ArgumentParser | argparse._ArgumentGroup, help: str,
+                   default: float | None = None, required: bool = False) -> None:
+    """``--control-dt``, parsed by `CONTROL_DT`."""
+    kw: dict[str, Any] = {"required": True} if required else {"default": default}
+    p.add_argument("--control-dt", type=CONTROL_DT, help=help, **kw)
+
+
+def add_torque_limit(p: argparse.ArgumentParser | argparse._ArgumentGroup,
+                     help: str = "actuator saturation |tau_i| <= limit [N m]; inf = "
+                                 "unlimited, the paper's world (default: %(default)s, the "
+                                 "env's)", default: float | None = None) -> None:
+    """``--torque-limit``, parsed by `TORQUE_LIMIT` (default: the env's 20 N m)."""
+    from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
+
+    p.add_argument("--torque-limit", type=TORQUE_LIMIT, help=help,
+                   default=DEFAULT_TORQUE_LIMIT if default is None else default)
+
+
+def add_budget(p: argparse.ArgumentParser, default: Any, minimum: int = 25,
+               what: str = "evaluations per tune", required: bool = False) -> None:
+    """``--budget``: a name of `fohflc.studies.toolkit.BUDGETS` (one meaning everywhere) or a
+    number of evaluations ``>= minimum``; the command parses it with
+    `fohflc.studies.toolkit.parse_budget` (so that its refusal is one line with exit code 2)."""
+    from fohflc.studies.toolkit import BUDGETS
+
+    names = ", ".join(f"{k} ({v})" for k, v in BUDGETS.items())
+    kw: dict[str, Any] = {"required": True} if required else {"default": default}
+    p.add_argument("--budget", help=f"{what}: {names} or a number >= {minimum}", **kw)
+
+
+class _DeprecatedQuiet(argparse.Action):
+    """``--no-progress-bar``: the old spelling of ``--quiet``, with a warning."""
+
+    def __init__(self, option_strings, dest, **kwargs) -> None:
+        kwargs.pop("nargs", None)
+        super().__init__(option_strings, dest, nargs=0, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        import warnings
+
+        warnings.warn(f"{option_string} is deprecated; use --quiet (the same: no progress "
+                      "bar)", FutureWarning, stacklevel=2)
+        setattr(namespace, self.dest, True)
+
+
+def add_progress(p: argparse.ArgumentParser) -> None:
+    """``--quiet`` (no progress bar), and ``--no-progress-bar``, its hidden deprecated alias."""
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--no-progress-bar", dest="quiet", action=_DeprecatedQuiet, default=False,
+                   help=argparse.SUPPRESS)

@@ -708,7 +708,10 @@ def add_subcommands(subparsers) -> None:
                                           "convergence.png, report.md, results.json, and "
                                           "state.json with the tuner checkpoints in tuning/ "
                                           "(for --resume).")
-    r.add_argument("--out", default="runs/reproduce", help="output folder")
+    from fohflc._options import add_output_arguments
+
+    add_output_arguments(r, "runs/reproduce", resume="continue an interrupted run",
+                         overwrite="replace a previous run in --out")
     r.add_argument("--budget", choices=[*BUDGETS, *DEPRECATED_BUDGETS], default="paper",
                    metavar="{" + ",".join(BUDGETS) + "}",
                    help="paper: 25 nests x 100 iterations per controller; smoke: 4 x 2, a "
@@ -717,7 +720,4 @@ def add_subcommands(subparsers) -> None:
     r.add_argument("--executor", default=None,
                    help="Dask scheduler address for the tuner batches (default: %(default)s = "
                         "in-process)")
-    g = r.add_mutually_exclusive_group()
-    g.add_argument("--overwrite", action="store_true", help="replace a previous run in --out")
-    g.add_argument("--resume", action="store_true", help="continue an interrupted run")
     r.set_defaults(func=cmd_reproduce)

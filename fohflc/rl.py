@@ -21,7 +21,14 @@ import math
 
 from agents import POLICIES
 from agents.rl.config import ALGOS, RESIDUAL_BASES
-from fohflc._options import add_deployment_arguments, deployment_spec
+from fohflc._options import (
+    add_control_dt,
+    add_deployment_arguments,
+    add_output_arguments,
+    add_progress,
+    add_torque_limit,
+    deployment_spec,
+)
 
 #: What the rl extra brings; the commands check for them before any work.
 RL_EXTRA_MODULES = ("stable_baselines3", "torch", "yaml")
@@ -42,17 +49,6 @@ def count(text: str) -> int:
     if not math.isfinite(v) or v != int(v):
         raise argparse.ArgumentTypeError(f"not a whole number: {text!r}")
     return int(v)
-
-
-def positive_float(text: str) -> float:
-    """argparse type: a finite number > 0."""
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
-    return v
 
 
 def _require_rl_extra() -> None:
@@ -104,7 +100,7 @@ def cmd_train_rl(args: argparse.Namespace) -> int:
                 hyperparams=args.hyperparams, vec_env=args.vec_env, n_envs=args.n_envs,
                 eval_freq=args.eval_freq, n_eval_episodes=args.n_eval_episodes,
                 checkpoint_freq=args.checkpoint_freq, tensorboard=not args.no_tensorboard,
-                progress_bar=not args.no_progress_bar, verbose=args.verbose,
+                progress_bar=not args.quiet, verbose=args.verbose,
                 command=command, overwrite=args.overwrite, deployment=deployment,
                 scenarios=scenarios, randomize=randomize)
     r = res.record
@@ -164,7 +160,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     rep = evaluate_policies(args.policy, args.scenarios, args.out, control_dt=args.control_dt,
                             gains=args.gains, gains_files=args.gains_file or (),
                             continuous_reference=not args.no_reference, plots=args.plots,
-                            torque_limit=args.torque_limit, progress=not args.no_progress_bar,
+                            torque_limit=args.torque_limit, progress=not args.quiet,
                             precision=args.precision, trust_pickle=args.trust_pickle,
                             trust_edited_record=args.trust_record,
                             labels=args.label, overwrite=args.overwrite,
@@ -185,7 +181,6 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
     subparsers
         the result of ``parser.add_subparsers(...)``
     """
-    from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
 
     fmt = argparse.ArgumentDefaultsHelpFormatter
     t = subparsers.add_parser(
@@ -210,9 +205,8 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
                    help="env steps (default: %(default)s = n_timesteps of the YAML); SB3 "
                         "trains whole rollouts, so it may train more (warned, and reported)")
     t.add_argument("--seed", type=count, default=0)
-    t.add_argument("--out", default="runs/rl", help="output folder")
-    t.add_argument("--overwrite", action="store_true",
-                   help="replace the model and records of an earlier run in --out")
+    add_output_arguments(t, "runs/rl",
+                         overwrite="replace the model and records of an earlier run in --out")
     t.add_argument("--hyperparams", default=None,
                    help="YAML file (default: %(default)s = agents/hyperparams/<algo>.yml)")
     t.add_argument("--vec-env", choices=["auto", "native", "dummy"], default="auto",
@@ -226,7 +220,7 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
     t.add_argument("--checkpoint-freq", type=count, default=50_000,
                    help="env steps between checkpoints")
     t.add_argument("--no-tensorboard", action="store_true", help="do not write TensorBoard logs")
-    t.add_argument("--no-progress-bar", action="store_true")
+    add_progress(t)
     t.add_argument("--verbose", type=count, default=0, help="SB3 verbosity (0, 1, 2)")
     d = add_deployment_arguments(t, "training conditions (recorded in the run's train.json "
                                     "and in every zip's record, trained_under)")
@@ -270,15 +264,14 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
                         "digest (edited after it was written), or a shipped model that does "
                         "not match its shipped.json entry, with a warning instead of refusing "
                         "it")
-    e.add_argument("--overwrite", action="store_true",
-                   help="replace the results of an earlier evaluation in --out")
+
     e.add_argument("--scenarios", nargs="+", default=["all"], metavar="SCENARIO",
                    help="'all' or scenario names")
-    e.add_argument("--out", default="runs/evaluate", help="output folder")
-    e.add_argument("--control-dt", type=positive_float, default=None,
-                   help="env step [s] (default: %(default)s = the one the learned policies' "
-                        "records hold; 0.01 with classical controllers only; required for a "
-                        "zip without a record)")
+    add_output_arguments(e, "runs/evaluate",
+                         overwrite="replace the results of an earlier evaluation in --out")
+    add_control_dt(e, "env step [s] (default: %(default)s = the one the learned policies' "
+                      "records hold; 0.01 with classical controllers only; required for a "
+                      "zip without a record)")
     e.add_argument("--gains", choices=["tuned", "paper"], default="tuned",
                    help="classical gains: tuned at control_dt (shipped) or the paper's")
     e.add_argument("--gains-file", action="append", default=None, metavar="FILE",
@@ -288,9 +281,8 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
                    help="omit the continuous-timing reference columns of the classical "
                         "controllers")
     e.add_argument("--plots", choices=["none", "nominal", "all"], default="nominal")
-    e.add_argument("--torque-limit", type=positive_float, default=DEFAULT_TORQUE_LIMIT,
-                   help="the env's torque clip [N m]")
-    e.add_argument("--no-progress-bar", action="store_true")
+    add_torque_limit(e, "the env's torque clip [N m]; inf for none (default: %(default)s)")
+    add_progress(e)
     add_deployment_arguments(e, "deployment conditions of every sampled policy "
                                 "(fohflc_gym.deployment; the continuous references stay ideal)")
     e.set_defaults(func=cmd_evaluate)

@@ -12,22 +12,21 @@ from pathlib import Path
 
 import numpy as np
 
-from fohflc._options import add_deployment_arguments, resolve_deployment
+from fohflc._options import (
+    TORQUE_LIMIT,
+    add_control_dt,
+    add_deployment_arguments,
+    add_output_arguments,
+    add_torque_limit,
+    resolve_deployment,
+)
 
 SIMULATE_FILES = ("simulate.json", "simulate.png", "simulate.csv")
 
 
-def torque_limit_arg(text: str) -> float:
-    """``--torque-limit``: a number > 0 [N m], or ``inf`` for no limit."""
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"must be a number > 0 [N m] or 'inf', got {text!r}") from None
-    if not v > 0:  # also refuses nan
-        raise argparse.ArgumentTypeError(
-            f"must be a number > 0 [N m] or 'inf', got {text!r}") from None
-    return v
+#: ``--torque-limit``'s parser (its owner: `fohflc._options.TORQUE_LIMIT`), kept under its old
+#: name for the commands that import it here.
+torque_limit_arg = TORQUE_LIMIT
 
 
 def write_series_csv(path: Path, ep) -> None:
@@ -115,7 +114,7 @@ def add_subcommands(subparsers) -> None:
     """Register ``simulate`` on an ``argparse`` subparsers object."""
     from agents import POLICIES
     from fohflc_gym.scenarios import SCENARIOS
-    from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT, TIMINGS
+    from fohflc_gym.validation import TIMINGS
 
     s = subparsers.add_parser("simulate",
                               help="run one controller on one scenario, save JSON and plot",
@@ -133,15 +132,12 @@ def add_subcommands(subparsers) -> None:
                         "%(default)s = paper where the paper gives gains, else default)")
     s.add_argument("--scenario", choices=list(SCENARIOS), default="nominal")
     s.add_argument("--timing", choices=TIMINGS, default="continuous")
-    s.add_argument("--control-dt", type=float, default=None,
-                   help="sample period for --timing sampled [s] (default: %(default)s = "
-                        "sim_dt = 1e-4)")
-    s.add_argument("--torque-limit", type=torque_limit_arg, default=DEFAULT_TORQUE_LIMIT,
-                   help="actuator torque limit [N m], the env's default; 'inf' for none (the "
+    add_control_dt(s, "sample period for --timing sampled [s] (default: %(default)s = "
+                      "sim_dt = 1e-4)")
+    add_torque_limit(s, "actuator torque limit [N m], the env's default; 'inf' for none (the "
                         "paper's setting)")
-    s.add_argument("--out", default="runs/simulate", help="output folder")
-    s.add_argument("--overwrite", action="store_true",
-                   help="replace simulate.json/.csv/.png already in --out")
+    add_output_arguments(s, "runs/simulate",
+                         overwrite="replace simulate.json/.csv/.png already in --out")
     add_deployment_arguments(s, "deployment conditions (--timing sampled; "
                                 "fohflc_gym.deployment)")
     s.set_defaults(func=cmd_simulate)

@@ -20,7 +20,13 @@ from typing import Any
 
 import numpy as np
 
-from fohflc._options import add_deployment_arguments, resolve_deployment
+from fohflc._options import (
+    add_control_dt,
+    add_deployment_arguments,
+    add_progress,
+    add_torque_limit,
+    resolve_deployment,
+)
 from fohflc._options import number as _number
 from fohflc_gym.objective import OBJECTIVES  # --objective's choices
 
@@ -448,7 +454,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 def _common(p: argparse.ArgumentParser) -> None:
     from agents import POLICIES
     from fohflc_gym.scenarios import SCENARIOS
-    from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT, TIMINGS
+    from fohflc_gym.validation import TIMINGS
 
     p.add_argument("--controller", choices=list(POLICIES), default="fohflc",
                    help="controller kind")
@@ -459,15 +465,9 @@ def _common(p: argparse.ArgumentParser) -> None:
                         "(default: %(default)s = the scenario's own)")
     p.add_argument("--timing", choices=TIMINGS, default="continuous",
                    help="controller timing")
-    p.add_argument("--control-dt", type=_number(float, 0.0, strict=True, unit=" s"),
-                   default=None,
-                   help="sample period for --timing sampled [s] (default: %(default)s = sim_dt); "
-                        "refused with --timing continuous, which has no control period")
-    p.add_argument("--torque-limit", type=_number(float, 0.0, strict=True, allow_inf=True,
-                                                  unit=" N m"),
-                   default=DEFAULT_TORQUE_LIMIT,
-                   help="actuator saturation |tau_i| <= limit [N m]; inf = unlimited, the paper's "
-                        "world (default: %(default)s, the env's)")
+    add_control_dt(p, "sample period for --timing sampled [s] (default: %(default)s = sim_dt); "
+                      "refused with --timing continuous, which has no control period")
+    add_torque_limit(p)
     d = add_deployment_arguments(p, "deployment conditions (--timing sampled; "
                                     "fohflc_gym.deployment)")
     d.add_argument("--effort-weight", type=_number(float, 0.0), default=0.0,
@@ -495,7 +495,7 @@ def _common(p: argparse.ArgumentParser) -> None:
                         "DIR/<tuner>/data_f<id>_<problem>/IOHprofiler_f<id>_DIM<d>.dat, every "
                         "evaluation, one ioh run per seed, points in the unit cube; refused if "
                         "DIR/<tuner> exists, unless --overwrite (or --resume)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_progress(p)
     p.add_argument("--no-early-stop", action="store_true",
                    help="run every candidate to the end; by default a cuckoo or random-search "
                         "candidate stops once its partial COF exceeds the value it competes "

@@ -140,3 +140,30 @@ def test_rl_commands_without_the_rl_extra_fail_in_one_line(monkeypatch, capsys, 
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and 'pip install -e ".[rl]"' in err, err
     assert not any(tmp_path.iterdir())
+
+
+def test_one_progress_flag_and_its_deprecated_alias(capsys):
+    """--quiet and --no-progress-bar meant the same; the second is a hidden alias that warns."""
+    from fohflc.cli import build_parser
+
+    p = build_parser()
+    with pytest.warns(FutureWarning, match="--no-progress-bar is deprecated; use --quiet"):
+        args = p.parse_args(["evaluate", "--policy", "pid", "--no-progress-bar"])
+    assert args.quiet is True
+    assert p.parse_args(["evaluate", "--policy", "pid", "--quiet"]).quiet is True
+    assert p.parse_args(["study", "tuner-suite"]).quiet is False
+    with pytest.raises(SystemExit):
+        p.parse_args(["evaluate", "--help"])
+    assert "--no-progress-bar" not in capsys.readouterr().out
+
+
+def test_one_meaning_of_quick():
+    from fohflc.reproduce import BUDGETS, budget_name
+    from fohflc.studies.toolkit import parse_budget
+
+    assert parse_budget("quick") == parse_budget("quick", 1) == 500
+    assert parse_budget("paper") == BUDGETS["paper"].evaluations == 5025
+    with pytest.warns(FutureWarning, match="--budget quick is now --budget smoke"):
+        assert budget_name("quick") == "smoke"
+    with pytest.raises(ValueError, match="budget must be one of"):
+        budget_name("fast")

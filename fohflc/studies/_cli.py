@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from fohflc._options import add_output_arguments, add_progress
+
 
 def standalone(name: str, doc: str, add_arguments, run, argv: list[str] | None = None) -> int:
     """The study's own parser (its options, its first doc line as description), then its
@@ -24,8 +26,11 @@ def add_run_arguments(p: argparse.ArgumentParser, out: str, nmpc_help: str) -> N
     p.add_argument("--no-rl", action="store_true",
                    help="leave out the learned policies (they act at 0.01 s)")
     p.add_argument("--no-nmpc", action="store_true", help=nmpc_help)
-    p.add_argument("--out", default=out, help="output folder")
-    g = p.add_mutually_exclusive_group()
-    g.add_argument("--resume", action="store_true", help="continue the study in --out")
-    g.add_argument("--overwrite", action="store_true", help="start afresh in --out")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_study_output(p, out)
+    add_progress(p)
+
+
+def add_study_output(p: argparse.ArgumentParser, out: str) -> None:
+    """``--out`` and the resumable studies' ``--resume`` / ``--overwrite``."""
+    add_output_arguments(p, out, resume="continue the study in --out",
+                         overwrite="start afresh in --out")

@@ -947,14 +947,16 @@ class StudyConfig:
 
 def add_arguments(ap: argparse.ArgumentParser) -> None:
     """The study's options, shared by ``fohflc study assumptions`` and ``python -m``."""
-    ap.add_argument("--out", default="docs/results", help="output folder")
+    from fohflc._options import add_output_arguments
+
+    add_output_arguments(ap, "docs/results",
+                         overwrite="replace the files of an earlier run in --out (and "
+                                   "--markdown)")
     ap.add_argument("--no-plot", action="store_true", help="skip the PNG figure")
     ap.add_argument("--no-dt-check", action="store_true", help="skip the runs at dt/2")
     ap.add_argument("--markdown", default=None,
                     help="write the report's tables to this file (default: %(default)s = print "
                          "them)")
-    ap.add_argument("--overwrite", action="store_true",
-                    help="replace the files of an earlier run in --out (and --markdown)")
 
 
 def main(argv: Sequence[str] | None = None) -> int:

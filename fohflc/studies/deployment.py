@@ -878,8 +878,9 @@ def _run(args: argparse.Namespace, cfg: dict, models: dict[str, list[str]], out:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--budget", default="quick",
-                   help="evaluations per tune: quick (500), paper (5025) or a number >= 25")
+    from fohflc._options import add_budget
+
+    add_budget(p, "quick")
     p.add_argument("--seeds", type=int, default=3, help="tuning seeds 0..N-1")
     p.add_argument("--profile", default="industrial", choices=list(PROFILES),
                    help="sensor and actuator conditions")

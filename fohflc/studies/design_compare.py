@@ -319,10 +319,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="a finished robust deployment study (--objective scenarios-mean)")
     p.add_argument("--nominal", required=True,
                    help="the finished nominal-tuned deployment study to set it against")
-    p.add_argument("--out", default=None, help="output folder (default: --robust)")
+    from fohflc._options import add_output_arguments
+
+    add_output_arguments(p, None, out_help="output folder (default: --robust)",
+                         overwrite="replace earlier results")
     p.add_argument("--reps", type=int, default=None,
                    help="bootstrap replicates (default: the robust study's)")
-    p.add_argument("--overwrite", action="store_true", help="replace earlier results")
 
 
 def main(argv: list[str] | None = None) -> int:

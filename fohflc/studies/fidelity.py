@@ -124,9 +124,11 @@ def markdown(res: dict) -> str:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--out", type=Path, default=None,
-                   help="write the rows to this JSON file (default: %(default)s = print only)")
-    p.add_argument("--overwrite", action="store_true", help="replace --out if it exists")
+    from fohflc._options import add_output_arguments
+
+    add_output_arguments(p, None, type=Path, overwrite="replace --out if it exists",
+                         out_help="write the rows to this JSON file (default: %(default)s = "
+                                  "print only)")
 
 
 def run(args: argparse.Namespace) -> int:

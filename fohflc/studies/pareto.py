@@ -96,15 +96,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--weights", type=float, nargs="+", default=[0.0, 1e-4, 1e-3, 1e-2],
                    help="effort weights rho >= 0, one tune each")
     p.add_argument("--measure", choices=("squared", "variation"), default="squared")
-    p.add_argument("--budget", default="quick",
-                   help="evaluations per tune: quick (500), paper (5025) or a number >= 25")
+    from fohflc._options import add_budget, add_control_dt, add_output_arguments
+
+    add_budget(p, "quick")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--control-dt", type=float, default=None,
-                   help="sampled timing at this period [s] (default: continuous)")
+    add_control_dt(p, "sampled timing at this period [s] (default: continuous)")
     p.add_argument("--duration", type=float, default=None, help="shorten the scenario [s]")
-    p.add_argument("--out", type=Path, default=Path("runs/pareto"), help="output folder")
-    p.add_argument("--overwrite", action="store_true", help="replace the outputs in --out")
-    p.add_argument("--resume", action="store_true", help="continue the sweep in --out")
+    add_output_arguments(p, "runs/pareto", resume="continue the sweep in --out",
+                         overwrite="replace the outputs in --out")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -770,14 +770,16 @@ def _run(args: argparse.Namespace, cfg: dict, out: Path) -> int:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--budget", default="quick",
-                   help="evaluations per tune: quick (500), paper (5025) or a number >= 25")
+    from fohflc._options import add_budget
+
+    add_budget(p, "quick")
     p.add_argument("--seeds", type=int, default=3, help="tuning seeds 0..N-1")
     p.add_argument("--timing", default="continuous",
                    help="continuous (the paper's world) or sampled (with --control-dt)")
-    p.add_argument("--control-dt", type=float, default=None,
-                   help="control period [s] of --timing sampled; at 0.01 the shipped learned "
-                        "policies join")
+    from fohflc._options import add_control_dt
+
+    add_control_dt(p, "control period [s] of --timing sampled; at 0.01 the shipped learned "
+                      "policies join")
     p.add_argument("--kinds", nargs="+", default=list(CONTROLLERS),
                    help="controller kinds to tune (ctc brings its oracle)")
     p.add_argument("--sweeps", nargs="+", default=list(SWEEPS), help="model errors to sweep")

@@ -337,10 +337,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="no steps beyond 1e-3 s (a smoke run)")
     p.add_argument("--jac-every", type=int, default=20,
                    help="RK4 steps between two Jacobians along the nominal trajectory")
-    p.add_argument("--out", type=Path, default=None,
-                   help="write the study's results with their provenance to this JSON file "
-                        "(default: %(default)s = print only)")
-    p.add_argument("--overwrite", action="store_true", help="replace --out if it exists")
+    from fohflc._options import add_output_arguments
+
+    add_output_arguments(p, None, type=Path, overwrite="replace --out if it exists",
+                         out_help="write the study's results with their provenance to this "
+                                  "JSON file (default: %(default)s = print only)")
 
 
 def run(args: argparse.Namespace) -> int:

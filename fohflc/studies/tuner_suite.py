@@ -1,6 +1,6 @@
 """Every tuner on a suite of controller-tuning problems: fixed-target ERT and anytime ECDFs.
 
-Issue 18's tuner suite. Each registered tuner (``tuners.available()``: the built-in ones, the
+Each registered tuner (``tuners.available()``: the built-in ones, the
 library tuners whose package is installed, plugins, ``rl`` included) runs with the same budget
 and seeds (common random numbers: `tuners.compare.run_one`) on each problem of `PROBLEMS`:
 
@@ -506,9 +506,9 @@ def run(args: argparse.Namespace) -> int:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--budget", default=DEFAULT_BUDGET,
-                   help="objective evaluations per run, the same for every tuner: a number, "
-                        "or quick (500) or paper (5025)")
+    from fohflc._options import add_budget
+
+    add_budget(p, DEFAULT_BUDGET, 1, "objective evaluations per run, the same for every tuner")
     p.add_argument("--seeds", type=int, default=DEFAULT_SEEDS, help="seeds 0..N-1 per tuner")
     p.add_argument("--tuners", nargs="+", default=None,
                    help="tuner names (default: every available tuner)")
@@ -516,11 +516,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"problems, of {', '.join(PROBLEMS)} (default: all)")
     p.add_argument("--duration", type=float, default=None,
                    help="shorten the scenario to this many seconds (smoke runs and tests)")
-    p.add_argument("--out", default="runs/tuner-suite", help="output folder")
-    g = p.add_mutually_exclusive_group()
-    g.add_argument("--resume", action="store_true", help="continue the study in --out")
-    g.add_argument("--overwrite", action="store_true", help="start afresh in --out")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    from fohflc._options import add_progress
+    from fohflc.studies._cli import add_study_output
+
+    add_study_output(p, "runs/tuner-suite")
+    add_progress(p)
 
 
 def main(argv: list[str] | None = None) -> int:
