@@ -13,7 +13,7 @@ as one of
   options).
 
 `policy_from_gains` serves ``fohflc simulate --gains`` and the RL comparison
-(`agents.rl.policies.classical_policy`).
+(`classical_policy`).
 """
 
 from __future__ import annotations
@@ -154,5 +154,35 @@ def policy_from_gains(kind: str | ControllerKind,
     return cls.from_vector([params[n] for n in names], **kw)
 
 
-__all__ = ["GAINS_WORDS", "MODELS_DIR", "policy_from_gains", "read_gains", "read_options",
-           "tuned_gains_path"]
+#: The control period [s] of the shipped learned agents and of the shipped tuned gains.
+DEFAULT_AGENT_CONTROL_DT = 0.01
+
+
+def classical_policy(kind: str, control_dt: float | None,
+                     gains: str | Path | dict[str, float] = "tuned",
+                     torque_limit: float = DEFAULT_TORQUE_LIMIT):
+    """A classical policy of ``kind`` for a comparison (`policy_from_gains`).
+
+    Parameters
+    ----------
+    kind
+        a registered controller kind (``"fohflc"``, ``"iohflc"``, ``"pid"``, ...)
+    control_dt
+        its sample period [s]; None for one meant for ``continuous`` timing
+    gains
+        ``"tuned"`` (the shipped gains tuned at ``control_dt``), ``"paper"`` (Table 4;
+        the kind's default where the paper gives none, e.g. PID's hand-set gains), a gains JSON
+        file or a ``{name: value}`` mapping
+    torque_limit
+        output clip [N m]
+    """
+    if kind not in KINDS:
+        raise ValueError(f"unknown classical controller {kind!r}; one of {list(KINDS)}")
+    spec = get_kind(kind)
+    if isinstance(gains, str) and gains == "paper" and spec.paper_params is None:
+        gains = "default"
+    return policy_from_gains(spec, gains, control_dt, torque_limit)
+
+
+__all__ = ["DEFAULT_AGENT_CONTROL_DT", "GAINS_WORDS", "MODELS_DIR", "classical_policy",
+           "policy_from_gains", "read_gains", "read_options", "tuned_gains_path"]

@@ -97,7 +97,7 @@ def cmd_train_rl(args: argparse.Namespace) -> int:
         hp = load_hyperparams(args.algo, args.hyperparams, residual=args.residual is not None)
         check_training_conditions(hp, args.vec_env, deployment, scenarios, randomize)
     prepare_out(args.out, run_files(args.algo), args.overwrite)  # before any work starts
-    argv = getattr(args, "argv", None)
+    argv = getattr(args, "cli_argv", None)  # fohflc.cli.main's own argv, also in-process
     command = command_line(["fohflc", *argv]) if argv else None
     res = train(args.algo, timesteps=args.timesteps, seed=args.seed, out=args.out,
                 residual=args.residual, residual_gains=args.residual_gains,
@@ -158,8 +158,10 @@ def _randomize(items: list[str] | None) -> dict[str, tuple[float, float]] | None
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
     """Handler of ``fohflc evaluate``."""
-    _require_rl_extra()
-    from agents.rl.evaluation import evaluate_policies
+    from agents.evaluation import evaluate_policies, is_model_spec
+
+    if any(is_model_spec(p) for p in args.policy):  # classical controllers need no RL library
+        _require_rl_extra()
 
     rep = evaluate_policies(args.policy, args.scenarios, args.out, control_dt=args.control_dt,
                             gains=args.gains, gains_files=args.gains_file or (),

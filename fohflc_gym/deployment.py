@@ -50,7 +50,7 @@ alone). The delay of a profile is a number of control periods, so a profile with
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -119,6 +119,14 @@ class Deployment:
         period is known: `delay_samples`, by the envs and the evaluator before any work)
     noise_seed
         seed of the evaluator's noise generator (the env uses its own)
+    profile
+        the name of the `PROFILES` entry it was made from (`from_profile`, `resolve`),
+        ``None`` for conditions given field by field; a label, not a condition: it takes no
+        part in equality or `to_dict`, so recorded configurations compare as before
+    profile_control_dt
+        the control period [s] a profile's delay was counted in (``None``: no profile, or a
+        profile without a delay); a run at another period is refused (`check_period`),
+        since the profile's delay of whole periods would then mean another number of them
     """
 
     torque_rate_limit: float = math.inf
@@ -126,6 +134,8 @@ class Deployment:
     sensor_noise: tuple[float, float] = (0.0, 0.0)
     delay: float = 0.0
     noise_seed: int = 0
+    profile: str | None = field(default=None, compare=False)
+    profile_control_dt: float | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
         # Validated on construction, so a Deployment that exists is a valid one.
@@ -148,6 +158,12 @@ class Deployment:
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
             raise ValueError(f"noise_seed must be an integer >= 0, got {seed!r}")
         object.__setattr__(self, "noise_seed", int(seed))
+        if self.profile is not None and self.profile not in PROFILES:
+            raise ValueError(f"profile must be None or one of {list(PROFILES)}, got "
+                             f"{self.profile!r}")
+        if self.profile_control_dt is not None:
+            object.__setattr__(self, "profile_control_dt", check.real(
+                "profile_control_dt", self.profile_control_dt, low=0.0, unit="s"))
 
     @classmethod
     def coerce(cls, value) -> Deployment:
@@ -157,10 +173,10 @@ class Deployment:
         if isinstance(value, Deployment):
             return value
         if isinstance(value, dict):
-            unknown = sorted(set(value) - set(cls.__dataclass_fields__))
+            unknown = sorted(set(value) - set(CONDITION_FIELDS))
             if unknown:
                 raise ValueError(f"deployment keys must be among "
-                                 f"{sorted(cls.__dataclass_fields__)}, got {unknown}")
+                                 f"{sorted(CONDITION_FIELDS)}, got {unknown}")
             return cls(**value)
         raise ValueError(f"deployment must be None, a dict or a Deployment, got "
                          f"{type(value).__name__}")
@@ -192,13 +208,15 @@ class Deployment:
         if n_delay and control_dt is None:
             raise ValueError(f"control_dt [s] is needed for the {name!r} profile: its delay is "
                              f"{n_delay} control period{'s' if n_delay > 1 else ''}")
-        delay = 0.0
+        delay, dt = 0.0, None
         if n_delay:
-            delay = n_delay * check.real("control_dt", control_dt, low=0.0, unit="s")
+            dt = check.real("control_dt", control_dt, low=0.0, unit="s")
+            delay = n_delay * dt
         bits = p["encoder_bits"]
         return cls(torque_rate_limit=p["torque_rate_limit"],
                    encoder_resolution=0.0 if bits is None else encoder_resolution(bits),
-                   sensor_noise=tuple(p["sensor_noise"]), delay=delay, noise_seed=noise_seed)
+                   sensor_noise=tuple(p["sensor_noise"]), delay=delay, noise_seed=noise_seed,
+                   profile=name, profile_control_dt=dt)
 
     @classmethod
     def resolve(cls, spec, control_dt: float | None = None) -> Deployment:
@@ -228,14 +246,17 @@ class Deployment:
                              f"or a Deployment, got {type(spec).__name__}")
         fields = dict(spec)
         profile = fields.pop("profile", None)
-        unknown = sorted(set(fields) - set(cls.__dataclass_fields__))
+        unknown = sorted(set(fields) - set(CONDITION_FIELDS))
         if unknown:
             raise ValueError(f"deployment keys must be among "
-                             f"{['profile', *sorted(cls.__dataclass_fields__)]}, got {unknown}")
+                             f"{['profile', *sorted(CONDITION_FIELDS)]}, got {unknown}")
         if profile is None:
             return cls(**fields)
         base = cls.from_profile(profile, control_dt, fields.pop("noise_seed", 0))
-        return cls(**{**base.to_dict(), "sensor_noise": base.sensor_noise, **fields})
+        # a replaced delay is the user's, in seconds: the profile's period no longer applies
+        dt = None if "delay" in fields else base.profile_control_dt
+        return cls(**{**base.to_dict(), "sensor_noise": base.sensor_noise, **fields,
+                      "profile": profile, "profile_control_dt": dt})
 
     def env_kwargs(self) -> dict:
         """The conditions as keyword arguments of ``TwoLinkArm-v0`` (the env draws its noise
@@ -281,11 +302,37 @@ class Deployment:
             return np.zeros((0, 4))
         return np.random.default_rng(self.noise_seed).standard_normal((n_samples, 4))
 
+    def check_period(self, control_dt: float) -> None:
+        """Refuse a run at a period other than the one a profile's delay was counted in.
+
+        Parameters
+        ----------
+        control_dt : float
+            the control period [s] of the run
+
+        Raises
+        ------
+        ValueError
+            the conditions come from a profile with a delay made at another ``control_dt``
+        """
+        pdt = self.profile_control_dt
+        if pdt is not None and abs(control_dt - pdt) > 1e-9 * pdt:
+            raise ValueError(
+                f"deployment: the {self.profile!r} profile was made at control_dt={pdt:g} s "
+                f"(a delay of {self.delay / pdt:.0f} period(s)) but the run is at "
+                f"control_dt={control_dt:g} s; make it with Deployment.from_profile("
+                f"{self.profile!r}, control_dt={control_dt:g})")
+
     def to_dict(self) -> dict:
-        d = asdict(self)
+        """The conditions as a JSON-ready dict (``profile`` is a label, left out)."""
+        d = {k: getattr(self, k) for k in CONDITION_FIELDS}
         d["sensor_noise"] = list(self.sensor_noise)
         return d
 
+
+#: The fields that are conditions (what `to_dict` records and a dict may give).
+CONDITION_FIELDS = ("torque_rate_limit", "encoder_resolution", "sensor_noise", "delay",
+                    "noise_seed")
 
 #: The paper's conditions: nothing between the plant and the controller.
 IDEAL = Deployment()

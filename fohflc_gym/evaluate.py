@@ -26,7 +26,7 @@ finite `fohflc_gym.metrics.divergence_penalty`.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import cast
+from typing import Any, cast
 
 import numba
 import numpy as np
@@ -146,12 +146,42 @@ class EvalResult:
     config: dict = field(default_factory=dict)
     effort: float = float("nan")
     torque_variation: float = float("nan")
+    #: the env episode itself (`fohflc_gym.episode.Episode`), for a ``predict`` policy run
+    #: with ``return_series``; None for a compiled kind
+    episode: Any = None
 
     def to_dict(self) -> dict:
+        """The scalar results as a JSON-ready dict (no series, no config)."""
         return {"iae": [float(v) for v in self.iae], "cof": self.cof, "diverged": self.diverged,
                 "t_end": self.t_end, "peak_torque": [float(v) for v in self.peak_torque],
                 "limit_reached": self.limit_reached, "effort": self.effort,
                 "torque_variation": self.torque_variation}
+
+    def row(self, scenario: str) -> dict:
+        """The one result row of an episode, as every table and study records it.
+
+        Parameters
+        ----------
+        scenario : str
+            the scenario's name (the row's first column)
+
+        Returns
+        -------
+        dict
+            the fields of `ROW_FIELDS`: ``scenario``, ``iae1``, ``iae2`` [rad s], ``cof``,
+            ``peak_torque1``, ``peak_torque2`` [N m], ``effort`` [N^2 m^2 s],
+            ``torque_variation`` [N m] and ``diverged``, as Python floats and a bool
+        """
+        return {"scenario": scenario, "iae1": float(self.iae[0]), "iae2": float(self.iae[1]),
+                "cof": float(self.cof), "peak_torque1": float(self.peak_torque[0]),
+                "peak_torque2": float(self.peak_torque[1]), "effort": float(self.effort),
+                "torque_variation": float(self.torque_variation),
+                "diverged": bool(self.diverged)}
+
+
+#: The columns of a result row (`EvalResult.row`), in order.
+ROW_FIELDS = ("scenario", "iae1", "iae2", "cof", "peak_torque1", "peak_torque2", "effort",
+              "torque_variation", "diverged")
 
 
 @dataclass(frozen=True)
@@ -201,6 +231,8 @@ def _conditions(scenario, timing, control_dt, sim_dt, torque_limit, weights, x0,
         raise ValueError("deployment conditions (torque_rate_limit, encoder_resolution, "
                          "sensor_noise, delay) need timing='sampled' with a control_dt: in "
                          "continuous timing the controller has no samples to apply them to")
+    if code == SAMPLED:
+        dep.check_period(cdt)
     return _Conditions(
         sc, timing, code, cdt, n_sub, check.torque_limit(torque_limit), check.weights(weights),
         x0, bool(return_series), stride,
@@ -404,7 +436,7 @@ def _evaluate_policy(policy: Policy, scenario, timing, control_dt, kwargs) -> Ev
     if unknown:
         raise ValueError(f"evaluate of a {type(policy).__name__} takes {list(POLICY_KEYWORDS)},"
                          f" got {sorted(unknown)}")
-    cdt = control_dt if control_dt is not None else getattr(policy, "control_dt", None)
+    cdt = _policy_period(policy, control_dt)
     if cdt is None:
         raise ValueError(f"control_dt is needed: {type(policy).__name__} records none")
     limit = kwargs.get("torque_limit", getattr(policy, "torque_limit", DEFAULT_TORQUE_LIMIT))
@@ -433,7 +465,26 @@ def _evaluate_policy(policy: Policy, scenario, timing, control_dt, kwargs) -> Ev
         limit_reached=bool(np.any(peak >= c.torque_limit * (1.0 - LIMIT_RTOL))),
         t=ep.t if c.return_series else None, e=ep.e if c.return_series else None,
         tau=ep.tau if c.return_series else None, config=cfg,
-        effort=float(ep.info["effort"]), torque_variation=float(ep.info["torque_variation"]))
+        effort=float(ep.info["effort"]), torque_variation=float(ep.info["torque_variation"]),
+        episode=ep if c.return_series else None)
+
+
+def _policy_period(policy, control_dt: float | None) -> float | None:
+    """The period a policy runs at: its own ``control_dt``; one given beside it must agree.
+
+    A policy is designed (discretised, trained) for its own period, so running it at another
+    would be a silent re-discretisation; ``None`` for a policy that records none and no
+    ``control_dt`` given.
+    """
+    own = getattr(policy, "control_dt", None)
+    if control_dt is None:
+        return own
+    cdt = check.real("control_dt", control_dt, low=0.0, unit="s")
+    if own is not None and abs(cdt - own) > 1e-9 * own:
+        raise ValueError(f"control_dt={cdt:g} s differs from the {type(policy).__name__}'s own "
+                         f"control_dt={own:g} s: build the policy for that period (or leave "
+                         "control_dt out to run it at its own)")
+    return cdt
 
 
 def _pack_all(spec, params: list, options: OperatorOptions, c: _Conditions) -> list[Packed]:
@@ -468,7 +519,11 @@ def evaluate(controller: Policy, scenario="nominal", timing: str = "continuous",
 
     Takes the same keywords as `evaluate_batch` (but ``template``); the controller's own
     parameters (all of them: a model-based controller's designer's model too) and operator
-    options are used, and its torque limit unless ``torque_limit`` is given. A policy's limit
+    options are used, and its torque limit unless ``torque_limit`` is given. In ``sampled``
+    timing it runs at its own ``control_dt`` (the period its operators were discretised for);
+    a ``control_dt`` given beside it must equal that one, and a ``deployment`` made from a
+    profile must have been made at that period (`Deployment.check_period`): either mismatch
+    is a ``ValueError``, not a silent re-discretisation. A policy's limit
     defaults to ``DEFAULT_TORQUE_LIMIT`` (20 N m, the env's action bound), so a policy scores
     the same here (``timing="sampled"``) as stepped through ``TwoLinkArm-v0``; build it with
     ``torque_limit=np.inf``, or pass that here, for the unlimited actuator.
@@ -490,6 +545,8 @@ def evaluate(controller: Policy, scenario="nominal", timing: str = "continuous",
                          f"{type(controller).__name__}")
     spec = get_kind(controller.kind)
     spec.check(controller.params)
+    if check.timing(timing) == "sampled":
+        control_dt = _policy_period(controller, control_dt)
     kw = {"sim_dt": None, "torque_limit": getattr(controller, "torque_limit",
                                                   DEFAULT_TORQUE_LIMIT),
           "weights": (1.0, 1.0), "x0": None, "return_series": False, "series_dt": None,

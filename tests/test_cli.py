@@ -135,8 +135,32 @@ def test_rl_commands_without_the_rl_extra_fail_in_one_line(monkeypatch, capsys, 
     monkeypatch.setattr(importlib.util, "find_spec",
                         lambda name, *a: None if name == "torch" else real(name, *a))
     for argv in (["train-rl", "--algo", "sac", "--out", str(tmp_path / "t")],
-                 ["evaluate", "--policy", "pid", "--out", str(tmp_path / "e")]):
+                 ["evaluate", "--policy", "pid", "sac", "--out", str(tmp_path / "e")]):
         assert main(argv) == 2
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and 'pip install -e ".[rl]"' in err, err
     assert not any(tmp_path.iterdir())
+
+
+def test_evaluate_of_classical_controllers_needs_no_rl_library(tmp_path):
+    """`fohflc evaluate --policy pid` in a process where torch, SB3 and the Zoo cannot be
+    imported (the rl extra absent): classical evaluation lives in `agents.evaluation`."""
+    import subprocess
+    import sys
+
+    code = (
+        "import importlib.abc, importlib.util, sys\n"
+        "RL = ('torch', 'stable_baselines3', 'rl_zoo3', 'tensorboard')\n"
+        "class Block(importlib.abc.MetaPathFinder):\n"
+        "    def find_spec(self, name, path=None, target=None):\n"
+        "        if name.split('.')[0] in RL:\n"
+        "            raise ImportError('blocked ' + name)\n"
+        "sys.meta_path.insert(0, Block())\n"
+        "real = importlib.util.find_spec\n"
+        "importlib.util.find_spec = lambda n, *a: None if n.split('.')[0] in RL else real(n, *a)\n"
+        "from fohflc.cli import main\n"
+        f"sys.exit(main(['evaluate', '--policy', 'pid', '--scenarios', 'nominal', '--plots', "
+        f"'none', '--no-reference', '--no-progress-bar', '--out', {str(tmp_path / 'e')!r}]))\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert (tmp_path / "e" / "comparison.md").exists()

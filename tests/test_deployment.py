@@ -161,9 +161,11 @@ def test_bad_uses_are_refused_before_any_work():
     with pytest.raises(ValueError, match="need timing='sampled'"):
         evaluate(PID(), "nominal", deployment={"delay": 1e-3})
     with pytest.raises(ValueError, match="deployment keys must be among"):
-        evaluate(PID(), "nominal", timing="sampled", control_dt=DT, deployment={"lag": 1})
+        evaluate(PID(control_dt=DT), "nominal", timing="sampled", control_dt=DT,
+                 deployment={"lag": 1})
     with pytest.raises(ValueError, match="delay must be a whole multiple"):
-        evaluate(PID(), "nominal", timing="sampled", control_dt=DT, deployment={"delay": 1e-4})
+        evaluate(PID(control_dt=DT), "nominal", timing="sampled", control_dt=DT,
+                 deployment={"delay": 1e-4})
 
 
 def test_tuning_objective_runs_the_conditions():

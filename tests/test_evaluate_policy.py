@@ -48,3 +48,56 @@ def test_a_predict_policy_is_refused_in_continuous_timing_and_unknown_keywords()
         evaluate(OnlyPredict(PID(control_dt=DT)), "nominal", timing="sampled", x0=[0, 0, 0, 0])
     with pytest.raises(ValueError, match="or any policy with SB3's predict"):
         evaluate(object(), "nominal")
+
+
+# -- the policy's own period (every kind of policy runs at the period it was built for) ----------
+
+def test_a_compiled_policy_runs_at_its_own_control_dt():
+    """`evaluate(policy, timing="sampled")` used to run a compiled kind at the scenario's
+    sim_dt (1e-4 s) whatever the policy's control_dt; now it is the policy's own."""
+    sc = short_scenario(0.3)
+    pid = PID(control_dt=DT)
+    own = evaluate(pid, sc, timing="sampled")
+    assert own.config["control_dt"] == DT
+    given = evaluate(pid, sc, timing="sampled", control_dt=DT)
+    assert own.cof == given.cof
+    # and an env episode of the same policy at its period scores the same
+    assert evaluate(OnlyPredict(pid), sc, timing="sampled").cof == pytest.approx(own.cof,
+                                                                                rel=1e-12)
+
+
+def test_a_period_beside_the_policy_that_differs_is_an_error():
+    sc = short_scenario(0.2)
+    with pytest.raises(ValueError, match=r"control_dt=0\.0001 s differs from the PID's own "
+                                         r"control_dt=0\.001 s"):
+        evaluate(PID(control_dt=DT), sc, timing="sampled", control_dt=1e-4)
+    with pytest.raises(ValueError, match="differs from the OnlyPredict's own"):
+        evaluate(OnlyPredict(PID(control_dt=DT)), sc, timing="sampled", control_dt=1e-2)
+
+
+def test_the_readme_route_runs_at_the_profile_period_with_a_one_period_delay():
+    """The README's route: a profile made at 1e-3 s, then evaluate with deployment=."""
+    from fohflc_gym.deployment import Deployment
+
+    sc = short_scenario(0.3)
+    dep = Deployment.from_profile("industrial", control_dt=DT, noise_seed=3)
+    res = evaluate(PID(control_dt=DT), sc, timing="sampled", deployment=dep)
+    assert res.config["control_dt"] == DT
+    assert res.config["deployment"]["delay"] == DT  # one period, not ten
+    # a policy at another period with that profile: refused, naming the profile and both
+    with pytest.raises(ValueError, match=r"'industrial' profile was made at "
+                                         r"control_dt=0\.001 s.*control_dt=0\.0001 s"):
+        evaluate(PID(), sc, timing="sampled", deployment=dep)
+
+
+def test_the_profile_is_a_label_outside_equality_and_records():
+    from fohflc_gym.deployment import Deployment
+
+    dep = Deployment.from_profile("industrial", control_dt=DT)
+    assert dep.profile == "industrial" and dep.profile_control_dt == DT
+    assert "profile" not in dep.to_dict() and "profile_control_dt" not in dep.to_dict()
+    assert Deployment(**dep.to_dict()) == dep  # recorded configs still compare equal
+    over = Deployment.resolve({"profile": "industrial", "delay": 0.0}, DT)
+    assert over.profile == "industrial" and over.profile_control_dt is None
+    with pytest.raises(ValueError, match="deployment keys must be among"):
+        Deployment.coerce({"profile": "industrial"})

@@ -14,7 +14,8 @@ Modules: `agents.rl.config` (the hyperparameters, RL Baselines3 Zoo files), `age
 `agents.rl.vec_env.make_vec_env`, the env any SB3 algorithm trains on, with
 `agents.rl.features.asinh_policy_kwargs`, the observation map inside the policy),
 `agents.rl.train`, `agents.rl.policies` (loading models safely, classical policies
-with tuned gains), `agents.rl.evaluation` (tables, comparison, plots),
+with tuned gains), `agents.evaluation` (tables, comparison, plots; classical policies need
+no RL library there),
 `agents.rl.tuning` (classical gains at the agents' ``control_dt``); the commands
 ``fohflc train-rl`` and ``fohflc evaluate`` are in the front end, `fohflc.rl`. Needs the
 ``rl`` extra (stable-baselines3, torch, pyyaml, rl_zoo3; tensorboard optional). Zips written by
@@ -37,8 +38,8 @@ _EXPORTS = {
     "ResidualVecEnv": "agents.rl.vec_env",
     "load_learned": "agents.rl.policies",
     "LearnedPolicy": "agents.rl.policies",
-    "classical_policy": "agents.rl.policies",
-    "evaluate_policies": "agents.rl.evaluation",
+    "classical_policy": "agents.gains",
+    "evaluate_policies": "agents.evaluation",
     "tune_classical": "agents.rl.tuning",
 }
 

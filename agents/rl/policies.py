@@ -39,7 +39,9 @@ import numpy as np
 
 from agents import POLICIES
 from agents.gains import (  # noqa: F401  (read_gains ... stay importable from here)
+    DEFAULT_AGENT_CONTROL_DT,
     MODELS_DIR,
+    classical_policy,
     policy_from_gains,
     read_gains,
     read_options,
@@ -53,45 +55,16 @@ from agents.rl.record import (  # noqa: F401  (their owner; importable from here
     write_meta,
 )
 from fohflc_gym import validation as check
-from fohflc_gym.control import get_kind
 from fohflc_gym.engine import OBS_DIM
 from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
 
 if TYPE_CHECKING:
     from agents.rl.mlp import Float64Policy
 
-DEFAULT_AGENT_CONTROL_DT = 0.01
-
 #: Trained policies shipped with the package: name -> file in ``agents/models/``.
 SHIPPED = {"sac": "sac.zip", "ppo": "ppo.zip", "residual-sac": "residual_sac.zip"}
 #: Classical gains tuned at the agents' control_dt: kind -> file in ``agents/models/``.
 TUNED_GAINS = {kind: f"{kind}_tuned_dt{DEFAULT_AGENT_CONTROL_DT:g}.json" for kind in POLICIES}
-
-
-def classical_policy(kind: str, control_dt: float | None,
-                     gains: str | Path | dict[str, float] = "tuned",
-                     torque_limit: float = DEFAULT_TORQUE_LIMIT):
-    """A classical policy of ``kind`` for the comparison (`agents.gains.policy_from_gains`).
-
-    Parameters
-    ----------
-    kind
-        a registered controller kind (``"fohflc"``, ``"iohflc"``, ``"pid"``, ...)
-    control_dt
-        its sample period [s]; None for one meant for ``continuous`` timing
-    gains
-        ``"tuned"`` (the shipped gains tuned at ``control_dt``), ``"paper"`` (Table 4;
-        the kind's default where the paper gives none, e.g. PID's hand-set gains), a gains JSON
-        file or a ``{name: value}`` mapping
-    torque_limit
-        output clip [N m]
-    """
-    if kind not in POLICIES:
-        raise ValueError(f"unknown classical controller {kind!r}; one of {list(POLICIES)}")
-    spec = get_kind(kind)
-    if isinstance(gains, str) and gains == "paper" and spec.paper_params is None:
-        gains = "default"
-    return policy_from_gains(spec, gains, control_dt, torque_limit)
 
 
 # -- model files -------------------------------------------------------------------------------
