@@ -172,16 +172,45 @@ class EvalResult:
             ``peak_torque1``, ``peak_torque2`` [N m], ``effort`` [N^2 m^2 s],
             ``torque_variation`` [N m] and ``diverged``, as Python floats and a bool
         """
-        return {"scenario": scenario, "iae1": float(self.iae[0]), "iae2": float(self.iae[1]),
-                "cof": float(self.cof), "peak_torque1": float(self.peak_torque[0]),
-                "peak_torque2": float(self.peak_torque[1]), "effort": float(self.effort),
-                "torque_variation": float(self.torque_variation),
-                "diverged": bool(self.diverged)}
+        return result_row(scenario, self.iae, self.cof, self.peak_torque, self.effort,
+                          self.torque_variation, self.diverged)
 
 
-#: The columns of a result row (`EvalResult.row`), in order.
+#: The columns of a result row (`result_row`, `EvalResult.row`), in order.
 ROW_FIELDS = ("scenario", "iae1", "iae2", "cof", "peak_torque1", "peak_torque2", "effort",
               "torque_variation", "diverged")
+
+
+def result_row(scenario: str, iae, cof: float, peak_torque, effort: float = float("nan"),
+               torque_variation: float = float("nan"), diverged: bool = False) -> dict:
+    """The one result row of an episode (`ROW_FIELDS`), whoever ran it.
+
+    Parameters
+    ----------
+    scenario : str
+        the scenario's name
+    iae : (2,) array_like
+        IAE per link [rad s]
+    cof : float
+        the COF (eq. 13) or the divergence penalty
+    peak_torque : (2,) array_like
+        peak absolute torque per link [N m]
+    effort : float
+        ``int (tau1^2 + tau2^2) dt`` [N^2 m^2 s] (NaN: not measured)
+    torque_variation : float
+        total variation of the torque over both links [N m] (NaN: not measured)
+    diverged : bool
+        the run diverged
+
+    Returns
+    -------
+    dict
+        the fields of `ROW_FIELDS`, as Python floats and a bool
+    """
+    return {"scenario": scenario, "iae1": float(iae[0]), "iae2": float(iae[1]),
+            "cof": float(cof), "peak_torque1": float(peak_torque[0]),
+            "peak_torque2": float(peak_torque[1]), "effort": float(effort),
+            "torque_variation": float(torque_variation), "diverged": bool(diverged)}
 
 
 @dataclass(frozen=True)

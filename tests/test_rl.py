@@ -693,3 +693,25 @@ def test_the_hyperparameters_source_in_records_is_never_an_absolute_path(tmp_pat
     for algo, residual in (("ppo", False), ("sac", True), ("td3", False)):
         src = load_hyperparams(algo, residual=residual).source
         assert src.startswith(f"agents/hyperparams/{algo}.yml[") and "/work" not in src
+
+
+def test_train_rl_in_process_records_its_own_command(monkeypatch, tmp_path):
+    """`fohflc.cli.main([...])` in a process started for something else (a notebook, a
+    test runner) records the command it was given, not the process's sys.argv."""
+    import agents.rl.train as train_mod
+    from fohflc.cli import main
+
+    seen = {}
+
+    class Stop(Exception):
+        pass
+
+    def fake_train(*args, **kwargs):
+        seen["command"] = kwargs["command"]
+        raise Stop
+
+    monkeypatch.setattr(train_mod, "train", fake_train)
+    monkeypatch.setattr(sys, "argv", ["jupyter-notebook", "--port", "8888"])
+    with pytest.raises(Stop):
+        main(["train-rl", "--algo", "sac", "--timesteps", "100", "--out", str(tmp_path / "r")])
+    assert seen["command"].startswith("fohflc train-rl --algo sac --timesteps 100"), seen

@@ -163,15 +163,8 @@ def evaluate_gains(kind: str, x: np.ndarray, period: float | None, noise_seed: i
             r = evaluate_batch(kind, x[None, :], sc, "sampled", period,
                                options or DEFAULT_OPTIONS, torque_limit=DEFAULT_TORQUE_LIMIT,
                                deployment=deployment_for(cfg["profile"], period, noise_seed))[0]
-        rows.append(_row(name, r.iae, r.cof, r.peak_torque, r.effort, r.torque_variation,
-                         r.diverged))
+        rows.append(r.row(name))
     return rows
-
-
-def _row(name, iae, cof, peak, effort, tv, diverged) -> dict:
-    return {"scenario": name, "iae1": float(iae[0]), "iae2": float(iae[1]), "cof": float(cof),
-            "peak_torque1": float(peak[0]), "peak_torque2": float(peak[1]),
-            "effort": float(effort), "torque_variation": float(tv), "diverged": bool(diverged)}
 
 
 def _cell_config(kind: str, period: float | None, seed: int, cfg: dict) -> dict:
@@ -257,27 +250,13 @@ def run_learned(name: str, seed: int, cfg: dict, out: Path, model: str | None = 
 
 
 def _learned_rows(pol, dep, cfg: dict, scenarios: list[str]) -> list[dict]:
-    import gymnasium as gym
+    from fohflc_gym.evaluate import evaluate
 
-    import fohflc_gym  # noqa: F401
-    from agents.rl.config import ENV_ID
-    from fohflc_gym.episode import rollout
-
-    kw = {"torque_rate_limit": dep.torque_rate_limit,
-          "encoder_resolution": dep.encoder_resolution, "sensor_noise": dep.sensor_noise,
-          "delay": dep.delay}
-    rows = []
-    for sc_name in scenarios:
-        env = gym.make(ENV_ID, scenario=_scenario(sc_name, cfg["duration"]),
-                       control_dt=LEARNED_DT, torque_limit=DEFAULT_TORQUE_LIMIT, **kw)
-        try:
-            ep = rollout(pol, env, seed=dep.noise_seed)
-        finally:
-            env.close()
-        # effort and torque variation are the env's own (its info, episode so far)
-        rows.append(_row(sc_name, ep.info["iae"], ep.info["cof"], np.abs(ep.tau[:-1]).max(axis=0),
-                         ep.info["effort"], ep.info["torque_variation"], ep.diverged))
-    return rows
+    # one env episode per scenario, reset with the deployment's noise seed (`evaluate`)
+    return [evaluate(pol, _scenario(sc_name, cfg["duration"]), timing="sampled",
+                     control_dt=LEARNED_DT, torque_limit=DEFAULT_TORQUE_LIMIT,
+                     deployment=dep).row(sc_name)
+            for sc_name in scenarios]
 
 
 def learned_conditioning(rec: dict, cfg: dict, out: Path, model: str | None = None) -> dict:
@@ -362,6 +341,7 @@ def conditioning(rec: dict, cfg: dict, out: Path) -> dict:
 def run_nmpc(period: float, seed: int, cfg: dict, out: Path) -> dict:
     """NMPC at ``period`` under the profile's conditions (evaluation noise of ``seed``)."""
     from agents.nmpc import NMPC, evaluate_nmpc
+    from fohflc_gym.evaluate import result_row
     from fohflc_gym.provenance import json_safe, write_json
 
     path = out / "cells" / f"nmpc-{period_label(period)}-noise{seed}.json"
@@ -381,8 +361,8 @@ def run_nmpc(period: float, seed: int, cfg: dict, out: Path) -> dict:
     for sc_name in cfg["scenarios"]:
         r = evaluate_nmpc(pol, _scenario(sc_name, cfg["duration"]), deployment=dep,
                           seed=dep.noise_seed)
-        rows.append(_row(sc_name, r["iae"], r["cof"], r["peak_torque"], r["effort"],
-                         r["torque_variation"], r["diverged"]))
+        rows.append(result_row(sc_name, r["iae"], r["cof"], r["peak_torque"], r["effort"],
+                               r["torque_variation"], r["diverged"]))
         solve.append({"scenario": sc_name, **r["solve_time"]})
     rec = {"config": config, "rows": rows, "solve_time": solve}
     write_json(path, rec)

@@ -29,7 +29,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import math
 import time
 from pathlib import Path
 from typing import Any
@@ -43,7 +42,6 @@ from fohflc.studies.deployment import (
     CONTROLLERS,
     LEARNED,
     LEARNED_DT,
-    _row,
     _scenario,
     parse_budget,
     period_label,
@@ -216,32 +214,24 @@ def _classical_row(kind: str, x, sc, cfg: dict, oracle: bool) -> dict:
     r = evaluate_batch(kind, np.asarray(x, dtype=float)[None, :], sc, cfg["timing"],
                        cfg["control_dt"], DEFAULT_OPTIONS, torque_limit=DEFAULT_TORQUE_LIMIT,
                        template=template)[0]
-    return _row(sc.name, r.iae, r.cof, r.peak_torque, r.effort, r.torque_variation, r.diverged)
+    return r.row(sc.name)
 
 
 def _learned_row(policy, sc, cfg: dict) -> dict:
-    import gymnasium as gym
+    from fohflc_gym.evaluate import evaluate
 
-    import fohflc_gym  # noqa: F401  (registers the env)
-    from agents.rl.config import ENV_ID
-    from fohflc_gym.episode import rollout
-
-    env = gym.make(ENV_ID, scenario=sc, control_dt=cfg["control_dt"],
-                   torque_limit=DEFAULT_TORQUE_LIMIT)
-    try:
-        m = rollout(policy, env, seed=0).metrics()
-    finally:
-        env.close()
-    return _row(sc.name, m["iae"], m["cof"], m["peak_torque"], math.nan, math.nan,
-                m["diverged"])
+    # one env episode reset with seed 0 (ideal sensing: the seed draws nothing)
+    return evaluate(policy, sc, timing="sampled", control_dt=cfg["control_dt"],
+                    torque_limit=DEFAULT_TORQUE_LIMIT).row(sc.name)
 
 
 def _nmpc_row(policy, sc, cfg: dict) -> dict:
     from agents.nmpc import evaluate_nmpc
+    from fohflc_gym.evaluate import result_row
 
     r = evaluate_nmpc(policy, sc)
-    row = _row(sc.name, r["iae"], r["cof"], r["peak_torque"], math.nan, math.nan,
-               r["diverged"])
+    row = result_row(sc.name, r["iae"], r["cof"], r["peak_torque"], r["effort"],
+                     r["torque_variation"], r["diverged"])
     row["nmpc_failures"] = r["failures"]
     row["solve_time_median_s"] = r["solve_time"]["median"]
     return row
