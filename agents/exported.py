@@ -32,7 +32,11 @@ import dataclasses
 import hashlib
 import json
 import math
+import os
+import re
 import shlex
+import shutil
+import tempfile
 import warnings
 from collections.abc import Mapping
 from pathlib import Path
@@ -42,7 +46,14 @@ import numpy as np
 
 from agents.base import ClassicalPolicy, check_period
 from agents.classical import SampledController
-from agents.gains import GAINS_WORDS, policy_from_gains, read_gains, read_options, tuned_gains_path
+from agents.gains import (
+    GAINS_WORDS,
+    MODELS_DIR,
+    policy_from_gains,
+    read_gains,
+    read_options,
+    tuned_gains_path,
+)
 from fohflc_gym import validation as check
 from fohflc_gym.control import ControllerKind, get_kind
 from fohflc_gym.control.kernels import KERNELS
@@ -60,7 +71,8 @@ from fohflc_gym.export import (
     source_name,
 )
 from fohflc_gym.export.codegen import KERNEL_NAMES
-from fohflc_gym.provenance import display_path, provenance, write_json
+from fohflc_gym.export.precision import float_hazard
+from fohflc_gym.provenance import display_path, json_safe, provenance, write_json
 from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
 
 #: The manifest every export folder holds.
@@ -72,12 +84,34 @@ class GainsPeriodWarning(UserWarning):
     """The gains were tuned at another control period than the one exported for."""
 
 
+class FloatPrecisionWarning(UserWarning):
+    """A float export at a control period where float is measured or known to fail."""
+
+
+
 # ---------------------------------------------------------------------------------------------
 # Export
 
 
 def _sha256(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
+
+
+def _manifest_digest(manifest: Mapping[str, Any]) -> str:
+    """SHA-256 of a manifest's content (every field but ``manifest_sha256``) as compact JSON
+    with sorted keys: what `export_policy` records and `verify_export` recomputes."""
+    body = {k: v for k, v in manifest.items() if k != "manifest_sha256"}
+    text = json.dumps(json_safe(body), sort_keys=True, allow_nan=False, separators=(",", ":"))
+    return _sha256(text.encode())
+
+
+def _scratch_folder(out: Path) -> Path:
+    """A hidden temporary folder beside ``out`` (in its nearest existing ancestor, so the
+    finished files are renamed into place on the same file system)."""
+    anchor = out.absolute().parent
+    while not anchor.is_dir():
+        anchor = anchor.parent
+    return Path(tempfile.mkdtemp(prefix=f".{out.name or 'export'}.", suffix=".tmp", dir=anchor))
 
 
 def _tuned_period(path: Path) -> float | None:
@@ -165,7 +199,21 @@ def export_policy(policy: SampledController, out: str | Path, precision: str = "
     Raises
     ------
     ValueError
-        bad precision or name, ``out`` not usable, a policy not sampled
+        bad precision or name, ``out`` not usable, a policy not sampled; a
+        `fohflc_gym.export.CompileError` (a ValueError) if ``build`` and the compiler fails
+
+    Warns
+    -----
+    FloatPrecisionWarning
+        ``precision="float"`` where float is measured to lose more than 1 % of the COF
+        (``docs/results/export/float_vs_double.json``) or where rounding to float makes
+        operator sections marginal or unstable
+
+    Notes
+    -----
+    The files are written into a hidden temporary folder beside ``out`` (and built there
+    with ``build``) and moved into ``out`` only when all of them are done, so a failed
+    call (a compiler error, say) leaves ``out`` as it was and the same call can be repeated.
     """
     if not isinstance(policy, SampledController):
         raise ValueError(f"policy must be a sampled classical policy (agents.POLICIES), got "
@@ -197,14 +245,15 @@ def export_policy(policy: SampledController, out: str | Path, precision: str = "
         opts = options.to_dict()
         opts.setdefault("fo_discretisation", "tustin-oustaloup")
         banner.append("operator options: " + ", ".join(f"{k}={v}" for k, v in opts.items()))
+    if precision == "float":
+        hazard = float_hazard(policy._packed, spec_kind.name,
+                              None if options is None else options.fo_discretisation,
+                              float(policy.control_dt))
+        if hazard is not None:
+            warnings.warn(hazard, FloatPrecisionWarning, stacklevel=2)
     spec = ExportSpec(cname, spec_kind.name, spec_kind.label, policy._packed,
                       float(policy.control_dt), precision, tuple(banner))
     files = generate(spec)
-    out.mkdir(parents=True, exist_ok=True)
-    if overwrite:
-        _clear_previous(out)
-    for fname, text in files.items():
-        (out / fname).write_text(text)
     tag = _sha256("".join(files[k] for k in sorted(files)).encode())
     manifest = {
         "format": MANIFEST_FORMAT,
@@ -219,6 +268,7 @@ def export_policy(policy: SampledController, out: str | Path, precision: str = "
         "header": header_name(cname),
         "source": source_name(cname),
         "source_sha256": tag,
+        "files_sha256": {k: _sha256(files[k].encode()) for k in sorted(files)},
         "gains": {**gains, "params": params},
         "options": None if options is None else options.to_dict(),
         "command": command,
@@ -227,9 +277,21 @@ def export_policy(policy: SampledController, out: str | Path, precision: str = "
                                   "torque_limit": float(policy.torque_limit),
                                   "precision": precision}),
     }
-    write_json(out / MANIFEST, manifest)
-    if build:
-        build_library(out)
+    manifest["manifest_sha256"] = _manifest_digest(manifest)
+    scratch = _scratch_folder(out)
+    try:
+        for fname, text in files.items():
+            (scratch / fname).write_text(text)
+        write_json(scratch / MANIFEST, manifest)
+        if build:
+            build_library(scratch)
+        out.mkdir(parents=True, exist_ok=True)
+        if overwrite:
+            _clear_previous(out)
+        for f in sorted(scratch.iterdir()):
+            os.replace(f, out / f.name)
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
     return out
 
 
@@ -294,7 +356,19 @@ def export_controller(kind: str | ControllerKind, gains: str | Path | Mapping[st
     label = gains if isinstance(gains, str) and gains in GAINS_WORDS else None
     info: dict[str, Any]
     if isinstance(gains, str) and gains == "tuned":
-        gains = tuned_gains_path(spec.name, control_dt)
+        try:
+            gains = tuned_gains_path(spec.name, control_dt)
+        except ValueError:
+            # the shared message advises the RL scripts' flags; this one, export's own
+            shipped = sorted(f.stem.rsplit("_dt", 1)[1] + " s"
+                             for f in MODELS_DIR.glob(f"{spec.name}_tuned_dt*.json"))
+            other = "paper" if spec.paper_params is not None else "default"
+            raise ValueError(
+                f"--gains tuned: no {spec.name} gains tuned at control_dt = {control_dt:g} s "
+                f"ship with the package (shipped: {', '.join(shipped) or 'none'}); tune them "
+                f"with `fohflc tune --controller {spec.name} --timing sampled --control-dt "
+                f"{control_dt:g} --out DIR` and pass --gains DIR/gains.json, or use --gains "
+                f"{other}") from None
     if isinstance(gains, Mapping):
         info = {"source": "a mapping of parameters"}
         label = label or "MAPPING"
@@ -344,7 +418,7 @@ def read_manifest(folder: str | Path) -> dict[str, Any]:
     path = folder / MANIFEST
     if not path.is_file():
         raise ValueError(f"{folder} is not an export folder (no {MANIFEST}); make one with "
-                         "`fohflc export --out DIR`")
+                         "`fohflc export --control-dt DT --out DIR`")
     try:
         m = json.loads(path.read_text())
         if m.get("format") != MANIFEST_FORMAT:
@@ -356,8 +430,137 @@ def read_manifest(folder: str | Path) -> dict[str, Any]:
     return m
 
 
+def _header_facts(text: str, name: str) -> dict[str, Any]:
+    """What a generated header declares about the code it goes with: the arithmetic, the
+    period, the torque limit, the state length and the kind (None where it says nothing)."""
+    up = name.upper()
+    pats = {"precision": rf"^typedef (double|float) fohflc_{name}_real;",
+            "control_dt": rf"^#define FOHFLC_{up}_CONTROL_DT (\S+)",
+            "torque_limit": rf"^#define FOHFLC_{up}_TORQUE_LIMIT (\S+)",
+            "state_len": rf"^#define FOHFLC_{up}_STATE_LEN (\d+)",
+            "kind": r"\(kind '([^']+)', "}
+    facts: dict[str, Any] = {}
+    for key, pat in pats.items():
+        hit = re.search(pat, text, re.M)
+        facts[key] = None if hit is None else hit.group(1)
+    literals = {"INFINITY": math.inf, "-INFINITY": -math.inf, "NAN": math.nan}
+    for key in ("control_dt", "torque_limit"):
+        v = facts[key]
+        if v is not None:
+            facts[key] = literals[v] if v in literals else float(v)
+    if facts["state_len"] is not None:
+        facts["state_len"] = int(facts["state_len"])
+    return facts
+
+
+def _same(field: str, claimed: Any, declared: Any) -> bool:
+    if field in ("control_dt", "torque_limit"):
+        try:
+            return float(claimed) == declared
+        except (TypeError, ValueError):
+            return False
+    if field == "state_len":
+        return isinstance(claimed, int) and not isinstance(claimed, bool) and claimed == declared
+    return bool(claimed == declared)
+
+
+def verify_export(folder: str | Path, rebuild: bool = False) -> dict[str, Any]:
+    """The manifest of an export folder, once the folder is shown to be what was exported.
+
+    Three checks, in this order, each refusing with one line that names the file:
+
+    1. every source against the SHA-256 the manifest records for it (``files_sha256``;
+       manifests written before it record only ``source_sha256``, over header and source
+       together);
+    2. the manifest's run fields -- ``precision``, ``control_dt``, ``torque_limit``,
+       ``state_len``, ``kind`` and the file names, what `CPolicy` acts on -- against what the
+       generated header declares (``typedef ... _real``, ``#define ..._CONTROL_DT`` and so
+       on): the header is covered by step 1, so this ties the manifest to the code that runs,
+       old manifests included;
+    3. the whole manifest against its own ``manifest_sha256`` (the records -- gains, options,
+       command, provenance -- that step 2 does not reach; absent from older manifests).
+
+    These are integrity checks against edits and accidents, not signatures.
+
+    Parameters
+    ----------
+    folder
+        an export folder (``fohflc export --out DIR``)
+    rebuild
+        accept sources and records edited since the export (skip steps 1 and 3): the caller
+        means to build and run the folder as it is now. Step 2 still applies, since `CPolicy`
+        reads the period, precision and limit from the manifest.
+
+    Returns
+    -------
+    dict
+        the manifest
+
+    Raises
+    ------
+    ValueError
+        not an export folder, a source missing or edited, a manifest edited or disagreeing
+        with its header
+    """
+    folder = Path(folder)
+    m = read_manifest(folder)
+    where = display_path(folder / MANIFEST)
+    again = "export again (`fohflc export ... --overwrite`)"
+    for f in (m["header"], m["source"]):
+        if not isinstance(f, str) or Path(f).name != f or not (folder / f).is_file():
+            raise ValueError(f"export folder {display_path(folder)} lacks {f} (named in "
+                             f"{MANIFEST}); {again}")
+    texts = {f: (folder / f).read_text() for f in (m["header"], m["source"])}
+    if not rebuild:
+        per_file = m.get("files_sha256")
+        if isinstance(per_file, Mapping):
+            for f, text in texts.items():
+                if per_file.get(f) != _sha256(text.encode()):
+                    raise ValueError(
+                        f"{display_path(folder / f)}: its SHA-256 differs from the one "
+                        f"{MANIFEST} records (edited after export); {again}, or pass "
+                        "rebuild=True to CPolicy to build and run the edited source")
+        elif "source_sha256" in m:
+            joined = "".join(texts[k] for k in sorted(texts))
+            if m["source_sha256"] != _sha256(joined.encode()):
+                raise ValueError(
+                    f"{display_path(folder / m['header'])} or {m['source']}: their SHA-256 "
+                    f"differs from the one {MANIFEST} records (edited after export); "
+                    f"{again}, or pass rebuild=True to CPolicy to build and run the edited "
+                    "source")
+        else:
+            raise ValueError(f"{where} records no SHA-256 of its sources, so they cannot be "
+                             f"checked; {again}, or pass rebuild=True to CPolicy to build "
+                             "and run them unchecked")
+    name = m["name"]
+    if not isinstance(name, str) or m["header"] != header_name(name) \
+            or m["source"] != source_name(name):
+        raise ValueError(f"{where}: name = {name!r} does not match its files {m['header']}, "
+                         f"{m['source']}; restore {MANIFEST} or {again}")
+    facts = _header_facts(texts[m["header"]], name)
+    claims = {"precision": m["precision"], "control_dt": m["control_dt"],
+              "torque_limit": m.get("torque_limit", facts["torque_limit"]),
+              "state_len": m.get("state_len", facts["state_len"]), "kind": m["kind"]}
+    for field, claimed in claims.items():
+        declared = facts[field]
+        if declared is None:
+            raise ValueError(f"{display_path(folder / m['header'])} declares no {field} (not "
+                             f"a header fohflc export wrote); {again}")
+        if not _same(field, claimed, declared):
+            unit = {"control_dt": " s", "torque_limit": " N m"}.get(field, "")
+            raise ValueError(f"{where}: {field} = {claimed!r}{unit} but {m['header']} (the "
+                             f"code that runs) is for {declared!r}{unit}; restore {MANIFEST} "
+                             f"or {again}")
+    if not rebuild and "manifest_sha256" in m and m["manifest_sha256"] != _manifest_digest(m):
+        raise ValueError(f"{where}: its content differs from the SHA-256 it records "
+                         f"(manifest_sha256; edited after export); restore it or {again}, or "
+                         "pass rebuild=True to CPolicy to use the folder as it is")
+    return m
+
+
 def library_path(folder: str | Path) -> Path:
-    """Where the shared library of an export folder is (or will be) built."""
+    """Where the shared library of an export folder is (or will be) built: its name carries
+    the SHA-256 of the sources as they are now, so an edited source never loads an old build."""
     folder = Path(folder)
     m = read_manifest(folder)
     text = "".join((folder / f).read_text() for f in sorted((m["header"], m["source"])))
@@ -365,13 +568,31 @@ def library_path(folder: str | Path) -> Path:
 
 
 def build_library(folder: str | Path, cc: str | None = None, force: bool = False) -> Path:
-    """Compile the export in ``folder`` into its shared library (unless already built from the
-    same source); CompileError (a ValueError) if there is no compiler or it fails."""
+    """Compile the verified export in ``folder`` into its shared library.
+
+    Parameters
+    ----------
+    folder
+        an export folder
+    cc
+        the C compiler (default ``$CC``, else ``cc``/``gcc``/``clang``)
+    force
+        accept sources edited since the export (`verify_export`'s ``rebuild``) and
+        compile even if the library is already built
+
+    Returns
+    -------
+    Path
+        the library
+
+    Raises
+    ------
+    ValueError
+        the folder fails `verify_export`; a `fohflc_gym.export.CompileError` (a
+        ValueError) if there is no compiler or it fails
+    """
     folder = Path(folder)
-    m = read_manifest(folder)
-    for f in (m["header"], m["source"]):
-        if not (folder / f).is_file():
-            raise ValueError(f"export folder {folder} lacks {f}")
+    m = verify_export(folder, rebuild=force)
     lib = library_path(folder)
     if force or not lib.is_file():
         compile_shared(folder / m["source"], lib, cc=cc)
@@ -381,7 +602,10 @@ def build_library(folder: str | Path, cc: str | None = None, force: bool = False
 class CPolicy(ClassicalPolicy):
     """An exported controller's C code as a policy (SB3's ``predict``).
 
-    Builds the folder's shared library with the system C compiler on first use, loads it with
+    Verifies the folder first (`verify_export`: the sources against their SHA-256, the
+    manifest's period, precision and torque limit against the generated header, the manifest
+    against its own SHA-256) and refuses one that was edited; then builds the folder's shared
+    library with the system C compiler on first use, loads it with
     `ctypes` and runs ``fohflc_<name>_step`` for every observation row, one caller-owned
     state struct per row (allocated here). Like the project's own sampled policies it resets a
     row's state where the observation time is 0 and refuses observations that are not
@@ -394,15 +618,21 @@ class CPolicy(ClassicalPolicy):
         an export folder (``fohflc export --out DIR``)
     cc
         the C compiler (default ``$CC``, else ``cc``/``gcc``/``clang``)
+    rebuild
+        run sources edited since the export: skip the SHA-256 checks and compile the
+        folder as it is now (the manifest must still agree with the header)
 
     Raises
     ------
     ValueError
-        not an export folder; no compiler (and no library built yet)
+        not an export folder; a source or the manifest edited (unless ``rebuild``); the
+        manifest disagreeing with the header; no compiler (and no library built yet)
     """
 
-    def __init__(self, folder: str | Path, cc: str | None = None) -> None:
+    def __init__(self, folder: str | Path, cc: str | None = None,
+                 rebuild: bool = False) -> None:
         self.folder = Path(folder)
+        self.library = build_library(self.folder, cc=cc, force=rebuild)
         self.manifest = read_manifest(self.folder)
         m = self.manifest
         self.name: str = m["name"]
@@ -412,7 +642,6 @@ class CPolicy(ClassicalPolicy):
             raise ValueError(f"{self.folder}: unknown precision {self.precision!r}")
         self.control_dt: float = float(m["control_dt"])
         self.torque_limit: float = float(m.get("torque_limit", DEFAULT_TORQUE_LIMIT))
-        self.library = build_library(self.folder, cc=cc)
         self._lib = ctypes.CDLL(str(self.library.resolve()))
         self._real = ctypes.c_double if self.precision == "double" else ctypes.c_float
         self._dtype = np.float64 if self.precision == "double" else np.float32
@@ -428,6 +657,11 @@ class CPolicy(ClassicalPolicy):
         self._step.restype = None
         size.argtypes, size.restype = [], ctypes.c_size_t
         self.state_size: int = int(size())
+        expected = int(m.get("state_len", self.state_size)) * ctypes.sizeof(self._real)
+        if self.state_size != expected:
+            raise ValueError(f"{display_path(self.library)} was not built from this export "
+                             f"(state of {self.state_size} bytes, the export's is {expected}); "
+                             "delete it, or pass rebuild=True to CPolicy")
         self._words = -(-self.state_size // 8)
         self.reset()
 
@@ -483,6 +717,6 @@ def compiler_available() -> bool:
     return find_compiler() is not None
 
 
-__all__ = ["MANIFEST", "CPolicy", "GainsPeriodWarning", "build_library", "compiler_available",
-           "export_command", "export_controller", "export_policy", "library_path",
-           "read_manifest"]
+__all__ = ["MANIFEST", "CPolicy", "FloatPrecisionWarning", "GainsPeriodWarning", "build_library",
+           "compiler_available", "export_command", "export_controller", "export_policy",
+           "library_path", "read_manifest", "verify_export"]
