@@ -4,10 +4,11 @@
 or a mapping) the way ``fohflc simulate`` does, packs the controller for sampled timing at the
 export's control period and writes ``DIR/fohflc_<name>.h``, ``DIR/fohflc_<name>.c`` (the code
 generator of `fohflc_gym.export`) and ``DIR/export.json`` (what was exported, from which
-gains, by which command). `CPolicy` loads such a folder: it builds the shared library with
-the system C compiler on first use (``-std=c99 -O2 -ffp-contract=off``), loads it through
-`ctypes` and exposes SB3's ``predict``, so the C code runs in ``TwoLinkArm-v0`` like any
-policy::
+gains, by which command, with the SHA-256 of each source and of itself). `CPolicy` loads
+such a folder: it refuses one edited since the export (`verify_export`; ``rebuild=True`` runs
+edited sources on purpose), builds the shared library with the system C compiler on first use
+(``-std=c99 -O2 -ffp-contract=off``), loads it through `ctypes` and exposes SB3's
+``predict``, so the C code runs in ``TwoLinkArm-v0`` like any policy::
 
     import gymnasium as gym
     import fohflc_gym

@@ -3,8 +3,9 @@ of the project's sampled engine (bit for bit in double precision).
 
 Writes ``fohflc_<name>.h``, ``fohflc_<name>.c`` and ``export.json`` into ``--out``; with
 ``--compile`` also the shared library ``agents.exported.CPolicy`` loads (it builds it on first
-use otherwise). Register it with `add_subcommands`; its handler raises
-`ValueError` for bad input, which ``fohflc``'s ``main`` turns into exit code 2.
+use otherwise). The files are moved into ``--out`` only once all are written and built, so a
+failed ``--compile`` leaves ``--out`` as it was. Register it with `add_subcommands`; its handler
+raises `ValueError` for bad input, which ``fohflc``'s ``main`` turns into exit code 2.
 """
 
 from __future__ import annotations

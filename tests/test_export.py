@@ -1,4 +1,4 @@
-"""``fohflc export`` (issue 19): the exported C computes the sampled engine's torques.
+"""``fohflc export``: the exported C computes the sampled engine's torques.
 
 Equality is tested where it is claimed: double precision, the generated module compiled by the
 system C compiler with ``-std=c99 -O2 -ffp-contract=off``, every controller kind (FOHFLC with
