@@ -217,8 +217,7 @@ def resolve(policies: list[str], control_dt: float | None = None, gains: str = "
                          f"({sorted(dts)} s); compare policies of one control_dt at a time")
     if control_dt is None:
         control_dt = learned[0].control_dt if learned else DEFAULT_AGENT_CONTROL_DT
-    if not (np.isfinite(control_dt) and control_dt > 0):
-        raise ValueError(f"control_dt must be > 0 s, got {control_dt!r}")
+    control_dt = check.real("control_dt", control_dt, low=0.0, unit="s")
     for p in learned:
         if not np.isclose(p.torque_limit, torque_limit):
             raise ValueError(f"{p.name} was trained with torque_limit = {p.torque_limit:g} N m, "
@@ -466,13 +465,10 @@ def evaluate_policies(policies: list[str], scenarios: str | list[str] = "all",
     """
     if plots not in PLOTS:
         raise ValueError(f"plots must be one of {PLOTS}, got {plots!r}")
-    if isinstance(torque_limit, bool) or not isinstance(torque_limit, (int, float)) or \
-            not (np.isfinite(torque_limit) and torque_limit > 0):
-        raise ValueError(f"torque_limit must be a finite number > 0 N m, got {torque_limit!r}")
-    if control_dt is not None and (isinstance(control_dt, bool) or
-                                   not isinstance(control_dt, (int, float)) or
-                                   not (np.isfinite(control_dt) and control_dt > 0)):
-        raise ValueError(f"control_dt must be a finite number > 0 s, got {control_dt!r}")
+    # a finite limit: the learned policies' action bound is the env's clip
+    torque_limit = check.real("torque_limit", torque_limit, low=0.0, unit="N m")
+    if control_dt is not None:
+        control_dt = check.real("control_dt", control_dt, low=0.0, unit="s")
     from fohflc_gym.deployment import Deployment
 
     if deployment is not None and not isinstance(deployment, (str, dict, Deployment)):
