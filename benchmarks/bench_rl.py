@@ -120,7 +120,7 @@ def sac_rate(env_id: str, steps: int, seed: int = 0) -> dict:
 
 
 def policy_cofs() -> dict:
-    from agents.rl.evaluation import Entry, run_entry
+    from agents.evaluation import Entry, run_entry
     from agents.rl.policies import SHIPPED, classical_policy, load_learned
 
     out = {}

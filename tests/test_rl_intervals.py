@@ -11,7 +11,7 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
-from agents.rl.evaluation import Entry  # noqa: E402
+from agents.evaluation import Entry  # noqa: E402
 from agents.rl.intervals import (  # noqa: E402
     intervals_markdown,
     pooling,

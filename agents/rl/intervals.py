@@ -1,6 +1,6 @@
 """Intervals across training seeds, for an evaluation given several models of one kind.
 
-When `agents.rl.evaluation.evaluate_policies` compares two or more learned policies that
+When `agents.evaluation.evaluate_policies` compares two or more learned policies that
 are seeds of one training configuration -- the same kind (algorithm, and base controller with
 its gains for a residual agent), the same hyperparameters, env and budget, as their
 fohflc-gym records say (`seed_signature`; the seed, the command and the step at which a
@@ -159,7 +159,7 @@ def seed_intervals(entries, scenarios: list[str], reps: int = stats.REPS,
     Parameters
     ----------
     entries
-        evaluated `agents.rl.evaluation.Entry` objects (rows filled)
+        evaluated `agents.evaluation.Entry` objects (rows filled)
     scenarios
         scenario names, the order of every entry's rows
     reps
