@@ -75,6 +75,7 @@ nav:
       - Modelling assumptions: assumptions.md
       - Scaling out: scaling.md
   - Results:
+      - results/index.md
       - Reproduction of the paper: results/reproduce/report.md
       - Beyond the paper (baselines): results/reproduce/beyond_paper.md
       - Deployment study: results/deployment/README.md
