@@ -19,8 +19,8 @@ pytest.importorskip("stable_baselines3")
 pytest.importorskip("yaml")
 
 import fohflc_gym  # noqa: E402, F401
-from agents.rl.config import ALGOS, ENV_ID, load_hyperparams, parse_section  # noqa: E402
 from agents.evaluation import evaluate_policies, parse_scenarios  # noqa: E402
+from agents.rl.config import ALGOS, ENV_ID, load_hyperparams, parse_section  # noqa: E402
 from agents.rl.policies import (  # noqa: E402
     MODELS_DIR,
     SHIPPED,
