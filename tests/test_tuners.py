@@ -216,8 +216,8 @@ def test_checkpoint_is_plain_json_and_npz_and_refuses_other_problems(tmp_path):
     # (a larger budget extends the finished run: tests/test_extend_budget.py)
     for kw, what in [({"seed": 2}, "seed"), ({"f": rastrigin}, "objective")]:
         args = {"f": sphere, "budget": 300, "seed": 1, **kw}
-        with pytest.raises(ValueError, match=f"checkpoint {ckpt} is from another problem: its "
-                                             f"{what}"):
+        with pytest.raises(ValueError, match=f"checkpoint {ckpt} is from another problem "
+                                             rf"\({what}\)"):
             run("cuckoo", checkpoint=tmp_path, resume=True, **args)
     with pytest.raises(ValueError, match="bounds and scale"):
         tuners.get("cuckoo")().minimize(sphere, BOX * 2, budget=300, seed=1,
@@ -702,3 +702,63 @@ def test_taking_over_a_stale_lock_never_removes_one_taken_meanwhile(tmp_path):
     assert lk._take_over(stale) and not list(tmp_path.iterdir())
     # gone meanwhile: nothing to do
     assert not lk._take_over(stale)
+
+
+def test_objective_returning_minus_inf_is_refused_naming_the_point(tmp_path):
+    # -inf used to become the best value (success=True, fun=-inf) without a word.
+    calls = []
+    broken = [True]
+
+    def f(X):
+        calls.append(len(X))
+        y = sphere(X)
+        if len(calls) == 3 and broken[0]:
+            y[4] = -np.inf
+        return y
+
+    with pytest.raises(ValueError, match=r"returned -inf for the point x = \[.*\(evaluation "
+                                         r"54, batch 2\): values must be > -inf"):
+        run("random", f, 300, seed=1, checkpoint=tmp_path)
+    # the checkpoint holds the two batches before the refused one, and resumes from there
+    meta = json.loads((tmp_path / "checkpoint.json").read_text())
+    assert not meta["finished"] and meta["counters"]["n_evals"] == 50
+    broken[0] = False
+    assert run("random", f, 300, seed=1, checkpoint=tmp_path, resume=True).nfev == 300
+    # +inf and NaN keep their meaning: the worst value
+    def g(X):
+        y = sphere(X)
+        y[X[:, 0] > 6.0] = np.inf
+        y[X[:, 0] < -2.0] = np.nan
+        return y
+
+    with pytest.warns(RuntimeWarning, match="NaN counts as"):
+        res = run("random", g, 300, seed=1)
+    assert np.isfinite(res.fun) and res.n_nan > 0
+
+
+def test_resume_refusal_names_the_differing_key_not_the_dicts(tmp_path):
+    def described(X):
+        return sphere(X)
+
+    # a long description, as the arm's objective records its scenario and conditions
+    described.describe = lambda: {"name": "arm", "weights": list(range(200)),
+                                  "scenario": {"payload": 1.0, "delay": 0.002}}
+    run("cuckoo", described, 300, seed=1, checkpoint=tmp_path)
+    with pytest.raises(ValueError) as info:
+        tuners.get("cuckoo")(pa=0.3).minimize(described, BOX, budget=300, seed=1,
+                                              checkpoint=tmp_path, resume=True)
+    msg = str(info.value)
+    assert "settings.pa 0.25 (checkpoint) vs 0.3 (this run)" in msg and "\n" not in msg
+    assert len(msg) < 300, msg
+
+    def other(X):
+        return sphere(X)
+
+    other.describe = lambda: {"name": "arm", "weights": list(range(200)),
+                              "scenario": {"payload": 2.0, "delay": 0.002}}
+    with pytest.raises(ValueError) as info:
+        tuners.get("cuckoo")().minimize(other, BOX, budget=300, seed=1,
+                                        checkpoint=tmp_path, resume=True)
+    msg = str(info.value)
+    assert "objective.scenario.payload 1.0 (checkpoint) vs 2.0 (this run)" in msg
+    assert "weights" not in msg and len(msg) < 300, msg

@@ -76,3 +76,48 @@ def objective_values(out) -> np.ndarray:
     """
     return real_array("the values returned by the objective f", out,
                       "real numbers (NaN for a failed point)")
+
+
+def short(value, limit: int = 60) -> str:
+    """``repr(value)`` cut to about ``limit`` characters (arrays printed compactly)."""
+    if isinstance(value, np.ndarray):
+        text = np.array2string(value, precision=6, separator=", ", threshold=8)
+    else:
+        text = repr(value)
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+class _Absent:
+    def __repr__(self) -> str:
+        return "absent"
+
+
+_ABSENT = _Absent()
+
+
+def _differing(old, new, path: str) -> list[tuple[str, object, object]]:
+    """The leaves where two JSON-like values differ, as ``(path, old, new)``."""
+    if isinstance(old, dict) and isinstance(new, dict):
+        out: list[tuple[str, object, object]] = []
+        for k in list(old) + [k for k in new if k not in old]:
+            out += _differing(old.get(k, _ABSENT), new.get(k, _ABSENT), f"{path}.{k}")
+        return out
+    if (isinstance(old, list) and isinstance(new, list) and len(old) == len(new)
+            and len(old) > 0):
+        out = []
+        for i, (a, b) in enumerate(zip(old, new, strict=True)):
+            out += _differing(a, b, f"{path}[{i}]")
+        return out
+    return [] if old == new else [(path, old, new)]
+
+
+def difference(old, new, name: str, most: int = 3) -> str:
+    """One line naming where ``old`` (recorded) and ``new`` (this run) differ.
+
+    A checkpoint's settings, space or objective description is a nested dict of up to a few
+    kilobytes; a refusal names the differing keys and both values, cut short, not the dicts.
+    """
+    diffs = _differing(old, new, name) or [(name, old, new)]
+    parts = [f"{p} {short(a)} (checkpoint) vs {short(b)} (this run)" for p, a, b in diffs[:most]]
+    more = f"; and {len(diffs) - most} more" if len(diffs) > most else ""
+    return "; ".join(parts) + more

@@ -500,6 +500,17 @@ class Problem:
             flags.append(isb)
         y = np.concatenate(parts) if len(parts) > 1 else parts[0].copy()
         isb = np.concatenate(flags) if len(flags) > 1 else flags[0].copy()
+        # -inf would be taken as the best and make the tuners' arithmetic NaN (inf - inf); no
+        # cost to minimise reaches it, so it is a broken objective, refused before the batch is
+        # recorded (NaN, a failed point, stays the worst value).
+        low = np.flatnonzero(y == -np.inf)
+        if low.size:
+            i = int(low[0])
+            raise ValueError(
+                f"the objective f returned -inf for the point x = {_checks.short(X[i])} "
+                f"(evaluation {self.n_evals + i}, batch {self.n_batches}"
+                + (f", and {low.size - 1} more in it" if low.size > 1 else "")
+                + "): values must be > -inf (NaN marks a failed point)")
         nan = np.isnan(y)
         if nan.any():
             if self.n_nan == 0:
@@ -804,7 +815,6 @@ class Tuner:
             extending = True
         for key, label in labels.items():
             if stored.get(key) != meta[key]:
-                raise ValueError(f"checkpoint {ckpt.meta_path} is from another problem: its "
-                                 f"{label} {stored.get(key)!r} differs from this run's "
-                                 f"{meta[key]!r}")
+                raise ValueError(f"checkpoint {ckpt.meta_path} is from another problem ({label}): "
+                                 f"{_checks.difference(stored.get(key), meta[key], key)}")
         return extending
