@@ -68,14 +68,25 @@ class StopRequested(StopTuning):
 
 
 def as_seed_sequence(seed) -> np.random.SeedSequence:
-    """The run's `numpy.random.SeedSequence` from ``seed``.
+    """Make the run's `numpy.random.SeedSequence` from ``seed``.
 
     Parameters
     ----------
-    seed
+    seed : None, int or numpy.random.SeedSequence
         ``None`` (fresh entropy, recorded in the result so the run can be repeated), a
         non-negative int, or a `numpy.random.SeedSequence` (e.g. one of
-        ``SeedSequence(k).spawn(n)``)
+        ``SeedSequence(k).spawn(n)``), returned as it is.
+
+    Returns
+    -------
+    numpy.random.SeedSequence
+        The run's seed sequence.
+
+    Raises
+    ------
+    ValueError
+        If ``seed`` is none of these (a `numpy.random.Generator` included: a run records its
+        seed so that it can be resumed).
     """
     if isinstance(seed, np.random.SeedSequence):
         return seed
@@ -107,7 +118,19 @@ def _json_default(o: Any) -> Any:
 
 
 def describe_objective(f: Callable) -> Any:
-    """What a checkpoint records of the objective: ``f.describe()`` if it has one, else its name."""
+    """Describe the objective as a checkpoint records it.
+
+    Parameters
+    ----------
+    f : callable
+        The objective.
+
+    Returns
+    -------
+    object
+        ``f.describe()`` as JSON data if ``f`` has that method, else
+        ``{"callable": "<module>.<qualified name>"}``.
+    """
     if hasattr(f, "describe"):
         return _jsonable(f.describe())
     name = getattr(f, "__qualname__", None) or type(f).__qualname__
@@ -118,7 +141,7 @@ def describe_objective(f: Callable) -> Any:
 class History:
     """Every evaluation of a run, in order.
 
-    Parameters
+    Attributes
     ----------
     x : ndarray, shape (n, d)
         Evaluated points, in the box.
@@ -144,29 +167,61 @@ class History:
     is_bound: np.ndarray = cast(np.ndarray, None)
 
     def __post_init__(self) -> None:
+        """Make ``is_bound`` a bool array (all False if omitted)."""
         if self.is_bound is None:
             self.is_bound = np.zeros(len(self.fun), dtype=bool)
         self.is_bound = np.asarray(self.is_bound, dtype=bool)
 
     def __len__(self) -> int:
+        """Return the number of evaluations."""
         return len(self.fun)
 
     def true_fun(self) -> np.ndarray:
-        """(n,) `fun` with bound values replaced by ``+inf`` (never the best)."""
+        """Return the true values: `fun` with bound values replaced by ``+inf``.
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            The values; a bound value becomes ``+inf``, so it is never the best.
+        """
         return np.where(self.is_bound, np.inf, self.fun)
 
     def best_so_far(self) -> np.ndarray:
-        """(n,) running minimum of the true values (bound values never count)."""
+        """Return the running minimum of the true values (bound values never count).
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            Best true value up to each evaluation.
+        """
         f = self.true_fun()
         return np.minimum.accumulate(f) if len(f) else f
 
     def save(self, path: str | Path) -> None:
+        """Write the history to a compressed ``.npz`` file.
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            The file (numpy adds ``.npz`` if it lacks it).
+        """
         np.savez_compressed(path, x=self.x, fun=self.fun, batch=self.batch, time=self.time,
                             is_bound=self.is_bound)
 
     @classmethod
     def load(cls, path: str | Path) -> History:
-        """Read a saved history (one written before early stopping has no bounds)."""
+        """Read a history written by `save`.
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            The ``.npz`` file.
+
+        Returns
+        -------
+        History
+            The history; one written before early stopping existed gets ``is_bound`` all False.
+        """
         with np.load(path, allow_pickle=False) as z:
             return cls(x=z["x"], fun=z["fun"], batch=z["batch"], time=z["time"],
                        is_bound=(z["is_bound"] if "is_bound" in z.files
@@ -177,38 +232,42 @@ class History:
 class TuneResult:
     """What `Tuner.minimize` returns (names as in `scipy.optimize.OptimizeResult`).
 
-    Parameters
+    Attributes
     ----------
-    x
-        (d,) best point found
-    fun
-        its value
-    nfev
-        objective evaluations made (never more than the budget)
-    nit
-        batches evaluated
-    history
-        every evaluation in order
-    message
-        why the run ended
-    success
-        True if a finite value was found
-    tuner
-        registry name of the tuner
-    settings
-        the tuner's settings
-    seed
-        ``{"entropy", "spawn_key"}`` of the run's SeedSequence
-    budget
-        the budget
-    wall_time
-        wall time of the run [s], summed over resumed sessions, replay excluded
-    eval_time
-        the part of ``wall_time`` spent in the objective [s]
-    n_nan
-        evaluations for which the objective returned NaN
-    executor
-        where the batches ran
+    x : ndarray, shape (d,)
+        Best point found, in the box.
+    fun : float
+        Its value.
+    nfev : int
+        Objective evaluations made (never more than the budget).
+    nit : int
+        Batches evaluated.
+    history : History
+        Every evaluation in order.
+    message : str
+        Why the run ended.
+    success : bool
+        True if a finite value was found.
+    tuner : str
+        Registry name of the tuner.
+    settings : dict
+        The tuner's settings (`Tuner.settings`).
+    seed : dict
+        ``{"entropy", "spawn_key"}`` of the run's SeedSequence.
+    budget : int
+        The budget (objective evaluations).
+    wall_time : float
+        Wall time of the run [s], summed over resumed sessions, replay excluded.
+    eval_time : float
+        The part of ``wall_time`` spent in the objective [s].
+    n_nan : int
+        Evaluations for which the objective returned NaN.
+    executor : str
+        Where the batches ran.
+    early_stop : bool
+        Whether the tuner's bounds were passed on to the objective.
+    extra : dict
+        Further entries a caller adds to `to_dict`.
     """
 
     x: np.ndarray
@@ -230,7 +289,15 @@ class TuneResult:
     extra: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
-        """A JSON-ready summary (the history goes to a file of its own: `History.save`)."""
+        """Summarise the result as JSON data.
+
+        Returns
+        -------
+        dict
+            The fields, times as ``wall_time_s`` and ``eval_time_s``, the count and fraction of
+            bound values and ``extra``; not the history (it goes to a file of its own:
+            `History.save`).
+        """
         return _jsonable({
             "x": self.x.tolist(), "fun": float(self.fun), "nfev": self.nfev, "nit": self.nit,
             "message": self.message, "success": self.success, "tuner": self.tuner,
@@ -247,28 +314,28 @@ class TuneResult:
 class Progress:
     """Passed to the callback after every batch.
 
-    Parameters
+    Attributes
     ----------
-    n_evals
-        evaluations so far
-    budget
-        the budget
-    n_batches
-        batches so far
-    best_x
-        (d,) best point so far, in the box
-    best_fun
-        its value
-    batch_x
-        (k, d) this batch's points
-    batch_fun
-        (k,) their values
-    elapsed
-        wall time of the run so far [s]
-    replayed
-        True while a resumed run replays its checkpoint
-    batch_is_bound
-        (k,) True where a value is only a lower bound (early stopping)
+    n_evals : int
+        Evaluations so far.
+    budget : int
+        The budget (objective evaluations).
+    n_batches : int
+        Batches so far.
+    best_x : ndarray, shape (d,)
+        Best point so far, in the box.
+    best_fun : float
+        Its value.
+    batch_x : ndarray, shape (k, d)
+        This batch's points, in the box.
+    batch_fun : ndarray, shape (k,)
+        Their values.
+    elapsed : float
+        Wall time of the run so far [s].
+    replayed : bool
+        True while a resumed run replays its checkpoint.
+    batch_is_bound : ndarray of bool, shape (k,) or None
+        True where a value is only a lower bound (early stopping).
     """
 
     n_evals: int
@@ -289,19 +356,52 @@ class Problem:
     Made by `Tuner.minimize`; a tuner only reads the attributes below and calls
     `evaluate`.
 
+    Parameters
+    ----------
+    f : callable
+        The batched objective on box points, ``f(X) -> (n,)``.
+    space : tuners.space.Space
+        The box and its scales.
+    budget : int
+        Evaluations allowed in all.
+    rng : numpy.random.Generator
+        The run's generator.
+    runner : tuners.executors.BatchRunner
+        Where the batches run.
+    tuner_name : str
+        The tuner's name, for errors.
+    callback : callable, optional
+        Called with a `Progress` after every batch; a true return value stops the run.
+    checkpoint : tuners.checkpoint.Checkpoint, optional
+        Where the run is saved after every batch.
+    meta : dict, optional
+        What identifies the run (tuner, settings, space, seed, ...), saved with it.
+    replay : tuple of (dict, dict of str to ndarray), optional
+        A loaded checkpoint to replay (`tuners.replay.Replay`).
+    early_stop : bool
+        Pass the tuner's bounds on to an objective that supports them.
+    extending : bool
+        The run extends a finished one to a larger budget.
+
     Attributes
     ----------
-    dim
-        dimension d
-    budget
-        evaluations allowed in all
-    rng
-        the run's `numpy.random.Generator` (its only source of randomness)
-    space
-        the `tuners.space.Space` (for tuners that want the real bounds)
-    state
-        arrays a tuner may publish (its population, say); saved in each checkpoint for
-        inspection, never read back (resuming replays instead)
+    dim : int
+        Dimension d.
+    budget : int
+        Evaluations allowed in all.
+    rng : numpy.random.Generator
+        The run's generator (its only source of randomness).
+    space : tuners.space.Space
+        The search space (for tuners that want the real bounds).
+    state : dict of str to ndarray
+        Arrays a tuner may publish (its population, say); saved in each checkpoint for
+        inspection, never read back (resuming replays instead).
+    n_evals : int
+        Evaluations so far.
+    n_batches : int
+        Batches so far.
+    n_nan : int
+        Evaluations so far for which the objective returned NaN.
     """
 
     def __init__(self, f: Callable, space: Space, budget: int, rng: np.random.Generator,
@@ -351,10 +451,12 @@ class Problem:
 
     @property
     def best_fun(self) -> float:
+        """Best true value so far (``inf`` before the first batch)."""
         return float(self._best_fun)
 
     @property
     def replaying(self) -> bool:
+        """Whether the next evaluation is answered from the checkpoint being resumed."""
         return self._replay is not None and self._replay.covers(self.n_evals)
 
     def evaluate(self, U, bound=None) -> np.ndarray:
@@ -440,6 +542,7 @@ class Problem:
     # -- engine ------------------------------------------------------------------------------
     @property
     def elapsed(self) -> float:
+        """Wall time of the run so far [s], summed over resumed sessions."""
         return self._elapsed0 + time.perf_counter() - self._t0
 
     def _X_at(self, i: int) -> np.ndarray:
@@ -539,8 +642,11 @@ class Problem:
 
     def _replayed(self, U: np.ndarray, bnd: np.ndarray) -> tuple[np.ndarray, np.ndarray,
                                                                  np.ndarray, int]:
-        """The recorded values of batch ``U``, and how many rows at its end were evaluated anew
-        (only when extending: the rows a cut last batch lacked)."""
+        """Answer batch ``U`` from the checkpoint.
+
+        Returns the recorded values, and how many rows at its end were evaluated anew (only
+        when extending: the rows a cut last batch lacked).
+        """
         b, a = self.n_batches, self.n_evals
         replay = cast(Replay, self._replay)  # evaluate calls this only while self.replaying
         m = replay.cut_at(b, len(U))
@@ -559,16 +665,37 @@ class Problem:
         self._t0 = time.perf_counter()
 
     def verify_replayed_best(self) -> None:
-        """Re-evaluate the best point if its value came from the checkpoint, not the objective
-        (`tuners.replay.Replay.verify_best`)."""
+        """Re-evaluate the best point if its value came from the checkpoint, not the objective.
+
+        See `tuners.replay.Replay.verify_best`.
+
+        Raises
+        ------
+        ValueError
+            If the re-evaluation fails or gives another value than the recorded one.
+        """
         if self._replay is not None:
             self._replay.verify_best(self._f, self._best, self._best_fun, self._X_at)
 
     def check_replay_done(self) -> None:
+        """Refuse a resumed run that ended before the checkpoint's history did.
+
+        Raises
+        ------
+        ValueError
+            If fewer evaluations were made than the checkpoint records.
+        """
         if self._replay is not None:
             self._replay.check_done(self.n_evals)
 
     def history(self) -> History:
+        """Collect the run's evaluations so far.
+
+        Returns
+        -------
+        History
+            Every evaluation, in order.
+        """
         d = self.dim
         X = np.concatenate(self._X) if self._X else np.zeros((0, d))
         y = np.concatenate(self._y) if self._y else np.zeros(0)
@@ -601,6 +728,13 @@ class Problem:
         cast(Checkpoint, self._ckpt).save(meta, arrays)
 
     def finish(self, message: str) -> None:
+        """Save the checkpoint as finished (nothing without a checkpoint).
+
+        Parameters
+        ----------
+        message : str
+            Why the run ended.
+        """
         if self._ckpt is not None:
             self._save(finished=True, message=message)
 
@@ -612,6 +746,7 @@ class _WithBound:
         self.f = f
 
     def __call__(self, XB: np.ndarray):
+        """Call the objective on ``XB[:, :-1]`` with bounds ``XB[:, -1]``."""
         return self.f(XB[:, :-1], bound=XB[:, -1].copy())
 
 
@@ -639,24 +774,63 @@ class Tuner:
 
         May return early (with a message saying why); `BudgetExhausted` raised by
         ``evaluate`` may simply be left to propagate.
+
+        Parameters
+        ----------
+        problem : Problem
+            The problem to search.
+
+        Returns
+        -------
+        str or None
+            Why the search ended, or None (the budget was spent).
         """
         raise NotImplementedError
 
     def min_budget(self, dim: int) -> int:
-        """Evaluations in the tuner's first batch; a smaller budget is refused."""
+        """Return the evaluations in the tuner's first batch; a smaller budget is refused.
+
+        Parameters
+        ----------
+        dim : int
+            Dimension of the search space.
+
+        Returns
+        -------
+        int
+            Evaluations.
+        """
         return 1
 
     def default_budget(self, dim: int) -> int | None:
-        """The budget used when ``minimize`` is given none (``None``: a budget is required)."""
+        """Return the budget used when ``minimize`` is given none.
+
+        Parameters
+        ----------
+        dim : int
+            Dimension of the search space.
+
+        Returns
+        -------
+        int or None
+            Evaluations, or None: a budget is required.
+        """
         return None
 
     # -- provided ----------------------------------------------------------------------------
     @property
     def tuner_name(self) -> str:
+        """The registry name (`name`), else the class name."""
         return self.name or type(self).__name__
 
     def settings(self) -> dict[str, Any]:
-        """The tuner's settings: its ``__init__`` keywords and their current values."""
+        """Return the tuner's settings: its ``__init__`` keywords and their current values.
+
+        Returns
+        -------
+        dict
+            Setting name to value, as JSON data.
+        """
         out = {}
         for p in inspect.signature(type(self).__init__).parameters.values():
             if p.name == "self" or p.kind in (p.VAR_POSITIONAL, p.VAR_KEYWORD):
@@ -665,6 +839,7 @@ class Tuner:
         return _jsonable(out)
 
     def __repr__(self) -> str:
+        """Show the class and its settings."""
         args = ", ".join(f"{k}={v!r}" for k, v in self.settings().items())
         return f"{type(self).__name__}({args})"
 
@@ -712,6 +887,17 @@ class Tuner:
         Returns
         -------
         TuneResult
+            The best point and its value, the history and how the run was made.
+
+        Raises
+        ------
+        ValueError
+            If an input is not as described above (before any evaluation), a checkpoint folder
+            holds another run or a run without ``resume``, a resumed run does not replay its
+            checkpoint, or the objective returns values that are not real numbers of shape
+            (n,) or ``-inf``.
+        tuners.checkpoint.RunLocked
+            If another process holds the checkpoint's lock.
         """
         space = Space(bounds, scale)
         if not callable(f):

@@ -188,7 +188,8 @@ class Checkpoint:
 
 class RunLocked(ValueError):
     """The run's lock is held by another process (`RunLock`); ``pid``, ``host`` and ``path``
-    name it."""
+    name it.
+    """
 
     def __init__(self, message: str, pid: int, host: str, path: Path) -> None:
         super().__init__(message)

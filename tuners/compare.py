@@ -34,7 +34,8 @@ def run_one(name: str, settings: dict, f: Callable, bounds, scale, budget: int, 
     """One (tuner, seed) run; a module-level function so it can be shipped to a Dask worker.
 
     ``module``: the `tuners.load_module` spec the tuner was loaded from, loaded again
-    where the run executes (a worker process has none of the caller's registrations)."""
+    where the run executes (a worker process has none of the caller's registrations).
+    """
     if module is not None:
         load_module(module)
     tuner = get(name)(**settings)
@@ -103,7 +104,8 @@ class Comparison:
 
     def ecdf(self, n_targets: int = 31) -> dict:
         """Fixed-target view: the targets and, per tuner, the fraction of (seed, target) pairs
-        reached after 10 %, 50 % and 100 % of the budget (`tuners.plots.runtime_ecdf`)."""
+        reached after 10 %, 50 % and 100 % of the budget (`tuners.plots.runtime_ecdf`).
+        """
         from tuners.plots import ecdf_targets, runtime_ecdf
 
         runs = {t: [r.history for r in rs] for t, rs in self.results.items()}
@@ -188,7 +190,8 @@ def a12(a: ArrayLike, b: ArrayLike) -> float:
 
 def a12_magnitude(value: float) -> str:
     """Vargha and Delaney's labels: |A12 - 0.5| < 0.06 negligible, < 0.14 small, < 0.21 medium,
-    else large."""
+    else large.
+    """
     d = abs(value - 0.5)
     return "negligible" if d < 0.06 else "small" if d < 0.14 else "medium" if d < 0.21 \
         else "large"
@@ -209,7 +212,8 @@ def holm(p: ArrayLike) -> list[float]:
 
 def min_mann_whitney_p(n_a: int, n_b: int) -> float:
     """The smallest two-sided p the exact Mann-Whitney U test can give with n_a and n_b runs
-    (complete separation): ``2 / C(n_a + n_b, n_a)``; e.g. 0.1 for 3 against 3."""
+    (complete separation): ``2 / C(n_a + n_b, n_a)``; e.g. 0.1 for 3 against 3.
+    """
     from math import comb
 
     return min(1.0, 2.0 / comb(n_a + n_b, n_a))
@@ -217,7 +221,8 @@ def min_mann_whitney_p(n_a: int, n_b: int) -> float:
 
 def range_coverage(n: int) -> float:
     """The probability that the range [min, max] of ``n`` independent runs covers the median of
-    their distribution: ``1 - 2**(1 - n)`` (any continuous distribution; 0.75 for 3 runs)."""
+    their distribution: ``1 - 2**(1 - n)`` (any continuous distribution; 0.75 for 3 runs).
+    """
     if n < 1:
         raise ValueError(f"n (runs) must be >= 1, got {n!r}")
     return 1.0 - 2.0 ** (1 - n)
@@ -227,7 +232,8 @@ def median_ci_min_runs(confidence: float = 1 - ALPHA) -> int:
     """The fewest runs for which a distribution-free interval of the median at ``confidence``
     fits inside the sample (the range's coverage reaches it): 6 at 95 %. With fewer, any
     honest 95 % interval is wider than the sample's range, and a bootstrap interval, which
-    never leaves the range, claims more than the runs can tell."""
+    never leaves the range, claims more than the runs can tell.
+    """
     n = 1
     while range_coverage(n) < confidence:
         n += 1
@@ -236,7 +242,8 @@ def median_ci_min_runs(confidence: float = 1 - ALPHA) -> int:
 
 def median_ci(values: ArrayLike, seed: int = 0) -> tuple[float, float]:
     """95 % percentile-bootstrap interval of the median (scipy.stats.bootstrap, 9,999
-    resamples, seeded so a report reproduces); ``(v, v)`` when all values are equal."""
+    resamples, seeded so a report reproduces); ``(v, v)`` when all values are equal.
+    """
     from scipy.stats import bootstrap
 
     v = np.asarray(values, dtype=float)
@@ -251,7 +258,8 @@ def friedman(results: Mapping[str, Sequence[TuneResult]]) -> dict | None:
     """Friedman test over >= 3 tuners with seeds as blocks, mean ranks and Nemenyi's critical
     difference (Demsar 2006, JMLR 7): two tuners whose mean ranks differ by less than ``cd``
     are not distinguishable at ALPHA. Blocks pair the runs of one seed, which all tuners start
-    from the same random stream (common random numbers). None with < 3 tuners or < 2 seeds."""
+    from the same random stream (common random numbers). None with < 3 tuners or < 2 seeds.
+    """
     from scipy.stats import friedmanchisquare, rankdata, studentized_range
 
     names = list(results)
@@ -465,7 +473,8 @@ def write_report(cmp: Comparison, out: str | Path, config: dict, value_name: str
     """Write ``compare.json``, ``compare.md``, ``compare.csv``, ``convergence.png``, ``ecdf.png``
     (fixed-target runtime ECDF) and ``leaderboard.json`` (``{"budget", "objective", "tuners":
     {name: {"seeds", "best", "wall_s", ...}}}``, ``objective`` from ``config["objective"]`` or
-    the whole config)."""
+    the whole config).
+    """
     from tuners.plots import plot_convergence, plot_ecdf
 
     out = Path(out)

@@ -68,7 +68,8 @@ def _plugins() -> dict[str, EntryPoint]:
 def available() -> list[str]:
     """Names of all tuners: built-in, the library tuners whose package is installed
     (``cma-es``, ``optuna-tpe``, ``nevergrad``, ``niapy-cuckoo``: the ``[tuners]`` extra),
-    registered with `register`, and entry points."""
+    registered with `register`, and entry points.
+    """
     from tuners.library import LIBRARY, installed
 
     return sorted({*BUILTIN, *(n for n in LIBRARY if installed(n)), *_registered, *_plugins()})
@@ -223,7 +224,8 @@ def load_module(spec: str) -> list[str]:
 
 def display_spec(text: str) -> str:
     """A path (or a ``FILE.py:CLASS`` spec) as a record may hold it: relative to the working
-    directory when inside it, else the file name alone (no machine's absolute paths)."""
+    directory when inside it, else the file name alone (no machine's absolute paths).
+    """
     head, sep, attr = text.rpartition(":") if ":" in text.split("/")[-1] else (text, "", "")
     p = Path(head)
     if p.is_absolute():

@@ -68,7 +68,8 @@ class Replay:
 
     def cut_at(self, batch: int, k: int) -> int | None:
         """Rows recorded of batch ``batch`` if it is the cut last batch of an extended run that
-        the tuner now asks for in full (``k`` rows); else None."""
+        the tuner now asks for in full (``k`` rows); else None.
+        """
         m = int(self.sizes[batch]) if batch < len(self.sizes) else -1
         if self.extending and batch == len(self.sizes) - 1 and 0 < m < k:
             return m

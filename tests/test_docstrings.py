@@ -1,0 +1,94 @@
+"""numpydoc's validation of the public docstrings, package by package.
+
+ruff's pydocstyle rules (``D``, numpy convention; ``ruff check .``) check that docstrings are
+there and well formed; this checks their sections against the signatures: every parameter
+documented with a type, a Returns section where something is returned, and so on. The checks
+and the exclusions are ``[tool.numpydoc_validation]`` in pyproject.toml. Done: ``tuners``. Still
+to do: ``fohflc_gym``, ``agents``, ``fohflc`` (add a package to ``CHECKED`` when it passes, and
+drop its line from ruff's per-file-ignores).
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+validate_docstrings = pytest.importorskip("numpydoc.hooks.validate_docstrings")
+
+ROOT = Path(__file__).resolve().parents[1]
+CHECKED = ["tuners"]
+# A property is documented as an attribute is (numpydoc's own guide): a summary, no Returns;
+# its summary is a noun phrase ("Evaluations left in the budget."), not a verb.
+PROPERTY_EXEMPT = {"RT01", "SS05"}
+
+
+def _is_property(node: ast.AST) -> bool:
+    return isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef) and any(
+        (isinstance(d, ast.Name) and d.id in ("property", "cached_property"))
+        or (isinstance(d, ast.Attribute) and d.attr in ("setter", "cached_property"))
+        for d in node.decorator_list)
+
+
+class _Visitor(validate_docstrings.DocstringVisitor):
+    def _ignore_issue(self, node: ast.AST, check: str) -> bool:
+        if check in PROPERTY_EXEMPT and _is_property(node):
+            return True
+        return super()._ignore_issue(node, check)
+
+
+def findings(package: str, root: Path = ROOT) -> list[str]:
+    config = validate_docstrings.parse_config(root)
+    out = []
+    for path in sorted((root / package).rglob("*.py")):
+        rel = path.relative_to(root).as_posix()
+        visitor = _Visitor(filepath=rel, config=config)
+        visitor.visit(ast.parse(path.read_text(encoding="utf-8")))
+        out += [f"{where} {name}: {check} {text}" for where, name, check, text in
+                visitor.findings]
+    return out
+
+
+@pytest.mark.parametrize("package", CHECKED)
+def test_public_docstrings_pass_numpydoc_validation(package, monkeypatch):
+    monkeypatch.chdir(ROOT)  # the visitor resolves the relative file names it reports
+    found = findings(package)
+    assert not found, f"{len(found)} numpydoc findings:\n" + "\n".join(found)
+
+
+def test_the_checker_finds_a_missing_section(tmp_path, monkeypatch):
+    # The exclusions must not switch everything off: an undocumented parameter of a public
+    # function is found, a private function and a property's missing Returns are not.
+    (tmp_path / "pyproject.toml").write_text((ROOT / "pyproject.toml").read_text())
+    pkg = tmp_path / "pkg"
+    pkg.mkdir()
+    (pkg / "mod.py").write_text('''"""A module."""
+
+
+def public(x):
+    """Double a number.
+
+    Returns
+    -------
+    float
+        Twice ``x``.
+    """
+    return 2 * x
+
+
+def _private(x):
+    return x
+
+
+class Thing:
+    """A thing."""
+
+    @property
+    def size(self):
+        """Its size [m]."""
+        return 1.0
+''')
+    monkeypatch.chdir(tmp_path)
+    found = findings("pkg", tmp_path)
+    assert len(found) == 1 and "mod.public: PR01" in found[0], found
