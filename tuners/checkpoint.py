@@ -47,7 +47,18 @@ ARRAYS = ("U", "X", "fun", "is_bound", "bound", "batch_sizes", "batch_time")
 
 
 def meta_digest(meta: dict[str, Any]) -> str:
-    """SHA-256 of the canonical JSON of ``meta`` without its ``meta_sha256`` key."""
+    """Compute the SHA-256 of the canonical JSON of ``meta`` without its ``meta_sha256`` key.
+
+    Parameters
+    ----------
+    meta : dict
+        A checkpoint's metadata.
+
+    Returns
+    -------
+    str
+        The hexadecimal digest.
+    """
     body = {k: v for k, v in meta.items() if k != "meta_sha256"}
     text = json.dumps(body, sort_keys=True, separators=(",", ":"), allow_nan=True)
     return hashlib.sha256(text.encode()).hexdigest()
@@ -84,8 +95,13 @@ class Checkpoint:
 
     Parameters
     ----------
-    directory
-        the folder (created on the first save)
+    directory : str or os.PathLike
+        The folder (created on the first save).
+
+    Raises
+    ------
+    ValueError
+        If ``directory`` is a file.
     """
 
     def __init__(self, directory: str | os.PathLike) -> None:
@@ -95,13 +111,30 @@ class Checkpoint:
 
     @property
     def meta_path(self) -> Path:
+        """The metadata file, ``<directory>/checkpoint.json``."""
         return self.directory / META_FILE
 
     def exists(self) -> bool:
+        """Tell whether the folder holds a checkpoint.
+
+        Returns
+        -------
+        bool
+            True if its metadata file exists.
+        """
         return self.meta_path.is_file()
 
     def save(self, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
-        """Write ``arrays`` then ``meta`` atomically (see the module docstring for the order)."""
+        """Write ``arrays`` then ``meta`` atomically (see the module docstring for the order).
+
+        Parameters
+        ----------
+        meta : dict
+            The run's metadata (JSON data with ``counters``); the format, the state file and
+            the digests are added.
+        arrays : dict of str to ndarray
+            The run's arrays, written to ``state-<batches>.npz``.
+        """
         self.directory.mkdir(parents=True, exist_ok=True)
         n = int(meta["counters"]["n_batches"])
         npz = self.directory / f"state-{n:06d}.npz"
@@ -124,12 +157,19 @@ class Checkpoint:
     def load(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
         """Read and verify a checkpoint.
 
+        Returns
+        -------
+        meta : dict
+            Its metadata.
+        arrays : dict of str to ndarray
+            Its arrays.
+
         Raises
         ------
         ValueError
-            naming the file, if it is not a checkpoint of this format and
+            Naming the file, if it is not a checkpoint of this format and
             version, lacks a key, does not match its SHA-256 digests, or its arrays do not
-            match its counters
+            match its counters.
         """
         path = self.meta_path
         try:
@@ -187,8 +227,18 @@ class Checkpoint:
 
 
 class RunLocked(ValueError):
-    """The run's lock is held by another process (`RunLock`); ``pid``, ``host`` and ``path``
-    name it.
+    """The run's lock is held by another process (`RunLock`).
+
+    Parameters
+    ----------
+    message : str
+        The error message.
+    pid : int
+        The holder's process id.
+    host : str
+        The holder's host name.
+    path : pathlib.Path
+        The lock file.
     """
 
     def __init__(self, message: str, pid: int, host: str, path: Path) -> None:
@@ -214,8 +264,10 @@ _HELD_GUARD = threading.Lock()
 
 
 class RunLock:
-    """Exclusive claim of one run by one process: the file ``<folder>.lock`` beside the
-    checkpoint folder, holding ``{"pid", "host"}``.
+    """Exclusive claim of one run by one process.
+
+    The claim is the file ``<folder>.lock`` beside the checkpoint folder, holding
+    ``{"pid", "host"}``.
 
     Taking it creates the file exclusively (written whole, then hard-linked into place, so a
     lock is never seen half-written). A lock held by a live process on this host, or by any
@@ -231,10 +283,10 @@ class RunLock:
 
     Parameters
     ----------
-    folder
-        the checkpoint folder the lock guards (need not exist)
-    what
-        how error messages name the run (default: the lock file's path)
+    folder : str or os.PathLike
+        The checkpoint folder the lock guards (need not exist).
+    what : str, optional
+        How error messages name the run (default: the lock file's path).
     """
 
     def __init__(self, folder: str | os.PathLike, what: str | None = None) -> None:
@@ -244,10 +296,12 @@ class RunLock:
         self._held = False
 
     def __enter__(self) -> RunLock:
+        """Take the lock (`acquire`)."""
         self.acquire()
         return self
 
     def __exit__(self, *exc) -> None:
+        """Release the lock (`release`)."""
         self.release()
 
     def _read(self, path: Path) -> tuple[int, str, str | None]:
@@ -264,7 +318,15 @@ class RunLock:
             return -1, "?", text  # unreadable: not one this class wrote
 
     def acquire(self) -> None:
-        """Take the lock, or raise `RunLocked` (see the class docstring)."""
+        """Take the lock (see the class docstring).
+
+        Raises
+        ------
+        RunLocked
+            If another process (or another thread of this one) holds it.
+        ValueError
+            If the lock file cannot be made.
+        """
         pid, host = os.getpid(), socket.gethostname()
         me: dict[str, Any] = {"pid": pid, "host": host}
         with _HELD_GUARD:

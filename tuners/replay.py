@@ -63,12 +63,35 @@ class Replay:
         self.sizes = arrays["batch_sizes"]
 
     def covers(self, n_evals: int) -> bool:
-        """Whether the evaluation after the first ``n_evals`` is still recorded."""
+        """Tell whether the evaluation after the first ``n_evals`` is still recorded.
+
+        Parameters
+        ----------
+        n_evals : int
+            Evaluations made so far.
+
+        Returns
+        -------
+        bool
+            True while the checkpoint answers.
+        """
         return n_evals < self.n_evals
 
     def cut_at(self, batch: int, k: int) -> int | None:
-        """Rows recorded of batch ``batch`` if it is the cut last batch of an extended run that
-        the tuner now asks for in full (``k`` rows); else None.
+        """Find where the cut last batch of an extended run ends.
+
+        Parameters
+        ----------
+        batch : int
+            Index of the batch the tuner asks for.
+        k : int
+            Rows it asks for.
+
+        Returns
+        -------
+        int or None
+            Rows recorded of batch ``batch`` if it is the cut last batch of an extended run
+            that the tuner now asks for in full; else None.
         """
         m = int(self.sizes[batch]) if batch < len(self.sizes) else -1
         if self.extending and batch == len(self.sizes) - 1 and 0 < m < k:
@@ -77,9 +100,31 @@ class Replay:
 
     def recorded(self, batch: int, start: int, U: np.ndarray, bound: np.ndarray,
                  space: Space) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
-        """``(fun, X, is_bound, n_nan)`` recorded for batch ``batch`` (its first evaluation is
-        ``start``), after checking that ``U`` and ``bound`` are what was asked then; ``n_nan``
-        is the NaN count of the run before that batch.
+        """Answer a batch from the checkpoint, after checking it is the recorded one.
+
+        Parameters
+        ----------
+        batch : int
+            Index of the batch.
+        start : int
+            Index of its first evaluation.
+        U : ndarray, shape (k, d)
+            Its unit-cube points, as the tuner asks for them now.
+        bound : ndarray, shape (k,)
+            Its bounds, as the tuner passes them now.
+        space : tuners.space.Space
+            The search space, to check the recorded box points against ``U``.
+
+        Returns
+        -------
+        fun : ndarray, shape (k,)
+            The recorded values.
+        X : ndarray, shape (k, d)
+            The recorded box points.
+        is_bound : ndarray of bool, shape (k,)
+            Where a value is only a bound.
+        n_nan : int
+            The NaN count of the run before that batch.
 
         Raises
         ------
@@ -119,14 +164,41 @@ class Replay:
                 self.arrays["is_bound"][rows].astype(bool), n_nan)
 
     def batch_time(self, batch: int) -> float:
-        """The recorded wall time at the end of batch ``batch`` [s]."""
+        """Return the recorded wall time at the end of a batch.
+
+        Parameters
+        ----------
+        batch : int
+            Index of the batch.
+
+        Returns
+        -------
+        float
+            Wall time since the start of the run [s].
+        """
         return float(self.arrays["batch_time"][batch])
 
     def end(self, rng_state: dict, n_evals: int,
             check_rng: bool = True) -> tuple[dict, float, float]:
-        """The replay is over: ``(generator state, eval_time, elapsed)`` recorded, after
-        checking (``check_rng``) that ``rng_state``, the generator's state now (as JSON reads
-        it back), is the recorded one.
+        """End the replay, after checking the generator's state.
+
+        Parameters
+        ----------
+        rng_state : dict
+            The generator's state now, as JSON reads it back.
+        n_evals : int
+            Evaluations replayed, for the error message.
+        check_rng : bool
+            Check that ``rng_state`` is the recorded one.
+
+        Returns
+        -------
+        rng_state : dict
+            The recorded generator state.
+        eval_time : float
+            The recorded time spent in the objective [s].
+        elapsed : float
+            The recorded wall time of the run [s].
 
         Raises
         ------
@@ -140,19 +212,40 @@ class Replay:
         return self.meta["rng_state"], float(c["eval_time"]), float(c["elapsed"])
 
     def check_done(self, n_evals: int) -> None:
-        """ValueError if the run ended (after ``n_evals``) before the recorded history did."""
+        """Refuse a run that ended before the recorded history did.
+
+        Parameters
+        ----------
+        n_evals : int
+            Evaluations the run made.
+
+        Raises
+        ------
+        ValueError
+            If ``n_evals`` is fewer than the checkpoint records.
+        """
         if n_evals < self.n_evals:
             raise ValueError(f"{self.where} records {self.n_evals} evaluations but this run "
                              f"ended after {n_evals}: it is not the same run")
 
     def verify_best(self, f: Callable, index: int, fun: float, x: Callable[[int], np.ndarray]
                     ) -> None:
-        """Re-evaluate the best point (evaluation ``index``, value ``fun``, its box point
-        ``x(index)``) if its value came from the checkpoint, not the objective ``f``.
+        """Re-evaluate the best point if its value came from the checkpoint, not the objective.
 
         A digest shows that the files are as written, not that what was written is true: an
         edited history re-signed with fresh digests would otherwise report a value nobody
         computed. Costs one evaluation, outside the budget.
+
+        Parameters
+        ----------
+        f : callable
+            The objective.
+        index : int
+            Index of the best evaluation (nothing is done unless it was replayed).
+        fun : float
+            Its value.
+        x : callable
+            ``x(index)`` gives its box point, shape (d,).
 
         Raises
         ------

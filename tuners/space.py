@@ -23,19 +23,19 @@ class Space:
 
     Parameters
     ----------
-    bounds
-        array_like of shape (d, 2), ``bounds[i] = (lower_i, upper_i)`` with
-        ``lower_i < upper_i``, all finite
-    scale
+    bounds : array_like, shape (d, 2)
+        ``bounds[i] = (lower_i, upper_i)`` with ``lower_i < upper_i``, all finite, in the
+        units of the parameter.
+    scale : str or sequence of str or bool
         ``"linear"``, ``"log"``, or a sequence of d of those (``True``/``False`` are
         accepted for log/linear, as in `fohflc_gym.control.base.Layout.log_scale`); a log
-        dimension needs ``lower_i > 0``
+        dimension needs ``lower_i > 0``.
 
     Raises
     ------
     ValueError
-        for reversed, equal or non-finite bounds, bounds that are not real numbers (``str``,
-        ``bool``, ``complex``, ``None``: NumPy would cast them) and for an unknown scale
+        For reversed, equal or non-finite bounds, bounds that are not real numbers (``str``,
+        ``bool``, ``complex``, ``None``: NumPy would cast them) and for an unknown scale.
     """
 
     def __init__(self, bounds, scale: str | Sequence | np.ndarray = "linear") -> None:
@@ -80,18 +80,22 @@ class Space:
 
     @property
     def dim(self) -> int:
+        """Dimension d."""
         return self.bounds.shape[0]
 
     @property
     def lower(self) -> np.ndarray:
+        """Lower bounds, shape (d,)."""
         return self.bounds[:, 0]
 
     @property
     def upper(self) -> np.ndarray:
+        """Upper bounds, shape (d,)."""
         return self.bounds[:, 1]
 
     @property
     def scale(self) -> list[str]:
+        """Scale of each dimension, ``"linear"`` or ``"log"``."""
         return ["log" if v else "linear" for v in self.log]
 
     def from_unit(self, U) -> np.ndarray:
@@ -101,6 +105,16 @@ class Space:
         must never hand the objective a point outside the box. ``10 ** t`` is computed by scalar
         libm calls (`tuners._portable`), so the box point of a cube point has the same bits
         on every CPU.
+
+        Parameters
+        ----------
+        U : array_like, shape (..., d)
+            Points of ``[0, 1]^d``.
+
+        Returns
+        -------
+        ndarray, shape (..., d)
+            The box points.
         """
         U = np.asarray(U, dtype=np.float64)
         t = self._lo + U * (self._hi - self._lo)
@@ -111,22 +125,43 @@ class Space:
         return np.clip(X, self.lower, self.upper)
 
     def to_unit(self, X) -> np.ndarray:
-        """Map points of the box, shape (..., d), into the unit cube (clipped to [0, 1])."""
+        """Map points of the box, shape (..., d), into the unit cube (clipped to [0, 1]).
+
+        Parameters
+        ----------
+        X : array_like, shape (..., d)
+            Points of the box.
+
+        Returns
+        -------
+        ndarray, shape (..., d)
+            The cube points.
+        """
         X = np.asarray(X, dtype=np.float64)
         t = np.where(self.log, _portable.log10(np.where(self.log, np.maximum(X, 1e-300), 1.0)),
                      X)
         return np.clip((t - self._lo) / (self._hi - self._lo), 0.0, 1.0)
 
     def to_dict(self) -> dict:
+        """Describe the space as JSON data.
+
+        Returns
+        -------
+        dict
+            ``{"bounds": [[lower, upper], ...], "scale": [...]}``.
+        """
         return {"bounds": self.bounds.tolist(), "scale": self.scale}
 
     def __eq__(self, other: object) -> bool:
+        """Compare bounds and scales."""
         return (isinstance(other, Space) and np.array_equal(self.bounds, other.bounds)
                 and np.array_equal(self.log, other.log))
 
     def __hash__(self) -> int:
+        """Hash bounds and scales."""
         return hash((self.bounds.tobytes(), self.log.tobytes()))
 
     def __repr__(self) -> str:
+        """Show the dimension and how many dimensions are log-scaled."""
         n_log = int(self.log.sum())
         return f"Space(dim={self.dim}, log dims={n_log}, linear dims={self.dim - n_log})"
