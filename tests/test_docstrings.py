@@ -32,6 +32,11 @@ def _is_property(node: ast.AST) -> bool:
 
 
 class _Visitor(validate_docstrings.DocstringVisitor):
+    def _get_numpydoc_issues(self, node: ast.AST) -> None:
+        # a function defined inside a function is not API (pydocstyle counts it private too)
+        if not any(isinstance(a, ast.FunctionDef | ast.AsyncFunctionDef) for a in self.stack[:-1]):
+            super()._get_numpydoc_issues(node)
+
     def _ignore_issue(self, node: ast.AST, check: str) -> bool:
         if check in PROPERTY_EXEMPT and _is_property(node):
             return True

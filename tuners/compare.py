@@ -31,10 +31,42 @@ def run_one(name: str, settings: dict, f: Callable, bounds, scale, budget: int, 
             checkpoint: str | None = None, resume: bool = False, executor: Any = None,
             callback: Callable[[Progress], Any] | None = None,
             early_stop: bool = True, module: str | None = None) -> TuneResult:
-    """One (tuner, seed) run; a module-level function so it can be shipped to a Dask worker.
+    """Make one (tuner, seed) run; a module-level function so it can be shipped to a Dask worker.
 
-    ``module``: the `tuners.load_module` spec the tuner was loaded from, loaded again
-    where the run executes (a worker process has none of the caller's registrations).
+    Parameters
+    ----------
+    name : str
+        Registry name of the tuner.
+    settings : dict
+        Its settings (keyword arguments).
+    f : callable
+        The objective, as in `tuners.Tuner.minimize`.
+    bounds : array_like, shape (d, 2)
+        As in `tuners.Tuner.minimize`.
+    scale : str or sequence of str
+        As in `tuners.Tuner.minimize`.
+    budget : int
+        Objective evaluations.
+    seed : int
+        The run's seed (a `numpy.random.SeedSequence` of it).
+    checkpoint : str, optional
+        The run's checkpoint folder.
+    resume : bool
+        Continue the run saved there.
+    executor : optional
+        As in `tuners.Tuner.minimize`.
+    callback : callable, optional
+        As in `tuners.Tuner.minimize`.
+    early_stop : bool
+        As in `tuners.Tuner.minimize`.
+    module : str, optional
+        The `tuners.load_module` spec the tuner was loaded from, loaded again where the run
+        executes (a worker process has none of the caller's registrations).
+
+    Returns
+    -------
+    TuneResult
+        The run's result.
     """
     if module is not None:
         load_module(module)
@@ -48,27 +80,27 @@ def run_one(name: str, settings: dict, f: Callable, bounds, scale, budget: int, 
 class Comparison:
     """Results of `compare`.
 
-    Parameters
+    Attributes
     ----------
-    results
-        tuner -> one `TuneResult` per seed, in seed order
-    seeds
-        the seeds
-    budget
-        evaluations per run
-    summary
-        tuner -> statistics of the best values over seeds
-    p_values
-        ``{(a, b): p}`` two-sided Mann-Whitney U test on the best values
-    wall_time
-        wall time of the whole comparison [s]
-    pairwise
+    results : dict of str to list of TuneResult
+        Tuner -> one `TuneResult` per seed, in seed order.
+    seeds : list of int
+        The seeds.
+    budget : int
+        Evaluations per run.
+    summary : dict of str to dict
+        Tuner -> statistics of the best values over seeds.
+    p_values : dict of (str, str) to float
+        ``{(a, b): p}`` two-sided Mann-Whitney U test on the best values.
+    wall_time : float
+        Wall time of the whole comparison [s].
+    pairwise : dict of (str, str) to dict
         ``{(a, b): {"p", "p_holm", "a12", "magnitude"}}``: the Mann-Whitney p,
-        Holm-adjusted over all pairs, and Vargha-Delaney A12 (P(a beats b))
-    friedman
-        `friedman` of the results (None with fewer than 3 tuners)
-    warnings
-        why the tests cannot say much (too few seeds), in words
+        Holm-adjusted over all pairs, and Vargha-Delaney A12 (P(a beats b)).
+    friedman : dict or None
+        `friedman` of the results (None with fewer than 3 tuners).
+    warnings : list of str
+        Why the tests cannot say much (too few seeds), in words.
     """
 
     results: dict[str, list[TuneResult]]
@@ -84,6 +116,7 @@ class Comparison:
     warnings: list[str] = cast(list, None)
 
     def __post_init__(self) -> None:
+        """Compute ``pairwise``, ``friedman`` and ``warnings`` where not given."""
         if self.pairwise is None:
             self.pairwise = pairwise(self.results, self.p_values)
         if self.friedman is None:
@@ -92,6 +125,13 @@ class Comparison:
             self.warnings = significance_warnings(self.results)
 
     def to_dict(self) -> dict:
+        """Describe the comparison as JSON data (``compare.json``).
+
+        Returns
+        -------
+        dict
+            Budget, seeds, summary, tests, ECDF and every run's `TuneResult.to_dict`.
+        """
         return {
             "budget": self.budget, "seeds": self.seeds, "wall_time_s": self.wall_time,
             "summary": self.summary,
@@ -103,8 +143,19 @@ class Comparison:
         }
 
     def ecdf(self, n_targets: int = 31) -> dict:
-        """Fixed-target view: the targets and, per tuner, the fraction of (seed, target) pairs
-        reached after 10 %, 50 % and 100 % of the budget (`tuners.plots.runtime_ecdf`).
+        """Summarise the runs as a fixed-target view (`tuners.plots.runtime_ecdf`).
+
+        Parameters
+        ----------
+        n_targets : int
+            Number of targets (`tuners.plots.ecdf_targets`).
+
+        Returns
+        -------
+        dict
+            ``{"targets": [...], "fraction_reached": {tuner: {evaluations: fraction}}}``: per
+            tuner, the fraction of (seed, target) pairs reached after 10 %, 50 % and 100 % of
+            the budget.
         """
         from tuners.plots import ecdf_targets, runtime_ecdf
 
@@ -118,7 +169,18 @@ class Comparison:
         return {"targets": targets.tolist(), "fraction_reached": out}
 
     def markdown(self, value_name: str = "best value") -> str:
-        """The summary table and the matrix of pairwise p-values, as Markdown."""
+        """Write the summary table and the matrix of pairwise p-values as Markdown.
+
+        Parameters
+        ----------
+        value_name : str
+            What the objective's value is called in the text.
+
+        Returns
+        -------
+        str
+            The Markdown.
+        """
         names = list(self.results)
         lines = [f"The {value_name} reached by each run, over {len(self.seeds)} seeds:", "",
                  "| tuner | runs | evaluations per run | median | 95 % CI of the median "
@@ -179,18 +241,38 @@ ALPHA = 0.05  # significance level of every test and interval here (two-sided, 9
 
 
 def a12(a: ArrayLike, b: ArrayLike) -> float:
-    """Vargha-Delaney A12 for minimisation: P(a run of ``a`` beats one of ``b``) + P(tie) / 2.
+    """Compute Vargha-Delaney A12 for minimisation: P(``a`` beats ``b``) + P(tie) / 2.
 
     0.5: no difference; 1: every run of ``a`` reached a lower value than every run of ``b``.
     Vargha & Delaney (2000), J. Educ. Behav. Stat. 25(2), computed over all pairs of runs.
+
+    Parameters
+    ----------
+    a, b : array_like
+        The best values of the runs of two tuners.
+
+    Returns
+    -------
+    float
+        A12, in [0, 1].
     """
     x, y = np.asarray(a, dtype=float)[:, None], np.asarray(b, dtype=float)[None, :]
     return float(np.mean((x < y) + 0.5 * (x == y)))
 
 
 def a12_magnitude(value: float) -> str:
-    """Vargha and Delaney's labels: |A12 - 0.5| < 0.06 negligible, < 0.14 small, < 0.21 medium,
-    else large.
+    """Label an A12 value as Vargha and Delaney do.
+
+    Parameters
+    ----------
+    value : float
+        A12.
+
+    Returns
+    -------
+    str
+        ``|A12 - 0.5|`` < 0.06: ``"negligible"``, < 0.14: ``"small"``, < 0.21: ``"medium"``,
+        else ``"large"``.
     """
     d = abs(value - 0.5)
     return "negligible" if d < 0.06 else "small" if d < 0.14 else "medium" if d < 0.21 \
@@ -198,7 +280,18 @@ def a12_magnitude(value: float) -> str:
 
 
 def holm(p: ArrayLike) -> list[float]:
-    """Holm's step-down adjustment of a family of p-values (Holm 1979), in the input order."""
+    """Adjust a family of p-values by Holm's step-down method (Holm 1979).
+
+    Parameters
+    ----------
+    p : array_like
+        The p-values.
+
+    Returns
+    -------
+    list of float
+        The adjusted p-values, in the input order.
+    """
     p = np.asarray(p, dtype=float)
     m = len(p)
     order = np.argsort(p, kind="stable")
@@ -211,8 +304,17 @@ def holm(p: ArrayLike) -> list[float]:
 
 
 def min_mann_whitney_p(n_a: int, n_b: int) -> float:
-    """The smallest two-sided p the exact Mann-Whitney U test can give with n_a and n_b runs
-    (complete separation): ``2 / C(n_a + n_b, n_a)``; e.g. 0.1 for 3 against 3.
+    """Return the smallest two-sided p the exact Mann-Whitney U test can give.
+
+    Parameters
+    ----------
+    n_a, n_b : int
+        Runs of the two tuners.
+
+    Returns
+    -------
+    float
+        ``2 / C(n_a + n_b, n_a)`` (complete separation), at most 1; e.g. 0.1 for 3 against 3.
     """
     from math import comb
 
@@ -220,8 +322,22 @@ def min_mann_whitney_p(n_a: int, n_b: int) -> float:
 
 
 def range_coverage(n: int) -> float:
-    """The probability that the range [min, max] of ``n`` independent runs covers the median of
-    their distribution: ``1 - 2**(1 - n)`` (any continuous distribution; 0.75 for 3 runs).
+    """Return the probability that the range of ``n`` runs covers the median of their distribution.
+
+    Parameters
+    ----------
+    n : int
+        Independent runs, >= 1.
+
+    Returns
+    -------
+    float
+        ``1 - 2**(1 - n)`` (any continuous distribution; 0.75 for 3 runs).
+
+    Raises
+    ------
+    ValueError
+        If ``n < 1``.
     """
     if n < 1:
         raise ValueError(f"n (runs) must be >= 1, got {n!r}")
@@ -229,10 +345,21 @@ def range_coverage(n: int) -> float:
 
 
 def median_ci_min_runs(confidence: float = 1 - ALPHA) -> int:
-    """The fewest runs for which a distribution-free interval of the median at ``confidence``
-    fits inside the sample (the range's coverage reaches it): 6 at 95 %. With fewer, any
-    honest 95 % interval is wider than the sample's range, and a bootstrap interval, which
-    never leaves the range, claims more than the runs can tell.
+    """Return the fewest runs for which an interval of the median fits inside the sample.
+
+    That is where the range's coverage reaches ``confidence``: 6 at 95 %. With fewer, any
+    honest, distribution-free 95 % interval is wider than the sample's range, and a bootstrap
+    interval, which never leaves the range, claims more than the runs can tell.
+
+    Parameters
+    ----------
+    confidence : float
+        Confidence level, in (0, 1).
+
+    Returns
+    -------
+    int
+        Runs.
     """
     n = 1
     while range_coverage(n) < confidence:
@@ -241,8 +368,20 @@ def median_ci_min_runs(confidence: float = 1 - ALPHA) -> int:
 
 
 def median_ci(values: ArrayLike, seed: int = 0) -> tuple[float, float]:
-    """95 % percentile-bootstrap interval of the median (scipy.stats.bootstrap, 9,999
-    resamples, seeded so a report reproduces); ``(v, v)`` when all values are equal.
+    """Compute the 95 % percentile-bootstrap interval of the median.
+
+    Parameters
+    ----------
+    values : array_like
+        The sample.
+    seed : int
+        Seed of the resampling (`scipy.stats.bootstrap`, 9,999 resamples), so that a report
+        reproduces.
+
+    Returns
+    -------
+    tuple of float
+        ``(low, high)``; ``(v, v)`` when all values are equal or there is one.
     """
     from scipy.stats import bootstrap
 
@@ -255,10 +394,23 @@ def median_ci(values: ArrayLike, seed: int = 0) -> tuple[float, float]:
 
 
 def friedman(results: Mapping[str, Sequence[TuneResult]]) -> dict | None:
-    """Friedman test over >= 3 tuners with seeds as blocks, mean ranks and Nemenyi's critical
-    difference (Demsar 2006, JMLR 7): two tuners whose mean ranks differ by less than ``cd``
-    are not distinguishable at ALPHA. Blocks pair the runs of one seed, which all tuners start
-    from the same random stream (common random numbers). None with < 3 tuners or < 2 seeds.
+    """Run the Friedman test over >= 3 tuners with seeds as blocks.
+
+    With the mean ranks and Nemenyi's critical difference (Demsar 2006, JMLR 7): two tuners
+    whose mean ranks differ by less than ``cd`` are not distinguishable at ALPHA. Blocks pair
+    the runs of one seed, which all tuners start from the same random stream (common random
+    numbers).
+
+    Parameters
+    ----------
+    results : mapping of str to sequence of TuneResult
+        Tuner -> its runs, in seed order.
+
+    Returns
+    -------
+    dict or None
+        The p-value, blocks, mean ranks and critical difference; None with < 3 tuners or
+        < 2 seeds.
     """
     from scipy.stats import friedmanchisquare, rankdata, studentized_range
 
@@ -281,7 +433,18 @@ def friedman(results: Mapping[str, Sequence[TuneResult]]) -> dict | None:
 
 
 def significance_warnings(results: Mapping[str, Sequence[TuneResult]]) -> list[str]:
-    """Plain-language warnings when the number of runs cannot support the tests."""
+    """Say in words when the number of runs cannot support the tests.
+
+    Parameters
+    ----------
+    results : mapping of str to sequence of TuneResult
+        Tuner -> its runs.
+
+    Returns
+    -------
+    list of str
+        The warnings (none if the runs suffice).
+    """
     sizes = [len(rs) for rs in results.values()]
     pairs = len(sizes) * (len(sizes) - 1) // 2
     out = []
@@ -315,7 +478,20 @@ def _runs_needed(level: float) -> int:
 
 
 def summarize(results: Mapping[str, Sequence[TuneResult]]) -> tuple[dict, dict]:
-    """Per-tuner statistics of the best values, and pairwise Mann-Whitney U p-values."""
+    """Compute per-tuner statistics of the best values, and pairwise Mann-Whitney U p-values.
+
+    Parameters
+    ----------
+    results : mapping of str to sequence of TuneResult
+        Tuner -> its runs.
+
+    Returns
+    -------
+    summary : dict of str to dict
+        Tuner -> runs, median, quartiles, 95 % interval of the median, best, wall times.
+    p_values : dict of (str, str) to float
+        Two-sided Mann-Whitney U p of every pair of tuners.
+    """
     from scipy.stats import mannwhitneyu
 
     summary = {}
@@ -347,7 +523,20 @@ def summarize(results: Mapping[str, Sequence[TuneResult]]) -> tuple[dict, dict]:
 
 def pairwise(results: Mapping[str, Sequence[TuneResult]],
              p_values: Mapping[tuple[str, str], float]) -> dict[tuple[str, str], dict]:
-    """A12, its magnitude, and the Holm-adjusted p of every pair in ``p_values``."""
+    """Compute A12, its magnitude, and the Holm-adjusted p of every pair in ``p_values``.
+
+    Parameters
+    ----------
+    results : mapping of str to sequence of TuneResult
+        Tuner -> its runs.
+    p_values : mapping of (str, str) to float
+        The pairs and their Mann-Whitney p (`summarize`).
+
+    Returns
+    -------
+    dict of (str, str) to dict
+        ``{(a, b): {"p", "p_holm", "a12", "magnitude"}}``.
+    """
     keys = list(p_values)
     adjusted = holm([p_values[k] for k in keys])
     out = {}
@@ -367,7 +556,9 @@ def compare(f: Callable, bounds, tuners: Mapping[str, dict] | Sequence[str], bud
 
     Parameters
     ----------
-    f, bounds, scale
+    f : callable
+        As in `tuners.Tuner.minimize`.
+    bounds : array_like, shape (d, 2)
         As in `tuners.Tuner.minimize`.
     tuners : mapping or sequence
         Tuner names, or ``{name: settings}``.
@@ -375,6 +566,8 @@ def compare(f: Callable, bounds, tuners: Mapping[str, dict] | Sequence[str], bud
         Evaluations per run, the same for every tuner.
     seeds : sequence of int
         The same seeds for every tuner.
+    scale : str or sequence of str
+        As in `tuners.Tuner.minimize`.
     out : path, optional
         Folder for the runs' checkpoints (``out/runs/<tuner>-seed<s>``).
     resume : bool
@@ -384,10 +577,25 @@ def compare(f: Callable, bounds, tuners: Mapping[str, dict] | Sequence[str], bud
         (a Dask client or a ``concurrent.futures`` executor); their batches then run in-process
         on the worker.
     distribute : {"batches", "runs"}
+        What is submitted to ``executor``: each run's batches, or whole runs.
     progress : bool
         Show a tqdm progress bar.
+    value_name : str
+        Not used by the runs (`write_report` and `Comparison.markdown` take the name).
     early_stop : bool
         As in ``minimize``: pass the tuners' bounds on to an objective that supports them.
+
+    Returns
+    -------
+    Comparison
+        Every run, the statistics and the tests.
+
+    Raises
+    ------
+    ValueError
+        If no tuner is named, a tuner's settings are refused, the budget is smaller than a
+        tuner's first batch, the seeds are not distinct integers >= 0, or ``distribute`` is
+        unknown (all before any run).
     """
     specs = {t: {} for t in tuners} if not isinstance(tuners, Mapping) else dict(tuners)
     if not specs:
@@ -470,10 +678,30 @@ def _strict(obj: Any) -> Any:
 
 def write_report(cmp: Comparison, out: str | Path, config: dict, value_name: str = "best value",
                  title: str = "") -> dict[str, Path]:
-    """Write ``compare.json``, ``compare.md``, ``compare.csv``, ``convergence.png``, ``ecdf.png``
-    (fixed-target runtime ECDF) and ``leaderboard.json`` (``{"budget", "objective", "tuners":
-    {name: {"seeds", "best", "wall_s", ...}}}``, ``objective`` from ``config["objective"]`` or
-    the whole config).
+    """Write a comparison's report files into a folder.
+
+    The files: ``compare.json``, ``compare.md``, ``compare.csv``, ``convergence.png``,
+    ``ecdf.png`` (fixed-target runtime ECDF) and ``leaderboard.json`` (``{"budget",
+    "objective", "tuners": {name: {"seeds", "best", "wall_s", ...}}}``, ``objective`` from
+    ``config["objective"]`` or the whole config).
+
+    Parameters
+    ----------
+    cmp : Comparison
+        The comparison.
+    out : str or pathlib.Path
+        The folder (created if missing; files in it are replaced).
+    config : dict
+        How the comparison was made, recorded in ``compare.json`` and ``compare.md``.
+    value_name : str
+        What the objective's value is called in the text and plots.
+    title : str
+        Heading of ``compare.md`` (default ``"Tuner comparison"``).
+
+    Returns
+    -------
+    dict of str to pathlib.Path
+        Each file written, by kind (``"json"``, ``"md"``, ``"csv"``, ...).
     """
     from tuners.plots import plot_convergence, plot_ecdf
 
