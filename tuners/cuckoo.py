@@ -56,20 +56,20 @@ class CuckooSearch(Tuner):
 
     Parameters
     ----------
-    n_nests
-        nests (population size; one batch)
-    pa
-        discovery probability, [0, 1]; a coordinate moves in the random walk where a
-        uniform draw exceeds it (as in the reference code)
-    beta
-        Lévy exponent, (0, 2)
-    alpha
-        step scale of the Lévy flights, > 0
-    n_iterations
-        iterations when ``minimize`` is given no budget
-    replacement
+    n_nests : int
+        Nests (population size; one batch).
+    pa : float
+        Discovery probability, [0, 1]; a coordinate moves in the random walk where a
+        uniform draw exceeds it (as in the reference code).
+    beta : float
+        Lévy exponent, (0, 2).
+    alpha : float
+        Step scale of the Lévy flights, > 0.
+    n_iterations : int
+        Iterations when ``minimize`` is given no budget.
+    replacement : str
         ``"same"`` (a cuckoo competes with its own nest, Yang's reference code) or
-        ``"random"`` (with a nest chosen at random)
+        ``"random"`` (with a nest chosen at random).
     """
 
     name = "cuckoo"
@@ -91,12 +91,43 @@ class CuckooSearch(Tuner):
         return n_nests * (1 + 2 * n_iterations)
 
     def min_budget(self, dim: int) -> int:
+        """Return the smallest budget accepted: the first batch (`tuners.Tuner.min_budget`).
+
+        Parameters
+        ----------
+        dim : int
+            Dimension of the search space.
+
+        Returns
+        -------
+        int
+            Evaluations.
+        """
         return self.n_nests
 
     def default_budget(self, dim: int) -> int:
+        """Return the budget used when ``minimize`` is given none (`tuners.Tuner.default_budget`).
+
+        Parameters
+        ----------
+        dim : int
+            Dimension of the search space.
+
+        Returns
+        -------
+        int
+            Evaluations.
+        """
         return self.budget_for(self.n_iterations, self.n_nests)
 
     def search(self, problem: Problem) -> None:
+        """Search ``problem`` until the budget is spent (`tuners.Tuner.search`).
+
+        Parameters
+        ----------
+        problem : tuners.base.Problem
+            The problem to search.
+        """
         rng, n, d = problem.rng, self.n_nests, problem.dim
         sigma = mantegna_sigma(self.beta)
         nests = rng.random((n, d))

@@ -38,17 +38,17 @@ class DifferentialEvolution(Tuner):
 
     Parameters
     ----------
-    strategy
-        scipy's mutation strategy name
-    popsize
-        population size multiplier: the population is ``max(5, popsize * d)``
-    mutation
-        differential weight, a number in [0, 2) or a dithering range (min, max)
-    recombination
-        crossover probability in [0, 1]
-    init
-        scipy's initialisation (``"latinhypercube"``, ``"sobol"``, ``"halton"``,
-        ``"random"``)
+    strategy : str
+        Scipy's mutation strategy name.
+    popsize : int
+        Population size multiplier: the population is ``max(5, popsize * d)``.
+    mutation : float or tuple[float, float]
+        Differential weight, a number in [0, 2) or a dithering range (min, max).
+    recombination : float
+        Crossover probability in [0, 1].
+    init : str
+        Scipy's initialisation (``"latinhypercube"``, ``"sobol"``, ``"halton"``,
+        ``"random"``).
     """
 
     name = "de"
@@ -79,9 +79,33 @@ class DifferentialEvolution(Tuner):
         return max(5, self.popsize * dim)
 
     def min_budget(self, dim: int) -> int:
+        """Return the smallest budget accepted: the first batch (`tuners.Tuner.min_budget`).
+
+        Parameters
+        ----------
+        dim : int
+            Dimension of the search space.
+
+        Returns
+        -------
+        int
+            Evaluations.
+        """
         return self.population(dim)
 
     def search(self, problem: Problem) -> str | None:
+        """Search ``problem`` until the budget is spent (`tuners.Tuner.search`).
+
+        Parameters
+        ----------
+        problem : tuners.base.Problem
+            The problem to search.
+
+        Returns
+        -------
+        str or None
+            Why the search ended early, or None (the budget was spent).
+        """
         error: list[BaseException] = []
         # scipy's population energies, in scipy's order (None before the initial population)
         energies: list[np.ndarray] = []

@@ -106,12 +106,43 @@ class EvolutionStrategy(Tuner):
         self.n_generations = _checks.integer("n_generations", n_generations, 0)
 
     def min_budget(self, dim: int) -> int:
+        """Return the smallest budget accepted: the first batch (`tuners.Tuner.min_budget`).
+
+        Parameters
+        ----------
+        dim : int
+            Dimension of the search space.
+
+        Returns
+        -------
+        int
+            Evaluations.
+        """
         return self.mu
 
     def default_budget(self, dim: int) -> int:
+        """Return the budget used when ``minimize`` is given none (`tuners.Tuner.default_budget`).
+
+        Parameters
+        ----------
+        dim : int
+            Dimension of the search space.
+
+        Returns
+        -------
+        int
+            Evaluations.
+        """
         return self.mu + self.lam * self.n_generations
 
     def search(self, problem: Problem) -> None:
+        """Search ``problem`` until the budget is spent (`tuners.Tuner.search`).
+
+        Parameters
+        ----------
+        problem : tuners.base.Problem
+            The problem to search.
+        """
         rng, mu, lam, d = problem.rng, self.mu, self.lam, problem.dim
         pop = rng.random((mu, d))
         fit = problem.evaluate(pop)

@@ -42,12 +42,12 @@ class BatchRunner:
 
     Parameters
     ----------
-    executor
+    executor : Any, optional
         ``None`` (in-process), a `concurrent.futures.Executor`, a Dask
         ``distributed.Client``, or a Dask scheduler address (``"tcp://host:port"``); a client
-        made here from an address is closed by `close`
-    n_chunks
-        chunks per batch (default: the executor's worker threads)
+        made here from an address is closed by `close`.
+    n_chunks : int, optional
+        Chunks per batch (default: the executor's worker threads).
     """
 
     def __init__(self, executor: Any = None, n_chunks: int | None = None) -> None:
@@ -119,11 +119,11 @@ def make_executor(spec: str | None):
 
     Parameters
     ----------
-    spec
+    spec : str, optional
         ``None``/``"none"``/``"inline"`` (in-process, all cores through the compiled
         loop), ``"processes[:N]"`` or ``"threads[:N]"`` (a local pool of N workers, default: the
         number of cores), ``"dask-local[:N]"`` (a ``distributed.LocalCluster`` of N single-thread
-        worker processes started here), or a Dask scheduler address ``"tcp://host:port"``
+        worker processes started here), or a Dask scheduler address ``"tcp://host:port"``.
 
     Returns
     -------

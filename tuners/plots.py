@@ -27,16 +27,16 @@ def plot_convergence(runs: Mapping[str, Sequence[History]], budget: int, path: s
 
     Parameters
     ----------
-    runs
-        label -> histories (one per seed)
-    budget
-        the evaluations axis runs from 1 to ``budget``
-    path
-        PNG file to write
-    log
-        log-scaled value axis (needs positive values; falls back to linear)
-    points
-        also scatter every evaluation (useful for a single run): true values as
+    runs : Mapping[str, Sequence[History]]
+        Label -> histories (one per seed).
+    budget : int
+        The evaluations axis runs from 1 to ``budget``.
+    path : str or pathlib.Path
+        PNG file to write.
+    log : bool
+        Log-scaled value axis (needs positive values; falls back to linear).
+    points : bool
+        Also scatter every evaluation (useful for a single run): true values as
         filled dots, values that are only lower bounds (runs stopped early,
         ``History.is_bound``) as hollow circles, labelled in the legend. The best-so-far
         curves never use a bound value.

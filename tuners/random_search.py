@@ -18,9 +18,9 @@ class RandomSearch(Tuner):
 
     Parameters
     ----------
-    batch_size
-        points per batch (how often callbacks and checkpoints happen, and how many
-        evaluations run in parallel); the last batch is cut to the budget
+    batch_size : int
+        Points per batch (how often callbacks and checkpoints happen, and how many
+        evaluations run in parallel); the last batch is cut to the budget.
     """
 
     name = "random"
@@ -30,6 +30,13 @@ class RandomSearch(Tuner):
         self.batch_size = _checks.integer("batch_size", batch_size, 1)
 
     def search(self, problem: Problem) -> None:
+        """Search ``problem`` until the budget is spent (`tuners.Tuner.search`).
+
+        Parameters
+        ----------
+        problem : tuners.base.Problem
+            The problem to search.
+        """
         while problem.remaining > 0:
             k = min(self.batch_size, problem.remaining)
             U = problem.rng.random((k, problem.dim))

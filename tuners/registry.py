@@ -174,8 +174,8 @@ def load_module(spec: str) -> list[str]:
 
     Parameters
     ----------
-    spec
-        ``MODULE``, ``FILE.py``, ``MODULE:CLASS`` or ``FILE.py:CLASS``
+    spec : str
+        ``MODULE``, ``FILE.py``, ``MODULE:CLASS`` or ``FILE.py:CLASS``.
 
     Returns
     -------

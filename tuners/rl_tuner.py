@@ -97,26 +97,26 @@ class RLTuner(Tuner):
 
     Parameters
     ----------
-    algorithm
-        ``"PPO"``, ``"A2C"``, ``"SAC"``, ``"TD3"`` or ``"DDPG"``
-    n_envs
-        episodes per batch of the objective
-    reward
-        ``"log"`` (default, see the module docstring) or ``"linear"`` (``-f``)
-    reward_floor
-        scale below which ``"log"`` stops resolving values, > 0
-    policy_kwargs
-        the agent's ``policy_kwargs`` (default: two hidden layers of 64 and,
+    algorithm : str
+        ``"PPO"``, ``"A2C"``, ``"SAC"``, ``"TD3"`` or ``"DDPG"``.
+    n_envs : int
+        Episodes per batch of the objective.
+    reward : str
+        ``"log"`` (default, see the module docstring) or ``"linear"`` (``-f``).
+    reward_floor : float
+        Scale below which ``"log"`` stops resolving values, > 0.
+    policy_kwargs : dict, optional
+        The agent's ``policy_kwargs`` (default: two hidden layers of 64 and,
         for PPO/A2C, ``log_std_init=-1``, an initial standard deviation of 0.37 on the [-1, 1]
         action range: with SB3's default of 1, a third of each coordinate's samples would be
-        clipped onto the faces of the cube)
-    algorithm_kwargs
-        further keyword arguments of the algorithm (default for PPO:
-        ``n_steps=2, batch_size=n_steps * n_envs, n_epochs=10, learning_rate=1e-3``)
-    device
-        torch device (``"cpu"``: results are reproducible there)
-    torch_threads
-        torch's intra-op threads while training (restored after). The
+        clipped onto the faces of the cube).
+    algorithm_kwargs : dict, optional
+        Further keyword arguments of the algorithm (default for PPO:
+        ``n_steps=2, batch_size=n_steps * n_envs, n_epochs=10, learning_rate=1e-3``).
+    device : str
+        Torch device (``"cpu"``: results are reproducible there).
+    torch_threads : int
+        Torch's intra-op threads while training (restored after). The
         networks are tiny, so extra threads cost more than they give (nearly ten times slower
         with two threads on a busy 2-core machine), and a reduction's result depends on how many
         threads share it: fixing the count keeps a seed's result the same on every machine.
@@ -142,6 +142,18 @@ class RLTuner(Tuner):
         self.torch_threads = _checks.integer("torch_threads", torch_threads, 1)
 
     def min_budget(self, dim: int) -> int:
+        """Return the smallest budget accepted: the first batch (`tuners.Tuner.min_budget`).
+
+        Parameters
+        ----------
+        dim : int
+            Dimension of the search space.
+
+        Returns
+        -------
+        int
+            Evaluations.
+        """
         return self.n_envs
 
     def _agent_kwargs(self) -> tuple[dict, dict]:
@@ -159,6 +171,13 @@ class RLTuner(Tuner):
         return pk, ak
 
     def search(self, problem: Problem) -> None:
+        """Search ``problem`` until the budget is spent (`tuners.Tuner.search`).
+
+        Parameters
+        ----------
+        problem : tuners.base.Problem
+            The problem to search.
+        """
         try:
             import stable_baselines3 as sb3
             import torch

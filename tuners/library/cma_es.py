@@ -22,10 +22,10 @@ class CMAES(Tuner):
 
     Parameters
     ----------
-    popsize
-        offspring per generation (default: cma's ``4 + floor(3 ln d)``)
-    sigma0
-        initial step size, in (0, 1] (a fraction of the cube's side)
+    popsize : int, optional
+        Offspring per generation (default: cma's ``4 + floor(3 ln d)``).
+    sigma0 : float
+        Initial step size, in (0, 1] (a fraction of the cube's side).
     """
 
     name = "cma-es"
@@ -39,9 +39,33 @@ class CMAES(Tuner):
         return self.popsize or 4 + int(math.floor(3 * math.log(dim)))
 
     def min_budget(self, dim: int) -> int:
+        """Return the smallest budget accepted: the first batch (`tuners.Tuner.min_budget`).
+
+        Parameters
+        ----------
+        dim : int
+            Dimension of the search space.
+
+        Returns
+        -------
+        int
+            Evaluations.
+        """
         return self.population(dim)
 
     def search(self, problem: Problem) -> str | None:
+        """Search ``problem`` until the budget is spent (`tuners.Tuner.search`).
+
+        Parameters
+        ----------
+        problem : tuners.base.Problem
+            The problem to search.
+
+        Returns
+        -------
+        str or None
+            Why the search ended early, or None (the budget was spent).
+        """
         cma = need("cma", self.name)
         lam = self.population(problem.dim)
         restarts = 0

@@ -22,11 +22,11 @@ class Nevergrad(Tuner):
 
     Parameters
     ----------
-    optimizer
-        a name of ``nevergrad.optimizers.registry`` (``"TwoPointsDE"``,
-        ``"NGOpt"``, ``"PSO"``, ``"CMA"``, ...)
-    batch_size
-        candidates asked per batch (parallel evaluations)
+    optimizer : str
+        A name of ``nevergrad.optimizers.registry`` (``"TwoPointsDE"``,
+        ``"NGOpt"``, ``"PSO"``, ``"CMA"``, ...).
+    batch_size : int
+        Candidates asked per batch (parallel evaluations).
     """
 
     name = "nevergrad"
@@ -38,6 +38,18 @@ class Nevergrad(Tuner):
         self.batch_size = _checks.integer("batch_size", batch_size, 1)
 
     def search(self, problem: Problem) -> str | None:
+        """Search ``problem`` until the budget is spent (`tuners.Tuner.search`).
+
+        Parameters
+        ----------
+        problem : tuners.base.Problem
+            The problem to search.
+
+        Returns
+        -------
+        str or None
+            Why the search ended early, or None (the budget was spent).
+        """
         ng = need("nevergrad", self.name)
         if self.optimizer not in ng.optimizers.registry:
             raise ValueError(f"optimizer {self.optimizer!r} is not in nevergrad's registry; "

@@ -91,10 +91,10 @@ class NiapyCuckoo(Tuner):
 
     Parameters
     ----------
-    n_nests
-        nests (population size; one batch)
-    pa
-        discovery probability in [0, 1] (a coordinate moves where a uniform draw exceeds it)
+    n_nests : int
+        Nests (population size; one batch).
+    pa : float
+        Discovery probability in [0, 1] (a coordinate moves where a uniform draw exceeds it).
     """
 
     name = "niapy-cuckoo"
@@ -105,9 +105,33 @@ class NiapyCuckoo(Tuner):
         self.pa = _checks.real("pa", pa, 0.0, 1.0)
 
     def min_budget(self, dim: int) -> int:
+        """Return the smallest budget accepted: the first batch (`tuners.Tuner.min_budget`).
+
+        Parameters
+        ----------
+        dim : int
+            Dimension of the search space.
+
+        Returns
+        -------
+        int
+            Evaluations.
+        """
         return self.n_nests
 
     def search(self, problem: Problem) -> str | None:
+        """Search ``problem`` until the budget is spent (`tuners.Tuner.search`).
+
+        Parameters
+        ----------
+        problem : tuners.base.Problem
+            The problem to search.
+
+        Returns
+        -------
+        str or None
+            Why the search ended early, or None (the budget was spent).
+        """
         need("niapy", self.name)
         import logging
 

@@ -18,12 +18,12 @@ class OptunaTPE(Tuner):
 
     Parameters
     ----------
-    batch_size
-        trials per batch (parallel evaluations)
-    n_startup_trials
-        random trials before TPE takes over (Optuna's default 10)
-    multivariate
-        TPE over the joint distribution (Optuna's ``multivariate=True``)
+    batch_size : int
+        Trials per batch (parallel evaluations).
+    n_startup_trials : int
+        Random trials before TPE takes over (Optuna's default 10).
+    multivariate : bool
+        TPE over the joint distribution (Optuna's ``multivariate=True``).
     """
 
     name = "optuna-tpe"
@@ -38,6 +38,18 @@ class OptunaTPE(Tuner):
         self.multivariate = multivariate
 
     def search(self, problem: Problem) -> str | None:
+        """Search ``problem`` until the budget is spent (`tuners.Tuner.search`).
+
+        Parameters
+        ----------
+        problem : tuners.base.Problem
+            The problem to search.
+
+        Returns
+        -------
+        str or None
+            Why the search ended early, or None (the budget was spent).
+        """
         import warnings
 
         optuna = need("optuna", self.name)
