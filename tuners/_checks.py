@@ -66,7 +66,7 @@ def real_array(name: str, value, what: str = "real numbers") -> np.ndarray:
 
 
 def objective_values(out) -> np.ndarray:
-    """What an objective returned, as float64 values (the shape is the caller's to check).
+    """Convert what an objective returned to float64 values (the shape is the caller's to check).
 
     Raises
     ------
@@ -79,7 +79,7 @@ def objective_values(out) -> np.ndarray:
 
 
 def short(value, limit: int = 60) -> str:
-    """``repr(value)`` cut to about ``limit`` characters (arrays printed compactly)."""
+    """Return ``repr(value)`` cut to about ``limit`` characters (arrays printed compactly)."""
     if isinstance(value, np.ndarray):
         text = np.array2string(value, precision=6, separator=", ", threshold=8)
     else:
@@ -96,7 +96,7 @@ _ABSENT = _Absent()
 
 
 def _differing(old, new, path: str) -> list[tuple[str, object, object]]:
-    """The leaves where two JSON-like values differ, as ``(path, old, new)``."""
+    """List the leaves where two JSON-like values differ, as ``(path, old, new)``."""
     if isinstance(old, dict) and isinstance(new, dict):
         out: list[tuple[str, object, object]] = []
         for k in list(old) + [k for k in new if k not in old]:
@@ -112,7 +112,7 @@ def _differing(old, new, path: str) -> list[tuple[str, object, object]]:
 
 
 def difference(old, new, name: str, most: int = 3) -> str:
-    """One line naming where ``old`` (recorded) and ``new`` (this run) differ.
+    """Say in one line where ``old`` (recorded) and ``new`` (this run) differ.
 
     A checkpoint's settings, space or objective description is a nested dict of up to a few
     kilobytes; a refusal names the differing keys and both values, cut short, not the dicts.

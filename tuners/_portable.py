@@ -28,9 +28,10 @@ __all__ = ["cos", "exp", "exp10", "kernels", "log", "log10", "numpy_simd_level",
 
 
 def numpy_simd_level() -> str | None:
-    """The x86-64 ISA level whose kernels numpy dispatches to (``"x86-64-v4"``: AVX-512,
-    ``"x86-64-v3"``: AVX2 + FMA), after ``NPY_DISABLE_CPU_FEATURES``; None below v3 or on
-    other architectures.
+    """Return the x86-64 ISA level whose kernels numpy dispatches to.
+
+    ``"x86-64-v4"``: AVX-512, ``"x86-64-v3"``: AVX2 + FMA, after ``NPY_DISABLE_CPU_FEATURES``;
+    None below v3 or on other architectures.
     """
     feats: dict[str, bool] = {}
     # a private module without stubs, so imported by name; numpy < 2 names it numpy.core
@@ -47,10 +48,11 @@ def numpy_simd_level() -> str | None:
 
 
 def kernels() -> dict[str, str | None]:
-    """The SIMD kernels this process computes with, as far as they change a non-portable
-    result (BLAS, numpy's vectorised maths): numpy's ISA level and the variables that move
-    numpy and OpenBLAS to other kernels. A checkpoint records it so that a resume on other
-    kernels can say so.
+    """Describe the SIMD kernels this process computes with.
+
+    As far as they change a non-portable result (BLAS, numpy's vectorised maths): numpy's ISA
+    level and the variables that move numpy and OpenBLAS to other kernels. A checkpoint
+    records it so that a resume on other kernels can say so.
     """
     return {"numpy_simd": numpy_simd_level(),
             "NPY_DISABLE_CPU_FEATURES": os.environ.get("NPY_DISABLE_CPU_FEATURES") or None,
@@ -61,9 +63,10 @@ _NAN = math.nan
 
 
 def _map(fast, safe, *args) -> np.ndarray:
-    """``fast`` (a bare math function) over the broadcast arguments, or ``safe`` (its wrapper
-    with numpy's special cases) if ``fast`` raises for some element. Both give the same bits
-    where ``fast`` returns.
+    """Map ``fast`` (a bare math function) over the broadcast arguments.
+
+    Falls back to ``safe`` (its wrapper with numpy's special cases) if ``fast`` raises for
+    some element. Both give the same bits where ``fast`` returns.
     """
     arrays = np.broadcast_arrays(*(np.asarray(a, dtype=np.float64) for a in args))
     shape = arrays[0].shape

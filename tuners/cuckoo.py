@@ -45,7 +45,18 @@ REPLACEMENTS = ("same", "random")
 
 
 def mantegna_sigma(beta: float) -> float:
-    """Scale of the numerator of Mantegna's Lévy step for exponent ``beta``."""
+    """Compute the scale of the numerator of Mantegna's Lévy step.
+
+    Parameters
+    ----------
+    beta : float
+        Lévy exponent, in (0, 2).
+
+    Returns
+    -------
+    float
+        The standard deviation of the numerator's normal draw.
+    """
     num = math.gamma(1 + beta) * math.sin(math.pi * beta / 2)
     den = math.gamma((1 + beta) / 2) * beta * 2 ** ((beta - 1) / 2)
     return (num / den) ** (1 / beta)
@@ -87,7 +98,20 @@ class CuckooSearch(Tuner):
 
     @staticmethod
     def budget_for(n_iterations: int, n_nests: int = 25) -> int:
-        """Evaluations of ``n_iterations`` full iterations (``n_nests * (1 + 2 n_iterations)``)."""
+        """Return the evaluations of ``n_iterations`` full iterations.
+
+        Parameters
+        ----------
+        n_iterations : int
+            Iterations.
+        n_nests : int
+            Nests.
+
+        Returns
+        -------
+        int
+            ``n_nests * (1 + 2 n_iterations)``.
+        """
         return n_nests * (1 + 2 * n_iterations)
 
     def min_budget(self, dim: int) -> int:

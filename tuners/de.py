@@ -34,7 +34,7 @@ class _Passthrough(Exception):  # noqa: N818
 
 
 class DifferentialEvolution(Tuner):
-    """scipy's differential evolution in its vectorised, deferred-updating mode.
+    """SciPy's differential evolution in its vectorised, deferred-updating mode.
 
     Parameters
     ----------
@@ -75,7 +75,18 @@ class DifferentialEvolution(Tuner):
         self.init = _checks.choice("init", init, INITS)
 
     def population(self, dim: int) -> int:
-        """Population size in ``dim`` dimensions (scipy's rule)."""
+        """Return the population size in ``dim`` dimensions (scipy's rule).
+
+        Parameters
+        ----------
+        dim : int
+            Dimension of the search space.
+
+        Returns
+        -------
+        int
+            ``max(5, popsize * dim)``.
+        """
         return max(5, self.popsize * dim)
 
     def min_budget(self, dim: int) -> int:

@@ -1,15 +1,13 @@
 """A plain (mu + lambda) evolution strategy with the 1/5th success rule: the no-metaphor control.
 
-Why it is here
---------------
-Critiques of metaphor-based metaheuristics (cuckoo search among them) ask that a new method be
-compared with the textbook algorithm it resembles before its metaphor is credited with anything.
-Cuckoo search with ``"same"`` replacement is an elitist population method with Gaussian-like
-perturbations and greedy selection; the textbook algorithm of that family is the (mu + lambda)
-evolution strategy. This tuner is that control, written as plainly as possible.
+Why it is here: critiques of metaphor-based metaheuristics (cuckoo search among them) ask that a
+new method be compared with the textbook algorithm it resembles before its metaphor is credited
+with anything. Cuckoo search with ``"same"`` replacement is an elitist population method with
+Gaussian-like perturbations and greedy selection; the textbook algorithm of that family is the
+(mu + lambda) evolution strategy. This tuner is that control, written as plainly as possible.
 
-Algorithm (in the unit cube of the search space, so log10 of a log-scaled gain)
------------------------------------------------------------------------------
+The algorithm, in the unit cube of the search space (so in log10 of a log-scaled gain):
+
 1. ``mu`` parents drawn uniformly in the cube and evaluated (one batch).
 2. Each generation: ``lam`` children, each a copy of a parent drawn uniformly (with
    replacement) plus ``sigma * N(0, I)``; coordinates outside ``[0, 1]`` are reflected at the
@@ -53,7 +51,18 @@ BOUNDARIES = ("reflect", "clip")
 
 
 def reflect(U: np.ndarray) -> np.ndarray:
-    """Fold points into ``[0, 1]`` by reflection at the faces (period 2)."""
+    """Fold points into ``[0, 1]`` by reflection at the faces (period 2).
+
+    Parameters
+    ----------
+    U : ndarray
+        Points, any shape.
+
+    Returns
+    -------
+    ndarray
+        The folded points, same shape.
+    """
     V = np.mod(U, 2.0)
     return np.clip(np.where(V > 1.0, 2.0 - V, V), 0.0, 1.0)
 
@@ -163,10 +172,31 @@ class EvolutionStrategy(Tuner):
 
     def step(self, pop: np.ndarray, fit: np.ndarray, kids: np.ndarray, f_kids: np.ndarray,
              parent: np.ndarray, sigma: float) -> tuple[np.ndarray, np.ndarray, float]:
-        """Plus selection and the 1/5th rule for one generation.
+        """Apply plus selection and the 1/5th rule for one generation.
 
-        ``pop``/``fit`` sorted best first; returns the new sorted population, its values and
-        the new step size.
+        Parameters
+        ----------
+        pop : ndarray, shape (mu, d)
+            The parents, best first.
+        fit : ndarray, shape (mu,)
+            Their values, sorted.
+        kids : ndarray, shape (k, d)
+            The children.
+        f_kids : ndarray, shape (k,)
+            Their values.
+        parent : ndarray of int, shape (k,)
+            Index in ``pop`` of each child's parent.
+        sigma : float
+            The step size (of the unit cube).
+
+        Returns
+        -------
+        pop : ndarray, shape (mu, d)
+            The new population, best first.
+        fit : ndarray, shape (mu,)
+            Its values.
+        sigma : float
+            The new step size.
         """
         allx = np.concatenate([pop, kids])
         allf = np.concatenate([fit, f_kids])

@@ -20,7 +20,18 @@ __all__ = ["BatchRunner", "is_dask_client", "make_executor"]
 
 
 def is_dask_client(obj: Any) -> bool:
-    """True for a ``distributed.Client`` (checked by type, without importing dask)."""
+    """Tell whether ``obj`` is a Dask ``distributed.Client`` (by type, without importing dask).
+
+    Parameters
+    ----------
+    obj : object
+        Anything.
+
+    Returns
+    -------
+    bool
+        True for a ``distributed.Client``.
+    """
     return any(c.__module__.startswith("distributed") and c.__name__ == "Client"
                for c in type(obj).__mro__)
 
@@ -70,11 +81,19 @@ class BatchRunner:
 
     @property
     def kind(self) -> str:
+        """Where the batches run: ``"in-process"``, ``"dask"`` or the executor's class name."""
         if self.executor is None:
             return "in-process"
         return "dask" if self._dask else type(self.executor).__name__
 
     def n_chunks(self) -> int:
+        """Return the chunks a batch is split into.
+
+        Returns
+        -------
+        int
+            ``n_chunks`` if given, else the executor's worker threads (1 in-process).
+        """
         if self._n_chunks is not None:
             return self._n_chunks
         if self.executor is None:
@@ -84,7 +103,20 @@ class BatchRunner:
         return max(1, int(getattr(self.executor, "_max_workers", None) or os.cpu_count() or 1))
 
     def map_chunks(self, f, X: np.ndarray) -> list[tuple[int, Any]]:
-        """Run ``f`` on contiguous chunks of ``X``; ``[(chunk_length, f(chunk)), ...]`` in order."""
+        """Run ``f`` on contiguous chunks of ``X``.
+
+        Parameters
+        ----------
+        f : callable
+            The batched objective (picklable for a process pool or Dask).
+        X : ndarray, shape (n, d)
+            The batch.
+
+        Returns
+        -------
+        list of tuple of (int, object)
+            ``[(chunk_length, f(chunk)), ...]``, in the order of ``X``.
+        """
         if self.executor is None:
             return [(len(X), f(X))]
         chunks = [c for c in np.array_split(X, min(len(X), self.n_chunks())) if len(c)]
@@ -98,6 +130,7 @@ class BatchRunner:
         return [(len(c), o) for c, o in zip(chunks, outs, strict=True)]
 
     def close(self) -> None:
+        """Close a Dask client made here from an address (nothing otherwise)."""
         if self._owned is not None:
             self._owned.close()
             self._owned = None
@@ -128,7 +161,7 @@ def make_executor(spec: str | None):
     Returns
     -------
     object
-        ``(executor, closer)``: pass ``executor`` to ``minimize``, call ``closer()`` after
+        ``(executor, closer)``: pass ``executor`` to ``minimize``, call ``closer()`` after.
     """
     if spec is None or spec in ("none", "inline", ""):
         return None, lambda: None

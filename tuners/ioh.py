@@ -68,7 +68,7 @@ _NAME_CHARS = frozenset("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ012
 
 
 def stable_problem_id(*keys: str) -> int:
-    """A problem id in ``ID_RANGE`` derived from ``keys`` alone (CRC-32).
+    """Derive a problem id in ``ID_RANGE`` from ``keys`` alone (CRC-32).
 
     The same keys give the same id on every machine and in every process, unlike the ids that
     ``ioh.problem.wrap_real_problem`` hands out in registration order. Different keys collide
@@ -82,6 +82,12 @@ def stable_problem_id(*keys: str) -> int:
     Returns
     -------
     int
+        The problem id.
+
+    Raises
+    ------
+    ValueError
+        If a key is not a str.
     """
     for i, k in enumerate(keys):
         if not isinstance(k, str):
@@ -183,7 +189,7 @@ class SpaceProblem(UnitCubeProblem):
         self._pending: list[float] | None = None
 
     def to_box(self, u) -> np.ndarray:
-        """The box point(s) of unit-cube point(s).
+        """Map unit-cube point(s) to the box.
 
         Parameters
         ----------
@@ -198,7 +204,7 @@ class SpaceProblem(UnitCubeProblem):
         return self.space.from_unit(u)
 
     def values(self, U) -> np.ndarray:
-        """The objective at unit-cube points, in one call of ``f``; not counted nor logged.
+        """Evaluate the objective at unit-cube points, in one call of ``f``; not counted nor logged.
 
         Parameters
         ----------
@@ -231,6 +237,7 @@ class SpaceProblem(UnitCubeProblem):
         return U2
 
     def __call__(self, x):
+        """Evaluate, count and log one point, shape (d,), or a batch, shape (k, d)."""
         U = self._points(x)
         if np.ndim(x) == 1:
             return super().__call__(U[0])
@@ -241,6 +248,18 @@ class SpaceProblem(UnitCubeProblem):
             self._pending = None
 
     def evaluate(self, x) -> float:
+        """Evaluate one point (``ioh`` calls this once per row it counts).
+
+        Parameters
+        ----------
+        x : array_like, shape (d,)
+            A point of ``[0, 1]^d``.
+
+        Returns
+        -------
+        float
+            Its value (NaN replaced by ``+inf``).
+        """
         if self._pending is not None:
             return self._pending.pop(0)
         return float(self.values(np.asarray(x, dtype=np.float64)[None, :])[0])
@@ -313,6 +332,12 @@ def flat_attributes(mapping: Mapping[str, Any], prefix: str = "") -> dict[str, s
     Returns
     -------
     dict of str to str
+        The flat attributes.
+
+    Raises
+    ------
+    ValueError
+        If ``mapping`` is not a mapping or a name is not a non-empty str.
     """
     if not isinstance(mapping, Mapping):
         raise ValueError(f"mapping must be a mapping, got {type(mapping).__name__}")
@@ -329,7 +354,7 @@ def flat_attributes(mapping: Mapping[str, Any], prefix: str = "") -> dict[str, s
 
 def tuner_attributes(tuner: str, settings: Mapping[str, Any], budget: int,
                      **extra: Any) -> dict[str, str]:
-    """The attributes that say how a tuner's runs were made (for ``log_runs``).
+    """Make the attributes that say how a tuner's runs were made (for ``log_runs``).
 
     Parameters
     ----------
@@ -345,6 +370,12 @@ def tuner_attributes(tuner: str, settings: Mapping[str, Any], budget: int,
     Returns
     -------
     dict of str to str
+        ``tuner``, ``budget``, the settings as ``setting.<name>`` and ``extra``, as text.
+
+    Raises
+    ------
+    ValueError
+        If ``tuner`` is not a non-empty str or ``budget`` not an integer >= 1.
     """
     if not isinstance(tuner, str) or not tuner:
         raise ValueError(f"tuner must be a non-empty str, got {tuner!r}")

@@ -11,7 +11,20 @@ from tuners.base import History
 
 
 def best_curve(history: History, budget: int) -> np.ndarray:
-    """(budget,) best value after 1, 2, ... evaluations (held after the run's last one)."""
+    """Return the best value after 1, 2, ... evaluations (held after the run's last one).
+
+    Parameters
+    ----------
+    history : tuners.base.History
+        The run.
+    budget : int
+        Length of the curve (evaluations).
+
+    Returns
+    -------
+    ndarray, shape (budget,)
+        Best true value so far; NaN for an empty run.
+    """
     b = history.best_so_far()
     out = np.full(budget, np.nan)
     out[:len(b)] = b[:budget]
@@ -23,7 +36,7 @@ def best_curve(history: History, budget: int) -> np.ndarray:
 def plot_convergence(runs: Mapping[str, Sequence[History]], budget: int, path: str | Path,
                      title: str = "", ylabel: str = "best value", log: bool = True,
                      points: bool = False) -> Path:
-    """Best value against evaluations: the median over runs and its IQR band, per label.
+    """Plot best value against evaluations: the median over runs and its IQR band, per label.
 
     Parameters
     ----------
@@ -33,6 +46,10 @@ def plot_convergence(runs: Mapping[str, Sequence[History]], budget: int, path: s
         The evaluations axis runs from 1 to ``budget``.
     path : str or pathlib.Path
         PNG file to write.
+    title : str
+        Title of the plot.
+    ylabel : str
+        Label of the value axis.
     log : bool
         Log-scaled value axis (needs positive values; falls back to linear).
     points : bool
@@ -40,6 +57,11 @@ def plot_convergence(runs: Mapping[str, Sequence[History]], budget: int, path: s
         filled dots, values that are only lower bounds (runs stopped early,
         ``History.is_bound``) as hollow circles, labelled in the legend. The best-so-far
         curves never use a bound value.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
     """
     import matplotlib
 
@@ -99,11 +121,23 @@ def plot_convergence(runs: Mapping[str, Sequence[History]], budget: int, path: s
 
 
 def ecdf_targets(runs: Mapping[str, Sequence[History]], n_targets: int = 31) -> np.ndarray:
-    """Fixed targets for `runtime_ecdf`, hardest last.
+    """Choose fixed targets for `runtime_ecdf`, hardest last.
 
     From the median first value of all runs down to the best value any run reached, evenly
     spaced in log (linearly if a value is <= 0): with no known optimum, the targets are set
     by what the compared tuners achieved, as COCO's "best 2009" reference targets are.
+
+    Parameters
+    ----------
+    runs : mapping of str to sequence of History
+        Label -> histories.
+    n_targets : int
+        Number of targets.
+
+    Returns
+    -------
+    ndarray, shape (n_targets,)
+        The targets, decreasing.
     """
     firsts = [h.true_fun()[0] for hs in runs.values() for h in hs if len(h)]
     finals = [float(np.min(h.best_so_far())) for hs in runs.values() for h in hs if len(h)]
@@ -119,11 +153,25 @@ def ecdf_targets(runs: Mapping[str, Sequence[History]], n_targets: int = 31) -> 
 
 def runtime_ecdf(histories: Sequence[History], targets: np.ndarray,
                  budget: int) -> np.ndarray:
-    """(budget,) fraction of (run, target) pairs reached within 1, 2, ... evaluations.
+    """Compute the fraction of (run, target) pairs reached within 1, 2, ... evaluations.
 
     A pair is reached at the first evaluation whose best-so-far true value is <= the target
     (a value that is only a lower bound never counts). COCO's fixed-target view: the curve
     of a tuner that reaches more targets sooner lies above and to the left.
+
+    Parameters
+    ----------
+    histories : sequence of History
+        The runs of one tuner.
+    targets : ndarray
+        The targets (`ecdf_targets`).
+    budget : int
+        Length of the curve (evaluations).
+
+    Returns
+    -------
+    ndarray, shape (budget,)
+        The fraction reached, in [0, 1].
     """
     targets = np.asarray(targets, dtype=float)
     hits = np.zeros(budget + 1)
@@ -138,7 +186,26 @@ def runtime_ecdf(histories: Sequence[History], targets: np.ndarray,
 
 def plot_ecdf(runs: Mapping[str, Sequence[History]], budget: int, path: str | Path,
               title: str = "", n_targets: int = 31) -> Path:
-    """Fixed-target ECDF per label (same colours as `plot_convergence`), log x axis."""
+    """Plot the fixed-target ECDF per label (same colours as `plot_convergence`), log x axis.
+
+    Parameters
+    ----------
+    runs : mapping of str to sequence of History
+        Label -> histories (one per seed).
+    budget : int
+        The evaluations axis runs from 1 to ``budget``.
+    path : str or pathlib.Path
+        PNG file to write.
+    title : str
+        Title of the plot.
+    n_targets : int
+        Number of targets (`ecdf_targets`).
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
     import matplotlib
 
     matplotlib.use("Agg")

@@ -66,9 +66,14 @@ def _plugins() -> dict[str, EntryPoint]:
 
 
 def available() -> list[str]:
-    """Names of all tuners: built-in, the library tuners whose package is installed
-    (``cma-es``, ``optuna-tpe``, ``nevergrad``, ``niapy-cuckoo``: the ``[tuners]`` extra),
-    registered with `register`, and entry points.
+    """List the names of all tuners.
+
+    Returns
+    -------
+    list of str
+        Sorted: built-in, the library tuners whose package is installed (``cma-es``,
+        ``optuna-tpe``, ``nevergrad``, ``niapy-cuckoo``: the ``[tuners]`` extra), registered
+        with `register`, and entry points.
     """
     from tuners.library import LIBRARY, installed
 
@@ -76,7 +81,20 @@ def available() -> list[str]:
 
 
 def register(name: str, cls: type[Tuner]) -> None:
-    """Register a tuner class under ``name`` for this process (entry points do it for good)."""
+    """Register a tuner class under ``name`` for this process (entry points do it for good).
+
+    Parameters
+    ----------
+    name : str
+        The name `get` and ``fohflc tune --tuner`` take.
+    cls : type
+        A subclass of `tuners.Tuner`.
+
+    Raises
+    ------
+    ValueError
+        If ``name`` is empty or a built-in tuner's, or ``cls`` is not a `tuners.Tuner` subclass.
+    """
     if not isinstance(name, str) or not name:
         raise ValueError(f"name must be a non-empty string, got {name!r}")
     if _reserved(name):
@@ -92,13 +110,24 @@ def _check_class(cls, origin: str) -> type[Tuner]:
 
 
 def get(name: str) -> type[Tuner]:
-    """The tuner class registered as ``name``; instantiate it with its settings.
+    """Look up the tuner class registered as ``name``; instantiate it with its settings.
+
+    Parameters
+    ----------
+    name : str
+        A name of `available`.
+
+    Returns
+    -------
+    type
+        The `tuners.Tuner` subclass.
 
     Raises
     ------
     ValueError
-        for an unknown name (listing the available ones) or an entry point that
-        does not load to a `tuners.Tuner` subclass
+        For an unknown name (listing the available ones), a library tuner whose package is
+        missing (naming the extra) or an entry point that does not load to a `tuners.Tuner`
+        subclass.
     """
     if name in BUILTIN:
         module, _, attr = BUILTIN[name].partition(":")
@@ -179,14 +208,14 @@ def load_module(spec: str) -> list[str]:
 
     Returns
     -------
-    list[str]
-        the names registered, in the module's order
+    list of str
+        The names registered, in the module's order.
 
     Raises
     ------
     ValueError
-        the module or file does not import, the class is missing or not a
-        `Tuner`, a name is a built-in's, or the module defines no tuner
+        The module or file does not import, the class is missing or not a
+        `Tuner`, a name is a built-in's, or the module defines no tuner.
     """
     if not isinstance(spec, str) or not spec.strip():
         raise ValueError(f"tuner module must be MODULE[:CLASS] or FILE.py[:CLASS], got {spec!r}")
@@ -223,8 +252,18 @@ def load_module(spec: str) -> list[str]:
 
 
 def display_spec(text: str) -> str:
-    """A path (or a ``FILE.py:CLASS`` spec) as a record may hold it: relative to the working
-    directory when inside it, else the file name alone (no machine's absolute paths).
+    """Shorten a path (or a ``FILE.py:CLASS`` spec) as a record may hold it.
+
+    Parameters
+    ----------
+    text : str
+        The path or spec.
+
+    Returns
+    -------
+    str
+        Relative to the working directory when inside it, else the file name alone (no
+        machine's absolute paths); a relative path as given.
     """
     head, sep, attr = text.rpartition(":") if ":" in text.split("/")[-1] else (text, "", "")
     p = Path(head)
@@ -250,7 +289,12 @@ def _distribution(module_name: str) -> tuple[str | None, str | None]:
 
 
 def origin(name: str) -> dict[str, Any]:
-    """Where tuner ``name`` comes from, for a result's provenance.
+    """Say where tuner ``name`` comes from, for a result's provenance.
+
+    Parameters
+    ----------
+    name : str
+        A name of `available`.
 
     Returns
     -------
@@ -259,7 +303,7 @@ def origin(name: str) -> dict[str, Any]:
         ``"builtin"``, ``"library"`` (``library``: the optimisation library and its version),
         ``"entry-point"``, ``"registered"`` or ``"module"`` (`load_module`: also the
         ``module`` spec, and for a file its path and SHA-256); ``version`` is the module's
-        ``__version__``, else its installed distribution's, else None
+        ``__version__``, else its installed distribution's, else None.
 
     Raises
     ------

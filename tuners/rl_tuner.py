@@ -29,7 +29,22 @@ _DEFAULT_POLICY = {"net_arch": [64, 64], "log_std_init": -1.0}
 
 
 def reward_transform(f: np.ndarray, kind: str = "log", floor: float = 1e-12) -> np.ndarray:
-    """Reward for objective values ``f`` (``+inf`` becomes a large finite penalty)."""
+    """Turn objective values into rewards (``+inf`` becomes a large finite penalty).
+
+    Parameters
+    ----------
+    f : ndarray
+        Objective values.
+    kind : {"log", "linear"}
+        ``"linear"``: ``-f``; ``"log"``: ``-sign(f) log10(1 + |f| / floor)``.
+    floor : float
+        Scale of the log transform (values well below it are rewarded alike).
+
+    Returns
+    -------
+    ndarray
+        The rewards, same shape as ``f``.
+    """
     f = np.clip(np.asarray(f, dtype=np.float64), -1e300, 1e300)
     if kind == "linear":
         return -f

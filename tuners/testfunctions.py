@@ -22,20 +22,70 @@ def _rows(X) -> np.ndarray:
 
 
 def sphere(X) -> np.ndarray:
-    """``sum x_i^2``; minimum 0 at the origin."""
+    """Compute the sphere function ``sum x_i^2``; minimum 0 at the origin.
+
+    Parameters
+    ----------
+    X : array_like, shape (n, d)
+        Points.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        The values.
+
+    Raises
+    ------
+    ValueError
+        If ``X`` is not two-dimensional.
+    """
     X = _rows(X)
     return np.sum(X * X, axis=1)
 
 
 def rosenbrock(X) -> np.ndarray:
-    """``sum 100 (x_{i+1} - x_i^2)^2 + (1 - x_i)^2``; minimum 0 at (1, ..., 1)."""
+    """Compute Rosenbrock's ``sum 100 (x_{i+1} - x_i^2)^2 + (1 - x_i)^2``; minimum 0 at (1, ..., 1).
+
+    Parameters
+    ----------
+    X : array_like, shape (n, d)
+        Points.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        The values.
+
+    Raises
+    ------
+    ValueError
+        If ``X`` is not two-dimensional.
+    """
     X = _rows(X)
     a, b = X[:, :-1], X[:, 1:]
     return np.sum(100.0 * (b - a * a) ** 2 + (1.0 - a) ** 2, axis=1)
 
 
 def rastrigin(X) -> np.ndarray:
-    """``10 d + sum x_i^2 - 10 cos(2 pi x_i)``; minimum 0 at the origin, ~10^d local minima."""
+    """Compute Rastrigin's ``10 d + sum x_i^2 - 10 cos(2 pi x_i)``; minimum 0 at the origin.
+
+    It has about 10^d local minima.
+
+    Parameters
+    ----------
+    X : array_like, shape (n, d)
+        Points.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        The values.
+
+    Raises
+    ------
+    ValueError
+        If ``X`` is not two-dimensional.
+    """
     X = _rows(X)
     return 10.0 * X.shape[1] + np.sum(X * X - 10.0 * _portable.cos(2 * np.pi * X), axis=1)
 

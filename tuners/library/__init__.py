@@ -27,12 +27,41 @@ EXTRA = "pip install -e '.[tuners]'"
 
 
 def installed(name: str) -> bool:
-    """Whether the library behind tuner ``name`` can be imported (without importing it)."""
+    """Tell whether the library behind tuner ``name`` can be imported (without importing it).
+
+    Parameters
+    ----------
+    name : str
+        A key of `LIBRARY`.
+
+    Returns
+    -------
+    bool
+        True if the package is installed.
+    """
     return importlib.util.find_spec(LIBRARY[name][1]) is not None
 
 
 def need(module: str, tuner: str):
-    """Import ``module`` for ``tuner`` or fail naming the extra that provides it."""
+    """Import ``module`` for ``tuner`` or fail naming the extra that provides it.
+
+    Parameters
+    ----------
+    module : str
+        The package to import.
+    tuner : str
+        The tuner that needs it, for the error.
+
+    Returns
+    -------
+    module
+        The imported package.
+
+    Raises
+    ------
+    ValueError
+        If the package is not installed (naming the extra).
+    """
     try:
         return importlib.import_module(module)
     except ImportError as exc:

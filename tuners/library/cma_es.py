@@ -36,6 +36,18 @@ class CMAES(Tuner):
         self.sigma0 = _checks.real("sigma0", sigma0, 0.0, 1.0, low_open=True)
 
     def population(self, dim: int) -> int:
+        """Return the population size in ``dim`` dimensions.
+
+        Parameters
+        ----------
+        dim : int
+            Dimension of the search space.
+
+        Returns
+        -------
+        int
+            ``popsize``, else CMA-ES's default ``4 + floor(3 ln dim)``.
+        """
         return self.popsize or 4 + int(math.floor(3 * math.log(dim)))
 
     def min_budget(self, dim: int) -> int:
