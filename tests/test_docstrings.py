@@ -15,7 +15,8 @@ from pathlib import Path
 
 import pytest
 
-validate_docstrings = pytest.importorskip("numpydoc.hooks.validate_docstrings")
+# numpydoc is in the dev extra; imported plainly so that a missing checker fails, not skips
+from numpydoc.hooks import validate_docstrings
 
 ROOT = Path(__file__).resolve().parents[1]
 CHECKED = ["tuners"]
