@@ -33,25 +33,97 @@ def _trapz(y: np.ndarray, t: np.ndarray) -> np.ndarray:
 
 
 def iae(t, e) -> np.ndarray:
-    """Integral of absolute error per link, eqs. 11-12 [rad s]."""
+    """Compute the integral of absolute error per link, eqs. 11-12.
+
+    Parameters
+    ----------
+    t : array_like, shape (T,)
+        Sample times [s], strictly increasing.
+    e : array_like, shape (T, n_links)
+        Joint errors ``theta_ref - theta`` [rad].
+
+    Returns
+    -------
+    ndarray, shape (n_links,)
+        The index per link [rad s].
+
+    Raises
+    ------
+    ValueError
+        If the shapes do not match or ``t`` is not strictly increasing.
+    """
     e, t = _series("e", e, t)
     return _trapz(np.abs(e), t)
 
 
 def ise(t, e) -> np.ndarray:
-    """Integral of squared error per link [rad^2 s]."""
+    """Compute the integral of squared error per link.
+
+    Parameters
+    ----------
+    t : array_like, shape (T,)
+        Sample times [s], strictly increasing.
+    e : array_like, shape (T, n_links)
+        Joint errors ``theta_ref - theta`` [rad].
+
+    Returns
+    -------
+    ndarray, shape (n_links,)
+        The index per link [rad^2 s].
+
+    Raises
+    ------
+    ValueError
+        If the shapes do not match or ``t`` is not strictly increasing.
+    """
     e, t = _series("e", e, t)
     return _trapz(e * e, t)
 
 
 def itae(t, e) -> np.ndarray:
-    """Integral of time-weighted absolute error per link [rad s^2]."""
+    """Compute the integral of time-weighted absolute error per link.
+
+    Parameters
+    ----------
+    t : array_like, shape (T,)
+        Sample times [s], strictly increasing.
+    e : array_like, shape (T, n_links)
+        Joint errors ``theta_ref - theta`` [rad].
+
+    Returns
+    -------
+    ndarray, shape (n_links,)
+        The index per link [rad s^2].
+
+    Raises
+    ------
+    ValueError
+        If the shapes do not match or ``t`` is not strictly increasing.
+    """
     e, t = _series("e", e, t)
     return _trapz(np.abs(e) * t[:, None], t)
 
 
 def cof(iae_per_link, weights=(1.0, 1.0)) -> float:
-    """Weighted objective COF = w1 IAE1 + w2 IAE2 (eq. 13)."""
+    """Compute the weighted objective COF = w1 IAE1 + w2 IAE2 (eq. 13).
+
+    Parameters
+    ----------
+    iae_per_link : array_like, shape (..., n_links)
+        IAE per link [rad s].
+    weights : array_like, shape (n_links,)
+        Link weights (dimensionless).
+
+    Returns
+    -------
+    float or ndarray
+        COF [rad s], one per leading index of ``iae_per_link``.
+
+    Raises
+    ------
+    ValueError
+        If ``weights`` does not have one entry per link.
+    """
     w = np.asarray(weights, dtype=np.float64)
     v = np.asarray(iae_per_link, dtype=np.float64)
     if w.shape != v.shape[-1:]:
@@ -60,12 +132,41 @@ def cof(iae_per_link, weights=(1.0, 1.0)) -> float:
 
 
 def peak_torque(tau) -> np.ndarray:
-    """Peak absolute torque per link [N m]."""
+    """Compute the peak absolute torque per link.
+
+    Parameters
+    ----------
+    tau : array_like, shape (T, n_links)
+        Joint torques [N m].
+
+    Returns
+    -------
+    ndarray, shape (n_links,)
+        Peak ``|tau|`` [N m].
+    """
     return np.max(np.abs(np.asarray(tau, dtype=np.float64)), axis=0)
 
 
 def rms_torque(t, tau) -> np.ndarray:
-    """Root-mean-square torque per link over the run [N m]."""
+    """Compute the root-mean-square torque per link over the run (time-weighted).
+
+    Parameters
+    ----------
+    t : array_like, shape (T,)
+        Sample times [s], strictly increasing.
+    tau : array_like, shape (T, n_links)
+        Joint torques [N m].
+
+    Returns
+    -------
+    ndarray, shape (n_links,)
+        RMS torque [N m] (the plain sample RMS for a single sample).
+
+    Raises
+    ------
+    ValueError
+        If the shapes do not match or ``t`` is not strictly increasing.
+    """
     tau, t = _series("tau", tau, t)
     span = t[-1] - t[0]
     if span <= 0:
@@ -74,17 +175,61 @@ def rms_torque(t, tau) -> np.ndarray:
 
 
 def peak_error(e) -> np.ndarray:
-    """Peak absolute error per link [rad]."""
+    """Compute the peak absolute error per link.
+
+    Parameters
+    ----------
+    e : array_like, shape (T, n_links)
+        Joint errors [rad].
+
+    Returns
+    -------
+    ndarray, shape (n_links,)
+        Peak ``|e|`` [rad].
+    """
     return np.max(np.abs(np.asarray(e, dtype=np.float64)), axis=0)
 
 
 def divergence_penalty(t_div, duration: float, penalty: float = DIVERGENCE_PENALTY):
-    """COF of a run that diverged at ``t_div`` seconds into a run of ``duration`` seconds."""
+    """Compute the COF given to a run that diverged.
+
+    Parameters
+    ----------
+    t_div : float or array_like
+        Time of divergence [s].
+    duration : float
+        Length of the run [s].
+    penalty : float
+        ``P``: the COF is ``P * (2 - t_div / duration)``, in [P, 2P].
+
+    Returns
+    -------
+    float or ndarray
+        The COF, same shape as ``t_div``.
+    """
     return penalty * (2.0 - np.asarray(t_div, dtype=np.float64) / duration)
 
 
 def summary(t, e, tau, weights=(1.0, 1.0)) -> dict:
-    """All indices of one run as a JSON-ready dict."""
+    """Compute all indices of one run as a JSON-ready dict.
+
+    Parameters
+    ----------
+    t : array_like, shape (T,)
+        Sample times [s], strictly increasing.
+    e : array_like, shape (T, n_links)
+        Joint errors [rad].
+    tau : array_like, shape (T, n_links)
+        Joint torques [N m].
+    weights : array_like, shape (n_links,)
+        Link weights of the COF.
+
+    Returns
+    -------
+    dict
+        ``iae``, ``ise``, ``itae``, ``cof``, ``peak_torque``, ``rms_torque`` and
+        ``peak_error`` (lists per link, ``cof`` a float), units as in the functions above.
+    """
     v = iae(t, e)
     return {
         "iae": v.tolist(), "ise": ise(t, e).tolist(), "itae": itae(t, e).tolist(),

@@ -45,8 +45,26 @@ def _scores(scores, name: str = "scores") -> np.ndarray:
 
 
 def iqm(scores) -> float:
-    """Interquartile mean of all runs x tasks: the mean of the middle 50 % (``scipy.stats.
-    trim_mean(..., 0.25)`` of the flattened scores, as rliable's ``aggregate_iqm``)."""
+    """Compute the interquartile mean of all runs x tasks: the mean of the middle 50 %.
+
+    ``scipy.stats.trim_mean(..., 0.25)`` of the flattened scores, as rliable's
+    ``aggregate_iqm``.
+
+    Parameters
+    ----------
+    scores : array_like, shape (n_runs, n_tasks) or (n_runs,)
+        One row per run (seed), one column per task; finite.
+
+    Returns
+    -------
+    float
+        The IQM, in the scores' units.
+
+    Raises
+    ------
+    ValueError
+        If the scores are not finite real numbers of shape (n_runs, n_tasks) or (n_runs,).
+    """
     return float(_st.trim_mean(_scores(scores).ravel(), 0.25))
 
 
@@ -100,7 +118,16 @@ def stratified_bootstrap_ci(scores, statistic: str = "iqm", reps: int = REPS,
 
     Returns
     -------
-    (point, low, high) : tuple of float
+    point : float
+        The aggregate of ``scores``.
+    low, high : float
+        The percentile interval's ends.
+
+    Raises
+    ------
+    ValueError
+        If ``statistic`` is unknown, ``reps < 100``, ``confidence`` is not in (0, 1), or the
+        scores are not finite real numbers of shape (n_runs, n_tasks) or (n_runs,).
     """
     if statistic not in STATISTICS:
         raise ValueError(f"statistic must be one of {sorted(STATISTICS)}, got {statistic!r}")
@@ -121,10 +148,26 @@ def _poi_batch(x: np.ndarray, y: np.ndarray, lower_is_better: bool) -> np.ndarra
 
 
 def probability_of_improvement(x, y, lower_is_better: bool = True) -> float:
-    """P(X_m better than Y_m), ties counting one half, averaged over tasks m.
+    """Compute P(X_m better than Y_m), ties counting one half, averaged over tasks m.
 
-    ``x`` and ``y`` have shapes (n_runs_x, n_tasks) and (n_runs_y, n_tasks); "better" is lower
-    when ``lower_is_better`` (costs), higher otherwise (rliable's scores).
+    Parameters
+    ----------
+    x : array_like, shape (n_runs_x, n_tasks) or (n_runs_x,)
+        Scores of the first method.
+    y : array_like, shape (n_runs_y, n_tasks) or (n_runs_y,)
+        Scores of the second, on the same tasks.
+    lower_is_better : bool
+        "Better" is lower (costs), else higher (rliable's scores).
+
+    Returns
+    -------
+    float
+        The probability, in [0, 1].
+
+    Raises
+    ------
+    ValueError
+        If the scores are not finite, or ``x`` and ``y`` have different tasks.
     """
     a, b = _scores(x, "x"), _scores(y, "y")
     if a.shape[1] != b.shape[1]:
@@ -135,9 +178,39 @@ def probability_of_improvement(x, y, lower_is_better: bool = True) -> float:
 
 def poi_ci(x, y, lower_is_better: bool = True, reps: int = REPS,
            confidence: float = CONFIDENCE, seed: int = 0) -> tuple[float, float, float]:
-    """Probability of improvement of ``x`` over ``y`` and its percentile interval, ``x`` and
-    ``y`` resampled independently, each stratified by task (rliable's
-    ``StratifiedIndependentBootstrap``)."""
+    """Compute the probability of improvement of ``x`` over ``y`` and its percentile interval.
+
+    ``x`` and ``y`` are resampled independently, each stratified by task (rliable's
+    ``StratifiedIndependentBootstrap``).
+
+    Parameters
+    ----------
+    x : array_like, shape (n_runs_x, n_tasks) or (n_runs_x,)
+        Scores of the first method.
+    y : array_like, shape (n_runs_y, n_tasks) or (n_runs_y,)
+        Scores of the second, on the same tasks.
+    lower_is_better : bool
+        "Better" is lower (costs), else higher (rliable's scores).
+    reps : int
+        Bootstrap replicates, >= 100.
+    confidence : float
+        Coverage of the interval, in (0, 1).
+    seed : int
+        Seed of the bootstrap's generator.
+
+    Returns
+    -------
+    point : float
+        `probability_of_improvement` of ``x`` over ``y``.
+    low, high : float
+        The percentile interval's ends.
+
+    Raises
+    ------
+    ValueError
+        If ``reps`` or ``confidence`` is out of range, the scores are not finite, or ``x`` and
+        ``y`` have different tasks.
+    """
     _check(reps, confidence)
     a, b = _scores(x, "x"), _scores(y, "y")
     point = probability_of_improvement(a, b, lower_is_better)

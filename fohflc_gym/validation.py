@@ -78,15 +78,26 @@ def _is_real_scalar(v) -> bool:
 
 
 def is_real(value) -> bool:
-    """True for a real number (``int``, ``float``, NumPy integer or floating, or a 0-d array of
-    one); False for ``str``, ``bytes``, ``complex``, ``None``, ``bool`` and anything else."""
+    """Tell whether ``value`` is a real number.
+
+    Parameters
+    ----------
+    value : object
+        What the caller passed.
+
+    Returns
+    -------
+    bool
+        True for ``int``, ``float``, NumPy integer or floating, or a 0-d array of one; False
+        for ``str``, ``bytes``, ``complex``, ``None``, ``bool`` and anything else.
+    """
     return _is_real_scalar(value)
 
 
 def real(name: str, value, *, low: float | None = None, high: float | None = None,
          allow_inf: bool = False, strict_low: bool = True, strict_high: bool = False,
          unit: str = "") -> float:
-    """A real number within a range, as a ``float``.
+    """Check a real number within a range, and return it as a ``float``.
 
     Parameters
     ----------
@@ -110,6 +121,7 @@ def real(name: str, value, *, low: float | None = None, high: float | None = Non
     Returns
     -------
     float
+        ``value``.
 
     Raises
     ------
@@ -147,7 +159,7 @@ def _refuse_non_real(name: str, value, what: str) -> None:
 
 def array(name: str, value, *, shape: tuple | None = None, finite: bool = True,
           what: str | None = None) -> np.ndarray:
-    """An array of real numbers, as a new float64 array.
+    """Check an array of real numbers, and return it as a new float64 array.
 
     Parameters
     ----------
@@ -167,7 +179,7 @@ def array(name: str, value, *, shape: tuple | None = None, finite: bool = True,
     Returns
     -------
     numpy.ndarray
-        float64, a copy.
+        A float64 copy.
 
     Raises
     ------
@@ -188,7 +200,7 @@ def array(name: str, value, *, shape: tuple | None = None, finite: bool = True,
 
 
 def multiple_of(name: str, value, step: float, step_name: str = "the step") -> int:
-    """The whole number ``k >= 1`` with ``value = k * step``.
+    """Return the whole number ``k >= 1`` with ``value = k * step``.
 
     Parameters
     ----------
@@ -222,7 +234,25 @@ def multiple_of(name: str, value, step: float, step_name: str = "the step") -> i
 
 
 def sim_dt(value, duration: float) -> float:
-    """An RK4 step [s]: a finite number > 0 that divides ``duration`` into whole steps."""
+    """Check an RK4 step: a finite number > 0 that divides ``duration`` into whole steps.
+
+    Parameters
+    ----------
+    value : object
+        What the caller passed.
+    duration : float
+        Episode duration [s].
+
+    Returns
+    -------
+    float
+        The step [s].
+
+    Raises
+    ------
+    ValueError
+        If ``value`` is not such a step.
+    """
     v = real("sim_dt", value, low=0.0, unit="s")
     n = duration / v
     if abs(n - round(n)) > MULTIPLE_RTOL * n or round(n) < 1:
@@ -232,21 +262,74 @@ def sim_dt(value, duration: float) -> float:
 
 
 def control_dt(value, sim_dt: float, name: str = "control_dt") -> tuple[float, int]:
-    """A control period [s] and its number of RK4 steps ``n_sub >= 1``.
+    """Check a control period and count its RK4 steps.
 
     ``value`` must be a whole multiple of ``sim_dt`` (see `multiple_of`).
+
+    Parameters
+    ----------
+    value : object
+        What the caller passed.
+    sim_dt : float
+        The RK4 step [s].
+    name : str
+        The parameter's name, used in the error message.
+
+    Returns
+    -------
+    control_dt : float
+        The period [s].
+    n_sub : int
+        RK4 steps per period, >= 1.
+
+    Raises
+    ------
+    ValueError
+        If ``value`` is not a whole multiple (>= 1) of ``sim_dt``.
     """
     n_sub = multiple_of(name, value, sim_dt, "sim_dt")
     return float(value), n_sub
 
 
 def torque_limit(value) -> float:
-    """A torque limit [N m]: a number > 0, or ``inf`` for no limit."""
+    """Check a torque limit: a number > 0, or ``inf`` for no limit.
+
+    Parameters
+    ----------
+    value : object
+        What the caller passed.
+
+    Returns
+    -------
+    float
+        The limit [N m].
+
+    Raises
+    ------
+    ValueError
+        If ``value`` is not a number > 0 (NaN included).
+    """
     return real("torque_limit", value, low=0.0, allow_inf=True, unit="N m")
 
 
 def weights(value) -> tuple[float, float]:
-    """COF weights (w1, w2) of eq. 13: two finite numbers >= 0, not both 0."""
+    """Check the COF weights (w1, w2) of eq. 13: two finite numbers >= 0, not both 0.
+
+    Parameters
+    ----------
+    value : object
+        What the caller passed.
+
+    Returns
+    -------
+    tuple of float
+        ``(w1, w2)``.
+
+    Raises
+    ------
+    ValueError
+        If ``value`` is not two such numbers.
+    """
     what = "two finite numbers >= 0, not both 0"
     w = array("weights", value, what=what)
     if w.shape != (2,) or np.any(w < 0) or not np.any(w > 0):
@@ -255,7 +338,23 @@ def weights(value) -> tuple[float, float]:
 
 
 def timing(value) -> str:
-    """One of `TIMINGS` (``"continuous"``, ``"sampled"``)."""
+    """Check a timing: one of `TIMINGS` (``"continuous"``, ``"sampled"``).
+
+    Parameters
+    ----------
+    value : object
+        What the caller passed.
+
+    Returns
+    -------
+    str
+        ``value``.
+
+    Raises
+    ------
+    ValueError
+        If ``value`` is not one of `TIMINGS`.
+    """
     if not isinstance(value, str) or value not in TIMINGS:
         raise ValueError(f"timing must be one of {TIMINGS}, got {value!r}")
     return value
@@ -295,7 +394,7 @@ def control_dt_for_timing(timing: str, control_dt, name: str = "control_dt") -> 
 
 def memory_samples(name: str, value: float, period: float, period_name: str = "control_dt",
                    cap: int = MAX_MEMORY_SAMPLES) -> int:
-    """The number of samples ``round(value / period)`` of a memory, if it is within the cap.
+    """Return the samples ``round(value / period)`` of a memory, if it is within the cap.
 
     Parameters
     ----------
@@ -332,7 +431,7 @@ def memory_samples(name: str, value: float, period: float, period_name: str = "c
 
 
 def existing_file(what: str, path) -> Path:
-    """``path`` as a `pathlib.Path`, if it names an existing file (not a folder).
+    """Check that ``path`` names an existing file (not a folder), and return it as a `pathlib.Path`.
 
     Parameters
     ----------
@@ -344,6 +443,7 @@ def existing_file(what: str, path) -> Path:
     Returns
     -------
     pathlib.Path
+        The file.
 
     Raises
     ------

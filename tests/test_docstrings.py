@@ -3,9 +3,10 @@
 ruff's pydocstyle rules (``D``, numpy convention; ``ruff check .``) check that docstrings are
 there and well formed; this checks their sections against the signatures: every parameter
 documented with a type, a Returns section where something is returned, and so on. The checks
-and the exclusions are ``[tool.numpydoc_validation]`` in pyproject.toml. Done: ``tuners``. Still
-to do: ``fohflc_gym``, ``agents``, ``fohflc`` (add a package to ``CHECKED`` when it passes, and
-drop its line from ruff's per-file-ignores).
+and the exclusions are ``[tool.numpydoc_validation]`` in pyproject.toml. Done: ``tuners`` and
+three modules of ``fohflc_gym``. Still to do: the rest of ``fohflc_gym``, ``agents``, ``fohflc``
+(add a package or module to ``CHECKED`` when it passes, and to the pattern of ruff's
+per-file-ignores in pyproject.toml).
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ import pytest
 from numpydoc.hooks import validate_docstrings
 
 ROOT = Path(__file__).resolve().parents[1]
-CHECKED = ["tuners"]
+CHECKED = ["tuners", "fohflc_gym/metrics.py", "fohflc_gym/stats.py", "fohflc_gym/validation.py"]
 # A property is documented as an attribute is (numpydoc's own guide): a summary, no Returns;
 # its summary is a noun phrase ("Evaluations left in the budget."), not a verb.
 PROPERTY_EXEMPT = {"RT01", "SS05"}
@@ -47,7 +48,8 @@ class _Visitor(validate_docstrings.DocstringVisitor):
 def findings(package: str, root: Path = ROOT) -> list[str]:
     config = validate_docstrings.parse_config(root)
     out = []
-    for path in sorted((root / package).rglob("*.py")):
+    top = root / package
+    for path in [top] if top.is_file() else sorted(top.rglob("*.py")):
         rel = path.relative_to(root).as_posix()
         visitor = _Visitor(filepath=rel, config=config)
         visitor.visit(ast.parse(path.read_text(encoding="utf-8")))
