@@ -185,6 +185,26 @@ def _weights(name: str, value) -> np.ndarray:
     return w
 
 
+def _check_tracking(Q: np.ndarray, Qd: np.ndarray, terminal_weight: float,
+                    horizon: int) -> None:
+    """Refuse weights whose cost does not depend on the tracking error the torques cause.
+
+    With ``Q`` and ``Qd`` all zero (all weights zero among them) the cost is identically zero or
+    the torque penalty alone: every torque is optimal, or zero torque is, whatever the error,
+    and the run would report a controller that never looked at the reference. With one
+    prediction interval the only error the torques move is the terminal node's, so a zero
+    ``terminal_weight`` does the same.
+    """
+    if not (np.any(Q > 0) or np.any(Qd > 0)):
+        raise ValueError(f"NMPC Q and Qd must not all be zero (the cost would not depend on the "
+                         f"tracking error, so the solution ignores the reference): got "
+                         f"Q={tuple(Q.tolist())}, Qd={tuple(Qd.tolist())}")
+    if horizon == 1 and terminal_weight == 0.0:
+        raise ValueError("NMPC terminal_weight must be > 0 with horizon 1 (the terminal node is "
+                         "the only one the torques move, so the cost would not depend on the "
+                         "tracking error): got terminal_weight=0.0")
+
+
 class NMPC(ClassicalPolicy):
     """Nonlinear MPC of the arm on the designer's model (module docstring: law, cost, solver).
 
@@ -203,7 +223,7 @@ class NMPC(ClassicalPolicy):
     R : (float, float)
         Weights of the squared torques [1/(N m)^2], >= 0 (default (1e-4, 1e-4)).
     terminal_weight : float
-        Factor on the error cost at the last node, >= 0 (default 10).
+        Factor on the error cost at the last node, >= 0 (default 10); > 0 with ``horizon`` 1.
     torque_limit : float
         Bound on each torque [N m], > 0, ``inf`` for none (default 20 N m, the env's).
     model : DesignerModel
@@ -217,6 +237,13 @@ class NMPC(ClassicalPolicy):
         Iteration limit of one solve, >= 1 (default 50); reaching it is a failed solve.
     integrator_steps : int
         RK4 sub-steps per prediction interval, >= 1 (default 1).
+
+    Raises
+    ------
+    ValueError
+        A setting outside the ranges above, a negative weight, ``Q`` and ``Qd`` all zero
+        (the cost would not depend on the tracking error) or ``terminal_weight`` 0 with
+        ``horizon`` 1 (likewise).
 
     Attributes
     ----------
@@ -241,6 +268,7 @@ class NMPC(ClassicalPolicy):
         self.R = _weights("R", R)
         self.terminal_weight = check.real("terminal_weight", terminal_weight, low=0.0,
                                           strict_low=False)
+        _check_tracking(self.Q, self.Qd, self.terminal_weight, self.horizon)
         self.torque_limit = check.torque_limit(torque_limit)
         if isinstance(model, str) and model == EXACT:
             raise ValueError("model='exact' is resolved per scenario by the evaluator, but NMPC "

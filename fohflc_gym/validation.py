@@ -25,7 +25,8 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["DEFAULT_TORQUE_LIMIT", "MAX_MEMORY_SAMPLES", "MULTIPLE_RTOL", "TIMINGS", "array",
-           "control_dt", "control_dt_for_timing", "existing_file", "is_real", "memory_samples",
+           "control_dt", "control_dt_for_timing", "delay_within_episode", "existing_file", "is_real",
+           "memory_samples",
            "multiple_of", "real", "sim_dt", "timing", "torque_limit", "weights"]
 
 #: The controller timings (docs/design.md): the one owner of the names, here so that this
@@ -329,6 +330,46 @@ def memory_samples(name: str, value: float, period: float, period_name: str = "c
                          f"(fohflc_gym.validation.MAX_MEMORY_SAMPLES) bounds the memory and the "
                          f"work it takes")
     return int(round(ratio))
+
+
+def delay_within_episode(delay_samples: int, n_samples: int, control_dt: float | None = None,
+                         name: str = "delay") -> None:
+    """Refuse a measurement delay as long as the episode or longer.
+
+    A controller delayed by ``d`` samples sees, at sample ``k``, the measurement of sample
+    ``k - d`` (the first one while ``k < d``, `fohflc_gym.engine.measure`). With ``d`` at
+    least the episode's number of samples it sees the initial state throughout, and the run
+    reports a result of a loop that was never closed; the delay cap
+    (`MAX_MEMORY_SAMPLES`) alone let that through for any episode shorter than the cap. To be
+    called once, before any work starts, wherever both the control period and the episode's
+    duration are known (the arm envs, the evaluator, the tuning objective).
+
+    Parameters
+    ----------
+    delay_samples : int
+        The delay in control periods (`fohflc_gym.deployment.Deployment.delay_samples`).
+    n_samples : int
+        The episode's number of control samples (duration / control period).
+    control_dt : float, optional
+        The control period [s], to state both in seconds in the message.
+    name : str
+        How the message names the delay (``"--delay"`` on the command line).
+
+    Raises
+    ------
+    ValueError
+        ``delay_samples >= n_samples``: ``"<name> must be shorter than the episode ..."``.
+    """
+    if delay_samples < n_samples:
+        return
+    if control_dt is None:
+        got, episode = f"{delay_samples} samples", f"{n_samples} samples"
+    else:
+        got = (f"{_fmt(delay_samples * control_dt)} s ({delay_samples} samples of "
+               f"{_fmt(control_dt)} s)")
+        episode = f"{_fmt(n_samples * control_dt)} s, {n_samples} samples"
+    raise ValueError(f"{name} must be shorter than the episode ({episode}), got {got}: the "
+                     f"controller would see only the initial measurement")
 
 
 def existing_file(what: str, path) -> Path:

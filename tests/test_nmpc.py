@@ -207,11 +207,24 @@ def test_evaluate_nmpc_runs_one_episode():
     ({"integrator_steps": 2.0}, "NMPC integrator_steps must be an integer >= 1"),
     ({"torque_limit": -1.0}, "torque_limit must be"),
     ({"control_dt": np.inf}, "control_dt must be a finite number > 0"),
+    # a cost that cannot depend on the tracking error: every weight zero, or the error ones
+    ({"Q": (0.0, 0.0), "Qd": (0.0, 0.0), "R": (0.0, 0.0), "terminal_weight": 0.0},
+     r"NMPC Q and Qd must not all be zero .*Q=\(0\.0, 0\.0\), Qd=\(0\.0, 0\.0\)"),
+    ({"Q": (0.0, 0.0), "Qd": (0, 0)}, "NMPC Q and Qd must not all be zero"),
+    ({"horizon": 1, "terminal_weight": 0.0},
+     "NMPC terminal_weight must be > 0 with horizon 1"),
 ])
 def test_bad_input(kwargs, match):
     kw = {"control_dt": CDT, **kwargs}
     with pytest.raises(ValueError, match=match):
         NMPC(**kw)
+
+
+def test_partial_weights_are_accepted():
+    """One error weight, or no terminal weight over a longer horizon, still tracks."""
+    assert NMPC(CDT, horizon=2, Q=(1e4, 0.0), Qd=(0.0, 0.0), R=(0.0, 0.0),
+                terminal_weight=0.0).horizon == 2
+    assert NMPC(CDT, horizon=1, Q=(0.0, 0.0), Qd=(0.0, 1.0)).horizon == 1
 
 
 def test_continuous_timing_is_refused():

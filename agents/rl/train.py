@@ -132,6 +132,8 @@ def make_arm_vec_env(n_envs: int, env_kwargs: dict[str, Any], backend: str = "na
     if backend == "auto":
         backend = AUTO_VEC_ENV
     if backend == "native":
+        if cond.get("scenarios") is not None:  # the YAML's scenario is the eval env's
+            env_kwargs = {k: v for k, v in env_kwargs.items() if k != "scenario"}
         return ArmVecEnv(n_envs, **env_kwargs, **cond)
     if backend == "dummy":
         if cond.get("scenarios") is not None or cond.get("randomize") is not None:

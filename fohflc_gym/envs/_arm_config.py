@@ -18,7 +18,20 @@ from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
 DEFAULT_CONTROL_DT = 1e-3
 #: The keys ``reset(options=...)`` understands.
 RESET_OPTIONS = ("scenario", "state")
-__all__ = ["DEFAULT_CONTROL_DT", "RESET_OPTIONS", "ArmConfig"]
+__all__ = ["DEFAULT_CONTROL_DT", "RESET_OPTIONS", "ArmConfig", "check_delay"]
+
+
+def _n_samples(sc: Scenario, n_sub: int) -> int:
+    """The control samples of an episode of ``sc``: its RK4 steps in whole periods of
+    ``n_sub`` (the last period may be cut short by the end of the episode)."""
+    return -(-sc.n_steps // n_sub)
+
+
+def check_delay(dep: Deployment, sc: Scenario, control_dt: float, n_sub: int) -> None:
+    """``ValueError`` unless ``dep``'s delay is a whole number of control periods within the
+    cap and shorter than an episode of ``sc`` (`fohflc_gym.validation.delay_within_episode`)."""
+    check.delay_within_episode(dep.delay_samples(control_dt), _n_samples(sc, n_sub),
+                               control_dt)
 
 
 def _with_gravity(sc: Scenario, gravity: str | None) -> Scenario:
@@ -54,7 +67,7 @@ class ArmConfig:
         ``"vertical"`` is eq. 1 as printed, ``"horizontal"`` drops gravity
     deployment
         sensor and actuator conditions (`fohflc_gym.deployment`); its
-        ``delay`` is a whole number of ``control_dt``
+        ``delay`` is a whole number of ``control_dt``, shorter than the episode
     """
 
     scenario: Scenario
@@ -80,7 +93,7 @@ class ArmConfig:
             sc = sc.replace(sim_dt=check.sim_dt(sim_dt, sc.duration))
         control_dt, n_sub = check.control_dt(control_dt, sc.sim_dt)
         dep = Deployment.coerce(deployment)
-        dep.delay_samples(control_dt)  # a delay of whole control periods, or ValueError
+        check_delay(dep, sc, control_dt, n_sub)  # whole control periods, within the episode
         return cls(sc, control_dt, n_sub, check.torque_limit(torque_limit),
                    check.weights(weights), check.real("max_angle", max_angle, low=0.0, unit="rad"),
                    check.real("max_rate", max_rate, low=0.0, unit="rad/s"),
@@ -115,7 +128,7 @@ class ArmConfig:
         """Check ``reset(options=...)`` whole, changing nothing: (episode config, start state).
 
         Raises ``ValueError`` for options that are not a dict, unknown keys, an unknown
-        scenario or a state that is not 4 finite numbers; the caller commits only afterwards,
+        scenario (or one whose episode is not longer than the delay) or a state that is not 4 finite numbers; the caller commits only afterwards,
         so a failed reset leaves the env as it was.
         """
         if options is None:
@@ -133,6 +146,7 @@ class ArmConfig:
             sc = get_scenario(options["scenario"])
             sc = sc.replace(sim_dt=check.sim_dt(self.sim_dt, sc.duration))
             cfg = dataclasses.replace(self, scenario=_with_gravity(sc, self.gravity))
+            check_delay(self.deployment, cfg.scenario, self.control_dt, self.n_sub)
         x = np.zeros(N_PLANT_STATES)
         if options.get("state") is not None:
             x = check.array("options['state']", options["state"], shape=(N_PLANT_STATES,),

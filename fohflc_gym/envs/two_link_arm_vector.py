@@ -23,7 +23,7 @@ from fohflc_gym.engine import (
     step_arms,
     step_arms_parallel,
 )
-from fohflc_gym.envs._arm_config import DEFAULT_CONTROL_DT, ArmConfig, _with_gravity
+from fohflc_gym.envs._arm_config import DEFAULT_CONTROL_DT, ArmConfig, _with_gravity, check_delay
 from fohflc_gym.metrics import divergence_penalty
 from fohflc_gym.scenarios import SCENARIOS, Scenario, get_scenario
 from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
@@ -278,7 +278,9 @@ class TwoLinkArmVectorEnv(VectorEnv):
     copy draws a factor uniformly in each range at every reset and scales its episode's scenario
     by them (`randomized_scenario`; keys `RANDOMIZE_KEYS`: ``m1``, ``m2``, ``b11``,
     ``b21``, ``payload`` masses, ``disturbance`` amplitude). With both, the factors scale the
-    drawn scenario; with ``scenarios`` the ``scenario`` argument is not used. ``infos`` then
+    drawn scenario. ``scenarios`` and ``scenario`` exclude each other (``scenario`` left at its
+default, ``None``, means ``"nominal"``): one given beside the other is refused, not dropped.
+``infos`` then
     holds ``scenario`` (N,), the names of the copies' current scenarios, and ``factors``
     ``{key: (N,)}``. ``reset(options={"scenario": ...})`` is refused with a distribution.
 
@@ -321,7 +323,7 @@ class TwoLinkArmVectorEnv(VectorEnv):
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs: int = 1, scenario="nominal",
+    def __init__(self, num_envs: int = 1, scenario=None,
                  control_dt: float = DEFAULT_CONTROL_DT, sim_dt: float | None = None,
                  torque_limit: float = DEFAULT_TORQUE_LIMIT, weights=(1.0, 1.0),
                  max_angle: float = DEFAULT_MAX_ANGLE, max_rate: float = DEFAULT_MAX_RATE,
@@ -343,10 +345,15 @@ class TwoLinkArmVectorEnv(VectorEnv):
         if render_mode is not None:
             raise ValueError("render_mode is not supported by the vector env; render a single "
                              "TwoLinkArm-v0 instead")
+        if scenario is not None and scenarios is not None:
+            raise ValueError(f"scenario and scenarios exclude each other (each copy draws its "
+                             f"episode's scenario from scenarios): got scenario={scenario!r} "
+                             f"and scenarios={scenarios!r}; give one of them")
         choices = None if scenarios is None else _check_scenarios(scenarios)
         self.randomize = None if randomize is None else _check_randomize(randomize)
         self.num_envs = n = int(num_envs)
-        cfg = ArmConfig.build(scenario if choices is None else choices[0], control_dt, sim_dt,
+        first = choices[0] if choices is not None else "nominal" if scenario is None else scenario
+        cfg = ArmConfig.build(first, control_dt, sim_dt,
                               torque_limit, weights, max_angle, max_rate, reset_noise_scale,
                               gravity)
         given = Deployment(torque_rate_limit=torque_rate_limit,
@@ -358,7 +365,7 @@ class TwoLinkArmVectorEnv(VectorEnv):
                                  "encoder_resolution, sensor_noise, delay) exclude each other: "
                                  "give the changed fields in a dict with the profile")
             given = Deployment.resolve(deployment, cfg.control_dt)
-        given.delay_samples(cfg.control_dt)  # whole control periods, or ValueError
+        check_delay(given, cfg.scenario, cfg.control_dt, cfg.n_sub)  # whole periods, < episode
         self.config = cfg = dataclasses.replace(cfg, deployment=given)
         self.render_mode = None
         self.single_action_space = cfg.action_space()
