@@ -9,7 +9,12 @@
 4. Physically impossible plants: a centre of mass beyond its link.
 5. A policy or gains path that is a folder.
 6. Learned models' records carry SHA-256 digests: an edited record is refused (or loaded with
-   ``trust_edited_record``), a malformed one gets an error naming the field.
+   ``trust_edited_record``), a malformed one gets an error naming the field; the digest covers
+   the weights too.
+7. A measurement delay as long as the episode or longer, where the control period and the
+   duration are both known.
+8. ``scenario=`` given beside ``scenarios=``: an error naming both, not one dropped.
+9. The record tool's command line and YAML files with tags: one-line errors naming the file.
 """
 
 from __future__ import annotations
@@ -220,7 +225,8 @@ def test_a_huge_delay_is_refused_by_name_before_any_allocation():
     assert Deployment(delay=100.0).delay_samples(1e-3) == 100_000
     with pytest.raises(ValueError, match="^delay must be at most"):
         Deployment(delay=100.001).delay_samples(1e-3)
-    TwoLinkArmEnv(SHORT, control_dt=1e-3, delay=100.0).reset(seed=0)
+    # in an episode longer than the delay (section 7)
+    TwoLinkArmEnv(short_scenario(100.1), control_dt=1e-3, delay=100.0).reset(seed=0)
 
 
 def test_a_huge_gl_memory_is_refused_by_name_before_any_simulation(monkeypatch):
@@ -520,3 +526,72 @@ def test_a_malformed_record_gets_an_error_naming_the_field(tmp_path, change, mat
         write_meta(zp, bad)
         with pytest.raises(ValueError, match=match):
             load_learned(zp)
+
+
+# -- 7. a delay as long as the episode -------------------------------------------------------
+
+def test_delay_within_episode():
+    check.delay_within_episode(4, 5)
+    check.delay_within_episode(0, 1)
+    with pytest.raises(ValueError, match=r"^delay must be shorter than the episode \(5 samples\), "
+                                         r"got 5 samples"):
+        check.delay_within_episode(5, 5)
+    with pytest.raises(ValueError, match=r"delay must be shorter than the episode \(0\.05 s, 5 "
+                                         r"samples\), got 0\.06 s \(6 samples of 0\.01 s\)"):
+        check.delay_within_episode(6, 5, 0.01)
+
+
+def test_the_envs_refuse_a_delay_as_long_as_the_episode():
+    short = short_scenario(0.05)  # 5 samples of 0.01 s
+    TwoLinkArmEnv(scenario=short, control_dt=0.01, delay=0.04)  # 4 samples: accepted
+    with pytest.raises(ValueError, match=r"delay must be shorter than the episode \(0\.05 s"):
+        TwoLinkArmEnv(scenario=short, control_dt=0.01, delay=0.05)
+    with pytest.raises(ValueError, match="delay must be shorter than the episode"):
+        gym.make("fohflc_gym/TwoLinkArm-v0", scenario=short, control_dt=0.01, delay=1.0)
+    with pytest.raises(ValueError, match="delay must be shorter than the episode"):
+        TwoLinkArmVectorEnv(2, scenario=short, control_dt=0.01, delay=0.05)
+    with pytest.raises(ValueError, match="delay must be shorter than the episode"):
+        TwoLinkArmVectorEnv(2, scenario=short, control_dt=0.01,
+                            deployment={"profile": "industrial", "delay": 0.2})
+    with pytest.raises(ValueError, match="delay must be shorter than the episode"):
+        TwoLinkArmVectorEnv(2, scenarios=[short], control_dt=0.01, delay=0.05)
+
+
+def test_a_reset_to_a_shorter_scenario_refuses_the_delay_and_changes_nothing():
+    env = TwoLinkArmEnv(control_dt=0.01, delay=0.1)  # nominal: 4 s, 400 samples
+    obs, _ = env.reset(seed=0)
+    env.step(np.array([1.0, 1.0]))
+    state, t = env.state, env.t
+    with pytest.raises(ValueError, match="delay must be shorter than the episode"):
+        env.reset(options={"scenario": short_scenario(0.05)})
+    assert env.t == t and np.array_equal(env.state, state)
+    assert env.scenario.name == "nominal"
+    env.reset(options={"scenario": short_scenario(0.2)})  # 20 samples > 10: accepted
+    venv = TwoLinkArmVectorEnv(2, control_dt=0.01, delay=0.1)
+    venv.reset(seed=0)
+    with pytest.raises(ValueError, match="delay must be shorter than the episode"):
+        venv.reset(options={"scenario": short_scenario(0.05)})
+
+
+# -- 8. scenario= beside scenarios= ----------------------------------------------------------
+
+def test_the_vector_env_refuses_scenario_beside_scenarios():
+    with pytest.raises(ValueError, match=r"scenario and scenarios exclude each other .*"
+                                         r"scenario='dist-both' and scenarios=\['nominal'\]"):
+        TwoLinkArmVectorEnv(2, scenario="dist-both", scenarios=["nominal"])
+    with pytest.raises(ValueError, match="scenario and scenarios exclude each other"):
+        gym.make_vec("fohflc_gym/TwoLinkArm-v0", num_envs=2,
+                     vectorization_mode="vector_entry_point", scenario="nominal",
+                     scenarios="all")
+    assert TwoLinkArmVectorEnv(2, scenarios=["dist-both"]).config.scenario.name == "dist-both"
+    assert TwoLinkArmVectorEnv(2, scenario="dist-both").config.scenario.name == "dist-both"
+    assert TwoLinkArmVectorEnv(2).config.scenario.name == "nominal"  # the default
+
+
+def test_training_over_scenarios_keeps_the_yamls_scenario_for_evaluation():
+    pytest.importorskip("stable_baselines3")
+    from agents.rl.train import make_arm_vec_env
+
+    kw = {"scenario": "nominal", "control_dt": 0.01, "torque_limit": 20.0}
+    venv = make_arm_vec_env(2, kw, "native", {"scenarios": ["dist-both", "nominal"]})
+    assert [sc.name for sc in venv.venv.scenarios] == ["dist-both", "nominal"]
