@@ -25,9 +25,9 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["DEFAULT_TORQUE_LIMIT", "MAX_MEMORY_SAMPLES", "MULTIPLE_RTOL", "TIMINGS", "array",
-           "control_dt", "control_dt_for_timing", "delay_within_episode", "existing_file", "is_real",
-           "memory_samples",
-           "multiple_of", "real", "sim_dt", "timing", "torque_limit", "weights"]
+           "control_dt", "control_dt_for_timing", "delay_within_episode", "existing_file",
+           "is_real", "memory_samples", "multiple_of", "real", "sim_dt", "timing", "torque_limit",
+           "weights"]
 
 #: The controller timings (docs/design.md): the one owner of the names, here so that this
 #: module imports nothing of the project and every module may use it.

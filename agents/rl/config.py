@@ -69,6 +69,7 @@ from __future__ import annotations
 import ast
 import copy
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, cast
@@ -570,6 +571,71 @@ def parse_section(algo: str, section: dict[str, Any], source: str = "") -> Hyper
         residual_gains=gains)
 
 
+#: What YAML's safe loader builds, for the messages that refuse anything else.
+SAFE_YAML = ("plain data only: mappings, lists, strings, numbers, booleans, null, with YAML's "
+             "!!str/!!int/!!float/!!bool tags, anchors and << merges")
+
+
+def _tag_name(tag: str) -> str:
+    """``tag:yaml.org,2002:python/object:os.system`` as written in a file: ``!!python/...``."""
+    return "!!" + tag[len("tag:yaml.org,2002:"):] if tag.startswith("tag:yaml.org,2002:") \
+        else tag
+
+
+def read_yaml(path: str | Path, what: str = "hyperparameter file", loader=None,
+              allowed: str = SAFE_YAML) -> Any:
+    """The data of a YAML file, read with a safe loader: nothing in the file runs code.
+
+    A Python tag (``!!python/object:...``, ``!!python/name:...``) would make PyYAML's full
+    loader build objects, and call functions, named by the file; the safe loader refuses it,
+    and this turns its multi-line error, and a syntax error, into one line naming the file, the
+    line and what is allowed.
+
+    Parameters
+    ----------
+    path
+        the file
+    what
+        what the file is, for the messages
+    loader
+        a ``yaml.SafeLoader`` subclass (default ``yaml.SafeLoader``); it may accept more tags
+        (`agents.rl.zoo.read_zoo_config` accepts the Zoo's ``OrderedDict``)
+    allowed
+        what the loader accepts, for the messages
+
+    Returns
+    -------
+    Any
+        the file's data
+
+    Raises
+    ------
+    ValueError
+        the file cannot be read, is not YAML, or holds a tag the loader does not build
+    """
+    import yaml
+
+    loader = loader or yaml.SafeLoader
+    try:
+        with open(path) as fh:
+            return yaml.load(fh, Loader=loader)  # noqa: S506  (a SafeLoader or a subclass)
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{what} {path} cannot be read: {exc}") from None
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        at = f", line {mark.line + 1}" if mark is not None else ""
+        problem = " ".join(str(exc.problem or exc.context or "").split())
+        tag = re.search(r"for the tag '([^']+)'", problem)
+        if isinstance(exc, yaml.constructor.ConstructorError) and tag:
+            raise ValueError(f"{what} {path}{at}: the YAML tag {_tag_name(tag.group(1))} is "
+                             f"not allowed: the file is read with a safe loader, which never "
+                             f"runs code; write {allowed}") from None
+        raise ValueError(f"{what} {path}{at}: not valid YAML ({problem})") from None
+    except yaml.YAMLError as exc:
+        raise ValueError(f"{what} {path}: not valid YAML "
+                         f"({' '.join(str(exc).split())})") from None
+
+
 def load_hyperparams(algo: str, path: str | Path | None = None,
                      residual: bool = False) -> Hyperparams:
     """Read the hyperparameters of ``algo`` for ``TwoLinkArm-v0`` or its residual variant.
@@ -594,16 +660,14 @@ def load_hyperparams(algo: str, path: str | Path | None = None,
     Raises
     ------
     ValueError
-        unknown algorithm, a missing file or section, or a bad section (named)
+        unknown algorithm, a missing file or section, a file that is not YAML or holds a tag
+        the safe loader does not build (``!!python/object``, ...), or a bad section (named)
     """
-    import yaml
-
     check_algo(algo)
     path = Path(path) if path is not None else HYPERPARAMS_DIR / f"{algo}.yml"
     if not path.is_file():
         raise ValueError(f"hyperparameter file {path} does not exist")
-    with open(path) as fh:
-        data = yaml.safe_load(fh) or {}
+    data = read_yaml(path) or {}
     if not isinstance(data, dict) or ENV_ID not in data:
         found = sorted(data) if isinstance(data, dict) else type(data).__name__
         raise ValueError(f"{path} has no {ENV_ID!r} section (found: {found})")

@@ -6,25 +6,33 @@ period, the torque limit and a residual agent's base gains all come from it. The
 have a second record beside them, their entry in ``agents/models/shipped.json`` (command, seed,
 documented COFs). Both carry a digest, as the tuners' checkpoints do (`tuners.checkpoint`):
 
+- ``weights_sha256`` (in-zip records): the SHA-256 of the zip's ``policy.pth`` member, the
+  weights the loader reads (`weights_digest`); `write_meta` computes it from the zip.
 - ``record_sha256``: the SHA-256 of the record's own content, the canonical JSON of every other
-  key (`digest`). `agents.rl.policies.write_meta` adds it to every record it writes;
-  ``shipped.json`` entries carry it too.
+  key (`digest`), ``weights_sha256`` included, so that it covers the weights too.
+  `agents.rl.policies.write_meta` adds it to every record it writes; ``shipped.json`` entries
+  carry it too.
 - ``file_sha256`` (``shipped.json`` only): the SHA-256 of the shipped zip's bytes, which vouches
-  for the zip and the record inside it. (The shipped zips predate in-zip digests and stay
-  byte-identical; their entries vouch for them.)
+  for the zip, the weights and the record inside it. (The shipped zips' records gained their
+  ``weights_sha256`` and ``record_sha256`` after shipping: only their ``fohflc_gym.json``
+  member was rewritten, ``policy.pth`` and every other member kept byte for byte.)
 
 `agents.rl.policies.load_learned` checks them before it uses a record
-(`verify_model`): a record whose digest does not match (it was edited after it was written) is
+(`verify_model`): a record whose digest does not match (it was edited after it was written), or
+whose ``weights_sha256`` does not match the zip's ``policy.pth`` (the weights were replaced), is
 refused with a ``ValueError``, unless ``trust_edited_record=True`` (``fohflc evaluate
 --trust-record``), which loads it with a warning; so is a shipped model that does not match its
-``shipped.json`` entry. A record without a digest (written before records had one) loads with a
-warning, unless its zip is a copy of a shipped model. A record of the wrong shape (not a dict,
+``shipped.json`` entry. A record without a digest (written before records had one), or with one
+that does not cover the weights (written before ``weights_sha256``), loads with a warning,
+unless its zip is a copy of a shipped model. A record of the wrong shape (not a dict,
 missing ``algo`` or ``env_kwargs``, a field of the wrong type) is refused with a ``ValueError``
 naming the field, trusted or not (`check_shape`).
 
-A digest is no signature: whoever edits a record can recompute it (``python -m agents.rl.record
-sign FILE`` does, for an edit made on purpose). It catches accidental edits and damage, and makes
-a deliberate edit a visible step.
+These digests are an integrity check, not a cryptographic signature: nothing secret goes into
+them, so whoever edits a record or replaces the weights can recompute them (``python -m
+agents.rl.record sign FILE`` does, for an edit made on purpose). They catch accidental edits,
+swapped weights and damage, and make a deliberate edit a visible step; they do not prove who
+wrote a file.
 """
 
 from __future__ import annotations
@@ -33,6 +41,7 @@ import argparse
 import hashlib
 import json
 import math
+import sys
 import warnings
 import zipfile
 from numbers import Integral, Real
@@ -41,16 +50,20 @@ from typing import Any
 
 from agents.gains import MODELS_DIR
 from agents.rl.config import ALGOS
+from fohflc_gym import validation as check
 
 META_NAME = "fohflc_gym.json"  # the zip member holding a model's fohflc-gym record
 META_FORMAT = 2  # 2: the record holds the policy architecture ("policy")
 RECORD_DIGEST = "record_sha256"
 FILE_DIGEST = "file_sha256"
+WEIGHTS_DIGEST = "weights_sha256"
+WEIGHTS_NAME = "policy.pth"  # the zip member holding the policy's weights (a torch state dict)
 SHIPPED_RECORDS = "shipped.json"
 
 __all__ = ["FILE_DIGEST", "META_FORMAT", "META_NAME", "RECORD_DIGEST", "SHIPPED_RECORDS",
-           "check_shape", "digest", "file_digest", "read_shipped", "sign", "verify_model",
-           "write_meta", "write_shipped"]
+           "WEIGHTS_DIGEST", "WEIGHTS_NAME", "check_shape", "digest", "file_digest",
+           "read_shipped", "sign", "verify_model", "weights_digest", "write_meta",
+           "write_shipped"]
 
 
 def digest(record: dict[str, Any]) -> str:
@@ -72,19 +85,56 @@ def file_digest(path: str | Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-def write_meta(path: str | Path, meta: dict[str, Any]) -> None:
-    """Add (or replace) the fohflc-gym record inside a model zip, with its ``record_sha256``.
+def weights_digest(path: str | Path) -> str | None:
+    """SHA-256 of a model zip's ``policy.pth`` bytes (the weights), or None if it has none.
 
-    ``format`` is `META_FORMAT` unless ``meta`` names its own; a stale digest is replaced.
+    Raises
+    ------
+    ValueError
+        ``path`` is not a zip file
+    """
+    try:
+        with zipfile.ZipFile(path) as z:
+            if WEIGHTS_NAME not in z.namelist():
+                return None
+            return hashlib.sha256(z.read(WEIGHTS_NAME)).hexdigest()
+    except (zipfile.BadZipFile, OSError) as exc:
+        raise ValueError(f"{path} is not a readable model zip: {exc}") from None
+
+
+def write_meta(path: str | Path, meta: dict[str, Any]) -> None:
+    """Add (or replace) the fohflc-gym record inside a model zip, with its digests.
+
+    The record gets the ``weights_sha256`` of the zip's ``policy.pth`` (if it has one) and its
+    ``record_sha256`` over everything, stale ones replaced; ``format`` is `META_FORMAT` unless
+    ``meta`` names its own. Every other member is copied byte for byte (an existing record
+    keeps its member's date, so re-signing an unchanged record gives the same bytes).
+
+    Parameters
+    ----------
+    path
+        the model zip, rewritten in place
+    meta
+        the record
     """
     path = Path(path)
     with zipfile.ZipFile(path) as z:
         entries = [(i, z.read(i.filename)) for i in z.infolist() if i.filename != META_NAME]
+        old = next((i for i in z.infolist() if i.filename == META_NAME), None)
+    body = {"format": META_FORMAT, **meta}
+    body.pop(WEIGHTS_DIGEST, None)
+    weights = next((payload for info, payload in entries if info.filename == WEIGHTS_NAME), None)
+    if weights is not None:
+        body[WEIGHTS_DIGEST] = hashlib.sha256(weights).hexdigest()
+    info: zipfile.ZipInfo | str = META_NAME
+    if old is not None:
+        info = zipfile.ZipInfo(META_NAME, date_time=old.date_time)
+        info.external_attr = old.external_attr
     tmp = path.with_suffix(".tmp.zip")
     with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as z:
-        for info, payload in entries:
-            z.writestr(info, payload)
-        z.writestr(META_NAME, json.dumps(sign({"format": META_FORMAT, **meta}), indent=2))
+        for entry, payload in entries:
+            z.writestr(entry, payload)
+        z.writestr(info, json.dumps(sign(body), indent=2), compress_type=zipfile.ZIP_DEFLATED)
     tmp.replace(path)
 
 
@@ -134,7 +184,7 @@ def check_shape(meta, where: str | Path) -> None:
     ``normalize`` (``mean``, ``var``, ``epsilon``, ``clip_obs``), ``obs_asinh_scale`` (numbers),
     ``obs_asinh_in_policy`` (a bool), ``policy`` (``class``, ``observation_shape``,
     ``action_low``, ``action_high``, ``policy_kwargs``), ``hyperparams``, ``train``,
-    ``trained_under``, ``repackaged`` (dicts), ``record_sha256`` (a string).
+    ``trained_under``, ``repackaged`` (dicts), ``record_sha256``, ``weights_sha256`` (strings).
     """
     where = str(where)
     if not isinstance(meta, dict):
@@ -158,7 +208,7 @@ def check_shape(meta, where: str | Path) -> None:
         _kind(where, "env_kwargs.scenario", env["scenario"], (str,), "a scenario name", False)
     if "format" in meta:
         _kind(where, "format", meta["format"], (Integral,), "an integer", optional=False)
-    for key in ("env_id", "plant_gravity", RECORD_DIGEST):
+    for key in ("env_id", "plant_gravity", RECORD_DIGEST, WEIGHTS_DIGEST):
         _kind(where, key, meta.get(key), (str,), "a string")
     for key in ("hyperparams", "train", "trained_under", "repackaged"):
         _kind(where, key, meta.get(key), (dict,), "a dict")
@@ -315,8 +365,16 @@ def verify_model(path: Path, meta: dict[str, Any], shipped: str | None = None,
     ------
     ValueError
         the record is malformed (`check_shape`, always); without ``trust``: its
-        ``record_sha256`` does not match, or a shipped model's zip does not match the
-        ``file_sha256`` of its ``shipped.json`` entry
+        ``record_sha256`` does not match, its ``weights_sha256`` does not match the zip's
+        ``policy.pth``, or a shipped model's zip does not match the ``file_sha256`` of its
+        ``shipped.json`` entry
+
+    Warns
+    -----
+    UserWarning
+        a record without ``record_sha256``, or without ``weights_sha256`` (its digest does not
+        cover the weights), that no shipped entry vouches for; with ``trust``, each refusal
+        above
     """
     where = str(path)
     if isinstance(meta, dict) and RECORD_DIGEST in meta and digest(meta) != meta[RECORD_DIGEST]:
@@ -324,6 +382,10 @@ def verify_model(path: Path, meta: dict[str, Any], shipped: str | None = None,
                 f"({RECORD_DIGEST}): it was edited or damaged after it was written", trust,
                 f"python -m agents.rl.record sign {where}")
     check_shape(meta, where)
+    if WEIGHTS_DIGEST in meta and weights_digest(path) != meta[WEIGHTS_DIGEST]:
+        _edited(f"{where}: its weights ({WEIGHTS_NAME}) do not match the SHA-256 digest its "
+                f"record holds ({WEIGHTS_DIGEST}): they were replaced or damaged after the "
+                "record was written", trust, f"python -m agents.rl.record sign {where}")
     if shipped is not None:
         entry = read_shipped(records, trust).get(shipped)
         if entry is None:
@@ -334,7 +396,7 @@ def verify_model(path: Path, meta: dict[str, Any], shipped: str | None = None,
                     f"{SHIPPED_RECORDS} records: the model or its record was edited after it "
                     "was shipped", trust, "python -m agents.rl.ship, which re-records it")
         return
-    if RECORD_DIGEST in meta:
+    if RECORD_DIGEST in meta and (WEIGHTS_DIGEST in meta or weights_digest(path) is None):
         return
     try:
         known = {e.get(FILE_DIGEST) for e in read_shipped(records).values()}
@@ -342,30 +404,87 @@ def verify_model(path: Path, meta: dict[str, Any], shipped: str | None = None,
         known = set()
     if file_digest(path) in known:  # a copy of a shipped model, vouched for by its entry
         return
+    if RECORD_DIGEST in meta:
+        warnings.warn(f"{where}: its fohflc-gym record's digest does not cover its weights (no "
+                      f"{WEIGHTS_DIGEST}; written before records had one): replaced weights "
+                      f"cannot be detected. `python -m agents.rl.record sign {where}` adds it",
+                      UserWarning, stacklevel=3)
+        return
     warnings.warn(f"{where}: its fohflc-gym record carries no SHA-256 digest ({RECORD_DIGEST}; "
                   "written before records had one): it cannot be checked for edits. "
                   f"`python -m agents.rl.record sign {where}` adds one", UserWarning,
                   stacklevel=3)
 
 
+def _sign_zip(path: Path) -> None:
+    try:
+        with zipfile.ZipFile(path) as z:
+            if META_NAME not in z.namelist():
+                raise ValueError(f"{path} has no fohflc-gym record ({META_NAME}) to sign: only "
+                                 "a model written by fohflc train-rl (or a shipped one) has one")
+            text = z.read(META_NAME)
+    except (zipfile.BadZipFile, OSError) as exc:
+        raise ValueError(f"{path} is not a readable zip file ({exc}); sign takes a model .zip "
+                         "or a shipped.json") from None
+    try:
+        meta = json.loads(text)
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{path}: its fohflc-gym record ({META_NAME}) is not JSON: "
+                         f"{exc}") from None
+    check_shape(meta, path)
+    write_meta(path, meta)  # its own format kept, its digests recomputed
+
+
+def _sign_shipped(path: Path) -> None:
+    try:
+        records = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{path} cannot be read as JSON: {exc}") from None
+    if not isinstance(records, dict):
+        raise ValueError(f"{path} must be a JSON object {{name: entry}} (a shipped records "
+                         f"file), got {type(records).__name__}")
+    for name, entry in records.items():
+        zp = entry.get("file") if isinstance(entry, dict) else None
+        if not isinstance(zp, str) or Path(zp).name != zp or not (path.parent / zp).is_file():
+            raise ValueError(f"{path} [{name!r}]: an entry must be a JSON object whose file "
+                             f"names a zip beside {path.name}, got "
+                             f"{zp if isinstance(entry, dict) else entry!r}")
+    write_shipped(path, records)
+
+
 def main(argv: list[str] | None = None) -> int:
     """``python -m agents.rl.record sign FILE``: (re-)sign a model zip's record or a shipped
-    records file after an edit made on purpose."""
+    records file after an edit made on purpose.
+
+    Parameters
+    ----------
+    argv
+        the arguments (default: the process's)
+
+    Returns
+    -------
+    int
+        0 when signed; 2 (a one-line error naming the file on stderr, nothing written) for a
+        file that is missing, a folder, neither a ``.zip`` nor a ``.json``, unreadable, or a
+        record of the wrong shape
+    """
     p = argparse.ArgumentParser(prog="python -m agents.rl.record", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("action", choices=["sign"])
     p.add_argument("file", help="a model .zip (its fohflc_gym.json record) or a shipped.json")
     a = p.parse_args(argv)
-    path = Path(a.file)
-    if path.suffix == ".zip":
-        with zipfile.ZipFile(path) as z:
-            if META_NAME not in z.namelist():
-                raise SystemExit(f"{path} has no fohflc-gym record to sign")
-            meta = json.loads(z.read(META_NAME))
-        check_shape(meta, path)
-        write_meta(path, meta)  # its own format kept, its digest recomputed
-    else:
-        write_shipped(path, json.loads(path.read_text()))
+    try:
+        path = check.existing_file("the file to sign", a.file)
+        if path.suffix == ".zip":
+            _sign_zip(path)
+        elif path.suffix == ".json":
+            _sign_shipped(path)
+        else:
+            raise ValueError(f"{path} is neither a model .zip nor a shipped records .json "
+                             "(shipped.json): sign takes one of those")
+    except ValueError as exc:
+        print(f"{p.prog}: error: {exc}", file=sys.stderr)
+        return 2
     print(f"signed {path}")
     return 0
 

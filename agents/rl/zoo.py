@@ -34,8 +34,10 @@ from agents.rl.config import (
     ENV_ID,
     RESIDUAL_BASES,
     RESIDUAL_ENV_ID,
+    SAFE_YAML,
     check_algo,
     parse_section,
+    read_yaml,
 )
 
 
@@ -163,7 +165,8 @@ def read_zoo_config(path: str | Path) -> dict[str, Any]:
     Raises
     ------
     ValueError
-        not a mapping of hyperparameters
+        not a mapping of hyperparameters, not YAML, or a tag other than the Zoo's
+        ``OrderedDict`` (one line naming the file)
     """
     import yaml
 
@@ -176,11 +179,8 @@ def read_zoo_config(path: str | Path) -> dict[str, Any]:
 
     _Loader.add_constructor("tag:yaml.org,2002:python/object/apply:collections.OrderedDict",
                             ordered)
-    with open(path) as fh:
-        try:
-            data = yaml.load(fh, Loader=_Loader)  # noqa: S506  (a SafeLoader subclass)
-        except yaml.YAMLError as exc:
-            raise ValueError(f"{path}: not a Zoo config.yml: {exc}") from None
+    data = read_yaml(path, "Zoo config", _Loader,
+                     SAFE_YAML + ", and the Zoo's !!python/object/apply:collections.OrderedDict")
     if not isinstance(data, dict):
         raise ValueError(f"{path}: not a Zoo config.yml (a mapping of hyperparameters)")
     return data

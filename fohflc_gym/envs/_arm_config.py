@@ -128,7 +128,8 @@ class ArmConfig:
         """Check ``reset(options=...)`` whole, changing nothing: (episode config, start state).
 
         Raises ``ValueError`` for options that are not a dict, unknown keys, an unknown
-        scenario (or one whose episode is not longer than the delay) or a state that is not 4 finite numbers; the caller commits only afterwards,
+        scenario (or one whose episode is not longer than the delay) or a state that is not 4
+        finite numbers; the caller commits only afterwards,
         so a failed reset leaves the env as it was.
         """
         if options is None:
