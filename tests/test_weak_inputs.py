@@ -414,7 +414,7 @@ def test_shipped_records_carry_their_digests():
 
 def test_an_edited_shipped_record_or_model_is_refused(tmp_path):
     from agents.rl.policies import inspect_model
-    from agents.rl.record import SHIPPED_RECORDS, read_shipped, verify_model
+    from agents.rl.record import SHIPPED_RECORDS, read_shipped, verify_model, write_meta
 
     models = _models_dir()
     shutil.copy(models / SHIPPED_RECORDS, tmp_path / SHIPPED_RECORDS)
@@ -437,9 +437,14 @@ def test_an_edited_shipped_record_or_model_is_refused(tmp_path):
     records.write_text(json.dumps(data, indent=2))
     with pytest.raises(ValueError, match="lacks 'record_sha256'"):
         read_shipped(records)
-    # the model's own record edited: its zip no longer matches its entry's file_sha256
+    # the model's own record edited: it no longer matches its own digest, and, re-signed, its
+    # zip no longer matches its entry's file_sha256
     shutil.copy(models / SHIPPED_RECORDS, records)
     _edit_record(zp, {**meta, "env_kwargs": {**meta["env_kwargs"], "torque_limit": 40.0}})
+    with pytest.raises(ValueError, match=r"ppo.zip: its fohflc-gym record does not match its "
+                                         r"SHA-256 digest \(record_sha256\)"):
+        verify_model(zp, _raw_record(zp), "ppo", records=records)
+    write_meta(zp, _raw_record(zp))
     with pytest.raises(ValueError, match=r"ppo.zip does not match the SHA-256 \(file_sha256\)"):
         verify_model(zp, _raw_record(zp), "ppo", records=records)
 
@@ -455,10 +460,11 @@ def test_an_edited_record_is_refused_unless_trusted(tmp_path):
         ref = load_learned(zp)
     assert not [w for w in seen if "digest" in str(w.message)]  # a shipped copy: vouched for
     meta = _raw_record(zp)
-    write_meta(zp, meta)  # the project's writer signs the record
+    before = zp.read_bytes()
+    write_meta(zp, meta)  # the project's writer signs the record: the shipped one is signed
     signed = _raw_record(zp)
     assert signed[RECORD_DIGEST] == digest(signed)
-    assert {k: v for k, v in signed.items() if k != RECORD_DIGEST} == meta
+    assert signed == meta and zp.read_bytes() == before  # re-signing changes nothing
     assert load_learned(zp).control_dt == ref.control_dt
     _edit_record(zp, {**signed, "env_kwargs": {**signed["env_kwargs"], "control_dt": 0.02}})
     with pytest.raises(ValueError, match=r"ppo.zip: its fohflc-gym record does not match its "
@@ -595,3 +601,160 @@ def test_training_over_scenarios_keeps_the_yamls_scenario_for_evaluation():
     kw = {"scenario": "nominal", "control_dt": 0.01, "torque_limit": 20.0}
     venv = make_arm_vec_env(2, kw, "native", {"scenarios": ["dist-both", "nominal"]})
     assert [sc.name for sc in venv.venv.scenarios] == ["dist-both", "nominal"]
+
+
+# -- 6 (cont.). the digests cover the weights ------------------------------------------------
+
+#: The SHA-256 of each shipped zip's policy.pth, as trained and shipped: the records' digests
+#: were added later without touching the weights.
+SHIPPED_WEIGHTS = {
+    "ppo.zip": "0c4c76cd751c20c99606528385da3c6b8cc6546b52d92088d9b74166766bdb7d",
+    "sac.zip": "f009972388d9d1ac114e4367a73255e989752fbe4906bedfc039469069d1b0eb",
+    "residual_sac.zip": "1bef9b0921d40589e64fc09f60b602324e7df02d3806d84d7c11365ab4ce4771",
+}
+
+
+def test_the_shipped_zips_records_cover_their_weights():
+    import hashlib
+
+    from agents.rl.record import RECORD_DIGEST, WEIGHTS_DIGEST, WEIGHTS_NAME, digest
+
+    models = _models_dir()
+    for name, weights in SHIPPED_WEIGHTS.items():
+        record = _raw_record(models / name)
+        with zipfile.ZipFile(models / name) as z:
+            assert hashlib.sha256(z.read(WEIGHTS_NAME)).hexdigest() == weights
+        assert record[WEIGHTS_DIGEST] == weights
+        assert record[RECORD_DIGEST] == digest(record)
+
+
+def _replace_weights(path: Path) -> None:
+    """Swap a zip's policy.pth for slightly other weights of the same architecture, leaving its
+    record alone (as a file manager would)."""
+    import io
+
+    torch = pytest.importorskip("torch")
+    with zipfile.ZipFile(path) as z:
+        entries = {i.filename: z.read(i.filename) for i in z.infolist()}
+    state = torch.load(io.BytesIO(entries["policy.pth"]), weights_only=True)
+    state = {k: v * 1.001 if v.is_floating_point() else v for k, v in state.items()}
+    buf = io.BytesIO()
+    torch.save(state, buf)
+    entries["policy.pth"] = buf.getvalue()
+    with zipfile.ZipFile(path, "w") as z:
+        for name, data in entries.items():
+            z.writestr(name, data)
+
+
+def test_replaced_weights_are_refused_unless_trusted(tmp_path):
+    from agents.rl.policies import load_learned
+    from agents.rl.record import main
+
+    zp = tmp_path / "ppo.zip"
+    shutil.copy(_models_dir() / "ppo.zip", zp)
+    obs = np.linspace(-1.0, 1.0, 15)
+    ref = load_learned(zp).predict(obs)[0]
+    _replace_weights(zp)
+    with pytest.raises(ValueError) as err:
+        load_learned(zp)
+    msg = str(err.value)
+    assert "\n" not in msg and msg.startswith(f"{zp}: its weights (policy.pth) do not match the "
+                                              "SHA-256 digest its record holds (weights_sha256)")
+    assert "--trust-record" in msg and "trust_edited_record=True" in msg
+    with pytest.warns(UserWarning, match="loaded anyway"):
+        assert not np.array_equal(load_learned(zp, trust_edited_record=True).predict(obs)[0],
+                                  ref)
+    assert main(["sign", str(zp)]) == 0  # weights changed on purpose, re-signed
+    load_learned(zp)
+
+
+def test_a_record_whose_digest_does_not_cover_the_weights_warns(tmp_path):
+    from agents.rl.policies import load_learned
+    from agents.rl.record import WEIGHTS_DIGEST, sign
+
+    zp = tmp_path / "ppo.zip"
+    shutil.copy(_models_dir() / "ppo.zip", zp)
+    old = sign({k: v for k, v in _raw_record(zp).items() if k != WEIGHTS_DIGEST})
+    _edit_record(zp, old)  # signed as train-rl signed records before weights_sha256
+    with pytest.warns(UserWarning, match="digest does not cover its weights"):
+        load_learned(zp)
+
+
+# -- 9. the record tool's command line and YAML tags -----------------------------------------
+
+@pytest.mark.parametrize("make, match", [
+    (lambda d: d / "missing.zip", "the file to sign {p} does not exist"),
+    (lambda d: d, "the file to sign {p} is a folder, not a file"),
+    (lambda d: _write(d / "notes.txt", "x"), "{p} is neither a model .zip nor a shipped"),
+    (lambda d: _write(d / "m.zip", "not a zip"), "{p} is not a readable zip file"),
+    (lambda d: _write(d / "shipped.json", "{"), "{p} cannot be read as JSON"),
+    (lambda d: _write(d / "shipped.json", "[1]"), r"{p} must be a JSON object \{name: entry\}"),
+    (lambda d: _write(d / "shipped.json", '{"sac": {"file": "../sac.zip"}}'),
+     r"{p} \['sac'\]: an entry must be a JSON object whose file names a zip beside"),
+])
+def test_record_sign_refuses_in_one_line_naming_the_file(tmp_path, capsys, make, match):
+    import re
+
+    from agents.rl.record import main
+
+    path = make(tmp_path)
+    before = path.read_bytes() if path.is_file() else None
+    assert main(["sign", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert re.search(match.replace("{p}", re.escape(str(path))), err), err
+    assert (path.read_bytes() if path.is_file() else None) == before  # nothing written
+
+
+def test_record_sign_refuses_a_zip_without_a_record(tmp_path, capsys):
+    from agents.rl.record import main
+
+    zp = tmp_path / "plain.zip"
+    with zipfile.ZipFile(zp, "w") as z:
+        z.writestr("data", "{}")
+    assert main(["sign", str(zp)]) == 2
+    assert f"{zp} has no fohflc-gym record (fohflc_gym.json) to sign" in capsys.readouterr().err
+
+
+def _write(path: Path, text: str) -> Path:
+    path.write_text(text)
+    return path
+
+
+EVIL_YAML = """fohflc_gym/TwoLinkArm-v0:
+  n_timesteps: !!python/object/apply:os.system ["touch {marker}"]
+  policy: MlpPolicy
+"""
+
+
+def test_yaml_tags_are_refused_in_one_line_and_never_run(tmp_path):
+    pytest.importorskip("yaml")
+    from agents.rl.config import load_hyperparams
+    from agents.rl.zoo import read_zoo_config
+
+    marker = tmp_path / "ran"
+    path = _write(tmp_path / "evil.yml", EVIL_YAML.format(marker=marker))
+    for load, what in ((lambda p: load_hyperparams("sac", p), "hyperparameter file"),
+                       (read_zoo_config, "Zoo config")):
+        with pytest.raises(ValueError) as err:
+            load(path)
+        msg = str(err.value)
+        assert "\n" not in msg
+        assert msg.startswith(f"{what} {path}, line 2: the YAML tag "
+                              "!!python/object/apply:os.system is not allowed")
+        assert "safe loader" in msg and "plain data only" in msg
+    assert not marker.exists()
+    bad = _write(tmp_path / "bad.yml", "a: [1, 2\nb: 3\n")
+    with pytest.raises(ValueError, match=r"^hyperparameter file .*bad.yml, line 2: not valid "
+                                         r"YAML \(expected ',' or '\]', but got ':'\)$"):
+        load_hyperparams("sac", bad)
+
+
+def test_the_zoo_configs_ordered_dict_tag_still_loads(tmp_path):
+    pytest.importorskip("yaml")
+    from agents.rl.zoo import read_zoo_config
+
+    path = _write(tmp_path / "config.yml", "!!python/object/apply:collections.OrderedDict\n"
+                                           "- - - n_timesteps\n    - 1000\n  - - policy\n"
+                                           "    - MlpPolicy\n")
+    assert read_zoo_config(path) == {"n_timesteps": 1000, "policy": "MlpPolicy"}
