@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _helpers import same_run as same
 from conftest import short_scenario
 
 import tuners
@@ -15,13 +16,6 @@ from tuners.testfunctions import FUNCTIONS, rastrigin, sphere
 
 D = 18
 BOX = np.tile([-3.0, 7.0], (D, 1))
-
-
-def same(a, b) -> bool:
-    ha, hb = a.history, b.history
-    return (a.fun == b.fun and np.array_equal(a.x, b.x) and a.nfev == b.nfev
-            and np.array_equal(ha.x, hb.x) and np.array_equal(ha.fun, hb.fun)
-            and np.array_equal(ha.batch, hb.batch) and np.array_equal(ha.is_bound, hb.is_bound))
 
 
 class BoundedSphere:

@@ -12,6 +12,7 @@ import importlib.util
 
 import numpy as np
 import pytest
+from _helpers import same_run
 from conftest import short_scenario
 
 import tuners
@@ -40,13 +41,6 @@ def _tuner(case: str):
     return tuners.get(name)(**CASES[case][0])
 
 
-def _same(a, b) -> bool:
-    ha, hb = a.history, b.history
-    return (a.fun == b.fun and np.array_equal(a.x, b.x) and a.nfev == b.nfev
-            and np.array_equal(ha.x, hb.x) and np.array_equal(ha.fun, hb.fun)
-            and np.array_equal(ha.batch, hb.batch) and np.array_equal(ha.is_bound, hb.is_bound))
-
-
 @pytest.mark.parametrize("case", list(CASES))
 def test_extended_run_equals_a_run_with_the_larger_budget(tmp_path, case):
     fresh = _tuner(case).minimize(rastrigin, BOX, budget=LARGER, seed=3)
@@ -63,13 +57,13 @@ def test_extended_run_equals_a_run_with_the_larger_budget(tmp_path, case):
         f.__qualname__ = rastrigin.__qualname__  # the same objective description as the run's
         f.__module__ = rastrigin.__module__
         longer = _tuner(case).minimize(f, BOX, budget=LARGER, seed=3, checkpoint=ck, resume=True)
-        assert _same(longer, fresh), (case, old)
+        assert same_run(longer, fresh), (case, old)
         # only the new evaluations ran (plus the re-check of a replayed best point)
         assert sum(calls) in (LARGER - old, LARGER - old + 1)
         # and the extended checkpoint resumes as a finished run of the larger budget
         again = _tuner(case).minimize(rastrigin, BOX, budget=LARGER, seed=3, checkpoint=ck,
                                       resume=True)
-        assert _same(again, fresh)
+        assert same_run(again, fresh)
 
 
 @pytest.mark.parametrize("name,kw", [("cuckoo", {"n_nests": 4}), ("random", {"batch_size": 4})])
@@ -80,7 +74,7 @@ def test_extension_with_early_stopping(tmp_path, name, kw):
     fresh = run(22)
     run(14, checkpoint=tmp_path / "c")
     longer = run(22, checkpoint=tmp_path / "c", resume=True)
-    assert _same(longer, fresh) and fresh.history.is_bound.any()
+    assert same_run(longer, fresh) and fresh.history.is_bound.any()
 
 
 def test_refusals(tmp_path):

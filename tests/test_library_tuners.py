@@ -10,6 +10,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
+from _helpers import same_run
 
 import tuners
 from tuners.library import LIBRARY
@@ -28,9 +29,8 @@ def lib(name):
 
 
 def same(a, b) -> bool:
-    return (a.fun == b.fun and np.array_equal(a.x, b.x) and a.nfev == b.nfev
-            and np.array_equal(a.history.x, b.history.x)
-            and np.array_equal(a.history.fun, b.history.fun))
+    """`same_run` over the history's points and values only."""
+    return same_run(a, b, history=("x", "fun"))
 
 
 @pytest.mark.parametrize("name", NAMES)

@@ -16,6 +16,7 @@ import subprocess
 import sys
 
 import pytest
+from _helpers import numpy_cpu_features
 
 PROBE = r"""
 import hashlib, json
@@ -59,14 +60,6 @@ print(json.dumps(out, sort_keys=True))
 """
 
 
-def _has_avx512() -> bool:
-    try:
-        from numpy._core._multiarray_umath import __cpu_features__ as feats
-    except ImportError:  # numpy < 2
-        from numpy.core._multiarray_umath import __cpu_features__ as feats
-    return bool(feats.get("AVX512F")) and bool(feats.get("AVX512_SKX"))
-
-
 def _run(extra_env: dict[str, str]) -> dict:
     env = {k: v for k, v in os.environ.items()
            if k not in ("NPY_DISABLE_CPU_FEATURES", "OPENBLAS_CORETYPE")}
@@ -81,7 +74,8 @@ def _run(extra_env: dict[str, str]) -> dict:
 def test_engine_bit_identical_across_simd_and_blas_code_paths():
     native = _run({})
     forced = {"OPENBLAS_CORETYPE": "Haswell"}
-    if _has_avx512():
+    feats = numpy_cpu_features()
+    if feats.get("AVX512F") and feats.get("AVX512_SKX"):
         # numpy 2.x names its AVX-512 (Skylake-X) dispatch level X86_V4.
         forced["NPY_DISABLE_CPU_FEATURES"] = "X86_V4"
     other = _run(forced)

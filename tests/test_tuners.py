@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _helpers import numpy_cpu_features, same_run
 
 import tuners
 from tuners.base import History
@@ -29,15 +30,14 @@ FAST = {"cuckoo": {}, "random": {}, "de": {"popsize": 5}, "rl": {"n_envs": 16}}
 PLAN = {"cuckoo": (1500, 0.75), "random": (1500, 0.85), "de": (1500, 0.6), "rl": (640, 0.75)}
 
 
+def same(a, b) -> bool:
+    """`same_run` over the history's points and values only."""
+    return same_run(a, b, history=("x", "fun"))
+
+
 def run(name, f=sphere, budget=None, seed=0, **kw):
     budget = PLAN[name][0] if budget is None else budget
     return tuners.get(name)(**FAST[name]).minimize(f, BOX, budget=budget, seed=seed, **kw)
-
-
-def same(a, b) -> bool:
-    return (a.fun == b.fun and np.array_equal(a.x, b.x) and a.nfev == b.nfev
-            and np.array_equal(a.history.x, b.history.x)
-            and np.array_equal(a.history.fun, b.history.fun))
 
 
 def test_registry_lists_builtins_and_refuses_unknown_names():
@@ -406,20 +406,12 @@ PORTABLE_SCRIPT = textwrap.dedent("""
 """)
 
 
-def _has_x86_v4() -> bool:
-    try:
-        from numpy._core._multiarray_umath import __cpu_features__ as feats
-    except ImportError:  # pragma: no cover - numpy < 2
-        return False
-    return bool(feats.get("X86_V4"))
-
-
 def test_tuning_is_bit_identical_without_avx512(tmp_path):
     """A seeded run gives the same bits whether numpy dispatches AVX-512 or not."""
     script, out = tmp_path / "run.py", tmp_path / "out.npz"
     script.write_text(PORTABLE_SCRIPT)
     env = dict(os.environ)
-    if _has_x86_v4():  # else this machine compares two plain runs
+    if numpy_cpu_features().get("X86_V4"):  # else this machine compares two plain runs
         env["NPY_DISABLE_CPU_FEATURES"] = "X86_V4"
     r = subprocess.run([sys.executable, str(script), str(out)], env=env, capture_output=True,
                        text=True, timeout=300)

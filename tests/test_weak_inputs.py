@@ -29,6 +29,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+from _helpers import read_zip_json, replace_zip_members
 from conftest import short_scenario
 
 import fohflc_gym  # noqa: F401  (registers the envs)
@@ -381,22 +382,12 @@ def _models_dir():
 
 
 def _raw_record(path: Path) -> dict:
-    from agents.rl.record import META_NAME
-
-    with zipfile.ZipFile(path) as z:
-        return json.loads(z.read(META_NAME))
+    return read_zip_json(path, "fohflc_gym.json")
 
 
 def _edit_record(path: Path, record) -> None:
     """Replace a zip's record as a text editor would: no digest recomputed."""
-    from agents.rl.record import META_NAME
-
-    with zipfile.ZipFile(path) as z:
-        entries = {i.filename: z.read(i.filename) for i in z.infolist()}
-    entries[META_NAME] = json.dumps(record).encode()
-    with zipfile.ZipFile(path, "w") as z:
-        for name, data in entries.items():
-            z.writestr(name, data)
+    replace_zip_members(path, **{"fohflc_gym.json": json.dumps(record).encode()})
 
 
 def test_shipped_records_carry_their_digests():
@@ -635,15 +626,11 @@ def _replace_weights(path: Path) -> None:
 
     torch = pytest.importorskip("torch")
     with zipfile.ZipFile(path) as z:
-        entries = {i.filename: z.read(i.filename) for i in z.infolist()}
-    state = torch.load(io.BytesIO(entries["policy.pth"]), weights_only=True)
+        state = torch.load(io.BytesIO(z.read("policy.pth")), weights_only=True)
     state = {k: v * 1.001 if v.is_floating_point() else v for k, v in state.items()}
     buf = io.BytesIO()
     torch.save(state, buf)
-    entries["policy.pth"] = buf.getvalue()
-    with zipfile.ZipFile(path, "w") as z:
-        for name, data in entries.items():
-            z.writestr(name, data)
+    replace_zip_members(path, **{"policy.pth": buf.getvalue()})
 
 
 def test_replaced_weights_are_refused_unless_trusted(tmp_path):
