@@ -53,3 +53,42 @@ def replace_zip_members(path: Path, **members: bytes) -> None:
     with zipfile.ZipFile(path, "w") as z:
         for name, data in entries.items():
             z.writestr(name, data)
+
+
+def lockstep(vec, singles, actions, reset_options=None):
+    """Step a vector env and one single env per copy with the same actions, in lockstep.
+
+    A single env is reset where its copy was autoreset (``AutoresetMode.NEXT_STEP``: the step
+    after the episode's end), with ``options=reset_options(infos, i)`` if given.
+
+    Parameters
+    ----------
+    vec
+        the vector env, already reset
+    singles
+        its copies as single envs, already reset
+    actions
+        (steps, num_envs, 2) torques [N m]
+    reset_options
+        ``(infos, i) -> options`` for a single env's reset, or None
+
+    Yields
+    ------
+    tuple
+        per step and copy: ``i``, the vector env's ``(obs[i], reward[i], terminated[i],
+        truncated[i], infos)``, the single env's ``(obs, reward, terminated, truncated, info)``
+        (reward 0, not done, the reset's info at a reset) and whether it was reset
+    """
+    pending = np.zeros(len(singles), bool)
+    for a in actions:
+        vobs, vr, vte, vtr, vinfo = vec.step(a)
+        for i, e in enumerate(singles):
+            reset = bool(pending[i])
+            if reset:
+                o, info = e.reset(options=None if reset_options is None
+                                  else reset_options(vinfo, i))
+                step = (o, 0.0, False, False, info)
+            else:
+                step = e.step(a[i])
+            yield i, (vobs[i], vr[i], vte[i], vtr[i], vinfo), step, reset
+            pending[i] = step[2] or step[3]

@@ -1,6 +1,7 @@
 import gymnasium as gym
 import numpy as np
 import pytest
+from _helpers import lockstep
 from gymnasium.utils.env_checker import check_env
 
 import fohflc_gym  # noqa: F401  (registers the envs)
@@ -62,25 +63,18 @@ def test_vector_env_matches_single_envs_step_for_step():
         e.unwrapped.np_random = np.random.Generator(np.random.PCG64(child))
     sobs = np.stack([e.reset()[0] for e in singles])
     np.testing.assert_array_equal(vobs, sobs)
-    rng = np.random.default_rng(0)
-    pending = np.zeros(n, bool)  # single env needs a reset at this step (NEXT_STEP autoreset)
+    actions = np.random.default_rng(0).uniform(-4, 4, (200, n, 2))  # 80 steps an episode
     seen_reset = 0
-    for _ in range(200):  # 80 steps per episode: several autoresets
-        a = rng.uniform(-4, 4, (n, 2))
-        vobs, vr, vte, vtr, vinfo = vec.step(a)
-        for i, e in enumerate(singles):
-            if pending[i]:
-                o, _ = e.reset()
-                r, te, tr = 0.0, False, False
-                seen_reset += 1
-            else:
-                o, r, te, tr, info = e.step(a[i])
-                assert vinfo["saturated"][i].tolist() == info["saturated"].tolist()
-                assert vinfo["effort"][i] == info["effort"]
-                assert vinfo["torque_variation"][i] == info["torque_variation"]
-            np.testing.assert_array_equal(vobs[i], o)
-            assert vr[i] == r and vte[i] == te and vtr[i] == tr
-            pending[i] = te or tr
+    for i, (vo, vr, vte, vtr, vinfo), (o, r, te, tr, info), reset in lockstep(vec, singles,
+                                                                               actions):
+        if reset:
+            seen_reset += 1
+        else:
+            assert vinfo["saturated"][i].tolist() == info["saturated"].tolist()
+            assert vinfo["effort"][i] == info["effort"]
+            assert vinfo["torque_variation"][i] == info["torque_variation"]
+        np.testing.assert_array_equal(vo, o)
+        assert vr == r and vte == te and vtr == tr
     assert seen_reset >= 2 * n
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _helpers import lockstep
 
 from fohflc_gym.deployment import Deployment
 from fohflc_gym.envs import TwoLinkArmEnv, TwoLinkArmVectorEnv
@@ -62,25 +63,16 @@ def test_each_copy_is_a_single_env_with_its_own_stream(cond, randomize):
         singles.append(e)
         o, _ = e.reset()
         np.testing.assert_allclose(vobs[i], o, rtol=0, atol=1e-12)
-    rng = np.random.default_rng(0)
-    pending = np.zeros(n, bool)
+    actions = np.random.default_rng(0).uniform(-20, 20, (70, n, 2))
     resets = 0
-    for _ in range(70):
-        a = rng.uniform(-20, 20, (n, 2))
-        vobs, vr, vte, vtr, vinfo = vec.step(a)
-        for i, e in enumerate(singles):
-            if pending[i]:
-                o, info = e.reset(options={"scenario": _episode_scenario(vinfo, i)})
-                r, te, tr = 0.0, False, False
-                resets += 1
-            else:
-                o, r, te, tr, info = e.step(a[i])
-            np.testing.assert_allclose(vobs[i], o, rtol=0, atol=1e-12)
-            np.testing.assert_allclose(vinfo["torque"][i], info["torque"], rtol=0, atol=1e-12)
-            np.testing.assert_allclose(vinfo["iae"][i], info["iae"], rtol=0, atol=1e-12)
-            assert vr[i] == pytest.approx(r, rel=1e-12, abs=1e-15)
-            assert (vte[i], vtr[i]) == (te, tr)
-            pending[i] = te or tr
+    for i, (vo, vr, vte, vtr, vinfo), (o, r, te, tr, info), reset in lockstep(
+            vec, singles, actions, lambda infos, i: {"scenario": _episode_scenario(infos, i)}):
+        resets += reset
+        np.testing.assert_allclose(vo, o, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(vinfo["torque"][i], info["torque"], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(vinfo["iae"][i], info["iae"], rtol=0, atol=1e-12)
+        assert vr == pytest.approx(r, rel=1e-12, abs=1e-15)
+        assert (vte, vtr) == (te, tr)
     assert resets >= 2 * n
 
 
