@@ -131,7 +131,8 @@ class TwoLinkArmEnv(gym.Env):
     | `encoder_resolution`| float         | 0.0       | angle quantum [rad]; 0 for none          |
     | `sensor_noise`      | (float, float)| (0, 0)    | noise std of angle [rad], rate [rad/s]   |
     | `delay`             | float         | 0.0       | measurement delay [s], whole control_dts |
-    |                     |               |           | (at most 100,000 of them)                |
+    |                     |               |           | (at most 100,000 of them), shorter than  |
+    |                     |               |           | the episode                              |
 
     ``reset(options={"scenario": name})`` switches scenario for that episode and those after.
     ``options`` may hold only ``"scenario"`` and ``"state"``; every option is checked before
