@@ -255,6 +255,18 @@ def _edited(message: str, trust: bool, fix: str) -> None:
     warnings.warn(f"{message}; loaded anyway (trust_edited_record)", UserWarning, stacklevel=3)
 
 
+def _read_records(path: Path) -> dict[str, Any]:
+    """A shipped records file's JSON object, or a one-line ``ValueError`` naming it."""
+    try:
+        records = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"the shipped records {path} cannot be read as JSON: {exc}") from None
+    if not isinstance(records, dict):
+        raise ValueError(f"the shipped records {path} must be a JSON object {{name: entry}}, "
+                         f"got {type(records).__name__}")
+    return records
+
+
 def read_shipped(path: str | Path | None = None, trust: bool = False) -> dict[str, dict]:
     """The entries of ``shipped.json``, each checked against its ``record_sha256``.
 
@@ -273,13 +285,7 @@ def read_shipped(path: str | Path | None = None, trust: bool = False) -> dict[st
         digest
     """
     path = Path(path) if path is not None else MODELS_DIR / SHIPPED_RECORDS
-    try:
-        records = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ValueError(f"the shipped records {path} cannot be read as JSON: {exc}") from None
-    if not isinstance(records, dict):
-        raise ValueError(f"the shipped records {path} must be a JSON object {{name: entry}}, "
-                         f"got {type(records).__name__}")
+    records = _read_records(path)
     for name, entry in records.items():
         where = f"{path} [{name!r}]"
         if not isinstance(entry, dict):
@@ -436,13 +442,7 @@ def _sign_zip(path: Path) -> None:
 
 
 def _sign_shipped(path: Path) -> None:
-    try:
-        records = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ValueError(f"{path} cannot be read as JSON: {exc}") from None
-    if not isinstance(records, dict):
-        raise ValueError(f"{path} must be a JSON object {{name: entry}} (a shipped records "
-                         f"file), got {type(records).__name__}")
+    records = _read_records(path)
     for name, entry in records.items():
         zp = entry.get("file") if isinstance(entry, dict) else None
         if not isinstance(zp, str) or Path(zp).name != zp or not (path.parent / zp).is_file():
