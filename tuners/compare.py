@@ -478,6 +478,35 @@ def write_report(cmp: Comparison, out: str | Path, config: dict, value_name: str
     tmp = paths["json"].with_name(f".{paths['json'].name}.tmp")
     tmp.write_text(text + "\n")
     tmp.replace(paths["json"])  # atomic: a reader never sees half a report
+    for key, text in report_texts(cmp, config, value_name, title).items():
+        paths[key].write_text(text)
+    histories = {t: [r.history for r in rs] for t, rs in cmp.results.items()}
+    plot_convergence(histories, cmp.budget, paths["png"], title=title, ylabel=value_name)
+    plot_ecdf(histories, cmp.budget, paths["ecdf"])
+    return paths
+
+
+def report_texts(cmp: Comparison, config: dict, value_name: str = "best value",
+                 title: str = "") -> dict[str, str]:
+    """The text files of `write_report` but ``compare.json``, from ``cmp`` and ``config``.
+
+    Parameters
+    ----------
+    cmp
+        the comparison
+    config
+        the run's configuration (``objective`` names the objective)
+    value_name
+        what the tuners minimised, in words
+    title
+        the report's heading
+
+    Returns
+    -------
+    dict[str, str]
+        ``leaderboard`` (leaderboard.json), ``md`` (compare.md) and ``csv`` (compare.csv)
+    """
+    config = _strict(config)
     board = {"budget": cmp.budget, "objective": config.get("objective", config),
              "alpha": ALPHA, "tuners": {t: {
                  "seeds": cmp.seeds, "best": [r.fun for r in rs],
@@ -485,20 +514,15 @@ def write_report(cmp: Comparison, out: str | Path, config: dict, value_name: str
                  "median": cmp.summary[t]["median"],
                  "median_ci95": cmp.summary[t]["median_ci95"]}
                  for t, rs in cmp.results.items()}}
-    paths["leaderboard"].write_text(json.dumps(_strict(board), indent=1, allow_nan=False) + "\n")
     md = [f"# {title or 'Tuner comparison'}", "",
           f"Budget {cmp.budget} evaluations per run, seeds {cmp.seeds}, the same for every "
           f"tuner; whole comparison {cmp.wall_time:.1f} s.", "",
           cmp.markdown(value_name), "", "Configuration:", "", "```json",
           json.dumps(config, indent=1), "```", ""]
-    paths["md"].write_text("\n".join(md))
     rows = ["tuner,seed,best,nfev,wall_time_s,eval_time_s,n_nan"]
     for t, rs in cmp.results.items():
         for s, r in zip(cmp.seeds, rs, strict=True):
             rows.append(f"{t},{s},{r.fun:.10g},{r.nfev},{r.wall_time:.4f},{r.eval_time:.4f},"
                         f"{r.n_nan}")
-    paths["csv"].write_text("\n".join(rows) + "\n")
-    histories = {t: [r.history for r in rs] for t, rs in cmp.results.items()}
-    plot_convergence(histories, cmp.budget, paths["png"], title=title, ylabel=value_name)
-    plot_ecdf(histories, cmp.budget, paths["ecdf"])
-    return paths
+    return {"leaderboard": json.dumps(_strict(board), indent=1, allow_nan=False) + "\n",
+            "md": "\n".join(md), "csv": "\n".join(rows) + "\n"}

@@ -689,6 +689,19 @@ def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str
     return "\n".join(lines) + "\n"
 
 
+def cof_csv(cells: dict) -> str:
+    """``cof.csv``: one line per (tuned cell, scenario) of ``cells`` ((kind, period) -> its
+    records), every number as Python's shortest exact repr."""
+    lines = ["period,controller,seed,scenario,iae1,iae2,cof,effort,torque_variation,diverged"]
+    for (k, p), recs in cells.items():
+        for rec in recs:
+            for r in rec["rows"]:
+                lines.append(f"{period_label(p)},{k},{rec['config']['seed']},{r['scenario']},"
+                             f"{r['iae1']!r},{r['iae2']!r},{r['cof']!r},{r['effort']!r},"
+                             f"{r['torque_variation']!r},{int(r['diverged'])}")
+    return "\n".join(lines) + "\n"
+
+
 def plot_cof_vs_period(summary: dict, cfg: dict, path: Path) -> Path:
     """Nominal and mean-over-scenarios COF against the control period, one colour per
     controller; the continuous reference as a dashed line; learned policies at 10 ms."""
@@ -878,15 +891,7 @@ def run(args: argparse.Namespace) -> int:
     wall = time.perf_counter() - t0
     (out / "report.md").write_text(report_markdown(cells, learned, summary, cfg))
     plot_cof_vs_period(summary, cfg, out / "cof_vs_period.png")
-    with open(out / "cof.csv", "w") as fh:
-        fh.write("period,controller,seed,scenario,iae1,iae2,cof,effort,torque_variation,"
-                 "diverged\n")
-        for (k, p), recs in cells.items():
-            for rec in recs:
-                for r in rec["rows"]:
-                    fh.write(f"{period_label(p)},{k},{rec['config']['seed']},{r['scenario']},"
-                             f"{r['iae1']!r},{r['iae2']!r},{r['cof']!r},{r['effort']!r},"
-                             f"{r['torque_variation']!r},{int(r['diverged'])}\n")
+    (out / "cof.csv").write_text(cof_csv(cells))
     conditions = {**cfg, "torque_limit": DEFAULT_TORQUE_LIMIT, "tuner": "cuckoo",
                   "profile_values": PROFILES[args.profile], "eval_noise_offset":
                   EVAL_NOISE_OFFSET, "gl_memory": GL_MEMORY, "learned_dt": LEARNED_DT,

@@ -558,6 +558,23 @@ def report_markdown(summary: dict, cells: dict, cfg: dict, answer_text: str) -> 
     return "\n".join(lines) + "\n"
 
 
+def cof_csv(runs: dict[str, list[dict]], cfg: dict) -> str:
+    """``cof.csv``: one line per (entry, run, sweep, factor) of ``runs`` (entry -> its runs,
+    each with ``config``, ``nominal`` and ``sweeps``), numbers as Python's shortest exact
+    repr; an untuned entry's seed is left empty."""
+    lines = ["timing,entry,label,seed,sweep,factor,scenario,iae1,iae2,cof,degradation,diverged"]
+    for e, recs in runs.items():
+        for rec in recs:
+            seed = rec["config"].get("seed", "")
+            for sw in cfg["sweeps"]:
+                for f, r in zip(SWEEPS[sw]["factors"], rec["sweeps"][sw]["rows"], strict=True):
+                    lines.append(f"{period_label(cfg['control_dt'])},{e},\"{LABELS[e]}\","
+                                 f"{seed},{sw},{f!r},{r['scenario']},{r['iae1']!r},"
+                                 f"{r['iae2']!r},{r['cof']!r},"
+                                 f"{r['cof'] / rec['nominal']['cof']!r},{int(r['diverged'])}")
+    return "\n".join(lines) + "\n"
+
+
 def plot_robustness(summary: dict, cfg: dict, path: Path) -> Path:
     """One panel per sweep: COF (log) against the error factor, one colour per controller in
     every panel, the interval as a band; the paper's test points as vertical dotted lines,
@@ -737,19 +754,7 @@ def run(args: argparse.Namespace) -> int:
     wall = time.perf_counter() - t0
     (out / "report.md").write_text(report_markdown(summary, cells, cfg, text))
     plot_robustness(summary, cfg, out / "robustness.png")
-    with open(out / "cof.csv", "w") as fh:
-        fh.write("timing,entry,label,seed,sweep,factor,scenario,iae1,iae2,cof,degradation,"
-                 "diverged\n")
-        for e, recs in runs.items():
-            for rec in recs:
-                seed = rec["config"].get("seed", "")
-                for sw in cfg["sweeps"]:
-                    for f, r in zip(SWEEPS[sw]["factors"], rec["sweeps"][sw]["rows"],
-                                    strict=True):
-                        fh.write(f"{period_label(cfg['control_dt'])},{e},\"{LABELS[e]}\","
-                                 f"{seed},{sw},{f!r},{r['scenario']},{r['iae1']!r},"
-                                 f"{r['iae2']!r},{r['cof']!r},"
-                                 f"{r['cof'] / rec['nominal']['cof']!r},{int(r['diverged'])}\n")
+    (out / "cof.csv").write_text(cof_csv(runs, cfg))
     conditions = {**cfg, "torque_limit": DEFAULT_TORQUE_LIMIT, "tuner": "cuckoo",
                   "tuning_scenario": "nominal", "break_ratio": BREAK_RATIO,
                   "sweeps_spec": {s: SWEEPS[s] for s in cfg["sweeps"]},

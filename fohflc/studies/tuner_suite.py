@@ -40,6 +40,7 @@ import json
 import shutil
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -411,11 +412,69 @@ def report_markdown(cfg: dict, tables: dict, ladders: dict, ranking: list, cmps:
     return "\n".join(lines) + "\n"
 
 
+def summarise(results: dict[str, dict[str, list]], cfg: dict) -> dict[str, Any]:
+    """What the suite reports of its finished runs, computed from them alone.
+
+    Parameters
+    ----------
+    results
+        problem -> tuner -> its `tuners.base.TuneResult` per seed
+    cfg
+        the suite's configuration (``problems``, ``seeds``, ``budget``)
+
+    Returns
+    -------
+    dict[str, Any]
+        ``histories`` (problem -> tuner -> histories), ``ladders`` (problem -> targets),
+        ``tables`` (`ert_table` per problem), ``ranking`` (`ert_ranking`), ``curves``
+        (`anytime_ecdf`), ``ecdf_marks`` (the ECDF at 1, 10, 50 and 100 % of the budget) and
+        ``comparisons`` (problem -> `tuners.compare.Comparison`)
+    """
+    from tuners.compare import Comparison, summarize
+
+    budget = cfg["budget"]
+    hist = {p: {t: [r.history for r in rs] for t, rs in results[p].items()} for p in results}
+    ladders = {p: targets([h for hs in hist[p].values() for h in hs], N_TARGETS)
+               for p in cfg["problems"]}
+    tables = {p: ert_table(hist[p], ladders[p]) for p in cfg["problems"]}
+    ranking = ert_ranking(tables)
+    curves = anytime_ecdf(hist, ladders, budget)
+    fractions = (0.01, 0.1, 0.5, 1.0)
+    # labelled by the fraction asked for, not the rounded one (50 of 5025 is "0.01")
+    asked: dict[int, float] = {}
+    for q in fractions:
+        asked.setdefault(max(1, round(budget * q)), q)
+    marks = sorted(asked)
+    ecdf_marks = {"labels": [f"{asked[m]:g}" for m in marks],
+                  "evaluations": marks,
+                  "values": {t: [float(c[m - 1]) for m in marks] for t, c in curves.items()}}
+    cmps = {}
+    for p in cfg["problems"]:
+        summary, p_values = summarize(results[p])
+        cmps[p] = Comparison(results=results[p], seeds=cfg["seeds"], budget=budget,
+                             summary=summary, p_values=p_values,
+                             wall_time=sum(r.wall_time for rs in results[p].values()
+                                           for r in rs))
+    return {"histories": hist, "ladders": ladders, "tables": tables, "ranking": ranking,
+            "curves": curves, "ecdf_marks": ecdf_marks, "comparisons": cmps}
+
+
+def ert_csv(tables: dict[str, dict[str, list[dict]]]) -> str:
+    """``ert.csv``: one line per (problem, tuner, target) of ``tables`` (`ert_table` per
+    problem), numbers as Python's shortest exact repr."""
+    lines = ["problem,tuner,target_index,target,ert,ert_p10,ert_p90,hits,runs"]
+    for p, tab in tables.items():
+        for t, rows in tab.items():
+            for j, r in enumerate(rows):
+                lines.append(f"{p},{t},{j},{r['target']!r},{r['ert']!r},{r['ert_p10']!r},"
+                             f"{r['ert_p90']!r},{r['hits']},{r['runs']}")
+    return "\n".join(lines) + "\n"
+
+
 def run(args: argparse.Namespace) -> int:
     from tqdm.auto import tqdm
 
     from fohflc_gym.provenance import display_path, prepare_out, provenance, write_json
-    from tuners.compare import Comparison, summarize
     from tuners.plots import plot_convergence
 
     cfg = _check(args)
@@ -448,28 +507,11 @@ def run(args: argparse.Namespace) -> int:
         bar.update(base + budget - bar.n)
     bar.close()
     colours = {t: f"C{i % 10}" for i, t in enumerate(cfg["tuners"])}
-    hist = {p: {t: [r.history for r in rs] for t, rs in results[p].items()} for p in results}
-    ladders = {p: targets([h for hs in hist[p].values() for h in hs], N_TARGETS)
-               for p in cfg["problems"]}
-    tables = {p: ert_table(hist[p], ladders[p]) for p in cfg["problems"]}
-    ranking = ert_ranking(tables)
-    curves = anytime_ecdf(hist, ladders, budget)
-    fractions = (0.01, 0.1, 0.5, 1.0)
-    # labelled by the fraction asked for, not the rounded one (50 of 5025 is "0.01")
-    asked = {}
-    for q in fractions:
-        asked.setdefault(max(1, round(budget * q)), q)
-    marks = sorted(asked)
-    ecdf_marks = {"labels": [f"{asked[m]:g}" for m in marks],
-                  "evaluations": marks,
-                  "values": {t: [float(c[m - 1]) for m in marks] for t, c in curves.items()}}
-    cmps = {}
+    sm = summarise(results, cfg)
+    hist, ladders, tables = sm["histories"], sm["ladders"], sm["tables"]
+    ranking, curves, ecdf_marks, cmps = (sm["ranking"], sm["curves"], sm["ecdf_marks"],
+                                         sm["comparisons"])
     for p in cfg["problems"]:
-        summary, p_values = summarize(results[p])
-        cmps[p] = Comparison(results=results[p], seeds=cfg["seeds"], budget=budget,
-                             summary=summary, p_values=p_values,
-                             wall_time=sum(r.wall_time for rs in results[p].values()
-                                           for r in rs))
         # the tuners in the order of cfg, so the colours C0, C1, ... match ecdf.png
         plot_convergence(hist[p], budget, out / f"convergence-{p}.png", title=p,
                          ylabel="best COF")
@@ -481,14 +523,7 @@ def run(args: argparse.Namespace) -> int:
     runs_wall = sum(c.wall_time for c in cmps.values())
     (out / "report.md").write_text(report_markdown(cfg, tables, ladders, ranking, cmps,
                                                    ecdf_marks, wall, runs_wall))
-    with open(out / "ert.csv", "w") as fh:
-        fh.write("problem,tuner,target_index,target,ert,ert_p10,ert_p90,hits,runs\n")
-        for p, tab in tables.items():
-            for t, rows in tab.items():
-                for j, r in enumerate(rows):
-                    fh.write(f"{p},{t},{j},{r['target']!r},{r['ert']!r},{r['ert_p10']!r},"
-                             f"{r['ert_p90']!r},{r['hits']},"
-                             f"{r['runs']}\n")
+    (out / "ert.csv").write_text(ert_csv(tables))
     conditions = {**cfg, "tuner_settings": {t: results[cfg["problems"][0]][t][0].settings
                                             for t in cfg["tuners"]}}
     import tuners
