@@ -100,7 +100,7 @@ def _other_kernels(folder: str) -> bool:
     return numpy_simd_level() != rec["provenance"]["cpu"].get("numpy_simd")
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def rebuilt(folder: str) -> dict[str, str]:
     return resummarise(RESULTS / folder, design=False)
 

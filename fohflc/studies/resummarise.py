@@ -368,7 +368,7 @@ def committed(folder: str | Path, name: str) -> str | None:
 def check(folder: str | Path, design: bool = True) -> dict[str, list[str]]:
     """Rebuilt (`resummarise`) against `committed`: file name -> its unified diff (an empty
     list: the same)."""
-    out = {}
+    out: dict[str, list[str]] = {}
     for name, text in resummarise(folder, design).items():
         old = committed(folder, name)
         if old == text:
