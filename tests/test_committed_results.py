@@ -69,11 +69,15 @@ _RL_POOLING = (
     "with ppo s1/s2, because ppo s0's record names its budget 'timesteps' (4,000,000), not "
     "'timesteps_requested', and seed_signature falls back to the YAML's n_timesteps (400,000)")
 _RL_INTERVALS = (_RL_POOLING + "; and intervals.md now warns under each 3-seed group that its "
-                 "per-scenario intervals cannot tell much")
+                 "per-scenario intervals cannot tell much (the record gains the keys "
+                 "per_scenario_interval_supported and unpooled). With ppo s0's 'timesteps' read "
+                 "as its budget, comparison.md is the same and these differ by those additions "
+                 "only: every number is the committed one")
 _SUITE_TARGETS = (
-    "the targets are np.geomspace of the runs' values, whose last bit depends on numpy's "
-    "SIMD kernels: committed on an x86-64-v3 CPU, rebuilt here with other kernels (report.md, "
-    "the ERT values, ranking and ECDF are the same)")
+    "the targets are np.geomspace of the runs' values, and np.log10 differs in the last bit "
+    "between numpy's kernels: committed on an x86-64-v3 CPU (the values libm's log10 gives), "
+    "rebuilt on one with AVX-512, numpy 2.4.6 on both; three pid-nominal targets and two "
+    "ECDF targets move by 1 ulp (report.md, the ERT values, ranking and ECDF are the same)")
 
 #: (folder, file) -> why today's code does not rebuild it as committed
 DIFFERENT: dict[tuple[str, str], str] = {

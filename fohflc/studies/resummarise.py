@@ -229,7 +229,7 @@ def _recorded_policy(p: dict) -> Any:
 
 
 def _rl_evaluate(f: Path) -> dict[str, str]:
-    from agents.rl.evaluation import Entry, comparison, write_comparison
+    from agents.evaluation import Entry, comparison, write_comparison
     from agents.rl.intervals import intervals_markdown, seed_intervals
 
     rec = _load(f / "evaluation.json")
