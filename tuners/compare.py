@@ -725,23 +725,23 @@ def write_report(cmp: Comparison, out: str | Path, config: dict, value_name: str
 
 def report_texts(cmp: Comparison, config: dict, value_name: str = "best value",
                  title: str = "") -> dict[str, str]:
-    """The text files of `write_report` but ``compare.json``, from ``cmp`` and ``config``.
+    """Render the text files of `write_report` but ``compare.json``.
 
     Parameters
     ----------
-    cmp
-        the comparison
-    config
-        the run's configuration (``objective`` names the objective)
-    value_name
-        what the tuners minimised, in words
-    title
-        the report's heading
+    cmp : Comparison
+        The comparison.
+    config : dict
+        The run's configuration (``objective`` names the objective).
+    value_name : str
+        What the tuners minimised, in words.
+    title : str
+        The report's heading.
 
     Returns
     -------
     dict[str, str]
-        ``leaderboard`` (leaderboard.json), ``md`` (compare.md) and ``csv`` (compare.csv)
+        ``leaderboard`` (leaderboard.json), ``md`` (compare.md) and ``csv`` (compare.csv).
     """
     config = _strict(config)
     board = {"budget": cmp.budget, "objective": config.get("objective", config),
