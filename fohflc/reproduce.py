@@ -117,7 +117,9 @@ class RunFolder:
     def __init__(self, out: str | Path, overwrite: bool, resume: bool, config: dict) -> None:
         def recorded(state: dict) -> dict:
             old = dict(state["config"])
-            old["budget"] = DEPRECATED_BUDGETS.get(old.get("budget"), old.get("budget"))
+            budget = old.get("budget")
+            old["budget"] = (DEPRECATED_BUDGETS.get(budget, budget) if isinstance(budget, str)
+                             else budget)
             return old
 
         self.folder = StudyFolder(out, "reproduce", ("state.json",), resume=resume,
@@ -158,7 +160,6 @@ def tune(kind: str, budget: Budget, seed: int, folder: RunFolder, executor=None)
     """Cuckoo search of one controller kind on the nominal COF, checkpointed."""
     from tqdm.auto import tqdm
 
-    import tuners
     from fohflc_gym.objective import ControllerObjective
 
     phase = f"tune-{kind}"
@@ -166,7 +167,7 @@ def tune(kind: str, budget: Budget, seed: int, folder: RunFolder, executor=None)
         return done
     spec = get_kind(kind)
     layout = spec.layout
-    tuner = tuners.get("cuckoo")(n_nests=budget.n_nests, n_iterations=budget.n_iterations)
+    tuner = CuckooSearch(n_nests=budget.n_nests, n_iterations=budget.n_iterations)
     ckpt = folder.out / "tuning" / kind
     bar = tqdm(total=budget.evaluations, desc=f"tune {LABELS[kind]}", unit="eval")
 
@@ -292,12 +293,13 @@ def table_rows(idx: dict, scenarios: list[str]) -> list[dict]:
             samp = idx[(kind, sc, "sampled")]
             paper = lookup(sc, kind)
             pg = idx.get((f"{kind}-paper", sc, "continuous"))
-            row = {"scenario": sc, "controller": LABELS[kind],
-                   "source": f"{paper.table}, {paper.row}"}
+            row: dict[str, object] = {"scenario": sc, "controller": LABELS[kind],
+                                      "source": f"{paper.table}, {paper.row}"}
             for j in (0, 1):
+                paper_iae = (paper.iae1, paper.iae2)[j]
                 row[f"iae{j+1}"] = ours["iae"][j]
-                row[f"paper_iae{j+1}"] = (paper.iae1, paper.iae2)[j]
-                row[f"ratio{j+1}"] = ours["iae"][j] / row[f"paper_iae{j+1}"]
+                row[f"paper_iae{j+1}"] = paper_iae
+                row[f"ratio{j+1}"] = ours["iae"][j] / paper_iae
                 row[f"paper_gains_iae{j+1}"] = None if pg is None else pg["iae"][j]
                 row[f"sampled_iae{j+1}"] = samp["iae"][j]
                 row[f"peak_torque{j+1}"] = ours["peak_torque"][j]

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Sequence
 
 from fohflc._options import add_output_arguments, add_progress
 
 
-def standalone(name: str, doc: str, add_arguments, run, argv: list[str] | None = None) -> int:
+def standalone(name: str, doc: str, add_arguments, run, argv: Sequence[str] | None = None) -> int:
     """The study's own parser (its options, its first doc line as description), then its
     ``run``; a module apart from the package so that studies do not import their registry."""
     ap = argparse.ArgumentParser(prog=f"python -m fohflc.studies.{name}",

@@ -42,7 +42,7 @@ import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import NamedTuple
+from typing import NamedTuple, get_args
 
 import numpy as np
 
@@ -50,9 +50,9 @@ from fohflc.studies._report import markdown_table, number
 from fohflc_gym.control import get_kind
 from fohflc_gym.control.hybrid import HYBRID_KINDS, IOHFLC_TABLE4, HybridParams
 from fohflc_gym.control.kernels import Packed
-from fohflc_gym.control.options import COUPLINGS, PI_FORMS, OperatorOptions
-from fohflc_gym.evaluate import run_packed
-from fohflc_gym.fractional import INTEGRAL_MODES, FractionalOperator, sos_step
+from fohflc_gym.control.options import COUPLINGS, PI_FORMS, IntegralMode, OperatorOptions
+from fohflc_gym.evaluate import BatchResult, run_packed
+from fohflc_gym.fractional import FractionalOperator, sos_step
 from fohflc_gym.fuzzy import CFOFLC_RULES, FOFLC_RULES, MamdaniFLC, centroid_range
 from fohflc_gym.paper_data import lookup, paper_iae
 from fohflc_gym.payload import PAYLOAD_KINDS, PayloadSchedule
@@ -89,7 +89,7 @@ class Reading:
     control_dt: float | None = None
     payload: str = "staircase"
     coupling: str = "cross"
-    integral: str = "exact-dc"
+    integral: IntegralMode = "exact-dc"
     gravity: str = "vertical"
     wb: float = 1e-3
     wh: float = 1e3
@@ -179,7 +179,7 @@ def factorial() -> list[Reading]:
     for g in GRAVITY_MODES:
         for form in PI_FORMS:
             for c in COUPLINGS:
-                for i in INTEGRAL_MODES:
+                for i in get_args(IntegralMode):  # INTEGRAL_MODES, typed
                     for p in PAYLOAD_KINDS:
                         out.append(Reading(gravity=g, pi_form=form, coupling=c, integral=i,
                                            payload=p))
@@ -215,7 +215,9 @@ def pack_reading(kind: str, reading: Reading, params: HybridParams | None = None
     """The packed controller of ``kind`` (Table 4 gains unless ``params``) under ``reading``."""
     spec = get_kind(kind)
     params = spec.paper() if params is None else params
-    cdt = reading.control_dt if reading.timing == "sampled" else reading.sim_dt
+    # a sampled reading always has its period (__post_init__ fills it in)
+    cdt = reading.control_dt if reading.timing == "sampled" else None
+    cdt = reading.sim_dt if cdt is None else cdt
     return spec.pack(params, reading.options(), cdt, torque_limit=np.inf)
 
 
@@ -223,15 +225,16 @@ def operators_of(kind: str, reading: Reading) -> list[tuple[str, FractionalOpera
     """The four operators (D^g1, D^g2, and the two in the integral slots) of a reading."""
     P = paper_gains(kind)
     o = reading.options()
-    kw = dict(wb=o.wb, wh=o.wh, n=o.n)
-    ops = [("D^gamma1", FractionalOperator("derivative", P.gamma1, **kw)),
-           ("D^gamma2", FractionalOperator("derivative", P.gamma2, **kw))]
+    ops: list[tuple[str, FractionalOperator | None]] = [
+        ("D^gamma1", FractionalOperator("derivative", P.gamma1, wb=o.wb, wh=o.wh, n=o.n)),
+        ("D^gamma2", FractionalOperator("derivative", P.gamma2, wb=o.wb, wh=o.wh, n=o.n))]
     for name, d in (("1", P.delta1), ("2", P.delta2)):
         if reading.pi_form == "literal":
             ops.append((f"D^(1-delta{name})", literal_operator(d, o)))
         else:
             ops.append((f"I^delta{name}",
-                        FractionalOperator("integral", d, integral=o.integral, **kw)))
+                        FractionalOperator("integral", d, wb=o.wb, wh=o.wh, n=o.n,
+                                           integral=o.integral)))
     return ops
 
 
@@ -276,8 +279,8 @@ class _Batch(NamedTuple):
 class _Result(NamedTuple):
     """Where a run's numbers are: its batch's result and its row in it."""
 
-    out: object  # fohflc_gym.evaluate.BatchResult
-    index: int
+    out: BatchResult
+    row: int
 
 
 def run_readings(readings: Sequence[Reading], kinds: Sequence[str] = HYBRID_KINDS,
@@ -331,6 +334,7 @@ def run_readings(readings: Sequence[Reading], kinds: Sequence[str] = HYBRID_KIND
     for r in readings:
         for k in kinds:
             out, i = res[(k, r, r.sim_dt)]
+            assert out.e is not None and out.tau is not None  # its batch asked for series
             iae = out.iae[i]
             paper = np.array(PAPER_IAE[k])
             peak_e = np.nanmax(np.abs(out.e[i]), axis=0)
@@ -606,7 +610,7 @@ def loop_analysis(slopes: Sequence[float] = (1.5, 1.0)) -> dict:
 
     pp = PlantParams()
     th2 = np.linspace(0.0, 4.0, 401)
-    out = {"link2_iohflc": [], "link1": []}
+    out: dict[str, list[dict]] = {"link2_iohflc": [], "link1": []}
     P = IOHFLC_TABLE4
     for k in slopes:
         for mo in (0.56699, 0.14174):
@@ -630,16 +634,17 @@ def loop_analysis(slopes: Sequence[float] = (1.5, 1.0)) -> dict:
             Js = _link_inertia(1, 0.56699, True, th2)
             J = float(np.min(Js))
             w = math.sqrt(K / J)
+            zoh: dict[str, float] = {}
             row = {"kind": kind, "slope": k, "K": K, "D": Dd, "J_min": J,
                    "J_max": float(np.max(Js)), "omega_n": w,
-                   "zeta": (pp.b11 + Dd) / (2 * math.sqrt(K * J)), "zoh": {}}
+                   "zeta": (pp.b11 + Dd) / (2 * math.sqrt(K * J)), "zoh": zoh}
             A = np.array([[0.0, 1.0], [0.0, -pp.b11 / J]])
             B = np.array([[0.0], [1.0 / J]])
             for T in (1e-3, 1e-4, 5e-5, 2e-5, 1e-5):
                 Ad, Bd, *_ = cont2discrete((A, B, np.eye(2), np.zeros((2, 1))), T, "zoh")
                 # Sampled timing feeds back the error and the measured rate at the sample.
                 rho = float(np.max(np.abs(np.linalg.eigvals(Ad - Bd @ np.array([[K, Dd]])))))
-                row["zoh"][f"{T:g}"] = rho
+                zoh[f"{T:g}"] = rho
             out["link1"].append(row)
     return out
 

@@ -34,8 +34,9 @@ import argparse
 import json
 import math
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, TypedDict
 
 import numpy as np
 
@@ -64,9 +65,16 @@ COND_PERTURBATIONS = 8
 #: NMPC runs at these periods (where they are among the study's): at 1e-4 s a solve takes ~10x
 #: the period on this machine (agents/nmpc.py), and 40,000 solves per episode.
 NMPC_PERIODS = (1e-3, 1e-2)
+class NMPCSettings(TypedDict):
+    """The `agents.nmpc.NMPC` arguments the study sets (typed for ``**``)."""
+
+    horizon: int
+    solver: str
+
+
 #: NMPC settings of the study: the policy's defaults but CasADi's own SQP, which solves the
 #: same NLP ~3x faster than IPOPT here (same torques to ~1e-8).
-NMPC_SETTINGS = {"horizon": 10, "solver": "sqpmethod"}
+NMPC_SETTINGS: NMPCSettings = {"horizon": 10, "solver": "sqpmethod"}
 GL_MEMORY = 0.5
 #: The robust variant (``--objective scenarios-mean``): the design set a controller is tuned
 #: on (the mean COF over it), at least the heaviest and the lightest payload and a disturbance;
@@ -836,8 +844,8 @@ def _run(args: argparse.Namespace, cfg: dict, models: dict[str, list[str]], out:
             learned[name] = [run_learned(name, i, cfg, out, model=m)
                              for i, m in enumerate(tqdm(paths, desc=name, disable=args.quiet))]
     for name, recs in learned.items():
-        paths = models.get(name, [None] * len(recs))
-        for rec, m in tqdm(list(zip(recs, paths, strict=True)), desc=f"conditioning {name}",
+        model_of: Sequence[str | None] = models.get(name, [None] * len(recs))
+        for rec, m in tqdm(list(zip(recs, model_of, strict=True)), desc=f"conditioning {name}",
                            disable=args.quiet, leave=False):
             rec["conditioning"] = learned_conditioning(rec, cfg, out, m)
     summary = summarise(cells, learned, cfg)

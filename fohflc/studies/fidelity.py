@@ -96,6 +96,7 @@ def run_readings() -> dict:
                        "ratio2": float(r.iae[1] / paper.iae2),
                        "peak_torque2": float(r.peak_torque[1]), "diverged": bool(r.diverged)}
                 if kind == "iohflc":
+                    assert r.tau is not None  # asked for with return_series
                     # the literal reading's link-2 ceiling: (Ku4 + Kd2) times the FOFLC's
                     # output range 8/9 (docs/assumptions.md, "What the gains can deliver")
                     ceiling = (ctrl.params.Ku4 + ctrl.params.Kd2) * 8.0 / 9.0

@@ -17,13 +17,15 @@ import argparse
 import math
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from fohflc.studies.toolkit import StudyFolder, parse_budget
 
 
-def pareto_mask(cost: np.ndarray, effort: np.ndarray) -> np.ndarray:
+def pareto_mask(cost: npt.ArrayLike, effort: npt.ArrayLike) -> np.ndarray:
     """True for the points no other point beats in both ``cost`` and ``effort`` (lower is
     better; a point equal to another in both is kept)."""
     c, e = np.asarray(cost, dtype=float), np.asarray(effort, dtype=float)
@@ -40,7 +42,7 @@ def sweep(kind: str, weights, budget: int, seed: int = 0, measure: str = "square
     from fohflc_gym.objective import ControllerObjective
     from tuners.cuckoo import CuckooSearch
 
-    points = []
+    points: list[dict[str, Any]] = []
     for rho in weights:
         f = ControllerObjective(kind, effort_weight=rho, effort_measure=measure,
                                 **objective_kwargs)

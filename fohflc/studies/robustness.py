@@ -415,7 +415,8 @@ def answer(summary: dict, cfg: dict) -> str:
                      f"{_factor(w[most]['factor'], spec['nominal'])})")
         lows = []
         for j in (j for j in (0, len(fs) - 1) if fs[j] != spec["nominal"]):
-            best = min(build, key=lambda e, j=j: summary[e][sw]["cof"][j][0])
+            cof_at = {e: summary[e][sw]["cof"][j][0] for e in build}
+            best = min(build, key=cof_at.__getitem__)
             lows.append(f"at x{fs[j]:g} the lowest COF is {LABELS[best]}'s "
                         f"({summary[best][sw]['cof'][j][0]:.3g})")
         if lows:

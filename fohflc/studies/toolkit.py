@@ -24,7 +24,10 @@ import reprlib
 import shutil
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from tuners.checkpoint import RunLock
 
 __all__ = ["BASELINES", "BUDGETS", "CONTROLLERS", "EVAL_NOISE_OFFSET", "LEARNED", "LEARNED_DT",
            "StudyFolder", "config_differences", "parse_budget", "period_label",
@@ -271,7 +274,7 @@ class StudyFolder:
         self.shared, self.whole, self.foreign = shared, whole, set(foreign)
         self.resumable = resumable
         self.create = self.folders if create is None else tuple(create)
-        self._lock = None
+        self._lock: RunLock | None = None
         #: the record of the previous run, on resume (None: a fresh folder)
         self.previous: dict | None = None
 

@@ -185,7 +185,7 @@ def ert_ranking(tables: dict[str, dict[str, list[dict]]]) -> list[dict]:
     from scipy.stats import rankdata
 
     names = list(next(iter(tables.values())))
-    ranks = {t: [] for t in names}
+    ranks: dict[str, list[float]] = {t: [] for t in names}
     reached = {t: 0 for t in names}
     pairs = 0
     for tab in tables.values():
