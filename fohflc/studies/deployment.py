@@ -34,7 +34,9 @@ import argparse
 import json
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from dataclasses import field as dataclass_field
 from pathlib import Path
 from typing import Any, TypedDict
 
@@ -380,6 +382,72 @@ OUT_FILES = ("study.json", "report.md", "cof_vs_period.png", "cof.csv")
 OPTIONAL_FIELDS = ("learned_models", "objective", "design_scenarios")
 #: Fields a resumed study may change (more seeds, another bootstrap).
 EXTENDABLE = ("seeds", "reps")
+
+
+@dataclass(frozen=True)
+class DeploymentConfig:
+    """The configuration of a deployment study run, as `check_args` builds it.
+
+    What ``--resume`` compares, and the head of the ``config`` a ``study.json`` records (the
+    study adds the conditions it fixes, such as the torque limit). Its checks are
+    `check_args`'s, which name the flags.
+
+    Parameters
+    ----------
+    budget : int
+        Evaluations per tune (`fohflc.studies.toolkit.parse_budget`).
+    profile : str
+        The deployment profile, a key of `PROFILES`.
+    periods : tuple of float
+        Control periods [s], sorted, without repeats.
+    seeds : tuple of int
+        Tuning seeds.
+    scenarios : tuple of str
+        Evaluation scenarios (outside the design set for ``scenarios-mean``).
+    duration : float or None
+        Scenario duration [s] (None: the scenarios' own).
+    reps : int
+        Bootstrap replicates.
+    learned_models : Mapping of str to tuple of str
+        More learned entries: name to one model path per training seed (empty: none).
+    objective : str
+        One of `OBJECTIVES`.
+    design_scenarios : tuple of str or None
+        The design set of ``scenarios-mean`` (None for ``nominal``).
+    """
+
+    budget: int
+    profile: str
+    periods: tuple[float, ...]
+    seeds: tuple[int, ...]
+    scenarios: tuple[str, ...]
+    duration: float | None
+    reps: int
+    learned_models: Mapping[str, tuple[str, ...]] = dataclass_field(default_factory=dict)
+    objective: str = "nominal"
+    design_scenarios: tuple[str, ...] | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The configuration as recorded: JSON-ready, optional fields only when used.
+
+        Returns
+        -------
+        dict
+            ``budget``, ``profile``, ``periods``, ``seeds``, ``scenarios``, ``duration``,
+            ``reps``, then ``learned_models`` if there are any, then ``objective`` and
+            ``design_scenarios`` unless the objective is ``nominal``; sequences as lists.
+        """
+        d: dict[str, Any] = {
+            "budget": self.budget, "profile": self.profile, "periods": list(self.periods),
+            "seeds": list(self.seeds), "scenarios": list(self.scenarios),
+            "duration": self.duration, "reps": self.reps}
+        if self.learned_models:
+            d["learned_models"] = {n: list(ms) for n, ms in self.learned_models.items()}
+        if self.objective != "nominal":
+            d["objective"] = self.objective
+            d["design_scenarios"] = (None if self.design_scenarios is None else
+                                     list(self.design_scenarios))
+        return d
 
 
 def _rows_by_entry(cells: dict, learned: dict, period: float | None) -> dict[str, list]:
@@ -738,7 +806,25 @@ def learned_models(specs: list[str], no_rl: bool = False) -> dict[str, list[str]
 
 def check_args(args: argparse.Namespace) -> tuple[dict, dict[str, list[str]]]:
     """The study's configuration and its learned models (`learned_models`) from the command
-    line; ValueError naming the flag for bad input, before any work."""
+    line; ValueError naming the flag for bad input, before any work.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options of `add_arguments`.
+
+    Returns
+    -------
+    config : dict
+        `DeploymentConfig.to_dict` of the run's configuration.
+    models : dict of str to list of str
+        The ``--learned-models`` entries: name to one model path per training seed.
+
+    Raises
+    ------
+    ValueError
+        For a bad option, naming its flag.
+    """
     from fohflc_gym.provenance import display_path
     from fohflc_gym.scenarios import SCENARIOS
 
@@ -778,14 +864,13 @@ def check_args(args: argparse.Namespace) -> tuple[dict, dict[str, list[str]]]:
     for p in periods:  # periods of whole RK4 steps and delays of whole periods, before any work
         check.control_dt(p, sim_dt)
         deployment_for(args.profile, p, 0).delay_samples(p)
-    cfg = {"budget": budget, "profile": args.profile, "periods": periods,
-           "seeds": list(range(args.seeds)), "scenarios": scenarios, "duration": args.duration,
-           "reps": args.reps,
-           **({"learned_models": {n: [display_path(m) for m in ms] for n, ms in models.items()}}
-              if models else {}),
-           **({} if objective == "nominal" else
-              {"objective": objective, "design_scenarios": design})}
-    return cfg, models
+    config = DeploymentConfig(
+        budget=budget, profile=args.profile, periods=tuple(periods),
+        seeds=tuple(range(args.seeds)), scenarios=tuple(scenarios), duration=args.duration,
+        reps=args.reps,
+        learned_models={n: tuple(display_path(m) for m in ms) for n, ms in models.items()},
+        objective=objective, design_scenarios=None if design is None else tuple(design))
+    return config.to_dict(), models
 
 
 def run(args: argparse.Namespace) -> int:

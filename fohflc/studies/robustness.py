@@ -638,9 +638,81 @@ def _choices(flag: str, values, allowed) -> list[str]:
     return [v for v in allowed if v in values]
 
 
+@dataclasses.dataclass(frozen=True)
+class RobustnessConfig:
+    """The configuration of a robustness study run, as `check_args` builds it.
+
+    What ``--resume`` compares, and the ``config`` a ``study.json`` records. Its checks are
+    `check_args`'s, which name the flags.
+
+    Parameters
+    ----------
+    budget : int
+        Evaluations per tune (`fohflc.studies.toolkit.parse_budget`).
+    seeds : tuple of int
+        Tuning seeds.
+    timing : str
+        ``"continuous"`` or ``"sampled"``.
+    control_dt : float or None
+        The control period [s] of sampled timing (None: continuous).
+    kinds : tuple of str
+        The tuned controller kinds, in the order of `CONTROLLERS`.
+    sweeps : tuple of str
+        The model errors swept, in the order of `SWEEPS`.
+    duration : float or None
+        Scenario duration [s] (None: the scenarios' own).
+    reps : int
+        Bootstrap replicates.
+    learned : bool
+        The shipped learned policies join (sampled at their 10 ms only).
+    nmpc : bool
+        An untuned NMPC joins (sampled timing only).
+    """
+
+    budget: int
+    seeds: tuple[int, ...]
+    timing: str
+    control_dt: float | None
+    kinds: tuple[str, ...]
+    sweeps: tuple[str, ...]
+    duration: float | None
+    reps: int
+    learned: bool
+    nmpc: bool
+
+    def to_dict(self) -> dict[str, Any]:
+        """The configuration as recorded: JSON-ready, its fields in order, sequences as lists.
+
+        Returns
+        -------
+        dict
+            One entry per field.
+        """
+        return {"budget": self.budget, "seeds": list(self.seeds), "timing": self.timing,
+                "control_dt": self.control_dt, "kinds": list(self.kinds),
+                "sweeps": list(self.sweeps), "duration": self.duration, "reps": self.reps,
+                "learned": self.learned, "nmpc": self.nmpc}
+
+
 def check_args(args: argparse.Namespace) -> dict:
     """The study's configuration from the command line; ValueError naming the flag for bad
-    input, before any work."""
+    input, before any work.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options of `add_arguments`.
+
+    Returns
+    -------
+    dict
+        `RobustnessConfig.to_dict` of the run's configuration.
+
+    Raises
+    ------
+    ValueError
+        For a bad option, naming its flag.
+    """
     from fohflc_gym import validation as check
 
     budget = parse_budget(args.budget)
@@ -684,9 +756,10 @@ def check_args(args: argparse.Namespace) -> dict:
         except ImportError as exc:
             raise ValueError(f"NMPC needs casadi, the mpc extra ({exc}); pass "
                              "--no-nmpc") from None
-    return {"budget": budget, "seeds": list(range(args.seeds)), "timing": args.timing,
-            "control_dt": float(dt) if sampled else None, "kinds": kinds, "sweeps": sweeps,
-            "duration": args.duration, "reps": args.reps, "learned": learned, "nmpc": nmpc}
+    return RobustnessConfig(
+        budget=budget, seeds=tuple(range(args.seeds)), timing=args.timing,
+        control_dt=float(dt) if sampled else None, kinds=tuple(kinds), sweeps=tuple(sweeps),
+        duration=args.duration, reps=args.reps, learned=learned, nmpc=nmpc).to_dict()
 
 
 #: Fields of the configuration a resumed study may change: more seeds, kinds or sweeps (each

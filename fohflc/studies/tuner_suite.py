@@ -39,6 +39,7 @@ import argparse
 import json
 import shutil
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -330,7 +331,59 @@ def save_trace(h, path: Path) -> None:
             is_bound=h.is_bound).save(path)
 
 
+@dataclass(frozen=True)
+class TunerSuiteConfig:
+    """The configuration of a tuner-suite run, as `_check` builds it.
+
+    What ``--resume`` compares, and the ``config`` a ``study.json`` records. Its checks are
+    `_check`'s, which name the flags.
+
+    Parameters
+    ----------
+    budget : int
+        Evaluations per run.
+    seeds : tuple of int
+        The seeds every tuner runs with.
+    tuners : tuple of str
+        The tuners, names of ``tuners.available()``.
+    problems : tuple of str
+        The problems, keys of `PROBLEMS`.
+    duration : float or None
+        Scenario duration [s] (None: the scenarios' own).
+    left_out : tuple of str
+        The available tuners not run.
+    """
+
+    budget: int
+    seeds: tuple[int, ...]
+    tuners: tuple[str, ...]
+    problems: tuple[str, ...]
+    duration: float | None
+    left_out: tuple[str, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        """The configuration as recorded, with what the suite fixes: `N_TARGETS`, the torque
+        limit, and each problem's specification from `PROBLEMS`.
+
+        Returns
+        -------
+        dict
+            ``budget``, ``seeds``, ``tuners``, ``problems``, ``duration``, ``n_targets``,
+            ``torque_limit``, ``problem_specs`` (problem -> ``kind``, ``timing``,
+            ``control_dt``, ``profile``), ``left_out``; sequences as lists.
+        """
+        return {"budget": self.budget, "seeds": list(self.seeds), "tuners": list(self.tuners),
+                "problems": list(self.problems), "duration": self.duration,
+                "n_targets": N_TARGETS, "torque_limit": DEFAULT_TORQUE_LIMIT,
+                "problem_specs": {p: dict(zip(("kind", "timing", "control_dt", "profile"),
+                                              PROBLEMS[p], strict=True))
+                                  for p in self.problems},
+                "left_out": list(self.left_out)}
+
+
 def _check(args: argparse.Namespace) -> dict:
+    """The suite's configuration from the command line (`TunerSuiteConfig.to_dict`);
+    ValueError naming the flag for bad input, before any work."""
     import tuners
 
     budget = parse_budget(args.budget, 1, why="evaluations per run")
@@ -354,12 +407,10 @@ def _check(args: argparse.Namespace) -> dict:
             if budget < first:
                 raise ValueError(f"--budget {budget} is smaller than the first batch of tuner "
                                  f"{t!r} on problem {p!r} ({first} evaluations)")
-    return {"budget": budget, "seeds": list(range(args.seeds)), "tuners": names,
-            "problems": problems, "duration": args.duration, "n_targets": N_TARGETS,
-            "torque_limit": DEFAULT_TORQUE_LIMIT,
-            "problem_specs": {p: dict(zip(("kind", "timing", "control_dt", "profile"),
-                                          PROBLEMS[p], strict=True)) for p in problems},
-            "left_out": [t for t in tuners.available() if t not in names]}
+    return TunerSuiteConfig(
+        budget=budget, seeds=tuple(range(args.seeds)), tuners=tuple(names),
+        problems=tuple(problems), duration=args.duration,
+        left_out=tuple(t for t in tuners.available() if t not in names)).to_dict()
 
 
 def report_markdown(cfg: dict, tables: dict, ladders: dict, ranking: list, cmps: dict,
