@@ -1,4 +1,4 @@
-"""The assumption study (issue 3): which reading of the paper reproduces its Table 4?
+"""The assumption study: which reading of the paper reproduces its Table 4?
 
 The paper's own Table 4 gains (FOHFLC and IOHFLC) are run on the nominal scenario under the SPEC
 defaults — the original design brief's first readings (eq. 1 as printed, ``pi_form="integral"``),

@@ -1,8 +1,8 @@
 """Robust against nominal design: two finished deployment studies judged on the same scenarios.
 
-Issue 18 asks, at the period where the answer is least sure, for every classical controller to
-be tuned also robustly (``fohflc study deployment --objective scenarios-mean``: the mean COF over
-a design set) and judged on the scenarios outside that set. This study reads such a robust run
+At the period where the answer is least sure, every classical controller is also tuned
+robustly (``fohflc study deployment --objective scenarios-mean``: the mean COF over a design
+set) and judged on the scenarios outside that set. This study reads such a robust run
 and the nominal-tuned run it is set against (the same profile, budget, seeds and evaluation
 noise, so the pairs share their noise streams) and asks, per period they share:
 

@@ -172,7 +172,7 @@ class TwoLinkArmEnv(gym.Env):
     * v0: initial version; the deployment conditions (``torque_rate_limit``,
       ``encoder_resolution``, ``sensor_noise``, ``delay``) were added with defaults that change
       nothing; ``info["effort"]`` and ``info["torque_variation"]`` (episode so far) were added
-      (issue 20), the rest unchanged.
+      later, the rest unchanged.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 30}

@@ -316,9 +316,8 @@ default, ``None``, means ``"nominal"``): one given beside the other is refused, 
 
     * v0: initial version; then the deployment conditions, ``scenarios``, ``randomize``,
       ``infos["torque"]`` and the ``SeedSequence`` seeding of an int seed (it was ``s + i``)
-      were added (issue 18); the defaults change nothing else. ``infos["effort"]`` and
-      ``infos["torque_variation"]`` (episode so far, also in ``final_info``) were added
-      (issue 20).
+      were added; the defaults change nothing else. Later ``infos["effort"]`` and
+      ``infos["torque_variation"]`` (episode so far, also in ``final_info``) were added.
     """
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
