@@ -1,6 +1,7 @@
-"""``fohflc reproduce``: the paper's Tables 4-6 and Figures 2, 5, 6, 8, 9 in one run.
+"""The paper's Tables 4-6 and Figures 2, 5, 6, 8, 9 reproduced in one run.
 
-Phases, each saved as soon as it finishes so an interrupted run loses nothing finished:
+``fohflc reproduce`` (also ``fohflc study reproduce``) runs it in phases, each saved as soon as
+it finishes so an interrupted run loses nothing finished:
 
 1. ``tune-<kind>``: cuckoo search (25 nests x 100 iterations for ``--budget paper``) of FOHFLC,
    IOHFLC and PID on the nominal scenario, checkpointed after every batch; then, beyond the
@@ -14,7 +15,8 @@ Phases, each saved as soon as it finishes so an interrupted run loses nothing fi
    from Tables 4-6), figures (PNG), ``report.md`` and ``results.json``.
 
 The numerics live in `fohflc_gym.evaluate` and `tuners`; this module orchestrates,
-formats and plots. `add_subcommands` registers the ``reproduce`` subcommand.
+formats and plots. `add_subcommands` registers the ``reproduce`` command;
+`fohflc.studies.studies` lists this module too (`add_arguments`, `run`, `WRITES`).
 """
 
 from __future__ import annotations
@@ -681,8 +683,31 @@ def report(results: dict) -> str:
 # Command line
 
 
-def cmd_reproduce(args: argparse.Namespace) -> int:
-    """Handler of ``fohflc reproduce``."""
+#: What the run writes, for ``--help`` (``fohflc reproduce`` and ``fohflc study reproduce``).
+WRITES = ("into --out: table4/5/6.md and .csv, beyond_paper.md and .csv, gains.md, "
+          "gains_<kind>.json, fig2_payload.png, fig5_membership.png, fig6_surfaces.png, "
+          "fig8_nominal.png, fig9_dist-both.png, convergence.png, report.md, results.json, and "
+          "state.json with the tuner checkpoints in tuning/ (for --resume)")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Handler of ``fohflc reproduce`` and ``fohflc study reproduce``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options of `add_arguments`.
+
+    Returns
+    -------
+    int
+        The exit code, 0.
+
+    Raises
+    ------
+    ValueError
+        For a bad option or output folder, before any work.
+    """
     res = reproduce(args.out, budget=args.budget, seed=args.seed, overwrite=args.overwrite,
                     resume=args.resume, executor=args.executor)
     s = res["summary"]
@@ -696,20 +721,25 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def add_subcommands(subparsers) -> None:
-    """Register ``reproduce`` on an ``argparse`` subparsers object."""
+    """Register ``reproduce`` on an ``argparse`` subparsers object (the same command is also
+    ``fohflc study reproduce``, through `add_arguments` and `run`)."""
     r = subparsers.add_parser("reproduce", help="reproduce the paper's Tables 4-6 and figures",
                               formatter_class=argparse.ArgumentDefaultsHelpFormatter,
                               description="Tune FOHFLC, IOHFLC and PID (and, beyond the "
                                           "paper, ctc and pd-gravity) with cuckoo search, "
                                           "evaluate them and the paper's gains on all 16 "
-                                          "scenarios. Writes into --out: table4/5/6.md and "
-                                          ".csv, beyond_paper.md and .csv, gains.md, "
-                                          "gains_<kind>.json, fig2_payload.png, "
-                                          "fig5_membership.png, fig6_surfaces.png, "
-                                          "fig8_nominal.png, fig9_dist-both.png, "
-                                          "convergence.png, report.md, results.json, and "
-                                          "state.json with the tuner checkpoints in tuning/ "
-                                          "(for --resume).")
+                                          f"scenarios. Writes {WRITES}.")
+    add_arguments(r)
+
+
+def add_arguments(r: argparse.ArgumentParser) -> None:
+    """Add ``reproduce``'s options to ``r``.
+
+    Parameters
+    ----------
+    r : argparse.ArgumentParser
+        The parser of ``fohflc reproduce`` or of ``fohflc study reproduce``.
+    """
     from fohflc._options import add_output_arguments
 
     add_output_arguments(r, "runs/reproduce", resume="continue an interrupted run",
@@ -722,4 +752,4 @@ def add_subcommands(subparsers) -> None:
     r.add_argument("--executor", default=None,
                    help="Dask scheduler address for the tuner batches (default: %(default)s = "
                         "in-process)")
-    r.set_defaults(func=cmd_reproduce)
+    r.set_defaults(func=run)

@@ -106,7 +106,7 @@ def test_version_and_one_registry_of_subcommands(capsys):
                                  "evaluate", "study", "export"]
     assert list(sub.choices["study"]._actions[-1].choices) == [
         "assumptions", "step-growth", "deployment", "design-compare", "fidelity", "pareto",
-        "robustness", "tuner-suite"]
+        "robustness", "tuner-suite", "reproduce"]
 
 
 def test_choices_come_from_the_registries():
@@ -191,3 +191,23 @@ def test_evaluate_of_classical_controllers_needs_no_rl_library(tmp_path):
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-2000:]
     assert (tmp_path / "e" / "comparison.md").exists()
+
+
+def test_reproduce_is_also_a_study(monkeypatch, tmp_path):
+    """``fohflc study reproduce`` is ``fohflc reproduce``: the same options, the same handler."""
+    from fohflc import reproduce
+    from fohflc.cli import build_parser, main
+
+    p = build_parser()
+    argv = ["--out", str(tmp_path / "r"), "--budget", "smoke", "--seed", "3"]
+    a, b = vars(p.parse_args(["reproduce", *argv])), vars(p.parse_args(["study", "reproduce",
+                                                                        *argv]))
+    assert b.pop("study") == "reproduce"
+    for d in (a, b):
+        del d["command"], d["func"]
+    assert a == b
+    seen = []
+    monkeypatch.setattr(reproduce, "run", lambda args: seen.append(args) or 0)
+    assert main(["study", "reproduce", *argv]) == 0
+    assert [(s.budget, s.seed, s.out) for s in seen] == [("smoke", 3, str(tmp_path / "r"))]
+    assert not (tmp_path / "r").exists()

@@ -17,7 +17,9 @@
   under model errors well past the paper's +-5 % (payload, link masses and inertias,
   friction, disturbance), its degradation and where it breaks;
 - `fohflc.studies.tuner_suite` (``fohflc study tuner-suite``): every tuner on four
-  controller-tuning problems, fixed-target ERT, anytime ECDFs, A12/Holm/Friedman.
+  controller-tuning problems, fixed-target ERT, anytime ECDFs, A12/Holm/Friedman;
+- `fohflc.reproduce` (``fohflc study reproduce``, also ``fohflc reproduce``): the paper's
+  Tables 4-6 and figures, tuned again.
 """
 
 from __future__ import annotations
@@ -26,11 +28,13 @@ import argparse
 
 
 def studies() -> dict:
-    """``fohflc study <name>`` -> the study's module (``add_arguments``, ``run``, ``main``).
+    """``fohflc study <name>`` -> the study's module (``add_arguments``, ``run``; those under
+    `fohflc.studies` also ``main``, for ``python -m``).
 
     Imported here, not at the package's import, so that ``python -m fohflc.studies.<module>``
     does not find its module already imported.
     """
+    from fohflc import reproduce
     from fohflc.studies import (
         assumptions,
         deployment,
@@ -44,8 +48,7 @@ def studies() -> dict:
 
     return {"assumptions": assumptions, "step-growth": step_growth, "deployment": deployment,
             "design-compare": design_compare, "fidelity": fidelity, "pareto": pareto,
-            "robustness": robustness,
-            "tuner-suite": tuner_suite}
+            "robustness": robustness, "tuner-suite": tuner_suite, "reproduce": reproduce}
 
 
 #: What each study writes, for its ``--help`` (a study module may declare its own ``WRITES``).
