@@ -262,11 +262,37 @@ def _conditions(scenario, timing, control_dt, sim_dt, torque_limit, weights, x0,
                          "continuous timing the controller has no samples to apply them to")
     if code == SAMPLED:
         dep.check_period(cdt)
+        check.delay_within_episode(dep.delay_samples(cdt), -(-sc.n_steps // n_sub), cdt)
     return _Conditions(
         sc, timing, code, cdt, n_sub, check.torque_limit(torque_limit), check.weights(weights),
         x0, bool(return_series), stride,
         check.real("max_angle", max_angle, low=0.0, unit="rad"),
         check.real("max_rate", max_rate, low=0.0, unit="rad/s"), dep, dep.as_array(cdt))
+
+
+def check_conditions(scenario="nominal", timing: str = "continuous",
+                     control_dt: float | None = None, *, sim_dt: float | None = None,
+                     torque_limit: float = DEFAULT_TORQUE_LIMIT, weights=(1.0, 1.0),
+                     deployment=None) -> None:
+    """Check the settings of a run as `evaluate_batch` would, without running anything.
+
+    The one set of rules for a run (timing, a control period of whole RK4 steps, the torque
+    limit, the weights, deployment conditions that need samples, a delay of whole periods
+    shorter than the episode, a profile made at the run's period), for callers that set up
+    runs ahead of time (`fohflc_gym.objective.ControllerObjective`).
+
+    Parameters
+    ----------
+    scenario, timing, control_dt, sim_dt, torque_limit, weights, deployment
+        As in `evaluate_batch`.
+
+    Raises
+    ------
+    ValueError
+        The first setting that is out of range, named.
+    """
+    _conditions(scenario, timing, control_dt, sim_dt, torque_limit, weights, None, False, None,
+                DEFAULT_MAX_ANGLE, DEFAULT_MAX_RATE, deployment)
 
 
 def _stop_bounds(stop_above, n: int) -> np.ndarray:

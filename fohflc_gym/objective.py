@@ -15,7 +15,7 @@ from fohflc_gym import validation as check
 from fohflc_gym.control import ControllerKind, get_kind
 from fohflc_gym.control.options import DEFAULT_OPTIONS, OperatorOptions
 from fohflc_gym.deployment import Deployment
-from fohflc_gym.evaluate import evaluate_batch
+from fohflc_gym.evaluate import check_conditions, evaluate_batch
 from fohflc_gym.scenarios import Scenario, get_scenario
 from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT, TIMINGS  # 20 N m, the env's
 
@@ -111,6 +111,10 @@ class ControllerObjective:
             raise ValueError(f"effort_measure must be one of {list(EFFORT_MEASURES)}, got "
                              f"{effort_measure!r}")
         self.effort_measure = effort_measure
+        # the evaluator's own rules of a run (whole RK4 steps, the delay within the episode,
+        # a profile's period), checked here once so a tuner never starts on a bad setting
+        check_conditions(self.scenario, timing, control_dt, torque_limit=tl,
+                         weights=self.weights, deployment=self.deployment)
         self.effort_weight = check.real("effort_weight", effort_weight, low=0.0,
                                         strict_low=False)
         # The engine's early stop compares the partial IAE-COF with the bound; with an effort

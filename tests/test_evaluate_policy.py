@@ -101,3 +101,16 @@ def test_the_profile_is_a_label_outside_equality_and_records():
     assert over.profile == "industrial" and over.profile_control_dt is None
     with pytest.raises(ValueError, match="deployment keys must be among"):
         Deployment.coerce({"profile": "industrial"})
+
+
+def test_a_delay_as_long_as_the_episode_is_refused_by_the_evaluator_and_the_objective():
+    from fohflc_gym.objective import ControllerObjective
+
+    sc = short_scenario(0.05)
+    with pytest.raises(ValueError, match="delay must be shorter than the episode"):
+        evaluate(PID(control_dt=DT), sc, timing="sampled", deployment={"delay": 0.05})
+    with pytest.raises(ValueError, match="delay must be shorter than the episode"):
+        ControllerObjective("pid", sc, "sampled", DT, deployment={"delay": 0.06})
+    # one period less is a (poor) closed loop, and runs
+    assert np.isfinite(evaluate(PID(control_dt=DT), sc, timing="sampled",
+                                deployment={"delay": 0.049}).cof)
