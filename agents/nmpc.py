@@ -78,7 +78,6 @@ from numbers import Integral
 from typing import Any, ClassVar
 
 import casadi as ca
-import gymnasium as gym
 import numpy as np
 
 from agents.base import ClassicalPolicy
@@ -471,14 +470,6 @@ class NMPC(ClassicalPolicy):
                 f"integrator_steps={self.integrator_steps})")
 
 
-def _env_kwargs(deployment) -> dict:
-    dep = Deployment.coerce(deployment)
-    # The env draws its noise from its own generator (seeded by reset), not noise_seed.
-    return {"torque_rate_limit": dep.torque_rate_limit,
-            "encoder_resolution": dep.encoder_resolution,
-            "sensor_noise": dep.sensor_noise, "delay": dep.delay}
-
-
 def evaluate_nmpc(policy: NMPC, scenario: str | Scenario = "nominal", deployment=None,
                   seed: int = 0, timing: str = "sampled") -> dict:
     """One episode of ``policy`` through ``TwoLinkArm-v0`` at its ``control_dt``.
@@ -507,7 +498,9 @@ def evaluate_nmpc(policy: NMPC, scenario: str | Scenario = "nominal", deployment
         the applied torque, ``effort`` (int tau^2 dt) [N^2 m^2 s], ``torque_variation``
         [N m], ``solve_time`` (`NMPC.solve_time_summary`) and ``failures``.
     """
-    from fohflc_gym.episode import rollout
+    import dataclasses
+
+    from fohflc_gym.evaluate import evaluate
 
     check_timing(timing)
     if not isinstance(policy, NMPC):
@@ -516,18 +509,13 @@ def evaluate_nmpc(policy: NMPC, scenario: str | Scenario = "nominal", deployment
     if sc.trajectory != policy.trajectory:
         raise ValueError("policy.trajectory must be the scenario's trajectory (the NMPC "
                          "previews it), got a different one")
-    env = gym.make("fohflc_gym/TwoLinkArm-v0", scenario=sc, control_dt=policy.control_dt,
-                   torque_limit=policy.torque_limit, **_env_kwargs(deployment))
-    try:
-        policy.reset_stats()
-        ep = rollout(policy, env, seed=seed)
-    finally:
-        env.close()
-    m = ep.metrics()
-    tau = ep.tau[:-1]  # the last row repeats the last torque
-    return {"iae": m["iae"], "cof": m["cof"], "diverged": m["diverged"],
-            "peak_torque": np.abs(tau).max(axis=0).tolist(),
-            "effort": float(ep.info["effort"]),  # the env's, episode so far
-            "torque_variation": float(ep.info["torque_variation"]),
+    # the one episode runner; the env's reset seed is ``seed`` (it draws the noise)
+    dep = dataclasses.replace(Deployment.coerce(deployment), noise_seed=seed)
+    policy.reset_stats()
+    r = evaluate(policy, sc, timing="sampled", torque_limit=policy.torque_limit,
+                 deployment=dep)
+    return {"iae": [float(v) for v in r.iae], "cof": r.cof, "diverged": r.diverged,
+            "peak_torque": r.peak_torque.tolist(), "effort": r.effort,
+            "torque_variation": r.torque_variation,
             "solve_time": policy.solve_time_summary(),
             "failures": int(policy.stats["failures"])}
