@@ -58,7 +58,7 @@ from agents.gains import (
 from fohflc_gym import validation as check
 from fohflc_gym.control import ControllerKind, get_kind
 from fohflc_gym.control.kernels import KERNELS
-from fohflc_gym.control.options import DEFAULT_OPTIONS, FO_DISCRETISATIONS
+from fohflc_gym.control.options import DEFAULT_OPTIONS, FO_DISCRETIZATIONS
 from fohflc_gym.engine import OBS_T
 from fohflc_gym.export import (
     CFLAGS,
@@ -151,13 +151,13 @@ def _clear_previous(out: Path) -> None:
 
 
 def export_command(kind: str, gains_label: str, control_dt: float, precision: str,
-                   out: str | Path, fo_discretisation: str | None = None,
+                   out: str | Path, fo_discretization: str | None = None,
                    torque_limit: float = DEFAULT_TORQUE_LIMIT, name: str | None = None) -> str:
     """The ``fohflc export`` command line that makes this export (recorded in its files)."""
     args = ["fohflc", "export", "--controller", kind, "--gains", gains_label,
             "--control-dt", repr(float(control_dt)), "--precision", precision]
-    if fo_discretisation is not None:
-        args += ["--fo-discretisation", fo_discretisation]
+    if fo_discretization is not None:
+        args += ["--fo-discretization", fo_discretization]
     if torque_limit != DEFAULT_TORQUE_LIMIT:
         args += ["--torque-limit", repr(float(torque_limit))]
     if name is not None:
@@ -244,11 +244,11 @@ def export_policy(policy: SampledController, out: str | Path, precision: str = "
         banner.append(f"gains tuned at control_dt = {gains['tuned_control_dt']!r} s")
     if options is not None:
         opts = options.to_dict()
-        opts.setdefault("fo_discretisation", "tustin-oustaloup")
+        opts.setdefault("fo_discretization", "tustin-oustaloup")
         banner.append("operator options: " + ", ".join(f"{k}={v}" for k, v in opts.items()))
     if precision == "float":
         hazard = float_hazard(policy._packed, spec_kind.name,
-                              None if options is None else options.fo_discretisation,
+                              None if options is None else options.fo_discretization,
                               float(policy.control_dt))
         if hazard is not None:
             warnings.warn(hazard, FloatPrecisionWarning, stacklevel=2)
@@ -298,11 +298,11 @@ def export_policy(policy: SampledController, out: str | Path, precision: str = "
 
 def export_controller(kind: str | ControllerKind, gains: str | Path | Mapping[str, Any] = "default",
                       control_dt: float = 1e-3, out: str | Path = "runs/export",
-                      precision: str = "double", fo_discretisation: str | None = None,
+                      precision: str = "double", fo_discretization: str | None = None,
                       gl_memory: float | None = None,
                       torque_limit: float = DEFAULT_TORQUE_LIMIT, name: str | None = None,
                       overwrite: bool = False, command: str | None = None,
-                      build: bool = False) -> Path:
+                      build: bool = False, *, fo_discretisation: str | None = None) -> Path:
     """Export the controller ``kind`` with ``gains`` at ``control_dt`` as C99 into ``out``.
 
     Parameters
@@ -318,7 +318,7 @@ def export_controller(kind: str | ControllerKind, gains: str | Path | Mapping[st
         another tuned period gets a `GainsPeriodWarning` naming both
     precision
         ``"double"`` or ``"float"``
-    fo_discretisation
+    fo_discretization
         ``"tustin-oustaloup"`` or ``"grunwald-letnikov"`` for the
         fractional operators; None: the gains file's options (else Tustin-Oustaloup). Kinds
         without fractional operators ignore it.
@@ -349,9 +349,16 @@ def export_controller(kind: str | ControllerKind, gains: str | Path | Mapping[st
     torque_limit = check.torque_limit(torque_limit)
     if name is not None:
         c_identifier(name)
-    if fo_discretisation is not None and fo_discretisation not in FO_DISCRETISATIONS:
-        raise ValueError(f"fo_discretisation must be one of {list(FO_DISCRETISATIONS)}, got "
-                         f"{fo_discretisation!r}")
+    if fo_discretisation is not None:  # the old spelling
+        warnings.warn("export_controller(fo_discretisation=...) is now spelled "
+                      "fo_discretization=...", FutureWarning, stacklevel=2)
+        if fo_discretization not in (None, fo_discretisation):
+            raise ValueError("give fo_discretization or its old spelling fo_discretisation, "
+                             "not both")
+        fo_discretization = fo_discretisation
+    if fo_discretization is not None and fo_discretization not in FO_DISCRETIZATIONS:
+        raise ValueError(f"fo_discretization must be one of {list(FO_DISCRETIZATIONS)}, got "
+                         f"{fo_discretization!r}")
     out = Path(out)
     _check_out(out, overwrite)
     label = gains if isinstance(gains, str) and gains in GAINS_WORDS else None
@@ -395,8 +402,8 @@ def export_controller(kind: str | ControllerKind, gains: str | Path | Mapping[st
         base = (read_options(gains) if not (isinstance(gains, str) and gains in GAINS_WORDS)
                 else DEFAULT_OPTIONS)
         changes: dict[str, Any] = {}
-        if fo_discretisation is not None:
-            changes["fo_discretisation"] = fo_discretisation
+        if fo_discretization is not None:
+            changes["fo_discretization"] = fo_discretization
         if gl_memory is not None:
             changes["gl_memory"] = gl_memory
         options = dataclasses.replace(base, **changes) if changes else base
@@ -404,7 +411,7 @@ def export_controller(kind: str | ControllerKind, gains: str | Path | Mapping[st
                                torque_limit=torque_limit, options=options)
     if command is None:
         command = export_command(spec.name, label or str(gains), control_dt, precision, out,
-                                 fo_discretisation, torque_limit, name)
+                                 fo_discretization, torque_limit, name)
     return export_policy(policy, out, precision=precision, name=name, overwrite=overwrite,
                          gains=info, command=command, build=build)
 

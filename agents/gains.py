@@ -82,7 +82,7 @@ def read_options(gains) -> OperatorOptions:
     if not opts:
         return DEFAULT_OPTIONS
     try:
-        return OperatorOptions(**opts)
+        return OperatorOptions.from_dict(opts)
     except TypeError as exc:
         raise ValueError(f"gains carry unknown operator options {opts!r}: {exc}") from None
 

@@ -168,7 +168,7 @@ def export(root: Path, kind: str, disc, period: float, precision: str) -> Path:
     out = root / f"{kind}-{disc}-{period:g}-{precision}"
     if not out.exists():
         export_controller(kind, gains_for(kind, period), control_dt=period, out=out,
-                          precision=precision, fo_discretisation=disc)
+                          precision=precision, fo_discretization=disc)
     return out
 
 
@@ -222,7 +222,7 @@ def main(argv=None) -> int:
         work.mkdir()
         for label, kind, disc in VARIANTS:
             for period in periods:
-                opts = None if disc is None else OperatorOptions(fo_discretisation=disc)
+                opts = None if disc is None else OperatorOptions(fo_discretization=disc)
                 engine = policy_from_gains(kind, gains_for(kind, period), control_dt=period,
                                            options=opts)
                 obs, info_engine = episode(engine, period)

@@ -41,15 +41,15 @@ def cmd_export(args: argparse.Namespace) -> int:
         warnings.simplefilter("always")
         out = export_controller(spec, gains, control_dt=args.control_dt,
                                 out=args.out, precision=args.precision,
-                                fo_discretisation=args.fo_discretisation,
+                                fo_discretization=args.fo_discretization,
                                 gl_memory=args.gl_memory, torque_limit=args.torque_limit,
                                 name=args.name, overwrite=args.overwrite, command=command,
                                 build=args.compile)
     for w in caught:
         print(f"fohflc export: warning: {w.message}", file=sys.stderr)
-    if not spec.takes_options and (args.fo_discretisation or args.gl_memory):
+    if not spec.takes_options and (args.fo_discretization or args.gl_memory):
         print(f"fohflc export: note: {args.controller} has no fractional operators; "
-              "--fo-discretisation and --gl-memory change nothing", file=sys.stderr)
+              "--fo-discretization and --gl-memory change nothing", file=sys.stderr)
     m = read_manifest(out)
     print(f"exported {m['label']} ({gains} gains, control_dt = {m['control_dt']:g} s, "
           f"{m['precision']}) to {out / m['header']} and {out / m['source']}")
@@ -59,11 +59,20 @@ def cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
+class _OldSpelling(argparse.Action):
+    """``--fo-discretisation``: stored as ``--fo-discretization``, with a warning."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        warnings.warn("--fo-discretisation is now spelled --fo-discretization", FutureWarning,
+                      stacklevel=2)
+        setattr(namespace, self.dest, values)
+
+
 def add_subcommands(subparsers) -> None:
     """Register ``export`` on an ``argparse`` subparsers object."""
     from fohflc.simulate import torque_limit_arg
     from fohflc_gym.control import KINDS
-    from fohflc_gym.control.options import FO_DISCRETISATIONS
+    from fohflc_gym.control.options import FO_DISCRETIZATIONS
     from fohflc_gym.export import PRECISIONS
     from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
 
@@ -81,10 +90,14 @@ def add_subcommands(subparsers) -> None:
                         "discretised for it")
     s.add_argument("--precision", choices=list(PRECISIONS), default="double",
                    help="C arithmetic: double (the engine's torques bit for bit) or float")
-    s.add_argument("--fo-discretisation", choices=list(FO_DISCRETISATIONS), default=None,
+    s.add_argument("--fo-discretization", choices=list(FO_DISCRETIZATIONS), default=None,
                    help="fractional operators as Tustin of Oustaloup's approximation or "
                         "Grunwald-Letnikov (default: the gains file's, else tustin-oustaloup; "
                         "kinds without fractional operators ignore it)")
+    # the old spelling, hidden; it warns (`_OldSpelling`)
+    s.add_argument("--fo-discretisation", dest="fo_discretization",
+                   choices=list(FO_DISCRETIZATIONS), action=_OldSpelling,
+                   help=argparse.SUPPRESS)
     s.add_argument("--gl-memory", type=_period, default=None,
                    help="Grunwald-Letnikov memory [s] (default: the gains file's, else 1)")
     s.add_argument("--torque-limit", type=torque_limit_arg, default=DEFAULT_TORQUE_LIMIT,

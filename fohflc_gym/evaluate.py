@@ -555,8 +555,8 @@ def _evaluate_params(spec: ControllerKind, params, scenario, timing, control_dt,
         raise ValueError(f"options must be an OperatorOptions, got {type(options).__name__}")
     c = _conditions(scenario, timing, control_dt, sim_dt, torque_limit, weights, x0,
                     return_series, series_dt, max_angle, max_rate, deployment)
-    if options.fo_discretisation != "tustin-oustaloup" and c.code == CONTINUOUS:
-        raise ValueError(f"fo_discretisation={options.fo_discretisation!r} is a sampled "
+    if options.fo_discretization != "tustin-oustaloup" and c.code == CONTINUOUS:
+        raise ValueError(f"fo_discretization={options.fo_discretization!r} is a sampled "
                          "realisation: use timing='sampled' with a control_dt (continuous "
                          "timing integrates the Oustaloup sections)")
     params = [spec.resolve(p, c.sc) for p in params]

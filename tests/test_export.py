@@ -74,7 +74,7 @@ def _gains(kind: str) -> str:
 
 
 def _options(disc):
-    return None if disc is None else OperatorOptions(fo_discretisation=disc)
+    return None if disc is None else OperatorOptions(fo_discretization=disc)
 
 
 @pytest.fixture(scope="module")
@@ -88,7 +88,7 @@ def exports(tmp_path_factory):
         if key not in made:
             out = root / f"{kind}-{disc}-{precision}"
             export_controller(kind, _gains(kind), control_dt=DT, out=out, precision=precision,
-                              fo_discretisation=disc, build=True)
+                              fo_discretization=disc, build=True)
             made[key] = out
         return made[key]
 
@@ -358,9 +358,9 @@ def test_other_bad_inputs(tmp_path):
         export_controller("pid", "default", control_dt=DT, out=tmp_path / "a", name="9lives")
     with pytest.raises(ValueError, match="does not exist"):
         export_controller("pid", tmp_path / "missing.json", control_dt=DT, out=tmp_path / "a")
-    with pytest.raises(ValueError, match="fo_discretisation"):
+    with pytest.raises(ValueError, match="fo_discretization"):
         export_controller("fohflc", "paper", control_dt=DT, out=tmp_path / "a",
-                          fo_discretisation="euler")
+                          fo_discretization="euler")
     with pytest.raises(ValueError, match="not an export folder"):
         CPolicy(tmp_path)
     assert not (tmp_path / "a").exists()

@@ -237,7 +237,7 @@ def test_the_float_evidence_table_is_the_committed_measurement():
                (r["gains"], r["double"]["cof"], r["float"]["cof"])
                for r in data["runs"] if r["flagged"]}
     assert flagged
-    assert {(e.kind, e.fo_discretisation, e.period): (e.gains, e.cof_double, e.cof_float)
+    assert {(e.kind, e.fo_discretization, e.period): (e.gains, e.cof_double, e.cof_float)
             for e in FLOAT_EVIDENCE} == flagged
 
 

@@ -64,16 +64,16 @@ def test_weights_by_hand():
 def test_closed_loop_with_gl():
     sc = short_scenario(0.3)
     tustin = evaluate(FOHFLC(control_dt=1e-3), sc, timing="sampled", control_dt=1e-3)
-    gl = OperatorOptions(fo_discretisation="grunwald-letnikov", gl_memory=0.2)
+    gl = OperatorOptions(fo_discretization="grunwald-letnikov", gl_memory=0.2)
     ctrl = FOHFLC(control_dt=1e-3, options=gl)
     res = evaluate(ctrl, sc, timing="sampled", control_dt=1e-3)
     assert not res.diverged and res.cof != tustin.cof
     # the same order of magnitude: two realisations of one controller
     assert 0.2 < res.cof / tustin.cof < 5
-    assert res.config["options"]["fo_discretisation"] == "grunwald-letnikov"
+    assert res.config["options"]["fo_discretization"] == "grunwald-letnikov"
     # the memory converges: 0.2 s and 1 s give nearly the same loop (measured 0.4 %)
     longer = evaluate(FOHFLC(control_dt=1e-3, options=OperatorOptions(
-        fo_discretisation="grunwald-letnikov", gl_memory=1.0)), sc, timing="sampled",
+        fo_discretization="grunwald-letnikov", gl_memory=1.0)), sc, timing="sampled",
         control_dt=1e-3)
     assert longer.cof == pytest.approx(res.cof, rel=0.01)
     with pytest.raises(ValueError, match="is a sampled realisation"):
@@ -81,7 +81,7 @@ def test_closed_loop_with_gl():
 
 
 @pytest.mark.parametrize("kw,match", [
-    ({"fo_discretisation": "euler"}, "fo_discretisation must be one of"),
+    ({"fo_discretization": "euler"}, "fo_discretization must be one of"),
     ({"gl_memory": 0.0}, "gl_memory must be a finite number > 0"),
     ({"gl_memory": math.inf}, "gl_memory must be a finite number > 0"),
 ])
@@ -93,5 +93,23 @@ def test_bad_options(kw, match):
 
 
 def test_default_options_describe_as_before():
-    assert "fo_discretisation" not in OperatorOptions().to_dict()
-    assert OperatorOptions(fo_discretisation="grunwald-letnikov").to_dict()["gl_memory"] == 1.0
+    assert "fo_discretization" not in OperatorOptions().to_dict()
+    assert OperatorOptions(fo_discretization="grunwald-letnikov").to_dict()["gl_memory"] == 1.0
+
+
+def test_the_old_spelling_is_an_alias_that_warns():
+    """Public names spell -ize (``minimize``, ``randomize``): ``fo_discretization``; the
+    old ``fo_discretisation`` still works, with a FutureWarning, and records of either
+    spelling are read."""
+    new = OperatorOptions(fo_discretization="grunwald-letnikov", gl_memory=0.2)
+    with pytest.warns(FutureWarning, match="now spelled fo_discretization"):
+        old = OperatorOptions(fo_discretisation="grunwald-letnikov", gl_memory=0.2)
+    assert old == new
+    with pytest.warns(FutureWarning, match="now spelled fo_discretization"):
+        assert new.fo_discretisation == "grunwald-letnikov"
+    assert OperatorOptions.from_dict({"fo_discretisation": "grunwald-letnikov",
+                                      "gl_memory": 0.2}) == new
+    assert OperatorOptions.from_dict(new.to_dict()) == new
+    with pytest.raises(ValueError, match="not both"), pytest.warns(FutureWarning):
+        OperatorOptions(fo_discretization="grunwald-letnikov",
+                        fo_discretisation="tustin-oustaloup")

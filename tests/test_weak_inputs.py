@@ -236,7 +236,7 @@ def test_a_huge_gl_memory_is_refused_by_name_before_any_simulation(monkeypatch):
     monkeypatch.setattr(ev, "run_batch", lambda *a, **k: pytest.fail("simulated"))
     cap = (r"^gl_memory must be at most 100000 samples of the sample period \(100 s at the "
            r"sample period = 0.001 s\), got 1000000.0 s")
-    gl = OperatorOptions(fo_discretisation="grunwald-letnikov", gl_memory=1e6)
+    gl = OperatorOptions(fo_discretization="grunwald-letnikov", gl_memory=1e6)
     with pytest.raises(ValueError, match=cap):
         evaluate_batch("fohflc", X_FOHFLC, SHORT, "sampled", 1e-3, gl)
     with pytest.raises(ValueError, match=cap):

@@ -179,7 +179,7 @@ def run_cell(kind: str, period: float | None, seed: int, cfg: dict, out: Path,
                     "nfev": res.nfev, "wall_s": res.wall_time},
            "rows": rows}
     if kind == "fohflc" and period is not None:
-        gl = OperatorOptions(fo_discretisation="grunwald-letnikov", gl_memory=GL_MEMORY)
+        gl = OperatorOptions(fo_discretization="grunwald-letnikov", gl_memory=GL_MEMORY)
         rec["rows_gl"] = evaluate_gains(kind, res.x, period, EVAL_NOISE_OFFSET + seed, cfg,
                                         cfg["scenarios"], options=gl)
     write_json(path, rec)

@@ -143,7 +143,7 @@ def pack_hybrid(params: HybridParams, options: OperatorOptions, control_dt: floa
         secs.append(sec)
         if sampled:
             soss.append(op.gl_block(control_dt, options.gl_memory)
-                        if options.fo_discretisation == "grunwald-letnikov"
+                        if options.fo_discretization == "grunwald-letnikov"
                         else op.sos(control_dt))
             p[H_NSOS + j] = len(soss[-1])
     sec = np.ascontiguousarray(np.vstack(secs)) if secs else np.zeros((0, 3))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import warnings
 from dataclasses import dataclass
 from typing import Literal
 
@@ -22,10 +23,13 @@ PI_FORMS = ("literal", "integral")
 #: How a sampled controller discretises its fractional operators: Tustin of the Oustaloup
 #: approximation (the default, the continuous design sampled), or Grunwald-Letnikov with a
 #: finite memory (the short-memory principle); continuous timing always uses Oustaloup.
-FO_DISCRETISATIONS = ("tustin-oustaloup", "grunwald-letnikov")
+FO_DISCRETIZATIONS = ("tustin-oustaloup", "grunwald-letnikov")
+#: The old spelling of `FO_DISCRETIZATIONS` (public names spell -ize, as ``minimize`` and
+#: ``randomize`` do); kept as an alias.
+FO_DISCRETISATIONS = FO_DISCRETIZATIONS
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class OperatorOptions:
     """How the fractional operators are realised (docs/design.md defaults).
 
@@ -45,9 +49,9 @@ class OperatorOptions:
     pi_form
         ``"literal"`` (eqs. 4-5 as printed: Ku y + Kd D^(1-delta) y) or
         ``"integral"`` (Ku y + Kd I^delta y), see `PI_FORMS`
-    fo_discretisation
+    fo_discretization
         sampled timing's realisation of the fractional operators,
-        ``"tustin-oustaloup"`` or ``"grunwald-letnikov"`` (`FO_DISCRETISATIONS`)
+        ``"tustin-oustaloup"`` or ``"grunwald-letnikov"`` (`FO_DISCRETIZATIONS`)
     gl_memory
         Grunwald-Letnikov memory length [s] (``N = round(gl_memory /
         control_dt)`` past samples), >= the control period and at most
@@ -56,6 +60,9 @@ class OperatorOptions:
         1e-3 s). The period is known only when a sampled controller is packed, so the evaluator
         and the policies check it then, before any simulation, with a ``ValueError`` naming
         ``gl_memory``, its value and the cap.
+    fo_discretisation
+        the old spelling of ``fo_discretization``: accepted with a ``FutureWarning``
+        (records keep either key: `from_dict` reads both)
     """
 
     wb: float = 1e-3
@@ -64,13 +71,39 @@ class OperatorOptions:
     integral: IntegralMode = "exact-dc"
     coupling: str = "cross"
     pi_form: str = "literal"
-    fo_discretisation: str = "tustin-oustaloup"
+    fo_discretization: str = "tustin-oustaloup"
     gl_memory: float = 1.0
 
+    def __init__(self, wb: float = 1e-3, wh: float = 1e3, n: int = 5,
+                 integral: IntegralMode = "exact-dc", coupling: str = "cross",
+                 pi_form: str = "literal", fo_discretization: str = "tustin-oustaloup",
+                 gl_memory: float = 1.0, *, fo_discretisation: str | None = None) -> None:
+        # written out (init=False) for the keyword of the old spelling
+        if fo_discretisation is not None:
+            warnings.warn("OperatorOptions(fo_discretisation=...) is now spelled "
+                          "fo_discretization=...", FutureWarning, stacklevel=2)
+            if fo_discretization not in ("tustin-oustaloup", fo_discretisation):
+                raise ValueError("give fo_discretization or its old spelling "
+                                 "fo_discretisation, not both")
+            fo_discretization = fo_discretisation
+        for name, value in (("wb", wb), ("wh", wh), ("n", n), ("integral", integral),
+                            ("coupling", coupling), ("pi_form", pi_form),
+                            ("fo_discretization", fo_discretization),
+                            ("gl_memory", gl_memory)):
+            object.__setattr__(self, name, value)
+        self.__post_init__()
+
+    @property
+    def fo_discretisation(self) -> str:
+        """The old spelling of ``fo_discretization`` (with a ``FutureWarning``)."""
+        warnings.warn("OperatorOptions.fo_discretisation is now spelled fo_discretization",
+                      FutureWarning, stacklevel=2)
+        return self.fo_discretization
+
     def __post_init__(self) -> None:
-        if self.fo_discretisation not in FO_DISCRETISATIONS:
-            raise ValueError(f"fo_discretisation must be one of {FO_DISCRETISATIONS}, got "
-                             f"{self.fo_discretisation!r}")
+        if self.fo_discretization not in FO_DISCRETIZATIONS:
+            raise ValueError(f"fo_discretization must be one of {FO_DISCRETIZATIONS}, got "
+                             f"{self.fo_discretization!r}")
         gm = self.gl_memory
         if isinstance(gm, bool) or not isinstance(gm, (int, float)) or not 0 < gm < float("inf"):
             raise ValueError(f"gl_memory must be a finite number > 0 s, got {gm!r}")
@@ -83,12 +116,34 @@ class OperatorOptions:
         oustaloup(0.5, self.wb, self.wh, self.n)  # validates band and n
 
     def to_dict(self) -> dict:
+        """The options as a JSON-ready dict (the Grunwald-Letnikov fields only when used)."""
         d = dataclasses.asdict(self)
-        if self.fo_discretisation == "tustin-oustaloup":
+        if self.fo_discretization == "tustin-oustaloup":
             # the fields GL added, left out when unused: records and checkpoints made before
             # them still describe the same options
-            del d["fo_discretisation"], d["gl_memory"]
+            del d["fo_discretization"], d["gl_memory"]
         return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> OperatorOptions:
+        """Options from a record's dict (`to_dict`), either spelling of the discretization.
+
+        Parameters
+        ----------
+        d : dict
+            fields of `OperatorOptions`; ``fo_discretisation``, the key of records written
+            before the -ize spelling, is read as ``fo_discretization``
+
+        Returns
+        -------
+        OperatorOptions
+        """
+        d = dict(d)
+        if "fo_discretisation" in d:
+            d.setdefault("fo_discretization", d.pop("fo_discretisation"))
+        return cls(**d)
+
+
 
 
 DEFAULT_OPTIONS = OperatorOptions()

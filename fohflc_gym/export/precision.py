@@ -28,7 +28,7 @@ class FloatEvidence:
     """One measured case where the float export lost more than 1 % of the double one's COF."""
 
     kind: str
-    fo_discretisation: str | None
+    fo_discretization: str | None  # the record's key: fo_discretisation
     period: float
     gains: str
     cof_double: float
@@ -87,7 +87,7 @@ def unstable_float_sections(packed: Packed) -> tuple[int, int]:
     return int(np.sum(_stable(a1, a2) & ~_stable(f1, f2))), int(sos.shape[0])
 
 
-def float_hazard(packed: Packed, kind: str, fo_discretisation: str | None,
+def float_hazard(packed: Packed, kind: str, fo_discretization: str | None,
                  control_dt: float) -> str | None:
     """Why a float export of this controller is known to fail, in one line; None if it is not.
 
@@ -97,7 +97,7 @@ def float_hazard(packed: Packed, kind: str, fo_discretisation: str | None,
         the controller as packed for sampled timing at ``control_dt``
     kind
         its kind's registered name
-    fo_discretisation
+    fo_discretization
         its fractional operators' discretisation (None for kinds without them)
     control_dt
         the export's control period [s]
@@ -110,21 +110,21 @@ def float_hazard(packed: Packed, kind: str, fo_discretisation: str | None,
         float rounding makes marginal or unstable, else None
     """
     for e in FLOAT_EVIDENCE:
-        if e.kind == kind and e.fo_discretisation == fo_discretisation \
+        if e.kind == kind and e.fo_discretization == fo_discretization \
                 and _same_period(e.period, control_dt):
-            what = kind + (f" ({fo_discretisation})" if fo_discretisation else "")
+            what = kind + (f" ({fo_discretization})" if fo_discretization else "")
             return (f"float at control_dt = {control_dt:g} s is known to degrade {what}: "
                     f"measured COF {e.cof_float:.4g} in float against {e.cof_double:.4g} "
                     f"in double ({100 * e.change:+.3g} %, {e.gains} gains; {FLOAT_EVIDENCE_FILE}); "
                     "use --precision double")
-    if fo_discretisation == "grunwald-letnikov":
+    if fo_discretization == "grunwald-letnikov":
         return None  # no sections: its float run survived at every measured period
     bad, total = unstable_float_sections(packed)
     if bad:
         return (f"float at control_dt = {control_dt:g} s puts the poles of {bad} of {total} "
                 "operator sections on or outside |z| = 1 (the fractional operators become "
                 "integrators; measured at 0.0001 s: COF 60.6 instead of 0.00514, "
-                f"{FLOAT_EVIDENCE_FILE}); use --precision double or --fo-discretisation "
+                f"{FLOAT_EVIDENCE_FILE}); use --precision double or --fo-discretization "
                 "grunwald-letnikov")
     return None
 
