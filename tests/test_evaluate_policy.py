@@ -114,3 +114,15 @@ def test_a_delay_as_long_as_the_episode_is_refused_by_the_evaluator_and_the_obje
     # one period less is a (poor) closed loop, and runs
     assert np.isfinite(evaluate(PID(control_dt=DT), sc, timing="sampled",
                                 deployment={"delay": 0.049}).cof)
+
+
+def test_a_policy_name_that_is_nothing_known_lists_the_valid_names(tmp_path):
+    from agents.evaluation import evaluate_policies
+
+    with pytest.raises(ValueError, match=r"unknown policy 'dqn': a controller kind \[.*'pid'.*\], "
+                                         r"a shipped model \[.*'ppo'.*\] or the path of a "
+                                         r"model \.zip"):
+        evaluate_policies(["pid", "dqn"], "nominal", tmp_path / "out")
+    assert not (tmp_path / "out").exists()  # refused before the output folder
+    with pytest.raises(ValueError, match="policy file"):  # a .zip path that is not there
+        evaluate_policies(["missing.zip"], "nominal", tmp_path / "out")
