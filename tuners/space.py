@@ -165,3 +165,56 @@ class Space:
         """Show the dimension and how many dimensions are log-scaled."""
         n_log = int(self.log.sum())
         return f"Space(dim={self.dim}, log dims={n_log}, linear dims={self.dim - n_log})"
+
+
+#: How close to a face a parameter counts as on it: this fraction of its range, measured in
+#: the tuner's own coordinates (the unit cube of `Space`: log10 for a log dimension).
+FACE_TOLERANCE = 0.01
+
+
+def near_faces(space: Space, x, names: Sequence[str] | None = None,
+               tol: float = FACE_TOLERANCE) -> list[dict]:
+    """Find the parameters of ``x`` that ended within ``tol`` of a face of ``space``.
+
+    Closeness is measured where the tuner searched: in the unit cube of `Space`, so a gain
+    searched on a log scale over ``[1e-4, 1e6]`` is near its upper face above
+    ``10 ** (6 - 0.01 * 10) = 7.9e5``, not above ``0.99e6``.
+
+    Parameters
+    ----------
+    space : Space
+        The box the tuner searched.
+    x : array_like, shape (d,)
+        One point of it (a tuned parameter vector).
+    names : sequence of str, optional
+        The parameters' names (default ``x0, x1, ...``).
+    tol : float
+        Fraction of the range, in (0, 0.5).
+
+    Returns
+    -------
+    list of dict
+        One ``{"name", "index", "face", "value"}`` per parameter near a face, ``face``
+        being ``"lower"`` or ``"upper"``, in the order of the vector.
+
+    Raises
+    ------
+    ValueError
+        For ``x`` of another dimension or not finite, a ``tol`` outside (0, 0.5), or names
+        of another length.
+    """
+    a = _checks.real_array("x", x, "finite real numbers")
+    if a.shape != (space.dim,) or not np.all(np.isfinite(a)):
+        raise ValueError(f"x must be {space.dim} finite numbers, got shape {a.shape}")
+    if not (isinstance(tol, (int, float)) and not isinstance(tol, bool) and 0 < tol < 0.5):
+        raise ValueError(f"tol must be in (0, 0.5), got {tol!r}")
+    names = [f"x{i}" for i in range(space.dim)] if names is None else list(names)
+    if len(names) != space.dim:
+        raise ValueError(f"names must be {space.dim}, got {len(names)}")
+    u = space.to_unit(a)
+    out = []
+    for i, ui in enumerate(u):
+        face = "lower" if ui <= tol else "upper" if ui >= 1.0 - tol else None
+        if face is not None:
+            out.append({"name": names[i], "index": i, "face": face, "value": float(a[i])})
+    return out

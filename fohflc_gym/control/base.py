@@ -118,6 +118,107 @@ class Layout:
         return np.array([getattr(p, n) for n in self.names], dtype=np.float64)
 
 
+@dataclass(frozen=True)
+class DesignSpace:
+    """The search space of a kind in the fair deployment study: bounds without arbitrary faces.
+
+    The box is in the coordinates of the kind's `Layout` (the same vector, so the kernels, the
+    exported C and every tuner see the same parameters), only wider, and each face says what
+    it is: a ``physical`` face is a limit the study names (a term switched off; the gain at
+    which one quantum of the sensors alone drives the full torque, past which the loop is a
+    relay of the sensor; an operator's order range), an arbitrary one (None) is only a
+    search limit. A tuned parameter near an arbitrary face means the box, not the
+    controller, set it (`tuners.space.near_faces` finds them; the study counts them).
+
+    Parameters
+    ----------
+    bounds
+        (d, 2) lower/upper bounds, in the layout's order and units
+    log_scale
+        (d,) True where the search is in log10 space
+    faces
+        per parameter ``(lower, upper)``: the physical meaning of each face, or None for a
+        face that is only a search limit
+    """
+
+    bounds: np.ndarray
+    log_scale: np.ndarray
+    faces: tuple[tuple[str | None, str | None], ...]
+
+    def __post_init__(self) -> None:
+        b = np.asarray(self.bounds, dtype=np.float64)
+        if b.ndim != 2 or b.shape[1] != 2 or not np.all(b[:, 0] < b[:, 1]):
+            raise ValueError(f"DesignSpace.bounds must be (d, 2) with lower < upper, got {b}")
+        if len(self.faces) != len(b) or len(self.log_scale) != len(b):
+            raise ValueError("DesignSpace.faces and log_scale need one entry per parameter")
+        object.__setattr__(self, "bounds", b)
+        object.__setattr__(self, "log_scale", np.asarray(self.log_scale, dtype=bool))
+
+    @property
+    def scale(self) -> list[str]:
+        """Per-dimension scale for `tuners.space.Space`."""
+        return ["log" if v else "linear" for v in self.log_scale]
+
+    def face_meaning(self, index: int, face: str) -> str | None:
+        """The physical meaning of face ``"lower"``/``"upper"`` of parameter ``index``, or
+        None if it is only a search limit."""
+        return self.faces[index][0 if face == "lower" else 1]
+
+    def to_dict(self, names) -> dict:
+        """The space as JSON data, per parameter name."""
+        return {n: {"bounds": self.bounds[i].tolist(),
+                    "scale": "log" if self.log_scale[i] else "linear",
+                    "faces": list(self.faces[i])} for i, n in enumerate(names)}
+
+
+#: The sensors the relay faces are computed from (the ``industrial`` profile of
+#: `fohflc_gym.deployment`: a 16-bit encoder, 5 mrad/s rate noise), the torque limit and the
+#: RK4 step of the scenarios [s].
+RELAY_QUANTUM = 2 * np.pi / 2 ** 16
+RELAY_RATE_NOISE = 5e-3
+RELAY_TORQUE = 20.0
+RELAY_STEP = 1e-4
+#: A term's gain below which it adds less than 1e-4 N m at a 1 rad (or 1 rad/s) error.
+OFF = "term off (< 1e-4 N m at a unit error)"
+
+
+def relay_face(what: str, signal: float, full: float = RELAY_TORQUE, unit: str = "N m",
+               margin: float = 10.0) -> tuple[float, str]:
+    """The upper face of a gain: ``margin`` times the gain at which ``signal`` (one quantum of
+    the sensors, in the gain's input units) alone drives ``full`` (the torque limit, or a
+    fuzzy input's saturation at 1); past it the term is a relay of the sensor and a larger
+    gain changes nothing but the chatter.
+
+    Parameters
+    ----------
+    what : str
+        The quantum, in words (its meaning's text).
+    signal : float
+        Its size in the gain's input units.
+    full : float
+        The output the term saturates at.
+    unit : str
+        That output's unit, for the text.
+    margin : float
+        How far past the relay gain the face lies.
+
+    Returns
+    -------
+    bound : float
+    meaning : str
+    """
+    g = margin * full / signal
+    return g, f"relay: {margin:g}x the gain at which {what} alone drives {full:g} {unit}"
+
+
+def design_space(rows) -> DesignSpace:
+    """A `DesignSpace` from one ``(lower, upper, log, lower_meaning, upper_meaning)`` per
+    parameter (a meaning None: an arbitrary face)."""
+    return DesignSpace(np.array([[r[0], r[1]] for r in rows], dtype=np.float64),
+                       np.array([r[2] for r in rows], dtype=bool),
+                       tuple((r[3], r[4]) for r in rows))
+
+
 #: ``pack(params, options, control_dt, torque_limit, sampled) -> Packed``
 Packer = Callable[[Any, OperatorOptions, float, float, bool], Packed]
 
@@ -174,6 +275,8 @@ class ControllerKind:
     no_paper: str = ""
     check_params: Callable[[Any], None] | None = None
     for_scenario: Callable[[Any, Any], Any] | None = None
+    #: the search space of the fair deployment study (None: the layout's box)
+    design_space: DesignSpace | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
@@ -187,6 +290,16 @@ class ControllerKind:
         for p in (self.default_params, self.paper_params):
             if p is not None:
                 self.check(p)
+        if self.design_space is not None and len(self.design_space.bounds) != self.layout.dim:
+            raise ValueError(f"kind {self.name}: its design space must have one row per "
+                             f"parameter ({self.layout.dim})")
+
+    def search_space(self) -> DesignSpace:
+        """The kind's `design_space`, or its layout's box with arbitrary faces."""
+        if self.design_space is not None:
+            return self.design_space
+        return DesignSpace(self.layout.bounds.copy(), self.layout.log_scale.copy(),
+                           tuple((None, None) for _ in self.layout.names))
 
     def check(self, params) -> None:
         """ValueError unless ``params`` is a valid parameter set of this kind."""

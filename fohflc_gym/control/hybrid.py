@@ -23,7 +23,18 @@ from typing import Literal
 
 import numpy as np
 
-from fohflc_gym.control.base import ControllerKind, Layout, check_gains, refuse_non_real
+from fohflc_gym.control.base import (
+    OFF,
+    ORDER_BOUNDS,
+    RELAY_QUANTUM,
+    RELAY_RATE_NOISE,
+    ControllerKind,
+    Layout,
+    check_gains,
+    design_space,
+    refuse_non_real,
+    relay_face,
+)
 from fohflc_gym.control.kernels import (
     H_CROSS,
     H_GAIN,
@@ -158,11 +169,30 @@ def _integer_orders(params: HybridParams) -> None:
                          f"got {orders}; use FOHFLC for fractional orders")
 
 
+# The fair study's search boxes (fohflc_gym.control.base.DesignSpace). Kp scales e into the
+# fuzzy input, which saturates at 1: its face is ten times the scale at which one encoder
+# count saturates it; Kr scales the (fractional) derivative of e: ten times the scale at which
+# one sigma of rate noise does (for an order of 1). Ku (the output scale, N m per unit of the
+# fuzzy output) and Kd (the derivative path's gain) have no such limit of their own: their
+# upper faces are search limits (arbitrary), wide enough that a tuned value near them shows
+# in the face counts. The orders span (0, 1): at 1 the operator is the integer one.
+_KP_FACE = relay_face("one encoder count", RELAY_QUANTUM, 1.0, "(fuzzy input)")
+_KR_FACE = relay_face("one sigma of rate-sensor noise", RELAY_RATE_NOISE, 1.0, "(fuzzy input)")
+_HYBRID_ROW = {"Kp": (1e-4, _KP_FACE[0], True, OFF, _KP_FACE[1]),
+               "Kr": (1e-4, _KR_FACE[0], True, OFF, _KR_FACE[1]),
+               "Ku": (1e-4, 2e4, True, OFF, None),
+               "Kd": (1e-4, 1e5, True, OFF, None)}
+_ORDER_ROW = (ORDER_BOUNDS[0], ORDER_BOUNDS[1], False, "order 0: no operator",
+              "order 1: the integer-order operator (IOHFLC's)")
+HYBRID_SPACE = design_space([_HYBRID_ROW[n[:2]] for n in HYBRID_GAINS])
+FOHFLC_SPACE = design_space([*(_HYBRID_ROW[n[:2]] for n in HYBRID_GAINS),
+                             *(_ORDER_ROW for _ in ORDERS)])
+
 FOHFLC_KIND = ControllerKind(
     name="fohflc", label="FOHFLC", params_class=HybridParams,
     layout=Layout.of("fohflc", HYBRID_GAINS + ORDERS, HybridParams, linear=ORDERS),
     kernel=HYBRID, packer=pack_hybrid, default_params=FOHFLC_TABLE4,
-    paper_params=FOHFLC_TABLE4, takes_options=True,
+    paper_params=FOHFLC_TABLE4, takes_options=True, design_space=FOHFLC_SPACE,
     summary="Fractional-order hybrid fuzzy logic controller (18 parameters, orders tuned).")
 
 IOHFLC_KIND = ControllerKind(
@@ -170,6 +200,7 @@ IOHFLC_KIND = ControllerKind(
     layout=Layout.of("iohflc", HYBRID_GAINS, HybridParams),
     kernel=HYBRID, packer=pack_hybrid, default_params=IOHFLC_TABLE4,
     paper_params=IOHFLC_TABLE4, takes_options=True, check_params=_integer_orders,
+    design_space=HYBRID_SPACE,
     summary="Integer-order hybrid fuzzy logic controller (14 gains, all orders 1).")
 
 #: The paper's two controllers, the kinds it gives gains for (Table 4): the subjects of the

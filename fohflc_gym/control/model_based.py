@@ -31,7 +31,14 @@ from typing import Any, cast
 
 import numpy as np
 
-from fohflc_gym.control.base import ControllerKind, Layout, check_gains, refuse_non_real
+from fohflc_gym.control.base import (
+    RELAY_STEP,
+    ControllerKind,
+    Layout,
+    check_gains,
+    design_space,
+    refuse_non_real,
+)
 from fohflc_gym.control.kernels import (
     M_INVDYN,
     M_MAX_BREAKS,
@@ -45,7 +52,7 @@ from fohflc_gym.control.kernels import (
     Packed,
 )
 from fohflc_gym.control.options import OperatorOptions
-from fohflc_gym.control.pid import integrator_sections
+from fohflc_gym.control.pid import KD_FACE, KP_FACE, integrator_sections
 from fohflc_gym.payload import STAIRCASE_LEVELS, PayloadSchedule
 from fohflc_gym.plant import PlantParams
 from fohflc_gym.scenarios import PAPER_PLANT, Scenario, get_scenario
@@ -262,10 +269,27 @@ def _bounds(kind: str, names, params_class, bounds: dict) -> Layout:
 CTC_BOUNDS = {"Kp": (1e-2, 1e6), "Ki": (1e-4, 1e9), "Kd": (1e-2, 1e4)}
 PDG_BOUNDS = {"Kp": (1e-4, 300.0), "Kd": (1e-4, 300.0)}
 
+# The fair study's search boxes (fohflc_gym.control.base.DesignSpace). CTC's gains place the
+# error dynamics' poles, so its faces are bandwidths: a triple pole at w has Kd = 3 w,
+# Kp = 3 w^2, Ki = w^3; from w = 0.01 rad/s (a 100 s time constant, 25x the run: the term is
+# off) to the Nyquist limit of the 1e-4 s RK4 step, pi / 1e-4 s (a faster pole the
+# simulation cannot represent, nor any drive sampled at or below 10 kHz).
+W_OFF, W_NYQUIST = 1e-2, np.pi / RELAY_STEP
+_CTC_OFF = f"term off (pole below {W_OFF:g} rad/s)"
+_CTC_TOP = f"Nyquist: a triple pole at pi / {RELAY_STEP:g} s"
+_CTC_ROW = {"Kp": (3 * W_OFF ** 2, 3 * W_NYQUIST ** 2, True, _CTC_OFF, _CTC_TOP),
+            "Ki": (W_OFF ** 3, W_NYQUIST ** 3, True, _CTC_OFF, _CTC_TOP),
+            "Kd": (3 * W_OFF, 3 * W_NYQUIST, True, _CTC_OFF, _CTC_TOP)}
+CTC_SPACE = design_space([_CTC_ROW[n[:-1]] for n in CTC_GAINS])
+# PD+gravity's gains are PID's P and D (torques per radian): PID's faces (fohflc_gym.control.pid).
+_OFF = "term off (< 1e-4 N m at a unit error)"
+PDG_SPACE = design_space([(1e-4, KP_FACE[0], True, _OFF, KP_FACE[1]) if n.startswith("Kp")
+                          else (1e-4, KD_FACE[0], True, _OFF, KD_FACE[1]) for n in PDG_GAINS])
+
 CTC_KIND = ControllerKind(
     name="ctc", label="CTC", params_class=CTCParams,
     layout=_bounds("ctc", CTC_GAINS, CTCParams, CTC_BOUNDS),
-    kernel=MODEL, packer=pack_ctc, default_params=CTC_DEFAULT,
+    kernel=MODEL, packer=pack_ctc, default_params=CTC_DEFAULT, design_space=CTC_SPACE,
     summary="Computed-torque control (inverse dynamics on the designer's model plus PID on the "
             "error dynamics, 6 gains).",
     no_paper="the paper has no computed-torque controller; use CTC() for the hand-set default "
@@ -276,6 +300,7 @@ PDG_KIND = ControllerKind(
     name="pd-gravity", label="PDGravity", params_class=PDGravityParams,
     layout=_bounds("pd-gravity", PDG_GAINS, PDGravityParams, PDG_BOUNDS),
     kernel=MODEL, packer=pack_pd_gravity, default_params=PDG_DEFAULT,
+    design_space=PDG_SPACE,
     summary="PD per link with gravity compensation from the designer's model (4 gains).",
     no_paper="the paper has no PD with gravity compensation; use PDGravity() for the hand-set "
              "default or tune it with `fohflc tune --controller pd-gravity`",

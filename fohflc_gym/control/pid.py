@@ -10,7 +10,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fohflc_gym.control.base import ControllerKind, Layout, check_gains
+from fohflc_gym.control.base import (
+    OFF,
+    RELAY_QUANTUM,
+    RELAY_RATE_NOISE,
+    RELAY_STEP,
+    ControllerKind,
+    Layout,
+    check_gains,
+    design_space,
+    relay_face,
+)
 from fohflc_gym.control.kernels import P_LEN, P_LIMIT, PID, RULES3, RULES7, Packed
 from fohflc_gym.control.options import OperatorOptions
 from fohflc_gym.fractional import FractionalOperator
@@ -72,10 +82,23 @@ def pack_pid(params: PIDParams, options: OperatorOptions, control_dt: float,
                       control_dt, torque_limit)
 
 
+# The fair study's search box (fohflc_gym.control.base.DesignSpace): each gain from "off" up to
+# ten times the gain at which the smallest signal its sensor resolves saturates the 20 N m
+# drive by itself (one encoder count for Kp, one count integrated over one 1e-4 s step for
+# Ki, one sigma of rate noise for Kd). Shared with PD+gravity, whose gains are PID's P and D.
+KP_FACE = relay_face("one encoder count", RELAY_QUANTUM)
+KI_FACE = relay_face("one encoder count held for one 1e-4 s step", RELAY_QUANTUM * RELAY_STEP)
+KD_FACE = relay_face("one sigma of rate-sensor noise", RELAY_RATE_NOISE)
+_ROW = {"Kp": (1e-4, KP_FACE[0], True, OFF, KP_FACE[1]),
+        "Ki": (1e-4, KI_FACE[0], True, OFF, KI_FACE[1]),
+        "Kd": (1e-4, KD_FACE[0], True, OFF, KD_FACE[1])}
+PID_SPACE = design_space([_ROW[n[:-1]] for n in PID_GAINS])
+
 PID_KIND = ControllerKind(
     name="pid", label="PID", params_class=PIDParams,
     layout=Layout.of("pid", PID_GAINS, PIDParams),
     kernel=PID, packer=pack_pid, default_params=PID_DEFAULT, paper_params=None,
+    design_space=PID_SPACE,
     summary="Independent PID per link (6 gains).",
     no_paper="the paper gives no PID gains, only their IAE (8.599e-3, 2.472e-2); use PID() "
              "for the hand-set default or tune them with `fohflc tune --controller pid`")

@@ -23,6 +23,11 @@ LIBRARY = {
     "nevergrad": ("tuners.library.nevergrad_opt:Nevergrad", "nevergrad"),
     "niapy-cuckoo": ("tuners.library.niapy_cuckoo:NiapyCuckoo", "niapy"),
 }
+#: multi-objective tuners (a vector objective, a front; not `tuners.Tuner`s): name -> (class
+#: path, the module it needs)
+MULTI_OBJECTIVE = {
+    "pymoo-nsga2": ("tuners.library.pymoo_nsga2:PymooNSGA2", "pymoo"),
+}
 EXTRA = "pip install -e '.[tuners]'"
 
 
