@@ -117,3 +117,111 @@ def plot_episodes(episodes: dict, path: str | Path, params=None, title: str = ""
     path = Path(path)
     fig.savefig(path, dpi=110)
     return path
+
+
+def plot_fronts(curves: dict, path: str | Path, budgets: dict | None = None,
+                points: dict | None = None, colors: dict | None = None,
+                labels: dict | None = None) -> Path:
+    """COF against torque activity, one panel per period, one colour per controller.
+
+    Parameters
+    ----------
+    curves : dict
+        Panel title (a period) -> controller -> ``{"activity", "median", "low", "high"}``:
+        the best COF within each activity [N m/s] (median over seeds) and its interval; NaN
+        where there is none.
+    path : path
+        PNG file to write.
+    budgets : dict, optional
+        Name -> activity [N m/s], drawn as vertical lines.
+    points : dict, optional
+        Panel title -> label -> ``(activity, COF)``: entries without a front (learned
+        policies), drawn as markers.
+    colors : dict, optional
+        Label -> colour (default `controller_colors`).
+    labels : dict, optional
+        Key -> legend text (default: the key).
+
+    Returns
+    -------
+    Path
+    """
+    points = points or {}
+    keys = list(dict.fromkeys([k for c in curves.values() for k in c]
+                              + [k for p in points.values() for k in p]))
+    colors = {**controller_colors(keys), **(colors or {})}
+    labels = labels or {}
+    n = max(len(curves), 1)
+    fig, ax = _figure(1, n, (4.2 * n, 4.0))
+    for a, (title, per) in zip(ax[0], curves.items(), strict=False):
+        for k, c in per.items():
+            x = np.asarray(c["activity"], dtype=float)
+            m = np.asarray(c["median"], dtype=float)
+            lo = np.asarray(c["low"], dtype=float)
+            hi = np.asarray(c["high"], dtype=float)
+            ok = np.isfinite(m)
+            if not ok.any():
+                continue
+            a.plot(x[ok], m[ok], color=colors[k], lw=1.5, label=labels.get(k, k),
+                   drawstyle="steps-post")
+            a.fill_between(x[ok], lo[ok], hi[ok], color=colors[k], alpha=0.2, step="post")
+        for k, (xa, yc) in points.get(title, {}).items():
+            a.plot([xa], [yc], "s", color=colors[k], label=labels.get(k, k))
+        for name, b in (budgets or {}).items():
+            a.axvline(b, color="k", lw=0.7, ls=":")
+            a.text(b, 1.0, f" {name}", transform=a.get_xaxis_transform(), fontsize=7,
+                   va="top", rotation=90)
+        a.set_xscale("log")
+        a.set_yscale("log")
+        a.set_title(f"{title}" + (" s" if title != "continuous" else ""))
+        a.set_xlabel("torque activity [N m/s]")
+        a.set_ylabel("best COF within it (median over seeds, 95 % CI)")
+        a.grid(True, which="both", alpha=0.3)
+        a.legend(fontsize=7)
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    return path
+
+
+def plot_error_series(series: dict, path: str | Path, title: str = "",
+                      labels: dict | None = None) -> Path:
+    """Tracking errors |e1|, |e2| over time (the paper's Fig. 8 (d)-(e)), one row per panel.
+
+    Parameters
+    ----------
+    series : dict
+        Row title (a period) -> label -> ``(t, e)``: times [s], shape (T,), and errors
+        [rad], shape (T, 2).
+    path : path
+        PNG file to write.
+    title : str
+    labels : dict, optional
+        Key -> legend text (default: the key).
+
+    Returns
+    -------
+    Path
+    """
+    labels = labels or {}
+    keys = list(dict.fromkeys(k for s in series.values() for k in s))
+    colors = controller_colors(keys)
+    n = max(len(series), 1)
+    fig, ax = _figure(n, 2, (11, 2.6 * n))
+    for i, (row, per) in enumerate(series.items()):
+        for k, (t, e) in per.items():
+            e = np.asarray(e, dtype=float)
+            for j in range(2):
+                ax[i, j].semilogy(t, np.abs(e[:, j]) + 1e-14, color=colors[k], lw=1,
+                                  label=labels.get(k, k))
+        for j in range(2):
+            ax[i, j].set_title(f"{row}: |e{j + 1}|, link {j + 1}")
+            ax[i, j].set_xlabel("t [s]")
+            ax[i, j].set_ylabel(f"|e{j + 1}| [rad]")
+            ax[i, j].grid(True, alpha=0.3)
+            if per:
+                ax[i, j].legend(fontsize=7)
+    if title:
+        fig.suptitle(title)
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    return path

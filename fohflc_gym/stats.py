@@ -24,6 +24,7 @@ import numpy as np
 from scipy import stats as _st
 
 __all__ = ["iqm", "probability_of_improvement", "stratified_bootstrap_ci", "poi_ci",
+           "unit_bootstrap_ci", "unit_difference_ci", "group_balanced_mean",
            "STATISTICS", "REPS", "CONFIDENCE"]
 
 #: rliable's defaults
@@ -221,4 +222,153 @@ def poi_ci(x, y, lower_is_better: bool = True, reps: int = REPS,
         k = min(step, reps - i)
         vals[i:i + k] = _poi_batch(_resample(a, k, rng), _resample(b, k, rng), lower_is_better)
     lo, hi = _percentile(vals, confidence)
+    return point, lo, hi
+
+
+# -- units resampled whole: a tuning seed with all its scenarios and noise draws ----------------
+
+def _units(scores, name: str = "scores") -> np.ndarray:
+    a = np.asarray(scores, dtype=np.float64)
+    if a.ndim < 1 or a.shape[0] < 1 or a.size < 1:
+        raise ValueError(f"{name} must have shape (n_units, ...) with n_units >= 1, got "
+                         f"shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be finite (a diverged run needs a finite cost, e.g. its "
+                         "penalty)")
+    return a
+
+
+def group_balanced_mean(scores, groups) -> np.ndarray:
+    """Per unit, the mean over ``groups`` of each group's mean: every group weighs the same.
+
+    Parameters
+    ----------
+    scores : array_like, shape (n_units, n_tasks, ...)
+        One row per unit (tuning seed), tasks (scenarios) on axis 1, anything after (noise
+        draws) averaged within the task.
+    groups : sequence of sequence of int
+        The tasks of each group (scenario family), by column; every group non-empty.
+
+    Returns
+    -------
+    ndarray, shape (n_units,)
+
+    Raises
+    ------
+    ValueError
+        For an empty group, a column out of range, or scores of fewer than two axes.
+    """
+    a = _units(scores)
+    if a.ndim < 2:
+        raise ValueError(f"scores must have shape (n_units, n_tasks, ...), got {a.shape}")
+    per_task = a.reshape(a.shape[0], a.shape[1], -1).mean(axis=2)
+    means = []
+    for g in groups:
+        idx = list(g)
+        if not idx or min(idx) < 0 or max(idx) >= a.shape[1]:
+            raise ValueError(f"each group must name columns in [0, {a.shape[1]}), got {idx}")
+        means.append(per_task[:, idx].mean(axis=1))
+    if not means:
+        raise ValueError("groups must hold at least one group")
+    return np.mean(means, axis=0)
+
+
+def _unit_values(scores, reduce) -> np.ndarray:
+    a = _units(scores)
+    v = a.reshape(a.shape[0], -1).mean(axis=1) if reduce is None else \
+        np.asarray(reduce(a), dtype=np.float64)
+    if v.shape != (a.shape[0],):
+        raise ValueError(f"reduce must give one value per unit, shape ({a.shape[0]},), got "
+                         f"{v.shape}")
+    return v
+
+
+def unit_bootstrap_ci(scores, reduce: Callable[[np.ndarray], np.ndarray] | None = None,
+                      statistic: str = "iqm", reps: int = REPS,
+                      confidence: float = CONFIDENCE,
+                      seed: int = 0) -> tuple[float, float, float]:
+    """Point estimate and percentile interval of an aggregate over units resampled whole.
+
+    The unit of the experiment is the tuning seed: one seed's tuned gains serve every scenario
+    and every noise draw it is judged on, so its results are not independent of each other.
+    Every replicate draws ``n_units`` units with replacement and keeps *all* of each drawn
+    unit's entries together (its scenarios, its noise draws), unlike
+    `stratified_bootstrap_ci`, which draws seeds independently per task and so averages a
+    seed's shared luck away and gives an interval too narrow for this design.
+
+    Parameters
+    ----------
+    scores : array_like, shape (n_units, ...)
+        One leading row per unit; any shape after it.
+    reduce : callable, optional
+        ``(n_units, ...) -> (n_units,)``, a unit's score (default: the mean of its entries;
+        e.g. `group_balanced_mean` with the scenario families).
+    statistic : {"iqm", "mean", "median"}
+        The aggregate of the units' scores.
+    reps : int
+        Bootstrap replicates, >= 100.
+    confidence : float
+        Coverage of the interval, in (0, 1).
+    seed : int
+        Seed of the bootstrap's generator.
+
+    Returns
+    -------
+    point : float
+    low, high : float
+
+    Raises
+    ------
+    ValueError
+        As `stratified_bootstrap_ci`, or if ``reduce`` does not give one value per unit.
+    """
+    if statistic not in STATISTICS:
+        raise ValueError(f"statistic must be one of {sorted(STATISTICS)}, got {statistic!r}")
+    _check(reps, confidence)
+    v = _unit_values(scores, reduce)
+    f = STATISTICS[statistic]
+    point = float(f(v[None, :])[0])
+    idx = np.random.default_rng(seed).integers(0, len(v), size=(reps, len(v)))
+    lo, hi = _percentile(f(v[idx]), confidence)
+    return point, lo, hi
+
+
+def unit_difference_ci(x, y, reduce: Callable[[np.ndarray], np.ndarray] | None = None,
+                       statistic: str = "iqm", reps: int = REPS,
+                       confidence: float = CONFIDENCE,
+                       seed: int = 0) -> tuple[float, float, float]:
+    """Compute the aggregate of ``x`` minus that of ``y`` and its interval, units resampled whole.
+
+    The units of each are resampled independently of the other's (two entries tuned from
+    their own seeds).
+
+    Parameters
+    ----------
+    x, y : array_like, shape (n_units, ...)
+        The two entries' scores (`unit_bootstrap_ci`); their unit counts may differ.
+    reduce, statistic, reps, confidence, seed
+        As `unit_bootstrap_ci`.
+
+    Returns
+    -------
+    point : float
+        ``statistic(x) - statistic(y)`` (negative: ``x`` lower, better for a cost).
+    low, high : float
+        The percentile interval's ends.
+
+    Raises
+    ------
+    ValueError
+        As `unit_bootstrap_ci`.
+    """
+    if statistic not in STATISTICS:
+        raise ValueError(f"statistic must be one of {sorted(STATISTICS)}, got {statistic!r}")
+    _check(reps, confidence)
+    a, b = _unit_values(x, reduce), _unit_values(y, reduce)
+    f = STATISTICS[statistic]
+    rng = np.random.default_rng(seed)
+    ia = rng.integers(0, len(a), size=(reps, len(a)))
+    ib = rng.integers(0, len(b), size=(reps, len(b)))
+    point = float(f(a[None, :])[0] - f(b[None, :])[0])
+    lo, hi = _percentile(f(a[ia]) - f(b[ib]), confidence)
     return point, lo, hi

@@ -9,6 +9,9 @@
   tuned and compared at digital control periods under sensor and actuator conditions;
 - `fohflc.studies.design_compare` (``fohflc study design-compare``): a robust deployment
   run against the nominal-tuned one, on the scenarios outside the robust design set;
+- `fohflc.studies.fair` (``fohflc study fair``): at each period and torque activity, every
+  kind tuned for COF and activity in design spaces without arbitrary faces and judged with
+  seed-unit statistics;
 - `fohflc.studies.fidelity` (``fohflc study fidelity``): further readings of the paper
   against its link-2 figures;
 - `fohflc.studies.pareto` (``fohflc study pareto``): the COF-versus-effort front of a
@@ -39,6 +42,7 @@ def studies() -> dict:
         assumptions,
         deployment,
         design_compare,
+        fair,
         fidelity,
         pareto,
         robustness,
@@ -47,7 +51,8 @@ def studies() -> dict:
     )
 
     return {"assumptions": assumptions, "step-growth": step_growth, "deployment": deployment,
-            "design-compare": design_compare, "fidelity": fidelity, "pareto": pareto,
+            "design-compare": design_compare, "fair": fair, "fidelity": fidelity,
+            "pareto": pareto,
             "robustness": robustness, "tuner-suite": tuner_suite, "reproduce": reproduce}
 
 
