@@ -208,12 +208,17 @@ def plot_error_series(series: dict, path: str | Path, title: str = "",
     n = max(len(series), 1)
     fig, ax = _figure(n, 2, (11, 2.6 * n))
     for i, (row, per) in enumerate(series.items()):
+        floors = []
         for k, (t, e) in per.items():
-            e = np.asarray(e, dtype=float)
+            e = np.abs(np.asarray(e, dtype=float))
             for j in range(2):
-                ax[i, j].semilogy(t, np.abs(e[:, j]) + 1e-14, color=colors[k], lw=1,
+                ax[i, j].semilogy(t, e[:, j] + 1e-14, color=colors[k], lw=1,
                                   label=labels.get(k, k))
+                if np.any(e[:, j] > 0):
+                    floors.append(np.percentile(e[:, j][e[:, j] > 0], 1))
         for j in range(2):
+            if floors:  # the error starts at 0: keep the t = 0 sample from stretching the axis
+                ax[i, j].set_ylim(bottom=max(min(floors) / 3.0, 1e-14))
             ax[i, j].set_title(f"{row}: |e{j + 1}|, link {j + 1}")
             ax[i, j].set_xlabel("t [s]")
             ax[i, j].set_ylabel(f"|e{j + 1}| [rad]")

@@ -293,7 +293,7 @@ def select(front_f: np.ndarray, budget: float) -> int | None:
     """The index (into the front) of its lowest-COF design with activity <= ``budget``
     [N m/s], or None if no design of the front meets it."""
     ok = np.flatnonzero(front_f[:, 1] <= budget)
-    return None if not ok.size else int(ok[np.argmin(front_f[ok, 0], kind="stable")])
+    return None if not ok.size else int(ok[np.argmin(front_f[ok, 0])])
 
 
 def judge(kind: str, X: np.ndarray, period: float | None, pipeline: str, seed: int, cfg: dict,
@@ -563,12 +563,15 @@ def face_counts(cells: dict) -> dict:
                 if d is None:
                     continue
                 e = out.setdefault(period_label(p), {}).setdefault(kind, {}).setdefault(
-                    b, {"designs": 0, "near_face": 0, "physical": 0, "arbitrary": []})
+                    b, {"designs": 0, "near_face": 0, "physical": 0, "arbitrary": [],
+                        "physical_faces": []})
                 e["designs"] += 1
                 e["near_face"] += len(d["faces"])
                 e["physical"] += sum(fc["physical"] is not None for fc in d["faces"])
                 e["arbitrary"] += [f"{fc['name']} ({fc['face']})" for fc in d["faces"]
                                    if fc["physical"] is None]
+                e["physical_faces"] += [f"{fc['name']} ({fc['face']})" for fc in d["faces"]
+                                        if fc["physical"] is not None]
     return out
 
 
@@ -684,11 +687,15 @@ def report_markdown(summary: dict, faces: dict, screening: dict, cfg: dict, ff: 
     frows = []
     for per, ks in faces.items():
         for k, bs in ks.items():
-            for b, c in bs.items():
+            for b in budgets:
+                if b not in bs:
+                    continue
+                c = bs[b]
                 frows.append([per, lab(k), b, str(c["designs"]), str(c["near_face"]),
-                              str(c["physical"]), ", ".join(c["arbitrary"]) or "-"])
+                              f"{c['physical']}: " + (", ".join(c["physical_faces"]) or "-"),
+                              ", ".join(c["arbitrary"]) or "-"])
     lines += [markdown_table(["period [s]", "kind", "budget", "designs", "near a face",
-                              "of them physical", "arbitrary faces"], frows), ""]
+                              "on a physical face", "on an arbitrary face"], frows), ""]
     if screening:
         lines += ["## Pipeline screening (median tuning COF at the middle budget)", ""]
         srows = [[per, lab(k), p, number(v)] for (k, per), d in screening.items()
@@ -898,6 +905,7 @@ def _screen(cfg: dict, out: Path, bar) -> tuple[dict, dict]:
 def _run(args: argparse.Namespace, cfg: dict, models: dict[str, list[str]], out: Path) -> int:
     from tqdm.auto import tqdm
 
+    from fohflc._labels import LABELS
     from fohflc_gym.plots import controller_colors, plot_error_series, plot_fronts
     from fohflc_gym.provenance import display_path, provenance, write_json
 
@@ -944,10 +952,11 @@ def _run(args: argparse.Namespace, cfg: dict, models: dict[str, list[str]], out:
             for n, recs in learned.items()}
     colors = controller_colors([*cfg["kinds"], *learned])
     plot_fronts(curves, out / "fronts.png", budgets=cfg["activity_budgets"], points=points,
-                colors=colors)
+                colors=colors, labels=LABELS)
     mid = list(cfg["activity_budgets"])[1]
     plot_error_series(error_series(summary, cells, models, cfg, mid), out / "errors.png",
-                      title=f"nominal scenario, winner at the `{mid}` budget and FOHFLC")
+                      title=f"nominal scenario, winner at the `{mid}` budget and FOHFLC",
+                      labels=LABELS)
     (out / "report.md").write_text(report_markdown(summary, faces, screening, cfg, ff))
     (out / "cells.csv").write_text(cells_csv(cells))
     wall = time.perf_counter() - t0
