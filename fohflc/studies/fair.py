@@ -725,10 +725,10 @@ def cells_csv(cells: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def error_series(summary: dict, cells: dict, learned_models: dict, cfg: dict,
+def error_series(summary: dict, cells: dict, learned: dict, learned_models: dict, cfg: dict,
                  budget: str) -> dict:
     """Per period, label -> (t, e) on the nominal scenario (first draw) of the overall winner
-    at ``budget`` and of FOHFLC, each from its median-scoring seed."""
+    at ``budget`` and of FOHFLC (where tuned), each from its median-scoring seed."""
     from fohflc_gym.evaluate import evaluate, evaluate_batch
 
     groups = list(families(cfg["scenarios"]).values())
@@ -760,7 +760,7 @@ def error_series(summary: dict, cells: dict, learned_models: dict, cfg: dict,
                                    return_series=True, **kw)
                 if r.e is not None and r.t is not None:
                     series[k] = (r.t, r.e[0])
-            elif period == LEARNED_DT:
+            elif period == LEARNED_DT and k in learned:
                 from agents.rl.policies import load_learned
 
                 model = (learned_models.get(k) or [None])[0]
@@ -954,7 +954,7 @@ def _run(args: argparse.Namespace, cfg: dict, models: dict[str, list[str]], out:
     plot_fronts(curves, out / "fronts.png", budgets=cfg["activity_budgets"], points=points,
                 colors=colors, labels=LABELS)
     mid = list(cfg["activity_budgets"])[1]
-    plot_error_series(error_series(summary, cells, models, cfg, mid), out / "errors.png",
+    plot_error_series(error_series(summary, cells, learned, models, cfg, mid), out / "errors.png",
                       title=f"nominal scenario, winner at the `{mid}` budget and FOHFLC",
                       labels=LABELS)
     (out / "report.md").write_text(report_markdown(summary, faces, screening, cfg, ff))

@@ -271,10 +271,10 @@ PDG_BOUNDS = {"Kp": (1e-4, 300.0), "Kd": (1e-4, 300.0)}
 
 # The fair study's search boxes (fohflc_gym.control.base.DesignSpace). CTC's gains place the
 # error dynamics' poles, so its faces are bandwidths: a triple pole at w has Kd = 3 w,
-# Kp = 3 w^2, Ki = w^3; from w = 0.01 rad/s (a 100 s time constant, 25x the run: the term is
+# Kp = 3 w^2, Ki = w^3; from w = 3e-3 rad/s (a 333 s time constant, 80x the run: the term is
 # off) to the Nyquist limit of the 1e-4 s RK4 step, pi / 1e-4 s (a faster pole the
 # simulation cannot represent, nor any drive sampled at or below 10 kHz).
-W_OFF, W_NYQUIST = 1e-2, np.pi / RELAY_STEP
+W_OFF, W_NYQUIST = 3e-3, np.pi / RELAY_STEP
 _CTC_OFF = f"term off (pole below {W_OFF:g} rad/s)"
 _CTC_TOP = f"Nyquist: a triple pole at pi / {RELAY_STEP:g} s"
 _CTC_ROW = {"Kp": (3 * W_OFF ** 2, 3 * W_NYQUIST ** 2, True, _CTC_OFF, _CTC_TOP),

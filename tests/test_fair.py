@@ -1,0 +1,279 @@
+"""The fair study's parts: the seed-unit bootstrap, the family split, the face function, the
+activity measure, the multi-objective tuner, the design spaces, and a tiny run end to end."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+import numpy as np
+import pytest
+
+from fohflc_gym import stats
+
+# -- the bootstrap resamples tuning seeds whole ---------------------------------------------------
+
+
+def _seed_effect_scores(n_seeds=6, n_scen=16, n_draws=5, seed=0):
+    """COF-like scores where one seed's gains are good or bad on every scenario and draw at
+    once (a strong seed effect) and scenarios and draws add little."""
+    rng = np.random.default_rng(seed)
+    effect = rng.normal(0.0, 1.0, size=n_seeds)
+    return 10.0 + effect[:, None, None] + 0.05 * rng.normal(size=(n_seeds, n_scen, n_draws))
+
+
+def _unit_form(a):
+    return stats.unit_bootstrap_ci(a, None, "mean", reps=4000)
+
+
+def _per_scenario_form(a):
+    # the deployment study's form: seeds resampled independently within each scenario
+    return stats.stratified_bootstrap_ci(a.mean(axis=2), "mean", reps=4000)
+
+
+@pytest.mark.parametrize("form", [
+    _unit_form,
+    pytest.param(_per_scenario_form, marks=pytest.mark.xfail(
+        strict=True, reason="resampling seeds per scenario averages a seed's shared luck "
+                            "away: the interval is far too narrow")),
+])
+def test_bootstrap_interval_is_as_wide_as_the_seed_spread(form):
+    """The interval of the mean over seeds must be about as wide as the seeds' own spread
+    makes it (normal theory: +-1.96 sd / sqrt(n)); the per-scenario form gives a fraction."""
+    widths, expected = [], []
+    for s in range(5):
+        a = _seed_effect_scores(seed=s)
+        per_seed = a.reshape(len(a), -1).mean(axis=1)
+        _, lo, hi = form(a)
+        widths.append(hi - lo)
+        expected.append(2 * 1.96 * per_seed.std(ddof=0) / math.sqrt(len(per_seed)))
+    assert np.median(np.array(widths) / np.array(expected)) > 0.7
+
+
+def test_unit_bootstrap_keeps_a_seed_together():
+    """Every replicate is a mean of whole seeds: with two seeds of constant scores 1 and 3 the
+    replicates can only be 1, 2 or 3."""
+    a = np.stack([np.ones((4, 3)), 3 * np.ones((4, 3))])
+    point, lo, hi = stats.unit_bootstrap_ci(a, None, "mean", reps=500)
+    assert point == 2.0 and lo == 1.0 and hi == 3.0
+
+
+def test_unit_difference_ci_sign():
+    a = _seed_effect_scores(seed=1) - 5.0
+    b = _seed_effect_scores(seed=2)
+    d, lo, hi = stats.unit_difference_ci(a, b, None, "mean", reps=2000)
+    assert d < 0 and hi < 0
+
+
+def test_unit_bootstrap_refuses_bad_reduce():
+    with pytest.raises(ValueError, match="one value per unit"):
+        stats.unit_bootstrap_ci(np.ones((3, 2)), lambda a: a, reps=100)
+
+
+# -- the scenario families -------------------------------------------------------------------------
+
+
+def test_family_split_of_the_16():
+    from fohflc.studies.fair import families
+    from fohflc_gym.scenarios import SCENARIOS
+
+    names = list(SCENARIOS)
+    fam = families(names)
+    assert [names[i] for i in fam["disturbances"]] == ["dist-link1", "dist-link2", "dist-both"]
+    assert len(fam["parameter variations"]) == 13 and "nominal" in \
+        [names[i] for i in fam["parameter variations"]]
+
+
+def test_families_weigh_the_same():
+    """13 undisturbed scenarios at 1 and 3 disturbed ones at 10: the balanced score is the
+    mean of the two families' means, 5.5, not the scenario mean 2.69."""
+    a = np.concatenate([np.ones((2, 13, 5)), 10 * np.ones((2, 3, 5))], axis=1)
+    groups = [list(range(13)), [13, 14, 15]]
+    assert np.allclose(stats.group_balanced_mean(a, groups), 5.5)
+    assert not np.allclose(a.reshape(2, -1).mean(axis=1), 5.5)
+    with pytest.raises(ValueError, match="each group"):
+        stats.group_balanced_mean(a, [[], [0]])
+
+
+# -- near a face, in the tuner's coordinates ------------------------------------------------------
+
+
+def test_near_faces_in_log_coordinates():
+    from tuners.space import Space, near_faces
+
+    box = Space([[1e-4, 1e6], [1e-4, 1e6], [0.0, 1.0], [0.0, 1.0]],
+                ["log", "log", "linear", "linear"])
+    # 8e5: 0.9903 of the log range (near); 5e5: 0.970 (not near, though 50 % of 1e6 linearly
+    # it is not a face either); 1.2e-4 lower; 0.995 upper on a linear scale
+    found = near_faces(box, [8e5, 1.2e-4, 0.5, 0.995], ["a", "b", "c", "d"])
+    assert [(f["name"], f["face"]) for f in found] == [("a", "upper"), ("b", "lower"),
+                                                      ("d", "upper")]
+    assert near_faces(box, [5e5, 1e-2, 0.5, 0.5]) == []
+    with pytest.raises(ValueError, match="tol"):
+        near_faces(box, [1, 1, 0.5, 0.5], tol=0.6)
+
+
+def test_every_studied_kind_declares_its_design_space():
+    from fohflc.studies.toolkit import CONTROLLERS
+    from fohflc_gym.control import get_kind
+
+    for k in CONTROLLERS:
+        spec = get_kind(k)
+        sp = spec.design_space
+        assert sp is not None and sp.bounds.shape == spec.layout.bounds.shape
+        # wider than the layout's box (the reproduction's), never narrower
+        assert np.all(sp.bounds[:, 0] <= spec.layout.bounds[:, 0])
+        assert np.all(sp.bounds[:, 1] >= spec.layout.bounds[:, 1])
+        assert all(lo is not None for lo, _ in sp.faces)  # every lower face is "term off"
+    # the committed box hit in every seed (PD+gravity's Kp at 300) is far inside the new one
+    assert get_kind("pd-gravity").design_space.bounds[0, 1] > 1e5
+
+
+# -- activity -----------------------------------------------------------------------------------
+
+
+def test_activity_of_a_smooth_torque_does_not_grow_with_the_sample_rate():
+    """A sine of amplitude A and frequency f moves 4 A f per second, sampled every 1e-3 or
+    1e-4 s alike (the total variation counts from 0 at the start, as the engine's)."""
+    from fohflc.studies.fair import activity
+
+    A, f, T = 3.0, 2.0, 4.0
+    got = []
+    for dt in (1e-3, 1e-4):
+        t = np.arange(0.0, T + dt / 2, dt)
+        tau = np.stack([A * np.sin(2 * np.pi * f * t), 0.5 * A * np.sin(2 * np.pi * f * t)], 1)
+        tv = np.abs(np.diff(np.vstack([[0.0, 0.0], tau]), axis=0)).sum()
+        got.append(float(activity(tv, T)))
+    assert got[0] == pytest.approx(got[1], rel=1e-3)
+    assert got[1] == pytest.approx(4 * A * f * 1.5, rel=1e-3)
+    with pytest.raises(ValueError, match="duration"):
+        activity(1.0, 0.0)
+
+
+def test_feedforward_activity_is_rate_independent():
+    from fohflc.studies.fair import feedforward_activity
+
+    a, b = feedforward_activity(dt=1e-3), feedforward_activity(dt=1e-4)
+    assert a == pytest.approx(b, rel=0.01) and 1.0 < b < 3.0
+
+
+# -- the multi-objective tuner ------------------------------------------------------------------
+
+
+def _zdt1(X):
+    g = 1 + 9 * X[:, 1:].mean(axis=1)
+    f1 = X[:, 0]
+    return np.column_stack([f1, g * (1 - np.sqrt(f1 / g))])
+
+
+def test_nsga2_finds_the_front_of_a_toy_problem():
+    pytest.importorskip("pymoo")
+    from tuners.library.pymoo_nsga2 import PymooNSGA2
+
+    r = PymooNSGA2(pop_size=30).minimize(_zdt1, [[0, 1]] * 3, 1500, seed=3)
+    F = r.F[r.front]
+    assert r.nfev == 1500 and len(F) >= 10
+    assert np.median(F[:, 1] - (1 - np.sqrt(F[:, 0]))) < 0.05  # close to the true front
+    assert F[:, 0].min() < 0.05 and F[:, 0].max() > 0.8         # and spread along it
+    assert np.all(np.diff(F[:, 1]) >= 0)  # sorted by the last objective
+
+
+def test_nsga2_resumes_by_replay(tmp_path):
+    pytest.importorskip("pymoo")
+    from tuners.library.pymoo_nsga2 import PymooNSGA2
+
+    t = PymooNSGA2(pop_size=10)
+    first = t.minimize(_zdt1, [[0, 1]] * 3, 100, seed=1, checkpoint=tmp_path / "c")
+    calls = []
+
+    def counted(X):
+        calls.append(len(X))
+        return _zdt1(X)
+
+    more = t.minimize(counted, [[0, 1]] * 3, 150, seed=1, checkpoint=tmp_path / "c",
+                      resume=True)
+    whole = t.minimize(_zdt1, [[0, 1]] * 3, 150, seed=1)
+    assert sum(calls) == 50 and np.array_equal(more.X[:100], first.X)
+    assert np.array_equal(more.F, whole.F)
+    with pytest.raises(ValueError, match="resume"):
+        t.minimize(_zdt1, [[0, 1]] * 3, 100, seed=1, checkpoint=tmp_path / "c")
+    with pytest.raises(ValueError, match="another run"):
+        t.minimize(_zdt1, [[0, 1]] * 3, 100, seed=2, checkpoint=tmp_path / "c", resume=True)
+
+
+def test_non_dominated():
+    from tuners.library.pymoo_nsga2 import non_dominated
+
+    F = np.array([[1, 3], [2, 2], [2, 2], [3, 3], [3, 1]])
+    assert non_dominated(F).tolist() == [True, True, False, False, True]
+
+
+def test_multi_objective_tuner_is_registered_apart():
+    from tuners.library import LIBRARY, MULTI_OBJECTIVE
+
+    assert "pymoo-nsga2" in MULTI_OBJECTIVE and "pymoo-nsga2" not in LIBRARY
+
+
+# -- the study, tiny, end to end ------------------------------------------------------------------
+
+
+def _args(out, **kw):
+    from fohflc.studies.fair import ACTIVITY_BUDGETS
+
+    base = dict(budget=20, screen_budget=20, screen_seeds=1, seeds=2, pop_size=10,
+                profile="industrial", periods=[1e-2], scenarios=["nominal", "dist-both"],
+                kinds=["pid", "pd-gravity"], noise_draws=2, activity_budgets=None,
+                pipelines=None, learned_models=None, duration=0.3, reps=100, no_rl=True,
+                out=str(out), resume=False, overwrite=False, quiet=True)
+    base.update(kw)
+    assert set(ACTIVITY_BUDGETS) == {"quiet", "moderate", "brisk"}
+    return argparse.Namespace(**base)
+
+
+def test_pipelines_are_checked_before_any_work(tmp_path):
+    from fohflc.studies import fair
+
+    out = tmp_path / "f"
+    with pytest.raises(ValueError, match="unknown fields"):
+        fair.run(_args(out, pipelines='{"plain": {}, "x": {"no_such_field": 1}}'))
+    with pytest.raises(ValueError, match="plain"):
+        fair.run(_args(out, pipelines='{"other": {}}'))
+    with pytest.raises(ValueError, match="activity-budgets"):
+        fair.run(_args(out, activity_budgets=[200.0, 20.0, 2000.0]))
+    assert not out.exists()
+    assert fair.parse_pipelines('{"plain": {}, "slow": {"torque_rate_limit": 5000.0}}')
+
+
+@pytest.mark.slow
+def test_tiny_study_end_to_end(tmp_path, capsys):
+    from fohflc.studies import fair
+
+    out = tmp_path / "fair"
+    assert fair.run(_args(out)) == 0
+    rec = json.loads((out / "study.json").read_text())
+    assert rec["study"] == "fair"
+    for name in fair.OUT_FILES:
+        assert (out / name).is_file(), name
+    summ = rec["summary"]["0.01"]["budgets"]
+    assert set(summ) == {"quiet", "moderate", "brisk"}
+    for v in summ.values():
+        assert {"parameter variations", "disturbances", "overall"} <= set(v)
+    cell = rec["cells"]["pid-0.01"][0]
+    design = next(d for d in cell["designs"].values() if d is not None)
+    assert len(design["rows"]) == 2 and len(design["rows"][0]) == 2  # scenarios x draws
+    assert len(design["conditioning"]["spread_per_draw"]) == 2
+    assert "faces" in design
+    # --resume reuses every cell (no tune runs again: the checkpoints are not touched)
+    stamp = {p: p.stat().st_mtime_ns for p in (out / "tuning").rglob("front.npz")}
+    assert fair.run(_args(out, resume=True)) == 0
+    assert stamp == {p: p.stat().st_mtime_ns for p in (out / "tuning").rglob("front.npz")}
+    # another study's folder is refused, whatever the flags
+    other = tmp_path / "dep"
+    other.mkdir()
+    (other / "study.json").write_text(json.dumps({"study": "deployment", "config": {}}))
+    with pytest.raises(ValueError, match="deployment study"):
+        fair.run(_args(other, resume=True))
+    # another configuration is refused on --resume, naming the field
+    with pytest.raises(ValueError, match="noise_draws"):
+        fair.run(_args(out, resume=True, noise_draws=3))
