@@ -522,7 +522,30 @@ def verdict(scores: dict[str, np.ndarray], notes: dict[str, dict], groups: dict[
     IQM over units with its seed-unit interval, the winner (lowest IQM among the candidates:
     entries within the activity budget) and whether it is sure (every difference to another
     candidate below 0 at 95 %, also with each unit's COFs moved against the winner by its
-    conditioning spread)."""
+    conditioning spread, and every candidate of two units or more: one unit, such as a
+    shipped learned model, has no interval over seeds).
+
+    Parameters
+    ----------
+    scores : dict
+        Entry -> COFs, shape (units, scenarios, draws).
+    notes : dict
+        Entry -> `entry_scores`'s notes (``activity``, ``conditioning_per_unit``,
+        ``learned``).
+    groups : dict
+        Family -> its scenario columns.
+    budget : float
+        The activity budget [N m/s] a learned entry's judged activity must meet.
+    reps : int
+        Bootstrap replicates.
+
+    Returns
+    -------
+    dict
+        ``candidates`` and, per family and ``overall``: ``iqm`` per entry, ``winner``,
+        ``difference`` and ``difference_conditioned`` (winner minus each other candidate),
+        ``single_unit`` and ``sure``.
+    """
     from fohflc_gym import stats
 
     cands = [k for k in scores
@@ -546,8 +569,11 @@ def verdict(scores: dict[str, np.ndarray], notes: dict[str, dict], groups: dict[
                 stressed[k] = stats.unit_difference_ci(scores[best] * (1 + up),
                                                        scores[k] * np.maximum(1 - dn, 0.0),
                                                        red, "iqm", reps)
+            # one unit (a shipped learned model) has no interval over seeds: never sure
+            few = [k for k in cands if len(scores[k]) < 2]
             res.update(winner=best, difference=diffs, difference_conditioned=stressed,
-                       sure=bool(all(v[2] < 0 for v in diffs.values())
+                       single_unit=few,
+                       sure=bool(not few and all(v[2] < 0 for v in diffs.values())
                                  and all(v[2] < 0 for v in stressed.values())))
         out[label] = res
     return out
@@ -671,7 +697,8 @@ def report_markdown(summary: dict, faces: dict, screening: dict, cfg: dict, ff: 
             for k in keys:
                 n = v["notes"][k]
                 has = k in v["overall"]["iqm"]
-                body.append([lab(k), str(n.get("pipeline")),
+                body.append([lab(k) + (" (1 unit)" if n["units"] < 2 else ""),
+                             str(n.get("pipeline")),
                              with_interval(v["overall"]["iqm"][k]) if has else "-",
                              *[with_interval(v[f]["iqm"][k]) if has else "-" for f in fams],
                              number(np.median(n["activity"])) if n.get("activity") else "-",
