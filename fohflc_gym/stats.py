@@ -252,6 +252,7 @@ def group_balanced_mean(scores, groups) -> np.ndarray:
     Returns
     -------
     ndarray, shape (n_units,)
+        Each unit's mean of its groups' means.
 
     Raises
     ------
@@ -315,7 +316,9 @@ def unit_bootstrap_ci(scores, reduce: Callable[[np.ndarray], np.ndarray] | None 
     Returns
     -------
     point : float
+        The aggregate of the units' scores.
     low, high : float
+        The percentile interval's ends.
 
     Raises
     ------
@@ -346,8 +349,16 @@ def unit_difference_ci(x, y, reduce: Callable[[np.ndarray], np.ndarray] | None =
     ----------
     x, y : array_like, shape (n_units, ...)
         The two entries' scores (`unit_bootstrap_ci`); their unit counts may differ.
-    reduce, statistic, reps, confidence, seed
-        As `unit_bootstrap_ci`.
+    reduce : callable, optional
+        A unit's score, as in `unit_bootstrap_ci`.
+    statistic : {"iqm", "mean", "median"}
+        The aggregate of the units' scores.
+    reps : int
+        Bootstrap replicates, >= 100.
+    confidence : float
+        Coverage of the interval, in (0, 1).
+    seed : int
+        Seed of the bootstrap's generator.
 
     Returns
     -------

@@ -475,10 +475,13 @@ def _cof(rows: list[list[dict]]) -> np.ndarray:
 
 
 def entry_scores(cells: dict, learned: dict, period: float | None, budget: str,
-                 chosen: dict) -> tuple[dict[str, np.ndarray], dict[str, dict]]:
+                 chosen: dict, value: float = math.inf
+                 ) -> tuple[dict[str, np.ndarray], dict[str, dict]]:
     """Entry -> COFs (units, scenarios, draws) at ``period`` and activity ``budget``, for the
-    entries every unit of which met the budget; and entry -> notes (seeds short of it, the
-    conditioning per unit, the judged nominal activity)."""
+    entries every unit of which met the budget; and entry -> notes (units short of it, the
+    conditioning per unit, the judged nominal activity). A tuned kind meets it in design (its
+    front's design within the budget); a learned entry, which has no front, when its judged
+    nominal activity is within ``value`` [N m/s]."""
     scores, notes = {}, {}
     for (kind, p), recs in cells.items():
         if p != period:
@@ -497,11 +500,12 @@ def entry_scores(cells: dict, learned: dict, period: float | None, budget: str,
     if period == LEARNED_DT:
         for name, recs in learned.items():
             acts = [float(np.mean([r["activity"] for r in rec["rows"][0]])) for rec in recs]
-            info = {"pipeline": "plain", "units": len(recs), "activity": acts,
-                    "conditioning_per_unit": [0.0] * len(recs),
-                    "short_of_budget": 0, "learned": True}
-            notes[name] = info
-            scores[name] = np.array([_cof(rec["rows"]) for rec in recs])
+            short = sum(a > value for a in acts)
+            notes[name] = {"pipeline": "plain", "units": len(recs), "activity": acts,
+                           "conditioning_per_unit": [0.0] * len(recs),
+                           "short_of_budget": short, "learned": True}
+            if not short:
+                scores[name] = np.array([_cof(rec["rows"]) for rec in recs])
     return scores, notes
 
 
@@ -535,7 +539,7 @@ def verdict(scores: dict[str, np.ndarray], notes: dict[str, dict], groups: dict[
     groups : dict
         Family -> its scenario columns.
     budget : float
-        The activity budget [N m/s] a learned entry's judged activity must meet.
+        The activity budget [N m/s] (recorded; `entry_scores` applied it).
     reps : int
         Bootstrap replicates.
 
@@ -548,12 +552,10 @@ def verdict(scores: dict[str, np.ndarray], notes: dict[str, dict], groups: dict[
     """
     from fohflc_gym import stats
 
-    cands = [k for k in scores
-             if all(a <= budget * (1 + 1e-9) for a in notes[k].get("activity", []))
-             or not notes[k].get("learned")]
+    cands = list(scores)  # entry_scores keeps only the entries within the budget
     reducers = {f: _family(idx) for f, idx in groups.items()}
     reducers["overall"] = _balanced(list(groups.values()))
-    out: dict[str, Any] = {"candidates": cands}
+    out: dict[str, Any] = {"candidates": cands, "budget": budget}
     for label, red in reducers.items():
         est = {k: stats.unit_bootstrap_ci(v, red, "iqm", reps) for k, v in scores.items()}
         res: dict[str, Any] = {"iqm": est}
@@ -636,7 +638,7 @@ def summarise(cells: dict, learned: dict, cfg: dict, chosen: dict) -> dict:
         lab = period_label(period)
         e: dict[str, Any] = {"budgets": {}}
         for b, val in cfg["activity_budgets"].items():
-            scores, notes = entry_scores(cells, learned, period, b, chosen)
+            scores, notes = entry_scores(cells, learned, period, b, chosen, val)
             e["budgets"][b] = {"notes": notes,
                                **verdict(scores, notes, groups, val, cfg["reps"])}
         e["pipelines"] = {k: chosen.get((k, period)) for k in cfg["kinds"]}
@@ -659,6 +661,7 @@ def report_markdown(summary: dict, faces: dict, screening: dict, cfg: dict, ff: 
 
     prof = PROFILES[cfg["profile"]]
     budgets = cfg["activity_budgets"]
+    fams = list(families(cfg["scenarios"]))
     lines = ["# A fair fight: tracking against torque activity, every kind designed alike", "",
              f"Profile `{cfg['profile']}` (slew limit {prof['torque_rate_limit']:g} N m/s, "
              f"delay {prof['delay_samples']} period), {DEFAULT_TORQUE_LIMIT:g} N m limit; "
@@ -677,9 +680,8 @@ def report_markdown(summary: dict, faces: dict, screening: dict, cfg: dict, ff: 
         for b, v in e["budgets"].items():
             o = v["overall"]
             w = o.get("winner")
-            fam = "; ".join(f"{f}: {lab(v[f]['winner'])}" for f in v
-                            if f not in ("overall", "candidates", "notes")
-                            and v[f].get("winner"))
+            fam = "; ".join(f"{f}: {lab(v[f]['winner'])}" for f in fams
+                            if v[f].get("winner"))
             rows.append([per, b, lab(w) if w else "-",
                          with_interval(o["iqm"][w]) if w else "-",
                          ("yes" if o.get("sure") else "no") if w else "-", fam or "-"])
@@ -690,7 +692,6 @@ def report_markdown(summary: dict, faces: dict, screening: dict, cfg: dict, ff: 
     for per, e in summary.items():
         for b, v in e["budgets"].items():
             keys = list(v["notes"])
-            fams = [f for f in v if f not in ("overall", "candidates", "notes")]
             head = ["entry", "pipeline", "overall", *fams, "judged activity [N m/s]",
                     "conditioning (max spread)", "short of budget"]
             body = []

@@ -1,4 +1,4 @@
-"""pymoo's NSGA-II through ask/tell: a multi-objective tuner of a batched vector objective.
+"""NSGA-II of pymoo through ask/tell: a multi-objective tuner of a batched vector objective.
 
 Unlike the scalar tuners (`tuners.Tuner`), this one minimises ``m >= 2`` objectives at once
 and returns the whole set of its evaluations with its non-dominated front (`FrontResult`):
@@ -49,6 +49,7 @@ def non_dominated(F) -> np.ndarray:
     Returns
     -------
     ndarray of bool, shape (n,)
+        True for the non-dominated rows.
     """
     F = np.asarray(F, dtype=np.float64)
     if F.ndim != 2:
@@ -72,7 +73,7 @@ def non_dominated(F) -> np.ndarray:
 class FrontResult:
     """Everything a multi-objective run evaluated, and its non-dominated front.
 
-    Parameters
+    Attributes
     ----------
     X : ndarray, shape (n, d)
         Every evaluated box point, in the order evaluated.
@@ -96,7 +97,14 @@ class FrontResult:
     settings: dict
 
     def to_dict(self) -> dict:
-        """Describe the result as JSON data (``front``: its points and values)."""
+        """Describe the result as JSON data.
+
+        Returns
+        -------
+        dict
+            ``front_x``, ``front_f`` (the front's points and values), ``nfev``, ``wall_s``
+            and ``settings``.
+        """
         return {"front_x": self.X[self.front].tolist(), "front_f": self.F[self.front].tolist(),
                 "nfev": self.nfev, "wall_s": round(self.wall_time, 3),
                 "settings": self.settings}
@@ -117,7 +125,13 @@ class PymooNSGA2:
         self.pop_size = _checks.integer("pop_size", pop_size, 4)
 
     def settings(self) -> dict:
-        """Return the tuner's settings, as recorded."""
+        """Return the tuner's settings, as recorded.
+
+        Returns
+        -------
+        dict
+            ``tuner`` (its name) and ``pop_size``.
+        """
         return {"tuner": self.name, "pop_size": self.pop_size}
 
     def minimize(self, f: Callable[[np.ndarray], np.ndarray], bounds, budget: int,
@@ -152,6 +166,7 @@ class PymooNSGA2:
         Returns
         -------
         FrontResult
+            Every evaluation and the indices of its non-dominated front.
 
         Raises
         ------
