@@ -105,7 +105,7 @@ def test_version_and_one_registry_of_subcommands(capsys):
     assert list(sub.choices) == ["simulate", "reproduce", "tune", "compare-tuners", "train-rl",
                                  "evaluate", "study", "export"]
     assert list(sub.choices["study"]._actions[-1].choices) == [
-        "assumptions", "step-growth", "deployment", "design-compare", "fidelity", "pareto",
+        "assumptions", "step-growth", "deployment", "design-compare", "fair", "fidelity", "pareto",
         "robustness", "tuner-suite", "reproduce"]
 
 
