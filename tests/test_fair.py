@@ -277,3 +277,36 @@ def test_tiny_study_end_to_end(tmp_path, capsys):
     # another configuration is refused on --resume, naming the field
     with pytest.raises(ValueError, match="noise_draws"):
         fair.run(_args(out, resume=True, noise_draws=3))
+
+
+def test_a_pipeline_changes_the_measurement_path():
+    from fohflc.studies import fair
+
+    cfg = {"profile": "industrial", "pipelines": fair.parse_pipelines(
+        '{"plain": {}, "slow": {"torque_rate_limit": 5000.0, "n": 3}}')}
+    plain, _ = fair.conditions(cfg, "plain", 1e-3, 7)
+    slow, opt = fair.conditions(cfg, "slow", 1e-3, 7)
+    assert plain.torque_rate_limit == 1e4 and slow.torque_rate_limit == 5000.0
+    assert slow.noise_seed == 7 and slow.delay == plain.delay and opt.n == 3
+    assert fair.conditions(cfg, "slow", None, 7)[0] is None  # continuous: ideal sensing
+
+
+@pytest.mark.slow
+def test_tiny_study_screens_its_pipelines(tmp_path):
+    """With two pipelines each kind is screened per pipeline (tuning values only) and runs at
+    the full budget in the one the screening chose."""
+    from fohflc.studies import fair
+
+    out = tmp_path / "fair"
+    pipes = '{"plain": {}, "slow": {"torque_rate_limit": 2000.0}}'
+    assert fair.run(_args(out, kinds=["pd-gravity"], seeds=1, pipelines=pipes,
+                          scenarios=["nominal"])) == 0
+    rec = json.loads((out / "study.json").read_text())
+    assert set(rec["screening"]["pd-gravity-0.01"]) == {"plain", "slow"}
+    chosen = rec["pipelines_chosen"]["pd-gravity-0.01"]
+    med = rec["screening"]["pd-gravity-0.01"]
+    assert chosen == min(med, key=lambda k: float(med[k]))  # "inf" in JSON: none met it
+    assert rec["cells"]["pd-gravity-0.01"][0]["config"]["pipeline"] == chosen
+    assert rec["pipelines_chosen"]["pd-gravity-continuous"] == "plain"
+    screens = sorted(p.name for p in (out / "cells").glob("*-screen.json"))
+    assert len(screens) == 2

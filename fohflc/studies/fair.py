@@ -343,7 +343,7 @@ def design_conditioning(kind: str, x: np.ndarray, period: float | None, pipeline
 
 
 def run_cell(kind: str, period: float | None, pipeline: str, seed: int, budget: int,
-             cfg: dict, out: Path, progress=None) -> dict:
+             cfg: dict, out: Path, progress=None, judged: bool = True) -> dict:
     """Tune (NSGA-II, checkpointed), select a design per activity budget, judge and record one
     cell; a saved cell is reused after its first judged evaluation is recomputed bit for bit.
 
@@ -358,6 +358,8 @@ def run_cell(kind: str, period: float | None, pipeline: str, seed: int, budget: 
         The study's folder.
     progress : callable, optional
         ``progress(n_evaluations)`` during the tune.
+    judged : bool
+        Judge and condition the designs (False: a screening cell, its tuning values only).
 
     Returns
     -------
@@ -374,16 +376,18 @@ def run_cell(kind: str, period: float | None, pipeline: str, seed: int, budget: 
     from tuners.library.pymoo_nsga2 import PymooNSGA2
     from tuners.space import Space, near_faces
 
-    key = cell_key(kind, period, pipeline, seed, budget)
+    key = cell_key(kind, period, pipeline, seed, budget) + ("" if judged else "-screen")
     path = out / "cells" / f"{key}.json"
     config = _cell_config(kind, period, pipeline, seed, budget, cfg)
+    if not judged:
+        config["screening"] = True
     if path.exists():
         rec = json.loads(path.read_text())
         if rec.get("config") != json_safe(config):
             raise ValueError(f"{path} is from another configuration of the study; pass "
                              "--overwrite to start afresh")
         first = next((d for d in rec["designs"].values() if d is not None), None)
-        if first is not None:
+        if first is not None and judged:
             again = judge(kind, np.array([first["x"]]), period, pipeline, seed, cfg,
                           [cfg["scenarios"][0]])[0][0][0]
             if again["cof"] != first["rows"][0][0]["cof"]:
@@ -402,7 +406,7 @@ def run_cell(kind: str, period: float | None, pipeline: str, seed: int, budget: 
     picks = {name: select(ff, b) for name, b in cfg["activity_budgets"].items()}
     chosen = sorted({i for i in picks.values() if i is not None})
     rows = judge(kind, fx[chosen], period, pipeline, seed, cfg, cfg["scenarios"]) \
-        if chosen else []
+        if chosen and judged else []
     box = Space(space.bounds, space.scale)
     designs: dict[str, Any] = {}
     for name, i in picks.items():
@@ -415,9 +419,9 @@ def run_cell(kind: str, period: float | None, pipeline: str, seed: int, budget: 
         designs[name] = {"front_index": i, "x": fx[i].tolist(),
                          "params": dict(zip(spec.layout.names, fx[i].tolist(), strict=True)),
                          "tuning": {"cof": float(ff[i, 0]), "activity": float(ff[i, 1])},
-                         "faces": faces, "rows": rows[chosen.index(i)],
+                         "faces": faces, "rows": rows[chosen.index(i)] if judged else None,
                          "conditioning": design_conditioning(kind, fx[i], period, pipeline,
-                                                             seed, cfg)}
+                                                             seed, cfg) if judged else None}
     rec = {"config": config,
            "tune": {"nfev": res.nfev, "wall_s": res.wall_time, "front_size": len(res.front)},
            "front": {"x": fx.tolist(), "cof": ff[:, 0].tolist(), "activity": ff[:, 1].tolist()},
@@ -920,7 +924,8 @@ def _screen(cfg: dict, out: Path, bar) -> tuple[dict, dict]:
             for name in names:
                 cofs = []
                 for s in cfg["seeds"][:cfg["screen_seeds"]]:
-                    rec = run_cell(k, p, name, s, cfg["screen_budget"], cfg, out)
+                    rec = run_cell(k, p, name, s, cfg["screen_budget"], cfg, out,
+                                   judged=False)
                     bar.update(cfg["screen_budget"])
                     d = rec["designs"][mid]
                     cofs.append(math.inf if d is None else d["tuning"]["cof"])
