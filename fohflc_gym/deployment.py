@@ -25,6 +25,29 @@ At each control sample ``j`` (time ``j * control_dt``), in this order:
    by at most ``R * control_dt`` per sample from the previous one (starting at 0), a discrete
    slew limit of the zero-order hold.
 
+Two options of the measurement path change what the controller is given (both off by default,
+so a `Deployment` without them is what it always was):
+
+- **Velocity from the encoder** (``velocity="encoder-filter"``, between steps 2 and 3): the rate
+  sensor is not read (its noise draws are still made, and dropped); the rates are a first-order
+  low-pass of the backward difference of the measured angles, ``v_j = a v_(j-1) + (1 - a)
+  (theta_m,j - theta_m,(j-1)) / control_dt`` with ``a = exp(-velocity_cutoff * control_dt)``
+  (``velocity_cutoff`` [rad/s], ``inf``: the plain difference), ``v_0 = 0`` (the arm starts
+  at rest). Exact for a ramp after its transient (the difference of a ramp is its slope).
+- **Delay-compensating predictor** (``predictor="model"``, after step 3): the delayed
+  measurement of sample ``j - n`` (``n = min(j, d)``) is advanced to sample ``j`` on the
+  designer's model (`fohflc_gym.control.model_based.DesignerModel`'s default: Table 1 with
+  g22 = 0, a constant payload of 0.354365 kg, no disturbance: the designer knows neither the
+  payload nor the disturbance) under the torques the actuator applied over those ``n``
+  periods (after the clip and the slew limit, which the controller computes itself), by RK4
+  of eq. 1 at the engine's own step ``sim_dt``, the operations of the plant's integration in
+  their order: when the plant is the model and nothing is noisy or quantised, the prediction
+  is the true state bit for bit. The errors are then recomputed from the prediction.
+
+Both run where the conditions run (`fohflc_gym.engine.measure`), so every kind sees them: the
+compiled kinds in the evaluator and the envs, and a learned or NMPC policy through the env's
+observation.
+
 Noise comes from a seeded generator: the env's (``reset(seed=s)``), or
 ``np.random.default_rng(noise_seed)`` in the evaluator, which draws the same numbers in the same
 order, so an env episode reset with seed ``s`` and an evaluation with ``noise_seed=s`` agree
@@ -57,11 +80,28 @@ import numpy as np
 
 from fohflc_gym import validation as check
 
-__all__ = ["Deployment", "IDEAL", "DEP_SIZE", "PROFILES", "encoder_resolution"]
+__all__ = ["Deployment", "IDEAL", "DEP_SIZE", "PROFILES", "PREDICTORS", "VELOCITY_SOURCES",
+           "encoder_resolution"]
 
 # Layout of the engine's float64 deployment array (fohflc_gym.engine reads these offsets).
 DEP_RATE_STEP, DEP_RESOLUTION, DEP_SD_ANGLE, DEP_SD_RATE, DEP_DELAY, DEP_ACTIVE = range(6)
-DEP_SIZE = 6
+# The measurement-path options, after the conditions (all 0 when off: a backend that reads
+# only the first six entries must check DEP_PREDICT and DEP_VELOCITY are 0): the predictor
+# (1: on), the encoder velocity (1: on), its filter pole a = exp(-cutoff control_dt), the
+# control period [s], the predictor's RK4 step [s] (sim_dt) and steps per period, then the
+# designer's model (plant, payload table: `DesignerModel.as_array`).
+DEP_PREDICT, DEP_VELOCITY, DEP_VEL_POLE, DEP_CONTROL_DT, DEP_PRED_H, DEP_PRED_NSUB = range(6, 12)
+DEP_MODEL = 12
+DEP_MODEL_LEN = 31   # N_PLANT_PARAMS (13) + a payload table of at most 8 breakpoints (18)
+DEP_SIZE = DEP_MODEL + DEP_MODEL_LEN
+
+#: ``predictor``: none, or the designer's model advanced over the delay.
+PREDICTORS = ("none", "model")
+#: ``velocity``: the rate sensor, or a low-passed difference of the encoder angle.
+VELOCITY_SOURCES = ("sensor", "encoder-filter")
+#: The default cutoff of the encoder velocity filter [rad/s]: 500 rad/s (80 Hz), ten times
+#: the arm's closed-loop bandwidths (tens of rad/s) and below the Nyquist rate of 1e-3 s.
+DEFAULT_VELOCITY_CUTOFF = 500.0
 
 #: Named sensor and actuator conditions; ``delay_samples`` is in control periods (a digital
 #: controller's computation delay is one period, whatever the period). The deployment study
@@ -127,6 +167,14 @@ class Deployment:
         the control period [s] a profile's delay was counted in (``None``: no profile, or a
         profile without a delay); a run at another period is refused (`check_period`),
         since the profile's delay of whole periods would then mean another number of them
+    predictor
+        ``"none"`` or ``"model"``: the delayed measurement advanced by the delay on the
+        designer's model (module docstring)
+    velocity
+        ``"sensor"`` (the rate sensor) or ``"encoder-filter"`` (the rates from the encoder,
+        low-passed backward difference; module docstring)
+    velocity_cutoff
+        cutoff of that filter [rad/s], > 0; ``inf`` for the plain difference
     """
 
     torque_rate_limit: float = math.inf
@@ -136,6 +184,9 @@ class Deployment:
     noise_seed: int = 0
     profile: str | None = field(default=None, compare=False)
     profile_control_dt: float | None = field(default=None, compare=False)
+    predictor: str = "none"
+    velocity: str = "sensor"
+    velocity_cutoff: float = DEFAULT_VELOCITY_CUTOFF
 
     def __post_init__(self) -> None:
         # Validated on construction, so a Deployment that exists is a valid one.
@@ -164,6 +215,14 @@ class Deployment:
         if self.profile_control_dt is not None:
             object.__setattr__(self, "profile_control_dt", check.real(
                 "profile_control_dt", self.profile_control_dt, low=0.0, unit="s"))
+        if not isinstance(self.predictor, str) or self.predictor not in PREDICTORS:
+            raise ValueError(f"predictor must be one of {list(PREDICTORS)}, got "
+                             f"{self.predictor!r}")
+        if not isinstance(self.velocity, str) or self.velocity not in VELOCITY_SOURCES:
+            raise ValueError(f"velocity must be one of {list(VELOCITY_SOURCES)}, got "
+                             f"{self.velocity!r}")
+        object.__setattr__(self, "velocity_cutoff", check.real(
+            "velocity_cutoff", self.velocity_cutoff, low=0.0, allow_inf=True, unit="rad/s"))
 
     @classmethod
     def coerce(cls, value) -> Deployment:
@@ -260,16 +319,26 @@ class Deployment:
 
     def env_kwargs(self) -> dict:
         """The conditions as keyword arguments of ``TwoLinkArm-v0`` (the env draws its noise
-        from the generator of ``reset(seed=...)``, so ``noise_seed`` is not among them)."""
-        return {"torque_rate_limit": self.torque_rate_limit,
-                "encoder_resolution": self.encoder_resolution,
-                "sensor_noise": self.sensor_noise, "delay": self.delay}
+        from the generator of ``reset(seed=...)``, so ``noise_seed`` is not among them); the
+        measurement-path options only when not their defaults."""
+        kw = {"torque_rate_limit": self.torque_rate_limit,
+              "encoder_resolution": self.encoder_resolution,
+              "sensor_noise": self.sensor_noise, "delay": self.delay}
+        kw.update(self.pipeline_dict())
+        return kw
+
+    def pipeline_dict(self) -> dict:
+        """The measurement-path options that differ from their defaults (``{}``: none)."""
+        return {k: getattr(self, k) for k, v in PIPELINE_DEFAULTS.items()
+                if getattr(self, k) != v}
 
     @property
     def ideal(self) -> bool:
-        """No slew limit, encoder, noise or delay: the conditions of the paper."""
+        """No slew limit, encoder, noise or delay, nor a measurement-path option: the
+        conditions of the paper."""
         return (math.isinf(self.torque_rate_limit) and self.encoder_resolution == 0.0
-                and self.sensor_noise == (0.0, 0.0) and self.delay == 0.0)
+                and self.sensor_noise == (0.0, 0.0) and self.delay == 0.0
+                and self.predictor == "none" and self.velocity == "sensor")
 
     @property
     def noisy(self) -> bool:
@@ -284,15 +353,38 @@ class Deployment:
         check.memory_samples("delay", self.delay, control_dt)
         return check.multiple_of("delay", self.delay, control_dt, "control_dt")
 
-    def as_array(self, control_dt: float) -> np.ndarray:
+    def as_array(self, control_dt: float, sim_dt: float | None = None) -> np.ndarray:
         """The engine's float64 array (layout ``DEP_*``) for a controller sampled at
-        ``control_dt`` [s]."""
+        ``control_dt`` [s] on a plant integrated at ``sim_dt`` [s] (the predictor's step;
+        needed with ``predictor="model"``, a whole fraction of ``control_dt``).
+
+        Raises
+        ------
+        ValueError
+            ``predictor="model"`` without ``sim_dt``, or a ``control_dt`` that is not a whole
+            number of ``sim_dt``
+        """
         d = np.zeros(DEP_SIZE)
         d[DEP_RATE_STEP] = self.torque_rate_limit * control_dt
         d[DEP_RESOLUTION] = self.encoder_resolution
         d[DEP_SD_ANGLE], d[DEP_SD_RATE] = self.sensor_noise
         d[DEP_DELAY] = self.delay_samples(control_dt)
         d[DEP_ACTIVE] = 0.0 if self.ideal else 1.0
+        d[DEP_CONTROL_DT] = control_dt
+        if self.velocity == "encoder-filter":
+            d[DEP_VELOCITY] = 1.0
+            d[DEP_VEL_POLE] = math.exp(-self.velocity_cutoff * control_dt)
+        if self.predictor == "model":
+            if sim_dt is None:
+                raise ValueError("sim_dt [s] is needed for predictor='model': the predictor "
+                                 "integrates the designer's model at the plant's RK4 step")
+            n_sub = check.multiple_of("control_dt", control_dt, sim_dt, "sim_dt")
+            from fohflc_gym.control.model_based import DEFAULT_MODEL  # control imports us
+            model = DEFAULT_MODEL.as_array()
+            d[DEP_PREDICT] = 1.0
+            d[DEP_PRED_H] = sim_dt
+            d[DEP_PRED_NSUB] = n_sub
+            d[DEP_MODEL:DEP_MODEL + model.size] = model
         return d
 
     def noise_table(self, n_samples: int) -> np.ndarray:
@@ -324,15 +416,21 @@ class Deployment:
                 f"{self.profile!r}, control_dt={control_dt:g})")
 
     def to_dict(self) -> dict:
-        """The conditions as a JSON-ready dict (``profile`` is a label, left out)."""
-        d = {k: getattr(self, k) for k in CONDITION_FIELDS}
+        """The conditions as a JSON-ready dict (``profile`` is a label, left out; the
+        measurement-path options only when not their defaults, so records made before them
+        still compare equal)."""
+        d = {k: getattr(self, k) for k in CONDITION_FIELDS[:5]}
         d["sensor_noise"] = list(self.sensor_noise)
+        d.update(self.pipeline_dict())
         return d
 
 
+#: The measurement-path options and their defaults (recorded only when changed).
+PIPELINE_DEFAULTS: dict[str, Any] = {"predictor": "none", "velocity": "sensor",
+                                     "velocity_cutoff": DEFAULT_VELOCITY_CUTOFF}
 #: The fields that are conditions (what `to_dict` records and a dict may give).
 CONDITION_FIELDS = ("torque_rate_limit", "encoder_resolution", "sensor_noise", "delay",
-                    "noise_seed")
+                    "noise_seed", *PIPELINE_DEFAULTS)
 
 #: The paper's conditions: nothing between the plant and the controller.
 IDEAL = Deployment()

@@ -29,15 +29,22 @@ from numba import njit, prange
 from fohflc_gym.control.kernels import continuous_torque, sampled_torque
 from fohflc_gym.deployment import (
     DEP_ACTIVE,
+    DEP_CONTROL_DT,
     DEP_DELAY,
+    DEP_MODEL,
+    DEP_PRED_H,
+    DEP_PRED_NSUB,
+    DEP_PREDICT,
     DEP_RATE_STEP,
     DEP_RESOLUTION,
     DEP_SD_ANGLE,
     DEP_SD_RATE,
+    DEP_VEL_POLE,
+    DEP_VELOCITY,
 )
 from fohflc_gym.disturbance import disturbance_at
 from fohflc_gym.payload import payload_at
-from fohflc_gym.plant import accel_coefs, plant_coefs
+from fohflc_gym.plant import N_PLANT_PARAMS, accel_coefs, plant_coefs
 from fohflc_gym.trajectory import reference
 
 N_PLANT_STATES = 4
@@ -199,15 +206,90 @@ def observe(x: np.ndarray, t: float, traj_tab: np.ndarray, obs: np.ndarray) -> N
     obs[14] = t
 
 
+# The measurement path's own state per run (`measure`'s ``ms``): the encoder velocity filter's
+# previous angles and outputs, the predictor's state and RK4 scratch (4 + 6 x 4), then a ring
+# of the torques applied over the last d samples (the predictor's inputs), two per sample.
+MS_QPREV, MS_VEL, MS_X, MS_WORK, MS_RING = 0, 2, 4, 8, 32
+
+
+@njit(cache=True)
+def measure_state_size(delay_samples: int) -> int:
+    """Length of `measure`'s state array ``ms`` for a delay of ``delay_samples`` periods."""
+    return MS_RING + 2 * max(int(delay_samples), 1)
+
+
+@njit(cache=True, inline="always")
+def _model_deriv(x0, x1, x2, x3, u1, u2, plant, pc, k):
+    a1, a2 = accel_coefs(x0, x1, x2, x3, u1, u2, plant, pc)
+    k[0] = x2
+    k[1] = x3
+    k[2] = a1
+    k[3] = a2
+
+
+@njit(cache=True)
+def predict(x: np.ndarray, k0: int, n: int, dep: np.ndarray, ring: np.ndarray, first: int,
+            work: np.ndarray) -> None:
+    """Advance the measured state ``x`` (4,) of engine step ``k0`` by ``n`` control periods on
+    the designer's model (``dep[DEP_MODEL:]``) under the applied torques of ``ring`` (rows
+    ``(first + i) % rows``, i < n), by RK4 at ``dep[DEP_PRED_H]`` (``sim_dt``).
+
+    The operations of `advance_held` (`rk4_step_td` with no controller inside the ODE and a
+    zero disturbance) in their order, and its time grid ``k * sim_dt``, so when the model is
+    the plant the prediction is the plant's state bit for bit. ``work`` is scratch (6, 4).
+    """
+    plant = dep[DEP_MODEL:DEP_MODEL + N_PLANT_PARAMS]
+    pay = dep[DEP_MODEL + N_PLANT_PARAMS:]
+    h = dep[DEP_PRED_H]
+    n_sub = int(dep[DEP_PRED_NSUB])
+    h2 = 0.5 * h
+    h6 = h / 6.0
+    k1, k2, k3, k4, xs, xn = work[0], work[1], work[2], work[3], work[4], work[5]
+    m = ring.shape[0]
+    k = k0
+    for i in range(n):
+        r = (first + i) % m
+        # the disturbance is the designer's: zero, added as the plant's own is
+        u1 = ring[r, 0] + 0.0
+        u2 = ring[r, 1] + 0.0
+        pc = plant_coefs(plant, payload_at(k * h, pay))
+        for _ in range(n_sub):
+            t = k * h
+            pch = plant_coefs(plant, payload_at(t + 0.5 * h, pay))
+            t_end = t + h
+            pce = plant_coefs(plant, payload_at(t_end, pay))
+            _model_deriv(x[0], x[1], x[2], x[3], u1, u2, plant, pc, k1)
+            for q in range(4):
+                xs[q] = x[q] + h2 * k1[q]
+            _model_deriv(xs[0], xs[1], xs[2], xs[3], u1, u2, plant, pch, k2)
+            for q in range(4):
+                xs[q] = x[q] + h2 * k2[q]
+            _model_deriv(xs[0], xs[1], xs[2], xs[3], u1, u2, plant, pch, k3)
+            for q in range(4):
+                xs[q] = x[q] + h * k3[q]
+            _model_deriv(xs[0], xs[1], xs[2], xs[3], u1, u2, plant, pce, k4)
+            for q in range(4):
+                xn[q] = x[q] + h6 * (k1[q] + 2.0 * (k2[q] + k3[q]) + k4[q])
+            x[:] = xn
+            k += 1
+            if k * h == t_end:
+                pc = pce
+            else:
+                pc = plant_coefs(plant, payload_at(k * h, pay))
+
+
 @njit(cache=True, inline="always")
 def measure(obs: np.ndarray, j: int, dep: np.ndarray, noise: np.ndarray,
-            hist: np.ndarray) -> None:
+            hist: np.ndarray, u_prev: np.ndarray, ms: np.ndarray) -> None:
     """Turn a true observation row into what a sampled controller measures at sample ``j``.
 
-    Encoder quantisation, sensor noise (``noise``: this sample's 4 standard normals) and a
-    delay of ``hist.shape[0] - 1`` samples, as `fohflc_gym.deployment` specifies; the
-    errors are recomputed from the measured angles and rates and the true reference. ``hist``
-    is the ring buffer of past measurements (filled with the first at ``j = 0``).
+    Encoder quantisation, sensor noise (``noise``: this sample's 4 standard normals), the
+    encoder velocity (``dep[DEP_VELOCITY]``), a delay of ``hist.shape[0] - 1`` samples and the
+    predictor (``dep[DEP_PREDICT]``), as `fohflc_gym.deployment` specifies; the errors are
+    recomputed from the measured angles and rates and the true reference. ``hist`` is the ring
+    buffer of past measurements (filled with the first at ``j = 0``); ``u_prev`` the torque
+    `actuate` applied at sample ``j - 1`` (zeros at ``j = 0``); ``ms`` the state of the
+    options (`measure_state_size`; the velocity filter and the predictor's torque ring).
     """
     q1, q2, w1, w2 = obs[4], obs[5], obs[6], obs[7]
     res = dep[DEP_RESOLUTION]
@@ -219,6 +301,16 @@ def measure(obs: np.ndarray, j: int, dep: np.ndarray, noise: np.ndarray,
         q2 += dep[DEP_SD_ANGLE] * noise[1]
         w1 += dep[DEP_SD_RATE] * noise[2]
         w2 += dep[DEP_SD_RATE] * noise[3]
+    if dep[DEP_VELOCITY] != 0.0:
+        if j == 0:
+            ms[MS_QPREV], ms[MS_QPREV + 1] = q1, q2
+            ms[MS_VEL], ms[MS_VEL + 1] = 0.0, 0.0
+        a = dep[DEP_VEL_POLE]
+        T = dep[DEP_CONTROL_DT]
+        w1 = a * ms[MS_VEL] + (1.0 - a) * ((q1 - ms[MS_QPREV]) / T)
+        w2 = a * ms[MS_VEL + 1] + (1.0 - a) * ((q2 - ms[MS_QPREV + 1]) / T)
+        ms[MS_QPREV], ms[MS_QPREV + 1] = q1, q2
+        ms[MS_VEL], ms[MS_VEL + 1] = w1, w2
     m = hist.shape[0]
     first = 0 if j == 0 else j % m
     last = m if j == 0 else first + 1
@@ -226,6 +318,18 @@ def measure(obs: np.ndarray, j: int, dep: np.ndarray, noise: np.ndarray,
         hist[r, 0], hist[r, 1], hist[r, 2], hist[r, 3] = q1, q2, w1, w2
     r = (j + 1) % m  # the oldest entry: sample j - d (or the first, while j < d)
     obs[4], obs[5], obs[6], obs[7] = hist[r, 0], hist[r, 1], hist[r, 2], hist[r, 3]
+    if dep[DEP_PREDICT] != 0.0:
+        d = m - 1
+        n = min(j, d)
+        if n > 0:
+            ring = ms[MS_RING:MS_RING + 2 * d].reshape((d, 2))
+            # the torque applied at sample j - 1 joins the ring; samples j - n .. j - 1 are in it
+            ring[(j - 1) % d, 0], ring[(j - 1) % d, 1] = u_prev[0], u_prev[1]
+            x = ms[MS_X:MS_X + 4]
+            x[0], x[1], x[2], x[3] = obs[4], obs[5], obs[6], obs[7]
+            predict(x, (j - n) * int(dep[DEP_PRED_NSUB]), n, dep, ring, (j - n) % d,
+                    ms[MS_WORK:MS_RING].reshape((6, 4)))
+            obs[4], obs[5], obs[6], obs[7] = x[0], x[1], x[2], x[3]
     obs[0] = obs[8] - obs[4]
     obs[1] = obs[9] - obs[5]
     obs[2] = obs[10] - obs[6]
@@ -250,9 +354,9 @@ def actuate(u1: float, u2: float, torque_limit: float, dep: np.ndarray,
 
 @njit(cache=True)
 def measure_arm(obs: np.ndarray, j: int, dep: np.ndarray, noise: np.ndarray,
-                hist: np.ndarray) -> None:
+                hist: np.ndarray, u_prev: np.ndarray, ms: np.ndarray) -> None:
     """`measure` for the env (one arm, called from Python)."""
-    measure(obs, j, dep, noise, hist)
+    measure(obs, j, dep, noise, hist, u_prev, ms)
 
 
 @njit(cache=True)
@@ -438,6 +542,7 @@ def run_sampled(kind, ctrl, n_sos, x0, n_end, n_sub, sim_dt, plant_p, pay_tab, d
     active = dep[DEP_ACTIVE] > 0.0
     hist = np.zeros((int(dep[DEP_DELAY]) + 1, 4))
     u_prev = np.zeros(2)
+    ms = np.zeros(measure_state_size(int(dep[DEP_DELAY])))
     no_noise = np.zeros(4)
     iae1 = iae2 = pk1 = pk2 = 0.0
     effort = tv = 0.0
@@ -448,7 +553,7 @@ def run_sampled(kind, ctrl, n_sos, x0, n_end, n_sub, sim_dt, plant_p, pay_tab, d
         observe(x, k * sim_dt, traj_tab, obs)
         e1, e2 = obs[0], obs[1]
         if active:
-            measure(obs, j, dep, noise[j] if noise.shape[0] > 0 else no_noise, hist)
+            measure(obs, j, dep, noise[j] if noise.shape[0] > 0 else no_noise, hist, u_prev, ms)
         u1, u2 = sampled_torque(kind, obs, ctrl, z)
         if not (np.isfinite(u1) and np.isfinite(u2)):
             diverged = 1.0

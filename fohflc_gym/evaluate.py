@@ -267,7 +267,8 @@ def _conditions(scenario, timing, control_dt, sim_dt, torque_limit, weights, x0,
         sc, timing, code, cdt, n_sub, check.torque_limit(torque_limit), check.weights(weights),
         x0, bool(return_series), stride,
         check.real("max_angle", max_angle, low=0.0, unit="rad"),
-        check.real("max_rate", max_rate, low=0.0, unit="rad/s"), dep, dep.as_array(cdt))
+        check.real("max_rate", max_rate, low=0.0, unit="rad/s"), dep,
+        dep.as_array(cdt, sc.sim_dt))
 
 
 def check_conditions(scenario="nominal", timing: str = "continuous",
@@ -500,9 +501,7 @@ def _evaluate_policy(policy: Policy, scenario, timing, control_dt, kwargs) -> Ev
                     None, DEFAULT_MAX_ANGLE, DEFAULT_MAX_RATE, kwargs.get("deployment"))
     dep = c.deployment
     env = TwoLinkArmEnv(c.sc, control_dt=c.control_dt, torque_limit=c.torque_limit,
-                        weights=c.weights, torque_rate_limit=dep.torque_rate_limit,
-                        encoder_resolution=dep.encoder_resolution,
-                        sensor_noise=dep.sensor_noise, delay=dep.delay)
+                        weights=c.weights, **dep.env_kwargs())
     try:
         ep = rollout(policy, env, seed=dep.noise_seed)
     finally:

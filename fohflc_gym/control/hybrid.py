@@ -26,6 +26,7 @@ import numpy as np
 from fohflc_gym.control.base import ControllerKind, Layout, check_gains, refuse_non_real
 from fohflc_gym.control.kernels import (
     H_CROSS,
+    H_DSRC,
     H_GAIN,
     H_NSEC,
     H_NSOS,
@@ -106,11 +107,19 @@ def _operator(kind: Literal["derivative", "integral"], order: float, wb: float, 
 
 
 def _operators(params: HybridParams, opts: OperatorOptions) -> list[FractionalOperator | None]:
-    """D^gamma1, D^gamma2 and the two operators on the fuzzy outputs (None: identity)."""
+    """D^gamma1, D^gamma2 and the two operators on the fuzzy outputs (None: identity).
+
+    With ``derivative_source="rate"`` a fractional D^gamma is I^(1-gamma) of the error rate,
+    realised as the exact-dc integral (1/s) Oustaloup(s^gamma): on de = s e the same operator as
+    Oustaloup(s^gamma) on e.
+    """
     band = (float(opts.wb), float(opts.wh), int(opts.n))
-    ops: list[FractionalOperator | None] = [
-        _operator("derivative", float(params.gamma1), *band, "exact-dc"),
-        _operator("derivative", float(params.gamma2), *band, "exact-dc")]
+    ops: list[FractionalOperator | None] = []
+    for gamma in (float(params.gamma1), float(params.gamma2)):
+        if opts.derivative_source == "rate" and gamma < 1.0:
+            ops.append(_operator("integral", 1.0 - gamma, *band, "exact-dc"))
+        else:
+            ops.append(_operator("derivative", gamma, *band, "exact-dc"))
     for delta in (params.delta1, params.delta2):
         if opts.pi_form == "integral":
             ops.append(_operator("integral", float(delta), *band, opts.integral))
@@ -129,8 +138,18 @@ def pack_hybrid(params: HybridParams, options: OperatorOptions, control_dt: floa
     p[P_LIMIT] = torque_limit
     p[1:15] = [getattr(params, n) for n in HYBRID_GAINS]
     p[H_CROSS] = 1.0 if options.coupling == "cross" else 0.0
+    p[H_DSRC] = 1.0 if options.derivative_source == "rate" else 0.0
     secs, soss = [], []
     for j, op in enumerate(_operators(params, options)):
+        if (j < 2 and sampled and op is not None and op.is_exact_derivative
+                and options.derivative_source == "angle"):
+            # the angle for an order of 1 too: the backward difference of e, sampled only
+            # (continuous timing has no sensors, its exact derivative is the rate)
+            p[H_NSEC + j] = 0
+            p[H_GAIN + j] = 1.0
+            soss.append(op.sos(control_dt))
+            p[H_NSOS + j] = len(soss[-1])
+            continue
         # No sections: a derivative slot then reads the measured rate, an output slot passes
         # y through unchanged (a cascade of zero sections is the identity).
         if op is None or op.is_exact_derivative:

@@ -30,7 +30,11 @@ Operators are stacked in the order D^gamma1 e1, D^gamma2 e2, then the operators 
 outputs y1, y2 (D^(1-delta) in the default ``pi_form="literal"``, I^delta in ``"integral"``). An
 exact derivative (gamma = 1) has no sections: both timings use the measured error rate
 ``de = dtheta_ref - dtheta`` instead, the derivative a tachometer gives; an output operator with
-no sections is the identity (``pi_form="literal"`` with delta = 1). Every controller kind
+no sections is the identity (``pi_form="literal"`` with delta = 1). The derivative source
+(`fohflc_gym.control.options.DERIVATIVE_SOURCES`) can make both come from one sensor:
+``p[H_DSRC] = 1`` feeds the derivative slots' sections the error rate ``de`` (they then hold
+I^(1-gamma)), and an exact derivative packed with the backward difference's section filters
+the angle's error ``e`` in sampled timing. Every controller kind
 uses the same tuple type, so one compiled variant of the simulator serves all of them.
 """
 
@@ -57,6 +61,7 @@ H_CROSS = 15
 H_NSEC = 16   # 4 section counts (continuous), operators D1 D2 I1 I2
 H_GAIN = 20   # 4 cascade output gains (continuous)
 H_NSOS = 24   # 4 sos counts (sampled)
+H_DSRC = 28   # 1: the D^gamma slots filter the error rate de (I^(1-gamma) de), 0: the error e
 # pid: Kp1 Ki1 Kd1 Kp2 Ki2 Kd2 at 1..6; its two integrators are one section each
 # model: the same six gains at 1..6, then
 M_INVDYN = 7   # 1: computed torque (M^ (ddtheta_ref + v) + c^ + b^ dtheta + g^), 0: v + g^
@@ -114,18 +119,21 @@ def hybrid_continuous(x, ref, ctrl, dx):
     e2 = ref[1] - x[1]
     de1 = ref[2] - x[2]
     de2 = ref[3] - x[3]
+    u1, u2 = e1, e2
+    if p[H_DSRC] != 0.0:
+        u1, u2 = de1, de2
     o = 4
     s = 0
     m = int(p[H_NSEC])
     d1 = de1
     if m > 0:
-        d1 = cascade_output_and_deriv(e1, x[o:o + m], sec[s:s + m], p[H_GAIN], dx[o:o + m])
+        d1 = cascade_output_and_deriv(u1, x[o:o + m], sec[s:s + m], p[H_GAIN], dx[o:o + m])
     o += m
     s += m
     m = int(p[H_NSEC + 1])
     d2 = de2
     if m > 0:
-        d2 = cascade_output_and_deriv(e2, x[o:o + m], sec[s:s + m], p[H_GAIN + 1], dx[o:o + m])
+        d2 = cascade_output_and_deriv(u2, x[o:o + m], sec[s:s + m], p[H_GAIN + 1], dx[o:o + m])
     o += m
     s += m
     y1, y2 = _hybrid_fuzzy(e1, e2, d1, d2, p, rules7)
@@ -143,16 +151,19 @@ def hybrid_sampled(obs, ctrl, z):
     """Hybrid fuzzy torque at one sample; advances the operators' section states ``z``."""
     p, _sec, sos, rules7, rules3 = ctrl
     e1, e2, de1, de2 = obs[0], obs[1], obs[2], obs[3]
+    u1, u2 = e1, e2
+    if p[H_DSRC] != 0.0:
+        u1, u2 = de1, de2
     s = 0
     m = int(p[H_NSOS])
     d1 = de1
     if m > 0:
-        d1 = sos_step(e1, sos[s:s + m], z[s:s + m])
+        d1 = sos_step(u1, sos[s:s + m], z[s:s + m])
     s += m
     m = int(p[H_NSOS + 1])
     d2 = de2
     if m > 0:
-        d2 = sos_step(e2, sos[s:s + m], z[s:s + m])
+        d2 = sos_step(u2, sos[s:s + m], z[s:s + m])
     s += m
     y1, y2 = _hybrid_fuzzy(e1, e2, d1, d2, p, rules7)
     m = int(p[H_NSOS + 2])

@@ -24,6 +24,13 @@ PI_FORMS = ("literal", "integral")
 #: approximation (the default, the continuous design sampled), or Grunwald-Letnikov with a
 #: finite memory (the short-memory principle); continuous timing always uses Oustaloup.
 FO_DISCRETIZATIONS = ("tustin-oustaloup", "grunwald-letnikov")
+#: Where the hybrid controllers' derivatives D^gamma e come from in sampled timing. "mixed" (the
+#: paper's realisation, the default): an order of exactly 1 reads the rate sensor (de), any
+#: other order filters the measured angle's error e. "rate": every order from the rate sensor,
+#: D^gamma e = I^(1-gamma) de (an order of 1: de itself). "angle": every order from the angle,
+#: an order of 1 by the backward difference (1 - z^-1)/dt of e. Continuous timing has no
+#: sensors: there D^gamma e and I^(1-gamma) de are one operator, and "angle" is "mixed".
+DERIVATIVE_SOURCES = ("mixed", "rate", "angle")
 #: The old spelling of `FO_DISCRETIZATIONS` (public names spell -ize, as ``minimize`` and
 #: ``randomize`` do); kept as an alias.
 FO_DISCRETISATIONS = FO_DISCRETIZATIONS
@@ -60,6 +67,10 @@ class OperatorOptions:
         1e-3 s). The period is known only when a sampled controller is packed, so the evaluator
         and the policies check it then, before any simulation, with a ``ValueError`` naming
         ``gl_memory``, its value and the cap.
+    derivative_source
+        where D^gamma e comes from in sampled timing: ``"mixed"`` (order 1 from the rate
+        sensor, other orders from the angle), ``"rate"`` (all from the rate sensor,
+        I^(1-gamma) de) or ``"angle"`` (all from the angle), see `DERIVATIVE_SOURCES`
     fo_discretisation
         the old spelling of ``fo_discretization``: accepted with a ``FutureWarning``
         (records keep either key: `from_dict` reads both)
@@ -73,11 +84,13 @@ class OperatorOptions:
     pi_form: str = "literal"
     fo_discretization: str = "tustin-oustaloup"
     gl_memory: float = 1.0
+    derivative_source: str = "mixed"
 
     def __init__(self, wb: float = 1e-3, wh: float = 1e3, n: int = 5,
                  integral: IntegralMode = "exact-dc", coupling: str = "cross",
                  pi_form: str = "literal", fo_discretization: str = "tustin-oustaloup",
-                 gl_memory: float = 1.0, *, fo_discretisation: str | None = None) -> None:
+                 gl_memory: float = 1.0, derivative_source: str = "mixed", *,
+                 fo_discretisation: str | None = None) -> None:
         # written out (init=False) for the keyword of the old spelling
         if fo_discretisation is not None:
             warnings.warn("OperatorOptions(fo_discretisation=...) is now spelled "
@@ -89,7 +102,8 @@ class OperatorOptions:
         for name, value in (("wb", wb), ("wh", wh), ("n", n), ("integral", integral),
                             ("coupling", coupling), ("pi_form", pi_form),
                             ("fo_discretization", fo_discretization),
-                            ("gl_memory", gl_memory)):
+                            ("gl_memory", gl_memory),
+                            ("derivative_source", derivative_source)):
             object.__setattr__(self, name, value)
         self.__post_init__()
 
@@ -107,6 +121,10 @@ class OperatorOptions:
         gm = self.gl_memory
         if isinstance(gm, bool) or not isinstance(gm, (int, float)) or not 0 < gm < float("inf"):
             raise ValueError(f"gl_memory must be a finite number > 0 s, got {gm!r}")
+        if not isinstance(self.derivative_source, str) \
+                or self.derivative_source not in DERIVATIVE_SOURCES:
+            raise ValueError(f"derivative_source must be one of {DERIVATIVE_SOURCES}, got "
+                             f"{self.derivative_source!r}")
         if self.coupling not in COUPLINGS:
             raise ValueError(f"coupling must be one of {COUPLINGS}, got {self.coupling!r}")
         if self.pi_form not in PI_FORMS:
@@ -116,12 +134,15 @@ class OperatorOptions:
         oustaloup(0.5, self.wb, self.wh, self.n)  # validates band and n
 
     def to_dict(self) -> dict:
-        """The options as a JSON-ready dict (the Grunwald-Letnikov fields only when used)."""
+        """The options as a JSON-ready dict (the Grunwald-Letnikov fields only when used, the
+        derivative source only when not ``"mixed"``)."""
         d = dataclasses.asdict(self)
         if self.fo_discretization == "tustin-oustaloup":
             # the fields GL added, left out when unused: records and checkpoints made before
             # them still describe the same options
             del d["fo_discretization"], d["gl_memory"]
+        if self.derivative_source == "mixed":
+            del d["derivative_source"]  # left out when the default, as above
         return d
 
     @classmethod

@@ -6,7 +6,7 @@ import gymnasium as gym
 import numpy as np
 
 from fohflc_gym.control.kernels import no_controller
-from fohflc_gym.deployment import DEP_DELAY, Deployment
+from fohflc_gym.deployment import DEFAULT_VELOCITY_CUTOFF, DEP_DELAY, Deployment
 from fohflc_gym.engine import (
     DEFAULT_MAX_ANGLE,
     DEFAULT_MAX_RATE,
@@ -15,6 +15,7 @@ from fohflc_gym.engine import (
     WORK_ROWS,
     actuate_arm,
     measure_arm,
+    measure_state_size,
     observe_arms,
     step_arms,
 )
@@ -82,8 +83,11 @@ class TwoLinkArmEnv(gym.Env):
     Entries 0-7 are *measured*: with ``encoder_resolution``, ``sensor_noise`` or ``delay`` the
     angles are quantised, angles and rates get Gaussian noise from the env's generator (four
     draws per step), and the measurement is ``delay / control_dt`` steps old; the errors are
-    recomputed from the measured values (`fohflc_gym.deployment`). The reward is of the
-    true errors.
+    recomputed from the measured values (`fohflc_gym.deployment`). With ``velocity=
+    "encoder-filter"`` the rates are a filtered difference of the measured angles, with
+    ``predictor="model"`` the delayed measurement is advanced to the present on the designer's
+    model under the torques the env applied: any policy (learned, NMPC) sees them through
+    this observation. The reward is of the true errors.
 
     ## Rewards
 
@@ -133,6 +137,10 @@ class TwoLinkArmEnv(gym.Env):
     | `delay`             | float         | 0.0       | measurement delay [s], whole control_dts |
     |                     |               |           | (at most 100,000 of them), shorter than  |
     |                     |               |           | the episode                              |
+    | `predictor`         | str           | "none"    | "model": the measurement advanced by the |
+    |                     |               |           | delay on the designer's model            |
+    | `velocity`          | str           | "sensor"  | "encoder-filter": rates from the encoder |
+    | `velocity_cutoff`   | float         | 500.0     | that filter's cutoff [rad/s]             |
 
     ``reset(options={"scenario": name})`` switches scenario for that episode and those after.
     ``options`` may hold only ``"scenario"`` and ``"state"``; every option is checked before
@@ -183,18 +191,23 @@ class TwoLinkArmEnv(gym.Env):
                  max_rate: float = DEFAULT_MAX_RATE, reset_noise_scale: float = 0.0,
                  render_mode: str | None = None, gravity: str | None = None,
                  torque_rate_limit: float = np.inf, encoder_resolution: float = 0.0,
-                 sensor_noise=(0.0, 0.0), delay: float = 0.0) -> None:
+                 sensor_noise=(0.0, 0.0), delay: float = 0.0, predictor: str = "none",
+                 velocity: str = "sensor",
+                 velocity_cutoff: float = DEFAULT_VELOCITY_CUTOFF) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or one of "
                              f"{self.metadata['render_modes']}, got {render_mode!r}")
         dep = Deployment(torque_rate_limit=torque_rate_limit,
                          encoder_resolution=encoder_resolution, sensor_noise=sensor_noise,
-                         delay=delay)
+                         delay=delay, predictor=predictor, velocity=velocity,
+                         velocity_cutoff=velocity_cutoff)
         self.config = ArmConfig.build(scenario, control_dt, sim_dt, torque_limit, weights,
                                       max_angle, max_rate, reset_noise_scale, gravity, dep)
-        self._dep = dep.as_array(self.config.control_dt)
+        self._dep = dep.as_array(self.config.control_dt, self.config.sim_dt)
         # ring buffer of the last delay + 1 measurements (engine.measure)
         self._hist = np.zeros((int(self._dep[DEP_DELAY]) + 1, 4))
+        # the velocity filter's and the predictor's state (engine.measure)
+        self._ms = np.zeros(measure_state_size(int(self._dep[DEP_DELAY])))
         self._u_prev = np.zeros(2)
         self._j = 0
         self.render_mode = render_mode
@@ -248,6 +261,7 @@ class TwoLinkArmEnv(gym.Env):
         self._tau_prev[:] = 0.0
         self._done = False
         self._u_prev[:] = 0.0
+        self._ms[:] = 0.0
         self._j = 0
         observe_arms(self._x, self._k, cfg.sim_dt, self._tables[3], self._obs)
         self._measure()
@@ -259,7 +273,7 @@ class TwoLinkArmEnv(gym.Env):
         if dep.ideal:
             return
         noise = self.np_random.standard_normal(4) if dep.noisy else np.zeros(4)
-        measure_arm(self._obs[0], self._j, self._dep, noise, self._hist)
+        measure_arm(self._obs[0], self._j, self._dep, noise, self._hist, self._u_prev, self._ms)
         self._j += 1
 
     def step(self, action):

@@ -10,7 +10,7 @@ from numba import njit, prange
 
 from fohflc_gym import validation as check
 from fohflc_gym.control.kernels import no_controller
-from fohflc_gym.deployment import DEP_DELAY, Deployment
+from fohflc_gym.deployment import DEFAULT_VELOCITY_CUTOFF, DEP_DELAY, Deployment
 from fohflc_gym.engine import (
     DEFAULT_MAX_ANGLE,
     DEFAULT_MAX_RATE,
@@ -19,6 +19,7 @@ from fohflc_gym.engine import (
     actuate,
     advance_held,
     measure,
+    measure_state_size,
     observe,
     step_arms,
     step_arms_parallel,
@@ -136,12 +137,13 @@ def sub_env_generators(seed, num_envs: int) -> list[tuple[np.random.Generator,
 # -- compiled helpers: per-row deployment conditions and per-row scenario tables ---------------
 
 @njit(cache=True)
-def _measure_rows(obs, J, dep, noise, hist, mask) -> None:
+def _measure_rows(obs, J, dep, noise, hist, u_prev, ms, mask) -> None:
     """``engine.measure`` on every masked row: row ``i``'s sample ``J[i]`` (incremented), its
-    normals ``noise[i]`` and ring buffer ``hist[i]``."""
+    normals ``noise[i]``, ring buffer ``hist[i]``, last applied torque ``u_prev[i]`` and
+    measurement-path state ``ms[i]``."""
     for i in range(obs.shape[0]):
         if mask[i]:
-            measure(obs[i], J[i], dep, noise[i], hist[i])
+            measure(obs[i], J[i], dep, noise[i], hist[i], u_prev[i], ms[i])
             J[i] += 1
 
 
@@ -302,7 +304,7 @@ default, ``None``, means ``"nominal"``): one given beside the other is refused, 
 
     Those of ``TwoLinkArm-v0`` (scenario, control_dt, sim_dt, torque_limit, weights, max_angle,
     max_rate, reset_noise_scale, gravity, torque_rate_limit, encoder_resolution, sensor_noise,
-    delay), and:
+    delay, predictor, velocity, velocity_cutoff), and:
 
     | Parameter        | Type                 | Default     | Description                          |
     |------------------|----------------------|-------------|--------------------------------------|
@@ -330,7 +332,8 @@ default, ``None``, means ``"nominal"``): one given beside the other is refused, 
                  reset_noise_scale: float = 0.0, render_mode: str | None = None,
                  gravity: str | None = None, torque_rate_limit: float = np.inf,
                  encoder_resolution: float = 0.0, sensor_noise=(0.0, 0.0), delay: float = 0.0,
-                 deployment=None, scenarios=None, randomize=None,
+                 predictor: str = "none", velocity: str = "sensor",
+                 velocity_cutoff: float = DEFAULT_VELOCITY_CUTOFF, deployment=None, scenarios=None, randomize=None,
                  autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP) -> None:
         modes = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP}
         mode = (autoreset_mode if isinstance(autoreset_mode, AutoresetMode)
@@ -358,12 +361,14 @@ default, ``None``, means ``"nominal"``): one given beside the other is refused, 
                               gravity)
         given = Deployment(torque_rate_limit=torque_rate_limit,
                            encoder_resolution=encoder_resolution, sensor_noise=sensor_noise,
-                           delay=delay)
+                           delay=delay, predictor=predictor, velocity=velocity,
+                           velocity_cutoff=velocity_cutoff)
         if deployment is not None:
-            if not given.ideal:
+            if given != Deployment():
                 raise ValueError("deployment= and the individual conditions (torque_rate_limit, "
-                                 "encoder_resolution, sensor_noise, delay) exclude each other: "
-                                 "give the changed fields in a dict with the profile")
+                                 "encoder_resolution, sensor_noise, delay, predictor, velocity, "
+                                 "velocity_cutoff) exclude each other: give the changed fields "
+                                 "in a dict with the profile")
             given = Deployment.resolve(deployment, cfg.control_dt)
         check_delay(given, cfg.scenario, cfg.control_dt, cfg.n_sub)  # whole periods, < episode
         self.config = cfg = dataclasses.replace(cfg, deployment=given)
@@ -399,10 +404,11 @@ default, ``None``, means ``"nominal"``): one given beside the other is refused, 
         self._effort = np.zeros(n)      # per copy, episode so far [N^2 m^2 s]
         self._variation = np.zeros(n)   # per copy, episode so far [N m]
         self._autoreset = np.zeros(n, dtype=np.bool_)
-        self._dep = given.as_array(cfg.control_dt)
-        # per copy: the ring buffer of its last delay + 1 measurements, its sample count and
-        # its previous applied torque (engine.measure / engine.actuate)
+        self._dep = given.as_array(cfg.control_dt, cfg.sim_dt)
+        # per copy: the ring buffer of its last delay + 1 measurements, its sample count, its
+        # previous applied torque and its measurement-path state (engine.measure / actuate)
         self._hist = np.zeros((n, int(self._dep[DEP_DELAY]) + 1, 4))
+        self._ms = np.zeros((n, measure_state_size(int(self._dep[DEP_DELAY]))))
         self._j = np.zeros(n, dtype=np.int64)
         self._u_prev = np.zeros((n, 2))
         self._noise = np.zeros((n, 4))
@@ -481,6 +487,7 @@ default, ``None``, means ``"nominal"``): one given beside the other is refused, 
         self._variation[mask] = 0.0
         self._autoreset[mask] = False
         self._u_prev[mask] = 0.0
+        self._ms[mask] = 0.0
         self._j[mask] = 0
         _observe_rows(self._x, self._k, self.config.sim_dt, self._T[3], self._obs, mask)
         self._measure(mask)
@@ -493,7 +500,8 @@ default, ``None``, means ``"nominal"``): one given beside the other is refused, 
         if dep.noisy:
             for i in np.flatnonzero(mask):
                 self._noise[i] = self._rngs[i].standard_normal(4)
-        _measure_rows(self._obs, self._j, self._dep, self._noise, self._hist, mask)
+        _measure_rows(self._obs, self._j, self._dep, self._noise, self._hist, self._u_prev,
+                      self._ms, mask)
 
     def step(self, actions):
         cfg = self.config

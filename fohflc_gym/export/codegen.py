@@ -27,6 +27,7 @@ import numpy as np
 
 from fohflc_gym.control.kernels import (
     H_CROSS,
+    H_DSRC,
     H_NSOS,
     HYBRID,
     KERNELS,
@@ -475,9 +476,11 @@ def _hybrid(pk: Packed, precision: str) -> _Parts:
     structure = []
     s = 0
     need_sos = need_gl = False
+    rate_src = p[H_DSRC] != 0.0
     for j, (slot, what, fallback) in enumerate(HYBRID_SLOTS):
         m = int(p[H_NSOS + j])
-        src = {"D1": "e1", "D2": "e2", "O1": "y1", "O2": "y2"}[slot]
+        src = {"D1": "de1" if rate_src else "e1", "D2": "de2" if rate_src else "e2",
+               "O1": "y1", "O2": "y2"}[slot]
         if m == 0:
             calls[slot] = fallback
             structure.append(f"{slot} ({what}): none -- "
@@ -546,7 +549,9 @@ def _hybrid(pk: Packed, precision: str) -> _Parts:
                   f"the operators' section states ({s} sections x 2)" if s else
                   "unused: this controller has no operator sections",
                   "ddq_ref and t are not used by this controller.",
-                  [*structure, f"coupling: {'cross' if cross else 'same'}"])
+                  [*structure, f"coupling: {'cross' if cross else 'same'}",
+                   *(["D1, D2 input: the error rate de (I^(1-gamma) of the rate sensor)"]
+                     if p[H_DSRC] != 0.0 else [])])
 
 
 def _integrators(sos: np.ndarray, precision: str) -> str:
