@@ -333,7 +333,8 @@ default, ``None``, means ``"nominal"``): one given beside the other is refused, 
                  gravity: str | None = None, torque_rate_limit: float = np.inf,
                  encoder_resolution: float = 0.0, sensor_noise=(0.0, 0.0), delay: float = 0.0,
                  predictor: str = "none", velocity: str = "sensor",
-                 velocity_cutoff: float = DEFAULT_VELOCITY_CUTOFF, deployment=None, scenarios=None, randomize=None,
+                 velocity_cutoff: float = DEFAULT_VELOCITY_CUTOFF, deployment=None,
+                 scenarios=None, randomize=None,
                  autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP) -> None:
         modes = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP}
         mode = (autoreset_mode if isinstance(autoreset_mode, AutoresetMode)
