@@ -35,8 +35,13 @@ def env(sc, **kw):
 @pytest.mark.parametrize("make", [PID, FOHFLC, POLICIES["ctc"], POLICIES["pd-gravity"]],
                          ids=["pid", "fohflc", "ctc", "pd-gravity"])
 @pytest.mark.parametrize("cond", [{}, {"torque_rate_limit": 300.0}, {"encoder_resolution": RES},
-                                  {"sensor_noise": (2e-4, 5e-3)}, {"delay": 3e-3}, ALL],
-                         ids=["ideal", "slew", "encoder", "noise", "delay", "all"])
+                                  {"sensor_noise": (2e-4, 5e-3)}, {"delay": 3e-3}, ALL,
+                                  {**ALL, "predictor": "model"},
+                                  {**ALL, "velocity": "encoder-filter"},
+                                  {**ALL, "predictor": "model", "velocity": "encoder-filter",
+                                   "velocity_cutoff": 300.0}],
+                         ids=["ideal", "slew", "encoder", "noise", "delay", "all", "predictor",
+                              "encoder-velocity", "pipeline"])
 def test_env_equals_evaluator(make, cond):
     sc = short_scenario(0.3, "dist-both")
     ctrl = make(control_dt=DT)

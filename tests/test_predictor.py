@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 import pytest
+from _helpers import lockstep
 
 from agents import FOHFLC, IOHFLC, PID, POLICIES
 from fohflc_gym.control.kernels import H_DSRC, H_NSOS
@@ -30,7 +31,8 @@ from fohflc_gym.deployment import (
     Deployment,
 )
 from fohflc_gym.engine import OBS_DIM, measure_arm, measure_state_size
-from fohflc_gym.envs.two_link_arm import TwoLinkArmEnv
+from fohflc_gym.envs import TwoLinkArmEnv, TwoLinkArmVectorEnv
+from fohflc_gym.envs.two_link_arm_vector import sub_env_generators
 from fohflc_gym.evaluate import evaluate
 from fohflc_gym.fractional import FractionalOperator
 from fohflc_gym.payload import PayloadSchedule
@@ -258,3 +260,35 @@ def test_other_sources_change_the_sampled_run(make, source):
                  timing="sampled", control_dt=DT, deployment=dep)
     assert np.all(np.isfinite(b.iae)) and not b.diverged
     assert not np.array_equal(a.iae, b.iae)
+
+
+# ---------------------------------------------------------------------------------------------
+# Every path: the vector env's copies are single envs, the env is the evaluator
+
+PIPELINE = {"profile": "industrial", "predictor": "model", "velocity": "encoder-filter",
+            "velocity_cutoff": 800.0}
+
+
+def test_vector_env_copies_are_single_envs_with_the_options():
+    n, seed, cdt = 2, 3, 0.01
+    shorts = [get_scenario(s).replace(duration=0.3) for s in ("nominal", "dist-both")]
+    vec = TwoLinkArmVectorEnv(n, scenarios=shorts, control_dt=cdt,
+                              deployment={**PIPELINE, "delay": 2 * cdt})
+    dep = vec.deployment
+    assert dep.predictor == "model" and dep.velocity == "encoder-filter"
+    vobs, vinfo = vec.reset(seed=seed)
+    singles = []
+    for i, (noise_rng, _) in enumerate(sub_env_generators(seed, n)):
+        sc = next(s for s in shorts if s.name == vinfo["scenario"][i])
+        e = TwoLinkArmEnv(scenario=sc, control_dt=cdt, **dep.env_kwargs())
+        e.np_random = noise_rng
+        singles.append(e)
+        o, _ = e.reset()
+        assert np.array_equal(vobs[i], o)
+    actions = np.random.default_rng(0).uniform(-20, 20, (25, n, 2))
+    for i, (vo, vr, _vte, _vtr, vinfo), (o, r, _te, _tr, info), _reset in lockstep(
+            vec, singles, actions,
+            lambda infos, i: {"scenario": next(s for s in shorts
+                                               if s.name == infos["scenario"][i])}):
+        np.testing.assert_allclose(vo, o, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(vinfo["iae"][i], info["iae"], rtol=0, atol=1e-12)
