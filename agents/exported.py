@@ -71,9 +71,11 @@ from fohflc_gym.export import (
     library_name,
     source_name,
 )
-from fohflc_gym.export.codegen import KERNEL_NAMES
+from fohflc_gym.deployment import Deployment
+from fohflc_gym.export.codegen import KERNEL_NAMES, state_len
 from fohflc_gym.export.precision import float_hazard
 from fohflc_gym.provenance import display_path, json_safe, provenance, write_json
+from fohflc_gym.scenarios import DEFAULT_SIM_DT
 from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
 
 #: The manifest every export folder holds.
@@ -169,7 +171,7 @@ def export_command(kind: str, gains_label: str, control_dt: float, precision: st
 def export_policy(policy: SampledController, out: str | Path, precision: str = "double",
                   name: str | None = None, overwrite: bool = False,
                   gains: Mapping[str, Any] | None = None, command: str | None = None,
-                  build: bool = False) -> Path:
+                  build: bool = False, deployment=None, sim_dt: float | None = None) -> Path:
     """Write the C99 module of a sampled ``policy`` into the folder ``out``.
 
     Parameters
@@ -191,6 +193,16 @@ def export_policy(policy: SampledController, out: str | Path, precision: str = "
         the command line recorded in the files
     build
         also compile the shared library `CPolicy` loads
+    deployment
+        conditions whose measurement-path options (``predictor``, ``velocity``: a
+        `fohflc_gym.deployment.Deployment`, a profile name or a dict, as
+        ``Deployment.resolve`` takes) become part of the C controller: its step then takes the
+        sensors' delayed readings, runs the encoder velocity filter and the predictor in
+        front of the law and models the actuator's clip and slew limit behind it, as
+        `fohflc_gym.engine.measure` and ``actuate`` do (bit for bit in double precision).
+        None, or conditions without those options: the law alone
+    sim_dt
+        the predictor's RK4 step [s] (the engine's plant step); default 1e-4 s
 
     Returns
     -------
@@ -225,6 +237,16 @@ def export_policy(policy: SampledController, out: str | Path, precision: str = "
     if spec_kind.kernel not in KERNELS:
         raise ValueError(f"kind {spec_kind.name} runs on no exportable kernel")
     cname = c_identifier(name if name is not None else spec_kind.name)
+    measurement, meas_record = None, None
+    if deployment is not None:
+        dep = Deployment.resolve(deployment, float(policy.control_dt))
+        if dep.pipeline_dict():
+            pdt = (DEFAULT_SIM_DT if sim_dt is None
+                   else check.real("sim_dt", sim_dt, low=0.0, unit="s"))
+            measurement = dep.as_array(float(policy.control_dt), pdt)
+            meas_record = {**dep.pipeline_dict(), "delay": dep.delay,
+                           "torque_rate_limit": json_safe(dep.torque_rate_limit),
+                           "sim_dt": pdt}
     out = Path(out)
     _check_out(out, overwrite)
     gains = dict(gains or {"source": "given parameters"})
@@ -252,8 +274,11 @@ def export_policy(policy: SampledController, out: str | Path, precision: str = "
                               float(policy.control_dt))
         if hazard is not None:
             warnings.warn(hazard, FloatPrecisionWarning, stacklevel=2)
+    if meas_record is not None:
+        banner.append("measurement path: " + ", ".join(f"{k}={v}"
+                                                       for k, v in meas_record.items()))
     spec = ExportSpec(cname, spec_kind.name, spec_kind.label, policy._packed,
-                      float(policy.control_dt), precision, tuple(banner))
+                      float(policy.control_dt), precision, tuple(banner), measurement)
     files = generate(spec)
     tag = _sha256("".join(files[k] for k in sorted(files)).encode())
     manifest = {
@@ -265,13 +290,14 @@ def export_policy(policy: SampledController, out: str | Path, precision: str = "
         "precision": precision,
         "control_dt": float(policy.control_dt),
         "torque_limit": float(policy.torque_limit),
-        "state_len": 2 * max(int(policy._packed.n_sos), 1),
+        "state_len": state_len(spec),
         "header": header_name(cname),
         "source": source_name(cname),
         "source_sha256": tag,
         "files_sha256": {k: _sha256(files[k].encode()) for k in sorted(files)},
         "gains": {**gains, "params": params},
         "options": None if options is None else options.to_dict(),
+        **({} if meas_record is None else {"measurement": meas_record}),
         "command": command,
         "cflags": list(CFLAGS),
         "provenance": provenance({"timing": "sampled", "control_dt": float(policy.control_dt),

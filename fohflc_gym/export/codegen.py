@@ -39,6 +39,18 @@ from fohflc_gym.control.kernels import (
     PID,
     Packed,
 )
+from fohflc_gym.deployment import (
+    DEP_CONTROL_DT,
+    DEP_DELAY,
+    DEP_MODEL,
+    DEP_PRED_H,
+    DEP_PRED_NSUB,
+    DEP_PREDICT,
+    DEP_RATE_STEP,
+    DEP_SIZE,
+    DEP_VEL_POLE,
+    DEP_VELOCITY,
+)
 from fohflc_gym.fuzzy import CFOFLC_RULES, FOFLC_RULES
 from fohflc_gym.plant import N_PLANT_PARAMS
 
@@ -107,6 +119,10 @@ class ExportSpec:
         ``"double"`` or ``"float"``
     banner
         lines for the header comment (gains file, its hash, the export command, ...)
+    measurement
+        the engine's deployment array (`fohflc_gym.deployment.Deployment.as_array`) when the
+        controller includes the measurement-path options (the encoder velocity filter, the
+        predictor); None: the law alone
     """
 
     name: str
@@ -116,9 +132,14 @@ class ExportSpec:
     control_dt: float
     precision: str = "double"
     banner: tuple[str, ...] = field(default_factory=tuple)
+    measurement: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "name", c_identifier(self.name))
+        m = self.measurement
+        if m is not None and not (isinstance(m, np.ndarray) and m.shape == (DEP_SIZE,)):
+            raise ValueError(f"measurement must be None or an engine deployment array of "
+                             f"shape ({DEP_SIZE},) (Deployment.as_array)")
         if self.precision not in PRECISIONS:
             raise ValueError(f"precision must be one of {PRECISIONS}, got {self.precision!r}")
         if not isinstance(self.packed, Packed) or self.packed.kind not in KERNELS:
@@ -680,6 +701,224 @@ def _model(pk: Packed, precision: str) -> _Parts:
                    f"designer's payload: {k} breakpoint(s)"])
 
 
+# ---------------------------------------------------------------------------------------------
+# The measurement path: the encoder velocity filter and the predictor (fohflc_gym.engine.measure)
+# in front of the law, and the actuator model (engine.actuate) behind it, whose output the
+# predictor integrates.
+
+#: Reals of measurement-path state after the law's: previous angles, filter outputs, the last
+#: applied torque, the sample count, then the ring of applied torques (2 per delay period).
+MEAS_FIXED = 7
+
+
+def measurement_len(dep: np.ndarray | None) -> int:
+    """Reals of measurement-path state of an export (0 without the options)."""
+    if dep is None:
+        return 0
+    return MEAS_FIXED + 2 * max(int(dep[DEP_DELAY]), 1)
+
+
+def state_len(spec: ExportSpec) -> int:
+    """``FOHFLC_<NAME>_STATE_LEN``: the law's operator states, then the measurement path's."""
+    return 2 * max(int(spec.packed.n_sos), 1) + measurement_len(spec.measurement)
+
+
+_PREDICT = """
+/* The designer's model's terms that depend on the payload only (fohflc_gym.plant.plant_coefs):
+   pc = (z22, hc, z11_0, ga, gb). */
+static void pred_coefs(real mo, real pc[5])
+{
+    pc[0] = PP_I22 + PP_M2 * (PP_LC2 * PP_LC2) + mo * (PP_L2 * PP_L2);
+    pc[1] = PP_M2 * PP_L1 * PP_LC2 + mo * PP_L1 * PP_L2;
+    pc[2] = PP_I11 + PP_M1 * (PP_LC1 * PP_LC1) + (PP_M2 + mo) * (PP_L1 * PP_L1);
+    pc[3] = (PP_M2 * PP_LC2 + mo * PP_L2) * PP_G;
+    pc[4] = (PP_M1 * PP_LC1 + (PP_M2 + mo) * PP_L1) * PP_G;
+}
+
+/* The state derivative of eq. 1 on the designer's model under torques (u1, u2)
+   (fohflc_gym.plant.accel_coefs, Cramer's rule). */
+static void pred_deriv(const real x[4], real u1, real u2, const real pc[5], real k[4])
+{
+    const real z12 = pc[0] + pc[1] * COS(x[1]);
+    const real z11 = pc[2] + R(2.0) * z12 - pc[0];
+    const real h = pc[1] * SIN(x[1]);
+    const real c1 = -h * (R(2.0) * x[2] + x[3]) * x[3];
+    const real c2 = h * x[2] * x[2];
+    const real a2g = pc[3] * COS(x[0] + x[1]);
+    const real g11 = pc[4] * COS(x[0]) + a2g;
+    const real g1 = PP_GON1 * g11;
+    const real g2 = PP_GON2 * a2g;
+    const real r1 = u1 - c1 - PP_B11 * x[2] - g1;
+    const real r2 = u2 - c2 - PP_B21 * x[3] - g2;
+    const real det = z11 * pc[0] - z12 * z12;
+    k[0] = x[2];
+    k[1] = x[3];
+    k[2] = (pc[0] * r1 - z12 * r2) / det;
+    k[3] = (z11 * r2 - z12 * r1) / det;
+}
+
+/* Advance x (the measurement of plant step k0) by n control periods under the applied torques
+   ring[(first + i) % PRED_D], by RK4 at PRED_H (fohflc_gym.engine.predict, operation for
+   operation). */
+static void predict(real x[4], long k0, long n, const real *ring, long first)
+{
+    const real h = PRED_H;
+    const real h2 = R(0.5) * h;
+    const real h6 = h / R(6.0);
+    real k1[4], k2[4], k3[4], k4[4], xs[4], pc[5], pch[5], pce[5];
+    long k = k0, i, sub;
+    int q;
+    for (i = 0; i < n; ++i) {
+        const long r = (first + i) % PRED_D;
+        const real u1 = ring[2 * r] + R(0.0);
+        const real u2 = ring[2 * r + 1] + R(0.0);
+        pred_coefs(pred_payload_at((real)k * h), pc);
+        for (sub = 0; sub < PRED_NSUB; ++sub) {
+            const real t = (real)k * h;
+            const real t_end = t + h;
+            pred_coefs(pred_payload_at(t + R(0.5) * h), pch);
+            pred_coefs(pred_payload_at(t_end), pce);
+            pred_deriv(x, u1, u2, pc, k1);
+            for (q = 0; q < 4; ++q)
+                xs[q] = x[q] + h2 * k1[q];
+            pred_deriv(xs, u1, u2, pch, k2);
+            for (q = 0; q < 4; ++q)
+                xs[q] = x[q] + h2 * k2[q];
+            pred_deriv(xs, u1, u2, pch, k3);
+            for (q = 0; q < 4; ++q)
+                xs[q] = x[q] + h * k3[q];
+            pred_deriv(xs, u1, u2, pce, k4);
+            for (q = 0; q < 4; ++q)
+                x[q] = x[q] + h6 * (k1[q] + R(2.0) * (k2[q] + k3[q]) + k4[q]);
+            ++k;
+            if ((real)k * h == t_end) {
+                for (q = 0; q < 5; ++q)
+                    pc[q] = pce[q];
+            } else {
+                pred_coefs(pred_payload_at((real)k * h), pc);
+            }
+        }
+    }
+}
+"""
+
+_FRONT = """
+/* One control sample: the measurement path (the encoder velocity filter, the predictor), the
+   law, then the actuator's clip and slew limit, whose output the predictor integrates. The
+   inputs are what the sensors give: the encoder angles q and the rate sensor's dq (@DQ_USE@),
+   both as old as the measurement delay. */
+@SIGNATURE@
+{
+    real *m = s->z + MEAS_AT;
+    const long j = (long)m[6];
+    real x[4];
+    real u1, u2;
+    x[0] = q[0];
+    x[1] = q[1];
+    x[2] = dq[0];
+    x[3] = dq[1];
+    if (VEL_ON) {
+        if (j == 0) {
+            m[0] = x[0];
+            m[1] = x[1];
+            m[2] = R(0.0);
+            m[3] = R(0.0);
+        }
+        x[2] = VEL_A * m[2] + (R(1.0) - VEL_A) * ((x[0] - m[0]) / CONTROL_DT);
+        x[3] = VEL_A * m[3] + (R(1.0) - VEL_A) * ((x[1] - m[1]) / CONTROL_DT);
+        m[0] = x[0];
+        m[1] = x[1];
+        m[2] = x[2];
+        m[3] = x[3];
+    }
+    if (PRED_ON) {
+        const long n = j < PRED_D ? j : PRED_D;
+        if (n > 0) {
+            real *ring = m + MEAS_FIXED;
+            const long slot = (j - 1) % PRED_D;
+            ring[2 * slot] = m[4];
+            ring[2 * slot + 1] = m[5];
+            predict(x, (j - n) * PRED_NSUB, n, ring, (j - n) % PRED_D);
+        }
+    }
+    law(s, x, x + 2, q_ref, dq_ref, ddq_ref, t, tau);
+    /* the torque the actuator applies (fohflc_gym.engine.actuate) */
+    u1 = clip(tau[0], TORQUE_LIMIT);
+    u2 = clip(tau[1], TORQUE_LIMIT);
+    if (SLEW_ON) {
+        u1 = m[4] + clip(u1 - m[4], SLEW_STEP);
+        u2 = m[5] + clip(u2 - m[5], SLEW_STEP);
+    }
+    m[4] = u1;
+    m[5] = u2;
+    m[6] = (real)(j + 1);
+}
+"""
+
+
+def _measurement(dep: np.ndarray, law_len: int, precision: str) -> tuple[list[str], list[str],
+                                                                          str, list[str]]:
+    """(tables, helpers, the public step, structure lines) of the measurement path."""
+    vel = dep[DEP_VELOCITY] != 0.0
+    pred = dep[DEP_PREDICT] != 0.0
+    d = max(int(dep[DEP_DELAY]), 1)
+    slew = math.isfinite(dep[DEP_RATE_STEP])
+
+    def lit(v) -> str:
+        return literal(float(v), precision)
+
+    tables = [
+        "/* The measurement path's state: s->z[MEAS_AT ..] holds the previous angles, the velocity"
+        "\n   filter's outputs, the last applied torque, the sample count and the ring of applied"
+        "\n   torques. */\n"
+        f"#define MEAS_AT {law_len}\n#define MEAS_FIXED {MEAS_FIXED}\n"
+        f"/* The encoder velocity: 1 = on, a low-pass a = exp(-cutoff dt) of the backward "
+        f"difference. */\nstatic const int VEL_ON = {1 if vel else 0};\n"
+        f"static const real VEL_A = {lit(dep[DEP_VEL_POLE])};\n"
+        f"static const real CONTROL_DT = {lit(dep[DEP_CONTROL_DT])};\n"
+        f"/* The predictor: 1 = on, over a delay of PRED_D periods, RK4 steps of PRED_H [s], "
+        f"PRED_NSUB per period. */\nstatic const int PRED_ON = {1 if pred else 0};\n"
+        f"static const long PRED_D = {d};\nstatic const long PRED_NSUB = "
+        f"{max(int(dep[DEP_PRED_NSUB]), 1)};\nstatic const real PRED_H = "
+        f"{lit(dep[DEP_PRED_H])};\n"
+        f"/* The actuator: the slew limit per sample [N m] (SLEW_ON = 0: none). */\n"
+        f"static const int SLEW_ON = {1 if slew else 0};\n"
+        f"static const real SLEW_STEP = {lit(dep[DEP_RATE_STEP]) if slew else 'R(0.0)'};\n"]
+    helpers: list[str] = []
+    structure = []
+    if vel:
+        structure.append("measurement: the rates from the encoder (low-passed difference, "
+                         f"a = {float(dep[DEP_VEL_POLE])!r})")
+    if pred:
+        model = dep[DEP_MODEL:]
+        plant = model[:N_PLANT_PARAMS]
+        tab = model[N_PLANT_PARAMS:]
+        k = int(tab[1])
+        tables.append(
+            "/* The predictor's model: the designer's plant (fohflc_gym.plant layout) and "
+            "payload table. */\n"
+            + "\n".join(f"static const real PP_{n} = {literal(v, precision)};"
+                        for n, v in zip(PLANT_NAMES, plant, strict=True)) + "\n"
+            f"static const int PP_PAY_LINEAR = {1 if tab[0] != 0.0 else 0};\n"
+            f"static const int PP_PAY_K = {k};\n"
+            f"static const real PP_PAY_T[{k}] = {{\n{_array(tab[2:2 + k], precision)}\n}};\n"
+            f"static const real PP_PAY_V[{k}] = {{\n"
+            f"{_array(tab[2 + k:2 + 2 * k], precision)}\n}};\n")
+        helpers += [_PAYLOAD_AT.replace("payload_at", "pred_payload_at")
+                    .replace("PAY_", "PP_PAY_"), _PREDICT]
+        structure.append(f"measurement: the predictor over {int(dep[DEP_DELAY])} period(s) on "
+                         "the designer's model")
+    else:
+        helpers.append("\nstatic void predict(real x[4], long k0, long n, const real *ring, "
+                       "long first)\n{\n    (void)x;\n    (void)k0;\n    (void)n;\n"
+                       "    (void)ring;\n    (void)first;\n}\n")
+    structure.append("actuator model: the clip" + (" and the slew limit" if slew else ""))
+    # the public step keeps its @NAME@ fields for generate's substitution
+    step = _FRONT.replace("@SIGNATURE@", _STEP_SIGNATURE).replace(
+        "@DQ_USE@", "not read: the rates come from the encoder" if vel else "read")
+    return tables, helpers, step, structure
+
+
 def _parts(pk: Packed, precision: str) -> _Parts:
     if pk.kind == HYBRID:
         return _hybrid(pk, precision)
@@ -706,7 +945,18 @@ def generate(spec: ExportSpec) -> dict[str, str]:
     parts = _parts(pk, spec.precision)
     name = spec.name
     real = "double" if spec.precision == "double" else "float"
-    n_z = 2 * max(int(pk.n_sos), 1)
+    n_z = state_len(spec)
+    if spec.measurement is not None:
+        tabs, helps, step, struct = _measurement(spec.measurement, 2 * max(int(pk.n_sos), 1),
+                                                 spec.precision)
+        head = "void fohflc_@NAME@_step("
+        assert parts.body.startswith(head)
+        # the law becomes a static function behind the measurement path's public step
+        law = ("static void law(" + parts.body[len(head):]).replace(
+            "\n                       ", "\n         ")
+        parts = _Parts(parts.tables + tabs, parts.helpers + helps, law + step,
+                       parts.state_doc + ", then the measurement path's",
+                       parts.uses, parts.structure + struct)
     banner_lines = [
         f"{header_name(name)}, {source_name(name)}:",
         f"the {spec.label} controller (kind {spec.kind!r}, {KERNEL_NAMES[pk.kind]} kernel) as "
