@@ -328,7 +328,9 @@ def export_controller(kind: str | ControllerKind, gains: str | Path | Mapping[st
                       gl_memory: float | None = None,
                       torque_limit: float = DEFAULT_TORQUE_LIMIT, name: str | None = None,
                       overwrite: bool = False, command: str | None = None,
-                      build: bool = False, *, fo_discretisation: str | None = None) -> Path:
+                      build: bool = False, *, fo_discretisation: str | None = None,
+                      derivative_source: str | None = None, deployment=None,
+                      sim_dt: float | None = None) -> Path:
     """Export the controller ``kind`` with ``gains`` at ``control_dt`` as C99 into ``out``.
 
     Parameters
@@ -361,6 +363,12 @@ def export_controller(kind: str | ControllerKind, gains: str | Path | Mapping[st
         ``fohflc export`` line)
     build
         also compile the shared library
+    derivative_source
+        the hybrid kinds' derivative source (``"mixed"``, ``"rate"``, ``"angle"``,
+        `fohflc_gym.control.options.DERIVATIVE_SOURCES`); None: the gains file's (else
+        ``"mixed"``). Other kinds ignore it.
+    deployment, sim_dt
+        the measurement-path options exported with the law, as in `export_policy`
 
     Raises
     ------
@@ -432,6 +440,8 @@ def export_controller(kind: str | ControllerKind, gains: str | Path | Mapping[st
             changes["fo_discretization"] = fo_discretization
         if gl_memory is not None:
             changes["gl_memory"] = gl_memory
+        if derivative_source is not None:
+            changes["derivative_source"] = derivative_source
         options = dataclasses.replace(base, **changes) if changes else base
     policy = policy_from_gains(spec, gains, control_dt=control_dt,
                                torque_limit=torque_limit, options=options)
@@ -439,7 +449,8 @@ def export_controller(kind: str | ControllerKind, gains: str | Path | Mapping[st
         command = export_command(spec.name, label or str(gains), control_dt, precision, out,
                                  fo_discretization, torque_limit, name)
     return export_policy(policy, out, precision=precision, name=name, overwrite=overwrite,
-                         gains=info, command=command, build=build)
+                         gains=info, command=command, build=build, deployment=deployment,
+                         sim_dt=sim_dt)
 
 
 # ---------------------------------------------------------------------------------------------

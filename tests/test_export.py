@@ -164,6 +164,65 @@ def test_c_step_equals_the_kernel_on_wild_observations(exports, kind, disc):
     assert np.array_equal(got, expect)
 
 
+#: The measurement-path options the exported controller can include (fohflc_gym.deployment).
+PIPELINES = {"predictor": {"predictor": "model"},
+             "encoder-velocity": {"velocity": "encoder-filter", "velocity_cutoff": 300.0},
+             "both": {"predictor": "model", "velocity": "encoder-filter"}}
+
+
+@needs_cc
+@pytest.mark.parametrize("condition", ["industrial", "hobby"])
+@pytest.mark.parametrize("pipeline", list(PIPELINES))
+@pytest.mark.parametrize(("kind", "disc"), CASES, ids=CASE_IDS)
+def test_c_with_the_measurement_path_equals_the_engine_bit_for_bit(tmp_path, kind, disc,
+                                                                   condition, pipeline):
+    """The C controller exported with the predictor and/or the encoder velocity, fed the
+    sensors' raw delayed readings, commands the torques the engine's policy commands when the
+    env applies the same options (engine.measure): every torque equal, and the same COF."""
+    ref = policy_from_gains(kind, _gains(kind), control_dt=DT, options=_options(disc))
+    kw = CONDITIONS[condition]
+    opts = PIPELINES[pipeline]
+    export_policy(ref, tmp_path / "c", build=True, deployment={**kw, **opts})
+    c = CPolicy(tmp_path / "c")
+    assert read_manifest(tmp_path / "c")["measurement"]["delay"] == kw["delay"]
+    _, tau_ref, info_ref = _rollout(ref, **kw, **opts)
+    _, tau_c, info_c = _rollout(c, **kw)  # the C does the options itself
+    assert np.array_equal(tau_c, tau_ref), np.max(np.abs(tau_c - tau_ref))
+    assert info_c["cof"] == info_ref["cof"]
+    _, tau_plain, _ = _rollout(ref, **kw)
+    # the options did something (FOHFLC's fractional orders read no rate: the encoder
+    # velocity alone leaves it as it was)
+    assert np.array_equal(tau_plain, tau_ref) == (kind == "fohflc"
+                                                  and pipeline == "encoder-velocity")
+
+
+@needs_cc
+@pytest.mark.parametrize(("kind", "source"), [("fohflc", "rate"), ("fohflc", "angle"),
+                                              ("iohflc", "rate"), ("iohflc", "angle")])
+def test_c_with_another_derivative_source_equals_the_engine(tmp_path, kind, source):
+    """The hybrid kinds' derivative source: I^(1-gamma) on the rate, or the backward difference
+    of the angle for an order of 1, exported as the engine packs them."""
+    export_controller(kind, "paper", control_dt=DT, out=tmp_path / "c", build=True,
+                      derivative_source=source)
+    assert read_manifest(tmp_path / "c")["options"]["derivative_source"] == source
+    ref = policy_from_gains(kind, "paper", control_dt=DT,
+                            options=OperatorOptions(derivative_source=source))
+    c = CPolicy(tmp_path / "c")
+    kw = CONDITIONS["industrial"]
+    _, tau_ref, _ = _rollout(ref, **kw)
+    _, tau_c, _ = _rollout(c, **kw)
+    assert np.array_equal(tau_c, tau_ref)
+
+
+def test_measurement_path_export_refuses_bad_options(tmp_path):
+    ref = policy_from_gains("pid", "default", control_dt=DT)
+    with pytest.raises(ValueError, match="predictor must be one of"):
+        export_policy(ref, tmp_path / "c", deployment={"predictor": "smith"})
+    with pytest.raises(ValueError, match="control_dt"):
+        export_policy(ref, tmp_path / "c", deployment={"predictor": "model"}, sim_dt=3e-4)
+    assert not (tmp_path / "c").exists()
+
+
 @needs_cc
 def test_model_kinds_with_a_payload_schedule_and_no_torque_limit(tmp_path):
     """The designer's payload table (a staircase of the scenario: payload_at's branches) and an
