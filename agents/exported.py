@@ -59,6 +59,7 @@ from fohflc_gym import validation as check
 from fohflc_gym.control import ControllerKind, get_kind
 from fohflc_gym.control.kernels import KERNELS
 from fohflc_gym.control.options import DEFAULT_OPTIONS, FO_DISCRETIZATIONS
+from fohflc_gym.deployment import Deployment
 from fohflc_gym.engine import OBS_T
 from fohflc_gym.export import (
     CFLAGS,
@@ -71,7 +72,6 @@ from fohflc_gym.export import (
     library_name,
     source_name,
 )
-from fohflc_gym.deployment import Deployment
 from fohflc_gym.export.codegen import KERNEL_NAMES, state_len
 from fohflc_gym.export.precision import float_hazard
 from fohflc_gym.provenance import display_path, json_safe, provenance, write_json

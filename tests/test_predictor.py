@@ -292,3 +292,4 @@ def test_vector_env_copies_are_single_envs_with_the_options():
                                                if s.name == infos["scenario"][i])}):
         np.testing.assert_allclose(vo, o, rtol=0, atol=1e-12)
         np.testing.assert_allclose(vinfo["iae"][i], info["iae"], rtol=0, atol=1e-12)
+        assert vr == pytest.approx(r, rel=1e-12, abs=1e-15)
