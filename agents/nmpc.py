@@ -72,8 +72,9 @@ is refused (`check_timing`). `evaluate_nmpc` runs one episode through
 
 from __future__ import annotations
 
+import math
 import time
-from collections import Counter
+from collections import Counter, deque
 from numbers import Integral
 from typing import Any, ClassVar
 
@@ -82,9 +83,11 @@ import numpy as np
 
 from agents.base import ClassicalPolicy
 from fohflc_gym import validation as check
+from fohflc_gym.control.kernels import no_controller
 from fohflc_gym.control.model_based import DEFAULT_MODEL, EXACT, DesignerModel
 from fohflc_gym.deployment import Deployment
-from fohflc_gym.engine import OBS_SLICES, OBS_T
+from fohflc_gym.disturbance import Disturbance
+from fohflc_gym.engine import OBS_SLICES, OBS_T, WORK_ROWS, advance_held
 from fohflc_gym.payload import payload_at
 from fohflc_gym.plant import (
     B11,
@@ -101,7 +104,7 @@ from fohflc_gym.plant import (
     M2,
     G,
 )
-from fohflc_gym.scenarios import Scenario, get_scenario
+from fohflc_gym.scenarios import DEFAULT_SIM_DT, Scenario, get_scenario
 from fohflc_gym.trajectory import Trajectory
 from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
 
@@ -236,13 +239,34 @@ class NMPC(ClassicalPolicy):
         Iteration limit of one solve, >= 1 (default 50); reaching it is a failed solve.
     integrator_steps : int
         RK4 sub-steps per prediction interval, >= 1 (default 1).
+    horizon_time : float or None
+        The horizon in seconds, finite > 0: ``prediction_dt = horizon_time / horizon``, the same
+        NLP at every ``control_dt`` (module docstring, "Horizon"). ``None`` (default): the
+        horizon is ``horizon * prediction_dt``. Not with ``prediction_dt``.
+    torque_rate_limit : float
+        The actuator's slew limit R [N m/s], > 0, ``inf`` for none (default). Finite, it is a
+        constraint of the NLP, ``|tau_k - tau_(k-1)| <= R prediction_dt`` with ``tau_(-1)`` the
+        torque the actuator holds now, and the policy's model of its actuator (the
+        deployment's slew: `fohflc_gym.deployment`), which the delay compensation replays.
+    delay_compensation : bool
+        Advance the delayed measurement by ``delay_periods`` control periods on ``model`` with
+        the torques the actuator applied over them (module docstring, "Delay compensation").
+        Default False.
+    delay_periods : int
+        The deployment's measurement delay d in control periods, >= 0 (default 0); > 0 only
+        with ``delay_compensation`` (nothing else reads it). A policy does not see the env's
+        configuration, so it is told here (`for_deployment` reads it from a Deployment).
+    predictor_dt : float
+        RK4 step of the delay compensation [s] (default the scenarios' ``sim_dt``, 1e-4 s);
+        ``control_dt`` must be a whole multiple of it (checked when the compensation is on).
 
     Raises
     ------
     ValueError
         A setting outside the ranges above, a negative weight, ``Q`` and ``Qd`` all zero
         (the cost would not depend on the tracking error) or ``terminal_weight`` 0 with
-        ``horizon`` 1 (likewise).
+        ``horizon`` 1 (likewise), ``horizon_time`` with ``prediction_dt``, ``delay_periods``
+        without ``delay_compensation``.
 
     Attributes
     ----------
@@ -257,11 +281,39 @@ class NMPC(ClassicalPolicy):
                  Q=(1e4, 1e4), Qd=(1.0, 1.0), R=(1e-4, 1e-4), terminal_weight: float = 10.0,
                  torque_limit: float = DEFAULT_TORQUE_LIMIT,
                  model: DesignerModel = DEFAULT_MODEL, trajectory: Trajectory = DEFAULT_TRAJECTORY,
-                 solver: str = "ipopt", max_iter: int = 50, integrator_steps: int = 1) -> None:
+                 solver: str = "ipopt", max_iter: int = 50, integrator_steps: int = 1,
+                 horizon_time: float | None = None, torque_rate_limit: float = math.inf,
+                 delay_compensation: bool = False, delay_periods: int = 0,
+                 predictor_dt: float = DEFAULT_SIM_DT) -> None:
         self.control_dt = check.real("control_dt", control_dt, low=0.0, unit="s")
         self.horizon = _count("horizon", horizon)
-        self.prediction_dt = (self.control_dt if prediction_dt is None else
-                              check.real("prediction_dt", prediction_dt, low=0.0, unit="s"))
+        if horizon_time is not None:
+            if prediction_dt is not None:
+                raise ValueError("NMPC takes horizon_time or prediction_dt, not both "
+                                 "(prediction_dt = horizon_time / horizon)")
+            self.horizon_time: float | None = check.real("horizon_time", horizon_time,
+                                                         low=0.0, unit="s")
+            self.prediction_dt = self.horizon_time / self.horizon
+        else:
+            self.horizon_time = None
+            self.prediction_dt = (self.control_dt if prediction_dt is None else
+                                  check.real("prediction_dt", prediction_dt, low=0.0, unit="s"))
+        self.torque_rate_limit = check.real("torque_rate_limit", torque_rate_limit, low=0.0,
+                                            allow_inf=True, unit="N m/s")
+        if not isinstance(delay_compensation, (bool, np.bool_)):
+            raise ValueError(f"NMPC delay_compensation must be True or False, got "
+                             f"{delay_compensation!r}")
+        self.delay_compensation = bool(delay_compensation)
+        self.delay_periods = _count("delay_periods", delay_periods, low=0)
+        if self.delay_periods and not self.delay_compensation:
+            raise ValueError(f"NMPC delay_periods ({self.delay_periods}) is read only by the "
+                             f"delay compensation: pass delay_compensation=True, or leave "
+                             f"delay_periods at 0")
+        self.predictor_dt = check.real("predictor_dt", predictor_dt, low=0.0, unit="s")
+        self._pred_sub = 1
+        if self.delay_compensation and self.delay_periods:
+            # the predictor replays whole control periods of RK4 steps, as the env does
+            _, self._pred_sub = check.control_dt(self.control_dt, self.predictor_dt)
         self.Q = _weights("Q", Q)
         self.Qd = _weights("Qd", Qd)
         self.R = _weights("R", R)
@@ -285,6 +337,15 @@ class NMPC(ClassicalPolicy):
         self.integrator_steps = _count("integrator_steps", integrator_steps)
         self._pay_tab = model.schedule.as_array()
         self._offsets = self.prediction_dt * np.arange(self.horizon + 1)
+        # the actuator's step per control period, as the engine computes it (deployment.py)
+        self._rate_step = self.torque_rate_limit * self.control_dt
+        self._slew = math.isfinite(self.torque_rate_limit)
+        # the predictor's tables: the designer's plant and payload; no disturbance (unknown)
+        self._pred_tabs = (model.plant.as_array(), self._pay_tab, Disturbance().as_array(),
+                           trajectory.as_array())
+        self._pred_ctrl = no_controller()
+        self._pred_work = np.empty((WORK_ROWS, N_STATES))
+        self._pred_iae = np.zeros(2)
         self._build()
         self.reset_stats()
         self.reset()
@@ -325,8 +386,15 @@ class NMPC(ClassicalPolicy):
             gaps.append(X[:, k + 1] - step(X[:, k], U[:, k], pay[k]))
         cost += self.terminal_weight * error_cost(n)
         w = ca.vertcat(ca.vec(X), ca.vec(U))
-        nlp = {"x": w, "f": cost, "g": ca.vertcat(*gaps),
-               "p": ca.vertcat(x0, ca.vec(ref), pay)}
+        params = [x0, ca.vec(ref), pay]
+        n_gaps = ns * (n + 1)
+        if self._slew:
+            # the slew limit on the planned torques, from the torque the actuator holds now
+            u_held = ca.SX.sym("u_held", nu)
+            params.append(u_held)
+            gaps.append(U[:, 0] - u_held)
+            gaps.extend(U[:, k] - U[:, k - 1] for k in range(1, n))
+        nlp = {"x": w, "f": cost, "g": ca.vertcat(*gaps), "p": ca.vertcat(*params)}
         if self.solver == "ipopt":
             opts: dict[str, Any] = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
                     "ipopt.max_iter": self.max_iter}
@@ -342,15 +410,64 @@ class NMPC(ClassicalPolicy):
         self._lbw = np.concatenate([np.full(self._n_x, -np.inf), np.full(nu * n, -lim)])
         self._ubw = -self._lbw.copy()
         self._ubw[:self._n_x] = np.inf
-        self._zeros_g = np.zeros(ns * (n + 1))
+        self._zeros_g = np.zeros(n_gaps)
+        if self._slew:
+            step = self.torque_rate_limit * self.prediction_dt
+            self._ubg = np.concatenate([self._zeros_g, np.full(nu * n, step)])
+            self._lbg = -self._ubg
+        else:
+            self._lbg = self._ubg = self._zeros_g
 
     # -- state ----------------------------------------------------------------------------------
+
+    @classmethod
+    def for_deployment(cls, control_dt: float, deployment, delay_compensation: bool = True,
+                       **kwargs) -> NMPC:
+        """An NMPC told the deployment's slew limit and delay (a policy does not see them).
+
+        Parameters
+        ----------
+        control_dt : float
+            Sample period [s].
+        deployment : Deployment, dict or None
+            The conditions (`fohflc_gym.deployment.Deployment.coerce`); its delay must be a
+            whole number of control periods.
+        delay_compensation : bool
+            Compensate the delay (default True); False passes the slew limit alone.
+        **kwargs
+            The other settings of `NMPC`.
+
+        Returns
+        -------
+        NMPC
+
+        Raises
+        ------
+        ValueError
+            Bad conditions or settings (`Deployment.delay_samples`, `NMPC`).
+        """
+        dep = Deployment.coerce(deployment)
+        d = dep.delay_samples(check.real("control_dt", control_dt, low=0.0, unit="s"))
+        return cls(control_dt, torque_rate_limit=dep.torque_rate_limit,
+                   delay_compensation=delay_compensation,
+                   delay_periods=d if delay_compensation else 0, **kwargs)
 
     def reset(self) -> None:
         """Forget the warm starts and the previous torques of every row (not the stats)."""
         self._warm: list[np.ndarray | None] = []
         # No rows yet: the first predict sizes them (one per observation row).
         self._prev: np.ndarray = np.zeros((0, N_TORQUES))
+        self._resize(0)
+
+    def _resize(self, n_rows: int) -> None:
+        self._warm = [None] * n_rows
+        self._prev = np.zeros((n_rows, N_TORQUES))
+        # per row: the torque the actuator holds (the policy's model of it: clip, then slew),
+        # the applied torques of the last delay_periods samples, the last solve's first node
+        self._applied = np.zeros((n_rows, N_TORQUES))
+        self._history: list[deque] = [deque(maxlen=max(self.delay_periods, 1))
+                                      for _ in range(n_rows)]
+        self._x0 = np.full((n_rows, N_STATES), np.nan)
 
     def reset_stats(self) -> None:
         """Zero the solve counters and times."""
@@ -367,14 +484,15 @@ class NMPC(ClassicalPolicy):
     def _reset_row(self, i: int | np.integer) -> None:
         self._warm[i] = None
         self._prev[i] = 0.0
+        self._applied[i] = 0.0
+        self._history[i].clear()
 
     # -- the law --------------------------------------------------------------------------------
 
     def _act(self, obs: np.ndarray) -> np.ndarray:
         n_rows = obs.shape[0]
         if self._prev.shape[0] != n_rows:
-            self._warm = [None] * n_rows
-            self._prev = np.zeros((n_rows, N_TORQUES))
+            self._resize(n_rows)
         out = np.empty((n_rows, N_TORQUES))
         for i in range(n_rows):
             # t == 0 is a new episode (this covers Gymnasium's autoreset of vector envs).
@@ -388,6 +506,9 @@ class NMPC(ClassicalPolicy):
         start = time.perf_counter()
         t = float(row[OBS_T])
         x0 = np.concatenate([row[OBS_SLICES["q"]], row[OBS_SLICES["dq"]]])
+        if self.delay_compensation and self._history[i]:
+            x0 = self._predict_state(i, x0, t)
+        self._x0[i] = x0
         q_ref, dq_ref, _ = self.trajectory(t + self._offsets)
         # A preview of another reference than the env's would be optimised silently and
         # track the wrong path: refuse it at the first node, where both are known.
@@ -397,12 +518,12 @@ class NMPC(ClassicalPolicy):
                              f"with trajectory=<the scenario's trajectory>")
         pay = np.array([payload_at(tk, self._pay_tab) for tk in t + self._offsets[:n]])
         ref = np.concatenate([q_ref, dq_ref], axis=1).reshape(-1)  # column-major (4, N+1)
-        p = np.concatenate([x0, ref, pay])
+        p = np.concatenate([x0, ref, pay, self._applied[i]] if self._slew else [x0, ref, pay])
         w0 = self._guess(i, x0)
         status, w = "", None
         try:
-            sol = self._solver(x0=w0, p=p, lbx=self._lbw, ubx=self._ubw, lbg=self._zeros_g,
-                               ubg=self._zeros_g)
+            sol = self._solver(x0=w0, p=p, lbx=self._lbw, ubx=self._ubw, lbg=self._lbg,
+                               ubg=self._ubg)
             stats = self._solver.stats()
             status = str(stats.get("return_status", ""))
             w = np.asarray(sol["x"], dtype=np.float64).reshape(-1)
@@ -420,9 +541,43 @@ class NMPC(ClassicalPolicy):
             act = self._prev[i].copy()
             self.stats["failures"] += 1
             self.stats["statuses"][status or "non-finite solution"] += 1
+        self._actuate(i, act)
         self.stats["solves"] += 1
         self.stats["solve_times"].append(time.perf_counter() - start)
         return act
+
+    def _actuate(self, i: int, command: np.ndarray) -> None:
+        """What the actuator applies for ``command`` (the engine's `actuate`: clip, then slew
+        from the held torque), remembered for the slew constraint and the delay compensation."""
+        lim, step = self.torque_limit, self._rate_step
+        held = self._applied[i]
+        for k in range(N_TORQUES):
+            u = min(max(float(command[k]), -lim), lim)
+            if step < np.inf:
+                u = held[k] + min(max(u - held[k], -step), step)
+            held[k] = u
+        self._history[i].append(held.copy())
+
+    def _predict_state(self, i: int, x_meas: np.ndarray, t: float) -> np.ndarray:
+        """The state at ``t`` from the measurement of ``len(history)`` periods ago.
+
+        The measurement at sample j is of sample ``max(j - d, 0)`` (`fohflc_gym.deployment`),
+        so the history holds the ``min(j, d)`` torques applied since; they are replayed on the
+        designer's model with the engine's own RK4 (`fohflc_gym.engine.advance_held`: the same
+        steps and time points as the env, so the prediction is exact when the model is the
+        plant, there is no disturbance and the measurement is exact).
+        """
+        applied = self._history[i]
+        n_sub = self._pred_sub
+        k = int(round(t / self.predictor_dt)) - len(applied) * n_sub
+        x = x_meas.copy()
+        plant_p, pay_tab, dist_tab, traj_tab = self._pred_tabs
+        for tau in applied:
+            k, _ = advance_held(x, k, n_sub, k + n_sub, float(tau[0]), float(tau[1]),
+                                self.predictor_dt, plant_p, pay_tab, dist_tab, traj_tab,
+                                math.inf, math.inf, self._pred_ctrl, self._pred_work,
+                                self._pred_iae)
+        return x
 
     def _guess(self, i: int, x0: np.ndarray) -> np.ndarray:
         n, ns, nu = self.horizon, N_STATES, N_TORQUES
@@ -432,10 +587,55 @@ class NMPC(ClassicalPolicy):
             return np.concatenate([np.tile(x0, n + 1), np.tile(self._prev[i], n)])
         xs = w[:self._n_x].reshape(n + 1, ns)
         us = w[self._n_x:].reshape(n, nu)
-        xs = np.vstack([xs[1:], xs[-1:]])
+        if self.prediction_dt == self.control_dt:
+            xs = np.vstack([xs[1:], xs[-1:]])
+            us = np.vstack([us[1:], us[-1:]])
+        else:
+            # one control period later, in units of the shooting interval: states
+            # interpolated between the nodes, torques of the interval the new node falls in
+            # (both held past the end)
+            s = self.control_dt / self.prediction_dt + np.arange(n + 1)
+            nodes = np.arange(n + 1)
+            xs = np.column_stack([np.interp(s, nodes, xs[:, c]) for c in range(ns)])
+            us = us[np.minimum(np.floor(s[:n]).astype(np.int64), n - 1)]
         xs[0] = x0
-        us = np.vstack([us[1:], us[-1:]])
         return np.concatenate([xs.reshape(-1), us.reshape(-1)])
+
+    # -- the last solution ----------------------------------------------------------------------
+
+    def _row(self, row: int) -> int:
+        if isinstance(row, (bool, np.bool_)) or not isinstance(row, Integral) \
+                or not 0 <= row < len(self._warm):
+            raise ValueError(f"row must be an integer in [0, {len(self._warm)}) (the rows of the "
+                             f"last observation), got {row!r}")
+        return int(row)
+
+    def planned_torques(self, row: int = 0) -> np.ndarray:
+        """The torques the last solve of ``row`` planned, shape (horizon, 2) [N m].
+
+        The solver's iterate (that of a failed solve too, if finite); the first is the command
+        the policy returned after a successful solve.
+
+        Raises
+        ------
+        ValueError
+            No row ``row``, or it has no finite solution yet (none since its episode began).
+        """
+        w = self._warm[self._row(row)]
+        if w is None:
+            raise ValueError(f"row {row} has no solution yet (no solve since its episode began, "
+                             f"or the last one was not finite)")
+        return w[self._n_x:].reshape(self.horizon, N_TORQUES).copy()
+
+    def initial_state(self, row: int = 0) -> np.ndarray:
+        """The first node of the last solve of ``row``: the measured state, advanced over the
+        delay when the compensation is on, shape (4,) [rad, rad/s] (NaN before any solve)."""
+        return self._x0[self._row(row)].copy()
+
+    def applied_torque(self, row: int = 0) -> np.ndarray:
+        """The torque the policy's model of its actuator holds now in ``row`` (clip, slew) [N m];
+        the slew constraint's ``tau_(-1)`` of the next solve."""
+        return self._applied[self._row(row)].copy()
 
     # -- reporting ------------------------------------------------------------------------------
 
@@ -467,7 +667,10 @@ class NMPC(ClassicalPolicy):
                 f"R={tuple(self.R)}, terminal_weight={self.terminal_weight}, "
                 f"torque_limit={self.torque_limit}, model={self.model.label()}, "
                 f"solver={self.solver!r}, max_iter={self.max_iter}, "
-                f"integrator_steps={self.integrator_steps})")
+                f"integrator_steps={self.integrator_steps}, horizon_time={self.horizon_time}, "
+                f"torque_rate_limit={self.torque_rate_limit}, "
+                f"delay_compensation={self.delay_compensation}, "
+                f"delay_periods={self.delay_periods})")
 
 
 def evaluate_nmpc(policy: NMPC, scenario: str | Scenario = "nominal", deployment=None,
