@@ -108,7 +108,8 @@ from fohflc_gym.scenarios import DEFAULT_SIM_DT, Scenario, get_scenario
 from fohflc_gym.trajectory import Trajectory
 from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
 
-__all__ = ["NMPC", "SOLVERS", "check_timing", "dynamics", "evaluate_nmpc"]
+__all__ = ["FAIR_SETTINGS", "NMPC", "NMPCObjective", "SOLVERS", "WEIGHT_BOUNDS", "WEIGHT_NAMES",
+           "check_timing", "dynamics", "evaluate_nmpc"]
 
 #: The NLP solvers NMPC accepts (CasADi ``nlpsol`` plugins).
 SOLVERS = ("ipopt", "sqpmethod")
@@ -284,7 +285,8 @@ class NMPC(ClassicalPolicy):
                  solver: str = "ipopt", max_iter: int = 50, integrator_steps: int = 1,
                  horizon_time: float | None = None, torque_rate_limit: float = math.inf,
                  delay_compensation: bool = False, delay_periods: int = 0,
-                 predictor_dt: float = DEFAULT_SIM_DT) -> None:
+                 predictor_dt: float = DEFAULT_SIM_DT,
+                 first_interval: float | str | None = None) -> None:
         self.control_dt = check.real("control_dt", control_dt, low=0.0, unit="s")
         self.horizon = _count("horizon", horizon)
         if horizon_time is not None:
@@ -293,9 +295,28 @@ class NMPC(ClassicalPolicy):
                                  "(prediction_dt = horizon_time / horizon)")
             self.horizon_time: float | None = check.real("horizon_time", horizon_time,
                                                          low=0.0, unit="s")
-            self.prediction_dt = self.horizon_time / self.horizon
         else:
             self.horizon_time = None
+        if first_interval is None:
+            self.first_interval: float | None = None
+        elif isinstance(first_interval, str) and first_interval == "period":
+            self.first_interval = self.control_dt
+        else:
+            self.first_interval = check.real("first_interval", first_interval, low=0.0,
+                                             unit="s")
+        if self.first_interval is not None:
+            if self.horizon_time is None:
+                raise ValueError("NMPC first_interval needs horizon_time (the other intervals "
+                                 "share what is left of the horizon)")
+            if self.horizon < 2 or not self.first_interval < self.horizon_time:
+                raise ValueError(f"NMPC first_interval ({self.first_interval} s) needs horizon "
+                                 f">= 2 and must be shorter than horizon_time "
+                                 f"({self.horizon_time} s), got horizon={self.horizon}")
+            self.prediction_dt = ((self.horizon_time - self.first_interval)
+                                  / (self.horizon - 1))
+        elif self.horizon_time is not None:
+            self.prediction_dt = self.horizon_time / self.horizon
+        else:
             self.prediction_dt = (self.control_dt if prediction_dt is None else
                                   check.real("prediction_dt", prediction_dt, low=0.0, unit="s"))
         self.torque_rate_limit = check.real("torque_rate_limit", torque_rate_limit, low=0.0,
@@ -336,7 +357,13 @@ class NMPC(ClassicalPolicy):
         self.max_iter = _count("max_iter", max_iter)
         self.integrator_steps = _count("integrator_steps", integrator_steps)
         self._pay_tab = model.schedule.as_array()
-        self._offsets = self.prediction_dt * np.arange(self.horizon + 1)
+        if self.first_interval is None:
+            self._dts = np.full(self.horizon, self.prediction_dt)
+            self._offsets = self.prediction_dt * np.arange(self.horizon + 1)
+        else:
+            self._dts = np.r_[self.first_interval, np.full(self.horizon - 1, self.prediction_dt)]
+            self._offsets = np.r_[0.0, self.first_interval + self.prediction_dt
+                                  * np.arange(self.horizon)]
         # the actuator's step per control period, as the engine computes it (deployment.py)
         self._rate_step = self.torque_rate_limit * self.control_dt
         self._slew = math.isfinite(self.torque_rate_limit)
@@ -355,18 +382,23 @@ class NMPC(ClassicalPolicy):
     def _build(self) -> None:
         n, ns, nu = self.horizon, N_STATES, N_TORQUES
         f = dynamics(self.model)
-        h = self.prediction_dt / self.integrator_steps
         x = ca.SX.sym("x", ns)
         u = ca.SX.sym("u", nu)
         mo = ca.SX.sym("mo")
-        xe = x
-        for _ in range(self.integrator_steps):
-            k1 = f(xe, u, mo)
-            k2 = f(xe + 0.5 * h * k1, u, mo)
-            k3 = f(xe + 0.5 * h * k2, u, mo)
-            k4 = f(xe + h * k3, u, mo)
-            xe = xe + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        step = ca.Function("rk4", [x, u, mo], [xe])
+
+        def rk4(length: float) -> ca.Function:
+            h = length / self.integrator_steps
+            xe = x
+            for _ in range(self.integrator_steps):
+                k1 = f(xe, u, mo)
+                k2 = f(xe + 0.5 * h * k1, u, mo)
+                k3 = f(xe + 0.5 * h * k2, u, mo)
+                k4 = f(xe + h * k3, u, mo)
+                xe = xe + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            return ca.Function("rk4", [x, u, mo], [xe])
+
+        step = rk4(self.prediction_dt)
+        first = step if self.first_interval is None else rk4(self.first_interval)
 
         X = ca.SX.sym("X", ns, n + 1)
         U = ca.SX.sym("U", nu, n)
@@ -383,7 +415,7 @@ class NMPC(ClassicalPolicy):
         gaps = [X[:, 0] - x0]
         for k in range(n):
             cost += error_cost(k) + ca.dot(R * U[:, k], U[:, k])
-            gaps.append(X[:, k + 1] - step(X[:, k], U[:, k], pay[k]))
+            gaps.append(X[:, k + 1] - (first if k == 0 else step)(X[:, k], U[:, k], pay[k]))
         cost += self.terminal_weight * error_cost(n)
         w = ca.vertcat(ca.vec(X), ca.vec(U))
         params = [x0, ca.vec(ref), pay]
@@ -412,8 +444,8 @@ class NMPC(ClassicalPolicy):
         self._ubw[:self._n_x] = np.inf
         self._zeros_g = np.zeros(n_gaps)
         if self._slew:
-            step = self.torque_rate_limit * self.prediction_dt
-            self._ubg = np.concatenate([self._zeros_g, np.full(nu * n, step)])
+            steps = np.repeat(self.torque_rate_limit * self._dts, nu)
+            self._ubg = np.concatenate([self._zeros_g, steps])
             self._lbg = -self._ubg
         else:
             self._lbg = self._ubg = self._zeros_g
@@ -587,17 +619,16 @@ class NMPC(ClassicalPolicy):
             return np.concatenate([np.tile(x0, n + 1), np.tile(self._prev[i], n)])
         xs = w[:self._n_x].reshape(n + 1, ns)
         us = w[self._n_x:].reshape(n, nu)
-        if self.prediction_dt == self.control_dt:
+        if self.first_interval is None and self.prediction_dt == self.control_dt:
             xs = np.vstack([xs[1:], xs[-1:]])
             us = np.vstack([us[1:], us[-1:]])
         else:
-            # one control period later, in units of the shooting interval: states
-            # interpolated between the nodes, torques of the interval the new node falls in
-            # (both held past the end)
-            s = self.control_dt / self.prediction_dt + np.arange(n + 1)
-            nodes = np.arange(n + 1)
-            xs = np.column_stack([np.interp(s, nodes, xs[:, c]) for c in range(ns)])
-            us = us[np.minimum(np.floor(s[:n]).astype(np.int64), n - 1)]
+            # the last plan one control period later: states interpolated between its nodes,
+            # torques of the interval each new node falls in (both held past the end)
+            s = self._offsets + self.control_dt
+            xs = np.column_stack([np.interp(s, self._offsets, xs[:, c]) for c in range(ns)])
+            k = np.searchsorted(self._offsets, s[:n], side="right") - 1
+            us = us[np.minimum(k, n - 1)]
         xs[0] = x0
         return np.concatenate([xs.reshape(-1), us.reshape(-1)])
 
@@ -670,7 +701,7 @@ class NMPC(ClassicalPolicy):
                 f"integrator_steps={self.integrator_steps}, horizon_time={self.horizon_time}, "
                 f"torque_rate_limit={self.torque_rate_limit}, "
                 f"delay_compensation={self.delay_compensation}, "
-                f"delay_periods={self.delay_periods})")
+                f"delay_periods={self.delay_periods}, first_interval={self.first_interval})")
 
 
 def evaluate_nmpc(policy: NMPC, scenario: str | Scenario = "nominal", deployment=None,
@@ -722,3 +753,138 @@ def evaluate_nmpc(policy: NMPC, scenario: str | Scenario = "nominal", deployment
             "torque_variation": r.torque_variation,
             "solve_time": policy.solve_time_summary(),
             "failures": int(policy.stats["failures"])}
+
+
+#: The discretisation of NMPC as a real opponent (module docstring, "Horizon"): 15 shooting
+#: intervals of 20 ms, a 0.3 s horizon, RK4 of 4 sub-steps (5 ms) per interval, CasADi's SQP;
+#: the same NLP at every control period. Pass it with `NMPC.for_deployment` (which adds the
+#: slew limit and the delay compensation).
+FAIR_SETTINGS: dict[str, Any] = {"horizon": 15, "horizon_time": 0.3, "integrator_steps": 4,
+                                 "solver": "sqpmethod"}
+#: The tuned cost weights of `NMPCObjective`, in log10 (``Q`` is the cost's unit, fixed).
+WEIGHT_NAMES = ("log10_Qd", "log10_R", "log10_terminal")
+#: Their default box [log10]: Qd in [1e-4, 1e4] s^2/rad^2, R in [1e-8, 1] 1/(N m)^2, the
+#: terminal factor in [1e-2, 1e3] (with Q = 1e4 1/rad^2).
+WEIGHT_BOUNDS = ((-4.0, 4.0), (-8.0, 0.0), (-2.0, 3.0))
+
+
+class NMPCObjective:
+    """``f(X)``: the COF of one NMPC episode per row of ``X``, a vector of log10 cost weights.
+
+    The tuning objective of NMPC, on the footing of `fohflc_gym.objective.ControllerObjective`:
+    a batched, picklable callable ``(n, 3) -> (n,)`` for ``tuner.minimize(f, f.bounds, budget,
+    seed)``, the COF (eq. 13, the divergence penalty for a diverged run) of one sampled episode
+    of ``scenario`` under ``deployment`` at ``control_dt``, the policy built by
+    `NMPC.for_deployment` (slew limit, delay compensation) with ``settings``. Its noise is the
+    deployment's ``noise_seed`` for every row (common random numbers). Deterministic: the same
+    row gives the same value (the NLP solvers are).
+
+    Row ``x = (log10 Qd, log10 R, log10 w_N)`` sets ``Qd = (10**x0,) * 2``, ``R = (10**x1,) *
+    2`` and ``terminal_weight = 10**x2``; ``Q = (Q, Q)`` stays fixed, because scaling ``Q``,
+    ``Qd`` and ``R`` together leaves the NLP's minimiser unchanged: a fourth coordinate would be
+    a direction along which nothing changes, costing the tuner budget. The same weight on both
+    links: the links differ in their model, which the NLP has.
+
+    Parameters
+    ----------
+    control_dt : float
+        Sample period [s].
+    deployment : Deployment, dict or None
+        The conditions (``None``: ideal); their delay a whole number of periods.
+    scenario : str or Scenario
+        The scenario of the episode (default ``"nominal"``).
+    settings : dict
+        The other `NMPC` settings (default `FAIR_SETTINGS`); not the weights.
+    delay_compensation : bool
+        Passed to `NMPC.for_deployment` (default True).
+    Q : float
+        The fixed angle-error weight [1/rad^2], > 0 (default 1e4).
+    bounds : array_like, shape (3, 2)
+        The box of the log10 weights (default `WEIGHT_BOUNDS`).
+    torque_limit : float
+        [N m], default 20 N m.
+
+    Raises
+    ------
+    ValueError
+        Bad conditions, settings (those `NMPC` refuses, or weights among them) or bounds;
+        checked here, by building the policy at the box's centre, before any tuning.
+    """
+
+    def __init__(self, control_dt: float, deployment=None, scenario: str | Scenario = "nominal",
+                 settings: dict | None = None, delay_compensation: bool = True,
+                 Q: float = 1e4, bounds=WEIGHT_BOUNDS,
+                 torque_limit: float = DEFAULT_TORQUE_LIMIT) -> None:
+        self.control_dt = check.real("control_dt", control_dt, low=0.0, unit="s")
+        self.deployment = Deployment.coerce(deployment)
+        self.scenario = get_scenario(scenario)
+        self.settings = dict(FAIR_SETTINGS if settings is None else settings)
+        taken = sorted(set(self.settings) & {"Q", "Qd", "R", "terminal_weight", "control_dt",
+                                             "torque_limit", "trajectory", "torque_rate_limit",
+                                             "delay_compensation", "delay_periods"})
+        if taken:
+            raise ValueError(f"NMPCObjective settings must not hold {taken} (the objective sets "
+                             f"them: the weights from X, the rest from its own arguments)")
+        self.delay_compensation = delay_compensation
+        self.Q = check.real("Q", Q, low=0.0, unit="1/rad^2")
+        b = check.array("bounds", bounds, what="(3, 2) finite log10 weights, low < high")
+        if b.shape != (len(WEIGHT_NAMES), 2) or np.any(b[:, 0] >= b[:, 1]):
+            raise ValueError(f"bounds must be (3, 2) finite log10 weights, low < high (of "
+                             f"{WEIGHT_NAMES}), got {bounds!r}")
+        self._bounds = b
+        self.torque_limit = check.torque_limit(torque_limit)
+        self.policy(b.mean(axis=1))  # every setting checked once, before a tuner starts
+
+    @property
+    def bounds(self) -> np.ndarray:
+        """(3, 2) the box of the log10 weights (`WEIGHT_NAMES`)."""
+        return self._bounds.copy()
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return WEIGHT_NAMES
+
+    @property
+    def scale(self) -> list[str]:
+        """``"linear"`` in the log10 weights (a log scale of the weights themselves)."""
+        return ["linear"] * len(WEIGHT_NAMES)
+
+    def params(self, x) -> dict[str, Any]:
+        """The `NMPC` weights of one row: ``Q``, ``Qd``, ``R``, ``terminal_weight``."""
+        x = check.array("x", x, what=f"{len(WEIGHT_NAMES)} finite log10 weights")
+        if x.shape != (len(WEIGHT_NAMES),):
+            raise ValueError(f"x must be {len(WEIGHT_NAMES)} finite log10 weights "
+                             f"{WEIGHT_NAMES}, got shape {x.shape}")
+        qd, r, w = (float(10.0 ** v) for v in x)
+        return {"Q": (self.Q, self.Q), "Qd": (qd, qd), "R": (r, r), "terminal_weight": w}
+
+    def policy(self, x) -> NMPC:
+        """The NMPC of one row (a fresh policy: no warm start carries over between rows)."""
+        return NMPC.for_deployment(self.control_dt, self.deployment,
+                                   delay_compensation=self.delay_compensation,
+                                   torque_limit=self.torque_limit,
+                                   trajectory=self.scenario.trajectory,
+                                   **self.params(x), **self.settings)
+
+    def evaluate(self, x) -> dict:
+        """`evaluate_nmpc`'s full result of one row (solve times included)."""
+        return evaluate_nmpc(self.policy(x), self.scenario, deployment=self.deployment,
+                             seed=self.deployment.noise_seed)
+
+    def __call__(self, X) -> np.ndarray:
+        X = np.asarray(X, dtype=np.float64)
+        if X.ndim != 2 or X.shape[1] != len(WEIGHT_NAMES):
+            raise ValueError(f"X must have shape (n, {len(WEIGHT_NAMES)}) (rows of log10 "
+                             f"weights {WEIGHT_NAMES}), got {X.shape}")
+        return np.array([self.evaluate(x)["cof"] for x in X], dtype=np.float64)
+
+    def describe(self) -> dict:
+        """What a tuner's checkpoint records of the objective."""
+        return {"objective": "nmpc-cof", "control_dt": self.control_dt,
+                "deployment": self.deployment.to_dict(), "scenario": self.scenario.to_dict(),
+                "settings": self.settings, "delay_compensation": self.delay_compensation,
+                "Q": self.Q, "names": list(WEIGHT_NAMES), "torque_limit": self.torque_limit}
+
+    def __repr__(self) -> str:
+        return (f"NMPCObjective(control_dt={self.control_dt}, scenario={self.scenario.name!r}, "
+                f"settings={self.settings})")
