@@ -6,6 +6,7 @@ At every control sample ``t`` (period ``control_dt``) the policy measures the st
     min   sum_{k=0}^{N-1} [ e_k^T Q e_k + de_k^T Qd de_k + tau_k^T R tau_k ]
           + w_N [ e_N^T Q e_N + de_N^T Qd de_N ]
     s.t.  x_0 = x,   x_{k+1} = F(x_k, tau_k, m_o(t_k)),   |tau_{k,i}| <= torque_limit
+          |tau_k - tau_{k-1}| <= R_slew dt_k   (only with a finite ``torque_rate_limit``)
 
 over ``N = horizon`` intervals of ``prediction_dt`` (default ``control_dt``), with
 ``t_k = t + k prediction_dt``, ``e_k = theta_ref(t_k) - theta_k`` [rad] and
@@ -19,6 +20,53 @@ via-points are known in advance). The law is
     tau(t) = clip(tau_0*, -torque_limit, torque_limit)
 
 with ``tau_0*`` the first torque of the solution; the rest is discarded (receding horizon).
+
+Horizon
+-------
+By default the horizon is ``horizon`` intervals of the control period, so it shrinks with the
+period (10 ms at 1 kHz). ``horizon_time`` [s] fixes it in seconds instead, ``prediction_dt =
+horizon_time / horizon``: the same NLP at every ``control_dt``, the shooting interval coarser
+than the control period where the period is short. ``first_interval`` (``"period"`` or
+seconds) makes the first interval that long and the other ``horizon - 1`` share the rest.
+
+`FAIR_SETTINGS`, the setting of the deployment comparison, is 15 intervals of 20 ms (a 0.3 s
+horizon) with RK4 of 4 sub-steps (5 ms) per interval, solved by ``sqpmethod``. Why: the
+reference's time scale is its 2 s cubic segments, whose one sharp feature is the step in
+acceleration at the 2 s via-point, and the closed loops the deployment allows are slow beside
+the arm's torque authority (inertias 0.01-0.06 kg m^2, so 20 N m is 300-2000 rad/s^2): a
+one-period delay and the hold bound the loop to some tens of rad/s at 10 ms (a time constant
+near 50 ms). 0.3 s covers about six such time constants, previews the 2 s step, and one period
+of the 25 rad/s disturbance; 0.2 s and 0.3 s gave the same COF to four digits (nominal, 4 s,
+``industrial``, 10 ms), so the horizon does not bind. The 20 ms interval: at 10 ms the
+intervals of one control period gave a chattering loop (COF 0.146, torque variation 700 N m/s)
+where 20 ms gave 0.048 at 5.5 N m/s with the default weights. 4 sub-steps: over 20 ms from
+random states (rates up to 3 rad/s, torques up to 20 N m) two RK4 steps are off the env's
+1e-4 s RK4 by up to 4.4 rad/s (median 0.04), four steps of 5 ms by up to 0.10 (median 4e-4).
+``first_interval="period"`` (the first torque held for the one period it is in fact held)
+tracks better at 1 ms (COF 0.015 against 0.025 over 2 s) at 17x the torque variation; it is an
+option, not the setting.
+
+Slew limit and delay compensation
+---------------------------------
+``torque_rate_limit`` (R_slew) is the actuator's slew limit: a constraint of the NLP between
+consecutive planned torques, ``|tau_k - tau_(k-1)| <= R_slew dt_k`` with ``tau_(-1)`` the
+torque the actuator holds now, and the policy's model of its actuator: after each solve it
+computes what the actuator applies (the engine's `fohflc_gym.engine.actuate`: clip, then move
+at most ``R_slew control_dt`` from the held torque).
+
+With ``delay_compensation`` and a deployment delay of ``delay_periods`` = d periods the
+measurement at sample j is of sample ``max(j - d, 0)``; NMPC replays the ``min(j, d)`` torques
+the actuator applied since on its designer's model (no disturbance, which it does not know),
+with the engine's own RK4 (`fohflc_gym.engine.advance_held`, steps of ``predictor_dt``), and
+solves from the state it predicts for now. With the plant equal to the model and exact sensing
+the prediction is the true state bit for bit. `NMPC.for_deployment` reads the slew and the
+delay from a `fohflc_gym.deployment.Deployment` (a policy does not see the env's).
+
+Tuning
+------
+`NMPCObjective` maps log10 cost weights (Qd, R, terminal; Q fixed as the cost's unit) to the
+COF of one episode under the deployment, the batched objective of the project's tuners:
+``tuners.get("cuckoo")().minimize(f, f.bounds, budget, seed)``.
 
 Defaults and units
 ------------------
@@ -35,14 +83,16 @@ Direct multiple shooting: the decision variables are the states at the N + 1 nod
 torques; the shooting gaps are equality constraints, the torque limit box bounds on the torque
 variables. It is built once, symbolically, in `NMPC`'s constructor (CasADi ``SX``); its
 numeric parameters are the measured state (4), the reference positions and rates at the N + 1
-nodes (4 (N + 1)) and the payload of each interval (N) [kg].
+nodes (4 (N + 1)), the payload of each interval (N) [kg] and, with a slew limit, the torque
+the actuator holds (2) [N m], from which the 2 N slew constraints start.
 
 Why CasADi: its wheels ship IPOPT (with MUMPS) and exact derivatives by algorithmic
 differentiation, so an interior-point NMPC needs no compiler and no licence. ``solver="ipopt"``
 (default) is that interior-point method; ``solver="sqpmethod"`` is CasADi's own SQP with its
 ``qrqp`` QP solver, an active-set alternative with no third-party code. Both are warm-started
 from the previous solution shifted by one interval (the primal variables; the first node is the
-new measurement), which is what makes a per-sample NMPC cheap.
+new measurement), which is what makes a per-sample NMPC cheap; with intervals other than the
+control period, by one control period (states interpolated between the nodes).
 
 Failed solves
 -------------
