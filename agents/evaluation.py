@@ -37,7 +37,7 @@ from agents.gains import DEFAULT_AGENT_CONTROL_DT, classical_policy, read_gains
 from fohflc_gym import validation as check
 from fohflc_gym.policy import Policy
 from fohflc_gym.provenance import display_path, prepare_out, provenance, write_json
-from fohflc_gym.scenarios import SCENARIOS, get_scenario
+from fohflc_gym.scenarios import get_scenario, resolve_scenarios
 from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
 
 if TYPE_CHECKING:
@@ -107,19 +107,11 @@ def check_policy_spec(spec: str) -> None:
 
 
 def parse_scenarios(scenarios: str | list[str] | tuple[str, ...]) -> list[str]:
-    """``"all"``, one name, a comma-separated string or a list of names -> scenario names."""
-    if isinstance(scenarios, str):
-        scenarios = [s for s in scenarios.split(",") if s]
-    names: list[str] = []
-    for s in scenarios:
-        if s == "all":
-            names.extend(SCENARIOS)
-        else:
-            names.append(get_scenario(s).name)
-    if not names:
-        raise ValueError("no scenario given; use 'all' or names from "
-                         f"{', '.join(SCENARIOS)}")
-    return list(dict.fromkeys(names))
+    """``"all"``, one name, a comma-separated string or a list of names -> scenario names.
+
+    The same as `fohflc_gym.scenarios.resolve_scenarios`, its owner.
+    """
+    return resolve_scenarios(scenarios)
 
 
 def _label(spec: str) -> str:
