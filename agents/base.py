@@ -26,23 +26,30 @@ class ClassicalPolicy(ABC):
 
     def predict(self, observation, state=None, episode_start=None,
                 deterministic: bool = True) -> tuple[np.ndarray, None]:
-        """SB3-compatible prediction.
+        """Return the torques for one observation or a batch, as an SB3 model does.
 
         Parameters
         ----------
-        observation
-            shape (OBS_DIM,) or (N, OBS_DIM)
-        state
-            ignored (classical controllers keep their own state); returned as None
-        episode_start
-            (N,) bools; rows that start an episode are reset first
-        deterministic
-            ignored, the controllers are deterministic
+        observation : array_like, shape (OBS_DIM,) or (N, OBS_DIM)
+            One observation of the env, or a batch of them.
+        state : object, optional
+            Ignored (classical controllers keep their own state); returned as None.
+        episode_start : array_like of bool, shape (N,), optional
+            Rows that start an episode; they are reset before acting.
+        deterministic : bool, default True
+            Ignored: the controllers are deterministic.
 
         Returns
         -------
-        tuple[np.ndarray, None]
-            (torques of shape (2,) or (N, 2), None)
+        action : ndarray, shape (2,) or (N, 2)
+            Joint torques [N m], one row per observation row.
+        state : None
+            Always None (SB3's recurrent state).
+
+        Raises
+        ------
+        ValueError
+            If ``observation`` is not of shape (OBS_DIM,) or (N, OBS_DIM).
         """
         obs = np.asarray(observation, dtype=np.float64)
         single = obs.ndim == 1
@@ -61,8 +68,32 @@ class ClassicalPolicy(ABC):
 
 def check_period(t: np.ndarray, t_prev: np.ndarray | None, fresh: np.ndarray,
                  control_dt: float, who: str, fix: str) -> None:
-    """ValueError unless consecutive observation times of the rows that go on (not ``fresh``)
-    are ``control_dt`` apart: a sampled controller is discretised for one period [s]."""
+    """Check that consecutive observations of the continuing rows are one period apart.
+
+    A sampled controller is discretised for one period, so the rows that go on (not
+    ``fresh``) must see observation times ``control_dt`` apart.
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+        Observation times of this call [s].
+    t_prev : ndarray, shape (N,) or None
+        Observation times of the previous call [s]; None on the first call (nothing to check).
+    fresh : ndarray of bool, shape (N,)
+        Rows that start an episode here; they are not checked.
+    control_dt : float
+        The period the controller is discretised for [s].
+    who : str
+        The controller's name, for the error message.
+    fix : str
+        What the user should do instead, appended to the error message.
+
+    Raises
+    ------
+    ValueError
+        If a continuing row's gap differs from ``control_dt`` by more than
+        ``1e-9 + 1e-6 * control_dt`` [s].
+    """
     if t_prev is None:
         return
     cont = ~fresh

@@ -33,19 +33,24 @@ class SampledController(ClassicalPolicy):
 
     Parameters
     ----------
-    params
-        the controller's parameters, an instance of its kind's ``params_class``
+    params : object, optional
+        The controller's parameters, an instance of its kind's ``params_class``
         (``HybridParams`` for FOHFLC and IOHFLC, ``PIDParams`` for PID); default: the kind's
-        ``default_params`` (Table 4 for the hybrid controllers, the hand-set PID gains)
-    options
-        fractional-operator realisation and coupling (kinds that take them), an
-        `OperatorOptions`
-    control_dt
-        sample period [s], a finite number > 0; use the env's ``control_dt``
-    torque_limit
-        output clip [N m], default ``DEFAULT_TORQUE_LIMIT`` (20 N m, the env's
-        action bound, so the policy scores the same in the env and in ``evaluate``);
-        ``np.inf`` for an unlimited actuator (the paper's world)
+        ``default_params`` (Table 4 for the hybrid controllers, the hand-set PID gains).
+    options : OperatorOptions, default DEFAULT_OPTIONS
+        Fractional-operator realisation and coupling (kinds that take them).
+    control_dt : float, default 1e-4
+        Sample period [s], a finite number > 0; use the env's ``control_dt``.
+    torque_limit : float, default DEFAULT_TORQUE_LIMIT
+        Output clip [N m] (``DEFAULT_TORQUE_LIMIT`` is 20 N m, the env's action bound, so the
+        policy scores the same in the env and in ``evaluate``); ``np.inf`` for an unlimited
+        actuator (the paper's world).
+
+    Raises
+    ------
+    ValueError
+        If ``params`` is not a valid parameter set of the kind, ``options`` is not an
+        `OperatorOptions`, or ``control_dt`` or ``torque_limit`` is out of range.
     """
 
     kind: ClassVar[str]
@@ -72,36 +77,97 @@ class SampledController(ClassicalPolicy):
 
     @classmethod
     def controller_kind(cls) -> ControllerKind:
-        """The registered kind of this policy (the one `policy_class` made it for)."""
+        """Return the registered kind of this policy (the one `policy_class` made it for).
+
+        Returns
+        -------
+        ControllerKind
+            The kind.
+        """
         return cls._controller_kind
 
     @classmethod
     def paper(cls, **kwargs) -> SampledController:
-        """The paper's parameters (Table 4); ValueError for a kind the paper gives none of."""
+        """Build the policy with the paper's parameters (Table 4).
+
+        Parameters
+        ----------
+        **kwargs
+            Passed on to the constructor (``options``, ``control_dt``, ``torque_limit``).
+
+        Returns
+        -------
+        SampledController
+            The policy.
+
+        Raises
+        ------
+        ValueError
+            For a kind the paper gives no parameters of.
+        """
         return cls(cls.controller_kind().paper(), **kwargs)
 
     # -- vectors, bounds, presets (what tuners see) --------------------------------------------
 
     @classmethod
     def layout(cls) -> Layout:
+        """Return how the kind's parameters map to a flat vector (what tuners see).
+
+        Returns
+        -------
+        Layout
+            The kind's layout.
+        """
         return cls.controller_kind().layout
 
     @classmethod
     def from_vector(cls, x, **kwargs) -> SampledController:
-        """Build from a flat vector of finite real numbers in the order of ``layout().names``."""
+        """Build from a flat vector of finite real numbers in the order of ``layout().names``.
+
+        Parameters
+        ----------
+        x : array_like, shape (d,)
+            The parameter vector.
+        **kwargs
+            Passed on to the constructor (``options``, ``control_dt``, ``torque_limit``).
+
+        Returns
+        -------
+        SampledController
+            The policy.
+
+        Raises
+        ------
+        ValueError
+            If ``x`` is not an array of finite real numbers of the layout's shape.
+        """
         return cls(cls.layout().to_params(check.array("x", x)), **kwargs)
 
     def to_vector(self) -> np.ndarray:
+        """Return the parameters as a flat vector in the order of ``layout().names``.
+
+        Returns
+        -------
+        ndarray, shape (d,)
+            The parameter vector.
+        """
         return self.layout().to_vector(self.params)
 
     @classmethod
     def bounds(cls) -> np.ndarray:
-        """(d, 2) search bounds of the vector entries."""
+        """Return the search bounds of the vector entries.
+
+        Returns
+        -------
+        ndarray, shape (d, 2)
+            Lower and upper bound of each entry (a copy).
+        """
         return cls.layout().bounds.copy()
 
     # -- state ----------------------------------------------------------------------------------
 
     def reset(self) -> None:
+        """Forget the operator states of every row and the last observation time."""
         self._z: np.ndarray | None = None
         self._t_prev: np.ndarray | None = None
 
@@ -128,6 +194,7 @@ class SampledController(ClassicalPolicy):
         return out
 
     def __repr__(self) -> str:
+        """Return the parameters, period, torque limit and options."""
         return (f"{type(self).__name__}({self.params!r}, control_dt={self.control_dt}, "
                 f"torque_limit={self.torque_limit}, options={self.options!r})")
 
@@ -136,8 +203,24 @@ _CLASSES: dict[ControllerKind, type[SampledController]] = {}
 
 
 def policy_class(kind: ControllerKind | str) -> type[SampledController]:
-    """The policy class of a registered kind (made once, then cached): a
-    `SampledController` named after the kind's label, with its summary as docstring."""
+    """Return the policy class of a registered kind (made once, then cached).
+
+    Parameters
+    ----------
+    kind : ControllerKind or str
+        The kind or its registered name.
+
+    Returns
+    -------
+    type of SampledController
+        A `SampledController` subclass named after the kind's label, with the kind's summary
+        as its docstring.
+
+    Raises
+    ------
+    ValueError
+        If ``kind`` is not a registered kind.
+    """
     spec = get_kind(kind)
     cls = _CLASSES.get(spec)
     if cls is None:
