@@ -35,7 +35,25 @@ GAINS_WORDS = ("paper", "default", "tuned")
 
 
 def tuned_gains_path(kind: str, control_dt: float) -> Path:
-    """The shipped gains file of ``kind`` tuned at ``control_dt``; ValueError if there is none."""
+    """Return the shipped gains file of ``kind`` tuned at ``control_dt``.
+
+    Parameters
+    ----------
+    kind : str
+        A registered controller kind's name.
+    control_dt : float
+        The control period the gains were tuned at [s].
+
+    Returns
+    -------
+    Path
+        ``agents/models/<kind>_tuned_dt<control_dt>.json``.
+
+    Raises
+    ------
+    ValueError
+        If no such file ships with the package.
+    """
     path = MODELS_DIR / f"{kind}_tuned_dt{control_dt:g}.json"
     if not path.is_file():
         raise ValueError(f"no {kind} gains tuned at control_dt = {control_dt:g} s ship with the "
@@ -46,15 +64,30 @@ def tuned_gains_path(kind: str, control_dt: float) -> Path:
 
 
 def read_gains(path: str | Path, kind: str | None = None) -> tuple[str, dict[str, float]]:
-    """``(kind, params)`` of a gains JSON file ``{"kind": ..., "params": {...}}``.
+    """Read a gains JSON file ``{"kind": ..., "params": {...}}``.
 
     A file may also hold ``"options"`` (the `fohflc_gym.control.options.OperatorOptions` it was
     tuned with); `read_options` reads them.
 
+    Parameters
+    ----------
+    path : str or Path
+        The gains file.
+    kind : str, optional
+        The kind the file must hold; None accepts any registered kind.
+
+    Returns
+    -------
+    kind : str
+        The file's kind.
+    params : dict of str to float
+        Its parameters by name.
+
     Raises
     ------
     ValueError
-        no such file, a folder, malformed, a kind not registered, or not ``kind``
+        If there is no such file, it is a folder, it is malformed, its kind is not registered,
+        or it is not ``kind``.
     """
     path = check.existing_file("gains file", path)  # a folder, or nothing there: ValueError
     try:
@@ -71,7 +104,23 @@ def read_gains(path: str | Path, kind: str | None = None) -> tuple[str, dict[str
 
 
 def read_options(gains) -> OperatorOptions:
-    """The operator options recorded with gains (a file or a mapping), else the defaults."""
+    """Read the operator options recorded with gains.
+
+    Parameters
+    ----------
+    gains : str, Path or Mapping
+        A gains file (its ``"options"``) or a mapping (its ``"__options__"``).
+
+    Returns
+    -------
+    OperatorOptions
+        The recorded options, else ``DEFAULT_OPTIONS`` (also for a file that cannot be read).
+
+    Raises
+    ------
+    ValueError
+        If the recorded options hold unknown fields.
+    """
     if isinstance(gains, Mapping):
         opts = gains.get("__options__")
     else:
@@ -92,32 +141,38 @@ def policy_from_gains(kind: str | ControllerKind,
                       control_dt: float | None = None,
                       torque_limit: float = DEFAULT_TORQUE_LIMIT, timing: str = "sampled",
                       options: OperatorOptions | None = None) -> SampledController:
-    """The classical policy of ``kind`` with ``gains``.
+    """Build the classical policy of ``kind`` with ``gains``.
 
     Parameters
     ----------
-    kind
-        a registered controller kind (``"fohflc"``, ``"iohflc"``, ``"pid"``, ...), or the
-        `ControllerKind` itself
-    gains
+    kind : str or ControllerKind
+        A registered controller kind (``"fohflc"``, ``"iohflc"``, ``"pid"``, ...), or the
+        `ControllerKind` itself.
+    gains : str, Path or Mapping, default "default"
         ``"paper"``, ``"default"``, ``"tuned"`` (see the module docstring), a gains
-        JSON file (its kind must be ``kind``) or a ``{name: value}`` mapping
-    control_dt
-        the policy's sample period [s]; None (or ``timing="continuous"``): the
-        policy's default, for an evaluation in ``continuous`` timing
-    torque_limit
-        output clip [N m] (``inf``: none)
-    timing
+        JSON file (its kind must be ``kind``) or a ``{name: value}`` mapping.
+    control_dt : float, optional
+        The policy's sample period [s]; None (or ``timing="continuous"``): the
+        policy's default, for an evaluation in ``continuous`` timing. ``"tuned"`` needs it.
+    torque_limit : float, default DEFAULT_TORQUE_LIMIT
+        Output clip [N m] (``inf``: none).
+    timing : str, default "sampled"
         ``"sampled"`` or ``"continuous"``; in continuous timing ``control_dt`` is
-        not the policy's (only the kernels' sampled sections depend on it)
-    options
-        operator options of kinds that take them; None: those recorded with the
-        gains (a file's ``"options"``, a mapping's ``"__options__"``), else the defaults
+        not the policy's (only the kernels' sampled sections depend on it).
+    options : OperatorOptions, optional
+        Operator options of kinds that take them; None: those recorded with the
+        gains (a file's ``"options"``, a mapping's ``"__options__"``), else the defaults.
+
+    Returns
+    -------
+    SampledController
+        The policy.
 
     Raises
     ------
     ValueError
-        unknown kind, missing file, wrong kind in the file, missing names
+        For an unknown kind, a missing file, a wrong kind in the file, missing names, or
+        ``"tuned"`` without ``control_dt``.
     """
     spec = get_kind(kind)
     cls = policy_class(spec)
@@ -161,20 +216,30 @@ DEFAULT_AGENT_CONTROL_DT = 0.01
 def classical_policy(kind: str, control_dt: float | None,
                      gains: str | Path | dict[str, float] = "tuned",
                      torque_limit: float = DEFAULT_TORQUE_LIMIT):
-    """A classical policy of ``kind`` for a comparison (`policy_from_gains`).
+    """Build a classical policy of ``kind`` for a comparison (`policy_from_gains`).
 
     Parameters
     ----------
-    kind
-        a registered controller kind (``"fohflc"``, ``"iohflc"``, ``"pid"``, ...)
-    control_dt
-        its sample period [s]; None for one meant for ``continuous`` timing
-    gains
+    kind : str
+        A registered controller kind's name (``"fohflc"``, ``"iohflc"``, ``"pid"``, ...).
+    control_dt : float or None
+        Its sample period [s]; None for one meant for ``continuous`` timing.
+    gains : str, Path or dict of str to float, default "tuned"
         ``"tuned"`` (the shipped gains tuned at ``control_dt``), ``"paper"`` (Table 4;
         the kind's default where the paper gives none, e.g. PID's hand-set gains), a gains JSON
-        file or a ``{name: value}`` mapping
-    torque_limit
-        output clip [N m]
+        file or a ``{name: value}`` mapping.
+    torque_limit : float, default DEFAULT_TORQUE_LIMIT
+        Output clip [N m].
+
+    Returns
+    -------
+    SampledController
+        The policy.
+
+    Raises
+    ------
+    ValueError
+        For an unknown kind, or gains `policy_from_gains` refuses.
     """
     if kind not in KINDS:
         raise ValueError(f"unknown classical controller {kind!r}; one of {list(KINDS)}")

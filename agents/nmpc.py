@@ -20,20 +20,17 @@ via-points are known in advance). The law is
 
 with ``tau_0*`` the first torque of the solution; the rest is discarded (receding horizon).
 
-Defaults and units
-------------------
-``horizon = 10`` intervals of ``prediction_dt = control_dt``; ``Q = (1e4, 1e4)`` [1/rad^2],
-``Qd = (1, 1)`` [s^2/rad^2], ``R = (1e-4, 1e-4)`` [1/(N m)^2] (the cost is dimensionless);
-terminal weight ``w_N = 10``; ``torque_limit = DEFAULT_TORQUE_LIMIT`` (20 N m, the env's action
-bound; ``inf`` drops the bounds); the designer's model is ``DEFAULT_MODEL`` (Table 1, g22 = 0,
-a constant 0.354365 kg payload: the designer does not know the payload). ``DesignerModel.exact
-(scenario)`` is the oracle, a label for what the model knows, not a controller one can build.
+Defaults and units. ``horizon = 10`` intervals of ``prediction_dt = control_dt``; ``Q = (1e4,
+1e4)`` [1/rad^2], ``Qd = (1, 1)`` [s^2/rad^2], ``R = (1e-4, 1e-4)`` [1/(N m)^2] (the cost is
+dimensionless); terminal weight ``w_N = 10``; ``torque_limit = DEFAULT_TORQUE_LIMIT`` (20 N m,
+the env's action bound; ``inf`` drops the bounds); the designer's model is ``DEFAULT_MODEL``
+(Table 1, g22 = 0, a constant 0.354365 kg payload: the designer does not know the payload).
+``DesignerModel.exact (scenario)`` is the oracle, a label for what the model knows, not a
+controller one can build.
 
-The NLP
--------
-Direct multiple shooting: the decision variables are the states at the N + 1 nodes and the N
-torques; the shooting gaps are equality constraints, the torque limit box bounds on the torque
-variables. It is built once, symbolically, in `NMPC`'s constructor (CasADi ``SX``); its
+The NLP. Direct multiple shooting: the decision variables are the states at the N + 1 nodes and
+the N torques; the shooting gaps are equality constraints, the torque limit box bounds on the
+torque variables. It is built once, symbolically, in `NMPC`'s constructor (CasADi ``SX``); its
 numeric parameters are the measured state (4), the reference positions and rates at the N + 1
 nodes (4 (N + 1)) and the payload of each interval (N) [kg].
 
@@ -44,29 +41,23 @@ differentiation, so an interior-point NMPC needs no compiler and no licence. ``s
 from the previous solution shifted by one interval (the primal variables; the first node is the
 new measurement), which is what makes a per-sample NMPC cheap.
 
-Failed solves
--------------
-A solve fails if the solver raises, reports failure (``stats()["success"]`` False, e.g.
-``max_iter`` reached or an infeasible restoration), or returns a non-finite torque. The policy
-then applies the previous torque of that row (zeros at the start of an episode) and counts the
-failure in ``stats["failures"]`` (``stats["statuses"]`` counts the solver's return statuses of
-the failures). It is never silent and never raises mid-episode.
+Failed solves. A solve fails if the solver raises, reports failure (``stats()["success"]``
+False, e.g. ``max_iter`` reached or an infeasible restoration), or returns a non-finite torque.
+The policy then applies the previous torque of that row (zeros at the start of an episode) and
+counts the failure in ``stats["failures"]`` (``stats["statuses"]`` counts the solver's return
+statuses of the failures). It is never silent and never raises mid-episode.
 
-Solve times
------------
-``stats["solve_times"]`` holds the wall time (``time.perf_counter``) of every solve [s]: the
-parameters' evaluation (reference, payload) and the solver call, i.e. the time from the
-observation to the torque. `NMPC.solve_time_summary` reports the median, the 99th
-percentile and the maximum, the number of solves and failures, and ``real_time_feasible``:
-whether the p99 is below ``control_dt``, the budget a real-time loop would have. The times are
-of this Python process on this machine, not of an embedded target.
+Solve times. ``stats["solve_times"]`` holds the wall time (``time.perf_counter``) of every solve
+[s]: the parameters' evaluation (reference, payload) and the solver call, i.e. the time from the
+observation to the torque. `NMPC.solve_time_summary` reports the median, the 99th percentile and
+the maximum, the number of solves and failures, and ``real_time_feasible``: whether the p99 is
+below ``control_dt``, the budget a real-time loop would have. The times are of this Python
+process on this machine, not of an embedded target.
 
-Timing
-------
-NMPC is a sampled controller only (``NMPC.timing = "sampled"``): it acts at the env's samples
-and holds its torque in between. The ``continuous`` timing of `fohflc_gym.evaluate
-.evaluate` (the controller inside the ODE, at every RK4 stage) has no samples to solve at and
-is refused (`check_timing`). `evaluate_nmpc` runs one episode through
+Timing. NMPC is a sampled controller only (``NMPC.timing = "sampled"``): it acts at the env's
+samples and holds its torque in between. The ``continuous`` timing of
+`fohflc_gym.evaluate.evaluate` (the controller inside the ODE, at every RK4 stage) has no samples
+to solve at and is refused (`check_timing`). `evaluate_nmpc` runs one episode through
 ``TwoLinkArm-v0``.
 """
 
@@ -161,7 +152,23 @@ def dynamics(model: DesignerModel = DEFAULT_MODEL) -> ca.Function:
 
 
 def check_timing(timing) -> str:
-    """``"sampled"``, the one timing NMPC runs in; ValueError for anything else."""
+    """Check that ``timing`` is ``"sampled"``, the one timing NMPC runs in.
+
+    Parameters
+    ----------
+    timing : str
+        The timing asked for.
+
+    Returns
+    -------
+    str
+        ``"sampled"``.
+
+    Raises
+    ------
+    ValueError
+        For any other timing (continuous timing has no samples to solve at).
+    """
     timing = check.timing(timing)
     if timing != NMPC.timing:
         raise ValueError("NMPC runs sampled only: it solves an optimisation at each control "
@@ -237,18 +244,18 @@ class NMPC(ClassicalPolicy):
     integrator_steps : int
         RK4 sub-steps per prediction interval, >= 1 (default 1).
 
+    Attributes
+    ----------
+    stats : dict
+        ``solves`` (int), ``failures`` (int), ``solve_times`` (list of wall seconds per solve)
+        and ``statuses`` (solver return status -> count, of the failed solves).
+
     Raises
     ------
     ValueError
         A setting outside the ranges above, a negative weight, ``Q`` and ``Qd`` all zero
         (the cost would not depend on the tracking error) or ``terminal_weight`` 0 with
         ``horizon`` 1 (likewise).
-
-    Attributes
-    ----------
-    stats : dict
-        ``solves`` (int), ``failures`` (int), ``solve_times`` (list of wall seconds per solve)
-        and ``statuses`` (solver return status -> count, of the failed solves).
     """
 
     timing: ClassVar[str] = "sampled"
@@ -462,6 +469,7 @@ class NMPC(ClassicalPolicy):
                 "real_time_feasible": bool(p99 < self.control_dt)}
 
     def __repr__(self) -> str:
+        """Return the settings the policy was built with."""
         return (f"NMPC(control_dt={self.control_dt}, horizon={self.horizon}, "
                 f"prediction_dt={self.prediction_dt}, Q={tuple(self.Q)}, Qd={tuple(self.Qd)}, "
                 f"R={tuple(self.R)}, terminal_weight={self.terminal_weight}, "
