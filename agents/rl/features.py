@@ -30,10 +30,15 @@ class AsinhObs(BaseFeaturesExtractor):
 
     Parameters
     ----------
-    observation_space
-        the env's observation space (shape ``(n,)``)
-    scale
-        ``n`` per-entry scales > 0 (`agents.rl.vec_env.asinh_scales`)
+    observation_space : gymnasium.spaces.Box
+        The env's observation space (shape ``(n,)``).
+    scale : sequence of float
+        ``n`` per-entry scales > 0 (`agents.rl.vec_env.asinh_scales`).
+
+    Raises
+    ------
+    ValueError
+        If ``scale`` is not ``n`` finite numbers > 0.
     """
 
     # a buffer registered in __init__ (Module.__getattr__ is typed Tensor | Module)
@@ -49,11 +54,23 @@ class AsinhObs(BaseFeaturesExtractor):
         self.register_buffer("scale", th.as_tensor(s, dtype=th.float32), persistent=False)
 
     def forward(self, observations: th.Tensor) -> th.Tensor:
+        """Map a batch of observations to its features.
+
+        Parameters
+        ----------
+        observations : torch.Tensor, shape (N, n)
+            Raw observations of the env.
+
+        Returns
+        -------
+        torch.Tensor, shape (N, n)
+            ``asinh(obs / scale)``.
+        """
         return th.asinh(th.flatten(observations, start_dim=1) / self.scale)
 
 
 def asinh_policy_kwargs(scale: dict[str, float] | None = None, **policy_kwargs) -> dict:
-    """SB3 ``policy_kwargs`` with the asinh observation map as the features extractor.
+    """Return SB3 ``policy_kwargs`` with the asinh observation map as the features extractor.
 
     The network then sees ``asinh(obs / scale)`` of the env's raw observations, and a saved
     model is self-contained: ``fohflc evaluate``, ``load_learned`` and SB3's own
@@ -61,18 +78,24 @@ def asinh_policy_kwargs(scale: dict[str, float] | None = None, **policy_kwargs) 
 
     Parameters
     ----------
-    scale
-        one scale per observation group (``e`` [rad], ``de`` [rad/s], ``q``, ``dq``,
+    scale : dict of str to float, optional
+        One scale per observation group (``e`` [rad], ``de`` [rad/s], ``q``, ``dq``,
         ``q_ref``, ``dq_ref``, ``ddq_ref``, ``t``), all of them; default
-        `agents.rl.vec_env.OBS_ASINH_SCALE` (errors 0.01 rad, rates 0.1 rad/s, the rest 1)
-    policy_kwargs
-        further SB3 policy arguments (``net_arch``, ``activation_fn``, ...)
+        `agents.rl.vec_env.OBS_ASINH_SCALE` (errors 0.01 rad, rates 0.1 rad/s, the rest 1).
+    **policy_kwargs
+        Further SB3 policy arguments (``net_arch``, ``activation_fn``, ...).
+
+    Returns
+    -------
+    dict
+        ``policy_kwargs`` with ``features_extractor_class`` (`AsinhObs`) and
+        ``features_extractor_kwargs`` (its per-entry scales) added.
 
     Raises
     ------
     ValueError
-        a group missing or unknown, a scale that is not finite and > 0, or a
-        features extractor given as well
+        If a group is missing or unknown, a scale is not finite and > 0, or a
+        features extractor is given as well.
     """
     from agents.rl.vec_env import OBS_ASINH_SCALE, asinh_scales
 

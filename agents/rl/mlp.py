@@ -56,7 +56,28 @@ def _act(s, code, alpha):
 
 @njit(cache=True)
 def dense(x, w, b, code, alpha):
-    """``act(x @ w.T + b)`` row by row, each sum in index order from 0 (then ``+ b``)."""
+    """Apply a dense layer ``act(x @ w.T + b)`` row by row, each sum in index order from 0.
+
+    The bias is added after the sum.
+
+    Parameters
+    ----------
+    x : ndarray, shape (n, n_in)
+        The layer's inputs.
+    w : ndarray, shape (n_out, n_in)
+        Its weights.
+    b : ndarray, shape (n_out,)
+        Its biases.
+    code : int
+        The activation's code (`ACTIVATIONS`).
+    alpha : float
+        The activation's parameter (ELU's alpha, leaky ReLU's slope; else unused).
+
+    Returns
+    -------
+    ndarray, shape (n, n_out)
+        The layer's outputs.
+    """
     n, n_in = x.shape
     n_out = w.shape[0]
     y = np.empty((n, n_out))
@@ -71,7 +92,20 @@ def dense(x, w, b, code, alpha):
 
 @njit(cache=True)
 def asinh_map(x, scale):
-    """``asinh(x / scale)`` entry-wise with libm's scalar ``asinh``."""
+    """Compute ``asinh(x / scale)`` entry-wise with libm's scalar ``asinh``.
+
+    Parameters
+    ----------
+    x : ndarray, shape (n, m)
+        Observations.
+    scale : ndarray, shape (m,)
+        The scale of each entry.
+
+    Returns
+    -------
+    ndarray, shape (n, m)
+        The mapped observations.
+    """
     n, m = x.shape
     y = np.empty((n, m))
     for r in range(n):
@@ -82,7 +116,26 @@ def asinh_map(x, scale):
 
 @njit(cache=True)
 def normalize_map(x, mean, var, eps, clip):
-    """VecNormalize's observation map ``clip((x - mean) / sqrt(var + eps), -clip, clip)``."""
+    """Apply VecNormalize's observation map ``clip((x - mean) / sqrt(var + eps), -clip, clip)``.
+
+    Parameters
+    ----------
+    x : ndarray, shape (n, m)
+        Observations.
+    mean : ndarray, shape (m,)
+        The running mean of each entry.
+    var : ndarray, shape (m,)
+        The running variance of each entry.
+    eps : float
+        Added to the variance.
+    clip : float
+        The bound of the normalised value.
+
+    Returns
+    -------
+    ndarray, shape (n, m)
+        The normalised observations.
+    """
     n, m = x.shape
     y = np.empty((n, m))
     for r in range(n):
@@ -121,18 +174,19 @@ class Layer:
 class Float64Policy:
     """The deterministic action of an SB3 actor in float64 (module docstring).
 
-    Parameters
+    Attributes
     ----------
-    layers
-        the dense layers in order
-    post
-        ``"unscale"`` (tanh-squashed SAC/TD3), ``"clip"`` (PPO) or ``"none"``
-    low
-        action lower bound
-    high
-        action upper bound
-    asinh_scale
-        the features extractor's scales (AsinhObs), or None (FlattenExtractor)
+    layers : list of Layer
+        The dense layers in order.
+    post : str
+        ``"unscale"`` (tanh-squashed SAC/TD3), ``"clip"`` (PPO) or ``"none"``; another
+        raises ``ValueError``.
+    low : ndarray
+        Action lower bound.
+    high : ndarray
+        Action upper bound.
+    asinh_scale : ndarray or None
+        The features extractor's scales (AsinhObs), or None (FlattenExtractor).
     """
 
     layers: list[Layer]
@@ -143,6 +197,7 @@ class Float64Policy:
     _codes: list[tuple[int, float]] = field(default_factory=list, repr=False)
 
     def __post_init__(self) -> None:
+        """Check ``post`` and make the arrays contiguous float64."""
         if self.post not in POSTS:
             raise ValueError(f"post must be one of {POSTS}, got {self.post!r}")
         self._codes = [(ACTIVATIONS[la.activation], float(la.alpha)) for la in self.layers]
@@ -155,7 +210,7 @@ class Float64Policy:
             self.asinh_scale = np.ascontiguousarray(self.asinh_scale, dtype=np.float64)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        """Actions for observations ``(n, obs_dim)`` (or one ``(obs_dim,)``), float64."""
+        """Return the actions for observations ``(n, obs_dim)`` (or one ``(obs_dim,)``), float64."""
         x = np.ascontiguousarray(obs, dtype=np.float64)
         single = x.ndim == 1
         if single:
@@ -221,13 +276,23 @@ def _features_scale(fe) -> np.ndarray | None:
 
 
 def from_sb3_policy(policy) -> Float64Policy:
-    """The float64 twin of an SB3 ``SACPolicy``, ``TD3Policy`` or ``ActorCriticPolicy``.
+    """Build the float64 twin of an SB3 ``SACPolicy``, ``TD3Policy`` or ``ActorCriticPolicy``.
+
+    Parameters
+    ----------
+    policy : stable_baselines3.common.policies.BasePolicy
+        The SB3 policy.
+
+    Returns
+    -------
+    Float64Policy
+        Its deterministic action in float64, from float64 copies of its weights.
 
     Raises
     ------
     ValueError
-        another policy class, a non-Box action space, a stochastic-only
-        distribution or layers the kernel does not know
+        For another policy class, a non-Box action space, a stochastic-only
+        distribution or layers the kernel does not know.
     """
     from gymnasium import spaces
     from stable_baselines3.common.distributions import DiagGaussianDistribution

@@ -38,9 +38,22 @@ def _torch_member(path: Path, name: str):
 
 
 def relative_command(cmd: str) -> str:
-    """``cmd`` with the training machine's absolute paths made relative: a path inside a
-    ``runs*`` folder (``<anything>/runs_rl/sac``) becomes ``runs/sac``, any other absolute path
-    its file name. Records are read on other machines, where those paths mean nothing."""
+    """Make the training machine's absolute paths in a command relative.
+
+    A path inside a ``runs*`` folder (``<anything>/runs_rl/sac``) becomes ``runs/sac``, any
+    other absolute path its file name. Records are read on other machines, where those paths
+    mean nothing.
+
+    Parameters
+    ----------
+    cmd : str
+        A shell command line.
+
+    Returns
+    -------
+    str
+        The command with its absolute paths made relative, shell-quoted.
+    """
     out = []
     for tok in shlex.split(cmd):
         if tok.startswith("/"):
@@ -54,10 +67,28 @@ def relative_command(cmd: str) -> str:
 def repackage(src: str | Path, dst: str | Path, overwrite: bool = False) -> dict[str, Any]:
     """Write ``dst``: ``src``'s weights in a self-contained SB3 model with a format-2 record.
 
+    The weights are checked to be the same, bit for bit, before ``dst`` is written.
+
+    Parameters
+    ----------
+    src : str or Path
+        A model zip with a fohflc-gym record (format 1).
+    dst : str or Path
+        The zip to write.
+    overwrite : bool, default False
+        Replace an existing ``dst``.
+
     Returns
     -------
-    dict[str, Any]
-        the new record
+    dict of str to Any
+        The new record.
+
+    Raises
+    ------
+    ValueError
+        If ``dst`` exists without ``overwrite`` or ``src`` has no fohflc-gym record.
+    RuntimeError
+        If a weight changed while re-packaging.
     """
     from stable_baselines3.common.vec_env import VecEnv
 
@@ -126,6 +157,18 @@ def repackage(src: str | Path, dst: str | Path, overwrite: bool = False) -> dict
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the command line (``python -m agents.rl.repackage``).
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments; None: ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        The exit status, 0.
+    """
     p = argparse.ArgumentParser(prog="python -m agents.rl.repackage", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("src")

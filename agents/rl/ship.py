@@ -32,7 +32,20 @@ KIND = {"sac": ("sac", None), "ppo": ("ppo", None), "residual-sac": ("sac", "foh
 
 
 def nominal_cof(zip_path: Path) -> tuple[float, list[float]]:
-    """Float64 COF and IAE of a model zip on the nominal scenario at its control_dt."""
+    """Evaluate a model zip in float64 on the nominal scenario at its control_dt.
+
+    Parameters
+    ----------
+    zip_path : Path
+        The model zip.
+
+    Returns
+    -------
+    cof : float
+        Its COF.
+    iae : list of float
+        Its IAE of each joint [rad s].
+    """
     import gymnasium as gym
 
     import fohflc_gym  # noqa: F401
@@ -50,7 +63,32 @@ def nominal_cof(zip_path: Path) -> tuple[float, list[float]]:
 
 def ship(name: str, run: str | Path, spread: str | Path | None = None,
          overwrite: bool = False) -> dict:
-    """Copy ``run``'s best model to the shipped ``name`` and rewrite its record (docstring)."""
+    """Copy ``run``'s best model to the shipped ``name`` and rewrite its record.
+
+    The module docstring says what the record holds and what is refused.
+
+    Parameters
+    ----------
+    name : str
+        The shipped name (``"sac"``, ``"ppo"``, ``"residual-sac"``).
+    run : str or Path
+        A run folder written by ``fohflc train-rl``.
+    spread : str or Path, optional
+        The JSON of ``benchmarks/policy_spread.py`` with the torch float32 spread of ``name``.
+    overwrite : bool, default False
+        Replace the shipped zip and record (required: without it nothing is replaced).
+
+    Returns
+    -------
+    dict
+        The new record of ``name``, with its digests.
+
+    Raises
+    ------
+    ValueError
+        For an unknown name, a run without ``best_model.zip`` or a fohflc-gym record, a record
+        that is not format 2 or of another algorithm or residual base, or no ``overwrite``.
+    """
     if name not in SHIPPED:
         raise ValueError(f"name must be one of {list(SHIPPED)}, got {name!r}")
     run = Path(run)
@@ -118,6 +156,18 @@ def ship(name: str, run: str | Path, spread: str | Path | None = None,
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the command line (``python -m agents.rl.ship``).
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments; None: ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        The exit status, 0.
+    """
     p = argparse.ArgumentParser(prog="python -m agents.rl.ship", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("name", choices=list(SHIPPED))
