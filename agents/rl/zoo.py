@@ -1,4 +1,4 @@
-"""RL Baselines3 Zoo support: the residual env id, and Zoo runs made evaluable without pickles.
+r"""RL Baselines3 Zoo support: the residual env id, and Zoo runs made evaluable without pickles.
 
 The shipped hyperparameter files are Zoo files (`agents.rl.config`). Direct agents train on
 ``fohflc_gym/TwoLinkArm-v0``, which ``--gym-packages fohflc_gym`` registers. Residual agents
@@ -6,7 +6,7 @@ need the classical base controller and its gains, which live in this layer, so t
 ``fohflc_agents/ResidualTwoLinkArm-v0`` (`ResidualTwoLinkArmEnv`) is registered by importing
 this module -- ``--gym-packages agents.rl.zoo``, which registers ``TwoLinkArm-v0`` too::
 
-    python -m rl_zoo3.train --algo sac --env fohflc_agents/ResidualTwoLinkArm-v0 \\
+    python -m rl_zoo3.train --algo sac --env fohflc_agents/ResidualTwoLinkArm-v0 \
         --gym-packages agents.rl.zoo --conf-file agents/hyperparams/sac.yml
 
 `record_zoo_model` (``python -m agents.rl.zoo RUN_DIR --out model.zip``) turns a Zoo run into a
@@ -51,24 +51,24 @@ class ResidualTwoLinkArmEnv(gym.Wrapper):
 
     Parameters
     ----------
-    base
-        the base controller: a registered controller kind (``"fohflc"``, ``"iohflc"``,
-        ``"pid"``, ...)
-    base_gains
-        its gains: ``"tuned"`` (shipped, tuned at the env's ``control_dt``), ``"paper"`` or a
-        gains JSON file
-    residual_scale
-        bound of the correction [N m], > 0
+    base : str, default "fohflc"
+        The base controller: a registered controller kind (``"fohflc"``, ``"iohflc"``,
+        ``"pid"``, ...).
+    base_gains : str, default "tuned"
+        Its gains: ``"tuned"`` (shipped, tuned at the env's ``control_dt``), ``"paper"`` or a
+        gains JSON file.
+    residual_scale : float, default DEFAULT_RESIDUAL_SCALE
+        Bound of the correction [N m], > 0.
     **arm_kwargs
-        arguments of ``TwoLinkArm-v0`` (``scenario``, ``control_dt`` [s], ``torque_limit``
+        Arguments of ``TwoLinkArm-v0`` (``scenario``, ``control_dt`` [s], ``torque_limit``
         [N m], ...); ``control_dt`` defaults to 0.01 s here, the period the shipped gains were
-        tuned at (``TwoLinkArm-v0``'s own default is 1e-3 s)
+        tuned at (``TwoLinkArm-v0``'s own default is 1e-3 s).
 
     Raises
     ------
     ValueError
-        an unknown base, a non-positive ``residual_scale``, gains that do not exist for the
-        ``control_dt``, or a bad arm argument (named)
+        An unknown base, a non-positive ``residual_scale``, gains that do not exist for the
+        ``control_dt``, or a bad arm argument (named).
     """
 
     def __init__(self, base: str = "fohflc", base_gains: str = "tuned",
@@ -93,12 +93,53 @@ class ResidualTwoLinkArmEnv(gym.Wrapper):
         self._obs: np.ndarray | None = None
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Reset the arm and the base controller.
+
+        Parameters
+        ----------
+        seed : int, optional
+            The arm's seed.
+        options : dict, optional
+            The arm's reset options.
+
+        Returns
+        -------
+        obs : ndarray
+            The first observation.
+        info : dict
+            The arm's reset info.
+        """
         obs, info = self.env.reset(seed=seed, options=options)
         self.base.reset()
         self._obs = np.asarray(obs, dtype=np.float64)
         return obs, info
 
     def step(self, action):
+        """Apply the base torque plus the clipped correction for one control period.
+
+        Parameters
+        ----------
+        action : array_like, shape (2,)
+            The correction [N m], clipped to ``[-residual_scale, residual_scale]``.
+
+        Returns
+        -------
+        obs : ndarray
+            The next observation.
+        reward : float
+            The arm's reward.
+        terminated : bool
+            Whether the episode ended.
+        truncated : bool
+            Whether it was cut short.
+        info : dict
+            The arm's info, with ``"base_torque"``, the base controller's torque [N m].
+
+        Raises
+        ------
+        RuntimeError
+            If called before `reset`.
+        """
         if self._obs is None:
             raise RuntimeError("step before reset()")
         # one row, as ResidualVecEnv feeds the base: the same torques bit for bit
@@ -118,23 +159,23 @@ if RESIDUAL_ENV_ID not in registry:
 # -- Zoo runs -> recorded zips ---------------------------------------------------------------
 
 def zoo_run_files(run_dir: str | Path) -> tuple[Path, Path, str]:
-    """The model zip and saved config of a Zoo run folder.
+    """Find the model zip and saved config of a Zoo run folder.
 
     Parameters
     ----------
-    run_dir
+    run_dir : str or Path
         ``<log folder>/<algo>/<env>_<n>``, as ``rl_zoo3.train`` writes it (the env id with
-        ``/`` as ``-``)
+        ``/`` as ``-``).
 
     Returns
     -------
     tuple[Path, Path, str]
-        ``(<run_dir>/<env>.zip, <run_dir>/<env>/config.yml, env id)``
+        ``(<run_dir>/<env>.zip, <run_dir>/<env>/config.yml, env id)``.
 
     Raises
     ------
     ValueError
-        not a Zoo run of ``TwoLinkArm-v0`` or its residual variant
+        Not a Zoo run of ``TwoLinkArm-v0`` or its residual variant.
     """
     run_dir = Path(run_dir)
     for env_id in (ENV_ID, RESIDUAL_ENV_ID):
@@ -147,26 +188,26 @@ def zoo_run_files(run_dir: str | Path) -> tuple[Path, Path, str]:
 
 
 def read_zoo_config(path: str | Path) -> dict[str, Any]:
-    """A Zoo run's saved hyperparameters (``<run>/<env>/config.yml``) as a plain mapping.
+    """Read a Zoo run's saved hyperparameters (``<run>/<env>/config.yml``) as a plain mapping.
 
     The Zoo dumps an ``OrderedDict`` with PyYAML's Python tag; this reads that one tag as a
     mapping with a safe loader, so no other Python object can be built.
 
     Parameters
     ----------
-    path
-        the ``config.yml``
+    path : str or Path
+        The ``config.yml``.
 
     Returns
     -------
     dict
-        the section, in the Zoo's form (`agents.rl.config.parse_section` reads it)
+        The section, in the Zoo's form (`agents.rl.config.parse_section` reads it).
 
     Raises
     ------
     ValueError
-        not a mapping of hyperparameters, not YAML, or a tag other than the Zoo's
-        ``OrderedDict`` (one line naming the file)
+        Not a mapping of hyperparameters, not YAML, or a tag other than the Zoo's
+        ``OrderedDict`` (one line naming the file).
     """
     import yaml
 
@@ -197,27 +238,27 @@ def record_zoo_model(run_dir: str | Path, out: str | Path, algo: str | None = No
 
     Parameters
     ----------
-    run_dir
-        the Zoo run folder (`zoo_run_files`)
-    out
-        the zip to write
-    algo
-        ``"sac"``, ``"td3"`` or ``"ppo"``; default: the run folder's parent's name
-    trust_pickle
-        required: reading the Zoo's zip unpickles it, which runs any code it contains
-    overwrite
-        replace an existing ``out``
+    run_dir : str or Path
+        The Zoo run folder (`zoo_run_files`).
+    out : str or Path
+        The zip to write.
+    algo : str, optional
+        ``"sac"``, ``"td3"`` or ``"ppo"``; default: the run folder's parent's name.
+    trust_pickle : bool, default False
+        Required: reading the Zoo's zip unpickles it, which runs any code it contains.
+    overwrite : bool, default False
+        Replace an existing ``out``.
 
     Returns
     -------
     Path
-        ``out``
+        ``out``.
 
     Raises
     ------
     ValueError
-        no ``trust_pickle``, not a Zoo run, an unknown algorithm, an existing ``out``
-        without ``overwrite``, or a config the project's loader refuses (named)
+        No ``trust_pickle``, not a Zoo run, an unknown algorithm, an existing ``out``
+        without ``overwrite``, or a config the project's loader refuses (named).
     """
     import shutil
 
@@ -267,7 +308,7 @@ def record_zoo_model(run_dir: str | Path, out: str | Path, algo: str | None = No
 
 
 def _vecnormalize_stats(path: Path) -> dict[str, Any]:
-    """A Zoo run's observation statistics as numbers (what the record stores)."""
+    """Read a Zoo run's observation statistics as numbers (what the record stores)."""
     import pickle
 
     if not path.is_file():
@@ -279,7 +320,18 @@ def _vecnormalize_stats(path: Path) -> dict[str, Any]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m agents.rl.zoo RUN_DIR --out FILE.zip --trust-pickle``: `record_zoo_model`."""
+    """Run ``python -m agents.rl.zoo RUN_DIR --out FILE.zip --trust-pickle`` (`record_zoo_model`).
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments; None: ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        The exit status: 0, or 2 after an error (printed as one line).
+    """
     p = argparse.ArgumentParser(
         prog="python -m agents.rl.zoo",
         description="Copy an RL Baselines3 Zoo run's final model (RUN_DIR/<env>.zip) to --out "
