@@ -40,8 +40,19 @@ MIN_SEEDS_MEDIAN_CI = median_ci_min_runs()
 
 
 def kind_of(entry) -> str | None:
-    """The seed group of a competing learned entry (``"sac"``, ``"residual-sac on fohflc"``),
-    ``None`` for classical controllers and reference columns."""
+    """Name the seed group of a competing learned entry.
+
+    Parameters
+    ----------
+    entry : Entry
+        An entry of the comparison (`agents.evaluation.Entry`).
+
+    Returns
+    -------
+    str or None
+        ``"sac"``, ``"residual-sac on fohflc"``, ...; ``None`` for classical controllers and
+        reference columns.
+    """
     p = entry.policy
     if entry.reference or not hasattr(p, "kind") or not hasattr(p, "meta"):
         return None
@@ -55,12 +66,25 @@ _NOT_CONFIG = ("n_timesteps", "n_envs")
 
 
 def seed_signature(entry) -> dict[str, Any] | None:
-    """What two models must share to be seeds of one training configuration, from the
-    entry's fohflc-gym record: kind, residual base with its gains, hyperparameters (but the
-    default budget), env arguments, the training conditions (``trained_under``: deployment,
-    scenarios, randomisation), number of envs and the budget asked for. ``None`` when the
-    record does not say (no ``hyperparams``: a foreign zip, a model saved outside ``fohflc
-    train-rl``)."""
+    """Return what two models must share to be seeds of one training configuration.
+
+    It is read from the entry's fohflc-gym record: kind, residual base with its gains,
+    hyperparameters (but the default budget), env arguments, the training conditions
+    (``trained_under``: deployment, scenarios, randomisation), number of envs and the budget
+    asked for.
+
+    Parameters
+    ----------
+    entry : Entry
+        An entry of the comparison (`agents.evaluation.Entry`).
+
+    Returns
+    -------
+    dict of str to Any or None
+        The signature; ``None`` when the record does not say (no ``hyperparams``: a foreign
+        zip, a model saved outside ``fohflc train-rl``) or the entry is not a competing
+        learned one.
+    """
     kind = kind_of(entry)
     if kind is None:
         return None
@@ -92,14 +116,19 @@ def _differences(a: dict[str, Any], b: dict[str, Any]) -> list[str]:
 
 
 def pooling(entries) -> dict[str, Any]:
-    """Which learned entries are pooled as seeds, and why the others are not.
+    """Say which learned entries are pooled as seeds, and why the others are not.
+
+    Parameters
+    ----------
+    entries : list of Entry
+        The comparison's entries (`agents.evaluation.Entry`).
 
     Returns
     -------
     dict[str, Any]
         ``{"groups": {name: [labels]}, "unpooled": [{"label", "kind", "reason"}]}``: a
         group is named by its kind, with ``" (config k)"`` when one kind has several
-        configurations of two or more models each
+        configurations of two or more models each.
     """
     by_kind: dict[str, list[tuple[Any, dict | None]]] = {}
     for e in entries:
@@ -139,8 +168,19 @@ def pooling(entries) -> dict[str, Any]:
 
 
 def seed_groups(entries) -> dict[str, list]:
-    """Groups of two or more competing learned entries that are seeds of one training
-    configuration (`seed_signature`) -> those entries, in order."""
+    """Group the competing learned entries that are seeds of one training configuration.
+
+    Parameters
+    ----------
+    entries : list of Entry
+        The comparison's entries (`agents.evaluation.Entry`).
+
+    Returns
+    -------
+    dict of str to list
+        Each group of two or more entries of one configuration (`seed_signature`), by name
+        (`pooling`), to those entries, in order.
+    """
     return pooling(entries)["groups"]
 
 
@@ -158,20 +198,20 @@ def seed_intervals(entries, scenarios: list[str], reps: int = stats.REPS,
 
     Parameters
     ----------
-    entries
-        evaluated `agents.evaluation.Entry` objects (rows filled)
-    scenarios
-        scenario names, the order of every entry's rows
-    reps
-        bootstrap replicates
-    seed
-        the bootstrap generator's seed (the same intervals on every machine)
+    entries : list of Entry
+        Evaluated `agents.evaluation.Entry` objects (rows filled).
+    scenarios : list of str
+        Scenario names, the order of every entry's rows.
+    reps : int, default stats.REPS
+        Bootstrap replicates.
+    seed : int, default 0
+        The bootstrap generator's seed (the same intervals on every machine).
 
     Returns
     -------
     dict[str, Any]
         ``{"groups": {kind: {...}}, "reps", "confidence", "seed", "estimator"}``; empty
-        ``groups`` when no kind has two models
+        ``groups`` when no kind has two models.
     """
     pool = pooling(entries)
     groups = pool["groups"]
@@ -218,7 +258,18 @@ def _ci(d: dict[str, float], fmt: str = ".4g") -> str:
 
 
 def intervals_markdown(iv: dict[str, Any]) -> str:
-    """``intervals.md``: one section per seed group."""
+    """Format ``intervals.md``: one section per seed group.
+
+    Parameters
+    ----------
+    iv : dict of str to Any
+        What `seed_intervals` returns.
+
+    Returns
+    -------
+    str
+        The Markdown text.
+    """
     conf = round(100 * iv["confidence"])
     lines = [f"### Across training seeds ({conf} % intervals, {iv['reps']} stratified bootstrap "
              f"replicates, seed {iv['seed']})", ""]

@@ -67,31 +67,74 @@ __all__ = ["FILE_DIGEST", "META_FORMAT", "META_NAME", "RECORD_DIGEST", "SHIPPED_
 
 
 def digest(record: dict[str, Any]) -> str:
-    """SHA-256 of the canonical JSON of ``record`` without its ``record_sha256`` key."""
+    """Return the SHA-256 of the canonical JSON of ``record`` without its ``record_sha256`` key.
+
+    Parameters
+    ----------
+    record : dict of str to Any
+        A record (JSON data).
+
+    Returns
+    -------
+    str
+        The digest, in hexadecimal.
+    """
     body = {k: v for k, v in record.items() if k != RECORD_DIGEST}
     text = json.dumps(body, sort_keys=True, separators=(",", ":"), allow_nan=True)
     return hashlib.sha256(text.encode()).hexdigest()
 
 
 def sign(record: dict[str, Any]) -> dict[str, Any]:
-    """A copy of ``record`` with its ``record_sha256`` (a stale one replaced)."""
+    """Return a copy of ``record`` with its ``record_sha256`` (a stale one replaced).
+
+    Parameters
+    ----------
+    record : dict of str to Any
+        A record (JSON data).
+
+    Returns
+    -------
+    dict of str to Any
+        The copy, with ``record_sha256`` last.
+    """
     out = {k: v for k, v in record.items() if k != RECORD_DIGEST}
     out[RECORD_DIGEST] = digest(out)
     return out
 
 
 def file_digest(path: str | Path) -> str:
-    """SHA-256 of a file's bytes."""
+    """Return the SHA-256 of a file's bytes.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+
+    Returns
+    -------
+    str
+        The digest, in hexadecimal.
+    """
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def weights_digest(path: str | Path) -> str | None:
-    """SHA-256 of a model zip's ``policy.pth`` bytes (the weights), or None if it has none.
+    """Return the SHA-256 of a model zip's ``policy.pth`` bytes (the weights).
+
+    Parameters
+    ----------
+    path : str or Path
+        The model zip.
+
+    Returns
+    -------
+    str or None
+        The digest, in hexadecimal; None if the zip has no ``policy.pth``.
 
     Raises
     ------
     ValueError
-        ``path`` is not a zip file
+        ``path`` is not a zip file.
     """
     try:
         with zipfile.ZipFile(path) as z:
@@ -112,10 +155,10 @@ def write_meta(path: str | Path, meta: dict[str, Any]) -> None:
 
     Parameters
     ----------
-    path
-        the model zip, rewritten in place
-    meta
-        the record
+    path : str or Path
+        The model zip, rewritten in place.
+    meta : dict of str to Any
+        The record.
     """
     path = Path(path)
     with zipfile.ZipFile(path) as z:
@@ -165,8 +208,10 @@ def _reals(where: str, key: str, v) -> None:
 
 
 def _kind(where: str, key: str, v, types: tuple, what: str, optional: bool = True) -> None:
-    """``v`` of one of ``types`` (a bool only if ``bool`` is among them), or None if
-    ``optional``."""
+    """Refuse ``v`` unless of one of ``types`` (a bool only if ``bool`` is among them).
+
+    None passes if ``optional``.
+    """
     if v is None and optional:
         return
     if isinstance(v, types) and (bool in types or not isinstance(v, bool)):
@@ -175,7 +220,7 @@ def _kind(where: str, key: str, v, types: tuple, what: str, optional: bool = Tru
 
 
 def check_shape(meta, where: str | Path) -> None:
-    """ValueError naming the field unless ``meta`` has the shape of a fohflc-gym record.
+    """Check that ``meta`` has the shape of a fohflc-gym record.
 
     Required: ``algo`` (one of `agents.rl.config.ALGOS`) and ``env_kwargs`` (a dict with
     ``control_dt`` > 0 [s]; ``torque_limit`` > 0 [N m] or inf and ``scenario`` a name, if
@@ -185,6 +230,18 @@ def check_shape(meta, where: str | Path) -> None:
     ``obs_asinh_in_policy`` (a bool), ``policy`` (``class``, ``observation_shape``,
     ``action_low``, ``action_high``, ``policy_kwargs``), ``hyperparams``, ``train``,
     ``trained_under``, ``repackaged`` (dicts), ``record_sha256``, ``weights_sha256`` (strings).
+
+    Parameters
+    ----------
+    meta : object
+        The record, as read from JSON.
+    where : str or Path
+        The file it came from, for the error message.
+
+    Raises
+    ------
+    ValueError
+        Naming the field, if ``meta`` does not have that shape.
     """
     where = str(where)
     if not isinstance(meta, dict):
@@ -256,7 +313,7 @@ def _edited(message: str, trust: bool, fix: str) -> None:
 
 
 def _read_records(path: Path) -> dict[str, Any]:
-    """A shipped records file's JSON object, or a one-line ``ValueError`` naming it."""
+    """Read a shipped records file's JSON object, or raise a one-line ``ValueError`` naming it."""
     try:
         records = json.loads(path.read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
@@ -268,21 +325,26 @@ def _read_records(path: Path) -> dict[str, Any]:
 
 
 def read_shipped(path: str | Path | None = None, trust: bool = False) -> dict[str, dict]:
-    """The entries of ``shipped.json``, each checked against its ``record_sha256``.
+    """Read the entries of ``shipped.json``, each checked against its ``record_sha256``.
 
     Parameters
     ----------
-    path
-        the file (default: ``agents/models/shipped.json``)
-    trust
-        warn instead of refusing an entry that does not match its digest
+    path : str or Path, optional
+        The file (default: ``agents/models/shipped.json``).
+    trust : bool, default False
+        Warn instead of refusing an entry that does not match its digest.
+
+    Returns
+    -------
+    dict of str to dict
+        The entries by shipped name.
 
     Raises
     ------
     ValueError
-        the file is missing or not JSON, not ``{name: entry}``, an entry lacks ``file``,
+        The file is missing or not JSON, not ``{name: entry}``, an entry lacks ``file``,
         ``file_sha256`` or ``record_sha256``, or (without ``trust``) does not match its
-        digest
+        digest.
     """
     path = Path(path) if path is not None else MODELS_DIR / SHIPPED_RECORDS
     records = _read_records(path)
@@ -321,18 +383,18 @@ def write_shipped(path: str | Path, records: dict[str, dict],
 
     Parameters
     ----------
-    path
-        the file; the zips its entries name lie beside it
-    records
-        ``{name: entry}``; an entry's keys are kept as they are, in their order
-    names
-        the entries whose zips changed: their ``file_sha256`` is computed from the zip (all of
+    path : str or Path
+        The file; the zips its entries name lie beside it.
+    records : dict of str to dict
+        ``{name: entry}``; an entry's keys are kept as they are, in their order.
+    names : list of str, optional
+        The entries whose zips changed: their ``file_sha256`` is computed from the zip (all of
         them if None); the others keep theirs. Every entry's ``record_sha256`` is recomputed.
 
     Returns
     -------
     dict
-        the entries as written, digests included
+        The entries as written, digests included.
     """
     path = Path(path)
     out = {}
@@ -355,32 +417,32 @@ def verify_model(path: Path, meta: dict[str, Any], shipped: str | None = None,
 
     Parameters
     ----------
-    path
-        the zip
-    meta
-        its fohflc-gym record (``fohflc_gym.json``)
-    shipped
-        the shipped name it was loaded by (``"sac"``, ...), or None for a path
-    trust
+    path : Path
+        The zip.
+    meta : dict of str to Any
+        Its fohflc-gym record (``fohflc_gym.json``).
+    shipped : str, optional
+        The shipped name it was loaded by (``"sac"``, ...), or None for a path.
+    trust : bool, default False
         ``trust_edited_record``: warn instead of refusing a record (or a shipped model) that
-        does not match its digest
-    records
-        the shipped records file (default: ``agents/models/shipped.json``)
+        does not match its digest.
+    records : str or Path, optional
+        The shipped records file (default: ``agents/models/shipped.json``).
 
     Raises
     ------
     ValueError
-        the record is malformed (`check_shape`, always); without ``trust``: its
+        The record is malformed (`check_shape`, always); without ``trust``: its
         ``record_sha256`` does not match, its ``weights_sha256`` does not match the zip's
         ``policy.pth``, or a shipped model's zip does not match the ``file_sha256`` of its
-        ``shipped.json`` entry
+        ``shipped.json`` entry.
 
     Warns
     -----
     UserWarning
-        a record without ``record_sha256``, or without ``weights_sha256`` (its digest does not
+        A record without ``record_sha256``, or without ``weights_sha256`` (its digest does not
         cover the weights), that no shipped entry vouches for; with ``trust``, each refusal
-        above
+        above.
     """
     where = str(path)
     if isinstance(meta, dict) and RECORD_DIGEST in meta and digest(meta) != meta[RECORD_DIGEST]:
@@ -453,20 +515,22 @@ def _sign_shipped(path: Path) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m agents.rl.record sign FILE``: (re-)sign a model zip's record or a shipped
-    records file after an edit made on purpose.
+    """Run ``python -m agents.rl.record sign FILE``.
+
+    It (re-)signs a model zip's record or a shipped records file after an edit made on
+    purpose.
 
     Parameters
     ----------
-    argv
-        the arguments (default: the process's)
+    argv : list of str, optional
+        The arguments (default: the process's).
 
     Returns
     -------
     int
         0 when signed; 2 (a one-line error naming the file on stderr, nothing written) for a
         file that is missing, a folder, neither a ``.zip`` nor a ``.json``, unreadable, or a
-        record of the wrong shape
+        record of the wrong shape.
     """
     p = argparse.ArgumentParser(prog="python -m agents.rl.record", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)

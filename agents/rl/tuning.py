@@ -42,16 +42,16 @@ class SampledCOF(ControllerObjective):
 
     Parameters
     ----------
-    kind
-        a registered controller kind (``"fohflc"``, ``"iohflc"``, ``"pid"``, ...)
-    control_dt
-        sample period [s]
-    scenario
-        scenario to tune on
-    torque_limit
-        torque clip [N m]
-    options
-        operator options (Oustaloup band and order, ...) of hybrid controllers
+    kind : str
+        A registered controller kind (``"fohflc"``, ``"iohflc"``, ``"pid"``, ...).
+    control_dt : float
+        Sample period [s].
+    scenario : str, default "nominal"
+        Scenario to tune on.
+    torque_limit : float, default DEFAULT_TORQUE_LIMIT
+        Torque clip [N m].
+    options : OperatorOptions, default DEFAULT_OPTIONS
+        Operator options (Oustaloup band and order, ...) of hybrid controllers.
     """
 
     def __init__(self, kind: str, control_dt: float, scenario: str = "nominal",
@@ -62,26 +62,38 @@ class SampledCOF(ControllerObjective):
         self.scenario_name = scenario
 
     def describe(self) -> dict:
+        """Describe the objective as a tuner's checkpoint records it.
+
+        Returns
+        -------
+        dict
+            The kind, scenario, timing, ``control_dt`` [s], ``torque_limit`` [N m] and
+            operator options.
+        """
         return {"kind": self.kind, "scenario": self.scenario_name, "timing": "sampled",
                 "control_dt": self.control_dt, "torque_limit": self.torque_limit,
                 "options": self.options.to_dict()}
 
 
 def _search(f: SampledCOF, budget: int, seed: int, tuner: str) -> tuple[np.ndarray, str]:
-    """One global search with the project's tuner ``tuner`` over the layout's bounds, gains in
-    log10 space (`tuners.space.Space`, through the tuner's ``scale``)."""
+    """Run one global search with the project's tuner ``tuner`` over the layout's bounds.
+
+    Gains are searched in log10 space (`tuners.space.Space`, through the tuner's ``scale``).
+    """
     result = tuners.get(tuner)().minimize(f, f.bounds, budget=budget, seed=seed,
                                           scale=f.scale)
     return np.asarray(result.x, dtype=np.float64), tuner
 
 
 def _log_coordinates(layout):
-    """(to_x, lo, hi): the polish's coordinates (log10 for log-scaled gains, not the unit cube
-    of `tuners.space.Space`) -> parameter vectors.
+    """Return ``(to_x, lo, hi)``: the polish's coordinates -> parameter vectors, and bounds.
 
-    Nelder-Mead is not scale-invariant: its initial simplex (5 % of each coordinate) and
-    ``xatol`` are in these coordinates, and the shipped gains (``polish: 1000`` in their
-    ``config``) were polished in them, so the unit cube would give other numbers."""
+    The coordinates are log10 for log-scaled gains, not the unit cube of
+    `tuners.space.Space`. Nelder-Mead is not scale-invariant: its initial simplex (5 % of each
+    coordinate) and ``xatol`` are in these coordinates, and the shipped gains (``polish:
+    1000`` in their ``config``) were polished in them, so the unit cube would give other
+    numbers.
+    """
     lo, hi = layout.bounds[:, 0].copy(), layout.bounds[:, 1].copy()
     log = layout.log_scale
     lo[log], hi[log] = np.log10(lo[log]), np.log10(hi[log])
@@ -108,9 +120,29 @@ def _polish(f: SampledCOF, x0: np.ndarray, maxfev: int) -> np.ndarray:
 
 
 def embed(kind: str | ControllerKind, params: dict[str, float]) -> np.ndarray:
-    """A gains mapping as a ``kind`` vector. A parameter it lacks takes its parameter class's
-    default clipped into the kind's bounds: IOHFLC gains enter FOHFLC with orders 1 clipped to
-    the upper bound (0.9999, the integer-order limit); a kind's own vector is returned as is."""
+    """Turn a gains mapping into a ``kind`` vector.
+
+    A parameter it lacks takes its parameter class's default clipped into the kind's bounds:
+    IOHFLC gains enter FOHFLC with orders 1 clipped to the upper bound (0.9999, the
+    integer-order limit); a kind's own vector is returned as is.
+
+    Parameters
+    ----------
+    kind : str or ControllerKind
+        The kind of the vector.
+    params : dict of str to float
+        The gains by name.
+
+    Returns
+    -------
+    ndarray, shape (d,)
+        The vector, in the order of the kind's layout.
+
+    Raises
+    ------
+    ValueError
+        If a parameter without a default is missing.
+    """
     spec = get_kind(kind)
     layout = spec.layout
     full = dict(params)
@@ -139,35 +171,35 @@ def tune_classical(kind: str, control_dt: float, budget: int = 5025, seeds=(0,),
 
     Parameters
     ----------
-    kind
-        a registered controller kind (``"fohflc"``, ``"iohflc"``, ``"pid"``, ...)
-    control_dt
-        sample period of the controller [s]
-    budget
-        objective evaluations per global search
-    seeds
-        one global search per seed
-    tuner
-        tuner plugin name
-    scenario
-        scenario to tune on
-    torque_limit
-        torque clip [N m] (the env's)
-    starts
-        gains JSON files whose gains compete as start points (IOHFLC gains enter a
-        FOHFLC search with orders 0.9999)
-    polish
-        Nelder-Mead evaluations after the global searches (0: none)
-    options
-        operator options of hybrid controllers (e.g. an Oustaloup band inside the
-        Nyquist frequency of ``control_dt``)
-    out
-        JSON file to write
+    kind : str
+        A registered controller kind (``"fohflc"``, ``"iohflc"``, ``"pid"``, ...).
+    control_dt : float
+        Sample period of the controller [s].
+    budget : int, default 5025
+        Objective evaluations per global search.
+    seeds : sequence of int, default (0,)
+        One global search per seed.
+    tuner : str, default "cuckoo"
+        Tuner plugin name.
+    scenario : str, default "nominal"
+        Scenario to tune on.
+    torque_limit : float, default DEFAULT_TORQUE_LIMIT
+        Torque clip [N m] (the env's).
+    starts : sequence of str or Path, default ()
+        Gains JSON files whose gains compete as start points (IOHFLC gains enter a
+        FOHFLC search with orders 0.9999).
+    polish : int, default 0
+        Nelder-Mead evaluations after the global searches (0: none).
+    options : OperatorOptions, default DEFAULT_OPTIONS
+        Operator options of hybrid controllers (e.g. an Oustaloup band inside the
+        Nyquist frequency of ``control_dt``).
+    out : str or Path, optional
+        JSON file to write.
 
     Returns
     -------
     dict
-        ``{"kind", "params", "options", "cof", "iae", "config"}``
+        ``{"kind", "params", "options", "cof", "iae", "config"}``.
     """
     if isinstance(budget, bool) or not isinstance(budget, int) or budget <= 0:
         raise ValueError(f"budget must be a positive integer, got {budget!r}")
@@ -219,6 +251,18 @@ def tune_classical(kind: str, control_dt: float, budget: int = 5025, seeds=(0,),
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the command line (``python -m agents.rl.tuning``).
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments; None: ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        The exit status, 0.
+    """
     p = argparse.ArgumentParser(prog="python -m agents.rl.tuning", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--kind", choices=list(KINDS), required=True)
