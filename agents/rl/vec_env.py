@@ -1,4 +1,4 @@
-"""stable-baselines3 ``VecEnv`` views of the arm envs: the native vector env, residual control.
+"""Provide stable-baselines3 ``VecEnv`` views of the arm envs: the native one, residual control.
 
 `ArmVecEnv` adapts `fohflc_gym.envs.TwoLinkArmVectorEnv` (all copies stepped in one
 compiled call, ``autoreset_mode="same_step"``) to SB3's ``VecEnv`` contract: ``dones`` =
@@ -75,11 +75,12 @@ class ArmVecEnv(VecEnv):
 
     Parameters
     ----------
-    num_envs
-        number of arms
-    env_kwargs
-        keyword arguments of the native vector env (``scenario``, ``control_dt``,
-        the deployment conditions, ``scenarios``, ``randomize``, ...)
+    num_envs : int, default 1
+        Number of arms.
+    **env_kwargs
+        Keyword arguments of the native vector env (``scenario``, ``control_dt``,
+        the deployment conditions, ``scenarios``, ``randomize``, ...); an
+        ``autoreset_mode`` is dropped (the adapter needs ``"same_step"``).
     """
 
     def __init__(self, num_envs: int = 1, **env_kwargs: Any) -> None:
@@ -94,14 +95,36 @@ class ArmVecEnv(VecEnv):
     # -- the VecEnv contract ---------------------------------------------------------------
 
     def seed(self, seed: int | None = None) -> list[int | None]:
-        """Seed every arm from ``np.random.SeedSequence(seed)`` at the next ``reset()``
-        (``None``: a random seed, as SB3 draws one); returns the seed once per arm."""
+        """Seed every arm from ``np.random.SeedSequence(seed)`` at the next ``reset()``.
+
+        Parameters
+        ----------
+        seed : int, optional
+            The seed; None: a random one, as SB3 draws one.
+
+        Returns
+        -------
+        list of int
+            The seed, once per arm.
+        """
         if seed is None:
             seed = int(np.random.randint(0, 2**32 - 1, dtype=np.int64))
         self._seed = int(seed)
         return [self._seed] * self.num_envs
 
     def reset(self) -> np.ndarray:
+        """Reset every arm (seeded by `seed` or SB3's per-env seeds, all or none).
+
+        Returns
+        -------
+        ndarray, shape (num_envs, OBS_DIM)
+            The first observations.
+
+        Raises
+        ------
+        ValueError
+            If SB3's per-env seeds are set for some envs but not all.
+        """
         seeds = None if all(s is None for s in self._seeds) else list(self._seeds)
         if seeds is not None and any(s is None for s in seeds):
             raise ValueError("ArmVecEnv seeds all envs together: seed() all of them or none")
@@ -115,9 +138,35 @@ class ArmVecEnv(VecEnv):
         return obs
 
     def step_async(self, actions: np.ndarray) -> None:
+        """Store the torques for the next `step_wait`.
+
+        Parameters
+        ----------
+        actions : ndarray, shape (num_envs, 2)
+            Joint torques [N m].
+        """
         self._actions = np.asarray(actions)
 
     def step_wait(self) -> VecEnvStepReturn:
+        """Step every arm one control period with the stored torques.
+
+        Returns
+        -------
+        obs : ndarray, shape (num_envs, OBS_DIM)
+            The next observations (a reset one where an episode ended).
+        rewards : ndarray of float32, shape (num_envs,)
+            The rewards.
+        dones : ndarray of bool, shape (num_envs,)
+            Terminated or truncated.
+        infos : list of dict
+            One per arm; where done, with the episode's final entries,
+            ``terminal_observation`` and ``TimeLimit.truncated``.
+
+        Raises
+        ------
+        RuntimeError
+            If called without `step_async` first.
+        """
         if self._actions is None:
             raise RuntimeError("step_wait() without step_async()")
         obs, rewards, terminated, truncated, infos = self.venv.step(self._actions)
@@ -150,29 +199,94 @@ class ArmVecEnv(VecEnv):
         return out
 
     def close(self) -> None:
+        """Close the native vector env."""
         self.venv.close()
 
     # -- attributes (the arms are one object: every index sees the same) ----------------------
 
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        """Return an attribute of the native vector env, once per index.
+
+        Parameters
+        ----------
+        attr_name : str
+            The attribute (``render_mode`` is None).
+        indices : None, int or iterable of int, optional
+            The envs asked for; None: all.
+
+        Returns
+        -------
+        list
+            The value, once per index.
+        """
         if attr_name == "render_mode":
             return [None for _ in self._get_indices(indices)]
         value = getattr(self.venv, attr_name)
         return [value for _ in self._get_indices(indices)]
 
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        """Set an attribute of the native vector env (for every arm: they are one object).
+
+        Parameters
+        ----------
+        attr_name : str
+            The attribute.
+        value : object
+            Its new value.
+        indices : None, int or iterable of int, optional
+            Ignored: every arm sees the value.
+        """
         setattr(self.venv, attr_name, value)
 
     def env_method(self, method_name: str, *method_args, indices: VecEnvIndices = None,
                    **method_kwargs) -> list[Any]:
+        """Call a method of the native vector env once.
+
+        Parameters
+        ----------
+        method_name : str
+            The method.
+        *method_args
+            Its positional arguments.
+        indices : None, int or iterable of int, optional
+            The envs asked for; None: all.
+        **method_kwargs
+            Its keyword arguments.
+
+        Returns
+        -------
+        list
+            The result, once per index.
+        """
         result = getattr(self.venv, method_name)(*method_args, **method_kwargs)
         return [result for _ in self._get_indices(indices)]
 
     def env_is_wrapped(self, wrapper_class: type[gym.Wrapper],
                        indices: VecEnvIndices = None) -> list[bool]:
+        """Say whether the envs are wrapped in ``wrapper_class``: never.
+
+        Parameters
+        ----------
+        wrapper_class : type of gymnasium.Wrapper
+            The wrapper asked about.
+        indices : None, int or iterable of int, optional
+            The envs asked for; None: all.
+
+        Returns
+        -------
+        list of bool
+            False, once per index.
+        """
         return [False for _ in self._get_indices(indices)]
 
     def get_images(self) -> Sequence[np.ndarray | None]:
+        """Return no images: the arms do not render.
+
+        Returns
+        -------
+        list of None
+            None, once per arm.
+        """
         return [None for _ in range(self.num_envs)]
 
 
@@ -187,12 +301,12 @@ class ResidualVecEnv(VecEnvWrapper):
 
     Parameters
     ----------
-    venv
-        an arm ``VecEnv`` (``ArmVecEnv`` or ``DummyVecEnv`` of ``TwoLinkArm-v0``)
-    base
-        the base controller (SB3-style ``predict``)
-    residual_scale
-        bound of the correction [N m]
+    venv : VecEnv
+        An arm ``VecEnv`` (``ArmVecEnv`` or ``DummyVecEnv`` of ``TwoLinkArm-v0``).
+    base : ClassicalPolicy
+        The base controller (SB3-style ``predict``).
+    residual_scale : float
+        Bound of the correction [N m].
     """
 
     def __init__(self, venv: VecEnv, base: ClassicalPolicy, residual_scale: float) -> None:
@@ -206,12 +320,31 @@ class ResidualVecEnv(VecEnvWrapper):
         self.last_base_torque: np.ndarray | None = None
 
     def reset(self) -> np.ndarray:
+        """Reset the envs and the base controller.
+
+        Returns
+        -------
+        ndarray
+            The first observations.
+        """
         obs = _box_obs(self.venv.reset())
         self.base.reset()
         self._obs = np.asarray(obs, dtype=np.float64)
         return obs
 
     def step_async(self, actions: np.ndarray) -> None:
+        """Send the base torque plus the clipped correction to the envs.
+
+        Parameters
+        ----------
+        actions : ndarray, shape (num_envs, 2)
+            The corrections [N m], clipped to ``[-residual_scale, residual_scale]``.
+
+        Raises
+        ------
+        RuntimeError
+            If called before `reset`.
+        """
         if self._obs is None:
             raise RuntimeError("step before reset()")
         base, _ = self.base.predict(self._obs)
@@ -221,6 +354,13 @@ class ResidualVecEnv(VecEnvWrapper):
         self.venv.step_async(self.last_base_torque + residual)
 
     def step_wait(self) -> VecEnvStepReturn:
+        """Wait for the envs' step, keeping the observations for the base controller.
+
+        Returns
+        -------
+        tuple
+            ``(obs, rewards, dones, infos)`` of the wrapped env.
+        """
         obs, rewards, dones, infos = self.venv.step_wait()
         self._obs = np.asarray(obs, dtype=np.float64)
         return obs, rewards, dones, infos
@@ -231,10 +371,10 @@ class RewardScale(VecEnvWrapper):
 
     Parameters
     ----------
-    venv
-        the env
-    scale
-        factor > 0
+    venv : VecEnv
+        The env.
+    scale : float
+        Factor > 0.
     """
 
     def __init__(self, venv: VecEnv, scale: float) -> None:
@@ -242,9 +382,23 @@ class RewardScale(VecEnvWrapper):
         self.scale = float(scale)
 
     def reset(self) -> np.ndarray:
+        """Reset the wrapped env.
+
+        Returns
+        -------
+        ndarray
+            The first observations.
+        """
         return _box_obs(self.venv.reset())
 
     def step_wait(self) -> VecEnvStepReturn:
+        """Wait for the wrapped env's step and scale its rewards.
+
+        Returns
+        -------
+        tuple
+            ``(obs, rewards * scale, dones, infos)``.
+        """
         obs, rewards, dones, infos = self.venv.step_wait()
         return obs, rewards * self.scale, dones, infos
 
@@ -254,8 +408,8 @@ class EnvTimer(VecEnvWrapper):
 
     Parameters
     ----------
-    venv
-        the env to time
+    venv : VecEnv
+        The env to time.
     """
 
     def __init__(self, venv: VecEnv) -> None:
@@ -264,16 +418,37 @@ class EnvTimer(VecEnvWrapper):
         self.env_steps = 0
 
     def reset(self) -> np.ndarray:
+        """Reset the wrapped env, timing it.
+
+        Returns
+        -------
+        ndarray
+            The first observations.
+        """
         t0 = time.perf_counter()
         obs = _box_obs(self.venv.reset())
         self.env_time += time.perf_counter() - t0
         return obs
 
     def step_async(self, actions: np.ndarray) -> None:
+        """Start the clock and pass the actions on.
+
+        Parameters
+        ----------
+        actions : ndarray
+            The actions of the wrapped env.
+        """
         self._t0 = time.perf_counter()
         self.venv.step_async(actions)
 
     def step_wait(self) -> VecEnvStepReturn:
+        """Wait for the wrapped env's step and add its time and steps.
+
+        Returns
+        -------
+        tuple
+            ``(obs, rewards, dones, infos)`` of the wrapped env.
+        """
         out = self.venv.step_wait()
         self.env_time += time.perf_counter() - self._t0
         self.env_steps += self.num_envs
@@ -285,7 +460,23 @@ OBS_GROUPS = {name: tuple(range(OBS_DIM)[sl]) for name, sl in OBS_SLICES.items()
 
 
 def asinh_scales(groups: dict[str, float]) -> np.ndarray:
-    """Per-entry scales (15,) from ``{group: scale}``; every group must be given, scales > 0."""
+    """Expand ``{group: scale}`` into per-entry scales.
+
+    Parameters
+    ----------
+    groups : dict of str to float
+        One scale > 0 per observation group of `OBS_GROUPS`, every group.
+
+    Returns
+    -------
+    ndarray, shape (15,)
+        The scale of each observation entry.
+
+    Raises
+    ------
+    ValueError
+        If a group is missing or unknown, or a scale is not finite and > 0.
+    """
     missing = set(OBS_GROUPS) - set(groups)
     unknown = set(groups) - set(OBS_GROUPS)
     if missing or unknown:
@@ -301,7 +492,20 @@ def asinh_scales(groups: dict[str, float]) -> np.ndarray:
 
 
 def asinh_transform(obs: np.ndarray, scale: np.ndarray) -> np.ndarray:
-    """``asinh(obs / scale)``: linear (slope 1/scale) for small values, logarithmic for large."""
+    """Compute ``asinh(obs / scale)``: linear (slope 1/scale) for small values, log for large.
+
+    Parameters
+    ----------
+    obs : ndarray
+        Observations, the last axis the entries.
+    scale : ndarray
+        The scale of each entry.
+
+    Returns
+    -------
+    ndarray
+        The mapped observations, float64.
+    """
     return np.arcsinh(np.asarray(obs, dtype=np.float64) / scale)
 
 
@@ -317,10 +521,10 @@ class AsinhObservation(VecEnvWrapper):
 
     Parameters
     ----------
-    venv
-        the env
-    scale
-        (15,) per-entry scales
+    venv : VecEnv
+        The env.
+    scale : ndarray
+        (15,) per-entry scales.
     """
 
     def __init__(self, venv: VecEnv, scale: np.ndarray) -> None:
@@ -329,9 +533,24 @@ class AsinhObservation(VecEnvWrapper):
         super().__init__(venv, observation_space=spaces.Box(low, -low, dtype=np.float64))
 
     def reset(self) -> np.ndarray:
+        """Reset the wrapped env and map its observations.
+
+        Returns
+        -------
+        ndarray
+            The mapped first observations.
+        """
         return asinh_transform(_box_obs(self.venv.reset()), self.scale)
 
     def step_wait(self) -> VecEnvStepReturn:
+        """Wait for the wrapped env's step and map its observations.
+
+        Returns
+        -------
+        tuple
+            ``(obs, rewards, dones, infos)``, the observations and each
+            ``terminal_observation`` mapped.
+        """
         obs, rewards, dones, infos = self.venv.step_wait()
         for i in np.flatnonzero(dones):
             term = infos[i].get("terminal_observation")
@@ -342,7 +561,7 @@ class AsinhObservation(VecEnvWrapper):
 
 def make_vec_env(n_envs: int = 1, *, control_dt: float, reward_scale: float | None = None,
                  seed: int | None = None, monitor: bool = True, **env_kwargs: Any) -> VecEnv:
-    """``n_envs`` arms of ``TwoLinkArm-v0`` as an SB3 ``VecEnv`` that SB3's algorithms accept.
+    """Make ``n_envs`` arms of ``TwoLinkArm-v0`` an SB3 ``VecEnv`` that SB3's algorithms accept.
 
     The stack, inside out: `ArmVecEnv` (every arm in one compiled call, SB3's autoreset
     and ``terminal_observation``/``TimeLimit.truncated`` infos), ``VecMonitor`` (so SB3's
@@ -352,37 +571,42 @@ def make_vec_env(n_envs: int = 1, *, control_dt: float, reward_scale: float | No
 
     Parameters
     ----------
-    n_envs
-        number of arms, >= 1
-    control_dt
-        the env step [s], required: the policy acts through a zero-order hold
+    n_envs : int, default 1
+        Number of arms, >= 1.
+    control_dt : float
+        The env step [s], required: the policy acts through a zero-order hold
         at this period and is only valid at it (``fohflc train-rl`` and the shipped models use
         0.01 s; ``TwoLinkArm-v0`` alone defaults to 1e-3 s). Record it beside the model: a zip
         saved by SB3 does not, and ``fohflc evaluate`` then needs ``--control-dt``.
-    reward_scale
-        factor on the training rewards, > 0; default
+    reward_scale : float, optional
+        Factor on the training rewards, > 0; default
         `REWARD_SCALE` = 100, the shipped hyperparameters' (the reward,
         -int|e| dt per step, is ~1e-4 for a good controller at 10 ms: too small for SB3's
         default learning rates and entropy bonus). 1 trains on the env's own reward.
-    seed
-        the arms' generators are children of ``np.random.SeedSequence(seed)`` at the
-        first reset, one per arm (None: unseeded); runs of seeds 0 and 1 share no stream
-    monitor
-        wrap in ``VecMonitor`` (episode returns and lengths in the infos)
-    env_kwargs
-        further arguments of the native vector env: those of ``TwoLinkArm-v0``
+    seed : int, optional
+        The arms' generators are children of ``np.random.SeedSequence(seed)`` at the
+        first reset, one per arm (None: unseeded); runs of seeds 0 and 1 share no stream.
+    monitor : bool, default True
+        Wrap in ``VecMonitor`` (episode returns and lengths in the infos).
+    **env_kwargs
+        Further arguments of the native vector env: those of ``TwoLinkArm-v0``
         (``scenario``, ``torque_limit``, ``weights``, ``gravity``, the deployment conditions
         ``torque_rate_limit``, ``encoder_resolution``, ``sensor_noise``, ``delay``) and
         ``deployment`` (a profile name, a dict or a ``Deployment``), ``scenarios`` (one drawn
         per episode per arm) and ``randomize`` (``{key: (low, high)}`` factors drawn per
         episode: domain randomisation); see
-        `fohflc_gym.envs.two_link_arm_vector.TwoLinkArmVectorEnv`
+        `fohflc_gym.envs.two_link_arm_vector.TwoLinkArmVectorEnv`.
+
+    Returns
+    -------
+    VecEnv
+        The stack (``VecMonitor`` and `RewardScale` only where asked for).
 
     Raises
     ------
     ValueError
         ``n_envs``, ``control_dt``, ``reward_scale`` or ``seed`` out of range,
-        or an env argument the vector env does not take, before anything is built
+        or an env argument the vector env does not take, before anything is built.
     """
     import inspect
 
