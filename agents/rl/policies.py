@@ -81,24 +81,24 @@ FEATURES_EXTRACTORS = {"AsinhObs": "agents.rl.features"}
 class ModelInfo:
     """What the JSON parts of a model zip say, read without unpickling anything.
 
-    Parameters
+    Attributes
     ----------
-    path
-        the zip
-    algo
-        ``"sac"``, ``"td3"`` or ``"ppo"``
-    obs_shape
-        observation shape it was trained on
-    action_shape
-        action shape
-    action_low
-        action lower bound (per entry), if readable
-    action_high
-        action upper bound
-    meta
-        the fohflc-gym record (``fohflc_gym.json``), or None for a plain SB3 zip
-    data
-        SB3's ``data`` entry (JSON; pickled values stay base64 text)
+    path : Path
+        The zip.
+    algo : str
+        ``"sac"``, ``"td3"`` or ``"ppo"``.
+    obs_shape : tuple of int
+        Observation shape it was trained on.
+    action_shape : tuple of int
+        Action shape.
+    action_low : ndarray or None
+        Action lower bound (per entry), if readable.
+    action_high : ndarray or None
+        Action upper bound.
+    meta : dict of str to Any or None
+        The fohflc-gym record (``fohflc_gym.json``), or None for a plain SB3 zip.
+    data : dict of str to Any or None
+        SB3's ``data`` entry (JSON; pickled values stay base64 text).
     """
 
     path: Path
@@ -121,8 +121,21 @@ def _bound(text: Any) -> np.ndarray | None:
 
 
 def algo_of(data: dict[str, Any]) -> str | None:
-    """SB3 algorithm of a zip's ``data`` JSON: SAC and TD3 by their policy module, PPO by
-    ``ActorCriticPolicy`` plus PPO-only keys (``clip_range``, ``n_epochs``; A2C has neither)."""
+    """Tell the SB3 algorithm of a zip's ``data`` JSON.
+
+    SAC and TD3 by their policy module, PPO by ``ActorCriticPolicy`` plus PPO-only keys
+    (``clip_range``, ``n_epochs``; A2C has neither).
+
+    Parameters
+    ----------
+    data : dict of str to Any
+        The zip's ``data`` member, parsed.
+
+    Returns
+    -------
+    str or None
+        ``"sac"``, ``"td3"`` or ``"ppo"``; None for anything else.
+    """
     pc = data.get("policy_class")
     module = str(pc.get("__module__", "")) if isinstance(pc, dict) else ""
     for a in ("sac", "td3"):
@@ -137,10 +150,20 @@ def algo_of(data: dict[str, Any]) -> str | None:
 def inspect_model(path: str | Path) -> ModelInfo:
     """Read a model zip's algorithm, spaces and fohflc-gym record without unpickling.
 
+    Parameters
+    ----------
+    path : str or Path
+        The model zip.
+
+    Returns
+    -------
+    ModelInfo
+        What the zip holds.
+
     Raises
     ------
     ValueError
-        missing, a folder (not a file), not an SB3 zip, or an algorithm other than SAC, TD3, PPO
+        Missing, a folder (not a file), not an SB3 zip, or an algorithm other than SAC, TD3, PPO.
     """
     path = check.existing_file("policy file", path)  # a folder, or nothing there: ValueError
     try:
@@ -175,14 +198,26 @@ def inspect_model(path: str | Path) -> ModelInfo:
 
 
 def policy_record(model, algo: str) -> dict[str, Any]:
-    """What `build_policy` needs to rebuild ``model.policy`` (``model`` an SB3 algorithm)
-    without unpickling: class, spaces, ``policy_kwargs`` with classes as names (JSON).
+    """Record what `build_policy` needs to rebuild ``model.policy`` without unpickling.
+
+    Parameters
+    ----------
+    model : stable_baselines3.common.base_class.BaseAlgorithm
+        The SB3 model.
+    algo : str
+        Its algorithm, ``"sac"``, ``"td3"`` or ``"ppo"``.
+
+    Returns
+    -------
+    dict of str to Any
+        The policy class, the observation shape, the action bounds and ``policy_kwargs`` with
+        classes as names (JSON data).
 
     Raises
     ------
     ValueError
-        a policy keyword that is not plain data (a custom class) -- such a
-        model can only be loaded through SB3's pickles
+        A policy keyword that is not plain data (a custom class) -- such a
+        model can only be loaded through SB3's pickles.
     """
     from agents.rl.config import activation_name
 
@@ -230,8 +265,11 @@ def _sb3_kwargs(kw: dict[str, Any]) -> dict[str, Any]:
 
 
 def _record_policy(info: ModelInfo) -> dict[str, Any]:
-    """The record's ``policy`` entry; for records of format 1 (before it existed) derived from
-    the recorded hyperparameters and the JSON parts of ``data``."""
+    """Return the record's ``policy`` entry.
+
+    For records of format 1 (before it existed) it is derived from the recorded
+    hyperparameters and the JSON parts of ``data``.
+    """
     meta = info.meta or {}
     rec = meta.get("policy")
     if rec:
@@ -248,8 +286,27 @@ def _record_policy(info: ModelInfo) -> dict[str, Any]:
 
 
 def build_policy(info: ModelInfo):
-    """The SB3 policy of a zip with a fohflc-gym record, unpickling nothing: architecture from
-    the record, weights from ``policy.pth`` with ``torch.load(weights_only=True)``."""
+    """Build the SB3 policy of a zip with a fohflc-gym record, unpickling nothing.
+
+    The architecture comes from the record, the weights from ``policy.pth`` with
+    ``torch.load(weights_only=True)``.
+
+    Parameters
+    ----------
+    info : ModelInfo
+        What `inspect_model` read from the zip.
+
+    Returns
+    -------
+    stable_baselines3.common.policies.BasePolicy
+        The policy, in evaluation mode.
+
+    Raises
+    ------
+    ValueError
+        If the record names another policy class, the weights cannot be read as plain tensors,
+        or the record's ``policy_kwargs`` or the weights do not fit the architecture.
+    """
     import importlib
 
     import torch
@@ -296,16 +353,22 @@ class LearnedPolicy:
 
     Parameters
     ----------
-    model
-        the SB3 policy object (``SACPolicy``, ``TD3Policy``, ``ActorCriticPolicy``) or
-        a whole SB3 model (its ``.policy`` is used)
-    meta
-        its fohflc-gym record
-    name
-        label in tables and plots
-    precision
+    model : stable_baselines3.common.policies.BasePolicy or BaseAlgorithm
+        The SB3 policy object (``SACPolicy``, ``TD3Policy``, ``ActorCriticPolicy``) or
+        a whole SB3 model (its ``.policy`` is used).
+    meta : dict of str to Any
+        Its fohflc-gym record.
+    name : str
+        Label in tables and plots.
+    precision : str, default "float64"
         ``"float64"`` (bit-reproducible, `agents.rl.mlp`) or ``"torch"``
-        (SB3's float32 ``predict``)
+        (SB3's float32 ``predict``).
+
+    Raises
+    ------
+    ValueError
+        For another ``precision``, or a policy float64 evaluation cannot reproduce
+        (`agents.rl.mlp.from_sb3_policy`).
     """
 
     def __init__(self, model, meta: dict[str, Any], name: str,
@@ -344,11 +407,25 @@ class LearnedPolicy:
 
     @property
     def kind(self) -> str:
+        """The policy's kind: the algorithm, ``"residual-"`` before it for a residual agent."""
         return f"residual-{self.algo}" if self.base is not None else self.algo
 
     def normalize_obs(self, obs: np.ndarray) -> np.ndarray:
-        """The SB3 policy's input for raw observations: what the record says is applied outside
-        the network (format-1 asinh map, then the normalisation), in float64."""
+        """Map raw observations to the SB3 policy's input, in float64.
+
+        What the record says is applied outside the network: the format-1 asinh map, then
+        the normalisation.
+
+        Parameters
+        ----------
+        obs : ndarray, shape (OBS_DIM,) or (N, OBS_DIM)
+            Raw observations.
+
+        Returns
+        -------
+        ndarray
+            The network's input, of the same shape.
+        """
         from agents.rl.mlp import asinh_map, normalize_map
 
         x = np.ascontiguousarray(obs, dtype=np.float64)
@@ -361,12 +438,38 @@ class LearnedPolicy:
         return x[0] if single else x
 
     def reset(self) -> None:
+        """Reset the base controller of a residual agent (the network keeps no state)."""
         if self.base is not None:
             self.base.reset()
 
     def predict(self, observation, state=None, episode_start=None,
                 deterministic: bool = True) -> tuple[np.ndarray, None]:
-        """SB3-compatible prediction on raw observations; returns joint torques [N m]."""
+        """Return the joint torques for raw observations, as an SB3 model does.
+
+        Parameters
+        ----------
+        observation : array_like, shape (OBS_DIM,) or (N, OBS_DIM)
+            Raw observations of ``TwoLinkArm-v0``.
+        state : object, optional
+            Ignored; returned as None.
+        episode_start : array_like of bool, shape (N,), optional
+            Rows that start an episode (passed to a residual agent's base controller).
+        deterministic : bool, default True
+            The deterministic action; False samples one, with ``precision="torch"`` only.
+
+        Returns
+        -------
+        action : ndarray, shape (2,) or (N, 2)
+            Joint torques [N m] (a residual agent's: the base's plus the clipped correction).
+        state : None
+            Always None.
+
+        Raises
+        ------
+        ValueError
+            For an observation of another shape, or ``deterministic=False`` with
+            ``precision="float64"``.
+        """
         obs = np.asarray(observation, dtype=np.float64)
         if obs.shape[-1:] != (OBS_DIM,) or obs.ndim not in (1, 2):
             raise ValueError(f"observation must have shape ({OBS_DIM},) or (N, {OBS_DIM}), "
@@ -387,12 +490,27 @@ class LearnedPolicy:
         return action, None
 
     def __repr__(self) -> str:
+        """Return the name, algorithm, control period and precision."""
         return (f"LearnedPolicy({self.name!r}, algo={self.algo}, control_dt={self.control_dt}, "
                 f"precision={self.precision})")
 
 
 def check_model_spaces(info: ModelInfo, torque_limit: float = DEFAULT_TORQUE_LIMIT) -> None:
-    """ValueError unless the model was trained on ``TwoLinkArm-v0``'s observation/action spaces."""
+    """Check that the model was trained on ``TwoLinkArm-v0``'s observation and action spaces.
+
+    Parameters
+    ----------
+    info : ModelInfo
+        What `inspect_model` read from the zip.
+    torque_limit : float, default DEFAULT_TORQUE_LIMIT
+        The action bound [N m] expected when the record does not give one.
+
+    Raises
+    ------
+    ValueError
+        If the observation or action shape differs, or the action bound is not the recorded
+        torque limit (a residual agent's: its correction bound) [N m].
+    """
     if info.obs_shape != (OBS_DIM,):
         raise ValueError(f"{info.path} was trained for observations of shape {info.obs_shape}, "
                          f"but {ENV_ID} observations have shape ({OBS_DIM},)")
@@ -419,31 +537,36 @@ def load_learned(spec: str | Path, name: str | None = None, control_dt: float | 
 
     Parameters
     ----------
-    spec
-        shipped name or path to a ``.zip``
-    name
-        label (default: the name or the file stem)
-    control_dt
-        for a plain SB3 zip without a fohflc-gym record: the env step [s] it
+    spec : str or Path
+        Shipped name or path to a ``.zip``.
+    name : str, optional
+        Label (default: the name or the file stem).
+    control_dt : float, optional
+        For a plain SB3 zip without a fohflc-gym record: the env step [s] it
         was trained at, required (nothing in such a zip records it); must match the record
-        otherwise
-    precision
+        otherwise.
+    precision : str, default "float64"
         ``"float64"`` (default; the same COF on every CPU) or ``"torch"`` (SB3's
-        float32 predict)
-    trust_pickle
-        allow unpickling a zip without a fohflc-gym record (runs any code the
-        file contains)
-    trust_edited_record
-        load a record that does not match its SHA-256 digest (edited after it was written), or
+        float32 predict).
+    trust_pickle : bool, default False
+        Allow unpickling a zip without a fohflc-gym record (runs any code the
+        file contains).
+    trust_edited_record : bool, default False
+        Load a record that does not match its SHA-256 digest (edited after it was written), or
         a shipped model that does not match its ``shipped.json`` entry, with a warning instead
-        of refusing it (`agents.rl.record.verify_model`)
+        of refusing it (`agents.rl.record.verify_model`).
+
+    Returns
+    -------
+    LearnedPolicy
+        The policy, its ``path`` set.
 
     Raises
     ------
     ValueError
-        missing file (or a folder), foreign spaces, unknown algorithm, control_dt mismatch,
+        Missing file (or a folder), foreign spaces, unknown algorithm, control_dt mismatch,
         a zip without record and no ``trust_pickle`` or no ``control_dt``, a record of the
-        wrong shape, or (without ``trust_edited_record``) an edited record or shipped model
+        wrong shape, or (without ``trust_edited_record``) an edited record or shipped model.
     """
     if precision not in PRECISIONS:
         raise ValueError(f"precision must be one of {PRECISIONS}, got {precision!r}")
@@ -511,5 +634,16 @@ def load_learned(spec: str | Path, name: str | None = None, control_dt: float | 
 
 
 def is_model_spec(spec: str) -> bool:
-    """True for a shipped model name or a path, False for a classical controller name."""
+    """Tell a learned model from a classical controller name.
+
+    Parameters
+    ----------
+    spec : str
+        A policy name or a path.
+
+    Returns
+    -------
+    bool
+        True for a shipped model name or a path, False for a classical controller name.
+    """
     return spec not in POLICIES
