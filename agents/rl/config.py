@@ -1,4 +1,4 @@
-"""Hyperparameters as RL Baselines3 Zoo files: one YAML file per algorithm, read by both tools.
+r"""Hyperparameters as RL Baselines3 Zoo files: one YAML file per algorithm, read by both tools.
 
 ``agents/hyperparams/<algo>.yml`` runs unchanged in the Zoo
 (``python -m rl_zoo3.train --algo sac --env fohflc_gym/TwoLinkArm-v0 --gym-packages fohflc_gym
@@ -48,7 +48,7 @@ The settings fohflc-gym adds to SB3 take the Zoo's own forms:
   ``noise_std``, the noise's standard deviation in the action's units [N m] (the Zoo's meaning;
   2.0 N m is 0.1 of the 20 N m torque bound).
 
-**No Python is evaluated.** The Zoo ``eval``\\ s ``policy_kwargs`` (and a string
+**No Python is evaluated.** The Zoo ``eval``\ s ``policy_kwargs`` (and a string
 ``normalize``); this loader parses those strings with `ast` and accepts only data: numbers,
 strings, lists, ``dict(key=value, ...)``, ``nn.ReLU`` and the other activations of
 `ACTIVATIONS` (``nn.Tanh``, ``nn.ELU``, ``nn.LeakyReLU``, ``nn.GELU``), and
@@ -110,45 +110,45 @@ DEFAULT_RESIDUAL_SCALE = 5.0
 class Hyperparams:
     """One algorithm's settings for ``TwoLinkArm-v0``, as read from its YAML file.
 
-    Parameters
+    Attributes
     ----------
-    algo
-        ``"sac"``, ``"td3"`` or ``"ppo"``
-    n_timesteps
-        default training length [env steps]
-    policy
-        SB3 policy name (``"MlpPolicy"``)
-    n_envs
-        parallel training envs
-    normalize
-        ``VecNormalize`` keyword arguments, or None for none
-    env_kwargs
-        keyword arguments of ``gym.make(ENV_ID)`` (``control_dt`` [s], ``torque_limit``
-        [N m], ...); the residual env's own arguments are taken out into the fields below
-    policy_kwargs
+    algo : str
+        ``"sac"``, ``"td3"`` or ``"ppo"``.
+    n_timesteps : int
+        Default training length [env steps].
+    policy : str
+        SB3 policy name (``"MlpPolicy"``).
+    n_envs : int
+        Parallel training envs.
+    normalize : dict of str to Any or None
+        ``VecNormalize`` keyword arguments, or None for none.
+    env_kwargs : dict of str to Any
+        Keyword arguments of ``gym.make(ENV_ID)`` (``control_dt`` [s], ``torque_limit``
+        [N m], ...); the residual env's own arguments are taken out into the fields below.
+    policy_kwargs : dict of str to Any
         SB3 ``policy_kwargs`` (``activation_fn`` as a name; the features extractor is
-        ``obs_asinh_scale``)
-    reward_scale
-        factor on training rewards [-]
-    residual_scale
-        bound of the residual correction [N m]
-    noise_type
-        action noise for off-policy algorithms: None, ``"normal"`` or
-        ``"ornstein-uhlenbeck"``
-    noise_std
-        its standard deviation [N m] (the Zoo's meaning: in the action's units)
-    obs_asinh_scale
-        ``{group: scale}`` of the asinh observation map, or None
-    algo_kwargs
-        every other key, passed to the SB3 algorithm
-    source
-        the file (and section) it came from
-    residual_base
-        the residual env's ``base`` (a controller kind), None if the section has none;
-        ``fohflc train-rl --residual KIND`` replaces it
-    residual_gains
-        the residual env's ``base_gains`` (``"tuned"``, ``"paper"`` or a gains file), None if
-        the section has none (then ``"tuned"``)
+        ``obs_asinh_scale``).
+    reward_scale : float
+        Factor on training rewards [-].
+    residual_scale : float
+        Bound of the residual correction [N m].
+    noise_type : str or None
+        Action noise for off-policy algorithms: None, ``"normal"`` or
+        ``"ornstein-uhlenbeck"``.
+    noise_std : float
+        Its standard deviation [N m] (the Zoo's meaning: in the action's units).
+    obs_asinh_scale : dict of str to float or None
+        ``{group: scale}`` of the asinh observation map, or None.
+    algo_kwargs : dict of str to Any
+        Every other key, passed to the SB3 algorithm.
+    source : str
+        The file (and section) it came from.
+    residual_base : str or None
+        The residual env's ``base`` (a controller kind), None if the section has none;
+        ``fohflc train-rl --residual KIND`` replaces it.
+    residual_gains : str or None
+        The residual env's ``base_gains`` (``"tuned"``, ``"paper"`` or a gains file), None if
+        the section has none (then ``"tuned"``).
     """
 
     algo: str
@@ -169,14 +169,16 @@ class Hyperparams:
     residual_gains: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        """The section in the project's own form (what a run's ``config.yml`` and every zip's
-        record hold; `parse_section` reads it back).
+        """Return the section in the project's own form.
+
+        It is what a run's ``config.yml`` and every zip's record hold; `parse_section` reads
+        it back.
 
         Returns
         -------
         dict
-            the YAML mapping, with ``reward_scale``, ``obs_asinh_scale`` and
-            ``residual_scale`` as plain keys
+            The YAML mapping, with ``reward_scale``, ``obs_asinh_scale`` and
+            ``residual_scale`` as plain keys.
         """
         d: dict[str, Any] = {"n_timesteps": self.n_timesteps, "policy": self.policy,
                              "n_envs": self.n_envs,
@@ -201,7 +203,7 @@ class Hyperparams:
             ``policy_kwargs`` with ``activation_fn`` turned into the torch class and, with
             ``obs_asinh_scale``, the asinh map as the policy's features extractor
             (`agents.rl.features.AsinhObs`, one scale per observation entry), so that a saved
-            model is self-contained -- the same object the Zoo builds from the file's string
+            model is self-contained -- the same object the Zoo builds from the file's string.
         """
         kw = copy.deepcopy(self.policy_kwargs)
         name = kw.get("activation_fn")
@@ -218,17 +220,22 @@ class Hyperparams:
 
 
 def activation_class(name: str):
-    """The torch activation class of a name in `ACTIVATIONS`.
+    """Return the torch activation class of a name in `ACTIVATIONS`.
 
     Parameters
     ----------
-    name
-        ``"relu"``, ``"tanh"``, ``"elu"``, ``"leaky_relu"`` or ``"gelu"``
+    name : str
+        ``"relu"``, ``"tanh"``, ``"elu"``, ``"leaky_relu"`` or ``"gelu"``.
 
     Returns
     -------
     type
-        the ``torch.nn`` module class
+        The ``torch.nn`` module class.
+
+    Raises
+    ------
+    ValueError
+        For a name not in `ACTIVATIONS`.
     """
     import torch.nn as nn
 
@@ -240,7 +247,23 @@ def activation_class(name: str):
 
 
 def activation_name(cls) -> str:
-    """The name (`ACTIVATIONS`) of a torch activation class; ValueError for others."""
+    """Return the name (`ACTIVATIONS`) of a torch activation class.
+
+    Parameters
+    ----------
+    cls : type
+        A ``torch.nn`` module class.
+
+    Returns
+    -------
+    str
+        Its name in `ACTIVATIONS`.
+
+    Raises
+    ------
+    ValueError
+        For a class of no name in `ACTIVATIONS`.
+    """
     for name in ACTIVATIONS:
         if activation_class(name) is cls:
             return name
@@ -248,14 +271,46 @@ def activation_name(cls) -> str:
 
 
 def check_algo(algo: str) -> str:
-    """Validate an algorithm name; ValueError listing the known ones."""
+    """Validate an algorithm name.
+
+    Parameters
+    ----------
+    algo : str
+        The name.
+
+    Returns
+    -------
+    str
+        ``algo``, one of `ALGOS`.
+
+    Raises
+    ------
+    ValueError
+        Listing the known ones, for another name.
+    """
     if algo not in ALGOS:
         raise ValueError(f"unknown algorithm {algo!r}; choose one of {', '.join(ALGOS)}")
     return algo
 
 
 def algo_class(algo: str):
-    """The stable-baselines3 class of ``algo``."""
+    """Return the stable-baselines3 class of ``algo``.
+
+    Parameters
+    ----------
+    algo : str
+        ``"sac"``, ``"td3"`` or ``"ppo"``.
+
+    Returns
+    -------
+    type
+        ``SAC``, ``TD3`` or ``PPO``.
+
+    Raises
+    ------
+    ValueError
+        For another name.
+    """
     from stable_baselines3 import PPO, SAC, TD3
 
     return {"sac": SAC, "td3": TD3, "ppo": PPO}[check_algo(algo)]
@@ -265,13 +320,15 @@ def algo_class(algo: str):
 
 @dataclass(frozen=True)
 class ZooName:
-    """A name a Zoo string refers to: an activation (``nn.ReLU``) or a class of
-    `ZOO_CLASSES` (``get_class_by_name("agents.rl.features.AsinhObs")``), not imported.
+    """A name a Zoo string refers to, not imported.
 
-    Parameters
+    An activation (``nn.ReLU``) or a class of `ZOO_CLASSES`
+    (``get_class_by_name("agents.rl.features.AsinhObs")``).
+
+    Attributes
     ----------
-    name
-        the dotted name as written
+    name : str
+        The dotted name as written.
     """
 
     name: str
@@ -322,26 +379,27 @@ def _data(node: ast.AST, where: str) -> Any:
 
 
 def zoo_expression(text: str, where: str = "") -> Any:
-    """The value of a Zoo hyperparameter string (``"dict(net_arch=[64, 64], ...)"``), parsed
-    as data; nothing is evaluated or imported.
+    """Parse a Zoo hyperparameter string as data; nothing is evaluated or imported.
+
+    A string such as ``"dict(net_arch=[64, 64], ...)"``.
 
     Parameters
     ----------
-    text
-        the string, as the Zoo would ``eval`` it
-    where
-        the file and key, for error messages
+    text : str
+        The string, as the Zoo would ``eval`` it.
+    where : str, default ""
+        The file and key, for error messages.
 
     Returns
     -------
     Any
-        numbers, strings, lists and dicts as Python data; activations and the classes of
-        `ZOO_CLASSES` as `ZooName`
+        Numbers, strings, lists and dicts as Python data; activations and the classes of
+        `ZOO_CLASSES` as `ZooName`.
 
     Raises
     ------
     ValueError
-        a syntax error, or anything but the data listed in the module docstring (named)
+        A syntax error, or anything but the data listed in the module docstring (named).
     """
     try:
         tree = ast.parse(text.strip(), mode="eval")
@@ -413,7 +471,7 @@ def _policy_kwargs(value: Any, where: str) -> tuple[dict[str, Any], dict[str, fl
 
 
 def _reward_scale(value: Any, where: str) -> float:
-    """The ``scale`` of a ``vec_env_wrapper`` that is exactly the `REWARD_SCALE_WRAPPER`."""
+    """Return the ``scale`` of a ``vec_env_wrapper`` that is exactly the `REWARD_SCALE_WRAPPER`."""
     items = value if isinstance(value, list) else [value]
     if len(items) != 1:
         raise ValueError(f"{where}: vec_env_wrapper must be the one wrapper "
@@ -467,26 +525,26 @@ def parse_section(algo: str, section: dict[str, Any], source: str = "") -> Hyper
 
     Parameters
     ----------
-    algo
-        algorithm name
-    section
-        the mapping under the env id, in the Zoo's form or the project's earlier one (see the
-        module docstring)
-    source
-        where it came from, for error messages
+    algo : str
+        Algorithm name.
+    section : dict of str to Any
+        The mapping under the env id, in the Zoo's form or the project's earlier one (see the
+        module docstring).
+    source : str, default ""
+        Where it came from, for error messages.
 
     Returns
     -------
     Hyperparams
-        the settings, the Zoo's forms translated (``vec_env_wrapper`` -> ``reward_scale``,
+        The settings, the Zoo's forms translated (``vec_env_wrapper`` -> ``reward_scale``,
         the features extractor -> ``obs_asinh_scale``, the residual env's ``env_kwargs`` ->
-        ``residual_scale``, ``residual_base``, ``residual_gains``)
+        ``residual_scale``, ``residual_base``, ``residual_gains``).
 
     Raises
     ------
     ValueError
-        a missing ``n_timesteps``, a value out of range, a Zoo string that is not plain data,
-        a Zoo key fohflc train-rl does not support, a setting given in both forms (all named)
+        A missing ``n_timesteps``, a value out of range, a Zoo string that is not plain data,
+        a Zoo key fohflc train-rl does not support, a setting given in both forms (all named).
     """
     check_algo(algo)
     if not isinstance(section, dict):
@@ -584,7 +642,7 @@ def _tag_name(tag: str) -> str:
 
 def read_yaml(path: str | Path, what: str = "hyperparameter file", loader=None,
               allowed: str = SAFE_YAML) -> Any:
-    """The data of a YAML file, read with a safe loader: nothing in the file runs code.
+    """Read a YAML file's data with a safe loader: nothing in the file runs code.
 
     A Python tag (``!!python/object:...``, ``!!python/name:...``) would make PyYAML's full
     loader build objects, and call functions, named by the file; the safe loader refuses it,
@@ -593,25 +651,25 @@ def read_yaml(path: str | Path, what: str = "hyperparameter file", loader=None,
 
     Parameters
     ----------
-    path
-        the file
-    what
-        what the file is, for the messages
-    loader
-        a ``yaml.SafeLoader`` subclass (default ``yaml.SafeLoader``); it may accept more tags
-        (`agents.rl.zoo.read_zoo_config` accepts the Zoo's ``OrderedDict``)
-    allowed
-        what the loader accepts, for the messages
+    path : str or Path
+        The file.
+    what : str, default "hyperparameter file"
+        What the file is, for the messages.
+    loader : type, optional
+        A ``yaml.SafeLoader`` subclass (default ``yaml.SafeLoader``); it may accept more tags
+        (`agents.rl.zoo.read_zoo_config` accepts the Zoo's ``OrderedDict``).
+    allowed : str, default SAFE_YAML
+        What the loader accepts, for the messages.
 
     Returns
     -------
     Any
-        the file's data
+        The file's data.
 
     Raises
     ------
     ValueError
-        the file cannot be read, is not YAML, or holds a tag the loader does not build
+        The file cannot be read, is not YAML, or holds a tag the loader does not build.
     """
     import yaml
 
@@ -642,26 +700,26 @@ def load_hyperparams(algo: str, path: str | Path | None = None,
 
     Parameters
     ----------
-    algo
-        ``"sac"``, ``"td3"`` or ``"ppo"``
-    path
-        a YAML file; default ``agents/hyperparams/<algo>.yml``
-    residual
-        read the residual agents' section: ``fohflc_agents/ResidualTwoLinkArm-v0`` (complete
+    algo : str
+        ``"sac"``, ``"td3"`` or ``"ppo"``.
+    path : str or Path, optional
+        A YAML file; default ``agents/hyperparams/<algo>.yml``.
+    residual : bool, default False
+        Read the residual agents' section: ``fohflc_agents/ResidualTwoLinkArm-v0`` (complete
         in itself; the shipped files merge the main one in with YAML's ``<<``), else an
         earlier file's ``fohflc_gym/TwoLinkArm-v0/residual`` merged over the main section, else
-        the main section alone
+        the main section alone.
 
     Returns
     -------
     Hyperparams
-        the section's settings (`parse_section`)
+        The section's settings (`parse_section`).
 
     Raises
     ------
     ValueError
-        unknown algorithm, a missing file or section, a file that is not YAML or holds a tag
-        the safe loader does not build (``!!python/object``, ...), or a bad section (named)
+        Unknown algorithm, a missing file or section, a file that is not YAML or holds a tag
+        the safe loader does not build (``!!python/object``, ...), or a bad section (named).
     """
     check_algo(algo)
     path = Path(path) if path is not None else HYPERPARAMS_DIR / f"{algo}.yml"
