@@ -70,22 +70,22 @@ AUTO_VEC_ENV = "native"
 class TrainResult:
     """What `train` produced.
 
-    Parameters
+    Attributes
     ----------
-    out
-        the run folder
-    model_path
-        the final model zip
-    best_model_path
-        the ``EvalCallback``'s best model zip
-    wall_time
-        training wall time [s] (``learn`` only)
-    env_time
-        of which inside the env [s]
-    best_cof
-        the best eval COF (nominal scenario, deterministic policy)
-    record
-        everything written to ``train.json``
+    out : Path
+        The run folder.
+    model_path : Path
+        The final model zip.
+    best_model_path : Path
+        The ``EvalCallback``'s best model zip.
+    wall_time : float
+        Training wall time [s] (``learn`` only).
+    env_time : float
+        Of which inside the env [s].
+    best_cof : float
+        The best eval COF (nominal scenario, deterministic policy).
+    record : dict of str to Any
+        Everything written to ``train.json``.
     """
 
     out: Path
@@ -104,7 +104,19 @@ def _check_int(name: str, v: Any, minimum: int) -> int:
 
 
 def env_kwargs_of(hp: Hyperparams) -> dict[str, Any]:
-    """``TwoLinkArm-v0`` arguments of a run: the YAML's ``env_kwargs`` over the agents' defaults."""
+    """Return the ``TwoLinkArm-v0`` arguments of a run.
+
+    Parameters
+    ----------
+    hp : Hyperparams
+        The run's hyperparameters.
+
+    Returns
+    -------
+    dict of str to Any
+        The YAML's ``env_kwargs`` over the agents' defaults (the nominal scenario,
+        ``control_dt`` 0.01 s, ``torque_limit`` ``DEFAULT_TORQUE_LIMIT`` [N m]).
+    """
     kw = {"scenario": "nominal", "control_dt": DEFAULT_AGENT_CONTROL_DT,
           "torque_limit": DEFAULT_TORQUE_LIMIT}
     kw.update(hp.env_kwargs)
@@ -113,14 +125,30 @@ def env_kwargs_of(hp: Hyperparams) -> dict[str, Any]:
 
 def make_arm_vec_env(n_envs: int, env_kwargs: dict[str, Any], backend: str = "native",
                      conditions: dict[str, Any] | None = None):
-    """``n_envs`` arms as an SB3 ``VecEnv``: ``"native"`` (`agents.rl.vec_env.ArmVecEnv`)
-    or ``"dummy"`` (``DummyVecEnv`` of ``gym.make(ENV_ID)``).
+    """Make ``n_envs`` arms an SB3 ``VecEnv``, native or ``DummyVecEnv``.
 
     Parameters
     ----------
-    conditions
-        the training conditions of `training_conditions` (the native env
-        takes all of them; ``DummyVecEnv`` the deployment alone)
+    n_envs : int
+        Number of arms.
+    env_kwargs : dict of str to Any
+        Arguments of ``TwoLinkArm-v0`` (`env_kwargs_of`).
+    backend : str, default "native"
+        ``"native"`` (`agents.rl.vec_env.ArmVecEnv`), ``"dummy"`` (``DummyVecEnv`` of
+        ``gym.make(ENV_ID)``) or ``"auto"`` (`AUTO_VEC_ENV`).
+    conditions : dict of str to Any, optional
+        The training conditions of `training_conditions` (the native env
+        takes all of them; ``DummyVecEnv`` the deployment alone).
+
+    Returns
+    -------
+    VecEnv
+        The arms.
+
+    Raises
+    ------
+    ValueError
+        For another ``backend``, or scenarios or randomisation on ``"dummy"``.
     """
     import gymnasium as gym
     from stable_baselines3.common.vec_env import DummyVecEnv
@@ -147,33 +175,33 @@ def make_arm_vec_env(n_envs: int, env_kwargs: dict[str, Any], backend: str = "na
 
 def training_conditions(control_dt: float, deployment: Any = None, scenarios: Any = None,
                         randomize: dict[str, Any] | None = None) -> dict[str, Any]:
-    """The conditions a run trains under, checked, as native vector env arguments.
+    """Check the conditions a run trains under and return them as native vector env arguments.
 
     Parameters
     ----------
-    control_dt
-        the env step [s] (a profile's delay is counted in it)
-    deployment
-        sensor and actuator conditions: a profile name, a dict with an optional
+    control_dt : float
+        The env step [s] (a profile's delay is counted in it).
+    deployment : Any, optional
+        Sensor and actuator conditions: a profile name, a dict with an optional
         ``"profile"`` and fields replacing its values, or a
-        `fohflc_gym.deployment.Deployment` (None: ideal)
-    scenarios
+        `fohflc_gym.deployment.Deployment` (None: ideal).
+    scenarios : Any, optional
         ``"all"`` or scenario names, one drawn per episode per arm (None: the
-        YAML's ``scenario``)
-    randomize
+        YAML's ``scenario``).
+    randomize : dict of str to Any, optional
         ``{key: (low, high)}`` factors drawn per episode (domain randomisation;
-        keys of `fohflc_gym.envs.two_link_arm_vector.RANDOMIZE_KEYS`)
+        keys of `fohflc_gym.envs.two_link_arm_vector.RANDOMIZE_KEYS`).
 
     Returns
     -------
     dict[str, Any]
         ``{"deployment": Deployment or None, "scenarios": list or None, "randomize": dict
-        or None}``
+        or None}``.
 
     Raises
     ------
     ValueError
-        an unknown profile, scenario or key, a value out of range, naming it
+        An unknown profile, scenario or key, a value out of range, naming it.
     """
     from fohflc_gym.deployment import Deployment
     from fohflc_gym.envs import TwoLinkArmVectorEnv
@@ -190,21 +218,33 @@ def training_conditions(control_dt: float, deployment: Any = None, scenarios: An
 
 def check_training_conditions(hp: Hyperparams, vec_env: str, deployment: Any = None,
                               scenarios: Any = None, randomize: Any = None) -> dict[str, Any]:
-    """`training_conditions` at the run's control period, and refused on ``DummyVecEnv``
-    when they need the native env (scenarios, randomisation); ``fohflc train-rl`` calls it
-    before it touches ``--out``.
+    """Check the training conditions at the run's control period (`training_conditions`).
+
+    They are refused on ``DummyVecEnv`` when they need the native env (scenarios,
+    randomisation); ``fohflc train-rl`` calls it before it touches ``--out``.
 
     Parameters
     ----------
-    hp
-        the run's hyperparameters (its ``env_kwargs`` give ``control_dt``)
-    vec_env
-        ``"auto"``, ``"native"`` or ``"dummy"``
+    hp : Hyperparams
+        The run's hyperparameters (its ``env_kwargs`` give ``control_dt``).
+    vec_env : str
+        ``"auto"``, ``"native"`` or ``"dummy"``.
+    deployment : Any, optional
+        As `training_conditions`.
+    scenarios : Any, optional
+        As `training_conditions`.
+    randomize : Any, optional
+        As `training_conditions`.
+
+    Returns
+    -------
+    dict of str to Any
+        What `training_conditions` returns.
 
     Raises
     ------
     ValueError
-        as `training_conditions`, or a distribution on ``"dummy"``
+        As `training_conditions`, or a distribution on ``"dummy"``.
     """
     cond = training_conditions(env_kwargs_of(hp)["control_dt"], deployment, scenarios,
                                randomize)
@@ -216,7 +256,21 @@ def check_training_conditions(hp: Hyperparams, vec_env: str, deployment: Any = N
 
 
 def conditions_record(cond: dict[str, Any], profile: str | None = None) -> dict[str, Any] | None:
-    """The training conditions as JSON data (None: ideal, the YAML's one scenario)."""
+    """Record the training conditions as JSON data.
+
+    Parameters
+    ----------
+    cond : dict of str to Any
+        What `training_conditions` returns.
+    profile : str, optional
+        The deployment profile's name, recorded beside its values.
+
+    Returns
+    -------
+    dict of str to Any or None
+        The deployment (without its noise seed), profile, scenario names and randomisation
+        ranges; None for ideal conditions on the YAML's one scenario.
+    """
     dep, sc, rnd = cond.get("deployment"), cond.get("scenarios"), cond.get("randomize")
     if (dep is None or dep.ideal) and sc is None and rnd is None:
         return None
@@ -235,7 +289,18 @@ def conditions_record(cond: dict[str, Any], profile: str | None = None) -> dict[
 
 
 def describe_conditions(rec: dict) -> str:
-    """One line of a run's ``trained_under`` record (`conditions_record`)."""
+    """Describe a run's ``trained_under`` record (`conditions_record`) in one line.
+
+    Parameters
+    ----------
+    rec : dict
+        The record.
+
+    Returns
+    -------
+    str
+        The line (empty for a record of nothing).
+    """
     parts = []
     if rec.get("deployment"):
         d = rec["deployment"]
@@ -253,33 +318,33 @@ def describe_conditions(rec: dict) -> str:
 
 def build_env(hp: Hyperparams, n_envs: int, seed: int, backend: str, residual: str | None,
               residual_gains: Any, training: bool, conditions: dict[str, Any] | None = None):
-    """The wrapped env stack of a run (see the module docstring).
+    """Build the wrapped env stack of a run (see the module docstring).
 
     Parameters
     ----------
-    hp
-        hyperparameters
-    n_envs
-        arms
-    seed
-        seed of the first arm
-    backend
-        ``"native"``, ``"dummy"`` or ``"auto"``
-    residual
-        base controller kind, or None
-    residual_gains
-        its gains (``"tuned"``, ``"paper"``, a file or a mapping)
-    training
-        a training env (reward scale, normalisation statistics updated) or an eval
-        env (unscaled rewards, frozen statistics)
-    conditions
-        deployment conditions and scenario distribution
-        (`training_conditions`)
+    hp : Hyperparams
+        Hyperparameters.
+    n_envs : int
+        Arms.
+    seed : int
+        Seed of the first arm.
+    backend : str
+        ``"native"``, ``"dummy"`` or ``"auto"``.
+    residual : str or None
+        Base controller kind, or None.
+    residual_gains : Any
+        Its gains (``"tuned"``, ``"paper"``, a file or a mapping).
+    training : bool
+        A training env (reward scale, normalisation statistics updated) or an eval
+        env (unscaled rewards, frozen statistics).
+    conditions : dict of str to Any, optional
+        Deployment conditions and scenario distribution
+        (`training_conditions`).
 
     Returns
     -------
     object
-        (venv, timer, base controller or None)
+        (venv, timer, base controller or None).
     """
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
@@ -410,7 +475,14 @@ def _action_noise(hp: Hyperparams, action_space):
 
 
 def versions() -> dict[str, str]:
-    """Versions of what a training run depends on."""
+    """Return the versions of what a training run depends on.
+
+    Returns
+    -------
+    dict of str to str
+        The versions of fohflc-gym, stable-baselines3, torch, Gymnasium, NumPy and Python, and the
+        machine.
+    """
     import gymnasium
     import stable_baselines3
     import torch
@@ -425,20 +497,64 @@ def versions() -> dict[str, str]:
 
 
 def rollout_steps(algo: str, hp: Hyperparams, n_envs: int) -> int:
-    """Env steps SB3 collects between two checks of ``total_timesteps``."""
+    """Return the env steps SB3 collects between two checks of ``total_timesteps``.
+
+    Parameters
+    ----------
+    algo : str
+        ``"sac"``, ``"td3"`` or ``"ppo"``.
+    hp : Hyperparams
+        The run's hyperparameters (PPO's ``n_steps``).
+    n_envs : int
+        Number of arms.
+
+    Returns
+    -------
+    int
+        ``n_steps * n_envs`` for PPO, ``n_envs`` for the off-policy algorithms.
+    """
     if algo == "ppo":
         return int(hp.algo_kwargs.get("n_steps", 2048)) * n_envs
     return n_envs
 
 
 def trained_steps(algo: str, hp: Hyperparams, n_envs: int, timesteps: int) -> int:
-    """The steps SB3 will actually train for ``timesteps``: rounded up to whole rollouts."""
+    """Return the steps SB3 will actually train for ``timesteps``: rounded up to whole rollouts.
+
+    Parameters
+    ----------
+    algo : str
+        ``"sac"``, ``"td3"`` or ``"ppo"``.
+    hp : Hyperparams
+        The run's hyperparameters.
+    n_envs : int
+        Number of arms.
+    timesteps : int
+        The env steps asked for.
+
+    Returns
+    -------
+    int
+        A multiple of `rollout_steps`, >= ``timesteps``.
+    """
     r = rollout_steps(algo, hp, n_envs)
     return -(-timesteps // r) * r
 
 
 #: Files a run writes at the top of its folder (an existing one is refused without overwrite).
 def run_files(algo: str) -> list[str]:
+    """List the files a run writes at the top of its folder.
+
+    Parameters
+    ----------
+    algo : str
+        ``"sac"``, ``"td3"`` or ``"ppo"``.
+
+    Returns
+    -------
+    list of str
+        The final model, the best model, ``train.json`` and ``config.yml``.
+    """
     return [f"{algo}.zip", "best_model.zip", "train.json", "config.yml"]
 
 
@@ -454,73 +570,78 @@ def train(algo: str, timesteps: int | None = None, seed: int = 0, out: str | Pat
 
     Parameters
     ----------
-    algo
-        ``"sac"``, ``"td3"`` or ``"ppo"``
-    timesteps
-        env steps asked for (default: the YAML's ``n_timesteps``); SB3 trains
-        whole rollouts, so it may train more (warned; ``record["timesteps"]`` is what it did)
-    seed
-        seed of the algorithm, the training envs (one child of
+    algo : str
+        ``"sac"``, ``"td3"`` or ``"ppo"``.
+    timesteps : int, optional
+        Env steps asked for (default: the YAML's ``n_timesteps``); SB3 trains
+        whole rollouts, so it may train more (warned; ``record["timesteps"]`` is what it did).
+    seed : int, default 0
+        Seed of the algorithm, the training envs (one child of
         ``np.random.SeedSequence(seed)`` per arm with the native env; ``seed + i`` with
-        ``DummyVecEnv``, SB3's) and the eval env (``seed + 10_000``)
-    out
-        run folder (created; one that holds a model is refused unless ``overwrite``)
-    residual
+        ``DummyVecEnv``, SB3's) and the eval env (``seed + 10_000``).
+    out : str or Path, default "runs/rl"
+        Run folder (created; one that holds a model is refused unless ``overwrite``).
+    residual : str, optional
         ``"fohflc"``, ``"iohflc"`` or ``"pid"``: learn a correction on top of that
-        controller's torque; None: learn the torques directly
-    residual_gains
-        the base controller's gains: ``"tuned"`` (shipped, tuned at the env's
+        controller's torque; None: learn the torques directly.
+    residual_gains : Any, optional
+        The base controller's gains: ``"tuned"`` (shipped, tuned at the env's
         ``control_dt``), ``"paper"`` or a gains JSON file; None: the residual section's
-        ``env_kwargs.base_gains``, else ``"tuned"``
-    hyperparams
-        a YAML file or `agents.rl.config.Hyperparams` (default: the
-        shipped ``agents/hyperparams/<algo>.yml``)
-    vec_env
+        ``env_kwargs.base_gains``, else ``"tuned"``.
+    hyperparams : str, Path or Hyperparams, optional
+        A YAML file or `agents.rl.config.Hyperparams` (default: the
+        shipped ``agents/hyperparams/<algo>.yml``).
+    vec_env : str, default "auto"
         ``"native"`` (the project's vector env through `ArmVecEnv`),
-        ``"dummy"`` (SB3's ``DummyVecEnv``) or ``"auto"`` (the faster, measured: native)
-    n_envs
-        overrides the YAML's ``n_envs``
-    eval_freq
-        env steps between evaluations (nominal scenario, deterministic)
-    n_eval_episodes
-        episodes per evaluation (the env is deterministic: 1 is enough)
-    checkpoint_freq
-        env steps between checkpoints
-    tensorboard
-        write TensorBoard logs to ``out/tb`` (skipped with a warning if the
-        ``tensorboard`` package is missing)
-    progress_bar
-        show a progress bar (SB3's with ``rich``; plain tqdm otherwise)
-    n_threads
+        ``"dummy"`` (SB3's ``DummyVecEnv``) or ``"auto"`` (the faster, measured: native).
+    n_envs : int, optional
+        Overrides the YAML's ``n_envs``.
+    eval_freq : int, default 10000
+        Env steps between evaluations (nominal scenario, deterministic).
+    n_eval_episodes : int, default 1
+        Episodes per evaluation (the env is deterministic: 1 is enough).
+    checkpoint_freq : int, default 50000
+        Env steps between checkpoints.
+    tensorboard : bool, default True
+        Write TensorBoard logs to ``out/tb`` (skipped with a warning if the
+        ``tensorboard`` package is missing).
+    progress_bar : bool, default True
+        Show a progress bar (SB3's with ``rich``; plain tqdm otherwise).
+    n_threads : int, default 1
         ``torch.set_num_threads`` (1 is fastest for these small nets on a
-        shared CPU); None leaves torch's default
-    device
-        torch device
-    verbose
-        SB3 verbosity
-    command
-        the command line to record (default: ``sys.argv``, paths made relative)
-    overwrite
-        replace the model, records and config of an earlier run in ``out``
-    deployment
-        train under these sensor and actuator conditions: a profile name
+        shared CPU); None leaves torch's default.
+    device : str, default "cpu"
+        Torch device.
+    verbose : int, default 0
+        SB3 verbosity.
+    command : str, optional
+        The command line to record (default: ``sys.argv``, paths made relative).
+    overwrite : bool, default False
+        Replace the model, records and config of an earlier run in ``out``.
+    deployment : Any, optional
+        Train under these sensor and actuator conditions: a profile name
         (``"industrial"``, ``"hobby"``, ``"ideal"``), a dict with an optional ``"profile"``
         and fields replacing its values, or a `fohflc_gym.deployment.Deployment`; the
         noise of arm ``i`` comes from the training seed (the eval env: nominal, under the same
-        conditions, seeded ``seed + 10_000``)
-    scenarios
+        conditions, seeded ``seed + 10_000``).
+    scenarios : Any, optional
         ``"all"`` or scenario names: each arm draws one per episode (native
-        vector env only)
-    randomize
+        vector env only).
+    randomize : dict of str to Any, optional
         ``{key: (low, high)}``: each arm draws these factors per episode
         (domain randomisation: ``m1``, ``m2``, ``b11``, ``b21``, ``payload``,
-        ``disturbance``; native vector env only)
+        ``disturbance``; native vector env only).
+
+    Returns
+    -------
+    TrainResult
+        The run folder, the models written, the times and the record.
 
     Raises
     ------
     ValueError
-        unknown algorithm or residual base, non-positive timesteps, bad YAML,
-        an unusable ``out``, bad training conditions (named)
+        Unknown algorithm or residual base, non-positive timesteps, bad YAML,
+        an unusable ``out``, bad training conditions (named).
     """
     check_algo(algo)
     if residual is not None and residual not in RESIDUAL_BASES:
