@@ -56,18 +56,18 @@ PLOTS = ("none", "nominal", "all")
 class Entry:
     """One column of the comparison.
 
-    Parameters
+    Attributes
     ----------
-    label
-        name in tables and plots
-    policy
-        the policy object
-    timing
-        ``"sampled"`` (at the comparison's control_dt) or ``"continuous"``
-    reference
-        a reference column (not competing for wins)
-    description
-        what it is (gains, timing, file)
+    label : str
+        Name in tables and plots.
+    policy : Policy
+        The policy object.
+    timing : str
+        ``"sampled"`` (at the comparison's control_dt) or ``"continuous"``.
+    reference : bool
+        A reference column (not competing for wins).
+    description : str
+        What it is (gains, timing, file).
     """
 
     label: str
@@ -79,7 +79,18 @@ class Entry:
 
 
 def is_model_spec(spec: str) -> bool:
-    """True for a learned model (a shipped name or a path), False for a classical kind."""
+    """Tell a learned model from a classical kind.
+
+    Parameters
+    ----------
+    spec : str
+        A policy spec.
+
+    Returns
+    -------
+    bool
+        True for a learned model (a shipped name or a path), False for a classical kind.
+    """
     return spec not in POLICIES
 
 
@@ -89,12 +100,12 @@ def check_policy_spec(spec: str) -> None:
     Parameters
     ----------
     spec : str
-        a registered controller kind, a shipped model name or a model ``.zip`` path
+        A registered controller kind, a shipped model name or a model ``.zip`` path.
 
     Raises
     ------
     ValueError
-        a name that is none of these (naming the valid ones), or a path that is no file
+        A name that is none of these (naming the valid ones), or a path that is no file.
     """
     from agents.rl.policies import SHIPPED
 
@@ -107,7 +118,23 @@ def check_policy_spec(spec: str) -> None:
 
 
 def parse_scenarios(scenarios: str | list[str] | tuple[str, ...]) -> list[str]:
-    """``"all"``, one name, a comma-separated string or a list of names -> scenario names."""
+    """Turn ``"all"``, one name, a comma-separated string or a list of names into names.
+
+    Parameters
+    ----------
+    scenarios : str, list of str or tuple of str
+        The scenarios asked for.
+
+    Returns
+    -------
+    list of str
+        The scenario names, each once, in order (``"all"``: the 16 scenarios).
+
+    Raises
+    ------
+    ValueError
+        For an unknown scenario, or none at all.
+    """
     if isinstance(scenarios, str):
         scenarios = [s for s in scenarios.split(",") if s]
     names: list[str] = []
@@ -123,8 +150,11 @@ def parse_scenarios(scenarios: str | list[str] | tuple[str, ...]) -> list[str]:
 
 
 def _label(spec: str) -> str:
-    """A column's default name: a shipped or classical name as is, a zip's stem, or for an
-    ``EvalCallback`` best model (``runs/sac_200k/best_model.zip``) its folder's name."""
+    """Return a column's default name.
+
+    A shipped or classical name as is, a zip's stem, or for an ``EvalCallback`` best model
+    (``runs/sac_200k/best_model.zip``) its folder's name.
+    """
     p = Path(spec)
     if p.suffix != ".zip":
         return spec
@@ -136,8 +166,28 @@ def _label(spec: str) -> str:
 
 def labels_of(policies: list[str], labels: list[str] | tuple[str, ...] | None = None,
               continuous_reference: bool = True) -> list[str]:
-    """The column labels `resolve` will give (learned ones first by ``labels``, in the
-    order of the learned policies), computed without loading anything."""
+    """Return the column labels `resolve` will give, computed without loading anything.
+
+    Parameters
+    ----------
+    policies : list of str
+        The policy specs.
+    labels : list of str or tuple of str, optional
+        Names of the learned policies' columns, in the order of the learned policies (the
+        rest take their default names).
+    continuous_reference : bool, default True
+        Add a ``"<kind> (continuous)"`` label per classical controller, after the others.
+
+    Returns
+    -------
+    list of str
+        The labels, in the order of the entries.
+
+    Raises
+    ------
+    ValueError
+        For more labels than learned policies, or labels that are not distinct.
+    """
     learned = [p for p in policies if is_model_spec(p)]
     labels = list(labels or ())
     if len(labels) > len(learned):
@@ -168,31 +218,44 @@ def resolve(policies: list[str], control_dt: float | None = None, gains: str = "
 
     Parameters
     ----------
-    policies
-        ``fohflc``, ``iohflc``, ``pid``, shipped model names or ``.zip`` paths
-    control_dt
-        the env step [s]; default: the learned policies' (which must agree), or
-        0.01 s
-    gains
-        classical gains: ``"tuned"`` (tuned at control_dt, shipped) or ``"paper"``
-    gains_files
-        gains JSON files overriding ``gains`` for their kind
-    continuous_reference
-        add each classical controller in continuous timing with the
-        paper's gains
-    torque_limit
-        the env's torque clip [N m]
-    precision
-        learned policies' evaluation, ``"float64"`` (bit-reproducible) or
-        ``"torch"`` (SB3's float32 predict)
-    trust_pickle
-        allow zips without a fohflc-gym record (unpickles them)
-    labels
-        names of the learned policies' columns, in order (default: their names,
-        file stems, or a best model's folder)
-    trust_edited_record
-        load records that do not match their SHA-256 digest, with a warning
-        (`agents.rl.policies.load_learned`)
+    policies : list of str
+        ``fohflc``, ``iohflc``, ``pid``, shipped model names or ``.zip`` paths.
+    control_dt : float, optional
+        The env step [s]; default: the learned policies' (which must agree), or
+        0.01 s.
+    gains : str, default "tuned"
+        Classical gains: ``"tuned"`` (tuned at control_dt, shipped) or ``"paper"``.
+    gains_files : list of str or tuple of str, default ()
+        Gains JSON files overriding ``gains`` for their kind.
+    continuous_reference : bool, default True
+        Add each classical controller in continuous timing with the
+        paper's gains.
+    torque_limit : float, default DEFAULT_TORQUE_LIMIT
+        The env's torque clip [N m].
+    precision : str, default "float64"
+        Learned policies' evaluation, ``"float64"`` (bit-reproducible) or
+        ``"torch"`` (SB3's float32 predict).
+    trust_pickle : bool, default False
+        Allow zips without a fohflc-gym record (unpickles them).
+    labels : list of str or tuple of str, optional
+        Names of the learned policies' columns, in order (default: their names,
+        file stems, or a best model's folder).
+    trust_edited_record : bool, default False
+        Load records that do not match their SHA-256 digest, with a warning
+        (`agents.rl.policies.load_learned`).
+
+    Returns
+    -------
+    entries : list of Entry
+        The compared entries, the continuous references last.
+    control_dt : float
+        The common env step [s].
+
+    Raises
+    ------
+    ValueError
+        For no policy, unknown gains or policies, learned policies of different
+        ``control_dt`` or another torque limit, or labels that are not distinct.
     """
     if not policies:
         raise ValueError("give at least one policy")
@@ -261,8 +324,11 @@ def resolve(policies: list[str], control_dt: float | None = None, gains: str = "
 
 
 def _policy_record(policy: Policy) -> dict[str, Any]:
-    """What the record says of an entry's policy: a classical one's parameters, a learned one's
-    file, precision and record (without its normalisation statistics)."""
+    """Record what an entry's policy is.
+
+    A classical one's parameters, a learned one's file, precision and record (without its
+    normalisation statistics).
+    """
     if hasattr(policy, "params"):
         return {"params": policy.params.to_dict()}
     learned = cast("LearnedPolicy", policy)  # `resolve`: the entries without params are learned
@@ -273,14 +339,35 @@ def _policy_record(policy: Policy) -> dict[str, Any]:
 
 def run_entry(entry: Entry, scenario: str, control_dt: float, torque_limit: float,
               series: bool = False, deployment=None):
-    """Evaluate one entry on one scenario: (result row, Episode or None).
+    """Evaluate one entry on one scenario.
 
     Every entry runs through `fohflc_gym.evaluate.evaluate`, the one episode runner: a
     classical one in its timing, a learned one (any ``predict`` policy) as one episode of
     ``TwoLinkArm-v0`` reset with the deployment's ``noise_seed``, which draws the noise the
     sampled evaluator draws. ``deployment`` (a `fohflc_gym.deployment.Deployment`, None:
-    ideal) applies to the sampled entries; continuous references stay ideal. The row is
-    `fohflc_gym.evaluate.EvalResult.row`.
+    ideal) applies to the sampled entries; continuous references stay ideal.
+
+    Parameters
+    ----------
+    entry : Entry
+        The entry.
+    scenario : str
+        The scenario's name.
+    control_dt : float
+        The env step [s] (for a continuous entry, the series' sample period).
+    torque_limit : float
+        The torque clip [N m].
+    series : bool, default False
+        Return the episode's time series too.
+    deployment : Deployment, optional
+        Sensor and actuator conditions of a sampled entry (None: ideal).
+
+    Returns
+    -------
+    row : dict of str to Any
+        The result row, `fohflc_gym.evaluate.EvalResult.row`.
+    episode : Episode or None
+        The time series if ``series``, else None.
     """
     from fohflc_gym.deployment import Deployment
     from fohflc_gym.episode import Episode
@@ -312,7 +399,17 @@ def _slug(label: str) -> str:
 
 
 def write_table(rows: list[dict[str, Any]], path_stem: Path, title: str) -> None:
-    """The per-policy table as CSV and Markdown (same columns for every policy)."""
+    """Write the per-policy table as CSV and Markdown (same columns for every policy).
+
+    Parameters
+    ----------
+    rows : list of dict of str to Any
+        One result row per scenario.
+    path_stem : Path
+        The files' path without suffix (``.csv`` and ``.md`` are written).
+    title : str
+        The Markdown table's heading.
+    """
     with open(path_stem.with_suffix(".csv"), "w", newline="") as fh:
         # rows carry every field of the one row type; the table shows its columns
         w = csv.DictWriter(fh, fieldnames=COLUMNS, extrasaction="ignore")
@@ -327,8 +424,24 @@ def write_table(rows: list[dict[str, Any]], path_stem: Path, title: str) -> None
 
 
 def comparison(entries: list[Entry], scenarios: list[str]) -> dict[str, Any]:
-    """COF side by side, the winner per scenario (lowest COF among non-reference entries, a
-    diverged run never wins) and each competing entry's number of wins."""
+    """Compare the entries' COFs per scenario.
+
+    The winner of a scenario is the lowest COF among the non-reference entries; a diverged
+    run never wins.
+
+    Parameters
+    ----------
+    entries : list of Entry
+        The evaluated entries (rows filled, in the order of ``scenarios``).
+    scenarios : list of str
+        The scenario names.
+
+    Returns
+    -------
+    dict of str to Any
+        ``{"rows": [{"scenario", <label>: COF, ..., "winner"}], "wins": {label: n}}``; wins
+        are counted only when more than one entry competes.
+    """
     competing = [e for e in entries if not e.reference]
     rows, wins = [], {e.label: 0 for e in competing}
     for i, sc in enumerate(scenarios):
@@ -343,6 +456,21 @@ def comparison(entries: list[Entry], scenarios: list[str]) -> dict[str, Any]:
 
 def write_comparison(cmp: dict[str, Any], entries: list[Entry], out: Path,
                      control_dt: float, notes: list[str] | tuple[str, ...] = ()) -> None:
+    """Write ``comparison.csv`` and ``comparison.md`` (bold winners, wins, the columns).
+
+    Parameters
+    ----------
+    cmp : dict of str to Any
+        What `comparison` returns.
+    entries : list of Entry
+        The entries, in column order.
+    out : Path
+        The output folder.
+    control_dt : float
+        The common env step [s], for the heading.
+    notes : list of str or tuple of str, default ()
+        Paragraphs appended to the Markdown.
+    """
     labels = [e.label for e in entries]
     with open(out / "comparison.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=["scenario", *labels, "winner"])
@@ -368,7 +496,7 @@ def write_comparison(cmp: dict[str, Any], entries: list[Entry], out: Path,
 
 
 def _describe(dep) -> str:
-    """The non-ideal conditions of a Deployment in words, with units."""
+    """Describe the non-ideal conditions of a Deployment in words, with units."""
     parts = []
     if dep.encoder_resolution:
         parts.append(f"encoder {dep.encoder_resolution:.3g} rad")
@@ -386,18 +514,18 @@ def _describe(dep) -> str:
 class EvaluationReport:
     """What `evaluate_policies` computed and wrote.
 
-    Parameters
+    Attributes
     ----------
-    entries
-        the compared entries, with their per-scenario rows
-    scenarios
-        scenario names in order
-    control_dt
-        the common env step [s]
-    comparison
-        ``{"rows": [...], "wins": {label: n}}``
-    out
-        the output folder
+    entries : list of Entry
+        The compared entries, with their per-scenario rows.
+    scenarios : list of str
+        Scenario names in order.
+    control_dt : float
+        The common env step [s].
+    comparison : dict of str to Any
+        ``{"rows": [...], "wins": {label: n}}``.
+    out : Path
+        The output folder.
     """
 
     entries: list[Entry]
@@ -407,6 +535,18 @@ class EvaluationReport:
     out: Path
 
     def table(self, label: str) -> list[dict[str, Any]]:
+        """Return the rows of the entry labelled ``label``.
+
+        Parameters
+        ----------
+        label : str
+            The entry's label.
+
+        Returns
+        -------
+        list of dict of str to Any
+            Its result rows, one per scenario.
+        """
         return next(e.rows for e in self.entries if e.label == label)
 
 
@@ -424,44 +564,55 @@ def evaluate_policies(policies: list[str], scenarios: str | list[str] = "all",
 
     Parameters
     ----------
-    policies
+    policies : list of str
         ``fohflc``, ``iohflc``, ``pid``, ``sac``, ``ppo``, ``residual-sac`` or ``.zip``
-        paths
-    scenarios
-        ``"all"`` or scenario names
-    out
-        output folder
-    control_dt
-        common env step [s] (default: the learned policies', else 0.01)
-    gains
-        classical gains, ``"tuned"`` or ``"paper"``
-    gains_files
-        gains JSON files, one per kind at most, overriding ``gains``
-    continuous_reference
-        add the classical controllers in continuous timing
-    plots
-        ``"nominal"`` (default), ``"all"`` scenarios or ``"none"``
-    torque_limit
-        the env's torque clip [N m]
-    progress
-        show a progress bar
-    precision
-        ``"float64"`` (default: the same COF on every CPU) or ``"torch"``
-    trust_pickle
-        allow model zips without a fohflc-gym record (unpickles them)
-    labels
-        column names of the learned policies, in order
-    overwrite
-        replace the results of an earlier evaluation in ``out``
-    deployment
-        sensor and actuator conditions of every sampled policy: None (ideal),
+        paths.
+    scenarios : str or list of str, default "all"
+        ``"all"`` or scenario names.
+    out : str or Path, default "runs/evaluate"
+        Output folder.
+    control_dt : float, optional
+        Common env step [s] (default: the learned policies', else 0.01).
+    gains : str, default "tuned"
+        Classical gains, ``"tuned"`` or ``"paper"``.
+    gains_files : list of str or tuple of str, default ()
+        Gains JSON files, one per kind at most, overriding ``gains``.
+    continuous_reference : bool, default True
+        Add the classical controllers in continuous timing.
+    plots : str, default "nominal"
+        ``"nominal"`` (default), ``"all"`` scenarios or ``"none"``.
+    torque_limit : float, default DEFAULT_TORQUE_LIMIT
+        The env's torque clip [N m].
+    progress : bool, default True
+        Show a progress bar.
+    precision : str, default "float64"
+        ``"float64"`` (default: the same COF on every CPU) or ``"torch"``.
+    trust_pickle : bool, default False
+        Allow model zips without a fohflc-gym record (unpickles them).
+    labels : list of str or tuple of str, optional
+        Column names of the learned policies, in order.
+    overwrite : bool, default False
+        Replace the results of an earlier evaluation in ``out``.
+    deployment : str, dict or Deployment, optional
+        Sensor and actuator conditions of every sampled policy: None (ideal),
         a profile name (``"industrial"``, ``"hobby"``, ``"ideal"``), a dict of
         `fohflc_gym.deployment.Deployment` fields with an optional ``"profile"`` they
         override, or a ``Deployment``; a profile's delay is counted in control periods of the
         comparison's ``control_dt``. The continuous references stay ideal.
-    trust_edited_record
-        load model records that do not match their SHA-256 digest (edited after they were
-        written), with a warning; by default they are refused (`agents.rl.record`)
+    trust_edited_record : bool, default False
+        Load model records that do not match their SHA-256 digest (edited after they were
+        written), with a warning; by default they are refused (`agents.rl.record`).
+
+    Returns
+    -------
+    EvaluationReport
+        The entries with their rows, the scenarios, the common ``control_dt`` [s], the
+        comparison and the output folder.
+
+    Raises
+    ------
+    ValueError
+        For an argument out of range (named), or a policy or folder that cannot be used.
     """
     if plots not in PLOTS:
         raise ValueError(f"plots must be one of {PLOTS}, got {plots!r}")

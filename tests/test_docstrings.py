@@ -26,7 +26,8 @@ CHECKED = ["tuners", "fohflc_gym/metrics.py", "fohflc_gym/stats.py", "fohflc_gym
            "agents/rl/features.py", "agents/rl/ship.py", "agents/rl/repackage.py",
            "agents/rl/mlp.py", "agents/rl/zoo.py", "agents/rl/intervals.py",
            "agents/rl/record.py", "agents/rl/tuning.py", "agents/rl/vec_env.py",
-           "agents/rl/policies.py", "agents/rl/config.py", "agents/rl/train.py"]
+           "agents/rl/policies.py", "agents/rl/config.py", "agents/rl/train.py",
+           "agents/evaluation.py"]
 # A property is documented as an attribute is (numpydoc's own guide): a summary, no Returns;
 # its summary is a noun phrase ("Evaluations left in the budget."), not a verb.
 PROPERTY_EXEMPT = {"RT01", "SS05"}
