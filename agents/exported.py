@@ -99,16 +99,22 @@ def _sha256(data: bytes) -> str:
 
 
 def _manifest_digest(manifest: Mapping[str, Any]) -> str:
-    """SHA-256 of a manifest's content (every field but ``manifest_sha256``) as compact JSON
-    with sorted keys: what `export_policy` records and `verify_export` recomputes."""
+    """Return the SHA-256 of a manifest's content (every field but ``manifest_sha256``).
+
+    The content is taken as compact JSON with sorted keys: what `export_policy` records and
+    `verify_export` recomputes.
+    """
     body = {k: v for k, v in manifest.items() if k != "manifest_sha256"}
     text = json.dumps(json_safe(body), sort_keys=True, allow_nan=False, separators=(",", ":"))
     return _sha256(text.encode())
 
 
 def _scratch_folder(out: Path) -> Path:
-    """A hidden temporary folder beside ``out`` (in its nearest existing ancestor, so the
-    finished files are renamed into place on the same file system)."""
+    """Make a hidden temporary folder beside ``out``.
+
+    It is made in ``out``'s nearest existing ancestor, so the finished files are renamed into
+    place on the same file system.
+    """
     anchor = out.absolute().parent
     while not anchor.is_dir():
         anchor = anchor.parent
@@ -116,8 +122,10 @@ def _scratch_folder(out: Path) -> Path:
 
 
 def _tuned_period(path: Path) -> float | None:
-    """The control period a gains file says it was tuned at (``config.control_dt``, else a
-    top-level ``control_dt``), or None."""
+    """Return the control period a gains file says it was tuned at [s], or None.
+
+    The period is ``config.control_dt``, else a top-level ``control_dt``.
+    """
     try:
         data = json.loads(path.read_text())
     except (OSError, json.JSONDecodeError):
@@ -142,8 +150,10 @@ def _check_out(out: Path, overwrite: bool) -> None:
 
 
 def _clear_previous(out: Path) -> None:
-    """With ``overwrite``: remove what an earlier export left in ``out`` (its sources and
-    libraries), so the folder holds one export."""
+    """Remove what an earlier export left in ``out`` (its sources and libraries).
+
+    Called with ``overwrite``, so that the folder holds one export.
+    """
     for pattern in ("fohflc_*.h", "fohflc_*.c", "libfohflc_*.so", MANIFEST):
         for f in out.glob(pattern):
             if f.is_file():
@@ -153,7 +163,32 @@ def _clear_previous(out: Path) -> None:
 def export_command(kind: str, gains_label: str, control_dt: float, precision: str,
                    out: str | Path, fo_discretization: str | None = None,
                    torque_limit: float = DEFAULT_TORQUE_LIMIT, name: str | None = None) -> str:
-    """The ``fohflc export`` command line that makes this export (recorded in its files)."""
+    """Return the ``fohflc export`` command line that makes this export (recorded in its files).
+
+    Parameters
+    ----------
+    kind : str
+        The controller kind's name.
+    gains_label : str
+        The ``--gains`` value (a word or a file).
+    control_dt : float
+        The sample period [s].
+    precision : str
+        ``"double"`` or ``"float"``.
+    out : str or Path
+        The export folder.
+    fo_discretization : str, optional
+        The fractional operators' discretisation, if given.
+    torque_limit : float, default DEFAULT_TORQUE_LIMIT
+        Output clip [N m]; written only when it is not the default.
+    name : str, optional
+        The C names' middle part, if given.
+
+    Returns
+    -------
+    str
+        The command, shell-quoted.
+    """
     args = ["fohflc", "export", "--controller", kind, "--gains", gains_label,
             "--control-dt", repr(float(control_dt)), "--precision", precision]
     if fo_discretization is not None:
@@ -174,41 +209,43 @@ def export_policy(policy: SampledController, out: str | Path, precision: str = "
 
     Parameters
     ----------
-    policy
-        a `agents.classical.SampledController` (FOHFLC, IOHFLC, PID, CTC,
+    policy : SampledController
+        A `agents.classical.SampledController` (FOHFLC, IOHFLC, PID, CTC,
         PDGravity, any kind on the HYBRID, PID or MODEL kernel); exported at its own
-        ``control_dt``, ``torque_limit`` and options
-    precision
-        ``"double"`` (the engine's torques bit for bit) or ``"float"``
-    name
-        the C names' middle part (``fohflc_<name>_step``); default: the kind's name
-        with ``-`` as ``_``
-    overwrite
-        replace an earlier export in ``out`` (else a non-empty ``out`` is refused)
-    gains
-        where the gains came from, for the comments: ``{"source": ..., "sha256": ...}``
-    command
-        the command line recorded in the files
-    build
-        also compile the shared library `CPolicy` loads
+        ``control_dt``, ``torque_limit`` and options.
+    out : str or Path
+        The export folder (created).
+    precision : str, default "double"
+        ``"double"`` (the engine's torques bit for bit) or ``"float"``.
+    name : str, optional
+        The C names' middle part (``fohflc_<name>_step``); default: the kind's name
+        with ``-`` as ``_``.
+    overwrite : bool, default False
+        Replace an earlier export in ``out`` (else a non-empty ``out`` is refused).
+    gains : Mapping of str to Any, optional
+        Where the gains came from, for the comments: ``{"source": ..., "sha256": ...}``.
+    command : str, optional
+        The command line recorded in the files.
+    build : bool, default False
+        Also compile the shared library `CPolicy` loads.
 
     Returns
     -------
     Path
-        ``out``
+        ``out``.
 
     Raises
     ------
     ValueError
-        bad precision or name, ``out`` not usable, a policy not sampled; a
-        `fohflc_gym.export.CompileError` (a ValueError) if ``build`` and the compiler fails
+        Bad precision or name, ``out`` not usable, a policy not sampled; a
+        `fohflc_gym.export.CompileError` (a ValueError) if ``build`` and the compiler fails.
 
     Warns
     -----
     FloatPrecisionWarning
         ``precision="float"`` where float is measured to lose more than 1 % of the COF
         (``docs/results/export/float_vs_double.json``) or where rounding to float makes
-        operator sections marginal or unstable
+        operator sections marginal or unstable.
 
     Notes
     -----
@@ -307,40 +344,49 @@ def export_controller(kind: str | ControllerKind, gains: str | Path | Mapping[st
 
     Parameters
     ----------
-    kind
-        a registered controller kind (``fohflc``, ``iohflc``, ``pid``, ``ctc``,
-        ``pd-gravity``), or the `ControllerKind` itself
-    gains
+    kind : str or ControllerKind
+        A registered controller kind (``fohflc``, ``iohflc``, ``pid``, ``ctc``,
+        ``pd-gravity``), or the `ControllerKind` itself.
+    gains : str, Path or Mapping of str to Any, default "default"
         ``"paper"``, ``"default"``, ``"tuned"`` (shipped, tuned at ``control_dt``),
-        a gains file (``fohflc tune``'s ``gains.json``; its kind must be ``kind``) or a mapping
-    control_dt
-        the sample period the C code will run at [s]; a gains file that records
-        another tuned period gets a `GainsPeriodWarning` naming both
-    precision
-        ``"double"`` or ``"float"``
-    fo_discretization
+        a gains file (``fohflc tune``'s ``gains.json``; its kind must be ``kind``) or a mapping.
+    control_dt : float, default 0.001
+        The sample period the C code will run at [s]; a gains file that records
+        another tuned period gets a `GainsPeriodWarning` naming both.
+    out : str or Path, default "runs/export"
+        The export folder (created).
+    precision : str, default "double"
+        ``"double"`` or ``"float"``.
+    fo_discretization : str, optional
         ``"tustin-oustaloup"`` or ``"grunwald-letnikov"`` for the
         fractional operators; None: the gains file's options (else Tustin-Oustaloup). Kinds
         without fractional operators ignore it.
-    gl_memory
-        the Grunwald-Letnikov memory [s]; None: the gains file's (else 1 s)
-    torque_limit
-        output clip [N m] (``inf``: none)
-    name
-        C names' middle part; default the kind's name (``pd-gravity`` -> ``pd_gravity``)
-    overwrite
-        replace an export already in ``out``
-    command
-        the command line recorded in the files (default: the equivalent
-        ``fohflc export`` line)
-    build
-        also compile the shared library
+    gl_memory : float, optional
+        The Grunwald-Letnikov memory [s]; None: the gains file's (else 1 s).
+    torque_limit : float, default DEFAULT_TORQUE_LIMIT
+        Output clip [N m] (``inf``: none).
+    name : str, optional
+        C names' middle part; default the kind's name (``pd-gravity`` -> ``pd_gravity``).
+    overwrite : bool, default False
+        Replace an export already in ``out``.
+    command : str, optional
+        The command line recorded in the files (default: the equivalent
+        ``fohflc export`` line).
+    build : bool, default False
+        Also compile the shared library.
+    fo_discretisation : str, optional
+        The old spelling of ``fo_discretization`` (a ``FutureWarning``; both given must agree).
+
+    Returns
+    -------
+    Path
+        ``out``.
 
     Raises
     ------
     ValueError
-        unknown kind or precision, a gains file of another kind or missing,
-        a bad control period, an existing ``out`` without ``overwrite``
+        Unknown kind or precision, a gains file of another kind or missing,
+        a bad control period, an existing ``out`` without ``overwrite``.
     """
     spec = get_kind(kind)
     if precision not in PRECISIONS:
@@ -421,7 +467,23 @@ def export_controller(kind: str | ControllerKind, gains: str | Path | Mapping[st
 
 
 def read_manifest(folder: str | Path) -> dict[str, Any]:
-    """The ``export.json`` of an export folder; ValueError if it is not one."""
+    """Read the ``export.json`` of an export folder.
+
+    Parameters
+    ----------
+    folder : str or Path
+        The export folder.
+
+    Returns
+    -------
+    dict of str to Any
+        The manifest.
+
+    Raises
+    ------
+    ValueError
+        If the folder has no manifest, or it is not one of this format.
+    """
     folder = Path(folder)
     path = folder / MANIFEST
     if not path.is_file():
@@ -439,8 +501,11 @@ def read_manifest(folder: str | Path) -> dict[str, Any]:
 
 
 def _header_facts(text: str, name: str) -> dict[str, Any]:
-    """What a generated header declares about the code it goes with: the arithmetic, the
-    period, the torque limit, the state length and the kind (None where it says nothing)."""
+    """Read what a generated header declares about the code it goes with.
+
+    The arithmetic, the period, the torque limit, the state length and the kind (None where
+    it says nothing).
+    """
     up = name.upper()
     pats = {"precision": rf"^typedef (double|float) fohflc_{name}_real;",
             "control_dt": rf"^#define FOHFLC_{up}_CONTROL_DT (\S+)",
@@ -473,7 +538,7 @@ def _same(field: str, claimed: Any, declared: Any) -> bool:
 
 
 def verify_export(folder: str | Path, rebuild: bool = False) -> dict[str, Any]:
-    """The manifest of an export folder, once the folder is shown to be what was exported.
+    """Return the manifest of an export folder, once the folder is shown to be what was exported.
 
     Three checks, in this order, each refusing with one line that names the file:
 
@@ -492,23 +557,23 @@ def verify_export(folder: str | Path, rebuild: bool = False) -> dict[str, Any]:
 
     Parameters
     ----------
-    folder
-        an export folder (``fohflc export --out DIR``)
-    rebuild
-        accept sources and records edited since the export (skip steps 1 and 3): the caller
+    folder : str or Path
+        An export folder (``fohflc export --out DIR``).
+    rebuild : bool, default False
+        Accept sources and records edited since the export (skip steps 1 and 3): the caller
         means to build and run the folder as it is now. Step 2 still applies, since `CPolicy`
         reads the period, precision and limit from the manifest.
 
     Returns
     -------
     dict
-        the manifest
+        The manifest.
 
     Raises
     ------
     ValueError
-        not an export folder, a source missing or edited, a manifest edited or disagreeing
-        with its header
+        Not an export folder, a source missing or edited, a manifest edited or disagreeing
+        with its header.
     """
     folder = Path(folder)
     m = read_manifest(folder)
@@ -567,8 +632,26 @@ def verify_export(folder: str | Path, rebuild: bool = False) -> dict[str, Any]:
 
 
 def library_path(folder: str | Path) -> Path:
-    """Where the shared library of an export folder is (or will be) built: its name carries
-    the SHA-256 of the sources as they are now, so an edited source never loads an old build."""
+    """Return where the shared library of an export folder is (or will be) built.
+
+    Its name carries the SHA-256 of the sources as they are now, so an edited source never
+    loads an old build.
+
+    Parameters
+    ----------
+    folder : str or Path
+        The export folder.
+
+    Returns
+    -------
+    Path
+        The library's path in ``folder``.
+
+    Raises
+    ------
+    ValueError
+        If ``folder`` is not an export folder (`read_manifest`).
+    """
     folder = Path(folder)
     m = read_manifest(folder)
     text = "".join((folder / f).read_text() for f in sorted((m["header"], m["source"])))
@@ -580,24 +663,24 @@ def build_library(folder: str | Path, cc: str | None = None, force: bool = False
 
     Parameters
     ----------
-    folder
-        an export folder
-    cc
-        the C compiler (default ``$CC``, else ``cc``/``gcc``/``clang``)
-    force
-        accept sources edited since the export (`verify_export`'s ``rebuild``) and
-        compile even if the library is already built
+    folder : str or Path
+        An export folder.
+    cc : str, optional
+        The C compiler (default ``$CC``, else ``cc``/``gcc``/``clang``).
+    force : bool, default False
+        Accept sources edited since the export (`verify_export`'s ``rebuild``) and
+        compile even if the library is already built.
 
     Returns
     -------
     Path
-        the library
+        The library.
 
     Raises
     ------
     ValueError
-        the folder fails `verify_export`; a `fohflc_gym.export.CompileError` (a
-        ValueError) if there is no compiler or it fails
+        The folder fails `verify_export`; a `fohflc_gym.export.CompileError` (a
+        ValueError) if there is no compiler or it fails.
     """
     folder = Path(folder)
     m = verify_export(folder, rebuild=force)
@@ -622,19 +705,19 @@ class CPolicy(ClassicalPolicy):
 
     Parameters
     ----------
-    folder
-        an export folder (``fohflc export --out DIR``)
-    cc
-        the C compiler (default ``$CC``, else ``cc``/``gcc``/``clang``)
-    rebuild
-        run sources edited since the export: skip the SHA-256 checks and compile the
-        folder as it is now (the manifest must still agree with the header)
+    folder : str or Path
+        An export folder (``fohflc export --out DIR``).
+    cc : str, optional
+        The C compiler (default ``$CC``, else ``cc``/``gcc``/``clang``).
+    rebuild : bool, default False
+        Run sources edited since the export: skip the SHA-256 checks and compile the
+        folder as it is now (the manifest must still agree with the header).
 
     Raises
     ------
     ValueError
-        not an export folder; a source or the manifest edited (unless ``rebuild``); the
-        manifest disagreeing with the header; no compiler (and no library built yet)
+        Not an export folder; a source or the manifest edited (unless ``rebuild``); the
+        manifest disagreeing with the header; no compiler (and no library built yet).
     """
 
     def __init__(self, folder: str | Path, cc: str | None = None,
@@ -674,6 +757,7 @@ class CPolicy(ClassicalPolicy):
         self.reset()
 
     def reset(self) -> None:
+        """Forget the controller states of every row and the last observation time."""
         self._states: np.ndarray | None = None
         self._t_prev: np.ndarray | None = None
 
@@ -714,12 +798,19 @@ class CPolicy(ClassicalPolicy):
         return tau.astype(np.float64)
 
     def __repr__(self) -> str:
+        """Return the folder, kind, precision and control period."""
         return (f"CPolicy({display_path(self.folder)!r}: {self.kind}, {self.precision}, "
                 f"control_dt={self.control_dt})")
 
 
 def compiler_available() -> bool:
-    """True if a C compiler is found (what `CPolicy` needs for a folder not built yet)."""
+    """Say whether a C compiler is found (what `CPolicy` needs for a folder not built yet).
+
+    Returns
+    -------
+    bool
+        True if `fohflc_gym.export.find_compiler` finds one.
+    """
     from fohflc_gym.export import find_compiler
 
     return find_compiler() is not None

@@ -3,9 +3,9 @@
 ruff's pydocstyle rules (``D``, numpy convention; ``ruff check .``) check that docstrings are
 there and well formed; this checks their sections against the signatures: every parameter
 documented with a type, a Returns section where something is returned, and so on. The checks
-and the exclusions are ``[tool.numpydoc_validation]`` in pyproject.toml. Done: ``tuners`` and
-three modules of ``fohflc_gym``. Still to do: the rest of ``fohflc_gym``, ``agents``, ``fohflc``
-(add a package or module to ``CHECKED`` when it passes, and to the pattern of ruff's
+and the exclusions are ``[tool.numpydoc_validation]`` in pyproject.toml. Done: ``tuners``,
+``agents`` and three modules of ``fohflc_gym``. Still to do: the rest of ``fohflc_gym``,
+``fohflc`` (add a package or module to ``CHECKED`` when it passes, and to the pattern of ruff's
 per-file-ignores in pyproject.toml).
 """
 
@@ -20,14 +20,8 @@ import pytest
 from numpydoc.hooks import validate_docstrings
 
 ROOT = Path(__file__).resolve().parents[1]
-CHECKED = ["tuners", "fohflc_gym/metrics.py", "fohflc_gym/stats.py", "fohflc_gym/validation.py",
-           "agents/__init__.py", "agents/base.py", "agents/classical.py", "agents/rl/__init__.py",
-           "agents/rl/evaluation.py", "agents/gains.py", "agents/nmpc.py",
-           "agents/rl/features.py", "agents/rl/ship.py", "agents/rl/repackage.py",
-           "agents/rl/mlp.py", "agents/rl/zoo.py", "agents/rl/intervals.py",
-           "agents/rl/record.py", "agents/rl/tuning.py", "agents/rl/vec_env.py",
-           "agents/rl/policies.py", "agents/rl/config.py", "agents/rl/train.py",
-           "agents/evaluation.py"]
+CHECKED = ["tuners", "agents", "fohflc_gym/metrics.py", "fohflc_gym/stats.py",
+           "fohflc_gym/validation.py"]
 # A property is documented as an attribute is (numpydoc's own guide): a summary, no Returns;
 # its summary is a noun phrase ("Evaluations left in the budget."), not a verb.
 PROPERTY_EXEMPT = {"RT01", "SS05"}
