@@ -37,38 +37,38 @@ N_PLANT_PARAMS = 13
 class PlantParams:
     """Physical parameters of the two-link arm (paper Table 1), SI units.
 
-    Parameters
+    Attributes
     ----------
-    m1
-        mass of link 1 [kg]
-    m2
-        mass of link 2 [kg]
-    l1
-        length of link 1 [m]
-    l2
-        length of link 2 [m]
-    lc1
-        distance from joint 1 to the centre of gravity of link 1 [m], in [0, l1]
-    lc2
-        distance from joint 2 to the centre of gravity of link 2 [m], in [0, l2]
-    I11
-        lengthwise centroid inertia of link 1 [kg m^2]
-    I22
-        lengthwise centroid inertia of link 2 [kg m^2]
-    b11
-        viscous friction at joint 1 [N m s/rad]
-    b21
-        viscous friction at joint 2 [N m s/rad]
-    g
-        acceleration due to gravity [m/s^2]
-    gravity
+    m1 : float
+        Mass of link 1 [kg].
+    m2 : float
+        Mass of link 2 [kg].
+    l1 : float
+        Length of link 1 [m].
+    l2 : float
+        Length of link 2 [m].
+    lc1 : float
+        Distance from joint 1 to the centre of gravity of link 1 [m], in [0, l1].
+    lc2 : float
+        Distance from joint 2 to the centre of gravity of link 2 [m], in [0, l2].
+    I11 : float
+        Lengthwise centroid inertia of link 1 [kg m^2].
+    I22 : float
+        Lengthwise centroid inertia of link 2 [kg m^2].
+    b11 : float
+        Viscous friction at joint 1 [N m s/rad].
+    b21 : float
+        Viscous friction at joint 2 [N m s/rad].
+    g : float
+        Acceleration due to gravity [m/s^2].
+    gravity : str
         ``"vertical"`` (eq. 1 as written), ``"horizontal"`` (no gravity terms) or
-        ``"joint1"`` (gravity on joint 1 only, g22 = 0)
+        ``"joint1"`` (gravity on joint 1 only, g22 = 0).
 
     Raises
     ------
     ValueError
-        naming the field: a number that is not a finite real (``str``, ``bool``, ``complex``,
+        Naming the field: a number that is not a finite real (``str``, ``bool``, ``complex``,
         ``None``, NaN, inf), a mass, length or inertia <= 0, a centre of mass, friction or
         ``g`` < 0, a centre of mass beyond its link (``lc1 > l1``, ``lc2 > l2``), an unknown
         ``gravity``. Every number is stored as a ``float``; `scaled` plants are checked too.
@@ -88,6 +88,7 @@ class PlantParams:
     gravity: str = "vertical"
 
     def __post_init__(self) -> None:
+        """Check every field and store every number as a float (see the class's Raises)."""
         # A number given as str, bool or complex is refused by name (np.isfinite("1") raised a
         # TypeError naming nothing, True counted as 1 kg); every field is stored as a float.
         for f in dataclasses.fields(self):
@@ -118,6 +119,27 @@ class PlantParams:
         """Return a copy with m1, m2, b11, b21 multiplied by the given factors.
 
         The paper's robustness study (Table 5) uses factors 0.95 and 1.05.
+
+        Parameters
+        ----------
+        m1 : float, default 1.0
+            Factor on the mass of link 1.
+        m2 : float, default 1.0
+            Factor on the mass of link 2.
+        b11 : float, default 1.0
+            Factor on the viscous friction at joint 1.
+        b21 : float, default 1.0
+            Factor on the viscous friction at joint 2.
+
+        Returns
+        -------
+        PlantParams
+            The scaled copy (checked as any plant).
+
+        Raises
+        ------
+        ValueError
+            If a factor is not a finite real number > 0.
         """
         for name, k in (("m1", m1), ("m2", m2), ("b11", b11), ("b21", b21)):
             if not (check.is_real(k) and np.isfinite(k) and k > 0):
@@ -127,7 +149,14 @@ class PlantParams:
         )
 
     def as_array(self) -> np.ndarray:
-        """Flat float64 array read by the compiled kernels (layout: module constants M1..GON2)."""
+        """Return the flat float64 array read by the compiled kernels.
+
+        Returns
+        -------
+        ndarray, shape (13,)
+            The parameters in the layout of the module constants ``M1`` .. ``GON2``, the
+            gravity mode as the two switches ``GON1`` and ``GON2`` (1 or 0).
+        """
         gon1 = 0.0 if self.gravity == "horizontal" else 1.0
         gon2 = 1.0 if self.gravity == "vertical" else 0.0
         return np.array(
@@ -137,6 +166,13 @@ class PlantParams:
         )
 
     def to_dict(self) -> dict:
+        """Return the fields as a dict.
+
+        Returns
+        -------
+        dict
+            ``{field: value}`` (`dataclasses.asdict`).
+        """
         return dataclasses.asdict(self)
 
 
@@ -146,7 +182,7 @@ class PlantParams:
 
 @njit(cache=True, inline="always")
 def plant_coefs(p: np.ndarray, mo: float) -> tuple[float, float, float, float, float]:
-    """The terms of eq. 1 that depend on the parameters and the payload ``mo`` [kg] only.
+    """Compute the terms of eq. 1 that depend on the parameters and the payload only.
 
     ``(z22, hc, z11_0, ga, gb)``: z22; the coupling coefficient ``hc = m2 l1 lc2 + mo l1 l2``
     (``z12 = z22 + hc cos theta2``, ``h = hc sin theta2``); ``z11_0 = I11 + m1 lc1^2 +
@@ -154,6 +190,18 @@ def plant_coefs(p: np.ndarray, mo: float) -> tuple[float, float, float, float, f
     (m2 + mo) l1) g``. The engine computes them once per time point instead of once per
     right-hand side; they are the leading operations of `_mass`, `_coriolis` and
     `_gravity` in their own order, so hoisting them changes no bit.
+
+    Parameters
+    ----------
+    p : ndarray, shape (13,)
+        `PlantParams.as_array`.
+    mo : float
+        The payload [kg].
+
+    Returns
+    -------
+    tuple of float
+        ``(z22, hc, z11_0, ga, gb)``.
     """
     z22 = p[I22] + p[M2] * p[LC2] ** 2 + mo * p[L2] ** 2
     hc = p[M2] * p[L1] * p[LC2] + mo * p[L1] * p[L2]
@@ -194,6 +242,30 @@ def accel_coefs(q1: float, q2: float, qd1: float, qd2: float, tau1: float, tau2:
     """Joint accelerations from eq. 1 by Cramer's rule on the 2x2 mass matrix.
 
     ``pc`` is `plant_coefs` of ``p`` and the payload at this time.
+
+    Parameters
+    ----------
+    q1 : float
+        Angle of joint 1 [rad].
+    q2 : float
+        Angle of joint 2 [rad].
+    qd1 : float
+        Rate of joint 1 [rad/s].
+    qd2 : float
+        Rate of joint 2 [rad/s].
+    tau1 : float
+        Torque at joint 1 [N m].
+    tau2 : float
+        Torque at joint 2 [N m].
+    p : ndarray, shape (13,)
+        `PlantParams.as_array`.
+    pc : tuple of float
+        `plant_coefs` of ``p`` and the payload.
+
+    Returns
+    -------
+    tuple of float
+        The joint accelerations ``(qdd1, qdd2)`` [rad/s^2].
     """
     z11, z12, z22 = _mass(q2, pc)
     c1, c2 = _coriolis(q2, qd1, qd2, pc)
@@ -268,31 +340,111 @@ def _terms(q, qd, params: PlantParams, payload):
 
 
 def mass_matrix(q, params: PlantParams = PlantParams(), payload=0.56699) -> np.ndarray:
-    """Mass matrix ``M(q)`` of eq. 1, shape ``(..., 2, 2)`` [kg m^2]."""
+    """Compute the mass matrix ``M(q)`` of eq. 1.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 2)
+        Joint angles [rad].
+    params : PlantParams, default PlantParams()
+        Plant parameters (Table 1 by default).
+    payload : float or array_like, default 0.56699
+        Tip payload mass m_o [kg], broadcast over the leading axes.
+
+    Returns
+    -------
+    ndarray, shape (..., 2, 2)
+        The mass matrix [kg m^2].
+    """
     lead, mass, _, _ = _terms(q, np.zeros_like(np.asarray(q, dtype=float)), params, payload)
     return mass.reshape(lead + (2, 2))
 
 
 def coriolis(q, qd, params: PlantParams = PlantParams(), payload=0.56699) -> np.ndarray:
-    """Coriolis and centrifugal torques ``(B11, B21)`` of eq. 1, shape ``(..., 2)`` [N m]."""
+    """Compute the Coriolis and centrifugal torques ``(B11, B21)`` of eq. 1.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 2)
+        Joint angles [rad].
+    qd : array_like, shape (..., 2)
+        Joint rates [rad/s].
+    params : PlantParams, default PlantParams()
+        Plant parameters (Table 1 by default).
+    payload : float or array_like, default 0.56699
+        Tip payload mass m_o [kg], broadcast over the leading axes.
+
+    Returns
+    -------
+    ndarray, shape (..., 2)
+        The torques [N m].
+    """
     lead, _, cor, _ = _terms(q, qd, params, payload)
     return cor.reshape(lead + (2,))
 
 
 def friction(qd, params: PlantParams = PlantParams()) -> np.ndarray:
-    """Viscous friction torques ``(V11, V22) = (b11 qd1, b21 qd2)`` of eq. 1 [N m]."""
+    """Compute the viscous friction torques ``(V11, V22) = (b11 qd1, b21 qd2)`` of eq. 1.
+
+    Parameters
+    ----------
+    qd : array_like, shape (..., 2)
+        Joint rates [rad/s].
+    params : PlantParams, default PlantParams()
+        Plant parameters (Table 1 by default).
+
+    Returns
+    -------
+    ndarray, shape (..., 2)
+        The torques [N m].
+    """
     qd = _pair("qd", qd)
     return qd * np.array([params.b11, params.b21])
 
 
 def gravity(q, params: PlantParams = PlantParams(), payload=0.56699) -> np.ndarray:
-    """Gravity torques ``(g11, g22)`` of eq. 1, shape ``(..., 2)`` [N m]."""
+    """Compute the gravity torques ``(g11, g22)`` of eq. 1.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 2)
+        Joint angles [rad].
+    params : PlantParams, default PlantParams()
+        Plant parameters (Table 1 by default); its ``gravity`` mode switches the terms.
+    payload : float or array_like, default 0.56699
+        Tip payload mass m_o [kg], broadcast over the leading axes.
+
+    Returns
+    -------
+    ndarray, shape (..., 2)
+        The torques [N m].
+    """
     lead, _, _, grav = _terms(q, np.zeros_like(np.asarray(q, dtype=float)), params, payload)
     return grav.reshape(lead + (2,))
 
 
 def potential_energy(q, params: PlantParams = PlantParams(), payload=0.56699) -> np.ndarray:
-    """Potential energy whose gradient is `gravity` [J]; zero at theta1 = theta2 = 0."""
+    """Compute the potential energy whose gradient is `gravity`; zero at theta1 = theta2 = 0.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 2)
+        Joint angles [rad].
+    params : PlantParams, default PlantParams()
+        Plant parameters (Table 1 by default).
+    payload : float or array_like, default 0.56699
+        Tip payload mass m_o [kg], broadcast over the leading axes.
+
+    Returns
+    -------
+    ndarray, shape (...)
+        The potential energy [J] (zero for a horizontal arm).
+
+    Raises
+    ------
+    ValueError
+        For ``gravity="joint1"``, which is not conservative.
+    """
     q, mo = _pair("q", q), _payload(payload)
     gon2 = 1.0 if params.gravity == "vertical" else 0.0
     a1 = (params.m1 * params.lc1 + (params.m2 + mo) * params.l1) * params.g
@@ -306,7 +458,7 @@ def potential_energy(q, params: PlantParams = PlantParams(), payload=0.56699) ->
 
 def forward_dynamics(q, qd, tau, params: PlantParams = PlantParams(),
                      payload=0.56699) -> np.ndarray:
-    """Joint accelerations ``qdd`` solving eq. 1.
+    """Compute the joint accelerations ``qdd`` solving eq. 1.
 
     Parameters
     ----------
@@ -319,7 +471,7 @@ def forward_dynamics(q, qd, tau, params: PlantParams = PlantParams(),
 
     Returns
     -------
-    qdd : ndarray, shape (..., 2)
+    ndarray, shape (..., 2)
         Joint accelerations [rad/s^2].
     """
     q, qd, tau, mo = _pair("q", q), _pair("qd", qd), _pair("tau", tau), _payload(payload)
@@ -330,14 +482,44 @@ def forward_dynamics(q, qd, tau, params: PlantParams = PlantParams(),
 
 
 def kinetic_energy(q, qd, params: PlantParams = PlantParams(), payload=0.56699) -> np.ndarray:
-    """Kinetic energy ``0.5 qd^T M(q) qd`` [J]."""
+    """Compute the kinetic energy ``0.5 qd^T M(q) qd``.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 2)
+        Joint angles [rad].
+    qd : array_like, shape (..., 2)
+        Joint rates [rad/s].
+    params : PlantParams, default PlantParams()
+        Plant parameters (Table 1 by default).
+    payload : float or array_like, default 0.56699
+        Tip payload mass m_o [kg], broadcast over the leading axes.
+
+    Returns
+    -------
+    ndarray, shape (...)
+        The kinetic energy [J].
+    """
     m = mass_matrix(q, params, payload)
     qd = _pair("qd", qd)
     return 0.5 * np.einsum("...i,...ij,...j->...", qd, m, qd)
 
 
 def end_effector(q, params: PlantParams = PlantParams()) -> np.ndarray:
-    """Tip position (x, y) [m] by forward kinematics, shape ``(..., 2)``."""
+    """Compute the tip position (x, y) by forward kinematics.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 2)
+        Joint angles [rad].
+    params : PlantParams, default PlantParams()
+        Plant parameters (Table 1 by default).
+
+    Returns
+    -------
+    ndarray, shape (..., 2)
+        The tip position [m].
+    """
     q = _pair("q", q)
     x = params.l1 * np.cos(q[..., 0]) + params.l2 * np.cos(q[..., 0] + q[..., 1])
     y = params.l1 * np.sin(q[..., 0]) + params.l2 * np.sin(q[..., 0] + q[..., 1])
