@@ -28,12 +28,21 @@ TRAJECTORY_KINDS = ("cubic", "quintic")
 class Trajectory:
     """Via-points of the reference.
 
-    Parameters
+    Attributes
     ----------
-    times
-        via times [s], strictly increasing, shape (K,), K >= 2
-    positions
-        joint angles at the via times [rad], shape (K, 2)
+    times : tuple of float
+        Via times [s], strictly increasing, shape (K,), K >= 2.
+    positions : tuple[tuple[float, float], ...]
+        Joint angles at the via times [rad], shape (K, 2).
+    kind : str
+        Segment shape, one of `TRAJECTORY_KINDS`: ``"cubic"`` (eq. 15, the default) or
+        ``"quintic"``.
+
+    Raises
+    ------
+    ValueError
+        If the times or positions are not finite or not of these shapes, the times are not
+        strictly increasing, or ``kind`` is unknown.
     """
 
     times: tuple[float, ...] = (0.0, 2.0, 4.0)
@@ -41,6 +50,7 @@ class Trajectory:
     kind: str = field(default="cubic", repr=False)
 
     def __post_init__(self) -> None:
+        """Check the via-points and store them as tuples of floats."""
         t = check.array("Trajectory.times", self.times, finite=False, what="finite numbers [s]")
         p = check.array("Trajectory.positions", self.positions, finite=False,
                         what="finite numbers [rad]")
@@ -60,14 +70,35 @@ class Trajectory:
         object.__setattr__(self, "positions", tuple((float(a), float(b)) for a, b in p))
 
     def as_array(self) -> np.ndarray:
-        """Flat table ``[K, t_0..t_{K-1}, p1_0..p1_{K-1}, p2_0..p2_{K-1}, shape]`` for the
-        kernels (``shape``: 0 cubic, 1 quintic)."""
+        """Return the flat table the kernels read.
+
+        Returns
+        -------
+        ndarray, shape (3 K + 2,)
+            ``[K, t_0..t_{K-1}, p1_0..p1_{K-1}, p2_0..p2_{K-1}, shape]`` (``shape``: 0 cubic,
+            1 quintic).
+        """
         p = np.asarray(self.positions)
         return np.concatenate([[len(self.times)], self.times, p[:, 0], p[:, 1],
                                [float(TRAJECTORY_KINDS.index(self.kind))]]).astype(np.float64)
 
     def __call__(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Reference position, velocity and acceleration at times ``t``, each shape (..., 2)."""
+        """Return the reference position, velocity and acceleration at times ``t``.
+
+        Parameters
+        ----------
+        t : array_like
+            Times [s].
+
+        Returns
+        -------
+        position : ndarray, shape (..., 2)
+            Joint angles [rad].
+        velocity : ndarray, shape (..., 2)
+            Joint rates [rad/s].
+        acceleration : ndarray, shape (..., 2)
+            Joint accelerations [rad/s^2].
+        """
         t = np.asarray(t, dtype=np.float64)
         flat = np.ascontiguousarray(t.reshape(-1))
         out = np.empty((flat.size, 6))
@@ -76,13 +107,36 @@ class Trajectory:
         return out[..., 0:2], out[..., 2:4], out[..., 4:6]
 
     def to_dict(self) -> dict:
+        """Return the via-points as a dict.
+
+        Returns
+        -------
+        dict
+            ``{"kind", "times", "positions"}``, the tuples as lists.
+        """
         return {"kind": self.kind, "times": list(self.times),
                 "positions": [list(p) for p in self.positions]}
 
 
 @njit(cache=True)
 def reference(t: float, tab: np.ndarray) -> tuple[float, float, float, float, float, float]:
-    """(theta1, theta2, dtheta1, dtheta2, ddtheta1, ddtheta2) of the reference at time t."""
+    """Compute the reference at time ``t`` from a table made by `Trajectory.as_array`.
+
+    Before the first via time and after the last the reference holds its end position, at
+    rest.
+
+    Parameters
+    ----------
+    t : float
+        Time [s].
+    tab : ndarray
+        `Trajectory.as_array`.
+
+    Returns
+    -------
+    tuple of float
+        ``(theta1, theta2, dtheta1, dtheta2, ddtheta1, ddtheta2)`` [rad, rad/s, rad/s^2].
+    """
     k = int(tab[0])
     times = tab[1:1 + k]
     if t <= times[0]:
