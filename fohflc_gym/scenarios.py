@@ -35,26 +35,32 @@ PAPER_PLANT = PlantParams(gravity="joint1")
 class Scenario:
     """A frozen description of one 4 s run.
 
-    Parameters
+    Attributes
     ----------
-    name
-        identifier
-    plant
-        base plant parameters (Table 1; `PAPER_PLANT` by default)
-    scale
-        multiplicative factors on m1, m2, b11, b21 (Table 5)
-    payload
-        payload schedule (Fig. 2)
-    disturbance
-        torque disturbance (Table 6)
-    trajectory
-        reference via-points (eqs. 15-17)
-    duration
-        episode length [s]
-    sim_dt
-        RK4 integration step [s]
-    table
-        the paper table and row this scenario reproduces
+    name : str
+        Identifier.
+    plant : PlantParams
+        Base plant parameters (Table 1; `PAPER_PLANT` by default).
+    scale : tuple[tuple[str, float], ...]
+        Multiplicative factors on m1, m2, b11, b21 (Table 5).
+    payload : PayloadSchedule
+        Payload schedule (Fig. 2).
+    disturbance : Disturbance
+        Torque disturbance (Table 6).
+    trajectory : Trajectory
+        Reference via-points (eqs. 15-17).
+    duration : float
+        Episode length [s].
+    sim_dt : float
+        RK4 integration step [s].
+    table : str
+        The paper table and row this scenario reproduces.
+
+    Raises
+    ------
+    ValueError
+        If ``plant`` is not a `PlantParams`, ``duration`` or ``sim_dt`` is not > 0 s,
+        ``duration`` is not a whole multiple of ``sim_dt``, or a scale key or factor is bad.
     """
 
     name: str
@@ -68,6 +74,7 @@ class Scenario:
     table: str = ""
 
     def __post_init__(self) -> None:
+        """Check the fields (see the class's Raises); store the scale factors as floats."""
         if not isinstance(self.plant, PlantParams):
             raise ValueError(f"Scenario.plant must be a PlantParams, got "
                              f"{type(self.plant).__name__}")
@@ -91,17 +98,46 @@ class Scenario:
         return int(round(self.duration / self.sim_dt))
 
     def plant_params(self) -> PlantParams:
-        """Plant parameters with this scenario's scaling applied."""
+        """Return the plant parameters with this scenario's scaling applied.
+
+        Returns
+        -------
+        PlantParams
+            ``plant`` with the factors of ``scale``.
+
+        Raises
+        ------
+        ValueError
+            If a scale key is not among m1, m2, b11, b21, or a factor is not > 0.
+        """
         unknown = set(dict(self.scale)) - {"m1", "m2", "b11", "b21"}
         if unknown:
             raise ValueError(f"Scenario.scale keys must be among m1, m2, b11, b21, got {unknown}")
         return self.plant.scaled(**dict(self.scale))
 
     def replace(self, **changes) -> Scenario:
-        """A copy with some fields changed (``dataclasses.replace``)."""
+        """Return a copy with some fields changed (``dataclasses.replace``).
+
+        Parameters
+        ----------
+        **changes
+            The fields to change, by name.
+
+        Returns
+        -------
+        Scenario
+            The copy (checked as any scenario).
+        """
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict:
+        """Return the scenario as JSON data.
+
+        Returns
+        -------
+        dict
+            Its fields, the plant, payload, disturbance and trajectory as their ``to_dict``.
+        """
         return {
             "name": self.name, "table": self.table, "plant": self.plant.to_dict(),
             "scale": dict(self.scale), "payload": self.payload.to_dict(),
@@ -110,10 +146,34 @@ class Scenario:
         }
 
     def to_json(self, **kw) -> str:
+        """Return `to_dict` as JSON text.
+
+        Parameters
+        ----------
+        **kw
+            Passed on to `json.dumps` (``indent``, ...).
+
+        Returns
+        -------
+        str
+            The JSON text.
+        """
         return json.dumps(self.to_dict(), **kw)
 
     @classmethod
     def from_dict(cls, d: dict) -> Scenario:
+        """Build a scenario from what `to_dict` wrote.
+
+        Parameters
+        ----------
+        d : dict
+            The JSON data.
+
+        Returns
+        -------
+        Scenario
+            The scenario.
+        """
         pay = dict(d["payload"])
         traj = dict(d["trajectory"])
         dist = dict(d["disturbance"])
@@ -130,6 +190,18 @@ class Scenario:
 
     @classmethod
     def from_json(cls, s: str) -> Scenario:
+        """Build a scenario from what `to_json` wrote.
+
+        Parameters
+        ----------
+        s : str
+            The JSON text.
+
+        Returns
+        -------
+        Scenario
+            The scenario.
+        """
         return cls.from_dict(json.loads(s))
 
 
@@ -154,8 +226,10 @@ SCENARIOS: dict[str, Scenario] = _build()
 
 
 def resolve_scenarios(scenarios: str | Iterable[str]) -> list[str]:
-    """Scenario names from ``"all"`` (the paper's 16, in order), one name, a comma-separated
-    string or names (``"all"`` among them too), each once.
+    """Resolve scenario names, each once.
+
+    From ``"all"`` (the paper's 16, in order), one name, a comma-separated string or names
+    (``"all"`` among them too).
 
     Parameters
     ----------
@@ -165,6 +239,7 @@ def resolve_scenarios(scenarios: str | Iterable[str]) -> list[str]:
     Returns
     -------
     list of str
+        The names, in the order given, each once.
 
     Raises
     ------
@@ -182,7 +257,23 @@ def resolve_scenarios(scenarios: str | Iterable[str]) -> list[str]:
 
 
 def get_scenario(scenario: str | Scenario) -> Scenario:
-    """Look a scenario up by name (or pass a `Scenario` through)."""
+    """Look a scenario up by name (or pass a `Scenario` through).
+
+    Parameters
+    ----------
+    scenario : str or Scenario
+        A name of `SCENARIOS`, or a scenario.
+
+    Returns
+    -------
+    Scenario
+        The scenario.
+
+    Raises
+    ------
+    ValueError
+        For an unknown name, or another type.
+    """
     if isinstance(scenario, Scenario):
         return scenario
     try:
