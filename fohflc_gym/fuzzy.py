@@ -1,7 +1,7 @@
 """Mamdani fuzzy inference for the FOFLC and C-FOFLC controllers (paper section 3.3).
 
-Conventions
------------
+Conventions:
+
 * Universe. Every variable (input 1 = scaled error, input 2 = scaled fractional rate of
   change of error, output = normalised control action) lives on the dimensionless universe
   ``[-1, 1]``. Inputs are saturated to ``[-1, 1]`` before fuzzification, so the caller's
@@ -20,13 +20,11 @@ Conventions
 * Inference. Mamdani: min for AND, min implication (each output set clipped at its rule
   strength), max aggregation, then the centroid of the aggregated output set on ``[-1, 1]``.
 
-Exact centroid
---------------
-The aggregated output set is piecewise linear, so its centroid has a closed form and no sampled
-universe is needed. Because of the 50 % overlap, at most two sets per input are active, so at
-most four rules fire; the clip level ``w_k`` of output set ``k`` is the max of the strengths of
-its firing rules. On the interval ``[c_k, c_{k+1}]`` between adjacent output peaks only sets
-``k`` and ``k+1`` are non-zero; with ``u = (y - c_k) / h`` in ``[0, 1]``::
+Exact centroid. The aggregated output set is piecewise linear, so its centroid has a closed form
+and no sampled universe is needed. Because of the 50 % overlap, at most two sets per input are
+active, so at most four rules fire; the clip level ``w_k`` of output set ``k`` is the max of the
+strengths of its firing rules. On the interval ``[c_k, c_{k+1}]`` between adjacent output peaks
+only sets ``k`` and ``k+1`` are non-zero; with ``u = (y - c_k) / h`` in ``[0, 1]``::
 
     mu(u) = max(g(u), r(u)),   g(u) = min(w_k, 1 - u),   r(u) = min(w_{k+1}, u).
 
@@ -37,23 +35,19 @@ Each of ``g`` and ``r`` has one more breakpoint (its clip point ``1 - w_k`` resp
 so every interval splits into at most four linear pieces whose zeroth and first moments are
 integrated exactly. Summing the moments over intervals gives the centroid to rounding error.
 
-Properties (checked in ``tests/test_fuzzy.py``)
------------------------------------------------
-Odd symmetry ``f(-a, -b) = -f(a, b)`` (to rounding) for the paper's tables; outputs within
-`centroid_range`; agreement with scikit-fuzzy on a 2401-point universe to ~1e-13 for
-inputs on that grid and to ~1e-6 (an O(dx^2) sampling error of skfuzzy) off it. The output is
-monotone on the lattice of set peaks but NOT monotone in between: an output set named by two
-adjacent rules gets the level ``max(mu_i(x), mu_{i+1}(x))``, which dips to 0.5 halfway between
-two peaks, so e.g. the C-FOFLC output falls by 0.09 from ``(-0.5, -0.865)`` to
-``(-0.135, -0.865)`` (0.03 at most for FOFLC). This is a property of min-max Mamdani inference
-(scikit-fuzzy gives the same numbers), not of this implementation.
+Properties (checked in ``tests/test_fuzzy.py``). Odd symmetry ``f(-a, -b) = -f(a, b)`` (to
+rounding) for the paper's tables; outputs within `centroid_range`; agreement with scikit-fuzzy
+on a 2401-point universe to ~1e-13 for inputs on that grid and to ~1e-6 (an O(dx^2) sampling
+error of skfuzzy) off it. The output is monotone on the lattice of set peaks but NOT monotone in
+between: an output set named by two adjacent rules gets the level ``max(mu_i(x), mu_{i+1}(x))``,
+which dips to 0.5 halfway between two peaks, so e.g. the C-FOFLC output falls by 0.09 from
+``(-0.5, -0.865)`` to ``(-0.135, -0.865)`` (0.03 at most for FOFLC). This is a property of
+min-max Mamdani inference (scikit-fuzzy gives the same numbers), not of this implementation.
 
-Performance
------------
-The scalar kernel `mamdani_centroid` is a ``numba.njit`` function that allocates nothing,
-so it can be called from other compiled code (e.g. once per controller per RK4 stage of a
-closed-loop simulation). `MamdaniFLC` wraps it for numpy arrays and also offers a
-scikit-fuzzy backend and a sampled-universe backend for cross-checks.
+Performance. The scalar kernel `mamdani_centroid` is a ``numba.njit`` function that allocates
+nothing, so it can be called from other compiled code (e.g. once per controller per RK4 stage of
+a closed-loop simulation). `MamdaniFLC` wraps it for numpy arrays and also offers a scikit-fuzzy
+backend and a sampled-universe backend for cross-checks.
 """
 
 from __future__ import annotations
@@ -108,7 +102,7 @@ def rules_from_labels(table: Sequence[Sequence[str]], labels: Sequence[str]) -> 
     Returns
     -------
     numpy.ndarray
-        int64 array of shape ``(len(table), len(table[0]))``.
+        Int64 array of shape ``(len(table), len(table[0]))``.
 
     Raises
     ------
@@ -184,6 +178,11 @@ def validate_rules(rules: Any, name: str = "rules") -> np.ndarray:
     name : str
         Parameter name used in error messages.
 
+    Returns
+    -------
+    ndarray of int64, shape (n, n)
+        A fresh, writable, C-contiguous copy of ``rules``.
+
     Raises
     ------
     ValueError
@@ -203,7 +202,23 @@ def validate_rules(rules: Any, name: str = "rules") -> np.ndarray:
 
 
 def set_centers(n_sets: int) -> np.ndarray:
-    """Peaks ``c_k = -1 + 2k/(n_sets-1)`` of the ``n_sets`` triangular sets (float64)."""
+    """Return the peaks ``c_k = -1 + 2k/(n_sets-1)`` of the ``n_sets`` triangular sets.
+
+    Parameters
+    ----------
+    n_sets : int
+        Number of sets (>= 2).
+
+    Returns
+    -------
+    ndarray, shape (n_sets,)
+        The peaks, float64, from -1 to 1.
+
+    Raises
+    ------
+    ValueError
+        If ``n_sets`` is not an integer >= 2.
+    """
     n_sets = _check_n_sets(n_sets)
     return np.linspace(-1.0, 1.0, n_sets)
 
@@ -230,10 +245,25 @@ def membership(x: Any, n_sets: int) -> np.ndarray:
 
 
 def centroid_range(n_sets: int) -> tuple[float, float]:
-    """Centroids of the fully fired end sets, ``(-1 + h/3, 1 - h/3)``, ``h = 2/(n_sets-1)``.
+    """Return the centroids of the fully fired end sets, the range of every output.
 
     Every output of the controller lies in this interval: it is reached at
     ``(x1, x2) = (-1, -1)`` and ``(1, 1)`` for the paper's rule bases.
+
+    Parameters
+    ----------
+    n_sets : int
+        Number of sets (>= 2).
+
+    Returns
+    -------
+    tuple of float
+        ``(-1 + h/3, 1 - h/3)``, ``h = 2/(n_sets-1)``.
+
+    Raises
+    ------
+    ValueError
+        If ``n_sets`` is not an integer >= 2.
     """
     n_sets = _check_n_sets(n_sets)
     h = 2.0 / (n_sets - 1)
@@ -406,7 +436,7 @@ def grid_centroid(x1: Any, x2: Any, rules: Any, n_points: int = 2401) -> np.ndar
     Returns
     -------
     numpy.ndarray
-        float64 array of ``x1``'s flattened size; NaN where an input is NaN.
+        Float64 array of ``x1``'s flattened size; NaN where an input is NaN.
     """
     rules = validate_rules(rules)
     if isinstance(n_points, bool) or not isinstance(n_points, (int, np.integer)) or n_points < 3:
@@ -530,10 +560,20 @@ class MamdaniFLC:
             if backend == "skfuzzy" else None
 
     def skfuzzy_simulation(self):
-        """A new ``skfuzzy.control.ControlSystemSimulation`` of this controller.
+        """Make a new ``skfuzzy.control.ControlSystemSimulation`` of this controller.
 
         Inputs are named ``"x1"`` and ``"x2"``, the output ``"y"``. Only for the ``"skfuzzy"``
         backend (benchmarks and cross-checks drive it directly).
+
+        Returns
+        -------
+        skfuzzy.control.ControlSystemSimulation
+            The simulation, clipping inputs to the universe.
+
+        Raises
+        ------
+        ValueError
+            For another backend.
         """
         if self._sk_system is None:
             raise ValueError("skfuzzy_simulation() needs backend='skfuzzy'")
@@ -554,6 +594,7 @@ class MamdaniFLC:
         return self._rules, self._n_sets64
 
     def __repr__(self) -> str:
+        """Return the number of sets and the backend."""
         return f"MamdaniFLC(n_sets={self.n_sets}, backend={self.backend!r})"
 
     def __call__(self, x1: Any, x2: Any) -> Any:
