@@ -112,7 +112,7 @@ def _check_dt(dt: float) -> float:
 def oustaloup(
     order: float, wb: float = 1e-3, wh: float = 1e3, n: int = 5
 ) -> tuple[np.ndarray, np.ndarray, float]:
-    """Oustaloup's recursive approximation of ``s^order`` (paper eqs. 7-10).
+    """Compute Oustaloup's recursive approximation of ``s^order`` (paper eqs. 7-10).
 
     Parameters
     ----------
@@ -268,6 +268,18 @@ def gl_weights(alpha: float, n: int) -> np.ndarray:
 
     By the recursion ``w_0 = 1``, ``w_j = w_{j-1} (1 - (alpha + 1) / j)`` in plain float
     arithmetic (the same bits on every CPU). ``alpha > 0``: derivative, ``< 0``: integral.
+
+    Parameters
+    ----------
+    alpha : float
+        The order.
+    n : int
+        The last index.
+
+    Returns
+    -------
+    ndarray, shape (n + 1,)
+        The weights ``w_0 .. w_n``.
     """
     w = np.empty(n + 1)
     w[0] = 1.0
@@ -326,6 +338,23 @@ def pad_sections(sec: np.ndarray, m: int) -> np.ndarray:
     fractional ones) share one ``(batch, m, 3)`` array. The padding rows ``(1, 1, 1)`` pass their
     input through unchanged and their states stay bounded (a pole at -1 rad/s), so they are
     harmless in an RK4 loop.
+
+    Parameters
+    ----------
+    sec : ndarray, shape (k, 3)
+        The continuous sections.
+    m : int
+        The number of rows wanted, >= k.
+
+    Returns
+    -------
+    ndarray, shape (m, 3)
+        ``sec`` followed by ``m - k`` identity sections.
+
+    Raises
+    ------
+    ValueError
+        If ``sec`` is not of shape (k, 3) or ``m < k``.
     """
     sec = np.asarray(sec, dtype=np.float64)
     if sec.ndim != 2 or sec.shape[1] != 3 or m < sec.shape[0]:
@@ -336,7 +365,25 @@ def pad_sections(sec: np.ndarray, m: int) -> np.ndarray:
 
 
 def pad_sos(sos: np.ndarray, m: int) -> np.ndarray:
-    """Append identity sections ``(1, 0, 0, 1, 0, 0)`` so that ``sos`` has ``m`` rows."""
+    """Append identity sections ``(1, 0, 0, 1, 0, 0)`` so that ``sos`` has ``m`` rows.
+
+    Parameters
+    ----------
+    sos : ndarray, shape (k, 6)
+        Second-order sections.
+    m : int
+        The number of rows wanted, >= k.
+
+    Returns
+    -------
+    ndarray, shape (m, 6)
+        ``sos`` followed by ``m - k`` identity sections.
+
+    Raises
+    ------
+    ValueError
+        If ``sos`` is not of shape (k, 6) or ``m < k``.
+    """
     sos = np.asarray(sos, dtype=np.float64)
     if sos.ndim != 2 or sos.shape[1] != 6 or m < sos.shape[0]:
         raise ValueError(f"m must be >= the {sos.shape[0]} rows of sos (shape (k, 6)), got {m}")
@@ -418,6 +465,7 @@ class FractionalOperator:
         self._gl_cache: dict[tuple[float, float], np.ndarray] = {}
 
     def __repr__(self) -> str:
+        """Return the kind, order, band, size and integral form."""
         return (
             f"FractionalOperator(kind={self.kind!r}, order={self.order!r}, wb={self.wb!r}, "
             f"wh={self.wh!r}, n={self.n!r}, integral={self.integral!r})"
@@ -479,7 +527,17 @@ class FractionalOperator:
         return int(self._sec.shape[0])
 
     def zpk(self) -> tuple[np.ndarray, np.ndarray, float]:
-        """Continuous transfer function as (zeros, poles, gain), scipy convention, rad/s."""
+        """Return the continuous transfer function as (zeros, poles, gain), scipy convention.
+
+        Returns
+        -------
+        zeros : ndarray
+            The zeros [rad/s].
+        poles : ndarray
+            The poles [rad/s].
+        gain : float
+            The gain.
+        """
         if self.is_exact_derivative:
             return np.zeros(1), np.zeros(0), 1.0
         b1, b0, p = self._sec.T
@@ -502,6 +560,7 @@ class FractionalOperator:
         Returns
         -------
         ndarray of complex128, same shape as ``w``
+            The response at each frequency.
         """
         w = np.asarray(w, dtype=np.float64)
         if dt is not None:
@@ -593,7 +652,7 @@ class FractionalOperator:
         return signal.zpk2sos(zd, pd, kd)
 
     def gl_block(self, dt: float, memory: float) -> np.ndarray:
-        """The Grunwald-Letnikov realisation at period ``dt`` with ``memory`` seconds of past.
+        """Build the Grunwald-Letnikov realisation at period ``dt`` with ``memory`` seconds of past.
 
         ``D^c u(t_k) ~ dt^-c sum_{j=0}^{N} w_j u(t_{k-j})``, ``N = round(memory / dt)``, at
         most `fohflc_gym.validation.MAX_MEMORY_SAMPLES` (100,000; else ``ValueError``) (the
@@ -602,12 +661,25 @@ class FractionalOperator:
         exact-dc integral ``(1/s) D^(1-c)`` the derivative of order ``1 - c`` followed by the
         trapezoid integrator. Integer orders keep `sos` (backward difference, trapezoid).
 
+        Parameters
+        ----------
+        dt : float
+            The sample period [s], > 0.
+        memory : float
+            The memory [s], finite and >= ``dt``.
+
         Returns
         -------
         ndarray of float64, shape (1 + ceil(N / 2), 6)
             A block `sos_step` recognises by ``[0, 3] = -1``: row 0 ``(w_0, dt^-alpha,
             N, -1, dt/2 or 0, 0)``, then ``(w_{2r-1}, w_{2r}, 0, 0, 0, 0)`` for row ``r``. Its
             state (``initial_state``-like zeros of shape (rows, 2)) holds the last N inputs.
+
+        Raises
+        ------
+        ValueError
+            If ``dt`` or ``memory`` is out of range, or N exceeds
+            `fohflc_gym.validation.MAX_MEMORY_SAMPLES`.
         """
         dt = _check_dt(dt)
         if not (isinstance(memory, Real) and not isinstance(memory, bool)
@@ -647,7 +719,14 @@ class FractionalOperator:
     def initial_state(
         self, timing: Literal["sampled", "continuous"] = "sampled", dt: float = 1e-4
     ) -> np.ndarray:
-        """State at rest (zero input for all past time): zeros.
+        """Return the state at rest (zero input for all past time): zeros.
+
+        Parameters
+        ----------
+        timing : {"sampled", "continuous"}, default "sampled"
+            The realisation the state is for.
+        dt : float, default 1e-4
+            The sample period of the sampled realisation [s].
 
         Returns
         -------
@@ -655,6 +734,11 @@ class FractionalOperator:
             Shape ``(m, 2)`` for ``timing="sampled"`` (matching ``sos(dt)``), ``(m,)`` for
             ``"continuous"`` (matching ``continuous_sections()``; shape ``(0,)`` for the exact
             derivative, which has no states).
+
+        Raises
+        ------
+        ValueError
+            For another timing.
         """
         if timing == "sampled":
             return np.zeros((self.sos(dt).shape[0], 2))
@@ -681,13 +765,15 @@ class FractionalOperator:
         ----------
         u : array_like of float, shape (N,)
             Input samples.
-        dt : float
-            Sampling period / RK4 step, s.
-        timing : {"sampled", "continuous"}
+        dt : float, default 1e-4
+            Sampling period / RK4 step [s].
+        timing : {"sampled", "continuous"}, default "sampled"
+            The realisation to run.
 
         Returns
         -------
         ndarray of float64, shape (N,)
+            The output samples.
         """
         dt = _check_dt(dt)
         u = np.ascontiguousarray(u, dtype=np.float64)
