@@ -1,4 +1,4 @@
-"""fohflc-gym: the fractional-order hybrid fuzzy logic controller paper as software.
+"""The fractional-order hybrid fuzzy logic controller paper as software: fohflc-gym.
 
 Importing the package registers its Gymnasium environments (Gymnasium 1.x has no plugin entry
 point for environments):

@@ -22,8 +22,21 @@ LINK_STYLES = ("-", "--")
 
 
 def controller_colors(labels) -> dict[str, str]:
-    """label -> colour: the fixed colour of a known controller kind (matched on the label's
-    first word, case-insensitive, e.g. ``"fohflc (paper gains)"``), else a spare one."""
+    """Give each label a colour: the fixed one of a known controller kind, else a spare one.
+
+    A kind is matched on the label's first word, case-insensitive (e.g.
+    ``"fohflc (paper gains)"``).
+
+    Parameters
+    ----------
+    labels : iterable of str
+        The labels, e.g. a figure's controllers.
+
+    Returns
+    -------
+    dict of str to str
+        Label -> matplotlib colour.
+    """
     out, spare = {}, iter(_SPARE * 4)
     for lab in labels:
         key = str(lab).split()[0].upper().replace("_", "-")
@@ -43,21 +56,27 @@ def _figure(nrows: int, ncols: int, size: tuple[float, float]):
 
 def plot_episodes(episodes: dict, path: str | Path, params=None, title: str = "",
                   torque_limit: float | None = None, limit_label: str | None = None) -> Path:
-    """A figure like the paper's Fig. 8: tracking, torques, end-effector path and errors.
+    """Draw a figure like the paper's Fig. 8: tracking, torques, end-effector path and errors.
 
     Parameters
     ----------
     episodes : dict
-        label -> `fohflc_gym.episode.Episode`.
+        Label -> `fohflc_gym.episode.Episode`.
     path : path
         PNG file to write.
     params : PlantParams, optional
         For the end-effector path (default: eq. 1's Table 1 values).
-    title : str
+    title : str, default ""
+        The figure's title.
     torque_limit : float, optional
         Actuator limit [N m] drawn on the torque panel (None or inf: none drawn).
     limit_label : str, optional
         Legend text of that line (default ``"torque limit ±L N m"``).
+
+    Returns
+    -------
+    Path
+        The PNG written.
     """
     from fohflc_gym.plant import PlantParams, end_effector
 

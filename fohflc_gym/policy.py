@@ -34,23 +34,23 @@ class Policy(Protocol):
     def predict(self, observation: np.ndarray, state: Any = None,
                 episode_start: np.ndarray | None = None,
                 deterministic: bool = False) -> tuple[np.ndarray, Any]:
-        """The action for ``observation`` and the next recurrent state.
+        """Return the action for ``observation`` and the next recurrent state.
 
         Parameters
         ----------
-        observation
-            the env's observation, one row ``(OBS_DIM,)`` or a batch ``(N, OBS_DIM)``
-        state
-            the recurrent state (None for the feed-forward and classical policies)
-        episode_start
-            ``(N,)`` bools, the rows that start an episode (a stateful policy resets them)
-        deterministic
-            the deterministic action rather than a sample
+        observation : ndarray
+            The env's observation, one row ``(OBS_DIM,)`` or a batch ``(N, OBS_DIM)``.
+        state : Any, optional
+            The recurrent state (None for the feed-forward and classical policies).
+        episode_start : ndarray, optional
+            ``(N,)`` bools, the rows that start an episode (a stateful policy resets them).
+        deterministic : bool, default False
+            The deterministic action rather than a sample.
 
         Returns
         -------
         tuple[np.ndarray, Any]
             ``(action, state)``: joint torques [N m] (or the network's action) of matching
-            leading shape, and the next state
+            leading shape, and the next state.
         """
         ...
