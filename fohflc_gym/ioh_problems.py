@@ -55,31 +55,35 @@ def _slug(text: str) -> str:
 
 
 def objective_label(f) -> str:
-    """``"nominal"``, ``"scenarios-mean"`` or ``"scenarios-worst"``: ``--objective`` of ``f``.
+    """Name the objective of ``f`` as ``--objective`` does.
 
     Parameters
     ----------
     f : ControllerObjective or ScenarioSetObjective
+        The tuning objective.
 
     Returns
     -------
     str
+        ``"nominal"``, ``"scenarios-mean"`` or ``"scenarios-worst"``.
     """
     _check_objective(f)
     return "nominal" if isinstance(f, ControllerObjective) else _LABELS[f.aggregate]
 
 
 def problem_name(f) -> str:
-    """The ``ioh`` problem name of ``f``: ``<kind>_<timing>_cof-<scenario>`` or
-    ``<kind>_<timing>_scenarios-mean`` / ``_scenarios-worst``.
+    """Name the ``ioh`` problem of ``f``.
 
     Parameters
     ----------
     f : ControllerObjective or ScenarioSetObjective
+        The tuning objective.
 
     Returns
     -------
     str
+        ``<kind>_<timing>_cof-<scenario>`` or ``<kind>_<timing>_scenarios-mean`` /
+        ``_scenarios-worst``.
     """
     label = objective_label(f)
     what = f"cof-{_slug(f.scenario.name)}" if label == "nominal" else label
@@ -87,7 +91,7 @@ def problem_name(f) -> str:
 
 
 def function_id(f) -> int:
-    """The ``ioh`` function id of ``f`` (``function_id`` of the JSON files).
+    """Return the ``ioh`` function id of ``f`` (``function_id`` of the JSON files).
 
     ``tuners.ioh.stable_problem_id`` of its name and of ``f.describe()`` (kind, scenario
     or design set in full, timing, operators, weights, torque limit, deployment, effort), in
@@ -96,10 +100,12 @@ def function_id(f) -> int:
     Parameters
     ----------
     f : ControllerObjective or ScenarioSetObjective
+        The tuning objective.
 
     Returns
     -------
     int
+        The id, in [20000, 60000).
     """
     from tuners.ioh import stable_problem_id
 
@@ -107,7 +113,7 @@ def function_id(f) -> int:
 
 
 def problem_attributes(f) -> dict[str, str]:
-    """The conditions of ``f`` as flat IOHprofiler experiment attributes.
+    """Record the conditions of ``f`` as flat IOHprofiler experiment attributes.
 
     ``controller``, ``timing``, ``objective`` (as ``--objective``), ``scenario`` (nominal) or
     ``scenarios`` and ``noise_seeds`` (robust), ``duration_s``, ``sim_dt_s``, ``control_dt_s``
@@ -119,10 +125,12 @@ def problem_attributes(f) -> dict[str, str]:
     Parameters
     ----------
     f : ControllerObjective or ScenarioSetObjective
+        The tuning objective.
 
     Returns
     -------
     dict of str to str
+        The attributes, flattened (`tuners.ioh.flat_attributes`).
     """
     from fohflc_gym import __version__
     from tuners.ioh import flat_attributes
@@ -150,7 +158,7 @@ def problem_attributes(f) -> dict[str, str]:
 
 
 def ioh_problem(f, *, instance: int = 1, problem_id: int | None = None):
-    """A tuning objective as an ``ioh`` problem on the unit cube of its parameters.
+    """Wrap a tuning objective as an ``ioh`` problem on the unit cube of its parameters.
 
     Parameters
     ----------
@@ -179,12 +187,17 @@ def ioh_problem(f, *, instance: int = 1, problem_id: int | None = None):
 
 def tuning_problem(controller: str = "fohflc", *, timing: str = "continuous",
                    objective: str = "nominal", instance: int = 1, **kwargs):
-    """A named tuning problem as an ``ioh`` problem: ``ioh_problem`` of
-    ``fohflc_gym.objective.tuning_objective``.
+    """Make a named tuning problem an ``ioh`` problem.
+
+    It is ``ioh_problem`` of ``fohflc_gym.objective.tuning_objective``.
 
     Parameters
     ----------
-    controller, timing, objective
+    controller : str, default "fohflc"
+        As in ``fohflc_gym.objective.tuning_objective``.
+    timing : str, default "continuous"
+        As in ``fohflc_gym.objective.tuning_objective``.
+    objective : str, default "nominal"
         As in ``fohflc_gym.objective.tuning_objective``.
     instance : int
         ``ioh`` instance id (>= 1).
@@ -195,6 +208,7 @@ def tuning_problem(controller: str = "fohflc", *, timing: str = "continuous",
     Returns
     -------
     tuners.ioh.SpaceProblem
+        The problem (`ioh_problem`).
     """
     f = tuning_objective(controller, timing=timing, objective=objective, **kwargs)
     return ioh_problem(f, instance=instance)
@@ -202,8 +216,32 @@ def tuning_problem(controller: str = "fohflc", *, timing: str = "continuous",
 
 def log_attributes(f, tuner: str, settings: Mapping[str, Any], budget: int,
                    **extra: Any) -> dict[str, str]:
-    """The experiment attributes of a tuner's runs on ``f``: ``problem_attributes`` and
-    ``tuners.ioh.tuner_attributes`` (``tuner``, ``budget``, ``setting.*``, ``extra``)."""
+    """Record the experiment attributes of a tuner's runs on ``f``.
+
+    Parameters
+    ----------
+    f : ControllerObjective or ScenarioSetObjective
+        The tuning objective.
+    tuner : str
+        The tuner's name.
+    settings : Mapping of str to Any
+        The tuner's settings (``setting.*``).
+    budget : int
+        Evaluations per run.
+    **extra
+        Further attributes.
+
+    Returns
+    -------
+    dict of str to str
+        ``problem_attributes`` and ``tuners.ioh.tuner_attributes`` (``tuner``, ``budget``,
+        ``setting.*``, ``extra``).
+
+    Raises
+    ------
+    ValueError
+        If ``extra`` names an attribute of the problem.
+    """
     from tuners.ioh import tuner_attributes
 
     attrs = problem_attributes(f)
