@@ -4,9 +4,10 @@ ruff's pydocstyle rules (``D``, numpy convention; ``ruff check .``) check that d
 there and well formed; this checks their sections against the signatures: every parameter
 documented with a type, a Returns section where something is returned, and so on. The checks
 and the exclusions are ``[tool.numpydoc_validation]`` in pyproject.toml. Done: ``tuners``,
-``agents`` and three modules of ``fohflc_gym``. Still to do: the rest of ``fohflc_gym``,
-``fohflc`` (add a package or module to ``CHECKED`` when it passes, and to the pattern of ruff's
-per-file-ignores in pyproject.toml).
+``agents`` and the modules of ``fohflc_gym`` listed. Still to do: the rest of ``fohflc_gym``
+(``control``, ``envs``, ``export``, ``backend``, ``deployment``, ``engine``, ``evaluate``,
+``objective``, ``provenance``) and ``fohflc`` (add a package or module to ``CHECKED`` when it
+passes, and to the pattern of ruff's per-file-ignores in pyproject.toml).
 """
 
 from __future__ import annotations
