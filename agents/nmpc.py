@@ -21,9 +21,7 @@ via-points are known in advance). The law is
 
 with ``tau_0*`` the first torque of the solution; the rest is discarded (receding horizon).
 
-Horizon
--------
-By default the horizon is ``horizon`` intervals of the control period, so it shrinks with the
+Horizon. By default the horizon is ``horizon`` intervals of the control period, so it shrinks with the
 period (10 ms at 1 kHz). ``horizon_time`` [s] fixes it in seconds instead, ``prediction_dt =
 horizon_time / horizon``: the same NLP at every ``control_dt``, the shooting interval coarser
 than the control period where the period is short. ``first_interval`` (``"period"`` or
@@ -46,9 +44,7 @@ random states (rates up to 3 rad/s, torques up to 20 N m) two RK4 steps are off 
 tracks better at 1 ms (COF 0.015 against 0.025 over 2 s) at 17x the torque variation; it is an
 option, not the setting.
 
-Slew limit and delay compensation
----------------------------------
-``torque_rate_limit`` (R_slew) is the actuator's slew limit: a constraint of the NLP between
+Slew limit and delay compensation. ``torque_rate_limit`` (R_slew) is the actuator's slew limit: a constraint of the NLP between
 consecutive planned torques, ``|tau_k - tau_(k-1)| <= R_slew dt_k`` with ``tau_(-1)`` the
 torque the actuator holds now, and the policy's model of its actuator: after each solve it
 computes what the actuator applies (the engine's `fohflc_gym.engine.actuate`: clip, then move
@@ -62,26 +58,21 @@ solves from the state it predicts for now. With the plant equal to the model and
 the prediction is the true state bit for bit. `NMPC.for_deployment` reads the slew and the
 delay from a `fohflc_gym.deployment.Deployment` (a policy does not see the env's).
 
-Tuning
-------
-`NMPCObjective` maps log10 cost weights (Qd, R, terminal; Q fixed as the cost's unit) to the
+Tuning. `NMPCObjective` maps log10 cost weights (Qd, R, terminal; Q fixed as the cost's unit) to the
 COF of one episode under the deployment, the batched objective of the project's tuners:
 ``tuners.get("cuckoo")().minimize(f, f.bounds, budget, seed)``.
 
-Defaults and units
-------------------
-``horizon = 10`` intervals of ``prediction_dt = control_dt``; ``Q = (1e4, 1e4)`` [1/rad^2],
-``Qd = (1, 1)`` [s^2/rad^2], ``R = (1e-4, 1e-4)`` [1/(N m)^2] (the cost is dimensionless);
-terminal weight ``w_N = 10``; ``torque_limit = DEFAULT_TORQUE_LIMIT`` (20 N m, the env's action
-bound; ``inf`` drops the bounds); the designer's model is ``DEFAULT_MODEL`` (Table 1, g22 = 0,
-a constant 0.354365 kg payload: the designer does not know the payload). ``DesignerModel.exact
-(scenario)`` is the oracle, a label for what the model knows, not a controller one can build.
+Defaults and units. ``horizon = 10`` intervals of ``prediction_dt = control_dt``; ``Q = (1e4,
+1e4)`` [1/rad^2], ``Qd = (1, 1)`` [s^2/rad^2], ``R = (1e-4, 1e-4)`` [1/(N m)^2] (the cost is
+dimensionless); terminal weight ``w_N = 10``; ``torque_limit = DEFAULT_TORQUE_LIMIT`` (20 N m,
+the env's action bound; ``inf`` drops the bounds); the designer's model is ``DEFAULT_MODEL``
+(Table 1, g22 = 0, a constant 0.354365 kg payload: the designer does not know the payload).
+``DesignerModel.exact (scenario)`` is the oracle, a label for what the model knows, not a
+controller one can build.
 
-The NLP
--------
-Direct multiple shooting: the decision variables are the states at the N + 1 nodes and the N
-torques; the shooting gaps are equality constraints, the torque limit box bounds on the torque
-variables. It is built once, symbolically, in `NMPC`'s constructor (CasADi ``SX``); its
+The NLP. Direct multiple shooting: the decision variables are the states at the N + 1 nodes and
+the N torques; the shooting gaps are equality constraints, the torque limit box bounds on the
+torque variables. It is built once, symbolically, in `NMPC`'s constructor (CasADi ``SX``); its
 numeric parameters are the measured state (4), the reference positions and rates at the N + 1
 nodes (4 (N + 1)), the payload of each interval (N) [kg] and, with a slew limit, the torque
 the actuator holds (2) [N m], from which the 2 N slew constraints start.
@@ -94,29 +85,23 @@ from the previous solution shifted by one interval (the primal variables; the fi
 new measurement), which is what makes a per-sample NMPC cheap; with intervals other than the
 control period, by one control period (states interpolated between the nodes).
 
-Failed solves
--------------
-A solve fails if the solver raises, reports failure (``stats()["success"]`` False, e.g.
-``max_iter`` reached or an infeasible restoration), or returns a non-finite torque. The policy
-then applies the previous torque of that row (zeros at the start of an episode) and counts the
-failure in ``stats["failures"]`` (``stats["statuses"]`` counts the solver's return statuses of
-the failures). It is never silent and never raises mid-episode.
+Failed solves. A solve fails if the solver raises, reports failure (``stats()["success"]``
+False, e.g. ``max_iter`` reached or an infeasible restoration), or returns a non-finite torque.
+The policy then applies the previous torque of that row (zeros at the start of an episode) and
+counts the failure in ``stats["failures"]`` (``stats["statuses"]`` counts the solver's return
+statuses of the failures). It is never silent and never raises mid-episode.
 
-Solve times
------------
-``stats["solve_times"]`` holds the wall time (``time.perf_counter``) of every solve [s]: the
-parameters' evaluation (reference, payload) and the solver call, i.e. the time from the
-observation to the torque. `NMPC.solve_time_summary` reports the median, the 99th
-percentile and the maximum, the number of solves and failures, and ``real_time_feasible``:
-whether the p99 is below ``control_dt``, the budget a real-time loop would have. The times are
-of this Python process on this machine, not of an embedded target.
+Solve times. ``stats["solve_times"]`` holds the wall time (``time.perf_counter``) of every solve
+[s]: the parameters' evaluation (reference, payload) and the solver call, i.e. the time from the
+observation to the torque. `NMPC.solve_time_summary` reports the median, the 99th percentile and
+the maximum, the number of solves and failures, and ``real_time_feasible``: whether the p99 is
+below ``control_dt``, the budget a real-time loop would have. The times are of this Python
+process on this machine, not of an embedded target.
 
-Timing
-------
-NMPC is a sampled controller only (``NMPC.timing = "sampled"``): it acts at the env's samples
-and holds its torque in between. The ``continuous`` timing of `fohflc_gym.evaluate
-.evaluate` (the controller inside the ODE, at every RK4 stage) has no samples to solve at and
-is refused (`check_timing`). `evaluate_nmpc` runs one episode through
+Timing. NMPC is a sampled controller only (``NMPC.timing = "sampled"``): it acts at the env's
+samples and holds its torque in between. The ``continuous`` timing of
+`fohflc_gym.evaluate.evaluate` (the controller inside the ODE, at every RK4 stage) has no samples
+to solve at and is refused (`check_timing`). `evaluate_nmpc` runs one episode through
 ``TwoLinkArm-v0``.
 """
 
@@ -215,7 +200,23 @@ def dynamics(model: DesignerModel = DEFAULT_MODEL) -> ca.Function:
 
 
 def check_timing(timing) -> str:
-    """``"sampled"``, the one timing NMPC runs in; ValueError for anything else."""
+    """Check that ``timing`` is ``"sampled"``, the one timing NMPC runs in.
+
+    Parameters
+    ----------
+    timing : str
+        The timing asked for.
+
+    Returns
+    -------
+    str
+        ``"sampled"``.
+
+    Raises
+    ------
+    ValueError
+        For any other timing (continuous timing has no samples to solve at).
+    """
     timing = check.timing(timing)
     if timing != NMPC.timing:
         raise ValueError("NMPC runs sampled only: it solves an optimisation at each control "
@@ -310,6 +311,16 @@ class NMPC(ClassicalPolicy):
     predictor_dt : float
         RK4 step of the delay compensation [s] (default the scenarios' ``sim_dt``, 1e-4 s);
         ``control_dt`` must be a whole multiple of it (checked when the compensation is on).
+    first_interval : float, str or None
+        Length of the first prediction interval: ``"period"`` (one control period, the time
+        the first torque is in fact held) or seconds; the other ``horizon - 1`` intervals share
+        the rest of the horizon. ``None`` (default): all intervals equal.
+
+    Attributes
+    ----------
+    stats : dict
+        ``solves`` (int), ``failures`` (int), ``solve_times`` (list of wall seconds per solve)
+        and ``statuses`` (solver return status -> count, of the failed solves).
 
     Raises
     ------
@@ -318,12 +329,6 @@ class NMPC(ClassicalPolicy):
         (the cost would not depend on the tracking error) or ``terminal_weight`` 0 with
         ``horizon`` 1 (likewise), ``horizon_time`` with ``prediction_dt``, ``delay_periods``
         without ``delay_compensation``.
-
-    Attributes
-    ----------
-    stats : dict
-        ``solves`` (int), ``failures`` (int), ``solve_times`` (list of wall seconds per solve)
-        and ``statuses`` (solver return status -> count, of the failed solves).
     """
 
     timing: ClassVar[str] = "sampled"
@@ -743,6 +748,7 @@ class NMPC(ClassicalPolicy):
                 "real_time_feasible": bool(p99 < self.control_dt)}
 
     def __repr__(self) -> str:
+        """Return the settings the policy was built with."""
         return (f"NMPC(control_dt={self.control_dt}, horizon={self.horizon}, "
                 f"prediction_dt={self.prediction_dt}, Q={tuple(self.Q)}, Qd={tuple(self.Qd)}, "
                 f"R={tuple(self.R)}, terminal_weight={self.terminal_weight}, "
