@@ -403,13 +403,13 @@ def export_controller(kind: str | ControllerKind, gains: str | Path | Mapping[st
         Also compile the shared library.
     fo_discretisation : str, optional
         The old spelling of ``fo_discretization`` (a ``FutureWarning``; both given must agree).
-
     derivative_source : str, optional
         The hybrid kinds' derivative source (``"mixed"``, ``"rate"``, ``"angle"``,
         `fohflc_gym.control.options.DERIVATIVE_SOURCES`); None: the gains file's (else
         ``"mixed"``). Other kinds ignore it.
     deployment, sim_dt : optional
         The measurement-path options exported with the law, as in `export_policy`.
+
     Returns
     -------
     Path
