@@ -21,9 +21,9 @@ via-points are known in advance). The law is
 
 with ``tau_0*`` the first torque of the solution; the rest is discarded (receding horizon).
 
-Horizon. By default the horizon is ``horizon`` intervals of the control period, so it shrinks with the
-period (10 ms at 1 kHz). ``horizon_time`` [s] fixes it in seconds instead, ``prediction_dt =
-horizon_time / horizon``: the same NLP at every ``control_dt``, the shooting interval coarser
+Horizon. By default the horizon is ``horizon`` intervals of the control period, so it shrinks
+with the period (10 ms at 1 kHz). ``horizon_time`` [s] fixes it in seconds instead,
+``prediction_dt = horizon_time / horizon``: the same NLP at every ``control_dt``, the shooting interval coarser
 than the control period where the period is short. ``first_interval`` (``"period"`` or
 seconds) makes the first interval that long and the other ``horizon - 1`` share the rest.
 
@@ -44,9 +44,9 @@ random states (rates up to 3 rad/s, torques up to 20 N m) two RK4 steps are off 
 tracks better at 1 ms (COF 0.015 against 0.025 over 2 s) at 17x the torque variation; it is an
 option, not the setting.
 
-Slew limit and delay compensation. ``torque_rate_limit`` (R_slew) is the actuator's slew limit: a constraint of the NLP between
-consecutive planned torques, ``|tau_k - tau_(k-1)| <= R_slew dt_k`` with ``tau_(-1)`` the
-torque the actuator holds now, and the policy's model of its actuator: after each solve it
+Slew limit and delay compensation. ``torque_rate_limit`` (R_slew) is the actuator's slew
+limit: a constraint of the NLP between consecutive planned torques,
+``|tau_k - tau_(k-1)| <= R_slew dt_k`` with ``tau_(-1)`` the torque the actuator holds now, and the policy's model of its actuator: after each solve it
 computes what the actuator applies (the engine's `fohflc_gym.engine.actuate`: clip, then move
 at most ``R_slew control_dt`` from the held torque).
 
@@ -510,7 +510,7 @@ class NMPC(ClassicalPolicy):
     @classmethod
     def for_deployment(cls, control_dt: float, deployment, delay_compensation: bool = True,
                        **kwargs) -> NMPC:
-        """An NMPC told the deployment's slew limit and delay (a policy does not see them).
+        """Build an NMPC told the deployment's slew limit and delay (a policy does not see them).
 
         Parameters
         ----------
@@ -527,6 +527,7 @@ class NMPC(ClassicalPolicy):
         Returns
         -------
         NMPC
+            The policy, with the deployment's ``torque_rate_limit`` and ``delay_periods``.
 
         Raises
         ------
@@ -634,8 +635,11 @@ class NMPC(ClassicalPolicy):
         return act
 
     def _actuate(self, i: int, command: np.ndarray) -> None:
-        """What the actuator applies for ``command`` (the engine's `actuate`: clip, then slew
-        from the held torque), remembered for the slew constraint and the delay compensation."""
+        """Apply the actuator model to ``command`` and remember the result.
+
+        The engine's `actuate`: clip, then slew from the held torque; kept for the slew
+        constraint and the delay compensation.
+        """
         lim, step = self.torque_limit, self._rate_step
         held = self._applied[i]
         for k in range(N_TORQUES):
@@ -646,7 +650,7 @@ class NMPC(ClassicalPolicy):
         self._history[i].append(held.copy())
 
     def _predict_state(self, i: int, x_meas: np.ndarray, t: float) -> np.ndarray:
-        """The state at ``t`` from the measurement of ``len(history)`` periods ago.
+        """Predict the state at ``t`` from the measurement of ``len(history)`` periods ago.
 
         The measurement at sample j is of sample ``max(j - d, 0)`` (`fohflc_gym.deployment`),
         so the history holds the ``min(j, d)`` torques applied since; they are replayed on the
@@ -697,10 +701,20 @@ class NMPC(ClassicalPolicy):
         return int(row)
 
     def planned_torques(self, row: int = 0) -> np.ndarray:
-        """The torques the last solve of ``row`` planned, shape (horizon, 2) [N m].
+        """Return the torques the last solve of ``row`` planned.
 
         The solver's iterate (that of a failed solve too, if finite); the first is the command
         the policy returned after a successful solve.
+
+        Parameters
+        ----------
+        row : int
+            The row of the last observation batch (0 for a single observation).
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape (horizon, 2) [N m].
 
         Raises
         ------
@@ -714,13 +728,35 @@ class NMPC(ClassicalPolicy):
         return w[self._n_x:].reshape(self.horizon, N_TORQUES).copy()
 
     def initial_state(self, row: int = 0) -> np.ndarray:
-        """The first node of the last solve of ``row``: the measured state, advanced over the
-        delay when the compensation is on, shape (4,) [rad, rad/s] (NaN before any solve)."""
+        """Return the first node of the last solve of ``row``.
+
+        Parameters
+        ----------
+        row : int
+            The row of the last observation batch (0 for a single observation).
+
+        Returns
+        -------
+        numpy.ndarray
+            The measured state, advanced over the delay when the compensation is on, shape
+            (4,) [rad, rad/s] (NaN before any solve).
+        """
         return self._x0[self._row(row)].copy()
 
     def applied_torque(self, row: int = 0) -> np.ndarray:
-        """The torque the policy's model of its actuator holds now in ``row`` (clip, slew) [N m];
-        the slew constraint's ``tau_(-1)`` of the next solve."""
+        """Return the torque the policy's model of its actuator holds now in ``row``.
+
+        Parameters
+        ----------
+        row : int
+            The row of the last observation batch (0 for a single observation).
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape (2,) [N m] (clip and slew applied): the slew constraint's ``tau_(-1)`` of
+            the next solve.
+        """
         return self._applied[self._row(row)].copy()
 
     # -- reporting ------------------------------------------------------------------------------
@@ -898,6 +934,7 @@ class NMPCObjective:
 
     @property
     def names(self) -> tuple[str, ...]:
+        """The names of the log10 weights, in vector order (`WEIGHT_NAMES`)."""
         return WEIGHT_NAMES
 
     @property
@@ -906,7 +943,18 @@ class NMPCObjective:
         return ["linear"] * len(WEIGHT_NAMES)
 
     def params(self, x) -> dict[str, Any]:
-        """The `NMPC` weights of one row: ``Q``, ``Qd``, ``R``, ``terminal_weight``."""
+        """Map one row of log10 weights to the `NMPC` weights.
+
+        Parameters
+        ----------
+        x : array_like
+            The log10 weights (`WEIGHT_NAMES`), shape (3,).
+
+        Returns
+        -------
+        dict
+            ``Q``, ``Qd``, ``R`` (pairs, one per link) and ``terminal_weight``.
+        """
         x = check.array("x", x, what=f"{len(WEIGHT_NAMES)} finite log10 weights")
         if x.shape != (len(WEIGHT_NAMES),):
             raise ValueError(f"x must be {len(WEIGHT_NAMES)} finite log10 weights "
@@ -915,7 +963,18 @@ class NMPCObjective:
         return {"Q": (self.Q, self.Q), "Qd": (qd, qd), "R": (r, r), "terminal_weight": w}
 
     def policy(self, x) -> NMPC:
-        """The NMPC of one row (a fresh policy: no warm start carries over between rows)."""
+        """Build the NMPC of one row (a fresh policy: no warm start carries over between rows).
+
+        Parameters
+        ----------
+        x : array_like
+            The log10 weights (`WEIGHT_NAMES`), shape (3,).
+
+        Returns
+        -------
+        NMPC
+            The policy under this objective's deployment, settings and scenario.
+        """
         return NMPC.for_deployment(self.control_dt, self.deployment,
                                    delay_compensation=self.delay_compensation,
                                    torque_limit=self.torque_limit,
@@ -923,11 +982,23 @@ class NMPCObjective:
                                    **self.params(x), **self.settings)
 
     def evaluate(self, x) -> dict:
-        """`evaluate_nmpc`'s full result of one row (solve times included)."""
+        """Run one episode of the NMPC of one row.
+
+        Parameters
+        ----------
+        x : array_like
+            The log10 weights (`WEIGHT_NAMES`), shape (3,).
+
+        Returns
+        -------
+        dict
+            `evaluate_nmpc`'s full result (solve times included).
+        """
         return evaluate_nmpc(self.policy(x), self.scenario, deployment=self.deployment,
                              seed=self.deployment.noise_seed)
 
     def __call__(self, X) -> np.ndarray:
+        """Return the COF of one episode per row of ``X`` (n, 3) of log10 weights."""
         X = np.asarray(X, dtype=np.float64)
         if X.ndim != 2 or X.shape[1] != len(WEIGHT_NAMES):
             raise ValueError(f"X must have shape (n, {len(WEIGHT_NAMES)}) (rows of log10 "
@@ -935,12 +1006,19 @@ class NMPCObjective:
         return np.array([self.evaluate(x)["cof"] for x in X], dtype=np.float64)
 
     def describe(self) -> dict:
-        """What a tuner's checkpoint records of the objective."""
+        """Describe the objective for a tuner's checkpoint.
+
+        Returns
+        -------
+        dict
+            The period, deployment, scenario, settings and fixed weights.
+        """
         return {"objective": "nmpc-cof", "control_dt": self.control_dt,
                 "deployment": self.deployment.to_dict(), "scenario": self.scenario.to_dict(),
                 "settings": self.settings, "delay_compensation": self.delay_compensation,
                 "Q": self.Q, "names": list(WEIGHT_NAMES), "torque_limit": self.torque_limit}
 
     def __repr__(self) -> str:
+        """Name the period, scenario and settings."""
         return (f"NMPCObjective(control_dt={self.control_dt}, scenario={self.scenario.name!r}, "
                 f"settings={self.settings})")
