@@ -23,9 +23,10 @@ with ``tau_0*`` the first torque of the solution; the rest is discarded (recedin
 
 Horizon. By default the horizon is ``horizon`` intervals of the control period, so it shrinks
 with the period (10 ms at 1 kHz). ``horizon_time`` [s] fixes it in seconds instead,
-``prediction_dt = horizon_time / horizon``: the same NLP at every ``control_dt``, the shooting interval coarser
-than the control period where the period is short. ``first_interval`` (``"period"`` or
-seconds) makes the first interval that long and the other ``horizon - 1`` share the rest.
+``prediction_dt = horizon_time / horizon``: the same NLP at every ``control_dt``, the shooting
+interval coarser than the control period where the period is short. ``first_interval``
+(``"period"`` or seconds) makes the first interval that long and the other ``horizon - 1``
+share the rest.
 
 `FAIR_SETTINGS`, the setting of the deployment comparison, is 15 intervals of 20 ms (a 0.3 s
 horizon) with RK4 of 4 sub-steps (5 ms) per interval, solved by ``sqpmethod``. Why: the
@@ -44,11 +45,12 @@ random states (rates up to 3 rad/s, torques up to 20 N m) two RK4 steps are off 
 tracks better at 1 ms (COF 0.015 against 0.025 over 2 s) at 17x the torque variation; it is an
 option, not the setting.
 
-Slew limit and delay compensation. ``torque_rate_limit`` (R_slew) is the actuator's slew
-limit: a constraint of the NLP between consecutive planned torques,
-``|tau_k - tau_(k-1)| <= R_slew dt_k`` with ``tau_(-1)`` the torque the actuator holds now, and the policy's model of its actuator: after each solve it
-computes what the actuator applies (the engine's `fohflc_gym.engine.actuate`: clip, then move
-at most ``R_slew control_dt`` from the held torque).
+Slew limit and delay compensation. ``torque_rate_limit`` (R_slew) is the actuator's slew limit:
+a constraint of the NLP between consecutive planned torques, ``|tau_k - tau_(k-1)| <= R_slew
+dt_k`` with ``tau_(-1)`` the torque the actuator holds now, and the policy's model of its
+actuator: after each solve it computes what the actuator applies (the engine's
+`fohflc_gym.engine.actuate`: clip, then move at most ``R_slew control_dt`` from the held
+torque).
 
 With ``delay_compensation`` and a deployment delay of ``delay_periods`` = d periods the
 measurement at sample j is of sample ``max(j - d, 0)``; NMPC replays the ``min(j, d)`` torques
