@@ -164,6 +164,7 @@ def plot_fronts(curves: dict, path: str | Path, budgets: dict | None = None,
     Returns
     -------
     Path
+        The PNG written.
     """
     points = points or {}
     keys = list(dict.fromkeys([k for c in curves.values() for k in c]
@@ -214,12 +215,14 @@ def plot_error_series(series: dict, path: str | Path, title: str = "",
     path : path
         PNG file to write.
     title : str
+        The figure's title (none if empty).
     labels : dict, optional
         Key -> legend text (default: the key).
 
     Returns
     -------
     Path
+        The PNG written.
     """
     labels = labels or {}
     keys = list(dict.fromkeys(k for s in series.values() for k in s))

@@ -289,6 +289,9 @@ def test_a_pipeline_changes_the_measurement_path():
     assert plain.torque_rate_limit == 1e4 and slow.torque_rate_limit == 5000.0
     assert slow.noise_seed == 7 and slow.delay == plain.delay and opt.n == 3
     assert fair.conditions(cfg, "slow", None, 7)[0] is None  # continuous: ideal sensing
+    pipes = fair.parse_pipelines('{"plain": {}, "ops": {"n": 3}, "slow": {"delay": 0.0}}')
+    assert fair.applicable("pid", pipes) == ["plain", "slow"]  # PID takes no operator options
+    assert fair.applicable("fohflc", pipes) == ["plain", "ops", "slow"]
 
 
 @pytest.mark.slow

@@ -212,6 +212,15 @@ def conditions(cfg: dict, pipeline: str, period: float | None, noise_seed: int):
     return (dataclasses.replace(dep, **dep_f) if dep_f else dep), options
 
 
+def applicable(kind: str, pipelines: dict[str, dict]) -> list[str]:
+    """The pipelines that can change ``kind``: all but those whose only fields are operator
+    options, for a kind that takes none (they would repeat ``plain``)."""
+    from fohflc_gym.control import get_kind
+
+    takes = get_kind(kind).takes_options
+    return [n for n, f in pipelines.items() if takes or pipeline_parts(f)[0] or n == "plain"]
+
+
 def draw_seed(seed: int, r: int) -> int:
     """The evaluation noise seed of tuning seed ``seed``'s draw ``r``."""
     return EVAL_NOISE_OFFSET + DRAW_STRIDE * seed + r
@@ -921,7 +930,7 @@ def _screen(cfg: dict, out: Path, bar) -> tuple[dict, dict]:
                 chosen[(k, p)] = "plain" if p is None else names[0]
                 continue
             med = {}
-            for name in names:
+            for name in applicable(k, cfg["pipelines"]):
                 cofs = []
                 for s in cfg["seeds"][:cfg["screen_seeds"]]:
                     rec = run_cell(k, p, name, s, cfg["screen_budget"], cfg, out,
@@ -930,7 +939,7 @@ def _screen(cfg: dict, out: Path, bar) -> tuple[dict, dict]:
                     d = rec["designs"][mid]
                     cofs.append(math.inf if d is None else d["tuning"]["cof"])
                 med[name] = float(np.median(cofs))
-            chosen[(k, p)] = min(names, key=med.__getitem__)
+            chosen[(k, p)] = min(med, key=med.__getitem__)
             numbers[(k, period_label(p))] = med
     return chosen, numbers
 
