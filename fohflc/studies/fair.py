@@ -1025,7 +1025,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     from fohflc._options import add_budget
     from fohflc.studies._cli import add_study_output
 
-    add_budget(p, "quick", minimum=POP_SIZE, what="evaluations per tune (NSGA-II)")
+    add_budget(p, "quick", minimum=4,
+               what="evaluations per tune (NSGA-II: at least one generation, --pop-size)")
     p.add_argument("--screen-budget", default=SCREEN_BUDGET,
                    help="evaluations per screening tune (only with more than one pipeline)")
     p.add_argument("--screen-seeds", type=int, default=SCREEN_SEEDS,
