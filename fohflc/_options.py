@@ -80,6 +80,19 @@ def add_deployment_arguments(p: argparse.ArgumentParser,
     d.add_argument("--noise-seed", type=number(int, 0), default=0,
                    help="seed of the sensor noise (the same noise for every candidate; an env "
                         "episode is reset with it)")
+    from fohflc_gym.deployment import PREDICTORS, VELOCITY_SOURCES
+
+    d.add_argument("--predictor", choices=list(PREDICTORS), default=None,
+                   help="model: advance the delayed measurement over the delay on the "
+                        "designer's model with the applied torques (default: %(default)s = "
+                        "none)")
+    d.add_argument("--velocity", choices=list(VELOCITY_SOURCES), default=None,
+                   help="where the measured rates come from: the rate sensor, or a low-passed "
+                        "difference of the encoder angle (default: %(default)s = sensor)")
+    d.add_argument("--velocity-cutoff", type=number(float, 0.0, strict=True, allow_inf=True,
+                                                     unit=" rad/s"),
+                   default=None, help="cutoff of the encoder velocity filter [rad/s]; inf: "
+                                      "the plain difference (default: %(default)s = 500)")
     return d
 
 
@@ -104,6 +117,9 @@ def deployment_spec(args: argparse.Namespace) -> dict[str, Any] | None:
         spec["delay"] = args.delay
     if getattr(args, "noise_seed", 0):
         spec["noise_seed"] = args.noise_seed
+    for name in ("predictor", "velocity", "velocity_cutoff"):
+        if getattr(args, name, None) is not None:
+            spec[name] = getattr(args, name)
     return spec or None
 
 

@@ -13,9 +13,10 @@ At each control sample ``j`` (time ``j * control_dt``), in this order:
    1/2)``, a mid-tread quantiser.
 2. **Sensor noise** (``sensor_noise`` = (s_theta [rad], s_rate [rad/s])): ``theta_m += s_theta
    * n``, ``dtheta_m = dtheta + s_rate * n`` with standard normal ``n``, four per sample in the
-   order (theta1, theta2, dtheta1, dtheta2). The rate comes from its own sensor (a tachometer
-   or a drive's velocity estimate), not from differencing the encoder, which at 1e-4 s would
-   turn one count into a rate error of ``q / 1e-4``.
+   order (theta1, theta2, dtheta1, dtheta2). By default the rate comes from its own sensor (a
+   tachometer or a drive's velocity estimate), not from differencing the encoder, which at
+   1e-4 s would turn one count into a rate error of ``q / 1e-4`` (the filtered difference is
+   the option ``velocity="encoder-filter"``, below).
 3. **Delay** (``delay`` [s], a whole number ``d`` of control periods, at most
    `fohflc_gym.validation.MAX_MEMORY_SAMPLES` = 100,000 of them): the controller at sample
    ``j`` gets the measurement of sample ``j - d`` (the first one until ``j >= d``) and the

@@ -293,3 +293,21 @@ def test_vector_env_copies_are_single_envs_with_the_options():
         np.testing.assert_allclose(vo, o, rtol=0, atol=1e-12)
         np.testing.assert_allclose(vinfo["iae"][i], info["iae"], rtol=0, atol=1e-12)
         assert vr == pytest.approx(r, rel=1e-12, abs=1e-15)
+
+
+def test_the_commands_take_the_measurement_options():
+    """`--predictor`, `--velocity` and `--velocity-cutoff` beside the other deployment flags."""
+    from fohflc._options import resolve_deployment
+    from fohflc.cli import build_parser
+
+    args = build_parser().parse_args(
+        ["simulate", "--controller", "pid", "--timing", "sampled", "--control-dt", "1e-3",
+         "--profile", "industrial", "--predictor", "model", "--velocity", "encoder-filter",
+         "--velocity-cutoff", "200"])
+    dep = resolve_deployment(args, "sampled", 1e-3)
+    assert (dep.predictor, dep.velocity, dep.velocity_cutoff) == ("model", "encoder-filter",
+                                                                  200.0)
+    assert dep.delay == 1e-3 and dep.profile == "industrial"
+    with pytest.raises(ValueError, match="--predictor need timing='sampled'"):
+        resolve_deployment(build_parser().parse_args(
+            ["simulate", "--controller", "pid", "--predictor", "model"]), "continuous", None)
