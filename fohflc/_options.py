@@ -240,3 +240,19 @@ def add_progress(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--no-progress-bar", dest="quiet", action=_DeprecatedQuiet, default=False,
                    help=argparse.SUPPRESS)
+
+
+def add_executor(p: argparse.ArgumentParser, what: str = "each batch") -> None:
+    """Add ``--executor``: where the work runs (`tuners.executors.make_executor`).
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The command's parser.
+    what : str
+        What the executor's workers get, in words (``"each batch"``, ``"whole cells"``).
+    """
+    p.add_argument("--executor", default=None,
+                   help=f"where {what} runs: none, processes[:N], threads[:N], dask-local[:N], "
+                        "or a Dask scheduler address tcp://host:port (default: %(default)s = "
+                        "in-process, all cores)")

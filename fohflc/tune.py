@@ -23,6 +23,7 @@ import numpy as np
 from fohflc._options import (
     add_control_dt,
     add_deployment_arguments,
+    add_executor,
     add_progress,
     add_torque_limit,
     resolve_deployment,
@@ -475,9 +476,7 @@ def _common(p: argparse.ArgumentParser) -> None:
     d.add_argument("--effort-measure", choices=("squared", "variation"), default="squared",
                    help="effort: int tau^2 dt [N^2 m^2 s] or the torque's total variation "
                         "[N m]")
-    p.add_argument("--executor", default=None,
-                   help="none, processes[:N], threads[:N], dask-local[:N], or a Dask scheduler "
-                        "address tcp://host:port (default: %(default)s = in-process, all cores)")
+    add_executor(p)
     g = p.add_mutually_exclusive_group()
     g.add_argument("--resume", action="store_true",
                    help="continue the run checkpointed in --out, replacing its outputs")

@@ -312,3 +312,36 @@ def test_every_committed_study_folder_still_resumes(monkeypatch):
                     extendable=T.EXTENDABLE, shared=True).check()
         checked += 1
     assert checked >= 10
+
+
+@pytest.mark.slow
+def test_cells_on_a_local_dask_cluster_give_the_in_process_study(tmp_path):
+    """`--executor dask-local:2`: whole cells on two worker processes, finishing in any
+    order, each writing its own record into the folder; the cells, the summary and the report
+    are those of the in-process run (wall times apart)."""
+    pytest.importorskip("distributed")
+    base = ["study", "deployment", "--budget", "25", "--seeds", "2", "--periods", "1e-3",
+            "--scenarios", "nominal", "dist-link2", "--duration", "0.03", "--reps", "100",
+            "--quiet", "--no-rl", "--no-nmpc"]
+    assert main([*base, "--out", str(tmp_path / "inline")]) == 0
+    assert main([*base, "--executor", "dask-local:2", "--out", str(tmp_path / "dask")]) == 0
+
+    def cells(folder):
+        out = {}
+        for f in sorted((folder / "cells").glob("*.json")):
+            rec = json.loads(f.read_text())
+            rec.get("tune", {}).pop("wall_s", None)
+            out[f.name] = rec
+        return out
+
+    inline, dask = cells(tmp_path / "inline"), cells(tmp_path / "dask")
+    assert inline and inline == dask
+    a = json.loads((tmp_path / "inline" / "study.json").read_text())
+    b = json.loads((tmp_path / "dask" / "study.json").read_text())
+    assert a["summary"] == b["summary"]
+    assert (tmp_path / "inline" / "report.md").read_text() == \
+        (tmp_path / "dask" / "report.md").read_text()
+    # and a resume on the cluster reuses every cell (they are verified, not re-tuned)
+    assert main([*base, "--executor", "dask-local:2", "--resume",
+                 "--out", str(tmp_path / "dask")]) == 0
+    assert cells(tmp_path / "dask") == dask

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["BatchRunner", "is_dask_client", "make_executor"]
+__all__ = ["BatchRunner", "is_dask_client", "make_executor", "map_jobs"]
 
 
 def is_dask_client(obj: Any) -> bool:
@@ -211,3 +211,62 @@ def make_executor(spec: str | None):
         return client, close
     raise ValueError(f"executor must be 'none', 'processes[:N]', 'threads[:N]', "
                      f"'dask-local[:N]' or a Dask address 'tcp://host:port', got {spec!r}")
+
+
+def map_jobs(fn, jobs: dict, executor: Any = None):
+    """Run independent jobs, in this process or on an executor, as they finish.
+
+    A study's cells (a tune and its judgement each) are independent: with an executor they are
+    submitted at once and come back in the order they finish; in-process they run one after
+    the other in the order given. Each job's result depends only on its arguments, never on
+    where it ran.
+
+    Parameters
+    ----------
+    fn : callable
+        Called as ``fn(*args)`` for each job; picklable (a module-level function) when an
+        executor runs it.
+    jobs : dict
+        Key -> tuple of arguments; the keys identify the results.
+    executor : Any, optional
+        ``None`` (in-process), a `concurrent.futures.Executor`, a Dask ``distributed.Client``
+        or a Dask scheduler address (`BatchRunner`).
+
+    Yields
+    ------
+    tuple
+        ``(key, result)`` for each job, as it finishes.
+
+    Raises
+    ------
+    ValueError
+        ``executor`` is none of the above.
+    Exception
+        The first job that raised: the others are cancelled where the executor allows.
+    """
+    if executor is None:
+        for key, args in jobs.items():
+            yield key, fn(*args)
+        return
+    runner = BatchRunner(executor)
+    try:
+        if runner.kind == "dask":
+            from distributed import as_completed as dask_completed
+
+            futures = {runner.executor.submit(fn, *args, pure=False): key
+                       for key, args in jobs.items()}
+            done: Any = dask_completed(list(futures))
+        else:
+            from concurrent.futures import as_completed
+
+            futures = {runner.executor.submit(fn, *args): key for key, args in jobs.items()}
+            done = as_completed(list(futures))
+        try:
+            for fut in done:
+                yield futures[fut], fut.result()
+        except BaseException:
+            for fut in futures:
+                fut.cancel()
+            raise
+    finally:
+        runner.close()

@@ -896,15 +896,12 @@ def _run(args: argparse.Namespace, cfg: dict, models: dict[str, list[str]], out:
     cells: dict = {}
     bar = tqdm(total=len(jobs) * budget, unit="eval", desc="deployment study",
                disable=args.quiet)
-    for i, (k, p, s) in enumerate(jobs):
-        base = i * budget
-        bar.set_postfix_str(f"{k} {period_label(p)} seed {s}")
+    from fohflc.studies.toolkit import run_cells
 
-        def progress(pr, base=base):
-            bar.update(base + pr.n_evals - bar.n)
-
-        rec = run_cell(k, p, s, cfg, out, progress)
-        bar.update(base + budget - bar.n)
+    done = run_cells(run_cell, {j: (*j, cfg, out) for j in jobs}, budget, bar,
+                     getattr(args, "executor", None),
+                     label=lambda j: f"{j[0]} {period_label(j[1])} seed {j[2]}")
+    for (k, p, _s), rec in done.items():
         cells.setdefault((k, p), []).append(rec)
     bar.close()
     for (k, p), recs in cells.items():
@@ -956,9 +953,10 @@ def _run(args: argparse.Namespace, cfg: dict, models: dict[str, list[str]], out:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from fohflc._options import add_budget
+    from fohflc._options import add_budget, add_executor
 
     add_budget(p, "quick")
+    add_executor(p, "each (controller, period, seed) cell: its tune and judgement")
     p.add_argument("--seeds", type=int, default=3, help="tuning seeds 0..N-1")
     p.add_argument("--profile", default="industrial", choices=list(PROFILES),
                    help="sensor and actuator conditions")

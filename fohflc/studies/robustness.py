@@ -790,15 +790,12 @@ def _run(args: argparse.Namespace, cfg: dict, out: Path) -> int:
     cells: dict[str, list[dict]] = {}
     bar = tqdm(total=len(jobs) * budget, unit="eval", desc="robustness: tuning",
                disable=args.quiet)
-    for i, (k, s) in enumerate(jobs):
-        base = i * budget
-        bar.set_postfix_str(f"{k} seed {s}")
+    from fohflc.studies.toolkit import run_cells
 
-        def progress(pr, base=base):
-            bar.update(base + pr.n_evals - bar.n)
-
-        rec = run_cell(k, cfg["control_dt"], s, tune_cfg, out, progress)
-        bar.update(base + budget - bar.n)
+    done = run_cells(run_cell, {(k, s): (k, cfg["control_dt"], s, tune_cfg, out)
+                                for k, s in jobs}, budget, bar,
+                     getattr(args, "executor", None), label=lambda j: f"{j[0]} seed {j[1]}")
+    for (k, _s), rec in done.items():
         cells.setdefault(k, []).append(rec)
     bar.close()
     n_tuned = sum(len(v) for v in cells.values()) + len(cells.get("ctc", []))
@@ -840,9 +837,10 @@ def _run(args: argparse.Namespace, cfg: dict, out: Path) -> int:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from fohflc._options import add_budget
+    from fohflc._options import add_budget, add_executor
 
     add_budget(p, "quick")
+    add_executor(p, "each (controller, seed) tune")
     p.add_argument("--seeds", type=int, default=3, help="tuning seeds 0..N-1")
     p.add_argument("--timing", default="continuous",
                    help="continuous (the paper's world) or sampled (with --control-dt)")

@@ -148,6 +148,60 @@ def study_scenario(name: str, duration: float | None = None):
 RECORDS = {"state.json": "reproduce", "front.json": "pareto"}
 
 
+def run_cells(fn: Callable, jobs: dict, budget: int, bar, executor: str | None = None,
+              label: Callable[[Any], str] = str) -> dict:
+    """Run a study's independent cells (a tune and its judgement each), in order or spread out.
+
+    Parameters
+    ----------
+    fn : callable
+        The cell, ``fn(*args, progress)``: a module-level function (it is pickled to the
+        workers), which writes its own record and checkpoint into the study folder and returns
+        the record.
+    jobs : dict
+        Key -> the arguments of ``fn`` without ``progress``.
+    budget : int
+        Evaluations per cell, the progress bar's unit.
+    bar : tqdm
+        The progress bar: per evaluation in-process, per finished cell on an executor.
+    executor : str, optional
+        ``None``/``"none"``: in-process, one cell after the other; else a spec of
+        `tuners.executors.make_executor` (``processes:N``, ``dask-local:N``, a Dask scheduler
+        address): whole cells on its workers, which must see the study folder.
+    label : callable
+        A key's text for the progress bar.
+
+    Returns
+    -------
+    dict
+        Key -> record, in the order of ``jobs`` whatever order the cells finished in, so the
+        study is the same either way (each record depends only on its arguments).
+    """
+    done: dict = {}
+    if executor in (None, "none"):
+        for key, args in jobs.items():
+            base = bar.n
+            bar.set_postfix_str(label(key))
+
+            def progress(pr, base=base):
+                bar.update(base + pr.n_evals - bar.n)
+
+            done[key] = fn(*args, progress)
+            bar.update(base + budget - bar.n)
+        return done
+    from tuners.executors import make_executor, map_jobs
+
+    ex, close = make_executor(executor)
+    try:
+        for key, rec in map_jobs(fn, {k: (*a, None) for k, a in jobs.items()}, ex):
+            done[key] = rec
+            bar.update(budget)
+            bar.set_postfix_str(f"{label(key)} done")
+    finally:
+        close()
+    return {k: done[k] for k in jobs}
+
+
 def recorded_study(out: Path) -> tuple[str, Path] | None:
     """The study whose record ``out`` holds, and that record's path; None if it holds none."""
     path = out / "study.json"
