@@ -155,7 +155,8 @@ def plot_fronts(curves: dict, path: str | Path, budgets: dict | None = None,
         Name -> activity [N m/s], drawn as vertical lines.
     points : dict, optional
         Panel title -> label -> ``(activity, COF)``: entries without a front (learned
-        policies), drawn as markers.
+        policies, NMPC), drawn as markers; numbers, or equal-length sequences for a marker
+        per unit (e.g. per tuning seed).
     colors : dict, optional
         Label -> colour (default `controller_colors`).
     labels : dict, optional
@@ -186,7 +187,8 @@ def plot_fronts(curves: dict, path: str | Path, budgets: dict | None = None,
                    drawstyle="steps-post")
             a.fill_between(x[ok], lo[ok], hi[ok], color=colors[k], alpha=0.2, step="post")
         for k, (xa, yc) in points.get(title, {}).items():
-            a.plot([xa], [yc], "s", color=colors[k], label=labels.get(k, k))
+            a.plot(np.atleast_1d(xa), np.atleast_1d(yc), "s", color=colors[k],
+                   label=labels.get(k, k))
         for name, b in (budgets or {}).items():
             a.axvline(b, color="k", lw=0.7, ls=":")
             a.text(b, 1.0, f" {name}", transform=a.get_xaxis_transform(), fontsize=7,

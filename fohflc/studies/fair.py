@@ -42,6 +42,7 @@ import json
 import math
 import time
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -82,12 +83,27 @@ POP_SIZE = 50
 SCREEN_BUDGET = 500
 SCREEN_SEEDS = 2
 COND_PERTURBATIONS = 8
+#: NMPC's periods [s] (`agents.nmpc.FAIR_SETTINGS`: a 0.3 s horizon of 15 x 20 ms, the slew
+#: limit a constraint, its own delay compensation): one design per tuning seed, its log10 cost
+#: weights tuned by the project's cuckoo search (`NMPC_NESTS` nests, bit-reproducible on any
+#: machine) on `agents.nmpc.NMPCObjective` (the nominal COF under the profile, the seed's
+#: tuning noise) at ``--nmpc-budget`` evaluations.
+NMPC_PERIODS = (1e-3, 1e-2)
+NMPC_BUDGET = 20
+NMPC_NESTS = 5
+#: NMPC's design episode per period [s] (None: the scenario's whole 4 s). At 1e-3 s one
+#: episode solves the NLP 10x as often as at 1e-2 s; its tune runs the nominal scenario's first
+#: 2.5 s, which hold the start-up transient and the reference's one sharp feature (the step in
+#: acceleration at the 2 s via-point) and half a second of tracking after it.
+NMPC_DESIGN_DURATION: dict[float, float | None] = {1e-3: 2.5, 1e-2: None}
 #: Pipelines of the default run: the profile's measurement path as it is.
 DEFAULT_PIPELINES: dict[str, dict] = {"plain": {}}
 #: Deployment fields the study sets itself (not a pipeline's to change).
 FIXED_FIELDS = ("noise_seed", "profile", "profile_control_dt")
 OUT_FILES = ("study.json", "report.md", "fronts.png", "errors.png", "cells.csv")
-EXTENDABLE = ("reps",)
+#: ``nmpc`` and ``nmpc_budget`` change NMPC's cells only (each checks its own configuration),
+#: so a run recorded before NMPC joined the study resumes with it.
+EXTENDABLE = ("reps", "nmpc", "nmpc_budget")
 WRITES = ("into --out: study.json, report.md, fronts.png (COF against activity per period), "
           "errors.png (e1, e2 over time of each period's winner and FOHFLC), cells.csv, and "
           "the checkpoints cells/ (every finished cell) and tuning/ (every tune), for --resume")
@@ -366,7 +382,8 @@ def run_cell(kind: str, period: float | None, pipeline: str, seed: int, budget: 
     out : Path
         The study's folder.
     progress : callable, optional
-        ``progress(n_evaluations)`` during the tune.
+        ``progress(p)`` during the tune, ``p.n_evals`` the evaluations so far (as
+        `fohflc.studies.toolkit.run_cells` passes it).
     judged : bool
         Judge and condition the designs (False: a screening cell, its tuning values only).
 
@@ -410,7 +427,9 @@ def run_cell(kind: str, period: float | None, pipeline: str, seed: int, budget: 
     f = ActivityObjective(kind, period, dep, opt, cfg["duration"])
     res = PymooNSGA2(pop_size=cfg["pop_size"]).minimize(
         f, space.bounds, budget, n_obj=2, seed=seed, scale=space.scale,
-        checkpoint=out / "tuning" / key, resume=True, callback=progress)
+        checkpoint=out / "tuning" / key, resume=True,
+        callback=None if progress is None else
+        (lambda n: progress(SimpleNamespace(n_evals=n))))
     fx, ff = res.X[res.front], res.F[res.front]
     picks = {name: select(ff, b) for name, b in cfg["activity_budgets"].items()}
     chosen = sorted({i for i in picks.values() if i is not None})
@@ -477,6 +496,153 @@ def run_learned(name: str, unit: int, cfg: dict, out: Path, model: str | None = 
             per.append(row)
         rows.append(per)
     rec = {"config": config, "rows": rows}
+    write_json(path, rec)
+    return rec
+
+
+# -- NMPC: one tuned design per seed ------------------------------------------------------------
+
+def nmpc_design_duration(period: float, cfg: dict) -> float | None:
+    """The length [s] of NMPC's design episode at ``period`` (`NMPC_DESIGN_DURATION`, never
+    longer than ``cfg["duration"]``; None: the scenario's own)."""
+    d = NMPC_DESIGN_DURATION.get(period)
+    if cfg["duration"] is None:
+        return d
+    return cfg["duration"] if d is None else min(d, cfg["duration"])
+
+
+def nmpc_key(period: float, seed: int, budget: int) -> str:
+    return f"nmpc-{period_label(period)}-plain-b{budget}-seed{seed}"
+
+
+def _nmpc_config(period: float, seed: int, budget: int, cfg: dict) -> dict:
+    from agents.nmpc import FAIR_SETTINGS, WEIGHT_BOUNDS, WEIGHT_NAMES
+
+    dep = Deployment.from_profile(cfg["profile"], period, seed)
+    return {"controller": "nmpc", "period": period, "pipeline": "plain",
+            "delay_compensation": "NMPC's own (agents.nmpc.NMPC.for_deployment)",
+            "seed": seed, "budget": budget,
+            "tuner": {"name": "cuckoo", "n_nests": NMPC_NESTS},
+            "design_duration": nmpc_design_duration(period, cfg),
+            "duration": cfg["duration"], "scenarios": cfg["scenarios"],
+            "noise_draws": n_draws(cfg, period), "activity_budgets": cfg["activity_budgets"],
+            "profile": cfg["profile"], "deployment": dep.to_dict(), "settings": FAIR_SETTINGS,
+            "weights": list(WEIGHT_NAMES), "weight_bounds": [list(b) for b in WEIGHT_BOUNDS],
+            "Q": 1e4, "torque_limit": DEFAULT_TORQUE_LIMIT}
+
+
+def judge_nmpc(x, period: float, seed: int, cfg: dict, scenarios: list[str]
+               ) -> tuple[list[list[dict]], list[dict]]:
+    """Rows of NMPC's weights ``x`` (log10, `agents.nmpc.WEIGHT_NAMES`) on each scenario and
+    evaluation noise draw (``[scenario][draw]``, each row with ``activity``), a fresh policy
+    per run; and the solve times per (scenario, draw)."""
+    from agents.nmpc import FAIR_SETTINGS, NMPC, NMPCObjective, evaluate_nmpc
+    from fohflc_gym.evaluate import result_row
+
+    weights = NMPCObjective(period, Deployment.from_profile(cfg["profile"], period, seed),
+                            _scenario("nominal", cfg["duration"]), settings=FAIR_SETTINGS,
+                            torque_limit=DEFAULT_TORQUE_LIMIT).params(x)
+    rows: list[list[dict]] = []
+    solve = []
+    for name in scenarios:
+        sc = _scenario(name, cfg["duration"])
+        per = []
+        for r in range(n_draws(cfg, period)):
+            dep = Deployment.from_profile(cfg["profile"], period, draw_seed(seed, r))
+            pol = NMPC.for_deployment(period, dep, torque_limit=DEFAULT_TORQUE_LIMIT,
+                                      trajectory=sc.trajectory, **weights, **FAIR_SETTINGS)
+            res = evaluate_nmpc(pol, sc, deployment=dep, seed=dep.noise_seed)
+            row = result_row(name, res["iae"], res["cof"], res["peak_torque"], res["effort"],
+                             res["torque_variation"], res["diverged"])
+            row["activity"] = float(activity(row["torque_variation"], sc.duration))
+            row["failures"] = res["failures"]
+            per.append(row)
+            solve.append({"scenario": name, "draw": r, **res["solve_time"]})
+        rows.append(per)
+    return rows, solve
+
+
+def run_nmpc_cell(period: float, seed: int, budget: int, cfg: dict, out: Path,
+                  progress=None) -> dict:
+    """Tune NMPC's cost weights (cuckoo search, checkpointed) for one seed, judge the design
+    and record it as a cell; a saved cell is reused after its first judged run is recomputed
+    bit for bit.
+
+    The design enters each activity budget of ``cfg`` whose judged nominal activity (the mean
+    over the noise draws) it meets (``designs[budget]``; None where it does not): NMPC has one
+    design, not a front.
+
+    Parameters
+    ----------
+    period : float
+        Control period [s], one of `NMPC_PERIODS`.
+    seed : int
+        The tuning seed (the tune's noise and its search's stream).
+    budget : int
+        The tune's evaluations.
+    cfg : dict
+        The study's configuration (`check_args`).
+    out : Path
+        The study's folder.
+    progress : callable, optional
+        ``progress(tuners.Progress)`` after every batch of the tune.
+
+    Returns
+    -------
+    dict
+        The cell's record.
+
+    Raises
+    ------
+    ValueError
+        A saved cell of another configuration, or one its re-evaluation does not match.
+    """
+    from agents.nmpc import FAIR_SETTINGS, NMPCObjective
+    from fohflc_gym.provenance import json_safe, write_json
+    from tuners.cuckoo import CuckooSearch
+    from tuners.space import Space, near_faces
+
+    key = nmpc_key(period, seed, budget)
+    path = out / "cells" / f"{key}.json"
+    config = _nmpc_config(period, seed, budget, cfg)
+    if path.exists():
+        rec = json.loads(path.read_text())
+        if rec.get("config") != json_safe(config):
+            raise ValueError(f"{path} is from another configuration of the study; pass "
+                             "--overwrite to start afresh")
+        first = rec["design"]
+        again = judge_nmpc(first["x"], period, seed, {**cfg, "noise_draws": 1},
+                           [cfg["scenarios"][0]])[0][0][0]
+        if again["cof"] != first["rows"][0][0]["cof"]:
+            raise ValueError(f"{path} does not match a re-evaluation of its weights (COF "
+                             f"{again['cof']!r} against {first['rows'][0][0]['cof']!r}): "
+                             "it was edited, or the engine changed; pass --overwrite")
+        return rec
+    dep = Deployment.from_profile(cfg["profile"], period, seed)
+    f = NMPCObjective(period, dep, _scenario("nominal", nmpc_design_duration(period, cfg)),
+                      settings=FAIR_SETTINGS, torque_limit=DEFAULT_TORQUE_LIMIT)
+    res = CuckooSearch(n_nests=NMPC_NESTS).minimize(
+        f, f.bounds, budget, seed=seed, scale=f.scale, checkpoint=out / "tuning" / key,
+        resume=True, callback=progress)
+    x = np.asarray(res.x, dtype=np.float64)
+    rows, solve = judge_nmpc(x, period, seed, cfg, cfg["scenarios"])
+    nom = cfg["scenarios"].index("nominal")
+    act = float(np.mean([r["activity"] for r in rows[nom]]))
+    faces = near_faces(Space(f.bounds, f.scale), x, list(f.names))
+    for fc in faces:
+        fc["physical"] = None  # the weights' box is a search limit, not a physical one
+    design = {"x": x.tolist(), "params": dict(zip(f.names, x.tolist(), strict=True)),
+              "weights": json_safe(f.params(x)),
+              "tuning": {"cof": float(res.fun), "episode_s": f.scenario.duration},
+              "judged_nominal_activity": act, "faces": faces, "rows": rows,
+              "conditioning": None}
+    rec = {"config": config,
+           "tune": {"nfev": res.nfev, "wall_s": res.wall_time},
+           "design": design,
+           "designs": {b: (design if act <= v else None)
+                       for b, v in cfg["activity_budgets"].items()},
+           "front": {"x": [x.tolist()], "cof": [float(res.fun)], "activity": [act]},
+           "solve_time": solve}
     write_json(path, rec)
     return rec
 
@@ -791,6 +957,9 @@ def error_series(summary: dict, cells: dict, learned: dict, learned_models: dict
                 sc_ = np.array([red(np.array([_cof(d["rows"])]))[0] for d in ds])
                 i = int(np.argsort(sc_)[len(sc_) // 2])
                 c = recs[i]["config"]
+                if k == "nmpc" and period is not None:
+                    series[k] = _nmpc_series(ds[i]["x"], period, c["seed"], cfg)
+                    continue
                 dep, opt = conditions(cfg, c["pipeline"], period, draw_seed(c["seed"], 0))
                 kw: dict[str, Any] = ({"timing": "continuous"} if period is None else
                                       {"timing": "sampled", "control_dt": period,
@@ -814,6 +983,20 @@ def error_series(summary: dict, cells: dict, learned: dict, learned_models: dict
                     series[k] = (res.t, res.e)
         out[lab] = series
     return out
+
+
+def _nmpc_series(x, period: float, seed: int, cfg: dict) -> tuple:
+    """(t, e) of NMPC's weights ``x`` on the nominal scenario, first evaluation noise draw."""
+    from agents.nmpc import FAIR_SETTINGS, NMPCObjective
+    from fohflc_gym.evaluate import evaluate
+
+    dep = Deployment.from_profile(cfg["profile"], period, draw_seed(seed, 0))
+    sc = _scenario("nominal", cfg["duration"])
+    pol = NMPCObjective(period, dep, sc, settings=FAIR_SETTINGS,
+                        torque_limit=DEFAULT_TORQUE_LIMIT).policy(x)
+    r = evaluate(pol, sc, timing="sampled", torque_limit=DEFAULT_TORQUE_LIMIT, deployment=dep,
+                 return_series=True)
+    return r.t, r.e
 
 
 # -- the command --------------------------------------------------------------------------------
@@ -881,6 +1064,14 @@ def check_args(args: argparse.Namespace) -> tuple[dict, dict[str, list[str]]]:
                              f"got {ab}")
         budgets = dict(zip(ACTIVITY_BUDGETS, (float(v) for v in ab), strict=True))
     pipelines = parse_pipelines(args.pipelines)
+    nmpc_budget = parse_budget(getattr(args, "nmpc_budget", NMPC_BUDGET), minimum=NMPC_NESTS,
+                               why=f"one batch of the cuckoo search's {NMPC_NESTS} nests",
+                               flag="--nmpc-budget")
+    if not getattr(args, "no_nmpc", False) and [q for q in periods if q in NMPC_PERIODS]:
+        import importlib.util
+
+        if importlib.util.find_spec("casadi") is None:
+            raise ValueError("NMPC needs casadi (pip install -e '.[mpc]'); or pass --no-nmpc")
     models = learned_models(getattr(args, "learned_models", None) or [], args.no_rl)
     sim_dt = _scenario("nominal", args.duration).sim_dt
     cfg = {"budget": budget, "screen_budget": screen, "screen_seeds": args.screen_seeds,
@@ -888,7 +1079,8 @@ def check_args(args: argparse.Namespace) -> tuple[dict, dict[str, list[str]]]:
            "seeds": list(range(args.seeds)), "scenarios": scenarios,
            "duration": args.duration, "reps": args.reps, "noise_draws": args.noise_draws,
            "kinds": kinds, "activity_budgets": budgets, "pipelines": pipelines,
-           "learned": not args.no_rl,
+           "learned": not args.no_rl, "nmpc": not getattr(args, "no_nmpc", False),
+           "nmpc_budget": nmpc_budget,
            "learned_models": {n: [display_path(m) for m in ms] for n, ms in models.items()}}
     for p in periods:  # whole RK4 steps, whole-period delays, every pipeline buildable
         check.control_dt(p, sim_dt)
@@ -916,60 +1108,82 @@ def run(args: argparse.Namespace) -> int:
         return _run(args, cfg, models, out)
 
 
-def _screen(cfg: dict, out: Path, bar) -> tuple[dict, dict]:
+def run_screen_cell(kind: str, period: float | None, pipeline: str, seed: int, budget: int,
+                    cfg: dict, out: Path, progress=None) -> dict:
+    """A screening cell (`run_cell` with ``judged=False``), in `run_cells`'s form."""
+    return run_cell(kind, period, pipeline, seed, budget, cfg, out, progress, judged=False)
+
+
+def _screen(cfg: dict, out: Path, bar, executor: str | None = None) -> tuple[dict, dict]:
     """The pipeline per (kind, period) and the screening's numbers (empty with one
     pipeline): each pipeline tuned at the screening budget on the first seeds; the chosen
     one has the lowest median tuning COF at the middle activity budget."""
+    from fohflc.studies.toolkit import run_cells
+
     names = list(cfg["pipelines"])
     chosen: dict = {}
     numbers: dict = {}
     mid = list(cfg["activity_budgets"])[1]
+    jobs: dict = {}
     for p in study_periods(cfg):
         for k in cfg["kinds"]:
             if p is None or len(names) == 1:
                 chosen[(k, p)] = "plain" if p is None else names[0]
                 continue
-            med = {}
             for name in applicable(k, cfg["pipelines"]):
-                cofs = []
                 for s in cfg["seeds"][:cfg["screen_seeds"]]:
-                    rec = run_cell(k, p, name, s, cfg["screen_budget"], cfg, out,
-                                   judged=False)
-                    bar.update(cfg["screen_budget"])
-                    d = rec["designs"][mid]
-                    cofs.append(math.inf if d is None else d["tuning"]["cof"])
-                med[name] = float(np.median(cofs))
-            chosen[(k, p)] = min(med, key=med.__getitem__)
-            numbers[(k, period_label(p))] = med
+                    jobs[(k, p, name, s)] = (k, p, name, s, cfg["screen_budget"], cfg, out)
+    done = run_cells(run_screen_cell, jobs, cfg["screen_budget"], bar, executor,
+                     label=lambda j: f"screening {j[0]} {period_label(j[1])} {j[2]} seed {j[3]}")
+    cofs: dict = {}
+    for (k, p, name, _s), rec in done.items():
+        d = rec["designs"][mid]
+        cofs.setdefault((k, p), {}).setdefault(name, []).append(
+            math.inf if d is None else d["tuning"]["cof"])
+    for (k, p), per in cofs.items():
+        med = {name: float(np.median(v)) for name, v in per.items()}
+        chosen[(k, p)] = min(med, key=med.__getitem__)
+        numbers[(k, period_label(p))] = med
     return chosen, numbers
+
+
+def nmpc_periods(cfg: dict) -> list[float]:
+    """The periods of ``cfg`` at which NMPC runs (none with ``--no-nmpc``)."""
+    return [p for p in cfg["periods"] if p in NMPC_PERIODS] if cfg["nmpc"] else []
 
 
 def _run(args: argparse.Namespace, cfg: dict, models: dict[str, list[str]], out: Path) -> int:
     from tqdm.auto import tqdm
 
     from fohflc._labels import LABELS
+    from fohflc.studies.toolkit import run_cells
     from fohflc_gym.plots import controller_colors, plot_error_series, plot_fronts
     from fohflc_gym.provenance import display_path, provenance, write_json
 
     t0 = time.perf_counter()
+    executor = getattr(args, "executor", None)
     n_pipe = len(cfg["pipelines"])
-    screened = 0 if n_pipe == 1 else len(cfg["kinds"]) * len(cfg["periods"]) * n_pipe * \
+    screened = 0 if n_pipe == 1 else sum(
+        len(applicable(k, cfg["pipelines"])) for k in cfg["kinds"]) * len(cfg["periods"]) * \
         cfg["screen_seeds"] * cfg["screen_budget"]
     jobs = [(k, p, s) for p in study_periods(cfg) for k in cfg["kinds"] for s in cfg["seeds"]]
-    bar = tqdm(total=screened + len(jobs) * cfg["budget"], unit="eval", desc="fair study",
-               disable=args.quiet)
-    chosen, screening = _screen(cfg, out, bar)
+    nmpc_jobs = [(p, s) for p in nmpc_periods(cfg) for s in cfg["seeds"]]
+    bar = tqdm(total=screened + len(jobs) * cfg["budget"] + len(nmpc_jobs) * cfg["nmpc_budget"],
+               unit="eval", desc="fair study", disable=args.quiet)
+    chosen, screening = _screen(cfg, out, bar, executor)
     cells: dict = {}
-    for k, p, s in jobs:
-        base = bar.n
-        bar.set_postfix_str(f"{k} {period_label(p)} {chosen[(k, p)]} seed {s}")
-
-        def progress(n, base=base):
-            bar.update(base + n - bar.n)
-
-        rec = run_cell(k, p, chosen[(k, p)], s, cfg["budget"], cfg, out, progress)
-        bar.update(base + cfg["budget"] - bar.n)
+    done = run_cells(run_cell, {(k, p, s): (k, p, chosen[(k, p)], s, cfg["budget"], cfg, out)
+                                for k, p, s in jobs}, cfg["budget"], bar, executor,
+                     label=lambda j: f"{j[0]} {period_label(j[1])} {chosen[(j[0], j[1])]} "
+                                     f"seed {j[2]}")
+    for (k, p, _s), rec in done.items():
         cells.setdefault((k, p), []).append(rec)
+    done = run_cells(run_nmpc_cell, {(p, s): (p, s, cfg["nmpc_budget"], cfg, out)
+                                     for p, s in nmpc_jobs}, cfg["nmpc_budget"], bar, executor,
+                     label=lambda j: f"nmpc {period_label(j[0])} seed {j[1]}")
+    for (p, _s), rec in done.items():
+        cells.setdefault(("nmpc", p), []).append(rec)
+        chosen[("nmpc", p)] = "plain"
     bar.close()
     learned: dict = {}
     if cfg["learned"]:
@@ -985,14 +1199,21 @@ def _run(args: argparse.Namespace, cfg: dict, models: dict[str, list[str]], out:
     curves = {period_label(p): {k: front_curves(cells[(k, p)], grid, cfg["reps"])
                                 for k in cfg["kinds"]} for p in study_periods(cfg)}
     points: dict[str, dict] = {}
+    for p in nmpc_periods(cfg):  # one judged design per seed: a marker each
+        recs = cells[("nmpc", p)]
+        points.setdefault(period_label(p), {})["nmpc"] = (
+            [r["design"]["judged_nominal_activity"] for r in recs],
+            [float(np.mean([row["cof"] for row in
+                            r["design"]["rows"][cfg["scenarios"].index("nominal")]]))
+             for r in recs])
     if cfg["learned"]:
-        points[period_label(LEARNED_DT)] = {
+        points.setdefault(period_label(LEARNED_DT), {}).update({
             n: (float(np.median([np.mean([r["activity"] for r in rec["rows"][0]])
                                  for rec in recs])),
                 float(np.median([np.mean([r["cof"] for r in rec["rows"][0]])
                                  for rec in recs])))
-            for n, recs in learned.items()}
-    colors = controller_colors([*cfg["kinds"], *learned])
+            for n, recs in learned.items()})
+    colors = controller_colors([*cfg["kinds"], *(["nmpc"] if nmpc_jobs else []), *learned])
     plot_fronts(curves, out / "fronts.png", budgets=cfg["activity_budgets"], points=points,
                 colors=colors, labels=LABELS)
     mid = list(cfg["activity_budgets"])[1]
@@ -1057,6 +1278,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--reps", type=int, default=10_000, help="bootstrap replicates")
     p.add_argument("--no-rl", action="store_true",
                    help="leave out the learned policies (they act at 0.01 s)")
+    p.add_argument("--nmpc-budget", default=NMPC_BUDGET,
+                   help=f"evaluations of each NMPC weight tune (one per seed at "
+                        f"{' and '.join(f'{q:g}' for q in NMPC_PERIODS)} s among --periods; "
+                        f"at least {NMPC_NESTS}; default %(default)s)")
+    p.add_argument("--no-nmpc", action="store_true",
+                   help="leave out NMPC (it runs at "
+                        f"{' and '.join(f'{q:g}' for q in NMPC_PERIODS)} s)")
+    from fohflc._options import add_executor
+
+    add_executor(p, "each cell (a tune and its judgement; the screening's tunes too)")
     add_study_output(p, "runs/fair")
     from fohflc._options import add_progress
 
