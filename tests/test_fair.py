@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -225,7 +226,8 @@ def _args(out, **kw):
                 profile="industrial", periods=[1e-2], scenarios=["nominal", "dist-both"],
                 kinds=["pid", "pd-gravity"], noise_draws=2, activity_budgets=None,
                 pipelines=None, learned_models=None, duration=0.3, reps=100, no_rl=True,
-                out=str(out), resume=False, overwrite=False, quiet=True)
+                out=str(out), resume=False, overwrite=False, quiet=True, no_nmpc=True,
+                nmpc_budget=5, executor=None)
     base.update(kw)
     assert set(ACTIVITY_BUDGETS) == {"quiet", "moderate", "brisk"}
     return argparse.Namespace(**base)
@@ -313,3 +315,167 @@ def test_tiny_study_screens_its_pipelines(tmp_path):
     assert rec["pipelines_chosen"]["pd-gravity-continuous"] == "plain"
     screens = sorted(p.name for p in (out / "cells").glob("*-screen.json"))
     assert len(screens) == 2
+
+
+# -- the cells of a run begun before NMPC and --executor still resume --------------------------
+
+DATA = Path(__file__).parent / "data"
+
+
+def _running_args():
+    """The options of the run the snapshot `data/fair_cell_configs.json` was taken under (the
+    fair study at the paper budget with six pipelines; learned models do not enter a cell)."""
+    snap = json.loads((DATA / "fair_cell_configs.json").read_text())
+    return snap, argparse.Namespace(
+        budget="paper", screen_budget=500, screen_seeds=2, seeds=5, pop_size=50,
+        profile="industrial", periods=[1e-4, 1e-3, 1e-2], scenarios=["all"],
+        kinds=["fohflc", "iohflc", "pid", "ctc", "pd-gravity"], noise_draws=5,
+        activity_budgets=None, pipelines=json.dumps(snap["pipelines"]), learned_models=None,
+        duration=None, reps=10000, no_rl=True, nmpc_budget=20, no_nmpc=False, executor=None)
+
+
+def test_cell_configurations_are_those_the_earlier_code_wrote():
+    """Every classical cell's configuration (screening and judged, every kind, period and
+    pipeline) hashes to what the code before NMPC cells and --executor wrote, so a run begun
+    then resumes on this code."""
+    import hashlib
+
+    from fohflc.studies import fair
+    from fohflc_gym.provenance import json_safe
+
+    snap, args = _running_args()
+    cfg, _ = fair.check_args(args)
+    got = {}
+    for k in fair.CONTROLLERS:
+        for p in fair.study_periods(cfg):
+            for name in (["plain"] if p is None else fair.applicable(k, cfg["pipelines"])):
+                for s, b, judged in ((0, 500, False), (1, 500, False), (0, 5025, True),
+                                     (4, 5025, True)):
+                    c = fair._cell_config(k, p, name, s, b, cfg)
+                    if not judged:
+                        c["screening"] = True
+                    key = fair.cell_key(k, p, name, s, b) + ("" if judged else "-screen")
+                    got[key] = hashlib.sha256(json.dumps(json_safe(c), sort_keys=True)
+                                              .encode()).hexdigest()
+    assert len(got) == 308 and got == snap["configs_sha256"]
+
+
+def test_a_screening_record_of_the_earlier_code_is_reused(tmp_path, monkeypatch):
+    """A screening cell the earlier code wrote (the running study's) is taken as it is: no
+    tune runs, the record comes back unchanged; and the study's record of that time (without
+    the NMPC fields) resumes."""
+    from fohflc.studies import fair
+    from fohflc.studies.toolkit import StudyFolder
+    from tuners.library import pymoo_nsga2
+
+    _, args = _running_args()
+    cfg, _ = fair.check_args(args)
+    rec = json.loads((DATA / "fair_cell_screen.json").read_text())
+    (tmp_path / "cells").mkdir()
+    (tmp_path / "cells" / "fohflc-0.0001-predictor-b500-seed0-screen.json").write_text(
+        json.dumps(rec))
+
+    def no_tune(*a, **k):
+        raise AssertionError("a saved cell was tuned again")
+
+    monkeypatch.setattr(pymoo_nsga2.PymooNSGA2, "minimize", no_tune)
+    assert fair.run_screen_cell("fohflc", 1e-4, "predictor", 0, 500, cfg, tmp_path) == rec
+    old = {k: v for k, v in cfg.items() if k not in ("nmpc", "nmpc_budget")}
+    (tmp_path / "study.json").write_text(json.dumps({"study": "fair", "config": old}))
+    StudyFolder(tmp_path, "fair", fair.OUT_FILES, ("cells", "tuning"), resume=True,
+                config=cfg, extendable=fair.EXTENDABLE).check()
+
+
+# -- NMPC cells ----------------------------------------------------------------------------------
+
+
+def _nmpc_cfg(**kw):
+    cfg = {"profile": "industrial", "duration": 0.05, "scenarios": ["nominal", "dist-both"],
+           "noise_draws": 2, "activity_budgets": {"quiet": 1e-6, "moderate": 1e-5,
+                                                  "brisk": 1e9}, "periods": [1e-2],
+           "nmpc": True, "nmpc_budget": 5}
+    cfg.update(kw)
+    return cfg
+
+
+def test_nmpc_cell_tunes_judges_and_resumes(tmp_path, monkeypatch):
+    """One seed's NMPC cell: a tune of the given budget (checkpointed), its design judged on
+    every scenario and draw, a candidate only at the budgets its judged activity meets; a
+    saved cell is re-checked and reused, and another budget is another cell."""
+    pytest.importorskip("casadi")
+    from fohflc.studies import fair
+    from tuners import cuckoo
+
+    cfg = _nmpc_cfg()
+    (tmp_path / "cells").mkdir()
+    rec = fair.run_nmpc_cell(1e-2, 0, 5, cfg, tmp_path)
+    d = rec["design"]
+    assert rec["tune"]["nfev"] == 5 and (tmp_path / "tuning" / "nmpc-0.01-plain-b5-seed0").is_dir()
+    assert len(d["rows"]) == 2 and len(d["rows"][0]) == 2  # scenarios x draws
+    assert rec["designs"]["quiet"] is None and rec["designs"]["moderate"] is None
+    assert rec["designs"]["brisk"] == d and d["judged_nominal_activity"] > 1e-5
+    assert d["tuning"]["episode_s"] == 0.05 and set(d["params"]) == set(rec["config"]["weights"])
+    # the draws differ (noise seeds 1000 + 100 seed + draw), the rows are the judged runs
+    assert d["rows"][0][0]["cof"] != d["rows"][0][1]["cof"]
+    def no_tune(*a, **k):
+        raise AssertionError("a saved cell was tuned again")
+
+    monkeypatch.setattr(cuckoo.CuckooSearch, "minimize", no_tune)
+    assert fair.run_nmpc_cell(1e-2, 0, 5, cfg, tmp_path) == json.loads(
+        (tmp_path / "cells" / "nmpc-0.01-plain-b5-seed0.json").read_text())
+    with pytest.raises(ValueError, match="another configuration"):
+        fair.run_nmpc_cell(1e-2, 0, 5, _nmpc_cfg(noise_draws=3), tmp_path)
+    edited = json.loads((tmp_path / "cells" / "nmpc-0.01-plain-b5-seed0.json").read_text())
+    edited["design"]["rows"][0][0]["cof"] += 1.0
+    (tmp_path / "cells" / "nmpc-0.01-plain-b5-seed0.json").write_text(json.dumps(edited))
+    with pytest.raises(ValueError, match="re-evaluation"):
+        fair.run_nmpc_cell(1e-2, 0, 5, cfg, tmp_path)
+
+
+def test_nmpc_design_episode_and_budget_option():
+    from fohflc.studies import fair
+
+    assert fair.nmpc_design_duration(1e-3, {"duration": None}) == 2.5
+    assert fair.nmpc_design_duration(1e-2, {"duration": None}) is None
+    assert fair.nmpc_design_duration(1e-3, {"duration": 0.3}) == 0.3
+    with pytest.raises(ValueError, match="--nmpc-budget"):
+        fair.check_args(_args("x", nmpc_budget=2, no_nmpc=False))
+    cfg, _ = fair.check_args(_args("x", periods=[1e-4, 1e-2], no_nmpc=False))
+    assert fair.nmpc_periods(cfg) == [1e-2] and cfg["nmpc_budget"] == 5
+    cfg, _ = fair.check_args(_args("x"))
+    assert fair.nmpc_periods(cfg) == []
+
+
+@pytest.mark.slow
+def test_tiny_study_with_nmpc_on_two_processes_is_the_in_process_one(tmp_path):
+    """NMPC's cells join the study (report, cells.csv, a marker per seed on the fronts), and
+    `--executor processes:2` gives the records of the in-process run (wall and solve times
+    apart), the summary and the report."""
+    pytest.importorskip("casadi")
+    from fohflc.studies import fair
+
+    kw = dict(kinds=["pd-gravity"], duration=0.1, no_nmpc=False)
+    assert fair.run(_args(tmp_path / "inline", **kw)) == 0
+    assert fair.run(_args(tmp_path / "procs", executor="processes:2", **kw)) == 0
+
+    def cells(folder):
+        out = {}
+        for f in sorted((folder / "cells").glob("*.json")):
+            rec = json.loads(f.read_text())
+            rec.get("tune", {}).pop("wall_s", None)
+            rec.pop("solve_time", None)
+            out[f.name] = rec
+        return out
+
+    inline, procs = cells(tmp_path / "inline"), cells(tmp_path / "procs")
+    assert inline == procs
+    assert sorted(n for n in inline if n.startswith("nmpc")) == [
+        "nmpc-0.01-plain-b5-seed0.json", "nmpc-0.01-plain-b5-seed1.json"]
+    a = json.loads((tmp_path / "inline" / "study.json").read_text())
+    b = json.loads((tmp_path / "procs" / "study.json").read_text())
+    assert a["summary"] == b["summary"]
+    assert "nmpc" in a["summary"]["0.01"]["budgets"]["brisk"]["notes"]
+    report = (tmp_path / "inline" / "report.md").read_text()
+    assert report == (tmp_path / "procs" / "report.md").read_text() and "NMPC at 0.01 s" in report
+    assert ",nmpc,plain," in (tmp_path / "inline" / "cells.csv").read_text() or \
+        all(d is None for r in a["cells"]["nmpc-0.01"] for d in r["designs"].values())

@@ -854,6 +854,18 @@ def report_markdown(summary: dict, faces: dict, screening: dict, cfg: dict, ff: 
              f"drives can slew {2 * prof['torque_rate_limit']:g} N m/s). Intervals: 95 %, "
              f"bootstrap over tuning seeds resampled whole ({cfg['reps']} replicates). "
              "Overall: the scenario families weighed equally.", ""]
+    if nmpc_periods(cfg):
+        lines += [f"NMPC at {', '.join(f'{q:g}' for q in nmpc_periods(cfg))} s: the NLP of "
+                  "`agents.nmpc.FAIR_SETTINGS` (a 0.3 s horizon of 15 x 20 ms, the slew limit "
+                  "a constraint, its own delay compensation); per tuning seed its log10 cost "
+                  f"weights tuned by the cuckoo search ({NMPC_NESTS} nests, "
+                  f"{cfg['nmpc_budget']} evaluations) for the nominal COF alone (design "
+                  "episode: " + ", ".join(
+                      f"{q:g} s: {nmpc_design_duration(q, cfg) or 'whole'}"
+                      + (" s" if nmpc_design_duration(q, cfg) else "")
+                      for q in nmpc_periods(cfg)) + "). One design per seed, no front: it is "
+                  "a candidate at a budget only if its judged nominal activity is within it "
+                  "for every seed; its conditioning is not measured (counted as 0).", ""]
     rows = []
     for per, e in summary.items():
         for b, v in e["budgets"].items():
