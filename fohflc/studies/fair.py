@@ -26,6 +26,15 @@ that does not grow with the sample rate for a smooth torque), which controller t
   the scenario families (`FAMILIES`) are reported apart and the overall score weighs the two
   equally (`fohflc_gym.stats.group_balanced_mean`); learned entries (10 ms) are candidates
   like any other when their activity is within the budget.
+- **NMPC** (at 1e-3 and 1e-2 s among ``--periods``; ``--no-nmpc`` leaves it out): the NLP of
+  `agents.nmpc.FAIR_SETTINGS` (a 0.3 s horizon, the slew limit a constraint, its own delay
+  compensation); per tuning seed its log10 cost weights tuned by the cuckoo search on
+  `agents.nmpc.NMPCObjective` (nominal COF, the seed's tuning noise) at ``--nmpc-budget``
+  evaluations, on the first 2.5 s of nominal at 1e-3 s (`NMPC_DESIGN_DURATION`); one design
+  per seed, judged like any other, a candidate at each budget its judged nominal activity
+  meets (`run_nmpc_cell`).
+- **Where.** ``--executor`` spreads whole cells (screening, tuned, NMPC) over workers
+  (`fohflc.studies.toolkit.run_cells`); a cell's record depends only on its arguments.
 
     fohflc study fair --budget paper --seeds 5 --out docs/results/deployment/fair
 
