@@ -447,16 +447,18 @@ def test_nmpc_design_episode_and_budget_option():
 
 
 @pytest.mark.slow
-def test_tiny_study_with_nmpc_on_two_processes_is_the_in_process_one(tmp_path):
+def test_tiny_study_with_nmpc_on_a_local_dask_cluster_is_the_in_process_one(tmp_path):
     """NMPC's cells join the study (report, cells.csv, a marker per seed on the fronts), and
-    `--executor processes:2` gives the records of the in-process run (wall and solve times
-    apart), the summary and the report."""
+    `--executor dask-local:2` (worker processes started afresh: a fork of this process, which
+    has run OpenMP kernels, would be unsafe) gives the records of the in-process run (wall
+    and solve times apart), the summary and the report."""
     pytest.importorskip("casadi")
+    pytest.importorskip("distributed")
     from fohflc.studies import fair
 
     kw = dict(kinds=["pd-gravity"], duration=0.1, no_nmpc=False)
     assert fair.run(_args(tmp_path / "inline", **kw)) == 0
-    assert fair.run(_args(tmp_path / "procs", executor="processes:2", **kw)) == 0
+    assert fair.run(_args(tmp_path / "procs", executor="dask-local:2", **kw)) == 0
 
     def cells(folder):
         out = {}
