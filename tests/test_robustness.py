@@ -281,3 +281,28 @@ def test_help_lists_the_study(capsys, argv):
         main(argv)
     assert exc.value.code == 0
     assert "robustness" in capsys.readouterr().out
+
+
+def test_the_fair_design_space_is_recorded_and_searched(tmp_path):
+    """`--design-space fair` tunes in each kind's registered design space (named faces); the
+    cells and the study record it, and the paper's default leaves both as before."""
+    from fohflc_gym.control import get_kind
+
+    args = ["study", "robustness", "--budget", "25", "--seeds", "1", "--duration", "0.05",
+            "--kinds", "pid", "--sweeps", "disturbance", "--reps", "100", "--quiet"]
+    assert main([*args, "--design-space", "fair", "--out", str(tmp_path / "fair")]) == 0
+    assert main([*args, "--out", str(tmp_path / "paper")]) == 0
+    cell = json.loads(next((tmp_path / "fair" / "cells").glob("pid-*.json")).read_text())
+    assert cell["config"]["design_space"] == "fair"
+    space = get_kind("pid").search_space().bounds
+    x = np.array(cell["tune"]["x"])
+    assert np.all(x >= space[:, 0]) and np.all(x <= space[:, 1])
+    assert json.loads((tmp_path / "fair" / "study.json").read_text())["config"][
+        "design_space"] == "fair"
+    paper = json.loads(next((tmp_path / "paper" / "cells").glob("pid-*.json")).read_text())
+    assert "design_space" not in paper["config"]
+    assert "design_space" not in json.loads(
+        (tmp_path / "paper" / "study.json").read_text())["config"]
+    # a paper folder does not resume as a fair one
+    assert main([*args, "--design-space", "fair", "--resume",
+                 "--out", str(tmp_path / "paper")]) == 2

@@ -124,6 +124,41 @@ def _objective(kind: str, period: float | None, seed: int, cfg: dict):
                                deployment=deployment_for(cfg["profile"], period, seed))
 
 
+#: The design spaces a cell can be tuned in: the kind's layout box (the paper's: gains in
+#: [1e-4, 300]) or its registered `design_space` (the fair study's, faces named).
+DESIGN_SPACES = ("paper", "fair")
+
+
+def tuning_space(kind: str, f, design_space: str = "paper") -> tuple[np.ndarray, list[str]]:
+    """The bounds and per-dimension scales a cell's tuner searches.
+
+    Parameters
+    ----------
+    kind : str
+        The controller kind.
+    f : ControllerObjective
+        The cell's objective (its layout box is the paper's space).
+    design_space : str
+        ``"paper"`` (the layout's box) or ``"fair"`` (the kind's registered
+        `fohflc_gym.control.base.DesignSpace`).
+
+    Returns
+    -------
+    tuple
+        ``(bounds, scale)``: (d, 2) bounds and ``"log"``/``"linear"`` per dimension.
+    """
+    if design_space == "paper":
+        return f.bounds, f.scale
+    if design_space != "fair":
+        raise ValueError(f"design_space must be one of {list(DESIGN_SPACES)}, got "
+                         f"{design_space!r}")
+    from fohflc_gym.control import get_kind
+
+    space = get_kind(kind).search_space()
+    return (np.array(space.bounds, dtype=np.float64),
+            ["log" if v else "linear" for v in space.log_scale])
+
+
 def evaluate_gains(kind: str, x: np.ndarray, period: float | None, noise_seed: int, cfg: dict,
                    scenarios: list[str], options=None) -> list[dict]:
     """Rows (IAE, COF, peak torque, effort, torque variation, diverged) on ``scenarios``."""
@@ -152,7 +187,10 @@ def _cell_config(kind: str, period: float | None, seed: int, cfg: dict) -> dict:
             "torque_limit": DEFAULT_TORQUE_LIMIT, "gl_memory": GL_MEMORY,
             # only a robust run names its objective, so the nominal runs' cells stay valid
             **({} if cfg.get("objective", "nominal") == "nominal" else
-               {"objective": cfg["objective"], "design_scenarios": cfg["design_scenarios"]})}
+               {"objective": cfg["objective"], "design_scenarios": cfg["design_scenarios"]}),
+            # likewise the design space: named only when it is not the paper's box
+            **({} if cfg.get("design_space", "paper") == "paper" else
+               {"design_space": cfg["design_space"]})}
 
 
 def run_cell(kind: str, period: float | None, seed: int, cfg: dict, out: Path,
@@ -180,7 +218,8 @@ def run_cell(kind: str, period: float | None, seed: int, cfg: dict, out: Path,
                              "edited, or the engine changed; pass --overwrite")
         return rec
     f = _objective(kind, period, seed, cfg)
-    res = CuckooSearch().minimize(f, f.bounds, budget=cfg["budget"], seed=seed, scale=f.scale,
+    bounds, scale = tuning_space(kind, f, cfg.get("design_space", "paper"))
+    res = CuckooSearch().minimize(f, bounds, budget=cfg["budget"], seed=seed, scale=scale,
                                   checkpoint=out / "tuning" / key, resume=True,
                                   callback=progress)
     rows = evaluate_gains(kind, res.x, period, EVAL_NOISE_OFFSET + seed, cfg, cfg["scenarios"])

@@ -667,6 +667,10 @@ class RobustnessConfig:
         The shipped learned policies join (sampled at their 10 ms only).
     nmpc : bool
         An untuned NMPC joins (sampled timing only).
+    design_space : str
+        Where the cells are tuned: ``"paper"`` (the layout's box) or ``"fair"`` (each kind's
+        registered `fohflc_gym.control.base.DesignSpace`); recorded only when ``"fair"``, so
+        the committed folders' configurations compare as before.
     """
 
     budget: int
@@ -679,6 +683,7 @@ class RobustnessConfig:
     reps: int
     learned: bool
     nmpc: bool
+    design_space: str = "paper"
 
     def to_dict(self) -> dict[str, Any]:
         """The configuration as recorded: JSON-ready, its fields in order, sequences as lists.
@@ -691,7 +696,8 @@ class RobustnessConfig:
         return {"budget": self.budget, "seeds": list(self.seeds), "timing": self.timing,
                 "control_dt": self.control_dt, "kinds": list(self.kinds),
                 "sweeps": list(self.sweeps), "duration": self.duration, "reps": self.reps,
-                "learned": self.learned, "nmpc": self.nmpc}
+                "learned": self.learned, "nmpc": self.nmpc,
+                **({} if self.design_space == "paper" else {"design_space": self.design_space})}
 
 
 def check_args(args: argparse.Namespace) -> dict:
@@ -759,7 +765,8 @@ def check_args(args: argparse.Namespace) -> dict:
     return RobustnessConfig(
         budget=budget, seeds=tuple(range(args.seeds)), timing=args.timing,
         control_dt=float(dt) if sampled else None, kinds=tuple(kinds), sweeps=tuple(sweeps),
-        duration=args.duration, reps=args.reps, learned=learned, nmpc=nmpc).to_dict()
+        duration=args.duration, reps=args.reps, learned=learned, nmpc=nmpc,
+        design_space=getattr(args, "design_space", "paper")).to_dict()
 
 
 #: Fields of the configuration a resumed study may change: more seeds, kinds or sweeps (each
@@ -785,7 +792,7 @@ def _run(args: argparse.Namespace, cfg: dict, out: Path) -> int:
     budget = cfg["budget"]
     # deployment.run_cell's configuration: the nominal scenario, ideal sensing when sampled
     tune_cfg = {"budget": budget, "profile": PROFILE, "duration": cfg["duration"],
-                "scenarios": ["nominal"]}
+                "scenarios": ["nominal"], "design_space": cfg.get("design_space", "paper")}
     jobs = [(k, s) for k in cfg["kinds"] for s in cfg["seeds"]]
     cells: dict[str, list[dict]] = {}
     bar = tqdm(total=len(jobs) * budget, unit="eval", desc="robustness: tuning",
@@ -841,6 +848,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
     add_budget(p, "quick")
     add_executor(p, "each (controller, seed) tune")
+    from fohflc.studies.deployment import DESIGN_SPACES
+
+    p.add_argument("--design-space", choices=list(DESIGN_SPACES), default="paper",
+                   help="where the gains are tuned: paper (the layout's box: gains in "
+                        "[1e-4, 300]) or fair (each kind's registered design space, whose "
+                        "faces are named physical limits)")
     p.add_argument("--seeds", type=int, default=3, help="tuning seeds 0..N-1")
     p.add_argument("--timing", default="continuous",
                    help="continuous (the paper's world) or sampled (with --control-dt)")
