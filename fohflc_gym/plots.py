@@ -12,11 +12,10 @@ from pathlib import Path
 
 import numpy as np
 
-#: Fixed colours of the project's controllers, the same in every figure.
-CONTROLLER_COLORS = {"FOHFLC": "tab:blue", "IOHFLC": "tab:orange", "PID": "tab:green",
-                     "SAC": "tab:red", "PPO": "tab:purple", "TD3": "tab:brown",
-                     "RESIDUAL-SAC": "tab:pink", "CTC": "tab:olive", "PD-GRAVITY": "tab:cyan",
-                     "NMPC": "tab:gray"}
+#: Fixed colours of the project's entries that are not controller kinds (the learned
+#: policies, NMPC); a kind's colour is its own (`fohflc_gym.control.base.ControllerKind.color`).
+ENTRY_COLORS = {"SAC": "tab:red", "PPO": "tab:purple", "TD3": "tab:brown",
+                "RESIDUAL-SAC": "tab:pink", "NMPC": "tab:gray"}
 _SPARE = ["black", "gold", "navy", "maroon", "lime", "teal"]
 LINK_STYLES = ("-", "--")
 
@@ -25,7 +24,7 @@ def controller_colors(labels) -> dict[str, str]:
     """Give each label a colour: the fixed one of a known controller kind, else a spare one.
 
     A kind is matched on the label's first word, case-insensitive (e.g.
-    ``"fohflc (paper gains)"``).
+    ``"fohflc (paper gains)"``); the fixed colours are `controller_color_table`'s.
 
     Parameters
     ----------
@@ -37,11 +36,29 @@ def controller_colors(labels) -> dict[str, str]:
     dict of str to str
         Label -> matplotlib colour.
     """
+    fixed = controller_color_table()
     out, spare = {}, iter(_SPARE * 4)
     for lab in labels:
         key = str(lab).split()[0].upper().replace("_", "-")
-        out[lab] = CONTROLLER_COLORS.get(key) or next(spare)
+        out[lab] = fixed.get(key) or next(spare)
     return out
+
+
+def controller_color_table() -> dict[str, str]:
+    """Return the fixed colours of the controllers.
+
+    Each registered kind's (`fohflc_gym.control.KINDS`, by its name upper-cased) and the other
+    entries' (`ENTRY_COLORS`).
+
+    Returns
+    -------
+    dict of str to str
+        Upper-case entry name -> matplotlib colour.
+    """
+    from fohflc_gym.control import KINDS
+
+    table = {k.name.upper(): k.color for k in KINDS.values() if k.color}
+    return {**table, **ENTRY_COLORS}
 
 
 def _figure(nrows: int, ncols: int, size: tuple[float, float]):

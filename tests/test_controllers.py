@@ -104,7 +104,9 @@ def test_paper_presets_and_vectors():
     assert FOHFLC.bounds().shape == (18, 2) and PID.bounds().shape == (6, 2)
     with pytest.raises(ValueError, match="no PID gains"):
         PID.paper()
-    assert set(POLICIES) == {"fohflc", "iohflc", "pid", "ctc", "pd-gravity"}
+    from fohflc_gym.control import KINDS
+
+    assert set(POLICIES) == set(KINDS)  # a policy class for every registered kind
 
 
 def test_options_change_the_result():

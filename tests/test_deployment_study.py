@@ -22,13 +22,15 @@ def test_study_end_to_end(tmp_path, capsys):
     study = json.loads((out / "study.json").read_text())
     s = study["summary"]
     assert set(s) == {"continuous", "0.001", "0.01"}
-    classical = {"fohflc", "iohflc", "pid", "ctc", "pd-gravity"}
+    from fohflc.studies.toolkit import CONTROLLERS, baselines
+
+    classical = set(CONTROLLERS)  # the documented default of --kinds
     assert set(s["0.01"]["controllers"]) == classical | {"nmpc", "fohflc (GL)", "sac", "ppo",
                                                          "residual-sac"}
     assert set(s["0.001"]["controllers"]) == classical | {"nmpc", "fohflc (GL)"}
     assert set(s["continuous"]["controllers"]) == classical
-    assert s["continuous"]["fohflc_vs_best_baseline"]["baseline"] in ("ctc", "pd-gravity")
-    assert s["0.01"]["fohflc_vs_best_baseline"]["baseline"] in ("ctc", "pd-gravity", "nmpc")
+    assert s["continuous"]["fohflc_vs_best_baseline"]["baseline"] in baselines()[:-1]
+    assert s["0.01"]["fohflc_vs_best_baseline"]["baseline"] in baselines()
     for e in s.values():
         assert e["winner"] in classical | {"nmpc"}
         for c in e["controllers"].values():

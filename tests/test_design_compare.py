@@ -33,7 +33,9 @@ def test_both_designs_judged_on_the_scenarios_outside_the_design_set(studies, ca
     res = json.loads((robust / "design.json").read_text())
     assert res["judged_scenarios"] == ["nominal", "m1+5%"]  # dist-both is designed on
     e = res["periods"]["0.01"]
-    assert set(e["kinds"]) == {"fohflc", "iohflc", "pid", "ctc", "pd-gravity"}
+    from fohflc.studies.toolkit import CONTROLLERS
+
+    assert set(e["kinds"]) == set(CONTROLLERS)  # both studies ran the default --kinds
     # the nominal-tuned values are the nominal study's rows on the judged scenarios, in order
     cell = json.loads((nominal / "cells" / "pid-0.01-seed1.json").read_text())
     by = {r["scenario"]: r["cof"] for r in cell["rows"]}

@@ -13,7 +13,7 @@ from fohflc_gym.evaluate import evaluate_batch
 SHORT = short_scenario(0.2)
 
 
-@pytest.mark.parametrize("controller", ["fohflc", "iohflc", "pid"])
+@pytest.mark.parametrize("controller", list(KINDS))
 def test_env_checkers_and_registration(controller):
     env = gym.make("fohflc_gym/GainTuning-v0", controller=controller, scenario=SHORT)
     assert isinstance(env.unwrapped, GainTuningEnv)

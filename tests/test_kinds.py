@@ -96,3 +96,60 @@ def test_pd_through_the_cli_tune(pd_kind, tmp_path, capsys):
     assert rc == 0, capsys.readouterr().err
     gains = json.loads((out / "gains.json").read_text())
     assert gains["kind"] == "pd" and set(gains["params"]) == set(PD_KIND.layout.names)
+
+
+def test_labels_colours_and_baselines_come_from_the_registry(pd_kind):
+    import dataclasses
+
+    from fohflc._labels import COLORS, LABELS
+    from fohflc.studies import robustness
+    from fohflc.studies.toolkit import baselines
+
+    # the shipped labels, exactly as the committed reports print them
+    assert {k: LABELS[k] for k in ("fohflc", "iohflc", "pid", "ctc", "pd-gravity")} == {
+        "fohflc": "FOHFLC", "iohflc": "IOHFLC", "pid": "PID", "ctc": "CTC",
+        "pd-gravity": "PD+gravity"}
+    assert LABELS["pd"] == "PD" and list(LABELS)[:6] == list(KINDS)
+    assert robustness.LABELS["pd"] == "PD" and "pd" in robustness.LABELS
+    assert robustness.LABELS["ctc"] == "CTC (designer's model)"
+    assert COLORS["fohflc"] == "tab:blue" and COLORS["pd-gravity"] == "tab:cyan"
+    assert COLORS["pd"] not in {COLORS[k] for k in KINDS if k != "pd"}  # a spare of its own
+    assert baselines() == ("ctc", "pd-gravity", "nmpc")
+    nameless = dataclasses.replace(PD_KIND, name="pd2", label="",
+                                   layout=dataclasses.replace(PD_KIND.layout, kind="pd2"),
+                                   color="gold", baseline=True)
+    register(nameless)
+    try:
+        assert LABELS["pd2"] == "pd2"  # its name, not a KeyError
+        assert COLORS["pd2"] == "gold"
+        assert baselines() == ("ctc", "pd-gravity", "pd2", "nmpc")
+        assert robustness.LABELS["pd2"] == "pd2 (designer's model)"
+    finally:
+        unregister("pd2")
+
+
+def test_study_kinds_default_to_the_documented_list_and_all_takes_every_kind(pd_kind):
+    import argparse
+
+    from fohflc.studies import deployment as D
+    from fohflc.studies import robustness as R
+    from fohflc.studies.toolkit import CONTROLLERS, resolve_kinds
+
+    assert resolve_kinds(list(CONTROLLERS)) == list(CONTROLLERS)
+    assert resolve_kinds(["all"]) == list(KINDS) and "pd" in resolve_kinds(["all"])
+    assert resolve_kinds(["pd", "fohflc", "pd"]) == ["fohflc", "pd"]  # registration order
+    with pytest.raises(ValueError, match=r"--kinds must name some of .*'pd'.* or be 'all', "
+                                         r"got \['pdx'\]"):
+        resolve_kinds(["pdx"])
+    p = argparse.ArgumentParser()
+    D.add_arguments(p)
+    base = ["--periods", "1e-2", "--scenarios", "nominal", "--seeds", "1"]
+    cfg, _ = D.check_args(p.parse_args(base))
+    assert "kinds" not in cfg and D.study_kinds(cfg) == CONTROLLERS  # committed folders resume
+    cfg, _ = D.check_args(p.parse_args([*base, "--kinds", "all"]))
+    assert cfg["kinds"] == list(KINDS) and D.study_kinds(cfg)[-1] == "pd"
+    with pytest.raises(ValueError, match="--kinds must take fohflc and a model-based baseline"):
+        D.check_args(p.parse_args([*base, "--kinds", "fohflc", "pd"]))
+    q = argparse.ArgumentParser()
+    R.add_arguments(q)
+    assert R.check_args(q.parse_args(["--kinds", "all"]))["kinds"] == list(KINDS)

@@ -44,14 +44,15 @@ import numpy as np
 
 from fohflc.studies._report import with_interval
 from fohflc.studies.toolkit import (
-    BASELINES,
     CONTROLLERS,
     EVAL_NOISE_OFFSET,
     LEARNED,
     LEARNED_DT,
     StudyFolder,
+    baselines,
     parse_budget,
     period_label,
+    resolve_kinds,
     resolve_scenarios,
 )
 from fohflc.studies.toolkit import study_scenario as _scenario
@@ -95,6 +96,12 @@ def study_periods(cfg: dict) -> list[float | None]:
     its continuous reference is the nominal run's)."""
     sampled: list[float | None] = list(cfg["periods"])
     return sampled if cfg.get("objective", "nominal") != "nominal" else [None, *sampled]
+
+
+def study_kinds(cfg: Mapping) -> tuple[str, ...]:
+    """The kinds a run tunes: its recorded ``kinds``, else the documented `CONTROLLERS` (a
+    configuration records ``kinds`` only when they differ from those)."""
+    return tuple(cfg.get("kinds", CONTROLLERS))
 
 
 def deployment_for(profile: str, period: float, noise_seed: int):
@@ -379,7 +386,7 @@ def nmpc_conditioning(rec: dict, cfg: dict, out: Path) -> dict:
 
 OUT_FILES = ("study.json", "report.md", "cof_vs_period.png", "cof.csv")
 #: Fields of the configuration only some runs have (compared on ``--resume`` even if absent).
-OPTIONAL_FIELDS = ("learned_models", "objective", "design_scenarios")
+OPTIONAL_FIELDS = ("learned_models", "objective", "design_scenarios", "kinds")
 #: Fields a resumed study may change (more seeds, another bootstrap).
 EXTENDABLE = ("seeds", "reps")
 
@@ -414,6 +421,8 @@ class DeploymentConfig:
         One of `OBJECTIVES`.
     design_scenarios : tuple of str or None
         The design set of ``scenarios-mean`` (None for ``nominal``).
+    kinds : tuple of str
+        The controller kinds tuned (`study_kinds`; default: `CONTROLLERS`).
     """
 
     budget: int
@@ -426,6 +435,7 @@ class DeploymentConfig:
     learned_models: Mapping[str, tuple[str, ...]] = dataclass_field(default_factory=dict)
     objective: str = "nominal"
     design_scenarios: tuple[str, ...] | None = None
+    kinds: tuple[str, ...] = CONTROLLERS
 
     def to_dict(self) -> dict[str, Any]:
         """The configuration as recorded: JSON-ready, optional fields only when used.
@@ -435,7 +445,9 @@ class DeploymentConfig:
         dict
             ``budget``, ``profile``, ``periods``, ``seeds``, ``scenarios``, ``duration``,
             ``reps``, then ``learned_models`` if there are any, then ``objective`` and
-            ``design_scenarios`` unless the objective is ``nominal``; sequences as lists.
+            ``design_scenarios`` unless the objective is ``nominal``, then ``kinds`` unless
+            they are the documented `CONTROLLERS` (so the committed folders resume); sequences
+            as lists.
         """
         d: dict[str, Any] = {
             "budget": self.budget, "profile": self.profile, "periods": list(self.periods),
@@ -447,12 +459,15 @@ class DeploymentConfig:
             d["objective"] = self.objective
             d["design_scenarios"] = (None if self.design_scenarios is None else
                                      list(self.design_scenarios))
+        if tuple(self.kinds) != CONTROLLERS:
+            d["kinds"] = list(self.kinds)
         return d
 
 
-def _rows_by_entry(cells: dict, learned: dict, period: float | None) -> dict[str, list]:
+def _rows_by_entry(cells: dict, learned: dict, period: float | None,
+                   kinds: Sequence[str] = CONTROLLERS) -> dict[str, list]:
     """Entry label -> one list of scenario rows per seed, for the competitors at ``period``."""
-    rows = {k: [rec["rows"] for rec in cells[(k, period)]] for k in CONTROLLERS}
+    rows = {k: [rec["rows"] for rec in cells[(k, period)]] for k in kinds}
     if ("nmpc", period) in cells:
         rows["nmpc"] = [rec["rows"] for rec in cells[("nmpc", period)]]
     if period is not None:
@@ -532,7 +547,7 @@ def summarise(cells: dict, learned: dict, cfg: dict) -> dict:
     out: dict[str, Any] = {}
     for period in study_periods(cfg):
         lab = period_label(period)
-        by = _rows_by_entry(cells, learned, period)
+        by = _rows_by_entry(cells, learned, period, study_kinds(cfg))
         comp = {k: np.array([[r["cof"] for r in rows] for rows in seeds_])
                 for k, seeds_ in by.items()}
         entry: dict[str, Any] = {"controllers": {}, "poi": {}}
@@ -554,11 +569,11 @@ def summarise(cells: dict, learned: dict, cfg: dict) -> dict:
             for b in keys:
                 if a != b:
                     entry["poi"][f"{a} < {b}"] = stats.poi_ci(comp[a], comp[b], reps=reps)
-        classical = [k for k in (*CONTROLLERS, "nmpc") if k in comp]
+        classical = [k for k in (*study_kinds(cfg), "nmpc") if k in comp]
         entry.update(pick_winner(comp, entry["controllers"], entry["poi"], classical, reps))
         # FOHFLC against the best of the baselines present: the one FOHFLC is least likely
         # to beat (the same probability the winner is chosen by).
-        vs = {k: entry["poi"][f"fohflc < {k}"] for k in BASELINES if k in comp}
+        vs = {k: entry["poi"][f"fohflc < {k}"] for k in baselines() if k in comp}
         top = min(vs, key=lambda k: vs[k][0])
         # ... and with every seed moved in FOHFLC's favour by its cell's last-bit spread.
         cond = stats.poi_ci(_stressed(comp["fohflc"], entry["controllers"]["fohflc"], -1.0),
@@ -570,6 +585,7 @@ def summarise(cells: dict, learned: dict, cfg: dict) -> dict:
 
 
 def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str:
+    kinds = study_kinds(cfg)
     names = cfg["scenarios"]
     seeds = cfg["seeds"]
     prof = PROFILES[cfg["profile"]]
@@ -668,7 +684,7 @@ def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str
             lines.append(f"| {a} | " + " | ".join(cells_) + " |")
         lines.append("")
     lines += ["## Tuned gains (Table 4 analogue: the seed with the lowest tuning COF)", ""]
-    for kind in CONTROLLERS:
+    for kind in kinds:
         recs = {p: min(cells[(kind, p)], key=lambda r: r["tune"]["fun"])
                 for p in study_periods(cfg)}
         pnames = list(next(iter(recs.values()))["tune"]["params"])
@@ -681,11 +697,11 @@ def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str
     lines += ["## IAE per scenario (Tables 5-6 analogue: median over seeds, rad s)", ""]
     for p in study_periods(cfg):
         lines += [f"### {period_label(p)}", "",
-                  "| scenario | " + " | ".join(f"{k} IAE1 | {k} IAE2" for k in CONTROLLERS)
-                  + " |", "|---|" + "---|---|" * len(CONTROLLERS)]
+                  "| scenario | " + " | ".join(f"{k} IAE1 | {k} IAE2" for k in kinds)
+                  + " |", "|---|" + "---|---|" * len(kinds)]
         for j, sc in enumerate(names):
             vals = []
-            for k in CONTROLLERS:
+            for k in kinds:
                 recs = cells[(k, p)]
                 vals += [f"{np.median([r['rows'][j]['iae1'] for r in recs]):.3g}",
                          f"{np.median([r['rows'][j]['iae2'] for r in recs]):.3g}"]
@@ -696,7 +712,7 @@ def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str
               "variation [N m] | peak tau1, tau2 [N m] |", "|---|---|---|---|---|"]
     j = names.index("nominal") if "nominal" in names else 0
     for p in study_periods(cfg):
-        groups = {k: cells[(k, p)] for k in CONTROLLERS}
+        groups = {k: cells[(k, p)] for k in kinds}
         if ("nmpc", p) in cells:
             groups["nmpc"] = cells[("nmpc", p)]
         if p == LEARNED_DT:
@@ -739,7 +755,8 @@ def plot_cof_vs_period(summary: dict, cfg: dict, path: Path) -> Path:
 
     from fohflc_gym.plots import controller_colors
 
-    keys = [*CONTROLLERS, "nmpc", "fohflc (GL)", *LEARNED]
+    kinds = study_kinds(cfg)
+    keys = [*kinds, "nmpc", "fohflc (GL)", *LEARNED]
     colors = controller_colors(keys)
     colors["fohflc (GL)"] = "navy"  # FOHFLC's gains with other operators: a colour of its own
     fig = Figure(figsize=(11, 4.2), layout="constrained")
@@ -756,10 +773,10 @@ def plot_cof_vs_period(summary: dict, cfg: dict, path: Path) -> Path:
             y = np.array([v[0] for _, v in pts])
             lo = np.array([v[1] for _, v in pts])
             hi = np.array([v[2] for _, v in pts])
-            style = dict(color=colors[k], marker="o" if k in CONTROLLERS else "s",
-                         ls="-" if k in CONTROLLERS else ":")
+            style = dict(color=colors[k], marker="o" if k in kinds else "s",
+                         ls="-" if k in kinds else ":")
             ax.errorbar(x, y, yerr=[y - lo, hi - y], capsize=3, label=k, **style)
-            if k in CONTROLLERS and "continuous" in summary:
+            if k in kinds and "continuous" in summary:
                 ref = summary["continuous"]["controllers"][k][field][0]
                 ax.axhline(ref, color=colors[k], ls="--", lw=0.8)
         ax.set_xscale("log")
@@ -782,7 +799,9 @@ def learned_models(specs: list[str], no_rl: bool = False) -> dict[str, list[str]
 
     if specs and no_rl:
         raise ValueError("--learned-models needs the learned policies' period: drop --no-rl")
-    taken = {*CONTROLLERS, *LEARNED, *BASELINES, "fohflc (GL)"}
+    from fohflc_gym.control import KINDS
+
+    taken = {*KINDS, *LEARNED, *baselines(), "fohflc (GL)"}
     out: dict[str, list[str]] = {}
     for spec in specs:
         name, sep, pattern = str(spec).partition("=")
@@ -840,6 +859,11 @@ def check_args(args: argparse.Namespace) -> tuple[dict, dict[str, list[str]]]:
     scenarios = resolve_scenarios(args.scenarios)
     if args.seeds < 1:
         raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
+    kinds = resolve_kinds(getattr(args, "kinds", None))
+    if "fohflc" not in kinds or not set(kinds) & set(baselines()):
+        raise ValueError(f"--kinds must take fohflc and a model-based baseline (of "
+                         f"{[b for b in baselines() if b != 'nmpc']}): the study compares them, "
+                         f"got {kinds}")
     models = learned_models(getattr(args, "learned_models", None) or [], args.no_rl)
     objective = getattr(args, "objective", "nominal")
     design = getattr(args, "design_scenarios", None)
@@ -869,7 +893,8 @@ def check_args(args: argparse.Namespace) -> tuple[dict, dict[str, list[str]]]:
         seeds=tuple(range(args.seeds)), scenarios=tuple(scenarios), duration=args.duration,
         reps=args.reps,
         learned_models={n: tuple(display_path(m) for m in ms) for n, ms in models.items()},
-        objective=objective, design_scenarios=None if design is None else tuple(design))
+        objective=objective, design_scenarios=None if design is None else tuple(design),
+        kinds=tuple(kinds))
     return config.to_dict(), models
 
 
@@ -892,7 +917,8 @@ def _run(args: argparse.Namespace, cfg: dict, models: dict[str, list[str]], out:
     t0 = time.perf_counter()
     # a robust run tunes the sampled controllers only: the continuous reference is the
     # nominal run's (the paper's world has no sensors to be robust to)
-    jobs = [(k, p, s) for p in study_periods(cfg) for k in CONTROLLERS for s in cfg["seeds"]]
+    jobs = [(k, p, s) for p in study_periods(cfg) for k in study_kinds(cfg)
+            for s in cfg["seeds"]]
     cells: dict = {}
     bar = tqdm(total=len(jobs) * budget, unit="eval", desc="deployment study",
                disable=args.quiet)
@@ -958,6 +984,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_budget(p, "quick")
     add_executor(p, "each (controller, period, seed) cell: its tune and judgement")
     p.add_argument("--seeds", type=int, default=3, help="tuning seeds 0..N-1")
+    p.add_argument("--kinds", nargs="+", default=list(CONTROLLERS), metavar="KIND",
+                   help="controller kinds to tune ('all': every registered kind, "
+                        "--kind-module's included)")
     p.add_argument("--profile", default="industrial", choices=list(PROFILES),
                    help="sensor and actuator conditions")
     p.add_argument("--periods", type=float, nargs="+", default=list(PERIODS),

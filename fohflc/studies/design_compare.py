@@ -32,8 +32,8 @@ from typing import Any
 import numpy as np
 
 from fohflc.studies._report import markdown_table, number, with_interval
-from fohflc.studies.deployment import conditioning_spreads, pick_winner
-from fohflc.studies.toolkit import BASELINES, CONTROLLERS, StudyFolder
+from fohflc.studies.deployment import conditioning_spreads, pick_winner, study_kinds
+from fohflc.studies.toolkit import StudyFolder, baselines
 
 OUT_FILES = ("design.json", "design.md", "design.png")
 WRITES = ("into --out (default: --robust): design.json, design.md and design.png; refuses to "
@@ -92,6 +92,12 @@ def check_pair(robust: dict, nominal: dict) -> tuple[list[str], list[float]]:
     return judged, periods
 
 
+def _kinds(robust: dict, nominal: dict) -> list[str]:
+    """The kinds either study tuned (`fohflc.studies.deployment.study_kinds`), in order."""
+    return list(dict.fromkeys([*study_kinds(robust["config"]),
+                               *study_kinds(nominal["config"])]))
+
+
 def on_design_set(robust: dict, nominal: dict, period: float) -> dict[str, np.ndarray]:
     """Entry -> COFs (seeds, design scenarios) of each kind's tuned gains in both designs on
     the robust run's design set, with the evaluation noise of the cells (1000 + seed)."""
@@ -103,7 +109,7 @@ def on_design_set(robust: dict, nominal: dict, period: float) -> dict[str, np.nd
     cfg = {"duration": rc["duration"], "profile": rc["profile"]}
     out = {}
     for design, st in (("robust", robust), ("nominal", nominal)):
-        for k in CONTROLLERS:
+        for k in _kinds(robust, nominal):
             recs = st["cells"].get(f"{k}-{period_label(period)}")
             if recs:
                 out[f"{k} ({design})"] = np.array([
@@ -130,7 +136,7 @@ def compare(robust: dict, nominal: dict, reps: int | None = None) -> dict[str, A
         comp: dict[str, np.ndarray] = {}
         info: dict[str, dict] = {}
         for design, st in (("robust", robust), ("nominal", nominal)):
-            for k in CONTROLLERS:
+            for k in _kinds(robust, nominal):
                 recs = st["cells"].get(f"{k}-{lab}")
                 if recs:
                     name = f"{k} ({design})"
@@ -143,7 +149,7 @@ def compare(robust: dict, nominal: dict, reps: int | None = None) -> dict[str, A
         poi = {f"{a} < {b}": stats.poi_ci(comp[a], comp[b], reps=reps)
                for a in comp for b in comp if a != b}
         kinds = {}
-        for k in CONTROLLERS:
+        for k in _kinds(robust, nominal):
             r, n = f"{k} (robust)", f"{k} (nominal)"
             if r in comp and n in comp:
                 kinds[k] = {
@@ -171,7 +177,7 @@ def compare(robust: dict, nominal: dict, reps: int | None = None) -> dict[str, A
                                                            for e, i in info.items()}}
         entry.update(pick_winner(comp, info, poi, list(comp), reps))
         fo = [e for e in comp if e.startswith("fohflc ")]
-        base = [e for e in comp if e.split(" ")[0] in BASELINES]
+        base = [e for e in comp if e.split(" ")[0] in baselines()]
         pairs = {f"{a} < {b}": poi[f"{a} < {b}"] for a in fo for b in base}
         # FOHFLC's better design against the baseline entry it is least likely to beat
         best_fo = max(fo, key=lambda a: min(poi[f"{a} < {b}"][0] for b in base))

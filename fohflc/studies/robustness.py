@@ -30,6 +30,7 @@ import argparse
 import dataclasses
 import json
 import time
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -46,17 +47,44 @@ from fohflc.studies.toolkit import (
     StudyFolder,
     parse_budget,
     period_label,
+    resolve_kinds,
 )
 from fohflc.studies.toolkit import study_scenario as _scenario
 from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT, TIMINGS
 
 NMPC_HORIZON = 10
-#: Display label of every entry (table, legend, text): the front ends' (`fohflc._labels`), the
-#: model-based ones qualified by the model they are built on. Its order fixes the colours.
-LABELS = {e: ENTRY_LABELS[e]
-          for e in (*CONTROLLERS, ORACLE, "sac", "ppo", "residual-sac", NMPC_ENTRY)}
-LABELS.update({k: f"{ENTRY_LABELS[k]} (designer's model)" for k in ("ctc", "pd-gravity")})
-LABELS[NMPC_ENTRY] = f"{ENTRY_LABELS[NMPC_ENTRY]} (designer's model, untuned)"
+
+
+class _Labels(Mapping):
+    """Display label of every entry (table, legend, text): the front ends' (`fohflc._labels`),
+    the model-based baselines qualified by the model they are built on; the registered kinds
+    (live: a kind registered later has one), then the oracle, the learned policies and NMPC.
+    Its order fixes the colours."""
+
+    def _entries(self) -> list[str]:
+        from fohflc_gym.control import KINDS
+
+        return [*KINDS, ORACLE, "sac", "ppo", "residual-sac", NMPC_ENTRY]
+
+    def __getitem__(self, e: str) -> str:
+        from fohflc_gym.control import KINDS
+
+        if e not in self._entries():
+            raise KeyError(e)
+        if e == NMPC_ENTRY:
+            return f"{ENTRY_LABELS[NMPC_ENTRY]} (designer's model, untuned)"
+        if e in KINDS and KINDS[e].baseline:
+            return f"{ENTRY_LABELS[e]} (designer's model)"
+        return ENTRY_LABELS[e]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._entries())
+
+    def __len__(self) -> int:
+        return len(self._entries())
+
+
+LABELS: Mapping[str, str] = _Labels()
 #: A break: the COF above this many times the controller's own nominal COF (or divergence).
 BREAK_RATIO = 10.0
 #: Profile handed to `fohflc.studies.deployment.run_cell` in sampled timing: sampling
@@ -576,6 +604,7 @@ def plot_robustness(summary: dict, cfg: dict, path: Path) -> Path:
     matplotlib.use("Agg")
     from matplotlib.figure import Figure
 
+    from fohflc_gym.control import KINDS
     from fohflc_gym.plots import controller_colors
 
     entries = list(summary)
@@ -597,8 +626,8 @@ def plot_robustness(summary: dict, cfg: dict, path: Path) -> Path:
             div = _diverged_mask(d)
             y = np.where(div, top, c[:, 0])
             style = {"color": colors[e], "label": LABELS[e],
-                     "ls": "--" if e == ORACLE else (":" if e not in CONTROLLERS else "-"),
-                     "marker": "o" if e in CONTROLLERS or e == ORACLE else "s", "ms": 3.5}
+                     "ls": "--" if e == ORACLE else (":" if e not in KINDS else "-"),
+                     "marker": "o" if e in KINDS or e == ORACLE else "s", "ms": 3.5}
             ax.plot(x, y, **style)
             if d["runs"] > 1:
                 ax.fill_between(x, np.minimum(c[:, 1], top), np.minimum(c[:, 2], top),
@@ -656,7 +685,7 @@ class RobustnessConfig:
     control_dt : float or None
         The control period [s] of sampled timing (None: continuous).
     kinds : tuple of str
-        The tuned controller kinds, in the order of `CONTROLLERS`.
+        The tuned controller kinds, in registration order (`fohflc_gym.control.KINDS`).
     sweeps : tuple of str
         The model errors swept, in the order of `SWEEPS`.
     duration : float or None
@@ -722,7 +751,7 @@ def check_args(args: argparse.Namespace) -> dict:
         raise ValueError(f"--timing must be one of {list(TIMINGS)}, got {args.timing!r}")
     if args.reps < 100:
         raise ValueError(f"--reps must be >= 100 bootstrap replicates, got {args.reps}")
-    kinds = _choices("--kinds", args.kinds, CONTROLLERS)
+    kinds = resolve_kinds(args.kinds)
     sweeps = _choices("--sweeps", args.sweeps, tuple(SWEEPS))
     if args.duration is not None:
         try:
@@ -848,8 +877,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
     add_control_dt(p, "control period [s] of --timing sampled; at 0.01 the shipped learned "
                       "policies join")
-    p.add_argument("--kinds", nargs="+", default=list(CONTROLLERS),
-                   help="controller kinds to tune (ctc brings its oracle)")
+    p.add_argument("--kinds", nargs="+", default=list(CONTROLLERS), metavar="KIND",
+                   help="controller kinds to tune ('all': every registered kind, "
+                        "--kind-module's included; ctc brings its oracle)")
     p.add_argument("--sweeps", nargs="+", default=list(SWEEPS), help="model errors to sweep")
     from fohflc.studies._cli import add_run_arguments
 

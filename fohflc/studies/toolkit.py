@@ -30,13 +30,66 @@ if TYPE_CHECKING:
     from tuners.checkpoint import RunLock
 
 __all__ = ["BASELINES", "BUDGETS", "CONTROLLERS", "EVAL_NOISE_OFFSET", "LEARNED", "LEARNED_DT",
-           "StudyFolder", "config_differences", "parse_budget", "period_label",
-           "recorded_study", "resolve_scenarios", "study_scenario"]
+           "StudyFolder", "baselines", "config_differences", "parse_budget", "period_label",
+           "recorded_study", "resolve_kinds", "resolve_scenarios", "study_scenario"]
 
-#: The compiled controller kinds the tuning studies tune (deployment, robustness).
+#: The controller kinds the tuning studies tune by default (deployment, robustness): their
+#: documented list, which their committed folders were run with (``--kinds all``: every
+#: registered kind, `fohflc_gym.control.KINDS`).
 CONTROLLERS = ("fohflc", "iohflc", "pid", "ctc", "pd-gravity")
-#: The baselines a control engineer expects (the model-based kinds and NMPC).
-BASELINES = ("ctc", "pd-gravity", "nmpc")
+
+
+def baselines() -> tuple[str, ...]:
+    """The baselines a control engineer expects: the registered kinds that declare themselves
+    model-based baselines (`fohflc_gym.control.base.ControllerKind.baseline`), then NMPC.
+
+    Returns
+    -------
+    tuple of str
+        Entry names, the kinds in registration order.
+    """
+    from fohflc_gym.control import KINDS
+
+    return (*(k for k, v in KINDS.items() if v.baseline), "nmpc")
+
+
+#: `baselines` of the shipped kinds (``ctc``, ``pd-gravity``, ``nmpc``).
+BASELINES = baselines()
+
+
+def resolve_kinds(values: Iterable[str] | None, default: Iterable[str] = CONTROLLERS,
+                  flag: str = "--kinds") -> list[str]:
+    """``--kinds``: names of registered kinds, or ``all`` (every registered kind).
+
+    Parameters
+    ----------
+    values : iterable of str or None
+        What the user gave (None: ``default``).
+    default : iterable of str
+        The study's documented list.
+    flag : str
+        The option's name in the error.
+
+    Returns
+    -------
+    list of str
+        The kinds, without repeats, in registration order.
+
+    Raises
+    ------
+    ValueError
+        A name that is no registered kind, or none at all.
+    """
+    from fohflc_gym.control import KINDS
+
+    given = list(dict.fromkeys(default if values is None else values))
+    if given == ["all"]:
+        return list(KINDS)
+    bad = [v for v in given if v not in KINDS]
+    if bad or not given:
+        raise ValueError(f"{flag} must name some of {list(KINDS)} or be 'all', got "
+                         f"{bad or given}")
+    return [k for k in KINDS if k in given]
 #: The shipped learned policies the studies evaluate, and the period they act at [s].
 LEARNED = ("sac", "ppo", "residual-sac")
 LEARNED_DT = 1e-2

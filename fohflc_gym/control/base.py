@@ -260,6 +260,16 @@ class ControllerKind:
         optional ``(params, scenario) -> params`` the evaluator applies before
         packing, for parameters that depend on the scenario run (the model-based kinds'
         ``model="exact"`` oracle)
+    design_space
+        the search space of the fair deployment study (None: the layout's box)
+    display
+        its label in tables, legends and text (``"PD+gravity"``); empty: `label`, or the
+        name (`display_label`)
+    color
+        its matplotlib colour, the same in every panel of every figure (None: a spare one)
+    baseline
+        whether it is a model-based baseline (the baselines a control engineer expects,
+        which the studies compare FOHFLC against)
     """
 
     name: str
@@ -277,6 +287,14 @@ class ControllerKind:
     for_scenario: Callable[[Any, Any], Any] | None = None
     #: the search space of the fair deployment study (None: the layout's box)
     design_space: DesignSpace | None = None
+    display: str = ""
+    color: str | None = None
+    baseline: bool = False
+
+    @property
+    def display_label(self) -> str:
+        """Its label in tables, legends and text: `display`, else `label`, else its name."""
+        return self.display or self.label or self.name
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:

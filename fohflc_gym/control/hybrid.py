@@ -211,7 +211,7 @@ FOHFLC_KIND = ControllerKind(
     name="fohflc", label="FOHFLC", params_class=HybridParams,
     layout=Layout.of("fohflc", HYBRID_GAINS + ORDERS, HybridParams, linear=ORDERS),
     kernel=HYBRID, packer=pack_hybrid, default_params=FOHFLC_TABLE4,
-    paper_params=FOHFLC_TABLE4, takes_options=True, design_space=FOHFLC_SPACE,
+    paper_params=FOHFLC_TABLE4, takes_options=True, design_space=FOHFLC_SPACE, color="tab:blue",
     summary="Fractional-order hybrid fuzzy logic controller (18 parameters, orders tuned).")
 
 IOHFLC_KIND = ControllerKind(
@@ -219,7 +219,7 @@ IOHFLC_KIND = ControllerKind(
     layout=Layout.of("iohflc", HYBRID_GAINS, HybridParams),
     kernel=HYBRID, packer=pack_hybrid, default_params=IOHFLC_TABLE4,
     paper_params=IOHFLC_TABLE4, takes_options=True, check_params=_integer_orders,
-    design_space=HYBRID_SPACE,
+    design_space=HYBRID_SPACE, color="tab:orange",
     summary="Integer-order hybrid fuzzy logic controller (14 gains, all orders 1).")
 
 #: The paper's two controllers, the kinds it gives gains for (Table 4): the subjects of the

@@ -290,6 +290,7 @@ CTC_KIND = ControllerKind(
     name="ctc", label="CTC", params_class=CTCParams,
     layout=_bounds("ctc", CTC_GAINS, CTCParams, CTC_BOUNDS),
     kernel=MODEL, packer=pack_ctc, default_params=CTC_DEFAULT, design_space=CTC_SPACE,
+    color="tab:olive", baseline=True,
     summary="Computed-torque control (inverse dynamics on the designer's model plus PID on the "
             "error dynamics, 6 gains).",
     no_paper="the paper has no computed-torque controller; use CTC() for the hand-set default "
@@ -300,7 +301,7 @@ PDG_KIND = ControllerKind(
     name="pd-gravity", label="PDGravity", params_class=PDGravityParams,
     layout=_bounds("pd-gravity", PDG_GAINS, PDGravityParams, PDG_BOUNDS),
     kernel=MODEL, packer=pack_pd_gravity, default_params=PDG_DEFAULT,
-    design_space=PDG_SPACE,
+    design_space=PDG_SPACE, display="PD+gravity", color="tab:cyan", baseline=True,
     summary="PD per link with gravity compensation from the designer's model (4 gains).",
     no_paper="the paper has no PD with gravity compensation; use PDGravity() for the hand-set "
              "default or tune it with `fohflc tune --controller pd-gravity`",

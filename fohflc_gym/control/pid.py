@@ -98,7 +98,7 @@ PID_KIND = ControllerKind(
     name="pid", label="PID", params_class=PIDParams,
     layout=Layout.of("pid", PID_GAINS, PIDParams),
     kernel=PID, packer=pack_pid, default_params=PID_DEFAULT, paper_params=None,
-    design_space=PID_SPACE,
+    design_space=PID_SPACE, color="tab:green",
     summary="Independent PID per link (6 gains).",
     no_paper="the paper gives no PID gains, only their IAE (8.599e-3, 2.472e-2); use PID() "
              "for the hand-set default or tune them with `fohflc tune --controller pid`")
