@@ -256,3 +256,50 @@ def add_executor(p: argparse.ArgumentParser, what: str = "each batch") -> None:
                    help=f"where {what} runs: none, processes[:N], threads[:N], dask-local[:N], "
                         "or a Dask scheduler address tcp://host:port (default: %(default)s = "
                         "in-process, all cores)")
+
+
+def add_kind_module(p: argparse.ArgumentParser) -> None:
+    """``--kind-module``: register the controller kinds of a module or ``.py`` file.
+
+    `fohflc.cli.main` (and a study's standalone parser) load them before the parser is built
+    (`preload_kind_modules`), so the command's kind choices and ``--help`` list them.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The command's parser.
+    """
+    p.add_argument("--kind-module", action="append", default=None, metavar="FILE|MOD[:NAME]",
+                   help="register the controller kinds of a .py file or an importable module "
+                        "(every fohflc_gym.control.ControllerKind it defines at module level, "
+                        "or only NAME) before the command, without packaging it; repeatable")
+
+
+def preload_kind_modules(argv: list[str]) -> list[str]:
+    """Register the kinds of every ``--kind-module`` in ``argv`` (`fohflc_gym.control.load_module`).
+
+    Parameters
+    ----------
+    argv : list of str
+        The command line.
+
+    Returns
+    -------
+    list of str
+        The kinds registered.
+
+    Raises
+    ------
+    ValueError
+        A module that does not import or defines no kind (`fohflc_gym.control.load_module`).
+    """
+    pre = argparse.ArgumentParser(add_help=False, allow_abbrev=False)
+    pre.add_argument("--kind-module", action="append", default=[])
+    known, _ = pre.parse_known_args(argv)
+    names: list[str] = []
+    if known.kind_module:
+        from fohflc_gym.control import load_module
+
+        for spec in known.kind_module:
+            names += load_module(spec)
+    return names

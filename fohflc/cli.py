@@ -48,12 +48,21 @@ def main(argv: list[str] | None = None) -> int:
     """Run ``fohflc`` with ``argv`` (default: the process's arguments); the exit code.
 
     In-process, tuners registered with ``tuners.register`` before the call are available to
-    ``tune`` and ``compare-tuners`` like built-ins (the parser is built at each call)."""
+    ``tune`` and ``compare-tuners`` like built-ins, and kinds registered with
+    ``fohflc_gym.control.register`` to every command that takes a kind (the parser is built at
+    each call); ``--kind-module`` registers a module's kinds first."""
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
         preload_tuner_modules(argv)
     except ValueError as exc:
         print(f"fohflc: error: --tuner-module: {exc}", file=sys.stderr)
+        return 2
+    from fohflc._options import preload_kind_modules
+
+    try:  # the kinds' choices are built with the parser
+        preload_kind_modules(argv)
+    except ValueError as exc:
+        print(f"fohflc: error: --kind-module: {exc}", file=sys.stderr)
         return 2
     args = build_parser().parse_args(argv)
     args.cli_argv = argv

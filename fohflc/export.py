@@ -80,7 +80,10 @@ def add_subcommands(subparsers) -> None:
         "export", help="write a controller as a self-contained C99 module (header + source) "
                        "that computes the sampled engine's torques",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    from fohflc._options import add_kind_module
+
     s.add_argument("--controller", choices=list(KINDS), default="fohflc")
+    add_kind_module(s)
     s.add_argument("--gains", default=None,
                    help="'paper' (Table 4), 'default', 'tuned' (shipped, tuned at "
                         "--control-dt) or a gains JSON file from `fohflc tune` (default: "

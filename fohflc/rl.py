@@ -251,6 +251,9 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
                         "sac, ppo, residual-sac (shipped models, loaded from the package folder "
                         "only) or PATH.zip (a model saved by `fohflc train-rl`, or with "
                         "--trust-pickle any SB3 SAC, TD3 or PPO zip for TwoLinkArm-v0)")
+    from fohflc._options import add_kind_module
+
+    add_kind_module(e)
     e.add_argument("--label", action="append", default=None, metavar="NAME",
                    help="column name of a learned policy (repeatable, in the order of the "
                         "learned policies; default: %(default)s = its name, file stem, or a "

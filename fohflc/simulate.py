@@ -125,7 +125,10 @@ def add_subcommands(subparsers) -> None:
                                           "(the time series) and simulate.png (tracking, "
                                           "torques, path, errors); refuses to replace them "
                                           "without --overwrite.")
+    from fohflc._options import add_kind_module
+
     s.add_argument("--controller", choices=list(POLICIES), default="fohflc")
+    add_kind_module(s)
     s.add_argument("--gains", default=None,
                    help="'paper' (Table 4), 'default', 'tuned' (shipped, for --timing sampled "
                         "at their --control-dt) or a JSON file from `fohflc tune` (default: "

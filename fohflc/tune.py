@@ -454,11 +454,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 def _common(p: argparse.ArgumentParser) -> None:
     from agents import POLICIES
+    from fohflc._options import add_kind_module
     from fohflc_gym.scenarios import SCENARIOS
     from fohflc_gym.validation import TIMINGS
 
     p.add_argument("--controller", choices=list(POLICIES), default="fohflc",
                    help="controller kind")
+    add_kind_module(p)
     p.add_argument("--scenario", choices=list(SCENARIOS), default="nominal", metavar="NAME",
                    help="scenario, one of " + ", ".join(SCENARIOS).replace("%", "%%"))
     p.add_argument("--duration", type=_number(float, 0.0, strict=True, unit=" s"), default=None,

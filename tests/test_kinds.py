@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -153,3 +154,60 @@ def test_study_kinds_default_to_the_documented_list_and_all_takes_every_kind(pd_
     q = argparse.ArgumentParser()
     R.add_arguments(q)
     assert R.check_args(q.parse_args(["--kinds", "all"]))["kinds"] == list(KINDS)
+
+
+KINDS_PD = str(Path(__file__).with_name("kinds_pd.py"))
+
+
+@pytest.mark.parametrize("command", [
+    ["tune", "--tuner", "random", "--budget", "8", "--duration", "0.2", "--quiet"],
+    ["simulate", "--timing", "sampled", "--control-dt", "1e-3"]])
+def test_kind_module_registers_a_file_kind_before_the_parser(command, tmp_path, capsys):
+    """``--kind-module FILE`` on a command that takes a kind: ``--controller pd`` is a choice
+    (without it, argparse refuses pd), and the run writes pd's parameters."""
+    from fohflc.cli import main
+
+    assert "pd" not in KINDS
+    with pytest.raises(SystemExit):
+        main([command[0], "--controller", "pd", *command[1:], "--out", str(tmp_path / "x")])
+    try:
+        out = tmp_path / "run"
+        rc = main([command[0], "--kind-module", KINDS_PD, "--controller", "pd", *command[1:],
+                   "--out", str(out)])
+        assert rc == 0, capsys.readouterr().err
+        assert "pd" in KINDS and KINDS["pd"].layout.names == PD_KIND.layout.names
+        for f in out.glob("*.json"):
+            assert '"pd"' in f.read_text()
+    finally:
+        unregister("pd")
+
+
+def test_kind_module_refuses_what_it_cannot_register(tmp_path, capsys):
+    from fohflc.cli import main
+    from fohflc_gym.control import load_module
+
+    empty = tmp_path / "nothing.py"
+    empty.write_text("X = 1\n")
+    with pytest.raises(ValueError, match="defines no fohflc_gym.control.ControllerKind"):
+        load_module(str(empty))
+    with pytest.raises(ValueError, match="'NOPE' is missing"):
+        load_module(f"{KINDS_PD}:NOPE")
+    with pytest.raises(ValueError, match="'PD_GAINS' is a tuple, not a ControllerKind"):
+        load_module(f"{KINDS_PD}:PD_GAINS")
+    with pytest.raises(ValueError, match="does not exist"):
+        load_module(str(tmp_path / "missing.py"))
+    clash = tmp_path / "clash.py"
+    clash.write_text("import dataclasses\nfrom fohflc_gym.control.pid import PID_KIND\n"
+                     "MINE = dataclasses.replace(PID_KIND, summary='another pid')\n")
+    before = dict(KINDS)
+    with pytest.raises(ValueError, match="controller kind 'pid' is already registered"):
+        load_module(str(clash))
+    assert KINDS == before  # nothing registered
+    assert main(["export", "--kind-module", str(empty), "--controller", "pid",
+                 "--control-dt", "1e-3"]) == 2
+    assert "--kind-module" in capsys.readouterr().err
+    try:  # NAME: that kind only; loading it again is a no-op
+        assert load_module(f"{KINDS_PD}:PD_KIND") == ["pd"]
+        assert load_module(f"{KINDS_PD}:PD_KIND") == ["pd"]
+    finally:
+        unregister("pd")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from collections.abc import Sequence
 
 from fohflc._options import add_output_arguments, add_progress
@@ -11,6 +12,9 @@ from fohflc._options import add_output_arguments, add_progress
 def standalone(name: str, doc: str, add_arguments, run, argv: Sequence[str] | None = None) -> int:
     """The study's own parser (its options, its first doc line as description), then its
     ``run``; a module apart from the package so that studies do not import their registry."""
+    from fohflc._options import preload_kind_modules
+
+    preload_kind_modules(list(sys.argv[1:] if argv is None else argv))
     ap = argparse.ArgumentParser(prog=f"python -m fohflc.studies.{name}",
                                  description=doc.splitlines()[0],
                                  formatter_class=argparse.ArgumentDefaultsHelpFormatter)

@@ -987,6 +987,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--kinds", nargs="+", default=list(CONTROLLERS), metavar="KIND",
                    help="controller kinds to tune ('all': every registered kind, "
                         "--kind-module's included)")
+    from fohflc._options import add_kind_module
+
+    add_kind_module(p)
     p.add_argument("--profile", default="industrial", choices=list(PROFILES),
                    help="sensor and actuator conditions")
     p.add_argument("--periods", type=float, nargs="+", default=list(PERIODS),

@@ -880,6 +880,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--kinds", nargs="+", default=list(CONTROLLERS), metavar="KIND",
                    help="controller kinds to tune ('all': every registered kind, "
                         "--kind-module's included; ctc brings its oracle)")
+    from fohflc._options import add_kind_module
+
+    add_kind_module(p)
     p.add_argument("--sweeps", nargs="+", default=list(SWEEPS), help="model errors to sweep")
     from fohflc.studies._cli import add_run_arguments
 
