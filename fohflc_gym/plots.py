@@ -8,6 +8,7 @@ fuzzy controller's 1e-6 rad to a line at zero.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -157,7 +158,7 @@ def plot_episodes(episodes: dict, path: str | Path, params=None, title: str = ""
 
 def plot_fronts(curves: dict, path: str | Path, budgets: dict | None = None,
                 points: dict | None = None, colors: dict | None = None,
-                labels: dict | None = None) -> Path:
+                labels: Mapping | None = None) -> Path:
     """COF against torque activity, one panel per period, one colour per controller.
 
     Parameters
@@ -221,7 +222,7 @@ def plot_fronts(curves: dict, path: str | Path, budgets: dict | None = None,
 
 
 def plot_error_series(series: dict, path: str | Path, title: str = "",
-                      labels: dict | None = None) -> Path:
+                      labels: Mapping | None = None) -> Path:
     """Tracking errors |e1|, |e2| over time (the paper's Fig. 8 (d)-(e)), one row per panel.
 
     Parameters
