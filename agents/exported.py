@@ -57,7 +57,7 @@ from agents.gains import (
 )
 from fohflc_gym import validation as check
 from fohflc_gym.control import ControllerKind, get_kind
-from fohflc_gym.control.kernels import KERNELS
+from fohflc_gym.control.kernels import kernel_name
 from fohflc_gym.control.options import DEFAULT_OPTIONS, FO_DISCRETIZATIONS
 from fohflc_gym.deployment import Deployment
 from fohflc_gym.engine import OBS_T
@@ -72,7 +72,7 @@ from fohflc_gym.export import (
     library_name,
     source_name,
 )
-from fohflc_gym.export.codegen import KERNEL_NAMES, state_len
+from fohflc_gym.export.codegen import c_generator, state_len
 from fohflc_gym.export.precision import float_hazard
 from fohflc_gym.provenance import display_path, json_safe, provenance, write_json
 from fohflc_gym.scenarios import DEFAULT_SIM_DT
@@ -213,7 +213,8 @@ def export_policy(policy: SampledController, out: str | Path, precision: str = "
     ----------
     policy : SampledController
         A `agents.classical.SampledController` (FOHFLC, IOHFLC, PID, CTC,
-        PDGravity, any kind on the HYBRID, PID or MODEL kernel); exported at its own
+        PDGravity, any kind whose kernel has a C generator,
+        `fohflc_gym.export.codegen.C_GENERATORS`); exported at its own
         ``control_dt``, ``torque_limit`` and options.
     out : str or Path
         The export folder (created).
@@ -270,8 +271,10 @@ def export_policy(policy: SampledController, out: str | Path, precision: str = "
     if precision not in PRECISIONS:
         raise ValueError(f"precision must be one of {list(PRECISIONS)}, got {precision!r}")
     spec_kind = policy.controller_kind()
-    if spec_kind.kernel not in KERNELS:
-        raise ValueError(f"kind {spec_kind.name} runs on no exportable kernel")
+    try:  # a law without C is refused before any work, naming what is missing
+        c_generator(spec_kind.kernel)
+    except ValueError as exc:
+        raise ValueError(f"kind {spec_kind.name} cannot be exported: {exc}") from None
     cname = c_identifier(name if name is not None else spec_kind.name)
     measurement, meas_record = None, None
     if deployment is not None:
@@ -322,7 +325,7 @@ def export_policy(policy: SampledController, out: str | Path, precision: str = "
         "name": cname,
         "kind": spec_kind.name,
         "label": spec_kind.label,
-        "kernel": KERNEL_NAMES[policy._packed.kind],
+        "kernel": kernel_name(policy._packed.kind),
         "precision": precision,
         "control_dt": float(policy.control_dt),
         "torque_limit": float(policy.torque_limit),

@@ -32,9 +32,10 @@ from agents.exported import (
     read_manifest,
 )
 from agents.gains import policy_from_gains
+from fohflc_gym.control import KINDS
 from fohflc_gym.control.kernels import sampled_torque
 from fohflc_gym.control.model_based import CTCParams, DesignerModel
-from fohflc_gym.control.options import OperatorOptions
+from fohflc_gym.control.options import FO_DISCRETIZATIONS, OperatorOptions
 from fohflc_gym.export import (
     STRICT_CFLAGS,
     CompileError,
@@ -43,6 +44,7 @@ from fohflc_gym.export import (
     generate,
     object_sizes,
 )
+from fohflc_gym.export.codegen import exportable
 from fohflc_gym.scenarios import get_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -54,9 +56,13 @@ needs_cc = pytest.mark.skipif(
 
 DT = 1e-3
 DURATION = 0.3
-#: (kind, fo_discretisation): every sampled kind, FOHFLC with both operator discretisations.
-CASES = [("fohflc", "tustin-oustaloup"), ("fohflc", "grunwald-letnikov"), ("iohflc", None),
-         ("pid", None), ("ctc", None), ("pd-gravity", None)]
+#: Every exportable kind of the registry (its kernel has a C generator).
+EXPORTABLE = [k for k, v in KINDS.items() if exportable(v)]
+#: (kind, fo_discretisation): every exportable kind, those with fractional orders to tune
+#: (FOHFLC's, linear in its layout) with both operator discretisations.
+CASES = [(k, d) for k in EXPORTABLE
+         for d in (FO_DISCRETIZATIONS if KINDS[k].takes_options
+                   and not KINDS[k].layout.log_scale.all() else (None,))]
 CASE_IDS = [k if d is None else f"{k}-{d}" for k, d in CASES]
 #: The deployment conditions the controller sees (fohflc.studies.deployment's profiles, the
 #: hobby one with a two-period delay), and ideal sampling.
@@ -70,7 +76,7 @@ CONDITIONS = {
 
 
 def _gains(kind: str) -> str:
-    return "paper" if kind in ("fohflc", "iohflc") else "default"
+    return "paper" if KINDS[kind].paper_params is not None else "default"
 
 
 def _options(disc):
@@ -239,7 +245,8 @@ def test_model_kinds_with_a_payload_schedule_and_no_torque_limit(tmp_path):
 
 
 @needs_cc
-@pytest.mark.parametrize("kind", ["fohflc", "iohflc", "pid", "ctc", "pd-gravity"])
+@pytest.mark.parametrize("kind", [k for k in EXPORTABLE
+                                  if (MODELS / f"{k}_tuned_dt0.01.json").is_file()])
 def test_shipped_tuned_gains_at_10_ms_bit_for_bit(tmp_path, kind):
     path = MODELS / f"{kind}_tuned_dt0.01.json"
     export_controller(kind, path, control_dt=1e-2, out=tmp_path / kind)
@@ -468,3 +475,47 @@ def test_readme_instructions_run(tmp_path, monkeypatch):
     namespace: dict = {}
     exec(compile(code, "README.md", "exec"), namespace)  # noqa: S102
     assert namespace["info"]["cof"] > 0 and not namespace["info"]["diverged"]
+
+
+@needs_cc
+def test_a_kind_from_a_module_on_an_exportable_kernel_exports_bit_for_bit(tmp_path):
+    """tests/kinds_pd.py (on the PID kernel) needs nothing else to export."""
+    from fohflc_gym.control import load_module, unregister
+
+    try:
+        load_module(str(Path(__file__).with_name("kinds_pd.py")))
+        assert exportable(KINDS["pd"])
+        export_controller("pd", "default", control_dt=DT, out=tmp_path / "pd", build=True)
+        ref = policy_from_gains("pd", "default", control_dt=DT)
+        assert read_manifest(tmp_path / "pd")["kernel"] == "PID"
+        _, tau_ref, _ = _rollout(ref, **CONDITIONS["industrial"])
+        _, tau_c, _ = _rollout(CPolicy(tmp_path / "pd"), **CONDITIONS["industrial"])
+        assert np.array_equal(tau_c, tau_ref)
+    finally:
+        unregister("pd")
+
+
+def test_a_kernel_without_c_is_refused_in_one_line_naming_what_is_missing(tmp_path,
+                                                                            monkeypatch, capsys):
+    """The exporter dispatches on the kernel: a law whose kernel has no C generator is refused
+    before any work (it used to get the computed-torque generator's C, or a KeyError)."""
+    import dataclasses
+
+    from fohflc.cli import main
+    from fohflc_gym.export import ExportSpec, codegen
+
+    packed = KINDS["pid"].pack(KINDS["pid"].default_params, control_dt=DT)
+    new_law = dataclasses.replace(packed, kind=99)  # a kernel code with no C
+    with pytest.raises(ValueError, match=r"the kernel 99 kernel has no C generator, so its laws "
+                                         r"cannot be exported: register one beside its numba "
+                                         r"kernel with fohflc_gym.export.codegen."
+                                         r"register_c_generator"):
+        ExportSpec("x", "new", "New", new_law, DT)
+    monkeypatch.delitem(codegen.C_GENERATORS, KINDS["pid"].kernel)
+    assert not exportable(KINDS["pid"])
+    out = tmp_path / "pid"
+    assert main(["export", "--controller", "pid", "--control-dt", "1e-3", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert "kind pid cannot be exported: the PID kernel has no C generator" in err
+    assert not out.exists()

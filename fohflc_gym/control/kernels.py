@@ -53,6 +53,13 @@ from fohflc_gym.plant import B11, B21, N_PLANT_PARAMS, _coriolis, _gravity, _mas
 NONE, HYBRID, PID, MODEL = 0, 1, 2, 3
 #: The kernel codes a controller kind may run on (a new law adds its code here).
 KERNELS = (HYBRID, PID, MODEL)
+#: Each kernel's name (in errors, export manifests and C comments; a new law adds its own).
+KERNEL_NAMES = {HYBRID: "HYBRID", PID: "PID", MODEL: "MODEL"}
+
+
+def kernel_name(kernel: int) -> str:
+    """The name of kernel code ``kernel`` (`KERNEL_NAMES`), or ``"kernel <code>"``."""
+    return KERNEL_NAMES.get(kernel, f"kernel {kernel}")
 
 # p layout, shared head
 P_LIMIT = 0

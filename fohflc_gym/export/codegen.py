@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -30,7 +31,7 @@ from fohflc_gym.control.kernels import (
     H_DSRC,
     H_NSOS,
     HYBRID,
-    KERNELS,
+    KERNEL_NAMES,
     M_INVDYN,
     M_PAYLOAD,
     M_PLANT,
@@ -38,6 +39,7 @@ from fohflc_gym.control.kernels import (
     P_LIMIT,
     PID,
     Packed,
+    kernel_name,
 )
 from fohflc_gym.deployment import (
     DEP_CONTROL_DT,
@@ -67,7 +69,6 @@ PLANT_NAMES = ("M1", "M2", "L1", "L2", "LC1", "LC2", "I11", "I22", "B11", "B21",
 HYBRID_SLOTS = (("D1", "D^gamma1 on e1", "de1"), ("D2", "D^gamma2 on e2", "de2"),
                 ("O1", "the operator on the fuzzy output y1", "y1"),
                 ("O2", "the operator on the fuzzy output y2", "y2"))
-KERNEL_NAMES = {HYBRID: "HYBRID", PID: "PID", MODEL: "MODEL"}
 _IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 
 assert len(PLANT_NAMES) == N_PLANT_PARAMS
@@ -142,9 +143,9 @@ class ExportSpec:
                              f"shape ({DEP_SIZE},) (Deployment.as_array)")
         if self.precision not in PRECISIONS:
             raise ValueError(f"precision must be one of {PRECISIONS}, got {self.precision!r}")
-        if not isinstance(self.packed, Packed) or self.packed.kind not in KERNELS:
-            raise ValueError("packed must be a Packed controller on the HYBRID, PID or MODEL "
-                             "kernel")
+        if not isinstance(self.packed, Packed):
+            raise ValueError("packed must be a Packed controller (ControllerKind.pack)")
+        c_generator(self.packed.kind)  # a law without C is refused here, before any work
         if not (isinstance(self.control_dt, float) and math.isfinite(self.control_dt)
                 and self.control_dt > 0):
             raise ValueError(f"control_dt must be a finite number > 0 s, got "
@@ -463,7 +464,26 @@ def _real_macros(precision: str) -> str:
 
 
 @dataclass
-class _Parts:
+class LawParts:
+    """A law's C, as its generator (`C_GENERATORS`) returns it for `generate` to assemble.
+
+    Parameters
+    ----------
+    tables
+        file-scope constants (gains, limits, filter sections), each a C text
+    helpers
+        file-scope static functions
+    body
+        the public step, ``void fohflc_@NAME@_step(...)`` with ``@NAME@`` fields left for
+        `generate` to fill (see `_pid` for the smallest one)
+    state_doc
+        what the state array holds, for the header's comment
+    uses
+        what the step reads, for the header's comment
+    structure
+        one line per stage of the law, for the header's comment
+    """
+
     tables: list[str]
     helpers: list[str]
     body: str
@@ -483,7 +503,7 @@ def _limit_const(p: np.ndarray, precision: str) -> str:
             f"{literal(p[P_LIMIT], precision)};\n")
 
 
-def _hybrid(pk: Packed, precision: str) -> _Parts:
+def _hybrid(pk: Packed, precision: str) -> LawParts:
     p, _sec, sos, _r7, _r3 = pk.ctrl
     tables = [_gain_consts(p, HYBRID_P_NAMES, precision), _limit_const(p, precision)]
     cross = p[H_CROSS] != 0.0
@@ -566,7 +586,7 @@ def _hybrid(pk: Packed, precision: str) -> _Parts:
     tau[1] = clip(tf2 + c2, TORQUE_LIMIT);
 }}
 """
-    return _Parts(tables, helpers, body,
+    return LawParts(tables, helpers, body,
                   f"the operators' section states ({s} sections x 2)" if s else
                   "unused: this controller has no operator sections",
                   "ddq_ref and t are not used by this controller.",
@@ -580,7 +600,7 @@ def _integrators(sos: np.ndarray, precision: str) -> str:
             + _sos_table("INT2", sos[1:2], precision, "integral of e2, trapezoid (Tustin)"))
 
 
-def _pid(pk: Packed, precision: str) -> _Parts:
+def _pid(pk: Packed, precision: str) -> LawParts:
     p, _sec, sos = pk.ctrl[0], pk.ctrl[1], pk.ctrl[2]
     tables = [_gain_consts(p, PID_P_NAMES, precision), _limit_const(p, precision),
               _integrators(sos, precision)]
@@ -599,7 +619,7 @@ def _pid(pk: Packed, precision: str) -> _Parts:
     tau[1] = clip(Kp2 * e2 + Ki2 * i2 + Kd2 * de2, TORQUE_LIMIT);
 }}
 """
-    return _Parts(tables, [_SOS_STEP], body, "the two integrators' states (2 x 2)",
+    return LawParts(tables, [_SOS_STEP], body, "the two integrators' states (2 x 2)",
                   "ddq_ref and t are not used by this controller.",
                   ["integrals of e1, e2: trapezoid rule"])
 
@@ -625,7 +645,7 @@ static real payload_at(real t)
 """
 
 
-def _model(pk: Packed, precision: str) -> _Parts:
+def _model(pk: Packed, precision: str) -> LawParts:
     p, _sec, sos = pk.ctrl[0], pk.ctrl[1], pk.ctrl[2]
     invdyn = p[M_INVDYN] != 0.0
     plant = p[M_PLANT:M_PAYLOAD]
@@ -692,7 +712,7 @@ def _model(pk: Packed, precision: str) -> _Parts:
     tau[1] = clip(u2, TORQUE_LIMIT);
 }}
 """
-    return _Parts(tables, [_SOS_STEP, _PAYLOAD_AT], body,
+    return LawParts(tables, [_SOS_STEP, _PAYLOAD_AT], body,
                   "the two integrators' states (2 x 2)",
                   "t selects the designer's payload." if k > 1 else
                   "t is not used (the designer's payload is constant).",
@@ -919,12 +939,87 @@ def _measurement(dep: np.ndarray, law_len: int, precision: str) -> tuple[list[st
     return tables, helpers, step, structure
 
 
-def _parts(pk: Packed, precision: str) -> _Parts:
-    if pk.kind == HYBRID:
-        return _hybrid(pk, precision)
-    if pk.kind == PID:
-        return _pid(pk, precision)
-    return _model(pk, precision)
+#: ``generator(packed, precision) -> LawParts``: the C of each kernel that has one, beside
+#: the numba code it ports operation for operation (`register_c_generator`).
+C_GENERATORS: dict[int, Callable[[Packed, str], LawParts]] = {
+    HYBRID: _hybrid, PID: _pid, MODEL: _model}
+
+
+def register_c_generator(kernel: int, generator: Callable[[Packed, str], LawParts],
+                         name: str | None = None) -> None:
+    """Make the kernel with code ``kernel`` exportable: its C is ``generator``'s.
+
+    A new law registers its generator beside its numba kernel; `generate` dispatches on the
+    packed controller's kernel, so every kind on that kernel then exports.
+
+    Parameters
+    ----------
+    kernel : int
+        The kernel's code (`fohflc_gym.control.kernels.KERNELS`).
+    generator : callable
+        ``(packed, precision) -> LawParts``: the law's C, a port of the kernel in the same
+        order of operations (bit for bit in double precision).
+    name : str, optional
+        The kernel's name, if `fohflc_gym.control.kernels.KERNEL_NAMES` has none.
+
+    Raises
+    ------
+    ValueError
+        ``generator`` is not callable.
+    """
+    if not callable(generator):
+        raise ValueError(f"the C generator of kernel {kernel} must be callable, got "
+                         f"{type(generator).__name__}")
+    C_GENERATORS[kernel] = generator
+    if name is not None:
+        KERNEL_NAMES.setdefault(kernel, name)
+
+
+def c_generator(kernel: int) -> Callable[[Packed, str], LawParts]:
+    """The C generator of ``kernel``; ValueError (one line naming what is missing) if none.
+
+    Parameters
+    ----------
+    kernel : int
+        The kernel's code.
+
+    Returns
+    -------
+    callable
+        Its generator (`C_GENERATORS`).
+
+    Raises
+    ------
+    ValueError
+        The kernel has no C generator.
+    """
+    try:
+        return C_GENERATORS[kernel]
+    except (KeyError, TypeError):
+        raise ValueError(f"the {kernel_name(kernel)} kernel has no C generator, so its laws "
+                         f"cannot be exported: register one beside its numba kernel with "
+                         f"fohflc_gym.export.codegen.register_c_generator (exportable: "
+                         f"{', '.join(kernel_name(k) for k in C_GENERATORS)})") from None
+
+
+def exportable(kind) -> bool:
+    """Whether controller kind ``kind`` (a `fohflc_gym.control.base.ControllerKind`) has C.
+
+    Parameters
+    ----------
+    kind : ControllerKind
+        The kind.
+
+    Returns
+    -------
+    bool
+        Its kernel has a C generator (`C_GENERATORS`).
+    """
+    return kind.kernel in C_GENERATORS
+
+
+def _parts(pk: Packed, precision: str) -> LawParts:
+    return c_generator(pk.kind)(pk, precision)
 
 
 def _comment(lines: list[str]) -> str:
@@ -954,12 +1049,12 @@ def generate(spec: ExportSpec) -> dict[str, str]:
         # the law becomes a static function behind the measurement path's public step
         law = ("static void law(" + parts.body[len(head):]).replace(
             "\n                       ", "\n         ")
-        parts = _Parts(parts.tables + tabs, parts.helpers + helps, law + step,
+        parts = LawParts(parts.tables + tabs, parts.helpers + helps, law + step,
                        parts.state_doc + ", then the measurement path's",
                        parts.uses, parts.structure + struct)
     banner_lines = [
         f"{header_name(name)}, {source_name(name)}:",
-        f"the {spec.label} controller (kind {spec.kind!r}, {KERNEL_NAMES[pk.kind]} kernel) as "
+        f"the {spec.label} controller (kind {spec.kind!r}, {kernel_name(pk.kind)} kernel) as "
         "C99, exported by fohflc-gym",
         "(`fohflc export`). Self-contained: the C standard library only, no heap, no global",
         f"mutable state; all state lives in the caller's fohflc_{name}_state.",
