@@ -18,6 +18,9 @@ DESCRIPTION = ("Fractional-order hybrid fuzzy control of a two-link arm: simulat
                "run the studies.")
 #: The command modules, in the order their subcommands are listed by ``fohflc --help``.
 COMMAND_MODULES = (simulate, reproduce, tune, rl, studies, export)
+#: The commands that run the compiled engine (a first run compiles it and says so).
+ENGINE_COMMANDS = ("simulate", "reproduce", "tune", "compare-tuners", "train-rl", "evaluate",
+                   "study")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -66,6 +69,11 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     args = build_parser().parse_args(argv)
     args.cli_argv = argv
+    if args.command in ENGINE_COMMANDS:
+        from fohflc_gym._jit import COMPILE_NOTICE, engine_cache_empty
+
+        if engine_cache_empty():  # else a silent minute at 0 % on the progress bar
+            print(f"fohflc {args.command}: {COMPILE_NOTICE}", file=sys.stderr, flush=True)
     try:
         return args.func(args)
     except ValueError as exc:

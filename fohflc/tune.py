@@ -550,7 +550,7 @@ def add_subcommands(subparsers) -> None:
     c = subparsers.add_parser(
         "compare-tuners", help="compare tuners at equal budget and seeds", formatter_class=fmt,
         description="Run each tuner on each seed with the same budget. Writes into --out: "
-                    "compare.md (median with its 95 %% interval, IQR and best of the best COF, "
+                    "compare.md (median with its 95 % interval, IQR and best of the best COF, "
                     "wall time, evaluations; A12, Holm-adjusted Mann-Whitney p, Friedman ranks, "
                     "fixed-target fractions, warnings when the seeds are too few), "
                     "compare.json, compare.csv, leaderboard.json, convergence.png, ecdf.png "

@@ -211,3 +211,35 @@ def test_reproduce_is_also_a_study(monkeypatch, tmp_path):
     assert main(["study", "reproduce", *argv]) == 0
     assert [(s.budget, s.seed, s.out) for s in seen] == [("smoke", 3, str(tmp_path / "r"))]
     assert not (tmp_path / "r").exists()
+
+
+@pytest.mark.parametrize("empty", [True, False])
+def test_a_first_run_says_it_compiles_in_one_line(empty, monkeypatch, capsys):
+    """An empty numba cache for the engine: one line on stderr, with the wait, before the run
+    (the run itself fails fast here, on a bad option checked after parsing)."""
+    from fohflc import cli
+    from fohflc_gym import _jit
+
+    monkeypatch.setattr(_jit, "engine_cache_empty", lambda: empty)
+    rc = cli.main(["tune", "--budget", "1", "--out", "unused"])
+    err = capsys.readouterr().err
+    assert rc == 2
+    notice = [ln for ln in err.splitlines() if "compiling the simulation engine" in ln]
+    assert notice == ([f"fohflc tune: {_jit.COMPILE_NOTICE}"] if empty else [])
+    assert "1-2 minutes" in _jit.COMPILE_NOTICE
+
+
+def test_compare_tuners_help_prints_one_percent_sign(capsys):
+    from fohflc import cli
+
+    with pytest.raises(SystemExit):
+        cli.main(["compare-tuners", "--help"])
+    out = capsys.readouterr().out
+    assert "95 % interval" in " ".join(out.split()) and "%%" not in out
+
+
+def test_the_rl_zoo_log_folder_is_ignored():
+    from pathlib import Path
+
+    lines = (Path(__file__).resolve().parents[1] / ".gitignore").read_text().splitlines()
+    assert "logs/" in lines

@@ -314,3 +314,31 @@ def test_info_effort_and_variation_are_the_sampled_engines(conditions):
         assert ep.info["effort"] == pytest.approx(np.sum(tau ** 2) * 1e-3, rel=1e-12)
         tv = np.abs(np.diff(np.vstack([np.zeros(2), tau]), axis=0)).sum()
         assert ep.info["torque_variation"] == pytest.approx(tv, rel=1e-12)
+
+
+def test_single_env_takes_deployment_like_the_vector_env():
+    """``deployment=``: a profile name (resolved at control_dt), a dict for Deployment.resolve
+    or a Deployment, the same conditions as the individual arguments; not both."""
+    from fohflc_gym.deployment import Deployment
+
+    dt = 1e-3
+    want = Deployment.from_profile("industrial", dt)
+    for spec in ("industrial", {"profile": "industrial"}, want):
+        env = TwoLinkArmEnv(control_dt=dt, deployment=spec)
+        assert env.config.deployment == want
+    env = TwoLinkArmEnv(control_dt=dt, deployment={"profile": "hobby", "delay": 3 * dt})
+    assert env.config.deployment.delay == 3 * dt
+    ref = TwoLinkArmEnv(control_dt=dt, torque_rate_limit=want.torque_rate_limit,
+                        encoder_resolution=want.encoder_resolution,
+                        sensor_noise=want.sensor_noise, delay=want.delay)
+    a, b = gym.make("fohflc_gym/TwoLinkArm-v0", control_dt=dt, deployment="industrial"), ref
+    oa, _ = a.reset(seed=3)
+    ob, _ = b.reset(seed=3)
+    for _ in range(20):
+        assert np.array_equal(oa, ob)
+        oa, *_ = a.step(np.array([1.0, -0.5]))
+        ob, *_ = b.step(np.array([1.0, -0.5]))
+    with pytest.raises(ValueError, match="deployment= and the individual conditions"):
+        TwoLinkArmEnv(control_dt=dt, deployment="industrial", delay=0.01)
+    with pytest.raises(ValueError, match="profile must be one of"):
+        TwoLinkArmEnv(control_dt=dt, deployment="lab")

@@ -141,6 +141,8 @@ class TwoLinkArmEnv(gym.Env):
     |                     |               |           | delay on the designer's model            |
     | `velocity`          | str           | "sensor"  | "encoder-filter": rates from the encoder |
     | `velocity_cutoff`   | float         | 500.0     | that filter's cutoff [rad/s]             |
+    | `deployment`        | Deployment,   | None      | the conditions at once (below)           |
+    |                     | str, dict     |           |                                          |
 
     ``reset(options={"scenario": name})`` switches scenario for that episode and those after.
     ``options`` may hold only ``"scenario"`` and ``"state"``; every option is checked before
@@ -169,11 +171,15 @@ class TwoLinkArmEnv(gym.Env):
     ``effort`` and ``torque_variation``), so that an episode's last ``info`` holds the same
     numbers as ``evaluate`` gives.
 
+    ``deployment=`` gives the conditions at once, as the vector env takes it: a
+    `fohflc_gym.deployment.Deployment`, a profile name (``"industrial"``, ``"hobby"``,
+    ``"ideal"``, resolved at ``control_dt``) or a dict for ``Deployment.resolve`` (a profile
+    and the fields it changes); it excludes the individual conditions.
+
     The native vector env (``gym.make_vec(..., vectorization_mode="vector_entry_point")``,
     `fohflc_gym.envs.two_link_arm_vector.TwoLinkArmVectorEnv`) takes these arguments
-    and ``deployment=`` (a profile name, a dict or a ``Deployment``), ``scenarios=`` (one drawn
-    per episode per copy) and ``randomize=`` (domain randomisation); each copy is this env with
-    its own generator.
+    and ``scenarios=`` (one drawn per episode per copy) and ``randomize=`` (domain
+    randomisation); each copy is this env with its own generator.
 
     ## Version History
 
@@ -193,7 +199,7 @@ class TwoLinkArmEnv(gym.Env):
                  torque_rate_limit: float = np.inf, encoder_resolution: float = 0.0,
                  sensor_noise=(0.0, 0.0), delay: float = 0.0, predictor: str = "none",
                  velocity: str = "sensor",
-                 velocity_cutoff: float = DEFAULT_VELOCITY_CUTOFF) -> None:
+                 velocity_cutoff: float = DEFAULT_VELOCITY_CUTOFF, deployment=None) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or one of "
                              f"{self.metadata['render_modes']}, got {render_mode!r}")
@@ -201,6 +207,16 @@ class TwoLinkArmEnv(gym.Env):
                          encoder_resolution=encoder_resolution, sensor_noise=sensor_noise,
                          delay=delay, predictor=predictor, velocity=velocity,
                          velocity_cutoff=velocity_cutoff)
+        if deployment is not None:  # as the vector env takes it
+            if dep != Deployment():
+                raise ValueError("deployment= and the individual conditions (torque_rate_limit, "
+                                 "encoder_resolution, sensor_noise, delay, predictor, velocity, "
+                                 "velocity_cutoff) exclude each other: give the changed fields "
+                                 "in a dict with the profile")
+            period = ArmConfig.build(scenario, control_dt, sim_dt, torque_limit, weights,
+                                     max_angle, max_rate, reset_noise_scale,
+                                     gravity).control_dt
+            dep = Deployment.resolve(deployment, period)
         self.config = ArmConfig.build(scenario, control_dt, sim_dt, torque_limit, weights,
                                       max_angle, max_rate, reset_noise_scale, gravity, dep)
         self._dep = dep.as_array(self.config.control_dt, self.config.sim_dt)
