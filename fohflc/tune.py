@@ -454,11 +454,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 def _common(p: argparse.ArgumentParser) -> None:
     from agents import POLICIES
+    from fohflc._options import add_kind_module
     from fohflc_gym.scenarios import SCENARIOS
     from fohflc_gym.validation import TIMINGS
 
     p.add_argument("--controller", choices=list(POLICIES), default="fohflc",
                    help="controller kind")
+    add_kind_module(p)
     p.add_argument("--scenario", choices=list(SCENARIOS), default="nominal", metavar="NAME",
                    help="scenario, one of " + ", ".join(SCENARIOS).replace("%", "%%"))
     p.add_argument("--duration", type=_number(float, 0.0, strict=True, unit=" s"), default=None,
@@ -548,7 +550,7 @@ def add_subcommands(subparsers) -> None:
     c = subparsers.add_parser(
         "compare-tuners", help="compare tuners at equal budget and seeds", formatter_class=fmt,
         description="Run each tuner on each seed with the same budget. Writes into --out: "
-                    "compare.md (median with its 95 %% interval, IQR and best of the best COF, "
+                    "compare.md (median with its 95 % interval, IQR and best of the best COF, "
                     "wall time, evaluations; A12, Holm-adjusted Mann-Whitney p, Friedman ranks, "
                     "fixed-target fractions, warnings when the seeds are too few), "
                     "compare.json, compare.csv, leaderboard.json, convergence.png, ecdf.png "
