@@ -8,9 +8,14 @@ as one of
   (PID: "the paper gives no PID gains ...");
 - ``"default"``: the kind's default parameters (the paper's where it gives them, else the
   kind's hand-set ones);
-- ``"tuned"``: the gains shipped in ``agents/models/`` tuned at ``control_dt``;
+- ``"tuned"``: the gains shipped in ``agents/models/`` (or committed under ``docs/results``)
+  tuned at ``control_dt`` under a profile (`tuned_gains_path`; ideal sensing by default);
 - a path to a gains file, or a ``{name: value}`` mapping (``"__options__"`` may hold operator
   options).
+
+A gains file records the conditions it was tuned under, ``"tuned_under"``: timing, control
+period, profile, the `fohflc_gym.deployment.Deployment` and the torque limit (`tuned_under`,
+`gains_conditions`); `conditions_mismatch` says when gains are judged under others.
 
 `policy_from_gains` serves ``fohflc simulate --gains`` and the RL comparison
 (`classical_policy`).
@@ -19,6 +24,7 @@ as one of
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -27,6 +33,8 @@ from agents.classical import SampledController, policy_class
 from fohflc_gym import validation as check
 from fohflc_gym.control import KINDS, ControllerKind, get_kind
 from fohflc_gym.control.options import DEFAULT_OPTIONS, OperatorOptions
+from fohflc_gym.deployment import IDEAL, PROFILES, Deployment
+from fohflc_gym.provenance import display_path
 from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
 
 MODELS_DIR = Path(__file__).resolve().parent / "models"
@@ -34,33 +42,250 @@ MODELS_DIR = Path(__file__).resolve().parent / "models"
 GAINS_WORDS = ("paper", "default", "tuned")
 
 
-def tuned_gains_path(kind: str, control_dt: float) -> Path:
-    """Return the shipped gains file of ``kind`` tuned at ``control_dt``.
+#: Committed tuned gains besides the shipped ones (present in a source checkout only): the
+#: model-based baselines and the base FOHFLC tuned under the ``industrial`` profile.
+COMMITTED_GAINS_DIRS = (MODELS_DIR.parents[1] / "docs" / "results" / "deployment" / "gains",
+                        MODELS_DIR.parents[1] / "docs" / "results" / "rl" / "industrial")
+
+
+class GainsConditionsWarning(UserWarning):
+    """Gains judged under conditions other than those they were tuned under."""
+
+
+def profile_of(deployment: Deployment | None, control_dt: float | None) -> str | None:
+    """Name the `PROFILES` entry that conditions are, whatever way they were given.
+
+    Parameters
+    ----------
+    deployment : Deployment or None
+        The conditions (None: ideal).
+    control_dt : float or None
+        The control period [s] a profile's delay is counted in (None: continuous timing).
+
+    Returns
+    -------
+    str or None
+        ``"ideal"`` for ideal conditions, the profile whose conditions at ``control_dt`` they
+        equal (the noise seed aside), else None (conditions of the user's own).
+    """
+    dep = Deployment.coerce(deployment)
+    if dep.ideal:
+        return "ideal"
+    if control_dt is None:
+        return None
+    names = [dep.profile] if dep.profile else []
+    for name in [*names, *PROFILES]:
+        if Deployment.from_profile(name, control_dt, noise_seed=dep.noise_seed) == dep:
+            return name
+    return None
+
+
+def tuned_under(timing: str, control_dt: float | None, deployment: Any = None,
+                torque_limit: float = DEFAULT_TORQUE_LIMIT) -> dict[str, Any]:
+    """Build the ``tuned_under`` record a gains file carries (the conditions of its tuning).
+
+    Parameters
+    ----------
+    timing : str
+        ``"sampled"`` or ``"continuous"``.
+    control_dt : float or None
+        The control period [s] (None in continuous timing).
+    deployment : Deployment, dict or None
+        The conditions (None: ideal); a dict as `Deployment.to_dict` writes it (a robust
+        tune's list of noise seeds is kept as given).
+    torque_limit : float, default DEFAULT_TORQUE_LIMIT
+        The torque clip [N m].
+
+    Returns
+    -------
+    dict
+        ``{"timing", "control_dt", "profile", "deployment", "torque_limit"}``; ``profile`` is
+        the `PROFILES` entry the conditions equal (`profile_of`), None for the user's own.
+    """
+    if isinstance(deployment, Mapping):
+        record = dict(deployment)
+        dep = _deployment(record)
+    else:
+        dep = Deployment.coerce(deployment)
+        record = dep.to_dict()
+    dt = control_dt if timing == "sampled" else None
+    return {"timing": timing, "control_dt": dt, "profile": profile_of(dep, dt),
+            "deployment": record, "torque_limit": torque_limit}
+
+
+def _deployment(record: Mapping[str, Any] | None) -> Deployment:
+    """Read the conditions of a recorded deployment dict, its noise seed(s) aside."""
+    if not record:
+        return IDEAL
+    # json_safe writes an infinite slew limit or cutoff as the string "inf"
+    return Deployment.coerce({k: (tuple(v) if k == "sensor_noise" else
+                                  float(v) if isinstance(v, str) and k != "predictor"
+                                  and k != "velocity" else v)
+                              for k, v in record.items() if k != "noise_seed"})
+
+
+def gains_conditions(path: str | Path) -> dict[str, Any] | None:
+    """Read the conditions a gains file was tuned under.
+
+    Parameters
+    ----------
+    path : str or Path
+        A gains file.
+
+    Returns
+    -------
+    dict or None
+        Its ``tuned_under`` record (`tuned_under`); for a file written by ``fohflc tune``
+        before the record existed, the same rebuilt from its provenance; None when the file
+        says nothing of them (or cannot be read).
+    """
+    try:
+        data = json.loads(Path(path).read_text())
+    except (OSError, json.JSONDecodeError):
+        return None
+    if not isinstance(data, dict):
+        return None
+    if isinstance(data.get("tuned_under"), dict):
+        return data["tuned_under"]
+    cond = (data.get("provenance") or {}).get("conditions")
+    if isinstance(cond, dict) and "timing" in cond:
+        try:
+            return tuned_under(cond["timing"], cond.get("control_dt"), cond.get("deployment"),
+                               float(cond.get("torque_limit", DEFAULT_TORQUE_LIMIT)))
+        except (TypeError, ValueError):
+            return None
+    return None
+
+
+def describe_tuned_under(record: Mapping[str, Any] | None) -> str:
+    """Say in a few words what a ``tuned_under`` record holds.
+
+    Parameters
+    ----------
+    record : Mapping or None
+        The record (`tuned_under`), None: unknown.
+
+    Returns
+    -------
+    str
+        E.g. ``"the industrial profile, sampled at 0.01 s, torque limit 20 N m"``.
+    """
+    if not record:
+        return "unrecorded conditions"
+    prof = record.get("profile")
+    where = "ideal sensing" if prof == "ideal" else f"the {prof} profile" if prof \
+        else "conditions of their own"
+    dt = record.get("control_dt")
+    timing = f"sampled at {dt:g} s" if record.get("timing") == "sampled" and dt is not None \
+        else "continuous timing"
+    return f"{where}, {timing}, torque limit {float(record['torque_limit']):g} N m"
+
+
+def conditions_mismatch(record: Mapping[str, Any] | None, timing: str,
+                        control_dt: float | None, deployment: Any = None,
+                        torque_limit: float = DEFAULT_TORQUE_LIMIT) -> str | None:
+    """Compare the conditions gains were tuned under with those they are judged under.
+
+    Parameters
+    ----------
+    record : Mapping or None
+        The gains' ``tuned_under`` record (`gains_conditions`); None: unknown, no verdict.
+    timing : str
+        The judging timing, ``"sampled"`` or ``"continuous"``.
+    control_dt : float or None
+        The judging control period [s].
+    deployment : Deployment, dict or None
+        The judging conditions (None: ideal).
+    torque_limit : float, default DEFAULT_TORQUE_LIMIT
+        The judging torque clip [N m].
+
+    Returns
+    -------
+    str or None
+        None when they agree (the noise seed aside), else ``"tuned under A; judged under
+        B"``.
+    """
+    if not record:
+        return None
+    now = tuned_under(timing, control_dt, deployment, torque_limit)
+    same = record.get("timing") == timing
+    if same and timing == "sampled":
+        a, b = record.get("control_dt"), control_dt
+        same = a is not None and b is not None and math.isclose(a, b, rel_tol=1e-9)
+    try:
+        same = same and _deployment(record.get("deployment")) == _deployment(now["deployment"])
+    except (TypeError, ValueError):  # a record of conditions this version cannot read
+        same = False
+    same = same and math.isclose(float(record["torque_limit"]), float(torque_limit))
+    if same:
+        return None
+    return f"tuned under {describe_tuned_under(record)}; judged under " \
+           f"{describe_tuned_under(now)}"
+
+
+def tuned_gains_files(kind: str | None = None) -> list[tuple[Path, dict[str, Any] | None]]:
+    """List the shipped (``agents/models/``) and committed (`COMMITTED_GAINS_DIRS`) gains files.
+
+    Parameters
+    ----------
+    kind : str, optional
+        Only the files of this kind; None: every kind.
+
+    Returns
+    -------
+    list of (Path, dict or None)
+        Each file with its ``tuned_under`` record (`gains_conditions`), the shipped ones first.
+    """
+    out = []
+    for folder in (MODELS_DIR, *COMMITTED_GAINS_DIRS):
+        for path in sorted(folder.glob("*.json")) if folder.is_dir() else []:
+            try:
+                data = json.loads(path.read_text())
+            except (OSError, json.JSONDecodeError):
+                continue
+            if not (isinstance(data, dict) and "params" in data and "kind" in data):
+                continue  # shipped.json, a tune record
+            if kind is None or data["kind"] == kind:
+                out.append((path, gains_conditions(path)))
+    return out
+
+
+def tuned_gains_path(kind: str, control_dt: float, profile: str | None = "ideal") -> Path:
+    """Return the shipped or committed gains file of ``kind`` tuned at a period and profile.
 
     Parameters
     ----------
     kind : str
         A registered controller kind's name.
     control_dt : float
-        The control period the gains were tuned at [s].
+        The control period the gains were tuned at [s] (sampled timing).
+    profile : str or None, default "ideal"
+        The `PROFILES` entry they were tuned under; None (conditions of the user's own)
+        matches no file.
 
     Returns
     -------
     Path
-        ``agents/models/<kind>_tuned_dt<control_dt>.json``.
+        The first match, the shipped files (``agents/models/``) before the committed ones.
 
     Raises
     ------
     ValueError
-        If no such file ships with the package.
+        If no file matches; the message lists the files of ``kind`` there are.
     """
-    path = MODELS_DIR / f"{kind}_tuned_dt{control_dt:g}.json"
-    if not path.is_file():
-        raise ValueError(f"no {kind} gains tuned at control_dt = {control_dt:g} s ship with the "
-                         f"package (looked for {path.name} in {MODELS_DIR}); tune them with "
-                         f"`python -m agents.rl.tuning --kind {kind} --control-dt {control_dt:g} "
-                         f"--out FILE` and pass --gains-file FILE, or use --gains paper")
-    return path
+    have = tuned_gains_files(kind)
+    for path, rec in have:
+        if rec and rec.get("timing") == "sampled" and rec.get("profile") == profile \
+                and rec.get("control_dt") is not None \
+                and math.isclose(rec["control_dt"], control_dt, rel_tol=1e-9):
+            return path
+    listed = "; ".join(f"{display_path(p)} ({describe_tuned_under(r)})" for p, r in have)
+    under = f"the {profile} profile" if profile else "these conditions of your own"
+    raise ValueError(f"no {kind} gains tuned at control_dt = {control_dt:g} s under {under} "
+                     f"ship or are committed (there are: {listed or 'none'}); tune them with "
+                     f"`fohflc tune --controller {kind} --timing sampled --control-dt "
+                     f"{control_dt:g} ... --out DIR` and pass DIR/gains.json, or use --gains "
+                     f"paper")
 
 
 def read_gains(path: str | Path, kind: str | None = None) -> tuple[str, dict[str, float]]:
@@ -140,7 +365,8 @@ def policy_from_gains(kind: str | ControllerKind,
                       gains: str | Path | Mapping[str, Any] = "default",
                       control_dt: float | None = None,
                       torque_limit: float = DEFAULT_TORQUE_LIMIT, timing: str = "sampled",
-                      options: OperatorOptions | None = None) -> SampledController:
+                      options: OperatorOptions | None = None,
+                      profile: str | None = "ideal") -> SampledController:
     """Build the classical policy of ``kind`` with ``gains``.
 
     Parameters
@@ -162,6 +388,8 @@ def policy_from_gains(kind: str | ControllerKind,
     options : OperatorOptions, optional
         Operator options of kinds that take them; None: those recorded with the
         gains (a file's ``"options"``, a mapping's ``"__options__"``), else the defaults.
+    profile : str or None, default "ideal"
+        The profile ``"tuned"`` gains must have been tuned under (`tuned_gains_path`).
 
     Returns
     -------
@@ -187,7 +415,7 @@ def policy_from_gains(kind: str | ControllerKind,
     if isinstance(gains, str) and gains == "tuned":
         if control_dt is None:
             raise ValueError("tuned gains need a control_dt")
-        gains = tuned_gains_path(spec.name, control_dt)
+        gains = tuned_gains_path(spec.name, control_dt, profile)
     if isinstance(gains, Mapping):
         params = dict(gains)
         where = "gains"
@@ -249,5 +477,7 @@ def classical_policy(kind: str, control_dt: float | None,
     return policy_from_gains(spec, gains, control_dt, torque_limit)
 
 
-__all__ = ["DEFAULT_AGENT_CONTROL_DT", "GAINS_WORDS", "MODELS_DIR", "classical_policy",
-           "policy_from_gains", "read_gains", "read_options", "tuned_gains_path"]
+__all__ = ["COMMITTED_GAINS_DIRS", "DEFAULT_AGENT_CONTROL_DT", "GAINS_WORDS", "MODELS_DIR",
+           "GainsConditionsWarning", "classical_policy", "conditions_mismatch",
+           "describe_tuned_under", "gains_conditions", "policy_from_gains", "profile_of",
+           "read_gains", "read_options", "tuned_gains_files", "tuned_gains_path", "tuned_under"]

@@ -251,6 +251,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
     """Tune one controller with one tuner; write gains, history, plot and a summary."""
     from tqdm.auto import tqdm
 
+    from agents.gains import tuned_under
     from fohflc_gym.provenance import display_path, prepare_out, provenance, write_json
     from tuners.executors import make_executor
     from tuners.plots import plot_convergence
@@ -335,6 +336,10 @@ def cmd_tune(args: argparse.Namespace) -> int:
                         "control_dt": args.control_dt,
                         "deployment": prov["conditions"]["deployment"],
                         "early_stop": early_stop},
+             # what `fohflc evaluate`/`simulate` compare their conditions with, and
+             # `--gains tuned` matches (agents.gains)
+             "tuned_under": tuned_under(args.timing, prov["conditions"]["control_dt"],
+                                        prov["conditions"]["deployment"], f.torque_limit),
              "provenance": prov}
     write_json(out / "gains.json", gains)
     steps = None

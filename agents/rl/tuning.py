@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 import tuners
+from agents.gains import tuned_under
 from fohflc_gym.control import KINDS, ControllerKind, get_kind
 from fohflc_gym.control.options import DEFAULT_OPTIONS, OperatorOptions
 from fohflc_gym.evaluate import evaluate_batch
@@ -242,6 +243,7 @@ def tune_classical(kind: str, control_dt: float, budget: int = 5025, seeds=(0,),
                    "tuner": runs[0].get("tuner", tuner), "budget_per_search": budget,
                    "seeds": seeds, "starts": [str(p) for p in starts], "polish": polish,
                    "runs": runs, "wall_time_s": round(wall, 1)},
+        "tuned_under": tuned_under("sampled", control_dt, None, torque_limit),
     }
     if out is not None:
         out = Path(out)
