@@ -68,6 +68,9 @@ class Entry:
         A reference column (not competing for wins).
     description : str
         What it is (gains, timing, file).
+    gains_file : str, optional
+        The gains file of a classical entry (``--gains tuned``'s pick or a ``gains_files``
+        one), as a record holds it.
     """
 
     label: str
@@ -76,6 +79,7 @@ class Entry:
     reference: bool = False
     description: str = ""
     rows: list[dict[str, Any]] = field(default_factory=list)
+    gains_file: str | None = None
 
 
 def is_model_spec(spec: str) -> bool:
@@ -204,7 +208,8 @@ def resolve(policies: list[str], control_dt: float | None = None, gains: str = "
             torque_limit: float = DEFAULT_TORQUE_LIMIT, precision: str = "float64",
             trust_pickle: bool = False,
             labels: list[str] | tuple[str, ...] | None = None,
-            trust_edited_record: bool = False) -> tuple[list[Entry], float]:
+            trust_edited_record: bool = False,
+            deployment=None) -> tuple[list[Entry], float]:
     """Turn policy specs into comparison entries and fix the common ``control_dt``.
 
     Parameters
@@ -234,6 +239,11 @@ def resolve(policies: list[str], control_dt: float | None = None, gains: str = "
     trust_edited_record : bool, default False
         Load records that do not match their SHA-256 digest, with a warning
         (`agents.rl.policies.load_learned`).
+    deployment : str, dict or Deployment, optional
+        The conditions the sampled entries are judged under (None: ideal): ``"tuned"``
+        gains are the file tuned at ``control_dt`` under their profile
+        (`agents.gains.tuned_gains_path`), and a gains file tuned under other conditions is
+        used with a `agents.gains.GainsConditionsWarning`.
 
     Returns
     -------
@@ -246,8 +256,20 @@ def resolve(policies: list[str], control_dt: float | None = None, gains: str = "
     ------
     ValueError
         For no policy, unknown gains or policies, learned policies of different
-        ``control_dt`` or another torque limit, or labels that are not distinct.
+        ``control_dt`` or another torque limit, labels that are not distinct, or
+        ``"tuned"`` gains of a kind with no file tuned under the judging profile.
     """
+    import warnings
+
+    from agents.gains import (
+        GainsConditionsWarning,
+        conditions_mismatch,
+        gains_conditions,
+        profile_of,
+        tuned_gains_path,
+    )
+    from fohflc_gym.deployment import Deployment
+
     if not policies:
         raise ValueError("give at least one policy")
     if gains not in ("tuned", "paper"):
@@ -276,6 +298,7 @@ def resolve(policies: list[str], control_dt: float | None = None, gains: str = "
         if not np.isclose(p.torque_limit, torque_limit):
             raise ValueError(f"{p.name} was trained with torque_limit = {p.torque_limit:g} N m, "
                              f"the comparison uses {torque_limit:g} N m")
+    dep = Deployment.resolve(deployment, control_dt)
     entries: list[Entry] = []
     refs: list[Entry] = []
     it = iter(learned)
@@ -297,10 +320,32 @@ def resolve(policies: list[str], control_dt: float | None = None, gains: str = "
         if spec not in POLICIES:
             raise ValueError(f"unknown policy {spec!r}")
         g = files.get(spec, gains)
-        ctrl = classical_policy(spec, control_dt, g, torque_limit)
-        what = {"tuned": f"gains tuned at {control_dt:g} s", "paper": "paper gains"}.get(
-            g, f"gains from {g}")
-        entries.append(Entry(spec, ctrl, "sampled", description=f"{what}, sampled"))
+        path = None
+        if g == "tuned":  # the file tuned at this period under the judging profile
+            profile = profile_of(dep, control_dt)
+            path = tuned_gains_path(spec, control_dt, profile)
+            what = f"gains tuned at {control_dt:g} s" + (
+                "" if profile == "ideal" else f" under the {profile} profile") + \
+                f" ({display_path(path)})"
+        elif g != "paper":
+            path = Path(g)
+        ctrl = classical_policy(spec, control_dt, g if path is None else path, torque_limit)
+        if path is None:
+            what = "paper gains"
+        elif g != "tuned":
+            what = f"gains from {g}"
+        if path is not None:
+            rec = gains_conditions(path)
+            off = conditions_mismatch(rec, "sampled", control_dt, dep, torque_limit)
+            if off is not None:
+                warnings.warn(f"gains file {display_path(path)} ({spec}): {off}",
+                              GainsConditionsWarning, stacklevel=2)
+            elif rec is None and not dep.ideal:
+                warnings.warn(f"gains file {display_path(path)} ({spec}) records no conditions "
+                              f"it was tuned under; judged under {_describe(dep)}",
+                              GainsConditionsWarning, stacklevel=2)
+        entries.append(Entry(spec, ctrl, "sampled", description=f"{what}, sampled",
+                             gains_file=None if path is None else display_path(path)))
         if continuous_reference:
             ref = classical_policy(spec, None, "paper", torque_limit)
             refs.append(Entry(f"{spec} (continuous)", ref, "continuous", reference=True,
@@ -630,7 +675,8 @@ def evaluate_policies(policies: list[str], scenarios: str | list[str] = "all",
     out = prepare_out(out, files, overwrite)
     entries, control_dt = resolve(policies, control_dt, gains, list(gains_files),
                                   continuous_reference, torque_limit, precision, trust_pickle,
-                                  labels, trust_edited_record=trust_edited_record)
+                                  labels, trust_edited_record=trust_edited_record,
+                                  deployment=deployment)
     dep = Deployment.resolve(deployment, control_dt)
     dep.delay_samples(control_dt)  # a delay of whole control periods, before any work
     profile = dep.profile
@@ -693,6 +739,7 @@ def evaluate_policies(policies: list[str], scenarios: str | list[str] = "all",
         "gains": gains, "gains_files": list(gains_files), "scenarios": names,
         "policies": [{"label": e.label, "timing": e.timing, "reference": e.reference,
                       "description": e.description, "rows": e.rows,
+                      **({"gains_file": e.gains_file} if e.gains_file else {}),
                       **_policy_record(e.policy)}
                      for e in entries],
         "comparison": cmp, "intervals": iv if iv["groups"] else None,

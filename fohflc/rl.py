@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 
 from agents import POLICIES
 from agents.rl.config import ALGOS, RESIDUAL_BASES
@@ -159,14 +160,37 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if any(is_model_spec(p) for p in args.policy):  # classical controllers need no RL library
         _require_rl_extra()
 
-    rep = evaluate_policies(args.policy, args.scenarios, args.out, control_dt=args.control_dt,
-                            gains=args.gains, gains_files=args.gains_file or (),
-                            continuous_reference=not args.no_reference, plots=args.plots,
-                            torque_limit=args.torque_limit, progress=not args.quiet,
-                            precision=args.precision, trust_pickle=args.trust_pickle,
-                            trust_edited_record=args.trust_record,
-                            labels=args.label, overwrite=args.overwrite,
-                            deployment=deployment_spec(args))
+    import warnings
+
+    from agents.gains import GainsConditionsWarning
+
+    with warnings.catch_warnings():
+        # gains tuned under other conditions: one line each, as they are found (before the run)
+        warnings.simplefilter("always", GainsConditionsWarning)
+        shown = warnings.showwarning
+
+        def show(message, category, filename, lineno, file=None, line=None):
+            if issubclass(category, GainsConditionsWarning):
+                print(f"fohflc evaluate: warning: {message}", file=sys.stderr)
+            else:
+                shown(message, category, filename, lineno, file, line)
+
+        warnings.showwarning = show
+        rep = evaluate_policies(args.policy, args.scenarios, args.out,
+                                control_dt=args.control_dt,
+                                gains=args.gains, gains_files=args.gains_file or (),
+                                continuous_reference=not args.no_reference, plots=args.plots,
+                                torque_limit=args.torque_limit, progress=not args.quiet,
+                                precision=args.precision, trust_pickle=args.trust_pickle,
+                                trust_edited_record=args.trust_record,
+                                labels=args.label, overwrite=args.overwrite,
+                                deployment=deployment_spec(args))
+    from fohflc_gym.provenance import display_path
+
+    given = {display_path(f) for f in args.gains_file or ()}
+    for e in rep.entries:
+        if e.gains_file and args.gains == "tuned" and e.gains_file not in given:
+            print(f"--gains tuned: {e.label} from {e.gains_file}")
     print((rep.out / "comparison.md").read_text())
     if (rep.out / "intervals.md").exists():
         print((rep.out / "intervals.md").read_text())
@@ -278,7 +302,10 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
                       "records hold; 0.01 with classical controllers only; required for a "
                       "zip without a record)")
     e.add_argument("--gains", choices=["tuned", "paper"], default="tuned",
-                   help="classical gains: tuned at control_dt (shipped) or the paper's")
+                   help="classical gains: 'tuned' (the shipped or committed file tuned at "
+                        "control_dt under the profile of the run, named in the output; "
+                        "refused, with the list of the files there are, when none is) or "
+                        "the paper's")
     e.add_argument("--gains-file", action="append", default=None, metavar="FILE",
                    help="a gains JSON file {kind, params} for one classical controller "
                         "(repeatable)")

@@ -7,6 +7,7 @@ which ``fohflc``'s ``main`` turns into exit code 2.
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from pathlib import Path
 
@@ -47,13 +48,21 @@ def default_gains(kind) -> str:
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     """Handler of ``fohflc simulate``."""
-    from agents.gains import policy_from_gains
+    from agents.gains import (
+        GAINS_WORDS,
+        conditions_mismatch,
+        describe_tuned_under,
+        gains_conditions,
+        policy_from_gains,
+        profile_of,
+        tuned_gains_path,
+    )
     from fohflc_gym import metrics
     from fohflc_gym.control import get_kind
     from fohflc_gym.episode import Episode
     from fohflc_gym.evaluate import evaluate
     from fohflc_gym.plots import plot_episodes
-    from fohflc_gym.provenance import prepare_out, provenance, write_json
+    from fohflc_gym.provenance import display_path, prepare_out, provenance, write_json
     from fohflc_gym.scenarios import get_scenario
 
     scenario = get_scenario(args.scenario)
@@ -63,11 +72,30 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         from fohflc_gym.validation import control_dt_for_timing
 
         control_dt_for_timing(args.timing, args.control_dt, "--control-dt")
-    ctrl = policy_from_gains(spec, gains, control_dt=args.control_dt,
-                             torque_limit=args.torque_limit, timing=args.timing)
     period = args.control_dt if args.control_dt is not None else scenario.sim_dt
     dep = resolve_deployment(args, args.timing, period if args.timing == "sampled" else None)
+    gains_file = None
+    if gains == "tuned" and args.control_dt is not None:
+        # the file tuned at --control-dt under the profile of the run (ideal in continuous
+        # timing), or a refusal listing the files there are
+        gains_file = tuned_gains_path(spec.name, args.control_dt,
+                                      profile_of(dep, period if args.timing == "sampled"
+                                                 else None))
+        print(f"--gains tuned: {display_path(gains_file)} (tuned under "
+              f"{describe_tuned_under(gains_conditions(gains_file))})")
+    elif gains not in GAINS_WORDS:
+        gains_file = Path(gains)
+    ctrl = policy_from_gains(spec, gains if gains_file is None else gains_file,
+                             control_dt=args.control_dt, torque_limit=args.torque_limit,
+                             timing=args.timing)
     dep.delay_samples(period)  # a delay of whole control periods, before any work
+    if gains_file is not None:
+        off = conditions_mismatch(gains_conditions(gains_file), args.timing,
+                                  period if args.timing == "sampled" else None, dep,
+                                  args.torque_limit)
+        if off is not None:
+            print(f"fohflc simulate: warning: gains file {display_path(gains_file)}: {off}",
+                  file=sys.stderr)
     out = prepare_out(args.out, SIMULATE_FILES, args.overwrite)
     t0 = time.perf_counter()
     res = evaluate(ctrl, scenario, timing=args.timing,
@@ -87,6 +115,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     result = {
         "command": "simulate",
         "config": {**res.config, "controller": args.controller, "gains": gains,
+                   **({"gains_file": display_path(gains_file)} if gains_file is not None
+                      else {}),
                    "params": ctrl.params.to_dict(), "options": ctrl.options.to_dict(),
                    "scenario": scenario.to_dict()},
         "metrics": m,
@@ -130,9 +160,11 @@ def add_subcommands(subparsers) -> None:
     s.add_argument("--controller", choices=list(POLICIES), default="fohflc")
     add_kind_module(s)
     s.add_argument("--gains", default=None,
-                   help="'paper' (Table 4), 'default', 'tuned' (shipped, for --timing sampled "
-                        "at their --control-dt) or a JSON file from `fohflc tune` (default: "
-                        "%(default)s = paper where the paper gives gains, else default)")
+                   help="'paper' (Table 4), 'default', 'tuned' (the shipped or committed file "
+                        "tuned at --control-dt under the run's profile, named in the output) or "
+                        "a JSON file from `fohflc tune`; a file tuned under other conditions "
+                        "than the run's is used with a warning (default: %(default)s = paper "
+                        "where the paper gives gains, else default)")
     s.add_argument("--scenario", choices=list(SCENARIOS), default="nominal")
     s.add_argument("--timing", choices=TIMINGS, default="continuous")
     add_control_dt(s, "sample period for --timing sampled [s] (default: %(default)s = "
