@@ -233,16 +233,20 @@ def test_profiles_live_in_the_core():
     assert "noise_seed" not in env_kw and env_kw["delay"] == 1e-3
 
 
-def test_fohflc_evaluate_profile_industrial(tmp_path, sb3):
+def test_fohflc_evaluate_profile_industrial(tmp_path, sb3, capsys):
     from agents.rl.policies import MODELS_DIR, classical_policy, load_learned
     from fohflc_gym import Deployment
     from fohflc_gym.evaluate import evaluate
 
     learned = ["ppo"] if (MODELS_DIR / "ppo.zip").is_file() else []
     out = tmp_path / "ev"
+    # no PID gains tuned under industrial exist (--gains tuned refuses): the ideal-tuned ones,
+    # named, are judged under industrial with a warning saying so
+    shipped = str(MODELS_DIR / "pid_tuned_dt0.01.json")
     assert main(["evaluate", "--policy", "pid", *learned, "--scenarios", "nominal",
                  "--profile", "industrial", "--plots", "none", "--no-progress-bar",
-                 "--out", str(out)]) == 0
+                 "--gains-file", shipped, "--out", str(out)]) == 0
+    assert "tuned under ideal sensing" in capsys.readouterr().err
     rec = json.loads((out / "evaluation.json").read_text())
     dep = Deployment.from_profile("industrial", 0.01)
     assert rec["deployment"] == dep.to_dict() and rec["profile"] == "industrial"
@@ -259,18 +263,22 @@ def test_fohflc_evaluate_profile_industrial(tmp_path, sb3):
     out2 = tmp_path / "ev2"
     assert main(["evaluate", "--policy", "pid", "--scenarios", "nominal", "--profile",
                  "industrial", "--delay", "0", "--encoder-bits", "12", "--plots", "none",
-                 "--no-reference", "--no-progress-bar", "--out", str(out2)]) == 0
+                 "--no-reference", "--no-progress-bar", "--gains-file", shipped,
+                 "--out", str(out2)]) == 0
     d2 = json.loads((out2 / "evaluation.json").read_text())["deployment"]
     assert d2["delay"] == 0.0 and d2["encoder_resolution"] == 2 * math.pi / 4096
     assert d2["sensor_noise"] == [5e-5, 5e-3]
 
 
 def test_evaluate_policies_takes_the_conditions(tmp_path, sb3):
+    from agents.gains import MODELS_DIR, GainsConditionsWarning
     from agents.rl import evaluate_policies
 
-    rep = evaluate_policies(["pid"], ["nominal"], tmp_path / "ev", plots="none",
-                            progress=False, continuous_reference=False,
-                            deployment={"profile": "hobby", "noise_seed": 2})
+    with pytest.warns(GainsConditionsWarning, match="judged under the hobby profile"):
+        rep = evaluate_policies(["pid"], ["nominal"], tmp_path / "ev", plots="none",
+                                progress=False, continuous_reference=False,
+                                gains_files=[MODELS_DIR / "pid_tuned_dt0.01.json"],
+                                deployment={"profile": "hobby", "noise_seed": 2})
     rec = json.loads((tmp_path / "ev" / "evaluation.json").read_text())
     assert rec["deployment"]["noise_seed"] == 2 and rec["deployment"]["delay"] == 0.01
     assert rep.entries[0].rows[0]["cof"] > 0
