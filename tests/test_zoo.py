@@ -273,6 +273,54 @@ def test_zoo_evaluation_needs_eval_env_kwargs(tmp_path):
     assert gym.make(RESIDUAL_ENV_ID).unwrapped.config.control_dt == 0.01
 
 
+def _documented_conditions_command() -> list[str]:
+    """docs/rl.md's Zoo command under the industrial profile, as argv after the module."""
+    import shlex
+
+    text = (ROOT / "docs" / "rl.md").read_text().replace("\\\n", " ")
+    line = next(ln for ln in text.splitlines()
+                if ln.startswith("python -m rl_zoo3.train") and "--env-kwargs" in ln)
+    words = shlex.split(line)
+    return words[words.index("rl_zoo3.train") + 1:]
+
+
+def test_the_documented_conditions_command_runs_at_its_period(tmp_path):
+    """The documented ``--env-kwargs`` route gives the Zoo the full set: the env it builds
+    (``gym.make(env, **env_kwargs)``, the values read by the Zoo's own ``StoreDict``) runs at
+    10 ms with a one-period delay, the industrial profile; a partial set is refused, in the
+    Zoo's own process, naming what it would drop."""
+    import argparse
+
+    from rl_zoo3.utils import StoreDict
+
+    from fohflc_gym.deployment import Deployment
+
+    argv = _documented_conditions_command()
+    agents_zoo.check_zoo_command(argv)  # the full set: accepted
+    p = argparse.ArgumentParser(allow_abbrev=False)  # --env is not --env-kwargs
+    p.add_argument("--env-kwargs", nargs="+", action=StoreDict)
+    zoo_kw = p.parse_known_args(argv)[0].env_kwargs
+    words = argv[argv.index("--env-kwargs") + 1:argv.index("--seed")]
+    assert agents_zoo.parse_env_kwargs(words) == zoo_kw  # read as the Zoo reads them
+    conf = argv[argv.index("--conf-file") + 1]
+    env_id = argv[argv.index("--env") + 1]
+    assert agents_zoo.merged_env_kwargs(ROOT / conf, env_id, zoo_kw) == zoo_kw  # none dropped
+    cfg = gym.make(env_id, **zoo_kw).unwrapped.config
+    assert cfg.control_dt == 0.01 and cfg.deployment.delay_samples(cfg.control_dt) == 1
+    assert cfg.deployment == Deployment.from_profile("industrial", 0.01)
+    assert cfg.scenario.name == "nominal" and cfg.torque_limit == 20.0
+    # the conditions alone: refused, naming the dropped keys and the full set to give
+    part = [*argv[:argv.index("--env-kwargs") + 1], "delay:0.01", "--seed", "0"]
+    with pytest.raises(ValueError, match=r"so scenario, control_dt, torque_limit would be "
+                                         r"dropped .*\"control_dt:0\.01\" .*\"delay:0\.01\""):
+        agents_zoo.check_zoo_command(part)
+    r = subprocess.run([sys.executable, "-m", "rl_zoo3.train", *part, "-n", "10",
+                        "-f", str(tmp_path / "logs")], cwd=ROOT, capture_output=True,
+                       text=True, timeout=300)
+    assert r.returncode != 0 and "agents.rl.zoo: error: --env-kwargs replaces" in r.stderr
+    assert not (tmp_path / "logs").exists()  # refused before the Zoo made anything
+
+
 # -- the loader reads the Zoo's strings as data -------------------------------------------------
 
 def test_zoo_expression_reads_data_only():

@@ -158,6 +158,157 @@ if RESIDUAL_ENV_ID not in registry:
 
 # -- Zoo runs -> recorded zips ---------------------------------------------------------------
 
+def _env_section(conf_file: str | Path, env_id: str) -> dict[str, Any]:
+    """Read the ``env_kwargs`` of ``env_id``'s section of a hyperparameter file ({} if none)."""
+    data = read_yaml(conf_file)
+    section = data.get(env_id) if isinstance(data, dict) else None
+    if not isinstance(section, dict):
+        raise ValueError(f"{conf_file} has no section {env_id!r} (sections: "
+                         f"{list(data) if isinstance(data, dict) else []})")
+    return dict(section.get("env_kwargs") or {})
+
+
+def parse_env_kwargs(items: list[str]) -> dict[str, Any]:
+    """Read the Zoo's ``--env-kwargs KEY:VALUE ...`` words as data.
+
+    The Zoo evaluates each value as Python; here it must be a literal, nothing runs.
+
+    Parameters
+    ----------
+    items : list of str
+        The ``KEY:VALUE`` words.
+
+    Returns
+    -------
+    dict
+        The keyword arguments.
+
+    Raises
+    ------
+    ValueError
+        A word without ``:`` or a value that is not a Python literal.
+    """
+    import ast
+
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, value = item.partition(":")
+        if not sep or not key:
+            raise ValueError(f"--env-kwargs takes KEY:VALUE words, got {item!r}")
+        try:
+            out[key] = ast.literal_eval(value)
+        except (ValueError, SyntaxError):
+            raise ValueError(f"--env-kwargs {item!r}: {value!r} is not a Python literal "
+                             "(quote strings: scenario:\"'nominal'\")") from None
+    return out
+
+
+def merged_env_kwargs(conf_file: str | Path, env_id: str,
+                      given: dict[str, Any]) -> dict[str, Any]:
+    """Merge the command line's env keyword arguments over the file's ``env_kwargs``.
+
+    rl_zoo3 2.9 replaces the file's ``env_kwargs`` by ``--env-kwargs`` whole, so a command line
+    that spells out conditions alone drops ``control_dt`` (and the scenario, the torque limit,
+    a residual base) and trains at ``TwoLinkArm-v0``'s default 1e-3 s, where a delay of
+    0.01 s is ten periods. Give the Zoo this full set (`env_kwargs_words`).
+
+    Parameters
+    ----------
+    conf_file : str or Path
+        The hyperparameter file (``--conf-file``).
+    env_id : str
+        Its section (``--env``).
+    given : dict
+        The command line's ``--env-kwargs`` (`parse_env_kwargs`).
+
+    Returns
+    -------
+    dict
+        The merged keyword arguments.
+
+    Raises
+    ------
+    ValueError
+        The file has no section ``env_id``.
+    """
+    return {**_env_section(conf_file, env_id), **given}
+
+
+def env_kwargs_words(kwargs: dict[str, Any]) -> list[str]:
+    """Write keyword arguments as the Zoo's ``--env-kwargs`` words (``KEY:repr(VALUE)``).
+
+    Parameters
+    ----------
+    kwargs : dict
+        The keyword arguments (literals).
+
+    Returns
+    -------
+    list of str
+        One ``KEY:VALUE`` word each, which `parse_env_kwargs` and the Zoo read back.
+    """
+    return [f"{k}:{v!r}" for k, v in kwargs.items()]
+
+
+def _option_values(argv: list[str], *names: str) -> list[str] | None:
+    """Return the words after the last of ``names`` in ``argv`` up to the next option."""
+    found = None
+    for i, word in enumerate(argv):
+        if word in names:
+            found = []
+            for nxt in argv[i + 1:]:
+                if nxt.startswith("-") and not nxt[1:2].isdigit():
+                    break
+                found.append(nxt)
+    return found
+
+
+def check_zoo_command(argv: list[str]) -> None:
+    """Refuse a Zoo command whose ``--env-kwargs`` would drop some of the file's ``env_kwargs``.
+
+    Checked when ``rl_zoo3.train`` imports this module (``--gym-packages agents.rl.zoo``): the
+    Zoo gives its gym packages no other hook before it builds the envs.
+
+    Parameters
+    ----------
+    argv : list of str
+        The command line after the program name.
+
+    Raises
+    ------
+    ValueError
+        ``--env-kwargs`` with ``--conf-file`` leaves out keys of the file's section; the
+        message names them and gives the full ``--env-kwargs`` to use.
+    """
+    given = _option_values(argv, "--env-kwargs")
+    conf = _option_values(argv, "--conf-file", "-conf", "--conf")
+    env = _option_values(argv, "--env")
+    if not given or not conf or not env:
+        return
+    file_kw = _env_section(conf[0], env[0])
+    dropped = [k for k in file_kw if k not in parse_env_kwargs(given)]
+    if dropped:
+        full = merged_env_kwargs(conf[0], env[0], parse_env_kwargs(given))
+        raise ValueError(
+            f"--env-kwargs replaces the env_kwargs of {conf[0]}'s {env[0]} section in rl_zoo3, "
+            f"so {', '.join(dropped)} would be dropped (control_dt would be TwoLinkArm-v0's "
+            f"default 1e-3 s); give them all: --env-kwargs "
+            + " ".join(f'"{w}"' for w in env_kwargs_words(full)))
+
+
+def _is_zoo_train(argv: list[str]) -> bool:
+    """Whether this process is ``python -m rl_zoo3.train``."""
+    p = Path(argv[0]) if argv else Path()
+    return p.name == "train.py" and p.parent.name == "rl_zoo3"
+
+
+if _is_zoo_train(sys.argv):  # imported by the Zoo as a gym package: before it builds the envs
+    try:
+        check_zoo_command(sys.argv[1:])
+    except ValueError as _exc:
+        raise SystemExit(f"agents.rl.zoo: error: {_exc}") from None
+
+
 def zoo_run_files(run_dir: str | Path) -> tuple[Path, Path, str]:
     """Find the model zip and saved config of a Zoo run folder.
 
@@ -356,7 +507,8 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-__all__ = ["ResidualTwoLinkArmEnv", "read_zoo_config", "record_zoo_model", "zoo_run_files"]
+__all__ = ["ResidualTwoLinkArmEnv", "check_zoo_command", "env_kwargs_words", "merged_env_kwargs",
+           "parse_env_kwargs", "read_zoo_config", "record_zoo_model", "zoo_run_files"]
 
 if __name__ == "__main__":
     raise SystemExit(main())
