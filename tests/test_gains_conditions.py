@@ -172,3 +172,11 @@ def test_simulate_picks_and_warns(tmp_path, capsys):
     assert len(lines) == 1 and "judged under the industrial profile" in lines[0]
     assert math.isfinite(json.loads((tmp_path / "b" / "simulate.json").read_text())
                          ["metrics"]["cof"])
+
+
+def test_agents_rl_tuning_writes_the_record(tmp_path):
+    from agents.rl.tuning import tune_classical
+
+    data = tune_classical("pid", 0.01, budget=30, out=tmp_path / "g.json")
+    assert data["tuned_under"] == tuned_under("sampled", 0.01, None, 20.0)
+    assert gains_conditions(tmp_path / "g.json")["profile"] == "ideal"
