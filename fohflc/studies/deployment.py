@@ -176,8 +176,8 @@ def evaluate_gains(kind: str, x: np.ndarray, period: float | None, noise_seed: i
     for name in scenarios:
         sc = _scenario(name, cfg["duration"])
         if period is None:
-            r = evaluate_batch(kind, x[None, :], sc, "continuous", None, DEFAULT_OPTIONS,
-                               torque_limit=DEFAULT_TORQUE_LIMIT)[0]
+            r = evaluate_batch(kind, x[None, :], sc, "continuous", None,
+                               options or DEFAULT_OPTIONS, torque_limit=DEFAULT_TORQUE_LIMIT)[0]
         else:
             r = evaluate_batch(kind, x[None, :], sc, "sampled", period,
                                options or DEFAULT_OPTIONS, torque_limit=DEFAULT_TORQUE_LIMIT,
@@ -504,8 +504,10 @@ class DeploymentConfig:
 
 
 def _rows_by_entry(cells: dict, learned: dict, period: float | None,
-                   kinds: Sequence[str] = CONTROLLERS) -> dict[str, list]:
-    """Entry label -> one list of scenario rows per seed, for the competitors at ``period``."""
+                   kinds: Sequence[str] = CONTROLLERS,
+                   newcomers: Mapping[str, Mapping] | None = None) -> dict[str, list]:
+    """Entry label -> one list of scenario rows per seed, for the competitors at ``period``
+    (``newcomers``: entry -> period -> its records, the scorecard's, `fohflc.studies.score`)."""
     rows = {k: [rec["rows"] for rec in cells[(k, period)]] for k in kinds}
     if ("nmpc", period) in cells:
         rows["nmpc"] = [rec["rows"] for rec in cells[("nmpc", period)]]
@@ -513,6 +515,9 @@ def _rows_by_entry(cells: dict, learned: dict, period: float | None,
         rows["fohflc (GL)"] = [rec["rows_gl"] for rec in cells[("fohflc", period)]]
     if period == LEARNED_DT:
         rows.update({n: [rec["rows"] for rec in recs] for n, recs in learned.items()})
+    for n, by_period in (newcomers or {}).items():
+        if period in by_period:
+            rows[n] = [rec["rows"] for rec in by_period[period]]
     return rows
 
 
@@ -577,8 +582,13 @@ def pick_winner(comp: dict[str, np.ndarray], info: dict[str, dict], poi: dict[st
             "winner_poi_low_conditioned": stressed}
 
 
-def summarise(cells: dict, learned: dict, cfg: dict) -> dict:
-    """Per period: IQM and CIs per controller, pairwise probabilities of improvement, winner."""
+def summarise(cells: dict, learned: dict, cfg: dict,
+              newcomers: Mapping[str, Mapping] | None = None) -> dict:
+    """Per period: IQM and CIs per controller, pairwise probabilities of improvement, winner.
+
+    ``newcomers`` (entry -> period -> records, `fohflc.studies.score`) enter every table at
+    the periods they act at, and compete for the winner beside the tuned kinds and NMPC.
+    """
     from fohflc_gym import stats
 
     names = cfg["scenarios"]
@@ -586,7 +596,7 @@ def summarise(cells: dict, learned: dict, cfg: dict) -> dict:
     out: dict[str, Any] = {}
     for period in study_periods(cfg):
         lab = period_label(period)
-        by = _rows_by_entry(cells, learned, period, study_kinds(cfg))
+        by = _rows_by_entry(cells, learned, period, study_kinds(cfg), newcomers)
         comp = {k: np.array([[r["cof"] for r in rows] for rows in seeds_])
                 for k, seeds_ in by.items()}
         entry: dict[str, Any] = {"controllers": {}, "poi": {}}
@@ -594,6 +604,8 @@ def summarise(cells: dict, learned: dict, cfg: dict) -> dict:
             nom = c[:, names.index("nominal")] if "nominal" in names else c[:, 0]
             recs = cells.get((k, period)) or (learned.get(k, []) if period == LEARNED_DT
                                               else [])
+            if newcomers and k in newcomers:
+                recs = list(newcomers[k][period])
             spreads = conditioning_spreads(recs)
             entry["controllers"][k] = {
                 "conditioning": max(spreads) if spreads else None,
@@ -608,7 +620,7 @@ def summarise(cells: dict, learned: dict, cfg: dict) -> dict:
             for b in keys:
                 if a != b:
                     entry["poi"][f"{a} < {b}"] = stats.poi_ci(comp[a], comp[b], reps=reps)
-        classical = [k for k in (*study_kinds(cfg), "nmpc") if k in comp]
+        classical = [k for k in (*study_kinds(cfg), "nmpc", *(newcomers or {})) if k in comp]
         entry.update(pick_winner(comp, entry["controllers"], entry["poi"], classical, reps))
         # FOHFLC against the best of the baselines present: the one FOHFLC is least likely
         # to beat (the same probability the winner is chosen by).
@@ -623,8 +635,12 @@ def summarise(cells: dict, learned: dict, cfg: dict) -> dict:
     return out
 
 
-def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str:
+def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict,
+                    newcomers: Mapping[str, Mapping] | None = None) -> str:
+    """The study's ``report.md`` from its records and `summarise`'s summary (``newcomers``:
+    the scorecard's entries, `fohflc.studies.score`, in every table at their periods)."""
     kinds = study_kinds(cfg)
+    new = dict(newcomers or {})
     names = cfg["scenarios"]
     seeds = cfg["seeds"]
     prof = PROFILES[cfg["profile"]]
@@ -733,15 +749,28 @@ def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str
             lines.append(f"| {period_label(p)} | {r['tune']['fun']:.4g} | " + " | ".join(
                 f"{r['tune']['params'][n]:.4g}" for n in pnames) + " |")
         lines.append("")
+    for name, by_period in new.items():  # a newcomer's gains: given, not tuned
+        recs = next(iter(by_period.values()))
+        if "gains" not in recs[0]:
+            continue
+        pnames = list(recs[0]["gains"]["params"])
+        lines += [f"### {name} (newcomer: its gains files, not tuned)", "",
+                  "| seed | gains file | " + " | ".join(pnames) + " |",
+                  "|---|---|" + "---|" * len(pnames)]
+        for r in recs:
+            lines.append(f"| {r['config']['seed']} | `{r['config']['source']}` | " + " | ".join(
+                f"{r['gains']['params'][n]:.4g}" for n in pnames) + " |")
+        lines.append("")
     lines += ["## IAE per scenario (Tables 5-6 analogue: median over seeds, rad s)", ""]
     for p in study_periods(cfg):
+        groups = {**{k: cells[(k, p)] for k in kinds},
+                  **{n: by_period[p] for n, by_period in new.items() if p in by_period}}
         lines += [f"### {period_label(p)}", "",
-                  "| scenario | " + " | ".join(f"{k} IAE1 | {k} IAE2" for k in kinds)
-                  + " |", "|---|" + "---|---|" * len(kinds)]
+                  "| scenario | " + " | ".join(f"{k} IAE1 | {k} IAE2" for k in groups)
+                  + " |", "|---|" + "---|---|" * len(groups)]
         for j, sc in enumerate(names):
             vals = []
-            for k in kinds:
-                recs = cells[(k, p)]
+            for recs in groups.values():
                 vals += [f"{np.median([r['rows'][j]['iae1'] for r in recs]):.3g}",
                          f"{np.median([r['rows'][j]['iae2'] for r in recs]):.3g}"]
             lines.append(f"| {sc} | " + " | ".join(vals) + " |")
@@ -756,6 +785,7 @@ def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str
             groups["nmpc"] = cells[("nmpc", p)]
         if p == LEARNED_DT:
             groups.update(learned)
+        groups.update({n: by_period[p] for n, by_period in new.items() if p in by_period})
         for k, recs in groups.items():
             rows = [r["rows"][j] for r in recs]
             lines.append(f"| {period_label(p)} | {k} | "
@@ -771,11 +801,14 @@ def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str
     return "\n".join(lines) + "\n"
 
 
-def cof_csv(cells: dict) -> str:
+def cof_csv(cells: dict, newcomers: Mapping[str, Mapping] | None = None) -> str:
     """``cof.csv``: one line per (tuned cell, scenario) of ``cells`` ((kind, period) -> its
+    records), then per (newcomer record, scenario) of ``newcomers`` (entry -> period -> its
     records), every number as Python's shortest exact repr."""
     lines = ["period,controller,seed,scenario,iae1,iae2,cof,effort,torque_variation,diverged"]
-    for (k, p), recs in cells.items():
+    every = [*cells.items(), *(((n, p), recs) for n, by_period in (newcomers or {}).items()
+                               for p, recs in by_period.items())]
+    for (k, p), recs in every:
         for rec in recs:
             for r in rec["rows"]:
                 lines.append(f"{period_label(p)},{k},{rec['config']['seed']},{r['scenario']},"
@@ -784,9 +817,11 @@ def cof_csv(cells: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def plot_cof_vs_period(summary: dict, cfg: dict, path: Path) -> Path:
+def plot_cof_vs_period(summary: dict, cfg: dict, path: Path,
+                       newcomers: Sequence[str] = ()) -> Path:
     """Nominal and mean-over-scenarios COF against the control period, one colour per
-    controller; the continuous reference as a dashed line; learned policies at 10 ms."""
+    controller; the continuous reference as a dashed line; learned policies at 10 ms;
+    ``newcomers`` (the scorecard's entries) as diamonds on a solid line."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -795,7 +830,7 @@ def plot_cof_vs_period(summary: dict, cfg: dict, path: Path) -> Path:
     from fohflc_gym.plots import controller_colors
 
     kinds = study_kinds(cfg)
-    keys = [*kinds, "nmpc", "fohflc (GL)", *LEARNED]
+    keys = [*kinds, "nmpc", "fohflc (GL)", *LEARNED, *newcomers]
     colors = controller_colors(keys)
     colors["fohflc (GL)"] = "navy"  # FOHFLC's gains with other operators: a colour of its own
     fig = Figure(figsize=(11, 4.2), layout="constrained")
@@ -812,8 +847,9 @@ def plot_cof_vs_period(summary: dict, cfg: dict, path: Path) -> Path:
             y = np.array([v[0] for _, v in pts])
             lo = np.array([v[1] for _, v in pts])
             hi = np.array([v[2] for _, v in pts])
-            style = dict(color=colors[k], marker="o" if k in kinds else "s",
-                         ls="-" if k in kinds else ":")
+            style = dict(color=colors[k], marker="D" if k in newcomers else
+                         "o" if k in kinds else "s", ls="-" if k in kinds or k in newcomers
+                         else ":")
             ax.errorbar(x, y, yerr=[y - lo, hi - y], capsize=3, label=k, **style)
             if k in kinds and "continuous" in summary:
                 ref = summary["continuous"]["controllers"][k][field][0]
