@@ -19,6 +19,8 @@
 - `fohflc.studies.robustness` (``fohflc study robustness``): every tuned controller
   under model errors well past the paper's +-5 % (payload, link masses and inertias,
   friction, disturbance), its degradation and where it breaks;
+- `fohflc.studies.score` (``fohflc study score``): the scorecard -- your controller judged
+  against a committed deployment study, the others reused (checked) and not tuned again;
 - `fohflc.studies.tuner_suite` (``fohflc study tuner-suite``): every tuner on four
   controller-tuning problems, fixed-target ERT, anytime ECDFs, A12/Holm/Friedman;
 - `fohflc.reproduce` (``fohflc study reproduce``, also ``fohflc reproduce``): the paper's
@@ -46,6 +48,7 @@ def studies() -> dict:
         fidelity,
         pareto,
         robustness,
+        score,
         step_growth,
         tuner_suite,
     )
@@ -53,7 +56,8 @@ def studies() -> dict:
     return {"assumptions": assumptions, "step-growth": step_growth, "deployment": deployment,
             "design-compare": design_compare, "fair": fair, "fidelity": fidelity,
             "pareto": pareto,
-            "robustness": robustness, "tuner-suite": tuner_suite, "reproduce": reproduce}
+            "robustness": robustness, "score": score, "tuner-suite": tuner_suite,
+            "reproduce": reproduce}
 
 
 #: What each study writes, for its ``--help`` (a study module may declare its own ``WRITES``).
