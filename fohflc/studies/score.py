@@ -446,7 +446,7 @@ def run(args: argparse.Namespace) -> int:
     from fohflc_gym.provenance import display_path, provenance, write_json
 
     t0 = time.perf_counter()
-    study, out = Path(args.study), Path(args.out)
+    study, out = Path(args.study_dir), Path(args.out)
     check_out(out, study)
     st = load_study(study)
     if not args.add:
@@ -536,7 +536,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     """The scorecard's options."""
     from fohflc._options import add_kind_module, add_output_arguments, add_progress
 
-    p.add_argument("--study", required=True, metavar="DIR",
+    # dest: ``study`` is the name ``fohflc study`` dispatches on
+    p.add_argument("--study", dest="study_dir", required=True, metavar="DIR",
                    help="a deployment study's folder (e.g. "
                         "docs/results/deployment/paper-industrial); only read")
     p.add_argument("--add", nargs="+", required=True, metavar="NAME=WHAT",
