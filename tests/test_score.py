@@ -142,3 +142,22 @@ def test_refusals_before_any_work(study, tmp_path, capsys):
     refused("--study", str(edited), "--add", f"pid={g0}", "--out", out,
             match="cof.csv does not match")
     assert not (tmp_path / "out" / "report.md").exists()
+
+
+@pytest.mark.slow
+def test_the_committed_paper_industrial_folder_scores_its_own_pid_gains_bit_for_bit(tmp_path):
+    """End to end on the committed study (about 25 s here): its 100 tuned cells re-checked,
+    seed 0's PID gains at 10 ms as a newcomer give that cell's 16 rows exactly."""
+    folder = Path(__file__).resolve().parents[1] / "docs/results/deployment/paper-industrial"
+    st = json.loads((folder / "study.json").read_text())
+    rec = st["cells"]["pid-0.01"][0]
+    g = tmp_path / "pid0.json"
+    g.write_text(json.dumps({"kind": "pid", "params": rec["tune"]["params"]}))
+    out = tmp_path / "score"
+    assert main(["study", "score", "--study", str(folder), "--add", f"pid={g}", "--out",
+                 str(out), "--quiet"]) == 0
+    sc = json.loads((out / "study.json").read_text())
+    assert sc["reused"]["verified"] == {"cells": 100, "cof_csv": True}
+    assert sc["newcomers"]["pid (new)"]["0.01"][0]["rows"] == rec["rows"]
+    assert sc["summary"]["0.01"]["controllers"]["fohflc"] == \
+        st["summary"]["0.01"]["controllers"]["fohflc"]
