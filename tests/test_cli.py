@@ -106,7 +106,7 @@ def test_version_and_one_registry_of_subcommands(capsys):
                                  "evaluate", "study", "export"]
     assert list(sub.choices["study"]._actions[-1].choices) == [
         "assumptions", "step-growth", "deployment", "design-compare", "fair", "fidelity", "pareto",
-        "robustness", "tuner-suite", "reproduce"]
+        "robustness", "score", "tuner-suite", "reproduce"]
 
 
 def test_choices_come_from_the_registries():
