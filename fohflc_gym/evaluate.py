@@ -31,6 +31,7 @@ from typing import Any, cast
 import numba
 import numpy as np
 
+from fohflc_gym import backend as lanes
 from fohflc_gym import validation as check
 from fohflc_gym.control import ControllerKind, get_kind
 from fohflc_gym.control.kernels import Packed, stack
@@ -288,7 +289,7 @@ def _stop_bounds(stop_above, n: int) -> np.ndarray:
 
 
 def _run(packed: list[Packed], c: _Conditions, config: dict | None,
-         stop_above=None) -> BatchResult:
+         stop_above=None, backend: str | None = None) -> BatchResult:
     sc = c.sc
     kind, P, SEC, SOS = stack(packed)
     n = len(packed)
@@ -305,12 +306,23 @@ def _run(packed: list[Packed], c: _Conditions, config: dict | None,
     noise = c.deployment.noise_table(n_samples) if c.code == SAMPLED else np.zeros((0, 4))
     # One candidate per chunk: runs differ in length (divergence, early stopping), and with
     # numba's default equal split a thread left with the long ones holds up the batch.
-    with numba.parallel_chunksize(1):
-        run_batch(kind, P, SEC, SOS, packed[0].ctrl[3], packed[0].ctrl[4], n_states, n_sos,
-                  c.code, c.x0, sc.n_steps, c.n_sub, sc.sim_dt, plant_p, sc.payload.as_array(),
-                  sc.disturbance.as_array(), sc.trajectory.as_array(), c.max_angle, c.max_rate,
-                  c.torque_limit, c.dep, noise, series_e, series_tau, c.stride, w1, w2, bound,
-                  out)
+    ran, why = lanes.resolve(backend), None
+    if ran == "c":
+        why = lanes.coverage(kind, c.code, SOS, c.return_series)
+        if why is None and not lanes.run_batch_lanes(
+                kind, P, SEC, SOS, packed[0].ctrl[3], packed[0].ctrl[4], n_states, n_sos,
+                c.code, c.x0, sc.n_steps, c.n_sub, sc.sim_dt, plant_p, sc.payload.as_array(),
+                sc.disturbance.as_array(), sc.trajectory.as_array(), c.max_angle, c.max_rate,
+                c.torque_limit, c.dep, noise, w1, w2, bound, out):
+            why = "lane backend unavailable"
+        ran = "numba" if why else "c"
+    if ran == "numba":
+        with numba.parallel_chunksize(1):
+            run_batch(kind, P, SEC, SOS, packed[0].ctrl[3], packed[0].ctrl[4], n_states, n_sos,
+                      c.code, c.x0, sc.n_steps, c.n_sub, sc.sim_dt, plant_p,
+                      sc.payload.as_array(), sc.disturbance.as_array(),
+                      sc.trajectory.as_array(), c.max_angle, c.max_rate, c.torque_limit, c.dep,
+                      noise, series_e, series_tau, c.stride, w1, w2, bound, out)
     iae = out[:, 0:2].copy()
     diverged = out[:, 4] > 0
     # Elementwise, not ``iae @ w``: BLAS kernels differ across CPUs, and these numbers are to
@@ -328,6 +340,7 @@ def _run(packed: list[Packed], c: _Conditions, config: dict | None,
                 "torque_limit": c.torque_limit, "weights": [w1, w2]})
     if not c.deployment.ideal:
         cfg["deployment"] = c.deployment.to_dict()
+    cfg["backend"] = ran if why is None else f"numba ({why})"
     return BatchResult(
         iae=iae, cof=cof, diverged=diverged, t_end=out[:, 5].copy(), peak_torque=peak,
         limit_reached=limit_reached,
@@ -342,7 +355,8 @@ def run_packed(packed: list[Packed], scenario="nominal", timing: str = "continuo
                torque_limit: float = DEFAULT_TORQUE_LIMIT, weights=(1.0, 1.0), x0=None,
                return_series: bool = False, series_dt: float | None = None,
                max_angle: float = DEFAULT_MAX_ANGLE, max_rate: float = DEFAULT_MAX_RATE,
-               config: dict | None = None, stop_above=None, deployment=None) -> BatchResult:
+               config: dict | None = None, stop_above=None, deployment=None,
+               backend: str | None = None) -> BatchResult:
     """Run already packed controllers of one kind (the engine under both public functions).
 
     Parameters
@@ -381,18 +395,24 @@ def run_packed(packed: list[Packed], scenario="nominal", timing: str = "continuo
         Sensor and actuator conditions of the sampled controller (slew limit, encoder, noise,
         delay; `fohflc_gym.deployment`), the same for every candidate; ``None``: ideal.
         Sampled timing only. The IAE and the series are of the true errors.
+    backend : {"numba", "c", "simd", "auto"}, optional
+        The engine that runs the batch (`fohflc_gym.backend`): the numba engine, or the lane
+        backend where it covers the run (bit for bit the same numbers); default: the
+        environment variable ``FOHFLC_BACKEND``, else ``"auto"``. ``config["backend"]`` says
+        which ran.
 
     Returns
     -------
     BatchResult
     """
+    lanes.resolve(backend)
     c = _conditions(scenario, timing, control_dt, sim_dt, torque_limit, weights, x0,
                     return_series, series_dt, max_angle, max_rate, deployment)
     if not isinstance(packed, (list, tuple)) or len(packed) < 1 or not all(
             isinstance(pk, Packed) for pk in packed):
         raise ValueError(f"packed must be a non-empty list of Packed controllers, got "
                          f"{type(packed).__name__}")
-    return _run(list(packed), c, config, stop_above)
+    return _run(list(packed), c, config, stop_above, backend)
 
 
 def evaluate_batch(kind: str | ControllerKind, X, scenario="nominal", timing: str = "continuous",
@@ -401,7 +421,7 @@ def evaluate_batch(kind: str | ControllerKind, X, scenario="nominal", timing: st
                    weights=(1.0, 1.0), x0=None, return_series: bool = False,
                    series_dt: float | None = None, max_angle: float = DEFAULT_MAX_ANGLE,
                    max_rate: float = DEFAULT_MAX_RATE, stop_above=None,
-                   deployment=None, template=None) -> BatchResult:
+                   deployment=None, template=None, backend: str | None = None) -> BatchResult:
     """Evaluate a population of parameter vectors of one controller kind.
 
     Parameters
@@ -420,7 +440,7 @@ def evaluate_batch(kind: str | ControllerKind, X, scenario="nominal", timing: st
         ignore it, it raises ``ValueError`` (`fohflc_gym.validation.control_dt_for_timing`).
     options : OperatorOptions
         Oustaloup band and order, integral realisation, coupling.
-    sim_dt, weights, x0, return_series, series_dt, max_angle, max_rate, stop_above, deployment
+    sim_dt, weights, x0, return_series, series_dt, max_angle, max_rate, stop_above, deployment, backend
         See `run_packed`.
     torque_limit : float
         Clip of the controller output [N m]; default ``DEFAULT_TORQUE_LIMIT`` (20 N m, the
@@ -434,6 +454,7 @@ def evaluate_batch(kind: str | ControllerKind, X, scenario="nominal", timing: st
     -------
     BatchResult
     """
+    lanes.resolve(backend)
     spec = get_kind(kind)
     layout = spec.layout
     X = layout.check(check.array("X", X, finite=False), "X")
@@ -446,7 +467,7 @@ def evaluate_batch(kind: str | ControllerKind, X, scenario="nominal", timing: st
     params = [layout.to_params(x, template) for x in X]
     return _evaluate_params(spec, params, scenario, timing, control_dt, options, sim_dt,
                             torque_limit, weights, x0, return_series, series_dt, max_angle,
-                            max_rate, stop_above, deployment)
+                            max_rate, stop_above, deployment, backend)
 
 
 #: Keywords `evaluate` takes for a policy that is not a compiled kind.
@@ -523,7 +544,7 @@ def _pack_all(spec, params: list, options: OperatorOptions, c: _Conditions) -> l
 
 def _evaluate_params(spec: ControllerKind, params, scenario, timing, control_dt, options,
                      sim_dt, torque_limit, weights, x0, return_series, series_dt, max_angle,
-                     max_rate, stop_above, deployment) -> BatchResult:
+                     max_rate, stop_above, deployment, backend=None) -> BatchResult:
     """Check the run settings, resolve each parameter set for the scenario, pack and run."""
     if not isinstance(options, OperatorOptions):
         raise ValueError(f"options must be an OperatorOptions, got {type(options).__name__}")
@@ -539,7 +560,7 @@ def _evaluate_params(spec: ControllerKind, params, scenario, timing, control_dt,
     model = getattr(params[0], "model", None)
     if model is not None and hasattr(model, "label"):
         config["model"] = model.label()
-    return _run(packed, c, config, stop_above)
+    return _run(packed, c, config, stop_above, backend)
 
 
 def evaluate(controller: Policy, scenario="nominal", timing: str = "continuous",

@@ -1,0 +1,669 @@
+// Lane engine: the closed loops of fohflc_gym.engine.run_batch, candidates in SIMD lanes.
+//
+// Every function here is a transcription of the numba kernel named in its comment, operation
+// for operation and in the same order, on vectors of W candidates (GCC vector extensions: each
+// lane is one IEEE double, so +, -, *, / per lane round exactly as the scalar code does). Built
+// with -ffp-contract=off and without fast-math, so nothing is fused or reassociated; branches
+// of the scalar code become selects (a lane takes the value its own branch would give) and
+// the trigonometry is the scalar libm call per lane, the one numba calls. min(a, b) and
+// max(a, b) are numba's: `b < a ? b : a` and `b > a ? b : a` (NaN keeps the first operand).
+//
+// Candidates are handed to lanes from a shared counter; a lane whose run ended (end of the
+// episode, divergence, early stop) is refilled with the next candidate, so lanes run at their
+// own step index k and read the time-only data (reference, disturbance, plant coefficients,
+// tabulated by the numba engine's own time_data) at their own row.
+
+#include <atomic>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <thread>
+#include <vector>
+
+#if defined(__AVX512F__)
+#define W 8
+#else
+#define W 4
+#endif
+
+typedef double vd __attribute__((vector_size(W * 8)));
+typedef long long vl __attribute__((vector_size(W * 8)));
+
+namespace {
+
+const int HYBRID = 1, PID = 2;
+const int CONTINUOUS = 0;
+// p layout (fohflc_gym.control.kernels)
+const int P_LIMIT = 0, H_CROSS = 15, H_NSEC = 16, H_GAIN = 20, H_NSOS = 24;
+// time data row (fohflc_gym.engine.time_data): ref 0..5, disturbance 6, 7, plant 8..12, t 13
+const int TD = 14, TD_DIST = 6, TD_PLANT = 8;
+// deployment (fohflc_gym.deployment)
+const int DEP_RATE_STEP = 0, DEP_RESOLUTION = 1, DEP_SD_ANGLE = 2, DEP_SD_RATE = 3,
+          DEP_DELAY = 4, DEP_ACTIVE = 5;
+// plant layout (fohflc_gym.plant)
+const int B11 = 8, B21 = 9, GON1 = 11, GON2 = 12;
+const double THIRD = 1.0 / 3.0;
+
+inline vd S(double x) { vd r; for (int l = 0; l < W; l++) r[l] = x; return r; }
+inline vl SL(long long x) { vl r; for (int l = 0; l < W; l++) r[l] = x; return r; }
+inline vd vmin(vd a, vd b) { return b < a ? b : a; }
+inline vd vmax(vd a, vd b) { return b > a ? b : a; }
+inline vd vabs(vd a) { return (vd)((vl)a & SL(0x7fffffffffffffffLL)); }
+inline vl finite(vd a) { return vabs(a) <= S(1.79769313486231570815e308); }
+inline vd sel(vl m, vd a, vd b) { return m ? a : b; }
+inline vl seli(vl m, vl a, vl b) { return m ? a : b; }
+inline vd tod(vl a) { return __builtin_convertvector(a, vd); }
+inline bool any(vl m) { for (int l = 0; l < W; l++) if (m[l]) return true; return false; }
+inline vd vclip(vd u, vd lim) { return vmin(vmax(u, -lim), lim); }  // kernels._clip
+
+// The libm call per lane (inactive lanes: 0); numba's np.cos/np.sin are these calls.
+inline vd vcos(vd a, vl act) {
+    vd r = S(0.0);
+    for (int l = 0; l < W; l++) if (act[l]) r[l] = std::cos(a[l]);
+    return r;
+}
+inline vd vsin(vd a, vl act) {
+    vd r = S(0.0);
+    for (int l = 0; l < W; l++) if (act[l]) r[l] = std::sin(a[l]);
+    return r;
+}
+inline vd gather(const double* T, vl off, int f) {
+    vd r;
+    for (int l = 0; l < W; l++) r[l] = T[off[l] + f];
+    return r;
+}
+
+struct Args {
+    long long kind, timing, n, p_len, m_sec, m_sos, n7, n3, n_end, n_sub, n_noise, nthreads;
+    long long nmax[4];   // slots per operator: max section (continuous) / sos (sampled) count
+    const double *P, *SEC, *SOS;
+    const long long *rules7, *rules3;
+    const double *x0, *TA, *TH, *TE, *dep, *noise, *bound;
+    double *out;
+    double sim_dt, max_angle, max_rate, torque_limit, w1, w2;
+};
+
+// fuzzy._interval_moments
+inline void interval_moments(vd wa, vd wb, vd& m0, vd& m1) {
+    vd us = sel((wa >= 0.5) & (wb >= 0.5), S(0.5), sel(wa <= wb, wa, 1.0 - wb));
+    vd p = vmin(us, 1.0 - wa);
+    m0 = wa * p;
+    m1 = 0.5 * wa * p * p;
+    vd d2 = 0.5 * (us * us - p * p);
+    vd d3 = (us * us * us - p * p * p) * THIRD;
+    vl g = us > p;
+    m0 = sel(g, m0 + ((us - p) - d2), m0);
+    m1 = sel(g, m1 + (d2 - d3), m1);
+    vd q = vmax(us, wb);
+    vl h = q > us;
+    m0 = sel(h, m0 + 0.5 * (q * q - us * us), m0);
+    m1 = sel(h, m1 + (q * q * q - us * us * us) * THIRD, m1);
+    m0 = m0 + wb * (1.0 - q);
+    m1 = m1 + 0.5 * wb * (1.0 - q * q);
+}
+
+// fuzzy._level
+inline vd level(vl k, vl o0, vd w0, vl o1, vd w1, vl o2, vd w2, vl o3, vd w3) {
+    vd z = S(0.0);
+    return vmax(vmax(vmax(z, sel(o0 == k, w0, z)), sel(o1 == k, w1, z)),
+                vmax(sel(o2 == k, w2, z), sel(o3 == k, w3, z)));
+}
+
+// fuzzy.mamdani_centroid, all intervals of the output universe with a mask for the ones the
+// scalar kernel visits (k0..k1 and a non-zero level): the others add nothing there.
+inline vd centroid(vd x1, vd x2, const long long* rules, long long n) {
+    vl nan = (x1 != x1) | (x2 != x2);
+    x1 = sel(nan, S(0.0), x1);
+    x2 = sel(nan, S(0.0), x2);
+    long long m = n - 1;
+    double md = (double)m;
+    x1 = vmin(vmax(x1, S(-1.0)), S(1.0));
+    x2 = vmin(vmax(x2, S(-1.0)), S(1.0));
+    vd s1 = (x1 + 1.0) * 0.5 * md;
+    vd s2 = (x2 + 1.0) * 0.5 * md;
+    vl i = __builtin_convertvector(s1, vl);
+    vl j = __builtin_convertvector(s2, vl);
+    vl mm1 = SL(m - 1);
+    i = seli(mm1 < i, mm1, i);
+    j = seli(mm1 < j, mm1, j);
+    vd t1 = s1 - tod(i);
+    vd t2 = s2 - tod(j);
+    vd u1 = 1.0 - t1;
+    vd u2 = 1.0 - t2;
+    vl o0, o1, o2, o3;
+    for (int l = 0; l < W; l++) {
+        const long long* r = rules + i[l] * n + j[l];
+        o0[l] = r[0];
+        o1[l] = r[1];
+        o2[l] = r[n];
+        o3[l] = r[n + 1];
+    }
+    vd w0 = vmin(u1, u2), w1 = vmin(u1, t2), w2 = vmin(t1, u2), w3 = vmin(t1, t2);
+    vl lo = seli(o1 < o0, o1, o0), lo2 = seli(o3 < o2, o3, o2);
+    lo = seli(lo2 < lo, lo2, lo);
+    vl hi = seli(o1 > o0, o1, o0), hi2 = seli(o3 > o2, o3, o2);
+    hi = seli(hi2 > hi, hi2, hi);
+    vl k0 = lo - 1;
+    k0 = seli(SL(0) > k0, SL(0), k0);
+    vl k1 = seli(mm1 < hi, mm1, hi);
+    double h = 2.0 / md;
+    vd area = S(0.0), moment = S(0.0);
+    vd wb = level(SL(0), o0, w0, o1, w1, o2, w2, o3, w3);
+    for (long long k = 0; k < m; k++) {
+        vd wa = wb;
+        vl kk = SL(k);
+        wb = level(SL(k + 1), o0, w0, o1, w1, o2, w2, o3, w3);
+        vl act = (kk >= k0) & (kk <= k1) & ((wa > 0.0) | (wb > 0.0));
+        if (!any(act)) continue;
+        vd a0, a1;
+        interval_moments(wa, wb, a0, a1);
+        area = sel(act, area + a0, area);
+        moment = sel(act, moment + ((-1.0 + (double)k * h) * a0 + h * a1), moment);
+    }
+    vd y = sel(area <= 0.0, S(0.0), moment / area);
+    return sel(nan, S(__builtin_nan("")), y);
+}
+
+// One candidate's parameters, transposed into lanes.
+struct Params {
+    std::vector<vd> p;                 // P row entries used by the kernels
+    vl cross;                          // hybrid: p[H_CROSS] != 0
+    vl cnt[4];                         // sections per operator, this lane
+    long long base[4];                 // first slot of each operator
+    std::vector<vd> s0, s1, s2, s3, s4, s5;  // per slot: sec (b1, c = b0 - b1 p, p) or sos
+};
+
+// plant.accel_coefs from the hoisted coefficients of a time-data row
+inline void accel(vd q1, vd q2, vd qd1, vd qd2, vd tau1, vd tau2, const double* pp,
+                  const vd* pc, vl act, vd& a1, vd& a2) {
+    vd z22 = pc[0], hc = pc[1], z11_0 = pc[2], ga = pc[3], gb = pc[4];
+    vd z12 = z22 + hc * vcos(q2, act);
+    vd z11 = z11_0 + 2.0 * z12 - z22;
+    vd hh = hc * vsin(q2, act);
+    vd c1 = -hh * (2.0 * qd1 + qd2) * qd2, c2 = hh * qd1 * qd1;
+    vd g2a = ga * vcos(q1 + q2, act);
+    vd g11 = gb * vcos(q1, act) + g2a;
+    vd g1 = pp[GON1] * g11, g2 = pp[GON2] * g2a;
+    vd r1 = tau1 - c1 - pp[B11] * qd1 - g1;
+    vd r2 = tau2 - c2 - pp[B21] * qd2 - g2;
+    vd det = z11 * z22 - z12 * z12;
+    a1 = (z22 * r1 - z12 * r2) / det;
+    a2 = (z11 * r2 - z12 * r1) / det;
+}
+
+struct TimeRow {
+    vd r[4], d[2], pc[5];
+    void load(const double* T, vl off) {
+        for (int f = 0; f < 4; f++) r[f] = gather(T, off, f);
+        d[0] = gather(T, off, TD_DIST);
+        d[1] = gather(T, off, TD_DIST + 1);
+        for (int f = 0; f < 5; f++) pc[f] = gather(T, off, TD_PLANT + f);
+    }
+};
+
+// kernels._hybrid_torque
+inline void hybrid_torque(const Args& a, const Params& P, vd e1, vd e2, vd d1, vd d2, vd y1,
+                          vd y2, vd i1, vd i2, vd& u1, vd& u2) {
+    const std::vector<vd>& p = P.p;
+    vd tf1 = p[3] * y1 + p[4] * i1;
+    vd tf2 = p[13] * y2 + p[14] * i2;
+    vd ce1 = sel(P.cross, e2, e1), cd1 = sel(P.cross, d2, d1);
+    vd ce2 = sel(P.cross, e1, e2), cd2 = sel(P.cross, d1, d2);
+    vd c1 = p[7] * centroid(p[5] * ce1, p[6] * cd1, a.rules3, a.n3);
+    vd c2 = p[10] * centroid(p[8] * ce2, p[9] * cd2, a.rules3, a.n3);
+    vd lim = p[P_LIMIT];
+    u1 = vclip(tf1 + c1, lim);
+    u2 = vclip(tf2 + c2, lim);
+}
+
+// fractional.cascade_output_and_deriv over the operator's slots (a lane's own count masks)
+inline vd cascade(vd u, const vd* x, const Params& P, int op, vd gain, vd* dx, long long nmax) {
+    vd v = u;
+    long long b = P.base[op];
+    for (long long i = 0; i < nmax; i++) {
+        vl act = SL(i) < P.cnt[op];
+        vd b1 = P.s0[b + i], c = P.s1[b + i], p = P.s2[b + i];
+        vd xi = x[i];
+        dx[i] = sel(act, v - p * xi, S(0.0));
+        v = sel(act, c * xi + b1 * v, v);
+    }
+    return gain * v;
+}
+
+// fractional.sos_step (transposed direct form II), masked per lane
+inline vd sos(vd u, vd* z, const Params& P, int op, long long nmax) {
+    vd v = u;
+    long long b = P.base[op];
+    for (long long i = 0; i < nmax; i++) {
+        vl act = SL(i) < P.cnt[op];
+        long long s = b + i;
+        vd y = P.s0[s] * v + z[2 * i];
+        vd z0 = P.s1[s] * v - P.s4[s] * y + z[2 * i + 1];
+        vd z1 = P.s2[s] * v - P.s5[s] * y;
+        z[2 * i] = sel(act, z0, z[2 * i]);
+        z[2 * i + 1] = sel(act, z1, z[2 * i + 1]);
+        v = sel(act, y, v);
+    }
+    return v;
+}
+
+struct Engine {
+    const Args& a;
+    std::atomic<long long>& next;
+    int n_ctrl;           // controller state slots (continuous) / z slot pairs (sampled)
+    Params P;
+    long long cand[W];
+    vl k;                 // step index per lane
+    vl run;               // lane holds a running candidate
+    // accumulators
+    vd iae1, iae2, pk1, pk2, effort, tv, up1, up2, ea1, ea2;
+    std::vector<vd> X, XN, XS, K[4];
+    // sampled
+    std::vector<vd> Z;
+    long long jj[W];
+    std::vector<double> hist;  // W x (delay + 1) x 4
+    long long m_hist;
+    bool dep_active;
+
+    Engine(const Args& a_, std::atomic<long long>& nx) : a(a_), next(nx) {
+        for (int f = 0; f < 4; f++) P.base[f] = 0;
+        long long tot = 0;
+        for (int f = 0; f < 4; f++) { P.base[f] = tot; tot += a.nmax[f]; }
+        n_ctrl = (int)tot;
+        if (a.kind == PID && a.timing == CONTINUOUS) n_ctrl = 2;
+        if (a.kind == PID && a.timing != CONTINUOUS) {
+            P.base[0] = 0; P.base[1] = 1; n_ctrl = 2;
+        }
+        int ns = 4 + n_ctrl;
+        X.assign(ns, S(0.0)); XN = X; XS = X;
+        for (int s = 0; s < 4; s++) K[s] = X;
+        P.p.assign(a.p_len, S(0.0));
+        int nslot = n_ctrl > 0 ? n_ctrl : 1;
+        P.s0.assign(nslot, S(0.0)); P.s1 = P.s0; P.s2 = P.s0; P.s3 = P.s0; P.s4 = P.s0;
+        P.s5 = P.s0;
+        for (int f = 0; f < 4; f++) P.cnt[f] = SL(0);
+        P.cross = SL(0);
+        Z.assign(2 * nslot, S(0.0));
+        m_hist = (long long)a.dep[DEP_DELAY] + 1;
+        hist.assign((size_t)W * m_hist * 4, 0.0);
+        dep_active = a.dep[DEP_ACTIVE] > 0.0;
+        k = SL(0);
+        run = SL(0);
+        for (int l = 0; l < W; l++) { cand[l] = -1; jj[l] = 0; }
+        iae1 = iae2 = pk1 = pk2 = effort = tv = up1 = up2 = ea1 = ea2 = S(0.0);
+    }
+
+    // Put candidate c into lane l (its parameters, zero states, the start of a run).
+    void load(int l, long long c) {
+        cand[l] = c;
+        const double* p = a.P + c * a.p_len;
+        for (long long f = 0; f < a.p_len; f++) P.p[f][l] = p[f];
+        for (size_t s = 0; s < X.size(); s++) X[s][l] = 0.0;
+        for (int f = 0; f < 4; f++) X[f][l] = a.x0[f];
+        for (size_t s = 0; s < Z.size(); s++) Z[s][l] = 0.0;
+        iae1[l] = iae2[l] = pk1[l] = pk2[l] = effort[l] = tv[l] = up1[l] = up2[l] = 0.0;
+        k[l] = 0;
+        jj[l] = 0;
+        run[l] = -1;
+        if (a.kind == HYBRID) {
+            P.cross[l] = p[H_CROSS] != 0.0 ? -1 : 0;
+            bool cont = a.timing == CONTINUOUS;
+            long long s = 0;
+            for (int op = 0; op < 4; op++) {
+                long long m = (long long)(cont ? p[H_NSEC + op] : p[H_NSOS + op]);
+                P.cnt[op][l] = m;
+                for (long long i = 0; i < a.nmax[op]; i++) {
+                    long long slot = P.base[op] + i;
+                    if (i < m) {
+                        if (cont) {
+                            const double* r = a.SEC + (c * a.m_sec + s + i) * 3;
+                            P.s0[slot][l] = r[0];
+                            P.s1[slot][l] = r[1] - r[0] * r[2];
+                            P.s2[slot][l] = r[2];
+                        } else {
+                            const double* r = a.SOS + (c * a.m_sos + s + i) * 6;
+                            P.s0[slot][l] = r[0]; P.s1[slot][l] = r[1]; P.s2[slot][l] = r[2];
+                            P.s4[slot][l] = r[4]; P.s5[slot][l] = r[5];
+                        }
+                    } else {
+                        P.s0[slot][l] = P.s1[slot][l] = P.s2[slot][l] = 0.0;
+                        P.s4[slot][l] = P.s5[slot][l] = 0.0;
+                    }
+                }
+                s += m;
+            }
+        } else if (a.kind == PID && a.timing != CONTINUOUS) {
+            for (int op = 0; op < 2; op++) {
+                const double* r = a.SOS + (c * a.m_sos + op) * 6;
+                P.cnt[op][l] = 1;
+                P.s0[op][l] = r[0]; P.s1[op][l] = r[1]; P.s2[op][l] = r[2];
+                P.s4[op][l] = r[4]; P.s5[op][l] = r[5];
+            }
+        }
+        // the run's first error (time data at t = 0)
+        ea1[l] = a.TA[0] - X[0][l];
+        ea2[l] = a.TA[1] - X[1][l];
+        if (a.timing != CONTINUOUS) { ea1[l] = 0.0; ea2[l] = 0.0; }
+    }
+
+    void finish(int l, double div, double stopped) {
+        double* o = a.out + cand[l] * 9;
+        o[0] = iae1[l]; o[1] = iae2[l]; o[2] = pk1[l]; o[3] = pk2[l]; o[4] = div;
+        o[5] = (double)k[l] * a.sim_dt; o[6] = stopped; o[7] = effort[l]; o[8] = tv[l];
+        run[l] = 0;
+        cand[l] = -1;
+        // a benign state for the idle lane
+        for (size_t s = 0; s < X.size(); s++) X[s][l] = 0.0;
+        for (size_t s = 0; s < Z.size(); s++) Z[s][l] = 0.0;
+        k[l] = 0;
+    }
+
+    // Fill idle lanes; false when every lane is idle and no candidate is left.
+    bool refill() {
+        bool any_run = false;
+        for (int l = 0; l < W; l++) {
+            if (!run[l]) {
+                long long c = next.fetch_add(1);
+                if (c < a.n) {
+                    load(l, c);
+                    if (a.n_end <= 0) { finish(l, 0.0, 0.0); continue; }
+                }
+            }
+            if (run[l]) any_run = true;
+        }
+        return any_run;
+    }
+
+    // engine.system_deriv_td with the continuous controller of this kind
+    void rhs_cont(const std::vector<vd>& x, const TimeRow& td, std::vector<vd>& dx, vl act,
+                  vd& u1, vd& u2) {
+        vd c1, c2;
+        const std::vector<vd>& p = P.p;
+        vd e1 = td.r[0] - x[0], e2 = td.r[1] - x[1];
+        vd de1 = td.r[2] - x[2], de2 = td.r[3] - x[3];
+        if (a.kind == HYBRID) {
+            const vd* xc = x.data() + 4;
+            vd* dc = dx.data() + 4;
+            vd d1 = de1, d2 = de2;
+            if (a.nmax[0] > 0)
+                d1 = sel(P.cnt[0] > 0,
+                         cascade(e1, xc + P.base[0], P, 0, p[H_GAIN], dc + P.base[0], a.nmax[0]),
+                         de1);
+            if (a.nmax[1] > 0)
+                d2 = sel(P.cnt[1] > 0,
+                         cascade(e2, xc + P.base[1], P, 1, p[H_GAIN + 1], dc + P.base[1],
+                                 a.nmax[1]),
+                         de2);
+            vd y1 = centroid(p[1] * e1, p[2] * d1, a.rules7, a.n7);
+            vd y2 = centroid(p[11] * e2, p[12] * d2, a.rules7, a.n7);
+            vd i1 = cascade(y1, xc + P.base[2], P, 2, p[H_GAIN + 2], dc + P.base[2], a.nmax[2]);
+            vd i2 = cascade(y2, xc + P.base[3], P, 3, p[H_GAIN + 3], dc + P.base[3], a.nmax[3]);
+            hybrid_torque(a, P, e1, e2, d1, d2, y1, y2, i1, i2, c1, c2);
+        } else {  // PID
+            dx[4] = e1;
+            dx[5] = e2;
+            vd lim = p[P_LIMIT];
+            c1 = vclip(p[1] * e1 + p[2] * x[4] + p[3] * de1, lim);
+            c2 = vclip(p[4] * e2 + p[5] * x[5] + p[6] * de2, lim);
+        }
+        u1 = 0.0 + c1;  // the held torque (0 in continuous timing) plus the controller's
+        u2 = 0.0 + c2;
+        vd a1, a2;
+        accel(x[0], x[1], x[2], x[3], u1 + td.d[0], u2 + td.d[1], plant_,
+              td.pc, act, a1, a2);
+        dx[0] = x[2];
+        dx[1] = x[3];
+        dx[2] = a1;
+        dx[3] = a2;
+    }
+
+    const double* plant_ = nullptr;
+
+    // engine.is_diverged over the first ns states
+    vl diverged(const std::vector<vd>& x, size_t ns) {
+        vl bad = SL(0);
+        for (size_t i = 0; i < ns; i++) bad |= ~finite(x[i]);
+        vd ma = S(a.max_angle), mr = S(a.max_rate);
+        return bad | (vabs(x[0]) > ma) | (vabs(x[1]) > ma) | (vabs(x[2]) > mr) |
+               (vabs(x[3]) > mr);
+    }
+
+    // engine.rk4_step_td; u1, u2 from the first stage
+    void rk4(bool ctrl, vd tau1, vd tau2, const TimeRow& t0, const TimeRow& th,
+             const TimeRow& t1, vl act, vd& u1, vd& u2) {
+        size_t n = ctrl ? X.size() : 4;
+        double dt = a.sim_dt, h2 = 0.5 * dt;
+        for (int st = 0; st < 4; st++) {
+            const std::vector<vd>* src = &X;
+            if (st > 0) {
+                double c = st == 3 ? dt : h2;
+                const std::vector<vd>& kp = K[st - 1];
+                for (size_t i = 0; i < n; i++) XS[i] = X[i] + c * kp[i];
+                src = &XS;
+            }
+            const TimeRow& td = st == 0 ? t0 : (st == 3 ? t1 : th);
+            vd a1, a2;
+            if (ctrl) {
+                rhs_cont(*src, td, K[st], act, a1, a2);
+            } else {  // the plant under the held torque (ctrl_kind 0)
+                const std::vector<vd>& x = *src;
+                vd b1, b2;
+                accel(x[0], x[1], x[2], x[3], tau1 + td.d[0], tau2 + td.d[1], plant_, td.pc,
+                      act, b1, b2);
+                K[st][0] = x[2];
+                K[st][1] = x[3];
+                K[st][2] = b1;
+                K[st][3] = b2;
+                a1 = tau1;
+                a2 = tau2;
+            }
+            if (st == 0) { u1 = a1; u2 = a2; }
+        }
+        double h6 = dt / 6.0;
+        for (size_t i = 0; i < n; i++) XN[i] = X[i] + h6 * (K[0][i] + 2.0 * (K[1][i] + K[2][i]) + K[3][i]);
+    }
+
+    // engine.run_continuous, one step of every running lane
+    void step_continuous() {
+        double dt = a.sim_dt;
+        vl act = run;
+        vl off = k * SL(TD);
+        TimeRow t0, th, t1;
+        t0.load(a.TA, off);
+        th.load(a.TH, off);
+        t1.load(a.TE, off);
+        vd u1, u2;
+        rk4(true, S(0.0), S(0.0), t0, th, t1, act, u1, u2);
+        pk1 = sel(act, vmax(pk1, vabs(u1)), pk1);
+        pk2 = sel(act, vmax(pk2, vabs(u2)), pk2);
+        effort = sel(act, effort + (u1 * u1 + u2 * u2) * dt, effort);
+        tv = sel(act, tv + (vabs(u1 - up1) + vabs(u2 - up2)), tv);
+        up1 = sel(act, u1, up1);
+        up2 = sel(act, u2, up2);
+        vl div = act & (diverged(XN, XN.size()) | ~finite(u1) | ~finite(u2));
+        vl cont = act & ~div;
+        for (size_t i = 0; i < X.size(); i++) X[i] = sel(cont, XN[i], X[i]);
+        k = seli(cont, k + 1, k);
+        vl off1 = k * SL(TD);
+        vd eb1 = gather(a.TA, off1, 0) - X[0], eb2 = gather(a.TA, off1, 1) - X[1];
+        iae1 = sel(cont, iae1 + 0.5 * dt * (vabs(ea1) + vabs(eb1)), iae1);
+        iae2 = sel(cont, iae2 + 0.5 * dt * (vabs(ea2) + vabs(eb2)), iae2);
+        ea1 = sel(cont, eb1, ea1);
+        ea2 = sel(cont, eb2, ea2);
+        vd bound;
+        for (int l = 0; l < W; l++) bound[l] = cand[l] >= 0 ? a.bound[cand[l]] : 0.0;
+        vl stop = cont & (iae1 * a.w1 + iae2 * a.w2 > bound);
+        vl end = cont & ~stop & (k >= SL(a.n_end));
+        for (int l = 0; l < W; l++) {
+            if (div[l]) finish(l, 1.0, 0.0);
+            else if (stop[l]) finish(l, 0.0, 1.0);
+            else if (end[l]) finish(l, 0.0, 0.0);
+        }
+    }
+
+    // engine.measure for lane l (obs: e1 e2 de1 de2 q1 q2 w1 w2 as in the observation row)
+    void measure(int l, double* obs, const double* ref) {
+        double q1 = obs[4], q2 = obs[5], w1 = obs[6], w2 = obs[7];
+        double res = a.dep[DEP_RESOLUTION];
+        if (res > 0.0) {
+            q1 = res * std::floor(q1 / res + 0.5);
+            q2 = res * std::floor(q2 / res + 0.5);
+        }
+        if (a.dep[DEP_SD_ANGLE] > 0.0 || a.dep[DEP_SD_RATE] > 0.0) {
+            long long j = jj[l];
+            double n0 = 0.0, n1 = 0.0, n2 = 0.0, n3 = 0.0;
+            if (a.n_noise > 0) {
+                const double* nz = a.noise + j * 4;
+                n0 = nz[0]; n1 = nz[1]; n2 = nz[2]; n3 = nz[3];
+            }
+            q1 += a.dep[DEP_SD_ANGLE] * n0;
+            q2 += a.dep[DEP_SD_ANGLE] * n1;
+            w1 += a.dep[DEP_SD_RATE] * n2;
+            w2 += a.dep[DEP_SD_RATE] * n3;
+        }
+        long long m = m_hist, j = jj[l];
+        double* hb = hist.data() + (size_t)l * m * 4;
+        long long first = j == 0 ? 0 : j % m;
+        long long last = j == 0 ? m : first + 1;
+        for (long long r = first; r < last; r++) {
+            hb[r * 4] = q1; hb[r * 4 + 1] = q2; hb[r * 4 + 2] = w1; hb[r * 4 + 3] = w2;
+        }
+        long long r = (j + 1) % m;
+        obs[4] = hb[r * 4]; obs[5] = hb[r * 4 + 1]; obs[6] = hb[r * 4 + 2]; obs[7] = hb[r * 4 + 3];
+        obs[0] = ref[0] - obs[4];
+        obs[1] = ref[1] - obs[5];
+        obs[2] = ref[2] - obs[6];
+        obs[3] = ref[3] - obs[7];
+    }
+
+    // engine.run_sampled, one control sample of every running lane
+    void step_sampled() {
+        double dt = a.sim_dt;
+        vl act = run;
+        vl off = k * SL(TD);
+        vd r[4];
+        for (int f = 0; f < 4; f++) r[f] = gather(a.TA, off, f);
+        vd o[8];
+        for (int f = 0; f < 4; f++) { o[f] = r[f] - X[f]; o[4 + f] = X[f]; }
+        if (dep_active) {
+            for (int l = 0; l < W; l++) {
+                if (!act[l]) continue;
+                double ob[8], rf[4];
+                for (int f = 0; f < 8; f++) ob[f] = o[f][l];
+                for (int f = 0; f < 4; f++) rf[f] = r[f][l];
+                measure(l, ob, rf);
+                for (int f = 0; f < 8; f++) o[f][l] = ob[f];
+            }
+        }
+        vd u1, u2;
+        const std::vector<vd>& p = P.p;
+        if (a.kind == HYBRID) {
+            vd d1 = o[2], d2 = o[3];
+            if (a.nmax[0] > 0) d1 = sel(P.cnt[0] > 0, sos(o[0], Z.data() + 2 * P.base[0], P, 0, a.nmax[0]), o[2]);
+            if (a.nmax[1] > 0) d2 = sel(P.cnt[1] > 0, sos(o[1], Z.data() + 2 * P.base[1], P, 1, a.nmax[1]), o[3]);
+            vd y1 = centroid(p[1] * o[0], p[2] * d1, a.rules7, a.n7);
+            vd y2 = centroid(p[11] * o[1], p[12] * d2, a.rules7, a.n7);
+            vd i1 = sos(y1, Z.data() + 2 * P.base[2], P, 2, a.nmax[2]);
+            vd i2 = sos(y2, Z.data() + 2 * P.base[3], P, 3, a.nmax[3]);
+            hybrid_torque(a, P, o[0], o[1], d1, d2, y1, y2, i1, i2, u1, u2);
+        } else {
+            vd i1 = sos(o[0], Z.data(), P, 0, 1);
+            vd i2 = sos(o[1], Z.data() + 2, P, 1, 1);
+            vd lim = p[P_LIMIT];
+            u1 = vclip(p[1] * o[0] + p[2] * i1 + p[3] * o[2], lim);
+            u2 = vclip(p[4] * o[1] + p[5] * i2 + p[6] * o[3], lim);
+        }
+        vl bad = act & (~finite(u1) | ~finite(u2));
+        for (int l = 0; l < W; l++) if (bad[l]) finish(l, 1.0, 0.0);
+        act = act & ~bad;
+        // engine.actuate
+        vd p1 = up1, p2 = up2;
+        vd tl = S(a.torque_limit);
+        u1 = vmin(vmax(u1, -tl), tl);
+        u2 = vmin(vmax(u2, -tl), tl);
+        double step = a.dep[DEP_RATE_STEP];
+        if (step < INFINITY) {
+            vd sv = S(step);
+            u1 = up1 + vmin(vmax(u1 - up1, -sv), sv);
+            u2 = up2 + vmin(vmax(u2 - up2, -sv), sv);
+        }
+        up1 = sel(act, u1, up1);
+        up2 = sel(act, u2, up2);
+        tv = sel(act, tv + (vabs(u1 - p1) + vabs(u2 - p2)), tv);
+        for (int l = 0; l < W; l++) if (act[l]) jj[l]++;
+        pk1 = sel(act, vmax(pk1, vabs(u1)), pk1);
+        pk2 = sel(act, vmax(pk2, vabs(u2)), pk2);
+        vl k0 = k;
+        // engine.advance_held
+        vd s1 = S(0.0), s2 = S(0.0);
+        vl stopk = k + SL(a.n_sub);
+        stopk = seli(SL(a.n_end) < stopk, SL(a.n_end), stopk);
+        vd ta1 = vabs(r[0] - X[0]), ta2 = vabs(r[1] - X[1]);
+        vl div = SL(0);
+        vl go = act;
+        for (long long s = 0; s < a.n_sub; s++) {
+            go = go & (k < stopk);
+            if (!any(go)) break;
+            vl offk = k * SL(TD);
+            TimeRow t0, th, t1;
+            t0.load(a.TA, offk);  // only the disturbance and plant rows are read
+            th.load(a.TH, offk);
+            t1.load(a.TE, offk);
+            vd v1, v2;
+            rk4(false, u1, u2, t0, th, t1, go, v1, v2);
+            vl dv = go & diverged(XN, 4);
+            div |= dv;
+            go = go & ~dv;
+            k = seli(go, k + 1, k);
+            for (int i = 0; i < 4; i++) X[i] = sel(go, XN[i], X[i]);
+            vl off1 = k * SL(TD);
+            vd tb1 = vabs(gather(a.TA, off1, 0) - X[0]);
+            vd tb2 = vabs(gather(a.TA, off1, 1) - X[1]);
+            s1 = sel(go, s1 + 0.5 * dt * (ta1 + tb1), s1);
+            s2 = sel(go, s2 + 0.5 * dt * (ta2 + tb2), s2);
+            ta1 = sel(go, tb1, ta1);
+            ta2 = sel(go, tb2, ta2);
+        }
+        effort = sel(act, effort + (u1 * u1 + u2 * u2) * (tod(k - k0) * dt), effort);
+        iae1 = sel(act, iae1 + s1, iae1);
+        iae2 = sel(act, iae2 + s2, iae2);
+        vd bound;
+        for (int l = 0; l < W; l++) bound[l] = cand[l] >= 0 ? a.bound[cand[l]] : 0.0;
+        vl stop = act & ~div & (iae1 * a.w1 + iae2 * a.w2 > bound);
+        vl end = act & ~div & ~stop & (k >= SL(a.n_end));
+        for (int l = 0; l < W; l++) {
+            if (div[l]) finish(l, 1.0, 0.0);
+            else if (stop[l]) finish(l, 0.0, 1.0);
+            else if (end[l]) finish(l, 0.0, 0.0);
+        }
+    }
+
+    void work(const double* plant) {
+        plant_ = plant;
+        while (refill()) {
+            if (a.timing == CONTINUOUS) step_continuous();
+            else step_sampled();
+        }
+    }
+};
+
+}  // namespace
+
+extern "C" {
+
+int fohflc_lanes_width(void) { return W; }
+
+int fohflc_lanes_run(const Args* a, const double* plant) {
+    std::atomic<long long> next(0);
+    long long nt = a->nthreads < 1 ? 1 : a->nthreads;
+    long long groups = (a->n + W - 1) / W;
+    if (nt > groups) nt = groups;
+    std::vector<std::thread> th;
+    for (long long t = 1; t < nt; t++)
+        th.emplace_back([a, plant, &next]() { Engine(*a, next).work(plant); });
+    Engine(*a, next).work(plant);
+    for (auto& t : th) t.join();
+    return 0;
+}
+
+}
