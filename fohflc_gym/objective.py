@@ -12,6 +12,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from fohflc_gym import validation as check
+from fohflc_gym.backend import resolve as resolve_backend
 from fohflc_gym.control import ControllerKind, get_kind
 from fohflc_gym.control.options import DEFAULT_OPTIONS, OperatorOptions
 from fohflc_gym.deployment import Deployment
@@ -70,6 +71,10 @@ class ControllerObjective:
     effort_measure
         ``"squared"`` (``int tau1^2 + tau2^2 dt`` [N^2 m^2 s]) or
         ``"variation"`` (total variation of the applied torque [N m], which penalises chatter)
+    backend
+        the engine (`fohflc_gym.backend`: ``"numba"``, ``"c"``/``"simd"``, ``"auto"``);
+        ``None`` (default): ``FOHFLC_BACKEND`` where the batch runs, else ``"auto"``. Every
+        backend gives the same values bit for bit, so it is not part of `describe`
     """
 
     def __init__(self, kind: str | ControllerKind = "fohflc",
@@ -78,7 +83,11 @@ class ControllerObjective:
                  options: OperatorOptions = DEFAULT_OPTIONS,
                  weights: tuple[float, float] = (1.0, 1.0),
                  torque_limit: float = DEFAULT_TORQUE_LIMIT, deployment=None,
-                 effort_weight: float = 0.0, effort_measure: str = "squared") -> None:
+                 effort_weight: float = 0.0, effort_measure: str = "squared",
+                 backend: str | None = None) -> None:
+        if backend is not None:
+            resolve_backend(backend)
+        self.backend = backend
         self.spec = get_kind(kind)
         self.kind = self.spec.name
         self.layout = self.spec.layout
@@ -177,7 +186,8 @@ class ControllerObjective:
         counted in `step_counts`."""
         r = evaluate_batch(self.spec, X, self.scenario, self.timing, self.control_dt,
                            self.options, weights=self.weights, torque_limit=self.torque_limit,
-                           stop_above=bound, deployment=self.deployment)
+                           stop_above=bound, deployment=self.deployment,
+                           backend=getattr(self, "backend", None))
         self._count(r)
         return r
 
@@ -185,7 +195,8 @@ class ControllerObjective:
         """Full result (IAE per link, peak torque, ...) of one vector ``x``."""
         return evaluate_batch(self.spec, np.asarray(x)[None, :], self.scenario, self.timing,
                               self.control_dt, self.options, weights=self.weights,
-                              torque_limit=self.torque_limit, deployment=self.deployment)[0]
+                              torque_limit=self.torque_limit, deployment=self.deployment,
+                              backend=getattr(self, "backend", None))[0]
 
     def params(self, x) -> dict[str, float]:
         """``{name: value}`` of a parameter vector (the layout's names only)."""

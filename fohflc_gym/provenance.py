@@ -168,8 +168,12 @@ def provenance(conditions: Mapping[str, Any] | None = None,
     -------
     dict
         ``command``, ``conditions``, ``versions``, ``git``, ``cpu``, ``reproducibility``,
-        ``date`` — strict JSON (see `json_safe`).
+        ``backend`` (the engine batches run on by default: `fohflc_gym.backend.status`; each
+        batch's ``config["backend"]`` says which one ran it), ``date`` — strict JSON (see
+        `json_safe`).
     """
+    from fohflc_gym.backend import status as backend_status
+
     repro = dict(REPRODUCIBILITY_MODE)
     torch = sys.modules.get("torch")
     if torch is not None:
@@ -185,6 +189,7 @@ def provenance(conditions: Mapping[str, Any] | None = None,
         "git": git_commit(),
         "cpu": cpu_info(),
         "reproducibility": repro,
+        "backend": backend_status(),
         "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     })
 

@@ -58,11 +58,17 @@ inline vd vclip(vd u, vd lim) { return vmin(vmax(u, -lim), lim); }  // kernels._
 
 // The libm call per lane (inactive lanes: 0); numba's np.cos/np.sin are these calls.
 inline vd vcos(vd a, vl act) {
+#ifdef PROF_NOTRIG
+    return a * 0.5;
+#endif
     vd r = S(0.0);
     for (int l = 0; l < W; l++) if (act[l]) r[l] = std::cos(a[l]);
     return r;
 }
 inline vd vsin(vd a, vl act) {
+#ifdef PROF_NOTRIG
+    return a * 0.25;
+#endif
     vd r = S(0.0);
     for (int l = 0; l < W; l++) if (act[l]) r[l] = std::sin(a[l]);
     return r;
@@ -112,6 +118,9 @@ inline vd level(vl k, vl o0, vd w0, vl o1, vd w1, vl o2, vd w2, vl o3, vd w3) {
 // fuzzy.mamdani_centroid, all intervals of the output universe with a mask for the ones the
 // scalar kernel visits (k0..k1 and a non-zero level): the others add nothing there.
 inline vd centroid(vd x1, vd x2, const long long* rules, long long n) {
+#ifdef PROF_NOFUZZY
+    return x1 * 0.5 + x2 * 0.25;
+#endif
     vl nan = (x1 != x1) | (x2 != x2);
     x1 = sel(nan, S(0.0), x1);
     x2 = sel(nan, S(0.0), x2);
@@ -148,17 +157,21 @@ inline vd centroid(vd x1, vd x2, const long long* rules, long long n) {
     vl k1 = seli(mm1 < hi, mm1, hi);
     double h = 2.0 / md;
     vd area = S(0.0), moment = S(0.0);
-    vd wb = level(SL(0), o0, w0, o1, w1, o2, w2, o3, w3);
-    for (long long k = 0; k < m; k++) {
+    // Lane by lane the intervals k0 .. k1 in increasing order (the scalar loop's), as the
+    // r-th interval from each lane's own k0: r runs to the widest lane's span.
+    vl span = k1 - k0;
+    long long R = 0;
+    for (int l = 0; l < W; l++) R = span[l] > R ? span[l] : R;
+    vd wb = level(k0, o0, w0, o1, w1, o2, w2, o3, w3);
+    for (long long r = 0; r <= R; r++) {
         vd wa = wb;
-        vl kk = SL(k);
-        wb = level(SL(k + 1), o0, w0, o1, w1, o2, w2, o3, w3);
-        vl act = (kk >= k0) & (kk <= k1) & ((wa > 0.0) | (wb > 0.0));
-        if (!any(act)) continue;
+        vl kk = k0 + r;
+        wb = level(kk + 1, o0, w0, o1, w1, o2, w2, o3, w3);
+        vl act = (kk <= k1) & ((wa > 0.0) | (wb > 0.0));
         vd a0, a1;
         interval_moments(wa, wb, a0, a1);
         area = sel(act, area + a0, area);
-        moment = sel(act, moment + ((-1.0 + (double)k * h) * a0 + h * a1), moment);
+        moment = sel(act, moment + ((-1.0 + tod(kk) * h) * a0 + h * a1), moment);
     }
     vd y = sel(area <= 0.0, S(0.0), moment / area);
     return sel(nan, S(__builtin_nan("")), y);
