@@ -56,23 +56,6 @@ inline vd tod(vl a) { return __builtin_convertvector(a, vd); }
 inline bool any(vl m) { for (int l = 0; l < W; l++) if (m[l]) return true; return false; }
 inline vd vclip(vd u, vd lim) { return vmin(vmax(u, -lim), lim); }  // kernels._clip
 
-// The libm call per lane (inactive lanes: 0); numba's np.cos/np.sin are these calls.
-inline vd vcos(vd a, vl act) {
-#ifdef PROF_NOTRIG
-    return a * 0.5;
-#endif
-    vd r = S(0.0);
-    for (int l = 0; l < W; l++) if (act[l]) r[l] = std::cos(a[l]);
-    return r;
-}
-inline vd vsin(vd a, vl act) {
-#ifdef PROF_NOTRIG
-    return a * 0.25;
-#endif
-    vd r = S(0.0);
-    for (int l = 0; l < W; l++) if (act[l]) r[l] = std::sin(a[l]);
-    return r;
-}
 inline vd gather(const double* T, vl off, int f) {
     vd r;
     for (int l = 0; l < W; l++) r[l] = T[off[l] + f];
@@ -186,16 +169,40 @@ struct Params {
     std::vector<vd> s0, s1, s2, s3, s4, s5;  // per slot: sec (b1, c = b0 - b1 p, p) or sos
 };
 
+// The four libm calls of one right-hand side, lane by lane in one loop: no vector is live
+// across the calls, so none is spilled around each (every vector register is caller-saved).
+inline void trig(vd q1, vd q2, vl act, vd& cq2, vd& sq2, vd& cq12, vd& cq1) {
+    vd q12 = q1 + q2;
+#ifdef PROF_NOTRIG
+    cq2 = q2 * 0.5; sq2 = q2 * 0.25; cq12 = q12 * 0.5; cq1 = q1 * 0.5; (void)act;
+#else
+    double a[W], b[W], c[W], d[W];
+    for (int l = 0; l < W; l++) {
+        if (act[l]) {
+            a[l] = std::cos(q2[l]);
+            b[l] = std::sin(q2[l]);
+            c[l] = std::cos(q12[l]);
+            d[l] = std::cos(q1[l]);
+        } else {
+            a[l] = b[l] = c[l] = d[l] = 0.0;
+        }
+    }
+    for (int l = 0; l < W; l++) { cq2[l] = a[l]; sq2[l] = b[l]; cq12[l] = c[l]; cq1[l] = d[l]; }
+#endif
+}
+
 // plant.accel_coefs from the hoisted coefficients of a time-data row
 inline void accel(vd q1, vd q2, vd qd1, vd qd2, vd tau1, vd tau2, const double* pp,
                   const vd* pc, vl act, vd& a1, vd& a2) {
+    vd cq2, sq2, cq12, cq1;
+    trig(q1, q2, act, cq2, sq2, cq12, cq1);
     vd z22 = pc[0], hc = pc[1], z11_0 = pc[2], ga = pc[3], gb = pc[4];
-    vd z12 = z22 + hc * vcos(q2, act);
+    vd z12 = z22 + hc * cq2;
     vd z11 = z11_0 + 2.0 * z12 - z22;
-    vd hh = hc * vsin(q2, act);
+    vd hh = hc * sq2;
     vd c1 = -hh * (2.0 * qd1 + qd2) * qd2, c2 = hh * qd1 * qd1;
-    vd g2a = ga * vcos(q1 + q2, act);
-    vd g11 = gb * vcos(q1, act) + g2a;
+    vd g2a = ga * cq12;
+    vd g11 = gb * cq1 + g2a;
     vd g1 = pp[GON1] * g11, g2 = pp[GON2] * g2a;
     vd r1 = tau1 - c1 - pp[B11] * qd1 - g1;
     vd r2 = tau2 - c2 - pp[B21] * qd2 - g2;
