@@ -73,7 +73,7 @@ struct Args {
 };
 
 // fuzzy._interval_moments
-inline void interval_moments(vd wa, vd wb, vd& m0, vd& m1) {
+__attribute__((always_inline)) inline void interval_moments(vd wa, vd wb, vd& m0, vd& m1) {
     vd us = sel((wa >= 0.5) & (wb >= 0.5), S(0.5), sel(wa <= wb, wa, 1.0 - wb));
     vd p = vmin(us, 1.0 - wa);
     m0 = wa * p;
@@ -98,55 +98,61 @@ inline vd level(vl k, vl o0, vd w0, vl o1, vd w1, vl o2, vd w2, vl o3, vd w3) {
                 vmax(sel(o2 == k, w2, z), sel(o3 == k, w3, z)));
 }
 
-// fuzzy.mamdani_centroid, all intervals of the output universe with a mask for the ones the
-// scalar kernel visits (k0..k1 and a non-zero level): the others add nothing there.
-inline vd centroid(vd x1, vd x2, const long long* rules, long long n) {
-#ifdef PROF_NOFUZZY
-    return x1 * 0.5 + x2 * 0.25;
-#endif
-    vl nan = (x1 != x1) | (x2 != x2);
-    x1 = sel(nan, S(0.0), x1);
-    x2 = sel(nan, S(0.0), x2);
-    long long m = n - 1;
-    double md = (double)m;
-    x1 = vmin(vmax(x1, S(-1.0)), S(1.0));
-    x2 = vmin(vmax(x2, S(-1.0)), S(1.0));
-    vd s1 = (x1 + 1.0) * 0.5 * md;
-    vd s2 = (x2 + 1.0) * 0.5 * md;
-    vl i = __builtin_convertvector(s1, vl);
-    vl j = __builtin_convertvector(s2, vl);
-    vl mm1 = SL(m - 1);
-    i = seli(mm1 < i, mm1, i);
-    j = seli(mm1 < j, mm1, j);
-    vd t1 = s1 - tod(i);
-    vd t2 = s2 - tod(j);
-    vd u1 = 1.0 - t1;
-    vd u2 = 1.0 - t2;
-    vl o0, o1, o2, o3;
-    for (int l = 0; l < W; l++) {
-        const long long* r = rules + i[l] * n + j[l];
-        o0[l] = r[0];
-        o1[l] = r[1];
-        o2[l] = r[n];
-        o3[l] = r[n + 1];
+// fuzzy.mamdani_centroid, lane by lane over the intervals the scalar kernel visits (k0 .. k1,
+// in increasing order, those with a non-zero level): the r-th interval from each lane's own
+// k0, r up to the widest lane's span, a mask for the rest. Two inferences at a time (they are
+// independent), so the processor has two chains to overlap.
+struct Centroid {
+    vl nan, o0, o1, o2, o3, k0, k1;
+    vd w0, w1, w2, w3, area, moment, wb;
+    long long R;
+    double h;
+
+    __attribute__((always_inline)) inline void setup(vd x1, vd x2, const long long* rules,
+                                                     long long n) {
+        nan = (x1 != x1) | (x2 != x2);
+        x1 = sel(nan, S(0.0), x1);  // any finite stand-in: the lane's result is NaN
+        x2 = sel(nan, S(0.0), x2);
+        long long m = n - 1;
+        double md = (double)m;
+        x1 = vmin(vmax(x1, S(-1.0)), S(1.0));
+        x2 = vmin(vmax(x2, S(-1.0)), S(1.0));
+        vd s1 = (x1 + 1.0) * 0.5 * md;
+        vd s2 = (x2 + 1.0) * 0.5 * md;
+        vl i = __builtin_convertvector(s1, vl);
+        vl j = __builtin_convertvector(s2, vl);
+        vl mm1 = SL(m - 1);
+        i = seli(mm1 < i, mm1, i);
+        j = seli(mm1 < j, mm1, j);
+        vd t1 = s1 - tod(i);
+        vd t2 = s2 - tod(j);
+        vd u1 = 1.0 - t1;
+        vd u2 = 1.0 - t2;
+        for (int l = 0; l < W; l++) {
+            const long long* r = rules + i[l] * n + j[l];
+            o0[l] = r[0];
+            o1[l] = r[1];
+            o2[l] = r[n];
+            o3[l] = r[n + 1];
+        }
+        w0 = vmin(u1, u2); w1 = vmin(u1, t2); w2 = vmin(t1, u2); w3 = vmin(t1, t2);
+        vl lo = seli(o1 < o0, o1, o0), lo2 = seli(o3 < o2, o3, o2);
+        lo = seli(lo2 < lo, lo2, lo);
+        vl hi = seli(o1 > o0, o1, o0), hi2 = seli(o3 > o2, o3, o2);
+        hi = seli(hi2 > hi, hi2, hi);
+        k0 = lo - 1;
+        k0 = seli(SL(0) > k0, SL(0), k0);
+        k1 = seli(mm1 < hi, mm1, hi);
+        h = 2.0 / md;
+        area = S(0.0);
+        moment = S(0.0);
+        vl span = k1 - k0;
+        R = 0;
+        for (int l = 0; l < W; l++) R = span[l] > R ? span[l] : R;
+        wb = level(k0, o0, w0, o1, w1, o2, w2, o3, w3);
     }
-    vd w0 = vmin(u1, u2), w1 = vmin(u1, t2), w2 = vmin(t1, u2), w3 = vmin(t1, t2);
-    vl lo = seli(o1 < o0, o1, o0), lo2 = seli(o3 < o2, o3, o2);
-    lo = seli(lo2 < lo, lo2, lo);
-    vl hi = seli(o1 > o0, o1, o0), hi2 = seli(o3 > o2, o3, o2);
-    hi = seli(hi2 > hi, hi2, hi);
-    vl k0 = lo - 1;
-    k0 = seli(SL(0) > k0, SL(0), k0);
-    vl k1 = seli(mm1 < hi, mm1, hi);
-    double h = 2.0 / md;
-    vd area = S(0.0), moment = S(0.0);
-    // Lane by lane the intervals k0 .. k1 in increasing order (the scalar loop's), as the
-    // r-th interval from each lane's own k0: r runs to the widest lane's span.
-    vl span = k1 - k0;
-    long long R = 0;
-    for (int l = 0; l < W; l++) R = span[l] > R ? span[l] : R;
-    vd wb = level(k0, o0, w0, o1, w1, o2, w2, o3, w3);
-    for (long long r = 0; r <= R; r++) {
+
+    __attribute__((always_inline)) inline void step(long long r) {
         vd wa = wb;
         vl kk = k0 + r;
         wb = level(kk + 1, o0, w0, o1, w1, o2, w2, o3, w3);
@@ -156,8 +162,28 @@ inline vd centroid(vd x1, vd x2, const long long* rules, long long n) {
         area = sel(act, area + a0, area);
         moment = sel(act, moment + ((-1.0 + tod(kk) * h) * a0 + h * a1), moment);
     }
-    vd y = sel(area <= 0.0, S(0.0), moment / area);
-    return sel(nan, S(__builtin_nan("")), y);
+
+    inline vd result() const {
+        vd y = sel(area <= 0.0, S(0.0), moment / area);
+        return sel(nan, S(__builtin_nan("")), y);
+    }
+};
+
+inline void centroid2(vd xa1, vd xa2, vd xb1, vd xb2, const long long* rules, long long n,
+                      vd& ya, vd& yb) {
+#ifdef PROF_NOFUZZY
+    ya = xa1 * 0.5 + xa2 * 0.25; yb = xb1 * 0.5 + xb2 * 0.25; return;
+#endif
+    Centroid a, b;
+    a.setup(xa1, xa2, rules, n);
+    b.setup(xb1, xb2, rules, n);
+    long long R = a.R > b.R ? a.R : b.R;
+    for (long long r = 0; r <= R; r++) {
+        if (r <= a.R) a.step(r);
+        if (r <= b.R) b.step(r);
+    }
+    ya = a.result();
+    yb = b.result();
 }
 
 // One candidate's parameters, transposed into lanes.
@@ -229,8 +255,10 @@ inline void hybrid_torque(const Args& a, const Params& P, vd e1, vd e2, vd d1, v
     vd tf2 = p[13] * y2 + p[14] * i2;
     vd ce1 = sel(P.cross, e2, e1), cd1 = sel(P.cross, d2, d1);
     vd ce2 = sel(P.cross, e1, e2), cd2 = sel(P.cross, d1, d2);
-    vd c1 = p[7] * centroid(p[5] * ce1, p[6] * cd1, a.rules3, a.n3);
-    vd c2 = p[10] * centroid(p[8] * ce2, p[9] * cd2, a.rules3, a.n3);
+    vd f1, f2;
+    centroid2(p[5] * ce1, p[6] * cd1, p[8] * ce2, p[9] * cd2, a.rules3, a.n3, f1, f2);
+    vd c1 = p[7] * f1;
+    vd c2 = p[10] * f2;
     vd lim = p[P_LIMIT];
     u1 = vclip(tf1 + c1, lim);
     u2 = vclip(tf2 + c2, lim);
@@ -414,8 +442,8 @@ struct Engine {
                          cascade(e2, xc + P.base[1], P, 1, p[H_GAIN + 1], dc + P.base[1],
                                  a.nmax[1]),
                          de2);
-            vd y1 = centroid(p[1] * e1, p[2] * d1, a.rules7, a.n7);
-            vd y2 = centroid(p[11] * e2, p[12] * d2, a.rules7, a.n7);
+            vd y1, y2;
+            centroid2(p[1] * e1, p[2] * d1, p[11] * e2, p[12] * d2, a.rules7, a.n7, y1, y2);
             vd i1 = cascade(y1, xc + P.base[2], P, 2, p[H_GAIN + 2], dc + P.base[2], a.nmax[2]);
             vd i2 = cascade(y2, xc + P.base[3], P, 3, p[H_GAIN + 3], dc + P.base[3], a.nmax[3]);
             hybrid_torque(a, P, e1, e2, d1, d2, y1, y2, i1, i2, c1, c2);
@@ -581,8 +609,8 @@ struct Engine {
             vd d1 = o[2], d2 = o[3];
             if (a.nmax[0] > 0) d1 = sel(P.cnt[0] > 0, sos(o[0], Z.data() + 2 * P.base[0], P, 0, a.nmax[0]), o[2]);
             if (a.nmax[1] > 0) d2 = sel(P.cnt[1] > 0, sos(o[1], Z.data() + 2 * P.base[1], P, 1, a.nmax[1]), o[3]);
-            vd y1 = centroid(p[1] * o[0], p[2] * d1, a.rules7, a.n7);
-            vd y2 = centroid(p[11] * o[1], p[12] * d2, a.rules7, a.n7);
+            vd y1, y2;
+            centroid2(p[1] * o[0], p[2] * d1, p[11] * o[1], p[12] * d2, a.rules7, a.n7, y1, y2);
             vd i1 = sos(y1, Z.data() + 2 * P.base[2], P, 2, a.nmax[2]);
             vd i2 = sos(y2, Z.data() + 2 * P.base[3], P, 3, a.nmax[3]);
             hybrid_torque(a, P, o[0], o[1], d1, d2, y1, y2, i1, i2, u1, u2);
