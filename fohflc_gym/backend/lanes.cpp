@@ -264,10 +264,21 @@ inline void hybrid_torque(const Args& a, const Params& P, vd e1, vd e2, vd d1, v
     u2 = vclip(tf2 + c2, lim);
 }
 
-// fractional.cascade_output_and_deriv over the operator's slots (a lane's own count masks)
-inline vd cascade(vd u, const vd* x, const Params& P, int op, vd gain, vd* dx, long long nmax) {
+// fractional.cascade_output_and_deriv over the operator's slots (a lane's own count masks;
+// none needed when every running lane has all the slots, `full`)
+inline vd cascade(vd u, const vd* x, const Params& P, int op, vd gain, vd* dx, long long nmax,
+                  bool full) {
     vd v = u;
     long long b = P.base[op];
+    if (full) {
+        for (long long i = 0; i < nmax; i++) {
+            vd b1 = P.s0[b + i], c = P.s1[b + i], p = P.s2[b + i];
+            vd xi = x[i];
+            dx[i] = v - p * xi;
+            v = c * xi + b1 * v;
+        }
+        return gain * v;
+    }
     for (long long i = 0; i < nmax; i++) {
         vl act = SL(i) < P.cnt[op];
         vd b1 = P.s0[b + i], c = P.s1[b + i], p = P.s2[b + i];
@@ -278,19 +289,25 @@ inline vd cascade(vd u, const vd* x, const Params& P, int op, vd gain, vd* dx, l
     return gain * v;
 }
 
-// fractional.sos_step (transposed direct form II), masked per lane
-inline vd sos(vd u, vd* z, const Params& P, int op, long long nmax) {
+// fractional.sos_step (transposed direct form II), masked per lane unless `full`
+inline vd sos(vd u, vd* z, const Params& P, int op, long long nmax, bool full) {
     vd v = u;
     long long b = P.base[op];
     for (long long i = 0; i < nmax; i++) {
-        vl act = SL(i) < P.cnt[op];
         long long s = b + i;
         vd y = P.s0[s] * v + z[2 * i];
         vd z0 = P.s1[s] * v - P.s4[s] * y + z[2 * i + 1];
         vd z1 = P.s2[s] * v - P.s5[s] * y;
-        z[2 * i] = sel(act, z0, z[2 * i]);
-        z[2 * i + 1] = sel(act, z1, z[2 * i + 1]);
-        v = sel(act, y, v);
+        if (full) {
+            z[2 * i] = z0;
+            z[2 * i + 1] = z1;
+            v = y;
+        } else {
+            vl act = SL(i) < P.cnt[op];
+            z[2 * i] = sel(act, z0, z[2 * i]);
+            z[2 * i + 1] = sel(act, z1, z[2 * i + 1]);
+            v = sel(act, y, v);
+        }
     }
     return v;
 }
@@ -312,6 +329,7 @@ struct Engine {
     std::vector<double> hist;  // W x (delay + 1) x 4
     long long m_hist;
     bool dep_active;
+    bool full[4];         // every running lane has nmax sections in operator f
 
     Engine(const Args& a_, std::atomic<long long>& nx) : a(a_), next(nx) {
         for (int f = 0; f < 4; f++) P.base[f] = 0;
@@ -419,6 +437,11 @@ struct Engine {
             }
             if (run[l]) any_run = true;
         }
+        for (int f = 0; f < 4; f++) {
+            full[f] = true;
+            for (int l = 0; l < W; l++)
+                if (run[l] && P.cnt[f][l] != a.nmax[f]) full[f] = false;
+        }
         return any_run;
     }
 
@@ -435,17 +458,20 @@ struct Engine {
             vd d1 = de1, d2 = de2;
             if (a.nmax[0] > 0)
                 d1 = sel(P.cnt[0] > 0,
-                         cascade(e1, xc + P.base[0], P, 0, p[H_GAIN], dc + P.base[0], a.nmax[0]),
+                         cascade(e1, xc + P.base[0], P, 0, p[H_GAIN], dc + P.base[0], a.nmax[0],
+                                 full[0]),
                          de1);
             if (a.nmax[1] > 0)
                 d2 = sel(P.cnt[1] > 0,
                          cascade(e2, xc + P.base[1], P, 1, p[H_GAIN + 1], dc + P.base[1],
-                                 a.nmax[1]),
+                                 a.nmax[1], full[1]),
                          de2);
             vd y1, y2;
             centroid2(p[1] * e1, p[2] * d1, p[11] * e2, p[12] * d2, a.rules7, a.n7, y1, y2);
-            vd i1 = cascade(y1, xc + P.base[2], P, 2, p[H_GAIN + 2], dc + P.base[2], a.nmax[2]);
-            vd i2 = cascade(y2, xc + P.base[3], P, 3, p[H_GAIN + 3], dc + P.base[3], a.nmax[3]);
+            vd i1 = cascade(y1, xc + P.base[2], P, 2, p[H_GAIN + 2], dc + P.base[2], a.nmax[2],
+                            full[2]);
+            vd i2 = cascade(y2, xc + P.base[3], P, 3, p[H_GAIN + 3], dc + P.base[3], a.nmax[3],
+                            full[3]);
             hybrid_torque(a, P, e1, e2, d1, d2, y1, y2, i1, i2, c1, c2);
         } else {  // PID
             dx[4] = e1;
@@ -508,7 +534,8 @@ struct Engine {
             if (st == 0) { u1 = a1; u2 = a2; }
         }
         double h6 = dt / 6.0;
-        for (size_t i = 0; i < n; i++) XN[i] = X[i] + h6 * (K[0][i] + 2.0 * (K[1][i] + K[2][i]) + K[3][i]);
+        for (size_t i = 0; i < n; i++)
+            XN[i] = X[i] + h6 * (K[0][i] + 2.0 * (K[1][i] + K[2][i]) + K[3][i]);
     }
 
     // engine.run_continuous, one step of every running lane
@@ -607,16 +634,20 @@ struct Engine {
         const std::vector<vd>& p = P.p;
         if (a.kind == HYBRID) {
             vd d1 = o[2], d2 = o[3];
-            if (a.nmax[0] > 0) d1 = sel(P.cnt[0] > 0, sos(o[0], Z.data() + 2 * P.base[0], P, 0, a.nmax[0]), o[2]);
-            if (a.nmax[1] > 0) d2 = sel(P.cnt[1] > 0, sos(o[1], Z.data() + 2 * P.base[1], P, 1, a.nmax[1]), o[3]);
+            if (a.nmax[0] > 0)
+                d1 = sel(P.cnt[0] > 0, sos(o[0], Z.data() + 2 * P.base[0], P, 0, a.nmax[0], full[0]),
+                         o[2]);
+            if (a.nmax[1] > 0)
+                d2 = sel(P.cnt[1] > 0, sos(o[1], Z.data() + 2 * P.base[1], P, 1, a.nmax[1], full[1]),
+                         o[3]);
             vd y1, y2;
             centroid2(p[1] * o[0], p[2] * d1, p[11] * o[1], p[12] * d2, a.rules7, a.n7, y1, y2);
-            vd i1 = sos(y1, Z.data() + 2 * P.base[2], P, 2, a.nmax[2]);
-            vd i2 = sos(y2, Z.data() + 2 * P.base[3], P, 3, a.nmax[3]);
+            vd i1 = sos(y1, Z.data() + 2 * P.base[2], P, 2, a.nmax[2], full[2]);
+            vd i2 = sos(y2, Z.data() + 2 * P.base[3], P, 3, a.nmax[3], full[3]);
             hybrid_torque(a, P, o[0], o[1], d1, d2, y1, y2, i1, i2, u1, u2);
         } else {
-            vd i1 = sos(o[0], Z.data(), P, 0, 1);
-            vd i2 = sos(o[1], Z.data() + 2, P, 1, 1);
+            vd i1 = sos(o[0], Z.data(), P, 0, 1, true);
+            vd i2 = sos(o[1], Z.data() + 2, P, 1, 1, true);
             vd lim = p[P_LIMIT];
             u1 = vclip(p[1] * o[0] + p[2] * i1 + p[3] * o[2], lim);
             u2 = vclip(p[4] * o[1] + p[5] * i2 + p[6] * o[3], lim);
