@@ -214,3 +214,18 @@ def test_build_is_cached_by_digest(monkeypatch, tmp_path):
     lanes._build()  # found, not rebuilt
     assert files[0].stat().st_mtime_ns == stamp
     assert not [p for p in tmp_path.iterdir() if p not in files]  # no temporary left behind
+
+
+@needs_lanes
+@pytest.mark.parametrize("timing", ["continuous", "sampled"])
+def test_mixed_section_counts_in_one_vector(timing):
+    """An order of exactly 1 has no sections (gamma: the measured rate; delta: the identity),
+    so lanes of one vector carry different numbers of sections."""
+    X = _random("fohflc", 11, seed=5)
+    names = list(get_kind("fohflc").layout.names)
+    X[::2, names.index("gamma1")] = 1.0
+    X[::3, names.index("delta2")] = 1.0
+    sc = get_scenario("nominal").replace(duration=0.2)
+    a, b = _both("fohflc", X, sc, timing=timing,
+                 control_dt=1e-3 if timing == "sampled" else None)
+    _same(a, b)
