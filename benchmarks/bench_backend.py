@@ -4,12 +4,13 @@ Run::
 
     python benchmarks/bench_backend.py [--reps 5] [--budget 5025] [--skip-tune]
 
-1. **Episodes.** Batches of 25 and 400 candidates (the kind's Table 4 gains, each perturbed by
-   up to 1 %, seeded) of FOHFLC, IOHFLC and PID on the 4 s nominal scenario at ``sim_dt`` =
-   1e-4 s; PID: its default gains): continuous timing, and sampled at 1e-3 s under the ``industrial`` deployment
-   profile; all cores. ``evaluate_batch(..., backend="numba")`` and ``backend="c"`` interleaved
-   ``--reps`` times; reported: episodes/s of each (median) and the median of the per-pair
-   ratios, and whether every number of the two results is the same bit for bit.
+1. **Episodes.** Batches of 25 and 400 candidates (the kind's Table 4 gains, PID's default
+   gains, each perturbed by up to 1 %, seeded) of FOHFLC, IOHFLC and PID on the 4 s nominal
+   scenario at ``sim_dt`` = 1e-4 s: continuous timing, and sampled at 1e-3 s under the
+   ``industrial`` deployment profile; all cores. ``evaluate_batch(..., backend="numba")``
+   and ``backend="c"`` interleaved ``--reps`` times; reported: episodes/s of each (median),
+   the median of the per-pair ratios, and whether every number of the two results is the
+   same bit for bit.
 2. **Tune.** The paper-budget cuckoo tune of ``fohflc tune --controller fohflc --seed 0``
    (nominal, continuous, 20 N m, early stopping) with each backend: wall times, and whether
    ``x``, ``fun`` and the whole history agree bit for bit.

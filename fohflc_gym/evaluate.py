@@ -440,7 +440,9 @@ def evaluate_batch(kind: str | ControllerKind, X, scenario="nominal", timing: st
         ignore it, it raises ``ValueError`` (`fohflc_gym.validation.control_dt_for_timing`).
     options : OperatorOptions
         Oustaloup band and order, integral realisation, coupling.
-    sim_dt, weights, x0, return_series, series_dt, max_angle, max_rate, stop_above, deployment, backend
+    sim_dt, weights, x0, return_series, series_dt, max_angle, max_rate, stop_above
+        See `run_packed`.
+    deployment, backend
         See `run_packed`.
     torque_limit : float
         Clip of the controller output [N m]; default ``DEFAULT_TORQUE_LIMIT`` (20 N m, the

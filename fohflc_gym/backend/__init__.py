@@ -32,6 +32,7 @@ import sys
 import tempfile
 import threading
 import warnings
+from collections import OrderedDict
 from pathlib import Path
 
 import numba
@@ -241,20 +242,27 @@ def _time_tables(n_end, sim_dt, plant_p, pay_tab, dist_tab, traj_tab, TA, TH, TE
             TE[k, f] = e[f]
 
 
-_TABLES: dict = {}
+# Least recently used first; 16 entries hold the paper's scenario set (a robust objective
+# cycles through all of them), 13 MB each at 4 s and 1e-4 s. A table costs ~40 ms to make.
+_TABLES: OrderedDict = OrderedDict()
+_TABLES_MAX = 16
 
 
 def _tables(n_end, sim_dt, plant_p, pay_tab, dist_tab, traj_tab):
     key = (n_end, sim_dt, plant_p.tobytes(), pay_tab.tobytes(), dist_tab.tobytes(),
            traj_tab.tobytes())
-    got = _TABLES.get(key)
-    if got is None:
-        TA, TH, TE = (np.empty((n_end + 1, 14)) for _ in range(3))
-        _time_tables(n_end, sim_dt, plant_p, pay_tab, dist_tab, traj_tab, TA, TH, TE)
-        if len(_TABLES) >= 8:  # a tune uses one scenario, a robust objective 16: keep a few
-            _TABLES.pop(next(iter(_TABLES)))
-        got = _TABLES[key] = (TA, TH, TE)
-    return got
+    with _lock:
+        got = _TABLES.get(key)
+        if got is not None:
+            _TABLES.move_to_end(key)
+            return got
+    TA, TH, TE = (np.empty((n_end + 1, 14)) for _ in range(3))
+    _time_tables(n_end, sim_dt, plant_p, pay_tab, dist_tab, traj_tab, TA, TH, TE)
+    with _lock:
+        _TABLES[key] = (TA, TH, TE)
+        while len(_TABLES) > _TABLES_MAX:
+            _TABLES.popitem(last=False)
+    return TA, TH, TE
 
 
 def _ptr(a: np.ndarray) -> int:
