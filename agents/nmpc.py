@@ -78,7 +78,6 @@ from numbers import Integral
 from typing import Any, ClassVar
 
 import casadi as ca
-import gymnasium as gym
 import numpy as np
 
 from agents.base import ClassicalPolicy
@@ -185,6 +184,26 @@ def _weights(name: str, value) -> np.ndarray:
     return w
 
 
+def _check_tracking(Q: np.ndarray, Qd: np.ndarray, terminal_weight: float,
+                    horizon: int) -> None:
+    """Refuse weights whose cost does not depend on the tracking error the torques cause.
+
+    With ``Q`` and ``Qd`` all zero (all weights zero among them) the cost is identically zero or
+    the torque penalty alone: every torque is optimal, or zero torque is, whatever the error,
+    and the run would report a controller that never looked at the reference. With one
+    prediction interval the only error the torques move is the terminal node's, so a zero
+    ``terminal_weight`` does the same.
+    """
+    if not (np.any(Q > 0) or np.any(Qd > 0)):
+        raise ValueError(f"NMPC Q and Qd must not all be zero (the cost would not depend on the "
+                         f"tracking error, so the solution ignores the reference): got "
+                         f"Q={tuple(Q.tolist())}, Qd={tuple(Qd.tolist())}")
+    if horizon == 1 and terminal_weight == 0.0:
+        raise ValueError("NMPC terminal_weight must be > 0 with horizon 1 (the terminal node is "
+                         "the only one the torques move, so the cost would not depend on the "
+                         "tracking error): got terminal_weight=0.0")
+
+
 class NMPC(ClassicalPolicy):
     """Nonlinear MPC of the arm on the designer's model (module docstring: law, cost, solver).
 
@@ -203,7 +222,7 @@ class NMPC(ClassicalPolicy):
     R : (float, float)
         Weights of the squared torques [1/(N m)^2], >= 0 (default (1e-4, 1e-4)).
     terminal_weight : float
-        Factor on the error cost at the last node, >= 0 (default 10).
+        Factor on the error cost at the last node, >= 0 (default 10); > 0 with ``horizon`` 1.
     torque_limit : float
         Bound on each torque [N m], > 0, ``inf`` for none (default 20 N m, the env's).
     model : DesignerModel
@@ -217,6 +236,13 @@ class NMPC(ClassicalPolicy):
         Iteration limit of one solve, >= 1 (default 50); reaching it is a failed solve.
     integrator_steps : int
         RK4 sub-steps per prediction interval, >= 1 (default 1).
+
+    Raises
+    ------
+    ValueError
+        A setting outside the ranges above, a negative weight, ``Q`` and ``Qd`` all zero
+        (the cost would not depend on the tracking error) or ``terminal_weight`` 0 with
+        ``horizon`` 1 (likewise).
 
     Attributes
     ----------
@@ -241,6 +267,7 @@ class NMPC(ClassicalPolicy):
         self.R = _weights("R", R)
         self.terminal_weight = check.real("terminal_weight", terminal_weight, low=0.0,
                                           strict_low=False)
+        _check_tracking(self.Q, self.Qd, self.terminal_weight, self.horizon)
         self.torque_limit = check.torque_limit(torque_limit)
         if isinstance(model, str) and model == EXACT:
             raise ValueError("model='exact' is resolved per scenario by the evaluator, but NMPC "
@@ -443,14 +470,6 @@ class NMPC(ClassicalPolicy):
                 f"integrator_steps={self.integrator_steps})")
 
 
-def _env_kwargs(deployment) -> dict:
-    dep = Deployment.coerce(deployment)
-    # The env draws its noise from its own generator (seeded by reset), not noise_seed.
-    return {"torque_rate_limit": dep.torque_rate_limit,
-            "encoder_resolution": dep.encoder_resolution,
-            "sensor_noise": dep.sensor_noise, "delay": dep.delay}
-
-
 def evaluate_nmpc(policy: NMPC, scenario: str | Scenario = "nominal", deployment=None,
                   seed: int = 0, timing: str = "sampled") -> dict:
     """One episode of ``policy`` through ``TwoLinkArm-v0`` at its ``control_dt``.
@@ -479,7 +498,9 @@ def evaluate_nmpc(policy: NMPC, scenario: str | Scenario = "nominal", deployment
         the applied torque, ``effort`` (int tau^2 dt) [N^2 m^2 s], ``torque_variation``
         [N m], ``solve_time`` (`NMPC.solve_time_summary`) and ``failures``.
     """
-    from fohflc_gym.episode import rollout
+    import dataclasses
+
+    from fohflc_gym.evaluate import evaluate
 
     check_timing(timing)
     if not isinstance(policy, NMPC):
@@ -488,18 +509,13 @@ def evaluate_nmpc(policy: NMPC, scenario: str | Scenario = "nominal", deployment
     if sc.trajectory != policy.trajectory:
         raise ValueError("policy.trajectory must be the scenario's trajectory (the NMPC "
                          "previews it), got a different one")
-    env = gym.make("fohflc_gym/TwoLinkArm-v0", scenario=sc, control_dt=policy.control_dt,
-                   torque_limit=policy.torque_limit, **_env_kwargs(deployment))
-    try:
-        policy.reset_stats()
-        ep = rollout(policy, env, seed=seed)
-    finally:
-        env.close()
-    m = ep.metrics()
-    tau = ep.tau[:-1]  # the last row repeats the last torque
-    return {"iae": m["iae"], "cof": m["cof"], "diverged": m["diverged"],
-            "peak_torque": np.abs(tau).max(axis=0).tolist(),
-            "effort": float(ep.info["effort"]),  # the env's, episode so far
-            "torque_variation": float(ep.info["torque_variation"]),
+    # the one episode runner; the env's reset seed is ``seed`` (it draws the noise)
+    dep = dataclasses.replace(Deployment.coerce(deployment), noise_seed=seed)
+    policy.reset_stats()
+    r = evaluate(policy, sc, timing="sampled", torque_limit=policy.torque_limit,
+                 deployment=dep)
+    return {"iae": [float(v) for v in r.iae], "cof": r.cof, "diverged": r.diverged,
+            "peak_torque": r.peak_torque.tolist(), "effort": r.effort,
+            "torque_variation": r.torque_variation,
             "solve_time": policy.solve_time_summary(),
             "failures": int(policy.stats["failures"])}

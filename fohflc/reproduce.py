@@ -1,6 +1,7 @@
-"""``fohflc reproduce``: the paper's Tables 4-6 and Figures 2, 5, 6, 8, 9 in one run.
+"""The paper's Tables 4-6 and Figures 2, 5, 6, 8, 9 reproduced in one run.
 
-Phases, each saved as soon as it finishes so an interrupted run loses nothing finished:
+``fohflc reproduce`` (also ``fohflc study reproduce``) runs it in phases, each saved as soon as
+it finishes so an interrupted run loses nothing finished:
 
 1. ``tune-<kind>``: cuckoo search (25 nests x 100 iterations for ``--budget paper``) of FOHFLC,
    IOHFLC and PID on the nominal scenario, checkpointed after every batch; then, beyond the
@@ -14,7 +15,8 @@ Phases, each saved as soon as it finishes so an interrupted run loses nothing fi
    from Tables 4-6), figures (PNG), ``report.md`` and ``results.json``.
 
 The numerics live in `fohflc_gym.evaluate` and `tuners`; this module orchestrates,
-formats and plots. `add_subcommands` registers the ``reproduce`` subcommand.
+formats and plots. `add_subcommands` registers the ``reproduce`` command;
+`fohflc.studies.studies` lists this module too (`add_arguments`, `run`, `WRITES`).
 """
 
 from __future__ import annotations
@@ -22,7 +24,6 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,6 +31,8 @@ from pathlib import Path
 import numpy as np
 
 from fohflc._labels import LABELS, ORACLE
+from fohflc.studies.toolkit import BUDGETS as STUDY_BUDGETS
+from fohflc.studies.toolkit import StudyFolder
 from fohflc_gym.control import get_kind
 from fohflc_gym.control.hybrid import FOHFLC_TABLE4, HYBRID_KINDS, IOHFLC_TABLE4
 from fohflc_gym.control.options import DEFAULT_OPTIONS
@@ -80,31 +83,63 @@ class Budget:
         return CuckooSearch.budget_for(self.n_iterations, self.n_nests)
 
 
-BUDGETS = {"paper": Budget("paper", 25, 100), "quick": Budget("quick", 4, 2)}
+#: ``--budget``: the paper's cuckoo search (25 nests x 100 iterations: 5025 evaluations, the
+#: studies' ``paper``) or a smoke run (4 nests x 2 iterations).
+BUDGETS = {"paper": Budget("paper", 25, 100), "smoke": Budget("smoke", 4, 2)}
+#: Old names: ``quick`` was this command's smoke run, but it is 500 evaluations in the studies
+#: (`fohflc.studies.toolkit.BUDGETS`); accepted with a warning.
+DEPRECATED_BUDGETS = {"quick": "smoke"}
+
+
+def budget_name(name: str) -> str:
+    """``--budget``'s name, a deprecated one replaced (with a `FutureWarning`).
+
+    Raises
+    ------
+    ValueError
+        Not a name of `BUDGETS` (or `DEPRECATED_BUDGETS`).
+    """
+    if name in DEPRECATED_BUDGETS:
+        import warnings
+
+        new = DEPRECATED_BUDGETS[name]
+        warnings.warn(f"fohflc reproduce --budget {name} is now --budget {new} ({name} means "
+                      f"{STUDY_BUDGETS[name]} evaluations per tune in the studies)",
+                      FutureWarning, stacklevel=2)
+        return new
+    if name not in BUDGETS:
+        raise ValueError(f"budget must be one of {list(BUDGETS)}, got {name!r}")
+    return name
 
 
 class RunFolder:
-    """The output folder and its phase bookkeeping (``state.json``)."""
+    """The output folder (`fohflc.studies.toolkit.StudyFolder`: the folder is the run's
+    alone) and its phase bookkeeping (``state.json``); `close` releases its lock."""
 
     def __init__(self, out: str | Path, overwrite: bool, resume: bool, config: dict) -> None:
-        self.out = Path(out)
-        state = self.out / "state.json"
-        if self.out.exists() and any(self.out.iterdir()):
-            if overwrite:
-                shutil.rmtree(self.out)
-            elif not resume:
-                raise ValueError(f"--out {self.out} holds a previous run; pass --overwrite to "
-                                 f"replace it or --resume to continue it")
-        self.out.mkdir(parents=True, exist_ok=True)
-        if resume and state.exists():
-            self.state = json.loads(state.read_text())
-            old = {k: self.state["config"].get(k) for k in ("budget", "seed")}
-            new = {k: config.get(k) for k in ("budget", "seed")}
-            if old != new:
-                raise ValueError(f"--resume: {self.out} was started with {old}, not {new}")
+        def recorded(state: dict) -> dict:
+            old = dict(state["config"])
+            budget = old.get("budget")
+            old["budget"] = (DEPRECATED_BUDGETS.get(budget, budget) if isinstance(budget, str)
+                             else budget)
+            return old
+
+        self.folder = StudyFolder(out, "reproduce", ("state.json",), resume=resume,
+                                  overwrite=overwrite, config={k: config.get(k) for k in
+                                                               ("budget", "seed")},
+                                  record="state.json", config_of=recorded, whole=True)
+        self.out = self.folder.open()
+        if self.folder.previous is not None:
+            self.state = self.folder.previous
+        elif resume and (self.out / "state.json").exists():
+            self.state = json.loads((self.out / "state.json").read_text())
         else:
             self.state = {"config": config, "phases": {}}
             self._save()
+
+    def close(self) -> None:
+        """Release the folder's lock."""
+        self.folder.close()
 
     def _save(self) -> None:
         tmp = self.out / "state.json.tmp"
@@ -127,7 +162,6 @@ def tune(kind: str, budget: Budget, seed: int, folder: RunFolder, executor=None)
     """Cuckoo search of one controller kind on the nominal COF, checkpointed."""
     from tqdm.auto import tqdm
 
-    import tuners
     from fohflc_gym.objective import ControllerObjective
 
     phase = f"tune-{kind}"
@@ -135,7 +169,7 @@ def tune(kind: str, budget: Budget, seed: int, folder: RunFolder, executor=None)
         return done
     spec = get_kind(kind)
     layout = spec.layout
-    tuner = tuners.get("cuckoo")(n_nests=budget.n_nests, n_iterations=budget.n_iterations)
+    tuner = CuckooSearch(n_nests=budget.n_nests, n_iterations=budget.n_iterations)
     ckpt = folder.out / "tuning" / kind
     bar = tqdm(total=budget.evaluations, desc=f"tune {LABELS[kind]}", unit="eval")
 
@@ -261,12 +295,13 @@ def table_rows(idx: dict, scenarios: list[str]) -> list[dict]:
             samp = idx[(kind, sc, "sampled")]
             paper = lookup(sc, kind)
             pg = idx.get((f"{kind}-paper", sc, "continuous"))
-            row = {"scenario": sc, "controller": LABELS[kind],
-                   "source": f"{paper.table}, {paper.row}"}
+            row: dict[str, object] = {"scenario": sc, "controller": LABELS[kind],
+                                      "source": f"{paper.table}, {paper.row}"}
             for j in (0, 1):
+                paper_iae = (paper.iae1, paper.iae2)[j]
                 row[f"iae{j+1}"] = ours["iae"][j]
-                row[f"paper_iae{j+1}"] = (paper.iae1, paper.iae2)[j]
-                row[f"ratio{j+1}"] = ours["iae"][j] / row[f"paper_iae{j+1}"]
+                row[f"paper_iae{j+1}"] = paper_iae
+                row[f"ratio{j+1}"] = ours["iae"][j] / paper_iae
                 row[f"paper_gains_iae{j+1}"] = None if pg is None else pg["iae"][j]
                 row[f"sampled_iae{j+1}"] = samp["iae"][j]
                 row[f"peak_torque{j+1}"] = ours["peak_torque"][j]
@@ -497,7 +532,8 @@ def reproduce(out: str | Path, budget: str = "paper", seed: int = 0, overwrite: 
     out
         output folder
     budget
-        ``"paper"`` (25 nests x 100 iterations per controller) or ``"quick"``
+        ``"paper"`` (25 nests x 100 iterations per controller) or ``"smoke"`` (4 x 2; the
+        old name ``"quick"`` warns)
     seed
         seed of the three tuner runs (FOHFLC, IOHFLC, PID get seed, seed+1, seed+2)
     overwrite
@@ -508,12 +544,8 @@ def reproduce(out: str | Path, budget: str = "paper", seed: int = 0, overwrite: 
     executor
         where tuner batches run (see `tuners.Tuner.minimize`)
     """
-    from fohflc_gym.provenance import provenance
-    from fohflc_gym.scenarios import get_scenario
-    from tuners.base import History
 
-    if budget not in BUDGETS:
-        raise ValueError(f"budget must be one of {list(BUDGETS)}, got {budget!r}")
+    budget = budget_name(budget)
     if overwrite and resume:
         raise ValueError("pass at most one of --overwrite and --resume")
     b = BUDGETS[budget]
@@ -522,6 +554,18 @@ def reproduce(out: str | Path, budget: str = "paper", seed: int = 0, overwrite: 
               "options": DEFAULT_OPTIONS.to_dict(), "sampled_dt": SAMPLED_DT,
               "torque_limit": "inf"}
     folder = RunFolder(out, overwrite, resume, config)
+    try:
+        return _reproduce(folder, config, b, seed, executor)
+    finally:
+        folder.close()
+
+
+def _reproduce(folder: RunFolder, config: dict, b: Budget, seed: int, executor) -> dict:
+    from fohflc_gym.provenance import provenance
+    from fohflc_gym.scenarios import get_scenario
+    from tuners.base import History
+
+    budget = b.name
     tuned = {k: tune(k, b, seed + i, folder, executor) for i, k in enumerate(PAPER_KINDS)}
     tuned_ext = {k: tune(k, b, seed + len(PAPER_KINDS) + i, folder, executor)
                  for i, k in enumerate(EXTENDED)}
@@ -639,8 +683,31 @@ def report(results: dict) -> str:
 # Command line
 
 
-def cmd_reproduce(args: argparse.Namespace) -> int:
-    """Handler of ``fohflc reproduce``."""
+#: What the run writes, for ``--help`` (``fohflc reproduce`` and ``fohflc study reproduce``).
+WRITES = ("into --out: table4/5/6.md and .csv, beyond_paper.md and .csv, gains.md, "
+          "gains_<kind>.json, fig2_payload.png, fig5_membership.png, fig6_surfaces.png, "
+          "fig8_nominal.png, fig9_dist-both.png, convergence.png, report.md, results.json, and "
+          "state.json with the tuner checkpoints in tuning/ (for --resume)")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Handler of ``fohflc reproduce`` and ``fohflc study reproduce``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options of `add_arguments`.
+
+    Returns
+    -------
+    int
+        The exit code, 0.
+
+    Raises
+    ------
+    ValueError
+        For a bad option or output folder, before any work.
+    """
     res = reproduce(args.out, budget=args.budget, seed=args.seed, overwrite=args.overwrite,
                     resume=args.resume, executor=args.executor)
     s = res["summary"]
@@ -654,28 +721,35 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def add_subcommands(subparsers) -> None:
-    """Register ``reproduce`` on an ``argparse`` subparsers object."""
+    """Register ``reproduce`` on an ``argparse`` subparsers object (the same command is also
+    ``fohflc study reproduce``, through `add_arguments` and `run`)."""
     r = subparsers.add_parser("reproduce", help="reproduce the paper's Tables 4-6 and figures",
                               formatter_class=argparse.ArgumentDefaultsHelpFormatter,
                               description="Tune FOHFLC, IOHFLC and PID (and, beyond the "
                                           "paper, ctc and pd-gravity) with cuckoo search, "
                                           "evaluate them and the paper's gains on all 16 "
-                                          "scenarios. Writes into --out: table4/5/6.md and "
-                                          ".csv, beyond_paper.md and .csv, gains.md, "
-                                          "gains_<kind>.json, fig2_payload.png, "
-                                          "fig5_membership.png, fig6_surfaces.png, "
-                                          "fig8_nominal.png, fig9_dist-both.png, "
-                                          "convergence.png, report.md, results.json, and "
-                                          "state.json with the tuner checkpoints in tuning/ "
-                                          "(for --resume).")
-    r.add_argument("--out", default="runs/reproduce", help="output folder")
-    r.add_argument("--budget", choices=list(BUDGETS), default="paper",
-                   help="paper: 25 nests x 100 iterations per controller; quick: a smoke run")
+                                          f"scenarios. Writes {WRITES}.")
+    add_arguments(r)
+
+
+def add_arguments(r: argparse.ArgumentParser) -> None:
+    """Add ``reproduce``'s options to ``r``.
+
+    Parameters
+    ----------
+    r : argparse.ArgumentParser
+        The parser of ``fohflc reproduce`` or of ``fohflc study reproduce``.
+    """
+    from fohflc._options import add_output_arguments
+
+    add_output_arguments(r, "runs/reproduce", resume="continue an interrupted run",
+                         overwrite="replace a previous run in --out")
+    r.add_argument("--budget", choices=[*BUDGETS, *DEPRECATED_BUDGETS], default="paper",
+                   metavar="{" + ",".join(BUDGETS) + "}",
+                   help="paper: 25 nests x 100 iterations per controller; smoke: 4 x 2, a "
+                        "smoke run (quick, its old name, warns)")
     r.add_argument("--seed", type=int, default=0)
     r.add_argument("--executor", default=None,
                    help="Dask scheduler address for the tuner batches (default: %(default)s = "
                         "in-process)")
-    g = r.add_mutually_exclusive_group()
-    g.add_argument("--overwrite", action="store_true", help="replace a previous run in --out")
-    g.add_argument("--resume", action="store_true", help="continue an interrupted run")
-    r.set_defaults(func=cmd_reproduce)
+    r.set_defaults(func=run)

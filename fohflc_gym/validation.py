@@ -25,8 +25,9 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["DEFAULT_TORQUE_LIMIT", "MAX_MEMORY_SAMPLES", "MULTIPLE_RTOL", "TIMINGS", "array",
-           "control_dt", "control_dt_for_timing", "existing_file", "is_real", "memory_samples",
-           "multiple_of", "real", "sim_dt", "timing", "torque_limit", "weights"]
+           "control_dt", "control_dt_for_timing", "delay_within_episode", "existing_file",
+           "is_real", "memory_samples", "multiple_of", "real", "sim_dt", "timing", "torque_limit",
+           "weights"]
 
 #: The controller timings (docs/design.md): the one owner of the names, here so that this
 #: module imports nothing of the project and every module may use it.
@@ -78,15 +79,26 @@ def _is_real_scalar(v) -> bool:
 
 
 def is_real(value) -> bool:
-    """True for a real number (``int``, ``float``, NumPy integer or floating, or a 0-d array of
-    one); False for ``str``, ``bytes``, ``complex``, ``None``, ``bool`` and anything else."""
+    """Tell whether ``value`` is a real number.
+
+    Parameters
+    ----------
+    value : object
+        What the caller passed.
+
+    Returns
+    -------
+    bool
+        True for ``int``, ``float``, NumPy integer or floating, or a 0-d array of one; False
+        for ``str``, ``bytes``, ``complex``, ``None``, ``bool`` and anything else.
+    """
     return _is_real_scalar(value)
 
 
 def real(name: str, value, *, low: float | None = None, high: float | None = None,
          allow_inf: bool = False, strict_low: bool = True, strict_high: bool = False,
          unit: str = "") -> float:
-    """A real number within a range, as a ``float``.
+    """Check a real number within a range, and return it as a ``float``.
 
     Parameters
     ----------
@@ -110,6 +122,7 @@ def real(name: str, value, *, low: float | None = None, high: float | None = Non
     Returns
     -------
     float
+        ``value``.
 
     Raises
     ------
@@ -147,7 +160,7 @@ def _refuse_non_real(name: str, value, what: str) -> None:
 
 def array(name: str, value, *, shape: tuple | None = None, finite: bool = True,
           what: str | None = None) -> np.ndarray:
-    """An array of real numbers, as a new float64 array.
+    """Check an array of real numbers, and return it as a new float64 array.
 
     Parameters
     ----------
@@ -167,7 +180,7 @@ def array(name: str, value, *, shape: tuple | None = None, finite: bool = True,
     Returns
     -------
     numpy.ndarray
-        float64, a copy.
+        A float64 copy.
 
     Raises
     ------
@@ -188,7 +201,7 @@ def array(name: str, value, *, shape: tuple | None = None, finite: bool = True,
 
 
 def multiple_of(name: str, value, step: float, step_name: str = "the step") -> int:
-    """The whole number ``k >= 1`` with ``value = k * step``.
+    """Return the whole number ``k >= 1`` with ``value = k * step``.
 
     Parameters
     ----------
@@ -222,7 +235,25 @@ def multiple_of(name: str, value, step: float, step_name: str = "the step") -> i
 
 
 def sim_dt(value, duration: float) -> float:
-    """An RK4 step [s]: a finite number > 0 that divides ``duration`` into whole steps."""
+    """Check an RK4 step: a finite number > 0 that divides ``duration`` into whole steps.
+
+    Parameters
+    ----------
+    value : object
+        What the caller passed.
+    duration : float
+        Episode duration [s].
+
+    Returns
+    -------
+    float
+        The step [s].
+
+    Raises
+    ------
+    ValueError
+        If ``value`` is not such a step.
+    """
     v = real("sim_dt", value, low=0.0, unit="s")
     n = duration / v
     if abs(n - round(n)) > MULTIPLE_RTOL * n or round(n) < 1:
@@ -232,21 +263,74 @@ def sim_dt(value, duration: float) -> float:
 
 
 def control_dt(value, sim_dt: float, name: str = "control_dt") -> tuple[float, int]:
-    """A control period [s] and its number of RK4 steps ``n_sub >= 1``.
+    """Check a control period and count its RK4 steps.
 
     ``value`` must be a whole multiple of ``sim_dt`` (see `multiple_of`).
+
+    Parameters
+    ----------
+    value : object
+        What the caller passed.
+    sim_dt : float
+        The RK4 step [s].
+    name : str
+        The parameter's name, used in the error message.
+
+    Returns
+    -------
+    control_dt : float
+        The period [s].
+    n_sub : int
+        RK4 steps per period, >= 1.
+
+    Raises
+    ------
+    ValueError
+        If ``value`` is not a whole multiple (>= 1) of ``sim_dt``.
     """
     n_sub = multiple_of(name, value, sim_dt, "sim_dt")
     return float(value), n_sub
 
 
 def torque_limit(value) -> float:
-    """A torque limit [N m]: a number > 0, or ``inf`` for no limit."""
+    """Check a torque limit: a number > 0, or ``inf`` for no limit.
+
+    Parameters
+    ----------
+    value : object
+        What the caller passed.
+
+    Returns
+    -------
+    float
+        The limit [N m].
+
+    Raises
+    ------
+    ValueError
+        If ``value`` is not a number > 0 (NaN included).
+    """
     return real("torque_limit", value, low=0.0, allow_inf=True, unit="N m")
 
 
 def weights(value) -> tuple[float, float]:
-    """COF weights (w1, w2) of eq. 13: two finite numbers >= 0, not both 0."""
+    """Check the COF weights (w1, w2) of eq. 13: two finite numbers >= 0, not both 0.
+
+    Parameters
+    ----------
+    value : object
+        What the caller passed.
+
+    Returns
+    -------
+    tuple of float
+        ``(w1, w2)``.
+
+    Raises
+    ------
+    ValueError
+        If ``value`` is not two such numbers.
+    """
     what = "two finite numbers >= 0, not both 0"
     w = array("weights", value, what=what)
     if w.shape != (2,) or np.any(w < 0) or not np.any(w > 0):
@@ -255,7 +339,23 @@ def weights(value) -> tuple[float, float]:
 
 
 def timing(value) -> str:
-    """One of `TIMINGS` (``"continuous"``, ``"sampled"``)."""
+    """Check a timing: one of `TIMINGS` (``"continuous"``, ``"sampled"``).
+
+    Parameters
+    ----------
+    value : object
+        What the caller passed.
+
+    Returns
+    -------
+    str
+        ``value``.
+
+    Raises
+    ------
+    ValueError
+        If ``value`` is not one of `TIMINGS`.
+    """
     if not isinstance(value, str) or value not in TIMINGS:
         raise ValueError(f"timing must be one of {TIMINGS}, got {value!r}")
     return value
@@ -295,7 +395,7 @@ def control_dt_for_timing(timing: str, control_dt, name: str = "control_dt") -> 
 
 def memory_samples(name: str, value: float, period: float, period_name: str = "control_dt",
                    cap: int = MAX_MEMORY_SAMPLES) -> int:
-    """The number of samples ``round(value / period)`` of a memory, if it is within the cap.
+    """Return the samples ``round(value / period)`` of a memory, if it is within the cap.
 
     Parameters
     ----------
@@ -331,8 +431,48 @@ def memory_samples(name: str, value: float, period: float, period_name: str = "c
     return int(round(ratio))
 
 
+def delay_within_episode(delay_samples: int, n_samples: int, control_dt: float | None = None,
+                         name: str = "delay") -> None:
+    """Refuse a measurement delay as long as the episode or longer.
+
+    A controller delayed by ``d`` samples sees, at sample ``k``, the measurement of sample
+    ``k - d`` (the first one while ``k < d``, `fohflc_gym.engine.measure`). With ``d`` at
+    least the episode's number of samples it sees the initial state throughout, and the run
+    reports a result of a loop that was never closed; the delay cap
+    (`MAX_MEMORY_SAMPLES`) alone let that through for any episode shorter than the cap. To be
+    called once, before any work starts, wherever both the control period and the episode's
+    duration are known (the arm envs, the evaluator, the tuning objective).
+
+    Parameters
+    ----------
+    delay_samples : int
+        The delay in control periods (`fohflc_gym.deployment.Deployment.delay_samples`).
+    n_samples : int
+        The episode's number of control samples (duration / control period).
+    control_dt : float, optional
+        The control period [s], to state both in seconds in the message.
+    name : str
+        How the message names the delay (``"--delay"`` on the command line).
+
+    Raises
+    ------
+    ValueError
+        ``delay_samples >= n_samples``: ``"<name> must be shorter than the episode ..."``.
+    """
+    if delay_samples < n_samples:
+        return
+    if control_dt is None:
+        got, episode = f"{delay_samples} samples", f"{n_samples} samples"
+    else:
+        got = (f"{_fmt(delay_samples * control_dt)} s ({delay_samples} samples of "
+               f"{_fmt(control_dt)} s)")
+        episode = f"{_fmt(n_samples * control_dt)} s, {n_samples} samples"
+    raise ValueError(f"{name} must be shorter than the episode ({episode}), got {got}: the "
+                     f"controller would see only the initial measurement")
+
+
 def existing_file(what: str, path) -> Path:
-    """``path`` as a `pathlib.Path`, if it names an existing file (not a folder).
+    """Check that ``path`` names an existing file (not a folder), and return it as a `pathlib.Path`.
 
     Parameters
     ----------
@@ -344,6 +484,7 @@ def existing_file(what: str, path) -> Path:
     Returns
     -------
     pathlib.Path
+        The file.
 
     Raises
     ------

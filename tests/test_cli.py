@@ -106,7 +106,7 @@ def test_version_and_one_registry_of_subcommands(capsys):
                                  "evaluate", "study", "export"]
     assert list(sub.choices["study"]._actions[-1].choices) == [
         "assumptions", "step-growth", "deployment", "design-compare", "fidelity", "pareto",
-        "robustness", "tuner-suite"]
+        "robustness", "tuner-suite", "reproduce"]
 
 
 def test_choices_come_from_the_registries():
@@ -142,6 +142,33 @@ def test_rl_commands_without_the_rl_extra_fail_in_one_line(monkeypatch, capsys, 
     assert not any(tmp_path.iterdir())
 
 
+def test_one_progress_flag_and_its_deprecated_alias(capsys):
+    """--quiet and --no-progress-bar meant the same; the second is a hidden alias that warns."""
+    from fohflc.cli import build_parser
+
+    p = build_parser()
+    with pytest.warns(FutureWarning, match="--no-progress-bar is deprecated; use --quiet"):
+        args = p.parse_args(["evaluate", "--policy", "pid", "--no-progress-bar"])
+    assert args.quiet is True
+    assert p.parse_args(["evaluate", "--policy", "pid", "--quiet"]).quiet is True
+    assert p.parse_args(["study", "tuner-suite"]).quiet is False
+    with pytest.raises(SystemExit):
+        p.parse_args(["evaluate", "--help"])
+    assert "--no-progress-bar" not in capsys.readouterr().out
+
+
+def test_one_meaning_of_quick():
+    from fohflc.reproduce import BUDGETS, budget_name
+    from fohflc.studies.toolkit import parse_budget
+
+    assert parse_budget("quick") == parse_budget("quick", 1) == 500
+    assert parse_budget("paper") == BUDGETS["paper"].evaluations == 5025
+    with pytest.warns(FutureWarning, match="--budget quick is now --budget smoke"):
+        assert budget_name("quick") == "smoke"
+    with pytest.raises(ValueError, match="budget must be one of"):
+        budget_name("fast")
+
+
 def test_evaluate_of_classical_controllers_needs_no_rl_library(tmp_path):
     """`fohflc evaluate --policy pid` in a process where torch, SB3 and the Zoo cannot be
     imported (the rl extra absent): classical evaluation lives in `agents.evaluation`."""
@@ -164,3 +191,23 @@ def test_evaluate_of_classical_controllers_needs_no_rl_library(tmp_path):
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-2000:]
     assert (tmp_path / "e" / "comparison.md").exists()
+
+
+def test_reproduce_is_also_a_study(monkeypatch, tmp_path):
+    """``fohflc study reproduce`` is ``fohflc reproduce``: the same options, the same handler."""
+    from fohflc import reproduce
+    from fohflc.cli import build_parser, main
+
+    p = build_parser()
+    argv = ["--out", str(tmp_path / "r"), "--budget", "smoke", "--seed", "3"]
+    a, b = vars(p.parse_args(["reproduce", *argv])), vars(p.parse_args(["study", "reproduce",
+                                                                        *argv]))
+    assert b.pop("study") == "reproduce"
+    for d in (a, b):
+        del d["command"], d["func"]
+    assert a == b
+    seen = []
+    monkeypatch.setattr(reproduce, "run", lambda args: seen.append(args) or 0)
+    assert main(["study", "reproduce", *argv]) == 0
+    assert [(s.budget, s.seed, s.out) for s in seen] == [("smoke", 3, str(tmp_path / "r"))]
+    assert not (tmp_path / "r").exists()

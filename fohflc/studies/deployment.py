@@ -34,36 +34,49 @@ import argparse
 import json
 import math
 import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from dataclasses import field as dataclass_field
 from pathlib import Path
-from typing import Any
+from typing import Any, TypedDict
 
 import numpy as np
 
 from fohflc.studies._report import with_interval
+from fohflc.studies.toolkit import (
+    BASELINES,
+    CONTROLLERS,
+    EVAL_NOISE_OFFSET,
+    LEARNED,
+    LEARNED_DT,
+    StudyFolder,
+    parse_budget,
+    period_label,
+    resolve_scenarios,
+)
+from fohflc.studies.toolkit import study_scenario as _scenario
 from fohflc_gym.deployment import PROFILES as _PROFILES
 from fohflc_gym.deployment import Deployment
 from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
 
 PERIODS = (1e-4, 1e-3, 1e-2)
-CONTROLLERS = ("fohflc", "iohflc", "pid", "ctc", "pd-gravity")
 #: Conditioning of a cell: its tuned gains moved by 0..N-1 ulp (every entry, alternating
 #: direction) and run again on the nominal scenario; the COF's spread over them, relative to
 #: their median, is how far the last bit moves the answer (a chaotic loop: tens of per cent).
 COND_PERTURBATIONS = 8
-#: The baselines a control engineer expects (the model-based kinds and NMPC).
-BASELINES = ("ctc", "pd-gravity", "nmpc")
-LEARNED = ("sac", "ppo", "residual-sac")
 #: NMPC runs at these periods (where they are among the study's): at 1e-4 s a solve takes ~10x
 #: the period on this machine (agents/nmpc.py), and 40,000 solves per episode.
 NMPC_PERIODS = (1e-3, 1e-2)
+class NMPCSettings(TypedDict):
+    """The `agents.nmpc.NMPC` arguments the study sets (typed for ``**``)."""
+
+    horizon: int
+    solver: str
+
+
 #: NMPC settings of the study: the policy's defaults but CasADi's own SQP, which solves the
 #: same NLP ~3x faster than IPOPT here (same torques to ~1e-8).
-NMPC_SETTINGS = {"horizon": 10, "solver": "sqpmethod"}
-LEARNED_DT = 1e-2
-BUDGETS = {"quick": 500, "paper": 5025}
-#: Evaluation noise seed = this + tuning seed: a controller is not judged on the noise it was
-#: tuned on.
-EVAL_NOISE_OFFSET = 1000
+NMPC_SETTINGS: NMPCSettings = {"horizon": 10, "solver": "sqpmethod"}
 GL_MEMORY = 0.5
 #: The robust variant (``--objective scenarios-mean``): the design set a controller is tuned
 #: on (the mean COF over it), at least the heaviest and the lightest payload and a disturbance;
@@ -76,30 +89,12 @@ OBJECTIVES = ("nominal", "scenarios-mean")
 PROFILES = _PROFILES
 
 
-def parse_budget(value) -> int:
-    """``--budget``: quick (500), paper (5025) or an integer >= 25 (one batch of 25 nests)."""
-    budget = BUDGETS.get(value) if isinstance(value, str) else value
-    if budget is None:
-        try:
-            budget = int(value)
-        except (TypeError, ValueError):
-            budget = 0
-    if budget < 25:
-        raise ValueError(f"--budget must be quick, paper or an integer >= 25 (one batch of 25 "
-                         f"nests), got {value!r}")
-    return int(budget)
-
-
 def study_periods(cfg: dict) -> list[float | None]:
     """The periods a run tunes and reports: ``None`` (continuous) and ``cfg["periods"]``; a
     robust run only the sampled ones (the paper's world has no sensors to be robust to, and
     its continuous reference is the nominal run's)."""
     sampled: list[float | None] = list(cfg["periods"])
     return sampled if cfg.get("objective", "nominal") != "nominal" else [None, *sampled]
-
-
-def period_label(period: float | None) -> str:
-    return "continuous" if period is None else f"{period:g}"
 
 
 def deployment_for(profile: str, period: float, noise_seed: int):
@@ -109,24 +104,6 @@ def deployment_for(profile: str, period: float, noise_seed: int):
 
 
 # -- one cell: tune a controller at a period with a seed, then evaluate it ---------------------
-
-def design_scenario(name: str):
-    """A scenario of the design set: one of the 16, or ``payload-heaviest`` /
-    ``payload-lightest`` (nominal with a constant payload at Fig. 2's first / last level)."""
-    from fohflc_gym.payload import STAIRCASE_LEVELS, PayloadSchedule
-    from fohflc_gym.scenarios import get_scenario
-
-    levels = {"payload-heaviest": STAIRCASE_LEVELS[0], "payload-lightest": STAIRCASE_LEVELS[-1]}
-    if name in levels:
-        return get_scenario("nominal").replace(
-            name=name, payload=PayloadSchedule.constant(levels[name]), table="design set")
-    return get_scenario(name)
-
-
-def _scenario(name: str, duration: float | None):
-    sc = design_scenario(name)
-    return sc if duration is None else sc.replace(duration=duration)
-
 
 def _objective(kind: str, period: float | None, seed: int, cfg: dict):
     from fohflc_gym.objective import ControllerObjective, tuning_objective
@@ -212,7 +189,7 @@ def run_cell(kind: str, period: float | None, seed: int, cfg: dict, out: Path,
                     "nfev": res.nfev, "wall_s": res.wall_time},
            "rows": rows}
     if kind == "fohflc" and period is not None:
-        gl = OperatorOptions(fo_discretisation="grunwald-letnikov", gl_memory=GL_MEMORY)
+        gl = OperatorOptions(fo_discretization="grunwald-letnikov", gl_memory=GL_MEMORY)
         rec["rows_gl"] = evaluate_gains(kind, res.x, period, EVAL_NOISE_OFFSET + seed, cfg,
                                         cfg["scenarios"], options=gl)
     write_json(path, rec)
@@ -401,6 +378,76 @@ def nmpc_conditioning(rec: dict, cfg: dict, out: Path) -> dict:
 # -- the whole study ------------------------------------------------------------------------------
 
 OUT_FILES = ("study.json", "report.md", "cof_vs_period.png", "cof.csv")
+#: Fields of the configuration only some runs have (compared on ``--resume`` even if absent).
+OPTIONAL_FIELDS = ("learned_models", "objective", "design_scenarios")
+#: Fields a resumed study may change (more seeds, another bootstrap).
+EXTENDABLE = ("seeds", "reps")
+
+
+@dataclass(frozen=True)
+class DeploymentConfig:
+    """The configuration of a deployment study run, as `check_args` builds it.
+
+    What ``--resume`` compares, and the head of the ``config`` a ``study.json`` records (the
+    study adds the conditions it fixes, such as the torque limit). Its checks are
+    `check_args`'s, which name the flags.
+
+    Parameters
+    ----------
+    budget : int
+        Evaluations per tune (`fohflc.studies.toolkit.parse_budget`).
+    profile : str
+        The deployment profile, a key of `PROFILES`.
+    periods : tuple of float
+        Control periods [s], sorted, without repeats.
+    seeds : tuple of int
+        Tuning seeds.
+    scenarios : tuple of str
+        Evaluation scenarios (outside the design set for ``scenarios-mean``).
+    duration : float or None
+        Scenario duration [s] (None: the scenarios' own).
+    reps : int
+        Bootstrap replicates.
+    learned_models : Mapping of str to tuple of str
+        More learned entries: name to one model path per training seed (empty: none).
+    objective : str
+        One of `OBJECTIVES`.
+    design_scenarios : tuple of str or None
+        The design set of ``scenarios-mean`` (None for ``nominal``).
+    """
+
+    budget: int
+    profile: str
+    periods: tuple[float, ...]
+    seeds: tuple[int, ...]
+    scenarios: tuple[str, ...]
+    duration: float | None
+    reps: int
+    learned_models: Mapping[str, tuple[str, ...]] = dataclass_field(default_factory=dict)
+    objective: str = "nominal"
+    design_scenarios: tuple[str, ...] | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The configuration as recorded: JSON-ready, optional fields only when used.
+
+        Returns
+        -------
+        dict
+            ``budget``, ``profile``, ``periods``, ``seeds``, ``scenarios``, ``duration``,
+            ``reps``, then ``learned_models`` if there are any, then ``objective`` and
+            ``design_scenarios`` unless the objective is ``nominal``; sequences as lists.
+        """
+        d: dict[str, Any] = {
+            "budget": self.budget, "profile": self.profile, "periods": list(self.periods),
+            "seeds": list(self.seeds), "scenarios": list(self.scenarios),
+            "duration": self.duration, "reps": self.reps}
+        if self.learned_models:
+            d["learned_models"] = {n: list(ms) for n, ms in self.learned_models.items()}
+        if self.objective != "nominal":
+            d["objective"] = self.objective
+            d["design_scenarios"] = (None if self.design_scenarios is None else
+                                     list(self.design_scenarios))
+        return d
 
 
 def _rows_by_entry(cells: dict, learned: dict, period: float | None) -> dict[str, list]:
@@ -669,6 +716,19 @@ def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str
     return "\n".join(lines) + "\n"
 
 
+def cof_csv(cells: dict) -> str:
+    """``cof.csv``: one line per (tuned cell, scenario) of ``cells`` ((kind, period) -> its
+    records), every number as Python's shortest exact repr."""
+    lines = ["period,controller,seed,scenario,iae1,iae2,cof,effort,torque_variation,diverged"]
+    for (k, p), recs in cells.items():
+        for rec in recs:
+            for r in rec["rows"]:
+                lines.append(f"{period_label(p)},{k},{rec['config']['seed']},{r['scenario']},"
+                             f"{r['iae1']!r},{r['iae2']!r},{r['cof']!r},{r['effort']!r},"
+                             f"{r['torque_variation']!r},{int(r['diverged'])}")
+    return "\n".join(lines) + "\n"
+
+
 def plot_cof_vs_period(summary: dict, cfg: dict, path: Path) -> Path:
     """Nominal and mean-over-scenarios COF against the control period, one colour per
     controller; the continuous reference as a dashed line; learned policies at 10 ms."""
@@ -744,10 +804,28 @@ def learned_models(specs: list[str], no_rl: bool = False) -> dict[str, list[str]
     return out
 
 
-def run(args: argparse.Namespace) -> int:
-    from tqdm.auto import tqdm
+def check_args(args: argparse.Namespace) -> tuple[dict, dict[str, list[str]]]:
+    """The study's configuration and its learned models (`learned_models`) from the command
+    line; ValueError naming the flag for bad input, before any work.
 
-    from fohflc_gym.provenance import display_path, prepare_out, provenance, write_json
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options of `add_arguments`.
+
+    Returns
+    -------
+    config : dict
+        `DeploymentConfig.to_dict` of the run's configuration.
+    models : dict of str to list of str
+        The ``--learned-models`` entries: name to one model path per training seed.
+
+    Raises
+    ------
+    ValueError
+        For a bad option, naming its flag.
+    """
+    from fohflc_gym.provenance import display_path
     from fohflc_gym.scenarios import SCENARIOS
 
     budget = parse_budget(args.budget)
@@ -759,10 +837,7 @@ def run(args: argparse.Namespace) -> int:
     if LEARNED_DT not in periods and not args.no_rl:
         raise ValueError(f"the learned policies act at {LEARNED_DT:g} s: include it in "
                          "--periods or pass --no-rl")
-    scenarios = list(SCENARIOS) if args.scenarios == ["all"] else list(args.scenarios)
-    for s in scenarios:
-        if s not in SCENARIOS:
-            raise ValueError(f"--scenarios: unknown scenario {s!r}; one of {list(SCENARIOS)}")
+    scenarios = resolve_scenarios(args.scenarios)
     if args.seeds < 1:
         raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
     models = learned_models(getattr(args, "learned_models", None) or [], args.no_rl)
@@ -789,27 +864,31 @@ def run(args: argparse.Namespace) -> int:
     for p in periods:  # periods of whole RK4 steps and delays of whole periods, before any work
         check.control_dt(p, sim_dt)
         deployment_for(args.profile, p, 0).delay_samples(p)
-    cfg = {"budget": budget, "profile": args.profile, "periods": periods,
-           "seeds": list(range(args.seeds)), "scenarios": scenarios, "duration": args.duration,
-           "reps": args.reps,
-           **({"learned_models": {n: [display_path(m) for m in ms] for n, ms in models.items()}}
-              if models else {}),
-           **({} if objective == "nominal" else
-              {"objective": objective, "design_scenarios": design})}
-    out = Path(args.out)
-    holds = out.is_dir() and any((out / d).exists() for d in (*OUT_FILES, "cells", "tuning"))
-    if holds and not (args.resume or args.overwrite):
-        raise ValueError(f"--out {out} already holds a study; pass --resume to continue it or "
-                         "--overwrite to start afresh")
-    out = prepare_out(out, OUT_FILES, overwrite=True)
-    (out / "cells").mkdir(exist_ok=True)
-    if args.overwrite:
-        import shutil
+    config = DeploymentConfig(
+        budget=budget, profile=args.profile, periods=tuple(periods),
+        seeds=tuple(range(args.seeds)), scenarios=tuple(scenarios), duration=args.duration,
+        reps=args.reps,
+        learned_models={n: tuple(display_path(m) for m in ms) for n, ms in models.items()},
+        objective=objective, design_scenarios=None if design is None else tuple(design))
+    return config.to_dict(), models
 
-        for d in ("cells", "tuning"):
-            if (out / d).is_dir():
-                shutil.rmtree(out / d)
-        (out / "cells").mkdir()
+
+def run(args: argparse.Namespace) -> int:
+    """``fohflc study deployment``: check the options and the folder, then run the study."""
+    cfg, models = check_args(args)
+    with StudyFolder(args.out, "deployment", OUT_FILES, ("cells", "tuning"),
+                     resume=args.resume, overwrite=args.overwrite, config=cfg,
+                     keys=[*cfg, *OPTIONAL_FIELDS], extendable=EXTENDABLE,
+                     create=("cells",)) as out:
+        return _run(args, cfg, models, out)
+
+
+def _run(args: argparse.Namespace, cfg: dict, models: dict[str, list[str]], out: Path) -> int:
+    from tqdm.auto import tqdm
+
+    from fohflc_gym.provenance import display_path, provenance, write_json
+
+    budget = cfg["budget"]
     t0 = time.perf_counter()
     # a robust run tunes the sampled controllers only: the continuous reference is the
     # nominal run's (the paper's world has no sensors to be robust to)
@@ -834,7 +913,7 @@ def run(args: argparse.Namespace) -> int:
                             disable=args.quiet, leave=False):
                 rec["conditioning"] = conditioning(rec, cfg, out)
     if not args.no_nmpc:
-        for p in [p for p in periods if p in NMPC_PERIODS]:
+        for p in [p for p in cfg["periods"] if p in NMPC_PERIODS]:
             cells[("nmpc", p)] = [run_nmpc(p, s, cfg, out)
                                   for s in tqdm(cfg["seeds"], desc=f"nmpc {p:g} s",
                                                 disable=args.quiet)]
@@ -850,23 +929,15 @@ def run(args: argparse.Namespace) -> int:
             learned[name] = [run_learned(name, i, cfg, out, model=m)
                              for i, m in enumerate(tqdm(paths, desc=name, disable=args.quiet))]
     for name, recs in learned.items():
-        paths = models.get(name, [None] * len(recs))
-        for rec, m in tqdm(list(zip(recs, paths, strict=True)), desc=f"conditioning {name}",
+        model_of: Sequence[str | None] = models.get(name, [None] * len(recs))
+        for rec, m in tqdm(list(zip(recs, model_of, strict=True)), desc=f"conditioning {name}",
                            disable=args.quiet, leave=False):
             rec["conditioning"] = learned_conditioning(rec, cfg, out, m)
     summary = summarise(cells, learned, cfg)
     wall = time.perf_counter() - t0
     (out / "report.md").write_text(report_markdown(cells, learned, summary, cfg))
     plot_cof_vs_period(summary, cfg, out / "cof_vs_period.png")
-    with open(out / "cof.csv", "w") as fh:
-        fh.write("period,controller,seed,scenario,iae1,iae2,cof,effort,torque_variation,"
-                 "diverged\n")
-        for (k, p), recs in cells.items():
-            for rec in recs:
-                for r in rec["rows"]:
-                    fh.write(f"{period_label(p)},{k},{rec['config']['seed']},{r['scenario']},"
-                             f"{r['iae1']!r},{r['iae2']!r},{r['cof']!r},{r['effort']!r},"
-                             f"{r['torque_variation']!r},{int(r['diverged'])}\n")
+    (out / "cof.csv").write_text(cof_csv(cells))
     conditions = {**cfg, "torque_limit": DEFAULT_TORQUE_LIMIT, "tuner": "cuckoo",
                   "profile_values": PROFILES[args.profile], "eval_noise_offset":
                   EVAL_NOISE_OFFSET, "gl_memory": GL_MEMORY, "learned_dt": LEARNED_DT,
@@ -885,8 +956,9 @@ def run(args: argparse.Namespace) -> int:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--budget", default="quick",
-                   help="evaluations per tune: quick (500), paper (5025) or a number >= 25")
+    from fohflc._options import add_budget
+
+    add_budget(p, "quick")
     p.add_argument("--seeds", type=int, default=3, help="tuning seeds 0..N-1")
     p.add_argument("--profile", default="industrial", choices=list(PROFILES),
                    help="sensor and actuator conditions")

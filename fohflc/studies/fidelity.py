@@ -96,6 +96,7 @@ def run_readings() -> dict:
                        "ratio2": float(r.iae[1] / paper.iae2),
                        "peak_torque2": float(r.peak_torque[1]), "diverged": bool(r.diverged)}
                 if kind == "iohflc":
+                    assert r.tau is not None  # asked for with return_series
                     # the literal reading's link-2 ceiling: (Ku4 + Kd2) times the FOFLC's
                     # output range 8/9 (docs/assumptions.md, "What the gains can deliver")
                     ceiling = (ctrl.params.Ku4 + ctrl.params.Kd2) * 8.0 / 9.0
@@ -124,16 +125,18 @@ def markdown(res: dict) -> str:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--out", type=Path, default=None,
-                   help="write the rows to this JSON file (default: %(default)s = print only)")
-    p.add_argument("--overwrite", action="store_true", help="replace --out if it exists")
+    from fohflc._options import add_output_arguments
+
+    add_output_arguments(p, None, type=Path, overwrite="replace --out if it exists",
+                         out_help="write the rows to this JSON file (default: %(default)s = "
+                                  "print only)")
 
 
 def run(args: argparse.Namespace) -> int:
-    from fohflc_gym.provenance import display_path, provenance, write_json
+    from fohflc_gym.provenance import display_path, prepare_out, provenance, write_json
 
-    if args.out is not None and args.out.exists() and not args.overwrite:
-        raise ValueError(f"--out {args.out} exists; pass --overwrite to replace it")
+    if args.out is not None:  # refused before any work: an existing file without --overwrite
+        prepare_out(args.out.parent, [args.out.name], overwrite=args.overwrite)
     t0 = time.perf_counter()
     res = run_readings()
     res["markdown"] = markdown(res)

@@ -17,11 +17,15 @@ import argparse
 import math
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
+
+from fohflc.studies.toolkit import StudyFolder, parse_budget
 
 
-def pareto_mask(cost: np.ndarray, effort: np.ndarray) -> np.ndarray:
+def pareto_mask(cost: npt.ArrayLike, effort: npt.ArrayLike) -> np.ndarray:
     """True for the points no other point beats in both ``cost`` and ``effort`` (lower is
     better; a point equal to another in both is kept)."""
     c, e = np.asarray(cost, dtype=float), np.asarray(effort, dtype=float)
@@ -38,7 +42,7 @@ def sweep(kind: str, weights, budget: int, seed: int = 0, measure: str = "square
     from fohflc_gym.objective import ControllerObjective
     from tuners.cuckoo import CuckooSearch
 
-    points = []
+    points: list[dict[str, Any]] = []
     for rho in weights:
         f = ControllerObjective(kind, effort_weight=rho, effort_measure=measure,
                                 **objective_kwargs)
@@ -94,23 +98,21 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--weights", type=float, nargs="+", default=[0.0, 1e-4, 1e-3, 1e-2],
                    help="effort weights rho >= 0, one tune each")
     p.add_argument("--measure", choices=("squared", "variation"), default="squared")
-    p.add_argument("--budget", type=int, default=500, help="evaluations per tune (>= 25)")
+    from fohflc._options import add_budget, add_control_dt, add_output_arguments
+
+    add_budget(p, "quick")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--control-dt", type=float, default=None,
-                   help="sampled timing at this period [s] (default: continuous)")
+    add_control_dt(p, "sampled timing at this period [s] (default: continuous)")
     p.add_argument("--duration", type=float, default=None, help="shorten the scenario [s]")
-    p.add_argument("--out", type=Path, default=Path("runs/pareto"), help="output folder")
-    p.add_argument("--overwrite", action="store_true", help="replace the outputs in --out")
-    p.add_argument("--resume", action="store_true", help="continue the sweep in --out")
+    add_output_arguments(p, "runs/pareto", resume="continue the sweep in --out",
+                         overwrite="replace the outputs in --out")
 
 
 def run(args: argparse.Namespace) -> int:
-    from fohflc_gym.provenance import display_path, prepare_out, provenance, write_json
+    """``fohflc study pareto``: check the options and the folder, then sweep."""
     from fohflc_gym.scenarios import get_scenario
 
-    if args.budget < 25:
-        raise ValueError(f"--budget must be >= 25 (one batch of cuckoo's 25 nests), got "
-                         f"{args.budget}")
+    budget = parse_budget(args.budget)
     if any(not (math.isfinite(w) and w >= 0) for w in args.weights):
         raise ValueError(f"--weights must be finite numbers >= 0, got {args.weights}")
     sc = get_scenario("nominal")
@@ -121,22 +123,26 @@ def run(args: argparse.Namespace) -> int:
     from fohflc_gym.objective import ControllerObjective
 
     ControllerObjective(args.controller, sc, **kw)  # bad kind / period: refused before work
-    files = ("front.json", "front.png")
-    out = args.out
-    if (out / "tuning").exists() and not (args.resume or args.overwrite):
-        raise ValueError(f"--out {out} already holds a sweep; pass --resume or --overwrite")
-    out = prepare_out(out, files, overwrite=args.overwrite or args.resume)
-    if args.overwrite and (out / "tuning").exists():
-        import shutil
+    conditions = {"controller": args.controller, **kw, "weights": args.weights,
+                  "budget": budget, "seed": args.seed, "duration": sc.duration}
+    # more weights may be added to a sweep: each has its own checkpoint
+    with StudyFolder(args.out, "pareto", ("front.json", "front.png"), ("tuning",),
+                     resume=args.resume, overwrite=args.overwrite,
+                     config={**conditions, "measure": args.measure}, extendable=("weights",),
+                     record="front.json", config_of=lambda rec: {
+                         **rec["provenance"]["conditions"], "measure": rec.get("measure")}
+                     ) as out:
+        return _run(args, sc, kw, conditions, out)
 
-        shutil.rmtree(out / "tuning")
+
+def _run(args: argparse.Namespace, sc, kw: dict, conditions: dict, out: Path) -> int:
+    from fohflc_gym.provenance import display_path, provenance, write_json
+
     t0 = time.perf_counter()
-    res = sweep(args.controller, args.weights, args.budget, args.seed, args.measure, out,
-                progress=True, scenario=sc, **kw)
+    res = sweep(args.controller, args.weights, conditions["budget"], args.seed, args.measure,
+                out, progress=True, scenario=sc, **kw)
     res["wall_time_s"] = round(time.perf_counter() - t0, 1)
-    res["provenance"] = provenance({"controller": args.controller, **kw, "weights":
-                                    args.weights, "budget": args.budget, "seed": args.seed,
-                                    "duration": sc.duration})
+    res["provenance"] = provenance(conditions)
     write_json(out / "front.json", res)
     plot_front(res, out / "front.png")
     n = sum(p["on_front"] for p in res["points"])

@@ -38,15 +38,16 @@ import numpy as np
 from fohflc._labels import LABELS as ENTRY_LABELS
 from fohflc._labels import NMPC_ENTRY, ORACLE
 from fohflc.studies._report import with_interval
-from fohflc.studies.deployment import (
+from fohflc.studies.deployment import run_cell
+from fohflc.studies.toolkit import (
     CONTROLLERS,
     LEARNED,
     LEARNED_DT,
-    _scenario,
+    StudyFolder,
     parse_budget,
     period_label,
-    run_cell,
 )
+from fohflc.studies.toolkit import study_scenario as _scenario
 from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT, TIMINGS
 
 NMPC_HORIZON = 10
@@ -414,7 +415,8 @@ def answer(summary: dict, cfg: dict) -> str:
                      f"{_factor(w[most]['factor'], spec['nominal'])})")
         lows = []
         for j in (j for j in (0, len(fs) - 1) if fs[j] != spec["nominal"]):
-            best = min(build, key=lambda e, j=j: summary[e][sw]["cof"][j][0])
+            cof_at = {e: summary[e][sw]["cof"][j][0] for e in build}
+            best = min(build, key=cof_at.__getitem__)
             lows.append(f"at x{fs[j]:g} the lowest COF is {LABELS[best]}'s "
                         f"({summary[best][sw]['cof'][j][0]:.3g})")
         if lows:
@@ -548,6 +550,23 @@ def report_markdown(summary: dict, cells: dict, cfg: dict, answer_text: str) -> 
     return "\n".join(lines) + "\n"
 
 
+def cof_csv(runs: dict[str, list[dict]], cfg: dict) -> str:
+    """``cof.csv``: one line per (entry, run, sweep, factor) of ``runs`` (entry -> its runs,
+    each with ``config``, ``nominal`` and ``sweeps``), numbers as Python's shortest exact
+    repr; an untuned entry's seed is left empty."""
+    lines = ["timing,entry,label,seed,sweep,factor,scenario,iae1,iae2,cof,degradation,diverged"]
+    for e, recs in runs.items():
+        for rec in recs:
+            seed = rec["config"].get("seed", "")
+            for sw in cfg["sweeps"]:
+                for f, r in zip(SWEEPS[sw]["factors"], rec["sweeps"][sw]["rows"], strict=True):
+                    lines.append(f"{period_label(cfg['control_dt'])},{e},\"{LABELS[e]}\","
+                                 f"{seed},{sw},{f!r},{r['scenario']},{r['iae1']!r},"
+                                 f"{r['iae2']!r},{r['cof']!r},"
+                                 f"{r['cof'] / rec['nominal']['cof']!r},{int(r['diverged'])}")
+    return "\n".join(lines) + "\n"
+
+
 def plot_robustness(summary: dict, cfg: dict, path: Path) -> Path:
     """One panel per sweep: COF (log) against the error factor, one colour per controller in
     every panel, the interval as a band; the paper's test points as vertical dotted lines,
@@ -619,9 +638,81 @@ def _choices(flag: str, values, allowed) -> list[str]:
     return [v for v in allowed if v in values]
 
 
+@dataclasses.dataclass(frozen=True)
+class RobustnessConfig:
+    """The configuration of a robustness study run, as `check_args` builds it.
+
+    What ``--resume`` compares, and the ``config`` a ``study.json`` records. Its checks are
+    `check_args`'s, which name the flags.
+
+    Parameters
+    ----------
+    budget : int
+        Evaluations per tune (`fohflc.studies.toolkit.parse_budget`).
+    seeds : tuple of int
+        Tuning seeds.
+    timing : str
+        ``"continuous"`` or ``"sampled"``.
+    control_dt : float or None
+        The control period [s] of sampled timing (None: continuous).
+    kinds : tuple of str
+        The tuned controller kinds, in the order of `CONTROLLERS`.
+    sweeps : tuple of str
+        The model errors swept, in the order of `SWEEPS`.
+    duration : float or None
+        Scenario duration [s] (None: the scenarios' own).
+    reps : int
+        Bootstrap replicates.
+    learned : bool
+        The shipped learned policies join (sampled at their 10 ms only).
+    nmpc : bool
+        An untuned NMPC joins (sampled timing only).
+    """
+
+    budget: int
+    seeds: tuple[int, ...]
+    timing: str
+    control_dt: float | None
+    kinds: tuple[str, ...]
+    sweeps: tuple[str, ...]
+    duration: float | None
+    reps: int
+    learned: bool
+    nmpc: bool
+
+    def to_dict(self) -> dict[str, Any]:
+        """The configuration as recorded: JSON-ready, its fields in order, sequences as lists.
+
+        Returns
+        -------
+        dict
+            One entry per field.
+        """
+        return {"budget": self.budget, "seeds": list(self.seeds), "timing": self.timing,
+                "control_dt": self.control_dt, "kinds": list(self.kinds),
+                "sweeps": list(self.sweeps), "duration": self.duration, "reps": self.reps,
+                "learned": self.learned, "nmpc": self.nmpc}
+
+
 def check_args(args: argparse.Namespace) -> dict:
     """The study's configuration from the command line; ValueError naming the flag for bad
-    input, before any work."""
+    input, before any work.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options of `add_arguments`.
+
+    Returns
+    -------
+    dict
+        `RobustnessConfig.to_dict` of the run's configuration.
+
+    Raises
+    ------
+    ValueError
+        For a bad option, naming its flag.
+    """
     from fohflc_gym import validation as check
 
     budget = parse_budget(args.budget)
@@ -665,36 +756,31 @@ def check_args(args: argparse.Namespace) -> dict:
         except ImportError as exc:
             raise ValueError(f"NMPC needs casadi, the mpc extra ({exc}); pass "
                              "--no-nmpc") from None
-    return {"budget": budget, "seeds": list(range(args.seeds)), "timing": args.timing,
-            "control_dt": float(dt) if sampled else None, "kinds": kinds, "sweeps": sweeps,
-            "duration": args.duration, "reps": args.reps, "learned": learned, "nmpc": nmpc}
+    return RobustnessConfig(
+        budget=budget, seeds=tuple(range(args.seeds)), timing=args.timing,
+        control_dt=float(dt) if sampled else None, kinds=tuple(kinds), sweeps=tuple(sweeps),
+        duration=args.duration, reps=args.reps, learned=learned, nmpc=nmpc).to_dict()
 
 
-def _prepare(out: Path, resume: bool, overwrite: bool) -> Path:
-    import shutil
-
-    from fohflc_gym.provenance import prepare_out
-
-    folders = ("cells", "tuning", "sweeps")
-    if out.is_dir() and any((out / d).exists() for d in (*OUT_FILES, *folders)) and not (
-            resume or overwrite):
-        raise ValueError(f"--out {out} already holds a study; pass --resume to continue it or "
-                         "--overwrite to start afresh")
-    out = prepare_out(out, OUT_FILES, overwrite=True)
-    for d in folders:
-        if overwrite and (out / d).is_dir():
-            shutil.rmtree(out / d)
-        (out / d).mkdir(exist_ok=True)
-    return out
+#: Fields of the configuration a resumed study may change: more seeds, kinds or sweeps (each
+#: has its own records), another bootstrap.
+EXTENDABLE = ("seeds", "reps", "kinds", "sweeps")
 
 
 def run(args: argparse.Namespace) -> int:
+    """``fohflc study robustness``: check the options and the folder, then run the study."""
+    cfg = check_args(args)
+    with StudyFolder(args.out, "robustness", OUT_FILES, ("cells", "tuning", "sweeps"),
+                     resume=args.resume, overwrite=args.overwrite, config=cfg,
+                     extendable=EXTENDABLE) as out:
+        return _run(args, cfg, out)
+
+
+def _run(args: argparse.Namespace, cfg: dict, out: Path) -> int:
     from tqdm.auto import tqdm
 
     from fohflc_gym.provenance import display_path, provenance, write_json
 
-    cfg = check_args(args)
-    out = _prepare(Path(args.out), args.resume, args.overwrite)
     t0 = time.perf_counter()
     budget = cfg["budget"]
     # deployment.run_cell's configuration: the nominal scenario, ideal sensing when sampled
@@ -727,19 +813,7 @@ def run(args: argparse.Namespace) -> int:
     wall = time.perf_counter() - t0
     (out / "report.md").write_text(report_markdown(summary, cells, cfg, text))
     plot_robustness(summary, cfg, out / "robustness.png")
-    with open(out / "cof.csv", "w") as fh:
-        fh.write("timing,entry,label,seed,sweep,factor,scenario,iae1,iae2,cof,degradation,"
-                 "diverged\n")
-        for e, recs in runs.items():
-            for rec in recs:
-                seed = rec["config"].get("seed", "")
-                for sw in cfg["sweeps"]:
-                    for f, r in zip(SWEEPS[sw]["factors"], rec["sweeps"][sw]["rows"],
-                                    strict=True):
-                        fh.write(f"{period_label(cfg['control_dt'])},{e},\"{LABELS[e]}\","
-                                 f"{seed},{sw},{f!r},{r['scenario']},{r['iae1']!r},"
-                                 f"{r['iae2']!r},{r['cof']!r},"
-                                 f"{r['cof'] / rec['nominal']['cof']!r},{int(r['diverged'])}\n")
+    (out / "cof.csv").write_text(cof_csv(runs, cfg))
     conditions = {**cfg, "torque_limit": DEFAULT_TORQUE_LIMIT, "tuner": "cuckoo",
                   "tuning_scenario": "nominal", "break_ratio": BREAK_RATIO,
                   "sweeps_spec": {s: SWEEPS[s] for s in cfg["sweeps"]},
@@ -766,14 +840,16 @@ def run(args: argparse.Namespace) -> int:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--budget", default="quick",
-                   help="evaluations per tune: quick (500), paper (5025) or a number >= 25")
+    from fohflc._options import add_budget
+
+    add_budget(p, "quick")
     p.add_argument("--seeds", type=int, default=3, help="tuning seeds 0..N-1")
     p.add_argument("--timing", default="continuous",
                    help="continuous (the paper's world) or sampled (with --control-dt)")
-    p.add_argument("--control-dt", type=float, default=None,
-                   help="control period [s] of --timing sampled; at 0.01 the shipped learned "
-                        "policies join")
+    from fohflc._options import add_control_dt
+
+    add_control_dt(p, "control period [s] of --timing sampled; at 0.01 the shipped learned "
+                      "policies join")
     p.add_argument("--kinds", nargs="+", default=list(CONTROLLERS),
                    help="controller kinds to tune (ctc brings its oracle)")
     p.add_argument("--sweeps", nargs="+", default=list(SWEEPS), help="model errors to sweep")

@@ -1,6 +1,6 @@
 """Every tuner on a suite of controller-tuning problems: fixed-target ERT and anytime ECDFs.
 
-Issue 18's tuner suite. Each registered tuner (``tuners.available()``: the built-in ones, the
+Each registered tuner (``tuners.available()``: the built-in ones, the
 library tuners whose package is installed, plugins, ``rl`` included) runs with the same budget
 and seeds (common random numbers: `tuners.compare.run_one`) on each problem of `PROBLEMS`:
 
@@ -39,11 +39,14 @@ import argparse
 import json
 import shutil
 import time
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from fohflc.studies._report import number
+from fohflc.studies.toolkit import StudyFolder, parse_budget
 from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
 from tuners.checkpoint import RunLock, RunLocked
 
@@ -65,6 +68,9 @@ N_RESTARTS = 1000
 DEFAULT_BUDGET = 1000
 DEFAULT_SEEDS = 15
 OUT_FILES = ("study.json", "report.md", "ert.csv", "ecdf.png")
+#: Fields of the configuration a resumed study may change: processes that fill one folder side
+#: by side run disjoint problems, tuners or seeds.
+EXTENDABLE = ("seeds", "tuners", "problems", "left_out", "problem_specs")
 WRITES = ("into --out: study.json, report.md, ert.csv, ecdf.png, convergence-<problem>.png, "
           "and the checkpoints runs/ (every finished run) and tuning/ (the run under way), for "
           "--resume")
@@ -180,7 +186,7 @@ def ert_ranking(tables: dict[str, dict[str, list[dict]]]) -> list[dict]:
     from scipy.stats import rankdata
 
     names = list(next(iter(tables.values())))
-    ranks = {t: [] for t in names}
+    ranks: dict[str, list[float]] = {t: [] for t in names}
     reached = {t: 0 for t in names}
     pairs = 0
     for tab in tables.values():
@@ -325,14 +331,62 @@ def save_trace(h, path: Path) -> None:
             is_bound=h.is_bound).save(path)
 
 
+@dataclass(frozen=True)
+class TunerSuiteConfig:
+    """The configuration of a tuner-suite run, as `_check` builds it.
+
+    What ``--resume`` compares, and the ``config`` a ``study.json`` records. Its checks are
+    `_check`'s, which name the flags.
+
+    Parameters
+    ----------
+    budget : int
+        Evaluations per run.
+    seeds : tuple of int
+        The seeds every tuner runs with.
+    tuners : tuple of str
+        The tuners, names of ``tuners.available()``.
+    problems : tuple of str
+        The problems, keys of `PROBLEMS`.
+    duration : float or None
+        Scenario duration [s] (None: the scenarios' own).
+    left_out : tuple of str
+        The available tuners not run.
+    """
+
+    budget: int
+    seeds: tuple[int, ...]
+    tuners: tuple[str, ...]
+    problems: tuple[str, ...]
+    duration: float | None
+    left_out: tuple[str, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        """The configuration as recorded, with what the suite fixes: `N_TARGETS`, the torque
+        limit, and each problem's specification from `PROBLEMS`.
+
+        Returns
+        -------
+        dict
+            ``budget``, ``seeds``, ``tuners``, ``problems``, ``duration``, ``n_targets``,
+            ``torque_limit``, ``problem_specs`` (problem -> ``kind``, ``timing``,
+            ``control_dt``, ``profile``), ``left_out``; sequences as lists.
+        """
+        return {"budget": self.budget, "seeds": list(self.seeds), "tuners": list(self.tuners),
+                "problems": list(self.problems), "duration": self.duration,
+                "n_targets": N_TARGETS, "torque_limit": DEFAULT_TORQUE_LIMIT,
+                "problem_specs": {p: dict(zip(("kind", "timing", "control_dt", "profile"),
+                                              PROBLEMS[p], strict=True))
+                                  for p in self.problems},
+                "left_out": list(self.left_out)}
+
+
 def _check(args: argparse.Namespace) -> dict:
+    """The suite's configuration from the command line (`TunerSuiteConfig.to_dict`);
+    ValueError naming the flag for bad input, before any work."""
     import tuners
 
-    try:
-        budget = int(args.budget)
-    except (TypeError, ValueError):
-        raise ValueError(f"--budget must be an integer number of evaluations, got "
-                         f"{args.budget!r}") from None
+    budget = parse_budget(args.budget, 1, why="evaluations per run")
     if args.seeds < 1:
         raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
     if args.duration is not None and not (args.duration > 0 and np.isfinite(args.duration)):
@@ -353,12 +407,10 @@ def _check(args: argparse.Namespace) -> dict:
             if budget < first:
                 raise ValueError(f"--budget {budget} is smaller than the first batch of tuner "
                                  f"{t!r} on problem {p!r} ({first} evaluations)")
-    return {"budget": budget, "seeds": list(range(args.seeds)), "tuners": names,
-            "problems": problems, "duration": args.duration, "n_targets": N_TARGETS,
-            "torque_limit": DEFAULT_TORQUE_LIMIT,
-            "problem_specs": {p: dict(zip(("kind", "timing", "control_dt", "profile"),
-                                          PROBLEMS[p], strict=True)) for p in problems},
-            "left_out": [t for t in tuners.available() if t not in names]}
+    return TunerSuiteConfig(
+        budget=budget, seeds=tuple(range(args.seeds)), tuners=tuple(names),
+        problems=tuple(problems), duration=args.duration,
+        left_out=tuple(t for t in tuners.available() if t not in names)).to_dict()
 
 
 def report_markdown(cfg: dict, tables: dict, ladders: dict, ranking: list, cmps: dict,
@@ -411,24 +463,78 @@ def report_markdown(cfg: dict, tables: dict, ladders: dict, ranking: list, cmps:
     return "\n".join(lines) + "\n"
 
 
+def summarise(results: dict[str, dict[str, list]], cfg: dict) -> dict[str, Any]:
+    """What the suite reports of its finished runs, computed from them alone.
+
+    Parameters
+    ----------
+    results
+        problem -> tuner -> its `tuners.base.TuneResult` per seed
+    cfg
+        the suite's configuration (``problems``, ``seeds``, ``budget``)
+
+    Returns
+    -------
+    dict[str, Any]
+        ``histories`` (problem -> tuner -> histories), ``ladders`` (problem -> targets),
+        ``tables`` (`ert_table` per problem), ``ranking`` (`ert_ranking`), ``curves``
+        (`anytime_ecdf`), ``ecdf_marks`` (the ECDF at 1, 10, 50 and 100 % of the budget) and
+        ``comparisons`` (problem -> `tuners.compare.Comparison`)
+    """
+    from tuners.compare import Comparison, summarize
+
+    budget = cfg["budget"]
+    hist = {p: {t: [r.history for r in rs] for t, rs in results[p].items()} for p in results}
+    ladders = {p: targets([h for hs in hist[p].values() for h in hs], N_TARGETS)
+               for p in cfg["problems"]}
+    tables = {p: ert_table(hist[p], ladders[p]) for p in cfg["problems"]}
+    ranking = ert_ranking(tables)
+    curves = anytime_ecdf(hist, ladders, budget)
+    fractions = (0.01, 0.1, 0.5, 1.0)
+    # labelled by the fraction asked for, not the rounded one (50 of 5025 is "0.01")
+    asked: dict[int, float] = {}
+    for q in fractions:
+        asked.setdefault(max(1, round(budget * q)), q)
+    marks = sorted(asked)
+    ecdf_marks = {"labels": [f"{asked[m]:g}" for m in marks],
+                  "evaluations": marks,
+                  "values": {t: [float(c[m - 1]) for m in marks] for t, c in curves.items()}}
+    cmps = {}
+    for p in cfg["problems"]:
+        summary, p_values = summarize(results[p])
+        cmps[p] = Comparison(results=results[p], seeds=cfg["seeds"], budget=budget,
+                             summary=summary, p_values=p_values,
+                             wall_time=sum(r.wall_time for rs in results[p].values()
+                                           for r in rs))
+    return {"histories": hist, "ladders": ladders, "tables": tables, "ranking": ranking,
+            "curves": curves, "ecdf_marks": ecdf_marks, "comparisons": cmps}
+
+
+def ert_csv(tables: dict[str, dict[str, list[dict]]]) -> str:
+    """``ert.csv``: one line per (problem, tuner, target) of ``tables`` (`ert_table` per
+    problem), numbers as Python's shortest exact repr."""
+    lines = ["problem,tuner,target_index,target,ert,ert_p10,ert_p90,hits,runs"]
+    for p, tab in tables.items():
+        for t, rows in tab.items():
+            for j, r in enumerate(rows):
+                lines.append(f"{p},{t},{j},{r['target']!r},{r['ert']!r},{r['ert_p10']!r},"
+                             f"{r['ert_p90']!r},{r['hits']},{r['runs']}")
+    return "\n".join(lines) + "\n"
+
+
 def run(args: argparse.Namespace) -> int:
     from tqdm.auto import tqdm
 
-    from fohflc_gym.provenance import display_path, prepare_out, provenance, write_json
-    from tuners.compare import Comparison, summarize
+    from fohflc_gym.provenance import display_path, provenance, write_json
     from tuners.plots import plot_convergence
 
     cfg = _check(args)
-    out = Path(args.out)
-    holds = out.is_dir() and any((out / d).exists() for d in (*OUT_FILES, "runs", "tuning"))
-    if holds and not (args.resume or args.overwrite):
-        raise ValueError(f"--out {out} already holds a study; pass --resume to continue it or "
-                         "--overwrite to start afresh")
-    out = prepare_out(out, OUT_FILES, overwrite=True)
-    if args.overwrite:
-        for d in ("runs", "tuning"):
-            if (out / d).is_dir():
-                shutil.rmtree(out / d)
+    # processes given disjoint --problems, --tuners or --seeds may fill one folder (each run
+    # is locked on its own, `run_single`), so those may differ from the recorded ones
+    folder = StudyFolder(args.out, "tuner-suite", OUT_FILES, ("runs", "tuning"),
+                         resume=args.resume, overwrite=args.overwrite, config=cfg,
+                         extendable=EXTENDABLE, shared=True, create=())
+    out = folder.open()
     t0 = time.perf_counter()
     budget = cfg["budget"]
     # seed-major, so that a study stopped part-way holds every tuner at the same seeds
@@ -448,28 +554,11 @@ def run(args: argparse.Namespace) -> int:
         bar.update(base + budget - bar.n)
     bar.close()
     colours = {t: f"C{i % 10}" for i, t in enumerate(cfg["tuners"])}
-    hist = {p: {t: [r.history for r in rs] for t, rs in results[p].items()} for p in results}
-    ladders = {p: targets([h for hs in hist[p].values() for h in hs], N_TARGETS)
-               for p in cfg["problems"]}
-    tables = {p: ert_table(hist[p], ladders[p]) for p in cfg["problems"]}
-    ranking = ert_ranking(tables)
-    curves = anytime_ecdf(hist, ladders, budget)
-    fractions = (0.01, 0.1, 0.5, 1.0)
-    # labelled by the fraction asked for, not the rounded one (50 of 5025 is "0.01")
-    asked = {}
-    for q in fractions:
-        asked.setdefault(max(1, round(budget * q)), q)
-    marks = sorted(asked)
-    ecdf_marks = {"labels": [f"{asked[m]:g}" for m in marks],
-                  "evaluations": marks,
-                  "values": {t: [float(c[m - 1]) for m in marks] for t, c in curves.items()}}
-    cmps = {}
+    sm = summarise(results, cfg)
+    hist, ladders, tables = sm["histories"], sm["ladders"], sm["tables"]
+    ranking, curves, ecdf_marks, cmps = (sm["ranking"], sm["curves"], sm["ecdf_marks"],
+                                         sm["comparisons"])
     for p in cfg["problems"]:
-        summary, p_values = summarize(results[p])
-        cmps[p] = Comparison(results=results[p], seeds=cfg["seeds"], budget=budget,
-                             summary=summary, p_values=p_values,
-                             wall_time=sum(r.wall_time for rs in results[p].values()
-                                           for r in rs))
         # the tuners in the order of cfg, so the colours C0, C1, ... match ecdf.png
         plot_convergence(hist[p], budget, out / f"convergence-{p}.png", title=p,
                          ylabel="best COF")
@@ -481,14 +570,7 @@ def run(args: argparse.Namespace) -> int:
     runs_wall = sum(c.wall_time for c in cmps.values())
     (out / "report.md").write_text(report_markdown(cfg, tables, ladders, ranking, cmps,
                                                    ecdf_marks, wall, runs_wall))
-    with open(out / "ert.csv", "w") as fh:
-        fh.write("problem,tuner,target_index,target,ert,ert_p10,ert_p90,hits,runs\n")
-        for p, tab in tables.items():
-            for t, rows in tab.items():
-                for j, r in enumerate(rows):
-                    fh.write(f"{p},{t},{j},{r['target']!r},{r['ert']!r},{r['ert_p10']!r},"
-                             f"{r['ert_p90']!r},{r['hits']},"
-                             f"{r['runs']}\n")
+    (out / "ert.csv").write_text(ert_csv(tables))
     conditions = {**cfg, "tuner_settings": {t: results[cfg["problems"][0]][t][0].settings
                                             for t in cfg["tuners"]}}
     import tuners
@@ -510,8 +592,9 @@ def run(args: argparse.Namespace) -> int:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--budget", default=DEFAULT_BUDGET,
-                   help="objective evaluations per run, the same for every tuner")
+    from fohflc._options import add_budget
+
+    add_budget(p, DEFAULT_BUDGET, 1, "objective evaluations per run, the same for every tuner")
     p.add_argument("--seeds", type=int, default=DEFAULT_SEEDS, help="seeds 0..N-1 per tuner")
     p.add_argument("--tuners", nargs="+", default=None,
                    help="tuner names (default: every available tuner)")
@@ -519,11 +602,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"problems, of {', '.join(PROBLEMS)} (default: all)")
     p.add_argument("--duration", type=float, default=None,
                    help="shorten the scenario to this many seconds (smoke runs and tests)")
-    p.add_argument("--out", default="runs/tuner-suite", help="output folder")
-    g = p.add_mutually_exclusive_group()
-    g.add_argument("--resume", action="store_true", help="continue the study in --out")
-    g.add_argument("--overwrite", action="store_true", help="start afresh in --out")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    from fohflc._options import add_progress
+    from fohflc.studies._cli import add_study_output
+
+    add_study_output(p, "runs/tuner-suite")
+    add_progress(p)
 
 
 def main(argv: list[str] | None = None) -> int:

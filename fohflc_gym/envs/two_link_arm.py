@@ -131,7 +131,8 @@ class TwoLinkArmEnv(gym.Env):
     | `encoder_resolution`| float         | 0.0       | angle quantum [rad]; 0 for none          |
     | `sensor_noise`      | (float, float)| (0, 0)    | noise std of angle [rad], rate [rad/s]   |
     | `delay`             | float         | 0.0       | measurement delay [s], whole control_dts |
-    |                     |               |           | (at most 100,000 of them)                |
+    |                     |               |           | (at most 100,000 of them), shorter than  |
+    |                     |               |           | the episode                              |
 
     ``reset(options={"scenario": name})`` switches scenario for that episode and those after.
     ``options`` may hold only ``"scenario"`` and ``"state"``; every option is checked before
@@ -171,7 +172,7 @@ class TwoLinkArmEnv(gym.Env):
     * v0: initial version; the deployment conditions (``torque_rate_limit``,
       ``encoder_resolution``, ``sensor_noise``, ``delay``) were added with defaults that change
       nothing; ``info["effort"]`` and ``info["torque_variation"]`` (episode so far) were added
-      (issue 20), the rest unchanged.
+      later, the rest unchanged.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
