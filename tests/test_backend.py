@@ -152,7 +152,7 @@ def test_uncovered_runs_fall_back_to_numba():
     assert s.config["backend"] == "numba (recorded series are not covered)"
     gl = evaluate_batch("fohflc", _random("fohflc", 2, 0), sc, timing="sampled",
                         control_dt=1e-3, backend="c",
-                        options=OperatorOptions(fo_discretisation="grunwald-letnikov",
+                        options=OperatorOptions(fo_discretization="grunwald-letnikov",
                                                 gl_memory=0.01))
     assert gl.config["backend"] == "numba (Grunwald-Letnikov operators are not covered)"
 

@@ -23,6 +23,7 @@ and the result's ``config["backend"]`` says so.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import hashlib
 import os
@@ -147,6 +148,11 @@ def _build() -> ctypes.CDLL:
         finally:
             if os.path.exists(tmp):
                 os.unlink(tmp)
+        # Builds of other sources or flags: a process that has one loaded keeps its mapping.
+        for old in lib.parent.glob("fohflc_lanes-*.so"):
+            if old != lib:
+                with contextlib.suppress(OSError):
+                    old.unlink()
     return ctypes.CDLL(str(lib))
 
 
