@@ -229,3 +229,16 @@ def test_mixed_section_counts_in_one_vector(timing):
     a, b = _both("fohflc", X, sc, timing=timing,
                  control_dt=1e-3 if timing == "sampled" else None)
     _same(a, b)
+
+
+@needs_lanes
+@pytest.mark.parametrize("kind", ["fohflc", "pid"])
+def test_initial_state_weights_and_a_partial_last_sample(kind):
+    """x0, COF weights and an episode that ends 5 RK4 steps into a control period."""
+    sc = get_scenario("b11b21+5%").replace(duration=0.2005)
+    X = _random(kind, 10, seed=9)
+    kw = dict(x0=(0.01, -0.02, 0.0, 0.1), weights=(0.3, 0.7), torque_limit=15.0)
+    for timing, dt in (("continuous", None), ("sampled", 1e-3)):
+        a, b = _both(kind, X, sc, timing=timing, control_dt=dt, **kw)
+        _same(a, b)
+        assert b.t_end.max() == pytest.approx(0.2005)
