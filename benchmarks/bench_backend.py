@@ -18,7 +18,8 @@ Run::
    25 on one thread with the trigonometric calls replaced by a multiply (``PROF_NOTRIG``), the
    fuzzy inferences by a linear stand-in (``PROF_NOFUZZY``), and both; the difference to the
    full build is each part's share. The scalar libm calls (16 per candidate and RK4 step) are
-   the floor no vectorisation removes.
+   the floor no vectorisation removes; their cost per call is timed too. The profile times
+   are CPU times (one thread), which load from other processes inflates less than wall time.
 
 Results go to ``benchmarks/results/bench_backend.json`` (``--out``; machine, ISA, versions,
 commit and load average included) and a table on stdout; ``benchmarks/README.md`` records them.
@@ -74,38 +75,44 @@ def episodes(kinds, batches, reps: int) -> list[dict]:
                 X = _batch(kind, n)
                 evaluate_batch(kind, X[:2], backend="numba", **kw)  # compiled before timing
                 evaluate_batch(kind, X[:2], backend="c", **kw)
-                t_n, t_c, same = [], [], True
+                t_n, t_c, cpu_n, cpu_c, same = [], [], [], [], True
                 for _ in range(reps):
-                    t = time.perf_counter()
+                    t, c = time.perf_counter(), time.process_time()
                     a = evaluate_batch(kind, X, backend="numba", **kw)
                     t_n.append(time.perf_counter() - t)
-                    t = time.perf_counter()
+                    cpu_n.append(time.process_time() - c)
+                    t, c = time.perf_counter(), time.process_time()
                     b = evaluate_batch(kind, X, backend="c", **kw)
                     t_c.append(time.perf_counter() - t)
+                    cpu_c.append(time.process_time() - c)
                     same &= _same(a, b) and b.config["backend"] == "c"
                 ratios = sorted(x / y for x, y in zip(t_n, t_c, strict=True))
+                cpu = float(np.median([x / y for x, y in zip(cpu_n, cpu_c, strict=True)]))
                 row = {"kind": kind, "timing": timing, "batch": n,
                        "episodes_per_s_numba": n / float(np.median(t_n)),
                        "episodes_per_s_c": n / float(np.median(t_c)),
                        "ratio_median": float(np.median(ratios)),
-                       "ratio_range": [ratios[0], ratios[-1]], "bit_identical": bool(same),
-                       "times_numba_s": t_n, "times_c_s": t_c}
+                       "ratio_range": [ratios[0], ratios[-1]], "cpu_time_ratio_median": cpu,
+                       "bit_identical": bool(same), "times_numba_s": t_n, "times_c_s": t_c,
+                       "cpu_numba_s": cpu_n, "cpu_c_s": cpu_c}
                 rows.append(row)
                 print(f"{kind:7s} {timing:10s} {n:4d}  numba {row['episodes_per_s_numba']:8.1f}"
                       f"  c {row['episodes_per_s_c']:8.1f} ep/s  ratio {row['ratio_median']:.2f}"
-                      f" [{ratios[0]:.2f}, {ratios[-1]:.2f}]  same bits: {same}", flush=True)
+                      f" [{ratios[0]:.2f}, {ratios[-1]:.2f}] (CPU {cpu:.2f})  same bits: {same}",
+                      flush=True)
     return rows
 
 
 def tune(budget: int) -> dict:
     import tuners
 
-    runs = {}
+    runs, cpu = {}, {}
     for backend in ("numba", "c"):
         f = ControllerObjective("fohflc", "nominal", backend=backend)
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         res = tuners.get("cuckoo")().minimize(f, f.bounds, budget=budget, seed=0, scale=f.scale)
         runs[backend] = (time.perf_counter() - t, res)
+        cpu[backend] = time.process_time() - c
         print(f"tune ({backend}): {runs[backend][0]:.1f} s, fun {res.fun!r}", flush=True)
     (tn, rn), (tc, rc) = runs["numba"], runs["c"]
     same = (np.array_equal(rn.x, rc.x) and rn.fun == rc.fun
@@ -114,8 +121,30 @@ def tune(budget: int) -> dict:
             and np.array_equal(rn.history.is_bound, rc.history.is_bound))
     print(f"tune: c / numba wall time {tc / tn:.3f}, same result bit for bit: {same}")
     return {"budget": budget, "nfev": int(rc.nfev), "wall_s_numba": tn, "wall_s_c": tc,
-            "wall_ratio_c_over_numba": tc / tn, "fun": float(rc.fun),
+            "wall_ratio_c_over_numba": tc / tn, "cpu_s_numba": cpu["numba"], "cpu_s_c": cpu["c"],
+            "cpu_ratio_c_over_numba": cpu["c"] / cpu["numba"], "fun": float(rc.fun),
             "bit_identical": bool(same)}
+
+
+@numba.njit(cache=True)
+def _libm_loop(q: np.ndarray) -> float:
+    s = 0.0
+    for i in range(q.shape[0]):
+        s += np.cos(q[i]) + np.sin(q[i] + 0.5)
+    return s
+
+
+def libm_ns_per_call() -> float:
+    """What one scalar libm call costs here [ns]: numba's np.cos/np.sin, the calls both
+    backends make, on angles of the arm's range (two calls an iteration)."""
+    q = np.random.default_rng(0).uniform(-2.0, 2.0, 1_000_000)
+    _libm_loop(q[:10])
+    best = np.inf
+    for _ in range(5):
+        t = time.process_time()
+        _libm_loop(q)
+        best = min(best, time.process_time() - t)
+    return best / (2 * q.size) * 1e9
 
 
 def profile(reps: int) -> dict:
@@ -140,19 +169,25 @@ def profile(reps: int) -> dict:
                 libs[name] = lib
             times: dict = {name: [] for name in ["numba", *variants]}
             for _ in range(reps):
-                t = time.perf_counter()
+                t = time.process_time()
                 evaluate_batch("fohflc", X, backend="numba")
-                times["numba"].append(time.perf_counter() - t)
+                times["numba"].append(time.process_time() - t)
                 for name, lib in libs.items():
                     lanes._lib = lib
-                    t = time.perf_counter()
+                    t = time.process_time()
                     evaluate_batch("fohflc", X, backend="c")
-                    times[name].append(time.perf_counter() - t)
+                    times[name].append(time.process_time() - t)
     finally:
         lanes._lib = saved
         numba.set_num_threads(threads)
     med = {k: float(np.median(v)) for k, v in times.items()}
     full = med["full"]
+    ns = libm_ns_per_call()
+    # 4 stages x (cos theta2, sin theta2, cos theta1 + theta2, cos theta1) per RK4 step
+    steps = 25 * int(round(4.0 / 1e-4))
+    out["libm_ns_per_call"] = ns
+    out["libm_floor_s"] = 16 * steps * ns * 1e-9
+    out["ratio_bound_by_libm_floor"] = med["numba"] / out["libm_floor_s"]
     out.update({"median_s": med,
                 "share_trig": (full - med["no_trig"]) / full,
                 "share_fuzzy": (full - med["no_fuzzy"]) / full,
@@ -162,7 +197,8 @@ def profile(reps: int) -> dict:
     print(f"profile (1 thread, FOHFLC continuous, 25): numba {med['numba']:.3f} s, lanes "
           f"{full:.3f} s ({med['numba'] / full:.2f}x); trig {out['share_trig']:.0%}, fuzzy "
           f"{out['share_fuzzy']:.0%}, rest {out['share_rest']:.0%}; without the trig calls "
-          f"{med['numba'] / med['no_trig']:.2f}x")
+          f"{med['numba'] / med['no_trig']:.2f}x; libm {ns:.1f} ns a call, floor "
+          f"{out['libm_floor_s']:.3f} s ({out['ratio_bound_by_libm_floor']:.1f}x at most)")
     return out
 
 
