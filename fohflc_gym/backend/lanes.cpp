@@ -329,6 +329,7 @@ struct Engine {
     std::vector<double> hist;  // W x (delay + 1) x 4
     long long m_hist;
     bool dep_active;
+    int cap = W;          // lanes this engine fills
     bool full[4];         // every running lane has nmax sections in operator f
 
     Engine(const Args& a_, std::atomic<long long>& nx) : a(a_), next(nx) {
@@ -427,7 +428,7 @@ struct Engine {
     // Fill idle lanes; false when every lane is idle and no candidate is left.
     bool refill() {
         bool any_run = false;
-        for (int l = 0; l < W; l++) {
+        for (int l = 0; l < cap; l++) {
             if (!run[l]) {
                 long long c = next.fetch_add(1);
                 if (c < a.n) {
@@ -737,10 +738,24 @@ int fohflc_lanes_run(const Args* a, const double* plant) {
     long long nt = a->nthreads < 1 ? 1 : a->nthreads;
     long long groups = (a->n + W - 1) / W;
     if (nt > groups) nt = groups;
+    // Runs of equal length (no early-stop bounds; divergence aside) are spread evenly: 25 on
+    // two threads of 8 lanes run as 7 + 6 and 6 + 6, not 8 + 8 and 8 + 1, since a vector step
+    // costs nearly the same however many of its lanes are busy. With bounds, runs end at any
+    // step and every lane is refilled as it frees.
+    bool bounded = false;
+    for (long long i = 0; i < a->n; i++) bounded |= a->bound[i] < INFINITY;
+    long long rounds = (a->n + nt * W - 1) / (nt * W);
+    int cap = bounded ? W : (int)((a->n + nt * rounds - 1) / (nt * rounds));
     std::vector<std::thread> th;
     for (long long t = 1; t < nt; t++)
-        th.emplace_back([a, plant, &next]() { Engine(*a, next).work(plant); });
-    Engine(*a, next).work(plant);
+        th.emplace_back([a, plant, &next, cap]() {
+            Engine e(*a, next);
+            e.cap = cap;
+            e.work(plant);
+        });
+    Engine e(*a, next);
+    e.cap = cap;
+    e.work(plant);
     for (auto& t : th) t.join();
     return 0;
 }
