@@ -2,7 +2,7 @@
 
 Run::
 
-    python benchmarks/bench_backend.py [--reps 5] [--budget 5025] [--skip-tune]
+    python benchmarks/bench_backend.py [--reps 5] [--budget 5025] [--tune-reps 2] [--skip-tune]
 
 1. **Episodes.** Batches of 25 and 400 candidates (the kind's Table 4 gains, PID's default
    gains, each perturbed by up to 1 %, seeded) of FOHFLC, IOHFLC and PID on the 4 s nominal
@@ -12,8 +12,8 @@ Run::
    the median of the per-pair ratios, and whether every number of the two results is the
    same bit for bit.
 2. **Tune.** The paper-budget cuckoo tune of ``fohflc tune --controller fohflc --seed 0``
-   (nominal, continuous, 20 N m, early stopping) with each backend: wall times, and whether
-   ``x``, ``fun`` and the whole history agree bit for bit.
+   (nominal, continuous, 20 N m, early stopping) with each backend, ``--tune-reps`` interleaved
+   pairs: wall times, and whether ``x``, ``fun`` and the whole history agree bit for bit.
 3. **Profile.** Where the lane backend's time goes, by ablation: the FOHFLC continuous batch of
    25 on one thread with the trigonometric calls replaced by a multiply (``PROF_NOTRIG``), the
    fuzzy inferences by a linear stand-in (``PROF_NOFUZZY``), and both; the difference to the
@@ -103,27 +103,35 @@ def episodes(kinds, batches, reps: int) -> list[dict]:
     return rows
 
 
-def tune(budget: int) -> dict:
+def tune(budget: int, reps: int) -> dict:
     import tuners
 
-    runs, cpu = {}, {}
-    for backend in ("numba", "c"):
-        f = ControllerObjective("fohflc", "nominal", backend=backend)
-        t, c = time.perf_counter(), time.process_time()
-        res = tuners.get("cuckoo")().minimize(f, f.bounds, budget=budget, seed=0, scale=f.scale)
-        runs[backend] = (time.perf_counter() - t, res)
-        cpu[backend] = time.process_time() - c
-        print(f"tune ({backend}): {runs[backend][0]:.1f} s, fun {res.fun!r}", flush=True)
-    (tn, rn), (tc, rc) = runs["numba"], runs["c"]
+    walls: dict = {"numba": [], "c": []}
+    cpus: dict = {"numba": [], "c": []}
+    results = {}
+    for _ in range(reps):  # interleaved, so that load which comes and goes hits both
+        for backend in ("numba", "c"):
+            f = ControllerObjective("fohflc", "nominal", backend=backend)
+            t, c = time.perf_counter(), time.process_time()
+            res = tuners.get("cuckoo")().minimize(f, f.bounds, budget=budget, seed=0,
+                                                  scale=f.scale)
+            walls[backend].append(time.perf_counter() - t)
+            cpus[backend].append(time.process_time() - c)
+            results[backend] = res
+            print(f"tune ({backend}): {walls[backend][-1]:.1f} s, fun {res.fun!r}", flush=True)
+    rn, rc = results["numba"], results["c"]
     same = (np.array_equal(rn.x, rc.x) and rn.fun == rc.fun
             and np.array_equal(rn.history.x, rc.history.x)
             and np.array_equal(rn.history.fun, rc.history.fun)
             and np.array_equal(rn.history.is_bound, rc.history.is_bound))
-    print(f"tune: c / numba wall time {tc / tn:.3f}, same result bit for bit: {same}")
-    return {"budget": budget, "nfev": int(rc.nfev), "wall_s_numba": tn, "wall_s_c": tc,
-            "wall_ratio_c_over_numba": tc / tn, "cpu_s_numba": cpu["numba"], "cpu_s_c": cpu["c"],
-            "cpu_ratio_c_over_numba": cpu["c"] / cpu["numba"], "fun": float(rc.fun),
-            "bit_identical": bool(same)}
+    ratios = [c / n for c, n in zip(walls["c"], walls["numba"], strict=True)]
+    each = ", ".join(f"{r:.3f}" for r in ratios)
+    print(f"tune: c / numba wall time {np.median(ratios):.3f} ({each}), same result bit for "
+          f"bit: {same}")
+    return {"budget": budget, "nfev": int(rc.nfev), "wall_s_numba": walls["numba"],
+            "wall_s_c": walls["c"], "wall_ratio_c_over_numba": ratios,
+            "wall_ratio_median": float(np.median(ratios)), "cpu_s_numba": cpus["numba"],
+            "cpu_s_c": cpus["c"], "fun": float(rc.fun), "bit_identical": bool(same)}
 
 
 @numba.njit(cache=True)
@@ -208,6 +216,7 @@ def main() -> None:
     ap.add_argument("--budget", type=int, default=5025, help="evaluations of the tune")
     ap.add_argument("--kinds", default="fohflc,iohflc,pid")
     ap.add_argument("--batches", default="25,400")
+    ap.add_argument("--tune-reps", type=int, default=2, help="interleaved pairs of tunes")
     ap.add_argument("--skip-tune", action="store_true")
     ap.add_argument("--skip-profile", action="store_true")
     ap.add_argument("--out", type=Path, default=RESULTS)
@@ -220,7 +229,7 @@ def main() -> None:
     if not args.skip_profile:
         res["profile"] = profile(args.reps)
     if not args.skip_tune:
-        res["tune"] = tune(args.budget)
+        res["tune"] = tune(args.budget, args.tune_reps)
     res["load_average_before_after"] = [load0, os.getloadavg()]
     res["threads"] = numba.get_num_threads()
     res["lane_backend"] = lanes.status()

@@ -20,10 +20,12 @@
 #include <thread>
 #include <vector>
 
+#ifndef W
 #if defined(__AVX512F__)
 #define W 8
 #else
 #define W 4
+#endif
 #endif
 
 typedef double vd __attribute__((vector_size(W * 8)));
@@ -739,8 +741,9 @@ int fohflc_lanes_run(const Args* a, const double* plant) {
     long long groups = (a->n + W - 1) / W;
     if (nt > groups) nt = groups;
     // Runs of equal length (no early-stop bounds; divergence aside) are spread evenly: 25 on
-    // two threads of 8 lanes run as 7 + 6 and 6 + 6, not 8 + 8 and 8 + 1, since a vector step
-    // costs nearly the same however many of its lanes are busy. With bounds, runs end at any
+    // two threads of 8 lanes run as 7 + 7 and 7 + 4, not 8 + 8 and 8 + 1, since a vector step
+    // costs much the same however many of its lanes are busy (only the libm calls are per
+    // lane). With bounds, runs end at any
     // step and every lane is refilled as it frees.
     bool bounded = false;
     for (long long i = 0; i < a->n; i++) bounded |= a->bound[i] < INFINITY;
