@@ -52,7 +52,8 @@ def _random(kind: str, n: int, seed: int) -> np.ndarray:
 
 def test_the_covered_kernels_and_timings():
     assert lanes.COVERED == {("hybrid", "continuous"), ("hybrid", "sampled"),
-                             ("pid", "continuous"), ("pid", "sampled")}
+                             ("pid", "continuous"), ("pid", "sampled"),
+                             ("model", "continuous"), ("model", "sampled")}
 
 
 def _case_id(row: dict) -> str:
@@ -141,13 +142,15 @@ def test_batch_sizes_and_threads(n):
         numba.set_num_threads(threads)
 
 
-def test_uncovered_runs_fall_back_to_numba():
+def test_uncovered_runs_fall_back_to_numba(monkeypatch):
     sc = get_scenario("nominal").replace(duration=0.1)
     X = np.asarray([get_kind("ctc").layout.to_vector(get_kind("ctc").default_params)])
+    monkeypatch.setattr(lanes, "COVERED", lanes.COVERED - {("model", "continuous")})
     r = evaluate_batch("ctc", X, sc, backend="c")
-    assert r.config["backend"].startswith("numba (kernel")
+    assert r.config["backend"] == "numba (kernel 3 in continuous timing is not covered)"
     ref = evaluate_batch("ctc", X, sc, backend="numba")
     np.testing.assert_array_equal(r.cof, ref.cof)
+    monkeypatch.undo()
     s = evaluate_batch("pid", _random("pid", 2, 0), sc, backend="c", return_series=True)
     assert s.config["backend"] == "numba (recorded series are not covered)"
     gl = evaluate_batch("fohflc", _random("fohflc", 2, 0), sc, timing="sampled",
@@ -242,3 +245,25 @@ def test_initial_state_weights_and_a_partial_last_sample(kind):
         a, b = _both(kind, X, sc, timing=timing, control_dt=dt, **kw)
         _same(a, b)
         assert b.t_end.max() == pytest.approx(0.2005)
+
+
+@needs_lanes
+@pytest.mark.parametrize("kind", ["ctc", "pd-gravity"])
+@pytest.mark.parametrize("timing,profile", [("continuous", None), ("sampled", None),
+                                            ("sampled", "industrial")])
+@pytest.mark.parametrize("oracle", [False, True], ids=["designer", "oracle"])
+def test_model_based_kinds_bit_for_bit(kind, timing, profile, oracle):
+    """The designer's model per lane, and the oracle's: the scenario's own payload schedule."""
+    import dataclasses
+
+    from fohflc_gym.control.model_based import DesignerModel
+
+    sc = get_scenario("dist-both").replace(duration=0.3)
+    template = get_kind(kind).default_params
+    if oracle:
+        template = dataclasses.replace(template, model=DesignerModel.exact(sc))
+    X = _random(kind, 11, seed=len(kind))
+    dt = 1e-3 if timing == "sampled" else None
+    dep = None if profile is None else Deployment.from_profile(profile, dt)
+    a, b = _both(kind, X, sc, timing=timing, control_dt=dt, deployment=dep, template=template)
+    _same(a, b)

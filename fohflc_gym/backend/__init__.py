@@ -40,7 +40,7 @@ import numba
 import numpy as np
 from numba import njit
 
-from fohflc_gym.control.kernels import HYBRID, PID
+from fohflc_gym.control.kernels import HYBRID, MODEL, PID
 from fohflc_gym.engine import CONTINUOUS, time_data
 
 __all__ = ["BACKENDS", "COVERED", "available", "coverage", "resolve", "run_batch_lanes",
@@ -49,9 +49,8 @@ __all__ = ["BACKENDS", "COVERED", "available", "coverage", "resolve", "run_batch
 #: Allowed values of ``backend=`` and ``FOHFLC_BACKEND`` (``"simd"`` is ``"c"``).
 BACKENDS = ("numba", "c", "simd", "auto")
 #: (kernel, timing) pairs the lane backend runs; everything else falls back to numba.
-COVERED = {("hybrid", "continuous"), ("hybrid", "sampled"), ("pid", "continuous"),
-           ("pid", "sampled")}
-_KERNEL_NAMES = {HYBRID: "hybrid", PID: "pid"}
+COVERED = {(k, t) for k in ("hybrid", "pid", "model") for t in ("continuous", "sampled")}
+_KERNEL_NAMES = {HYBRID: "hybrid", PID: "pid", MODEL: "model"}
 ENV_VAR = "FOHFLC_BACKEND"
 
 _SOURCE = Path(__file__).with_name("lanes.cpp")

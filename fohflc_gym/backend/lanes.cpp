@@ -33,17 +33,19 @@ typedef long long vl __attribute__((vector_size(W * 8)));
 
 namespace {
 
-const int HYBRID = 1, PID = 2;
+const int HYBRID = 1, PID = 2, MODEL = 3;
 const int CONTINUOUS = 0;
 // p layout (fohflc_gym.control.kernels)
 const int P_LIMIT = 0, H_CROSS = 15, H_NSEC = 16, H_GAIN = 20, H_NSOS = 24;
+const int M_INVDYN = 7, M_PLANT = 8, M_PAYLOAD = 21;
 // time data row (fohflc_gym.engine.time_data): ref 0..5, disturbance 6, 7, plant 8..12, t 13
 const int TD = 14, TD_DIST = 6, TD_PLANT = 8;
 // deployment (fohflc_gym.deployment)
 const int DEP_RATE_STEP = 0, DEP_RESOLUTION = 1, DEP_SD_ANGLE = 2, DEP_SD_RATE = 3,
           DEP_DELAY = 4, DEP_ACTIVE = 5;
 // plant layout (fohflc_gym.plant)
-const int B11 = 8, B21 = 9, GON1 = 11, GON2 = 12;
+const int PM1 = 0, PM2 = 1, PL1 = 2, PL2 = 3, PLC1 = 4, PLC2 = 5, PI11 = 6, PI22 = 7, B11 = 8,
+          B21 = 9, PG = 10, GON1 = 11, GON2 = 12;
 const double THIRD = 1.0 / 3.0;
 
 inline vd S(double x) { vd r; for (int l = 0; l < W; l++) r[l] = x; return r; }
@@ -219,11 +221,15 @@ inline void trig(vd q1, vd q2, vl act, vd& cq2, vd& sq2, vd& cq12, vd& cq1) {
 #endif
 }
 
-// plant.accel_coefs from the hoisted coefficients of a time-data row
-inline void accel(vd q1, vd q2, vd qd1, vd qd2, vd tau1, vd tau2, const double* pp,
-                  const vd* pc, vl act, vd& a1, vd& a2) {
-    vd cq2, sq2, cq12, cq1;
-    trig(q1, q2, act, cq2, sq2, cq12, cq1);
+struct Trig {
+    vd cq2, sq2, cq12, cq1;  // cos theta2, sin theta2, cos(theta1 + theta2), cos theta1
+    Trig(vd q1, vd q2, vl act) { trig(q1, q2, act, cq2, sq2, cq12, cq1); }
+};
+
+// plant.accel_coefs from the hoisted coefficients of a time-data row and the state's Trig
+inline void accel(const Trig& tr, vd qd1, vd qd2, vd tau1, vd tau2, const double* pp,
+                  const vd* pc, vd& a1, vd& a2) {
+    vd cq2 = tr.cq2, sq2 = tr.sq2, cq12 = tr.cq12, cq1 = tr.cq1;
     vd z22 = pc[0], hc = pc[1], z11_0 = pc[2], ga = pc[3], gb = pc[4];
     vd z12 = z22 + hc * cq2;
     vd z11 = z11_0 + 2.0 * z12 - z22;
@@ -240,14 +246,74 @@ inline void accel(vd q1, vd q2, vd qd1, vd qd2, vd tau1, vd tau2, const double* 
 }
 
 struct TimeRow {
-    vd r[4], d[2], pc[5];
-    void load(const double* T, vl off) {
+    vd r[6], d[2], pc[5], t;
+    void load(const double* T, vl off, bool model) {
         for (int f = 0; f < 4; f++) r[f] = gather(T, off, f);
+        if (model) {  // the model-based laws also read ddtheta_ref and t
+            r[4] = gather(T, off, 4);
+            r[5] = gather(T, off, 5);
+            t = gather(T, off, 13);
+        }
         d[0] = gather(T, off, TD_DIST);
         d[1] = gather(T, off, TD_DIST + 1);
         for (int f = 0; f < 5; f++) pc[f] = gather(T, off, TD_PLANT + f);
     }
 };
+
+// payload.payload_at
+inline double payload_at(double t, const double* tab) {
+    long long k = (long long)tab[1];
+    const double* times = tab + 2;
+    const double* values = tab + 2 + k;
+    if (t <= times[0] || k == 1) return values[0];
+    if (t >= times[k - 1]) return values[k - 1];
+    long long i = 0;
+    while (t >= times[i + 1]) i++;
+    if (tab[0] == 0.0) return values[i];
+    double s = (t - times[i]) / (times[i + 1] - times[i]);
+    return values[i] + s * (values[i + 1] - values[i]);
+}
+
+// plant.plant_coefs (numba's x ** 2 is x * x)
+inline void plant_coefs(const double* p, double mo, double* pc) {
+    pc[0] = p[PI22] + p[PM2] * (p[PLC2] * p[PLC2]) + mo * (p[PL2] * p[PL2]);
+    pc[1] = p[PM2] * p[PL1] * p[PLC2] + mo * p[PL1] * p[PL2];
+    pc[2] = p[PI11] + p[PM1] * (p[PLC1] * p[PLC1]) + (p[PM2] + mo) * (p[PL1] * p[PL1]);
+    pc[3] = (p[PM2] * p[PLC2] + mo * p[PL2]) * p[PG];
+    pc[4] = (p[PM1] * p[PLC1] + (p[PM2] + mo) * p[PL1]) * p[PG];
+}
+
+// kernels._model_torque on each lane's designer model; tr: the trig of (q1, q2)
+inline void model_torque(const Args& a, const long long* cand, vl act, const std::vector<vd>& p,
+                         const Trig& tr, vd w1, vd w2, vd e1, vd e2, vd de1, vd de2, vd dd1,
+                         vd dd2, vd i1, vd i2, vd t, vd& u1, vd& u2) {
+    vd pc[5], gon1, gon2, b11, b21;
+    for (int l = 0; l < W; l++) {
+        double c[5] = {0.0, 0.0, 0.0, 0.0, 0.0};
+        const double* row = act[l] ? a.P + cand[l] * a.p_len : nullptr;
+        if (row) plant_coefs(row + M_PLANT, payload_at(t[l], row + M_PAYLOAD), c);
+        for (int f = 0; f < 5; f++) pc[f][l] = c[f];
+    }
+    gon1 = p[M_PLANT + GON1]; gon2 = p[M_PLANT + GON2];
+    b11 = p[M_PLANT + B11]; b21 = p[M_PLANT + B21];
+    vd v1 = p[1] * e1 + p[2] * i1 + p[3] * de1;
+    vd v2 = p[4] * e2 + p[5] * i2 + p[6] * de2;
+    vd a2g = pc[3] * tr.cq12;
+    vd g11 = pc[4] * tr.cq1 + a2g;
+    vd g1 = gon1 * g11, g2 = gon2 * a2g;
+    // computed torque (p[M_INVDYN] != 0) or PD with gravity compensation, lane by lane
+    vl inv = p[M_INVDYN] != 0.0;
+    vd b1 = dd1 + v1, b2 = dd2 + v2;
+    vd z22 = pc[0], z12 = z22 + pc[1] * tr.cq2;
+    vd z11 = pc[2] + 2.0 * z12 - z22;
+    vd h = pc[1] * tr.sq2;
+    vd c1 = -h * (2.0 * w1 + w2) * w2, c2 = h * w1 * w1;
+    vd ct1 = z11 * b1 + z12 * b2 + c1 + b11 * w1 + g1;
+    vd ct2 = z12 * b1 + z22 * b2 + c2 + b21 * w2 + g2;
+    vd lim = p[P_LIMIT];
+    u1 = vclip(sel(inv, ct1, v1 + g1), lim);
+    u2 = vclip(sel(inv, ct2, v2 + g2), lim);
+}
 
 // kernels._hybrid_torque
 inline void hybrid_torque(const Args& a, const Params& P, vd e1, vd e2, vd d1, vd d2, vd y1,
@@ -339,8 +405,9 @@ struct Engine {
         long long tot = 0;
         for (int f = 0; f < 4; f++) { P.base[f] = tot; tot += a.nmax[f]; }
         n_ctrl = (int)tot;
-        if (a.kind == PID && a.timing == CONTINUOUS) n_ctrl = 2;
-        if (a.kind == PID && a.timing != CONTINUOUS) {
+        bool pidlike = a.kind == PID || a.kind == MODEL;  // two integrators of the errors
+        if (pidlike && a.timing == CONTINUOUS) n_ctrl = 2;
+        if (pidlike && a.timing != CONTINUOUS) {
             P.base[0] = 0; P.base[1] = 1; n_ctrl = 2;
         }
         int ns = 4 + n_ctrl;
@@ -401,7 +468,7 @@ struct Engine {
                 }
                 s += m;
             }
-        } else if (a.kind == PID && a.timing != CONTINUOUS) {
+        } else if ((a.kind == PID || a.kind == MODEL) && a.timing != CONTINUOUS) {
             for (int op = 0; op < 2; op++) {
                 const double* r = a.SOS + (c * a.m_sos + op) * 6;
                 P.cnt[op][l] = 1;
@@ -476,18 +543,26 @@ struct Engine {
             vd i2 = cascade(y2, xc + P.base[3], P, 3, p[H_GAIN + 3], dc + P.base[3], a.nmax[3],
                             full[3]);
             hybrid_torque(a, P, e1, e2, d1, d2, y1, y2, i1, i2, c1, c2);
-        } else {  // PID
+        } else if (a.kind == PID) {
             dx[4] = e1;
             dx[5] = e2;
             vd lim = p[P_LIMIT];
             c1 = vclip(p[1] * e1 + p[2] * x[4] + p[3] * de1, lim);
             c2 = vclip(p[4] * e2 + p[5] * x[5] + p[6] * de2, lim);
         }
+        // the libm calls of this state, shared by the plant and a model-based law (the same
+        // arguments give the same values)
+        Trig tr(x[0], x[1], act);
+        if (a.kind == MODEL) {
+            dx[4] = e1;
+            dx[5] = e2;
+            model_torque(a, cand, act, p, tr, x[2], x[3], e1, e2, de1, de2, td.r[4], td.r[5],
+                         x[4], x[5], td.t, c1, c2);
+        }
         u1 = 0.0 + c1;  // the held torque (0 in continuous timing) plus the controller's
         u2 = 0.0 + c2;
         vd a1, a2;
-        accel(x[0], x[1], x[2], x[3], u1 + td.d[0], u2 + td.d[1], plant_,
-              td.pc, act, a1, a2);
+        accel(tr, x[2], x[3], u1 + td.d[0], u2 + td.d[1], plant_, td.pc, a1, a2);
         dx[0] = x[2];
         dx[1] = x[3];
         dx[2] = a1;
@@ -525,8 +600,8 @@ struct Engine {
             } else {  // the plant under the held torque (ctrl_kind 0)
                 const std::vector<vd>& x = *src;
                 vd b1, b2;
-                accel(x[0], x[1], x[2], x[3], tau1 + td.d[0], tau2 + td.d[1], plant_, td.pc,
-                      act, b1, b2);
+                accel(Trig(x[0], x[1], act), x[2], x[3], tau1 + td.d[0], tau2 + td.d[1], plant_,
+                      td.pc, b1, b2);
                 K[st][0] = x[2];
                 K[st][1] = x[3];
                 K[st][2] = b1;
@@ -547,9 +622,10 @@ struct Engine {
         vl act = run;
         vl off = k * SL(TD);
         TimeRow t0, th, t1;
-        t0.load(a.TA, off);
-        th.load(a.TH, off);
-        t1.load(a.TE, off);
+        bool model = a.kind == MODEL;
+        t0.load(a.TA, off, model);
+        th.load(a.TH, off, model);
+        t1.load(a.TE, off, model);
         vd u1, u2;
         rk4(true, S(0.0), S(0.0), t0, th, t1, act, u1, u2);
         pk1 = sel(act, vmax(pk1, vabs(u1)), pk1);
@@ -648,6 +724,13 @@ struct Engine {
             vd i1 = sos(y1, Z.data() + 2 * P.base[2], P, 2, a.nmax[2], full[2]);
             vd i2 = sos(y2, Z.data() + 2 * P.base[3], P, 3, a.nmax[3], full[3]);
             hybrid_torque(a, P, o[0], o[1], d1, d2, y1, y2, i1, i2, u1, u2);
+        } else if (a.kind == MODEL) {
+            vd i1 = sos(o[0], Z.data(), P, 0, 1, true);
+            vd i2 = sos(o[1], Z.data() + 2, P, 1, 1, true);
+            vd dd1 = gather(a.TA, off, 4), dd2 = gather(a.TA, off, 5), t = gather(a.TA, off, 13);
+            Trig tr(o[4], o[5], act);  // of the measured angles
+            model_torque(a, cand, act, p, tr, o[6], o[7], o[0], o[1], o[2], o[3], dd1, dd2, i1,
+                         i2, t, u1, u2);
         } else {
             vd i1 = sos(o[0], Z.data(), P, 0, 1, true);
             vd i2 = sos(o[1], Z.data() + 2, P, 1, 1, true);
@@ -688,9 +771,9 @@ struct Engine {
             if (!any(go)) break;
             vl offk = k * SL(TD);
             TimeRow t0, th, t1;
-            t0.load(a.TA, offk);  // only the disturbance and plant rows are read
-            th.load(a.TH, offk);
-            t1.load(a.TE, offk);
+            t0.load(a.TA, offk, false);  // only the disturbance and plant rows are read
+            th.load(a.TH, offk, false);
+            t1.load(a.TE, offk, false);
             vd v1, v2;
             rk4(false, u1, u2, t0, th, t1, go, v1, v2);
             vl dv = go & diverged(XN, 4);
