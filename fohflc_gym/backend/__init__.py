@@ -1,8 +1,9 @@
 """The lane backend: the batched closed loops of `fohflc_gym.engine.run_batch` in SIMD lanes.
 
 ``lanes.cpp`` beside this file transcribes the engine's continuous and sampled loops, the
-hybrid fuzzy (FOHFLC, IOHFLC) and PID kernels, the deployment conditions, divergence and early
-stopping, operation for operation, on vectors of candidates (8 doubles a vector with AVX-512, 4
+hybrid fuzzy (FOHFLC, IOHFLC), PID and model-based (computed torque, PD with gravity
+compensation) kernels, the deployment conditions, divergence and early stopping, operation for
+operation, on vectors of candidates (8 doubles a vector with AVX-512, 4
 with AVX2). It is compiled at first use with the system's C++ compiler (``CXX``, else ``g++``)
 into a cache keyed by a digest of the source, the flags, the compiler's version and the CPU's
 flags, and loaded with :mod:`ctypes`. The time-only inputs (reference, disturbance, the
@@ -16,9 +17,9 @@ Backends (``backend=`` of `fohflc_gym.evaluate.evaluate_batch`, or the environme
 - ``"c"`` (alias ``"simd"``): the lane backend where it covers the run, else numba;
 - ``"auto"`` (default): as ``"c"``.
 
-Where the lane backend does not cover a run (`coverage` says why: the model-based kinds,
-Grünwald-Letnikov operators, recorded series) or no compiler is present, the numba engine runs
-and the result's ``config["backend"]`` says so.
+Where the lane backend does not cover a run (`coverage` says why: Grünwald-Letnikov operators,
+recorded series) or no compiler is present, the numba engine runs and the result's
+``config["backend"]`` says so.
 """
 
 from __future__ import annotations

@@ -12,6 +12,10 @@
 // episode, divergence, early stop) is refilled with the next candidate, so lanes run at their
 // own step index k and read the time-only data (reference, disturbance, plant coefficients,
 // tabulated by the numba engine's own time_data) at their own row.
+//
+// gcc, like numba's LLVM, fuses the cosine and sine of one argument into glibc's sincos, which
+// shares their code. PROF_NOTRIG and PROF_NOFUZZY replace the libm calls and the fuzzy
+// inferences by stand-ins: ablation builds for benchmarks/bench_backend.py, never the backend.
 
 #include <atomic>
 #include <cmath>
