@@ -334,12 +334,13 @@ def _run(packed: list[Packed], c: _Conditions, config: dict | None,
     # numba's default equal split a thread left with the long ones holds up the batch.
     ran, why = lanes.resolve(backend), None
     if ran == "c":
-        why = lanes.coverage(kind, c.code, SOS, c.return_series)
+        why = lanes.coverage(kind, c.code, SOS)
         if why is None and not lanes.run_batch_lanes(
                 kind, P, SEC, SOS, packed[0].ctrl[3], packed[0].ctrl[4], n_states, n_sos,
                 c.code, c.x0, sc.n_steps, c.n_sub, sc.sim_dt, plant_p, sc.payload.as_array(),
                 sc.disturbance.as_array(), sc.trajectory.as_array(), c.max_angle, c.max_rate,
-                c.torque_limit, c.dep, noise, w1, w2, bound, out):
+                c.torque_limit, c.dep, noise, series_e, series_tau, c.stride, w1, w2, bound,
+                out):
             why = "lane backend unavailable"
         ran = "numba" if why else "c"
     if ran == "numba":

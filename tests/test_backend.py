@@ -151,8 +151,6 @@ def test_uncovered_runs_fall_back_to_numba(monkeypatch):
     ref = evaluate_batch("ctc", X, sc, backend="numba")
     np.testing.assert_array_equal(r.cof, ref.cof)
     monkeypatch.undo()
-    s = evaluate_batch("pid", _random("pid", 2, 0), sc, backend="c", return_series=True)
-    assert s.config["backend"] == "numba (recorded series are not covered)"
     gl = evaluate_batch("fohflc", _random("fohflc", 2, 0), sc, timing="sampled",
                         control_dt=1e-3, backend="c",
                         options=OperatorOptions(fo_discretization="grunwald-letnikov",
@@ -245,6 +243,25 @@ def test_initial_state_weights_and_a_partial_last_sample(kind):
         a, b = _both(kind, X, sc, timing=timing, control_dt=dt, **kw)
         _same(a, b)
         assert b.t_end.max() == pytest.approx(0.2005)
+
+
+@needs_lanes
+@pytest.mark.parametrize("kind", ["fohflc", "pid", "ctc"])
+@pytest.mark.parametrize("timing", ["continuous", "sampled"])
+def test_recorded_series_bit_for_bit(kind, timing):
+    """Series every control step and every 4th, runs that end (diverge, stop) part way."""
+    sc = get_scenario("dist-link2").replace(duration=0.2)
+    X = _random(kind, 9, seed=4)
+    dt = 1e-3 if timing == "sampled" else None
+    full = evaluate_batch(kind, X, sc, timing=timing, control_dt=dt, backend="numba")
+    bound = np.where(np.arange(9) % 2 == 0, 0.5 * full.cof, np.inf)
+    for series_dt in (None, 4 * (dt or sc.sim_dt)):
+        a, b = _both(kind, X, sc, timing=timing, control_dt=dt, return_series=True,
+                     series_dt=series_dt, stop_above=bound, max_angle=1.0)
+        _same(a, b)
+        np.testing.assert_array_equal(b.e, a.e)
+        np.testing.assert_array_equal(b.tau, a.tau)
+        assert np.isfinite(b.e).any() and np.isnan(b.e).any()  # the stopped runs' tails
 
 
 @needs_lanes

@@ -17,8 +17,8 @@ Backends (``backend=`` of `fohflc_gym.evaluate.evaluate_batch`, or the environme
 - ``"c"`` (alias ``"simd"``): the lane backend where it covers the run, else numba;
 - ``"auto"`` (default): as ``"c"``.
 
-Where the lane backend does not cover a run (`coverage` says why: Grünwald-Letnikov operators,
-recorded series) or no compiler is present, the numba engine runs and the result's
+Where the lane backend does not cover a run (`coverage` says why: Grünwald-Letnikov operators)
+or no compiler is present, the numba engine runs and the result's
 ``config["backend"]`` says so.
 """
 
@@ -192,7 +192,7 @@ def status() -> dict:
             "covers": sorted(f"{k}/{t}" for k, t in COVERED), "error": _load_error}
 
 
-def coverage(kind: int, timing: int, SOS: np.ndarray, return_series: bool) -> str | None:
+def coverage(kind: int, timing: int, SOS: np.ndarray) -> str | None:
     """Why the lane backend does not run this batch, or None when it does.
 
     Parameters
@@ -203,8 +203,6 @@ def coverage(kind: int, timing: int, SOS: np.ndarray, return_series: bool) -> st
         `fohflc_gym.engine.CONTINUOUS` or ``SAMPLED``.
     SOS : ndarray, shape (n, m, 6)
         The batch's sampled sections (a Grünwald-Letnikov block has ``SOS[..., 3] < 0``).
-    return_series : bool
-        Whether series are recorded.
 
     Returns
     -------
@@ -214,8 +212,6 @@ def coverage(kind: int, timing: int, SOS: np.ndarray, return_series: bool) -> st
     t = "continuous" if timing == CONTINUOUS else "sampled"
     if name is None or (name, t) not in COVERED:
         return f"kernel {kind} in {t} timing is not covered"
-    if return_series:
-        return "recorded series are not covered"
     if timing != CONTINUOUS and bool((SOS[:, :, 3] < 0.0).any()):
         return "Grunwald-Letnikov operators are not covered"
     return None
@@ -230,7 +226,9 @@ class _Args(ctypes.Structure):
                    ("P", "SEC", "SOS", "rules7", "rules3", "x0", "TA", "TH", "TE", "dep",
                     "noise", "bound", "out")]
                 + [(f, ctypes.c_double) for f in
-                   ("sim_dt", "max_angle", "max_rate", "torque_limit", "w1", "w2")])
+                   ("sim_dt", "max_angle", "max_rate", "torque_limit", "w1", "w2")]
+                + [("series_e", ctypes.c_void_p), ("series_tau", ctypes.c_void_p),
+                   ("n_t", ctypes.c_longlong), ("stride", ctypes.c_longlong)])
 
 
 @njit(cache=True)
@@ -277,10 +275,11 @@ def _ptr(a: np.ndarray) -> int:
 
 def run_batch_lanes(kind, P, SEC, SOS, rules7, rules3, n_states, n_sos, timing, x0, n_end,
                     n_sub, sim_dt, plant_p, pay_tab, dist_tab, traj_tab, max_angle, max_rate,
-                    torque_limit, dep, noise, w1, w2, BOUND, OUT) -> bool:
-    """`fohflc_gym.engine.run_batch` (without series) on the lane backend.
+                    torque_limit, dep, noise, SERIES_E, SERIES_TAU, stride, w1, w2, BOUND,
+                    OUT) -> bool:
+    """`fohflc_gym.engine.run_batch` on the lane backend.
 
-    Same arguments as ``run_batch`` but the series buffers; the caller has checked `coverage`.
+    Same arguments as ``run_batch``; the caller has checked `coverage`.
     Threads: numba's thread count (``NUMBA_NUM_THREADS``, `numba.set_num_threads`).
 
     Returns
@@ -312,16 +311,25 @@ def run_batch_lanes(kind, P, SEC, SOS, rules7, rules3, n_states, n_sos, timing, 
         "bound": np.ascontiguousarray(BOUND, dtype=np.float64),
     }
     out = np.zeros((n, 9))
+    series_e = np.ascontiguousarray(SERIES_E, dtype=np.float64)
+    series_tau = np.ascontiguousarray(SERIES_TAU, dtype=np.float64)
     a = _Args(kind=int(kind), timing=int(timing), n=n, p_len=P.shape[1], m_sec=SEC.shape[1],
               m_sos=SOS.shape[1], n7=rules7.shape[0], n3=rules3.shape[0], n_end=int(n_end),
               n_sub=int(n_sub), n_noise=noise.shape[0], nthreads=numba.get_num_threads(),
               sim_dt=float(sim_dt), max_angle=float(max_angle), max_rate=float(max_rate),
-              torque_limit=float(torque_limit), w1=float(w1), w2=float(w2))
+              torque_limit=float(torque_limit), w1=float(w1), w2=float(w2),
+              n_t=series_e.shape[1], stride=max(int(stride), 1))
     a.nmax = (ctypes.c_longlong * 4)(*nmax)
     for name, arr in arrays.items():
         setattr(a, name, _ptr(arr))
     a.out = _ptr(out)
+    a.series_e = _ptr(series_e)
+    a.series_tau = _ptr(series_tau)
     plant = np.ascontiguousarray(plant_p, dtype=np.float64)
     lib.fohflc_lanes_run(ctypes.byref(a), _ptr(plant))
     OUT[:] = out
+    if series_e is not SERIES_E:
+        SERIES_E[:] = series_e
+    if series_tau is not SERIES_TAU:
+        SERIES_TAU[:] = series_tau
     return True

@@ -78,6 +78,8 @@ struct Args {
     const double *x0, *TA, *TH, *TE, *dep, *noise, *bound;
     double *out;
     double sim_dt, max_angle, max_rate, torque_limit, w1, w2;
+    double *series_e, *series_tau;  // (n, n_t, 2) each; n_t = 0: nothing recorded
+    long long n_t, stride;
 };
 
 // fuzzy._interval_moments
@@ -486,6 +488,18 @@ struct Engine {
         if (a.timing != CONTINUOUS) { ea1[l] = 0.0; ea2[l] = 0.0; }
     }
 
+    // engine._record for lane l at step k
+    void record(int l, long long k, double e1, double e2, double u1, double u2) {
+        if (a.n_t > 0 && k % a.stride == 0) {
+            long long j = k / a.stride;
+            if (j < a.n_t) {
+                double* e = a.series_e + (cand[l] * a.n_t + j) * 2;
+                double* t = a.series_tau + (cand[l] * a.n_t + j) * 2;
+                e[0] = e1; e[1] = e2; t[0] = u1; t[1] = u2;
+            }
+        }
+    }
+
     void finish(int l, double div, double stopped) {
         double* o = a.out + cand[l] * 9;
         o[0] = iae1[l]; o[1] = iae2[l]; o[2] = pk1[l]; o[3] = pk2[l]; o[4] = div;
@@ -632,6 +646,9 @@ struct Engine {
         t1.load(a.TE, off, model);
         vd u1, u2;
         rk4(true, S(0.0), S(0.0), t0, th, t1, act, u1, u2);
+        if (a.n_t > 0)
+            for (int l = 0; l < W; l++)
+                if (act[l]) record(l, k[l], ea1[l], ea2[l], u1[l], u2[l]);
         pk1 = sel(act, vmax(pk1, vabs(u1)), pk1);
         pk2 = sel(act, vmax(pk2, vabs(u2)), pk2);
         effort = sel(act, effort + (u1 * u1 + u2 * u2) * dt, effort);
@@ -655,7 +672,10 @@ struct Engine {
         for (int l = 0; l < W; l++) {
             if (div[l]) finish(l, 1.0, 0.0);
             else if (stop[l]) finish(l, 0.0, 1.0);
-            else if (end[l]) finish(l, 0.0, 0.0);
+            else if (end[l]) {
+                record(l, k[l], ea1[l], ea2[l], u1[l], u2[l]);
+                finish(l, 0.0, 0.0);
+            }
         }
     }
 
@@ -703,6 +723,7 @@ struct Engine {
         for (int f = 0; f < 4; f++) r[f] = gather(a.TA, off, f);
         vd o[8];
         for (int f = 0; f < 4; f++) { o[f] = r[f] - X[f]; o[4 + f] = X[f]; }
+        vd te1 = o[0], te2 = o[1];  // the true errors, for the series
         if (dep_active) {
             for (int l = 0; l < W; l++) {
                 if (!act[l]) continue;
@@ -760,6 +781,9 @@ struct Engine {
         up2 = sel(act, u2, up2);
         tv = sel(act, tv + (vabs(u1 - p1) + vabs(u2 - p2)), tv);
         for (int l = 0; l < W; l++) if (act[l]) jj[l]++;
+        if (a.n_t > 0)
+            for (int l = 0; l < W; l++)
+                if (act[l]) record(l, k[l], te1[l], te2[l], u1[l], u2[l]);
         pk1 = sel(act, vmax(pk1, vabs(u1)), pk1);
         pk2 = sel(act, vmax(pk2, vabs(u2)), pk2);
         vl k0 = k;
@@ -803,7 +827,11 @@ struct Engine {
         for (int l = 0; l < W; l++) {
             if (div[l]) finish(l, 1.0, 0.0);
             else if (stop[l]) finish(l, 0.0, 1.0);
-            else if (end[l]) finish(l, 0.0, 0.0);
+            else if (end[l]) {
+                const double* row = a.TA + k[l] * TD;  // observe at the end
+                record(l, k[l], row[0] - X[0][l], row[1] - X[1][l], u1[l], u2[l]);
+                finish(l, 0.0, 0.0);
+            }
         }
     }
 
