@@ -2,7 +2,8 @@
 
 Run::
 
-    python benchmarks/bench_backend.py [--reps 5] [--budget 5025] [--tune-reps 2] [--skip-tune]
+    python benchmarks/bench_backend.py [--reps 5] [--budget 5025] [--tune-reps 2]
+        [--skip-episodes] [--skip-profile] [--skip-tune]
 
 1. **Episodes.** Batches of 25 and 400 candidates (the kind's Table 4 gains, PID's default
    gains, each perturbed by up to 1 %, seeded) of FOHFLC, IOHFLC and PID on the 4 s nominal
@@ -219,13 +220,16 @@ def main() -> None:
     ap.add_argument("--tune-reps", type=int, default=2, help="interleaved pairs of tunes")
     ap.add_argument("--skip-tune", action="store_true")
     ap.add_argument("--skip-profile", action="store_true")
+    ap.add_argument("--skip-episodes", action="store_true")
     ap.add_argument("--out", type=Path, default=RESULTS)
     args = ap.parse_args()
     if not lanes.available():
         sys.exit(f"lane backend unavailable: {lanes.status()['error']}")
     load0 = os.getloadavg()
-    res = {"episodes": episodes(args.kinds.split(","),
-                                [int(b) for b in args.batches.split(",")], args.reps)}
+    res: dict = {}
+    if not args.skip_episodes:
+        res["episodes"] = episodes(args.kinds.split(","),
+                                   [int(b) for b in args.batches.split(",")], args.reps)
     if not args.skip_profile:
         res["profile"] = profile(args.reps)
     if not args.skip_tune:
