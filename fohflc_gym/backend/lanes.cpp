@@ -40,13 +40,14 @@ namespace {
 const int HYBRID = 1, PID = 2, MODEL = 3;
 const int CONTINUOUS = 0;
 // p layout (fohflc_gym.control.kernels)
-const int P_LIMIT = 0, H_CROSS = 15, H_NSEC = 16, H_GAIN = 20, H_NSOS = 24;
+const int P_LIMIT = 0, H_CROSS = 15, H_NSEC = 16, H_GAIN = 20, H_NSOS = 24, H_DSRC = 28;
 const int M_INVDYN = 7, M_PLANT = 8, M_PAYLOAD = 21;
 // time data row (fohflc_gym.engine.time_data): ref 0..5, disturbance 6, 7, plant 8..12, t 13
 const int TD = 14, TD_DIST = 6, TD_PLANT = 8;
 // deployment (fohflc_gym.deployment)
 const int DEP_RATE_STEP = 0, DEP_RESOLUTION = 1, DEP_SD_ANGLE = 2, DEP_SD_RATE = 3,
-          DEP_DELAY = 4, DEP_ACTIVE = 5;
+          DEP_DELAY = 4, DEP_ACTIVE = 5, DEP_VELOCITY = 7, DEP_VEL_POLE = 8,
+          DEP_CONTROL_DT = 9;  // the predictor (DEP_PREDICT = 6) is not covered
 // plant layout (fohflc_gym.plant)
 const int PM1 = 0, PM2 = 1, PL1 = 2, PL2 = 3, PLC1 = 4, PLC2 = 5, PI11 = 6, PI22 = 7, B11 = 8,
           B21 = 9, PG = 10, GON1 = 11, GON2 = 12;
@@ -401,6 +402,7 @@ struct Engine {
     std::vector<vd> Z;
     long long jj[W];
     std::vector<double> hist;  // W x (delay + 1) x 4
+    std::vector<double> vfilt;  // W x 4: the encoder velocity filter's state
     long long m_hist;
     bool dep_active;
     int cap = W;          // lanes this engine fills
@@ -428,6 +430,7 @@ struct Engine {
         Z.assign(2 * nslot, S(0.0));
         m_hist = (long long)a.dep[DEP_DELAY] + 1;
         hist.assign((size_t)W * m_hist * 4, 0.0);
+        vfilt.assign((size_t)W * 4, 0.0);
         dep_active = a.dep[DEP_ACTIVE] > 0.0;
         k = SL(0);
         run = SL(0);
@@ -544,14 +547,16 @@ struct Engine {
             const vd* xc = x.data() + 4;
             vd* dc = dx.data() + 4;
             vd d1 = de1, d2 = de2;
+            vl dsrc = p[H_DSRC] != 0.0;  // the derivative slots filter de, not e
+            vd s1 = sel(dsrc, de1, e1), s2 = sel(dsrc, de2, e2);
             if (a.nmax[0] > 0)
                 d1 = sel(P.cnt[0] > 0,
-                         cascade(e1, xc + P.base[0], P, 0, p[H_GAIN], dc + P.base[0], a.nmax[0],
+                         cascade(s1, xc + P.base[0], P, 0, p[H_GAIN], dc + P.base[0], a.nmax[0],
                                  full[0]),
                          de1);
             if (a.nmax[1] > 0)
                 d2 = sel(P.cnt[1] > 0,
-                         cascade(e2, xc + P.base[1], P, 1, p[H_GAIN + 1], dc + P.base[1],
+                         cascade(s2, xc + P.base[1], P, 1, p[H_GAIN + 1], dc + P.base[1],
                                  a.nmax[1], full[1]),
                          de2);
             vd y1, y2;
@@ -699,6 +704,14 @@ struct Engine {
             w1 += a.dep[DEP_SD_RATE] * n2;
             w2 += a.dep[DEP_SD_RATE] * n3;
         }
+        if (a.dep[DEP_VELOCITY] != 0.0) {  // the rates from the encoder, low-passed
+            double* v = vfilt.data() + (size_t)l * 4;  // previous angles, previous rates
+            if (jj[l] == 0) { v[0] = q1; v[1] = q2; v[2] = 0.0; v[3] = 0.0; }
+            double pole = a.dep[DEP_VEL_POLE], T = a.dep[DEP_CONTROL_DT];
+            w1 = pole * v[2] + (1.0 - pole) * ((q1 - v[0]) / T);
+            w2 = pole * v[3] + (1.0 - pole) * ((q2 - v[1]) / T);
+            v[0] = q1; v[1] = q2; v[2] = w1; v[3] = w2;
+        }
         long long m = m_hist, j = jj[l];
         double* hb = hist.data() + (size_t)l * m * 4;
         long long first = j == 0 ? 0 : j % m;
@@ -738,11 +751,13 @@ struct Engine {
         const std::vector<vd>& p = P.p;
         if (a.kind == HYBRID) {
             vd d1 = o[2], d2 = o[3];
+            vl dsrc = p[H_DSRC] != 0.0;  // the derivative slots filter de, not e
+            vd s1 = sel(dsrc, o[2], o[0]), s2 = sel(dsrc, o[3], o[1]);
             if (a.nmax[0] > 0)
-                d1 = sel(P.cnt[0] > 0, sos(o[0], Z.data() + 2 * P.base[0], P, 0, a.nmax[0], full[0]),
+                d1 = sel(P.cnt[0] > 0, sos(s1, Z.data() + 2 * P.base[0], P, 0, a.nmax[0], full[0]),
                          o[2]);
             if (a.nmax[1] > 0)
-                d2 = sel(P.cnt[1] > 0, sos(o[1], Z.data() + 2 * P.base[1], P, 1, a.nmax[1], full[1]),
+                d2 = sel(P.cnt[1] > 0, sos(s2, Z.data() + 2 * P.base[1], P, 1, a.nmax[1], full[1]),
                          o[3]);
             vd y1, y2;
             centroid2(p[1] * o[0], p[2] * d1, p[11] * o[1], p[12] * d2, a.rules7, a.n7, y1, y2);
