@@ -6,6 +6,7 @@ At every control sample ``t`` (period ``control_dt``) the policy measures the st
     min   sum_{k=0}^{N-1} [ e_k^T Q e_k + de_k^T Qd de_k + tau_k^T R tau_k ]
           + w_N [ e_N^T Q e_N + de_N^T Qd de_N ]
     s.t.  x_0 = x,   x_{k+1} = F(x_k, tau_k, m_o(t_k)),   |tau_{k,i}| <= torque_limit
+          |tau_k - tau_{k-1}| <= R_slew dt_k   (only with a finite ``torque_rate_limit``)
 
 over ``N = horizon`` intervals of ``prediction_dt`` (default ``control_dt``), with
 ``t_k = t + k prediction_dt``, ``e_k = theta_ref(t_k) - theta_k`` [rad] and
@@ -20,60 +21,97 @@ via-points are known in advance). The law is
 
 with ``tau_0*`` the first torque of the solution; the rest is discarded (receding horizon).
 
-Defaults and units
-------------------
-``horizon = 10`` intervals of ``prediction_dt = control_dt``; ``Q = (1e4, 1e4)`` [1/rad^2],
-``Qd = (1, 1)`` [s^2/rad^2], ``R = (1e-4, 1e-4)`` [1/(N m)^2] (the cost is dimensionless);
-terminal weight ``w_N = 10``; ``torque_limit = DEFAULT_TORQUE_LIMIT`` (20 N m, the env's action
-bound; ``inf`` drops the bounds); the designer's model is ``DEFAULT_MODEL`` (Table 1, g22 = 0,
-a constant 0.354365 kg payload: the designer does not know the payload). ``DesignerModel.exact
-(scenario)`` is the oracle, a label for what the model knows, not a controller one can build.
+Horizon. By default the horizon is ``horizon`` intervals of the control period, so it shrinks
+with the period (10 ms at 1 kHz). ``horizon_time`` [s] fixes it in seconds instead,
+``prediction_dt = horizon_time / horizon``: the same NLP at every ``control_dt``, the shooting
+interval coarser than the control period where the period is short. ``first_interval``
+(``"period"`` or seconds) makes the first interval that long and the other ``horizon - 1``
+share the rest.
 
-The NLP
--------
-Direct multiple shooting: the decision variables are the states at the N + 1 nodes and the N
-torques; the shooting gaps are equality constraints, the torque limit box bounds on the torque
-variables. It is built once, symbolically, in `NMPC`'s constructor (CasADi ``SX``); its
+`FAIR_SETTINGS`, the setting of the deployment comparison, is 15 intervals of 20 ms (a 0.3 s
+horizon) with RK4 of 4 sub-steps (5 ms) per interval, solved by ``sqpmethod``. Why: the
+reference's time scale is its 2 s cubic segments, whose one sharp feature is the step in
+acceleration at the 2 s via-point, and the closed loops the deployment allows are slow beside
+the arm's torque authority (inertias 0.01-0.06 kg m^2, so 20 N m is 300-2000 rad/s^2): a
+one-period delay and the hold bound the loop to some tens of rad/s at 10 ms (a time constant
+near 50 ms). 0.3 s covers about six such time constants, previews the 2 s step, and one period
+of the 25 rad/s disturbance; 0.2 s and 0.3 s gave the same COF to four digits (nominal, 4 s,
+``industrial``, 10 ms), so the horizon does not bind. The 20 ms interval: at 10 ms the
+intervals of one control period gave a chattering loop (COF 0.146, torque variation 700 N m/s)
+where 20 ms gave 0.048 at 5.5 N m/s with the default weights. 4 sub-steps: over 20 ms from
+random states (rates up to 3 rad/s, torques up to 20 N m) two RK4 steps are off the env's
+1e-4 s RK4 by up to 4.4 rad/s (median 0.04), four steps of 5 ms by up to 0.10 (median 4e-4).
+``first_interval="period"`` (the first torque held for the one period it is in fact held)
+tracks better at 1 ms (COF 0.015 against 0.025 over 2 s) at 17x the torque variation; it is an
+option, not the setting.
+
+Slew limit and delay compensation. ``torque_rate_limit`` (R_slew) is the actuator's slew limit:
+a constraint of the NLP between consecutive planned torques, ``|tau_k - tau_(k-1)| <= R_slew
+dt_k`` with ``tau_(-1)`` the torque the actuator holds now, and the policy's model of its
+actuator: after each solve it computes what the actuator applies (the engine's
+`fohflc_gym.engine.actuate`: clip, then move at most ``R_slew control_dt`` from the held
+torque).
+
+With ``delay_compensation`` and a deployment delay of ``delay_periods`` = d periods the
+measurement at sample j is of sample ``max(j - d, 0)``; NMPC replays the ``min(j, d)`` torques
+the actuator applied since on its designer's model (no disturbance, which it does not know),
+with the engine's own RK4 (`fohflc_gym.engine.advance_held`, steps of ``predictor_dt``), and
+solves from the state it predicts for now. With the plant equal to the model and exact sensing
+the prediction is the true state bit for bit. `NMPC.for_deployment` reads the slew and the
+delay from a `fohflc_gym.deployment.Deployment` (a policy does not see the env's).
+
+Tuning. `NMPCObjective` maps log10 cost weights (Qd, R, terminal; Q fixed as the cost's unit) to the
+COF of one episode under the deployment, the batched objective of the project's tuners:
+``tuners.get("cuckoo")().minimize(f, f.bounds, budget, seed)``.
+
+Defaults and units. ``horizon = 10`` intervals of ``prediction_dt = control_dt``; ``Q = (1e4,
+1e4)`` [1/rad^2], ``Qd = (1, 1)`` [s^2/rad^2], ``R = (1e-4, 1e-4)`` [1/(N m)^2] (the cost is
+dimensionless); terminal weight ``w_N = 10``; ``torque_limit = DEFAULT_TORQUE_LIMIT`` (20 N m,
+the env's action bound; ``inf`` drops the bounds); the designer's model is ``DEFAULT_MODEL``
+(Table 1, g22 = 0, a constant 0.354365 kg payload: the designer does not know the payload).
+``DesignerModel.exact (scenario)`` is the oracle, a label for what the model knows, not a
+controller one can build.
+
+The NLP. Direct multiple shooting: the decision variables are the states at the N + 1 nodes and
+the N torques; the shooting gaps are equality constraints, the torque limit box bounds on the
+torque variables. It is built once, symbolically, in `NMPC`'s constructor (CasADi ``SX``); its
 numeric parameters are the measured state (4), the reference positions and rates at the N + 1
-nodes (4 (N + 1)) and the payload of each interval (N) [kg].
+nodes (4 (N + 1)), the payload of each interval (N) [kg] and, with a slew limit, the torque
+the actuator holds (2) [N m], from which the 2 N slew constraints start.
 
 Why CasADi: its wheels ship IPOPT (with MUMPS) and exact derivatives by algorithmic
 differentiation, so an interior-point NMPC needs no compiler and no licence. ``solver="ipopt"``
 (default) is that interior-point method; ``solver="sqpmethod"`` is CasADi's own SQP with its
 ``qrqp`` QP solver, an active-set alternative with no third-party code. Both are warm-started
 from the previous solution shifted by one interval (the primal variables; the first node is the
-new measurement), which is what makes a per-sample NMPC cheap.
+new measurement), which is what makes a per-sample NMPC cheap; with intervals other than the
+control period, by one control period (states interpolated between the nodes).
 
-Failed solves
--------------
-A solve fails if the solver raises, reports failure (``stats()["success"]`` False, e.g.
-``max_iter`` reached or an infeasible restoration), or returns a non-finite torque. The policy
-then applies the previous torque of that row (zeros at the start of an episode) and counts the
-failure in ``stats["failures"]`` (``stats["statuses"]`` counts the solver's return statuses of
-the failures). It is never silent and never raises mid-episode.
+Failed solves. A solve fails if the solver raises, reports failure (``stats()["success"]``
+False, e.g. ``max_iter`` reached or an infeasible restoration), or returns a non-finite torque.
+The policy then applies the previous torque of that row (zeros at the start of an episode) and
+counts the failure in ``stats["failures"]`` (``stats["statuses"]`` counts the solver's return
+statuses of the failures). It is never silent and never raises mid-episode.
 
-Solve times
------------
-``stats["solve_times"]`` holds the wall time (``time.perf_counter``) of every solve [s]: the
-parameters' evaluation (reference, payload) and the solver call, i.e. the time from the
-observation to the torque. `NMPC.solve_time_summary` reports the median, the 99th
-percentile and the maximum, the number of solves and failures, and ``real_time_feasible``:
-whether the p99 is below ``control_dt``, the budget a real-time loop would have. The times are
-of this Python process on this machine, not of an embedded target.
+Solve times. ``stats["solve_times"]`` holds the wall time (``time.perf_counter``) of every solve
+[s]: the parameters' evaluation (reference, payload) and the solver call, i.e. the time from the
+observation to the torque. `NMPC.solve_time_summary` reports the median, the 99th percentile and
+the maximum, the number of solves and failures, and ``real_time_feasible``: whether the p99 is
+below ``control_dt``, the budget a real-time loop would have. The times are of this Python
+process on this machine, not of an embedded target.
 
-Timing
-------
-NMPC is a sampled controller only (``NMPC.timing = "sampled"``): it acts at the env's samples
-and holds its torque in between. The ``continuous`` timing of `fohflc_gym.evaluate
-.evaluate` (the controller inside the ODE, at every RK4 stage) has no samples to solve at and
-is refused (`check_timing`). `evaluate_nmpc` runs one episode through
+Timing. NMPC is a sampled controller only (``NMPC.timing = "sampled"``): it acts at the env's
+samples and holds its torque in between. The ``continuous`` timing of
+`fohflc_gym.evaluate.evaluate` (the controller inside the ODE, at every RK4 stage) has no samples
+to solve at and is refused (`check_timing`). `evaluate_nmpc` runs one episode through
 ``TwoLinkArm-v0``.
 """
 
 from __future__ import annotations
 
+import math
 import time
-from collections import Counter
+from collections import Counter, deque
 from numbers import Integral
 from typing import Any, ClassVar
 
@@ -82,9 +120,11 @@ import numpy as np
 
 from agents.base import ClassicalPolicy
 from fohflc_gym import validation as check
+from fohflc_gym.control.kernels import no_controller
 from fohflc_gym.control.model_based import DEFAULT_MODEL, EXACT, DesignerModel
 from fohflc_gym.deployment import Deployment
-from fohflc_gym.engine import OBS_SLICES, OBS_T
+from fohflc_gym.disturbance import Disturbance
+from fohflc_gym.engine import OBS_SLICES, OBS_T, WORK_ROWS, advance_held
 from fohflc_gym.payload import payload_at
 from fohflc_gym.plant import (
     B11,
@@ -101,11 +141,12 @@ from fohflc_gym.plant import (
     M2,
     G,
 )
-from fohflc_gym.scenarios import Scenario, get_scenario
+from fohflc_gym.scenarios import DEFAULT_SIM_DT, Scenario, get_scenario
 from fohflc_gym.trajectory import Trajectory
 from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
 
-__all__ = ["NMPC", "SOLVERS", "check_timing", "dynamics", "evaluate_nmpc"]
+__all__ = ["FAIR_SETTINGS", "NMPC", "NMPCObjective", "SOLVERS", "WEIGHT_BOUNDS", "WEIGHT_NAMES",
+           "check_timing", "dynamics", "evaluate_nmpc"]
 
 #: The NLP solvers NMPC accepts (CasADi ``nlpsol`` plugins).
 SOLVERS = ("ipopt", "sqpmethod")
@@ -161,7 +202,23 @@ def dynamics(model: DesignerModel = DEFAULT_MODEL) -> ca.Function:
 
 
 def check_timing(timing) -> str:
-    """``"sampled"``, the one timing NMPC runs in; ValueError for anything else."""
+    """Check that ``timing`` is ``"sampled"``, the one timing NMPC runs in.
+
+    Parameters
+    ----------
+    timing : str
+        The timing asked for.
+
+    Returns
+    -------
+    str
+        ``"sampled"``.
+
+    Raises
+    ------
+    ValueError
+        For any other timing (continuous timing has no samples to solve at).
+    """
     timing = check.timing(timing)
     if timing != NMPC.timing:
         raise ValueError("NMPC runs sampled only: it solves an optimisation at each control "
@@ -236,19 +293,44 @@ class NMPC(ClassicalPolicy):
         Iteration limit of one solve, >= 1 (default 50); reaching it is a failed solve.
     integrator_steps : int
         RK4 sub-steps per prediction interval, >= 1 (default 1).
-
-    Raises
-    ------
-    ValueError
-        A setting outside the ranges above, a negative weight, ``Q`` and ``Qd`` all zero
-        (the cost would not depend on the tracking error) or ``terminal_weight`` 0 with
-        ``horizon`` 1 (likewise).
+    horizon_time : float or None
+        The horizon in seconds, finite > 0: ``prediction_dt = horizon_time / horizon``, the same
+        NLP at every ``control_dt`` (module docstring, "Horizon"). ``None`` (default): the
+        horizon is ``horizon * prediction_dt``. Not with ``prediction_dt``.
+    torque_rate_limit : float
+        The actuator's slew limit R [N m/s], > 0, ``inf`` for none (default). Finite, it is a
+        constraint of the NLP, ``|tau_k - tau_(k-1)| <= R prediction_dt`` with ``tau_(-1)`` the
+        torque the actuator holds now, and the policy's model of its actuator (the
+        deployment's slew: `fohflc_gym.deployment`), which the delay compensation replays.
+    delay_compensation : bool
+        Advance the delayed measurement by ``delay_periods`` control periods on ``model`` with
+        the torques the actuator applied over them (module docstring, "Delay compensation").
+        Default False.
+    delay_periods : int
+        The deployment's measurement delay d in control periods, >= 0 (default 0); > 0 only
+        with ``delay_compensation`` (nothing else reads it). A policy does not see the env's
+        configuration, so it is told here (`for_deployment` reads it from a Deployment).
+    predictor_dt : float
+        RK4 step of the delay compensation [s] (default the scenarios' ``sim_dt``, 1e-4 s);
+        ``control_dt`` must be a whole multiple of it (checked when the compensation is on).
+    first_interval : float, str or None
+        Length of the first prediction interval: ``"period"`` (one control period, the time
+        the first torque is in fact held) or seconds; the other ``horizon - 1`` intervals share
+        the rest of the horizon. ``None`` (default): all intervals equal.
 
     Attributes
     ----------
     stats : dict
         ``solves`` (int), ``failures`` (int), ``solve_times`` (list of wall seconds per solve)
         and ``statuses`` (solver return status -> count, of the failed solves).
+
+    Raises
+    ------
+    ValueError
+        A setting outside the ranges above, a negative weight, ``Q`` and ``Qd`` all zero
+        (the cost would not depend on the tracking error) or ``terminal_weight`` 0 with
+        ``horizon`` 1 (likewise), ``horizon_time`` with ``prediction_dt``, ``delay_periods``
+        without ``delay_compensation``.
     """
 
     timing: ClassVar[str] = "sampled"
@@ -257,11 +339,59 @@ class NMPC(ClassicalPolicy):
                  Q=(1e4, 1e4), Qd=(1.0, 1.0), R=(1e-4, 1e-4), terminal_weight: float = 10.0,
                  torque_limit: float = DEFAULT_TORQUE_LIMIT,
                  model: DesignerModel = DEFAULT_MODEL, trajectory: Trajectory = DEFAULT_TRAJECTORY,
-                 solver: str = "ipopt", max_iter: int = 50, integrator_steps: int = 1) -> None:
+                 solver: str = "ipopt", max_iter: int = 50, integrator_steps: int = 1,
+                 horizon_time: float | None = None, torque_rate_limit: float = math.inf,
+                 delay_compensation: bool = False, delay_periods: int = 0,
+                 predictor_dt: float = DEFAULT_SIM_DT,
+                 first_interval: float | str | None = None) -> None:
         self.control_dt = check.real("control_dt", control_dt, low=0.0, unit="s")
         self.horizon = _count("horizon", horizon)
-        self.prediction_dt = (self.control_dt if prediction_dt is None else
-                              check.real("prediction_dt", prediction_dt, low=0.0, unit="s"))
+        if horizon_time is not None:
+            if prediction_dt is not None:
+                raise ValueError("NMPC takes horizon_time or prediction_dt, not both "
+                                 "(prediction_dt = horizon_time / horizon)")
+            self.horizon_time: float | None = check.real("horizon_time", horizon_time,
+                                                         low=0.0, unit="s")
+        else:
+            self.horizon_time = None
+        if first_interval is None:
+            self.first_interval: float | None = None
+        elif isinstance(first_interval, str) and first_interval == "period":
+            self.first_interval = self.control_dt
+        else:
+            self.first_interval = check.real("first_interval", first_interval, low=0.0,
+                                             unit="s")
+        if self.first_interval is not None:
+            if self.horizon_time is None:
+                raise ValueError("NMPC first_interval needs horizon_time (the other intervals "
+                                 "share what is left of the horizon)")
+            if self.horizon < 2 or not self.first_interval < self.horizon_time:
+                raise ValueError(f"NMPC first_interval ({self.first_interval} s) needs horizon "
+                                 f">= 2 and must be shorter than horizon_time "
+                                 f"({self.horizon_time} s), got horizon={self.horizon}")
+            self.prediction_dt = ((self.horizon_time - self.first_interval)
+                                  / (self.horizon - 1))
+        elif self.horizon_time is not None:
+            self.prediction_dt = self.horizon_time / self.horizon
+        else:
+            self.prediction_dt = (self.control_dt if prediction_dt is None else
+                                  check.real("prediction_dt", prediction_dt, low=0.0, unit="s"))
+        self.torque_rate_limit = check.real("torque_rate_limit", torque_rate_limit, low=0.0,
+                                            allow_inf=True, unit="N m/s")
+        if not isinstance(delay_compensation, (bool, np.bool_)):
+            raise ValueError(f"NMPC delay_compensation must be True or False, got "
+                             f"{delay_compensation!r}")
+        self.delay_compensation = bool(delay_compensation)
+        self.delay_periods = _count("delay_periods", delay_periods, low=0)
+        if self.delay_periods and not self.delay_compensation:
+            raise ValueError(f"NMPC delay_periods ({self.delay_periods}) is read only by the "
+                             f"delay compensation: pass delay_compensation=True, or leave "
+                             f"delay_periods at 0")
+        self.predictor_dt = check.real("predictor_dt", predictor_dt, low=0.0, unit="s")
+        self._pred_sub = 1
+        if self.delay_compensation and self.delay_periods:
+            # the predictor replays whole control periods of RK4 steps, as the env does
+            _, self._pred_sub = check.control_dt(self.control_dt, self.predictor_dt)
         self.Q = _weights("Q", Q)
         self.Qd = _weights("Qd", Qd)
         self.R = _weights("R", R)
@@ -284,7 +414,22 @@ class NMPC(ClassicalPolicy):
         self.max_iter = _count("max_iter", max_iter)
         self.integrator_steps = _count("integrator_steps", integrator_steps)
         self._pay_tab = model.schedule.as_array()
-        self._offsets = self.prediction_dt * np.arange(self.horizon + 1)
+        if self.first_interval is None:
+            self._dts = np.full(self.horizon, self.prediction_dt)
+            self._offsets = self.prediction_dt * np.arange(self.horizon + 1)
+        else:
+            self._dts = np.r_[self.first_interval, np.full(self.horizon - 1, self.prediction_dt)]
+            self._offsets = np.r_[0.0, self.first_interval + self.prediction_dt
+                                  * np.arange(self.horizon)]
+        # the actuator's step per control period, as the engine computes it (deployment.py)
+        self._rate_step = self.torque_rate_limit * self.control_dt
+        self._slew = math.isfinite(self.torque_rate_limit)
+        # the predictor's tables: the designer's plant and payload; no disturbance (unknown)
+        self._pred_tabs = (model.plant.as_array(), self._pay_tab, Disturbance().as_array(),
+                           trajectory.as_array())
+        self._pred_ctrl = no_controller()
+        self._pred_work = np.empty((WORK_ROWS, N_STATES))
+        self._pred_iae = np.zeros(2)
         self._build()
         self.reset_stats()
         self.reset()
@@ -294,18 +439,23 @@ class NMPC(ClassicalPolicy):
     def _build(self) -> None:
         n, ns, nu = self.horizon, N_STATES, N_TORQUES
         f = dynamics(self.model)
-        h = self.prediction_dt / self.integrator_steps
         x = ca.SX.sym("x", ns)
         u = ca.SX.sym("u", nu)
         mo = ca.SX.sym("mo")
-        xe = x
-        for _ in range(self.integrator_steps):
-            k1 = f(xe, u, mo)
-            k2 = f(xe + 0.5 * h * k1, u, mo)
-            k3 = f(xe + 0.5 * h * k2, u, mo)
-            k4 = f(xe + h * k3, u, mo)
-            xe = xe + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        step = ca.Function("rk4", [x, u, mo], [xe])
+
+        def rk4(length: float) -> ca.Function:
+            h = length / self.integrator_steps
+            xe = x
+            for _ in range(self.integrator_steps):
+                k1 = f(xe, u, mo)
+                k2 = f(xe + 0.5 * h * k1, u, mo)
+                k3 = f(xe + 0.5 * h * k2, u, mo)
+                k4 = f(xe + h * k3, u, mo)
+                xe = xe + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            return ca.Function("rk4", [x, u, mo], [xe])
+
+        step = rk4(self.prediction_dt)
+        first = step if self.first_interval is None else rk4(self.first_interval)
 
         X = ca.SX.sym("X", ns, n + 1)
         U = ca.SX.sym("U", nu, n)
@@ -322,11 +472,18 @@ class NMPC(ClassicalPolicy):
         gaps = [X[:, 0] - x0]
         for k in range(n):
             cost += error_cost(k) + ca.dot(R * U[:, k], U[:, k])
-            gaps.append(X[:, k + 1] - step(X[:, k], U[:, k], pay[k]))
+            gaps.append(X[:, k + 1] - (first if k == 0 else step)(X[:, k], U[:, k], pay[k]))
         cost += self.terminal_weight * error_cost(n)
         w = ca.vertcat(ca.vec(X), ca.vec(U))
-        nlp = {"x": w, "f": cost, "g": ca.vertcat(*gaps),
-               "p": ca.vertcat(x0, ca.vec(ref), pay)}
+        params = [x0, ca.vec(ref), pay]
+        n_gaps = ns * (n + 1)
+        if self._slew:
+            # the slew limit on the planned torques, from the torque the actuator holds now
+            u_held = ca.SX.sym("u_held", nu)
+            params.append(u_held)
+            gaps.append(U[:, 0] - u_held)
+            gaps.extend(U[:, k] - U[:, k - 1] for k in range(1, n))
+        nlp = {"x": w, "f": cost, "g": ca.vertcat(*gaps), "p": ca.vertcat(*params)}
         if self.solver == "ipopt":
             opts: dict[str, Any] = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
                     "ipopt.max_iter": self.max_iter}
@@ -342,15 +499,65 @@ class NMPC(ClassicalPolicy):
         self._lbw = np.concatenate([np.full(self._n_x, -np.inf), np.full(nu * n, -lim)])
         self._ubw = -self._lbw.copy()
         self._ubw[:self._n_x] = np.inf
-        self._zeros_g = np.zeros(ns * (n + 1))
+        self._zeros_g = np.zeros(n_gaps)
+        if self._slew:
+            steps = np.repeat(self.torque_rate_limit * self._dts, nu)
+            self._ubg = np.concatenate([self._zeros_g, steps])
+            self._lbg = -self._ubg
+        else:
+            self._lbg = self._ubg = self._zeros_g
 
     # -- state ----------------------------------------------------------------------------------
+
+    @classmethod
+    def for_deployment(cls, control_dt: float, deployment, delay_compensation: bool = True,
+                       **kwargs) -> NMPC:
+        """Build an NMPC told the deployment's slew limit and delay (a policy does not see them).
+
+        Parameters
+        ----------
+        control_dt : float
+            Sample period [s].
+        deployment : Deployment, dict or None
+            The conditions (`fohflc_gym.deployment.Deployment.coerce`); its delay must be a
+            whole number of control periods.
+        delay_compensation : bool
+            Compensate the delay (default True); False passes the slew limit alone.
+        **kwargs
+            The other settings of `NMPC`.
+
+        Returns
+        -------
+        NMPC
+            The policy, with the deployment's ``torque_rate_limit`` and ``delay_periods``.
+
+        Raises
+        ------
+        ValueError
+            Bad conditions or settings (`Deployment.delay_samples`, `NMPC`).
+        """
+        dep = Deployment.coerce(deployment)
+        d = dep.delay_samples(check.real("control_dt", control_dt, low=0.0, unit="s"))
+        return cls(control_dt, torque_rate_limit=dep.torque_rate_limit,
+                   delay_compensation=delay_compensation,
+                   delay_periods=d if delay_compensation else 0, **kwargs)
 
     def reset(self) -> None:
         """Forget the warm starts and the previous torques of every row (not the stats)."""
         self._warm: list[np.ndarray | None] = []
         # No rows yet: the first predict sizes them (one per observation row).
         self._prev: np.ndarray = np.zeros((0, N_TORQUES))
+        self._resize(0)
+
+    def _resize(self, n_rows: int) -> None:
+        self._warm = [None] * n_rows
+        self._prev = np.zeros((n_rows, N_TORQUES))
+        # per row: the torque the actuator holds (the policy's model of it: clip, then slew),
+        # the applied torques of the last delay_periods samples, the last solve's first node
+        self._applied = np.zeros((n_rows, N_TORQUES))
+        self._history: list[deque] = [deque(maxlen=max(self.delay_periods, 1))
+                                      for _ in range(n_rows)]
+        self._x0 = np.full((n_rows, N_STATES), np.nan)
 
     def reset_stats(self) -> None:
         """Zero the solve counters and times."""
@@ -367,14 +574,15 @@ class NMPC(ClassicalPolicy):
     def _reset_row(self, i: int | np.integer) -> None:
         self._warm[i] = None
         self._prev[i] = 0.0
+        self._applied[i] = 0.0
+        self._history[i].clear()
 
     # -- the law --------------------------------------------------------------------------------
 
     def _act(self, obs: np.ndarray) -> np.ndarray:
         n_rows = obs.shape[0]
         if self._prev.shape[0] != n_rows:
-            self._warm = [None] * n_rows
-            self._prev = np.zeros((n_rows, N_TORQUES))
+            self._resize(n_rows)
         out = np.empty((n_rows, N_TORQUES))
         for i in range(n_rows):
             # t == 0 is a new episode (this covers Gymnasium's autoreset of vector envs).
@@ -388,6 +596,9 @@ class NMPC(ClassicalPolicy):
         start = time.perf_counter()
         t = float(row[OBS_T])
         x0 = np.concatenate([row[OBS_SLICES["q"]], row[OBS_SLICES["dq"]]])
+        if self.delay_compensation and self._history[i]:
+            x0 = self._predict_state(i, x0, t)
+        self._x0[i] = x0
         q_ref, dq_ref, _ = self.trajectory(t + self._offsets)
         # A preview of another reference than the env's would be optimised silently and
         # track the wrong path: refuse it at the first node, where both are known.
@@ -397,12 +608,12 @@ class NMPC(ClassicalPolicy):
                              f"with trajectory=<the scenario's trajectory>")
         pay = np.array([payload_at(tk, self._pay_tab) for tk in t + self._offsets[:n]])
         ref = np.concatenate([q_ref, dq_ref], axis=1).reshape(-1)  # column-major (4, N+1)
-        p = np.concatenate([x0, ref, pay])
+        p = np.concatenate([x0, ref, pay, self._applied[i]] if self._slew else [x0, ref, pay])
         w0 = self._guess(i, x0)
         status, w = "", None
         try:
-            sol = self._solver(x0=w0, p=p, lbx=self._lbw, ubx=self._ubw, lbg=self._zeros_g,
-                               ubg=self._zeros_g)
+            sol = self._solver(x0=w0, p=p, lbx=self._lbw, ubx=self._ubw, lbg=self._lbg,
+                               ubg=self._ubg)
             stats = self._solver.stats()
             status = str(stats.get("return_status", ""))
             w = np.asarray(sol["x"], dtype=np.float64).reshape(-1)
@@ -420,9 +631,46 @@ class NMPC(ClassicalPolicy):
             act = self._prev[i].copy()
             self.stats["failures"] += 1
             self.stats["statuses"][status or "non-finite solution"] += 1
+        self._actuate(i, act)
         self.stats["solves"] += 1
         self.stats["solve_times"].append(time.perf_counter() - start)
         return act
+
+    def _actuate(self, i: int, command: np.ndarray) -> None:
+        """Apply the actuator model to ``command`` and remember the result.
+
+        The engine's `actuate`: clip, then slew from the held torque; kept for the slew
+        constraint and the delay compensation.
+        """
+        lim, step = self.torque_limit, self._rate_step
+        held = self._applied[i]
+        for k in range(N_TORQUES):
+            u = min(max(float(command[k]), -lim), lim)
+            if step < np.inf:
+                u = held[k] + min(max(u - held[k], -step), step)
+            held[k] = u
+        self._history[i].append(held.copy())
+
+    def _predict_state(self, i: int, x_meas: np.ndarray, t: float) -> np.ndarray:
+        """Predict the state at ``t`` from the measurement of ``len(history)`` periods ago.
+
+        The measurement at sample j is of sample ``max(j - d, 0)`` (`fohflc_gym.deployment`),
+        so the history holds the ``min(j, d)`` torques applied since; they are replayed on the
+        designer's model with the engine's own RK4 (`fohflc_gym.engine.advance_held`: the same
+        steps and time points as the env, so the prediction is exact when the model is the
+        plant, there is no disturbance and the measurement is exact).
+        """
+        applied = self._history[i]
+        n_sub = self._pred_sub
+        k = int(round(t / self.predictor_dt)) - len(applied) * n_sub
+        x = x_meas.copy()
+        plant_p, pay_tab, dist_tab, traj_tab = self._pred_tabs
+        for tau in applied:
+            k, _ = advance_held(x, k, n_sub, k + n_sub, float(tau[0]), float(tau[1]),
+                                self.predictor_dt, plant_p, pay_tab, dist_tab, traj_tab,
+                                math.inf, math.inf, self._pred_ctrl, self._pred_work,
+                                self._pred_iae)
+        return x
 
     def _guess(self, i: int, x0: np.ndarray) -> np.ndarray:
         n, ns, nu = self.horizon, N_STATES, N_TORQUES
@@ -432,10 +680,86 @@ class NMPC(ClassicalPolicy):
             return np.concatenate([np.tile(x0, n + 1), np.tile(self._prev[i], n)])
         xs = w[:self._n_x].reshape(n + 1, ns)
         us = w[self._n_x:].reshape(n, nu)
-        xs = np.vstack([xs[1:], xs[-1:]])
+        if self.first_interval is None and self.prediction_dt == self.control_dt:
+            xs = np.vstack([xs[1:], xs[-1:]])
+            us = np.vstack([us[1:], us[-1:]])
+        else:
+            # the last plan one control period later: states interpolated between its nodes,
+            # torques of the interval each new node falls in (both held past the end)
+            s = self._offsets + self.control_dt
+            xs = np.column_stack([np.interp(s, self._offsets, xs[:, c]) for c in range(ns)])
+            k = np.searchsorted(self._offsets, s[:n], side="right") - 1
+            us = us[np.minimum(k, n - 1)]
         xs[0] = x0
-        us = np.vstack([us[1:], us[-1:]])
         return np.concatenate([xs.reshape(-1), us.reshape(-1)])
+
+    # -- the last solution ----------------------------------------------------------------------
+
+    def _row(self, row: int) -> int:
+        if isinstance(row, (bool, np.bool_)) or not isinstance(row, Integral) \
+                or not 0 <= row < len(self._warm):
+            raise ValueError(f"row must be an integer in [0, {len(self._warm)}) (the rows of the "
+                             f"last observation), got {row!r}")
+        return int(row)
+
+    def planned_torques(self, row: int = 0) -> np.ndarray:
+        """Return the torques the last solve of ``row`` planned.
+
+        The solver's iterate (that of a failed solve too, if finite); the first is the command
+        the policy returned after a successful solve.
+
+        Parameters
+        ----------
+        row : int
+            The row of the last observation batch (0 for a single observation).
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape (horizon, 2) [N m].
+
+        Raises
+        ------
+        ValueError
+            No row ``row``, or it has no finite solution yet (none since its episode began).
+        """
+        w = self._warm[self._row(row)]
+        if w is None:
+            raise ValueError(f"row {row} has no solution yet (no solve since its episode began, "
+                             f"or the last one was not finite)")
+        return w[self._n_x:].reshape(self.horizon, N_TORQUES).copy()
+
+    def initial_state(self, row: int = 0) -> np.ndarray:
+        """Return the first node of the last solve of ``row``.
+
+        Parameters
+        ----------
+        row : int
+            The row of the last observation batch (0 for a single observation).
+
+        Returns
+        -------
+        numpy.ndarray
+            The measured state, advanced over the delay when the compensation is on, shape
+            (4,) [rad, rad/s] (NaN before any solve).
+        """
+        return self._x0[self._row(row)].copy()
+
+    def applied_torque(self, row: int = 0) -> np.ndarray:
+        """Return the torque the policy's model of its actuator holds now in ``row``.
+
+        Parameters
+        ----------
+        row : int
+            The row of the last observation batch (0 for a single observation).
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape (2,) [N m] (clip and slew applied): the slew constraint's ``tau_(-1)`` of
+            the next solve.
+        """
+        return self._applied[self._row(row)].copy()
 
     # -- reporting ------------------------------------------------------------------------------
 
@@ -462,12 +786,16 @@ class NMPC(ClassicalPolicy):
                 "real_time_feasible": bool(p99 < self.control_dt)}
 
     def __repr__(self) -> str:
+        """Return the settings the policy was built with."""
         return (f"NMPC(control_dt={self.control_dt}, horizon={self.horizon}, "
                 f"prediction_dt={self.prediction_dt}, Q={tuple(self.Q)}, Qd={tuple(self.Qd)}, "
                 f"R={tuple(self.R)}, terminal_weight={self.terminal_weight}, "
                 f"torque_limit={self.torque_limit}, model={self.model.label()}, "
                 f"solver={self.solver!r}, max_iter={self.max_iter}, "
-                f"integrator_steps={self.integrator_steps})")
+                f"integrator_steps={self.integrator_steps}, horizon_time={self.horizon_time}, "
+                f"torque_rate_limit={self.torque_rate_limit}, "
+                f"delay_compensation={self.delay_compensation}, "
+                f"delay_periods={self.delay_periods}, first_interval={self.first_interval})")
 
 
 def evaluate_nmpc(policy: NMPC, scenario: str | Scenario = "nominal", deployment=None,
@@ -519,3 +847,180 @@ def evaluate_nmpc(policy: NMPC, scenario: str | Scenario = "nominal", deployment
             "torque_variation": r.torque_variation,
             "solve_time": policy.solve_time_summary(),
             "failures": int(policy.stats["failures"])}
+
+
+#: The discretisation of NMPC as a real opponent (module docstring, "Horizon"): 15 shooting
+#: intervals of 20 ms, a 0.3 s horizon, RK4 of 4 sub-steps (5 ms) per interval, CasADi's SQP;
+#: the same NLP at every control period. Pass it with `NMPC.for_deployment` (which adds the
+#: slew limit and the delay compensation).
+FAIR_SETTINGS: dict[str, Any] = {"horizon": 15, "horizon_time": 0.3, "integrator_steps": 4,
+                                 "solver": "sqpmethod"}
+#: The tuned cost weights of `NMPCObjective`, in log10 (``Q`` is the cost's unit, fixed).
+WEIGHT_NAMES = ("log10_Qd", "log10_R", "log10_terminal")
+#: Their default box [log10]: Qd in [1e-4, 1e4] s^2/rad^2, R in [1e-8, 1] 1/(N m)^2, the
+#: terminal factor in [1e-2, 1e3] (with Q = 1e4 1/rad^2).
+WEIGHT_BOUNDS = ((-4.0, 4.0), (-8.0, 0.0), (-2.0, 3.0))
+
+
+class NMPCObjective:
+    """``f(X)``: the COF of one NMPC episode per row of ``X``, a vector of log10 cost weights.
+
+    The tuning objective of NMPC, on the footing of `fohflc_gym.objective.ControllerObjective`:
+    a batched, picklable callable ``(n, 3) -> (n,)`` for ``tuner.minimize(f, f.bounds, budget,
+    seed)``, the COF (eq. 13, the divergence penalty for a diverged run) of one sampled episode
+    of ``scenario`` under ``deployment`` at ``control_dt``, the policy built by
+    `NMPC.for_deployment` (slew limit, delay compensation) with ``settings``. Its noise is the
+    deployment's ``noise_seed`` for every row (common random numbers). Deterministic: the same
+    row gives the same value (the NLP solvers are).
+
+    Row ``x = (log10 Qd, log10 R, log10 w_N)`` sets ``Qd = (10**x0,) * 2``, ``R = (10**x1,) *
+    2`` and ``terminal_weight = 10**x2``; ``Q = (Q, Q)`` stays fixed, because scaling ``Q``,
+    ``Qd`` and ``R`` together leaves the NLP's minimiser unchanged: a fourth coordinate would be
+    a direction along which nothing changes, costing the tuner budget. The same weight on both
+    links: the links differ in their model, which the NLP has.
+
+    Parameters
+    ----------
+    control_dt : float
+        Sample period [s].
+    deployment : Deployment, dict or None
+        The conditions (``None``: ideal); their delay a whole number of periods.
+    scenario : str or Scenario
+        The scenario of the episode (default ``"nominal"``).
+    settings : dict
+        The other `NMPC` settings (default `FAIR_SETTINGS`); not the weights.
+    delay_compensation : bool
+        Passed to `NMPC.for_deployment` (default True).
+    Q : float
+        The fixed angle-error weight [1/rad^2], > 0 (default 1e4).
+    bounds : array_like, shape (3, 2)
+        The box of the log10 weights (default `WEIGHT_BOUNDS`).
+    torque_limit : float
+        [N m], default 20 N m.
+
+    Raises
+    ------
+    ValueError
+        Bad conditions, settings (those `NMPC` refuses, or weights among them) or bounds;
+        checked here, by building the policy at the box's centre, before any tuning.
+    """
+
+    def __init__(self, control_dt: float, deployment=None, scenario: str | Scenario = "nominal",
+                 settings: dict | None = None, delay_compensation: bool = True,
+                 Q: float = 1e4, bounds=WEIGHT_BOUNDS,
+                 torque_limit: float = DEFAULT_TORQUE_LIMIT) -> None:
+        self.control_dt = check.real("control_dt", control_dt, low=0.0, unit="s")
+        self.deployment = Deployment.coerce(deployment)
+        self.scenario = get_scenario(scenario)
+        self.settings = dict(FAIR_SETTINGS if settings is None else settings)
+        taken = sorted(set(self.settings) & {"Q", "Qd", "R", "terminal_weight", "control_dt",
+                                             "torque_limit", "trajectory", "torque_rate_limit",
+                                             "delay_compensation", "delay_periods"})
+        if taken:
+            raise ValueError(f"NMPCObjective settings must not hold {taken} (the objective sets "
+                             f"them: the weights from X, the rest from its own arguments)")
+        self.delay_compensation = delay_compensation
+        self.Q = check.real("Q", Q, low=0.0, unit="1/rad^2")
+        b = check.array("bounds", bounds, what="(3, 2) finite log10 weights, low < high")
+        if b.shape != (len(WEIGHT_NAMES), 2) or np.any(b[:, 0] >= b[:, 1]):
+            raise ValueError(f"bounds must be (3, 2) finite log10 weights, low < high (of "
+                             f"{WEIGHT_NAMES}), got {bounds!r}")
+        self._bounds = b
+        self.torque_limit = check.torque_limit(torque_limit)
+        self.policy(b.mean(axis=1))  # every setting checked once, before a tuner starts
+
+    @property
+    def bounds(self) -> np.ndarray:
+        """(3, 2) the box of the log10 weights (`WEIGHT_NAMES`)."""
+        return self._bounds.copy()
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The names of the log10 weights, in vector order (`WEIGHT_NAMES`)."""
+        return WEIGHT_NAMES
+
+    @property
+    def scale(self) -> list[str]:
+        """``"linear"`` in the log10 weights (a log scale of the weights themselves)."""
+        return ["linear"] * len(WEIGHT_NAMES)
+
+    def params(self, x) -> dict[str, Any]:
+        """Map one row of log10 weights to the `NMPC` weights.
+
+        Parameters
+        ----------
+        x : array_like
+            The log10 weights (`WEIGHT_NAMES`), shape (3,).
+
+        Returns
+        -------
+        dict
+            ``Q``, ``Qd``, ``R`` (pairs, one per link) and ``terminal_weight``.
+        """
+        x = check.array("x", x, what=f"{len(WEIGHT_NAMES)} finite log10 weights")
+        if x.shape != (len(WEIGHT_NAMES),):
+            raise ValueError(f"x must be {len(WEIGHT_NAMES)} finite log10 weights "
+                             f"{WEIGHT_NAMES}, got shape {x.shape}")
+        qd, r, w = (float(10.0 ** v) for v in x)
+        return {"Q": (self.Q, self.Q), "Qd": (qd, qd), "R": (r, r), "terminal_weight": w}
+
+    def policy(self, x) -> NMPC:
+        """Build the NMPC of one row (a fresh policy: no warm start carries over between rows).
+
+        Parameters
+        ----------
+        x : array_like
+            The log10 weights (`WEIGHT_NAMES`), shape (3,).
+
+        Returns
+        -------
+        NMPC
+            The policy under this objective's deployment, settings and scenario.
+        """
+        return NMPC.for_deployment(self.control_dt, self.deployment,
+                                   delay_compensation=self.delay_compensation,
+                                   torque_limit=self.torque_limit,
+                                   trajectory=self.scenario.trajectory,
+                                   **self.params(x), **self.settings)
+
+    def evaluate(self, x) -> dict:
+        """Run one episode of the NMPC of one row.
+
+        Parameters
+        ----------
+        x : array_like
+            The log10 weights (`WEIGHT_NAMES`), shape (3,).
+
+        Returns
+        -------
+        dict
+            `evaluate_nmpc`'s full result (solve times included).
+        """
+        return evaluate_nmpc(self.policy(x), self.scenario, deployment=self.deployment,
+                             seed=self.deployment.noise_seed)
+
+    def __call__(self, X) -> np.ndarray:
+        """Return the COF of one episode per row of ``X`` (n, 3) of log10 weights."""
+        X = np.asarray(X, dtype=np.float64)
+        if X.ndim != 2 or X.shape[1] != len(WEIGHT_NAMES):
+            raise ValueError(f"X must have shape (n, {len(WEIGHT_NAMES)}) (rows of log10 "
+                             f"weights {WEIGHT_NAMES}), got {X.shape}")
+        return np.array([self.evaluate(x)["cof"] for x in X], dtype=np.float64)
+
+    def describe(self) -> dict:
+        """Describe the objective for a tuner's checkpoint.
+
+        Returns
+        -------
+        dict
+            The period, deployment, scenario, settings and fixed weights.
+        """
+        return {"objective": "nmpc-cof", "control_dt": self.control_dt,
+                "deployment": self.deployment.to_dict(), "scenario": self.scenario.to_dict(),
+                "settings": self.settings, "delay_compensation": self.delay_compensation,
+                "Q": self.Q, "names": list(WEIGHT_NAMES), "torque_limit": self.torque_limit}
+
+    def __repr__(self) -> str:
+        """Name the period, scenario and settings."""
+        return (f"NMPCObjective(control_dt={self.control_dt}, scenario={self.scenario.name!r}, "
+                f"settings={self.settings})")

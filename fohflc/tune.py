@@ -23,6 +23,7 @@ import numpy as np
 from fohflc._options import (
     add_control_dt,
     add_deployment_arguments,
+    add_executor,
     add_progress,
     add_torque_limit,
     resolve_deployment,
@@ -453,11 +454,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 def _common(p: argparse.ArgumentParser) -> None:
     from agents import POLICIES
+    from fohflc._options import add_kind_module
     from fohflc_gym.scenarios import SCENARIOS
     from fohflc_gym.validation import TIMINGS
 
     p.add_argument("--controller", choices=list(POLICIES), default="fohflc",
                    help="controller kind")
+    add_kind_module(p)
     p.add_argument("--scenario", choices=list(SCENARIOS), default="nominal", metavar="NAME",
                    help="scenario, one of " + ", ".join(SCENARIOS).replace("%", "%%"))
     p.add_argument("--duration", type=_number(float, 0.0, strict=True, unit=" s"), default=None,
@@ -475,9 +478,7 @@ def _common(p: argparse.ArgumentParser) -> None:
     d.add_argument("--effort-measure", choices=("squared", "variation"), default="squared",
                    help="effort: int tau^2 dt [N^2 m^2 s] or the torque's total variation "
                         "[N m]")
-    p.add_argument("--executor", default=None,
-                   help="none, processes[:N], threads[:N], dask-local[:N], or a Dask scheduler "
-                        "address tcp://host:port (default: %(default)s = in-process, all cores)")
+    add_executor(p)
     g = p.add_mutually_exclusive_group()
     g.add_argument("--resume", action="store_true",
                    help="continue the run checkpointed in --out, replacing its outputs")
@@ -549,7 +550,7 @@ def add_subcommands(subparsers) -> None:
     c = subparsers.add_parser(
         "compare-tuners", help="compare tuners at equal budget and seeds", formatter_class=fmt,
         description="Run each tuner on each seed with the same budget. Writes into --out: "
-                    "compare.md (median with its 95 %% interval, IQR and best of the best COF, "
+                    "compare.md (median with its 95 % interval, IQR and best of the best COF, "
                     "wall time, evaluations; A12, Holm-adjusted Mann-Whitney p, Friedman ranks, "
                     "fixed-target fractions, warnings when the seeds are too few), "
                     "compare.json, compare.csv, leaderboard.json, convergence.png, ecdf.png "

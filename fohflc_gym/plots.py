@@ -8,27 +8,58 @@ fuzzy controller's 1e-6 rad to a line at zero.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
 
-#: Fixed colours of the project's controllers, the same in every figure.
-CONTROLLER_COLORS = {"FOHFLC": "tab:blue", "IOHFLC": "tab:orange", "PID": "tab:green",
-                     "SAC": "tab:red", "PPO": "tab:purple", "TD3": "tab:brown",
-                     "RESIDUAL-SAC": "tab:pink", "CTC": "tab:olive", "PD-GRAVITY": "tab:cyan",
-                     "NMPC": "tab:gray"}
+#: Fixed colours of the project's entries that are not controller kinds (the learned
+#: policies, NMPC); a kind's colour is its own (`fohflc_gym.control.base.ControllerKind.color`).
+ENTRY_COLORS = {"SAC": "tab:red", "PPO": "tab:purple", "TD3": "tab:brown",
+                "RESIDUAL-SAC": "tab:pink", "NMPC": "tab:gray"}
 _SPARE = ["black", "gold", "navy", "maroon", "lime", "teal"]
 LINK_STYLES = ("-", "--")
 
 
 def controller_colors(labels) -> dict[str, str]:
-    """label -> colour: the fixed colour of a known controller kind (matched on the label's
-    first word, case-insensitive, e.g. ``"fohflc (paper gains)"``), else a spare one."""
+    """Give each label a colour: the fixed one of a known controller kind, else a spare one.
+
+    A kind is matched on the label's first word, case-insensitive (e.g.
+    ``"fohflc (paper gains)"``); the fixed colours are `controller_color_table`'s.
+
+    Parameters
+    ----------
+    labels : iterable of str
+        The labels, e.g. a figure's controllers.
+
+    Returns
+    -------
+    dict of str to str
+        Label -> matplotlib colour.
+    """
+    fixed = controller_color_table()
     out, spare = {}, iter(_SPARE * 4)
     for lab in labels:
         key = str(lab).split()[0].upper().replace("_", "-")
-        out[lab] = CONTROLLER_COLORS.get(key) or next(spare)
+        out[lab] = fixed.get(key) or next(spare)
     return out
+
+
+def controller_color_table() -> dict[str, str]:
+    """Return the fixed colours of the controllers.
+
+    Each registered kind's (`fohflc_gym.control.KINDS`, by its name upper-cased) and the other
+    entries' (`ENTRY_COLORS`).
+
+    Returns
+    -------
+    dict of str to str
+        Upper-case entry name -> matplotlib colour.
+    """
+    from fohflc_gym.control import KINDS
+
+    table = {k.name.upper(): k.color for k in KINDS.values() if k.color}
+    return {**table, **ENTRY_COLORS}
 
 
 def _figure(nrows: int, ncols: int, size: tuple[float, float]):
@@ -43,21 +74,27 @@ def _figure(nrows: int, ncols: int, size: tuple[float, float]):
 
 def plot_episodes(episodes: dict, path: str | Path, params=None, title: str = "",
                   torque_limit: float | None = None, limit_label: str | None = None) -> Path:
-    """A figure like the paper's Fig. 8: tracking, torques, end-effector path and errors.
+    """Draw a figure like the paper's Fig. 8: tracking, torques, end-effector path and errors.
 
     Parameters
     ----------
     episodes : dict
-        label -> `fohflc_gym.episode.Episode`.
+        Label -> `fohflc_gym.episode.Episode`.
     path : path
         PNG file to write.
     params : PlantParams, optional
         For the end-effector path (default: eq. 1's Table 1 values).
-    title : str
+    title : str, default ""
+        The figure's title.
     torque_limit : float, optional
         Actuator limit [N m] drawn on the torque panel (None or inf: none drawn).
     limit_label : str, optional
         Legend text of that line (default ``"torque limit ±L N m"``).
+
+    Returns
+    -------
+    Path
+        The PNG written.
     """
     from fohflc_gym.plant import PlantParams, end_effector
 
@@ -114,6 +151,124 @@ def plot_episodes(episodes: dict, path: str | Path, params=None, title: str = ""
     ax[0, 2].set_aspect("equal", adjustable="datalim")
     if title:
         fig.suptitle(title + "   (solid: link 1, dashed: link 2)")
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    return path
+
+
+def plot_fronts(curves: dict, path: str | Path, budgets: dict | None = None,
+                points: dict | None = None, colors: dict | None = None,
+                labels: Mapping | None = None) -> Path:
+    """COF against torque activity, one panel per period, one colour per controller.
+
+    Parameters
+    ----------
+    curves : dict
+        Panel title (a period) -> controller -> ``{"activity", "median", "low", "high"}``:
+        the best COF within each activity [N m/s] (median over seeds) and its interval; NaN
+        where there is none.
+    path : path
+        PNG file to write.
+    budgets : dict, optional
+        Name -> activity [N m/s], drawn as vertical lines.
+    points : dict, optional
+        Panel title -> label -> ``(activity, COF)``: entries without a front (learned
+        policies, NMPC), drawn as markers; numbers, or equal-length sequences for a marker
+        per unit (e.g. per tuning seed).
+    colors : dict, optional
+        Label -> colour (default `controller_colors`).
+    labels : dict, optional
+        Key -> legend text (default: the key).
+
+    Returns
+    -------
+    Path
+        The PNG written.
+    """
+    points = points or {}
+    keys = list(dict.fromkeys([k for c in curves.values() for k in c]
+                              + [k for p in points.values() for k in p]))
+    colors = {**controller_colors(keys), **(colors or {})}
+    labels = labels or {}
+    n = max(len(curves), 1)
+    fig, ax = _figure(1, n, (4.2 * n, 4.0))
+    for a, (title, per) in zip(ax[0], curves.items(), strict=False):
+        for k, c in per.items():
+            x = np.asarray(c["activity"], dtype=float)
+            m = np.asarray(c["median"], dtype=float)
+            lo = np.asarray(c["low"], dtype=float)
+            hi = np.asarray(c["high"], dtype=float)
+            ok = np.isfinite(m)
+            if not ok.any():
+                continue
+            a.plot(x[ok], m[ok], color=colors[k], lw=1.5, label=labels.get(k, k),
+                   drawstyle="steps-post")
+            a.fill_between(x[ok], lo[ok], hi[ok], color=colors[k], alpha=0.2, step="post")
+        for k, (xa, yc) in points.get(title, {}).items():
+            a.plot(np.atleast_1d(xa), np.atleast_1d(yc), "s", color=colors[k],
+                   label=labels.get(k, k))
+        for name, b in (budgets or {}).items():
+            a.axvline(b, color="k", lw=0.7, ls=":")
+            a.text(b, 1.0, f" {name}", transform=a.get_xaxis_transform(), fontsize=7,
+                   va="top", rotation=90)
+        a.set_xscale("log")
+        a.set_yscale("log")
+        a.set_title(f"{title}" + (" s" if title != "continuous" else ""))
+        a.set_xlabel("torque activity [N m/s]")
+        a.set_ylabel("best COF within it (median over seeds, 95 % CI)")
+        a.grid(True, which="both", alpha=0.3)
+        a.legend(fontsize=7)
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    return path
+
+
+def plot_error_series(series: dict, path: str | Path, title: str = "",
+                      labels: Mapping | None = None) -> Path:
+    """Tracking errors |e1|, |e2| over time (the paper's Fig. 8 (d)-(e)), one row per panel.
+
+    Parameters
+    ----------
+    series : dict
+        Row title (a period) -> label -> ``(t, e)``: times [s], shape (T,), and errors
+        [rad], shape (T, 2).
+    path : path
+        PNG file to write.
+    title : str
+        The figure's title (none if empty).
+    labels : dict, optional
+        Key -> legend text (default: the key).
+
+    Returns
+    -------
+    Path
+        The PNG written.
+    """
+    labels = labels or {}
+    keys = list(dict.fromkeys(k for s in series.values() for k in s))
+    colors = controller_colors(keys)
+    n = max(len(series), 1)
+    fig, ax = _figure(n, 2, (11, 2.6 * n))
+    for i, (row, per) in enumerate(series.items()):
+        floors = []
+        for k, (t, e) in per.items():
+            e = np.abs(np.asarray(e, dtype=float))
+            for j in range(2):
+                ax[i, j].semilogy(t, e[:, j] + 1e-14, color=colors[k], lw=1,
+                                  label=labels.get(k, k))
+                if np.any(e[:, j] > 0):
+                    floors.append(np.percentile(e[:, j][e[:, j] > 0], 1))
+        for j in range(2):
+            if floors:  # the error starts at 0: keep the t = 0 sample from stretching the axis
+                ax[i, j].set_ylim(bottom=max(min(floors) / 3.0, 1e-14))
+            ax[i, j].set_title(f"{row}: |e{j + 1}|, link {j + 1}")
+            ax[i, j].set_xlabel("t [s]")
+            ax[i, j].set_ylabel(f"|e{j + 1}| [rad]")
+            ax[i, j].grid(True, alpha=0.3)
+            if per:
+                ax[i, j].legend(fontsize=7)
+    if title:
+        fig.suptitle(title)
     path = Path(path)
     fig.savefig(path, dpi=110)
     return path

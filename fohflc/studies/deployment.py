@@ -44,14 +44,15 @@ import numpy as np
 
 from fohflc.studies._report import with_interval
 from fohflc.studies.toolkit import (
-    BASELINES,
     CONTROLLERS,
     EVAL_NOISE_OFFSET,
     LEARNED,
     LEARNED_DT,
     StudyFolder,
+    baselines,
     parse_budget,
     period_label,
+    resolve_kinds,
     resolve_scenarios,
 )
 from fohflc.studies.toolkit import study_scenario as _scenario
@@ -97,6 +98,12 @@ def study_periods(cfg: dict) -> list[float | None]:
     return sampled if cfg.get("objective", "nominal") != "nominal" else [None, *sampled]
 
 
+def study_kinds(cfg: Mapping) -> tuple[str, ...]:
+    """The kinds a run tunes: its recorded ``kinds``, else the documented `CONTROLLERS` (a
+    configuration records ``kinds`` only when they differ from those)."""
+    return tuple(cfg.get("kinds", CONTROLLERS))
+
+
 def deployment_for(profile: str, period: float, noise_seed: int):
     """The `fohflc_gym.deployment.Deployment` of ``profile`` at ``period`` [s]
     (`fohflc_gym.deployment.Deployment.from_profile`)."""
@@ -122,6 +129,41 @@ def _objective(kind: str, period: float | None, seed: int, cfg: dict):
         return ControllerObjective(kind, sc, "continuous", None, torque_limit=DEFAULT_TORQUE_LIMIT)
     return ControllerObjective(kind, sc, "sampled", period, torque_limit=DEFAULT_TORQUE_LIMIT,
                                deployment=deployment_for(cfg["profile"], period, seed))
+
+
+#: The design spaces a cell can be tuned in: the kind's layout box (the paper's: gains in
+#: [1e-4, 300]) or its registered `design_space` (the fair study's, faces named).
+DESIGN_SPACES = ("paper", "fair")
+
+
+def tuning_space(kind: str, f, design_space: str = "paper") -> tuple[np.ndarray, list[str]]:
+    """The bounds and per-dimension scales a cell's tuner searches.
+
+    Parameters
+    ----------
+    kind : str
+        The controller kind.
+    f : ControllerObjective
+        The cell's objective (its layout box is the paper's space).
+    design_space : str
+        ``"paper"`` (the layout's box) or ``"fair"`` (the kind's registered
+        `fohflc_gym.control.base.DesignSpace`).
+
+    Returns
+    -------
+    tuple
+        ``(bounds, scale)``: (d, 2) bounds and ``"log"``/``"linear"`` per dimension.
+    """
+    if design_space == "paper":
+        return f.bounds, f.scale
+    if design_space != "fair":
+        raise ValueError(f"design_space must be one of {list(DESIGN_SPACES)}, got "
+                         f"{design_space!r}")
+    from fohflc_gym.control import get_kind
+
+    space = get_kind(kind).search_space()
+    return (np.array(space.bounds, dtype=np.float64),
+            ["log" if v else "linear" for v in space.log_scale])
 
 
 def evaluate_gains(kind: str, x: np.ndarray, period: float | None, noise_seed: int, cfg: dict,
@@ -152,7 +194,10 @@ def _cell_config(kind: str, period: float | None, seed: int, cfg: dict) -> dict:
             "torque_limit": DEFAULT_TORQUE_LIMIT, "gl_memory": GL_MEMORY,
             # only a robust run names its objective, so the nominal runs' cells stay valid
             **({} if cfg.get("objective", "nominal") == "nominal" else
-               {"objective": cfg["objective"], "design_scenarios": cfg["design_scenarios"]})}
+               {"objective": cfg["objective"], "design_scenarios": cfg["design_scenarios"]}),
+            # likewise the design space: named only when it is not the paper's box
+            **({} if cfg.get("design_space", "paper") == "paper" else
+               {"design_space": cfg["design_space"]})}
 
 
 def run_cell(kind: str, period: float | None, seed: int, cfg: dict, out: Path,
@@ -180,7 +225,8 @@ def run_cell(kind: str, period: float | None, seed: int, cfg: dict, out: Path,
                              "edited, or the engine changed; pass --overwrite")
         return rec
     f = _objective(kind, period, seed, cfg)
-    res = CuckooSearch().minimize(f, f.bounds, budget=cfg["budget"], seed=seed, scale=f.scale,
+    bounds, scale = tuning_space(kind, f, cfg.get("design_space", "paper"))
+    res = CuckooSearch().minimize(f, bounds, budget=cfg["budget"], seed=seed, scale=scale,
                                   checkpoint=out / "tuning" / key, resume=True,
                                   callback=progress)
     rows = evaluate_gains(kind, res.x, period, EVAL_NOISE_OFFSET + seed, cfg, cfg["scenarios"])
@@ -379,7 +425,7 @@ def nmpc_conditioning(rec: dict, cfg: dict, out: Path) -> dict:
 
 OUT_FILES = ("study.json", "report.md", "cof_vs_period.png", "cof.csv")
 #: Fields of the configuration only some runs have (compared on ``--resume`` even if absent).
-OPTIONAL_FIELDS = ("learned_models", "objective", "design_scenarios")
+OPTIONAL_FIELDS = ("learned_models", "objective", "design_scenarios", "kinds")
 #: Fields a resumed study may change (more seeds, another bootstrap).
 EXTENDABLE = ("seeds", "reps")
 
@@ -414,6 +460,8 @@ class DeploymentConfig:
         One of `OBJECTIVES`.
     design_scenarios : tuple of str or None
         The design set of ``scenarios-mean`` (None for ``nominal``).
+    kinds : tuple of str
+        The controller kinds tuned (`study_kinds`; default: `CONTROLLERS`).
     """
 
     budget: int
@@ -426,6 +474,7 @@ class DeploymentConfig:
     learned_models: Mapping[str, tuple[str, ...]] = dataclass_field(default_factory=dict)
     objective: str = "nominal"
     design_scenarios: tuple[str, ...] | None = None
+    kinds: tuple[str, ...] = CONTROLLERS
 
     def to_dict(self) -> dict[str, Any]:
         """The configuration as recorded: JSON-ready, optional fields only when used.
@@ -435,7 +484,9 @@ class DeploymentConfig:
         dict
             ``budget``, ``profile``, ``periods``, ``seeds``, ``scenarios``, ``duration``,
             ``reps``, then ``learned_models`` if there are any, then ``objective`` and
-            ``design_scenarios`` unless the objective is ``nominal``; sequences as lists.
+            ``design_scenarios`` unless the objective is ``nominal``, then ``kinds`` unless
+            they are the documented `CONTROLLERS` (so the committed folders resume); sequences
+            as lists.
         """
         d: dict[str, Any] = {
             "budget": self.budget, "profile": self.profile, "periods": list(self.periods),
@@ -447,12 +498,15 @@ class DeploymentConfig:
             d["objective"] = self.objective
             d["design_scenarios"] = (None if self.design_scenarios is None else
                                      list(self.design_scenarios))
+        if tuple(self.kinds) != CONTROLLERS:
+            d["kinds"] = list(self.kinds)
         return d
 
 
-def _rows_by_entry(cells: dict, learned: dict, period: float | None) -> dict[str, list]:
+def _rows_by_entry(cells: dict, learned: dict, period: float | None,
+                   kinds: Sequence[str] = CONTROLLERS) -> dict[str, list]:
     """Entry label -> one list of scenario rows per seed, for the competitors at ``period``."""
-    rows = {k: [rec["rows"] for rec in cells[(k, period)]] for k in CONTROLLERS}
+    rows = {k: [rec["rows"] for rec in cells[(k, period)]] for k in kinds}
     if ("nmpc", period) in cells:
         rows["nmpc"] = [rec["rows"] for rec in cells[("nmpc", period)]]
     if period is not None:
@@ -532,7 +586,7 @@ def summarise(cells: dict, learned: dict, cfg: dict) -> dict:
     out: dict[str, Any] = {}
     for period in study_periods(cfg):
         lab = period_label(period)
-        by = _rows_by_entry(cells, learned, period)
+        by = _rows_by_entry(cells, learned, period, study_kinds(cfg))
         comp = {k: np.array([[r["cof"] for r in rows] for rows in seeds_])
                 for k, seeds_ in by.items()}
         entry: dict[str, Any] = {"controllers": {}, "poi": {}}
@@ -554,11 +608,11 @@ def summarise(cells: dict, learned: dict, cfg: dict) -> dict:
             for b in keys:
                 if a != b:
                     entry["poi"][f"{a} < {b}"] = stats.poi_ci(comp[a], comp[b], reps=reps)
-        classical = [k for k in (*CONTROLLERS, "nmpc") if k in comp]
+        classical = [k for k in (*study_kinds(cfg), "nmpc") if k in comp]
         entry.update(pick_winner(comp, entry["controllers"], entry["poi"], classical, reps))
         # FOHFLC against the best of the baselines present: the one FOHFLC is least likely
         # to beat (the same probability the winner is chosen by).
-        vs = {k: entry["poi"][f"fohflc < {k}"] for k in BASELINES if k in comp}
+        vs = {k: entry["poi"][f"fohflc < {k}"] for k in baselines() if k in comp}
         top = min(vs, key=lambda k: vs[k][0])
         # ... and with every seed moved in FOHFLC's favour by its cell's last-bit spread.
         cond = stats.poi_ci(_stressed(comp["fohflc"], entry["controllers"]["fohflc"], -1.0),
@@ -570,6 +624,7 @@ def summarise(cells: dict, learned: dict, cfg: dict) -> dict:
 
 
 def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str:
+    kinds = study_kinds(cfg)
     names = cfg["scenarios"]
     seeds = cfg["seeds"]
     prof = PROFILES[cfg["profile"]]
@@ -668,7 +723,7 @@ def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str
             lines.append(f"| {a} | " + " | ".join(cells_) + " |")
         lines.append("")
     lines += ["## Tuned gains (Table 4 analogue: the seed with the lowest tuning COF)", ""]
-    for kind in CONTROLLERS:
+    for kind in kinds:
         recs = {p: min(cells[(kind, p)], key=lambda r: r["tune"]["fun"])
                 for p in study_periods(cfg)}
         pnames = list(next(iter(recs.values()))["tune"]["params"])
@@ -681,11 +736,11 @@ def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str
     lines += ["## IAE per scenario (Tables 5-6 analogue: median over seeds, rad s)", ""]
     for p in study_periods(cfg):
         lines += [f"### {period_label(p)}", "",
-                  "| scenario | " + " | ".join(f"{k} IAE1 | {k} IAE2" for k in CONTROLLERS)
-                  + " |", "|---|" + "---|---|" * len(CONTROLLERS)]
+                  "| scenario | " + " | ".join(f"{k} IAE1 | {k} IAE2" for k in kinds)
+                  + " |", "|---|" + "---|---|" * len(kinds)]
         for j, sc in enumerate(names):
             vals = []
-            for k in CONTROLLERS:
+            for k in kinds:
                 recs = cells[(k, p)]
                 vals += [f"{np.median([r['rows'][j]['iae1'] for r in recs]):.3g}",
                          f"{np.median([r['rows'][j]['iae2'] for r in recs]):.3g}"]
@@ -696,7 +751,7 @@ def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str
               "variation [N m] | peak tau1, tau2 [N m] |", "|---|---|---|---|---|"]
     j = names.index("nominal") if "nominal" in names else 0
     for p in study_periods(cfg):
-        groups = {k: cells[(k, p)] for k in CONTROLLERS}
+        groups = {k: cells[(k, p)] for k in kinds}
         if ("nmpc", p) in cells:
             groups["nmpc"] = cells[("nmpc", p)]
         if p == LEARNED_DT:
@@ -739,7 +794,8 @@ def plot_cof_vs_period(summary: dict, cfg: dict, path: Path) -> Path:
 
     from fohflc_gym.plots import controller_colors
 
-    keys = [*CONTROLLERS, "nmpc", "fohflc (GL)", *LEARNED]
+    kinds = study_kinds(cfg)
+    keys = [*kinds, "nmpc", "fohflc (GL)", *LEARNED]
     colors = controller_colors(keys)
     colors["fohflc (GL)"] = "navy"  # FOHFLC's gains with other operators: a colour of its own
     fig = Figure(figsize=(11, 4.2), layout="constrained")
@@ -756,10 +812,10 @@ def plot_cof_vs_period(summary: dict, cfg: dict, path: Path) -> Path:
             y = np.array([v[0] for _, v in pts])
             lo = np.array([v[1] for _, v in pts])
             hi = np.array([v[2] for _, v in pts])
-            style = dict(color=colors[k], marker="o" if k in CONTROLLERS else "s",
-                         ls="-" if k in CONTROLLERS else ":")
+            style = dict(color=colors[k], marker="o" if k in kinds else "s",
+                         ls="-" if k in kinds else ":")
             ax.errorbar(x, y, yerr=[y - lo, hi - y], capsize=3, label=k, **style)
-            if k in CONTROLLERS and "continuous" in summary:
+            if k in kinds and "continuous" in summary:
                 ref = summary["continuous"]["controllers"][k][field][0]
                 ax.axhline(ref, color=colors[k], ls="--", lw=0.8)
         ax.set_xscale("log")
@@ -782,7 +838,9 @@ def learned_models(specs: list[str], no_rl: bool = False) -> dict[str, list[str]
 
     if specs and no_rl:
         raise ValueError("--learned-models needs the learned policies' period: drop --no-rl")
-    taken = {*CONTROLLERS, *LEARNED, *BASELINES, "fohflc (GL)"}
+    from fohflc_gym.control import KINDS
+
+    taken = {*KINDS, *LEARNED, *baselines(), "fohflc (GL)"}
     out: dict[str, list[str]] = {}
     for spec in specs:
         name, sep, pattern = str(spec).partition("=")
@@ -840,6 +898,11 @@ def check_args(args: argparse.Namespace) -> tuple[dict, dict[str, list[str]]]:
     scenarios = resolve_scenarios(args.scenarios)
     if args.seeds < 1:
         raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
+    kinds = resolve_kinds(getattr(args, "kinds", None))
+    if "fohflc" not in kinds or not set(kinds) & set(baselines()):
+        raise ValueError(f"--kinds must take fohflc and a model-based baseline (of "
+                         f"{[b for b in baselines() if b != 'nmpc']}): the study compares them, "
+                         f"got {kinds}")
     models = learned_models(getattr(args, "learned_models", None) or [], args.no_rl)
     objective = getattr(args, "objective", "nominal")
     design = getattr(args, "design_scenarios", None)
@@ -869,7 +932,8 @@ def check_args(args: argparse.Namespace) -> tuple[dict, dict[str, list[str]]]:
         seeds=tuple(range(args.seeds)), scenarios=tuple(scenarios), duration=args.duration,
         reps=args.reps,
         learned_models={n: tuple(display_path(m) for m in ms) for n, ms in models.items()},
-        objective=objective, design_scenarios=None if design is None else tuple(design))
+        objective=objective, design_scenarios=None if design is None else tuple(design),
+        kinds=tuple(kinds))
     return config.to_dict(), models
 
 
@@ -892,19 +956,17 @@ def _run(args: argparse.Namespace, cfg: dict, models: dict[str, list[str]], out:
     t0 = time.perf_counter()
     # a robust run tunes the sampled controllers only: the continuous reference is the
     # nominal run's (the paper's world has no sensors to be robust to)
-    jobs = [(k, p, s) for p in study_periods(cfg) for k in CONTROLLERS for s in cfg["seeds"]]
+    jobs = [(k, p, s) for p in study_periods(cfg) for k in study_kinds(cfg)
+            for s in cfg["seeds"]]
     cells: dict = {}
     bar = tqdm(total=len(jobs) * budget, unit="eval", desc="deployment study",
                disable=args.quiet)
-    for i, (k, p, s) in enumerate(jobs):
-        base = i * budget
-        bar.set_postfix_str(f"{k} {period_label(p)} seed {s}")
+    from fohflc.studies.toolkit import run_cells
 
-        def progress(pr, base=base):
-            bar.update(base + pr.n_evals - bar.n)
-
-        rec = run_cell(k, p, s, cfg, out, progress)
-        bar.update(base + budget - bar.n)
+    done = run_cells(run_cell, {j: (*j, cfg, out) for j in jobs}, budget, bar,
+                     getattr(args, "executor", None),
+                     label=lambda j: f"{j[0]} {period_label(j[1])} seed {j[2]}")
+    for (k, p, _s), rec in done.items():
         cells.setdefault((k, p), []).append(rec)
     bar.close()
     for (k, p), recs in cells.items():
@@ -956,10 +1018,17 @@ def _run(args: argparse.Namespace, cfg: dict, models: dict[str, list[str]], out:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from fohflc._options import add_budget
+    from fohflc._options import add_budget, add_executor
 
     add_budget(p, "quick")
+    add_executor(p, "each (controller, period, seed) cell: its tune and judgement")
     p.add_argument("--seeds", type=int, default=3, help="tuning seeds 0..N-1")
+    p.add_argument("--kinds", nargs="+", default=list(CONTROLLERS), metavar="KIND",
+                   help="controller kinds to tune ('all': every registered kind, "
+                        "--kind-module's included)")
+    from fohflc._options import add_kind_module
+
+    add_kind_module(p)
     p.add_argument("--profile", default="industrial", choices=list(PROFILES),
                    help="sensor and actuator conditions")
     p.add_argument("--periods", type=float, nargs="+", default=list(PERIODS),

@@ -30,6 +30,7 @@ import argparse
 import dataclasses
 import json
 import time
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -46,17 +47,44 @@ from fohflc.studies.toolkit import (
     StudyFolder,
     parse_budget,
     period_label,
+    resolve_kinds,
 )
 from fohflc.studies.toolkit import study_scenario as _scenario
 from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT, TIMINGS
 
 NMPC_HORIZON = 10
-#: Display label of every entry (table, legend, text): the front ends' (`fohflc._labels`), the
-#: model-based ones qualified by the model they are built on. Its order fixes the colours.
-LABELS = {e: ENTRY_LABELS[e]
-          for e in (*CONTROLLERS, ORACLE, "sac", "ppo", "residual-sac", NMPC_ENTRY)}
-LABELS.update({k: f"{ENTRY_LABELS[k]} (designer's model)" for k in ("ctc", "pd-gravity")})
-LABELS[NMPC_ENTRY] = f"{ENTRY_LABELS[NMPC_ENTRY]} (designer's model, untuned)"
+
+
+class _Labels(Mapping):
+    """Display label of every entry (table, legend, text): the front ends' (`fohflc._labels`),
+    the model-based baselines qualified by the model they are built on; the registered kinds
+    (live: a kind registered later has one), then the oracle, the learned policies and NMPC.
+    Its order fixes the colours."""
+
+    def _entries(self) -> list[str]:
+        from fohflc_gym.control import KINDS
+
+        return [*KINDS, ORACLE, "sac", "ppo", "residual-sac", NMPC_ENTRY]
+
+    def __getitem__(self, e: str) -> str:
+        from fohflc_gym.control import KINDS
+
+        if e not in self._entries():
+            raise KeyError(e)
+        if e == NMPC_ENTRY:
+            return f"{ENTRY_LABELS[NMPC_ENTRY]} (designer's model, untuned)"
+        if e in KINDS and KINDS[e].baseline:
+            return f"{ENTRY_LABELS[e]} (designer's model)"
+        return ENTRY_LABELS[e]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._entries())
+
+    def __len__(self) -> int:
+        return len(self._entries())
+
+
+LABELS: Mapping[str, str] = _Labels()
 #: A break: the COF above this many times the controller's own nominal COF (or divergence).
 BREAK_RATIO = 10.0
 #: Profile handed to `fohflc.studies.deployment.run_cell` in sampled timing: sampling
@@ -576,6 +604,7 @@ def plot_robustness(summary: dict, cfg: dict, path: Path) -> Path:
     matplotlib.use("Agg")
     from matplotlib.figure import Figure
 
+    from fohflc_gym.control import KINDS
     from fohflc_gym.plots import controller_colors
 
     entries = list(summary)
@@ -597,8 +626,8 @@ def plot_robustness(summary: dict, cfg: dict, path: Path) -> Path:
             div = _diverged_mask(d)
             y = np.where(div, top, c[:, 0])
             style = {"color": colors[e], "label": LABELS[e],
-                     "ls": "--" if e == ORACLE else (":" if e not in CONTROLLERS else "-"),
-                     "marker": "o" if e in CONTROLLERS or e == ORACLE else "s", "ms": 3.5}
+                     "ls": "--" if e == ORACLE else (":" if e not in KINDS else "-"),
+                     "marker": "o" if e in KINDS or e == ORACLE else "s", "ms": 3.5}
             ax.plot(x, y, **style)
             if d["runs"] > 1:
                 ax.fill_between(x, np.minimum(c[:, 1], top), np.minimum(c[:, 2], top),
@@ -656,7 +685,7 @@ class RobustnessConfig:
     control_dt : float or None
         The control period [s] of sampled timing (None: continuous).
     kinds : tuple of str
-        The tuned controller kinds, in the order of `CONTROLLERS`.
+        The tuned controller kinds, in registration order (`fohflc_gym.control.KINDS`).
     sweeps : tuple of str
         The model errors swept, in the order of `SWEEPS`.
     duration : float or None
@@ -667,6 +696,10 @@ class RobustnessConfig:
         The shipped learned policies join (sampled at their 10 ms only).
     nmpc : bool
         An untuned NMPC joins (sampled timing only).
+    design_space : str
+        Where the cells are tuned: ``"paper"`` (the layout's box) or ``"fair"`` (each kind's
+        registered `fohflc_gym.control.base.DesignSpace`); recorded only when ``"fair"``, so
+        the committed folders' configurations compare as before.
     """
 
     budget: int
@@ -679,6 +712,7 @@ class RobustnessConfig:
     reps: int
     learned: bool
     nmpc: bool
+    design_space: str = "paper"
 
     def to_dict(self) -> dict[str, Any]:
         """The configuration as recorded: JSON-ready, its fields in order, sequences as lists.
@@ -691,7 +725,8 @@ class RobustnessConfig:
         return {"budget": self.budget, "seeds": list(self.seeds), "timing": self.timing,
                 "control_dt": self.control_dt, "kinds": list(self.kinds),
                 "sweeps": list(self.sweeps), "duration": self.duration, "reps": self.reps,
-                "learned": self.learned, "nmpc": self.nmpc}
+                "learned": self.learned, "nmpc": self.nmpc,
+                **({} if self.design_space == "paper" else {"design_space": self.design_space})}
 
 
 def check_args(args: argparse.Namespace) -> dict:
@@ -722,7 +757,7 @@ def check_args(args: argparse.Namespace) -> dict:
         raise ValueError(f"--timing must be one of {list(TIMINGS)}, got {args.timing!r}")
     if args.reps < 100:
         raise ValueError(f"--reps must be >= 100 bootstrap replicates, got {args.reps}")
-    kinds = _choices("--kinds", args.kinds, CONTROLLERS)
+    kinds = resolve_kinds(args.kinds)
     sweeps = _choices("--sweeps", args.sweeps, tuple(SWEEPS))
     if args.duration is not None:
         try:
@@ -759,7 +794,8 @@ def check_args(args: argparse.Namespace) -> dict:
     return RobustnessConfig(
         budget=budget, seeds=tuple(range(args.seeds)), timing=args.timing,
         control_dt=float(dt) if sampled else None, kinds=tuple(kinds), sweeps=tuple(sweeps),
-        duration=args.duration, reps=args.reps, learned=learned, nmpc=nmpc).to_dict()
+        duration=args.duration, reps=args.reps, learned=learned, nmpc=nmpc,
+        design_space=getattr(args, "design_space", "paper")).to_dict()
 
 
 #: Fields of the configuration a resumed study may change: more seeds, kinds or sweeps (each
@@ -785,20 +821,17 @@ def _run(args: argparse.Namespace, cfg: dict, out: Path) -> int:
     budget = cfg["budget"]
     # deployment.run_cell's configuration: the nominal scenario, ideal sensing when sampled
     tune_cfg = {"budget": budget, "profile": PROFILE, "duration": cfg["duration"],
-                "scenarios": ["nominal"]}
+                "scenarios": ["nominal"], "design_space": cfg.get("design_space", "paper")}
     jobs = [(k, s) for k in cfg["kinds"] for s in cfg["seeds"]]
     cells: dict[str, list[dict]] = {}
     bar = tqdm(total=len(jobs) * budget, unit="eval", desc="robustness: tuning",
                disable=args.quiet)
-    for i, (k, s) in enumerate(jobs):
-        base = i * budget
-        bar.set_postfix_str(f"{k} seed {s}")
+    from fohflc.studies.toolkit import run_cells
 
-        def progress(pr, base=base):
-            bar.update(base + pr.n_evals - bar.n)
-
-        rec = run_cell(k, cfg["control_dt"], s, tune_cfg, out, progress)
-        bar.update(base + budget - bar.n)
+    done = run_cells(run_cell, {(k, s): (k, cfg["control_dt"], s, tune_cfg, out)
+                                for k, s in jobs}, budget, bar,
+                     getattr(args, "executor", None), label=lambda j: f"{j[0]} seed {j[1]}")
+    for (k, _s), rec in done.items():
         cells.setdefault(k, []).append(rec)
     bar.close()
     n_tuned = sum(len(v) for v in cells.values()) + len(cells.get("ctc", []))
@@ -840,9 +873,16 @@ def _run(args: argparse.Namespace, cfg: dict, out: Path) -> int:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from fohflc._options import add_budget
+    from fohflc._options import add_budget, add_executor
 
     add_budget(p, "quick")
+    add_executor(p, "each (controller, seed) tune")
+    from fohflc.studies.deployment import DESIGN_SPACES
+
+    p.add_argument("--design-space", choices=list(DESIGN_SPACES), default="paper",
+                   help="where the gains are tuned: paper (the layout's box: gains in "
+                        "[1e-4, 300]) or fair (each kind's registered design space, whose "
+                        "faces are named physical limits)")
     p.add_argument("--seeds", type=int, default=3, help="tuning seeds 0..N-1")
     p.add_argument("--timing", default="continuous",
                    help="continuous (the paper's world) or sampled (with --control-dt)")
@@ -850,8 +890,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
     add_control_dt(p, "control period [s] of --timing sampled; at 0.01 the shipped learned "
                       "policies join")
-    p.add_argument("--kinds", nargs="+", default=list(CONTROLLERS),
-                   help="controller kinds to tune (ctc brings its oracle)")
+    p.add_argument("--kinds", nargs="+", default=list(CONTROLLERS), metavar="KIND",
+                   help="controller kinds to tune ('all': every registered kind, "
+                        "--kind-module's included; ctc brings its oracle)")
+    from fohflc._options import add_kind_module
+
+    add_kind_module(p)
     p.add_argument("--sweeps", nargs="+", default=list(SWEEPS), help="model errors to sweep")
     from fohflc.studies._cli import add_run_arguments
 

@@ -30,13 +30,66 @@ if TYPE_CHECKING:
     from tuners.checkpoint import RunLock
 
 __all__ = ["BASELINES", "BUDGETS", "CONTROLLERS", "EVAL_NOISE_OFFSET", "LEARNED", "LEARNED_DT",
-           "StudyFolder", "config_differences", "parse_budget", "period_label",
-           "recorded_study", "resolve_scenarios", "study_scenario"]
+           "StudyFolder", "baselines", "config_differences", "parse_budget", "period_label",
+           "recorded_study", "resolve_kinds", "resolve_scenarios", "study_scenario"]
 
-#: The compiled controller kinds the tuning studies tune (deployment, robustness).
+#: The controller kinds the tuning studies tune by default (deployment, robustness): their
+#: documented list, which their committed folders were run with (``--kinds all``: every
+#: registered kind, `fohflc_gym.control.KINDS`).
 CONTROLLERS = ("fohflc", "iohflc", "pid", "ctc", "pd-gravity")
-#: The baselines a control engineer expects (the model-based kinds and NMPC).
-BASELINES = ("ctc", "pd-gravity", "nmpc")
+
+
+def baselines() -> tuple[str, ...]:
+    """The baselines a control engineer expects: the registered kinds that declare themselves
+    model-based baselines (`fohflc_gym.control.base.ControllerKind.baseline`), then NMPC.
+
+    Returns
+    -------
+    tuple of str
+        Entry names, the kinds in registration order.
+    """
+    from fohflc_gym.control import KINDS
+
+    return (*(k for k, v in KINDS.items() if v.baseline), "nmpc")
+
+
+#: `baselines` of the shipped kinds (``ctc``, ``pd-gravity``, ``nmpc``).
+BASELINES = baselines()
+
+
+def resolve_kinds(values: Iterable[str] | None, default: Iterable[str] = CONTROLLERS,
+                  flag: str = "--kinds") -> list[str]:
+    """``--kinds``: names of registered kinds, or ``all`` (every registered kind).
+
+    Parameters
+    ----------
+    values : iterable of str or None
+        What the user gave (None: ``default``).
+    default : iterable of str
+        The study's documented list.
+    flag : str
+        The option's name in the error.
+
+    Returns
+    -------
+    list of str
+        The kinds, without repeats, in registration order.
+
+    Raises
+    ------
+    ValueError
+        A name that is no registered kind, or none at all.
+    """
+    from fohflc_gym.control import KINDS
+
+    given = list(dict.fromkeys(default if values is None else values))
+    if given == ["all"]:
+        return list(KINDS)
+    bad = [v for v in given if v not in KINDS]
+    if bad or not given:
+        raise ValueError(f"{flag} must name some of {list(KINDS)} or be 'all', got "
+                         f"{bad or given}")
+    return [k for k in KINDS if k in given]
 #: The shipped learned policies the studies evaluate, and the period they act at [s].
 LEARNED = ("sac", "ppo", "residual-sac")
 LEARNED_DT = 1e-2
@@ -146,6 +199,60 @@ def study_scenario(name: str, duration: float | None = None):
 #: A study's record file -> the study that writes it, for the records that do not name their
 #: study (``study.json`` does: its ``"study"`` field).
 RECORDS = {"state.json": "reproduce", "front.json": "pareto"}
+
+
+def run_cells(fn: Callable, jobs: dict, budget: int, bar, executor: str | None = None,
+              label: Callable[[Any], str] = str) -> dict:
+    """Run a study's independent cells (a tune and its judgement each), in order or spread out.
+
+    Parameters
+    ----------
+    fn : callable
+        The cell, ``fn(*args, progress)``: a module-level function (it is pickled to the
+        workers), which writes its own record and checkpoint into the study folder and returns
+        the record.
+    jobs : dict
+        Key -> the arguments of ``fn`` without ``progress``.
+    budget : int
+        Evaluations per cell, the progress bar's unit.
+    bar : tqdm
+        The progress bar: per evaluation in-process, per finished cell on an executor.
+    executor : str, optional
+        ``None``/``"none"``: in-process, one cell after the other; else a spec of
+        `tuners.executors.make_executor` (``processes:N``, ``dask-local:N``, a Dask scheduler
+        address): whole cells on its workers, which must see the study folder.
+    label : callable
+        A key's text for the progress bar.
+
+    Returns
+    -------
+    dict
+        Key -> record, in the order of ``jobs`` whatever order the cells finished in, so the
+        study is the same either way (each record depends only on its arguments).
+    """
+    done: dict = {}
+    if executor in (None, "none"):
+        for key, args in jobs.items():
+            base = bar.n
+            bar.set_postfix_str(label(key))
+
+            def progress(pr, base=base):
+                bar.update(base + pr.n_evals - bar.n)
+
+            done[key] = fn(*args, progress)
+            bar.update(base + budget - bar.n)
+        return done
+    from tuners.executors import make_executor, map_jobs
+
+    ex, close = make_executor(executor)
+    try:
+        for key, rec in map_jobs(fn, {k: (*a, None) for k, a in jobs.items()}, ex):
+            done[key] = rec
+            bar.update(budget)
+            bar.set_postfix_str(f"{label(key)} done")
+    finally:
+        close()
+    return {k: done[k] for k in jobs}
 
 
 def recorded_study(out: Path) -> tuple[str, Path] | None:
