@@ -335,7 +335,7 @@ def _run(packed: list[Packed], c: _Conditions, config: dict | None,
     # numba's default equal split a thread left with the long ones holds up the batch.
     ran, why = lanes.resolve(backend), None
     if ran == "c":
-        why = lanes.coverage(kind, c.code, SOS)
+        why = lanes.coverage(kind, c.code, SOS, c.dep)
         if why is None and not lanes.run_batch_lanes(
                 kind, P, SEC, SOS, packed[0].ctrl[3], packed[0].ctrl[4], n_states, n_sos,
                 c.code, c.x0, sc.n_steps, c.n_sub, sc.sim_dt, plant_p, sc.payload.as_array(),

@@ -284,3 +284,46 @@ def test_model_based_kinds_bit_for_bit(kind, timing, profile, oracle):
     dep = None if profile is None else Deployment.from_profile(profile, dt)
     a, b = _both(kind, X, sc, timing=timing, control_dt=dt, deployment=dep, template=template)
     _same(a, b)
+
+
+@needs_lanes
+@pytest.mark.parametrize("source", ["rate", "angle"])
+@pytest.mark.parametrize("timing", ["continuous", "sampled"])
+def test_derivative_sources_bit_for_bit(source, timing):
+    X = _random("fohflc", 9, seed=6)
+    names = list(get_kind("fohflc").layout.names)
+    X[::3, names.index("gamma2")] = 1.0  # an exact derivative beside fractional ones
+    sc = get_scenario("nominal").replace(duration=0.2)
+    a, b = _both("fohflc", X, sc, timing=timing,
+                 control_dt=1e-3 if timing == "sampled" else None,
+                 options=OperatorOptions(derivative_source=source))
+    _same(a, b)
+
+
+@needs_lanes
+@pytest.mark.parametrize("kind", ["fohflc", "pid", "ctc"])
+@pytest.mark.parametrize("cutoff", [500.0, np.inf])
+def test_encoder_velocity_bit_for_bit(kind, cutoff):
+    """The rates from the low-passed difference of the measured angles."""
+    import dataclasses
+
+    dep = dataclasses.replace(Deployment.from_profile("industrial", 1e-3),
+                              velocity="encoder-filter", velocity_cutoff=cutoff)
+    sc = get_scenario("dist-both").replace(duration=0.3)
+    a, b = _both(kind, _random(kind, 9, seed=8), sc, timing="sampled", control_dt=1e-3,
+                 deployment=dep)
+    _same(a, b)
+
+
+def test_the_predictor_falls_back_to_numba():
+    import dataclasses
+
+    dep = dataclasses.replace(Deployment.from_profile("industrial", 1e-3), predictor="model")
+    sc = get_scenario("nominal").replace(duration=0.1)
+    X = _random("pid", 3, seed=1)
+    r = evaluate_batch("pid", X, sc, timing="sampled", control_dt=1e-3, deployment=dep,
+                       backend="c")
+    assert r.config["backend"] == "numba (the delay-compensating predictor is not covered)"
+    ref = evaluate_batch("pid", X, sc, timing="sampled", control_dt=1e-3, deployment=dep,
+                         backend="numba")
+    np.testing.assert_array_equal(r.cof, ref.cof)

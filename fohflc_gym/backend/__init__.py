@@ -17,8 +17,8 @@ Backends (``backend=`` of `fohflc_gym.evaluate.evaluate_batch`, or the environme
 - ``"c"`` (alias ``"simd"``): the lane backend where it covers the run, else numba;
 - ``"auto"`` (default): as ``"c"``.
 
-Where the lane backend does not cover a run (`coverage` says why: Grünwald-Letnikov operators)
-or no compiler is present, the numba engine runs and the result's
+Where the lane backend does not cover a run (`coverage` says why: Grünwald-Letnikov operators,
+the deployment's delay-compensating predictor) or no compiler is present, the numba engine runs and the result's
 ``config["backend"]`` says so.
 """
 
@@ -42,6 +42,7 @@ import numpy as np
 from numba import njit
 
 from fohflc_gym.control.kernels import HYBRID, MODEL, PID
+from fohflc_gym.deployment import DEP_ACTIVE, DEP_PREDICT
 from fohflc_gym.engine import CONTINUOUS, time_data
 
 __all__ = ["BACKENDS", "COVERED", "available", "coverage", "resolve", "run_batch_lanes",
@@ -192,7 +193,7 @@ def status() -> dict:
             "covers": sorted(f"{k}/{t}" for k, t in COVERED), "error": _load_error}
 
 
-def coverage(kind: int, timing: int, SOS: np.ndarray) -> str | None:
+def coverage(kind: int, timing: int, SOS: np.ndarray, dep: np.ndarray) -> str | None:
     """Why the lane backend does not run this batch, or None when it does.
 
     Parameters
@@ -203,6 +204,8 @@ def coverage(kind: int, timing: int, SOS: np.ndarray) -> str | None:
         `fohflc_gym.engine.CONTINUOUS` or ``SAMPLED``.
     SOS : ndarray, shape (n, m, 6)
         The batch's sampled sections (a Grünwald-Letnikov block has ``SOS[..., 3] < 0``).
+    dep : ndarray
+        The deployment array (`fohflc_gym.deployment.Deployment.as_array`).
 
     Returns
     -------
@@ -214,6 +217,8 @@ def coverage(kind: int, timing: int, SOS: np.ndarray) -> str | None:
         return f"kernel {kind} in {t} timing is not covered"
     if timing != CONTINUOUS and bool((SOS[:, :, 3] < 0.0).any()):
         return "Grunwald-Letnikov operators are not covered"
+    if timing != CONTINUOUS and dep[DEP_ACTIVE] > 0.0 and dep[DEP_PREDICT] != 0.0:
+        return "the delay-compensating predictor is not covered"
     return None
 
 
