@@ -307,12 +307,17 @@ def test_encoder_velocity_bit_for_bit(kind, cutoff):
     """The rates from the low-passed difference of the measured angles."""
     import dataclasses
 
-    dep = dataclasses.replace(Deployment.from_profile("industrial", 1e-3),
-                              velocity="encoder-filter", velocity_cutoff=cutoff)
+    sensor = Deployment.from_profile("industrial", 1e-3)
+    dep = dataclasses.replace(sensor, velocity="encoder-filter", velocity_cutoff=cutoff)
     sc = get_scenario("dist-both").replace(duration=0.3)
-    a, b = _both(kind, _random(kind, 9, seed=8), sc, timing="sampled", control_dt=1e-3,
-                 deployment=dep)
+    X = _random(kind, 9, seed=8)
+    # FOHFLC reads the rates through its derivative slots only with the rate source
+    kw = {"options": OperatorOptions(derivative_source="rate")} if kind == "fohflc" else {}
+    a, b = _both(kind, X, sc, timing="sampled", control_dt=1e-3, deployment=dep, **kw)
     _same(a, b)
+    other = evaluate_batch(kind, X, sc, timing="sampled", control_dt=1e-3, deployment=sensor,
+                           backend="c", **kw)
+    assert not np.array_equal(other.cof, b.cof)  # the filter's rates were used
 
 
 def test_the_predictor_falls_back_to_numba():

@@ -18,8 +18,8 @@ Backends (``backend=`` of `fohflc_gym.evaluate.evaluate_batch`, or the environme
 - ``"auto"`` (default): as ``"c"``.
 
 Where the lane backend does not cover a run (`coverage` says why: Grünwald-Letnikov operators,
-the deployment's delay-compensating predictor) or no compiler is present, the numba engine runs and the result's
-``config["backend"]`` says so.
+the deployment's delay-compensating predictor) or no compiler is present, the numba engine runs
+and the result's ``config["backend"]`` says so.
 """
 
 from __future__ import annotations
