@@ -174,7 +174,13 @@ def _load() -> ctypes.CDLL | None:
 
 
 def available() -> bool:
-    """True when the lane backend is built (or builds now) and loads."""
+    """Whether the lane backend is built (or builds now) and loads.
+
+    Returns
+    -------
+    bool
+        True when it does; False (after one warning) when it cannot be built or loaded.
+    """
     return _load() is not None
 
 
@@ -210,6 +216,7 @@ def coverage(kind: int, timing: int, SOS: np.ndarray, dep: np.ndarray) -> str | 
     Returns
     -------
     str or None
+        The reason numba runs the batch (for ``config["backend"]``), or None.
     """
     name = _KERNEL_NAMES.get(kind)
     t = "continuous" if timing == CONTINUOUS else "sampled"
@@ -284,8 +291,17 @@ def run_batch_lanes(kind, P, SEC, SOS, rules7, rules3, n_states, n_sos, timing, 
                     OUT) -> bool:
     """`fohflc_gym.engine.run_batch` on the lane backend.
 
-    Same arguments as ``run_batch``; the caller has checked `coverage`.
-    Threads: numba's thread count (``NUMBA_NUM_THREADS``, `numba.set_num_threads`).
+    The caller has checked `coverage`. Threads: numba's thread count (``NUMBA_NUM_THREADS``,
+    `numba.set_num_threads`).
+
+    Parameters
+    ----------
+    kind, P, SEC, SOS, rules7, rules3, n_states, n_sos, timing, x0, n_end, n_sub, sim_dt : Any
+        As `fohflc_gym.engine.run_batch`.
+    plant_p, pay_tab, dist_tab, traj_tab, max_angle, max_rate, torque_limit, dep : Any
+        As `fohflc_gym.engine.run_batch`.
+    noise, SERIES_E, SERIES_TAU, stride, w1, w2, BOUND, OUT : Any
+        As `fohflc_gym.engine.run_batch` (``OUT`` and the series are written).
 
     Returns
     -------
