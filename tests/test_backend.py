@@ -320,15 +320,23 @@ def test_encoder_velocity_bit_for_bit(kind, cutoff):
     assert not np.array_equal(other.cof, b.cof)  # the filter's rates were used
 
 
-def test_the_predictor_falls_back_to_numba():
+@needs_lanes
+@pytest.mark.parametrize("kind", ["fohflc", "pid", "ctc"])
+@pytest.mark.parametrize("delay", [1, 3])
+def test_the_predictor_bit_for_bit(kind, delay):
+    """The delayed measurement advanced over the delay on the designer's model, per lane."""
     import dataclasses
 
-    dep = dataclasses.replace(Deployment.from_profile("industrial", 1e-3), predictor="model")
-    sc = get_scenario("nominal").replace(duration=0.1)
-    X = _random("pid", 3, seed=1)
-    r = evaluate_batch("pid", X, sc, timing="sampled", control_dt=1e-3, deployment=dep,
-                       backend="c")
-    assert r.config["backend"] == "numba (the delay-compensating predictor is not covered)"
-    ref = evaluate_batch("pid", X, sc, timing="sampled", control_dt=1e-3, deployment=dep,
-                         backend="numba")
-    np.testing.assert_array_equal(r.cof, ref.cof)
+    dep = dataclasses.replace(Deployment.from_profile("industrial", 1e-3), predictor="model",
+                              delay=delay * 1e-3, profile=None, profile_control_dt=None)
+    sc = get_scenario("dist-both").replace(duration=0.3)
+    X = _random(kind, 11, seed=2)
+    full = evaluate_batch(kind, X, sc, timing="sampled", control_dt=1e-3, deployment=dep,
+                          backend="numba")
+    bound = np.where(np.arange(11) % 3 == 0, 0.5 * full.cof, np.inf)
+    a, b = _both(kind, X, sc, timing="sampled", control_dt=1e-3, deployment=dep,
+                 stop_above=bound)
+    _same(a, b)
+    plain = evaluate_batch(kind, X, sc, timing="sampled", control_dt=1e-3, backend="c",
+                           deployment=dataclasses.replace(dep, predictor="none"))
+    assert not np.array_equal(plain.cof, full.cof)  # the prediction was used

@@ -17,9 +17,9 @@ Backends (``backend=`` of `fohflc_gym.evaluate.evaluate_batch`, or the environme
 - ``"c"`` (alias ``"simd"``): the lane backend where it covers the run, else numba;
 - ``"auto"`` (default): as ``"c"``.
 
-Where the lane backend does not cover a run (`coverage` says why: Grünwald-Letnikov operators,
-the deployment's delay-compensating predictor) or no compiler is present, the numba engine runs
-and the result's ``config["backend"]`` says so.
+Where the lane backend does not cover a run (`coverage` says why: the Grünwald-Letnikov
+operators) or no compiler is present, the numba engine runs and the result's
+``config["backend"]`` says so.
 """
 
 from __future__ import annotations
@@ -42,7 +42,6 @@ import numpy as np
 from numba import njit
 
 from fohflc_gym.control.kernels import HYBRID, MODEL, PID
-from fohflc_gym.deployment import DEP_ACTIVE, DEP_PREDICT
 from fohflc_gym.engine import CONTINUOUS, time_data
 
 __all__ = ["BACKENDS", "COVERED", "available", "coverage", "resolve", "run_batch_lanes",
@@ -224,8 +223,6 @@ def coverage(kind: int, timing: int, SOS: np.ndarray, dep: np.ndarray) -> str | 
         return f"kernel {kind} in {t} timing is not covered"
     if timing != CONTINUOUS and bool((SOS[:, :, 3] < 0.0).any()):
         return "Grunwald-Letnikov operators are not covered"
-    if timing != CONTINUOUS and dep[DEP_ACTIVE] > 0.0 and dep[DEP_PREDICT] != 0.0:
-        return "the delay-compensating predictor is not covered"
     return None
 
 

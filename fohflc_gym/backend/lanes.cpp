@@ -46,8 +46,8 @@ const int M_INVDYN = 7, M_PLANT = 8, M_PAYLOAD = 21;
 const int TD = 14, TD_DIST = 6, TD_PLANT = 8;
 // deployment (fohflc_gym.deployment)
 const int DEP_RATE_STEP = 0, DEP_RESOLUTION = 1, DEP_SD_ANGLE = 2, DEP_SD_RATE = 3,
-          DEP_DELAY = 4, DEP_ACTIVE = 5, DEP_VELOCITY = 7, DEP_VEL_POLE = 8,
-          DEP_CONTROL_DT = 9;  // the predictor (DEP_PREDICT = 6) is not covered
+          DEP_DELAY = 4, DEP_ACTIVE = 5, DEP_PREDICT = 6, DEP_VELOCITY = 7, DEP_VEL_POLE = 8,
+          DEP_CONTROL_DT = 9, DEP_PRED_H = 10, DEP_PRED_NSUB = 11, DEP_MODEL = 12;
 // plant layout (fohflc_gym.plant)
 const int PM1 = 0, PM2 = 1, PL1 = 2, PL2 = 3, PLC1 = 4, PLC2 = 5, PI11 = 6, PI22 = 7, B11 = 8,
           B21 = 9, PG = 10, GON1 = 11, GON2 = 12;
@@ -403,6 +403,8 @@ struct Engine {
     long long jj[W];
     std::vector<double> hist;  // W x (delay + 1) x 4
     std::vector<double> vfilt;  // W x 4: the encoder velocity filter's state
+    std::vector<double> ring;   // W x delay x 2: the torques applied over the delay
+    long long pn[W], pfirst[W], pk0[W];  // the predictor's periods, first ring row, start step
     long long m_hist;
     bool dep_active;
     int cap = W;          // lanes this engine fills
@@ -431,6 +433,8 @@ struct Engine {
         m_hist = (long long)a.dep[DEP_DELAY] + 1;
         hist.assign((size_t)W * m_hist * 4, 0.0);
         vfilt.assign((size_t)W * 4, 0.0);
+        ring.assign((size_t)W * 2 * (m_hist > 1 ? m_hist - 1 : 1), 0.0);
+        for (int l = 0; l < W; l++) pn[l] = pfirst[l] = pk0[l] = 0;
         dep_active = a.dep[DEP_ACTIVE] > 0.0;
         k = SL(0);
         run = SL(0);
@@ -721,10 +725,105 @@ struct Engine {
         }
         long long r = (j + 1) % m;
         obs[4] = hb[r * 4]; obs[5] = hb[r * 4 + 1]; obs[6] = hb[r * 4 + 2]; obs[7] = hb[r * 4 + 3];
-        obs[0] = ref[0] - obs[4];
-        obs[1] = ref[1] - obs[5];
-        obs[2] = ref[2] - obs[6];
-        obs[3] = ref[3] - obs[7];
+        pn[l] = 0;
+        if (a.dep[DEP_PREDICT] != 0.0) {
+            long long d = m - 1;
+            long long n = j < d ? j : d;
+            if (n > 0) {  // the torque applied at sample j - 1 joins the ring
+                double* rg = ring.data() + (size_t)l * 2 * d;
+                rg[((j - 1) % d) * 2] = up1[l];
+                rg[((j - 1) % d) * 2 + 1] = up2[l];
+                pn[l] = n;
+                pfirst[l] = (j - n) % d;
+                pk0[l] = (j - n) * (long long)a.dep[DEP_PRED_NSUB];
+            }
+        }
+        (void)ref;
+    }
+
+    // engine.predict for the lanes with pn > 0: their measured state o[4..7] advanced by pn
+    // control periods on the designer's model under the torques of their ring, RK4 at
+    // dep[DEP_PRED_H] on the grid k * h, the operations of engine.predict in their order
+    void predict(vd* o) {
+        long long nmax = 0;
+        for (int l = 0; l < W; l++) nmax = pn[l] > nmax ? pn[l] : nmax;
+        if (nmax == 0) return;
+        const double* plant = a.dep + DEP_MODEL;
+        const double* pay = a.dep + DEP_MODEL + 13;
+        double h = a.dep[DEP_PRED_H], h2 = 0.5 * h, h6 = h / 6.0;
+        long long n_sub = (long long)a.dep[DEP_PRED_NSUB], d = m_hist - 1;
+        vd x[4], xs[4], kk[4][4];
+        for (int q = 0; q < 4; q++) x[q] = o[4 + q];
+        long long k[W];
+        for (int l = 0; l < W; l++) k[l] = pk0[l];
+        vd pc[5], pch[5], pce[5];
+        auto coefs = [&](vd* out, const double* tl, vl on) {
+            for (int l = 0; l < W; l++) {
+                double c[5] = {0.0, 0.0, 0.0, 0.0, 0.0};
+                if (on[l]) plant_coefs(plant, payload_at(tl[l], pay), c);
+                for (int f = 0; f < 5; f++) out[f][l] = c[f];
+            }
+        };
+        for (long long i = 0; i < nmax; i++) {
+            vl on;
+            vd u1, u2;
+            double tl[W];
+            for (int l = 0; l < W; l++) {
+                on[l] = i < pn[l] ? -1 : 0;
+                double v1 = 0.0, v2 = 0.0;
+                if (on[l]) {
+                    const double* rg = ring.data() + (size_t)l * 2 * d;
+                    long long r = (pfirst[l] + i) % d;
+                    v1 = rg[r * 2];
+                    v2 = rg[r * 2 + 1];
+                }
+                u1[l] = v1 + 0.0;  // the designer's disturbance: zero, added as the plant's
+                u2[l] = v2 + 0.0;
+                tl[l] = (double)k[l] * h;
+            }
+            coefs(pc, tl, on);
+            for (long long sub = 0; sub < n_sub; sub++) {
+                double th[W], te[W];
+                for (int l = 0; l < W; l++) {
+                    double t = (double)k[l] * h;
+                    th[l] = t + 0.5 * h;
+                    te[l] = t + h;
+                }
+                coefs(pch, th, on);
+                coefs(pce, te, on);
+                const vd* pcs[4] = {pc, pch, pch, pce};
+                for (int st = 0; st < 4; st++) {
+                    const vd* src = x;
+                    if (st > 0) {
+                        double c = st == 3 ? h : h2;
+                        for (int q = 0; q < 4; q++) xs[q] = x[q] + c * kk[st - 1][q];
+                        src = xs;
+                    }
+                    vd a1, a2;
+                    accel(Trig(src[0], src[1], on), src[2], src[3], u1, u2, plant, pcs[st], a1,
+                          a2);
+                    kk[st][0] = src[2];
+                    kk[st][1] = src[3];
+                    kk[st][2] = a1;
+                    kk[st][3] = a2;
+                }
+                for (int q = 0; q < 4; q++) {
+                    vd xn = x[q] + h6 * (kk[0][q] + 2.0 * (kk[1][q] + kk[2][q]) + kk[3][q]);
+                    x[q] = sel(on, xn, x[q]);
+                }
+                vl same;
+                double tn[W];
+                for (int l = 0; l < W; l++) {
+                    if (on[l]) k[l] += 1;
+                    tn[l] = (double)k[l] * h;
+                    same[l] = tn[l] == te[l] ? -1 : 0;
+                }
+                vd pcn[5];
+                coefs(pcn, tn, on & ~same);
+                for (int f = 0; f < 5; f++) pc[f] = sel(same, pce[f], sel(on, pcn[f], pc[f]));
+            }
+        }
+        for (int q = 0; q < 4; q++) o[4 + q] = x[q];
     }
 
     // engine.run_sampled, one control sample of every running lane
@@ -746,6 +845,12 @@ struct Engine {
                 measure(l, ob, rf);
                 for (int f = 0; f < 8; f++) o[f][l] = ob[f];
             }
+            if (a.dep[DEP_PREDICT] != 0.0) {
+                for (int l = 0; l < W; l++) if (!act[l]) pn[l] = 0;
+                predict(o);
+            }
+            // the errors from the measured (or predicted) angles and rates
+            for (int f = 0; f < 4; f++) o[f] = sel(act, r[f] - o[4 + f], o[f]);
         }
         vd u1, u2;
         const std::vector<vd>& p = P.p;
