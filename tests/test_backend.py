@@ -143,6 +143,8 @@ def test_batch_sizes_and_threads(n):
 
 
 def test_uncovered_runs_fall_back_to_numba(monkeypatch):
+    """What the backend does not run goes to numba and says why (a kernel taken out of
+    `COVERED` stands in: every kernel is covered)."""
     sc = get_scenario("nominal").replace(duration=0.1)
     X = np.asarray([get_kind("ctc").layout.to_vector(get_kind("ctc").default_params)])
     monkeypatch.setattr(lanes, "COVERED", lanes.COVERED - {("model", "continuous")})
@@ -151,11 +153,6 @@ def test_uncovered_runs_fall_back_to_numba(monkeypatch):
     ref = evaluate_batch("ctc", X, sc, backend="numba")
     np.testing.assert_array_equal(r.cof, ref.cof)
     monkeypatch.undo()
-    gl = evaluate_batch("fohflc", _random("fohflc", 2, 0), sc, timing="sampled",
-                        control_dt=1e-3, backend="c",
-                        options=OperatorOptions(fo_discretization="grunwald-letnikov",
-                                                gl_memory=0.01))
-    assert gl.config["backend"] == "numba (Grunwald-Letnikov operators are not covered)"
 
 
 def test_backend_selection(monkeypatch):
@@ -340,3 +337,22 @@ def test_the_predictor_bit_for_bit(kind, delay):
     plain = evaluate_batch(kind, X, sc, timing="sampled", control_dt=1e-3, backend="c",
                            deployment=dataclasses.replace(dep, predictor="none"))
     assert not np.array_equal(plain.cof, full.cof)  # the prediction was used
+
+
+@needs_lanes
+@pytest.mark.parametrize("kind", ["fohflc", "iohflc"])
+@pytest.mark.parametrize("memory", [0.005, 0.05])
+def test_grunwald_letnikov_bit_for_bit(kind, memory):
+    """Shift registers of N past inputs per operator; an integer order beside them keeps its
+    sections, so lanes of one vector mix both realisations."""
+    X = _random(kind, 10, seed=7)
+    if kind == "fohflc":
+        names = list(get_kind(kind).layout.names)
+        X[::3, names.index("gamma1")] = 1.0
+    opts = OperatorOptions(fo_discretization="grunwald-letnikov", gl_memory=memory)
+    sc = get_scenario("dist-both").replace(duration=0.2)
+    dep = Deployment.from_profile("industrial", 1e-3)
+    for d in (None, dep):
+        a, b = _both(kind, X, sc, timing="sampled", control_dt=1e-3, options=opts,
+                     deployment=d)
+        _same(a, b)

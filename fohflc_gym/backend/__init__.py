@@ -17,9 +17,8 @@ Backends (``backend=`` of `fohflc_gym.evaluate.evaluate_batch`, or the environme
 - ``"c"`` (alias ``"simd"``): the lane backend where it covers the run, else numba;
 - ``"auto"`` (default): as ``"c"``.
 
-Where the lane backend does not cover a run (`coverage` says why: the Grünwald-Letnikov
-operators) or no compiler is present, the numba engine runs and the result's
-``config["backend"]`` says so.
+Where the lane backend does not cover a run (`coverage` says why) or no compiler is present,
+the numba engine runs and the result's ``config["backend"]`` says so.
 """
 
 from __future__ import annotations
@@ -221,8 +220,8 @@ def coverage(kind: int, timing: int, SOS: np.ndarray, dep: np.ndarray) -> str | 
     t = "continuous" if timing == CONTINUOUS else "sampled"
     if name is None or (name, t) not in COVERED:
         return f"kernel {kind} in {t} timing is not covered"
-    if timing != CONTINUOUS and bool((SOS[:, :, 3] < 0.0).any()):
-        return "Grunwald-Letnikov operators are not covered"
+    if timing != CONTINUOUS and kind != HYBRID and bool((SOS[:, :, 3] < 0.0).any()):
+        return f"Grunwald-Letnikov operators of kernel {kind} are not covered"
     return None
 
 

@@ -364,8 +364,10 @@ inline vd cascade(vd u, const vd* x, const Params& P, int op, vd gain, vd* dx, l
     return gain * v;
 }
 
-// fractional.sos_step (transposed direct form II), masked per lane unless `full`
-inline vd sos(vd u, vd* z, const Params& P, int op, long long nmax, bool full) {
+// fractional.sos_step (transposed direct form II), masked per lane (its count, and `on`)
+// unless `full`
+inline vd sos(vd u, vd* z, const Params& P, int op, long long nmax, bool full,
+              vl on = SL(-1)) {
     vd v = u;
     long long b = P.base[op];
     for (long long i = 0; i < nmax; i++) {
@@ -378,13 +380,53 @@ inline vd sos(vd u, vd* z, const Params& P, int op, long long nmax, bool full) {
             z[2 * i + 1] = z1;
             v = y;
         } else {
-            vl act = SL(i) < P.cnt[op];
+            vl act = on & (SL(i) < P.cnt[op]);
             z[2 * i] = sel(act, z0, z[2 * i]);
             z[2 * i + 1] = sel(act, z1, z[2 * i + 1]);
             v = sel(act, y, v);
         }
     }
     return v;
+}
+
+// fractional._gl_step: a Grunwald-Letnikov block (row 0: w0, scale, N, -1, dt/2 or 0; then
+// two weights a row), its state the last inputs as a shift register; lanes `on` update it
+inline vd gl_step(vd u, vd* z, const Params& P, int op, long long nmax, vl on) {
+    long long b = P.base[op];
+    vl cnt = P.cnt[op];
+    vd acc = P.s0[b] * u;
+    for (long long r = 1; r < nmax; r++) {
+        vl in = SL(r) < cnt;
+        acc = sel(in, acc + (P.s0[b + r] * z[2 * r] + P.s1[b + r] * z[2 * r + 1]), acc);
+    }
+    for (long long r = nmax - 1; r > 1; r--) {
+        vl in = on & (SL(r) < cnt);
+        z[2 * r + 1] = sel(in, z[2 * r], z[2 * r + 1]);
+        z[2 * r] = sel(in, z[2 * (r - 1) + 1], z[2 * r]);
+    }
+    if (nmax > 1) {
+        vl in = on & (SL(1) < cnt);
+        z[3] = sel(in, z[2], z[3]);
+        z[2] = sel(in, u, z[2]);
+    }
+    vd v = P.s1[b] * acc;
+    vl trap = P.s4[b] > 0.0;  // followed by dt/2 (1 + z^-1)/(1 - z^-1)
+    vd y = z[0] + P.s4[b] * (v + z[1]);
+    vl tw = on & trap;
+    z[0] = sel(tw, y, z[0]);
+    z[1] = sel(tw, v, z[1]);
+    return sel(trap, y, v);
+}
+
+// fractional.sos_step: the sections, or a Grunwald-Letnikov block where its first row says so
+inline vd op_step(vd u, vd* z, const Params& P, int op, long long nmax, bool full) {
+    if (nmax == 0) return u;
+    long long b = P.base[op];
+    vl gl = (P.cnt[op] > 0) & (P.s3[b] < 0.0);
+    if (!any(gl)) return sos(u, z, P, op, nmax, full);
+    vd yg = gl_step(u, z, P, op, nmax, gl);
+    vd ys = sos(u, z, P, op, nmax, false, ~gl);
+    return sel(gl, yg, ys);
 }
 
 struct Engine {
@@ -472,10 +514,10 @@ struct Engine {
                         } else {
                             const double* r = a.SOS + (c * a.m_sos + s + i) * 6;
                             P.s0[slot][l] = r[0]; P.s1[slot][l] = r[1]; P.s2[slot][l] = r[2];
-                            P.s4[slot][l] = r[4]; P.s5[slot][l] = r[5];
+                            P.s3[slot][l] = r[3]; P.s4[slot][l] = r[4]; P.s5[slot][l] = r[5];
                         }
                     } else {
-                        P.s0[slot][l] = P.s1[slot][l] = P.s2[slot][l] = 0.0;
+                        P.s0[slot][l] = P.s1[slot][l] = P.s2[slot][l] = P.s3[slot][l] = 0.0;
                         P.s4[slot][l] = P.s5[slot][l] = 0.0;
                     }
                 }
@@ -859,15 +901,17 @@ struct Engine {
             vl dsrc = p[H_DSRC] != 0.0;  // the derivative slots filter de, not e
             vd s1 = sel(dsrc, o[2], o[0]), s2 = sel(dsrc, o[3], o[1]);
             if (a.nmax[0] > 0)
-                d1 = sel(P.cnt[0] > 0, sos(s1, Z.data() + 2 * P.base[0], P, 0, a.nmax[0], full[0]),
+                d1 = sel(P.cnt[0] > 0,
+                         op_step(s1, Z.data() + 2 * P.base[0], P, 0, a.nmax[0], full[0]),
                          o[2]);
             if (a.nmax[1] > 0)
-                d2 = sel(P.cnt[1] > 0, sos(s2, Z.data() + 2 * P.base[1], P, 1, a.nmax[1], full[1]),
+                d2 = sel(P.cnt[1] > 0,
+                         op_step(s2, Z.data() + 2 * P.base[1], P, 1, a.nmax[1], full[1]),
                          o[3]);
             vd y1, y2;
             centroid2(p[1] * o[0], p[2] * d1, p[11] * o[1], p[12] * d2, a.rules7, a.n7, y1, y2);
-            vd i1 = sos(y1, Z.data() + 2 * P.base[2], P, 2, a.nmax[2], full[2]);
-            vd i2 = sos(y2, Z.data() + 2 * P.base[3], P, 3, a.nmax[3], full[3]);
+            vd i1 = op_step(y1, Z.data() + 2 * P.base[2], P, 2, a.nmax[2], full[2]);
+            vd i2 = op_step(y2, Z.data() + 2 * P.base[3], P, 3, a.nmax[3], full[3]);
             hybrid_torque(a, P, o[0], o[1], d1, d2, y1, y2, i1, i2, u1, u2);
         } else if (a.kind == MODEL) {
             vd i1 = sos(o[0], Z.data(), P, 0, 1, true);
