@@ -327,3 +327,29 @@ def test_a_folder_of_another_study_is_refused_and_left_as_it_was(tmp_path, capsy
     assert (out / "report.md").read_text() == "their report\n"
     assert sorted(p.name for p in out.rglob("*")) == before
     assert not (tmp_path / "theirs.lock").exists()
+
+
+@pytest.mark.slow
+def test_runs_on_a_local_dask_cluster_give_the_in_process_suite(tmp_path):
+    """`--executor dask-local:2`: whole runs on two worker processes; the runs' records and
+    the report are those of the in-process suite (wall times apart)."""
+    pytest.importorskip("distributed")
+    base = ["study", "tuner-suite", "--budget", "30", "--seeds", "2", "--duration", "0.05",
+            "--problems", "pid-nominal", "--tuners", "cuckoo", "random", "--quiet"]
+    assert main([*base, "--out", str(tmp_path / "inline")]) == 0
+    assert main([*base, "--executor", "dask-local:2", "--out", str(tmp_path / "dask")]) == 0
+
+    def untimed(rec):
+        if isinstance(rec, dict):
+            return {k: untimed(v) for k, v in rec.items()
+                    if k not in ("wall_time_s", "eval_time_s", "provenance")}
+        return rec
+
+    def runs(folder):
+        return {f.name: untimed(json.loads(f.read_text()))
+                for f in sorted((folder / "runs").rglob("*.json"))}
+
+    assert runs(tmp_path / "inline") and runs(tmp_path / "inline") == runs(tmp_path / "dask")
+    a = json.loads((tmp_path / "inline" / "study.json").read_text())
+    b = json.loads((tmp_path / "dask" / "study.json").read_text())
+    assert a["ert"] == b["ert"] and a["ert_ranking"] == b["ert_ranking"]

@@ -543,15 +543,14 @@ def run(args: argparse.Namespace) -> int:
                                            for p in cfg["problems"]}
     bar = tqdm(total=len(jobs) * budget, unit="eval", desc="tuner suite", disable=args.quiet)
     fs = {p: objective(p, cfg["duration"]) for p in cfg["problems"]}
-    for i, (p, t, s) in enumerate(jobs):
-        base = i * budget
-        bar.set_postfix_str(f"{p} {t} seed {s}")
+    from fohflc.studies.toolkit import run_cells
 
-        def progress(pr, base=base):
-            bar.update(base + pr.n_evals - bar.n)
-
-        results[p][t].append(run_single(p, t, s, cfg, out, fs[p], progress))
-        bar.update(base + budget - bar.n)
+    # runs are independent: with --executor whole runs go to the workers, each locked and
+    # checkpointed on its own (`run_single`), and come back in the seed-major order
+    done = run_cells(run_single, {j: (*j, cfg, out, fs[j[0]]) for j in jobs}, budget, bar,
+                     getattr(args, "executor", None), label=lambda j: f"{j[0]} {j[1]} seed {j[2]}")
+    for (p, t, _s), res in done.items():
+        results[p][t].append(res)
     bar.close()
     colours = {t: f"C{i % 10}" for i, t in enumerate(cfg["tuners"])}
     sm = summarise(results, cfg)
@@ -592,9 +591,11 @@ def run(args: argparse.Namespace) -> int:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from fohflc._options import add_budget
+    from fohflc._options import add_budget, add_executor
 
     add_budget(p, DEFAULT_BUDGET, 1, "objective evaluations per run, the same for every tuner")
+    add_executor(p, "each (problem, tuner, seed) run (the workers find built-in and "
+                    "entry-point tuners)")
     p.add_argument("--seeds", type=int, default=DEFAULT_SEEDS, help="seeds 0..N-1 per tuner")
     p.add_argument("--tuners", nargs="+", default=None,
                    help="tuner names (default: every available tuner)")
