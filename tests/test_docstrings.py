@@ -26,7 +26,7 @@ CHECKED = ["tuners", "agents", "fohflc_gym/metrics.py", "fohflc_gym/stats.py",
            "fohflc_gym/disturbance.py", "fohflc_gym/trajectory.py", "fohflc_gym/scenarios.py",
            "fohflc_gym/episode.py", "fohflc_gym/paper_data.py", "fohflc_gym/fuzzy.py",
            "fohflc_gym/fractional.py", "fohflc_gym/__init__.py", "fohflc_gym/policy.py",
-           "fohflc_gym/plots.py", "fohflc_gym/ioh_problems.py"]
+           "fohflc_gym/plots.py", "fohflc_gym/ioh_problems.py", "fohflc_gym/backend"]
 # A property is documented as an attribute is (numpydoc's own guide): a summary, no Returns;
 # its summary is a noun phrase ("Evaluations left in the budget."), not a verb.
 PROPERTY_EXEMPT = {"RT01", "SS05"}

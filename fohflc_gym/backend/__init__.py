@@ -64,7 +64,7 @@ _tried = False
 
 
 def resolve(backend: str | None) -> str:
-    """The backend a call runs: ``"numba"`` or ``"c"``.
+    """Resolve which backend a call runs: ``"numba"`` or ``"c"``.
 
     Parameters
     ----------
@@ -183,7 +183,7 @@ def available() -> bool:
 
 
 def status() -> dict:
-    """What the lane backend is on this machine, for provenance records.
+    """Describe the lane backend on this machine, for provenance records.
 
     Returns
     -------
@@ -241,8 +241,10 @@ class _Args(ctypes.Structure):
 
 @njit(cache=True)
 def _time_tables(n_end, sim_dt, plant_p, pay_tab, dist_tab, traj_tab, TA, TH, TE):
-    """`time_data` at ``k dt``, ``k dt + dt/2`` and ``k dt + dt`` for k = 0 .. n_end, written as
-    the engine's loops compute those times."""
+    """Tabulate `time_data` at ``k dt``, ``k dt + dt/2`` and ``k dt + dt``, k = 0 .. n_end.
+
+    The times are computed as the engine's loops compute them.
+    """
     for k in range(n_end + 1):
         t = k * sim_dt
         a = time_data(t, plant_p, pay_tab, dist_tab, traj_tab)
