@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -353,3 +354,21 @@ def test_runs_on_a_local_dask_cluster_give_the_in_process_suite(tmp_path):
     a = json.loads((tmp_path / "inline" / "study.json").read_text())
     b = json.loads((tmp_path / "dask" / "study.json").read_text())
     assert a["ert"] == b["ert"] and a["ert_ranking"] == b["ert_ranking"]
+
+
+def test_a_tuner_of_ones_own_enters_the_suite_with_tuner_module(tmp_path, capsys):
+    """`--tuner-module FILE.py` registers a user's tuner for the suite, as for `fohflc tune`;
+    without it the suite's error names the route."""
+    import tuners
+
+    plugin = Path(__file__).parent / "plugins" / "fohflc_example_tuner" / \
+        "fohflc_example_tuner.py"
+    args = ["study", "tuner-suite", "--budget", "30", "--seeds", "1", "--duration", "0.05",
+            "--tuners", "example-es", "random", "--problems", "pid-nominal", "--quiet"]
+    if "example-es" not in tuners.available():  # not installed as an entry point here
+        assert main([*args, "--out", str(tmp_path / "no")]) == 2
+        assert "--tuner-module FILE.py" in capsys.readouterr().err
+    assert main([*args, "--tuner-module", str(plugin), "--out", str(tmp_path / "yes")]) == 0
+    study = json.loads((tmp_path / "yes" / "study.json").read_text())
+    assert study["config"]["tuners"] == ["example-es", "random"]
+    assert study["config"]["tuner_modules"] and "example-es" in study["config"]["tuner_origins"]

@@ -395,7 +395,9 @@ def _check(args: argparse.Namespace) -> dict:
     for t in names:
         if t not in tuners.available():
             raise ValueError(f"--tuners: unknown or unavailable tuner {t!r}; available: "
-                             f"{', '.join(tuners.available())}")
+                             f"{', '.join(tuners.available())}; a tuner of your own enters "
+                             "with --tuner-module FILE.py|MOD[:CLASS] (or tuners.register in "
+                             "your process)")
     problems = list(PROBLEMS) if not args.problems else list(dict.fromkeys(args.problems))
     for p in problems:
         if p not in PROBLEMS:
@@ -572,6 +574,11 @@ def run(args: argparse.Namespace) -> int:
     (out / "ert.csv").write_text(ert_csv(tables))
     conditions = {**cfg, "tuner_settings": {t: results[cfg["problems"][0]][t][0].settings
                                             for t in cfg["tuners"]}}
+    if getattr(args, "tuner_module", None):  # where the user's tuners came from
+        from fohflc.tune import _module_specs, _origins
+
+        conditions["tuner_modules"] = _module_specs(args)
+        conditions["tuner_origins"] = _origins(cfg["tuners"])
     import tuners
 
     write_json(out / "study.json", {
@@ -596,6 +603,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_budget(p, DEFAULT_BUDGET, 1, "objective evaluations per run, the same for every tuner")
     add_executor(p, "each (problem, tuner, seed) run (the workers find built-in and "
                     "entry-point tuners)")
+    p.add_argument("--tuner-module", action="append", default=None, metavar="MOD[:CLASS]",
+                   help="register the tuners of an importable module or a .py file (every "
+                        "tuners.Tuner subclass it defines, or only CLASS) before the suite, as "
+                        "fohflc tune does; they join the default --tuners; repeatable; recorded "
+                        "with their version or SHA-256 in the provenance")
     p.add_argument("--seeds", type=int, default=DEFAULT_SEEDS, help="seeds 0..N-1 per tuner")
     p.add_argument("--tuners", nargs="+", default=None,
                    help="tuner names (default: every available tuner)")
