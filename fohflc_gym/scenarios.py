@@ -4,6 +4,13 @@
 ``dist-link1``, ``dist-link2``, ``dist-both`` (Table 6, 1.0 sin(25 t) N m added to the controller
 output). Every place that accepts a scenario accepts either one of these names or a
 `Scenario`.
+
+Beside them, for judging learned and tuned controllers on what they never saw: `heldout_family`
+(other reference trajectories, start states off the reference, a payload profile and
+disturbances none of the 16 has, each with its start state and noise seed), and the noise-seed
+blocks that keep tuning, training, checkpoint validation, the judged episodes and the held-out
+ones apart (`JUDGED_NOISE_OFFSET`, `VALIDATION_NOISE_OFFSET`, `HELDOUT_NOISE_OFFSET`,
+`judged_pairs`, `validation_pairs`).
 """
 
 from __future__ import annotations
@@ -17,7 +24,7 @@ import numpy as np
 
 from fohflc_gym import validation as check
 from fohflc_gym.disturbance import Disturbance
-from fohflc_gym.payload import PayloadSchedule
+from fohflc_gym.payload import STAIRCASE_LEVELS, PayloadSchedule
 from fohflc_gym.plant import PlantParams
 from fohflc_gym.trajectory import Trajectory
 
@@ -184,7 +191,8 @@ class Scenario:
                                     pay.get("kind", "custom")),
             disturbance=Disturbance(dist["amplitude"], dist["omega"], tuple(dist["links"]),
                                     dist.get("phase", 0.0)),
-            trajectory=Trajectory(tuple(traj["times"]), tuple(map(tuple, traj["positions"]))),
+            trajectory=Trajectory(tuple(traj["times"]), tuple(map(tuple, traj["positions"])),
+                                  traj.get("kind", "cubic")),
             duration=d["duration"], sim_dt=d["sim_dt"],
         )
 
@@ -282,3 +290,209 @@ def get_scenario(scenario: str | Scenario) -> Scenario:
         raise ValueError(
             f"scenario must be a Scenario or one of {list(SCENARIOS)}, got {scenario!r}"
         ) from None
+
+
+# --- noise seeds: which episodes belong to what ------------------------------------------------
+# An episode's sensor noise is the generator of its reset seed (fohflc_gym.deployment), so a
+# (scenario, noise seed) pair names one episode. The blocks below are 1000 wide: run seeds
+# (tuning, training) are < SEED_BLOCK.
+
+#: Width of each block of noise seeds; tuning and training seeds are below it.
+SEED_BLOCK = 1000
+#: Judged episodes: the deployment study evaluates run seed ``s`` with noise seed
+#: ``JUDGED_NOISE_OFFSET + s`` on the 16 scenarios (`fohflc.studies.toolkit.EVAL_NOISE_OFFSET`;
+#: a test keeps the two equal).
+JUDGED_NOISE_OFFSET = 1000
+#: The training's own evaluation env is seeded ``seed + 10_000`` (`agents.rl.train.train`).
+TRAINING_EVAL_NOISE_OFFSET = 10_000
+#: Checkpoint-selection episodes (`validation_pairs`).
+VALIDATION_NOISE_OFFSET = 20_000
+#: Held-out test episodes (`heldout_family`).
+HELDOUT_NOISE_OFFSET = 30_000
+#: The validation sets `validation_pairs` builds.
+VALIDATION_SETS = ("heldout-noise", "family-noise")
+
+
+def _is_int(v) -> bool:
+    """Tell whether ``v`` is an int or NumPy integer (not a bool)."""
+    return isinstance(v, (int, np.integer)) and not isinstance(v, bool)
+
+
+def judged_pairs(seeds: Iterable[int] = range(SEED_BLOCK)) -> set[tuple[str, int]]:
+    """Return the (scenario, noise seed) pairs the deployment study judges.
+
+    Parameters
+    ----------
+    seeds : iterable of int, default range(SEED_BLOCK)
+        Run seeds (tuning or training), each ``0 <= s < SEED_BLOCK``.
+
+    Returns
+    -------
+    set of tuple of (str, int)
+        ``(name, JUDGED_NOISE_OFFSET + s)`` for each of the 16 scenarios and each seed.
+
+    Raises
+    ------
+    ValueError
+        A seed that is not an integer in ``[0, SEED_BLOCK)``.
+    """
+    out: set[tuple[str, int]] = set()
+    for s in seeds:
+        if not (_is_int(s) and 0 <= s < SEED_BLOCK):
+            raise ValueError(f"seeds must be integers in [0, {SEED_BLOCK}), got {s!r}")
+        out.update((name, JUDGED_NOISE_OFFSET + int(s)) for name in SCENARIOS)
+    return out
+
+
+def validation_pairs(kind: str = "heldout-noise", n_episodes: int = 16) -> list[tuple[str, int]]:
+    """Return the (scenario, noise seed) episodes a checkpoint is selected on.
+
+    None is judged (`judged_pairs`): the noise seeds are ``VALIDATION_NOISE_OFFSET + k``. The
+    start state is the training's (at rest at the reference's start).
+
+    Parameters
+    ----------
+    kind : str, default "heldout-noise"
+        ``"heldout-noise"``: the nominal scenario (the training's) under ``n_episodes`` noise
+        seeds; ``"family-noise"``: the 16 scenarios in turn, one noise seed per episode.
+    n_episodes : int, default 16
+        Episodes per evaluation, ``10 <= n_episodes <= SEED_BLOCK``.
+
+    Returns
+    -------
+    list of tuple of (str, int)
+        The episodes, in the order an evaluation runs them.
+
+    Raises
+    ------
+    ValueError
+        Another ``kind``, or ``n_episodes`` out of range.
+    """
+    if kind not in VALIDATION_SETS:
+        raise ValueError(f"validation must be one of {VALIDATION_SETS}, got {kind!r}")
+    if not (_is_int(n_episodes) and 10 <= n_episodes <= SEED_BLOCK):
+        raise ValueError(f"n_episodes must be an integer in [10, {SEED_BLOCK}] (>= 10 episodes "
+                         f"per checkpoint under noise), got {n_episodes!r}")
+    names = ["nominal"] if kind == "heldout-noise" else list(SCENARIOS)
+    return [(names[k % len(names)], VALIDATION_NOISE_OFFSET + k) for k in range(n_episodes)]
+
+
+@dataclass(frozen=True)
+class HeldOutCase:
+    """One held-out test episode: a scenario, where the arm starts and its noise seed.
+
+    Attributes
+    ----------
+    scenario : Scenario
+        The scenario (trajectory, payload, disturbance none of the 16 has).
+    x0 : tuple of float
+        Start state (theta1, theta2, dtheta1, dtheta2) [rad, rad/s]; ``reset(options=
+        {"state": x0})``.
+    noise_seed : int
+        The episode's reset seed (its sensor noise), in the held-out block.
+    """
+
+    scenario: Scenario
+    x0: tuple[float, float, float, float]
+    noise_seed: int
+
+    def reset_kwargs(self) -> dict:
+        """Return the arguments of the env's ``reset`` for this episode.
+
+        Returns
+        -------
+        dict
+            ``{"seed": noise_seed, "options": {"scenario": scenario, "state": x0}}``.
+        """
+        return {"seed": self.noise_seed,
+                "options": {"scenario": self.scenario, "state": list(self.x0)}}
+
+
+#: Reference via-points of the held-out family (all start at rest at (0, 0) rad, as the
+#: training's, so a start state's offset is its distance from the reference).
+HELDOUT_TRAJECTORIES: dict[str, Trajectory] = {
+    "quintic": Trajectory(kind="quintic"),  # the training's via-points, the other segment shape
+    "via-a": Trajectory((0.0, 1.3, 2.7, 4.0), ((0.0, 0.0), (-0.6, 1.2), (0.7, 2.6), (0.2, 3.2))),
+    "via-b": Trajectory((0.0, 1.0, 2.0, 3.0, 4.0),
+                        ((0.0, 0.0), (0.8, -0.5), (1.2, 0.9), (0.4, 1.8), (0.9, 1.1))),
+    "via-b-quintic": Trajectory((0.0, 1.0, 2.0, 3.0, 4.0),
+                                ((0.0, 0.0), (0.8, -0.5), (1.2, 0.9), (0.4, 1.8), (0.9, 1.1)),
+                                kind="quintic"),
+}
+#: Start states, 0.05 rad off the reference's start on one or both joints, at rest.
+HELDOUT_OFFSETS = ((0.05, 0.0, 0.0, 0.0), (0.0, 0.05, 0.0, 0.0), (-0.05, -0.05, 0.0, 0.0),
+                   (0.05, -0.05, 0.0, 0.0))
+#: Payload profiles none of the 16 has (they all carry the Fig. 2 staircase, which domain
+#: randomisation only scales): picking up instead of putting down, and one heavy mass.
+HELDOUT_PAYLOADS: dict[str, PayloadSchedule] = {
+    "ramp-up": PayloadSchedule.ramp(STAIRCASE_LEVELS[-1], STAIRCASE_LEVELS[0]),
+    "heavy": PayloadSchedule.constant(0.8),
+}
+#: Disturbances none of the 16 has (theirs: 1.0 sin(25 t) N m).
+HELDOUT_DISTURBANCES: dict[str, Disturbance] = {
+    "none": Disturbance(),
+    "slow-both": Disturbance(0.5, 8.0, (1, 2)),
+    "fast-link1": Disturbance(1.5, 40.0, (1,), 1.5707963267948966),
+}
+_HELDOUT_GRID = (("quintic", "ramp-up", "none"), ("quintic", "heavy", "slow-both"),
+                 ("via-a", "ramp-up", "fast-link1"), ("via-a", "heavy", "none"),
+                 ("via-b", "ramp-up", "slow-both"), ("via-b", "heavy", "fast-link1"),
+                 ("via-b-quintic", "ramp-up", "fast-link1"), ("via-b-quintic", "heavy", "none"))
+
+
+def heldout_scenarios() -> dict[str, Scenario]:
+    """Return the held-out family's scenarios, by name.
+
+    Each is a reference of `HELDOUT_TRAJECTORIES`, a payload of `HELDOUT_PAYLOADS` and a
+    disturbance of `HELDOUT_DISTURBANCES` on the paper's plant; none shares its trajectory with
+    the 16 (all of which follow the training's), and none its payload profile.
+
+    Returns
+    -------
+    dict of str to Scenario
+        Eight scenarios, named ``heldout-<trajectory>-<payload>-<disturbance>``.
+    """
+    out = {}
+    for traj, pay, dist in _HELDOUT_GRID:
+        name = f"heldout-{traj}-{pay}-{dist}"
+        out[name] = Scenario(name, payload=HELDOUT_PAYLOADS[pay],
+                             disturbance=HELDOUT_DISTURBANCES[dist],
+                             trajectory=HELDOUT_TRAJECTORIES[traj], table="held-out")
+    return out
+
+
+def heldout_family(n_noise_seeds: int = 1) -> list[HeldOutCase]:
+    """Return the held-out test episodes: scenarios, start states and noise seeds.
+
+    Tuned and trained entries never see these: each case's trajectory, start state (0.05 rad
+    off the reference) and noise seed (``HELDOUT_NOISE_OFFSET + j``) differ from those of
+    tuning, training, validation (`validation_pairs`) and the judged 16 (`judged_pairs`).
+
+    Parameters
+    ----------
+    n_noise_seeds : int, default 1
+        Episodes per scenario, each under its own noise seed (``8 * n_noise_seeds <=
+        SEED_BLOCK``).
+
+    Returns
+    -------
+    list of HeldOutCase
+        ``8 * n_noise_seeds`` cases, scenario by scenario; the start states cycle through
+        `HELDOUT_OFFSETS`.
+
+    Raises
+    ------
+    ValueError
+        ``n_noise_seeds`` not a positive integer, or too many for the held-out block.
+    """
+    scen = list(heldout_scenarios().values())
+    if not (_is_int(n_noise_seeds) and 1 <= n_noise_seeds <= SEED_BLOCK // len(scen)):
+        raise ValueError(f"n_noise_seeds must be an integer in [1, {SEED_BLOCK // len(scen)}], "
+                         f"got {n_noise_seeds!r}")
+    cases = []
+    for i, sc in enumerate(scen):
+        for k in range(n_noise_seeds):
+            j = i * n_noise_seeds + k
+            cases.append(HeldOutCase(sc, HELDOUT_OFFSETS[j % len(HELDOUT_OFFSETS)],
+                                     HELDOUT_NOISE_OFFSET + j))
+    return cases

@@ -80,3 +80,124 @@ def test_scenario_json_round_trip_and_lookup():
         Scenario("x", sim_dt=-1e-4)
     with pytest.raises(ValueError, match="whole multiple"):
         Scenario("x", sim_dt=3e-4 * 1.0001)
+
+
+# --- the held-out family and the noise-seed blocks ----------------------------------------------
+
+def _training_episode_sets():
+    """What tuning and training see: trajectories, start states, noise seeds (seeds < 1000)."""
+    from fohflc_gym import scenarios as S
+
+    trajectories = {sc.trajectory for sc in SCENARIOS.values()}
+    starts = {(0.0, 0.0, 0.0, 0.0)}  # every env reset and tune starts at rest at the reference
+    seeds = set(range(S.SEED_BLOCK))  # tuning noise = tuning seed; training arms' run seeds
+    seeds |= {S.TRAINING_EVAL_NOISE_OFFSET + s for s in range(S.SEED_BLOCK)}
+    return trajectories, starts, seeds
+
+
+def _heldout_overlaps(cases):
+    """Each way a held-out case meets training, validation or the judged episodes."""
+    from fohflc_gym import scenarios as S
+
+    trajectories, starts, seeds = _training_episode_sets()
+    val = [p for kind in S.VALIDATION_SETS for p in S.validation_pairs(kind, 1000)]
+    val_seeds = {s for _, s in val}
+    judged_seeds = {s for _, s in S.judged_pairs()}
+    out = []
+    for c in cases:
+        if c.scenario.trajectory in trajectories:
+            out.append((c.scenario.name, "trajectory"))
+        if tuple(c.x0) in starts:  # validation starts where training does
+            out.append((c.scenario.name, "start state"))
+        if c.noise_seed in seeds | val_seeds | judged_seeds:
+            out.append((c.scenario.name, f"noise seed {c.noise_seed}"))
+        if c.scenario.payload in {sc.payload for sc in SCENARIOS.values()}:
+            out.append((c.scenario.name, "payload"))
+        dists = {sc.disturbance for sc in SCENARIOS.values()}
+        if c.scenario.disturbance in dists - {Disturbance()}:
+            out.append((c.scenario.name, "disturbance"))
+    return out
+
+
+def test_heldout_family_shares_nothing_with_training_validation_or_judged():
+    from fohflc_gym.scenarios import heldout_family
+
+    cases = heldout_family(n_noise_seeds=20)
+    assert len(cases) == 160 and len({c.noise_seed for c in cases}) == 160
+    assert _heldout_overlaps(cases) == []
+    # each start state is 0.05 rad off the reference's start (0, 0) on at least one joint
+    for c in cases:
+        ref0 = np.asarray(c.scenario.trajectory.positions[0])
+        assert np.max(np.abs(np.asarray(c.x0[:2]) - ref0)) == pytest.approx(0.05)
+
+
+def test_heldout_overlap_check_catches_a_leak():
+    """The check above fails when a case reuses the training's trajectory, start or a seed."""
+    import dataclasses
+
+    from fohflc_gym.scenarios import JUDGED_NOISE_OFFSET, heldout_family
+
+    c = heldout_family()[0]
+    leaks = [dataclasses.replace(c, scenario=c.scenario.replace(trajectory=Trajectory())),
+             dataclasses.replace(c, x0=(0.0, 0.0, 0.0, 0.0)),
+             dataclasses.replace(c, noise_seed=JUDGED_NOISE_OFFSET + 3),
+             dataclasses.replace(c, noise_seed=20_005)]
+    found = [_heldout_overlaps([leak]) for leak in leaks]
+    assert [f[0][1] for f in found] == ["trajectory", "start state", "noise seed 1003",
+                                       "noise seed 20005"]
+
+
+def test_judged_offset_is_the_deployment_studys():
+    from fohflc.studies.toolkit import EVAL_NOISE_OFFSET
+    from fohflc_gym.scenarios import JUDGED_NOISE_OFFSET, judged_pairs
+
+    assert JUDGED_NOISE_OFFSET == EVAL_NOISE_OFFSET
+    assert ("nominal", EVAL_NOISE_OFFSET + 4) in judged_pairs(range(5))
+    assert len(judged_pairs(range(5))) == 16 * 5
+
+
+@pytest.mark.parametrize("kind", ["heldout-noise", "family-noise"])
+def test_validation_pairs_are_never_judged(kind):
+    from fohflc_gym.scenarios import judged_pairs, validation_pairs
+
+    pairs = validation_pairs(kind, 1000)
+    assert len(set(pairs)) == 1000
+    assert not set(pairs) & judged_pairs()
+    assert all(name in SCENARIOS for name, _ in pairs)
+    assert len(validation_pairs(kind)) >= 10
+    if kind == "heldout-noise":
+        assert {n for n, _ in pairs} == {"nominal"}
+    else:
+        assert {n for n, _ in validation_pairs(kind, 16)} == set(SCENARIOS)
+
+
+@pytest.mark.parametrize("call", [
+    lambda S: S.validation_pairs("nominal"), lambda S: S.validation_pairs(n_episodes=9),
+    lambda S: S.validation_pairs(n_episodes=True), lambda S: S.heldout_family(0),
+    lambda S: S.heldout_family(126), lambda S: S.judged_pairs([1000]),
+    lambda S: S.judged_pairs([1.0])])
+def test_seed_helpers_refuse_bad_input(call):
+    from fohflc_gym import scenarios as S
+
+    with pytest.raises(ValueError, match="validation|n_episodes|n_noise_seeds|seeds"):
+        call(S)
+
+
+def test_heldout_cases_reset_the_env_where_they_say():
+    import gymnasium as gym
+
+    import fohflc_gym  # noqa: F401
+    from fohflc_gym.scenarios import heldout_family
+
+    env = gym.make("fohflc_gym/TwoLinkArm-v0", control_dt=0.01)
+    for c in heldout_family()[:3]:
+        env.reset(**c.reset_kwargs())
+        np.testing.assert_array_equal(env.unwrapped.state, c.x0)
+        for _ in range(3):
+            env.step(np.zeros(2))
+    env.close()
+
+
+def test_scenario_json_keeps_the_trajectory_kind():
+    sc = Scenario("q", trajectory=Trajectory(kind="quintic"))
+    assert Scenario.from_json(sc.to_json()).trajectory.kind == "quintic"
