@@ -93,6 +93,11 @@ def cmd_train_rl(args: argparse.Namespace) -> int:
 
         hp = load_hyperparams(args.algo, args.hyperparams, residual=args.residual is not None)
         check_training_conditions(hp, args.vec_env, deployment, scenarios, randomize)
+    validation = getattr(args, "validation", None)
+    if validation is not None:
+        from fohflc_gym.scenarios import validation_pairs
+
+        validation_pairs(validation, 16 if args.n_eval_episodes is None else args.n_eval_episodes)
     prepare_out(args.out, run_files(args.algo), args.overwrite)  # before any work starts
     argv = getattr(args, "cli_argv", None)  # fohflc.cli.main's own argv, also in-process
     command = command_line(["fohflc", *argv]) if argv else None
@@ -103,7 +108,7 @@ def cmd_train_rl(args: argparse.Namespace) -> int:
                 checkpoint_freq=args.checkpoint_freq, tensorboard=not args.no_tensorboard,
                 progress_bar=not args.quiet, verbose=args.verbose,
                 command=command, overwrite=args.overwrite, deployment=deployment,
-                scenarios=scenarios, randomize=randomize)
+                scenarios=scenarios, randomize=randomize, validation=validation)
     r = res.record
     kind = f"residual {args.algo.upper()} on {args.residual}" if args.residual else \
         args.algo.upper()
@@ -242,7 +247,13 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
                    help="override the YAML's n_envs (default: %(default)s = the YAML's)")
     t.add_argument("--eval-freq", type=count, default=10_000,
                    help="env steps between evaluations on the nominal scenario")
-    t.add_argument("--n-eval-episodes", type=count, default=1)
+    t.add_argument("--n-eval-episodes", type=count, default=None,
+                   help="episodes per evaluation (default: 1; 16 with --validation, >= 10)")
+    t.add_argument("--validation", choices=["heldout-noise", "family-noise"], default=None,
+                   help="choose best_model.zip on a validation set of noisy episodes none of "
+                        "which is judged: the nominal scenario under --n-eval-episodes noise "
+                        "seeds, or the 16 scenarios in turn (default: the nominal "
+                        "single-episode evaluation the committed runs used)")
     t.add_argument("--checkpoint-freq", type=count, default=50_000,
                    help="env steps between checkpoints")
     t.add_argument("--no-tensorboard", action="store_true", help="do not write TensorBoard logs")

@@ -715,3 +715,53 @@ def test_train_rl_in_process_records_its_own_command(monkeypatch, tmp_path):
     with pytest.raises(Stop):
         main(["train-rl", "--algo", "sac", "--timesteps", "100", "--out", str(tmp_path / "r")])
     assert seen["command"].startswith("fohflc train-rl --algo sac --timesteps 100"), seen
+
+
+# -- checkpoints chosen on a validation set, never on a judged episode ---------------------------
+
+@pytest.mark.parametrize("validation", ["heldout-noise", "family-noise"])
+def test_checkpoint_selector_never_sees_a_judged_episode(tmp_path, monkeypatch, validation):
+    """Every reset of the eval env during a tiny training is a validation pair, none judged."""
+    from agents.rl import train as train_mod
+    from fohflc_gym.scenarios import judged_pairs, validation_pairs
+
+    seen: list = []
+    made = train_mod.ValidationEpisodes.__init__
+
+    def recording_init(self, env, episodes):
+        made(self, env, episodes)
+        self.seen = seen  # one log for every eval env made
+
+    monkeypatch.setattr(train_mod.ValidationEpisodes, "__init__", recording_init)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        res = train_mod.train("ppo", timesteps=2048, seed=3, out=tmp_path / "run",
+                              hyperparams=tiny_yaml(tmp_path, "ppo"), eval_freq=1024,
+                              checkpoint_freq=4096, tensorboard=False, progress_bar=False,
+                              deployment="industrial", validation=validation,
+                              n_eval_episodes=10)
+    pairs = validation_pairs(validation, 10)
+    # two evaluations of 10 episodes each (plus the automatic reset after each last episode)
+    assert len(seen) >= 20 and set(seen) <= set(pairs)
+    assert seen[:10] == pairs and seen[11:21] == pairs  # every checkpoint: the same episodes
+    assert not set(seen) & judged_pairs()
+    ev = np.load(tmp_path / "run" / "eval" / "evaluations.npz")
+    assert ev["results"].shape == (2, 10)
+    assert res.best_cof == pytest.approx(-ev["results"].mean(axis=1).max())
+    assert res.record["validation"]["episodes"] == [list(p) for p in pairs]
+    assert (tmp_path / "run" / "ppo.zip").is_file() and res.best_model_path.is_file()
+
+
+def test_default_eval_is_unchanged_and_validation_refuses_bad_input(tmp_path):
+    from agents.rl import train as train_mod
+
+    with pytest.raises(ValueError, match="validation must be one of"):
+        train_mod.train("ppo", timesteps=10, out=tmp_path / "a", validation="test")
+    with pytest.raises(ValueError, match="n_episodes"):
+        train_mod.train("ppo", timesteps=10, out=tmp_path / "b", validation="heldout-noise",
+                        n_eval_episodes=3)
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+    import inspect
+
+    sig = inspect.signature(train_mod.train)
+    assert sig.parameters["validation"].default is None

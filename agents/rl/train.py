@@ -5,7 +5,8 @@
 | file | what |
 |---|---|
 | ``<algo>.zip`` | the final model |
-| ``best_model.zip`` | the best model of the ``EvalCallback`` (highest eval return = lowest COF) |
+| ``best_model.zip`` | the best model of the ``EvalCallback`` (highest eval return = lowest COF;
+  ``validation=``: mean over a validation set of noisy episodes none of which is judged) |
 | ``checkpoints/<algo>_<n>_steps.zip`` | ``CheckpointCallback`` snapshots |
 | ``eval/evaluations.npz`` | the ``EvalCallback`` log |
 | ``tb/`` | TensorBoard logs (if ``tensorboard`` is installed; a warning otherwise) |
@@ -40,6 +41,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
 
@@ -124,7 +126,9 @@ def env_kwargs_of(hp: Hyperparams) -> dict[str, Any]:
 
 
 def make_arm_vec_env(n_envs: int, env_kwargs: dict[str, Any], backend: str = "native",
-                     conditions: dict[str, Any] | None = None):
+                     conditions: dict[str, Any] | None = None,
+                     episodes: list[tuple[str, int]] | None = None,
+                     wrappers: list | None = None):
     """Make ``n_envs`` arms an SB3 ``VecEnv``, native or ``DummyVecEnv``.
 
     Parameters
@@ -139,6 +143,11 @@ def make_arm_vec_env(n_envs: int, env_kwargs: dict[str, Any], backend: str = "na
     conditions : dict of str to Any, optional
         The training conditions of `training_conditions` (the native env
         takes all of them; ``DummyVecEnv`` the deployment alone).
+    episodes : list of tuple of (str, int), optional
+        ``"dummy"`` only: every reset of each arm runs the next of these (scenario, noise seed)
+        episodes (`ValidationEpisodes`).
+    wrappers : list, optional
+        With ``episodes``: the `ValidationEpisodes` made are appended to it.
 
     Returns
     -------
@@ -159,6 +168,8 @@ def make_arm_vec_env(n_envs: int, env_kwargs: dict[str, Any], backend: str = "na
     cond = dict(conditions or {})
     if backend == "auto":
         backend = AUTO_VEC_ENV
+    if episodes is not None and backend != "dummy":
+        raise ValueError("episodes= needs the dummy vector env (one scenario per reset)")
     if backend == "native":
         if cond.get("scenarios") is not None:  # the YAML's scenario is the eval env's
             env_kwargs = {k: v for k, v in env_kwargs.items() if k != "scenario"}
@@ -169,7 +180,16 @@ def make_arm_vec_env(n_envs: int, env_kwargs: dict[str, Any], backend: str = "na
                              "'native'; --vec-env native): TwoLinkArm-v0 has one scenario")
         dep = cond.get("deployment")
         kw = {**env_kwargs, **(dep.env_kwargs() if dep is not None else {})}
-        return DummyVecEnv([lambda: gym.make(ENV_ID, **kw) for _ in range(n_envs)])
+        if episodes is None:
+            return DummyVecEnv([lambda: gym.make(ENV_ID, **kw) for _ in range(n_envs)])
+        made = wrappers if wrappers is not None else []
+
+        def make():
+            env = ValidationEpisodes(gym.make(ENV_ID, **kw), episodes)
+            made.append(env)
+            return env
+
+        return DummyVecEnv([make for _ in range(n_envs)])
     raise ValueError(f"vec_env must be one of {VEC_ENVS}, got {backend!r}")
 
 
@@ -317,7 +337,8 @@ def describe_conditions(rec: dict) -> str:
 
 
 def build_env(hp: Hyperparams, n_envs: int, seed: int, backend: str, residual: str | None,
-              residual_gains: Any, training: bool, conditions: dict[str, Any] | None = None):
+              residual_gains: Any, training: bool, conditions: dict[str, Any] | None = None,
+              episodes: list[tuple[str, int]] | None = None, wrappers: list | None = None):
     """Build the wrapped env stack of a run (see the module docstring).
 
     Parameters
@@ -340,6 +361,10 @@ def build_env(hp: Hyperparams, n_envs: int, seed: int, backend: str, residual: s
     conditions : dict of str to Any, optional
         Deployment conditions and scenario distribution
         (`training_conditions`).
+    episodes : list of tuple of (str, int), optional
+        As `make_arm_vec_env` (an eval env on a validation set).
+    wrappers : list, optional
+        As `make_arm_vec_env`.
 
     Returns
     -------
@@ -351,7 +376,7 @@ def build_env(hp: Hyperparams, n_envs: int, seed: int, backend: str, residual: s
     from agents.rl.vec_env import EnvTimer, ResidualVecEnv, RewardScale
 
     kw = env_kwargs_of(hp)
-    venv = make_arm_vec_env(n_envs, kw, backend, conditions)
+    venv = make_arm_vec_env(n_envs, kw, backend, conditions, episodes, wrappers)
     venv.seed(seed)
     venv = timer = EnvTimer(venv)
     venv = VecMonitor(venv)
@@ -407,7 +432,8 @@ def _meta(algo: str, hp: Hyperparams, residual: str | None, base, train_venv, mo
 
 
 def _callbacks(model_meta, out: Path, eval_env, hp: Hyperparams, n_envs: int, algo: str,
-               eval_freq: int, n_eval_episodes: int, checkpoint_freq: int, progress_bar: bool):
+               eval_freq: int, n_eval_episodes: int, checkpoint_freq: int, progress_bar: bool,
+               validation_envs: list | None = None):
     class SaveMetaOnBest(BaseCallback):
         """Write the fohflc-gym record (with the current normalisation) into best_model.zip."""
 
@@ -428,8 +454,17 @@ def _callbacks(model_meta, out: Path, eval_env, hp: Hyperparams, n_envs: int, al
                     print(f"Saving model checkpoint to {path}")
             return True
 
+    class ValidationEval(EvalCallback):
+        """EvalCallback whose every evaluation runs the validation episodes from the first."""
+
+        def _on_step(self) -> bool:
+            if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
+                for env in validation_envs or ():
+                    env.rewind()
+            return super()._on_step()
+
     cbs = [
-        EvalCallback(eval_env, callback_on_new_best=SaveMetaOnBest(),
+        ValidationEval(eval_env, callback_on_new_best=SaveMetaOnBest(),
                      best_model_save_path=str(out), log_path=str(out / "eval"),
                      eval_freq=max(eval_freq // n_envs, 1), n_eval_episodes=n_eval_episodes,
                      deterministic=True, verbose=0),
@@ -443,6 +478,46 @@ def _callbacks(model_meta, out: Path, eval_env, hp: Hyperparams, n_envs: int, al
         else:
             cbs.append(TqdmProgress())
     return cbs, use_sb3_bar
+
+
+class ValidationEpisodes(gym.Wrapper):
+    """Run a fixed list of (scenario, noise seed) episodes, one per reset, in turn.
+
+    Every reset of the wrapped env, the vector env's own automatic ones included, runs the
+    next pair: ``reset(seed=noise_seed, options={"scenario": name})``, whatever seed it was
+    called with; `rewind` starts the list again (before each evaluation), so every checkpoint
+    is judged on the same episodes. ``seen`` records every pair reset with.
+
+    Parameters
+    ----------
+    env : gymnasium.Env
+        A ``TwoLinkArm-v0``.
+    episodes : list of tuple of (str, int)
+        The episodes (`fohflc_gym.scenarios.validation_pairs`).
+
+    Raises
+    ------
+    ValueError
+        An empty list.
+    """
+
+    def __init__(self, env, episodes: list[tuple[str, int]]):
+        super().__init__(env)
+        if not episodes:
+            raise ValueError("episodes must name at least one (scenario, noise seed) pair")
+        self.episodes = [(str(n), int(s)) for n, s in episodes]
+        self.seen: list[tuple[str, int]] = []
+        self._i = 0
+
+    def rewind(self) -> None:
+        """Start the episodes again from the first."""
+        self._i = 0
+
+    def reset(self, *, seed=None, options=None):  # noqa: D102  (gymnasium's)
+        name, noise_seed = self.episodes[self._i % len(self.episodes)]
+        self._i += 1
+        self.seen.append((name, noise_seed))
+        return self.env.reset(seed=noise_seed, options={**(options or {}), "scenario": name})
 
 
 class TqdmProgress(BaseCallback):
@@ -561,11 +636,12 @@ def run_files(algo: str) -> list[str]:
 def train(algo: str, timesteps: int | None = None, seed: int = 0, out: str | Path = "runs/rl",
           residual: str | None = None, residual_gains: Any = None,
           hyperparams: str | Path | Hyperparams | None = None, vec_env: str = "auto",
-          n_envs: int | None = None, eval_freq: int = 10_000, n_eval_episodes: int = 1,
+          n_envs: int | None = None, eval_freq: int = 10_000, n_eval_episodes: int | None = None,
           checkpoint_freq: int = 50_000, tensorboard: bool = True, progress_bar: bool = True,
           n_threads: int | None = 1, device: str = "cpu", verbose: int = 0,
           command: str | None = None, overwrite: bool = False, deployment: Any = None,
-          scenarios: Any = None, randomize: dict[str, Any] | None = None) -> TrainResult:
+          scenarios: Any = None, randomize: dict[str, Any] | None = None,
+          validation: str | None = None) -> TrainResult:
     """Train an SB3 agent on ``TwoLinkArm-v0`` (see the module docstring for what is written).
 
     Parameters
@@ -597,9 +673,12 @@ def train(algo: str, timesteps: int | None = None, seed: int = 0, out: str | Pat
     n_envs : int, optional
         Overrides the YAML's ``n_envs``.
     eval_freq : int, default 10000
-        Env steps between evaluations (nominal scenario, deterministic).
-    n_eval_episodes : int, default 1
-        Episodes per evaluation (the env is deterministic: 1 is enough).
+        Env steps between evaluations (deterministic policy).
+    n_eval_episodes : int, optional
+        Episodes per evaluation. Without ``validation`` (default 1) the eval env runs the
+        nominal scenario, its first reset seeded ``seed + 10_000`` and later ones continuing
+        that generator; under a noisy deployment each evaluation is then one fresh noise draw,
+        and ``best_model.zip`` the best of them. With ``validation`` (default 16, >= 10).
     checkpoint_freq : int, default 50000
         Env steps between checkpoints.
     tensorboard : bool, default True
@@ -631,6 +710,13 @@ def train(algo: str, timesteps: int | None = None, seed: int = 0, out: str | Pat
         ``{key: (low, high)}``: each arm draws these factors per episode
         (domain randomisation: ``m1``, ``m2``, ``b11``, ``b21``, ``payload``,
         ``disturbance``; native vector env only).
+    validation : str, optional
+        Select ``best_model.zip`` on a validation set instead: ``"heldout-noise"`` (the nominal
+        scenario under ``n_eval_episodes`` noise seeds) or ``"family-noise"`` (the 16
+        scenarios in turn), from `fohflc_gym.scenarios.validation_pairs`, none of them a
+        judged (scenario, noise seed) pair; every evaluation runs the same episodes and scores
+        their mean COF. None (default): the nominal single-episode evaluation above, as the
+        committed runs were trained. The final model ``<algo>.zip`` is written either way.
 
     Returns
     -------
@@ -658,9 +744,14 @@ def train(algo: str, timesteps: int | None = None, seed: int = 0, out: str | Pat
     timesteps = _check_int("timesteps", hp.n_timesteps if timesteps is None else timesteps, 1)
     seed = _check_int("seed", seed, 0)
     n_envs = _check_int("n_envs", hp.n_envs if n_envs is None else n_envs, 1)
+    from fohflc_gym.scenarios import validation_pairs
+
+    if n_eval_episodes is None:
+        n_eval_episodes = 1 if validation is None else 16
     for name, v in (("eval_freq", eval_freq), ("n_eval_episodes", n_eval_episodes),
                     ("checkpoint_freq", checkpoint_freq)):
         _check_int(name, v, 1)
+    val_pairs = None if validation is None else validation_pairs(validation, n_eval_episodes)
     backend = AUTO_VEC_ENV if vec_env == "auto" else vec_env
     cond = check_training_conditions(hp, backend, deployment, scenarios, randomize)
     profile = deployment.get("profile") if isinstance(deployment, dict) else \
@@ -679,9 +770,11 @@ def train(algo: str, timesteps: int | None = None, seed: int = 0, out: str | Pat
 
     venv, timer, base = build_env(hp, n_envs, seed, backend, residual, residual_gains, True,
                                   cond)
-    # the eval env: the nominal scenario (the YAML's), under the training's deployment
+    # the eval env: the nominal scenario (the YAML's), under the training's deployment; with
+    # validation, its episodes (never a judged one) instead
+    val_envs: list = []
     eval_env, _, _ = build_env(hp, 1, seed + 10_000, "dummy", residual, residual_gains, False,
-                               {"deployment": cond["deployment"]})
+                               {"deployment": cond["deployment"]}, val_pairs, val_envs)
 
     tb_dir = None
     if tensorboard:
@@ -710,6 +803,8 @@ def train(algo: str, timesteps: int | None = None, seed: int = 0, out: str | Pat
                   "torch_threads": torch.get_num_threads(), "device": device,
                   "eval_precision": "torch (EvalCallback: SB3 float32 predict)",
                   "trained_under": trained_under}
+    if val_pairs is not None:
+        conditions["validation"] = {"set": validation, "episodes": [list(p) for p in val_pairs]}
     train_info = {"seed": seed, "timesteps_requested": timesteps, "n_envs": n_envs,
                   "vec_env": backend, "command": command}
 
@@ -721,7 +816,7 @@ def train(algo: str, timesteps: int | None = None, seed: int = 0, out: str | Pat
                       "trained_under": trained_under})
 
     callbacks, sb3_bar = _callbacks(model_meta, out, eval_env, hp, n_envs, algo, eval_freq,
-                                    n_eval_episodes, checkpoint_freq, progress_bar)
+                                    n_eval_episodes, checkpoint_freq, progress_bar, val_envs)
     t0 = time.perf_counter()
     model.learn(total_timesteps=timesteps, callback=callbacks, progress_bar=sb3_bar,
                 tb_log_name=algo)
@@ -745,6 +840,7 @@ def train(algo: str, timesteps: int | None = None, seed: int = 0, out: str | Pat
         "env_time_share": round(timer.env_time / wall, 4) if wall > 0 else None,
         "steps_per_s": round(model.num_timesteps / wall, 1) if wall > 0 else None,
         "best_eval_cof": best_cof, "tensorboard": tb_dir is not None,
+        **({} if val_pairs is None else {"validation": conditions["validation"]}),
         "hyperparams_source": hp.source, "versions": versions(),
         "date": time.strftime("%Y-%m-%dT%H:%M:%S"),
         "provenance": {**provenance(conditions), "command": command},
