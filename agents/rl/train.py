@@ -513,7 +513,21 @@ class ValidationEpisodes(gym.Wrapper):
         """Start the episodes again from the first."""
         self._i = 0
 
-    def reset(self, *, seed=None, options=None):  # noqa: D102  (gymnasium's)
+    def reset(self, *, seed=None, options=None):
+        """Reset into the next episode of the list (``seed`` and ``options["scenario"]`` ignored).
+
+        Parameters
+        ----------
+        seed : int, optional
+            Ignored: the episode's noise seed is the list's.
+        options : dict, optional
+            Passed on, its ``"scenario"`` replaced by the list's.
+
+        Returns
+        -------
+        tuple
+            The wrapped env's ``(observation, info)``.
+        """
         name, noise_seed = self.episodes[self._i % len(self.episodes)]
         self._i += 1
         self.seen.append((name, noise_seed))
