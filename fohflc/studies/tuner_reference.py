@@ -1,0 +1,125 @@
+"""Reference runs for the tuner suite: BIPOP-CMA-ES at several times the suite's budget.
+
+A benchmark's targets are relative precisions ``f / f_ref - 1`` (`tuners.benchmarking`), and
+``f_ref`` must not be one compared run's own value. Per problem of
+`fohflc.studies.tuner_suite.PROBLEMS` this runs the ``cma`` package's BIPOP-CMA-ES
+(`tuners.library.cma_bipop.BIPOPCMAES`, restarts and all) for ``--budget`` evaluations and
+``--seeds`` seeds, through the suite's own objective, and saves each run as the suite does
+(``runs/<problem>/cma-bipop-seed<k>.json`` and ``.npz``). ``f_ref`` of a problem is then the
+best of these and of every committed suite run.
+
+    python -m fohflc.studies.tuner_reference --out docs/results/tuners/reference \\
+        --budget 4000 --seeds 3
+
+Every run is checkpointed (``tuning/``) and a finished one never run again (``--resume``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+from pathlib import Path
+
+NAME = "cma-bipop"
+SETTINGS = {"sigma0": 0.3, "restarts": 9}
+
+
+def run_reference(problem: str, seed: int, budget: int, out: Path, quiet: bool = True):
+    """One reference run of ``problem`` (loaded from ``out/runs`` if finished).
+
+    Parameters
+    ----------
+    problem : str
+        A key of `fohflc.studies.tuner_suite.PROBLEMS`.
+    seed : int
+        The run's seed.
+    budget : int
+        Evaluations.
+    out : Path
+        The folder (``runs/`` and ``tuning/`` inside).
+    quiet : bool
+        No progress line per batch.
+
+    Returns
+    -------
+    tuners.base.TuneResult
+        The run's result.
+
+    Raises
+    ------
+    ValueError
+        If a finished record there is of another configuration.
+    """
+    from fohflc.studies import tuner_suite as ts
+    from fohflc_gym.provenance import json_safe, write_json
+    from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
+    from tuners.library.cma_bipop import BIPOPCMAES
+
+    key = f"{NAME}-seed{seed}"
+    rec = out / "runs" / problem / f"{key}.json"
+    npz = out / "runs" / problem / f"{key}.npz"
+    config = {"problem": problem, "spec": list(ts.PROBLEMS[problem]), "tuner": NAME,
+              "settings": dict(SETTINGS), "seed": seed, "budget": budget, "duration": None,
+              "torque_limit": DEFAULT_TORQUE_LIMIT}
+    if rec.exists() and npz.exists():
+        r = json.loads(rec.read_text())
+        if r.get("config") != json_safe(config):
+            raise ValueError(f"{rec} is from another configuration")
+        return ts._load_result(r, npz)
+    f = ts.objective(problem)
+    ckpt = out / "tuning" / problem / key
+
+    def progress(pr):
+        if not quiet:
+            print(f"{problem} seed {seed}: {pr.n_evals}/{budget} best {pr.best_fun:.6g}",
+                  flush=True)
+
+    res = BIPOPCMAES(**SETTINGS).minimize(f, f.bounds, budget=budget,
+                                          seed=__import__("numpy").random.SeedSequence(seed),
+                                          scale=f.scale, checkpoint=str(ckpt), resume=True,
+                                          callback=progress)
+    rec.parent.mkdir(parents=True, exist_ok=True)
+    ts.save_trace(res.history, npz)
+    write_json(rec, {"config": config, "result": res.to_dict()})
+    shutil.rmtree(ckpt, ignore_errors=True)
+    return res
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the reference runs (``python -m fohflc.studies.tuner_reference --help``).
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Arguments (default: the command line).
+
+    Returns
+    -------
+    int
+        0.
+    """
+    from fohflc.studies import tuner_suite as ts
+
+    ap = argparse.ArgumentParser(prog="python -m fohflc.studies.tuner_reference",
+                                 description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--budget", type=int, default=4000)
+    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--problems", nargs="+", default=list(ts.PROBLEMS))
+    ap.add_argument("--quiet", action="store_true")
+    a = ap.parse_args(argv)
+    for p in a.problems:
+        if p not in ts.PROBLEMS:
+            raise ValueError(f"--problems: unknown problem {p!r}; one of {list(ts.PROBLEMS)}")
+    if a.budget < 1 or a.seeds < 1:
+        raise ValueError("--budget and --seeds must be >= 1")
+    for p in a.problems:
+        for s in range(a.seeds):
+            r = run_reference(p, s, a.budget, a.out, a.quiet)
+            print(f"done {p} seed {s}: best {r.fun!r} in {r.wall_time:.0f} s", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
