@@ -26,6 +26,7 @@ from itertools import combinations
 
 import numpy as np
 
+from tuners import _portable
 from tuners.compare import a12, holm
 
 ALPHA = 0.05
@@ -323,7 +324,9 @@ def run_auc(idx: np.ndarray, budget: int) -> float:
     span = math.log(budget)
     hit = np.isfinite(idx) & (idx <= budget)
     # a target hit at evaluation k counts from log k to log budget
-    return float(np.mean(np.where(hit, (span - np.log(np.where(hit, idx, 1.0))) / span, 0.0)))
+    # scalar libm (tuners._portable): the same bits on every CPU, as a committed report needs
+    logs = _portable.log(np.where(hit, idx, 1.0))
+    return float(np.mean(np.where(hit, (span - logs) / span, 0.0)))
 
 
 # -- rankings with their uncertainty -----------------------------------------------------------

@@ -169,13 +169,20 @@ def _tuner_suite(f: Path) -> dict[str, str]:
                                 runs_wall)
     comparisons = {p: {k: v for k, v in c.to_dict().items() if k != "runs"}
                    for p, c in sm["comparisons"].items()}
-    return {"report.md": report, "ert.csv": ts.ert_csv(sm["tables"]),
+    out = {"report.md": report, "ert.csv": ts.ert_csv(sm["tables"]),
             "study.json#targets": _json_text({p: v.tolist() for p, v in sm["ladders"].items()}),
             "study.json#ert": _json_text(sm["tables"]),
             "study.json#ert_ranking": _json_text(sm["ranking"]),
             "study.json#ecdf": _json_text(sm["ecdf_marks"]),
             "study.json#comparisons": _json_text(comparisons),
             "study.json#runs_wall_time_s": _json_text(round(runs_wall, 1))}
+    if (f / "benchmark.json").is_file():
+        from fohflc.studies import tuner_benchmark
+
+        refs = _load(f / "benchmark.json")["config"]["references"]
+        texts, _ = tuner_benchmark.texts_of(results, cfg, f, refs, sm["ranking"])
+        out.update(texts)
+    return out
 
 
 # -- reproduce ----------------------------------------------------------------------------------

@@ -86,6 +86,85 @@ def run_reference(problem: str, seed: int, budget: int, out: Path, quiet: bool =
     return res
 
 
+def flat(problem: str, folders: list[Path], sweep: int = 11, tol: float = 1e-6,
+         gap: float = 1e-4) -> dict:
+    """The flat directions of ``problem``'s best points: per parameter, the largest relative
+    change of the COF when that parameter alone moves over its whole range.
+
+    The points: per tuner, the best run of ``folders`` (``runs/<problem>/*.json``) whose value
+    is within ``gap`` relative of the best of all. Each parameter is set, in turn, to ``sweep``
+    evenly spaced points of its unit-cube coordinate (log-scaled gains in log coordinates),
+    the others held, through the engine (`fohflc_gym.evaluate.evaluate_batch`, as the suite's
+    objective calls it).
+
+    Parameters
+    ----------
+    problem : str
+        A key of `fohflc.studies.tuner_suite.PROBLEMS`.
+    folders : list of Path
+        Folders of run records.
+    sweep : int
+        Points per parameter, >= 2.
+    tol : float
+        A parameter is flat if the COF changes by less than this, relative.
+    gap : float
+        Which runs' best points are examined (relative to the best of all).
+
+    Returns
+    -------
+    dict
+        ``{"problem", "sweep", "tol", "points": [{"source", "fun", "x", "max_rel_change",
+        "flat"}]}``.
+
+    Raises
+    ------
+    ValueError
+        If ``sweep < 2`` or no record is found.
+    """
+    import numpy as np
+
+    from fohflc.studies import tuner_suite as ts
+    from fohflc_gym.evaluate import evaluate_batch
+    from tuners.space import Space
+
+    if sweep < 2:
+        raise ValueError(f"sweep must be >= 2, got {sweep}")
+    recs = {}
+    for d in folders:
+        for r in sorted((d / "runs" / problem).glob("*.json")):
+            rec = json.loads(r.read_text())
+            recs[f"{d.name}/{r.stem}"] = (rec["result"]["tuner"], float(rec["result"]["fun"]),
+                                           rec["result"]["x"])
+    if not recs:
+        raise ValueError(f"folders: no run records of {problem!r}")
+    best = min(v[1] for v in recs.values())
+    per: dict[str, tuple[str, float, list]] = {}
+    for k, (t, fun, x) in recs.items():
+        if fun <= best * (1 + gap) and (t not in per or fun < per[t][1]):
+            per[t] = (k, fun, x)
+    f = ts.objective(problem)
+    space = Space(f.bounds, f.scale)
+    names = list(f.names)
+    points = []
+    for _t, (k, fun, x) in sorted(per.items(), key=lambda kv: kv[1][1]):
+        x = np.asarray(x, dtype=float)
+        u0 = space.to_unit(x[None, :])[0]
+        U = np.repeat(u0[None, :], len(names) * sweep, axis=0)
+        grid = np.linspace(0.0, 1.0, sweep)
+        for i in range(len(names)):
+            U[i * sweep:(i + 1) * sweep, i] = grid
+        X = np.vstack([x[None, :], space.from_unit(U)])
+        cof = evaluate_batch(f.spec, X, f.scenario, f.timing, f.control_dt, f.options,
+                             weights=f.weights, torque_limit=f.torque_limit,
+                             deployment=f.deployment).cof
+        f0 = float(cof[0])
+        rel = np.abs(cof[1:].reshape(len(names), sweep) - f0).max(axis=1) / f0
+        points.append({"source": k, "fun": fun, "cof_recomputed": f0, "x": x.tolist(),
+                       "max_rel_change": dict(zip(names, rel.tolist(), strict=True)),
+                       "flat": [n for n, v in zip(names, rel, strict=True) if v < tol]})
+    return {"problem": problem, "sweep": sweep, "tol": tol, "gap": gap, "points": points}
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the reference runs (``python -m fohflc.studies.tuner_reference --help``).
 
@@ -108,7 +187,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--problems", nargs="+", default=list(ts.PROBLEMS))
     ap.add_argument("--quiet", action="store_true")
+    ap.add_argument("--flat", nargs="+", type=Path, default=None, metavar="FOLDER",
+                    help="instead of running: write flat-<problem>.json into --out, the flat "
+                         "directions of the best points of these folders' runs")
     a = ap.parse_args(argv)
+    if a.flat:
+        from fohflc_gym.provenance import write_json
+
+        for p in a.problems:
+            write_json(a.out / f"flat-{p}.json", flat(p, a.flat))
+            print(f"wrote {a.out / f'flat-{p}.json'}")
+        return 0
     for p in a.problems:
         if p not in ts.PROBLEMS:
             raise ValueError(f"--problems: unknown problem {p!r}; one of {list(ts.PROBLEMS)}")

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shutil
 import time
 from pathlib import Path
@@ -478,6 +479,12 @@ def run(args: argparse.Namespace) -> int:
     from tuners.plots import plot_convergence
 
     cfg = _check(args)
+    if args.report == "benchmark" and "random" not in cfg["tuners"]:
+        raise ValueError("--report benchmark needs the tuner 'random' (its first 25 "
+                         "evaluations set the easiest target); pass --report legacy without it")
+    for r in args.reference:
+        if not Path(r).is_dir():
+            raise ValueError(f"--reference: {r!r} is not a folder")
     # processes given disjoint --problems, --tuners or --seeds may fill one folder (each run
     # is locked on its own, `run_single`), so those may differ from the recorded ones
     folder = StudyFolder(args.out, "tuner-suite", OUT_FILES, ("runs", "tuning"),
@@ -520,6 +527,11 @@ def run(args: argparse.Namespace) -> int:
     (out / "report.md").write_text(report_markdown(cfg, tables, ladders, ranking, cmps,
                                                    ecdf_marks, wall, runs_wall))
     (out / "ert.csv").write_text(ert_csv(tables))
+    if args.report == "benchmark":
+        from fohflc.studies import tuner_benchmark
+
+        tuner_benchmark.write(results, cfg, out, [os.path.relpath(r, out) for r in
+                                                  args.reference], ranking)
     conditions = {**cfg, "tuner_settings": {t: results[cfg["problems"][0]][t][0].settings
                                             for t in cfg["tuners"]}}
     import tuners
@@ -554,6 +566,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     from fohflc._options import add_progress
     from fohflc.studies._cli import add_study_output
 
+    p.add_argument("--report", choices=("benchmark", "legacy"), default="benchmark",
+                   help="benchmark: report.md and benchmark.md (reference-relative targets, "
+                        "fohflc.studies.tuner_benchmark); legacy: report.md only")
+    p.add_argument("--reference", nargs="+", default=[], metavar="FOLDER",
+                   help="folders of further runs of the same problems (reference runs of "
+                        "fohflc.studies.tuner_reference, another arm of the suite) whose best "
+                        "values count for f_ref")
     add_study_output(p, "runs/tuner-suite")
     add_progress(p)
 
