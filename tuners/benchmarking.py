@@ -1,7 +1,7 @@
-"""Benchmarking statistics for tuner comparisons: reference-relative targets, runtime ECDFs,
-rank distributions and multiplicity-corrected pairwise tests.
+"""Benchmarking statistics for tuner comparisons.
 
-Generic (it knows runs only as best-so-far traces and final values):
+Reference-relative targets, runtime ECDFs, rank distributions and multiplicity-corrected
+pairwise tests. Generic (it knows runs only as best-so-far traces and final values):
 
 - targets are **relative precisions** ``f / f_ref - 1`` on a fixed log grid (`precision_grid`),
   ``f_ref`` a reference value (`reference_value`) set apart from the compared runs; the easiest
@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from itertools import combinations
+from typing import Any
 
 import numpy as np
 
@@ -41,7 +42,7 @@ EXACT_LIMIT = 20_000
 # -- reference value and targets ---------------------------------------------------------------
 
 def reference_value(candidates: Mapping[str, float]) -> tuple[float, str]:
-    """The reference value ``f_ref``: the lowest finite value among ``candidates``.
+    """Return the reference value ``f_ref``: the lowest finite value among ``candidates``.
 
     Parameters
     ----------
@@ -69,7 +70,7 @@ def reference_value(candidates: Mapping[str, float]) -> tuple[float, str]:
 
 
 def design_median(first_values: Sequence[np.ndarray], n: int) -> float:
-    """What the median run of an ``n``-point initial design reaches.
+    """Return what the median run of an ``n``-point initial design reaches.
 
     Parameters
     ----------
@@ -102,8 +103,9 @@ def design_median(first_values: Sequence[np.ndarray], n: int) -> float:
 
 def precision_grid(easiest: float, per_decade: int = PER_DECADE,
                    hardest: float = HARDEST) -> np.ndarray:
-    """Relative precisions ``10**(-k / per_decade)``, easiest first, from the first grid point
-    strictly below ``easiest`` down to ``hardest``.
+    """Return the relative precisions ``10**(-k / per_decade)``, easiest first.
+
+    From the first grid point strictly below ``easiest`` down to ``hardest``.
 
     Parameters
     ----------
@@ -186,8 +188,9 @@ def check_not_a_run_value(targets: np.ndarray, finals: np.ndarray) -> None:
 # -- runtimes ----------------------------------------------------------------------------------
 
 def runtimes(best_so_far: Sequence[np.ndarray], target: float) -> tuple[np.ndarray, np.ndarray]:
-    """Per run: evaluations until its best-so-far value is ``<= target`` (1-based; its length if
-    never) and whether it got there.
+    """Return per run the evaluations until its best-so-far value is ``<= target``.
+
+    1-based; the run's length if never, with whether it got there.
 
     Parameters
     ----------
@@ -211,7 +214,7 @@ def runtimes(best_so_far: Sequence[np.ndarray], target: float) -> tuple[np.ndarr
 
 
 def ert(n: np.ndarray, hit: np.ndarray) -> float:
-    """COCO's expected running time: evaluations of all runs over the runs that hit.
+    """Compute COCO's expected running time: evaluations of all runs over the runs that hit.
 
     Parameters
     ----------
@@ -228,8 +231,10 @@ def ert(n: np.ndarray, hit: np.ndarray) -> float:
 
 def simulated_runtimes(n: np.ndarray, hit: np.ndarray, size: int,
                        rng: np.random.Generator) -> np.ndarray:
-    """COCO's simulated restarts: ``size`` runtimes, each by drawing runs with replacement until
-    one hits and summing their evaluations (an unsuccessful run's whole length).
+    """Draw COCO's simulated restarts: ``size`` runtimes.
+
+    Each draws runs with replacement until one hits and sums their evaluations (an
+    unsuccessful run's whole length).
 
     Parameters
     ----------
@@ -258,9 +263,10 @@ def simulated_runtimes(n: np.ndarray, hit: np.ndarray, size: int,
 
 def bootstrapped_ecdf(cases: Sequence[tuple[np.ndarray, np.ndarray]], grid: np.ndarray,
                       per_case: int = 100, seed: int = 0) -> np.ndarray:
-    """COCO's aggregated runtime ECDF of one tuner: the fraction of simulated runtimes, pooled
-    over ``cases`` ((problem, target) pairs, equal weight), at most each evaluation count of
-    ``grid``.
+    """Compute COCO's aggregated runtime ECDF of one tuner.
+
+    The fraction of simulated runtimes, pooled over ``cases`` ((problem, target) pairs, equal
+    weight), at most each evaluation count of ``grid``.
 
     Parameters
     ----------
@@ -285,7 +291,8 @@ def bootstrapped_ecdf(cases: Sequence[tuple[np.ndarray, np.ndarray]], grid: np.n
 
 
 def hit_indices(best_so_far: np.ndarray, targets: np.ndarray) -> np.ndarray:
-    """Evaluations (1-based) until a run's best-so-far value is ``<= target``, per target;
+    """Return per target the evaluations (1-based) until a run's best so far is ``<= target``.
+
     ``inf`` where it never is.
 
     Parameters
@@ -306,8 +313,9 @@ def hit_indices(best_so_far: np.ndarray, targets: np.ndarray) -> np.ndarray:
 
 
 def run_auc(idx: np.ndarray, budget: int) -> float:
-    """The area under one run's runtime ECDF over ``log(evaluations)`` from 1 to ``budget``,
-    normalised to [0, 1]: 1 if the run hits every target at its first evaluation.
+    """Return the area under one run's runtime ECDF over ``log(evaluations)``, 1 to ``budget``.
+
+    Normalised to [0, 1]: 1 if the run hits every target at its first evaluation.
 
     Parameters
     ----------
@@ -332,7 +340,7 @@ def run_auc(idx: np.ndarray, budget: int) -> float:
 # -- rankings with their uncertainty -----------------------------------------------------------
 
 def ranks_of(scores: Mapping[str, float], higher_is_better: bool = True) -> dict[str, float]:
-    """Ranks (1 = best, ties share the mean rank) of ``scores``.
+    """Rank ``scores`` (1 = best, ties share the mean rank).
 
     Parameters
     ----------
@@ -356,7 +364,7 @@ def ranks_of(scores: Mapping[str, float], higher_is_better: bool = True) -> dict
 
 def rank_distribution(samples: Mapping[str, np.ndarray], n_resamples: int = 2000,
                       seed: int = 0) -> dict[str, dict]:
-    """Ranks of the tuners' mean scores over bootstrap resamples of their runs.
+    """Rank the tuners' mean scores over bootstrap resamples of their runs.
 
     Parameters
     ----------
@@ -438,8 +446,9 @@ def permutation_p(a: np.ndarray, b: np.ndarray, n_resamples: int = 9_999,
 
 def pairwise_tests(values: Mapping[str, np.ndarray], n_resamples: int = 9_999,
                    seed: int = 0) -> list[dict]:
-    """Every pair of tuners: A12, the two-sided permutation p (`permutation_p`) and its
-    Holm-adjusted value over all pairs.
+    """Test every pair of tuners: A12, the permutation p and its Holm-adjusted value.
+
+    The p-values are two-sided (`permutation_p`), adjusted over all pairs.
 
     Parameters
     ----------
@@ -457,7 +466,7 @@ def pairwise_tests(values: Mapping[str, np.ndarray], n_resamples: int = 9_999,
         the adjusted test says is better at `ALPHA`, else None).
     """
     names = list(values)
-    rows = []
+    rows: list[dict[str, Any]] = []
     for x, y in combinations(names, 2):
         p, exact = permutation_p(values[x], values[y], n_resamples, seed)
         rows.append({"a": x, "b": y, "a12": a12(values[x], values[y]), "p": p,
@@ -470,7 +479,7 @@ def pairwise_tests(values: Mapping[str, np.ndarray], n_resamples: int = 9_999,
 
 
 def nemenyi_separated(mean_ranks: Mapping[str, float], cd: float) -> set[frozenset]:
-    """Pairs whose Friedman mean ranks differ by at least Nemenyi's critical difference.
+    """List the pairs whose Friedman mean ranks differ by at least Nemenyi's critical difference.
 
     Parameters
     ----------
@@ -557,7 +566,7 @@ def beats_sentences(pairs: Sequence[dict], what: str) -> list[str]:
 
 
 def order_statistic_ci(values: np.ndarray, level: float = 1 - ALPHA) -> tuple[float, float, float]:
-    """The distribution-free interval of the median from order statistics (binomial).
+    """Return the distribution-free interval of the median from order statistics (binomial).
 
     Parameters
     ----------

@@ -180,7 +180,8 @@ def _tuner_suite(f: Path) -> dict[str, str]:
         from fohflc.studies import tuner_benchmark
 
         refs = _load(f / "benchmark.json")["config"]["references"]
-        texts, _ = tuner_benchmark.texts_of(results, cfg, f, refs, sm["ranking"])
+        texts, _ = tuner_benchmark.texts_of(results, cfg, f, refs, ts.objective,
+                                            sm["ranking"])
         out.update(texts)
     return out
 

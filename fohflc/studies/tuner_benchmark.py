@@ -1,5 +1,6 @@
-"""The tuner suite's benchmark report (``benchmark.md``, ``benchmark.json``, ``benchmark-ecdf.png``):
-what the suite's runs support, with the statistics of `tuners.benchmarking`.
+"""The tuner suite's benchmark report: what its runs support, by `tuners.benchmarking`.
+
+It writes ``benchmark.md``, ``benchmark.json`` and ``benchmark-ecdf.png``.
 
 Per problem a reference value ``f_ref``: the best value of every run in the suite's folder and
 in the folders it names as references (the reference runs of `fohflc.studies.tuner_reference`,
@@ -74,8 +75,7 @@ def reference_candidates(folder: Path, problems: list[str],
     return out
 
 
-def _space(problem: str):
-    from fohflc.studies.tuner_suite import objective
+def _space(objective, problem: str):
     from tuners.space import Space
 
     f = objective(problem)
@@ -85,7 +85,7 @@ def _space(problem: str):
 # -- the numbers -------------------------------------------------------------------------------
 
 def compute(results: dict[str, dict[str, list]], cfg: dict, folder: Path,
-            references: list[str], flat: dict | None = None) -> dict[str, Any]:
+            references: list[str], objective, flat: dict | None = None) -> dict[str, Any]:
     """Every number of the benchmark report, from the runs alone.
 
     Parameters
@@ -98,6 +98,8 @@ def compute(results: dict[str, dict[str, list]], cfg: dict, folder: Path,
         The suite's folder (the reference folders are relative to it).
     references : list of str
         Folders of further runs of the same problems (``runs/<problem>/*.json``).
+    objective : callable
+        problem -> its objective (``bounds``, ``scale``, ``names``: the search space).
     flat : dict, optional
         problem -> the flat-directions record of `fohflc.studies.tuner_reference.flat`.
 
@@ -140,7 +142,7 @@ def compute(results: dict[str, dict[str, list]], cfg: dict, folder: Path,
             for t in names:
                 n, hit = bm.runtimes(bsf[t], target)
                 erts[t].append({"ert": bm.ert(n, hit), "hits": int(hit.sum())})
-        space, pnames = _space(p)
+        space, pnames = _space(objective, p)
         gaps, faces = {}, {}
         for t in names:
             v = np.array([r.fun for r in results[p][t]])
@@ -407,7 +409,7 @@ def plot(b: dict, path: Path, budget: int, title: str) -> Path:
     return path
 
 
-def write(results: dict, cfg: dict, out: Path, references: list[str],
+def write(results: dict, cfg: dict, out: Path, references: list[str], objective,
           legacy_ranking: list[dict] | None = None) -> dict[str, str]:
     """Compute and write ``benchmark.md``, ``benchmark.json`` and ``benchmark-ecdf.png`` into
     ``out``; the flat-directions records ``<reference>/flat-<problem>.json`` of the reference
@@ -418,7 +420,7 @@ def write(results: dict, cfg: dict, out: Path, references: list[str],
     dict of str to str
         ``benchmark.md`` and ``benchmark.json`` as written.
     """
-    texts, b = texts_of(results, cfg, out, references, legacy_ranking)
+    texts, b = texts_of(results, cfg, out, references, objective, legacy_ranking)
     (out / "benchmark.md").write_text(texts["benchmark.md"])
     (out / "benchmark.json").write_text(texts["benchmark.json"])
     plot(b, out / "benchmark-ecdf.png", cfg["budget"],
@@ -437,12 +439,13 @@ def flat_records(out: Path, problems: list[str], references: list[str]) -> dict:
     return flat
 
 
-def texts_of(results: dict, cfg: dict, out: Path, references: list[str],
+def texts_of(results: dict, cfg: dict, out: Path, references: list[str], objective,
              legacy_ranking: list[dict] | None = None) -> tuple[dict[str, str], dict]:
     """``benchmark.md`` and ``benchmark.json`` as text, and `compute`'s numbers."""
     from fohflc_gym.provenance import json_safe
 
-    b = compute(results, cfg, out, references, flat_records(out, cfg["problems"], references))
+    b = compute(results, cfg, out, references, objective,
+                flat_records(out, cfg["problems"], references))
     md = markdown(b, cfg, legacy_ranking)
     js = json.dumps(json_safe({"config": {"references": references}, **b}), indent=1,
                     sort_keys=False) + "\n"

@@ -531,7 +531,7 @@ def run(args: argparse.Namespace) -> int:
         from fohflc.studies import tuner_benchmark
 
         tuner_benchmark.write(results, cfg, out, [os.path.relpath(r, out) for r in
-                                                  args.reference], ranking)
+                                                  args.reference], objective, ranking)
     conditions = {**cfg, "tuner_settings": {t: results[cfg["problems"][0]][t][0].settings
                                             for t in cfg["tuners"]}}
     import tuners
