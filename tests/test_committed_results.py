@@ -28,7 +28,7 @@ _DEPLOYMENT = ("report.md", "cof.csv", "study.json#summary")
 _ROBUSTNESS = ("report.md", "cof.csv", "study.json#summary", "study.json#answer")
 _SUITE = ("report.md", "ert.csv", "study.json#targets", "study.json#ert",
           "study.json#ert_ranking", "study.json#ecdf", "study.json#comparisons",
-          "study.json#runs_wall_time_s")
+          "study.json#runs_wall_time_s", "benchmark.md", "benchmark.json")
 _DESIGN = ("design.md", "design.json#judged_scenarios", "design.json#design_scenarios",
            "design.json#objective", "design.json#reps", "design.json#periods")
 

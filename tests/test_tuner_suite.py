@@ -327,3 +327,20 @@ def test_a_folder_of_another_study_is_refused_and_left_as_it_was(tmp_path, capsy
     assert (out / "report.md").read_text() == "their report\n"
     assert sorted(p.name for p in out.rglob("*")) == before
     assert not (tmp_path / "theirs.lock").exists()
+
+
+def test_benchmark_report_beside_the_legacy_one(tmp_path):
+    """By default (random among the tuners) the study writes benchmark.md beside report.md;
+    --report legacy writes report.md alone; --report benchmark without random
+    is refused before any run."""
+    args = ["study", "tuner-suite", "--budget", "30", "--seeds", "2", "--duration", "0.05",
+            "--tuners", "es", "random", "--problems", "pid-nominal", "--quiet"]
+    assert main([*args, "--out", str(tmp_path / "b")]) == 0
+    md = (tmp_path / "b" / "benchmark.md").read_text()
+    assert "## Reference values and targets" in md and (tmp_path / "b" / "benchmark.json").is_file()
+    assert main([*args, "--report", "legacy", "--out", str(tmp_path / "l")]) == 0
+    assert not (tmp_path / "l" / "benchmark.md").exists()
+    assert (tmp_path / "l" / "report.md").is_file()
+    assert main(["study", "tuner-suite", "--budget", "30", "--seeds", "1", "--duration", "0.05",
+                 "--tuners", "es", "--problems", "pid-nominal", "--quiet", "--report",
+                 "benchmark", "--out", str(tmp_path / "x")]) == 2

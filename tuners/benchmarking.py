@@ -542,7 +542,8 @@ def _a12_for(row: dict, who: str) -> float:
     return row["a12"] if row["a"] == who else 1.0 - row["a12"]
 
 
-def beats_sentences(pairs: Sequence[dict], what: str) -> list[str]:
+def beats_sentences(pairs: Sequence[dict], what: str,
+                    order: Sequence[str] | None = None) -> list[str]:
     """``"X beats Y"`` for every pair the adjusted test separates, none for the others.
 
     Parameters
@@ -551,6 +552,9 @@ def beats_sentences(pairs: Sequence[dict], what: str) -> list[str]:
         `pairwise_tests` rows.
     what : str
         On what ("the best COF on fohflc-nominal", say).
+    order : sequence of str, optional
+        The tuners in the order to write the sentences and the losers in (default: as the
+        pairs first name them).
 
     Returns
     -------
@@ -562,7 +566,13 @@ def beats_sentences(pairs: Sequence[dict], what: str) -> list[str]:
         if r["better"] is not None:
             loser = r["b"] if r["better"] == r["a"] else r["a"]
             wins.setdefault(r["better"], []).append(loser)
-    return [f"{w} beats {', '.join(ls)} on {what}." for w, ls in wins.items()]
+    pos = {t: i for i, t in enumerate(order or [])}
+
+    def key(t: str) -> int:
+        return pos.get(t, len(pos))
+
+    return [f"{w} beats {', '.join(sorted(wins[w], key=key))} on {what}."
+            for w in sorted(wins, key=key)]
 
 
 def order_statistic_ci(values: np.ndarray, level: float = 1 - ALPHA) -> tuple[float, float, float]:

@@ -479,9 +479,14 @@ def run(args: argparse.Namespace) -> int:
     from tuners.plots import plot_convergence
 
     cfg = _check(args)
-    if args.report == "benchmark" and "random" not in cfg["tuners"]:
-        raise ValueError("--report benchmark needs the tuner 'random' (its first 25 "
-                         "evaluations set the easiest target); pass --report legacy without it")
+    from fohflc.studies.tuner_benchmark import DESIGN_POINTS
+
+    can = "random" in cfg["tuners"] and cfg["budget"] >= DESIGN_POINTS
+    if args.report == "benchmark" and not can:
+        raise ValueError(f"--report benchmark needs the tuner 'random' and --budget >= "
+                         f"{DESIGN_POINTS} (its first {DESIGN_POINTS} evaluations set the easiest "
+                         "target); pass --report legacy")
+    report = args.report if args.report != "auto" else "benchmark" if can else "legacy"
     for r in args.reference:
         if not Path(r).is_dir():
             raise ValueError(f"--reference: {r!r} is not a folder")
@@ -527,7 +532,7 @@ def run(args: argparse.Namespace) -> int:
     (out / "report.md").write_text(report_markdown(cfg, tables, ladders, ranking, cmps,
                                                    ecdf_marks, wall, runs_wall))
     (out / "ert.csv").write_text(ert_csv(tables))
-    if args.report == "benchmark":
+    if report == "benchmark":
         from fohflc.studies import tuner_benchmark
 
         tuner_benchmark.write(results, cfg, out, [os.path.relpath(r, out) for r in
@@ -566,9 +571,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     from fohflc._options import add_progress
     from fohflc.studies._cli import add_study_output
 
-    p.add_argument("--report", choices=("benchmark", "legacy"), default="benchmark",
+    p.add_argument("--report", choices=("auto", "benchmark", "legacy"), default="auto",
                    help="benchmark: report.md and benchmark.md (reference-relative targets, "
-                        "fohflc.studies.tuner_benchmark); legacy: report.md only")
+                        "fohflc.studies.tuner_benchmark; needs the tuner random); legacy: "
+                        "report.md only; auto: benchmark where it can")
     p.add_argument("--reference", nargs="+", default=[], metavar="FOLDER",
                    help="folders of further runs of the same problems (reference runs of "
                         "fohflc.studies.tuner_reference, another arm of the suite) whose best "
