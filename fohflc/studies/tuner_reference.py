@@ -203,10 +203,21 @@ def main(argv: list[str] | None = None) -> int:
             raise ValueError(f"--problems: unknown problem {p!r}; one of {list(ts.PROBLEMS)}")
     if a.budget < 1 or a.seeds < 1:
         raise ValueError("--budget and --seeds must be >= 1")
+    from fohflc_gym.provenance import provenance, write_json
+
+    runs = {}
     for p in a.problems:
         for s in range(a.seeds):
             r = run_reference(p, s, a.budget, a.out, a.quiet)
+            runs[f"{p}/{NAME}-seed{s}"] = {"fun": r.fun, "nfev": r.nfev,
+                                           "wall_time_s": r.wall_time, "message": r.message}
             print(f"done {p} seed {s}: best {r.fun!r} in {r.wall_time:.0f} s", flush=True)
+    # written once every run is there (a later invocation only loads them)
+    conditions = {"tuner": NAME, "settings": SETTINGS, "budget": a.budget,
+                  "seeds": list(range(a.seeds)), "problems": a.problems,
+                  "problem_specs": {p: list(ts.PROBLEMS[p]) for p in a.problems}}
+    write_json(a.out / "reference.json", {"config": conditions, "runs": runs,
+                                          "provenance": provenance(conditions)})
     return 0
 
 
