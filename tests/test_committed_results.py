@@ -193,3 +193,22 @@ def test_not_a_study_folder(tmp_path):
     (tmp_path / "study.json").write_text(json.dumps({"study": "pareto"}))
     with pytest.raises(ValueError, match="unknown study 'pareto'"):
         resummarise(tmp_path)
+
+
+def test_a_changed_benchmark_number_is_caught(tmp_path):
+    """The benchmark report is checked too: an edited gap in suite-paper/benchmark.md differs
+    from its rebuild (the reference folders beside it are read through their relative paths)."""
+    import shutil
+
+    from fohflc.studies.resummarise import check
+
+    for name in ("suite", "suite-paper", "reference"):
+        shutil.copytree(RESULTS / "tuners" / name, tmp_path / name,
+                        ignore=shutil.ignore_patterns("*.png", "tuning"))
+    f = tmp_path / "suite-paper"
+    md = (f / "benchmark.md").read_text()
+    row = next(line for line in md.splitlines() if line.startswith("| random | ")
+               and "(" in line and "%" in line)
+    (f / "benchmark.md").write_text(md.replace(row, row.replace("| random |", "| random  |")))
+    diffs = check(f)
+    assert diffs["benchmark.md"] and not diffs["benchmark.json"] and not diffs["report.md"]

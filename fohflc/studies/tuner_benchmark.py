@@ -423,8 +423,11 @@ def write(results: dict, cfg: dict, out: Path, references: list[str], objective,
     texts, b = texts_of(results, cfg, out, references, objective, legacy_ranking)
     (out / "benchmark.md").write_text(texts["benchmark.md"])
     (out / "benchmark.json").write_text(texts["benchmark.json"])
+    n_p = len(cfg["problems"])
+    n_t = sum(len(d["targets"]) for d in b["problems"].values())
     plot(b, out / "benchmark-ecdf.png", cfg["budget"],
-         f"{len(cfg['problems'])} problem(s), all targets, {len(cfg['seeds'])} seeds")
+         f"{n_p} problem{'s' * (n_p > 1)}, {n_t} (problem, target) pairs, "
+         f"{len(cfg['seeds'])} seeds, {N_SIMULATED} simulated restarts each")
     return texts
 
 
@@ -450,3 +453,67 @@ def texts_of(results: dict, cfg: dict, out: Path, references: list[str], objecti
     js = json.dumps(json_safe({"config": {"references": references}, **b}), indent=1,
                     sort_keys=False) + "\n"
     return {"benchmark.md": md, "benchmark.json": js}, b
+
+
+def load_suite(folder: Path) -> tuple[dict, dict]:
+    """A suite folder's configuration and runs (problem -> tuner -> results per seed).
+
+    Raises
+    ------
+    ValueError
+        If ``folder`` holds no ``study.json`` of the tuner suite.
+    """
+    from fohflc.studies import tuner_suite as ts
+
+    st_path = folder / "study.json"
+    if not st_path.is_file() or json.loads(st_path.read_text()).get("study") != "tuner-suite":
+        raise ValueError(f"folder: {folder} holds no tuner-suite study.json")
+    cfg = json.loads(st_path.read_text())["config"]
+    results = {p: {t: [] for t in cfg["tuners"]} for p in cfg["problems"]}
+    for p in cfg["problems"]:
+        for t in cfg["tuners"]:
+            for s in cfg["seeds"]:
+                base = folder / "runs" / p / f"{t}-seed{s}"
+                results[p][t].append(ts._load_result(
+                    json.loads(base.with_suffix(".json").read_text()), base.with_suffix(".npz")))
+    return cfg, results
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Write a finished suite folder's benchmark report from its runs (no run is repeated).
+
+    ``python -m fohflc.studies.tuner_benchmark FOLDER --reference DIR ...``
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Arguments (default: the command line).
+
+    Returns
+    -------
+    int
+        0.
+    """
+    import argparse
+    import os
+
+    from fohflc.studies import tuner_suite as ts
+
+    ap = argparse.ArgumentParser(prog="python -m fohflc.studies.tuner_benchmark",
+                                 description=main.__doc__.splitlines()[0])
+    ap.add_argument("folder", type=Path)
+    ap.add_argument("--reference", nargs="+", default=[], metavar="FOLDER")
+    a = ap.parse_args(argv)
+    for r in a.reference:
+        if not Path(r).is_dir():
+            raise ValueError(f"--reference: {r!r} is not a folder")
+    cfg, results = load_suite(a.folder)
+    legacy = ts.summarise(results, cfg)["ranking"]
+    write(results, cfg, a.folder, [os.path.relpath(r, a.folder) for r in a.reference],
+          ts.objective, legacy)
+    print(f"wrote {a.folder / 'benchmark.md'}, benchmark.json, benchmark-ecdf.png")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
