@@ -334,7 +334,8 @@ def run_auc(idx: np.ndarray, budget: int) -> float:
     # a target hit at evaluation k counts from log k to log budget
     # scalar libm (tuners._portable): the same bits on every CPU, as a committed report needs
     logs = _portable.log(np.where(hit, idx, 1.0))
-    return float(np.mean(np.where(hit, (span - logs) / span, 0.0)))
+    # fsum: exactly rounded, so no SIMD summation order shows in a committed number
+    return math.fsum(np.where(hit, (span - logs) / span, 0.0).tolist()) / len(idx)
 
 
 # -- rankings with their uncertainty -----------------------------------------------------------

@@ -190,9 +190,9 @@ def compute(results: dict[str, dict[str, list]], cfg: dict, folder: Path,
     score = {t: aucs[t] for t in names}
     dist = bm.rank_distribution(score, N_BOOT, seed=0)
     # lower is better for the tests: the negated AUC
-    per_seed = {t: -aucs[t].mean(axis=1) for t in names}
+    per_seed = {t: -np.array([_fmean(row) for row in aucs[t]]) for t in names}
     agg_pairs = bm.pairwise_tests(per_seed)
-    agg_order = sorted(names, key=lambda t: (-float(aucs[t].mean()), t))
+    agg_order = sorted(names, key=lambda t: (-_fmean(aucs[t]), t))
     what = "the area under the runtime ECDF over all problems"
     sens = {}
     for sname, pick in SUBSETS.items():
@@ -202,7 +202,7 @@ def compute(results: dict[str, dict[str, list]], cfg: dict, folder: Path,
             for p in cfg["problems"]:
                 sel = pick(len(probs[p]["targets"]))
                 cols.append([bm.run_auc(i[sel], budget) for i in idx[p][t]])
-            sc[t] = float(np.mean(cols))
+            sc[t] = _fmean(np.array(cols))
         sens[sname] = bm.ranks_of(sc)
     rng = np.random.default_rng(0)
     first_share = dict.fromkeys(names, 0.0)
@@ -217,13 +217,13 @@ def compute(results: dict[str, dict[str, list]], cfg: dict, folder: Path,
             for p in cfg["problems"]:
                 sel = picks[p]
                 cols.append([bm.run_auc(i[sel], budget) for i in idx[p][t]])
-            sc[t] = float(np.mean(cols))
+            sc[t] = _fmean(np.array(cols))
         rk = bm.ranks_of(sc)
         top = [t for t in names if rk[t] == min(rk.values())]
         for t in top:
             first_share[t] += 1.0 / len(top) / n_sub
     return {"problems": probs, "ecdf_grid": grid.tolist(), "ecdf": ecdf,
-            "ecdf_marks": marks, "auc": {t: float(aucs[t].mean()) for t in names},
+            "ecdf_marks": marks, "auc": {t: _fmean(aucs[t]) for t in names},
             "rank_distribution": dist, "aggregate_pairs": agg_pairs, "aggregate_order": agg_order,
             "aggregate_leader": bm.leader_sentence(agg_order, agg_pairs, what),
             "aggregate_beats": bm.beats_sentences(agg_pairs, what, agg_order),
@@ -232,6 +232,13 @@ def compute(results: dict[str, dict[str, list]], cfg: dict, folder: Path,
             "settings": {"design_points": DESIGN_POINTS, "per_decade": bm.PER_DECADE,
                          "hardest": bm.HARDEST, "n_simulated": N_SIMULATED, "n_boot": N_BOOT,
                          "face_tol": FACE_TOL, "alpha": bm.ALPHA}}
+
+
+def _fmean(a: np.ndarray) -> float:
+    """The mean, exactly rounded (`math.fsum`): the same bits whatever numpy's kernels."""
+    import math
+
+    return math.fsum(np.ravel(a).tolist()) / np.size(a)
 
 
 def _ecdf_at(b: dict, t: str, m: int) -> float:
