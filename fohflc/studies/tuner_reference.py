@@ -133,7 +133,7 @@ def flat(problem: str, folders: list[Path], sweep: int = 11, tol: float = 1e-6,
     for d in folders:
         for r in sorted((d / "runs" / problem).glob("*.json")):
             rec = json.loads(r.read_text())
-            recs[f"{d.name}/{r.stem}"] = (rec["result"]["tuner"], float(rec["result"]["fun"]),
+            recs[f"{d.as_posix()}/runs/{problem}/{r.stem}"] = (rec["result"]["tuner"], float(rec["result"]["fun"]),
                                            rec["result"]["x"])
     if not recs:
         raise ValueError(f"folders: no run records of {problem!r}")
