@@ -80,6 +80,19 @@ def add_deployment_arguments(p: argparse.ArgumentParser,
     d.add_argument("--noise-seed", type=number(int, 0), default=0,
                    help="seed of the sensor noise (the same noise for every candidate; an env "
                         "episode is reset with it)")
+    from fohflc_gym.deployment import PREDICTORS, VELOCITY_SOURCES
+
+    d.add_argument("--predictor", choices=list(PREDICTORS), default=None,
+                   help="model: advance the delayed measurement over the delay on the "
+                        "designer's model with the applied torques (default: %(default)s = "
+                        "none)")
+    d.add_argument("--velocity", choices=list(VELOCITY_SOURCES), default=None,
+                   help="where the measured rates come from: the rate sensor, or a low-passed "
+                        "difference of the encoder angle (default: %(default)s = sensor)")
+    d.add_argument("--velocity-cutoff", type=number(float, 0.0, strict=True, allow_inf=True,
+                                                     unit=" rad/s"),
+                   default=None, help="cutoff of the encoder velocity filter [rad/s]; inf: "
+                                      "the plain difference (default: %(default)s = 500)")
     return d
 
 
@@ -104,6 +117,9 @@ def deployment_spec(args: argparse.Namespace) -> dict[str, Any] | None:
         spec["delay"] = args.delay
     if getattr(args, "noise_seed", 0):
         spec["noise_seed"] = args.noise_seed
+    for name in ("predictor", "velocity", "velocity_cutoff"):
+        if getattr(args, name, None) is not None:
+            spec[name] = getattr(args, name)
     return spec or None
 
 
@@ -224,3 +240,66 @@ def add_progress(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--no-progress-bar", dest="quiet", action=_DeprecatedQuiet, default=False,
                    help=argparse.SUPPRESS)
+
+
+def add_executor(p: argparse.ArgumentParser, what: str = "each batch") -> None:
+    """Add ``--executor``: where the work runs (`tuners.executors.make_executor`).
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The command's parser.
+    what : str
+        What the executor's workers get, in words (``"each batch"``, ``"whole cells"``).
+    """
+    p.add_argument("--executor", default=None,
+                   help=f"where {what} runs: none, processes[:N], threads[:N], dask-local[:N], "
+                        "or a Dask scheduler address tcp://host:port (default: %(default)s = "
+                        "in-process, all cores)")
+
+
+def add_kind_module(p: argparse.ArgumentParser) -> None:
+    """``--kind-module``: register the controller kinds of a module or ``.py`` file.
+
+    `fohflc.cli.main` (and a study's standalone parser) load them before the parser is built
+    (`preload_kind_modules`), so the command's kind choices and ``--help`` list them.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The command's parser.
+    """
+    p.add_argument("--kind-module", action="append", default=None, metavar="FILE|MOD[:NAME]",
+                   help="register the controller kinds of a .py file or an importable module "
+                        "(every fohflc_gym.control.ControllerKind it defines at module level, "
+                        "or only NAME) before the command, without packaging it; repeatable")
+
+
+def preload_kind_modules(argv: list[str]) -> list[str]:
+    """Register the kinds of every ``--kind-module`` in ``argv`` (`fohflc_gym.control.load_module`).
+
+    Parameters
+    ----------
+    argv : list of str
+        The command line.
+
+    Returns
+    -------
+    list of str
+        The kinds registered.
+
+    Raises
+    ------
+    ValueError
+        A module that does not import or defines no kind (`fohflc_gym.control.load_module`).
+    """
+    pre = argparse.ArgumentParser(add_help=False, allow_abbrev=False)
+    pre.add_argument("--kind-module", action="append", default=[])
+    known, _ = pre.parse_known_args(argv)
+    names: list[str] = []
+    if known.kind_module:
+        from fohflc_gym.control import load_module
+
+        for spec in known.kind_module:
+            names += load_module(spec)
+    return names

@@ -18,6 +18,9 @@ DESCRIPTION = ("Fractional-order hybrid fuzzy control of a two-link arm: simulat
                "run the studies.")
 #: The command modules, in the order their subcommands are listed by ``fohflc --help``.
 COMMAND_MODULES = (simulate, reproduce, tune, rl, studies, export)
+#: The commands that run the compiled engine (a first run compiles it and says so).
+ENGINE_COMMANDS = ("simulate", "reproduce", "tune", "compare-tuners", "train-rl", "evaluate",
+                   "study")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -48,15 +51,29 @@ def main(argv: list[str] | None = None) -> int:
     """Run ``fohflc`` with ``argv`` (default: the process's arguments); the exit code.
 
     In-process, tuners registered with ``tuners.register`` before the call are available to
-    ``tune`` and ``compare-tuners`` like built-ins (the parser is built at each call)."""
+    ``tune`` and ``compare-tuners`` like built-ins, and kinds registered with
+    ``fohflc_gym.control.register`` to every command that takes a kind (the parser is built at
+    each call); ``--kind-module`` registers a module's kinds first."""
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
         preload_tuner_modules(argv)
     except ValueError as exc:
         print(f"fohflc: error: --tuner-module: {exc}", file=sys.stderr)
         return 2
+    from fohflc._options import preload_kind_modules
+
+    try:  # the kinds' choices are built with the parser
+        preload_kind_modules(argv)
+    except ValueError as exc:
+        print(f"fohflc: error: --kind-module: {exc}", file=sys.stderr)
+        return 2
     args = build_parser().parse_args(argv)
     args.cli_argv = argv
+    if args.command in ENGINE_COMMANDS:
+        from fohflc_gym._jit import COMPILE_NOTICE, engine_cache_empty
+
+        if engine_cache_empty():  # else a silent minute at 0 % on the progress bar
+            print(f"fohflc {args.command}: {COMPILE_NOTICE}", file=sys.stderr, flush=True)
     try:
         return args.func(args)
     except ValueError as exc:

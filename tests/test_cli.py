@@ -105,8 +105,8 @@ def test_version_and_one_registry_of_subcommands(capsys):
     assert list(sub.choices) == ["simulate", "reproduce", "tune", "compare-tuners", "train-rl",
                                  "evaluate", "study", "export"]
     assert list(sub.choices["study"]._actions[-1].choices) == [
-        "assumptions", "step-growth", "deployment", "design-compare", "fidelity", "pareto",
-        "robustness", "tuner-suite"]
+        "assumptions", "step-growth", "deployment", "design-compare", "fair", "fidelity", "pareto",
+        "robustness", "score", "tuner-suite", "reproduce"]
 
 
 def test_choices_come_from_the_registries():
@@ -191,3 +191,55 @@ def test_evaluate_of_classical_controllers_needs_no_rl_library(tmp_path):
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-2000:]
     assert (tmp_path / "e" / "comparison.md").exists()
+
+
+def test_reproduce_is_also_a_study(monkeypatch, tmp_path):
+    """``fohflc study reproduce`` is ``fohflc reproduce``: the same options, the same handler."""
+    from fohflc import reproduce
+    from fohflc.cli import build_parser, main
+
+    p = build_parser()
+    argv = ["--out", str(tmp_path / "r"), "--budget", "smoke", "--seed", "3"]
+    a, b = vars(p.parse_args(["reproduce", *argv])), vars(p.parse_args(["study", "reproduce",
+                                                                        *argv]))
+    assert b.pop("study") == "reproduce"
+    for d in (a, b):
+        del d["command"], d["func"]
+    assert a == b
+    seen = []
+    monkeypatch.setattr(reproduce, "run", lambda args: seen.append(args) or 0)
+    assert main(["study", "reproduce", *argv]) == 0
+    assert [(s.budget, s.seed, s.out) for s in seen] == [("smoke", 3, str(tmp_path / "r"))]
+    assert not (tmp_path / "r").exists()
+
+
+@pytest.mark.parametrize("empty", [True, False])
+def test_a_first_run_says_it_compiles_in_one_line(empty, monkeypatch, capsys):
+    """An empty numba cache for the engine: one line on stderr, with the wait, before the run
+    (the run itself fails fast here, on a bad option checked after parsing)."""
+    from fohflc import cli
+    from fohflc_gym import _jit
+
+    monkeypatch.setattr(_jit, "engine_cache_empty", lambda: empty)
+    rc = cli.main(["tune", "--budget", "1", "--out", "unused"])
+    err = capsys.readouterr().err
+    assert rc == 2
+    notice = [ln for ln in err.splitlines() if "compiling the simulation engine" in ln]
+    assert notice == ([f"fohflc tune: {_jit.COMPILE_NOTICE}"] if empty else [])
+    assert "1-2 minutes" in _jit.COMPILE_NOTICE
+
+
+def test_compare_tuners_help_prints_one_percent_sign(capsys):
+    from fohflc import cli
+
+    with pytest.raises(SystemExit):
+        cli.main(["compare-tuners", "--help"])
+    out = capsys.readouterr().out
+    assert "95 % interval" in " ".join(out.split()) and "%%" not in out
+
+
+def test_the_rl_zoo_log_folder_is_ignored():
+    from pathlib import Path
+
+    lines = (Path(__file__).resolve().parents[1] / ".gitignore").read_text().splitlines()
+    assert "logs/" in lines

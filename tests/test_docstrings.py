@@ -3,10 +3,11 @@
 ruff's pydocstyle rules (``D``, numpy convention; ``ruff check .``) check that docstrings are
 there and well formed; this checks their sections against the signatures: every parameter
 documented with a type, a Returns section where something is returned, and so on. The checks
-and the exclusions are ``[tool.numpydoc_validation]`` in pyproject.toml. Done: ``tuners`` and
-three modules of ``fohflc_gym``. Still to do: the rest of ``fohflc_gym``, ``agents``, ``fohflc``
-(add a package or module to ``CHECKED`` when it passes, and to the pattern of ruff's
-per-file-ignores in pyproject.toml).
+and the exclusions are ``[tool.numpydoc_validation]`` in pyproject.toml. Done: ``tuners``,
+``agents`` and the modules of ``fohflc_gym`` listed. Still to do: the rest of ``fohflc_gym``
+(``control``, ``envs``, ``export``, ``backend``, ``deployment``, ``engine``, ``evaluate``,
+``objective``, ``provenance``) and ``fohflc`` (add a package or module to ``CHECKED`` when it
+passes, and to the pattern of ruff's per-file-ignores in pyproject.toml).
 """
 
 from __future__ import annotations
@@ -20,7 +21,12 @@ import pytest
 from numpydoc.hooks import validate_docstrings
 
 ROOT = Path(__file__).resolve().parents[1]
-CHECKED = ["tuners", "fohflc_gym/metrics.py", "fohflc_gym/stats.py", "fohflc_gym/validation.py"]
+CHECKED = ["tuners", "agents", "fohflc_gym/metrics.py", "fohflc_gym/stats.py",
+           "fohflc_gym/validation.py", "fohflc_gym/plant.py", "fohflc_gym/payload.py",
+           "fohflc_gym/disturbance.py", "fohflc_gym/trajectory.py", "fohflc_gym/scenarios.py",
+           "fohflc_gym/episode.py", "fohflc_gym/paper_data.py", "fohflc_gym/fuzzy.py",
+           "fohflc_gym/fractional.py", "fohflc_gym/__init__.py", "fohflc_gym/policy.py",
+           "fohflc_gym/plots.py", "fohflc_gym/ioh_problems.py"]
 # A property is documented as an attribute is (numpydoc's own guide): a summary, no Returns;
 # its summary is a noun phrase ("Evaluations left in the budget."), not a verb.
 PROPERTY_EXEMPT = {"RT01", "SS05"}

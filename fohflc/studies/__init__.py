@@ -9,6 +9,9 @@
   tuned and compared at digital control periods under sensor and actuator conditions;
 - `fohflc.studies.design_compare` (``fohflc study design-compare``): a robust deployment
   run against the nominal-tuned one, on the scenarios outside the robust design set;
+- `fohflc.studies.fair` (``fohflc study fair``): at each period and torque activity, every
+  kind tuned for COF and activity in design spaces without arbitrary faces and judged with
+  seed-unit statistics;
 - `fohflc.studies.fidelity` (``fohflc study fidelity``): further readings of the paper
   against its link-2 figures;
 - `fohflc.studies.pareto` (``fohflc study pareto``): the COF-versus-effort front of a
@@ -16,8 +19,12 @@
 - `fohflc.studies.robustness` (``fohflc study robustness``): every tuned controller
   under model errors well past the paper's +-5 % (payload, link masses and inertias,
   friction, disturbance), its degradation and where it breaks;
+- `fohflc.studies.score` (``fohflc study score``): the scorecard -- your controller judged
+  against a committed deployment study, the others reused (checked) and not tuned again;
 - `fohflc.studies.tuner_suite` (``fohflc study tuner-suite``): every tuner on four
-  controller-tuning problems, fixed-target ERT, anytime ECDFs, A12/Holm/Friedman.
+  controller-tuning problems, fixed-target ERT, anytime ECDFs, A12/Holm/Friedman;
+- `fohflc.reproduce` (``fohflc study reproduce``, also ``fohflc reproduce``): the paper's
+  Tables 4-6 and figures, tuned again.
 """
 
 from __future__ import annotations
@@ -26,26 +33,31 @@ import argparse
 
 
 def studies() -> dict:
-    """``fohflc study <name>`` -> the study's module (``add_arguments``, ``run``, ``main``).
+    """``fohflc study <name>`` -> the study's module (``add_arguments``, ``run``; those under
+    `fohflc.studies` also ``main``, for ``python -m``).
 
     Imported here, not at the package's import, so that ``python -m fohflc.studies.<module>``
     does not find its module already imported.
     """
+    from fohflc import reproduce
     from fohflc.studies import (
         assumptions,
         deployment,
         design_compare,
+        fair,
         fidelity,
         pareto,
         robustness,
+        score,
         step_growth,
         tuner_suite,
     )
 
     return {"assumptions": assumptions, "step-growth": step_growth, "deployment": deployment,
-            "design-compare": design_compare, "fidelity": fidelity, "pareto": pareto,
-            "robustness": robustness,
-            "tuner-suite": tuner_suite}
+            "design-compare": design_compare, "fair": fair, "fidelity": fidelity,
+            "pareto": pareto,
+            "robustness": robustness, "score": score, "tuner-suite": tuner_suite,
+            "reproduce": reproduce}
 
 
 #: What each study writes, for its ``--help`` (a study module may declare its own ``WRITES``).

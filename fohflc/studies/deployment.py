@@ -34,21 +34,25 @@ import argparse
 import json
 import math
 import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from dataclasses import field as dataclass_field
 from pathlib import Path
-from typing import Any
+from typing import Any, TypedDict
 
 import numpy as np
 
 from fohflc.studies._report import with_interval
 from fohflc.studies.toolkit import (
-    BASELINES,
     CONTROLLERS,
     EVAL_NOISE_OFFSET,
     LEARNED,
     LEARNED_DT,
     StudyFolder,
+    baselines,
     parse_budget,
     period_label,
+    resolve_kinds,
     resolve_scenarios,
 )
 from fohflc.studies.toolkit import study_scenario as _scenario
@@ -64,9 +68,16 @@ COND_PERTURBATIONS = 8
 #: NMPC runs at these periods (where they are among the study's): at 1e-4 s a solve takes ~10x
 #: the period on this machine (agents/nmpc.py), and 40,000 solves per episode.
 NMPC_PERIODS = (1e-3, 1e-2)
+class NMPCSettings(TypedDict):
+    """The `agents.nmpc.NMPC` arguments the study sets (typed for ``**``)."""
+
+    horizon: int
+    solver: str
+
+
 #: NMPC settings of the study: the policy's defaults but CasADi's own SQP, which solves the
 #: same NLP ~3x faster than IPOPT here (same torques to ~1e-8).
-NMPC_SETTINGS = {"horizon": 10, "solver": "sqpmethod"}
+NMPC_SETTINGS: NMPCSettings = {"horizon": 10, "solver": "sqpmethod"}
 GL_MEMORY = 0.5
 #: The robust variant (``--objective scenarios-mean``): the design set a controller is tuned
 #: on (the mean COF over it), at least the heaviest and the lightest payload and a disturbance;
@@ -85,6 +96,12 @@ def study_periods(cfg: dict) -> list[float | None]:
     its continuous reference is the nominal run's)."""
     sampled: list[float | None] = list(cfg["periods"])
     return sampled if cfg.get("objective", "nominal") != "nominal" else [None, *sampled]
+
+
+def study_kinds(cfg: Mapping) -> tuple[str, ...]:
+    """The kinds a run tunes: its recorded ``kinds``, else the documented `CONTROLLERS` (a
+    configuration records ``kinds`` only when they differ from those)."""
+    return tuple(cfg.get("kinds", CONTROLLERS))
 
 
 def deployment_for(profile: str, period: float, noise_seed: int):
@@ -114,6 +131,41 @@ def _objective(kind: str, period: float | None, seed: int, cfg: dict):
                                deployment=deployment_for(cfg["profile"], period, seed))
 
 
+#: The design spaces a cell can be tuned in: the kind's layout box (the paper's: gains in
+#: [1e-4, 300]) or its registered `design_space` (the fair study's, faces named).
+DESIGN_SPACES = ("paper", "fair")
+
+
+def tuning_space(kind: str, f, design_space: str = "paper") -> tuple[np.ndarray, list[str]]:
+    """The bounds and per-dimension scales a cell's tuner searches.
+
+    Parameters
+    ----------
+    kind : str
+        The controller kind.
+    f : ControllerObjective
+        The cell's objective (its layout box is the paper's space).
+    design_space : str
+        ``"paper"`` (the layout's box) or ``"fair"`` (the kind's registered
+        `fohflc_gym.control.base.DesignSpace`).
+
+    Returns
+    -------
+    tuple
+        ``(bounds, scale)``: (d, 2) bounds and ``"log"``/``"linear"`` per dimension.
+    """
+    if design_space == "paper":
+        return f.bounds, f.scale
+    if design_space != "fair":
+        raise ValueError(f"design_space must be one of {list(DESIGN_SPACES)}, got "
+                         f"{design_space!r}")
+    from fohflc_gym.control import get_kind
+
+    space = get_kind(kind).search_space()
+    return (np.array(space.bounds, dtype=np.float64),
+            ["log" if v else "linear" for v in space.log_scale])
+
+
 def evaluate_gains(kind: str, x: np.ndarray, period: float | None, noise_seed: int, cfg: dict,
                    scenarios: list[str], options=None) -> list[dict]:
     """Rows (IAE, COF, peak torque, effort, torque variation, diverged) on ``scenarios``."""
@@ -124,8 +176,8 @@ def evaluate_gains(kind: str, x: np.ndarray, period: float | None, noise_seed: i
     for name in scenarios:
         sc = _scenario(name, cfg["duration"])
         if period is None:
-            r = evaluate_batch(kind, x[None, :], sc, "continuous", None, DEFAULT_OPTIONS,
-                               torque_limit=DEFAULT_TORQUE_LIMIT)[0]
+            r = evaluate_batch(kind, x[None, :], sc, "continuous", None,
+                               options or DEFAULT_OPTIONS, torque_limit=DEFAULT_TORQUE_LIMIT)[0]
         else:
             r = evaluate_batch(kind, x[None, :], sc, "sampled", period,
                                options or DEFAULT_OPTIONS, torque_limit=DEFAULT_TORQUE_LIMIT,
@@ -142,7 +194,10 @@ def _cell_config(kind: str, period: float | None, seed: int, cfg: dict) -> dict:
             "torque_limit": DEFAULT_TORQUE_LIMIT, "gl_memory": GL_MEMORY,
             # only a robust run names its objective, so the nominal runs' cells stay valid
             **({} if cfg.get("objective", "nominal") == "nominal" else
-               {"objective": cfg["objective"], "design_scenarios": cfg["design_scenarios"]})}
+               {"objective": cfg["objective"], "design_scenarios": cfg["design_scenarios"]}),
+            # likewise the design space: named only when it is not the paper's box
+            **({} if cfg.get("design_space", "paper") == "paper" else
+               {"design_space": cfg["design_space"]})}
 
 
 def run_cell(kind: str, period: float | None, seed: int, cfg: dict, out: Path,
@@ -170,7 +225,8 @@ def run_cell(kind: str, period: float | None, seed: int, cfg: dict, out: Path,
                              "edited, or the engine changed; pass --overwrite")
         return rec
     f = _objective(kind, period, seed, cfg)
-    res = CuckooSearch().minimize(f, f.bounds, budget=cfg["budget"], seed=seed, scale=f.scale,
+    bounds, scale = tuning_space(kind, f, cfg.get("design_space", "paper"))
+    res = CuckooSearch().minimize(f, bounds, budget=cfg["budget"], seed=seed, scale=scale,
                                   checkpoint=out / "tuning" / key, resume=True,
                                   callback=progress)
     rows = evaluate_gains(kind, res.x, period, EVAL_NOISE_OFFSET + seed, cfg, cfg["scenarios"])
@@ -369,20 +425,99 @@ def nmpc_conditioning(rec: dict, cfg: dict, out: Path) -> dict:
 
 OUT_FILES = ("study.json", "report.md", "cof_vs_period.png", "cof.csv")
 #: Fields of the configuration only some runs have (compared on ``--resume`` even if absent).
-OPTIONAL_FIELDS = ("learned_models", "objective", "design_scenarios")
+OPTIONAL_FIELDS = ("learned_models", "objective", "design_scenarios", "kinds")
 #: Fields a resumed study may change (more seeds, another bootstrap).
 EXTENDABLE = ("seeds", "reps")
 
 
-def _rows_by_entry(cells: dict, learned: dict, period: float | None) -> dict[str, list]:
-    """Entry label -> one list of scenario rows per seed, for the competitors at ``period``."""
-    rows = {k: [rec["rows"] for rec in cells[(k, period)]] for k in CONTROLLERS}
+@dataclass(frozen=True)
+class DeploymentConfig:
+    """The configuration of a deployment study run, as `check_args` builds it.
+
+    What ``--resume`` compares, and the head of the ``config`` a ``study.json`` records (the
+    study adds the conditions it fixes, such as the torque limit). Its checks are
+    `check_args`'s, which name the flags.
+
+    Parameters
+    ----------
+    budget : int
+        Evaluations per tune (`fohflc.studies.toolkit.parse_budget`).
+    profile : str
+        The deployment profile, a key of `PROFILES`.
+    periods : tuple of float
+        Control periods [s], sorted, without repeats.
+    seeds : tuple of int
+        Tuning seeds.
+    scenarios : tuple of str
+        Evaluation scenarios (outside the design set for ``scenarios-mean``).
+    duration : float or None
+        Scenario duration [s] (None: the scenarios' own).
+    reps : int
+        Bootstrap replicates.
+    learned_models : Mapping of str to tuple of str
+        More learned entries: name to one model path per training seed (empty: none).
+    objective : str
+        One of `OBJECTIVES`.
+    design_scenarios : tuple of str or None
+        The design set of ``scenarios-mean`` (None for ``nominal``).
+    kinds : tuple of str
+        The controller kinds tuned (`study_kinds`; default: `CONTROLLERS`).
+    """
+
+    budget: int
+    profile: str
+    periods: tuple[float, ...]
+    seeds: tuple[int, ...]
+    scenarios: tuple[str, ...]
+    duration: float | None
+    reps: int
+    learned_models: Mapping[str, tuple[str, ...]] = dataclass_field(default_factory=dict)
+    objective: str = "nominal"
+    design_scenarios: tuple[str, ...] | None = None
+    kinds: tuple[str, ...] = CONTROLLERS
+
+    def to_dict(self) -> dict[str, Any]:
+        """The configuration as recorded: JSON-ready, optional fields only when used.
+
+        Returns
+        -------
+        dict
+            ``budget``, ``profile``, ``periods``, ``seeds``, ``scenarios``, ``duration``,
+            ``reps``, then ``learned_models`` if there are any, then ``objective`` and
+            ``design_scenarios`` unless the objective is ``nominal``, then ``kinds`` unless
+            they are the documented `CONTROLLERS` (so the committed folders resume); sequences
+            as lists.
+        """
+        d: dict[str, Any] = {
+            "budget": self.budget, "profile": self.profile, "periods": list(self.periods),
+            "seeds": list(self.seeds), "scenarios": list(self.scenarios),
+            "duration": self.duration, "reps": self.reps}
+        if self.learned_models:
+            d["learned_models"] = {n: list(ms) for n, ms in self.learned_models.items()}
+        if self.objective != "nominal":
+            d["objective"] = self.objective
+            d["design_scenarios"] = (None if self.design_scenarios is None else
+                                     list(self.design_scenarios))
+        if tuple(self.kinds) != CONTROLLERS:
+            d["kinds"] = list(self.kinds)
+        return d
+
+
+def _rows_by_entry(cells: dict, learned: dict, period: float | None,
+                   kinds: Sequence[str] = CONTROLLERS,
+                   newcomers: Mapping[str, Mapping] | None = None) -> dict[str, list]:
+    """Entry label -> one list of scenario rows per seed, for the competitors at ``period``
+    (``newcomers``: entry -> period -> its records, the scorecard's, `fohflc.studies.score`)."""
+    rows = {k: [rec["rows"] for rec in cells[(k, period)]] for k in kinds}
     if ("nmpc", period) in cells:
         rows["nmpc"] = [rec["rows"] for rec in cells[("nmpc", period)]]
     if period is not None:
         rows["fohflc (GL)"] = [rec["rows_gl"] for rec in cells[("fohflc", period)]]
     if period == LEARNED_DT:
         rows.update({n: [rec["rows"] for rec in recs] for n, recs in learned.items()})
+    for n, by_period in (newcomers or {}).items():
+        if period in by_period:
+            rows[n] = [rec["rows"] for rec in by_period[period]]
     return rows
 
 
@@ -447,8 +582,13 @@ def pick_winner(comp: dict[str, np.ndarray], info: dict[str, dict], poi: dict[st
             "winner_poi_low_conditioned": stressed}
 
 
-def summarise(cells: dict, learned: dict, cfg: dict) -> dict:
-    """Per period: IQM and CIs per controller, pairwise probabilities of improvement, winner."""
+def summarise(cells: dict, learned: dict, cfg: dict,
+              newcomers: Mapping[str, Mapping] | None = None) -> dict:
+    """Per period: IQM and CIs per controller, pairwise probabilities of improvement, winner.
+
+    ``newcomers`` (entry -> period -> records, `fohflc.studies.score`) enter every table at
+    the periods they act at, and compete for the winner beside the tuned kinds and NMPC.
+    """
     from fohflc_gym import stats
 
     names = cfg["scenarios"]
@@ -456,7 +596,7 @@ def summarise(cells: dict, learned: dict, cfg: dict) -> dict:
     out: dict[str, Any] = {}
     for period in study_periods(cfg):
         lab = period_label(period)
-        by = _rows_by_entry(cells, learned, period)
+        by = _rows_by_entry(cells, learned, period, study_kinds(cfg), newcomers)
         comp = {k: np.array([[r["cof"] for r in rows] for rows in seeds_])
                 for k, seeds_ in by.items()}
         entry: dict[str, Any] = {"controllers": {}, "poi": {}}
@@ -464,6 +604,8 @@ def summarise(cells: dict, learned: dict, cfg: dict) -> dict:
             nom = c[:, names.index("nominal")] if "nominal" in names else c[:, 0]
             recs = cells.get((k, period)) or (learned.get(k, []) if period == LEARNED_DT
                                               else [])
+            if newcomers and k in newcomers:
+                recs = list(newcomers[k][period])
             spreads = conditioning_spreads(recs)
             entry["controllers"][k] = {
                 "conditioning": max(spreads) if spreads else None,
@@ -478,11 +620,11 @@ def summarise(cells: dict, learned: dict, cfg: dict) -> dict:
             for b in keys:
                 if a != b:
                     entry["poi"][f"{a} < {b}"] = stats.poi_ci(comp[a], comp[b], reps=reps)
-        classical = [k for k in (*CONTROLLERS, "nmpc") if k in comp]
+        classical = [k for k in (*study_kinds(cfg), "nmpc", *(newcomers or {})) if k in comp]
         entry.update(pick_winner(comp, entry["controllers"], entry["poi"], classical, reps))
         # FOHFLC against the best of the baselines present: the one FOHFLC is least likely
         # to beat (the same probability the winner is chosen by).
-        vs = {k: entry["poi"][f"fohflc < {k}"] for k in BASELINES if k in comp}
+        vs = {k: entry["poi"][f"fohflc < {k}"] for k in baselines() if k in comp}
         top = min(vs, key=lambda k: vs[k][0])
         # ... and with every seed moved in FOHFLC's favour by its cell's last-bit spread.
         cond = stats.poi_ci(_stressed(comp["fohflc"], entry["controllers"]["fohflc"], -1.0),
@@ -493,7 +635,12 @@ def summarise(cells: dict, learned: dict, cfg: dict) -> dict:
     return out
 
 
-def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str:
+def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict,
+                    newcomers: Mapping[str, Mapping] | None = None) -> str:
+    """The study's ``report.md`` from its records and `summarise`'s summary (``newcomers``:
+    the scorecard's entries, `fohflc.studies.score`, in every table at their periods)."""
+    kinds = study_kinds(cfg)
+    new = dict(newcomers or {})
     names = cfg["scenarios"]
     seeds = cfg["seeds"]
     prof = PROFILES[cfg["profile"]]
@@ -592,7 +739,7 @@ def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str
             lines.append(f"| {a} | " + " | ".join(cells_) + " |")
         lines.append("")
     lines += ["## Tuned gains (Table 4 analogue: the seed with the lowest tuning COF)", ""]
-    for kind in CONTROLLERS:
+    for kind in kinds:
         recs = {p: min(cells[(kind, p)], key=lambda r: r["tune"]["fun"])
                 for p in study_periods(cfg)}
         pnames = list(next(iter(recs.values()))["tune"]["params"])
@@ -602,15 +749,28 @@ def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str
             lines.append(f"| {period_label(p)} | {r['tune']['fun']:.4g} | " + " | ".join(
                 f"{r['tune']['params'][n]:.4g}" for n in pnames) + " |")
         lines.append("")
+    for name, by_period in new.items():  # a newcomer's gains: given, not tuned
+        recs = next(iter(by_period.values()))
+        if "gains" not in recs[0]:
+            continue
+        pnames = list(recs[0]["gains"]["params"])
+        lines += [f"### {name} (newcomer: its gains files, not tuned)", "",
+                  "| seed | gains file | " + " | ".join(pnames) + " |",
+                  "|---|---|" + "---|" * len(pnames)]
+        for r in recs:
+            lines.append(f"| {r['config']['seed']} | `{r['config']['source']}` | " + " | ".join(
+                f"{r['gains']['params'][n]:.4g}" for n in pnames) + " |")
+        lines.append("")
     lines += ["## IAE per scenario (Tables 5-6 analogue: median over seeds, rad s)", ""]
     for p in study_periods(cfg):
+        groups = {**{k: cells[(k, p)] for k in kinds},
+                  **{n: by_period[p] for n, by_period in new.items() if p in by_period}}
         lines += [f"### {period_label(p)}", "",
-                  "| scenario | " + " | ".join(f"{k} IAE1 | {k} IAE2" for k in CONTROLLERS)
-                  + " |", "|---|" + "---|---|" * len(CONTROLLERS)]
+                  "| scenario | " + " | ".join(f"{k} IAE1 | {k} IAE2" for k in groups)
+                  + " |", "|---|" + "---|---|" * len(groups)]
         for j, sc in enumerate(names):
             vals = []
-            for k in CONTROLLERS:
-                recs = cells[(k, p)]
+            for recs in groups.values():
                 vals += [f"{np.median([r['rows'][j]['iae1'] for r in recs]):.3g}",
                          f"{np.median([r['rows'][j]['iae2'] for r in recs]):.3g}"]
             lines.append(f"| {sc} | " + " | ".join(vals) + " |")
@@ -620,11 +780,12 @@ def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str
               "variation [N m] | peak tau1, tau2 [N m] |", "|---|---|---|---|---|"]
     j = names.index("nominal") if "nominal" in names else 0
     for p in study_periods(cfg):
-        groups = {k: cells[(k, p)] for k in CONTROLLERS}
+        groups = {k: cells[(k, p)] for k in kinds}
         if ("nmpc", p) in cells:
             groups["nmpc"] = cells[("nmpc", p)]
         if p == LEARNED_DT:
             groups.update(learned)
+        groups.update({n: by_period[p] for n, by_period in new.items() if p in by_period})
         for k, recs in groups.items():
             rows = [r["rows"][j] for r in recs]
             lines.append(f"| {period_label(p)} | {k} | "
@@ -640,11 +801,14 @@ def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict) -> str
     return "\n".join(lines) + "\n"
 
 
-def cof_csv(cells: dict) -> str:
+def cof_csv(cells: dict, newcomers: Mapping[str, Mapping] | None = None) -> str:
     """``cof.csv``: one line per (tuned cell, scenario) of ``cells`` ((kind, period) -> its
+    records), then per (newcomer record, scenario) of ``newcomers`` (entry -> period -> its
     records), every number as Python's shortest exact repr."""
     lines = ["period,controller,seed,scenario,iae1,iae2,cof,effort,torque_variation,diverged"]
-    for (k, p), recs in cells.items():
+    every = [*cells.items(), *(((n, p), recs) for n, by_period in (newcomers or {}).items()
+                               for p, recs in by_period.items())]
+    for (k, p), recs in every:
         for rec in recs:
             for r in rec["rows"]:
                 lines.append(f"{period_label(p)},{k},{rec['config']['seed']},{r['scenario']},"
@@ -653,9 +817,11 @@ def cof_csv(cells: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def plot_cof_vs_period(summary: dict, cfg: dict, path: Path) -> Path:
+def plot_cof_vs_period(summary: dict, cfg: dict, path: Path,
+                       newcomers: Sequence[str] = ()) -> Path:
     """Nominal and mean-over-scenarios COF against the control period, one colour per
-    controller; the continuous reference as a dashed line; learned policies at 10 ms."""
+    controller; the continuous reference as a dashed line; learned policies at 10 ms;
+    ``newcomers`` (the scorecard's entries) as diamonds on a solid line."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -663,7 +829,8 @@ def plot_cof_vs_period(summary: dict, cfg: dict, path: Path) -> Path:
 
     from fohflc_gym.plots import controller_colors
 
-    keys = [*CONTROLLERS, "nmpc", "fohflc (GL)", *LEARNED]
+    kinds = study_kinds(cfg)
+    keys = [*kinds, "nmpc", "fohflc (GL)", *LEARNED, *newcomers]
     colors = controller_colors(keys)
     colors["fohflc (GL)"] = "navy"  # FOHFLC's gains with other operators: a colour of its own
     fig = Figure(figsize=(11, 4.2), layout="constrained")
@@ -680,10 +847,11 @@ def plot_cof_vs_period(summary: dict, cfg: dict, path: Path) -> Path:
             y = np.array([v[0] for _, v in pts])
             lo = np.array([v[1] for _, v in pts])
             hi = np.array([v[2] for _, v in pts])
-            style = dict(color=colors[k], marker="o" if k in CONTROLLERS else "s",
-                         ls="-" if k in CONTROLLERS else ":")
+            style = dict(color=colors[k], marker="D" if k in newcomers else
+                         "o" if k in kinds else "s", ls="-" if k in kinds or k in newcomers
+                         else ":")
             ax.errorbar(x, y, yerr=[y - lo, hi - y], capsize=3, label=k, **style)
-            if k in CONTROLLERS and "continuous" in summary:
+            if k in kinds and "continuous" in summary:
                 ref = summary["continuous"]["controllers"][k][field][0]
                 ax.axhline(ref, color=colors[k], ls="--", lw=0.8)
         ax.set_xscale("log")
@@ -706,7 +874,9 @@ def learned_models(specs: list[str], no_rl: bool = False) -> dict[str, list[str]
 
     if specs and no_rl:
         raise ValueError("--learned-models needs the learned policies' period: drop --no-rl")
-    taken = {*CONTROLLERS, *LEARNED, *BASELINES, "fohflc (GL)"}
+    from fohflc_gym.control import KINDS
+
+    taken = {*KINDS, *LEARNED, *baselines(), "fohflc (GL)"}
     out: dict[str, list[str]] = {}
     for spec in specs:
         name, sep, pattern = str(spec).partition("=")
@@ -730,7 +900,25 @@ def learned_models(specs: list[str], no_rl: bool = False) -> dict[str, list[str]
 
 def check_args(args: argparse.Namespace) -> tuple[dict, dict[str, list[str]]]:
     """The study's configuration and its learned models (`learned_models`) from the command
-    line; ValueError naming the flag for bad input, before any work."""
+    line; ValueError naming the flag for bad input, before any work.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options of `add_arguments`.
+
+    Returns
+    -------
+    config : dict
+        `DeploymentConfig.to_dict` of the run's configuration.
+    models : dict of str to list of str
+        The ``--learned-models`` entries: name to one model path per training seed.
+
+    Raises
+    ------
+    ValueError
+        For a bad option, naming its flag.
+    """
     from fohflc_gym.provenance import display_path
     from fohflc_gym.scenarios import SCENARIOS
 
@@ -746,6 +934,11 @@ def check_args(args: argparse.Namespace) -> tuple[dict, dict[str, list[str]]]:
     scenarios = resolve_scenarios(args.scenarios)
     if args.seeds < 1:
         raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
+    kinds = resolve_kinds(getattr(args, "kinds", None))
+    if "fohflc" not in kinds or not set(kinds) & set(baselines()):
+        raise ValueError(f"--kinds must take fohflc and a model-based baseline (of "
+                         f"{[b for b in baselines() if b != 'nmpc']}): the study compares them, "
+                         f"got {kinds}")
     models = learned_models(getattr(args, "learned_models", None) or [], args.no_rl)
     objective = getattr(args, "objective", "nominal")
     design = getattr(args, "design_scenarios", None)
@@ -770,14 +963,14 @@ def check_args(args: argparse.Namespace) -> tuple[dict, dict[str, list[str]]]:
     for p in periods:  # periods of whole RK4 steps and delays of whole periods, before any work
         check.control_dt(p, sim_dt)
         deployment_for(args.profile, p, 0).delay_samples(p)
-    cfg = {"budget": budget, "profile": args.profile, "periods": periods,
-           "seeds": list(range(args.seeds)), "scenarios": scenarios, "duration": args.duration,
-           "reps": args.reps,
-           **({"learned_models": {n: [display_path(m) for m in ms] for n, ms in models.items()}}
-              if models else {}),
-           **({} if objective == "nominal" else
-              {"objective": objective, "design_scenarios": design})}
-    return cfg, models
+    config = DeploymentConfig(
+        budget=budget, profile=args.profile, periods=tuple(periods),
+        seeds=tuple(range(args.seeds)), scenarios=tuple(scenarios), duration=args.duration,
+        reps=args.reps,
+        learned_models={n: tuple(display_path(m) for m in ms) for n, ms in models.items()},
+        objective=objective, design_scenarios=None if design is None else tuple(design),
+        kinds=tuple(kinds))
+    return config.to_dict(), models
 
 
 def run(args: argparse.Namespace) -> int:
@@ -799,19 +992,17 @@ def _run(args: argparse.Namespace, cfg: dict, models: dict[str, list[str]], out:
     t0 = time.perf_counter()
     # a robust run tunes the sampled controllers only: the continuous reference is the
     # nominal run's (the paper's world has no sensors to be robust to)
-    jobs = [(k, p, s) for p in study_periods(cfg) for k in CONTROLLERS for s in cfg["seeds"]]
+    jobs = [(k, p, s) for p in study_periods(cfg) for k in study_kinds(cfg)
+            for s in cfg["seeds"]]
     cells: dict = {}
     bar = tqdm(total=len(jobs) * budget, unit="eval", desc="deployment study",
                disable=args.quiet)
-    for i, (k, p, s) in enumerate(jobs):
-        base = i * budget
-        bar.set_postfix_str(f"{k} {period_label(p)} seed {s}")
+    from fohflc.studies.toolkit import run_cells
 
-        def progress(pr, base=base):
-            bar.update(base + pr.n_evals - bar.n)
-
-        rec = run_cell(k, p, s, cfg, out, progress)
-        bar.update(base + budget - bar.n)
+    done = run_cells(run_cell, {j: (*j, cfg, out) for j in jobs}, budget, bar,
+                     getattr(args, "executor", None),
+                     label=lambda j: f"{j[0]} {period_label(j[1])} seed {j[2]}")
+    for (k, p, _s), rec in done.items():
         cells.setdefault((k, p), []).append(rec)
     bar.close()
     for (k, p), recs in cells.items():
@@ -836,8 +1027,8 @@ def _run(args: argparse.Namespace, cfg: dict, models: dict[str, list[str]], out:
             learned[name] = [run_learned(name, i, cfg, out, model=m)
                              for i, m in enumerate(tqdm(paths, desc=name, disable=args.quiet))]
     for name, recs in learned.items():
-        paths = models.get(name, [None] * len(recs))
-        for rec, m in tqdm(list(zip(recs, paths, strict=True)), desc=f"conditioning {name}",
+        model_of: Sequence[str | None] = models.get(name, [None] * len(recs))
+        for rec, m in tqdm(list(zip(recs, model_of, strict=True)), desc=f"conditioning {name}",
                            disable=args.quiet, leave=False):
             rec["conditioning"] = learned_conditioning(rec, cfg, out, m)
     summary = summarise(cells, learned, cfg)
@@ -863,10 +1054,17 @@ def _run(args: argparse.Namespace, cfg: dict, models: dict[str, list[str]], out:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from fohflc._options import add_budget
+    from fohflc._options import add_budget, add_executor
 
     add_budget(p, "quick")
+    add_executor(p, "each (controller, period, seed) cell: its tune and judgement")
     p.add_argument("--seeds", type=int, default=3, help="tuning seeds 0..N-1")
+    p.add_argument("--kinds", nargs="+", default=list(CONTROLLERS), metavar="KIND",
+                   help="controller kinds to tune ('all': every registered kind, "
+                        "--kind-module's included)")
+    from fohflc._options import add_kind_module
+
+    add_kind_module(p)
     p.add_argument("--profile", default="industrial", choices=list(PROFILES),
                    help="sensor and actuator conditions")
     p.add_argument("--periods", type=float, nargs="+", default=list(PERIODS),
