@@ -36,7 +36,7 @@ PER_DECADE = 5
 #: The hardest relative precision of the grid: a fixed end, not any run's value.
 HARDEST = 1e-5
 #: Above this many permutations a pairwise test samples them (`pairwise_tests`).
-EXACT_LIMIT = 20_000
+EXACT_LIMIT = 200_000
 
 
 # -- reference value and targets ---------------------------------------------------------------

@@ -133,8 +133,9 @@ def flat(problem: str, folders: list[Path], sweep: int = 11, tol: float = 1e-6,
     for d in folders:
         for r in sorted((d / "runs" / problem).glob("*.json")):
             rec = json.loads(r.read_text())
-            recs[f"{d.as_posix()}/runs/{problem}/{r.stem}"] = (rec["result"]["tuner"], float(rec["result"]["fun"]),
-                                           rec["result"]["x"])
+            res = rec["result"]
+            recs[f"{d.as_posix()}/runs/{problem}/{r.stem}"] = (res["tuner"], float(res["fun"]),
+                                                              res["x"])
     if not recs:
         raise ValueError(f"folders: no run records of {problem!r}")
     best = min(v[1] for v in recs.values())
