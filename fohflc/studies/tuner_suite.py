@@ -37,7 +37,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shutil
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -531,6 +533,17 @@ def run(args: argparse.Namespace) -> int:
     from tuners.plots import plot_convergence
 
     cfg = _check(args)
+    from fohflc.studies.tuner_benchmark import DESIGN_POINTS
+
+    can = "random" in cfg["tuners"] and cfg["budget"] >= DESIGN_POINTS
+    if args.report == "benchmark" and not can:
+        raise ValueError(f"--report benchmark needs the tuner 'random' and --budget >= "
+                         f"{DESIGN_POINTS} (its first {DESIGN_POINTS} evaluations set the easiest "
+                         "target); pass --report legacy")
+    report = args.report if args.report != "auto" else "benchmark" if can else "legacy"
+    for r in args.reference:
+        if not Path(r).is_dir():
+            raise ValueError(f"--reference: {r!r} is not a folder")
     # processes given disjoint --problems, --tuners or --seeds may fill one folder (each run
     # is locked on its own, `run_single`), so those may differ from the recorded ones
     folder = StudyFolder(args.out, "tuner-suite", OUT_FILES, ("runs", "tuning"),
@@ -572,6 +585,20 @@ def run(args: argparse.Namespace) -> int:
     (out / "report.md").write_text(report_markdown(cfg, tables, ladders, ranking, cmps,
                                                    ecdf_marks, wall, runs_wall))
     (out / "ert.csv").write_text(ert_csv(tables))
+    if report == "benchmark":
+        from fohflc.studies import tuner_benchmark
+
+        try:
+            tuner_benchmark.write(results, cfg, out, [os.path.relpath(r, out) for r in
+                                                      args.reference], objective, ranking)
+        except ValueError as exc:
+            # the runs are done and recorded: a target set the data cannot support (e.g. the
+            # random design already at f_ref) is a result to report, not a crash; asked for
+            # explicitly it is still an error, after report.md is written
+            if args.report == "benchmark":
+                raise
+            print(f"benchmark.md not written: {exc} (report.md has the legacy tables)",
+                  file=sys.stderr)
     conditions = {**cfg, "tuner_settings": {t: results[cfg["problems"][0]][t][0].settings
                                             for t in cfg["tuners"]}}
     if getattr(args, "tuner_module", None):  # where the user's tuners came from
@@ -618,6 +645,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     from fohflc._options import add_progress
     from fohflc.studies._cli import add_study_output
 
+    p.add_argument("--report", choices=("auto", "benchmark", "legacy"), default="auto",
+                   help="benchmark: report.md and benchmark.md (reference-relative targets, "
+                        "fohflc.studies.tuner_benchmark; needs the tuner random); legacy: "
+                        "report.md only; auto: benchmark where it can")
+    p.add_argument("--reference", nargs="+", default=[], metavar="FOLDER",
+                   help="folders of further runs of the same problems (reference runs of "
+                        "fohflc.studies.tuner_reference, another arm of the suite) whose best "
+                        "values count for f_ref")
     add_study_output(p, "runs/tuner-suite")
     add_progress(p)
 
