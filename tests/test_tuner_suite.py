@@ -372,3 +372,20 @@ def test_a_tuner_of_ones_own_enters_the_suite_with_tuner_module(tmp_path, capsys
     study = json.loads((tmp_path / "yes" / "study.json").read_text())
     assert study["config"]["tuners"] == ["example-es", "random"]
     assert study["config"]["tuner_modules"] and "example-es" in study["config"]["tuner_origins"]
+
+
+def test_benchmark_report_beside_the_legacy_one(tmp_path):
+    """By default (random among the tuners) the study writes benchmark.md beside report.md;
+    --report legacy writes report.md alone; --report benchmark without random
+    is refused before any run."""
+    args = ["study", "tuner-suite", "--budget", "30", "--seeds", "2", "--duration", "0.05",
+            "--tuners", "es", "random", "--problems", "pid-nominal", "--quiet"]
+    assert main([*args, "--out", str(tmp_path / "b")]) == 0
+    md = (tmp_path / "b" / "benchmark.md").read_text()
+    assert "## Reference values and targets" in md and (tmp_path / "b" / "benchmark.json").is_file()
+    assert main([*args, "--report", "legacy", "--out", str(tmp_path / "l")]) == 0
+    assert not (tmp_path / "l" / "benchmark.md").exists()
+    assert (tmp_path / "l" / "report.md").is_file()
+    assert main(["study", "tuner-suite", "--budget", "30", "--seeds", "1", "--duration", "0.05",
+                 "--tuners", "es", "--problems", "pid-nominal", "--quiet", "--report",
+                 "benchmark", "--out", str(tmp_path / "x")]) == 2
