@@ -356,10 +356,16 @@ def test_runs_on_a_local_dask_cluster_give_the_in_process_suite(tmp_path):
     assert a["ert"] == b["ert"] and a["ert_ranking"] == b["ert_ranking"]
 
 
-def test_a_tuner_of_ones_own_enters_the_suite_with_tuner_module(tmp_path, capsys):
+def test_a_tuner_of_ones_own_enters_the_suite_with_tuner_module(tmp_path, capsys,
+                                                                monkeypatch):
     """`--tuner-module FILE.py` registers a user's tuner for the suite, as for `fohflc tune`;
     without it the suite's error names the route."""
     import tuners
+    from tuners import registry
+
+    # the registration lasts for the process: undone after the test, so the entry-point
+    # test of the same plugin finds its own
+    monkeypatch.setattr(registry, "_registered", dict(registry._registered))
 
     plugin = Path(__file__).parent / "plugins" / "fohflc_example_tuner" / \
         "fohflc_example_tuner.py"
