@@ -241,8 +241,8 @@ def test_train_rl_trains_under_the_conditions_and_records_them(tmp_path, monkeyp
     seen = {}
     real = train.make_arm_vec_env
 
-    def spy(n_envs, env_kwargs, backend="native", conditions=None):
-        venv = real(n_envs, env_kwargs, backend, conditions)
+    def spy(n_envs, env_kwargs, backend="native", conditions=None, *rest):
+        venv = real(n_envs, env_kwargs, backend, conditions, *rest)
         seen.setdefault(backend, venv)
         return venv
 
