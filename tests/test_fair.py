@@ -444,6 +444,14 @@ def test_nmpc_design_episode_and_budget_option():
     assert fair.nmpc_periods(cfg) == [1e-2] and cfg["nmpc_budget"] == 5
     cfg, _ = fair.check_args(_args("x"))
     assert fair.nmpc_periods(cfg) == []
+    both = {"periods": [1e-3, 1e-2], "no_nmpc": False}
+    cfg, _ = fair.check_args(_args("x", **both))
+    assert fair.nmpc_periods(cfg) == [1e-3, 1e-2] and "nmpc_periods" not in cfg
+    cfg, _ = fair.check_args(_args("x", nmpc_periods=[1e-2], **both))
+    assert fair.nmpc_periods(cfg) == [1e-2] and "nmpc_periods" in fair.EXTENDABLE
+    for bad in ([1e-4], [1e-2, 5e-3], []):
+        with pytest.raises(ValueError, match="--nmpc-periods"):
+            fair.check_args(_args("x", nmpc_periods=bad, **both))
 
 
 @pytest.mark.slow

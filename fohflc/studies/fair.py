@@ -110,9 +110,9 @@ DEFAULT_PIPELINES: dict[str, dict] = {"plain": {}}
 #: Deployment fields the study sets itself (not a pipeline's to change).
 FIXED_FIELDS = ("noise_seed", "profile", "profile_control_dt")
 OUT_FILES = ("study.json", "report.md", "fronts.png", "errors.png", "cells.csv")
-#: ``nmpc`` and ``nmpc_budget`` change NMPC's cells only (each checks its own configuration),
-#: so a run recorded before NMPC joined the study resumes with it.
-EXTENDABLE = ("reps", "nmpc", "nmpc_budget")
+#: ``nmpc``, ``nmpc_budget`` and ``nmpc_periods`` change NMPC's cells only (each checks its own
+#: configuration), so a run recorded before NMPC joined the study resumes with it.
+EXTENDABLE = ("reps", "nmpc", "nmpc_budget", "nmpc_periods")
 WRITES = ("into --out: study.json, report.md, fronts.png (COF against activity per period), "
           "errors.png (e1, e2 over time of each period's winner and FOHFLC), cells.csv, and "
           "the checkpoints cells/ (every finished cell) and tuning/ (every tune), for --resume")
@@ -1093,6 +1093,13 @@ def check_args(args: argparse.Namespace) -> tuple[dict, dict[str, list[str]]]:
 
         if importlib.util.find_spec("casadi") is None:
             raise ValueError("NMPC needs casadi (pip install -e '.[mpc]'); or pass --no-nmpc")
+    nmpc_at = getattr(args, "nmpc_periods", None)
+    if nmpc_at is not None:
+        bad = [q for q in nmpc_at if q not in NMPC_PERIODS or q not in periods]
+        if bad or not nmpc_at:
+            raise ValueError(f"--nmpc-periods takes periods among {list(NMPC_PERIODS)} that "
+                             f"--periods holds, got {nmpc_at}")
+        nmpc_at = sorted(set(nmpc_at))
     models = learned_models(getattr(args, "learned_models", None) or [], args.no_rl)
     sim_dt = _scenario("nominal", args.duration).sim_dt
     cfg = {"budget": budget, "screen_budget": screen, "screen_seeds": args.screen_seeds,
@@ -1102,6 +1109,7 @@ def check_args(args: argparse.Namespace) -> tuple[dict, dict[str, list[str]]]:
            "kinds": kinds, "activity_budgets": budgets, "pipelines": pipelines,
            "learned": not args.no_rl, "nmpc": not getattr(args, "no_nmpc", False),
            "nmpc_budget": nmpc_budget,
+           **({} if nmpc_at is None else {"nmpc_periods": nmpc_at}),
            "learned_models": {n: [display_path(m) for m in ms] for n, ms in models.items()}}
     for p in periods:  # whole RK4 steps, whole-period delays, every pipeline buildable
         check.control_dt(p, sim_dt)
@@ -1169,8 +1177,11 @@ def _screen(cfg: dict, out: Path, bar, executor: str | None = None) -> tuple[dic
 
 
 def nmpc_periods(cfg: dict) -> list[float]:
-    """The periods of ``cfg`` at which NMPC runs (none with ``--no-nmpc``)."""
-    return [p for p in cfg["periods"] if p in NMPC_PERIODS] if cfg["nmpc"] else []
+    """The periods of ``cfg`` at which NMPC runs (none with ``--no-nmpc``; ``--nmpc-periods``
+    when given, else every one of `NMPC_PERIODS` among ``--periods``)."""
+    if not cfg["nmpc"]:
+        return []
+    return [p for p in cfg["periods"] if p in cfg.get("nmpc_periods", NMPC_PERIODS)]
 
 
 def _run(args: argparse.Namespace, cfg: dict, models: dict[str, list[str]], out: Path) -> int:
@@ -1303,6 +1314,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"evaluations of each NMPC weight tune (one per seed at "
                         f"{' and '.join(f'{q:g}' for q in NMPC_PERIODS)} s among --periods; "
                         f"at least {NMPC_NESTS}; default %(default)s)")
+    p.add_argument("--nmpc-periods", type=float, nargs="+", default=None,
+                   help="NMPC only at these of its periods (default: every one of "
+                        f"{' and '.join(f'{q:g}' for q in NMPC_PERIODS)} s among --periods); "
+                        "a resumed run may add the others")
     p.add_argument("--no-nmpc", action="store_true",
                    help="leave out NMPC (it runs at "
                         f"{' and '.join(f'{q:g}' for q in NMPC_PERIODS)} s)")
