@@ -2,7 +2,7 @@
 
 A `ControllerKind` is everything the rest of the project asks about a kind of controller:
 its name and label, its parameter dataclass, the `Layout` of its vector (names, bounds,
-log scale), the compiled kernel it runs on (``HYBRID`` or ``PID`` of
+log scale), the compiled kernel it runs on (``HYBRID``, ``PID``, ``MODEL``, ``SMC`` of
 `fohflc_gym.control.kernels`) and how its parameters are packed for it, its paper and
 default parameters, and whether it takes `fohflc_gym.control.options.OperatorOptions`.
 Register one with `fohflc_gym.control.register` and the evaluator, the tuning objective,
@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from fohflc_gym import validation as check
-from fohflc_gym.control.kernels import HYBRID, KERNELS, MODEL, PID, Packed
+from fohflc_gym.control.kernels import KERNEL_NAMES, KERNELS, Packed
 from fohflc_gym.control.options import DEFAULT_OPTIONS, OperatorOptions
 
 GAIN_BOUNDS = (1e-4, 300.0)
@@ -239,7 +239,7 @@ class ControllerKind:
     layout
         its flat vector
     kernel
-        the compiled kernel it runs on, ``HYBRID``, ``PID`` or ``MODEL`` of
+        the compiled kernel it runs on, ``HYBRID``, ``PID``, ``MODEL`` or ``SMC`` of
         `fohflc_gym.control.kernels`
     packer
         ``(params, options, control_dt, torque_limit, sampled) -> Packed``
@@ -300,8 +300,9 @@ class ControllerKind:
         if not isinstance(self.name, str) or not self.name:
             raise ValueError(f"a controller kind needs a name, got {self.name!r}")
         if self.kernel not in KERNELS:
-            raise ValueError(f"kind {self.name}: kernel must be HYBRID ({HYBRID}), PID ({PID}) "
-                             f"or MODEL ({MODEL}), got {self.kernel!r}")
+            allowed = ", ".join(f"{KERNEL_NAMES[k]} ({k})" for k in KERNELS)
+            raise ValueError(f"kind {self.name}: kernel must be one of {allowed}, got "
+                             f"{self.kernel!r}")
         if self.layout.kind != self.name or self.layout.params_class is not self.params_class:
             raise ValueError(f"kind {self.name}: its layout must be of kind {self.name!r} and "
                              f"class {self.params_class.__name__}")

@@ -1,9 +1,12 @@
-"""The compiled kernels (hybrid fuzzy and PID) in both timings (docs/design.md), packed form.
+"""The compiled kernels (hybrid fuzzy, PID, model-based, sliding mode) in both timings
+(docs/design.md), packed form.
 
 A controller *kind* (`fohflc_gym.control`) runs on one of these kernels: FOHFLC and IOHFLC
 on ``HYBRID``, PID (and any kind that packs onto its gains, e.g. a PD with Ki = 0) on ``PID``,
 the model-based kinds (computed torque ``ctc``, PD with gravity compensation ``pd-gravity``) on
-``MODEL``.
+``MODEL``, sliding-mode control with a boundary layer on ``SMC`` (the worked example of a new
+law: no shipped kind runs on it; ``examples/kinds_sliding.py`` is the kind a user writes for it,
+docs/new-law.md the route to the export).
 
 Every law sees the full measured state and reference in both timings:
 
@@ -50,11 +53,11 @@ from fohflc_gym.fuzzy import CFOFLC_RULES, FOFLC_RULES, mamdani_centroid
 from fohflc_gym.payload import payload_at
 from fohflc_gym.plant import B11, B21, N_PLANT_PARAMS, _coriolis, _gravity, _mass, plant_coefs
 
-NONE, HYBRID, PID, MODEL = 0, 1, 2, 3
+NONE, HYBRID, PID, MODEL, SMC = 0, 1, 2, 3, 4
 #: The kernel codes a controller kind may run on (a new law adds its code here).
-KERNELS = (HYBRID, PID, MODEL)
+KERNELS = (HYBRID, PID, MODEL, SMC)
 #: Each kernel's name (in errors, export manifests and C comments; a new law adds its own).
-KERNEL_NAMES = {HYBRID: "HYBRID", PID: "PID", MODEL: "MODEL"}
+KERNEL_NAMES = {HYBRID: "HYBRID", PID: "PID", MODEL: "MODEL", SMC: "SMC"}
 
 
 def kernel_name(kernel: int) -> str:
@@ -76,6 +79,7 @@ M_PLANT = 8    # the designer's plant (fohflc_gym.plant layout, N_PLANT_PARAMS e
 M_PAYLOAD = M_PLANT + N_PLANT_PARAMS   # the designer's payload table (PayloadSchedule.as_array)
 M_MAX_BREAKS = 8                       # breakpoints that table may hold
 P_LEN = M_PAYLOAD + 2 + 2 * M_MAX_BREAKS
+# smc: lambda1 Kd1 K1 phi1 lambda2 Kd2 K2 phi2 at 1..8 (smc_sampled); no controller states
 # Offset of the time t in the engine's time data (fohflc_gym.engine.time_data).
 TD_T = 13
 
@@ -255,6 +259,77 @@ def model_sampled(obs, ctrl, z):
 
 
 @njit(cache=True, inline="always")
+def _smc_torque(e1, e2, de1, de2, p):
+    """Sliding mode with a boundary layer, per link, then the torque limit (`smc_sampled`)."""
+    s1 = de1 + p[1] * e1
+    s2 = de2 + p[5] * e2
+    lim = p[P_LIMIT]
+    return (_clip(p[2] * s1 + p[3] * _clip(s1 / p[4], 1.0), lim),
+            _clip(p[6] * s2 + p[7] * _clip(s2 / p[8], 1.0), lim))
+
+
+@njit(cache=True, inline="always")
+def smc_continuous(x, td, ctrl, dx):
+    """Sliding-mode torque inside the ODE (`smc_sampled`); the law has no states of its own.
+
+    Parameters
+    ----------
+    x : ndarray
+        The ODE state (theta1, theta2, dtheta1, dtheta2) [rad, rad/s].
+    td : ndarray
+        The engine's time data (theta_ref, dtheta_ref per link at ``td[0:4]``).
+    ctrl : tuple
+        The packed controller (``p[1:9]`` as in `smc_sampled`).
+    dx : ndarray
+        The state derivative (not written: no controller states).
+
+    Returns
+    -------
+    tau1, tau2 : float
+        The joint torques [N m].
+    """
+    p = ctrl[0]
+    return _smc_torque(td[0] - x[0], td[1] - x[1], td[2] - x[2], td[3] - x[3], p)
+
+
+@njit(cache=True)
+def smc_sampled(obs, ctrl, z):
+    """Sliding-mode control with a boundary layer at one sample (Slotine & Li 1991, ch. 7).
+
+    Per link ``i``, with ``e_i = theta_ref,i - theta_i`` and ``de_i = dtheta_ref,i -
+    dtheta_i`` (the measured rate), the sliding variable and the torque are
+
+        s_i   = de_i + lambda_i e_i
+        tau_i = Kd_i s_i + K_i sat(s_i / phi_i),   sat(v) = min(max(v, -1), 1)
+
+    then the torque limit. This is the model-free form (no equivalent control from a model,
+    no gravity compensation): the switching term ``K sgn(s)`` of Slotine & Li's section 7.1
+    (*Applied Nonlinear Control*, 1991), made continuous inside a boundary layer of thickness
+    ``phi`` (their section 7.2), plus the linear ``Kd s`` of their robot controllers
+    (section 9.1), which is a PD with ``Kp = Kd lambda``. ``phi`` must be > 0 (the kind
+    checks it).
+
+    Parameters
+    ----------
+    obs : ndarray
+        One measured observation row (`fohflc_gym.engine.OBS_SLICES`); ``obs[0:4]`` are the
+        errors and their rates [rad, rad/s].
+    ctrl : tuple
+        The packed controller: ``p[0]`` the torque limit [N m], ``p[1:9]`` lambda1 [1/s], Kd1
+        [N m s/rad], K1 [N m], phi1 [rad/s], then link 2's four.
+    z : ndarray
+        Section states (unused: the law has none).
+
+    Returns
+    -------
+    tau1, tau2 : float
+        The joint torques [N m].
+    """
+    p = ctrl[0]
+    return _smc_torque(obs[0], obs[1], obs[2], obs[3], p)
+
+
+@njit(cache=True, inline="always")
 def continuous_torque(kind, x, ref, ctrl, dx):
     """Controller torque inside the ODE (``continuous`` timing), by kind code."""
     if kind == HYBRID:
@@ -263,6 +338,8 @@ def continuous_torque(kind, x, ref, ctrl, dx):
         return pid_continuous(x, ref, ctrl, dx)
     if kind == MODEL:
         return model_continuous(x, ref, ctrl, dx)
+    if kind == SMC:
+        return smc_continuous(x, ref, ctrl, dx)
     return 0.0, 0.0
 
 
@@ -276,6 +353,8 @@ def sampled_torque(kind, obs, ctrl, z):
         return pid_sampled(obs, ctrl, z)
     if kind == MODEL:
         return model_sampled(obs, ctrl, z)
+    if kind == SMC:
+        return smc_sampled(obs, ctrl, z)
     return 0.0, 0.0
 
 
@@ -297,7 +376,7 @@ class Packed:
     Parameters
     ----------
     kind
-        kernel code (HYBRID, PID or MODEL)
+        kernel code (HYBRID, PID, MODEL or SMC)
     ctrl
         ``(p, sec, sos, rules7, rules3)``
     n_states

@@ -3,9 +3,10 @@
 `generate` turns a packed controller (`fohflc_gym.control.kernels.Packed`, sampled
 timing) into one header and one source: ``init``/``reset``/``step`` on a caller-owned state
 struct, no heap, no global mutable state, nothing beyond the C standard library. The C code is a
-straight port of the compiled kernel the controller runs on (``HYBRID``, ``PID`` or ``MODEL`` of
-`fohflc_gym.control.kernels`), operation for operation and in the same order, so in double
-precision it computes the engine's torques bit for bit (``docs/results/export/README.md``).
+straight port of the compiled kernel the controller runs on (``HYBRID``, ``PID``, ``MODEL`` or
+``SMC`` of `fohflc_gym.control.kernels`), operation for operation and in the same order, so in
+double precision it computes the engine's torques bit for bit
+(``docs/results/export/README.md``).
 Each kernel owns its C: `generate` dispatches on the packed controller's kernel
 (`.codegen.C_GENERATORS`; a new law adds its generator with `.codegen.register_c_generator`)
 and refuses, naming what is missing, a kernel that has none.

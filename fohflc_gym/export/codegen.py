@@ -38,6 +38,7 @@ from fohflc_gym.control.kernels import (
     MODEL,
     P_LIMIT,
     PID,
+    SMC,
     Packed,
     kernel_name,
 )
@@ -62,6 +63,8 @@ PRECISIONS = ("double", "float")
 HYBRID_P_NAMES = ("Kp1", "Kr1", "Ku1", "Kd1", "Kp2", "Kr2", "Ku2",
                   "Kp3", "Kr3", "Ku3", "Kp4", "Kr4", "Ku4", "Kd2")
 PID_P_NAMES = ("Kp1", "Ki1", "Kd1", "Kp2", "Ki2", "Kd2")
+#: Names of the parameters in ``p[1:9]`` (SMC, `fohflc_gym.control.kernels.smc_sampled`).
+SMC_P_NAMES = ("lambda1", "Kd1", "K1", "phi1", "lambda2", "Kd2", "K2", "phi2")
 #: The designer's plant in ``p[M_PLANT:M_PAYLOAD]`` (fohflc_gym.plant layout).
 PLANT_NAMES = ("M1", "M2", "L1", "L2", "LC1", "LC2", "I11", "I22", "B11", "B21", "G", "GON1",
                "GON2")
@@ -624,6 +627,52 @@ def _pid(pk: Packed, precision: str) -> LawParts:
                   ["integrals of e1, e2: trapezoid rule"])
 
 
+def _smc(pk: Packed, precision: str) -> LawParts:
+    """The C of the ``SMC`` kernel (`fohflc_gym.control.kernels.smc_sampled`).
+
+    Parameters
+    ----------
+    pk : Packed
+        A controller packed for the ``SMC`` kernel.
+    precision : str
+        ``"double"`` or ``"float"``.
+
+    Returns
+    -------
+    LawParts
+        The parameters and the torque limit as constants, and the step: the kernel's
+        expressions in its order (``s = de + lambda e``, ``Kd s + K clip(s / phi, 1)``, the
+        clip), so double precision gives its torques bit for bit.
+    """
+    p = pk.ctrl[0]
+    tables = [_gain_consts(p, SMC_P_NAMES, precision).replace(
+        "/* Gains (as named in the gains file). */",
+        "/* Sliding surface slopes lambda [1/s], gains Kd [N m s/rad], switching gains K [N m],\n"
+        "   boundary layers phi [rad/s] (as named in the gains file). */"),
+        _limit_const(p, precision)]
+    body = f"""{_STEP_SIGNATURE}
+{{
+    const real e1 = q_ref[0] - q[0];
+    const real e2 = q_ref[1] - q[1];
+    const real de1 = dq_ref[0] - dq[0];
+    const real de2 = dq_ref[1] - dq[1];
+    real s1, s2;
+    (void)s;
+    (void)ddq_ref;
+    (void)t;
+    /* the sliding variables */
+    s1 = de1 + lambda1 * e1;
+    s2 = de2 + lambda2 * e2;
+    /* linear part plus the switching term, saturated inside the boundary layer */
+    tau[0] = clip(Kd1 * s1 + K1 * clip(s1 / phi1, R(1.0)), TORQUE_LIMIT);
+    tau[1] = clip(Kd2 * s2 + K2 * clip(s2 / phi2, R(1.0)), TORQUE_LIMIT);
+}}
+"""
+    return LawParts(tables, [], body, "unused: this controller has no states",
+                    "ddq_ref and t are not used by this controller.",
+                    ["law: sliding mode, s = de + lambda e, tau = Kd s + K sat(s / phi)"])
+
+
 _PAYLOAD_AT = """
 /* The designer's payload m_o(t) [kg] (fohflc_gym.payload.payload_at). */
 static real payload_at(real t)
@@ -942,7 +991,7 @@ def _measurement(dep: np.ndarray, law_len: int, precision: str) -> tuple[list[st
 #: ``generator(packed, precision) -> LawParts``: the C of each kernel that has one, beside
 #: the numba code it ports operation for operation (`register_c_generator`).
 C_GENERATORS: dict[int, Callable[[Packed, str], LawParts]] = {
-    HYBRID: _hybrid, PID: _pid, MODEL: _model}
+    HYBRID: _hybrid, PID: _pid, MODEL: _model, SMC: _smc}
 
 
 def register_c_generator(kernel: int, generator: Callable[[Packed, str], LawParts],
