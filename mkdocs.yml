@@ -66,6 +66,7 @@ nav:
   - Home: index.md
   - The environment: env.md
   - Controllers: controllers.md
+  - A new control law: new-law.md
   - Tuning: tuners.md
   - Reinforcement learning: rl.md
   - Studies: studies.md

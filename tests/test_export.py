@@ -1,11 +1,12 @@
 """``fohflc export``: the exported C computes the sampled engine's torques.
 
 Equality is tested where it is claimed: double precision, the generated module compiled by the
-system C compiler with ``-std=c99 -O2 -ffp-contract=off``, every controller kind (FOHFLC with
-both operator discretisations, IOHFLC, PID, CTC, PD with gravity compensation), ideal sampling
-and every deployment condition the controller sees (encoder quantisation, sensor noise, a
-measurement delay; a slew limit acts after it): whole episodes in ``TwoLinkArm-v0`` with the
-project's numba policy and with :class:`agents.exported.CPolicy`, every torque equal
+system C compiler with ``-std=c99 -O2 -ffp-contract=off``, every exportable controller kind of
+the registry (FOHFLC with both operator discretisations, IOHFLC, PID, CTC, PD with gravity
+compensation, and the sliding-mode example of a new law, examples/kinds_sliding.py), ideal
+sampling and every deployment condition the controller sees (encoder quantisation, sensor
+noise, a measurement delay; a slew limit acts after it): whole episodes in ``TwoLinkArm-v0``
+with the project's numba policy and with :class:`agents.exported.CPolicy`, every torque equal
 (``np.array_equal``), and the C step on the same observations as the numba kernel.
 """
 
@@ -32,7 +33,7 @@ from agents.exported import (
     read_manifest,
 )
 from agents.gains import policy_from_gains
-from fohflc_gym.control import KINDS
+from fohflc_gym.control import KINDS, load_module, unregister
 from fohflc_gym.control.kernels import sampled_torque
 from fohflc_gym.control.model_based import CTCParams, DesignerModel
 from fohflc_gym.control.options import FO_DISCRETIZATIONS, OperatorOptions
@@ -56,6 +57,10 @@ needs_cc = pytest.mark.skipif(
 
 DT = 1e-3
 DURATION = 0.3
+#: The worked example of a new law (docs/new-law.md), a user's kind module: registered while
+#: this module's tests run (`_example_kinds`), so the registry's exportable kinds include it.
+EXAMPLE_KINDS = str(ROOT / "examples" / "kinds_sliding.py")
+_EXAMPLE_NAMES = load_module(EXAMPLE_KINDS)
 #: Every exportable kind of the registry (its kernel has a C generator).
 EXPORTABLE = [k for k, v in KINDS.items() if exportable(v)]
 #: (kind, fo_discretisation): every exportable kind, those with fractional orders to tune
@@ -64,6 +69,18 @@ CASES = [(k, d) for k in EXPORTABLE
          for d in (FO_DISCRETIZATIONS if KINDS[k].takes_options
                    and not KINDS[k].layout.log_scale.all() else (None,))]
 CASE_IDS = [k if d is None else f"{k}-{d}" for k, d in CASES]
+for _name in _EXAMPLE_NAMES:  # out of the registry again until this module's tests run
+    unregister(_name)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _example_kinds():
+    """The example kinds registered for this module's tests only (other modules iterate the
+    registry too)."""
+    load_module(EXAMPLE_KINDS)
+    yield
+    for name in _EXAMPLE_NAMES:
+        unregister(name)
 #: The deployment conditions the controller sees (fohflc.studies.deployment's profiles, the
 #: hobby one with a two-period delay), and ideal sampling.
 CONDITIONS = {
@@ -480,8 +497,6 @@ def test_readme_instructions_run(tmp_path, monkeypatch):
 @needs_cc
 def test_a_kind_from_a_module_on_an_exportable_kernel_exports_bit_for_bit(tmp_path):
     """tests/kinds_pd.py (on the PID kernel) needs nothing else to export."""
-    from fohflc_gym.control import load_module, unregister
-
     try:
         load_module(str(Path(__file__).with_name("kinds_pd.py")))
         assert exportable(KINDS["pd"])

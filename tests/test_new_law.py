@@ -10,10 +10,10 @@ deployment --kinds ... smc`` -> ``fohflc export`` -> ``CPolicy`` equal to the en
 from __future__ import annotations
 
 import json
-import math
+import re
+import shlex
 from pathlib import Path
 
-import gymnasium as gym
 import numpy as np
 import pytest
 
@@ -24,8 +24,6 @@ from fohflc_gym.scenarios import get_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = str(ROOT / "examples" / "kinds_sliding.py")
-INDUSTRIAL = {"encoder_resolution": 2 * math.pi / 2 ** 16, "sensor_noise": (5e-5, 5e-3),
-              "delay": 1e-3, "torque_rate_limit": 1e4}
 
 
 @pytest.fixture
@@ -109,50 +107,32 @@ def test_the_lane_backend_leaves_the_new_kernel_to_numba_and_says_so(smc):
         assert np.all(ref.cof < 1.0) and not ref.diverged.any()
 
 
-def _rollout(policy, duration=0.3, control_dt=1e-3, **conditions):
-    env = gym.make("fohflc_gym/TwoLinkArm-v0",
-                   scenario=get_scenario("nominal").replace(duration=duration),
-                   control_dt=control_dt, **conditions)
-    obs, _ = env.reset(seed=0)
-    policy.reset()
-    acts, done = [], False
-    while not done:
-        a, _ = policy.predict(obs)
-        acts.append(np.array(a, dtype=np.float64))
-        obs, _r, term, trunc, info = env.step(a)
-        done = term or trunc
-    env.close()
-    return np.array(acts), info
-
-
-def test_register_tune_study_export_and_cpolicy_end_to_end(tmp_path, capsys):
-    """The commands of docs/new-law.md, at a tiny budget: the kind from ``--kind-module`` is
-    tuned, enters the deployment study beside FOHFLC and a baseline (the
-    two the study compares) in every table, and its tuned gains export
-    to C whose torques equal the engine's, torque for torque, under industrial sensing."""
+def test_the_pages_commands_and_snippet_run_end_to_end(tmp_path, monkeypatch, capsys):
+    """docs/new-law.md as written, at its tiny budget: ``--kind-module`` registers the kind,
+    ``fohflc tune`` tunes it, it enters the deployment study beside FOHFLC and a baseline (the
+    two the study compares) in every table, and its tuned gains export to C whose torques equal
+    the engine's, torque for torque, under industrial sensing (the page's snippet)."""
     pytest.importorskip("stable_baselines3")  # the deployment study imports the RL side
-    from agents.exported import CPolicy, compiler_available, read_manifest
-    from agents.gains import policy_from_gains
+    from agents.exported import compiler_available, read_manifest
     from fohflc.cli import main
 
     if not compiler_available():
         pytest.skip("no C compiler: the export builds the generated C")
+    page = (ROOT / "docs" / "new-law.md").read_text()
+    shell = re.search(r"```bash\n(.*?)```", page, re.S).group(1).splitlines()
+    code = re.search(r"```python\n(import math.*?)```", page, re.S).group(1)
+    assert [line.split()[:2] for line in shell] == [["fohflc", "tune"], ["fohflc", "study"],
+                                                    ["fohflc", "export"]]
     assert "smc" not in KINDS  # registered by --kind-module alone
-    tune = tmp_path / "tune"
+    monkeypatch.chdir(tmp_path)
     try:
-        assert main(["tune", "--kind-module", EXAMPLE, "--controller", "smc", "--timing",
-                     "sampled", "--control-dt", "1e-3", "--duration", "0.1", "--tuner",
-                     "random", "--budget", "25", "--seed", "0", "--quiet",
-                     "--out", str(tune)]) == 0
-        gains = json.loads((tune / "gains.json").read_text())
+        for line in shell:
+            argv = [EXAMPLE if a == "examples/kinds_sliding.py" else a
+                    for a in shlex.split(line)[1:]]
+            assert main(argv) == 0, line
+        gains = json.loads(Path("runs/smc/tune/gains.json").read_text())
         assert gains["kind"] == "smc" and set(gains["params"]) == set(KINDS["smc"].layout.names)
-
-        dep = tmp_path / "dep"
-        assert main(["study", "deployment", "--kind-module", EXAMPLE, "--kinds", "fohflc",
-                     "pd-gravity", "smc",
-                     "--budget", "25", "--seeds", "1", "--periods", "1e-3", "--scenarios",
-                     "nominal", "--duration", "0.05", "--reps", "100", "--no-rl", "--no-nmpc",
-                     "--quiet", "--out", str(dep)]) == 0
+        dep = Path("runs/smc/deployment")
         study = json.loads((dep / "study.json").read_text())
         kinds = {"fohflc", "pd-gravity", "smc"}
         assert set(study["summary"]["continuous"]["controllers"]) == kinds
@@ -162,18 +142,15 @@ def test_register_tune_study_export_and_cpolicy_end_to_end(tmp_path, capsys):
         md = (dep / "report.md").read_text()
         assert "| 0.001 | smc |" in md and "### smc" in md and "| lambda1 |" in md
         assert (dep / "cof_vs_period.png").stat().st_size > 10_000
-
-        exp = tmp_path / "c"
-        assert main(["export", "--kind-module", EXAMPLE, "--controller", "smc", "--gains",
-                     str(tune / "gains.json"), "--control-dt", "1e-3", "--out", str(exp),
-                     "--compile"]) == 0
-        assert read_manifest(exp)["kernel"] == "SMC"
-        assert "s1 = de1 + lambda1 * e1;" in (exp / "fohflc_smc.c").read_text()
-        ref = policy_from_gains("smc", tune / "gains.json", control_dt=1e-3)
-        tau_ref, info_ref = _rollout(ref, **INDUSTRIAL)
-        tau_c, info_c = _rollout(CPolicy(exp), **INDUSTRIAL)
-        assert tau_ref.shape == (300, 2) and np.abs(tau_ref).max() > 0
-        assert np.array_equal(tau_c, tau_ref)
-        assert info_c["cof"] == info_ref["cof"]
+        assert read_manifest("runs/smc/c")["kernel"] == "SMC"
+        assert "s1 = de1 + lambda1 * e1;" in Path("runs/smc/c/fohflc_smc.c").read_text()
+        namespace: dict = {}
+        exec(compile(code.replace('"examples/kinds_sliding.py"', repr(EXAMPLE)),  # noqa: S102
+                     "new-law.md", "exec"), namespace)
+        tau_c, tau_engine = namespace["tau_c"], namespace["tau_engine"]
+        assert tau_engine.shape == (4000, 2) and np.abs(tau_engine).max() > 0
+        assert np.array_equal(tau_c, tau_engine)
+        assert namespace["cof_c"] == namespace["cof_engine"]
+        assert capsys.readouterr().out.strip().endswith("True True")
     finally:
         unregister("smc")
