@@ -4,7 +4,8 @@ The ``SMC`` kernel of `fohflc_gym.control.kernels` and its C generator are in th
 kind is a user's module, ``examples/kinds_sliding.py``, registered with ``--kind-module``. These
 tests hold the route the docs walk: the kernel computes the law it documents in both timings,
 the lane backend hands it to numba and says so, and end to end ``fohflc tune`` -> ``fohflc study
-deployment --kinds ... smc`` -> ``fohflc export`` -> ``CPolicy`` equal to the engine bit for bit.
+deployment --kinds ... smc`` -> ``fohflc export`` -> ``CPolicy`` equal to the engine bit for bit
+-> ``fohflc study score``.
 """
 
 from __future__ import annotations
@@ -111,7 +112,8 @@ def test_the_pages_commands_and_snippet_run_end_to_end(tmp_path, monkeypatch, ca
     """docs/new-law.md as written, at its tiny budget: ``--kind-module`` registers the kind,
     ``fohflc tune`` tunes it, it enters the deployment study beside FOHFLC and a baseline (the
     two the study compares) in every table, and its tuned gains export to C whose torques equal
-    the engine's, torque for torque, under industrial sensing (the page's snippet)."""
+    the engine's, torque for torque, under industrial sensing (the page's snippet) and in the
+    scorecard against the study."""
     pytest.importorskip("stable_baselines3")  # the deployment study imports the RL side
     from agents.exported import compiler_available, read_manifest
     from fohflc.cli import main
@@ -121,8 +123,7 @@ def test_the_pages_commands_and_snippet_run_end_to_end(tmp_path, monkeypatch, ca
     page = (ROOT / "docs" / "new-law.md").read_text()
     shell = re.search(r"```bash\n(.*?)```", page, re.S).group(1).splitlines()
     code = re.search(r"```python\n(import math.*?)```", page, re.S).group(1)
-    assert [line.split()[:2] for line in shell] == [["fohflc", "tune"], ["fohflc", "study"],
-                                                    ["fohflc", "export"]]
+    assert [line.split()[1] for line in shell] == ["tune", "study", "export", "study"]
     assert "smc" not in KINDS  # registered by --kind-module alone
     monkeypatch.chdir(tmp_path)
     try:
@@ -144,6 +145,12 @@ def test_the_pages_commands_and_snippet_run_end_to_end(tmp_path, monkeypatch, ca
         assert (dep / "cof_vs_period.png").stat().st_size > 10_000
         assert read_manifest("runs/smc/c")["kernel"] == "SMC"
         assert "s1 = de1 + lambda1 * e1;" in Path("runs/smc/c/fohflc_smc.c").read_text()
+        # the scorecard: the tuned gains (engine) and their C export under the study's exact
+        # conditions give the same rows
+        score = json.loads(Path("runs/smc/score/study.json").read_text())["newcomers"]
+        assert set(score["smc-tuned"]) == {"continuous", "0.001"} and set(score["smc-c"]) == {
+            "0.001"}
+        assert score["smc-c"]["0.001"][0]["rows"] == score["smc-tuned"]["0.001"][0]["rows"]
         namespace: dict = {}
         exec(compile(code.replace('"examples/kinds_sliding.py"', repr(EXAMPLE)),  # noqa: S102
                      "new-law.md", "exec"), namespace)
