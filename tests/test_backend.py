@@ -144,7 +144,7 @@ def test_batch_sizes_and_threads(n):
 
 def test_uncovered_runs_fall_back_to_numba(monkeypatch):
     """What the backend does not run goes to numba and says why (a kernel taken out of
-    `COVERED` stands in: every kernel is covered)."""
+    `COVERED` stands in; tests/test_new_law.py runs one it does not transcribe, SMC)."""
     sc = get_scenario("nominal").replace(duration=0.1)
     X = np.asarray([get_kind("ctc").layout.to_vector(get_kind("ctc").default_params)])
     monkeypatch.setattr(lanes, "COVERED", lanes.COVERED - {("model", "continuous")})
