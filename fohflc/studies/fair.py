@@ -300,6 +300,13 @@ def cell_key(kind: str, period: float | None, pipeline: str, seed: int, budget: 
     return f"{kind}-{period_label(period)}-{pipeline}-b{budget}-seed{seed}"
 
 
+def cell_config(kind: str, period: float | None, pipeline: str, seed: int, budget: int,
+                cfg: dict) -> dict:
+    """The configuration a cell's record holds (what `run_cell` compares with a saved cell,
+    and the robustness study with the cells it sweeps), before `json_safe`."""
+    return _cell_config(kind, period, pipeline, seed, budget, cfg)
+
+
 def _cell_config(kind: str, period: float | None, pipeline: str, seed: int, budget: int,
                  cfg: dict) -> dict:
     dep, opt = conditions(cfg, pipeline, period, seed)
@@ -331,20 +338,25 @@ def select(front_f: np.ndarray, budget: float) -> int | None:
 
 
 def judge(kind: str, X: np.ndarray, period: float | None, pipeline: str, seed: int, cfg: dict,
-          scenarios: list[str]) -> list[list[list[dict]]]:
+          scenarios: list, template=None) -> list[list[list[dict]]]:
     """Rows (`fohflc_gym.evaluate.EvalResult.row`) of each design of ``X`` on each scenario
-    and evaluation noise draw: ``[design][scenario][draw]``; each row adds ``activity``."""
+    and evaluation noise draw: ``[design][scenario][draw]``; each row adds ``activity``.
+
+    ``scenarios`` are names (shortened to ``cfg["duration"]``) or
+    `fohflc_gym.scenarios.Scenario` objects (the robustness study's perturbed ones, run as
+    given); ``template`` is `fohflc_gym.evaluate.evaluate_batch`'s (CTC's oracle model)."""
     from fohflc_gym.evaluate import evaluate_batch
 
     out: list[list[list[dict]]] = [[[] for _ in scenarios] for _ in X]
-    for j, name in enumerate(scenarios):
-        sc = _scenario(name, cfg["duration"])
+    for j, given in enumerate(scenarios):
+        sc = _scenario(given, cfg["duration"]) if isinstance(given, str) else given
+        name = sc.name if not isinstance(given, str) else given
         for r in range(n_draws(cfg, period)):
             dep, opt = conditions(cfg, pipeline, period, draw_seed(seed, r))
             kw: dict[str, Any] = ({"timing": "continuous"} if period is None else
                                   {"timing": "sampled", "control_dt": period, "deployment": dep})
             res = evaluate_batch(kind, X, sc, options=opt, torque_limit=DEFAULT_TORQUE_LIMIT,
-                                 **kw)
+                                 template=template, **kw)
             for i in range(len(X)):
                 row = res[i].row(name)
                 row["activity"] = float(activity(row["torque_variation"], sc.duration))

@@ -394,6 +394,219 @@ def _policy_entries(cfg: dict, out: Path, progress) -> dict[str, list[dict]]:
     return runs
 
 
+# -- the fair study's own designs (--designs-from) ------------------------------------------------
+
+#: The activity budget whose designs ``--designs-from`` sweeps by default: the fair study's
+#: middle one (`fohflc.studies.fair.ACTIVITY_BUDGETS`).
+FAIR_ACTIVITY_BUDGET = "moderate"
+
+
+def _sha256(path: Path) -> str:
+    import hashlib
+
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def fair_designs(folder: str | Path, period: float | None, activity_budget: str,
+                 kinds: list[str] | None) -> dict:
+    """The designs a fair study (`fohflc.studies.fair`) chose at ``period`` under
+    ``activity_budget``, each tuning seed's, read and checked before any simulation.
+
+    Per kind: the pipeline the study chose at that period (``study.json``'s
+    ``pipelines_chosen``, else the one pipeline with cells at the study's budget, not the
+    screening's), its cell of every tuning seed (``cells/<kind>-<period>-<pipeline>-b<budget>-
+    seed<s>.json``), whose configuration must be the one `fohflc.studies.fair.cell_config`
+    gives today from the study's configuration, and the cell's design under the budget.
+
+    Parameters
+    ----------
+    folder : path
+        The fair study's folder (its ``study.json`` and ``cells/``).
+    period : float or None
+        Control period [s] (None: the continuous reference).
+    activity_budget : str
+        A name of the study's activity budgets.
+    kinds : list of str or None
+        Controller kinds, all among the study's (None: the study's kinds).
+
+    Returns
+    -------
+    dict
+        ``folder`` (as `fohflc_gym.provenance.display_path` writes it), ``fair_config`` (the
+        study's configuration), ``period``, ``activity_budget``, ``activity`` [N m/s],
+        ``kinds``, and ``cells``: kind -> one entry per seed (``seed``, ``pipeline``,
+        ``path``, ``sha256`` of the cell file, ``design``: its record under the budget).
+
+    Raises
+    ------
+    ValueError
+        One line naming the flag: not a fair study's folder, a period it did not run, a budget
+        it does not have, a kind it did not tune, a missing cell, a cell of another
+        configuration, a kind with no design under the budget (naming the seeds short of it).
+    """
+    from fohflc.studies import fair
+    from fohflc_gym.provenance import display_path, json_safe
+
+    root = Path(folder)
+    try:
+        st = json.loads((root / "study.json").read_text())
+    except (OSError, ValueError):
+        st = None
+    if not isinstance(st, dict) or st.get("study") != "fair" or \
+            not isinstance(st.get("config"), dict) or not (root / "cells").is_dir():
+        raise ValueError(f"--designs-from {root}: not a fair study folder (a study.json of "
+                         "`fohflc study fair` and its cells/)")
+    fcfg = st["config"]
+    if period is not None and period not in fcfg["periods"]:
+        ran = ", ".join(f"{q:g} s" for q in fcfg["periods"])
+        raise ValueError(f"--control-dt {period:g}: the fair study in {root} ran at {ran} "
+                         "and continuous time")
+    budgets = fcfg["activity_budgets"]
+    if activity_budget not in budgets:
+        raise ValueError(f"--activity-budget {activity_budget!r}: the fair study in {root} has "
+                         f"the budgets {list(budgets)}")
+    kinds = list(fcfg["kinds"]) if kinds is None else list(kinds)
+    bad = [k for k in kinds if k not in fcfg["kinds"]]
+    if bad:
+        raise ValueError(f"--kinds {' '.join(bad)}: the fair study in {root} tuned "
+                         f"{list(fcfg['kinds'])}")
+    recorded = st.get("pipelines_chosen") or {}
+    lab = period_label(period)
+    cells: dict[str, list[dict]] = {}
+    for kind in kinds:
+        pipe = recorded.get(f"{kind}-{lab}")
+        if pipe is None:  # a record without the choice: the pipeline that has budget cells
+            found = [n for n in fcfg["pipelines"] if any(
+                (root / "cells" / f"{fair.cell_key(kind, period, n, s, fcfg['budget'])}.json"
+                 ).is_file() for s in fcfg["seeds"])]
+            if len(found) != 1:
+                raise ValueError(f"--designs-from {root}: {kind} at {lab} has cells of "
+                                 f"{len(found)} pipelines at budget {fcfg['budget']} "
+                                 f"({found}) and study.json records no choice")
+            pipe = found[0]
+        paths = {s: root / "cells" / f"{fair.cell_key(kind, period, pipe, s, fcfg['budget'])}"
+                 ".json" for s in fcfg["seeds"]}
+        missing = [s for s, q in paths.items() if not q.is_file()]
+        if missing:
+            raise ValueError(f"--designs-from {root}: no cell of {kind} at {lab} ({pipe}) for "
+                             f"seeds {missing}")
+        entries, short = [], []
+        for s, q in paths.items():
+            rec = json.loads(q.read_text())
+            want = json_safe(fair.cell_config(kind, period, pipe, s, fcfg["budget"], fcfg))
+            if rec.get("config") != want:
+                raise ValueError(f"--designs-from: {q} is not the cell the fair study's "
+                                 "configuration makes today (edited, or another version of "
+                                 "the study)")
+            d = rec["designs"].get(activity_budget)
+            if d is None:
+                short.append(s)
+                continue
+            entries.append({"seed": s, "pipeline": pipe, "path": q, "sha256": _sha256(q),
+                            "design": d, "tune": rec["tune"]})
+        if short:
+            raise ValueError(f"--activity-budget {activity_budget}: {kind} at {lab} has no "
+                             f"design within {budgets[activity_budget]:g} N m/s for seeds "
+                             f"{short} of the fair study in {root}")
+        cells[kind] = entries
+    return {"folder": display_path(root), "fair_config": fcfg, "period": period,
+            "activity_budget": activity_budget, "activity": float(budgets[activity_budget]),
+            "kinds": kinds, "cells": cells}
+
+
+def _mean_row(name: str, rows: list[dict]) -> dict:
+    """One seed's row on a scenario: the mean over its noise draws of every number
+    (diverged: any draw diverged), the draws' own rows under ``draws``."""
+    out: dict[str, Any] = {"scenario": name}
+    for k in rows[0]:
+        if k in ("scenario", "diverged"):
+            continue
+        out[k] = float(np.mean([r[k] for r in rows]))
+    out["diverged"] = any(r["diverged"] for r in rows)
+    out["diverged_draws"] = sum(bool(r["diverged"]) for r in rows)
+    out["draws"] = rows
+    return out
+
+
+def verify_fair_design(kind: str, entry: dict, source: dict) -> None:
+    """Re-evaluate ``entry``'s design (a `fair_designs` cell) on the nominal scenario under its
+    first evaluation draw, as `fohflc.studies.fair.run_cell` re-checks a saved cell, and
+    compare with the cell's judged row bit for bit.
+
+    Parameters
+    ----------
+    kind : str
+        The design's controller kind.
+    entry : dict
+        One of ``source["cells"][kind]``.
+    source : dict
+        `fair_designs`'s result.
+
+    Raises
+    ------
+    ValueError
+        The re-evaluation differs from the record.
+    """
+    from fohflc.studies import fair
+
+    fcfg = source["fair_config"]
+    nom = fcfg["scenarios"].index("nominal")
+    d = entry["design"]
+    again = fair.judge(kind, np.array([d["x"]]), source["period"], entry["pipeline"],
+                       entry["seed"], {**fcfg, "noise_draws": 1}, ["nominal"])[0][0][0]
+    if again["cof"] != d["rows"][nom][0]["cof"]:
+        raise ValueError(f"--designs-from: {entry['path']} does not match a re-evaluation of "
+                         f"its {source['activity_budget']} design (COF {again['cof']!r} "
+                         f"against {d['rows'][nom][0]['cof']!r}): it was edited, or the engine "
+                         "changed")
+
+
+def _fair_entries(source: dict, cfg: dict, out: Path, progress) -> dict[str, list[dict]]:
+    """Sweeps of the fair study's designs (and of CTC's with the oracle's model): each seed's
+    design under its cell's conditions (profile, period, pipeline) and on its evaluation noise
+    draws (`fohflc.studies.fair.draw_seed`), a row per scenario the mean over the draws; every
+    draw's nominal row must equal the cell's judged one bit for bit."""
+    from fohflc.studies import fair
+    from fohflc_gym.control import get_kind
+    from fohflc_gym.control.model_based import EXACT
+    from fohflc_gym.provenance import json_safe
+
+    fcfg = source["fair_config"]
+    period = source["period"]
+    nom = fcfg["scenarios"].index("nominal")
+    runs: dict[str, list[dict]] = {}
+    for kind in cfg["kinds"]:
+        variants = [(kind, False)] + ([(ORACLE, True)] if kind == "ctc" else [])
+        for entry, oracle in variants:
+            template = (dataclasses.replace(get_kind(kind).default_params, model=EXACT)
+                        if oracle else None)
+            for cell in source["cells"][kind]:
+                d, seed, pipe = cell["design"], cell["seed"], cell["pipeline"]
+                config = {"entry": entry, "kind": kind, "oracle": oracle, "seed": seed,
+                          "timing": cfg["timing"], "control_dt": cfg["control_dt"],
+                          "duration": cfg["duration"], "torque_limit": DEFAULT_TORQUE_LIMIT,
+                          "x": d["x"], "profile": fcfg["profile"] if period is not None
+                          else None, "pipeline": pipe,
+                          "pipeline_fields": fcfg["pipelines"][pipe],
+                          "activity_budget": source["activity_budget"],
+                          "noise_seeds": [fair.draw_seed(seed, r)
+                                          for r in range(fair.n_draws(fcfg, period))],
+                          "source": {"cell": cell["path"].name, "sha256": cell["sha256"]}}
+
+                def evaluate(sc, kind=kind, x=d["x"], seed=seed, pipe=pipe, template=template):
+                    rows = fair.judge(kind, np.array([x]), period, pipe, seed, fcfg, [sc],
+                                      template=template)[0][0]
+                    return _mean_row(sc.name, rows)
+
+                rec = run_sweeps(entry, evaluate, config, cfg, out, progress)
+                if not oracle and json_safe(rec["nominal"]["draws"]) != d["rows"][nom]:
+                    raise ValueError(f"the sweeps of {entry} seed {seed} do not start from "
+                                     f"its fair cell's judged nominal rows ({cell['path'].name})"
+                                     "; pass --overwrite")
+                runs.setdefault(entry, []).append(rec)
+    return runs
+
+
 # -- the report -----------------------------------------------------------------------------------
 
 def _factor(f: float | None, nominal: float) -> str:
@@ -509,10 +722,31 @@ def report_markdown(summary: dict, cells: dict, cfg: dict, answer_text: str) -> 
            "median over tuning seeds with the min-max band (fewer than 3 seeds)")
     timing = ("continuous time (the paper's world)" if cfg["timing"] == "continuous" else
               f"sampled at {cfg['control_dt']:g} s (zero-order hold, ideal sensing)")
+    if cfg.get("designs_from"):
+        how = ("median over tuning seeds (a seed's COF at each error: the mean over its noise "
+               "draws) with a 95 % stratified-bootstrap interval over the seeds "
+               f"(fohflc_gym.stats, {cfg['reps']} replicates)" if len(seeds) >= 3 else
+               "median over tuning seeds (a seed's COF at each error: the mean over its noise "
+               "draws) with the min-max band (fewer than 3 seeds)")
+        timing = ("in continuous time (ideal sensing)" if cfg["timing"] == "continuous" else
+                  f"sampled at {cfg['control_dt']:g} s under the `{cfg['profile']}` profile")
+        origin = (f"Every controller kind's design from the fair study in "
+                  f"`{cfg['designs_from']}` (`fohflc study fair`: NSGA-II fronts of COF and "
+                  f"torque activity on the nominal scenario, {cfg['budget']} evaluations per "
+                  f"tune, seeds {seeds}): each seed's design within the "
+                  f"`{cfg['activity_budget']}` activity budget ({cfg['activity']:g} N m/s), "
+                  f"{timing}, in the measurement pipeline the fair study chose per kind ("
+                  + ", ".join(f"{ENTRY_LABELS.get(k, k)} `{v}`"
+                              for k, v in cfg["pipelines"].items())
+                  + f"), with the {DEFAULT_TORQUE_LIMIT:g} N m torque limit, on the "
+                  f"{cfg['noise_draws']} evaluation noise draw(s) the fair study judged it on "
+                  f"(seeds {cfg['eval_noise']})")
+    else:
+        origin = (f"Every controller kind tuned on the nominal scenario by cuckoo search "
+                  f"({cfg['budget']} evaluations per tune, seeds {seeds}), in {timing} with "
+                  f"the {DEFAULT_TORQUE_LIMIT:g} N m torque limit")
     lines = ["# Robustness study: how robust is robust?", "",
-             f"Every controller kind tuned on the nominal scenario by cuckoo search "
-             f"({cfg['budget']} evaluations per tune, seeds {seeds}), in {timing} with the "
-             f"{DEFAULT_TORQUE_LIMIT:g} N m torque limit"
+             origin
              + ("" if cfg["duration"] is None else f", every scenario shortened to "
                 f"{cfg['duration']:g} s") + ". Each tuned controller is then evaluated while "
              "one model error grows, the rest nominal. The model-based controllers keep their "
@@ -520,8 +754,11 @@ def report_markdown(summary: dict, cells: dict, cfg: dict, answer_text: str) -> 
              "the error. **CTC (oracle: exact model)** runs CTC's tuned gains with the exact "
              "model of every perturbed scenario; it is a reference, not a controller one can "
              "build.", "",
-             f"Intervals: {how}. The learned policies and NMPC (if present) are single "
-             "deterministic runs: no interval.", "",
+             f"Intervals: {how}. " + (
+                 "The fair study's NMPC designs and learned entries are not swept here."
+                 if cfg.get("designs_from") else
+                 "The learned policies and NMPC (if present) are single deterministic runs: "
+                 "no interval."), "",
              "Marked points: the paper's Table 5 scales m1 and m2 (not the inertias) and b11, "
              "b21 by +-5 %; the links sweep scales m1, m2, I11 and I22 together, so its x0.95 "
              "and x1.05 are the analogue of Table 5's m1m2 rows, the friction sweep's those of "
@@ -700,6 +937,11 @@ class RobustnessConfig:
         Where the cells are tuned: ``"paper"`` (the layout's box) or ``"fair"`` (each kind's
         registered `fohflc_gym.control.base.DesignSpace`); recorded only when ``"fair"``, so
         the committed folders' configurations compare as before.
+    designs_from : str or None
+        The fair study's folder whose designs are swept (``--designs-from``; None: the kinds
+        are tuned here); recorded only when given, with ``activity_budget``.
+    activity_budget : str or None
+        The name of the fair study's activity budget whose designs are swept.
     """
 
     budget: int
@@ -713,6 +955,8 @@ class RobustnessConfig:
     learned: bool
     nmpc: bool
     design_space: str = "paper"
+    designs_from: str | None = None
+    activity_budget: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The configuration as recorded: JSON-ready, its fields in order, sequences as lists.
@@ -726,7 +970,9 @@ class RobustnessConfig:
                 "control_dt": self.control_dt, "kinds": list(self.kinds),
                 "sweeps": list(self.sweeps), "duration": self.duration, "reps": self.reps,
                 "learned": self.learned, "nmpc": self.nmpc,
-                **({} if self.design_space == "paper" else {"design_space": self.design_space})}
+                **({} if self.design_space == "paper" else {"design_space": self.design_space}),
+                **({} if self.designs_from is None else {
+                    "designs_from": self.designs_from, "activity_budget": self.activity_budget})}
 
 
 def check_args(args: argparse.Namespace) -> dict:
@@ -748,16 +994,39 @@ def check_args(args: argparse.Namespace) -> dict:
     ValueError
         For a bad option, naming its flag.
     """
+    return _check(args)[0]
+
+
+#: The options ``--designs-from`` refuses beside it (the designs come from the fair study's
+#: folder): flag -> the argparse field.
+FROM_FOLDER = {"--budget": "budget", "--seeds": "seeds", "--design-space": "design_space",
+               "--executor": "executor"}
+
+
+def _check(args: argparse.Namespace) -> tuple[dict, dict | None]:
+    """`check_args`'s configuration and, with ``--designs-from``, `fair_designs`'s designs."""
     from fohflc_gym import validation as check
 
-    budget = parse_budget(args.budget)
+    designs_from = getattr(args, "designs_from", None)
+    activity_budget = getattr(args, "activity_budget", None)
+    if designs_from is not None:
+        given = [f for f, k in FROM_FOLDER.items() if getattr(args, k, None) is not None]
+        if given:
+            raise ValueError(f"{given[0]} cannot be given with --designs-from: the designs, "
+                             "their budget, seeds and design space are the fair study's")
+    elif activity_budget is not None:
+        raise ValueError("--activity-budget is for --designs-from (it picks the fair study's "
+                         "designs under that budget)")
+    budget = parse_budget("quick" if getattr(args, "budget", None) is None else args.budget)
+    if getattr(args, "seeds", None) is None:
+        args = argparse.Namespace(**{**vars(args), "seeds": 3})
     if isinstance(args.seeds, bool) or not isinstance(args.seeds, int) or args.seeds < 1:
         raise ValueError(f"--seeds must be an integer >= 1, got {args.seeds!r}")
     if args.timing not in TIMINGS:
         raise ValueError(f"--timing must be one of {list(TIMINGS)}, got {args.timing!r}")
     if args.reps < 100:
         raise ValueError(f"--reps must be >= 100 bootstrap replicates, got {args.reps}")
-    kinds = resolve_kinds(args.kinds)
+    kinds = resolve_kinds(args.kinds)  # with --designs-from: among the fair study's, below
     sweeps = _choices("--sweeps", args.sweeps, tuple(SWEEPS))
     if args.duration is not None:
         try:
@@ -777,6 +1046,9 @@ def check_args(args: argparse.Namespace) -> dict:
         raise ValueError("--control-dt is for --timing sampled; continuous timing has no "
                          "control period")
     sampled = args.timing == "sampled"
+    if designs_from is not None:
+        return _from_fair(args, designs_from, activity_budget or FAIR_ACTIVITY_BUDGET,
+                          float(dt) if sampled else None, sweeps)
     learned = sampled and dt == LEARNED_DT and not args.no_rl
     nmpc = sampled and not args.no_nmpc
     if learned:
@@ -795,7 +1067,27 @@ def check_args(args: argparse.Namespace) -> dict:
         budget=budget, seeds=tuple(range(args.seeds)), timing=args.timing,
         control_dt=float(dt) if sampled else None, kinds=tuple(kinds), sweeps=tuple(sweeps),
         duration=args.duration, reps=args.reps, learned=learned, nmpc=nmpc,
-        design_space=getattr(args, "design_space", "paper")).to_dict()
+        design_space=getattr(args, "design_space", None) or "paper").to_dict(), None
+
+
+def _from_fair(args: argparse.Namespace, folder: str, activity_budget: str,
+               period: float | None, sweeps: list[str]) -> tuple[dict, dict]:
+    """The configuration of a run on a fair study's designs: its budget, seeds, kinds (or
+    some of them), duration and design space; no learned policies, no untuned NMPC."""
+    src = fair_designs(folder, period, activity_budget,
+                       None if args.kinds is None else resolve_kinds(args.kinds))
+    fcfg = src["fair_config"]
+    if args.duration is not None and args.duration != fcfg["duration"]:
+        raise ValueError(f"--duration {args.duration:g}: the fair study's designs were judged "
+                         f"on scenarios of {fcfg['duration'] or 'their own length'}"
+                         f"{' s' if fcfg['duration'] else ''}; leave it out")
+    cfg = RobustnessConfig(
+        budget=fcfg["budget"], seeds=tuple(fcfg["seeds"]), timing=args.timing,
+        control_dt=period, kinds=tuple(src["kinds"]), sweeps=tuple(sweeps),
+        duration=fcfg["duration"], reps=args.reps, learned=False, nmpc=False,
+        design_space="fair", designs_from=src["folder"],
+        activity_budget=activity_budget).to_dict()
+    return cfg, src
 
 
 #: Fields of the configuration a resumed study may change: more seeds, kinds or sweeps (each
@@ -805,17 +1097,17 @@ EXTENDABLE = ("seeds", "reps", "kinds", "sweeps")
 
 def run(args: argparse.Namespace) -> int:
     """``fohflc study robustness``: check the options and the folder, then run the study."""
-    cfg = check_args(args)
+    cfg, source = _check(args)
     with StudyFolder(args.out, "robustness", OUT_FILES, ("cells", "tuning", "sweeps"),
                      resume=args.resume, overwrite=args.overwrite, config=cfg,
                      extendable=EXTENDABLE) as out:
+        if source is not None:
+            return _run_fair(args, cfg, source, out)
         return _run(args, cfg, out)
 
 
 def _run(args: argparse.Namespace, cfg: dict, out: Path) -> int:
     from tqdm.auto import tqdm
-
-    from fohflc_gym.provenance import display_path, provenance, write_json
 
     t0 = time.perf_counter()
     budget = cfg["budget"]
@@ -841,30 +1133,40 @@ def _run(args: argparse.Namespace, cfg: dict, out: Path) -> int:
     runs = _tuned_entries(cells, cfg, out, bar.update)
     runs.update(_policy_entries(cfg, out, bar.update))
     bar.close()
-    summary = {e: summarise_entry(recs, cfg["sweeps"], cfg["reps"]) for e, recs in runs.items()}
-    text = answer(summary, cfg)
-    wall = time.perf_counter() - t0
-    (out / "report.md").write_text(report_markdown(summary, cells, cfg, text))
-    plot_robustness(summary, cfg, out / "robustness.png")
-    (out / "cof.csv").write_text(cof_csv(runs, cfg))
     conditions = {**cfg, "torque_limit": DEFAULT_TORQUE_LIMIT, "tuner": "cuckoo",
                   "tuning_scenario": "nominal", "break_ratio": BREAK_RATIO,
                   "sweeps_spec": {s: SWEEPS[s] for s in cfg["sweeps"]},
                   "nmpc_horizon": NMPC_HORIZON if cfg["nmpc"] else None,
                   "interval": ("stratified bootstrap, 95 %, of the median" if
                                len(cfg["seeds"]) >= 3 else "min-max band")}
+    summary = {e: summarise_entry(recs, cfg["sweeps"], cfg["reps"]) for e, recs in runs.items()}
+    return _write(out, summary, cells, runs, cfg, conditions, t0,
+                  # the tunes' own time, summed over the cells: what a resumed run did not
+                  # repeat
+                  round(sum(r["tune"]["wall_s"] for recs in cells.values() for r in recs), 3),
+                  {k: [{"seed": r["config"]["seed"], "tune": r["tune"], "nominal": r["rows"][0]}
+                       for r in recs] for k, recs in cells.items()})
+
+
+def _write(out: Path, summary: dict, cells: dict, runs: dict, cfg: dict, conditions: dict,
+           t0: float, tuning_wall: float | None, cell_records: dict,
+           extra: dict | None = None) -> int:
+    """The report, plot, table and ``study.json`` of a finished run."""
+    from fohflc_gym.provenance import display_path, provenance, write_json
+
+    text = answer(summary, cfg)
+    wall = time.perf_counter() - t0
+    (out / "report.md").write_text(report_markdown(summary, cells, conditions, text))
+    plot_robustness(summary, cfg, out / "robustness.png")
+    (out / "cof.csv").write_text(cof_csv(runs, cfg))
     write_json(out / "study.json", {
         "study": "robustness", "config": conditions, "labels": {e: LABELS[e] for e in runs},
-        "summary": summary, "answer": text,
-        "cells": {k: [{"seed": r["config"]["seed"], "tune": r["tune"],
-                       "nominal": r["rows"][0]} for r in recs] for k, recs in cells.items()},
+        "summary": summary, "answer": text, **(extra or {}),
+        "cells": cell_records,
         "rows": {e: [{"seed": r["config"].get("seed"), "nominal": r["nominal"],
                       "sweeps": {s: r["sweeps"][s]["rows"] for s in cfg["sweeps"]}}
                      for r in recs] for e, recs in runs.items()},
-        "wall_time_s": round(wall, 1),
-        # the tunes' own time, summed over the cells: what a resumed run did not repeat
-        "tuning_wall_s": round(sum(r["tune"]["wall_s"] for recs in cells.values()
-                                   for r in recs), 3),
+        "wall_time_s": round(wall, 1), "tuning_wall_s": tuning_wall,
         "provenance": provenance(conditions)})
     print(text)
     print(f"\nwrote {display_path(out / 'report.md')}, study.json, cof.csv, robustness.png "
@@ -872,27 +1174,86 @@ def _run(args: argparse.Namespace, cfg: dict, out: Path) -> int:
     return 0
 
 
+def _run_fair(args: argparse.Namespace, cfg: dict, source: dict, out: Path) -> int:
+    """The sweeps of a fair study's designs (`fair_designs`), each checked first
+    (`verify_fair_design`); nothing is tuned."""
+    from tqdm.auto import tqdm
+
+    from fohflc.studies import fair
+
+    t0 = time.perf_counter()
+    for kind, entries in source["cells"].items():
+        for e in entries:
+            verify_fair_design(kind, e, source)
+    fcfg, period = source["fair_config"], source["period"]
+    n_runs = sum(len(v) for v in source["cells"].values()) + len(source["cells"].get("ctc", []))
+    bar = tqdm(total=n_runs * _evaluation_count(cfg), unit="run", desc="robustness: sweeps",
+               disable=args.quiet)
+    runs = _fair_entries(source, cfg, out, bar.update)
+    bar.close()
+    cells = {k: [{"config": {"seed": e["seed"]},
+                  "tune": {"fun": e["design"]["tuning"]["cof"],
+                           "activity": e["design"]["tuning"]["activity"],
+                           "params": e["design"]["params"], "x": e["design"]["x"],
+                           "nfev": e["tune"]["nfev"], "wall_s": e["tune"]["wall_s"]}}
+                 for e in entries] for k, entries in source["cells"].items()}
+    sources = {k: [{"seed": e["seed"], "pipeline": e["pipeline"],
+                    "cell": f"cells/{e['path'].name}", "sha256": e["sha256"]}
+                   for e in entries] for k, entries in source["cells"].items()}
+    conditions = {**cfg, "torque_limit": DEFAULT_TORQUE_LIMIT,
+                  "tuner": "the fair study's (pymoo NSGA-II fronts of COF and activity)",
+                  "tuning_scenario": "nominal", "break_ratio": BREAK_RATIO,
+                  "sweeps_spec": {s: SWEEPS[s] for s in cfg["sweeps"]}, "nmpc_horizon": None,
+                  "interval": ("stratified bootstrap, 95 %, of the median" if
+                               len(cfg["seeds"]) >= 3 else "min-max band"),
+                  "profile": fcfg["profile"] if period is not None else None,
+                  "activity": source["activity"],
+                  "pipelines": {k: v[0]["pipeline"] for k, v in sources.items()},
+                  "pipeline_fields": {k: fcfg["pipelines"][v[0]["pipeline"]]
+                                      for k, v in sources.items()},
+                  "noise_draws": fair.n_draws(fcfg, period),
+                  "eval_noise": f"{fair.EVAL_NOISE_OFFSET} + {fair.DRAW_STRIDE} seed + draw",
+                  "sources": sources}
+    summary = {e: summarise_entry(recs, cfg["sweeps"], cfg["reps"]) for e, recs in runs.items()}
+    records = {k: [{"seed": r["config"]["seed"], "tune": c["tune"], "nominal": r["nominal"]}
+                   for c, r in zip(cells[k], runs[k], strict=True)] for k in cells}
+    return _write(out, summary, cells, runs, cfg, conditions, t0, None, records)
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     from fohflc._options import add_budget, add_executor
 
-    add_budget(p, "quick")
+    add_budget(p, None, what="evaluations per tune (default quick)")
     add_executor(p, "each (controller, seed) tune")
     from fohflc.studies.deployment import DESIGN_SPACES
 
-    p.add_argument("--design-space", choices=list(DESIGN_SPACES), default="paper",
+    p.add_argument("--design-space", choices=list(DESIGN_SPACES), default=None,
                    help="where the gains are tuned: paper (the layout's box: gains in "
-                        "[1e-4, 300]) or fair (each kind's registered design space, whose "
-                        "faces are named physical limits)")
-    p.add_argument("--seeds", type=int, default=3, help="tuning seeds 0..N-1")
+                        "[1e-4, 300]; the default) or fair (each kind's registered design "
+                        "space, whose faces are named physical limits)")
+    p.add_argument("--seeds", type=int, default=None, help="tuning seeds 0..N-1 (default 3)")
+    from fohflc.studies.fair import ACTIVITY_BUDGETS
+
+    p.add_argument("--designs-from", metavar="DIR", default=None,
+                   help="sweep the designs of the fair study in DIR (`fohflc study fair`) "
+                        "instead of tuning: each kind's chosen pipeline at the period, each "
+                        "seed's design under --activity-budget, run under the conditions and "
+                        "noise draws the fair study judged it in (not with --budget, --seeds, "
+                        "--design-space or --executor; no learned policies, no untuned NMPC)")
+    p.add_argument("--activity-budget", default=None, metavar="NAME",
+                   help="with --designs-from: the fair study's activity budget whose designs "
+                        f"are swept ({', '.join(ACTIVITY_BUDGETS)}; default "
+                        f"{FAIR_ACTIVITY_BUDGET})")
     p.add_argument("--timing", default="continuous",
                    help="continuous (the paper's world) or sampled (with --control-dt)")
     from fohflc._options import add_control_dt
 
     add_control_dt(p, "control period [s] of --timing sampled; at 0.01 the shipped learned "
                       "policies join")
-    p.add_argument("--kinds", nargs="+", default=list(CONTROLLERS), metavar="KIND",
+    p.add_argument("--kinds", nargs="+", default=None, metavar="KIND",
                    help="controller kinds to tune ('all': every registered kind, "
-                        "--kind-module's included; ctc brings its oracle)")
+                        "--kind-module's included; ctc brings its oracle; default "
+                        f"{' '.join(CONTROLLERS)}, with --designs-from the fair study's)")
     from fohflc._options import add_kind_module
 
     add_kind_module(p)
