@@ -306,3 +306,174 @@ def test_the_fair_design_space_is_recorded_and_searched(tmp_path):
     # a paper folder does not resume as a fair one
     assert main([*args, "--design-space", "fair", "--resume",
                  "--out", str(tmp_path / "paper")]) == 2
+
+
+# -- the fair study's own designs (--designs-from) -----------------------------------------------
+
+@pytest.fixture(scope="module")
+def fair_folder(tmp_path_factory):
+    """A tiny fair study (PID and CTC, 2 seeds, 0.3 s scenarios, 2 noise draws, at 10 ms and
+    in continuous time): the designs the sweeps below start from."""
+    import argparse
+
+    from fohflc.studies import fair
+
+    out = tmp_path_factory.mktemp("fair") / "fair"
+    args = argparse.Namespace(
+        budget=20, screen_budget=20, screen_seeds=1, seeds=2, pop_size=10,
+        profile="industrial", periods=[1e-2], scenarios=["nominal", "dist-both"],
+        kinds=["pid", "ctc"], noise_draws=2, activity_budgets=None, pipelines=None,
+        learned_models=None, duration=0.3, reps=100, no_rl=True, out=str(out), resume=False,
+        overwrite=False, quiet=True, no_nmpc=True, nmpc_budget=5, executor=None)
+    assert fair.run(args) == 0
+    return out
+
+
+def _from(folder, out, *extra):
+    return ["study", "robustness", "--designs-from", str(folder), "--activity-budget", "brisk",
+            "--sweeps", "disturbance", "--reps", "100", "--quiet", "--out", str(out), *extra]
+
+
+@pytest.mark.parametrize("timing", [["--timing", "sampled", "--control-dt", "0.01"], []])
+def test_sweeps_of_the_fair_designs_start_from_their_judged_rows(fair_folder, tmp_path, timing,
+                                                                 capsys, monkeypatch):
+    """Each seed's fair design under the budget is swept under the cell's own conditions and
+    evaluation noise draws: every draw's nominal row is the fair cell's judged nominal row bit
+    for bit; the source cells' SHA-256 are recorded; --resume re-checks them without
+    re-running a sweep."""
+    import hashlib
+
+    out = tmp_path / "r"
+    assert main([*_from(fair_folder, out), *timing]) == 0
+    study = json.loads((out / "study.json").read_text())
+    cfg = study["config"]
+    period = 0.01 if timing else None
+    lab = "0.01" if timing else "continuous"
+    from fohflc_gym.provenance import display_path
+
+    shown = display_path(fair_folder)  # no path of this machine in the record
+    assert cfg["designs_from"] == shown and cfg["activity_budget"] == "brisk"
+    assert cfg["seeds"] == [0, 1] and cfg["budget"] == 20 and cfg["duration"] == 0.3
+    assert cfg["noise_draws"] == (2 if timing else 1) and cfg["control_dt"] == period
+    assert set(study["summary"]) == {"pid", "ctc", "ctc-oracle"}
+    for kind in ("pid", "ctc"):
+        for seed, src in enumerate(cfg["sources"][kind]):
+            path = fair_folder / src["cell"]
+            assert src["cell"] == f"cells/{kind}-{lab}-plain-b20-seed{seed}.json"
+            assert src["sha256"] == hashlib.sha256(path.read_bytes()).hexdigest()
+            judged = json.loads(path.read_text())["designs"]["brisk"]["rows"][0]
+            swept = study["rows"][kind][seed]["nominal"]
+            assert swept["draws"] == judged  # every number, bit for bit
+            assert swept["cof"] == float(np.mean([r["cof"] for r in judged]))
+            assert study["rows"][kind][seed]["sweeps"]["disturbance"][0]["cof"] == swept["cof"]
+            assert study["cells"][kind][seed]["tune"]["x"] == json.loads(path.read_text())[
+                "designs"]["brisk"]["x"]
+    report = (out / "report.md").read_text()
+    assert f"the fair study in `{shown}`" in report and "`brisk` activity budget" in report
+    from fohflc.studies.resummarise import check
+
+    assert not any(check(out).values())  # the tables are a function of the records
+    # --resume: the sweeps are reused (a sweep that ran again would fail), the cells re-checked
+    from fohflc.studies import fair
+
+    calls = []
+    real = fair.judge
+    monkeypatch.setattr(fair, "judge", lambda *a, **k: calls.append(a[6]) or real(*a, **k))
+    assert main([*_from(fair_folder, out), *timing, "--resume"]) == 0
+    assert calls and all(sc == ["nominal"] or sc[0].name == "nominal" for sc in calls)
+
+
+def _copy(fair_folder, tmp_path):
+    import shutil
+
+    dst = tmp_path / "fair-copy"
+    shutil.copytree(fair_folder, dst)
+    return dst
+
+
+def _edit(folder, name, change):
+    path = folder / "cells" / name
+    rec = json.loads(path.read_text())
+    change(rec)
+    path.write_text(json.dumps(rec))
+
+
+def test_an_edited_fair_cell_is_refused_before_the_sweeps(fair_folder, tmp_path, capsys):
+    """A cell whose design was edited is caught by the re-evaluation of its judged nominal
+    row, one whose configuration was edited by its configuration; nothing is swept."""
+    folder = _copy(fair_folder, tmp_path)
+    x = json.loads((folder / "cells" / "pid-0.01-plain-b20-seed1.json").read_text())[
+        "designs"]["brisk"]["x"]
+
+    def moved(rec):
+        rec["designs"]["brisk"]["x"] = [v * 1.01 for v in x]
+
+    _edit(folder, "pid-0.01-plain-b20-seed1.json", moved)
+    sampled = ["--timing", "sampled", "--control-dt", "0.01"]
+    assert main([*_from(folder, tmp_path / "r", *sampled)]) == 2
+    assert "does not match a re-evaluation of its brisk design" in capsys.readouterr().err
+    assert not list((tmp_path / "r").glob("sweeps/*.json"))
+
+    def other(rec):
+        rec["config"]["noise_draws"] = 3
+
+    _edit(folder, "ctc-0.01-plain-b20-seed0.json", other)
+    assert main([*_from(folder, tmp_path / "r2", *sampled)]) == 2
+    assert "is not the cell the fair study's configuration makes" in capsys.readouterr().err
+    assert not (tmp_path / "r2").exists()
+
+
+@pytest.mark.parametrize("extra,match", [
+    (["--budget", "paper"], "--budget cannot be given with --designs-from"),
+    (["--seeds", "2"], "--seeds cannot be given with --designs-from"),
+    (["--design-space", "fair"], "--design-space cannot be given with --designs-from"),
+    (["--executor", "processes:2"], "--executor cannot be given with --designs-from"),
+    (["--timing", "sampled", "--control-dt", "0.001"],
+     "--control-dt 0.001: the fair study in"),
+    (["--activity-budget", "loud"], "--activity-budget 'loud': the fair study in"),
+    (["--kinds", "fohflc"], "--kinds fohflc: the fair study in"),
+    (["--duration", "0.2"], "--duration 0.2: the fair study's designs were judged on "
+                            "scenarios of 0.3 s"),
+])
+def test_designs_from_refusals(fair_folder, tmp_path, capsys, extra, match):
+    out = tmp_path / "bad"
+    assert main([*_from(fair_folder, out), *extra]) == 2
+    assert match in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_designs_from_refuses_other_folders_and_missing_designs(fair_folder, tmp_path, capsys):
+    out = tmp_path / "bad"
+    sampled = ["--timing", "sampled", "--control-dt", "0.01"]
+    # not a fair study's folder: nothing, or another study's
+    assert main(_from(tmp_path, out)) == 2
+    assert "not a fair study folder" in capsys.readouterr().err
+    folder = _copy(fair_folder, tmp_path)
+    rec = json.loads((folder / "study.json").read_text())
+    (folder / "study.json").write_text(json.dumps({**rec, "study": "deployment"}))
+    assert main(_from(folder, out)) == 2
+    assert "not a fair study folder" in capsys.readouterr().err
+    (folder / "study.json").write_text(json.dumps(rec))
+    # a kind with no design under the budget: the seeds short of it named
+    first = json.loads((folder / "cells" / "pid-0.01-plain-b20-seed0.json").read_text())
+
+    def short(rec):
+        rec["designs"]["quiet"] = None
+
+    def met(rec):
+        rec["designs"]["quiet"] = first["designs"]["brisk"]
+
+    _edit(folder, "pid-0.01-plain-b20-seed0.json", met)
+    _edit(folder, "pid-0.01-plain-b20-seed1.json", short)
+    assert main([*_from(folder, out, *sampled), "--activity-budget", "quiet"]) == 2
+    assert ("--activity-budget quiet: pid at 0.01 has no design within 20 N m/s for seeds [1]"
+            in capsys.readouterr().err)
+    # a seed's cell missing
+    (folder / "cells" / "ctc-0.01-plain-b20-seed1.json").unlink()
+    assert main(_from(folder, out, *sampled)) == 2
+    assert "no cell of ctc at 0.01 (plain) for seeds [1]" in capsys.readouterr().err
+    # --activity-budget without --designs-from
+    assert main(["study", "robustness", "--activity-budget", "brisk", "--quiet", "--out",
+                 str(out)]) == 2
+    assert "--activity-budget is for --designs-from" in capsys.readouterr().err
+    assert not out.exists()
