@@ -301,6 +301,10 @@ def test_every_committed_study_folder_still_resumes(monkeypatch):
             control_dt=c["control_dt"], kinds=c["kinds"], sweeps=c["sweeps"],
             duration=c["duration"], reps=c["reps"], no_rl=not c["learned"],
             no_nmpc=not c["nmpc"])
+        if c.get("designs_from"):  # a fair study's designs: budget, seeds, duration are its
+            ns = argparse.Namespace(**{**vars(ns), "budget": None, "seeds": None,
+                                       "duration": None, "designs_from": c["designs_from"],
+                                       "activity_budget": c["activity_budget"]})
         StudyFolder(out, "robustness", R.OUT_FILES, resume=True, config=R.check_args(ns),
                     extendable=R.EXTENDABLE).check()
         checked += 1

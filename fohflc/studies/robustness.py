@@ -18,6 +18,15 @@ the controller's own nominal COF or the run diverges.
 
     fohflc study robustness --budget quick --out runs/robustness-quick
 
+With ``--designs-from DIR`` nothing is tuned: the sweeps run the fair study's own designs
+(`fohflc.studies.fair`, its folder ``DIR``), per kind the pipeline it chose at the period and
+each tuning seed's design within ``--activity-budget``, under the conditions and evaluation
+noise draws it judged them with (`fair_designs`, checked before use by `verify_fair_design`),
+so that the robustness answer is about the same controllers as the fair verdict:
+
+    fohflc study robustness --designs-from docs/results/deployment/fair \
+        --timing sampled --control-dt 1e-3 --out runs/robustness-fair-1e-3
+
 Every tune is checkpointed (``tuning/``) and every tuned controller saved (``cells/``, the
 records of `fohflc.studies.deployment.run_cell`, re-checked bit for bit on reuse); the
 sweep evaluations are saved per controller (``sweeps/``), so ``--resume`` continues an
