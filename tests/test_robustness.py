@@ -477,3 +477,18 @@ def test_designs_from_refuses_other_folders_and_missing_designs(fair_folder, tmp
                  str(out)]) == 2
     assert "--activity-budget is for --designs-from" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_the_chosen_pipeline_without_its_record(fair_folder, tmp_path):
+    """A study.json without ``pipelines_chosen`` gives the pipeline whose cells are at the
+    study's budget; the designs are those of the seeds' cells."""
+    folder = _copy(fair_folder, tmp_path)
+    rec = json.loads((folder / "study.json").read_text())
+    with_record = R.fair_designs(folder, 0.01, "brisk", None)
+    (folder / "study.json").write_text(json.dumps({**rec, "pipelines_chosen": {}}))
+    without = R.fair_designs(folder, 0.01, "brisk", ["pid"])
+    assert without["kinds"] == ["pid"] and with_record["kinds"] == ["pid", "ctc"]
+    assert [e["pipeline"] for e in without["cells"]["pid"]] == ["plain", "plain"]
+    for a, b in zip(without["cells"]["pid"], with_record["cells"]["pid"], strict=True):
+        assert a["design"] == b["design"] and a["sha256"] == b["sha256"]
+        assert a["design"] == json.loads(a["path"].read_text())["designs"]["brisk"]
