@@ -356,6 +356,8 @@ def test_sweeps_of_the_fair_designs_start_from_their_judged_rows(fair_folder, tm
     assert cfg["seeds"] == [0, 1] and cfg["budget"] == 20 and cfg["duration"] == 0.3
     assert cfg["noise_draws"] == (2 if timing else 1) and cfg["control_dt"] == period
     assert set(study["summary"]) == {"pid", "ctc", "ctc-oracle"}
+    assert cfg["designs_from_study_sha256"] == hashlib.sha256(
+        (fair_folder / "study.json").read_bytes()).hexdigest()
     for kind in ("pid", "ctc"):
         for seed, src in enumerate(cfg["sources"][kind]):
             path = fair_folder / src["cell"]

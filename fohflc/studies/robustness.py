@@ -441,10 +441,11 @@ def fair_designs(folder: str | Path, period: float | None, activity_budget: str,
     Returns
     -------
     dict
-        ``folder`` (as `fohflc_gym.provenance.display_path` writes it), ``fair_config`` (the
-        study's configuration), ``period``, ``activity_budget``, ``activity`` [N m/s],
-        ``kinds``, and ``cells``: kind -> one entry per seed (``seed``, ``pipeline``,
-        ``path``, ``sha256`` of the cell file, ``design``: its record under the budget).
+        ``folder`` (as `fohflc_gym.provenance.display_path` writes it), ``study_sha256`` (of
+        its ``study.json``), ``fair_config`` (the study's configuration), ``period``,
+        ``activity_budget``, ``activity`` [N m/s], ``kinds``, and ``cells``: kind -> one
+        entry per seed (``seed``, ``pipeline``, ``path``, ``sha256`` of the cell file,
+        ``design``: its record under the budget, ``tune``: the cell's).
 
     Raises
     ------
@@ -518,7 +519,8 @@ def fair_designs(folder: str | Path, period: float | None, activity_budget: str,
                              f"design within {budgets[activity_budget]:g} N m/s for seeds "
                              f"{short} of the fair study in {root}")
         cells[kind] = entries
-    return {"folder": display_path(root), "fair_config": fcfg, "period": period,
+    return {"folder": display_path(root), "study_sha256": _sha256(root / "study.json"),
+            "fair_config": fcfg, "period": period,
             "activity_budget": activity_budget, "activity": float(budgets[activity_budget]),
             "kinds": kinds, "cells": cells}
 
@@ -1222,7 +1224,7 @@ def _run_fair(args: argparse.Namespace, cfg: dict, source: dict, out: Path) -> i
                                       for k, v in sources.items()},
                   "noise_draws": fair.n_draws(fcfg, period),
                   "eval_noise": f"{fair.EVAL_NOISE_OFFSET} + {fair.DRAW_STRIDE} seed + draw",
-                  "sources": sources}
+                  "sources": sources, "designs_from_study_sha256": source["study_sha256"]}
     summary = {e: summarise_entry(recs, cfg["sweeps"], cfg["reps"]) for e, recs in runs.items()}
     records = {k: [{"seed": r["config"]["seed"], "tune": c["tune"], "nominal": r["nominal"]}
                    for c, r in zip(cells[k], runs[k], strict=True)] for k in cells}
