@@ -501,7 +501,7 @@ def evaluate_batch(kind: str | ControllerKind, X, scenario="nominal", timing: st
 
 
 #: Keywords `evaluate` takes for a policy that is not a compiled kind.
-POLICY_KEYWORDS = ("torque_limit", "deployment", "weights", "sim_dt", "return_series")
+POLICY_KEYWORDS = ("torque_limit", "deployment", "weights", "sim_dt", "return_series", "x0")
 
 
 def _evaluate_policy(policy: Policy, scenario, timing, control_dt, kwargs) -> EvalResult:
@@ -526,8 +526,11 @@ def _evaluate_policy(policy: Policy, scenario, timing, control_dt, kwargs) -> Ev
     dep = c.deployment
     env = TwoLinkArmEnv(c.sc, control_dt=c.control_dt, torque_limit=c.torque_limit,
                         weights=c.weights, **dep.env_kwargs())
+    # a start state off the reference goes in through the env's reset, as for the compiled laws
+    x0 = kwargs.get("x0")
+    options = None if x0 is None else {"state": [float(v) for v in np.ravel(x0)]}
     try:
-        ep = rollout(policy, env, seed=dep.noise_seed)
+        ep = rollout(policy, env, seed=dep.noise_seed, options=options)
     finally:
         env.close()
     tau = ep.tau[:-1]  # the last row repeats the last torque
@@ -610,7 +613,8 @@ def evaluate(controller: Policy, scenario="nominal", timing: str = "continuous",
     inside the ODE: it is run sampled only, one episode of ``TwoLinkArm-v0`` at ``control_dt``
     (default: the policy's own ``control_dt``), with ``torque_limit`` (default: the policy's,
     else 20 N m), ``deployment`` (its ``noise_seed`` seeds the env, as in the sampled engine),
-    ``weights``, ``sim_dt`` and ``return_series``; ``timing="continuous"`` is refused.
+    ``weights``, ``sim_dt``, ``return_series`` and ``x0`` (the start state, through the env's
+    ``reset(options={"state": x0})``); ``timing="continuous"`` is refused.
     """
     # spelled out, not all(...) over the names, so the type checker sees the attributes
     if not (hasattr(controller, "kind") and hasattr(controller, "params")
