@@ -47,7 +47,7 @@ CLASSICAL_BUDGET_STEPS = CLASSICAL_BUDGET_EVALUATIONS * EPISODE_STEPS
 
 
 def _npz_of(path: str | Path) -> Path:
-    """A run folder's ``eval/evaluations.npz``, or the file itself."""
+    """Return a run folder's ``eval/evaluations.npz``, or the file itself."""
     p = Path(path)
     if p.is_dir():
         p = p / "eval" / "evaluations.npz"
@@ -164,7 +164,7 @@ def curve_band(cof, statistic: str = "iqm", reps: int = stats.REPS,
 
 
 def read_index(timesteps, steps: int) -> int:
-    """The index of the last evaluation at or before ``steps``.
+    """Return the index of the last evaluation at or before ``steps``.
 
     Parameters
     ----------
@@ -196,7 +196,7 @@ def read_index(timesteps, steps: int) -> int:
 def equal_steps(timesteps, cof, steps: int = CLASSICAL_BUDGET_STEPS, statistic: str = "iqm",
                 reps: int = stats.REPS, confidence: float = stats.CONFIDENCE,
                 seed: int = 0) -> dict[str, Any]:
-    """An entry's COF read off its learning curves at a budget of environment steps.
+    """Read an entry's COF off its learning curves at a budget of environment steps.
 
     Each run is read at its last evaluation at or before ``steps`` (`read_index`): the policy
     it had after that many steps, with no credit for steps past the budget and no training
@@ -277,7 +277,7 @@ def profile_taus(*scores, n: int = 61) -> np.ndarray:
 def performance_profile(scores, taus, reps: int = stats.REPS,
                         confidence: float = stats.CONFIDENCE,
                         seed: int = 0) -> dict[str, np.ndarray]:
-    """The score distribution of a cost: fraction of episodes with COF <= tau, units resampled.
+    """Compute a cost's score distribution: fraction of episodes with COF <= tau, units resampled.
 
     rliable's performance profile (a higher-is-better score above tau) read for a cost. A
     unit's fraction is over all its entries (scenarios, noise draws); the profile is the mean
@@ -324,8 +324,9 @@ def performance_profile(scores, taus, reps: int = stats.REPS,
 # -- figures ------------------------------------------------------------------------------------
 
 def entry_styles(labels: Sequence[str]) -> dict[str, tuple[str, str]]:
-    """One colour per controller (the registry's, `fohflc_gym.plots.controller_colors`), a
-    line style per entry sharing it.
+    """Give one colour per controller (the registry's) and a line style per entry sharing it.
+
+    The colours are `fohflc_gym.plots.controller_colors`'.
 
     An entry named after a kind with a suffix (``ppo-industrial``) takes the kind's colour.
 
@@ -524,8 +525,59 @@ def curves_report(runs: Mapping[str, Sequence[str]], budget: int = CLASSICAL_BUD
     return out
 
 
-def curves_markdown(rep: Mapping[str, Any], budget: int) -> str:
-    """The read-off table of `curves_report`.
+def classical_references(study: str | Path, period: float = 0.01, reps: int = stats.REPS,
+                         seed: int = 0) -> dict[str, dict[str, Any]]:
+    """Return a deployment study's tuned kinds at ``period``: nominal COF over tuning seeds.
+
+    What a curve is compared with at equal steps: each kind was tuned with
+    `CLASSICAL_BUDGET_EVALUATIONS` episodes of the nominal scenario (at the ``paper`` budget)
+    and judged on it under the study's evaluation noise.
+
+    Parameters
+    ----------
+    study : str or Path
+        A deployment study's folder (its ``study.json``; only read).
+    period : float
+        The control period [s] of the cells.
+    reps : int
+        Bootstrap replicates, >= 100.
+    seed : int
+        Seed of the bootstrap's generator.
+
+    Returns
+    -------
+    dict of str to dict
+        Kind -> ``per_seed`` (nominal COF of each tuning seed), ``budget`` (its tune's
+        evaluations) and ``point``, ``low``, ``high`` (IQM, seeds resampled as units).
+
+    Raises
+    ------
+    ValueError
+        No ``study.json``, or no tuned cell at ``period``.
+    """
+    path = Path(study) / "study.json"
+    if not path.is_file():
+        raise ValueError(f"--reference-study {study}: no study.json there")
+    st = json.loads(path.read_text())
+    out = {}
+    for key, recs in st.get("cells", {}).items():
+        kind, lab = key.rsplit("-", 1)
+        if lab == "continuous" or "tune" not in recs[0] or \
+                abs(float(recs[0]["config"]["period"]) - period) > 1e-12 * period:
+            continue
+        cof = [next(r["cof"] for r in rec["rows"] if r["scenario"] == "nominal")
+               for rec in recs]
+        p, lo, hi = stats.unit_bootstrap_ci(cof, reps=reps, seed=seed)
+        out[kind] = {"per_seed": cof, "budget": recs[0]["config"].get("budget"), "point": p,
+                     "low": lo, "high": hi}
+    if not out:
+        raise ValueError(f"--reference-study {study}: no tuned cell at {period:g} s")
+    return out
+
+
+def curves_markdown(rep: Mapping[str, Any], budget: int,
+                    references: Mapping[str, Mapping[str, Any]] | None = None) -> str:
+    """Write the read-off table of `curves_report` as markdown.
 
     Parameters
     ----------
@@ -553,6 +605,16 @@ def curves_markdown(rep: Mapping[str, Any], budget: int) -> str:
         lines.append(f"| {name} | {e['n_runs']} | {e['episodes_per_evaluation']} | "
                      f"{b['step']:,}{note} | {b['point']:.4g} [{b['low']:.4g}, {b['high']:.4g}]"
                      f" | {f['step']:,} | {f['point']:.4g} [{f['low']:.4g}, {f['high']:.4g}] |")
+    if references:
+        lines += ["", "Beside them, the tuned controllers' nominal COF (IQM over tuning seeds, "
+                  "seeds resampled as units), each tuned with the budget below in episodes of "
+                  f"{EPISODE_STEPS} steps. The curves' COF is the runs' own evaluation episodes "
+                  "of the nominal scenario (their evaluation or validation noise), not the "
+                  "judged ones.", "", "| tuned kind | seeds | tuning budget [episodes] | "
+                  "nominal COF |", "|---|---|---|---|"]
+        for k, r in references.items():
+            lines.append(f"| {k} | {len(r['per_seed'])} | {r['budget']} | {r['point']:.4g} "
+                         f"[{r['low']:.4g}, {r['high']:.4g}] |")
     return "\n".join(lines) + "\n"
 
 
@@ -579,6 +641,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                     help="environment steps of the read-off (default: the classical tuning "
                          "budget)")
     ap.add_argument("--reps", type=int, default=stats.REPS, help="bootstrap replicates")
+    ap.add_argument("--reference-study", default=None, metavar="DIR",
+                    help="a deployment study whose tuned kinds' nominal COF is drawn beside "
+                         "the curves (e.g. docs/results/deployment/paper-industrial)")
+    ap.add_argument("--reference-period", type=float, default=0.01, metavar="S",
+                    help="the control period of those cells [s]")
     ap.add_argument("--out", required=True, help="output folder")
     ap.add_argument("--overwrite", action="store_true", help="replace curves.* in --out")
     a = ap.parse_args(argv)
@@ -589,12 +656,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     there = [f for f in OUT_FILES if (out / f).exists()]
     if there and not a.overwrite:
         raise ValueError(f"--out {out} holds {there}: pass --overwrite to replace them")
+    refs = None if a.reference_study is None else \
+        classical_references(a.reference_study, a.reference_period, a.reps)
     rep = curves_report(runs, a.budget, a.reps)
     out.mkdir(parents=True, exist_ok=True)
     plot_curves({n: {k: e[k] for k in ("timesteps", "point", "low", "high")}
-                 for n, e in rep.items()}, out / "curves.png", a.budget)
-    (out / "curves.md").write_text(curves_markdown(rep, a.budget))
+                 for n, e in rep.items()}, out / "curves.png", a.budget,
+                None if refs is None else {k: (r["point"], r["low"], r["high"])
+                                           for k, r in refs.items()})
+    (out / "curves.md").write_text(curves_markdown(rep, a.budget, refs))
     write_json(out / "curves.json", {"budget": a.budget, "reps": a.reps, "entries": rep,
+                                     "references": refs,
                                      "provenance": provenance({"runs": {n: e["runs"] for n, e in
                                                                         rep.items()}})})
     print(json.dumps({n: e["at_budget"]["point"] for n, e in rep.items()}))

@@ -33,6 +33,7 @@ the winner of each period beside the tuned kinds and NMPC; their conditioning is
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import glob
 import json
 import time
@@ -147,7 +148,7 @@ def _same(a: Any, b: Any) -> bool:
     return json.dumps(json_safe(a), sort_keys=True) == json.dumps(json_safe(b), sort_keys=True)
 
 
-def verify_study(folder: Path, st: dict, progress=None) -> dict:
+def verify_study(folder: Path, st: dict, progress=None, only: set[str] | None = None) -> dict:
     """Check the reused study before its numbers are trusted.
 
     Every tuned cell's first row is evaluated again from the cell's gains under its noise
@@ -162,6 +163,9 @@ def verify_study(folder: Path, st: dict, progress=None) -> dict:
         Its ``study.json``.
     progress : callable, optional
         Called once per re-evaluated cell.
+    only : set of str, optional
+        Check only these cells (``study.json``'s keys, e.g. ``pid-0.01``): those whose records
+        are used; default all.
 
     Returns
     -------
@@ -178,6 +182,8 @@ def verify_study(folder: Path, st: dict, progress=None) -> dict:
     cfg = st["config"]
     n = 0
     for key, recs in st["cells"].items():
+        if only is not None and key not in only:
+            continue
         for rec in recs:
             if "tune" not in rec:  # NMPC: solve times of another machine, not re-run
                 continue
@@ -449,14 +455,17 @@ def run(args: argparse.Namespace) -> int:
     study, out = Path(args.study_dir), Path(args.out)
     check_out(out, study)
     st = load_study(study)
-    if not args.add:
+    heldout = getattr(args, "heldout", False)
+    if not args.add and not heldout:
         raise ValueError("--add: name at least one newcomer (NAME=WHAT)")
     taken = study_entries(st)
     newcomers: list[Newcomer] = []
-    for spec in args.add:
+    for spec in args.add or []:
         nc = parse_entry(spec, st, taken)
         taken.add(nc.name)
         newcomers.append(nc)
+    if heldout:
+        return run_heldout(args, study, out, st, newcomers)
     cfg = st["config"]
     with StudyFolder(out, "scorecard", OUT_FILES, resumable=False, overwrite=args.overwrite):
         n_tuned = sum("tune" in rec for recs in st["cells"].values() for rec in recs)
@@ -492,6 +501,346 @@ def run(args: argparse.Namespace) -> int:
             "wall_time_s": round(time.perf_counter() - t0, 1),
             "provenance": provenance(conditions)})
     print(f"wrote {display_path(out / 'report.md')}, study.json, cof.csv, cof_vs_period.png "
+          f"in {time.perf_counter() - t0:.0f} s")
+    return 0
+
+
+# -- the held-out family: every entry of the RL comparison on what none of them saw -------------
+
+#: What ``--heldout`` writes into ``--out``.
+HELDOUT_FILES = ("heldout.json", "heldout.md", "heldout.csv", "profiles.png")
+#: Noise seeds per held-out scenario: 4, so that each scenario is run from each start state of
+#: `fohflc_gym.scenarios.HELDOUT_OFFSETS` once (32 episodes per unit).
+HELDOUT_NOISE_SEEDS = 4
+
+
+def heldout_units(st: dict, period: float, newcomers: list[Newcomer] | None = None,
+                  ) -> dict[str, list[dict]]:
+    """Every entry of the study at ``period``, one unit per tuning or training seed.
+
+    A tuned kind's unit is one tuning seed's cell (its gains; its judged rows are its
+    in-distribution result). A learned entry with one model per training seed has one unit per
+    model; a shipped policy (one model judged under every seed's noise) is one unit whose
+    in-distribution rows are all its records, since its seeds are noise draws, not runs.
+    Newcomers (``--add``) that act at ``period`` join likewise, evaluated on the 16 too.
+
+    Parameters
+    ----------
+    st : dict
+        The reused study's ``study.json``.
+    period : float
+        The control period [s] of the comparison (the learned policies': 0.01 s).
+    newcomers : list of Newcomer, optional
+        ``--add`` entries.
+
+    Returns
+    -------
+    dict of str to list of dict
+        Entry -> units ``{"unit", "form", "source", "in_rows"}`` with ``kind`` and ``x`` (a
+        tuned unit: its gains) or ``model`` (a learned one: the zip or shipped name), or
+        ``object`` (a newcomer's policy or gains vector, not written).
+
+    Raises
+    ------
+    ValueError
+        No entry of the study acts at ``period``.
+    """
+    from fohflc.studies.toolkit import LEARNED_DT, period_label
+
+    out: dict[str, list[dict]] = {}
+    for (kind, p), recs in study_cells(st).items():
+        if p is None or abs(p - period) > 1e-12 * period or "tune" not in recs[0]:
+            continue  # NMPC previews the 16's trajectory: not run on other references
+        out[kind] = [{"unit": r["config"]["seed"], "form": "gains", "kind": kind,
+                      "x": r["tune"]["x"], "in_rows": list(r["rows"]),
+                      "source": f"cells/{kind}-{period_label(p)}-seed{r['config']['seed']}"}
+                     for r in recs]
+    if abs(period - LEARNED_DT) <= 1e-12 * period:
+        for name, recs in st.get("learned", {}).items():
+            models = [r["config"].get("model") for r in recs]
+            if all(m is not None for m in models):
+                out[name] = [{"unit": i, "form": "zip", "model": m, "source": m,
+                              "in_rows": list(r["rows"])}
+                             for i, (m, r) in enumerate(zip(models, recs, strict=True))]
+            else:
+                out[name] = [{"unit": 0, "form": "shipped", "model": recs[0]["config"]["policy"],
+                              "source": f"agents/models ({recs[0]['config']['policy']})",
+                              "in_rows": [row for r in recs for row in r["rows"]]}]
+    for nc in newcomers or []:
+        if not any(q is not None and abs(q - period) <= 1e-12 * period for q in nc.periods):
+            continue
+        scored = score_newcomer(dataclasses.replace(nc, periods=[period]), st["config"])[period]
+        single = len(nc.objects) == 1 and nc.form != "gains"
+        units = [{"unit": s, "form": nc.form, "source": nc.sources[min(i, len(nc.sources) - 1)],
+                  "object": nc.objects[0 if single else i], "kind": nc.kind,
+                  "in_rows": list(scored[i]["rows"])} for i, s in enumerate(nc.seeds)]
+        if single:  # one policy under every seed's noise: one unit
+            units = [{**units[0], "unit": 0,
+                      "in_rows": [row for u in units for row in u["in_rows"]]}]
+        out[nc.name] = units
+    if not out:
+        raise ValueError(f"--heldout-period {period:g}: no entry of the study acts at it; its "
+                         f"periods are {st['config']['periods']}")
+    return out
+
+
+def heldout_rows(unit: dict, cases: list, cfg: dict, period: float) -> list[dict]:
+    """One unit's episodes on the held-out family, under the study's profile at ``period``.
+
+    Each case runs with its own scenario, start state and noise seed
+    (`fohflc_gym.scenarios.HeldOutCase`), shortened to the study's ``duration`` if it has one.
+
+    Parameters
+    ----------
+    unit : dict
+        A unit of `heldout_units`.
+    cases : list of HeldOutCase
+        The family (`fohflc_gym.scenarios.heldout_family`).
+    cfg : dict
+        The reused study's configuration (``profile``, ``duration``).
+    period : float
+        The control period [s].
+
+    Returns
+    -------
+    list of dict
+        Per case, the study's result row with ``noise_seed`` and ``x0``.
+    """
+    from fohflc.studies.deployment import deployment_for
+    from fohflc_gym.evaluate import evaluate, evaluate_batch
+    from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
+
+    pol = None
+    if unit["form"] in ("zip", "shipped"):
+        from agents.rl.policies import load_learned
+
+        pol = load_learned(unit["model"])
+    elif unit["form"] != "gains":
+        pol = unit["object"]
+    rows = []
+    for c in cases:
+        sc = c.scenario if cfg.get("duration") is None else \
+            c.scenario.replace(duration=cfg["duration"])
+        dep = deployment_for(cfg["profile"], period, c.noise_seed)
+        if pol is None:
+            x = np.asarray(unit["object"] if "object" in unit else unit["x"], dtype=np.float64)
+            r = evaluate_batch(unit["kind"], x[None, :], sc, "sampled", period,
+                               torque_limit=DEFAULT_TORQUE_LIMIT, deployment=dep, x0=c.x0)[0]
+        else:
+            r = evaluate(pol, sc, timing="sampled", control_dt=period,
+                         torque_limit=DEFAULT_TORQUE_LIMIT, deployment=dep, x0=c.x0)
+        rows.append({**r.row(c.scenario.name), "noise_seed": c.noise_seed, "x0": list(c.x0)})
+    return rows
+
+
+def _unit_mean(rows: list[dict], key: str) -> float:
+    return float(np.mean([r[key] for r in rows]))
+
+
+def heldout_summary(entries: dict[str, list[dict]], reps: int) -> dict[str, dict]:
+    """Per entry, in-distribution and held-out side by side, units resampled whole.
+
+    Parameters
+    ----------
+    entries : dict of str to list of dict
+        `heldout_units` with each unit's ``rows`` (`heldout_rows`).
+    reps : int
+        Bootstrap replicates.
+
+    Returns
+    -------
+    dict of str to dict
+        Entry -> ``units``, ``in_distribution`` and ``heldout`` (IQM over units of a unit's
+        mean COF and mean torque variation, with intervals; diverged episodes), the held-out
+        IQM per scenario, and ``vs_best_tuned`` (the IQM difference to the tuned kind best on
+        the held-out family, units resampled independently).
+    """
+    from fohflc_gym import stats
+
+    out: dict[str, dict] = {}
+    for name, units in entries.items():
+        e: dict[str, Any] = {"units": len(units)}
+        for part, key in (("in_distribution", "in_rows"), ("heldout", "rows")):
+            cof = np.array([_unit_mean(u[key], "cof") for u in units])
+            tv = np.array([_unit_mean(u[key], "torque_variation") for u in units])
+            e[part] = {"episodes_per_unit": [len(u[key]) for u in units],
+                       "unit_mean_cof": cof.tolist(),
+                       "cof_iqm": stats.unit_bootstrap_ci(cof, reps=reps),
+                       "torque_variation_iqm": stats.unit_bootstrap_ci(tv, reps=reps),
+                       "diverged": int(sum(r["diverged"] for u in units for r in u[key]))}
+        names = list(dict.fromkeys(r["scenario"] for r in units[0]["rows"]))
+        e["heldout_by_scenario"] = {
+            n: stats.iqm([np.mean([r["cof"] for r in u["rows"] if r["scenario"] == n])
+                          for u in units]) for n in names}
+        out[name] = e
+    tuned = [n for n, us in entries.items() if us[0]["form"] == "gains" and "object" not in us[0]]
+    if tuned:
+        best = min(tuned, key=lambda n: out[n]["heldout"]["cof_iqm"][0])
+        b = out[best]["heldout"]["unit_mean_cof"]
+        out[best]["best_tuned"] = True
+        for name, e in out.items():
+            if name != best:
+                e["vs_best_tuned"] = {"against": best, **dict(zip(
+                    ("point", "low", "high"),
+                    stats.unit_difference_ci(e["heldout"]["unit_mean_cof"], b, reps=reps),
+                    strict=True))}
+    return out
+
+
+def heldout_markdown(study: Path, st: dict, summary: dict, period: float, cases: list,
+                     verified: dict) -> str:
+    """The held-out report: conditions, the side-by-side table, per scenario, the profiles."""
+    from fohflc.studies._report import with_interval
+    from fohflc.studies.deployment import EVAL_NOISE_OFFSET
+    from fohflc_gym.provenance import display_path
+    from fohflc_gym.scenarios import HELDOUT_NOISE_OFFSET
+
+    cfg = st["config"]
+    names = list(dict.fromkeys(c.scenario.name for c in cases))
+    lines = [f"# Held-out family beside the 16 scenarios, `{display_path(study)}` at "
+             f"{period:g} s", "",
+             f"Every entry of the study acting at {period:g} s, under its profile "
+             f"`{cfg['profile']}`: in distribution, the study's own records (the "
+             f"{len(cfg['scenarios'])} scenarios, evaluation noise {EVAL_NOISE_OFFSET} + seed; "
+             f"{verified['cells']} tuned cells re-checked bit for bit); held out, "
+             f"`fohflc_gym.scenarios.heldout_family`: {len(names)} scenarios (other reference "
+             f"trajectories, a rising or heavy payload, disturbances none of the 16 has) x "
+             f"{len(cases) // len(names)} noise seeds ({HELDOUT_NOISE_OFFSET}-"
+             f"{HELDOUT_NOISE_OFFSET + len(cases) - 1}), each started 0.05 rad off the "
+             "reference, the same episodes for every unit. Nothing was tuned or trained again.",
+             "",
+             "A unit is a tuning seed (a tuned kind) or a training seed (a learned entry with "
+             "one model per seed); a shipped policy is one model, one unit (its in-distribution "
+             "figure pools its noise draws), so it has no interval across seeds. A unit's score "
+             "is its mean COF over its episodes; IQM over units, 95 % intervals resampling "
+             "units whole (`fohflc_gym.stats.unit_bootstrap_ci`, "
+             f"{st['config'].get('reps', '')} replicates as the study's). Torque variation "
+             "(sum of |delta tau| per episode, N m) beside it.", "",
+             "| entry | units | COF, 16 scenarios | COF, held out | held out / 16 | torque "
+             "variation, 16 [N m] | held out [N m] | diverged (16 / held out) | held out minus "
+             "the best tuned kind |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    def ci(t, one: bool) -> str:
+        return f"{t[0]:.3g}" if one else with_interval(t)
+
+    for name, e in summary.items():
+        i, h = e["in_distribution"], e["heldout"]
+        one = e["units"] == 1  # one model: no interval across seeds
+        vs = e.get("vs_best_tuned")
+        vs_s = "(best tuned)" if vs is None and e.get("best_tuned", False) else \
+            ("–" if vs is None else
+             f"{with_interval((vs['point'], vs['low'], vs['high']))} vs {vs['against']}")
+        lines.append(f"| {name} | {e['units']} | {ci(i['cof_iqm'], one)} | "
+                     f"{ci(h['cof_iqm'], one)} | {h['cof_iqm'][0] / i['cof_iqm'][0]:.3g} | "
+                     f"{ci(i['torque_variation_iqm'], one)} | "
+                     f"{ci(h['torque_variation_iqm'], one)} | {i['diverged']} / "
+                     f"{h['diverged']} | {vs_s} |")
+    lines += ["", "Held out, per scenario (IQM over units of a unit's mean COF over the "
+              "scenario's noise seeds and start states):", "",
+              "| entry | " + " | ".join(n.removeprefix("heldout-") for n in names) + " |",
+              "|---|" + "---|" * len(names)]
+    for name, e in summary.items():
+        lines.append(f"| {name} | " + " | ".join(f"{e['heldout_by_scenario'][n]:.3g}"
+                                                 for n in names) + " |")
+    lines += ["", "`profiles.png`: performance profiles (the fraction of a unit's episodes "
+              "with COF <= tau, mean over units, band resampling units), the 16 scenarios and "
+              "the held-out family side by side. `heldout.csv`: every held-out episode.", ""]
+    return "\n".join(lines)
+
+
+def heldout_csv(entries: dict[str, list[dict]]) -> str:
+    """Every held-out episode: entry, unit, scenario, noise seed, start state and its row."""
+    keys = ["cof", "iae1", "iae2", "peak_torque1", "peak_torque2", "effort",
+            "torque_variation", "diverged"]
+    lines = ["entry,unit,scenario,noise_seed,x0," + ",".join(keys)]
+    for name, units in entries.items():
+        for u in units:
+            for r in u["rows"]:
+                x0 = " ".join(f"{v:g}" for v in r["x0"])
+                lines.append(f"{name},{u['unit']},{r['scenario']},{r['noise_seed']},{x0},"
+                             + ",".join(repr(r[k]) for k in keys))
+    return "\n".join(lines) + "\n"
+
+
+def run_heldout(args: argparse.Namespace, study: Path, out: Path, st: dict,
+                newcomers: list[Newcomer]) -> int:
+    """``fohflc study score --heldout``: the study's entries at a period on the held-out family.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The command line (``heldout_period``, ``heldout_noise_seeds``, ``overwrite``, ``quiet``).
+    study, out : Path
+        The reused study's folder (only read) and the output folder.
+    st : dict
+        The study's ``study.json``.
+    newcomers : list of Newcomer
+        ``--add`` entries (may be empty).
+
+    Returns
+    -------
+    int
+        0.
+    """
+    from tqdm.auto import tqdm
+
+    from agents.rl.curves import performance_profile, plot_profiles, profile_taus
+    from agents.rl.record import file_digest
+    from fohflc.studies.toolkit import StudyFolder, period_label
+    from fohflc_gym.provenance import display_path, provenance, write_json
+    from fohflc_gym.scenarios import heldout_family
+
+    t0 = time.perf_counter()
+    period = float(args.heldout_period)
+    cases = heldout_family(args.heldout_noise_seeds)  # a bad count refused before any work
+    entries = heldout_units(st, period, newcomers)
+    cfg = st["config"]
+    reps = int(cfg.get("reps", 10_000))
+    with StudyFolder(out, "heldout", HELDOUT_FILES, resumable=False, overwrite=args.overwrite,
+                     record="heldout.json"):
+        keys = {f"{k}-{period_label(period)}" for k in entries}
+        n_tuned = sum("tune" in rec for key, recs in st["cells"].items() if key in keys
+                      for rec in recs)
+        with tqdm(total=n_tuned, desc="verifying the study's cells", disable=args.quiet) as bar:
+            verified = verify_study(study, st, progress=lambda: bar.update(), only=keys)
+        total = sum(len(us) for us in entries.values())
+        with tqdm(total=total, desc="held-out family", disable=args.quiet) as bar:
+            for units in entries.values():
+                for u in units:
+                    u["rows"] = heldout_rows(u, cases, cfg, period)
+                    bar.update()
+        summary = heldout_summary(entries, reps)
+        (out / "heldout.md").write_text(heldout_markdown(study, st, summary, period, cases,
+                                                         verified))
+        (out / "heldout.csv").write_text(heldout_csv(entries))
+        ind = {n: np.array([[r["cof"] for r in u["in_rows"]] for u in us])
+               for n, us in entries.items()}
+        held = {n: np.array([[r["cof"] for r in u["rows"]] for u in us])
+                for n, us in entries.items()}
+        taus = profile_taus(*ind.values(), *held.values(), n=121)
+        profiles = {f"the {len(cfg['scenarios'])} scenarios (in distribution)":
+                    {n: performance_profile(s, taus, reps=reps) for n, s in ind.items()},
+                    "the held-out family": {n: performance_profile(s, taus, reps=reps)
+                                            for n, s in held.items()}}
+        plot_profiles(profiles, out / "profiles.png")
+        conditions = {"study": display_path(study),
+                      "study_json_sha256": file_digest(study / "study.json"),
+                      "period": period, "noise_seeds_per_scenario": args.heldout_noise_seeds,
+                      "cases": [{"scenario": c.scenario.name, "x0": list(c.x0),
+                                 "noise_seed": c.noise_seed} for c in cases]}
+        write_json(out / "heldout.json", {
+            "study": "heldout", "reused": {**conditions, "verified": verified},
+            "config": {**cfg, "heldout_period": period,
+                       "heldout_noise_seeds": args.heldout_noise_seeds},
+            "summary": summary,
+            "profiles": {t: {n: {k: v.tolist() for k, v in p.items()} for n, p in pr.items()}
+                         for t, pr in profiles.items()},
+            # the in-distribution rows are the study's (its study.json, by SHA-256 above)
+            "entries": {n: [{k: v for k, v in u.items() if k not in ("object", "in_rows")}
+                            for u in us] for n, us in entries.items()},
+            "wall_time_s": round(time.perf_counter() - t0, 1),
+            "provenance": provenance(conditions)})
+    print(f"wrote {display_path(out / 'heldout.md')}, heldout.json, heldout.csv, profiles.png "
           f"in {time.perf_counter() - t0:.0f} s")
     return 0
 
@@ -540,11 +889,21 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--study", dest="study_dir", required=True, metavar="DIR",
                    help="a deployment study's folder (e.g. "
                         "docs/results/deployment/paper-industrial); only read")
-    p.add_argument("--add", nargs="+", required=True, metavar="NAME=WHAT",
+    p.add_argument("--add", nargs="+", default=None, metavar="NAME=WHAT",
                    help="newcomers: NAME=gains.json[,...] (a registered kind's gains), "
                         "NAME=GLOB.zip (SB3 zips with a fohflc-gym record), NAME=MODULE:ATTR "
                         "(a predict policy from your module: its code runs) or NAME=EXPORT_DIR "
-                        "(fohflc export's C folder)")
+                        "(fohflc export's C folder); required without --heldout")
+    p.add_argument("--heldout", action="store_true",
+                   help="instead of the scorecard: every entry of the study acting at "
+                        "--heldout-period (tuned kinds, learned models, the newcomers) on the "
+                        "held-out family, beside its records on the 16 scenarios; writes "
+                        + ", ".join(HELDOUT_FILES))
+    p.add_argument("--heldout-period", type=float, default=1e-2, metavar="S",
+                   help="the control period of the held-out comparison [s] (the learned "
+                        "policies')")
+    p.add_argument("--heldout-noise-seeds", type=int, default=HELDOUT_NOISE_SEEDS, metavar="N",
+                   help="noise seeds (episodes) per held-out scenario")
     add_kind_module(p)
     add_output_arguments(p, None, overwrite="replace a previous scorecard in --out",
                          required=True)
