@@ -585,6 +585,8 @@ def curves_markdown(rep: Mapping[str, Any], budget: int,
         `curves_report`'s result.
     budget : int
         Its budget [environment steps].
+    references : mapping of str to mapping, optional
+        `classical_references`, listed under the table.
 
     Returns
     -------
