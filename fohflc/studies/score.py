@@ -28,6 +28,15 @@ An ``ENTRY`` is ``NAME=WHAT`` (a ``NAME`` the study already uses is labelled ``N
 A policy (zip glob of one file excepted) that is one object is evaluated under every seed's
 evaluation noise, as the study does with the shipped learned policies. Newcomers compete for
 the winner of each period beside the tuned kinds and NMPC; their conditioning is not measured.
+
+``--heldout`` judges instead every entry of the study acting at ``--heldout-period`` (default
+10 ms, the learned policies'): its tuned cells' gains, its learned models and any newcomers, on
+`fohflc_gym.scenarios.heldout_family` (``--heldout-noise-seeds`` per scenario), beside the
+study's own records on the 16, units (tuning or training seeds) resampled whole, with
+performance profiles; it writes `HELDOUT_FILES` into ``--out``::
+
+    fohflc study score --study docs/results/deployment/paper-industrial --heldout \\
+        --out docs/results/rl/heldout-industrial
 """
 
 from __future__ import annotations
@@ -45,7 +54,8 @@ import numpy as np
 
 #: What the scorecard writes into ``--out``.
 WRITES = ("into --out: study.json (the reused study's records, the newcomers' and their "
-          "provenance), report.md, cof.csv, cof_vs_period.png; refuses to replace them without "
+          "provenance), report.md, cof.csv, cof_vs_period.png (with --heldout: heldout.json, "
+          "heldout.md, heldout.csv, profiles.png); refuses to replace them without "
           "--overwrite, and never writes into --study")
 OUT_FILES = ("study.json", "report.md", "cof.csv", "cof_vs_period.png")
 FORMS = ("gains", "zip", "module", "export")
