@@ -44,8 +44,10 @@ def test_a_predict_policy_scores_as_its_compiled_law(cond):
 def test_a_predict_policy_is_refused_in_continuous_timing_and_unknown_keywords():
     with pytest.raises(ValueError, match="no compiled control law.*timing='sampled'"):
         evaluate(OnlyPredict(PID(control_dt=DT)), "nominal")
-    with pytest.raises(ValueError, match=r"takes \['torque_limit'.*got \['x0'\]"):
-        evaluate(OnlyPredict(PID(control_dt=DT)), "nominal", timing="sampled", x0=[0, 0, 0, 0])
+    with pytest.raises(ValueError, match=r"takes \['torque_limit'.*got \['max_angle'\]"):
+        evaluate(OnlyPredict(PID(control_dt=DT)), "nominal", timing="sampled", max_angle=1.0)
+    with pytest.raises(ValueError, match="state"):  # x0 goes through the env's checked reset
+        evaluate(OnlyPredict(PID(control_dt=DT)), "nominal", timing="sampled", x0=[0, 0, 0])
     with pytest.raises(ValueError, match="or any policy with SB3's predict"):
         evaluate(object(), "nominal")
 
