@@ -241,6 +241,44 @@ def test_heldout_evaluation_uses_no_judged_or_training_pair(study, tmp_path, cap
     assert "--overwrite" in capsys.readouterr().err
 
 
+def test_a_newcomer_with_a_cells_gains_gets_that_cells_rows_held_out(study, tmp_path):
+    from fohflc.cli import main
+
+    st = json.loads((study / "study.json").read_text())
+    cell = st["cells"]["pd-gravity-0.01"][0]
+    g = tmp_path / "pdg.json"
+    g.write_text(json.dumps({"kind": "pd-gravity", "params": cell["tune"]["params"]}))
+    out = tmp_path / "held"
+    assert main(["study", "score", "--study", str(study), "--heldout", "--heldout-noise-seeds",
+                 "1", "--add", f"mine={g}", "--out", str(out), "--quiet"]) == 0
+    rec = json.loads((out / "heldout.json").read_text())
+    mine, own = rec["entries"]["mine"], rec["entries"]["pd-gravity"]
+    assert len(mine) == 1 and mine[0]["rows"] == own[0]["rows"]  # bit for bit
+    assert rec["summary"]["mine"]["in_distribution"]["unit_mean_cof"][0] == \
+        rec["summary"]["pd-gravity"]["in_distribution"]["unit_mean_cof"][0]
+
+
+@pytest.mark.filterwarnings("ignore:.*no weights_sha256")
+def test_the_committed_heldout_folder_is_rebuilt_from_its_models_and_gains():
+    """A tuned unit and a learned one of ``docs/results/rl/heldout-industrial``, run again on
+    their first held-out episodes, give the committed rows bit for bit (float64 throughout)."""
+    from fohflc.studies.score import heldout_rows, heldout_units, load_study
+    from fohflc_gym.scenarios import heldout_family
+
+    root = Path(__file__).resolve().parents[1]
+    folder = root / "docs" / "results" / "rl" / "heldout-industrial"
+    rec = json.loads((folder / "heldout.json").read_text())
+    st = load_study(root / "docs" / "results" / "deployment" / "paper-industrial")
+    units = heldout_units(st, 0.01)
+    assert set(units) == set(rec["entries"])
+    assert [len(units[n]) for n in ("pd-gravity", "ppo-industrial", "ppo")] == [5, 5, 1]
+    assert len(units["ppo"][0]["in_rows"]) == 5 * 16  # one model: its noise draws pooled
+    cases = heldout_family(rec["config"]["heldout_noise_seeds"])[:2]
+    for name in ("pd-gravity", "ppo-industrial"):
+        again = heldout_rows(units[name][0], cases, st["config"], 0.01)
+        assert again == rec["entries"][name][0]["rows"][:2]
+
+
 def test_the_leak_check_catches_a_judged_or_training_pair():
     row = {"scenario": "heldout-via-a-heavy-none", "noise_seed": 30_001, "x0": [0.05, 0, 0, 0]}
     assert _leaks([row]) == []
