@@ -583,6 +583,8 @@ def heldout_units(st: dict, period: float, newcomers: list[Newcomer] | None = No
         single = len(nc.objects) == 1 and nc.form != "gains"
         units = [{"unit": s, "form": nc.form, "source": nc.sources[min(i, len(nc.sources) - 1)],
                   "object": nc.objects[0 if single else i], "kind": nc.kind,
+                  **({"options": nc.options[i], "x": nc.objects[i].tolist()}
+                     if nc.form == "gains" else {}),
                   "in_rows": list(scored[i]["rows"])} for i, s in enumerate(nc.seeds)]
         if single:  # one policy under every seed's noise: one unit
             units = [{**units[0], "unit": 0,
@@ -617,6 +619,7 @@ def heldout_rows(unit: dict, cases: list, cfg: dict, period: float) -> list[dict
         Per case, the study's result row with ``noise_seed`` and ``x0``.
     """
     from fohflc.studies.deployment import deployment_for
+    from fohflc_gym.control.options import DEFAULT_OPTIONS
     from fohflc_gym.evaluate import evaluate, evaluate_batch
     from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
 
@@ -635,6 +638,7 @@ def heldout_rows(unit: dict, cases: list, cfg: dict, period: float) -> list[dict
         if pol is None:
             x = np.asarray(unit["object"] if "object" in unit else unit["x"], dtype=np.float64)
             r = evaluate_batch(unit["kind"], x[None, :], sc, "sampled", period,
+                               unit.get("options", DEFAULT_OPTIONS),
                                torque_limit=DEFAULT_TORQUE_LIMIT, deployment=dep, x0=c.x0)[0]
         else:
             r = evaluate(pol, sc, timing="sampled", control_dt=period,
@@ -846,8 +850,9 @@ def run_heldout(args: argparse.Namespace, study: Path, out: Path, st: dict,
             "profiles": {t: {n: {k: v.tolist() for k, v in p.items()} for n, p in pr.items()}
                          for t, pr in profiles.items()},
             # the in-distribution rows are the study's (its study.json, by SHA-256 above)
-            "entries": {n: [{k: v for k, v in u.items() if k not in ("object", "in_rows")}
-                            for u in us] for n, us in entries.items()},
+            "entries": {n: [{k: (v.to_dict() if k == "options" else v) for k, v in u.items()
+                             if k not in ("object", "in_rows")} for u in us]
+                        for n, us in entries.items()},
             "wall_time_s": round(time.perf_counter() - t0, 1),
             "provenance": provenance(conditions)})
     print(f"wrote {display_path(out / 'heldout.md')}, heldout.json, heldout.csv, profiles.png "
