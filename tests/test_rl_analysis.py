@@ -67,8 +67,10 @@ def test_performance_profile_band_resamples_seeds_as_units():
 def test_classical_budget_is_cuckoo_paper_budget_times_episode_steps():
     from fohflc.studies.toolkit import parse_budget
     from fohflc_gym.scenarios import get_scenario
+    from tuners.cuckoo import CuckooSearch
 
     assert curves.CLASSICAL_BUDGET_STEPS == 2_010_000
+    assert CuckooSearch.budget_for(100) == curves.CLASSICAL_BUDGET_EVALUATIONS
     assert parse_budget("paper") == curves.CLASSICAL_BUDGET_EVALUATIONS
     assert round(get_scenario("nominal").duration / 0.01) == curves.EPISODE_STEPS
 

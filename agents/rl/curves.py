@@ -34,9 +34,10 @@ import numpy as np
 from fohflc_gym import stats
 
 #: Evaluations of one classical tune at the ``paper`` budget: cuckoo search with 25 nests and
-#: 100 generations, two evaluations per nest and generation plus the first nests
-#: (``docs/design.md``, "cuckoo search": 5,025), as every classical kind of the deployment and
-#: RL comparisons is tuned (``fohflc study deployment --budget paper``).
+#: 100 iterations, 25 x (1 + 2 x 100) = 5,025 (`tuners.cuckoo.CuckooSearch.budget_for`;
+#: ``docs/design.md``, "cuckoo search"), as every classical kind of the deployment and RL
+#: comparisons is tuned (``fohflc study deployment --budget paper``), each evaluation one
+#: episode of the nominal scenario.
 CLASSICAL_BUDGET_EVALUATIONS = 5025
 #: Control steps of one tuning evaluation: a 4 s episode at the learned policies' 10 ms period.
 EPISODE_STEPS = 400
