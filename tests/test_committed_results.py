@@ -38,8 +38,12 @@ FOLDERS: dict[str, tuple[str, tuple[str, ...]]] = {
         "deployment", "deployment/hobby", "deployment/ideal", "deployment/paper-industrial",
         "deployment/paper-industrial-robust-1e-3", "deployment/quick5-hobby",
         "deployment/quick5-ideal", "deployment/quick5-industrial")},
+    "deployment/fair": ("fair", ("report.md", "cells.csv", "study.json#summary",
+                                 "study.json#faces", "study.json#fronts")),
     "robustness": ("robustness", _ROBUSTNESS),
     "robustness/sampled-0.01": ("robustness", _ROBUSTNESS),
+    **{f"robustness/fair/{p}": ("robustness", _ROBUSTNESS)
+       for p in ("continuous", "1e-4", "1e-3", "1e-2")},
     "tuners/suite": ("tuner-suite", _SUITE),
     "tuners/suite-paper": ("tuner-suite", _SUITE),
     "reproduce": ("reproduce", (

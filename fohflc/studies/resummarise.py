@@ -28,9 +28,9 @@ from types import SimpleNamespace
 from typing import Any
 
 #: The studies `detect` tells apart, and the files that mark each (beside ``study.json``'s
-#: ``"study"`` field, which names the first three).
+#: ``"study"`` field, which names the first three and the fair study).
 STUDIES = ("deployment", "robustness", "tuner-suite", "reproduce", "rl-evaluate",
-           "tuner-compare", "export")
+           "tuner-compare", "export", "fair")
 
 
 def _load(path: Path) -> Any:
@@ -69,10 +69,10 @@ def detect(folder: str | Path) -> str:
         raise ValueError(f"folder {f}: not a directory")
     if (f / "study.json").is_file():
         study = _load(f / "study.json").get("study")
-        if study in ("deployment", "robustness", "tuner-suite"):
+        if study in ("deployment", "robustness", "tuner-suite", "fair"):
             return str(study)
         raise ValueError(f"{f / 'study.json'}: unknown study {study!r}; one of deployment, "
-                         "robustness, tuner-suite")
+                         "robustness, tuner-suite, fair")
     marks = {"results.json": "reproduce", "evaluation.json": "rl-evaluate",
              "compare.json": "tuner-compare", "timing.json": "export"}
     for name, study in marks.items():
@@ -143,6 +143,36 @@ def _robustness(f: Path) -> dict[str, str]:
     return {"report.md": rb.report_markdown(summary, cells, cfg, text),
             "cof.csv": rb.cof_csv(runs, cfg), "study.json#summary": _json_text(summary),
             "study.json#answer": _json_text(text)}
+
+
+# -- fair deployment study ----------------------------------------------------------------------
+
+def _fair_key(key: str) -> tuple[str, float | None]:
+    """``"<kind>-<period label>"`` (kinds may hold dashes) -> (kind, period)."""
+    kind, per = key.rsplit("-", 1)
+    return kind, None if per == "continuous" else float(per)
+
+
+def _fair(f: Path) -> dict[str, str]:
+    import numpy as np
+
+    from fohflc.studies import fair
+
+    st = _load(f / "study.json")
+    cfg = st["config"]
+    # the records as `fair._run` holds them, keyed by (kind, period), in the run's order
+    cells = {_fair_key(k): recs for k, recs in st["cells"].items()}
+    chosen = {_fair_key(k): v for k, v in st["pipelines_chosen"].items()}
+    screening = {tuple(k.rsplit("-", 1)): v for k, v in st["screening"].items()}
+    summary = fair.summarise(cells, st["learned"], cfg, chosen)
+    faces = fair.face_counts(cells)
+    grid = np.geomspace(1.0, 1e5, 61)
+    curves = {fair.period_label(p): {k: fair.front_curves(cells[(k, p)], grid, cfg["reps"])
+                                     for k in cfg["kinds"]} for p in fair.study_periods(cfg)}
+    ff = st["conditions"]["feedforward_activity"]
+    return {"report.md": fair.report_markdown(summary, faces, screening, cfg, ff),
+            "cells.csv": fair.cells_csv(cells), "study.json#summary": _json_text(summary),
+            "study.json#faces": _json_text(faces), "study.json#fronts": _json_text(curves)}
 
 
 # -- tuner suite --------------------------------------------------------------------------------
@@ -324,7 +354,7 @@ def _export(f: Path) -> dict[str, str]:
 _BUILDERS: dict[str, Callable[[Path], dict[str, str]]] = {
     "deployment": _deployment, "robustness": _robustness, "tuner-suite": _tuner_suite,
     "reproduce": _reproduce, "rl-evaluate": _rl_evaluate, "tuner-compare": _tuner_compare,
-    "export": _export}
+    "export": _export, "fair": _fair}
 
 
 def resummarise(folder: str | Path, design: bool = True) -> dict[str, str]:
