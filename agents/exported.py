@@ -49,7 +49,6 @@ from agents.base import ClassicalPolicy, check_period
 from agents.classical import SampledController
 from agents.gains import (
     GAINS_WORDS,
-    MODELS_DIR,
     policy_from_gains,
     read_gains,
     read_options,
@@ -369,7 +368,7 @@ def export_controller(kind: str | ControllerKind, gains: str | Path | Mapping[st
                       overwrite: bool = False, command: str | None = None,
                       build: bool = False, *, fo_discretisation: str | None = None,
                       derivative_source: str | None = None, deployment=None,
-                      sim_dt: float | None = None) -> Path:
+                      sim_dt: float | None = None, profile: str | None = "ideal") -> Path:
     """Export the controller ``kind`` with ``gains`` at ``control_dt`` as C99 into ``out``.
 
     Parameters
@@ -378,8 +377,9 @@ def export_controller(kind: str | ControllerKind, gains: str | Path | Mapping[st
         A registered controller kind (``fohflc``, ``iohflc``, ``pid``, ``ctc``,
         ``pd-gravity``), or the `ControllerKind` itself.
     gains : str, Path or Mapping of str to Any, default "default"
-        ``"paper"``, ``"default"``, ``"tuned"`` (shipped, tuned at ``control_dt``),
-        a gains file (``fohflc tune``'s ``gains.json``; its kind must be ``kind``) or a mapping.
+        ``"paper"``, ``"default"``, ``"tuned"`` (the shipped or committed file tuned at
+        ``control_dt`` under ``profile``: `agents.gains.tuned_gains_path`), a gains file
+        (``fohflc tune``'s ``gains.json``; its kind must be ``kind``) or a mapping.
     control_dt : float, default 0.001
         The sample period the C code will run at [s]; a gains file that records
         another tuned period gets a `GainsPeriodWarning` naming both.
@@ -446,19 +446,9 @@ def export_controller(kind: str | ControllerKind, gains: str | Path | Mapping[st
     label = gains if isinstance(gains, str) and gains in GAINS_WORDS else None
     info: dict[str, Any]
     if isinstance(gains, str) and gains == "tuned":
-        try:
-            gains = tuned_gains_path(spec.name, control_dt)
-        except ValueError:
-            # the shared message advises the RL scripts' flags; this one, export's own
-            shipped = sorted(f.stem.rsplit("_dt", 1)[1] + " s"
-                             for f in MODELS_DIR.glob(f"{spec.name}_tuned_dt*.json"))
-            other = "paper" if spec.paper_params is not None else "default"
-            raise ValueError(
-                f"--gains tuned: no {spec.name} gains tuned at control_dt = {control_dt:g} s "
-                f"ship with the package (shipped: {', '.join(shipped) or 'none'}); tune them "
-                f"with `fohflc tune --controller {spec.name} --timing sampled --control-dt "
-                f"{control_dt:g} --out DIR` and pass --gains DIR/gains.json, or use --gains "
-                f"{other}") from None
+        # the one matcher `evaluate` and `simulate` use: kind, period and profile, or a
+        # refusal listing the files there are
+        gains = tuned_gains_path(spec.name, control_dt, profile)
     if isinstance(gains, Mapping):
         info = {"source": "a mapping of parameters"}
         label = label or "MAPPING"

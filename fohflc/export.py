@@ -35,6 +35,17 @@ def cmd_export(args: argparse.Namespace) -> int:
 
     spec = get_kind(args.controller)  # the kind, looked up once
     gains = args.gains or default_gains(spec)
+    if args.profile is not None and gains != "tuned":
+        raise ValueError("--profile picks the file of --gains tuned (the profile the gains "
+                         "were tuned under); it needs --gains tuned")
+    profile = args.profile or "ideal"
+    if gains == "tuned":  # the file, named before any work (or a refusal listing them)
+        from agents.gains import describe_tuned_under, gains_conditions, tuned_gains_path
+        from fohflc_gym.provenance import display_path
+
+        path = tuned_gains_path(spec.name, args.control_dt, profile)
+        print(f"--gains tuned: {display_path(path)} (tuned under "
+              f"{describe_tuned_under(gains_conditions(path))})")
     command = command_line(["fohflc", *getattr(args, "cli_argv", [])]) \
         if getattr(args, "cli_argv", None) else None
     with warnings.catch_warnings(record=True) as caught:
@@ -44,7 +55,7 @@ def cmd_export(args: argparse.Namespace) -> int:
                                 fo_discretization=args.fo_discretization,
                                 gl_memory=args.gl_memory, torque_limit=args.torque_limit,
                                 name=args.name, overwrite=args.overwrite, command=command,
-                                build=args.compile)
+                                build=args.compile, profile=profile)
     for w in caught:
         print(f"fohflc export: warning: {w.message}", file=sys.stderr)
     if not spec.takes_options and (args.fo_discretization or args.gl_memory):
@@ -85,9 +96,16 @@ def add_subcommands(subparsers) -> None:
     s.add_argument("--controller", choices=list(KINDS), default="fohflc")
     add_kind_module(s)
     s.add_argument("--gains", default=None,
-                   help="'paper' (Table 4), 'default', 'tuned' (shipped, tuned at "
-                        "--control-dt) or a gains JSON file from `fohflc tune` (default: "
-                        "paper where the paper gives gains, else default)")
+                   help="'paper' (Table 4), 'default', 'tuned' (the shipped or committed file "
+                        "of the kind tuned at --control-dt under --profile, named in the "
+                        "output; refused, listing the files there are, when none is) or a "
+                        "gains JSON file from `fohflc tune` (default: paper where the paper "
+                        "gives gains, else default)")
+    from fohflc_gym.deployment import PROFILES
+
+    s.add_argument("--profile", choices=list(PROFILES), default=None,
+                   help="with --gains tuned: the profile the gains were tuned under (default: "
+                        "%(default)s = ideal); the C code is the law alone either way")
     s.add_argument("--control-dt", type=_period, required=True,
                    help="the sample period the C code runs at [s]; the operators are "
                         "discretised for it")

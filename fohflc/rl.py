@@ -99,6 +99,8 @@ def cmd_train_rl(args: argparse.Namespace) -> int:
 
         validation_pairs(validation, 16 if args.n_eval_episodes is None else args.n_eval_episodes)
     prepare_out(args.out, run_files(args.algo), args.overwrite)  # before any work starts
+    if args.residual is not None and args.residual_gains is None:
+        print(_residual_base_line(args))  # the base's gains came from a default: which file
     argv = getattr(args, "cli_argv", None)  # fohflc.cli.main's own argv, also in-process
     command = command_line(["fohflc", *argv]) if argv else None
     res = train(args.algo, timesteps=args.timesteps, seed=args.seed, out=args.out,
@@ -121,6 +123,29 @@ def cmd_train_rl(args: argparse.Namespace) -> int:
         print(f"trained under {describe_conditions(r['trained_under'])}")
     print(f"wrote {res.model_path}, {res.best_model_path}, {res.out / 'train.json'}")
     return 0
+
+
+def _residual_base_line(args: argparse.Namespace) -> str:
+    """One line naming the gains of ``--residual``'s base when ``--residual-gains`` is not
+    given: the YAML's ``env_kwargs.base_gains``, else ``tuned``, and for ``tuned`` the file
+    (`agents.gains.tuned_gains_path`: the one tuned at the env's period under ideal sensing)."""
+    from agents.gains import describe_tuned_under, gains_conditions, tuned_gains_path
+    from agents.rl.config import load_hyperparams
+    from agents.rl.train import env_kwargs_of
+    from fohflc_gym.provenance import display_path
+
+    hp = load_hyperparams(args.algo, args.hyperparams, residual=True)
+    word = hp.residual_gains or "tuned"
+    source = "the hyperparameters' env_kwargs.base_gains" if hp.residual_gains else "the default"
+    head = f"--residual {args.residual}: base gains {word!r} ({source}; --residual-gains sets them)"
+    if word == "tuned":
+        dt = env_kwargs_of(hp)["control_dt"]
+        path = tuned_gains_path(args.residual, dt)  # or a refusal listing the files there are
+        return (f"{head}: {display_path(path)} (tuned under "
+                f"{describe_tuned_under(gains_conditions(path))})")
+    if word == "paper":
+        return f"{head}: the paper's Table 4 (the kind's default where the paper gives none)"
+    return f"{head}: {word}"
 
 
 def _scenario_names(names: list[str] | None) -> list[str] | str | None:

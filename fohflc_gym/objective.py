@@ -216,6 +216,11 @@ class ControllerObjective:
             d["deployment"] = self.deployment.to_dict()
         if self.effort_weight:
             d["effort"] = {"weight": self.effort_weight, "measure": self.effort_measure}
+        from fohflc_gym.control import code_identity
+
+        code = code_identity(self.spec)  # a kind of the user's: a resume with other code fails
+        if code is not None:
+            d["kind_code"] = code
         return d
 
     def __repr__(self) -> str:

@@ -151,6 +151,70 @@ def versions() -> dict[str, str]:
     return out
 
 
+def extensions() -> dict[str, list[dict[str, Any]]]:
+    """The controller kinds and tuners of the user's own code this process registered.
+
+    Returns
+    -------
+    dict
+        ``{"kinds": [...], "tuners": [...]}`` (each key only when not empty; ``{}``: none), each
+        entry the `fohflc_gym.control.origin` / `tuners.origin` of a kind or tuner from a
+        ``--kind-module`` / ``--tuner-module`` (the spec as given, its file and SHA-256) or an
+        entry point (its package and version). Nothing is imported or loaded to find them.
+    """
+    out: dict[str, list[dict[str, Any]]] = {}
+    control = sys.modules.get("fohflc_gym.control")
+    if control is not None and (kinds := control.user_kinds()):
+        out["kinds"] = kinds
+    registry = sys.modules.get("tuners.registry")
+    if registry is not None and (tuners := registry.user_tuners()):
+        out["tuners"] = tuners
+    return out
+
+
+def check_extensions(recorded: Mapping[str, Any] | None, where: str) -> None:
+    """Refuse to resume a result made with a kind or tuner of the user's whose code this run
+    lacks or has changed (another file, another content, another package version).
+
+    Kinds and tuners of the user's that the record does not hold may be added (a resumed
+    study that takes more kinds); the path of a file may differ, its content may not.
+
+    Parameters
+    ----------
+    recorded : mapping or None
+        The record's provenance (`provenance`; its ``"extensions"``).
+    where : str
+        The record, as the refusal names it.
+
+    Raises
+    ------
+    ValueError
+        Naming the kind or tuner, where it came from and what this run has.
+    """
+    rec = (recorded or {}).get("extensions") or {}
+    now = extensions()
+    for what, flag in (("kinds", "--kind-module"), ("tuners", "--tuner-module")):
+        have = {o["name"]: o for o in now.get(what, [])}
+        for old in rec.get(what, []):
+            new = have.get(old.get("name"))
+            keys = ("source", "sha256") if old.get("source") == "module" else \
+                ("source", "package", "version")
+            if new is not None and all(new.get(k) == old.get(k) for k in keys):
+                continue
+            came = (f"{old.get('module')} (SHA-256 {str(old.get('sha256'))[:12]}...)"
+                    if old.get("source") == "module" else
+                    f"entry point {old.get('entry_point')} of {old.get('package')} "
+                    f"{old.get('version')}")
+            has = "does not have it" if new is None else (
+                f"has it from {new.get('module')} (SHA-256 {str(new.get('sha256'))[:12]}...)"
+                if new.get("source") == "module" else
+                f"has it from {new.get('source')} {new.get('package') or ''} "
+                f"{new.get('version') or ''}".rstrip())
+            raise ValueError(f"--resume: {where} was made with {what[:-1]} {old.get('name')!r} "
+                             f"from {came}; this run {has}; pass the same {flag}, unchanged, "
+                             "or --overwrite to start afresh")
+
+
 def provenance(conditions: Mapping[str, Any] | None = None,
                argv: Iterable[str] | None = None) -> dict[str, Any]:
     """The record that says what produced a result.
@@ -169,8 +233,10 @@ def provenance(conditions: Mapping[str, Any] | None = None,
     dict
         ``command``, ``conditions``, ``versions``, ``git``, ``cpu``, ``reproducibility``,
         ``backend`` (the engine batches run on by default: `fohflc_gym.backend.status`; each
-        batch's ``config["backend"]`` says which one ran it), ``date`` — strict JSON (see
-        `json_safe`).
+        batch's ``config["backend"]`` says which one ran it), ``date``, and
+        ``extensions`` when kinds or tuners of the user's own code are registered
+        (`extensions`: a ``--kind-module`` file's spec and SHA-256, an entry point's package)
+        — strict JSON (see `json_safe`).
     """
     from fohflc_gym.backend import status as backend_status
 
@@ -182,7 +248,7 @@ def provenance(conditions: Mapping[str, Any] | None = None,
                 "NUMBA_CPU_NAME"):
         if os.environ.get(var):
             repro[var] = os.environ[var]
-    return json_safe({
+    record = {
         "command": command_line(argv),
         "conditions": dict(conditions or {}),
         "versions": versions(),
@@ -191,7 +257,11 @@ def provenance(conditions: Mapping[str, Any] | None = None,
         "reproducibility": repro,
         "backend": backend_status(),
         "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-    })
+    }
+    ext = extensions()
+    if ext:  # a reader sees that a kind or tuner came from the user's file
+        record["extensions"] = ext
+    return json_safe(record)
 
 
 def prepare_out(out: str | Path, files: Iterable[str] = (), overwrite: bool = False,

@@ -910,6 +910,11 @@ class Tuner:
                 "budget": budget, "seed": _jsonable(_seed_dict(ss)),
                 "objective": describe_objective(f), "early_stop": bool(early_stop),
                 "kernels": _portable.kernels()}
+        from tuners.registry import code_identity
+
+        code = code_identity(type(self))  # a tuner of the user's file: other code, another run
+        if code is not None:
+            meta["tuner_code"] = code
         # one process at a time continues a checkpoint; taken before the folder is read
         lock = RunLock(checkpoint) if checkpoint is not None else None
         if lock is not None:
@@ -999,6 +1004,11 @@ class Tuner:
                     f"checkpoint {ckpt.meta_path} holds an unfinished run with budget {old!r}: "
                     f"resume it with that budget first, then extend it to {meta['budget']!r}")
             extending = True
+        old_code, new_code = stored.get("tuner_code"), meta.get("tuner_code")
+        if old_code != new_code:
+            raise ValueError(f"checkpoint {ckpt.meta_path} is from another problem (the tuner's "
+                             f"code: {_checks.difference(old_code, new_code, 'tuner_code')}); "
+                             "pass the same --tuner-module, unchanged")
         for key, label in labels.items():
             if stored.get(key) != meta[key]:
                 raise ValueError(f"checkpoint {ckpt.meta_path} is from another problem ({label}): "

@@ -185,7 +185,9 @@ def _import_spec(target: str):
         raise ValueError(f"tuner module {target!r} failed to import: {type(exc).__name__}: "
                          f"{exc}") from exc
     file = getattr(module, "__file__", None)
-    return module, (Path(file).resolve() if file else None), None
+    if not file or not Path(file).is_file():
+        return module, None, None
+    return module, Path(file).resolve(), hashlib.sha256(Path(file).read_bytes()).hexdigest()
 
 
 def _name_of(cls: type[Tuner]) -> str:
@@ -249,6 +251,37 @@ def load_module(spec: str) -> list[str]:
                               else display_spec(str(path)), "sha256": digest}
         load_specs[name] = spec
     return names
+
+
+def code_identity(cls: type) -> dict[str, Any] | None:
+    """Identify the code of a tuner class loaded by `load_module`, as a resumed run compares it.
+
+    Parameters
+    ----------
+    cls : type
+        A tuner class.
+
+    Returns
+    -------
+    dict or None
+        ``{"source": "module", "sha256"}`` (the digest of the module's file, not its path)
+        for a class `load_module` registered; None for any other.
+    """
+    for name, rec in _loaded_from.items():
+        if _registered.get(name) is cls:
+            return {"source": "module", "sha256": rec["sha256"]}
+    return None
+
+
+def user_tuners() -> list[dict[str, Any]]:
+    """List the `origin` of every tuner `load_module` registered that is registered still.
+
+    Returns
+    -------
+    list of dict
+        In load order.
+    """
+    return [origin(n) for n in _loaded_from if n in _registered]
 
 
 def display_spec(text: str) -> str:

@@ -320,6 +320,9 @@ class StudyFolder:
       study's, whatever the flags (replacing another study's results is never what was meant);
     - on ``resume``, a record of another configuration: `config_differences` names the
       fields, all but ``extendable`` ones (fields a resumed run may change, e.g. more seeds);
+      or one made with a kind or tuner of the user's (``--kind-module``, ``--tuner-module``,
+      an entry point) whose code this run lacks or has changed
+      (`fohflc_gym.provenance.check_extensions`);
     - a folder another process is running a study in (its lock: `tuners.checkpoint.RunLock`,
       the file ``<out>.lock`` beside it), unless ``shared``.
 
@@ -434,6 +437,10 @@ class StudyFolder:
                 raise ValueError(f"--resume: {self.out} holds another configuration of the "
                                  f"{self.study} study: {'; '.join(diff)}; pass the same "
                                  "options, or --overwrite to start afresh, or another --out")
+            from fohflc_gym.provenance import check_extensions
+
+            # a kind or tuner of the user's file: the same code, or a refusal naming it
+            check_extensions(rec.get("provenance") if isinstance(rec, dict) else None, str(path))
             self.previous = rec
 
     def open(self) -> Path:

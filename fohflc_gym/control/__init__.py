@@ -5,7 +5,8 @@ order: ``fohflc``, ``iohflc``, ``pid``, ``ctc``, ``pd-gravity``). The evaluator
 (``evaluate_batch(kind, X)``), the tuning objective, ``GainTuning-v0``, the policies of
 `agents` (``agents.POLICIES``), the residual RL agents and the command line all look kinds up
 here, so a new kind is one module that builds a ``ControllerKind`` plus ``register(kind)``
-(or, from outside the package, `load_module`: the command line's ``--kind-module``).
+(or, from outside the package, `load_module`: the command line's ``--kind-module``; or, from an
+installed package, the entry-point group ``fohflc_gym.kinds``, `GROUP`).
 A kind is looked up once, at the edge (`get_kind`, which also takes the kind itself), and
 passed on as the `ControllerKind`: it packs its own parameters (`ControllerKind.pack`).
 
@@ -20,8 +21,11 @@ from __future__ import annotations
 import hashlib
 import importlib
 import importlib.util
+import inspect
 import sys
+import warnings
 from collections.abc import Callable, Iterator, Mapping
+from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Any
 
@@ -30,8 +34,131 @@ from fohflc_gym.control.hybrid import FOHFLC_KIND, IOHFLC_KIND
 from fohflc_gym.control.model_based import CTC_KIND, PDG_KIND
 from fohflc_gym.control.pid import PID_KIND
 
-#: name -> kind, in registration order.
-KINDS: dict[str, ControllerKind] = {}
+#: The entry-point group an installed package declares its kinds in::
+#:
+#:     [project.entry-points."fohflc_gym.kinds"]
+#:     smc = "my_package.kinds:SMC_KIND"    # a ControllerKind, a list of them, or a module
+GROUP = "fohflc_gym.kinds"
+
+
+class KindPluginWarning(UserWarning):
+    """An entry point of `GROUP` that does not load, or whose kind's name is taken."""
+
+
+class _Registry(dict):
+    """`KINDS`: a dict that registers the kinds of the entry points of `GROUP` the first time
+    it is listed or looked up (installing the package is the opt-in; importing the package
+    imports no plugin)."""
+
+    def _plugins(self) -> None:
+        global _plugins_pending
+        if _plugins_pending:
+            _plugins_pending = False  # first: a plugin that looks kinds up does not recurse
+            _load_entry_points()
+
+    def __getitem__(self, name: str) -> ControllerKind:
+        self._plugins()
+        return dict.__getitem__(self, name)
+
+    def __contains__(self, name: object) -> bool:
+        self._plugins()
+        return dict.__contains__(self, name)
+
+    def __iter__(self) -> Iterator[str]:
+        self._plugins()
+        return dict.__iter__(self)
+
+    def __len__(self) -> int:
+        self._plugins()
+        return dict.__len__(self)
+
+    def __repr__(self) -> str:
+        self._plugins()
+        return dict.__repr__(self)
+
+    def get(self, name, default=None):
+        self._plugins()
+        return dict.get(self, name, default)
+
+    def keys(self):
+        self._plugins()
+        return dict.keys(self)
+
+    def values(self):
+        self._plugins()
+        return dict.values(self)
+
+    def items(self):
+        self._plugins()
+        return dict.items(self)
+
+
+#: name -> kind, in registration order (the shipped kinds, then entry points, then the rest).
+KINDS: dict[str, ControllerKind] = _Registry()
+#: the entry points of `GROUP` are still to be loaded (set once the shipped kinds are in)
+_plugins_pending = False
+#: kind name -> the entry point it came from (`origin`)
+_from_entry_point: dict[str, tuple[ControllerKind, dict[str, Any]]] = {}
+
+
+def _entry_point_kinds(value: Any) -> list[ControllerKind]:
+    """The kinds an entry point's object stands for: itself, a list of kinds, a module's."""
+    if isinstance(value, ControllerKind):
+        return [value]
+    if inspect.ismodule(value):
+        kinds = [k for k in vars(value).values() if isinstance(k, ControllerKind)]
+        if not kinds:
+            raise ValueError(f"it loads the module {value.__name__}, which defines no "
+                             "ControllerKind")
+        return kinds
+    if isinstance(value, (list, tuple)) and value \
+            and all(isinstance(k, ControllerKind) for k in value):
+        return list(value)
+    raise ValueError(f"it loads a {type(value).__name__}, not a ControllerKind, a list of them "
+                     "or a module")
+
+
+def _warn(ep, what: str) -> None:
+    # one line on stderr (no source line under it): named after the group, not this file
+    warnings.warn_explicit(f"entry point {ep.name} = {ep.value!r} {what}", KindPluginWarning,
+                           filename=GROUP, lineno=0, module=GROUP)
+
+
+def _load_entry_points() -> None:
+    """Register the kinds of every entry point of `GROUP`; a broken one is skipped with a
+    `KindPluginWarning` naming it."""
+    try:
+        eps = list(entry_points(group=GROUP))
+    except Exception as exc:  # broken metadata of some installed package
+        warnings.warn(f"the entry points of {GROUP!r} cannot be read: {exc}", KindPluginWarning,
+                      stacklevel=3)
+        return
+    for ep in eps:
+        before = dict(dict.items(KINDS))
+        try:
+            kinds = _entry_point_kinds(ep.load())
+        except Exception as exc:  # a plugin's bug must not break `fohflc --help`
+            for n in [n for n in dict.keys(KINDS) if n not in before]:  # as it was
+                dict.pop(KINDS, n)
+            _warn(ep, f"of group {GROUP!r} failed to load ({type(exc).__name__}: {exc}); its "
+                      "kinds are not registered")
+            continue
+        dist = getattr(ep, "dist", None)
+        record = {"source": "entry-point", "entry_point": f"{ep.name} = {ep.value}",
+                  "package": getattr(dist, "name", None), "version": getattr(dist, "version",
+                                                                                  None)}
+        # and those it registered itself when imported
+        kinds += [k for n, k in dict.items(KINDS) if before.get(n) is not k and k not in kinds]
+        for k in kinds:
+            prev = before.get(k.name)
+            if prev is k:
+                continue
+            if prev is not None:
+                _warn(ep, f"gives a kind named {k.name!r}, a name already registered; "
+                          "ignored")
+                continue
+            dict.__setitem__(KINDS, k.name, k)
+            _from_entry_point[k.name] = (k, record)
 
 
 def register(kind: ControllerKind, replace: bool = False) -> ControllerKind:
@@ -88,6 +215,10 @@ class RegistryView(Mapping):
 
 #: spec -> the kinds `load_module` registered from it (loading a spec again is a no-op)
 _loaded: dict[str, list[ControllerKind]] = {}
+#: kind name -> (the kind, where `load_module` found it), for the kinds registered from a spec
+_from_module: dict[str, tuple[ControllerKind, dict[str, Any]]] = {}
+#: spec -> where `load_module` found its kinds
+_records: dict[str, dict[str, Any]] = {}
 
 
 def _import_target(target: str):
@@ -99,7 +230,7 @@ def _import_target(target: str):
         digest = hashlib.sha256(path.read_bytes()).hexdigest()
         name = f"_kind_module_{path.stem}_{digest[:12]}"
         if name in sys.modules:
-            return sys.modules[name]
+            return sys.modules[name], path, digest
         spec = importlib.util.spec_from_file_location(name, path)
         if spec is None or spec.loader is None:
             raise ValueError(f"kind module file {target!r} cannot be imported")
@@ -111,12 +242,16 @@ def _import_target(target: str):
             del sys.modules[name]
             raise ValueError(f"kind module file {target!r} failed to import: "
                              f"{type(exc).__name__}: {exc}") from exc
-        return module
+        return module, path, digest
     try:
-        return importlib.import_module(target)
+        module = importlib.import_module(target)
     except Exception as exc:
         raise ValueError(f"kind module {target!r} failed to import: {type(exc).__name__}: "
                          f"{exc}") from exc
+    file = getattr(module, "__file__", None)
+    if not file or not Path(file).is_file():
+        return module, None, None
+    return module, Path(file), hashlib.sha256(Path(file).read_bytes()).hexdigest()
 
 
 def load_module(spec: str) -> list[str]:
@@ -160,6 +295,8 @@ def load_module(spec: str) -> list[str]:
     for k in fresh:
         register(k)
     _loaded[spec] = kinds
+    for k in kinds:
+        _from_module[k.name] = (k, _records[spec])
     return [k.name for k in kinds]
 
 
@@ -169,7 +306,7 @@ def _kinds_of(spec: str) -> list[ControllerKind]:
     if not target or (":" in spec.split("/")[-1] and not attr):
         raise ValueError(f"kind module must be MODULE[:NAME] or FILE.py[:NAME], got {spec!r}")
     before = dict(KINDS)
-    module = _import_target(target)
+    module, path, digest = _import_target(target)
     if attr:
         kind = getattr(module, attr, None)
         if not isinstance(kind, ControllerKind):
@@ -185,12 +322,91 @@ def _kinds_of(spec: str) -> list[ControllerKind]:
     if not kinds:
         raise ValueError(f"kind module {spec!r} defines no fohflc_gym.control.ControllerKind "
                          "(and registers none)")
+    from tuners.registry import display_spec
+
+    _records[spec] = {"source": "module", "module": display_spec(spec),
+                      "file": None if path is None else display_spec(str(path)),
+                      "sha256": digest}
     return kinds
 
 
-for _kind in (FOHFLC_KIND, IOHFLC_KIND, PID_KIND, CTC_KIND, PDG_KIND):
-    register(_kind)
-del _kind
+def origin(name: str | ControllerKind) -> dict[str, Any]:
+    """Say where a registered kind comes from, for a result's provenance.
 
-__all__ = ["KINDS", "ControllerKind", "Layout", "RegistryView", "get_kind", "load_module",
-           "register", "unregister"]
+    Parameters
+    ----------
+    name : str or ControllerKind
+        A registered kind.
+
+    Returns
+    -------
+    dict of str to Any
+        ``{"name", "source"}`` with ``source`` ``"builtin"`` (shipped), ``"entry-point"``
+        (also ``entry_point``, ``package``, ``version``), ``"module"`` (`load_module`: also
+        ``module``, the spec as given, and ``file`` and ``sha256``, the file's path and
+        digest) or ``"registered"`` (`register` in the running process).
+
+    Raises
+    ------
+    ValueError
+        An unknown kind.
+    """
+    kind = get_kind(name)
+    if any(kind is b for b in _BUILTIN):
+        return {"name": kind.name, "source": "builtin"}
+    for where in (_from_entry_point, _from_module):
+        found = where.get(kind.name)
+        if found is not None and found[0] is kind:
+            return {"name": kind.name, **found[1]}
+    return {"name": kind.name, "source": "registered"}
+
+
+def code_identity(name: str | ControllerKind) -> dict[str, Any] | None:
+    """What identifies the code of a kind from outside the package, as a resume compares it.
+
+    Parameters
+    ----------
+    name : str or ControllerKind
+        A registered kind.
+
+    Returns
+    -------
+    dict or None
+        A `load_module` kind: ``{"source": "module", "sha256"}`` (its file's digest, not its
+        path: the same file moved is the same code); an entry point's: ``{"source":
+        "entry-point", "package", "version"}``; None for a shipped or in-process kind.
+
+    Raises
+    ------
+    ValueError
+        An unknown kind.
+    """
+    o = origin(name)
+    if o["source"] == "module":
+        return {"source": "module", "sha256": o["sha256"]}
+    if o["source"] == "entry-point":
+        return {"source": "entry-point", "package": o["package"], "version": o["version"]}
+    return None
+
+
+def user_kinds() -> list[dict[str, Any]]:
+    """`origin` of every registered kind that is not shipped and not registered in-process.
+
+    Returns
+    -------
+    list of dict
+        The kinds of `load_module` (``--kind-module``) and of entry points, in registration
+        order; only what is loaded already (looking loads no entry point).
+    """
+    return [o for n in list(dict.keys(KINDS))
+            if (o := origin(dict.__getitem__(KINDS, n)))["source"] in ("module", "entry-point")]
+
+
+for _kind in (FOHFLC_KIND, IOHFLC_KIND, PID_KIND, CTC_KIND, PDG_KIND):
+    dict.__setitem__(KINDS, _kind.name, _kind)
+del _kind
+_plugins_pending = True
+_BUILTIN = tuple(dict.values(KINDS))
+
+__all__ = ["GROUP", "KINDS", "ControllerKind", "KindPluginWarning", "Layout", "RegistryView",
+           "code_identity", "get_kind", "load_module", "origin", "register", "unregister"]
