@@ -287,8 +287,9 @@ def _documented_conditions_command() -> list[str]:
 def test_the_documented_conditions_command_runs_at_its_period(tmp_path):
     """The documented ``--env-kwargs`` route gives the Zoo the full set: the env it builds
     (``gym.make(env, **env_kwargs)``, the values read by the Zoo's own ``StoreDict``) runs at
-    10 ms with a one-period delay, the industrial profile; a partial set is refused, in the
-    Zoo's own process, naming what it would drop."""
+    10 ms with a one-period delay, the industrial profile, and the command trains there (one
+    400-step episode in 400 steps); a partial set is refused, in the Zoo's own process, naming
+    what it would drop."""
     import argparse
 
     from rl_zoo3.utils import StoreDict
@@ -319,6 +320,16 @@ def test_the_documented_conditions_command_runs_at_its_period(tmp_path):
                        text=True, timeout=300)
     assert r.returncode != 0 and "agents.rl.zoo: error: --env-kwargs replaces" in r.stderr
     assert not (tmp_path / "logs").exists()  # refused before the Zoo made anything
+    # the documented command itself trains at 10 ms: 400 steps (no update before SAC's
+    # learning_starts) are one whole 4 s episode at 10 ms (4000 steps at the default 1 ms)
+    logs = tmp_path / "full"
+    r = subprocess.run([sys.executable, "-m", "rl_zoo3.train", *argv, "-n", "400",
+                        "--eval-freq", "-1", "-f", str(logs)], cwd=ROOT, capture_output=True,
+                       text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    (run,) = (logs / "sac").iterdir()
+    rows = (run / "0.monitor.csv").read_text().splitlines()[2:]  # a JSON line, the header
+    assert [int(row.split(",")[1]) for row in rows] == [400], rows
 
 
 # -- the loader reads the Zoo's strings as data -------------------------------------------------
