@@ -282,12 +282,14 @@ def tuned_gains_path(kind: str, control_dt: float, profile: str | None = "ideal"
     listed = "; ".join(f"{display_path(p)} ({describe_tuned_under(r)})" for p, r in have)
     under = f"the {profile} profile" if profile else "these conditions of your own"
     flag = f" --profile {profile}" if profile not in (None, "ideal") else ""
-    other = "paper" if get_kind(kind).paper_params is not None else "default"
+    # no flag spelled for the alternatives: simulate and export say --gains FILE / default,
+    # evaluate --gains-file FILE / paper
+    other = "the paper's" if get_kind(kind).paper_params is not None else "its default"
     raise ValueError(f"no {kind} gains tuned at control_dt = {control_dt:g} s under {under} "
                      f"ship or are committed (there are: {listed or 'none'}); tune them with "
                      f"`fohflc tune --controller {kind} --timing sampled --control-dt "
-                     f"{control_dt:g}{flag} ... --out DIR` and pass DIR/gains.json, or use "
-                     f"--gains {other}")
+                     f"{control_dt:g}{flag} ... --out DIR` and pass DIR/gains.json as the "
+                     f"gains file, or use {other} gains")
 
 
 def read_gains(path: str | Path, kind: str | None = None) -> tuple[str, dict[str, float]]:

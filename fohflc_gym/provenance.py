@@ -172,7 +172,8 @@ def extensions() -> dict[str, list[dict[str, Any]]]:
     return out
 
 
-def check_extensions(recorded: Mapping[str, Any] | None, where: str) -> None:
+def check_extensions(recorded: Mapping[str, Any] | None, where: str,
+                     resume: bool = True) -> None:
     """Refuse to resume a result made with a kind or tuner of the user's whose code this run
     lacks or has changed (another file, another content, another package version).
 
@@ -185,6 +186,9 @@ def check_extensions(recorded: Mapping[str, Any] | None, where: str) -> None:
         The record's provenance (`provenance`; its ``"extensions"``).
     where : str
         The record, as the refusal names it.
+    resume : bool, default True
+        The check of a ``--resume`` (the refusal says so and advises ``--overwrite``); False:
+        of a command that reads the record (re-summarising it, say).
 
     Raises
     ------
@@ -210,9 +214,10 @@ def check_extensions(recorded: Mapping[str, Any] | None, where: str) -> None:
                 if new.get("source") == "module" else
                 f"has it from {new.get('source')} {new.get('package') or ''} "
                 f"{new.get('version') or ''}".rstrip())
-            raise ValueError(f"--resume: {where} was made with {what[:-1]} {old.get('name')!r} "
-                             f"from {came}; this run {has}; pass the same {flag}, unchanged, "
-                             "or --overwrite to start afresh")
+            raise ValueError(("--resume: " if resume else "")
+                             + f"{where} was made with {what[:-1]} {old.get('name')!r} from "
+                             f"{came}; this run {has}; pass the same {flag}, unchanged"
+                             + (", or --overwrite to start afresh" if resume else ""))
 
 
 def provenance(conditions: Mapping[str, Any] | None = None,

@@ -647,8 +647,12 @@ def report_markdown(cells: dict, learned: dict, summary: dict, cfg: dict,
     bits = prof["encoder_bits"]
     enc = ("no encoder quantisation" if bits is None else
            f"{bits}-bit encoder ({2 * math.pi / 2 ** bits:.3g} rad)")
-    lines = ["# Deployment study: FOHFLC, IOHFLC, PID and the model-based baselines at digital "
-             "control periods", "",
+    # the documented kinds keep the committed title; other kinds are named (a user's included)
+    from fohflc._labels import LABELS
+
+    title = ("FOHFLC, IOHFLC, PID and the model-based baselines" if kinds == CONTROLLERS
+             else ", ".join(LABELS[k] for k in kinds))
+    lines = [f"# Deployment study: {title} at digital control periods", "",
              f"Budget {cfg['budget']} cuckoo-search evaluations per tune, tuning seeds "
              f"{seeds}, {DEFAULT_TORQUE_LIMIT:g} N m torque limit, profile `{cfg['profile']}`: "
              f"{enc}, sensor noise std {prof['sensor_noise'][0]:g} rad / "

@@ -21,6 +21,7 @@ import difflib
 import importlib.util
 import json
 import os
+import sys
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -348,10 +349,16 @@ def resummarise(folder: str | Path, design: bool = True) -> dict[str, str]:
     Raises
     ------
     ValueError
-        ``folder`` is no study folder, or its records are incomplete
+        ``folder`` is no study folder, its records are incomplete, or they were made with a
+        kind or tuner of the user's this process has not registered (``--kind-module``)
     """
     f = Path(folder)
     study = detect(f)
+    if (f / "study.json").is_file():  # a kind of the user's: its module, or a refusal naming it
+        from fohflc_gym.provenance import check_extensions
+
+        check_extensions(_load(f / "study.json").get("provenance"), str(f / "study.json"),
+                         resume=False)
     if study == "deployment":
         return _deployment(f, design)
     return _BUILDERS[study](f)
@@ -402,6 +409,13 @@ def main(argv: list[str] | None = None) -> int:
                    help="leave out a robust deployment folder's design.md (a minute of bootstrap)")
     p.add_argument("--lines", type=int, default=40,
                    help="diff lines shown per differing file (with --check)")
+    from fohflc._options import add_kind_module, preload_kind_modules
+
+    add_kind_module(p)
+    try:  # a study of a kind of the user's: its kinds before the folders are read
+        preload_kind_modules(list(sys.argv[1:] if argv is None else argv))
+    except ValueError as exc:
+        p.error(f"--kind-module: {exc}")
     args = p.parse_args(argv)
     status = 0
     for folder in args.folders:
