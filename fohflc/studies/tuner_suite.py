@@ -637,9 +637,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "with their version or SHA-256 in the provenance")
     p.add_argument("--seeds", type=int, default=DEFAULT_SEEDS, help="seeds 0..N-1 per tuner")
     p.add_argument("--tuners", nargs="+", default=None,
-                   help="tuner names (default: every available tuner)")
+                   help="tuner names (default: %(default)s = every available tuner, "
+                        "--tuner-module's included)")
     p.add_argument("--problems", nargs="+", default=None,
-                   help=f"problems, of {', '.join(PROBLEMS)} (default: all)")
+                   help=f"problems, of {', '.join(PROBLEMS)} (default: %(default)s = all)")
     p.add_argument("--duration", type=float, default=None,
                    help="shorten the scenario to this many seconds (smoke runs and tests)")
     from fohflc._options import add_progress
