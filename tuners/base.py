@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import inspect
 import json
+import sys
 import time
 import warnings
 from collections.abc import Callable
@@ -910,9 +911,10 @@ class Tuner:
                 "budget": budget, "seed": _jsonable(_seed_dict(ss)),
                 "objective": describe_objective(f), "early_stop": bool(early_stop),
                 "kernels": _portable.kernels()}
-        from tuners.registry import code_identity
-
-        code = code_identity(type(self))  # a tuner of the user's file: other code, another run
+        # a tuner of the user's file: other code, another run (the registry is loaded if a
+        # file's tuner is; looked up, not imported: it imports this module)
+        registry = sys.modules.get("tuners.registry")
+        code = registry.code_identity(type(self)) if registry is not None else None
         if code is not None:
             meta["tuner_code"] = code
         # one process at a time continues a checkpoint; taken before the folder is read
