@@ -412,6 +412,8 @@ def export_controller(kind: str | ControllerKind, gains: str | Path | Mapping[st
         ``"mixed"``). Other kinds ignore it.
     deployment, sim_dt : optional
         The measurement-path options exported with the law, as in `export_policy`.
+    profile : str or None, default "ideal"
+        The profile ``"tuned"`` gains must have been tuned under.
 
     Returns
     -------
