@@ -269,3 +269,39 @@ def test_train_rl_residual_names_the_default_base_gains_file(tmp_path, capsys, m
     assert main(["train-rl", "--algo", "sac", "--residual", "pid", "--residual-gains", "paper",
                  "--timesteps", "10", "--out", str(tmp_path / "r")]) == 2
     assert "base gains" not in capsys.readouterr().out
+
+
+def test_a_study_of_a_file_kind_needs_that_file_to_resume_or_be_scored(tmp_path, capsys):
+    """The deployment study with a --kind-module kind: a cell of other code is not reused on
+    --resume (an edit that changes no number included), and the scorecard of the folder asks
+    for the module instead of failing on an unknown kind."""
+    from fohflc.cli import main
+
+    a, b = tmp_path / "a" / "my_pd.py", tmp_path / "b" / "my_pd.py"
+    for f, extra in ((a, ""), (b, "# a comment: the same law, other code\n")):
+        f.parent.mkdir()
+        f.write_text(Path(KINDS_PD).read_text() + extra)
+    out = tmp_path / "dep"
+    study = ["study", "deployment", "--kinds", "fohflc", "ctc", "pd", "--budget", "25",
+             "--seeds", "1", "--periods", "0.01", "--scenarios", "nominal", "--duration", "0.2",
+             "--reps", "100", "--no-rl", "--no-nmpc", "--profile", "industrial", "--quiet",
+             "--out", str(out)]
+    try:
+        assert main([*study, "--kind-module", str(a)]) == 0, capsys.readouterr().err
+        rec = json.loads((out / "cells" / "pd-0.01-seed0.json").read_text())
+        assert rec["config"]["kind_code"]["sha256"] == origin("pd")["sha256"]
+        assert "kind_code" not in json.loads(
+            (out / "cells" / "ctc-0.01-seed0.json").read_text())["config"]
+        unregister("pd")
+        capsys.readouterr()
+        assert main(["study", "score", "--study", str(out), "--add", "mine=" + str(
+            out / "cells" / "ctc-0.01-seed0.json"), "--out", str(tmp_path / "s")]) == 2
+        err = capsys.readouterr().err
+        assert "was made with kind 'pd' from" in err and "pass the same --kind-module" in err
+        (out / "study.json").unlink()  # a run that stopped before its report
+        assert main([*study, "--kind-module", str(b), "--resume"]) == 2
+        err = capsys.readouterr().err
+        assert "pd-continuous-seed0.json is from another configuration" in err \
+            and "kind_code" in err, err
+    finally:
+        unregister("pd")

@@ -50,6 +50,7 @@ from fohflc.studies.toolkit import (
     LEARNED_DT,
     StudyFolder,
     baselines,
+    config_differences,
     parse_budget,
     period_label,
     resolve_kinds,
@@ -187,6 +188,8 @@ def evaluate_gains(kind: str, x: np.ndarray, period: float | None, noise_seed: i
 
 
 def _cell_config(kind: str, period: float | None, seed: int, cfg: dict) -> dict:
+    from fohflc_gym.control import code_identity
+
     dep = None if period is None else deployment_for(cfg["profile"], period, seed).to_dict()
     return {"controller": kind, "period": period, "seed": seed, "budget": cfg["budget"],
             "tuner": "cuckoo", "duration": cfg["duration"], "scenarios": cfg["scenarios"],
@@ -197,7 +200,9 @@ def _cell_config(kind: str, period: float | None, seed: int, cfg: dict) -> dict:
                {"objective": cfg["objective"], "design_scenarios": cfg["design_scenarios"]}),
             # likewise the design space: named only when it is not the paper's box
             **({} if cfg.get("design_space", "paper") == "paper" else
-               {"design_space": cfg["design_space"]})}
+               {"design_space": cfg["design_space"]}),
+            # a kind of the user's: its file's SHA-256, so a cell of other code is not reused
+            **({} if (code := code_identity(kind)) is None else {"kind_code": code})}
 
 
 def run_cell(kind: str, period: float | None, seed: int, cfg: dict, out: Path,
@@ -214,8 +219,11 @@ def run_cell(kind: str, period: float | None, seed: int, cfg: dict, out: Path,
     if path.exists():
         rec = json.loads(path.read_text())
         if rec.get("config") != json_safe(config):
-            raise ValueError(f"{path} is from another configuration of the study; pass "
-                             "--overwrite to start afresh")
+            old = rec.get("config") or {}
+            diff = config_differences(json_safe(config), old, dict.fromkeys([*config, *old]))
+            raise ValueError(f"{path} is from another configuration of the study ("
+                             f"{'; '.join(diff)}); pass the same options (a --kind-module "
+                             "unchanged), or --overwrite to start afresh")
         x = np.array(rec["tune"]["x"])
         again = evaluate_gains(kind, x, period, EVAL_NOISE_OFFSET + seed, cfg,
                                [rec["rows"][0]["scenario"]])[0]

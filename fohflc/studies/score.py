@@ -113,7 +113,8 @@ def load_study(folder: str | Path) -> dict:
     Raises
     ------
     ValueError
-        No such folder, no ``study.json``, or not a deployment study's.
+        No such folder, no ``study.json``, not a deployment study's, or one made with a kind of
+        the user's this process has not registered (``--kind-module``) or has changed.
     """
     f = Path(folder)
     path = f / "study.json"
@@ -128,6 +129,10 @@ def load_study(folder: str | Path) -> dict:
         what = st.get("study") if isinstance(st, dict) else None
         raise ValueError(f"--study {folder}: study.json is {what!r}'s, not a deployment "
                          "study's (the scorecard reuses `fohflc study deployment` folders)")
+    from fohflc_gym.provenance import check_extensions
+
+    # a study of a kind of the user's: its module again (unchanged), or a refusal naming it
+    check_extensions(st.get("provenance"), f"--study {path}", resume=False)
     return st
 
 
