@@ -305,3 +305,29 @@ def test_a_study_of_a_file_kind_needs_that_file_to_resume_or_be_scored(tmp_path,
             and "kind_code" in err, err
     finally:
         unregister("pd")
+
+
+def test_a_broken_tuner_entry_point_is_listed_not_loaded_and_named_when_used(tmp_path,
+                                                                             monkeypatch,
+                                                                             capsys):
+    """The tuners' group (``fohflc_gym.tuners``) is as lazy: listing imports nothing, so
+    ``--help`` works; using the broken one is a one-line refusal naming its entry point."""
+    import tuners
+    from fohflc.cli import main
+
+    info = tmp_path / "broken_tuners-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: broken-tuners\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text(
+        "[fohflc_gym.tuners]\nbroken-es = fohflc_no_such_tuner_module:ES\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    assert "broken-es" in tuners.available()
+    with pytest.raises(SystemExit) as exit_:
+        main(["tune", "--help"])
+    assert exit_.value.code == 0 and "broken-es" in capsys.readouterr().out
+    with pytest.raises(ValueError, match=r"tuner 'broken-es': entry point "
+                                         r"'fohflc_no_such_tuner_module:ES' .* failed to load"):
+        tuners.get("broken-es")
+    assert main(["tune", "--tuner", "broken-es", "--controller", "pid", "--budget", "8",
+                 "--out", str(tmp_path / "t")]) == 2
+    assert "failed to load" in capsys.readouterr().err

@@ -148,7 +148,8 @@ def _load_entry_points() -> None:
                   "package": getattr(dist, "name", None), "version": getattr(dist, "version",
                                                                                   None)}
         # and those it registered itself when imported
-        kinds += [k for n, k in dict.items(KINDS) if before.get(n) is not k and k not in kinds]
+        kinds += [k for n, k in dict.items(KINDS) if before.get(n) is not k
+                  and not any(k is m for m in kinds)]
         for k in kinds:
             prev = before.get(k.name)
             if prev is k:
