@@ -273,8 +273,8 @@ def test_train_rl_residual_names_the_default_base_gains_file(tmp_path, capsys, m
 
 def test_a_study_of_a_file_kind_needs_that_file_to_resume_or_be_scored(tmp_path, capsys):
     """The deployment study with a --kind-module kind: a cell of other code is not reused on
-    --resume (an edit that changes no number included), and the scorecard of the folder asks
-    for the module instead of failing on an unknown kind."""
+    --resume (an edit that changes no number included), and the scorecard and the
+    re-summary of the folder ask for the module instead of failing on an unknown kind."""
     from fohflc.cli import main
 
     a, b = tmp_path / "a" / "my_pd.py", tmp_path / "b" / "my_pd.py"
@@ -298,6 +298,13 @@ def test_a_study_of_a_file_kind_needs_that_file_to_resume_or_be_scored(tmp_path,
             out / "cells" / "ctc-0.01-seed0.json"), "--out", str(tmp_path / "s")]) == 2
         err = capsys.readouterr().err
         assert "was made with kind 'pd' from" in err and "pass the same --kind-module" in err
+        from fohflc.studies.resummarise import main as resummarise
+
+        assert resummarise([str(out), "--check"]) == 2  # was a bare KeyError
+        assert "pass the same --kind-module" in capsys.readouterr().out
+        assert resummarise([str(out), "--check", "--kind-module", str(a)]) == 0
+        assert "report.md: same" in capsys.readouterr().out
+        unregister("pd")
         (out / "study.json").unlink()  # a run that stopped before its report
         assert main([*study, "--kind-module", str(b), "--resume"]) == 2
         err = capsys.readouterr().err
