@@ -151,6 +151,7 @@ def test_kind_and_tuner_modules_are_in_the_provenance_of_what_a_command_writes(t
         unregister("pd")
         tuners.registry._registered.pop("my-random", None)
         tuners.registry._loaded_from.pop("my-random", None)
+        tuners.registry.load_specs.pop("my-random", None)
 
 
 def test_a_resume_with_another_kind_module_is_refused(tmp_path, capsys):
@@ -197,6 +198,7 @@ def test_a_resume_with_another_tuner_module_is_refused(tmp_path, capsys):
     finally:
         tuners.registry._registered.pop("my-random2", None)
         tuners.registry._loaded_from.pop("my-random2", None)
+        tuners.registry.load_specs.pop("my-random2", None)
 
 
 def test_a_study_resume_refuses_a_record_made_with_other_kind_code(tmp_path):
@@ -338,3 +340,32 @@ def test_a_broken_tuner_entry_point_is_listed_not_loaded_and_named_when_used(tmp
     assert main(["tune", "--tuner", "broken-es", "--controller", "pid", "--budget", "8",
                  "--out", str(tmp_path / "t")]) == 2
     assert "failed to load" in capsys.readouterr().err
+
+
+def test_a_tuner_suite_run_of_other_tuner_code_is_not_reused(tmp_path, capsys):
+    import tuners
+    from fohflc.cli import main
+
+    a, b = tmp_path / "a" / "my_tuner.py", tmp_path / "b" / "my_tuner.py"
+    for f, extra in ((a, ""), (b, "# changed\n")):
+        f.parent.mkdir()
+        f.write_text("from tuners.random_search import RandomSearch\n\n"
+                     "class MyRandom(RandomSearch):\n    name = 'my-random3'\n" + extra)
+    out = tmp_path / "suite"
+    suite = ["study", "tuner-suite", "--tuners", "random", "my-random3", "--problems",
+             "pid-nominal", "--budget", "30", "--seeds", "2", "--duration", "0.2", "--report",
+             "legacy", "--quiet", "--out", str(out)]
+    try:
+        assert main([*suite, "--tuner-module", str(a)]) == 0, capsys.readouterr().err
+        rec = json.loads((out / "runs" / "pid-nominal" / "my-random3-seed0.json").read_text())
+        assert rec["config"]["tuner_code"]["source"] == "module"
+        (out / "study.json").unlink()  # a run that stopped before its report
+        capsys.readouterr()
+        assert main([*suite, "--tuner-module", str(b), "--resume"]) == 2
+        err = capsys.readouterr().err
+        assert "my-random3-seed0.json is from another configuration" in err \
+            and "tuner_code" in err, err
+    finally:
+        tuners.registry._registered.pop("my-random3", None)
+        tuners.registry._loaded_from.pop("my-random3", None)
+        tuners.registry.load_specs.pop("my-random3", None)

@@ -48,7 +48,7 @@ from typing import Any
 import numpy as np
 
 from fohflc.studies._report import number
-from fohflc.studies.toolkit import StudyFolder, parse_budget
+from fohflc.studies.toolkit import StudyFolder, config_differences, parse_budget
 from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
 from tuners.checkpoint import RunLock, RunLocked
 
@@ -256,9 +256,14 @@ def suite_tuner(name: str):
 
 
 def _run_config(problem: str, tuner: str, seed: int, cfg: dict) -> dict:
+    from tuners.registry import code_identity
+
+    t = suite_tuner(tuner)
+    code = code_identity(type(t))  # a --tuner-module tuner: a run of other code is not reused
     return {"problem": problem, "spec": list(PROBLEMS[problem]), "tuner": tuner,
-            "settings": suite_tuner(tuner).settings(), "seed": seed, "budget": cfg["budget"],
-            "duration": cfg["duration"], "torque_limit": DEFAULT_TORQUE_LIMIT}
+            "settings": t.settings(), "seed": seed, "budget": cfg["budget"],
+            "duration": cfg["duration"], "torque_limit": DEFAULT_TORQUE_LIMIT,
+            **({} if code is None else {"tuner_code": code})}
 
 
 def _load_result(rec: dict, history_path: Path):
@@ -290,8 +295,11 @@ def run_single(problem: str, tuner: str, seed: int, cfg: dict, out: Path, f, pro
             return None
         rec = json.loads(rec_path.read_text())
         if rec.get("config") != json_safe(config):
-            raise ValueError(f"{rec_path} is from another configuration of the study; pass "
-                             "--overwrite to start afresh")
+            old = rec.get("config") or {}
+            diff = config_differences(json_safe(config), old, dict.fromkeys([*config, *old]))
+            raise ValueError(f"{rec_path} is from another configuration of the study ("
+                             f"{'; '.join(diff)}); pass the same options (a --tuner-module "
+                             "unchanged), or --overwrite to start afresh")
         return _load_result(rec, hist_path)
 
     done = finished()
