@@ -250,7 +250,8 @@ def tuned_gains_files(kind: str | None = None) -> list[tuple[Path, dict[str, Any
     return out
 
 
-def tuned_gains_path(kind: str, control_dt: float, profile: str | None = "ideal") -> Path:
+def tuned_gains_path(kind: str, control_dt: float, profile: str | None = "ideal",
+                     flags: tuple[str, str] | None = None) -> Path:
     """Return the shipped or committed gains file of ``kind`` tuned at a period and profile.
 
     Parameters
@@ -262,6 +263,10 @@ def tuned_gains_path(kind: str, control_dt: float, profile: str | None = "ideal"
     profile : str or None, default "ideal"
         The `PROFILES` entry they were tuned under; None (conditions of the user's own)
         matches no file.
+    flags : tuple of (str, str), optional
+        The calling command's own spelling of the alternatives, ``(file flag, default
+        flag)`` (e.g. ``("--gains", "--gains default")``), for the refusal's advice; None:
+        no flag spelled (the callers take different ones).
 
     Returns
     -------
@@ -282,14 +287,13 @@ def tuned_gains_path(kind: str, control_dt: float, profile: str | None = "ideal"
     listed = "; ".join(f"{display_path(p)} ({describe_tuned_under(r)})" for p, r in have)
     under = f"the {profile} profile" if profile else "these conditions of your own"
     flag = f" --profile {profile}" if profile not in (None, "ideal") else ""
-    # no flag spelled for the alternatives: simulate and export say --gains FILE / default,
-    # evaluate --gains-file FILE / paper
     other = "the paper's" if get_kind(kind).paper_params is not None else "its default"
+    use = (f"pass DIR/gains.json as the gains file, or use {other} gains" if flags is None
+           else f"pass `{flags[0]} DIR/gains.json`, or `{flags[1]}` ({other} gains)")
     raise ValueError(f"no {kind} gains tuned at control_dt = {control_dt:g} s under {under} "
                      f"ship or are committed (there are: {listed or 'none'}); tune them with "
                      f"`fohflc tune --controller {kind} --timing sampled --control-dt "
-                     f"{control_dt:g}{flag} ... --out DIR` and pass DIR/gains.json as the "
-                     f"gains file, or use {other} gains")
+                     f"{control_dt:g}{flag} ... --out DIR` and {use}")
 
 
 def read_gains(path: str | Path, kind: str | None = None) -> tuple[str, dict[str, float]]:

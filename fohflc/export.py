@@ -43,7 +43,9 @@ def cmd_export(args: argparse.Namespace) -> int:
         from agents.gains import describe_tuned_under, gains_conditions, tuned_gains_path
         from fohflc_gym.provenance import display_path
 
-        path = tuned_gains_path(spec.name, args.control_dt, profile)
+        other = "paper" if spec.paper_params is not None else "default"
+        path = tuned_gains_path(spec.name, args.control_dt, profile,
+                                flags=("--gains", f"--gains {other}"))
         print(f"--gains tuned: {display_path(path)} (tuned under "
               f"{describe_tuned_under(gains_conditions(path))})")
     command = command_line(["fohflc", *getattr(args, "cli_argv", [])]) \

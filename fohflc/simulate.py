@@ -80,7 +80,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         # timing), or a refusal listing the files there are
         gains_file = tuned_gains_path(spec.name, args.control_dt,
                                       profile_of(dep, period if args.timing == "sampled"
-                                                 else None))
+                                                 else None),
+                                      flags=("--gains", "--gains paper"
+                                             if spec.paper_params is not None
+                                             else "--gains default"))
         print(f"--gains tuned: {display_path(gains_file)} (tuned under "
               f"{describe_tuned_under(gains_conditions(gains_file))})")
     elif gains not in GAINS_WORDS:
