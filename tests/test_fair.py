@@ -489,3 +489,15 @@ def test_tiny_study_with_nmpc_on_a_local_dask_cluster_is_the_in_process_one(tmp_
     assert report == (tmp_path / "procs" / "report.md").read_text() and "NMPC at 0.01 s" in report
     assert ",nmpc,plain," in (tmp_path / "inline" / "cells.csv").read_text() or \
         all(d is None for r in a["cells"]["nmpc-0.01"] for d in r["designs"].values())
+
+
+def test_learned_models_may_grow_on_a_resume_but_not_change():
+    from fohflc.studies import fair
+
+    assert "learned_models" in fair.EXTENDABLE
+    old = {"ppo-industrial": ["a/seed0.zip", "a/seed1.zip"]}
+    fair.check_learned_extension(old, {**old, "ppo-validated": ["b/seed0.zip"]})
+    with pytest.raises(ValueError, match=r"--learned-models: .*\['ppo-industrial'\]"):
+        fair.check_learned_extension(old, {"ppo-industrial": ["a/seed0.zip"]})
+    with pytest.raises(ValueError, match="not change or drop"):
+        fair.check_learned_extension(old, {"ppo-validated": ["b/seed0.zip"]})

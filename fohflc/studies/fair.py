@@ -111,8 +111,10 @@ DEFAULT_PIPELINES: dict[str, dict] = {"plain": {}}
 FIXED_FIELDS = ("noise_seed", "profile", "profile_control_dt")
 OUT_FILES = ("study.json", "report.md", "fronts.png", "errors.png", "cells.csv")
 #: ``nmpc``, ``nmpc_budget`` and ``nmpc_periods`` change NMPC's cells only (each checks its own
-#: configuration), so a run recorded before NMPC joined the study resumes with it.
-EXTENDABLE = ("reps", "nmpc", "nmpc_budget", "nmpc_periods")
+#: configuration), so a run recorded before NMPC joined the study resumes with it;
+#: ``learned_models`` may gain entries on a resume (better-trained policies join without a
+#: re-run of the tunes), never change or lose one (`check_learned_extension`).
+EXTENDABLE = ("reps", "nmpc", "nmpc_budget", "nmpc_periods", "learned_models")
 WRITES = ("into --out: study.json, report.md, fronts.png (COF against activity per period), "
           "errors.png (e1, e2 over time of each period's winner and FOHFLC), cells.csv, and "
           "the checkpoints cells/ (every finished cell) and tuning/ (every tune), for --resume")
@@ -1140,9 +1142,38 @@ def check_args(args: argparse.Namespace) -> tuple[dict, dict[str, list[str]]]:
     return cfg, models
 
 
+def check_learned_extension(recorded: dict, given: dict) -> None:
+    """Refuse a resume whose ``--learned-models`` changes or drops an entry the study records.
+
+    Parameters
+    ----------
+    recorded : dict
+        The recorded configuration's ``learned_models`` (name -> model paths).
+    given : dict
+        This run's.
+
+    Raises
+    ------
+    ValueError
+        Naming the entries changed or missing.
+    """
+    bad = sorted(n for n, ms in recorded.items() if given.get(n) != ms)
+    if bad:
+        raise ValueError(f"--learned-models: a resumed study may add entries, not change or drop "
+                         f"the recorded {bad}; pass them as recorded (study.json's "
+                         "config.learned_models), or --overwrite to start afresh")
+
+
 def run(args: argparse.Namespace) -> int:
     """``fohflc study fair``: check the options and the folder, then run the study."""
     cfg, models = check_args(args)
+    record = Path(args.out) / "study.json"
+    if args.resume and record.is_file():  # before the folder is touched
+        try:
+            old = json.loads(record.read_text()).get("config", {}).get("learned_models", {})
+        except ValueError:
+            old = {}  # StudyFolder names the unreadable record
+        check_learned_extension(old or {}, cfg["learned_models"])
     with StudyFolder(args.out, "fair", OUT_FILES, ("cells", "tuning"), resume=args.resume,
                      overwrite=args.overwrite, config=cfg, extendable=EXTENDABLE,
                      create=("cells",)) as out:
@@ -1316,7 +1347,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="JSON object (or file) of pipeline name -> Deployment/OperatorOptions "
                         "fields; must hold \"plain\": {} (default: plain only)")
     p.add_argument("--learned-models", nargs="+", metavar="NAME=GLOB", default=None,
-                   help="more learned entries, one model zip per training seed")
+                   help="more learned entries, one model zip per training seed (a resumed run "
+                        "may add entries: better-trained policies join without re-tuning)")
     p.add_argument("--duration", type=float, default=None,
                    help="shorten every scenario to this many seconds (smoke runs and tests)")
     p.add_argument("--reps", type=int, default=10_000, help="bootstrap replicates")
