@@ -19,8 +19,8 @@ DESCRIPTION = ("Fractional-order hybrid fuzzy control of a two-link arm: simulat
 #: The command modules, in the order their subcommands are listed by ``fohflc --help``.
 COMMAND_MODULES = (simulate, reproduce, tune, rl, studies, export)
 #: The commands that run the compiled engine (a first run compiles it and says so).
-ENGINE_COMMANDS = ("simulate", "reproduce", "tune", "compare-tuners", "train-rl", "evaluate",
-                   "study")
+ENGINE_COMMANDS = ("simulate", "reproduce", "tune", "compare-tuners", "train-rl", "search-rl",
+                   "evaluate", "study")
 
 
 def build_parser() -> argparse.ArgumentParser:

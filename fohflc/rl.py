@@ -125,6 +125,32 @@ def cmd_train_rl(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_search_rl(args: argparse.Namespace) -> int:
+    """Handler of ``fohflc search-rl``."""
+    _require_rl_extra()
+    from agents.rl.search import search
+    from fohflc_gym.provenance import command_line
+
+    argv = getattr(args, "cli_argv", None)
+    record = search(args.algo, args.trials, args.timesteps, args.out, residual=args.residual,
+                    residual_gains=args.residual_gains, hyperparams=args.hyperparams,
+                    deployment=deployment_spec(args), validation=args.validation,
+                    n_eval_episodes=args.n_eval_episodes, eval_freq=args.eval_freq,
+                    seed=args.seed, resume=args.resume, overwrite=args.overwrite,
+                    progress_bar=not args.quiet,
+                    command=command_line(["fohflc", *argv]) if argv else None)
+    best = record["best"]
+    states = [r["state"] for r in record["trials"]]
+    print(f"{len(states)} trials ({states.count('COMPLETE')} complete, "
+          f"{states.count('PRUNED')} pruned, {states.count('FAIL')} failed), "
+          f"{record['env_steps_trained']:,} env steps in {record['wall_time_s']:.0f} s")
+    if best is not None:
+        print(f"best: trial {best['number']}, validation COF {best['best_cof']:.5g}; "
+              f"wrote {args.out}/best.yml")
+    print(f"wrote {args.out}/search.json, search.md, search.png")
+    return 0
+
+
 def _residual_base_line(args: argparse.Namespace) -> str:
     """One line naming the gains of ``--residual``'s base when ``--residual-gains`` is not
     given: the YAML's ``env_kwargs.base_gains``, else ``tuned``, and for ``tuned`` the file
@@ -294,6 +320,44 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
                         "for each KEY among m1, m2, b11, b21 (> 0), payload, disturbance "
                         "(amplitude; >= 0), e.g. payload=0.5:1.5 m1=0.9:1.1")
     t.set_defaults(func=cmd_train_rl, argv=None)
+
+    s = subparsers.add_parser(
+        "search-rl", formatter_class=fmt,
+        help="search PPO's or SAC's hyperparameters (Optuna), each trial scored on the "
+             "validation set",
+        description="Search an RL algorithm's hyperparameters with Optuna (TPE sampler, median "
+                    "pruner; the RL Zoo's search spaces, mini-batches from 32): each trial "
+                    "trains one agent as fohflc train-rl does and is scored by its best mean "
+                    "COF on validation episodes none of which is judged. Writes into --out: "
+                    "study.journal (resumable), trials/trial-NNNN/, search.json, search.md, "
+                    "search.png and best.yml (for train-rl --hyperparams).")
+    s.add_argument("--algo", required=True, choices=["ppo", "sac"], help="algorithm")
+    s.add_argument("--residual", choices=list(RESIDUAL_BASES), default=None,
+                   help="search a residual agent on this controller")
+    s.add_argument("--residual-gains", default=None,
+                   help="the base controller's gains (as train-rl)")
+    s.add_argument("--trials", type=count, required=True,
+                   help="trials in all (a resumed search runs until this many have finished)")
+    s.add_argument("--timesteps", type=count, required=True, help="env steps per trial")
+    s.add_argument("--eval-freq", type=count, default=None,
+                   help="env steps between evaluations (default: %(default)s = a tenth of "
+                        "--timesteps)")
+    s.add_argument("--n-eval-episodes", type=count, default=16,
+                   help="validation episodes per evaluation (>= 10)")
+    s.add_argument("--validation", choices=["heldout-noise", "family-noise"],
+                   default="family-noise", help="the validation set")
+    s.add_argument("--hyperparams", default=None,
+                   help="YAML the sampled values are merged over (default: %(default)s = "
+                        "agents/hyperparams/<algo>.yml)")
+    s.add_argument("--seed", type=count, default=0,
+                   help="the sampler's seed (trial n trains with seed 100 + n)")
+    s.add_argument("--resume", action="store_true",
+                   help="continue the search in --out (same settings)")
+    add_output_arguments(s, "runs/search-rl",
+                         overwrite="delete an earlier search in --out and start again")
+    add_progress(s)
+    add_deployment_arguments(s, "training and validation conditions")
+    s.set_defaults(func=cmd_search_rl, argv=None)
 
     e = subparsers.add_parser(
         "evaluate", formatter_class=fmt,

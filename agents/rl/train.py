@@ -433,7 +433,7 @@ def _meta(algo: str, hp: Hyperparams, residual: str | None, base, train_venv, mo
 
 def _callbacks(model_meta, out: Path, eval_env, hp: Hyperparams, n_envs: int, algo: str,
                eval_freq: int, n_eval_episodes: int, checkpoint_freq: int, progress_bar: bool,
-               validation_envs: list | None = None):
+               validation_envs: list | None = None, on_evaluation=None):
     class SaveMetaOnBest(BaseCallback):
         """Write the fohflc-gym record (with the current normalisation) into best_model.zip."""
 
@@ -458,10 +458,16 @@ def _callbacks(model_meta, out: Path, eval_env, hp: Hyperparams, n_envs: int, al
         """EvalCallback whose every evaluation runs the validation episodes from the first."""
 
         def _on_step(self) -> bool:
-            if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
+            evaluating = self.eval_freq > 0 and self.n_calls % self.eval_freq == 0
+            if evaluating:
                 for env in validation_envs or ():
                     env.rewind()
-            return super()._on_step()
+            go_on = super()._on_step()
+            if evaluating and on_evaluation is not None:
+                # the score a search prunes on: the mean COF of this evaluation's episodes
+                go_on = bool(on_evaluation(int(self.num_timesteps),
+                                           float(-self.last_mean_reward))) and go_on
+            return go_on
 
     cbs = [
         ValidationEval(eval_env, callback_on_new_best=SaveMetaOnBest(),
@@ -655,7 +661,7 @@ def train(algo: str, timesteps: int | None = None, seed: int = 0, out: str | Pat
           n_threads: int | None = 1, device: str = "cpu", verbose: int = 0,
           command: str | None = None, overwrite: bool = False, deployment: Any = None,
           scenarios: Any = None, randomize: dict[str, Any] | None = None,
-          validation: str | None = None) -> TrainResult:
+          validation: str | None = None, on_evaluation=None) -> TrainResult:
     """Train an SB3 agent on ``TwoLinkArm-v0`` (see the module docstring for what is written).
 
     Parameters
@@ -731,6 +737,10 @@ def train(algo: str, timesteps: int | None = None, seed: int = 0, out: str | Pat
         judged (scenario, noise seed) pair; every evaluation runs the same episodes and scores
         their mean COF. None (default): the nominal single-episode evaluation above, as the
         committed runs were trained. The final model ``<algo>.zip`` is written either way.
+    on_evaluation : callable, optional
+        ``on_evaluation(timesteps, cof) -> bool``, called after every evaluation with the env
+        steps trained and the evaluation's mean COF; False stops the training there (the final
+        model and the records are still written: a hyperparameter search prunes this way).
 
     Returns
     -------
@@ -830,7 +840,8 @@ def train(algo: str, timesteps: int | None = None, seed: int = 0, out: str | Pat
                       "trained_under": trained_under})
 
     callbacks, sb3_bar = _callbacks(model_meta, out, eval_env, hp, n_envs, algo, eval_freq,
-                                    n_eval_episodes, checkpoint_freq, progress_bar, val_envs)
+                                    n_eval_episodes, checkpoint_freq, progress_bar, val_envs,
+                                    on_evaluation)
     t0 = time.perf_counter()
     model.learn(total_timesteps=timesteps, callback=callbacks, progress_bar=sb3_bar,
                 tb_log_name=algo)

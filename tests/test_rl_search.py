@@ -1,0 +1,133 @@
+"""The RL hyperparameter search (``fohflc search-rl``): scored on validation episodes only,
+resumable from its journal, every finished trial checked against its folder before a resume
+trusts it, the best settings written where ``train-rl --hyperparams`` reads them.
+
+Tiny budgets: SAC trials of 300 env steps (fewer than its 2,000 random steps, so no gradient
+step) and one 10-episode evaluation each, a few seconds a trial.
+"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+pytest.importorskip("stable_baselines3")
+pytest.importorskip("optuna")
+
+from agents.rl import search as rs  # noqa: E402
+from agents.rl.config import load_hyperparams  # noqa: E402
+from fohflc_gym.scenarios import heldout_family, judged_pairs  # noqa: E402
+
+KW = dict(timesteps=300, eval_freq=300, n_eval_episodes=10, progress_bar=False,
+          deployment="industrial", validation="family-noise")
+
+
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory):
+    out = tmp_path_factory.mktemp("search") / "sac"
+    record = rs.search("sac", 2, out=out, **KW)
+    return out, record
+
+
+def test_search_writes_its_records_and_the_best_settings(finished):
+    out, record = finished
+    for f in rs.FILES:
+        assert (out / f).is_file(), f
+    assert [t["state"] for t in record["trials"]] == ["COMPLETE", "COMPLETE"]
+    best = record["best"]
+    assert best["best_cof"] == min(t["best_cof"] for t in record["trials"])
+    # best.yml is read back by train-rl --hyperparams as the best trial's settings
+    hp = load_hyperparams("sac", out / "best.yml")
+    for k, v in best["hyperparams"].items():
+        got = hp.policy_kwargs.get(k) if k in ("net_arch", "activation_fn") else \
+            hp.algo_kwargs.get(k)
+        assert got == v, k
+    # the trials sampled different settings, and trained with seeds apart from the headline runs
+    a, b = (t["hyperparams"] for t in record["trials"])
+    assert a != b
+    seeds = [json.loads((out / t["folder"] / "train.json").read_text())["seed"]
+             for t in record["trials"]]
+    assert seeds == [rs.TRIAL_SEED_BASE, rs.TRIAL_SEED_BASE + 1]
+
+
+def test_trials_are_scored_on_validation_episodes_never_judged_or_held_out(finished):
+    out, record = finished
+    judged = judged_pairs()
+    held_seeds = {case.noise_seed for case in heldout_family()}
+    for t in record["trials"]:
+        rec = json.loads((out / t["folder"] / "train.json").read_text())
+        episodes = {(n, s) for n, s in rec["validation"]["episodes"]}
+        assert len(episodes) == KW["n_eval_episodes"]
+        assert not episodes & judged
+        assert not {s for _, s in episodes} & held_seeds
+        # the score is the best evaluation's mean COF, as train.json records it
+        assert t["best_cof"] == rec["best_eval_cof"]
+
+
+def test_resume_runs_only_the_missing_trials(finished, tmp_path):
+    import shutil
+
+    out = tmp_path / "sac"
+    shutil.copytree(finished[0], out)
+    record = rs.search("sac", 3, out=out, resume=True, **KW)
+    assert [t["number"] for t in record["trials"]] == [0, 1, 2]
+    # the first two are the recorded ones, untouched
+    assert record["trials"][:2] == finished[1]["trials"]
+
+
+def test_resume_reruns_an_interrupted_trial_with_its_settings(finished, tmp_path):
+    import shutil
+
+    out = tmp_path / "sac"
+    shutil.copytree(finished[0], out)
+    # a stop in the middle of trial 2: asked from the journal, never told
+    study = rs._open_study(out, 0, KW["timesteps"], KW["eval_freq"], create=False)
+    t = study.ask()
+    rs.SAMPLERS["sac"](t)
+    params = dict(t.params)
+    (out / "trials" / "trial-0002").mkdir(parents=True)
+    record = rs.search("sac", 3, out=out, resume=True, **KW)
+    states = {r["number"]: r["state"] for r in record["trials"]}
+    assert states[2] == "FAIL"
+    assert states[3] == "COMPLETE"
+    retry = record["trials"][3]
+    assert retry["params"] == params and retry["retry_of"] == 2
+
+
+def test_resume_refuses_a_tampered_trial_and_other_settings(finished, tmp_path):
+    import shutil
+
+    out = tmp_path / "sac"
+    shutil.copytree(finished[0], out)
+    with pytest.raises(ValueError, match="other settings.*timesteps"):
+        rs.search("sac", 3, out=out, resume=True, **{**KW, "timesteps": 400})
+    path = out / "trials" / "trial-0001" / "train.json"
+    rec = json.loads(path.read_text())
+    rec["best_eval_cof"] *= 0.5
+    path.write_text(json.dumps(rec))
+    with pytest.raises(ValueError, match="trial 1's train.json records best COF"):
+        rs.search("sac", 3, out=out, resume=True, **KW)
+
+
+def test_bad_arguments_are_refused_before_any_work(tmp_path):
+    out = tmp_path / "x"
+    with pytest.raises(ValueError, match="algo must be one of"):
+        rs.search("td3", 2, out=out, **KW)
+    with pytest.raises(ValueError, match="n_eval_episodes must be an integer >= 10"):
+        rs.search("sac", 2, out=out, **{**KW, "n_eval_episodes": 3})
+    with pytest.raises(ValueError, match="eval_freq .* must not exceed timesteps"):
+        rs.search("sac", 2, out=out, **{**KW, "eval_freq": 1000})
+    with pytest.raises(ValueError, match="validation must be one of"):
+        rs.search("sac", 2, out=out, **{**KW, "validation": "judged"})
+    with pytest.raises(ValueError, match="holds no search"):
+        rs.search("sac", 2, out=out, resume=True, **KW)
+    assert not out.exists()
+
+
+def test_an_existing_search_is_not_overwritten(finished):
+    out, _ = finished
+    before = (out / "search.json").read_bytes()
+    with pytest.raises(ValueError, match="--overwrite"):
+        rs.search("sac", 2, out=out, **KW)
+    assert (out / "search.json").read_bytes() == before
