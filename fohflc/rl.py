@@ -118,7 +118,8 @@ def cmd_train_rl(args: argparse.Namespace) -> int:
         f" (asked {r['timesteps_requested']}; SB3 trains whole rollouts)"
     print(f"{kind}: {r['timesteps']} steps{asked} in {r['wall_time_s']:.1f} s "
           f"({r['steps_per_s']} steps/s, {100 * r['env_time_share']:.1f} % in the env); "
-          f"best eval COF (nominal) = {res.best_cof:.5g}")
+          f"best eval COF ({'validation: ' + validation if validation else 'nominal'}) = "
+          f"{res.best_cof:.5g}")
     if r.get("trained_under"):
         print(f"trained under {describe_conditions(r['trained_under'])}")
     print(f"wrote {res.model_path}, {res.best_model_path}, {res.out / 'train.json'}")
