@@ -417,7 +417,7 @@ def _sha256(path: Path) -> str:
 
 
 def fair_designs(folder: str | Path, period: float | None, activity_budget: str,
-                 kinds: list[str] | None) -> dict:
+                 kinds: list[str] | None, flag: str = "--designs-from") -> dict:
     """The designs a fair study (`fohflc.studies.fair`) chose at ``period`` under
     ``activity_budget``, each tuning seed's, read and checked before any simulation.
 
@@ -437,6 +437,9 @@ def fair_designs(folder: str | Path, period: float | None, activity_budget: str,
         A name of the study's activity budgets.
     kinds : list of str or None
         Controller kinds, all among the study's (None: the study's kinds).
+    flag : str
+        The option that named ``folder``, as the refusals name it (the held-out scorecard's
+        is ``--study``).
 
     Returns
     -------
@@ -464,7 +467,7 @@ def fair_designs(folder: str | Path, period: float | None, activity_budget: str,
         st = None
     if not isinstance(st, dict) or st.get("study") != "fair" or \
             not isinstance(st.get("config"), dict) or not (root / "cells").is_dir():
-        raise ValueError(f"--designs-from {root}: not a fair study folder (a study.json of "
+        raise ValueError(f"{flag} {root}: not a fair study folder (a study.json of "
                          "`fohflc study fair` and its cells/)")
     fcfg = st["config"]
     if period is not None and period not in fcfg["periods"]:
@@ -490,7 +493,7 @@ def fair_designs(folder: str | Path, period: float | None, activity_budget: str,
                 (root / "cells" / f"{fair.cell_key(kind, period, n, s, fcfg['budget'])}.json"
                  ).is_file() for s in fcfg["seeds"])]
             if len(found) != 1:
-                raise ValueError(f"--designs-from {root}: {kind} at {lab} has cells of "
+                raise ValueError(f"{flag} {root}: {kind} at {lab} has cells of "
                                  f"{len(found)} pipelines at budget {fcfg['budget']} "
                                  f"({found}) and study.json records no choice")
             pipe = found[0]
@@ -498,14 +501,14 @@ def fair_designs(folder: str | Path, period: float | None, activity_budget: str,
                  ".json" for s in fcfg["seeds"]}
         missing = [s for s, q in paths.items() if not q.is_file()]
         if missing:
-            raise ValueError(f"--designs-from {root}: no cell of {kind} at {lab} ({pipe}) for "
+            raise ValueError(f"{flag} {root}: no cell of {kind} at {lab} ({pipe}) for "
                              f"seeds {missing}")
         entries, short = [], []
         for s, q in paths.items():
             rec = json.loads(q.read_text())
             want = json_safe(fair.cell_config(kind, period, pipe, s, fcfg["budget"], fcfg))
             if rec.get("config") != want:
-                raise ValueError(f"--designs-from: {q} is not the cell the fair study's "
+                raise ValueError(f"{flag}: {q} is not the cell the fair study's "
                                  "configuration makes today (edited, or another version of "
                                  "the study)")
             d = rec["designs"].get(activity_budget)
@@ -539,10 +542,11 @@ def _mean_row(name: str, rows: list[dict]) -> dict:
     return out
 
 
-def verify_fair_design(kind: str, entry: dict, source: dict) -> None:
+def verify_fair_design(kind: str, entry: dict, source: dict,
+                       flag: str = "--designs-from") -> None:
     """Re-evaluate ``entry``'s design (a `fair_designs` cell) on the nominal scenario under its
     first evaluation draw, as `fohflc.studies.fair.run_cell` re-checks a saved cell, and
-    compare with the cell's judged row bit for bit.
+    compare with the cell's judged row bit for bit (every number of it).
 
     Parameters
     ----------
@@ -552,6 +556,8 @@ def verify_fair_design(kind: str, entry: dict, source: dict) -> None:
         One of ``source["cells"][kind]``.
     source : dict
         `fair_designs`'s result.
+    flag : str
+        The option that named the fair study's folder, as the refusal names it.
 
     Raises
     ------
@@ -559,14 +565,15 @@ def verify_fair_design(kind: str, entry: dict, source: dict) -> None:
         The re-evaluation differs from the record.
     """
     from fohflc.studies import fair
+    from fohflc_gym.provenance import json_safe
 
     fcfg = source["fair_config"]
     nom = fcfg["scenarios"].index("nominal")
     d = entry["design"]
     again = fair.judge(kind, np.array([d["x"]]), source["period"], entry["pipeline"],
                        entry["seed"], {**fcfg, "noise_draws": 1}, ["nominal"])[0][0][0]
-    if again["cof"] != d["rows"][nom][0]["cof"]:
-        raise ValueError(f"--designs-from: {entry['path']} does not match a re-evaluation of "
+    if json_safe(again) != d["rows"][nom][0]:  # every number of the row, bit for bit
+        raise ValueError(f"{flag}: {entry['path']} does not match a re-evaluation of "
                          f"its {source['activity_budget']} design (COF {again['cof']!r} "
                          f"against {d['rows'][nom][0]['cof']!r}): it was edited, or the engine "
                          "changed")

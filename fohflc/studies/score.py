@@ -114,7 +114,8 @@ def load_study(folder: str | Path) -> dict:
     Parameters
     ----------
     folder : str or Path
-        A deployment study's output folder.
+        A deployment study's output folder (or a fair study's, `fohflc.studies.fair`, which
+        only ``--heldout`` reads).
 
     Returns
     -------
@@ -124,8 +125,9 @@ def load_study(folder: str | Path) -> dict:
     Raises
     ------
     ValueError
-        No such folder, no ``study.json``, not a deployment study's, or one made with a kind of
-        the user's this process has not registered (``--kind-module``) or has changed.
+        No such folder, no ``study.json``, not a deployment (or fair) study's, or one made with
+        a kind of the user's this process has not registered (``--kind-module``) or has
+        changed.
     """
     f = Path(folder)
     path = f / "study.json"
@@ -136,10 +138,12 @@ def load_study(folder: str | Path) -> dict:
         st = json.loads(path.read_text())
     except json.JSONDecodeError as exc:
         raise ValueError(f"--study {path}: not JSON ({exc})") from None
-    if not isinstance(st, dict) or st.get("study") != "deployment" or "cells" not in st:
+    if not isinstance(st, dict) or st.get("study") not in ("deployment", "fair") \
+            or "cells" not in st:
         what = st.get("study") if isinstance(st, dict) else None
         raise ValueError(f"--study {folder}: study.json is {what!r}'s, not a deployment "
-                         "study's (the scorecard reuses `fohflc study deployment` folders)")
+                         "study's (the scorecard reuses `fohflc study deployment` folders; "
+                         "--heldout also `fohflc study fair` ones)")
     from fohflc_gym.provenance import check_extensions
 
     # a study of a kind of the user's: its module again (unchanged), or a refusal naming it
@@ -458,6 +462,49 @@ def check_out(out: Path, study: Path) -> None:
                          "writes into the study it reuses; pass another folder")
 
 
+def check_activity_budget(args: argparse.Namespace, study: Path, st: dict) -> None:
+    """Refuse what a fair study's folder cannot do, or a deployment study's: the scorecard and
+    ``--add`` on a fair study, ``--heldout`` on one without ``--activity-budget`` (naming its
+    budgets), and ``--activity-budget`` on a deployment study.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The command line (``heldout``, ``add``, ``activity_budget``).
+    study : Path
+        The reused study's folder.
+    st : dict
+        Its ``study.json``.
+
+    Raises
+    ------
+    ValueError
+        One line naming the option and what is allowed.
+    """
+    budget = getattr(args, "activity_budget", None)
+    if st.get("study") != "fair":
+        if budget is not None:
+            raise ValueError(f"--activity-budget {budget}: only for a fair study's folder "
+                             f"(`fohflc study fair`); --study {study} is a deployment study's, "
+                             "one design per cell: leave it out")
+        return
+    allowed = list(st["config"]["activity_budgets"])
+    if not getattr(args, "heldout", False):
+        raise ValueError(f"--study {study} is a fair study's folder: the scorecard reuses "
+                         "deployment studies; for a fair study pass --heldout "
+                         f"--activity-budget with one of {allowed}")
+    if args.add:
+        raise ValueError(f"--add: not with a fair study's folder (--study {study}), whose "
+                         "in-distribution episodes are its own judged ones; join new learned "
+                         "entries to it with `fohflc study fair --resume --learned-models`")
+    if budget is None:
+        raise ValueError(f"--activity-budget: required for a fair study's folder (--study "
+                         f"{study}), which holds one design per budget; one of {allowed}")
+    if budget not in allowed:
+        raise ValueError(f"--activity-budget {budget!r}: the fair study in {study} has the "
+                         f"budgets {allowed}")
+
+
 def run(args: argparse.Namespace) -> int:
     """``fohflc study score``: check the study and the entries, then score the newcomers."""
     from tqdm.auto import tqdm
@@ -471,6 +518,7 @@ def run(args: argparse.Namespace) -> int:
     check_out(out, study)
     st = load_study(study)
     heldout = getattr(args, "heldout", False)
+    check_activity_budget(args, study, st)
     if not args.add and not heldout:
         raise ValueError("--add: name at least one newcomer (NAME=WHAT)")
     taken = study_entries(st)
@@ -601,11 +649,156 @@ def heldout_units(st: dict, period: float, newcomers: list[Newcomer] | None = No
     return out
 
 
+def _flat(rows: list) -> list[dict]:
+    """A record's rows as one list: a fair study's ``[scenario][draw]`` scenario by scenario,
+    a deployment study's (one row per scenario) as they are."""
+    return [r for per in rows for r in (per if isinstance(per, list) else [per])]
+
+
+def fair_heldout_units(study: Path, st: dict, period: float, activity_budget: str,
+                       ) -> tuple[dict[str, list[dict]], dict]:
+    """Every entry of a fair study (`fohflc.studies.fair`) at ``period`` under one activity
+    budget, one unit per tuning or training seed.
+
+    A tuned kind's unit is one tuning seed's design under ``activity_budget`` in the cell of
+    the pipeline the study chose at ``period`` (`fohflc.studies.robustness.fair_designs`,
+    which checks each cell's configuration); its in-distribution rows are the design's judged
+    episodes (every scenario x noise draw), and it is run held out through its cell's pipeline.
+    Learned entries (at 10 ms) have one unit per model zip, whose SHA-256 must be the one the
+    study recorded, or one for a shipped policy (its draws pooled). NMPC is left out (it
+    previews the 16's trajectory).
+
+    Parameters
+    ----------
+    study : Path
+        The fair study's folder.
+    st : dict
+        Its ``study.json``.
+    period : float
+        The control period [s], one of the study's.
+    activity_budget : str
+        A name of the study's ``activity_budgets``.
+
+    Returns
+    -------
+    tuple of (dict of str to list of dict, dict)
+        Entry -> units as `heldout_units` gives them (a tuned unit adds ``pipeline``,
+        ``pipeline_fields``, ``sha256`` of its cell file and ``activity``, its judged mean
+        [N m/s]), and `fohflc.studies.robustness.fair_designs`'s result (for `verify_fair`).
+
+    Raises
+    ------
+    ValueError
+        A period the study did not run, a cell of another configuration or missing, a kind
+        with no design under the budget, a cell that differs from ``study.json``'s record, or
+        a model zip that is not the one the study judged.
+    """
+    from agents.rl.record import file_digest
+    from fohflc.studies.robustness import fair_designs
+    from fohflc.studies.toolkit import LEARNED_DT
+
+    fcfg = st["config"]
+    if not any(abs(q - period) <= 1e-12 * period for q in fcfg["periods"]):
+        raise ValueError(f"--heldout-period {period:g}: the fair study in {study} ran at "
+                         f"{', '.join(f'{q:g}' for q in fcfg['periods'])} s")
+    period = next(q for q in fcfg["periods"] if abs(q - period) <= 1e-12 * period)
+    source = fair_designs(study, period, activity_budget, None, flag="--study")
+    cells = study_cells(st)
+    out: dict[str, list[dict]] = {}
+    for kind, entries in source["cells"].items():
+        recorded = {r["config"]["seed"]: r for r in cells.get((kind, period), [])}
+        units = []
+        for e in entries:
+            d = e["design"]
+            rec = recorded.get(e["seed"])
+            if rec is None or rec["config"]["pipeline"] != e["pipeline"] \
+                    or not _same(rec["designs"][activity_budget], d):
+                raise ValueError(f"--study {study}: {e['path'].name} is not the "
+                                 f"{activity_budget} design study.json records for {kind} "
+                                 f"seed {e['seed']}: one of them was edited")
+            units.append({"unit": e["seed"], "form": "gains", "kind": kind, "x": d["x"],
+                          "pipeline": e["pipeline"],
+                          "pipeline_fields": fcfg["pipelines"][e["pipeline"]],
+                          "activity": float(np.mean([r["activity"] for r in d["rows"][0]])),
+                          "in_rows": _flat(d["rows"]), "source": f"cells/{e['path'].name}",
+                          "sha256": e["sha256"]})
+        out[kind] = units
+    if abs(period - LEARNED_DT) <= 1e-12 * period:
+        for name, recs in st.get("learned", {}).items():
+            models = [r["config"].get("model") for r in recs]
+            if all(m is not None for m in models):
+                for r in recs:
+                    m, want = r["config"]["model"], r["config"].get("model_sha256")
+                    if not Path(m).is_file() or (want is not None and file_digest(m) != want):
+                        raise ValueError(f"--study {study}: the {name} model {m} is missing "
+                                         "or not the one the fair study judged (its SHA-256 "
+                                         "differs)")
+                out[name] = [{"unit": i, "form": "zip", "model": m, "source": m,
+                              "in_rows": _flat(r["rows"])}
+                             for i, (m, r) in enumerate(zip(models, recs, strict=True))]
+            else:
+                out[name] = [{"unit": 0, "form": "shipped", "model": recs[0]["config"]["policy"],
+                              "source": f"agents/models ({recs[0]['config']['policy']})",
+                              "in_rows": [row for r in recs for row in _flat(r["rows"])]}]
+    if not out:
+        raise ValueError(f"--heldout-period {period:g}: no entry of the fair study in {study} "
+                         "acts at it")
+    return out, source
+
+
+def verify_fair(study: Path, st: dict, source: dict, progress=None) -> dict:
+    """Check a fair study before its numbers are trusted: each design used is evaluated again
+    on the nominal scenario under its first noise draw and must equal its judged row bit for
+    bit (`fohflc.studies.robustness.verify_fair_design`), and ``cells.csv``, rebuilt from
+    ``study.json`` (`fohflc.studies.fair.cells_csv`), must equal the folder's byte for byte.
+
+    Parameters
+    ----------
+    study : Path
+        The fair study's folder.
+    st : dict
+        Its ``study.json``.
+    source : dict
+        `fair_heldout_units`'s designs.
+    progress : callable, optional
+        Called once per re-evaluated design.
+
+    Returns
+    -------
+    dict
+        ``designs`` (re-evaluated), ``cells_csv`` (whether the folder has one, checked) and
+        ``activity_budget``.
+
+    Raises
+    ------
+    ValueError
+        A design does not match its re-evaluation, or ``cells.csv`` differs from the records.
+    """
+    from fohflc.studies.fair import cells_csv
+    from fohflc.studies.robustness import verify_fair_design
+
+    n = 0
+    for kind, entries in source["cells"].items():
+        for e in entries:
+            verify_fair_design(kind, e, source, flag="--study")
+            n += 1
+            if progress is not None:
+                progress()
+    csv = study / "cells.csv"
+    if csv.is_file() and csv.read_text() != cells_csv(study_cells(st)):
+        raise ValueError(f"--study {study}: cells.csv does not match the rows of study.json: "
+                         "one of them was edited")
+    return {"designs": n, "cells_csv": csv.is_file(),
+            "activity_budget": source["activity_budget"]}
+
+
 def heldout_rows(unit: dict, cases: list, cfg: dict, period: float) -> list[dict]:
     """One unit's episodes on the held-out family, under the study's profile at ``period``.
 
     Each case runs with its own scenario, start state and noise seed
-    (`fohflc_gym.scenarios.HeldOutCase`), shortened to the study's ``duration`` if it has one.
+    (`fohflc_gym.scenarios.HeldOutCase`), shortened to the study's ``duration`` if it has one;
+    a fair study's design through its cell's pipeline (`fohflc.studies.fair.conditions`:
+    the profile's deployment with the pipeline's fields, and its operator options).
 
     Parameters
     ----------
@@ -640,10 +833,14 @@ def heldout_rows(unit: dict, cases: list, cfg: dict, period: float) -> list[dict
         sc = c.scenario if cfg.get("duration") is None else \
             c.scenario.replace(duration=cfg["duration"])
         dep = deployment_for(cfg["profile"], period, c.noise_seed)
+        options = unit.get("options", DEFAULT_OPTIONS)
+        if "pipeline" in unit:  # a fair study's design: as its cell judged it
+            from fohflc.studies.fair import conditions
+
+            dep, options = conditions(cfg, unit["pipeline"], period, c.noise_seed)
         if pol is None:
             x = np.asarray(unit["object"] if "object" in unit else unit["x"], dtype=np.float64)
-            r = evaluate_batch(unit["kind"], x[None, :], sc, "sampled", period,
-                               unit.get("options", DEFAULT_OPTIONS),
+            r = evaluate_batch(unit["kind"], x[None, :], sc, "sampled", period, options,
                                torque_limit=DEFAULT_TORQUE_LIMIT, deployment=dep, x0=c.x0)[0]
         else:
             r = evaluate(pol, sc, timing="sampled", control_dt=period,
@@ -687,6 +884,9 @@ def heldout_summary(entries: dict[str, list[dict]], reps: int) -> dict[str, dict
                        "cof_iqm": stats.unit_bootstrap_ci(cof, reps=reps),
                        "torque_variation_iqm": stats.unit_bootstrap_ci(tv, reps=reps),
                        "diverged": int(sum(r["diverged"] for u in units for r in u[key]))}
+        if all("activity" in r for u in units for r in u["in_rows"]):  # a fair study's
+            act = np.array([_unit_mean(u["in_rows"], "activity") for u in units])
+            e["in_distribution"]["activity_iqm"] = stats.unit_bootstrap_ci(act, reps=reps)
         names = list(dict.fromkeys(r["scenario"] for r in units[0]["rows"]))
         e["heldout_by_scenario"] = {
             n: stats.iqm([np.mean([r["cof"] for r in u["rows"] if r["scenario"] == n])
@@ -706,9 +906,37 @@ def heldout_summary(entries: dict[str, list[dict]], reps: int) -> dict[str, dict
     return out
 
 
+def _fair_head(study: Path, st: dict, period: float, entries: dict, verified: dict) -> list:
+    """The head of a fair study's held-out report: the budget, the pipelines, the rows."""
+    from fohflc.studies.fair import DRAW_STRIDE
+    from fohflc.studies.toolkit import EVAL_NOISE_OFFSET
+    from fohflc_gym.provenance import display_path
+
+    cfg = st["config"]
+    b = verified["activity_budget"]
+    pipes = ", ".join(f"{k} `{us[0]['pipeline']}`" for k, us in entries.items()
+                      if "pipeline" in us[0])
+    return [f"# Held-out family beside the 16 scenarios, `{display_path(study)}` at "
+            f"{period:g} s, activity budget `{b}`", "",
+            f"Every entry of the fair study acting at {period:g} s, under its profile "
+            f"`{cfg['profile']}`: each tuned kind's design under the `{b}` activity budget "
+            f"(<= {cfg['activity_budgets'][b]:g} N m/s), one per tuning seed, run through the "
+            f"pipeline the study chose for it at this period ({pipes}); each learned model, "
+            "whatever its activity (the fair study admits a learned entry at a budget only "
+            "when its judged activity is within it). In distribution: the fair study's judged "
+            f"episodes, the {len(cfg['scenarios'])} scenarios x {cfg['noise_draws']} noise "
+            f"draws of each unit (evaluation noise {EVAL_NOISE_OFFSET} + {DRAW_STRIDE} x seed "
+            f"+ draw; {verified['designs']} designs re-checked bit for bit"
+            + (", cells.csv rebuilt from study.json byte for byte" if verified["cells_csv"]
+               else "") + "), every scenario weighing alike (the fair report's overall score "
+            "weighs its two scenario families equally instead).", ""]
+
+
 def heldout_markdown(study: Path, st: dict, summary: dict, period: float, cases: list,
-                     verified: dict) -> str:
-    """The held-out report: conditions, the side-by-side table, per scenario, the profiles."""
+                     verified: dict, entries: dict | None = None) -> str:
+    """The held-out report: conditions, the side-by-side table, per scenario, the profiles
+    (a fair study's, ``verified`` by `verify_fair`, names its activity budget; ``entries``:
+    its units)."""
     from fohflc.studies._report import with_interval
     from fohflc.studies.deployment import EVAL_NOISE_OFFSET
     from fohflc_gym.provenance import display_path
@@ -716,29 +944,37 @@ def heldout_markdown(study: Path, st: dict, summary: dict, period: float, cases:
 
     cfg = st["config"]
     names = list(dict.fromkeys(c.scenario.name for c in cases))
-    lines = [f"# Held-out family beside the 16 scenarios, `{display_path(study)}` at "
-             f"{period:g} s", "",
-             f"Every entry of the study acting at {period:g} s, under its profile "
-             f"`{cfg['profile']}`: in distribution, the study's own records (the "
-             f"{len(cfg['scenarios'])} scenarios, evaluation noise {EVAL_NOISE_OFFSET} + seed; "
-             f"{verified['cells']} tuned cells re-checked bit for bit); held out, "
-             f"`fohflc_gym.scenarios.heldout_family`: {len(names)} scenarios (other reference "
-             f"trajectories, a rising or heavy payload, disturbances none of the 16 has) x "
-             f"{len(cases) // len(names)} noise seeds ({HELDOUT_NOISE_OFFSET}-"
-             f"{HELDOUT_NOISE_OFFSET + len(cases) - 1}), each started 0.05 rad off the "
-             "reference, the same episodes for every unit. Nothing was tuned or trained again.",
-             "",
-             "A unit is a tuning seed (a tuned kind) or a training seed (a learned entry with "
-             "one model per seed); a shipped policy is one model, one unit (its in-distribution "
-             "figure pools its noise draws), so it has no interval across seeds. A unit's score "
-             "is its mean COF over its episodes; IQM over units, 95 % intervals resampling "
-             "units whole (`fohflc_gym.stats.unit_bootstrap_ci`, "
-             f"{st['config'].get('reps', '')} replicates as the study's). Torque variation "
-             "(sum of |delta tau| per episode, N m) beside it.", "",
-             "| entry | units | COF, 16 scenarios | COF, held out | held out / 16 | torque "
-             "variation, 16 [N m] | held out [N m] | diverged (16 / held out) | held out minus "
-             "the best tuned kind |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    held = (f"`fohflc_gym.scenarios.heldout_family`: {len(names)} scenarios (other reference "
+            f"trajectories, a rising or heavy payload, disturbances none of the 16 has) x "
+            f"{len(cases) // len(names)} noise seeds ({HELDOUT_NOISE_OFFSET}-"
+            f"{HELDOUT_NOISE_OFFSET + len(cases) - 1}), each started 0.05 rad off the "
+            "reference, the same episodes for every unit. Nothing was tuned or trained again.")
+    fair = "activity_budget" in verified
+    if fair:
+        lines = [*_fair_head(study, st, period, entries or {}, verified),
+                 f"Held out: {held}", ""]
+    else:
+        lines = [f"# Held-out family beside the 16 scenarios, `{display_path(study)}` at "
+                 f"{period:g} s", "",
+                 f"Every entry of the study acting at {period:g} s, under its profile "
+                 f"`{cfg['profile']}`: in distribution, the study's own records (the "
+                 f"{len(cfg['scenarios'])} scenarios, evaluation noise {EVAL_NOISE_OFFSET} + "
+                 f"seed; {verified['cells']} tuned cells re-checked bit for bit); held out, "
+                 + held, ""]
+    lines += ["A unit is a tuning seed (a tuned kind) or a training seed (a learned entry with "
+              "one model per seed); a shipped policy is one model, one unit (its "
+              "in-distribution figure pools its noise draws), so it has no interval across "
+              "seeds. A unit's score is its mean COF over its episodes; IQM over units, 95 % "
+              "intervals resampling units whole (`fohflc_gym.stats.unit_bootstrap_ci`, "
+              f"{st['config'].get('reps', '')} replicates as the study's). Torque variation "
+              "(sum of |delta tau| per episode, N m) beside it"
+              + (", and the in-distribution torque activity (its total variation per second, "
+                 "N m/s, the fair study's budget measure)" if fair else "") + ".", "",
+              "| entry | units | COF, 16 scenarios | COF, held out | held out / 16 | torque "
+              "variation, 16 [N m] | held out [N m] | diverged (16 / held out) | held out minus "
+              "the best tuned kind |" + (" activity, 16 [N m/s] |" if fair else ""),
+              "|---|---|---|---|---|---|---|---|---|" + ("---|" if fair else "")]
+
     def ci(t, one: bool) -> str:
         return f"{t[0]:.3g}" if one else with_interval(t)
 
@@ -749,11 +985,13 @@ def heldout_markdown(study: Path, st: dict, summary: dict, period: float, cases:
         vs_s = "(best tuned)" if vs is None and e.get("best_tuned", False) else \
             ("–" if vs is None else
              f"{with_interval((vs['point'], vs['low'], vs['high']))} vs {vs['against']}")
+        act = f" {ci(i['activity_iqm'], one)} |" if fair and "activity_iqm" in i else \
+            (" – |" if fair else "")
         lines.append(f"| {name} | {e['units']} | {ci(i['cof_iqm'], one)} | "
                      f"{ci(h['cof_iqm'], one)} | {h['cof_iqm'][0] / i['cof_iqm'][0]:.3g} | "
                      f"{ci(i['torque_variation_iqm'], one)} | "
                      f"{ci(h['torque_variation_iqm'], one)} | {i['diverged']} / "
-                     f"{h['diverged']} | {vs_s} |")
+                     f"{h['diverged']} | {vs_s} |{act}")
     lines += ["", "Held out, per scenario (IQM over units of a unit's mean COF over the "
               "scenario's noise seeds and start states):", "",
               "| entry | " + " | ".join(n.removeprefix("heldout-") for n in names) + " |",
@@ -812,16 +1050,29 @@ def run_heldout(args: argparse.Namespace, study: Path, out: Path, st: dict,
     t0 = time.perf_counter()
     period = float(args.heldout_period)
     cases = heldout_family(args.heldout_noise_seeds)  # a bad count refused before any work
-    entries = heldout_units(st, period, newcomers)
+    budget = getattr(args, "activity_budget", None)
+    source = None
+    if st.get("study") == "fair":  # `check_activity_budget` has checked the budget
+        entries, source = fair_heldout_units(study, st, period, str(budget))
+        period = source["period"]
+    else:
+        entries = heldout_units(st, period, newcomers)
     cfg = st["config"]
     reps = int(cfg.get("reps", 10_000))
     with StudyFolder(out, "heldout", HELDOUT_FILES, resumable=False, overwrite=args.overwrite,
                      record="heldout.json"):
-        keys = {f"{k}-{period_label(period)}" for k in entries}
-        n_tuned = sum("tune" in rec for key, recs in st["cells"].items() if key in keys
-                      for rec in recs)
-        with tqdm(total=n_tuned, desc="verifying the study's cells", disable=args.quiet) as bar:
-            verified = verify_study(study, st, progress=lambda: bar.update(), only=keys)
+        if source is not None:
+            n_designs = sum(len(es) for es in source["cells"].values())
+            with tqdm(total=n_designs, desc="verifying the fair study's designs",
+                      disable=args.quiet) as bar:
+                verified = verify_fair(study, st, source, progress=lambda: bar.update())
+        else:
+            keys = {f"{k}-{period_label(period)}" for k in entries}
+            n_tuned = sum("tune" in rec for key, recs in st["cells"].items() if key in keys
+                          for rec in recs)
+            with tqdm(total=n_tuned, desc="verifying the study's cells",
+                      disable=args.quiet) as bar:
+                verified = verify_study(study, st, progress=lambda: bar.update(), only=keys)
         total = sum(len(us) for us in entries.values())
         with tqdm(total=total, desc="held-out family", disable=args.quiet) as bar:
             for units in entries.values():
@@ -830,7 +1081,7 @@ def run_heldout(args: argparse.Namespace, study: Path, out: Path, st: dict,
                     bar.update()
         summary = heldout_summary(entries, reps)
         (out / "heldout.md").write_text(heldout_markdown(study, st, summary, period, cases,
-                                                         verified))
+                                                         verified, entries))
         (out / "heldout.csv").write_text(heldout_csv(entries))
         ind = {n: np.array([[r["cof"] for r in u["in_rows"]] for u in us])
                for n, us in entries.items()}
@@ -847,10 +1098,14 @@ def run_heldout(args: argparse.Namespace, study: Path, out: Path, st: dict,
                       "period": period, "noise_seeds_per_scenario": args.heldout_noise_seeds,
                       "cases": [{"scenario": c.scenario.name, "x0": list(c.x0),
                                  "noise_seed": c.noise_seed} for c in cases]}
+        fair = {} if source is None else {"activity_budget": budget}
+        if source is not None:
+            conditions = {**conditions, "kind": "fair", "activity_budget": budget,
+                          "activity": source["activity"]}
         write_json(out / "heldout.json", {
             "study": "heldout", "reused": {**conditions, "verified": verified},
             "config": {**cfg, "heldout_period": period,
-                       "heldout_noise_seeds": args.heldout_noise_seeds},
+                       "heldout_noise_seeds": args.heldout_noise_seeds, **fair},
             "summary": summary,
             "profiles": {t: {n: {k: v.tolist() for k, v in p.items()} for n, p in pr.items()}
                          for t, pr in profiles.items()},
@@ -924,6 +1179,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "policies')")
     p.add_argument("--heldout-noise-seeds", type=int, default=HELDOUT_NOISE_SEEDS, metavar="N",
                    help="noise seeds (episodes) per held-out scenario")
+    p.add_argument("--activity-budget", default=None, metavar="NAME",
+                   help="with --heldout on a fair study's folder (fohflc study fair), required: "
+                        "the activity budget (one of its activity_budgets, e.g. quiet, "
+                        "moderate, brisk) whose designs are judged; not for a deployment study")
     add_kind_module(p)
     add_output_arguments(p, None, overwrite="replace a previous scorecard in --out",
                          required=True)
