@@ -37,6 +37,15 @@ performance profiles; it writes `HELDOUT_FILES` into ``--out``::
 
     fohflc study score --study docs/results/deployment/paper-industrial --heldout \\
         --out docs/results/rl/heldout-industrial
+
+On a fair study's folder (`fohflc.studies.fair`) ``--activity-budget`` is required: a tuned
+kind's unit is one tuning seed's design under that budget, run held out through its cell's
+pipeline, beside the fair study's judged episodes (`fair_heldout_units`, checked by
+`verify_fair`); learned entries are one unit per model zip, NMPC is left out, and ``--add`` is
+refused (new learned entries join the fair study through its ``--learned-models``)::
+
+    fohflc study score --study docs/results/deployment/fair --heldout \\
+        --activity-budget moderate --out docs/results/rl/heldout-fair
 """
 
 from __future__ import annotations
