@@ -146,11 +146,18 @@ def test_a_small_run_on_the_committed_fair_study(fair_st, tmp_path, monkeypatch)
                               deployment=dep, x0=c.x0)[0].row(c.scenario.name)
                for dep in (dataclasses.replace(plain, predictor="model"), plain)]
     got = {k: v for k, v in u["rows"][0].items() if k not in ("noise_seed", "x0")}
-    assert got == results[0] and got["cof"] != results[1]["cof"]
+    want = {**results[0], "activity": results[0]["torque_variation"] / c.scenario.duration}
+    assert got == want and got["cof"] != results[1]["cof"]
+    from fohflc_gym.stats import iqm
+
+    held = s["heldout"]["activity_iqm"]  # what the budget bounds, held out too
+    assert held[0] == pytest.approx(iqm(
+        [np.mean([r["activity"] for r in v["rows"]]) for v in rec["entries"]["fohflc"]]))
     md = (out / "heldout.md").read_text()
     assert "activity budget `moderate`" in md and "the fair study's judged episodes" in md
-    assert "fohflc `predictor`" in md and "activity, 16 [N m/s]" in md
-    assert len((out / "heldout.csv").read_text().splitlines()) == 1 + (5 + 5 + 2) * 2
+    assert "fohflc `predictor`" in md and "activity, 16 [N m/s] | held out [N m/s] |" in md
+    csv = (out / "heldout.csv").read_text().splitlines()
+    assert len(csv) == 1 + (5 + 5 + 2) * 2 and csv[0].endswith(",diverged,activity")
     assert (out / "profiles.png").is_file()
 
 

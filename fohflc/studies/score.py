@@ -823,7 +823,8 @@ def heldout_rows(unit: dict, cases: list, cfg: dict, period: float) -> list[dict
     Returns
     -------
     list of dict
-        Per case, the study's result row with ``noise_seed`` and ``x0``.
+        Per case, the study's result row with ``noise_seed`` and ``x0`` (a fair study's also
+        with ``activity`` [N m/s], `fohflc.studies.fair.activity`).
     """
     from fohflc.studies.deployment import deployment_for
     from fohflc_gym.control.options import DEFAULT_OPTIONS
@@ -854,7 +855,12 @@ def heldout_rows(unit: dict, cases: list, cfg: dict, period: float) -> list[dict
         else:
             r = evaluate(pol, sc, timing="sampled", control_dt=period,
                          torque_limit=DEFAULT_TORQUE_LIMIT, deployment=dep, x0=c.x0)
-        rows.append({**r.row(c.scenario.name), "noise_seed": c.noise_seed, "x0": list(c.x0)})
+        row = r.row(c.scenario.name)
+        if "activity_budgets" in cfg:  # a fair study's: the activity its budgets bound
+            from fohflc.studies.fair import activity
+
+            row["activity"] = float(activity(row["torque_variation"], sc.duration))
+        rows.append({**row, "noise_seed": c.noise_seed, "x0": list(c.x0)})
     return rows
 
 
@@ -876,7 +882,8 @@ def heldout_summary(entries: dict[str, list[dict]], reps: int) -> dict[str, dict
     -------
     dict of str to dict
         Entry -> ``units``, ``in_distribution`` and ``heldout`` (IQM over units of a unit's
-        mean COF and mean torque variation, with intervals; diverged episodes), the held-out
+        mean COF and mean torque variation, with intervals, and a fair study's mean activity
+        as ``activity_iqm``; diverged episodes), the held-out
         IQM per scenario, and ``vs_best_tuned`` (the IQM difference to the tuned kind best on
         the held-out family, units resampled independently).
     """
@@ -893,9 +900,10 @@ def heldout_summary(entries: dict[str, list[dict]], reps: int) -> dict[str, dict
                        "cof_iqm": stats.unit_bootstrap_ci(cof, reps=reps),
                        "torque_variation_iqm": stats.unit_bootstrap_ci(tv, reps=reps),
                        "diverged": int(sum(r["diverged"] for u in units for r in u[key]))}
-        if all("activity" in r for u in units for r in u["in_rows"]):  # a fair study's
-            act = np.array([_unit_mean(u["in_rows"], "activity") for u in units])
-            e["in_distribution"]["activity_iqm"] = stats.unit_bootstrap_ci(act, reps=reps)
+        for part, key in (("in_distribution", "in_rows"), ("heldout", "rows")):
+            if all("activity" in r for u in units for r in u[key]):  # a fair study's
+                act = np.array([_unit_mean(u[key], "activity") for u in units])
+                e[part]["activity_iqm"] = stats.unit_bootstrap_ci(act, reps=reps)
         names = list(dict.fromkeys(r["scenario"] for r in units[0]["rows"]))
         e["heldout_by_scenario"] = {
             n: stats.iqm([np.mean([r["cof"] for r in u["rows"] if r["scenario"] == n])
@@ -977,12 +985,14 @@ def heldout_markdown(study: Path, st: dict, summary: dict, period: float, cases:
               "intervals resampling units whole (`fohflc_gym.stats.unit_bootstrap_ci`, "
               f"{st['config'].get('reps', '')} replicates as the study's). Torque variation "
               "(sum of |delta tau| per episode, N m) beside it"
-              + (", and the in-distribution torque activity (its total variation per second, "
-                 "N m/s, the fair study's budget measure)" if fair else "") + ".", "",
+              + (", and the torque activity (its total variation per second, N m/s, what "
+                 "the fair study's budgets bound; a design meets its budget on the nominal "
+                 "scenario of the 16, not necessarily held out)" if fair else "") + ".", "",
               "| entry | units | COF, 16 scenarios | COF, held out | held out / 16 | torque "
               "variation, 16 [N m] | held out [N m] | diverged (16 / held out) | held out minus "
-              "the best tuned kind |" + (" activity, 16 [N m/s] |" if fair else ""),
-              "|---|---|---|---|---|---|---|---|---|" + ("---|" if fair else "")]
+              "the best tuned kind |"
+              + (" activity, 16 [N m/s] | held out [N m/s] |" if fair else ""),
+              "|---|---|---|---|---|---|---|---|---|" + ("---|---|" if fair else "")]
 
     def ci(t, one: bool) -> str:
         return f"{t[0]:.3g}" if one else with_interval(t)
@@ -994,8 +1004,8 @@ def heldout_markdown(study: Path, st: dict, summary: dict, period: float, cases:
         vs_s = "(best tuned)" if vs is None and e.get("best_tuned", False) else \
             ("–" if vs is None else
              f"{with_interval((vs['point'], vs['low'], vs['high']))} vs {vs['against']}")
-        act = f" {ci(i['activity_iqm'], one)} |" if fair and "activity_iqm" in i else \
-            (" – |" if fair else "")
+        act = "".join(f" {ci(x['activity_iqm'], one)} |" if "activity_iqm" in x else " – |"
+                      for x in (i, h)) if fair else ""
         lines.append(f"| {name} | {e['units']} | {ci(i['cof_iqm'], one)} | "
                      f"{ci(h['cof_iqm'], one)} | {h['cof_iqm'][0] / i['cof_iqm'][0]:.3g} | "
                      f"{ci(i['torque_variation_iqm'], one)} | "
@@ -1015,9 +1025,12 @@ def heldout_markdown(study: Path, st: dict, summary: dict, period: float, cases:
 
 
 def heldout_csv(entries: dict[str, list[dict]]) -> str:
-    """Every held-out episode: entry, unit, scenario, noise seed, start state and its row."""
+    """Every held-out episode: entry, unit, scenario, noise seed, start state and its row
+    (a fair study's with its activity [N m/s])."""
     keys = ["cof", "iae1", "iae2", "peak_torque1", "peak_torque2", "effort",
             "torque_variation", "diverged"]
+    if all("activity" in r for us in entries.values() for u in us for r in u["rows"]):
+        keys.append("activity")
     lines = ["entry,unit,scenario,noise_seed,x0," + ",".join(keys)]
     for name, units in entries.items():
         for u in units:
