@@ -324,15 +324,15 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
 
     s = subparsers.add_parser(
         "search-rl", formatter_class=fmt,
-        help="search PPO's or SAC's hyperparameters (Optuna), each trial scored on the "
-             "validation set",
+        help="search PPO's, SAC's or TD3's hyperparameters (Optuna), each trial scored on "
+             "the validation set",
         description="Search an RL algorithm's hyperparameters with Optuna (TPE sampler, median "
                     "pruner; the RL Zoo's search spaces, mini-batches from 32): each trial "
                     "trains one agent as fohflc train-rl does and is scored by its best mean "
                     "COF on validation episodes none of which is judged. Writes into --out: "
                     "study.journal (resumable), trials/trial-NNNN/, search.json, search.md, "
                     "search.png and best.yml (for train-rl --hyperparams).")
-    s.add_argument("--algo", required=True, choices=["ppo", "sac"], help="algorithm")
+    s.add_argument("--algo", required=True, choices=["ppo", "sac", "td3"], help="algorithm")
     s.add_argument("--residual", choices=list(RESIDUAL_BASES), default=None,
                    help="search a residual agent on this controller")
     s.add_argument("--residual-gains", default=None,

@@ -84,7 +84,7 @@ def test_resume_reruns_an_interrupted_trial_with_its_settings(finished, tmp_path
     # a stop in the middle of trial 2: asked from the journal, never told
     study = rs._open_study(out, 0, KW["timesteps"], KW["eval_freq"], create=False)
     t = study.ask()
-    rs.SAMPLERS["sac"](t)
+    rs.SAMPLERS["sac"](t, load_hyperparams("sac"))
     params = dict(t.params)
     (out / "trials" / "trial-0002").mkdir(parents=True)
     record = rs.search("sac", 3, out=out, resume=True, **KW)
@@ -112,8 +112,8 @@ def test_resume_refuses_a_tampered_trial_and_other_settings(finished, tmp_path):
 
 def test_bad_arguments_are_refused_before_any_work(tmp_path):
     out = tmp_path / "x"
-    with pytest.raises(ValueError, match="algo must be one of"):
-        rs.search("td3", 2, out=out, **KW)
+    with pytest.raises(ValueError, match="unknown algorithm 'a2c'; choose one of"):
+        rs.search("a2c", 2, out=out, **KW)
     with pytest.raises(ValueError, match="n_eval_episodes must be an integer >= 10"):
         rs.search("sac", 2, out=out, **{**KW, "n_eval_episodes": 3})
     with pytest.raises(ValueError, match="eval_freq .* must not exceed timesteps"):
@@ -131,3 +131,32 @@ def test_an_existing_search_is_not_overwritten(finished):
     with pytest.raises(ValueError, match="--overwrite"):
         rs.search("sac", 2, out=out, **KW)
     assert (out / "search.json").read_bytes() == before
+
+
+@pytest.mark.parametrize("algo", sorted(rs.SAMPLERS))
+@pytest.mark.parametrize("residual", [False, True])
+def test_every_sampled_setting_is_an_argument_of_the_algorithm(algo, residual):
+    import inspect
+
+    import optuna
+
+    from agents.rl.config import algo_class
+
+    hp = load_hyperparams(algo, residual=residual)
+    study = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=1))
+    accepted = set(inspect.signature(algo_class(algo).__init__).parameters)
+    for _ in range(20):
+        t = study.ask()
+        drawn = rs.apply_overrides(hp, rs.SAMPLERS[algo](t, hp))
+        assert set(drawn.algo_kwargs) <= accepted
+        assert drawn.policy_kwargs["net_arch"] and all(w > 0 for w in
+                                                       drawn.policy_kwargs["net_arch"])
+        if algo == "td3":
+            # the exploration noise is a fraction of the action's own bound [N m]
+            assert 0.0 <= drawn.noise_std <= rs.action_bound(hp)
+            assert rs.action_bound(hp) == (5.0 if residual else 20.0)
+        # the settings that are not searched stay as shipped
+        assert drawn.obs_asinh_scale == hp.obs_asinh_scale
+        assert drawn.reward_scale == hp.reward_scale
+        assert drawn.residual_scale == hp.residual_scale
+        study.tell(t, 0.0)

@@ -67,13 +67,15 @@ def _one_minus(trial, name: str, low: float, high: float) -> float:
     return 1.0 - trial.suggest_float(f"one_minus_{name}", low, high, log=True)
 
 
-def sample_ppo(trial) -> dict[str, Any]:
+def sample_ppo(trial, hp: Hyperparams) -> dict[str, Any]:
     """Draw PPO's hyperparameters (the Zoo's ``sample_ppo_params`` ranges, batch from 32).
 
     Parameters
     ----------
     trial : optuna.Trial
         The trial to draw with.
+    hp : Hyperparams
+        The settings drawn over (unused: PPO's ranges do not depend on them).
 
     Returns
     -------
@@ -97,13 +99,15 @@ def sample_ppo(trial) -> dict[str, Any]:
     }}
 
 
-def sample_sac(trial) -> dict[str, Any]:
+def sample_sac(trial, hp: Hyperparams) -> dict[str, Any]:
     """Draw SAC's hyperparameters (the Zoo's ``sample_sac_params`` ranges, batch from 32).
 
     Parameters
     ----------
     trial : optuna.Trial
         The trial to draw with.
+    hp : Hyperparams
+        The settings drawn over (unused).
 
     Returns
     -------
@@ -124,8 +128,63 @@ def sample_sac(trial) -> dict[str, Any]:
     }}
 
 
-#: The search space of each algorithm: ``sampler(trial) -> overrides``.
-SAMPLERS: dict[str, Callable[[Any], dict[str, Any]]] = {"ppo": sample_ppo, "sac": sample_sac}
+def action_bound(hp: Hyperparams) -> float:
+    """Return the bound of the agent's action [N m]: the residual's, else the torque clip.
+
+    Parameters
+    ----------
+    hp : Hyperparams
+        The settings.
+
+    Returns
+    -------
+    float
+        ``residual_scale`` for a residual section, else ``env_kwargs["torque_limit"]``.
+    """
+    if hp.residual_base is not None:
+        return float(hp.residual_scale)
+    from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
+
+    return float(hp.env_kwargs.get("torque_limit", DEFAULT_TORQUE_LIMIT))
+
+
+def sample_td3(trial, hp: Hyperparams) -> dict[str, Any]:
+    """Draw TD3's hyperparameters (the Zoo's ``sample_td3_params`` ranges, batch from 32).
+
+    The Zoo draws the exploration noise's standard deviation in [0, 1] for actions scaled to
+    [-1, 1]; here the action is a torque, so the draw is that fraction of the action's bound
+    (`action_bound`: 20 N m, or the residual's 5 N m).
+
+    Parameters
+    ----------
+    trial : optuna.Trial
+        The trial to draw with.
+    hp : Hyperparams
+        The settings drawn over (their action bound scales the noise).
+
+    Returns
+    -------
+    dict
+        ``{"algo_kwargs": ..., "policy_kwargs": ..., "fields": {"noise_type", "noise_std"}}``.
+    """
+    train_freq = trial.suggest_int("train_freq", 1, 10)
+    noise = trial.suggest_categorical("noise_type", ["ornstein-uhlenbeck", "normal", "none"])
+    frac = trial.suggest_float("noise_std_fraction", 0.0, 1.0)
+    arch = trial.suggest_categorical("net_arch", ["small", "medium", "big"])
+    return {"algo_kwargs": {
+        "gamma": _one_minus(trial, "gamma", 1e-4, 0.03),
+        "batch_size": _pow2(trial, "batch_size", 5, 11),
+        "learning_rate": trial.suggest_float("learning_rate", 1e-5, 2e-3, log=True),
+        "train_freq": train_freq, "gradient_steps": train_freq,
+    }, "policy_kwargs": {
+        "net_arch": {"small": [64, 64], "medium": [256, 256], "big": [400, 300]}[arch],
+    }, "fields": {"noise_type": None if noise == "none" else noise,
+                  "noise_std": frac * action_bound(hp)}}
+
+
+#: The search space of each algorithm: ``sampler(trial, hp) -> overrides``.
+SAMPLERS: dict[str, Callable[[Any, Hyperparams], dict[str, Any]]] = {
+    "ppo": sample_ppo, "sac": sample_sac, "td3": sample_td3}
 
 
 def apply_overrides(hp: Hyperparams, overrides: dict[str, Any]) -> Hyperparams:
@@ -136,7 +195,8 @@ def apply_overrides(hp: Hyperparams, overrides: dict[str, Any]) -> Hyperparams:
     hp : Hyperparams
         The shipped settings.
     overrides : dict
-        ``{"algo_kwargs": {...}, "policy_kwargs": {...}}`` (either may be missing).
+        ``{"algo_kwargs": {...}, "policy_kwargs": {...}, "fields": {...}}`` (any may be
+        missing; ``fields`` are `Hyperparams` fields such as ``noise_std``).
 
     Returns
     -------
@@ -145,7 +205,8 @@ def apply_overrides(hp: Hyperparams, overrides: dict[str, Any]) -> Hyperparams:
     """
     return dataclasses.replace(
         hp, algo_kwargs={**hp.algo_kwargs, **overrides.get("algo_kwargs", {})},
-        policy_kwargs={**hp.policy_kwargs, **overrides.get("policy_kwargs", {})})
+        policy_kwargs={**hp.policy_kwargs, **overrides.get("policy_kwargs", {})},
+        **overrides.get("fields", {}))
 
 
 def write_hyperparams(path: Path, hp: Hyperparams, residual: bool) -> None:
@@ -265,7 +326,7 @@ def search(algo: str, trials: int, timesteps: int, out: str | Path,
     Parameters
     ----------
     algo : str
-        ``"ppo"`` or ``"sac"`` (`SAMPLERS`).
+        ``"ppo"``, ``"sac"`` or ``"td3"`` (`SAMPLERS`).
     trials : int
         Trials in all (a resumed search runs until this many have finished).
     timesteps : int
@@ -369,9 +430,11 @@ def _run_trial(study, out: Path, algo: str, base: Hyperparams, settings: dict) -
     from agents.rl.train import train
 
     trial = study.ask()
-    hp = apply_overrides(base, SAMPLERS[algo](trial))
+    hp = apply_overrides(base, SAMPLERS[algo](trial, base))
     shown = {**hp.algo_kwargs, "net_arch": hp.policy_kwargs.get("net_arch"),
-             "activation_fn": hp.policy_kwargs.get("activation_fn")}
+             "activation_fn": hp.policy_kwargs.get("activation_fn"),
+             **({"noise_type": hp.noise_type, "noise_std": hp.noise_std} if algo == "td3"
+                else {})}
     for k, v in shown.items():
         trial.set_user_attr(f"hp.{k}", v)
     folder = _trial_dir(out, trial.number)
@@ -450,7 +513,7 @@ def _write_outputs(out: Path, record: dict, study, base: Hyperparams, residual: 
     if best is not None:
         t = study.trials[best["number"]]
         hp = apply_overrides(base, SAMPLERS[record["settings"]["algo"]](
-            _FixedTrial(t.params)))
+            _FixedTrial(t.params), base))
         write_hyperparams(out / "best.yml", hp, residual)
 
 
