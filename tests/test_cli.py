@@ -103,7 +103,7 @@ def test_version_and_one_registry_of_subcommands(capsys):
     assert exc.value.code == 0 and capsys.readouterr().out.strip() == f"fohflc {fohflc.__version__}"
     sub = next(a for a in build_parser()._actions if a.dest == "command")
     assert list(sub.choices) == ["simulate", "reproduce", "tune", "compare-tuners", "train-rl",
-                                 "evaluate", "study", "export"]
+                                 "search-rl", "evaluate", "study", "export"]
     assert list(sub.choices["study"]._actions[-1].choices) == [
         "assumptions", "step-growth", "deployment", "design-compare", "fair", "fidelity", "pareto",
         "robustness", "score", "tuner-suite", "reproduce"]
