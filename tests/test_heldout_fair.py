@@ -212,3 +212,32 @@ def test_a_tampered_design_is_refused(fair_copy, tmp_path, capsys, monkeypatch):
     assert main([*run, "--out", str(tmp_path / "c")]) == 2
     assert "cells.csv does not match the rows of study.json" in capsys.readouterr().err
     assert not (tmp_path / "c" / "heldout.json").exists()
+
+
+def _units(cofs, form):
+    return [{"form": form, "in_rows": [{"cof": c, "torque_variation": 1.0, "diverged": False,
+                                        "scenario": "s"}],
+             "rows": [{"cof": c, "torque_variation": 1.0, "diverged": False,
+                       "scenario": "heldout-s"}]} for c in cofs]
+
+
+@pytest.mark.parametrize("learned, worse, better", [
+    ([3.0, 3.1, 3.2, 2.9, 3.05], True, False),   # far above both kinds
+    ([1.5, 2.5, 0.5, 3.0, 0.2], False, False),   # straddles the worse kind
+    ([0.01, 0.02, 0.015, 0.012, 0.018], False, True),
+])
+def test_worse_than_every_tuned_kind_is_every_pairwise_interval(learned, worse, better):
+    """The verdict is the intersection-union test over the pairwise intervals: one tuned kind
+    whose difference interval reaches 0 is enough to withhold it."""
+    from fohflc.studies.score import heldout_summary
+
+    entries = {"pd": _units([0.10, 0.11, 0.09, 0.10, 0.12], "gains"),
+               "ctc": _units([0.5, 1.9, 0.7, 1.2, 0.6], "gains"),
+               "rl": _units(learned, "model")}
+    s = heldout_summary(entries, reps=2000)
+    assert set(s["rl"]["vs_tuned"]) == {"pd", "ctc"}
+    assert "vs_tuned" not in s["pd"] and "vs_tuned" not in s["ctc"]
+    assert s["rl"]["worse_than_every_tuned"] is worse
+    assert s["rl"]["better_than_every_tuned"] is better
+    d = s["rl"]["vs_tuned"]["ctc"]
+    assert d["low"] <= d["point"] <= d["high"]

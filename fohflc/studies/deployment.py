@@ -51,6 +51,7 @@ from fohflc.studies.toolkit import (
     StudyFolder,
     baselines,
     config_differences,
+    learned_cell,
     parse_budget,
     period_label,
     resolve_kinds,
@@ -256,23 +257,15 @@ def run_learned(name: str, seed: int, cfg: dict, out: Path, model: str | None = 
     ``model`` (one training seed of the entry ``name``; its SHA-256 is part of the cell's
     configuration, so another model is never mistaken for it)."""
     from agents.rl.policies import load_learned
-    from fohflc_gym.provenance import json_safe, write_json
+    from fohflc_gym.provenance import write_json
 
     path = out / "cells" / f"{name}-{period_label(LEARNED_DT)}-noise{seed}.json"
     dep = deployment_for(cfg["profile"], LEARNED_DT, EVAL_NOISE_OFFSET + seed)
-    config = {"policy": name, "period": LEARNED_DT, "noise_seed": dep.noise_seed,
-              "profile": cfg["profile"], "deployment": dep.to_dict(),
-              "duration": cfg["duration"], "scenarios": cfg["scenarios"]}
-    if model is not None:
-        from agents.rl.record import file_digest
-        from fohflc_gym.provenance import display_path
-
-        config.update(model=display_path(model), model_sha256=file_digest(model))
-    if path.exists():
-        rec = json.loads(path.read_text())
-        if rec.get("config") != json_safe(config):
-            raise ValueError(f"{path} is from another configuration of the study; pass "
-                             "--overwrite to start afresh")
+    config, rec = learned_cell(path, {
+        "policy": name, "period": LEARNED_DT, "noise_seed": dep.noise_seed,
+        "profile": cfg["profile"], "deployment": dep.to_dict(), "duration": cfg["duration"],
+        "scenarios": cfg["scenarios"]}, model)
+    if rec is not None:
         return rec  # float64 policies: checked by the tests of agents.rl, not re-run here
     pol = load_learned(name if model is None else model)
     rec = {"config": config, "rows": _learned_rows(pol, dep, cfg, cfg["scenarios"])}

@@ -63,6 +63,7 @@ from fohflc.studies.toolkit import (
     LEARNED,
     LEARNED_DT,
     StudyFolder,
+    learned_cell,
     parse_budget,
     period_label,
     resolve_scenarios,
@@ -488,23 +489,14 @@ def run_learned(name: str, unit: int, cfg: dict, out: Path, model: str | None = 
     shipped ``name``, or the zip ``model``: one training seed of the entry, the unit)."""
     from agents.rl.policies import load_learned
     from fohflc_gym.evaluate import evaluate
-    from fohflc_gym.provenance import json_safe, write_json
+    from fohflc_gym.provenance import write_json
 
     path = out / "cells" / f"{name}-{period_label(LEARNED_DT)}-unit{unit}.json"
-    config: dict[str, Any] = {"policy": name, "unit": unit, "period": LEARNED_DT,
-                              "profile": cfg["profile"], "duration": cfg["duration"],
-                              "scenarios": cfg["scenarios"], "noise_draws": cfg["noise_draws"],
-                              "torque_limit": DEFAULT_TORQUE_LIMIT}
-    if model is not None:
-        from agents.rl.record import file_digest
-        from fohflc_gym.provenance import display_path
-
-        config.update(model=display_path(model), model_sha256=file_digest(model))
-    if path.exists():
-        rec = json.loads(path.read_text())
-        if rec.get("config") != json_safe(config):
-            raise ValueError(f"{path} is from another configuration of the study; pass "
-                             "--overwrite to start afresh")
+    config, rec = learned_cell(path, {
+        "policy": name, "unit": unit, "period": LEARNED_DT, "profile": cfg["profile"],
+        "duration": cfg["duration"], "scenarios": cfg["scenarios"],
+        "noise_draws": cfg["noise_draws"], "torque_limit": DEFAULT_TORQUE_LIMIT}, model)
+    if rec is not None:
         return rec
     pol = load_learned(name if model is None else model)
     rows = []

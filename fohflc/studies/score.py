@@ -884,8 +884,17 @@ def heldout_summary(entries: dict[str, list[dict]], reps: int) -> dict[str, dict
         Entry -> ``units``, ``in_distribution`` and ``heldout`` (IQM over units of a unit's
         mean COF and mean torque variation, with intervals, and a fair study's mean activity
         as ``activity_iqm``; diverged episodes), the held-out
-        IQM per scenario, and ``vs_best_tuned`` (the IQM difference to the tuned kind best on
-        the held-out family, units resampled independently).
+        IQM per scenario, ``vs_best_tuned`` (the IQM difference to the tuned kind best on
+        the held-out family, units resampled independently) and, for an entry that is not a
+        tuned kind, ``vs_tuned`` (the same difference to every tuned kind) with
+        ``worse_than_every_tuned`` and ``better_than_every_tuned``.
+
+    Notes
+    -----
+    "Worse than every tuned kind" is an intersection of pairwise claims, so it is tested as
+    an intersection-union test (Berger, 1982): it holds at level 5 % when every pairwise 95 %
+    interval lies above 0, with no multiplicity correction; overlapping single-entry
+    intervals are not that test.
     """
     from fohflc_gym import stats
 
@@ -920,6 +929,14 @@ def heldout_summary(entries: dict[str, list[dict]], reps: int) -> dict[str, dict
                     ("point", "low", "high"),
                     stats.unit_difference_ci(e["heldout"]["unit_mean_cof"], b, reps=reps),
                     strict=True))}
+        for name, e in out.items():
+            if name in tuned:
+                continue
+            e["vs_tuned"] = {t: dict(zip(("point", "low", "high"), stats.unit_difference_ci(
+                e["heldout"]["unit_mean_cof"], out[t]["heldout"]["unit_mean_cof"], reps=reps),
+                strict=True)) for t in tuned}
+            e["worse_than_every_tuned"] = all(d["low"] > 0 for d in e["vs_tuned"].values())
+            e["better_than_every_tuned"] = all(d["high"] < 0 for d in e["vs_tuned"].values())
     return out
 
 
@@ -1011,6 +1028,22 @@ def heldout_markdown(study: Path, st: dict, summary: dict, period: float, cases:
                      f"{ci(i['torque_variation_iqm'], one)} | "
                      f"{ci(h['torque_variation_iqm'], one)} | {i['diverged']} / "
                      f"{h['diverged']} | {vs_s} |{act}")
+    pairs = {n: e for n, e in summary.items() if "vs_tuned" in e}
+    if pairs:
+        kinds = list(next(iter(pairs.values()))["vs_tuned"])
+        lines += ["", "Held out, every entry that is not a tuned kind minus each tuned kind "
+                  "(IQM difference, 95 % intervals resampling both sides' units "
+                  "independently). \"Worse than every tuned kind\" is an intersection-union "
+                  "test: it holds at 5 % when every interval of its row lies above 0.", "",
+                  "| entry | " + " | ".join(kinds) + " | worse than every tuned kind |",
+                  "|---|" + "---|" * (len(kinds) + 1)]
+        for name, e in pairs.items():
+            d = e["vs_tuned"]
+            verdict = ("yes" if e["worse_than_every_tuned"] else
+                       "no: better than every one" if e["better_than_every_tuned"] else "no")
+            lines.append(f"| {name} | " + " | ".join(
+                with_interval((d[k]["point"], d[k]["low"], d[k]["high"])) for k in kinds)
+                + f" | {verdict} |")
     lines += ["", "Held out, per scenario (IQM over units of a unit's mean COF over the "
               "scenario's noise seeds and start states):", "",
               "| entry | " + " | ".join(n.removeprefix("heldout-") for n in names) + " |",

@@ -270,6 +270,47 @@ def recorded_study(out: Path) -> tuple[str, Path] | None:
     return None
 
 
+def learned_cell(path: Path, config: dict, model: str | None) -> tuple[dict, dict | None]:
+    """The configuration of a learned entry's cell and its saved record, if one matches.
+
+    Parameters
+    ----------
+    path : Path
+        The cell's JSON file.
+    config : dict
+        The cell's settings; the model's display path and SHA-256 are added when ``model``
+        is given, so another zip at the same path is never mistaken for it.
+    model : str or None
+        The zip of an entry trained elsewhere; None for a shipped policy.
+
+    Returns
+    -------
+    config : dict
+        ``config`` with the model's identity.
+    record : dict or None
+        The record at ``path`` (None if there is none yet).
+
+    Raises
+    ------
+    ValueError
+        ``path`` holds a record of another configuration.
+    """
+    from fohflc_gym.provenance import json_safe
+
+    if model is not None:
+        from agents.rl.record import file_digest
+        from fohflc_gym.provenance import display_path
+
+        config = {**config, "model": display_path(model), "model_sha256": file_digest(model)}
+    if not path.exists():
+        return config, None
+    rec = json.loads(path.read_text())
+    if rec.get("config") != json_safe(config):
+        raise ValueError(f"{path} is from another configuration of the study; pass "
+                         "--overwrite to start afresh")
+    return config, rec
+
+
 _short = reprlib.Repr()
 _short.maxstring = _short.maxother = 40
 _short.maxlist = _short.maxdict = 4
