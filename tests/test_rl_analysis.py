@@ -127,6 +127,23 @@ def test_curves_cli_reads_run_folders_and_refuses_to_overwrite(tmp_path, capsys)
         curves.parse_runs([f"ppo={tmp_path}/none*"])
 
 
+def test_curves_name_each_entrys_evaluation_set_and_refuse_a_mixed_entry(tmp_path):
+    t = np.arange(1, 4) * 50_000
+    for s, v in enumerate(["heldout-noise", "heldout-noise", "family-noise"]):
+        f = _write_run(tmp_path / f"run{s}", t, np.full((3, 16), 0.1))
+        (f / "train.json").write_text(json.dumps({"validation": {"set": v, "episodes": []}}))
+    old = _write_run(tmp_path / "old", t, np.full((3, 16), 0.1))
+    (old / "train.json").write_text(json.dumps({"validation": None}))
+    assert curves.evaluation_set(tmp_path / "run2" / "eval" / "evaluations.npz") == \
+        "family-noise"
+    assert curves.evaluation_set(old) == "nominal"
+    rep = curves.curves_report({"a": [tmp_path / "run0", tmp_path / "run1"]}, reps=200)
+    assert rep["a"]["evaluation_set"] == "heldout-noise"
+    assert "| a | 2 | heldout-noise | 16 |" in curves.curves_markdown(rep, 100_000)
+    with pytest.raises(ValueError, match="different sets"):
+        curves.curves_report({"a": [tmp_path / "run0", tmp_path / "run2"]}, reps=200)
+
+
 def test_entry_styles_give_the_registry_colour_to_suffixed_entries():
     from fohflc_gym.plots import controller_colors
 

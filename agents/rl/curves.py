@@ -94,6 +94,30 @@ def load_run(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     return t, -r
 
 
+def evaluation_set(path: str | Path) -> str:
+    """Name the episodes a run was evaluated on, from its ``train.json``.
+
+    Parameters
+    ----------
+    path : str or Path
+        A run folder or its ``eval/evaluations.npz``.
+
+    Returns
+    -------
+    str
+        ``heldout-noise`` or ``family-noise`` (``fohflc train-rl --validation``), ``nominal``
+        (the single noisy nominal episode of the earlier runs), or ``unknown`` (no
+        ``train.json`` beside the log).
+    """
+    p = Path(path)
+    folder = p if p.is_dir() else p.parent.parent
+    tj = folder / "train.json"
+    if not tj.is_file():
+        return "unknown"
+    v = json.loads(tj.read_text()).get("validation")
+    return "nominal" if not v else str(v.get("set", "unknown"))
+
+
 def learning_curves(runs: Sequence[str | Path]) -> tuple[np.ndarray, np.ndarray]:
     """Read the evaluation logs of an entry's runs, one per training seed.
 
@@ -517,9 +541,13 @@ def curves_report(runs: Mapping[str, Sequence[str]], budget: int = CLASSICAL_BUD
     out: dict[str, Any] = {}
     for name, paths in runs.items():
         t, c = learning_curves(paths)
+        sets = sorted({evaluation_set(p) for p in paths})
+        if len(sets) > 1:
+            raise ValueError(f"runs: the runs of {name} were evaluated on different sets "
+                             f"({', '.join(sets)}): seeds of one entry share their episodes")
         band = curve_band(c, reps=reps, seed=seed)
         out[name] = {"runs": [display_path(p) for p in paths], "n_runs": len(paths),
-                     "episodes_per_evaluation": int(c.shape[2]),
+                     "episodes_per_evaluation": int(c.shape[2]), "evaluation_set": sets[0],
                      "timesteps": t.tolist(), **{k: v.tolist() for k, v in band.items()},
                      "final": equal_steps(t, c, int(t[-1]), reps=reps, seed=seed),
                      "at_budget": equal_steps(t, c, budget, reps=reps, seed=seed)}
@@ -600,21 +628,27 @@ def curves_markdown(rep: Mapping[str, Any], budget: int,
              "(the last evaluation at or before it; the classical tuning budget is "
              f"{CLASSICAL_BUDGET_STEPS:,} = {CLASSICAL_BUDGET_EVALUATIONS:,} evaluations x "
              f"{EPISODE_STEPS} steps) and at the end of the runs.", "",
-             "| entry | runs | episodes per evaluation | at the budget: step read | COF there "
-             "| at the end: step | COF there |", "|---|---|---|---|---|---|---|"]
+             "Evaluation sets: `heldout-noise`, the nominal scenario under validation noise "
+             "seeds; `family-noise`, the 16 scenarios in turn, one validation seed each; "
+             "`nominal`, the nominal scenario under the run's evaluation noise (the earlier "
+             "runs). Curves on different sets are not on one scale.", "",
+             "| entry | runs | evaluation set | episodes per evaluation | at the budget: step "
+             "read | COF there | at the end: step | COF there |",
+             "|---|---|---|---|---|---|---|---|"]
     for name, e in rep.items():
         b, f = e["at_budget"], e["final"]
         note = "" if b["reached"] else " (runs end before the budget)"
-        lines.append(f"| {name} | {e['n_runs']} | {e['episodes_per_evaluation']} | "
+        lines.append(f"| {name} | {e['n_runs']} | {e.get('evaluation_set', 'unknown')} | "
+                     f"{e['episodes_per_evaluation']} | "
                      f"{b['step']:,}{note} | {b['point']:.4g} [{b['low']:.4g}, {b['high']:.4g}]"
                      f" | {f['step']:,} | {f['point']:.4g} [{f['low']:.4g}, {f['high']:.4g}] |")
     if references:
         lines += ["", "Beside them, the tuned controllers' nominal COF (IQM over tuning seeds, "
                   "seeds resampled as units), each tuned with the budget below in episodes of "
                   f"{EPISODE_STEPS} steps. The curves' COF is the runs' own evaluation episodes "
-                  "of the nominal scenario (their evaluation or validation noise), not the "
-                  "judged ones.", "", "| tuned kind | seeds | tuning budget [episodes] | "
-                  "nominal COF |", "|---|---|---|---|"]
+                  "(their evaluation set), not the judged ones.", "",
+                  "| tuned kind | seeds | tuning budget [episodes] | nominal COF |",
+                  "|---|---|---|---|"]
         for k, r in references.items():
             lines.append(f"| {k} | {len(r['per_seed'])} | {r['budget']} | {r['point']:.4g} "
                          f"[{r['low']:.4g}, {r['high']:.4g}] |")
