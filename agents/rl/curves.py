@@ -638,7 +638,7 @@ def curves_markdown(rep: Mapping[str, Any], budget: int,
     for name, e in rep.items():
         b, f = e["at_budget"], e["final"]
         note = "" if b["reached"] else " (runs end before the budget)"
-        lines.append(f"| {name} | {e['n_runs']} | {e.get('evaluation_set', 'unknown')} | "
+        lines.append(f"| {name} | {e['n_runs']} | {e['evaluation_set']} | "
                      f"{e['episodes_per_evaluation']} | "
                      f"{b['step']:,}{note} | {b['point']:.4g} [{b['low']:.4g}, {b['high']:.4g}]"
                      f" | {f['step']:,} | {f['point']:.4g} [{f['low']:.4g}, {f['high']:.4g}] |")

@@ -921,22 +921,22 @@ def heldout_summary(entries: dict[str, list[dict]], reps: int) -> dict[str, dict
     tuned = [n for n, us in entries.items() if us[0]["form"] == "gains" and "object" not in us[0]]
     if tuned:
         best = min(tuned, key=lambda n: out[n]["heldout"]["cof_iqm"][0])
-        b = out[best]["heldout"]["unit_mean_cof"]
         out[best]["best_tuned"] = True
+
+        def minus(e: dict, kind: str) -> dict:
+            return dict(zip(("point", "low", "high"), stats.unit_difference_ci(
+                e["heldout"]["unit_mean_cof"], out[kind]["heldout"]["unit_mean_cof"],
+                reps=reps), strict=True))
+
         for name, e in out.items():
+            if name not in tuned:
+                e["vs_tuned"] = {t: minus(e, t) for t in tuned}
+                e["worse_than_every_tuned"] = all(d["low"] > 0 for d in e["vs_tuned"].values())
+                e["better_than_every_tuned"] = all(d["high"] < 0
+                                                   for d in e["vs_tuned"].values())
             if name != best:
-                e["vs_best_tuned"] = {"against": best, **dict(zip(
-                    ("point", "low", "high"),
-                    stats.unit_difference_ci(e["heldout"]["unit_mean_cof"], b, reps=reps),
-                    strict=True))}
-        for name, e in out.items():
-            if name in tuned:
-                continue
-            e["vs_tuned"] = {t: dict(zip(("point", "low", "high"), stats.unit_difference_ci(
-                e["heldout"]["unit_mean_cof"], out[t]["heldout"]["unit_mean_cof"], reps=reps),
-                strict=True)) for t in tuned}
-            e["worse_than_every_tuned"] = all(d["low"] > 0 for d in e["vs_tuned"].values())
-            e["better_than_every_tuned"] = all(d["high"] < 0 for d in e["vs_tuned"].values())
+                d = e["vs_tuned"][best] if "vs_tuned" in e else minus(e, best)
+                e["vs_best_tuned"] = {"against": best, **d}
     return out
 
 
