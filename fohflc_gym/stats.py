@@ -18,13 +18,14 @@ is better while rliable's scores are higher is better.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
+from typing import Any
 
 import numpy as np
 from scipy import stats as _st
 
 __all__ = ["iqm", "probability_of_improvement", "stratified_bootstrap_ci", "poi_ci",
-           "unit_bootstrap_ci", "unit_difference_ci", "group_balanced_mean",
+           "unit_bootstrap_ci", "unit_difference_ci", "versus_each", "group_balanced_mean",
            "STATISTICS", "REPS", "CONFIDENCE"]
 
 #: rliable's defaults
@@ -383,3 +384,54 @@ def unit_difference_ci(x, y, reduce: Callable[[np.ndarray], np.ndarray] | None =
     point = float(f(a[None, :])[0] - f(b[None, :])[0])
     lo, hi = _percentile(f(a[ia]) - f(b[ib]), confidence)
     return point, lo, hi
+
+
+def versus_each(x, others: Mapping[str, Any],
+                reduce: Callable[[np.ndarray], np.ndarray] | None = None,
+                statistic: str = "iqm", reps: int = REPS, confidence: float = CONFIDENCE,
+                seed: int = 0) -> dict[str, Any]:
+    """Compare one entry with each of several, and test "worse (better) than every one".
+
+    Parameters
+    ----------
+    x : array_like, shape (n_units, ...)
+        The entry's scores, a cost (lower is better), as in `unit_difference_ci`.
+    others : mapping of str to array_like
+        Name -> another entry's scores, shape (m_units, ...).
+    reduce : callable, optional
+        A unit's score, as in `unit_bootstrap_ci`.
+    statistic : {"iqm", "mean", "median"}
+        The aggregate of the units' scores.
+    reps : int
+        Bootstrap replicates, >= 100.
+    confidence : float
+        Coverage of each pairwise interval, in (0, 1).
+    seed : int
+        Seed of every pair's bootstrap generator.
+
+    Returns
+    -------
+    dict
+        ``vs``: name -> ``{"point", "low", "high"}`` (``x`` minus that entry, its interval);
+        ``worse_than_every`` and ``better_than_every``: every interval above 0, below 0.
+
+    Raises
+    ------
+    ValueError
+        If ``others`` is empty, or as `unit_difference_ci`.
+
+    Notes
+    -----
+    "Worse than every other" is an intersection of pairwise claims, so it is tested as an
+    intersection-union test (Berger, 1982): at level ``1 - confidence`` it holds when every
+    pairwise interval excludes 0 on the same side, with no multiplicity correction.
+    Overlapping or disjoint single-entry intervals are not that test.
+    """
+    if not others:
+        raise ValueError("others must name at least one entry to compare with, got none")
+    vs = {k: dict(zip(("point", "low", "high"),
+                      unit_difference_ci(x, y, reduce, statistic, reps, confidence, seed),
+                      strict=True)) for k, y in others.items()}
+    return {"vs": vs,
+            "worse_than_every": all(d["low"] > 0 for d in vs.values()),
+            "better_than_every": all(d["high"] < 0 for d in vs.values())}

@@ -67,6 +67,45 @@ def test_unit_difference_ci_sign():
     assert d < 0 and hi < 0
 
 
+def test_versus_each_is_an_intersection_of_pairwise_intervals():
+    """"Worse than every one" needs every pairwise interval above 0: far above two entries it
+    holds; straddling one of them it does not, though it is still worse than the other."""
+    good, mid = _seed_effect_scores(seed=3), _seed_effect_scores(seed=4) + 5.0
+    far = stats.versus_each(_seed_effect_scores(seed=5) + 20.0, {"good": good, "mid": mid},
+                            None, "mean", reps=2000)
+    assert far["worse_than_every"] and not far["better_than_every"]
+    assert all(d["low"] > 0 for d in far["vs"].values())
+    near = stats.versus_each(mid + 0.01, {"good": good, "mid": mid}, None, "mean", reps=2000)
+    assert near["vs"]["good"]["low"] > 0 and near["vs"]["mid"]["low"] < 0
+    assert not near["worse_than_every"] and not near["better_than_every"]
+    below = stats.versus_each(good - 5.0, {"good": good, "mid": mid}, None, "mean", reps=2000)
+    assert below["better_than_every"]
+    with pytest.raises(ValueError, match="others"):
+        stats.versus_each(good, {})
+
+
+def test_fair_verdict_tests_learned_entries_against_each_designed_kind():
+    """The verdict compares each learned candidate with every designed one (not only with the
+    winner) and claims nothing for a one-unit learned entry."""
+    from fohflc.studies.fair import verdict
+
+    rng = np.random.default_rng(0)
+    scores = {"pid": 1.0 + 0.01 * rng.random((5, 4, 2)),
+              "fohflc": 2.0 + 0.01 * rng.random((5, 4, 2)),
+              "ppo-x": 3.0 + 0.01 * rng.random((5, 4, 2)),
+              "ppo-one": 3.0 + 0.01 * rng.random((1, 4, 2))}
+    notes = {k: {"conditioning_per_unit": [0.0] * len(v), "learned": k.startswith("ppo")}
+             for k, v in scores.items()}
+    out = verdict(scores, notes, {"a": [0, 1], "b": [2, 3]}, 200.0, reps=500)
+    for label in ("a", "b", "overall"):
+        pairs = out[label]["learned_vs_designed"]
+        assert set(pairs) == {"ppo-x", "ppo-one"}
+        assert set(pairs["ppo-x"]["vs"]) == {"pid", "fohflc"}
+        assert pairs["ppo-x"]["worse_than_every"]
+        assert pairs["ppo-one"]["vs"]["fohflc"]["low"] > 0
+        assert not pairs["ppo-one"]["worse_than_every"] and pairs["ppo-one"]["single_unit"]
+
+
 def test_unit_bootstrap_refuses_bad_reduce():
     with pytest.raises(ValueError, match="one value per unit"):
         stats.unit_bootstrap_ci(np.ones((3, 2)), lambda a: a, reps=100)

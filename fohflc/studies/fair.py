@@ -742,7 +742,9 @@ def verdict(scores: dict[str, np.ndarray], notes: dict[str, dict], groups: dict[
     dict
         ``candidates`` and, per family and ``overall``: ``iqm`` per entry, ``winner``,
         ``difference`` and ``difference_conditioned`` (winner minus each other candidate),
-        ``single_unit`` and ``sure``.
+        ``single_unit`` and ``sure``; ``learned_vs_designed``: each learned candidate minus
+        each designed one (`_versus`), with the intersection-union verdicts ``worse_than_every``
+        and ``better_than_every``.
     """
     from fohflc_gym import stats
 
@@ -771,8 +773,25 @@ def verdict(scores: dict[str, np.ndarray], notes: dict[str, dict], groups: dict[
                        single_unit=few,
                        sure=bool(not few and all(v[2] < 0 for v in diffs.values())
                                  and all(v[2] < 0 for v in stressed.values())))
+            designed = [k for k in cands if not notes[k].get("learned")]
+            if designed:
+                res["learned_vs_designed"] = {
+                    k: _versus(scores[k], {t: scores[t] for t in designed}, red, reps)
+                    for k in cands if notes[k].get("learned")}
         out[label] = res
     return out
+
+
+def _versus(x: np.ndarray, designed: dict[str, np.ndarray], red, reps: int) -> dict:
+    """A learned entry minus each designed kind (`stats.versus_each`); one unit (a shipped
+    model) has no interval over its seeds, so neither "worse" nor "better than every one"
+    is claimed for it."""
+    from fohflc_gym import stats
+
+    v = stats.versus_each(x, designed, red, "iqm", reps)
+    if len(x) < 2:
+        v.update(worse_than_every=False, better_than_every=False, single_unit=True)
+    return v
 
 
 def face_counts(cells: dict) -> dict:
@@ -914,6 +933,27 @@ def report_markdown(summary: dict, faces: dict, screening: dict, cfg: dict, ff: 
                              f"{n['short_of_budget']}/{n['units']}"])
             lines += [f"### {per}, `{b}` ({budgets[b]:g} N m/s)", "",
                       markdown_table(head, body), ""]
+    pair_rows = []
+    for per, e in summary.items():
+        for b, v in e["budgets"].items():
+            for k, d in (v["overall"].get("learned_vs_designed") or {}).items():
+                verdict = ("- (1 unit)" if d.get("single_unit") else
+                           "worse than every one" if d["worse_than_every"] else
+                           "better than every one" if d["better_than_every"] else "neither")
+                pair_rows.append((per, b, k, d["vs"], verdict))
+    if pair_rows:
+        kinds = list(dict.fromkeys(t for r in pair_rows for t in r[3]))
+        lines += ["## Learned entries against each designed kind (overall)", "",
+                  "IQM difference (learned minus designed; above 0: the learned entry is "
+                  "worse), 95 % intervals resampling both sides' units independently, at the "
+                  "budgets where both are candidates. \"Worse (better) than every one\" is "
+                  "an intersection-union test: it holds at 5 % when every interval of its row "
+                  "lies above (below) 0; otherwise read the row's intervals one by one.", "",
+                  markdown_table(["period [s]", "budget", "entry", *map(lab, kinds), "verdict"],
+                                 [[per, b, lab(k), *[with_interval(
+                                     (vs[t]["point"], vs[t]["low"], vs[t]["high"]))
+                                     if t in vs else "-" for t in kinds], verdict]
+                                  for per, b, k, vs, verdict in pair_rows]), ""]
     lines += ["## Parameters near a face (within 1 % of the range in the tuner's coordinates)",
               "", "Physical faces are the limits the kinds' design spaces name "
               "(`fohflc_gym.control.base.DesignSpace`); an arbitrary face is only a search "

@@ -923,19 +923,19 @@ def heldout_summary(entries: dict[str, list[dict]], reps: int) -> dict[str, dict
         best = min(tuned, key=lambda n: out[n]["heldout"]["cof_iqm"][0])
         out[best]["best_tuned"] = True
 
-        def minus(e: dict, kind: str) -> dict:
-            return dict(zip(("point", "low", "high"), stats.unit_difference_ci(
-                e["heldout"]["unit_mean_cof"], out[kind]["heldout"]["unit_mean_cof"],
-                reps=reps), strict=True))
+        def versus(e: dict, kinds: list[str]) -> dict:
+            return stats.versus_each(e["heldout"]["unit_mean_cof"],
+                                     {t: out[t]["heldout"]["unit_mean_cof"] for t in kinds},
+                                     reps=reps)
 
         for name, e in out.items():
             if name not in tuned:
-                e["vs_tuned"] = {t: minus(e, t) for t in tuned}
-                e["worse_than_every_tuned"] = all(d["low"] > 0 for d in e["vs_tuned"].values())
-                e["better_than_every_tuned"] = all(d["high"] < 0
-                                                   for d in e["vs_tuned"].values())
+                v = versus(e, tuned)
+                e["vs_tuned"] = v["vs"]
+                e["worse_than_every_tuned"] = v["worse_than_every"]
+                e["better_than_every_tuned"] = v["better_than_every"]
             if name != best:
-                d = e["vs_tuned"][best] if "vs_tuned" in e else minus(e, best)
+                d = e["vs_tuned"][best] if "vs_tuned" in e else versus(e, [best])["vs"][best]
                 e["vs_best_tuned"] = {"against": best, **d}
     return out
 
