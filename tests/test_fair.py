@@ -106,6 +106,31 @@ def test_fair_verdict_tests_learned_entries_against_each_designed_kind():
         assert not pairs["ppo-one"]["worse_than_every"] and pairs["ppo-one"]["single_unit"]
 
 
+def test_learned_entries_over_every_budget_are_scored_without_one():
+    """An entry that is a candidate at no budget still gets its COF in the report (for
+    reading); one that is a candidate somewhere is left to the budgets' tables."""
+    from fohflc.studies.fair import LEARNED_DT, over_every_budget
+    from fohflc_gym.scenarios import SCENARIOS
+
+    def rec(cof, act):
+        return {"rows": [[{"cof": cof, "activity": act}] * 2 for _ in SCENARIOS]}
+
+    learned = {"sac-x": [rec(c, 3000.0) for c in (1.0, 2.0, 3.0)],
+               "ppo-y": [rec(0.5, 10.0) for _ in range(3)]}
+    budgets = {"quiet": {"notes": {"sac-x": {"short_of_budget": 3},
+                                   "ppo-y": {"short_of_budget": 3}}},
+               "brisk": {"notes": {"sac-x": {"short_of_budget": 1},
+                                   "ppo-y": {"short_of_budget": 0}}}}
+    cfg = {"scenarios": list(SCENARIOS), "reps": 500}
+    over = over_every_budget({}, learned, LEARNED_DT, cfg, {}, budgets)
+    assert set(over) == {"sac-x"}
+    point, lo, hi = over["sac-x"]["iqm"]["overall"]
+    assert point == pytest.approx(stats.iqm([1.0, 2.0, 3.0])) and 1.0 <= lo <= hi <= 3.0
+    assert over["sac-x"]["activity"] == [3000.0] * 3
+    budgets["quiet"]["notes"]["sac-x"]["short_of_budget"] = 0
+    assert over_every_budget({}, learned, LEARNED_DT, cfg, {}, budgets) == {}
+
+
 def test_unit_bootstrap_refuses_bad_reduce():
     with pytest.raises(ValueError, match="one value per unit"):
         stats.unit_bootstrap_ci(np.ones((3, 2)), lambda a: a, reps=100)

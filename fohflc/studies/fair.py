@@ -844,7 +844,8 @@ def front_curves(recs: list[dict], grid: np.ndarray, reps: int) -> dict:
 
 def summarise(cells: dict, learned: dict, cfg: dict, chosen: dict) -> dict:
     """Per period: per activity budget the verdict (`verdict`), the entries' notes; the face
-    counts; the chosen pipeline per kind."""
+    counts; the chosen pipeline per kind; the learned entries no budget admits, scored
+    without one (`over_every_budget`)."""
     groups = families(cfg["scenarios"])
     out: dict[str, Any] = {}
     for period in study_periods(cfg):
@@ -855,8 +856,44 @@ def summarise(cells: dict, learned: dict, cfg: dict, chosen: dict) -> dict:
             e["budgets"][b] = {"notes": notes,
                                **verdict(scores, notes, groups, val, cfg["reps"])}
         e["pipelines"] = {k: chosen.get((k, period)) for k in cfg["kinds"]}
+        over = over_every_budget(cells, learned, period, cfg, chosen, e["budgets"])
+        if over:
+            e["over_every_budget"] = over
         out[lab] = e
     return out
+
+
+def over_every_budget(cells: dict, learned: dict, period: float | None, cfg: dict,
+                      chosen: dict, budgets: dict) -> dict:
+    """The learned entries that are no candidate at any budget, scored without one.
+
+    Parameters
+    ----------
+    cells, learned, period, cfg, chosen
+        As `summarise`.
+    budgets : dict
+        Budget -> its verdict with ``notes`` (`summarise`'s ``budgets`` of ``period``).
+
+    Returns
+    -------
+    dict
+        Entry -> ``iqm`` per family and ``overall`` (seed-unit intervals, as `verdict`),
+        ``units`` and the judged nominal ``activity`` [N m/s] per unit; empty where every
+        learned entry is a candidate somewhere.
+    """
+    from fohflc_gym import stats
+
+    names = [n for n in learned
+             if all(v["notes"].get(n, {}).get("short_of_budget") for v in budgets.values())]
+    if not names:
+        return {}
+    scores, notes = entry_scores(cells, learned, period, next(iter(budgets)), chosen)
+    groups = families(cfg["scenarios"])
+    reducers = {f: _family(idx) for f, idx in groups.items()}
+    reducers["overall"] = _balanced(list(groups.values()))
+    return {n: {"units": len(scores[n]), "activity": notes[n]["activity"],
+                "iqm": {f: stats.unit_bootstrap_ci(scores[n], red, "iqm", cfg["reps"])
+                        for f, red in reducers.items()}} for n in names}
 
 
 def study_periods(cfg: dict) -> list[float | None]:
@@ -954,6 +991,17 @@ def report_markdown(summary: dict, faces: dict, screening: dict, cfg: dict, ff: 
                                      (vs[t]["point"], vs[t]["low"], vs[t]["high"]))
                                      if t in vs else "-" for t in kinds], verdict]
                                   for per, b, k, vs, verdict in pair_rows]), ""]
+    over_rows = [[per, lab(k) + (" (1 unit)" if o["units"] < 2 else ""),
+                  with_interval(o["iqm"]["overall"]), *[with_interval(o["iqm"][f]) for f in fams],
+                  number(np.median(o["activity"]))]
+                 for per, e in summary.items() for k, o in e.get("over_every_budget", {}).items()]
+    if over_rows:
+        lines += ["## Learned entries over every budget, scored without one", "",
+                  "No candidate anywhere, since some unit's judged nominal activity exceeds "
+                  "even the largest budget; their COF on the same episodes (IQM over seeds "
+                  "[95 % CI], families weighed equally), for reading, not ranking.", "",
+                  markdown_table(["period [s]", "entry", "overall", *fams,
+                                  "judged activity [N m/s]"], over_rows), ""]
     lines += ["## Parameters near a face (within 1 % of the range in the tuner's coordinates)",
               "", "Physical faces are the limits the kinds' design spaces name "
               "(`fohflc_gym.control.base.DesignSpace`); an arbitrary face is only a search "
