@@ -714,6 +714,13 @@ def _balanced(groups):
     return lambda a: stats.group_balanced_mean(a, groups)
 
 
+def _reducers(groups: dict[str, list]) -> dict:
+    """A unit's score per family and ``overall`` (the families weighed equally)."""
+    reducers = {f: _family(idx) for f, idx in groups.items()}
+    reducers["overall"] = _balanced(list(groups.values()))
+    return reducers
+
+
 def verdict(scores: dict[str, np.ndarray], notes: dict[str, dict], groups: dict[str, list],
             budget: float, reps: int) -> dict:
     """Per score (each family, and ``overall``: the families weighed equally) every entry's
@@ -749,8 +756,7 @@ def verdict(scores: dict[str, np.ndarray], notes: dict[str, dict], groups: dict[
     from fohflc_gym import stats
 
     cands = list(scores)  # entry_scores keeps only the entries within the budget
-    reducers = {f: _family(idx) for f, idx in groups.items()}
-    reducers["overall"] = _balanced(list(groups.values()))
+    reducers = _reducers(groups)
     out: dict[str, Any] = {"candidates": cands, "budget": budget}
     for label, red in reducers.items():
         est = {k: stats.unit_bootstrap_ci(v, red, "iqm", reps) for k, v in scores.items()}
@@ -888,9 +894,7 @@ def over_every_budget(cells: dict, learned: dict, period: float | None, cfg: dic
     if not names:
         return {}
     scores, notes = entry_scores(cells, learned, period, next(iter(budgets)), chosen)
-    groups = families(cfg["scenarios"])
-    reducers = {f: _family(idx) for f, idx in groups.items()}
-    reducers["overall"] = _balanced(list(groups.values()))
+    reducers = _reducers(families(cfg["scenarios"]))
     return {n: {"units": len(scores[n]), "activity": notes[n]["activity"],
                 "iqm": {f: stats.unit_bootstrap_ci(scores[n], red, "iqm", cfg["reps"])
                         for f, red in reducers.items()}} for n in names}
