@@ -413,7 +413,8 @@ def versus_each(x, others: Mapping[str, Any],
     -------
     dict
         ``vs``: name -> ``{"point", "low", "high"}`` (``x`` minus that entry, its interval);
-        ``worse_than_every`` and ``better_than_every``: every interval above 0, below 0.
+        ``worse_than_every`` and ``better_than_every``: every interval above 0, below 0;
+        ``single_unit``: ``x`` or some other entry has one unit, and then neither claim is made.
 
     Raises
     ------
@@ -425,13 +426,17 @@ def versus_each(x, others: Mapping[str, Any],
     "Worse than every other" is an intersection of pairwise claims, so it is tested as an
     intersection-union test (Berger, 1982): at level ``1 - confidence`` it holds when every
     pairwise interval excludes 0 on the same side, with no multiplicity correction.
-    Overlapping or disjoint single-entry intervals are not that test.
+    Overlapping or disjoint single-entry intervals are not that test. A side with one unit
+    (a shipped model) resamples to itself, so its interval is the other side's spread alone,
+    not a difference between populations: the differences are reported, the claims are not.
     """
     if not others:
         raise ValueError("others must name at least one entry to compare with, got none")
     vs = {k: dict(zip(("point", "low", "high"),
                       unit_difference_ci(x, y, reduce, statistic, reps, confidence, seed),
                       strict=True)) for k, y in others.items()}
+    single = min(len(np.asarray(v)) for v in (x, *others.values())) < 2
     return {"vs": vs,
-            "worse_than_every": all(d["low"] > 0 for d in vs.values()),
-            "better_than_every": all(d["high"] < 0 for d in vs.values())}
+            "worse_than_every": not single and all(d["low"] > 0 for d in vs.values()),
+            "better_than_every": not single and all(d["high"] < 0 for d in vs.values()),
+            "single_unit": single}

@@ -84,6 +84,20 @@ def test_versus_each_is_an_intersection_of_pairwise_intervals():
         stats.versus_each(good, {})
 
 
+def test_versus_each_claims_nothing_for_a_one_unit_side():
+    """One unit resamples to itself: far above every other entry, its differences are still
+    reported, but neither claim is made, whichever side has the single unit."""
+    good, mid = _seed_effect_scores(seed=3), _seed_effect_scores(seed=4) + 5.0
+    one = _seed_effect_scores(seed=5)[:1] + 20.0
+    v = stats.versus_each(one, {"good": good, "mid": mid}, None, "mean", reps=2000)
+    assert all(d["low"] > 0 for d in v["vs"].values())
+    assert v["single_unit"] and not v["worse_than_every"] and not v["better_than_every"]
+    w = stats.versus_each(good, {"one": one}, None, "mean", reps=2000)
+    assert w["vs"]["one"]["high"] < 0
+    assert w["single_unit"] and not w["better_than_every"]
+    assert not stats.versus_each(good, {"mid": mid}, None, "mean", reps=500)["single_unit"]
+
+
 def test_fair_verdict_tests_learned_entries_against_each_designed_kind():
     """The verdict compares each learned candidate with every designed one (not only with the
     winner) and claims nothing for a one-unit learned entry."""

@@ -225,6 +225,7 @@ def _units(cofs, form):
     ([3.0, 3.1, 3.2, 2.9, 3.05], True, False),   # far above both kinds
     ([1.5, 2.5, 0.5, 3.0, 0.2], False, False),   # straddles the worse kind
     ([0.01, 0.02, 0.015, 0.012, 0.018], False, True),
+    ([3.0], False, False),                       # a shipped model: far above, one unit
 ])
 def test_worse_than_every_tuned_kind_is_every_pairwise_interval(learned, worse, better):
     """The verdict is the intersection-union test over the pairwise intervals: one tuned kind
@@ -239,5 +240,6 @@ def test_worse_than_every_tuned_kind_is_every_pairwise_interval(learned, worse, 
     assert "vs_tuned" not in s["pd"] and "vs_tuned" not in s["ctc"]
     assert s["rl"]["worse_than_every_tuned"] is worse
     assert s["rl"]["better_than_every_tuned"] is better
+    assert s["rl"]["single_unit"] is (len(learned) == 1)
     d = s["rl"]["vs_tuned"]["ctc"]
     assert d["low"] <= d["point"] <= d["high"]

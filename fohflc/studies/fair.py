@@ -750,8 +750,8 @@ def verdict(scores: dict[str, np.ndarray], notes: dict[str, dict], groups: dict[
         ``candidates`` and, per family and ``overall``: ``iqm`` per entry, ``winner``,
         ``difference`` and ``difference_conditioned`` (winner minus each other candidate),
         ``single_unit`` and ``sure``; ``learned_vs_designed``: each learned candidate minus
-        each designed one (`_versus`), with the intersection-union verdicts ``worse_than_every``
-        and ``better_than_every``.
+        each designed one (`stats.versus_each`), with the intersection-union verdicts
+        ``worse_than_every`` and ``better_than_every``.
     """
     from fohflc_gym import stats
 
@@ -782,22 +782,11 @@ def verdict(scores: dict[str, np.ndarray], notes: dict[str, dict], groups: dict[
             designed = [k for k in cands if not notes[k].get("learned")]
             if designed:
                 res["learned_vs_designed"] = {
-                    k: _versus(scores[k], {t: scores[t] for t in designed}, red, reps)
+                    k: stats.versus_each(scores[k], {t: scores[t] for t in designed}, red,
+                                         "iqm", reps)
                     for k in cands if notes[k].get("learned")}
         out[label] = res
     return out
-
-
-def _versus(x: np.ndarray, designed: dict[str, np.ndarray], red, reps: int) -> dict:
-    """A learned entry minus each designed kind (`stats.versus_each`); one unit (a shipped
-    model) has no interval over its seeds, so neither "worse" nor "better than every one"
-    is claimed for it."""
-    from fohflc_gym import stats
-
-    v = stats.versus_each(x, designed, red, "iqm", reps)
-    if len(x) < 2:
-        v.update(worse_than_every=False, better_than_every=False, single_unit=True)
-    return v
 
 
 def face_counts(cells: dict) -> dict:

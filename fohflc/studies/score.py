@@ -887,7 +887,8 @@ def heldout_summary(entries: dict[str, list[dict]], reps: int) -> dict[str, dict
         IQM per scenario, ``vs_best_tuned`` (the IQM difference to the tuned kind best on
         the held-out family, units resampled independently) and, for an entry that is not a
         tuned kind, ``vs_tuned`` (the same difference to every tuned kind) with
-        ``worse_than_every_tuned`` and ``better_than_every_tuned``.
+        ``worse_than_every_tuned`` and ``better_than_every_tuned`` (never claimed for a
+        one-unit entry, ``single_unit``).
 
     Notes
     -----
@@ -934,6 +935,7 @@ def heldout_summary(entries: dict[str, list[dict]], reps: int) -> dict[str, dict
                 e["vs_tuned"] = v["vs"]
                 e["worse_than_every_tuned"] = v["worse_than_every"]
                 e["better_than_every_tuned"] = v["better_than_every"]
+                e["single_unit"] = v["single_unit"]
             if name != best:
                 d = e["vs_tuned"][best] if "vs_tuned" in e else versus(e, [best])["vs"][best]
                 e["vs_best_tuned"] = {"against": best, **d}
@@ -1034,12 +1036,15 @@ def heldout_markdown(study: Path, st: dict, summary: dict, period: float, cases:
         lines += ["", "Held out, every entry that is not a tuned kind minus each tuned kind "
                   "(IQM difference, 95 % intervals resampling both sides' units "
                   "independently). \"Worse than every tuned kind\" is an intersection-union "
-                  "test: it holds at 5 % when every interval of its row lies above 0.", "",
+                  "test: it holds at 5 % when every interval of its row lies above 0; a "
+                  "one-unit entry's intervals are the tuned side's spread alone, so no verdict "
+                  "is given for it.", "",
                   "| entry | " + " | ".join(kinds) + " | worse than every tuned kind |",
                   "|---|" + "---|" * (len(kinds) + 1)]
         for name, e in pairs.items():
             d = e["vs_tuned"]
-            verdict = ("yes" if e["worse_than_every_tuned"] else
+            verdict = ("- (1 unit)" if e.get("single_unit") else
+                       "yes" if e["worse_than_every_tuned"] else
                        "no: better than every one" if e["better_than_every_tuned"] else "no")
             lines.append(f"| {name} | " + " | ".join(
                 with_interval((d[k]["point"], d[k]["low"], d[k]["high"])) for k in kinds)
