@@ -90,6 +90,32 @@ def test_shipped_hyperparams_are_zoo_style(algo):
     assert res.residual_scale > 0
 
 
+@pytest.mark.parametrize("residual", [False, True])
+def test_td3_exploration_torque_noise_is_a_tenth_of_the_bound(residual):
+    """SB3 adds the action noise in normalised units, so the shipped ``noise_std`` must be a
+    fraction of the bound: measured on the torques TD3 explores with, it is 2 N m of the 20 N m
+    clip (0.5 N m of the 5 N m residual) and almost never saturates. The 2.0 that td3.yml
+    held until 2026-12-24 gave 17 N m after the clip, 60 % of the torques at the bound."""
+    from stable_baselines3 import TD3
+
+    from agents.rl.train import _action_noise
+
+    hp = load_hyperparams("td3", residual=residual)
+    assert hp.noise_type == "normal"
+    bound = hp.action_bound
+    env = gym.make(ENV_ID, control_dt=0.01, torque_limit=bound)
+    model = TD3("MlpPolicy", env, action_noise=_action_noise(hp, env.action_space),
+                learning_starts=0, seed=0)
+    obs, _ = env.reset(seed=0)
+    model._last_obs = obs[None]
+    det, _ = model.predict(obs, deterministic=True)
+    acts = np.array([model._sample_action(0, model.action_noise, 1)[0][0]
+                     for _ in range(2000)])
+    std = (acts - det).std(axis=0)  # [N m]
+    np.testing.assert_allclose(std, 0.1 * bound, rtol=0.1)
+    assert np.mean(np.abs(acts) >= bound * (1 - 1e-6)) < 0.01
+
+
 def test_hyperparams_errors(tmp_path):
     with pytest.raises(ValueError, match="unknown algorithm 'dqn'"):
         load_hyperparams("dqn")

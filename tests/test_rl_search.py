@@ -110,6 +110,30 @@ def test_resume_refuses_a_tampered_trial_and_other_settings(finished, tmp_path):
         rs.search("sac", 3, out=out, resume=True, **KW)
 
 
+def test_resume_refuses_trials_its_search_space_now_maps_elsewhere(finished, tmp_path,
+                                                                   monkeypatch):
+    """A finished trial's draw, put through this version's sampler, must give the settings
+    it was trained with: a search space whose meaning changed (as TD3's noise did) is refused
+    by name before any trial runs."""
+    import shutil
+
+    out = tmp_path / "sac"
+    shutil.copytree(finished[0], out)
+    sample = rs.SAMPLERS["sac"]
+
+    def halved_lr(trial, hp):
+        o = sample(trial, hp)
+        o["algo_kwargs"]["learning_rate"] *= 0.5
+        return o
+
+    monkeypatch.setitem(rs.SAMPLERS, "sac", halved_lr)
+    before = (out / "study.journal").read_bytes()
+    with pytest.raises(ValueError, match="trial 0 was trained with learning_rate="):
+        rs.search("sac", 3, out=out, resume=True, **KW)
+    assert (out / "study.journal").read_bytes() == before
+    assert not (out / "trials" / "trial-0002").exists()
+
+
 def test_bad_arguments_are_refused_before_any_work(tmp_path):
     out = tmp_path / "x"
     with pytest.raises(ValueError, match="unknown algorithm 'a2c'; choose one of"):
@@ -152,9 +176,9 @@ def test_every_sampled_setting_is_an_argument_of_the_algorithm(algo, residual):
         assert drawn.policy_kwargs["net_arch"] and all(w > 0 for w in
                                                        drawn.policy_kwargs["net_arch"])
         if algo == "td3":
-            # the exploration noise is a fraction of the action's own bound [N m]
-            assert 0.0 <= drawn.noise_std <= rs.action_bound(hp)
-            assert rs.action_bound(hp) == (5.0 if residual else 20.0)
+            # the exploration noise is drawn in normalised units: a fraction of the bound
+            assert 0.0 <= drawn.noise_std <= 1.0
+            assert hp.action_bound == (5.0 if residual else 20.0)
         # the settings that are not searched stay as shipped
         assert drawn.obs_asinh_scale == hp.obs_asinh_scale
         assert drawn.reward_scale == hp.reward_scale

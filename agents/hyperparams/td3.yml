@@ -12,7 +12,9 @@ fohflc_gym/TwoLinkArm-v0: &direct
   vec_env_wrapper:
     - agents.rl.vec_env.RewardScale: {scale: 100.0}
   noise_type: normal
-  noise_std: 2.0            # [N m]: 0.1 of the 20 N m torque bound
+  # SB3 adds the noise to the action scaled to [-1, 1]: 0.1 is 2 N m of the 20 N m bound
+  # (until 2026-12-24 this file said 2.0, read as N m but applied as 40 N m)
+  noise_std: 0.1
   learning_rate: !!float 1e-3
   buffer_size: 300000
   batch_size: 256
@@ -32,4 +34,4 @@ fohflc_agents/ResidualTwoLinkArm-v0:
   <<: *direct
   env_kwargs: {scenario: nominal, control_dt: 0.01, torque_limit: 20.0, base: fohflc,
                residual_scale: 5.0}
-  noise_std: 0.5            # [N m]: 0.1 of the 5 N m correction bound
+  noise_std: 0.1            # 0.5 N m: 0.1 of the 5 N m correction bound

@@ -45,8 +45,11 @@ The settings fohflc-gym adds to SB3 take the Zoo's own forms:
   ``fohflc train-rl --residual KIND`` reads this section; its ``--residual KIND`` replaces
   ``base``, and ``--residual-gains`` (when given) ``base_gains``.
 - **Action noise** (TD3): the Zoo's ``noise_type`` (``normal``, ``ornstein-uhlenbeck``) and
-  ``noise_std``, the noise's standard deviation in the action's units [N m] (the Zoo's meaning;
-  2.0 N m is 0.1 of the 20 N m torque bound).
+  ``noise_std``, the noise's standard deviation in SB3's normalised action units: SB3 adds the
+  noise to the action scaled to [-1, 1], then clips, so the torque noise is ``noise_std`` times
+  the action's bound (`Hyperparams.action_bound`; 0.1 is 2 N m of the 20 N m clip, 0.5 N m of
+  the 5 N m residual), the Zoo's meaning. A ``noise_std`` of 1 or more saturates most
+  exploratory actions.
 
 **No Python is evaluated.** The Zoo ``eval``\ s ``policy_kwargs`` (and a string
 ``normalize``); this loader parses those strings with `ast` and accepts only data: numbers,
@@ -136,7 +139,8 @@ class Hyperparams:
         Action noise for off-policy algorithms: None, ``"normal"`` or
         ``"ornstein-uhlenbeck"``.
     noise_std : float
-        Its standard deviation [N m] (the Zoo's meaning: in the action's units).
+        Its standard deviation in normalised action units [-] (SB3's and the Zoo's meaning:
+        the torque noise is ``noise_std * action_bound`` N m, before the clip to the bound).
     obs_asinh_scale : dict of str to float or None
         ``{group: scale}`` of the asinh observation map, or None.
     algo_kwargs : dict of str to Any
@@ -167,6 +171,15 @@ class Hyperparams:
     source: str = ""
     residual_base: str | None = None
     residual_gains: str | None = None
+
+    @property
+    def action_bound(self) -> float:
+        """Return the bound of the agent's action [N m]: the residual's, else the torque clip."""
+        if self.residual_base is not None:
+            return float(self.residual_scale)
+        from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
+
+        return float(self.env_kwargs.get("torque_limit", DEFAULT_TORQUE_LIMIT))
 
     def to_dict(self) -> dict[str, Any]:
         """Return the section in the project's own form.
@@ -595,8 +608,9 @@ def parse_section(algo: str, section: dict[str, Any], source: str = "") -> Hyper
                          f"{noise_type!r}")
     if noise_type is not None and "noise_std" not in s:
         raise ValueError(f"{source}: noise_type needs noise_std, the noise's standard "
-                         "deviation in N m (as in the Zoo)")
-    noise_std = _positive(s.pop("noise_std", 0.1), "noise_std", source, " N m")
+                         "deviation in normalised action units (as in the Zoo: 0.1 is a "
+                         "tenth of the action's bound)")
+    noise_std = _positive(s.pop("noise_std", 0.1), "noise_std", source, "")
 
     if "obs_asinh_scale" in s and fe_asinh is not None:
         raise ValueError(f"{source}: give the asinh map once: as policy_kwargs' "

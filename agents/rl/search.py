@@ -128,39 +128,20 @@ def sample_sac(trial, hp: Hyperparams) -> dict[str, Any]:
     }}
 
 
-def action_bound(hp: Hyperparams) -> float:
-    """Return the bound of the agent's action [N m]: the residual's, else the torque clip.
-
-    Parameters
-    ----------
-    hp : Hyperparams
-        The settings.
-
-    Returns
-    -------
-    float
-        ``residual_scale`` for a residual section, else ``env_kwargs["torque_limit"]``.
-    """
-    if hp.residual_base is not None:
-        return float(hp.residual_scale)
-    from fohflc_gym.validation import DEFAULT_TORQUE_LIMIT
-
-    return float(hp.env_kwargs.get("torque_limit", DEFAULT_TORQUE_LIMIT))
-
-
 def sample_td3(trial, hp: Hyperparams) -> dict[str, Any]:
     """Draw TD3's hyperparameters (the Zoo's ``sample_td3_params`` ranges, batch from 32).
 
-    The Zoo draws the exploration noise's standard deviation in [0, 1] for actions scaled to
-    [-1, 1]; here the action is a torque, so the draw is that fraction of the action's bound
-    (`action_bound`: 20 N m, or the residual's 5 N m).
+    The exploration noise's standard deviation is drawn in [0, 1] normalised action units,
+    as the Zoo draws it: SB3 adds the noise to the action scaled to [-1, 1], so it is that
+    fraction of the action's bound (`Hyperparams.action_bound`: 20 N m, or the residual's
+    5 N m).
 
     Parameters
     ----------
     trial : optuna.Trial
         The trial to draw with.
     hp : Hyperparams
-        The settings drawn over (their action bound scales the noise).
+        The settings drawn over.
 
     Returns
     -------
@@ -169,7 +150,7 @@ def sample_td3(trial, hp: Hyperparams) -> dict[str, Any]:
     """
     train_freq = trial.suggest_int("train_freq", 1, 10)
     noise = trial.suggest_categorical("noise_type", ["ornstein-uhlenbeck", "normal", "none"])
-    frac = trial.suggest_float("noise_std_fraction", 0.0, 1.0)
+    frac = trial.suggest_float("noise_std_fraction", 0.0, 1.0)  # of the bound
     arch = trial.suggest_categorical("net_arch", ["small", "medium", "big"])
     return {"algo_kwargs": {
         "gamma": _one_minus(trial, "gamma", 1e-4, 0.03),
@@ -179,7 +160,7 @@ def sample_td3(trial, hp: Hyperparams) -> dict[str, Any]:
     }, "policy_kwargs": {
         "net_arch": {"small": [64, 64], "medium": [256, 256], "big": [400, 300]}[arch],
     }, "fields": {"noise_type": None if noise == "none" else noise,
-                  "noise_std": frac * action_bound(hp)}}
+                  "noise_std": frac}}
 
 
 #: The search space of each algorithm: ``sampler(trial, hp) -> overrides``.
@@ -284,10 +265,33 @@ def _trial_dir(out: Path, number: int) -> Path:
     return out / "trials" / f"trial-{number:04d}"
 
 
-def _verify(study, out: Path) -> None:
-    """Check every finished trial against its folder before the search trusts it."""
-    from optuna.trial import TrialState
+def _shown(algo: str, hp: Hyperparams) -> dict[str, Any]:
+    """Return the settings a trial records (``hp.*`` user attributes), re-derived on resume."""
+    return {**hp.algo_kwargs, "net_arch": hp.policy_kwargs.get("net_arch"),
+            "activation_fn": hp.policy_kwargs.get("activation_fn"),
+            **({"noise_type": hp.noise_type, "noise_std": hp.noise_std} if algo == "td3"
+               else {})}
 
+
+def _verify(study, out: Path, algo: str, base: Hyperparams) -> None:
+    """Check every finished trial before the search trusts it.
+
+    Its folder must hold what the journal says, and this version's search space must map its
+    draw to the settings it was trained with.
+    """
+    from optuna.trial import FixedTrial, TrialState
+
+    for t in study.get_trials(deepcopy=False, states=(TrialState.COMPLETE, TrialState.PRUNED)):
+        recorded = {k[3:]: v for k, v in t.user_attrs.items() if k.startswith("hp.")}
+        now = json.loads(json.dumps(_shown(algo, apply_overrides(
+            base, SAMPLERS[algo](FixedTrial(t.params), base)))))
+        changed = sorted(k for k in set(recorded) | set(now) if recorded.get(k) != now.get(k))
+        if changed:
+            k = changed[0]
+            raise ValueError(f"{out}: trial {t.number} was trained with {k}={recorded.get(k)!r}, "
+                             f"which this version's search space makes {now.get(k)!r} from "
+                             f"the same draw ({', '.join(changed)} differ); the search cannot "
+                             "be resumed (start again with --overwrite)")
     for t in study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)):
         path = _trial_dir(out, t.number) / "train.json"
         if not path.is_file():
@@ -391,7 +395,7 @@ def search(algo: str, trials: int, timesteps: int, out: str | Path,
             raise ValueError(f"--resume: the search in {out} was run with other settings "
                              f"({', '.join(diff)}); pass the recorded ones")
         study = _open_study(out, seed, timesteps, eval_freq, create=False)
-        _verify(study, out)
+        _verify(study, out, algo, base)
         _requeue_interrupted(study, out)
     else:
         prepare_out(out, FILES, overwrite)
@@ -431,11 +435,7 @@ def _run_trial(study, out: Path, algo: str, base: Hyperparams, settings: dict) -
 
     trial = study.ask()
     hp = apply_overrides(base, SAMPLERS[algo](trial, base))
-    shown = {**hp.algo_kwargs, "net_arch": hp.policy_kwargs.get("net_arch"),
-             "activation_fn": hp.policy_kwargs.get("activation_fn"),
-             **({"noise_type": hp.noise_type, "noise_std": hp.noise_std} if algo == "td3"
-                else {})}
-    for k, v in shown.items():
+    for k, v in _shown(algo, hp).items():
         trial.set_user_attr(f"hp.{k}", v)
     folder = _trial_dir(out, trial.number)
     shutil.rmtree(folder, ignore_errors=True)

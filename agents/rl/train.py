@@ -563,7 +563,9 @@ def _action_noise(hp: Hyperparams, action_space):
     from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
 
     n = action_space.shape[0]
-    sigma = hp.noise_std * np.ones(n)  # [N m], the Zoo's meaning of noise_std
+    # SB3 adds this to the action scaled to [-1, 1] (then clips): normalised units, as the
+    # Zoo's files mean noise_std; noise_std * hp.action_bound is the torque noise [N m]
+    sigma = hp.noise_std * np.ones(n)
     if hp.noise_type == "normal":
         return NormalActionNoise(np.zeros(n), sigma)
     return OrnsteinUhlenbeckActionNoise(np.zeros(n), sigma)
