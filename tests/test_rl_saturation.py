@@ -52,6 +52,8 @@ def test_rows_measure_the_applied_torque_on_validation_episodes(tau, expected):
 def test_command_refuses_bad_input_before_any_work(tmp_path):
     with pytest.raises(ValueError, match="--profile"):
         sat.main(["x=nothing*", "--profile", "lab", "--out", str(tmp_path)])
+    with pytest.raises(ValueError, match="n_episodes"):
+        sat.main(["x=nothing*", "--episodes", "3", "--out", str(tmp_path)])
     with pytest.raises(ValueError, match="nothing matches"):
         sat.main(["x=nothing*", "--out", str(tmp_path)])
     (tmp_path / "saturation.md").write_text("kept")

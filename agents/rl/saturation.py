@@ -167,15 +167,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     from agents.rl.policies import load_learned
     from fohflc_gym.deployment import PROFILES
     from fohflc_gym.provenance import display_path, provenance, write_json
-    from fohflc_gym.scenarios import VALIDATION_SETS
+    from fohflc_gym.scenarios import VALIDATION_SETS, validation_pairs
 
     ap = argparse.ArgumentParser(prog="python -m agents.rl.saturation",
                                  description=__doc__.splitlines()[0])
     ap.add_argument("models", nargs="+", metavar="NAME=GLOB",
                     help="an entry's model zips (fohflc train-rl outputs)")
     ap.add_argument("--profile", default="industrial",
-                    help=f"deployment profile of the episodes, one of {sorted(PROFILES)}, or "
-                         "'ideal' for none (default: industrial)")
+                    help=f"deployment profile of the episodes, one of {sorted(PROFILES)} "
+                         "(default: industrial)")
     ap.add_argument("--control-dt", type=float, default=0.01, help="control period [s]")
     ap.add_argument("--validation", default="heldout-noise", choices=VALIDATION_SETS,
                     help="the validation episodes (never judged)")
@@ -183,10 +183,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--out", required=True, help="output folder")
     ap.add_argument("--overwrite", action="store_true", help="replace saturation.* in --out")
     a = ap.parse_args(argv)
+    if a.profile not in PROFILES:
+        raise ValueError(f"--profile must be one of {sorted(PROFILES)}, got {a.profile!r}")
+    # ideal: no deployment layer at all, as the ideal-sensing models were trained and judged
     profile = None if a.profile == "ideal" else a.profile
-    if profile is not None and profile not in PROFILES:
-        raise ValueError(f"--profile must be one of {sorted(PROFILES)} or 'ideal', got "
-                         f"{a.profile!r}")
+    if not (a.control_dt > 0):
+        raise ValueError(f"--control-dt must be a period > 0 [s], got {a.control_dt!r}")
+    validation_pairs(a.validation, a.episodes)  # its range check, before any model loads
     models = parse_runs(a.models)
     out = Path(a.out)
     there = [f for f in OUT_FILES if (out / f).exists()]
