@@ -27,11 +27,11 @@ fohflc_gym/TwoLinkArm-v0:
     t: 1.0
   residual_scale: 5.0
   n_steps: 512
-  batch_size: 64
+  batch_size: 128
   n_epochs: 20
-  gamma: 0.9801914264714269
-  gae_lambda: 0.9998291370238469
-  learning_rate: 0.00011371245597698453
-  ent_coef: 0.04513602114084028
+  gamma: 0.9825941213570385
+  gae_lambda: 0.9996784916468336
+  learning_rate: 4.309629265327124e-05
+  ent_coef: 0.06885021321632134
   clip_range: 0.4
-  max_grad_norm: 1.403567055410633
+  max_grad_norm: 1.809092364902971

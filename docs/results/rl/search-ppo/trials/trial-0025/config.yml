@@ -1,0 +1,46 @@
+fohflc_gym/TwoLinkArm-v0:
+  n_timesteps: 4000000
+  policy: MlpPolicy
+  n_envs: 8
+  normalize:
+    norm_obs: false
+    norm_reward: true
+  env_kwargs:
+    scenario: nominal
+    control_dt: 0.01
+    torque_limit: 20.0
+  policy_kwargs:
+    net_arch:
+    - 64
+    - 64
+    log_std_init: -1.0
+    activation_fn: relu
+  reward_scale: 100.0
+  obs_asinh_scale:
+    e: 0.01
+    de: 0.1
+    q: 1.0
+    dq: 1.0
+    q_ref: 1.0
+    dq_ref: 1.0
+    ddq_ref: 1.0
+    t: 1.0
+  residual_scale: 5.0
+  n_steps: 256
+  batch_size: 128
+  n_epochs: 1
+  gamma: 0.9964974869039658
+  gae_lambda: 0.9977257637450937
+  learning_rate: 0.001783144650169464
+  ent_coef: 0.004854140454800588
+  clip_range: 0.2
+  max_grad_norm: 1.3949015725206393
+run:
+  algo: ppo
+  residual: null
+  seed: 125
+  timesteps_requested: 500000
+  timesteps: 200000
+  n_envs: 8
+  vec_env: native
+  command: search-rl trial 25
