@@ -60,3 +60,23 @@ def test_command_refuses_bad_input_before_any_work(tmp_path):
     with pytest.raises(ValueError, match="--overwrite"):
         sat.main([f"sac={__file__}", "--out", str(tmp_path)])
     assert (tmp_path / "saturation.md").read_text() == "kept"
+
+
+def test_command_measures_a_shipped_model_end_to_end(tmp_path):
+    """The command as docs/rl.md gives it, on the shipped SAC under ideal sensing: both files
+    written, one row per episode, fractions in [0, 1]; a second run without --overwrite is
+    refused."""
+    import json
+    from pathlib import Path
+
+    pytest.importorskip("stable_baselines3")
+    sac = Path(__file__).resolve().parents[1] / "agents" / "models" / "sac.zip"
+    argv = [f"sac={sac}", "--profile", "ideal", "--episodes", "10", "--out", str(tmp_path)]
+    assert sat.main(argv) == 0
+    rec = json.loads((tmp_path / "saturation.json").read_text())
+    (model,) = rec["entries"]["sac"]["models"].values()
+    assert len(model["episodes"]) == 10 and model["summary"]["episodes"] == 10
+    assert 0.0 <= model["summary"]["at_bound"] <= 1.0
+    assert "| sac |" in (tmp_path / "saturation.md").read_text()
+    with pytest.raises(ValueError, match="--overwrite"):
+        sat.main(argv)

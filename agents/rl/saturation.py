@@ -166,7 +166,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from agents.rl.curves import parse_runs
     from agents.rl.policies import load_learned
     from fohflc_gym.deployment import PROFILES
-    from fohflc_gym.provenance import display_path, provenance, write_json
+    from fohflc_gym.provenance import display_path, prepare_out, provenance, write_json
     from fohflc_gym.scenarios import VALIDATION_SETS, validation_pairs
 
     ap = argparse.ArgumentParser(prog="python -m agents.rl.saturation",
@@ -191,10 +191,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         raise ValueError(f"--control-dt must be a period > 0 [s], got {a.control_dt!r}")
     validation_pairs(a.validation, a.episodes)  # its range check, before any model loads
     models = parse_runs(a.models)
-    out = Path(a.out)
-    there = [f for f in OUT_FILES if (out / f).exists()]
-    if there and not a.overwrite:
-        raise ValueError(f"--out {out} holds {there}: pass --overwrite to replace them")
+    out = prepare_out(a.out, OUT_FILES, a.overwrite)
     policies = {n: {display_path(Path(p)): load_learned(p) for p in ps}
                 for n, ps in models.items()}  # every file loads before any episode runs
     from tqdm.auto import tqdm
@@ -213,7 +210,6 @@ def main(argv: Sequence[str] | None = None) -> int:
                   f"{a.control_dt:g} s; a torque within {AT_BOUND_TOL:.0%} of the policy's "
                   "bound counts as at the bound; fractions of control steps, mean over "
                   "episodes.")
-    out.mkdir(parents=True, exist_ok=True)
     (out / "saturation.md").write_text(saturation_markdown(entries, conditions))
     write_json(out / "saturation.json", {
         "profile": a.profile, "control_dt": a.control_dt, "validation": a.validation,
