@@ -3,12 +3,6 @@
 # squashed-Gaussian actor is charged nothing for pushing its tanh to the ends, like TD3's
 # deterministic actor; this tests whether the entropy term is what keeps SAC off the
 # torque bound (td3-diagnosis/README.md, third round).
-# SAC on fohflc_gym/TwoLinkArm-v0: an RL Baselines3 Zoo file, run unchanged by the Zoo and by
-# `fohflc train-rl` (the forms of the project's settings: agents/rl/config.py, docs/rl.md):
-#   python -m rl_zoo3.train --algo sac --env fohflc_gym/TwoLinkArm-v0 \
-#       --gym-packages fohflc_gym --conf-file agents/hyperparams/sac.yml
-# The env steps at control_dt = 10 ms (400 steps per 4 s episode); the physics still integrates
-# at sim_dt = 1e-4 s. Why 10 ms: see docs/rl.md ("Choice of control_dt").
 fohflc_gym/TwoLinkArm-v0: &direct
   n_timesteps: !!float 2e5
   policy: MlpPolicy

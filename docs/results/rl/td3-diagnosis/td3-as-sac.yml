@@ -3,10 +3,6 @@
 # updates. What still differs from that SAC run is the actor: deterministic with fixed additive
 # exploration noise (0.1 of the bound), against SAC's Gaussian with a learned spread.
 # Everything else as agents/hyperparams/td3.yml (td3-diagnosis/README.md, third round).
-# TD3 on fohflc_gym/TwoLinkArm-v0: an RL Baselines3 Zoo file, run unchanged by the Zoo and by
-# `fohflc train-rl` (the forms of the project's settings: agents/rl/config.py, docs/rl.md):
-#   python -m rl_zoo3.train --algo td3 --env fohflc_gym/TwoLinkArm-v0 \
-#       --gym-packages fohflc_gym --conf-file agents/hyperparams/td3.yml
 fohflc_gym/TwoLinkArm-v0: &direct
   n_timesteps: !!float 8e4
   policy: MlpPolicy
