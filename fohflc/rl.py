@@ -139,7 +139,8 @@ def cmd_search_rl(args: argparse.Namespace) -> int:
                     n_eval_episodes=args.n_eval_episodes, eval_freq=args.eval_freq,
                     seed=args.seed, resume=args.resume, overwrite=args.overwrite,
                     progress_bar=not args.quiet,
-                    command=command_line(["fohflc", *argv]) if argv else None)
+                    command=command_line(["fohflc", *argv]) if argv else None,
+                    space=args.space, workers=args.workers)
     best = record["best"]
     states = [r["state"] for r in record["trials"]]
     print(f"{len(states)} trials ({states.count('COMPLETE')} complete, "
@@ -333,6 +334,13 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
                     "study.journal (resumable), trials/trial-NNNN/, search.json, search.md, "
                     "search.png and best.yml (for train-rl --hyperparams).")
     s.add_argument("--algo", required=True, choices=["ppo", "sac", "td3"], help="algorithm")
+    s.add_argument("--space", default=None,
+                   help="search space (default: %(default)s = the algorithm's own, the Zoo's; "
+                        "sac-capped: SAC's with mini-batches up to 256 and networks up to "
+                        "[256, 256]); recorded, a resume must name the same")
+    s.add_argument("--workers", type=count, default=1,
+                   help="worker processes sharing the study's journal (each trains with "
+                        "cores / workers threads)")
     s.add_argument("--residual", choices=list(RESIDUAL_BASES), default=None,
                    help="search a residual agent on this controller")
     s.add_argument("--residual-gains", default=None,

@@ -157,21 +157,22 @@ def test_an_existing_search_is_not_overwritten(finished):
     assert (out / "search.json").read_bytes() == before
 
 
-@pytest.mark.parametrize("algo", sorted(rs.SAMPLERS))
+@pytest.mark.parametrize("space", sorted(rs.SAMPLERS))
 @pytest.mark.parametrize("residual", [False, True])
-def test_every_sampled_setting_is_an_argument_of_the_algorithm(algo, residual):
+def test_every_sampled_setting_is_an_argument_of_the_algorithm(space, residual):
     import inspect
 
     import optuna
 
     from agents.rl.config import algo_class
 
+    algo = rs.space_algo(space)
     hp = load_hyperparams(algo, residual=residual)
     study = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=1))
     accepted = set(inspect.signature(algo_class(algo).__init__).parameters)
     for _ in range(20):
         t = study.ask()
-        drawn = rs.apply_overrides(hp, rs.SAMPLERS[algo](t, hp))
+        drawn = rs.apply_overrides(hp, rs.SAMPLERS[space](t, hp))
         assert set(drawn.algo_kwargs) <= accepted
         assert drawn.policy_kwargs["net_arch"] and all(w > 0 for w in
                                                        drawn.policy_kwargs["net_arch"])
@@ -184,3 +185,110 @@ def test_every_sampled_setting_is_an_argument_of_the_algorithm(algo, residual):
         assert drawn.reward_scale == hp.reward_scale
         assert drawn.residual_scale == hp.residual_scale
         study.tell(t, 0.0)
+
+
+def _draws(space: str, n: int = 200) -> list[dict]:
+    import optuna
+
+    hp = load_hyperparams(rs.space_algo(space))
+    study = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=3))
+    out = []
+    for _ in range(n):
+        t = study.ask()
+        out.append({**rs.SAMPLERS[space](t, hp), "params": dict(t.params)})
+        study.tell(t, 0.0)
+    return out
+
+
+def test_the_capped_sac_space_is_the_zoo_space_within_its_compute_cap():
+    """sac-capped: mini-batches 32-256 and networks up to [256, 256], every other range the
+    Zoo's; the full space does reach past the cap (so the cap is what differs)."""
+    capped, full = _draws("sac-capped"), _draws("sac")
+    batches = {d["algo_kwargs"]["batch_size"] for d in capped}
+    nets = {tuple(d["policy_kwargs"]["net_arch"]) for d in capped}
+    assert batches == {32, 64, 128, 256}
+    assert nets == {(64, 64), (256, 256)}
+    assert max(d["algo_kwargs"]["batch_size"] for d in full) > 256
+    assert (400, 300) in {tuple(d["policy_kwargs"]["net_arch"]) for d in full}
+    assert {k for d in capped for k in d["params"]} == {k for d in full for k in d["params"]}
+    for k in ("learning_rate", "tau"):
+        assert min(d["algo_kwargs"][k] for d in capped) >= min(
+            1e-5 if k == "learning_rate" else 1e-3, 0)
+        assert max(d["algo_kwargs"][k] for d in capped) <= (2e-3 if k == "learning_rate"
+                                                             else 0.08)
+
+
+def test_a_space_must_be_one_of_the_algorithms_and_workers_a_count(tmp_path):
+    out = tmp_path / "x"
+    with pytest.raises(ValueError, match="space must be one of ppo's search spaces"):
+        rs.search("ppo", 2, out=out, space="sac-capped", **KW)
+    with pytest.raises(ValueError, match="space must be one of sac's search spaces"):
+        rs.search("sac", 2, out=out, space="sac-huge", **KW)
+    with pytest.raises(ValueError, match="workers must be an integer >= 1"):
+        rs.search("sac", 2, out=out, workers=0, **KW)
+    assert not out.exists()
+
+
+def test_resume_keeps_a_search_recorded_before_spaces_had_names(finished, tmp_path):
+    """A search.json without "space" ran the algorithm's own space: it resumes with the
+    default, and a resume naming another space is refused by name."""
+    import shutil
+
+    out = tmp_path / "sac"
+    shutil.copytree(finished[0], out)
+    path = out / "search.json"
+    rec = json.loads(path.read_text())
+    del rec["settings"]["space"]
+    path.write_text(json.dumps(rec))
+    with pytest.raises(ValueError, match="other settings \\(space\\)"):
+        rs.search("sac", 2, out=out, resume=True, space="sac-capped", **KW)
+    again = rs.search("sac", 2, out=out, resume=True, **KW)
+    assert again["trials"] == finished[1]["trials"]
+    assert again["settings"]["space"] == "sac"
+
+
+def test_parallel_workers_share_one_study_and_draw_different_settings(tmp_path):
+    """Two spawned workers on one journal: every trial finishes once, in its own folder with
+    its own seed; the workers' start-up draws differ (one sampler seed each); a resume
+    verifies them all and runs nothing more."""
+    out = tmp_path / "par"
+    record = rs.search("sac", 3, out=out, workers=2, space="sac-capped", **KW)
+    trials = record["trials"]
+    assert 3 <= len(trials) <= 4  # at most workers - 1 beyond trials
+    assert {t["state"] for t in trials} == {"COMPLETE"}
+    numbers = [t["number"] for t in trials]
+    assert sorted(numbers) == list(range(len(trials)))
+    draws = [json.dumps(t["params"], sort_keys=True) for t in trials]
+    assert len(set(draws)) == len(draws)
+    for t in trials:
+        rec = json.loads((out / t["folder"] / "train.json").read_text())
+        assert rec["seed"] == rs.TRIAL_SEED_BASE + t["number"]
+        assert t["best_cof"] == rec["best_eval_cof"]
+        assert t["hyperparams"]["batch_size"] <= 256
+        assert load_hyperparams("sac", out / t["folder"] / "config.yml").algo_kwargs[
+            "batch_size"] == t["hyperparams"]["batch_size"]
+    again = rs.search("sac", 3, out=out, resume=True, space="sac-capped", **KW)
+    assert again["trials"] == trials
+
+
+def test_a_residual_search_records_its_base_alone_as_the_compiled_evaluator_scores_it(
+        tmp_path):
+    """The bar of a residual search is its base controller with a zero correction on the
+    validation episodes; each episode equals the compiled evaluator's run of that controller
+    under the same profile and noise seed (an independent path), and search.md states it."""
+    from agents.gains import classical_policy
+    from agents.rl.train import base_validation_cof
+    from fohflc_gym.deployment import Deployment
+    from fohflc_gym.evaluate import evaluate
+
+    bar = base_validation_cof("sac", "fohflc", None, deployment="industrial",
+                              validation="family-noise", n_eval_episodes=10)
+    policy = classical_policy("fohflc", 0.01, "tuned", 20.0)
+    for (name, seed), cof in zip(bar["episodes"], bar["cof"], strict=True):
+        ref = evaluate(policy, name, timing="sampled", deployment=Deployment.from_profile(
+            "industrial", control_dt=0.01, noise_seed=seed)).cof
+        assert cof == pytest.approx(ref, rel=1e-6), (name, seed)
+    out = tmp_path / "res"
+    record = rs.search("sac", 1, out=out, residual="fohflc", **KW)
+    assert record["base_validation"]["mean_cof"] == pytest.approx(bar["mean_cof"], rel=1e-12)
+    assert f"{bar['mean_cof']:.4g} on the same episodes" in (out / "search.md").read_text()

@@ -16,17 +16,31 @@ Writes into ``out``: ``study.journal`` (Optuna's journal, JSON lines: the resuma
 ``trials/trial-NNNN/`` (each trial's `train` folder), ``search.json`` (every trial: its
 hyperparameters, state, score, steps and wall time), ``search.md`` (the table),
 ``search.png`` (scores per trial and the best so far) and ``best.yml`` (the best trial's
-settings in the project's YAML form, for ``--hyperparams``).
+settings in the project's YAML form, for ``--hyperparams``). A residual search records its base
+controller's own score on the validation episodes (``base_validation``,
+`agents.rl.train.base_validation_cof`): the bar a correction has to clear.
 
-The search spaces (`SAMPLERS`, one function per algorithm: adding one is a function and an
-entry) follow the Zoo's ``rl_zoo3.hyperparams_opt`` samplers, with one change: mini-batches
-start at 32 (the Zoo's comment; its code starts at 4), since a mini-batch of 4 with 20 epochs
-costs about a hundred times a trial's budget in gradient steps. The observation map, the
+The search spaces (`SAMPLERS`, named ``<algo>`` or ``<algo>-<variant>``: adding one is a
+function and an entry) follow the Zoo's ``rl_zoo3.hyperparams_opt`` samplers, with one change:
+mini-batches start at 32 (the Zoo's comment; its code starts at 4), since a mini-batch of 4 with
+20 epochs costs about a hundred times a trial's budget in gradient steps. ``--space sac-capped``
+is the Zoo's SAC space with its compute per env step capped at the shipped settings' order:
+mini-batches up to 256 (the shipped value and SB3's default) and networks up to [256, 256]; the
+Zoo's full space reaches 2,048 x [400, 300], whose trials here ran at 8 env steps/s
+(docs/results/rl/search-residual-sac/). The observation map, the
 reward scale, the training conditions and, for a residual agent, the correction bound stay as
 shipped. A trial whose training fails (non-finite losses) is recorded as failed with its
 error, not raised: a diverging training is a result.
 
-A stop loses at most the running trial: ``--resume`` reopens the journal, checks the recorded
+``workers > 1`` runs that many spawned worker processes (`tuners.executors.map_jobs`) that
+share the journal, as Optuna's distributed optimisation does, each with its own sampler seed
+(`WORKER_SEED_STRIDE`): each asks for a trial while fewer
+than ``trials`` are finished or running, so up to ``workers - 1`` trials more than ``trials`` may
+run when workers ask at the same moment; which settings TPE draws then depends on the order in
+which trials finish (every trial records what it ran). Each worker trains with
+``cores // workers`` torch threads.
+
+A stop loses at most the running trials: ``--resume`` reopens the journal, checks the recorded
 settings, verifies every finished trial against its folder's ``train.json`` (its score to the
 bit) and runs the interrupted trial again with the same hyperparameters before sampling new
 ones. Optuna's sampler state is not in the journal, so a resumed search samples differently
@@ -48,8 +62,8 @@ from agents.rl.config import ENV_ID, RESIDUAL_ENV_ID, Hyperparams, check_algo, l
 from fohflc_gym.provenance import command_line, prepare_out, provenance, write_json
 
 #: What a resumed search must share with the recorded one.
-RECORDED = ("algo", "residual", "residual_gains", "timesteps", "eval_freq", "n_eval_episodes",
-            "validation", "deployment", "seed", "hyperparams")
+RECORDED = ("algo", "space", "residual", "residual_gains", "timesteps", "eval_freq",
+            "n_eval_episodes", "validation", "deployment", "seed", "hyperparams")
 
 #: Files of the search itself (the trials' folders are under ``trials/``).
 FILES = ("study.journal", "search.json", "search.md", "search.png", "best.yml")
@@ -57,6 +71,9 @@ FILES = ("study.journal", "search.json", "search.md", "search.png", "best.yml")
 #: Training seed of trial ``n``: ``TRIAL_SEED_BASE + n``, apart from the seeds 0-99 that the
 #: headline runs train with.
 TRIAL_SEED_BASE = 100
+
+#: Worker ``w`` of a parallel search samples with seed ``seed + WORKER_SEED_STRIDE * w``.
+WORKER_SEED_STRIDE = 1000
 
 
 def _pow2(trial, name: str, low: int, high: int) -> int:
@@ -99,6 +116,18 @@ def sample_ppo(trial, hp: Hyperparams) -> dict[str, Any]:
     }}
 
 
+def _sac_space(trial, max_batch_pow: int, archs: dict[str, list[int]]) -> dict[str, Any]:
+    train_freq = trial.suggest_int("train_freq", 1, 10)
+    arch = trial.suggest_categorical("net_arch", list(archs))
+    return {"algo_kwargs": {
+        "gamma": _one_minus(trial, "gamma", 1e-4, 0.03),
+        "batch_size": _pow2(trial, "batch_size", 5, max_batch_pow),
+        "learning_rate": trial.suggest_float("learning_rate", 1e-5, 2e-3, log=True),
+        "train_freq": train_freq, "gradient_steps": train_freq,
+        "tau": trial.suggest_float("tau", 1e-3, 0.08, log=True),
+    }, "policy_kwargs": {"net_arch": archs[arch]}}
+
+
 def sample_sac(trial, hp: Hyperparams) -> dict[str, Any]:
     """Draw SAC's hyperparameters (the Zoo's ``sample_sac_params`` ranges, batch from 32).
 
@@ -115,17 +144,30 @@ def sample_sac(trial, hp: Hyperparams) -> dict[str, Any]:
         ``{"algo_kwargs": {...}, "policy_kwargs": {...}}``; ``gradient_steps`` equals
         ``train_freq`` (one update per env step, the Zoo's choice for one env).
     """
-    train_freq = trial.suggest_int("train_freq", 1, 10)
-    arch = trial.suggest_categorical("net_arch", ["small", "medium", "big"])
-    return {"algo_kwargs": {
-        "gamma": _one_minus(trial, "gamma", 1e-4, 0.03),
-        "batch_size": _pow2(trial, "batch_size", 5, 11),
-        "learning_rate": trial.suggest_float("learning_rate", 1e-5, 2e-3, log=True),
-        "train_freq": train_freq, "gradient_steps": train_freq,
-        "tau": trial.suggest_float("tau", 1e-3, 0.08, log=True),
-    }, "policy_kwargs": {
-        "net_arch": {"small": [64, 64], "medium": [256, 256], "big": [400, 300]}[arch],
-    }}
+    return _sac_space(trial, 11, {"small": [64, 64], "medium": [256, 256], "big": [400, 300]})
+
+
+def sample_sac_capped(trial, hp: Hyperparams) -> dict[str, Any]:
+    """Draw SAC's hyperparameters with the compute per env step capped (``sac-capped``).
+
+    The Zoo's SAC ranges (`sample_sac`) with mini-batches 32-256 and networks [64, 64] or
+    [256, 256]: one update per env step of at most 256 samples through [256, 256] layers, the
+    shipped settings' batch on the Zoo's middle network. Why: a trial of the full space's
+    2,048 x [256, 256] took 15-32 times a shipped-settings trial's wall time (docs/rl.md).
+
+    Parameters
+    ----------
+    trial : optuna.Trial
+        The trial to draw with.
+    hp : Hyperparams
+        The settings drawn over (unused).
+
+    Returns
+    -------
+    dict
+        As `sample_sac`.
+    """
+    return _sac_space(trial, 8, {"small": [64, 64], "medium": [256, 256]})
 
 
 def sample_td3(trial, hp: Hyperparams) -> dict[str, Any]:
@@ -163,9 +205,26 @@ def sample_td3(trial, hp: Hyperparams) -> dict[str, Any]:
                   "noise_std": frac}}
 
 
-#: The search space of each algorithm: ``sampler(trial, hp) -> overrides``.
+#: The search spaces, ``sampler(trial, hp) -> overrides``, by name: ``<algo>`` is the
+#: algorithm's default space, ``<algo>-<variant>`` another space of the same algorithm.
 SAMPLERS: dict[str, Callable[[Any, Hyperparams], dict[str, Any]]] = {
-    "ppo": sample_ppo, "sac": sample_sac, "td3": sample_td3}
+    "ppo": sample_ppo, "sac": sample_sac, "sac-capped": sample_sac_capped, "td3": sample_td3}
+
+
+def space_algo(space: str) -> str:
+    """Return the algorithm a search space named ``<algo>[-<variant>]`` belongs to.
+
+    Parameters
+    ----------
+    space : str
+        A `SAMPLERS` name.
+
+    Returns
+    -------
+    str
+        The part before the first ``-``.
+    """
+    return space.partition("-")[0]
 
 
 def apply_overrides(hp: Hyperparams, overrides: dict[str, Any]) -> Hyperparams:
@@ -209,12 +268,12 @@ def write_hyperparams(path: Path, hp: Hyperparams, residual: bool) -> None:
     path.write_text(yaml.safe_dump(doc, sort_keys=False))
 
 
-def _settings(algo, residual, residual_gains, timesteps, eval_freq, n_eval_episodes,
+def _settings(algo, space, residual, residual_gains, timesteps, eval_freq, n_eval_episodes,
               validation, deployment, seed, hyperparams) -> dict[str, Any]:
     from fohflc_gym.provenance import display_path
 
     # through JSON, so that a resume compares like with like (tuples become lists)
-    return json.loads(json.dumps({"algo": algo, "residual": residual,
+    return json.loads(json.dumps({"algo": algo, "space": space, "residual": residual,
             "residual_gains": None if residual_gains is None else str(residual_gains),
             "timesteps": int(timesteps), "eval_freq": int(eval_freq),
             "n_eval_episodes": int(n_eval_episodes), "validation": validation,
@@ -222,12 +281,17 @@ def _settings(algo, residual, residual_gains, timesteps, eval_freq, n_eval_episo
             "hyperparams": None if hyperparams is None else display_path(Path(hyperparams))}))
 
 
-def _check_args(algo: str, trials: int, timesteps: int, eval_freq: int,
-                n_eval_episodes: int, validation: str) -> None:
+def _check_args(algo: str, space: str, trials: int, timesteps: int, eval_freq: int,
+                n_eval_episodes: int, validation: str, workers: int) -> None:
     check_algo(algo)
     if algo not in SAMPLERS:
         raise ValueError(f"algo must be one of {tuple(SAMPLERS)} for a search (a search space "
                          f"is a function in agents.rl.search.SAMPLERS), got {algo!r}")
+    if space not in SAMPLERS or space_algo(space) != algo:
+        own = tuple(k for k in SAMPLERS if space_algo(k) == algo)
+        raise ValueError(f"space must be one of {algo}'s search spaces {own}, got {space!r}")
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
     for name, v, low in (("trials", trials, 1), ("timesteps", timesteps, 1),
                          ("eval_freq", eval_freq, 1), ("n_eval_episodes", n_eval_episodes, 10)):
         if isinstance(v, bool) or not isinstance(v, int) or v < low:
@@ -273,7 +337,7 @@ def _shown(algo: str, hp: Hyperparams) -> dict[str, Any]:
                else {})}
 
 
-def _verify(study, out: Path, algo: str, base: Hyperparams) -> None:
+def _verify(study, out: Path, space: str, base: Hyperparams) -> None:
     """Check every finished trial before the search trusts it.
 
     Its folder must hold what the journal says, and this version's search space must map its
@@ -283,8 +347,8 @@ def _verify(study, out: Path, algo: str, base: Hyperparams) -> None:
 
     for t in study.get_trials(deepcopy=False, states=(TrialState.COMPLETE, TrialState.PRUNED)):
         recorded = {k[3:]: v for k, v in t.user_attrs.items() if k.startswith("hp.")}
-        now = json.loads(json.dumps(_shown(algo, apply_overrides(
-            base, SAMPLERS[algo](FixedTrial(t.params), base)))))
+        now = json.loads(json.dumps(_shown(space_algo(space), apply_overrides(
+            base, SAMPLERS[space](FixedTrial(t.params), base)))))
         changed = sorted(k for k in set(recorded) | set(now) if recorded.get(k) != now.get(k))
         if changed:
             k = changed[0]
@@ -324,7 +388,8 @@ def search(algo: str, trials: int, timesteps: int, out: str | Path,
            validation: str = "family-noise", n_eval_episodes: int = 16,
            eval_freq: int | None = None, seed: int = 0, resume: bool = False,
            overwrite: bool = False, progress_bar: bool = True,
-           command: str | None = None) -> dict[str, Any]:
+           command: str | None = None, space: str | None = None,
+           workers: int = 1) -> dict[str, Any]:
     """Search an RL algorithm's hyperparameters, each trial scored on the validation set.
 
     Parameters
@@ -362,6 +427,11 @@ def search(algo: str, trials: int, timesteps: int, out: str | Path,
         Show a tqdm bar over the trials.
     command : str, optional
         The command line to record.
+    space : str, optional
+        The search space (a `SAMPLERS` name of ``algo``'s; default: ``algo``'s own, the
+        Zoo's). Recorded: a resume must name the same one.
+    workers : int, default 1
+        Worker processes sharing the journal (see the module docstring).
 
     Returns
     -------
@@ -376,12 +446,14 @@ def search(algo: str, trials: int, timesteps: int, out: str | Path,
         their folders.
     """
     eval_freq = max(int(timesteps) // 10, 1) if eval_freq is None else eval_freq
-    _check_args(algo, trials, timesteps, eval_freq, n_eval_episodes, validation)
+    space = algo if space is None else space
+    _check_args(algo, space, trials, timesteps, eval_freq, n_eval_episodes, validation,
+                workers)
     if resume and overwrite:
         raise ValueError("resume and overwrite exclude each other: resume continues the search "
                          "in out, overwrite deletes it")
     base = load_hyperparams(algo, hyperparams, residual=residual is not None)
-    settings = _settings(algo, residual, residual_gains, timesteps, eval_freq,
+    settings = _settings(algo, space, residual, residual_gains, timesteps, eval_freq,
                          n_eval_episodes, validation, deployment, seed, hyperparams)
     out = Path(out)
     journal = out / "study.journal"
@@ -390,12 +462,15 @@ def search(algo: str, trials: int, timesteps: int, out: str | Path,
             raise ValueError(f"--resume: {out} holds no search (no study.journal)")
         old = json.loads((out / "search.json").read_text())["settings"] \
             if (out / "search.json").is_file() else None
+        if old is not None:
+            # searches recorded before spaces had names ran the algorithm's own
+            old.setdefault("space", old.get("algo"))
         if old is not None and old != settings:
             diff = sorted(k for k in RECORDED if old.get(k) != settings.get(k))
             raise ValueError(f"--resume: the search in {out} was run with other settings "
                              f"({', '.join(diff)}); pass the recorded ones")
         study = _open_study(out, seed, timesteps, eval_freq, create=False)
-        _verify(study, out, algo, base)
+        _verify(study, out, space, base)
         _requeue_interrupted(study, out)
     else:
         prepare_out(out, FILES, overwrite)
@@ -405,7 +480,13 @@ def search(algo: str, trials: int, timesteps: int, out: str | Path,
             shutil.rmtree(out / "trials", ignore_errors=True)
         study = _open_study(out, seed, timesteps, eval_freq, create=True)
     command = command or command_line()
-    record = _record(study, out, settings, base, command)
+    reference = None
+    if residual is not None:
+        from agents.rl.train import base_validation_cof
+
+        reference = base_validation_cof(algo, residual, residual_gains, base, deployment,
+                                        validation, n_eval_episodes)
+    record = _record(study, out, settings, base, command, reference)
     write_json(out / "search.json", record)  # the settings, before the first trial
 
     from optuna.trial import TrialState
@@ -417,24 +498,103 @@ def search(algo: str, trials: int, timesteps: int, out: str | Path,
 
     bar = tqdm(total=trials, initial=min(finished(), trials), unit="trial",
                desc=f"search-rl {algo}", disable=not progress_bar)
-    while finished() < trials:
-        _run_trial(study, out, algo, base, settings)
-        bar.update(1)
-        record = _record(study, out, settings, base, command)
-        _write_outputs(out, record, study, base, residual is not None)
+    if workers == 1:
+        while finished() < trials:
+            _run_trial(study, out, base, settings)
+            bar.update(1)
+            record = _record(study, out, settings, base, command, reference)
+            _write_outputs(out, record, study, base, residual is not None)
+    else:
+        _run_workers(study, out, base, settings, trials, workers, bar,
+                     lambda: _write_outputs(out, _record(study, out, settings, base, command,
+                                                         reference),
+                                            study, base, residual is not None))
     bar.close()
-    record = _record(study, out, settings, base, command)
+    record = _record(study, out, settings, base, command, reference)
     _write_outputs(out, record, study, base, residual is not None)
     return record
 
 
-def _run_trial(study, out: Path, algo: str, base: Hyperparams, settings: dict) -> None:
+def _claimed(study) -> int:
+    from optuna.trial import TrialState
+
+    return len(study.get_trials(deepcopy=False, states=(
+        TrialState.COMPLETE, TrialState.PRUNED, TrialState.RUNNING)))
+
+
+def _worker(out: str, base: Hyperparams, settings: dict, trials: int, threads: int,
+            index: int) -> int:
+    """One worker process of a search: run trials until ``trials`` are claimed.
+
+    Worker ``index`` samples with seed ``seed + WORKER_SEED_STRIDE * index``: with one seed
+    the workers' random start-up trials would all draw the same settings.
+    """
+    import numba
+    import torch
+
+    torch.set_num_threads(threads)
+    numba.set_num_threads(min(threads, numba.get_num_threads()))
+    study = _open_study(Path(out), settings["seed"] + WORKER_SEED_STRIDE * index,
+                        settings["timesteps"],
+                        settings["eval_freq"], create=False)
+    n = 0
+    while _claimed(study) < trials:
+        _run_trial(study, Path(out), base, settings)
+        n += 1
+    return n
+
+
+def _run_workers(study, out: Path, base: Hyperparams, settings: dict, trials: int,
+                 workers: int, bar, write_outputs: Callable[[], None]) -> None:
+    import multiprocessing
+    import os
+    import threading
+    from concurrent.futures import ProcessPoolExecutor
+
+    from tuners.executors import map_jobs
+
+    # spawned, not forked: the jobs are submitted from a thread of this process
+    executor = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
+    threads = max(1, (os.cpu_count() or 1) // workers)
+    jobs = {w: (str(out), base, settings, trials, threads, w) for w in range(workers)}
+    errors: list[BaseException] = []
+
+    def run() -> None:
+        try:
+            for _ in map_jobs(_worker, jobs, executor):
+                pass
+        except BaseException as e:  # noqa: BLE001 - re-raised in the caller's thread
+            errors.append(e)
+
+    def finished() -> int:
+        return sum(t.state.name in ("COMPLETE", "PRUNED")
+                   for t in study.get_trials(deepcopy=False))
+
+    runner = threading.Thread(target=run, daemon=True)
+    done = finished()
+    runner.start()
+    try:
+        while runner.is_alive():
+            runner.join(timeout=10.0)
+            now = finished()
+            if now != done:
+                bar.update(min(now, trials) - min(done, trials))
+                done = now
+                write_outputs()
+    finally:
+        executor.shutdown(cancel_futures=True)
+    if errors:
+        raise errors[0]
+
+
+def _run_trial(study, out: Path, base: Hyperparams, settings: dict) -> None:
     from optuna.trial import TrialState
 
     from agents.rl.train import train
 
+    algo, space = settings["algo"], settings["space"]
     trial = study.ask()
-    hp = apply_overrides(base, SAMPLERS[algo](trial, base))
+    hp = apply_overrides(base, SAMPLERS[space](trial, base))
     for k, v in _shown(algo, hp).items():
         trial.set_user_attr(f"hp.{k}", v)
     folder = _trial_dir(out, trial.number)
@@ -476,7 +636,8 @@ def _run_trial(study, out: Path, algo: str, base: Hyperparams, settings: dict) -
     study.tell(trial, value)
 
 
-def _record(study, out: Path, settings: dict, base: Hyperparams, command: str) -> dict:
+def _record(study, out: Path, settings: dict, base: Hyperparams, command: str,
+            reference: dict | None = None) -> dict:
     from optuna.trial import TrialState
 
     rows = []
@@ -500,6 +661,7 @@ def _record(study, out: Path, settings: dict, base: Hyperparams, command: str) -
             "sampler": "optuna TPESampler(seed, n_startup_trials=5)",
             "pruner": "optuna MedianPruner(n_startup_trials=5, n_warmup_steps=timesteps // 3)",
             "score": "best mean validation COF over the trial's evaluations (lower is better)",
+            "base_validation": reference,
             "trials": rows, "best": best, "env_steps_trained": steps,
             "wall_time_s": round(sum(r["wall_time_s"] or 0 for r in rows), 1),
             "provenance": {**provenance({"search": settings}), "command": command}}
@@ -512,7 +674,7 @@ def _write_outputs(out: Path, record: dict, study, base: Hyperparams, residual: 
     best = record["best"]
     if best is not None:
         t = study.trials[best["number"]]
-        hp = apply_overrides(base, SAMPLERS[record["settings"]["algo"]](
+        hp = apply_overrides(base, SAMPLERS[record["settings"]["space"]](
             _FixedTrial(t.params), base))
         write_hyperparams(out / "best.yml", hp, residual)
 
@@ -561,7 +723,10 @@ def search_table(record: dict) -> str:
              f"by the best mean COF over {s['n_eval_episodes']} `{s['validation']}` validation "
              f"episodes (every {s['eval_freq']:,} steps); {record['env_steps_trained']:,} env "
              f"steps trained in {record['wall_time_s']:,.0f} s. {record['sampler']}, "
-             f"{record['pruner']}.", "",
+             f"{record['pruner']}." + (
+                 f" The base {s['residual'].upper()} alone (a zero correction) scores "
+                 f"{record['base_validation']['mean_cof']:.4g} on the same episodes."
+                 if record.get("base_validation") else ""), "",
              "| trial | state | best validation COF | steps | wall [s] | " + " | ".join(keys)
              + " |", "|" + "---|" * (5 + len(keys))]
     for r in rows:
@@ -610,6 +775,9 @@ def plot_search(record: dict, path: Path) -> None:
             ys.append(best)
     if xs:
         ax.step(xs, ys, where="post", color="C3", label="best so far")
+    if record.get("base_validation"):
+        ax.axhline(record["base_validation"]["mean_cof"], color="k", ls="--", lw=0.8,
+                   label=f"base {record['settings']['residual']} alone")
     ax.set_yscale("log")
     ax.set_xlabel("trial")
     ax.set_ylabel("best validation COF")

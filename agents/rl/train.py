@@ -638,6 +638,62 @@ def trained_steps(algo: str, hp: Hyperparams, n_envs: int, timesteps: int) -> in
     return -(-timesteps // r) * r
 
 
+def base_validation_cof(algo: str, residual: str, residual_gains: Any = None,
+                        hyperparams: str | Path | Hyperparams | None = None,
+                        deployment: Any = None, validation: str = "family-noise",
+                        n_eval_episodes: int = 16) -> dict[str, Any]:
+    """Score a residual run's base controller alone on the run's validation episodes.
+
+    The bar a residual agent has to clear: its env stack with a zero correction, on the
+    episodes its checkpoints are selected on (`fohflc_gym.scenarios.validation_pairs`), under
+    the same conditions, so the number compares with ``train.json``'s ``best_eval_cof``.
+
+    Parameters
+    ----------
+    algo : str
+        The residual agent's algorithm (its YAML's residual section gives the env settings).
+    residual : str
+        The base controller kind.
+    residual_gains : Any, optional
+        Its gains (as `train`: default the YAML's ``base_gains``, else ``"tuned"``).
+    hyperparams : str, Path or Hyperparams, optional
+        As `train`.
+    deployment : Any, optional
+        Validation conditions (as `train`).
+    validation : str, default "family-noise"
+        The validation set.
+    n_eval_episodes : int, default 16
+        Validation episodes.
+
+    Returns
+    -------
+    dict
+        ``{"mean_cof": float, "cof": [per episode], "episodes": [[scenario, noise seed]]}``.
+    """
+    from fohflc_gym.scenarios import validation_pairs
+
+    hp = hyperparams if isinstance(hyperparams, Hyperparams) else \
+        load_hyperparams(algo, hyperparams, residual=True)
+    if residual_gains is None:
+        residual_gains = hp.residual_gains or "tuned"
+    pairs = validation_pairs(validation, n_eval_episodes)
+    cond = check_training_conditions(hp, "dummy", deployment, None, None)
+    venv, _, _ = build_env(hp, 1, 10_000, "dummy", residual, residual_gains, False,
+                           {"deployment": cond["deployment"]}, pairs, [])
+    zero = np.zeros((1, *venv.action_space.shape), dtype=venv.action_space.dtype)
+    cofs: list[float] = []
+    venv.reset()
+    ret = 0.0
+    while len(cofs) < len(pairs):
+        _, reward, done, _ = venv.step(zero)
+        ret += float(reward[0])
+        if done[0]:  # the vec env has reset itself into the next pair
+            cofs.append(-ret)
+            ret = 0.0
+    venv.close()
+    return {"mean_cof": float(np.mean(cofs)), "cof": cofs, "episodes": [list(p) for p in pairs]}
+
+
 #: Files a run writes at the top of its folder (an existing one is refused without overwrite).
 def run_files(algo: str) -> list[str]:
     """List the files a run writes at the top of its folder.
